@@ -1,0 +1,441 @@
+// `shelly`: the command line of the Shelly manipulation stack.
+//
+// Exit codes: 0 success; 1 an expected failure (IK did not converge, a benchmark goal
+// missed); 2 usage error (unknown subcommand or option, malformed number); 3 input error
+// (unreadable or invalid URDF, unknown link, invalid target).
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <iostream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "ik_benchmark.h"
+#include "shelly/ik/kinematic_chain.h"
+#include "shelly/ik/lm_ik.h"
+#include "shelly/ik/robot_model.h"
+
+#ifndef SHELLY_DEFAULT_URDF
+#define SHELLY_DEFAULT_URDF "meshes/shelly/shelly.urdf"
+#endif
+
+namespace {
+
+using shelly::ik::IkOptions;
+using shelly::ik::IkResult;
+using shelly::ik::IkStatus;
+using shelly::ik::IkTarget;
+using shelly::ik::KinematicChain;
+using shelly::ik::LmIkSolver;
+using shelly::ik::RobotModel;
+
+constexpr int kExitOk = 0;
+constexpr int kExitFailure = 1;
+constexpr int kExitUsage = 2;
+constexpr int kExitInput = 3;
+
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+const char* kMainHelp =
+    "shelly - motion stack for the Shelly social robot\n"
+    "\n"
+    "usage: shelly <command> [options]\n"
+    "\n"
+    "commands:\n"
+    "  ik          solve one IK target for a chain and print the joint values and errors\n"
+    "  fk          print the tip pose of a chain at a configuration\n"
+    "  bench ik    the TRAC-IK protocol against KDL's LMA and NR_JL solvers\n"
+    "  help        this text; 'shelly <command> --help' for a command's options\n"
+    "\n"
+    "common options:\n"
+    "  --urdf PATH       robot description (default: $SHELLY_URDF or the project's\n"
+    "                    meshes/shelly/shelly.urdf)\n"
+    "\n"
+    "units: metres, radians, seconds. exit codes: 0 ok, 1 expected failure (no IK solution,\n"
+    "benchmark goal missed), 2 usage error, 3 input error (bad URDF, link, target).\n";
+
+const char* kIkHelp =
+    "usage: shelly ik [options]\n"
+    "\n"
+    "target (one of; all in the chain's root frame, metres and radians):\n"
+    "  --xyz X Y Z [--rpy R P Y] [--weights TX TY TZ RX RY RZ]\n"
+    "        POSE6D: tip position and roll-pitch-yaw (URDF convention, R = Rz(Y)Ry(P)Rx(R));\n"
+    "        without --rpy the orientation is free (rotation weights 0). Weights in [0, 1].\n"
+    "  --align AX AY AZ --to DX DY DZ\n"
+    "        ALIGNAXIS: point the tool axis A (tip frame) along direction D (root frame).\n"
+    "  --advance DX DY DZ --distance D\n"
+    "        ADVANCEAXIS: move the tip D metres along direction D from the seed's pose.\n"
+    "chain:\n"
+    "  --chain right_arm|left_arm|head   (default right_arm), or --root LINK --tip LINK\n"
+    "seed and solver:\n"
+    "  --seed-config home|mid|Q1,Q2,...  start configuration (default home)\n"
+    "  --random-seed N                   seed of the restarts (default 0)\n"
+    "  --timeout S                       wall-clock budget in seconds (default 0.05)\n"
+    "  --solutions N                     after a restart converges, look for N solutions\n"
+    "                                    and keep the closest to the seed (default 4)\n"
+    "  --json                            one JSON object instead of text\n"
+    "example: shelly ik --xyz 0.30 -0.25 0.80 --rpy 0 1.5708 0\n";
+
+const char* kFkHelp =
+    "usage: shelly fk [--chain right_arm|left_arm|head | --root L --tip L] "
+    "[--config home|mid|Q1,Q2,...] [--urdf PATH]\n";
+
+const char* kBenchIkHelp =
+    "usage: shelly bench ik [--samples N] [--seed S] [--budget-ms MS] [--json] [--urdf PATH]\n"
+    "  N configurations drawn uniformly within the right arm's limits (seed S) -> FK -> target;\n"
+    "  protocol 1 solves from the mid-limits seed, protocol 2 from independent random seeds.\n"
+    "  Success: every component of the 6-D twist error <= 1e-5 (m, rad) and every joint within\n"
+    "  its limits. Mean time counts failures at what they spent (the budget, 5 ms default).\n"
+    "  Defaults: N 10000, S 1. --json prints {solver: {samples, success_rate, mean_ms,\n"
+    "  median_ms, p95_ms, random_seed: {...}}}. Exit 1 if shelly misses its goal\n"
+    "  (success >= 99.9 %, mean <= 0.1 ms, ahead of both KDL solvers) in protocol 1.\n";
+
+class Args {
+ public:
+  Args(int argc, char** argv, int first) {
+    for (int i = first; i < argc; ++i) items_.emplace_back(argv[i]);
+  }
+  bool Flag(const std::string& name) {
+    for (size_t i = 0; i < items_.size(); ++i) {
+      if (items_[i] == name) {
+        items_.erase(items_.begin() + static_cast<long>(i));
+        return true;
+      }
+    }
+    return false;
+  }
+  // Removes "--name v1 .. vk" and returns the values; empty if absent.
+  std::vector<std::string> Option(const std::string& name, int count) {
+    for (size_t i = 0; i < items_.size(); ++i) {
+      if (items_[i] != name) continue;
+      if (i + static_cast<size_t>(count) >= items_.size()) {
+        throw UsageError(name + " needs " + std::to_string(count) + " value(s)");
+      }
+      std::vector<std::string> v(items_.begin() + static_cast<long>(i) + 1,
+                                 items_.begin() + static_cast<long>(i) + 1 + count);
+      items_.erase(items_.begin() + static_cast<long>(i),
+                   items_.begin() + static_cast<long>(i) + 1 + count);
+      return v;
+    }
+    return {};
+  }
+  void ExpectEmpty() const {
+    if (!items_.empty()) throw UsageError("unknown or misplaced argument '" + items_[0] + "'");
+  }
+
+ private:
+  std::vector<std::string> items_;
+};
+
+double ParseDouble(const std::string& s, const std::string& field) {
+  char* end = nullptr;
+  const double v = std::strtod(s.c_str(), &end);
+  if (s.empty() || end != s.c_str() + s.size()) {
+    throw UsageError(field + ": '" + s + "' is not a number");
+  }
+  if (!std::isfinite(v)) throw UsageError(field + ": '" + s + "' is not finite");
+  return v;
+}
+
+long ParseInt(const std::string& s, const std::string& field, long min_value) {
+  char* end = nullptr;
+  const long v = std::strtol(s.c_str(), &end, 10);
+  if (s.empty() || end != s.c_str() + s.size()) {
+    throw UsageError(field + ": '" + s + "' is not an integer");
+  }
+  if (v < min_value) {
+    throw UsageError(field + ": " + s + " is below the minimum " + std::to_string(min_value));
+  }
+  return v;
+}
+
+Eigen::Vector3d Parse3(const std::vector<std::string>& v, const std::string& field) {
+  return Eigen::Vector3d(ParseDouble(v[0], field + "[0]"), ParseDouble(v[1], field + "[1]"),
+                         ParseDouble(v[2], field + "[2]"));
+}
+
+std::string UrdfPath(Args* args) {
+  const auto v = args->Option("--urdf", 1);
+  if (!v.empty()) return v[0];
+  if (const char* env = std::getenv("SHELLY_URDF")) return env;
+  return SHELLY_DEFAULT_URDF;
+}
+
+KinematicChain ChainFromArgs(const RobotModel& model, Args* args) {
+  const auto root = args->Option("--root", 1);
+  const auto tip = args->Option("--tip", 1);
+  const auto name = args->Option("--chain", 1);
+  if (!root.empty() || !tip.empty()) {
+    if (root.empty() || tip.empty() || !name.empty()) {
+      throw UsageError("give --root and --tip together, or --chain");
+    }
+    return KinematicChain(model, root[0], tip[0]);
+  }
+  const std::string chain = name.empty() ? "right_arm" : name[0];
+  static const std::map<std::string, std::string> tips = {
+      {"right_arm", "grabPositionHandR"},
+      {"left_arm", "grabPositionHandL"},
+      {"head", "rgbd_optical_frame"}};
+  const auto it = tips.find(chain);
+  if (it == tips.end()) {
+    throw UsageError("--chain '" + chain + "' is not one of right_arm, left_arm, head");
+  }
+  return KinematicChain(model, "base_link", it->second);
+}
+
+Eigen::VectorXd ConfigFromArg(const KinematicChain& chain, const std::string& spec,
+                              const std::string& field) {
+  if (spec == "home") return chain.home();
+  if (spec == "mid") return chain.mid_limits();
+  std::vector<double> values;
+  std::stringstream ss(spec);
+  std::string item;
+  int i = 0;
+  while (std::getline(ss, item, ',')) {
+    values.push_back(ParseDouble(item, field + "[" + std::to_string(i++) + "]"));
+  }
+  if (static_cast<int>(values.size()) != chain.num_joints()) {
+    throw UsageError(field + " has " + std::to_string(values.size()) + " values; the chain has " +
+                     std::to_string(chain.num_joints()) + " joints");
+  }
+  return Eigen::Map<Eigen::VectorXd>(values.data(), static_cast<long>(values.size()));
+}
+
+Eigen::Matrix3d RpyToMatrix(const Eigen::Vector3d& rpy) {
+  return (Eigen::AngleAxisd(rpy[2], Eigen::Vector3d::UnitZ()) *
+          Eigen::AngleAxisd(rpy[1], Eigen::Vector3d::UnitY()) *
+          Eigen::AngleAxisd(rpy[0], Eigen::Vector3d::UnitX()))
+      .toRotationMatrix();
+}
+
+Eigen::Vector3d MatrixToRpy(const Eigen::Matrix3d& R) {
+  const double pitch = std::asin(std::max(-1.0, std::min(1.0, -R(2, 0))));
+  if (std::abs(std::cos(pitch)) < 1e-9) {
+    return Eigen::Vector3d(std::atan2(-R(1, 2), R(1, 1)), pitch, 0.0);
+  }
+  return Eigen::Vector3d(std::atan2(R(2, 1), R(2, 2)), pitch, std::atan2(R(1, 0), R(0, 0)));
+}
+
+std::string Vec(const Eigen::VectorXd& v, int precision = 6) {
+  std::ostringstream o;
+  o.precision(precision);
+  o << std::fixed;
+  for (int i = 0; i < v.size(); ++i) o << (i ? ", " : "") << v[i];
+  return o.str();
+}
+
+int CmdIk(Args args) {
+  if (args.Flag("--help") || args.Flag("-h")) {
+    std::cout << kIkHelp;
+    return kExitOk;
+  }
+  const bool json = args.Flag("--json");
+  const std::string urdf = UrdfPath(&args);
+  const auto xyz = args.Option("--xyz", 3);
+  const auto rpy = args.Option("--rpy", 3);
+  const auto weights = args.Option("--weights", 6);
+  const auto align = args.Option("--align", 3);
+  const auto to = args.Option("--to", 3);
+  const auto advance = args.Option("--advance", 3);
+  const auto distance = args.Option("--distance", 1);
+  const auto seed_spec = args.Option("--seed-config", 1);
+  const auto random_seed = args.Option("--random-seed", 1);
+  const auto timeout = args.Option("--timeout", 1);
+  const auto solutions = args.Option("--solutions", 1);
+  const RobotModel model = RobotModel::FromUrdfFile(urdf);
+  const KinematicChain chain = ChainFromArgs(model, &args);
+  args.ExpectEmpty();
+
+  const int kinds = (!xyz.empty()) + (!align.empty()) + (!advance.empty());
+  if (kinds != 1) throw UsageError("give exactly one target: --xyz, --align or --advance");
+  IkTarget target;
+  if (!xyz.empty()) {
+    Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+    X.translation() = Parse3(xyz, "--xyz");
+    shelly::ik::Vector6d w = shelly::ik::Vector6d::Ones();
+    if (!rpy.empty()) {
+      X.linear() = RpyToMatrix(Parse3(rpy, "--rpy"));
+    } else {
+      w.tail<3>().setZero();
+    }
+    if (!weights.empty()) {
+      for (int i = 0; i < 6; ++i) w[i] = ParseDouble(weights[i], "--weights[" + std::to_string(i) + "]");
+    }
+    target = IkTarget::Pose6D(X, w);
+  } else if (!align.empty()) {
+    if (to.empty()) throw UsageError("--align needs --to DX DY DZ");
+    target = IkTarget::AlignAxis(Parse3(align, "--align"), Parse3(to, "--to"));
+  } else {
+    if (distance.empty()) throw UsageError("--advance needs --distance D");
+    target = IkTarget::AdvanceAxis(Parse3(advance, "--advance"), ParseDouble(distance[0], "--distance"));
+  }
+
+  IkOptions options;
+  options.max_time_s = timeout.empty() ? 0.05 : ParseDouble(timeout[0], "--timeout");
+  options.max_solutions = solutions.empty() ? 4 : static_cast<int>(ParseInt(solutions[0], "--solutions", 1));
+  options.random_seed = random_seed.empty() ? 0 : static_cast<std::uint64_t>(ParseInt(random_seed[0], "--random-seed", 0));
+  const Eigen::VectorXd seed = ConfigFromArg(chain, seed_spec.empty() ? "home" : seed_spec[0], "--seed-config");
+
+  LmIkSolver solver(chain, options);
+  const IkResult r = solver.Solve(target, seed);
+  if (r.status == IkStatus::kInvalidInput) {
+    std::cerr << "shelly ik: invalid input: " << r.message << "\n";
+    return kExitInput;
+  }
+  const Eigen::Isometry3d X = chain.TipPose(r.q);
+  if (json) {
+    std::ostringstream o;
+    o.precision(9);
+    o << "{\"status\": \"" << ToString(r.status) << "\", \"target_type\": \"" << ToString(target.type)
+      << "\", \"joints\": {";
+    for (int i = 0; i < chain.num_joints(); ++i) {
+      o << (i ? ", " : "") << "\"" << chain.joint_names()[i] << "\": " << r.q[i];
+    }
+    o << "}, \"translation_error_m\": " << r.translation_error_m
+      << ", \"rotation_error_rad\": " << r.rotation_error_rad << ", \"iterations\": " << r.iterations
+      << ", \"attempts\": " << r.attempts << ", \"time_ms\": " << r.time_s * 1e3
+      << ", \"tip_xyz_m\": [" << Vec(X.translation(), 9) << "], \"tip_rpy_rad\": ["
+      << Vec(MatrixToRpy(X.linear()), 9) << "]}\n";
+    std::cout << o.str();
+  } else {
+    std::printf("chain %s -> %s, target %s: %s\n", chain.root_link().c_str(), chain.tip_link().c_str(),
+                ToString(target.type), ToString(r.status));
+    for (int i = 0; i < chain.num_joints(); ++i) {
+      std::printf("  %-16s % .6f rad   [% .3f, % .3f]\n", chain.joint_names()[i].c_str(), r.q[i],
+                  chain.lower_limits()[i], chain.upper_limits()[i]);
+    }
+    std::printf("  tip xyz  %s m\n  tip rpy  %s rad\n", Vec(X.translation()).c_str(),
+                Vec(MatrixToRpy(X.linear())).c_str());
+    std::printf("  error    %.3g m, %.3g rad   (%d iterations, %d attempts, %.3f ms)\n",
+                r.translation_error_m, r.rotation_error_rad, r.iterations, r.attempts, r.time_s * 1e3);
+  }
+  return r.converged() ? kExitOk : kExitFailure;
+}
+
+int CmdFk(Args args) {
+  if (args.Flag("--help") || args.Flag("-h")) {
+    std::cout << kFkHelp;
+    return kExitOk;
+  }
+  const std::string urdf = UrdfPath(&args);
+  const auto config = args.Option("--config", 1);
+  const RobotModel model = RobotModel::FromUrdfFile(urdf);
+  const KinematicChain chain = ChainFromArgs(model, &args);
+  args.ExpectEmpty();
+  const Eigen::VectorXd q = ConfigFromArg(chain, config.empty() ? "home" : config[0], "--config");
+  const Eigen::Isometry3d X = chain.TipPose(q);
+  std::printf("%s in %s: xyz %s m, rpy %s rad\n", chain.tip_link().c_str(), chain.root_link().c_str(),
+              Vec(X.translation()).c_str(), Vec(MatrixToRpy(X.linear())).c_str());
+  return kExitOk;
+}
+
+void PrintStatsJson(std::ostream& o, const shelly::ik::bench::SolverStats& s) {
+  o << "\"samples\": " << s.samples << ", \"success_rate\": " << s.success_rate
+    << ", \"mean_ms\": " << s.mean_ms << ", \"median_ms\": " << s.median_ms
+    << ", \"p95_ms\": " << s.p95_ms << ", \"converged_outside_limits\": " << s.converged_outside_limits;
+}
+
+int CmdBenchIk(Args args) {
+  if (args.Flag("--help") || args.Flag("-h")) {
+    std::cout << kBenchIkHelp;
+    return kExitOk;
+  }
+  const bool json = args.Flag("--json");
+  shelly::ik::bench::IkBenchOptions opt;
+  opt.urdf_path = UrdfPath(&args);
+  const auto samples = args.Option("--samples", 1);
+  const auto seed = args.Option("--seed", 1);
+  const auto budget = args.Option("--budget-ms", 1);
+  args.ExpectEmpty();
+  if (!samples.empty()) opt.samples = static_cast<int>(ParseInt(samples[0], "--samples", 1));
+  if (!seed.empty()) opt.seed = static_cast<std::uint64_t>(ParseInt(seed[0], "--seed", 0));
+  if (!budget.empty()) opt.budget_s = ParseDouble(budget[0], "--budget-ms") * 1e-3;
+  const bool tty = isatty(STDERR_FILENO);
+  auto progress = [&](const std::string& protocol, const std::string& solver, int done, int total) {
+    if (!tty) return;
+    std::fprintf(stderr, "\r  %-16s %-10s %6d / %d (%3d %%)", protocol.c_str(), solver.c_str(), done,
+                 total, 100 * done / total);
+    if (done == total) std::fprintf(stderr, "\n");
+    std::fflush(stderr);
+  };
+  const auto report = shelly::ik::bench::RunIkBenchmark(opt, progress);
+  const auto& p1 = report.protocols.at(0).solvers;
+  const auto& p2 = report.protocols.at(1).solvers;
+  if (json) {
+    std::ostringstream o;
+    o.precision(6);
+    o << "{";
+    for (size_t i = 0; i < p1.size(); ++i) {
+      o << (i ? ", " : "") << "\"" << p1[i].name << "\": {";
+      PrintStatsJson(o, p1[i]);
+      o << ", \"random_seed\": {";
+      PrintStatsJson(o, p2[i]);
+      o << "}}";
+    }
+    o << "}\n";
+    std::cout << o.str();
+  } else {
+    std::printf("IK benchmark, %s -> %s, %d samples, seed %llu, budget %.1f ms, success: |twist| <= 1e-5 and within limits\n",
+                opt.root_link.c_str(), opt.tip_link.c_str(), opt.samples,
+                static_cast<unsigned long long>(opt.seed), opt.budget_s * 1e3);
+    for (const auto& pr : report.protocols) {
+      std::printf("\n%s\n  %-10s %9s %10s %10s %10s %16s\n", pr.protocol.c_str(), "solver", "success",
+                  "mean ms", "median ms", "p95 ms", "outside limits");
+      for (const auto& s : pr.solvers) {
+        std::printf("  %-10s %8.2f%% %10.4f %10.4f %10.4f %16d\n", s.name.c_str(), 100.0 * s.success_rate,
+                    s.mean_ms, s.median_ms, s.p95_ms, s.converged_outside_limits);
+      }
+    }
+    std::printf("\ngoal (shelly, mid_limits_seed): success >= 99.90%%, mean <= 0.1000 ms, ahead of both KDL solvers\n");
+  }
+  const auto& us = p1[0];
+  const bool ahead = us.success_rate > p1[1].success_rate && us.success_rate > p1[2].success_rate &&
+                     us.mean_ms < p1[1].mean_ms && us.mean_ms < p1[2].mean_ms;
+  const bool goal = us.success_rate >= 0.999 && us.mean_ms <= 0.1 && ahead;
+  if (!json) std::printf("goal %s\n", goal ? "met" : "MISSED");
+  return goal ? kExitOk : kExitFailure;
+}
+
+int Dispatch(int argc, char** argv) {
+  if (argc < 2) {
+    std::cerr << kMainHelp;
+    return kExitUsage;
+  }
+  const std::string cmd = argv[1];
+  if (cmd == "help" || cmd == "--help" || cmd == "-h") {
+    std::cout << kMainHelp;
+    return kExitOk;
+  }
+  if (cmd == "ik") return CmdIk(Args(argc, argv, 2));
+  if (cmd == "fk") return CmdFk(Args(argc, argv, 2));
+  if (cmd == "bench") {
+    if (argc < 3 || std::string(argv[2]) == "--help") {
+      std::cout << "usage: shelly bench ik [options]   (see 'shelly bench ik --help')\n";
+      return argc < 3 ? kExitUsage : kExitOk;
+    }
+    const std::string what = argv[2];
+    if (what == "ik") return CmdBenchIk(Args(argc, argv, 3));
+    throw UsageError("unknown benchmark '" + what + "' (available: ik)");
+  }
+  throw UsageError("unknown command '" + cmd + "'");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return Dispatch(argc, argv);
+  } catch (const UsageError& e) {
+    std::cerr << "shelly: " << e.what() << "\n(see 'shelly help')\n";
+    return kExitUsage;
+  } catch (const std::exception& e) {
+    std::cerr << "shelly: " << e.what() << "\n";
+    return kExitInput;
+  }
+}

@@ -1,0 +1,24 @@
+# shelly_ik: robot model (URDF), kinematics, LM-IK. Needs only Eigen and the URDF parser.
+add_library(shelly_ik
+  src/robot_model.cpp
+  src/kinematic_chain.cpp
+  src/lm_ik.cpp)
+target_include_directories(shelly_ik PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(shelly_ik SYSTEM PRIVATE ${urdfdom_INCLUDE_DIRS} ${TINYXML_INCLUDE_DIR})
+target_link_libraries(shelly_ik PUBLIC Eigen3::Eigen PRIVATE ${urdfdom_LIBRARIES} ${TINYXML_LIBRARY})
+target_compile_definitions(shelly_ik PRIVATE TIXML_USE_STL)
+shelly_warnings(shelly_ik)
+
+# shelly_ik_bench: the TRAC-IK protocol, with KDL's solvers as peers (KDL belongs here, not in
+# shelly_ik).
+find_package(orocos_kdl REQUIRED)
+find_library(KDL_PARSER_LIBRARY kdl_parser REQUIRED)
+find_path(KDL_PARSER_INCLUDE_DIR kdl_parser/kdl_parser.hpp REQUIRED)
+add_library(shelly_kdl_reference INTERFACE)
+target_include_directories(shelly_kdl_reference SYSTEM INTERFACE ${orocos_kdl_INCLUDE_DIRS} ${KDL_PARSER_INCLUDE_DIR})
+target_link_libraries(shelly_kdl_reference INTERFACE ${orocos_kdl_LIBRARIES} ${KDL_PARSER_LIBRARY} ${urdfdom_LIBRARIES})
+
+add_library(shelly_ik_bench bench/ik_benchmark.cpp)
+target_include_directories(shelly_ik_bench PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/bench)
+target_link_libraries(shelly_ik_bench PUBLIC shelly_ik PRIVATE shelly_kdl_reference)
+shelly_warnings(shelly_ik_bench)

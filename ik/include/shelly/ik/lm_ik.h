@@ -1,0 +1,170 @@
+// Levenberg-Marquardt inverse kinematics with box-constrained joints, weighted 6-D error and
+// seeded random restarts: the thesis's solver (../shared/seed, sections 3.1.3 and 3.2.2-3.2.3)
+// done right.
+//
+// @par External documentation
+// M. Lourakis, A. Argyros, "Is Levenberg-Marquardt the most efficient optimization algorithm
+// for implementing bundle adjustment?", ICCV 2005; M. Lourakis, "levmar: Levenberg-Marquardt
+// nonlinear least squares algorithms in C/C++" (2004), whose damping initialisation
+// mu0 = tau * max diag(J^T W J), gain ratio rho, mu/nu updates and stopping tests are used
+// here. Box constraints follow the projected LM idea of levmar's dlevmar_bc_der and of
+// C. Kanzow, N. Yamashita, M. Fukushima, "Levenberg-Marquardt methods with strong local
+// convergence properties for solving nonlinear equations with convex constraints", J. Comput.
+// Appl. Math. 172 (2004). Random restarts as in P. Beeson, B. Ames, "TRAC-IK: An open-source
+// library for improved solving of generic inverse kinematics", Humanoids 2015.
+//
+// Joint limits: every iterate is kept inside the box [lower, upper]. Each iteration splits the
+// joints into an active set (at a bound, with the descent direction pointing out of the box)
+// and a free set; the damped normal equations are solved on the free set only and the step is
+// projected onto the box; the gain ratio uses the projected step. Unlike the thesis's "block
+// the motor and drop it from the problem", the active set is rebuilt every iteration, so a
+// joint leaves its bound as soon as the error asks it to; and the answer is never clamped after
+// the fact. Why projection rather than a limit-aware reparameterisation (q = mid + half *
+// sin(z)): the latter flattens the cost near the limits (dq/dz -> 0), slowing convergence
+// exactly where this arm's one-sided elbow and wrist keep solutions; projection keeps
+// Gauss-Newton's quadratic convergence for interior solutions and exact bounds on the boundary.
+//
+// Error weighting: the 6-D error e = [p_target - p ; log(R_target R^T)] (metres, radians, in
+// the chain's root frame) is scaled as r = S e, S = diag(w_t * 1, w_r * L) with L =
+// `rotation_scale_m`: a rotation error of theta radians counts as much as the displacement
+// L * theta of a point L metres from the tool frame. With L = 0.1 m (the hand's size) a
+// millimetre and 10 mrad weigh the same; per-component weights w in [0, 1] (POSE6D) select or
+// soften components, 0 leaving a component free.
+#pragma once
+
+#include <Eigen/Cholesky>
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <string>
+
+#include "shelly/ik/kinematic_chain.h"
+
+namespace shelly::ik {
+
+/// Largest chain the solver handles (its scratch space is fixed-size, so nothing is allocated
+/// per iteration).
+constexpr int kMaxIkJoints = 16;
+
+enum class IkStatus {
+  kConverged = 0,        ///< every constrained error component within tolerance
+  kLocalMinimum = 1,     ///< all attempts allowed stalled (gradient or step vanished)
+  kBudgetExhausted = 2,  ///< iteration or time budget spent without convergence
+  kInvalidInput = 3,     ///< a NaN/Inf, a seed outside limits, a zero axis...; see message
+};
+const char* ToString(IkStatus status);
+
+enum class TargetType {
+  kPose6D,       ///< tip pose X_RT with per-component weights
+  kAlignAxis,    ///< align a tool axis with a direction; translation and roll about it free
+  kAdvanceAxis,  ///< move the tip a distance along a direction from the seed's pose
+};
+const char* ToString(TargetType type);
+
+/// An IK target in the chain's root frame. Build with the factory functions.
+struct IkTarget {
+  TargetType type = TargetType::kPose6D;
+  /// POSE6D: desired pose of the tip frame T in the root frame R (metres).
+  Eigen::Isometry3d X_RT = Eigen::Isometry3d::Identity();
+  /// POSE6D: weights of [tx ty tz rx ry rz] (root-frame components), each in [0, 1]; 0 frees
+  /// the component; not all zero.
+  Vector6d weights = Vector6d::Ones();
+  /// ALIGNAXIS: the tool axis, in the tip frame (need not be unit; not zero).
+  Eigen::Vector3d axis_T = Eigen::Vector3d::UnitZ();
+  /// ALIGNAXIS: the direction the tool axis must point to, in the root frame;
+  /// ADVANCEAXIS: the direction of motion, in the root frame. Need not be unit; not zero.
+  Eigen::Vector3d direction_R = Eigen::Vector3d::UnitZ();
+  /// ADVANCEAXIS: distance to move along direction_R, metres (may be negative).
+  double distance_m = 0.0;
+
+  static IkTarget Pose6D(const Eigen::Isometry3d& X_RT, const Vector6d& weights = Vector6d::Ones());
+  static IkTarget AlignAxis(const Eigen::Vector3d& axis_T, const Eigen::Vector3d& direction_R);
+  static IkTarget AdvanceAxis(const Eigen::Vector3d& direction_R, double distance_m);
+};
+
+/// Options; every field has a sensible default. Invariants are checked by Solve.
+struct IkOptions {
+  double tolerance_m = 1e-6;        ///< > 0: max |error| of each constrained translation component
+  double tolerance_rad = 1e-6;      ///< > 0: max |error| of each constrained rotation component
+  double rotation_scale_m = 0.1;    ///< > 0: L, metres per radian of rotation error (see top)
+  double tau = 1e-3;                ///< > 0: mu0 = tau * max diag(J^T W J) (levmar's default)
+  double epsilon_gradient = 1e-15;  ///< >= 0: stall when ||g_free||_inf <= this (m^2)
+  double epsilon_step = 1e-14;      ///< >= 0: stall when ||dq|| <= eps (||q|| + eps)
+  int max_iterations_per_attempt = 40;  ///< >= 1: then the attempt counts as stalled
+  int max_iterations = 100000;      ///< >= 1: over all attempts
+  double max_time_s = 0.005;        ///< wall-clock budget in seconds; <= 0: none (deterministic)
+  int max_attempts = 100000;        ///< >= 1: the seed, then seeded random restarts
+  /// >= 1. After a restart (not the seed's own attempt) converges, keep restarting until this
+  /// many solutions are found (or the budget ends) and return the one closest to the seed
+  /// (Euclidean in joint space). A solution reached from the seed itself returns at once.
+  int max_solutions = 1;
+  std::uint64_t random_seed = 0;    ///< restarts are drawn from this seed: same seed, same answer
+};
+
+struct IkResult {
+  IkStatus status = IkStatus::kInvalidInput;
+  Eigen::VectorXd q;                 ///< solution, or best configuration found; within limits
+  double translation_error_m = 0.0;  ///< norm of the constrained translation error, m
+  double rotation_error_rad = 0.0;   ///< norm of the constrained rotation error, rad
+  int iterations = 0;                ///< LM iterations, all attempts
+  int attempts = 0;                  ///< 1 + restarts
+  int solutions_found = 0;
+  double time_s = 0.0;               ///< wall-clock time of Solve, s
+  std::string message;               ///< for kInvalidInput: which field and why
+  bool converged() const { return status == IkStatus::kConverged; }
+};
+
+/// The solver. Holds a copy of the chain and fixed-size scratch space; Solve allocates only
+/// its result. Not thread-safe: use one solver per thread.
+class LmIkSolver {
+ public:
+  /// @throws std::invalid_argument if the chain has more than kMaxIkJoints or no joints.
+  explicit LmIkSolver(KinematicChain chain, IkOptions options = {});
+
+  const KinematicChain& chain() const { return chain_; }
+  const IkOptions& options() const { return options_; }
+  void set_options(const IkOptions& options) { options_ = options; }
+
+  /// Solves `target` from `seed` (size chain().num_joints(), within limits). Never throws for
+  /// bad input: returns kInvalidInput with a message naming the field.
+  IkResult Solve(const IkTarget& target, const Eigen::Ref<const Eigen::VectorXd>& seed);
+
+ private:
+  using VecN = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxIkJoints, 1>;
+  using MatN = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxIkJoints, kMaxIkJoints>;
+  using Mat6N = Eigen::Matrix<double, 6, Eigen::Dynamic, 0, 6, kMaxIkJoints>;
+
+  enum class AttemptEnd { kConverged, kStalled, kBudget };
+
+  std::string Validate(const IkTarget& target, const Eigen::Ref<const Eigen::VectorXd>& seed) const;
+  // Evaluates FK, error and scaled residual at x; returns the cost 0.5 ||r||^2.
+  double Evaluate(const VecN& x);
+  void Linearize();  // J_r, A = J_r^T J_r, g = J_r^T r at the last evaluated state
+  bool IsConverged() const;
+  AttemptEnd RunAttempt(VecN* x, int* total_iterations, double t_start);
+  double Elapsed(double t_start) const;
+
+  KinematicChain chain_;
+  IkOptions options_;
+  ChainWorkspace ws_;
+  Matrix6Xd J_geo_;
+  // Resolved target of the current Solve.
+  TargetType type_ = TargetType::kPose6D;
+  Eigen::Matrix3d R_target_;
+  Eigen::Vector3d p_target_;
+  Vector6d scale_;          // S diagonal
+  Eigen::Vector3d axis_T_;  // unit
+  Eigen::Vector3d dir_R_;   // unit
+  // Scratch (fixed capacity).
+  Vector6d e_, r_;
+  Eigen::Vector3d u_;  // current tool axis (ALIGNAXIS)
+  Mat6N Jr_;
+  MatN A_, M_;
+  VecN g_, delta_, x_new_, lo_, hi_;
+  Eigen::LLT<MatN> llt_;
+};
+
+/// 6-D error [p_b - p_a ; log(R_b R_a^T)] of pose b relative to pose a, both in the same frame
+/// (KDL::diff convention: translation in metres, rotation vector in radians).
+Vector6d PoseError(const Eigen::Isometry3d& X_a, const Eigen::Isometry3d& X_b);
+
+}  // namespace shelly::ik

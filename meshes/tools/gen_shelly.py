@@ -1,0 +1,370 @@
+#!/usr/bin/env python3
+"""Generates Shelly's URDF and its link meshes from the RoboComp InnerModel numbers.
+
+Run from anywhere:  python3 meshes/tools/gen_shelly.py
+Writes meshes/shelly/shelly.urdf and meshes/shelly/stl/*.stl (binary STL, metres).
+The outputs are committed; the build never runs this script (standard library only).
+
+Source of the numbers: ../shared/robot/shelly-kinematics-facts.md (RoboLab's InnerModel XML
+of 2015: millimetres, radians, Y up, p_parent = Rx(rx) Ry(ry) Rz(rz) p_child + t).
+
+Handedness. RoboComp labels its frame x = right, y = up, z = forward, which with
+right-handed matrices is the mirror image of the physical robot. This generator writes the
+*physically correct* (REP 103: x forward, y left, z up) model: with the reflection
+P: (x, y, z)_InnerModel -> (z, -x, y)_REP103 (det P = -1) every translation becomes P t,
+every fixed rotation P R P^T, every joint axis -P a; joint angles and limits are unchanged
+because P Rot(a, q) P^T = Rot(-P a, q). Every position is then P times RoboComp's (the tests
+check this against the facts' measured home hand position).
+
+Geometry is written in each link's own frame, in InnerModel coordinates mapped through P
+(triangle winding is reversed after the reflection so normals stay outward).
+"""
+import math
+import os
+import struct
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+OUT_DIR = os.path.normpath(os.path.join(HERE, "..", "shelly"))
+STL_DIR = os.path.join(OUT_DIR, "stl")
+PI = math.pi
+HALF_PI = math.pi / 2.0
+MM = 0.001
+
+# ----------------------------------------------------------------------------- 3x3 algebra
+
+
+def matmul(a, b):
+    return [[sum(a[i][k] * b[k][j] for k in range(3)) for j in range(3)] for i in range(3)]
+
+
+def matvec(a, v):
+    return [sum(a[i][k] * v[k] for k in range(3)) for i in range(3)]
+
+
+def transpose(a):
+    return [[a[j][i] for j in range(3)] for i in range(3)]
+
+
+def rx(t):
+    c, s = math.cos(t), math.sin(t)
+    return [[1, 0, 0], [0, c, -s], [0, s, c]]
+
+
+def ry(t):
+    c, s = math.cos(t), math.sin(t)
+    return [[c, 0, s], [0, 1, 0], [-s, 0, c]]
+
+
+def rz(t):
+    c, s = math.cos(t), math.sin(t)
+    return [[c, -s, 0], [s, c, 0], [0, 0, 1]]
+
+
+def clean(x):
+    """Snaps round-off (|x| < 1e-15, or within 1e-15 of +-1) so the URDF reads exactly."""
+    for target in (0.0, 1.0, -1.0):
+        if abs(x - target) < 1e-15:
+            return target
+    return x
+
+
+P = [[0, 0, 1], [-1, 0, 0], [0, 1, 0]]  # InnerModel -> REP 103, det = -1
+
+
+def im_rotation(rxv, ryv, rzv):
+    return matmul(matmul(rx(rxv), ry(ryv)), rz(rzv))
+
+
+def to_rep103_rotation(r):
+    return [[clean(v) for v in row] for row in matmul(matmul(P, r), transpose(P))]
+
+
+def to_rep103_vector(t):
+    return [clean(v) for v in matvec(P, t)]
+
+
+def rpy_from_matrix(r):
+    """URDF rpy: R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    sp = -r[2][0]
+    if abs(sp) >= 1.0 - 1e-12:
+        pitch = math.copysign(HALF_PI, sp)
+        yaw = 0.0
+        roll = math.atan2(-r[1][2], r[1][1])
+    else:
+        pitch = math.asin(sp)
+        roll = math.atan2(r[2][1], r[2][2])
+        yaw = math.atan2(r[1][0], r[0][0])
+    back = matmul(matmul(rz(yaw), ry(pitch)), rx(roll))
+    err = max(abs(back[i][j] - r[i][j]) for i in range(3) for j in range(3))
+    assert err < 1e-12, "rpy round trip failed: %g" % err
+    return [clean(roll), clean(pitch), clean(yaw)]
+
+
+# ----------------------------------------------------------------------------- meshes (InnerModel mm)
+
+
+def box_triangles(center, size):
+    cx, cy, cz = center
+    hx, hy, hz = size[0] / 2.0, size[1] / 2.0, size[2] / 2.0
+    v = [[cx + sx * hx, cy + sy * hy, cz + sz * hz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]
+
+    def idx(sx, sy, sz):
+        return ((sx > 0) << 2) | ((sy > 0) << 1) | (sz > 0)
+
+    tris = []
+    # Each face as two counter-clockwise (outward) triangles.
+    faces = [
+        ((1, -1, -1), (1, 1, -1), (1, 1, 1), (1, -1, 1)),      # +x
+        ((-1, -1, -1), (-1, -1, 1), (-1, 1, 1), (-1, 1, -1)),  # -x
+        ((-1, 1, -1), (-1, 1, 1), (1, 1, 1), (1, 1, -1)),      # +y
+        ((-1, -1, -1), (1, -1, -1), (1, -1, 1), (-1, -1, 1)),  # -y
+        ((-1, -1, 1), (1, -1, 1), (1, 1, 1), (-1, 1, 1)),      # +z
+        ((-1, -1, -1), (-1, 1, -1), (1, 1, -1), (1, -1, -1)),  # -z
+    ]
+    for f in faces:
+        a, b, c, d = (v[idx(*corner)] for corner in f)
+        tris.append((a, b, c))
+        tris.append((a, c, d))
+    return tris
+
+
+def normalize(v):
+    n = math.sqrt(sum(x * x for x in v))
+    return [x / n for x in v]
+
+
+def cross(a, b):
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+
+def cylinder_triangles(p0, p1, radius, segments=24):
+    axis = [p1[i] - p0[i] for i in range(3)]
+    w = normalize(axis)
+    helper = [1.0, 0.0, 0.0] if abs(w[0]) < 0.9 else [0.0, 1.0, 0.0]
+    u = normalize(cross(w, helper))
+    v = cross(w, u)
+    ring0, ring1 = [], []
+    for k in range(segments):
+        a = 2.0 * PI * k / segments
+        off = [radius * (math.cos(a) * u[i] + math.sin(a) * v[i]) for i in range(3)]
+        ring0.append([p0[i] + off[i] for i in range(3)])
+        ring1.append([p1[i] + off[i] for i in range(3)])
+    tris = []
+    for k in range(segments):
+        k1 = (k + 1) % segments
+        tris.append((ring0[k], ring0[k1], ring1[k1]))
+        tris.append((ring0[k], ring1[k1], ring1[k]))
+        tris.append((list(p0), ring0[k1], ring0[k]))
+        tris.append((list(p1), ring1[k], ring1[k1]))
+    return tris
+
+
+def write_stl(name, tris_mm):
+    """Writes binary STL in metres, REP 103 coordinates; reverses winding after P."""
+    path = os.path.join(STL_DIR, name)
+    with open(path, "wb") as f:
+        header = ("Shelly link mesh %s, metres, generated by meshes/tools/gen_shelly.py" % name).encode()
+        f.write(header[:80].ljust(80, b" "))
+        f.write(struct.pack("<I", len(tris_mm)))
+        for a, b, c in tris_mm:
+            pa, pb, pc = (to_rep103_vector([x * MM for x in p]) for p in (a, b, c))
+            pa, pb, pc = pa, pc, pb  # reflection flips orientation
+            n = cross([pb[i] - pa[i] for i in range(3)], [pc[i] - pa[i] for i in range(3)])
+            ln = math.sqrt(sum(x * x for x in n)) or 1.0
+            f.write(struct.pack("<3f", *[x / ln for x in n]))
+            for p in (pa, pb, pc):
+                f.write(struct.pack("<3f", *p))
+            f.write(struct.pack("<H", 0))
+    return "stl/" + name
+
+
+# ----------------------------------------------------------------------------- the tree
+# Each entry: (child link, parent link, joint name, (tx, ty, tz mm), (rx, ry, rz rad),
+#              joint: None (fixed) or (axis 'x'|'y'|'z', min, max, motor class))
+# Joint home positions are in the facts; ik reads them from the <shelly:home> element.
+
+FAULHABER = "faulhaber"
+RX64 = "rx64"
+FINGER_DXL = "finger_dynamixel"
+HEAD_DXL = "head_dynamixel"
+
+# Assumed motor limits at the joint (after gearing), stated here because the facts give none:
+# - Faulhaber DC motors with planetary gearheads (shoulders, elbow, forearm): about 1.5 rad/s
+#   output speed and 10 N.m continuous output torque, typical of a 30 mm motor with a ~100:1
+#   gearhead.
+# - Dynamixel RX-64 (wrist): datasheet no-load speed 0.157 s/60 deg at 18 V (6.7 rad/s) and
+#   stall torque 6.3 N.m; we use 5.0 rad/s and 5.0 N.m (loaded speed, below stall).
+# - Finger and head Dynamixels (RX-28 class assumed): 5.0 rad/s and 2.5 N.m.
+MOTORS = {
+    FAULHABER: (10.0, 1.5),
+    RX64: (5.0, 5.0),
+    FINGER_DXL: (2.5, 5.0),
+    HEAD_DXL: (2.5, 3.0),
+}
+
+HOME = {
+    "rightShoulder1": -0.1, "rightShoulder2": -0.1, "rightShoulder3": 0.1, "rightElbow": 0.15,
+    "rightForeArm": 0.1, "rightWrist1": 0.0, "rightWrist2": 0.0, "rightFinger1": 0.0,
+    "rightFinger2": 0.0, "leftShoulder1": 0.1, "leftShoulder2": 0.1, "leftShoulder3": -0.1,
+    "leftElbow": -0.15, "leftForeArm": 0.0, "head_yaw_joint": 0.0, "head_pitch_joint": 0.0,
+}
+
+TREE = [
+    ("base_trans", "base_link", None, (0, 0, 0), (0, 0, 0), None),
+    ("base_body", "base_trans", None, (0, 0, 0), (-HALF_PI, 0, 0), None),
+    # Body (under the robot frame, Y up) and torso (under base_body, Z up)
+    ("chest_screen", "base_link", None, (0, 935, 35), (0, 0, 0), None),
+    ("torso", "base_body", None, (0, 0, 0), (0, 0, 0), None),
+    # Right arm
+    ("rightShoulder1_link", "base_body", "rightShoulder1", (174, 0, 1192), (0, HALF_PI, HALF_PI), ("z", -3.14, 0.54, FAULHABER)),
+    ("rightShoulder2_link", "rightShoulder1_link", "rightShoulder2", (0, 0, 41), (HALF_PI, 0, 0), ("x", -3.14, 0.34, FAULHABER)),
+    ("rightShoulder3_link", "rightShoulder2_link", "rightShoulder3", (0, 0, 234), (0, 0, -HALF_PI), ("z", -1.8, 1.8, FAULHABER)),
+    ("rightElbow_link", "rightShoulder3_link", "rightElbow", (0, -28, 20), (0, 0, 0), ("x", 0.01, 2.6, FAULHABER)),
+    ("rightForeArm_link", "rightElbow_link", "rightForeArm", (0, 28, 166), (0, 0, 0), ("z", -1.8, 1.8, FAULHABER)),
+    ("rightWrist1_link", "rightForeArm_link", "rightWrist1", (0, 0, 60), (0, 0, 0), ("x", -HALF_PI, HALF_PI, RX64)),
+    ("rightWrist2_link", "rightWrist1_link", "rightWrist2", (0, 0, 60), (0, 0, 0), ("y", -0.1, HALF_PI, RX64)),
+    ("rightFinger1_link", "rightWrist2_link", "rightFinger1", (20, 0, 95), (0, 0, 0), ("y", -HALF_PI, 0.0, FINGER_DXL)),
+    ("rightFinger2_link", "rightWrist2_link", "rightFinger2", (-20, 0, 95), (0, 0, 0), ("y", 0.0, HALF_PI, FINGER_DXL)),
+    ("ThandMesh2_pre", "rightWrist2_link", None, (0, -25, 55), (0, 0, 0), None),
+    ("grabPositionHandR", "ThandMesh2_pre", None, (0, 0, 0), (0, 0, PI), None),
+    # Tag plate on the back of the hand (assumption: the facts say "on the hand plate near
+    # the tip"; we put its centre 12 mm behind the palm's mid-plane, normal along +y of the
+    # wrist-2 frame in InnerModel terms, i.e. facing away from the grab side).
+    ("hand_tag_plate", "rightWrist2_link", None, (0, 12, 55), (-HALF_PI, 0, 0), None),
+    # Left arm (5 DOF). The facts give no tip transform: we assume the tray frame 120 mm
+    # beyond the forearm joint along its axis.
+    ("leftShoulder1_link", "base_body", "leftShoulder1", (-174, 0, 1192), (0, -HALF_PI, HALF_PI), ("z", -0.54, 3.14, FAULHABER)),
+    ("leftShoulder2_link", "leftShoulder1_link", "leftShoulder2", (0, 0, 41), (-HALF_PI, 0, 0), ("x", -0.34, 3.14, FAULHABER)),
+    ("leftShoulder3_link", "leftShoulder2_link", "leftShoulder3", (0, 0, 234), (0, 0, HALF_PI), ("z", -1.8, 1.8, FAULHABER)),
+    ("leftElbow_link", "leftShoulder3_link", "leftElbow", (0, 28, 20), (0, 0, 0), ("x", -2.6, 0.0, FAULHABER)),
+    ("leftForeArm_link", "leftElbow_link", "leftForeArm", (0, -28, 166), (0, 0, 0), ("z", -2.3, 2.3, FAULHABER)),
+    ("grabPositionHandL", "leftForeArm_link", None, (0, 0, 120), (0, 0, 0), None),
+    # Head
+    ("head_base_pre", "base_body", None, (0, 0, 0), (HALF_PI, 0, 0), None),
+    ("base_head", "head_base_pre", None, (0, 1225, 0), (-HALF_PI, 0, 0), None),
+    ("head_yaw_link", "base_head", "head_yaw_joint", (0, 0, 0), (0, 0, 0), ("z", -1.0, 1.0, HEAD_DXL)),
+    ("head_rot_tilt_pose", "head_yaw_link", None, (0, 0, 175), (HALF_PI, 0, 0), None),
+    ("head_pre_tilt", "head_rot_tilt_pose", None, (0, 0, 0), (0, HALF_PI, 0), None),
+    ("head_pitch_link", "head_pre_tilt", "head_pitch_joint", (0, 0, 0), (0, 0, 0), ("z", -1.0, 1.0, HEAD_DXL)),
+    ("head_post_tilt", "head_pitch_link", None, (0, 0, 0), (0, -HALF_PI, 0), None),
+    ("rgbd_transform0", "head_post_tilt", None, (0, 82, 0), (0, 0, 0), None),
+    ("rgbd_transform", "rgbd_transform0", None, (0, 0, 15), (0, 0, 0), None),
+]
+
+# Links with geometry, in the link's InnerModel frame (mm). Frame-only links
+# (base_trans, base_body, ThandMesh2_pre, grabPositionHandR, head_* poses, rgbd_optical_frame)
+# carry none by design: they are coordinate frames, not bodies.
+GEOMETRY = {
+    # Robot frame, Y up: omnidirectional base (cylinder) and the box on it.
+    "base_link": [("cyl", (0, 0, 0), (0, 250, 0), 250), ("box", (0, 330, -120), (350, 150, 250))],
+    # Screen slab 300 wide x 400 high x 50 thick, centred on its frame.
+    "chest_screen": [("box", (0, 0, 0), (300, 400, 50))],
+    # base_body frame, Z up: column (behind the screen), shoulder bar, neck bar.
+    "torso": [("cyl", (0, 60, 405), (0, 60, 1160), 45), ("box", (0, 0, 1180), (300, 60, 40)),
+              ("cyl", (0, 0, 1160), (0, 0, 1225), 25)],
+    "rightShoulder1_link": [("cyl", (0, 0, -20), (0, 0, 41), 45)],
+    "rightShoulder2_link": [("cyl", (0, 0, 0), (0, 0, 234), 40)],
+    "rightShoulder3_link": [("box", (0, -14, 10), (70, 70, 60))],
+    "rightElbow_link": [("cyl", (0, 10, 0), (0, 28, 166), 35)],
+    "rightForeArm_link": [("cyl", (0, 0, 0), (0, 0, 60), 32)],
+    "rightWrist1_link": [("cyl", (0, 0, 0), (0, 0, 60), 30)],
+    "rightWrist2_link": [("box", (0, 0, 50), (80, 24, 100))],
+    "rightFinger1_link": [("box", (0, 0, 35), (14, 20, 70))],
+    "rightFinger2_link": [("box", (0, 0, 35), (14, 20, 70))],
+    # 85 x 85 mm white plate, 3 mm thick, its outer face on the frame's z = 0 plane.
+    "hand_tag_plate": [("box", (0, 0, -1.5), (85, 85, 3))],
+    "leftShoulder1_link": [("cyl", (0, 0, -20), (0, 0, 41), 45)],
+    "leftShoulder2_link": [("cyl", (0, 0, 0), (0, 0, 234), 40)],
+    "leftShoulder3_link": [("box", (0, 14, 10), (70, 70, 60))],
+    "leftElbow_link": [("cyl", (0, -10, 0), (0, -28, 166), 35)],
+    "leftForeArm_link": [("cyl", (0, 0, 0), (0, 0, 100), 32)],
+    # Tray: 250 x 180 mm, 8 mm thick.
+    "grabPositionHandL": [("box", (0, 0, 0), (250, 8, 180))],
+    "head_yaw_link": [("cyl", (0, 0, 0), (0, 0, 150), 30)],
+    # Head shell around the pitch axis, in the head_post_tilt frame (z forward, y up).
+    "head_post_tilt": [("box", (0, 60, -20), (200, 150, 160))],
+    # Xtion-class camera bar.
+    "rgbd_transform": [("box", (0, 0, 0), (180, 30, 40))],
+}
+
+
+def fmt(values):
+    return " ".join(repr(float(v)) for v in values)
+
+
+def main():
+    os.makedirs(STL_DIR, exist_ok=True)
+    mesh_files = {}
+    for link, shapes in GEOMETRY.items():
+        tris = []
+        for s in shapes:
+            if s[0] == "box":
+                tris += box_triangles(s[1], s[2])
+            else:
+                tris += cylinder_triangles(s[1], s[2], s[3])
+        mesh_files[link] = write_stl(link + ".stl", tris)
+
+    lines = []
+    w = lines.append
+    w('<?xml version="1.0"?>')
+    w("<!-- Shelly (Ursus 3.x), RoboLab, University of Extremadura.")
+    w("     GENERATED by meshes/tools/gen_shelly.py from shared/robot/shelly-kinematics-facts.md;")
+    w("     edit the generator, not this file.")
+    w("     Units: metres, radians, seconds, newton-metres. Frames: REP 103 (x forward, y left, z up).")
+    w("     Handedness: PHYSICALLY CORRECT. RoboComp's InnerModel labels x = right, y = up, z = forward,")
+    w("     the mirror image of the robot; every InnerModel number went through the reflection")
+    w("     P: (x, y, z) -> (z, -x, y): translations P t, rotations P R P^T, joint axes -P a.")
+    w("     Joint angles and limits are RoboComp's, unchanged. Positions are P times RoboComp's.")
+    w("     Velocity/effort limits are ASSUMPTIONS (the facts give none), at the joint after gearing:")
+    w("       Faulhaber + planetary gearhead (shoulders, elbows, forearms): 1.5 rad/s, 10 N.m;")
+    w("       Dynamixel RX-64 (right wrist): 5.0 rad/s, 5.0 N.m (datasheet 6.7 rad/s no-load, 6.3 N.m stall);")
+    w("       finger and head Dynamixels (RX-28 class): 5.0 / 3.0 rad/s, 2.5 N.m.")
+    w("     Mesh paths are relative to this file's directory. Frame-only links carry no geometry. -->")
+    w('<robot name="shelly" xmlns:shelly="https://robolab.unex.es/shelly">')
+    w("  <!-- Home configuration from the facts (radians); read by shelly_ik. -->")
+    w("  <shelly:home %s/>" % " ".join('%s="%r"' % (k, v) for k, v in HOME.items()))
+
+    links = ["base_link"] + [e[0] for e in TREE] + ["rgbd_optical_frame"]
+    for link in links:
+        if link in mesh_files:
+            f = mesh_files[link]
+            w('  <link name="%s">' % link)
+            w('    <visual><geometry><mesh filename="%s"/></geometry></visual>' % f)
+            w('    <collision><geometry><mesh filename="%s"/></geometry></collision>' % f)
+            w("  </link>")
+        else:
+            w('  <link name="%s"/>' % link)
+
+    for child, parent, jname, t, r, joint in TREE:
+        t_m = to_rep103_vector([x * MM for x in t])
+        rpy = rpy_from_matrix(to_rep103_rotation(im_rotation(*r)))
+        if joint is None:
+            w('  <joint name="%s_to_%s" type="fixed">' % (parent, child))
+        else:
+            w('  <joint name="%s" type="revolute">' % jname)
+        w('    <parent link="%s"/>' % parent)
+        w('    <child link="%s"/>' % child)
+        w('    <origin xyz="%s" rpy="%s"/>' % (fmt(t_m), fmt(rpy)))
+        if joint is not None:
+            axis, lo, hi, motor = joint
+            a_im = {"x": [1, 0, 0], "y": [0, 1, 0], "z": [0, 0, 1]}[axis]
+            a = [clean(-v) for v in matvec(P, a_im)]
+            effort, vel = MOTORS[motor]
+            w('    <axis xyz="%s"/>' % fmt(a))
+            w('    <limit lower="%r" upper="%r" effort="%r" velocity="%r"/>' % (lo, hi, effort, vel))
+        w("  </joint>")
+
+    # REP 103 optical frame: z forward, x right, y down, relative to rgbd_transform (x fwd, y left, z up).
+    w('  <joint name="rgbd_transform_to_rgbd_optical_frame" type="fixed">')
+    w('    <parent link="rgbd_transform"/>')
+    w('    <child link="rgbd_optical_frame"/>')
+    w('    <origin xyz="0.0 0.0 0.0" rpy="%s"/>' % fmt([-HALF_PI, 0.0, -HALF_PI]))
+    w("  </joint>")
+    w("</robot>")
+    with open(os.path.join(OUT_DIR, "shelly.urdf"), "w") as f:
+        f.write("\n".join(lines) + "\n")
+    print("wrote %s and %d meshes" % (os.path.join(OUT_DIR, "shelly.urdf"), len(mesh_files)))
+
+
+if __name__ == "__main__":
+    main()
