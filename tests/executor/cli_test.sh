@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# Checks the `shelly` command line: exit codes (0 ok, 1 expected failure, 2 usage, 3 input)
+# and that error messages name what is wrong.
+set -u
+SHELLY="$1"
+fails=0
+expect() {  # expect CODE PATTERN -- ARGS...
+  local code="$1" pattern="$2"; shift 3
+  local out rc
+  out=$("$SHELLY" "$@" 2>&1); rc=$?
+  if [ "$rc" != "$code" ] || ! grep -q -- "$pattern" <<<"$out"; then
+    echo "FAIL: shelly $* -> rc $rc (want $code), output:"; echo "$out"; fails=$((fails + 1))
+  else
+    echo "ok: shelly $* -> $rc"
+  fi
+}
+expect 0 "usage: shelly" -- help
+expect 2 "usage: shelly" --
+expect 2 "unknown command 'frobnicate'" -- frobnicate
+expect 0 "ALIGNAXIS" -- ik --help
+expect 0 "converged" -- ik --xyz 0.30 -0.25 0.80 --rpy 0 1.5708 0
+expect 0 '"status": "converged"' -- ik --xyz 0.30 -0.25 0.80 --json
+expect 0 "converged" -- ik --align 0 0 1 --to 1 0 0
+expect 0 "converged" -- ik --advance 0 0 1 --distance 0.02
+expect 1 "budget_exhausted" -- ik --xyz 3 0 0 --timeout 0.01
+expect 2 "--xyz\[1\]: 'abc' is not a number" -- ik --xyz 0.3 abc 0.8
+expect 2 "--xyz needs 3 value" -- ik --xyz 0.3
+expect 2 "exactly one target" -- ik
+expect 2 "unknown or misplaced argument '--bogus'" -- ik --xyz 0.3 -0.2 0.8 --bogus
+expect 2 "not one of right_arm" -- ik --chain tail --xyz 0.3 -0.2 0.8
+expect 3 "unknown link 'nolink'" -- ik --root base_link --tip nolink --xyz 0.3 -0.2 0.8
+expect 3 "cannot open URDF file '/nonexistent.urdf'" -- ik --urdf /nonexistent.urdf --xyz 0.3 -0.2 0.8
+expect 3 "seed\[3\] (rightElbow)" -- ik --xyz 0.3 -0.2 0.8 --seed-config 0,0,0,-1,0,0,0
+expect 3 "target.direction is zero" -- ik --align 0 0 1 --to 0 0 0
+expect 3 "target.weights\[0\]" -- ik --xyz 0.3 -0.2 0.8 --weights 2 1 1 0 0 0
+expect 0 "grabPositionHandR in base_link" -- fk
+expect 0 "shelly" -- bench ik --samples 20 --json
+echo "$fails failed"
+[ "$fails" -eq 0 ]
