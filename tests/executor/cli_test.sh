@@ -34,6 +34,15 @@ expect 3 "seed\[3\] (rightElbow)" -- ik --xyz 0.3 -0.2 0.8 --seed-config 0,0,0,-
 expect 3 "target.direction is zero" -- ik --align 0 0 1 --to 0 0 0
 expect 3 "target.weights\[0\]" -- ik --xyz 0.3 -0.2 0.8 --weights 2 1 1 0 0 0
 expect 0 "grabPositionHandR in base_link" -- fk
-expect 0 "shelly" -- bench ik --samples 20 --json
+# The benchmark's exit code says whether the speed goal was met (0) or missed (1); a test must
+# not depend on speed, so only the report's shape is checked here.
+out=$("$SHELLY" bench ik --samples 20 --json 2>&1); rc=$?
+if [ "$rc" -gt 1 ] || ! grep -q '"kdl_nr_jl": {"samples": 20, "success_rate"' <<<"$out" \
+   || ! grep -q '"shelly": {"samples": 20, "success_rate": 1,' <<<"$out"; then
+  echo "FAIL: shelly bench ik --samples 20 --json -> rc $rc:"; echo "$out"; fails=$((fails + 1))
+else
+  echo "ok: shelly bench ik --samples 20 --json -> $rc"
+fi
+expect 2 "--samples: 0 is below the minimum 1" -- bench ik --samples 0
 echo "$fails failed"
 [ "$fails" -eq 0 ]

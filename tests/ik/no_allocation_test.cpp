@@ -1,6 +1,10 @@
 // Hot paths allocate nothing: forward kinematics, the Jacobian, and the LM iterations (Solve
 // allocates its result only, however many iterations it runs). Counts every global operator
 // new in this executable.
+// GCC 12 flags free() inside a replacement operator delete as mismatched when it inlines the
+// pair (a false positive: both replacements use malloc/free).
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+
 #include <gtest/gtest.h>
 
 #include <atomic>

@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# Set-up + the default job. Until the grasp-a-cup task exists, the default job is an IK demo:
+# the right hand reaching above a table in front of the robot with the three target types.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/build.sh
+SHELLY=./build/executor/shelly
+echo "== POSE6D: hand at (0.30, -0.25, 0.80) m in base_link, rpy (0, pi/2, 0)"
+$SHELLY ik --xyz 0.30 -0.25 0.80 --rpy 0 1.5708 0
+echo "== ALIGNAXIS: point the hand's z axis forward (+x), position free"
+$SHELLY ik --align 0 0 1 --to 1 0 0
+echo "== ADVANCEAXIS: from home, move the hand 5 cm forward keeping its orientation"
+$SHELLY ik --advance 1 0 0 --distance 0.05
