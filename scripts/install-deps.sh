@@ -9,7 +9,7 @@ PACKAGES=(
   # the seven of the design card
   libompl-dev libfcl-dev libccd-dev liboctomap-dev libeigen3-dev libassimp-dev libopencv-dev
   # robot description (ik) and its checker (check_urdf)
-  liburdfdom-dev liburdfdom-tools
+  liburdfdom-dev liburdfdom-tools libtinyxml-dev
   # KDL: the independent implementation that tests and benchmarks compare against
   liborocos-kdl-dev libkdl-parser-dev
   # fiducials
