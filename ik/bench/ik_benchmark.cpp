@@ -14,6 +14,7 @@
 
 #include "shelly/ik/kinematic_chain.h"
 #include "shelly/ik/lm_ik.h"
+#include "shelly/ik/random.h"
 #include "shelly/ik/robot_model.h"
 
 namespace shelly::ik::bench {
@@ -21,23 +22,9 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-struct Rng {  // SplitMix64, portable
-  std::uint64_t s;
-  double Uniform01() {
-    std::uint64_t z = (s += 0x9E3779B97F4A7C15ULL);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-    z ^= z >> 31;
-    return static_cast<double>(z >> 11) * 0x1.0p-53;
-  }
-};
-
-Eigen::VectorXd RandomConfiguration(const KinematicChain& chain, Rng* rng) {
+Eigen::VectorXd RandomConfiguration(const KinematicChain& chain, SplitMix64* rng) {
   Eigen::VectorXd q(chain.num_joints());
-  for (int i = 0; i < q.size(); ++i) {
-    const double lo = chain.lower_limits()[i], hi = chain.upper_limits()[i];
-    q[i] = lo + (hi - lo) * rng->Uniform01();
-  }
+  rng->FillWithin(chain.lower_limits(), chain.upper_limits(), &q);
   return q;
 }
 
@@ -127,7 +114,7 @@ IkBenchReport RunIkBenchmark(const IkBenchOptions& opt, const ProgressFn& progre
   IkBenchReport report;
   for (const bool random_seeds : {false, true}) {
     const std::string protocol = random_seeds ? "random_seed" : "mid_limits_seed";
-    Rng rng{opt.seed};
+    SplitMix64 rng(opt.seed);
     std::vector<Eigen::VectorXd> seeds(opt.samples);
     std::vector<Eigen::Isometry3d> targets(opt.samples);
     for (int s = 0; s < opt.samples; ++s) {

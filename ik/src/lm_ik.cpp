@@ -1,5 +1,7 @@
 #include "shelly/ik/lm_ik.h"
 
+#include "shelly/ik/random.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -17,19 +19,6 @@ Eigen::Vector3d RotationVector(const Eigen::Matrix3d& R) {
   const Eigen::AngleAxisd aa(R);
   return aa.angle() * aa.axis();
 }
-
-// SplitMix64: a small, portable generator, so that the same seed gives the same restarts on
-// every standard library.
-struct SplitMix64 {
-  std::uint64_t state;
-  std::uint64_t Next() {
-    std::uint64_t z = (state += 0x9E3779B97F4A7C15ULL);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-    return z ^ (z >> 31);
-  }
-  double Uniform01() { return static_cast<double>(Next() >> 11) * 0x1.0p-53; }
-};
 
 double Now() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
@@ -329,7 +318,7 @@ IkResult LmIkSolver::Solve(const IkTarget& target, const Eigen::Ref<const Eigen:
     }
   }
 
-  SplitMix64 rng{options_.random_seed};
+  SplitMix64 rng(options_.random_seed);
   VecN seed_n = seed;
   VecN x(n);
   VecN best_q = seed_n;
@@ -344,11 +333,7 @@ IkResult LmIkSolver::Solve(const IkTarget& target, const Eigen::Ref<const Eigen:
     if (attempt == 0) {
       x = seed_n;
     } else {
-      for (int i = 0; i < n; ++i) {
-        const double lo = std::isfinite(lo_[i]) ? lo_[i] : -kPi;
-        const double hi = std::isfinite(hi_[i]) ? hi_[i] : kPi;
-        x[i] = lo + (hi - lo) * rng.Uniform01();
-      }
+      rng.FillWithin(lo_, hi_, &x);
     }
     ++result.attempts;
     last_end = RunAttempt(&x, &total_iterations, t_start);

@@ -37,28 +37,17 @@ Eigen::Isometry3d ToIsometry(const urdf::Pose& pose) {
   return X;
 }
 
-void AppendMeshes(const std::vector<urdf::VisualSharedPtr>& visuals, const std::string& base_dir,
+// <visual> and <collision> elements alike: both carry a geometry and an origin.
+template <typename Element>
+void AppendMeshes(const std::vector<std::shared_ptr<Element>>& elements, const std::string& base_dir,
                   std::vector<MeshRef>* out) {
-  for (const auto& v : visuals) {
-    if (!v || !v->geometry || v->geometry->type != urdf::Geometry::MESH) continue;
-    const auto* mesh = static_cast<const urdf::Mesh*>(v->geometry.get());
+  for (const auto& e : elements) {
+    if (!e || !e->geometry || e->geometry->type != urdf::Geometry::MESH) continue;
+    const auto* mesh = static_cast<const urdf::Mesh*>(e->geometry.get());
     MeshRef ref;
     ref.path = ResolvePath(base_dir, mesh->filename);
     ref.scale = Eigen::Vector3d(mesh->scale.x, mesh->scale.y, mesh->scale.z);
-    ref.X_LG = ToIsometry(v->origin);
-    out->push_back(ref);
-  }
-}
-
-void AppendMeshes(const std::vector<urdf::CollisionSharedPtr>& cols, const std::string& base_dir,
-                  std::vector<MeshRef>* out) {
-  for (const auto& c : cols) {
-    if (!c || !c->geometry || c->geometry->type != urdf::Geometry::MESH) continue;
-    const auto* mesh = static_cast<const urdf::Mesh*>(c->geometry.get());
-    MeshRef ref;
-    ref.path = ResolvePath(base_dir, mesh->filename);
-    ref.scale = Eigen::Vector3d(mesh->scale.x, mesh->scale.y, mesh->scale.z);
-    ref.X_LG = ToIsometry(c->origin);
+    ref.X_LG = ToIsometry(e->origin);
     out->push_back(ref);
   }
 }

@@ -1,25 +1,19 @@
-// Test helper: seeded, portable random configurations (no global random state).
+// Test helper: seeded random configurations and directions over the stack's own generator.
 #pragma once
 
 #include <Eigen/Core>
 #include <cstdint>
 
+#include "shelly/ik/random.h"
+
 namespace shelly::test {
 
-class Rng {
+class Rng : public ik::SplitMix64 {
  public:
-  explicit Rng(std::uint64_t seed) : s_(seed) {}
-  double Uniform01() {
-    std::uint64_t z = (s_ += 0x9E3779B97F4A7C15ULL);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-    z ^= z >> 31;
-    return static_cast<double>(z >> 11) * 0x1.0p-53;
-  }
-  double Uniform(double lo, double hi) { return lo + (hi - lo) * Uniform01(); }
+  explicit Rng(std::uint64_t seed) : ik::SplitMix64(seed) {}
   Eigen::VectorXd Within(const Eigen::VectorXd& lo, const Eigen::VectorXd& hi) {
     Eigen::VectorXd q(lo.size());
-    for (int i = 0; i < q.size(); ++i) q[i] = Uniform(lo[i], hi[i]);
+    FillWithin(lo, hi, &q);
     return q;
   }
   Eigen::Vector3d UnitVector() {
@@ -29,9 +23,6 @@ class Rng {
     } while (v.norm() < 0.1 || v.norm() > 1.0);
     return v.normalized();
   }
-
- private:
-  std::uint64_t s_;
 };
 
 }  // namespace shelly::test
