@@ -9,5 +9,6 @@ echo "== POSE6D: hand at (0.30, -0.25, 0.80) m in base_link, rpy (0, pi/2, 0)"
 $SHELLY ik --xyz 0.30 -0.25 0.80 --rpy 0 1.5708 0
 echo "== ALIGNAXIS: point the hand's z axis forward (+x), position free"
 $SHELLY ik --align 0 0 1 --to 1 0 0
-echo "== ADVANCEAXIS: from home, move the hand 5 cm forward keeping its orientation"
-$SHELLY ik --advance 1 0 0 --distance 0.05
+echo "== ADVANCEAXIS: from the POSE6D answer above, approach 5 cm forward keeping the orientation"
+$SHELLY ik --advance 1 0 0 --distance 0.05 \
+  --seed-config -0.0845774,-0.1411467,0.0130246,1.4819878,-0.2125310,-1.5656090,-0.0707900
