@@ -117,9 +117,11 @@ std::string LmIkSolver::Validate(const IkTarget& target,
   if (!(o.tolerance_m > 0) || !(o.tolerance_rad > 0) || !(o.rotation_scale_m > 0) ||
       !(o.tau > 0) || !(o.epsilon_gradient >= 0) || !(o.epsilon_step >= 0) ||
       o.max_iterations_per_attempt < 1 || o.max_iterations < 1 || o.max_attempts < 1 ||
-      o.max_solutions < 1 || std::isnan(o.max_time_s)) {
+      o.max_solutions < 1 || std::isnan(o.max_time_s) || o.stall_window < 0 ||
+      !(o.stall_ratio > 0 && o.stall_ratio <= 1)) {
     return "options: tolerances, rotation_scale_m and tau must be > 0, epsilons >= 0, "
-           "iteration/attempt/solution counts >= 1, max_time_s not NaN";
+           "iteration/attempt/solution counts >= 1, max_time_s not NaN, stall_window >= 0, "
+           "stall_ratio in (0, 1]";
   }
   const int n = chain_.num_joints();
   if (seed.size() != n) {
@@ -220,8 +222,8 @@ bool LmIkSolver::IsConverged() const {
 
 double LmIkSolver::Elapsed(double t_start) const { return Now() - t_start; }
 
-LmIkSolver::AttemptEnd LmIkSolver::RunAttempt(VecN* x_ptr, int* total_iterations,
-                                              double t_start) {
+LmIkSolver::AttemptEnd LmIkSolver::RunAttempt(VecN* x_ptr, bool from_seed,
+                                              int* total_iterations, double t_start) {
   VecN& x = *x_ptr;
   const int n = chain_.num_joints();
   double F = Evaluate(x);
@@ -230,8 +232,17 @@ LmIkSolver::AttemptEnd LmIkSolver::RunAttempt(VecN* x_ptr, int* total_iterations
   if (!(mu > 0)) mu = options_.tau;
   double nu = 2.0;
   const bool timed = options_.max_time_s > 0;
+  double F_window = F;  // cost at the start of the current progress window
+  // The seed's own attempt gets twice the patience: a solution near the seed is worth more.
+  const int window = from_seed ? 2 * options_.stall_window : options_.stall_window;
   for (int k = 0; k < options_.max_iterations_per_attempt; ++k) {
     if (IsConverged()) return AttemptEnd::kConverged;
+    if (window > 0 && k > 0 && k % window == 0) {
+      // Converging LM (Gauss-Newton near the end) shrinks the cost far faster than this;
+      // a plateau means a local minimum or a slow crawl along a singular boundary.
+      if (F > options_.stall_ratio * F_window) return AttemptEnd::kStalled;
+      F_window = F;
+    }
     if (*total_iterations >= options_.max_iterations) return AttemptEnd::kBudget;
     if (timed && Elapsed(t_start) >= options_.max_time_s) return AttemptEnd::kBudget;
     ++*total_iterations;
@@ -336,7 +347,7 @@ IkResult LmIkSolver::Solve(const IkTarget& target, const Eigen::Ref<const Eigen:
       rng.FillWithin(lo_, hi_, &x);
     }
     ++result.attempts;
-    last_end = RunAttempt(&x, &total_iterations, t_start);
+    last_end = RunAttempt(&x, attempt == 0, &total_iterations, t_start);
     if (last_end == AttemptEnd::kConverged) {
       ++result.solutions_found;
       const double dist = (x - seed_n).norm();

@@ -254,6 +254,10 @@ TEST_F(IkBadInputTest, BadOptionsAreInvalidInput) {
   o.max_time_s = kNaN;
   solver.set_options(o);
   ExpectInvalid(solver.Solve(IkTarget::Pose6D(Reachable()), chain_.home()), "options");
+  o = IkOptions();
+  o.stall_ratio = 0.0;
+  solver.set_options(o);
+  ExpectInvalid(solver.Solve(IkTarget::Pose6D(Reachable()), chain_.home()), "stall_ratio");
 }
 
 TEST(IkConstructionTest, ChainWithoutJointsIsRejected) {

@@ -90,6 +90,11 @@ struct IkOptions {
   double epsilon_gradient = 1e-15;  ///< >= 0: stall when ||g_free||_inf <= this (m^2)
   double epsilon_step = 1e-14;      ///< >= 0: stall when ||dq|| <= eps (||q|| + eps)
   int max_iterations_per_attempt = 40;  ///< >= 1: then the attempt counts as stalled
+  /// >= 0: every `stall_window` iterations (twice that for the seed's own attempt) an attempt
+  /// whose cost did not fall below stall_ratio times the window's starting cost counts as
+  /// stalled and restarts (0: off).
+  int stall_window = 5;
+  double stall_ratio = 0.5;  ///< in (0, 1]
   int max_iterations = 100000;      ///< >= 1: over all attempts
   double max_time_s = 0.005;        ///< wall-clock budget in seconds; <= 0: none (deterministic)
   int max_attempts = 100000;        ///< >= 1: the seed, then seeded random restarts
@@ -140,7 +145,7 @@ class LmIkSolver {
   double Evaluate(const VecN& x);
   void Linearize();  // J_r, A = J_r^T J_r, g = J_r^T r at the last evaluated state
   bool IsConverged() const;
-  AttemptEnd RunAttempt(VecN* x, int* total_iterations, double t_start);
+  AttemptEnd RunAttempt(VecN* x, bool from_seed, int* total_iterations, double t_start);
   double Elapsed(double t_start) const;
 
   KinematicChain chain_;
