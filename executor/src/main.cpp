@@ -87,13 +87,15 @@ const char* kFkHelp =
     "[--config home|mid|Q1,Q2,...] [--urdf PATH]\n";
 
 const char* kBenchIkHelp =
-    "usage: shelly bench ik [--samples N] [--seed S] [--budget-ms MS] [--json] [--urdf PATH]\n"
+    "usage: shelly bench ik [--samples N] [--seed S] [--budget-ms MS] [--plot PNG] [--json]\n"
+    "                       [--urdf PATH]\n"
     "  N configurations drawn uniformly within the right arm's limits (seed S) -> FK -> target;\n"
     "  protocol 1 solves from the mid-limits seed, protocol 2 from independent random seeds.\n"
     "  Success: every component of the 6-D twist error <= 1e-5 (m, rad) and every joint within\n"
     "  its limits. Mean time counts failures at what they spent (the budget, 5 ms default).\n"
     "  Defaults: N 10000, S 1. --json prints {solver: {samples, success_rate, mean_ms,\n"
-    "  median_ms, p95_ms, random_seed: {...}}}. Exit 1 if shelly misses its goal\n"
+    "  median_ms, p95_ms, random_seed: {...}}}. --plot (default ik_bench.png) saves the\n"
+    "  success rate against the time budget per solver. Exit 1 if shelly misses its goal\n"
     "  (success >= 99.9 %, mean <= 0.1 ms, ahead of both KDL solvers) in protocol 1.\n";
 
 class Args {
@@ -352,6 +354,7 @@ int CmdBenchIk(Args args) {
   const auto samples = args.Option("--samples", 1);
   const auto seed = args.Option("--seed", 1);
   const auto budget = args.Option("--budget-ms", 1);
+  const auto plot = args.Option("--plot", 1);
   args.ExpectEmpty();
   if (!samples.empty()) opt.samples = static_cast<int>(ParseInt(samples[0], "--samples", 1));
   if (!seed.empty()) opt.seed = static_cast<std::uint64_t>(ParseInt(seed[0], "--seed", 0));
@@ -365,6 +368,8 @@ int CmdBenchIk(Args args) {
     std::fflush(stderr);
   };
   const auto report = shelly::ik::bench::RunIkBenchmark(opt, progress);
+  const std::string png = plot.empty() ? "ik_bench.png" : plot[0];
+  shelly::ik::bench::PlotIkBenchmark(report, opt.budget_s, png);
   const auto& p1 = report.protocols.at(0).solvers;
   const auto& p2 = report.protocols.at(1).solvers;
   if (json) {
@@ -392,7 +397,8 @@ int CmdBenchIk(Args args) {
                     s.mean_ms, s.median_ms, s.p95_ms, s.converged_outside_limits);
       }
     }
-    std::printf("\ngoal (shelly, mid_limits_seed): success >= 99.90%%, mean <= 0.1000 ms, ahead of both KDL solvers\n");
+    std::printf("\nsaved %s (success rate against time budget)\n", png.c_str());
+    std::printf("goal (shelly, mid_limits_seed): success >= 99.90%%, mean <= 0.1000 ms, ahead of both KDL solvers\n");
   }
   const auto& us = p1[0];
   const bool ahead = us.success_rate > p1[1].success_rate && us.success_rate > p1[2].success_rate &&

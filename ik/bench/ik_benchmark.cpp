@@ -46,7 +46,9 @@ SolverStats Summarize(const std::string& name, const std::vector<Outcome>& outco
     s.converged_outside_limits += o.outside_limits ? 1 : 0;
     times.push_back(o.ms);
     sum += o.ms;
+    if (o.success) s.success_times_ms.push_back(o.ms);
   }
+  std::sort(s.success_times_ms.begin(), s.success_times_ms.end());
   if (s.samples == 0) return s;
   s.success_rate = static_cast<double>(s.successes) / s.samples;
   s.mean_ms = sum / s.samples;

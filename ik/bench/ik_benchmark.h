@@ -30,6 +30,7 @@ struct SolverStats {
   double mean_ms = 0.0;              ///< every solve, failures at what they spent
   double median_ms = 0.0;
   double p95_ms = 0.0;
+  std::vector<double> success_times_ms;  ///< sorted times of the successful solves
 };
 
 struct ProtocolReport {
@@ -47,5 +48,9 @@ using ProgressFn = std::function<void(const std::string&, const std::string&, in
 /// Runs both protocols. @throws std::runtime_error naming the file or link if the URDF cannot
 /// be read by either implementation.
 IkBenchReport RunIkBenchmark(const IkBenchOptions& options, const ProgressFn& progress = {});
+
+/// Saves a PNG: for each protocol and solver, the fraction of targets solved within a time
+/// budget (log scale, 1 us to the budget). @throws std::runtime_error if it cannot be written.
+void PlotIkBenchmark(const IkBenchReport& report, double budget_s, const std::string& png_path);
 
 }  // namespace shelly::ik::bench

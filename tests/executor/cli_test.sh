@@ -36,7 +36,11 @@ expect 3 "target.weights\[0\]" -- ik --xyz 0.3 -0.2 0.8 --weights 2 1 1 0 0 0
 expect 0 "grabPositionHandR in base_link" -- fk
 # The benchmark's exit code says whether the speed goal was met (0) or missed (1); a test must
 # not depend on speed, so only the report's shape is checked here.
-out=$("$SHELLY" bench ik --samples 20 --json 2>&1); rc=$?
+tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
+out=$("$SHELLY" bench ik --samples 20 --json --plot "$tmp/ik.png" 2>&1); rc=$?
+if [ ! -s "$tmp/ik.png" ] || [ "$(head -c 4 "$tmp/ik.png" | tail -c 3)" != "PNG" ]; then
+  echo "FAIL: bench ik did not write a PNG"; fails=$((fails + 1))
+fi
 if [ "$rc" -gt 1 ] || ! grep -q '"kdl_nr_jl": {"samples": 20, "success_rate"' <<<"$out" \
    || ! grep -q '"shelly": {"samples": 20, "success_rate": 1,' <<<"$out"; then
   echo "FAIL: shelly bench ik --samples 20 --json -> rc $rc:"; echo "$out"; fails=$((fails + 1))
@@ -44,5 +48,6 @@ else
   echo "ok: shelly bench ik --samples 20 --json -> $rc"
 fi
 expect 2 "--samples: 0 is below the minimum 1" -- bench ik --samples 0
+expect 3 "cannot write PNG '/nonexistent/dir/x.png'" -- bench ik --samples 2 --plot /nonexistent/dir/x.png
 echo "$fails failed"
 [ "$fails" -eq 0 ]
