@@ -36,6 +36,7 @@ find_path(TINYXML_INCLUDE_DIR tinyxml.h REQUIRED)
 find_library(TINYXML_LIBRARY tinyxml REQUIRED)
 
 add_subdirectory(ik)
+add_subdirectory(collision)
 add_subdirectory(executor)
 
 if(SHELLY_BUILD_TESTS)

@@ -228,9 +228,10 @@ TREE = [
     ("ThandMesh2_pre", "rightWrist2_link", None, (0, -25, 55), (0, 0, 0), None),
     ("grabPositionHandR", "ThandMesh2_pre", None, (0, 0, 0), (0, 0, PI), None),
     # Tag plate on the back of the hand (assumption: the facts say "on the hand plate near
-    # the tip"; we put its centre 12 mm behind the palm's mid-plane, normal along +y of the
-    # wrist-2 frame in InnerModel terms, i.e. facing away from the grab side).
-    ("hand_tag_plate", "rightWrist2_link", None, (0, 12, 55), (-HALF_PI, 0, 0), None),
+    # the tip"; we put its outer face 13 mm behind the palm's mid-plane, 50 mm up the hand,
+    # normal along +y of the wrist-2 frame in InnerModel terms, i.e. facing away from the grab
+    # side; placed so that it clears the fingers, whose boxes end at y = 10 mm and z = 95 mm).
+    ("hand_tag_plate", "rightWrist2_link", None, (0, 13, 50), (-HALF_PI, 0, 0), None),
     # Left arm (5 DOF). The facts give no tip transform: we assume the tray frame 120 mm
     # beyond the forearm joint along its axis.
     ("leftShoulder1_link", "base_body", "leftShoulder1", (-174, 0, 1192), (0, -HALF_PI, HALF_PI), ("z", -0.54, 3.14, FAULHABER)),

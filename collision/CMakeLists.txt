@@ -1,0 +1,18 @@
+# shelly_collision: assimp meshes -> FCL, world objects (primitives, meshes, OctoMap), the
+# allowed collision matrix, state/distance/motion queries. Knows nothing of OMPL.
+find_package(fcl REQUIRED)
+find_package(octomap REQUIRED)
+find_package(assimp REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(CCD REQUIRED IMPORTED_TARGET ccd)
+
+add_library(shelly_collision
+  src/geometry.cpp
+  src/robot_geometry.cpp
+  src/allowed_collision_matrix.cpp
+  src/world.cpp
+  src/collision_checker.cpp)
+target_include_directories(shelly_collision PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(shelly_collision SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
+target_link_libraries(shelly_collision PUBLIC shelly_ik PRIVATE fcl assimp::assimp ${OCTOMAP_LIBRARIES} PkgConfig::CCD)
+shelly_warnings(shelly_collision)

@@ -1,0 +1,159 @@
+// State and motion validity for one kinematic chain (the right arm by default) of the robot:
+// the chain's bodies against the rest of the robot (pairs not allowed by the ACM) and against
+// every world object, with exact FCL narrowphase behind an AABB cull.
+//
+// Threads: the checker is immutable after construction (geometry shared, read-only); each
+// thread makes its own Context (FK buffers and FCL objects) with MakeContext(). The world may
+// only change while no check runs; contexts resynchronise when its version moves.
+//
+// FCL 0.7 pitfalls handled here: signed distance of penetrating meshes is not reliable
+// (fcl#491), so Distance() reports 0 for a colliding state and the depth comes from the
+// collision contact; box-octree distances are wrong (fcl#640), and the robot's bodies are
+// meshes, never boxes; the collide/distance dispatch tables are initialised once in the
+// constructor, before any thread can race on them (fcl#253).
+#pragma once
+
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "shelly/collision/allowed_collision_matrix.h"
+#include "shelly/collision/robot_geometry.h"
+#include "shelly/collision/world.h"
+#include "shelly/ik/kinematic_chain.h"
+
+namespace fcl {
+template <typename S>
+class CollisionObject;
+}  // namespace fcl
+
+namespace shelly::collision {
+
+struct CheckerOptions {
+  std::string root_link = "base_link";
+  std::string tip_link = "grabPositionHandR";  ///< the chain whose configuration is checked
+  /// Padding added around a link's geometry, metres (>= 0): a pair collides when its distance
+  /// is below the sum of the two paddings. Links not listed get default_padding_m.
+  std::map<std::string, double> link_padding_m;
+  double default_padding_m = 0.0;
+};
+
+enum class CheckScope {
+  kAll,    ///< the chain against the rest of the robot and against the world
+  kSelf,   ///< the chain against the robot (and attached objects) only
+  kWorld,  ///< the chain (and attached objects) against world objects only
+};
+
+struct Contact {
+  int body_a = -1, body_b = -1;        ///< CollisionChecker::body_name(i)
+  Eigen::Vector3d p_W = Eigen::Vector3d::Zero();       ///< a contact point (FCL's), m
+  Eigen::Vector3d normal_W = Eigen::Vector3d::Zero();  ///< FCL's contact normal, a to b
+  double depth_m = 0.0;                ///< FCL's penetration depth (0 where FCL gives none)
+  bool has_contact = false;            ///< false for a padded pair found by distance
+};
+
+struct CollisionResult {
+  bool in_collision = false;
+  Contact first;              ///< the first colliding pair found
+  int narrowphase_checks = 0;  ///< pairs that passed the AABB cull
+};
+
+struct DistanceResult {
+  double distance_m = 0.0;  ///< minimum over the checked pairs; 0 when in collision
+  int body_a = -1, body_b = -1;
+  Eigen::Vector3d p_a_W = Eigen::Vector3d::Zero(), p_b_W = Eigen::Vector3d::Zero();
+};
+
+struct MotionResult {
+  bool valid = true;
+  int checks = 0;                  ///< states checked, end points included
+  double t_first_collision = -1;   ///< in [0, 1] along q0 -> q1; -1 when valid
+  CollisionResult collision;       ///< at t_first_collision
+};
+
+class CollisionChecker {
+ public:
+  class Context;
+
+  /// @throws CollisionError for an unknown link in the options or a negative padding;
+  ///         ik::ModelError for an unknown chain.
+  CollisionChecker(const ik::RobotModel& model, std::shared_ptr<const RobotGeometry> geometry,
+                   AllowedCollisionMatrix acm, const World* world, CheckerOptions options = {});
+  ~CollisionChecker();
+  CollisionChecker(CollisionChecker&&) noexcept;
+
+  const ik::KinematicChain& chain() const;
+  const ik::RobotModel& model() const;
+  const AllowedCollisionMatrix& acm() const;
+
+  /// Joints outside the chain (left arm, head, fingers), size model().num_positions(); the
+  /// chain's entries are ignored. Default: the model's home. Do not call while checking.
+  /// @throws CollisionError if the size is wrong or a value is not finite.
+  void SetStationaryConfiguration(const Eigen::VectorXd& q_model);
+
+  Context MakeContext() const;
+
+  /// In collision? `q` is the chain's configuration (radians). With `all_contacts`, every
+  /// colliding pair is appended to it. No allocation for a free state.
+  CollisionResult Check(const Eigen::Ref<const Eigen::VectorXd>& q, Context* context,
+                        CheckScope scope = CheckScope::kAll, std::vector<Contact>* all_contacts = nullptr) const;
+  /// The same answer by brute force: every pair to FCL's narrowphase, no cull (the reference).
+  CollisionResult CheckExhaustive(const Eigen::Ref<const Eigen::VectorXd>& q, Context* context,
+                                  CheckScope scope = CheckScope::kAll) const;
+  /// Minimum distance over the checked pairs and the closest pair; 0 when in collision.
+  DistanceResult Distance(const Eigen::Ref<const Eigen::VectorXd>& q, Context* context,
+                          CheckScope scope = CheckScope::kAll) const;
+  /// Is the straight joint-space motion q0 -> q1 free? States are checked so that no point of
+  /// any body moves more than `max_step_m` between two checks (DisplacementBound).
+  /// @throws std::invalid_argument if max_step_m <= 0 or not finite.
+  MotionResult CheckMotion(const Eigen::Ref<const Eigen::VectorXd>& q0, const Eigen::Ref<const Eigen::VectorXd>& q1,
+                           double max_step_m, Context* context, CheckScope scope = CheckScope::kAll) const;
+  /// Upper bound on how far any point of any chain-moved body (attached objects included)
+  /// travels along q0 -> q1: sum_i |dq_i| R_i, R_i the largest distance from joint i's origin
+  /// to a point moved by it (link lengths along the tree plus the body's radius). Metres.
+  double DisplacementBound(const Eigen::Ref<const Eigen::VectorXd>& q0,
+                           const Eigen::Ref<const Eigen::VectorXd>& q1, Context* context) const;
+
+  /// Bodies: robot bodies first, then world objects (in the world's order).
+  int num_bodies(const Context& context) const;
+  const std::string& body_name(int body, const Context& context) const;
+  /// Pair queries at the state of the last Check/Distance on this context (symmetric).
+  bool PairInCollision(int body_a, int body_b, Context* context) const;
+  double PairDistance(int body_a, int body_b, Context* context) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Per-thread state of a CollisionChecker. Movable, not copyable.
+class CollisionChecker::Context {
+ public:
+  Context(Context&&) noexcept;
+  Context& operator=(Context&&) noexcept;
+  ~Context();
+  /// World positions of every body at the last checked state (robot bodies, then world objects).
+  Eigen::Isometry3d BodyPose(int body) const;
+
+ private:
+  friend class CollisionChecker;
+  struct State;
+  explicit Context(std::unique_ptr<State> state);
+  std::unique_ptr<State> state_;
+};
+
+/// Generates an ACM as MoveIt's setup assistant does, more conservatively: adjacent pairs (a
+/// link and its nearest ancestor with geometry), then over `samples` configurations drawn
+/// uniformly within all joint limits from `seed`, pairs that never came within
+/// `never_margin_m` of each other ("never": sampling misses rare contacts, the margin keeps
+/// pairs that merely came close out of the matrix) and pairs in collision in every sample
+/// ("always"). `progress(done, total)` is called now and then.
+AllowedCollisionMatrix GenerateAcm(const ik::RobotModel& model, const RobotGeometry& geometry, int samples,
+                                   std::uint64_t seed, double never_margin_m = 0.02,
+                                   const std::function<void(int, int)>& progress = {});
+
+}  // namespace shelly::collision
