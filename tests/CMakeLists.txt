@@ -16,5 +16,7 @@ function(shelly_add_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
 endfunction()
 
+find_package(Threads REQUIRED)
 add_subdirectory(ik)
+add_subdirectory(collision)
 add_subdirectory(executor)

@@ -141,10 +141,17 @@ void CollisionChecker::Impl::Sync(Context::State* st) const {
       u.X_LG = o.X_PO;
       u.radius = o.radius_m;
       if (!o.attached_link.empty()) {
-        u.link = model.link_index(o.attached_link);
+        auto link_of = [&](const std::string& link, const char* field) {
+          if (!model.has_link(link)) {
+            throw CollisionError("world object '" + o.name + "': field '" + field + "' names unknown link '" + link +
+                                 "' of " + model.source());
+          }
+          return model.link_index(link);
+        };
+        u.link = link_of(o.attached_link, "attached_link");
         u.moving = link_moves[u.link];
         u.touch_links.push_back(u.link);
-        for (const auto& t : o.touch_links) u.touch_links.push_back(model.link_index(t));
+        for (const auto& t : o.touch_links) u.touch_links.push_back(link_of(t, "touch_links"));
       }
       st->units.push_back(std::move(u));
     }

@@ -210,7 +210,7 @@
   <joint name="rightWrist2_link_to_hand_tag_plate" type="fixed">
     <parent link="rightWrist2_link"/>
     <child link="hand_tag_plate"/>
-    <origin xyz="0.05 0.0 0.013000000000000001" rpy="0.0 -1.5707963267948966 0.0"/>
+    <origin xyz="0.05 0.0 0.016" rpy="0.0 -1.5707963267948966 0.0"/>
   </joint>
   <joint name="leftShoulder1" type="revolute">
     <parent link="base_body"/>

@@ -228,10 +228,11 @@ TREE = [
     ("ThandMesh2_pre", "rightWrist2_link", None, (0, -25, 55), (0, 0, 0), None),
     ("grabPositionHandR", "ThandMesh2_pre", None, (0, 0, 0), (0, 0, PI), None),
     # Tag plate on the back of the hand (assumption: the facts say "on the hand plate near
-    # the tip"; we put its outer face 13 mm behind the palm's mid-plane, 50 mm up the hand,
+    # the tip"; we put its outer face 16 mm behind the palm's mid-plane, 50 mm up the hand,
     # normal along +y of the wrist-2 frame in InnerModel terms, i.e. facing away from the grab
-    # side; placed so that it clears the fingers, whose boxes end at y = 10 mm and z = 95 mm).
-    ("hand_tag_plate", "rightWrist2_link", None, (0, 13, 50), (-HALF_PI, 0, 0), None),
+    # side. The fingers swing in the wrist's x-z plane within |y| <= 10 mm, so the 3 mm plate
+    # (y in [13, 16] mm) can never meet them).
+    ("hand_tag_plate", "rightWrist2_link", None, (0, 16, 50), (-HALF_PI, 0, 0), None),
     # Left arm (5 DOF). The facts give no tip transform: we assume the tray frame 120 mm
     # beyond the forearm joint along its axis.
     ("leftShoulder1_link", "base_body", "leftShoulder1", (-174, 0, 1192), (0, -HALF_PI, HALF_PI), ("z", -0.54, 3.14, FAULHABER)),
@@ -260,8 +261,9 @@ GEOMETRY = {
     "base_link": [("cyl", (0, 0, 0), (0, 250, 0), 250), ("box", (0, 330, -120), (350, 150, 250))],
     # Screen slab 300 wide x 400 high x 50 thick, centred on its frame.
     "chest_screen": [("box", (0, 0, 0), (300, 400, 50))],
-    # base_body frame, Z up: column (behind the screen), shoulder bar, neck bar.
-    "torso": [("cyl", (0, 60, 405), (0, 60, 1160), 45), ("box", (0, 0, 1180), (300, 60, 40)),
+    # base_body frame, Z up: column (behind the screen), shoulder bar (stopping 24 mm short
+    # of the shoulder hubs, which turn on their own axis), neck bar.
+    "torso": [("cyl", (0, 60, 405), (0, 60, 1160), 45), ("box", (0, 0, 1180), (260, 60, 40)),
               ("cyl", (0, 0, 1160), (0, 0, 1225), 25)],
     "rightShoulder1_link": [("cyl", (0, 0, -20), (0, 0, 41), 45)],
     "rightShoulder2_link": [("cyl", (0, 0, 0), (0, 0, 234), 40)],

@@ -1,0 +1,3 @@
+shelly_add_test(collision_checker_test SOURCES collision_checker_test.cpp LIBS shelly_collision shelly_collision_bench shelly_ik)
+target_include_directories(collision_checker_test SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
+target_link_libraries(collision_checker_test PRIVATE ${OCTOMAP_LIBRARIES} Threads::Threads)
