@@ -1,3 +1,7 @@
 shelly_add_test(collision_checker_test SOURCES collision_checker_test.cpp LIBS shelly_collision shelly_collision_bench shelly_ik)
 target_include_directories(collision_checker_test SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 target_link_libraries(collision_checker_test PRIVATE ${OCTOMAP_LIBRARIES} Threads::Threads)
+shelly_add_test(geometry_test SOURCES geometry_test.cpp LIBS shelly_collision shelly_collision_bench fcl)
+target_compile_definitions(geometry_test PRIVATE SHELLY_MESH_DIR="${CMAKE_SOURCE_DIR}/meshes/shelly/stl")
+shelly_add_test(allowed_collision_matrix_test SOURCES allowed_collision_matrix_test.cpp LIBS shelly_collision)
+shelly_add_test(world_test SOURCES world_test.cpp LIBS shelly_collision)

@@ -1,0 +1,135 @@
+#include "shelly/collision/geometry.h"
+
+#include <fcl/geometry/bvh/BVH_model.h>
+#include <fcl/math/bv/OBBRSS.h>
+#include <fcl/narrowphase/collision.h>
+#include <fcl/narrowphase/collision_object.h>
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "random.h"
+#include "tabletop_scene.h"
+
+namespace shelly::collision {
+namespace {
+
+std::string Temp(const std::string& name) { return ::testing::TempDir() + "/" + name; }
+
+std::string ErrorOf(const std::string& path) {
+  try {
+    LoadMesh(path);
+  } catch (const CollisionError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(LoadMeshTest, ReadsTheRobotsStlWithItsSize) {
+  const TriangleMesh m = LoadMesh(std::string(SHELLY_MESH_DIR) + "/chest_screen.stl");
+  EXPECT_EQ(m.triangles.size(), 12u);
+  Eigen::Vector3d lo = m.vertices[0], hi = m.vertices[0];
+  for (const auto& v : m.vertices) {
+    lo = lo.cwiseMin(v);
+    hi = hi.cwiseMax(v);
+  }
+  // 300 wide (y), 400 high (z), 50 thick (x) in REP 103.
+  EXPECT_NEAR((hi - lo).x(), 0.05, 1e-6);
+  EXPECT_NEAR((hi - lo).y(), 0.30, 1e-6);
+  EXPECT_NEAR((hi - lo).z(), 0.40, 1e-6);
+  const TriangleMesh scaled = LoadMesh(std::string(SHELLY_MESH_DIR) + "/chest_screen.stl", {2, 1, 1});
+  EXPECT_NEAR(scaled.MaxRadius(), std::sqrt(0.05 * 0.05 + 0.15 * 0.15 + 0.2 * 0.2), 1e-6);
+}
+
+TEST(LoadMeshTest, MissingCorruptAndEmptyFilesNameTheFile) {
+  EXPECT_NE(ErrorOf("/nonexistent/mesh.stl").find("'/nonexistent/mesh.stl' cannot be opened"), std::string::npos);
+  const std::string corrupt = Temp("corrupt.stl");
+  std::ofstream(corrupt) << "solid nonsense\n  facet normal oops\nendsolid\n";
+  EXPECT_NE(ErrorOf(corrupt).find(corrupt), std::string::npos);
+  const std::string empty = Temp("empty.stl");
+  std::ofstream(empty).close();
+  EXPECT_NE(ErrorOf(empty).find(empty), std::string::npos);
+  const std::string no_triangles = Temp("none.stl");
+  bench::WriteStl(TriangleMesh{}, no_triangles);
+  EXPECT_NE(ErrorOf(no_triangles).find(no_triangles), std::string::npos);
+  EXPECT_THROW(LoadMesh(std::string(SHELLY_MESH_DIR) + "/chest_screen.stl", {1, 0, 1}), CollisionError);
+  EXPECT_THROW(MakeBvh(TriangleMesh{}, "nothing"), CollisionError);
+}
+
+// ----------------------------------------------------------- brute force: triangle vs triangle
+// Independent of FCL: two triangles intersect iff an edge of one crosses the other (generic
+// position; coplanar pairs have measure zero under random poses).
+bool SegmentHitsTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& q, const Eigen::Vector3d& a,
+                         const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
+  const Eigen::Vector3d d = q - p, e1 = b - a, e2 = c - a;
+  const Eigen::Vector3d h = d.cross(e2);
+  const double det = e1.dot(h);
+  if (std::abs(det) < 1e-15) return false;
+  const Eigen::Vector3d s = p - a;
+  const double u = s.dot(h) / det;
+  if (u < 0 || u > 1) return false;
+  const Eigen::Vector3d k = s.cross(e1);
+  const double v = d.dot(k) / det;
+  if (v < 0 || u + v > 1) return false;
+  const double t = e2.dot(k) / det;
+  return t >= 0 && t <= 1;
+}
+
+bool TrianglesIntersect(const std::array<Eigen::Vector3d, 3>& A, const std::array<Eigen::Vector3d, 3>& B) {
+  for (int i = 0; i < 3; ++i) {
+    if (SegmentHitsTriangle(A[i], A[(i + 1) % 3], B[0], B[1], B[2])) return true;
+    if (SegmentHitsTriangle(B[i], B[(i + 1) % 3], A[0], A[1], A[2])) return true;
+  }
+  return false;
+}
+
+bool BruteForceMeshesIntersect(const TriangleMesh& a, const Eigen::Isometry3d& X_a, const TriangleMesh& b,
+                               const Eigen::Isometry3d& X_b) {
+  for (const auto& ta : a.triangles) {
+    const std::array<Eigen::Vector3d, 3> A = {X_a * a.vertices[ta[0]], X_a * a.vertices[ta[1]], X_a * a.vertices[ta[2]]};
+    for (const auto& tb : b.triangles) {
+      const std::array<Eigen::Vector3d, 3> B = {X_b * b.vertices[tb[0]], X_b * b.vertices[tb[1]], X_b * b.vertices[tb[2]]};
+      if (TrianglesIntersect(A, B)) return true;
+    }
+  }
+  return false;
+}
+
+TEST(BruteForceCrossCheck, FclMeshCollisionEqualsTriangleByTriangleTest) {
+  // Small meshes of the robot (a finger and the tag plate) against a box, random poses.
+  const TriangleMesh finger = LoadMesh(std::string(SHELLY_MESH_DIR) + "/rightFinger1_link.stl");
+  const TriangleMesh cylinder = LoadMesh(std::string(SHELLY_MESH_DIR) + "/rightWrist1_link.stl");
+  const TriangleMesh box = BoxMesh({0.05, 0.03, 0.02});
+  test::Rng rng(17);
+  int hits = 0;
+  for (const TriangleMesh* other : {&finger, &cylinder}) {
+    fcl::CollisionObjectd oa(MakeBvh(box, "box")), ob(MakeBvh(*other, "other"));
+    for (int s = 0; s < 1500; ++s) {
+      Eigen::Isometry3d X_a = Eigen::Isometry3d::Identity(), X_b = Eigen::Isometry3d::Identity();
+      X_a.linear() = Eigen::Quaterniond(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1))
+                         .normalized()
+                         .toRotationMatrix();
+      X_b.linear() = Eigen::Quaterniond(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1))
+                         .normalized()
+                         .toRotationMatrix();
+      X_b.translation() = Eigen::Vector3d(rng.Uniform(-0.08, 0.08), rng.Uniform(-0.08, 0.08), rng.Uniform(-0.05, 0.12));
+      fcl::Transform3d Ta = fcl::Transform3d::Identity(), Tb = fcl::Transform3d::Identity();
+      Ta.linear() = X_a.linear();
+      Tb.linear() = X_b.linear();
+      Tb.translation() = X_b.translation();
+      oa.setTransform(Ta);
+      ob.setTransform(Tb);
+      fcl::CollisionRequestd req;
+      fcl::CollisionResultd res;
+      fcl::collide(&oa, &ob, req, res);
+      const bool brute = BruteForceMeshesIntersect(box, X_a, *other, X_b);
+      ASSERT_EQ(res.isCollision(), brute) << "sample " << s;
+      hits += brute;
+    }
+  }
+  EXPECT_GT(hits, 200);  // both outcomes exercised
+  EXPECT_LT(hits, 2800);
+}
+
+}  // namespace
+}  // namespace shelly::collision
