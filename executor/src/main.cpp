@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "collision_benchmark.h"
 #include "ik_benchmark.h"
 #include "shelly/collision/allowed_collision_matrix.h"
 #include "shelly/collision/collision_checker.h"
@@ -56,6 +57,7 @@ const char* kMainHelp =
     "  check       is a configuration of a chain in collision? distance to the nearest body\n"
     "  acm         generate the allowed collision matrix by sampling (writes <urdf>.acm)\n"
     "  bench ik    the TRAC-IK protocol against KDL's LMA and NR_JL solvers\n"
+    "  bench collision  median time of a full right-arm state check (self, scene, OctoMap)\n"
     "  help        this text; 'shelly <command> --help' for a command's options\n"
     "\n"
     "common options:\n"
@@ -476,6 +478,73 @@ int CmdAcm(Args args) {
   return kExitOk;
 }
 
+const char* kBenchCollisionHelp =
+    "usage: shelly bench collision [--samples N] [--seed S] [--json] [--urdf PATH] [--acm FILE]\n"
+    "  N seeded random right-arm configurations within limits (default 10000, seed 1); median\n"
+    "  time of one full check (every chain pair not allowed by the ACM, plus every world\n"
+    "  object) against: self (the robot alone), scene (the robot, chest screen included, and a\n"
+    "  table with a cup as boxes), octomap (the robot and the same tabletop as 1 cm OctoMap\n"
+    "  cells), scene_mesh (the tabletop as one mesh file). Each result is compared with the\n"
+    "  exhaustive check (every pair through FCL, no cull), and boxes with the mesh.\n"
+    "  --json: {self_us, scene_us, octomap_us, scene_mesh_us, mismatches, ...}. Exit 1 if\n"
+    "  scene_us > 10 or any result differs from the exhaustive check.\n";
+
+int CmdBenchCollision(Args args) {
+  if (args.Flag("--help") || args.Flag("-h")) {
+    std::cout << kBenchCollisionHelp;
+    return kExitOk;
+  }
+  const bool json = args.Flag("--json");
+  shelly::collision::bench::CollisionBenchOptions opt;
+  opt.urdf_path = UrdfPath(&args);
+  const auto acm = args.Option("--acm", 1);
+  const auto samples = args.Option("--samples", 1);
+  const auto seed = args.Option("--seed", 1);
+  args.ExpectEmpty();
+  opt.acm_path = acm.empty() ? AcmPathFor(opt.urdf_path) : acm[0];
+  if (!samples.empty()) opt.samples = static_cast<int>(ParseInt(samples[0], "--samples", 1));
+  if (!seed.empty()) opt.seed = static_cast<std::uint64_t>(ParseInt(seed[0], "--seed", 0));
+  if (const char* tmp = std::getenv("TMPDIR")) opt.temp_dir = tmp;
+  const bool tty = isatty(STDERR_FILENO);
+  const auto report = shelly::collision::bench::RunCollisionBenchmark(opt, [&](const std::string& name, int done, int total) {
+    if (!tty) return;
+    std::fprintf(stderr, "\r  %-10s %6d / %d (%3d %%)", name.c_str(), done, total, 100 * done / total);
+    if (done == total) std::fprintf(stderr, "\n");
+  });
+  int mismatches = 0;
+  double scene_us = 0.0;
+  for (const auto& c : report.cases) {
+    mismatches += c.mismatches_vs_exhaustive;
+    if (c.name == "scene") scene_us = c.median_us;
+  }
+  if (json) {
+    std::ostringstream o;
+    o.precision(4);
+    o << "{";
+    for (const auto& c : report.cases) o << "\"" << c.name << "_us\": " << c.median_us << ", ";
+    for (const auto& c : report.cases) o << "\"" << c.name << "_free_us\": " << c.median_free_us << ", ";
+    o << "\"samples\": " << opt.samples << ", \"mismatches\": " << mismatches
+      << ", \"primitive_vs_mesh_mismatches\": " << report.primitive_vs_mesh_mismatches
+      << ", \"octree_cells\": " << report.octree_cells << "}\n";
+    std::cout << o.str();
+  } else {
+    std::printf("collision benchmark: right arm, %d random configurations (seed %llu), medians in microseconds\n",
+                opt.samples, static_cast<unsigned long long>(opt.seed));
+    std::printf("  %-11s %9s %9s %9s %10s %22s\n", "case", "median", "free", "mean", "colliding",
+                "differs from exhaustive");
+    for (const auto& c : report.cases) {
+      std::printf("  %-11s %9.2f %9.2f %9.2f %9.1f%% %22d\n", c.name.c_str(), c.median_us, c.median_free_us,
+                  c.mean_us, 100.0 * c.colliding / c.samples, c.mismatches_vs_exhaustive);
+    }
+    std::printf("  table as boxes vs as a mesh: %d differing states; OctoMap: %d cells at %.0f mm\n",
+                report.primitive_vs_mesh_mismatches, report.octree_cells, opt.octree_resolution * 1e3);
+    std::printf("goal: scene_us <= 10, every result identical to the exhaustive check\n");
+  }
+  const bool goal = scene_us <= 10.0 && mismatches == 0;
+  if (!json) std::printf("goal %s\n", goal ? "met" : "MISSED");
+  return goal ? kExitOk : kExitFailure;
+}
+
 int Dispatch(int argc, char** argv) {
   if (argc < 2) {
     std::cerr << kMainHelp;
@@ -491,12 +560,13 @@ int Dispatch(int argc, char** argv) {
   if (cmd == "acm") return CmdAcm(Args(argc, argv, 2));
   if (cmd == "bench") {
     if (argc < 3 || std::string(argv[2]) == "--help") {
-      std::cout << "usage: shelly bench ik [options]   (see 'shelly bench ik --help')\n";
+      std::cout << "usage: shelly bench ik|collision [options]   (see 'shelly bench ik --help')\n";
       return argc < 3 ? kExitUsage : kExitOk;
     }
     const std::string what = argv[2];
     if (what == "ik") return CmdBenchIk(Args(argc, argv, 3));
-    throw UsageError("unknown benchmark '" + what + "' (available: ik)");
+    if (what == "collision") return CmdBenchCollision(Args(argc, argv, 3));
+    throw UsageError("unknown benchmark '" + what + "' (available: ik, collision)");
   }
   throw UsageError("unknown command '" + cmd + "'");
 }

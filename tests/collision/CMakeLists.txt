@@ -5,3 +5,5 @@ shelly_add_test(geometry_test SOURCES geometry_test.cpp LIBS shelly_collision sh
 target_compile_definitions(geometry_test PRIVATE SHELLY_MESH_DIR="${CMAKE_SOURCE_DIR}/meshes/shelly/stl")
 shelly_add_test(allowed_collision_matrix_test SOURCES allowed_collision_matrix_test.cpp LIBS shelly_collision)
 shelly_add_test(world_test SOURCES world_test.cpp LIBS shelly_collision)
+# Replaces global operator new to count allocations: its own executable.
+shelly_add_test(collision_no_allocation_test SOURCES no_allocation_test.cpp LIBS shelly_collision shelly_collision_bench)

@@ -49,5 +49,14 @@ else
 fi
 expect 2 "--samples: 0 is below the minimum 1" -- bench ik --samples 0
 expect 3 "cannot write PNG '/nonexistent/dir/x.png'" -- bench ik --samples 2 --plot /nonexistent/dir/x.png
+out=$("$SHELLY" bench collision --samples 50 --json 2>&1); rc=$?
+if [ "$rc" -gt 1 ] || ! grep -q '"self_us": .*"scene_us": .*"octomap_us": .*"mismatches": 0' <<<"$out"; then
+  echo "FAIL: shelly bench collision --samples 50 --json -> rc $rc:"; echo "$out"; fails=$((fails + 1))
+else
+  echo "ok: shelly bench collision --json -> $rc"
+fi
+expect 0 "allowed pairs" -- acm --samples 50 --margin 0.01 --out "$tmp/x.acm" --allow rightFinger1_link hand_tag_plate
+expect 3 "unknown link 'nolink'" -- acm --samples 5 --out "$tmp/y.acm" --allow nolink base_link
+expect 2 "unknown benchmark 'planning'" -- bench planning
 echo "$fails failed"
 [ "$fails" -eq 0 ]

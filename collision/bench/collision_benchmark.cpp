@@ -1,0 +1,100 @@
+#include "collision_benchmark.h"
+
+#include <octomap/OcTree.h>
+
+#include <algorithm>
+#include <chrono>
+#include <memory>
+
+#include "shelly/collision/collision_checker.h"
+#include "shelly/ik/random.h"
+#include "tabletop_scene.h"
+
+namespace shelly::collision::bench {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+}  // namespace
+
+CollisionBenchReport RunCollisionBenchmark(const CollisionBenchOptions& opt, const CollisionProgressFn& progress) {
+  if (opt.samples < 1) throw std::invalid_argument("collision bench: samples must be >= 1");
+  const ik::RobotModel model = ik::RobotModel::FromUrdfFile(opt.urdf_path);
+  const auto geometry = std::make_shared<const RobotGeometry>(RobotGeometry::Load(model));
+  const AllowedCollisionMatrix acm = AllowedCollisionMatrix::Load(opt.acm_path, &model);
+
+  // The tabletop: a table, and a cup on it.
+  const std::vector<Box> table = TableBoxes();
+  std::vector<Box> tabletop = table;
+  tabletop.push_back({Eigen::Vector3d(0.07, 0.07, 0.10), Eigen::Vector3d(0.40, -0.20, 0.80)});
+  World empty, boxes, mesh, octo;
+  AddBoxes(tabletop, Representation::kPrimitives, "table", "", opt.octree_resolution, &boxes);
+  AddBoxes(tabletop, Representation::kMesh, "table", opt.temp_dir + "/shelly_bench_table.stl", opt.octree_resolution,
+           &mesh);
+  AddBoxes(tabletop, Representation::kOcTree, "tabletop", "", opt.octree_resolution, &octo);
+
+  const CollisionChecker self(model, geometry, acm, &empty);
+  const CollisionChecker scene(model, geometry, acm, &boxes);
+  const CollisionChecker scene_mesh(model, geometry, acm, &mesh);
+  const CollisionChecker octomap(model, geometry, acm, &octo);
+  const auto& arm = self.chain();
+  ik::SplitMix64 rng(opt.seed);
+  std::vector<Eigen::VectorXd> qs(opt.samples, Eigen::VectorXd(arm.num_joints()));
+  for (auto& q : qs) rng.FillWithin(arm.lower_limits(), arm.upper_limits(), &q);
+
+  CollisionBenchReport report;
+  report.octree_cells = 0;
+  std::vector<std::vector<bool>> outcome;
+  struct Case {
+    const char* name;
+    const CollisionChecker* checker;
+  };
+  for (const Case& c : {Case{"self", &self}, Case{"scene", &scene}, Case{"octomap", &octomap},
+                        Case{"scene_mesh", &scene_mesh}}) {
+    auto ctx = c.checker->MakeContext();
+    CaseStats st;
+    st.name = c.name;
+    st.samples = opt.samples;
+    std::vector<double> all, free;
+    std::vector<bool> hit(opt.samples);
+    all.reserve(opt.samples);
+    free.reserve(opt.samples);
+    double sum = 0.0;
+    const int tick = std::max(1, opt.samples / 100);
+    for (int s = 0; s < opt.samples; ++s) {
+      const auto t0 = Clock::now();
+      const CollisionResult r = c.checker->Check(qs[s], &ctx);
+      const double us = std::chrono::duration<double, std::micro>(Clock::now() - t0).count();
+      all.push_back(us);
+      sum += us;
+      hit[s] = r.in_collision;
+      if (r.in_collision) {
+        ++st.colliding;
+      } else {
+        free.push_back(us);
+      }
+      if (progress && (s % tick == 0 || s + 1 == opt.samples)) progress(c.name, s + 1, opt.samples);
+    }
+    // Exhaustive reference after the timing loop (so that it does not warm the timed caches).
+    for (int s = 0; s < opt.samples; ++s) {
+      if (c.checker->CheckExhaustive(qs[s], &ctx).in_collision != hit[s]) ++st.mismatches_vs_exhaustive;
+    }
+    st.median_us = Median(all);
+    st.median_free_us = Median(free);
+    st.mean_us = sum / opt.samples;
+    outcome.push_back(hit);
+    report.cases.push_back(st);
+  }
+  for (int s = 0; s < opt.samples; ++s) report.primitive_vs_mesh_mismatches += outcome[1][s] != outcome[3][s];
+  report.octree_cells = static_cast<int>(VoxelizeBoxes(tabletop, opt.octree_resolution)->getNumLeafNodes());
+  return report;
+}
+
+}  // namespace shelly::collision::bench
