@@ -545,6 +545,53 @@ int CmdBenchCollision(Args args) {
   return goal ? kExitOk : kExitFailure;
 }
 
+const char* kCheckHelp =
+    "usage: shelly check [--config home|mid|Q1,...] [--chain right_arm|left_arm | --root L --tip L]\n"
+    "                    [--padding M] [--urdf PATH] [--acm FILE]\n"
+    "  Collision check of the chain at a configuration against the rest of the robot (pairs not\n"
+    "  in the ACM): every colliding pair with FCL's contact point and depth, or the distance and\n"
+    "  closest pair when free. Exit 0 free, 1 in collision.\n";
+
+int CmdCheck(Args args) {
+  if (args.Flag("--help") || args.Flag("-h")) {
+    std::cout << kCheckHelp;
+    return kExitOk;
+  }
+  const std::string urdf = UrdfPath(&args);
+  const auto acm_arg = args.Option("--acm", 1);
+  const auto config = args.Option("--config", 1);
+  const auto padding = args.Option("--padding", 1);
+  const RobotModel model = RobotModel::FromUrdfFile(urdf);
+  const KinematicChain chain = ChainFromArgs(model, &args);
+  args.ExpectEmpty();
+  const Eigen::VectorXd q = ConfigFromArg(chain, config.empty() ? "home" : config[0], "--config");
+  shelly::collision::CheckerOptions options;
+  options.root_link = chain.root_link();
+  options.tip_link = chain.tip_link();
+  if (!padding.empty()) options.default_padding_m = ParseDouble(padding[0], "--padding");
+  const auto geometry = std::make_shared<const shelly::collision::RobotGeometry>(shelly::collision::RobotGeometry::Load(model));
+  const auto acm = shelly::collision::AllowedCollisionMatrix::Load(acm_arg.empty() ? AcmPathFor(urdf) : acm_arg[0], &model);
+  const shelly::collision::CollisionChecker checker(model, geometry, acm, nullptr, options);
+  auto ctx = checker.MakeContext();
+  std::vector<shelly::collision::Contact> contacts;
+  const auto r = checker.Check(q, &ctx, shelly::collision::CheckScope::kAll, &contacts);
+  if (r.in_collision) {
+    std::printf("in collision: %zu pair(s)\n", contacts.size());
+    for (const auto& c : contacts) {
+      std::printf("  %-20s %-20s", checker.body_name(c.body_a, ctx).c_str(), checker.body_name(c.body_b, ctx).c_str());
+      if (c.has_contact) {
+        std::printf(" at %s m, depth %.4f m", Vec(c.p_W, 4).c_str(), c.depth_m);
+      }
+      std::printf("\n");
+    }
+    return kExitFailure;
+  }
+  const auto d = checker.Distance(q, &ctx);
+  std::printf("free: distance %.4f m between %s and %s\n", d.distance_m, checker.body_name(d.body_a, ctx).c_str(),
+              checker.body_name(d.body_b, ctx).c_str());
+  return kExitOk;
+}
+
 int Dispatch(int argc, char** argv) {
   if (argc < 2) {
     std::cerr << kMainHelp;
@@ -558,6 +605,7 @@ int Dispatch(int argc, char** argv) {
   if (cmd == "ik") return CmdIk(Args(argc, argv, 2));
   if (cmd == "fk") return CmdFk(Args(argc, argv, 2));
   if (cmd == "acm") return CmdAcm(Args(argc, argv, 2));
+  if (cmd == "check") return CmdCheck(Args(argc, argv, 2));
   if (cmd == "bench") {
     if (argc < 3 || std::string(argv[2]) == "--help") {
       std::cout << "usage: shelly bench ik|collision [options]   (see 'shelly bench ik --help')\n";

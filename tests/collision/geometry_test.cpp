@@ -9,6 +9,7 @@
 #include <fstream>
 
 #include "random.h"
+#include "shelly/collision/robot_geometry.h"
 #include "tabletop_scene.h"
 
 namespace shelly::collision {
@@ -54,6 +55,32 @@ TEST(LoadMeshTest, MissingCorruptAndEmptyFilesNameTheFile) {
   EXPECT_NE(ErrorOf(no_triangles).find(no_triangles), std::string::npos);
   EXPECT_THROW(LoadMesh(std::string(SHELLY_MESH_DIR) + "/chest_screen.stl", {1, 0, 1}), CollisionError);
   EXPECT_THROW(MakeBvh(TriangleMesh{}, "nothing"), CollisionError);
+}
+
+TEST(RobotGeometryTest, AMissingLinkMeshNamesTheLinkAndTheFile) {
+  const std::string urdf =
+      "<robot name='r'><link name='base'/><link name='arm'><collision><geometry>"
+      "<mesh filename='missing_arm.stl'/></geometry></collision></link>"
+      "<joint name='j' type='fixed'><parent link='base'/><child link='arm'/></joint></robot>";
+  const ik::RobotModel model = ik::RobotModel::FromUrdfString(urdf, "r.urdf", "/nonexistent_dir");
+  try {
+    RobotGeometry::Load(model);
+    FAIL();
+  } catch (const CollisionError& e) {
+    EXPECT_NE(std::string(e.what()).find("link 'arm'"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("/nonexistent_dir/missing_arm.stl"), std::string::npos) << e.what();
+  }
+}
+
+TEST(RobotGeometryTest, EveryShellyLinkWithAMeshBecomesABody) {
+  const ik::RobotModel model = ik::RobotModel::FromUrdfFile(SHELLY_URDF);
+  const RobotGeometry g = RobotGeometry::Load(model);
+  EXPECT_EQ(g.bodies().size(), 22u);
+  EXPECT_THROW(g.body_index("grabPositionHandR"), CollisionError);  // a frame, no geometry
+  const int wrist2 = model.link_index("rightWrist2_link");
+  EXPECT_EQ(g.GeometricParentLink(model, model.link_index("rightFinger1_link")), wrist2);
+  // torso hangs under frame-only links (base_body, base_trans): its geometric parent is base_link.
+  EXPECT_EQ(g.GeometricParentLink(model, model.link_index("torso")), model.link_index("base_link"));
 }
 
 // ----------------------------------------------------------- brute force: triangle vs triangle

@@ -58,5 +58,8 @@ fi
 expect 0 "allowed pairs" -- acm --samples 50 --margin 0.01 --out "$tmp/x.acm" --allow rightFinger1_link hand_tag_plate
 expect 3 "unknown link 'nolink'" -- acm --samples 5 --out "$tmp/y.acm" --allow nolink base_link
 expect 2 "unknown benchmark 'planning'" -- bench planning
+expect 0 "free: distance" -- check
+expect 1 "in collision" -- check --config 0,-1.5,0,2.5,0,0,0
+expect 3 "cannot open ACM file '/nonexistent.acm'" -- check --acm /nonexistent.acm
 echo "$fails failed"
 [ "$fails" -eq 0 ]
