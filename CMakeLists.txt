@@ -17,6 +17,10 @@ option(SHELLY_BUILD_TESTS "Build the test suite" ON)
 if(SHELLY_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+  # Eigen switches to its own aligned malloc under ASan (__SANITIZE_ADDRESS__), which breaks
+  # the ABI with Debian's uninstrumented Eigen users (KDL frees our vectors and we free its):
+  # glibc's x86-64 malloc is 16-byte aligned, so keep the plain allocator as they do.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
 
 # Warnings for the project's own targets only (third-party headers are SYSTEM).
