@@ -1,0 +1,59 @@
+// Pinhole camera with Brown-Conrady distortion, and RGB-D frames. Pixel coordinates (u, v):
+// u to the right, v down, the centre of the top-left pixel at (0, 0). The optical frame C is
+// REP 103's: z forward (depth), x right, y down. Depth in metres, 0 where missing.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+#include <stdexcept>
+#include <string>
+
+namespace shelly::perception {
+
+/// Bad perception input: a missing, unreadable or size-mismatched image, bad intrinsics. The
+/// message names the file or field.
+class PerceptionError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct Intrinsics {
+  int width = 640, height = 480;  ///< pixels
+  double fx = 523.5, fy = 523.5;  ///< focal lengths, pixels (Shelly's head camera)
+  double cx = 319.5, cy = 239.5;  ///< optical centre, pixels (the image centre)
+  double k1 = 0, k2 = 0, p1 = 0, p2 = 0, k3 = 0;  ///< OpenCV's distortion model
+
+  /// @throws PerceptionError naming the field if a value is not finite or out of range.
+  void Validate() const;
+  cv::Matx33d K() const { return {fx, 0, cx, 0, fy, cy, 0, 0, 1}; }
+  cv::Mat Distortion() const { return (cv::Mat_<double>(1, 5) << k1, k2, p1, p2, k3); }
+  bool HasDistortion() const { return k1 != 0 || k2 != 0 || p1 != 0 || p2 != 0 || k3 != 0; }
+  /// Pixel of a point in the optical frame (no distortion applied).
+  Eigen::Vector2d Project(const Eigen::Vector3d& p_C) const {
+    return {fx * p_C.x() / p_C.z() + cx, fy * p_C.y() / p_C.z() + cy};
+  }
+  /// Point at depth z (m) on the ray of pixel (u, v), in the optical frame.
+  Eigen::Vector3d Unproject(double u, double v, double z) const {
+    return {(u - cx) / fx * z, (v - cy) / fy * z, z};
+  }
+};
+
+/// One RGB-D frame: depth (CV_32F, metres, 0 = missing), colour (CV_8UC3, BGR; may be empty),
+/// intrinsics, and the pose of the optical frame in the robot's root frame.
+struct RgbdFrame {
+  cv::Mat depth_m;
+  cv::Mat color_bgr;
+  Intrinsics intrinsics;
+  Eigen::Isometry3d X_WC = Eigen::Isometry3d::Identity();
+};
+
+/// Reads a 16-bit depth PNG (TUM RGB-D / Kinect convention: value * scale_m_per_unit = metres,
+/// default 1 mm; 0 = missing). @throws PerceptionError naming the file if it is missing,
+/// unreadable, not 16-bit single channel, or not width x height.
+cv::Mat ReadDepthPng(const std::string& path, const Intrinsics& intrinsics, double scale_m_per_unit = 0.001);
+/// Writes depth (metres) as a 16-bit PNG in units of scale_m_per_unit (rounded; out of range = 0).
+void WriteDepthPng(const std::string& path, const cv::Mat& depth_m, double scale_m_per_unit = 0.001);
+/// Reads a colour PNG/JPG (BGR). @throws PerceptionError as ReadDepthPng.
+cv::Mat ReadColor(const std::string& path, const Intrinsics& intrinsics);
+
+}  // namespace shelly::perception

@@ -1,0 +1,72 @@
+#include "shelly/perception/camera.h"
+
+#include <opencv2/imgcodecs.hpp>
+
+#include <cmath>
+#include <fstream>
+
+namespace shelly::perception {
+namespace {
+
+void CheckFinitePositive(double v, const char* field) {
+  if (!std::isfinite(v) || v <= 0) {
+    throw PerceptionError(std::string("intrinsics: field '") + field + "' = " + std::to_string(v) +
+                          " must be finite and > 0");
+  }
+}
+
+cv::Mat ReadImage(const std::string& path, int flags, const char* what) {
+  if (!std::ifstream(path).good()) throw PerceptionError(std::string(what) + " image '" + path + "' cannot be opened");
+  cv::Mat m = cv::imread(path, flags);
+  if (m.empty()) throw PerceptionError(std::string(what) + " image '" + path + "' could not be decoded");
+  return m;
+}
+
+void CheckSize(const cv::Mat& m, const Intrinsics& in, const std::string& path) {
+  if (m.cols != in.width || m.rows != in.height) {
+    throw PerceptionError("image '" + path + "' is " + std::to_string(m.cols) + "x" + std::to_string(m.rows) +
+                          ", the intrinsics say " + std::to_string(in.width) + "x" + std::to_string(in.height));
+  }
+}
+
+}  // namespace
+
+void Intrinsics::Validate() const {
+  if (width < 1 || height < 1) throw PerceptionError("intrinsics: width and height must be >= 1");
+  CheckFinitePositive(fx, "fx");
+  CheckFinitePositive(fy, "fy");
+  for (const auto& [v, name] : {std::pair{cx, "cx"}, {cy, "cy"}, {k1, "k1"}, {k2, "k2"}, {p1, "p1"}, {p2, "p2"}, {k3, "k3"}}) {
+    if (!std::isfinite(v)) throw PerceptionError(std::string("intrinsics: field '") + name + "' is not finite");
+  }
+}
+
+cv::Mat ReadDepthPng(const std::string& path, const Intrinsics& intrinsics, double scale) {
+  if (!(scale > 0) || !std::isfinite(scale)) throw PerceptionError("depth scale must be finite and > 0");
+  const cv::Mat raw = ReadImage(path, cv::IMREAD_UNCHANGED, "depth");
+  if (raw.type() != CV_16UC1) {
+    throw PerceptionError("depth image '" + path + "' is not a 16-bit single-channel PNG");
+  }
+  CheckSize(raw, intrinsics, path);
+  cv::Mat depth;
+  raw.convertTo(depth, CV_32F, scale);
+  return depth;
+}
+
+void WriteDepthPng(const std::string& path, const cv::Mat& depth_m, double scale) {
+  cv::Mat units(depth_m.size(), CV_16UC1);
+  for (int v = 0; v < depth_m.rows; ++v) {
+    for (int u = 0; u < depth_m.cols; ++u) {
+      const double z = depth_m.at<float>(v, u) / scale;
+      units.at<std::uint16_t>(v, u) = (std::isfinite(z) && z > 0 && z < 65535.5) ? static_cast<std::uint16_t>(std::lround(z)) : 0;
+    }
+  }
+  if (!cv::imwrite(path, units)) throw PerceptionError("cannot write depth image '" + path + "'");
+}
+
+cv::Mat ReadColor(const std::string& path, const Intrinsics& intrinsics) {
+  cv::Mat m = ReadImage(path, cv::IMREAD_COLOR, "colour");
+  CheckSize(m, intrinsics, path);
+  return m;
+}
+
+}  // namespace shelly::perception
