@@ -2,6 +2,8 @@
 # allowed collision matrix, state/distance/motion queries. Knows nothing of OMPL.
 find_package(fcl REQUIRED)
 find_package(octomap REQUIRED)
+set(OCTOMAP_INCLUDE_DIRS ${OCTOMAP_INCLUDE_DIRS} PARENT_SCOPE)
+set(OCTOMAP_LIBRARIES ${OCTOMAP_LIBRARIES} PARENT_SCOPE)
 find_package(assimp REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CCD REQUIRED IMPORTED_TARGET ccd)

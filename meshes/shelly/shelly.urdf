@@ -114,6 +114,7 @@
     <collision><geometry><mesh filename="stl/rgbd_transform.stl"/></geometry></collision>
   </link>
   <link name="rgbd_optical_frame"/>
+  <link name="hand_tag"/>
   <joint name="base_link_to_base_trans" type="fixed">
     <parent link="base_link"/>
     <child link="base_trans"/>
@@ -305,5 +306,10 @@
     <parent link="rgbd_transform"/>
     <child link="rgbd_optical_frame"/>
     <origin xyz="0.0 0.0 0.0" rpy="-1.5707963267948966 0.0 -1.5707963267948966"/>
+  </joint>
+  <joint name="hand_tag_plate_to_hand_tag" type="fixed">
+    <parent link="hand_tag_plate"/>
+    <child link="hand_tag"/>
+    <origin xyz="0.0 0.0 0.0" rpy="-1.5707963267948966 0.0 1.5707963267948966"/>
   </joint>
 </robot>

@@ -327,7 +327,7 @@ def main():
     w("  <!-- Home configuration from the facts (radians); read by shelly_ik. -->")
     w("  <shelly:home %s/>" % " ".join('%s="%r"' % (k, v) for k, v in HOME.items()))
 
-    links = ["base_link"] + [e[0] for e in TREE] + ["rgbd_optical_frame"]
+    links = ["base_link"] + [e[0] for e in TREE] + ["rgbd_optical_frame", "hand_tag"]
     for link in links:
         if link in mesh_files:
             f = mesh_files[link]
@@ -362,6 +362,14 @@ def main():
     w('    <parent link="rgbd_transform"/>')
     w('    <child link="rgbd_optical_frame"/>')
     w('    <origin xyz="0.0 0.0 0.0" rpy="%s"/>' % fmt([-HALF_PI, 0.0, -HALF_PI]))
+    w("  </joint>")
+    # The AprilTag's own frame (AprilTag convention: x right and y down in the tag image, z into
+    # the plate), centred on the plate's outer face. In the plate link the outer face is the
+    # plane x = 0 with outward normal +x (InnerModel z through P).
+    w('  <joint name="hand_tag_plate_to_hand_tag" type="fixed">')
+    w('    <parent link="hand_tag_plate"/>')
+    w('    <child link="hand_tag"/>')
+    w('    <origin xyz="0.0 0.0 0.0" rpy="%s"/>' % fmt([-HALF_PI, 0.0, HALF_PI]))
     w("  </joint>")
     w("</robot>")
     with open(os.path.join(OUT_DIR, "shelly.urdf"), "w") as f:

@@ -1,0 +1,18 @@
+# shelly_perception: RGB-D input, the software renderer (simulated camera and self-filter),
+# depth noise, self-filter, OctoMap, table/cup, AprilTags. OpenCV and apriltag live here only.
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d video)
+find_library(APRILTAG_LIBRARY apriltag REQUIRED)
+find_library(APRILTAG_UTILS_LIBRARY apriltag-utils REQUIRED)  # image_u8 and friends
+find_path(APRILTAG_INCLUDE_DIR apriltag/apriltag.h REQUIRED)
+
+add_library(shelly_perception
+  src/camera.cpp
+  src/renderer.cpp
+  src/simulated_camera.cpp
+  src/fiducials.cpp)
+target_include_directories(shelly_perception PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(shelly_perception SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+target_include_directories(shelly_perception SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS} ${APRILTAG_INCLUDE_DIR})
+target_link_libraries(shelly_perception PUBLIC shelly_collision shelly_ik opencv_core opencv_imgproc opencv_imgcodecs opencv_calib3d opencv_video
+  PRIVATE ${OCTOMAP_LIBRARIES} ${APRILTAG_LIBRARY} ${APRILTAG_UTILS_LIBRARY})
+shelly_warnings(shelly_perception)

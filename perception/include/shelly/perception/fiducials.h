@@ -1,0 +1,44 @@
+// AprilTag detection (Debian's libapriltag) and pose estimation. The tag frame T: origin at
+// the centre of the black square, x right and y down as the tag's image is printed, z into
+// the tag (away from a camera that sees it). Poses are of T in the camera's optical frame C.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <array>
+#include <string>
+#include <vector>
+
+#include "shelly/perception/camera.h"
+
+namespace shelly::perception {
+
+struct TagDetection {
+  std::string family;
+  int id = -1;
+  int hamming = 0;               ///< bits corrected
+  double decision_margin = 0.0;  ///< libapriltag's decoding quality
+  /// Image corners (pixels) of the black square: T's (-s/2, -s/2), (s/2, -s/2), (s/2, s/2),
+  /// (-s/2, s/2), i.e. top-left, top-right, bottom-right, bottom-left of the printed tag.
+  std::array<Eigen::Vector2d, 4> corners_px;
+  Eigen::Isometry3d X_CT = Eigen::Isometry3d::Identity();  ///< metres
+  double reprojection_error_px = 0.0;  ///< RMS over the four corners after refinement
+};
+
+struct TagDetectorOptions {
+  std::string family = "tag36h11";  ///< tag36h11, tag25h9, tag16h5, tagStandard41h12
+  double tag_size_m = 0.070;        ///< side of the black square, metres (> 0)
+  float quad_decimate = 1.0f;       ///< > 0; 1 = full resolution (best corners)
+  int threads = 1;
+  /// Refine the corners by aligning the printed pattern to the image (ECC, all edge pixels);
+  /// skipped for images with lens distortion (the model is a homography).
+  bool refine_photometric = true;
+};
+
+/// Every tag in a grey or colour image. Pose: the better of the two IPPE solutions of the
+/// planar ambiguity (OpenCV SOLVEPNP_IPPE_SQUARE), refined by Levenberg-Marquardt on the four
+/// corners (solvePnPRefineLM), distortion included.
+/// @throws PerceptionError for an unknown family, bad intrinsics or a wrongly sized image.
+std::vector<TagDetection> DetectTags(const cv::Mat& image, const Intrinsics& intrinsics,
+                                     const TagDetectorOptions& options = {});
+
+}  // namespace shelly::perception

@@ -1,0 +1,54 @@
+// Software z-buffer renderer (no GPU): depth, colour, labels and incidence of triangle meshes
+// seen from a pinhole camera. The simulated head camera and the self-filter both use it.
+// Depth is the optical-axis z (metres) of the nearest surface at each pixel centre, with
+// perspective-correct interpolation; triangles are clipped at the near plane.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+#include <vector>
+
+#include "shelly/collision/geometry.h"
+#include "shelly/perception/camera.h"
+
+namespace shelly::perception {
+
+/// A mesh with a colour, a label, and optionally a grey texture on the plane z = 0 of a frame
+/// T (texture x right, y down, covering [-size/2, size/2]^2 metres; outside it: the colour).
+struct RenderMesh {
+  collision::TriangleMesh mesh;  ///< in the mesh frame M, metres
+  cv::Vec3b color_bgr{180, 180, 180};
+  int label = 1;  ///< written to the label image (0 = nothing)
+  cv::Mat texture_gray;  ///< CV_8UC1, empty for none
+  double texture_size_m = 0.0;
+  Eigen::Isometry3d X_MT = Eigen::Isometry3d::Identity();
+};
+
+struct RenderInstance {
+  const RenderMesh* mesh = nullptr;
+  Eigen::Isometry3d X_WM = Eigen::Isometry3d::Identity();
+};
+
+struct RenderImages {
+  cv::Mat depth_m;     ///< CV_32F, 0 where nothing was hit
+  cv::Mat color_bgr;   ///< CV_8UC3
+  cv::Mat label;       ///< CV_32S, RenderMesh::label of the visible surface, 0 for none
+  cv::Mat incidence;   ///< CV_32F, |cos| of the angle between the ray and the surface normal
+};
+
+struct RenderOptions {
+  double near_m = 0.05;                  ///< near clipping plane, m
+  cv::Vec3b background_bgr{40, 40, 40};  ///< colour where nothing was hit
+  double ambient = 0.35;                 ///< headlight shading: ambient + (1 - ambient) |cos|
+  /// Odd, >= 1: colour is the average of supersample^2 samples per pixel (anti-aliased edges,
+  /// as a real sensor integrates over its pixel); depth, label and incidence are the centre
+  /// sample, i.e. exactly the pixel centre's ray.
+  int supersample = 1;
+};
+
+/// Renders `instances` from the optical frame C at X_WC. Distortion is not modelled (render
+/// with the undistorted intrinsics). @throws PerceptionError for bad intrinsics or a NaN pose.
+RenderImages Render(const std::vector<RenderInstance>& instances, const Intrinsics& intrinsics,
+                    const Eigen::Isometry3d& X_WC, const RenderOptions& options = {});
+
+}  // namespace shelly::perception

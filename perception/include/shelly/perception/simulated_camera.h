@@ -1,0 +1,60 @@
+// The simulated head camera: Shelly's meshes (the hand's tag plate textured with its
+// AprilTag) plus scene meshes, rendered from the head's optical frame, with a seeded Kinect
+// depth-noise model.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "shelly/ik/robot_model.h"
+#include "shelly/perception/renderer.h"
+
+namespace shelly::perception {
+
+/// Robot surfaces are labelled kRobotLabelBase + link index; scene objects use 1..999.
+constexpr int kRobotLabelBase = 1000;
+inline bool IsRobotLabel(int label) { return label >= kRobotLabelBase; }
+
+/// The AprilTag 36h11 `id` as an 8 x 8 image of its black-bordered square (one pixel a bit
+/// cell; 0 black, 255 white), from Debian's libapriltag. @throws PerceptionError if out of range.
+cv::Mat Tag36h11Image(int id);
+
+class RobotRenderModel {
+ public:
+  /// One RenderMesh per visual mesh of every link; the link `tag_plate_link` is white with the
+  /// tag `tag_id` (black square of `tag_size_m`) on the face of frame `tag_frame_link`.
+  /// @throws CollisionError / PerceptionError naming a missing mesh or link.
+  static RobotRenderModel Load(const ik::RobotModel& model, int tag_id = 25, double tag_size_m = 0.070,
+                               const std::string& tag_plate_link = "hand_tag_plate",
+                               const std::string& tag_frame_link = "hand_tag");
+  /// Instances at the link poses X_RL (from RobotModel::ForwardKinematicsAllLinks), in W = R.
+  void AppendInstances(const std::vector<Eigen::Isometry3d>& X_RL, std::vector<RenderInstance>* out) const;
+  /// Same with every vertex pushed out by `padding_m` along its direction from the link mesh's
+  /// centroid (a conservative inflation for convex link meshes), for the self-filter.
+  RobotRenderModel Padded(double padding_m) const;
+
+ private:
+  struct Part {
+    int link;
+    Eigen::Isometry3d X_LM;
+    RenderMesh mesh;
+  };
+  std::vector<Part> parts_;
+};
+
+struct DepthNoiseOptions {
+  std::uint64_t seed = 1;
+  /// Axial sigma(z) = a + b (z - z0)^2 metres (Nguyen, Izadi, Lovell 2012, Kinect).
+  double sigma_a_m = 0.0012, sigma_b_per_m = 0.0019, sigma_z0_m = 0.4;
+  /// Disparity quantisation: d = f b / z rounded to 1/subpixel px (0 disables).
+  double disparity_focal_px = 580.0, baseline_m = 0.075, subpixel = 8.0;
+  double min_range_m = 0.4, max_range_m = 4.0;  ///< outside: missing (0)
+  double edge_jump_m = 0.04;     ///< a pixel farther than a neighbour by more than this is missing
+  double grazing_cos = 0.2;      ///< |cos incidence| below this (about 78 degrees): missing
+};
+
+/// Applies the noise model to a rendered depth image (uses `incidence` for grazing angles).
+cv::Mat ApplyDepthNoise(const cv::Mat& depth_m, const cv::Mat& incidence, const DepthNoiseOptions& options);
+
+}  // namespace shelly::perception

@@ -1,0 +1,192 @@
+#include "shelly/perception/fiducials.h"
+
+extern "C" {
+#include <apriltag/apriltag.h>
+#include <apriltag/tag16h5.h>
+#include <apriltag/tag25h9.h>
+#include <apriltag/tag36h11.h>
+#include <apriltag/tagStandard41h12.h>
+}
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
+
+#include <cmath>
+#include <cstdlib>
+#include <functional>
+#include <memory>
+
+namespace shelly::perception {
+namespace {
+
+struct Family {
+  apriltag_family_t* family;
+  std::function<void(apriltag_family_t*)> destroy;
+};
+
+Family MakeFamily(const std::string& name) {
+  if (name == "tag36h11") return {tag36h11_create(), tag36h11_destroy};
+  if (name == "tag25h9") return {tag25h9_create(), tag25h9_destroy};
+  if (name == "tag16h5") return {tag16h5_create(), tag16h5_destroy};
+  if (name == "tagStandard41h12") return {tagStandard41h12_create(), tagStandard41h12_destroy};
+  throw PerceptionError("tag family '" + name + "' is not one of tag36h11, tag25h9, tag16h5, tagStandard41h12");
+}
+
+// The tag's printed pattern (black square plus half a cell of white margin), 10 px a cell.
+cv::Mat TagTemplate(apriltag_family_t* family, int id, int px_per_cell) {
+  image_u8_t* im = apriltag_to_image(family, id);
+  const int border = (family->total_width - family->width_at_border) / 2;
+  const int cells = family->width_at_border;
+  const int n = (cells + 1) * px_per_cell;
+  cv::Mat t(n, n, CV_32F, cv::Scalar(1.0f));
+  for (int y = 0; y < n; ++y) {
+    for (int x = 0; x < n; ++x) {
+      const int cx = (x - px_per_cell / 2) / px_per_cell, cy = (y - px_per_cell / 2) / px_per_cell;
+      if (x < px_per_cell / 2 || y < px_per_cell / 2 || cx >= cells || cy >= cells) continue;
+      t.at<float>(y, x) = im->buf[(cy + border) * im->stride + cx + border] / 255.0f;
+    }
+  }
+  image_u8_destroy(im);
+  return t;
+}
+
+// Refines the four corners by aligning the printed pattern to the image (ECC, Evangelidis &
+// Psarakis 2008, homography model) from the corner-based pose: every edge pixel of the code
+// contributes, not only the four corners. Leaves the corners unchanged if ECC fails.
+void RefineCornersPhotometric(const cv::Mat& gray, apriltag_family_t* family, int id, const Intrinsics& K, double s,
+                              const cv::Mat& rvec, const cv::Mat& tvec, std::vector<cv::Point2d>* corners) {
+  const int ppc = 10;
+  const cv::Mat templ = TagTemplate(family, id, ppc);
+  const int cells = family->width_at_border;
+  const double cell = s / cells;
+  const double half = 0.5 * (cells + 1) * cell;  // template covers T in [-half, half]^2
+  const double mpp = cell / ppc;                  // metres a template pixel
+  // Template pixel (i, j) -> T (x, y) = ((i + 0.5) mpp - half, (j + 0.5) mpp - half).
+  const cv::Matx33d A(mpp, 0, 0.5 * mpp - half, 0, mpp, 0.5 * mpp - half, 0, 0, 1);
+  cv::Matx33d R;
+  cv::Rodrigues(rvec, R);
+  const cv::Matx33d Rt(R(0, 0), R(0, 1), tvec.at<double>(0), R(1, 0), R(1, 1), tvec.at<double>(1), R(2, 0), R(2, 1),
+                       tvec.at<double>(2));
+  cv::Matx33d W = K.K() * Rt * A;
+  W = W * (1.0 / W(2, 2));
+  cv::Mat warp(W);
+  warp.convertTo(warp, CV_32F);
+  cv::Mat image;
+  gray.convertTo(image, CV_32F, 1.0 / 255.0);
+  try {
+    cv::findTransformECC(templ, image, warp, cv::MOTION_HOMOGRAPHY,
+                         cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 100, 1e-7), cv::noArray(), 3);
+  } catch (const cv::Exception&) {
+    return;  // not converged: keep the corner-based estimate
+  }
+  warp.convertTo(warp, CV_64F);
+  // The black square's corners in T, in libapriltag's order, as template pixels.
+  const double c = 0.5 * s;
+  const double T_corners[4][2] = {{-c, c}, {c, c}, {c, -c}, {-c, -c}};
+  for (int k = 0; k < 4; ++k) {
+    const double i = (T_corners[k][0] + half) / mpp - 0.5, j = (T_corners[k][1] + half) / mpp - 0.5;
+    const cv::Vec3d p = cv::Matx33d(warp) * cv::Vec3d(i, j, 1.0);
+    (*corners)[k] = cv::Point2d(p[0] / p[2], p[1] / p[2]);
+  }
+}
+
+}  // namespace
+
+std::vector<TagDetection> DetectTags(const cv::Mat& image, const Intrinsics& K, const TagDetectorOptions& options) {
+  K.Validate();
+  if (!(options.tag_size_m > 0) || !std::isfinite(options.tag_size_m)) {
+    throw PerceptionError("tag detector: field 'tag_size_m' must be finite and > 0");
+  }
+  if (!(options.quad_decimate > 0)) throw PerceptionError("tag detector: field 'quad_decimate' must be > 0");
+  if (image.cols != K.width || image.rows != K.height) {
+    throw PerceptionError("tag detector: image is " + std::to_string(image.cols) + "x" + std::to_string(image.rows) +
+                          ", the intrinsics say " + std::to_string(K.width) + "x" + std::to_string(K.height));
+  }
+  cv::Mat gray;
+  if (image.channels() == 3) {
+    cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
+  } else if (image.channels() == 1 && image.depth() == CV_8U) {
+    gray = image;
+  } else {
+    throw PerceptionError("tag detector: the image must be 8-bit grey or BGR");
+  }
+  if (!gray.isContinuous()) gray = gray.clone();
+
+  Family fam = MakeFamily(options.family);
+  std::unique_ptr<apriltag_family_t, std::function<void(apriltag_family_t*)>> family_guard(fam.family, fam.destroy);
+  std::unique_ptr<apriltag_detector_t, void (*)(apriltag_detector_t*)> detector(apriltag_detector_create(),
+                                                                               apriltag_detector_destroy);
+  apriltag_detector_add_family(detector.get(), fam.family);
+  detector->quad_decimate = options.quad_decimate;
+  detector->nthreads = std::max(1, options.threads);
+  detector->refine_edges = true;
+  image_u8_t im{gray.cols, gray.rows, static_cast<int32_t>(gray.step), gray.data};
+  zarray_t* found = apriltag_detector_detect(detector.get(), &im);
+
+  std::vector<TagDetection> out;
+  const double s = options.tag_size_m;
+  // libapriltag's corners p[0..3] are its ideal corners (-1, 1), (1, 1), (1, -1), (-1, -1),
+  // whose y axis points up the printed tag: in T (y down) they are these, which is also the
+  // order SOLVEPNP_IPPE_SQUARE asks for.
+  const std::vector<cv::Point3d> object = {{-s / 2, s / 2, 0}, {s / 2, s / 2, 0}, {s / 2, -s / 2, 0}, {-s / 2, -s / 2, 0}};
+  for (int i = 0; i < zarray_size(found); ++i) {
+    apriltag_detection_t* det = nullptr;
+    zarray_get(found, i, &det);
+    TagDetection d;
+    d.family = options.family;
+    d.id = det->id;
+    d.hamming = det->hamming;
+    d.decision_margin = det->decision_margin;
+    // libapriltag puts pixel centres at +0.5 (its origin is the image's top-left corner);
+    // OpenCV and Intrinsics put them at integers.
+    std::vector<cv::Point2d> image_points;
+    for (int k = 0; k < 4; ++k) image_points.emplace_back(det->p[k][0] - 0.5, det->p[k][1] - 0.5);
+    // Both poses of the planar ambiguity (IPPE, Collins & Bartoli 2014), the better one,
+    // then Levenberg-Marquardt on the corners.
+    std::vector<cv::Mat> rvecs, tvecs;
+    std::vector<double> errors;
+    cv::solvePnPGeneric(object, image_points, K.K(), K.Distortion(), rvecs, tvecs, false, cv::SOLVEPNP_IPPE_SQUARE,
+                        cv::noArray(), cv::noArray(), errors);
+    if (rvecs.empty()) continue;
+    size_t best = 0;
+    for (size_t k = 1; k < rvecs.size(); ++k) {
+      if (errors[k] < errors[best]) best = k;
+    }
+    cv::Mat rvec = rvecs[best], tvec = tvecs[best];
+    cv::solvePnPRefineLM(object, image_points, K.K(), K.Distortion(), rvec, tvec);
+    if (options.refine_photometric && !K.HasDistortion()) {
+      RefineCornersPhotometric(gray, fam.family, det->id, K, s, rvec, tvec, &image_points);
+      cv::solvePnPGeneric(object, image_points, K.K(), K.Distortion(), rvecs, tvecs, false, cv::SOLVEPNP_IPPE_SQUARE,
+                          cv::noArray(), cv::noArray(), errors);
+      best = 0;
+      for (size_t k = 1; k < rvecs.size(); ++k) {
+        if (errors[k] < errors[best]) best = k;
+      }
+      rvec = rvecs[best];
+      tvec = tvecs[best];
+      cv::solvePnPRefineLM(object, image_points, K.K(), K.Distortion(), rvec, tvec);
+    }
+    cv::Matx33d R;
+    cv::Rodrigues(rvec, R);
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) d.X_CT.linear()(r, c) = R(r, c);
+      d.X_CT.translation()[r] = tvec.at<double>(r);
+    }
+    std::vector<cv::Point2d> reprojected;
+    cv::projectPoints(object, rvec, tvec, K.K(), K.Distortion(), reprojected);
+    double sum = 0;
+    for (int k = 0; k < 4; ++k) {
+      const cv::Point2d e = reprojected[k] - image_points[k];
+      sum += e.dot(e);
+    }
+    d.reprojection_error_px = std::sqrt(sum / 4);
+    // Corners in T's order: top-left, top-right, bottom-right, bottom-left = p[3], p[2], p[1], p[0].
+    for (int k = 0; k < 4; ++k) d.corners_px[k] = Eigen::Vector2d(image_points[3 - k].x, image_points[3 - k].y);
+    out.push_back(d);
+  }
+  apriltag_detections_destroy(found);
+  return out;
+}
+
+}  // namespace shelly::perception

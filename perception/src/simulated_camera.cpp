@@ -1,0 +1,122 @@
+#include "shelly/perception/simulated_camera.h"
+
+extern "C" {
+#include <apriltag/apriltag.h>
+#include <apriltag/tag36h11.h>
+}
+
+#include <cmath>
+
+#include "shelly/ik/random.h"
+
+namespace shelly::perception {
+
+cv::Mat Tag36h11Image(int id) {
+  apriltag_family_t* family = tag36h11_create();
+  if (id < 0 || id >= static_cast<int>(family->ncodes)) {
+    const int n = static_cast<int>(family->ncodes);
+    tag36h11_destroy(family);
+    throw PerceptionError("tag id " + std::to_string(id) + " is not in tag36h11 (0.." + std::to_string(n - 1) + ")");
+  }
+  image_u8_t* im = apriltag_to_image(family, id);
+  const int border = (family->total_width - family->width_at_border) / 2;
+  cv::Mat out(family->width_at_border, family->width_at_border, CV_8UC1);
+  for (int y = 0; y < out.rows; ++y) {
+    for (int x = 0; x < out.cols; ++x) out.at<unsigned char>(y, x) = im->buf[(y + border) * im->stride + x + border];
+  }
+  image_u8_destroy(im);
+  tag36h11_destroy(family);
+  return out;
+}
+
+RobotRenderModel RobotRenderModel::Load(const ik::RobotModel& model, int tag_id, double tag_size_m,
+                                        const std::string& tag_plate_link, const std::string& tag_frame_link) {
+  RobotRenderModel r;
+  const int plate = model.has_link(tag_plate_link) ? model.link_index(tag_plate_link) : -1;
+  Eigen::Isometry3d X_plate_tag = Eigen::Isometry3d::Identity();
+  if (plate >= 0) {
+    std::vector<Eigen::Isometry3d> X;
+    model.ForwardKinematicsAllLinks(model.home_configuration(), &X);
+    X_plate_tag = X[plate].inverse() * X[model.link_index(tag_frame_link)];
+  }
+  for (int li = 0; li < model.num_links(); ++li) {
+    for (const auto& ref : model.link(li).visual_meshes) {
+      Part p;
+      p.link = li;
+      p.X_LM = ref.X_LG;
+      p.mesh.mesh = collision::LoadMesh(ref.path, ref.scale);
+      p.mesh.label = kRobotLabelBase + li;
+      p.mesh.color_bgr = cv::Vec3b(150, 150, 150);
+      if (li == plate) {
+        p.mesh.color_bgr = cv::Vec3b(255, 255, 255);
+        p.mesh.texture_gray = Tag36h11Image(tag_id);
+        p.mesh.texture_size_m = tag_size_m;
+        p.mesh.X_MT = ref.X_LG.inverse() * X_plate_tag;
+      }
+      r.parts_.push_back(std::move(p));
+    }
+  }
+  return r;
+}
+
+void RobotRenderModel::AppendInstances(const std::vector<Eigen::Isometry3d>& X_RL,
+                                       std::vector<RenderInstance>* out) const {
+  for (const Part& p : parts_) out->push_back(RenderInstance{&p.mesh, X_RL.at(p.link) * p.X_LM});
+}
+
+RobotRenderModel RobotRenderModel::Padded(double padding_m) const {
+  RobotRenderModel r = *this;
+  for (Part& p : r.parts_) {
+    auto& v = p.mesh.mesh.vertices;
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    for (const auto& x : v) c += x;
+    c /= static_cast<double>(v.size());
+    for (auto& x : v) {
+      const Eigen::Vector3d d = x - c;
+      const double n = d.norm();
+      if (n > 0) x += padding_m * std::sqrt(3.0) * d / n;  // sqrt(3): a box corner's offset covers its faces
+    }
+  }
+  return r;
+}
+
+cv::Mat ApplyDepthNoise(const cv::Mat& depth_m, const cv::Mat& incidence, const DepthNoiseOptions& o) {
+  ik::SplitMix64 rng(o.seed);
+  auto gaussian = [&rng]() {  // Box-Muller
+    const double u1 = std::max(rng.Uniform01(), 1e-300), u2 = rng.Uniform01();
+    return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * 3.14159265358979323846 * u2);
+  };
+  cv::Mat out = depth_m.clone();
+  const int H = depth_m.rows, W = depth_m.cols;
+  for (int v = 0; v < H; ++v) {
+    for (int u = 0; u < W; ++u) {
+      const float z = depth_m.at<float>(v, u);
+      float& o_z = out.at<float>(v, u);
+      if (z <= 0) continue;
+      bool missing = z < o.min_range_m || z > o.max_range_m;
+      if (!incidence.empty() && incidence.at<float>(v, u) < o.grazing_cos) missing = true;
+      for (const auto& [du, dv] : {std::pair{1, 0}, {-1, 0}, {0, 1}, {0, -1}}) {
+        const int uu = u + du, vv = v + dv;
+        if (uu < 0 || vv < 0 || uu >= W || vv >= H) continue;
+        const float zn = depth_m.at<float>(vv, uu);
+        if (zn <= 0 || z - zn > o.edge_jump_m) missing = true;  // the far side of an edge, or next to nothing
+      }
+      const double g = gaussian();  // drawn for every valid pixel: the same seed, the same image
+      if (missing) {
+        o_z = 0;
+        continue;
+      }
+      const double sigma = o.sigma_a_m + o.sigma_b_per_m * (z - o.sigma_z0_m) * (z - o.sigma_z0_m);
+      double zn = z + sigma * g;
+      if (o.subpixel > 0) {
+        const double fb = o.disparity_focal_px * o.baseline_m;
+        const double d = std::round(fb / zn * o.subpixel) / o.subpixel;
+        zn = fb / d;
+      }
+      o_z = static_cast<float>(zn);
+    }
+  }
+  return out;
+}
+
+}  // namespace shelly::perception

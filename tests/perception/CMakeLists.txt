@@ -1,0 +1,2 @@
+shelly_add_test(renderer_test SOURCES renderer_test.cpp LIBS shelly_perception)
+shelly_add_test(fiducials_test SOURCES fiducials_test.cpp LIBS shelly_perception)

@@ -1,0 +1,110 @@
+#include "shelly/perception/fiducials.h"
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include <fstream>
+
+#include "random.h"
+#include "shelly/perception/simulated_camera.h"
+
+namespace shelly::perception {
+namespace {
+
+RenderMesh TagPlate(int id) {
+  RenderMesh plate;
+  plate.mesh = collision::BoxMesh({0.085, 0.085, 0.003}, {0, 0, 0.0015});  // face at z = 0, into +z
+  plate.color_bgr = {255, 255, 255};
+  plate.texture_gray = Tag36h11Image(id);
+  plate.texture_size_m = 0.070;
+  return plate;
+}
+
+TEST(Tag36h11ImageTest, IsTheBlackBorderedEightByEightSquare) {
+  const cv::Mat t = Tag36h11Image(25);
+  ASSERT_EQ(t.rows, 8);
+  ASSERT_EQ(t.cols, 8);
+  for (int k = 0; k < 8; ++k) {
+    EXPECT_EQ(t.at<unsigned char>(0, k), 0);
+    EXPECT_EQ(t.at<unsigned char>(7, k), 0);
+    EXPECT_EQ(t.at<unsigned char>(k, 0), 0);
+    EXPECT_EQ(t.at<unsigned char>(k, 7), 0);
+  }
+  EXPECT_THROW(Tag36h11Image(100000), PerceptionError);
+}
+
+TEST(TagDetectionTest, PoseErrorWithinTwoMillimetresAndTenMilliradiansAtSixtyCentimetres) {
+  const RenderMesh plate = TagPlate(25);
+  const Intrinsics K;
+  RenderOptions ro;
+  ro.supersample = 3;
+  test::Rng rng(6);
+  double worst_t = 0, worst_r = 0;
+  for (int s = 0; s < 12; ++s) {
+    Eigen::Isometry3d X_CT = Eigen::Isometry3d::Identity();
+    X_CT.linear() = (Eigen::AngleAxisd(rng.Uniform(-3.1, 3.1), Eigen::Vector3d::UnitZ()) *
+                     Eigen::AngleAxisd(rng.Uniform(-0.6, 0.6), Eigen::Vector3d::UnitX()) *
+                     Eigen::AngleAxisd(rng.Uniform(-0.6, 0.6), Eigen::Vector3d::UnitY()))
+                        .toRotationMatrix();
+    X_CT.translation() << rng.Uniform(-0.1, 0.1), rng.Uniform(-0.08, 0.08), 0.6;
+    const RenderImages img = Render({{&plate, X_CT}}, K, Eigen::Isometry3d::Identity(), ro);
+    const auto dets = DetectTags(img.color_bgr, K);
+    ASSERT_EQ(dets.size(), 1u) << "sample " << s;
+    EXPECT_EQ(dets[0].id, 25);
+    EXPECT_EQ(dets[0].hamming, 0);
+    worst_t = std::max(worst_t, (dets[0].X_CT.translation() - X_CT.translation()).norm());
+    worst_r = std::max(worst_r, Eigen::AngleAxisd(dets[0].X_CT.linear() * X_CT.linear().transpose()).angle());
+    // Corners in the documented order: top-left of the printed tag first.
+    const Eigen::Vector2d tl = K.Project(X_CT * Eigen::Vector3d(-0.035, -0.035, 0));
+    EXPECT_LT((dets[0].corners_px[0] - tl).norm(), 0.5);
+  }
+  EXPECT_LT(worst_t, 0.002);
+  EXPECT_LT(worst_r, 0.01);
+}
+
+TEST(TagDetectionTest, NoTagNoDetectionAndBadInputIsAnError) {
+  const Intrinsics K;
+  const cv::Mat blank(K.height, K.width, CV_8UC1, cv::Scalar(128));
+  EXPECT_TRUE(DetectTags(blank, K).empty());
+  TagDetectorOptions o;
+  o.family = "tag99h1";
+  EXPECT_THROW(DetectTags(blank, K, o), PerceptionError);
+  o = TagDetectorOptions();
+  o.tag_size_m = -1;
+  EXPECT_THROW(DetectTags(blank, K, o), PerceptionError);
+  EXPECT_THROW(DetectTags(cv::Mat(10, 10, CV_8UC1), K), PerceptionError);
+  Intrinsics bad = K;
+  bad.fx = std::nan("");
+  EXPECT_THROW(DetectTags(blank, bad), PerceptionError);
+}
+
+TEST(RgbdIoTest, DepthRoundTripAndErrorsNameTheFile) {
+  const Intrinsics K;
+  cv::Mat depth(K.height, K.width, CV_32F, cv::Scalar(0.8123f));
+  const std::string path = ::testing::TempDir() + "/d.png";
+  WriteDepthPng(path, depth);
+  const cv::Mat back = ReadDepthPng(path, K);
+  EXPECT_NEAR(back.at<float>(10, 10), 0.812, 1e-6);
+  auto error_of = [&](const std::function<void()>& f) {
+    try {
+      f();
+    } catch (const PerceptionError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(error_of([&] { ReadDepthPng("/nonexistent/d.png", K); }).find("/nonexistent/d.png"), std::string::npos);
+  const std::string garbage = ::testing::TempDir() + "/garbage.png";
+  std::ofstream(garbage) << "not a png";
+  EXPECT_NE(error_of([&] { ReadDepthPng(garbage, K); }).find("could not be decoded"), std::string::npos);
+  const std::string color = ::testing::TempDir() + "/c.png";
+  cv::imwrite(color, cv::Mat(K.height, K.width, CV_8UC3, cv::Scalar(1, 2, 3)));
+  EXPECT_NE(error_of([&] { ReadDepthPng(color, K); }).find("not a 16-bit"), std::string::npos);
+  Intrinsics small = K;
+  small.width = 320;
+  EXPECT_NE(error_of([&] { ReadColor(color, small); }).find("640x480"), std::string::npos);
+  EXPECT_EQ(ReadColor(color, K).at<cv::Vec3b>(0, 0), cv::Vec3b(1, 2, 3));
+}
+
+}  // namespace
+}  // namespace shelly::perception

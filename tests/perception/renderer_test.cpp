@@ -1,0 +1,138 @@
+#include "shelly/perception/renderer.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "random.h"
+#include "shelly/perception/simulated_camera.h"
+
+namespace shelly::perception {
+namespace {
+
+// Analytic ray-box intersection (slab method) in the box frame: the first hit's ray parameter.
+double RayBox(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const Eigen::Vector3d& half) {
+  double t0 = -1e300, t1 = 1e300;
+  for (int k = 0; k < 3; ++k) {
+    if (std::abs(d[k]) < 1e-15) {
+      if (std::abs(o[k]) > half[k]) return -1;
+      continue;
+    }
+    double a = (-half[k] - o[k]) / d[k], b = (half[k] - o[k]) / d[k];
+    if (a > b) std::swap(a, b);
+    t0 = std::max(t0, a);
+    t1 = std::min(t1, b);
+  }
+  return t0 <= t1 && t0 > 0 ? t0 : -1;
+}
+
+TEST(RendererTest, DepthEqualsAnalyticRayDistancesToATiltedBox) {
+  const Eigen::Vector3d size(0.3, 0.2, 0.25);
+  RenderMesh box;
+  box.mesh = collision::BoxMesh(size);
+  Eigen::Isometry3d X_WB = Eigen::Isometry3d::Identity();
+  X_WB.linear() = (Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitY()) * Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitX()))
+                      .toRotationMatrix();
+  X_WB.translation() << 0.05, -0.03, 0.8;
+  const Intrinsics K;
+  const RenderImages img = Render({{&box, X_WB}}, K, Eigen::Isometry3d::Identity());
+  int compared = 0, silhouette = 0;
+  for (int v = 0; v < K.height; ++v) {
+    for (int u = 0; u < K.width; ++u) {
+      const Eigen::Vector3d ray = K.Unproject(u, v, 1.0);  // z = 1: t is the depth
+      const double t = RayBox(X_WB.inverse() * Eigen::Vector3d::Zero(), X_WB.linear().transpose() * ray, 0.5 * size);
+      const float z = img.depth_m.at<float>(v, u);
+      if ((t > 0) != (z > 0)) {
+        ++silhouette;  // pixel centres on an edge, within round-off
+        continue;
+      }
+      if (t <= 0) continue;
+      ++compared;
+      ASSERT_NEAR(z, t, 1e-5) << u << "," << v;  // float storage
+      EXPECT_EQ(img.label.at<int>(v, u), 1);
+    }
+  }
+  EXPECT_GT(compared, 20000);
+  EXPECT_LT(silhouette, 10);
+}
+
+TEST(RendererTest, TrianglesCrossingTheNearPlaneAreClippedNotDropped) {
+  // A floor plane 1 m below the camera, running from behind the camera to 5 m ahead.
+  RenderMesh floor;
+  floor.mesh = collision::BoxMesh({4.0, 0.01, 6.0}, {0, 1.005, 2.0});
+  const Intrinsics K;
+  const RenderImages img = Render({{&floor, Eigen::Isometry3d::Identity()}}, K, Eigen::Isometry3d::Identity());
+  for (int v = 250; v < K.height; v += 10) {
+    const double expected = 1.0 / ((v - K.cy) / K.fy);  // y = 1 plane: z = 1 / ((v - cy) / fy)
+    if (expected > 5.0) continue;
+    EXPECT_NEAR(img.depth_m.at<float>(v, 320), expected, 1e-4) << v;
+  }
+}
+
+TEST(RendererTest, SupersamplingKeepsTheCentreRayDepth) {
+  RenderMesh box;
+  box.mesh = collision::BoxMesh({0.3, 0.2, 0.25});
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.translation() << 0, 0, 0.7;
+  const Intrinsics K;
+  RenderOptions ss;
+  ss.supersample = 3;
+  const RenderImages a = Render({{&box, X}}, K, Eigen::Isometry3d::Identity());
+  const RenderImages b = Render({{&box, X}}, K, Eigen::Isometry3d::Identity(), ss);
+  double worst = 0;
+  for (int v = 0; v < K.height; ++v) {
+    for (int u = 0; u < K.width; ++u) {
+      if (a.depth_m.at<float>(v, u) > 0 && b.depth_m.at<float>(v, u) > 0) {
+        worst = std::max(worst, std::abs(double(a.depth_m.at<float>(v, u)) - b.depth_m.at<float>(v, u)));
+      }
+    }
+  }
+  EXPECT_LT(worst, 1e-5);
+  ss.supersample = 2;
+  EXPECT_THROW(Render({{&box, X}}, K, Eigen::Isometry3d::Identity(), ss), PerceptionError);
+}
+
+TEST(DepthNoiseTest, SigmaFollowsTheKinectModelAndTheSeedRepeats) {
+  const Intrinsics K;
+  cv::Mat depth(K.height, K.width, CV_32F, cv::Scalar(1.0f));
+  cv::Mat incidence(K.height, K.width, CV_32F, cv::Scalar(1.0f));
+  DepthNoiseOptions o;
+  const cv::Mat a = ApplyDepthNoise(depth, incidence, o), b = ApplyDepthNoise(depth, incidence, o);
+  EXPECT_EQ(cv::norm(a, b, cv::NORM_INF), 0.0);
+  double sum = 0, sum2 = 0;
+  int n = 0;
+  for (int v = 1; v < K.height - 1; ++v) {
+    for (int u = 1; u < K.width - 1; ++u) {
+      const double e = a.at<float>(v, u) - 1.0;
+      sum += e;
+      sum2 += e * e;
+      ++n;
+    }
+  }
+  const double mean = sum / n, stddev = std::sqrt(sum2 / n - mean * mean);
+  // sigma(1 m) = 1.2 + 1.9 * 0.36 = 1.88 mm, plus disparity quantisation (2.9 mm steps at 1 m,
+  // f 580 px, b 7.5 cm, 1/8 px): sqrt(1.88^2 + 2.9^2 / 12) = 2.06 mm.
+  EXPECT_NEAR(stddev, 0.00206, 0.0004);
+  EXPECT_LT(std::abs(mean), 0.0005);
+  o.seed = 2;
+  EXPECT_GT(cv::norm(a, ApplyDepthNoise(depth, incidence, o), cv::NORM_INF), 0.0);
+}
+
+TEST(DepthNoiseTest, EdgesGrazingAnglesAndRangeLimitsGoMissing) {
+  cv::Mat depth(10, 10, CV_32F, cv::Scalar(1.0f));
+  cv::Mat incidence(10, 10, CV_32F, cv::Scalar(1.0f));
+  depth.colRange(5, 10).setTo(2.0f);   // a step of 1 m: the far side's border goes missing
+  depth.at<float>(0, 0) = 0.3f;        // closer than the 0.4 m minimum
+  depth.at<float>(9, 0) = 5.0f;        // beyond 4 m
+  incidence.at<float>(2, 2) = 0.1f;    // grazing
+  const cv::Mat out = ApplyDepthNoise(depth, incidence, DepthNoiseOptions{});
+  EXPECT_EQ(out.at<float>(4, 5), 0.0f);
+  EXPECT_GT(out.at<float>(4, 4), 0.0f);  // the near side stays
+  EXPECT_EQ(out.at<float>(0, 0), 0.0f);
+  EXPECT_EQ(out.at<float>(9, 0), 0.0f);
+  EXPECT_EQ(out.at<float>(2, 2), 0.0f);
+  EXPECT_GT(out.at<float>(4, 7), 1.9f);
+}
+
+}  // namespace
+}  // namespace shelly::perception
