@@ -9,10 +9,19 @@ add_library(shelly_perception
   src/camera.cpp
   src/renderer.cpp
   src/simulated_camera.cpp
-  src/fiducials.cpp)
+  src/fiducials.cpp
+  src/self_filter.cpp
+  src/occupancy_map.cpp
+  src/tabletop.cpp)
 target_include_directories(shelly_perception PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_include_directories(shelly_perception SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 target_include_directories(shelly_perception SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS} ${APRILTAG_INCLUDE_DIR})
 target_link_libraries(shelly_perception PUBLIC shelly_collision shelly_ik opencv_core opencv_imgproc opencv_imgcodecs opencv_calib3d opencv_video
   PRIVATE ${OCTOMAP_LIBRARIES} ${APRILTAG_LIBRARY} ${APRILTAG_UTILS_LIBRARY})
 shelly_warnings(shelly_perception)
+
+# Simulated frames and the perception benchmark (tests use the simulator too).
+add_library(shelly_perception_bench bench/tabletop_sim.cpp bench/perception_benchmark.cpp)
+target_include_directories(shelly_perception_bench PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/bench)
+target_link_libraries(shelly_perception_bench PUBLIC shelly_perception PRIVATE shelly_collision_bench)
+shelly_warnings(shelly_perception_bench)

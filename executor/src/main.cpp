@@ -10,11 +10,23 @@
 #include <cstdlib>
 #include <iostream>
 #include <map>
+#include <algorithm>
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include <opencv2/imgcodecs.hpp>
+
+#include <filesystem>
+#include <fstream>
+
 #include "collision_benchmark.h"
+#include "perception_benchmark.h"
+#include "shelly/perception/fiducials.h"
+#include "shelly/perception/occupancy_map.h"
+#include "shelly/perception/self_filter.h"
+#include "shelly/perception/tabletop.h"
+#include "tabletop_sim.h"
 #include "ik_benchmark.h"
 #include "shelly/collision/allowed_collision_matrix.h"
 #include "shelly/collision/collision_checker.h"
@@ -58,6 +70,10 @@ const char* kMainHelp =
     "  acm         generate the allowed collision matrix by sampling (writes <urdf>.acm)\n"
     "  bench ik    the TRAC-IK protocol against KDL's LMA and NR_JL solvers\n"
     "  bench collision  median time of a full right-arm state check (self, scene, OctoMap)\n"
+    "  bench perception self-filter + OctoMap time, leak rate, cup and tag errors\n"
+    "  tag IMAGE   every AprilTag in an image with its id, corners and pose\n"
+    "  simulate DIR  write simulated RGB-D frames of the tabletop (the layout 'map' reads)\n"
+    "  map DIR     OctoMap (.bt) from a directory of RGB-D frames; prints the table and cup\n"
     "  help        this text; 'shelly <command> --help' for a command's options\n"
     "\n"
     "common options:\n"
@@ -133,6 +149,16 @@ class Args {
       return v;
     }
     return {};
+  }
+  /// Removes and returns the first argument that is not an option. @throws UsageError if none.
+  std::string Positional(const std::string& what) {
+    for (size_t i = 0; i < items_.size(); ++i) {
+      if (items_[i].rfind("--", 0) == 0) continue;
+      const std::string v = items_[i];
+      items_.erase(items_.begin() + static_cast<long>(i));
+      return v;
+    }
+    throw UsageError("missing " + what);
   }
   void ExpectEmpty() const {
     if (!items_.empty()) throw UsageError("unknown or misplaced argument '" + items_[0] + "'");
@@ -592,6 +618,237 @@ int CmdCheck(Args args) {
   return kExitOk;
 }
 
+const char* kTagHelp =
+    "usage: shelly tag IMAGE [--fx F --fy F --cx C --cy C] [--size M] [--family NAME] [--json]\n"
+    "  Detects AprilTags (default tag36h11, 0.070 m black square; Shelly's head camera\n"
+    "  intrinsics: f 523.5 px, centre of the image) and prints id, corners (px, top-left of\n"
+    "  the printed tag first) and the pose of the tag in the camera's optical frame (x right,\n"
+    "  y down, z forward; the tag's z points into it). Exit 1 if no tag is found.\n";
+
+int CmdTag(Args args) {
+  if (args.Flag("--help") || args.Flag("-h")) {
+    std::cout << kTagHelp;
+    return kExitOk;
+  }
+  const bool json = args.Flag("--json");
+  shelly::perception::Intrinsics K;
+  shelly::perception::TagDetectorOptions o;
+  const auto fx = args.Option("--fx", 1), fy = args.Option("--fy", 1), cx = args.Option("--cx", 1),
+             cy = args.Option("--cy", 1), size = args.Option("--size", 1), family = args.Option("--family", 1);
+  if (!size.empty()) o.tag_size_m = ParseDouble(size[0], "--size");
+  if (!family.empty()) o.family = family[0];
+  const std::string path = args.Positional("IMAGE");
+  args.ExpectEmpty();
+  const cv::Mat image = cv::imread(path, cv::IMREAD_COLOR);
+  if (image.empty()) throw shelly::perception::PerceptionError("image '" + path + "' cannot be read");
+  K.width = image.cols;
+  K.height = image.rows;
+  K.cx = (image.cols - 1) / 2.0;
+  K.cy = (image.rows - 1) / 2.0;
+  if (!fx.empty()) K.fx = ParseDouble(fx[0], "--fx");
+  if (!fy.empty()) K.fy = ParseDouble(fy[0], "--fy");
+  if (!cx.empty()) K.cx = ParseDouble(cx[0], "--cx");
+  if (!cy.empty()) K.cy = ParseDouble(cy[0], "--cy");
+  const auto dets = shelly::perception::DetectTags(image, K, o);
+  std::ostringstream out;
+  out.precision(6);
+  if (json) out << "{\"image\": \"" << path << "\", \"tags\": [";
+  for (size_t i = 0; i < dets.size(); ++i) {
+    const auto& d = dets[i];
+    const Eigen::Quaterniond qt(d.X_CT.linear());
+    if (json) {
+      out << (i ? ", " : "") << "{\"family\": \"" << d.family << "\", \"id\": " << d.id << ", \"hamming\": " << d.hamming
+          << ", \"corners_px\": [";
+      for (int k = 0; k < 4; ++k) out << (k ? ", " : "") << "[" << d.corners_px[k].x() << ", " << d.corners_px[k].y() << "]";
+      out << "], \"xyz_m\": [" << Vec(d.X_CT.translation(), 6) << "], \"quaternion_xyzw\": [" << qt.x() << ", " << qt.y()
+          << ", " << qt.z() << ", " << qt.w() << "], \"reprojection_error_px\": " << d.reprojection_error_px << "}";
+    } else {
+      out << d.family << " id " << d.id << " (hamming " << d.hamming << ")\n  corners px:";
+      for (int k = 0; k < 4; ++k) out << " (" << d.corners_px[k].x() << ", " << d.corners_px[k].y() << ")";
+      out << "\n  pose in camera: xyz " << Vec(d.X_CT.translation(), 4) << " m, rpy " << Vec(MatrixToRpy(d.X_CT.linear()), 4)
+          << " rad, reprojection " << d.reprojection_error_px << " px\n";
+    }
+  }
+  if (json) out << "]}\n";
+  if (!json && dets.empty()) out << "no tag found in " << path << "\n";
+  std::cout << out.str();
+  return dets.empty() ? kExitFailure : kExitOk;
+}
+
+// Frame layout (the one 'simulate' writes and 'map' reads), per frame NNNN:
+//   NNNN.depth.png  16-bit depth, millimetres (0 = missing)
+//   NNNN.color.png  colour (optional)
+//   NNNN.joints     "joint_name value" lines, radians: the camera pose comes from the head's FK
+const char* kSimulateHelp =
+    "usage: shelly simulate DIR [--frames N] [--seed S] [--no-noise] [--urdf PATH]\n"
+    "  Writes N simulated tabletop frames (default 3) to DIR: NNNN.depth.png (16-bit mm),\n"
+    "  NNNN.color.png, NNNN.joints (joint name and radians a line), NNNN.truth (cup centre m).\n";
+
+int CmdSimulate(Args args) {
+  if (args.Flag("--help") || args.Flag("-h")) {
+    std::cout << kSimulateHelp;
+    return kExitOk;
+  }
+  const std::string urdf = UrdfPath(&args);
+  const auto frames = args.Option("--frames", 1), seed = args.Option("--seed", 1);
+  const bool no_noise = args.Flag("--no-noise");
+  const std::string dir = args.Positional("DIR");
+  args.ExpectEmpty();
+  const int n = frames.empty() ? 3 : static_cast<int>(ParseInt(frames[0], "--frames", 1));
+  const std::uint64_t s = seed.empty() ? 1 : static_cast<std::uint64_t>(ParseInt(seed[0], "--seed", 0));
+  std::filesystem::create_directories(dir);
+  const RobotModel model = RobotModel::FromUrdfFile(urdf);
+  const shelly::perception::bench::TabletopSimulator sim(model);
+  for (int k = 0; k < n; ++k) {
+    shelly::perception::bench::SimOptions o;
+    o.seed = s + static_cast<std::uint64_t>(k);
+    o.noise = !no_noise;
+    const auto f = sim.Make(o);
+    char stem[32];
+    std::snprintf(stem, sizeof stem, "/%04d", k);
+    shelly::perception::WriteDepthPng(dir + stem + ".depth.png", f.frame.depth_m);
+    cv::imwrite(dir + stem + ".color.png", f.frame.color_bgr);
+    std::ofstream joints(dir + stem + ".joints");
+    joints.precision(17);
+    for (int i = 0; i < model.num_positions(); ++i) joints << model.movable_joint(i).name << " " << f.q_model[i] << "\n";
+    std::ofstream truth(dir + stem + ".truth");
+    truth << "cup_center_m " << Vec(f.cup_center_W, 6) << "\ncup_radius_m " << f.cup_radius_m << "\n";
+    std::printf("wrote %s%s.{depth.png,color.png,joints,truth}\n", dir.c_str(), stem);
+  }
+  return kExitOk;
+}
+
+const char* kMapHelp =
+    "usage: shelly map DIR [--out FILE.bt] [--resolution M] [--max-range M] [--raycast] [--urdf PATH]\n"
+    "  Reads every NNNN.depth.png with its NNNN.joints in DIR (see 'shelly simulate'), removes\n"
+    "  the robot (self-filter), inserts the frames into an OctoMap (default 0.01 m, 2 m range;\n"
+    "  --raycast: OctoMap's full free-space ray casting), writes FILE.bt (default DIR/map.bt)\n"
+    "  and prints the table plane and the cup found in the last frame. Exit 1 if no cup.\n";
+
+int CmdMap(Args args) {
+  if (args.Flag("--help") || args.Flag("-h")) {
+    std::cout << kMapHelp;
+    return kExitOk;
+  }
+  const std::string urdf = UrdfPath(&args);
+  const auto out = args.Option("--out", 1), res = args.Option("--resolution", 1), range = args.Option("--max-range", 1);
+  const bool raycast = args.Flag("--raycast");
+  const std::string dir = args.Positional("DIR");
+  args.ExpectEmpty();
+  const RobotModel model = RobotModel::FromUrdfFile(urdf);
+  const KinematicChain head(model, "base_link", "rgbd_optical_frame");
+  shelly::perception::MapOptions mo;
+  if (!res.empty()) mo.resolution_m = ParseDouble(res[0], "--resolution");
+  if (!range.empty()) mo.max_range_m = ParseDouble(range[0], "--max-range");
+  if (raycast) mo.free_space = shelly::perception::MapOptions::FreeSpace::kRayCast;
+  shelly::perception::OccupancyMap map(mo);
+  const shelly::perception::SelfFilter filter(model);
+  const shelly::perception::Intrinsics K;
+  std::vector<std::string> stems;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) {
+    const std::string name = e.path().filename().string();
+    const auto pos = name.find(".depth.png");
+    if (pos != std::string::npos && pos + 10 == name.size()) stems.push_back(dir + "/" + name.substr(0, pos));
+  }
+  std::sort(stems.begin(), stems.end());
+  if (stems.empty()) throw shelly::perception::PerceptionError("no NNNN.depth.png frames in '" + dir + "'");
+  shelly::perception::Tabletop last;
+  for (const auto& stem : stems) {
+    const cv::Mat depth = shelly::perception::ReadDepthPng(stem + ".depth.png", K);
+    std::ifstream jf(stem + ".joints");
+    if (!jf) throw shelly::perception::PerceptionError("frame '" + stem + "' has no .joints file");
+    Eigen::VectorXd q = model.home_configuration();
+    std::string line;
+    int number = 0;
+    while (std::getline(jf, line)) {
+      ++number;
+      std::istringstream ls(line);
+      std::string name, value;
+      if (!(ls >> name)) continue;
+      if (!(ls >> value)) throw shelly::perception::PerceptionError(stem + ".joints:" + std::to_string(number) + ": field 'value' missing");
+      const int ji = model.joint_index(name);
+      if (model.joint(ji).q_index < 0) throw shelly::perception::PerceptionError(stem + ".joints:" + std::to_string(number) + ": '" + name + "' is a fixed joint");
+      q[model.joint(ji).q_index] = ParseDouble(value, stem + ".joints:" + std::to_string(number) + ": field 'value'");
+    }
+    Eigen::VectorXd qh(2);
+    qh << q[head.model_q_indices()[0]], q[head.model_q_indices()[1]];
+    const Eigen::Isometry3d X_WC = head.TipPose(qh);
+    const cv::Mat filtered = filter.Apply(depth, K, X_WC, q);
+    const auto st = map.Insert(filtered, K, X_WC);
+    last = shelly::perception::DetectTabletop(shelly::perception::DepthToPoints(filtered, K, X_WC, 1));
+    std::printf("%s: %d points, %d occupied cells, %d cleared\n", stem.c_str(), st.points, st.occupied_cells, st.cleared_cells);
+  }
+  const std::string bt = out.empty() ? dir + "/map.bt" : out[0];
+  map.Save(bt);
+  std::printf("wrote %s: %d occupied cells at %.3f m\n", bt.c_str(), map.NumOccupiedLeaves(), mo.resolution_m);
+  if (last.table_found) {
+    std::printf("table: normal %s, height %.4f m (%d points)\n", Vec(last.normal_W, 4).c_str(), last.offset_m, last.table_inliers);
+  } else {
+    std::printf("table: not found\n");
+  }
+  if (!last.cup_found) {
+    std::printf("cup: not found\n");
+    return kExitFailure;
+  }
+  std::printf("cup: centre %s m, radius %.4f m, height %.4f m (%d points)\n", Vec(last.cup_center_W, 4).c_str(),
+              last.cup_radius_m, last.cup_height_m, last.cup_points);
+  return kExitOk;
+}
+
+const char* kBenchPerceptionHelp =
+    "usage: shelly bench perception [--frames N] [--seed S] [--json] [--urdf PATH]\n"
+    "  N seeded noisy renders (default 10): median self-filter and OctoMap insert times of one\n"
+    "  640x480 frame at 1 cm, leak rate of the arm's pixels, cup centre error, tag pose error\n"
+    "  at 0.6 m. --json: {insert_ms, self_filter_ms, leak_rate, cup_error_mm, tag_error_mm,\n"
+    "  tag_error_rad, ...}. Exit 1 if a goal is missed (filter + insert <= 30 ms, leaks < 1 %,\n"
+    "  cup <= 3 mm, tag <= 2 mm and 0.01 rad).\n";
+
+int CmdBenchPerception(Args args) {
+  if (args.Flag("--help") || args.Flag("-h")) {
+    std::cout << kBenchPerceptionHelp;
+    return kExitOk;
+  }
+  const bool json = args.Flag("--json");
+  shelly::perception::bench::PerceptionBenchOptions opt;
+  opt.urdf_path = UrdfPath(&args);
+  const auto frames = args.Option("--frames", 1), seed = args.Option("--seed", 1);
+  args.ExpectEmpty();
+  if (!frames.empty()) opt.frames = static_cast<int>(ParseInt(frames[0], "--frames", 1));
+  if (!seed.empty()) opt.seed = static_cast<std::uint64_t>(ParseInt(seed[0], "--seed", 0));
+  const bool tty = isatty(STDERR_FILENO);
+  const auto r = shelly::perception::bench::RunPerceptionBenchmark(opt, [&](int done, int total) {
+    if (!tty) return;
+    std::fprintf(stderr, "\r  frame %d / %d", done, total);
+    if (done == total) std::fprintf(stderr, "\n");
+  });
+  const bool goal = r.self_filter_ms + r.insert_ms <= 30.0 && r.leak_rate < 0.01 && r.cups_found == r.frames &&
+                    r.cup_error_max_mm <= 3.0 && r.tags_detected > 0 && r.tag_error_max_mm <= 2.0 &&
+                    r.tag_error_max_rad <= 0.01;
+  if (json) {
+    std::ostringstream o;
+    o.precision(5);
+    o << "{\"frames\": " << r.frames << ", \"insert_ms\": " << r.insert_ms << ", \"self_filter_ms\": " << r.self_filter_ms
+      << ", \"leak_rate\": " << r.leak_rate << ", \"cups_found\": " << r.cups_found << ", \"cup_error_mm\": " << r.cup_error_mm
+      << ", \"cup_error_max_mm\": " << r.cup_error_max_mm << ", \"tags_in_view\": " << r.tags_in_view
+      << ", \"tags_detected\": " << r.tags_detected << ", \"tag_error_mm\": " << r.tag_error_mm
+      << ", \"tag_error_rad\": " << r.tag_error_rad << ", \"tag_error_max_mm\": " << r.tag_error_max_mm
+      << ", \"tag_error_max_rad\": " << r.tag_error_max_rad << "}\n";
+    std::cout << o.str();
+  } else {
+    std::printf("perception benchmark: %d seeded noisy 640x480 tabletop frames (seed %llu)\n", r.frames,
+                static_cast<unsigned long long>(opt.seed));
+    std::printf("  self-filter %.2f ms + OctoMap insert at 1 cm %.2f ms (medians) = %.2f ms   goal <= 30\n",
+                r.self_filter_ms, r.insert_ms, r.self_filter_ms + r.insert_ms);
+    std::printf("  arm pixels leaking into the map %.3f %%   goal < 1 %%\n", 100.0 * r.leak_rate);
+    std::printf("  cup found %d / %d, centre error mean %.2f mm, max %.2f mm   goal <= 3 mm\n", r.cups_found, r.frames,
+                r.cup_error_mm, r.cup_error_max_mm);
+    std::printf("  tag in view %d, detected %d, error mean %.3f mm / %.4f rad, max %.3f mm / %.4f rad   goal <= 2 mm / 0.01 rad\n",
+                r.tags_in_view, r.tags_detected, r.tag_error_mm, r.tag_error_rad, r.tag_error_max_mm, r.tag_error_max_rad);
+    std::printf("goal %s\n", goal ? "met" : "MISSED");
+  }
+  return goal ? kExitOk : kExitFailure;
+}
+
 int Dispatch(int argc, char** argv) {
   if (argc < 2) {
     std::cerr << kMainHelp;
@@ -606,6 +863,9 @@ int Dispatch(int argc, char** argv) {
   if (cmd == "fk") return CmdFk(Args(argc, argv, 2));
   if (cmd == "acm") return CmdAcm(Args(argc, argv, 2));
   if (cmd == "check") return CmdCheck(Args(argc, argv, 2));
+  if (cmd == "tag") return CmdTag(Args(argc, argv, 2));
+  if (cmd == "simulate") return CmdSimulate(Args(argc, argv, 2));
+  if (cmd == "map") return CmdMap(Args(argc, argv, 2));
   if (cmd == "bench") {
     if (argc < 3 || std::string(argv[2]) == "--help") {
       std::cout << "usage: shelly bench ik|collision [options]   (see 'shelly bench ik --help')\n";
@@ -614,7 +874,8 @@ int Dispatch(int argc, char** argv) {
     const std::string what = argv[2];
     if (what == "ik") return CmdBenchIk(Args(argc, argv, 3));
     if (what == "collision") return CmdBenchCollision(Args(argc, argv, 3));
-    throw UsageError("unknown benchmark '" + what + "' (available: ik, collision)");
+    if (what == "perception") return CmdBenchPerception(Args(argc, argv, 3));
+    throw UsageError("unknown benchmark '" + what + "' (available: ik, collision, perception)");
   }
   throw UsageError("unknown command '" + cmd + "'");
 }

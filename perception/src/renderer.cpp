@@ -97,6 +97,7 @@ RenderImages RenderOnce(const std::vector<RenderInstance>& instances, const Intr
       const Eigen::Vector3d normal_C = (v[1].p_C - v[0].p_C).cross(v[2].p_C - v[0].p_C);
       if (normal_C.squaredNorm() == 0) continue;
       const Eigen::Vector3d n_C = normal_C.normalized();
+      if (options.cull_back_faces && n_C.dot(v[0].p_C) >= 0) continue;  // facing away from C
       std::array<ClipVertex, 4> poly;
       const int count = ClipNear(v, options.near_m, &poly);
       for (int f = 1; f + 1 < count; ++f) {  // fan of the clipped polygon

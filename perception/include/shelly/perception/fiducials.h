@@ -27,7 +27,8 @@ struct TagDetection {
 struct TagDetectorOptions {
   std::string family = "tag36h11";  ///< tag36h11, tag25h9, tag16h5, tagStandard41h12
   double tag_size_m = 0.070;        ///< side of the black square, metres (> 0)
-  float quad_decimate = 1.0f;       ///< > 0; 1 = full resolution (best corners)
+  float quad_decimate = 2.0f;       ///< > 0; quads found at 1/2 resolution (libapriltag's default; more robust
+                                    ///< to aliased edges), corners refined at full resolution
   int threads = 1;
   /// Refine the corners by aligning the printed pattern to the image (ECC, all edge pixels);
   /// skipped for images with lens distortion (the model is a homography).

@@ -44,6 +44,9 @@ struct RenderOptions {
   /// as a real sensor integrates over its pixel); depth, label and incidence are the centre
   /// sample, i.e. exactly the pixel centre's ray.
   int supersample = 1;
+  /// Skip triangles facing away from the camera (meshes are closed and wound outward): a
+  /// camera inside a mesh (the head's own housing) does not see it.
+  bool cull_back_faces = true;
 };
 
 /// Renders `instances` from the optical frame C at X_WC. Distortion is not modelled (render

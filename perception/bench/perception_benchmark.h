@@ -1,0 +1,35 @@
+// `shelly bench perception`: over seeded noisy renders of tabletop scenes (cup 0.5-1.0 m from
+// the head camera, the hand's tag at 0.6 m): self-filter and OctoMap insertion time of one
+// 640x480 frame at 1 cm, the share of the arm's pixels that leak past the filter, the cup
+// centre error, and the tag pose error against the renderer's truth.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+
+namespace shelly::perception::bench {
+
+struct PerceptionBenchOptions {
+  std::string urdf_path;
+  int frames = 10;  ///< >= 1
+  std::uint64_t seed = 1;
+};
+
+struct PerceptionBenchReport {
+  int frames = 0;
+  double self_filter_ms = 0;  ///< median
+  double insert_ms = 0;       ///< median, at 1 cm, free space by projection of occupied cells
+  double leak_rate = 0;       ///< robot pixels with a measurement that survive the filter / all such
+  int cups_found = 0;
+  double cup_error_mm = 0;      ///< mean over frames with a cup found
+  double cup_error_max_mm = 0;
+  int tags_in_view = 0, tags_detected = 0;
+  double tag_error_mm = 0, tag_error_rad = 0;          ///< mean over detected tags
+  double tag_error_max_mm = 0, tag_error_max_rad = 0;
+};
+
+PerceptionBenchReport RunPerceptionBenchmark(const PerceptionBenchOptions& options,
+                                             const std::function<void(int, int)>& progress = {});
+
+}  // namespace shelly::perception::bench

@@ -1,0 +1,148 @@
+#include "tabletop_sim.h"
+
+#include <cmath>
+
+#include "shelly/ik/kinematic_chain.h"
+#include "shelly/ik/lm_ik.h"
+#include "shelly/ik/random.h"
+#include "tabletop_scene.h"
+
+namespace shelly::perception::bench {
+
+collision::TriangleMesh CylinderMesh(double r, double h, int segments) {
+  collision::TriangleMesh m;
+  for (int k = 0; k < segments; ++k) {
+    const double a = 2 * M_PI * k / segments;
+    m.vertices.emplace_back(r * std::cos(a), r * std::sin(a), -h / 2);
+    m.vertices.emplace_back(r * std::cos(a), r * std::sin(a), h / 2);
+  }
+  const int bottom = static_cast<int>(m.vertices.size());
+  m.vertices.emplace_back(0, 0, -h / 2);
+  m.vertices.emplace_back(0, 0, h / 2);
+  for (int k = 0; k < segments; ++k) {
+    const int a0 = 2 * k, a1 = 2 * k + 1, b0 = 2 * ((k + 1) % segments), b1 = b0 + 1;
+    m.triangles.emplace_back(a0, b0, b1);
+    m.triangles.emplace_back(a0, b1, a1);
+    m.triangles.emplace_back(bottom, b0, a0);
+    m.triangles.emplace_back(bottom + 1, a1, b1);
+  }
+  return m;
+}
+
+struct TabletopSimulator::Impl {
+  ik::RobotModel model;
+  RobotRenderModel robot;
+  ik::KinematicChain head;
+  ik::KinematicChain to_tag;
+  int pitch_q, yaw_q;
+  explicit Impl(const ik::RobotModel& m)
+      : model(m),
+        robot(RobotRenderModel::Load(m)),
+        head(m, "base_link", "rgbd_optical_frame"),
+        to_tag(m, "base_link", "hand_tag"),
+        pitch_q(m.joint(m.joint_index("head_pitch_joint")).q_index),
+        yaw_q(m.joint(m.joint_index("head_yaw_joint")).q_index) {}
+};
+
+TabletopSimulator::TabletopSimulator(const ik::RobotModel& model) : impl_(std::make_unique<Impl>(model)) {}
+TabletopSimulator::~TabletopSimulator() = default;
+
+SimFrame TabletopSimulator::Make(const SimOptions& o) const {
+  const Impl& m = *impl_;
+  ik::SplitMix64 rng(o.seed);
+  SimFrame f;
+  // The table, shifted a little, and a cup on its left half (away from the right arm).
+  collision::bench::TabletopSpec spec;
+  spec.center_xy += Eigen::Vector2d(rng.Uniform(-0.03, 0.03), rng.Uniform(-0.03, 0.03));
+  const auto boxes = collision::bench::TableBoxes(spec);
+  f.cup_radius_m = rng.Uniform(0.035, 0.045);
+  f.cup_height_m = rng.Uniform(0.09, 0.12);
+  f.cup_center_W << rng.Uniform(0.38, 0.62), rng.Uniform(-0.02, 0.18), spec.top_height + 0.5 * f.cup_height_m;
+  // Head looking down at the table.
+  f.q_model = m.model.home_configuration();
+  f.q_model[m.pitch_q] = rng.Uniform(0.85, 0.95);
+  f.q_model[m.yaw_q] = rng.Uniform(-0.05, 0.05);
+  Eigen::VectorXd qh(2);
+  qh << f.q_model[m.head.model_q_indices()[0]], f.q_model[m.head.model_q_indices()[1]];
+  const Eigen::Isometry3d X_WC = m.head.TipPose(qh);
+  // The hand shows its tag to the camera at tag_distance_m, right of and below the centre.
+  ik::IkOptions iko;
+  iko.max_time_s = 0;
+  iko.max_iterations = 20000;
+  iko.random_seed = o.seed;
+  ik::LmIkSolver solver(m.to_tag, iko);
+  for (int attempt = 0; attempt < 60 && !f.tag_in_view; ++attempt) {
+    const Eigen::Vector3d ray_C = Eigen::Vector3d(rng.Uniform(0.10, 0.30), rng.Uniform(0.05, 0.25), 1.0).normalized();
+    Eigen::Isometry3d X_CT = Eigen::Isometry3d::Identity();
+    X_CT.translation() = o.tag_distance_m * ray_C;
+    // z into the tag along the ray (tilted up to 0.3 rad), any roll about it (the arm decides).
+    const Eigen::Vector3d z = (ray_C + Eigen::Vector3d(rng.Uniform(-0.3, 0.3), rng.Uniform(-0.3, 0.3), 0)).normalized();
+    const double roll = rng.Uniform(-M_PI, M_PI);
+    const Eigen::Vector3d x0 = (Eigen::Vector3d::UnitX() - z.x() * z).normalized();
+    const Eigen::Vector3d x = Eigen::AngleAxisd(roll, z) * x0;
+    X_CT.linear().col(0) = x;
+    X_CT.linear().col(1) = z.cross(x);
+    X_CT.linear().col(2) = z;
+    const ik::IkResult r = solver.Solve(ik::IkTarget::Pose6D(X_WC * X_CT), m.to_tag.mid_limits());
+    if (!r.converged()) continue;
+    Eigen::VectorXd q = f.q_model;
+    for (int i = 0; i < r.q.size(); ++i) q[m.to_tag.model_q_indices()[i]] = r.q[i];
+    // Keep it only if the arm does not hide the tag: its centre and the plate's four corners
+    // (the white margin the detector needs) must show the plate.
+    std::vector<Eigen::Isometry3d> X;
+    m.model.ForwardKinematicsAllLinks(q, &X);
+    std::vector<RenderInstance> robot_only;
+    m.robot.AppendInstances(X, &robot_only);
+    const RenderImages check = Render(robot_only, Intrinsics(), X_WC);
+    const int plate_label = kRobotLabelBase + m.model.link_index("hand_tag_plate");
+    bool visible = true;
+    const double c = 0.040;
+    for (const Eigen::Vector3d& p_T : {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(-c, -c, 0), Eigen::Vector3d(c, -c, 0),
+                                       Eigen::Vector3d(c, c, 0), Eigen::Vector3d(-c, c, 0)}) {
+      const Eigen::Vector2d px = Intrinsics().Project(X_CT * p_T);
+      const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
+      visible = visible && u >= 0 && v >= 0 && u < check.label.cols && v < check.label.rows &&
+                check.label.at<int>(v, u) == plate_label;
+    }
+    if (!visible) continue;
+    f.q_model = q;
+    f.tag_in_view = true;
+  }
+  std::vector<Eigen::Isometry3d> X_RL;
+  m.model.ForwardKinematicsAllLinks(f.q_model, &X_RL);
+  f.X_WT = X_RL[m.model.link_index("hand_tag")];
+  // Render.
+  std::vector<RenderMesh> scene;
+  for (const auto& b : boxes) {
+    RenderMesh rm;
+    rm.mesh = collision::BoxMesh(b.size, b.center);
+    rm.color_bgr = cv::Vec3b(40, 90, 140);
+    rm.label = 1;
+    scene.push_back(rm);
+  }
+  RenderMesh cup;
+  cup.mesh = CylinderMesh(f.cup_radius_m, f.cup_height_m);
+  cup.color_bgr = cv::Vec3b(30, 30, 210);
+  cup.label = 2;
+  scene.push_back(cup);
+  std::vector<RenderInstance> instances;
+  for (size_t i = 0; i + 1 < scene.size(); ++i) instances.push_back({&scene[i], Eigen::Isometry3d::Identity()});
+  Eigen::Isometry3d X_Wcup = Eigen::Isometry3d::Identity();
+  X_Wcup.translation() = f.cup_center_W;
+  instances.push_back({&scene.back(), X_Wcup});
+  m.robot.AppendInstances(X_RL, &instances);
+  RenderOptions ro;
+  ro.supersample = o.supersample;
+  const RenderImages img = Render(instances, Intrinsics(), X_WC, ro);
+  f.frame.intrinsics = Intrinsics();
+  f.frame.X_WC = X_WC;
+  f.frame.color_bgr = img.color_bgr;
+  f.clean_depth_m = img.depth_m;
+  f.label = img.label;
+  DepthNoiseOptions noise;
+  noise.seed = o.seed;
+  f.frame.depth_m = o.noise ? ApplyDepthNoise(img.depth_m, img.incidence, noise) : img.depth_m.clone();
+  return f;
+}
+
+}  // namespace shelly::perception::bench

@@ -1,0 +1,99 @@
+#include "shelly/perception/occupancy_map.h"
+
+#include <octomap/OcTree.h>
+
+#include <cmath>
+
+namespace shelly::perception {
+
+OccupancyMap::OccupancyMap(MapOptions options)
+    : options_(options), tree_(std::make_shared<octomap::OcTree>(options.resolution_m)) {
+  if (!(options.resolution_m > 0) || !(options.max_range_m > 0) || !(options.clear_margin_m >= 0)) {
+    throw PerceptionError("map: resolution_m and max_range_m must be > 0, clear_margin_m >= 0");
+  }
+}
+
+OccupancyMap::~OccupancyMap() = default;
+
+InsertStats OccupancyMap::Insert(const cv::Mat& depth, const Intrinsics& K, const Eigen::Isometry3d& X_WC) {
+  K.Validate();
+  if (depth.type() != CV_32F || depth.cols != K.width || depth.rows != K.height) {
+    throw PerceptionError("map: depth must be CV_32F and match the intrinsics' size");
+  }
+  if (!X_WC.matrix().allFinite()) throw PerceptionError("map: field 'X_WC' contains NaN or Inf");
+  InsertStats stats;
+  const Eigen::Matrix3f R = X_WC.linear().cast<float>();
+  const Eigen::Vector3f t = X_WC.translation().cast<float>();
+  const float max_range = static_cast<float>(options_.max_range_m);
+
+  if (options_.free_space == MapOptions::FreeSpace::kRayCast) {
+    octomap::Pointcloud cloud;
+    for (int v = 0; v < K.height; ++v) {
+      const float* z = depth.ptr<float>(v);
+      for (int u = 0; u < K.width; ++u) {
+        if (!(z[u] > 0)) continue;
+        const Eigen::Vector3f p = R * K.Unproject(u, v, z[u]).cast<float>() + t;
+        cloud.push_back(p.x(), p.y(), p.z());
+        ++stats.points;
+      }
+    }
+    tree_->insertPointCloud(cloud, octomap::point3d(t.x(), t.y(), t.z()), options_.max_range_m, true, true);
+    tree_->updateInnerOccupancy();
+    return stats;
+  }
+
+  // Occupied cells of this frame.
+  octomap::KeySet hit;
+  for (int v = 0; v < K.height; ++v) {
+    const float* z = depth.ptr<float>(v);
+    for (int u = 0; u < K.width; ++u) {
+      if (!(z[u] > 0)) continue;
+      const Eigen::Vector3f p_C((u - static_cast<float>(K.cx)) / static_cast<float>(K.fx) * z[u],
+                                (v - static_cast<float>(K.cy)) / static_cast<float>(K.fy) * z[u], z[u]);
+      if (p_C.norm() > max_range) continue;
+      const Eigen::Vector3f p = R * p_C + t;
+      octomap::OcTreeKey key;
+      if (tree_->coordToKeyChecked(octomap::point3d(p.x(), p.y(), p.z()), key)) hit.insert(key);
+      ++stats.points;
+    }
+  }
+  // Free space: occupied cells the camera now sees through.
+  const Eigen::Isometry3d X_CW = X_WC.inverse();
+  std::vector<octomap::OcTreeKey> seen_through;
+  for (auto it = tree_->begin_leafs(), end = tree_->end_leafs(); it != end; ++it) {
+    if (!tree_->isNodeOccupied(*it)) continue;
+    const octomap::point3d c = it.getCoordinate();
+    const Eigen::Vector3d p_C = X_CW * Eigen::Vector3d(c.x(), c.y(), c.z());
+    if (p_C.z() <= 0.05 || p_C.norm() > options_.max_range_m) continue;
+    const Eigen::Vector2d px = K.Project(p_C);
+    const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
+    if (u < 0 || v < 0 || u >= K.width || v >= K.height) continue;
+    const float z = depth.at<float>(v, u);
+    if (z > 0 && z > p_C.z() + options_.clear_margin_m && hit.find(it.getKey()) == hit.end()) {
+      seen_through.push_back(it.getKey());
+    }
+  }
+  for (const auto& key : seen_through) tree_->updateNode(key, false, true);
+  for (const auto& key : hit) tree_->updateNode(key, true, true);
+  tree_->updateInnerOccupancy();
+  stats.occupied_cells = static_cast<int>(hit.size());
+  stats.cleared_cells = static_cast<int>(seen_through.size());
+  return stats;
+}
+
+bool OccupancyMap::IsOccupied(const Eigen::Vector3d& p) const {
+  const octomap::OcTreeNode* n = tree_->search(p.x(), p.y(), p.z());
+  return n && tree_->isNodeOccupied(n);
+}
+
+int OccupancyMap::NumOccupiedLeaves() const {
+  int n = 0;
+  for (auto it = tree_->begin_leafs(), end = tree_->end_leafs(); it != end; ++it) n += tree_->isNodeOccupied(*it);
+  return n;
+}
+
+void OccupancyMap::Save(const std::string& path) const {
+  if (!tree_->writeBinaryConst(path)) throw PerceptionError("cannot write OctoMap '" + path + "'");
+}
+
+}  // namespace shelly::perception
