@@ -71,6 +71,7 @@ SimFrame TabletopSimulator::Make(const SimOptions& o) const {
   iko.max_iterations = 20000;
   iko.random_seed = o.seed;
   ik::LmIkSolver solver(m.to_tag, iko);
+  Eigen::VectorXd q_fallback;  // a reached pose whose tag is hidden: the arm is still in view
   for (int attempt = 0; attempt < 60 && !f.tag_in_view; ++attempt) {
     const Eigen::Vector3d ray_C = Eigen::Vector3d(rng.Uniform(0.10, 0.30), rng.Uniform(0.05, 0.25), 1.0).normalized();
     Eigen::Isometry3d X_CT = Eigen::Isometry3d::Identity();
@@ -104,10 +105,14 @@ SimFrame TabletopSimulator::Make(const SimOptions& o) const {
       visible = visible && u >= 0 && v >= 0 && u < check.label.cols && v < check.label.rows &&
                 check.label.at<int>(v, u) == plate_label;
     }
-    if (!visible) continue;
+    if (!visible) {
+      if (q_fallback.size() == 0) q_fallback = q;
+      continue;
+    }
     f.q_model = q;
     f.tag_in_view = true;
   }
+  if (!f.tag_in_view && q_fallback.size() > 0) f.q_model = q_fallback;
   std::vector<Eigen::Isometry3d> X_RL;
   m.model.ForwardKinematicsAllLinks(f.q_model, &X_RL);
   f.X_WT = X_RL[m.model.link_index("hand_tag")];

@@ -61,5 +61,19 @@ expect 2 "unknown benchmark 'planning'" -- bench planning
 expect 0 "free: distance" -- check
 expect 1 "in collision" -- check --config 0,-1.5,0,2.5,0,0,0
 expect 3 "cannot open ACM file '/nonexistent.acm'" -- check --acm /nonexistent.acm
+expect 0 "sim/0001.{depth.png" -- simulate "$tmp/sim" --frames 2 --seed 1
+expect 0 "cup: centre" -- map "$tmp/sim"
+[ -s "$tmp/sim/map.bt" ] || { echo "FAIL: map.bt missing"; fails=$((fails + 1)); }
+expect 0 "tag36h11 id 25" -- tag "$tmp/sim/0000.color.png"
+expect 0 '"id": 25' -- tag "$tmp/sim/0000.color.png" --json
+expect 3 "cannot be read" -- tag /nonexistent.png
+expect 2 "missing IMAGE" -- tag
+expect 3 "no NNNN.depth.png frames" -- map "$tmp"
+out=$("$SHELLY" bench perception --frames 1 --json 2>&1); rc=$?
+if [ "$rc" -gt 1 ] || ! grep -q '"insert_ms": .*"self_filter_ms": .*"leak_rate": .*"cup_error_mm": .*"tag_error_mm": .*"tag_error_rad"' <<<"$out"; then
+  echo "FAIL: shelly bench perception --frames 1 --json -> rc $rc:"; echo "$out"; fails=$((fails + 1))
+else
+  echo "ok: shelly bench perception --json -> $rc"
+fi
 echo "$fails failed"
 [ "$fails" -eq 0 ]

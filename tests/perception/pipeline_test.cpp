@@ -1,0 +1,159 @@
+// Self-filter, OctoMap and tabletop detection on seeded simulated frames (the renderer knows
+// the truth).
+#include <gtest/gtest.h>
+#include <octomap/OcTree.h>
+
+#include "shelly/perception/occupancy_map.h"
+#include "shelly/perception/self_filter.h"
+#include "shelly/perception/tabletop.h"
+#include "tabletop_sim.h"
+
+namespace shelly::perception {
+namespace {
+
+class PipelineTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    model_ = new ik::RobotModel(ik::RobotModel::FromUrdfFile(SHELLY_URDF));
+    const bench::TabletopSimulator sim(*model_);
+    for (std::uint64_t seed : {11, 12, 13}) {
+      bench::SimOptions o;
+      o.seed = seed;
+      frames_.push_back(sim.Make(o));
+    }
+  }
+  static void TearDownTestSuite() {
+    delete model_;
+    frames_.clear();
+  }
+  static ik::RobotModel* model_;
+  static std::vector<bench::SimFrame> frames_;
+};
+ik::RobotModel* PipelineTest::model_ = nullptr;
+std::vector<bench::SimFrame> PipelineTest::frames_;
+
+TEST_F(PipelineTest, SelfFilterRemovesTheArmAndKeepsTheTable) {
+  const SelfFilter filter(*model_);
+  long robot = 0, leaked = 0, table = 0, kept = 0;
+  for (const auto& f : frames_) {
+    const cv::Mat out = filter.Apply(f.frame.depth_m, f.frame.intrinsics, f.frame.X_WC, f.q_model);
+    for (int v = 0; v < out.rows; ++v) {
+      for (int u = 0; u < out.cols; ++u) {
+        if (!(f.frame.depth_m.at<float>(v, u) > 0)) continue;
+        const int label = f.label.at<int>(v, u);
+        if (IsRobotLabel(label)) {
+          ++robot;
+          leaked += out.at<float>(v, u) > 0;
+        } else if (label == 1) {
+          ++table;
+          kept += out.at<float>(v, u) > 0;
+        }
+      }
+    }
+  }
+  ASSERT_GT(robot, 10000);  // the arm is in view
+  EXPECT_LT(static_cast<double>(leaked) / robot, 0.01);
+  // What goes of the table is the padded arm's silhouette margin (2 cm padding, 2 px): with the
+  // arm over the table that is a few per cent of its pixels (measured 4 % on these frames).
+  EXPECT_GT(static_cast<double>(kept) / table, 0.95);
+}
+
+TEST_F(PipelineTest, TableAndCupWithinThreeMillimetres) {
+  const SelfFilter filter(*model_);
+  for (const auto& f : frames_) {
+    const cv::Mat out = filter.Apply(f.frame.depth_m, f.frame.intrinsics, f.frame.X_WC, f.q_model);
+    const Tabletop t = DetectTabletop(DepthToPoints(out, f.frame.intrinsics, f.frame.X_WC));
+    ASSERT_TRUE(t.table_found);
+    EXPECT_LT(std::acos(std::min(1.0, t.normal_W.z())), 0.01);
+    EXPECT_NEAR(t.offset_m, 0.75, 0.003);
+    ASSERT_TRUE(t.cup_found);
+    EXPECT_LT((t.cup_center_W - f.cup_center_W).norm(), 0.003);
+    EXPECT_NEAR(t.cup_radius_m, f.cup_radius_m, 0.003);
+  }
+}
+
+TEST_F(PipelineTest, NoCupIsAFlagNotAnError) {
+  const auto& f = frames_[0];
+  cv::Mat depth = f.frame.depth_m.clone();
+  depth.setTo(0, f.label == 2);  // remove the cup's pixels
+  const SelfFilter filter(*model_);
+  const cv::Mat out = filter.Apply(depth, f.frame.intrinsics, f.frame.X_WC, f.q_model);
+  const Tabletop t = DetectTabletop(DepthToPoints(out, f.frame.intrinsics, f.frame.X_WC));
+  EXPECT_TRUE(t.table_found);
+  EXPECT_FALSE(t.cup_found);
+  EXPECT_FALSE(DetectTabletop({}).table_found);
+}
+
+TEST_F(PipelineTest, OctoMapCellsLieOnTheSceneAndClearWhenTheCupGoes) {
+  const auto& f = frames_[1];
+  const SelfFilter filter(*model_);
+  const cv::Mat out = filter.Apply(f.clean_depth_m, f.frame.intrinsics, f.frame.X_WC, f.q_model);
+  OccupancyMap map;
+  map.Insert(out, f.frame.intrinsics, f.frame.X_WC);
+  // Every occupied cell is on the table top (z 0.75) or on the cup (within a cell and a half).
+  int on_scene = 0, total = 0;
+  for (auto it = map.tree()->begin_leafs(); it != map.tree()->end_leafs(); ++it) {
+    if (!map.tree()->isNodeOccupied(*it)) continue;
+    ++total;
+    const Eigen::Vector3d c(it.getX(), it.getY(), it.getZ());
+    const Eigen::Vector2d d_xy = (c - f.cup_center_W).head<2>();
+    const bool table = std::abs(c.z() - 0.75) < 0.015;
+    const bool cup = d_xy.norm() < f.cup_radius_m + 0.015 && std::abs(c.z() - f.cup_center_W.z()) < 0.5 * f.cup_height_m + 0.015;
+    on_scene += table || cup;
+  }
+  ASSERT_GT(total, 3000);
+  EXPECT_GT(static_cast<double>(on_scene) / total, 0.97);  // the rest: the table's edge faces and legs
+  const Eigen::Vector3d cup_side = f.cup_center_W - Eigen::Vector3d(0, 0, 0);
+  int cup_cells = 0;
+  for (auto it = map.tree()->begin_leafs(); it != map.tree()->end_leafs(); ++it) {
+    if (map.tree()->isNodeOccupied(*it) && (Eigen::Vector3d(it.getX(), it.getY(), it.getZ()) - cup_side).head<2>().norm() < f.cup_radius_m + 0.01 &&
+        it.getZ() > 0.76) {
+      ++cup_cells;
+    }
+  }
+  ASSERT_GT(cup_cells, 30);
+  // The cup is taken away: the camera now sees the table through where it stood.
+  cv::Mat without = f.clean_depth_m.clone();
+  const Eigen::Isometry3d X_CW = f.frame.X_WC.inverse();
+  for (int v = 0; v < without.rows; ++v) {
+    for (int u = 0; u < without.cols; ++u) {
+      if (f.label.at<int>(v, u) != 2) continue;
+      // Depth of the table top plane z = 0.75 along this pixel's ray.
+      const Eigen::Vector3d ray_W = f.frame.X_WC.linear() * f.frame.intrinsics.Unproject(u, v, 1.0);
+      const double t = (0.75 - f.frame.X_WC.translation().z()) / ray_W.z();
+      without.at<float>(v, u) = static_cast<float>(t);
+    }
+  }
+  (void)X_CW;
+  const cv::Mat out2 = filter.Apply(without, f.frame.intrinsics, f.frame.X_WC, f.q_model);
+  for (int k = 0; k < 5; ++k) map.Insert(out2, f.frame.intrinsics, f.frame.X_WC);
+  int still = 0;
+  for (auto it = map.tree()->begin_leafs(); it != map.tree()->end_leafs(); ++it) {
+    if (map.tree()->isNodeOccupied(*it) && (Eigen::Vector3d(it.getX(), it.getY(), it.getZ()) - cup_side).head<2>().norm() < f.cup_radius_m - 0.01 &&
+        it.getZ() > 0.77) {
+      ++still;
+    }
+  }
+  EXPECT_EQ(still, 0);
+  // The map reads back with OctoMap.
+  const std::string bt = ::testing::TempDir() + "/map.bt";
+  map.Save(bt);
+  octomap::OcTree back(0.01);
+  ASSERT_TRUE(back.readBinary(bt));
+  EXPECT_GT(back.getNumLeafNodes(), 1000u);
+}
+
+TEST(PerceptionBadInputTest, MapAndFilterRejectMismatchedDepth) {
+  OccupancyMap map;
+  const Intrinsics K;
+  EXPECT_THROW(map.Insert(cv::Mat::zeros(10, 10, CV_32F), K, Eigen::Isometry3d::Identity()), PerceptionError);
+  Eigen::Isometry3d bad = Eigen::Isometry3d::Identity();
+  bad.translation().x() = std::nan("");
+  EXPECT_THROW(map.Insert(cv::Mat::zeros(K.height, K.width, CV_32F), K, bad), PerceptionError);
+  MapOptions o;
+  o.resolution_m = 0;
+  EXPECT_THROW(OccupancyMap{o}, PerceptionError);
+}
+
+}  // namespace
+}  // namespace shelly::perception
