@@ -1,5 +1,6 @@
 #include "shelly/perception/camera.h"
 
+#include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 
 #include <cmath>
@@ -38,6 +39,32 @@ void Intrinsics::Validate() const {
   for (const auto& [v, name] : {std::pair{cx, "cx"}, {cy, "cy"}, {k1, "k1"}, {k2, "k2"}, {p1, "p1"}, {p2, "p2"}, {k3, "k3"}}) {
     if (!std::isfinite(v)) throw PerceptionError(std::string("intrinsics: field '") + name + "' is not finite");
   }
+}
+
+cv::Mat PixelRays(const Intrinsics& K) {
+  K.Validate();
+  cv::Mat rays(K.height, K.width, CV_32FC2);
+  if (!K.HasDistortion()) {
+    for (int v = 0; v < K.height; ++v) {
+      for (int u = 0; u < K.width; ++u) {
+        rays.at<cv::Vec2f>(v, u) = cv::Vec2f(static_cast<float>((u - K.cx) / K.fx), static_cast<float>((v - K.cy) / K.fy));
+      }
+    }
+    return rays;
+  }
+  std::vector<cv::Point2f> px, out;
+  px.reserve(static_cast<size_t>(K.width) * K.height);
+  for (int v = 0; v < K.height; ++v) {
+    for (int u = 0; u < K.width; ++u) px.emplace_back(static_cast<float>(u), static_cast<float>(v));
+  }
+  cv::undistortPoints(px, out, K.K(), K.Distortion());
+  for (int v = 0; v < K.height; ++v) {
+    for (int u = 0; u < K.width; ++u) {
+      const cv::Point2f& p = out[static_cast<size_t>(v) * K.width + u];
+      rays.at<cv::Vec2f>(v, u) = cv::Vec2f(p.x, p.y);
+    }
+  }
+  return rays;
 }
 
 cv::Mat ReadDepthPng(const std::string& path, const Intrinsics& intrinsics, double scale) {

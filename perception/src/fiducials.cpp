@@ -189,4 +189,18 @@ std::vector<TagDetection> DetectTags(const cv::Mat& image, const Intrinsics& K, 
   return out;
 }
 
+Eigen::Isometry3d HandPoseFromTag(const ik::RobotModel& model, const Eigen::Isometry3d& X_WC,
+                                  const Eigen::Isometry3d& X_CT, const std::string& tag_link,
+                                  const std::string& hand_link) {
+  const int tag = model.link_index(tag_link), hand = model.link_index(hand_link);
+  std::vector<Eigen::Isometry3d> X_home, X_mid;
+  model.ForwardKinematicsAllLinks(model.home_configuration(), &X_home);
+  model.ForwardKinematicsAllLinks(0.5 * (model.lower_limits() + model.upper_limits()), &X_mid);
+  const Eigen::Isometry3d X_TH = X_home[tag].inverse() * X_home[hand];
+  if (!X_TH.isApprox(X_mid[tag].inverse() * X_mid[hand], 1e-9)) {
+    throw PerceptionError("HandPoseFromTag: links '" + tag_link + "' and '" + hand_link + "' are not rigidly connected");
+  }
+  return X_WC * X_CT * X_TH;
+}
+
 }  // namespace shelly::perception

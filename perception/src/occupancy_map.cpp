@@ -25,6 +25,10 @@ InsertStats OccupancyMap::Insert(const cv::Mat& depth, const Intrinsics& K, cons
   const Eigen::Matrix3f R = X_WC.linear().cast<float>();
   const Eigen::Vector3f t = X_WC.translation().cast<float>();
   const float max_range = static_cast<float>(options_.max_range_m);
+  if (rays_.empty() || rays_.cols != K.width || rays_.rows != K.height || !(rays_K_ == K)) {
+    rays_ = PixelRays(K);
+    rays_K_ = K;
+  }
 
   if (options_.free_space == MapOptions::FreeSpace::kRayCast) {
     octomap::Pointcloud cloud;
@@ -32,7 +36,8 @@ InsertStats OccupancyMap::Insert(const cv::Mat& depth, const Intrinsics& K, cons
       const float* z = depth.ptr<float>(v);
       for (int u = 0; u < K.width; ++u) {
         if (!(z[u] > 0)) continue;
-        const Eigen::Vector3f p = R * K.Unproject(u, v, z[u]).cast<float>() + t;
+        const cv::Vec2f r = rays_.at<cv::Vec2f>(v, u);
+        const Eigen::Vector3f p = R * Eigen::Vector3f(r[0] * z[u], r[1] * z[u], z[u]) + t;
         cloud.push_back(p.x(), p.y(), p.z());
         ++stats.points;
       }
@@ -48,8 +53,8 @@ InsertStats OccupancyMap::Insert(const cv::Mat& depth, const Intrinsics& K, cons
     const float* z = depth.ptr<float>(v);
     for (int u = 0; u < K.width; ++u) {
       if (!(z[u] > 0)) continue;
-      const Eigen::Vector3f p_C((u - static_cast<float>(K.cx)) / static_cast<float>(K.fx) * z[u],
-                                (v - static_cast<float>(K.cy)) / static_cast<float>(K.fy) * z[u], z[u]);
+      const cv::Vec2f r = rays_.at<cv::Vec2f>(v, u);
+      const Eigen::Vector3f p_C(r[0] * z[u], r[1] * z[u], z[u]);
       if (p_C.norm() > max_range) continue;
       const Eigen::Vector3f p = R * p_C + t;
       octomap::OcTreeKey key;
@@ -65,7 +70,7 @@ InsertStats OccupancyMap::Insert(const cv::Mat& depth, const Intrinsics& K, cons
     const octomap::point3d c = it.getCoordinate();
     const Eigen::Vector3d p_C = X_CW * Eigen::Vector3d(c.x(), c.y(), c.z());
     if (p_C.z() <= 0.05 || p_C.norm() > options_.max_range_m) continue;
-    const Eigen::Vector2d px = K.Project(p_C);
+    const Eigen::Vector2d px = K.ProjectDistorted(p_C);
     const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
     if (u < 0 || v < 0 || u >= K.width || v >= K.height) continue;
     const float z = depth.at<float>(v, u);

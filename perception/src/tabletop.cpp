@@ -11,11 +11,16 @@ namespace shelly::perception {
 
 std::vector<Eigen::Vector3d> DepthToPoints(const cv::Mat& depth, const Intrinsics& K, const Eigen::Isometry3d& X_WC,
                                            int stride) {
+  if (depth.type() != CV_32F || depth.cols != K.width || depth.rows != K.height) {
+    throw PerceptionError("DepthToPoints: depth must be CV_32F and match the intrinsics' size");
+  }
+  const cv::Mat rays = PixelRays(K);
   std::vector<Eigen::Vector3d> pts;
   for (int v = 0; v < depth.rows; v += stride) {
     for (int u = 0; u < depth.cols; u += stride) {
       const float z = depth.at<float>(v, u);
-      if (z > 0) pts.push_back(X_WC * K.Unproject(u, v, z));
+      const cv::Vec2f r = rays.at<cv::Vec2f>(v, u);
+      if (z > 0) pts.push_back(X_WC * Eigen::Vector3d(r[0] * z, r[1] * z, z));
     }
   }
   return pts;

@@ -7,6 +7,7 @@
 
 #include "random.h"
 #include "shelly/perception/simulated_camera.h"
+#include "tabletop_sim.h"
 
 namespace shelly::perception {
 namespace {
@@ -76,6 +77,24 @@ TEST(TagDetectionTest, NoTagNoDetectionAndBadInputIsAnError) {
   Intrinsics bad = K;
   bad.fx = std::nan("");
   EXPECT_THROW(DetectTags(blank, bad), PerceptionError);
+}
+
+TEST(HandPoseFromTagTest, SimulatedFrameGivesTheHandWithinThreeMillimetres) {
+  const ik::RobotModel model = ik::RobotModel::FromUrdfFile(SHELLY_URDF);
+  const bench::TabletopSimulator sim(model);
+  bench::SimOptions o;
+  o.seed = 1;  // a frame whose tag is in view
+  const bench::SimFrame f = sim.Make(o);
+  ASSERT_TRUE(f.tag_in_view);
+  const auto dets = DetectTags(f.frame.color_bgr, f.frame.intrinsics);
+  ASSERT_EQ(dets.size(), 1u);
+  const Eigen::Isometry3d X_WH = HandPoseFromTag(model, f.frame.X_WC, dets[0].X_CT);
+  std::vector<Eigen::Isometry3d> X;
+  model.ForwardKinematicsAllLinks(f.q_model, &X);
+  const Eigen::Isometry3d& truth = X[model.link_index("grabPositionHandR")];
+  EXPECT_LT((X_WH.translation() - truth.translation()).norm(), 0.003);
+  EXPECT_LT(Eigen::AngleAxisd(X_WH.linear() * truth.linear().transpose()).angle(), 0.01);
+  EXPECT_THROW(HandPoseFromTag(model, f.frame.X_WC, dets[0].X_CT, "hand_tag", "rightElbow_link"), PerceptionError);
 }
 
 TEST(RgbdIoTest, DepthRoundTripAndErrorsNameTheFile) {

@@ -136,3 +136,29 @@ TEST(DepthNoiseTest, EdgesGrazingAnglesAndRangeLimitsGoMissing) {
 
 }  // namespace
 }  // namespace shelly::perception
+
+namespace shelly::perception {
+namespace {
+
+TEST(PixelRaysTest, InvertTheDistortedProjection) {
+  Intrinsics K;
+  K.k1 = -0.2;
+  K.k2 = 0.05;
+  K.p1 = 0.001;
+  K.p2 = -0.002;
+  const cv::Mat rays = PixelRays(K);
+  for (int v = 0; v < K.height; v += 37) {
+    for (int u = 0; u < K.width; u += 41) {
+      const cv::Vec2f r = rays.at<cv::Vec2f>(v, u);
+      const Eigen::Vector2d px = K.ProjectDistorted(Eigen::Vector3d(r[0], r[1], 1.0));
+      EXPECT_NEAR(px.x(), u, 0.02);
+      EXPECT_NEAR(px.y(), v, 0.02);
+    }
+  }
+  const Intrinsics plain;
+  const cv::Vec2f r = PixelRays(plain).at<cv::Vec2f>(100, 200);
+  EXPECT_NEAR(r[0], (200 - plain.cx) / plain.fx, 1e-6);
+}
+
+}  // namespace
+}  // namespace shelly::perception

@@ -28,15 +28,33 @@ struct Intrinsics {
   cv::Matx33d K() const { return {fx, 0, cx, 0, fy, cy, 0, 0, 1}; }
   cv::Mat Distortion() const { return (cv::Mat_<double>(1, 5) << k1, k2, p1, p2, k3); }
   bool HasDistortion() const { return k1 != 0 || k2 != 0 || p1 != 0 || p2 != 0 || k3 != 0; }
+  bool operator==(const Intrinsics& o) const {
+    return width == o.width && height == o.height && fx == o.fx && fy == o.fy && cx == o.cx && cy == o.cy &&
+           k1 == o.k1 && k2 == o.k2 && p1 == o.p1 && p2 == o.p2 && k3 == o.k3;
+  }
   /// Pixel of a point in the optical frame (no distortion applied).
   Eigen::Vector2d Project(const Eigen::Vector3d& p_C) const {
     return {fx * p_C.x() / p_C.z() + cx, fy * p_C.y() / p_C.z() + cy};
   }
-  /// Point at depth z (m) on the ray of pixel (u, v), in the optical frame.
+  /// Pixel of a point in the optical frame through the distortion model (OpenCV's).
+  Eigen::Vector2d ProjectDistorted(const Eigen::Vector3d& p_C) const {
+    const double x = p_C.x() / p_C.z(), y = p_C.y() / p_C.z(), r2 = x * x + y * y;
+    const double radial = 1 + k1 * r2 + k2 * r2 * r2 + k3 * r2 * r2 * r2;
+    const double xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x);
+    const double yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y;
+    return {fx * xd + cx, fy * yd + cy};
+  }
+  /// Point at depth z (m) on the ray of pixel (u, v) of an undistorted image, in the optical
+  /// frame (PixelRays handles distortion).
   Eigen::Vector3d Unproject(double u, double v, double z) const {
     return {(u - cx) / fx * z, (v - cy) / fy * z, z};
   }
 };
+
+/// Normalised ray (x/z, y/z) of every pixel, CV_32FC2 (height x width): the pinhole inverse
+/// without distortion, OpenCV's undistortPoints with it. Depth images with lens distortion
+/// are unprojected through this table, so no pixel is misplaced.
+cv::Mat PixelRays(const Intrinsics& intrinsics);
 
 /// One RGB-D frame: depth (CV_32F, metres, 0 = missing), colour (CV_8UC3, BGR; may be empty),
 /// intrinsics, and the pose of the optical frame in the robot's root frame.

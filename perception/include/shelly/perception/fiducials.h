@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "shelly/ik/robot_model.h"
 #include "shelly/perception/camera.h"
 
 namespace shelly::perception {
@@ -41,5 +42,13 @@ struct TagDetectorOptions {
 /// @throws PerceptionError for an unknown family, bad intrinsics or a wrongly sized image.
 std::vector<TagDetection> DetectTags(const cv::Mat& image, const Intrinsics& intrinsics,
                                      const TagDetectorOptions& options = {});
+
+/// The hand's pose in W from a tag seen by a camera at X_WC: X_WH = X_WC X_CT X_TH, where X_TH
+/// is the URDF's fixed transform from the tag's frame link to the hand link.
+/// @throws ik::ModelError if a link is unknown; PerceptionError if the two links are not
+///         rigidly connected (their relative pose changes with the joints).
+Eigen::Isometry3d HandPoseFromTag(const ik::RobotModel& model, const Eigen::Isometry3d& X_WC,
+                                  const Eigen::Isometry3d& X_CT, const std::string& tag_link = "hand_tag",
+                                  const std::string& hand_link = "grabPositionHandR");
 
 }  // namespace shelly::perception

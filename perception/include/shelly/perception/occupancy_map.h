@@ -52,6 +52,8 @@ class OccupancyMap {
  private:
   MapOptions options_;
   std::shared_ptr<octomap::OcTree> tree_;
+  cv::Mat rays_;  // PixelRays of the last intrinsics
+  Intrinsics rays_K_;
 };
 
 }  // namespace shelly::perception
