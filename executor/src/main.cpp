@@ -821,13 +821,15 @@ int CmdBenchPerception(Args args) {
     std::fprintf(stderr, "\r  frame %d / %d", done, total);
     if (done == total) std::fprintf(stderr, "\n");
   });
-  const bool goal = r.self_filter_ms + r.insert_ms <= 30.0 && r.leak_rate < 0.01 && r.cups_found == r.frames &&
+  const bool goal = std::max(r.self_filter_ms, r.self_filter_arm_ms) + r.insert_ms <= 30.0 && r.leak_rate < 0.01 && r.cups_found == r.frames &&
                     r.cup_error_max_mm <= 3.0 && r.tags_detected > 0 && r.tag_error_max_mm <= 2.0 &&
                     r.tag_error_max_rad <= 0.01;
   if (json) {
     std::ostringstream o;
     o.precision(5);
-    o << "{\"frames\": " << r.frames << ", \"insert_ms\": " << r.insert_ms << ", \"self_filter_ms\": " << r.self_filter_ms
+    o << "{\"frames\": " << r.frames << ", \"insert_ms\": " << r.insert_ms << ", \"insert_raycast_ms\": " << r.insert_raycast_ms
+      << ", \"self_filter_ms\": " << r.self_filter_ms << ", \"self_filter_arm_in_view_ms\": " << r.self_filter_arm_ms
+      << ", \"frames_with_arm\": " << r.frames_with_arm
       << ", \"leak_rate\": " << r.leak_rate << ", \"cups_found\": " << r.cups_found << ", \"cup_error_mm\": " << r.cup_error_mm
       << ", \"cup_error_max_mm\": " << r.cup_error_max_mm << ", \"tags_in_view\": " << r.tags_in_view
       << ", \"tags_detected\": " << r.tags_detected << ", \"tag_error_mm\": " << r.tag_error_mm
@@ -839,6 +841,8 @@ int CmdBenchPerception(Args args) {
                 static_cast<unsigned long long>(opt.seed));
     std::printf("  self-filter %.2f ms + OctoMap insert at 1 cm %.2f ms (medians) = %.2f ms   goal <= 30\n",
                 r.self_filter_ms, r.insert_ms, r.self_filter_ms + r.insert_ms);
+    std::printf("  self-filter with the arm in view (%d frames): %.2f ms (median)\n", r.frames_with_arm, r.self_filter_arm_ms);
+    std::printf("  (OctoMap's own ray casting of the same frames, discretized + lazy: %.1f ms)\n", r.insert_raycast_ms);
     std::printf("  arm pixels leaking into the map %.3f %%   goal < 1 %%\n", 100.0 * r.leak_rate);
     std::printf("  cup found %d / %d, centre error mean %.2f mm, max %.2f mm   goal <= 3 mm\n", r.cups_found, r.frames,
                 r.cup_error_mm, r.cup_error_max_mm);

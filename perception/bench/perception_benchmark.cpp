@@ -31,7 +31,7 @@ PerceptionBenchReport RunPerceptionBenchmark(const PerceptionBenchOptions& opt,
   const TabletopSimulator sim(model);
   const SelfFilter filter(model);
   PerceptionBenchReport rep;
-  std::vector<double> filter_ms, insert_ms;
+  std::vector<double> filter_ms, insert_ms, raycast_ms, filter_arm_ms;
   long robot_px = 0, leaked_px = 0;
   for (int k = 0; k < opt.frames; ++k) {
     SimOptions so;
@@ -45,12 +45,24 @@ PerceptionBenchReport RunPerceptionBenchmark(const PerceptionBenchOptions& opt,
     t0 = Clock::now();
     map.Insert(filtered, K, f.frame.X_WC);
     insert_ms.push_back(Ms(t0));
+    MapOptions ray;
+    ray.free_space = MapOptions::FreeSpace::kRayCast;
+    OccupancyMap ray_map(ray);
+    t0 = Clock::now();
+    ray_map.Insert(filtered, K, f.frame.X_WC);
+    raycast_ms.push_back(Ms(t0));
+    long frame_robot_px = 0;
     for (int v = 0; v < K.height; ++v) {
       for (int u = 0; u < K.width; ++u) {
         if (!IsRobotLabel(f.label.at<int>(v, u)) || !(f.frame.depth_m.at<float>(v, u) > 0)) continue;
-        ++robot_px;
+        ++frame_robot_px;
         leaked_px += filtered.at<float>(v, u) > 0;
       }
+    }
+    robot_px += frame_robot_px;
+    if (frame_robot_px >= 5000) {
+      ++rep.frames_with_arm;
+      filter_arm_ms.push_back(filter_ms.back());
     }
     const Tabletop tt = DetectTabletop(DepthToPoints(filtered, K, f.frame.X_WC, 1));
     if (tt.cup_found) {
@@ -77,7 +89,9 @@ PerceptionBenchReport RunPerceptionBenchmark(const PerceptionBenchOptions& opt,
   }
   rep.frames = opt.frames;
   rep.self_filter_ms = Median(filter_ms);
+  rep.self_filter_arm_ms = Median(filter_arm_ms);
   rep.insert_ms = Median(insert_ms);
+  rep.insert_raycast_ms = Median(raycast_ms);
   rep.leak_rate = robot_px ? static_cast<double>(leaked_px) / robot_px : 0.0;
   if (rep.cups_found) rep.cup_error_mm /= rep.cups_found;
   if (rep.tags_detected) {
