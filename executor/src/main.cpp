@@ -618,8 +618,20 @@ int CmdCheck(Args args) {
   return kExitOk;
 }
 
+// --fx --fy --cx --cy --k1 --k2 --p1 --p2 --k3 over `K` (whose size is already set).
+void IntrinsicsFromArgs(Args* args, shelly::perception::Intrinsics* K) {
+  const std::pair<const char*, double*> fields[] = {{"--fx", &K->fx}, {"--fy", &K->fy}, {"--cx", &K->cx}, {"--cy", &K->cy},
+                                                    {"--k1", &K->k1}, {"--k2", &K->k2}, {"--p1", &K->p1}, {"--p2", &K->p2},
+                                                    {"--k3", &K->k3}};
+  for (const auto& [flag, value] : fields) {
+    const auto v = args->Option(flag, 1);
+    if (!v.empty()) *value = ParseDouble(v[0], flag);
+  }
+  K->Validate();
+}
+
 const char* kTagHelp =
-    "usage: shelly tag IMAGE [--fx F --fy F --cx C --cy C] [--size M] [--family NAME] [--json]\n"
+    "usage: shelly tag IMAGE [--fx F --fy F --cx C --cy C --k1 .. --k3] [--size M] [--family NAME] [--json]\n"
     "  Detects AprilTags (default tag36h11, 0.070 m black square; Shelly's head camera\n"
     "  intrinsics: f 523.5 px, centre of the image) and prints id, corners (px, top-left of\n"
     "  the printed tag first) and the pose of the tag in the camera's optical frame (x right,\n"
@@ -633,22 +645,18 @@ int CmdTag(Args args) {
   const bool json = args.Flag("--json");
   shelly::perception::Intrinsics K;
   shelly::perception::TagDetectorOptions o;
-  const auto fx = args.Option("--fx", 1), fy = args.Option("--fy", 1), cx = args.Option("--cx", 1),
-             cy = args.Option("--cy", 1), size = args.Option("--size", 1), family = args.Option("--family", 1);
+  const auto size = args.Option("--size", 1), family = args.Option("--family", 1);
   if (!size.empty()) o.tag_size_m = ParseDouble(size[0], "--size");
   if (!family.empty()) o.family = family[0];
   const std::string path = args.Positional("IMAGE");
-  args.ExpectEmpty();
   const cv::Mat image = cv::imread(path, cv::IMREAD_COLOR);
   if (image.empty()) throw shelly::perception::PerceptionError("image '" + path + "' cannot be read");
   K.width = image.cols;
   K.height = image.rows;
   K.cx = (image.cols - 1) / 2.0;
   K.cy = (image.rows - 1) / 2.0;
-  if (!fx.empty()) K.fx = ParseDouble(fx[0], "--fx");
-  if (!fy.empty()) K.fy = ParseDouble(fy[0], "--fy");
-  if (!cx.empty()) K.cx = ParseDouble(cx[0], "--cx");
-  if (!cy.empty()) K.cy = ParseDouble(cy[0], "--cy");
+  IntrinsicsFromArgs(&args, &K);
+  args.ExpectEmpty();
   const auto dets = shelly::perception::DetectTags(image, K, o);
   std::ostringstream out;
   out.precision(6);
@@ -719,11 +727,14 @@ int CmdSimulate(Args args) {
 }
 
 const char* kMapHelp =
-    "usage: shelly map DIR [--out FILE.bt] [--resolution M] [--max-range M] [--raycast] [--urdf PATH]\n"
+    "usage: shelly map DIR [--out FILE.bt] [--resolution M] [--max-range M] [--raycast] [--depth-scale M]\n"
+    "                  [--fx F --fy F --cx C --cy C --k1 .. --k3] [--urdf PATH]\n"
     "  Reads every NNNN.depth.png with its NNNN.joints in DIR (see 'shelly simulate'), removes\n"
     "  the robot (self-filter), inserts the frames into an OctoMap (default 0.01 m, 2 m range;\n"
     "  --raycast: OctoMap's full free-space ray casting), writes FILE.bt (default DIR/map.bt)\n"
-    "  and prints the table plane and the cup found in the last frame. Exit 1 if no cup.\n";
+    "  and prints the table plane and the cup found in the last frame. Exit 1 if no cup.\n"
+    "  Intrinsics default to Shelly's head camera (640x480, f 523.5 px, centred); depth units\n"
+    "  default to 0.001 m.\n";
 
 int CmdMap(Args args) {
   if (args.Flag("--help") || args.Flag("-h")) {
@@ -733,8 +744,12 @@ int CmdMap(Args args) {
   const std::string urdf = UrdfPath(&args);
   const auto out = args.Option("--out", 1), res = args.Option("--resolution", 1), range = args.Option("--max-range", 1);
   const bool raycast = args.Flag("--raycast");
+  const auto depth_scale = args.Option("--depth-scale", 1);
+  shelly::perception::Intrinsics K;
+  IntrinsicsFromArgs(&args, &K);
   const std::string dir = args.Positional("DIR");
   args.ExpectEmpty();
+  const double scale = depth_scale.empty() ? 0.001 : ParseDouble(depth_scale[0], "--depth-scale");
   const RobotModel model = RobotModel::FromUrdfFile(urdf);
   const KinematicChain head(model, "base_link", "rgbd_optical_frame");
   shelly::perception::MapOptions mo;
@@ -743,8 +758,10 @@ int CmdMap(Args args) {
   if (raycast) mo.free_space = shelly::perception::MapOptions::FreeSpace::kRayCast;
   shelly::perception::OccupancyMap map(mo);
   const shelly::perception::SelfFilter filter(model);
-  const shelly::perception::Intrinsics K;
   std::vector<std::string> stems;
+  if (!std::filesystem::is_directory(dir)) {
+    throw shelly::perception::PerceptionError("frames directory '" + dir + "' does not exist");
+  }
   for (const auto& e : std::filesystem::directory_iterator(dir)) {
     const std::string name = e.path().filename().string();
     const auto pos = name.find(".depth.png");
@@ -754,7 +771,7 @@ int CmdMap(Args args) {
   if (stems.empty()) throw shelly::perception::PerceptionError("no NNNN.depth.png frames in '" + dir + "'");
   shelly::perception::Tabletop last;
   for (const auto& stem : stems) {
-    const cv::Mat depth = shelly::perception::ReadDepthPng(stem + ".depth.png", K);
+    const cv::Mat depth = shelly::perception::ReadDepthPng(stem + ".depth.png", K, scale);
     std::ifstream jf(stem + ".joints");
     if (!jf) throw shelly::perception::PerceptionError("frame '" + stem + "' has no .joints file");
     Eigen::VectorXd q = model.home_configuration();

@@ -69,6 +69,8 @@ expect 0 '"id": 25' -- tag "$tmp/sim/0000.color.png" --json
 expect 3 "cannot be read" -- tag /nonexistent.png
 expect 2 "missing IMAGE" -- tag
 expect 3 "no NNNN.depth.png frames" -- map "$tmp"
+expect 3 "frames directory '/nonexistent_frames' does not exist" -- map /nonexistent_frames
+expect 3 "field 'fx'" -- map "$tmp/sim" --fx -5
 out=$("$SHELLY" bench perception --frames 1 --json 2>&1); rc=$?
 if [ "$rc" -gt 1 ] || ! grep -q '"insert_ms": .*"self_filter_ms": .*"leak_rate": .*"cup_error_mm": .*"tag_error_mm": .*"tag_error_rad"' <<<"$out"; then
   echo "FAIL: shelly bench perception --frames 1 --json -> rc $rc:"; echo "$out"; fails=$((fails + 1))
