@@ -33,6 +33,25 @@ Family MakeFamily(const std::string& name) {
   throw PerceptionError("tag family '" + name + "' is not one of tag36h11, tag25h9, tag16h5, tagStandard41h12");
 }
 
+// Both poses of the planar ambiguity (IPPE, Collins & Bartoli 2014), the better one, then
+// Levenberg-Marquardt on the corners. False if OpenCV finds none.
+bool SolveSquarePose(const std::vector<cv::Point3d>& object, const std::vector<cv::Point2d>& image_points,
+                     const Intrinsics& K, cv::Mat* rvec, cv::Mat* tvec) {
+  std::vector<cv::Mat> rvecs, tvecs;
+  std::vector<double> errors;
+  cv::solvePnPGeneric(object, image_points, K.K(), K.Distortion(), rvecs, tvecs, false, cv::SOLVEPNP_IPPE_SQUARE,
+                      cv::noArray(), cv::noArray(), errors);
+  if (rvecs.empty()) return false;
+  size_t best = 0;
+  for (size_t k = 1; k < rvecs.size(); ++k) {
+    if (errors[k] < errors[best]) best = k;
+  }
+  *rvec = rvecs[best];
+  *tvec = tvecs[best];
+  cv::solvePnPRefineLM(object, image_points, K.K(), K.Distortion(), *rvec, *tvec);
+  return true;
+}
+
 // The tag's printed pattern (black square plus half a cell of white margin), 10 px a cell.
 cv::Mat TagTemplate(apriltag_family_t* family, int id, int px_per_cell) {
   image_u8_t* im = apriltag_to_image(family, id);
@@ -142,30 +161,11 @@ std::vector<TagDetection> DetectTags(const cv::Mat& image, const Intrinsics& K, 
     // OpenCV and Intrinsics put them at integers.
     std::vector<cv::Point2d> image_points;
     for (int k = 0; k < 4; ++k) image_points.emplace_back(det->p[k][0] - 0.5, det->p[k][1] - 0.5);
-    // Both poses of the planar ambiguity (IPPE, Collins & Bartoli 2014), the better one,
-    // then Levenberg-Marquardt on the corners.
-    std::vector<cv::Mat> rvecs, tvecs;
-    std::vector<double> errors;
-    cv::solvePnPGeneric(object, image_points, K.K(), K.Distortion(), rvecs, tvecs, false, cv::SOLVEPNP_IPPE_SQUARE,
-                        cv::noArray(), cv::noArray(), errors);
-    if (rvecs.empty()) continue;
-    size_t best = 0;
-    for (size_t k = 1; k < rvecs.size(); ++k) {
-      if (errors[k] < errors[best]) best = k;
-    }
-    cv::Mat rvec = rvecs[best], tvec = tvecs[best];
-    cv::solvePnPRefineLM(object, image_points, K.K(), K.Distortion(), rvec, tvec);
+    cv::Mat rvec, tvec;
+    if (!SolveSquarePose(object, image_points, K, &rvec, &tvec)) continue;
     if (options.refine_photometric && !K.HasDistortion()) {
       RefineCornersPhotometric(gray, fam.family, det->id, K, s, rvec, tvec, &image_points);
-      cv::solvePnPGeneric(object, image_points, K.K(), K.Distortion(), rvecs, tvecs, false, cv::SOLVEPNP_IPPE_SQUARE,
-                          cv::noArray(), cv::noArray(), errors);
-      best = 0;
-      for (size_t k = 1; k < rvecs.size(); ++k) {
-        if (errors[k] < errors[best]) best = k;
-      }
-      rvec = rvecs[best];
-      tvec = tvecs[best];
-      cv::solvePnPRefineLM(object, image_points, K.K(), K.Distortion(), rvec, tvec);
+      if (!SolveSquarePose(object, image_points, K, &rvec, &tvec)) continue;
     }
     cv::Matx33d R;
     cv::Rodrigues(rvec, R);

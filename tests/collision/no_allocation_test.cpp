@@ -3,31 +3,13 @@
 // shape narrowphase (Box::getBoundVertices returns a std::vector, then an RSS fit): at most two
 // allocations per narrowphase call that reaches a primitive, none of ours. Counts every
 // global operator new.
-// GCC 12 flags free() inside a replacement operator delete as mismatched when it inlines the
-// pair (a false positive: both replacements use malloc/free).
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cstdlib>
-#include <new>
+#include "count_allocations.h"
 
 #include "random.h"
 #include "shelly/collision/collision_checker.h"
 #include "tabletop_scene.h"
-
-namespace {
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-void* operator new(std::size_t size) {
-  ++g_allocations;
-  if (void* p = std::malloc(size ? size : 1)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace shelly::collision {
 namespace {
@@ -49,10 +31,10 @@ TEST_P(NoAllocationTest, FreeStateChecksAllocateNothing) {
     const Eigen::VectorXd q = rng.Within(checker.chain().lower_limits(), checker.chain().upper_limits());
     if (!checker.Check(q, &ctx).in_collision) free.push_back(q);
   }
-  const long before = g_allocations.load();
+  const long before = test::g_allocations.load();
   int narrowphase = 0;
   for (const auto& q : free) narrowphase += checker.Check(q, &ctx).narrowphase_checks;
-  const long allocations = g_allocations.load() - before;
+  const long allocations = test::g_allocations.load() - before;
   if (GetParam() == bench::Representation::kPrimitives) {
     EXPECT_LE(allocations, 2L * narrowphase);
   } else {

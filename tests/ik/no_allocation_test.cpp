@@ -1,30 +1,12 @@
 // Hot paths allocate nothing: forward kinematics, the Jacobian, and the LM iterations (Solve
 // allocates its result only, however many iterations it runs). Counts every global operator
 // new in this executable.
-// GCC 12 flags free() inside a replacement operator delete as mismatched when it inlines the
-// pair (a false positive: both replacements use malloc/free).
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cstdlib>
-#include <new>
+#include "count_allocations.h"
 
 #include "random.h"
 #include "shelly/ik/lm_ik.h"
-
-namespace {
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-void* operator new(std::size_t size) {
-  ++g_allocations;
-  if (void* p = std::malloc(size ? size : 1)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace shelly::ik {
 namespace {
@@ -37,12 +19,12 @@ TEST(NoAllocationTest, ForwardKinematicsAndJacobianAllocateNothing) {
   test::Rng rng(1);
   std::vector<Eigen::VectorXd> qs;
   for (int i = 0; i < 1000; ++i) qs.push_back(rng.Within(chain.lower_limits(), chain.upper_limits()));
-  const long before = g_allocations.load();
+  const long before = test::g_allocations.load();
   for (const auto& q : qs) {
     chain.ForwardKinematics(q, &ws);
     chain.Jacobian(ws, &J);
   }
-  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_EQ(test::g_allocations.load() - before, 0);
 }
 
 TEST(NoAllocationTest, SolveAllocationsDoNotGrowWithIterations) {
@@ -63,9 +45,9 @@ TEST(NoAllocationTest, SolveAllocationsDoNotGrowWithIterations) {
   const Eigen::VectorXd seed = chain.mid_limits();
   long reference = -1;
   for (const auto& t : targets) {
-    const long before = g_allocations.load();
+    const long before = test::g_allocations.load();
     const IkResult r = solver.Solve(t, seed);
-    const long used = g_allocations.load() - before;
+    const long used = test::g_allocations.load() - before;
     if (reference < 0) {
       reference = used;
       EXPECT_EQ(r.iterations, 5000);
