@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
-# Set-up + the default job. Until the grasp-a-cup task exists, the default job is an IK demo:
-# the right hand reaching above a table in front of the robot with the three target types.
+# Set-up + the default job. Until the grasp-a-cup task exists, the default job is a demo of
+# what exists: the right hand reaching above a table with the three IK target types, then the
+# simulated head camera's frames through the self-filter into an OctoMap, the table and cup
+# found in them, and the hand's AprilTag.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/build.sh
@@ -12,3 +14,8 @@ $SHELLY ik --align 0 0 1 --to 1 0 0
 echo "== ADVANCEAXIS: from the POSE6D answer above, approach 5 cm forward keeping the orientation"
 $SHELLY ik --advance 1 0 0 --distance 0.05 \
   --seed-config -0.0845774,-0.1411467,0.0130246,1.4819878,-0.2125310,-1.5656090,-0.0707900
+echo "== Perception: three simulated RGB-D frames of the tabletop -> self-filtered OctoMap, table and cup"
+$SHELLY simulate build/demo_frames --frames 3
+$SHELLY map build/demo_frames
+echo "== The hand's AprilTag in the first frame"
+$SHELLY tag build/demo_frames/0000.color.png
