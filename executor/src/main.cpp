@@ -813,10 +813,11 @@ int CmdMap(Args args) {
 }
 
 const char* kBenchPerceptionHelp =
-    "usage: shelly bench perception [--frames N] [--seed S] [--json] [--urdf PATH]\n"
+    "usage: shelly bench perception [--frames N] [--seed S] [--plot PNG] [--json] [--urdf PATH]\n"
     "  N seeded noisy renders (default 10): median self-filter and OctoMap insert times of one\n"
     "  640x480 frame at 1 cm, leak rate of the arm's pixels, cup centre error, tag pose error\n"
-    "  at 0.6 m. --json: {insert_ms, self_filter_ms, leak_rate, cup_error_mm, tag_error_mm,\n"
+    "  at 0.6 m; --plot (default perception_bench.png) saves one frame as seen and as filtered.\n"
+    "  --json: {insert_ms, self_filter_ms, leak_rate, cup_error_mm, tag_error_mm,\n"
     "  tag_error_rad, ...}. Exit 1 if a goal is missed (filter + insert <= 30 ms, leaks < 1 %,\n"
     "  cup <= 3 mm, tag <= 2 mm and 0.01 rad).\n";
 
@@ -828,8 +829,9 @@ int CmdBenchPerception(Args args) {
   const bool json = args.Flag("--json");
   shelly::perception::bench::PerceptionBenchOptions opt;
   opt.urdf_path = UrdfPath(&args);
-  const auto frames = args.Option("--frames", 1), seed = args.Option("--seed", 1);
+  const auto frames = args.Option("--frames", 1), seed = args.Option("--seed", 1), plot = args.Option("--plot", 1);
   args.ExpectEmpty();
+  opt.png_path = plot.empty() ? "perception_bench.png" : plot[0];
   if (!frames.empty()) opt.frames = static_cast<int>(ParseInt(frames[0], "--frames", 1));
   if (!seed.empty()) opt.seed = static_cast<std::uint64_t>(ParseInt(seed[0], "--seed", 0));
   const bool tty = isatty(STDERR_FILENO);
@@ -865,6 +867,7 @@ int CmdBenchPerception(Args args) {
                 r.cup_error_mm, r.cup_error_max_mm);
     std::printf("  tag in view %d, detected %d, error mean %.3f mm / %.4f rad, max %.3f mm / %.4f rad   goal <= 2 mm / 0.01 rad\n",
                 r.tags_in_view, r.tags_detected, r.tag_error_mm, r.tag_error_rad, r.tag_error_max_mm, r.tag_error_max_rad);
+    std::printf("saved %s\n", opt.png_path.c_str());
     std::printf("goal %s\n", goal ? "met" : "MISSED");
   }
   return goal ? kExitOk : kExitFailure;

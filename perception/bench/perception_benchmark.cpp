@@ -1,5 +1,8 @@
 #include "perception_benchmark.h"
 
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
 #include <algorithm>
 #include <chrono>
 #include <stdexcept>
@@ -22,6 +25,54 @@ double Median(std::vector<double> v) {
   return n == 0 ? 0.0 : n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
+// Colour with the tag's corners and the cup's fitted circle; filtered depth (grey, near =
+// bright) with the pixels the self-filter removed in red.
+cv::Mat Picture(const SimFrame& f, const cv::Mat& filtered, const cv::Mat& removed, const Tabletop& t,
+                const std::vector<TagDetection>& tags) {
+  const Intrinsics& K = f.frame.intrinsics;
+  cv::Mat left = f.frame.color_bgr.clone();
+  for (const auto& d : tags) {
+    for (int k = 0; k < 4; ++k) {
+      const auto& a = d.corners_px[k];
+      const auto& b = d.corners_px[(k + 1) % 4];
+      cv::line(left, cv::Point2d(a.x(), a.y()), cv::Point2d(b.x(), b.y()), cv::Scalar(0, 255, 0), 2, cv::LINE_AA);
+    }
+    cv::putText(left, "tag " + std::to_string(d.id), cv::Point2d(d.corners_px[0].x(), d.corners_px[0].y() - 6),
+                cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 255, 0), 1, cv::LINE_AA);
+  }
+  if (t.cup_found) {
+    const Eigen::Isometry3d X_CW = f.frame.X_WC.inverse();
+    for (int k = 0; k < 64; ++k) {
+      const double a0 = 2 * M_PI * k / 64, a1 = 2 * M_PI * (k + 1) / 64;
+      for (const double h : {-0.5 * t.cup_height_m, 0.5 * t.cup_height_m}) {
+        const Eigen::Vector3d p0 = t.cup_center_W + Eigen::Vector3d(t.cup_radius_m * std::cos(a0), t.cup_radius_m * std::sin(a0), h);
+        const Eigen::Vector3d p1 = t.cup_center_W + Eigen::Vector3d(t.cup_radius_m * std::cos(a1), t.cup_radius_m * std::sin(a1), h);
+        const Eigen::Vector2d u0 = K.Project(X_CW * p0), u1 = K.Project(X_CW * p1);
+        cv::line(left, cv::Point2d(u0.x(), u0.y()), cv::Point2d(u1.x(), u1.y()), cv::Scalar(255, 255, 0), 1, cv::LINE_AA);
+      }
+    }
+  }
+  cv::putText(left, "colour: tag (green), fitted cup (cyan)", cv::Point(10, 20), cv::FONT_HERSHEY_SIMPLEX, 0.5,
+              cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+  cv::Mat right(K.height, K.width, CV_8UC3, cv::Scalar(0, 0, 0));
+  for (int v = 0; v < K.height; ++v) {
+    for (int u = 0; u < K.width; ++u) {
+      const float z = filtered.at<float>(v, u);
+      if (removed.at<unsigned char>(v, u)) {
+        right.at<cv::Vec3b>(v, u) = cv::Vec3b(0, 0, 220);
+      } else if (z > 0) {
+        const auto g = static_cast<unsigned char>(std::clamp(255.0 * (1.6 - z), 30.0, 255.0));
+        right.at<cv::Vec3b>(v, u) = cv::Vec3b(g, g, g);
+      }
+    }
+  }
+  cv::putText(right, "filtered depth; removed robot pixels (red)", cv::Point(10, 20), cv::FONT_HERSHEY_SIMPLEX, 0.5,
+              cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+  cv::Mat both;
+  cv::hconcat(left, right, both);
+  return both;
+}
+
 }  // namespace
 
 PerceptionBenchReport RunPerceptionBenchmark(const PerceptionBenchOptions& opt,
@@ -32,6 +83,8 @@ PerceptionBenchReport RunPerceptionBenchmark(const PerceptionBenchOptions& opt,
   const SelfFilter filter(model);
   PerceptionBenchReport rep;
   std::vector<double> filter_ms, insert_ms, raycast_ms, filter_arm_ms;
+  cv::Mat picture;
+  bool picture_has_tag = false;
   long robot_px = 0, leaked_px = 0;
   for (int k = 0; k < opt.frames; ++k) {
     SimOptions so;
@@ -39,7 +92,8 @@ PerceptionBenchReport RunPerceptionBenchmark(const PerceptionBenchOptions& opt,
     const SimFrame f = sim.Make(so);
     const Intrinsics& K = f.frame.intrinsics;
     auto t0 = Clock::now();
-    const cv::Mat filtered = filter.Apply(f.frame.depth_m, K, f.frame.X_WC, f.q_model);
+    cv::Mat removed;
+    const cv::Mat filtered = filter.Apply(f.frame.depth_m, K, f.frame.X_WC, f.q_model, &removed);
     filter_ms.push_back(Ms(t0));
     OccupancyMap map;
     t0 = Clock::now();
@@ -71,9 +125,14 @@ PerceptionBenchReport RunPerceptionBenchmark(const PerceptionBenchOptions& opt,
       rep.cup_error_mm += e;
       rep.cup_error_max_mm = std::max(rep.cup_error_max_mm, e);
     }
+    const std::vector<TagDetection> tags = DetectTags(f.frame.color_bgr, K);
+    if (!opt.png_path.empty() && (picture.empty() || (!picture_has_tag && !tags.empty()))) {
+      picture = Picture(f, filtered, removed, tt, tags);
+      picture_has_tag = !tags.empty();
+    }
     if (f.tag_in_view) {
       ++rep.tags_in_view;
-      for (const TagDetection& d : DetectTags(f.frame.color_bgr, K)) {
+      for (const TagDetection& d : tags) {
         if (d.id != 25) continue;
         const Eigen::Isometry3d X_WT = f.frame.X_WC * d.X_CT;
         const double et = (X_WT.translation() - f.X_WT.translation()).norm() * 1e3;
@@ -86,6 +145,9 @@ PerceptionBenchReport RunPerceptionBenchmark(const PerceptionBenchOptions& opt,
       }
     }
     if (progress) progress(k + 1, opt.frames);
+  }
+  if (!opt.png_path.empty() && !cv::imwrite(opt.png_path, picture)) {
+    throw std::runtime_error("cannot write PNG '" + opt.png_path + "'");
   }
   rep.frames = opt.frames;
   rep.self_filter_ms = Median(filter_ms);

@@ -14,6 +14,10 @@ struct PerceptionBenchOptions {
   std::string urdf_path;
   int frames = 10;  ///< >= 1
   std::uint64_t seed = 1;
+  /// If not empty: a PNG of the first frame with its tag in view (else the first frame):
+  /// colour with the detected tag and the fitted cup, and the filtered depth with the removed
+  /// robot pixels in red.
+  std::string png_path;
 };
 
 struct PerceptionBenchReport {

@@ -71,7 +71,8 @@ expect 2 "missing IMAGE" -- tag
 expect 3 "no NNNN.depth.png frames" -- map "$tmp"
 expect 3 "frames directory '/nonexistent_frames' does not exist" -- map /nonexistent_frames
 expect 3 "field 'fx'" -- map "$tmp/sim" --fx -5
-out=$("$SHELLY" bench perception --frames 1 --json 2>&1); rc=$?
+out=$("$SHELLY" bench perception --frames 1 --json --plot "$tmp/p.png" 2>&1); rc=$?
+[ -s "$tmp/p.png" ] || { echo "FAIL: bench perception wrote no PNG"; fails=$((fails + 1)); }
 if [ "$rc" -gt 1 ] || ! grep -q '"insert_ms": .*"self_filter_ms": .*"leak_rate": .*"cup_error_mm": .*"tag_error_mm": .*"tag_error_rad"' <<<"$out"; then
   echo "FAIL: shelly bench perception --frames 1 --json -> rc $rc:"; echo "$out"; fails=$((fails + 1))
 else
