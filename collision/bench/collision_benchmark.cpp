@@ -24,7 +24,8 @@ double Median(std::vector<double> v) {
 
 }  // namespace
 
-CollisionBenchReport RunCollisionBenchmark(const CollisionBenchOptions& opt, const CollisionProgressFn& progress) {
+CollisionBenchReport RunCollisionBenchmark(const CollisionBenchOptions& opt,
+                                           const CollisionProgressFn& progress) {
   if (opt.samples < 1) throw std::invalid_argument("collision bench: samples must be >= 1");
   const ik::RobotModel model = ik::RobotModel::FromUrdfFile(opt.urdf_path);
   const auto geometry = std::make_shared<const RobotGeometry>(RobotGeometry::Load(model));
@@ -36,8 +37,8 @@ CollisionBenchReport RunCollisionBenchmark(const CollisionBenchOptions& opt, con
   tabletop.push_back({Eigen::Vector3d(0.07, 0.07, 0.10), Eigen::Vector3d(0.40, -0.20, 0.80)});
   World empty, boxes, mesh, octo;
   AddBoxes(tabletop, Representation::kPrimitives, "table", "", opt.octree_resolution, &boxes);
-  AddBoxes(tabletop, Representation::kMesh, "table", opt.temp_dir + "/shelly_bench_table.stl", opt.octree_resolution,
-           &mesh);
+  AddBoxes(tabletop, Representation::kMesh, "table", opt.temp_dir + "/shelly_bench_table.stl",
+           opt.octree_resolution, &mesh);
   AddBoxes(tabletop, Representation::kOcTree, "tabletop", "", opt.octree_resolution, &octo);
 
   const CollisionChecker self(model, geometry, acm, &empty);
@@ -84,7 +85,8 @@ CollisionBenchReport RunCollisionBenchmark(const CollisionBenchOptions& opt, con
     }
     // Exhaustive reference after the timing loop (so that it does not warm the timed caches).
     for (int s = 0; s < opt.samples; ++s) {
-      if (c.checker->CheckExhaustive(qs[s], &ctx).in_collision != hit[s]) ++st.mismatches_vs_exhaustive;
+      if (c.checker->CheckExhaustive(qs[s], &ctx).in_collision != hit[s])
+        ++st.mismatches_vs_exhaustive;
     }
     st.median_us = Median(all);
     st.median_free_us = Median(free);
@@ -92,8 +94,10 @@ CollisionBenchReport RunCollisionBenchmark(const CollisionBenchOptions& opt, con
     outcome.push_back(hit);
     report.cases.push_back(st);
   }
-  for (int s = 0; s < opt.samples; ++s) report.primitive_vs_mesh_mismatches += outcome[1][s] != outcome[3][s];
-  report.octree_cells = static_cast<int>(VoxelizeBoxes(tabletop, opt.octree_resolution)->getNumLeafNodes());
+  for (int s = 0; s < opt.samples; ++s)
+    report.primitive_vs_mesh_mismatches += outcome[1][s] != outcome[3][s];
+  report.octree_cells =
+      static_cast<int>(VoxelizeBoxes(tabletop, opt.octree_resolution)->getNumLeafNodes());
   return report;
 }
 

@@ -14,14 +14,14 @@ namespace shelly::collision::bench {
 struct CollisionBenchOptions {
   std::string urdf_path;
   std::string acm_path;
-  int samples = 10000;         ///< >= 1
+  int samples = 10000;  ///< >= 1
   std::uint64_t seed = 1;
   double octree_resolution = 0.01;  ///< m
   std::string temp_dir = "/tmp";    ///< where the table mesh is written
 };
 
 struct CaseStats {
-  std::string name;         ///< "self", "scene", "octomap", "scene_mesh"
+  std::string name;  ///< "self", "scene", "octomap", "scene_mesh"
   int samples = 0;
   int colliding = 0;
   double median_us = 0.0;       ///< all samples

@@ -22,14 +22,18 @@ const char* ToString(Representation representation) {
 
 std::vector<Box> TableBoxes(const TabletopSpec& s) {
   std::vector<Box> boxes;
-  boxes.push_back({Eigen::Vector3d(s.top_size_xy.x(), s.top_size_xy.y(), s.top_thickness),
-                   Eigen::Vector3d(s.center_xy.x(), s.center_xy.y(), s.top_height - 0.5 * s.top_thickness)});
+  boxes.push_back(
+      {Eigen::Vector3d(s.top_size_xy.x(), s.top_size_xy.y(), s.top_thickness),
+       Eigen::Vector3d(s.center_xy.x(), s.center_xy.y(), s.top_height - 0.5 * s.top_thickness)});
   const double leg_h = s.top_height - s.top_thickness;
   for (const double sx : {-1.0, 1.0}) {
     for (const double sy : {-1.0, 1.0}) {
-      const Eigen::Vector2d c = s.center_xy + Eigen::Vector2d(sx * (0.5 * s.top_size_xy.x() - s.leg_inset - 0.5 * s.leg_size),
-                                                              sy * (0.5 * s.top_size_xy.y() - s.leg_inset - 0.5 * s.leg_size));
-      boxes.push_back({Eigen::Vector3d(s.leg_size, s.leg_size, leg_h), Eigen::Vector3d(c.x(), c.y(), 0.5 * leg_h)});
+      const Eigen::Vector2d c =
+          s.center_xy +
+          Eigen::Vector2d(sx * (0.5 * s.top_size_xy.x() - s.leg_inset - 0.5 * s.leg_size),
+                          sy * (0.5 * s.top_size_xy.y() - s.leg_inset - 0.5 * s.leg_size));
+      boxes.push_back({Eigen::Vector3d(s.leg_size, s.leg_size, leg_h),
+                       Eigen::Vector3d(c.x(), c.y(), 0.5 * leg_h)});
     }
   }
   return boxes;

@@ -28,7 +28,7 @@ struct Box {
 struct TabletopSpec {
   Eigen::Vector2d center_xy{0.55, -0.15};  ///< table centre, m
   Eigen::Vector2d top_size_xy{0.60, 0.80};
-  double top_height = 0.75;      ///< upper surface above the floor, m
+  double top_height = 0.75;  ///< upper surface above the floor, m
   double top_thickness = 0.03;
   double leg_size = 0.04;
   double leg_inset = 0.03;

@@ -48,7 +48,8 @@ std::optional<AllowedReason> AllowedCollisionMatrix::Reason(const std::string& l
                                                             const std::string& link_b) const {
   const auto key = Ordered(link_a, link_b);
   auto it = std::lower_bound(entries_.begin(), entries_.end(), key, Less);
-  if (it != entries_.end() && it->link_a == key.first && it->link_b == key.second) return it->reason;
+  if (it != entries_.end() && it->link_a == key.first && it->link_b == key.second)
+    return it->reason;
   return std::nullopt;
 }
 
@@ -56,16 +57,19 @@ bool AllowedCollisionMatrix::IsAllowed(const std::string& link_a, const std::str
   return Reason(link_a, link_b).has_value();
 }
 
-void AllowedCollisionMatrix::Save(const std::string& path, const std::vector<std::string>& header) const {
+void AllowedCollisionMatrix::Save(const std::string& path,
+                                  const std::vector<std::string>& header) const {
   std::ofstream out(path);
   if (!out) throw CollisionError("cannot write ACM file '" + path + "'");
   for (const auto& h : header) out << "# " << h << "\n";
   out << "# LINK_A LINK_B REASON (adjacent | never | always | user)\n";
-  for (const auto& e : entries_) out << e.link_a << " " << e.link_b << " " << ToString(e.reason) << "\n";
+  for (const auto& e : entries_)
+    out << e.link_a << " " << e.link_b << " " << ToString(e.reason) << "\n";
   if (!out) throw CollisionError("error writing ACM file '" + path + "'");
 }
 
-AllowedCollisionMatrix AllowedCollisionMatrix::Load(const std::string& path, const ik::RobotModel* model) {
+AllowedCollisionMatrix AllowedCollisionMatrix::Load(const std::string& path,
+                                                    const ik::RobotModel* model) {
   std::ifstream in(path);
   if (!in) throw CollisionError("cannot open ACM file '" + path + "'");
   AllowedCollisionMatrix acm;
@@ -81,7 +85,8 @@ AllowedCollisionMatrix AllowedCollisionMatrix::Load(const std::string& path, con
     if (fields.empty()) continue;
     const std::string where = path + ":" + std::to_string(number) + ": ";
     if (fields.size() != 3) {
-      throw CollisionError(where + "expected 'LINK_A LINK_B REASON', got " + std::to_string(fields.size()) + " fields");
+      throw CollisionError(where + "expected 'LINK_A LINK_B REASON', got " +
+                           std::to_string(fields.size()) + " fields");
     }
     AllowedReason reason;
     if (fields[2] == "adjacent") {
@@ -93,16 +98,19 @@ AllowedCollisionMatrix AllowedCollisionMatrix::Load(const std::string& path, con
     } else if (fields[2] == "user") {
       reason = AllowedReason::kUser;
     } else {
-      throw CollisionError(where + "field 'reason': '" + fields[2] + "' is not adjacent, never, always or user");
+      throw CollisionError(where + "field 'reason': '" + fields[2] +
+                           "' is not adjacent, never, always or user");
     }
     if (model) {
       for (int k = 0; k < 2; ++k) {
         if (!model->has_link(fields[k])) {
-          throw CollisionError(where + "field '" + (k ? "link_b" : "link_a") + "': unknown link '" + fields[k] + "'");
+          throw CollisionError(where + "field '" + (k ? "link_b" : "link_a") + "': unknown link '" +
+                               fields[k] + "'");
         }
       }
     }
-    if (fields[0] == fields[1]) throw CollisionError(where + "field 'link_b': a link is not paired with itself");
+    if (fields[0] == fields[1])
+      throw CollisionError(where + "field 'link_b': a link is not paired with itself");
     acm.Allow(fields[0], fields[1], reason);
   }
   return acm;

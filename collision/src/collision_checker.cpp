@@ -28,7 +28,8 @@ fcl::Transform3d ToFcl(const Eigen::Isometry3d& X) {
 }
 
 bool AabbOverlap(const fcl::AABBd& a, const fcl::AABBd& b, double pad) {
-  return (a.min_.array() - pad <= b.max_.array()).all() && (b.min_.array() - pad <= a.max_.array()).all();
+  return (a.min_.array() - pad <= b.max_.array()).all() &&
+         (b.min_.array() - pad <= a.max_.array()).all();
 }
 
 double AabbDistance(const fcl::AABBd& a, const fcl::AABBd& b) {
@@ -63,10 +64,10 @@ void WarmUpFcl() {
 struct Unit {
   std::string name;
   GeometryPtr geometry;
-  int link = -1;                 // -1: fixed in the world
+  int link = -1;                                           // -1: fixed in the world
   Eigen::Isometry3d X_LG = Eigen::Isometry3d::Identity();  // or X_WO for fixed world objects
-  bool moving = false;           // moved by the chain
-  bool robot = false;            // a robot body (not a world object)
+  bool moving = false;                                     // moved by the chain
+  bool robot = false;                                      // a robot body (not a world object)
   double padding = 0.0;
   double radius = 0.0;
   std::vector<int> touch_links;  // attached objects: links allowed to touch
@@ -94,19 +95,25 @@ struct CollisionChecker::Impl {
   CheckerOptions options;
   Eigen::VectorXd q_stationary;
   std::uint64_t stationary_version = 0;
-  std::vector<bool> link_moves;   // per link: has a chain joint among its ancestors
+  std::vector<bool> link_moves;                 // per link: has a chain joint among its ancestors
   std::vector<int> chain_joint_of_model_joint;  // model joint -> chain index or -1
 
   Impl(const ik::RobotModel& m, std::shared_ptr<const RobotGeometry> g, AllowedCollisionMatrix a,
        const World* w, CheckerOptions o)
-      : model(m), chain(m, o.root_link, o.tip_link), geometry(std::move(g)), acm(std::move(a)), world(w),
+      : model(m),
+        chain(m, o.root_link, o.tip_link),
+        geometry(std::move(g)),
+        acm(std::move(a)),
+        world(w),
         options(std::move(o)) {}
 
   void Sync(Context::State* st) const;
   void SetState(const Eigen::Ref<const Eigen::VectorXd>& q, Context::State* st) const;
   bool Narrow(Context::State* st, int a, int b, Contact* contact) const;
-  double PairDistanceRaw(Context::State* st, int a, int b, Eigen::Vector3d* pa, Eigen::Vector3d* pb) const;
-  CollisionResult Run(Context::State* st, CheckScope scope, bool cull, std::vector<Contact>* all) const;
+  double PairDistanceRaw(Context::State* st, int a, int b, Eigen::Vector3d* pa,
+                         Eigen::Vector3d* pb) const;
+  CollisionResult Run(Context::State* st, CheckScope scope, bool cull,
+                      std::vector<Contact>* all) const;
 };
 
 void CollisionChecker::Impl::Sync(Context::State* st) const {
@@ -143,8 +150,8 @@ void CollisionChecker::Impl::Sync(Context::State* st) const {
       if (!o.attached_link.empty()) {
         auto link_of = [&](const std::string& link, const char* field) {
           if (!model.has_link(link)) {
-            throw CollisionError("world object '" + o.name + "': field '" + field + "' names unknown link '" + link +
-                                 "' of " + model.source());
+            throw CollisionError("world object '" + o.name + "': field '" + field +
+                                 "' names unknown link '" + link + "' of " + model.source());
           }
           return model.link_index(link);
         };
@@ -162,7 +169,8 @@ void CollisionChecker::Impl::Sync(Context::State* st) const {
     if (st->units[i].moving) st->moving_units.push_back(i);
   }
   auto touches = [](const Unit& attached, int link) {
-    return std::find(attached.touch_links.begin(), attached.touch_links.end(), link) != attached.touch_links.end();
+    return std::find(attached.touch_links.begin(), attached.touch_links.end(), link) !=
+           attached.touch_links.end();
   };
   for (int i = 0; i < n; ++i) {
     const Unit& a = st->units[i];
@@ -213,11 +221,13 @@ void CollisionChecker::Impl::Sync(Context::State* st) const {
   }
 }
 
-void CollisionChecker::Impl::SetState(const Eigen::Ref<const Eigen::VectorXd>& q, Context::State* st) const {
+void CollisionChecker::Impl::SetState(const Eigen::Ref<const Eigen::VectorXd>& q,
+                                      Context::State* st) const {
   Sync(st);
   if (q.size() != chain.num_joints() || !q.allFinite()) {
-    throw std::invalid_argument("collision check: q must have " + std::to_string(chain.num_joints()) +
-                                " finite values (the chain " + chain.root_link() + " -> " + chain.tip_link() + ")");
+    throw std::invalid_argument("collision check: q must have " +
+                                std::to_string(chain.num_joints()) + " finite values (the chain " +
+                                chain.root_link() + " -> " + chain.tip_link() + ")");
   }
   for (int i = 0; i < chain.num_joints(); ++i) st->q_model[chain.model_q_indices()[i]] = q[i];
   model.ForwardKinematicsAllLinks(st->q_model, &st->X_RL);
@@ -235,7 +245,8 @@ bool CollisionChecker::Impl::Narrow(Context::State* st, int a, int b, Contact* c
     const double d = PairDistanceRaw(st, a, b, &pa, &pb);
     if (d >= pad) return false;
     if (contact) {
-      *contact = Contact{a, b, 0.5 * (pa + pb), Eigen::Vector3d::Zero(), std::max(0.0, pad - d), false};
+      *contact =
+          Contact{a, b, 0.5 * (pa + pb), Eigen::Vector3d::Zero(), std::max(0.0, pad - d), false};
     }
     return true;
   }
@@ -257,8 +268,8 @@ bool CollisionChecker::Impl::Narrow(Context::State* st, int a, int b, Contact* c
   return true;
 }
 
-double CollisionChecker::Impl::PairDistanceRaw(Context::State* st, int a, int b, Eigen::Vector3d* pa,
-                                                Eigen::Vector3d* pb) const {
+double CollisionChecker::Impl::PairDistanceRaw(Context::State* st, int a, int b,
+                                               Eigen::Vector3d* pa, Eigen::Vector3d* pb) const {
   fcl::DistanceRequestd req(true);
   fcl::DistanceResultd res;
   fcl::distance(st->objects[a].get(), st->objects[b].get(), req, res);
@@ -294,9 +305,12 @@ CollisionResult CollisionChecker::Impl::Run(Context::State* st, CheckScope scope
 
 // ------------------------------------------------------------------------------------ public
 
-CollisionChecker::CollisionChecker(const ik::RobotModel& model, std::shared_ptr<const RobotGeometry> geometry,
-                                   AllowedCollisionMatrix acm, const World* world, CheckerOptions options)
-    : impl_(std::make_unique<Impl>(model, std::move(geometry), std::move(acm), world, std::move(options))) {
+CollisionChecker::CollisionChecker(const ik::RobotModel& model,
+                                   std::shared_ptr<const RobotGeometry> geometry,
+                                   AllowedCollisionMatrix acm, const World* world,
+                                   CheckerOptions options)
+    : impl_(std::make_unique<Impl>(model, std::move(geometry), std::move(acm), world,
+                                   std::move(options))) {
   WarmUpFcl();
   Impl& m = *impl_;
   if (!m.geometry) throw CollisionError("CollisionChecker: robot geometry is null");
@@ -304,9 +318,11 @@ CollisionChecker::CollisionChecker(const ik::RobotModel& model, std::shared_ptr<
     throw CollisionError("CollisionChecker: field 'default_padding_m' must be finite and >= 0");
   }
   for (const auto& [link, pad] : m.options.link_padding_m) {
-    if (!m.model.has_link(link)) throw CollisionError("CollisionChecker: link_padding_m names unknown link '" + link + "'");
+    if (!m.model.has_link(link))
+      throw CollisionError("CollisionChecker: link_padding_m names unknown link '" + link + "'");
     if (!(pad >= 0) || !std::isfinite(pad)) {
-      throw CollisionError("CollisionChecker: link_padding_m['" + link + "'] must be finite and >= 0");
+      throw CollisionError("CollisionChecker: link_padding_m['" + link +
+                           "'] must be finite and >= 0");
     }
   }
   m.chain_joint_of_model_joint.assign(m.model.num_joints(), -1);
@@ -317,7 +333,8 @@ CollisionChecker::CollisionChecker(const ik::RobotModel& model, std::shared_ptr<
   for (const int li : m.model.topological_links()) {
     const int pj = m.model.link(li).parent_joint;
     if (pj < 0) continue;
-    m.link_moves[li] = m.link_moves[m.model.joint(pj).parent_link] || m.chain_joint_of_model_joint[pj] >= 0;
+    m.link_moves[li] =
+        m.link_moves[m.model.joint(pj).parent_link] || m.chain_joint_of_model_joint[pj] >= 0;
   }
   m.q_stationary = m.model.home_configuration();
 }
@@ -344,14 +361,14 @@ CollisionChecker::Context CollisionChecker::MakeContext() const {
   return ctx;
 }
 
-CollisionResult CollisionChecker::Check(const Eigen::Ref<const Eigen::VectorXd>& q, Context* ctx, CheckScope scope,
-                                        std::vector<Contact>* all) const {
+CollisionResult CollisionChecker::Check(const Eigen::Ref<const Eigen::VectorXd>& q, Context* ctx,
+                                        CheckScope scope, std::vector<Contact>* all) const {
   impl_->SetState(q, ctx->state_.get());
   return impl_->Run(ctx->state_.get(), scope, true, all);
 }
 
-CollisionResult CollisionChecker::CheckExhaustive(const Eigen::Ref<const Eigen::VectorXd>& q, Context* ctx,
-                                                  CheckScope scope) const {
+CollisionResult CollisionChecker::CheckExhaustive(const Eigen::Ref<const Eigen::VectorXd>& q,
+                                                  Context* ctx, CheckScope scope) const {
   impl_->SetState(q, ctx->state_.get());
   return impl_->Run(ctx->state_.get(), scope, false, nullptr);
 }
@@ -374,7 +391,9 @@ DistanceResult CollisionChecker::Distance(const Eigen::Ref<const Eigen::VectorXd
     if (pairs == &st->world_pairs && scope == CheckScope::kSelf) continue;
     for (const auto& [a, b] : *pairs) {
       const double pad = st->units[a].padding + st->units[b].padding;
-      if (AabbDistance(st->objects[a]->getAABB(), st->objects[b]->getAABB()) - pad >= result.distance_m) continue;
+      if (AabbDistance(st->objects[a]->getAABB(), st->objects[b]->getAABB()) - pad >=
+          result.distance_m)
+        continue;
       Eigen::Vector3d pa, pb;
       const double d = impl_->PairDistanceRaw(st, a, b, &pa, &pb) - pad;
       if (d < result.distance_m) {
@@ -390,7 +409,8 @@ DistanceResult CollisionChecker::Distance(const Eigen::Ref<const Eigen::VectorXd
 }
 
 double CollisionChecker::DisplacementBound(const Eigen::Ref<const Eigen::VectorXd>& q0,
-                                           const Eigen::Ref<const Eigen::VectorXd>& q1, Context* ctx) const {
+                                           const Eigen::Ref<const Eigen::VectorXd>& q1,
+                                           Context* ctx) const {
   impl_->Sync(ctx->state_.get());
   const auto& R = ctx->state_->R;
   double bound = 0.0;
@@ -399,14 +419,16 @@ double CollisionChecker::DisplacementBound(const Eigen::Ref<const Eigen::VectorX
 }
 
 MotionResult CollisionChecker::CheckMotion(const Eigen::Ref<const Eigen::VectorXd>& q0,
-                                           const Eigen::Ref<const Eigen::VectorXd>& q1, double max_step_m,
-                                           Context* ctx, CheckScope scope) const {
+                                           const Eigen::Ref<const Eigen::VectorXd>& q1,
+                                           double max_step_m, Context* ctx,
+                                           CheckScope scope) const {
   if (!(max_step_m > 0) || !std::isfinite(max_step_m)) {
     throw std::invalid_argument("CheckMotion: max_step_m must be finite and > 0 (metres)");
   }
-  if (q0.size() != impl_->chain.num_joints() || q1.size() != q0.size() || !q0.allFinite() || !q1.allFinite()) {
-    throw std::invalid_argument("CheckMotion: q0 and q1 must have " + std::to_string(impl_->chain.num_joints()) +
-                                " finite values");
+  if (q0.size() != impl_->chain.num_joints() || q1.size() != q0.size() || !q0.allFinite() ||
+      !q1.allFinite()) {
+    throw std::invalid_argument("CheckMotion: q0 and q1 must have " +
+                                std::to_string(impl_->chain.num_joints()) + " finite values");
   }
   MotionResult result;
   const double bound = DisplacementBound(q0, q1, ctx);
@@ -427,7 +449,9 @@ MotionResult CollisionChecker::CheckMotion(const Eigen::Ref<const Eigen::VectorX
   return result;
 }
 
-int CollisionChecker::num_bodies(const Context& ctx) const { return static_cast<int>(ctx.state_->units.size()); }
+int CollisionChecker::num_bodies(const Context& ctx) const {
+  return static_cast<int>(ctx.state_->units.size());
+}
 
 const std::string& CollisionChecker::body_name(int body, const Context& ctx) const {
   return ctx.state_->units.at(body).name;
@@ -459,8 +483,8 @@ Eigen::Isometry3d CollisionChecker::Context::BodyPose(int body) const {
 
 // ------------------------------------------------------------------------------------- ACM
 
-AllowedCollisionMatrix GenerateAcm(const ik::RobotModel& model, const RobotGeometry& geometry, int samples,
-                                   std::uint64_t seed, double never_margin_m,
+AllowedCollisionMatrix GenerateAcm(const ik::RobotModel& model, const RobotGeometry& geometry,
+                                   int samples, std::uint64_t seed, double never_margin_m,
                                    const std::function<void(int, int)>& progress) {
   if (samples < 1) throw std::invalid_argument("GenerateAcm: samples must be >= 1");
   if (!(never_margin_m >= 0) || !std::isfinite(never_margin_m)) {
@@ -477,14 +501,15 @@ AllowedCollisionMatrix GenerateAcm(const ik::RobotModel& model, const RobotGeome
     for (int j = i + 1; j < n; ++j) {
       const int li = bodies[i].link, lj = bodies[j].link;
       if (li == lj) continue;
-      if (geometry.GeometricParentLink(model, li) == lj || geometry.GeometricParentLink(model, lj) == li) {
+      if (geometry.GeometricParentLink(model, li) == lj ||
+          geometry.GeometricParentLink(model, lj) == li) {
         acm.Allow(model.link(li).name, model.link(lj).name, AllowedReason::kAdjacent);
         continue;
       }
       pairs.emplace_back(i, j);
     }
   }
-  std::vector<int> hits(pairs.size(), 0);   // samples in collision
+  std::vector<int> hits(pairs.size(), 0);       // samples in collision
   std::vector<bool> near(pairs.size(), false);  // closer than the margin in some sample
   ik::SplitMix64 rng(seed);
   const Eigen::VectorXd lo = model.lower_limits(), hi = model.upper_limits();

@@ -2,10 +2,10 @@
 
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
-
-#include <assimp/Importer.hpp>
 #include <fcl/geometry/bvh/BVH_model.h>
 #include <fcl/math/bv/OBBRSS.h>
+
+#include <assimp/Importer.hpp>
 #include <fstream>
 
 namespace shelly::collision {
@@ -29,7 +29,8 @@ void AppendNode(const aiScene* scene, const aiNode* node, const aiMatrix4x4& par
                                   base + static_cast<int>(face.mIndices[2]));
     }
   }
-  for (unsigned c = 0; c < node->mNumChildren; ++c) AppendNode(scene, node->mChildren[c], M, scale, out);
+  for (unsigned c = 0; c < node->mNumChildren; ++c)
+    AppendNode(scene, node->mChildren[c], M, scale, out);
 }
 
 }  // namespace
@@ -41,7 +42,8 @@ double TriangleMesh::MaxRadius() const {
 }
 
 TriangleMesh LoadMesh(const std::string& path, const Eigen::Vector3d& scale) {
-  if (!std::ifstream(path).good()) throw CollisionError("mesh file '" + path + "' cannot be opened");
+  if (!std::ifstream(path).good())
+    throw CollisionError("mesh file '" + path + "' cannot be opened");
   if (!scale.allFinite() || (scale.array() <= 0).any()) {
     throw CollisionError("mesh '" + path + "': field 'scale' must be finite and positive");
   }
@@ -49,14 +51,16 @@ TriangleMesh LoadMesh(const std::string& path, const Eigen::Vector3d& scale) {
   const aiScene* scene = importer.ReadFile(
       path, aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_SortByPType);
   if (!scene || !scene->mRootNode || (scene->mFlags & AI_SCENE_FLAGS_INCOMPLETE)) {
-    throw CollisionError("mesh file '" + path + "' could not be read: " + importer.GetErrorString());
+    throw CollisionError("mesh file '" + path +
+                         "' could not be read: " + importer.GetErrorString());
   }
   TriangleMesh mesh;
   AppendNode(scene, scene->mRootNode, aiMatrix4x4(), scale, &mesh);
   if (mesh.triangles.empty()) throw CollisionError("mesh file '" + path + "' holds no triangles");
   for (size_t i = 0; i < mesh.vertices.size(); ++i) {
     if (!mesh.vertices[i].allFinite()) {
-      throw CollisionError("mesh file '" + path + "': vertex " + std::to_string(i) + " is not finite");
+      throw CollisionError("mesh file '" + path + "': vertex " + std::to_string(i) +
+                           " is not finite");
     }
   }
   return mesh;
@@ -69,7 +73,8 @@ GeometryPtr MakeBvh(const TriangleMesh& mesh, const std::string& name_for_errors
   std::vector<fcl::Triangle> triangles;
   triangles.reserve(mesh.triangles.size());
   for (const auto& t : mesh.triangles) triangles.emplace_back(t[0], t[1], t[2]);
-  if (bvh->beginModel(static_cast<int>(triangles.size()), static_cast<int>(vertices.size())) != fcl::BVH_OK ||
+  if (bvh->beginModel(static_cast<int>(triangles.size()), static_cast<int>(vertices.size())) !=
+          fcl::BVH_OK ||
       bvh->addSubModel(vertices, triangles) != fcl::BVH_OK || bvh->endModel() != fcl::BVH_OK) {
     throw CollisionError("mesh '" + name_for_errors + "': FCL could not build its BVH");
   }

@@ -36,7 +36,8 @@ int RobotGeometry::body_index(const std::string& link_name) const {
 }
 
 bool RobotGeometry::HasGeometry(int link) const {
-  return std::any_of(bodies_.begin(), bodies_.end(), [&](const RobotBody& b) { return b.link == link; });
+  return std::any_of(bodies_.begin(), bodies_.end(),
+                     [&](const RobotBody& b) { return b.link == link; });
 }
 
 int RobotGeometry::GeometricParentLink(const ik::RobotModel& model, int link) const {

@@ -14,8 +14,8 @@ namespace {
 
 void RequirePositive(double v, const std::string& object, const std::string& field) {
   if (!(std::isfinite(v) && v > 0)) {
-    throw CollisionError("world object '" + object + "': field '" + field + "' = " + std::to_string(v) +
-                         " must be finite and > 0 (metres)");
+    throw CollisionError("world object '" + object + "': field '" + field +
+                         "' = " + std::to_string(v) + " must be finite and > 0 (metres)");
   }
 }
 
@@ -40,19 +40,23 @@ const char* ToString(ObjectShape shape) {
 }
 
 void ValidatePose(const Eigen::Isometry3d& X, const std::string& object, const std::string& field) {
-  if (!X.matrix().allFinite()) throw CollisionError("'" + object + "': field '" + field + "' contains NaN or Inf");
+  if (!X.matrix().allFinite())
+    throw CollisionError("'" + object + "': field '" + field + "' contains NaN or Inf");
   const Eigen::Matrix3d R = X.linear();
   if ((R.transpose() * R - Eigen::Matrix3d::Identity()).norm() > 1e-6 || R.determinant() < 0) {
-    throw CollisionError("'" + object + "': field '" + field + "' has a rotation that is not orthonormal");
+    throw CollisionError("'" + object + "': field '" + field +
+                         "' has a rotation that is not orthonormal");
   }
 }
 
 void World::Add(WorldObject object, const Eigen::Isometry3d& X) {
   if (object.name.empty() || object.name.find_first_of(" \t\n#") != std::string::npos) {
-    throw CollisionError("world object name '" + object.name + "' is empty or contains whitespace or '#'");
+    throw CollisionError("world object name '" + object.name +
+                         "' is empty or contains whitespace or '#'");
   }
   for (const auto& o : objects_) {
-    if (o.name == object.name) throw CollisionError("world object '" + object.name + "' already exists");
+    if (o.name == object.name)
+      throw CollisionError("world object '" + object.name + "' already exists");
   }
   ValidatePose(X, object.name, "pose");
   object.X_PO = X;
@@ -60,7 +64,8 @@ void World::Add(WorldObject object, const Eigen::Isometry3d& X) {
   ++version_;
 }
 
-void World::AddBox(const std::string& name, const Eigen::Vector3d& size_m, const Eigen::Isometry3d& X_WO) {
+void World::AddBox(const std::string& name, const Eigen::Vector3d& size_m,
+                   const Eigen::Isometry3d& X_WO) {
   for (int i = 0; i < 3; ++i) RequirePositive(size_m[i], name, "size[" + std::to_string(i) + "]");
   WorldObject o;
   o.name = name;
@@ -70,7 +75,8 @@ void World::AddBox(const std::string& name, const Eigen::Vector3d& size_m, const
   Add(std::move(o), X_WO);
 }
 
-void World::AddCylinder(const std::string& name, double radius_m, double length_m, const Eigen::Isometry3d& X_WO) {
+void World::AddCylinder(const std::string& name, double radius_m, double length_m,
+                        const Eigen::Isometry3d& X_WO) {
   RequirePositive(radius_m, name, "radius");
   RequirePositive(length_m, name, "length");
   WorldObject o;
@@ -95,7 +101,8 @@ void World::AddPlane(const std::string& name, const Eigen::Vector3d& normal_W, d
   if (!normal_W.allFinite() || !(normal_W.norm() > 1e-12)) {
     throw CollisionError("world object '" + name + "': field 'normal' is zero or not finite");
   }
-  if (!std::isfinite(offset_m)) throw CollisionError("world object '" + name + "': field 'offset' is not finite");
+  if (!std::isfinite(offset_m))
+    throw CollisionError("world object '" + name + "': field 'offset' is not finite");
   WorldObject o;
   o.name = name;
   o.shape = ObjectShape::kPlane;
@@ -110,7 +117,8 @@ void World::AddMesh(const std::string& name, const std::string& path, const Eige
   AddMesh(name, LoadMesh(path, scale), X_WO);
 }
 
-void World::AddMesh(const std::string& name, const TriangleMesh& mesh, const Eigen::Isometry3d& X_WO) {
+void World::AddMesh(const std::string& name, const TriangleMesh& mesh,
+                    const Eigen::Isometry3d& X_WO) {
   WorldObject o;
   o.name = name;
   o.shape = ObjectShape::kMesh;
@@ -154,7 +162,8 @@ void World::Attach(const std::string& name, const std::string& link, const Eigen
                    const std::vector<std::string>& touch_links) {
   WorldObject& o = Find(name);
   if (o.shape == ObjectShape::kPlane || o.shape == ObjectShape::kOcTree) {
-    throw CollisionError("world object '" + name + "': a " + ToString(o.shape) + " cannot be attached");
+    throw CollisionError("world object '" + name + "': a " + ToString(o.shape) +
+                         " cannot be attached");
   }
   if (link.empty()) throw CollisionError("world object '" + name + "': field 'link' is empty");
   ValidatePose(X_LO, name, "X_LO");

@@ -5,35 +5,33 @@
 // (unreadable or invalid URDF, unknown link, invalid target).
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <map>
-#include <algorithm>
+#include <opencv2/imgcodecs.hpp>
 #include <sstream>
 #include <string>
 #include <vector>
 
-#include <opencv2/imgcodecs.hpp>
-
-#include <filesystem>
-#include <fstream>
-
 #include "collision_benchmark.h"
-#include "perception_benchmark.h"
-#include "shelly/perception/fiducials.h"
-#include "shelly/perception/occupancy_map.h"
-#include "shelly/perception/self_filter.h"
-#include "shelly/perception/tabletop.h"
-#include "tabletop_sim.h"
 #include "ik_benchmark.h"
+#include "perception_benchmark.h"
 #include "shelly/collision/allowed_collision_matrix.h"
 #include "shelly/collision/collision_checker.h"
 #include "shelly/collision/robot_geometry.h"
 #include "shelly/ik/kinematic_chain.h"
 #include "shelly/ik/lm_ik.h"
 #include "shelly/ik/robot_model.h"
+#include "shelly/perception/fiducials.h"
+#include "shelly/perception/occupancy_map.h"
+#include "shelly/perception/self_filter.h"
+#include "shelly/perception/tabletop.h"
+#include "tabletop_sim.h"
 
 #ifndef SHELLY_DEFAULT_URDF
 #define SHELLY_DEFAULT_URDF "meshes/shelly/shelly.urdf"
@@ -213,10 +211,9 @@ KinematicChain ChainFromArgs(const RobotModel& model, Args* args) {
     return KinematicChain(model, root[0], tip[0]);
   }
   const std::string chain = name.empty() ? "right_arm" : name[0];
-  static const std::map<std::string, std::string> tips = {
-      {"right_arm", "grabPositionHandR"},
-      {"left_arm", "grabPositionHandL"},
-      {"head", "rgbd_optical_frame"}};
+  static const std::map<std::string, std::string> tips = {{"right_arm", "grabPositionHandR"},
+                                                          {"left_arm", "grabPositionHandL"},
+                                                          {"head", "rgbd_optical_frame"}};
   const auto it = tips.find(chain);
   if (it == tips.end()) {
     throw UsageError("--chain '" + chain + "' is not one of right_arm, left_arm, head");
@@ -300,7 +297,8 @@ int CmdIk(Args args) {
       w.tail<3>().setZero();
     }
     if (!weights.empty()) {
-      for (int i = 0; i < 6; ++i) w[i] = ParseDouble(weights[i], "--weights[" + std::to_string(i) + "]");
+      for (int i = 0; i < 6; ++i)
+        w[i] = ParseDouble(weights[i], "--weights[" + std::to_string(i) + "]");
     }
     target = IkTarget::Pose6D(X, w);
   } else if (!align.empty()) {
@@ -308,14 +306,20 @@ int CmdIk(Args args) {
     target = IkTarget::AlignAxis(Parse3(align, "--align"), Parse3(to, "--to"));
   } else {
     if (distance.empty()) throw UsageError("--advance needs --distance D");
-    target = IkTarget::AdvanceAxis(Parse3(advance, "--advance"), ParseDouble(distance[0], "--distance"));
+    target =
+        IkTarget::AdvanceAxis(Parse3(advance, "--advance"), ParseDouble(distance[0], "--distance"));
   }
 
   IkOptions options;
   options.max_time_s = timeout.empty() ? 0.05 : ParseDouble(timeout[0], "--timeout");
-  options.max_solutions = solutions.empty() ? 4 : static_cast<int>(ParseInt(solutions[0], "--solutions", 1));
-  options.random_seed = random_seed.empty() ? 0 : static_cast<std::uint64_t>(ParseInt(random_seed[0], "--random-seed", 0));
-  const Eigen::VectorXd seed = ConfigFromArg(chain, seed_spec.empty() ? "home" : seed_spec[0], "--seed-config");
+  options.max_solutions =
+      solutions.empty() ? 4 : static_cast<int>(ParseInt(solutions[0], "--solutions", 1));
+  options.random_seed =
+      random_seed.empty()
+          ? 0
+          : static_cast<std::uint64_t>(ParseInt(random_seed[0], "--random-seed", 0));
+  const Eigen::VectorXd seed =
+      ConfigFromArg(chain, seed_spec.empty() ? "home" : seed_spec[0], "--seed-config");
 
   LmIkSolver solver(chain, options);
   const IkResult r = solver.Solve(target, seed);
@@ -327,20 +331,20 @@ int CmdIk(Args args) {
   if (json) {
     std::ostringstream o;
     o.precision(9);
-    o << "{\"status\": \"" << ToString(r.status) << "\", \"target_type\": \"" << ToString(target.type)
-      << "\", \"joints\": {";
+    o << "{\"status\": \"" << ToString(r.status) << "\", \"target_type\": \""
+      << ToString(target.type) << "\", \"joints\": {";
     for (int i = 0; i < chain.num_joints(); ++i) {
       o << (i ? ", " : "") << "\"" << chain.joint_names()[i] << "\": " << r.q[i];
     }
     o << "}, \"translation_error_m\": " << r.translation_error_m
-      << ", \"rotation_error_rad\": " << r.rotation_error_rad << ", \"iterations\": " << r.iterations
-      << ", \"attempts\": " << r.attempts << ", \"time_ms\": " << r.time_s * 1e3
-      << ", \"tip_xyz_m\": [" << Vec(X.translation(), 9) << "], \"tip_rpy_rad\": ["
-      << Vec(MatrixToRpy(X.linear()), 9) << "]}\n";
+      << ", \"rotation_error_rad\": " << r.rotation_error_rad
+      << ", \"iterations\": " << r.iterations << ", \"attempts\": " << r.attempts
+      << ", \"time_ms\": " << r.time_s * 1e3 << ", \"tip_xyz_m\": [" << Vec(X.translation(), 9)
+      << "], \"tip_rpy_rad\": [" << Vec(MatrixToRpy(X.linear()), 9) << "]}\n";
     std::cout << o.str();
   } else {
-    std::printf("chain %s -> %s, target %s: %s\n", chain.root_link().c_str(), chain.tip_link().c_str(),
-                ToString(target.type), ToString(r.status));
+    std::printf("chain %s -> %s, target %s: %s\n", chain.root_link().c_str(),
+                chain.tip_link().c_str(), ToString(target.type), ToString(r.status));
     for (int i = 0; i < chain.num_joints(); ++i) {
       std::printf("  %-16s % .6f rad   [% .3f, % .3f]\n", chain.joint_names()[i].c_str(), r.q[i],
                   chain.lower_limits()[i], chain.upper_limits()[i]);
@@ -348,7 +352,8 @@ int CmdIk(Args args) {
     std::printf("  tip xyz  %s m\n  tip rpy  %s rad\n", Vec(X.translation()).c_str(),
                 Vec(MatrixToRpy(X.linear())).c_str());
     std::printf("  error    %.3g m, %.3g rad   (%d iterations, %d attempts, %.3f ms)\n",
-                r.translation_error_m, r.rotation_error_rad, r.iterations, r.attempts, r.time_s * 1e3);
+                r.translation_error_m, r.rotation_error_rad, r.iterations, r.attempts,
+                r.time_s * 1e3);
   }
   return r.converged() ? kExitOk : kExitFailure;
 }
@@ -365,15 +370,17 @@ int CmdFk(Args args) {
   args.ExpectEmpty();
   const Eigen::VectorXd q = ConfigFromArg(chain, config.empty() ? "home" : config[0], "--config");
   const Eigen::Isometry3d X = chain.TipPose(q);
-  std::printf("%s in %s: xyz %s m, rpy %s rad\n", chain.tip_link().c_str(), chain.root_link().c_str(),
-              Vec(X.translation()).c_str(), Vec(MatrixToRpy(X.linear())).c_str());
+  std::printf("%s in %s: xyz %s m, rpy %s rad\n", chain.tip_link().c_str(),
+              chain.root_link().c_str(), Vec(X.translation()).c_str(),
+              Vec(MatrixToRpy(X.linear())).c_str());
   return kExitOk;
 }
 
 void PrintStatsJson(std::ostream& o, const shelly::ik::bench::SolverStats& s) {
   o << "\"samples\": " << s.samples << ", \"success_rate\": " << s.success_rate
     << ", \"mean_ms\": " << s.mean_ms << ", \"median_ms\": " << s.median_ms
-    << ", \"p95_ms\": " << s.p95_ms << ", \"converged_outside_limits\": " << s.converged_outside_limits;
+    << ", \"p95_ms\": " << s.p95_ms
+    << ", \"converged_outside_limits\": " << s.converged_outside_limits;
 }
 
 int CmdBenchIk(Args args) {
@@ -395,8 +402,8 @@ int CmdBenchIk(Args args) {
   const bool tty = isatty(STDERR_FILENO);
   auto progress = [&](const std::string& protocol, const std::string& solver, int done, int total) {
     if (!tty) return;
-    std::fprintf(stderr, "\r  %-16s %-10s %6d / %d (%3d %%)", protocol.c_str(), solver.c_str(), done,
-                 total, 100 * done / total);
+    std::fprintf(stderr, "\r  %-16s %-10s %6d / %d (%3d %%)", protocol.c_str(), solver.c_str(),
+                 done, total, 100 * done / total);
     if (done == total) std::fprintf(stderr, "\n");
     std::fflush(stderr);
   };
@@ -419,19 +426,24 @@ int CmdBenchIk(Args args) {
     o << "}\n";
     std::cout << o.str();
   } else {
-    std::printf("IK benchmark, %s -> %s, %d samples, seed %llu, budget %.1f ms, success: |twist| <= 1e-5 and within limits\n",
-                opt.root_link.c_str(), opt.tip_link.c_str(), opt.samples,
-                static_cast<unsigned long long>(opt.seed), opt.budget_s * 1e3);
+    std::printf(
+        "IK benchmark, %s -> %s, %d samples, seed %llu, budget %.1f ms, success: |twist| <= 1e-5 "
+        "and within limits\n",
+        opt.root_link.c_str(), opt.tip_link.c_str(), opt.samples,
+        static_cast<unsigned long long>(opt.seed), opt.budget_s * 1e3);
     for (const auto& pr : report.protocols) {
-      std::printf("\n%s\n  %-10s %9s %10s %10s %10s %16s\n", pr.protocol.c_str(), "solver", "success",
-                  "mean ms", "median ms", "p95 ms", "outside limits");
+      std::printf("\n%s\n  %-10s %9s %10s %10s %10s %16s\n", pr.protocol.c_str(), "solver",
+                  "success", "mean ms", "median ms", "p95 ms", "outside limits");
       for (const auto& s : pr.solvers) {
-        std::printf("  %-10s %8.2f%% %10.4f %10.4f %10.4f %16d\n", s.name.c_str(), 100.0 * s.success_rate,
-                    s.mean_ms, s.median_ms, s.p95_ms, s.converged_outside_limits);
+        std::printf("  %-10s %8.2f%% %10.4f %10.4f %10.4f %16d\n", s.name.c_str(),
+                    100.0 * s.success_rate, s.mean_ms, s.median_ms, s.p95_ms,
+                    s.converged_outside_limits);
       }
     }
     std::printf("\nsaved %s (success rate against time budget)\n", png.c_str());
-    std::printf("goal (shelly, mid_limits_seed): success >= 99.90%%, mean <= 0.1000 ms, ahead of both KDL solvers\n");
+    std::printf(
+        "goal (shelly, mid_limits_seed): success >= 99.90%%, mean <= 0.1000 ms, ahead of both KDL "
+        "solvers\n");
   }
   const auto& us = p1[0];
   const bool ahead = us.success_rate > p1[1].success_rate && us.success_rate > p1[2].success_rate &&
@@ -466,20 +478,23 @@ int CmdAcm(Args args) {
   const auto out = args.Option("--out", 1);
   const auto margin = args.Option("--margin", 1);
   std::vector<std::vector<std::string>> allowed;
-  for (auto a = args.Option("--allow", 2); !a.empty(); a = args.Option("--allow", 2)) allowed.push_back(a);
+  for (auto a = args.Option("--allow", 2); !a.empty(); a = args.Option("--allow", 2))
+    allowed.push_back(a);
   args.ExpectEmpty();
   const double margin_m = margin.empty() ? 0.02 : ParseDouble(margin[0], "--margin");
   const int n = samples.empty() ? 100000 : static_cast<int>(ParseInt(samples[0], "--samples", 1));
-  const std::uint64_t s = seed.empty() ? 1 : static_cast<std::uint64_t>(ParseInt(seed[0], "--seed", 0));
+  const std::uint64_t s =
+      seed.empty() ? 1 : static_cast<std::uint64_t>(ParseInt(seed[0], "--seed", 0));
   const std::string path = out.empty() ? AcmPathFor(urdf) : out[0];
   const RobotModel model = RobotModel::FromUrdfFile(urdf);
   const auto geometry = shelly::collision::RobotGeometry::Load(model);
   const bool tty = isatty(STDERR_FILENO);
-  auto acm = shelly::collision::GenerateAcm(model, geometry, n, s, margin_m, [&](int done, int total) {
-    if (!tty) return;
-    std::fprintf(stderr, "\r  sampling %6d / %d (%3d %%)", done, total, 100 * done / total);
-    if (done == total) std::fprintf(stderr, "\n");
-  });
+  auto acm =
+      shelly::collision::GenerateAcm(model, geometry, n, s, margin_m, [&](int done, int total) {
+        if (!tty) return;
+        std::fprintf(stderr, "\r  sampling %6d / %d (%3d %%)", done, total, 100 * done / total);
+        if (done == total) std::fprintf(stderr, "\n");
+      });
   std::string allow_text;
   for (const auto& a : allowed) {
     for (const auto& l : a) {
@@ -493,14 +508,18 @@ int CmdAcm(Args args) {
   const std::string file_name = urdf.substr(urdf.find_last_of('/') + 1);
   std::ostringstream margin_text;
   margin_text << margin_m;
-  acm.Save(path, {"Allowed collision matrix of " + file_name + ", GENERATED by 'shelly acm --samples " +
-                      std::to_string(n) + " --seed " + std::to_string(s) + " --margin " + margin_text.str() + allow_text + "'.",
-                  "adjacent: a link and its nearest ancestor with geometry; never: never within " + margin_text.str() +
-                      " m in any of the " + std::to_string(n) + " samples;",
-                  "always: in collision in every sample. Regenerate after changing the URDF or its meshes."});
-  std::printf("wrote %s: %zu allowed pairs (%d adjacent, %d never, %d always, %d user) from %d samples\n",
-              path.c_str(), acm.entries().size(), counts["adjacent"], counts["never"], counts["always"],
-              counts["user"], n);
+  acm.Save(
+      path,
+      {"Allowed collision matrix of " + file_name + ", GENERATED by 'shelly acm --samples " +
+           std::to_string(n) + " --seed " + std::to_string(s) + " --margin " + margin_text.str() +
+           allow_text + "'.",
+       "adjacent: a link and its nearest ancestor with geometry; never: never within " +
+           margin_text.str() + " m in any of the " + std::to_string(n) + " samples;",
+       "always: in collision in every sample. Regenerate after changing the URDF or its meshes."});
+  std::printf(
+      "wrote %s: %zu allowed pairs (%d adjacent, %d never, %d always, %d user) from %d samples\n",
+      path.c_str(), acm.entries().size(), counts["adjacent"], counts["never"], counts["always"],
+      counts["user"], n);
   return kExitOk;
 }
 
@@ -532,11 +551,13 @@ int CmdBenchCollision(Args args) {
   if (!seed.empty()) opt.seed = static_cast<std::uint64_t>(ParseInt(seed[0], "--seed", 0));
   if (const char* tmp = std::getenv("TMPDIR")) opt.temp_dir = tmp;
   const bool tty = isatty(STDERR_FILENO);
-  const auto report = shelly::collision::bench::RunCollisionBenchmark(opt, [&](const std::string& name, int done, int total) {
-    if (!tty) return;
-    std::fprintf(stderr, "\r  %-10s %6d / %d (%3d %%)", name.c_str(), done, total, 100 * done / total);
-    if (done == total) std::fprintf(stderr, "\n");
-  });
+  const auto report = shelly::collision::bench::RunCollisionBenchmark(
+      opt, [&](const std::string& name, int done, int total) {
+        if (!tty) return;
+        std::fprintf(stderr, "\r  %-10s %6d / %d (%3d %%)", name.c_str(), done, total,
+                     100 * done / total);
+        if (done == total) std::fprintf(stderr, "\n");
+      });
   int mismatches = 0;
   double scene_us = 0.0;
   for (const auto& c : report.cases) {
@@ -548,22 +569,27 @@ int CmdBenchCollision(Args args) {
     o.precision(4);
     o << "{";
     for (const auto& c : report.cases) o << "\"" << c.name << "_us\": " << c.median_us << ", ";
-    for (const auto& c : report.cases) o << "\"" << c.name << "_free_us\": " << c.median_free_us << ", ";
+    for (const auto& c : report.cases)
+      o << "\"" << c.name << "_free_us\": " << c.median_free_us << ", ";
     o << "\"samples\": " << opt.samples << ", \"mismatches\": " << mismatches
       << ", \"primitive_vs_mesh_mismatches\": " << report.primitive_vs_mesh_mismatches
       << ", \"octree_cells\": " << report.octree_cells << "}\n";
     std::cout << o.str();
   } else {
-    std::printf("collision benchmark: right arm, %d random configurations (seed %llu), medians in microseconds\n",
-                opt.samples, static_cast<unsigned long long>(opt.seed));
+    std::printf(
+        "collision benchmark: right arm, %d random configurations (seed %llu), medians in "
+        "microseconds\n",
+        opt.samples, static_cast<unsigned long long>(opt.seed));
     std::printf("  %-11s %9s %9s %9s %10s %22s\n", "case", "median", "free", "mean", "colliding",
                 "differs from exhaustive");
     for (const auto& c : report.cases) {
-      std::printf("  %-11s %9.2f %9.2f %9.2f %9.1f%% %22d\n", c.name.c_str(), c.median_us, c.median_free_us,
-                  c.mean_us, 100.0 * c.colliding / c.samples, c.mismatches_vs_exhaustive);
+      std::printf("  %-11s %9.2f %9.2f %9.2f %9.1f%% %22d\n", c.name.c_str(), c.median_us,
+                  c.median_free_us, c.mean_us, 100.0 * c.colliding / c.samples,
+                  c.mismatches_vs_exhaustive);
     }
-    std::printf("  table as boxes vs as a mesh: %d differing states; OctoMap: %d cells at %.0f mm\n",
-                report.primitive_vs_mesh_mismatches, report.octree_cells, opt.octree_resolution * 1e3);
+    std::printf(
+        "  table as boxes vs as a mesh: %d differing states; OctoMap: %d cells at %.0f mm\n",
+        report.primitive_vs_mesh_mismatches, report.octree_cells, opt.octree_resolution * 1e3);
     std::printf("goal: scene_us <= 10, every result identical to the exhaustive check\n");
   }
   const bool goal = scene_us <= 10.0 && mismatches == 0;
@@ -572,7 +598,8 @@ int CmdBenchCollision(Args args) {
 }
 
 const char* kCheckHelp =
-    "usage: shelly check [--config home|mid|Q1,...] [--chain right_arm|left_arm | --root L --tip L]\n"
+    "usage: shelly check [--config home|mid|Q1,...] [--chain right_arm|left_arm | --root L --tip "
+    "L]\n"
     "                    [--padding M] [--urdf PATH] [--acm FILE]\n"
     "  Collision check of the chain at a configuration against the rest of the robot (pairs not\n"
     "  in the ACM): every colliding pair with FCL's contact point and depth, or the distance and\n"
@@ -595,8 +622,10 @@ int CmdCheck(Args args) {
   options.root_link = chain.root_link();
   options.tip_link = chain.tip_link();
   if (!padding.empty()) options.default_padding_m = ParseDouble(padding[0], "--padding");
-  const auto geometry = std::make_shared<const shelly::collision::RobotGeometry>(shelly::collision::RobotGeometry::Load(model));
-  const auto acm = shelly::collision::AllowedCollisionMatrix::Load(acm_arg.empty() ? AcmPathFor(urdf) : acm_arg[0], &model);
+  const auto geometry = std::make_shared<const shelly::collision::RobotGeometry>(
+      shelly::collision::RobotGeometry::Load(model));
+  const auto acm = shelly::collision::AllowedCollisionMatrix::Load(
+      acm_arg.empty() ? AcmPathFor(urdf) : acm_arg[0], &model);
   const shelly::collision::CollisionChecker checker(model, geometry, acm, nullptr, options);
   auto ctx = checker.MakeContext();
   std::vector<shelly::collision::Contact> contacts;
@@ -604,7 +633,8 @@ int CmdCheck(Args args) {
   if (r.in_collision) {
     std::printf("in collision: %zu pair(s)\n", contacts.size());
     for (const auto& c : contacts) {
-      std::printf("  %-20s %-20s", checker.body_name(c.body_a, ctx).c_str(), checker.body_name(c.body_b, ctx).c_str());
+      std::printf("  %-20s %-20s", checker.body_name(c.body_a, ctx).c_str(),
+                  checker.body_name(c.body_b, ctx).c_str());
       if (c.has_contact) {
         std::printf(" at %s m, depth %.4f m", Vec(c.p_W, 4).c_str(), c.depth_m);
       }
@@ -613,16 +643,16 @@ int CmdCheck(Args args) {
     return kExitFailure;
   }
   const auto d = checker.Distance(q, &ctx);
-  std::printf("free: distance %.4f m between %s and %s\n", d.distance_m, checker.body_name(d.body_a, ctx).c_str(),
-              checker.body_name(d.body_b, ctx).c_str());
+  std::printf("free: distance %.4f m between %s and %s\n", d.distance_m,
+              checker.body_name(d.body_a, ctx).c_str(), checker.body_name(d.body_b, ctx).c_str());
   return kExitOk;
 }
 
 // --fx --fy --cx --cy --k1 --k2 --p1 --p2 --k3 over `K` (whose size is already set).
 void IntrinsicsFromArgs(Args* args, shelly::perception::Intrinsics* K) {
-  const std::pair<const char*, double*> fields[] = {{"--fx", &K->fx}, {"--fy", &K->fy}, {"--cx", &K->cx}, {"--cy", &K->cy},
-                                                    {"--k1", &K->k1}, {"--k2", &K->k2}, {"--p1", &K->p1}, {"--p2", &K->p2},
-                                                    {"--k3", &K->k3}};
+  const std::pair<const char*, double*> fields[] = {
+      {"--fx", &K->fx}, {"--fy", &K->fy}, {"--cx", &K->cx}, {"--cy", &K->cy}, {"--k1", &K->k1},
+      {"--k2", &K->k2}, {"--p1", &K->p1}, {"--p2", &K->p2}, {"--k3", &K->k3}};
   for (const auto& [flag, value] : fields) {
     const auto v = args->Option(flag, 1);
     if (!v.empty()) *value = ParseDouble(v[0], flag);
@@ -631,7 +661,8 @@ void IntrinsicsFromArgs(Args* args, shelly::perception::Intrinsics* K) {
 }
 
 const char* kTagHelp =
-    "usage: shelly tag IMAGE [--fx F --fy F --cx C --cy C --k1 .. --k3] [--size M] [--family NAME] [--json]\n"
+    "usage: shelly tag IMAGE [--fx F --fy F --cx C --cy C --k1 .. --k3] [--size M] [--family NAME] "
+    "[--json]\n"
     "  Detects AprilTags (default tag36h11, 0.070 m black square; Shelly's head camera\n"
     "  intrinsics: f 523.5 px, centre of the image) and prints id, corners (px, top-left of\n"
     "  the printed tag first) and the pose of the tag in the camera's optical frame (x right,\n"
@@ -650,7 +681,8 @@ int CmdTag(Args args) {
   if (!family.empty()) o.family = family[0];
   const std::string path = args.Positional("IMAGE");
   const cv::Mat image = cv::imread(path, cv::IMREAD_COLOR);
-  if (image.empty()) throw shelly::perception::PerceptionError("image '" + path + "' cannot be read");
+  if (image.empty())
+    throw shelly::perception::PerceptionError("image '" + path + "' cannot be read");
   K.width = image.cols;
   K.height = image.rows;
   K.cx = (image.cols - 1) / 2.0;
@@ -665,16 +697,20 @@ int CmdTag(Args args) {
     const auto& d = dets[i];
     const Eigen::Quaterniond qt(d.X_CT.linear());
     if (json) {
-      out << (i ? ", " : "") << "{\"family\": \"" << d.family << "\", \"id\": " << d.id << ", \"hamming\": " << d.hamming
-          << ", \"corners_px\": [";
-      for (int k = 0; k < 4; ++k) out << (k ? ", " : "") << "[" << d.corners_px[k].x() << ", " << d.corners_px[k].y() << "]";
-      out << "], \"xyz_m\": [" << Vec(d.X_CT.translation(), 6) << "], \"quaternion_xyzw\": [" << qt.x() << ", " << qt.y()
-          << ", " << qt.z() << ", " << qt.w() << "], \"reprojection_error_px\": " << d.reprojection_error_px << "}";
+      out << (i ? ", " : "") << "{\"family\": \"" << d.family << "\", \"id\": " << d.id
+          << ", \"hamming\": " << d.hamming << ", \"corners_px\": [";
+      for (int k = 0; k < 4; ++k)
+        out << (k ? ", " : "") << "[" << d.corners_px[k].x() << ", " << d.corners_px[k].y() << "]";
+      out << "], \"xyz_m\": [" << Vec(d.X_CT.translation(), 6) << "], \"quaternion_xyzw\": ["
+          << qt.x() << ", " << qt.y() << ", " << qt.z() << ", " << qt.w()
+          << "], \"reprojection_error_px\": " << d.reprojection_error_px << "}";
     } else {
       out << d.family << " id " << d.id << " (hamming " << d.hamming << ")\n  corners px:";
-      for (int k = 0; k < 4; ++k) out << " (" << d.corners_px[k].x() << ", " << d.corners_px[k].y() << ")";
-      out << "\n  pose in camera: xyz " << Vec(d.X_CT.translation(), 4) << " m, rpy " << Vec(MatrixToRpy(d.X_CT.linear()), 4)
-          << " rad, reprojection " << d.reprojection_error_px << " px\n";
+      for (int k = 0; k < 4; ++k)
+        out << " (" << d.corners_px[k].x() << ", " << d.corners_px[k].y() << ")";
+      out << "\n  pose in camera: xyz " << Vec(d.X_CT.translation(), 4) << " m, rpy "
+          << Vec(MatrixToRpy(d.X_CT.linear()), 4) << " rad, reprojection "
+          << d.reprojection_error_px << " px\n";
     }
   }
   if (json) out << "]}\n";
@@ -703,7 +739,8 @@ int CmdSimulate(Args args) {
   const std::string dir = args.Positional("DIR");
   args.ExpectEmpty();
   const int n = frames.empty() ? 3 : static_cast<int>(ParseInt(frames[0], "--frames", 1));
-  const std::uint64_t s = seed.empty() ? 1 : static_cast<std::uint64_t>(ParseInt(seed[0], "--seed", 0));
+  const std::uint64_t s =
+      seed.empty() ? 1 : static_cast<std::uint64_t>(ParseInt(seed[0], "--seed", 0));
   std::filesystem::create_directories(dir);
   const RobotModel model = RobotModel::FromUrdfFile(urdf);
   const shelly::perception::bench::TabletopSimulator sim(model);
@@ -718,16 +755,19 @@ int CmdSimulate(Args args) {
     cv::imwrite(dir + stem + ".color.png", f.frame.color_bgr);
     std::ofstream joints(dir + stem + ".joints");
     joints.precision(17);
-    for (int i = 0; i < model.num_positions(); ++i) joints << model.movable_joint(i).name << " " << f.q_model[i] << "\n";
+    for (int i = 0; i < model.num_positions(); ++i)
+      joints << model.movable_joint(i).name << " " << f.q_model[i] << "\n";
     std::ofstream truth(dir + stem + ".truth");
-    truth << "cup_center_m " << Vec(f.cup_center_W, 6) << "\ncup_radius_m " << f.cup_radius_m << "\n";
+    truth << "cup_center_m " << Vec(f.cup_center_W, 6) << "\ncup_radius_m " << f.cup_radius_m
+          << "\n";
     std::printf("wrote %s%s.{depth.png,color.png,joints,truth}\n", dir.c_str(), stem);
   }
   return kExitOk;
 }
 
 const char* kMapHelp =
-    "usage: shelly map DIR [--out FILE.bt] [--resolution M] [--max-range M] [--raycast] [--depth-scale M]\n"
+    "usage: shelly map DIR [--out FILE.bt] [--resolution M] [--max-range M] [--raycast] "
+    "[--depth-scale M]\n"
     "                  [--fx F --fy F --cx C --cy C --k1 .. --k3] [--urdf PATH]\n"
     "  Reads every NNNN.depth.png with its NNNN.joints in DIR (see 'shelly simulate'), removes\n"
     "  the robot (self-filter), inserts the frames into an OctoMap (default 0.01 m, 2 m range;\n"
@@ -742,7 +782,8 @@ int CmdMap(Args args) {
     return kExitOk;
   }
   const std::string urdf = UrdfPath(&args);
-  const auto out = args.Option("--out", 1), res = args.Option("--resolution", 1), range = args.Option("--max-range", 1);
+  const auto out = args.Option("--out", 1), res = args.Option("--resolution", 1),
+             range = args.Option("--max-range", 1);
   const bool raycast = args.Flag("--raycast");
   const auto depth_scale = args.Option("--depth-scale", 1);
   shelly::perception::Intrinsics K;
@@ -765,10 +806,12 @@ int CmdMap(Args args) {
   for (const auto& e : std::filesystem::directory_iterator(dir)) {
     const std::string name = e.path().filename().string();
     const auto pos = name.find(".depth.png");
-    if (pos != std::string::npos && pos + 10 == name.size()) stems.push_back(dir + "/" + name.substr(0, pos));
+    if (pos != std::string::npos && pos + 10 == name.size())
+      stems.push_back(dir + "/" + name.substr(0, pos));
   }
   std::sort(stems.begin(), stems.end());
-  if (stems.empty()) throw shelly::perception::PerceptionError("no NNNN.depth.png frames in '" + dir + "'");
+  if (stems.empty())
+    throw shelly::perception::PerceptionError("no NNNN.depth.png frames in '" + dir + "'");
   shelly::perception::Tabletop last;
   for (const auto& stem : stems) {
     const cv::Mat depth = shelly::perception::ReadDepthPng(stem + ".depth.png", K, scale);
@@ -782,24 +825,33 @@ int CmdMap(Args args) {
       std::istringstream ls(line);
       std::string name, value;
       if (!(ls >> name)) continue;
-      if (!(ls >> value)) throw shelly::perception::PerceptionError(stem + ".joints:" + std::to_string(number) + ": field 'value' missing");
+      if (!(ls >> value))
+        throw shelly::perception::PerceptionError(stem + ".joints:" + std::to_string(number) +
+                                                  ": field 'value' missing");
       const int ji = model.joint_index(name);
-      if (model.joint(ji).q_index < 0) throw shelly::perception::PerceptionError(stem + ".joints:" + std::to_string(number) + ": '" + name + "' is a fixed joint");
-      q[model.joint(ji).q_index] = ParseDouble(value, stem + ".joints:" + std::to_string(number) + ": field 'value'");
+      if (model.joint(ji).q_index < 0)
+        throw shelly::perception::PerceptionError(stem + ".joints:" + std::to_string(number) +
+                                                  ": '" + name + "' is a fixed joint");
+      q[model.joint(ji).q_index] =
+          ParseDouble(value, stem + ".joints:" + std::to_string(number) + ": field 'value'");
     }
     Eigen::VectorXd qh(2);
     qh << q[head.model_q_indices()[0]], q[head.model_q_indices()[1]];
     const Eigen::Isometry3d X_WC = head.TipPose(qh);
     const cv::Mat filtered = filter.Apply(depth, K, X_WC, q);
     const auto st = map.Insert(filtered, K, X_WC);
-    last = shelly::perception::DetectTabletop(shelly::perception::DepthToPoints(filtered, K, X_WC, 1));
-    std::printf("%s: %d points, %d occupied cells, %d cleared\n", stem.c_str(), st.points, st.occupied_cells, st.cleared_cells);
+    last =
+        shelly::perception::DetectTabletop(shelly::perception::DepthToPoints(filtered, K, X_WC, 1));
+    std::printf("%s: %d points, %d occupied cells, %d cleared\n", stem.c_str(), st.points,
+                st.occupied_cells, st.cleared_cells);
   }
   const std::string bt = out.empty() ? dir + "/map.bt" : out[0];
   map.Save(bt);
-  std::printf("wrote %s: %d occupied cells at %.3f m\n", bt.c_str(), map.NumOccupiedLeaves(), mo.resolution_m);
+  std::printf("wrote %s: %d occupied cells at %.3f m\n", bt.c_str(), map.NumOccupiedLeaves(),
+              mo.resolution_m);
   if (last.table_found) {
-    std::printf("table: normal %s, height %.4f m (%d points)\n", Vec(last.normal_W, 4).c_str(), last.offset_m, last.table_inliers);
+    std::printf("table: normal %s, height %.4f m (%d points)\n", Vec(last.normal_W, 4).c_str(),
+                last.offset_m, last.table_inliers);
   } else {
     std::printf("table: not found\n");
   }
@@ -807,8 +859,9 @@ int CmdMap(Args args) {
     std::printf("cup: not found\n");
     return kExitFailure;
   }
-  std::printf("cup: centre %s m, radius %.4f m, height %.4f m (%d points)\n", Vec(last.cup_center_W, 4).c_str(),
-              last.cup_radius_m, last.cup_height_m, last.cup_points);
+  std::printf("cup: centre %s m, radius %.4f m, height %.4f m (%d points)\n",
+              Vec(last.cup_center_W, 4).c_str(), last.cup_radius_m, last.cup_height_m,
+              last.cup_points);
   return kExitOk;
 }
 
@@ -829,7 +882,8 @@ int CmdBenchPerception(Args args) {
   const bool json = args.Flag("--json");
   shelly::perception::bench::PerceptionBenchOptions opt;
   opt.urdf_path = UrdfPath(&args);
-  const auto frames = args.Option("--frames", 1), seed = args.Option("--seed", 1), plot = args.Option("--plot", 1);
+  const auto frames = args.Option("--frames", 1), seed = args.Option("--seed", 1),
+             plot = args.Option("--plot", 1);
   args.ExpectEmpty();
   opt.png_path = plot.empty() ? "perception_bench.png" : plot[0];
   if (!frames.empty()) opt.frames = static_cast<int>(ParseInt(frames[0], "--frames", 1));
@@ -840,33 +894,42 @@ int CmdBenchPerception(Args args) {
     std::fprintf(stderr, "\r  frame %d / %d", done, total);
     if (done == total) std::fprintf(stderr, "\n");
   });
-  const bool goal = std::max(r.self_filter_ms, r.self_filter_arm_ms) + r.insert_ms <= 30.0 && r.leak_rate < 0.01 && r.cups_found == r.frames &&
-                    r.cup_error_max_mm <= 3.0 && r.tags_detected > 0 && r.tag_error_max_mm <= 2.0 &&
-                    r.tag_error_max_rad <= 0.01;
+  const bool goal = std::max(r.self_filter_ms, r.self_filter_arm_ms) + r.insert_ms <= 30.0 &&
+                    r.leak_rate < 0.01 && r.cups_found == r.frames && r.cup_error_max_mm <= 3.0 &&
+                    r.tags_detected > 0 && r.tag_error_max_mm <= 2.0 && r.tag_error_max_rad <= 0.01;
   if (json) {
     std::ostringstream o;
     o.precision(5);
-    o << "{\"frames\": " << r.frames << ", \"insert_ms\": " << r.insert_ms << ", \"insert_raycast_ms\": " << r.insert_raycast_ms
-      << ", \"self_filter_ms\": " << r.self_filter_ms << ", \"self_filter_arm_in_view_ms\": " << r.self_filter_arm_ms
-      << ", \"frames_with_arm\": " << r.frames_with_arm
-      << ", \"leak_rate\": " << r.leak_rate << ", \"cups_found\": " << r.cups_found << ", \"cup_error_mm\": " << r.cup_error_mm
-      << ", \"cup_error_max_mm\": " << r.cup_error_max_mm << ", \"tags_in_view\": " << r.tags_in_view
-      << ", \"tags_detected\": " << r.tags_detected << ", \"tag_error_mm\": " << r.tag_error_mm
-      << ", \"tag_error_rad\": " << r.tag_error_rad << ", \"tag_error_max_mm\": " << r.tag_error_max_mm
+    o << "{\"frames\": " << r.frames << ", \"insert_ms\": " << r.insert_ms
+      << ", \"insert_raycast_ms\": " << r.insert_raycast_ms
+      << ", \"self_filter_ms\": " << r.self_filter_ms
+      << ", \"self_filter_arm_in_view_ms\": " << r.self_filter_arm_ms
+      << ", \"frames_with_arm\": " << r.frames_with_arm << ", \"leak_rate\": " << r.leak_rate
+      << ", \"cups_found\": " << r.cups_found << ", \"cup_error_mm\": " << r.cup_error_mm
+      << ", \"cup_error_max_mm\": " << r.cup_error_max_mm
+      << ", \"tags_in_view\": " << r.tags_in_view << ", \"tags_detected\": " << r.tags_detected
+      << ", \"tag_error_mm\": " << r.tag_error_mm << ", \"tag_error_rad\": " << r.tag_error_rad
+      << ", \"tag_error_max_mm\": " << r.tag_error_max_mm
       << ", \"tag_error_max_rad\": " << r.tag_error_max_rad << "}\n";
     std::cout << o.str();
   } else {
-    std::printf("perception benchmark: %d seeded noisy 640x480 tabletop frames (seed %llu)\n", r.frames,
-                static_cast<unsigned long long>(opt.seed));
-    std::printf("  self-filter %.2f ms + OctoMap insert at 1 cm %.2f ms (medians) = %.2f ms   goal <= 30\n",
-                r.self_filter_ms, r.insert_ms, r.self_filter_ms + r.insert_ms);
-    std::printf("  self-filter with the arm in view (%d frames): %.2f ms (median)\n", r.frames_with_arm, r.self_filter_arm_ms);
-    std::printf("  (OctoMap's own ray casting of the same frames, discretized + lazy: %.1f ms)\n", r.insert_raycast_ms);
+    std::printf("perception benchmark: %d seeded noisy 640x480 tabletop frames (seed %llu)\n",
+                r.frames, static_cast<unsigned long long>(opt.seed));
+    std::printf(
+        "  self-filter %.2f ms + OctoMap insert at 1 cm %.2f ms (medians) = %.2f ms   goal <= 30\n",
+        r.self_filter_ms, r.insert_ms, r.self_filter_ms + r.insert_ms);
+    std::printf("  self-filter with the arm in view (%d frames): %.2f ms (median)\n",
+                r.frames_with_arm, r.self_filter_arm_ms);
+    std::printf("  (OctoMap's own ray casting of the same frames, discretized + lazy: %.1f ms)\n",
+                r.insert_raycast_ms);
     std::printf("  arm pixels leaking into the map %.3f %%   goal < 1 %%\n", 100.0 * r.leak_rate);
-    std::printf("  cup found %d / %d, centre error mean %.2f mm, max %.2f mm   goal <= 3 mm\n", r.cups_found, r.frames,
-                r.cup_error_mm, r.cup_error_max_mm);
-    std::printf("  tag in view %d, detected %d, error mean %.3f mm / %.4f rad, max %.3f mm / %.4f rad   goal <= 2 mm / 0.01 rad\n",
-                r.tags_in_view, r.tags_detected, r.tag_error_mm, r.tag_error_rad, r.tag_error_max_mm, r.tag_error_max_rad);
+    std::printf("  cup found %d / %d, centre error mean %.2f mm, max %.2f mm   goal <= 3 mm\n",
+                r.cups_found, r.frames, r.cup_error_mm, r.cup_error_max_mm);
+    std::printf(
+        "  tag in view %d, detected %d, error mean %.3f mm / %.4f rad, max %.3f mm / %.4f rad   "
+        "goal <= 2 mm / 0.01 rad\n",
+        r.tags_in_view, r.tags_detected, r.tag_error_mm, r.tag_error_rad, r.tag_error_max_mm,
+        r.tag_error_max_rad);
     std::printf("saved %s\n", opt.png_path.c_str());
     std::printf("goal %s\n", goal ? "met" : "MISSED");
   }

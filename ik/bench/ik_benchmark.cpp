@@ -1,15 +1,14 @@
 #include "ik_benchmark.h"
 
+#include <algorithm>
+#include <chrono>
+#include <cmath>
 #include <kdl/chainfksolverpos_recursive.hpp>
 #include <kdl/chainiksolverpos_lma.hpp>
 #include <kdl/chainiksolverpos_nr_jl.hpp>
 #include <kdl/chainiksolvervel_pinv.hpp>
 #include <kdl/tree.hpp>
 #include <kdl_parser/kdl_parser.hpp>
-
-#include <algorithm>
-#include <chrono>
-#include <cmath>
 #include <stdexcept>
 
 #include "shelly/ik/kinematic_chain.h"
@@ -108,8 +107,8 @@ IkBenchReport RunIkBenchmark(const IkBenchOptions& opt, const ProgressFn& progre
   };
   auto to_kdl = [&](const Eigen::Isometry3d& X) {
     const Eigen::Matrix3d& R = X.linear();
-    return KDL::Frame(KDL::Rotation(R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2),
-                                    R(2, 0), R(2, 1), R(2, 2)),
+    return KDL::Frame(KDL::Rotation(R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0),
+                                    R(2, 1), R(2, 2)),
                       KDL::Vector(X.translation().x(), X.translation().y(), X.translation().z()));
   };
 
@@ -134,7 +133,8 @@ IkBenchReport RunIkBenchmark(const IkBenchOptions& opt, const ProgressFn& progre
       const IkResult r = shelly_solver.Solve(IkTarget::Pose6D(targets[s]), seeds[s]);
       ours[s].ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
       judge(r.q, targets[s], &ours[s]);
-      if (progress && (s % tick == 0 || s + 1 == opt.samples)) progress(protocol, "shelly", s + 1, opt.samples);
+      if (progress && (s % tick == 0 || s + 1 == opt.samples))
+        progress(protocol, "shelly", s + 1, opt.samples);
     }
     for (int s = 0; s < opt.samples; ++s) {
       KDL::JntArray q0(n), q(n);
@@ -144,7 +144,8 @@ IkBenchReport RunIkBenchmark(const IkBenchOptions& opt, const ProgressFn& progre
       klma.CartToJnt(q0, F, q);
       lma[s].ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
       judge(q.data, targets[s], &lma[s]);
-      if (progress && (s % tick == 0 || s + 1 == opt.samples)) progress(protocol, "kdl_lma", s + 1, opt.samples);
+      if (progress && (s % tick == 0 || s + 1 == opt.samples))
+        progress(protocol, "kdl_lma", s + 1, opt.samples);
     }
     for (int s = 0; s < opt.samples; ++s) {
       KDL::JntArray q0(n), q(n);
@@ -161,11 +162,13 @@ IkBenchReport RunIkBenchmark(const IkBenchOptions& opt, const ProgressFn& progre
       } while (rc < 0 && elapsed < opt.budget_s);
       nrjl[s].ms = elapsed * 1e3;
       judge(q.data, targets[s], &nrjl[s]);
-      if (progress && (s % tick == 0 || s + 1 == opt.samples)) progress(protocol, "kdl_nr_jl", s + 1, opt.samples);
+      if (progress && (s % tick == 0 || s + 1 == opt.samples))
+        progress(protocol, "kdl_nr_jl", s + 1, opt.samples);
     }
     ProtocolReport pr;
     pr.protocol = protocol;
-    pr.solvers = {Summarize("shelly", ours), Summarize("kdl_lma", lma), Summarize("kdl_nr_jl", nrjl)};
+    pr.solvers = {Summarize("shelly", ours), Summarize("kdl_lma", lma),
+                  Summarize("kdl_nr_jl", nrjl)};
     report.protocols.push_back(pr);
   }
   return report;

@@ -12,13 +12,13 @@
 namespace shelly::ik::bench {
 
 struct IkBenchOptions {
-  std::string urdf_path;                        ///< the URDF both KDL and shelly_ik read
+  std::string urdf_path;  ///< the URDF both KDL and shelly_ik read
   std::string root_link = "base_link";
   std::string tip_link = "grabPositionHandR";
-  int samples = 10000;                          ///< >= 1 configurations per protocol
-  std::uint64_t seed = 1;                       ///< draws the targets and the random seeds
-  double budget_s = 0.005;                      ///< per solve, seconds
-  double success_tolerance = 1e-5;              ///< every twist component, m and rad
+  int samples = 10000;              ///< >= 1 configurations per protocol
+  std::uint64_t seed = 1;           ///< draws the targets and the random seeds
+  double budget_s = 0.005;          ///< per solve, seconds
+  double success_tolerance = 1e-5;  ///< every twist component, m and rad
 };
 
 struct SolverStats {

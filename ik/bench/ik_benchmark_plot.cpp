@@ -1,9 +1,8 @@
 // The IK benchmark's picture: success rate as a function of the time budget.
+#include <cmath>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-
-#include <cmath>
 #include <stdexcept>
 
 #include "ik_benchmark.h"
@@ -11,11 +10,13 @@
 namespace shelly::ik::bench {
 
 void PlotIkBenchmark(const IkBenchReport& report, double budget_s, const std::string& png_path) {
-  const int panel_w = 560, panel_h = 400, margin_l = 70, margin_b = 50, margin_t = 40, margin_r = 20;
+  const int panel_w = 560, panel_h = 400, margin_l = 70, margin_b = 50, margin_t = 40,
+            margin_r = 20;
   const int panels = static_cast<int>(report.protocols.size());
   cv::Mat img(panel_h, panel_w * panels, CV_8UC3, cv::Scalar(255, 255, 255));
   const double t_min_ms = 1e-3, t_max_ms = budget_s * 1e3;
-  const cv::Scalar colours[] = {cv::Scalar(40, 40, 220), cv::Scalar(200, 120, 30), cv::Scalar(40, 160, 40)};
+  const cv::Scalar colours[] = {cv::Scalar(40, 40, 220), cv::Scalar(200, 120, 30),
+                                cv::Scalar(40, 160, 40)};
   const auto font = cv::FONT_HERSHEY_SIMPLEX;
   for (int p = 0; p < panels; ++p) {
     const int x0 = p * panel_w + margin_l, x1 = (p + 1) * panel_w - margin_r;
@@ -30,7 +31,8 @@ void PlotIkBenchmark(const IkBenchReport& report, double budget_s, const std::st
       cv::line(img, {X(ms), y0}, {X(ms), y1}, cv::Scalar(225, 225, 225), 1);
       char label[32];
       std::snprintf(label, sizeof label, ms < 0.01 ? "%.3f" : ms < 1 ? "%.2f" : "%.0f", ms);
-      cv::putText(img, label, {X(ms) - 18, y0 + 18}, font, 0.4, cv::Scalar(60, 60, 60), 1, cv::LINE_AA);
+      cv::putText(img, label, {X(ms) - 18, y0 + 18}, font, 0.4, cv::Scalar(60, 60, 60), 1,
+                  cv::LINE_AA);
     }
     for (int k = 0; k <= 10; k += 2) {
       cv::line(img, {x0, Y(k / 10.0)}, {x1, Y(k / 10.0)}, cv::Scalar(225, 225, 225), 1);
@@ -58,7 +60,8 @@ void PlotIkBenchmark(const IkBenchReport& report, double budget_s, const std::st
       char legend[96];
       std::snprintf(legend, sizeof legend, "%s  %.2f%%  mean %.3f ms", st.name.c_str(),
                     100.0 * st.success_rate, st.mean_ms);
-      cv::putText(img, legend, {x0 + 10, y1 + 20 + 18 * static_cast<int>(s)}, font, 0.45, c, 1, cv::LINE_AA);
+      cv::putText(img, legend, {x0 + 10, y1 + 20 + 18 * static_cast<int>(s)}, font, 0.45, c, 1,
+                  cv::LINE_AA);
     }
   }
   if (!cv::imwrite(png_path, img)) throw std::runtime_error("cannot write PNG '" + png_path + "'");

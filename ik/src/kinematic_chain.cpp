@@ -74,8 +74,8 @@ KinematicChain::KinematicChain(const RobotModel& model, const std::string& root_
 Eigen::VectorXd KinematicChain::mid_limits() const {
   Eigen::VectorXd q(num_joints());
   for (int i = 0; i < num_joints(); ++i) {
-    q[i] = std::isfinite(lower_[i]) && std::isfinite(upper_[i]) ? 0.5 * (lower_[i] + upper_[i])
-                                                                : 0.0;
+    q[i] =
+        std::isfinite(lower_[i]) && std::isfinite(upper_[i]) ? 0.5 * (lower_[i] + upper_[i]) : 0.0;
   }
   return q;
 }

@@ -1,13 +1,13 @@
 #include "shelly/ik/lm_ik.h"
 
-#include "shelly/ik/random.h"
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
+
+#include "shelly/ik/random.h"
 
 namespace shelly::ik {
 namespace {
@@ -21,8 +21,7 @@ Eigen::Vector3d RotationVector(const Eigen::Matrix3d& R) {
 }
 
 double Now() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
-      .count();
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
 bool AllFinite(const Eigen::Isometry3d& X) { return X.matrix().allFinite(); }
@@ -114,10 +113,10 @@ std::string LmIkSolver::Validate(const IkTarget& target,
                                  const Eigen::Ref<const Eigen::VectorXd>& seed) const {
   std::ostringstream m;
   const IkOptions& o = options_;
-  if (!(o.tolerance_m > 0) || !(o.tolerance_rad > 0) || !(o.rotation_scale_m > 0) ||
-      !(o.tau > 0) || !(o.epsilon_gradient >= 0) || !(o.epsilon_step >= 0) ||
-      o.max_iterations_per_attempt < 1 || o.max_iterations < 1 || o.max_attempts < 1 ||
-      o.max_solutions < 1 || std::isnan(o.max_time_s) || o.stall_window < 0 ||
+  if (!(o.tolerance_m > 0) || !(o.tolerance_rad > 0) || !(o.rotation_scale_m > 0) || !(o.tau > 0) ||
+      !(o.epsilon_gradient >= 0) || !(o.epsilon_step >= 0) || o.max_iterations_per_attempt < 1 ||
+      o.max_iterations < 1 || o.max_attempts < 1 || o.max_solutions < 1 ||
+      std::isnan(o.max_time_s) || o.stall_window < 0 ||
       !(o.stall_ratio > 0 && o.stall_ratio <= 1)) {
     return "options: tolerances, rotation_scale_m and tau must be > 0, epsilons >= 0, "
            "iteration/attempt/solution counts >= 1, max_time_s not NaN, stall_window >= 0, "
@@ -143,8 +142,7 @@ std::string LmIkSolver::Validate(const IkTarget& target,
     case TargetType::kPose6D: {
       if (!AllFinite(target.X_RT)) return "target.pose contains NaN or Inf";
       const Eigen::Matrix3d R = target.X_RT.linear();
-      if ((R.transpose() * R - Eigen::Matrix3d::Identity()).norm() > 1e-6 ||
-          R.determinant() < 0) {
+      if ((R.transpose() * R - Eigen::Matrix3d::Identity()).norm() > 1e-6 || R.determinant() < 0) {
         return "target.pose.rotation is not a rotation (not orthonormal or det < 0)";
       }
       for (int i = 0; i < 6; ++i) {
@@ -222,8 +220,8 @@ bool LmIkSolver::IsConverged() const {
 
 double LmIkSolver::Elapsed(double t_start) const { return Now() - t_start; }
 
-LmIkSolver::AttemptEnd LmIkSolver::RunAttempt(VecN* x_ptr, bool from_seed,
-                                              int* total_iterations, double t_start) {
+LmIkSolver::AttemptEnd LmIkSolver::RunAttempt(VecN* x_ptr, bool from_seed, int* total_iterations,
+                                              double t_start) {
   VecN& x = *x_ptr;
   const int n = chain_.num_joints();
   double F = Evaluate(x);

@@ -39,8 +39,8 @@ Eigen::Isometry3d ToIsometry(const urdf::Pose& pose) {
 
 // <visual> and <collision> elements alike: both carry a geometry and an origin.
 template <typename Element>
-void AppendMeshes(const std::vector<std::shared_ptr<Element>>& elements, const std::string& base_dir,
-                  std::vector<MeshRef>* out) {
+void AppendMeshes(const std::vector<std::shared_ptr<Element>>& elements,
+                  const std::string& base_dir, std::vector<MeshRef>* out) {
   for (const auto& e : elements) {
     if (!e || !e->geometry || e->geometry->type != urdf::Geometry::MESH) continue;
     const auto* mesh = static_cast<const urdf::Mesh*>(e->geometry.get());

@@ -1,10 +1,9 @@
 #include "perception_benchmark.h"
 
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
-
 #include <algorithm>
 #include <chrono>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
 #include "shelly/perception/fiducials.h"
@@ -17,7 +16,9 @@ namespace shelly::perception::bench {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-double Ms(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+double Ms(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
 
 double Median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
@@ -27,33 +28,40 @@ double Median(std::vector<double> v) {
 
 // Colour with the tag's corners and the cup's fitted circle; filtered depth (grey, near =
 // bright) with the pixels the self-filter removed in red.
-cv::Mat Picture(const SimFrame& f, const cv::Mat& filtered, const cv::Mat& removed, const Tabletop& t,
-                const std::vector<TagDetection>& tags) {
+cv::Mat Picture(const SimFrame& f, const cv::Mat& filtered, const cv::Mat& removed,
+                const Tabletop& t, const std::vector<TagDetection>& tags) {
   const Intrinsics& K = f.frame.intrinsics;
   cv::Mat left = f.frame.color_bgr.clone();
   for (const auto& d : tags) {
     for (int k = 0; k < 4; ++k) {
       const auto& a = d.corners_px[k];
       const auto& b = d.corners_px[(k + 1) % 4];
-      cv::line(left, cv::Point2d(a.x(), a.y()), cv::Point2d(b.x(), b.y()), cv::Scalar(0, 255, 0), 2, cv::LINE_AA);
+      cv::line(left, cv::Point2d(a.x(), a.y()), cv::Point2d(b.x(), b.y()), cv::Scalar(0, 255, 0), 2,
+               cv::LINE_AA);
     }
-    cv::putText(left, "tag " + std::to_string(d.id), cv::Point2d(d.corners_px[0].x(), d.corners_px[0].y() - 6),
-                cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 255, 0), 1, cv::LINE_AA);
+    cv::putText(left, "tag " + std::to_string(d.id),
+                cv::Point2d(d.corners_px[0].x(), d.corners_px[0].y() - 6), cv::FONT_HERSHEY_SIMPLEX,
+                0.5, cv::Scalar(0, 255, 0), 1, cv::LINE_AA);
   }
   if (t.cup_found) {
     const Eigen::Isometry3d X_CW = f.frame.X_WC.inverse();
     for (int k = 0; k < 64; ++k) {
       const double a0 = 2 * M_PI * k / 64, a1 = 2 * M_PI * (k + 1) / 64;
       for (const double h : {-0.5 * t.cup_height_m, 0.5 * t.cup_height_m}) {
-        const Eigen::Vector3d p0 = t.cup_center_W + Eigen::Vector3d(t.cup_radius_m * std::cos(a0), t.cup_radius_m * std::sin(a0), h);
-        const Eigen::Vector3d p1 = t.cup_center_W + Eigen::Vector3d(t.cup_radius_m * std::cos(a1), t.cup_radius_m * std::sin(a1), h);
+        const Eigen::Vector3d p0 =
+            t.cup_center_W +
+            Eigen::Vector3d(t.cup_radius_m * std::cos(a0), t.cup_radius_m * std::sin(a0), h);
+        const Eigen::Vector3d p1 =
+            t.cup_center_W +
+            Eigen::Vector3d(t.cup_radius_m * std::cos(a1), t.cup_radius_m * std::sin(a1), h);
         const Eigen::Vector2d u0 = K.Project(X_CW * p0), u1 = K.Project(X_CW * p1);
-        cv::line(left, cv::Point2d(u0.x(), u0.y()), cv::Point2d(u1.x(), u1.y()), cv::Scalar(255, 255, 0), 1, cv::LINE_AA);
+        cv::line(left, cv::Point2d(u0.x(), u0.y()), cv::Point2d(u1.x(), u1.y()),
+                 cv::Scalar(255, 255, 0), 1, cv::LINE_AA);
       }
     }
   }
-  cv::putText(left, "colour: tag (green), fitted cup (cyan)", cv::Point(10, 20), cv::FONT_HERSHEY_SIMPLEX, 0.5,
-              cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+  cv::putText(left, "colour: tag (green), fitted cup (cyan)", cv::Point(10, 20),
+              cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
   cv::Mat right(K.height, K.width, CV_8UC3, cv::Scalar(0, 0, 0));
   for (int v = 0; v < K.height; ++v) {
     for (int u = 0; u < K.width; ++u) {
@@ -66,8 +74,8 @@ cv::Mat Picture(const SimFrame& f, const cv::Mat& filtered, const cv::Mat& remov
       }
     }
   }
-  cv::putText(right, "filtered depth; removed robot pixels (red)", cv::Point(10, 20), cv::FONT_HERSHEY_SIMPLEX, 0.5,
-              cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+  cv::putText(right, "filtered depth; removed robot pixels (red)", cv::Point(10, 20),
+              cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
   cv::Mat both;
   cv::hconcat(left, right, both);
   return both;
@@ -108,7 +116,8 @@ PerceptionBenchReport RunPerceptionBenchmark(const PerceptionBenchOptions& opt,
     long frame_robot_px = 0;
     for (int v = 0; v < K.height; ++v) {
       for (int u = 0; u < K.width; ++u) {
-        if (!IsRobotLabel(f.label.at<int>(v, u)) || !(f.frame.depth_m.at<float>(v, u) > 0)) continue;
+        if (!IsRobotLabel(f.label.at<int>(v, u)) || !(f.frame.depth_m.at<float>(v, u) > 0))
+          continue;
         ++frame_robot_px;
         leaked_px += filtered.at<float>(v, u) > 0;
       }

@@ -22,17 +22,17 @@ struct PerceptionBenchOptions {
 
 struct PerceptionBenchReport {
   int frames = 0;
-  double self_filter_ms = 0;  ///< median
+  double self_filter_ms = 0;      ///< median
   double self_filter_arm_ms = 0;  ///< median over the frames with the arm in view (>= 5000 px)
   int frames_with_arm = 0;
-  double insert_ms = 0;       ///< median, at 1 cm, free space by projection of occupied cells
+  double insert_ms = 0;          ///< median, at 1 cm, free space by projection of occupied cells
   double insert_raycast_ms = 0;  ///< median, the same frames through OctoMap's ray casting
-  double leak_rate = 0;       ///< robot pixels with a measurement that survive the filter / all such
+  double leak_rate = 0;  ///< robot pixels with a measurement that survive the filter / all such
   int cups_found = 0;
-  double cup_error_mm = 0;      ///< mean over frames with a cup found
+  double cup_error_mm = 0;  ///< mean over frames with a cup found
   double cup_error_max_mm = 0;
   int tags_in_view = 0, tags_detected = 0;
-  double tag_error_mm = 0, tag_error_rad = 0;          ///< mean over detected tags
+  double tag_error_mm = 0, tag_error_rad = 0;  ///< mean over detected tags
   double tag_error_max_mm = 0, tag_error_max_rad = 0;
 };
 

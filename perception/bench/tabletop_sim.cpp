@@ -44,7 +44,8 @@ struct TabletopSimulator::Impl {
         yaw_q(m.joint(m.joint_index("head_yaw_joint")).q_index) {}
 };
 
-TabletopSimulator::TabletopSimulator(const ik::RobotModel& model) : impl_(std::make_unique<Impl>(model)) {}
+TabletopSimulator::TabletopSimulator(const ik::RobotModel& model)
+    : impl_(std::make_unique<Impl>(model)) {}
 TabletopSimulator::~TabletopSimulator() = default;
 
 SimFrame TabletopSimulator::Make(const SimOptions& o) const {
@@ -57,7 +58,8 @@ SimFrame TabletopSimulator::Make(const SimOptions& o) const {
   const auto boxes = collision::bench::TableBoxes(spec);
   f.cup_radius_m = rng.Uniform(0.035, 0.045);
   f.cup_height_m = rng.Uniform(0.09, 0.12);
-  f.cup_center_W << rng.Uniform(0.38, 0.62), rng.Uniform(-0.02, 0.18), spec.top_height + 0.5 * f.cup_height_m;
+  f.cup_center_W << rng.Uniform(0.38, 0.62), rng.Uniform(-0.02, 0.18),
+      spec.top_height + 0.5 * f.cup_height_m;
   // Head looking down at the table.
   f.q_model = m.model.home_configuration();
   f.q_model[m.pitch_q] = rng.Uniform(0.85, 0.95);
@@ -73,11 +75,13 @@ SimFrame TabletopSimulator::Make(const SimOptions& o) const {
   ik::LmIkSolver solver(m.to_tag, iko);
   Eigen::VectorXd q_fallback;  // a reached pose whose tag is hidden: the arm is still in view
   for (int attempt = 0; attempt < 60 && !f.tag_in_view; ++attempt) {
-    const Eigen::Vector3d ray_C = Eigen::Vector3d(rng.Uniform(0.10, 0.30), rng.Uniform(0.05, 0.25), 1.0).normalized();
+    const Eigen::Vector3d ray_C =
+        Eigen::Vector3d(rng.Uniform(0.10, 0.30), rng.Uniform(0.05, 0.25), 1.0).normalized();
     Eigen::Isometry3d X_CT = Eigen::Isometry3d::Identity();
     X_CT.translation() = o.tag_distance_m * ray_C;
     // z into the tag along the ray (tilted up to 0.3 rad), any roll about it (the arm decides).
-    const Eigen::Vector3d z = (ray_C + Eigen::Vector3d(rng.Uniform(-0.3, 0.3), rng.Uniform(-0.3, 0.3), 0)).normalized();
+    const Eigen::Vector3d z =
+        (ray_C + Eigen::Vector3d(rng.Uniform(-0.3, 0.3), rng.Uniform(-0.3, 0.3), 0)).normalized();
     const double roll = rng.Uniform(-M_PI, M_PI);
     const Eigen::Vector3d x0 = (Eigen::Vector3d::UnitX() - z.x() * z).normalized();
     const Eigen::Vector3d x = Eigen::AngleAxisd(roll, z) * x0;
@@ -98,10 +102,12 @@ SimFrame TabletopSimulator::Make(const SimOptions& o) const {
     const int plate_label = kRobotLabelBase + m.model.link_index("hand_tag_plate");
     bool visible = true;
     const double c = 0.040;
-    for (const Eigen::Vector3d& p_T : {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(-c, -c, 0), Eigen::Vector3d(c, -c, 0),
-                                       Eigen::Vector3d(c, c, 0), Eigen::Vector3d(-c, c, 0)}) {
+    for (const Eigen::Vector3d& p_T :
+         {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(-c, -c, 0), Eigen::Vector3d(c, -c, 0),
+          Eigen::Vector3d(c, c, 0), Eigen::Vector3d(-c, c, 0)}) {
       const Eigen::Vector2d px = Intrinsics().Project(X_CT * p_T);
-      const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
+      const int u = static_cast<int>(std::lround(px.x())),
+                v = static_cast<int>(std::lround(px.y()));
       visible = visible && u >= 0 && v >= 0 && u < check.label.cols && v < check.label.rows &&
                 check.label.at<int>(v, u) == plate_label;
     }
@@ -131,7 +137,8 @@ SimFrame TabletopSimulator::Make(const SimOptions& o) const {
   cup.label = 2;
   scene.push_back(cup);
   std::vector<RenderInstance> instances;
-  for (size_t i = 0; i + 1 < scene.size(); ++i) instances.push_back({&scene[i], Eigen::Isometry3d::Identity()});
+  for (size_t i = 0; i + 1 < scene.size(); ++i)
+    instances.push_back({&scene[i], Eigen::Isometry3d::Identity()});
   Eigen::Isometry3d X_Wcup = Eigen::Isometry3d::Identity();
   X_Wcup.translation() = f.cup_center_W;
   instances.push_back({&scene.back(), X_Wcup});
@@ -146,7 +153,8 @@ SimFrame TabletopSimulator::Make(const SimOptions& o) const {
   f.label = img.label;
   DepthNoiseOptions noise;
   noise.seed = o.seed;
-  f.frame.depth_m = o.noise ? ApplyDepthNoise(img.depth_m, img.incidence, noise) : img.depth_m.clone();
+  f.frame.depth_m =
+      o.noise ? ApplyDepthNoise(img.depth_m, img.incidence, noise) : img.depth_m.clone();
   return f;
 }
 

@@ -26,8 +26,9 @@ struct SimFrame {
   cv::Mat label;                 ///< RenderMesh labels (robot: >= kRobotLabelBase)
   Eigen::Vector3d cup_center_W;  ///< truth: centre of the cup cylinder
   double cup_radius_m = 0, cup_height_m = 0;
-  Eigen::Isometry3d X_WT;        ///< truth: the tag frame (hand_tag) in W
-  bool tag_in_view = false;  ///< plate centre and corners visible; else the arm may still be in view
+  Eigen::Isometry3d X_WT;  ///< truth: the tag frame (hand_tag) in W
+  bool tag_in_view =
+      false;  ///< plate centre and corners visible; else the arm may still be in view
 };
 
 /// A triangle mesh of a closed cylinder along z, centred.

@@ -1,10 +1,9 @@
 #include "shelly/perception/camera.h"
 
-#include <opencv2/calib3d.hpp>
-#include <opencv2/imgcodecs.hpp>
-
 #include <cmath>
 #include <fstream>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 namespace shelly::perception {
 namespace {
@@ -17,16 +16,19 @@ void CheckFinitePositive(double v, const char* field) {
 }
 
 cv::Mat ReadImage(const std::string& path, int flags, const char* what) {
-  if (!std::ifstream(path).good()) throw PerceptionError(std::string(what) + " image '" + path + "' cannot be opened");
+  if (!std::ifstream(path).good())
+    throw PerceptionError(std::string(what) + " image '" + path + "' cannot be opened");
   cv::Mat m = cv::imread(path, flags);
-  if (m.empty()) throw PerceptionError(std::string(what) + " image '" + path + "' could not be decoded");
+  if (m.empty())
+    throw PerceptionError(std::string(what) + " image '" + path + "' could not be decoded");
   return m;
 }
 
 void CheckSize(const cv::Mat& m, const Intrinsics& in, const std::string& path) {
   if (m.cols != in.width || m.rows != in.height) {
-    throw PerceptionError("image '" + path + "' is " + std::to_string(m.cols) + "x" + std::to_string(m.rows) +
-                          ", the intrinsics say " + std::to_string(in.width) + "x" + std::to_string(in.height));
+    throw PerceptionError("image '" + path + "' is " + std::to_string(m.cols) + "x" +
+                          std::to_string(m.rows) + ", the intrinsics say " +
+                          std::to_string(in.width) + "x" + std::to_string(in.height));
   }
 }
 
@@ -36,8 +38,15 @@ void Intrinsics::Validate() const {
   if (width < 1 || height < 1) throw PerceptionError("intrinsics: width and height must be >= 1");
   CheckFinitePositive(fx, "fx");
   CheckFinitePositive(fy, "fy");
-  for (const auto& [v, name] : {std::pair{cx, "cx"}, {cy, "cy"}, {k1, "k1"}, {k2, "k2"}, {p1, "p1"}, {p2, "p2"}, {k3, "k3"}}) {
-    if (!std::isfinite(v)) throw PerceptionError(std::string("intrinsics: field '") + name + "' is not finite");
+  for (const auto& [v, name] : {std::pair{cx, "cx"},
+                                {cy, "cy"},
+                                {k1, "k1"},
+                                {k2, "k2"},
+                                {p1, "p1"},
+                                {p2, "p2"},
+                                {k3, "k3"}}) {
+    if (!std::isfinite(v))
+      throw PerceptionError(std::string("intrinsics: field '") + name + "' is not finite");
   }
 }
 
@@ -47,7 +56,8 @@ cv::Mat PixelRays(const Intrinsics& K) {
   if (!K.HasDistortion()) {
     for (int v = 0; v < K.height; ++v) {
       for (int u = 0; u < K.width; ++u) {
-        rays.at<cv::Vec2f>(v, u) = cv::Vec2f(static_cast<float>((u - K.cx) / K.fx), static_cast<float>((v - K.cy) / K.fy));
+        rays.at<cv::Vec2f>(v, u) =
+            cv::Vec2f(static_cast<float>((u - K.cx) / K.fx), static_cast<float>((v - K.cy) / K.fy));
       }
     }
     return rays;
@@ -68,7 +78,8 @@ cv::Mat PixelRays(const Intrinsics& K) {
 }
 
 cv::Mat ReadDepthPng(const std::string& path, const Intrinsics& intrinsics, double scale) {
-  if (!(scale > 0) || !std::isfinite(scale)) throw PerceptionError("depth scale must be finite and > 0");
+  if (!(scale > 0) || !std::isfinite(scale))
+    throw PerceptionError("depth scale must be finite and > 0");
   const cv::Mat raw = ReadImage(path, cv::IMREAD_UNCHANGED, "depth");
   if (raw.type() != CV_16UC1) {
     throw PerceptionError("depth image '" + path + "' is not a 16-bit single-channel PNG");
@@ -84,7 +95,9 @@ void WriteDepthPng(const std::string& path, const cv::Mat& depth_m, double scale
   for (int v = 0; v < depth_m.rows; ++v) {
     for (int u = 0; u < depth_m.cols; ++u) {
       const double z = depth_m.at<float>(v, u) / scale;
-      units.at<std::uint16_t>(v, u) = (std::isfinite(z) && z > 0 && z < 65535.5) ? static_cast<std::uint16_t>(std::lround(z)) : 0;
+      units.at<std::uint16_t>(v, u) = (std::isfinite(z) && z > 0 && z < 65535.5)
+                                          ? static_cast<std::uint16_t>(std::lround(z))
+                                          : 0;
     }
   }
   if (!cv::imwrite(path, units)) throw PerceptionError("cannot write depth image '" + path + "'");

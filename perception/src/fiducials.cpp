@@ -8,14 +8,13 @@ extern "C" {
 #include <apriltag/tagStandard41h12.h>
 }
 
-#include <opencv2/calib3d.hpp>
-#include <opencv2/imgproc.hpp>
-#include <opencv2/video/tracking.hpp>
-
 #include <cmath>
 #include <cstdlib>
 #include <functional>
 #include <memory>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
 
 namespace shelly::perception {
 namespace {
@@ -30,17 +29,19 @@ Family MakeFamily(const std::string& name) {
   if (name == "tag25h9") return {tag25h9_create(), tag25h9_destroy};
   if (name == "tag16h5") return {tag16h5_create(), tag16h5_destroy};
   if (name == "tagStandard41h12") return {tagStandard41h12_create(), tagStandard41h12_destroy};
-  throw PerceptionError("tag family '" + name + "' is not one of tag36h11, tag25h9, tag16h5, tagStandard41h12");
+  throw PerceptionError("tag family '" + name +
+                        "' is not one of tag36h11, tag25h9, tag16h5, tagStandard41h12");
 }
 
 // Both poses of the planar ambiguity (IPPE, Collins & Bartoli 2014), the better one, then
 // Levenberg-Marquardt on the corners. False if OpenCV finds none.
-bool SolveSquarePose(const std::vector<cv::Point3d>& object, const std::vector<cv::Point2d>& image_points,
-                     const Intrinsics& K, cv::Mat* rvec, cv::Mat* tvec) {
+bool SolveSquarePose(const std::vector<cv::Point3d>& object,
+                     const std::vector<cv::Point2d>& image_points, const Intrinsics& K,
+                     cv::Mat* rvec, cv::Mat* tvec) {
   std::vector<cv::Mat> rvecs, tvecs;
   std::vector<double> errors;
-  cv::solvePnPGeneric(object, image_points, K.K(), K.Distortion(), rvecs, tvecs, false, cv::SOLVEPNP_IPPE_SQUARE,
-                      cv::noArray(), cv::noArray(), errors);
+  cv::solvePnPGeneric(object, image_points, K.K(), K.Distortion(), rvecs, tvecs, false,
+                      cv::SOLVEPNP_IPPE_SQUARE, cv::noArray(), cv::noArray(), errors);
   if (rvecs.empty()) return false;
   size_t best = 0;
   for (size_t k = 1; k < rvecs.size(); ++k) {
@@ -73,20 +74,21 @@ cv::Mat TagTemplate(apriltag_family_t* family, int id, int px_per_cell) {
 // Refines the four corners by aligning the printed pattern to the image (ECC, Evangelidis &
 // Psarakis 2008, homography model) from the corner-based pose: every edge pixel of the code
 // contributes, not only the four corners. Leaves the corners unchanged if ECC fails.
-void RefineCornersPhotometric(const cv::Mat& gray, apriltag_family_t* family, int id, const Intrinsics& K, double s,
-                              const cv::Mat& rvec, const cv::Mat& tvec, std::vector<cv::Point2d>* corners) {
+void RefineCornersPhotometric(const cv::Mat& gray, apriltag_family_t* family, int id,
+                              const Intrinsics& K, double s, const cv::Mat& rvec,
+                              const cv::Mat& tvec, std::vector<cv::Point2d>* corners) {
   const int ppc = 10;
   const cv::Mat templ = TagTemplate(family, id, ppc);
   const int cells = family->width_at_border;
   const double cell = s / cells;
   const double half = 0.5 * (cells + 1) * cell;  // template covers T in [-half, half]^2
-  const double mpp = cell / ppc;                  // metres a template pixel
+  const double mpp = cell / ppc;                 // metres a template pixel
   // Template pixel (i, j) -> T (x, y) = ((i + 0.5) mpp - half, (j + 0.5) mpp - half).
   const cv::Matx33d A(mpp, 0, 0.5 * mpp - half, 0, mpp, 0.5 * mpp - half, 0, 0, 1);
   cv::Matx33d R;
   cv::Rodrigues(rvec, R);
-  const cv::Matx33d Rt(R(0, 0), R(0, 1), tvec.at<double>(0), R(1, 0), R(1, 1), tvec.at<double>(1), R(2, 0), R(2, 1),
-                       tvec.at<double>(2));
+  const cv::Matx33d Rt(R(0, 0), R(0, 1), tvec.at<double>(0), R(1, 0), R(1, 1), tvec.at<double>(1),
+                       R(2, 0), R(2, 1), tvec.at<double>(2));
   cv::Matx33d W = K.K() * Rt * A;
   W = W * (1.0 / W(2, 2));
   cv::Mat warp(W);
@@ -94,8 +96,10 @@ void RefineCornersPhotometric(const cv::Mat& gray, apriltag_family_t* family, in
   cv::Mat image;
   gray.convertTo(image, CV_32F, 1.0 / 255.0);
   try {
-    cv::findTransformECC(templ, image, warp, cv::MOTION_HOMOGRAPHY,
-                         cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 100, 1e-7), cv::noArray(), 3);
+    cv::findTransformECC(
+        templ, image, warp, cv::MOTION_HOMOGRAPHY,
+        cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 100, 1e-7), cv::noArray(),
+        3);
   } catch (const cv::Exception&) {
     return;  // not converged: keep the corner-based estimate
   }
@@ -112,15 +116,18 @@ void RefineCornersPhotometric(const cv::Mat& gray, apriltag_family_t* family, in
 
 }  // namespace
 
-std::vector<TagDetection> DetectTags(const cv::Mat& image, const Intrinsics& K, const TagDetectorOptions& options) {
+std::vector<TagDetection> DetectTags(const cv::Mat& image, const Intrinsics& K,
+                                     const TagDetectorOptions& options) {
   K.Validate();
   if (!(options.tag_size_m > 0) || !std::isfinite(options.tag_size_m)) {
     throw PerceptionError("tag detector: field 'tag_size_m' must be finite and > 0");
   }
-  if (!(options.quad_decimate > 0)) throw PerceptionError("tag detector: field 'quad_decimate' must be > 0");
+  if (!(options.quad_decimate > 0))
+    throw PerceptionError("tag detector: field 'quad_decimate' must be > 0");
   if (image.cols != K.width || image.rows != K.height) {
-    throw PerceptionError("tag detector: image is " + std::to_string(image.cols) + "x" + std::to_string(image.rows) +
-                          ", the intrinsics say " + std::to_string(K.width) + "x" + std::to_string(K.height));
+    throw PerceptionError("tag detector: image is " + std::to_string(image.cols) + "x" +
+                          std::to_string(image.rows) + ", the intrinsics say " +
+                          std::to_string(K.width) + "x" + std::to_string(K.height));
   }
   cv::Mat gray;
   if (image.channels() == 3) {
@@ -133,9 +140,10 @@ std::vector<TagDetection> DetectTags(const cv::Mat& image, const Intrinsics& K, 
   if (!gray.isContinuous()) gray = gray.clone();
 
   Family fam = MakeFamily(options.family);
-  std::unique_ptr<apriltag_family_t, std::function<void(apriltag_family_t*)>> family_guard(fam.family, fam.destroy);
-  std::unique_ptr<apriltag_detector_t, void (*)(apriltag_detector_t*)> detector(apriltag_detector_create(),
-                                                                               apriltag_detector_destroy);
+  std::unique_ptr<apriltag_family_t, std::function<void(apriltag_family_t*)>> family_guard(
+      fam.family, fam.destroy);
+  std::unique_ptr<apriltag_detector_t, void (*)(apriltag_detector_t*)> detector(
+      apriltag_detector_create(), apriltag_detector_destroy);
   apriltag_detector_add_family(detector.get(), fam.family);
   detector->quad_decimate = options.quad_decimate;
   detector->nthreads = std::max(1, options.threads);
@@ -148,7 +156,8 @@ std::vector<TagDetection> DetectTags(const cv::Mat& image, const Intrinsics& K, 
   // libapriltag's corners p[0..3] are its ideal corners (-1, 1), (1, 1), (1, -1), (-1, -1),
   // whose y axis points up the printed tag: in T (y down) they are these, which is also the
   // order SOLVEPNP_IPPE_SQUARE asks for.
-  const std::vector<cv::Point3d> object = {{-s / 2, s / 2, 0}, {s / 2, s / 2, 0}, {s / 2, -s / 2, 0}, {-s / 2, -s / 2, 0}};
+  const std::vector<cv::Point3d> object = {
+      {-s / 2, s / 2, 0}, {s / 2, s / 2, 0}, {s / 2, -s / 2, 0}, {-s / 2, -s / 2, 0}};
   for (int i = 0; i < zarray_size(found); ++i) {
     apriltag_detection_t* det = nullptr;
     zarray_get(found, i, &det);
@@ -181,8 +190,10 @@ std::vector<TagDetection> DetectTags(const cv::Mat& image, const Intrinsics& K, 
       sum += e.dot(e);
     }
     d.reprojection_error_px = std::sqrt(sum / 4);
-    // Corners in T's order: top-left, top-right, bottom-right, bottom-left = p[3], p[2], p[1], p[0].
-    for (int k = 0; k < 4; ++k) d.corners_px[k] = Eigen::Vector2d(image_points[3 - k].x, image_points[3 - k].y);
+    // Corners in T's order: top-left, top-right, bottom-right, bottom-left = p[3], p[2], p[1],
+    // p[0].
+    for (int k = 0; k < 4; ++k)
+      d.corners_px[k] = Eigen::Vector2d(image_points[3 - k].x, image_points[3 - k].y);
     out.push_back(d);
   }
   apriltag_detections_destroy(found);
@@ -198,7 +209,8 @@ Eigen::Isometry3d HandPoseFromTag(const ik::RobotModel& model, const Eigen::Isom
   model.ForwardKinematicsAllLinks(0.5 * (model.lower_limits() + model.upper_limits()), &X_mid);
   const Eigen::Isometry3d X_TH = X_home[tag].inverse() * X_home[hand];
   if (!X_TH.isApprox(X_mid[tag].inverse() * X_mid[hand], 1e-9)) {
-    throw PerceptionError("HandPoseFromTag: links '" + tag_link + "' and '" + hand_link + "' are not rigidly connected");
+    throw PerceptionError("HandPoseFromTag: links '" + tag_link + "' and '" + hand_link +
+                          "' are not rigidly connected");
   }
   return X_WC * X_CT * X_TH;
 }

@@ -15,7 +15,8 @@ OccupancyMap::OccupancyMap(MapOptions options)
 
 OccupancyMap::~OccupancyMap() = default;
 
-InsertStats OccupancyMap::Insert(const cv::Mat& depth, const Intrinsics& K, const Eigen::Isometry3d& X_WC) {
+InsertStats OccupancyMap::Insert(const cv::Mat& depth, const Intrinsics& K,
+                                 const Eigen::Isometry3d& X_WC) {
   K.Validate();
   if (depth.type() != CV_32F || depth.cols != K.width || depth.rows != K.height) {
     throw PerceptionError("map: depth must be CV_32F and match the intrinsics' size");
@@ -42,7 +43,8 @@ InsertStats OccupancyMap::Insert(const cv::Mat& depth, const Intrinsics& K, cons
         ++stats.points;
       }
     }
-    tree_->insertPointCloud(cloud, octomap::point3d(t.x(), t.y(), t.z()), options_.max_range_m, true, true);
+    tree_->insertPointCloud(cloud, octomap::point3d(t.x(), t.y(), t.z()), options_.max_range_m,
+                            true, true);
     tree_->updateInnerOccupancy();
     return stats;
   }
@@ -93,7 +95,8 @@ bool OccupancyMap::IsOccupied(const Eigen::Vector3d& p) const {
 
 int OccupancyMap::NumOccupiedLeaves() const {
   int n = 0;
-  for (auto it = tree_->begin_leafs(), end = tree_->end_leafs(); it != end; ++it) n += tree_->isNodeOccupied(*it);
+  for (auto it = tree_->begin_leafs(), end = tree_->end_leafs(); it != end; ++it)
+    n += tree_->isNodeOccupied(*it);
   return n;
 }
 

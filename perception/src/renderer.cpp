@@ -32,12 +32,12 @@ int ClipNear(const std::array<ClipVertex, 3>& in, double near, std::array<ClipVe
 }  // namespace
 
 namespace {
-RenderImages RenderOnce(const std::vector<RenderInstance>& instances, const Intrinsics& K, const Eigen::Isometry3d& X_WC,
-                        const RenderOptions& options);
+RenderImages RenderOnce(const std::vector<RenderInstance>& instances, const Intrinsics& K,
+                        const Eigen::Isometry3d& X_WC, const RenderOptions& options);
 }  // namespace
 
-RenderImages Render(const std::vector<RenderInstance>& instances, const Intrinsics& K, const Eigen::Isometry3d& X_WC,
-                    const RenderOptions& options) {
+RenderImages Render(const std::vector<RenderInstance>& instances, const Intrinsics& K,
+                    const Eigen::Isometry3d& X_WC, const RenderOptions& options) {
   K.Validate();
   if (options.supersample < 1 || options.supersample % 2 == 0) {
     throw PerceptionError("Render: field 'supersample' must be odd and >= 1");
@@ -70,20 +70,22 @@ RenderImages Render(const std::vector<RenderInstance>& instances, const Intrinsi
 
 namespace {
 
-RenderImages RenderOnce(const std::vector<RenderInstance>& instances, const Intrinsics& K, const Eigen::Isometry3d& X_WC,
-                        const RenderOptions& options) {
+RenderImages RenderOnce(const std::vector<RenderInstance>& instances, const Intrinsics& K,
+                        const Eigen::Isometry3d& X_WC, const RenderOptions& options) {
   if (!X_WC.matrix().allFinite()) throw PerceptionError("Render: field 'X_WC' contains NaN or Inf");
   RenderImages out;
   out.depth_m = cv::Mat::zeros(K.height, K.width, CV_32F);
-  out.color_bgr = cv::Mat(K.height, K.width, CV_8UC3, cv::Scalar(options.background_bgr[0], options.background_bgr[1],
-                                                                 options.background_bgr[2]));
+  out.color_bgr = cv::Mat(
+      K.height, K.width, CV_8UC3,
+      cv::Scalar(options.background_bgr[0], options.background_bgr[1], options.background_bgr[2]));
   out.label = cv::Mat::zeros(K.height, K.width, CV_32S);
   out.incidence = cv::Mat::zeros(K.height, K.width, CV_32F);
   const Eigen::Isometry3d X_CW = X_WC.inverse();
 
   for (const RenderInstance& inst : instances) {
     if (!inst.mesh) continue;
-    if (!inst.X_WM.matrix().allFinite()) throw PerceptionError("Render: an instance pose contains NaN or Inf");
+    if (!inst.X_WM.matrix().allFinite())
+      throw PerceptionError("Render: an instance pose contains NaN or Inf");
     const RenderMesh& rm = *inst.mesh;
     const Eigen::Isometry3d X_CM = X_CW * inst.X_WM;
     const bool textured = !rm.texture_gray.empty() && rm.texture_size_m > 0;
@@ -108,19 +110,26 @@ RenderImages RenderOnce(const std::vector<RenderInstance>& instances, const Intr
           s[k] = K.Project(t[k]->p_C);
           inv_z[k] = 1.0 / t[k]->p_C.z();
         }
-        const double area = (s[1] - s[0]).x() * (s[2] - s[0]).y() - (s[1] - s[0]).y() * (s[2] - s[0]).x();
+        const double area =
+            (s[1] - s[0]).x() * (s[2] - s[0]).y() - (s[1] - s[0]).y() * (s[2] - s[0]).x();
         if (std::abs(area) < 1e-12) continue;
-        const int u0 = std::max(0, static_cast<int>(std::ceil(std::min({s[0].x(), s[1].x(), s[2].x()}))));
-        const int u1 = std::min(K.width - 1, static_cast<int>(std::floor(std::max({s[0].x(), s[1].x(), s[2].x()}))));
-        const int v0 = std::max(0, static_cast<int>(std::ceil(std::min({s[0].y(), s[1].y(), s[2].y()}))));
-        const int v1 = std::min(K.height - 1, static_cast<int>(std::floor(std::max({s[0].y(), s[1].y(), s[2].y()}))));
+        const int u0 =
+            std::max(0, static_cast<int>(std::ceil(std::min({s[0].x(), s[1].x(), s[2].x()}))));
+        const int u1 = std::min(
+            K.width - 1, static_cast<int>(std::floor(std::max({s[0].x(), s[1].x(), s[2].x()}))));
+        const int v0 =
+            std::max(0, static_cast<int>(std::ceil(std::min({s[0].y(), s[1].y(), s[2].y()}))));
+        const int v1 = std::min(
+            K.height - 1, static_cast<int>(std::floor(std::max({s[0].y(), s[1].y(), s[2].y()}))));
         for (int pv = v0; pv <= v1; ++pv) {
           float* depth_row = out.depth_m.ptr<float>(pv);
           for (int pu = u0; pu <= u1; ++pu) {
             const Eigen::Vector2d p(pu, pv);
             // Barycentric coordinates in screen space.
-            const double w0 = ((s[1] - p).x() * (s[2] - p).y() - (s[1] - p).y() * (s[2] - p).x()) / area;
-            const double w1 = ((s[2] - p).x() * (s[0] - p).y() - (s[2] - p).y() * (s[0] - p).x()) / area;
+            const double w0 =
+                ((s[1] - p).x() * (s[2] - p).y() - (s[1] - p).y() * (s[2] - p).x()) / area;
+            const double w1 =
+                ((s[2] - p).x() * (s[0] - p).y() - (s[2] - p).y() * (s[0] - p).x()) / area;
             const double w2 = 1.0 - w0 - w1;
             if (w0 < 0 || w1 < 0 || w2 < 0) continue;
             const double iz = w0 * inv_z[0] + w1 * inv_z[1] + w2 * inv_z[2];
@@ -136,21 +145,26 @@ RenderImages RenderOnce(const std::vector<RenderInstance>& instances, const Intr
             if (textured) {
               // Perspective-correct position in the mesh frame, then in the texture frame.
               const Eigen::Vector3d p_M =
-                  z * (w0 * inv_z[0] * t[0]->p_M + w1 * inv_z[1] * t[1]->p_M + w2 * inv_z[2] * t[2]->p_M);
+                  z * (w0 * inv_z[0] * t[0]->p_M + w1 * inv_z[1] * t[1]->p_M +
+                       w2 * inv_z[2] * t[2]->p_M);
               const Eigen::Vector3d p_T = X_TM * p_M;
               const double half = 0.5 * rm.texture_size_m;
-              if (std::abs(p_T.z()) < 1e-4 && std::abs(p_T.x()) <= half && std::abs(p_T.y()) <= half) {
-                const int tx = std::min(rm.texture_gray.cols - 1,
-                                        static_cast<int>((p_T.x() + half) / rm.texture_size_m * rm.texture_gray.cols));
-                const int ty = std::min(rm.texture_gray.rows - 1,
-                                        static_cast<int>((p_T.y() + half) / rm.texture_size_m * rm.texture_gray.rows));
+              if (std::abs(p_T.z()) < 1e-4 && std::abs(p_T.x()) <= half &&
+                  std::abs(p_T.y()) <= half) {
+                const int tx = std::min(
+                    rm.texture_gray.cols - 1,
+                    static_cast<int>((p_T.x() + half) / rm.texture_size_m * rm.texture_gray.cols));
+                const int ty = std::min(
+                    rm.texture_gray.rows - 1,
+                    static_cast<int>((p_T.y() + half) / rm.texture_size_m * rm.texture_gray.rows));
                 const unsigned char g = rm.texture_gray.at<unsigned char>(ty, tx);
                 color = cv::Vec3b(g, g, g);
               }
             }
             const double shade = options.ambient + (1.0 - options.ambient) * cosang;
             out.color_bgr.at<cv::Vec3b>(pv, pu) =
-                cv::Vec3b(static_cast<unsigned char>(color[0] * shade), static_cast<unsigned char>(color[1] * shade),
+                cv::Vec3b(static_cast<unsigned char>(color[0] * shade),
+                          static_cast<unsigned char>(color[1] * shade),
                           static_cast<unsigned char>(color[2] * shade));
           }
         }

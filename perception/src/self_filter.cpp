@@ -5,14 +5,17 @@
 namespace shelly::perception {
 
 SelfFilter::SelfFilter(const ik::RobotModel& model, SelfFilterOptions options)
-    : model_(model), padded_(RobotRenderModel::Load(model).Padded(options.padding_m)), options_(options) {
+    : model_(model),
+      padded_(RobotRenderModel::Load(model).Padded(options.padding_m)),
+      options_(options) {
   if (!(options.padding_m >= 0) || options.dilate_px < 0) {
     throw PerceptionError("self filter: padding_m and dilate_px must be >= 0");
   }
 }
 
-cv::Mat SelfFilter::Apply(const cv::Mat& depth_m, const Intrinsics& K, const Eigen::Isometry3d& X_WC,
-                          const Eigen::VectorXd& q_model, cv::Mat* robot_mask) const {
+cv::Mat SelfFilter::Apply(const cv::Mat& depth_m, const Intrinsics& K,
+                          const Eigen::Isometry3d& X_WC, const Eigen::VectorXd& q_model,
+                          cv::Mat* robot_mask) const {
   if (depth_m.type() != CV_32F || depth_m.cols != K.width || depth_m.rows != K.height) {
     throw PerceptionError("self filter: depth must be CV_32F and match the intrinsics' size");
   }
@@ -25,7 +28,8 @@ cv::Mat SelfFilter::Apply(const cv::Mat& depth_m, const Intrinsics& K, const Eig
   cv::Mat robot_near = robot.depth_m.clone();
   robot_near.setTo(1e9f, robot.depth_m <= 0);
   if (options_.dilate_px > 0) {
-    const cv::Mat kernel = cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * options_.dilate_px + 1, 2 * options_.dilate_px + 1));
+    const cv::Mat kernel = cv::getStructuringElement(
+        cv::MORPH_RECT, cv::Size(2 * options_.dilate_px + 1, 2 * options_.dilate_px + 1));
     cv::erode(robot_near, robot_near, kernel);  // minimum filter on depth
   }
   cv::Mat out = depth_m.clone();

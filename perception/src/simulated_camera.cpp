@@ -16,13 +16,15 @@ cv::Mat Tag36h11Image(int id) {
   if (id < 0 || id >= static_cast<int>(family->ncodes)) {
     const int n = static_cast<int>(family->ncodes);
     tag36h11_destroy(family);
-    throw PerceptionError("tag id " + std::to_string(id) + " is not in tag36h11 (0.." + std::to_string(n - 1) + ")");
+    throw PerceptionError("tag id " + std::to_string(id) + " is not in tag36h11 (0.." +
+                          std::to_string(n - 1) + ")");
   }
   image_u8_t* im = apriltag_to_image(family, id);
   const int border = (family->total_width - family->width_at_border) / 2;
   cv::Mat out(family->width_at_border, family->width_at_border, CV_8UC1);
   for (int y = 0; y < out.rows; ++y) {
-    for (int x = 0; x < out.cols; ++x) out.at<unsigned char>(y, x) = im->buf[(y + border) * im->stride + x + border];
+    for (int x = 0; x < out.cols; ++x)
+      out.at<unsigned char>(y, x) = im->buf[(y + border) * im->stride + x + border];
   }
   image_u8_destroy(im);
   tag36h11_destroy(family);
@@ -30,7 +32,8 @@ cv::Mat Tag36h11Image(int id) {
 }
 
 RobotRenderModel RobotRenderModel::Load(const ik::RobotModel& model, int tag_id, double tag_size_m,
-                                        const std::string& tag_plate_link, const std::string& tag_frame_link) {
+                                        const std::string& tag_plate_link,
+                                        const std::string& tag_frame_link) {
   RobotRenderModel r;
   const int plate = model.has_link(tag_plate_link) ? model.link_index(tag_plate_link) : -1;
   Eigen::Isometry3d X_plate_tag = Eigen::Isometry3d::Identity();
@@ -74,13 +77,15 @@ RobotRenderModel RobotRenderModel::Padded(double padding_m) const {
     for (auto& x : v) {
       const Eigen::Vector3d d = x - c;
       const double n = d.norm();
-      if (n > 0) x += padding_m * std::sqrt(3.0) * d / n;  // sqrt(3): a box corner's offset covers its faces
+      if (n > 0)
+        x += padding_m * std::sqrt(3.0) * d / n;  // sqrt(3): a box corner's offset covers its faces
     }
   }
   return r;
 }
 
-cv::Mat ApplyDepthNoise(const cv::Mat& depth_m, const cv::Mat& incidence, const DepthNoiseOptions& o) {
+cv::Mat ApplyDepthNoise(const cv::Mat& depth_m, const cv::Mat& incidence,
+                        const DepthNoiseOptions& o) {
   ik::SplitMix64 rng(o.seed);
   auto gaussian = [&rng]() {  // Box-Muller
     const double u1 = std::max(rng.Uniform01(), 1e-300), u2 = rng.Uniform01();
@@ -99,7 +104,8 @@ cv::Mat ApplyDepthNoise(const cv::Mat& depth_m, const cv::Mat& incidence, const 
         const int uu = u + du, vv = v + dv;
         if (uu < 0 || vv < 0 || uu >= W || vv >= H) continue;
         const float zn = depth_m.at<float>(vv, uu);
-        if (zn <= 0 || z - zn > o.edge_jump_m) missing = true;  // the far side of an edge, or next to nothing
+        if (zn <= 0 || z - zn > o.edge_jump_m)
+          missing = true;  // the far side of an edge, or next to nothing
       }
       const double g = gaussian();  // drawn for every valid pixel: the same seed, the same image
       if (missing) {

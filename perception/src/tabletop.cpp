@@ -9,8 +9,8 @@
 
 namespace shelly::perception {
 
-std::vector<Eigen::Vector3d> DepthToPoints(const cv::Mat& depth, const Intrinsics& K, const Eigen::Isometry3d& X_WC,
-                                           int stride) {
+std::vector<Eigen::Vector3d> DepthToPoints(const cv::Mat& depth, const Intrinsics& K,
+                                           const Eigen::Isometry3d& X_WC, int stride) {
   if (depth.type() != CV_32F || depth.cols != K.width || depth.rows != K.height) {
     throw PerceptionError("DepthToPoints: depth must be CV_32F and match the intrinsics' size");
   }
@@ -53,7 +53,7 @@ Tabletop DetectTabletop(const std::vector<Eigen::Vector3d>& pts, const TabletopO
   Eigen::Vector3d best_n = Eigen::Vector3d::UnitZ();
   double best_d = 0;
   for (int it = 0; it < o.ransac_iterations; ++it) {
-    const Eigen::Vector3d& a = pts[pick()], &b = pts[pick()], &c = pts[pick()];
+    const Eigen::Vector3d &a = pts[pick()], &b = pts[pick()], &c = pts[pick()];
     Eigen::Vector3d nn = (b - a).cross(c - a);
     if (nn.norm() < 1e-9) continue;
     nn.normalize();
@@ -102,7 +102,9 @@ Tabletop DetectTabletop(const std::vector<Eigen::Vector3d>& pts, const TabletopO
   for (const auto& p : pts) {
     const double h = normal.dot(p) - r.offset_m;
     const double x = ex.dot(p), y = ey.dot(p);
-    if (h > o.min_object_height_m && h < o.max_object_height_m && x > x0 && x < x1 && y > y0 && y < y1) above.push_back(p);
+    if (h > o.min_object_height_m && h < o.max_object_height_m && x > x0 && x < x1 && y > y0 &&
+        y < y1)
+      above.push_back(p);
   }
   // Grid-connectivity clusters.
   std::unordered_map<Eigen::Vector3i, std::vector<int>, CellHash, CellEq> grid;
@@ -138,7 +140,8 @@ Tabletop DetectTabletop(const std::vector<Eigen::Vector3d>& pts, const TabletopO
   }
   const std::vector<int>* cup = nullptr;
   for (const auto& c : clusters) {
-    if (static_cast<int>(c.size()) >= o.min_cluster_points && (!cup || c.size() > cup->size())) cup = &c;
+    if (static_cast<int>(c.size()) >= o.min_cluster_points && (!cup || c.size() > cup->size()))
+      cup = &c;
   }
   if (!cup) return r;
   // The cup's side wall: its points below the rim (a camera looking down also sees the top,

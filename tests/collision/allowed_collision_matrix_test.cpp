@@ -59,7 +59,9 @@ TEST(AllowedCollisionMatrixTest, MalformedLinesNameFileLineAndField) {
   EXPECT_NE(LoadError("a b sometimes\n").find("field 'reason'"), std::string::npos);
   EXPECT_NE(LoadError("a a never\n").find("bad.acm:1:"), std::string::npos);
   const ik::RobotModel model = ik::RobotModel::FromUrdfFile(SHELLY_URDF);
-  EXPECT_NE(LoadError("base_link nolink never\n", &model).find("field 'link_b': unknown link 'nolink'"), std::string::npos);
+  EXPECT_NE(
+      LoadError("base_link nolink never\n", &model).find("field 'link_b': unknown link 'nolink'"),
+      std::string::npos);
   EXPECT_THROW(AllowedCollisionMatrix::Load("/nonexistent.acm"), CollisionError);
 }
 
@@ -70,7 +72,9 @@ TEST(AllowedCollisionMatrixTest, ShippedMatrixNamesRealLinksAndEveryAdjacentPair
   for (const auto& b : geometry.bodies()) {
     const int parent = geometry.GeometricParentLink(model, b.link);
     if (parent < 0) continue;
-    EXPECT_EQ(acm.Reason(model.link(b.link).name, model.link(parent).name), AllowedReason::kAdjacent) << b.name;
+    EXPECT_EQ(acm.Reason(model.link(b.link).name, model.link(parent).name),
+              AllowedReason::kAdjacent)
+        << b.name;
   }
   // The hand's parts that can reach the body stay checked.
   EXPECT_FALSE(acm.IsAllowed("rightWrist2_link", "chest_screen"));

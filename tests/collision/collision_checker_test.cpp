@@ -24,8 +24,8 @@ std::string AcmPath() {
 }
 
 // Position-only IK for the tip link `tip`, deterministic.
-Eigen::VectorXd ReachWith(const ik::RobotModel& model, const std::string& tip, const Eigen::Vector3d& p_W,
-                          const Eigen::VectorXd& seed_arm) {
+Eigen::VectorXd ReachWith(const ik::RobotModel& model, const std::string& tip,
+                          const Eigen::Vector3d& p_W, const Eigen::VectorXd& seed_arm) {
   ik::KinematicChain chain(model, "base_link", tip);
   ik::IkOptions o;
   o.max_time_s = 0;
@@ -55,14 +55,15 @@ Eigen::VectorXd FindWhere(const ik::KinematicChain& arm, std::uint64_t seed, Pre
   return arm.home();
 }
 
-Eigen::Vector3d LinkOrigin(const ik::RobotModel& model, const std::string& link, const Eigen::VectorXd& q_arm) {
+Eigen::Vector3d LinkOrigin(const ik::RobotModel& model, const std::string& link,
+                           const Eigen::VectorXd& q_arm) {
   const ik::KinematicChain to_link(model, "base_link", link);
   return to_link.TipPose(q_arm.head(to_link.num_joints())).translation();
 }
 
 // Distance between segments [a0, a1] and [b0, b1] (dense sampling of one, exact on the other).
-double SegmentDistance(const Eigen::Vector3d& a0, const Eigen::Vector3d& a1, const Eigen::Vector3d& b0,
-                       const Eigen::Vector3d& b1) {
+double SegmentDistance(const Eigen::Vector3d& a0, const Eigen::Vector3d& a1,
+                       const Eigen::Vector3d& b0, const Eigen::Vector3d& b1) {
   double best = 1e9;
   const Eigen::Vector3d db = b1 - b0;
   for (int k = 0; k <= 200; ++k) {
@@ -77,8 +78,8 @@ class CollisionSuite : public ::testing::TestWithParam<Representation> {
  protected:
   void SetUp() override {
     bench::AddBoxes(bench::TableBoxes(), GetParam(), "table", mesh_path_, 0.01, &world_);
-    checker_ = std::make_unique<CollisionChecker>(model_, geometry_, AllowedCollisionMatrix::Load(AcmPath(), &model_),
-                                                  &world_);
+    checker_ = std::make_unique<CollisionChecker>(
+        model_, geometry_, AllowedCollisionMatrix::Load(AcmPath(), &model_), &world_);
     ctx_ = std::make_unique<CollisionChecker::Context>(checker_->MakeContext());
   }
   const ik::KinematicChain& arm() const { return checker_->chain(); }
@@ -98,8 +99,10 @@ class CollisionSuite : public ::testing::TestWithParam<Representation> {
   }
 
   ik::RobotModel model_ = ik::RobotModel::FromUrdfFile(SHELLY_URDF);
-  std::shared_ptr<const RobotGeometry> geometry_ = std::make_shared<RobotGeometry>(RobotGeometry::Load(model_));
-  std::string mesh_path_ = ::testing::TempDir() + "/table_" + std::to_string(static_cast<int>(GetParam())) + ".stl";
+  std::shared_ptr<const RobotGeometry> geometry_ =
+      std::make_shared<RobotGeometry>(RobotGeometry::Load(model_));
+  std::string mesh_path_ =
+      ::testing::TempDir() + "/table_" + std::to_string(static_cast<int>(GetParam())) + ".stl";
   World world_;
   std::unique_ptr<CollisionChecker> checker_;
   std::unique_ptr<CollisionChecker::Context> ctx_;
@@ -117,10 +120,12 @@ TEST_P(CollisionSuite, ForearmThroughTheTableTopCollidesWithTheTable) {
   bench::TabletopSpec counter;
   counter.top_height = 0.95;
   counter.center_xy = {0.45, -0.20};
-  bench::AddBoxes(bench::TableBoxes(counter), GetParam(), "counter", mesh_path_ + ".counter.stl", 0.01, &world_);
+  bench::AddBoxes(bench::TableBoxes(counter), GetParam(), "counter", mesh_path_ + ".counter.stl",
+                  0.01, &world_);
   const Eigen::VectorXd q = FindWhere(arm(), 1, [&](const Eigen::VectorXd& qa) {
     const Eigen::Vector3d p = LinkOrigin(model_, "rightForeArm_link", qa);
-    return p.z() > 0.926 && p.z() < 0.944 && p.x() > 0.17 && p.x() < 0.73 && p.y() > -0.58 && p.y() < 0.18;
+    return p.z() > 0.926 && p.z() < 0.944 && p.x() > 0.17 && p.x() < 0.73 && p.y() > -0.58 &&
+           p.y() < 0.18;
   });
   const CollisionResult r = checker_->Check(q, ctx_.get(), CheckScope::kWorld);
   ASSERT_TRUE(r.in_collision);
@@ -130,7 +135,8 @@ TEST_P(CollisionSuite, ForearmThroughTheTableTopCollidesWithTheTable) {
 }
 
 TEST_P(CollisionSuite, HandAboveTheTableIsFree) {
-  const Eigen::VectorXd q = ReachWith(model_, "grabPositionHandR", {0.42, -0.22, 0.90}, arm().home());
+  const Eigen::VectorXd q =
+      ReachWith(model_, "grabPositionHandR", {0.42, -0.22, 0.90}, arm().home());
   const CollisionResult r = checker_->Check(q, ctx_.get());
   EXPECT_FALSE(r.in_collision) << Name(r.first.body_a) << " / " << Name(r.first.body_b);
   const DistanceResult d = checker_->Distance(q, ctx_.get(), CheckScope::kWorld);
@@ -139,7 +145,8 @@ TEST_P(CollisionSuite, HandAboveTheTableIsFree) {
 }
 
 TEST_P(CollisionSuite, HandInsideTheChestScreenCollidesWithTheScreen) {
-  const Eigen::VectorXd q = ReachWith(model_, "grabPositionHandR", {0.035, -0.03, 0.935}, arm().home());
+  const Eigen::VectorXd q =
+      ReachWith(model_, "grabPositionHandR", {0.035, -0.03, 0.935}, arm().home());
   EXPECT_TRUE(checker_->Check(q, ctx_.get(), CheckScope::kSelf).in_collision);
   EXPECT_TRUE(AnyContactWith(q, "chest_screen"));
 }
@@ -148,8 +155,9 @@ TEST_P(CollisionSuite, ElbowAgainstTheTorsoCollides) {
   // The forearm (35 mm radius, from the elbow) within 6 cm of the torso column's axis
   // (x -0.06, y 0, z 0.45-1.12 m; 45 mm radius): at least 2 cm of overlap.
   const Eigen::VectorXd q = FindWhere(arm(), 2, [&](const Eigen::VectorXd& qa) {
-    return SegmentDistance(LinkOrigin(model_, "rightElbow_link", qa), LinkOrigin(model_, "rightForeArm_link", qa),
-                           {-0.06, 0.0, 0.45}, {-0.06, 0.0, 1.12}) < 0.06;
+    return SegmentDistance(LinkOrigin(model_, "rightElbow_link", qa),
+                           LinkOrigin(model_, "rightForeArm_link", qa), {-0.06, 0.0, 0.45},
+                           {-0.06, 0.0, 1.12}) < 0.06;
   });
   EXPECT_TRUE(checker_->Check(q, ctx_.get(), CheckScope::kSelf).in_collision);
   EXPECT_TRUE(AnyContactWith(q, "torso"));
@@ -170,7 +178,8 @@ TEST_P(CollisionSuite, FingersAroundAHeldCupAreFreeOnlyWhenAllowedToTouch) {
   EXPECT_TRUE(Involves(r.first, "rightFinger"));
   // The held cup moves with the hand: lowered into the table top, it collides with the table.
   world_.Attach("cup", "rightWrist2_link", X_LO, {"rightFinger1_link", "rightFinger2_link"});
-  const Eigen::VectorXd q = ReachWith(model_, "grabPositionHandR", {0.45, -0.2, 0.85}, arm().home());
+  const Eigen::VectorXd q =
+      ReachWith(model_, "grabPositionHandR", {0.45, -0.2, 0.85}, arm().home());
   checker_->Check(q, ctx_.get());
   const int cup = checker_->num_bodies(*ctx_) - 1;
   ASSERT_EQ(Name(cup), "cup");
@@ -188,8 +197,10 @@ TEST_P(CollisionSuite, PairQueriesAreSymmetric) {
     for (const char* link : {"rightWrist2_link", "rightElbow_link", "rightFinger1_link"}) {
       const int a = geometry_->body_index(link);
       for (const int b : {table, torso}) {
-        EXPECT_EQ(checker_->PairInCollision(a, b, ctx_.get()), checker_->PairInCollision(b, a, ctx_.get()));
-        EXPECT_NEAR(checker_->PairDistance(a, b, ctx_.get()), checker_->PairDistance(b, a, ctx_.get()), 1e-6);
+        EXPECT_EQ(checker_->PairInCollision(a, b, ctx_.get()),
+                  checker_->PairInCollision(b, a, ctx_.get()));
+        EXPECT_NEAR(checker_->PairDistance(a, b, ctx_.get()),
+                    checker_->PairDistance(b, a, ctx_.get()), 1e-6);
       }
     }
   }
@@ -222,23 +233,28 @@ TEST_P(CollisionSuite, DistanceIsContinuousAlongSmallMotions) {
   for (int s = 0; s < samples; ++s) {
     const Eigen::VectorXd q0 = rng.Within(arm().lower_limits(), arm().upper_limits());
     Eigen::VectorXd q1 = q0;
-    for (int i = 0; i < q1.size(); ++i) q1[i] = std::clamp(q1[i] + rng.Uniform(-1e-3, 1e-3), arm().lower_limits()[i], arm().upper_limits()[i]);
+    for (int i = 0; i < q1.size(); ++i)
+      q1[i] = std::clamp(q1[i] + rng.Uniform(-1e-3, 1e-3), arm().lower_limits()[i],
+                         arm().upper_limits()[i]);
     const double d0 = checker_->Distance(q0, ctx_.get()).distance_m;
     const double d1 = checker_->Distance(q1, ctx_.get()).distance_m;
     if (d0 == 0.0 || d1 == 0.0) continue;
     ++checked;
     // Each body moves at most the bound, so a distance changes by at most twice that.
-    EXPECT_LE(std::abs(d1 - d0), 2.0 * checker_->DisplacementBound(q0, q1, ctx_.get()) + 1e-6) << "sample " << s;
+    EXPECT_LE(std::abs(d1 - d0), 2.0 * checker_->DisplacementBound(q0, q1, ctx_.get()) + 1e-6)
+        << "sample " << s;
   }
   EXPECT_GT(checked, samples / 20);
 }
 
 TEST_P(CollisionSuite, MotionCheckCatchesAThinObstacleBetweenTwoFreeStates) {
   // Two free hand positions above the table, 20 cm apart in y, and a 1 cm wall between them.
-  const Eigen::VectorXd q0 = ReachWith(model_, "grabPositionHandR", {0.42, -0.30, 0.95}, arm().home());
+  const Eigen::VectorXd q0 =
+      ReachWith(model_, "grabPositionHandR", {0.42, -0.30, 0.95}, arm().home());
   const Eigen::VectorXd q1 = ReachWith(model_, "grabPositionHandR", {0.42, -0.10, 0.95}, q0);
   // Off the 1 cm grid, so that the OctoMap's copy is one cell thick.
-  const std::vector<bench::Box> wall = {{Eigen::Vector3d(0.16, 0.01, 0.16), Eigen::Vector3d(0.42, -0.2025, 0.95)}};
+  const std::vector<bench::Box> wall = {
+      {Eigen::Vector3d(0.16, 0.01, 0.16), Eigen::Vector3d(0.42, -0.2025, 0.95)}};
   bench::AddBoxes(wall, GetParam(), "wall", mesh_path_ + ".wall.stl", 0.01, &world_);
   const CollisionResult r0 = checker_->Check(q0, ctx_.get()), r1 = checker_->Check(q1, ctx_.get());
   ASSERT_FALSE(r0.in_collision) << Name(r0.first.body_a) << " / " << Name(r0.first.body_b);
@@ -256,7 +272,8 @@ TEST_P(CollisionSuite, MotionCheckCatchesAThinObstacleBetweenTwoFreeStates) {
 TEST_P(CollisionSuite, ChecksFromSeveralThreadsAgreeWithOneThread) {
   test::Rng rng(21);
   std::vector<Eigen::VectorXd> qs;
-  for (int s = 0; s < 300; ++s) qs.push_back(rng.Within(arm().lower_limits(), arm().upper_limits()));
+  for (int s = 0; s < 300; ++s)
+    qs.push_back(rng.Within(arm().lower_limits(), arm().upper_limits()));
   std::vector<int> expected;
   for (const auto& q : qs) expected.push_back(checker_->Check(q, ctx_.get()).in_collision);
   std::vector<std::vector<int>> got(4);
@@ -265,7 +282,8 @@ TEST_P(CollisionSuite, ChecksFromSeveralThreadsAgreeWithOneThread) {
     threads.emplace_back([&, t] {
       CollisionChecker::Context ctx = checker_->MakeContext();
       for (int rep = 0; rep < 3; ++rep) {
-        for (size_t i = t; i < qs.size(); i += 2) got[t].push_back(checker_->Check(qs[i], &ctx).in_collision);
+        for (size_t i = t; i < qs.size(); i += 2)
+          got[t].push_back(checker_->Check(qs[i], &ctx).in_collision);
       }
     });
   }
@@ -273,13 +291,15 @@ TEST_P(CollisionSuite, ChecksFromSeveralThreadsAgreeWithOneThread) {
   for (int t = 0; t < 4; ++t) {
     size_t k = 0;
     for (int rep = 0; rep < 3; ++rep) {
-      for (size_t i = t; i < qs.size(); i += 2) ASSERT_EQ(got[t][k++], expected[i]) << "thread " << t;
+      for (size_t i = t; i < qs.size(); i += 2)
+        ASSERT_EQ(got[t][k++], expected[i]) << "thread " << t;
     }
   }
 }
 
 INSTANTIATE_TEST_SUITE_P(Table, CollisionSuite,
-                         ::testing::Values(Representation::kPrimitives, Representation::kMesh, Representation::kOcTree),
+                         ::testing::Values(Representation::kPrimitives, Representation::kMesh,
+                                           Representation::kOcTree),
                          [](const ::testing::TestParamInfo<Representation>& param_info) {
                            return std::string(bench::ToString(param_info.param));
                          });
@@ -289,16 +309,19 @@ INSTANTIATE_TEST_SUITE_P(Table, CollisionSuite,
 class CheckerTest : public ::testing::Test {
  protected:
   ik::RobotModel model_ = ik::RobotModel::FromUrdfFile(SHELLY_URDF);
-  std::shared_ptr<const RobotGeometry> geometry_ = std::make_shared<RobotGeometry>(RobotGeometry::Load(model_));
+  std::shared_ptr<const RobotGeometry> geometry_ =
+      std::make_shared<RobotGeometry>(RobotGeometry::Load(model_));
   World world_;
 };
 
 TEST_F(CheckerTest, DisplacementBoundHoldsForEveryVertexBetweenChecks) {
-  const CollisionChecker checker(model_, geometry_, AllowedCollisionMatrix::Load(AcmPath(), &model_), &world_);
+  const CollisionChecker checker(model_, geometry_,
+                                 AllowedCollisionMatrix::Load(AcmPath(), &model_), &world_);
   auto ctx = checker.MakeContext();
   const auto& arm = checker.chain();
   std::vector<TriangleMesh> meshes;
-  for (const auto& b : geometry_->bodies()) meshes.push_back(LoadMesh(model_.link(b.link).collision_meshes[0].path));
+  for (const auto& b : geometry_->bodies())
+    meshes.push_back(LoadMesh(model_.link(b.link).collision_meshes[0].path));
   test::Rng rng(4);
   const double max_step = 0.02;
   for (int s = 0; s < 30; ++s) {
@@ -322,7 +345,8 @@ TEST_F(CheckerTest, DisplacementBoundHoldsForEveryVertexBetweenChecks) {
       fk(qb, &Xb);
       for (size_t bi = 0; bi < meshes.size(); ++bi) {
         const int link = geometry_->bodies()[bi].link;
-        for (const auto& v : meshes[bi].vertices) worst = std::max(worst, (Xb[link] * v - Xa[link] * v).norm());
+        for (const auto& v : meshes[bi].vertices)
+          worst = std::max(worst, (Xb[link] * v - Xa[link] * v).norm());
       }
     }
     EXPECT_LE(worst, max_step + 1e-12) << "sample " << s << " bound " << bound;
@@ -334,7 +358,8 @@ TEST_F(CheckerTest, PaddingTurnsNearMissesIntoCollisions) {
   const AllowedCollisionMatrix acm = AllowedCollisionMatrix::Load(AcmPath(), &model_);
   const CollisionChecker plain(model_, geometry_, acm, &world_);
   auto ctx = plain.MakeContext();
-  const Eigen::VectorXd q = ReachWith(model_, "grabPositionHandR", {0.42, -0.22, 0.90}, plain.chain().home());
+  const Eigen::VectorXd q =
+      ReachWith(model_, "grabPositionHandR", {0.42, -0.22, 0.90}, plain.chain().home());
   const double d = plain.Distance(q, &ctx, CheckScope::kWorld).distance_m;
   ASSERT_GT(d, 0.02);
   CheckerOptions padded;
@@ -369,7 +394,8 @@ TEST_F(CheckerTest, BadOptionsAndInputsAreClearErrors) {
   q[2] = std::nan("");
   EXPECT_THROW(checker.Check(q, &ctx), std::invalid_argument);
   EXPECT_THROW(checker.Check(Eigen::VectorXd::Zero(3), &ctx), std::invalid_argument);
-  EXPECT_THROW(checker.CheckMotion(checker.chain().home(), checker.chain().home(), 0.0, &ctx), std::invalid_argument);
+  EXPECT_THROW(checker.CheckMotion(checker.chain().home(), checker.chain().home(), 0.0, &ctx),
+               std::invalid_argument);
   world_.AddSphere("ball", 0.05, Eigen::Isometry3d::Identity());
   world_.Attach("ball", "no_such_link", Eigen::Isometry3d::Identity(), {});
   try {

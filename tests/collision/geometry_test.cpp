@@ -38,12 +38,14 @@ TEST(LoadMeshTest, ReadsTheRobotsStlWithItsSize) {
   EXPECT_NEAR((hi - lo).x(), 0.05, 1e-6);
   EXPECT_NEAR((hi - lo).y(), 0.30, 1e-6);
   EXPECT_NEAR((hi - lo).z(), 0.40, 1e-6);
-  const TriangleMesh scaled = LoadMesh(std::string(SHELLY_MESH_DIR) + "/chest_screen.stl", {2, 1, 1});
+  const TriangleMesh scaled =
+      LoadMesh(std::string(SHELLY_MESH_DIR) + "/chest_screen.stl", {2, 1, 1});
   EXPECT_NEAR(scaled.MaxRadius(), std::sqrt(0.05 * 0.05 + 0.15 * 0.15 + 0.2 * 0.2), 1e-6);
 }
 
 TEST(LoadMeshTest, MissingCorruptAndEmptyFilesNameTheFile) {
-  EXPECT_NE(ErrorOf("/nonexistent/mesh.stl").find("'/nonexistent/mesh.stl' cannot be opened"), std::string::npos);
+  EXPECT_NE(ErrorOf("/nonexistent/mesh.stl").find("'/nonexistent/mesh.stl' cannot be opened"),
+            std::string::npos);
   const std::string corrupt = Temp("corrupt.stl");
   std::ofstream(corrupt) << "solid nonsense\n  facet normal oops\nendsolid\n";
   EXPECT_NE(ErrorOf(corrupt).find(corrupt), std::string::npos);
@@ -53,7 +55,8 @@ TEST(LoadMeshTest, MissingCorruptAndEmptyFilesNameTheFile) {
   const std::string no_triangles = Temp("none.stl");
   bench::WriteStl(TriangleMesh{}, no_triangles);
   EXPECT_NE(ErrorOf(no_triangles).find(no_triangles), std::string::npos);
-  EXPECT_THROW(LoadMesh(std::string(SHELLY_MESH_DIR) + "/chest_screen.stl", {1, 0, 1}), CollisionError);
+  EXPECT_THROW(LoadMesh(std::string(SHELLY_MESH_DIR) + "/chest_screen.stl", {1, 0, 1}),
+               CollisionError);
   EXPECT_THROW(MakeBvh(TriangleMesh{}, "nothing"), CollisionError);
 }
 
@@ -68,7 +71,8 @@ TEST(RobotGeometryTest, AMissingLinkMeshNamesTheLinkAndTheFile) {
     FAIL();
   } catch (const CollisionError& e) {
     EXPECT_NE(std::string(e.what()).find("link 'arm'"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("/nonexistent_dir/missing_arm.stl"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("/nonexistent_dir/missing_arm.stl"), std::string::npos)
+        << e.what();
   }
 }
 
@@ -86,8 +90,9 @@ TEST(RobotGeometryTest, EveryShellyLinkWithAMeshBecomesABody) {
 // ----------------------------------------------------------- brute force: triangle vs triangle
 // Independent of FCL: two triangles intersect iff an edge of one crosses the other (generic
 // position; coplanar pairs have measure zero under random poses).
-bool SegmentHitsTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& q, const Eigen::Vector3d& a,
-                         const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
+bool SegmentHitsTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& q,
+                         const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                         const Eigen::Vector3d& c) {
   const Eigen::Vector3d d = q - p, e1 = b - a, e2 = c - a;
   const Eigen::Vector3d h = d.cross(e2);
   const double det = e1.dot(h);
@@ -102,7 +107,8 @@ bool SegmentHitsTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& q, con
   return t >= 0 && t <= 1;
 }
 
-bool TrianglesIntersect(const std::array<Eigen::Vector3d, 3>& A, const std::array<Eigen::Vector3d, 3>& B) {
+bool TrianglesIntersect(const std::array<Eigen::Vector3d, 3>& A,
+                        const std::array<Eigen::Vector3d, 3>& B) {
   for (int i = 0; i < 3; ++i) {
     if (SegmentHitsTriangle(A[i], A[(i + 1) % 3], B[0], B[1], B[2])) return true;
     if (SegmentHitsTriangle(B[i], B[(i + 1) % 3], A[0], A[1], A[2])) return true;
@@ -110,12 +116,14 @@ bool TrianglesIntersect(const std::array<Eigen::Vector3d, 3>& A, const std::arra
   return false;
 }
 
-bool BruteForceMeshesIntersect(const TriangleMesh& a, const Eigen::Isometry3d& X_a, const TriangleMesh& b,
-                               const Eigen::Isometry3d& X_b) {
+bool BruteForceMeshesIntersect(const TriangleMesh& a, const Eigen::Isometry3d& X_a,
+                               const TriangleMesh& b, const Eigen::Isometry3d& X_b) {
   for (const auto& ta : a.triangles) {
-    const std::array<Eigen::Vector3d, 3> A = {X_a * a.vertices[ta[0]], X_a * a.vertices[ta[1]], X_a * a.vertices[ta[2]]};
+    const std::array<Eigen::Vector3d, 3> A = {X_a * a.vertices[ta[0]], X_a * a.vertices[ta[1]],
+                                              X_a * a.vertices[ta[2]]};
     for (const auto& tb : b.triangles) {
-      const std::array<Eigen::Vector3d, 3> B = {X_b * b.vertices[tb[0]], X_b * b.vertices[tb[1]], X_b * b.vertices[tb[2]]};
+      const std::array<Eigen::Vector3d, 3> B = {X_b * b.vertices[tb[0]], X_b * b.vertices[tb[1]],
+                                                X_b * b.vertices[tb[2]]};
       if (TrianglesIntersect(A, B)) return true;
     }
   }
@@ -133,13 +141,16 @@ TEST(BruteForceCrossCheck, FclMeshCollisionEqualsTriangleByTriangleTest) {
     fcl::CollisionObjectd oa(MakeBvh(box, "box")), ob(MakeBvh(*other, "other"));
     for (int s = 0; s < 1500; ++s) {
       Eigen::Isometry3d X_a = Eigen::Isometry3d::Identity(), X_b = Eigen::Isometry3d::Identity();
-      X_a.linear() = Eigen::Quaterniond(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1))
+      X_a.linear() = Eigen::Quaterniond(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1),
+                                        rng.Uniform(-1, 1))
                          .normalized()
                          .toRotationMatrix();
-      X_b.linear() = Eigen::Quaterniond(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1))
+      X_b.linear() = Eigen::Quaterniond(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1),
+                                        rng.Uniform(-1, 1))
                          .normalized()
                          .toRotationMatrix();
-      X_b.translation() = Eigen::Vector3d(rng.Uniform(-0.08, 0.08), rng.Uniform(-0.08, 0.08), rng.Uniform(-0.05, 0.12));
+      X_b.translation() = Eigen::Vector3d(rng.Uniform(-0.08, 0.08), rng.Uniform(-0.08, 0.08),
+                                          rng.Uniform(-0.05, 0.12));
       fcl::Transform3d Ta = fcl::Transform3d::Identity(), Tb = fcl::Transform3d::Identity();
       Ta.linear() = X_a.linear();
       Tb.linear() = X_b.linear();

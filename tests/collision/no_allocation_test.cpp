@@ -6,7 +6,6 @@
 #include <gtest/gtest.h>
 
 #include "count_allocations.h"
-
 #include "random.h"
 #include "shelly/collision/collision_checker.h"
 #include "tabletop_scene.h"
@@ -22,13 +21,16 @@ TEST_P(NoAllocationTest, FreeStateChecksAllocateNothing) {
   std::string acm = SHELLY_URDF;
   acm = acm.substr(0, acm.rfind(".urdf")) + ".acm";
   World world;
-  bench::AddBoxes(bench::TableBoxes(), GetParam(), "table", ::testing::TempDir() + "/na_table.stl", 0.01, &world);
-  const CollisionChecker checker(model, geometry, AllowedCollisionMatrix::Load(acm, &model), &world);
+  bench::AddBoxes(bench::TableBoxes(), GetParam(), "table", ::testing::TempDir() + "/na_table.stl",
+                  0.01, &world);
+  const CollisionChecker checker(model, geometry, AllowedCollisionMatrix::Load(acm, &model),
+                                 &world);
   auto ctx = checker.MakeContext();
   test::Rng rng(3);
   std::vector<Eigen::VectorXd> free;
   while (free.size() < 200) {
-    const Eigen::VectorXd q = rng.Within(checker.chain().lower_limits(), checker.chain().upper_limits());
+    const Eigen::VectorXd q =
+        rng.Within(checker.chain().lower_limits(), checker.chain().upper_limits());
     if (!checker.Check(q, &ctx).in_collision) free.push_back(q);
   }
   const long before = test::g_allocations.load();
@@ -44,7 +46,8 @@ TEST_P(NoAllocationTest, FreeStateChecksAllocateNothing) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Table, NoAllocationTest,
-                         ::testing::Values(bench::Representation::kPrimitives, bench::Representation::kMesh,
+                         ::testing::Values(bench::Representation::kPrimitives,
+                                           bench::Representation::kMesh,
                                            bench::Representation::kOcTree),
                          [](const ::testing::TestParamInfo<bench::Representation>& param_info) {
                            return std::string(bench::ToString(param_info.param));

@@ -33,24 +33,41 @@ TEST(WorldTest, BadInputNamesTheObjectAndField) {
   World w;
   Eigen::Isometry3d bad = Eigen::Isometry3d::Identity();
   bad.translation().x() = std::nan("");
-  EXPECT_NE(ErrorOf([&] { w.AddSphere("ball", 0.1, bad); }).find("'ball': field 'pose'"), std::string::npos);
-  EXPECT_NE(ErrorOf([&] { w.AddBox("box", {0.1, -1, 0.1}, Eigen::Isometry3d::Identity()); }).find("field 'size[1]'"),
+  EXPECT_NE(ErrorOf([&] { w.AddSphere("ball", 0.1, bad); }).find("'ball': field 'pose'"),
             std::string::npos);
-  EXPECT_NE(ErrorOf([&] { w.AddCylinder("cyl", 0.1, std::nan(""), Eigen::Isometry3d::Identity()); }).find("field 'length'"),
+  EXPECT_NE(ErrorOf([&] {
+              w.AddBox("box", {0.1, -1, 0.1}, Eigen::Isometry3d::Identity());
+            }).find("field 'size[1]'"),
             std::string::npos);
-  EXPECT_NE(ErrorOf([&] { w.AddPlane("floor", Eigen::Vector3d::Zero(), 0); }).find("field 'normal'"), std::string::npos);
-  EXPECT_NE(ErrorOf([&] { w.SetPose("ghost", Eigen::Isometry3d::Identity()); }).find("unknown world object 'ghost'"),
+  EXPECT_NE(ErrorOf([&] {
+              w.AddCylinder("cyl", 0.1, std::nan(""), Eigen::Isometry3d::Identity());
+            }).find("field 'length'"),
             std::string::npos);
-  EXPECT_NE(ErrorOf([&] { w.AddMesh("m", "/nonexistent.stl", Eigen::Vector3d::Ones(), Eigen::Isometry3d::Identity()); })
-                .find("/nonexistent.stl"),
+  EXPECT_NE(
+      ErrorOf([&] { w.AddPlane("floor", Eigen::Vector3d::Zero(), 0); }).find("field 'normal'"),
+      std::string::npos);
+  EXPECT_NE(ErrorOf([&] {
+              w.SetPose("ghost", Eigen::Isometry3d::Identity());
+            }).find("unknown world object 'ghost'"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([&] {
+              w.AddMesh("m", "/nonexistent.stl", Eigen::Vector3d::Ones(),
+                        Eigen::Isometry3d::Identity());
+            }).find("/nonexistent.stl"),
             std::string::npos);
   w.AddSphere("ball", 0.1, Eigen::Isometry3d::Identity());
-  EXPECT_NE(ErrorOf([&] { w.AddSphere("ball", 0.2, Eigen::Isometry3d::Identity()); }).find("already exists"),
+  EXPECT_NE(ErrorOf([&] {
+              w.AddSphere("ball", 0.2, Eigen::Isometry3d::Identity());
+            }).find("already exists"),
             std::string::npos);
-  EXPECT_NE(ErrorOf([&] { w.AddSphere("two words", 0.2, Eigen::Isometry3d::Identity()); }).find("whitespace"),
+  EXPECT_NE(ErrorOf([&] {
+              w.AddSphere("two words", 0.2, Eigen::Isometry3d::Identity());
+            }).find("whitespace"),
             std::string::npos);
   w.AddPlane("floor", Eigen::Vector3d::UnitZ(), 0.0);
-  EXPECT_NE(ErrorOf([&] { w.Attach("floor", "rightWrist2_link", Eigen::Isometry3d::Identity(), {}); }).find("cannot be attached"),
+  EXPECT_NE(ErrorOf([&] {
+              w.Attach("floor", "rightWrist2_link", Eigen::Isometry3d::Identity(), {});
+            }).find("cannot be attached"),
             std::string::npos);
   Eigen::Isometry3d skew = Eigen::Isometry3d::Identity();
   skew.linear()(0, 1) = 0.5;

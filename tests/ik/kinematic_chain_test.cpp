@@ -94,7 +94,9 @@ TEST_P(ShellyChainTest, ChainForwardKinematicsAgreesWithEveryLinkForwardKinemati
 }
 
 INSTANTIATE_TEST_SUITE_P(Shelly, ShellyChainTest, ::testing::ValuesIn(kChains),
-                         [](const ::testing::TestParamInfo<ChainCase>& param_info) { return std::string(param_info.param.name); });
+                         [](const ::testing::TestParamInfo<ChainCase>& param_info) {
+                           return std::string(param_info.param.name);
+                         });
 
 // A synthetic chain with prismatic and revolute joints, axes off the coordinate axes and a
 // sub-chain whose root is not the model root.

@@ -61,7 +61,8 @@ TEST_F(RightArmIkTest, PositionOnlyWeightsLeaveOrientationFree) {
   Vector6d w;
   w << 1, 1, 1, 0, 0, 0;
   for (int s = 0; s < 100; ++s) {
-    const Eigen::Isometry3d X = chain_.TipPose(rng.Within(chain_.lower_limits(), chain_.upper_limits()));
+    const Eigen::Isometry3d X =
+        chain_.TipPose(rng.Within(chain_.lower_limits(), chain_.upper_limits()));
     Eigen::Isometry3d X_target = X;
     X_target.linear() = Eigen::Matrix3d::Identity();  // ignored: weight 0
     const IkResult r = solver.Solve(IkTarget::Pose6D(X_target, w), chain_.home());
@@ -112,7 +113,8 @@ TEST_F(RightArmIkTest, AdvanceAxisMovesAlongTheDirectionKeepingOrientation) {
 
 TEST_F(RightArmIkTest, AdvanceByZeroReturnsTheSeedWithoutIterating) {
   LmIkSolver solver(chain_, Deterministic());
-  const IkResult r = solver.Solve(IkTarget::AdvanceAxis(Eigen::Vector3d::UnitZ(), 0.0), chain_.home());
+  const IkResult r =
+      solver.Solve(IkTarget::AdvanceAxis(Eigen::Vector3d::UnitZ(), 0.0), chain_.home());
   ASSERT_TRUE(r.converged());
   EXPECT_EQ(r.iterations, 0);
   EXPECT_EQ(r.q, chain_.home());
@@ -153,7 +155,8 @@ TEST_F(RightArmIkTest, TimeBudgetIsHonoured) {
 TEST_F(RightArmIkTest, SameSeedSameAnswer) {
   test::Rng rng(1);
   for (int s = 0; s < 50; ++s) {
-    const Eigen::Isometry3d X = chain_.TipPose(rng.Within(chain_.lower_limits(), chain_.upper_limits()));
+    const Eigen::Isometry3d X =
+        chain_.TipPose(rng.Within(chain_.lower_limits(), chain_.upper_limits()));
     IkOptions o = Deterministic();
     o.random_seed = 1234 + s;
     o.max_solutions = 3;
@@ -173,7 +176,8 @@ TEST_F(RightArmIkTest, MoreSolutionsNeverMoveTheAnswerFurtherFromTheSeed) {
   test::Rng rng(8);
   int restarted = 0;
   for (int s = 0; s < 100; ++s) {
-    const Eigen::Isometry3d X = chain_.TipPose(rng.Within(chain_.lower_limits(), chain_.upper_limits()));
+    const Eigen::Isometry3d X =
+        chain_.TipPose(rng.Within(chain_.lower_limits(), chain_.upper_limits()));
     const Eigen::VectorXd seed = rng.Within(chain_.lower_limits(), chain_.upper_limits());
     IkOptions o = Deterministic();
     LmIkSolver one(chain_, o);
@@ -216,21 +220,32 @@ TEST_F(IkBadInputTest, NonFiniteTargetsNameTheField) {
   X = Reachable();
   X.linear() *= 1.5;
   ExpectInvalid(Solve(IkTarget::Pose6D(X), chain_.home()), "target.pose.rotation");
-  ExpectInvalid(Solve(IkTarget::AlignAxis(Eigen::Vector3d(kNaN, 0, 1), Eigen::Vector3d::UnitX()), chain_.home()), "target.axis");
-  ExpectInvalid(Solve(IkTarget::AlignAxis(Eigen::Vector3d::UnitZ(), Eigen::Vector3d(0, kInf, 0)), chain_.home()), "target.direction");
-  ExpectInvalid(Solve(IkTarget::AdvanceAxis(Eigen::Vector3d::UnitZ(), kNaN), chain_.home()), "target.distance");
+  ExpectInvalid(Solve(IkTarget::AlignAxis(Eigen::Vector3d(kNaN, 0, 1), Eigen::Vector3d::UnitX()),
+                      chain_.home()),
+                "target.axis");
+  ExpectInvalid(Solve(IkTarget::AlignAxis(Eigen::Vector3d::UnitZ(), Eigen::Vector3d(0, kInf, 0)),
+                      chain_.home()),
+                "target.direction");
+  ExpectInvalid(Solve(IkTarget::AdvanceAxis(Eigen::Vector3d::UnitZ(), kNaN), chain_.home()),
+                "target.distance");
 }
 
 TEST_F(IkBadInputTest, ZeroAxesAndBadWeightsNameTheField) {
-  ExpectInvalid(Solve(IkTarget::AlignAxis(Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitX()), chain_.home()), "target.axis is zero");
-  ExpectInvalid(Solve(IkTarget::AlignAxis(Eigen::Vector3d::UnitZ(), Eigen::Vector3d::Zero()), chain_.home()), "target.direction is zero");
-  ExpectInvalid(Solve(IkTarget::AdvanceAxis(Eigen::Vector3d::Zero(), 0.1), chain_.home()), "target.direction is zero");
+  ExpectInvalid(
+      Solve(IkTarget::AlignAxis(Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitX()), chain_.home()),
+      "target.axis is zero");
+  ExpectInvalid(
+      Solve(IkTarget::AlignAxis(Eigen::Vector3d::UnitZ(), Eigen::Vector3d::Zero()), chain_.home()),
+      "target.direction is zero");
+  ExpectInvalid(Solve(IkTarget::AdvanceAxis(Eigen::Vector3d::Zero(), 0.1), chain_.home()),
+                "target.direction is zero");
   Vector6d w = Vector6d::Ones();
   w[4] = 1.5;
   ExpectInvalid(Solve(IkTarget::Pose6D(Reachable(), w), chain_.home()), "target.weights[4]");
   w[4] = kNaN;
   ExpectInvalid(Solve(IkTarget::Pose6D(Reachable(), w), chain_.home()), "target.weights[4]");
-  ExpectInvalid(Solve(IkTarget::Pose6D(Reachable(), Vector6d::Zero()), chain_.home()), "target.weights");
+  ExpectInvalid(Solve(IkTarget::Pose6D(Reachable(), Vector6d::Zero()), chain_.home()),
+                "target.weights");
 }
 
 TEST_F(IkBadInputTest, BadSeedsAreNeverClamped) {
@@ -241,8 +256,10 @@ TEST_F(IkBadInputTest, BadSeedsAreNeverClamped) {
   EXPECT_EQ(r.q, seed);
   seed = chain_.home();
   seed[0] = kNaN;
-  ExpectInvalid(Solve(IkTarget::Pose6D(Reachable()), seed), "seed[0] (rightShoulder1) is not finite");
-  ExpectInvalid(Solve(IkTarget::Pose6D(Reachable()), Eigen::VectorXd::Zero(5)), "seed has 5 values");
+  ExpectInvalid(Solve(IkTarget::Pose6D(Reachable()), seed),
+                "seed[0] (rightShoulder1) is not finite");
+  ExpectInvalid(Solve(IkTarget::Pose6D(Reachable()), Eigen::VectorXd::Zero(5)),
+                "seed has 5 values");
 }
 
 TEST_F(IkBadInputTest, BadOptionsAreInvalidInput) {
@@ -262,7 +279,8 @@ TEST_F(IkBadInputTest, BadOptionsAreInvalidInput) {
 
 TEST(IkConstructionTest, ChainWithoutJointsIsRejected) {
   const RobotModel model = RobotModel::FromUrdfFile(SHELLY_URDF);
-  EXPECT_THROW(LmIkSolver(KinematicChain(model, "base_link", "chest_screen")), std::invalid_argument);
+  EXPECT_THROW(LmIkSolver(KinematicChain(model, "base_link", "chest_screen")),
+               std::invalid_argument);
 }
 
 }  // namespace

@@ -4,7 +4,6 @@
 #include <gtest/gtest.h>
 
 #include "count_allocations.h"
-
 #include "random.h"
 #include "shelly/ik/lm_ik.h"
 
@@ -18,7 +17,8 @@ TEST(NoAllocationTest, ForwardKinematicsAndJacobianAllocateNothing) {
   Matrix6Xd J(6, chain.num_joints());
   test::Rng rng(1);
   std::vector<Eigen::VectorXd> qs;
-  for (int i = 0; i < 1000; ++i) qs.push_back(rng.Within(chain.lower_limits(), chain.upper_limits()));
+  for (int i = 0; i < 1000; ++i)
+    qs.push_back(rng.Within(chain.lower_limits(), chain.upper_limits()));
   const long before = test::g_allocations.load();
   for (const auto& q : qs) {
     chain.ForwardKinematics(q, &ws);
@@ -39,7 +39,8 @@ TEST(NoAllocationTest, SolveAllocationsDoNotGrowWithIterations) {
   far.translation() << 2.0, 0.0, 1.0;  // unreachable: runs the whole iteration budget
   std::vector<IkTarget> targets = {IkTarget::Pose6D(far)};
   for (int i = 0; i < 20; ++i) {
-    targets.push_back(IkTarget::Pose6D(chain.TipPose(rng.Within(chain.lower_limits(), chain.upper_limits()))));
+    targets.push_back(
+        IkTarget::Pose6D(chain.TipPose(rng.Within(chain.lower_limits(), chain.upper_limits()))));
   }
   targets.push_back(IkTarget::AlignAxis(Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitX()));
   const Eigen::VectorXd seed = chain.mid_limits();

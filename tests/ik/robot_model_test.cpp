@@ -60,21 +60,20 @@ const std::vector<ImFrame> kImRightArm = {
     {0, 28, 166, 0, 0, 0, 'z'},
     {0, 0, 60, 0, 0, 0, 'x'},
     {0, 0, 60, 0, 0, 0, 'y'},
-    {0, -25, 55, 0, 0, 0, 0},      // ThandMesh2_pre
-    {0, 0, 0, 0, 0, M_PI, 0},      // grabPositionHandR
+    {0, -25, 55, 0, 0, 0, 0},  // ThandMesh2_pre
+    {0, 0, 0, 0, 0, M_PI, 0},  // grabPositionHandR
 };
 
 const std::vector<ImFrame> kImHead = {
-    {0, 0, 0, -kHalfPi, 0, 0, 0},  // base_body
-    {0, 0, 0, kHalfPi, 0, 0, 0},
-    {0, 1225, 0, -kHalfPi, 0, 0, 0},  // base_head
-    {0, 0, 0, 0, 0, 0, 'z'},          // head_yaw_joint
-    {0, 0, 175, kHalfPi, 0, 0, 0},    // head_rot_tilt_pose
-    {0, 0, 0, 0, kHalfPi, 0, 0},      // head_pre_tilt
-    {0, 0, 0, 0, 0, 0, 'z'},          // head_pitch_joint
-    {0, 0, 0, 0, -kHalfPi, 0, 0},     // head_post_tilt
-    {0, 82, 0, 0, 0, 0, 0},           // rgbd_transform0
-    {0, 0, 15, 0, 0, 0, 0},           // rgbd_transform
+    {0, 0, 0, -kHalfPi, 0, 0, 0},                                    // base_body
+    {0, 0, 0, kHalfPi, 0, 0, 0},   {0, 1225, 0, -kHalfPi, 0, 0, 0},  // base_head
+    {0, 0, 0, 0, 0, 0, 'z'},                                         // head_yaw_joint
+    {0, 0, 175, kHalfPi, 0, 0, 0},                                   // head_rot_tilt_pose
+    {0, 0, 0, 0, kHalfPi, 0, 0},                                     // head_pre_tilt
+    {0, 0, 0, 0, 0, 0, 'z'},                                         // head_pitch_joint
+    {0, 0, 0, 0, -kHalfPi, 0, 0},                                    // head_post_tilt
+    {0, 82, 0, 0, 0, 0, 0},                                          // rgbd_transform0
+    {0, 0, 15, 0, 0, 0, 0},                                          // rgbd_transform
 };
 
 const Eigen::Matrix3d kP = (Eigen::Matrix3d() << 0, 0, 1, -1, 0, 0, 0, 1, 0).finished();
@@ -119,7 +118,8 @@ TEST_F(ShellyModelTest, UrdfEqualsReflectedInnerModelAtRandomConfigurations) {
     const char* tip;
     const std::vector<ImFrame>* frames;
   };
-  for (const Case& c : {Case{"grabPositionHandR", &kImRightArm}, Case{"rgbd_transform", &kImHead}}) {
+  for (const Case& c :
+       {Case{"grabPositionHandR", &kImRightArm}, Case{"rgbd_transform", &kImHead}}) {
     const KinematicChain chain(model_, "base_link", c.tip);
     test::Rng rng(7);
     for (int s = 0; s < 1000; ++s) {
@@ -136,9 +136,9 @@ TEST_F(ShellyModelTest, CameraOpticalFrameLooksForwardWithImageRightOnTheRobotsR
   const KinematicChain head(model_, "base_link", "rgbd_optical_frame");
   const Eigen::Isometry3d X = head.TipPose(Eigen::VectorXd::Zero(2));
   EXPECT_NEAR(X.translation().z(), 1.482, 1e-12);  // 1225 + 175 + 82 mm above the robot frame
-  EXPECT_LT((X.linear().col(2) - Eigen::Vector3d::UnitX()).norm(), 1e-12);   // z forward
-  EXPECT_LT((X.linear().col(0) + Eigen::Vector3d::UnitY()).norm(), 1e-12);   // x right
-  EXPECT_LT((X.linear().col(1) + Eigen::Vector3d::UnitZ()).norm(), 1e-12);   // y down
+  EXPECT_LT((X.linear().col(2) - Eigen::Vector3d::UnitX()).norm(), 1e-12);  // z forward
+  EXPECT_LT((X.linear().col(0) + Eigen::Vector3d::UnitY()).norm(), 1e-12);  // x right
+  EXPECT_LT((X.linear().col(1) + Eigen::Vector3d::UnitZ()).norm(), 1e-12);  // y down
 }
 
 TEST_F(ShellyModelTest, EveryBodyLinkHasVisualAndCollisionMeshesThatExist) {
@@ -159,13 +159,17 @@ TEST_F(ShellyModelTest, EveryBodyLinkHasVisualAndCollisionMeshesThatExist) {
     }
     with_meshes += l.collision_meshes.empty() ? 0 : 1;
   }
-  for (const char* body : {"base_link", "torso", "chest_screen", "rightShoulder1_link",
-                           "rightShoulder2_link", "rightShoulder3_link", "rightElbow_link",
-                           "rightForeArm_link", "rightWrist1_link", "rightWrist2_link",
-                           "rightFinger1_link", "rightFinger2_link", "hand_tag_plate",
-                           "leftShoulder1_link", "leftShoulder2_link", "leftShoulder3_link",
-                           "leftElbow_link", "leftForeArm_link", "grabPositionHandL",
-                           "head_yaw_link", "head_post_tilt", "rgbd_transform"}) {
+  for (const char* body : {"base_link",           "torso",
+                           "chest_screen",        "rightShoulder1_link",
+                           "rightShoulder2_link", "rightShoulder3_link",
+                           "rightElbow_link",     "rightForeArm_link",
+                           "rightWrist1_link",    "rightWrist2_link",
+                           "rightFinger1_link",   "rightFinger2_link",
+                           "hand_tag_plate",      "leftShoulder1_link",
+                           "leftShoulder2_link",  "leftShoulder3_link",
+                           "leftElbow_link",      "leftForeArm_link",
+                           "grabPositionHandL",   "head_yaw_link",
+                           "head_post_tilt",      "rgbd_transform"}) {
     EXPECT_FALSE(model_.link(model_.link_index(body)).collision_meshes.empty()) << body;
   }
   EXPECT_EQ(with_meshes, 22);
@@ -187,12 +191,14 @@ TEST_F(ShellyModelTest, ForwardKinematicsOfEveryLinkMatchesKdl) {
     const Eigen::VectorXd q = rng.Within(model_.lower_limits(), model_.upper_limits());
     model_.ForwardKinematicsAllLinks(q, &X_RL);
     KDL::JntArray kq(tree.getNrOfJoints());
-    for (int i = 0; i < model_.num_positions(); ++i) kq(kdl_index.at(model_.movable_joint(i).name)) = q[i];
+    for (int i = 0; i < model_.num_positions(); ++i)
+      kq(kdl_index.at(model_.movable_joint(i).name)) = q[i];
     for (int li = 0; li < model_.num_links(); ++li) {
       KDL::Frame F;
       ASSERT_GE(fk.JntToCart(kq, F, model_.link(li).name), 0);
       const Eigen::Isometry3d X_kdl = test::ToEigen(F);
-      ASSERT_LT((X_RL[li].matrix() - X_kdl.matrix()).cwiseAbs().maxCoeff(), 1e-9) << model_.link(li).name;
+      ASSERT_LT((X_RL[li].matrix() - X_kdl.matrix()).cwiseAbs().maxCoeff(), 1e-9)
+          << model_.link(li).name;
     }
   }
 }
@@ -224,7 +230,8 @@ TEST(RobotModelBadInput, EmptyFileIsAnError) {
 }
 
 TEST(RobotModelBadInput, MalformedXmlIsAnError) {
-  EXPECT_NE(ErrorOf("<robot name='x'><link name='a'></robot>").find("test.urdf"), std::string::npos);
+  EXPECT_NE(ErrorOf("<robot name='x'><link name='a'></robot>").find("test.urdf"),
+            std::string::npos);
 }
 
 const char* kTwoLinks =
@@ -261,7 +268,8 @@ TEST(RobotModelBadInput, UnknownLinkNamesItAndChainNeedsAnAncestor) {
 TEST(RobotModelBadInput, WrongConfigurationSizeThrows) {
   const RobotModel model = RobotModel::FromUrdfString(WithHome(""), "test.urdf");
   std::vector<Eigen::Isometry3d> X;
-  EXPECT_THROW(model.ForwardKinematicsAllLinks(Eigen::VectorXd::Zero(3), &X), std::invalid_argument);
+  EXPECT_THROW(model.ForwardKinematicsAllLinks(Eigen::VectorXd::Zero(3), &X),
+               std::invalid_argument);
 }
 
 }  // namespace

@@ -1,9 +1,9 @@
 #include "shelly/perception/fiducials.h"
 
 #include <gtest/gtest.h>
-#include <opencv2/imgcodecs.hpp>
 
 #include <fstream>
+#include <opencv2/imgcodecs.hpp>
 
 #include "random.h"
 #include "shelly/perception/simulated_camera.h"
@@ -54,7 +54,8 @@ TEST(TagDetectionTest, PoseErrorWithinTwoMillimetresAndTenMilliradiansAtSixtyCen
     EXPECT_EQ(dets[0].id, 25);
     EXPECT_EQ(dets[0].hamming, 0);
     worst_t = std::max(worst_t, (dets[0].X_CT.translation() - X_CT.translation()).norm());
-    worst_r = std::max(worst_r, Eigen::AngleAxisd(dets[0].X_CT.linear() * X_CT.linear().transpose()).angle());
+    worst_r = std::max(
+        worst_r, Eigen::AngleAxisd(dets[0].X_CT.linear() * X_CT.linear().transpose()).angle());
     // Corners in the documented order: top-left of the printed tag first.
     const Eigen::Vector2d tl = K.Project(X_CT * Eigen::Vector3d(-0.035, -0.035, 0));
     EXPECT_LT((dets[0].corners_px[0] - tl).norm(), 0.5);
@@ -94,7 +95,8 @@ TEST(HandPoseFromTagTest, SimulatedFrameGivesTheHandWithinThreeMillimetres) {
   const Eigen::Isometry3d& truth = X[model.link_index("grabPositionHandR")];
   EXPECT_LT((X_WH.translation() - truth.translation()).norm(), 0.003);
   EXPECT_LT(Eigen::AngleAxisd(X_WH.linear() * truth.linear().transpose()).angle(), 0.01);
-  EXPECT_THROW(HandPoseFromTag(model, f.frame.X_WC, dets[0].X_CT, "hand_tag", "rightElbow_link"), PerceptionError);
+  EXPECT_THROW(HandPoseFromTag(model, f.frame.X_WC, dets[0].X_CT, "hand_tag", "rightElbow_link"),
+               PerceptionError);
 }
 
 TEST(RgbdIoTest, DepthRoundTripAndErrorsNameTheFile) {
@@ -112,10 +114,12 @@ TEST(RgbdIoTest, DepthRoundTripAndErrorsNameTheFile) {
     }
     return std::string();
   };
-  EXPECT_NE(error_of([&] { ReadDepthPng("/nonexistent/d.png", K); }).find("/nonexistent/d.png"), std::string::npos);
+  EXPECT_NE(error_of([&] { ReadDepthPng("/nonexistent/d.png", K); }).find("/nonexistent/d.png"),
+            std::string::npos);
   const std::string garbage = ::testing::TempDir() + "/garbage.png";
   std::ofstream(garbage) << "not a png";
-  EXPECT_NE(error_of([&] { ReadDepthPng(garbage, K); }).find("could not be decoded"), std::string::npos);
+  EXPECT_NE(error_of([&] { ReadDepthPng(garbage, K); }).find("could not be decoded"),
+            std::string::npos);
   const std::string color = ::testing::TempDir() + "/c.png";
   cv::imwrite(color, cv::Mat(K.height, K.width, CV_8UC3, cv::Scalar(1, 2, 3)));
   EXPECT_NE(error_of([&] { ReadDepthPng(color, K); }).find("not a 16-bit"), std::string::npos);

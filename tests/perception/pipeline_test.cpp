@@ -98,15 +98,19 @@ TEST_F(PipelineTest, OctoMapCellsLieOnTheSceneAndClearWhenTheCupGoes) {
     const Eigen::Vector3d c(it.getX(), it.getY(), it.getZ());
     const Eigen::Vector2d d_xy = (c - f.cup_center_W).head<2>();
     const bool table = std::abs(c.z() - 0.75) < 0.015;
-    const bool cup = d_xy.norm() < f.cup_radius_m + 0.015 && std::abs(c.z() - f.cup_center_W.z()) < 0.5 * f.cup_height_m + 0.015;
+    const bool cup = d_xy.norm() < f.cup_radius_m + 0.015 &&
+                     std::abs(c.z() - f.cup_center_W.z()) < 0.5 * f.cup_height_m + 0.015;
     on_scene += table || cup;
   }
   ASSERT_GT(total, 3000);
-  EXPECT_GT(static_cast<double>(on_scene) / total, 0.97);  // the rest: the table's edge faces and legs
+  EXPECT_GT(static_cast<double>(on_scene) / total,
+            0.97);  // the rest: the table's edge faces and legs
   const Eigen::Vector3d cup_side = f.cup_center_W - Eigen::Vector3d(0, 0, 0);
   int cup_cells = 0;
   for (auto it = map.tree()->begin_leafs(); it != map.tree()->end_leafs(); ++it) {
-    if (map.tree()->isNodeOccupied(*it) && (Eigen::Vector3d(it.getX(), it.getY(), it.getZ()) - cup_side).head<2>().norm() < f.cup_radius_m + 0.01 &&
+    if (map.tree()->isNodeOccupied(*it) &&
+        (Eigen::Vector3d(it.getX(), it.getY(), it.getZ()) - cup_side).head<2>().norm() <
+            f.cup_radius_m + 0.01 &&
         it.getZ() > 0.76) {
       ++cup_cells;
     }
@@ -129,7 +133,9 @@ TEST_F(PipelineTest, OctoMapCellsLieOnTheSceneAndClearWhenTheCupGoes) {
   for (int k = 0; k < 5; ++k) map.Insert(out2, f.frame.intrinsics, f.frame.X_WC);
   int still = 0;
   for (auto it = map.tree()->begin_leafs(); it != map.tree()->end_leafs(); ++it) {
-    if (map.tree()->isNodeOccupied(*it) && (Eigen::Vector3d(it.getX(), it.getY(), it.getZ()) - cup_side).head<2>().norm() < f.cup_radius_m - 0.01 &&
+    if (map.tree()->isNodeOccupied(*it) &&
+        (Eigen::Vector3d(it.getX(), it.getY(), it.getZ()) - cup_side).head<2>().norm() <
+            f.cup_radius_m - 0.01 &&
         it.getZ() > 0.77) {
       ++still;
     }
@@ -146,7 +152,8 @@ TEST_F(PipelineTest, OctoMapCellsLieOnTheSceneAndClearWhenTheCupGoes) {
 TEST(PerceptionBadInputTest, MapAndFilterRejectMismatchedDepth) {
   OccupancyMap map;
   const Intrinsics K;
-  EXPECT_THROW(map.Insert(cv::Mat::zeros(10, 10, CV_32F), K, Eigen::Isometry3d::Identity()), PerceptionError);
+  EXPECT_THROW(map.Insert(cv::Mat::zeros(10, 10, CV_32F), K, Eigen::Isometry3d::Identity()),
+               PerceptionError);
   Eigen::Isometry3d bad = Eigen::Isometry3d::Identity();
   bad.translation().x() = std::nan("");
   EXPECT_THROW(map.Insert(cv::Mat::zeros(K.height, K.width, CV_32F), K, bad), PerceptionError);

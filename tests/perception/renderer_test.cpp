@@ -31,7 +31,8 @@ TEST(RendererTest, DepthEqualsAnalyticRayDistancesToATiltedBox) {
   RenderMesh box;
   box.mesh = collision::BoxMesh(size);
   Eigen::Isometry3d X_WB = Eigen::Isometry3d::Identity();
-  X_WB.linear() = (Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitY()) * Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitX()))
+  X_WB.linear() = (Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitY()) *
+                   Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitX()))
                       .toRotationMatrix();
   X_WB.translation() << 0.05, -0.03, 0.8;
   const Intrinsics K;
@@ -40,7 +41,8 @@ TEST(RendererTest, DepthEqualsAnalyticRayDistancesToATiltedBox) {
   for (int v = 0; v < K.height; ++v) {
     for (int u = 0; u < K.width; ++u) {
       const Eigen::Vector3d ray = K.Unproject(u, v, 1.0);  // z = 1: t is the depth
-      const double t = RayBox(X_WB.inverse() * Eigen::Vector3d::Zero(), X_WB.linear().transpose() * ray, 0.5 * size);
+      const double t = RayBox(X_WB.inverse() * Eigen::Vector3d::Zero(),
+                              X_WB.linear().transpose() * ray, 0.5 * size);
       const float z = img.depth_m.at<float>(v, u);
       if ((t > 0) != (z > 0)) {
         ++silhouette;  // pixel centres on an edge, within round-off
@@ -61,7 +63,8 @@ TEST(RendererTest, TrianglesCrossingTheNearPlaneAreClippedNotDropped) {
   RenderMesh floor;
   floor.mesh = collision::BoxMesh({4.0, 0.01, 6.0}, {0, 1.005, 2.0});
   const Intrinsics K;
-  const RenderImages img = Render({{&floor, Eigen::Isometry3d::Identity()}}, K, Eigen::Isometry3d::Identity());
+  const RenderImages img =
+      Render({{&floor, Eigen::Isometry3d::Identity()}}, K, Eigen::Isometry3d::Identity());
   for (int v = 250; v < K.height; v += 10) {
     const double expected = 1.0 / ((v - K.cy) / K.fy);  // y = 1 plane: z = 1 / ((v - cy) / fy)
     if (expected > 5.0) continue;
@@ -83,7 +86,8 @@ TEST(RendererTest, SupersamplingKeepsTheCentreRayDepth) {
   for (int v = 0; v < K.height; ++v) {
     for (int u = 0; u < K.width; ++u) {
       if (a.depth_m.at<float>(v, u) > 0 && b.depth_m.at<float>(v, u) > 0) {
-        worst = std::max(worst, std::abs(double(a.depth_m.at<float>(v, u)) - b.depth_m.at<float>(v, u)));
+        worst = std::max(worst,
+                         std::abs(double(a.depth_m.at<float>(v, u)) - b.depth_m.at<float>(v, u)));
       }
     }
   }
@@ -121,10 +125,10 @@ TEST(DepthNoiseTest, SigmaFollowsTheKinectModelAndTheSeedRepeats) {
 TEST(DepthNoiseTest, EdgesGrazingAnglesAndRangeLimitsGoMissing) {
   cv::Mat depth(10, 10, CV_32F, cv::Scalar(1.0f));
   cv::Mat incidence(10, 10, CV_32F, cv::Scalar(1.0f));
-  depth.colRange(5, 10).setTo(2.0f);   // a step of 1 m: the far side's border goes missing
-  depth.at<float>(0, 0) = 0.3f;        // closer than the 0.4 m minimum
-  depth.at<float>(9, 0) = 5.0f;        // beyond 4 m
-  incidence.at<float>(2, 2) = 0.1f;    // grazing
+  depth.colRange(5, 10).setTo(2.0f);  // a step of 1 m: the far side's border goes missing
+  depth.at<float>(0, 0) = 0.3f;       // closer than the 0.4 m minimum
+  depth.at<float>(9, 0) = 5.0f;       // beyond 4 m
+  incidence.at<float>(2, 2) = 0.1f;   // grazing
   const cv::Mat out = ApplyDepthNoise(depth, incidence, DepthNoiseOptions{});
   EXPECT_EQ(out.at<float>(4, 5), 0.0f);
   EXPECT_GT(out.at<float>(4, 4), 0.0f);  // the near side stays

@@ -1,23 +1,25 @@
 // Test helper: the same URDF read by KDL (an independent implementation) for cross-checks.
 #pragma once
 
+#include <Eigen/Geometry>
 #include <kdl/chain.hpp>
 #include <kdl/chainfksolverpos_recursive.hpp>
 #include <kdl/chainjnttojacsolver.hpp>
 #include <kdl/tree.hpp>
 #include <kdl_parser/kdl_parser.hpp>
-
-#include <Eigen/Geometry>
 #include <stdexcept>
 #include <string>
 
 namespace shelly::test {
 
-inline KDL::Chain KdlChain(const std::string& urdf, const std::string& root, const std::string& tip) {
+inline KDL::Chain KdlChain(const std::string& urdf, const std::string& root,
+                           const std::string& tip) {
   KDL::Tree tree;
-  if (!kdl_parser::treeFromFile(urdf, tree)) throw std::runtime_error("kdl_parser failed on " + urdf);
+  if (!kdl_parser::treeFromFile(urdf, tree))
+    throw std::runtime_error("kdl_parser failed on " + urdf);
   KDL::Chain chain;
-  if (!tree.getChain(root, tip, chain)) throw std::runtime_error("no KDL chain " + root + " -> " + tip);
+  if (!tree.getChain(root, tip, chain))
+    throw std::runtime_error("no KDL chain " + root + " -> " + tip);
   return chain;
 }
 

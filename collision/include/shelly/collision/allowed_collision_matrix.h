@@ -36,7 +36,8 @@ class AllowedCollisionMatrix {
   /// Reads the file format above. With a model, every link name is checked against it.
   /// @throws CollisionError "FILE:LINE: field 'F' ..." for a malformed line, an unknown reason
   ///         or link, or a missing file.
-  static AllowedCollisionMatrix Load(const std::string& path, const ik::RobotModel* model = nullptr);
+  static AllowedCollisionMatrix Load(const std::string& path,
+                                     const ik::RobotModel* model = nullptr);
 
  private:
   std::vector<AcmEntry> entries_;  // sorted by (link_a, link_b)

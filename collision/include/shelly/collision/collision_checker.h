@@ -49,16 +49,16 @@ enum class CheckScope {
 };
 
 struct Contact {
-  int body_a = -1, body_b = -1;        ///< CollisionChecker::body_name(i)
+  int body_a = -1, body_b = -1;                        ///< CollisionChecker::body_name(i)
   Eigen::Vector3d p_W = Eigen::Vector3d::Zero();       ///< a contact point (FCL's), m
   Eigen::Vector3d normal_W = Eigen::Vector3d::Zero();  ///< FCL's contact normal, a to b
-  double depth_m = 0.0;                ///< FCL's penetration depth (0 where FCL gives none)
-  bool has_contact = false;            ///< false for a padded pair found by distance
+  double depth_m = 0.0;      ///< FCL's penetration depth (0 where FCL gives none)
+  bool has_contact = false;  ///< false for a padded pair found by distance
 };
 
 struct CollisionResult {
   bool in_collision = false;
-  Contact first;              ///< the first colliding pair found
+  Contact first;               ///< the first colliding pair found
   int narrowphase_checks = 0;  ///< pairs that passed the AABB cull
 };
 
@@ -70,9 +70,9 @@ struct DistanceResult {
 
 struct MotionResult {
   bool valid = true;
-  int checks = 0;                  ///< states checked, end points included
-  double t_first_collision = -1;   ///< in [0, 1] along q0 -> q1; -1 when valid
-  CollisionResult collision;       ///< at t_first_collision
+  int checks = 0;                 ///< states checked, end points included
+  double t_first_collision = -1;  ///< in [0, 1] along q0 -> q1; -1 when valid
+  CollisionResult collision;      ///< at t_first_collision
 };
 
 class CollisionChecker {
@@ -100,7 +100,8 @@ class CollisionChecker {
   /// In collision? `q` is the chain's configuration (radians). With `all_contacts`, every
   /// colliding pair is appended to it. No allocation for a free state.
   CollisionResult Check(const Eigen::Ref<const Eigen::VectorXd>& q, Context* context,
-                        CheckScope scope = CheckScope::kAll, std::vector<Contact>* all_contacts = nullptr) const;
+                        CheckScope scope = CheckScope::kAll,
+                        std::vector<Contact>* all_contacts = nullptr) const;
   /// The same answer by brute force: every pair to FCL's narrowphase, no cull (the reference).
   CollisionResult CheckExhaustive(const Eigen::Ref<const Eigen::VectorXd>& q, Context* context,
                                   CheckScope scope = CheckScope::kAll) const;
@@ -110,8 +111,9 @@ class CollisionChecker {
   /// Is the straight joint-space motion q0 -> q1 free? States are checked so that no point of
   /// any body moves more than `max_step_m` between two checks (DisplacementBound).
   /// @throws std::invalid_argument if max_step_m <= 0 or not finite.
-  MotionResult CheckMotion(const Eigen::Ref<const Eigen::VectorXd>& q0, const Eigen::Ref<const Eigen::VectorXd>& q1,
-                           double max_step_m, Context* context, CheckScope scope = CheckScope::kAll) const;
+  MotionResult CheckMotion(const Eigen::Ref<const Eigen::VectorXd>& q0,
+                           const Eigen::Ref<const Eigen::VectorXd>& q1, double max_step_m,
+                           Context* context, CheckScope scope = CheckScope::kAll) const;
   /// Upper bound on how far any point of any chain-moved body (attached objects included)
   /// travels along q0 -> q1: sum_i |dq_i| R_i, R_i the largest distance from joint i's origin
   /// to a point moved by it (link lengths along the tree plus the body's radius). Metres.
@@ -152,8 +154,8 @@ class CollisionChecker::Context {
 /// `never_margin_m` of each other ("never": sampling misses rare contacts, the margin keeps
 /// pairs that merely came close out of the matrix) and pairs in collision in every sample
 /// ("always"). `progress(done, total)` is called now and then.
-AllowedCollisionMatrix GenerateAcm(const ik::RobotModel& model, const RobotGeometry& geometry, int samples,
-                                   std::uint64_t seed, double never_margin_m = 0.02,
+AllowedCollisionMatrix GenerateAcm(const ik::RobotModel& model, const RobotGeometry& geometry,
+                                   int samples, std::uint64_t seed, double never_margin_m = 0.02,
                                    const std::function<void(int, int)>& progress = {});
 
 }  // namespace shelly::collision

@@ -26,7 +26,7 @@ class CollisionError : public std::runtime_error {
 using GeometryPtr = std::shared_ptr<fcl::CollisionGeometry<double>>;
 
 struct TriangleMesh {
-  std::vector<Eigen::Vector3d> vertices;  ///< metres, in the mesh's frame
+  std::vector<Eigen::Vector3d> vertices;   ///< metres, in the mesh's frame
   std::vector<Eigen::Vector3i> triangles;  ///< indices into vertices, counter-clockwise outward
   /// Largest distance of a vertex from the mesh frame's origin, m.
   double MaxRadius() const;
@@ -36,13 +36,15 @@ struct TriangleMesh {
 /// all nodes' transforms applied, scaled per axis by `scale`.
 /// @throws CollisionError naming the file if it is missing, unreadable, holds no triangles, or
 ///         has a non-finite vertex.
-TriangleMesh LoadMesh(const std::string& path, const Eigen::Vector3d& scale = Eigen::Vector3d::Ones());
+TriangleMesh LoadMesh(const std::string& path,
+                      const Eigen::Vector3d& scale = Eigen::Vector3d::Ones());
 
 /// An FCL bounding-volume hierarchy (OBBRSS: tight oriented boxes for collision, swept
 /// spheres for distance) over the mesh. @throws CollisionError if the mesh is empty.
 GeometryPtr MakeBvh(const TriangleMesh& mesh, const std::string& name_for_errors);
 
 /// A box mesh (12 triangles) centred at `center`, for tests and scene generation.
-TriangleMesh BoxMesh(const Eigen::Vector3d& size, const Eigen::Vector3d& center = Eigen::Vector3d::Zero());
+TriangleMesh BoxMesh(const Eigen::Vector3d& size,
+                     const Eigen::Vector3d& center = Eigen::Vector3d::Zero());
 
 }  // namespace shelly::collision

@@ -12,8 +12,8 @@
 namespace shelly::collision {
 
 struct RobotBody {
-  std::string name;   ///< the link's name (link name + "#k" for its k-th extra mesh)
-  int link = -1;      ///< index in the RobotModel
+  std::string name;  ///< the link's name (link name + "#k" for its k-th extra mesh)
+  int link = -1;     ///< index in the RobotModel
   GeometryPtr geometry;
   Eigen::Isometry3d X_LG = Eigen::Isometry3d::Identity();  ///< geometry in the link frame
   double radius_m = 0.0;  ///< largest distance of a vertex from the link frame's origin

@@ -34,9 +34,11 @@ struct WorldObject {
 class World {
  public:
   /// Box of full size (x, y, z) in metres, centred on its frame.
-  void AddBox(const std::string& name, const Eigen::Vector3d& size_m, const Eigen::Isometry3d& X_WO);
+  void AddBox(const std::string& name, const Eigen::Vector3d& size_m,
+              const Eigen::Isometry3d& X_WO);
   /// Cylinder along its frame's z, centred, radius and full length in metres.
-  void AddCylinder(const std::string& name, double radius_m, double length_m, const Eigen::Isometry3d& X_WO);
+  void AddCylinder(const std::string& name, double radius_m, double length_m,
+                   const Eigen::Isometry3d& X_WO);
   void AddSphere(const std::string& name, double radius_m, const Eigen::Isometry3d& X_WO);
   /// The solid half-space {p : n.p <= offset_m} (a floor or a table top seen from above);
   /// `normal_W` need not be unit.

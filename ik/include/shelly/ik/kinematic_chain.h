@@ -17,9 +17,9 @@ using Vector6d = Eigen::Matrix<double, 6, 1>;
 /// Per-call results and scratch of KinematicChain; make it with chain.MakeWorkspace().
 /// Not shareable between threads (one per thread).
 struct ChainWorkspace {
-  std::vector<Eigen::Matrix3d> R_RJ;   ///< orientation of each joint frame J_i in the root
-  std::vector<Eigen::Vector3d> p_RJ;   ///< origin of each joint frame J_i in the root, m
-  std::vector<Eigen::Vector3d> a_R;    ///< each joint axis expressed in the root (unit)
+  std::vector<Eigen::Matrix3d> R_RJ;  ///< orientation of each joint frame J_i in the root
+  std::vector<Eigen::Vector3d> p_RJ;  ///< origin of each joint frame J_i in the root, m
+  std::vector<Eigen::Vector3d> a_R;   ///< each joint axis expressed in the root (unit)
   Eigen::Isometry3d X_RT = Eigen::Isometry3d::Identity();  ///< tip pose in the root
 };
 
@@ -39,8 +39,8 @@ class KinematicChain {
   /// Index of each chain joint in the model's configuration vector.
   const std::vector<int>& model_q_indices() const { return model_q_indices_; }
 
-  const Eigen::VectorXd& lower_limits() const { return lower_; }  ///< rad or m
-  const Eigen::VectorXd& upper_limits() const { return upper_; }  ///< rad or m
+  const Eigen::VectorXd& lower_limits() const { return lower_; }        ///< rad or m
+  const Eigen::VectorXd& upper_limits() const { return upper_; }        ///< rad or m
   const Eigen::VectorXd& velocity_limits() const { return velocity_; }  ///< rad/s or m/s
   const Eigen::VectorXd& home() const { return home_; }
   /// Midway between the limits (0 for continuous joints): TRAC-IK's "nominal" seed.

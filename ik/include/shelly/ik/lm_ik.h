@@ -94,15 +94,15 @@ struct IkOptions {
   /// whose cost did not fall below stall_ratio times the window's starting cost counts as
   /// stalled and restarts (0: off).
   int stall_window = 5;
-  double stall_ratio = 0.5;  ///< in (0, 1]
-  int max_iterations = 100000;      ///< >= 1: over all attempts
-  double max_time_s = 0.005;        ///< wall-clock budget in seconds; <= 0: none (deterministic)
-  int max_attempts = 100000;        ///< >= 1: the seed, then seeded random restarts
+  double stall_ratio = 0.5;     ///< in (0, 1]
+  int max_iterations = 100000;  ///< >= 1: over all attempts
+  double max_time_s = 0.005;    ///< wall-clock budget in seconds; <= 0: none (deterministic)
+  int max_attempts = 100000;    ///< >= 1: the seed, then seeded random restarts
   /// >= 1. After a restart (not the seed's own attempt) converges, keep restarting until this
   /// many solutions are found (or the budget ends) and return the one closest to the seed
   /// (Euclidean in joint space). A solution reached from the seed itself returns at once.
   int max_solutions = 1;
-  std::uint64_t random_seed = 0;    ///< restarts are drawn from this seed: same seed, same answer
+  std::uint64_t random_seed = 0;  ///< restarts are drawn from this seed: same seed, same answer
 };
 
 struct IkResult {
@@ -113,8 +113,8 @@ struct IkResult {
   int iterations = 0;                ///< LM iterations, all attempts
   int attempts = 0;                  ///< 1 + restarts
   int solutions_found = 0;
-  double time_s = 0.0;               ///< wall-clock time of Solve, s
-  std::string message;               ///< for kInvalidInput: which field and why
+  double time_s = 0.0;  ///< wall-clock time of Solve, s
+  std::string message;  ///< for kInvalidInput: which field and why
   bool converged() const { return status == IkStatus::kConverged; }
 };
 

@@ -29,12 +29,12 @@ struct Joint {
   int child_link = -1;
   Eigen::Isometry3d X_PJ = Eigen::Isometry3d::Identity();
   Eigen::Vector3d axis_J = Eigen::Vector3d::UnitZ();  ///< unit axis in J (revolute/prismatic)
-  double lower = 0.0;     ///< rad or m; -inf for continuous joints
-  double upper = 0.0;     ///< rad or m; +inf for continuous joints
-  double velocity = 0.0;  ///< rad/s or m/s (URDF <limit velocity>)
-  double effort = 0.0;    ///< N.m or N (URDF <limit effort>)
-  double home = 0.0;      ///< rad or m, from <shelly:home> (0 if absent and inside limits)
-  int q_index = -1;       ///< index in the model's configuration vector; -1 for fixed joints
+  double lower = 0.0;                                 ///< rad or m; -inf for continuous joints
+  double upper = 0.0;                                 ///< rad or m; +inf for continuous joints
+  double velocity = 0.0;                              ///< rad/s or m/s (URDF <limit velocity>)
+  double effort = 0.0;                                ///< N.m or N (URDF <limit effort>)
+  double home = 0.0;  ///< rad or m, from <shelly:home> (0 if absent and inside limits)
+  int q_index = -1;   ///< index in the model's configuration vector; -1 for fixed joints
 };
 
 /// A mesh referenced by a link's <visual> or <collision> element.

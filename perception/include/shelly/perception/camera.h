@@ -18,9 +18,9 @@ class PerceptionError : public std::runtime_error {
 };
 
 struct Intrinsics {
-  int width = 640, height = 480;  ///< pixels
-  double fx = 523.5, fy = 523.5;  ///< focal lengths, pixels (Shelly's head camera)
-  double cx = 319.5, cy = 239.5;  ///< optical centre, pixels (the image centre)
+  int width = 640, height = 480;                  ///< pixels
+  double fx = 523.5, fy = 523.5;                  ///< focal lengths, pixels (Shelly's head camera)
+  double cx = 319.5, cy = 239.5;                  ///< optical centre, pixels (the image centre)
   double k1 = 0, k2 = 0, p1 = 0, p2 = 0, k3 = 0;  ///< OpenCV's distortion model
 
   /// @throws PerceptionError naming the field if a value is not finite or out of range.
@@ -29,8 +29,8 @@ struct Intrinsics {
   cv::Mat Distortion() const { return (cv::Mat_<double>(1, 5) << k1, k2, p1, p2, k3); }
   bool HasDistortion() const { return k1 != 0 || k2 != 0 || p1 != 0 || p2 != 0 || k3 != 0; }
   bool operator==(const Intrinsics& o) const {
-    return width == o.width && height == o.height && fx == o.fx && fy == o.fy && cx == o.cx && cy == o.cy &&
-           k1 == o.k1 && k2 == o.k2 && p1 == o.p1 && p2 == o.p2 && k3 == o.k3;
+    return width == o.width && height == o.height && fx == o.fx && fy == o.fy && cx == o.cx &&
+           cy == o.cy && k1 == o.k1 && k2 == o.k2 && p1 == o.p1 && p2 == o.p2 && k3 == o.k3;
   }
   /// Pixel of a point in the optical frame (no distortion applied).
   Eigen::Vector2d Project(const Eigen::Vector3d& p_C) const {
@@ -68,9 +68,11 @@ struct RgbdFrame {
 /// Reads a 16-bit depth PNG (TUM RGB-D / Kinect convention: value * scale_m_per_unit = metres,
 /// default 1 mm; 0 = missing). @throws PerceptionError naming the file if it is missing,
 /// unreadable, not 16-bit single channel, or not width x height.
-cv::Mat ReadDepthPng(const std::string& path, const Intrinsics& intrinsics, double scale_m_per_unit = 0.001);
+cv::Mat ReadDepthPng(const std::string& path, const Intrinsics& intrinsics,
+                     double scale_m_per_unit = 0.001);
 /// Writes depth (metres) as a 16-bit PNG in units of scale_m_per_unit (rounded; out of range = 0).
-void WriteDepthPng(const std::string& path, const cv::Mat& depth_m, double scale_m_per_unit = 0.001);
+void WriteDepthPng(const std::string& path, const cv::Mat& depth_m,
+                   double scale_m_per_unit = 0.001);
 /// Reads a colour PNG/JPG (BGR). @throws PerceptionError as ReadDepthPng.
 cv::Mat ReadColor(const std::string& path, const Intrinsics& intrinsics);
 

@@ -28,8 +28,8 @@ struct TagDetection {
 struct TagDetectorOptions {
   std::string family = "tag36h11";  ///< tag36h11, tag25h9, tag16h5, tagStandard41h12
   double tag_size_m = 0.070;        ///< side of the black square, metres (> 0)
-  float quad_decimate = 2.0f;       ///< > 0; quads found at 1/2 resolution (libapriltag's default; more robust
-                                    ///< to aliased edges), corners refined at full resolution
+  float quad_decimate = 2.0f;  ///< > 0; quads found at 1/2 resolution (libapriltag's default; more
+                               ///< robust to aliased edges), corners refined at full resolution
   int threads = 1;
   /// Refine the corners by aligning the printed pattern to the image (ECC, all edge pixels);
   /// skipped for images with lens distortion (the model is a homography).
@@ -48,7 +48,8 @@ std::vector<TagDetection> DetectTags(const cv::Mat& image, const Intrinsics& int
 /// @throws ik::ModelError if a link is unknown; PerceptionError if the two links are not
 ///         rigidly connected (their relative pose changes with the joints).
 Eigen::Isometry3d HandPoseFromTag(const ik::RobotModel& model, const Eigen::Isometry3d& X_WC,
-                                  const Eigen::Isometry3d& X_CT, const std::string& tag_link = "hand_tag",
+                                  const Eigen::Isometry3d& X_CT,
+                                  const std::string& tag_link = "hand_tag",
                                   const std::string& hand_link = "grabPositionHandR");
 
 }  // namespace shelly::perception

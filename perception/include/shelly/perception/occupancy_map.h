@@ -41,7 +41,8 @@ class OccupancyMap {
   ~OccupancyMap();
   /// Inserts a (self-filtered) depth frame seen from X_WC. @throws PerceptionError for a depth
   /// image that does not match the intrinsics or a NaN pose.
-  InsertStats Insert(const cv::Mat& depth_m, const Intrinsics& intrinsics, const Eigen::Isometry3d& X_WC);
+  InsertStats Insert(const cv::Mat& depth_m, const Intrinsics& intrinsics,
+                     const Eigen::Isometry3d& X_WC);
   std::shared_ptr<octomap::OcTree> tree() const { return tree_; }
   bool IsOccupied(const Eigen::Vector3d& p_W) const;
   int NumOccupiedLeaves() const;

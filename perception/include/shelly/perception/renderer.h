@@ -18,7 +18,7 @@ namespace shelly::perception {
 struct RenderMesh {
   collision::TriangleMesh mesh;  ///< in the mesh frame M, metres
   cv::Vec3b color_bgr{180, 180, 180};
-  int label = 1;  ///< written to the label image (0 = nothing)
+  int label = 1;         ///< written to the label image (0 = nothing)
   cv::Mat texture_gray;  ///< CV_8UC1, empty for none
   double texture_size_m = 0.0;
   Eigen::Isometry3d X_MT = Eigen::Isometry3d::Identity();
@@ -30,10 +30,10 @@ struct RenderInstance {
 };
 
 struct RenderImages {
-  cv::Mat depth_m;     ///< CV_32F, 0 where nothing was hit
-  cv::Mat color_bgr;   ///< CV_8UC3
-  cv::Mat label;       ///< CV_32S, RenderMesh::label of the visible surface, 0 for none
-  cv::Mat incidence;   ///< CV_32F, |cos| of the angle between the ray and the surface normal
+  cv::Mat depth_m;    ///< CV_32F, 0 where nothing was hit
+  cv::Mat color_bgr;  ///< CV_8UC3
+  cv::Mat label;      ///< CV_32S, RenderMesh::label of the visible surface, 0 for none
+  cv::Mat incidence;  ///< CV_32F, |cos| of the angle between the ray and the surface normal
 };
 
 struct RenderOptions {

@@ -25,11 +25,13 @@ class RobotRenderModel {
   /// One RenderMesh per visual mesh of every link; the link `tag_plate_link` is white with the
   /// tag `tag_id` (black square of `tag_size_m`) on the face of frame `tag_frame_link`.
   /// @throws CollisionError / PerceptionError naming a missing mesh or link.
-  static RobotRenderModel Load(const ik::RobotModel& model, int tag_id = 25, double tag_size_m = 0.070,
+  static RobotRenderModel Load(const ik::RobotModel& model, int tag_id = 25,
+                               double tag_size_m = 0.070,
                                const std::string& tag_plate_link = "hand_tag_plate",
                                const std::string& tag_frame_link = "hand_tag");
   /// Instances at the link poses X_RL (from RobotModel::ForwardKinematicsAllLinks), in W = R.
-  void AppendInstances(const std::vector<Eigen::Isometry3d>& X_RL, std::vector<RenderInstance>* out) const;
+  void AppendInstances(const std::vector<Eigen::Isometry3d>& X_RL,
+                       std::vector<RenderInstance>* out) const;
   /// Same with every vertex pushed out by `padding_m` along its direction from the link mesh's
   /// centroid (a conservative inflation for convex link meshes), for the self-filter.
   RobotRenderModel Padded(double padding_m) const;
@@ -50,11 +52,12 @@ struct DepthNoiseOptions {
   /// Disparity quantisation: d = f b / z rounded to 1/subpixel px (0 disables).
   double disparity_focal_px = 580.0, baseline_m = 0.075, subpixel = 8.0;
   double min_range_m = 0.4, max_range_m = 4.0;  ///< outside: missing (0)
-  double edge_jump_m = 0.04;     ///< a pixel farther than a neighbour by more than this is missing
-  double grazing_cos = 0.2;      ///< |cos incidence| below this (about 78 degrees): missing
+  double edge_jump_m = 0.04;  ///< a pixel farther than a neighbour by more than this is missing
+  double grazing_cos = 0.2;   ///< |cos incidence| below this (about 78 degrees): missing
 };
 
 /// Applies the noise model to a rendered depth image (uses `incidence` for grazing angles).
-cv::Mat ApplyDepthNoise(const cv::Mat& depth_m, const cv::Mat& incidence, const DepthNoiseOptions& options);
+cv::Mat ApplyDepthNoise(const cv::Mat& depth_m, const cv::Mat& incidence,
+                        const DepthNoiseOptions& options);
 
 }  // namespace shelly::perception

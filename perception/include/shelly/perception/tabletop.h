@@ -20,10 +20,10 @@ struct TabletopOptions {
   std::uint64_t seed = 1;
   int ransac_iterations = 300;
   double plane_tolerance_m = 0.008;
-  double max_tilt_rad = 0.35;       ///< table normal within this of W's +z
+  double max_tilt_rad = 0.35;          ///< table normal within this of W's +z
   double min_object_height_m = 0.012;  ///< above the plane
   double max_object_height_m = 0.40;
-  double cluster_cell_m = 0.015;    ///< grid-connectivity clustering
+  double cluster_cell_m = 0.015;  ///< grid-connectivity clustering
   int min_cluster_points = 150;
   double rim_band_m = 0.012;  ///< points this close below the top belong to the rim and top
 };
@@ -31,7 +31,7 @@ struct TabletopOptions {
 struct Tabletop {
   bool table_found = false;
   Eigen::Vector3d normal_W = Eigen::Vector3d::UnitZ();  ///< unit, up
-  double offset_m = 0.0;                                 ///< plane: n.p = offset
+  double offset_m = 0.0;                                ///< plane: n.p = offset
   int table_inliers = 0;
   bool cup_found = false;
   Eigen::Vector3d cup_center_W = Eigen::Vector3d::Zero();  ///< centre of the cylinder (half height)
@@ -41,6 +41,7 @@ struct Tabletop {
 };
 
 /// Expected failures (no table, no cup) are flags in the result.
-Tabletop DetectTabletop(const std::vector<Eigen::Vector3d>& points_W, const TabletopOptions& options = {});
+Tabletop DetectTabletop(const std::vector<Eigen::Vector3d>& points_W,
+                        const TabletopOptions& options = {});
 
 }  // namespace shelly::perception
