@@ -1,5 +1,7 @@
 #include "shelly/perception/fiducials.h"
 
+#include "apriltag_image.h"
+
 extern "C" {
 #include <apriltag/apriltag.h>
 #include <apriltag/tag16h5.h>
@@ -55,19 +57,12 @@ bool SolveSquarePose(const std::vector<cv::Point3d>& object,
 
 // The tag's printed pattern (black square plus half a cell of white margin), 10 px a cell.
 cv::Mat TagTemplate(apriltag_family_t* family, int id, int px_per_cell) {
-  image_u8_t* im = apriltag_to_image(family, id);
-  const int border = (family->total_width - family->width_at_border) / 2;
-  const int cells = family->width_at_border;
-  const int n = (cells + 1) * px_per_cell;
-  cv::Mat t(n, n, CV_32F, cv::Scalar(1.0f));
-  for (int y = 0; y < n; ++y) {
-    for (int x = 0; x < n; ++x) {
-      const int cx = (x - px_per_cell / 2) / px_per_cell, cy = (y - px_per_cell / 2) / px_per_cell;
-      if (x < px_per_cell / 2 || y < px_per_cell / 2 || cx >= cells || cy >= cells) continue;
-      t.at<float>(y, x) = im->buf[(cy + border) * im->stride + cx + border] / 255.0f;
-    }
-  }
-  image_u8_destroy(im);
+  const cv::Mat square = internal::TagSquareImage(family, id);
+  cv::Mat big, t;
+  cv::resize(square, big, cv::Size(), px_per_cell, px_per_cell, cv::INTER_NEAREST);
+  big.convertTo(big, CV_32F, 1.0 / 255.0);
+  const int margin = px_per_cell / 2;
+  cv::copyMakeBorder(big, t, margin, margin, margin, margin, cv::BORDER_CONSTANT, cv::Scalar(1.0));
   return t;
 }
 

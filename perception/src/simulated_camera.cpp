@@ -7,6 +7,7 @@ extern "C" {
 
 #include <cmath>
 
+#include "apriltag_image.h"
 #include "shelly/ik/random.h"
 
 namespace shelly::perception {
@@ -19,14 +20,7 @@ cv::Mat Tag36h11Image(int id) {
     throw PerceptionError("tag id " + std::to_string(id) + " is not in tag36h11 (0.." +
                           std::to_string(n - 1) + ")");
   }
-  image_u8_t* im = apriltag_to_image(family, id);
-  const int border = (family->total_width - family->width_at_border) / 2;
-  cv::Mat out(family->width_at_border, family->width_at_border, CV_8UC1);
-  for (int y = 0; y < out.rows; ++y) {
-    for (int x = 0; x < out.cols; ++x)
-      out.at<unsigned char>(y, x) = im->buf[(y + border) * im->stride + x + border];
-  }
-  image_u8_destroy(im);
+  cv::Mat out = internal::TagSquareImage(family, id);
   tag36h11_destroy(family);
   return out;
 }
