@@ -6,6 +6,7 @@
 #include <fcl/narrowphase/collision_object.h>
 #include <fcl/narrowphase/distance.h>
 
+#include <array>
 #include <cmath>
 #include <limits>
 #include <mutex>
@@ -107,6 +108,8 @@ struct CollisionChecker::Impl {
         world(w),
         options(std::move(o)) {}
 
+  static std::array<const std::vector<std::pair<int, int>>*, 2> PairsInScope(
+      const Context::State& st, CheckScope scope);
   void Sync(Context::State* st) const;
   void SetState(const Eigen::Ref<const Eigen::VectorXd>& q, Context::State* st) const;
   bool Narrow(Context::State* st, int a, int b, Contact* contact) const;
@@ -115,6 +118,14 @@ struct CollisionChecker::Impl {
   CollisionResult Run(Context::State* st, CheckScope scope, bool cull,
                       std::vector<Contact>* all) const;
 };
+
+// The two pair lists, self then world; the one a scope leaves out is replaced by an empty list.
+std::array<const std::vector<std::pair<int, int>>*, 2> CollisionChecker::Impl::PairsInScope(
+    const Context::State& st, CheckScope scope) {
+  static const std::vector<std::pair<int, int>> kNone;
+  return {scope == CheckScope::kWorld ? &kNone : &st.self_pairs,
+          scope == CheckScope::kSelf ? &kNone : &st.world_pairs};
+}
 
 void CollisionChecker::Impl::Sync(Context::State* st) const {
   const std::uint64_t wv = world ? world->version() : 0;
@@ -282,16 +293,13 @@ double CollisionChecker::Impl::PairDistanceRaw(Context::State* st, int a, int b,
 CollisionResult CollisionChecker::Impl::Run(Context::State* st, CheckScope scope, bool cull,
                                             std::vector<Contact>* all) const {
   CollisionResult result;
-  const bool want_contact = true;
-  for (const auto* pairs : {&st->self_pairs, &st->world_pairs}) {
-    if (pairs == &st->self_pairs && scope == CheckScope::kWorld) continue;
-    if (pairs == &st->world_pairs && scope == CheckScope::kSelf) continue;
+  for (const auto* pairs : PairsInScope(*st, scope)) {
     for (const auto& [a, b] : *pairs) {
       const double pad = st->units[a].padding + st->units[b].padding;
       if (cull && !AabbOverlap(st->objects[a]->getAABB(), st->objects[b]->getAABB(), pad)) continue;
       ++result.narrowphase_checks;
       Contact c;
-      if (!Narrow(st, a, b, want_contact ? &c : nullptr)) continue;
+      if (!Narrow(st, a, b, &c)) continue;
       if (!result.in_collision) {
         result.in_collision = true;
         result.first = c;
@@ -386,9 +394,7 @@ DistanceResult CollisionChecker::Distance(const Eigen::Ref<const Eigen::VectorXd
   }
   Context::State* st = ctx->state_.get();
   result.distance_m = kInf;
-  for (const auto* pairs : {&st->self_pairs, &st->world_pairs}) {
-    if (pairs == &st->self_pairs && scope == CheckScope::kWorld) continue;
-    if (pairs == &st->world_pairs && scope == CheckScope::kSelf) continue;
+  for (const auto* pairs : Impl::PairsInScope(*st, scope)) {
     for (const auto& [a, b] : *pairs) {
       const double pad = st->units[a].padding + st->units[b].padding;
       if (AabbDistance(st->objects[a]->getAABB(), st->objects[b]->getAABB()) - pad >=
