@@ -166,6 +166,16 @@ class Args {
   std::vector<std::string> items_;
 };
 
+// One progress line on a terminal ("  LABEL  done / total (pct %)"), ended when done; nothing
+// when stderr is not a terminal (CI logs stay clean).
+void ShowProgress(const char* label, int done, int total) {
+  static const bool tty = isatty(STDERR_FILENO);
+  if (!tty || total <= 0) return;
+  std::fprintf(stderr, "\r  %s %6d / %d (%3d %%)", label, done, total, 100 * done / total);
+  if (done == total) std::fprintf(stderr, "\n");
+  std::fflush(stderr);
+}
+
 double ParseDouble(const std::string& s, const std::string& field) {
   char* end = nullptr;
   const double v = std::strtod(s.c_str(), &end);
@@ -399,15 +409,12 @@ int CmdBenchIk(Args args) {
   if (!samples.empty()) opt.samples = static_cast<int>(ParseInt(samples[0], "--samples", 1));
   if (!seed.empty()) opt.seed = static_cast<std::uint64_t>(ParseInt(seed[0], "--seed", 0));
   if (!budget.empty()) opt.budget_s = ParseDouble(budget[0], "--budget-ms") * 1e-3;
-  const bool tty = isatty(STDERR_FILENO);
-  auto progress = [&](const std::string& protocol, const std::string& solver, int done, int total) {
-    if (!tty) return;
-    std::fprintf(stderr, "\r  %-16s %-10s %6d / %d (%3d %%)", protocol.c_str(), solver.c_str(),
-                 done, total, 100 * done / total);
-    if (done == total) std::fprintf(stderr, "\n");
-    std::fflush(stderr);
-  };
-  const auto report = shelly::ik::bench::RunIkBenchmark(opt, progress);
+  const auto report = shelly::ik::bench::RunIkBenchmark(
+      opt, [](const std::string& protocol, const std::string& solver, int done, int total) {
+        char label[40];
+        std::snprintf(label, sizeof label, "%-16s %-10s", protocol.c_str(), solver.c_str());
+        ShowProgress(label, done, total);
+      });
   const std::string png = plot.empty() ? "ik_bench.png" : plot[0];
   shelly::ik::bench::PlotIkBenchmark(report, opt.budget_s, png);
   const auto& p1 = report.protocols.at(0).solvers;
@@ -488,13 +495,9 @@ int CmdAcm(Args args) {
   const std::string path = out.empty() ? AcmPathFor(urdf) : out[0];
   const RobotModel model = RobotModel::FromUrdfFile(urdf);
   const auto geometry = shelly::collision::RobotGeometry::Load(model);
-  const bool tty = isatty(STDERR_FILENO);
-  auto acm =
-      shelly::collision::GenerateAcm(model, geometry, n, s, margin_m, [&](int done, int total) {
-        if (!tty) return;
-        std::fprintf(stderr, "\r  sampling %6d / %d (%3d %%)", done, total, 100 * done / total);
-        if (done == total) std::fprintf(stderr, "\n");
-      });
+  auto acm = shelly::collision::GenerateAcm(
+      model, geometry, n, s, margin_m,
+      [](int done, int total) { ShowProgress("sampling", done, total); });
   std::string allow_text;
   for (const auto& a : allowed) {
     for (const auto& l : a) {
@@ -550,13 +553,11 @@ int CmdBenchCollision(Args args) {
   if (!samples.empty()) opt.samples = static_cast<int>(ParseInt(samples[0], "--samples", 1));
   if (!seed.empty()) opt.seed = static_cast<std::uint64_t>(ParseInt(seed[0], "--seed", 0));
   if (const char* tmp = std::getenv("TMPDIR")) opt.temp_dir = tmp;
-  const bool tty = isatty(STDERR_FILENO);
   const auto report = shelly::collision::bench::RunCollisionBenchmark(
-      opt, [&](const std::string& name, int done, int total) {
-        if (!tty) return;
-        std::fprintf(stderr, "\r  %-10s %6d / %d (%3d %%)", name.c_str(), done, total,
-                     100 * done / total);
-        if (done == total) std::fprintf(stderr, "\n");
+      opt, [](const std::string& name, int done, int total) {
+        char label[16];
+        std::snprintf(label, sizeof label, "%-10s", name.c_str());
+        ShowProgress(label, done, total);
       });
   int mismatches = 0;
   double scene_us = 0.0;
@@ -888,12 +889,8 @@ int CmdBenchPerception(Args args) {
   opt.png_path = plot.empty() ? "perception_bench.png" : plot[0];
   if (!frames.empty()) opt.frames = static_cast<int>(ParseInt(frames[0], "--frames", 1));
   if (!seed.empty()) opt.seed = static_cast<std::uint64_t>(ParseInt(seed[0], "--seed", 0));
-  const bool tty = isatty(STDERR_FILENO);
-  const auto r = shelly::perception::bench::RunPerceptionBenchmark(opt, [&](int done, int total) {
-    if (!tty) return;
-    std::fprintf(stderr, "\r  frame %d / %d", done, total);
-    if (done == total) std::fprintf(stderr, "\n");
-  });
+  const auto r = shelly::perception::bench::RunPerceptionBenchmark(
+      opt, [](int done, int total) { ShowProgress("frame", done, total); });
   const bool goal = std::max(r.self_filter_ms, r.self_filter_arm_ms) + r.insert_ms <= 30.0 &&
                     r.leak_rate < 0.01 && r.cups_found == r.frames && r.cup_error_max_mm <= 3.0 &&
                     r.tags_detected > 0 && r.tag_error_max_mm <= 2.0 && r.tag_error_max_rad <= 0.01;

@@ -6,14 +6,10 @@
 
 #include "shelly/collision/collision_checker.h"
 #include "shelly/collision/robot_geometry.h"
+#include "shelly_paths.h"
 
 namespace shelly::collision {
 namespace {
-
-std::string AcmPath() {
-  std::string p = SHELLY_URDF;
-  return p.substr(0, p.rfind(".urdf")) + ".acm";
-}
 
 std::string Write(const std::string& name, const std::string& text) {
   const std::string path = ::testing::TempDir() + "/" + name;
@@ -67,7 +63,7 @@ TEST(AllowedCollisionMatrixTest, MalformedLinesNameFileLineAndField) {
 
 TEST(AllowedCollisionMatrixTest, ShippedMatrixNamesRealLinksAndEveryAdjacentPair) {
   const ik::RobotModel model = ik::RobotModel::FromUrdfFile(SHELLY_URDF);
-  const AllowedCollisionMatrix acm = AllowedCollisionMatrix::Load(AcmPath(), &model);
+  const AllowedCollisionMatrix acm = AllowedCollisionMatrix::Load(test::ShippedAcmPath(), &model);
   const RobotGeometry geometry = RobotGeometry::Load(model);
   for (const auto& b : geometry.bodies()) {
     const int parent = geometry.GeometricParentLink(model, b.link);

@@ -11,17 +11,13 @@
 
 #include "random.h"
 #include "shelly/ik/lm_ik.h"
+#include "shelly_paths.h"
 #include "tabletop_scene.h"
 
 namespace shelly::collision {
 namespace {
 
 using bench::Representation;
-
-std::string AcmPath() {
-  std::string p = SHELLY_URDF;
-  return p.substr(0, p.rfind(".urdf")) + ".acm";
-}
 
 // Position-only IK for the tip link `tip`, deterministic.
 Eigen::VectorXd ReachWith(const ik::RobotModel& model, const std::string& tip,
@@ -79,7 +75,7 @@ class CollisionSuite : public ::testing::TestWithParam<Representation> {
   void SetUp() override {
     bench::AddBoxes(bench::TableBoxes(), GetParam(), "table", mesh_path_, 0.01, &world_);
     checker_ = std::make_unique<CollisionChecker>(
-        model_, geometry_, AllowedCollisionMatrix::Load(AcmPath(), &model_), &world_);
+        model_, geometry_, AllowedCollisionMatrix::Load(test::ShippedAcmPath(), &model_), &world_);
     ctx_ = std::make_unique<CollisionChecker::Context>(checker_->MakeContext());
   }
   const ik::KinematicChain& arm() const { return checker_->chain(); }
@@ -315,8 +311,8 @@ class CheckerTest : public ::testing::Test {
 };
 
 TEST_F(CheckerTest, DisplacementBoundHoldsForEveryVertexBetweenChecks) {
-  const CollisionChecker checker(model_, geometry_,
-                                 AllowedCollisionMatrix::Load(AcmPath(), &model_), &world_);
+  const CollisionChecker checker(
+      model_, geometry_, AllowedCollisionMatrix::Load(test::ShippedAcmPath(), &model_), &world_);
   auto ctx = checker.MakeContext();
   const auto& arm = checker.chain();
   std::vector<TriangleMesh> meshes;
@@ -355,7 +351,7 @@ TEST_F(CheckerTest, DisplacementBoundHoldsForEveryVertexBetweenChecks) {
 
 TEST_F(CheckerTest, PaddingTurnsNearMissesIntoCollisions) {
   bench::AddBoxes(bench::TableBoxes(), Representation::kPrimitives, "table", "", 0.01, &world_);
-  const AllowedCollisionMatrix acm = AllowedCollisionMatrix::Load(AcmPath(), &model_);
+  const AllowedCollisionMatrix acm = AllowedCollisionMatrix::Load(test::ShippedAcmPath(), &model_);
   const CollisionChecker plain(model_, geometry_, acm, &world_);
   auto ctx = plain.MakeContext();
   const Eigen::VectorXd q =

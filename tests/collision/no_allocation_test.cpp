@@ -8,6 +8,7 @@
 #include "count_allocations.h"
 #include "random.h"
 #include "shelly/collision/collision_checker.h"
+#include "shelly_paths.h"
 #include "tabletop_scene.h"
 
 namespace shelly::collision {
@@ -18,8 +19,7 @@ class NoAllocationTest : public ::testing::TestWithParam<bench::Representation> 
 TEST_P(NoAllocationTest, FreeStateChecksAllocateNothing) {
   const ik::RobotModel model = ik::RobotModel::FromUrdfFile(SHELLY_URDF);
   const auto geometry = std::make_shared<const RobotGeometry>(RobotGeometry::Load(model));
-  std::string acm = SHELLY_URDF;
-  acm = acm.substr(0, acm.rfind(".urdf")) + ".acm";
+  const std::string acm = test::ShippedAcmPath();
   World world;
   bench::AddBoxes(bench::TableBoxes(), GetParam(), "table", ::testing::TempDir() + "/na_table.stl",
                   0.01, &world);
