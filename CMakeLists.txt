@@ -12,7 +12,17 @@ endif()
 
 option(SHELLY_WERROR "Treat warnings in the project's own code as errors" ON)
 option(SHELLY_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(SHELLY_TSAN "Build with ThreadSanitizer" OFF)
 option(SHELLY_BUILD_TESTS "Build the test suite" ON)
+
+if(SHELLY_SANITIZE AND SHELLY_TSAN)
+  message(FATAL_ERROR "SHELLY_SANITIZE (ASan+UBSan) and SHELLY_TSAN cannot be combined")
+endif()
+if(SHELLY_TSAN)
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)  # as for ASan below
+endif()
 
 if(SHELLY_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)

@@ -12,6 +12,8 @@ PACKAGES=(
   liburdfdom-dev liburdfdom-tools libtinyxml-dev
   # KDL: the independent implementation that tests and benchmarks compare against
   liborocos-kdl-dev libkdl-parser-dev
+  # the command line: options and JSON output
+  libcli11-dev nlohmann-json3-dev
   # fiducials
   libapriltag-dev
   # tests and benchmarks

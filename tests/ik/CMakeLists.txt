@@ -7,3 +7,4 @@ shelly_add_test(ik_no_allocation_test SOURCES no_allocation_test.cpp LIBS shelly
 # Debian's check_urdf must accept the shipped description.
 find_program(CHECK_URDF check_urdf REQUIRED)
 add_test(NAME urdf.check_urdf_accepts_shelly COMMAND ${CHECK_URDF} ${SHELLY_URDF})
+set_tests_properties(urdf.check_urdf_accepts_shelly PROPERTIES LABELS ik)
