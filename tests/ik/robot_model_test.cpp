@@ -16,7 +16,7 @@ namespace {
 constexpr double kHalfPi = 1.5707963267948966;
 
 // ---------------------------------------------------------------------------------------------
-// An independent transcription of the facts (shared/robot/shelly-kinematics-facts.md) in
+// An independent transcription of the facts (docs/robot/shelly-kinematics-facts.md) in
 // RoboComp's InnerModel convention: millimetres, p_parent = Rx(rx) Ry(ry) Rz(rz) p_child + t,
 // joints rotate about their own axis after the parent transform. The URDF is physically
 // correct, i.e. every URDF position is P times the InnerModel position, P: (x,y,z) -> (z,-x,y).
