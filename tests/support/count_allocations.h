@@ -21,7 +21,9 @@
 
 #if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
 #define SHELLY_COUNT_WITH_SANITIZER_HOOK 1
-#include <sanitizer/allocator_interface.h>
+// From the sanitizer runtime's allocator interface (GCC installs no header for it).
+extern "C" int __sanitizer_install_malloc_and_free_hooks(
+    void (*malloc_hook)(const volatile void*, std::size_t), void (*free_hook)(const volatile void*));
 #endif
 
 namespace shelly::test {
