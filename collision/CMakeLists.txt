@@ -20,7 +20,7 @@ target_link_libraries(shelly_collision PUBLIC shelly_ik PRIVATE fcl assimp::assi
 shelly_warnings(shelly_collision)
 
 # Scenes and the collision benchmark (tests use the scenes too).
-add_library(shelly_collision_bench bench/tabletop_scene.cpp bench/collision_benchmark.cpp)
+add_library(shelly_collision_bench bench/tabletop_scene.cpp bench/collision_benchmark.cpp bench/collision_benchmark_report.cpp)
 target_include_directories(shelly_collision_bench PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/bench)
 target_include_directories(shelly_collision_bench SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 target_link_libraries(shelly_collision_bench PUBLIC shelly_collision PRIVATE ${OCTOMAP_LIBRARIES})

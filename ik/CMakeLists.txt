@@ -19,7 +19,7 @@ target_include_directories(shelly_kdl_reference SYSTEM INTERFACE ${orocos_kdl_IN
 target_link_libraries(shelly_kdl_reference INTERFACE ${orocos_kdl_LIBRARIES} ${KDL_PARSER_LIBRARY} ${urdfdom_LIBRARIES})
 
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
-add_library(shelly_ik_bench bench/ik_benchmark.cpp bench/ik_benchmark_plot.cpp)
+add_library(shelly_ik_bench bench/ik_benchmark.cpp bench/ik_benchmark_plot.cpp bench/ik_benchmark_report.cpp)
 target_include_directories(shelly_ik_bench PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/bench)
 target_include_directories(shelly_ik_bench SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(shelly_ik_bench PUBLIC shelly_ik PRIVATE shelly_kdl_reference opencv_core opencv_imgproc opencv_imgcodecs)

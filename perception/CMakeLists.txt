@@ -21,7 +21,7 @@ target_link_libraries(shelly_perception PUBLIC shelly_collision shelly_ik opencv
 shelly_warnings(shelly_perception)
 
 # Simulated frames and the perception benchmark (tests use the simulator too).
-add_library(shelly_perception_bench bench/tabletop_sim.cpp bench/perception_benchmark.cpp)
+add_library(shelly_perception_bench bench/tabletop_sim.cpp bench/perception_benchmark.cpp bench/perception_benchmark_report.cpp)
 target_include_directories(shelly_perception_bench PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/bench)
 target_link_libraries(shelly_perception_bench PUBLIC shelly_perception PRIVATE shelly_collision_bench)
 shelly_warnings(shelly_perception_bench)

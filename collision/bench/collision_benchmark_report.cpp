@@ -1,0 +1,118 @@
+#include "collision_benchmark_report.h"
+
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+
+namespace shelly::collision::bench {
+namespace {
+
+CollisionBenchGoal Goal(const std::string& name, double measured, const std::string& comparison,
+                        double threshold) {
+  bool met = false;
+  if (std::isfinite(measured)) {
+    if (comparison == "<=") met = measured <= threshold;
+    if (comparison == "<") met = measured < threshold;
+    if (comparison == ">=") met = measured >= threshold;
+    if (comparison == ">") met = measured > threshold;
+    if (comparison == "==") met = measured == threshold;
+  }
+  return {name, met, measured, comparison, threshold};
+}
+
+nlohmann::json Num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
+
+}  // namespace
+
+std::vector<CollisionBenchGoal> EvaluateGoals(const CollisionBenchOptions& /*options*/,
+                                              const CollisionBenchReport& report) {
+  std::vector<CollisionBenchGoal> goals;
+  const CaseStats* scene = nullptr;
+  for (const auto& c : report.cases) {
+    if (c.name == "scene") scene = &c;
+  }
+  if (scene == nullptr) throw std::runtime_error("collision benchmark report has no 'scene' case");
+  goals.push_back(Goal("scene_median_us", scene->median_us, "<=", 10.0));
+  for (const auto& c : report.cases) {
+    goals.push_back(Goal(c.name + "_mismatches", c.mismatches_vs_exhaustive, "==", 0.0));
+  }
+  return goals;
+}
+
+void PrintReport(std::ostream& out, const CollisionBenchOptions& options,
+                 const CollisionBenchReport& report) {
+  char line[256];
+  std::snprintf(line, sizeof line,
+                "collision benchmark: right arm, %d random configurations (seed %llu), medians "
+                "in microseconds\n",
+                options.samples, static_cast<unsigned long long>(options.seed));
+  out << line;
+  std::snprintf(line, sizeof line, "  %-11s %9s %9s %9s %10s %22s\n", "case", "median", "free",
+                "mean", "colliding", "differs from exhaustive");
+  out << line;
+  for (const auto& c : report.cases) {
+    std::snprintf(line, sizeof line, "  %-11s %9.2f %9.2f %9.2f %9.1f%% %22d\n", c.name.c_str(),
+                  c.median_us, c.median_free_us, c.mean_us,
+                  c.samples > 0 ? 100.0 * c.colliding / c.samples : 0.0,
+                  c.mismatches_vs_exhaustive);
+    out << line;
+  }
+  std::snprintf(
+      line, sizeof line,
+      "  table as boxes vs as a mesh: %d differing states; OctoMap: %d cells at %.0f mm\n",
+      report.primitive_vs_mesh_mismatches, report.octree_cells, options.octree_resolution * 1e3);
+  out << line;
+  std::string missed;
+  const auto goals = EvaluateGoals(options, report);
+  for (const auto& g : goals) {
+    std::snprintf(line, sizeof line, "goal %s %s %.6g: %s (%.6g)\n", g.name.c_str(),
+                  g.comparison.c_str(), g.threshold, g.met ? "met" : "MISSED", g.measured);
+    out << line;
+    if (!g.met) missed += (missed.empty() ? "" : ", ") + g.name;
+  }
+  if (missed.empty()) {
+    out << "all " << goals.size() << " goals met\n";
+  } else {
+    out << "goals MISSED: " << missed << "\n";
+  }
+}
+
+nlohmann::json ReportJson(const CollisionBenchOptions& options,
+                          const CollisionBenchReport& report) {
+  nlohmann::json j;
+  j["samples"] = options.samples;
+  j["seed"] = options.seed;
+  nlohmann::json cases = nlohmann::json::array();
+  int mismatches = 0;
+  for (const auto& c : report.cases) {
+    j[c.name + "_us"] = Num(c.median_us);
+    j[c.name + "_free_us"] = Num(c.median_free_us);
+    cases.push_back({{"name", c.name},
+                     {"samples", c.samples},
+                     {"colliding", c.colliding},
+                     {"median_us", Num(c.median_us)},
+                     {"median_free_us", Num(c.median_free_us)},
+                     {"mean_us", Num(c.mean_us)},
+                     {"mismatches_vs_exhaustive", c.mismatches_vs_exhaustive}});
+    mismatches += c.mismatches_vs_exhaustive;
+  }
+  j["cases"] = cases;
+  j["mismatches"] = mismatches;
+  j["primitive_vs_mesh_mismatches"] = report.primitive_vs_mesh_mismatches;
+  j["octree_cells"] = report.octree_cells;
+  nlohmann::json goals = nlohmann::json::array();
+  bool all = true;
+  for (const auto& g : EvaluateGoals(options, report)) {
+    goals.push_back({{"name", g.name},
+                     {"met", g.met},
+                     {"measured", Num(g.measured)},
+                     {"comparison", g.comparison},
+                     {"threshold", Num(g.threshold)}});
+    all = all && g.met;
+  }
+  j["goals"] = goals;
+  j["goals_met"] = all;
+  return j;
+}
+
+}  // namespace shelly::collision::bench

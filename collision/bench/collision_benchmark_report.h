@@ -1,0 +1,41 @@
+// The report of `shelly bench collision`: the goals it is judged by, the text table and the
+// JSON. To report a new field of CollisionBenchReport/CaseStats: print it in PrintReport, add
+// it to ReportJson, and if it has a goal add one line to EvaluateGoals.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include "collision_benchmark.h"
+
+namespace shelly::collision::bench {
+
+/// One goal: `measured comparison threshold` (comparison is "<=", "<", ">=", ">" or "==").
+/// A non-finite measurement never meets its goal.
+struct CollisionBenchGoal {
+  std::string name;
+  bool met = false;
+  double measured = 0.0;
+  std::string comparison;
+  double threshold = 0.0;
+};
+
+/// scene_median_us <= 10, and for every case mismatches_vs_exhaustive == 0 (one goal per case:
+/// "<case>_mismatches"). @throws std::runtime_error if the report has no "scene" case.
+std::vector<CollisionBenchGoal> EvaluateGoals(const CollisionBenchOptions& options,
+                                              const CollisionBenchReport& report);
+
+/// The cases as a table (medians in microseconds), one line per goal
+/// ("goal NAME <= T: met (M)"), and a final line naming the missed goals.
+void PrintReport(std::ostream& out, const CollisionBenchOptions& options,
+                 const CollisionBenchReport& report);
+
+/// {"samples", "seed", "<case>_us", "<case>_free_us" (medians), "cases": [{name, samples,
+/// colliding, median_us, median_free_us, mean_us, mismatches_vs_exhaustive}], "mismatches"
+/// (sum over cases), "primitive_vs_mesh_mismatches", "octree_cells", "goals": [{name, met,
+/// measured, comparison, threshold}], "goals_met"}. Non-finite numbers are null.
+nlohmann::json ReportJson(const CollisionBenchOptions& options, const CollisionBenchReport& report);
+
+}  // namespace shelly::collision::bench

@@ -1,0 +1,116 @@
+#include "perception_benchmark_report.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+namespace shelly::perception::bench {
+namespace {
+
+PerceptionBenchGoal Goal(const std::string& name, double measured, const std::string& comparison,
+                         double threshold) {
+  bool met = false;
+  if (std::isfinite(measured)) {
+    if (comparison == "<=") met = measured <= threshold;
+    if (comparison == "<") met = measured < threshold;
+    if (comparison == ">=") met = measured >= threshold;
+    if (comparison == ">") met = measured > threshold;
+    if (comparison == "==") met = measured == threshold;
+  }
+  return {name, met, measured, comparison, threshold};
+}
+
+nlohmann::json Num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
+
+}  // namespace
+
+std::vector<PerceptionBenchGoal> EvaluateGoals(const PerceptionBenchOptions& /*options*/,
+                                               const PerceptionBenchReport& r) {
+  return {Goal("self_filter_plus_insert_ms",
+               std::max(r.self_filter_ms, r.self_filter_arm_ms) + r.insert_ms, "<=", 30.0),
+          Goal("leak_rate", r.leak_rate, "<", 0.01),
+          Goal("cups_found", r.cups_found, ">=", r.frames),
+          Goal("cup_error_max_mm", r.cup_error_max_mm, "<=", 3.0),
+          Goal("tags_detected", r.tags_detected, ">=", 1),
+          Goal("tag_error_max_mm", r.tag_error_max_mm, "<=", 2.0),
+          Goal("tag_error_max_rad", r.tag_error_max_rad, "<=", 0.01)};
+}
+
+void PrintReport(std::ostream& out, const PerceptionBenchOptions& options,
+                 const PerceptionBenchReport& r) {
+  char line[256];
+  std::snprintf(line, sizeof line,
+                "perception benchmark: %d seeded noisy 640x480 tabletop frames (seed %llu)\n",
+                r.frames, static_cast<unsigned long long>(options.seed));
+  out << line;
+  std::snprintf(line, sizeof line,
+                "  self-filter %.2f ms (all frames), %.2f ms (arm in view, %d frames), OctoMap "
+                "insert at 1 cm %.2f ms (medians)\n",
+                r.self_filter_ms, r.self_filter_arm_ms, r.frames_with_arm, r.insert_ms);
+  out << line;
+  std::snprintf(line, sizeof line,
+                "  (OctoMap's own ray casting of the same frames, discretized + lazy: %.1f ms)\n",
+                r.insert_raycast_ms);
+  out << line;
+  std::snprintf(line, sizeof line, "  arm pixels leaking into the map %.3f %%\n",
+                100.0 * r.leak_rate);
+  out << line;
+  std::snprintf(line, sizeof line, "  cup found %d / %d, centre error mean %.2f mm, max %.2f mm\n",
+                r.cups_found, r.frames, r.cup_error_mm, r.cup_error_max_mm);
+  out << line;
+  std::snprintf(line, sizeof line,
+                "  tag in view %d, detected %d, error mean %.3f mm / %.4f rad, max %.3f mm / "
+                "%.4f rad\n",
+                r.tags_in_view, r.tags_detected, r.tag_error_mm, r.tag_error_rad,
+                r.tag_error_max_mm, r.tag_error_max_rad);
+  out << line;
+  std::string missed;
+  const auto goals = EvaluateGoals(options, r);
+  for (const auto& g : goals) {
+    std::snprintf(line, sizeof line, "goal %s %s %.6g: %s (%.6g)\n", g.name.c_str(),
+                  g.comparison.c_str(), g.threshold, g.met ? "met" : "MISSED", g.measured);
+    out << line;
+    if (!g.met) missed += (missed.empty() ? "" : ", ") + g.name;
+  }
+  if (missed.empty()) {
+    out << "all " << goals.size() << " goals met\n";
+  } else {
+    out << "goals MISSED: " << missed << "\n";
+  }
+}
+
+nlohmann::json ReportJson(const PerceptionBenchOptions& options, const PerceptionBenchReport& r) {
+  nlohmann::json j;
+  j["frames"] = r.frames;
+  j["seed"] = options.seed;
+  j["self_filter_ms"] = Num(r.self_filter_ms);
+  j["self_filter_arm_in_view_ms"] = Num(r.self_filter_arm_ms);
+  j["frames_with_arm"] = r.frames_with_arm;
+  j["insert_ms"] = Num(r.insert_ms);
+  j["insert_raycast_ms"] = Num(r.insert_raycast_ms);
+  j["leak_rate"] = Num(r.leak_rate);
+  j["cups_found"] = r.cups_found;
+  j["cup_error_mm"] = Num(r.cup_error_mm);
+  j["cup_error_max_mm"] = Num(r.cup_error_max_mm);
+  j["tags_in_view"] = r.tags_in_view;
+  j["tags_detected"] = r.tags_detected;
+  j["tag_error_mm"] = Num(r.tag_error_mm);
+  j["tag_error_rad"] = Num(r.tag_error_rad);
+  j["tag_error_max_mm"] = Num(r.tag_error_max_mm);
+  j["tag_error_max_rad"] = Num(r.tag_error_max_rad);
+  nlohmann::json goals = nlohmann::json::array();
+  bool all = true;
+  for (const auto& g : EvaluateGoals(options, r)) {
+    goals.push_back({{"name", g.name},
+                     {"met", g.met},
+                     {"measured", Num(g.measured)},
+                     {"comparison", g.comparison},
+                     {"threshold", Num(g.threshold)}});
+    all = all && g.met;
+  }
+  j["goals"] = goals;
+  j["goals_met"] = all;
+  return j;
+}
+
+}  // namespace shelly::perception::bench
