@@ -1,5 +1,13 @@
-# The `shelly` command line (the only place that reads command lines and prints).
-add_executable(shelly src/main.cpp)
-target_link_libraries(shelly PRIVATE shelly_ik shelly_ik_bench shelly_collision shelly_collision_bench shelly_perception shelly_perception_bench)
-target_compile_definitions(shelly PRIVATE SHELLY_DEFAULT_URDF="${SHELLY_URDF}")
+# The `shelly` command line (the only place that reads command lines and prints): one file per
+# command family over cli_common (options with CLI11, JSON with nlohmann-json).
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)
+add_executable(shelly src/main.cpp src/cli_common.cpp src/cmd_ik.cpp src/cmd_collision.cpp
+                      src/cmd_perception.cpp src/cmd_bench.cpp)
+target_link_libraries(shelly PRIVATE shelly_ik shelly_ik_bench shelly_collision shelly_collision_bench
+                                     shelly_perception shelly_perception_bench CLI11::CLI11
+                                     nlohmann_json::nlohmann_json console_bridge::console_bridge
+                                     opencv_core opencv_imgcodecs)
+target_include_directories(shelly SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 shelly_warnings(shelly)

@@ -1,82 +1,251 @@
 #!/usr/bin/env bash
-# Checks the `shelly` command line: exit codes (0 ok, 1 expected failure, 2 usage, 3 input)
-# and that error messages name what is wrong.
+# Checks the `shelly` command line: exit codes (0 ok, 1 expected failure, 2 usage, 3 bad
+# input data, 4 internal error; never a signal), that messages name the flag, file:line or
+# field at fault, that --json output parses as JSON, and that library noise stays out.
+# Usage: cli_test.sh PATH/TO/shelly [SECTION]: SECTION is ik, robot, perception or bench
+# (ctest runs them as four tests); without it, all.
 set -u
 SHELLY="$1"
+SECTION="${2:-all}"
+want() { [ "$SECTION" = all ] || [ "$SECTION" = "$1" ]; }
 fails=0
-expect() {  # expect CODE PATTERN -- ARGS...
+tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
+fail() { echo "FAIL: $*"; fails=$((fails + 1)); }
+# Output that must never reach a user: urdfdom's/OpenCV's logs, OctoMap's " done.", ANSI colour.
+noise_re=$'\\[ERROR\\]|\\[ WARN|\\[ INFO|^ ?done\\.|\033\\['
+
+# expect CODE PATTERN -- ARGS...: exit code CODE, output (stdout + stderr) matching PATTERN
+# (grep -E), and no library noise.
+expect() {
   local code="$1" pattern="$2"; shift 3
   local out rc
   out=$("$SHELLY" "$@" 2>&1); rc=$?
-  if [ "$rc" != "$code" ] || ! grep -q -- "$pattern" <<<"$out"; then
-    echo "FAIL: shelly $* -> rc $rc (want $code), output:"; echo "$out"; fails=$((fails + 1))
+  if [ "$rc" != "$code" ] || ! grep -qE -- "$pattern" <<<"$out"; then
+    fail "shelly $* -> rc $rc (want $code and /$pattern/), output:"; echo "$out"
+  elif grep -qE -- "$noise_re" <<<"$out"; then
+    fail "shelly $* -> library noise in the output:"; echo "$out"
   else
     echo "ok: shelly $* -> $rc"
   fi
 }
+# expect_json CODE PYTHON_ASSERTION -- ARGS...: exit CODE, stdout parses as one JSON value `j`
+# and the assertion holds.
+expect_json() {
+  local code="$1" check="$2"; shift 3
+  local out rc
+  out=$("$SHELLY" "$@" 2>"$tmp/stderr"); rc=$?
+  if [ "$rc" != "$code" ]; then
+    fail "shelly $* -> rc $rc (want $code):"; echo "$out"; cat "$tmp/stderr"; return
+  fi
+  if ! python3 -c "import json,sys; j=json.load(sys.stdin); assert $check, j" <<<"$out"; then
+    fail "shelly $* -> invalid JSON or ($check) false:"; echo "$out"; return
+  fi
+  echo "ok: shelly $* -> $rc, JSON: $check"
+}
+
+if want ik; then
+# --- general ---
 expect 0 "usage: shelly" -- help
+expect 0 "exit codes: 0 ok" -- --help
 expect 2 "usage: shelly" --
 expect 2 "unknown command 'frobnicate'" -- frobnicate
+expect 2 "unknown benchmark 'planning'" -- bench planning
+expect 2 "bench" -- bench
+expect 0 "perception" -- bench --help
+for c in ik fk check acm tag simulate map "bench ik" "bench collision" "bench perception"; do
+  # shellcheck disable=SC2086
+  expect 0 "--json|--urdf|--frames" -- $c --help
+done
 expect 0 "ALIGNAXIS" -- ik --help
+expect 0 "tip position, m" -- ik --help
+expect 0 "ms, in" -- bench ik --help
+
+# --- ik ---
 expect 0 "converged" -- ik --xyz 0.30 -0.25 0.80 --rpy 0 1.5708 0
-expect 0 '"status": "converged"' -- ik --xyz 0.30 -0.25 0.80 --json
+expect_json 0 'j["status"] == "converged" and len(j["joints"]) == 7' -- ik --xyz 0.30 -0.25 0.80 --json
 expect 0 "converged" -- ik --align 0 0 1 --to 1 0 0
 expect 0 "converged" -- ik --advance 0 0 1 --distance 0.02
 expect 1 "budget_exhausted" -- ik --xyz 3 0 0 --timeout 0.01
+expect_json 1 'j["status"] == "budget_exhausted" and j["translation_error_m"] > 0' -- ik --xyz 3 0 0 --timeout 0.01 --json
 expect 2 "--xyz\[1\]: 'abc' is not a number" -- ik --xyz 0.3 abc 0.8
-expect 2 "--xyz needs 3 value" -- ik --xyz 0.3
+expect 2 "--xyz" -- ik --xyz 0.3
 expect 2 "exactly one target" -- ik
-expect 2 "unknown or misplaced argument '--bogus'" -- ik --xyz 0.3 -0.2 0.8 --bogus
+expect 2 "--bogus" -- ik --xyz 0.3 -0.2 0.8 --bogus
 expect 2 "not one of right_arm" -- ik --chain tail --xyz 0.3 -0.2 0.8
 expect 3 "unknown link 'nolink'" -- ik --root base_link --tip nolink --xyz 0.3 -0.2 0.8
 expect 3 "cannot open URDF file '/nonexistent.urdf'" -- ik --urdf /nonexistent.urdf --xyz 0.3 -0.2 0.8
-expect 3 "seed\[3\] (rightElbow)" -- ik --xyz 0.3 -0.2 0.8 --seed-config 0,0,0,-1,0,0,0
-expect 3 "target.direction is zero" -- ik --align 0 0 1 --to 0 0 0
-expect 3 "target.weights\[0\]" -- ik --xyz 0.3 -0.2 0.8 --weights 2 1 1 0 0 0
+expect 3 "seed\[3\] \(rightElbow\)" -- ik --xyz 0.3 -0.2 0.8 --seed-config 0,0,0,-1,0,0,0
+expect 2 "--to: the direction is zero" -- ik --align 0 0 1 --to 0 0 0
+expect 2 "--weights\[0\]: 2 is outside \[0, 1\]" -- ik --xyz 0.3 -0.2 0.8 --weights 2 1 1 0 0 0
+# Hostile input (issue 7): each once said "converged", exit 0, or was silently accepted.
+expect 2 "--xyz\[0\]: 1e308 is outside \[-1000, 1000\]" -- ik --xyz 1e308 0 0.8
+expect 2 "--xyz\[0\]: 'inf' is not a finite number" -- ik --xyz inf 0 0.8 --json
+expect 2 "--xyz\[2\]: 'nan' is not a finite number" -- ik --xyz 0 0 nan
+expect 2 "--distance: 1e308 is outside \[-1000, 1000\] m" -- ik --advance 1 0 0 --distance 1e308
+expect 2 "--advance\[0\]: 1e308 is outside \[-1000, 1000\]" -- ik --advance 1e308 1e308 0 --distance 0.05
+expect 2 "--advance: the direction is zero" -- ik --advance 0 0 0 --distance 0.05
+expect 2 "--random-seed: 99999999999999999999 is outside \[0, 18446744073709551615\]" -- ik --xyz 0.3 -0.2 0.8 --random-seed 99999999999999999999
+expect 2 "--random-seed: '-1' is not a non-negative integer" -- ik --xyz 0.3 -0.2 0.8 --random-seed -1
+expect 2 "--timeout: -1 s is not a duration in \(0, 3600\] s" -- ik --xyz 0.3 -0.2 0.8 --timeout -1
+expect 2 "--timeout: 0 s is not a duration" -- ik --xyz 0.3 -0.2 0.8 --timeout 0
+expect 2 "--solutions: 4294967296 is outside \[1, 1000\]" -- ik --xyz 0.3 -0.2 0.8 --solutions 4294967296
+expect 2 "--solutions: '010x' is not an integer" -- ik --xyz 0.3 -0.2 0.8 --solutions 010x
+expect 2 "--seed-config has 3 values; the chain base_link -> grabPositionHandR has 7 joints" -- ik --xyz 0.3 -0.2 0.8 --seed-config 0,0,0
+expect 2 "--rpy needs --xyz" -- ik --align 0 0 1 --to 1 0 0 --rpy 0 0 0
+fi
+
+if want robot; then
+# --- fk ---
 expect 0 "grabPositionHandR in base_link" -- fk
-# The benchmark's exit code says whether the speed goal was met (0) or missed (1); a test must
-# not depend on speed, so only the report's shape is checked here.
-tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
-out=$("$SHELLY" bench ik --samples 20 --json --plot "$tmp/ik.png" 2>&1); rc=$?
-if [ ! -s "$tmp/ik.png" ] || [ "$(head -c 4 "$tmp/ik.png" | tail -c 3)" != "PNG" ]; then
-  echo "FAIL: bench ik did not write a PNG"; fails=$((fails + 1))
-fi
-if [ "$rc" -gt 1 ] || ! grep -q '"kdl_nr_jl": {"samples": 20, "success_rate"' <<<"$out" \
-   || ! grep -q '"shelly": {"samples": 20, "success_rate": 1,' <<<"$out"; then
-  echo "FAIL: shelly bench ik --samples 20 --json -> rc $rc:"; echo "$out"; fails=$((fails + 1))
-else
-  echo "ok: shelly bench ik --samples 20 --json -> $rc"
-fi
-expect 2 "--samples: 0 is below the minimum 1" -- bench ik --samples 0
-expect 3 "cannot write PNG '/nonexistent/dir/x.png'" -- bench ik --samples 2 --plot /nonexistent/dir/x.png
-out=$("$SHELLY" bench collision --samples 50 --json 2>&1); rc=$?
-if [ "$rc" -gt 1 ] || ! grep -q '"self_us": .*"scene_us": .*"octomap_us": .*"mismatches": 0' <<<"$out"; then
-  echo "FAIL: shelly bench collision --samples 50 --json -> rc $rc:"; echo "$out"; fails=$((fails + 1))
-else
-  echo "ok: shelly bench collision --json -> $rc"
-fi
+expect_json 0 'j["tip_link"] == "grabPositionHandR" and len(j["tip_xyz_m"]) == 3' -- fk --json
+expect 3 "--config\[3\] \(rightElbow\) = -1 rad is outside its limits" -- fk --config 0,0,0,-1,0,0,0
+expect 0 "grabPositionHandR in base_link" -- fk --config 0,0,0,-1,0,0,0 --allow-outside-limits
+expect 0 "rgbd_optical_frame in base_link" -- fk --chain head
+expect 2 "--config\[1\]: 'x' is not a number" -- fk --config 0,x,0,0,0,0,0
+
+# --- check, acm ---
+expect 0 "free: distance" -- check
+expect_json 0 'j["in_collision"] is False and j["distance_m"] > 0' -- check --json
+expect 1 "in collision" -- check --config 0,-1.5,0,2.5,0,0,0
+expect_json 1 'j["in_collision"] is True and len(j["pairs"]) > 0' -- check --config 0,-1.5,0,2.5,0,0,0 --json
+expect 3 "cannot open ACM file '/nonexistent.acm'" -- check --acm /nonexistent.acm
+expect 2 "--padding: -1 is outside \[0, 1\] m" -- check --padding -1
 expect 0 "allowed pairs" -- acm --samples 50 --margin 0.01 --out "$tmp/x.acm" --allow rightFinger1_link hand_tag_plate
 expect 3 "unknown link 'nolink'" -- acm --samples 5 --out "$tmp/y.acm" --allow nolink base_link
-expect 2 "unknown benchmark 'planning'" -- bench planning
-expect 0 "free: distance" -- check
-expect 1 "in collision" -- check --config 0,-1.5,0,2.5,0,0,0
-expect 3 "cannot open ACM file '/nonexistent.acm'" -- check --acm /nonexistent.acm
-expect 0 "sim/0001.{depth.png" -- simulate "$tmp/sim" --frames 2 --seed 1
+expect 3 "--out: cannot write '/nonexistent/dir/z.acm'" -- acm --samples 5 --out /nonexistent/dir/z.acm
+
+# --- library noise: urdfdom's coloured [ERROR] becomes our message ---
+printf '<robot name="bad"><link name="a"/><joint name="j" type="revolute"><parent link="a"/></joint></robot>\n' >"$tmp/bad.urdf"
+expect 3 "^shelly: URDF '.*bad.urdf' could not be parsed$" -- fk --urdf "$tmp/bad.urdf"
+expect 3 "^  urdfdom: .*" -- fk --urdf "$tmp/bad.urdf"
+printf 'not xml at all\n' >"$tmp/bad2.urdf"
+expect 3 "bad2.urdf" -- fk --urdf "$tmp/bad2.urdf"
+fi
+
+if want perception; then
+# --- simulate, map, tag ---
+expect 2 "--frames: 4294967296 is outside \[1, 9999\]" -- simulate "$tmp/sim" --frames 4294967296
+expect 2 "--frames: 0 is outside \[1, 9999\]" -- simulate "$tmp/sim" --frames 0
+expect 2 "--seed: 18446744073709551615 \+ --frames overflows" -- simulate "$tmp/sim" --seed 18446744073709551615
+expect 0 "sim/0001.\{depth.png" -- simulate "$tmp/sim" --frames 3 --seed 1
+expect 3 "folder '.*sim' is not empty \(12 frame files, 0 other entries\); give --force" -- simulate "$tmp/sim" --frames 2
+expect 0 "sim/0001.\{depth.png" -- simulate "$tmp/sim" --frames 2 --seed 1 --force
+[ ! -e "$tmp/sim/0002.depth.png" ] && [ ! -e "$tmp/sim/0002.joints" ] || fail "simulate --force left frame 0002 behind"
+[ "$(ls "$tmp/sim" | wc -l)" = 8 ] || fail "simulate --force: want 8 files, got $(ls "$tmp/sim")"
+mkdir -p "$tmp/sim_other" && touch "$tmp/sim_other/notes.txt"
+expect 3 "not empty \(0 frame files, 1 other entries\)" -- simulate "$tmp/sim_other"
+expect 3 "cannot create folder '/proc/shelly_sim'" -- simulate /proc/shelly_sim
+# A failed write is an error, not a success (file size limit of 1 KiB: the PNG cannot be written).
+out=$(ulimit -f 1; "$SHELLY" simulate "$tmp/sim_small" 2>&1); rc=$?
+if [ "$rc" != 3 ] || ! grep -q "cannot write" <<<"$out"; then
+  fail "simulate with a failing write -> rc $rc (want 3, 'cannot write'):"; echo "$out"
+else
+  echo "ok: simulate with a failing write -> 3"
+fi
+
 expect 0 "cup: centre" -- map "$tmp/sim"
-[ -s "$tmp/sim/map.bt" ] || { echo "FAIL: map.bt missing"; fails=$((fails + 1)); }
+[ -s "$tmp/sim/map.bt" ] || fail "map.bt missing"
+expect_json 0 'j["cup_found"] and len(j["frames"]) == 2 and j["map"]["occupied_cells"] > 0' -- map "$tmp/sim" --out "$tmp/m2.bt" --json
 expect 0 "tag36h11 id 25" -- tag "$tmp/sim/0000.color.png"
-expect 0 '"id": 25' -- tag "$tmp/sim/0000.color.png" --json
+expect_json 0 'j["tags"][0]["id"] == 25' -- tag "$tmp/sim/0000.color.png" --json
 expect 3 "cannot be read" -- tag /nonexistent.png
-expect 2 "missing IMAGE" -- tag
+expect 2 "IMAGE" -- tag
 expect 3 "no NNNN.depth.png frames" -- map "$tmp"
 expect 3 "frames directory '/nonexistent_frames' does not exist" -- map /nonexistent_frames
 expect 3 "field 'fx'" -- map "$tmp/sim" --fx -5
-out=$("$SHELLY" bench perception --frames 1 --json --plot "$tmp/p.png" 2>&1); rc=$?
-[ -s "$tmp/p.png" ] || { echo "FAIL: bench perception wrote no PNG"; fails=$((fails + 1)); }
-if [ "$rc" -gt 1 ] || ! grep -q '"insert_ms": .*"self_filter_ms": .*"leak_rate": .*"cup_error_mm": .*"tag_error_mm": .*"tag_error_rad"' <<<"$out"; then
-  echo "FAIL: shelly bench perception --frames 1 --json -> rc $rc:"; echo "$out"; fails=$((fails + 1))
+# map checks --out before any work (no frame line is printed).
+expect 3 "^shelly: --out: cannot write '/nonexistent/dir/m.bt': folder '/nonexistent/dir' does not exist$" -- map "$tmp/sim" --out /nonexistent/dir/m.bt
+expect 3 "^shelly: --out: '.*' is a folder$" -- map "$tmp/sim" --out "$tmp"
+
+# .joints files: one bad frame each, in a copy of the good frames.
+bad_frame() {  # bad_frame NAME CONTENT: a frames folder whose 0000.joints is CONTENT
+  rm -rf "$tmp/$1"; mkdir "$tmp/$1"; cp "$tmp/sim/0000.depth.png" "$tmp/$1/"
+  printf "$2" >"$tmp/$1/0000.joints"
+}
+joints=$(cat "$tmp/sim/0000.joints")
+bad_frame empty ''
+expect 3 "empty/0000.joints: no value for .*head_pitch_joint" -- map "$tmp/empty"
+bad_frame limit "$(sed 's/^head_pitch_joint .*/head_pitch_joint 50/' <<<"$joints")\n"
+line=$(grep -n '^head_pitch_joint' "$tmp/limit/0000.joints" | cut -d: -f1)
+expect 3 "limit/0000.joints:$line: head_pitch_joint = 50 rad is outside its limits \[-1, 1\] rad" -- map "$tmp/limit"
+bad_frame unknown "$joints\nbogus_joint 0.1\n"
+expect 3 "unknown/0000.joints:$(( $(wc -l <<<"$joints") + 1 )): 'bogus_joint' is not a movable joint" -- map "$tmp/unknown"
+bad_frame nan "$(sed 's/^head_yaw_joint .*/head_yaw_joint abc/' <<<"$joints")\n"
+expect 3 "nan/0000.joints:[0-9]+: value 'abc' of 'head_yaw_joint' is not a finite number" -- map "$tmp/nan"
+bad_frame extra "$(sed 's/^head_yaw_joint .*/head_yaw_joint 0.1 0.2/' <<<"$joints")\n"
+expect 3 "extra/0000.joints:[0-9]+: unexpected field '0.2'" -- map "$tmp/extra"
+bad_frame twice "$joints\nhead_yaw_joint 0.1\n"
+expect 3 "twice/0000.joints:[0-9]+: joint 'head_yaw_joint' already given on line" -- map "$tmp/twice"
+bad_frame novalue "head_yaw_joint\n"
+expect 3 "novalue/0000.joints:1: joint 'head_yaw_joint' has no value" -- map "$tmp/novalue"
+fi
+
+if want bench; then
+# --- benchmarks (small; their goals depend on speed, so only the report's shape is checked) ---
+expect 2 "--samples: 4294967297 is outside \[1, 10000000\]" -- bench ik --samples 4294967297
+expect 2 "--samples: 0 is outside" -- bench ik --samples 0
+expect 2 "--budget-ms: 0 is outside \[0.001, 10000\] ms" -- bench ik --budget-ms 0
+expect 3 "--plot: cannot write '/nonexistent/dir/x.png'" -- bench ik --samples 2 --plot /nonexistent/dir/x.png
+out=$("$SHELLY" bench ik --samples 20 --json --plot "$tmp/ik.png" 2>&1); rc=$?
+if [ ! -s "$tmp/ik.png" ] || [ "$(head -c 4 "$tmp/ik.png" | tail -c 3)" != "PNG" ]; then
+  fail "bench ik did not write a PNG"
+fi
+if [ "$rc" -gt 1 ] || ! python3 -c '
+import json, sys
+j = json.load(sys.stdin)
+assert j["kdl_nr_jl"]["samples"] == 20 and j["shelly"]["success_rate"] == 1, j
+assert "random_seed" in j["shelly"] and len(j["goals"]) == 6, j
+assert all(set(g) == {"name", "met", "measured", "comparison", "threshold"} for g in j["goals"])
+assert j["goals_met"] == all(g["met"] for g in j["goals"])
+assert (j["goals_met"] and '"$rc"' == 0) or (not j["goals_met"] and '"$rc"' == 1)
+' <<<"$out"; then
+  fail "shelly bench ik --samples 20 --json -> rc $rc:"; echo "$out"
+else
+  echo "ok: shelly bench ik --samples 20 --json -> $rc"
+fi
+out=$("$SHELLY" bench ik --samples 10 --plot "$tmp/ik3.png" 2>&1); rc=$?
+last=$(tail -n 2 <<<"$out" | head -n 1)
+if grep -q "^goal shelly_success_rate >= 0.999: met (1)$" <<<"$out" \
+   && { { [ "$rc" = 0 ] && [ "$last" = "all 6 goals met" ]; } \
+        || { [ "$rc" = 1 ] && grep -q "^goals MISSED: " <<<"$last"; }; }; then
+  echo "ok: bench ik text report ends with the goals (rc $rc: $last)"
+else
+  fail "bench ik text report -> rc $rc, last lines:"; echo "$out" | tail -n 4
+fi
+out=$("$SHELLY" bench collision --samples 50 --json 2>&1); rc=$?
+if [ "$rc" -gt 1 ] || ! python3 -c '
+import json, sys
+j = json.load(sys.stdin)
+assert j["mismatches"] == 0 and j["samples"] == 50 and j["scene_us"] > 0, j
+assert [g["name"] for g in j["goals"]][0] == "scene_median_us", j
+' <<<"$out"; then
+  fail "shelly bench collision --samples 50 --json -> rc $rc:"; echo "$out"
+else
+  echo "ok: shelly bench collision --json -> $rc"
+fi
+out=$("$SHELLY" bench perception --frames 1 --plot "$tmp/p.png" 2>&1); rc=$?
+[ -s "$tmp/p.png" ] || fail "bench perception wrote no PNG"
+if [ "$rc" -gt 1 ] || ! grep -qE "^goal self_filter_plus_insert_ms <= 30: (met|MISSED) \([0-9.]+\)$" <<<"$out" \
+   || ! grep -qE "^(all 7 goals met|goals MISSED: .*)$" <<<"$out" || grep -qE -- "$noise_re" <<<"$out"; then
+  fail "shelly bench perception --frames 1 -> rc $rc:"; echo "$out"
+else
+  echo "ok: shelly bench perception -> $rc"
+fi
+out=$("$SHELLY" bench perception --frames 1 --json --plot "$tmp/p2.png" 2>&1); rc=$?
+if [ "$rc" -gt 1 ] || ! python3 -c '
+import json, sys
+j = json.load(sys.stdin)
+for k in ("insert_ms", "self_filter_ms", "leak_rate", "cup_error_mm", "tag_error_mm", "tag_error_rad"):
+    assert k in j, k
+assert len(j["goals"]) == 7 and j["goals"][0]["name"] == "self_filter_plus_insert_ms", j
+' <<<"$out"; then
+  fail "shelly bench perception --frames 1 --json -> rc $rc:"; echo "$out"
 else
   echo "ok: shelly bench perception --json -> $rc"
 fi
+expect 2 "--frames: 4294967296 is outside" -- bench perception --frames 4294967296
+expect 3 "--plot: cannot write" -- bench perception --frames 1 --plot /nonexistent/p.png
+fi
+
 echo "$fails failed"
 [ "$fails" -eq 0 ]

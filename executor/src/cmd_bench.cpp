@@ -1,0 +1,180 @@
+// `shelly bench ik|collision|perception`: flags in, the module's report out (the report
+// files in <module>/bench/ hold the printing, the JSON and the goals).
+#include <cstdio>
+#include <cstdlib>
+#include <iostream>
+#include <memory>
+
+#include "collision_benchmark.h"
+#include "collision_benchmark_report.h"
+#include "commands.h"
+#include "ik_benchmark.h"
+#include "ik_benchmark_report.h"
+#include "perception_benchmark.h"
+#include "perception_benchmark_report.h"
+
+namespace shelly::cli {
+namespace {
+
+template <typename Goals>
+int ExitCodeOfGoals(const Goals& goals) {
+  for (const auto& g : goals) {
+    if (!g.met) return kExitFailure;
+  }
+  return kExitOk;
+}
+
+struct BenchIkFlags {
+  std::string urdf, samples = "10000", seed = "1", budget_ms = "5", plot = "ik_bench.png";
+  bool json = false;
+};
+
+int RunBenchIk(const BenchIkFlags& f) {
+  ik::bench::IkBenchOptions opt;
+  opt.samples = static_cast<int>(ParseInteger(f.samples, "--samples", 1, 10000000));
+  opt.seed = ParseSeed(f.seed, "--seed");
+  opt.budget_s = ParseInRange(f.budget_ms, "--budget-ms", 1e-3, 1e4, "ms") * 1e-3;
+  CheckWritableFile(f.plot, "--plot");
+  opt.urdf_path = ResolveUrdf(f.urdf);
+  const auto report = ik::bench::RunIkBenchmark(
+      opt, [](const std::string& protocol, const std::string& solver, int done, int total) {
+        char label[40];
+        std::snprintf(label, sizeof label, "%-16s %-10s", protocol.c_str(), solver.c_str());
+        ShowProgress(label, done, total);
+      });
+  ik::bench::PlotIkBenchmark(report, opt.budget_s, f.plot);
+  if (f.json) {
+    PrintJson(ik::bench::ReportJson(opt, report));
+  } else {
+    ik::bench::PrintReport(std::cout, opt, report);
+    std::cout << "saved " << f.plot << " (success rate against time budget)\n";
+  }
+  return ExitCodeOfGoals(ik::bench::EvaluateGoals(opt, report));
+}
+
+struct BenchCollisionFlags {
+  std::string urdf, acm, samples = "10000", seed = "1";
+  bool json = false;
+};
+
+int RunBenchCollision(const BenchCollisionFlags& f) {
+  collision::bench::CollisionBenchOptions opt;
+  opt.samples = static_cast<int>(ParseInteger(f.samples, "--samples", 1, 10000000));
+  opt.seed = ParseSeed(f.seed, "--seed");
+  opt.urdf_path = ResolveUrdf(f.urdf);
+  opt.acm_path = f.acm.empty() ? AcmPathFor(opt.urdf_path) : f.acm;
+  if (const char* tmp = std::getenv("TMPDIR"); tmp != nullptr && *tmp != '\0') {
+    opt.temp_dir = tmp;
+  }
+  const auto report = collision::bench::RunCollisionBenchmark(
+      opt, [](const std::string& name, int done, int total) {
+        char label[16];
+        std::snprintf(label, sizeof label, "%-10s", name.c_str());
+        ShowProgress(label, done, total);
+      });
+  if (f.json) {
+    PrintJson(collision::bench::ReportJson(opt, report));
+  } else {
+    collision::bench::PrintReport(std::cout, opt, report);
+  }
+  return ExitCodeOfGoals(collision::bench::EvaluateGoals(opt, report));
+}
+
+struct BenchPerceptionFlags {
+  std::string urdf, frames = "10", seed = "1", plot = "perception_bench.png";
+  bool json = false;
+};
+
+int RunBenchPerception(const BenchPerceptionFlags& f) {
+  perception::bench::PerceptionBenchOptions opt;
+  opt.frames = static_cast<int>(ParseInteger(f.frames, "--frames", 1, 100000));
+  opt.seed = ParseSeed(f.seed, "--seed");
+  CheckWritableFile(f.plot, "--plot");
+  opt.png_path = f.plot;
+  opt.urdf_path = ResolveUrdf(f.urdf);
+  const auto report = perception::bench::RunPerceptionBenchmark(
+      opt, [](int done, int total) { ShowProgress("frame", done, total); });
+  if (f.json) {
+    PrintJson(perception::bench::ReportJson(opt, report));
+  } else {
+    perception::bench::PrintReport(std::cout, opt, report);
+    std::cout << "saved " << opt.png_path << "\n";
+  }
+  return ExitCodeOfGoals(perception::bench::EvaluateGoals(opt, report));
+}
+
+}  // namespace
+
+void AddBenchCommands(CLI::App* app, Commands* commands) {
+  CLI::App* bench = app->add_subcommand("bench", "benchmarks: bench ik|collision|perception");
+  bench->require_subcommand(1);
+  {
+    auto f = std::make_shared<BenchIkFlags>();
+    CLI::App* c =
+        bench->add_subcommand("ik", "the TRAC-IK protocol against KDL's LMA and NR_JL solvers");
+    c->footer(
+        "N configurations drawn uniformly within the right arm's limits (seed S) -> FK ->\n"
+        "target; protocol 1 solves from the mid-limits seed, protocol 2 from independent random\n"
+        "seeds. Success: every component of the 6-D twist error <= 1e-5 (m, rad) and every\n"
+        "joint within its limits. Mean time counts failures at what they spent (the budget).\n"
+        "Goals (shelly, protocol 1): success >= 99.9 %, mean <= 0.1 ms, ahead of both KDL\n"
+        "solvers in success and mean time; each is printed as met or MISSED. Exit 1 if one is\n"
+        "missed.");
+    c->add_option("--samples", f->samples, "targets per protocol, 1..1e7 (default 10000)")
+        ->type_name("N");
+    c->add_option("--seed", f->seed, "seed of targets and restarts, 0 .. 2^64-1 (default 1)")
+        ->type_name("S");
+    c->add_option("--budget-ms", f->budget_ms,
+                  "time budget per solve, ms, in [0.001, 1e4] "
+                  "(default 5)")
+        ->type_name("MS");
+    c->add_option("--plot", f->plot,
+                  "PNG of the success rate against the time budget (default ik_bench.png)")
+        ->type_name("PNG");
+    AddUrdfFlag(c, &f->urdf);
+    c->add_flag("--json", f->json, "one JSON object instead of text (with the goals)");
+    commands->push_back({c, [f] { return RunBenchIk(*f); }});
+  }
+  {
+    auto f = std::make_shared<BenchCollisionFlags>();
+    CLI::App* c = bench->add_subcommand(
+        "collision", "median time of a full right-arm state check (self, scene, OctoMap)");
+    c->footer(
+        "N seeded random right-arm configurations within limits; median time (us) of one full\n"
+        "check (every chain pair not allowed by the ACM, plus every world object) against:\n"
+        "self (the robot alone), scene (the robot, chest screen included, and a table with a\n"
+        "cup as boxes), octomap (the same tabletop as 1 cm OctoMap cells), scene_mesh (the\n"
+        "tabletop as one mesh file). Each result is compared with the exhaustive check, and\n"
+        "boxes with the mesh. Goals: scene_median_us <= 10, no case differs from the exhaustive\n"
+        "check. Exit 1 if one is missed.");
+    c->add_option("--samples", f->samples, "configurations, 1..1e7 (default 10000)")
+        ->type_name("N");
+    c->add_option("--seed", f->seed, "random seed, 0 .. 2^64-1 (default 1)")->type_name("S");
+    AddUrdfFlag(c, &f->urdf);
+    c->add_option("--acm", f->acm, "allowed collision matrix (default: the URDF's .acm)")
+        ->type_name("FILE");
+    c->add_flag("--json", f->json, "one JSON object instead of text (with the goals)");
+    commands->push_back({c, [f] { return RunBenchCollision(*f); }});
+  }
+  {
+    auto f = std::make_shared<BenchPerceptionFlags>();
+    CLI::App* c = bench->add_subcommand(
+        "perception", "self-filter + OctoMap time, leak rate, cup and tag errors");
+    c->footer(
+        "N seeded noisy renders: median self-filter and OctoMap insert times (ms) of one 640x480\n"
+        "frame at 1 cm, leak rate of the arm's pixels, cup centre error (mm), tag pose error\n"
+        "(mm, rad) at 0.6 m. Goals: self_filter_plus_insert_ms <= 30, leak_rate < 0.01, every\n"
+        "cup found, cup_error_max_mm <= 3, a tag detected, tag_error_max_mm <= 2,\n"
+        "tag_error_max_rad <= 0.01; each printed as met or MISSED. Exit 1 if one is missed.");
+    c->add_option("--frames", f->frames, "frames, 1..1e5 (default 10)")->type_name("N");
+    c->add_option("--seed", f->seed, "seed of frame 0, 0 .. 2^64-1 (default 1)")->type_name("S");
+    c->add_option("--plot", f->plot,
+                  "PNG of one frame as seen and as filtered (default perception_bench.png)")
+        ->type_name("PNG");
+    AddUrdfFlag(c, &f->urdf);
+    c->add_flag("--json", f->json, "one JSON object instead of text (with the goals)");
+    commands->push_back({c, [f] { return RunBenchPerception(*f); }});
+  }
+}
+
+}  // namespace shelly::cli

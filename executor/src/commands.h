@@ -1,0 +1,13 @@
+// The command families of `shelly`; each adds its subcommands to the app.
+#pragma once
+
+#include "cli_common.h"
+
+namespace shelly::cli {
+
+void AddIkCommands(CLI::App* app, Commands* commands);          // ik, fk (cmd_ik.cpp)
+void AddCollisionCommands(CLI::App* app, Commands* commands);   // check, acm (cmd_collision.cpp)
+void AddPerceptionCommands(CLI::App* app, Commands* commands);  // tag, simulate, map
+void AddBenchCommands(CLI::App* app, Commands* commands);       // bench ik|collision|perception
+
+}  // namespace shelly::cli
