@@ -58,3 +58,11 @@ if(SHELLY_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+
+# Installing: `cmake --install build --prefix P` puts the binary in P/bin and the robot files
+# (URDF, ACM, meshes) in P/share/shelly, where the binary looks for them (../share/shelly
+# from its own location; see executor/src/cli_common.h, ResolveUrdf). Run from the build tree,
+# build/executor/shelly finds the source tree's meshes/shelly the same way (../../meshes).
+install(TARGETS shelly RUNTIME DESTINATION bin)
+install(FILES meshes/shelly/shelly.urdf meshes/shelly/shelly.acm DESTINATION share/shelly)
+install(DIRECTORY meshes/shelly/stl DESTINATION share/shelly)

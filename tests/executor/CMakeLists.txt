@@ -5,3 +5,12 @@ foreach(section ik robot perception bench)
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:shelly> ${section})
   set_tests_properties(executor.cli.${section} PROPERTIES LABELS cli)
 endforeach()
+
+# Where the binary finds its robot files: installed into a temporary prefix, and copied into a
+# tree laid out like the source tree; both run from another folder.
+foreach(mode install copy)
+  add_test(NAME executor.relocation.${mode}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/relocation_test.sh ${mode} ${CMAKE_COMMAND}
+                   ${CMAKE_BINARY_DIR} $<TARGET_FILE:shelly> ${CMAKE_SOURCE_DIR})
+  set_tests_properties(executor.relocation.${mode} PROPERTIES LABELS cli)
+endforeach()
