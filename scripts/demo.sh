@@ -15,7 +15,7 @@ echo "== ADVANCEAXIS: from the POSE6D answer above, approach 5 cm forward keepin
 $SHELLY ik --advance 1 0 0 --distance 0.05 \
   --seed-config -0.0845774,-0.1411467,0.0130246,1.4819878,-0.2125310,-1.5656090,-0.0707900
 echo "== Perception: three simulated RGB-D frames of the tabletop -> self-filtered OctoMap, table and cup"
-$SHELLY simulate build/demo_frames --frames 3
+$SHELLY simulate build/demo_frames --frames 3 --force   # --force: replace the frames of a previous run
 $SHELLY map build/demo_frames
 echo "== The hand's AprilTag in the first frame"
 $SHELLY tag build/demo_frames/0000.color.png

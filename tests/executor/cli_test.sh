@@ -12,7 +12,7 @@ fails=0
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 fail() { echo "FAIL: $*"; fails=$((fails + 1)); }
 # Output that must never reach a user: urdfdom's/OpenCV's logs, OctoMap's " done.", ANSI colour.
-noise_re=$'\\[ERROR\\]|\\[ WARN|\\[ INFO|^ ?done\\.|\033\\['
+noise_re=$'\\[ERROR\\]|\\[ WARN|\\[ INFO|nodes to output stream|(^| )done\\.$|\033\\['
 
 # expect CODE PATTERN -- ARGS...: exit code CODE, output (stdout + stderr) matching PATTERN
 # (grep -E), and no library noise.
@@ -244,6 +244,16 @@ else
   echo "ok: shelly bench perception --json -> $rc"
 fi
 expect 2 "--frames: 4294967296 is outside" -- bench perception --frames 4294967296
+# Out of memory is an internal error (exit 4) with a message, not a crash: 400 MB of address
+# space runs fk but not 10^7 IK targets.
+out=$(ulimit -v 400000; "$SHELLY" fk 2>&1); rc=$?
+[ "$rc" = 0 ] || fail "fk within 400 MB -> rc $rc: $out"
+out=$(ulimit -v 400000; timeout 60 "$SHELLY" bench ik --samples 10000000 --plot "$tmp/oom.png" 2>&1); rc=$?
+if [ "$rc" != 4 ] || [ "$out" != "shelly: out of memory" ]; then
+  fail "bench ik --samples 10000000 within 400 MB -> rc $rc (want 4, 'shelly: out of memory'): $out"
+else
+  echo "ok: bench ik --samples 10000000 within 400 MB -> 4"
+fi
 expect 3 "--plot: cannot write" -- bench perception --frames 1 --plot /nonexistent/p.png
 fi
 
