@@ -85,8 +85,8 @@ int RunIk(const IkFlags& f) {
 
   const ik::RobotModel model = ik::RobotModel::FromUrdfFile(ResolveUrdf(f.urdf));
   const ik::KinematicChain chain = MakeChain(model, f.chain);
-  // The seed's limits are the solver's to check (it names the joint; exit 3).
-  const Eigen::VectorXd seed = ParseConfiguration(chain, f.seed_config, "--seed-config", false);
+  // Checked here too (the solver would say "seed[i]"): the message names the flag.
+  const Eigen::VectorXd seed = ParseConfiguration(chain, f.seed_config, "--seed-config", true);
   ik::LmIkSolver solver(chain, options);
   const ik::IkResult r = solver.Solve(target, seed);
   if (r.status == IkStatus::kInvalidInput) {

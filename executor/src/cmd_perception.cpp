@@ -406,11 +406,12 @@ void AddPerceptionCommands(CLI::App* app, Commands* commands) {
     c->add_option("--out", f->out, "OctoMap output (default DIR/map.bt)")->type_name("FILE.bt");
     c->add_option("--resolution", f->resolution, "cell size, m, in [0.001, 1] (default 0.01)")
         ->type_name("M");
-    c->add_option("--max-range", f->max_range, "range of inserted points, m (default 2)")
+    c->add_option("--max-range", f->max_range,
+                  "range of inserted points, m, in [0.01, 100] (default 2)")
         ->type_name("M");
     c->add_flag("--raycast", f->raycast, "OctoMap's ray casting for free space");
     c->add_option("--depth-scale", f->depth_scale,
-                  "metres per depth-image unit (default 0.001: millimetres)")
+                  "metres per depth-image unit, in [1e-6, 1] (default 0.001: millimetres)")
         ->type_name("M");
     AddIntrinsicsFlags(c, &f->intrinsics);
     AddUrdfFlag(c, &f->urdf);
