@@ -166,11 +166,10 @@ Eigen::Vector3d ParseDirection(const std::vector<std::string>& values, const std
   return d;
 }
 
-void AddChainFlags(CLI::App* app, ChainFlags* flags, bool with_head) {
+void AddChainFlags(CLI::App* app, ChainFlags* flags) {
   app->add_option("--chain", flags->chain,
-                  with_head ? "right_arm (default), left_arm or head (base_link to the hand's "
-                              "grab point or the head camera's optical frame)"
-                            : "right_arm (default) or left_arm")
+                  "right_arm (default), left_arm or head: base_link to the hand's grab point or "
+                  "to the head camera's optical frame")
       ->type_name("NAME");
   app->add_option("--root", flags->root, "root link of a custom chain (with --tip)")
       ->type_name("LINK");
@@ -210,7 +209,9 @@ Eigen::VectorXd ParseConfiguration(const ik::KinematicChain& chain, const std::s
     while (std::getline(ss, item, ',')) {
       values.push_back(ParseDouble(item, flag + "[" + std::to_string(values.size()) + "]"));
     }
-    if (!spec.empty() && spec.back() == ',') values.push_back(ParseDouble("", flag));
+    if (!spec.empty() && spec.back() == ',') {
+      ParseDouble("", flag + "[" + std::to_string(values.size()) + "]");  // throws: empty value
+    }
     if (static_cast<int>(values.size()) != chain.num_joints()) {
       throw UsageError(flag + " has " + std::to_string(values.size()) + " values; the chain " +
                        chain.root_link() + " -> " + chain.tip_link() + " has " +

@@ -81,7 +81,7 @@ struct ChainFlags {
   std::string root;
   std::string tip;
 };
-void AddChainFlags(CLI::App* app, ChainFlags* flags, bool with_head = true);
+void AddChainFlags(CLI::App* app, ChainFlags* flags);
 /// @throws UsageError for a bad combination or name, ModelError for an unknown link.
 ik::KinematicChain MakeChain(const ik::RobotModel& model, const ChainFlags& flags);
 

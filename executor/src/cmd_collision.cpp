@@ -141,7 +141,7 @@ void AddCollisionCommands(CLI::App* app, Commands* commands) {
         "pair with FCL's contact point (base_link, m) and depth (m), or the distance (m) and\n"
         "closest pair when free. Exit 0 free, 1 in collision, 3 configuration outside the\n"
         "limits (unless --allow-outside-limits) or unreadable URDF/ACM.");
-    AddChainFlags(c, &f->chain, false);
+    AddChainFlags(c, &f->chain);
     c->add_option("--config", f->config, "home (default), mid or Q1,Q2,... rad")
         ->type_name("home|mid|Q1,...");
     c->add_option("--padding", f->padding, "padding of every pair, m, in [0, 1] (default 0)")

@@ -103,6 +103,8 @@ expect 3 "--config\[3\] \(rightElbow\) = -1 rad is outside its limits" -- fk --c
 expect 0 "grabPositionHandR in base_link" -- fk --config 0,0,0,-1,0,0,0 --allow-outside-limits
 expect 0 "rgbd_optical_frame in base_link" -- fk --chain head
 expect 2 "--config\[1\]: 'x' is not a number" -- fk --config 0,x,0,0,0,0,0
+expect 2 "--config\[6\]: '' is not a number" -- fk --config 0,0,0,1,0,0,
+expect 0 "free: distance" -- check --chain head
 
 # --- check, acm ---
 expect 0 "free: distance" -- check
