@@ -14,3 +14,7 @@ foreach(mode install copy)
                    ${CMAKE_BINARY_DIR} $<TARGET_FILE:shelly> ${CMAKE_SOURCE_DIR})
   set_tests_properties(executor.relocation.${mode} PROPERTIES LABELS cli)
 endforeach()
+
+# The benchmark reports (goals, text, JSON) on known figures.
+shelly_add_test(bench_report_test SOURCES bench_report_test.cpp
+                LIBS shelly_ik_bench shelly_collision_bench shelly_perception_bench LABEL cli)

@@ -1,0 +1,198 @@
+// The benchmark reports: goals named and judged on known figures, a non-finite measurement
+// never meets its goal, the JSON holds it as null (and parses), and the text has one line per
+// goal and a last line naming the missed goals.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <string>
+
+#include "collision_benchmark_report.h"
+#include "ik_benchmark_report.h"
+#include "perception_benchmark_report.h"
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+std::string LastLine(const std::string& text) {
+  std::string t = text;
+  while (!t.empty() && t.back() == '\n') t.pop_back();
+  return t.substr(t.find_last_of('\n') + 1);
+}
+
+shelly::perception::bench::PerceptionBenchReport GoodPerception() {
+  shelly::perception::bench::PerceptionBenchReport r;
+  r.frames = 10;
+  r.self_filter_ms = 3.9;
+  r.self_filter_arm_ms = 4.1;
+  r.insert_ms = 3.6;
+  r.leak_rate = 0.00076;
+  r.cups_found = 10;
+  r.cup_error_mm = 2.04;
+  r.cup_error_max_mm = 2.31;
+  r.tags_in_view = 3;
+  r.tags_detected = 2;
+  r.tag_error_mm = 0.21;
+  r.tag_error_rad = 0.0028;
+  r.tag_error_max_mm = 0.24;
+  r.tag_error_max_rad = 0.0033;
+  return r;
+}
+
+TEST(PerceptionBenchReport, GoalsOnKnownFigures) {
+  using namespace shelly::perception::bench;
+  const PerceptionBenchOptions options;
+  auto r = GoodPerception();
+  auto goals = EvaluateGoals(options, r);
+  ASSERT_EQ(goals.size(), 7u);
+  EXPECT_EQ(goals[0].name, "self_filter_plus_insert_ms");
+  EXPECT_DOUBLE_EQ(goals[0].measured, 4.1 + 3.6);  // the slower filter median counts
+  EXPECT_EQ(goals[0].comparison, "<=");
+  EXPECT_DOUBLE_EQ(goals[0].threshold, 30.0);
+  for (const auto& g : goals) EXPECT_TRUE(g.met) << g.name;
+
+  // 29.87 with the all-frames filter but 31 with the arm in view: missed, and named.
+  r.self_filter_ms = 26.27;
+  r.self_filter_arm_ms = 27.4;
+  r.cups_found = 9;
+  goals = EvaluateGoals(options, r);
+  EXPECT_FALSE(goals[0].met);
+  EXPECT_DOUBLE_EQ(goals[0].measured, 27.4 + 3.6);
+  EXPECT_EQ(goals[2].name, "cups_found");
+  EXPECT_FALSE(goals[2].met);
+  std::ostringstream text;
+  PrintReport(text, options, r);
+  EXPECT_NE(text.str().find("\ngoal self_filter_plus_insert_ms <= 30: MISSED (31)\n"),
+            std::string::npos)
+      << text.str();
+  EXPECT_NE(text.str().find("\ngoal leak_rate < 0.01: met (0.00076)\n"), std::string::npos);
+  EXPECT_EQ(LastLine(text.str()), "goals MISSED: self_filter_plus_insert_ms, cups_found");
+}
+
+TEST(PerceptionBenchReport, NonFiniteIsNullAndNeverMet) {
+  using namespace shelly::perception::bench;
+  const PerceptionBenchOptions options;
+  auto r = GoodPerception();
+  r.tag_error_max_mm = kNaN;
+  r.cup_error_max_mm = kInf;
+  const auto goals = EvaluateGoals(options, r);
+  EXPECT_FALSE(goals[3].met);  // cup_error_max_mm
+  EXPECT_FALSE(goals[5].met);  // tag_error_max_mm
+  const nlohmann::json j = ReportJson(options, r);
+  EXPECT_TRUE(j["tag_error_max_mm"].is_null());
+  EXPECT_TRUE(j["cup_error_max_mm"].is_null());
+  EXPECT_TRUE(j["goals"][5]["measured"].is_null());
+  EXPECT_FALSE(j["goals"][5]["met"].get<bool>());
+  EXPECT_FALSE(j["goals_met"].get<bool>());
+  // The text JSON is valid: it parses back to the same object.
+  const std::string dumped = j.dump();
+  EXPECT_EQ(dumped.find("nan"), std::string::npos);
+  EXPECT_EQ(dumped.find("inf"), std::string::npos);
+  EXPECT_EQ(nlohmann::json::parse(dumped), j);
+}
+
+TEST(PerceptionBenchReport, AllMetSaysSo) {
+  using namespace shelly::perception::bench;
+  std::ostringstream text;
+  PrintReport(text, {}, GoodPerception());
+  EXPECT_EQ(LastLine(text.str()), "all 7 goals met");
+  EXPECT_TRUE(ReportJson({}, GoodPerception())["goals_met"].get<bool>());
+}
+
+shelly::ik::bench::IkBenchReport IkReport(double us_rate, double us_mean_ms) {
+  using namespace shelly::ik::bench;
+  IkBenchReport report;
+  for (const char* protocol : {"mid_limits_seed", "random_seed"}) {
+    ProtocolReport p;
+    p.protocol = protocol;
+    SolverStats us, lma, nr;
+    us.name = "shelly";
+    us.samples = lma.samples = nr.samples = 100;
+    us.success_rate = us_rate;
+    us.mean_ms = us_mean_ms;
+    lma.name = "kdl_lma";
+    lma.success_rate = 0.69;
+    lma.mean_ms = 0.109;
+    nr.name = "kdl_nr_jl";
+    nr.success_rate = 0.59;
+    nr.mean_ms = 2.3;
+    p.solvers = {us, lma, nr};
+    report.protocols.push_back(p);
+  }
+  return report;
+}
+
+TEST(IkBenchReport, GoalsOnKnownFigures) {
+  using namespace shelly::ik::bench;
+  const IkBenchOptions options;
+  auto goals = EvaluateGoals(options, IkReport(1.0, 0.027));
+  ASSERT_EQ(goals.size(), 6u);
+  for (const auto& g : goals) EXPECT_TRUE(g.met) << g.name;
+  // Slower than KDL's LMA (0.109 ms) and above 0.1 ms: two goals missed, both named.
+  goals = EvaluateGoals(options, IkReport(1.0, 0.2));
+  EXPECT_FALSE(goals[1].met);
+  EXPECT_EQ(goals[4].name, "shelly_mean_ms_vs_kdl_lma");
+  EXPECT_FALSE(goals[4].met);
+  EXPECT_DOUBLE_EQ(goals[4].threshold, 0.109);
+  EXPECT_TRUE(goals[5].met);
+  std::ostringstream text;
+  PrintReport(text, options, IkReport(1.0, 0.2));
+  EXPECT_NE(text.str().find("\ngoal shelly_mean_ms <= 0.1: MISSED (0.2)\n"), std::string::npos)
+      << text.str();
+  EXPECT_EQ(LastLine(text.str()), "goals MISSED: shelly_mean_ms, shelly_mean_ms_vs_kdl_lma");
+}
+
+TEST(IkBenchReport, JsonHasBothProtocolsAndNullForNonFinite) {
+  using namespace shelly::ik::bench;
+  auto report = IkReport(1.0, kNaN);
+  report.protocols[1].solvers[0].success_rate = 0.5;
+  const nlohmann::json j = ReportJson({}, report);
+  EXPECT_TRUE(j["shelly"]["mean_ms"].is_null());
+  EXPECT_DOUBLE_EQ(j["shelly"]["random_seed"]["success_rate"].get<double>(), 0.5);
+  EXPECT_EQ(j["goals"].size(), 6u);
+  EXPECT_FALSE(j["goals"][1]["met"].get<bool>());
+  EXPECT_EQ(nlohmann::json::parse(j.dump()), j);
+}
+
+TEST(IkBenchReport, MissingSolverIsAnError) {
+  using namespace shelly::ik::bench;
+  auto report = IkReport(1.0, 0.027);
+  report.protocols[0].solvers.pop_back();
+  EXPECT_THROW(EvaluateGoals({}, report), std::runtime_error);
+}
+
+TEST(CollisionBenchReport, GoalPerCaseAndMissedNamed) {
+  using namespace shelly::collision::bench;
+  CollisionBenchReport report;
+  for (const char* name : {"self", "scene", "octomap"}) {
+    CaseStats c;
+    c.name = name;
+    c.samples = 100;
+    c.median_us = 8.0;
+    report.cases.push_back(c);
+  }
+  auto goals = EvaluateGoals({}, report);
+  ASSERT_EQ(goals.size(), 4u);
+  EXPECT_EQ(goals[0].name, "scene_median_us");
+  for (const auto& g : goals) EXPECT_TRUE(g.met) << g.name;
+  report.cases[2].mismatches_vs_exhaustive = 3;
+  report.cases[1].median_us = kNaN;
+  goals = EvaluateGoals({}, report);
+  EXPECT_FALSE(goals[0].met);
+  EXPECT_EQ(goals[3].name, "octomap_mismatches");
+  EXPECT_FALSE(goals[3].met);
+  std::ostringstream text;
+  PrintReport(text, {}, report);
+  EXPECT_NE(text.str().find("\ngoal octomap_mismatches == 0: MISSED (3)\n"), std::string::npos)
+      << text.str();
+  EXPECT_EQ(LastLine(text.str()), "goals MISSED: scene_median_us, octomap_mismatches");
+  const nlohmann::json j = ReportJson({}, report);
+  EXPECT_TRUE(j["scene_us"].is_null());
+  EXPECT_EQ(j["mismatches"].get<int>(), 3);
+  EXPECT_EQ(nlohmann::json::parse(j.dump()), j);
+}
+
+}  // namespace
