@@ -1,3 +1,20 @@
-# The command line: exit codes and error messages for bad input.
-add_test(NAME executor.cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:shelly>)
-set_tests_properties(executor.cli PROPERTIES LABELS cli)
+# The command line: exit codes, messages and JSON for good and hostile input (cli_test.sh, in
+# four sections that ctest can run side by side).
+foreach(section ik robot perception bench)
+  add_test(NAME executor.cli.${section}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:shelly> ${section})
+  set_tests_properties(executor.cli.${section} PROPERTIES LABELS cli)
+endforeach()
+
+# Where the binary finds its robot files: installed into a temporary prefix, and copied into a
+# tree laid out like the source tree; both run from another folder.
+foreach(mode install copy)
+  add_test(NAME executor.relocation.${mode}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/relocation_test.sh ${mode} ${CMAKE_COMMAND}
+                   ${CMAKE_BINARY_DIR} $<TARGET_FILE:shelly> ${CMAKE_SOURCE_DIR})
+  set_tests_properties(executor.relocation.${mode} PROPERTIES LABELS cli)
+endforeach()
+
+# The benchmark reports (goals, text, JSON) on known figures.
+shelly_add_test(bench_report_test SOURCES bench_report_test.cpp
+                LIBS shelly_ik_bench shelly_collision_bench shelly_perception_bench LABEL cli)
