@@ -69,6 +69,16 @@ KinematicChain::KinematicChain(const RobotModel& model, const std::string& root_
     velocity_[i] = j.velocity;
     home_[i] = j.home;
   }
+
+  // Reach bound: joint origin to joint origin, then the last joint origin to the tip.
+  if (n > 0) p_RJ1_ = joints_[0].p_prev;
+  reach_bound_m_ = X_last_tip_.translation().norm();
+  for (int i = 0; i < n; ++i) {
+    if (i > 0) reach_bound_m_ += joints_[i].p_prev.norm();
+    if (joints_[i].type == JointType::kPrismatic) {
+      reach_bound_m_ += std::max(std::abs(lower_[i]), std::abs(upper_[i]));
+    }
+  }
 }
 
 Eigen::VectorXd KinematicChain::mid_limits() const {

@@ -2,8 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
+#include <vector>
 
 #include "random.h"
 
@@ -120,36 +123,185 @@ TEST_F(RightArmIkTest, AdvanceByZeroReturnsTheSeedWithoutIterating) {
   EXPECT_EQ(r.q, chain_.home());
 }
 
-TEST_F(RightArmIkTest, UnreachableTargetIsAStatusAndStaysWithinLimits) {
+// A position 2 % beyond the farthest tip position of 200 000 random configurations, in that
+// configuration's direction from the first joint: out of reach, but inside reach_bound_m().
+Eigen::Vector3d JustBeyondReach(const KinematicChain& chain) {
+  test::Rng rng(3);
+  Eigen::Vector3d far = chain.first_joint_origin_R();
+  double d_max = 0.0;
+  for (int s = 0; s < 200000; ++s) {
+    const Eigen::Vector3d p =
+        chain.TipPose(rng.Within(chain.lower_limits(), chain.upper_limits())).translation();
+    const double d = (p - chain.first_joint_origin_R()).norm();
+    if (d > d_max) {
+      d_max = d;
+      far = p;
+    }
+  }
+  const Eigen::Vector3d o1 = chain.first_joint_origin_R();
+  return o1 + 1.02 * (far - o1);
+}
+
+TEST_F(RightArmIkTest, TargetOutOfReachButNotProvablySpendsTheBudgetWithinLimits) {
   IkOptions o = Deterministic();
   o.max_iterations = 3000;
+  o.local_minimum_repeats = 0;  // the budget, not the repeated-residual test, ends it
   LmIkSolver solver(chain_, o);
   Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
-  X.translation() << 2.0, -0.2, 1.0;  // 2 m in front of the robot
-  const IkResult r = solver.Solve(IkTarget::Pose6D(X), chain_.home());
+  X.translation() = JustBeyondReach(chain_);
+  ASSERT_LT((X.translation() - chain_.first_joint_origin_R()).norm(), chain_.reach_bound_m());
+  Vector6d w;
+  w << 1, 1, 1, 0, 0, 0;
+  const IkResult r = solver.Solve(IkTarget::Pose6D(X, w), chain_.home());
   EXPECT_EQ(r.status, IkStatus::kBudgetExhausted);
   EXPECT_EQ(r.iterations, 3000);
-  EXPECT_GT(r.translation_error_m, 1.0);
+  EXPECT_GT(r.translation_error_m, 1e-3);
   ExpectWithinLimits(r.q);
 
-  o.max_attempts = 1;  // no restarts: the single attempt stalls in a local minimum
+  o.max_attempts = 1;  // no restarts: the single attempt stalls
   solver.set_options(o);
-  const IkResult r1 = solver.Solve(IkTarget::Pose6D(X), chain_.home());
+  const IkResult r1 = solver.Solve(IkTarget::Pose6D(X, w), chain_.home());
   EXPECT_EQ(r1.status, IkStatus::kLocalMinimum);
   EXPECT_EQ(r1.attempts, 1);
   ExpectWithinLimits(r1.q);
 }
 
-TEST_F(RightArmIkTest, TimeBudgetIsHonoured) {
-  IkOptions o;
-  o.max_time_s = 0.002;
+// reach_bound_m() bounds |tip - first joint origin| for every configuration: recomputed with
+// the model's own link FK (not the chain's), over uniform configurations and every corner of
+// the joint box; and it is not vacuous (the farthest sample is within 5 % of it).
+TEST_F(RightArmIkTest, NoConfigurationPutsTheTipBeyondTheReachBound) {
+  const int tip = model_.link_index("grabPositionHandR");
+  const int j1_child = model_.joint(model_.joint_index(chain_.joint_names()[0])).child_link;
+  std::vector<Eigen::Isometry3d> X_RL;
+  Eigen::VectorXd q_model = model_.home_configuration();
+  auto distance = [&](const Eigen::VectorXd& q) {
+    for (int i = 0; i < chain_.num_joints(); ++i) q_model[chain_.model_q_indices()[i]] = q[i];
+    model_.ForwardKinematicsAllLinks(q_model, &X_RL);
+    // Joint 1's origin: its child link's origin (a joint's motion keeps its origin in place).
+    EXPECT_LT((X_RL[j1_child].translation() - chain_.first_joint_origin_R()).norm(), 1e-12);
+    return (X_RL[tip].translation() - X_RL[j1_child].translation()).norm();
+  };
+  test::Rng rng(11);
+  double d_max = 0.0;
+  for (int s = 0; s < 100000; ++s) {
+    const double d = distance(rng.Within(chain_.lower_limits(), chain_.upper_limits()));
+    ASSERT_LE(d, chain_.reach_bound_m()) << "sample " << s;
+    d_max = std::max(d_max, d);
+  }
+  const int n = chain_.num_joints();
+  for (int corner = 0; corner < (1 << n); ++corner) {
+    Eigen::VectorXd q(n);
+    for (int i = 0; i < n; ++i)
+      q[i] = (corner >> i) & 1 ? chain_.upper_limits()[i] : chain_.lower_limits()[i];
+    ASSERT_LE(distance(q), chain_.reach_bound_m()) << "corner " << corner;
+  }
+  EXPECT_GT(d_max, 0.95 * chain_.reach_bound_m());
+}
+
+TEST_F(RightArmIkTest, ProvablyUnreachableTargetsReturnBeforeIterating) {
+  LmIkSolver solver(chain_, IkOptions{});  // the default, timed options
+  const Eigen::Vector3d o1 = chain_.first_joint_origin_R();
+  const double reach = chain_.reach_bound_m();
+  test::Rng rng(12);
+  for (int s = 0; s < 200; ++s) {
+    Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+    X.translation() = o1 + (reach * 1.001 + 0.01 * s) * rng.UnitVector();
+    Vector6d w = Vector6d::Ones();
+    if (s % 2) w.tail<3>().setZero();
+    const Eigen::VectorXd seed = rng.Within(chain_.lower_limits(), chain_.upper_limits());
+    const IkResult r = solver.Solve(IkTarget::Pose6D(X, w), seed);
+    ASSERT_EQ(r.status, IkStatus::kUnreachable) << "sample " << s;
+    EXPECT_EQ(r.iterations, 0);
+    EXPECT_EQ(r.attempts, 0);
+    EXPECT_EQ(r.q, seed);
+    EXPECT_NEAR(r.translation_error_m,
+                (chain_.TipPose(seed).translation() - X.translation()).norm(), 1e-9);
+  }
+  // ADVANCEAXIS farther than the reach from wherever the seed is.
+  const IkResult adv =
+      solver.Solve(IkTarget::AdvanceAxis(Eigen::Vector3d(0, 0, 2), 2.0 * reach), chain_.home());
+  EXPECT_EQ(adv.status, IkStatus::kUnreachable);
+  EXPECT_EQ(adv.iterations, 0);
+  // The largest accepted target is still a status, not an error.
+  Eigen::Isometry3d huge = Eigen::Isometry3d::Identity();
+  huge.translation() << kMaxTargetNorm, 0, 0;
+  EXPECT_EQ(solver.Solve(IkTarget::Pose6D(huge), chain_.home()).status, IkStatus::kUnreachable);
+  EXPECT_EQ(
+      solver.Solve(IkTarget::AdvanceAxis(Eigen::Vector3d::UnitX(), -kMaxTargetNorm), chain_.home())
+          .status,
+      IkStatus::kUnreachable);
+}
+
+TEST_F(RightArmIkTest, OnlyConstrainedComponentsCountForReach) {
+  LmIkSolver solver(chain_, Deterministic());
+  // x is 10 m away but free (weight 0); y and z are those of the home pose: reachable.
+  Eigen::Isometry3d X = chain_.TipPose(chain_.home());
+  X.translation().x() += 10.0;
+  Vector6d w;
+  w << 0, 1, 1, 0, 0, 0;
+  const IkResult r = solver.Solve(IkTarget::Pose6D(X, w), chain_.home());
+  EXPECT_EQ(r.status, IkStatus::kConverged);
+  // A target just outside the bound on a single constrained axis is provably unreachable.
+  Eigen::Isometry3d Y = Eigen::Isometry3d::Identity();
+  Y.translation() = chain_.first_joint_origin_R();
+  Y.translation().z() += chain_.reach_bound_m() + 1e-3;
+  Y.translation().x() += 100.0;  // free
+  w << 0, 0, 1, 0, 0, 0;
+  EXPECT_EQ(solver.Solve(IkTarget::Pose6D(Y, w), chain_.home()).status, IkStatus::kUnreachable);
+}
+
+// A reachable position with an orientation the wrist cannot take (the home hand turned by
+// pi about the root z axis): every restart ends in the same residual, and the solve says so
+// long before its iteration budget.
+TEST_F(RightArmIkTest, RepeatedResidualEndsAsLocalMinimum) {
+  IkOptions o = Deterministic();
+  o.max_iterations = 100000;
   LmIkSolver solver(chain_, o);
-  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
-  X.translation() << 2.0, -0.2, 1.0;
+  Eigen::Isometry3d X = chain_.TipPose(chain_.home());
+  X.linear() = Eigen::AngleAxisd(3.14159, Eigen::Vector3d::UnitZ()).toRotationMatrix() * X.linear();
+  ASSERT_LT((X.translation() - chain_.first_joint_origin_R()).norm(), chain_.reach_bound_m());
   const IkResult r = solver.Solve(IkTarget::Pose6D(X), chain_.home());
-  EXPECT_EQ(r.status, IkStatus::kBudgetExhausted);
-  EXPECT_GE(r.time_s, 0.002);
-  EXPECT_GT(r.attempts, 1);
+  EXPECT_EQ(r.status, IkStatus::kLocalMinimum);
+  EXPECT_GE(r.attempts, o.local_minimum_repeats);
+  EXPECT_LT(r.iterations, 5000);
+  EXPECT_GT(r.rotation_error_rad, 0.05);
+  ExpectWithinLimits(r.q);
+  // The same residual, not a budget artefact: with the test off the budget is spent, and no
+  // answer found with 20x the iterations is better than a relative 1e-4.
+  o.local_minimum_repeats = 0;
+  o.max_iterations = 20 * std::max(r.iterations, 1000);
+  solver.set_options(o);
+  const IkResult full = solver.Solve(IkTarget::Pose6D(X), chain_.home());
+  EXPECT_EQ(full.status, IkStatus::kBudgetExhausted);
+  const double L = o.rotation_scale_m;
+  const double F = std::pow(r.translation_error_m, 2) + std::pow(L * r.rotation_error_rad, 2);
+  const double F_full =
+      std::pow(full.translation_error_m, 2) + std::pow(L * full.rotation_error_rad, 2);
+  EXPECT_GT(F_full, F * (1.0 - 1e-4));
+}
+
+// The wall-clock budget is honoured from above (and is spent: the target is not solvable).
+// Not a speed test: the margin is 10 ms, far more than one attempt (40 iterations, ~0.1 ms).
+TEST_F(RightArmIkTest, TimeBudgetIsHonoured) {
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.translation() = JustBeyondReach(chain_);
+  Vector6d w;
+  w << 1, 1, 1, 0, 0, 0;
+  for (const double budget : {0.001, 0.002, 0.005}) {
+    IkOptions o;
+    o.max_time_s = budget;
+    o.local_minimum_repeats = 0;
+    LmIkSolver solver(chain_, o);
+    const auto t0 = std::chrono::steady_clock::now();
+    const IkResult r = solver.Solve(IkTarget::Pose6D(X, w), chain_.home());
+    const double outside =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    EXPECT_EQ(r.status, IkStatus::kBudgetExhausted);
+    EXPECT_GE(r.time_s, budget);
+    EXPECT_LE(r.time_s, outside);
+    EXPECT_LE(outside, budget + 0.010) << "budget " << budget;
+    EXPECT_GT(r.attempts, 1);
+  }
 }
 
 TEST_F(RightArmIkTest, SameSeedSameAnswer) {
@@ -228,6 +380,43 @@ TEST_F(IkBadInputTest, NonFiniteTargetsNameTheField) {
                 "target.direction");
   ExpectInvalid(Solve(IkTarget::AdvanceAxis(Eigen::Vector3d::UnitZ(), kNaN), chain_.home()),
                 "target.distance");
+}
+
+// Finite but too large for the error computation (its squares would overflow): input errors
+// naming the field, never a converged answer with an infinite error or an unmoved tip.
+TEST_F(IkBadInputTest, OverflowingTargetsNameTheField) {
+  Eigen::Isometry3d X = Reachable();
+  X.translation() << 1e308, 0, 0.8;
+  ExpectInvalid(Solve(IkTarget::Pose6D(X), chain_.home()), "target.pose.translation");
+  X.translation() << 0, -2 * kMaxTargetNorm, 0.8;
+  ExpectInvalid(Solve(IkTarget::Pose6D(X), chain_.home()), "target.pose.translation");
+  ExpectInvalid(Solve(IkTarget::AdvanceAxis(Eigen::Vector3d::UnitX(), 1e308), chain_.home()),
+                "target.distance");
+  ExpectInvalid(Solve(IkTarget::AdvanceAxis(Eigen::Vector3d::UnitX(), -1e151), chain_.home()),
+                "target.distance");
+  ExpectInvalid(Solve(IkTarget::AdvanceAxis(Eigen::Vector3d(1e308, 1e308, 0), 0.05), chain_.home()),
+                "target.direction");
+  ExpectInvalid(Solve(IkTarget::AlignAxis(Eigen::Vector3d(0, 0, 1e308), Eigen::Vector3d::UnitX()),
+                      chain_.home()),
+                "target.axis");
+  ExpectInvalid(Solve(IkTarget::AlignAxis(Eigen::Vector3d::UnitZ(), Eigen::Vector3d(1e200, 0, 0)),
+                      chain_.home()),
+                "target.direction");
+  // Large directions within the limit are only directions: the same answer as the unit one.
+  const IkResult big =
+      Solve(IkTarget::AdvanceAxis(Eigen::Vector3d(1e149, 0, 0), 0.01), chain_.mid_limits());
+  const IkResult unit =
+      Solve(IkTarget::AdvanceAxis(Eigen::Vector3d::UnitX(), 0.01), chain_.mid_limits());
+  EXPECT_EQ(big.status, IkStatus::kConverged);
+  EXPECT_EQ(big.q, unit.q);
+}
+
+TEST(IkStatusTest, EveryStatusHasItsOwnName) {
+  const IkStatus all[] = {IkStatus::kConverged, IkStatus::kLocalMinimum, IkStatus::kBudgetExhausted,
+                          IkStatus::kInvalidInput, IkStatus::kUnreachable};
+  const std::string names[] = {"converged", "local_minimum", "budget_exhausted", "invalid_input",
+                               "unreachable"};
+  for (int i = 0; i < 5; ++i) EXPECT_EQ(ToString(all[i]), names[i]);
 }
 
 TEST_F(IkBadInputTest, ZeroAxesAndBadWeightsNameTheField) {

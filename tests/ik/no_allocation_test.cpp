@@ -1,7 +1,9 @@
 // Hot paths allocate nothing: forward kinematics, the Jacobian, and the LM iterations (Solve
 // allocates its result only, however many iterations it runs). Counts every global operator
-// new in this executable.
+// new and every C allocation (malloc & co., what Eigen uses) in this executable.
 #include <gtest/gtest.h>
+
+#include <vector>
 
 #include "count_allocations.h"
 #include "random.h"
@@ -27,22 +29,42 @@ TEST(NoAllocationTest, ForwardKinematicsAndJacobianAllocateNothing) {
   EXPECT_EQ(test::g_allocations.load() - before, 0);
 }
 
+// A position-only target 2 % beyond the farthest reach of 20 000 random configurations: not
+// provably unreachable, so it runs the whole iteration budget.
+Eigen::Isometry3d JustBeyondReach(const KinematicChain& chain) {
+  test::Rng rng(3);
+  const Eigen::Vector3d o1 = chain.first_joint_origin_R();
+  Eigen::Vector3d far = o1;
+  for (int s = 0; s < 20000; ++s) {
+    const Eigen::Vector3d p =
+        chain.TipPose(rng.Within(chain.lower_limits(), chain.upper_limits())).translation();
+    if ((p - o1).norm() > (far - o1).norm()) far = p;
+  }
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.translation() = o1 + 1.02 * (far - o1);
+  return X;
+}
+
+// Every path through Solve (converged, budget, local minimum, unreachable; every target type)
+// allocates the same: the result's joint vector and nothing per iteration or per attempt.
 TEST(NoAllocationTest, SolveAllocationsDoNotGrowWithIterations) {
   const RobotModel model = RobotModel::FromUrdfFile(SHELLY_URDF);
   const KinematicChain chain(model, "base_link", "grabPositionHandR");
   IkOptions o;
   o.max_time_s = 0.0;
   o.max_iterations = 5000;
+  o.local_minimum_repeats = 0;
   LmIkSolver solver(chain, o);
   test::Rng rng(2);
-  Eigen::Isometry3d far = Eigen::Isometry3d::Identity();
-  far.translation() << 2.0, 0.0, 1.0;  // unreachable: runs the whole iteration budget
-  std::vector<IkTarget> targets = {IkTarget::Pose6D(far)};
+  Vector6d position_only;
+  position_only << 1, 1, 1, 0, 0, 0;
+  std::vector<IkTarget> targets = {IkTarget::Pose6D(JustBeyondReach(chain), position_only)};
   for (int i = 0; i < 20; ++i) {
     targets.push_back(
         IkTarget::Pose6D(chain.TipPose(rng.Within(chain.lower_limits(), chain.upper_limits()))));
   }
   targets.push_back(IkTarget::AlignAxis(Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitX()));
+  targets.push_back(IkTarget::AdvanceAxis(Eigen::Vector3d::UnitZ(), 0.02));
   const Eigen::VectorXd seed = chain.mid_limits();
   long reference = -1;
   for (const auto& t : targets) {
@@ -51,11 +73,44 @@ TEST(NoAllocationTest, SolveAllocationsDoNotGrowWithIterations) {
     const long used = test::g_allocations.load() - before;
     if (reference < 0) {
       reference = used;
+      EXPECT_EQ(r.status, IkStatus::kBudgetExhausted);
       EXPECT_EQ(r.iterations, 5000);
+      EXPECT_GT(r.attempts, 10);
     }
     EXPECT_EQ(used, reference) << "iterations " << r.iterations;
   }
-  EXPECT_LE(reference, 2);  // the result's joint vector
+  EXPECT_LE(reference, 1);  // the result's joint vector
+}
+
+TEST(NoAllocationTest, UnreachableAndLocalMinimumPathsAllocateOnlyTheResult) {
+  const RobotModel model = RobotModel::FromUrdfFile(SHELLY_URDF);
+  const KinematicChain chain(model, "base_link", "grabPositionHandR");
+  IkOptions o;
+  o.max_time_s = 0.0;
+  o.max_iterations = 100000;
+  LmIkSolver solver(chain, o);
+  const Eigen::VectorXd seed = chain.home();
+  // Provably unreachable: 2 m in front of the robot.
+  Eigen::Isometry3d far = Eigen::Isometry3d::Identity();
+  far.translation() << 2.0, 0.0, 1.0;
+  // A reachable position with an orientation the wrist cannot take: repeated residual.
+  Eigen::Isometry3d twisted = chain.TipPose(seed);
+  twisted.linear() =
+      Eigen::AngleAxisd(3.14159, Eigen::Vector3d::UnitZ()).toRotationMatrix() * twisted.linear();
+  const IkTarget targets[] = {IkTarget::Pose6D(far), IkTarget::Pose6D(twisted),
+                              IkTarget::AdvanceAxis(Eigen::Vector3d::UnitX(), 5.0)};
+  const IkStatus expected[] = {IkStatus::kUnreachable, IkStatus::kLocalMinimum,
+                               IkStatus::kUnreachable};
+  for (int i = 0; i < 3; ++i) {
+    const long before = test::g_allocations.load();
+    const IkResult r = solver.Solve(targets[i], seed);
+    const long used = test::g_allocations.load() - before;
+    EXPECT_EQ(r.status, expected[i]) << "target " << i;
+    EXPECT_LE(used, 1) << "target " << i << ": " << ToString(r.status);
+    if (r.status == IkStatus::kLocalMinimum) {
+      EXPECT_GT(r.attempts, 1);
+    }
+  }
 }
 
 }  // namespace

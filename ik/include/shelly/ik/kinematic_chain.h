@@ -48,6 +48,16 @@ class KinematicChain {
   /// True for a revolute/continuous joint, false for prismatic.
   bool is_revolute(int i) const { return joints_[i].type != JointType::kPrismatic; }
 
+  /// Origin of the first joint's frame J_1 in the root frame, m. Constant: no joint of the
+  /// chain moves it (a joint's own motion leaves its origin in place).
+  const Eigen::Vector3d& first_joint_origin_R() const { return p_RJ1_; }
+  /// Upper bound on |p_RT(q) - first_joint_origin_R()| over every configuration, m: the sum of
+  /// the fixed offsets |p| from each joint origin to the next and from the last joint origin to
+  /// the tip (URDF <origin xyz> of the joints in between, composed), plus max(|lower|, |upper|)
+  /// of each prismatic joint. Rotations preserve lengths, so by the triangle inequality no
+  /// configuration puts the tip farther. +inf if a prismatic limit is infinite.
+  double reach_bound_m() const { return reach_bound_m_; }
+
   ChainWorkspace MakeWorkspace() const;
 
   /// Forward kinematics for `q` (size num_joints(), radians / metres); fills every field of
@@ -76,6 +86,8 @@ class KinematicChain {
   std::vector<int> model_q_indices_;
   Eigen::Isometry3d X_last_tip_ = Eigen::Isometry3d::Identity();  ///< last moving frame -> tip
   Eigen::VectorXd lower_, upper_, velocity_, home_;
+  Eigen::Vector3d p_RJ1_ = Eigen::Vector3d::Zero();
+  double reach_bound_m_ = 0.0;
 };
 
 }  // namespace shelly::ik

@@ -3,15 +3,31 @@
 // done right.
 //
 // @par External documentation
-// M. Lourakis, A. Argyros, "Is Levenberg-Marquardt the most efficient optimization algorithm
-// for implementing bundle adjustment?", ICCV 2005; M. Lourakis, "levmar: Levenberg-Marquardt
-// nonlinear least squares algorithms in C/C++" (2004), whose damping initialisation
-// mu0 = tau * max diag(J^T W J), gain ratio rho, mu/nu updates and stopping tests are used
-// here. Box constraints follow the projected LM idea of levmar's dlevmar_bc_der and of
-// C. Kanzow, N. Yamashita, M. Fukushima, "Levenberg-Marquardt methods with strong local
-// convergence properties for solving nonlinear equations with convex constraints", J. Comput.
-// Appl. Math. 172 (2004). Random restarts as in P. Beeson, B. Ames, "TRAC-IK: An open-source
-// library for improved solving of generic inverse kinematics", Humanoids 2015.
+// What is taken from where, and nothing more:
+// - M. Lourakis, "levmar: Levenberg-Marquardt nonlinear least squares algorithms in C/C++"
+//   (2004), itself following K. Madsen, H. B. Nielsen, O. Tingleff, "Methods for non-linear
+//   least squares problems" (2004): the damping initialisation mu0 = tau * max diag(J^T W J),
+//   the gain ratio rho = (F - F_new) / (predicted decrease) with a step accepted iff rho > 0,
+//   Nielsen's update (accepted: mu *= max(1/3, 1 - (2 rho - 1)^3), nu = 2; rejected: mu *= nu,
+//   nu *= 2), and levmar's gradient test ||g||_inf <= epsilon_gradient and step test
+//   ||dq|| <= epsilon_step (||q|| + epsilon_step).
+// - Bounds: the projection of the damped step onto the box [lower, upper], as in the projected
+//   LM method of C. Kanzow, N. Yamashita, M. Fukushima, "Levenberg-Marquardt methods with
+//   strong local convergence properties for solving nonlinear equations with convex
+//   constraints", J. Comput. Appl. Math. 172 (2004), which levmar's dlevmar_bc_der implements.
+//   Not taken: their (and levmar's) projected-gradient line search when the projected step
+//   fails; here a failed step is rejected and the damping grows. The active set below, the
+//   stall window, the restart policy, the reach bound (kUnreachable) and the repeated-residual
+//   test (kLocalMinimum) are this file's own.
+// - Restarts from configurations drawn uniformly within the limits, and the benchmark protocol
+//   (ik/bench), follow P. Beeson, B. Ames, "TRAC-IK: An open-source library for improved
+//   solving of generic inverse kinematics", Humanoids 2015.
+//
+// Honesty of the status: every trial point is evaluated into a candidate buffer and becomes
+// the current state only when accepted (the buffers are swapped), so the convergence test, the
+// stall test and the fallback answer only ever read accepted points; a non-finite error is
+// never converged (every comparison is written so that NaN fails it). kConverged means: the
+// answer's error, recomputed from the answer's q, is within tolerance.
 //
 // Joint limits: every iterate is kept inside the box [lower, upper]. Each iteration splits the
 // joints into an active set (at a bound, with the descent direction pointing out of the box)
@@ -46,10 +62,18 @@ namespace shelly::ik {
 constexpr int kMaxIkJoints = 16;
 
 enum class IkStatus {
-  kConverged = 0,        ///< every constrained error component within tolerance
-  kLocalMinimum = 1,     ///< all attempts allowed stalled (gradient or step vanished)
+  kConverged = 0,  ///< every constrained error component within tolerance (finite)
+  /// All attempts allowed ended without convergence (max_attempts reached), or
+  /// `local_minimum_repeats` attempts ended at the same lowest cost (see IkOptions).
+  kLocalMinimum = 1,
   kBudgetExhausted = 2,  ///< iteration or time budget spent without convergence
-  kInvalidInput = 3,     ///< a NaN/Inf, a seed outside limits, a zero axis...; see message
+  /// A NaN/Inf, a target too large for the error computation (> kMaxTargetNorm), a seed
+  /// outside limits, a zero axis...; see message.
+  kInvalidInput = 3,
+  /// Provably out of reach: the constrained components of the target position are farther
+  /// from the chain's first joint than KinematicChain::reach_bound_m() (plus the tolerance).
+  /// Returned before any iteration (iterations == 0, attempts == 0, q = the seed).
+  kUnreachable = 4,
 };
 const char* ToString(IkStatus status);
 
@@ -59,6 +83,11 @@ enum class TargetType {
   kAdvanceAxis,  ///< move the tip a distance along a direction from the seed's pose
 };
 const char* ToString(TargetType type);
+
+/// Largest accepted norm of a target's translation (m), ADVANCEAXIS distance (m), and of an
+/// axis or direction vector: beyond it, squared norms in the error computation could overflow
+/// (DBL_MAX is about 1.8e308). Larger values are kInvalidInput naming the field.
+constexpr double kMaxTargetNorm = 1e150;
 
 /// An IK target in the chain's root frame. Build with the factory functions.
 struct IkTarget {
@@ -98,6 +127,19 @@ struct IkOptions {
   int max_iterations = 100000;  ///< >= 1: over all attempts
   double max_time_s = 0.005;    ///< wall-clock budget in seconds; <= 0: none (deterministic)
   int max_attempts = 100000;    ///< >= 1: the seed, then seeded random restarts
+  /// >= 0 (0: off). The solve ends as kLocalMinimum when this many attempts ended without
+  /// converging at "the same" lowest cost, with no attempt in between finding a lower one:
+  /// an attempt's final (accepted) weighted cost F = 0.5 ||S e||^2 is "the same" as the lowest
+  /// cost F_best seen so far when |F - F_best| <= local_minimum_rel_tol * min(F, F_best); a
+  /// lower F that is not the same restarts the count at 1 (that attempt); a higher one leaves
+  /// it. Attempts cut by the budget do not count.
+  /// So that stalled attempts end at their minimum rather than anywhere on the plateau, an
+  /// attempt that stalls within 1 % of the lowest cost so far (or is the first to stall) is
+  /// polished: LM continues without the stall window until an accepted step lowers the cost by
+  /// less than a relative 1e-3 * local_minimum_rel_tol, or levmar's tests end it, or
+  /// max_iterations_per_attempt more iterations are spent (all counted in the budgets).
+  int local_minimum_repeats = 8;
+  double local_minimum_rel_tol = 1e-6;  ///< >= 0, see local_minimum_repeats
   /// >= 1. After a restart (not the seed's own attempt) converges, keep restarting until this
   /// many solutions are found (or the budget ends) and return the one closest to the seed
   /// (Euclidean in joint space). A solution reached from the seed itself returns at once.
@@ -140,17 +182,33 @@ class LmIkSolver {
 
   enum class AttemptEnd { kConverged, kStalled, kBudget };
 
+  // One evaluated point: FK, 6-D error e, scaled residual r = S e, cost F = 0.5 ||r||^2
+  // (+inf when e is not finite).
+  struct Evaluation {
+    ChainWorkspace ws;
+    Vector6d e = Vector6d::Zero();
+    Vector6d r = Vector6d::Zero();
+    Eigen::Vector3d u = Eigen::Vector3d::UnitZ();  // current tool axis (ALIGNAXIS)
+    double F = 0.0;
+  };
+
   std::string Validate(const IkTarget& target, const Eigen::Ref<const Eigen::VectorXd>& seed) const;
-  // Evaluates FK, error and scaled residual at x; returns the cost 0.5 ||r||^2.
-  double Evaluate(const VecN& x);
-  void Linearize();  // J_r, A = J_r^T J_r, g = J_r^T r at the last evaluated state
-  bool IsConverged() const;
-  AttemptEnd RunAttempt(VecN* x, bool from_seed, int* total_iterations, double t_start);
+  // True if the constrained target position is farther from the first joint than the reach.
+  bool ProvablyUnreachable() const;
+  void Evaluate(const VecN& x, Evaluation* ev) const;
+  void Linearize();  // J_r, A = J_r^T J_r, g = J_r^T r at the current (accepted) point
+  bool IsConverged(const Evaluation& ev) const;
+  // One LM run from *x. `polish`: no stall window; ends when an accepted step lowers the cost
+  // by less than a relative 1e-3 * local_minimum_rel_tol (a minimum reached) or by the tests.
+  AttemptEnd RunAttempt(VecN* x, bool from_seed, bool polish, int* total_iterations,
+                        double t_start);
   double Elapsed(double t_start) const;
+  Evaluation& current() { return evals_[current_]; }
+  Evaluation& candidate() { return evals_[1 - current_]; }
+  void AcceptCandidate() { current_ = 1 - current_; }
 
   KinematicChain chain_;
   IkOptions options_;
-  ChainWorkspace ws_;
   Matrix6Xd J_geo_;
   // Resolved target of the current Solve.
   TargetType type_ = TargetType::kPose6D;
@@ -159,9 +217,10 @@ class LmIkSolver {
   Vector6d scale_;          // S diagonal
   Eigen::Vector3d axis_T_;  // unit
   Eigen::Vector3d dir_R_;   // unit
+  // The accepted point (evals_[current_]) and the trial point (the other one).
+  Evaluation evals_[2];
+  int current_ = 0;
   // Scratch (fixed capacity).
-  Vector6d e_, r_;
-  Eigen::Vector3d u_;  // current tool axis (ALIGNAXIS)
   Mat6N Jr_;
   MatN A_, M_;
   VecN g_, delta_, x_new_, lo_, hi_;
