@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <ctime>
 #include <limits>
 #include <vector>
 
@@ -280,8 +281,18 @@ TEST_F(RightArmIkTest, RepeatedResidualEndsAsLocalMinimum) {
   EXPECT_GT(F_full, F * (1.0 - 1e-4));
 }
 
+double ThreadCpuSeconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
 // The wall-clock budget is honoured from above (and is spent: the target is not solvable).
-// Not a speed test: the margin is 10 ms, far more than one attempt (40 iterations, ~0.1 ms).
+// Not a speed test. The work done is bounded by the thread's CPU time, which a loaded machine
+// cannot inflate: at most the budget plus 5 ms (one attempt is 40 iterations, ~0.1 ms). The
+// wall-clock time seen from outside includes whatever the scheduler took away from the thread,
+// so its margin is generous (50 ms); a solver that ignored the budget would run its 100 000
+// iterations (~0.1 s) and fail both.
 TEST_F(RightArmIkTest, TimeBudgetIsHonoured) {
   Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
   X.translation() = JustBeyondReach(chain_);
@@ -292,15 +303,18 @@ TEST_F(RightArmIkTest, TimeBudgetIsHonoured) {
     o.max_time_s = budget;
     o.local_minimum_repeats = 0;
     LmIkSolver solver(chain_, o);
+    const double cpu0 = ThreadCpuSeconds();
     const auto t0 = std::chrono::steady_clock::now();
     const IkResult r = solver.Solve(IkTarget::Pose6D(X, w), chain_.home());
     const double outside =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double cpu = ThreadCpuSeconds() - cpu0;
     EXPECT_EQ(r.status, IkStatus::kBudgetExhausted);
+    EXPECT_LT(r.iterations, o.max_iterations);  // the clock ended it
     EXPECT_GE(r.time_s, budget);
     EXPECT_LE(r.time_s, outside);
-    EXPECT_LE(outside, budget + 0.010) << "budget " << budget;
-    EXPECT_GT(r.attempts, 1);
+    EXPECT_LE(cpu, budget + 0.005) << "budget " << budget;
+    EXPECT_LE(outside, budget + 0.050) << "budget " << budget;
   }
 }
 
