@@ -390,7 +390,9 @@ void PrintStatsJson(std::ostream& o, const shelly::ik::bench::SolverStats& s) {
   o << "\"samples\": " << s.samples << ", \"success_rate\": " << s.success_rate
     << ", \"mean_ms\": " << s.mean_ms << ", \"median_ms\": " << s.median_ms
     << ", \"p95_ms\": " << s.p95_ms
-    << ", \"converged_outside_limits\": " << s.converged_outside_limits;
+    << ", \"converged_outside_limits\": " << s.converged_outside_limits
+    << ", \"reported_successes\": " << s.reported_successes
+    << ", \"status_mismatches\": " << s.status_mismatches;
 }
 
 int CmdBenchIk(Args args) {
@@ -419,6 +421,8 @@ int CmdBenchIk(Args args) {
   shelly::ik::bench::PlotIkBenchmark(report, opt.budget_s, png);
   const auto& p1 = report.protocols.at(0).solvers;
   const auto& p2 = report.protocols.at(1).solvers;
+  const auto& p3 = report.protocols.at(2).solvers;
+  const auto& unreachable = report.unreachable;
   if (json) {
     std::ostringstream o;
     o.precision(6);
@@ -428,8 +432,14 @@ int CmdBenchIk(Args args) {
       PrintStatsJson(o, p1[i]);
       o << ", \"random_seed\": {";
       PrintStatsJson(o, p2[i]);
+      o << "}, \"mid_limits_seed_iterations\": {";
+      PrintStatsJson(o, p3[i]);
       o << "}}";
     }
+    o << ", \"unreachable\": {\"samples\": " << unreachable.samples
+      << ", \"unreachable\": " << unreachable.unreachable
+      << ", \"iterations\": " << unreachable.iterations << ", \"mean_ms\": " << unreachable.mean_ms
+      << ", \"max_ms\": " << unreachable.max_ms << "}";
     o << "}\n";
     std::cout << o.str();
   } else {
@@ -439,23 +449,38 @@ int CmdBenchIk(Args args) {
         opt.root_link.c_str(), opt.tip_link.c_str(), opt.samples,
         static_cast<unsigned long long>(opt.seed), opt.budget_s * 1e3);
     for (const auto& pr : report.protocols) {
-      std::printf("\n%s\n  %-10s %9s %10s %10s %10s %16s\n", pr.protocol.c_str(), "solver",
-                  "success", "mean ms", "median ms", "p95 ms", "outside limits");
+      std::printf("\n%s (%s %g)\n  %-10s %9s %10s %10s %10s %16s %10s %18s\n", pr.protocol.c_str(),
+                  pr.max_iterations > 0 ? "max iterations" : "budget ms",
+                  pr.max_iterations > 0 ? pr.max_iterations : pr.budget_s * 1e3, "solver",
+                  "success", "mean ms", "median ms", "p95 ms", "outside limits", "reported",
+                  "status mismatches");
       for (const auto& s : pr.solvers) {
-        std::printf("  %-10s %8.2f%% %10.4f %10.4f %10.4f %16d\n", s.name.c_str(),
+        std::printf("  %-10s %8.2f%% %10.4f %10.4f %10.4f %16d %10d %18d\n", s.name.c_str(),
                     100.0 * s.success_rate, s.mean_ms, s.median_ms, s.p95_ms,
-                    s.converged_outside_limits);
+                    s.converged_outside_limits, s.reported_successes, s.status_mismatches);
       }
+      std::printf("  shelly statuses:");
+      for (const auto& [status, count] : pr.solvers.at(0).statuses)
+        std::printf(" %s %d", status.c_str(), count);
+      std::printf("\n");
     }
+    std::printf(
+        "\nprovably unreachable targets (shelly): %d of %d unreachable, %ld iterations, mean "
+        "%.4f ms, max %.4f ms\n",
+        unreachable.unreachable, unreachable.samples, unreachable.iterations, unreachable.mean_ms,
+        unreachable.max_ms);
     std::printf("\nsaved %s (success rate against time budget)\n", png.c_str());
     std::printf(
-        "goal (shelly, mid_limits_seed): success >= 99.90%%, mean <= 0.1000 ms, ahead of both KDL "
-        "solvers\n");
+        "goal (shelly, mid_limits_seed and mid_limits_seed_iterations): success >= 99.90%%, "
+        "mean <= 0.1000 ms, ahead of both KDL solvers\n");
   }
-  const auto& us = p1[0];
-  const bool ahead = us.success_rate > p1[1].success_rate && us.success_rate > p1[2].success_rate &&
-                     us.mean_ms < p1[1].mean_ms && us.mean_ms < p1[2].mean_ms;
-  const bool goal = us.success_rate >= 0.999 && us.mean_ms <= 0.1 && ahead;
+  auto meets = [](const std::vector<shelly::ik::bench::SolverStats>& p) {
+    const auto& us = p[0];
+    const bool ahead = us.success_rate > p[1].success_rate && us.success_rate > p[2].success_rate &&
+                       us.mean_ms < p[1].mean_ms && us.mean_ms < p[2].mean_ms;
+    return us.success_rate >= 0.999 && us.mean_ms <= 0.1 && ahead;
+  };
+  const bool goal = meets(p1) && meets(p3);
   if (!json) std::printf("goal %s\n", goal ? "met" : "MISSED");
   return goal ? kExitOk : kExitFailure;
 }
