@@ -162,5 +162,36 @@ TEST(SyntheticChainTest, ContinuousJointHasInfiniteLimitsAndZeroMidpoint) {
   EXPECT_DOUBLE_EQ(chain.mid_limits()[1], 0.0);
 }
 
+// The reach bound counts fixed offsets between joint origins (not the one before joint 1) and
+// a prismatic joint's largest travel: known answer on a small model, and sampled tips never
+// beyond it.
+TEST(ReachBoundTest, KnownAnswerWithAPrismaticJoint) {
+  const char* xml = R"(<robot name="reach">
+  <link name="base"/><link name="l1"/><link name="l2"/><link name="l3"/><link name="tip"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
+    <origin xyz="5 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <joint name="j2" type="prismatic"><parent link="l1"/><child link="l2"/>
+    <origin xyz="0.3 0.4 0"/><axis xyz="1 0 0"/>
+    <limit lower="-0.2" upper="0.5" effort="1" velocity="1"/></joint>
+  <joint name="j3" type="revolute"><parent link="l2"/><child link="l3"/>
+    <origin xyz="0 0 0.1"/><axis xyz="0 1 0"/>
+    <limit lower="-2" upper="2" effort="1" velocity="1"/></joint>
+  <joint name="f" type="fixed"><parent link="l3"/><child link="tip"/>
+    <origin xyz="0 0.2 0"/></joint>
+</robot>)";
+  const RobotModel model = RobotModel::FromUrdfString(xml, "reach.urdf");
+  const KinematicChain chain(model, "base", "tip");
+  EXPECT_TRUE(chain.first_joint_origin_R().isApprox(Eigen::Vector3d(5, 0, 0)));
+  // |(0.3, 0.4, 0)| + max(|-0.2|, |0.5|) + |(0, 0, 0.1)| + |(0, 0.2, 0)|
+  EXPECT_NEAR(chain.reach_bound_m(), 0.5 + 0.5 + 0.1 + 0.2, 1e-15);
+  test::Rng rng(4);
+  for (int s = 0; s < 10000; ++s) {
+    const Eigen::VectorXd q = rng.Within(chain.lower_limits(), chain.upper_limits());
+    ASSERT_LE((chain.TipPose(q).translation() - chain.first_joint_origin_R()).norm(),
+              chain.reach_bound_m());
+  }
+}
+
 }  // namespace
 }  // namespace shelly::ik

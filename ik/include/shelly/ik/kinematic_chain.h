@@ -55,7 +55,7 @@ class KinematicChain {
   /// the fixed offsets |p| from each joint origin to the next and from the last joint origin to
   /// the tip (URDF <origin xyz> of the joints in between, composed), plus max(|lower|, |upper|)
   /// of each prismatic joint. Rotations preserve lengths, so by the triangle inequality no
-  /// configuration puts the tip farther. +inf if a prismatic limit is infinite.
+  /// configuration puts the tip farther.
   double reach_bound_m() const { return reach_bound_m_; }
 
   ChainWorkspace MakeWorkspace() const;

@@ -9,16 +9,18 @@
 //   least squares problems" (2004): the damping initialisation mu0 = tau * max diag(J^T W J),
 //   the gain ratio rho = (F - F_new) / (predicted decrease) with a step accepted iff rho > 0,
 //   Nielsen's update (accepted: mu *= max(1/3, 1 - (2 rho - 1)^3), nu = 2; rejected: mu *= nu,
-//   nu *= 2), and levmar's gradient test ||g||_inf <= epsilon_gradient and step test
-//   ||dq|| <= epsilon_step (||q|| + epsilon_step).
+//   nu *= 2), the gradient test ||g||_inf <= epsilon_gradient, and the step test in Madsen et
+//   al.'s form ||dq|| <= epsilon_step (||q|| + epsilon_step). levmar's other tests (on ||e||
+//   and the relative cost reduction) are not used; the tolerance test below replaces them.
 // - Bounds: the projection of the damped step onto the box [lower, upper], as in the projected
 //   LM method of C. Kanzow, N. Yamashita, M. Fukushima, "Levenberg-Marquardt methods with
 //   strong local convergence properties for solving nonlinear equations with convex
 //   constraints", J. Comput. Appl. Math. 172 (2004), which levmar's dlevmar_bc_der implements.
 //   Not taken: their (and levmar's) projected-gradient line search when the projected step
 //   fails; here a failed step is rejected and the damping grows. The active set below, the
-//   stall window, the restart policy, the reach bound (kUnreachable) and the repeated-residual
-//   test (kLocalMinimum) are this file's own.
+//   stall window, the restart policy, the reach bound (kUnreachable), the repeated-residual
+//   test and its polishing (kLocalMinimum), and the per-component tolerance test are this
+//   file's own; no source is claimed for them.
 // - Restarts from configurations drawn uniformly within the limits, and the benchmark protocol
 //   (ik/bench), follow P. Beeson, B. Ames, "TRAC-IK: An open-source library for improved
 //   solving of generic inverse kinematics", Humanoids 2015.
