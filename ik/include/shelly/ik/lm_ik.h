@@ -151,11 +151,15 @@ struct IkOptions {
 
 struct IkResult {
   IkStatus status = IkStatus::kInvalidInput;
-  Eigen::VectorXd q;                 ///< solution, or best configuration found; within limits
-  double translation_error_m = 0.0;  ///< norm of the constrained translation error, m
-  double rotation_error_rad = 0.0;   ///< norm of the constrained rotation error, rad
-  int iterations = 0;                ///< LM iterations, all attempts
-  int attempts = 0;                  ///< 1 + restarts
+  /// The solution; otherwise the lowest-cost accepted point of all attempts; for kUnreachable
+  /// and kInvalidInput the seed. Always within limits (except an invalid seed, returned as is).
+  Eigen::VectorXd q;
+  /// Norm of the constrained translation error at q, m (recomputed from q; +inf or NaN if the
+  /// model's FK overflows).
+  double translation_error_m = 0.0;
+  double rotation_error_rad = 0.0;  ///< norm of the constrained rotation error at q, rad
+  int iterations = 0;               ///< LM iterations, all attempts (polishing included)
+  int attempts = 0;                 ///< 1 + restarts; 0 for kUnreachable
   int solutions_found = 0;
   double time_s = 0.0;  ///< wall-clock time of Solve, s
   std::string message;  ///< for kInvalidInput: which field and why
