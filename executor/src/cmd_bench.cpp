@@ -25,7 +25,8 @@ int ExitCodeOfGoals(const Goals& goals) {
 }
 
 struct BenchIkFlags {
-  std::string urdf, samples = "10000", seed = "1", budget_ms = "5", plot = "ik_bench.png";
+  std::string urdf, samples = "10000", seed = "1", budget_ms = "5", iterations = "2000",
+                    unreachable = "1000", plot = "ik_bench.png";
   bool json = false;
 };
 
@@ -34,6 +35,10 @@ int RunBenchIk(const BenchIkFlags& f) {
   opt.samples = static_cast<int>(ParseInteger(f.samples, "--samples", 1, 10000000));
   opt.seed = ParseSeed(f.seed, "--seed");
   opt.budget_s = ParseInRange(f.budget_ms, "--budget-ms", 1e-3, 1e4, "ms") * 1e-3;
+  opt.deterministic_iterations =
+      static_cast<int>(ParseInteger(f.iterations, "--iterations", 1, 1000000));
+  opt.unreachable_samples =
+      static_cast<int>(ParseInteger(f.unreachable, "--unreachable-samples", 0, 10000000));
   CheckWritableFile(f.plot, "--plot");
   opt.urdf_path = ResolveUrdf(f.urdf);
   const auto report = ik::bench::RunIkBenchmark(
@@ -115,11 +120,16 @@ void AddBenchCommands(CLI::App* app, Commands* commands) {
     c->footer(
         "N configurations drawn uniformly within the right arm's limits (seed S) -> FK ->\n"
         "target; protocol 1 solves from the mid-limits seed, protocol 2 from independent random\n"
-        "seeds. Success: every component of the 6-D twist error <= 1e-5 (m, rad) and every\n"
-        "joint within its limits. Mean time counts failures at what they spent (the budget).\n"
-        "Goals (shelly, protocol 1): success >= 99.9 %, mean <= 0.1 ms, ahead of both KDL\n"
-        "solvers in success and mean time; each is printed as met or MISSED. Exit 1 if one is\n"
-        "missed.");
+        "seeds (both with the time budget), protocol 3 from the mid-limits seed with no clock\n"
+        "and an iteration budget (deterministic: it does not depend on the machine's load).\n"
+        "Success: every component of the 6-D twist error <= 1e-5 (m, rad) and every joint\n"
+        "within its limits, judged by KDL's FK of the answer; 'mismatches' counts answers whose\n"
+        "reported status disagrees with that check. Mean time counts failures at what they\n"
+        "spent. Then provably unreachable targets (1.05-2x the chain's reach from its first\n"
+        "joint) are timed. Goals (shelly, protocols 1 and 3): success >= 99.9 %, mean <= 0.1\n"
+        "ms, ahead of both KDL solvers in success and mean time, 0 status mismatches;\n"
+        "unreachable targets all reported as such in <= 0.05 ms mean. Each goal is printed as\n"
+        "met or MISSED; exit 1 if one is missed.");
     c->add_option("--samples", f->samples, "targets per protocol, 1..1e7 (default 10000)")
         ->type_name("N");
     c->add_option("--seed", f->seed, "seed of targets and restarts, 0 .. 2^64-1 (default 1)")
@@ -128,6 +138,12 @@ void AddBenchCommands(CLI::App* app, Commands* commands) {
                   "time budget per solve, ms, in [0.001, 1e4] "
                   "(default 5)")
         ->type_name("MS");
+    c->add_option("--iterations", f->iterations,
+                  "iteration budget of the deterministic protocol, 1..1e6 (default 2000)")
+        ->type_name("N");
+    c->add_option("--unreachable-samples", f->unreachable,
+                  "provably unreachable targets timed, 0..1e7 (default 1000)")
+        ->type_name("N");
     c->add_option("--plot", f->plot,
                   "PNG of the success rate against the time budget (default ik_bench.png)")
         ->type_name("PNG");

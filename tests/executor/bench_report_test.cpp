@@ -129,7 +129,7 @@ TEST(IkBenchReport, GoalsOnKnownFigures) {
   using namespace shelly::ik::bench;
   const IkBenchOptions options;
   auto goals = EvaluateGoals(options, IkReport(1.0, 0.027));
-  ASSERT_EQ(goals.size(), 6u);
+  ASSERT_EQ(goals.size(), 7u);  // the six of the timed protocol and 0 status mismatches
   for (const auto& g : goals) EXPECT_TRUE(g.met) << g.name;
   // Slower than KDL's LMA (0.109 ms) and above 0.1 ms: two goals missed, both named.
   goals = EvaluateGoals(options, IkReport(1.0, 0.2));
@@ -152,9 +152,36 @@ TEST(IkBenchReport, JsonHasBothProtocolsAndNullForNonFinite) {
   const nlohmann::json j = ReportJson({}, report);
   EXPECT_TRUE(j["shelly"]["mean_ms"].is_null());
   EXPECT_DOUBLE_EQ(j["shelly"]["random_seed"]["success_rate"].get<double>(), 0.5);
-  EXPECT_EQ(j["goals"].size(), 6u);
+  EXPECT_EQ(j["goals"].size(), 7u);
   EXPECT_FALSE(j["goals"][1]["met"].get<bool>());
   EXPECT_EQ(nlohmann::json::parse(j.dump()), j);
+}
+
+TEST(IkBenchReport, DeterministicProtocolStatusMismatchesAndUnreachableAreGoals) {
+  using namespace shelly::ik::bench;
+  auto report = IkReport(1.0, 0.027);
+  ProtocolReport iterations = report.protocols[0];
+  iterations.protocol = "mid_limits_seed_iterations";
+  iterations.max_iterations = 2000;
+  iterations.solvers[0].success_rate = 0.99;  // misses the deterministic goal only
+  report.protocols.push_back(iterations);
+  report.protocols[0].solvers[0].status_mismatches = 1;
+  report.unreachable.samples = 10;
+  report.unreachable.unreachable = 10;
+  report.unreachable.mean_ms = 0.2;
+  const auto goals = EvaluateGoals({}, report);
+  ASSERT_EQ(goals.size(), 16u);
+  std::ostringstream text;
+  PrintReport(text, {}, report);
+  EXPECT_EQ(LastLine(text.str()),
+            "goals MISSED: shelly_status_mismatches, "
+            "shelly_success_rate_mid_limits_seed_iterations, unreachable_mean_ms")
+      << text.str();
+  const nlohmann::json j = ReportJson({}, report);
+  EXPECT_EQ(j["shelly"]["mid_limits_seed_iterations"]["success_rate"].get<double>(), 0.99);
+  EXPECT_EQ(j["shelly"]["status_mismatches"].get<int>(), 1);
+  EXPECT_EQ(j["unreachable"]["samples"].get<int>(), 10);
+  EXPECT_EQ(j["deterministic_max_iterations"].get<int>(), 2000);
 }
 
 TEST(IkBenchReport, MissingSolverIsAnError) {

@@ -198,7 +198,9 @@ import json, sys
 j = json.load(sys.stdin)
 # Success within the 5 ms budget depends on the machine'"'"'s load: only the shape is checked.
 assert j["kdl_nr_jl"]["samples"] == 20 and 0 <= j["shelly"]["success_rate"] <= 1, j
-assert "random_seed" in j["shelly"] and len(j["goals"]) == 6, j
+assert "random_seed" in j["shelly"] and "mid_limits_seed_iterations" in j["shelly"], j
+assert j["shelly"]["status_mismatches"] == 0 and j["unreachable"]["iterations"] == 0, j
+assert len(j["goals"]) == 16, j
 assert all(set(g) == {"name", "met", "measured", "comparison", "threshold"} for g in j["goals"])
 assert j["goals_met"] == all(g["met"] for g in j["goals"])
 assert (j["goals_met"] and '"$rc"' == 0) or (not j["goals_met"] and '"$rc"' == 1)
@@ -210,7 +212,7 @@ fi
 out=$("$SHELLY" bench ik --samples 10 --plot "$tmp/ik3.png" 2>&1); rc=$?
 last=$(tail -n 2 <<<"$out" | head -n 1)
 if grep -qE "^goal shelly_success_rate >= 0\.999: (met|MISSED) \([0-9.e+-]+\)$" <<<"$out" \
-   && { { [ "$rc" = 0 ] && [ "$last" = "all 6 goals met" ]; } \
+   && { { [ "$rc" = 0 ] && [ "$last" = "all 16 goals met" ]; } \
         || { [ "$rc" = 1 ] && grep -q "^goals MISSED: " <<<"$last"; }; }; then
   echo "ok: bench ik text report ends with the goals (rc $rc: $last)"
 else
