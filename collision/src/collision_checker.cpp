@@ -176,7 +176,7 @@ void CollisionChecker::Impl::Sync(Context::State* st) const {
   }
   const int n = static_cast<int>(st->units.size());
   for (int i = 0; i < n; ++i) {
-    st->objects.push_back(std::make_unique<Object>(st->units[i].geometry));
+    st->objects.push_back(std::make_unique<Object>(st->units[i].geometry->object()));  // a copy
     if (st->units[i].moving) st->moving_units.push_back(i);
   }
   auto touches = [](const Unit& attached, int link) {
@@ -501,7 +501,7 @@ AllowedCollisionMatrix GenerateAcm(const ik::RobotModel& model, const RobotGeome
   const auto& bodies = geometry.bodies();
   const int n = static_cast<int>(bodies.size());
   std::vector<std::unique_ptr<Object>> objects;
-  for (const auto& b : bodies) objects.push_back(std::make_unique<Object>(b.geometry));
+  for (const auto& b : bodies) objects.push_back(std::make_unique<Object>(b.geometry->object()));
   std::vector<std::pair<int, int>> pairs;
   for (int i = 0; i < n; ++i) {
     for (int j = i + 1; j < n; ++j) {

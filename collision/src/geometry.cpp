@@ -4,6 +4,7 @@
 #include <assimp/scene.h>
 #include <fcl/geometry/bvh/BVH_model.h>
 #include <fcl/math/bv/OBBRSS.h>
+#include <fcl/narrowphase/collision_object.h>
 
 #include <assimp/Importer.hpp>
 #include <fstream>
@@ -34,6 +35,19 @@ void AppendNode(const aiScene* scene, const aiNode* node, const aiMatrix4x4& par
 }
 
 }  // namespace
+
+CollisionShape::CollisionShape(std::shared_ptr<fcl::CollisionGeometry<double>> geometry) {
+  if (!geometry) throw CollisionError("CollisionShape: the geometry is null");
+  auto object = std::make_unique<fcl::CollisionObject<double>>(std::move(geometry));
+  object->setUserData(nullptr);  // FCL leaves it uninitialised; copies copy it
+  object_ = std::move(object);
+}
+
+CollisionShape::~CollisionShape() = default;
+
+const fcl::CollisionGeometry<double>& CollisionShape::geometry() const {
+  return *object_->collisionGeometry();
+}
 
 double TriangleMesh::MaxRadius() const {
   double r = 0.0;
@@ -78,8 +92,7 @@ GeometryPtr MakeBvh(const TriangleMesh& mesh, const std::string& name_for_errors
       bvh->addSubModel(vertices, triangles) != fcl::BVH_OK || bvh->endModel() != fcl::BVH_OK) {
     throw CollisionError("mesh '" + name_for_errors + "': FCL could not build its BVH");
   }
-  bvh->computeLocalAABB();
-  return bvh;
+  return std::make_shared<const CollisionShape>(std::move(bvh));
 }
 
 TriangleMesh BoxMesh(const Eigen::Vector3d& size, const Eigen::Vector3d& center) {

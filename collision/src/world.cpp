@@ -70,7 +70,8 @@ void World::AddBox(const std::string& name, const Eigen::Vector3d& size_m,
   WorldObject o;
   o.name = name;
   o.shape = ObjectShape::kBox;
-  o.geometry = std::make_shared<fcl::Boxd>(size_m.x(), size_m.y(), size_m.z());
+  o.geometry = std::make_shared<const CollisionShape>(
+      std::make_shared<fcl::Boxd>(size_m.x(), size_m.y(), size_m.z()));
   o.radius_m = 0.5 * size_m.norm();
   Add(std::move(o), X_WO);
 }
@@ -82,7 +83,8 @@ void World::AddCylinder(const std::string& name, double radius_m, double length_
   WorldObject o;
   o.name = name;
   o.shape = ObjectShape::kCylinder;
-  o.geometry = std::make_shared<fcl::Cylinderd>(radius_m, length_m);
+  o.geometry = std::make_shared<const CollisionShape>(
+      std::make_shared<fcl::Cylinderd>(radius_m, length_m));
   o.radius_m = std::hypot(radius_m, 0.5 * length_m);
   Add(std::move(o), X_WO);
 }
@@ -92,7 +94,8 @@ void World::AddSphere(const std::string& name, double radius_m, const Eigen::Iso
   WorldObject o;
   o.name = name;
   o.shape = ObjectShape::kSphere;
-  o.geometry = std::make_shared<fcl::Sphered>(radius_m);
+  o.geometry = std::make_shared<const CollisionShape>(
+      std::make_shared<fcl::Sphered>(radius_m));
   o.radius_m = radius_m;
   Add(std::move(o), X_WO);
 }
@@ -107,7 +110,8 @@ void World::AddPlane(const std::string& name, const Eigen::Vector3d& normal_W, d
   o.name = name;
   o.shape = ObjectShape::kPlane;
   const double n = normal_W.norm();
-  o.geometry = std::make_shared<fcl::Halfspaced>(normal_W / n, offset_m / n);
+  o.geometry = std::make_shared<const CollisionShape>(
+      std::make_shared<fcl::Halfspaced>(normal_W / n, offset_m / n));
   o.radius_m = std::numeric_limits<double>::infinity();
   Add(std::move(o), Eigen::Isometry3d::Identity());
 }
@@ -133,9 +137,7 @@ void World::AddOcTree(const std::string& name, std::shared_ptr<const octomap::Oc
   WorldObject o;
   o.name = name;
   o.shape = ObjectShape::kOcTree;
-  auto octree = std::make_shared<fcl::OcTreed>(tree);
-  octree->computeLocalAABB();
-  o.geometry = octree;
+  o.geometry = std::make_shared<const CollisionShape>(std::make_shared<fcl::OcTreed>(tree));
   o.radius_m = std::numeric_limits<double>::infinity();
   Add(std::move(o), X_WO);
 }

@@ -1,9 +1,11 @@
 #include "shelly/collision/geometry.h"
 
 #include <fcl/geometry/bvh/BVH_model.h>
+#include <fcl/geometry/shape/sphere.h>
 #include <fcl/math/bv/OBBRSS.h>
 #include <fcl/narrowphase/collision.h>
 #include <fcl/narrowphase/collision_object.h>
+#include <fcl/narrowphase/distance.h>
 #include <gtest/gtest.h>
 
 #include <fstream>
@@ -58,6 +60,44 @@ TEST(LoadMeshTest, MissingCorruptAndEmptyFilesNameTheFile) {
   EXPECT_THROW(LoadMesh(std::string(SHELLY_MESH_DIR) + "/chest_screen.stl", {1, 0, 1}),
                CollisionError);
   EXPECT_THROW(MakeBvh(TriangleMesh{}, "nothing"), CollisionError);
+}
+
+// A sphere that counts FCL's writes of its local bounding box.
+class CountingSphere : public fcl::Sphered {
+ public:
+  using fcl::Sphered::Sphered;
+  void computeLocalAABB() override {
+    ++local_aabb_writes;
+    fcl::Sphered::computeLocalAABB();
+  }
+  int local_aabb_writes = 0;
+};
+
+TEST(CollisionShapeTest, TheLocalBoundingBoxIsWrittenOnceAndCopiesWriteNothing) {
+  auto sphere = std::make_shared<CountingSphere>(0.1);
+  const CountingSphere* watched = sphere.get();
+  const CollisionShape shape(sphere);
+  sphere.reset();
+  EXPECT_EQ(watched->local_aabb_writes, 1);  // FCL's CollisionObject constructor, at load
+  EXPECT_EQ(&shape.geometry(), watched);
+  // What a Context does: copy the object, move it, query it.
+  fcl::CollisionObjectd a = shape.object();
+  fcl::CollisionObjectd b(shape.object());
+  fcl::Transform3d T = fcl::Transform3d::Identity();
+  T.translation() << 0.15, 0.0, 0.0;
+  b.setTransform(T);
+  b.computeAABB();
+  EXPECT_NEAR(b.getAABB().min_.x(), 0.05, 1e-12);  // the copy's box is the sphere's, moved
+  EXPECT_NEAR(b.getAABB().max_.x(), 0.25, 1e-12);
+  fcl::CollisionRequestd creq;
+  fcl::CollisionResultd cres;
+  fcl::collide(&a, &b, creq, cres);
+  EXPECT_TRUE(cres.isCollision());
+  fcl::DistanceRequestd dreq;
+  fcl::DistanceResultd dres;
+  fcl::distance(&a, &b, dreq, dres);
+  EXPECT_EQ(watched->local_aabb_writes, 1);
+  EXPECT_THROW(CollisionShape(nullptr), CollisionError);
 }
 
 TEST(RobotGeometryTest, AMissingLinkMeshNamesTheLinkAndTheFile) {
@@ -138,7 +178,7 @@ TEST(BruteForceCrossCheck, FclMeshCollisionEqualsTriangleByTriangleTest) {
   test::Rng rng(17);
   int hits = 0;
   for (const TriangleMesh* other : {&finger, &cylinder}) {
-    fcl::CollisionObjectd oa(MakeBvh(box, "box")), ob(MakeBvh(*other, "other"));
+    fcl::CollisionObjectd oa(MakeBvh(box, "box")->object()), ob(MakeBvh(*other, "other")->object());
     for (int s = 0; s < 1500; ++s) {
       Eigen::Isometry3d X_a = Eigen::Isometry3d::Identity(), X_b = Eigen::Isometry3d::Identity();
       X_a.linear() = Eigen::Quaterniond(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1),

@@ -2,9 +2,12 @@
 // the chain's bodies against the rest of the robot (pairs not allowed by the ACM) and against
 // every world object, with exact FCL narrowphase behind an AABB cull.
 //
-// Threads: the checker is immutable after construction (geometry shared, read-only); each
-// thread makes its own Context (FK buffers and FCL objects) with MakeContext(). The world may
-// only change while no check runs; contexts resynchronise when its version moves.
+// Threads: the checker is immutable after construction; each thread makes its own Context
+// (FK buffers and FCL objects) with MakeContext(). Geometry is shared and read-only: a
+// Context's FCL objects are copies of each CollisionShape's object, so neither MakeContext nor
+// a check writes to anything another thread reads (tested under ThreadSanitizer: `ctest
+// --preset tsan -L collision`). The world may only change while no check runs; contexts
+// resynchronise when its version moves.
 //
 // FCL 0.7 pitfalls handled here: signed distance of penetrating meshes is not reliable
 // (fcl#491), so Distance() reports 0 for a colliding state and the depth comes from the

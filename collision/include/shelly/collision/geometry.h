@@ -1,5 +1,5 @@
 // Collision geometry: triangle meshes read with assimp and turned into FCL BVH models.
-// Units: metres. Geometry is immutable once built and shared between threads.
+// Units: metres. Geometry is immutable once built and shared between threads (CollisionShape).
 #pragma once
 
 #include <Eigen/Core>
@@ -11,6 +11,8 @@
 namespace fcl {
 template <typename S>
 class CollisionGeometry;
+template <typename S>
+class CollisionObject;
 }  // namespace fcl
 
 namespace shelly::collision {
@@ -23,7 +25,34 @@ class CollisionError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-using GeometryPtr = std::shared_ptr<fcl::CollisionGeometry<double>>;
+/// An FCL shape, BVH or octree, shared read-only by every checker, context and thread.
+///
+/// fcl::CollisionObject's constructor writes to the geometry it is given (it calls
+/// CollisionGeometry::computeLocalAABB, FCL 0.7), so objects must not be constructed over a
+/// geometry other threads are reading. A CollisionShape therefore constructs one FCL object at
+/// the identity pose when the geometry is built (that computes the local bounding box, once);
+/// every per-thread object is a copy of `object()` (fcl::CollisionObject's copy constructor
+/// computes nothing), whose pose the copy's owner alone sets. After construction nothing
+/// writes to the geometry (tested: a geometry that counts computeLocalAABB calls, and the
+/// collision tests under ThreadSanitizer).
+class CollisionShape {
+ public:
+  /// Takes the geometry over: the caller must not keep a mutable reference to it.
+  /// @throws CollisionError if `geometry` is null.
+  explicit CollisionShape(std::shared_ptr<fcl::CollisionGeometry<double>> geometry);
+  ~CollisionShape();
+  CollisionShape(const CollisionShape&) = delete;
+  CollisionShape& operator=(const CollisionShape&) = delete;
+
+  /// The FCL object at the identity pose; copy it to get an object of one's own.
+  const fcl::CollisionObject<double>& object() const { return *object_; }
+  const fcl::CollisionGeometry<double>& geometry() const;
+
+ private:
+  std::unique_ptr<const fcl::CollisionObject<double>> object_;
+};
+
+using GeometryPtr = std::shared_ptr<const CollisionShape>;
 
 struct TriangleMesh {
   std::vector<Eigen::Vector3d> vertices;   ///< metres, in the mesh's frame
