@@ -70,7 +70,7 @@ struct Unit {
   bool moving = false;                                     // moved by the chain
   bool robot = false;                                      // a robot body (not a world object)
   double padding = 0.0;
-  double radius = 0.0;
+  double radius = 0.0;  // moving units: bound on |p_L| over its padded geometry, m
   std::vector<int> touch_links;  // attached objects: links allowed to touch
 };
 
@@ -84,6 +84,7 @@ struct CollisionChecker::Context::State {
   std::vector<std::pair<int, int>> world_pairs;  // moving vs fixed world objects
   std::vector<double> R;                         // per chain joint, m per rad (1 for prismatic)
   Eigen::VectorXd q_model;
+  Eigen::VectorXd q_motion;                      // CheckMotion's interpolated state
   std::vector<Eigen::Isometry3d> X_RL;
 };
 
@@ -111,6 +112,9 @@ struct CollisionChecker::Impl {
   static std::array<const std::vector<std::pair<int, int>>*, 2> PairsInScope(
       const Context::State& st, CheckScope scope);
   void Sync(Context::State* st) const;
+  double PaddingOf(int link) const;
+  double DisplacementBound(const Eigen::Ref<const Eigen::VectorXd>& q0,
+                           const Eigen::Ref<const Eigen::VectorXd>& q1, Context::State* st) const;
   void SetState(const Eigen::Ref<const Eigen::VectorXd>& q, Context::State* st) const;
   bool Narrow(Context::State* st, int a, int b, Contact* contact) const;
   double PairDistanceRaw(Context::State* st, int a, int b, Eigen::Vector3d* pa,
@@ -125,6 +129,11 @@ std::array<const std::vector<std::pair<int, int>>*, 2> CollisionChecker::Impl::P
   static const std::vector<std::pair<int, int>> kNone;
   return {scope == CheckScope::kWorld ? &kNone : &st.self_pairs,
           scope == CheckScope::kSelf ? &kNone : &st.world_pairs};
+}
+
+double CollisionChecker::Impl::PaddingOf(int link) const {
+  const auto pad = options.link_padding_m.find(model.link(link).name);
+  return pad != options.link_padding_m.end() ? pad->second : options.default_padding_m;
 }
 
 void CollisionChecker::Impl::Sync(Context::State* st) const {
@@ -146,8 +155,7 @@ void CollisionChecker::Impl::Sync(Context::State* st) const {
     u.X_LG = b.X_LG;
     u.moving = link_moves[b.link];
     u.robot = true;
-    const auto pad = options.link_padding_m.find(model.link(b.link).name);
-    u.padding = pad != options.link_padding_m.end() ? pad->second : options.default_padding_m;
+    u.padding = PaddingOf(b.link);
     u.radius = b.radius_m + u.padding;
     st->units.push_back(std::move(u));
   }
@@ -168,6 +176,10 @@ void CollisionChecker::Impl::Sync(Context::State* st) const {
         };
         u.link = link_of(o.attached_link, "attached_link");
         u.moving = link_moves[u.link];
+        // Held by the link: padded as the link, and as far from the link's origin as its own
+        // frame is plus its radius about that frame.
+        u.padding = PaddingOf(u.link);
+        u.radius = o.X_PO.translation().norm() + o.radius_m + u.padding;
         u.touch_links.push_back(u.link);
         for (const auto& t : o.touch_links) u.touch_links.push_back(link_of(t, "touch_links"));
       }
@@ -204,23 +216,8 @@ void CollisionChecker::Impl::Sync(Context::State* st) const {
       if (st->units[j].link < 0) st->world_pairs.emplace_back(i, j);
     }
   }
-  // Displacement radii: for every moving unit, walk up its link's ancestry; at each chain
-  // joint, the distance bound from that joint's origin to the unit is the accumulated link
-  // offsets plus the unit's radius.
   st->R.assign(chain.num_joints(), 0.0);
-  for (const int i : st->moving_units) {
-    const Unit& u = st->units[i];
-    double acc = 0.0;
-    for (int l = u.link; model.link(l).parent_joint >= 0;) {
-      const int pj = model.link(l).parent_joint;
-      const int ci = chain_joint_of_model_joint[pj];
-      if (ci >= 0) {
-        st->R[ci] = chain.is_revolute(ci) ? std::max(st->R[ci], acc + u.radius) : 1.0;
-      }
-      acc += model.joint(pj).X_PJ.translation().norm();
-      l = model.joint(pj).parent_link;
-    }
-  }
+  st->q_motion.resize(chain.num_joints());
   // Static units get their pose once.
   st->q_model = q_stationary;
   model.ForwardKinematicsAllLinks(st->q_model, &st->X_RL);
@@ -414,14 +411,46 @@ DistanceResult CollisionChecker::Distance(const Eigen::Ref<const Eigen::VectorXd
   return result;
 }
 
+// For every moving unit, walk up its link's ancestry from the unit: `reach` bounds the distance
+// from the current link's origin to any point of the padded unit, over the whole motion. A
+// revolute chain joint moves each point at most |dq| times that distance from its origin (its
+// child link's origin); a prismatic chain joint moves it by |dd| exactly. Going up a joint adds
+// the joint's offset in its parent and, for a prismatic joint, its travel: the largest |d| at
+// either end of the motion (d is linear along it) or its stationary value.
+double CollisionChecker::Impl::DisplacementBound(const Eigen::Ref<const Eigen::VectorXd>& q0,
+                                                 const Eigen::Ref<const Eigen::VectorXd>& q1,
+                                                 Context::State* st) const {
+  std::fill(st->R.begin(), st->R.end(), 0.0);
+  for (const int i : st->moving_units) {
+    const Unit& u = st->units[i];
+    double reach = u.radius;
+    for (int l = u.link; model.link(l).parent_joint >= 0;) {
+      const ik::Joint& j = model.joint(model.link(l).parent_joint);
+      const int ci = chain_joint_of_model_joint[model.link(l).parent_joint];
+      if (ci >= 0) st->R[ci] = chain.is_revolute(ci) ? std::max(st->R[ci], reach) : 1.0;
+      reach += j.X_PJ.translation().norm();
+      if (j.type == ik::JointType::kPrismatic) {
+        reach += ci >= 0 ? std::max(std::abs(q0[ci]), std::abs(q1[ci]))
+                         : std::abs(st->q_model[j.q_index]);
+      }
+      l = j.parent_link;
+    }
+  }
+  double bound = 0.0;
+  for (int i = 0; i < chain.num_joints(); ++i) bound += std::abs(q1[i] - q0[i]) * st->R[i];
+  return bound;
+}
+
 double CollisionChecker::DisplacementBound(const Eigen::Ref<const Eigen::VectorXd>& q0,
                                            const Eigen::Ref<const Eigen::VectorXd>& q1,
                                            Context* ctx) const {
+  if (q0.size() != impl_->chain.num_joints() || q1.size() != q0.size() || !q0.allFinite() ||
+      !q1.allFinite()) {
+    throw std::invalid_argument("DisplacementBound: q0 and q1 must have " +
+                                std::to_string(impl_->chain.num_joints()) + " finite values");
+  }
   impl_->Sync(ctx->state_.get());
-  const auto& R = ctx->state_->R;
-  double bound = 0.0;
-  for (int i = 0; i < impl_->chain.num_joints(); ++i) bound += std::abs(q1[i] - q0[i]) * R[i];
-  return bound;
+  return impl_->DisplacementBound(q0, q1, ctx->state_.get());
 }
 
 MotionResult CollisionChecker::CheckMotion(const Eigen::Ref<const Eigen::VectorXd>& q0,
@@ -437,9 +466,16 @@ MotionResult CollisionChecker::CheckMotion(const Eigen::Ref<const Eigen::VectorX
                                 std::to_string(impl_->chain.num_joints()) + " finite values");
   }
   MotionResult result;
-  const double bound = DisplacementBound(q0, q1, ctx);
-  const int steps = std::max(1, static_cast<int>(std::ceil(bound / max_step_m)));
-  Eigen::VectorXd q(q0.size());  // one allocation per motion, not per state
+  impl_->Sync(ctx->state_.get());
+  const double bound = impl_->DisplacementBound(q0, q1, ctx->state_.get());
+  const double ratio = std::ceil(bound / max_step_m);
+  if (!(ratio < std::numeric_limits<int>::max())) {
+    throw std::invalid_argument("CheckMotion: max_step_m = " + std::to_string(max_step_m) +
+                                " m needs more than 2^31 states for a bound of " +
+                                std::to_string(bound) + " m");
+  }
+  const int steps = std::max(1, static_cast<int>(ratio));
+  Eigen::VectorXd& q = ctx->state_->q_motion;  // sized by Sync: no allocation here
   for (int k = 0; k <= steps; ++k) {
     const double t = static_cast<double>(k) / steps;
     q = q0 + t * (q1 - q0);

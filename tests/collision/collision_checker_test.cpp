@@ -7,6 +7,8 @@
 #include <octomap/OcTree.h>
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <thread>
 
 #include "random.h"
@@ -310,43 +312,307 @@ class CheckerTest : public ::testing::Test {
   World world_;
 };
 
-TEST_F(CheckerTest, DisplacementBoundHoldsForEveryVertexBetweenChecks) {
-  const CollisionChecker checker(
-      model_, geometry_, AllowedCollisionMatrix::Load(test::ShippedAcmPath(), &model_), &world_);
+// ------------------------------------------------------------- the motion check's bound
+// Independently of the checker: every point of every moving body, in its link's frame. Robot
+// bodies: each vertex of each <collision> mesh, scaled and placed by its <origin>; attached
+// objects: points of their surface. Padding grows each point set by `pad` in many directions
+// (the padded body's farthest points lie there).
+struct MovingPoints {
+  std::string what;
+  int link = -1;
+  std::vector<Eigen::Vector3d> p_L;
+};
+
+std::vector<Eigen::Vector3d> PadDirections() {
+  std::vector<Eigen::Vector3d> u;
+  for (int k = 0; k < 3; ++k) {
+    u.push_back(Eigen::Vector3d::Unit(k));
+    u.push_back(-Eigen::Vector3d::Unit(k));
+  }
+  for (int i = 0; i < 8; ++i)
+    u.push_back(Eigen::Vector3d(i & 1 ? 1 : -1, i & 2 ? 1 : -1, i & 4 ? 1 : -1).normalized());
+  test::Rng rng(99);
+  for (int i = 0; i < 12; ++i) u.push_back(rng.UnitVector());
+  return u;
+}
+
+void AddPadded(const Eigen::Vector3d& p_L, double pad, MovingPoints* out) {
+  out->p_L.push_back(p_L);
+  if (pad > 0) {
+    static const std::vector<Eigen::Vector3d> kDirections = PadDirections();
+    for (const auto& u : kDirections) out->p_L.push_back(p_L + pad * u);
+  }
+}
+
+double PaddingOf(const CheckerOptions& o, const std::string& link) {
+  const auto it = o.link_padding_m.find(link);
+  return it != o.link_padding_m.end() ? it->second : o.default_padding_m;
+}
+
+std::vector<MovingPoints> RobotPoints(const ik::RobotModel& model, const CheckerOptions& o) {
+  std::vector<MovingPoints> all;
+  for (int li = 0; li < model.num_links(); ++li) {
+    const double pad = PaddingOf(o, model.link(li).name);
+    for (const auto& ref : model.link(li).collision_meshes) {
+      MovingPoints m{model.link(li).name + " mesh " + ref.path, li, {}};
+      for (const auto& v : LoadMesh(ref.path, ref.scale).vertices) AddPadded(ref.X_LG * v, pad, &m);
+      all.push_back(std::move(m));
+    }
+  }
+  return all;
+}
+
+// A sphere of `radius` attached at X_LO, as points of its padded surface.
+MovingPoints SpherePoints(const std::string& what, int link, const Eigen::Isometry3d& X_LO,
+                          double radius, double pad) {
+  MovingPoints m{what, link, {}};
+  test::Rng rng(7);
+  for (int i = 0; i < 200; ++i) m.p_L.push_back(X_LO * ((radius + pad) * rng.UnitVector()));
+  return m;
+}
+
+// A box of full size `size` attached at X_LO: its padded corners.
+MovingPoints BoxPoints(const std::string& what, int link, const Eigen::Isometry3d& X_LO,
+                       const Eigen::Vector3d& size, double pad) {
+  MovingPoints m{what, link, {}};
+  for (const auto& v : BoxMesh(size).vertices) AddPadded(X_LO * v, pad, &m);
+  return m;
+}
+
+// Along `motions` seeded random motions q0 -> q1 (within the chain's limits), sampled at
+// t = k / 64: the largest |p(t_k+1) - p(t_k)| / ((t_k+1 - t_k) DisplacementBound) over every
+// point. The bound holds iff this is <= 1 (the motion is linear in t, so the bound per unit
+// of t is uniform along it).
+double WorstBoundRatio(const CollisionChecker& checker, CollisionChecker::Context* ctx,
+                       const Eigen::VectorXd& q_stationary, const std::vector<MovingPoints>& bodies,
+                       std::uint64_t seed, int motions, std::string* worst_what) {
+  const ik::RobotModel& model = checker.model();
+  const ik::KinematicChain& arm = checker.chain();
+  test::Rng rng(seed);
+  constexpr int kSteps = 64;
+  double worst = 0.0;
+  std::vector<Eigen::Isometry3d> Xa, Xb;
+  auto fk = [&](const Eigen::VectorXd& q_arm, std::vector<Eigen::Isometry3d>* X) {
+    Eigen::VectorXd q = q_stationary;
+    for (int i = 0; i < arm.num_joints(); ++i) q[arm.model_q_indices()[i]] = q_arm[i];
+    model.ForwardKinematicsAllLinks(q, X);
+  };
+  // Bodies the chain does not move cannot break the bound: leave them out.
+  fk(arm.lower_limits(), &Xa);
+  fk(arm.upper_limits(), &Xb);
+  std::vector<const MovingPoints*> moving;
+  for (const auto& body : bodies) {
+    if (!Xa[body.link].isApprox(Xb[body.link], 1e-12)) moving.push_back(&body);
+  }
+  EXPECT_FALSE(moving.empty());
+  for (int s = 0; s < motions; ++s) {
+    // Every joint moving, one joint alone (each R_i on its own), or a random subset.
+    const Eigen::VectorXd q0 = rng.Within(arm.lower_limits(), arm.upper_limits());
+    Eigen::VectorXd q1 = rng.Within(arm.lower_limits(), arm.upper_limits());
+    for (int i = 0; i < arm.num_joints(); ++i) {
+      const bool moves = s % 3 == 0   ? true
+                         : s % 3 == 1 ? i == (s / 3) % arm.num_joints()
+                                      : rng.Uniform(0, 1) < 0.5;
+      if (!moves) q1[i] = q0[i];
+    }
+    const double bound = checker.DisplacementBound(q0, q1, ctx);
+    if (bound == 0.0) continue;  // nothing moved
+    fk(q0, &Xa);
+    for (int k = 1; k <= kSteps; ++k) {
+      fk(q0 + (static_cast<double>(k) / kSteps) * (q1 - q0), &Xb);
+      for (const MovingPoints* body : moving) {
+        for (const auto& p : body->p_L) {
+          const double ratio =
+              (Xb[body->link] * p - Xa[body->link] * p).norm() / (bound / kSteps);
+          if (ratio > worst) {
+            worst = ratio;
+            *worst_what = body->what;
+          }
+        }
+      }
+      std::swap(Xa, Xb);
+    }
+  }
+  return worst;
+}
+
+// A robot whose meshes sit off their link origins, rotated and scaled, two meshes on a link, a
+// prismatic joint in the chain and one below it (a finger) outside it; written with its STL
+// files into a temporary directory.
+std::string WriteOffsetRobot() {
+  const std::string dir = ::testing::TempDir() + "/offset_robot";
+  std::filesystem::create_directories(dir);
+  bench::WriteStl(BoxMesh({0.06, 0.04, 0.03}), dir + "/box.stl");
+  bench::WriteStl(BoxMesh({0.05, 0.03, 0.02}, {0.04, 0.03, -0.02}), dir + "/offcentre.stl");
+  const std::string limit = "effort='1' velocity='1'/>";
+  const std::string urdf =
+      "<robot name='offset_robot'>"
+      "<link name='base'><collision><geometry><mesh filename='box.stl'/></geometry></collision>"
+      "</link>"
+      "<joint name='j1' type='revolute'><parent link='base'/><child link='l1'/>"
+      "<origin xyz='0 0 0.3'/><axis xyz='0 0 1'/><limit lower='-2' upper='2' " + limit +
+      "</joint>"
+      "<link name='l1'>"
+      "<collision><origin xyz='0.15 0.05 -0.02' rpy='0.3 0 0.5'/>"
+      "<geometry><mesh filename='box.stl' scale='1 2 0.5'/></geometry></collision>"
+      "<collision><origin xyz='0 -0.1 0.08' rpy='0 0.7 0'/>"
+      "<geometry><mesh filename='offcentre.stl' scale='0.5 0.5 3'/></geometry></collision>"
+      "</link>"
+      "<joint name='j2' type='prismatic'><parent link='l1'/><child link='l2'/>"
+      "<origin xyz='0.25 0 0' rpy='0 0 0.4'/><axis xyz='1 0 0'/>"
+      "<limit lower='-0.1' upper='0.3' " + limit + "</joint>"
+      "<link name='l2'><collision><origin xyz='0.05 0 0'/>"
+      "<geometry><mesh filename='box.stl' scale='2 1 1'/></geometry></collision></link>"
+      "<joint name='j3' type='revolute'><parent link='l2'/><child link='wrist'/>"
+      "<origin xyz='0.1 0.05 0' rpy='1.2 0 0'/><axis xyz='0 1 0'/>"
+      "<limit lower='-2.5' upper='2.5' " + limit + "</joint>"
+      "<link name='wrist'><collision><origin xyz='0.04 0 0.02' rpy='0 0 1'/>"
+      "<geometry><mesh filename='offcentre.stl'/></geometry></collision></link>"
+      "<joint name='j4' type='revolute'><parent link='wrist'/><child link='hand'/>"
+      "<origin xyz='0.08 0 0'/><axis xyz='1 0 0'/><limit lower='-3' upper='3' " + limit +
+      "</joint>"
+      "<link name='hand'><collision><origin xyz='0.03 0 0' rpy='0.5 0.5 0'/>"
+      "<geometry><mesh filename='box.stl' scale='0.5 1.5 1'/></geometry></collision></link>"
+      "<joint name='tool_joint' type='fixed'><parent link='hand'/><child link='tool'/>"
+      "<origin xyz='0.1 0 0'/></joint><link name='tool'/>"
+      "<joint name='finger_joint' type='prismatic'><parent link='hand'/><child link='finger'/>"
+      "<origin xyz='0.05 0.02 0'/><axis xyz='0 1 0'/>"
+      "<limit lower='-0.05' upper='0.05' " + limit + "</joint>"
+      "<link name='finger'><collision><origin xyz='0.02 0 0'/>"
+      "<geometry><mesh filename='box.stl' scale='0.5 0.5 0.5'/></geometry></collision></link>"
+      "</robot>";
+  std::ofstream(dir + "/offset_robot.urdf") << urdf;
+  return dir + "/offset_robot.urdf";
+}
+
+TEST(DisplacementBoundTest, HoldsForEveryPointOfOffsetScaledPaddedBodiesAndHeldObjects) {
+  const ik::RobotModel model = ik::RobotModel::FromUrdfFile(WriteOffsetRobot());
+  const auto geometry = std::make_shared<const RobotGeometry>(RobotGeometry::Load(model));
+  ASSERT_EQ(geometry->bodies().size(), 7u);  // base, l1 (two meshes), l2, wrist, hand, finger
+  CheckerOptions o;
+  o.root_link = "base";
+  o.tip_link = "tool";
+  o.default_padding_m = 0.005;
+  o.link_padding_m = {{"l1", 0.02}, {"wrist", 0.015}};
+  World world;
+  Eigen::Isometry3d X_LO = Eigen::Isometry3d::Identity();
+  X_LO.translation() << 0.4, 0.0, 0.0;  // a ball held 0.4 m from the wrist
+  world.AddSphere("ball", 0.03, Eigen::Isometry3d::Identity());
+  world.Attach("ball", "wrist", X_LO, {});
+  Eigen::Isometry3d X_HB = Eigen::Isometry3d::Identity();
+  X_HB.linear() = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  X_HB.translation() << 0.12, -0.1, 0.05;
+  world.AddBox("tray", {0.2, 0.1, 0.02}, Eigen::Isometry3d::Identity());
+  world.Attach("tray", "hand", X_HB, {});
+  CollisionChecker checker(model, geometry, AllowedCollisionMatrix(), &world, o);
+  Eigen::VectorXd q_stationary = model.home_configuration();
+  q_stationary[model.joint(model.joint_index("finger_joint")).q_index] = 0.045;
+  checker.SetStationaryConfiguration(q_stationary);
   auto ctx = checker.MakeContext();
+
+  std::vector<MovingPoints> bodies = RobotPoints(model, o);
+  bodies.push_back(SpherePoints("ball", model.link_index("wrist"), X_LO, 0.03, 0.015));
+  bodies.push_back(BoxPoints("tray", model.link_index("hand"), X_HB, {0.2, 0.1, 0.02}, 0.005));
+  std::string worst_what;
+  const double worst = WorstBoundRatio(checker, &ctx, q_stationary, bodies, 5, 200, &worst_what);
+  EXPECT_LE(worst, 1.0 + 1e-9) << worst_what;
+  EXPECT_GT(worst, 0.3) << worst_what;  // the bound is not vacuous
+  RecordProperty("worst_ratio", std::to_string(worst));
+
+  // CheckMotion takes exactly the states the bound asks for (an empty world never collides).
+  test::Rng rng(6);
   const auto& arm = checker.chain();
-  std::vector<TriangleMesh> meshes;
-  for (const auto& b : geometry_->bodies())
-    meshes.push_back(LoadMesh(model_.link(b.link).collision_meshes[0].path));
-  test::Rng rng(4);
-  const double max_step = 0.02;
-  for (int s = 0; s < 30; ++s) {
+  for (int s = 0; s < 20; ++s) {
     const Eigen::VectorXd q0 = rng.Within(arm.lower_limits(), arm.upper_limits());
     const Eigen::VectorXd q1 = rng.Within(arm.lower_limits(), arm.upper_limits());
     const double bound = checker.DisplacementBound(q0, q1, &ctx);
-    const int steps = std::max(1, static_cast<int>(std::ceil(bound / max_step)));
-    // Between two consecutive checks, sample the continuous motion and measure every vertex.
-    const int k = s % steps;
-    const Eigen::VectorXd qa = q0 + (static_cast<double>(k) / steps) * (q1 - q0);
-    std::vector<Eigen::Isometry3d> Xa, Xb;
-    Eigen::VectorXd qm = model_.home_configuration();
-    auto fk = [&](const Eigen::VectorXd& q, std::vector<Eigen::Isometry3d>* X) {
-      for (int i = 0; i < arm.num_joints(); ++i) qm[arm.model_q_indices()[i]] = q[i];
-      model_.ForwardKinematicsAllLinks(qm, X);
-    };
-    fk(qa, &Xa);
-    double worst = 0.0;
-    for (int sub = 1; sub <= 10; ++sub) {
-      const Eigen::VectorXd qb = q0 + ((k + sub / 10.0) / steps) * (q1 - q0);
-      fk(qb, &Xb);
-      for (size_t bi = 0; bi < meshes.size(); ++bi) {
-        const int link = geometry_->bodies()[bi].link;
-        for (const auto& v : meshes[bi].vertices)
-          worst = std::max(worst, (Xb[link] * v - Xa[link] * v).norm());
-      }
-    }
-    EXPECT_LE(worst, max_step + 1e-12) << "sample " << s << " bound " << bound;
+    const MotionResult m = checker.CheckMotion(q0, q1, 0.01, &ctx, CheckScope::kWorld);
+    EXPECT_TRUE(m.valid);
+    EXPECT_EQ(m.checks, static_cast<int>(std::ceil(bound / 0.01)) + 1);
   }
+}
+
+TEST(DisplacementBoundTest, PrismaticTravelCountsAtTheMotionsEndsAndStationaryValue) {
+  const ik::RobotModel model = ik::RobotModel::FromUrdfFile(WriteOffsetRobot());
+  const auto geometry = std::make_shared<const RobotGeometry>(RobotGeometry::Load(model));
+  CheckerOptions o;
+  o.root_link = "base";
+  o.tip_link = "tool";
+  CollisionChecker checker(model, geometry, AllowedCollisionMatrix(), nullptr, o);
+  auto ctx = checker.MakeContext();
+  Eigen::VectorXd q0 = Eigen::VectorXd::Zero(4), q1 = q0;
+  // Only the prismatic joint moves: every point moves by |dd| exactly.
+  q1[1] = 0.25;
+  EXPECT_DOUBLE_EQ(checker.DisplacementBound(q0, q1, &ctx), 0.25);
+  // j1 turns; the bound grows with the prismatic extension beyond j1 (by at least the
+  // extension: everything past j2 is that much farther from j1's axis).
+  q1 = q0;
+  q1[0] = 1.0;
+  const double retracted = checker.DisplacementBound(q0, q1, &ctx);
+  q0[1] = q1[1] = 0.3;
+  EXPECT_GE(checker.DisplacementBound(q0, q1, &ctx), retracted + 0.3 - 1e-12);
+  // The finger's stationary travel, outside the chain, counts too.
+  q0 = q1 = Eigen::VectorXd::Zero(4);
+  q1[3] = 1.0;  // j4 turns the hand and the finger
+  const double closed = checker.DisplacementBound(q0, q1, &ctx);
+  Eigen::VectorXd q_stationary = model.home_configuration();
+  q_stationary[model.joint(model.joint_index("finger_joint")).q_index] = -0.05;
+  checker.SetStationaryConfiguration(q_stationary);
+  EXPECT_GE(checker.DisplacementBound(q0, q1, &ctx), closed + 0.05 - 1e-12);
+  EXPECT_THROW(checker.DisplacementBound(q0, Eigen::VectorXd::Zero(3), &ctx),
+               std::invalid_argument);
+}
+
+TEST_F(CheckerTest, DisplacementBoundHoldsForEveryVertexOfShellyHoldingABall) {
+  CheckerOptions o;
+  o.default_padding_m = 0.01;
+  o.link_padding_m = {{"rightWrist2_link", 0.03}, {"rightForeArm_link", 0.02}};
+  // The case: a ball held 0.40 m from the wrist (the old bound was 2.27x too small).
+  Eigen::Isometry3d X_LO = Eigen::Isometry3d::Identity();
+  X_LO.translation() << 0.40, 0.0, 0.0;
+  world_.AddSphere("ball", 0.04, Eigen::Isometry3d::Identity());
+  world_.Attach("ball", "rightWrist2_link", X_LO, {});
+  const CollisionChecker checker(
+      model_, geometry_, AllowedCollisionMatrix::Load(test::ShippedAcmPath(), &model_), &world_, o);
+  auto ctx = checker.MakeContext();
+  std::vector<MovingPoints> bodies = RobotPoints(model_, o);
+  bodies.push_back(
+      SpherePoints("ball", model_.link_index("rightWrist2_link"), X_LO, 0.04, 0.03));
+  std::string worst_what;
+  const double worst = WorstBoundRatio(checker, &ctx, model_.home_configuration(), bodies, 4, 40,
+                                       &worst_what);
+  EXPECT_LE(worst, 1.0 + 1e-9) << worst_what;
+  EXPECT_GT(worst, 0.3) << worst_what;
+  RecordProperty("worst_ratio", std::to_string(worst));
+}
+TEST_F(CheckerTest, AHeldObjectIsPaddedAsItsLink) {
+  Eigen::Isometry3d X_LO = Eigen::Isometry3d::Identity();
+  X_LO.translation() << 0.40, 0.0, 0.0;
+  world_.AddSphere("ball", 0.04, Eigen::Isometry3d::Identity());
+  world_.Attach("ball", "rightWrist2_link", X_LO, {});
+  const AllowedCollisionMatrix acm = AllowedCollisionMatrix::Load(test::ShippedAcmPath(), &model_);
+  const CollisionChecker plain(model_, geometry_, acm, &world_);
+  auto ctx = plain.MakeContext();
+  const int ball = static_cast<int>(geometry_->bodies().size());
+  plain.Check(plain.chain().home(), &ctx);
+  ASSERT_EQ(plain.body_name(ball, ctx), "ball");
+  Eigen::Isometry3d X_WP = Eigen::Isometry3d::Identity();  // a post 6 cm beyond the ball
+  X_WP.translation() = ctx.BodyPose(ball).translation() + Eigen::Vector3d(0.15, 0.0, 0.0);
+  world_.AddSphere("post", 0.05, X_WP);
+  plain.Check(plain.chain().home(), &ctx);
+  EXPECT_NEAR(plain.PairDistance(ball, ball + 1, &ctx), 0.06, 1e-6);
+  CheckerOptions o;
+  o.link_padding_m["rightWrist2_link"] = 0.025;
+  const CollisionChecker padded(model_, geometry_, acm, &world_, o);
+  auto ctx2 = padded.MakeContext();
+  padded.Check(padded.chain().home(), &ctx2);
+  EXPECT_NEAR(padded.PairDistance(ball, ball + 1, &ctx2), 0.035, 1e-6);
+  EXPECT_FALSE(padded.PairInCollision(ball, ball + 1, &ctx2));
+  o.link_padding_m["rightWrist2_link"] = 0.07;
+  const CollisionChecker more(model_, geometry_, acm, &world_, o);
+  auto ctx3 = more.MakeContext();
+  more.Check(more.chain().home(), &ctx3);
+  EXPECT_TRUE(more.PairInCollision(ball, ball + 1, &ctx3));
 }
 
 TEST_F(CheckerTest, PaddingTurnsNearMissesIntoCollisions) {

@@ -9,6 +9,14 @@
 // --preset tsan -L collision`). The world may only change while no check runs; contexts
 // resynchronise when its version moves.
 //
+// Allocation: Check of a free state, DisplacementBound and CheckMotion of a free motion
+// allocate nothing (counted: operator new and malloc) against the robot, world meshes and
+// OctoMaps. Against world primitives FCL 0.7 itself allocates in its mesh-vs-shape
+// narrowphase, none of it ours: 2 per call that reaches a box, cylinder or sphere (the fit of
+// the shape's bounding volume), plus 2 per mesh triangle it then tests against a box or
+// cylinder (libccd's GJK objects); none for a half-space (tests/collision/no_allocation_test.cpp
+// counts these on FCL alone and shows the checker's count against boxes equals FCL's).
+//
 // FCL 0.7 pitfalls handled here: signed distance of penetrating meshes is not reliable
 // (fcl#491), so Distance() reports 0 for a colliding state and the depth comes from the
 // collision contact; box-octree distances are wrong (fcl#640), and the robot's bodies are
@@ -40,7 +48,8 @@ struct CheckerOptions {
   std::string root_link = "base_link";
   std::string tip_link = "grabPositionHandR";  ///< the chain whose configuration is checked
   /// Padding added around a link's geometry, metres (>= 0): a pair collides when its distance
-  /// is below the sum of the two paddings. Links not listed get default_padding_m.
+  /// is below the sum of the two paddings. Links not listed get default_padding_m. An object
+  /// attached to a link is padded as that link; fixed world objects are not padded.
   std::map<std::string, double> link_padding_m;
   double default_padding_m = 0.0;
 };
@@ -101,7 +110,8 @@ class CollisionChecker {
   Context MakeContext() const;
 
   /// In collision? `q` is the chain's configuration (radians). With `all_contacts`, every
-  /// colliding pair is appended to it. No allocation for a free state.
+  /// colliding pair is appended to it. No allocation for a free state (see the top of the file
+  /// for FCL's own allocations against primitives).
   CollisionResult Check(const Eigen::Ref<const Eigen::VectorXd>& q, Context* context,
                         CheckScope scope = CheckScope::kAll,
                         std::vector<Contact>* all_contacts = nullptr) const;
@@ -111,15 +121,24 @@ class CollisionChecker {
   /// Minimum distance over the checked pairs and the closest pair; 0 when in collision.
   DistanceResult Distance(const Eigen::Ref<const Eigen::VectorXd>& q, Context* context,
                           CheckScope scope = CheckScope::kAll) const;
-  /// Is the straight joint-space motion q0 -> q1 free? States are checked so that no point of
-  /// any body moves more than `max_step_m` between two checks (DisplacementBound).
-  /// @throws std::invalid_argument if max_step_m <= 0 or not finite.
+  /// Is the straight joint-space motion q0 -> q1 free? States are checked at
+  /// t = k / n, k = 0..n, n = max(1, ceil(DisplacementBound / max_step_m)), so that no point of
+  /// any body (padding included) moves more than `max_step_m` between two checks. No
+  /// allocation for a free motion.
+  /// @throws std::invalid_argument if max_step_m <= 0 or not finite, if q0 or q1 has the wrong
+  ///         size or a non-finite value, or if n would exceed 2^31 - 1.
   MotionResult CheckMotion(const Eigen::Ref<const Eigen::VectorXd>& q0,
                            const Eigen::Ref<const Eigen::VectorXd>& q1, double max_step_m,
                            Context* context, CheckScope scope = CheckScope::kAll) const;
-  /// Upper bound on how far any point of any chain-moved body (attached objects included)
-  /// travels along q0 -> q1: sum_i |dq_i| R_i, R_i the largest distance from joint i's origin
-  /// to a point moved by it (link lengths along the tree plus the body's radius). Metres.
+  /// Upper bound on how far any point of any chain-moved body (attached objects included, each
+  /// body grown by its padding) travels along q0 -> q1, metres: sum_i |dq_i| R_i. For a
+  /// revolute joint R_i bounds the distance from the joint's origin to any point it moves: the
+  /// joint offsets down the tree (plus, below a prismatic joint, its largest |d| at q0, q1 or
+  /// the stationary configuration) plus the body's radius about its link's origin (every mesh of
+  /// the link with its <origin> and scale; an attached object's offset from its link plus its
+  /// radius) plus its padding. For a prismatic joint R_i = 1 (|dd| moves every point by |dd|).
+  /// Tested vertex by vertex along seeded random motions. No allocation.
+  /// @throws std::invalid_argument if q0 or q1 has the wrong size or a non-finite value.
   double DisplacementBound(const Eigen::Ref<const Eigen::VectorXd>& q0,
                            const Eigen::Ref<const Eigen::VectorXd>& q1, Context* context) const;
 
