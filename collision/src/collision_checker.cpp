@@ -589,6 +589,32 @@ AllowedCollisionMatrix GenerateAcm(const ik::RobotModel& model, const RobotGeome
     if (!near[p]) acm.Allow(a, b, AllowedReason::kNever);
     if (hits[p] == samples) acm.Allow(a, b, AllowedReason::kAlways);
   }
+  acm.set_settings(AcmSettings{samples, seed, never_margin_m});
+  return acm;
+}
+
+AllowedCollisionMatrix GenerateAcm(const ik::RobotModel& model, const RobotGeometry& geometry,
+                                   const AcmSettings& settings,
+                                   const AllowedCollisionMatrix* keep_user_pairs_of,
+                                   const std::function<void(int, int)>& progress) {
+  if (keep_user_pairs_of) {  // before the long part: a stale pair fails at once
+    for (const AcmEntry& e : keep_user_pairs_of->entries()) {
+      for (const std::string* link : {&e.link_a, &e.link_b}) {
+        if (e.reason == AllowedReason::kUser && !model.has_link(*link)) {
+          throw CollisionError("user pair " + e.link_a + " " + e.link_b + ": unknown link '" +
+                               *link + "' in " + model.source());
+        }
+      }
+    }
+  }
+  AllowedCollisionMatrix acm = GenerateAcm(model, geometry, settings.samples, settings.seed,
+                                           settings.never_margin_m, progress);
+  if (keep_user_pairs_of) {
+    for (const AcmEntry& e : keep_user_pairs_of->entries()) {
+      if (e.reason == AllowedReason::kUser)
+        acm.Allow(e.link_a, e.link_b, AllowedReason::kUser, e.note);
+    }
+  }
   return acm;
 }
 

@@ -14,6 +14,7 @@
 #include <iostream>
 #include <map>
 #include <opencv2/imgcodecs.hpp>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -65,7 +66,7 @@ const char* kMainHelp =
     "  ik          solve one IK target for a chain and print the joint values and errors\n"
     "  fk          print the tip pose of a chain at a configuration\n"
     "  check       is a configuration of a chain in collision? distance to the nearest body\n"
-    "  acm         generate the allowed collision matrix by sampling (writes <urdf>.acm)\n"
+    "  acm         generate the allowed collision matrix by sampling (to --out FILE or stdout)\n"
     "  bench ik    the TRAC-IK protocol against KDL's LMA and NR_JL solvers\n"
     "  bench collision  median time of a full right-arm state check (self, scene, OctoMap)\n"
     "  bench perception self-filter + OctoMap time, leak rate, cup and tag errors\n"
@@ -461,13 +462,17 @@ int CmdBenchIk(Args args) {
 }
 
 const char* kAcmHelp =
-    "usage: shelly acm [--samples N] [--seed S] [--margin M] [--allow LINK_A LINK_B]...\n"
-    "                  [--out FILE] [--urdf PATH]\n"
+    "usage: shelly acm [--out FILE] [--acm PREVIOUS] [--samples N] [--seed S] [--margin M]\n"
+    "                  [--allow LINK_A LINK_B]... [--urdf PATH]\n"
     "  Adjacent pairs (a link and its nearest ancestor with geometry), then N configurations\n"
-    "  uniform within all joint limits (default 100000, seed 1): pairs that never came within\n"
-    "  M metres (default 0.02) are allowed as 'never', pairs always in collision as 'always'.\n"
-    "  --allow adds a pair by hand ('user'; say why in the URDF). Default FILE: the URDF's\n"
-    "  path with .acm for .urdf (the file the checker loads).\n";
+    "  uniform within all joint limits (seed S): pairs that never came within M metres are\n"
+    "  allowed as 'never', pairs always in collision as 'always'. N, S and M default to the\n"
+    "  settings stored in PREVIOUS (its '# generator:' line; else 100000, 1, 0.02), and every\n"
+    "  'user' pair of PREVIOUS is kept with its note: regenerating with no options reproduces\n"
+    "  PREVIOUS. PREVIOUS defaults to the URDF's path with .acm for .urdf (the file the checker\n"
+    "  loads) when that exists. --allow adds a hand-checked 'user' pair (add its reason after\n"
+    "  '#' on its line). The matrix goes to FILE, or to stdout without --out (the shipped file is\n"
+    "  never overwritten unless named by --out).\n";
 
 std::string AcmPathFor(const std::string& urdf) {
   const auto dot = urdf.rfind(".urdf");
@@ -484,45 +489,51 @@ int CmdAcm(Args args) {
   const auto seed = args.Option("--seed", 1);
   const auto out = args.Option("--out", 1);
   const auto margin = args.Option("--margin", 1);
+  const auto previous_arg = args.Option("--acm", 1);
   std::vector<std::vector<std::string>> allowed;
   for (auto a = args.Option("--allow", 2); !a.empty(); a = args.Option("--allow", 2))
     allowed.push_back(a);
   args.ExpectEmpty();
-  const double margin_m = margin.empty() ? 0.02 : ParseDouble(margin[0], "--margin");
-  const int n = samples.empty() ? 100000 : static_cast<int>(ParseInt(samples[0], "--samples", 1));
-  const std::uint64_t s =
-      seed.empty() ? 1 : static_cast<std::uint64_t>(ParseInt(seed[0], "--seed", 0));
-  const std::string path = out.empty() ? AcmPathFor(urdf) : out[0];
   const RobotModel model = RobotModel::FromUrdfFile(urdf);
+  // The previous matrix: its settings are the defaults and its user pairs are kept.
+  const std::string previous_path = previous_arg.empty() ? AcmPathFor(urdf) : previous_arg[0];
+  std::optional<shelly::collision::AllowedCollisionMatrix> previous;
+  if (!previous_arg.empty() || std::filesystem::exists(previous_path)) {
+    previous = shelly::collision::AllowedCollisionMatrix::Load(previous_path, &model);
+  } else {
+    std::fprintf(stderr, "no previous matrix %s: no user pairs to keep\n", previous_path.c_str());
+  }
+  shelly::collision::AcmSettings settings;
+  if (previous && previous->settings()) settings = *previous->settings();
+  if (!margin.empty()) settings.never_margin_m = ParseDouble(margin[0], "--margin");
+  if (!samples.empty()) settings.samples = static_cast<int>(ParseInt(samples[0], "--samples", 1));
+  if (!seed.empty()) settings.seed = static_cast<std::uint64_t>(ParseInt(seed[0], "--seed", 0));
   const auto geometry = shelly::collision::RobotGeometry::Load(model);
   auto acm = shelly::collision::GenerateAcm(
-      model, geometry, n, s, margin_m,
+      model, geometry, settings, previous ? &*previous : nullptr,
       [](int done, int total) { ShowProgress("sampling", done, total); });
-  std::string allow_text;
   for (const auto& a : allowed) {
     for (const auto& l : a) {
       if (!model.has_link(l)) throw shelly::ik::ModelError("--allow: unknown link '" + l + "'");
     }
     acm.Allow(a[0], a[1], shelly::collision::AllowedReason::kUser);
-    allow_text += " --allow " + a[0] + " " + a[1];
   }
   std::map<std::string, int> counts;
   for (const auto& e : acm.entries()) ++counts[ToString(e.reason)];
   const std::string file_name = urdf.substr(urdf.find_last_of('/') + 1);
-  std::ostringstream margin_text;
-  margin_text << margin_m;
-  acm.Save(
-      path,
-      {"Allowed collision matrix of " + file_name + ", GENERATED by 'shelly acm --samples " +
-           std::to_string(n) + " --seed " + std::to_string(s) + " --margin " + margin_text.str() +
-           allow_text + "'.",
-       "adjacent: a link and its nearest ancestor with geometry; never: never within " +
-           margin_text.str() + " m in any of the " + std::to_string(n) + " samples;",
-       "always: in collision in every sample. Regenerate after changing the URDF or its meshes."});
-  std::printf(
+  const std::vector<std::string> header = {
+      "Allowed collision matrix of " + file_name + ", GENERATED by 'shelly acm' (see --help).",
+      "Regenerate after changing the URDF or its meshes: shelly acm --out NEW.acm, then compare."};
+  if (out.empty()) {
+    std::cout << acm.ToText(header);
+  } else {
+    acm.Save(out[0], header);
+  }
+  std::fprintf(
+      out.empty() ? stderr : stdout,
       "wrote %s: %zu allowed pairs (%d adjacent, %d never, %d always, %d user) from %d samples\n",
-      path.c_str(), acm.entries().size(), counts["adjacent"], counts["never"], counts["always"],
-      counts["user"], n);
+      out.empty() ? "stdout" : out[0].c_str(), acm.entries().size(), counts["adjacent"],
+      counts["never"], counts["always"], counts["user"], settings.samples);
   return kExitOk;
 }
 

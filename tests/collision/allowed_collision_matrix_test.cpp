@@ -50,6 +50,28 @@ TEST(AllowedCollisionMatrixTest, SaveLoadRoundTrip) {
   EXPECT_EQ(back.Reason("z", "a"), AllowedReason::kAlways);
 }
 
+TEST(AllowedCollisionMatrixTest, NotesAndGeneratorSettingsRoundTrip) {
+  AllowedCollisionMatrix acm;
+  acm.Allow("x", "y", AllowedReason::kUser, " checked by hand  ");
+  acm.Allow("a", "b", AllowedReason::kNever);
+  acm.set_settings(AcmSettings{1234, 99, 0.015});
+  const std::string path = ::testing::TempDir() + "/notes.acm";
+  acm.Save(path, {"header"});
+  const AllowedCollisionMatrix back = AllowedCollisionMatrix::Load(path);
+  ASSERT_EQ(back.entries().size(), 2u);
+  EXPECT_EQ(back.entries()[1].note, "checked by hand");
+  EXPECT_EQ(back.entries()[0].note, "");
+  ASSERT_TRUE(back.settings().has_value());
+  EXPECT_EQ(back.settings()->samples, 1234);
+  EXPECT_EQ(back.settings()->seed, 99u);
+  EXPECT_EQ(back.settings()->never_margin_m, 0.015);  // exactly: shortest round-trip text
+  EXPECT_EQ(back.ToText({"header"}), acm.ToText({"header"}));
+  EXPECT_NE(acm.ToText().find("# generator: samples 1234 seed 99 margin 0.015\n"),
+            std::string::npos);
+  EXPECT_FALSE(AllowedCollisionMatrix().settings().has_value());
+  EXPECT_THROW(acm.Allow("p", "q", AllowedReason::kUser, "two\nlines"), CollisionError);
+}
+
 TEST(AllowedCollisionMatrixTest, MalformedLinesNameFileLineAndField) {
   EXPECT_NE(LoadError("# ok\na b\n").find("bad.acm:2:"), std::string::npos);
   EXPECT_NE(LoadError("a b sometimes\n").find("field 'reason'"), std::string::npos);
@@ -59,6 +81,20 @@ TEST(AllowedCollisionMatrixTest, MalformedLinesNameFileLineAndField) {
       LoadError("base_link nolink never\n", &model).find("field 'link_b': unknown link 'nolink'"),
       std::string::npos);
   EXPECT_THROW(AllowedCollisionMatrix::Load("/nonexistent.acm"), CollisionError);
+  EXPECT_NE(LoadError("a b never\n# generator: samples 10 seed 1\n").find("bad.acm:2:"),
+            std::string::npos);
+  EXPECT_NE(LoadError("# generator: samples ten seed 1 margin 0.02\n").find("field 'samples'"),
+            std::string::npos);
+  EXPECT_NE(LoadError("# generator: samples 0 seed 1 margin 0.02\n").find("field 'samples'"),
+            std::string::npos);
+  EXPECT_NE(LoadError("# generator: samples 5 seed -1 margin 0.02\n").find("field 'seed'"),
+            std::string::npos);
+  EXPECT_NE(LoadError("# generator: samples 5 seed 1 margin -0.1\n").find("field 'margin'"),
+            std::string::npos);
+  EXPECT_NE(LoadError("# generator: samples 5 seed 1 margin 0.02\n"
+                      "# generator: samples 5 seed 1 margin 0.02\n")
+                .find("bad.acm:2: a second generator line"),
+            std::string::npos);
 }
 
 TEST(AllowedCollisionMatrixTest, ShippedMatrixNamesRealLinksAndEveryAdjacentPair) {
@@ -72,6 +108,20 @@ TEST(AllowedCollisionMatrixTest, ShippedMatrixNamesRealLinksAndEveryAdjacentPair
               AllowedReason::kAdjacent)
         << b.name;
   }
+  // Generated with stored settings, and the two hand-checked pairs with their reasons.
+  ASSERT_TRUE(acm.settings().has_value());
+  EXPECT_EQ(acm.settings()->samples, 100000);
+  EXPECT_EQ(acm.settings()->seed, 1u);
+  EXPECT_EQ(acm.settings()->never_margin_m, 0.02);
+  int user = 0;
+  for (const auto& e : acm.entries()) {
+    if (e.reason != AllowedReason::kUser) continue;
+    ++user;
+    EXPECT_FALSE(e.note.empty()) << e.link_a << " " << e.link_b;
+  }
+  EXPECT_EQ(user, 2);
+  EXPECT_EQ(acm.Reason("rightFinger1_link", "hand_tag_plate"), AllowedReason::kUser);
+  EXPECT_EQ(acm.Reason("rightFinger2_link", "hand_tag_plate"), AllowedReason::kUser);
   // The hand's parts that can reach the body stay checked.
   EXPECT_FALSE(acm.IsAllowed("rightWrist2_link", "chest_screen"));
   EXPECT_FALSE(acm.IsAllowed("rightWrist2_link", "torso"));
@@ -95,6 +145,68 @@ TEST(AllowedCollisionMatrixTest, GenerationIsDeterministicAndConservative) {
       EXPECT_EQ(a.Reason(e.link_a, e.link_b), AllowedReason::kNever);
     }
   }
+}
+
+// Regenerating (here with few samples) keeps every hand-checked pair of the previous matrix,
+// with its note, even where the sampling found nothing to allow.
+TEST(AllowedCollisionMatrixTest, RegenerationKeepsTheHandCheckedPairs) {
+  const ik::RobotModel model = ik::RobotModel::FromUrdfFile(SHELLY_URDF);
+  const RobotGeometry geometry = RobotGeometry::Load(model);
+  const AllowedCollisionMatrix shipped =
+      AllowedCollisionMatrix::Load(test::ShippedAcmPath(), &model);
+  const AcmSettings few{200, 3, 0.02};
+  const AllowedCollisionMatrix sampled = GenerateAcm(model, geometry, few, nullptr);
+  EXPECT_FALSE(sampled.IsAllowed("rightFinger1_link", "hand_tag_plate"));  // found to collide
+  const AllowedCollisionMatrix regenerated = GenerateAcm(model, geometry, few, &shipped);
+  const std::string path = ::testing::TempDir() + "/regenerated.acm";
+  regenerated.Save(path, {"test"});
+  const AllowedCollisionMatrix back = AllowedCollisionMatrix::Load(path, &model);
+  int kept = 0;
+  for (const auto& e : shipped.entries()) {
+    if (e.reason != AllowedReason::kUser) continue;
+    ++kept;
+    ASSERT_EQ(back.Reason(e.link_a, e.link_b), AllowedReason::kUser) << e.link_a << " " << e.link_b;
+    for (const auto& b : back.entries()) {
+      if (b.link_a == e.link_a && b.link_b == e.link_b) {
+        EXPECT_EQ(b.note, e.note);
+      }
+    }
+  }
+  EXPECT_EQ(kept, 2);
+  ASSERT_TRUE(back.settings().has_value());
+  EXPECT_EQ(back.settings()->samples, 200);
+  // A user pair naming a link the model lacks fails before sampling, naming the link.
+  AllowedCollisionMatrix stale;
+  stale.Allow("base_link", "old_link", AllowedReason::kUser, "gone");
+  try {
+    GenerateAcm(model, geometry, few, &stale);
+    FAIL();
+  } catch (const CollisionError& e) {
+    EXPECT_NE(std::string(e.what()).find("'old_link'"), std::string::npos) << e.what();
+  }
+}
+
+// A generated file regenerated from its own settings and user pairs is the same file, byte for
+// byte (a reduced configuration; the shipped file's 100 000 samples take about a minute: the
+// README quotes that run).
+TEST(AllowedCollisionMatrixTest, RegeneratingFromAFilesSettingsReproducesTheFile) {
+  const ik::RobotModel model = ik::RobotModel::FromUrdfFile(SHELLY_URDF);
+  const RobotGeometry geometry = RobotGeometry::Load(model);
+  const AllowedCollisionMatrix shipped =
+      AllowedCollisionMatrix::Load(test::ShippedAcmPath(), &model);
+  const std::string first = ::testing::TempDir() + "/first.acm";
+  GenerateAcm(model, geometry, AcmSettings{300, 11, 0.015}, &shipped).Save(first, {"h"});
+  const AllowedCollisionMatrix loaded = AllowedCollisionMatrix::Load(first, &model);
+  ASSERT_TRUE(loaded.settings().has_value());
+  const std::string second = ::testing::TempDir() + "/second.acm";
+  GenerateAcm(model, geometry, *loaded.settings(), &loaded).Save(second, {"h"});
+  auto text = [](const std::string& path) {
+    std::ifstream in(path);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  EXPECT_EQ(text(second), text(first));
+  EXPECT_NE(text(first).find("# generator: samples 300 seed 11 margin 0.015\n"),
+            std::string::npos);
 }
 
 }  // namespace

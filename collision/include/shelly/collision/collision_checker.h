@@ -175,9 +175,18 @@ class CollisionChecker::Context {
 /// uniformly within all joint limits from `seed`, pairs that never came within
 /// `never_margin_m` of each other ("never": sampling misses rare contacts, the margin keeps
 /// pairs that merely came close out of the matrix) and pairs in collision in every sample
-/// ("always"). `progress(done, total)` is called now and then.
+/// ("always"). `progress(done, total)` is called now and then. The result's settings() are
+/// the arguments.
 AllowedCollisionMatrix GenerateAcm(const ik::RobotModel& model, const RobotGeometry& geometry,
                                    int samples, std::uint64_t seed, double never_margin_m = 0.02,
+                                   const std::function<void(int, int)>& progress = {});
+/// The same from `settings`; then every "user" entry of `keep_user_pairs_of` (hand-checked
+/// pairs, with their notes) is added back as "user", whatever the sampling found: regenerating
+/// a matrix never loses them. GenerateAcm(m, g, a.settings(), &a) reproduces a generated `a`.
+/// @throws CollisionError naming the link if a kept pair names a link `model` lacks.
+AllowedCollisionMatrix GenerateAcm(const ik::RobotModel& model, const RobotGeometry& geometry,
+                                   const AcmSettings& settings,
+                                   const AllowedCollisionMatrix* keep_user_pairs_of,
                                    const std::function<void(int, int)>& progress = {});
 
 }  // namespace shelly::collision
