@@ -5,6 +5,7 @@
 
 #include <Eigen/Geometry>
 #include <memory>
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -19,6 +20,10 @@ namespace shelly::collision::bench {
 
 enum class Representation { kPrimitives, kMesh, kOcTree };
 const char* ToString(Representation representation);
+/// Its name (GoogleTest prints parameters with it instead of their bytes).
+inline void PrintTo(Representation representation, std::ostream* os) {
+  *os << ToString(representation);
+}
 
 struct Box {
   Eigen::Vector3d size;    ///< full size, m
