@@ -40,8 +40,7 @@ AcmSettings ParseGenerator(const std::string& line, const std::string& where) {
   std::vector<std::string> f;
   for (std::string t; ss >> t;) f.push_back(t);
   if (f.size() != 6 || f[0] != "samples" || f[2] != "seed" || f[4] != "margin") {
-    throw CollisionError(where + "expected '" + kGeneratorPrefix +
-                         " samples N seed S margin M'");
+    throw CollisionError(where + "expected '" + kGeneratorPrefix + " samples N seed S margin M'");
   }
   auto number = [&](const std::string& text, const char* field, auto* value) {
     const auto r = std::from_chars(text.data(), text.data() + text.size(), *value);

@@ -70,7 +70,7 @@ struct Unit {
   bool moving = false;                                     // moved by the chain
   bool robot = false;                                      // a robot body (not a world object)
   double padding = 0.0;
-  double radius = 0.0;  // moving units: bound on |p_L| over its padded geometry, m
+  double radius = 0.0;           // moving units: bound on |p_L| over its padded geometry, m
   std::vector<int> touch_links;  // attached objects: links allowed to touch
 };
 
@@ -84,7 +84,7 @@ struct CollisionChecker::Context::State {
   std::vector<std::pair<int, int>> world_pairs;  // moving vs fixed world objects
   std::vector<double> R;                         // per chain joint, m per rad (1 for prismatic)
   Eigen::VectorXd q_model;
-  Eigen::VectorXd q_motion;                      // CheckMotion's interpolated state
+  Eigen::VectorXd q_motion;  // CheckMotion's interpolated state
   std::vector<Eigen::Isometry3d> X_RL;
 };
 

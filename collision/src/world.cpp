@@ -83,8 +83,8 @@ void World::AddCylinder(const std::string& name, double radius_m, double length_
   WorldObject o;
   o.name = name;
   o.shape = ObjectShape::kCylinder;
-  o.geometry = std::make_shared<const CollisionShape>(
-      std::make_shared<fcl::Cylinderd>(radius_m, length_m));
+  o.geometry =
+      std::make_shared<const CollisionShape>(std::make_shared<fcl::Cylinderd>(radius_m, length_m));
   o.radius_m = std::hypot(radius_m, 0.5 * length_m);
   Add(std::move(o), X_WO);
 }
@@ -94,8 +94,7 @@ void World::AddSphere(const std::string& name, double radius_m, const Eigen::Iso
   WorldObject o;
   o.name = name;
   o.shape = ObjectShape::kSphere;
-  o.geometry = std::make_shared<const CollisionShape>(
-      std::make_shared<fcl::Sphered>(radius_m));
+  o.geometry = std::make_shared<const CollisionShape>(std::make_shared<fcl::Sphered>(radius_m));
   o.radius_m = radius_m;
   Add(std::move(o), X_WO);
 }

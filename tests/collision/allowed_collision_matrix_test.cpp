@@ -205,8 +205,7 @@ TEST(AllowedCollisionMatrixTest, RegeneratingFromAFilesSettingsReproducesTheFile
     return std::string(std::istreambuf_iterator<char>(in), {});
   };
   EXPECT_EQ(text(second), text(first));
-  EXPECT_NE(text(first).find("# generator: samples 300 seed 11 margin 0.015\n"),
-            std::string::npos);
+  EXPECT_NE(text(first).find("# generator: samples 300 seed 11 margin 0.015\n"), std::string::npos);
 }
 
 }  // namespace

@@ -422,8 +422,7 @@ double WorstBoundRatio(const CollisionChecker& checker, CollisionChecker::Contex
       fk(q0 + (static_cast<double>(k) / kSteps) * (q1 - q0), &Xb);
       for (const MovingPoints* body : moving) {
         for (const auto& p : body->p_L) {
-          const double ratio =
-              (Xb[body->link] * p - Xa[body->link] * p).norm() / (bound / kSteps);
+          const double ratio = (Xb[body->link] * p - Xa[body->link] * p).norm() / (bound / kSteps);
           if (ratio > worst) {
             worst = ratio;
             *worst_what = body->what;
@@ -450,7 +449,8 @@ std::string WriteOffsetRobot() {
       "<link name='base'><collision><geometry><mesh filename='box.stl'/></geometry></collision>"
       "</link>"
       "<joint name='j1' type='revolute'><parent link='base'/><child link='l1'/>"
-      "<origin xyz='0 0 0.3'/><axis xyz='0 0 1'/><limit lower='-2' upper='2' " + limit +
+      "<origin xyz='0 0 0.3'/><axis xyz='0 0 1'/><limit lower='-2' upper='2' " +
+      limit +
       "</joint>"
       "<link name='l1'>"
       "<collision><origin xyz='0.15 0.05 -0.02' rpy='0.3 0 0.5'/>"
@@ -460,16 +460,21 @@ std::string WriteOffsetRobot() {
       "</link>"
       "<joint name='j2' type='prismatic'><parent link='l1'/><child link='l2'/>"
       "<origin xyz='0.25 0 0' rpy='0 0 0.4'/><axis xyz='1 0 0'/>"
-      "<limit lower='-0.1' upper='0.3' " + limit + "</joint>"
+      "<limit lower='-0.1' upper='0.3' " +
+      limit +
+      "</joint>"
       "<link name='l2'><collision><origin xyz='0.05 0 0'/>"
       "<geometry><mesh filename='box.stl' scale='2 1 1'/></geometry></collision></link>"
       "<joint name='j3' type='revolute'><parent link='l2'/><child link='wrist'/>"
       "<origin xyz='0.1 0.05 0' rpy='1.2 0 0'/><axis xyz='0 1 0'/>"
-      "<limit lower='-2.5' upper='2.5' " + limit + "</joint>"
+      "<limit lower='-2.5' upper='2.5' " +
+      limit +
+      "</joint>"
       "<link name='wrist'><collision><origin xyz='0.04 0 0.02' rpy='0 0 1'/>"
       "<geometry><mesh filename='offcentre.stl'/></geometry></collision></link>"
       "<joint name='j4' type='revolute'><parent link='wrist'/><child link='hand'/>"
-      "<origin xyz='0.08 0 0'/><axis xyz='1 0 0'/><limit lower='-3' upper='3' " + limit +
+      "<origin xyz='0.08 0 0'/><axis xyz='1 0 0'/><limit lower='-3' upper='3' " +
+      limit +
       "</joint>"
       "<link name='hand'><collision><origin xyz='0.03 0 0' rpy='0.5 0.5 0'/>"
       "<geometry><mesh filename='box.stl' scale='0.5 1.5 1'/></geometry></collision></link>"
@@ -477,7 +482,9 @@ std::string WriteOffsetRobot() {
       "<origin xyz='0.1 0 0'/></joint><link name='tool'/>"
       "<joint name='finger_joint' type='prismatic'><parent link='hand'/><child link='finger'/>"
       "<origin xyz='0.05 0.02 0'/><axis xyz='0 1 0'/>"
-      "<limit lower='-0.05' upper='0.05' " + limit + "</joint>"
+      "<limit lower='-0.05' upper='0.05' " +
+      limit +
+      "</joint>"
       "<link name='finger'><collision><origin xyz='0.02 0 0'/>"
       "<geometry><mesh filename='box.stl' scale='0.5 0.5 0.5'/></geometry></collision></link>"
       "</robot>";
@@ -576,11 +583,10 @@ TEST_F(CheckerTest, DisplacementBoundHoldsForEveryVertexOfShellyHoldingABall) {
       model_, geometry_, AllowedCollisionMatrix::Load(test::ShippedAcmPath(), &model_), &world_, o);
   auto ctx = checker.MakeContext();
   std::vector<MovingPoints> bodies = RobotPoints(model_, o);
-  bodies.push_back(
-      SpherePoints("ball", model_.link_index("rightWrist2_link"), X_LO, 0.04, 0.03));
+  bodies.push_back(SpherePoints("ball", model_.link_index("rightWrist2_link"), X_LO, 0.04, 0.03));
   std::string worst_what;
-  const double worst = WorstBoundRatio(checker, &ctx, model_.home_configuration(), bodies, 4, 40,
-                                       &worst_what);
+  const double worst =
+      WorstBoundRatio(checker, &ctx, model_.home_configuration(), bodies, 4, 40, &worst_what);
   EXPECT_LE(worst, 1.0 + 1e-9) << worst_what;
   EXPECT_GT(worst, 0.3) << worst_what;
   RecordProperty("worst_ratio", std::to_string(worst));

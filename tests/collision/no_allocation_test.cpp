@@ -53,7 +53,8 @@ TEST(FclAllocationTest, MeshVsPrimitiveCallsAllocateTwoForTheFitAndTwoPerGjkTria
     o.computeAABB();
     return o;
   };
-  const auto box = std::make_shared<const CollisionShape>(std::make_shared<fcl::Boxd>(0.04, 0.04, 0.04));
+  const auto box =
+      std::make_shared<const CollisionShape>(std::make_shared<fcl::Boxd>(0.04, 0.04, 0.04));
   const auto sphere = std::make_shared<const CollisionShape>(std::make_shared<fcl::Sphered>(0.02));
   const auto cylinder =
       std::make_shared<const CollisionShape>(std::make_shared<fcl::Cylinderd>(0.02, 0.04));
@@ -127,7 +128,8 @@ class NoAllocationTest : public ::testing::TestWithParam<bench::Representation> 
       checker_->Check(q, ctx_.get(), CheckScope::kWorld);  // poses every body
       for (size_t i = 0; i < bodies.size(); ++i) {
         if (X_lo[bodies[i].link].isApprox(X_hi[bodies[i].link], 1e-12)) continue;  // not moving
-        const fcl::CollisionObjectd a = Posed(bodies[i].geometry, ctx_->BodyPose(static_cast<int>(i)));
+        const fcl::CollisionObjectd a =
+            Posed(bodies[i].geometry, ctx_->BodyPose(static_cast<int>(i)));
         for (size_t k = 0; k < world_.objects().size(); ++k) {
           const int j = static_cast<int>(bodies.size() + k);
           const fcl::CollisionObjectd b = Posed(world_.objects()[k].geometry, ctx_->BodyPose(j));
@@ -170,8 +172,10 @@ TEST_P(NoAllocationTest, FreeStateChecksAllocateNothingOfTheirOwn) {
       narrowphase += checker_->Check(q, ctx_.get(), scope).narrowphase_checks;
     const long allocations = test::g_allocations.load() - before;
     // FCL ran, not only the cull.
-    EXPECT_GE(narrowphase, scope == CheckScope::kSelf ? 300 : 60) << "scope " << static_cast<int>(scope);
-    const long expected = Primitives() && scope != CheckScope::kSelf ? FclAllocationsOnTheTable() : 0;
+    EXPECT_GE(narrowphase, scope == CheckScope::kSelf ? 300 : 60)
+        << "scope " << static_cast<int>(scope);
+    const long expected =
+        Primitives() && scope != CheckScope::kSelf ? FclAllocationsOnTheTable() : 0;
     EXPECT_EQ(allocations, expected) << "scope " << static_cast<int>(scope);
   }
   if (Primitives()) {
