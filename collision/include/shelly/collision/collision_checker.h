@@ -5,9 +5,11 @@
 // Threads: the checker is immutable after construction; each thread makes its own Context
 // (FK buffers and FCL objects) with MakeContext(). Geometry is shared and read-only: a
 // Context's FCL objects are copies of each CollisionShape's object, so neither MakeContext nor
-// a check writes to anything another thread reads (tested under ThreadSanitizer: `ctest
-// --preset tsan -L collision`). The world may only change while no check runs; contexts
-// resynchronise when its version moves.
+// a check writes to anything another thread reads. Tested under ThreadSanitizer (`ctest
+// --preset tsan -L collision`, 4 threads against 1) and, because TSan cannot see writes made
+// inside libfcl (built without it), by a geometry that counts FCL's writes of its bounding
+// box (geometry_test). The world may only change while no check runs; contexts resynchronise
+// when its version moves.
 //
 // Allocation: Check of a free state, DisplacementBound and CheckMotion of a free motion
 // allocate nothing (counted: operator new and malloc) against the robot, world meshes and
