@@ -116,6 +116,17 @@ expect 2 "--padding: -1 is outside \[0, 1\] m" -- check --padding -1
 expect 0 "allowed pairs" -- acm --samples 50 --margin 0.01 --out "$tmp/x.acm" --allow rightFinger1_link hand_tag_plate
 expect 3 "unknown link 'nolink'" -- acm --samples 5 --out "$tmp/y.acm" --allow nolink base_link
 expect 3 "--out: cannot write '/nonexistent/dir/z.acm'" -- acm --samples 5 --out /nonexistent/dir/z.acm
+# Without --out the matrix goes to stdout and the shipped file is untouched; the shipped
+# file's hand-checked pairs survive a (small) regeneration.
+shipped_acm="$(dirname "$0")/../../meshes/shelly/shelly.acm"
+before=$(cksum <"$shipped_acm")
+out=$("$SHELLY" acm --samples 30 2>/dev/null); rc=$?
+if [ "$rc" = 0 ] && [ "$(cksum <"$shipped_acm")" = "$before" ] \
+   && [ "$(grep -cE '^[^#]+ user( |$)' <<<"$out")" = 2 ] && grep -q "^# generator: samples 30 " <<<"$out"; then
+  echo "ok: shelly acm --samples 30 -> stdout with the 2 user pairs, shipped file unchanged"
+else
+  fail "shelly acm --samples 30 -> rc $rc, user pairs $(grep -cE '^[^#]+ user( |$)' <<<"$out"), shipped changed? $before vs $(cksum <"$shipped_acm")"
+fi
 
 # --- library noise: urdfdom's coloured [ERROR] becomes our message ---
 printf '<robot name="bad"><link name="a"/><joint name="j" type="revolute"><parent link="a"/></joint></robot>\n' >"$tmp/bad.urdf"

@@ -2,9 +2,22 @@
 // the chain's bodies against the rest of the robot (pairs not allowed by the ACM) and against
 // every world object, with exact FCL narrowphase behind an AABB cull.
 //
-// Threads: the checker is immutable after construction (geometry shared, read-only); each
-// thread makes its own Context (FK buffers and FCL objects) with MakeContext(). The world may
-// only change while no check runs; contexts resynchronise when its version moves.
+// Threads: the checker is immutable after construction; each thread makes its own Context
+// (FK buffers and FCL objects) with MakeContext(). Geometry is shared and read-only: a
+// Context's FCL objects are copies of each CollisionShape's object, so neither MakeContext nor
+// a check writes to anything another thread reads. Tested under ThreadSanitizer (`ctest
+// --preset tsan -L collision`, 4 threads against 1) and, because TSan cannot see writes made
+// inside libfcl (built without it), by a geometry that counts FCL's writes of its bounding
+// box (geometry_test). The world may only change while no check runs; contexts resynchronise
+// when its version moves.
+//
+// Allocation: Check of a free state, DisplacementBound and CheckMotion of a free motion
+// allocate nothing (counted: operator new and malloc) against the robot, world meshes and
+// OctoMaps. Against world primitives FCL 0.7 itself allocates in its mesh-vs-shape
+// narrowphase, none of it ours: 2 per call that reaches a box, cylinder or sphere (the fit of
+// the shape's bounding volume), plus 2 per mesh triangle it then tests against a box or
+// cylinder (libccd's GJK objects); none for a half-space (tests/collision/no_allocation_test.cpp
+// counts these on FCL alone and shows the checker's count against boxes equals FCL's).
 //
 // FCL 0.7 pitfalls handled here: signed distance of penetrating meshes is not reliable
 // (fcl#491), so Distance() reports 0 for a colliding state and the depth comes from the
@@ -37,7 +50,8 @@ struct CheckerOptions {
   std::string root_link = "base_link";
   std::string tip_link = "grabPositionHandR";  ///< the chain whose configuration is checked
   /// Padding added around a link's geometry, metres (>= 0): a pair collides when its distance
-  /// is below the sum of the two paddings. Links not listed get default_padding_m.
+  /// is below the sum of the two paddings. Links not listed get default_padding_m. An object
+  /// attached to a link is padded as that link; fixed world objects are not padded.
   std::map<std::string, double> link_padding_m;
   double default_padding_m = 0.0;
 };
@@ -98,7 +112,8 @@ class CollisionChecker {
   Context MakeContext() const;
 
   /// In collision? `q` is the chain's configuration (radians). With `all_contacts`, every
-  /// colliding pair is appended to it. No allocation for a free state.
+  /// colliding pair is appended to it. No allocation for a free state (see the top of the file
+  /// for FCL's own allocations against primitives).
   CollisionResult Check(const Eigen::Ref<const Eigen::VectorXd>& q, Context* context,
                         CheckScope scope = CheckScope::kAll,
                         std::vector<Contact>* all_contacts = nullptr) const;
@@ -108,15 +123,24 @@ class CollisionChecker {
   /// Minimum distance over the checked pairs and the closest pair; 0 when in collision.
   DistanceResult Distance(const Eigen::Ref<const Eigen::VectorXd>& q, Context* context,
                           CheckScope scope = CheckScope::kAll) const;
-  /// Is the straight joint-space motion q0 -> q1 free? States are checked so that no point of
-  /// any body moves more than `max_step_m` between two checks (DisplacementBound).
-  /// @throws std::invalid_argument if max_step_m <= 0 or not finite.
+  /// Is the straight joint-space motion q0 -> q1 free? States are checked at
+  /// t = k / n, k = 0..n, n = max(1, ceil(DisplacementBound / max_step_m)), so that no point of
+  /// any body (padding included) moves more than `max_step_m` between two checks. No
+  /// allocation for a free motion.
+  /// @throws std::invalid_argument if max_step_m <= 0 or not finite, if q0 or q1 has the wrong
+  ///         size or a non-finite value, or if n would exceed 2^31 - 1.
   MotionResult CheckMotion(const Eigen::Ref<const Eigen::VectorXd>& q0,
                            const Eigen::Ref<const Eigen::VectorXd>& q1, double max_step_m,
                            Context* context, CheckScope scope = CheckScope::kAll) const;
-  /// Upper bound on how far any point of any chain-moved body (attached objects included)
-  /// travels along q0 -> q1: sum_i |dq_i| R_i, R_i the largest distance from joint i's origin
-  /// to a point moved by it (link lengths along the tree plus the body's radius). Metres.
+  /// Upper bound on how far any point of any chain-moved body (attached objects included, each
+  /// body grown by its padding) travels along q0 -> q1, metres: sum_i |dq_i| R_i. For a
+  /// revolute joint R_i bounds the distance from the joint's origin to any point it moves: the
+  /// joint offsets down the tree (plus, below a prismatic joint, its largest |d| at q0, q1 or
+  /// the stationary configuration) plus the body's radius about its link's origin (every mesh of
+  /// the link with its <origin> and scale; an attached object's offset from its link plus its
+  /// radius) plus its padding. For a prismatic joint R_i = 1 (|dd| moves every point by |dd|).
+  /// Tested vertex by vertex along seeded random motions. No allocation.
+  /// @throws std::invalid_argument if q0 or q1 has the wrong size or a non-finite value.
   double DisplacementBound(const Eigen::Ref<const Eigen::VectorXd>& q0,
                            const Eigen::Ref<const Eigen::VectorXd>& q1, Context* context) const;
 
@@ -153,9 +177,18 @@ class CollisionChecker::Context {
 /// uniformly within all joint limits from `seed`, pairs that never came within
 /// `never_margin_m` of each other ("never": sampling misses rare contacts, the margin keeps
 /// pairs that merely came close out of the matrix) and pairs in collision in every sample
-/// ("always"). `progress(done, total)` is called now and then.
+/// ("always"). `progress(done, total)` is called now and then. The result's settings() are
+/// the arguments.
 AllowedCollisionMatrix GenerateAcm(const ik::RobotModel& model, const RobotGeometry& geometry,
                                    int samples, std::uint64_t seed, double never_margin_m = 0.02,
+                                   const std::function<void(int, int)>& progress = {});
+/// The same from `settings`; then every "user" entry of `keep_user_pairs_of` (hand-checked
+/// pairs, with their notes) is added back as "user", whatever the sampling found: regenerating
+/// a matrix never loses them. GenerateAcm(m, g, a.settings(), &a) reproduces a generated `a`.
+/// @throws CollisionError naming the link if a kept pair names a link `model` lacks.
+AllowedCollisionMatrix GenerateAcm(const ik::RobotModel& model, const RobotGeometry& geometry,
+                                   const AcmSettings& settings,
+                                   const AllowedCollisionMatrix* keep_user_pairs_of,
                                    const std::function<void(int, int)>& progress = {});
 
 }  // namespace shelly::collision
