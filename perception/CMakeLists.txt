@@ -10,6 +10,7 @@ add_library(shelly_perception
   src/renderer.cpp
   src/simulated_camera.cpp
   src/fiducials.cpp
+  src/mesh_padding.cpp
   src/self_filter.cpp
   src/occupancy_map.cpp
   src/tabletop.cpp)

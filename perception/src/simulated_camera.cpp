@@ -8,6 +8,7 @@ extern "C" {
 #include <cmath>
 
 #include "apriltag_image.h"
+#include "shelly/perception/mesh_padding.h"
 #include "shelly/ik/random.h"
 
 namespace shelly::perception {
@@ -41,6 +42,7 @@ RobotRenderModel RobotRenderModel::Load(const ik::RobotModel& model, int tag_id,
       Part p;
       p.link = li;
       p.X_LM = ref.X_LG;
+      p.path = ref.path;
       p.mesh.mesh = collision::LoadMesh(ref.path, ref.scale);
       p.mesh.label = kRobotLabelBase + li;
       p.mesh.color_bgr = cv::Vec3b(150, 150, 150);
@@ -64,16 +66,9 @@ void RobotRenderModel::AppendInstances(const std::vector<Eigen::Isometry3d>& X_R
 RobotRenderModel RobotRenderModel::Padded(double padding_m) const {
   RobotRenderModel r = *this;
   for (Part& p : r.parts_) {
-    auto& v = p.mesh.mesh.vertices;
-    Eigen::Vector3d c = Eigen::Vector3d::Zero();
-    for (const auto& x : v) c += x;
-    c /= static_cast<double>(v.size());
-    for (auto& x : v) {
-      const Eigen::Vector3d d = x - c;
-      const double n = d.norm();
-      if (n > 0)
-        x += padding_m * std::sqrt(3.0) * d / n;  // sqrt(3): a box corner's offset covers its faces
-    }
+    p.mesh.mesh = PadConvexShells(p.mesh.mesh, padding_m, p.path);
+    p.mesh.texture_gray = cv::Mat();  // the filter needs the shape only
+    p.mesh.texture_size_m = 0;
   }
   return r;
 }

@@ -3,3 +3,4 @@ shelly_add_test(fiducials_test SOURCES fiducials_test.cpp LIBS shelly_perception
 shelly_add_test(pipeline_test SOURCES pipeline_test.cpp LIBS shelly_perception shelly_perception_bench)
 target_include_directories(pipeline_test SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 target_link_libraries(pipeline_test PRIVATE ${OCTOMAP_LIBRARIES})
+shelly_add_test(mesh_padding_test SOURCES mesh_padding_test.cpp LIBS shelly_perception)

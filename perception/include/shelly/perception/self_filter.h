@@ -1,5 +1,6 @@
 // Removes the robot's own pixels from a depth image before they reach the map: the robot is
-// rendered at the frame's joint state with every link mesh inflated by `padding_m` (MoveIt's
+// rendered at the frame's joint state with every link mesh offset outward by `padding_m`
+// (PadConvexShells: the padded link contains every point within padding_m of the link; MoveIt's
 // mesh-filter idea), and a pixel is dropped when the padded robot covers it (mask dilated by
 // `dilate_px`) and the measurement is on or behind the padded surface. Points in front of the
 // robot (an object between the camera and the arm) are kept.

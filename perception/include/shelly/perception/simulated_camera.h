@@ -32,13 +32,21 @@ class RobotRenderModel {
   /// Instances at the link poses X_RL (from RobotModel::ForwardKinematicsAllLinks), in W = R.
   void AppendInstances(const std::vector<Eigen::Isometry3d>& X_RL,
                        std::vector<RenderInstance>* out) const;
-  /// Same with every vertex pushed out by `padding_m` along its direction from the link mesh's
-  /// centroid (a conservative inflation for convex link meshes), for the self-filter.
+  /// Same with every link mesh offset outward by `padding_m` (PadConvexShells: contains every
+  /// point within padding_m of the link's surface), untextured, for the self-filter.
+  /// @throws PerceptionError naming the mesh file if a mesh is not made of closed convex shells.
   RobotRenderModel Padded(double padding_m) const;
+  /// Number of meshes (parts), and part k's link index, mesh file and mesh (in its frame M;
+  /// X_LM places it in the link), for tests.
+  int num_parts() const { return static_cast<int>(parts_.size()); }
+  int part_link(int k) const { return parts_.at(k).link; }
+  const std::string& part_path(int k) const { return parts_.at(k).path; }
+  const collision::TriangleMesh& part_mesh(int k) const { return parts_.at(k).mesh.mesh; }
 
  private:
   struct Part {
     int link;
+    std::string path;
     Eigen::Isometry3d X_LM;
     RenderMesh mesh;
   };
