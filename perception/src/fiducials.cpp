@@ -10,6 +10,7 @@ extern "C" {
 #include <apriltag/tagStandard41h12.h>
 }
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <functional>
@@ -17,6 +18,7 @@ extern "C" {
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
+#include <string>
 
 namespace shelly::perception {
 namespace {
@@ -68,10 +70,11 @@ cv::Mat TagTemplate(apriltag_family_t* family, int id, int px_per_cell) {
 
 // Refines the four corners by aligning the printed pattern to the image (ECC, Evangelidis &
 // Psarakis 2008, homography model) from the corner-based pose: every edge pixel of the code
-// contributes, not only the four corners. Leaves the corners unchanged if ECC fails.
-void RefineCornersPhotometric(const cv::Mat& gray, apriltag_family_t* family, int id,
+// contributes, not only the four corners. Returns why it failed (corners unchanged), or "".
+std::string RefineCornersPhotometric(const cv::Mat& gray, apriltag_family_t* family, int id,
                               const Intrinsics& K, double s, const cv::Mat& rvec,
-                              const cv::Mat& tvec, std::vector<cv::Point2d>* corners) {
+                              const cv::Mat& tvec, double max_shift_px,
+                              std::vector<cv::Point2d>* corners) {
   const int ppc = 10;
   const cv::Mat templ = TagTemplate(family, id, ppc);
   const int cells = family->width_at_border;
@@ -95,18 +98,26 @@ void RefineCornersPhotometric(const cv::Mat& gray, apriltag_family_t* family, in
         templ, image, warp, cv::MOTION_HOMOGRAPHY,
         cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 100, 1e-7), cv::noArray(),
         3);
-  } catch (const cv::Exception&) {
-    return;  // not converged: keep the corner-based estimate
+  } catch (const cv::Exception& e) {
+    return std::string("ECC alignment failed: ") + e.what();
   }
   warp.convertTo(warp, CV_64F);
   // The black square's corners in T, in libapriltag's order, as template pixels.
+  std::vector<cv::Point2d> refined(4);
   const double c = 0.5 * s;
   const double T_corners[4][2] = {{-c, c}, {c, c}, {c, -c}, {-c, -c}};
   for (int k = 0; k < 4; ++k) {
     const double i = (T_corners[k][0] + half) / mpp - 0.5, j = (T_corners[k][1] + half) / mpp - 0.5;
     const cv::Vec3d p = cv::Matx33d(warp) * cv::Vec3d(i, j, 1.0);
-    (*corners)[k] = cv::Point2d(p[0] / p[2], p[1] / p[2]);
+    refined[k] = cv::Point2d(p[0] / p[2], p[1] / p[2]);
+    const double shift = cv::norm(refined[k] - (*corners)[k]);
+    if (!(shift <= max_shift_px)) {  // also NaN
+      return "ECC moved corner " + std::to_string(k) + " by " + std::to_string(shift) +
+             " px (more than max_refinement_shift_px = " + std::to_string(max_shift_px) + ")";
+    }
   }
+  *corners = refined;
+  return "";
 }
 
 }  // namespace
@@ -117,26 +128,37 @@ std::vector<TagDetection> DetectTags(const cv::Mat& image, const Intrinsics& K,
   if (!(options.tag_size_m > 0) || !std::isfinite(options.tag_size_m)) {
     throw PerceptionError("tag detector: field 'tag_size_m' must be finite and > 0");
   }
-  if (!(options.quad_decimate > 0))
-    throw PerceptionError("tag detector: field 'quad_decimate' must be > 0");
+  if (!(options.quad_decimate > 0) || !std::isfinite(options.quad_decimate))
+    throw PerceptionError("tag detector: field 'quad_decimate' must be finite and > 0");
+  if (!(options.max_refinement_shift_px >= 0))
+    throw PerceptionError("tag detector: field 'max_refinement_shift_px' must be >= 0");
+  if (image.empty()) throw PerceptionError("tag detector: the image is empty");
+  if (image.type() != CV_8UC1 && image.type() != CV_8UC3 && image.type() != CV_8UC4) {
+    throw PerceptionError("tag detector: the image is " + cv::typeToString(image.type()) +
+                          "; it must be 8-bit grey (CV_8UC1), BGR (CV_8UC3) or BGRA (CV_8UC4)");
+  }
   if (image.cols != K.width || image.rows != K.height) {
     throw PerceptionError("tag detector: image is " + std::to_string(image.cols) + "x" +
                           std::to_string(image.rows) + ", the intrinsics say " +
                           std::to_string(K.width) + "x" + std::to_string(K.height));
   }
-  cv::Mat gray;
-  if (image.channels() == 3) {
-    cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
-  } else if (image.channels() == 1 && image.depth() == CV_8U) {
-    gray = image;
-  } else {
-    throw PerceptionError("tag detector: the image must be 8-bit grey or BGR");
-  }
-  if (!gray.isContinuous()) gray = gray.clone();
-
   Family fam = MakeFamily(options.family);
   std::unique_ptr<apriltag_family_t, std::function<void(apriltag_family_t*)>> family_guard(
       fam.family, fam.destroy);
+  // libapriltag decimates to 1 + (n - 1) / floor(d) pixels (2/3 n for d = 1.5) and reads out of
+  // bounds below 3: every size up to 2 d crashes it (measured for d = 1, 1.5, 2, 3, 8).
+  const int min_side = 3 * std::max(1, static_cast<int>(std::ceil(options.quad_decimate)));
+  if (std::min(image.cols, image.rows) < min_side) return {};
+  cv::Mat gray;
+  if (image.type() == CV_8UC3) {
+    cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
+  } else if (image.type() == CV_8UC4) {
+    cv::cvtColor(image, gray, cv::COLOR_BGRA2GRAY);
+  } else {
+    gray = image;
+  }
+  if (!gray.isContinuous()) gray = gray.clone();
+
   std::unique_ptr<apriltag_detector_t, void (*)(apriltag_detector_t*)> detector(
       apriltag_detector_create(), apriltag_detector_destroy);
   apriltag_detector_add_family(detector.get(), fam.family);
@@ -167,9 +189,25 @@ std::vector<TagDetection> DetectTags(const cv::Mat& image, const Intrinsics& K,
     for (int k = 0; k < 4; ++k) image_points.emplace_back(det->p[k][0] - 0.5, det->p[k][1] - 0.5);
     cv::Mat rvec, tvec;
     if (!SolveSquarePose(object, image_points, K, &rvec, &tvec)) continue;
-    if (options.refine_photometric && !K.HasDistortion()) {
-      RefineCornersPhotometric(gray, fam.family, det->id, K, s, rvec, tvec, &image_points);
-      if (!SolveSquarePose(object, image_points, K, &rvec, &tvec)) continue;
+    if (options.refine_photometric && K.HasDistortion()) {
+      d.refinement = TagDetection::Refinement::kSkippedDistortion;
+    } else if (options.refine_photometric) {
+      std::vector<cv::Point2d> refined = image_points;
+      d.refinement_error = RefineCornersPhotometric(gray, fam.family, det->id, K, s, rvec, tvec,
+                                                    options.max_refinement_shift_px, &refined);
+      cv::Mat rvec_refined = rvec.clone(), tvec_refined = tvec.clone();
+      if (d.refinement_error.empty() &&
+          !SolveSquarePose(object, refined, K, &rvec_refined, &tvec_refined)) {
+        d.refinement_error = "no pose fits the refined corners";
+      }
+      if (d.refinement_error.empty()) {
+        d.refinement = TagDetection::Refinement::kRefined;
+        image_points = refined;
+        rvec = rvec_refined;
+        tvec = tvec_refined;
+      } else {
+        d.refinement = TagDetection::Refinement::kFailed;  // libapriltag's corners and pose
+      }
     }
     cv::Matx33d R;
     cv::Rodrigues(rvec, R);

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <limits>
+#include <opencv2/imgproc.hpp>
 #include <opencv2/imgcodecs.hpp>
 
 #include "random.h"
@@ -56,6 +58,8 @@ TEST(TagDetectionTest, PoseErrorWithinTwoMillimetresAndTenMilliradiansAtSixtyCen
     worst_t = std::max(worst_t, (dets[0].X_CT.translation() - X_CT.translation()).norm());
     worst_r = std::max(
         worst_r, Eigen::AngleAxisd(dets[0].X_CT.linear() * X_CT.linear().transpose()).angle());
+    EXPECT_EQ(dets[0].refinement, TagDetection::Refinement::kRefined) << dets[0].refinement_error;
+    EXPECT_TRUE(dets[0].refinement_error.empty());
     // Corners in the documented order: top-left of the printed tag first.
     const Eigen::Vector2d tl = K.Project(X_CT * Eigen::Vector3d(-0.035, -0.035, 0));
     EXPECT_LT((dets[0].corners_px[0] - tl).norm(), 0.5);
@@ -78,6 +82,108 @@ TEST(TagDetectionTest, NoTagNoDetectionAndBadInputIsAnError) {
   Intrinsics bad = K;
   bad.fx = std::nan("");
   EXPECT_THROW(DetectTags(blank, bad), PerceptionError);
+}
+
+Intrinsics SizedIntrinsics(int width, int height) {
+  Intrinsics K;
+  K.width = width;
+  K.height = height;
+  K.cx = (width - 1) / 2.0;
+  K.cy = (height - 1) / 2.0;
+  return K;
+}
+
+// libapriltag crashes on images of 2 quad_decimate pixels or less in a dimension (1x1, 4x4,
+// 640x1 at the default 2): they give no tag, and so do the sizes just above the guard, which
+// do reach libapriltag.
+TEST(TagDetectionTest, TinyImagesGiveNoTagAndDoNotCrash) {
+  for (const float decimate : {1.0f, 1.5f, 2.0f, 3.0f, 8.0f}) {
+    TagDetectorOptions o;
+    o.quad_decimate = decimate;
+    const int guard = 3 * static_cast<int>(std::ceil(decimate));
+    for (int side = 1; side <= guard + 1; ++side) {  // (a detector setup costs 50 ms)
+      for (const auto& [w, h] : {std::pair{side, side}, {side, 640}, {640, side}}) {
+        const cv::Mat grey(h, w, CV_8UC1, cv::Scalar(128));
+        cv::Mat noise(h, w, CV_8UC3);
+        cv::randu(noise, 0, 256);
+        EXPECT_TRUE(DetectTags(noise, SizedIntrinsics(w, h), o).empty()) << w << "x" << h;
+        if (side < guard) {
+          EXPECT_TRUE(DetectTags(grey, SizedIntrinsics(w, h), o).empty());
+        }
+      }
+    }
+  }
+  TagDetectorOptions huge;
+  huge.quad_decimate = 1000;  // decimates 640x480 to 1x1
+  EXPECT_TRUE(DetectTags(cv::Mat(480, 640, CV_8UC1, cv::Scalar(200)), Intrinsics(), huge).empty());
+}
+
+TEST(TagDetectionTest, EmptyAndWrongTypeImagesAreErrorsNamingTheType) {
+  auto error_of = [](const cv::Mat& image, const Intrinsics& K) {
+    try {
+      DetectTags(image, K);
+    } catch (const PerceptionError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  const Intrinsics K;
+  EXPECT_NE(error_of(cv::Mat(), K).find("empty"), std::string::npos);
+  EXPECT_NE(error_of(cv::Mat::zeros(K.height, K.width, CV_32F), K).find("CV_32FC1"),
+            std::string::npos);
+  EXPECT_NE(error_of(cv::Mat::zeros(K.height, K.width, CV_16UC3), K).find("CV_16UC3"),
+            std::string::npos);
+  EXPECT_NE(error_of(cv::Mat::zeros(K.height, K.width, CV_8UC2), K).find("CV_8UC2"),
+            std::string::npos);
+  EXPECT_NE(error_of(cv::Mat::zeros(1, 1, CV_8UC1), K).find("1x1"), std::string::npos);
+  TagDetectorOptions o;
+  o.quad_decimate = std::numeric_limits<float>::infinity();
+  EXPECT_THROW(DetectTags(cv::Mat::zeros(K.height, K.width, CV_8UC1), K, o), PerceptionError);
+  o = TagDetectorOptions();
+  o.max_refinement_shift_px = -1;
+  EXPECT_THROW(DetectTags(cv::Mat::zeros(K.height, K.width, CV_8UC1), K, o), PerceptionError);
+}
+
+// The refinement's outcome is in the result: a rejected refinement falls back to libapriltag's
+// corners and pose (the same as without refinement) and says why.
+TEST(TagDetectionTest, RefinementFailureFallsBackToLibapriltagsCornersAndSaysSo) {
+  const RenderMesh plate = TagPlate(25);
+  const Intrinsics K;
+  RenderOptions ro;
+  ro.supersample = 3;
+  Eigen::Isometry3d X_CT = Eigen::Isometry3d::Identity();
+  X_CT.linear() = Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 1, 0).normalized()).toRotationMatrix();
+  X_CT.translation() << 0.03, -0.02, 0.6;
+  const RenderImages img = Render({{&plate, X_CT}}, K, Eigen::Isometry3d::Identity(), ro);
+  TagDetectorOptions off;
+  off.refine_photometric = false;
+  const auto plain = DetectTags(img.color_bgr, K, off);
+  ASSERT_EQ(plain.size(), 1u);
+  EXPECT_EQ(plain[0].refinement, TagDetection::Refinement::kOff);
+  const auto refined = DetectTags(img.color_bgr, K);
+  ASSERT_EQ(refined.size(), 1u);
+  ASSERT_EQ(refined[0].refinement, TagDetection::Refinement::kRefined);
+  EXPECT_GT((refined[0].corners_px[0] - plain[0].corners_px[0]).norm(), 1e-3);  // it did move
+  TagDetectorOptions strict;
+  strict.max_refinement_shift_px = 0;  // any move is rejected
+  const auto rejected = DetectTags(img.color_bgr, K, strict);
+  ASSERT_EQ(rejected.size(), 1u);
+  EXPECT_EQ(rejected[0].refinement, TagDetection::Refinement::kFailed);
+  EXPECT_NE(rejected[0].refinement_error.find("moved corner"), std::string::npos)
+      << rejected[0].refinement_error;
+  for (int k = 0; k < 4; ++k) EXPECT_EQ(rejected[0].corners_px[k], plain[0].corners_px[k]);
+  EXPECT_TRUE(rejected[0].X_CT.isApprox(plain[0].X_CT, 1e-12));
+  // BGRA gives the BGR result; lens distortion skips the refinement and says so.
+  cv::Mat bgra;
+  cv::cvtColor(img.color_bgr, bgra, cv::COLOR_BGR2BGRA);
+  const auto from_bgra = DetectTags(bgra, K);
+  ASSERT_EQ(from_bgra.size(), 1u);
+  EXPECT_TRUE(from_bgra[0].X_CT.isApprox(refined[0].X_CT, 1e-12));
+  Intrinsics distorted = K;
+  distorted.k1 = 1e-9;
+  const auto skipped = DetectTags(img.color_bgr, distorted);
+  ASSERT_EQ(skipped.size(), 1u);
+  EXPECT_EQ(skipped[0].refinement, TagDetection::Refinement::kSkippedDistortion);
 }
 
 TEST(HandPoseFromTagTest, SimulatedFrameGivesTheHandWithinThreeMillimetres) {

@@ -23,6 +23,14 @@ struct TagDetection {
   std::array<Eigen::Vector2d, 4> corners_px;
   Eigen::Isometry3d X_CT = Eigen::Isometry3d::Identity();  ///< metres
   double reprojection_error_px = 0.0;  ///< RMS over the four corners after refinement
+  /// What became of the photometric corner refinement (TagDetectorOptions::refine_photometric):
+  /// kOff (not asked for), kSkippedDistortion (lens distortion: the model is a homography),
+  /// kRefined (corners and pose from the ECC alignment), kFailed (ECC did not converge, or
+  /// moved a corner more than max_refinement_shift_px, or no pose fits the refined corners:
+  /// corners and pose are libapriltag's, refinement_error says why).
+  enum class Refinement { kOff, kSkippedDistortion, kRefined, kFailed };
+  Refinement refinement = Refinement::kOff;
+  std::string refinement_error;  ///< empty unless kFailed
 };
 
 struct TagDetectorOptions {
@@ -34,12 +42,18 @@ struct TagDetectorOptions {
   /// Refine the corners by aligning the printed pattern to the image (ECC, all edge pixels);
   /// skipped for images with lens distortion (the model is a homography).
   bool refine_photometric = true;
+  /// A refinement that moves a corner farther than this (pixels, >= 0) from libapriltag's is
+  /// rejected (kFailed): ECC converged to another alignment.
+  double max_refinement_shift_px = 2.0;
 };
 
-/// Every tag in a grey or colour image. Pose: the better of the two IPPE solutions of the
-/// planar ambiguity (OpenCV SOLVEPNP_IPPE_SQUARE), refined by Levenberg-Marquardt on the four
-/// corners (solvePnPRefineLM), distortion included.
-/// @throws PerceptionError for an unknown family, bad intrinsics or a wrongly sized image.
+/// Every tag in an 8-bit grey, BGR or BGRA image. Pose: the better of the two IPPE solutions
+/// of the planar ambiguity (OpenCV SOLVEPNP_IPPE_SQUARE), refined by Levenberg-Marquardt on the
+/// four corners (solvePnPRefineLM), distortion included. An image smaller than
+/// 3 ceil(quad_decimate) pixels (at least 3) in width or height holds no tag: the result is
+/// empty and libapriltag is not called (it reads out of bounds on such images and crashes).
+/// @throws PerceptionError for an unknown family, bad intrinsics or options, an empty image,
+///         an image of another type (named), or an image whose size is not the intrinsics'.
 std::vector<TagDetection> DetectTags(const cv::Mat& image, const Intrinsics& intrinsics,
                                      const TagDetectorOptions& options = {});
 
