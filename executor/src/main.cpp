@@ -868,6 +868,9 @@ int CmdMap(Args args) {
 
 const char* kBenchPerceptionHelp =
     "usage: shelly bench perception [--frames N] [--seed S] [--plot PNG] [--json] [--urdf PATH]\n"
+    "                               [--joint-error RAD] [--camera-error M RAD]\n"
+    "  The self-filter is given joints off by up to RAD (default 0.03) and a camera pose off by\n"
+    "  M and RAD (default 0.01 m, 0.0087 rad) from the rendered world's.\n"
     "  N seeded noisy renders (default 10): median self-filter and OctoMap insert times of one\n"
     "  640x480 frame at 1 cm, leak rate of the arm's pixels, cup centre error, tag pose error\n"
     "  at 0.6 m; --plot (default perception_bench.png) saves one frame as seen and as filtered.\n"
@@ -884,9 +887,15 @@ int CmdBenchPerception(Args args) {
   shelly::perception::bench::PerceptionBenchOptions opt;
   opt.urdf_path = UrdfPath(&args);
   const auto frames = args.Option("--frames", 1), seed = args.Option("--seed", 1),
-             plot = args.Option("--plot", 1);
+             plot = args.Option("--plot", 1), joint_error = args.Option("--joint-error", 1),
+             camera_error = args.Option("--camera-error", 2);
   args.ExpectEmpty();
   opt.png_path = plot.empty() ? "perception_bench.png" : plot[0];
+  if (!joint_error.empty()) opt.joint_perturbation_rad = ParseDouble(joint_error[0], "--joint-error");
+  if (!camera_error.empty()) {
+    opt.camera_offset_m = ParseDouble(camera_error[0], "--camera-error");
+    opt.camera_offset_rad = ParseDouble(camera_error[1], "--camera-error");
+  }
   if (!frames.empty()) opt.frames = static_cast<int>(ParseInt(frames[0], "--frames", 1));
   if (!seed.empty()) opt.seed = static_cast<std::uint64_t>(ParseInt(seed[0], "--seed", 0));
   const auto r = shelly::perception::bench::RunPerceptionBenchmark(
@@ -902,6 +911,12 @@ int CmdBenchPerception(Args args) {
       << ", \"self_filter_ms\": " << r.self_filter_ms
       << ", \"self_filter_arm_in_view_ms\": " << r.self_filter_arm_ms
       << ", \"frames_with_arm\": " << r.frames_with_arm << ", \"leak_rate\": " << r.leak_rate
+      << ", \"leak_rate_max\": " << r.leak_rate_max << ", \"padding_m\": " << r.padding_m
+      << ", \"joint_perturbation_rad\": " << r.joint_perturbation_rad
+      << ", \"camera_offset_m\": " << r.camera_offset_m
+      << ", \"camera_offset_rad\": " << r.camera_offset_rad
+      << ", \"table_dropped_rate\": " << r.table_dropped_rate
+      << ", \"table_near_arm_dropped_rate\": " << r.table_near_arm_dropped_rate
       << ", \"cups_found\": " << r.cups_found << ", \"cup_error_mm\": " << r.cup_error_mm
       << ", \"cup_error_max_mm\": " << r.cup_error_max_mm
       << ", \"tags_in_view\": " << r.tags_in_view << ", \"tags_detected\": " << r.tags_detected
@@ -919,7 +934,15 @@ int CmdBenchPerception(Args args) {
                 r.frames_with_arm, r.self_filter_arm_ms);
     std::printf("  (OctoMap's own ray casting of the same frames, discretized + lazy: %.1f ms)\n",
                 r.insert_raycast_ms);
-    std::printf("  arm pixels leaking into the map %.3f %%   goal < 1 %%\n", 100.0 * r.leak_rate);
+    std::printf(
+        "  self-filter padding %.3f m; its belief is off by up to %.3f rad a joint and the camera "
+        "by %.3f m / %.4f rad\n",
+        r.padding_m, r.joint_perturbation_rad, r.camera_offset_m, r.camera_offset_rad);
+    std::printf("  arm pixels leaking into the map %.3f %% (worst frame %.3f %%)   goal < 1 %%\n",
+                100.0 * r.leak_rate, 100.0 * r.leak_rate_max);
+    std::printf("  table pixels dropped %.2f %%, within %d px of the robot %.2f %%\n",
+                100.0 * r.table_dropped_rate, shelly::perception::bench::kTableBandPx,
+                100.0 * r.table_near_arm_dropped_rate);
     std::printf("  cup found %d / %d, centre error mean %.2f mm, max %.2f mm   goal <= 3 mm\n",
                 r.cups_found, r.frames, r.cup_error_mm, r.cup_error_max_mm);
     std::printf(

@@ -90,6 +90,13 @@ PerceptionBenchReport RunPerceptionBenchmark(const PerceptionBenchOptions& opt,
   const TabletopSimulator sim(model);
   const SelfFilter filter(model);
   PerceptionBenchReport rep;
+  rep.joint_perturbation_rad = opt.joint_perturbation_rad;
+  rep.camera_offset_m = opt.camera_offset_m;
+  rep.camera_offset_rad = opt.camera_offset_rad;
+  rep.padding_m = SelfFilterOptions().padding_m;
+  long table_px = 0, table_dropped = 0, band_px = 0, band_dropped = 0;
+  const cv::Mat band_kernel = cv::getStructuringElement(
+      cv::MORPH_ELLIPSE, cv::Size(2 * kTableBandPx + 1, 2 * kTableBandPx + 1));
   std::vector<double> filter_ms, insert_ms, raycast_ms, filter_arm_ms;
   cv::Mat picture;
   bool picture_has_tag = false;
@@ -98,10 +105,16 @@ PerceptionBenchReport RunPerceptionBenchmark(const PerceptionBenchOptions& opt,
     SimOptions so;
     so.seed = opt.seed + static_cast<std::uint64_t>(k);
     const SimFrame f = sim.Make(so);
+    BeliefError be;
+    be.seed = so.seed * 0x9E3779B97F4A7C15ull + 0x5EED;  // not the simulator's stream
+    be.joint_rad = opt.joint_perturbation_rad;
+    be.camera_offset_m = opt.camera_offset_m;
+    be.camera_offset_rad = opt.camera_offset_rad;
+    const Belief belief = PerturbBelief(model, f, be);
     const Intrinsics& K = f.frame.intrinsics;
     auto t0 = Clock::now();
     cv::Mat removed;
-    const cv::Mat filtered = filter.Apply(f.frame.depth_m, K, f.frame.X_WC, f.q_model, &removed);
+    const cv::Mat filtered = filter.Apply(f.frame.depth_m, K, belief.X_WC, belief.q_model, &removed);
     filter_ms.push_back(Ms(t0));
     OccupancyMap map;
     t0 = Clock::now();
@@ -113,19 +126,38 @@ PerceptionBenchReport RunPerceptionBenchmark(const PerceptionBenchOptions& opt,
     t0 = Clock::now();
     ray_map.Insert(filtered, K, f.frame.X_WC);
     raycast_ms.push_back(Ms(t0));
-    long frame_robot_px = 0;
+    long frame_robot_px = 0, frame_leaked_px = 0;
+    cv::Mat robot_silhouette(K.height, K.width, CV_8U), near_arm;
+    for (int v = 0; v < K.height; ++v) {
+      for (int u = 0; u < K.width; ++u)
+        robot_silhouette.at<unsigned char>(v, u) = IsRobotLabel(f.label.at<int>(v, u)) ? 255 : 0;
+    }
+    cv::dilate(robot_silhouette, near_arm, band_kernel);
     for (int v = 0; v < K.height; ++v) {
       for (int u = 0; u < K.width; ++u) {
-        if (!IsRobotLabel(f.label.at<int>(v, u)) || !(f.frame.depth_m.at<float>(v, u) > 0))
-          continue;
-        ++frame_robot_px;
-        leaked_px += filtered.at<float>(v, u) > 0;
+        if (!(f.frame.depth_m.at<float>(v, u) > 0)) continue;
+        const int label = f.label.at<int>(v, u);
+        const bool dropped = !(filtered.at<float>(v, u) > 0);
+        if (IsRobotLabel(label)) {
+          ++frame_robot_px;
+          frame_leaked_px += !dropped;
+        } else if (label == 1) {
+          ++table_px;
+          table_dropped += dropped;
+          if (near_arm.at<unsigned char>(v, u)) {
+            ++band_px;
+            band_dropped += dropped;
+          }
+        }
       }
     }
     robot_px += frame_robot_px;
+    leaked_px += frame_leaked_px;
     if (frame_robot_px >= 5000) {
       ++rep.frames_with_arm;
       filter_arm_ms.push_back(filter_ms.back());
+      rep.leak_rate_max =
+          std::max(rep.leak_rate_max, static_cast<double>(frame_leaked_px) / frame_robot_px);
     }
     const Tabletop tt = DetectTabletop(DepthToPoints(filtered, K, f.frame.X_WC, 1));
     if (tt.cup_found) {
@@ -164,6 +196,8 @@ PerceptionBenchReport RunPerceptionBenchmark(const PerceptionBenchOptions& opt,
   rep.insert_ms = Median(insert_ms);
   rep.insert_raycast_ms = Median(raycast_ms);
   rep.leak_rate = robot_px ? static_cast<double>(leaked_px) / robot_px : 0.0;
+  rep.table_dropped_rate = table_px ? static_cast<double>(table_dropped) / table_px : 0.0;
+  rep.table_near_arm_dropped_rate = band_px ? static_cast<double>(band_dropped) / band_px : 0.0;
   if (rep.cups_found) rep.cup_error_mm /= rep.cups_found;
   if (rep.tags_detected) {
     rep.tag_error_mm /= rep.tags_detected;

@@ -1,7 +1,11 @@
 // `shelly bench perception`: over seeded noisy renders of tabletop scenes (cup 0.5-1.0 m from
 // the head camera, the hand's tag at 0.6 m): self-filter and OctoMap insertion time of one
-// 640x480 frame at 1 cm, the share of the arm's pixels that leak past the filter, the cup
-// centre error, and the tag pose error against the renderer's truth.
+// 640x480 frame at 1 cm, the share of the arm's pixels that leak past the filter, the share of
+// the table's pixels it drops, the cup centre error, and the tag pose error against the
+// renderer's truth. The simulator renders the world's joints from the true camera pose; the
+// self-filter gets the robot's belief, off by the joint and camera errors of the options
+// (PerturbBelief, seeded per frame). The map, the cup and the tag are computed in the true
+// camera pose: they measure the algorithms, not the calibration.
 #pragma once
 
 #include <cstdint>
@@ -18,7 +22,16 @@ struct PerceptionBenchOptions {
   /// colour with the detected tag and the fitted cup, and the filtered depth with the removed
   /// robot pixels in red.
   std::string png_path;
+  /// The belief's error (BeliefError): every non-head joint uniform in +-joint_perturbation_rad,
+  /// the camera off by exactly camera_offset_m and camera_offset_rad. 0 = the filter is told
+  /// the truth.
+  double joint_perturbation_rad = 0.03;
+  double camera_offset_m = 0.01;
+  double camera_offset_rad = 0.5 * 3.14159265358979323846 / 180;
 };
+
+/// Table pixels within this many pixels of the (true) robot's silhouette are "around the arm".
+constexpr int kTableBandPx = 40;
 
 struct PerceptionBenchReport {
   int frames = 0;
@@ -27,7 +40,14 @@ struct PerceptionBenchReport {
   int frames_with_arm = 0;
   double insert_ms = 0;          ///< median, at 1 cm, free space by projection of occupied cells
   double insert_raycast_ms = 0;  ///< median, the same frames through OctoMap's ray casting
+  /// The perturbation used (the options' values).
+  double joint_perturbation_rad = 0, camera_offset_m = 0, camera_offset_rad = 0;
   double leak_rate = 0;  ///< robot pixels with a measurement that survive the filter / all such
+  double leak_rate_max = 0;  ///< the same, the worst frame with the arm in view
+  /// Table pixels with a measurement that the filter drops / all such: over the whole image,
+  /// and among those within kTableBandPx of the robot's silhouette ("around the arm").
+  double table_dropped_rate = 0, table_near_arm_dropped_rate = 0;
+  double padding_m = 0;  ///< the self-filter's padding (SelfFilterOptions)
   int cups_found = 0;
   double cup_error_mm = 0;  ///< mean over frames with a cup found
   double cup_error_max_mm = 0;

@@ -1,6 +1,7 @@
 #include "tabletop_sim.h"
 
 #include <cmath>
+#include <stdexcept>
 
 #include "shelly/ik/kinematic_chain.h"
 #include "shelly/ik/lm_ik.h"
@@ -27,6 +28,34 @@ collision::TriangleMesh CylinderMesh(double r, double h, int segments) {
     m.triangles.emplace_back(bottom + 1, a1, b1);
   }
   return m;
+}
+
+Belief PerturbBelief(const ik::RobotModel& model, const SimFrame& f, const BeliefError& e) {
+  for (const double v : {e.joint_rad, e.camera_offset_m, e.camera_offset_rad}) {
+    if (!std::isfinite(v) || v < 0)
+      throw std::invalid_argument("belief error: joint_rad and camera offsets must be >= 0");
+  }
+  ik::SplitMix64 rng(e.seed);
+  Belief b;
+  b.q_model = f.q_model;
+  const int yaw = model.joint(model.joint_index("head_yaw_joint")).q_index;
+  const int pitch = model.joint(model.joint_index("head_pitch_joint")).q_index;
+  for (int i = 0; i < b.q_model.size(); ++i) {
+    const double d = rng.Uniform(-e.joint_rad, e.joint_rad);  // drawn for every joint
+    if (i != yaw && i != pitch) b.q_model[i] += d;
+  }
+  auto unit = [&rng]() {
+    Eigen::Vector3d v;
+    do {
+      v = Eigen::Vector3d(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1));
+    } while (v.norm() < 0.1 || v.norm() > 1.0);
+    return Eigen::Vector3d(v.normalized());
+  };
+  Eigen::Isometry3d dX = Eigen::Isometry3d::Identity();
+  dX.translation() = e.camera_offset_m * unit();
+  dX.linear() = Eigen::AngleAxisd(e.camera_offset_rad, unit()).toRotationMatrix();
+  b.X_WC = f.frame.X_WC * dX;
+  return b;
 }
 
 struct TabletopSimulator::Impl {

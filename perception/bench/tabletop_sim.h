@@ -3,6 +3,7 @@
 // the head's optical frame with the depth-noise model. Knows the truth of everything.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -33,6 +34,30 @@ struct SimFrame {
 
 /// A triangle mesh of a closed cylinder along z, centred.
 collision::TriangleMesh CylinderMesh(double radius_m, double height_m, int segments = 48);
+
+/// How far the robot's belief (joint encoders, camera calibration) is from the world the
+/// simulator rendered. Defaults: issue 7's backlash and calibration numbers.
+struct BeliefError {
+  std::uint64_t seed = 1;
+  double joint_rad = 0.03;  ///< every movable joint off the head's: uniform in [-j, j]
+  /// The believed camera pose X_WC_true * dX: a translation of exactly this length in a uniform
+  /// random direction and a rotation by exactly this angle about a uniform random axis. It
+  /// stands for the head joints' error as well (the head links stay rigid with the camera).
+  double camera_offset_m = 0.01;
+  double camera_offset_rad = 0.5 * M_PI / 180;
+};
+
+/// What the robot believes at a frame: joints and camera pose.
+struct Belief {
+  Eigen::VectorXd q_model;
+  Eigen::Isometry3d X_WC = Eigen::Isometry3d::Identity();
+};
+
+/// The belief of frame `f` under `error`, seeded (error.seed): f.q_model with every joint
+/// except head_yaw_joint and head_pitch_joint moved by its uniform error (not clamped to the
+/// limits: an encoder may read past one), and f.frame.X_WC moved by the camera offset.
+/// @throws std::invalid_argument for a negative or non-finite error.
+Belief PerturbBelief(const ik::RobotModel& model, const SimFrame& f, const BeliefError& error);
 
 class TabletopSimulator {
  public:

@@ -32,30 +32,67 @@ class PipelineTest : public ::testing::Test {
 ik::RobotModel* PipelineTest::model_ = nullptr;
 std::vector<bench::SimFrame> PipelineTest::frames_;
 
-TEST_F(PipelineTest, SelfFilterRemovesTheArmAndKeepsTheTable) {
+// The filter is told a belief off the rendered world (issue 7's numbers: joints +-0.03 rad,
+// camera 1 cm / 0.5 degrees), four seeded beliefs a frame.
+TEST_F(PipelineTest, SelfFilterRemovesTheArmAndKeepsTheTableWithBacklashAndMiscalibration) {
   const SelfFilter filter(*model_);
   long robot = 0, leaked = 0, table = 0, kept = 0;
+  double worst = 0;
   for (const auto& f : frames_) {
-    const cv::Mat out = filter.Apply(f.frame.depth_m, f.frame.intrinsics, f.frame.X_WC, f.q_model);
-    for (int v = 0; v < out.rows; ++v) {
-      for (int u = 0; u < out.cols; ++u) {
-        if (!(f.frame.depth_m.at<float>(v, u) > 0)) continue;
-        const int label = f.label.at<int>(v, u);
-        if (IsRobotLabel(label)) {
-          ++robot;
-          leaked += out.at<float>(v, u) > 0;
-        } else if (label == 1) {
-          ++table;
-          kept += out.at<float>(v, u) > 0;
+    for (std::uint64_t seed = 1; seed <= 4; ++seed) {
+      bench::BeliefError e;
+      e.seed = seed;
+      const bench::Belief b = bench::PerturbBelief(*model_, f, e);
+      // The belief really is off: the camera by 1 cm, and some joint by more than 0.02 rad.
+      ASSERT_NEAR((b.X_WC.translation() - f.frame.X_WC.translation()).norm(), 0.01, 1e-12);
+      ASSERT_GT((b.q_model - f.q_model).cwiseAbs().maxCoeff(), 0.02);
+      const cv::Mat out = filter.Apply(f.frame.depth_m, f.frame.intrinsics, b.X_WC, b.q_model);
+      long frame_robot = 0, frame_leaked = 0;
+      for (int v = 0; v < out.rows; ++v) {
+        for (int u = 0; u < out.cols; ++u) {
+          if (!(f.frame.depth_m.at<float>(v, u) > 0)) continue;
+          const int label = f.label.at<int>(v, u);
+          if (IsRobotLabel(label)) {
+            ++frame_robot;
+            frame_leaked += out.at<float>(v, u) > 0;
+          } else if (label == 1) {
+            ++table;
+            kept += out.at<float>(v, u) > 0;
+          }
         }
       }
+      robot += frame_robot;
+      leaked += frame_leaked;
+      worst = std::max(worst, static_cast<double>(frame_leaked) / frame_robot);
     }
   }
-  ASSERT_GT(robot, 10000);  // the arm is in view
+  ASSERT_GT(robot, 40000);  // the arm is in view
   EXPECT_LT(static_cast<double>(leaked) / robot, 0.01);
-  // What goes of the table is the padded arm's silhouette margin (2 cm padding, 2 px): with the
-  // arm over the table that is a few per cent of its pixels (measured 4 % on these frames).
+  EXPECT_LT(worst, 0.01);
+  // What goes of the table is the padded arm's silhouette margin (2 cm padding, 2 px) over it.
   EXPECT_GT(static_cast<double>(kept) / table, 0.95);
+}
+
+TEST_F(PipelineTest, ABeliefWithoutErrorIsTheTruthAndTheErrorIsSeeded) {
+  const auto& f = frames_[0];
+  bench::BeliefError none;
+  none.joint_rad = none.camera_offset_m = none.camera_offset_rad = 0;
+  const bench::Belief b0 = bench::PerturbBelief(*model_, f, none);
+  EXPECT_EQ(b0.q_model, f.q_model);
+  EXPECT_TRUE(b0.X_WC.isApprox(f.frame.X_WC, 1e-15));
+  bench::BeliefError e;
+  const bench::Belief b1 = bench::PerturbBelief(*model_, f, e), b2 = bench::PerturbBelief(*model_, f, e);
+  EXPECT_EQ(b1.q_model, b2.q_model);
+  EXPECT_TRUE(b1.X_WC.isApprox(b2.X_WC, 0));
+  EXPECT_NEAR(Eigen::AngleAxisd(b1.X_WC.linear().transpose() * f.frame.X_WC.linear()).angle(),
+              0.5 * M_PI / 180, 1e-12);
+  EXPECT_LE((b1.q_model - f.q_model).cwiseAbs().maxCoeff(), 0.03);
+  const int pitch = model_->joint(model_->joint_index("head_pitch_joint")).q_index;
+  EXPECT_EQ(b1.q_model[pitch], f.q_model[pitch]);  // the head's error is the camera's
+  e.seed = 2;
+  EXPECT_NE(bench::PerturbBelief(*model_, f, e).q_model, b1.q_model);
+  e.joint_rad = -1;
+  EXPECT_THROW(bench::PerturbBelief(*model_, f, e), std::invalid_argument);
 }
 
 TEST_F(PipelineTest, TableAndCupWithinThreeMillimetres) {
