@@ -1,9 +1,14 @@
 #include "shelly/perception/camera.h"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdint>
+#include <iterator>
 #include <fstream>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <vector>
 
 namespace shelly::perception {
 namespace {
@@ -15,9 +20,70 @@ void CheckFinitePositive(double v, const char* field) {
   }
 }
 
+// CRC-32 of PNG chunks (ISO 3309, polynomial 0xEDB88320, reflected).
+std::uint32_t Crc32(const unsigned char* data, size_t n, std::uint32_t crc) {
+  static const auto table = [] {
+    std::array<std::uint32_t, 256> t{};
+    for (std::uint32_t i = 0; i < 256; ++i) {
+      std::uint32_t c = i;
+      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+      t[i] = c;
+    }
+    return t;
+  }();
+  crc = ~crc;
+  for (size_t i = 0; i < n; ++i) crc = table[(crc ^ data[i]) & 0xFF] ^ (crc >> 8);
+  return ~crc;
+}
+
+// A PNG's chunk structure (lengths, CRCs, IHDR first, IEND last), checked before libpng sees
+// the file: a truncated or corrupt PNG is our error naming the file, not libpng's message on
+// stderr. Other formats pass (OpenCV's decoders report through imread's empty result).
+void CheckPngStructure(const std::string& path, const char* what) {
+  std::ifstream in(path, std::ios_base::binary);
+  std::vector<unsigned char> bytes((std::istreambuf_iterator<char>(in)),
+                                   std::istreambuf_iterator<char>());
+  static const unsigned char kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
+  if (bytes.size() < 8 || !std::equal(kSignature, kSignature + 8, bytes.begin())) return;
+  auto be32 = [&bytes](size_t at) {
+    return (std::uint32_t{bytes[at]} << 24) | (std::uint32_t{bytes[at + 1]} << 16) |
+           (std::uint32_t{bytes[at + 2]} << 8) | std::uint32_t{bytes[at + 3]};
+  };
+  size_t at = 8;
+  bool first = true;
+  while (true) {
+    if (at + 12 > bytes.size()) {
+      throw PerceptionError(std::string(what) + " image '" + path +
+                            "' could not be decoded: the PNG is truncated at byte " +
+                            std::to_string(bytes.size()));
+    }
+    const std::uint32_t length = be32(at);
+    if (length > bytes.size() - at - 12) {
+      throw PerceptionError(std::string(what) + " image '" + path +
+                            "' could not be decoded: the PNG is truncated (a chunk at byte " +
+                            std::to_string(at) + " runs past its end)");
+    }
+    const std::string type(bytes.begin() + static_cast<long>(at) + 4,
+                           bytes.begin() + static_cast<long>(at) + 8);
+    if (first && type != "IHDR") {
+      throw PerceptionError(std::string(what) + " image '" + path +
+                            "' could not be decoded: the PNG does not start with IHDR");
+    }
+    first = false;
+    if (Crc32(bytes.data() + at + 4, length + 4, 0) != be32(at + 8 + length)) {
+      throw PerceptionError(std::string(what) + " image '" + path +
+                            "' could not be decoded: CRC error in PNG chunk " + type +
+                            " at byte " + std::to_string(at));
+    }
+    at += 12 + length;
+    if (type == "IEND") return;
+  }
+}
+
 cv::Mat ReadImage(const std::string& path, int flags, const char* what) {
   if (!std::ifstream(path).good())
     throw PerceptionError(std::string(what) + " image '" + path + "' cannot be opened");
+  CheckPngStructure(path, what);
   cv::Mat m = cv::imread(path, flags);
   if (m.empty())
     throw PerceptionError(std::string(what) + " image '" + path + "' could not be decoded");
@@ -104,9 +170,11 @@ void WriteDepthPng(const std::string& path, const cv::Mat& depth_m, double scale
 }
 
 cv::Mat ReadColor(const std::string& path, const Intrinsics& intrinsics) {
-  cv::Mat m = ReadImage(path, cv::IMREAD_COLOR, "colour");
+  cv::Mat m = ReadColor(path);
   CheckSize(m, intrinsics, path);
   return m;
 }
+
+cv::Mat ReadColor(const std::string& path) { return ReadImage(path, cv::IMREAD_COLOR, "colour"); }
 
 }  // namespace shelly::perception

@@ -3,6 +3,7 @@
 #include <octomap/OcTree.h>
 
 #include <cmath>
+#include <fstream>
 
 namespace shelly::perception {
 
@@ -101,7 +102,11 @@ int OccupancyMap::NumOccupiedLeaves() const {
 }
 
 void OccupancyMap::Save(const std::string& path) const {
-  if (!tree_->writeBinaryConst(path)) throw PerceptionError("cannot write OctoMap '" + path + "'");
+  // Our own stream: OctoMap's writeBinaryConst(filename) prints to stderr when it cannot open it.
+  std::ofstream out(path, std::ios_base::binary);
+  if (!out.is_open()) throw PerceptionError("cannot open OctoMap file '" + path + "' for writing");
+  if (!tree_->writeBinaryConst(out) || !out.flush())
+    throw PerceptionError("cannot write OctoMap '" + path + "'");
 }
 
 }  // namespace shelly::perception

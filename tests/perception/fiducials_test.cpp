@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <iterator>
 #include <limits>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -233,6 +234,47 @@ TEST(RgbdIoTest, DepthRoundTripAndErrorsNameTheFile) {
   small.width = 320;
   EXPECT_NE(error_of([&] { ReadColor(color, small); }).find("640x480"), std::string::npos);
   EXPECT_EQ(ReadColor(color, K).at<cv::Vec3b>(0, 0), cv::Vec3b(1, 2, 3));
+  EXPECT_EQ(ReadColor(color).size(), cv::Size(K.width, K.height));
+}
+
+// A truncated or corrupt PNG is our error naming the file, and nothing reaches stderr (libpng
+// would print "libpng error: Read Error").
+TEST(RgbdIoTest, TruncatedOrCorruptPngIsAnErrorAndLibpngSaysNothing) {
+  const Intrinsics K;
+  cv::Mat depth(K.height, K.width, CV_32F);
+  cv::randu(depth, 0.5, 2.0);
+  const std::string good = ::testing::TempDir() + "/good.png";
+  WriteDepthPng(good, depth);
+  std::ifstream in(good, std::ios_base::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  ASSERT_GT(bytes.size(), 1000u);
+  auto write = [](const std::string& path, const std::string& data) {
+    std::ofstream(path, std::ios_base::binary) << data;
+    return path;
+  };
+  const std::string truncated = write(::testing::TempDir() + "/truncated.png", bytes.substr(0, 100));
+  std::string flipped = bytes;
+  flipped[bytes.size() / 2] = static_cast<char>(flipped[bytes.size() / 2] ^ 0x5A);
+  const std::string corrupt = write(::testing::TempDir() + "/corrupt.png", flipped);
+  for (const auto& [path, says] : {std::pair{truncated, "truncated"}, {corrupt, "CRC error"}}) {
+    ::testing::internal::CaptureStderr();
+    std::string message;
+    try {
+      ReadDepthPng(path, K);
+    } catch (const PerceptionError& e) {
+      message = e.what();
+    }
+    try {
+      ReadColor(path);
+    } catch (const PerceptionError&) {
+      message += " (colour too)";
+    }
+    EXPECT_EQ(::testing::internal::GetCapturedStderr(), "");
+    EXPECT_NE(message.find(path), std::string::npos) << message;
+    EXPECT_NE(message.find(says), std::string::npos) << message;
+    EXPECT_NE(message.find("(colour too)"), std::string::npos);
+  }
+  EXPECT_EQ(ReadDepthPng(good, K).size(), depth.size());
 }
 
 }  // namespace

@@ -197,6 +197,16 @@ TEST(PerceptionBadInputTest, MapAndFilterRejectMismatchedDepth) {
   MapOptions o;
   o.resolution_m = 0;
   EXPECT_THROW(OccupancyMap{o}, PerceptionError);
+  // An unwritable map file is our error naming it; OctoMap prints nothing.
+  ::testing::internal::CaptureStderr();
+  std::string message;
+  try {
+    map.Save("/nonexistent/dir/map.bt");
+  } catch (const PerceptionError& e) {
+    message = e.what();
+  }
+  EXPECT_EQ(::testing::internal::GetCapturedStderr(), "");
+  EXPECT_NE(message.find("/nonexistent/dir/map.bt"), std::string::npos) << message;
 }
 
 }  // namespace

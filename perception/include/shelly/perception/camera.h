@@ -67,7 +67,9 @@ struct RgbdFrame {
 
 /// Reads a 16-bit depth PNG (TUM RGB-D / Kinect convention: value * scale_m_per_unit = metres,
 /// default 1 mm; 0 = missing). @throws PerceptionError naming the file if it is missing,
-/// unreadable, not 16-bit single channel, or not width x height.
+/// unreadable, not 16-bit single channel, or not width x height. A PNG's chunks (lengths,
+/// CRCs, IEND) are checked before decoding, so a truncated or corrupt PNG is this error and
+/// libpng prints nothing.
 cv::Mat ReadDepthPng(const std::string& path, const Intrinsics& intrinsics,
                      double scale_m_per_unit = 0.001);
 /// Writes depth (metres) as a 16-bit PNG in units of scale_m_per_unit (rounded; out of range = 0).
@@ -75,5 +77,7 @@ void WriteDepthPng(const std::string& path, const cv::Mat& depth_m,
                    double scale_m_per_unit = 0.001);
 /// Reads a colour PNG/JPG (BGR). @throws PerceptionError as ReadDepthPng.
 cv::Mat ReadColor(const std::string& path, const Intrinsics& intrinsics);
+/// The same, of any size (e.g. `shelly tag`, which takes the intrinsics from the image).
+cv::Mat ReadColor(const std::string& path);
 
 }  // namespace shelly::perception
