@@ -868,7 +868,7 @@ int CmdMap(Args args) {
 
 const char* kBenchPerceptionHelp =
     "usage: shelly bench perception [--frames N] [--seed S] [--plot PNG] [--json] [--urdf PATH]\n"
-    "                               [--joint-error RAD] [--camera-error M RAD]\n"
+    "                               [--joint-error RAD] [--camera-error M RAD] [--padding M]\n"
     "  The self-filter is given joints off by up to RAD (default 0.03) and a camera pose off by\n"
     "  M and RAD (default 0.01 m, 0.0087 rad) from the rendered world's.\n"
     "  N seeded noisy renders (default 10): median self-filter and OctoMap insert times of one\n"
@@ -888,10 +888,11 @@ int CmdBenchPerception(Args args) {
   opt.urdf_path = UrdfPath(&args);
   const auto frames = args.Option("--frames", 1), seed = args.Option("--seed", 1),
              plot = args.Option("--plot", 1), joint_error = args.Option("--joint-error", 1),
-             camera_error = args.Option("--camera-error", 2);
+             camera_error = args.Option("--camera-error", 2), padding = args.Option("--padding", 1);
   args.ExpectEmpty();
   opt.png_path = plot.empty() ? "perception_bench.png" : plot[0];
   if (!joint_error.empty()) opt.joint_perturbation_rad = ParseDouble(joint_error[0], "--joint-error");
+  if (!padding.empty()) opt.padding_m = ParseDouble(padding[0], "--padding");
   if (!camera_error.empty()) {
     opt.camera_offset_m = ParseDouble(camera_error[0], "--camera-error");
     opt.camera_offset_rad = ParseDouble(camera_error[1], "--camera-error");

@@ -88,12 +88,14 @@ PerceptionBenchReport RunPerceptionBenchmark(const PerceptionBenchOptions& opt,
   if (opt.frames < 1) throw std::invalid_argument("perception bench: frames must be >= 1");
   const ik::RobotModel model = ik::RobotModel::FromUrdfFile(opt.urdf_path);
   const TabletopSimulator sim(model);
-  const SelfFilter filter(model);
+  SelfFilterOptions fo;
+  fo.padding_m = opt.padding_m;
+  const SelfFilter filter(model, fo);
   PerceptionBenchReport rep;
   rep.joint_perturbation_rad = opt.joint_perturbation_rad;
   rep.camera_offset_m = opt.camera_offset_m;
   rep.camera_offset_rad = opt.camera_offset_rad;
-  rep.padding_m = SelfFilterOptions().padding_m;
+  rep.padding_m = opt.padding_m;
   long table_px = 0, table_dropped = 0, band_px = 0, band_dropped = 0;
   const cv::Mat band_kernel = cv::getStructuringElement(
       cv::MORPH_ELLIPSE, cv::Size(2 * kTableBandPx + 1, 2 * kTableBandPx + 1));

@@ -28,6 +28,7 @@ struct PerceptionBenchOptions {
   double joint_perturbation_rad = 0.03;
   double camera_offset_m = 0.01;
   double camera_offset_rad = 0.5 * 3.14159265358979323846 / 180;
+  double padding_m = 0.02;  ///< the self-filter's (SelfFilterOptions::padding_m)
 };
 
 /// Table pixels within this many pixels of the (true) robot's silhouette are "around the arm".
@@ -47,7 +48,7 @@ struct PerceptionBenchReport {
   /// Table pixels with a measurement that the filter drops / all such: over the whole image,
   /// and among those within kTableBandPx of the robot's silhouette ("around the arm").
   double table_dropped_rate = 0, table_near_arm_dropped_rate = 0;
-  double padding_m = 0;  ///< the self-filter's padding (SelfFilterOptions)
+  double padding_m = 0;  ///< the self-filter's padding used
   int cups_found = 0;
   double cup_error_mm = 0;  ///< mean over frames with a cup found
   double cup_error_max_mm = 0;

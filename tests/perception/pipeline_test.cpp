@@ -3,9 +3,13 @@
 #include <gtest/gtest.h>
 #include <octomap/OcTree.h>
 
+#include <cstdio>
+#include <opencv2/imgproc.hpp>
+
 #include "shelly/perception/occupancy_map.h"
 #include "shelly/perception/self_filter.h"
 #include "shelly/perception/tabletop.h"
+#include "perception_benchmark.h"
 #include "tabletop_sim.h"
 
 namespace shelly::perception {
@@ -36,8 +40,11 @@ std::vector<bench::SimFrame> PipelineTest::frames_;
 // camera 1 cm / 0.5 degrees), four seeded beliefs a frame.
 TEST_F(PipelineTest, SelfFilterRemovesTheArmAndKeepsTheTableWithBacklashAndMiscalibration) {
   const SelfFilter filter(*model_);
-  long robot = 0, leaked = 0, table = 0, kept = 0;
-  double worst = 0;
+  SelfFilterOptions thin_options;
+  thin_options.padding_m = 0.01;
+  const SelfFilter thin(*model_, thin_options);  // the errors are real: 1 cm does not cover them
+  long robot = 0, leaked = 0, table = 0, kept = 0, band = 0, band_kept = 0;
+  double worst = 0, worst_thin = 0;
   for (const auto& f : frames_) {
     for (std::uint64_t seed = 1; seed <= 4; ++seed) {
       bench::BeliefError e;
@@ -47,6 +54,10 @@ TEST_F(PipelineTest, SelfFilterRemovesTheArmAndKeepsTheTableWithBacklashAndMisca
       ASSERT_NEAR((b.X_WC.translation() - f.frame.X_WC.translation()).norm(), 0.01, 1e-12);
       ASSERT_GT((b.q_model - f.q_model).cwiseAbs().maxCoeff(), 0.02);
       const cv::Mat out = filter.Apply(f.frame.depth_m, f.frame.intrinsics, b.X_WC, b.q_model);
+      cv::Mat near_arm;
+      cv::dilate(f.label >= kRobotLabelBase, near_arm,
+                 cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * bench::kTableBandPx + 1,
+                                                                       2 * bench::kTableBandPx + 1)));
       long frame_robot = 0, frame_leaked = 0;
       for (int v = 0; v < out.rows; ++v) {
         for (int u = 0; u < out.cols; ++u) {
@@ -58,19 +69,43 @@ TEST_F(PipelineTest, SelfFilterRemovesTheArmAndKeepsTheTableWithBacklashAndMisca
           } else if (label == 1) {
             ++table;
             kept += out.at<float>(v, u) > 0;
+            if (near_arm.at<unsigned char>(v, u)) {
+              ++band;
+              band_kept += out.at<float>(v, u) > 0;
+            }
           }
         }
       }
       robot += frame_robot;
       leaked += frame_leaked;
+      const cv::Mat out_thin =
+          thin.Apply(f.frame.depth_m, f.frame.intrinsics, b.X_WC, b.q_model);
+      long thin_leaked = 0;
+      for (int v = 0; v < out.rows; ++v) {
+        for (int u = 0; u < out.cols; ++u) {
+          thin_leaked += IsRobotLabel(f.label.at<int>(v, u)) && out_thin.at<float>(v, u) > 0;
+        }
+      }
+      worst_thin = std::max(worst_thin, static_cast<double>(thin_leaked) / frame_robot);
       worst = std::max(worst, static_cast<double>(frame_leaked) / frame_robot);
     }
   }
   ASSERT_GT(robot, 40000);  // the arm is in view
   EXPECT_LT(static_cast<double>(leaked) / robot, 0.01);
   EXPECT_LT(worst, 0.01);
-  // What goes of the table is the padded arm's silhouette margin (2 cm padding, 2 px) over it.
-  EXPECT_GT(static_cast<double>(kept) / table, 0.95);
+  EXPECT_GT(worst_thin, 0.01);
+  // What goes of the table is what the padded arm (2 cm, 2 px) covers in front of it: measured
+  // 3.9 % of the table's pixels, 55 % of those within 40 px of the arm (the padding alone is
+  // 17 px at 0.6 m).
+  const double dropped = 1.0 - static_cast<double>(kept) / table,
+               band_dropped = 1.0 - static_cast<double>(band_kept) / band;
+  std::printf(
+      "leak %.4f %% (worst %.4f %%; 1 cm padding: %.2f %%), table dropped %.2f %%, within %d px "
+      "of the robot %.2f %%\n",
+      100.0 * leaked / robot, 100 * worst, 100 * worst_thin, 100 * dropped, bench::kTableBandPx,
+      100 * band_dropped);
+  EXPECT_LT(dropped, 0.05);
+  EXPECT_LT(band_dropped, 0.60);
 }
 
 TEST_F(PipelineTest, ABeliefWithoutErrorIsTheTruthAndTheErrorIsSeeded) {
