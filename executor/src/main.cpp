@@ -891,7 +891,8 @@ int CmdBenchPerception(Args args) {
              camera_error = args.Option("--camera-error", 2), padding = args.Option("--padding", 1);
   args.ExpectEmpty();
   opt.png_path = plot.empty() ? "perception_bench.png" : plot[0];
-  if (!joint_error.empty()) opt.joint_perturbation_rad = ParseDouble(joint_error[0], "--joint-error");
+  if (!joint_error.empty())
+    opt.joint_perturbation_rad = ParseDouble(joint_error[0], "--joint-error");
   if (!padding.empty()) opt.padding_m = ParseDouble(padding[0], "--padding");
   if (!camera_error.empty()) {
     opt.camera_offset_m = ParseDouble(camera_error[0], "--camera-error");

@@ -116,7 +116,8 @@ PerceptionBenchReport RunPerceptionBenchmark(const PerceptionBenchOptions& opt,
     const Intrinsics& K = f.frame.intrinsics;
     auto t0 = Clock::now();
     cv::Mat removed;
-    const cv::Mat filtered = filter.Apply(f.frame.depth_m, K, belief.X_WC, belief.q_model, &removed);
+    const cv::Mat filtered =
+        filter.Apply(f.frame.depth_m, K, belief.X_WC, belief.q_model, &removed);
     filter_ms.push_back(Ms(t0));
     OccupancyMap map;
     t0 = Clock::now();

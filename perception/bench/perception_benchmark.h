@@ -43,7 +43,7 @@ struct PerceptionBenchReport {
   double insert_raycast_ms = 0;  ///< median, the same frames through OctoMap's ray casting
   /// The perturbation used (the options' values).
   double joint_perturbation_rad = 0, camera_offset_m = 0, camera_offset_rad = 0;
-  double leak_rate = 0;  ///< robot pixels with a measurement that survive the filter / all such
+  double leak_rate = 0;      ///< robot pixels with a measurement that survive the filter / all such
   double leak_rate_max = 0;  ///< the same, the worst frame with the arm in view
   /// Table pixels with a measurement that the filter drops / all such: over the whole image,
   /// and among those within kTableBandPx of the robot's silhouette ("around the arm").

@@ -4,8 +4,8 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
-#include <iterator>
 #include <fstream>
+#include <iterator>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <vector>
@@ -72,8 +72,8 @@ void CheckPngStructure(const std::string& path, const char* what) {
     first = false;
     if (Crc32(bytes.data() + at + 4, length + 4, 0) != be32(at + 8 + length)) {
       throw PerceptionError(std::string(what) + " image '" + path +
-                            "' could not be decoded: CRC error in PNG chunk " + type +
-                            " at byte " + std::to_string(at));
+                            "' could not be decoded: CRC error in PNG chunk " + type + " at byte " +
+                            std::to_string(at));
     }
     at += 12 + length;
     if (type == "IEND") return;

@@ -72,9 +72,9 @@ cv::Mat TagTemplate(apriltag_family_t* family, int id, int px_per_cell) {
 // Psarakis 2008, homography model) from the corner-based pose: every edge pixel of the code
 // contributes, not only the four corners. Returns why it failed (corners unchanged), or "".
 std::string RefineCornersPhotometric(const cv::Mat& gray, apriltag_family_t* family, int id,
-                              const Intrinsics& K, double s, const cv::Mat& rvec,
-                              const cv::Mat& tvec, double max_shift_px,
-                              std::vector<cv::Point2d>* corners) {
+                                     const Intrinsics& K, double s, const cv::Mat& rvec,
+                                     const cv::Mat& tvec, double max_shift_px,
+                                     std::vector<cv::Point2d>* corners) {
   const int ppc = 10;
   const cv::Mat templ = TagTemplate(family, id, ppc);
   const int cells = family->width_at_border;

@@ -39,8 +39,8 @@ collision::TriangleMesh PadConvexShells(const collision::TriangleMesh& mesh, dou
   std::vector<Eigen::Vector3d> pos;
   for (size_t i = 0; i < mesh.vertices.size(); ++i) {
     const auto& v = mesh.vertices[i];
-    const auto [it, added] = id_of.emplace(std::array<double, 3>{v.x(), v.y(), v.z()},
-                                           static_cast<int>(pos.size()));
+    const auto [it, added] =
+        id_of.emplace(std::array<double, 3>{v.x(), v.y(), v.z()}, static_cast<int>(pos.size()));
     if (added) pos.push_back(v);
     weld[i] = it->second;
   }

@@ -8,8 +8,8 @@ extern "C" {
 #include <cmath>
 
 #include "apriltag_image.h"
-#include "shelly/perception/mesh_padding.h"
 #include "shelly/ik/random.h"
+#include "shelly/perception/mesh_padding.h"
 
 namespace shelly::perception {
 

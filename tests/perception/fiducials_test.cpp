@@ -5,8 +5,8 @@
 #include <fstream>
 #include <iterator>
 #include <limits>
-#include <opencv2/imgproc.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "random.h"
 #include "shelly/perception/simulated_camera.h"
@@ -252,7 +252,8 @@ TEST(RgbdIoTest, TruncatedOrCorruptPngIsAnErrorAndLibpngSaysNothing) {
     std::ofstream(path, std::ios_base::binary) << data;
     return path;
   };
-  const std::string truncated = write(::testing::TempDir() + "/truncated.png", bytes.substr(0, 100));
+  const std::string truncated =
+      write(::testing::TempDir() + "/truncated.png", bytes.substr(0, 100));
   std::string flipped = bytes;
   flipped[bytes.size() / 2] = static_cast<char>(flipped[bytes.size() / 2] ^ 0x5A);
   const std::string corrupt = write(::testing::TempDir() + "/corrupt.png", flipped);

@@ -44,18 +44,18 @@ std::vector<Eigen::Vector3d> PointsNearSurface(const TriangleMesh& m, double p, 
   std::vector<double> cumulative;
   double total = 0;
   for (const auto& t : m.triangles) {
-    total += 0.5 * (m.vertices[t[1]] - m.vertices[t[0]])
-                       .cross(m.vertices[t[2]] - m.vertices[t[0]])
-                       .norm();
+    total +=
+        0.5 *
+        (m.vertices[t[1]] - m.vertices[t[0]]).cross(m.vertices[t[2]] - m.vertices[t[0]]).norm();
     cumulative.push_back(total);
   }
   std::vector<Eigen::Vector3d> out;
   for (int k = 0; k < count; ++k) {
     const double pick = rng.Uniform(0, total);
-    const size_t ti = std::min(cumulative.size() - 1,
-                               static_cast<size_t>(std::lower_bound(cumulative.begin(),
-                                                                    cumulative.end(), pick) -
-                                                   cumulative.begin()));
+    const size_t ti =
+        std::min(cumulative.size() - 1,
+                 static_cast<size_t>(std::lower_bound(cumulative.begin(), cumulative.end(), pick) -
+                                     cumulative.begin()));
     const auto& t = m.triangles[ti];
     double r1 = rng.Uniform01(), r2 = rng.Uniform01();
     if (r1 + r2 > 1) {

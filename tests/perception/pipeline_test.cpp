@@ -6,10 +6,10 @@
 #include <cstdio>
 #include <opencv2/imgproc.hpp>
 
+#include "perception_benchmark.h"
 #include "shelly/perception/occupancy_map.h"
 #include "shelly/perception/self_filter.h"
 #include "shelly/perception/tabletop.h"
-#include "perception_benchmark.h"
 #include "tabletop_sim.h"
 
 namespace shelly::perception {
@@ -55,9 +55,10 @@ TEST_F(PipelineTest, SelfFilterRemovesTheArmAndKeepsTheTableWithBacklashAndMisca
       ASSERT_GT((b.q_model - f.q_model).cwiseAbs().maxCoeff(), 0.02);
       const cv::Mat out = filter.Apply(f.frame.depth_m, f.frame.intrinsics, b.X_WC, b.q_model);
       cv::Mat near_arm;
-      cv::dilate(f.label >= kRobotLabelBase, near_arm,
-                 cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * bench::kTableBandPx + 1,
-                                                                       2 * bench::kTableBandPx + 1)));
+      cv::dilate(
+          f.label >= kRobotLabelBase, near_arm,
+          cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * bench::kTableBandPx + 1,
+                                                                2 * bench::kTableBandPx + 1)));
       long frame_robot = 0, frame_leaked = 0;
       for (int v = 0; v < out.rows; ++v) {
         for (int u = 0; u < out.cols; ++u) {
@@ -78,8 +79,7 @@ TEST_F(PipelineTest, SelfFilterRemovesTheArmAndKeepsTheTableWithBacklashAndMisca
       }
       robot += frame_robot;
       leaked += frame_leaked;
-      const cv::Mat out_thin =
-          thin.Apply(f.frame.depth_m, f.frame.intrinsics, b.X_WC, b.q_model);
+      const cv::Mat out_thin = thin.Apply(f.frame.depth_m, f.frame.intrinsics, b.X_WC, b.q_model);
       long thin_leaked = 0;
       for (int v = 0; v < out.rows; ++v) {
         for (int u = 0; u < out.cols; ++u) {
@@ -116,7 +116,8 @@ TEST_F(PipelineTest, ABeliefWithoutErrorIsTheTruthAndTheErrorIsSeeded) {
   EXPECT_EQ(b0.q_model, f.q_model);
   EXPECT_TRUE(b0.X_WC.isApprox(f.frame.X_WC, 1e-15));
   bench::BeliefError e;
-  const bench::Belief b1 = bench::PerturbBelief(*model_, f, e), b2 = bench::PerturbBelief(*model_, f, e);
+  const bench::Belief b1 = bench::PerturbBelief(*model_, f, e),
+                      b2 = bench::PerturbBelief(*model_, f, e);
   EXPECT_EQ(b1.q_model, b2.q_model);
   EXPECT_TRUE(b1.X_WC.isApprox(b2.X_WC, 0));
   EXPECT_NEAR(Eigen::AngleAxisd(b1.X_WC.linear().transpose() * f.frame.X_WC.linear()).angle(),
