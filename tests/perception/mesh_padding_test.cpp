@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 
 #include "random.h"
 #include "shelly/perception/simulated_camera.h"
@@ -132,6 +133,8 @@ TEST(MeshPaddingTest, EveryPointWithinThePaddingOfEveryLinkIsInsideThePaddedLink
       const Eigen::Vector3d d = dirs.UnitVector();
       min_growth = std::min(min_growth, Support(pad, d) - Support(original, d));
     }
+    std::printf("%-45s min support growth %.4f mm\n", name.substr(name.rfind('/') + 1).c_str(),
+                1e3 * min_growth);
     EXPECT_GE(min_growth, p - 1e-9) << name;
     EXPECT_LT(min_growth, 1.2 * p) << name;  // and not much more: the offset is tight
   }
@@ -156,6 +159,14 @@ TEST(MeshPaddingTest, OpenNonConvexAndNegativeInputAreErrorsNamingTheMesh) {
   EXPECT_NE(error_of(dented, 0.02).find("not convex"), std::string::npos);
   EXPECT_NE(error_of(box, -0.01).find("padding_m"), std::string::npos);
   EXPECT_NE(error_of(box, std::nan("")).find("padding_m"), std::string::npos);
+  // A pyramid whose apex has four unequal faces: their shifted planes do not meet in a point.
+  TriangleMesh pyramid;
+  pyramid.vertices = {
+      {-0.05, -0.05, 0}, {0.05, -0.05, 0}, {0.05, 0.05, 0}, {-0.05, 0.05, 0}, {0.01, 0.02, 0.1}};
+  pyramid.triangles = {{0, 2, 1}, {0, 3, 2}, {0, 1, 4}, {1, 2, 4}, {2, 3, 4}, {3, 0, 4}};
+  EXPECT_NE(error_of(pyramid, 0.02).find("do not meet in one point"), std::string::npos)
+      << error_of(pyramid, 0.02);
+  EXPECT_EQ(error_of(pyramid, 0.0), "");  // unpadded, they do
   // Two separate boxes are two shells, each padded on its own.
   TriangleMesh two = box;
   const TriangleMesh other = collision::BoxMesh({0.1, 0.1, 0.1}, {0.5, 0, 0});
