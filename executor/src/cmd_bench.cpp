@@ -87,6 +87,8 @@ int RunBenchCollision(const BenchCollisionFlags& f) {
 
 struct BenchPerceptionFlags {
   std::string urdf, frames = "10", seed = "1", plot = "perception_bench.png";
+  std::string joint_error = "0.03", padding = "0.02";
+  std::vector<std::string> camera_error = {"0.01", "0.0087266"};  // m, rad (1 cm, 0.5 deg)
   bool json = false;
 };
 
@@ -94,6 +96,11 @@ int RunBenchPerception(const BenchPerceptionFlags& f) {
   perception::bench::PerceptionBenchOptions opt;
   opt.frames = static_cast<int>(ParseInteger(f.frames, "--frames", 1, 100000));
   opt.seed = ParseSeed(f.seed, "--seed");
+  opt.joint_perturbation_rad = ParseInRange(f.joint_error, "--joint-error", 0.0, 0.5, "rad");
+  opt.padding_m = ParseInRange(f.padding, "--padding", 0.0, 0.2, "m");
+  if (f.camera_error.size() != 2) throw UsageError("--camera-error needs 2 values: M RAD");
+  opt.camera_offset_m = ParseInRange(f.camera_error[0], "--camera-error[0]", 0.0, 0.5, "m");
+  opt.camera_offset_rad = ParseInRange(f.camera_error[1], "--camera-error[1]", 0.0, 0.5, "rad");
   CheckWritableFile(f.plot, "--plot");
   opt.png_path = f.plot;
   opt.urdf_path = ResolveUrdf(f.urdf);
@@ -179,10 +186,25 @@ void AddBenchCommands(CLI::App* app, Commands* commands) {
     c->footer(
         "N seeded noisy renders: median self-filter and OctoMap insert times (ms) of one 640x480\n"
         "frame at 1 cm, leak rate of the arm's pixels, cup centre error (mm), tag pose error\n"
-        "(mm, rad) at 0.6 m. Goals: self_filter_plus_insert_ms <= 30, leak_rate < 0.01, every\n"
-        "cup found, cup_error_max_mm <= 3, a tag detected, tag_error_max_mm <= 2,\n"
+        "(mm, rad) at 0.6 m. The self-filter is given the robot's belief, not the rendered truth:\n"
+        "every arm joint off by a seeded uniform error within +-RAD (--joint-error, default\n"
+        "0.03) and the camera pose moved by M metres and turned by RAD (--camera-error, default\n"
+        "0.01 m, 0.0087 rad = 0.5 deg); the map, cup and tag use the true camera pose. Goals:\n"
+        "self_filter_plus_insert_ms <= 30, leak_rate < 0.01 and leak_rate_max < 0.01 (worst\n"
+        "frame), every cup found, cup_error_max_mm <= 3, a tag detected, tag_error_max_mm <= 2,\n"
         "tag_error_max_rad <= 0.01; each printed as met or MISSED. Exit 1 if one is missed.");
     c->add_option("--frames", f->frames, "frames, 1..1e5 (default 10)")->type_name("N");
+    c->add_option("--joint-error", f->joint_error,
+                  "the filter's joint error bound, rad, in [0, 0.5] (default 0.03)")
+        ->type_name("RAD");
+    c->add_option("--camera-error", f->camera_error,
+                  "the filter's camera pose error: offset m and rotation rad, each in [0, 0.5] "
+                  "(default 0.01 0.0087266)")
+        ->expected(2)
+        ->type_name("M RAD");
+    c->add_option("--padding", f->padding,
+                  "self-filter padding of every link, m, in [0, 0.2] (default 0.02)")
+        ->type_name("M");
     c->add_option("--seed", f->seed, "seed of frame 0, 0 .. 2^64-1 (default 1)")->type_name("S");
     c->add_option("--plot", f->plot,
                   "PNG of one frame as seen and as filtered (default perception_bench.png)")

@@ -64,6 +64,21 @@ void ApplyIntrinsics(const IntrinsicsFlags& flags, perception::Intrinsics* K) {
   K->Validate();
 }
 
+const char* RefinementName(perception::TagDetection::Refinement r) {
+  using R = perception::TagDetection::Refinement;
+  switch (r) {
+    case R::kOff:
+      return "off";
+    case R::kSkippedDistortion:
+      return "skipped_distortion";
+    case R::kRefined:
+      return "refined";
+    case R::kFailed:
+      return "failed";
+  }
+  return "unknown";
+}
+
 struct TagFlags {
   std::string image, size = "0.07", family = "tag36h11";
   IntrinsicsFlags intrinsics;
@@ -74,8 +89,7 @@ int RunTag(const TagFlags& f) {
   perception::TagDetectorOptions o;
   o.tag_size_m = ParseInRange(f.size, "--size", 1e-4, 10.0, "m");
   o.family = f.family;
-  const cv::Mat image = cv::imread(f.image, cv::IMREAD_COLOR);
-  if (image.empty()) throw InputError("image '" + f.image + "' cannot be read");
+  const cv::Mat image = perception::ReadColor(f.image);  // PerceptionError naming the file
   perception::Intrinsics K;
   K.width = image.cols;
   K.height = image.rows;
@@ -96,7 +110,10 @@ int RunTag(const TagFlags& f) {
            {"corners_px", corners},
            {"xyz_m", Array(d.X_CT.translation())},
            {"quaternion_xyzw", Array(Eigen::Vector4d(q_CT.x(), q_CT.y(), q_CT.z(), q_CT.w()))},
-           {"reprojection_error_px", Number(d.reprojection_error_px)}});
+           {"reprojection_error_px", Number(d.reprojection_error_px)},
+           {"refinement", RefinementName(d.refinement)},
+           {"refinement_error", d.refinement_error.empty() ? nlohmann::json()
+                                                           : nlohmann::json(d.refinement_error)}});
     } else {
       std::printf("%s id %d (hamming %d)\n  corners px:", d.family.c_str(), d.id, d.hamming);
       for (int k = 0; k < 4; ++k) {
@@ -105,6 +122,9 @@ int RunTag(const TagFlags& f) {
       std::printf("\n  pose in camera: xyz %s m, rpy %s rad, reprojection %g px\n",
                   Join(d.X_CT.translation(), 4).c_str(),
                   Join(MatrixToRpy(d.X_CT.linear()), 4).c_str(), d.reprojection_error_px);
+      std::printf("  corner refinement: %s%s%s\n", RefinementName(d.refinement),
+                  d.refinement_error.empty() ? "" : " (libapriltag's corners kept: ",
+                  d.refinement_error.empty() ? "" : (d.refinement_error + ")").c_str());
     }
   }
   if (f.json) {

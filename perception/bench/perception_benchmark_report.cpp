@@ -33,7 +33,8 @@ std::vector<PerceptionBenchGoal> EvaluateGoals(const PerceptionBenchOptions& /*o
           Goal("cup_error_max_mm", r.cup_error_max_mm, "<=", 3.0),
           Goal("tags_detected", r.tags_detected, ">=", 1),
           Goal("tag_error_max_mm", r.tag_error_max_mm, "<=", 2.0),
-          Goal("tag_error_max_rad", r.tag_error_max_rad, "<=", 0.01)};
+          Goal("tag_error_max_rad", r.tag_error_max_rad, "<=", 0.01),
+          Goal("leak_rate_max", r.leak_rate_max, "<", 0.01)};
 }
 
 void PrintReport(std::ostream& out, const PerceptionBenchOptions& options,
@@ -52,8 +53,16 @@ void PrintReport(std::ostream& out, const PerceptionBenchOptions& options,
                 "  (OctoMap's own ray casting of the same frames, discretized + lazy: %.1f ms)\n",
                 r.insert_raycast_ms);
   out << line;
-  std::snprintf(line, sizeof line, "  arm pixels leaking into the map %.3f %%\n",
-                100.0 * r.leak_rate);
+  std::snprintf(line, sizeof line,
+                "  self-filter padding %.3f m; its belief is off by up to %.3f rad a joint and the "
+                "camera by %.3f m / %.4f rad\n",
+                r.padding_m, r.joint_perturbation_rad, r.camera_offset_m, r.camera_offset_rad);
+  out << line;
+  std::snprintf(line, sizeof line, "  arm pixels leaking into the map %.3f %% (worst frame %.3f %%)\n",
+                100.0 * r.leak_rate, 100.0 * r.leak_rate_max);
+  out << line;
+  std::snprintf(line, sizeof line, "  table pixels dropped %.2f %%, within %d px of the robot %.2f %%\n",
+                100.0 * r.table_dropped_rate, kTableBandPx, 100.0 * r.table_near_arm_dropped_rate);
   out << line;
   std::snprintf(line, sizeof line, "  cup found %d / %d, centre error mean %.2f mm, max %.2f mm\n",
                 r.cups_found, r.frames, r.cup_error_mm, r.cup_error_max_mm);
@@ -89,6 +98,16 @@ nlohmann::json ReportJson(const PerceptionBenchOptions& options, const Perceptio
   j["insert_ms"] = Num(r.insert_ms);
   j["insert_raycast_ms"] = Num(r.insert_raycast_ms);
   j["leak_rate"] = Num(r.leak_rate);
+  j["leak_rate_max"] = Num(r.leak_rate_max);
+  j["perturbation"] = {{"joint_rad", Num(r.joint_perturbation_rad)},
+                       {"camera_offset_m", Num(r.camera_offset_m)},
+                       {"camera_offset_rad", Num(r.camera_offset_rad)}};
+  j["padding_m"] = Num(r.padding_m);
+  j["joint_perturbation_rad"] = Num(r.joint_perturbation_rad);
+  j["camera_offset_m"] = Num(r.camera_offset_m);
+  j["camera_offset_rad"] = Num(r.camera_offset_rad);
+  j["table_dropped_rate"] = Num(r.table_dropped_rate);
+  j["table_near_arm_dropped_rate"] = Num(r.table_near_arm_dropped_rate);
   j["cups_found"] = r.cups_found;
   j["cup_error_mm"] = Num(r.cup_error_mm);
   j["cup_error_max_mm"] = Num(r.cup_error_max_mm);

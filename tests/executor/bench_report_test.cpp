@@ -30,6 +30,11 @@ shelly::perception::bench::PerceptionBenchReport GoodPerception() {
   r.self_filter_arm_ms = 4.1;
   r.insert_ms = 3.6;
   r.leak_rate = 0.00076;
+  r.leak_rate_max = 0.0021;
+  r.padding_m = 0.02;
+  r.joint_perturbation_rad = 0.03;
+  r.camera_offset_m = 0.01;
+  r.camera_offset_rad = 0.0087;
   r.cups_found = 10;
   r.cup_error_mm = 2.04;
   r.cup_error_max_mm = 2.31;
@@ -47,8 +52,9 @@ TEST(PerceptionBenchReport, GoalsOnKnownFigures) {
   const PerceptionBenchOptions options;
   auto r = GoodPerception();
   auto goals = EvaluateGoals(options, r);
-  ASSERT_EQ(goals.size(), 7u);
+  ASSERT_EQ(goals.size(), 8u);
   EXPECT_EQ(goals[0].name, "self_filter_plus_insert_ms");
+  EXPECT_EQ(goals[7].name, "leak_rate_max");  // the worst frame's leak
   EXPECT_DOUBLE_EQ(goals[0].measured, 4.1 + 3.6);  // the slower filter median counts
   EXPECT_EQ(goals[0].comparison, "<=");
   EXPECT_DOUBLE_EQ(goals[0].threshold, 30.0);
@@ -98,8 +104,15 @@ TEST(PerceptionBenchReport, AllMetSaysSo) {
   using namespace shelly::perception::bench;
   std::ostringstream text;
   PrintReport(text, {}, GoodPerception());
-  EXPECT_EQ(LastLine(text.str()), "all 7 goals met");
-  EXPECT_TRUE(ReportJson({}, GoodPerception())["goals_met"].get<bool>());
+  EXPECT_EQ(LastLine(text.str()), "all 8 goals met");
+  EXPECT_NE(text.str().find("its belief is off by up to 0.030 rad a joint and the camera by "
+                            "0.010 m / 0.0087 rad"),
+            std::string::npos)
+      << text.str();
+  const nlohmann::json j = ReportJson({}, GoodPerception());
+  EXPECT_TRUE(j["goals_met"].get<bool>());
+  EXPECT_DOUBLE_EQ(j["perturbation"]["joint_rad"].get<double>(), 0.03);
+  EXPECT_DOUBLE_EQ(j["perturbation"]["camera_offset_m"].get<double>(), 0.01);
 }
 
 shelly::ik::bench::IkBenchReport IkReport(double us_rate, double us_mean_ms) {

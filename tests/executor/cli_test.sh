@@ -162,7 +162,7 @@ expect 0 "cup: centre" -- map "$tmp/sim"
 expect_json 0 'j["cup_found"] and len(j["frames"]) == 2 and j["map"]["occupied_cells"] > 0' -- map "$tmp/sim" --out "$tmp/m2.bt" --json
 expect 0 "tag36h11 id 25" -- tag "$tmp/sim/0000.color.png"
 expect_json 0 'j["tags"][0]["id"] == 25' -- tag "$tmp/sim/0000.color.png" --json
-expect 3 "cannot be read" -- tag /nonexistent.png
+expect 3 "image ./nonexistent.png. cannot be opened" -- tag /nonexistent.png
 expect 2 "IMAGE" -- tag
 expect 3 "no NNNN.depth.png frames" -- map "$tmp"
 expect 3 "frames directory '/nonexistent_frames' does not exist" -- map /nonexistent_frames
@@ -243,7 +243,8 @@ fi
 out=$("$SHELLY" bench perception --frames 1 --plot "$tmp/p.png" 2>&1); rc=$?
 [ -s "$tmp/p.png" ] || fail "bench perception wrote no PNG"
 if [ "$rc" -gt 1 ] || ! grep -qE "^goal self_filter_plus_insert_ms <= 30: (met|MISSED) \([0-9.]+\)$" <<<"$out" \
-   || ! grep -qE "^(all 7 goals met|goals MISSED: .*)$" <<<"$out" || grep -qE -- "$noise_re" <<<"$out"; then
+   || ! grep -qE "^(all 8 goals met|goals MISSED: .*)$" <<<"$out" || grep -qE -- "$noise_re" <<<"$out" \
+   || ! grep -qE "belief is off by up to 0\.030 rad a joint and the camera by 0\.010 m / 0\.0087 rad" <<<"$out"; then
   fail "shelly bench perception --frames 1 -> rc $rc:"; echo "$out"
 else
   echo "ok: shelly bench perception -> $rc"
@@ -254,7 +255,8 @@ import json, sys
 j = json.load(sys.stdin)
 for k in ("insert_ms", "self_filter_ms", "leak_rate", "cup_error_mm", "tag_error_mm", "tag_error_rad"):
     assert k in j, k
-assert len(j["goals"]) == 7 and j["goals"][0]["name"] == "self_filter_plus_insert_ms", j
+assert len(j["goals"]) == 8 and j["goals"][0]["name"] == "self_filter_plus_insert_ms", j
+assert j["perturbation"] == {"joint_rad": 0.03, "camera_offset_m": 0.01, "camera_offset_rad": 0.0087266}, j
 ' <<<"$out"; then
   fail "shelly bench perception --frames 1 --json -> rc $rc:"; echo "$out"
 else
