@@ -1,6 +1,7 @@
 // Levenberg-Marquardt inverse kinematics with box-constrained joints, weighted 6-D error and
-// seeded random restarts: the thesis's solver (../shared/seed, sections 3.1.3 and 3.2.2-3.2.3)
-// done right.
+// seeded random restarts: the thesis's solver (the master's thesis on Shelly's visual IK,
+// Escuela Politécnica de Cáceres, Universidad de Extremadura, 2015; sections 3.1.3 and
+// 3.2.2-3.2.3) done right.
 //
 // @par External documentation
 // What is taken from where, and nothing more:
