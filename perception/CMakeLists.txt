@@ -24,5 +24,5 @@ shelly_warnings(shelly_perception)
 # Simulated frames and the perception benchmark (tests use the simulator too).
 add_library(shelly_perception_bench bench/tabletop_sim.cpp bench/perception_benchmark.cpp bench/perception_benchmark_report.cpp)
 target_include_directories(shelly_perception_bench PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/bench)
-target_link_libraries(shelly_perception_bench PUBLIC shelly_perception PRIVATE shelly_collision_bench)
+target_link_libraries(shelly_perception_bench PUBLIC shelly_perception shelly_bench_goals PRIVATE shelly_collision_bench)
 shelly_warnings(shelly_perception_bench)

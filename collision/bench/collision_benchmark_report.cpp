@@ -7,20 +7,8 @@
 namespace shelly::collision::bench {
 namespace {
 
-CollisionBenchGoal Goal(const std::string& name, double measured, const std::string& comparison,
-                        double threshold) {
-  bool met = false;
-  if (std::isfinite(measured)) {
-    if (comparison == "<=") met = measured <= threshold;
-    if (comparison == "<") met = measured < threshold;
-    if (comparison == ">=") met = measured >= threshold;
-    if (comparison == ">") met = measured > threshold;
-    if (comparison == "==") met = measured == threshold;
-  }
-  return {name, met, measured, comparison, threshold};
-}
-
-nlohmann::json Num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
+using shelly::bench::Goal;
+using shelly::bench::Num;
 
 }  // namespace
 
@@ -62,19 +50,7 @@ void PrintReport(std::ostream& out, const CollisionBenchOptions& options,
       "  table as boxes vs as a mesh: %d differing states; OctoMap: %d cells at %.0f mm\n",
       report.primitive_vs_mesh_mismatches, report.octree_cells, options.octree_resolution * 1e3);
   out << line;
-  std::string missed;
-  const auto goals = EvaluateGoals(options, report);
-  for (const auto& g : goals) {
-    std::snprintf(line, sizeof line, "goal %s %s %.6g: %s (%.6g)\n", g.name.c_str(),
-                  g.comparison.c_str(), g.threshold, g.met ? "met" : "MISSED", g.measured);
-    out << line;
-    if (!g.met) missed += (missed.empty() ? "" : ", ") + g.name;
-  }
-  if (missed.empty()) {
-    out << "all " << goals.size() << " goals met\n";
-  } else {
-    out << "goals MISSED: " << missed << "\n";
-  }
+  shelly::bench::PrintGoals(out, EvaluateGoals(options, report));
 }
 
 nlohmann::json ReportJson(const CollisionBenchOptions& options,
@@ -100,18 +76,7 @@ nlohmann::json ReportJson(const CollisionBenchOptions& options,
   j["mismatches"] = mismatches;
   j["primitive_vs_mesh_mismatches"] = report.primitive_vs_mesh_mismatches;
   j["octree_cells"] = report.octree_cells;
-  nlohmann::json goals = nlohmann::json::array();
-  bool all = true;
-  for (const auto& g : EvaluateGoals(options, report)) {
-    goals.push_back({{"name", g.name},
-                     {"met", g.met},
-                     {"measured", Num(g.measured)},
-                     {"comparison", g.comparison},
-                     {"threshold", Num(g.threshold)}});
-    all = all && g.met;
-  }
-  j["goals"] = goals;
-  j["goals_met"] = all;
+  shelly::bench::AddGoalsJson(EvaluateGoals(options, report), &j);
   return j;
 }
 

@@ -8,19 +8,13 @@
 #include <string>
 #include <vector>
 
+#include "bench_goals.h"
 #include "collision_benchmark.h"
 
 namespace shelly::collision::bench {
 
-/// One goal: `measured comparison threshold` (comparison is "<=", "<", ">=", ">" or "==").
-/// A non-finite measurement never meets its goal.
-struct CollisionBenchGoal {
-  std::string name;
-  bool met = false;
-  double measured = 0.0;
-  std::string comparison;
-  double threshold = 0.0;
-};
+/// One goal (see bench_goals.h).
+using CollisionBenchGoal = shelly::bench::BenchGoal;
 
 /// scene_median_us <= 10, and for every case mismatches_vs_exhaustive == 0 (one goal per case:
 /// "<case>_mismatches"). @throws std::runtime_error if the report has no "scene" case.

@@ -7,20 +7,8 @@
 namespace shelly::ik::bench {
 namespace {
 
-IkBenchGoal Goal(const std::string& name, double measured, const std::string& comparison,
-                 double threshold) {
-  bool met = false;
-  if (std::isfinite(measured)) {
-    if (comparison == "<=") met = measured <= threshold;
-    if (comparison == "<") met = measured < threshold;
-    if (comparison == ">=") met = measured >= threshold;
-    if (comparison == ">") met = measured > threshold;
-    if (comparison == "==") met = measured == threshold;
-  }
-  return {name, met, measured, comparison, threshold};
-}
-
-nlohmann::json Num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
+using shelly::bench::Goal;
+using shelly::bench::Num;
 
 const ProtocolReport& Protocol(const IkBenchReport& report, const std::string& name) {
   for (const auto& p : report.protocols) {
@@ -121,19 +109,7 @@ void PrintReport(std::ostream& out, const IkBenchOptions& options, const IkBench
     out << line;
   }
   out << "\n";
-  std::string missed;
-  const auto goals = EvaluateGoals(options, report);
-  for (const auto& g : goals) {
-    std::snprintf(line, sizeof line, "goal %s %s %.6g: %s (%.6g)\n", g.name.c_str(),
-                  g.comparison.c_str(), g.threshold, g.met ? "met" : "MISSED", g.measured);
-    out << line;
-    if (!g.met) missed += (missed.empty() ? "" : ", ") + g.name;
-  }
-  if (missed.empty()) {
-    out << "all " << goals.size() << " goals met\n";
-  } else {
-    out << "goals MISSED: " << missed << "\n";
-  }
+  shelly::bench::PrintGoals(out, EvaluateGoals(options, report));
 }
 
 nlohmann::json ReportJson(const IkBenchOptions& options, const IkBenchReport& report) {
@@ -158,18 +134,7 @@ nlohmann::json ReportJson(const IkBenchOptions& options, const IkBenchReport& re
                       {"iterations", u.iterations},
                       {"mean_ms", Num(u.mean_ms)},
                       {"max_ms", Num(u.max_ms)}};
-  nlohmann::json goals = nlohmann::json::array();
-  bool all = true;
-  for (const auto& g : EvaluateGoals(options, report)) {
-    goals.push_back({{"name", g.name},
-                     {"met", g.met},
-                     {"measured", Num(g.measured)},
-                     {"comparison", g.comparison},
-                     {"threshold", Num(g.threshold)}});
-    all = all && g.met;
-  }
-  j["goals"] = goals;
-  j["goals_met"] = all;
+  shelly::bench::AddGoalsJson(EvaluateGoals(options, report), &j);
   return j;
 }
 

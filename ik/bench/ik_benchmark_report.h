@@ -8,19 +8,13 @@
 #include <string>
 #include <vector>
 
+#include "bench_goals.h"
 #include "ik_benchmark.h"
 
 namespace shelly::ik::bench {
 
-/// One goal: `measured comparison threshold` (comparison is "<=", "<", ">=", ">" or "==").
-/// A non-finite measurement never meets its goal.
-struct IkBenchGoal {
-  std::string name;
-  bool met = false;
-  double measured = 0.0;
-  std::string comparison;
-  double threshold = 0.0;
-};
+/// One goal (see bench_goals.h).
+using IkBenchGoal = shelly::bench::BenchGoal;
 
 /// The goals of shelly in the mid-limits protocol: success >= 99.9 %, mean <= 0.1 ms, and
 /// ahead of both KDL solvers in success rate and mean time (a threshold there is the KDL

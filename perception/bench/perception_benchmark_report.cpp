@@ -7,20 +7,8 @@
 namespace shelly::perception::bench {
 namespace {
 
-PerceptionBenchGoal Goal(const std::string& name, double measured, const std::string& comparison,
-                         double threshold) {
-  bool met = false;
-  if (std::isfinite(measured)) {
-    if (comparison == "<=") met = measured <= threshold;
-    if (comparison == "<") met = measured < threshold;
-    if (comparison == ">=") met = measured >= threshold;
-    if (comparison == ">") met = measured > threshold;
-    if (comparison == "==") met = measured == threshold;
-  }
-  return {name, met, measured, comparison, threshold};
-}
-
-nlohmann::json Num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
+using shelly::bench::Goal;
+using shelly::bench::Num;
 
 }  // namespace
 
@@ -73,19 +61,7 @@ void PrintReport(std::ostream& out, const PerceptionBenchOptions& options,
                 r.tags_in_view, r.tags_detected, r.tag_error_mm, r.tag_error_rad,
                 r.tag_error_max_mm, r.tag_error_max_rad);
   out << line;
-  std::string missed;
-  const auto goals = EvaluateGoals(options, r);
-  for (const auto& g : goals) {
-    std::snprintf(line, sizeof line, "goal %s %s %.6g: %s (%.6g)\n", g.name.c_str(),
-                  g.comparison.c_str(), g.threshold, g.met ? "met" : "MISSED", g.measured);
-    out << line;
-    if (!g.met) missed += (missed.empty() ? "" : ", ") + g.name;
-  }
-  if (missed.empty()) {
-    out << "all " << goals.size() << " goals met\n";
-  } else {
-    out << "goals MISSED: " << missed << "\n";
-  }
+  shelly::bench::PrintGoals(out, EvaluateGoals(options, r));
 }
 
 nlohmann::json ReportJson(const PerceptionBenchOptions& options, const PerceptionBenchReport& r) {
@@ -117,18 +93,7 @@ nlohmann::json ReportJson(const PerceptionBenchOptions& options, const Perceptio
   j["tag_error_rad"] = Num(r.tag_error_rad);
   j["tag_error_max_mm"] = Num(r.tag_error_max_mm);
   j["tag_error_max_rad"] = Num(r.tag_error_max_rad);
-  nlohmann::json goals = nlohmann::json::array();
-  bool all = true;
-  for (const auto& g : EvaluateGoals(options, r)) {
-    goals.push_back({{"name", g.name},
-                     {"met", g.met},
-                     {"measured", Num(g.measured)},
-                     {"comparison", g.comparison},
-                     {"threshold", Num(g.threshold)}});
-    all = all && g.met;
-  }
-  j["goals"] = goals;
-  j["goals_met"] = all;
+  shelly::bench::AddGoalsJson(EvaluateGoals(options, r), &j);
   return j;
 }
 

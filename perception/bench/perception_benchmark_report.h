@@ -8,19 +8,13 @@
 #include <string>
 #include <vector>
 
+#include "bench_goals.h"
 #include "perception_benchmark.h"
 
 namespace shelly::perception::bench {
 
-/// One goal: `measured comparison threshold` (comparison is "<=", "<", ">=", ">" or "==").
-/// A non-finite measurement never meets its goal.
-struct PerceptionBenchGoal {
-  std::string name;
-  bool met = false;
-  double measured = 0.0;
-  std::string comparison;
-  double threshold = 0.0;
-};
+/// One goal (see bench_goals.h).
+using PerceptionBenchGoal = shelly::bench::BenchGoal;
 
 /// self_filter_plus_insert_ms <= 30 (the slower of the two self-filter medians, all frames or
 /// arm in view, plus the insert median), leak_rate < 0.01, cups_found >= frames,
