@@ -90,7 +90,9 @@ std::string Format(double v) {
 double ParseDouble(const std::string& text, const std::string& flag) {
   char* end = nullptr;
   const double v = std::strtod(text.c_str(), &end);
-  if (text.empty() || end != text.c_str() + text.size() ||
+  // strtod also reads hexadecimal ("0x10" = 16) and "nan(...)": a flag takes decimals only.
+  const bool hex = text.find_first_of("xX") != std::string::npos;
+  if (text.empty() || end != text.c_str() + text.size() || hex ||
       std::isspace(static_cast<unsigned char>(text[0]))) {
     throw UsageError(flag + ": '" + text + "' is not a number");
   }
@@ -279,6 +281,28 @@ void CheckWritableFile(const std::string& path, const std::string& flag) {
                      "': " + (exists ? "the file" : "folder '" + parent.string() + "'") +
                      " is not writable");
   }
+}
+
+void CheckWritablePng(const std::string& path, const std::string& flag) {
+  CheckWritableFile(path, flag);
+  std::string ext = fs::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  if (ext != ".png") throw UsageError(flag + ": '" + path + "' does not end in .png");
+  std::error_code ec;
+  if (fs::exists(path, ec)) {
+    if (!fs::is_regular_file(path, ec)) {
+      throw InputError(flag + ": '" + path + "' is not a regular file");
+    }
+    return;
+  }
+  // Not there yet: create it now (and remove it again), so that a folder that refuses new
+  // files is found before the work, not after it.
+  {
+    std::ofstream probe(path, std::ios::binary);
+    if (!probe) throw InputError(flag + ": cannot create '" + path + "'");
+  }
+  fs::remove(path, ec);
 }
 
 void WriteTextFile(const std::string& path, const std::string& text) {

@@ -107,6 +107,10 @@ std::string AcmPathFor(const std::string& urdf);
 /// @throws InputError if `path` cannot be created or overwritten (its folder is missing or
 /// not writable, or it is a folder), naming `flag`.
 void CheckWritableFile(const std::string& path, const std::string& flag);
+/// CheckWritableFile, and the name ends in .png, an existing file is a regular file and a new
+/// one can be created (it is created and removed again). @throws UsageError (not .png) or
+/// InputError naming the flag.
+void CheckWritablePng(const std::string& path, const std::string& flag);
 /// Writes `text` to `path`. @throws InputError naming the path if writing fails.
 void WriteTextFile(const std::string& path, const std::string& text);
 

@@ -39,7 +39,7 @@ int RunBenchIk(const BenchIkFlags& f) {
       static_cast<int>(ParseInteger(f.iterations, "--iterations", 1, 1000000));
   opt.unreachable_samples =
       static_cast<int>(ParseInteger(f.unreachable, "--unreachable-samples", 0, 10000000));
-  CheckWritableFile(f.plot, "--plot");
+  CheckWritablePng(f.plot, "--plot");
   opt.urdf_path = ResolveUrdf(f.urdf);
   const auto report = ik::bench::RunIkBenchmark(
       opt, [](const std::string& protocol, const std::string& solver, int done, int total) {
@@ -47,13 +47,19 @@ int RunBenchIk(const BenchIkFlags& f) {
         std::snprintf(label, sizeof label, "%-16s %-10s", protocol.c_str(), solver.c_str());
         ShowProgress(label, done, total);
       });
-  ik::bench::PlotIkBenchmark(report, opt.budget_s, f.plot);
+  // The results first: a picture that cannot be written must not lose them.
   if (f.json) {
     PrintJson(ik::bench::ReportJson(opt, report));
   } else {
     ik::bench::PrintReport(std::cout, opt, report);
-    std::cout << "saved " << f.plot << " (success rate against time budget)\n";
   }
+  std::cout.flush();
+  try {
+    ik::bench::PlotIkBenchmark(report, opt.budget_s, f.plot);
+  } catch (const std::exception& e) {
+    throw InputError("--plot: " + std::string(e.what()));
+  }
+  if (!f.json) std::cout << "saved " << f.plot << " (success rate against time budget)\n";
   return ExitCodeOfGoals(ik::bench::EvaluateGoals(opt, report));
 }
 
@@ -101,7 +107,7 @@ int RunBenchPerception(const BenchPerceptionFlags& f) {
   if (f.camera_error.size() != 2) throw UsageError("--camera-error needs 2 values: M RAD");
   opt.camera_offset_m = ParseInRange(f.camera_error[0], "--camera-error[0]", 0.0, 0.5, "m");
   opt.camera_offset_rad = ParseInRange(f.camera_error[1], "--camera-error[1]", 0.0, 0.5, "rad");
-  CheckWritableFile(f.plot, "--plot");
+  CheckWritablePng(f.plot, "--plot");
   opt.png_path = f.plot;
   opt.urdf_path = ResolveUrdf(f.urdf);
   const auto report = perception::bench::RunPerceptionBenchmark(

@@ -93,6 +93,12 @@ struct AcmFlags {
 
 int RunAcm(const AcmFlags& f) {
   if (f.allow.size() % 2 != 0) throw UsageError("--allow needs two links");
+  for (size_t i = 0; i + 1 < f.allow.size(); i += 2) {
+    if (f.allow[i] == f.allow[i + 1]) {
+      throw UsageError("--allow " + f.allow[i] + " " + f.allow[i + 1] +
+                       ": a link is not paired with itself");
+    }
+  }
   const std::string urdf = ResolveUrdf(f.urdf);
   if (!f.out.empty()) CheckWritableFile(f.out, "--out");
   const ik::RobotModel model = ik::RobotModel::FromUrdfFile(urdf);

@@ -46,9 +46,14 @@ void AddIntrinsicsFlags(CLI::App* app, IntrinsicsFlags* flags) {
     const std::string n = name;
     const bool pixels = n[2] == 'f' || n[2] == 'c';
     app->add_option(n, flags->values[n],
-                    pixels ? (n[2] == 'f' ? "focal length, px (default 523.5, Shelly's head camera)"
-                                          : "optical centre, px (default: the image centre)")
-                           : "OpenCV distortion coefficient (default 0)")
+                    pixels ? (n[2] == 'f' ? "focal length, px, in [1, 1e5] (default 523.5, "
+                                            "Shelly's head camera)"
+                                          : "optical centre, px, in [0, 1e4] (default: the image "
+                                            "centre)")
+                           : (n[2] == 'k' ? "OpenCV radial distortion coefficient, in [-100, 100] "
+                                            "(default 0)"
+                                          : "OpenCV tangential distortion coefficient, in [-1, 1] "
+                                            "(default 0)"))
         ->type_name(pixels ? "PX" : "K");
   }
 }
@@ -59,7 +64,17 @@ void ApplyIntrinsics(const IntrinsicsFlags& flags, perception::Intrinsics* K) {
       {"--k2", &K->k2}, {"--p1", &K->p1}, {"--p2", &K->p2}, {"--k3", &K->k3}};
   for (const auto& [flag, value] : fields) {
     const auto it = flags.values.find(flag);
-    if (it != flags.values.end() && !it->second.empty()) *value = ParseDouble(it->second, flag);
+    if (it == flags.values.end() || it->second.empty()) continue;
+    const char kind = flag[2];  // f, c, k or p
+    if (kind == 'f') {
+      *value = ParseInRange(it->second, flag, 1.0, 1e5, "px");
+    } else if (kind == 'c') {
+      *value = ParseInRange(it->second, flag, 0.0, 1e4, "px");
+    } else if (kind == 'k') {
+      *value = ParseInRange(it->second, flag, -100.0, 100.0, "");
+    } else {
+      *value = ParseInRange(it->second, flag, -1.0, 1.0, "");
+    }
   }
   K->Validate();
 }
@@ -98,7 +113,15 @@ int RunTag(const TagFlags& f) {
   ApplyIntrinsics(f.intrinsics, &K);
   const auto dets = perception::DetectTags(image, K, o);
   nlohmann::json tags = nlohmann::json::array();
+  int posed = 0;  // detections with a finite pose
   for (const auto& d : dets) {
+    const bool finite_pose = d.X_CT.matrix().allFinite();
+    posed += finite_pose ? 1 : 0;
+    // OpenCV's messages end in a newline; ours are one line.
+    std::string refinement_error = d.refinement_error;
+    while (!refinement_error.empty() && std::isspace(static_cast<unsigned char>(refinement_error.back()))) {
+      refinement_error.pop_back();
+    }
     const Eigen::Quaterniond q_CT(d.X_CT.linear());
     if (f.json) {
       nlohmann::json corners = nlohmann::json::array();
@@ -111,20 +134,25 @@ int RunTag(const TagFlags& f) {
            {"xyz_m", Array(d.X_CT.translation())},
            {"quaternion_xyzw", Array(Eigen::Vector4d(q_CT.x(), q_CT.y(), q_CT.z(), q_CT.w()))},
            {"reprojection_error_px", Number(d.reprojection_error_px)},
+           {"pose_status", finite_pose ? "ok" : "not_finite"},
            {"refinement", RefinementName(d.refinement)},
-           {"refinement_error", d.refinement_error.empty() ? nlohmann::json()
-                                                           : nlohmann::json(d.refinement_error)}});
+           {"refinement_error", refinement_error.empty() ? nlohmann::json()
+                                                         : nlohmann::json(refinement_error)}});
     } else {
       std::printf("%s id %d (hamming %d)\n  corners px:", d.family.c_str(), d.id, d.hamming);
       for (int k = 0; k < 4; ++k) {
         std::printf(" (%g, %g)", d.corners_px[k].x(), d.corners_px[k].y());
       }
-      std::printf("\n  pose in camera: xyz %s m, rpy %s rad, reprojection %g px\n",
-                  Join(d.X_CT.translation(), 4).c_str(),
-                  Join(MatrixToRpy(d.X_CT.linear()), 4).c_str(), d.reprojection_error_px);
+      if (finite_pose) {
+        std::printf("\n  pose in camera: xyz %s m, rpy %s rad, reprojection %g px\n",
+                    Join(d.X_CT.translation(), 4).c_str(),
+                    Join(MatrixToRpy(d.X_CT.linear()), 4).c_str(), d.reprojection_error_px);
+      } else {
+        std::printf("\n  pose in camera: not finite (check the intrinsics)\n");
+      }
       std::printf("  corner refinement: %s%s%s\n", RefinementName(d.refinement),
-                  d.refinement_error.empty() ? "" : " (libapriltag's corners kept: ",
-                  d.refinement_error.empty() ? "" : (d.refinement_error + ")").c_str());
+                  refinement_error.empty() ? "" : " (libapriltag's corners kept: ",
+                  refinement_error.empty() ? "" : (refinement_error + ")").c_str());
     }
   }
   if (f.json) {
@@ -132,7 +160,7 @@ int RunTag(const TagFlags& f) {
   } else if (dets.empty()) {
     std::printf("no tag found in %s\n", f.image.c_str());
   }
-  return dets.empty() ? kExitFailure : kExitOk;
+  return posed == 0 ? kExitFailure : kExitOk;  // no tag, or none with a finite pose
 }
 
 // Frames of simulate's layout: "0000.depth.png" ... (four digits and a known suffix).
@@ -181,8 +209,8 @@ void PrepareFramesFolder(const std::string& dir, bool force) {
 int RunSimulate(const SimulateFlags& f) {
   const int n = static_cast<int>(ParseInteger(f.frames, "--frames", 1, kMaxFrames));
   const std::uint64_t s = ParseSeed(f.seed, "--seed");
-  if (s > std::numeric_limits<std::uint64_t>::max() - static_cast<std::uint64_t>(n)) {
-    throw UsageError("--seed: " + f.seed + " + --frames overflows a 64-bit seed");
+  if (s > std::numeric_limits<std::uint64_t>::max() - static_cast<std::uint64_t>(n - 1)) {  // seeds s .. s+n-1
+    throw UsageError("--seed: " + f.seed + " + --frames - 1 overflows a 64-bit seed (frame k uses seed + k)");
   }
   const ik::RobotModel model = ik::RobotModel::FromUrdfFile(ResolveUrdf(f.urdf));
   PrepareFramesFolder(f.dir, f.force);
@@ -219,6 +247,8 @@ int RunSimulate(const SimulateFlags& f) {
 /// within the joint's limits; blank lines and '#' comments are skipped.
 /// @throws InputError naming file:line.
 Eigen::VectorXd ReadJoints(const std::string& path, const ik::RobotModel& model) {
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) throw InputError("'" + path + "' is not a regular file");
   std::ifstream in(path);
   if (!in) throw InputError("cannot read '" + path + "'");
   std::map<std::string, int> index;
@@ -228,9 +258,10 @@ Eigen::VectorXd ReadJoints(const std::string& path, const ik::RobotModel& model)
   std::string line;
   for (int number = 1; std::getline(in, line); ++number) {
     const std::string where = path + ":" + std::to_string(number);
+    line = line.substr(0, line.find('#'));  // a comment runs to the end of its line
     std::istringstream ls(line);
     std::string name, value, extra;
-    if (!(ls >> name) || name[0] == '#') continue;
+    if (!(ls >> name)) continue;
     if (!(ls >> value)) throw InputError(where + ": joint '" + name + "' has no value");
     if (ls >> extra) {
       throw InputError(where + ": unexpected field '" + extra + "' (want: joint_name radians)");
@@ -290,16 +321,23 @@ int RunMap(const MapFlags& f) {
   ApplyIntrinsics(f.intrinsics, &K);
   std::error_code ec;
   if (!fs::is_directory(f.dir, ec)) {
-    throw InputError("frames directory '" + f.dir + "' does not exist");
+    throw InputError("frames directory '" + f.dir + "' " +
+                     (fs::exists(f.dir, ec) ? "is not a directory" : "does not exist"));
   }
   const std::string bt = f.out.empty() ? (fs::path(f.dir) / "map.bt").string() : f.out;
   CheckWritableFile(bt, f.out.empty() ? "map.bt in DIR" : "--out");
+  // The map must never overwrite one of the frames it is made from.
+  if (IsFrameFile(fs::path(bt).filename().string()) &&
+      fs::weakly_canonical(fs::path(bt).parent_path().empty() ? fs::path(".")
+                                                               : fs::path(bt).parent_path(),
+                           ec) == fs::weakly_canonical(f.dir, ec)) {
+    throw InputError("--out: '" + bt + "' is a frame file of " + f.dir + " (NNNN.*)");
+  }
   std::vector<std::string> stems;
   for (const auto& e : fs::directory_iterator(f.dir)) {
     const std::string name = e.path().filename().string();
-    const auto pos = name.find(".depth.png");
-    if (pos != std::string::npos && pos + 10 == name.size()) {
-      stems.push_back((fs::path(f.dir) / name.substr(0, pos)).string());
+    if (IsFrameFile(name) && name.size() == 14 && name.compare(4, 10, ".depth.png") == 0) {
+      stems.push_back((fs::path(f.dir) / name.substr(0, 4)).string());
     }
   }
   std::sort(stems.begin(), stems.end());

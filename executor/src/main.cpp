@@ -22,7 +22,7 @@ const char* kMainHelp =
     "  ik          solve one IK target for a chain and print the joint values and errors\n"
     "  fk          print the tip pose of a chain at a configuration\n"
     "  check       is a configuration of a chain in collision? distance to the nearest body\n"
-    "  acm         generate the allowed collision matrix by sampling (writes <urdf>.acm)\n"
+    "  acm         generate the allowed collision matrix by sampling (to --out FILE, or stdout)\n"
     "  tag IMAGE   every AprilTag in an image with its id, corners and pose\n"
     "  simulate DIR  write simulated RGB-D frames of the tabletop (the layout 'map' reads)\n"
     "  map DIR     OctoMap (.bt) from a folder of RGB-D frames; prints the table and cup\n"

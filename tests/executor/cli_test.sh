@@ -116,6 +116,7 @@ expect 2 "--padding: -1 is outside \[0, 1\] m" -- check --padding -1
 expect 0 "allowed pairs" -- acm --samples 50 --margin 0.01 --out "$tmp/x.acm" --allow rightFinger1_link hand_tag_plate
 expect 3 "unknown link 'nolink'" -- acm --samples 5 --out "$tmp/y.acm" --allow nolink base_link
 expect 3 "--out: cannot write '/nonexistent/dir/z.acm'" -- acm --samples 5 --out /nonexistent/dir/z.acm
+expect 2 "--allow base_link base_link: a link is not paired with itself" -- acm --samples 5 --out "$tmp/s.acm" --allow base_link base_link
 # Without --out the matrix goes to stdout and the shipped file is untouched; the shipped
 # file's hand-checked pairs survive a (small) regeneration.
 shipped_acm="$(dirname "$0")/../../meshes/shelly/shelly.acm"
@@ -140,7 +141,8 @@ if want perception; then
 # --- simulate, map, tag ---
 expect 2 "--frames: 4294967296 is outside \[1, 9999\]" -- simulate "$tmp/sim" --frames 4294967296
 expect 2 "--frames: 0 is outside \[1, 9999\]" -- simulate "$tmp/sim" --frames 0
-expect 2 "--seed: 18446744073709551615 \+ --frames overflows" -- simulate "$tmp/sim" --seed 18446744073709551615
+expect 2 "--seed: 18446744073709551615 \+ --frames - 1 overflows" -- simulate "$tmp/sim" --seed 18446744073709551615 --frames 2
+expect 0 "sim_seed/0000.\{depth.png" -- simulate "$tmp/sim_seed" --seed 18446744073709551615 --frames 1
 expect 0 "sim/0001.\{depth.png" -- simulate "$tmp/sim" --frames 3 --seed 1
 expect 3 "folder '.*sim' is not empty \(12 frame files, 0 other entries\); give --force" -- simulate "$tmp/sim" --frames 2
 expect 0 "sim/0001.\{depth.png" -- simulate "$tmp/sim" --frames 2 --seed 1 --force
@@ -161,12 +163,26 @@ expect 0 "cup: centre" -- map "$tmp/sim"
 [ -s "$tmp/sim/map.bt" ] || fail "map.bt missing"
 expect_json 0 'j["cup_found"] and len(j["frames"]) == 2 and j["map"]["occupied_cells"] > 0' -- map "$tmp/sim" --out "$tmp/m2.bt" --json
 expect 0 "tag36h11 id 25" -- tag "$tmp/sim/0000.color.png"
+# The map never overwrites the frames it reads; a comment may follow a joint's value.
+cp "$tmp/sim/0000.joints" "$tmp/joints.bak"
+expect 3 "--out: '.*sim/0000.joints' is a frame file of" -- map "$tmp/sim" --out "$tmp/sim/0000.joints"
+expect 3 "--out: '.*0000.depth.png' is a frame file of" -- map "$tmp/sim" --out "$tmp/sim/../sim/0000.depth.png"
+cmp -s "$tmp/sim/0000.joints" "$tmp/joints.bak" || fail "map --out overwrote a frame"
+sed -i '1s/$/   # a comment after the value/' "$tmp/sim/0000.joints"
+expect 0 "cup: centre" -- map "$tmp/sim" --out "$tmp/m3.bt"
+cp "$tmp/joints.bak" "$tmp/sim/0000.joints"
+# Intrinsics flags are range-checked and named; a tag pose is never printed as NaN.
+expect 2 "--cx: 1e308 is outside \[0, 10000\] px" -- tag "$tmp/sim/0000.color.png" --cx 1e308
+expect 2 "--fx: 0 is outside \[1, 100000\] px" -- tag "$tmp/sim/0000.color.png" --fx 0
+expect 2 "--p1: 1e308 is outside \[-1, 1\]" -- tag "$tmp/sim/0000.color.png" --p1 1e308
+expect 2 "--fx: 1e-300 is outside" -- map "$tmp/sim" --fx 1e-300
+expect 2 "--xyz\[0\]: '0x10' is not a number" -- ik --xyz 0x10 -0.25 0.8
 expect_json 0 'j["tags"][0]["id"] == 25' -- tag "$tmp/sim/0000.color.png" --json
 expect 3 "image ./nonexistent.png. cannot be opened" -- tag /nonexistent.png
 expect 2 "IMAGE" -- tag
 expect 3 "no NNNN.depth.png frames" -- map "$tmp"
 expect 3 "frames directory '/nonexistent_frames' does not exist" -- map /nonexistent_frames
-expect 3 "field 'fx'" -- map "$tmp/sim" --fx -5
+expect 2 "--fx: -5 is outside \[1, 100000\] px" -- map "$tmp/sim" --fx -5
 # map checks --out before any work (no frame line is printed).
 expect 3 "^shelly: --out: cannot write '/nonexistent/dir/m.bt': folder '/nonexistent/dir' does not exist$" -- map "$tmp/sim" --out /nonexistent/dir/m.bt
 expect 3 "^shelly: --out: '.*' is a folder$" -- map "$tmp/sim" --out "$tmp"
@@ -200,6 +216,9 @@ expect 2 "--samples: 4294967297 is outside \[1, 10000000\]" -- bench ik --sample
 expect 2 "--samples: 0 is outside" -- bench ik --samples 0
 expect 2 "--budget-ms: 0 is outside \[0.001, 10000\] ms" -- bench ik --budget-ms 0
 expect 3 "--plot: cannot write '/nonexistent/dir/x.png'" -- bench ik --samples 2 --plot /nonexistent/dir/x.png
+expect 2 "--plot: 'x.txt' does not end in .png" -- bench ik --samples 2 --plot x.txt
+expect 3 "--plot: cannot create '/proc/x.png'" -- bench perception --frames 1 --plot /proc/x.png
+expect 2 "--plot: '/dev/full' does not end in .png" -- bench ik --samples 2 --plot /dev/full
 out=$("$SHELLY" bench ik --samples 20 --json --plot "$tmp/ik.png" 2>&1); rc=$?
 if [ ! -s "$tmp/ik.png" ] || [ "$(head -c 4 "$tmp/ik.png" | tail -c 3)" != "PNG" ]; then
   fail "bench ik did not write a PNG"
