@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -134,6 +135,12 @@ void AllowedCollisionMatrix::Save(const std::string& path,
 
 AllowedCollisionMatrix AllowedCollisionMatrix::Load(const std::string& path,
                                                     const ik::RobotModel* model) {
+  // A directory would read as an empty ACM (every pair checked), /dev/zero or a FIFO forever.
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) throw CollisionError("cannot open ACM file '" + path + "'");
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    throw CollisionError("ACM file '" + path + "' is not a regular file");
+  }
   std::ifstream in(path);
   if (!in) throw CollisionError("cannot open ACM file '" + path + "'");
   AllowedCollisionMatrix acm;

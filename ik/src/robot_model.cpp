@@ -4,6 +4,7 @@
 #include <urdf_parser/urdf_parser.h>
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <map>
@@ -97,6 +98,12 @@ Eigen::Isometry3d JointMotion(const Joint& joint, double q) {
 }
 
 RobotModel RobotModel::FromUrdfFile(const std::string& path) {
+  // A directory would read as empty, /dev/zero or a FIFO forever.
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) throw ModelError("cannot open URDF file '" + path + "'");
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    throw ModelError("URDF file '" + path + "' is not a regular file");
+  }
   std::ifstream in(path);
   if (!in) throw ModelError("cannot open URDF file '" + path + "'");
   std::stringstream ss;

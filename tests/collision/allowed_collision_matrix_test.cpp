@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <sys/stat.h>
+
+#include <filesystem>
 #include <fstream>
 
 #include "shelly/collision/collision_checker.h"
@@ -95,6 +98,36 @@ TEST(AllowedCollisionMatrixTest, MalformedLinesNameFileLineAndField) {
                       "# generator: samples 5 seed 1 margin 0.02\n")
                 .find("bad.acm:2: a second generator line"),
             std::string::npos);
+}
+
+// A directory used to load as an empty ACM (every pair checked), /dev/zero and a FIFO read
+// forever: each is an error naming the path.
+TEST(AllowedCollisionMatrixTest, NotARegularFileIsAnErrorNamingIt) {
+  const std::string dir = ::testing::TempDir() + "/acm_dir";
+  std::filesystem::create_directories(dir);
+  const std::string fifo = ::testing::TempDir() + "/acm_fifo";
+  std::filesystem::remove(fifo);
+  ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
+  const std::string link = ::testing::TempDir() + "/acm_zero_link";
+  std::filesystem::remove(link);
+  std::filesystem::create_symlink("/dev/zero", link);
+  for (const std::string& path : {dir, std::string("/dev/zero"), fifo, link}) {
+    try {
+      AllowedCollisionMatrix::Load(path);
+      ADD_FAILURE() << path << " loaded";
+    } catch (const CollisionError& e) {
+      EXPECT_NE(std::string(e.what()).find("'" + path + "' is not a regular file"),
+                std::string::npos)
+          << e.what();
+    }
+  }
+  try {
+    AllowedCollisionMatrix::Load("/nonexistent.acm");
+    ADD_FAILURE();
+  } catch (const CollisionError& e) {
+    EXPECT_NE(std::string(e.what()).find("cannot open ACM file '/nonexistent.acm'"),
+              std::string::npos);
+  }
 }
 
 TEST(AllowedCollisionMatrixTest, ShippedMatrixNamesRealLinksAndEveryAdjacentPair) {

@@ -2,7 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <sys/stat.h>
+
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <kdl/treefksolverpos_recursive.hpp>
 
@@ -227,6 +230,28 @@ TEST(RobotModelBadInput, EmptyFileIsAnError) {
   const std::string path = ::testing::TempDir() + "/empty.urdf";
   std::ofstream(path).close();
   EXPECT_THROW(RobotModel::FromUrdfFile(path), ModelError);
+}
+
+// A directory used to say "URDF file is empty", /dev/zero and a FIFO read forever.
+TEST(RobotModelBadInput, NotARegularFileIsAnErrorNamingIt) {
+  const std::string dir = ::testing::TempDir() + "/urdf_dir";
+  std::filesystem::create_directories(dir);
+  const std::string fifo = ::testing::TempDir() + "/urdf_fifo";
+  std::filesystem::remove(fifo);
+  ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
+  const std::string link = ::testing::TempDir() + "/urdf_zero_link";
+  std::filesystem::remove(link);
+  std::filesystem::create_symlink("/dev/zero", link);
+  for (const std::string& path : {dir, std::string("/dev/zero"), fifo, link}) {
+    try {
+      RobotModel::FromUrdfFile(path);
+      ADD_FAILURE() << path << " loaded";
+    } catch (const ModelError& e) {
+      EXPECT_NE(std::string(e.what()).find("'" + path + "' is not a regular file"),
+                std::string::npos)
+          << e.what();
+    }
+  }
 }
 
 TEST(RobotModelBadInput, MalformedXmlIsAnError) {

@@ -57,7 +57,8 @@ class AllowedCollisionMatrix {
   std::string ToText(const std::vector<std::string>& header = {}) const;
   /// Reads the file format above. With a model, every link name is checked against it.
   /// @throws CollisionError "FILE:LINE: field 'F' ..." for a malformed line or generator line,
-  ///         an unknown reason or link, or a missing file.
+  ///         an unknown reason or link, or a missing file; "ACM file 'PATH' is not a regular
+  ///         file" for a directory, a device or a FIFO (never read as an empty matrix).
   static AllowedCollisionMatrix Load(const std::string& path,
                                      const ik::RobotModel* model = nullptr);
 

@@ -56,7 +56,8 @@ class RobotModel {
  public:
   /// Loads a URDF file. Mesh paths are resolved relative to the file's directory.
   /// @throws ModelError naming the file if it cannot be read or parsed, if a joint type is
-  ///         unsupported (floating, planar), or if a limit is not finite and ordered.
+  ///         unsupported (floating, planar), or if a limit is not finite and ordered;
+  ///         "URDF file 'PATH' is not a regular file" for a directory, a device or a FIFO.
   static RobotModel FromUrdfFile(const std::string& path);
 
   /// Same, from text; `source_name` is used in error messages and `base_dir` to resolve
