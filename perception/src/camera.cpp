@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <opencv2/calib3d.hpp>
@@ -36,9 +37,14 @@ std::uint32_t Crc32(const unsigned char* data, size_t n, std::uint32_t crc) {
   return ~crc;
 }
 
-// A PNG's chunk structure (lengths, CRCs, IHDR first, IEND last), checked before libpng sees
-// the file: a truncated or corrupt PNG is our error naming the file, not libpng's message on
-// stderr. Other formats pass (OpenCV's decoders report through imread's empty result).
+// The largest width or height a PNG's IHDR may claim (OpenCV would throw on 100000x100000).
+constexpr std::uint32_t kMaxImageSide = 16384;
+
+// A PNG's chunk structure (lengths, CRCs, IHDR first, IEND last, IHDR size at most
+// kMaxImageSide a side), checked before libpng sees the file: a truncated, corrupt or huge PNG
+// is our error naming the file, not libpng's message on stderr or OpenCV's exception. Other
+// formats pass (OpenCV's decoders report through imread's empty result or a cv::Exception).
+
 void CheckPngStructure(const std::string& path, const char* what) {
   std::ifstream in(path, std::ios_base::binary);
   std::vector<unsigned char> bytes((std::istreambuf_iterator<char>(in)),
@@ -69,6 +75,15 @@ void CheckPngStructure(const std::string& path, const char* what) {
       throw PerceptionError(std::string(what) + " image '" + path +
                             "' could not be decoded: the PNG does not start with IHDR");
     }
+    if (first && length >= 8) {
+      const std::uint32_t width = be32(at + 8), height = be32(at + 12);
+      if (width > kMaxImageSide || height > kMaxImageSide) {
+        throw PerceptionError(std::string(what) + " image '" + path + "' is " +
+                              std::to_string(width) + "x" + std::to_string(height) +
+                              " pixels; at most " + std::to_string(kMaxImageSide) +
+                              " a side is supported");
+      }
+    }
     first = false;
     if (Crc32(bytes.data() + at + 4, length + 4, 0) != be32(at + 8 + length)) {
       throw PerceptionError(std::string(what) + " image '" + path +
@@ -81,10 +96,25 @@ void CheckPngStructure(const std::string& path, const char* what) {
 }
 
 cv::Mat ReadImage(const std::string& path, int flags, const char* what) {
+  // A directory would fail inside the stream ("basic_filebuf::underflow"), /dev/zero or a FIFO
+  // would be read forever.
+  // Checked before opening: opening a FIFO blocks until a writer comes.
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec))
+    throw PerceptionError(std::string(what) + " image '" + path + "' cannot be opened");
+  if (!std::filesystem::is_regular_file(path, ec))
+    throw PerceptionError(std::string(what) + " image '" + path + "' is not a regular file");
   if (!std::ifstream(path).good())
     throw PerceptionError(std::string(what) + " image '" + path + "' cannot be opened");
   CheckPngStructure(path, what);
-  cv::Mat m = cv::imread(path, flags);
+  cv::Mat m;
+  try {
+    m = cv::imread(path, flags);
+  } catch (const cv::Exception& e) {
+    // E.g. a header larger than OpenCV's limit (CV_IO_MAX_IMAGE_PIXELS) in a non-PNG format.
+    throw PerceptionError(std::string(what) + " image '" + path +
+                          "' could not be decoded: " + e.err);
+  }
   if (m.empty())
     throw PerceptionError(std::string(what) + " image '" + path + "' could not be decoded");
   return m;

@@ -2,6 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <sys/stat.h>
+
+#include <cstdint>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <limits>
@@ -276,6 +280,82 @@ TEST(RgbdIoTest, TruncatedOrCorruptPngIsAnErrorAndLibpngSaysNothing) {
     EXPECT_NE(message.find("(colour too)"), std::string::npos);
   }
   EXPECT_EQ(ReadDepthPng(good, K).size(), depth.size());
+}
+
+// A directory used to be "basic_filebuf::underflow" (an internal error), /dev/zero (or a
+// symlink to it) and a FIFO were read forever: each is an error naming the path.
+TEST(RgbdIoTest, NotARegularFileIsAnErrorNamingIt) {
+  const Intrinsics K;
+  const std::string dir = ::testing::TempDir() + "/png_dir";
+  std::filesystem::create_directories(dir);
+  const std::string fifo = ::testing::TempDir() + "/png_fifo";
+  std::filesystem::remove(fifo);
+  ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
+  const std::string link = ::testing::TempDir() + "/png_zero_link.png";
+  std::filesystem::remove(link);
+  std::filesystem::create_symlink("/dev/zero", link);
+  for (const std::string& path : {dir, std::string("/dev/zero"), fifo, link}) {
+    for (int reader = 0; reader < 3; ++reader) {
+      try {
+        if (reader == 0) ReadDepthPng(path, K);
+        if (reader == 1) ReadColor(path, K);
+        if (reader == 2) ReadColor(path);
+        ADD_FAILURE() << path << " read";
+      } catch (const PerceptionError& e) {
+        EXPECT_NE(std::string(e.what()).find("'" + path + "' is not a regular file"),
+                  std::string::npos)
+            << e.what();
+      }
+    }
+  }
+}
+
+std::uint32_t TestCrc32(const std::string& data) {
+  std::uint32_t crc = ~0u;
+  for (const unsigned char c : data) {
+    crc ^= c;
+    for (int k = 0; k < 8; ++k) crc = (crc & 1) ? 0xEDB88320u ^ (crc >> 1) : crc >> 1;
+  }
+  return ~crc;
+}
+
+std::string Be32(std::uint32_t v) {
+  return {static_cast<char>(v >> 24), static_cast<char>(v >> 16), static_cast<char>(v >> 8),
+          static_cast<char>(v)};
+}
+
+std::string PngChunk(const std::string& type, const std::string& data) {
+  return Be32(static_cast<std::uint32_t>(data.size())) + type + data +
+         Be32(TestCrc32(type + data));
+}
+
+// A header claiming 100000x100000 pixels made OpenCV throw cv::Exception ("pixels <=
+// CV_IO_MAX_IMAGE_PIXELS"), an internal error: now our error naming the file and the size.
+TEST(RgbdIoTest, HugeImageHeaderIsAnErrorNamingTheFile) {
+  const Intrinsics K;
+  const std::string ihdr = Be32(100000) + Be32(100000) + std::string("\x10\x00\x00\x00\x00", 5);
+  const std::string png = std::string("\x89PNG\r\n\x1a\n", 8) + PngChunk("IHDR", ihdr) +
+                          PngChunk("IDAT", std::string("\x78\x9c\x03\x00\x00\x00\x00\x01", 8)) +
+                          PngChunk("IEND", "");
+  const std::string path = ::testing::TempDir() + "/huge.png";
+  std::ofstream(path, std::ios_base::binary) << png;
+  // The same size in a format we do not check ourselves: OpenCV's exception is caught.
+  const std::string pgm = ::testing::TempDir() + "/huge.pgm";
+  std::ofstream(pgm, std::ios_base::binary) << "P5\n100000 100000\n255\n" << std::string(16, '\0');
+  for (const auto& [file, says] :
+       {std::pair<std::string, std::string>{path, "100000x100000 pixels; at most 16384"},
+        {pgm, "could not be decoded"}}) {
+    for (int reader = 0; reader < 2; ++reader) {
+      try {
+        if (reader == 0) ReadDepthPng(file, K);
+        if (reader == 1) ReadColor(file);
+        ADD_FAILURE() << file << " read";
+      } catch (const PerceptionError& e) {
+        EXPECT_NE(std::string(e.what()).find("'" + file + "'"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find(says), std::string::npos) << e.what();
+      }
+    }
+  }
 }
 
 }  // namespace

@@ -69,7 +69,9 @@ struct RgbdFrame {
 /// default 1 mm; 0 = missing). @throws PerceptionError naming the file if it is missing,
 /// unreadable, not 16-bit single channel, or not width x height. A PNG's chunks (lengths,
 /// CRCs, IEND) are checked before decoding, so a truncated or corrupt PNG is this error and
-/// libpng prints nothing.
+/// libpng prints nothing. "IMAGE 'PATH' is not a regular file" for a directory, a device or a
+/// FIFO (symlinks followed); "... is WxH pixels; at most 16384 a side is supported" for a PNG
+/// header claiming more; OpenCV's decoder exceptions become this error naming the file.
 cv::Mat ReadDepthPng(const std::string& path, const Intrinsics& intrinsics,
                      double scale_m_per_unit = 0.001);
 /// Writes depth (metres) as a 16-bit PNG in units of scale_m_per_unit (rounded; out of range = 0).
