@@ -97,7 +97,7 @@ LmIkSolver::LmIkSolver(KinematicChain chain, IkOptions options)
     : chain_(std::move(chain)), options_(options) {
   const int n = chain_.num_joints();
   if (n < 1 || n > kMaxIkJoints) {
-    throw std::invalid_argument("LmIkSolver: chain '" + chain_.root_link() + "' -> '" +
+    throw ModelError("LmIkSolver: chain '" + chain_.root_link() + "' -> '" +
                                 chain_.tip_link() + "' has " + std::to_string(n) +
                                 " joints; supported 1.." + std::to_string(kMaxIkJoints));
   }

@@ -7,6 +7,8 @@
 #include <cmath>
 #include <ctime>
 #include <limits>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "random.h"
@@ -515,8 +517,19 @@ TEST(IkNonFiniteTest, NaNErrorIsNeverConverged) {
 
 TEST(IkConstructionTest, ChainWithoutJointsIsRejected) {
   const RobotModel model = RobotModel::FromUrdfFile(SHELLY_URDF);
-  EXPECT_THROW(LmIkSolver(KinematicChain(model, "base_link", "chest_screen")),
-               std::invalid_argument);
+  // ModelError, the ik module's bad-input type (the CLI reports it as bad input, not an
+  // internal error), naming the chain.
+  for (const auto& [root, tip] : {std::pair<std::string, std::string>{"base_link", "chest_screen"},
+                                  {"base_link", "base_link"}}) {
+    try {
+      LmIkSolver solver{KinematicChain(model, root, tip)};
+      ADD_FAILURE() << root << " -> " << tip << " accepted";
+    } catch (const ModelError& e) {
+      EXPECT_NE(std::string(e.what()).find("chain '" + root + "' -> '" + tip + "' has 0 joints"),
+                std::string::npos)
+          << e.what();
+    }
+  }
 }
 
 }  // namespace

@@ -171,7 +171,9 @@ struct IkResult {
 /// its result. Not thread-safe: use one solver per thread.
 class LmIkSolver {
  public:
-  /// @throws std::invalid_argument if the chain has more than kMaxIkJoints or no joints.
+  /// @throws ModelError (bad input, like any other model/chain error) "LmIkSolver: chain 'ROOT'
+  ///         -> 'TIP' has N joints; supported 1..kMaxIkJoints" if the chain has no joints or
+  ///         more than kMaxIkJoints.
   explicit LmIkSolver(KinematicChain chain, IkOptions options = {});
 
   const KinematicChain& chain() const { return chain_; }
