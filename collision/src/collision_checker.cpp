@@ -496,7 +496,14 @@ int CollisionChecker::num_bodies(const Context& ctx) const {
 }
 
 const std::string& CollisionChecker::body_name(int body, const Context& ctx) const {
-  return ctx.state_->units.at(body).name;
+  static const std::string kNone = "(none)";
+  if (body == kNoBody) return kNone;
+  const int n = static_cast<int>(ctx.state_->units.size());
+  if (body < 0 || body >= n) {
+    throw CollisionError("body_name: body " + std::to_string(body) + " out of range (" +
+                         std::to_string(n) + " bodies)");
+  }
+  return ctx.state_->units[static_cast<size_t>(body)].name;
 }
 
 bool CollisionChecker::PairInCollision(int a, int b, Context* ctx) const {

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <thread>
 
 #include "random.h"
@@ -641,6 +642,50 @@ TEST_F(CheckerTest, PaddingTurnsNearMissesIntoCollisions) {
   auto ctx3 = more.MakeContext();
   EXPECT_TRUE(more.Check(q, &ctx3, CheckScope::kWorld).in_collision);
   EXPECT_NEAR(more.Distance(q, &ctx3, CheckScope::kWorld).distance_m, 0.0, 0.0);
+}
+
+// With nothing to check (a chain that moves nothing, or an ACM that allows every pair), the
+// CLI crashed in body_name(-1) (vector::_M_range_check). Now: free, distance +inf, the bodies
+// kNoBody named "(none)", and any other index out of range is a CollisionError.
+TEST_F(CheckerTest, NothingToCheckIsFreeAtInfiniteDistance) {
+  const AllowedCollisionMatrix shipped = AllowedCollisionMatrix::Load(test::ShippedAcmPath(), &model_);
+  AllowedCollisionMatrix everything;
+  for (int a = 0; a < model_.num_links(); ++a) {
+    for (int b = a + 1; b < model_.num_links(); ++b)
+      everything.Allow(model_.link(a).name, model_.link(b).name, AllowedReason::kUser, "test");
+  }
+  struct Case {
+    std::string root, tip;
+    const AllowedCollisionMatrix* acm;
+  };
+  for (const Case& c : {Case{"base_link", "base_link", &shipped},
+                        Case{"base_link", "chest_screen", &shipped},
+                        Case{"rightElbow_link", "rightElbow_link", &shipped},
+                        Case{"base_link", "grabPositionHandR", &everything}}) {
+    SCOPED_TRACE(c.root + " -> " + c.tip);
+    CheckerOptions o;
+    o.root_link = c.root;
+    o.tip_link = c.tip;
+    const CollisionChecker checker(model_, geometry_, *c.acm, &world_, o);
+    auto ctx = checker.MakeContext();
+    const Eigen::VectorXd q = checker.chain().home();
+    const CollisionResult r = checker.Check(q, &ctx);
+    EXPECT_FALSE(r.in_collision);
+    EXPECT_EQ(r.narrowphase_checks, 0);
+    EXPECT_FALSE(checker.CheckExhaustive(q, &ctx).in_collision);
+    const DistanceResult d = checker.Distance(q, &ctx);
+    EXPECT_EQ(d.distance_m, std::numeric_limits<double>::infinity());
+    EXPECT_EQ(d.body_a, kNoBody);
+    EXPECT_EQ(d.body_b, kNoBody);
+    EXPECT_EQ(checker.body_name(d.body_a, ctx), "(none)");
+    EXPECT_TRUE(checker.CheckMotion(q, q, 0.01, &ctx).valid);
+    try {
+      checker.body_name(checker.num_bodies(ctx), ctx);
+      ADD_FAILURE();
+    } catch (const CollisionError& e) {
+      EXPECT_NE(std::string(e.what()).find("out of range"), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST_F(CheckerTest, BadOptionsAndInputsAreClearErrors) {

@@ -76,9 +76,15 @@ struct CollisionResult {
   int narrowphase_checks = 0;  ///< pairs that passed the AABB cull
 };
 
+/// The body index of a DistanceResult with no pair checked; body_name(kNoBody) is "(none)".
+constexpr int kNoBody = -1;
+
+/// With no pair to check (a chain with no joints or only fixed links below it, e.g.
+/// base_link -> base_link: nothing moves; or an ACM that allows every pair): distance_m is
+/// +infinity and body_a = body_b = kNoBody.
 struct DistanceResult {
-  double distance_m = 0.0;  ///< minimum over the checked pairs; 0 when in collision
-  int body_a = -1, body_b = -1;
+  double distance_m = 0.0;  ///< minimum over the checked pairs; 0 when in collision, +inf if none
+  int body_a = kNoBody, body_b = kNoBody;
   Eigen::Vector3d p_a_W = Eigen::Vector3d::Zero(), p_b_W = Eigen::Vector3d::Zero();
 };
 
@@ -121,6 +127,9 @@ class CollisionChecker {
   CollisionResult CheckExhaustive(const Eigen::Ref<const Eigen::VectorXd>& q, Context* context,
                                   CheckScope scope = CheckScope::kAll) const;
   /// Minimum distance over the checked pairs and the closest pair; 0 when in collision.
+  /// No pair to check (see DistanceResult): +infinity, bodies kNoBody. Check is then free with
+  /// 0 narrowphase checks and CheckMotion valid: a chain that moves nothing collides with
+  /// nothing it could be blamed for (the rest of the robot is not checked against itself).
   DistanceResult Distance(const Eigen::Ref<const Eigen::VectorXd>& q, Context* context,
                           CheckScope scope = CheckScope::kAll) const;
   /// Is the straight joint-space motion q0 -> q1 free? States are checked at
@@ -146,6 +155,8 @@ class CollisionChecker {
 
   /// Bodies: robot bodies first, then world objects (in the world's order).
   int num_bodies(const Context& context) const;
+  /// "(none)" for kNoBody (a DistanceResult with no pair checked).
+  /// @throws CollisionError naming the index and the number of bodies if it is out of range.
   const std::string& body_name(int body, const Context& context) const;
   /// Pair queries at the state of the last Check/Distance on this context (symmetric).
   bool PairInCollision(int body_a, int body_b, Context* context) const;
