@@ -33,20 +33,29 @@ InsertStats OccupancyMap::Insert(const cv::Mat& depth, const Intrinsics& K,
   }
 
   if (options_.free_space == MapOptions::FreeSpace::kRayCast) {
+    // Every valid point goes to OctoMap (a point beyond max range still clears its ray up to
+    // max range); the stats count, as in the default path, the points within range and the
+    // distinct cells they hit (the cells insertPointCloud marks occupied).
     octomap::Pointcloud cloud;
+    octomap::KeySet hit;
     for (int v = 0; v < K.height; ++v) {
       const float* z = depth.ptr<float>(v);
       for (int u = 0; u < K.width; ++u) {
         if (!(z[u] > 0)) continue;
         const cv::Vec2f r = rays_.at<cv::Vec2f>(v, u);
-        const Eigen::Vector3f p = R * Eigen::Vector3f(r[0] * z[u], r[1] * z[u], z[u]) + t;
+        const Eigen::Vector3f p_C(r[0] * z[u], r[1] * z[u], z[u]);
+        const Eigen::Vector3f p = R * p_C + t;
         cloud.push_back(p.x(), p.y(), p.z());
+        if (p_C.norm() > max_range) continue;
+        octomap::OcTreeKey key;
+        if (tree_->coordToKeyChecked(octomap::point3d(p.x(), p.y(), p.z()), key)) hit.insert(key);
         ++stats.points;
       }
     }
     tree_->insertPointCloud(cloud, octomap::point3d(t.x(), t.y(), t.z()), options_.max_range_m,
                             true, true);
     tree_->updateInnerOccupancy();
+    stats.occupied_cells = static_cast<int>(hit.size());
     return stats;
   }
 

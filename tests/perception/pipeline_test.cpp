@@ -222,6 +222,30 @@ TEST_F(PipelineTest, OctoMapCellsLieOnTheSceneAndClearWhenTheCupGoes) {
   EXPECT_GT(back.getNumLeafNodes(), 1000u);
 }
 
+// `shelly map --raycast` printed 0 occupied cells per frame: the ray-cast insert reported no
+// cells. Both modes count the same points within range and the same distinct cells.
+TEST_F(PipelineTest, RayCastInsertReportsItsOccupiedCells) {
+  const auto& f = frames_[1];
+  const SelfFilter filter(*model_);
+  const cv::Mat out = filter.Apply(f.clean_depth_m, f.frame.intrinsics, f.frame.X_WC, f.q_model);
+  OccupancyMap projected;
+  MapOptions o;
+  o.free_space = MapOptions::FreeSpace::kRayCast;
+  OccupancyMap raycast(o);
+  const InsertStats p = projected.Insert(out, f.frame.intrinsics, f.frame.X_WC);
+  const InsertStats r = raycast.Insert(out, f.frame.intrinsics, f.frame.X_WC);
+  EXPECT_GT(r.occupied_cells, 3000);
+  EXPECT_EQ(r.occupied_cells, p.occupied_cells);
+  EXPECT_EQ(r.points, p.points);
+  // Nothing within range: no points, no cells (the rays still clear space).
+  MapOptions near = o;
+  near.max_range_m = 0.1;
+  OccupancyMap short_range(near);
+  const InsertStats none = short_range.Insert(out, f.frame.intrinsics, f.frame.X_WC);
+  EXPECT_EQ(none.points, 0);
+  EXPECT_EQ(none.occupied_cells, 0);
+}
+
 TEST(PerceptionBadInputTest, MapAndFilterRejectMismatchedDepth) {
   OccupancyMap map;
   const Intrinsics K;

@@ -31,7 +31,7 @@ struct MapOptions {
 
 struct InsertStats {
   int points = 0;          ///< valid pixels within range
-  int occupied_cells = 0;  ///< distinct cells hit this frame
+  int occupied_cells = 0;  ///< distinct cells hit this frame (both free-space modes)
   int cleared_cells = 0;   ///< cells that got a miss (kProjectOccupied)
 };
 
