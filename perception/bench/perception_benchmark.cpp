@@ -103,6 +103,22 @@ PerceptionBenchReport RunPerceptionBenchmark(const PerceptionBenchOptions& opt,
   cv::Mat picture;
   bool picture_has_tag = false;
   long robot_px = 0, leaked_px = 0;
+  ErrorStats cup_error_mm, tag_error_mm, tag_error_rad;
+  {
+    // Untimed warm-up: the first self-filter and insert pay one-time costs (allocations,
+    // caches) that no later frame pays; without this `--frames 1` times only them.
+    SimOptions so;
+    so.seed = opt.seed;
+    const SimFrame f = sim.Make(so);
+    const cv::Mat filtered = filter.Apply(f.frame.depth_m, f.frame.intrinsics, f.frame.X_WC,
+                                          f.q_model);
+    OccupancyMap map;
+    map.Insert(filtered, f.frame.intrinsics, f.frame.X_WC);
+    MapOptions ray;
+    ray.free_space = MapOptions::FreeSpace::kRayCast;
+    OccupancyMap ray_map(ray);
+    ray_map.Insert(filtered, f.frame.intrinsics, f.frame.X_WC);
+  }
   for (int k = 0; k < opt.frames; ++k) {
     SimOptions so;
     so.seed = opt.seed + static_cast<std::uint64_t>(k);
@@ -166,8 +182,7 @@ PerceptionBenchReport RunPerceptionBenchmark(const PerceptionBenchOptions& opt,
     if (tt.cup_found) {
       const double e = (tt.cup_center_W - f.cup_center_W).norm() * 1e3;
       ++rep.cups_found;
-      rep.cup_error_mm += e;
-      rep.cup_error_max_mm = std::max(rep.cup_error_max_mm, e);
+      cup_error_mm.Add(e);
     }
     const std::vector<TagDetection> tags = DetectTags(f.frame.color_bgr, K);
     if (!opt.png_path.empty() && (picture.empty() || (!picture_has_tag && !tags.empty()))) {
@@ -182,10 +197,8 @@ PerceptionBenchReport RunPerceptionBenchmark(const PerceptionBenchOptions& opt,
         const double et = (X_WT.translation() - f.X_WT.translation()).norm() * 1e3;
         const double er = Eigen::AngleAxisd(X_WT.linear() * f.X_WT.linear().transpose()).angle();
         ++rep.tags_detected;
-        rep.tag_error_mm += et;
-        rep.tag_error_rad += er;
-        rep.tag_error_max_mm = std::max(rep.tag_error_max_mm, et);
-        rep.tag_error_max_rad = std::max(rep.tag_error_max_rad, er);
+        tag_error_mm.Add(et);
+        tag_error_rad.Add(er);
       }
     }
     if (progress) progress(k + 1, opt.frames);
@@ -201,11 +214,12 @@ PerceptionBenchReport RunPerceptionBenchmark(const PerceptionBenchOptions& opt,
   rep.leak_rate = robot_px ? static_cast<double>(leaked_px) / robot_px : 0.0;
   rep.table_dropped_rate = table_px ? static_cast<double>(table_dropped) / table_px : 0.0;
   rep.table_near_arm_dropped_rate = band_px ? static_cast<double>(band_dropped) / band_px : 0.0;
-  if (rep.cups_found) rep.cup_error_mm /= rep.cups_found;
-  if (rep.tags_detected) {
-    rep.tag_error_mm /= rep.tags_detected;
-    rep.tag_error_rad /= rep.tags_detected;
-  }
+  rep.cup_error_mm = cup_error_mm.Mean();
+  rep.cup_error_max_mm = cup_error_mm.Max();
+  rep.tag_error_mm = tag_error_mm.Mean();
+  rep.tag_error_rad = tag_error_rad.Mean();
+  rep.tag_error_max_mm = tag_error_mm.Max();
+  rep.tag_error_max_rad = tag_error_rad.Max();
   return rep;
 }
 

@@ -5,11 +5,15 @@
 // renderer's truth. The simulator renders the world's joints from the true camera pose; the
 // self-filter gets the robot's belief, off by the joint and camera errors of the options
 // (PerturbBelief, seeded per frame). The map, the cup and the tag are computed in the true
-// camera pose: they measure the algorithms, not the calibration.
+// camera pose: they measure the algorithms, not the calibration. Before the timed frames, one
+// untimed warm-up frame goes through the self-filter and both OctoMap inserts (one-time
+// allocations and caches: ~26 ms instead of ~4 ms for the first self-filter), so `--frames 1`
+// measures what every later frame costs.
 #pragma once
 
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <string>
 
 namespace shelly::perception::bench {
@@ -34,6 +38,20 @@ struct PerceptionBenchOptions {
 /// Table pixels within this many pixels of the (true) robot's silhouette are "around the arm".
 constexpr int kTableBandPx = 40;
 
+/// Mean and max of the errors added; both NaN while none was added (no cup found, no tag
+/// detected): a goal on them is then missed and the JSON says null, never a perfect 0.
+struct ErrorStats {
+  int count = 0;
+  double sum = 0, max = 0;
+  void Add(double e) {
+    ++count;
+    sum += e;
+    max = count == 1 ? e : (e > max ? e : max);
+  }
+  double Mean() const { return count ? sum / count : std::numeric_limits<double>::quiet_NaN(); }
+  double Max() const { return count ? max : std::numeric_limits<double>::quiet_NaN(); }
+};
+
 struct PerceptionBenchReport {
   int frames = 0;
   double self_filter_ms = 0;      ///< median
@@ -50,11 +68,15 @@ struct PerceptionBenchReport {
   double table_dropped_rate = 0, table_near_arm_dropped_rate = 0;
   double padding_m = 0;  ///< the self-filter's padding used
   int cups_found = 0;
-  double cup_error_mm = 0;  ///< mean over frames with a cup found
-  double cup_error_max_mm = 0;
+  /// Mean and max over the frames with a cup found; NaN if none was (ErrorStats).
+  double cup_error_mm = std::numeric_limits<double>::quiet_NaN();
+  double cup_error_max_mm = std::numeric_limits<double>::quiet_NaN();
   int tags_in_view = 0, tags_detected = 0;
-  double tag_error_mm = 0, tag_error_rad = 0;  ///< mean over detected tags
-  double tag_error_max_mm = 0, tag_error_max_rad = 0;
+  /// Mean and max over detected tags; NaN if none was detected (ErrorStats).
+  double tag_error_mm = std::numeric_limits<double>::quiet_NaN();
+  double tag_error_rad = std::numeric_limits<double>::quiet_NaN();
+  double tag_error_max_mm = std::numeric_limits<double>::quiet_NaN();
+  double tag_error_max_rad = std::numeric_limits<double>::quiet_NaN();
 };
 
 PerceptionBenchReport RunPerceptionBenchmark(const PerceptionBenchOptions& options,

@@ -4,3 +4,4 @@ shelly_add_test(pipeline_test SOURCES pipeline_test.cpp LIBS shelly_perception s
 target_include_directories(pipeline_test SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 target_link_libraries(pipeline_test PRIVATE ${OCTOMAP_LIBRARIES})
 shelly_add_test(mesh_padding_test SOURCES mesh_padding_test.cpp LIBS shelly_perception)
+shelly_add_test(perception_bench_report_test SOURCES perception_bench_report_test.cpp LIBS shelly_perception_bench)

@@ -1,0 +1,61 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <sstream>
+#include <string>
+
+#include "perception_benchmark.h"
+#include "perception_benchmark_report.h"
+
+namespace shelly::perception::bench {
+namespace {
+
+TEST(ErrorStatsTest, MeanAndMaxAreNaNUntilAnErrorIsAdded) {
+  ErrorStats s;
+  EXPECT_TRUE(std::isnan(s.Mean()));
+  EXPECT_TRUE(std::isnan(s.Max()));
+  s.Add(2.0);
+  s.Add(4.0);
+  EXPECT_DOUBLE_EQ(s.Mean(), 3.0);
+  EXPECT_DOUBLE_EQ(s.Max(), 4.0);
+  ErrorStats below_zero;  // the max of what was added, not of 0 and it
+  below_zero.Add(-1.0);
+  EXPECT_DOUBLE_EQ(below_zero.Max(), -1.0);
+}
+
+const PerceptionBenchGoal& GoalNamed(const std::vector<PerceptionBenchGoal>& goals,
+                                     const std::string& name) {
+  for (const auto& g : goals) {
+    if (g.name == name) return g;
+  }
+  throw std::runtime_error("no goal " + name);
+}
+
+// No cup found and no tag detected in any frame: the errors used to be reported as 0, so
+// "cup_error_max_mm <= 3" was met. They are NaN: the goal is missed and the JSON says null.
+TEST(PerceptionBenchReportTest, NoCupOrTagMeansNoErrorNotAZeroError) {
+  PerceptionBenchOptions o;
+  PerceptionBenchReport r;  // defaults: nothing found
+  r.frames = 1;
+  for (const char* name :
+       {"cup_error_max_mm", "tag_error_max_mm", "tag_error_max_rad"}) {
+    EXPECT_FALSE(GoalNamed(EvaluateGoals(o, r), name).met) << name;
+  }
+  const nlohmann::json j = ReportJson(o, r);
+  for (const char* name : {"cup_error_mm", "cup_error_max_mm", "tag_error_mm", "tag_error_rad",
+                           "tag_error_max_mm", "tag_error_max_rad"}) {
+    EXPECT_TRUE(j.at(name).is_null()) << name;
+  }
+  std::ostringstream text;
+  PrintReport(text, o, r);
+  EXPECT_NE(text.str().find("cup found 0 / 1, centre error mean nan mm, max nan mm"),
+            std::string::npos)
+      << text.str();
+  // A found cup within 3 mm meets its goal.
+  r.cups_found = 1;
+  r.cup_error_mm = r.cup_error_max_mm = 1.5;
+  EXPECT_TRUE(GoalNamed(EvaluateGoals(o, r), "cup_error_max_mm").met);
+}
+
+}  // namespace
+}  // namespace shelly::perception::bench
