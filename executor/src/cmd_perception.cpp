@@ -17,7 +17,6 @@
 #include <map>
 #include <memory>
 #include <opencv2/imgcodecs.hpp>
-#include <regex>
 #include <sstream>
 
 #include "commands.h"
@@ -163,10 +162,15 @@ int RunTag(const TagFlags& f) {
   return posed == 0 ? kExitFailure : kExitOk;  // no tag, or none with a finite pose
 }
 
-// Frames of simulate's layout: "0000.depth.png" ... (four digits and a known suffix).
+// Frames of simulate's layout: "0000.depth.png" ... (four digits and a known suffix). Written
+// without std::regex, whose libstdc++ 12 headers trip -Wmaybe-uninitialized under ASan.
 bool IsFrameFile(const std::string& name) {
-  static const std::regex frame(R"(\d{4}\.(depth\.png|color\.png|joints|truth))");
-  return std::regex_match(name, frame);
+  if (name.size() < 5 || name[4] != '.') return false;
+  for (int i = 0; i < 4; ++i) {
+    if (name[i] < '0' || name[i] > '9') return false;
+  }
+  const std::string suffix = name.substr(5);
+  return suffix == "depth.png" || suffix == "color.png" || suffix == "joints" || suffix == "truth";
 }
 
 struct SimulateFlags {

@@ -116,6 +116,12 @@ expect 2 "--padding: -1 is outside \[0, 1\] m" -- check --padding -1
 expect 0 "allowed pairs" -- acm --samples 50 --margin 0.01 --out "$tmp/x.acm" --allow rightFinger1_link hand_tag_plate
 expect 3 "unknown link 'nolink'" -- acm --samples 5 --out "$tmp/y.acm" --allow nolink base_link
 expect 3 "--out: cannot write '/nonexistent/dir/z.acm'" -- acm --samples 5 --out /nonexistent/dir/z.acm
+# A chain with nothing to check is free at an infinite (null) distance; an IK chain without
+# joints is bad input, not an internal error; a folder is not an ACM.
+expect 0 "free: distance inf m between \(none\) and \(none\)" -- check --root base_link --tip base_link
+expect_json 0 'j["distance_m"] is None and j["in_collision"] is False' -- check --root rightElbow_link --tip rightElbow_link --json
+expect 3 "has 0 joints" -- ik --root base_link --tip base_link --xyz 0 0 0
+expect 3 "ACM file '.*' is not a regular file" -- check --acm "$tmp"
 expect 2 "--allow base_link base_link: a link is not paired with itself" -- acm --samples 5 --out "$tmp/s.acm" --allow base_link base_link
 # Without --out the matrix goes to stdout and the shipped file is untouched; the shipped
 # file's hand-checked pairs survive a (small) regeneration.
@@ -177,6 +183,7 @@ expect 2 "--fx: 0 is outside \[1, 100000\] px" -- tag "$tmp/sim/0000.color.png" 
 expect 2 "--p1: 1e308 is outside \[-1, 1\]" -- tag "$tmp/sim/0000.color.png" --p1 1e308
 expect 2 "--fx: 1e-300 is outside" -- map "$tmp/sim" --fx 1e-300
 expect 2 "--xyz\[0\]: '0x10' is not a number" -- ik --xyz 0x10 -0.25 0.8
+expect 3 "colour image '.*' is not a regular file" -- tag "$tmp/sim"
 expect_json 0 'j["tags"][0]["id"] == 25' -- tag "$tmp/sim/0000.color.png" --json
 expect 3 "image ./nonexistent.png. cannot be opened" -- tag /nonexistent.png
 expect 2 "IMAGE" -- tag
