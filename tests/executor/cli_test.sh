@@ -290,7 +290,13 @@ else
 fi
 expect 2 "--frames: 4294967296 is outside" -- bench perception --frames 4294967296
 # Out of memory is an internal error (exit 4) with a message, not a crash: 400 MB of address
-# space runs fk but not 10^7 IK targets.
+# space runs fk but not 10^7 IK targets. Checked on plain builds (what CI runs). An ASan build
+# cannot run under ulimit -v (its shadow memory needs terabytes of address space), and GCC 12's
+# ASan aborts in operator new on exhaustion whatever allocator_may_return_null says, so there
+# this one check cannot be made and says so.
+if nm -D "$SHELLY" 2>/dev/null | grep -q " U __asan_init"; then
+  echo "not checked under ASan: out of memory -> exit 4 (ulimit -v and ASan's operator new do not mix)"
+else
 out=$(ulimit -v 400000; "$SHELLY" fk 2>&1); rc=$?
 [ "$rc" = 0 ] || fail "fk within 400 MB -> rc $rc: $out"
 out=$(ulimit -v 400000; timeout 60 "$SHELLY" bench ik --samples 10000000 --plot "$tmp/oom.png" 2>&1); rc=$?
@@ -298,6 +304,7 @@ if [ "$rc" != 4 ] || [ "$out" != "shelly: out of memory" ]; then
   fail "bench ik --samples 10000000 within 400 MB -> rc $rc (want 4, 'shelly: out of memory'): $out"
 else
   echo "ok: bench ik --samples 10000000 within 400 MB -> 4"
+fi
 fi
 expect 3 "--plot: cannot write" -- bench perception --frames 1 --plot /nonexistent/p.png
 fi
