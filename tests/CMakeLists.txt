@@ -5,6 +5,8 @@ include(GoogleTest)
 add_library(shelly_test_support INTERFACE)
 target_include_directories(shelly_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/support)
 target_link_libraries(shelly_test_support INTERFACE shelly_kdl_reference GTest::gtest GTest::gtest_main)
+# Every test process gets a temporary folder of its own (support/unique_temp_dir.cpp).
+target_sources(shelly_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/support/unique_temp_dir.cpp)
 target_compile_definitions(shelly_test_support INTERFACE SHELLY_URDF="${SHELLY_URDF}")
 
 # shelly_add_test(NAME SOURCES... LIBS ... [LABEL L]): one gtest executable, its tests
