@@ -2,7 +2,6 @@
 
 #include <gtest/gtest.h>
 
-#include <sys/stat.h>
 
 #include <filesystem>
 #include <fstream>
@@ -10,6 +9,7 @@
 #include "shelly/collision/collision_checker.h"
 #include "shelly/collision/robot_geometry.h"
 #include "shelly_paths.h"
+#include "not_regular_files.h"
 
 namespace shelly::collision {
 namespace {
@@ -103,15 +103,7 @@ TEST(AllowedCollisionMatrixTest, MalformedLinesNameFileLineAndField) {
 // A directory used to load as an empty ACM (every pair checked), /dev/zero and a FIFO read
 // forever: each is an error naming the path.
 TEST(AllowedCollisionMatrixTest, NotARegularFileIsAnErrorNamingIt) {
-  const std::string dir = ::testing::TempDir() + "/acm_dir";
-  std::filesystem::create_directories(dir);
-  const std::string fifo = ::testing::TempDir() + "/acm_fifo";
-  std::filesystem::remove(fifo);
-  ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
-  const std::string link = ::testing::TempDir() + "/acm_zero_link";
-  std::filesystem::remove(link);
-  std::filesystem::create_symlink("/dev/zero", link);
-  for (const std::string& path : {dir, std::string("/dev/zero"), fifo, link}) {
+  for (const std::string& path : test::NotRegularFiles("acm")) {
     try {
       AllowedCollisionMatrix::Load(path);
       ADD_FAILURE() << path << " loaded";

@@ -2,7 +2,6 @@
 
 #include <gtest/gtest.h>
 
-#include <sys/stat.h>
 
 #include <cmath>
 #include <filesystem>
@@ -12,6 +11,7 @@
 #include "kdl_reference.h"
 #include "random.h"
 #include "shelly/ik/kinematic_chain.h"
+#include "not_regular_files.h"
 
 namespace shelly::ik {
 namespace {
@@ -234,15 +234,7 @@ TEST(RobotModelBadInput, EmptyFileIsAnError) {
 
 // A directory used to say "URDF file is empty", /dev/zero and a FIFO read forever.
 TEST(RobotModelBadInput, NotARegularFileIsAnErrorNamingIt) {
-  const std::string dir = ::testing::TempDir() + "/urdf_dir";
-  std::filesystem::create_directories(dir);
-  const std::string fifo = ::testing::TempDir() + "/urdf_fifo";
-  std::filesystem::remove(fifo);
-  ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
-  const std::string link = ::testing::TempDir() + "/urdf_zero_link";
-  std::filesystem::remove(link);
-  std::filesystem::create_symlink("/dev/zero", link);
-  for (const std::string& path : {dir, std::string("/dev/zero"), fifo, link}) {
+  for (const std::string& path : test::NotRegularFiles("urdf")) {
     try {
       RobotModel::FromUrdfFile(path);
       ADD_FAILURE() << path << " loaded";

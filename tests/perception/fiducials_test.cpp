@@ -2,7 +2,6 @@
 
 #include <gtest/gtest.h>
 
-#include <sys/stat.h>
 
 #include <cstdint>
 #include <filesystem>
@@ -15,6 +14,7 @@
 #include "random.h"
 #include "shelly/perception/simulated_camera.h"
 #include "tabletop_sim.h"
+#include "not_regular_files.h"
 
 namespace shelly::perception {
 namespace {
@@ -286,15 +286,7 @@ TEST(RgbdIoTest, TruncatedOrCorruptPngIsAnErrorAndLibpngSaysNothing) {
 // symlink to it) and a FIFO were read forever: each is an error naming the path.
 TEST(RgbdIoTest, NotARegularFileIsAnErrorNamingIt) {
   const Intrinsics K;
-  const std::string dir = ::testing::TempDir() + "/png_dir";
-  std::filesystem::create_directories(dir);
-  const std::string fifo = ::testing::TempDir() + "/png_fifo";
-  std::filesystem::remove(fifo);
-  ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
-  const std::string link = ::testing::TempDir() + "/png_zero_link.png";
-  std::filesystem::remove(link);
-  std::filesystem::create_symlink("/dev/zero", link);
-  for (const std::string& path : {dir, std::string("/dev/zero"), fifo, link}) {
+  for (const std::string& path : test::NotRegularFiles("png", ".png")) {
     for (int reader = 0; reader < 3; ++reader) {
       try {
         if (reader == 0) ReadDepthPng(path, K);
