@@ -115,6 +115,7 @@
   </link>
   <link name="rgbd_optical_frame"/>
   <link name="hand_tag"/>
+  <link name="grasp_frame"/>
   <joint name="base_link_to_base_trans" type="fixed">
     <parent link="base_link"/>
     <child link="base_trans"/>
@@ -311,5 +312,16 @@
     <parent link="hand_tag_plate"/>
     <child link="hand_tag"/>
     <origin xyz="0.0 0.0 0.0" rpy="-1.5707963267948966 0.0 1.5707963267948966"/>
+  </joint>
+  <!-- grasp_frame: origin midway between the centres of the two fingertip pads' faces with the
+       fingers open (q = 0), on the fingers' mid-plane; the pads' faces are 26 mm apart there.
+       +z: the approach direction, out of the palm along the open fingers (wrist-2 link's +x);
+       +x: the closing direction, from rightFinger1 towards rightFinger2 (wrist-2 link's +y);
+       +y = z x x: parallel to the finger pivot axes (wrist-2 link's +z), i.e. along a bar the
+       fingers close on. Pads: 25 x 20 mm, the distal 45-70 mm of each 70 mm finger. -->
+  <joint name="rightWrist2_link_to_grasp_frame" type="fixed">
+    <parent link="rightWrist2_link"/>
+    <child link="grasp_frame"/>
+    <origin xyz="0.1525 0.0 0.0" rpy="1.5707963267948966 0.0 1.5707963267948966"/>
   </joint>
 </robot>

@@ -253,6 +253,33 @@ TREE = [
     ("rgbd_transform", "rgbd_transform0", None, (0, 0, 15), (0, 0, 0), None),
 ]
 
+# The gripper (InnerModel mm, in each finger's own frame, which at q = 0 is the wrist-2 frame
+# shifted to the finger's pivot at x = +-FINGER_PIVOT_X, z = FINGER_PIVOT_Z). The facts give the
+# pivots and that the fingers open 26 mm; the finger shape is our assumption: 70 mm long, 20 mm
+# wide (y), a 12 mm body and a 2 mm pad, so the pads' faces are 26 mm apart at q = 0.
+FINGER_PIVOT_X = 20.0
+FINGER_PIVOT_Z = 95.0
+FINGER_LENGTH = 70.0
+FINGER_WIDTH = 20.0
+FINGER_HALF_THICKNESS = 7.0   # pad face to outer face 14 mm; the pad face 7 mm inside the pivot
+PAD_THICKNESS = 2.0
+PAD_START = 45.0              # the pad covers the distal FINGER_LENGTH - PAD_START = 25 mm
+PAD_CENTRE_S = (PAD_START + FINGER_LENGTH) / 2.0  # 57.5 mm from the pivot along the finger
+# The grasp frame: midway between the two pads' face centres with the fingers open (q = 0), on
+# the fingers' mid-plane y = 0: InnerModel (0, 0, FINGER_PIVOT_Z + PAD_CENTRE_S) = (0, 0, 152.5)
+# in the wrist-2 frame, 26 mm between the pad faces.
+GRASP_ORIGIN_IM = (0.0, 0.0, FINGER_PIVOT_Z + PAD_CENTRE_S)
+
+
+def finger_shapes(inward):
+    """Body and pad of a finger whose inner (pad) side is InnerModel x * inward > 0."""
+    h, t = FINGER_HALF_THICKNESS, PAD_THICKNESS
+    body_x = -inward * t / 2.0  # the body spans [-h + t, h] for inward = -1 (mirrored for +1)
+    pad_x = inward * (h - t / 2.0)
+    return [("box", (body_x, 0, FINGER_LENGTH / 2.0), (2 * h - t, FINGER_WIDTH, FINGER_LENGTH)),
+            ("box", (pad_x, 0, (PAD_START + FINGER_LENGTH) / 2.0), (t, FINGER_WIDTH, FINGER_LENGTH - PAD_START))]
+
+
 # Links with geometry, in the link's InnerModel frame (mm). Frame-only links
 # (base_trans, base_body, ThandMesh2_pre, grabPositionHandR, head_* poses, rgbd_optical_frame)
 # carry none by design: they are coordinate frames, not bodies.
@@ -272,8 +299,11 @@ GEOMETRY = {
     "rightForeArm_link": [("cyl", (0, 0, 0), (0, 0, 60), 32)],
     "rightWrist1_link": [("cyl", (0, 0, 0), (0, 0, 60), 30)],
     "rightWrist2_link": [("box", (0, 0, 50), (80, 24, 100))],
-    "rightFinger1_link": [("box", (0, 0, 35), (14, 20, 70))],
-    "rightFinger2_link": [("box", (0, 0, 35), (14, 20, 70))],
+    # Fingers: see FINGER_* above. Each is a body (12 mm thick in the closing direction) with a
+    # 2 mm pad on its inner face over the distal 25 mm; rightFinger1 (InnerModel x = +20) closes
+    # towards -x, rightFinger2 (x = -20) towards +x.
+    "rightFinger1_link": finger_shapes(-1),
+    "rightFinger2_link": finger_shapes(+1),
     # 85 x 85 mm white plate, 3 mm thick, its outer face on the frame's z = 0 plane.
     "hand_tag_plate": [("box", (0, 0, -1.5), (85, 85, 3))],
     "leftShoulder1_link": [("cyl", (0, 0, -20), (0, 0, 41), 45)],
@@ -327,7 +357,7 @@ def main():
     w("  <!-- Home configuration from the facts (radians); read by shelly_ik. -->")
     w("  <shelly:home %s/>" % " ".join('%s="%r"' % (k, v) for k, v in HOME.items()))
 
-    links = ["base_link"] + [e[0] for e in TREE] + ["rgbd_optical_frame", "hand_tag"]
+    links = ["base_link"] + [e[0] for e in TREE] + ["rgbd_optical_frame", "hand_tag", "grasp_frame"]
     for link in links:
         if link in mesh_files:
             f = mesh_files[link]
@@ -370,6 +400,28 @@ def main():
     w('    <parent link="hand_tag_plate"/>')
     w('    <child link="hand_tag"/>')
     w('    <origin xyz="0.0 0.0 0.0" rpy="%s"/>' % fmt([-HALF_PI, 0.0, HALF_PI]))
+    w("  </joint>")
+    # The grasp frame (issue 10's contract), written in REP 103 terms directly: in the wrist-2
+    # frame's InnerModel coordinates it would be left-handed, the mirror image. Every grasp
+    # target and grasp error is about this frame.
+    for child, _, _, t, _, _ in TREE:
+        if child in ("rightFinger1_link", "rightFinger2_link"):
+            assert abs(abs(t[0]) - FINGER_PIVOT_X) < 1e-12 and t[1] == 0 and t[2] == FINGER_PIVOT_Z
+    x_g = to_rep103_vector([-1.0, 0.0, 0.0])  # closing: rightFinger1 (InnerModel x +20) -> rightFinger2 (x -20)
+    z_g = to_rep103_vector([0.0, 0.0, 1.0])   # approach: along the open fingers, out of the palm
+    y_g = cross(z_g, x_g)                     # = P (0, 1, 0): parallel to the finger pivots' axes
+    r_g = [[x_g[i], y_g[i], z_g[i]] for i in range(3)]
+    w("  <!-- grasp_frame: origin midway between the centres of the two fingertip pads' faces with the")
+    w("       fingers open (q = 0), on the fingers' mid-plane; the pads' faces are 26 mm apart there.")
+    w("       +z: the approach direction, out of the palm along the open fingers (wrist-2 link's +x);")
+    w("       +x: the closing direction, from rightFinger1 towards rightFinger2 (wrist-2 link's +y);")
+    w("       +y = z x x: parallel to the finger pivot axes (wrist-2 link's +z), i.e. along a bar the")
+    w("       fingers close on. Pads: 25 x 20 mm, the distal 45-70 mm of each 70 mm finger. -->")
+    w('  <joint name="rightWrist2_link_to_grasp_frame" type="fixed">')
+    w('    <parent link="rightWrist2_link"/>')
+    w('    <child link="grasp_frame"/>')
+    w('    <origin xyz="%s" rpy="%s"/>' % (fmt(to_rep103_vector([x * MM for x in GRASP_ORIGIN_IM])),
+                                          fmt(rpy_from_matrix(r_g))))
     w("  </joint>")
     w("</robot>")
     with open(os.path.join(OUT_DIR, "shelly.urdf"), "w") as f:

@@ -10,3 +10,5 @@ shelly_add_test(collision_no_allocation_test SOURCES no_allocation_test.cpp LIBS
 shelly_add_test(sphere_precheck_test SOURCES sphere_precheck_test.cpp LIBS shelly_collision shelly_collision_bench shelly_ik)
 target_include_directories(sphere_precheck_test SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 target_link_libraries(sphere_precheck_test PRIVATE ${OCTOMAP_LIBRARIES})
+# The right hand against its own meshes: grasp frame, tag plate, fingers, elbow (issue 10).
+shelly_add_test(hand_test SOURCES hand_test.cpp LIBS shelly_collision shelly_ik)
