@@ -275,9 +275,12 @@ def finger_shapes(inward):
     """Body and pad of a finger whose inner (pad) side is InnerModel x * inward > 0."""
     h, t = FINGER_HALF_THICKNESS, PAD_THICKNESS
     body_x = -inward * t / 2.0  # the body spans [-h + t, h] for inward = -1 (mirrored for +1)
-    pad_x = inward * (h - t / 2.0)
+    # The pad reaches 0.1 mm into the body so that no corner of one box is a corner of the
+    # other: each box stays a closed convex shell of its own (perception's mesh padding).
+    overlap = 0.1
+    pad_x = inward * (h - (t + overlap) / 2.0)
     return [("box", (body_x, 0, FINGER_LENGTH / 2.0), (2 * h - t, FINGER_WIDTH, FINGER_LENGTH)),
-            ("box", (pad_x, 0, (PAD_START + FINGER_LENGTH) / 2.0), (t, FINGER_WIDTH, FINGER_LENGTH - PAD_START))]
+            ("box", (pad_x, 0, (PAD_START + FINGER_LENGTH) / 2.0), (t + overlap, FINGER_WIDTH, FINGER_LENGTH - PAD_START))]
 
 
 # Links with geometry, in the link's InnerModel frame (mm). Frame-only links
