@@ -14,7 +14,7 @@ find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)
 add_subdirectory(viewer)
 add_executable(shelly src/main.cpp src/cli_common.cpp src/cmd_ik.cpp src/cmd_collision.cpp
                       src/cmd_perception.cpp src/cmd_bench.cpp src/cmd_view.cpp
-                      src/cmd_executor.cpp src/cmd_planning.cpp)
+                      src/cmd_executor.cpp src/cmd_planning.cpp src/cmd_study.cpp)
 target_link_libraries(shelly PRIVATE shelly_ik shelly_ik_bench shelly_collision shelly_collision_bench
                                      shelly_perception shelly_perception_bench shelly_viewer
                                      shelly_executor shelly_planning shelly_planning_bench

@@ -212,7 +212,7 @@
   <joint name="rightWrist2_link_to_hand_tag_plate" type="fixed">
     <parent link="rightWrist2_link"/>
     <child link="hand_tag_plate"/>
-    <origin xyz="0.05 0.0 0.016" rpy="0.0 -1.5707963267948966 0.0"/>
+    <origin xyz="0.0825 0.0 0.016" rpy="0.0 -1.5707963267948966 0.0"/>
   </joint>
   <joint name="leftShoulder1" type="revolute">
     <parent link="base_body"/>
@@ -318,7 +318,11 @@
        +z: the approach direction, out of the palm along the open fingers (wrist-2 link's +x);
        +x: the closing direction, from rightFinger1 towards rightFinger2 (wrist-2 link's +y);
        +y = z x x: parallel to the finger pivot axes (wrist-2 link's +z), i.e. along a bar the
-       fingers close on. Pads: 25 x 20 mm, the distal 45-70 mm of each 70 mm finger. -->
+       fingers close on. Pads: 25 x 20 mm, the distal 45-70 mm of each 70 mm finger.
+       Closing (rightFinger1 = -theta, rightFinger2 = +theta), measured with FCL on these meshes
+       (tests/collision/hand_test.cpp): the pads touch a 12 mm square bar (the mug handle's, faces
+       across x and z) along y through the origin at theta = 0.1091 rad, a round 12 mm bar at
+       0.1195 rad; the empty fingers touch each other at 0.1886 rad. -->
   <joint name="rightWrist2_link_to_grasp_frame" type="fixed">
     <parent link="rightWrist2_link"/>
     <child link="grasp_frame"/>

@@ -209,6 +209,14 @@ HOME = {
     "leftElbow": -0.15, "leftForeArm": 0.0, "head_yaw_joint": 0.0, "head_pitch_joint": 0.0,
 }
 
+# The tag plate: 85 x 85 mm (the facts), 3 mm thick; its near edge this far up the hand (mm).
+PLATE_SIZE = 85.0
+PLATE_NEAR_EDGE = 40.0
+# Tilt of the plate's normal from grasp_frame's +y towards -z (back towards the wrist, where
+# the head camera is in most side grasps), degrees; the plate turns about its near edge.
+# --plate-tilt-deg overrides it (for studies: `shelly study grasp --urdf` on the result).
+PLATE_TILT_DEG = 0.0
+
 TREE = [
     ("base_trans", "base_link", None, (0, 0, 0), (0, 0, 0), None),
     ("base_body", "base_trans", None, (0, 0, 0), (-HALF_PI, 0, 0), None),
@@ -227,12 +235,20 @@ TREE = [
     ("rightFinger2_link", "rightWrist2_link", "rightFinger2", (-20, 0, 95), (0, 0, 0), ("y", 0.0, HALF_PI, FINGER_DXL)),
     ("ThandMesh2_pre", "rightWrist2_link", None, (0, -25, 55), (0, 0, 0), None),
     ("grabPositionHandR", "ThandMesh2_pre", None, (0, 0, 0), (0, 0, PI), None),
-    # Tag plate on the back of the hand (assumption: the facts say "on the hand plate near
-    # the tip"; we put its outer face 16 mm behind the palm's mid-plane, 50 mm up the hand,
-    # normal along +y of the wrist-2 frame in InnerModel terms, i.e. facing away from the grab
-    # side. The fingers swing in the wrist's x-z plane within |y| <= 10 mm, so the 3 mm plate
-    # (y in [13, 16] mm) can never meet them).
-    ("hand_tag_plate", "rightWrist2_link", None, (0, 16, 50), (-HALF_PI, 0, 0), None),
+    # Tag plate on the back of the hand, facing grasp_frame's +y (InnerModel +y of the wrist-2
+    # frame: the wrist-2 and finger pivot axes), i.e. up in a side grasp of a vertical handle
+    # with +y up, where the head camera looks down on it. Placed on evidence (issue 10):
+    # - its outer face 16 mm off the fingers' mid-plane: the fingers swing in the x-z plane
+    #   within |y| <= 10 mm, the hand's box reaches y = 12 mm, the 3 mm plate is at y 13-16 mm;
+    # - its near edge PLATE_NEAR_EDGE = 40 mm up the hand from the wrist-2 axis (it was 7.5 mm,
+    #   and hit rightWrist1_link past rightWrist2 = 0.284 rad): rotating the hand about that
+    #   axis by any q in the joint's [-0.1, pi/2] keeps every plate point z >= 40 mm outside the
+    #   wrist-2 motor's box (|x| <= 20.1, z <= 12 mm in the wrist-2 frame), which a point can
+    #   only enter when z <= 20.1 sin q + 12 cos q <= 23.3 mm. tests/collision/hand_test.cpp
+    #   samples the wrist joints densely with exhaustive FCL.
+    # - tilted by PLATE_TILT_DEG about its near edge (its outer face's near edge stays at
+    #   y = 16, z = PLATE_NEAR_EDGE).
+    ("hand_tag_plate", "rightWrist2_link", None, "PLATE_ORIGIN", "PLATE_ROTATION", None),
     # Left arm (5 DOF). The facts give no tip transform: we assume the tray frame 120 mm
     # beyond the forearm joint along its axis.
     ("leftShoulder1_link", "base_body", "leftShoulder1", (-174, 0, 1192), (0, -HALF_PI, HALF_PI), ("z", -0.54, 3.14, FAULHABER)),
@@ -283,6 +299,26 @@ def finger_shapes(inward):
             ("box", (pad_x, 0, (PAD_START + FINGER_LENGTH) / 2.0), (t + overlap, FINGER_WIDTH, FINGER_LENGTH - PAD_START))]
 
 
+# Arm link sizes (InnerModel mm), no fatter than the motors they hold. The facts give the
+# joints' offsets and the motor families, not the shells; what we assume:
+# - Faulhaber joints (shoulders, elbow, forearm): a 2342 CR class motor (23 mm diameter,
+#   42 mm long; Faulhaber's series number is diameter and length in mm) with a 26 mm planetary
+#   gearhead, in a tube with 11 mm of wall and bracket around the gearhead: the upper arm and
+#   the forearm tubes 48 / 44 mm across (the forearm's gearmotor turns the wrist about the
+#   forearm's own axis, the upper arm's the elbow housing about its axis).
+# - The elbow housing (rightShoulder3_link) holds the elbow gearmotor across the arm, its
+#   axis at y = -28, z = 20 (the facts' elbow offset): a box ELBOW_HOUSING_X long along that
+#   axis, 48 mm (the tube) in z around the axis and 76 mm in y from the axis' far side to
+#   the upper arm tube's.
+# - Dynamixel RX-64 (wrist-1 motor in rightForeArm_link, wrist-2 motor in rightWrist1_link):
+#   40.2 x 61.1 x 41.0 mm with the output shaft across the 41 mm side, its axis 12 mm from the
+#   61.1 mm side's end: the box spans 49 mm below the joint axis it drives to 12 mm beyond.
+UPPER_ARM_R = 24.0
+FOREARM_R = 22.0
+ELBOW_HOUSING_X = 60.0
+RX64_SHAFT_X = (41.0, 40.2, 61.1)  # shaft along x (wrist 1)
+RX64_SHAFT_Y = (40.2, 41.0, 61.1)  # shaft along y (wrist 2)
+
 # Links with geometry, in the link's InnerModel frame (mm). Frame-only links
 # (base_trans, base_body, ThandMesh2_pre, grabPositionHandR, head_* poses, rgbd_optical_frame)
 # carry none by design: they are coordinate frames, not bodies.
@@ -296,12 +332,18 @@ GEOMETRY = {
     "torso": [("cyl", (0, 60, 405), (0, 60, 1160), 45), ("box", (0, 0, 1180), (260, 60, 40)),
               ("cyl", (0, 0, 1160), (0, 0, 1225), 25)],
     "rightShoulder1_link": [("cyl", (0, 0, -20), (0, 0, 41), 45)],
-    "rightShoulder2_link": [("cyl", (0, 0, 0), (0, 0, 234), 40)],
-    "rightShoulder3_link": [("box", (0, -14, 10), (70, 70, 60))],
-    "rightElbow_link": [("cyl", (0, 10, 0), (0, 28, 166), 35)],
-    "rightForeArm_link": [("cyl", (0, 0, 0), (0, 0, 60), 32)],
-    "rightWrist1_link": [("cyl", (0, 0, 0), (0, 0, 60), 30)],
-    "rightWrist2_link": [("box", (0, 0, 50), (80, 24, 100))],
+    # The arm below the shoulder, sized from the motors (ARM_* above; it was 80 / 70 mm thick
+    # and the upper arm hit the forearm past elbow 1.195 rad of its 2.6 rad limit).
+    "rightShoulder2_link": [("cyl", (0, 0, 0), (0, 0, 234), UPPER_ARM_R)],
+    "rightShoulder3_link": [("box", (0, -14, 20), (ELBOW_HOUSING_X, 76, 48))],
+    "rightElbow_link": [("cyl", (0, 10, 0), (0, 28, 166), FOREARM_R)],
+    "rightForeArm_link": [("cyl", (0, 0, 0), (0, 0, 11), FOREARM_R), ("box", (0, 0, 41.5), RX64_SHAFT_X)],
+    "rightWrist1_link": [("box", (0, 0, 41.5), RX64_SHAFT_Y)],
+    # The hand: the two finger Dynamixels (RX-28 class, 35.6 x 50.6 x 35.5 mm) side by side
+    # under a 24 mm thick shell, 76 mm across the closing direction (it was 80 mm, which with
+    # the wrist-1 motor's real size let the folded wrist, rightWrist1 -pi/2 with rightWrist2
+    # pi/2, touch rightForeArm_link).
+    "rightWrist2_link": [("box", (0, 0, 50), (76, 24, 100))],
     # Fingers: see FINGER_* above. Each is a body (12 mm thick in the closing direction) with a
     # 2 mm pad on its inner face over the distal 25 mm; rightFinger1 (InnerModel x = +20) closes
     # towards -x, rightFinger2 (x = -20) towards +x.
@@ -310,10 +352,10 @@ GEOMETRY = {
     # 85 x 85 mm white plate, 3 mm thick, its outer face on the frame's z = 0 plane.
     "hand_tag_plate": [("box", (0, 0, -1.5), (85, 85, 3))],
     "leftShoulder1_link": [("cyl", (0, 0, -20), (0, 0, 41), 45)],
-    "leftShoulder2_link": [("cyl", (0, 0, 0), (0, 0, 234), 40)],
-    "leftShoulder3_link": [("box", (0, 14, 10), (70, 70, 60))],
-    "leftElbow_link": [("cyl", (0, -10, 0), (0, -28, 166), 35)],
-    "leftForeArm_link": [("cyl", (0, 0, 0), (0, 0, 100), 32)],
+    "leftShoulder2_link": [("cyl", (0, 0, 0), (0, 0, 234), UPPER_ARM_R)],
+    "leftShoulder3_link": [("box", (0, 14, 20), (ELBOW_HOUSING_X, 76, 48))],
+    "leftElbow_link": [("cyl", (0, -10, 0), (0, -28, 166), FOREARM_R)],
+    "leftForeArm_link": [("cyl", (0, 0, 0), (0, 0, 100), FOREARM_R)],
     # Tray: 250 x 180 mm, 8 mm thick.
     "grabPositionHandL": [("box", (0, 0, 0), (250, 8, 180))],
     "head_yaw_link": [("cyl", (0, 0, 0), (0, 0, 150), 30)],
@@ -328,7 +370,26 @@ def fmt(values):
     return " ".join(repr(float(v)) for v in values)
 
 
+def plate_pose(tilt_deg):
+    """The plate's origin (mm) and InnerModel rotation for a tilt (see PLATE_TILT_DEG)."""
+    a = math.radians(tilt_deg)
+    h = PLATE_SIZE / 2.0
+    return (0.0, 16.0 + h * math.sin(a), PLATE_NEAR_EDGE + h * math.cos(a)), (-HALF_PI - a, 0.0, 0.0)
+
+
 def main():
+    global OUT_DIR, STL_DIR, TREE
+    import argparse
+    ap = argparse.ArgumentParser(description="Writes Shelly's URDF and meshes.")
+    ap.add_argument("--out-dir", default=OUT_DIR, help="output folder (default: meshes/shelly)")
+    ap.add_argument("--plate-tilt-deg", type=float, default=PLATE_TILT_DEG,
+                    help="the tag plate's tilt (default %g)" % PLATE_TILT_DEG)
+    args = ap.parse_args()
+    OUT_DIR = args.out_dir
+    STL_DIR = os.path.join(OUT_DIR, "stl")
+    origin, rotation = plate_pose(args.plate_tilt_deg)
+    TREE = [(c, p, j, origin if t == "PLATE_ORIGIN" else t, rotation if r == "PLATE_ROTATION" else r, jt)
+            for c, p, j, t, r, jt in TREE]
     os.makedirs(STL_DIR, exist_ok=True)
     mesh_files = {}
     for link, shapes in GEOMETRY.items():
@@ -419,7 +480,11 @@ def main():
     w("       +z: the approach direction, out of the palm along the open fingers (wrist-2 link's +x);")
     w("       +x: the closing direction, from rightFinger1 towards rightFinger2 (wrist-2 link's +y);")
     w("       +y = z x x: parallel to the finger pivot axes (wrist-2 link's +z), i.e. along a bar the")
-    w("       fingers close on. Pads: 25 x 20 mm, the distal 45-70 mm of each 70 mm finger. -->")
+    w("       fingers close on. Pads: 25 x 20 mm, the distal 45-70 mm of each 70 mm finger.")
+    w("       Closing (rightFinger1 = -theta, rightFinger2 = +theta), measured with FCL on these meshes")
+    w("       (tests/collision/hand_test.cpp): the pads touch a 12 mm square bar (the mug handle's, faces")
+    w("       across x and z) along y through the origin at theta = 0.1091 rad, a round 12 mm bar at")
+    w("       0.1195 rad; the empty fingers touch each other at 0.1886 rad. -->")
     w('  <joint name="rightWrist2_link_to_grasp_frame" type="fixed">')
     w('    <parent link="rightWrist2_link"/>')
     w('    <child link="grasp_frame"/>')

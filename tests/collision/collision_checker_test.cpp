@@ -151,22 +151,23 @@ TEST_P(CollisionSuite, HandInsideTheChestScreenCollidesWithTheScreen) {
 }
 
 TEST_P(CollisionSuite, ElbowAgainstTheTorsoCollides) {
-  // The forearm (35 mm radius, from the elbow) within 6 cm of the torso column's axis
+  // The forearm (22 mm radius, from the elbow) within 4.5 cm of the torso column's axis
   // (x -0.06, y 0, z 0.45-1.12 m; 45 mm radius): at least 2 cm of overlap.
   const Eigen::VectorXd q = FindWhere(arm(), 2, [&](const Eigen::VectorXd& qa) {
     return SegmentDistance(LinkOrigin(model_, "rightElbow_link", qa),
                            LinkOrigin(model_, "rightForeArm_link", qa), {-0.06, 0.0, 0.45},
-                           {-0.06, 0.0, 1.12}) < 0.06;
+                           {-0.06, 0.0, 1.12}) < 0.045;
   });
   EXPECT_TRUE(checker_->Check(q, ctx_.get(), CheckScope::kSelf).in_collision);
   EXPECT_TRUE(AnyContactWith(q, "torso"));
 }
 
 TEST_P(CollisionSuite, FingersAroundAHeldCupAreFreeOnlyWhenAllowedToTouch) {
-  // A 15 mm radius cylinder between the fingers (whose inner faces are 13 mm from the hand's
-  // mid-plane): it touches both fingers.
+  // A 15 mm radius cylinder between the fingertip pads, at grasp_frame (the pads' faces are
+  // 13 mm from the hand's mid-plane): it touches both fingers. (Held nearer the palm, 0.13 m,
+  // it would reach under the tag plate, which covers the hand up to 0.125 m.)
   Eigen::Isometry3d X_LO = Eigen::Isometry3d::Identity();
-  X_LO.translation() << 0.13, 0.0, 0.0;  // wrist-2 frame: x along the fingers, z the palm normal
+  X_LO.translation() << 0.1525, 0.0, 0.0;  // wrist-2 frame: x along the fingers, z the pivots' axis
   world_.AddCylinder("cup", 0.015, 0.04, Eigen::Isometry3d::Identity());
   world_.Attach("cup", "rightWrist2_link", X_LO, {"rightFinger1_link", "rightFinger2_link"});
   EXPECT_FALSE(checker_->Check(arm().home(), ctx_.get()).in_collision);

@@ -171,13 +171,13 @@ bool BruteForceMeshesIntersect(const TriangleMesh& a, const Eigen::Isometry3d& X
 }
 
 TEST(BruteForceCrossCheck, FclMeshCollisionEqualsTriangleByTriangleTest) {
-  // Small meshes of the robot (a finger and the tag plate) against a box, random poses.
+  // Small meshes of the robot (a finger and the wrist-1 link) against a box, random poses.
   const TriangleMesh finger = LoadMesh(std::string(SHELLY_MESH_DIR) + "/rightFinger1_link.stl");
-  const TriangleMesh cylinder = LoadMesh(std::string(SHELLY_MESH_DIR) + "/rightWrist1_link.stl");
+  const TriangleMesh wrist = LoadMesh(std::string(SHELLY_MESH_DIR) + "/rightWrist1_link.stl");
   const TriangleMesh box = BoxMesh({0.05, 0.03, 0.02});
   test::Rng rng(17);
   int hits = 0;
-  for (const TriangleMesh* other : {&finger, &cylinder}) {
+  for (const TriangleMesh* other : {&finger, &wrist}) {
     fcl::CollisionObjectd oa(MakeBvh(box, "box")->object()), ob(MakeBvh(*other, "other")->object());
     for (int s = 0; s < 1500; ++s) {
       Eigen::Isometry3d X_a = Eigen::Isometry3d::Identity(), X_b = Eigen::Isometry3d::Identity();

@@ -1,13 +1,14 @@
 // The allocation claims of collision_checker.h, counted exactly (every operator new and every
 // malloc/calloc/realloc/memalign: Eigen allocates with malloc; tests/support/count_allocations.h):
 // a free state's Check, DisplacementBound and a free motion's CheckMotion allocate nothing
-// against the robot, a world mesh and an OctoMap. Against primitives FCL 0.7 itself allocates
+// against the robot and a world mesh. Against primitives FCL 0.7 itself allocates
 // in its mesh-vs-shape narrowphase: 2 to fit the shape's OBBRSS (computeBV: the std::vector of
 // Shape::getBoundVertices, then the fit), plus 2 per triangle it tests with libccd's GJK (box,
 // cylinder: the two ccd objects FCL makes with new), none for a half-space. Those counts are
-// checked on FCL alone; then the checker's allocations against the table's boxes are shown to
-// be exactly those of FCL's calls on the same pairs (with the sphere pre-check off, so that
-// every pair past the AABB cull reaches FCL). With the pre-check on (the default), a free state
+// checked on FCL alone; then the checker's allocations against the table's boxes (and its
+// OctoMap, whose occupied cells FCL tests as boxes against the robot's triangles: free states
+// near a cell reach that GJK too) are shown to be exactly those of FCL's calls on the same pairs
+// (with the sphere pre-check off, so that every pair past the AABB cull reaches FCL). With the pre-check on (the default), a free state
 // that the pre-check decides alone allocates nothing even against primitives, and none allocates
 // more than FCL alone would.
 #include <fcl/geometry/shape/box.h>
@@ -114,6 +115,7 @@ class NoAllocationTest : public ::testing::TestWithParam<bench::Representation> 
   }
   const ik::KinematicChain& arm() const { return checker_->chain(); }
   bool Primitives() const { return GetParam() == bench::Representation::kPrimitives; }
+  bool Mesh() const { return GetParam() == bench::Representation::kMesh; }
 
   // What FCL alone allocates over the free states for the pairs the checker sends it against
   // the world: every moving robot body against every table object whose bounding box its own
@@ -184,7 +186,7 @@ TEST_P(NoAllocationTest, FreeStateChecksAllocateNothingOfTheirOwn) {
     EXPECT_GE(narrowphase, scope == CheckScope::kSelf ? 300 : 60)
         << "scope " << static_cast<int>(scope);
     const long expected =
-        Primitives() && scope != CheckScope::kSelf ? FclAllocationsOnTheTable() : 0;
+        !Mesh() && scope != CheckScope::kSelf ? FclAllocationsOnTheTable() : 0;
     EXPECT_EQ(allocations, expected) << "scope " << static_cast<int>(scope);
   }
   if (Primitives()) {
@@ -196,7 +198,7 @@ TEST_P(NoAllocationTest, DisplacementBoundAndFreeMotionsAllocateNothing) {
   // Short motions between free states that stay free.
   test::Rng rng(5);
   std::vector<std::pair<Eigen::VectorXd, Eigen::VectorXd>> motions;
-  const CheckScope scope = Primitives() ? CheckScope::kSelf : CheckScope::kAll;
+  const CheckScope scope = Mesh() ? CheckScope::kAll : CheckScope::kSelf;
   for (const auto& q0 : free_) {
     Eigen::VectorXd q1 = q0;
     for (int i = 0; i < q1.size(); ++i) q1[i] += rng.Uniform(-0.05, 0.05);
@@ -239,7 +241,7 @@ TEST_P(NoAllocationTest, WithThePrecheckFreeStatesAndMotionsAllocateNothingOfThe
   }
   test::Rng rng(8);
   int motions = 0;
-  const CheckScope scope = Primitives() ? CheckScope::kSelf : CheckScope::kAll;
+  const CheckScope scope = Mesh() ? CheckScope::kAll : CheckScope::kSelf;
   for (const auto& q0 : free_) {
     Eigen::VectorXd q1 = q0;
     for (int i = 0; i < q1.size(); ++i) q1[i] += rng.Uniform(-0.05, 0.05);
