@@ -76,6 +76,8 @@ struct TableResult {
   std::vector<int> feasible_yaws_deg;  // every yaw with a grasp somewhere
   std::map<std::string, int> blocking_pairs;  // first contact of IK solutions that collided
   std::vector<double> angles_deg;             // tag normal vs camera ray, every grasp pointed at
+  std::vector<double> angles_up_deg, angles_down_deg;  // grasp_frame +y up / down
+  std::map<int, int> grasps_by_sign, visible_by_sign;
 };
 
 int RunStudy(const StudyFlags& f) {
@@ -234,10 +236,11 @@ int RunStudy(const StudyFlags& f) {
           // hand_tag's z points into the plate: the face's outward normal is -z.
           const Eigen::Vector3d out_W = -X_WT.linear().col(2);
           r.angles_deg.push_back(std::acos(std::clamp(out_W.dot(to_camera), -1.0, 1.0)) / kDeg);
-          if (!pointed) {
-            ++r.head_unreachable;
-            continue;
-          }
+          // A target beyond the head's limits: the solver's nearest pose within them (the
+          // camera's field of view may still hold the tag).
+          if (!pointed) ++r.head_unreachable;
+          ++r.grasps_by_sign[g.sign];
+          (g.sign > 0 ? r.angles_up_deg : r.angles_down_deg).push_back(r.angles_deg.back());
           std::vector<perception::RenderInstance> instances;
           for (const auto& m : scene_meshes) instances.push_back({&m, Eigen::Isometry3d::Identity()});
           instances.push_back({&mug_mesh, X_Wmug});
@@ -258,6 +261,7 @@ int RunStudy(const StudyFlags& f) {
             }
           }
           if (visible) {
+            ++r.visible_by_sign[g.sign];
             ++r.visible;
             cell_visible = true;
           }
@@ -303,8 +307,14 @@ int RunStudy(const StudyFlags& f) {
       t["tag_visible_grasps"] = r.visible;
       t["tag_visible_fraction"] = Number(r.grasps ? static_cast<double>(r.visible) / r.grasps : std::nan(""));
       t["cells_with_visible_grasp"] = r.visible_cells;
-      t["head_cannot_point"] = r.head_unreachable;
+      t["head_at_limit"] = r.head_unreachable;
       t["tag_angle_median_deg"] = Number(median(r.angles_deg));
+      for (const int sign : {+1, -1}) {
+        const std::string k = sign > 0 ? "y_up" : "y_down";
+        t[k]["grasps"] = r.grasps_by_sign.count(sign) ? r.grasps_by_sign.at(sign) : 0;
+        t[k]["tag_visible"] = r.visible_by_sign.count(sign) ? r.visible_by_sign.at(sign) : 0;
+        t[k]["tag_angle_median_deg"] = Number(median(sign > 0 ? r.angles_up_deg : r.angles_down_deg));
+      }
     }
     j["tables"].push_back(t);
   }
@@ -321,9 +331,15 @@ int RunStudy(const StudyFlags& f) {
                   r.grasps_per_tilt_deg.count(15) ? r.grasps_per_tilt_deg.at(15) : 0,
                   r.grasps_per_tilt_deg.count(30) ? r.grasps_per_tilt_deg.at(30) : 0);
     if (!f.no_visibility)
-      std::printf("  tag wholly visible (head pointed at it) in %d of %d grasps (%.0f %%); %d cells with a visible grasp; head cannot point: %d; tag normal vs camera ray median %.0f deg\n",
+      std::printf("  tag wholly visible (head pointed at it) in %d of %d grasps (%.0f %%); %d cells with a visible grasp; head at a limit (nearest pose used): %d; tag normal vs camera ray median %.0f deg\n",
                   r.visible, r.grasps, r.grasps ? 100.0 * r.visible / r.grasps : 0.0, r.visible_cells,
                   r.head_unreachable, median(r.angles_deg));
+    if (!f.no_visibility) {
+      auto at = [](const std::map<int, int>& m, int k) { return m.count(k) ? m.at(k) : 0; };
+      std::printf("  grasp_frame +y up: %d grasps, tag visible in %d, angle median %.0f deg; +y down: %d grasps, visible in %d, median %.0f deg\n",
+                  at(r.grasps_by_sign, 1), at(r.visible_by_sign, 1), median(r.angles_up_deg),
+                  at(r.grasps_by_sign, -1), at(r.visible_by_sign, -1), median(r.angles_down_deg));
+    }
     std::vector<std::pair<int, std::string>> top;
     for (const auto& [pair, n] : r.blocking_pairs) top.push_back({n, pair});
     std::sort(top.rbegin(), top.rend());

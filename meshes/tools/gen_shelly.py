@@ -215,7 +215,7 @@ PLATE_NEAR_EDGE = 40.0
 # Tilt of the plate's normal from grasp_frame's +y towards -z (back towards the wrist, where
 # the head camera is in most side grasps), degrees; the plate turns about its near edge.
 # --plate-tilt-deg overrides it (for studies: `shelly study grasp --urdf` on the result).
-PLATE_TILT_DEG = 0.0
+PLATE_TILT_DEG = 0.0  # see the plate's TREE entry for the study of 20 deg
 
 TREE = [
     ("base_trans", "base_link", None, (0, 0, 0), (0, 0, 0), None),
@@ -246,8 +246,14 @@ TREE = [
     #   wrist-2 motor's box (|x| <= 20.1, z <= 12 mm in the wrist-2 frame), which a point can
     #   only enter when z <= 20.1 sin q + 12 cos q <= 23.3 mm. tests/collision/hand_test.cpp
     #   samples the wrist joints densely with exhaustive FCL.
-    # - tilted by PLATE_TILT_DEG about its near edge (its outer face's near edge stays at
-    #   y = 16, z = PLATE_NEAR_EDGE).
+    # - flat (PLATE_TILT_DEG = 0). A tilt about its near edge (--plate-tilt-deg) was studied:
+    #   `shelly study grasp` at the 0.70 m table, over the 297 collision-free side grasps with
+    #   grasp_frame +y up, found the whole tag in view of the head (pointed at it) in 243
+    #   (82 %) flat, median 55 deg between the tag's normal and the camera ray, and in 296
+    #   (99.7 %) tilted 20 deg back towards the wrist, median 38 deg; but perception's tabletop
+    #   simulator (tag presented to the camera by IK) then finds no frame with the tag in view
+    #   in seeds 1-40, against 7 of seeds 1-12 flat (3 of 12 before the move). Grasps with +y
+    #   down (665 of 962) turn the plate away from the camera either way.
     ("hand_tag_plate", "rightWrist2_link", None, "PLATE_ORIGIN", "PLATE_ROTATION", None),
     # Left arm (5 DOF). The facts give no tip transform: we assume the tray frame 120 mm
     # beyond the forearm joint along its axis.

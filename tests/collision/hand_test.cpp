@@ -144,7 +144,7 @@ TEST(TagPlateTest, NeverTouchesTheWristOrForearmWithinTheJointLimits) {
   const double w1_lo = chain.lower_limits()[w1], w1_hi = chain.upper_limits()[w1];
   Eigen::VectorXd q = chain.home();
   // Largest distance of a plate point from the wrist-2 axis, and from the wrist-1 axis.
-  const double r2 = 0.135, r1 = 0.20;
+  const double r2 = 0.145, r1 = 0.20;
   {  // rightWrist1_link: rightWrist2 every 1 mrad.
     const int body = rig.Body("rightWrist1_link");
     const int n = static_cast<int>(std::ceil((w2_hi - w2_lo) / 0.001));

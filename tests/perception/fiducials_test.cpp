@@ -266,11 +266,15 @@ TEST(HandPoseFromTagTest, SimulatedFrameGivesTheHandWithinThreeMillimetres) {
   EXPECT_LT(Eigen::AngleAxisd(X_WH.linear() * truth.linear().transpose()).angle(), 0.03);
   EXPECT_THROW(HandPoseFromTag(model, f.frame.X_WC, dets[0].X_CT, "hand_tag", "rightElbow_link"),
                PerceptionError);
-  // This frame's tag is found only by the decimated fallback pass: no quad at full resolution.
-  EXPECT_EQ(dets[0].quad_decimate, 2.0f);
+  // Since issue 10 moved the tag plate (40 mm up the hand) this frame's tag is found by the
+  // first, full-resolution pass (it needed the decimated fallback before); the fallback pass
+  // then does not run, and without it the same tag is found.
+  EXPECT_EQ(dets[0].quad_decimate, 1.0f);
   TagDetectorOptions no_fallback;
   no_fallback.fallback_quad_decimate = 0;
-  EXPECT_TRUE(DetectTags(f.frame.color_bgr, f.frame.intrinsics, no_fallback).empty());
+  const auto plain = DetectTags(f.frame.color_bgr, f.frame.intrinsics, no_fallback);
+  ASSERT_EQ(plain.size(), 1u);
+  EXPECT_TRUE(plain[0].X_CT.isApprox(dets[0].X_CT, 1e-12));
 }
 
 TEST(RgbdIoTest, DepthRoundTripAndErrorsNameTheFile) {

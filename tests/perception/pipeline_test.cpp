@@ -95,8 +95,10 @@ TEST_F(PipelineTest, SelfFilterRemovesTheArmAndKeepsTheTableWithBacklashAndMisca
   EXPECT_LT(worst, 0.01);
   EXPECT_GT(worst_thin, 0.01);
   // What goes of the table is what the padded arm (2 cm, 2 px) covers in front of it: measured
-  // 3.9 % of the table's pixels, 55 % of those within 40 px of the arm (the padding alone is
-  // 17 px at 0.6 m).
+  // 8.4 % of the table's pixels, 60 % of those within 40 px of the arm (the padding alone is
+  // 17 px at 0.6 m). It was 3.9 % / 55 % before issue 10 moved the tag plate: the simulator now
+  // finds the tag in view in more frames (7 of seeds 1-12, was 3), holding the arm in front of
+  // the table more often; the leak, the self-filter's own figure, stays 0.
   const double dropped = 1.0 - static_cast<double>(kept) / table,
                band_dropped = 1.0 - static_cast<double>(band_kept) / band;
   std::printf(
@@ -104,7 +106,7 @@ TEST_F(PipelineTest, SelfFilterRemovesTheArmAndKeepsTheTableWithBacklashAndMisca
       "of the robot %.2f %%\n",
       100.0 * leaked / robot, 100 * worst, 100 * worst_thin, 100 * dropped, bench::kTableBandPx,
       100 * band_dropped);
-  EXPECT_LT(dropped, 0.05);
+  EXPECT_LT(dropped, 0.10);
   EXPECT_LT(band_dropped, 0.60);
 }
 

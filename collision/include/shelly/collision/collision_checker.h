@@ -14,12 +14,14 @@
 // when its version moves.
 //
 // Allocation: Check of a free state, DisplacementBound and CheckMotion of a free motion
-// allocate nothing (counted: operator new and malloc) against the robot, world meshes and
-// OctoMaps. Against world primitives FCL 0.7 itself allocates in its mesh-vs-shape
-// narrowphase, none of it ours: 2 per call that reaches a box, cylinder or sphere (the fit of
-// the shape's bounding volume), plus 2 per mesh triangle it then tests against a box or
-// cylinder (libccd's GJK objects); none for a half-space (tests/collision/no_allocation_test.cpp
-// counts these on FCL alone and shows the checker's count against boxes equals FCL's).
+// allocate nothing (counted: operator new and malloc) against the robot and world meshes.
+// Against world primitives FCL 0.7 itself allocates in its mesh-vs-shape narrowphase, none of
+// it ours: 2 per call that reaches a box, cylinder or sphere (the fit of the shape's bounding
+// volume), plus 2 per mesh triangle it then tests against a box or cylinder (libccd's GJK
+// objects); none for a half-space. Against an OctoMap FCL allocates the same 2 per triangle it
+// tests against an occupied cell's box, when a cell's and a triangle's bounding boxes overlap
+// in a free state (tests/collision/no_allocation_test.cpp counts these on FCL alone and shows
+// the checker's count against boxes and an OctoMap equals FCL's on the same pairs).
 //
 // FCL 0.7 pitfalls handled here: signed distance of penetrating meshes is not reliable
 // (fcl#491), so Distance() reports 0 for a colliding state and the depth comes from the
