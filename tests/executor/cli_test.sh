@@ -116,8 +116,11 @@ expect 0 "free: distance" -- check --chain head
 # --- check, acm ---
 expect 0 "free: distance" -- check
 expect_json 0 'j["in_collision"] is False and j["distance_m"] > 0' -- check --json
-expect 1 "in collision" -- check --config 0,-1.5,0,2.5,0,0,0
-expect_json 1 'j["in_collision"] is True and len(j["pairs"]) > 0' -- check --config 0,-1.5,0,2.5,0,0,0 --json
+# The hand in the chest screen (the elbow folded to 2.5 rad no longer collides since issue 10's
+# arm meshes: 4.5 mm between the upper arm and the forearm).
+expect 1 "in collision" -- check --config 0.47,-0.07,0.74,1.45,0.37,1.51,0.06
+expect_json 1 'j["in_collision"] is True and len(j["pairs"]) > 0' -- check --config 0.47,-0.07,0.74,1.45,0.37,1.51,0.06 --json
+expect 0 "free: distance 0.0045 m between rightShoulder2_link and rightElbow_link" -- check --config 0,-1.5,0,2.5,0,0,0
 expect 3 "cannot open ACM file '/nonexistent.acm'" -- check --acm /nonexistent.acm
 expect 2 "--padding: -1 is outside \[0, 1\] m" -- check --padding -1
 expect 0 "allowed pairs" -- acm --samples 50 --margin 0.01 --out "$tmp/x.acm" --allow rightFinger1_link hand_tag_plate
