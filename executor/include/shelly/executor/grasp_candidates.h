@@ -1,0 +1,229 @@
+// Where to grasp a mug by its handle: a ranked list of side grasps of the handle's outer bar,
+// each with its grasp and pre-grasp configurations, the straight tool-axis approach between
+// them, and a servo pose (the pre-grasp) scored by how well the head camera sees the hand's tag.
+// Model side only: it sees the controller's RobotModel, the collision world the controller
+// believes (through the caller's CollisionChecker) and the perceived mug, never the world robot.
+//
+// The candidates (all in base_link B, metres, radians):
+//   - the grasp frame G (`grasp_frame`, contract of issue 10: origin between the fingertip pads
+//     with the fingers open, +z the approach, +x the closing direction) has its origin on the
+//     outer bar's axis at the handle's mid-height: PerceivedMug::BarAxisPoint_B();
+//   - the approach direction z_G = (cos t cos psi, cos t sin psi, -sin t): tilted down by t (each
+//     of GraspOptions::tilts_rad) at the azimuth psi = handle_direction + pi + alpha, where alpha
+//     (the approach offset) runs from -max_approach_offset_rad to +max_approach_offset_rad in
+//     steps of approach_step_rad: alpha = 0 points at the bar from straight outside the mug, ±90°
+//     along the tangent; x_G = s (-sin psi, cos psi, 0) horizontal (s = ±1: the two ways round
+//     the hand can hold the bar), y_G = z_G × x_G, so the bar lies in G's y-z plane (y_G along
+//     the bar exactly when t = 0, within t of it otherwise);
+//   - the pre-grasp X_BGpre = X_BG · translation(0, 0, -pregrasp_distance_m) (default 0.08 m).
+// Enumeration order (the candidate's `index`): tilts outer, then alpha ascending, then s = +1,
+// -1; tried = their number (3 tilts × 13 offsets × 2 = 78 with the defaults).
+//
+// Each candidate passes, in order (the first failed stage is where it is counted; a candidate
+// with several IK solutions is counted at the furthest stage any of them reached):
+//   1. IK: LmIkSolver POSE6D of grasp_link (deterministic: max_time_s = 0), from the chain's home
+//      and then `ik_seeds - 1` seeds drawn uniformly within the limits by SplitMix64 from
+//      (seed, index): same seed, same list, whatever else is asked;
+//   2. collision at the grasp: CollisionChecker::Check with every contact listed; every contact
+//      must pair a touch link (default the two fingers) with a touch object (default the mug's
+//      objects, AddMugToWorld's names); anything else rejects it. Then the pre-grasp (found by the
+//      tool-axis retreat of step 3) must be free of every contact and at least
+//      min_pregrasp_clearance_m from everything (CollisionChecker::Distance);
+//   3. approach: planning::PlanToolAxisMove retreats -pregrasp_distance_m along z_G from the grasp
+//      configuration (this gives the pre-grasp configuration on the same IK branch), then moves
+//      +pregrasp_distance_m from the pre-grasp: kOk both ways, and the forward move must end
+//      within 1e-3 rad (every joint) of the grasp configuration. Every forward step's joint-space
+//      motion is checked at states no body point moves more than approach_check_step_m apart
+//      (CollisionChecker::DisplacementBound), each with the contact rule of stage 2 (the fingers
+//      may touch the mug on the way in, nothing else may);
+//   4. visibility from the head camera at the pre-grasp (the servo pose): head_yaw and
+//      head_pitch turned (Newton on the tag centre's pixel, within their limits, never beyond)
+//      so that the tag's centre is at the image centre; then the tag (the black square,
+//      tag_size_m, on `tag_link`'s z = 0 face, z out of the face) must be fully inside the image
+//      with image_margin_px to spare, its normal within max_view_angle_rad of the ray to the
+//      camera, and at least min_visible_fraction of the pixels inside its projected square must
+//      show `tag_plate_link` in a render of the model robot (perception's renderer labels, over
+//      the tag's bounding box only): the arm hides nothing. Scene objects are not rendered (an
+//      object between the head and the hand is not detected here).
+// The survivors are ranked by score = cos(view angle) · visible fraction (1: the tag faces the
+// camera, fully seen), ties in enumeration order.
+//
+// With no survivor the status is kNotGraspable, with the counts per stage and a reason naming
+// the stage that stopped most candidates (and the most frequent colliding pair): decided before
+// any motion. Bad input (a non-finite or non-positive mug field, a checker over another chain, a
+// bad option) is kInvalidInput naming the field; a model without grasp_link, camera_link,
+// tag_link or tag_plate_link throws ik::ModelError at construction.
+//
+// Thread safety: one GraspCandidateFinder per thread (it owns an IK solver). Find does not
+// modify the checker or its world; it uses one checker Context of its own per call.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "shelly/ik/robot_model.h"
+#include "shelly/perception/camera.h"
+
+namespace shelly::collision {
+class CollisionChecker;
+class World;
+}  // namespace shelly::collision
+namespace shelly::perception {
+struct Tabletop;
+}  // namespace shelly::perception
+
+namespace shelly::executor {
+
+/// The mug as perception reports it (perception::Tabletop's fields) plus the handle's shape,
+/// which perception does not measure (defaults: perception's simulated mug, issue 10's contract).
+struct PerceivedMug {
+  Eigen::Vector3d center_B = Eigen::Vector3d::Zero();  ///< the body cylinder's centre (half height)
+  double radius_m = 0.04;                              ///< > 0
+  double height_m = 0.10;                              ///< > 0
+  double handle_direction_rad = 0.0;  ///< from the axis to the handle, about +z from +x of B
+  /// Perception's grasp point (the handle loop's centre); only its z is used: the handle's
+  /// mid-height, where the grasp frame's origin goes.
+  Eigen::Vector3d handle_grasp_point_B = Eigen::Vector3d::Zero();
+  double handle_bar_m = 0.012;    ///< > 0: the bars' square section
+  double handle_reach_m = 0.030;  ///< > handle_bar_m: outer face of the outer bar beyond the wall
+  double handle_top_below_rim_m = 0.015;     ///< >= 0: top of the top bar below the rim
+  double handle_bottom_above_base_m = 0.020; ///< >= 0: bottom of the bottom bar above the base
+
+  /// The outer bar's axis at the grasp height: centre + (radius + reach - bar / 2) · u in x-y
+  /// (u = the handle direction), z of handle_grasp_point_B.
+  Eigen::Vector3d BarAxisPoint_B() const;
+  /// Unit vector from the mug's axis towards the handle (horizontal).
+  Eigen::Vector3d HandleDirection_B() const;
+  /// From perception's result. @throws std::invalid_argument unless the cup and its handle
+  /// were found (handle_status kFound), naming what is missing.
+  static PerceivedMug FromTabletop(const perception::Tabletop& tabletop);
+};
+
+/// Names AddMugToWorld gives the mug's objects.
+struct MugObjectNames {
+  std::string body = "mug";                   ///< a cylinder
+  std::string handle_top = "mug_handle_top";  ///< three boxes: top bar, bottom bar, outer bar
+  std::string handle_bottom = "mug_handle_bottom";
+  std::string handle_bar = "mug_handle_bar";
+  std::vector<std::string> all() const { return {body, handle_top, handle_bottom, handle_bar}; }
+};
+
+/// Adds the perceived mug to the controller's world: the body as a cylinder, the handle as
+/// three boxes (its top and bottom bars reaching handle_bar_m / 3 into the wall, so the handle
+/// and the body leave no gap). @throws std::invalid_argument for an invalid mug (as Find).
+void AddMugToWorld(const PerceivedMug& mug, collision::World* world,
+                   const MugObjectNames& names = {});
+
+struct GraspOptions {
+  std::string grasp_link = "grasp_frame";  ///< the link whose pose is the grasp
+  /// The grasp frame G in grasp_link L (identity: the link itself is the grasp frame).
+  Eigen::Isometry3d X_LG = Eigen::Isometry3d::Identity();
+  std::vector<double> tilts_rad = {0.0, 0.2617993877991494, 0.5235987755982988};  ///< in [0, pi/2)
+  double approach_step_rad = 0.2617993877991494;         ///< > 0: 15°
+  double max_approach_offset_rad = 1.5707963267948966;   ///< in [0, pi/2]: 90° includes tangents
+  bool both_senses = true;                               ///< s = -1 too
+  double pregrasp_distance_m = 0.08;                     ///< > 0, <= 0.5
+  double approach_step_m = 0.005;                        ///< > 0: PlanToolAxisMove's step
+  double max_joint_jump_rad = 0.1;                       ///< > 0: per tool-axis step
+  double approach_check_step_m = 0.005;                  ///< > 0: dense check of the approach
+  double min_pregrasp_clearance_m = 0.005;               ///< >= 0
+  int ik_seeds = 3;                                      ///< >= 1: home + random seeds
+  int ik_max_iterations = 600;                           ///< >= 1 per solve
+  std::uint64_t seed = 1;                                ///< the random IK seeds
+  std::vector<std::string> touch_links = {"rightFinger1_link", "rightFinger2_link"};
+  std::vector<std::string> touch_objects = MugObjectNames().all();
+  // Visibility of the tag at the servo pose.
+  bool require_visible_tag = true;  ///< false: stage 4 scores but never rejects
+  std::string camera_link = "rgbd_optical_frame";
+  std::string head_yaw_joint = "head_yaw_joint", head_pitch_joint = "head_pitch_joint";
+  std::string tag_link = "hand_tag", tag_plate_link = "hand_tag_plate";
+  double tag_size_m = 0.070;                        ///< > 0: the black square's side
+  perception::Intrinsics intrinsics;                ///< the model's camera (640 × 480)
+  double image_margin_px = 4.0;                     ///< >= 0
+  double max_view_angle_rad = 1.0471975511965976;   ///< in (0, pi/2]: 60°
+  double min_visible_fraction = 0.99;               ///< in [0, 1]
+  /// Joints outside the arm and the head (left arm, fingers) for FK and rendering, size
+  /// model.num_positions(); empty: the model's home. The arm's and head's entries are ignored.
+  Eigen::VectorXd q_model_rest;
+};
+
+enum class GraspStatus {
+  kOk = 0,            ///< at least one candidate
+  kNotGraspable = 1,  ///< none survived: see counts and reason
+  kInvalidInput = 2,  ///< see message: which field and why
+};
+const char* ToString(GraspStatus status);
+
+/// Where each stage stopped candidates (GraspCandidatesResult::rejected).
+struct GraspRejections {
+  int ik = 0;             ///< no converged IK solution
+  int ik_unreachable = 0; ///< of those, every solve said kUnreachable (beyond the arm's reach)
+  int collision = 0;      ///< grasp or pre-grasp in collision, or the pre-grasp too close
+  int approach = 0;       ///< retreat, approach or the approach's dense check failed
+  int visibility = 0;     ///< the tag not fully seen, too oblique or hidden by the arm
+};
+
+struct GraspCandidate {
+  int index = 0;                      ///< enumeration order (see the top of the file)
+  double tilt_rad = 0.0;              ///< t
+  double approach_offset_rad = 0.0;   ///< alpha: 0 straight at the bar from outside, ±pi/2 tangent
+  double approach_yaw_rad = 0.0;      ///< psi, in (-pi, pi]
+  int sense = 1;                      ///< s
+  Eigen::Isometry3d X_BG = Eigen::Isometry3d::Identity();     ///< the grasp
+  Eigen::Isometry3d X_BGpre = Eigen::Isometry3d::Identity();  ///< the pre-grasp (servo pose)
+  Eigen::VectorXd q_grasp;     ///< the arm (CollisionChecker::chain() order), radians
+  Eigen::VectorXd q_pregrasp;  ///< likewise
+  std::vector<Eigen::VectorXd> approach;  ///< PlanToolAxisMove's waypoints, q_pregrasp first
+  int ik_seed = 0;                        ///< which seed gave q_grasp (0: home)
+  double pregrasp_clearance_m = 0.0;      ///< CollisionChecker::Distance at q_pregrasp
+  // The servo pose's view of the tag.
+  double head_yaw_rad = 0.0, head_pitch_rad = 0.0;  ///< within their limits
+  Eigen::Isometry3d X_BC = Eigen::Isometry3d::Identity();  ///< camera (optical frame)
+  Eigen::Isometry3d X_BTag = Eigen::Isometry3d::Identity();
+  double tag_distance_m = 0.0;
+  double view_angle_rad = 0.0;   ///< tag normal vs the ray from the tag to the camera
+  bool tag_in_image = false;     ///< all four corners inside the image with the margin
+  double visible_fraction = 0.0; ///< of the tag's pixels showing the plate (0 if not in image)
+  Eigen::Vector2d tag_center_px = Eigen::Vector2d::Zero();
+  double score = 0.0;            ///< cos(view angle) · visible fraction
+};
+
+struct GraspCandidatesResult {
+  GraspStatus status = GraspStatus::kInvalidInput;
+  std::string message;  ///< kInvalidInput: the field; kNotGraspable: the reason with numbers
+  std::vector<GraspCandidate> candidates;  ///< best first
+  int tried = 0;
+  GraspRejections rejected;
+  int ik_solves = 0;          ///< LmIkSolver::Solve calls for the grasp poses
+  double time_s = 0.0;        ///< wall-clock time of Find
+};
+
+class GraspCandidateFinder {
+ public:
+  /// Keeps copies of the chains (base_link to grasp_link and to camera_link) and the robot's
+  /// render meshes. @throws ik::ModelError for a link or joint the model lacks;
+  /// perception::PerceptionError / collision::CollisionError for a missing mesh;
+  /// std::invalid_argument for a bad option (naming it).
+  GraspCandidateFinder(const ik::RobotModel& model, GraspOptions options = {});
+  ~GraspCandidateFinder();
+  GraspCandidateFinder(GraspCandidateFinder&&) noexcept;
+
+  const GraspOptions& options() const;
+
+  /// The ranked candidates for `mug` against `checker`'s world (which should hold the mug:
+  /// AddMugToWorld). The checker's chain must have the arm joints of base_link -> grasp_link,
+  /// in that order (its tip may differ, e.g. grabPositionHandR). Never throws for bad input.
+  GraspCandidatesResult Find(const PerceivedMug& mug, const collision::CollisionChecker& checker);
+
+  /// The grasp frame's pose for an arm configuration (chain order), by FK.
+  Eigen::Isometry3d GraspPose(const Eigen::VectorXd& q_arm) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace shelly::executor
