@@ -22,3 +22,7 @@ shelly_add_test(bench_report_test SOURCES bench_report_test.cpp
 # The arm back-end, the simulated Shelly and trajectory execution (label executor).
 shelly_add_test(executor_test SOURCES simulated_shelly_test.cpp execute_test.cpp
                 LIBS shelly_executor LABEL executor)
+
+# Grasp candidates for a mug handle (label executor).
+shelly_add_test(grasp_candidates_test SOURCES grasp_candidates_test.cpp
+                LIBS shelly_executor LABEL executor)

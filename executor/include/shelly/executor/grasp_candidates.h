@@ -21,9 +21,11 @@
 //
 // Each candidate passes, in order (the first failed stage is where it is counted; a candidate
 // with several IK solutions is counted at the furthest stage any of them reached):
-//   1. IK: LmIkSolver POSE6D of grasp_link (deterministic: max_time_s = 0), from the chain's home
-//      and then `ik_seeds - 1` seeds drawn uniformly within the limits by SplitMix64 from
-//      (seed, index): same seed, same list, whatever else is asked;
+//   1. IK: LmIkSolver POSE6D of grasp_link (deterministic: max_time_s = 0, ik_max_iterations,
+//      its own seeded restarts), first from the chain's home: a pose that solve does not reach
+//      is rejected by IK. A reached pose whose solution fails a later stage is solved again from
+//      up to `ik_seeds - 1` seeds drawn uniformly within the limits by SplitMix64 from
+//      (seed, index), for another branch: same seed, same list, whatever else is asked;
 //   2. collision at the grasp: CollisionChecker::Check with every contact listed; every contact
 //      must pair a touch link (default the two fingers) with a touch object (default the mug's
 //      objects, AddMugToWorld's names); anything else rejects it. Then the pre-grasp (found by the
@@ -39,9 +41,9 @@
 //   4. visibility from the head camera at the pre-grasp (the servo pose): head_yaw and
 //      head_pitch turned (Newton on the tag centre's pixel, within their limits, never beyond)
 //      so that the tag's centre is at the image centre; then the tag (the black square,
-//      tag_size_m, on `tag_link`'s z = 0 face, z out of the face) must be fully inside the image
-//      with image_margin_px to spare, its normal within max_view_angle_rad of the ray to the
-//      camera, and at least min_visible_fraction of the pixels inside its projected square must
+//      tag_size_m, on `tag_link`'s z = 0 plane, outward normal tag_normal_T) must be fully inside
+//      the image with image_margin_px to spare, its normal within max_view_angle_rad of the ray
+//      to the camera, and at least min_visible_fraction of the pixels inside its projected square must
 //      show `tag_plate_link` in a render of the model robot (perception's renderer labels, over
 //      the tag's bounding box only): the arm hides nothing. Scene objects are not rendered (an
 //      object between the head and the hand is not detected here).
@@ -130,8 +132,8 @@ struct GraspOptions {
   double max_joint_jump_rad = 0.1;                       ///< > 0: per tool-axis step
   double approach_check_step_m = 0.005;                  ///< > 0: dense check of the approach
   double min_pregrasp_clearance_m = 0.005;               ///< >= 0
-  int ik_seeds = 3;                                      ///< >= 1: home + random seeds
-  int ik_max_iterations = 600;                           ///< >= 1 per solve
+  int ik_seeds = 4;                                      ///< >= 1: home + random seeds
+  int ik_max_iterations = 200;                           ///< >= 1 per solve
   std::uint64_t seed = 1;                                ///< the random IK seeds
   std::vector<std::string> touch_links = {"rightFinger1_link", "rightFinger2_link"};
   std::vector<std::string> touch_objects = MugObjectNames().all();
@@ -140,6 +142,10 @@ struct GraspOptions {
   std::string camera_link = "rgbd_optical_frame";
   std::string head_yaw_joint = "head_yaw_joint", head_pitch_joint = "head_pitch_joint";
   std::string tag_link = "hand_tag", tag_plate_link = "hand_tag_plate";
+  /// The tag face's outward normal in tag_link's frame (unit). Default -z: perception's tag
+  /// frame (fiducials.h, libapriltag's convention) has z INTO the tag, and the shipped URDF's
+  /// hand_tag follows it (tested: a camera on its -z side sees the plate, on +z the wrist).
+  Eigen::Vector3d tag_normal_T = -Eigen::Vector3d::UnitZ();
   double tag_size_m = 0.070;                        ///< > 0: the black square's side
   perception::Intrinsics intrinsics;                ///< the model's camera (640 × 480)
   double image_margin_px = 4.0;                     ///< >= 0
@@ -181,10 +187,13 @@ struct GraspCandidate {
   double pregrasp_clearance_m = 0.0;      ///< CollisionChecker::Distance at q_pregrasp
   // The servo pose's view of the tag.
   double head_yaw_rad = 0.0, head_pitch_rad = 0.0;  ///< within their limits
+  /// The head's pointing converged: the tag's centre within 1e-6 rad of the optical axis
+  /// (false: a head joint stopped at its limit, or the tag was behind the camera's plane).
+  bool head_centred = false;
   Eigen::Isometry3d X_BC = Eigen::Isometry3d::Identity();  ///< camera (optical frame)
   Eigen::Isometry3d X_BTag = Eigen::Isometry3d::Identity();
   double tag_distance_m = 0.0;
-  double view_angle_rad = 0.0;   ///< tag normal vs the ray from the tag to the camera
+  double view_angle_rad = 0.0;   ///< tag face's outward normal vs the ray from it to the camera
   bool tag_in_image = false;     ///< all four corners inside the image with the margin
   double visible_fraction = 0.0; ///< of the tag's pixels showing the plate (0 if not in image)
   Eigen::Vector2d tag_center_px = Eigen::Vector2d::Zero();
@@ -220,6 +229,13 @@ class GraspCandidateFinder {
 
   /// The grasp frame's pose for an arm configuration (chain order), by FK.
   Eigen::Isometry3d GraspPose(const Eigen::VectorXd& q_arm) const;
+
+  /// Stage 4 alone for an arm configuration (chain order, size 7): the head angles, camera and
+  /// tag poses and the view fields of GraspCandidate (head_yaw_rad ... score); the other
+  /// fields are left as they are in the returned value's defaults.
+  GraspCandidate ViewAt(const Eigen::VectorXd& q_arm);
+  /// Whether ViewAt's fields pass stage 4 (in image, angle, visible fraction).
+  bool TagVisible(const GraspCandidate& view) const;
 
  private:
   struct Impl;

@@ -1,0 +1,445 @@
+// Grasp candidates for a mug handle: known answers on a clear case, an unreachable mug, a
+// handle facing away, every candidate re-checked independently (exhaustive collision check,
+// FK), determinism, bad input.
+#include "shelly/executor/grasp_candidates.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "shelly/collision/allowed_collision_matrix.h"
+#include "shelly/collision/collision_checker.h"
+#include "shelly/collision/world.h"
+#include "shelly/ik/kinematic_chain.h"
+#include "shelly/ik/lm_ik.h"
+#include "shelly/ik/random.h"
+#include "shelly/perception/renderer.h"
+#include "shelly/perception/simulated_camera.h"
+#include "shelly_paths.h"
+
+namespace shelly::executor {
+namespace {
+
+constexpr double kDeg = 3.14159265358979323846 / 180;
+
+const ik::RobotModel& Model() {
+  static const ik::RobotModel model = ik::RobotModel::FromUrdfFile(SHELLY_URDF);
+  return model;
+}
+std::shared_ptr<const collision::RobotGeometry> Geometry() {
+  static const auto g =
+      std::make_shared<const collision::RobotGeometry>(collision::RobotGeometry::Load(Model()));
+  return g;
+}
+
+GraspOptions Options() { return GraspOptions(); }
+
+// A 0.70 m table (top 0.60 x 0.80 m, 3 cm thick, centred at x 0.55, y -0.15) and the mug on it.
+struct Scene {
+  collision::World world;
+  std::unique_ptr<collision::CollisionChecker> checker;
+  PerceivedMug mug;
+};
+
+PerceivedMug Mug(double x, double y, double handle_deg, double table_m = 0.70) {
+  PerceivedMug m;
+  m.radius_m = 0.04;
+  m.height_m = 0.10;
+  m.center_B = Eigen::Vector3d(x, y, table_m + 0.5 * m.height_m);
+  m.handle_direction_rad = handle_deg * kDeg;
+  m.handle_grasp_point_B =
+      m.center_B + (m.radius_m + 0.5 * m.handle_reach_m) * m.HandleDirection_B() +
+      Eigen::Vector3d(0, 0, 0.5 * (m.handle_bottom_above_base_m - m.handle_top_below_rim_m));
+  return m;
+}
+
+std::unique_ptr<Scene> MakeScene(const PerceivedMug& mug, double table_m = 0.70) {
+  auto s = std::make_unique<Scene>();
+  s->mug = mug;
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.translation() = Eigen::Vector3d(0.55, -0.15, table_m - 0.015);
+  s->world.AddBox("table", Eigen::Vector3d(0.60, 0.80, 0.03), X);
+  AddMugToWorld(mug, &s->world);
+  s->checker = std::make_unique<collision::CollisionChecker>(
+      Model(), Geometry(), collision::AllowedCollisionMatrix::Load(test::ShippedAcmPath(), &Model()),
+      &s->world);
+  return s;
+}
+
+
+// The arm's joints in the checker's (and the finder's) order.
+const ik::KinematicChain& Arm() {
+  static const ik::KinematicChain arm(Model(), "base_link", "grasp_frame");
+  return arm;
+}
+
+// The robot at an arm configuration (other joints at home, head as given), rendered through
+// the full 640 x 480 image: the fraction of pixel centres inside the tag's projected square
+// that show the tag plate (an independent count: the finder renders only the tag's box).
+double FullFrameVisibleFraction(const GraspCandidate& v, const Eigen::VectorXd& q_arm) {
+  Eigen::VectorXd q = Model().home_configuration();
+  for (int i = 0; i < Arm().num_joints(); ++i) q[Arm().model_q_indices()[i]] = q_arm[i];
+  static const ik::KinematicChain head(Model(), "base_link", "rgbd_optical_frame");
+  q[head.model_q_indices()[0]] = v.head_yaw_rad;  // head_yaw_joint, then head_pitch_joint
+  q[head.model_q_indices()[1]] = v.head_pitch_rad;
+  std::vector<Eigen::Isometry3d> X;
+  Model().ForwardKinematicsAllLinks(q, &X);
+  static const auto robot = perception::RobotRenderModel::Load(Model());
+  std::vector<perception::RenderInstance> instances;
+  robot.AppendInstances(X, &instances);
+  const perception::Intrinsics K;
+  const perception::RenderImages img = perception::Render(instances, K, v.X_BC);
+  const int plate = perception::kRobotLabelBase + Model().link_index("hand_tag_plate");
+  const Eigen::Isometry3d X_CT = v.X_BC.inverse() * X[Model().link_index("hand_tag")];
+  const double h = 0.035;
+  Eigen::Vector2d c[4];
+  const Eigen::Vector3d corners[4] = {{-h, -h, 0}, {h, -h, 0}, {h, h, 0}, {-h, h, 0}};
+  for (int i = 0; i < 4; ++i) c[i] = K.Project(X_CT * corners[i]);
+  int total = 0, seen = 0;
+  for (int y = 0; y < K.height; ++y)
+    for (int x = 0; x < K.width; ++x) {
+      bool pos = true, neg = true;
+      for (int i = 0; i < 4; ++i) {
+        const Eigen::Vector2d e = c[(i + 1) % 4] - c[i], w = Eigen::Vector2d(x, y) - c[i];
+        const double cross = e.x() * w.y() - e.y() * w.x();
+        pos = pos && cross >= 0;
+        neg = neg && cross <= 0;
+      }
+      if (!pos && !neg) continue;
+      ++total;
+      seen += img.label.at<int>(y, x) == plate;
+    }
+  return total > 0 ? static_cast<double>(seen) / total : 0.0;
+}
+
+// Every returned candidate re-checked without the finder's code: FK of an independent chain,
+// the contract's geometry, the exhaustive collision check (world without the mug: nothing may
+// touch; world with the mug: only the fingers may touch it), the approach densely.
+void RecheckCandidates(const GraspCandidatesResult& r, const PerceivedMug& mug,
+                       const GraspOptions& o, Scene* s) {
+  SCOPED_TRACE(r.message);
+  const ik::KinematicChain arm(Model(), "base_link", "grasp_frame");
+  collision::World table_only;
+  for (const auto& obj : s->world.objects())
+    if (obj.name == "table") table_only.AddBox("table", Eigen::Vector3d(0.60, 0.80, 0.03), obj.X_PO);
+  const collision::CollisionChecker no_mug(
+      Model(), Geometry(), collision::AllowedCollisionMatrix::Load(test::ShippedAcmPath(), &Model()),
+      &table_only);
+  auto ctx_free = no_mug.MakeContext();
+  auto ctx_mug = s->checker->MakeContext();
+  const Eigen::Vector3d p_bar = mug.BarAxisPoint_B(), u = mug.HandleDirection_B();
+  // Only the fingers may touch the mug's objects.
+  auto only_fingers_touch_mug = [&](const Eigen::VectorXd& q) {
+    s->checker->CheckExhaustive(q, &ctx_mug);
+    const int n = s->checker->num_bodies(ctx_mug);
+    for (int i = 0; i < n; ++i) {
+      const std::string a = s->checker->body_name(i, ctx_mug);
+      if (a.rfind("rightFinger", 0) == 0 || a == "table" || a.rfind("mug", 0) == 0) continue;
+      for (int j = 0; j < n; ++j) {
+        const std::string b = s->checker->body_name(j, ctx_mug);
+        if (b.rfind("mug", 0) != 0 || i == j) continue;
+        if (s->checker->PairInCollision(i, j, &ctx_mug)) return a + " touches " + b;
+      }
+    }
+    return std::string();
+  };
+  for (const GraspCandidate& c : r.candidates) {
+    SCOPED_TRACE("candidate " + std::to_string(c.index));
+    for (const Eigen::VectorXd* q : {&c.q_grasp, &c.q_pregrasp}) {
+      ASSERT_EQ(q->size(), 7);
+      EXPECT_TRUE((q->array() >= arm.lower_limits().array()).all());
+      EXPECT_TRUE((q->array() <= arm.upper_limits().array()).all());
+    }
+    const Eigen::Isometry3d X_BG = arm.TipPose(c.q_grasp);
+    EXPECT_LT((X_BG.translation() - p_bar).norm(), 1e-4);  // on the bar's axis, mid-height
+    EXPECT_LT((X_BG.translation() - c.X_BG.translation()).norm(), 1e-5);
+    EXPECT_LT(Eigen::AngleAxisd(X_BG.linear().transpose() * c.X_BG.linear()).angle(), 1e-5);
+    const Eigen::Vector3d x = X_BG.linear().col(0), y = X_BG.linear().col(1), z = X_BG.linear().col(2);
+    EXPECT_NEAR(x.z(), 0.0, 1e-5);                              // closing direction horizontal
+    EXPECT_NEAR(std::abs(y.z()), std::cos(c.tilt_rad), 1e-5);  // y along the bar (within t)
+    EXPECT_NEAR(-z.z(), std::sin(c.tilt_rad), 1e-5);           // tilted down by t
+    EXPECT_LE(c.tilt_rad, 30 * kDeg + 1e-12);
+    EXPECT_GE(-u.dot(z), -1e-5);  // from outside the mug or along the tangent
+    const Eigen::Isometry3d X_BGpre = arm.TipPose(c.q_pregrasp);
+    EXPECT_LT((X_BGpre.translation() - (p_bar - o.pregrasp_distance_m * z)).norm(), 1e-4);
+    EXPECT_LT(Eigen::AngleAxisd(X_BGpre.linear().transpose() * X_BG.linear()).angle(), 1e-4);
+    // Nothing touches anything at the pre-grasp; at the grasp and along the approach only the
+    // fingers touch, and only the mug.
+    EXPECT_FALSE(s->checker->CheckExhaustive(c.q_pregrasp, &ctx_mug).in_collision);
+    ASSERT_GE(c.approach.size(), 2u);
+    EXPECT_EQ(c.approach.front(), c.q_pregrasp);
+    EXPECT_LT((c.approach.back() - c.q_grasp).cwiseAbs().maxCoeff(), 1e-3);
+    for (size_t w = 1; w < c.approach.size(); ++w) {
+      const Eigen::VectorXd &qa = c.approach[w - 1], &qb = c.approach[w];
+      const double bound = no_mug.DisplacementBound(qa, qb, &ctx_free);
+      const int n = std::max(1, static_cast<int>(std::ceil(bound / 0.002)));
+      for (int k = 0; k <= n; ++k) {
+        const Eigen::VectorXd q = qa + (qb - qa) * (static_cast<double>(k) / n);
+        ASSERT_FALSE(no_mug.CheckExhaustive(q, &ctx_free).in_collision) << "waypoint " << w;
+        ASSERT_EQ(only_fingers_touch_mug(q), "") << "waypoint " << w;
+        // The tool stays on the approach line.
+        const Eigen::Vector3d d = arm.TipPose(q).translation() - p_bar;
+        ASSERT_LT((d - d.dot(z) * z).norm(), 1.5e-3);
+      }
+    }
+    EXPECT_FALSE(no_mug.CheckExhaustive(c.q_grasp, &ctx_free).in_collision);
+    EXPECT_EQ(only_fingers_touch_mug(c.q_grasp), "");
+  }
+}
+
+// The clear case: the mug straight ahead on the right (x 0.45, y -0.25) with its handle
+// pointing back at the robot. The shipped hand's plate faces the floor in every grasp found
+// (the tag-visibility test below), so the geometry is checked with visibility scored, not
+// required.
+TEST(GraspCandidates, ClearCaseFindsGraspsOnTheBarAxis) {
+  GraspOptions o = Options();
+  o.require_visible_tag = false;
+  GraspCandidateFinder finder(Model(), o);
+  const auto s = MakeScene(Mug(0.45, -0.25, -180));
+  const GraspCandidatesResult r = finder.Find(s->mug, *s->checker);
+  ASSERT_EQ(r.status, GraspStatus::kOk) << r.message;
+  EXPECT_EQ(r.tried, 78);
+  EXPECT_EQ(r.tried, static_cast<int>(r.candidates.size()) + r.rejected.ik + r.rejected.collision +
+                         r.rejected.approach + r.rejected.visibility);
+  EXPECT_EQ(r.rejected.visibility, 0);
+  RecheckCandidates(r, s->mug, o, s.get());
+  for (size_t i = 1; i < r.candidates.size(); ++i)
+    EXPECT_GE(r.candidates[i - 1].score, r.candidates[i].score);
+}
+
+// The same mug with the tag required: what the shipped hand gives (the plate on the far side
+// of the hand from the grasp's +y; the one sense the arm reaches turns it to the floor).
+TEST(GraspCandidates, ShippedHandHidesItsTagInTheClearCase) {
+  GraspCandidateFinder finder(Model(), Options());
+  const auto s = MakeScene(Mug(0.45, -0.25, -180));
+  const GraspCandidatesResult r = finder.Find(s->mug, *s->checker);
+  RecheckCandidates(r, s->mug, Options(), s.get());
+  for (const GraspCandidate& c : r.candidates) EXPECT_TRUE(finder.TagVisible(c));
+  if (r.status == GraspStatus::kNotGraspable) {
+    EXPECT_GE(r.rejected.visibility, 1);
+    EXPECT_NE(r.message.find("by tag visibility"), std::string::npos) << r.message;
+  }
+  std::printf("clear case, tag required: %s (%zu candidates; %d by visibility)\n",
+              ToString(r.status), r.candidates.size(), r.rejected.visibility);
+}
+
+TEST(GraspCandidates, UnreachableMugIsNotGraspableBeforeAnyMotion) {
+  GraspCandidateFinder finder(Model(), Options());
+  const auto s = MakeScene(Mug(1.20, -0.17, -180));
+  const GraspCandidatesResult r = finder.Find(s->mug, *s->checker);
+  ASSERT_EQ(r.status, GraspStatus::kNotGraspable);
+  EXPECT_TRUE(r.candidates.empty());
+  EXPECT_EQ(r.tried, 78);
+  EXPECT_EQ(r.rejected.ik, 78);
+  EXPECT_EQ(r.rejected.ik_unreachable, 78);
+  EXPECT_EQ(r.ik_solves, 78);  // one provably-unreachable solve each, no other seeds
+  EXPECT_NE(r.message.find("78 candidates tried"), std::string::npos) << r.message;
+  EXPECT_NE(r.message.find("out of the arm's reach"), std::string::npos) << r.message;
+}
+
+// The handle pointing away from the robot (+x): every approach from outside the mug would come
+// from beyond it, towards the robot; no IK solution reaches any of them.
+TEST(GraspCandidates, HandleFacingAwayIsNotGraspable) {
+  GraspOptions o = Options();
+  o.require_visible_tag = false;
+  GraspCandidateFinder finder(Model(), o);
+  const auto s = MakeScene(Mug(0.45, -0.25, 0));
+  const GraspCandidatesResult r = finder.Find(s->mug, *s->checker);
+  ASSERT_EQ(r.status, GraspStatus::kNotGraspable) << r.candidates.size();
+  EXPECT_EQ(r.rejected.ik, 78);
+  EXPECT_NE(r.message.find("no IK solution"), std::string::npos) << r.message;
+}
+
+TEST(GraspCandidates, SameSeedSameListAndTheSeedReachesTheBranches) {
+  GraspOptions o = Options();
+  o.require_visible_tag = false;
+  const auto s = MakeScene(Mug(0.45, -0.25, -180));
+  GraspCandidateFinder a(Model(), o), b(Model(), o);
+  const GraspCandidatesResult ra = a.Find(s->mug, *s->checker);
+  const GraspCandidatesResult rb = b.Find(s->mug, *s->checker);
+  const GraspCandidatesResult ra2 = a.Find(s->mug, *s->checker);  // the same finder again
+  for (const GraspCandidatesResult* r : {&rb, &ra2}) {
+    ASSERT_EQ(r->candidates.size(), ra.candidates.size());
+    EXPECT_EQ(r->ik_solves, ra.ik_solves);
+    for (size_t i = 0; i < ra.candidates.size(); ++i) {
+      EXPECT_EQ(r->candidates[i].index, ra.candidates[i].index);
+      EXPECT_EQ(r->candidates[i].q_grasp, ra.candidates[i].q_grasp);
+      EXPECT_EQ(r->candidates[i].q_pregrasp, ra.candidates[i].q_pregrasp);
+      EXPECT_EQ(r->candidates[i].head_yaw_rad, ra.candidates[i].head_yaw_rad);
+    }
+  }
+  // Another seed: another, equally valid list.
+  o.seed = 12345;
+  GraspCandidateFinder c(Model(), o);
+  const GraspCandidatesResult rc = c.Find(s->mug, *s->checker);
+  RecheckCandidates(rc, s->mug, o, s.get());
+}
+
+// The tag's convention in the shipped URDF: hand_tag's z points into the plate (perception's
+// convention), so the outward normal is -z, the option's default.
+TEST(GraspCandidates, TagOutwardNormalIsMinusZOfHandTag) {
+  std::vector<Eigen::Isometry3d> X;
+  Model().ForwardKinematicsAllLinks(Model().home_configuration(), &X);
+  const Eigen::Isometry3d X_BT = X[Model().link_index("hand_tag")];
+  const auto robot = perception::RobotRenderModel::Load(Model());
+  std::vector<perception::RenderInstance> instances;
+  robot.AppendInstances(X, &instances);
+  const int plate = perception::kRobotLabelBase + Model().link_index("hand_tag_plate");
+  // A camera 0.3 m out along -z of the tag, looking back at it (its z along the tag's +z).
+  const Eigen::Isometry3d X_BC = X_BT * Eigen::Translation3d(0, 0, -0.3);
+  const auto img = perception::Render(instances, perception::Intrinsics(), X_BC);
+  EXPECT_EQ(img.label.at<int>(240, 320), plate);
+  const Eigen::Isometry3d X_BC2 =
+      X_BT * Eigen::Translation3d(0, 0, 0.3) * Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX());
+  const auto img2 = perception::Render(instances, perception::Intrinsics(), X_BC2);
+  EXPECT_NE(img2.label.at<int>(240, 320), plate);  // from +z: the hand is in front of it
+  EXPECT_EQ(Options().tag_normal_T, -Eigen::Vector3d::UnitZ());
+}
+
+// The view over 200 seeded arm configurations, each quantity recomputed independently: the camera
+// by the head chain's FK at the returned head angles, the tag by the model's FK, the angle
+// from them, the tag centred unless a head joint is at its limit, the visible fraction by a
+// full-frame render; a tag whose back faces the camera is never visible; and some are.
+TEST(GraspCandidates, TagViewAgreesWithIndependentChecks) {
+  GraspCandidateFinder finder(Model(), Options());
+  const ik::KinematicChain head(Model(), "base_link", "rgbd_optical_frame");
+  ASSERT_EQ(head.joint_names()[0], "head_yaw_joint");
+  ik::SplitMix64 rng(5);
+  int in_image = 0, seen = 0, back = 0, centred = 0, not_centred_at_limit = 0;
+  for (int k = 0; k < 200; ++k) {
+    Eigen::VectorXd q = Arm().home();
+    rng.FillWithin(Arm().lower_limits(), Arm().upper_limits(), &q);
+    const GraspCandidate v = finder.ViewAt(q);
+    const double h[2] = {v.head_yaw_rad, v.head_pitch_rad};
+    bool at_limit = false;
+    for (int i = 0; i < 2; ++i) {
+      ASSERT_GE(h[i], head.lower_limits()[i]);
+      ASSERT_LE(h[i], head.upper_limits()[i]);
+      at_limit = at_limit || h[i] - head.lower_limits()[i] < 1e-9 ||
+                 head.upper_limits()[i] - h[i] < 1e-9;
+    }
+    Eigen::VectorXd hv = head.home();
+    hv[0] = h[0];
+    hv[1] = h[1];
+    EXPECT_LT((head.TipPose(hv).matrix() - v.X_BC.matrix()).cwiseAbs().maxCoeff(), 1e-12);
+    Eigen::VectorXd qm = Model().home_configuration();
+    for (int i = 0; i < 7; ++i) qm[Arm().model_q_indices()[i]] = q[i];
+    std::vector<Eigen::Isometry3d> X;
+    Model().ForwardKinematicsAllLinks(qm, &X);
+    const Eigen::Isometry3d& X_BT = X[Model().link_index("hand_tag")];
+    EXPECT_LT((X_BT.matrix() - v.X_BTag.matrix()).cwiseAbs().maxCoeff(), 1e-12);
+    const Eigen::Vector3d to_camera = (v.X_BC.translation() - X_BT.translation()).normalized();
+    const double angle = std::acos(std::clamp(-X_BT.linear().col(2).dot(to_camera), -1.0, 1.0));
+    EXPECT_NEAR(v.view_angle_rad, angle, 1e-9);
+    if (v.head_centred) {
+      ++centred;
+      EXPECT_NEAR(v.tag_center_px.x(), 319.5, 0.01);
+      EXPECT_NEAR(v.tag_center_px.y(), 239.5, 0.01);
+    } else {
+      not_centred_at_limit += at_limit;
+    }
+    if (angle > 0.5 * M_PI) {
+      ++back;
+      EXPECT_FALSE(finder.TagVisible(v));
+    }
+    if (!v.tag_in_image) {
+      EXPECT_EQ(v.visible_fraction, 0.0);
+      EXPECT_FALSE(finder.TagVisible(v));
+      continue;
+    }
+    ++in_image;
+    if (angle < 0.5 * M_PI) {
+      EXPECT_NEAR(v.visible_fraction, FullFrameVisibleFraction(v, q), 0.02) << k;
+    }
+    EXPECT_NEAR(v.score, std::cos(v.view_angle_rad) * v.visible_fraction, 1e-12);
+    EXPECT_EQ(finder.TagVisible(v), v.view_angle_rad <= 60 * kDeg && v.visible_fraction >= 0.99);
+    seen += finder.TagVisible(v);
+  }
+  std::printf("200 random arm configurations: head centred on the tag %d (of the others %d at a "
+              "head limit), tag in image %d, seen whole %d, back to the camera %d\n",
+              centred, not_centred_at_limit, in_image, seen, back);
+  EXPECT_GE(centred, 20);
+  EXPECT_GE(seen, 1);
+  EXPECT_GE(back, 1);
+}
+
+TEST(GraspCandidates, BadInputIsNamed) {
+  GraspCandidateFinder finder(Model(), Options());
+  const auto s = MakeScene(Mug(0.45, -0.25, -180));
+  PerceivedMug m = s->mug;
+  m.radius_m = std::nan("");
+  GraspCandidatesResult r = finder.Find(m, *s->checker);
+  EXPECT_EQ(r.status, GraspStatus::kInvalidInput);
+  EXPECT_NE(r.message.find("radius_m"), std::string::npos) << r.message;
+  m = s->mug;
+  m.handle_reach_m = 0.01;  // not beyond the bar
+  r = finder.Find(m, *s->checker);
+  EXPECT_NE(r.message.find("handle_reach_m"), std::string::npos) << r.message;
+  // A checker over the left arm.
+  collision::CheckerOptions left;
+  left.tip_link = "grabPositionHandL";
+  const collision::CollisionChecker left_checker(
+      Model(), Geometry(), collision::AllowedCollisionMatrix::Load(test::ShippedAcmPath(), &Model()),
+      &s->world, left);
+  r = finder.Find(s->mug, left_checker);
+  EXPECT_EQ(r.status, GraspStatus::kInvalidInput);
+  EXPECT_NE(r.message.find("checker"), std::string::npos) << r.message;
+  GraspOptions o = Options();
+  o.pregrasp_distance_m = -0.08;
+  try {
+    GraspCandidateFinder bad(Model(), o);
+    ADD_FAILURE() << "no throw";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("pregrasp_distance_m"), std::string::npos) << e.what();
+  }
+  o = Options();
+  o.grasp_link = "no_such_link";
+  EXPECT_THROW(GraspCandidateFinder(Model(), o), ik::ModelError);
+  EXPECT_THROW(AddMugToWorld(m, &s->world), std::invalid_argument);
+}
+
+// A grid of mug places and handle directions: the counts add up, every candidate re-checked,
+// and the time per call printed (not asserted: speed goals belong to benchmarks).
+TEST(GraspCandidates, GridInvariantsAndTimePerCall) {
+  GraspOptions o = Options();
+  GraspOptions no_tag = o;
+  no_tag.require_visible_tag = false;
+  GraspCandidateFinder finder(Model(), o), geometric(Model(), no_tag);
+  std::vector<double> times_s;
+  int graspable = 0, geometric_graspable = 0, scenes = 0;
+  for (double x : {0.35, 0.45, 0.55})
+    for (double y : {-0.25, -0.10})
+      for (double hd : {-180.0, -90.0}) {
+        const auto s = MakeScene(Mug(x, y, hd));
+        ++scenes;
+        const GraspCandidatesResult r = finder.Find(s->mug, *s->checker);
+        times_s.push_back(r.time_s);
+        const GraspCandidatesResult g = geometric.Find(s->mug, *s->checker);
+        for (const GraspCandidatesResult* res : {&r, &g}) {
+          EXPECT_EQ(res->tried, static_cast<int>(res->candidates.size()) + res->rejected.ik +
+                                    res->rejected.collision + res->rejected.approach +
+                                    res->rejected.visibility);
+          EXPECT_EQ(res->status == GraspStatus::kOk, !res->candidates.empty());
+        }
+        // Requiring the tag only removes candidates.
+        EXPECT_LE(r.candidates.size(), g.candidates.size());
+        EXPECT_EQ(r.rejected.ik, g.rejected.ik);
+        graspable += r.status == GraspStatus::kOk;
+        geometric_graspable += g.status == GraspStatus::kOk;
+        RecheckCandidates(g, s->mug, no_tag, s.get());
+      }
+  std::sort(times_s.begin(), times_s.end());
+  std::printf("grid of %d scenes: %d graspable with the tag required, %d without; Find median "
+              "%.1f ms, max %.1f ms\n",
+              scenes, graspable, geometric_graspable, 1e3 * times_s[times_s.size() / 2],
+              1e3 * times_s.back());
+}
+
+}  // namespace
+}  // namespace shelly::executor
