@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <ctime>
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -411,14 +412,16 @@ TEST(GraspCandidates, GridInvariantsAndTimePerCall) {
   GraspOptions no_tag = o;
   no_tag.require_visible_tag = false;
   GraspCandidateFinder finder(Model(), o), geometric(Model(), no_tag);
-  std::vector<double> times_s;
+  std::vector<double> times_s, cpu_s;
   int graspable = 0, geometric_graspable = 0, scenes = 0;
   for (double x : {0.35, 0.45, 0.55})
     for (double y : {-0.25, -0.10})
       for (double hd : {-180.0, -90.0}) {
         const auto s = MakeScene(Mug(x, y, hd));
         ++scenes;
+        const std::clock_t c0 = std::clock();
         const GraspCandidatesResult r = finder.Find(s->mug, *s->checker);
+        cpu_s.push_back(static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC);
         times_s.push_back(r.time_s);
         const GraspCandidatesResult g = geometric.Find(s->mug, *s->checker);
         for (const GraspCandidatesResult* res : {&r, &g}) {
@@ -435,10 +438,11 @@ TEST(GraspCandidates, GridInvariantsAndTimePerCall) {
         RecheckCandidates(g, s->mug, no_tag, s.get());
       }
   std::sort(times_s.begin(), times_s.end());
+  std::sort(cpu_s.begin(), cpu_s.end());
   std::printf("grid of %d scenes: %d graspable with the tag required, %d without; Find median "
-              "%.1f ms, max %.1f ms\n",
+              "%.1f ms wall (max %.1f), %.1f ms process CPU (max %.1f)\n",
               scenes, graspable, geometric_graspable, 1e3 * times_s[times_s.size() / 2],
-              1e3 * times_s.back());
+              1e3 * times_s.back(), 1e3 * cpu_s[cpu_s.size() / 2], 1e3 * cpu_s.back());
 }
 
 }  // namespace

@@ -223,7 +223,8 @@ class GraspCandidateFinder {
   const GraspOptions& options() const;
 
   /// The ranked candidates for `mug` against `checker`'s world (which should hold the mug:
-  /// AddMugToWorld). The checker's chain must have the arm joints of base_link -> grasp_link,
+  /// AddMugToWorld; an OctoMap in it should not hold the mug's cells, which count as any other
+  /// obstacle: the touch rule names objects, and an OctoMap is one object). The checker's chain must have the arm joints of base_link -> grasp_link,
   /// in that order (its tip may differ, e.g. grabPositionHandR). Never throws for bad input.
   GraspCandidatesResult Find(const PerceivedMug& mug, const collision::CollisionChecker& checker);
 
