@@ -173,6 +173,8 @@ void RecheckCandidates(const GraspCandidatesResult& r, const PerceivedMug& mug,
     // Nothing touches anything at the pre-grasp; at the grasp and along the approach only the
     // fingers touch, and only the mug.
     EXPECT_FALSE(s->checker->CheckExhaustive(c.q_pregrasp, &ctx_mug).in_collision);
+    EXPECT_GE(s->checker->Distance(c.q_pregrasp, &ctx_mug).distance_m, o.min_pregrasp_clearance_m);
+    EXPECT_EQ(c.pregrasp_clearance_m, s->checker->Distance(c.q_pregrasp, &ctx_mug).distance_m);
     ASSERT_GE(c.approach.size(), 2u);
     EXPECT_EQ(c.approach.front(), c.q_pregrasp);
     EXPECT_LT((c.approach.back() - c.q_grasp).cwiseAbs().maxCoeff(), 1e-3);
