@@ -39,8 +39,8 @@
 //      (CollisionChecker::DisplacementBound), each with the contact rule of stage 2 (the fingers
 //      may touch the mug on the way in, nothing else may);
 //   4. visibility from the head camera at the pre-grasp (the servo pose): head_yaw and
-//      head_pitch turned (Newton on the tag centre's pixel, within their limits, never beyond)
-//      so that the tag's centre is at the image centre; then the tag (the black square,
+//      head_pitch turned (Newton on the tag centre's angular offset from the optical axis,
+//      within their limits, never beyond) so that the tag's centre is on the optical axis; then the tag (the black square,
 //      tag_size_m, on `tag_link`'s z = 0 plane, outward normal tag_normal_T) must be fully inside
 //      the image with image_margin_px to spare, its normal within max_view_angle_rad of the ray
 //      to the camera, and at least min_visible_fraction of the pixels inside its projected square must
@@ -52,9 +52,10 @@
 //
 // With no survivor the status is kNotGraspable, with the counts per stage and a reason naming
 // the stage that stopped most candidates (and the most frequent colliding pair): decided before
-// any motion. Bad input (a non-finite or non-positive mug field, a checker over another chain, a
-// bad option) is kInvalidInput naming the field; a model without grasp_link, camera_link,
-// tag_link or tag_plate_link throws ik::ModelError at construction.
+// any motion. Bad input to Find (a non-finite or non-positive mug field, a checker over another
+// chain) is kInvalidInput naming the field; a bad option throws std::invalid_argument naming it,
+// and a model without grasp_link, camera_link, tag_link or tag_plate_link ik::ModelError, both
+// at construction.
 //
 // Thread safety: one GraspCandidateFinder per thread (it owns an IK solver). Find does not
 // modify the checker or its world; it uses one checker Context of its own per call.
