@@ -182,7 +182,9 @@ struct GraspCandidate {
   Eigen::Isometry3d X_BG = Eigen::Isometry3d::Identity();     ///< the grasp
   Eigen::Isometry3d X_BGpre = Eigen::Isometry3d::Identity();  ///< the pre-grasp (servo pose)
   Eigen::VectorXd q_grasp;     ///< the arm (CollisionChecker::chain() order), radians
-  Eigen::VectorXd q_pregrasp;  ///< likewise
+  /// Likewise; its FK is X_BGpre within PlanToolAxisMove's step tolerance (each component
+  /// 1e-5 m, 1e-4 rad), q_grasp's is X_BG within the IK's 1e-6.
+  Eigen::VectorXd q_pregrasp;
   std::vector<Eigen::VectorXd> approach;  ///< PlanToolAxisMove's waypoints, q_pregrasp first
   int ik_seed = 0;                        ///< which seed gave q_grasp (0: home)
   double pregrasp_clearance_m = 0.0;      ///< CollisionChecker::Distance at q_pregrasp
