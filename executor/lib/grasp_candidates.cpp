@@ -80,6 +80,7 @@ void ValidateOptions(const GraspOptions& o) {
     fail("min_pregrasp_clearance_m", "must be >= 0");
   if (o.ik_seeds < 1) fail("ik_seeds", "must be >= 1");
   if (o.ik_max_iterations < 1) fail("ik_max_iterations", "must be >= 1");
+  if (o.max_candidates < 0) fail("max_candidates", "must be >= 0");
   if (!std::isfinite(o.tag_size_m) || o.tag_size_m <= 0) fail("tag_size_m", "must be > 0");
   if (!std::isfinite(o.image_margin_px) || o.image_margin_px < 0)
     fail("image_margin_px", "must be >= 0");
@@ -442,10 +443,14 @@ GraspCandidatesResult GraspCandidateFinder::Find(const PerceivedMug& mug,
   const int half = static_cast<int>(std::floor(o.max_approach_offset_rad / o.approach_step_rad + 1e-9));
   std::map<std::string, int> pair_counts;
   int index = -1;
+  auto enough = [&]() {
+    return o.max_candidates > 0 && static_cast<int>(result.candidates.size()) >= o.max_candidates;
+  };
   for (double tilt : o.tilts_rad) {
-    for (int step = -half; step <= half; ++step) {
+    for (int step = -half; step <= half && !enough(); ++step) {
       for (int sense : {1, -1}) {
         if (sense == -1 && !o.both_senses) continue;
+        if (enough()) break;
         ++index;
         ++result.tried;
         GraspCandidate c;

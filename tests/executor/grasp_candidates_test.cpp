@@ -218,6 +218,36 @@ TEST(GraspCandidates, ClearCaseFindsGraspsOnTheBarAxis) {
     EXPECT_GE(r.candidates[i - 1].score, r.candidates[i].score);
 }
 
+// max_candidates: the first survivors in enumeration order, the same as the full list's.
+TEST(GraspCandidates, MaxCandidatesStopsAtTheFirstSurvivors) {
+  GraspOptions o = Options();
+  o.require_visible_tag = false;
+  const auto s = MakeScene(Mug(0.45, -0.25, -180));
+  GraspCandidateFinder all(Model(), o);
+  const GraspCandidatesResult full = all.Find(s->mug, *s->checker);
+  ASSERT_GE(full.candidates.size(), 3u);
+  std::vector<int> first;
+  for (const auto& c : full.candidates) first.push_back(c.index);
+  std::sort(first.begin(), first.end());
+  o.max_candidates = 2;
+  GraspCandidateFinder two(Model(), o);
+  const GraspCandidatesResult r = two.Find(s->mug, *s->checker);
+  ASSERT_EQ(r.status, GraspStatus::kOk);
+  ASSERT_EQ(r.candidates.size(), 2u);
+  std::vector<int> got = {r.candidates[0].index, r.candidates[1].index};
+  std::sort(got.begin(), got.end());
+  EXPECT_EQ(got[0], first[0]);
+  EXPECT_EQ(got[1], first[1]);
+  EXPECT_EQ(r.tried, got[1] + 1);  // enumeration stopped at the second survivor
+  EXPECT_EQ(r.tried, 2 + r.rejected.ik + r.rejected.collision + r.rejected.approach +
+                         r.rejected.visibility);
+  for (const auto& c : r.candidates)
+    for (const auto& f : full.candidates)
+      if (f.index == c.index) {
+        EXPECT_EQ(f.q_grasp, c.q_grasp);
+      }
+}
+
 // The same mug with the tag required: what the shipped hand gives (the plate on the far side
 // of the hand from the grasp's +y; the one sense the arm reaches turns it to the floor).
 TEST(GraspCandidates, ShippedHandHidesItsTagInTheClearCase) {

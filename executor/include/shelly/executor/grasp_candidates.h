@@ -136,6 +136,10 @@ struct GraspOptions {
   int ik_seeds = 4;                                      ///< >= 1: home + random seeds
   int ik_max_iterations = 200;                           ///< >= 1 per solve
   std::uint64_t seed = 1;                                ///< the random IK seeds
+  /// >= 0. Stop once this many candidates survived (0: try all): `tried` then counts only the
+  /// candidates enumerated so far, and the ranking is over those (the first survivors in
+  /// enumeration order). For a caller that needs a few grasps within its compute budget.
+  int max_candidates = 0;
   std::vector<std::string> touch_links = {"rightFinger1_link", "rightFinger2_link"};
   std::vector<std::string> touch_objects = MugObjectNames().all();
   // Visibility of the tag at the servo pose.
