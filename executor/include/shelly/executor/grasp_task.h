@@ -1,0 +1,143 @@
+// The task runner: runs a parsed task file (task_file.h) on a simulated Shelly and reports each
+// step. The controller side sees only its model (the task's `model` URDF and assumed camera),
+// the encoders and the head camera's images; the world (the world robot behind its backlash,
+// the scene objects, the true camera) is simulated and only read for the report's truth
+// fields (`sim` in the JSON) and for the simulation itself (rendering, finger contact, the mug
+// carried by the hand).
+//
+// Steps:
+//  - look: the head points over the table (the model's head FK), a few views are captured
+//    (the world rendered at its true configuration, Kinect noise seeded by the task's seed),
+//    each self-filtered at the encoders' configuration and inserted into an OctoMap, and
+//    DetectTabletop runs on the fused points: the believed table and mug (centre, radius,
+//    handle direction and grasp point). The planning world: the map, minus the cells inside
+//    the believed mug (which is added as its own cylinder and handle), plus the robot's body.
+//  - grasp NAME: grasp candidates about the believed handle (grasp_frame on the outer bar's
+//    axis, +y vertical, +z horizontal towards the bar), each with a pre-grasp 8 cm back along
+//    +z; a candidate is kept when the IK reaches it and the pre-grasp, approach line and grasp
+//    are collision free in the planning world (the believed mug's handle allowed to the
+//    fingers only at the grasp). No candidate: kNotGraspable before any motion. Then: plan to
+//    the pre-grasp (planning::Planner, joint goal), time it (TOTG), ExecuteTrajectory with the
+//    collision look-ahead against the planning world; visual servo at the pre-grasp (the
+//    hand's tag seen by the head camera: the observed grasp frame is corrected towards the
+//    target until within 1 mm / 0.01 rad, at most `max_corrections`); approach along +z
+//    (PlanToolAxisMove) with the learned correction; close the fingers until each touches the
+//    handle in the world (simulated contact); verify: both fingers stopped on the handle, not
+//    closed on air.
+//  - lift M: the grasp frame straight up by M along +z of base_link, the mug attached in the
+//    world (it moves with the hand) and in the planning world.
+//  - place, move pose6d / alignaxis / advanceaxis, home: plan (or a tool-axis line) and execute.
+// Every step has a status, the controller's compute time (wall clock of planning, IK,
+// perception, servo computation) and the simulated time (back-end seconds), separated.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "shelly/executor/task_file.h"
+
+namespace shelly::executor {
+
+enum class StepStatus {
+  kOk = 0,
+  kPerceptionFailed = 1,   ///< no table, no mug or its handle not seen (message: why)
+  kNotGraspable = 2,       ///< no candidate grasp is reachable and free: before any motion
+  kPlanFailed = 3,         ///< the planner found no path (message: its status and reason)
+  kExecutionFailed = 4,    ///< ExecuteTrajectory stopped (predicted collision, tracking, timeout)
+  kServoFailed = 5,        ///< tag lost or not within tolerance after max_corrections
+  kApproachFailed = 6,     ///< the tool-axis line failed (IK, jump, collision)
+  kGraspMissed = 7,        ///< the fingers closed on air or on something else
+  kNotRun = 8,             ///< an earlier step failed
+  kInvalidInput = 9,       ///< the task's files (URDF) or values the model rejects
+};
+const char* ToString(StepStatus status);
+
+struct StepReport {
+  TaskCommandType type = TaskCommandType::kLook;
+  int line = 0;  ///< the task file's line
+  StepStatus status = StepStatus::kNotRun;
+  std::string message;
+  double compute_s = 0;  ///< the controller's wall-clock computing (planning, IK, perception)
+  double sim_s = 0;      ///< simulated time (motion) of the step
+  // Planner figures (the step's main plan; zero if it planned nothing).
+  int plans = 0;
+  std::string plan_status;
+  double planning_time_s = 0, joint_path_length_rad = 0, hand_path_length_m = 0;
+  int goal_samples_tried = 0, goal_samples_valid = 0;
+  double trajectory_duration_s = 0;
+  // look
+  bool mug_found = false;
+  Eigen::Vector3d mug_center_W = Eigen::Vector3d::Zero();  ///< believed
+  double handle_direction_rad = 0;                          ///< believed
+  int map_cells = 0;
+  // grasp
+  int candidates = 0, candidates_feasible = 0;
+  int corrections = 0;
+  /// Servo error: true grasp frame vs the target the controller aims at (truth), m / rad.
+  double servo_error_m = -1, servo_error_rad = -1;
+  /// Observed (controller side): the tag-derived grasp frame vs the target at the servo's end.
+  double observed_error_m = -1, observed_error_rad = -1;
+  /// Grasp error: true grasp frame vs the true handle's grasp pose (position on the bar's axis
+  /// at mid-height), m (truth).
+  double grasp_error_m = -1;
+  bool fingers_on_handle = false;
+  // lift
+  double mug_lift_m = 0;  ///< how far the true mug rose (truth)
+};
+
+struct RunEvent {
+  double t_s = 0;    ///< simulated time
+  std::string kind;  ///< "plan", "execute", "servo_correction", "close", "grasp", "lift", ...
+  std::string detail;
+};
+
+/// The run's record, for the viewer: the model's trajectory (encoders) and the world robot's
+/// true configuration at the same times, the events, and the map's path.
+struct RunRecord {
+  std::vector<std::string> joint_names;  ///< the columns of q_model / q_world (arm, fingers)
+  std::vector<double> t_s;
+  std::vector<Eigen::VectorXd> q_model;  ///< encoders
+  std::vector<Eigen::VectorXd> q_world;  ///< the world robot's true joint outputs
+  std::vector<RunEvent> events;
+  std::string map_path;  ///< the OctoMap written (empty without an output folder)
+};
+
+struct TaskResult {
+  bool success = false;  ///< every step kOk
+  std::vector<StepReport> steps;
+  RunRecord record;
+  double compute_s = 0, sim_s = 0;
+  /// Executed world states touching anything (other than the held handle) found by the dense
+  /// re-check of the world robot's recorded path against the true scene; and how many
+  /// states were checked.
+  int world_collisions = 0, world_states_checked = 0;
+  std::string first_world_collision;  ///< "body / body at t" of the first, if any
+  /// Files written (absolute or as given), empty when not written.
+  std::string camera_png, scene_png, map_bt, trajectory_csv, world_trajectory_csv;
+};
+
+struct RunOptions {
+  std::string out_dir;  ///< where the PNGs, map and CSVs go; empty: nothing written
+  /// The model URDF when the task says `default` (the shipped robot; found by the caller).
+  std::string default_urdf;
+  double plan_time_limit_s = 2.0;
+  int max_corrections = 5;
+  double servo_tolerance_m = 0.001, servo_tolerance_rad = 0.01;
+  /// Called with a short line at each stage (the CLI prints it on a terminal).
+  std::function<void(const std::string&)> progress;
+};
+
+/// Runs the task. Expected failures are step statuses (the steps after a failed one are
+/// kNotRun); a URDF or mesh that cannot be read throws (ik::ModelError, collision::
+/// CollisionError, perception::PerceptionError) before any motion.
+TaskResult RunTask(const TaskSpec& spec, const RunOptions& options);
+
+/// The record as two CSV files: `t,<joint>...` (the model: encoders) and the same columns for
+/// the world robot's true configuration. Returns false with `error` set on failure.
+bool WriteRecordCsv(const RunRecord& record, const std::string& model_csv,
+                    const std::string& world_csv, std::string* error);
+
+}  // namespace shelly::executor

@@ -1,0 +1,191 @@
+// The task-file parser: every statement's known answer, and hostile input refused naming
+// file:line and the field (NaN, 1e300, an empty file, a truncated line, an unknown object,
+// duplicate names, declarations after commands, ...).
+#include "shelly/executor/task_file.h"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "shelly/executor/simulated_shelly.h"
+
+namespace shelly::executor {
+namespace {
+
+const char* kGood = R"(# a full task
+model default
+world perturb sigma_t 0.003 sigma_r 0.01 seed 7   # realistic miscalibration
+backlash rightElbow 0.03 rightWrist1 0
+camera true 580 581 319.5 239.5
+camera assumed 575 575 320 240
+seed 9
+table 0.50 -0.15 0.70 0.60 0.80
+mug cup1 0.40 -0.20 0.70 -2.0
+box b1 0.6 0.0 0.70 0.1 0.1 0.2 0.3
+shelf s1 0.8 0.2 0.0 0.4 0.3 1.0 0
+
+look
+grasp cup1
+lift 0.12
+place 0.40 -0.10 0.70
+move pose6d 0.3 -0.2 0.9 0 1.5708 0
+move alignaxis 0 0 1 1 0 0
+move advanceaxis 0 0 1 -0.05
+home
+)";
+
+std::string ErrorOf(const std::string& text, const std::string& file = "t.task") {
+  try {
+    ParseTaskText(text, file);
+  } catch (const TaskFileError& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+TEST(TaskFile, ParsesEveryStatement) {
+  const TaskSpec s = ParseTaskText(kGood, "dir/t.task");
+  EXPECT_EQ(s.model_urdf, "");
+  EXPECT_EQ(s.world, WorldSource::kPerturb);
+  EXPECT_DOUBLE_EQ(s.sigma_t_m, 0.003);
+  EXPECT_DOUBLE_EQ(s.sigma_r_rad, 0.01);
+  EXPECT_EQ(s.world_seed, 7u);
+  auto defaults = DefaultBacklash();
+  EXPECT_EQ(s.backlash_rad.size(), defaults.size());
+  EXPECT_DOUBLE_EQ(s.backlash_rad.at("rightElbow"), 0.03);
+  EXPECT_DOUBLE_EQ(s.backlash_rad.at("rightWrist1"), 0.0);
+  EXPECT_DOUBLE_EQ(s.backlash_rad.at("rightShoulder2"), defaults.at("rightShoulder2"));
+  ASSERT_TRUE(s.camera_true && s.camera_assumed);
+  EXPECT_DOUBLE_EQ(s.camera_true->fy, 581);
+  EXPECT_DOUBLE_EQ(s.camera_assumed->cx, 320);
+  EXPECT_EQ(s.seed, 9u);
+  ASSERT_TRUE(s.table);
+  EXPECT_DOUBLE_EQ(s.table->top_z_m, 0.70);
+  EXPECT_DOUBLE_EQ(s.table->sy_m, 0.80);
+  ASSERT_EQ(s.objects.size(), 3u);
+  EXPECT_EQ(s.objects[0].kind, TaskObjectKind::kMug);
+  EXPECT_EQ(s.objects[0].line, 9);
+  EXPECT_DOUBLE_EQ(s.objects[0].yaw_rad, -2.0);
+  EXPECT_TRUE(s.objects[0].p_W.isApprox(Eigen::Vector3d(0.40, -0.20, 0.70)));
+  EXPECT_EQ(s.objects[1].kind, TaskObjectKind::kBox);
+  EXPECT_TRUE(s.objects[1].size.isApprox(Eigen::Vector3d(0.1, 0.1, 0.2)));
+  EXPECT_EQ(s.objects[2].kind, TaskObjectKind::kShelf);
+  ASSERT_EQ(s.commands.size(), 8u);
+  EXPECT_EQ(s.commands[0].type, TaskCommandType::kLook);
+  EXPECT_EQ(s.commands[0].line, 13);
+  EXPECT_EQ(s.commands[1].object, "cup1");
+  EXPECT_DOUBLE_EQ(s.commands[2].distance_m, 0.12);
+  EXPECT_TRUE(s.commands[3].xyz.isApprox(Eigen::Vector3d(0.40, -0.10, 0.70)));
+  EXPECT_DOUBLE_EQ(s.commands[4].rpy.y(), 1.5708);
+  EXPECT_TRUE(s.commands[5].target.isApprox(Eigen::Vector3d::UnitX()));
+  EXPECT_DOUBLE_EQ(s.commands[6].distance_m, -0.05);
+  EXPECT_EQ(s.commands[7].type, TaskCommandType::kHome);
+}
+
+TEST(TaskFile, DefaultsAndRelativePaths) {
+  const TaskSpec s = ParseTaskText(
+      "model robot/my.urdf\nworld urdf /abs/world.urdf\nbacklash none\nlook\nhome\n",
+      "tasks/a.task");
+  EXPECT_EQ(s.model_urdf, "tasks/robot/my.urdf");
+  EXPECT_EQ(s.world, WorldSource::kUrdf);
+  EXPECT_EQ(s.world_urdf, "/abs/world.urdf");
+  EXPECT_TRUE(s.backlash_rad.empty());
+  EXPECT_FALSE(s.camera_true.has_value());
+  const TaskSpec d = ParseTaskText("table 0.5 0 0.7 0.6 0.8\nmug m 0.4 -0.2 0.7 0\nlook\ngrasp m\nlift\n", "b.task");
+  EXPECT_EQ(d.world, WorldSource::kModel);
+  EXPECT_EQ(d.backlash_rad, DefaultBacklash());
+  EXPECT_DOUBLE_EQ(d.commands[2].distance_m, 0.10);
+  EXPECT_EQ(d.seed, 1u);
+}
+
+TEST(TaskFile, HostileInputNamesFileLineAndField) {
+  const std::string decl = "table 0.5 0 0.7 0.6 0.8\n";
+  struct Case {
+    std::string text, expected;
+  };
+  const std::vector<Case> cases = {
+      {"", "t.task:0: commands: the file is empty"},
+      {"# only a comment\n\n", "t.task:2: commands: no commands"},
+      {decl, "t.task:1: commands: no commands"},
+      {"mug m 0.4 nan 0.7 0\nlook\n", "t.task:1: Y: 'nan' is not a decimal number"},
+      {"mug m 0.4 -0.2 1e300 0\nlook\n", "t.task:1: Z: '1e300' is outside [-5, 5] m"},
+      {"mug m 0.4 -0.2 1e999 0\nlook\n", "t.task:1: Z: '1e999' is not a finite number"},
+      {"mug m 0.4 inf 0.7 0\nlook\n", "t.task:1: Y: 'inf' is not a decimal number"},
+      {"mug m 0.4 0x10 0.7 0\nlook\n", "t.task:1: Y: '0x10' is not a decimal number"},
+      {"mug m 0.4 -0.2\nlook\n", "t.task:1: Z: missing"},
+      {"mug m 0.4 -0.2 0.7\nlook\n", "t.task:1: HANDLE_YAW: missing"},
+      {"mug m 0.4 -0.2 0.7 0 5\nlook\n", "t.task:1: field 7 '5': unexpected extra field"},
+      {"mug m 0.4 -0.2 0.7 0\nbox m 0.4 0 0.7 0.1 0.1 0.1 0\nlook\n",
+       "t.task:2: NAME 'm': already the name of the object at line 1"},
+      {"mug m 0.4 -0.2 0.7 0\nlook\ngrasp cup\n", "t.task:3: NAME 'cup': no object of that name"},
+      {"box b 0.4 0 0.7 0.1 0.1 0.1 0\nlook\ngrasp b\n", "t.task:3: NAME 'b': not a mug"},
+      {"mug m 0.4 -0.2 0.7 0\ngrasp m\n", "t.task:2: grasp: needs a 'look' before it"},
+      {"look\nlift\n", "t.task:2: lift: needs a 'grasp' before it"},
+      {"look\nplace 0 0 1\n", "t.task:2: place: needs a 'grasp' before it"},
+      {"look\ntable 0.5 0 0.7 0.6 0.8\n", "t.task:2: table: a declaration after the first command"},
+      {decl + decl + "look\n", "t.task:2: table: declared twice (first at line 1)"},
+      {"world perturb sigma_t 0.003 sigma_r 0.01\nlook\n", "t.task:1: seed: missing"},
+      {"world perturb sigma_t -1 sigma_r 0.01 seed 1\nlook\n", "t.task:1: sigma_t: '-1' is outside"},
+      {"world perturb sigma 0.003 sigma_r 0.01 seed 1\nlook\n",
+       "t.task:1: field 3: expected 'sigma_t', got 'sigma'"},
+      {"world perturb sigma_t 0 sigma_r 0 seed -3\nlook\n", "t.task:1: seed: '-3' is not a seed"},
+      {"world perturb sigma_t 0 sigma_r 0 seed 18446744073709551616\nlook\n",
+       "t.task:1: seed: '18446744073709551616' is above"},
+      {"world file x.urdf\nlook\n", "t.task:1: SOURCE: 'file' is neither"},
+      {"world urdf a.urdf\nworld urdf b.urdf\nlook\n", "t.task:2: world: declared twice"},
+      {"backlash rightElbow\nlook\n", "t.task:1: RAD of rightElbow: missing"},
+      {"backlash headYaw 0.01\nlook\n", "t.task:1: JOINT 'headYaw': not a motor"},
+      {"backlash rightElbow 0.01 rightElbow 0.02\nlook\n", "t.task:1: JOINT 'rightElbow': given twice"},
+      {"camera true 580 580 320\nlook\n", "t.task:1: CY: missing"},
+      {"camera true 0 580 320 240\nlook\n", "t.task:1: FX: '0' is outside"},
+      {"camera fake 580 580 320 240\nlook\n", "t.task:1: field 2: 'fake' is neither"},
+      {"look\nmove pose6d 0.3 -0.2 0.9 0 1.57\n", "t.task:2: YAW: missing"},
+      {"look\nmove alignaxis 0 0 0 1 0 0\n", "t.task:2: AX..AZ: a direction, not the zero vector"},
+      {"look\nmove advanceaxis 0 0 1 2\n", "t.task:2: D: '2' is outside [-0.5, 0.5] m"},
+      {"look\nmove spin 1\n", "t.task:2: TARGET: 'spin' is not pose6d"},
+      {"look\nfly\n", "t.task:2: keyword 'fly': unknown"},
+      {"mug m/1 0.4 -0.2 0.7 0\nlook\n", "t.task:1: NAME: 'm/1' has a character"},
+      {"look\nhome now\n", "t.task:2: field 2 'now': unexpected extra field"},
+      {"look\nlift 0\n", "t.task:2: M: '0' is outside"},
+      {std::string("look\nho\0me\n", 11), "t.task:2: line: contains a NUL byte"},
+  };
+  for (const auto& c : cases) {
+    const std::string e = ErrorOf(c.text);
+    EXPECT_EQ(e.rfind(c.expected, 0), 0u) << "input:\n" << c.text << "\ngot: " << e;
+  }
+}
+
+TEST(TaskFile, ErrorCarriesItsParts) {
+  try {
+    ParseTaskText("look\n\nlift 0.1\n", "x.task");
+    FAIL() << "no error";
+  } catch (const TaskFileError& e) {
+    EXPECT_EQ(e.file(), "x.task");
+    EXPECT_EQ(e.line(), 3);
+    EXPECT_EQ(e.field(), "lift");
+  }
+}
+
+TEST(TaskFile, MissingFileIsAnError) {
+  try {
+    ParseTaskFile("/nonexistent/dir/none.task");
+    FAIL() << "no error";
+  } catch (const TaskFileError& e) {
+    EXPECT_EQ(std::string(e.what()), "/nonexistent/dir/none.task:0: file: cannot be read");
+  }
+}
+
+// The shipped tasks parse (they are what `shelly run` runs by default).
+TEST(TaskFile, ShippedTasksParse) {
+  for (const char* name : {"grasp_mug.task", "grasp_mug_screen.task"}) {
+    const std::string path = std::string(SHELLY_SOURCE_DIR) + "/executor/tasks/" + name;
+    const TaskSpec s = ParseTaskFile(path);
+    EXPECT_EQ(s.world, WorldSource::kPerturb) << name;
+    EXPECT_TRUE(s.table.has_value()) << name;
+    ASSERT_GE(s.commands.size(), 3u) << name;
+    EXPECT_EQ(s.commands[1].type, TaskCommandType::kGrasp) << name;
+  }
+}
+
+}  // namespace
+}  // namespace shelly::executor
