@@ -1,10 +1,12 @@
 # shelly_executor: the arm back-end interface, the simulated Shelly (world robot, backlash,
 # seeded perturbation) and trajectory execution. No command-line code here.
 add_library(shelly_executor lib/arm_backend.cpp lib/simulated_shelly.cpp lib/perturb.cpp
-                            lib/execute.cpp lib/task_file.cpp)
+                            lib/execute.cpp)
 target_include_directories(shelly_executor PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(shelly_executor PUBLIC shelly_ik shelly_collision shelly_planning)
 shelly_warnings(shelly_executor)
+# The grasp-a-cup task files and the task runner (task_file.h, grasp_task.h).
+target_sources(shelly_executor PRIVATE lib/task_file.cpp)
 
 # The `shelly` command line (the only place that reads command lines and prints): one file per
 # command family over cli_common (options with CLI11, JSON with nlohmann-json).
