@@ -12,18 +12,20 @@
 //    DetectTabletop runs on the fused points: the believed table and mug (centre, radius,
 //    handle direction and grasp point). The planning world: the map, minus the cells inside
 //    the believed mug (which is added as its own cylinder and handle), plus the robot's body.
-//  - grasp NAME: grasp candidates about the believed handle (grasp_frame on the outer bar's
-//    axis, +y vertical, +z horizontal towards the bar), each with a pre-grasp 8 cm back along
-//    +z; a candidate is kept when the IK reaches it and the pre-grasp, approach line and grasp
-//    are collision free in the planning world (the believed mug's handle allowed to the
-//    fingers only at the grasp). No candidate: kNotGraspable before any motion. Then: plan to
-//    the pre-grasp (planning::Planner, joint goal), time it (TOTG), ExecuteTrajectory with the
-//    collision look-ahead against the planning world; visual servo at the pre-grasp (the
-//    hand's tag seen by the head camera: the observed grasp frame is corrected towards the
-//    target until within 1 mm / 0.01 rad, at most `max_corrections`); approach along +z
-//    (PlanToolAxisMove) with the learned correction; close the fingers until each touches the
-//    handle in the world (simulated contact); verify: both fingers stopped on the handle, not
-//    closed on air.
+//  - grasp NAME: grasp candidates about the believed handle (GraspCandidateFinder,
+//    grasp_candidates.h: IK, collision, approach and tag visibility in the planning world). No
+//    candidate: kNotGraspable, before any motion. With the best candidate: plan to its
+//    pre-grasp (planning::Planner, configuration goal), time it (TOTG), ExecuteTrajectory with
+//    the collision look-ahead against the planning world; visual servo at the pre-grasp (the
+//    hand's tag seen by the head camera gives the observed grasp frame O; with the model's
+//    belief P at the encoders, D = O P^-1 and the next command is IK(D^-1 T): the thesis's
+//    accumulated correction, as a pose) until within servo_tolerance, at most max_corrections,
+//    continuing if then within 5 mm / 0.05 rad; approach along +z (PlanToolAxisMove from the
+//    corrected pre-grasp, so the learned correction carries over); a second servo at the grasp
+//    (same rule, 4 mm / 0.05 rad); close the fingers, each stopping when it touches the handle
+//    in the world (the simulated stall); verify from the finger encoders: both stopped short of
+//    their travel (closed on something, not on air). The planning world's mug is then attached
+//    to the grasp frame, and the world's mug moves with the world hand.
 //  - lift M: the grasp frame straight up by M along +z of base_link, the mug attached in the
 //    world (it moves with the hand) and in the planning world.
 //  - place, move pose6d / alignaxis / advanceaxis, home: plan (or a tool-axis line) and execute.
@@ -75,7 +77,10 @@ struct StepReport {
   int map_cells = 0;
   // grasp
   int candidates = 0, candidates_feasible = 0;
-  int corrections = 0;
+  int corrections = 0;  ///< servo corrections (pre-grasp and grasp together)
+  /// The last servo ended within RunOptions' tolerance (else it ended within the step's safe
+  /// bound after max_corrections, which the report states).
+  bool servo_converged = false;
   /// Servo error: true grasp frame vs the target the controller aims at (truth), m / rad.
   double servo_error_m = -1, servo_error_rad = -1;
   /// Observed (controller side): the tag-derived grasp frame vs the target at the servo's end.
