@@ -1,9 +1,10 @@
 # shelly_executor: the arm back-end interface, the simulated Shelly (world robot, backlash,
-# seeded perturbation) and trajectory execution. No command-line code here.
+# seeded perturbation), the simulated world (scene, head camera) and trajectory execution.
+# No command-line code here.
 add_library(shelly_executor lib/arm_backend.cpp lib/simulated_shelly.cpp lib/perturb.cpp
-                            lib/execute.cpp)
+                            lib/execute.cpp lib/sim_world.cpp)
 target_include_directories(shelly_executor PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(shelly_executor PUBLIC shelly_ik shelly_collision shelly_planning)
+target_link_libraries(shelly_executor PUBLIC shelly_ik shelly_collision shelly_planning shelly_perception)
 shelly_warnings(shelly_executor)
 
 # The `shelly` command line (the only place that reads command lines and prints): one file per

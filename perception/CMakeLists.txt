@@ -13,7 +13,8 @@ add_library(shelly_perception
   src/mesh_padding.cpp
   src/self_filter.cpp
   src/occupancy_map.cpp
-  src/tabletop.cpp)
+  src/tabletop.cpp
+  src/mug.cpp)
 target_include_directories(shelly_perception PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_include_directories(shelly_perception SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 target_include_directories(shelly_perception SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS} ${APRILTAG_INCLUDE_DIR})

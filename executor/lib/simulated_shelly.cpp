@@ -24,28 +24,54 @@ std::map<std::string, double> DefaultBacklash() {
   return b;
 }
 
+std::vector<std::string> DefaultHeadJoints() { return {"head_yaw_joint", "head_pitch_joint"}; }
+
+namespace {
+
+// The motor parameters of a revolute joint with a positive velocity limit, and its q index.
+MotorParams MotorOf(const ik::RobotModel& world, const std::string& name, int* q_index) {
+  int j = -1;
+  try {
+    j = world.joint_index(name);
+  } catch (const ik::ModelError&) {
+    throw BackendError("motor joint '" + name + "' is not a joint of the world robot '" +
+                       world.name() + "'");
+  }
+  const ik::Joint& joint = world.joint(j);
+  if (joint.type != ik::JointType::kRevolute) {
+    throw BackendError("motor joint '" + name + "' is not a revolute joint with limits");
+  }
+  if (!(joint.velocity > 0.0) || !std::isfinite(joint.velocity)) {
+    throw BackendError("motor joint '" + name + "': URDF velocity limit must be finite and > 0");
+  }
+  *q_index = joint.q_index;
+  return {name, joint.lower, joint.upper, joint.velocity};
+}
+
+// One constant-speed step of a motor and its dead-band output.
+void StepMotor(double target, double speed, double half_band, double dt_s, double* motor,
+               double* velocity, double* out) {
+  const double d = target - *motor;
+  const double step = speed * dt_s;
+  const double next = std::abs(d) <= step ? target : *motor + std::copysign(step, d);
+  *velocity = (next - *motor) / dt_s;
+  *motor = next;
+  // The dead-band: the output follows only once the motor is more than half a band away.
+  if (next - *out > half_band) *out = next - half_band;
+  if (next - *out < -half_band) *out = next + half_band;
+}
+
+}  // namespace
+
 SimulatedShelly::SimulatedShelly(ik::RobotModel world, SimulatedShellyOptions options)
     : world_(std::move(world)) {
   const int n = static_cast<int>(options.motor_joints.size());
   std::set<std::string> seen;
   for (const std::string& name : options.motor_joints) {
     if (!seen.insert(name).second) throw BackendError("motor joint '" + name + "' listed twice");
-    int j = -1;
-    try {
-      j = world_.joint_index(name);
-    } catch (const ik::ModelError&) {
-      throw BackendError("motor joint '" + name + "' is not a joint of the world robot '" +
-                         world_.name() + "'");
-    }
-    const ik::Joint& joint = world_.joint(j);
-    if (joint.type != ik::JointType::kRevolute) {
-      throw BackendError("motor joint '" + name + "' is not a revolute joint with limits");
-    }
-    if (!(joint.velocity > 0.0) || !std::isfinite(joint.velocity)) {
-      throw BackendError("motor joint '" + name + "': URDF velocity limit must be finite and > 0");
-    }
-    params_.push_back({name, joint.lower, joint.upper, joint.velocity});
-    q_index_.push_back(joint.q_index);
+    int q = -1;
+    params_.push_back(MotorOf(world_, name, &q));
+    q_index_.push_back(q);
   }
   band_ = Eigen::VectorXd::Zero(n);
   for (const auto& [name, b] : options.backlash_rad) {
@@ -88,6 +114,73 @@ SimulatedShelly::SimulatedShelly(ik::RobotModel world, SimulatedShellyOptions op
   speed_.resize(n);
   for (int i = 0; i < n; ++i) speed_[i] = params_[i].max_velocity_rad_s;
   velocity_ = Eigen::VectorXd::Zero(n);
+
+  // The head's motors.
+  for (const std::string& name : options.head_joints) {
+    if (!seen.insert(name).second) throw BackendError("motor joint '" + name + "' listed twice");
+    int q = -1;
+    head_.params.push_back(MotorOf(world_, name, &q));
+    head_.q_index.push_back(q);
+  }
+  const int nh = static_cast<int>(head_.params.size());
+  head_.band = Eigen::VectorXd::Zero(nh);
+  for (const auto& [name, b] : options.head_backlash_rad) {
+    int i = -1;
+    for (int k = 0; k < nh; ++k) {
+      if (head_.params[k].name == name) i = k;
+    }
+    if (i < 0) throw BackendError("head backlash for '" + name + "', which is not a head motor");
+    if (!std::isfinite(b) || b < 0.0) {
+      std::ostringstream msg;
+      msg << "head backlash of '" << name << "' must be finite and >= 0 rad, got " << b;
+      throw BackendError(msg.str());
+    }
+    head_.band[i] = b;
+  }
+  head_.motor.resize(nh);
+  for (int i = 0; i < nh; ++i) head_.motor[i] = q_true_[head_.q_index[i]];
+  head_.target = head_.motor;
+  head_.speed.resize(nh);
+  for (int i = 0; i < nh; ++i) head_.speed[i] = head_.params[i].max_velocity_rad_s;
+  head_.velocity = Eigen::VectorXd::Zero(nh);
+}
+
+void SimulatedShelly::SetHeadPositions(const Eigen::VectorXd& targets_rad,
+                                       const Eigen::VectorXd& max_speeds_rad_s) {
+  const int n = num_head_motors();
+  if (targets_rad.size() != n || max_speeds_rad_s.size() != n) {
+    std::ostringstream msg;
+    msg << "head targets (" << targets_rad.size() << ") and max speeds ("
+        << max_speeds_rad_s.size() << ") must have one value per head motor (" << n << ")";
+    throw BackendError(msg.str());
+  }
+  for (int i = 0; i < n; ++i) {
+    const MotorParams& m = head_.params[i];
+    const double q = targets_rad[i], v = max_speeds_rad_s[i];
+    if (!std::isfinite(q) || q < m.min_position_rad || q > m.max_position_rad) {
+      std::ostringstream msg;
+      msg.precision(17);
+      msg << "joint '" << m.name << "': target " << q << " rad outside its limits ["
+          << m.min_position_rad << ", " << m.max_position_rad << "]";
+      throw BackendError(msg.str());
+    }
+    if (!std::isfinite(v) || v <= 0.0 || v > m.max_velocity_rad_s) {
+      std::ostringstream msg;
+      msg.precision(17);
+      msg << "joint '" << m.name << "': max speed " << v << " rad/s not in (0, "
+          << m.max_velocity_rad_s << "] (its velocity limit)";
+      throw BackendError(msg.str());
+    }
+  }
+  head_.target = targets_rad;
+  head_.speed = max_speeds_rad_s;
+}
+
+void SimulatedShelly::HeadStates(std::vector<MotorState>* states) const {
+  states->resize(head_.params.size());
+  for (int i = 0; i < head_.motor.size(); ++i) {
+    (*states)[i] = {head_.motor[i], head_.velocity[i], head_.motor[i] != head_.target[i]};
+  }
 }
 
 void SimulatedShelly::SetPositions(const Eigen::VectorXd& targets_rad,
@@ -111,16 +204,12 @@ void SimulatedShelly::Advance(double dt_s) {
     throw BackendError(msg.str());
   }
   for (int i = 0; i < motor_.size(); ++i) {
-    const double d = target_[i] - motor_[i];
-    const double step = speed_[i] * dt_s;
-    const double next = std::abs(d) <= step ? target_[i] : motor_[i] + std::copysign(step, d);
-    velocity_[i] = (next - motor_[i]) / dt_s;
-    motor_[i] = next;
-    // The dead-band: the output follows only once the motor is more than half a band away.
-    double& out = q_true_[q_index_[i]];
-    const double half = 0.5 * band_[i];
-    if (next - out > half) out = next - half;
-    if (next - out < -half) out = next + half;
+    StepMotor(target_[i], speed_[i], 0.5 * band_[i], dt_s, &motor_[i], &velocity_[i],
+              &q_true_[q_index_[i]]);
+  }
+  for (int i = 0; i < head_.motor.size(); ++i) {
+    StepMotor(head_.target[i], head_.speed[i], 0.5 * head_.band[i], dt_s, &head_.motor[i],
+              &head_.velocity[i], &q_true_[head_.q_index[i]]);
   }
   time_s_ += dt_s;
 }

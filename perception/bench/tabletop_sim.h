@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "shelly/ik/robot_model.h"
+#include "shelly/perception/mug.h"
 #include "shelly/perception/simulated_camera.h"
 
 namespace shelly::perception::bench {
@@ -32,10 +33,11 @@ enum class SimScene {
   kClutter,  ///< the table, the mug, a box and a bottle (radius 3-4 cm, 18-25 cm tall)
 };
 
-/// The handle: square bars this thick, reaching this far out of the wall; its top bar 15 mm
-/// below the rim, its bottom bar 20 mm above the table.
-constexpr double kHandleBarM = 0.012, kHandleReachM = 0.030;
-constexpr double kHandleTopBelowRimM = 0.015, kHandleBottomAboveBaseM = 0.020;
+/// The handle's sizes and the mug's meshes live in the perception library (mug.h).
+using perception::kHandleBarM;
+using perception::kHandleBottomAboveBaseM;
+using perception::kHandleReachM;
+using perception::kHandleTopBelowRimM;
 
 struct SimOptions {
   std::uint64_t seed = 1;  ///< the view (head, arm, noise), and the scene unless scene_seed
@@ -84,13 +86,8 @@ struct SimFrame {
   std::shared_ptr<const RenderedScene> scene;  ///< what was rendered besides the robot
 };
 
-/// A triangle mesh of a closed cylinder along z, centred.
-collision::TriangleMesh CylinderMesh(double radius_m, double height_m, int segments = 48);
-
-/// The handle of a mug of this radius and height in the mug's frame (origin at the body's
-/// centre, z up, the handle along +x): three closed boxes (top bar, outer bar, bottom bar),
-/// the bars 4 mm into the wall.
-collision::TriangleMesh HandleMesh(double radius_m, double height_m);
+using perception::CylinderMesh;
+using perception::HandleMesh;
 
 /// How far the robot's belief (joint encoders, camera calibration) is from the world the
 /// simulator rendered. Defaults: issue 7's backlash and calibration numbers.

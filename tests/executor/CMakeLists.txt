@@ -22,3 +22,6 @@ shelly_add_test(bench_report_test SOURCES bench_report_test.cpp
 # The arm back-end, the simulated Shelly and trajectory execution (label executor).
 shelly_add_test(executor_test SOURCES simulated_shelly_test.cpp execute_test.cpp
                 LIBS shelly_executor LABEL executor)
+
+# The simulated world: scene, head motors, the head camera rendering the world robot.
+shelly_add_test(sim_world_test SOURCES sim_world_test.cpp LIBS shelly_executor LABEL executor)

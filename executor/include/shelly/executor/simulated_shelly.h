@@ -36,6 +36,8 @@ std::vector<std::string> DefaultMotorJoints();
 /// Default backlash per motor joint: Faulhaber for rightShoulder1..rightForeArm, Dynamixel for
 /// the wrists and fingers.
 std::map<std::string, double> DefaultBacklash();
+/// The head's motors (pan, tilt): head_yaw_joint, head_pitch_joint, in that order.
+std::vector<std::string> DefaultHeadJoints();
 
 struct SimulatedShellyOptions {
   std::vector<std::string> motor_joints = DefaultMotorJoints();
@@ -43,6 +45,12 @@ struct SimulatedShellyOptions {
   std::map<std::string, double> backlash_rad = DefaultBacklash();
   /// Starting configuration of the world model (size num_positions()); empty: its home.
   Eigen::VectorXd initial_q;
+  /// The head's motors, a second group beside the arm's (SetHeadPositions, HeadStates): same
+  /// motor model (constant speed up to the URDF velocity limit, dead-band). Empty: no head.
+  std::vector<std::string> head_joints = DefaultHeadJoints();
+  /// Dead-band width per head joint, rad (>= 0, finite); none by default (the thesis gives no
+  /// figure for the head's servos; an assumption).
+  std::map<std::string, double> head_backlash_rad;
 };
 
 class SimulatedShelly : public ArmBackend {
@@ -70,14 +78,32 @@ class SimulatedShelly : public ArmBackend {
   /// Output of motor i behind its backlash.
   double output_rad(int i) const { return q_true_[q_index_[i]]; }
 
+  // ---- The head's motors (the same motor model; not part of the ArmBackend interface) ----
+  const std::vector<MotorParams>& head_motors() const { return head_.params; }
+  int num_head_motors() const { return static_cast<int>(head_.params.size()); }
+  /// Each head motor moves towards its target at up to its speed (order: head_motors()).
+  /// @throws BackendError as SetPositions (naming the joint); nothing is sent then.
+  void SetHeadPositions(const Eigen::VectorXd& targets_rad, const Eigen::VectorXd& max_speeds_rad_s);
+  /// States of the head motors (encoders read the motors).
+  void HeadStates(std::vector<MotorState>* states) const;
+  /// Output of head motor i behind its backlash (truth: for tests and the renderer only).
+  double head_output_rad(int i) const { return q_true_[head_.q_index[i]]; }
+
  protected:
   Eigen::VectorXd EncoderPositions() const override { return motor_; }
 
  private:
+  // One group of motors: the head's (the arm's are the members below, kept as they were).
+  struct MotorGroup {
+    std::vector<MotorParams> params;
+    std::vector<int> q_index;  // motor -> world configuration index
+    Eigen::VectorXd band, motor, target, speed, velocity;
+  };
   ik::RobotModel world_;
   std::vector<MotorParams> params_;
   std::vector<int> q_index_;  // motor -> world configuration index
   Eigen::VectorXd band_, motor_, target_, speed_, velocity_;
+  MotorGroup head_;
   Eigen::VectorXd q_true_;
   double time_s_ = 0.0;
   mutable std::vector<Eigen::Isometry3d> X_RL_;
