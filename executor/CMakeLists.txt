@@ -2,7 +2,7 @@
 # seeded perturbation), the simulated world (scene, head camera) and trajectory execution.
 # No command-line code here.
 add_library(shelly_executor lib/arm_backend.cpp lib/simulated_shelly.cpp lib/perturb.cpp
-                            lib/execute.cpp lib/sim_world.cpp)
+                            lib/execute.cpp lib/sim_world.cpp lib/visual_servo.cpp)
 target_include_directories(shelly_executor PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(shelly_executor PUBLIC shelly_ik shelly_collision shelly_planning shelly_perception)
 shelly_warnings(shelly_executor)

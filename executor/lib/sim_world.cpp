@@ -166,7 +166,29 @@ void SimWorld::RebuildSceneInstances() {
   }
 }
 
+perception::Intrinsics WindowIntrinsics(const perception::Intrinsics& k, const cv::Rect& r) {
+  if (r.width <= 0 || r.height <= 0 || r.x < 0 || r.y < 0 || r.x + r.width > k.width ||
+      r.y + r.height > k.height) {
+    std::ostringstream msg;
+    msg << "capture window " << r.width << "x" << r.height << " at (" << r.x << ", " << r.y
+        << ") is empty or not inside the " << k.width << "x" << k.height << " image";
+    throw BackendError(msg.str());
+  }
+  perception::Intrinsics w = k;
+  w.width = r.width;
+  w.height = r.height;
+  w.cx = k.cx - r.x;
+  w.cy = k.cy - r.y;
+  return w;
+}
+
 perception::RgbdFrame SimWorld::Capture() {
+  return Capture(cv::Rect(0, 0, options_.true_intrinsics.width, options_.true_intrinsics.height));
+}
+
+perception::RgbdFrame SimWorld::Capture(const cv::Rect& roi_px) {
+  const perception::Intrinsics true_k = WindowIntrinsics(options_.true_intrinsics, roi_px);
+  const perception::Intrinsics assumed_k = WindowIntrinsics(options_.assumed_intrinsics, roi_px);
   const auto t0 = std::chrono::steady_clock::now();
   const ik::RobotModel& w = shelly_.world_model();
   const Eigen::VectorXd& q = shelly_.TrueConfiguration();
@@ -188,11 +210,11 @@ perception::RgbdFrame SimWorld::Capture() {
     }
     instances.swap(kept);
   }
-  perception::Render(instances, options_.true_intrinsics, X_WC, options_.render, &images_);
+  perception::Render(instances, true_k, X_WC, options_.render, &images_);
 
   const std::uint64_t seed = Mix(options_.noise_seed, static_cast<std::uint64_t>(captures_));
   perception::RgbdFrame frame;
-  frame.intrinsics = options_.assumed_intrinsics;
+  frame.intrinsics = assumed_k;
   frame.X_WC = Eigen::Isometry3d::Identity();
   if (options_.depth_noise) {
     perception::DepthNoiseOptions no = options_.depth_noise_options;
@@ -212,6 +234,7 @@ perception::RgbdFrame SimWorld::Capture() {
     c.convertTo(frame.color_bgr, CV_8UC3);  // saturating round to 0..255
   }
   truth_.X_WC = X_WC;
+  truth_.roi_px = roi_px;
   truth_.q_true = q;
   truth_.label = images_.label.clone();
   truth_.clean_depth_m = images_.depth_m.clone();

@@ -6,140 +6,18 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <fstream>
-#include <sstream>
 
 #include "shelly/ik/kinematic_chain.h"
 #include "shelly/ik/lm_ik.h"
 #include "shelly/ik/random.h"
 #include "shelly/perception/fiducials.h"
 #include "shelly/perception/mug.h"
+#include "sim_fixtures.h"
 
 namespace shelly::executor {
 namespace {
 
-std::string ReadFile(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-std::string UrdfDir() {
-  const std::string p = SHELLY_URDF;
-  return p.substr(0, p.rfind('/'));
-}
-ik::RobotModel Model() { return ik::RobotModel::FromUrdfFile(SHELLY_URDF); }
-ik::RobotModel PerturbedWorld(double sigma_t_m, double sigma_r_rad, std::uint64_t seed) {
-  PerturbationOptions o;
-  o.sigma_t_m = sigma_t_m;
-  o.sigma_r_rad = sigma_r_rad;
-  o.seed = seed;
-  const PerturbationResult r = PerturbUrdf(ReadFile(SHELLY_URDF), o);
-  return ik::RobotModel::FromUrdfString(r.urdf, "perturbed", UrdfDir());
-}
-
-SimScene TableAndMug() {
-  SimScene s;
-  s.boxes = TableBoxes("table", {0.55, -0.15}, {0.60, 0.80}, 0.70);
-  s.mugs.push_back(MugOn("mug", {0.45, -0.05}, 0.70, 2.5));
-  return s;
-}
-
-constexpr double kHeadPitch = 0.9;  // looking down at the table
-
-// Head angles [yaw, pitch] that put p_W on the model camera's optical axis (Gauss-Newton with
-// a numerical Jacobian; the test's own, independent of the servo's PointHeadAt).
-Eigen::Vector2d AimHead(const ik::RobotModel& model, const Eigen::Vector3d& p_W) {
-  const ik::KinematicChain head(model, "base_link", "rgbd_optical_frame");
-  auto r = [&](const Eigen::Vector2d& h) {
-    const Eigen::Vector3d p = head.TipPose(h).inverse() * p_W;
-    return Eigen::Vector2d(p.x() / p.z(), p.y() / p.z());
-  };
-  Eigen::Vector2d h(0, 0.5);
-  for (int it = 0; it < 20; ++it) {
-    Eigen::Matrix2d J;
-    for (int j = 0; j < 2; ++j) {
-      Eigen::Vector2d d = h;
-      d[j] += 1e-6;
-      J.col(j) = (r(d) - r(h)) / 1e-6;
-    }
-    h = (h - J.inverse() * r(h)).cwiseMax(-1.0).cwiseMin(1.0);
-  }
-  return h;
-}
-
-// A configuration of `model` whose hand tag the head camera sees whole (the head aimed at it):
-// random arm configurations (seeded) with the tag 0.4-0.9 m in front of the camera, kept when
-// the tag's centre and the plate's corners render as the plate, seen at <= 60 deg.
-Eigen::VectorXd TagInView(const ik::RobotModel& model, std::uint64_t seed) {
-  const ik::KinematicChain arm(model, "base_link", "hand_tag");
-  const ik::KinematicChain head(model, "base_link", "rgbd_optical_frame");
-  ik::SplitMix64 rng(seed);
-  const perception::RobotRenderModel robot = perception::RobotRenderModel::Load(model);
-  const int plate = perception::kRobotLabelBase + model.link_index("hand_tag_plate");
-  std::vector<Eigen::Isometry3d> X;
-  for (int attempt = 0; attempt < 2000; ++attempt) {
-    Eigen::VectorXd q = model.home_configuration();
-    for (int j = 0; j < arm.num_joints(); ++j)
-      q[arm.model_q_indices()[j]] = rng.Uniform(arm.lower_limits()[j], arm.upper_limits()[j]);
-    model.ForwardKinematicsAllLinks(q, &X);
-    const Eigen::Isometry3d X_WT = X[model.link_index("hand_tag")];
-    const Eigen::Vector2d h = AimHead(model, X_WT.translation());
-    const Eigen::Isometry3d X_WC = head.TipPose(h);
-    const Eigen::Isometry3d X_CT = X_WC.inverse() * X_WT;
-    const double dist = X_CT.translation().norm();
-    // z into the tag: it faces the camera when z points away from it.
-    if (X_CT.translation().z() < 0.4 || dist > 0.9 ||
-        X_CT.linear().col(2).dot(X_CT.translation() / dist) < 0.5)
-      continue;
-    q[head.model_q_indices()[0]] = h[0];
-    q[head.model_q_indices()[1]] = h[1];
-    model.ForwardKinematicsAllLinks(q, &X);
-    std::vector<perception::RenderInstance> inst;
-    robot.AppendInstances(X, &inst);
-    const cv::Mat label = perception::Render(inst, perception::Intrinsics(), X_WC).label;
-    bool visible = true;
-    for (const Eigen::Vector3d& p : {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(-0.04, -0.04, 0),
-                                     Eigen::Vector3d(0.04, -0.04, 0), Eigen::Vector3d(0.04, 0.04, 0),
-                                     Eigen::Vector3d(-0.04, 0.04, 0)}) {
-      const Eigen::Vector2d px = perception::Intrinsics().Project(X_CT * p);
-      const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
-      visible = visible && u >= 0 && v >= 0 && u < label.cols && v < label.rows &&
-                label.at<int>(v, u) == plate;
-    }
-    if (visible) return q;
-  }
-  ADD_FAILURE() << "no configuration shows the tag";
-  return model.home_configuration();
-}
-
-// Moves every arm motor to the arm joints of q and the head to q's head joints; waits.
-void MoveTo(SimWorld* w, const ik::RobotModel& model, const Eigen::VectorXd& q) {
-  ArmBackend& arm = w->arm();
-  Eigen::VectorXd t(arm.num_motors()), v(arm.num_motors());
-  for (int i = 0; i < arm.num_motors(); ++i) {
-    t[i] = q[model.joint(model.joint_index(arm.motors()[i].name)).q_index];
-    v[i] = arm.motors()[i].max_velocity_rad_s;
-  }
-  arm.SetSyncPositions(t, v);
-  Eigen::VectorXd th(2), vh(2);
-  for (int i = 0; i < 2; ++i) {
-    th[i] = q[model.joint(model.joint_index(w->head_motors()[i].name)).q_index];
-    vh[i] = w->head_motors()[i].max_velocity_rad_s;
-  }
-  w->SetHeadPositions(th, vh);
-  for (int k = 0; k < 100000; ++k) {
-    arm.Advance(0.01);
-    std::vector<MotorState> s, h;
-    arm.States(&s);
-    w->HeadStates(&h);
-    bool moving = false;
-    for (const auto& m : s) moving = moving || m.moving;
-    for (const auto& m : h) moving = moving || m.moving;
-    if (!moving) return;
-  }
-  FAIL() << "did not arrive";
-}
+using namespace fixtures;  // NOLINT: the shared test fixtures
 
 double AngleOf(const Eigen::Matrix3d& R) { return Eigen::AngleAxisd(R).angle(); }
 
@@ -304,6 +182,34 @@ TEST(SimWorldTest, SceneTruthAndCollisionWorld) {
   EXPECT_TRUE(cw.object("mug_handle").X_PO.isApprox(X2));
   EXPECT_TRUE(w.TrueObjectPose("mug").isApprox(X2));
   EXPECT_THROW(w.TrueObjectPose("cup"), BackendError);
+}
+
+TEST(SimWorldTest, AWindowIsThatPartOfTheFrame) {
+  const ik::RobotModel model = Model();
+  SimWorldOptions o;
+  o.depth_noise = false;
+  o.color_noise_sigma = 0;
+  o.assumed_intrinsics.fx = 530;
+  SimWorld w(model, TableAndMug(), o);
+  MoveTo(&w, model, TagInView(model, 2));
+  const perception::RgbdFrame full = w.Capture();
+  const cv::Rect roi(200, 120, 160, 100);
+  const perception::RgbdFrame win = w.Capture(roi);
+  EXPECT_EQ(w.last_capture_truth().roi_px, roi);
+  EXPECT_EQ(win.intrinsics, WindowIntrinsics(o.assumed_intrinsics, roi));
+  EXPECT_EQ(win.intrinsics.cx, o.assumed_intrinsics.cx - 200);
+  EXPECT_EQ(win.intrinsics.width, 160);
+  ASSERT_EQ(win.color_bgr.size(), cv::Size(160, 100));
+  // The same pixels, but for the window's outermost ring (the edge pass looks at neighbours).
+  const cv::Rect inner(1, 1, 158, 98);
+  const cv::Rect inner_full(201, 121, 158, 98);
+  EXPECT_EQ(cv::norm(win.depth_m(inner), full.depth_m(inner_full), cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(win.color_bgr(inner), full.color_bgr(inner_full), cv::NORM_INF), 0.0);
+  EXPECT_GT(cv::countNonZero(win.depth_m > 0), 0);
+  for (const cv::Rect bad : {cv::Rect(0, 0, 0, 10), cv::Rect(-1, 0, 10, 10),
+                             cv::Rect(600, 0, 41, 10), cv::Rect(0, 470, 10, 11)}) {
+    EXPECT_THROW(w.Capture(bad), BackendError);
+  }
 }
 
 TEST(SimWorldTest, BadOptionsAreRefused) {

@@ -30,6 +30,15 @@ class RobotIo {
   /// identity: the robot does not know where its camera is; the controller sets it from its
   /// model's FK at the head encoders.
   virtual perception::RgbdFrame Capture() = 0;
+  /// The window `roi_px` of the frame Capture() would give (x, y: its top-left pixel): images
+  /// of the window's size, the assumed intrinsics of the window (cx - x, cy - y, the window's
+  /// width and height; the same optical frame). A real camera crops; the simulator renders
+  /// only the window. @throws BackendError if the window is empty or not inside the image.
+  virtual perception::RgbdFrame Capture(const cv::Rect& roi_px) = 0;
 };
+
+/// The intrinsics of the window `roi_px` of an image taken with `k` (cx - x, cy - y, size).
+/// @throws BackendError if the window is empty or not inside k's image.
+perception::Intrinsics WindowIntrinsics(const perception::Intrinsics& k, const cv::Rect& roi_px);
 
 }  // namespace shelly::executor

@@ -97,6 +97,7 @@ struct CaptureTruth {
   cv::Mat label;           ///< CV_32S render labels
   cv::Mat clean_depth_m;   ///< the depth before noise
   double render_s = 0.0;   ///< wall-clock seconds of the render and the noise
+  cv::Rect roi_px;         ///< the window rendered (the whole image for Capture())
 };
 
 class SimWorld : public RobotIo {
@@ -124,6 +125,10 @@ class SimWorld : public RobotIo {
   /// depth, colour and the ASSUMED intrinsics (X_WC identity: see RobotIo). Same options and
   /// the same commands give the same frames.
   perception::RgbdFrame Capture() override;
+  /// The same for a window (RobotIo): only the window is rendered (with the true intrinsics of
+  /// the window), so it costs less; its noise is capture k's too (a window of another frame
+  /// than the full capture k would be: the noise is drawn over the window's pixels).
+  perception::RgbdFrame Capture(const cv::Rect& roi_px) override;
 
   // ---- Truth: for tests and the benchmark only ----
   SimulatedShelly& shelly() { return shelly_; }

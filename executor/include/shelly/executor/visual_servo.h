@@ -1,0 +1,194 @@
+// The visual servo: corrects the arm until the grasp frame the head camera OBSERVES (the hand's
+// AprilTag, through the model's fixed tag -> grasp_frame transform) matches a target measured
+// by the same camera. Model side: it sees only the controller's model, the encoders and the
+// camera's images (RobotIo); never the world's truth.
+//
+// One correction k:
+//   1. point the head (model FK of the tag at the encoders; or the head pose the target was
+//      measured from), capture, detect tag `tag_id`; if it is not seen, search with the head
+//      (ServoOptions::search_offsets_rad, within the head's limits) and retry;
+//   2. observed grasp frame X_WG_obs = X_WC(h) X_CT X_TG, with X_WC(h) the MODEL's camera pose
+//      at the head encoders h and X_TG the model's fixed tag -> grasp transform; the target
+//      X_WG* was measured the same way (X_WC(h0) X_CG*), so with h = h0 an error of the
+//      model's camera pose (head transforms, camera mounting) cancels exactly, and the error
+//      is the one in the camera's frame mapped into W by one and the same transform;
+//   3. if |p_obs - p*| <= tolerance_m and angle(R_obs^T R*) <= tolerance_rad: kConverged;
+//   4. else the thesis's scheme (target + accumulated observed error), in closed form: the
+//      discrepancy between what the camera sees and what the model's FK says at the encoders,
+//      G = FK(q), taken about the hand point: d = p_obs - p_G, R_d = R_obs R_G^T (W). The IK
+//      (LM, model chain base_link -> grasp_link, seeded at the encoders) aims at the pose the
+//      same discrepancy maps onto the target: A = (p* - d, R_d^T R*). For a constant
+//      discrepancy one step is exact; it varies slowly with the configuration, so a few steps
+//      converge. The arm moves there (backlash compensation below); the next correction
+//      starts. E_c = (-d, R_d^T) of the converged pose is kept in ServoState; the first move
+//      of the next target aims at A_0 = (p* - d, R_d^T R*) with it (the target itself when
+//      nothing is learned yet).
+//
+// Backlash: every arm joint approaches its servo target from BELOW (increasing motor angle), so
+// every dead-band settles on the same side (output = motor - band/2) and the gear play becomes
+// a constant offset the correction learns. A joint whose new target is below its current motor
+// position first overshoots to target - overshoot_rad (> its band, clamped at the lower limit:
+// then it arrives from the limit, which is still from below), then returns. The overshoot is
+// not collision-checked: servo from a pre-grasp pose with clearance (the report gives the
+// largest hand displacement an overshoot caused, by the model's FK).
+#pragma once
+
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "shelly/executor/robot_io.h"
+#include "shelly/ik/robot_model.h"
+#include "shelly/perception/fiducials.h"
+
+namespace shelly::executor {
+
+enum class ServoStatus {
+  kConverged = 0,       ///< observed error within tolerance
+  kMaxCorrections = 1,  ///< max_corrections corrections made, still outside the tolerance
+  kTagLost = 2,         ///< the tag was not seen at any head pose of the search
+  kIkFailed = 3,        ///< the IK found no configuration for the corrected aim
+  kTimeout = 4,         ///< max_compute_s of the servo's own computing spent
+  kMoveFailed = 5,      ///< a move did not end within max_move_s (a back-end fault)
+};
+const char* ToString(ServoStatus status);
+
+/// The grasp-frame target, measured by the head camera: X_WG = X_WC_model(head_q) * X_CG, in the
+/// model's base frame. ServoTarget::FromCamera builds it.
+struct ServoTarget {
+  Eigen::Isometry3d X_WG = Eigen::Isometry3d::Identity();
+  /// The head encoders [yaw, pitch] (rad) the target was measured at. Set: the servo observes
+  /// the tag from there first (camera errors cancel exactly). Unset: it points the head at
+  /// the hand.
+  std::optional<Eigen::Vector2d> head_q;
+};
+
+/// The learned correction (the thesis's E_c) carried between targets: the discrepancy
+/// D = X_WG_obs X_WG_model^-1 (W) at the last converged target. The next target's aim starts
+/// from it: the head is pointed at D X_WG_model's tag and the capture window predicted with
+/// it; a caller moving to a pre-grasp corrects it with D^-1 X_WG_pregrasp.
+struct ServoState {
+  Eigen::Isometry3d D = Eigen::Isometry3d::Identity();
+  int targets_served = 0;
+};
+
+struct ServoOptions {
+  std::string grasp_link = "grasp_frame";  ///< the model's grasp frame
+  std::string tag_link = "hand_tag";       ///< the model's tag frame (perception's convention)
+  std::string camera_link = "rgbd_optical_frame";
+  int tag_id = 25;
+  perception::TagDetectorOptions detector;  ///< tag36h11, 70 mm
+  /// The camera as the controller assumes it (RobotIo frames carry these): used to predict
+  /// where the tag will be, for the capture window.
+  perception::Intrinsics camera;
+  /// Capture a window around where the tag is predicted (model FK at the encoders, corrected by
+  /// the last observed discrepancy): the plate's corners' bounding box grown by
+  /// window_margin_px on every side. Not seen there: the whole frame. Then the head search.
+  bool use_window = true;
+  int window_margin_px = 48;
+  /// Refine the tag's position with the depth image: the tag centre's ray (its diagonals'
+  /// crossing, from the detected corners) at the plate's depth there: 1/z is affine in the
+  /// pixel on a plane, so a least-squares plane of 1/z over a square of a fifth of the tag's
+  /// side about the centre gives it (at least half the square's pixels valid, else PnP's).
+  /// The PnP orientation is kept.
+  bool use_depth = true;
+  double tolerance_m = 0.001;   ///< > 0: observed position error to stop at
+  double tolerance_rad = 0.01;  ///< > 0: observed rotation error to stop at
+  int max_corrections = 8;      ///< >= 1: arm moves (each after an observation)
+  double max_compute_s = 2.0;   ///< > 0: the servo's own computing (IK, detection, FK)
+  /// Frames averaged per observation (>= 1): the tag pose of each (translation mean, rotation
+  /// chordal mean); the camera noise differs per frame.
+  int captures_per_observation = 1;
+  /// Arm speed as a share of each joint's velocity limit, (0, 1].
+  double speed_fraction = 0.5;
+  /// Approach-from-below overshoot per arm joint, rad (>= 0); used when a joint must go down.
+  /// Must exceed the joint's dead-band to settle it on the same side: 0.07 > 0.059 (Faulhaber).
+  double overshoot_rad = 0.07;
+  double settle_dt_s = 0.01;  ///< > 0: simulated step while waiting for the motors
+  double max_move_s = 30.0;   ///< > 0: a move that has not ended by then is an error
+  /// Head search when the tag is not seen: offsets [yaw, pitch] (rad) from the pointing pose,
+  /// tried in order (clamped into the head's limits; a pose met before is skipped).
+  std::vector<Eigen::Vector2d> search_offsets_rad = DefaultSearchOffsets();
+  static std::vector<Eigen::Vector2d> DefaultSearchOffsets();
+  /// IK seeded from the encoders; deterministic (no wall-clock budget).
+  int ik_max_iterations = 2000;
+  std::uint64_t ik_seed = 1;
+  /// An observation whose tag pose fits its corners worse than this (RMS, px) is not used.
+  double max_reprojection_px = 2.0;
+};
+
+/// One correction's record. Observed errors are the controller's (camera); `true_*` are filled
+/// only by callers that know the truth (tests, the benchmark), NaN otherwise.
+struct ServoCorrection {
+  double observed_error_m = 0.0;
+  double observed_error_rad = 0.0;
+  int captures = 0;                 ///< frames taken for this correction (search included)
+  bool head_searched = false;       ///< the tag was found only by the head search
+  Eigen::Vector2d head_q = Eigen::Vector2d::Zero();  ///< the head encoders it was seen from
+  double ik_s = 0.0;                ///< IK wall-clock
+  double detect_s = 0.0;            ///< tag detection wall-clock
+  double capture_s = 0.0;           ///< the robot's capture call (the simulator's rendering)
+  int window_px = 0;                ///< pixels of the frame the tag was found in
+  bool depth_refined = false;       ///< the tag's distance came from the depth image
+  double overshoot_hand_m = 0.0;    ///< largest model-FK grasp displacement of the overshoot
+  double true_error_m = std::numeric_limits<double>::quiet_NaN();
+  double true_error_rad = std::numeric_limits<double>::quiet_NaN();
+};
+
+struct ServoResult {
+  ServoStatus status = ServoStatus::kTagLost;
+  /// One per observation; the last is the final observed error (no move after it when
+  /// converged).
+  std::vector<ServoCorrection> corrections;
+  int moves = 0;                  ///< arm moves commanded (corrections applied)
+  int captures = 0;               ///< all frames
+  int tag_lost_observations = 0;  ///< observations where the first view did not see the tag
+  double compute_s = 0.0;         ///< IK + detection + FK: the servo's own computing
+  double capture_s = 0.0;         ///< waiting for frames (rendering in the simulator)
+  double sim_motion_s = 0.0;      ///< arm/head motion time on the back-end's clock
+  Eigen::VectorXd q_final;        ///< arm motor targets at the end (model chain order)
+  std::string message;            ///< for kIkFailed / kTagLost: what happened
+};
+
+/// Head angles [yaw, pitch] (rad) that put the model's point p_W on the optical axis of the
+/// model's camera (Gauss-Newton on the 2-joint head chain), and whether a limit stopped it.
+struct HeadAim {
+  Eigen::Vector2d head_q = Eigen::Vector2d::Zero();
+  bool at_limit = false;
+};
+HeadAim PointHeadAt(const ik::RobotModel& model, const Eigen::Vector3d& p_W,
+                    const std::string& camera_link = "rgbd_optical_frame");
+
+/// The target in the model's base frame from a camera measurement X_CG at head encoders head_q.
+ServoTarget ServoTargetFromCamera(const ik::RobotModel& model, const Eigen::Vector2d& head_q,
+                                  const Eigen::Isometry3d& X_CG,
+                                  const std::string& camera_link = "rgbd_optical_frame");
+
+class VisualServo {
+ public:
+  /// @throws ik::ModelError for an unknown link; BackendError naming the field for an option
+  ///         out of range, a tag link not rigid with the grasp link, or arm motors that are not
+  ///         the grasp chain's joints (the motors may include more, e.g. the fingers).
+  VisualServo(const ik::RobotModel& model, ServoOptions options = {});
+  ~VisualServo();
+  VisualServo(VisualServo&&) noexcept;
+  VisualServo& operator=(VisualServo&&) noexcept;
+
+  /// Servos the arm of `robot` to `target`, updating `state` (its learned correction) when it
+  /// converges. The arm must be at rest. @throws BackendError for a non-finite target.
+  ServoResult Run(RobotIo* robot, const ServoTarget& target, ServoState* state);
+
+  /// The model's fixed transform from the tag frame to the grasp frame.
+  const Eigen::Isometry3d& X_TG() const;
+  const ServoOptions& options() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace shelly::executor

@@ -1,0 +1,560 @@
+#include "shelly/executor/visual_servo.h"
+
+#include <Eigen/SVD>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <sstream>
+#include <utility>
+
+#include "shelly/ik/kinematic_chain.h"
+#include "shelly/ik/lm_ik.h"
+#include "shelly/ik/random.h"
+
+namespace shelly::executor {
+
+const char* ToString(ServoStatus s) {
+  switch (s) {
+    case ServoStatus::kConverged: return "converged";
+    case ServoStatus::kMaxCorrections: return "max_corrections";
+    case ServoStatus::kTagLost: return "tag_lost";
+    case ServoStatus::kIkFailed: return "ik_failed";
+    case ServoStatus::kTimeout: return "timeout";
+    case ServoStatus::kMoveFailed: return "move_failed";
+  }
+  return "unknown";
+}
+
+std::vector<Eigen::Vector2d> ServoOptions::DefaultSearchOffsets() {
+  // Rings around the pointing pose, nearest first: about half a field of view apart (the view
+  // is +-0.55 rad wide and +-0.43 rad high), out to 0.8 rad.
+  std::vector<Eigen::Vector2d> out;
+  for (const double r : {0.3, 0.6}) {
+    for (int k = 0; k < 8; ++k) {
+      const double a = k * M_PI / 4;
+      out.emplace_back(r * std::cos(a), 0.8 * r * std::sin(a));
+    }
+  }
+  for (int k = 0; k < 8; ++k) {
+    const double a = (k + 0.5) * M_PI / 4;
+    out.emplace_back(0.8 * std::cos(a), 0.65 * std::sin(a));
+  }
+  return out;
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+double RotationAngle(const Eigen::Matrix3d& R) {
+  const double c = std::clamp(0.5 * (R.trace() - 1.0), -1.0, 1.0);
+  return std::acos(c);
+}
+
+Eigen::Matrix3d Orthonormalize(const Eigen::Matrix3d& M) {
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(M, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d R = svd.matrixU() * svd.matrixV().transpose();
+  if (R.determinant() < 0) {
+    Eigen::Matrix3d U = svd.matrixU();
+    U.col(2) *= -1;
+    R = U * svd.matrixV().transpose();
+  }
+  return R;
+}
+
+void CheckOption(bool ok, const std::string& field, double value) {
+  if (ok) return;
+  std::ostringstream msg;
+  msg << "ServoOptions: field '" << field << "' = " << value << " is out of range";
+  throw BackendError(msg.str());
+}
+
+}  // namespace
+
+HeadAim PointHeadAt(const ik::RobotModel& model, const Eigen::Vector3d& p_W,
+                    const std::string& camera_link) {
+  const ik::KinematicChain head(model, "base_link", camera_link);
+  if (head.num_joints() != 2) {
+    throw BackendError("PointHeadAt: the chain base_link -> " + camera_link + " has " +
+                       std::to_string(head.num_joints()) + " joints, not 2 (yaw, pitch)");
+  }
+  if (!p_W.allFinite()) throw BackendError("PointHeadAt: the point is not finite");
+  ik::ChainWorkspace ws = head.MakeWorkspace();
+  auto residual = [&](const Eigen::Vector2d& h) {
+    head.ForwardKinematics(h, &ws);
+    const Eigen::Vector3d p_C = ws.X_RT.inverse() * p_W;
+    // Angles off the optical axis (well defined behind the camera too).
+    return Eigen::Vector2d(std::atan2(p_C.x(), p_C.z()), std::atan2(p_C.y(), p_C.z()));
+  };
+  HeadAim aim;
+  Eigen::Vector2d h = Eigen::Vector2d::Zero();
+  const Eigen::Vector2d lo = head.lower_limits(), hi = head.upper_limits();
+  for (int it = 0; it < 30; ++it) {
+    const Eigen::Vector2d r = residual(h);
+    if (r.norm() < 1e-9) break;
+    Eigen::Matrix2d J;
+    for (int j = 0; j < 2; ++j) {
+      Eigen::Vector2d d = h;
+      d[j] += 1e-6;
+      J.col(j) = (residual(d) - r) / 1e-6;
+    }
+    const Eigen::Vector2d step = -J.colPivHouseholderQr().solve(r);
+    h = (h + step).cwiseMax(lo).cwiseMin(hi);
+  }
+  aim.head_q = h;
+  aim.at_limit = residual(h).norm() > 1e-3;
+  return aim;
+}
+
+ServoTarget ServoTargetFromCamera(const ik::RobotModel& model, const Eigen::Vector2d& head_q,
+                                  const Eigen::Isometry3d& X_CG, const std::string& camera_link) {
+  const ik::KinematicChain head(model, "base_link", camera_link);
+  ServoTarget t;
+  t.X_WG = head.TipPose(head_q) * X_CG;
+  t.head_q = head_q;
+  return t;
+}
+
+struct VisualServo::Impl {
+  ik::RobotModel model;
+  ServoOptions o;
+  ik::KinematicChain arm_chain, head_chain;
+  ik::LmIkSolver solver;
+  ik::ChainWorkspace arm_ws, head_ws;
+  Eigen::Isometry3d X_TG = Eigen::Isometry3d::Identity();
+  int tag_link = -1;
+  perception::TagDetector detector;
+  std::vector<Eigen::Isometry3d> X_RL;
+
+  Impl(const ik::RobotModel& m, ServoOptions opt)
+      : model(m),
+        o(std::move(opt)),
+        arm_chain(m, "base_link", o.grasp_link),
+        head_chain(m, "base_link", o.camera_link),
+        solver(arm_chain, IkOptionsOf(o)),
+        arm_ws(arm_chain.MakeWorkspace()),
+        head_ws(head_chain.MakeWorkspace()),
+        tag_link(m.link_index(o.tag_link)),
+        detector(o.detector) {
+    if (head_chain.num_joints() != 2) {
+      throw BackendError("VisualServo: the chain base_link -> " + o.camera_link +
+                         " must have the two head joints");
+    }
+    // The tag must be rigid with the grasp frame: the same X_TG at home and at the limits' mid.
+    const int g = m.link_index(o.grasp_link);
+    Eigen::Isometry3d X_TG_at[2];
+    Eigen::VectorXd qs[2] = {m.home_configuration(), 0.5 * (m.lower_limits() + m.upper_limits())};
+    for (int k = 0; k < 2; ++k) {
+      m.ForwardKinematicsAllLinks(qs[k], &X_RL);
+      X_TG_at[k] = X_RL[tag_link].inverse() * X_RL[g];
+    }
+    if (!X_TG_at[0].isApprox(X_TG_at[1], 1e-9)) {
+      throw BackendError("VisualServo: tag link '" + o.tag_link + "' is not rigid with '" +
+                         o.grasp_link + "'");
+    }
+    X_TG = X_TG_at[0];
+  }
+
+  static ik::IkOptions IkOptionsOf(const ServoOptions& o) {
+    ik::IkOptions io;
+    io.max_time_s = 0;  // deterministic
+    io.max_iterations = o.ik_max_iterations;
+    io.random_seed = o.ik_seed;
+    io.tolerance_m = 1e-6;
+    io.tolerance_rad = 1e-6;
+    return io;
+  }
+};
+
+VisualServo::VisualServo(const ik::RobotModel& model, ServoOptions o) {
+  CheckOption(std::isfinite(o.tolerance_m) && o.tolerance_m > 0, "tolerance_m", o.tolerance_m);
+  CheckOption(std::isfinite(o.tolerance_rad) && o.tolerance_rad > 0, "tolerance_rad",
+              o.tolerance_rad);
+  CheckOption(o.max_corrections >= 1, "max_corrections", o.max_corrections);
+  CheckOption(std::isfinite(o.max_compute_s) && o.max_compute_s > 0, "max_compute_s",
+              o.max_compute_s);
+  CheckOption(o.captures_per_observation >= 1, "captures_per_observation",
+              o.captures_per_observation);
+  CheckOption(std::isfinite(o.speed_fraction) && o.speed_fraction > 0 && o.speed_fraction <= 1,
+              "speed_fraction", o.speed_fraction);
+  CheckOption(std::isfinite(o.overshoot_rad) && o.overshoot_rad >= 0, "overshoot_rad",
+              o.overshoot_rad);
+  CheckOption(std::isfinite(o.settle_dt_s) && o.settle_dt_s > 0, "settle_dt_s", o.settle_dt_s);
+  CheckOption(std::isfinite(o.max_move_s) && o.max_move_s > 0, "max_move_s", o.max_move_s);
+  CheckOption(o.ik_max_iterations >= 1, "ik_max_iterations", o.ik_max_iterations);
+  CheckOption(std::isfinite(o.max_reprojection_px) && o.max_reprojection_px > 0,
+              "max_reprojection_px", o.max_reprojection_px);
+  for (const Eigen::Vector2d& d : o.search_offsets_rad) {
+    CheckOption(d.allFinite(), "search_offsets_rad", d.norm());
+  }
+  impl_ = std::make_unique<Impl>(model, std::move(o));
+}
+
+VisualServo::~VisualServo() = default;
+VisualServo::VisualServo(VisualServo&&) noexcept = default;
+VisualServo& VisualServo::operator=(VisualServo&&) noexcept = default;
+const Eigen::Isometry3d& VisualServo::X_TG() const { return impl_->X_TG; }
+const ServoOptions& VisualServo::options() const { return impl_->o; }
+
+namespace {
+
+// Waits until no arm or head motor moves; false after max_s.
+bool WaitStill(RobotIo* robot, double dt_s, double max_s, double* sim_s) {
+  ArmBackend& arm = robot->arm();
+  std::vector<MotorState> a, h;
+  const double t0 = arm.time_s();
+  while (true) {
+    arm.States(&a);
+    robot->HeadStates(&h);
+    bool moving = false;
+    for (const MotorState& s : a) moving = moving || s.moving;
+    for (const MotorState& s : h) moving = moving || s.moving;
+    if (!moving) break;
+    if (arm.time_s() - t0 > max_s) return false;
+    arm.Advance(dt_s);
+  }
+  *sim_s += arm.time_s() - t0;
+  return true;
+}
+
+}  // namespace
+
+ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoState* state) {
+  Impl& m = *impl_;
+  const ServoOptions& o = m.o;
+  if (!target.X_WG.matrix().allFinite() ||
+      (target.head_q && !target.head_q->allFinite())) {
+    throw BackendError("VisualServo::Run: the target is not finite");
+  }
+  ServoResult res;
+  double compute_s = 0.0;
+  ArmBackend& arm = robot->arm();
+  const std::vector<MotorParams>& motors = arm.motors();
+  // Chain joint -> arm motor index.
+  const int n = m.arm_chain.num_joints();
+  std::vector<int> motor_of(n, -1);
+  for (int j = 0; j < n; ++j) {
+    for (int i = 0; i < arm.num_motors(); ++i) {
+      if (motors[i].name == m.arm_chain.joint_names()[j]) motor_of[j] = i;
+    }
+    if (motor_of[j] < 0) {
+      throw BackendError("VisualServo: chain joint '" + m.arm_chain.joint_names()[j] +
+                         "' is not an arm motor");
+    }
+  }
+  int head_motor_of[2] = {-1, -1};
+  for (int j = 0; j < 2; ++j) {
+    for (int i = 0; i < static_cast<int>(robot->head_motors().size()); ++i) {
+      if (robot->head_motors()[i].name == m.head_chain.joint_names()[j]) head_motor_of[j] = i;
+    }
+    if (head_motor_of[j] < 0) {
+      throw BackendError("VisualServo: head joint '" + m.head_chain.joint_names()[j] +
+                         "' is not a head motor");
+    }
+  }
+  std::vector<MotorState> states;
+  auto encoders = [&]() {
+    arm.States(&states);
+    Eigen::VectorXd e(arm.num_motors());
+    for (int i = 0; i < arm.num_motors(); ++i) e[i] = states[i].position_rad;
+    return e;
+  };
+  auto head_encoders = [&]() {
+    robot->HeadStates(&states);
+    return Eigen::Vector2d(states[head_motor_of[0]].position_rad,
+                           states[head_motor_of[1]].position_rad);
+  };
+  auto chain_q = [&](const Eigen::VectorXd& enc) {
+    Eigen::VectorXd q(n);
+    for (int j = 0; j < n; ++j) q[j] = enc[motor_of[j]];
+    return q;
+  };
+  Eigen::VectorXd speeds(arm.num_motors());
+  for (int i = 0; i < arm.num_motors(); ++i)
+    speeds[i] = o.speed_fraction * motors[i].max_velocity_rad_s;
+
+  // The arm to chain configuration q, every joint arriving from below (see the header).
+  bool first_move = true;
+  double overshoot_hand_m = 0.0;
+  auto move_arm = [&](const Eigen::VectorXd& q) -> bool {
+    const Eigen::VectorXd enc = encoders();
+    Eigen::VectorXd goal = enc, pre = enc;
+    bool need_pre = false;
+    for (int j = 0; j < n; ++j) {
+      const int i = motor_of[j];
+      goal[i] = q[j];
+      if (first_move || q[j] < enc[i]) {
+        pre[i] = std::max(motors[i].min_position_rad, q[j] - o.overshoot_rad);
+        need_pre = need_pre || pre[i] != enc[i];
+      }
+    }
+    first_move = false;
+    overshoot_hand_m = 0.0;
+    if (need_pre) {
+      const auto t0 = Clock::now();
+      m.arm_chain.ForwardKinematics(chain_q(pre), &m.arm_ws);
+      const Eigen::Vector3d p_pre = m.arm_ws.X_RT.translation();
+      m.arm_chain.ForwardKinematics(q, &m.arm_ws);
+      overshoot_hand_m = (p_pre - m.arm_ws.X_RT.translation()).norm();
+      compute_s += Since(t0);
+      arm.SetSyncPositions(pre, speeds);
+      if (!WaitStill(robot, o.settle_dt_s, o.max_move_s, &res.sim_motion_s)) return false;
+    }
+    arm.SetSyncPositions(goal, speeds);
+    ++res.moves;
+    return WaitStill(robot, o.settle_dt_s, o.max_move_s, &res.sim_motion_s);
+  };
+  auto move_head = [&](const Eigen::Vector2d& h) -> bool {
+    const int nh = static_cast<int>(robot->head_motors().size());
+    robot->HeadStates(&states);
+    Eigen::VectorXd t(nh), v(nh);
+    for (int i = 0; i < nh; ++i) {
+      t[i] = states[i].position_rad;
+      v[i] = robot->head_motors()[i].max_velocity_rad_s;
+    }
+    for (int j = 0; j < 2; ++j) t[head_motor_of[j]] = h[j];
+    robot->SetHeadPositions(t, v);
+    return WaitStill(robot, o.settle_dt_s, o.max_move_s, &res.sim_motion_s);
+  };
+  auto finish = [&](ServoStatus s) {
+    res.status = s;
+    res.compute_s = compute_s;
+    res.q_final = chain_q(encoders());
+    return res;
+  };
+
+  // The head: where the target was measured, or at the hand (model FK of the tag).
+  const Eigen::Vector2d lo = m.head_chain.lower_limits(), hi = m.head_chain.upper_limits();
+  Eigen::Vector2d head_q;
+  if (target.head_q) {
+    head_q = target.head_q->cwiseMax(lo).cwiseMin(hi);
+  } else {
+    const auto t0 = Clock::now();
+    m.arm_chain.ForwardKinematics(chain_q(encoders()), &m.arm_ws);
+    const Eigen::Vector3d p_WT = (state->D * m.arm_ws.X_RT * m.X_TG.inverse()).translation();
+    head_q = PointHeadAt(m.model, p_WT, o.camera_link).head_q;
+    compute_s += Since(t0);
+  }
+
+  // The discrepancy D = X_WG_obs X_WG_model^-1 last observed, for predicting where the tag is
+  // (the learned one at first).
+  Eigen::Isometry3d pred_D = state->D;
+  const perception::Intrinsics& K = o.camera;
+
+  // The capture window: the plate's corners' predicted pixels, grown by the margin; empty if
+  // the prediction is behind the camera or off the image.
+  auto predicted_window = [&](const Eigen::Vector2d& he) -> cv::Rect {
+    m.arm_chain.ForwardKinematics(chain_q(encoders()), &m.arm_ws);
+    const Eigen::Isometry3d X_WT = pred_D * m.arm_ws.X_RT * m.X_TG.inverse();
+    m.head_chain.ForwardKinematics(he, &m.head_ws);
+    const Eigen::Isometry3d X_CT = m.head_ws.X_RT.inverse() * X_WT;
+    double u0 = 1e18, v0 = 1e18, u1 = -1e18, v1 = -1e18;
+    const double c = 0.6 * o.detector.tag_size_m;  // the plate's half side, and some
+    for (const double sx : {-c, c}) {
+      for (const double sy : {-c, c}) {
+        const Eigen::Vector3d p = X_CT * Eigen::Vector3d(sx, sy, 0);
+        if (p.z() < 0.05) return {};
+        const Eigen::Vector2d px = K.Project(p);
+        u0 = std::min(u0, px.x());
+        v0 = std::min(v0, px.y());
+        u1 = std::max(u1, px.x());
+        v1 = std::max(v1, px.y());
+      }
+    }
+    const double mgn = o.window_margin_px;
+    const int x0 = static_cast<int>(std::floor(std::max(0.0, u0 - mgn)));
+    const int y0 = static_cast<int>(std::floor(std::max(0.0, v0 - mgn)));
+    const int x1 = static_cast<int>(std::ceil(std::min(K.width - 1.0, u1 + mgn)));
+    const int y1 = static_cast<int>(std::ceil(std::min(K.height - 1.0, v1 + mgn)));
+    if (x1 - x0 < 16 || y1 - y0 < 16) return {};
+    return {x0, y0, x1 - x0 + 1, y1 - y0 + 1};
+  };
+
+  // The tag in one frame: X_CT (PnP orientation; distance from the depth if asked).
+  auto detect = [&](const perception::RgbdFrame& f, Eigen::Isometry3d* X_CT, bool* refined) {
+    const std::vector<perception::TagDetection> tags = m.detector.Detect(f.color_bgr, f.intrinsics);
+    for (const perception::TagDetection& d : tags) {
+      if (d.id != o.tag_id || d.reprojection_error_px > o.max_reprojection_px) continue;
+      *X_CT = d.X_CT;
+      *refined = false;
+      if (!o.use_depth || f.depth_m.empty()) return true;
+      // The diagonals' crossing: the projection of the tag's centre.
+      const Eigen::Vector2d a = d.corners_px[0], b = d.corners_px[2];
+      const Eigen::Vector2d c = d.corners_px[1], e = d.corners_px[3];
+      const Eigen::Vector2d r = b - a, s2 = e - c;
+      const double den = r.x() * s2.y() - r.y() * s2.x();
+      if (std::abs(den) < 1e-9) return true;
+      const double t = ((c - a).x() * s2.y() - (c - a).y() * s2.x()) / den;
+      const Eigen::Vector2d ctr = a + t * r;
+      const double side = 0.5 * ((b - a).norm() + (e - c).norm()) / std::sqrt(2.0);
+      const int half = std::max(1, static_cast<int>(std::floor(0.1 * side)));
+      const int uc = static_cast<int>(std::lround(ctr.x())), vc = static_cast<int>(std::lround(ctr.y()));
+      if (uc - half < 0 || vc - half < 0 || uc + half >= f.depth_m.cols ||
+          vc + half >= f.depth_m.rows)
+        return true;
+      // 1/z is affine in (u, v) on a plane: least squares over the square's valid pixels,
+      // evaluated at the (sub-pixel) centre.
+      Eigen::Matrix3d AtA = Eigen::Matrix3d::Zero();
+      Eigen::Vector3d Atb = Eigen::Vector3d::Zero();
+      int valid = 0, total = 0;
+      for (int v = vc - half; v <= vc + half; ++v) {
+        for (int u = uc - half; u <= uc + half; ++u) {
+          ++total;
+          const float z = f.depth_m.at<float>(v, u);
+          if (!(z > 0)) continue;
+          const Eigen::Vector3d row(u - uc, v - vc, 1.0);
+          AtA += row * row.transpose();
+          Atb += row / z;
+          ++valid;
+        }
+      }
+      if (valid * 2 < total || valid < 6) return true;
+      const Eigen::Vector3d plane = AtA.ldlt().solve(Atb);
+      const double inv_z = plane.x() * (ctr.x() - uc) + plane.y() * (ctr.y() - vc) + plane.z();
+      if (!(inv_z > 0)) return true;
+      const double z = 1.0 / inv_z;
+      const Eigen::Vector3d p_C((ctr.x() - f.intrinsics.cx) / f.intrinsics.fx * z,
+                                (ctr.y() - f.intrinsics.cy) / f.intrinsics.fy * z, z);
+      X_CT->translation() = p_C;
+      *refined = true;
+      return true;
+    }
+    return false;
+  };
+
+  // Observes the tag: the grasp frame in W through the model's camera at the head encoders.
+  auto observe = [&](ServoCorrection* c, Eigen::Isometry3d* X_WG_obs) -> bool {
+    auto look = [&](const Eigen::Vector2d& h, bool windowed) -> bool {
+      if (!move_head(h)) return false;
+      const Eigen::Vector2d he = head_encoders();
+      cv::Rect window;
+      if (windowed) {
+        const auto t0 = Clock::now();
+        window = predicted_window(he);
+        compute_s += Since(t0);
+        if (window.empty()) return false;
+      }
+      Eigen::Vector3d t_sum = Eigen::Vector3d::Zero();
+      Eigen::Matrix3d R_sum = Eigen::Matrix3d::Zero();
+      int seen = 0;
+      bool all_refined = true;
+      for (int k = 0; k < o.captures_per_observation; ++k) {
+        const auto tc = Clock::now();
+        const perception::RgbdFrame f = windowed ? robot->Capture(window) : robot->Capture();
+        const double cap = Since(tc);
+        c->capture_s += cap;
+        res.capture_s += cap;
+        ++c->captures;
+        ++res.captures;
+        const auto td = Clock::now();
+        Eigen::Isometry3d X_CT;
+        bool refined = false;
+        if (detect(f, &X_CT, &refined)) {
+          t_sum += X_CT.translation();
+          R_sum += X_CT.linear();
+          ++seen;
+          all_refined = all_refined && refined;
+          c->window_px = f.color_bgr.cols * f.color_bgr.rows;
+        }
+        const double det = Since(td);
+        c->detect_s += det;
+        compute_s += det;
+        if (seen == 0) break;  // not in this view: do not take more frames of it
+      }
+      if (seen == 0) return false;
+      const auto t0 = Clock::now();
+      Eigen::Isometry3d X_CT = Eigen::Isometry3d::Identity();
+      X_CT.translation() = t_sum / seen;
+      X_CT.linear() = Orthonormalize(R_sum);
+      m.head_chain.ForwardKinematics(he, &m.head_ws);
+      *X_WG_obs = m.head_ws.X_RT * X_CT * m.X_TG;
+      c->head_q = he;
+      c->depth_refined = all_refined;
+      compute_s += Since(t0);
+      return true;
+    };
+    if (o.use_window && look(head_q, true)) return true;
+    if (look(head_q, false)) return true;
+    ++res.tag_lost_observations;
+    std::vector<Eigen::Vector2d> tried = {head_q};
+    for (const Eigen::Vector2d& d : o.search_offsets_rad) {
+      const Eigen::Vector2d h = (head_q + d).cwiseMax(lo).cwiseMin(hi);
+      bool dup = false;
+      for (const Eigen::Vector2d& t : tried) dup = dup || (t - h).norm() < 1e-9;
+      if (dup) continue;
+      tried.push_back(h);
+      if (look(h, false)) {
+        c->head_searched = true;
+        head_q = h;  // keep looking from where it was found
+        return true;
+      }
+    }
+    return false;
+  };
+
+  // Move to the first aim, then observe and correct.
+  auto solve_and_move = [&](const Eigen::Isometry3d& A, ServoCorrection* c) -> int {
+    const auto t0 = Clock::now();
+    const ik::IkResult r = m.solver.Solve(ik::IkTarget::Pose6D(A), chain_q(encoders()));
+    const double ik_s = Since(t0);
+    compute_s += ik_s;
+    c->ik_s += ik_s;
+    if (!r.converged()) {
+      std::ostringstream msg;
+      msg << "IK " << ik::ToString(r.status) << " for the aim (error "
+          << r.translation_error_m * 1e3 << " mm, " << r.rotation_error_rad << " rad)";
+      res.message = msg.str();
+      return 1;
+    }
+    if (!move_arm(r.q)) {
+      res.message = "a move did not end within max_move_s";
+      return 2;
+    }
+    c->overshoot_hand_m = overshoot_hand_m;
+    return 0;
+  };
+  for (;;) {
+    ServoCorrection c;
+    Eigen::Isometry3d obs;
+    if (!observe(&c, &obs)) {
+      res.corrections.push_back(c);
+      std::ostringstream msg;
+      msg << "tag " << o.tag_id << " not seen in " << c.captures
+          << " frames of the head search";
+      res.message = msg.str();
+      return finish(ServoStatus::kTagLost);
+    }
+    const auto t0 = Clock::now();
+    const Eigen::Vector3d e_t = target.X_WG.translation() - obs.translation();
+    const Eigen::Matrix3d R_e = obs.linear().transpose() * target.X_WG.linear();
+    c.observed_error_m = e_t.norm();
+    c.observed_error_rad = RotationAngle(R_e);
+    // The discrepancy at this pose: observed vs the model's FK at the encoders, in W.
+    m.arm_chain.ForwardKinematics(chain_q(encoders()), &m.arm_ws);
+    Eigen::Isometry3d D = obs * m.arm_ws.X_RT.inverse();
+    D.linear() = Orthonormalize(D.linear());
+    pred_D = D;
+    compute_s += Since(t0);
+    const bool done = c.observed_error_m <= o.tolerance_m && c.observed_error_rad <= o.tolerance_rad;
+    if (done || res.moves >= o.max_corrections || compute_s > o.max_compute_s) {
+      res.corrections.push_back(c);
+      if (!done) return finish(res.moves >= o.max_corrections ? ServoStatus::kMaxCorrections
+                                                             : ServoStatus::kTimeout);
+      state->D = D;
+      ++state->targets_served;
+      return finish(ServoStatus::kConverged);
+    }
+    // The next aim: the pose that the same discrepancy maps onto the target.
+    Eigen::Isometry3d aim = D.inverse() * target.X_WG;
+    aim.linear() = Orthonormalize(aim.linear());
+    const int e = solve_and_move(aim, &c);
+    res.corrections.push_back(c);
+    if (e == 1) return finish(ServoStatus::kIkFailed);
+    if (e == 2) return finish(ServoStatus::kMoveFailed);
+  }
+}
+
+}  // namespace shelly::executor
