@@ -29,3 +29,7 @@ target_compile_definitions(task_file_test PRIVATE SHELLY_SOURCE_DIR="${CMAKE_SOU
 
 # The simulated world: scene, head motors, the head camera rendering the world robot.
 shelly_add_test(sim_world_test SOURCES sim_world_test.cpp LIBS shelly_executor LABEL executor)
+
+# Grasp candidates for a mug handle (label executor).
+shelly_add_test(grasp_candidates_test SOURCES grasp_candidates_test.cpp
+                LIBS shelly_executor LABEL executor)
