@@ -27,3 +27,11 @@ target_link_libraries(shelly PRIVATE shelly_ik shelly_ik_bench shelly_collision 
                                      opencv_core opencv_imgcodecs)
 target_include_directories(shelly SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 shelly_warnings(shelly)
+
+# The task runner (grasp_task.h) on the simulated world, and `shelly run` (cmd_run.cpp).
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+target_sources(shelly_executor PRIVATE lib/grasp_task.cpp)
+target_include_directories(shelly_executor SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(shelly_executor PRIVATE shelly_planning_plot ${OCTOMAP_LIBRARIES}
+                                              opencv_core opencv_imgproc opencv_imgcodecs)
+target_sources(shelly PRIVATE src/cmd_run.cpp)

@@ -13,5 +13,6 @@ void AddViewCommands(CLI::App* app, Commands* commands);        // view (cmd_vie
 void AddExecutorCommands(CLI::App* app, Commands* commands);    // world (cmd_executor.cpp)
 /// plan, bench planning (cmd_planning.cpp); after AddBenchCommands (it adds to `bench`).
 void AddPlanningCommands(CLI::App* app, Commands* commands);
+void AddRunCommands(CLI::App* app, Commands* commands);       // run FILE (cmd_run.cpp)
 
 }  // namespace shelly::cli

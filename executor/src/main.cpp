@@ -33,6 +33,7 @@ const char* kMainHelp =
     "  view        a self-contained HTML page of the robot, its world and replays\n"
     "  plan        a collision-free right-arm path to a goal (path CSV, PNG)\n"
     "  bench planning   the planning problem set against OMPL as most users set it up\n"
+    "  run FILE    run a grasp-a-cup task file on the simulated Shelly (executor/tasks/)\n"
     "  help        this text\n"
     "\n"
     "robot files: --urdf PATH, else $SHELLY_URDF, else the robot shipped with the binary\n"
@@ -57,6 +58,7 @@ int Run(int argc, char** argv) {
   AddViewCommands(&app, &commands);
   AddExecutorCommands(&app, &commands);
   AddPlanningCommands(&app, &commands);
+  AddRunCommands(&app, &commands);
 
   if (argc < 2) {
     std::cerr << kMainHelp;

@@ -33,3 +33,7 @@ shelly_add_test(sim_world_test SOURCES sim_world_test.cpp LIBS shelly_executor L
 # Grasp candidates for a mug handle (label executor).
 shelly_add_test(grasp_candidates_test SOURCES grasp_candidates_test.cpp
                 LIBS shelly_executor LABEL executor)
+
+# The task runner end to end on the simulated world (label executor).
+shelly_add_test(grasp_task_test SOURCES grasp_task_test.cpp LIBS shelly_executor LABEL executor)
+target_compile_definitions(grasp_task_test PRIVATE SHELLY_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -1,0 +1,1063 @@
+#include "shelly/executor/grasp_task.h"
+
+#include <octomap/OcTree.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cmath>
+#include <fstream>
+#include <iomanip>
+#include <limits>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <sstream>
+
+#include "planning_plot.h"
+#include "shelly/collision/allowed_collision_matrix.h"
+#include "shelly/collision/collision_checker.h"
+#include "shelly/collision/robot_geometry.h"
+#include "shelly/collision/world.h"
+#include "shelly/executor/execute.h"
+#include "shelly/executor/grasp_candidates.h"
+#include "shelly/executor/sim_world.h"
+#include "shelly/executor/simulated_shelly.h"
+#include "shelly/ik/kinematic_chain.h"
+#include "shelly/ik/lm_ik.h"
+#include "shelly/perception/fiducials.h"
+#include "shelly/perception/mug.h"
+#include "shelly/perception/occupancy_map.h"
+#include "shelly/perception/self_filter.h"
+#include "shelly/perception/tabletop.h"
+#include "shelly/planning/cartesian.h"
+#include "shelly/planning/planner.h"
+#include "shelly/planning/time_parameterization.h"
+
+namespace shelly::executor {
+
+const char* ToString(StepStatus status) {
+  switch (status) {
+    case StepStatus::kOk: return "ok";
+    case StepStatus::kPerceptionFailed: return "perception_failed";
+    case StepStatus::kNotGraspable: return "not_graspable";
+    case StepStatus::kPlanFailed: return "plan_failed";
+    case StepStatus::kExecutionFailed: return "execution_failed";
+    case StepStatus::kServoFailed: return "servo_failed";
+    case StepStatus::kApproachFailed: return "approach_failed";
+    case StepStatus::kGraspMissed: return "grasp_missed";
+    case StepStatus::kNotRun: return "not_run";
+    case StepStatus::kInvalidInput: return "invalid_input";
+  }
+  return "?";
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Seconds(Clock::time_point a) {
+  return std::chrono::duration<double>(Clock::now() - a).count();
+}
+
+constexpr char kGraspLink[] = "grasp_frame";
+constexpr char kCameraLink[] = "rgbd_optical_frame";
+constexpr char kTagLink[] = "hand_tag";
+constexpr int kTagId = 25;
+constexpr double kFingerCloseLimitRad = 0.30;  // the fingers' travel searched for contact
+constexpr double kFingerSpeedRadS = 0.5;
+
+double AngleOf(const Eigen::Matrix3d& R) {
+  return Eigen::AngleAxisd(R).angle();
+}
+
+perception::Intrinsics ToIntrinsics(const std::optional<TaskIntrinsics>& k,
+                                    const perception::Intrinsics& fallback) {
+  perception::Intrinsics in = fallback;
+  if (k) {
+    in.fx = k->fx;
+    in.fy = k->fy;
+    in.cx = k->cx;
+    in.cy = k->cy;
+  }
+  return in;
+}
+
+std::string ReadText(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ik::ModelError("cannot read URDF '" + path + "'");
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::string FolderOf(const std::string& path) {
+  const auto slash = path.find_last_of('/');
+  return slash == std::string::npos ? std::string(".") : path.substr(0, slash);
+}
+
+// The arm back-end as the controller uses it, recording every simulated step (encoders and
+// the world's truth), carrying a held mug with the world hand, and auditing every executed
+// world state densely against the true scene.
+class RecordingArm : public ArmBackend {
+ public:
+  RecordingArm(SimWorld* world, const ik::RobotModel& model, RunRecord* record,
+               collision::CollisionChecker* audit)
+      : world_(world), record_(record), audit_(audit) {
+    if (audit_) ctx_.emplace(audit_->MakeContext());
+    for (const auto& m : world_->arm().motors()) record_->joint_names.push_back(m.name);
+    for (const auto& m : world_->head_motors()) record_->joint_names.push_back(m.name);
+    for (const auto& n : record_->joint_names) {
+      world_q_index_.push_back(JointQIndex(world_->world_model(), n));
+      (void)model;
+    }
+    if (audit_)
+      for (const auto& j : audit_->chain().joint_names())
+        audit_q_index_.push_back(JointQIndex(world_->world_model(), j));
+    Record();
+  }
+  static int JointQIndex(const ik::RobotModel& m, const std::string& joint) {
+    for (int i = 0; i < m.num_positions(); ++i)
+      if (m.movable_joint(i).name == joint) return i;
+    throw ik::ModelError("joint '" + joint + "' is not a movable joint of " + m.source());
+  }
+
+  const std::vector<MotorParams>& motors() const override { return world_->arm().motors(); }
+  void SetPositions(const Eigen::VectorXd& t, const Eigen::VectorXd& s) override {
+    world_->arm().SetPositions(t, s);
+  }
+  void States(std::vector<MotorState>* states) const override { world_->arm().States(states); }
+  void Advance(double dt_s) override {
+    const auto t0 = Clock::now();
+    world_->arm().Advance(dt_s);
+    if (!held_mug_.empty())
+      world_->SetObjectPose(held_mug_, world_->TrueLinkPose(kGraspLink) * X_GM_);
+    Audit();
+    Record();
+    sim_wall_s_ += Seconds(t0);
+  }
+  /// Wall-clock seconds spent simulating (motion, the carried mug, the world audit).
+  double sim_wall_s() const { return sim_wall_s_; }
+  double time_s() const override { return world_->arm().time_s(); }
+
+  /// The world carries `mug` with its grasp frame from now on (empty: none).
+  void Hold(const std::string& mug) {
+    held_mug_ = mug;
+    if (!mug.empty())
+      X_GM_ = world_->TrueLinkPose(kGraspLink).inverse() * world_->TrueObjectPose(mug);
+  }
+  /// Contacts of finger links with this mug's handle are not collisions (the grasp).
+  void AllowHandle(const std::string& mug) { allowed_object_ = mug.empty() ? "" : mug + "_handle"; }
+  void AddEvent(const std::string& kind, const std::string& detail) {
+    record_->events.push_back({time_s(), kind, detail});
+  }
+  int collisions() const { return collisions_; }
+  int states_checked() const { return checked_; }
+  const std::string& first_collision() const { return first_collision_; }
+
+ protected:
+  Eigen::VectorXd EncoderPositions() const override {
+    std::vector<MotorState> s;
+    world_->arm().States(&s);
+    Eigen::VectorXd q(s.size());
+    for (size_t i = 0; i < s.size(); ++i) q[i] = s[i].position_rad;
+    return q;
+  }
+
+ private:
+  void Record() {
+    std::vector<MotorState> arm, head;
+    world_->arm().States(&arm);
+    world_->HeadStates(&head);
+    Eigen::VectorXd qm(arm.size() + head.size()), qw(qm.size());
+    for (size_t i = 0; i < arm.size(); ++i) qm[i] = arm[i].position_rad;
+    for (size_t i = 0; i < head.size(); ++i) qm[arm.size() + i] = head[i].position_rad;
+    const Eigen::VectorXd& q_true = world_->shelly().TrueConfiguration();
+    for (int i = 0; i < qw.size(); ++i) qw[i] = q_true[world_q_index_[i]];
+    record_->t_s.push_back(time_s());
+    record_->q_model.push_back(qm);
+    record_->q_world.push_back(qw);
+  }
+  bool Allowed(const collision::Contact& c) const {
+    if (allowed_object_.empty()) return false;
+    const std::string& a = audit_->body_name(c.body_a, *ctx_);
+    const std::string& b = audit_->body_name(c.body_b, *ctx_);
+    auto finger = [](const std::string& n) { return n.find("Finger") != std::string::npos; };
+    return (a == allowed_object_ && finger(b)) || (b == allowed_object_ && finger(a));
+  }
+  void Audit() {
+    if (!audit_) return;
+    const Eigen::VectorXd& q_true = world_->shelly().TrueConfiguration();
+    Eigen::VectorXd q(audit_q_index_.size());
+    for (size_t i = 0; i < audit_q_index_.size(); ++i) q[i] = q_true[audit_q_index_[i]];
+    audit_->SetStationaryConfiguration(q_true);
+    if (prev_q_.size() == 0) prev_q_ = q;
+    const double bound = audit_->DisplacementBound(prev_q_, q, &*ctx_);
+    const int n = std::max(1, static_cast<int>(std::ceil(bound / 0.002)));
+    std::vector<collision::Contact> contacts;
+    for (int k = 1; k <= n; ++k) {
+      const Eigen::VectorXd qk = prev_q_ + (q - prev_q_) * (static_cast<double>(k) / n);
+      contacts.clear();
+      ++checked_;
+      const auto r = audit_->Check(qk, &*ctx_, collision::CheckScope::kAll, &contacts);
+      if (!r.in_collision) continue;
+      bool bad = contacts.empty();
+      for (const auto& c : contacts) bad = bad || !Allowed(c);
+      if (bad) {
+        ++collisions_;
+        if (first_collision_.empty()) {
+          const auto& c = contacts.empty() ? r.first : contacts.front();
+          for (const auto& cc : contacts)
+            if (!Allowed(cc)) {
+              first_collision_ = audit_->body_name(cc.body_a, *ctx_) + " / " +
+                                 audit_->body_name(cc.body_b, *ctx_);
+              break;
+            }
+          if (first_collision_.empty())
+            first_collision_ = audit_->body_name(c.body_a, *ctx_) + " / " +
+                               audit_->body_name(c.body_b, *ctx_);
+          std::ostringstream os;
+          os << " at t " << std::fixed << std::setprecision(3) << time_s() << " s";
+          first_collision_ += os.str();
+        }
+        break;
+      }
+    }
+    prev_q_ = q;
+  }
+
+  SimWorld* world_;
+  RunRecord* record_;
+  collision::CollisionChecker* audit_;
+  std::optional<collision::CollisionChecker::Context> ctx_;
+  std::vector<int> world_q_index_, audit_q_index_;
+  Eigen::VectorXd prev_q_;
+  std::string held_mug_, allowed_object_;
+  Eigen::Isometry3d X_GM_ = Eigen::Isometry3d::Identity();
+  int collisions_ = 0, checked_ = 0;
+  std::string first_collision_;
+  double sim_wall_s_ = 0;
+};
+
+SimScene MakeScene(const TaskSpec& spec) {
+  SimScene scene;
+  if (spec.table) {
+    const auto& t = *spec.table;
+    scene.boxes = TableBoxes("table", {t.cx_m, t.cy_m}, {t.sx_m, t.sy_m}, t.top_z_m);
+  }
+  for (const auto& o : spec.objects) {
+    const Eigen::Isometry3d X_WO = Eigen::Translation3d(o.p_W) *
+                                   Eigen::AngleAxisd(o.yaw_rad, Eigen::Vector3d::UnitZ());
+    if (o.kind == TaskObjectKind::kMug) {
+      scene.mugs.push_back(MugOn(o.name, o.p_W.head<2>(), o.p_W.z(), o.yaw_rad));
+    } else if (o.kind == TaskObjectKind::kBox) {
+      SimBox b;
+      b.name = o.name;
+      b.size_m = o.size;
+      b.X_WO = X_WO * Eigen::Translation3d(0, 0, 0.5 * o.size.z());
+      b.color_bgr = cv::Vec3b(60, 160, 60);
+      scene.boxes.push_back(b);
+    } else {  // shelf: a board on two side panels
+      const double th = 0.02;
+      SimBox board{o.name + "_board", Eigen::Vector3d(o.size.x(), o.size.y(), th),
+                   X_WO * Eigen::Translation3d(0, 0, o.size.z() - 0.5 * th), {120, 120, 120}};
+      scene.boxes.push_back(board);
+      for (int s : {-1, 1}) {
+        SimBox side{o.name + (s < 0 ? "_left" : "_right"),
+                    Eigen::Vector3d(th, o.size.y(), o.size.z() - th),
+                    X_WO * Eigen::Translation3d(s * 0.5 * (o.size.x() - th), 0,
+                                                0.5 * (o.size.z() - th)),
+                    {120, 120, 120}};
+        scene.boxes.push_back(side);
+      }
+    }
+  }
+  return scene;
+}
+
+class Runner {
+ public:
+  Runner(const TaskSpec& spec, const RunOptions& options)
+      : spec_(spec),
+        opt_(options),
+        model_path_(spec.model_urdf.empty() ? options.default_urdf : spec.model_urdf),
+        model_(ik::RobotModel::FromUrdfFile(model_path_)),
+        geometry_(std::make_shared<const collision::RobotGeometry>(
+            collision::RobotGeometry::Load(model_))),
+        acm_(collision::AllowedCollisionMatrix::Load(AcmPath(), &model_)),
+        chain_(model_, "base_link", kGraspLink),
+        head_chain_(model_, "base_link", kCameraLink),
+        world_(MakeWorld()),
+        planning_checker_(model_, geometry_, acm_, &planning_world_, CheckerOpts()),
+        audit_checker_(world_->world_model(), world_geometry_, acm_,
+                       &world_->TrueCollisionWorld(), CheckerOpts()),
+        arm_(world_.get(), model_, &result_.record, &audit_checker_),
+        ik_(chain_, IkOpts()),
+        tags_(TagOpts()),
+        self_filter_(model_) {
+    for (const auto& j : chain_.joint_names()) arm_motor_.push_back(arm_.motor_index(j));
+    for (const char* f : {"rightFinger1", "rightFinger2"}) finger_motor_.push_back(arm_.motor_index(f));
+    for (const auto& j : chain_.joint_names()) model_q_.push_back(RecordingArm::JointQIndex(model_, j));
+    head_q_.push_back(RecordingArm::JointQIndex(model_, "head_yaw_joint"));
+    head_q_.push_back(RecordingArm::JointQIndex(model_, "head_pitch_joint"));
+    finger_q_.push_back(RecordingArm::JointQIndex(model_, "rightFinger1"));
+    finger_q_.push_back(RecordingArm::JointQIndex(model_, "rightFinger2"));
+    assumed_ = ToIntrinsics(spec_.camera_assumed, ToIntrinsics(spec_.camera_true, {}));
+  }
+
+  TaskResult Run() {
+    bool failed = false;
+    for (const auto& c : spec_.commands) {
+      StepReport step;
+      step.type = c.type;
+      step.line = c.line;
+      if (failed) {
+        step.status = StepStatus::kNotRun;
+        result_.steps.push_back(step);
+        continue;
+      }
+      Progress(std::string("line ") + std::to_string(c.line) + ": " + ToString(c.type) +
+               (c.object.empty() ? "" : " " + c.object));
+      const double sim0 = arm_.time_s();
+      const double sim_wall0 = arm_.sim_wall_s();
+      const auto t0 = Clock::now();
+      sim_in_step_ = 0;
+      switch (c.type) {
+        case TaskCommandType::kLook: Look(&step); break;
+        case TaskCommandType::kGrasp: Grasp(c, &step); break;
+        case TaskCommandType::kLift: Lift(c, &step); break;
+        case TaskCommandType::kHome: Home(&step); break;
+        case TaskCommandType::kMovePose6d:
+        case TaskCommandType::kMoveAlignAxis:
+        case TaskCommandType::kMoveAdvanceAxis: Move(c, &step); break;
+        case TaskCommandType::kPlace: Place(c, &step); break;
+      }
+      step.sim_s = arm_.time_s() - sim0;
+      // Wall clock minus the simulator's rendering (around each Capture) and its motion
+      // integration and world audit (inside every Advance).
+      step.compute_s =
+          std::max(0.0, Seconds(t0) - sim_in_step_ - (arm_.sim_wall_s() - sim_wall0));
+      result_.compute_s += step.compute_s;
+      result_.sim_s += step.sim_s;
+      failed = step.status != StepStatus::kOk;
+      Progress(std::string("  ") + ToString(step.status) +
+               (step.message.empty() ? "" : ": " + step.message));
+      result_.steps.push_back(step);
+    }
+    result_.success = !failed;
+    result_.world_collisions = arm_.collisions();
+    result_.world_states_checked = arm_.states_checked();
+    result_.first_world_collision = arm_.first_collision();
+    WriteOutputs();
+    return std::move(result_);
+  }
+
+ private:
+  std::string AcmPath() const {
+    const auto dot = model_path_.rfind(".urdf");
+    return (dot == std::string::npos ? model_path_ : model_path_.substr(0, dot)) + ".acm";
+  }
+  static collision::CheckerOptions CheckerOpts() {
+    collision::CheckerOptions o;
+    o.tip_link = kGraspLink;
+    return o;
+  }
+  static ik::IkOptions IkOpts() {
+    ik::IkOptions o;
+    o.tolerance_m = 1e-5;
+    o.tolerance_rad = 1e-4;
+    o.max_time_s = 0;
+    o.max_iterations = 2000;
+    o.max_attempts = 20;
+    return o;
+  }
+  static perception::TagDetectorOptions TagOpts() {
+    perception::TagDetectorOptions o;
+    o.tag_size_m = 0.070;
+    return o;
+  }
+  void Progress(const std::string& s) {
+    if (opt_.progress) opt_.progress(s);
+  }
+
+  std::unique_ptr<SimWorld> MakeWorld() {
+    std::string urdf;
+    std::string base = FolderOf(model_path_);
+    std::string source = model_path_;
+    if (spec_.world == WorldSource::kUrdf) {
+      urdf = ReadText(spec_.world_urdf);
+      base = FolderOf(spec_.world_urdf);
+      source = spec_.world_urdf;
+    } else {
+      urdf = ReadText(model_path_);
+      if (spec_.world == WorldSource::kPerturb) {
+        PerturbationOptions p;
+        p.sigma_t_m = spec_.sigma_t_m;
+        p.sigma_r_rad = spec_.sigma_r_rad;
+        p.seed = spec_.world_seed;
+        urdf = PerturbUrdf(urdf, p, model_path_).urdf;
+        source = model_path_ + " (perturbed)";
+      }
+    }
+    ik::RobotModel world = ik::RobotModel::FromUrdfString(urdf, source, base);
+    world_geometry_ =
+        std::make_shared<const collision::RobotGeometry>(collision::RobotGeometry::Load(world));
+    SimWorldOptions o;
+    o.robot.backlash_rad = spec_.backlash_rad;
+    o.true_intrinsics = ToIntrinsics(spec_.camera_true, {});
+    o.assumed_intrinsics = ToIntrinsics(spec_.camera_assumed, o.true_intrinsics);
+    o.noise_seed = spec_.seed;
+    return std::make_unique<SimWorld>(std::move(world), MakeScene(spec_), o);
+  }
+
+  // ---- the controller's view of the robot ----
+  Eigen::VectorXd ArmEncoders() const {
+    std::vector<MotorState> s;
+    world_->arm().States(&s);
+    Eigen::VectorXd q(arm_motor_.size());
+    for (size_t i = 0; i < arm_motor_.size(); ++i) q[i] = s[arm_motor_[i]].position_rad;
+    return q;
+  }
+  // The model's full configuration from every encoder (arm, fingers, head).
+  Eigen::VectorXd ModelQ() const {
+    Eigen::VectorXd q = model_.home_configuration();
+    std::vector<MotorState> s, h;
+    world_->arm().States(&s);
+    world_->HeadStates(&h);
+    const auto& motors = world_->arm().motors();
+    for (size_t i = 0; i < motors.size(); ++i)
+      q[RecordingArm::JointQIndex(model_, motors[i].name)] = s[i].position_rad;
+    const auto& hm = world_->head_motors();
+    for (size_t i = 0; i < hm.size(); ++i)
+      q[RecordingArm::JointQIndex(model_, hm[i].name)] = h[i].position_rad;
+    return q;
+  }
+  Eigen::Isometry3d ModelLink(const Eigen::VectorXd& q, const std::string& link) const {
+    std::vector<Eigen::Isometry3d> X;
+    model_.ForwardKinematicsAllLinks(q, &X);
+    return X[model_.link_index(link)];
+  }
+
+  // Points the head (model FK) at p_W: a search over the head's limits, then waits for it.
+  void PointHead(const Eigen::Vector3d& p_W) {
+    Eigen::VectorXd q = ModelQ();
+    const auto& hm = world_->head_motors();
+    double best = 1e9, by = 0, bp = 0;
+    auto eval = [&](double yaw, double pitch) {
+      q[head_q_[0]] = yaw;
+      q[head_q_[1]] = pitch;
+      const Eigen::Isometry3d X = ModelLink(q, kCameraLink);
+      const Eigen::Vector3d d = (p_W - X.translation()).normalized();
+      const double a = std::acos(std::clamp(d.dot(X.linear().col(2)), -1.0, 1.0));
+      if (a < best) best = a, by = yaw, bp = pitch;
+    };
+    const double y0 = hm[0].min_position_rad, y1 = hm[0].max_position_rad;
+    const double p0 = hm[1].min_position_rad, p1 = hm[1].max_position_rad;
+    for (int i = 0; i <= 24; ++i)
+      for (int j = 0; j <= 24; ++j) eval(y0 + (y1 - y0) * i / 24, p0 + (p1 - p0) * j / 24);
+    double sy = (y1 - y0) / 24, sp = (p1 - p0) / 24;
+    for (int round = 0; round < 4; ++round) {
+      const double cy = by, cp = bp;
+      for (int i = -4; i <= 4; ++i)
+        for (int j = -4; j <= 4; ++j)
+          eval(std::clamp(cy + sy * i / 4, y0, y1), std::clamp(cp + sp * j / 4, p0, p1));
+      sy /= 4, sp /= 4;
+    }
+    Eigen::VectorXd target(2), speed(2);
+    target << by, bp;
+    speed << 0.5 * hm[0].max_velocity_rad_s, 0.5 * hm[1].max_velocity_rad_s;
+    world_->SetHeadPositions(target, speed);
+    for (int k = 0; k < 1000; ++k) {
+      std::vector<MotorState> h;
+      world_->HeadStates(&h);
+      if (!h[0].moving && !h[1].moving) break;
+      arm_.Advance(0.01);
+    }
+    arm_.Advance(0.1);  // settle
+  }
+
+  perception::RgbdFrame Capture() {
+    const auto t = Clock::now();
+    perception::RgbdFrame f = world_->Capture();
+    sim_in_step_ += Seconds(t);
+    f.X_WC = ModelLink(ModelQ(), kCameraLink);  // the controller's belief
+    return f;
+  }
+
+  // ---- look ----
+  void Look(StepReport* step) {
+    Eigen::Vector3d centre(0.5, -0.15, 0.7);
+    if (spec_.table) centre << spec_.table->cx_m, spec_.table->cy_m, spec_.table->top_z_m;
+    perception::MapOptions mo;
+    map_ = std::make_unique<perception::OccupancyMap>(mo);
+    perception::PointFusion fusion;
+    const Eigen::Vector3d offsets[] = {{-0.08, 0.0, 0}, {0.05, 0.12, 0}, {0.05, -0.12, 0}};
+    for (const auto& d : offsets) {
+      PointHead(centre + d);
+      perception::RgbdFrame f = Capture();
+      const Eigen::VectorXd q = ModelQ();
+      cv::Mat depth = self_filter_.Apply(f.depth_m, f.intrinsics, f.X_WC, q);
+      map_->Insert(depth, f.intrinsics, f.X_WC);
+      fusion.Add(perception::DepthToPoints(depth, f.intrinsics, f.X_WC, 1));
+      look_frame_ = f;
+    }
+    tabletop_ = perception::DetectTabletop(fusion.Points());
+    step->map_cells = map_->NumOccupiedLeaves();
+    arm_.AddEvent("look", std::to_string(step->map_cells) + " map cells");
+    if (!tabletop_.table_found) {
+      step->status = StepStatus::kPerceptionFailed;
+      step->message = "no table: " + tabletop_.table_reason;
+      return;
+    }
+    if (!tabletop_.cup_found) {
+      step->status = StepStatus::kPerceptionFailed;
+      step->message = "no mug: " + tabletop_.cup_reason;
+      return;
+    }
+    step->mug_found = true;
+    step->mug_center_W = tabletop_.cup_center_W;
+    step->handle_direction_rad = tabletop_.handle_direction_rad;
+    if (tabletop_.handle_status != perception::HandleStatus::kFound) {
+      step->status = StepStatus::kPerceptionFailed;
+      step->message = "the mug's handle is not seen: " + tabletop_.handle_reason;
+      return;
+    }
+    mug_ = PerceivedMug::FromTabletop(tabletop_);
+    // The planning world: the map without the cells of the believed mug (radius + handle + 1
+    // cm, from the table up to the rim + 1 cm), which is added as its own objects.
+    auto tree = std::make_shared<octomap::OcTree>(*map_->tree());
+    const double r_clear = mug_.radius_m + mug_.handle_reach_m + 0.015;
+    const double z0 = tabletop_.table_height_m + 0.004;
+    const double z1 = mug_.center_B.z() + 0.5 * mug_.height_m + 0.015;
+    std::vector<octomap::OcTreeKey> clear;
+    for (auto it = tree->begin_leafs(); it != tree->end_leafs(); ++it) {
+      if (!tree->isNodeOccupied(*it)) continue;
+      const Eigen::Vector3d p(it.getX(), it.getY(), it.getZ());
+      if (p.z() >= z0 && p.z() <= z1 && (p - mug_.center_B).head<2>().norm() <= r_clear)
+        clear.push_back(it.getKey());
+    }
+    for (const auto& k : clear) tree->updateNode(k, false, true);
+    tree->updateInnerOccupancy();
+    planning_tree_ = tree;
+    planning_world_.AddOcTree("map", planning_tree_);
+    AddMugToWorld(mug_, &planning_world_);
+    looked_ = true;
+    step->status = StepStatus::kOk;
+  }
+
+  // ---- motion ----
+  bool ExecutePath(const std::vector<Eigen::VectorXd>& path, double max_dev, bool check,
+                   StepReport* step, const std::string& what) {
+    if (path.size() < 2) return true;
+    planning::TimingOptions to;
+    to.max_deviation_rad = max_dev;
+    const auto timed = planning::TimeParameterize(path, planning::ChainLimits(chain_), to);
+    if (timed.status != planning::TimingStatus::kOk) {
+      step->status = StepStatus::kPlanFailed;
+      step->message = what + ": time parameterization: " + timed.message;
+      return false;
+    }
+    step->trajectory_duration_s += timed.trajectory.duration_s();
+    ExecutionOptions eo;
+    eo.joint_names = chain_.joint_names();
+    eo.checker = check ? &planning_checker_ : nullptr;
+    eo.goal_tolerance_rad = 1e-6;
+    eo.tracking_tolerance_rad = 0.05;
+    planning_checker_.SetStationaryConfiguration(ModelQ());
+    // The look-ahead checks are the controller's computing; the simulated steps are not
+    // (RecordingArm::sim_wall_s).
+    const ExecutionReport r = ExecuteTrajectory(&arm_, timed.trajectory, eo);
+    arm_.AddEvent("execute", what + ": " + ToString(r.status));
+    if (r.status != ExecutionStatus::kOk) {
+      step->status = StepStatus::kExecutionFailed;
+      step->message = what + ": " + ToString(r.status) + " " + r.message +
+                      (r.collision_bodies.empty() ? "" : " (" + r.collision_bodies + ")");
+      return false;
+    }
+    return true;
+  }
+
+  bool PlanAndExecute(const planning::Goal& goal, StepReport* step, const std::string& what) {
+    planning_checker_.SetStationaryConfiguration(ModelQ());
+    planning::Planner planner(planning_checker_);
+    planning::PlanOptions po;
+    po.time_limit_s = opt_.plan_time_limit_s;
+    po.seed = spec_.seed;
+    po.escape_max_m = 0.03;
+    const auto r = planner.Plan(ArmEncoders(), goal, po);
+    ++step->plans;
+    step->plan_status = planning::ToString(r.status);
+    step->planning_time_s += r.total_time_s;
+    step->joint_path_length_rad += r.joint_path_length_rad;
+    step->hand_path_length_m += r.hand_path_length_m;
+    step->goal_samples_tried += r.goal_samples_tried;
+    step->goal_samples_valid += r.goal_samples_valid;
+    arm_.AddEvent("plan", what + ": " + planning::ToString(r.status));
+    if (r.status != planning::PlanStatus::kSolved) {
+      step->status = StepStatus::kPlanFailed;
+      step->message = what + ": " + planning::ToString(r.status) + ": " + r.message;
+      return false;
+    }
+    return ExecutePath(r.path, 0.05, r.escape_m == 0, step, what);
+  }
+
+  // Moves to arm configuration q (a short joint move, no planner), checked against the map.
+  bool MoveTo(const Eigen::VectorXd& q, StepReport* step, const std::string& what, bool check) {
+    return ExecutePath({ArmEncoders(), q}, 0.0, check, step, what);
+  }
+
+  // ---- visual servo ----
+  // The grasp frame observed through the hand's tag (controller side: model camera pose from
+  // the head encoders, assumed intrinsics, the model's tag-to-grasp transform).
+  bool Observe(Eigen::Isometry3d* X_WG_obs, perception::RgbdFrame* frame_out,
+               perception::TagDetection* det_out) {
+    const Eigen::VectorXd q = ModelQ();
+    PointHead(ModelLink(q, kTagLink).translation());
+    perception::RgbdFrame f = Capture();
+    const auto dets = tags_.Detect(f.color_bgr, f.intrinsics);
+    for (const auto& d : dets) {
+      if (d.id != kTagId) continue;
+      const Eigen::VectorXd qm = ModelQ();
+      const Eigen::Isometry3d X_TG = ModelLink(qm, kTagLink).inverse() * ModelLink(qm, kGraspLink);
+      *X_WG_obs = f.X_WC * d.X_CT * X_TG;
+      if (frame_out) *frame_out = f;
+      if (det_out) *det_out = d;
+      return true;
+    }
+    if (frame_out) *frame_out = f;
+    return false;
+  }
+
+  // Servo the grasp frame onto `target`: observe, correct the commanded pose by the observed
+  // error (P' = D^-1 T with D = O P^-1, the thesis's accumulated correction as a pose), until
+  // within the tolerance or out of corrections. Fails only when the tag is lost, a corrected
+  // target has no IK solution, or the observed error is still above `safe_m` / `safe_rad` (what
+  // the next move can tolerate) when the corrections run out.
+  bool Servo(const Eigen::Isometry3d& target, StepReport* step, const std::string& what,
+             int* corrections_left, double safe_m, double safe_rad) {
+    for (;;) {
+      Eigen::Isometry3d O;
+      perception::TagDetection det;
+      perception::RgbdFrame f;
+      // A lost tag: one more look with the head re-pointed at the believed hand.
+      if (!Observe(&O, &f, &det) && !Observe(&O, &f, &det)) {
+        step->status = StepStatus::kServoFailed;
+        step->message = what + ": the hand's tag is not seen by the head camera";
+        return false;
+      }
+      servo_frame_ = f;
+      servo_det_ = det;
+      have_servo_frame_ = true;
+      const Eigen::Isometry3d E = O.inverse() * target;
+      step->observed_error_m = E.translation().norm();
+      step->observed_error_rad = AngleOf(E.linear());
+      const Eigen::Isometry3d P = chain_.TipPose(ArmEncoders());
+      correction_ = O * P.inverse();
+      if (step->observed_error_m <= opt_.servo_tolerance_m &&
+          step->observed_error_rad <= opt_.servo_tolerance_rad) {
+        step->servo_converged = true;
+        return true;
+      }
+      if (*corrections_left <= 0) {
+        step->servo_converged = false;
+        if (step->observed_error_m <= safe_m && step->observed_error_rad <= safe_rad) return true;
+        step->status = StepStatus::kServoFailed;
+        std::ostringstream os;
+        os << what << ": observed error " << 1e3 * step->observed_error_m << " mm / "
+           << step->observed_error_rad << " rad after " << step->corrections << " corrections";
+        step->message = os.str();
+        return false;
+      }
+      const Eigen::Isometry3d P_next = correction_.inverse() * target;
+      const auto ik = ik_.Solve(ik::IkTarget::Pose6D(P_next), ArmEncoders());
+      if (ik.status != ik::IkStatus::kConverged) {
+        step->status = StepStatus::kServoFailed;
+        step->message = what + ": the corrected target has no IK solution (" +
+                        ik::ToString(ik.status) + ")";
+        return false;
+      }
+      --*corrections_left;
+      ++step->corrections;
+      std::ostringstream os;
+      os << what << " " << step->corrections << ": observed " << 1e3 * step->observed_error_m
+         << " mm / " << step->observed_error_rad << " rad";
+      arm_.AddEvent("servo_correction", os.str());
+      if (!MoveTo(ik.q, step, what + " correction", false)) return false;
+    }
+  }
+
+  // ---- grasp ----
+  void Grasp(const TaskCommand& c, StepReport* step) {
+    GraspOptions go;
+    go.intrinsics = assumed_;
+    go.seed = spec_.seed;
+    go.q_model_rest = ModelQ();
+    planning_checker_.SetStationaryConfiguration(ModelQ());
+    GraspCandidateFinder finder(model_, go);
+    const auto found = finder.Find(mug_, planning_checker_);
+    step->candidates = found.tried;
+    step->candidates_feasible = static_cast<int>(found.candidates.size());
+    if (found.status != GraspStatus::kOk) {
+      step->status = found.status == GraspStatus::kNotGraspable ? StepStatus::kNotGraspable
+                                                                : StepStatus::kInvalidInput;
+      step->message = found.message;
+      return;
+    }
+    const GraspCandidate& g = found.candidates.front();
+    arm_.AddEvent("grasp_candidates", std::to_string(found.candidates.size()) + " of " +
+                                          std::to_string(found.tried));
+    // 1. plan to the pre-grasp.
+    if (!PlanAndExecute(planning::Goal::Configuration(g.q_pregrasp), step, "to the pre-grasp"))
+      return;
+    // 2. servo at the pre-grasp.
+    // The pre-grasp servo may end within 5 mm / 0.05 rad (the approach then starts there with
+    // the fingers' 7 mm of clearance each side of the bar); the grasp's own servo follows.
+    int corrections_left = opt_.max_corrections;
+    if (!Servo(g.X_BGpre, step, "servo at the pre-grasp", &corrections_left, 0.005, 0.05)) return;
+    // 3. approach along +z with the learned correction.
+    const auto cart = planning::PlanToolAxisMove(chain_, ArmEncoders(), Eigen::Vector3d::UnitZ(),
+                                                 go.pregrasp_distance_m, go.approach_step_m,
+                                                 go.max_joint_jump_rad, nullptr);
+    if (cart.status != planning::CartesianStatus::kOk) {
+      step->status = StepStatus::kApproachFailed;
+      step->message = std::string("approach: ") + planning::ToString(cart.status) + ": " +
+                      cart.message;
+      return;
+    }
+    arm_.AllowHandle(c.object);  // the audit: the fingers may touch the handle from now on
+    if (!ExecutePath(cart.waypoints, 1e-3, false, step, "approach")) return;
+    // 4. servo at the grasp (what the backlash of the approach left).
+    corrections_left = opt_.max_corrections;
+    if (!Servo(g.X_BG, step, "servo at the grasp", &corrections_left, 0.004, 0.05)) return;
+    grasp_target_ = g.X_BG;
+    // Truth for the report: servo and grasp errors.
+    const Eigen::Isometry3d X_true = world_->TrueLinkPose(kGraspLink);
+    const Eigen::Isometry3d Es = X_true.inverse() * g.X_BG;
+    step->servo_error_m = Es.translation().norm();
+    step->servo_error_rad = AngleOf(Es.linear());
+    const Eigen::Isometry3d X_bar = world_->TrueHandleBarPose(c.object);
+    step->grasp_error_m = (X_true.translation() - X_bar.translation()).norm();
+    // 5. close the fingers until contact (simulated), then verify from the encoders.
+    CloseFingers(c.object, step);
+    if (step->status != StepStatus::kNotRun) return;
+    arm_.Hold(c.object);
+    held_ = c.object;
+    // The planning world: the believed mug goes with the hand.
+    const Eigen::Isometry3d X_WG = chain_.TipPose(ArmEncoders());
+    for (const auto& name : MugObjectNames().all()) {
+      const Eigen::Isometry3d X_WO = planning_world_.object(name).X_PO;
+      planning_world_.Attach(name, kGraspLink, X_WG.inverse() * X_WO,
+                             {"rightFinger1_link", "rightFinger2_link", "rightWrist2_link"});
+    }
+    arm_.AddEvent("grasp", c.object);
+    step->status = StepStatus::kOk;
+  }
+
+  // Closes both fingers; each motor stops when its finger touches the handle in the world
+  // (the simulated stall). Verified by the encoders: both stopped short of the travel.
+  void CloseFingers(const std::string& mug, StepReport* step) {
+    const std::string handle = mug + "_handle";
+    collision::CheckerOptions o1, o2;
+    o1.tip_link = "rightFinger1_link";
+    o2.tip_link = "rightFinger2_link";
+    const collision::CollisionChecker f1(world_->world_model(), world_geometry_, acm_,
+                                         &world_->TrueCollisionWorld(), o1);
+    const collision::CollisionChecker f2(world_->world_model(), world_geometry_, acm_,
+                                         &world_->TrueCollisionWorld(), o2);
+    const collision::CollisionChecker* fc[2] = {&f1, &f2};
+    std::vector<collision::CollisionChecker::Context> ctx;
+    ctx.push_back(f1.MakeContext());
+    ctx.push_back(f2.MakeContext());
+    std::vector<int> chain_q[2];
+    for (int i = 0; i < 2; ++i)
+      for (const auto& j : fc[i]->chain().joint_names())
+        chain_q[i].push_back(RecordingArm::JointQIndex(world_->world_model(), j));
+    auto touching = [&](int i) {
+      const Eigen::VectorXd& qt = world_->shelly().TrueConfiguration();
+      Eigen::VectorXd q(chain_q[i].size());
+      for (size_t k = 0; k < chain_q[i].size(); ++k) q[k] = qt[chain_q[i][k]];
+      std::vector<collision::Contact> contacts;
+      fc[i]->Check(q, &ctx[i], collision::CheckScope::kWorld, &contacts);
+      const std::string finger = fc[i]->chain().tip_link();
+      for (const auto& c : contacts) {
+        const std::string& a = fc[i]->body_name(c.body_a, ctx[i]);
+        const std::string& b = fc[i]->body_name(c.body_b, ctx[i]);
+        if ((a == handle && b == finger) || (b == handle && a == finger)) return true;
+      }
+      return false;
+    };
+    std::vector<MotorState> s;
+    arm_.States(&s);
+    const int n = arm_.num_motors();
+    Eigen::VectorXd target(n), speed(n);
+    for (int i = 0; i < n; ++i) {
+      target[i] = s[i].position_rad;
+      speed[i] = arm_.motors()[i].max_velocity_rad_s;
+    }
+    const double close_to[2] = {-kFingerCloseLimitRad, kFingerCloseLimitRad};
+    bool stopped[2] = {false, false};
+    for (int i = 0; i < 2; ++i) {
+      target[finger_motor_[i]] = close_to[i];
+      speed[finger_motor_[i]] = kFingerSpeedRadS;
+    }
+    arm_.SetPositions(target, speed);
+    for (int k = 0; k < 400 && !(stopped[0] && stopped[1]); ++k) {
+      arm_.Advance(0.005);
+      arm_.States(&s);
+      bool changed = false;
+      for (int i = 0; i < 2; ++i) {
+        if (stopped[i]) continue;
+        if (touching(i)) {
+          stopped[i] = true;
+          target[finger_motor_[i]] = s[finger_motor_[i]].position_rad;
+          changed = true;
+        } else if (!s[finger_motor_[i]].moving) {
+          stopped[i] = true;  // closed to the end of its travel: on air
+        }
+      }
+      if (changed) arm_.SetPositions(target, speed);
+    }
+    arm_.States(&s);
+    const double q1 = s[finger_motor_[0]].position_rad, q2 = s[finger_motor_[1]].position_rad;
+    step->fingers_on_handle = touching(0) && touching(1);  // truth (the report's sim field)
+    std::ostringstream os;
+    os << std::setprecision(3) << "fingers at " << q1 << " / " << q2 << " rad";
+    arm_.AddEvent("close", os.str());
+    // Controller side: a finger that ran to the end of its travel closed on air.
+    const bool short1 = std::abs(q1) < kFingerCloseLimitRad - 1e-3;
+    const bool short2 = std::abs(q2) < kFingerCloseLimitRad - 1e-3;
+    if (!short1 || !short2) {
+      step->status = StepStatus::kGraspMissed;
+      step->message = "a finger closed to the end of its travel (on air): " + os.str();
+    }
+  }
+
+  void Lift(const TaskCommand& c, StepReport* step) {
+    const Eigen::Isometry3d mug0 = world_->TrueObjectPose(held_);
+    const Eigen::Isometry3d X_WG = chain_.TipPose(ArmEncoders());
+    const Eigen::Vector3d axis_G = X_WG.linear().transpose() * Eigen::Vector3d::UnitZ();
+    planning_checker_.SetStationaryConfiguration(ModelQ());
+    const auto cart = planning::PlanToolAxisMove(chain_, ArmEncoders(), axis_G, c.distance_m,
+                                                 0.005, 0.1, nullptr);
+    if (cart.status != planning::CartesianStatus::kOk) {
+      step->status = StepStatus::kApproachFailed;
+      step->message = std::string("lift: ") + planning::ToString(cart.status) + ": " + cart.message;
+      return;
+    }
+    if (!ExecutePath(cart.waypoints, 1e-3, false, step, "lift")) return;
+    step->mug_lift_m = world_->TrueObjectPose(held_).translation().z() - mug0.translation().z();
+    arm_.AddEvent("lift", std::to_string(step->mug_lift_m));
+    step->status = StepStatus::kOk;
+  }
+
+  void Home(StepReport* step) {
+    if (!PlanAndExecute(planning::Goal::Configuration(chain_.home()), step, "home")) return;
+    step->status = StepStatus::kOk;
+  }
+
+  void Move(const TaskCommand& c, StepReport* step) {
+    const Eigen::VectorXd q0 = ArmEncoders();
+    Eigen::Isometry3d target = chain_.TipPose(q0);
+    if (c.type == TaskCommandType::kMovePose6d) {
+      target = Eigen::Translation3d(c.xyz) *
+               Eigen::AngleAxisd(c.rpy.z(), Eigen::Vector3d::UnitZ()) *
+               Eigen::AngleAxisd(c.rpy.y(), Eigen::Vector3d::UnitY()) *
+               Eigen::AngleAxisd(c.rpy.x(), Eigen::Vector3d::UnitX());
+    } else if (c.type == TaskCommandType::kMoveAlignAxis) {
+      const auto ik = ik_.Solve(ik::IkTarget::AlignAxis(c.axis, c.target), q0);
+      if (ik.status != ik::IkStatus::kConverged) {
+        step->status = StepStatus::kPlanFailed;
+        step->message = std::string("alignaxis: IK ") + ik::ToString(ik.status);
+        return;
+      }
+      if (!PlanAndExecute(planning::Goal::Configuration(ik.q), step, "alignaxis")) return;
+      step->status = StepStatus::kOk;
+      return;
+    } else {
+      const auto cart = planning::PlanToolAxisMove(chain_, q0, c.axis, c.distance_m, 0.005, 0.1,
+                                                   &planning_checker_);
+      if (cart.status != planning::CartesianStatus::kOk) {
+        step->status = StepStatus::kApproachFailed;
+        step->message = std::string("advanceaxis: ") + planning::ToString(cart.status) + ": " +
+                        cart.message;
+        return;
+      }
+      if (!ExecutePath(cart.waypoints, 1e-3, true, step, "advanceaxis")) return;
+      step->status = StepStatus::kOk;
+      return;
+    }
+    if (!PlanAndExecute(planning::Goal::Pose(target), step, "pose6d")) return;
+    step->status = StepStatus::kOk;
+  }
+
+  void Place(const TaskCommand& c, StepReport* step) {
+    // The held mug's bottom to c.xyz: the grasp frame moves by the same translation.
+    const Eigen::Isometry3d X_WG = chain_.TipPose(ArmEncoders());
+    const Eigen::Vector3d bottom = mug_.center_B - Eigen::Vector3d(0, 0, 0.5 * mug_.height_m);
+    (void)bottom;
+    const Eigen::Isometry3d X_WO = planning_world_.object(MugObjectNames().body).X_PO;
+    const Eigen::Vector3d mug_bottom_W =
+        (X_WG * X_WO).translation() - Eigen::Vector3d(0, 0, 0.5 * mug_.height_m);
+    Eigen::Isometry3d target = X_WG;
+    target.translation() += c.xyz + Eigen::Vector3d(0, 0, 0.005) - mug_bottom_W;
+    if (!PlanAndExecute(planning::Goal::Pose(target), step, "place")) return;
+    // Open the fingers, release the mug where it is.
+    std::vector<MotorState> s;
+    arm_.States(&s);
+    Eigen::VectorXd t(arm_.num_motors()), v(arm_.num_motors());
+    for (int i = 0; i < arm_.num_motors(); ++i) {
+      t[i] = s[i].position_rad;
+      v[i] = arm_.motors()[i].max_velocity_rad_s;
+    }
+    t[finger_motor_[0]] = 0;
+    t[finger_motor_[1]] = 0;
+    arm_.SetPositions(t, v);
+    arm_.Hold("");
+    for (int k = 0; k < 200; ++k) arm_.Advance(0.01);
+    for (const auto& name : MugObjectNames().all()) {
+      const auto& o = planning_world_.object(name);
+      planning_world_.Detach(name, chain_.TipPose(ArmEncoders()) * o.X_PO);
+    }
+    held_.clear();
+    arm_.AddEvent("place", "");
+    step->status = StepStatus::kOk;
+  }
+
+  // ---- outputs ----
+  void WriteOutputs() {
+    if (opt_.out_dir.empty()) return;
+    const std::string dir = opt_.out_dir + "/";
+    if (map_) {
+      result_.map_bt = dir + "map.bt";
+      map_->Save(result_.map_bt);
+      result_.record.map_path = result_.map_bt;
+    }
+    result_.trajectory_csv = dir + "trajectory.csv";
+    result_.world_trajectory_csv = dir + "world_trajectory.csv";
+    std::string error;
+    if (!WriteRecordCsv(result_.record, result_.trajectory_csv, result_.world_trajectory_csv,
+                        &error))
+      throw perception::PerceptionError(error);
+    // The head camera's view: the detected tag's corners and the believed mug drawn in.
+    const perception::RgbdFrame& f = have_servo_frame_ ? servo_frame_ : look_frame_;
+    if (!f.color_bgr.empty()) {
+      cv::Mat img = f.color_bgr.clone();
+      if (have_servo_frame_)
+        for (int k = 0; k < 4; ++k) {
+          const auto& a = servo_det_.corners_px[k];
+          const auto& b = servo_det_.corners_px[(k + 1) % 4];
+          cv::line(img, cv::Point2d(a.x(), a.y()), cv::Point2d(b.x(), b.y()),
+                   cv::Scalar(0, 255, 0), 2);
+        }
+      if (tabletop_.cup_found) {
+        const Eigen::Isometry3d X_CW = f.X_WC.inverse();
+        auto px = [&](const Eigen::Vector3d& p_W) {
+          const Eigen::Vector3d p = X_CW * p_W;
+          return cv::Point2d(f.intrinsics.fx * p.x() / p.z() + f.intrinsics.cx,
+                             f.intrinsics.fy * p.y() / p.z() + f.intrinsics.cy);
+        };
+        for (double dz : {-0.5, 0.5})
+          for (int k = 0; k < 36; ++k) {
+            auto ring = [&](int j) -> Eigen::Vector3d {
+              const double a = 2 * M_PI * j / 36;
+              return tabletop_.cup_center_W +
+                     Eigen::Vector3d(tabletop_.cup_radius_m * std::cos(a),
+                                     tabletop_.cup_radius_m * std::sin(a),
+                                     dz * tabletop_.cup_height_m);
+            };
+            cv::line(img, px(ring(k)), px(ring(k + 1)), cv::Scalar(0, 255, 255), 1);
+          }
+        if (tabletop_.handle_status == perception::HandleStatus::kFound)
+          cv::circle(img, px(mug_.BarAxisPoint_B()), 4, cv::Scalar(255, 0, 255), 2);
+      }
+      result_.camera_png = dir + "camera.png";
+      cv::imwrite(result_.camera_png, img);
+    }
+    // The scene with the executed path (the world robot's true path).
+    planning::bench::SceneSpec scene;
+    for (const auto& b : world_->scene().boxes)
+      scene.boxes.push_back({b.name, b.size_m, b.X_WO.translation()});
+    for (const auto& m : world_->scene().mugs)
+      scene.cylinders.push_back({m.name, m.radius_m, m.height_m,
+                                 world_->TrueObjectPose(m.name).translation()});
+    const ik::KinematicChain world_chain(world_->world_model(), "base_link", kGraspLink);
+    std::vector<int> cols;
+    for (const auto& j : world_chain.joint_names())
+      for (size_t k = 0; k < result_.record.joint_names.size(); ++k)
+        if (result_.record.joint_names[k] == j) cols.push_back(static_cast<int>(k));
+    std::vector<Eigen::VectorXd> path;
+    for (size_t i = 0; i < result_.record.q_world.size(); i += 10) {
+      Eigen::VectorXd q(cols.size());
+      for (size_t k = 0; k < cols.size(); ++k) q[k] = result_.record.q_world[i][cols[k]];
+      path.push_back(q);
+    }
+    if (path.size() >= 2) {
+      result_.scene_png = dir + "scene.png";
+      planning::bench::PlotPath(world_->world_model(), world_chain, &scene, path,
+                                result_.scene_png, 6);
+    }
+  }
+
+  const TaskSpec& spec_;
+  RunOptions opt_;
+  std::string model_path_;
+  ik::RobotModel model_;
+  std::shared_ptr<const collision::RobotGeometry> geometry_, world_geometry_;
+  collision::AllowedCollisionMatrix acm_;
+  ik::KinematicChain chain_, head_chain_;
+  TaskResult result_;
+  std::unique_ptr<SimWorld> world_;
+  collision::World planning_world_;
+  collision::CollisionChecker planning_checker_;
+  collision::CollisionChecker audit_checker_;
+  RecordingArm arm_;
+  ik::LmIkSolver ik_;
+  perception::TagDetector tags_;
+  perception::SelfFilter self_filter_;
+  perception::Intrinsics assumed_;
+  std::vector<int> arm_motor_, finger_motor_, model_q_, head_q_, finger_q_;
+  std::unique_ptr<perception::OccupancyMap> map_;
+  std::shared_ptr<octomap::OcTree> planning_tree_;
+  perception::Tabletop tabletop_;
+  PerceivedMug mug_;
+  bool looked_ = false;
+  std::string held_;
+  Eigen::Isometry3d correction_ = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d grasp_target_ = Eigen::Isometry3d::Identity();
+  perception::RgbdFrame look_frame_, servo_frame_;
+  perception::TagDetection servo_det_;
+  bool have_servo_frame_ = false;
+  double sim_in_step_ = 0;
+};
+
+}  // namespace
+
+TaskResult RunTask(const TaskSpec& spec, const RunOptions& options) {
+  Runner runner(spec, options);
+  return runner.Run();
+}
+
+bool WriteRecordCsv(const RunRecord& record, const std::string& model_csv,
+                    const std::string& world_csv, std::string* error) {
+  auto write = [&](const std::string& path, const std::vector<Eigen::VectorXd>& q) {
+    std::ofstream out(path);
+    if (!out) {
+      if (error) *error = "cannot write '" + path + "'";
+      return false;
+    }
+    out << "t";
+    for (const auto& n : record.joint_names) out << "," << n;
+    out << "\n" << std::setprecision(9);
+    for (size_t i = 0; i < q.size(); ++i) {
+      out << record.t_s[i];
+      for (int k = 0; k < q[i].size(); ++k) out << "," << q[i][k];
+      out << "\n";
+    }
+    if (!out) {
+      if (error) *error = "error writing '" + path + "'";
+      return false;
+    }
+    return true;
+  };
+  return write(model_csv, record.q_model) && write(world_csv, record.q_world);
+}
+
+}  // namespace shelly::executor

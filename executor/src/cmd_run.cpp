@@ -1,0 +1,164 @@
+// `shelly run FILE`: a grasp-a-cup task file (executor/tasks/*.task) on the simulated Shelly:
+// per-step status, timings, planner figures and errors; the report (JSON), the head camera's
+// view, a picture of the executed path, the OctoMap and the trajectories.
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+#include "commands.h"
+#include "shelly/executor/grasp_task.h"
+#include "shelly/executor/task_file.h"
+
+namespace shelly::cli {
+namespace {
+
+struct RunFlags {
+  std::string file, report, out = "run_out", urdf;
+  std::string time_limit = "2", corrections = "5";
+  bool json = false;
+};
+
+nlohmann::json Vec(const Eigen::Vector3d& v) { return {Number(v.x()), Number(v.y()), Number(v.z())}; }
+nlohmann::json Err(double v) { return v < 0 ? nlohmann::json(nullptr) : Number(v); }
+
+nlohmann::json StepJson(const executor::StepReport& s) {
+  nlohmann::json j;
+  j["command"] = executor::ToString(s.type);
+  j["line"] = s.line;
+  j["status"] = executor::ToString(s.status);
+  j["status_code"] = static_cast<int>(s.status);
+  j["message"] = s.message;
+  j["compute_s"] = Number(s.compute_s);
+  j["sim_s"] = Number(s.sim_s);
+  if (s.plans > 0) {
+    j["planner"] = {{"plans", s.plans},
+                    {"last_status", s.plan_status},
+                    {"planning_time_s", Number(s.planning_time_s)},
+                    {"joint_path_length_rad", Number(s.joint_path_length_rad)},
+                    {"hand_path_length_m", Number(s.hand_path_length_m)},
+                    {"goal_samples_tried", s.goal_samples_tried},
+                    {"goal_samples_valid", s.goal_samples_valid}};
+  }
+  j["trajectory_duration_s"] = Number(s.trajectory_duration_s);
+  switch (s.type) {
+    case executor::TaskCommandType::kLook:
+      j["mug_found"] = s.mug_found;
+      j["mug_center_m"] = Vec(s.mug_center_W);
+      j["handle_direction_rad"] = Number(s.handle_direction_rad);
+      j["map_cells"] = s.map_cells;
+      break;
+    case executor::TaskCommandType::kGrasp:
+      j["candidates_tried"] = s.candidates;
+      j["candidates_feasible"] = s.candidates_feasible;
+      j["corrections"] = s.corrections;
+      j["observed_error_m"] = Err(s.observed_error_m);
+      j["observed_error_rad"] = Err(s.observed_error_rad);
+      j["sim"] = {{"servo_error_m", Err(s.servo_error_m)},
+                  {"servo_error_rad", Err(s.servo_error_rad)},
+                  {"grasp_error_m", Err(s.grasp_error_m)},
+                  {"fingers_on_handle", s.fingers_on_handle}};
+      break;
+    case executor::TaskCommandType::kLift: j["sim"] = {{"mug_lift_m", Number(s.mug_lift_m)}}; break;
+    default: break;
+  }
+  return j;
+}
+
+int RunTaskFile(const RunFlags& f) {
+  executor::TaskSpec spec;
+  try {
+    spec = executor::ParseTaskFile(f.file);
+  } catch (const executor::TaskFileError& e) {
+    throw InputError(e.what());
+  }
+  executor::RunOptions o;
+  o.default_urdf = ResolveUrdf(f.urdf);
+  o.plan_time_limit_s = ParseDuration(f.time_limit, "--time-limit", 60);
+  o.max_corrections = static_cast<int>(ParseInteger(f.corrections, "--corrections", 0, 100));
+  if (!f.report.empty()) CheckWritableFile(f.report, "--report");
+  if (!f.out.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(f.out, ec);
+    if (ec || !std::filesystem::is_directory(f.out))
+      throw InputError("--out: cannot create the folder '" + f.out + "'");
+    CheckWritableFile(f.out + "/trajectory.csv", "--out");
+  }
+  o.out_dir = f.out;
+  const bool tty = isatty(2) != 0;
+  if (tty) o.progress = [](const std::string& line) { std::fprintf(stderr, "%s\n", line.c_str()); };
+  const executor::TaskResult r = executor::RunTask(spec, o);
+
+  nlohmann::json j;
+  j["task"] = f.file;
+  j["success"] = r.success;
+  j["compute_s"] = Number(r.compute_s);
+  j["sim_s"] = Number(r.sim_s);
+  j["steps"] = nlohmann::json::array();
+  for (const auto& s : r.steps) j["steps"].push_back(StepJson(s));
+  j["sim"] = {{"world_collisions", r.world_collisions},
+              {"world_states_checked", r.world_states_checked},
+              {"first_world_collision", r.first_world_collision}};
+  j["world"] = {{"source", spec.world == executor::WorldSource::kPerturb ? "perturb"
+                           : spec.world == executor::WorldSource::kUrdf  ? "urdf"
+                                                                         : "model"},
+                {"sigma_t_m", Number(spec.sigma_t_m)},
+                {"sigma_r_rad", Number(spec.sigma_r_rad)},
+                {"seed", spec.world_seed}};
+  nlohmann::json events = nlohmann::json::array();
+  for (const auto& e : r.record.events)
+    events.push_back({{"t_s", Number(e.t_s)}, {"kind", e.kind}, {"detail", e.detail}});
+  j["events"] = events;
+  j["files"] = {{"camera_png", r.camera_png},
+                {"scene_png", r.scene_png},
+                {"map_bt", r.map_bt},
+                {"trajectory_csv", r.trajectory_csv},
+                {"world_trajectory_csv", r.world_trajectory_csv}};
+  if (!f.report.empty()) WriteTextFile(f.report, j.dump(2) + "\n");
+  if (f.json) {
+    PrintJson(j);
+  } else {
+    for (const auto& s : r.steps) {
+      std::printf("line %d %-16s %-17s compute %.3f s  sim %.2f s", s.line,
+                  executor::ToString(s.type), executor::ToString(s.status), s.compute_s, s.sim_s);
+      if (s.type == executor::TaskCommandType::kGrasp && s.servo_error_m >= 0)
+        std::printf("  corrections %d  servo error %.2f mm / %.4f rad  grasp error %.2f mm%s",
+                    s.corrections, 1e3 * s.servo_error_m, s.servo_error_rad,
+                    1e3 * s.grasp_error_m, s.fingers_on_handle ? "  fingers on the handle" : "");
+      if (s.type == executor::TaskCommandType::kLift && s.status == executor::StepStatus::kOk)
+        std::printf("  mug lifted %.1f mm", 1e3 * s.mug_lift_m);
+      std::printf("\n");
+      if (!s.message.empty()) std::printf("    %s\n", s.message.c_str());
+    }
+    std::printf("%s: compute %.3f s, simulated %.2f s; world states checked %d, colliding %d%s%s\n",
+                r.success ? "success" : "FAILED", r.compute_s, r.sim_s, r.world_states_checked,
+                r.world_collisions, r.first_world_collision.empty() ? "" : " first: ",
+                r.first_world_collision.c_str());
+    if (!f.out.empty())
+      std::printf("wrote %s/{camera.png, scene.png, map.bt, trajectory.csv, world_trajectory.csv}\n",
+                  f.out.c_str());
+  }
+  return r.success ? kExitOk : kExitFailure;
+}
+
+}  // namespace
+
+void AddRunCommands(CLI::App* app, Commands* commands) {
+  auto f = std::make_shared<RunFlags>();
+  CLI::App* c = app->add_subcommand(
+      "run", "run a grasp-a-cup task file on the simulated Shelly (executor/tasks/*.task)");
+  c->add_option("FILE", f->file, "the task file (format: executor/include/shelly/executor/task_file.h)")
+      ->required();
+  c->add_option("--report", f->report, "write the report (JSON) to this file");
+  c->add_option("--out", f->out,
+                "folder for camera.png, scene.png, map.bt, trajectory.csv, world_trajectory.csv "
+                "(default run_out; '' writes none)");
+  c->add_option("--time-limit", f->time_limit, "planning time limit per plan, s (0, 60]");
+  c->add_option("--corrections", f->corrections, "visual-servo corrections at most (0..100)");
+  AddUrdfFlag(c, &f->urdf);
+  c->add_flag("--json", f->json, "print the report as one JSON object");
+  commands->push_back({c, [f] { return RunTaskFile(*f); }});
+}
+
+}  // namespace shelly::cli
