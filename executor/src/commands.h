@@ -14,5 +14,6 @@ void AddExecutorCommands(CLI::App* app, Commands* commands);    // world (cmd_ex
 /// plan, bench planning (cmd_planning.cpp); after AddBenchCommands (it adds to `bench`).
 void AddPlanningCommands(CLI::App* app, Commands* commands);
 void AddRunCommands(CLI::App* app, Commands* commands);       // run FILE (cmd_run.cpp)
+void AddStudyCommands(CLI::App* app, Commands* commands);      // study grasp (cmd_study.cpp)
 
 }  // namespace shelly::cli

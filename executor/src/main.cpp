@@ -34,6 +34,7 @@ const char* kMainHelp =
     "  plan        a collision-free right-arm path to a goal (path CSV, PNG)\n"
     "  bench planning   the planning problem set against OMPL as most users set it up\n"
     "  run FILE    run a grasp-a-cup task file on the simulated Shelly (executor/tasks/)\n"
+    "  study grasp side grasps of a mug handle over issue 10's grid; the hand tag's visibility\n"
     "  help        this text\n"
     "\n"
     "robot files: --urdf PATH, else $SHELLY_URDF, else the robot shipped with the binary\n"
@@ -59,6 +60,7 @@ int Run(int argc, char** argv) {
   AddExecutorCommands(&app, &commands);
   AddPlanningCommands(&app, &commands);
   AddRunCommands(&app, &commands);
+  AddStudyCommands(&app, &commands);
 
   if (argc < 2) {
     std::cerr << kMainHelp;
