@@ -39,8 +39,8 @@
 //      (CollisionChecker::DisplacementBound), each with the contact rule of stage 2 (the fingers
 //      may touch the mug on the way in, nothing else may);
 //   4. visibility from the head camera at the pre-grasp (the servo pose): head_yaw and
-//      head_pitch turned (Newton on the tag centre's pixel, within their limits, never beyond)
-//      so that the tag's centre is at the image centre; then the tag (the black square,
+//      head_pitch turned (Newton on the tag centre's angular offset from the optical axis,
+//      within their limits, never beyond) so that the tag's centre is on the optical axis; then the tag (the black square,
 //      tag_size_m, on `tag_link`'s z = 0 plane, outward normal tag_normal_T) must be fully inside
 //      the image with image_margin_px to spare, its normal within max_view_angle_rad of the ray
 //      to the camera, and at least min_visible_fraction of the pixels inside its projected square must
@@ -52,9 +52,10 @@
 //
 // With no survivor the status is kNotGraspable, with the counts per stage and a reason naming
 // the stage that stopped most candidates (and the most frequent colliding pair): decided before
-// any motion. Bad input (a non-finite or non-positive mug field, a checker over another chain, a
-// bad option) is kInvalidInput naming the field; a model without grasp_link, camera_link,
-// tag_link or tag_plate_link throws ik::ModelError at construction.
+// any motion. Bad input to Find (a non-finite or non-positive mug field, a checker over another
+// chain) is kInvalidInput naming the field; a bad option throws std::invalid_argument naming it,
+// and a model without grasp_link, camera_link, tag_link or tag_plate_link ik::ModelError, both
+// at construction.
 //
 // Thread safety: one GraspCandidateFinder per thread (it owns an IK solver). Find does not
 // modify the checker or its world; it uses one checker Context of its own per call.
@@ -135,6 +136,10 @@ struct GraspOptions {
   int ik_seeds = 4;                                      ///< >= 1: home + random seeds
   int ik_max_iterations = 200;                           ///< >= 1 per solve
   std::uint64_t seed = 1;                                ///< the random IK seeds
+  /// >= 0. Stop once this many candidates survived (0: try all): `tried` then counts only the
+  /// candidates enumerated so far, and the ranking is over those (the first survivors in
+  /// enumeration order). For a caller that needs a few grasps within its compute budget.
+  int max_candidates = 0;
   std::vector<std::string> touch_links = {"rightFinger1_link", "rightFinger2_link"};
   std::vector<std::string> touch_objects = MugObjectNames().all();
   // Visibility of the tag at the servo pose.
@@ -181,7 +186,9 @@ struct GraspCandidate {
   Eigen::Isometry3d X_BG = Eigen::Isometry3d::Identity();     ///< the grasp
   Eigen::Isometry3d X_BGpre = Eigen::Isometry3d::Identity();  ///< the pre-grasp (servo pose)
   Eigen::VectorXd q_grasp;     ///< the arm (CollisionChecker::chain() order), radians
-  Eigen::VectorXd q_pregrasp;  ///< likewise
+  /// Likewise; its FK is X_BGpre within PlanToolAxisMove's step tolerance (each component
+  /// 1e-5 m, 1e-4 rad), q_grasp's is X_BG within the IK's 1e-6.
+  Eigen::VectorXd q_pregrasp;
   std::vector<Eigen::VectorXd> approach;  ///< PlanToolAxisMove's waypoints, q_pregrasp first
   int ik_seed = 0;                        ///< which seed gave q_grasp (0: home)
   double pregrasp_clearance_m = 0.0;      ///< CollisionChecker::Distance at q_pregrasp
