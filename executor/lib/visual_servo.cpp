@@ -390,7 +390,7 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
       const double t = ((c - a).x() * s2.y() - (c - a).y() * s2.x()) / den;
       const Eigen::Vector2d ctr = a + t * r;
       const double side = 0.5 * ((b - a).norm() + (e - c).norm()) / std::sqrt(2.0);
-      const int half = std::max(1, static_cast<int>(std::floor(0.1 * side)));
+      const int half = std::max(1, static_cast<int>(std::floor(0.35 * side)));
       const int uc = static_cast<int>(std::lround(ctr.x())), vc = static_cast<int>(std::lround(ctr.y()));
       if (uc - half < 0 || vc - half < 0 || uc + half >= f.depth_m.cols ||
           vc + half >= f.depth_m.rows)
@@ -416,9 +416,23 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
       const double inv_z = plane.x() * (ctr.x() - uc) + plane.y() * (ctr.y() - vc) + plane.z();
       if (!(inv_z > 0)) return true;
       const double z = 1.0 / inv_z;
-      const Eigen::Vector3d p_C((ctr.x() - f.intrinsics.cx) / f.intrinsics.fx * z,
-                                (ctr.y() - f.intrinsics.cy) / f.intrinsics.fy * z, z);
+      const perception::Intrinsics& Kf = f.intrinsics;
+      const Eigen::Vector3d p_C((ctr.x() - Kf.cx) / Kf.fx * z, (ctr.y() - Kf.cy) / Kf.fy * z, z);
       X_CT->translation() = p_C;
+      // The plane 1/Z = a (u - uc) + b (v - vc) + c is n . P = 1 with
+      // n = (a fx, b fy, a (cx - uc) + b (cy - vc) + c): the plate's normal, pointing away from
+      // the camera (n . P = 1 > 0), i.e. the tag frame's z. Turn PnP's z onto it (the least
+      // rotation), keeping PnP's turn about it.
+      Eigen::Vector3d normal(plane.x() * Kf.fx, plane.y() * Kf.fy,
+                        plane.x() * (Kf.cx - uc) + plane.y() * (Kf.cy - vc) + plane.z());
+      if (normal.allFinite() && normal.norm() > 0) {
+        normal.normalize();
+        const Eigen::Vector3d z_pnp = X_CT->linear().col(2);
+        if (z_pnp.dot(normal) > std::cos(0.2)) {  // agree to 0.2 rad: else keep PnP's
+          X_CT->linear() =
+              Eigen::Quaterniond::FromTwoVectors(z_pnp, normal).toRotationMatrix() * X_CT->linear();
+        }
+      }
       *refined = true;
       return true;
     }
@@ -516,6 +530,17 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
     c->overshoot_hand_m = overshoot_hand_m;
     return 0;
   };
+  // A correction learned on the previous target: move with it before the first observation.
+  if (state->targets_served > 0) {
+    ServoCorrection c;
+    Eigen::Isometry3d aim = state->D.inverse() * target.X_WG;
+    aim.linear() = Orthonormalize(aim.linear());
+    const int e = solve_and_move(aim, &c);
+    if (e == 1) return finish(ServoStatus::kIkFailed);
+    if (e == 2) return finish(ServoStatus::kMoveFailed);
+    res.learned_move = true;
+    res.learned_move_ik_s = c.ik_s;
+  }
   for (;;) {
     ServoCorrection c;
     Eigen::Isometry3d obs;

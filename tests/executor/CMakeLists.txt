@@ -25,3 +25,6 @@ shelly_add_test(executor_test SOURCES simulated_shelly_test.cpp execute_test.cpp
 
 # The simulated world: scene, head motors, the head camera rendering the world robot.
 shelly_add_test(sim_world_test SOURCES sim_world_test.cpp LIBS shelly_executor LABEL executor)
+
+# The visual servo on perturbed simulated worlds (the thesis's noise levels, backlash).
+shelly_add_test(visual_servo_test SOURCES visual_servo_test.cpp LIBS shelly_executor LABEL executor)

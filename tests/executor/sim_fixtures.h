@@ -12,6 +12,7 @@
 #include "shelly/executor/sim_world.h"
 #include "shelly/ik/kinematic_chain.h"
 #include "shelly/ik/random.h"
+#include "shelly/perception/fiducials.h"
 #include "shelly/perception/simulated_camera.h"
 
 namespace shelly::executor::fixtures {
@@ -36,9 +37,10 @@ inline ik::RobotModel PerturbedWorld(double sigma_t_m, double sigma_r_rad, std::
   return ik::RobotModel::FromUrdfString(r.urdf, "perturbed", UrdfDir());
 }
 
+inline constexpr double kTableTopM = 0.70;
 inline SimScene TableAndMug() {
   SimScene s;
-  s.boxes = TableBoxes("table", {0.55, -0.15}, {0.60, 0.80}, 0.70);
+  s.boxes = TableBoxes("table", {0.55, -0.15}, {0.60, 0.80}, kTableTopM);
   s.mugs.push_back(MugOn("mug", {0.45, -0.05}, 0.70, 2.5));
   return s;
 }
@@ -68,13 +70,23 @@ inline Eigen::Vector2d AimHead(const ik::RobotModel& model, const Eigen::Vector3
 
 // A configuration of `model` whose hand tag the head camera sees whole (the head aimed at it):
 // random arm configurations (seeded, 10 % of each joint's range clear of its limits) with the tag 0.4-0.9 m in front of the camera, kept when
-// the tag's centre and the plate's corners render as the plate, seen at <= 60 deg.
+// the hand above the table, the tag's centre and the plate's corners render as the plate
+// (the table drawn too), seen at <= 60 deg, and the detector finds the tag in the render;
+// the head aimed at it within 0.75 rad (its limits are 1 rad: a world robot's tag may be off).
 inline Eigen::VectorXd TagInView(const ik::RobotModel& model, std::uint64_t seed) {
   const ik::KinematicChain arm(model, "base_link", "hand_tag");
   const ik::KinematicChain head(model, "base_link", "rgbd_optical_frame");
   ik::SplitMix64 rng(seed);
   const perception::RobotRenderModel robot = perception::RobotRenderModel::Load(model);
   const int plate = perception::kRobotLabelBase + model.link_index("hand_tag_plate");
+  std::vector<perception::RenderMesh> table;  // TableAndMug()'s boxes (they may hide the tag)
+  std::vector<Eigen::Isometry3d> table_X;
+  for (const SimBox& b : TableAndMug().boxes) {
+    perception::RenderMesh rm;
+    rm.mesh = collision::BoxMesh(b.size_m);
+    table.push_back(rm);
+    table_X.push_back(b.X_WO);
+  }
   std::vector<Eigen::Isometry3d> X;
   for (int attempt = 0; attempt < 2000; ++attempt) {
     Eigen::VectorXd q = model.home_configuration();
@@ -84,7 +96,9 @@ inline Eigen::VectorXd TagInView(const ik::RobotModel& model, std::uint64_t seed
     }
     model.ForwardKinematicsAllLinks(q, &X);
     const Eigen::Isometry3d X_WT = X[model.link_index("hand_tag")];
+    if (X_WT.translation().z() < kTableTopM + 0.08) continue;  // the hand above the table
     const Eigen::Vector2d h = AimHead(model, X_WT.translation());
+    if (h.cwiseAbs().maxCoeff() > 0.75) continue;  // the head's limits are +-1 rad: a margin
     const Eigen::Isometry3d X_WC = head.TipPose(h);
     const Eigen::Isometry3d X_CT = X_WC.inverse() * X_WT;
     const double dist = X_CT.translation().norm();
@@ -96,8 +110,10 @@ inline Eigen::VectorXd TagInView(const ik::RobotModel& model, std::uint64_t seed
     q[head.model_q_indices()[1]] = h[1];
     model.ForwardKinematicsAllLinks(q, &X);
     std::vector<perception::RenderInstance> inst;
+    for (size_t i = 0; i < table.size(); ++i) inst.push_back({&table[i], table_X[i]});
     robot.AppendInstances(X, &inst);
-    const cv::Mat label = perception::Render(inst, perception::Intrinsics(), X_WC).label;
+    const perception::RenderImages img = perception::Render(inst, perception::Intrinsics(), X_WC);
+    const cv::Mat& label = img.label;
     bool visible = true;
     for (const Eigen::Vector3d& p : {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(-0.04, -0.04, 0),
                                      Eigen::Vector3d(0.04, -0.04, 0), Eigen::Vector3d(0.04, 0.04, 0),
@@ -107,7 +123,9 @@ inline Eigen::VectorXd TagInView(const ik::RobotModel& model, std::uint64_t seed
       visible = visible && u >= 0 && v >= 0 && u < label.cols && v < label.rows &&
                 label.at<int>(v, u) == plate;
     }
-    if (visible) return q;
+    // ... and the detector finds it (not too small or oblique).
+    if (visible && perception::DetectTags(img.color_bgr, perception::Intrinsics()).size() == 1)
+      return q;
   }
   ADD_FAILURE() << "no configuration shows the tag";
   return model.home_configuration();

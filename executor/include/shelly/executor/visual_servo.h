@@ -3,26 +3,26 @@
 // by the same camera. Model side: it sees only the controller's model, the encoders and the
 // camera's images (RobotIo); never the world's truth.
 //
-// One correction k:
-//   1. point the head (model FK of the tag at the encoders; or the head pose the target was
-//      measured from), capture, detect tag `tag_id`; if it is not seen, search with the head
-//      (ServoOptions::search_offsets_rad, within the head's limits) and retry;
+// One observation and correction:
+//   0. if ServoState holds a correction learned on an earlier target (D, below), the arm first
+//      moves to IK(D^-1 X_WG*) (ServoResult::learned_move);
+//   1. the head goes where the target was measured (ServoTarget::head_q) or points at the tag
+//      as the model (times the learned D) places it; a window around the predicted tag is
+//      captured (then the whole frame, then the head search: ServoOptions::search_offsets_rad,
+//      within the head's limits); tag `tag_id` is detected (captures_per_observation frames
+//      averaged), its position and plate normal refined with the depth image (use_depth);
 //   2. observed grasp frame X_WG_obs = X_WC(h) X_CT X_TG, with X_WC(h) the MODEL's camera pose
 //      at the head encoders h and X_TG the model's fixed tag -> grasp transform; the target
 //      X_WG* was measured the same way (X_WC(h0) X_CG*), so with h = h0 an error of the
-//      model's camera pose (head transforms, camera mounting) cancels exactly, and the error
-//      is the one in the camera's frame mapped into W by one and the same transform;
+//      model's camera pose (head transforms, camera mounting) cancels exactly: the error is
+//      the one in the camera's frame, mapped into W by one and the same transform;
 //   3. if |p_obs - p*| <= tolerance_m and angle(R_obs^T R*) <= tolerance_rad: kConverged;
-//   4. else the thesis's scheme (target + accumulated observed error), in closed form: the
-//      discrepancy between what the camera sees and what the model's FK says at the encoders,
-//      G = FK(q), taken about the hand point: d = p_obs - p_G, R_d = R_obs R_G^T (W). The IK
-//      (LM, model chain base_link -> grasp_link, seeded at the encoders) aims at the pose the
-//      same discrepancy maps onto the target: A = (p* - d, R_d^T R*). For a constant
-//      discrepancy one step is exact; it varies slowly with the configuration, so a few steps
-//      converge. The arm moves there (backlash compensation below); the next correction
-//      starts. E_c = (-d, R_d^T) of the converged pose is kept in ServoState; the first move
-//      of the next target aims at A_0 = (p* - d, R_d^T R*) with it (the target itself when
-//      nothing is learned yet).
+//   4. else the thesis's scheme (target + accumulated observed error) in closed form: the
+//      discrepancy between what the camera sees and the model's FK at the encoders,
+//      D = X_WG_obs X_WG_model^-1 (in W), and the IK (LM, model chain base_link -> grasp_link,
+//      seeded at the encoders, deterministic) aims at D^-1 X_WG*: exact for a constant D; D
+//      varies slowly with the configuration, so a few corrections converge. The arm moves
+//      there (backlash compensation below) and the next observation follows.
 //
 // Backlash: every arm joint approaches its servo target from BELOW (increasing motor angle), so
 // every dead-band settles on the same side (output = motor - band/2) and the gear play becomes
@@ -68,9 +68,9 @@ struct ServoTarget {
 };
 
 /// The learned correction (the thesis's E_c) carried between targets: the discrepancy
-/// D = X_WG_obs X_WG_model^-1 (W) at the last converged target. The next target's aim starts
-/// from it: the head is pointed at D X_WG_model's tag and the capture window predicted with
-/// it; a caller moving to a pre-grasp corrects it with D^-1 X_WG_pregrasp.
+/// D = X_WG_obs X_WG_model^-1 (W) at the last converged target. Run on the next target moves
+/// to IK(D^-1 X_WG*) before its first observation and predicts the tag (head, window) with it;
+/// a caller moving to a pre-grasp may correct that pose with D^-1 as well.
 struct ServoState {
   Eigen::Isometry3d D = Eigen::Isometry3d::Identity();
   int targets_served = 0;
@@ -90,19 +90,20 @@ struct ServoOptions {
   /// window_margin_px on every side. Not seen there: the whole frame. Then the head search.
   bool use_window = true;
   int window_margin_px = 48;
-  /// Refine the tag's position with the depth image: the tag centre's ray (its diagonals'
-  /// crossing, from the detected corners) at the plate's depth there: 1/z is affine in the
-  /// pixel on a plane, so a least-squares plane of 1/z over a square of a fifth of the tag's
-  /// side about the centre gives it (at least half the square's pixels valid, else PnP's).
-  /// The PnP orientation is kept.
+  /// Refine the tag's pose with the depth image. 1/z is affine in the pixel on a plane: a
+  /// least-squares plane of 1/z over a square of 0.7 times the tag's side about its centre (at
+  /// least half the square's pixels valid, else PnP's pose is kept) gives the depth of the
+  /// centre's ray (the diagonals' crossing of the detected corners), hence the position, and
+  /// the plate's normal, onto which PnP's z axis is turned (the least rotation; if they agree
+  /// to 0.2 rad) keeping PnP's turn about it.
   bool use_depth = true;
   double tolerance_m = 0.001;   ///< > 0: observed position error to stop at
   double tolerance_rad = 0.01;  ///< > 0: observed rotation error to stop at
-  int max_corrections = 8;      ///< >= 1: arm moves (each after an observation)
+  int max_corrections = 8;      ///< >= 1: arm moves allowed (the learned move included)
   double max_compute_s = 2.0;   ///< > 0: the servo's own computing (IK, detection, FK)
   /// Frames averaged per observation (>= 1): the tag pose of each (translation mean, rotation
   /// chordal mean); the camera noise differs per frame.
-  int captures_per_observation = 1;
+  int captures_per_observation = 3;
   /// Arm speed as a share of each joint's velocity limit, (0, 1].
   double speed_fraction = 0.5;
   /// Approach-from-below overshoot per arm joint, rad (>= 0); used when a joint must go down.
@@ -115,7 +116,7 @@ struct ServoOptions {
   std::vector<Eigen::Vector2d> search_offsets_rad = DefaultSearchOffsets();
   static std::vector<Eigen::Vector2d> DefaultSearchOffsets();
   /// IK seeded from the encoders; deterministic (no wall-clock budget).
-  int ik_max_iterations = 2000;
+  int ik_max_iterations = 20000;
   std::uint64_t ik_seed = 1;
   /// An observation whose tag pose fits its corners worse than this (RMS, px) is not used.
   double max_reprojection_px = 2.0;
@@ -144,7 +145,11 @@ struct ServoResult {
   /// One per observation; the last is the final observed error (no move after it when
   /// converged).
   std::vector<ServoCorrection> corrections;
-  int moves = 0;                  ///< arm moves commanded (corrections applied)
+  int moves = 0;                  ///< arm moves commanded (the learned move included)
+  /// A learned correction (ServoState) existed: the arm first moved to IK(D^-1 X_WG*), before
+  /// the first observation (counted in moves, not in corrections).
+  bool learned_move = false;
+  double learned_move_ik_s = 0.0;
   int captures = 0;               ///< all frames
   int tag_lost_observations = 0;  ///< observations where the first view did not see the tag
   double compute_s = 0.0;         ///< IK + detection + FK: the servo's own computing
