@@ -37,3 +37,5 @@ shelly_add_test(grasp_candidates_test SOURCES grasp_candidates_test.cpp
 # The task runner end to end on the simulated world (label executor).
 shelly_add_test(grasp_task_test SOURCES grasp_task_test.cpp LIBS shelly_executor LABEL executor)
 target_compile_definitions(grasp_task_test PRIVATE SHELLY_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+# The visual servo on perturbed simulated worlds (the thesis's noise levels, backlash).
+shelly_add_test(visual_servo_test SOURCES visual_servo_test.cpp LIBS shelly_executor LABEL executor)
