@@ -22,6 +22,7 @@
 #include "shelly/executor/grasp_candidates.h"
 #include "shelly/executor/sim_world.h"
 #include "shelly/executor/simulated_shelly.h"
+#include "shelly/executor/visual_servo.h"
 #include "shelly/ik/kinematic_chain.h"
 #include "shelly/ik/lm_ik.h"
 #include "shelly/perception/fiducials.h"
@@ -237,6 +238,25 @@ class RecordingArm : public ArmBackend {
   double sim_wall_s_ = 0;
 };
 
+// What the controller's visual servo (visual_servo.h) may use: the recording arm, the world's
+// head motors and camera.
+class RecordingIo : public RobotIo {
+ public:
+  RecordingIo(SimWorld* world, RecordingArm* arm) : world_(world), arm_(arm) {}
+  ArmBackend& arm() override { return *arm_; }
+  const std::vector<MotorParams>& head_motors() const override { return world_->head_motors(); }
+  void SetHeadPositions(const Eigen::VectorXd& t, const Eigen::VectorXd& s) override {
+    world_->SetHeadPositions(t, s);
+  }
+  void HeadStates(std::vector<MotorState>* states) const override { world_->HeadStates(states); }
+  perception::RgbdFrame Capture() override { return world_->Capture(); }
+  perception::RgbdFrame Capture(const cv::Rect& roi_px) override { return world_->Capture(roi_px); }
+
+ private:
+  SimWorld* world_;
+  RecordingArm* arm_;
+};
+
 SimScene MakeScene(const TaskSpec& spec) {
   SimScene scene;
   if (spec.table) {
@@ -290,6 +310,7 @@ class Runner {
         audit_checker_(world_->world_model(), world_geometry_, acm_,
                        &world_->TrueCollisionWorld(), CheckerOpts()),
         arm_(world_.get(), model_, &result_.record, &audit_checker_),
+        io_(world_.get(), &arm_),
         ik_(chain_, IkOpts()),
         tags_(TagOpts()),
         self_filter_(model_) {
@@ -633,55 +654,49 @@ class Runner {
   // the next move can tolerate) when the corrections run out.
   bool Servo(const Eigen::Isometry3d& target, StepReport* step, const std::string& what,
              int* corrections_left, double safe_m, double safe_rad) {
-    for (;;) {
-      Eigen::Isometry3d O;
-      perception::TagDetection det;
-      perception::RgbdFrame f;
-      // A lost tag: one more look with the head re-pointed at the believed hand.
-      if (!Observe(&O, &f, &det) && !Observe(&O, &f, &det)) {
-        step->status = StepStatus::kServoFailed;
-        step->message = what + ": the hand's tag is not seen by the head camera";
-        return false;
-      }
+    ServoOptions so;
+    so.camera = assumed_;
+    so.max_corrections = std::max(1, *corrections_left);
+    so.tolerance_m = opt_.servo_tolerance_m;
+    so.tolerance_rad = opt_.servo_tolerance_rad;
+    VisualServo servo(model_, so);
+    ServoTarget t;
+    t.X_WG = target;
+    const ServoResult r = servo.Run(&io_, t, &servo_state_);
+    sim_in_step_ += r.capture_s;  // the simulator's rendering
+    *corrections_left -= r.moves;
+    step->corrections += r.moves;
+    for (const auto& c : r.corrections) {
+      std::ostringstream os;
+      os << what << ": observed " << 1e3 * c.observed_error_m << " mm / " << c.observed_error_rad
+         << " rad";
+      arm_.AddEvent("servo_correction", os.str());
+    }
+    if (!r.corrections.empty()) {
+      step->observed_error_m = r.corrections.back().observed_error_m;
+      step->observed_error_rad = r.corrections.back().observed_error_rad;
+    }
+    // The picture: the tag as the head camera sees it now.
+    Eigen::Isometry3d O;
+    perception::RgbdFrame f;
+    perception::TagDetection det;
+    if (Observe(&O, &f, &det)) {
       servo_frame_ = f;
       servo_det_ = det;
       have_servo_frame_ = true;
-      const Eigen::Isometry3d E = O.inverse() * target;
-      step->observed_error_m = E.translation().norm();
-      step->observed_error_rad = AngleOf(E.linear());
-      const Eigen::Isometry3d P = chain_.TipPose(ArmEncoders());
-      correction_ = O * P.inverse();
-      if (step->observed_error_m <= opt_.servo_tolerance_m &&
-          step->observed_error_rad <= opt_.servo_tolerance_rad) {
-        step->servo_converged = true;
-        return true;
-      }
-      if (*corrections_left <= 0) {
-        step->servo_converged = false;
-        if (step->observed_error_m <= safe_m && step->observed_error_rad <= safe_rad) return true;
-        step->status = StepStatus::kServoFailed;
-        std::ostringstream os;
-        os << what << ": observed error " << 1e3 * step->observed_error_m << " mm / "
-           << step->observed_error_rad << " rad after " << step->corrections << " corrections";
-        step->message = os.str();
-        return false;
-      }
-      const Eigen::Isometry3d P_next = correction_.inverse() * target;
-      const auto ik = ik_.Solve(ik::IkTarget::Pose6D(P_next), ArmEncoders());
-      if (ik.status != ik::IkStatus::kConverged) {
-        step->status = StepStatus::kServoFailed;
-        step->message = what + ": the corrected target has no IK solution (" +
-                        ik::ToString(ik.status) + ")";
-        return false;
-      }
-      --*corrections_left;
-      ++step->corrections;
-      std::ostringstream os;
-      os << what << " " << step->corrections << ": observed " << 1e3 * step->observed_error_m
-         << " mm / " << step->observed_error_rad << " rad";
-      arm_.AddEvent("servo_correction", os.str());
-      if (!MoveTo(ik.q, step, what + " correction", false)) return false;
     }
+    step->servo_converged = r.status == ServoStatus::kConverged;
+    if (step->servo_converged) return true;
+    if (r.status == ServoStatus::kMaxCorrections && step->observed_error_m <= safe_m &&
+        step->observed_error_rad <= safe_rad)
+      return true;
+    step->status = StepStatus::kServoFailed;
+    std::ostringstream os;
+    os << what << ": " << ToString(r.status) << " after " << r.moves << " moves (observed "
+       << 1e3 * step->observed_error_m << " mm / " << step->observed_error_rad << " rad) "
+       << r.message;
+    step->message = os.str();
+    return false;
   }
 
   // ---- grasp ----
@@ -1009,6 +1024,8 @@ class Runner {
   collision::CollisionChecker planning_checker_;
   collision::CollisionChecker audit_checker_;
   RecordingArm arm_;
+  RecordingIo io_;
+  ServoState servo_state_;
   ik::LmIkSolver ik_;
   perception::TagDetector tags_;
   perception::SelfFilter self_filter_;

@@ -16,12 +16,12 @@
 //    grasp_candidates.h: IK, collision, approach and tag visibility in the planning world). No
 //    candidate: kNotGraspable, before any motion. With the best candidate: plan to its
 //    pre-grasp (planning::Planner, configuration goal), time it (TOTG), ExecuteTrajectory with
-//    the collision look-ahead against the planning world; visual servo at the pre-grasp (the
-//    hand's tag seen by the head camera gives the observed grasp frame O; with the model's
-//    belief P at the encoders, D = O P^-1 and the next command is IK(D^-1 T): the thesis's
-//    accumulated correction, as a pose) until within servo_tolerance, at most max_corrections,
-//    continuing if then within 5 mm / 0.05 rad; approach along +z (PlanToolAxisMove from the
-//    corrected pre-grasp, so the learned correction carries over); a second servo at the grasp
+//    the collision look-ahead against the planning world; visual servo at the pre-grasp
+//    (h-servo's VisualServo, visual_servo.h: the hand's tag seen by the head camera, D = O P^-1,
+//    IK(D^-1 T), approach from below against backlash) until within servo_tolerance, at most
+//    max_corrections, continuing if then within 5 mm / 0.05 rad; approach along +z
+//    (PlanToolAxisMove from the servoed pre-grasp configuration along the model's tool axis, so
+//    the learned correction carries over); a second servo at the grasp
 //    (same rule, 4 mm / 0.05 rad); close the fingers, each stopping when it touches the handle
 //    in the world (the simulated stall); verify from the finger encoders: both stopped short of
 //    their travel (closed on something, not on air). The planning world's mug is then attached
