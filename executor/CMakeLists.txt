@@ -1,11 +1,14 @@
 # shelly_executor: the arm back-end interface, the simulated Shelly (world robot, backlash,
-# seeded perturbation) and trajectory execution. No command-line code here.
+# seeded perturbation), the simulated world (scene, head camera) and trajectory execution.
+# No command-line code here.
 add_library(shelly_executor lib/arm_backend.cpp lib/simulated_shelly.cpp lib/perturb.cpp
-                            lib/execute.cpp lib/grasp_candidates.cpp)
+                            lib/execute.cpp lib/sim_world.cpp lib/visual_servo.cpp
+                            lib/grasp_candidates.cpp)
 target_include_directories(shelly_executor PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(shelly_executor PUBLIC shelly_ik shelly_collision shelly_planning
-                                             shelly_perception)
+target_link_libraries(shelly_executor PUBLIC shelly_ik shelly_collision shelly_planning shelly_perception)
 shelly_warnings(shelly_executor)
+# The grasp-a-cup task files and the task runner (task_file.h, grasp_task.h).
+target_sources(shelly_executor PRIVATE lib/task_file.cpp)
 
 # The `shelly` command line (the only place that reads command lines and prints): one file per
 # command family over cli_common (options with CLI11, JSON with nlohmann-json).
@@ -24,3 +27,11 @@ target_link_libraries(shelly PRIVATE shelly_ik shelly_ik_bench shelly_collision 
                                      opencv_core opencv_imgcodecs)
 target_include_directories(shelly SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 shelly_warnings(shelly)
+
+# The task runner (grasp_task.h) on the simulated world, and `shelly run` (cmd_run.cpp).
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+target_sources(shelly_executor PRIVATE lib/grasp_task.cpp)
+target_include_directories(shelly_executor SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(shelly_executor PRIVATE shelly_planning_plot ${OCTOMAP_LIBRARIES}
+                                              opencv_core opencv_imgproc opencv_imgcodecs)
+target_sources(shelly PRIVATE src/cmd_run.cpp)

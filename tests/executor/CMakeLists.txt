@@ -23,6 +23,19 @@ shelly_add_test(bench_report_test SOURCES bench_report_test.cpp
 shelly_add_test(executor_test SOURCES simulated_shelly_test.cpp execute_test.cpp
                 LIBS shelly_executor LABEL executor)
 
+# The grasp-a-cup command files (label executor).
+shelly_add_test(task_file_test SOURCES task_file_test.cpp LIBS shelly_executor LABEL executor)
+target_compile_definitions(task_file_test PRIVATE SHELLY_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+
+# The simulated world: scene, head motors, the head camera rendering the world robot.
+shelly_add_test(sim_world_test SOURCES sim_world_test.cpp LIBS shelly_executor LABEL executor)
+
 # Grasp candidates for a mug handle (label executor).
 shelly_add_test(grasp_candidates_test SOURCES grasp_candidates_test.cpp
                 LIBS shelly_executor LABEL executor)
+
+# The task runner end to end on the simulated world (label executor).
+shelly_add_test(grasp_task_test SOURCES grasp_task_test.cpp LIBS shelly_executor LABEL executor)
+target_compile_definitions(grasp_task_test PRIVATE SHELLY_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+# The visual servo on perturbed simulated worlds (the thesis's noise levels, backlash).
+shelly_add_test(visual_servo_test SOURCES visual_servo_test.cpp LIBS shelly_executor LABEL executor)
