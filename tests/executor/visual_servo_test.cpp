@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <memory>
@@ -75,23 +76,24 @@ struct ServoScene {
 int Corrections(const ServoResult& r) { return r.moves - (r.learned_move ? 1 : 0); }
 
 void Print(const Case& c, const ServoResult& r, std::pair<double, double> e) {
-  double ik_s = 0, det_s = 0, cap_s = 0;
+  double ik_s = 0, det_s = 0, cap_s = 0, overshoot_m = 0;
   for (const auto& k : r.corrections) {
     ik_s += k.ik_s;
     det_s += k.detect_s;
     cap_s += k.capture_s;
+    overshoot_m = std::max(overshoot_m, k.overshoot_hand_m);
   }
   const int obs = static_cast<int>(r.corrections.size());
   std::printf(
       "sigma_t %.3f m sigma_r %.2f rad seed %llu: %s, %d corrections, %d captures (%d searches), "
       "observed %.3f mm %.4f rad, TRUE %.3f mm %.4f rad; compute %.1f ms (IK %.2f, detection %.1f: "
-      "%.1f ms/observation), capture (rendering) %.1f ms/frame\n",
+      "%.1f ms/observation), capture (rendering) %.1f ms/frame, largest overshoot %.1f mm\n",
       c.sigma_t_m, c.sigma_r_rad, static_cast<unsigned long long>(c.seed), ToString(r.status),
       Corrections(r), r.captures, r.tag_lost_observations,
       obs ? r.corrections.back().observed_error_m * 1e3 : NAN,
       obs ? r.corrections.back().observed_error_rad : NAN, e.first * 1e3, e.second,
       r.compute_s * 1e3, ik_s * 1e3, det_s * 1e3, obs ? (ik_s + det_s) * 1e3 / obs : 0.0,
-      r.captures ? cap_s * 1e3 / r.captures : 0.0);
+      r.captures ? cap_s * 1e3 / r.captures : 0.0, overshoot_m * 1e3);
 }
 
 // The levels and seeds where the servo meets the goal (<= 5 corrections, true error <= 1 mm and
