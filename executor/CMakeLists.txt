@@ -1,7 +1,7 @@
 # shelly_executor: the arm back-end interface, the simulated Shelly (world robot, backlash,
 # seeded perturbation) and trajectory execution. No command-line code here.
 add_library(shelly_executor lib/arm_backend.cpp lib/simulated_shelly.cpp lib/perturb.cpp
-                            lib/execute.cpp)
+                            lib/execute.cpp lib/collision_audit.cpp)
 target_include_directories(shelly_executor PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(shelly_executor PUBLIC shelly_ik shelly_collision shelly_planning)
 shelly_warnings(shelly_executor)

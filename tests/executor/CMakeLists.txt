@@ -22,3 +22,7 @@ shelly_add_test(bench_report_test SOURCES bench_report_test.cpp
 # The arm back-end, the simulated Shelly and trajectory execution (label executor).
 shelly_add_test(executor_test SOURCES simulated_shelly_test.cpp execute_test.cpp
                 LIBS shelly_executor LABEL executor)
+
+# The dense world-collision audit against brute force (label executor).
+shelly_add_test(collision_audit_test SOURCES collision_audit_test.cpp LIBS shelly_executor
+                LABEL executor)
