@@ -6,6 +6,13 @@ target_include_directories(shelly_executor PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/in
 target_link_libraries(shelly_executor PUBLIC shelly_ik shelly_collision shelly_planning)
 shelly_warnings(shelly_executor)
 
+# `shelly bench grasp`: randomized grasp tasks, their aggregation, goals and JSON.
+add_library(shelly_executor_bench bench/grasp_bench.cpp bench/grasp_bench_report.cpp)
+target_include_directories(shelly_executor_bench PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/bench)
+target_link_libraries(shelly_executor_bench PUBLIC shelly_executor shelly_bench_goals
+                                            PRIVATE shelly_perception_bench)
+shelly_warnings(shelly_executor_bench)
+
 # The `shelly` command line (the only place that reads command lines and prints): one file per
 # command family over cli_common (options with CLI11, JSON with nlohmann-json).
 find_package(CLI11 REQUIRED)

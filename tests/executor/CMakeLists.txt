@@ -17,7 +17,8 @@ endforeach()
 
 # The benchmark reports (goals, text, JSON) on known figures.
 shelly_add_test(bench_report_test SOURCES bench_report_test.cpp
-                LIBS shelly_ik_bench shelly_collision_bench shelly_perception_bench LABEL cli)
+                LIBS shelly_ik_bench shelly_collision_bench shelly_perception_bench
+                     shelly_executor_bench LABEL cli)
 
 # The arm back-end, the simulated Shelly and trajectory execution (label executor).
 shelly_add_test(executor_test SOURCES simulated_shelly_test.cpp execute_test.cpp
@@ -25,4 +26,8 @@ shelly_add_test(executor_test SOURCES simulated_shelly_test.cpp execute_test.cpp
 
 # The dense world-collision audit against brute force (label executor).
 shelly_add_test(collision_audit_test SOURCES collision_audit_test.cpp LIBS shelly_executor
+                LABEL executor)
+
+# `shelly bench grasp` around the runner: tasks, success, aggregation (label executor).
+shelly_add_test(grasp_bench_test SOURCES grasp_bench_test.cpp LIBS shelly_executor_bench
                 LABEL executor)

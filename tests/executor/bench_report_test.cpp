@@ -9,6 +9,7 @@
 #include <string>
 
 #include "collision_benchmark_report.h"
+#include "grasp_bench_report.h"
 #include "ik_benchmark_report.h"
 #include "perception_benchmark_report.h"
 
@@ -248,6 +249,112 @@ TEST(CollisionBenchReport, GoalPerCaseAndMissedNamed) {
   EXPECT_TRUE(j["scene_us"].is_null());
   EXPECT_EQ(j["mismatches"].get<int>(), 3);
   EXPECT_EQ(nlohmann::json::parse(j.dump()), j);
+}
+
+// ---- shelly bench grasp ----------------------------------------------------------------
+
+shelly::executor::bench::GraspBenchReport GoodGrasp() {
+  using namespace shelly::executor::bench;
+  GraspBenchOptions o;
+  o.tasks = 4;
+  std::vector<GraspTaskResult> results(4);
+  for (int i = 0; i < 4; ++i) {
+    auto& t = results[i];
+    if (i == 3) {  // not graspable, refused before any motion
+      t.status = GraspTaskStatus::kNotGraspable;
+      t.message = "no collision-free grasp";
+      t.compute_s = 0.2;
+      continue;
+    }
+    t.status = GraspTaskStatus::kGrasped;
+    t.graspable = t.moved = t.fingers_closed_on_handle = t.lifted = true;
+    t.servo_error_m = 0.0004 * (i + 1);  // 0.4, 0.8, 1.2 mm: mean 0.8
+    t.servo_error_rad = 0.002 * (i + 1);
+    t.grasp_error_m = 0.002;
+    t.corrections = 2;
+    t.compute_s = 0.6;
+    t.sim_s = 3.0;
+    t.audited_states = 5000;
+  }
+  return Aggregate(MakeGraspTasks(o), results);
+}
+
+TEST(GraspBenchReport, GoalsOnKnownFigures) {
+  using namespace shelly::executor::bench;
+  auto r = GoodGrasp();
+  auto goals = EvaluateGoals(r);
+  ASSERT_EQ(goals.size(), 6u);
+  const char* names[] = {"success_rate",         "collisions",          "mean_servo_error_mm",
+                         "mean_servo_error_rad", "mean_grasp_error_mm", "mean_compute_s"};
+  const double thresholds[] = {0.995, 0, 1, 0.01, 3, 1};
+  for (size_t i = 0; i < goals.size(); ++i) {
+    EXPECT_EQ(goals[i].name, names[i]);
+    EXPECT_DOUBLE_EQ(goals[i].threshold, thresholds[i]);
+    EXPECT_TRUE(goals[i].met) << goals[i].name;
+  }
+  EXPECT_DOUBLE_EQ(goals[0].measured, 1.0);
+  EXPECT_NEAR(goals[2].measured, 0.8, 1e-12);
+  std::ostringstream text;
+  PrintReport(text, {}, r);
+  EXPECT_NE(text.str().find("goal success_rate >= 0.995: met (1)"), std::string::npos) << text.str();
+  EXPECT_EQ(LastLine(text.str()), "all 6 goals met");
+
+  // One colliding state fails its task and both goals; the task is named with its bodies.
+  r.results[1].colliding_states = 3;
+  r.results[1].first_collision_s = 4.25;
+  r.results[1].collision_bodies = "rightForeArm_link / table_top";
+  r = Aggregate(r.specs, r.results);
+  goals = EvaluateGoals(r);
+  EXPECT_FALSE(goals[0].met);
+  EXPECT_DOUBLE_EQ(goals[0].measured, 0.75);
+  EXPECT_FALSE(goals[1].met);
+  EXPECT_DOUBLE_EQ(goals[1].measured, 3);
+  text.str("");
+  PrintReport(text, {}, r);
+  EXPECT_NE(text.str().find("task 1 failed: grasped (3 colliding states from t = 4.25 s: "
+                            "rightForeArm_link / table_top)"),
+            std::string::npos)
+      << text.str();
+  EXPECT_EQ(LastLine(text.str()), "goals MISSED: success_rate, collisions");
+}
+
+TEST(GraspBenchReport, JsonHasTheIssuesFieldsAndNullForNothingMeasured) {
+  using namespace shelly::executor::bench;
+  GraspBenchOptions o;
+  o.tasks = 4;
+  const nlohmann::json j = ReportJson(o, GoodGrasp());
+  for (const char* field :
+       {"tasks", "graspable", "refused", "success_rate", "collisions", "mean_servo_error_mm",
+        "max_servo_error_mm", "mean_servo_error_rad", "mean_grasp_error_mm", "mean_corrections",
+        "mean_compute_s", "mean_sim_s", "per_task", "goals", "goals_met"}) {
+    EXPECT_TRUE(j.contains(field)) << field;
+  }
+  EXPECT_EQ(j["tasks"], 4);
+  EXPECT_EQ(j["graspable"], 3);
+  EXPECT_EQ(j["refused"], 1);
+  EXPECT_EQ(j["collisions"], 0);
+  EXPECT_NEAR(j["max_servo_error_mm"].get<double>(), 1.2, 1e-12);
+  EXPECT_EQ(j["goals_met"], true);
+  ASSERT_EQ(j["per_task"].size(), 4u);
+  EXPECT_EQ(j["per_task"][3]["status"], "not_graspable");
+  EXPECT_EQ(j["per_task"][3]["refused"], true);
+  EXPECT_EQ(j["per_task"][3]["success"], true);
+  EXPECT_TRUE(j["per_task"][3]["servo_error_mm"].is_null());
+  EXPECT_TRUE(j["per_task"][3]["first_collision_s"].is_null());
+  EXPECT_EQ(nlohmann::json::parse(j.dump()), j);
+
+  // Every task refused: the servo and grasp means are null and their goals missed.
+  auto r = GoodGrasp();
+  for (auto& t : r.results) t = r.results[3];
+  r = Aggregate(r.specs, r.results);
+  const nlohmann::json k = ReportJson(o, r);
+  EXPECT_TRUE(k["mean_servo_error_mm"].is_null());
+  EXPECT_TRUE(k["mean_grasp_error_mm"].is_null());
+  EXPECT_EQ(k["goals_met"], false);
+  const auto goals = EvaluateGoals(r);
+  EXPECT_TRUE(goals[0].met);  // refusals before motion are successes
+  EXPECT_FALSE(goals[2].met);
+  EXPECT_FALSE(goals[4].met);
 }
 
 }  // namespace

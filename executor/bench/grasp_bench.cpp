@@ -1,0 +1,159 @@
+#include "grasp_bench.h"
+
+#include <chrono>
+#include <cmath>
+#include <stdexcept>
+
+#include "shelly/executor/simulated_shelly.h"
+#include "shelly/ik/random.h"
+#include "tabletop_sim.h"
+
+namespace shelly::executor::bench {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+void RequireFinite(double v, double lo, const char* field) {
+  if (!std::isfinite(v) || v < lo) {
+    throw std::invalid_argument(std::string("grasp bench: field '") + field +
+                                "' must be finite and >= " + std::to_string(lo));
+  }
+}
+
+double Mean(double sum, int n) {
+  return n > 0 ? sum / n : std::numeric_limits<double>::quiet_NaN();
+}
+
+}  // namespace
+
+const char* ToString(GraspTaskStatus status) {
+  switch (status) {
+    case GraspTaskStatus::kGrasped:
+      return "grasped";
+    case GraspTaskStatus::kNotGraspable:
+      return "not_graspable";
+    case GraspTaskStatus::kFailed:
+      return "failed";
+  }
+  return "?";
+}
+
+std::vector<GraspTaskSpec> MakeGraspTasks(const GraspBenchOptions& o) {
+  if (o.tasks < 1) throw std::invalid_argument("grasp bench: field 'tasks' must be >= 1");
+  RequireFinite(o.sigma_t_m, 0.0, "sigma_t_m");
+  RequireFinite(o.sigma_r_rad, 0.0, "sigma_r_rad");
+  RequireFinite(o.backlash_scale_min, 0.0, "backlash_scale_min");
+  RequireFinite(o.backlash_scale_max, o.backlash_scale_min, "backlash_scale_max");
+  RequireFinite(o.mug_radius_m, 1e-3, "mug_radius_m");
+  RequireFinite(o.mug_height_m, 1e-3, "mug_height_m");
+  const GraspTaskRegion& g = o.region;
+  for (double v : {g.x_min_m, g.x_max_m, g.y_min_m, g.y_max_m, g.table_top_m}) {
+    RequireFinite(v, -1000.0, "region");
+  }
+  if (!(g.x_min_m <= g.x_max_m) || !(g.y_min_m <= g.y_max_m)) {
+    throw std::invalid_argument("grasp bench: field 'region' is empty (min > max)");
+  }
+  const std::map<std::string, double> backlash = DefaultBacklash();
+  std::vector<GraspTaskSpec> tasks;
+  ik::SplitMix64 seeder(o.seed);  // task i's stream: the i-th draw, so it depends on (seed, i)
+  for (int i = 0; i < o.tasks; ++i) {
+    ik::SplitMix64 rng(seeder.Next());
+    GraspTaskSpec t;
+    t.index = i;
+    t.task_seed = rng.Next();
+    t.world_seed = rng.Next();
+    t.sigma_t_m = o.sigma_t_m;
+    t.sigma_r_rad = o.sigma_r_rad;
+    t.world_urdf_path = o.world_urdf_path;
+    t.region = g;
+    t.mug_radius_m = o.mug_radius_m;
+    t.mug_height_m = o.mug_height_m;
+    t.mug_center_W =
+        Eigen::Vector3d(rng.Uniform(g.x_min_m, g.x_max_m), rng.Uniform(g.y_min_m, g.y_max_m),
+                        g.table_top_m + 0.5 * t.mug_height_m);
+    t.handle_direction_rad = rng.Uniform(-kPi, kPi);
+    // The outer bar's axis (perception's HandleMesh: bars kHandleBarM thick reaching
+    // kHandleReachM out of the wall), at the middle of its height.
+    using namespace perception::bench;
+    const double out = t.mug_radius_m + kHandleReachM - 0.5 * kHandleBarM;
+    const double z_mid = 0.5 * (kHandleBottomAboveBaseM - kHandleTopBelowRimM);
+    t.handle_grasp_point_W =
+        t.mug_center_W + Eigen::Vector3d(out * std::cos(t.handle_direction_rad),
+                                         out * std::sin(t.handle_direction_rad), z_mid);
+    t.backlash_scale = rng.Uniform(o.backlash_scale_min, o.backlash_scale_max);
+    for (const auto& [joint, b] : backlash) t.backlash_rad[joint] = b * t.backlash_scale;
+    tasks.push_back(std::move(t));
+  }
+  return tasks;
+}
+
+bool TaskRefused(const GraspTaskResult& r) {
+  return r.status == GraspTaskStatus::kNotGraspable && !r.moved;
+}
+
+bool TaskSucceeded(const GraspTaskResult& r) {
+  if (r.colliding_states > 0) return false;
+  if (!r.graspable) return TaskRefused(r);
+  return r.status == GraspTaskStatus::kGrasped && r.fingers_closed_on_handle && r.lifted;
+}
+
+GraspBenchReport Aggregate(const std::vector<GraspTaskSpec>& specs,
+                           const std::vector<GraspTaskResult>& results) {
+  if (specs.size() != results.size()) {
+    throw std::invalid_argument("grasp bench: " + std::to_string(results.size()) + " results for " +
+                                std::to_string(specs.size()) + " tasks");
+  }
+  GraspBenchReport r;
+  r.specs = specs;
+  r.results = results;
+  r.tasks = static_cast<int>(results.size());
+  double servo_mm = 0, servo_rad = 0, grasp_mm = 0, corrections = 0, compute = 0, sim = 0;
+  double servo_max = -1;
+  for (const auto& t : results) {
+    if (t.graspable) ++r.graspable;
+    if (TaskRefused(t)) ++r.refused;
+    if (TaskSucceeded(t)) ++r.succeeded;
+    r.collisions += t.colliding_states;
+    if (t.colliding_states > 0) ++r.tasks_with_collisions;
+    if (std::isfinite(t.servo_error_m)) {
+      ++r.servoed;
+      servo_mm += 1e3 * t.servo_error_m;
+      servo_max = std::max(servo_max, 1e3 * t.servo_error_m);
+      servo_rad += t.servo_error_rad;  // NaN here makes the mean NaN: never silently dropped
+      corrections += t.corrections;
+    }
+    if (std::isfinite(t.grasp_error_m)) {
+      ++r.grasped;
+      grasp_mm += 1e3 * t.grasp_error_m;
+    }
+    compute += t.compute_s;
+    sim += t.sim_s;
+  }
+  r.success_rate = r.tasks > 0 ? static_cast<double>(r.succeeded) / r.tasks : r.success_rate;
+  r.mean_servo_error_mm = Mean(servo_mm, r.servoed);
+  r.max_servo_error_mm = r.servoed > 0 ? servo_max : r.max_servo_error_mm;
+  r.mean_servo_error_rad = Mean(servo_rad, r.servoed);
+  r.mean_corrections = Mean(corrections, r.servoed);
+  r.mean_grasp_error_mm = Mean(grasp_mm, r.grasped);
+  r.mean_compute_s = Mean(compute, r.tasks);
+  r.mean_sim_s = Mean(sim, r.tasks);
+  return r;
+}
+
+GraspBenchReport RunGraspBenchmark(const GraspBenchOptions& options, const GraspTaskRunner& runner,
+                                   const std::function<void(int, int, int)>& progress) {
+  const auto start = std::chrono::steady_clock::now();
+  const std::vector<GraspTaskSpec> specs = MakeGraspTasks(options);
+  std::vector<GraspTaskResult> results;
+  int successes = 0;
+  for (const auto& spec : specs) {
+    results.push_back(runner(spec));
+    if (TaskSucceeded(results.back())) ++successes;
+    if (progress) progress(static_cast<int>(results.size()), options.tasks, successes);
+  }
+  GraspBenchReport report = Aggregate(specs, results);
+  report.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return report;
+}
+
+}  // namespace shelly::executor::bench

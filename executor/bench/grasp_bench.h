@@ -1,0 +1,145 @@
+// `shelly bench grasp`: N randomized grasp-a-mug tasks, each run through a task runner (the
+// controller on the simulated Shelly), judged on the world's truth, and aggregated.
+//
+// The tasks (MakeGraspTasks), all from one seed: task i depends only on (seed, i), so a run of
+// N tasks is the first N tasks of a longer run.
+// - The mug: the task file's (radius 40 mm, height 100 mm, perception's handle: bars 12 mm,
+//   reaching 30 mm out of the wall), standing on the default task's table (top 0.70 m above
+//   the floor, 0.60 x 0.80 m centred at (0.50, -0.15): x 0.20-0.80 m, y -0.55-0.25 m in
+//   base_link). Its centre uniform over x 0.25-0.65 m, y -0.45-0.05 m (GraspTaskRegion): the
+//   issue's reachability grid, every mug wholly on the table. The handle's direction uniform
+//   over [-pi, pi).
+// - The world robot: PerturbUrdf of the model with sigma_t_m / sigma_r_rad (default: the
+//   default task's miscalibration, 3 mm / 0.01 rad) and the task's own world seed (or, with
+//   world_urdf_path, that robot for every task).
+// - Backlash: each motor's dead-band DefaultBacklash() times a factor uniform in
+//   [backlash_scale_min, backlash_scale_max] (default 0.5-1.5: about 0.75-2.2 cm of elbow
+//   play around the thesis's 1.5 cm).
+// Success of a task: a graspable task (the controller found a collision-free grasp) ends with
+// the fingers closed on the handle, the mug lifted and no executed state touching anything
+// but the handle (the dense audit, collision_audit.h); a task the controller finds not
+// graspable succeeds only when it is refused before any motion.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <functional>
+#include <limits>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace shelly::executor::bench {
+
+/// Where the mug's centre is drawn (base_link, m) and the table it stands on.
+struct GraspTaskRegion {
+  double x_min_m = 0.25, x_max_m = 0.65;
+  double y_min_m = -0.45, y_max_m = 0.05;
+  double table_top_m = 0.70;  ///< the table top's height
+  Eigen::Vector2d table_center_xy{0.50, -0.15};
+  Eigen::Vector2d table_size_xy{0.60, 0.80};
+};
+
+struct GraspBenchOptions {
+  int tasks = 20;          ///< >= 1
+  std::uint64_t seed = 1;  ///< every task's draws
+  /// The world robot's perturbation (PerturbUrdf): per axis of each perturbed joint origin,
+  /// metres, and per rpy angle, radians (>= 0). Defaults: the default task's miscalibration.
+  double sigma_t_m = 0.003, sigma_r_rad = 0.01;
+  /// Non-empty: the world robot of every task is this URDF (no perturbation drawn).
+  std::string world_urdf_path;
+  std::string urdf_path;  ///< the controller's model
+  GraspTaskRegion region;
+  double backlash_scale_min = 0.5, backlash_scale_max = 1.5;  ///< 0 <= min <= max
+  double mug_radius_m = 0.04, mug_height_m = 0.10;            ///< the task file's mug (> 0)
+};
+
+/// One randomized task: everything the runner needs to build the world, in SI units.
+struct GraspTaskSpec {
+  int index = 0;
+  std::uint64_t task_seed = 0;   ///< the task's other randomness (camera noise, planners)
+  std::uint64_t world_seed = 0;  ///< PerturbUrdf's seed
+  double sigma_t_m = 0, sigma_r_rad = 0;
+  std::string world_urdf_path;  ///< non-empty: the world robot's file instead of a perturbation
+  double mug_radius_m = 0, mug_height_m = 0;
+  Eigen::Vector3d mug_center_W = Eigen::Vector3d::Zero();  ///< the body's centre (base_link)
+  double handle_direction_rad = 0;  ///< about +z from +x of base_link, in [-pi, pi)
+  /// The outer bar's axis at mid-height (where grasp_frame's origin belongs), base_link.
+  Eigen::Vector3d handle_grasp_point_W = Eigen::Vector3d::Zero();
+  GraspTaskRegion region;                      ///< the table
+  std::map<std::string, double> backlash_rad;  ///< per motor joint, the dead-band width
+  double backlash_scale = 1;                   ///< the factor drawn (one per task)
+};
+
+/// The N tasks of `options` (see the top of the file).
+/// @throws std::invalid_argument naming the field for tasks < 1, a negative or non-finite
+///         sigma or backlash scale, min > max, or an empty region.
+std::vector<GraspTaskSpec> MakeGraspTasks(const GraspBenchOptions& options);
+
+/// How a task ended (the runner's verdict; success is judged by TaskSucceeded).
+enum class GraspTaskStatus {
+  kGrasped = 0,       ///< fingers closed on the handle and the mug lifted
+  kNotGraspable = 1,  ///< no collision-free grasp reaches the handle
+  kFailed = 2,        ///< anything else (message says what: planning, servo, lost tag, ...)
+};
+const char* ToString(GraspTaskStatus status);
+
+/// What one task gave: the runner's report and the world's truth. NaN: not measured (the task
+/// did not get that far).
+struct GraspTaskResult {
+  GraspTaskStatus status = GraspTaskStatus::kFailed;
+  std::string message;     ///< the runner's words (empty when grasped)
+  bool graspable = false;  ///< the controller found a collision-free grasp
+  bool moved = false;      ///< a motor was commanded
+  bool fingers_closed_on_handle = false, lifted = false;            ///< truth
+  double servo_error_m = std::numeric_limits<double>::quiet_NaN();  ///< true grasp frame vs aim
+  double servo_error_rad = std::numeric_limits<double>::quiet_NaN();
+  double grasp_error_m = std::numeric_limits<double>::quiet_NaN();  ///< vs the true handle
+  int corrections = 0;                                              ///< servo corrections sent
+  double compute_s = 0;  ///< the controller's computing (planning, IK, perception)
+  double sim_s = 0;      ///< the simulator's own time (rendering, simulated motion steps)
+  long long audited_states = 0, colliding_states = 0;  ///< the dense audit
+  double first_collision_s = -1;
+  std::string collision_bodies;  ///< "a / b; c / d" of the colliding pairs
+};
+
+/// Graspable: grasped, fingers closed on the handle, lifted, no colliding state. Not
+/// graspable: refused (kNotGraspable) before any motion.
+bool TaskSucceeded(const GraspTaskResult& result);
+/// Refused before any motion.
+bool TaskRefused(const GraspTaskResult& result);
+
+struct GraspBenchReport {
+  int tasks = 0, graspable = 0, refused = 0, succeeded = 0;
+  double success_rate = std::numeric_limits<double>::quiet_NaN();  ///< succeeded / tasks
+  long long collisions = 0;  ///< colliding executed states, over all tasks
+  int tasks_with_collisions = 0;
+  int servoed = 0;  ///< tasks with a servo error measured (the means below are over them)
+  double mean_servo_error_mm = std::numeric_limits<double>::quiet_NaN();
+  double max_servo_error_mm = std::numeric_limits<double>::quiet_NaN();
+  double mean_servo_error_rad = std::numeric_limits<double>::quiet_NaN();
+  int grasped = 0;  ///< tasks with a grasp error measured (mean_grasp_error_mm is over them)
+  double mean_grasp_error_mm = std::numeric_limits<double>::quiet_NaN();
+  double mean_corrections = std::numeric_limits<double>::quiet_NaN();  ///< over servoed tasks
+  double mean_compute_s = std::numeric_limits<double>::quiet_NaN();    ///< over all tasks
+  double mean_sim_s = std::numeric_limits<double>::quiet_NaN();        ///< over all tasks
+  double wall_s = 0;                                                   ///< the whole run
+  std::vector<GraspTaskSpec> specs;
+  std::vector<GraspTaskResult> results;
+};
+
+/// The figures of `results` (one per spec, same order). Means over no task are NaN.
+/// @throws std::invalid_argument if the sizes differ.
+GraspBenchReport Aggregate(const std::vector<GraspTaskSpec>& specs,
+                           const std::vector<GraspTaskResult>& results);
+
+/// Runs one task (the controller on its simulated world) and returns its result. It must not
+/// throw for an expected failure (that is a status); an exception is a bug and ends the run.
+using GraspTaskRunner = std::function<GraspTaskResult(const GraspTaskSpec&)>;
+
+/// MakeGraspTasks, each through `runner`, then Aggregate. `progress(done, total, successes)`
+/// after each task.
+GraspBenchReport RunGraspBenchmark(const GraspBenchOptions& options, const GraspTaskRunner& runner,
+                                   const std::function<void(int, int, int)>& progress = {});
+
+}  // namespace shelly::executor::bench

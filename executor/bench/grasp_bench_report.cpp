@@ -1,0 +1,149 @@
+#include "grasp_bench_report.h"
+
+#include <cmath>
+#include <cstdio>
+
+namespace shelly::executor::bench {
+namespace {
+
+using shelly::bench::Goal;
+using shelly::bench::Num;
+
+nlohmann::json Vec(const Eigen::Vector3d& v) { return {Num(v.x()), Num(v.y()), Num(v.z())}; }
+
+}  // namespace
+
+std::vector<GraspBenchGoal> EvaluateGoals(const GraspBenchReport& r) {
+  return {Goal("success_rate", r.success_rate, ">=", 0.995),
+          Goal("collisions", static_cast<double>(r.collisions), "<=", 0.0),
+          Goal("mean_servo_error_mm", r.mean_servo_error_mm, "<=", 1.0),
+          Goal("mean_servo_error_rad", r.mean_servo_error_rad, "<=", 0.01),
+          Goal("mean_grasp_error_mm", r.mean_grasp_error_mm, "<=", 3.0),
+          Goal("mean_compute_s", r.mean_compute_s, "<=", 1.0)};
+}
+
+void PrintReport(std::ostream& out, const GraspBenchOptions& o, const GraspBenchReport& r) {
+  char line[512];
+  if (o.world_urdf_path.empty()) {
+    std::snprintf(line, sizeof line,
+                  "grasp benchmark: %d randomized tasks (seed %llu), world robot perturbed with "
+                  "sigma %.4g m / %.4g rad per task\n",
+                  r.tasks, static_cast<unsigned long long>(o.seed), o.sigma_t_m, o.sigma_r_rad);
+  } else {
+    std::snprintf(line, sizeof line,
+                  "grasp benchmark: %d randomized tasks (seed %llu), world robot %s\n", r.tasks,
+                  static_cast<unsigned long long>(o.seed), o.world_urdf_path.c_str());
+  }
+  out << line;
+  std::snprintf(line, sizeof line,
+                "  mug centre x %.2f-%.2f m, y %.2f-%.2f m on a %.2f m table, handle over 360 "
+                "deg, backlash x %.2f-%.2f of the default\n",
+                o.region.x_min_m, o.region.x_max_m, o.region.y_min_m, o.region.y_max_m,
+                o.region.table_top_m, o.backlash_scale_min, o.backlash_scale_max);
+  out << line;
+  std::snprintf(line, sizeof line,
+                "  %d graspable, %d refused before any motion, %d succeeded: success rate "
+                "%.2f %%\n",
+                r.graspable, r.refused, r.succeeded, 100.0 * r.success_rate);
+  out << line;
+  std::snprintf(line, sizeof line,
+                "  colliding executed states %lld (in %d tasks; dense audit, 1 mm, exhaustive "
+                "FCL)\n",
+                r.collisions, r.tasks_with_collisions);
+  out << line;
+  std::snprintf(line, sizeof line,
+                "  servo error (true grasp frame vs aim, %d tasks) mean %.3f mm / %.4f rad, max "
+                "%.3f mm; corrections mean %.2f\n",
+                r.servoed, r.mean_servo_error_mm, r.mean_servo_error_rad, r.max_servo_error_mm,
+                r.mean_corrections);
+  out << line;
+  std::snprintf(line, sizeof line,
+                "  grasp error (true grasp frame vs true handle, %d tasks) mean %.3f mm\n",
+                r.grasped, r.mean_grasp_error_mm);
+  out << line;
+  std::snprintf(line, sizeof line,
+                "  compute %.3f s / task (planning, IK, perception), simulator %.3f s / task, "
+                "wall %.1f s\n",
+                r.mean_compute_s, r.mean_sim_s, r.wall_s);
+  out << line;
+  for (size_t i = 0; i < r.results.size(); ++i) {
+    const GraspTaskResult& t = r.results[i];
+    if (TaskSucceeded(t)) continue;
+    out << "  task " << r.specs[i].index << " failed: " << ToString(t.status)
+        << (t.message.empty() ? "" : ": ") << t.message;
+    if (t.colliding_states > 0) {
+      out << " (" << t.colliding_states << " colliding states from t = " << t.first_collision_s
+          << " s: " << t.collision_bodies << ")";
+    }
+    out << "\n";
+  }
+  shelly::bench::PrintGoals(out, EvaluateGoals(r));
+}
+
+nlohmann::json ReportJson(const GraspBenchOptions& o, const GraspBenchReport& r) {
+  nlohmann::json j;
+  j["tasks"] = r.tasks;
+  j["graspable"] = r.graspable;
+  j["refused"] = r.refused;
+  j["success_rate"] = Num(r.success_rate);
+  j["collisions"] = r.collisions;
+  j["mean_servo_error_mm"] = Num(r.mean_servo_error_mm);
+  j["max_servo_error_mm"] = Num(r.max_servo_error_mm);
+  j["mean_servo_error_rad"] = Num(r.mean_servo_error_rad);
+  j["mean_grasp_error_mm"] = Num(r.mean_grasp_error_mm);
+  j["mean_corrections"] = Num(r.mean_corrections);
+  j["mean_compute_s"] = Num(r.mean_compute_s);
+  j["mean_sim_s"] = Num(r.mean_sim_s);
+  j["succeeded"] = r.succeeded;
+  j["servoed"] = r.servoed;
+  j["grasped"] = r.grasped;
+  j["tasks_with_collisions"] = r.tasks_with_collisions;
+  j["wall_s"] = Num(r.wall_s);
+  j["seed"] = o.seed;
+  j["sigma_t_m"] = o.world_urdf_path.empty() ? Num(o.sigma_t_m) : nlohmann::json();
+  j["sigma_r_rad"] = o.world_urdf_path.empty() ? Num(o.sigma_r_rad) : nlohmann::json();
+  j["world_urdf"] =
+      o.world_urdf_path.empty() ? nlohmann::json() : nlohmann::json(o.world_urdf_path);
+  j["region"] = {{"x_m", {Num(o.region.x_min_m), Num(o.region.x_max_m)}},
+                 {"y_m", {Num(o.region.y_min_m), Num(o.region.y_max_m)}},
+                 {"table_top_m", Num(o.region.table_top_m)},
+                 {"backlash_scale", {Num(o.backlash_scale_min), Num(o.backlash_scale_max)}}};
+  nlohmann::json tasks = nlohmann::json::array();
+  for (size_t i = 0; i < r.results.size(); ++i) {
+    const GraspTaskSpec& s = r.specs[i];
+    const GraspTaskResult& t = r.results[i];
+    tasks.push_back({{"index", s.index},
+                     {"task_seed", s.task_seed},
+                     {"world_seed", s.world_seed},
+                     {"mug_center_m", Vec(s.mug_center_W)},
+                     {"mug_radius_m", Num(s.mug_radius_m)},
+                     {"mug_height_m", Num(s.mug_height_m)},
+                     {"handle_direction_rad", Num(s.handle_direction_rad)},
+                     {"handle_grasp_point_m", Vec(s.handle_grasp_point_W)},
+                     {"backlash_scale", Num(s.backlash_scale)},
+                     {"status", ToString(t.status)},
+                     {"message", t.message},
+                     {"graspable", t.graspable},
+                     {"refused", TaskRefused(t)},
+                     {"success", TaskSucceeded(t)},
+                     {"moved", t.moved},
+                     {"fingers_closed_on_handle", t.fingers_closed_on_handle},
+                     {"lifted", t.lifted},
+                     {"servo_error_mm", Num(1e3 * t.servo_error_m)},
+                     {"servo_error_rad", Num(t.servo_error_rad)},
+                     {"grasp_error_mm", Num(1e3 * t.grasp_error_m)},
+                     {"corrections", t.corrections},
+                     {"compute_s", Num(t.compute_s)},
+                     {"sim_s", Num(t.sim_s)},
+                     {"audited_states", t.audited_states},
+                     {"colliding_states", t.colliding_states},
+                     {"first_collision_s",
+                      t.first_collision_s >= 0 ? Num(t.first_collision_s) : nlohmann::json()},
+                     {"collision_bodies", t.collision_bodies}});
+  }
+  j["per_task"] = tasks;
+  shelly::bench::AddGoalsJson(EvaluateGoals(r), &j);
+  return j;
+}
+
+}  // namespace shelly::executor::bench

@@ -1,0 +1,240 @@
+// `shelly bench grasp` around the runner: the randomized tasks (seeded, the documented region,
+// the handle over 360 degrees, per-task world seeds and backlash), success as the issue defines
+// it, and the aggregation on synthetic task results with known answers.
+#include "grasp_bench.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <set>
+
+#include "shelly/executor/simulated_shelly.h"
+
+namespace shelly::executor::bench {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+GraspBenchOptions Options(int tasks, std::uint64_t seed = 1) {
+  GraspBenchOptions o;
+  o.tasks = tasks;
+  o.seed = seed;
+  return o;
+}
+
+TEST(GraspBenchTasks, SeededAndEachTaskDependsOnlyOnSeedAndIndex) {
+  const auto a = MakeGraspTasks(Options(50));
+  const auto b = MakeGraspTasks(Options(50));
+  const auto longer = MakeGraspTasks(Options(80));
+  const auto other = MakeGraspTasks(Options(50, 2));
+  ASSERT_EQ(a.size(), 50u);
+  for (size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].index, static_cast<int>(i));
+    for (const auto* t : {&b[i], &longer[i]}) {
+      EXPECT_EQ(a[i].task_seed, t->task_seed);
+      EXPECT_EQ(a[i].world_seed, t->world_seed);
+      EXPECT_EQ(a[i].mug_center_W, t->mug_center_W);
+      EXPECT_EQ(a[i].handle_direction_rad, t->handle_direction_rad);
+      EXPECT_EQ(a[i].backlash_rad, t->backlash_rad);
+    }
+    EXPECT_NE(a[i].mug_center_W, other[i].mug_center_W);
+  }
+}
+
+TEST(GraspBenchTasks, MugsOverTheRegionHandlesOverAllDirections) {
+  GraspBenchOptions o = Options(4000);
+  o.sigma_t_m = 0.05;
+  o.sigma_r_rad = 0.26;
+  const auto tasks = MakeGraspTasks(o);
+  const GraspTaskRegion& g = o.region;
+  std::set<std::uint64_t> world_seeds;
+  int quadrant[4] = {0, 0, 0, 0};
+  double x_lo = 1, x_hi = 0, y_lo = 1, y_hi = -1;
+  const auto backlash = DefaultBacklash();
+  for (const auto& t : tasks) {
+    world_seeds.insert(t.world_seed);
+    EXPECT_EQ(t.sigma_t_m, 0.05);
+    EXPECT_EQ(t.sigma_r_rad, 0.26);
+    const Eigen::Vector3d& c = t.mug_center_W;
+    EXPECT_GE(c.x(), g.x_min_m);
+    EXPECT_LE(c.x(), g.x_max_m);
+    EXPECT_GE(c.y(), g.y_min_m);
+    EXPECT_LE(c.y(), g.y_max_m);
+    x_lo = std::min(x_lo, c.x()), x_hi = std::max(x_hi, c.x());
+    y_lo = std::min(y_lo, c.y()), y_hi = std::max(y_hi, c.y());
+    // Standing on the table: its base on the top, its whole footprint inside the top.
+    EXPECT_NEAR(c.z() - 0.5 * t.mug_height_m, g.table_top_m, 1e-12);
+    EXPECT_GE(c.x() - t.mug_radius_m, g.table_center_xy.x() - 0.5 * g.table_size_xy.x());
+    EXPECT_LE(c.x() + t.mug_radius_m, g.table_center_xy.x() + 0.5 * g.table_size_xy.x());
+    EXPECT_GE(c.y() - t.mug_radius_m, g.table_center_xy.y() - 0.5 * g.table_size_xy.y());
+    EXPECT_LE(c.y() + t.mug_radius_m, g.table_center_xy.y() + 0.5 * g.table_size_xy.y());
+    EXPECT_EQ(t.mug_radius_m, 0.04);  // the task file's mug
+    EXPECT_EQ(t.mug_height_m, 0.10);
+    // The outer bar's axis: 24 mm beyond the wall (30 mm reach less half the 12 mm bar), in
+    // the handle's direction, 2.5 mm above the body's centre (bottom bar 20 mm above the
+    // base, top bar 15 mm below the rim).
+    const Eigen::Vector3d d = t.handle_grasp_point_W - c;
+    EXPECT_NEAR(std::hypot(d.x(), d.y()), 0.064, 1e-12);
+    EXPECT_NEAR(std::atan2(d.y(), d.x()), t.handle_direction_rad, 1e-9);
+    EXPECT_NEAR(d.z(), 0.0025, 1e-12);
+    EXPECT_GE(t.handle_direction_rad, -kPi);
+    EXPECT_LT(t.handle_direction_rad, kPi);
+    ++quadrant[std::min(3, static_cast<int>((t.handle_direction_rad + kPi) / (0.5 * kPi)))];
+    // Backlash: every motor's default band times the task's factor.
+    EXPECT_GE(t.backlash_scale, o.backlash_scale_min);
+    EXPECT_LE(t.backlash_scale, o.backlash_scale_max);
+    ASSERT_EQ(t.backlash_rad.size(), backlash.size());
+    for (const auto& [joint, b] : backlash) {
+      EXPECT_DOUBLE_EQ(t.backlash_rad.at(joint), b * t.backlash_scale) << joint;
+    }
+  }
+  EXPECT_EQ(world_seeds.size(), tasks.size());
+  for (int q : quadrant) {  // uniform: 1000 expected, 5 sigma is about 140
+    EXPECT_GT(q, 860);
+    EXPECT_LT(q, 1140);
+  }
+  // The whole region is covered.
+  EXPECT_LT(x_lo, g.x_min_m + 0.01);
+  EXPECT_GT(x_hi, g.x_max_m - 0.01);
+  EXPECT_LT(y_lo, g.y_min_m + 0.01);
+  EXPECT_GT(y_hi, g.y_max_m - 0.01);
+}
+
+TEST(GraspBenchTasks, BadOptionsAreRefusedNamingTheField) {
+  auto expect_field = [](GraspBenchOptions o, const std::string& field) {
+    try {
+      MakeGraspTasks(o);
+      ADD_FAILURE() << "accepted bad " << field;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
+    }
+  };
+  GraspBenchOptions o = Options(0);
+  expect_field(o, "tasks");
+  o = Options(3);
+  o.sigma_t_m = -0.01;
+  expect_field(o, "sigma_t_m");
+  o = Options(3);
+  o.sigma_r_rad = std::nan("");
+  expect_field(o, "sigma_r_rad");
+  o = Options(3);
+  o.backlash_scale_min = 2;
+  expect_field(o, "backlash_scale_max");
+  o = Options(3);
+  o.region.x_min_m = 0.7;
+  expect_field(o, "region");
+}
+
+GraspTaskResult Grasped(double servo_mm, double servo_rad, double grasp_mm, int corrections) {
+  GraspTaskResult r;
+  r.status = GraspTaskStatus::kGrasped;
+  r.graspable = r.moved = r.fingers_closed_on_handle = r.lifted = true;
+  r.servo_error_m = 1e-3 * servo_mm;
+  r.servo_error_rad = servo_rad;
+  r.grasp_error_m = 1e-3 * grasp_mm;
+  r.corrections = corrections;
+  r.compute_s = 0.5;
+  r.sim_s = 2.0;
+  r.audited_states = 1000;
+  return r;
+}
+GraspTaskResult Refused(bool moved) {
+  GraspTaskResult r;
+  r.status = GraspTaskStatus::kNotGraspable;
+  r.moved = moved;
+  r.compute_s = 0.1;
+  r.message = "not graspable: 48 candidates, 0 collision-free";
+  return r;
+}
+
+TEST(GraspBenchSuccess, AsTheIssueDefinesIt) {
+  EXPECT_TRUE(TaskSucceeded(Grasped(0.5, 0.005, 2, 3)));
+  EXPECT_TRUE(TaskSucceeded(Refused(false)));
+  EXPECT_TRUE(TaskRefused(Refused(false)));
+  EXPECT_FALSE(TaskSucceeded(Refused(true)));  // refused after moving
+  EXPECT_FALSE(TaskRefused(Refused(true)));
+  auto r = Grasped(0.5, 0.005, 2, 3);
+  r.colliding_states = 1;  // touched something but the handle
+  EXPECT_FALSE(TaskSucceeded(r));
+  r = Grasped(0.5, 0.005, 2, 3);
+  r.lifted = false;
+  EXPECT_FALSE(TaskSucceeded(r));
+  r = Grasped(0.5, 0.005, 2, 3);
+  r.fingers_closed_on_handle = false;
+  EXPECT_FALSE(TaskSucceeded(r));
+  // A graspable task the runner gave up on before moving is not a refusal that counts.
+  r = Refused(false);
+  r.graspable = true;
+  EXPECT_FALSE(TaskSucceeded(r));
+  r = GraspTaskResult{};  // failed (e.g. planning), not graspable by the selection
+  EXPECT_FALSE(TaskSucceeded(r));
+}
+
+TEST(GraspBenchAggregate, KnownFigures) {
+  const auto specs = MakeGraspTasks(Options(5));
+  std::vector<GraspTaskResult> results = {Grasped(0.4, 0.004, 2.0, 2), Grasped(1.0, 0.008, 3.0, 4),
+                                          Refused(false), Refused(true),
+                                          Grasped(0.7, 0.006, 1.0, 3)};
+  results[4].colliding_states = 7;
+  results[4].collision_bodies = "rightFinger1_link / table_top";
+  const GraspBenchReport r = Aggregate(specs, results);
+  EXPECT_EQ(r.tasks, 5);
+  EXPECT_EQ(r.graspable, 3);
+  EXPECT_EQ(r.refused, 1);
+  EXPECT_EQ(r.succeeded, 3);  // two grasps and the refusal
+  EXPECT_DOUBLE_EQ(r.success_rate, 0.6);
+  EXPECT_EQ(r.collisions, 7);
+  EXPECT_EQ(r.tasks_with_collisions, 1);
+  EXPECT_EQ(r.servoed, 3);
+  EXPECT_NEAR(r.mean_servo_error_mm, 0.7, 1e-12);
+  EXPECT_NEAR(r.max_servo_error_mm, 1.0, 1e-12);
+  EXPECT_NEAR(r.mean_servo_error_rad, 0.006, 1e-15);
+  EXPECT_EQ(r.grasped, 3);
+  EXPECT_NEAR(r.mean_grasp_error_mm, 2.0, 1e-12);
+  EXPECT_NEAR(r.mean_corrections, 3.0, 1e-12);
+  EXPECT_NEAR(r.mean_compute_s, (3 * 0.5 + 2 * 0.1) / 5, 1e-12);
+  EXPECT_NEAR(r.mean_sim_s, 3 * 2.0 / 5, 1e-12);
+  EXPECT_THROW(Aggregate(specs, {}), std::invalid_argument);
+}
+
+TEST(GraspBenchAggregate, NothingMeasuredIsNaNNotZero) {
+  const auto specs = MakeGraspTasks(Options(2));
+  const GraspBenchReport r = Aggregate(specs, {Refused(false), Refused(false)});
+  EXPECT_DOUBLE_EQ(r.success_rate, 1.0);
+  EXPECT_TRUE(std::isnan(r.mean_servo_error_mm));
+  EXPECT_TRUE(std::isnan(r.max_servo_error_mm));
+  EXPECT_TRUE(std::isnan(r.mean_servo_error_rad));
+  EXPECT_TRUE(std::isnan(r.mean_grasp_error_mm));
+  EXPECT_TRUE(std::isnan(r.mean_corrections));
+  // A servo error without its rotation is not dropped from the mean.
+  auto g = Grasped(0.5, 0.0, 1.0, 1);
+  g.servo_error_rad = std::nan("");
+  EXPECT_TRUE(std::isnan(Aggregate(specs, {g, Refused(false)}).mean_servo_error_rad));
+}
+
+TEST(GraspBenchRun, EveryTaskThroughTheRunnerWithProgress) {
+  GraspBenchOptions o = Options(6, 9);
+  std::vector<int> seen;
+  std::vector<int> progress;
+  const GraspBenchReport r = RunGraspBenchmark(
+      o,
+      [&](const GraspTaskSpec& s) {
+        seen.push_back(s.index);
+        return s.index % 2 == 0 ? Grasped(0.5, 0.005, 1.0, 2) : Refused(false);
+      },
+      [&](int done, int total, int successes) {
+        EXPECT_EQ(total, 6);
+        EXPECT_EQ(successes, done);
+        progress.push_back(done);
+      });
+  EXPECT_EQ(seen, (std::vector<int>{0, 1, 2, 3, 4, 5}));
+  EXPECT_EQ(progress, (std::vector<int>{1, 2, 3, 4, 5, 6}));
+  EXPECT_EQ(r.tasks, 6);
+  EXPECT_EQ(r.graspable, 3);
+  EXPECT_EQ(r.refused, 3);
+  EXPECT_DOUBLE_EQ(r.success_rate, 1.0);
+  EXPECT_EQ(r.specs[3].world_seed, MakeGraspTasks(o)[3].world_seed);
+}
+
+}  // namespace
+}  // namespace shelly::executor::bench
