@@ -5,6 +5,8 @@ add_library(shelly_executor lib/arm_backend.cpp lib/simulated_shelly.cpp lib/per
 target_include_directories(shelly_executor PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(shelly_executor PUBLIC shelly_ik shelly_collision shelly_planning)
 shelly_warnings(shelly_executor)
+# The grasp-a-cup task files and the task runner (task_file.h, grasp_task.h).
+target_sources(shelly_executor PRIVATE lib/task_file.cpp)
 
 # `shelly bench grasp`: randomized grasp tasks, their aggregation, goals and JSON.
 add_library(shelly_executor_bench bench/grasp_bench.cpp bench/grasp_bench_report.cpp)
