@@ -9,10 +9,11 @@ shelly_warnings(shelly_executor)
 target_sources(shelly_executor PRIVATE lib/task_file.cpp)
 
 # `shelly bench grasp`: randomized grasp tasks, their aggregation, goals and JSON.
-add_library(shelly_executor_bench bench/grasp_bench.cpp bench/grasp_bench_report.cpp)
+add_library(shelly_executor_bench bench/grasp_bench.cpp bench/grasp_bench_report.cpp
+                                  bench/grasp_bench_audit.cpp)
 target_include_directories(shelly_executor_bench PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/bench)
 target_link_libraries(shelly_executor_bench PUBLIC shelly_executor shelly_bench_goals
-                                            PRIVATE shelly_perception_bench)
+                                            PRIVATE shelly_perception_bench shelly_collision_bench)
 shelly_warnings(shelly_executor_bench)
 
 # The `shelly` command line (the only place that reads command lines and prints): one file per

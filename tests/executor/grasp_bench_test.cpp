@@ -8,7 +8,9 @@
 #include <cmath>
 #include <set>
 
+#include "grasp_bench_audit.h"
 #include "shelly/executor/simulated_shelly.h"
+#include "shelly_paths.h"
 
 namespace shelly::executor::bench {
 namespace {
@@ -234,6 +236,59 @@ TEST(GraspBenchRun, EveryTaskThroughTheRunnerWithProgress) {
   EXPECT_EQ(r.refused, 3);
   EXPECT_DOUBLE_EQ(r.success_rate, 1.0);
   EXPECT_EQ(r.specs[3].world_seed, MakeGraspTasks(o)[3].world_seed);
+}
+
+// The bench's own audit of a recorded run: the world robot rebuilt from the spec (sigma 0:
+// the model's kinematics exactly), the scene from the spec; a still arm clear of the table is
+// free, the same arm with the mug where its hand is collides, naming the mug.
+RunRecord StillRecord(const ik::RobotModel& m, int states) {
+  RunRecord r;
+  for (const auto& j : DefaultMotorJoints()) r.joint_names.push_back(j);
+  Eigen::VectorXd q(r.joint_names.size());
+  for (size_t i = 0; i < r.joint_names.size(); ++i) {
+    q[static_cast<int>(i)] = m.movable_joint(m.joint(m.joint_index(r.joint_names[i])).q_index).home;
+  }
+  for (int k = 0; k < states; ++k) {
+    r.t_s.push_back(0.01 * k);
+    r.q_world.push_back(q);
+    r.q_model.push_back(q);
+  }
+  return r;
+}
+
+TEST(GraspBenchAudit, RebuildsTheWorldAndAuditsTheRecord) {
+  const ik::RobotModel model = ik::RobotModel::FromUrdfFile(SHELLY_URDF);
+  GraspBenchOptions o = Options(1);
+  o.sigma_t_m = 0;
+  o.sigma_r_rad = 0;
+  GraspTaskSpec spec = MakeGraspTasks(o)[0];
+  // sigma 0: the world robot is the model.
+  const auto [urdf, base] = WorldUrdfOf(spec, SHELLY_URDF);
+  const ik::RobotModel world = ik::RobotModel::FromUrdfString(urdf, "world", base);
+  std::vector<Eigen::Isometry3d> Xm, Xw;
+  model.ForwardKinematicsAllLinks(model.home_configuration(), &Xm);
+  world.ForwardKinematicsAllLinks(world.home_configuration(), &Xw);
+  const int g = model.link_index("grasp_frame");
+  EXPECT_LT((Xm[g].translation() - Xw[g].translation()).norm(), 1e-12);
+  // The scene: table top at the region's height, the mug where the spec puts it.
+  const collision::World scene = SceneOf(spec);
+  EXPECT_EQ(scene.objects().size(), 7u);
+  EXPECT_LT((scene.object(kAuditMugBody).X_PO.translation() - spec.mug_center_W).norm(), 1e-12);
+
+  const RunRecord still = StillRecord(model, 5);
+  const auto free = AuditRecord(spec, SHELLY_URDF, test::ShippedAcmPath(), still);
+  EXPECT_EQ(free.states, 5);
+  EXPECT_EQ(free.colliding, 0) << (free.bodies.empty() ? "" : free.bodies[0]);
+  // The mug moved into the hand at home.
+  spec.mug_center_W = Xm[g].translation();
+  spec.handle_direction_rad = 0;
+  const auto hit = AuditRecord(spec, SHELLY_URDF, test::ShippedAcmPath(), still);
+  EXPECT_EQ(hit.colliding, 5);
+  ASSERT_FALSE(hit.bodies.empty());
+  EXPECT_NE(hit.bodies[0].find("cup_"), std::string::npos) << hit.bodies[0];
+  RunRecord bad = still;
+  bad.joint_names[0] = "no_such_joint";
+  EXPECT_THROW(AuditRecord(spec, SHELLY_URDF, test::ShippedAcmPath(), bad), std::invalid_argument);
 }
 
 }  // namespace
