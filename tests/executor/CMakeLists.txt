@@ -35,3 +35,6 @@ shelly_add_test(collision_audit_test SOURCES collision_audit_test.cpp LIBS shell
 # `shelly bench grasp` around the runner: tasks, success, aggregation (label executor).
 shelly_add_test(grasp_bench_test SOURCES grasp_bench_test.cpp LIBS shelly_executor_bench
                 LABEL executor)
+
+# The simulated world: scene, head motors, the head camera rendering the world robot.
+shelly_add_test(sim_world_test SOURCES sim_world_test.cpp LIBS shelly_executor LABEL executor)
