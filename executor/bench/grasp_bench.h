@@ -49,6 +49,7 @@ struct GraspBenchOptions {
   /// Non-empty: the world robot of every task is this URDF (no perturbation drawn).
   std::string world_urdf_path;
   std::string urdf_path;  ///< the controller's model
+  std::string acm_path;   ///< its allowed collision matrix (the world robot's too)
   GraspTaskRegion region;
   double backlash_scale_min = 0.5, backlash_scale_max = 1.5;  ///< 0 <= min <= max
   double mug_radius_m = 0.04, mug_height_m = 0.10;            ///< the task file's mug (> 0)
@@ -100,7 +101,9 @@ struct GraspTaskResult {
   double sim_s = 0;      ///< the simulator's own time (rendering, simulated motion steps)
   long long audited_states = 0, colliding_states = 0;  ///< the dense audit
   double first_collision_s = -1;
-  std::string collision_bodies;  ///< "a / b; c / d" of the colliding pairs
+  std::string collision_bodies;            ///< "a / b; c / d" of the colliding pairs
+  long long runner_colliding_states = -1;  ///< the runner's own audit (-1: not given)
+  double audit_s = 0;                      ///< wall-clock seconds of the bench's audit
 };
 
 /// Graspable: grasped, fingers closed on the handle, lifted, no colliding state. Not

@@ -139,7 +139,11 @@ nlohmann::json ReportJson(const GraspBenchOptions& o, const GraspBenchReport& r)
                      {"colliding_states", t.colliding_states},
                      {"first_collision_s",
                       t.first_collision_s >= 0 ? Num(t.first_collision_s) : nlohmann::json()},
-                     {"collision_bodies", t.collision_bodies}});
+                     {"collision_bodies", t.collision_bodies},
+                     {"runner_colliding_states", t.runner_colliding_states >= 0
+                                                     ? nlohmann::json(t.runner_colliding_states)
+                                                     : nlohmann::json()},
+                     {"audit_s", Num(t.audit_s)}});
   }
   j["per_task"] = tasks;
   shelly::bench::AddGoalsJson(EvaluateGoals(r), &j);

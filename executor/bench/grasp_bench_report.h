@@ -33,8 +33,8 @@ void PrintReport(std::ostream& out, const GraspBenchOptions& options,
 /// mug_height_m, handle_direction_rad, handle_grasp_point_m, backlash_scale, status, message,
 /// graspable, refused, success, moved, fingers_closed_on_handle, lifted, servo_error_mm,
 /// servo_error_rad, grasp_error_mm, corrections, compute_s, sim_s, audited_states,
-/// colliding_states, first_collision_s, collision_bodies}], "goals", "goals_met"}. Non-finite
-/// numbers are null.
+/// colliding_states, first_collision_s, collision_bodies, runner_colliding_states, audit_s}],
+/// "goals", "goals_met"}. Non-finite numbers are null.
 nlohmann::json ReportJson(const GraspBenchOptions& options, const GraspBenchReport& report);
 
 }  // namespace shelly::executor::bench
