@@ -191,6 +191,35 @@ TEST_F(CollisionAuditTest, FingerAndHeadMotionsAreAudited) {
   EXPECT_THROW(audit.AddState(2, Eigen::VectorXd::Zero(3)), std::invalid_argument);
 }
 
+// An object attached to a link between two states moves with it from then on and may touch
+// the links it names; a link it does not name is a collision.
+TEST_F(CollisionAuditTest, AttachedObjectsMoveWithTheHandAndTouchOnlyTheirLinks) {
+  std::vector<Eigen::Isometry3d> X;
+  model_.ForwardKinematicsAllLinks(Whole(ArmA()), &X);
+  const Eigen::Isometry3d X_WG = X[model_.link_index("grasp_frame")];
+  // A ball 0.5 m below the hand: free until attached.
+  world_.AddSphere(
+      "ball", 0.01,
+      Eigen::Isometry3d(Eigen::Translation3d(X_WG.translation() - Eigen::Vector3d(0, 0, 0.5))));
+  CollisionAudit audit(model_, geometry_, acm_, &world_);
+  audit.AddState(0, Whole(ArmA()));
+  // Held at the grasp frame: a 4 cm ball in the fingers' 26 mm gap touches them.
+  world_.Remove("ball");
+  world_.AddSphere("ball", 0.02, Eigen::Isometry3d::Identity());
+  world_.Attach("ball", "grasp_frame", Eigen::Isometry3d::Identity(),
+                {"rightFinger1_link", "rightFinger2_link", "rightWrist2_link", "ThandMesh2_pre",
+                 "hand_tag_plate"});
+  audit.AddState(1, Whole(ArmB()));
+  EXPECT_EQ(audit.report().colliding, 0) << audit.report().bodies[0];
+  EXPECT_GT(audit.report().states, 100);
+  // The same ball allowed to touch nothing but its own link: the fingers touch it.
+  world_.Attach("ball", "grasp_frame", Eigen::Isometry3d::Identity(), {});
+  audit.AddState(2, Whole(ArmA()));
+  EXPECT_GT(audit.report().colliding, 0);
+  ASSERT_FALSE(audit.report().bodies.empty());
+  EXPECT_NE(audit.report().bodies[0].find("ball"), std::string::npos) << audit.report().bodies[0];
+}
+
 // The bound holds every mesh vertex's path length along seeded motions of the whole
 // configuration (arm, fingers, head), measured with 400 sub-steps.
 TEST_F(CollisionAuditTest, DisplacementBoundHoldsEveryVertex) {
