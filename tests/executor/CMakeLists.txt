@@ -28,6 +28,13 @@ shelly_add_test(executor_test SOURCES simulated_shelly_test.cpp execute_test.cpp
 shelly_add_test(task_file_test SOURCES task_file_test.cpp LIBS shelly_executor LABEL executor)
 target_compile_definitions(task_file_test PRIVATE SHELLY_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
+# The simulated world: scene, head motors, the head camera rendering the world robot.
+shelly_add_test(sim_world_test SOURCES sim_world_test.cpp LIBS shelly_executor LABEL executor)
+
+# Grasp candidates for a mug handle (label executor).
+shelly_add_test(grasp_candidates_test SOURCES grasp_candidates_test.cpp
+                LIBS shelly_executor LABEL executor)
+
 # The dense world-collision audit against brute force (label executor).
 shelly_add_test(collision_audit_test SOURCES collision_audit_test.cpp LIBS shelly_executor
                 LABEL executor)
@@ -35,6 +42,3 @@ shelly_add_test(collision_audit_test SOURCES collision_audit_test.cpp LIBS shell
 # `shelly bench grasp` around the runner: tasks, success, aggregation (label executor).
 shelly_add_test(grasp_bench_test SOURCES grasp_bench_test.cpp LIBS shelly_executor_bench
                 LABEL executor)
-
-# The simulated world: scene, head motors, the head camera rendering the world robot.
-shelly_add_test(sim_world_test SOURCES sim_world_test.cpp LIBS shelly_executor LABEL executor)
