@@ -13,7 +13,7 @@ target_sources(shelly_executor PRIVATE lib/task_file.cpp)
 
 # `shelly bench grasp`: randomized grasp tasks, their aggregation, goals and JSON.
 add_library(shelly_executor_bench bench/grasp_bench.cpp bench/grasp_bench_report.cpp
-                                  bench/grasp_bench_audit.cpp)
+                                  bench/grasp_bench_audit.cpp bench/grasp_bench_runner.cpp)
 target_include_directories(shelly_executor_bench PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/bench)
 target_link_libraries(shelly_executor_bench PUBLIC shelly_executor shelly_bench_goals
                                             PRIVATE shelly_perception_bench shelly_collision_bench)
@@ -30,7 +30,7 @@ add_executable(shelly src/main.cpp src/cli_common.cpp src/cmd_ik.cpp src/cmd_col
                       src/cmd_executor.cpp src/cmd_planning.cpp)
 target_link_libraries(shelly PRIVATE shelly_ik shelly_ik_bench shelly_collision shelly_collision_bench
                                      shelly_perception shelly_perception_bench shelly_viewer
-                                     shelly_executor shelly_planning shelly_planning_bench
+                                     shelly_executor shelly_executor_bench shelly_planning shelly_planning_bench
                                      shelly_planning_plot CLI11::CLI11
                                      nlohmann_json::nlohmann_json console_bridge::console_bridge
                                      opencv_core opencv_imgcodecs)

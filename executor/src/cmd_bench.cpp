@@ -8,6 +8,9 @@
 #include "collision_benchmark.h"
 #include "collision_benchmark_report.h"
 #include "commands.h"
+#include "grasp_bench.h"
+#include "grasp_bench_report.h"
+#include "grasp_bench_runner.h"
 #include "ik_benchmark.h"
 #include "ik_benchmark_report.h"
 #include "perception_benchmark.h"
@@ -121,10 +124,48 @@ int RunBenchPerception(const BenchPerceptionFlags& f) {
   return ExitCodeOfGoals(perception::bench::EvaluateGoals(opt, report));
 }
 
+struct BenchGraspFlags {
+  std::string urdf, world_urdf, tasks = "20", seed = "1", sigma_t = "0.003", sigma_r = "0.01";
+  bool json = false;
+};
+
+int RunBenchGrasp(const BenchGraspFlags& f, const CLI::App& app) {
+  executor::bench::GraspBenchOptions opt;
+  opt.tasks = static_cast<int>(ParseInteger(f.tasks, "--tasks", 1, 100000));
+  opt.seed = ParseSeed(f.seed, "--seed");
+  opt.sigma_t_m = ParseInRange(f.sigma_t, "--sigma-t", 0.0, 0.2, "m");
+  opt.sigma_r_rad = ParseInRange(f.sigma_r, "--sigma-r", 0.0, 0.5, "rad");
+  if (!f.world_urdf.empty()) {
+    if (app.count("--sigma-t") > 0 || app.count("--sigma-r") > 0) {
+      throw UsageError(
+          "--world-urdf gives the world robot: --sigma-t / --sigma-r perturb the "
+          "model instead; give one or the other");
+    }
+    opt.world_urdf_path = f.world_urdf;
+    ik::RobotModel::FromUrdfFile(opt.world_urdf_path);  // bad input before any task
+  }
+  opt.urdf_path = ResolveUrdf(f.urdf);
+  opt.acm_path = AcmPathFor(opt.urdf_path);
+  executor::RunOptions run;
+  run.default_urdf = opt.urdf_path;
+  const auto report = executor::bench::RunGraspBenchmark(
+      opt, executor::bench::MakeTaskRunner(opt, run), [](int done, int total, int successes) {
+        char label[32];
+        std::snprintf(label, sizeof label, "task (%d ok)", successes);
+        ShowProgress(label, done, total);
+      });
+  if (f.json) {
+    PrintJson(executor::bench::ReportJson(opt, report));
+  } else {
+    executor::bench::PrintReport(std::cout, opt, report);
+  }
+  return ExitCodeOfGoals(executor::bench::EvaluateGoals(report));
+}
+
 }  // namespace
 
 void AddBenchCommands(CLI::App* app, Commands* commands) {
-  CLI::App* bench = app->add_subcommand("bench", "benchmarks: bench ik|collision|perception");
+  CLI::App* bench = app->add_subcommand("bench", "benchmarks: bench ik|collision|perception|grasp");
   bench->require_subcommand(1);
   {
     auto f = std::make_shared<BenchIkFlags>();
@@ -218,6 +259,40 @@ void AddBenchCommands(CLI::App* app, Commands* commands) {
     AddUrdfFlag(c, &f->urdf);
     c->add_flag("--json", f->json, "one JSON object instead of text (with the goals)");
     commands->push_back({c, [f] { return RunBenchPerception(*f); }});
+  }
+  {
+    auto f = std::make_shared<BenchGraspFlags>();
+    CLI::App* c = bench->add_subcommand(
+        "grasp", "randomized grasp-a-mug tasks on the simulated Shelly (issue 10's goals)");
+    c->footer(
+        "N seeded tasks, each `look`, `grasp cup`, `lift 0.10` through the task runner: the mug\n"
+        "(radius 4 cm, 10 cm tall) with its centre uniform over x 0.25-0.65 m, y -0.45-0.05 m\n"
+        "in base_link on a 0.70 m table (top 0.60 x 0.80 m centred at (0.50, -0.15)), its\n"
+        "handle uniform over 360 deg; per task a world robot perturbed from the model (sigma\n"
+        "per axis / per rpy angle, the task's own seed; or --world-urdf for every task) and\n"
+        "the default backlash times a factor uniform in 0.5-1.5. A task succeeds when the\n"
+        "fingers close on the handle, the mug is lifted and no executed state touches anything\n"
+        "but the handle (the world robot's true states checked densely, 1 mm, exhaustive FCL),\n"
+        "or, when no collision-free grasp reaches the handle, when it is refused before any\n"
+        "motion. Goals: success_rate >= 0.995, collisions <= 0, mean_servo_error_mm <= 1,\n"
+        "mean_servo_error_rad <= 0.01, mean_grasp_error_mm <= 3, mean_compute_s <= 1; each\n"
+        "printed as met or MISSED. Exit 1 if one is missed.");
+    c->add_option("--tasks", f->tasks, "tasks, 1..100000 (default 20)")->type_name("N");
+    c->add_option("--seed", f->seed, "seed of every task's draws, 0 .. 2^64-1 (default 1)")
+        ->type_name("S");
+    c->add_option("--sigma-t", f->sigma_t,
+                  "world perturbation per axis of each joint origin, m, in [0, 0.2] (default "
+                  "0.003)")
+        ->type_name("M");
+    c->add_option("--sigma-r", f->sigma_r,
+                  "world perturbation per rpy angle, rad, in [0, 0.5] (default 0.01)")
+        ->type_name("R");
+    c->add_option("--world-urdf", f->world_urdf,
+                  "the world robot of every task (instead of a perturbation)")
+        ->type_name("FILE");
+    AddUrdfFlag(c, &f->urdf);
+    c->add_flag("--json", f->json, "one JSON object instead of text (with the goals)");
+    commands->push_back({c, [f, c] { return RunBenchGrasp(*f, *c); }});
   }
 }
 

@@ -75,9 +75,10 @@ int Run(int argc, char** argv) {
   if (names.count(cmd) == 0) throw UsageError("unknown command '" + cmd + "'");
   if (cmd == "bench" && argc >= 3 && argv[2][0] != '-') {
     const std::string what = argv[2];
-    if (what != "ik" && what != "collision" && what != "perception" && what != "planning") {
+    if (what != "ik" && what != "collision" && what != "perception" && what != "planning" &&
+        what != "grasp") {
       throw UsageError("unknown benchmark '" + what +
-                       "' (available: ik, collision, perception, planning)");
+                       "' (available: ik, collision, perception, planning, grasp)");
     }
   }
   try {

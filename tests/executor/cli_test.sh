@@ -52,7 +52,7 @@ expect 2 "unknown command 'frobnicate'" -- frobnicate
 expect 2 "unknown benchmark 'frobnicate'" -- bench frobnicate
 expect 2 "bench" -- bench
 expect 0 "perception" -- bench --help
-for c in ik fk check acm tag simulate map "bench ik" "bench collision" "bench perception" plan "bench planning"; do
+for c in ik fk check acm tag simulate map "bench ik" "bench collision" "bench perception" "bench grasp" plan "bench planning"; do
   # shellcheck disable=SC2086
   expect 0 "--json|--urdf|--frames" -- $c --help
 done
@@ -368,6 +368,35 @@ else
 fi
 fi
 expect 3 "--plot: cannot write" -- bench perception --frames 1 --plot /nonexistent/p.png
+# bench grasp: flags checked before any task; two tasks through the runner, the issue's fields.
+expect 2 "--tasks: 0 is outside \[1, 100000\]" -- bench grasp --tasks 0
+expect 2 "--sigma-t: 0.3 is outside \[0, 0.2\] m" -- bench grasp --sigma-t 0.3
+expect 2 "--sigma-r: -1 is outside \[0, 0.5\] rad" -- bench grasp --sigma-r -1
+expect 2 "--world-urdf gives the world robot" -- bench grasp --world-urdf "$tmp/w.urdf" --sigma-t 0.01
+expect 3 "nonexistent" -- bench grasp --world-urdf /nonexistent/world.urdf
+out=$("$SHELLY" bench grasp --tasks 2 --seed 3 --json 2>&1); rc=$?
+if [ "$rc" -gt 1 ] || ! python3 -c '
+import json, sys
+j = json.load(sys.stdin)
+for k in ["tasks", "graspable", "refused", "success_rate", "collisions", "mean_servo_error_mm",
+          "max_servo_error_mm", "mean_servo_error_rad", "mean_grasp_error_mm", "mean_corrections",
+          "mean_compute_s", "mean_sim_s", "per_task", "goals", "goals_met"]:
+    assert k in j, k
+assert j["tasks"] == 2 and len(j["per_task"]) == 2, j
+assert j["refused"] <= 2 - j["graspable"], j
+assert [g["name"] for g in j["goals"]] == ["success_rate", "collisions", "mean_servo_error_mm",
+    "mean_servo_error_rad", "mean_grasp_error_mm", "mean_compute_s"], j
+for t in j["per_task"]:
+    assert t["status"] in ("grasped", "not_graspable", "failed"), t
+    assert t["audited_states"] > 0, t
+    assert t["success"] == ((t["graspable"] and t["status"] == "grasped" and t["colliding_states"] == 0)
+                            or (not t["graspable"] and t["refused"])), t
+assert (j["goals_met"] and '"$rc"' == 0) or (not j["goals_met"] and '"$rc"' == 1)
+' <<<"$out"; then
+  fail "shelly bench grasp --tasks 2 --json -> rc $rc:"; echo "$out"
+else
+  echo "ok: shelly bench grasp --tasks 2 --json -> $rc"
+fi
 fi
 
 echo "$fails failed"

@@ -1,0 +1,126 @@
+#include "grasp_bench_runner.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include "shelly/executor/simulated_shelly.h"
+
+namespace shelly::executor::bench {
+namespace {
+
+double OrNaN(double v) { return v >= 0 ? v : std::numeric_limits<double>::quiet_NaN(); }
+
+}  // namespace
+
+TaskSpec ToTaskSpec(const GraspTaskSpec& s, const GraspBenchOptions& o) {
+  TaskSpec t;
+  t.file = "bench grasp task " + std::to_string(s.index);
+  t.model_urdf = o.urdf_path;
+  if (s.world_urdf_path.empty()) {
+    t.world = WorldSource::kPerturb;
+    t.sigma_t_m = s.sigma_t_m;
+    t.sigma_r_rad = s.sigma_r_rad;
+    t.world_seed = s.world_seed;
+  } else {
+    t.world = WorldSource::kUrdf;
+    t.world_urdf = s.world_urdf_path;
+  }
+  t.backlash_rad = s.backlash_rad;
+  t.seed = s.task_seed;
+  TaskTable table;
+  table.cx_m = s.region.table_center_xy.x();
+  table.cy_m = s.region.table_center_xy.y();
+  table.sx_m = s.region.table_size_xy.x();
+  table.sy_m = s.region.table_size_xy.y();
+  table.top_z_m = s.region.table_top_m;
+  t.table = table;
+  TaskObject mug;
+  mug.kind = TaskObjectKind::kMug;
+  mug.name = "cup";
+  mug.p_W = s.mug_center_W - Eigen::Vector3d(0, 0, 0.5 * s.mug_height_m);
+  mug.yaw_rad = s.handle_direction_rad;
+  t.objects.push_back(mug);
+  TaskCommand look, grasp, lift;
+  look.type = TaskCommandType::kLook;
+  look.line = 1;
+  grasp.type = TaskCommandType::kGrasp;
+  grasp.object = "cup";
+  grasp.line = 2;
+  lift.type = TaskCommandType::kLift;
+  lift.distance_m = kBenchLiftM;
+  lift.line = 3;
+  t.commands = {look, grasp, lift};
+  return t;
+}
+
+GraspTaskResult FromTaskResult(const TaskResult& r) {
+  GraspTaskResult g;
+  g.compute_s = r.compute_s;
+  g.sim_s = r.sim_s;
+  g.runner_colliding_states = r.world_collisions;
+  const StepReport* grasp = nullptr;
+  const StepReport* lift = nullptr;
+  const StepReport* failed = nullptr;
+  for (const auto& s : r.steps) {
+    if (s.type == TaskCommandType::kGrasp && grasp == nullptr) grasp = &s;
+    if (s.type == TaskCommandType::kLift && lift == nullptr) lift = &s;
+    if (s.status != StepStatus::kOk && failed == nullptr) failed = &s;
+  }
+  if (grasp != nullptr) {
+    g.graspable = grasp->candidates_feasible > 0;
+    g.corrections = grasp->corrections;
+    g.servo_error_m = OrNaN(grasp->servo_error_m);
+    g.servo_error_rad = OrNaN(grasp->servo_error_rad);
+    g.grasp_error_m = OrNaN(grasp->grasp_error_m);
+    g.fingers_closed_on_handle = grasp->fingers_on_handle;
+  }
+  g.lifted = lift != nullptr && lift->status == StepStatus::kOk &&
+             lift->mug_lift_m >= kLiftedFraction * kBenchLiftM;
+  // Motion of the arm and fingers (the head's look is no motion of the arm).
+  const std::vector<std::string> arm = DefaultMotorJoints();
+  const auto& q = r.record.q_world;
+  for (size_t j = 0; j < r.record.joint_names.size() && !g.moved; ++j) {
+    if (std::find(arm.begin(), arm.end(), r.record.joint_names[j]) == arm.end()) continue;
+    for (size_t k = 1; k < q.size() && !g.moved; ++k) {
+      g.moved = std::abs(q[k][j] - q[0][j]) > 1e-9;
+    }
+  }
+  if (failed == nullptr && r.success) {
+    g.status = GraspTaskStatus::kGrasped;
+  } else if (failed != nullptr && failed == grasp && grasp->status == StepStatus::kNotGraspable) {
+    g.status = GraspTaskStatus::kNotGraspable;
+    g.message = grasp->message;
+  } else {
+    g.status = GraspTaskStatus::kFailed;
+    if (failed != nullptr) {
+      g.message = std::string(ToString(failed->type)) + " (line " + std::to_string(failed->line) +
+                  "): " + ToString(failed->status) +
+                  (failed->message.empty() ? "" : ": " + failed->message);
+    } else {
+      g.message = "the runner reported failure with every step ok";
+    }
+  }
+  return g;
+}
+
+GraspTaskRunner MakeTaskRunner(const GraspBenchOptions& options, RunOptions run_options) {
+  return [options, run_options](const GraspTaskSpec& spec) {
+    const TaskResult result = RunTask(ToTaskSpec(spec, options), run_options);
+    GraspTaskResult g = FromTaskResult(result);
+    const auto start = std::chrono::steady_clock::now();
+    const CollisionAuditReport audit =
+        AuditRecord(spec, options.urdf_path, options.acm_path, result.record);
+    g.audit_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    g.audited_states = audit.states;
+    g.colliding_states = audit.colliding;
+    g.first_collision_s = audit.first_time_s;
+    for (const auto& b : audit.bodies) {
+      g.collision_bodies += (g.collision_bodies.empty() ? "" : "; ") + b;
+    }
+    return g;
+  };
+}
+
+}  // namespace shelly::executor::bench
