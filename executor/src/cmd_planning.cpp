@@ -1,5 +1,6 @@
 // `shelly plan` (one problem: path CSV, PNG) and `shelly bench planning` (the problem set, our
 // planner against the OMPL peer, the OMPL benchmark log).
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
@@ -48,9 +49,25 @@ planning::PlannerType ParsePlanner(const std::string& name, const std::string& f
   return t;
 }
 
+// Two outputs on one path would overwrite each other: refused naming both flags (UsageError).
+void CheckDistinctOutputs(const std::vector<std::pair<std::string, std::string>>& outputs) {
+  for (std::size_t i = 0; i < outputs.size(); ++i) {
+    for (std::size_t j = i + 1; j < outputs.size(); ++j) {
+      if (outputs[i].second.empty() || outputs[j].second.empty()) continue;
+      std::error_code ec_i, ec_j;
+      const fs::path a = fs::weakly_canonical(fs::absolute(outputs[i].second, ec_i), ec_i);
+      const fs::path b = fs::weakly_canonical(fs::absolute(outputs[j].second, ec_j), ec_j);
+      if (ec_i || ec_j ? outputs[i].second == outputs[j].second : a == b) {
+        throw UsageError(outputs[i].first + " and " + outputs[j].first + " name the same file '" +
+                         outputs[j].second + "'");
+      }
+    }
+  }
+}
+
 struct PlanFlags {
   std::string urdf, acm, problems, problem, scene;
-  std::string start = "home", goal_config;
+  std::string start, goal_config;  ///< start empty: home
   std::vector<std::string> xyz, rpy, yaw_axis;
   std::string planner = "RRTConnect", time_limit = "1", seed = "1", max_step = "0.01",
               escape = "0", goal_samples = "2", goal_attempts = "40";
@@ -70,20 +87,31 @@ int RunPlan(const PlanFlags& f) {
   po.goal_attempts = static_cast<int>(ParseInteger(f.goal_attempts, "--goal-attempts", 1, 100000));
   po.simplify = !f.no_simplify;
   po.goal_sampling = f.lazy_goals ? planning::GoalSampling::kLazy : planning::GoalSampling::kPresampled;
+  if (!f.problem.empty()) {  // nothing the problem file gives may also come from a flag
+    const std::pair<const char*, bool> given[] = {
+        {"--scene", !f.scene.empty()},          {"--start", !f.start.empty()},
+        {"--goal-config", !f.goal_config.empty()}, {"--xyz", !f.xyz.empty()},
+        {"--rpy", !f.rpy.empty()},              {"--yaw-axis", !f.yaw_axis.empty()}};
+    for (const auto& [flag, set] : given) {
+      if (set) {
+        throw UsageError(std::string(flag) + " cannot be used with --problem NAME (the problem " +
+                         "file gives its scene, start and goal)");
+      }
+    }
+  }
   const bool cmdline_goal = !f.goal_config.empty() || !f.xyz.empty();
   if (f.problem.empty() == !cmdline_goal) {
     throw UsageError("give either --problem NAME or a goal (--goal-config, or --xyz with --rpy)");
   }
-  if (!f.problem.empty() && (!f.scene.empty() || f.start != "home")) {
-    throw UsageError("--problem NAME takes its scene and start from the problem file");
-  }
   if (!f.xyz.empty() && f.rpy.empty()) throw UsageError("--xyz needs --rpy (the tool's orientation)");
+  if (!f.rpy.empty() && f.xyz.empty()) throw UsageError("--rpy needs --xyz (the tool's position)");
   if (!f.yaw_axis.empty() && f.xyz.empty()) throw UsageError("--yaw-axis needs --xyz and --rpy");
   if (!f.goal_config.empty() && !f.xyz.empty()) throw UsageError("--goal-config and --xyz exclude each other");
   if (!f.csv.empty()) CheckWritableFile(f.csv, "--csv");
   if (!f.trajectory.empty()) CheckWritableFile(f.trajectory, "--trajectory");
   if (!f.png.empty()) CheckWritablePng(f.png, "--png");
   if (!f.html.empty()) CheckWritableFile(f.html, "--html");
+  CheckDistinctOutputs({{"--csv", f.csv}, {"--trajectory", f.trajectory}, {"--png", f.png}, {"--html", f.html}});
 
   const std::string urdf = ResolveUrdf(f.urdf);
   const ik::RobotModel model = ik::RobotModel::FromUrdfFile(urdf);
@@ -111,7 +139,7 @@ int RunPlan(const PlanFlags& f) {
   if (problem != nullptr) {
     goal = problem->goal;
   } else if (!f.goal_config.empty()) {
-    goal = planning::Goal::Configuration(ParseConfiguration(chain, f.goal_config, "--goal-config", false));
+    goal = planning::Goal::Configuration(ParseConfiguration(chain, f.goal_config, "--goal-config", true));
   } else {
     Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
     X.translation() = ParsePoint(f.xyz, "--xyz");
@@ -141,7 +169,7 @@ int RunPlan(const PlanFlags& f) {
       throw InputError(e.what());
     }
   } else {
-    q_start = ParseConfiguration(chain, f.start, "--start", true);
+    q_start = ParseConfiguration(chain, f.start.empty() ? "home" : f.start, "--start", true);
   }
   planning::Planner planner(checker);
   const planning::PlanResult r = planner.Plan(q_start, goal, po);
@@ -237,6 +265,7 @@ int RunPlan(const PlanFlags& f) {
     std::vector<std::string> skipped;
     page.objects = viewer::ObjectsFromWorld(world, model, model.home_configuration(),
                                             Eigen::Vector4d(0.55, 0.45, 0.35, 1.0), &skipped);
+    page.octomaps = viewer::OctoMapsFromWorld(world);  // the checker's own cells
     viewer::Trajectory world_robot;
     world_robot.name = "planned path";
     world_robot.source = "shelly plan";
@@ -261,7 +290,9 @@ int RunPlan(const PlanFlags& f) {
       if (!f.json) {
         std::cout << "replay: " << f.html << " (" << rep.bytes / 1000 << " kB, " << rep.frames
                   << " frames)";
-        if (!skipped.empty()) std::cout << "; not drawn: " << skipped.size() << " OctoMap/plane object(s)";
+        if (rep.octomap_cells > 0) std::cout << ", " << rep.octomap_cells << " OctoMap cells";
+        const std::size_t planes = skipped.size() - page.octomaps.size();  // the rest: planes
+        if (planes > 0) std::cout << "; not drawn: " << planes << " plane(s)";
         std::cout << "\n";
       }
     } catch (const viewer::ViewerError& e) {
@@ -287,7 +318,13 @@ int RunBenchPlanning(const BenchPlanningFlags& f) {
   opt.planners.clear();
   std::stringstream list(f.planners);
   std::string name;
-  while (std::getline(list, name, ',')) opt.planners.push_back(ParsePlanner(name, "--planners"));
+  while (std::getline(list, name, ',')) {
+    const planning::PlannerType t = ParsePlanner(name, "--planners");
+    if (std::find(opt.planners.begin(), opt.planners.end(), t) != opt.planners.end()) {
+      throw UsageError("--planners: '" + name + "' is named twice (each planner runs once)");
+    }
+    opt.planners.push_back(t);
+  }
   if (opt.planners.empty()) throw UsageError("--planners: no planner named");
   opt.peer = !f.no_peer;
   opt.log_path = f.log;

@@ -1,6 +1,7 @@
 // `shelly view`: one self-contained HTML page of the robot, its world and up to two replays.
 #include <cstdio>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -12,7 +13,7 @@ namespace shelly::cli {
 namespace {
 
 struct ViewFlags {
-  std::string urdf, out, trajectory, model_trajectory, map, frames, rate, title = "Shelly";
+  std::string urdf, world_urdf, out, trajectory, model_trajectory, map, frames, rate, title = "Shelly";
   ChainFlags chain;
   std::vector<std::vector<std::string>> boxes, cylinders, spheres;
   std::vector<std::string> events;
@@ -42,6 +43,9 @@ Eigen::Isometry3d At(const std::vector<std::string>& v, std::size_t from, const 
 int RunView(const ViewFlags& f) {
   if (f.out.size() < 6 || f.out.substr(f.out.size() - 5) != ".html") {
     throw UsageError("--out: the page's name must end in .html, not '" + f.out + "'");
+  }
+  if (!f.world_urdf.empty() && f.trajectory.empty()) {
+    throw UsageError("--world-urdf needs --trajectory (the world robot's replay)");
   }
   viewer::HtmlOptions options;
   if (!f.rate.empty()) options.sample_rate_hz = ParseInRange(f.rate, "--rate", 1.0, 240.0, "Hz");
@@ -89,6 +93,11 @@ int RunView(const ViewFlags& f) {
 
   const std::string urdf = ResolveUrdf(f.urdf);
   const ik::RobotModel model = ik::RobotModel::FromUrdfFile(urdf);
+  std::optional<ik::RobotModel> world_model;
+  if (!f.world_urdf.empty()) {
+    world_model = ik::RobotModel::FromUrdfFile(f.world_urdf);
+    scene.world_robot = &*world_model;
+  }
   if (f.tabletop) {
     int i = 0;
     for (const auto& box : collision::bench::TableBoxes()) {
@@ -107,7 +116,8 @@ int RunView(const ViewFlags& f) {
     if (chain_flags.chain.empty() && chain_flags.root.empty()) chain_flags.chain = "right_arm";
     const ik::KinematicChain chain = MakeChain(model, chain_flags);
     if (!f.trajectory.empty()) {
-      scene.world = viewer::ReadTrajectoryCsv(f.trajectory, model, chain.joint_names());
+      scene.world = viewer::ReadTrajectoryCsv(f.trajectory, world_model ? *world_model : model,
+                                              chain.joint_names());
       scene.world->name = "world robot";
     }
     if (!f.model_trajectory.empty()) {
@@ -171,6 +181,9 @@ void AddViewCommands(CLI::App* app, Commands* commands) {
   c->add_option("--out", f->out, "the page to write (.html)")->required()->type_name("FILE");
   c->add_option("--trajectory", f->trajectory, "the world robot's replay (solid)")
       ->type_name("CSV");
+  c->add_option("--world-urdf", f->world_urdf,
+                "the world robot's own URDF for --trajectory (default: the model's, --urdf)")
+      ->type_name("FILE");
   c->add_option("--model-trajectory", f->model_trajectory,
                 "the controller's model's replay (translucent ghost)")
       ->type_name("CSV");

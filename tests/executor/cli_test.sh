@@ -66,6 +66,17 @@ expect 3 "no problem 'nope'" -- plan --problem nope --png "$tmp/p.png"
 expect 1 "no_valid_goal" -- plan --xyz 2 -0.2 0.9 --rpy 0 0 0 --csv "" --trajectory "" --png ""
 expect_json 0 "j['status'] == 'solved' and j['goal_samples_valid'] >= 1 and len(j['path']) >= 2 and j['duration_s'] > 0" -- \
   plan --problem cup3_side --json --csv "$tmp/p.csv" --trajectory "$tmp/t.csv" --png "$tmp/p.png"
+# A new user's trial: a goal outside the limits is bad input like a start (3, naming the joint);
+# flags the problem file overrides are refused; two outputs on one path are refused.
+expect 3 "--goal-config\[3\] \(rightElbow\) = 9 rad is outside its limits" -- plan --goal-config 0,0,0,9,0,0,0 --csv "" --trajectory "" --png ""
+expect 3 "--start\[3\] \(rightElbow\) = 9 rad is outside its limits" -- plan --start 0,0,0,9,0,0,0 --goal-config home --csv "" --trajectory "" --png ""
+expect 2 "--start cannot be used with --problem NAME" -- plan --problem cup3_side --start home
+expect 2 "--rpy cannot be used with --problem NAME" -- plan --problem cup3_side --rpy 0 0 0
+expect 2 "--yaw-axis cannot be used with --problem NAME" -- plan --problem cup3_side --yaw-axis 0.3 -0.2
+expect 2 "--rpy needs --xyz" -- plan --goal-config home --rpy 0 0 0
+expect 2 "--csv and --trajectory name the same file '$tmp/same.csv'" -- plan --problem cup3_side --csv "$tmp/same.csv" --trajectory "$tmp/same.csv"
+expect 2 "--trajectory and --html name the same file" -- plan --problem cup3_side --csv "" --trajectory "$tmp/x.html" --html "$tmp/./x.html"
+expect 2 "--planners: 'RRTConnect' is named twice" -- bench planning --planners RRTConnect,RRTConnect --runs 1
 
 # --- ik ---
 expect 0 "converged" -- ik --xyz 0.30 -0.25 0.80 --rpy 0 1.5708 0

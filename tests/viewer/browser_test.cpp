@@ -107,33 +107,40 @@ cv::Mat Screenshot(const std::string& page, const std::string& fragment, const s
 
 // The pixels the robot's meshes cover at q (all links, or those whose name starts with
 // `prefix`), by projecting every triangle with the page's camera (look-at, z up).
-cv::Mat Silhouette(const Eigen::VectorXd& q, const std::string& prefix) {
-  const ik::RobotModel& m = Model();
-  std::vector<Eigen::Isometry3d> X_WL;
-  m.ForwardKinematicsAllLinks(q, &X_WL);
+// The pixels a mesh covers at X_WG with the page's camera (look-at, z up), added to `mask`.
+void Project(const collision::TriangleMesh& mesh, const Eigen::Isometry3d& X_WG, cv::Mat* mask) {
   const Eigen::Vector3d f = (kTarget - kEye).normalized();
   const Eigen::Vector3d r = f.cross(Eigen::Vector3d::UnitZ()).normalized();
   const Eigen::Vector3d u = r.cross(f);
   const double ty = std::tan(kFovDeg * M_PI / 360.0), tx = ty * kWidth / kHeight;
+  std::vector<cv::Point> px;
+  for (const auto& v : mesh.vertices) {
+    const Eigen::Vector3d d = X_WG * v - kEye;
+    const double x = d.dot(r) / (d.dot(f) * tx), y = d.dot(u) / (d.dot(f) * ty);
+    px.emplace_back(static_cast<int>(std::lround((x + 1) / 2 * kWidth)),
+                    static_cast<int>(std::lround((1 - y) / 2 * kHeight)));
+  }
+  for (const auto& t : mesh.triangles) {
+    const cv::Point tri[3] = {px[t[0]], px[t[1]], px[t[2]]};
+    cv::fillConvexPoly(*mask, tri, 3, cv::Scalar(255));
+  }
+}
+
+cv::Mat Silhouette(const ik::RobotModel& m, const Eigen::VectorXd& q, const std::string& prefix) {
+  std::vector<Eigen::Isometry3d> X_WL;
+  m.ForwardKinematicsAllLinks(q, &X_WL);
   cv::Mat mask(kHeight, kWidth, CV_8U, cv::Scalar(0));
   for (int l = 0; l < m.num_links(); ++l) {
     if (m.link(l).name.rfind(prefix, 0) != 0) continue;
     for (const ik::MeshRef& ref : m.link(l).visual_meshes) {
-      const collision::TriangleMesh mesh = collision::LoadMesh(ref.path, ref.scale);
-      std::vector<cv::Point> px;
-      for (const auto& v : mesh.vertices) {
-        const Eigen::Vector3d d = X_WL[l] * (ref.X_LG * v) - kEye;
-        const double x = d.dot(r) / (d.dot(f) * tx), y = d.dot(u) / (d.dot(f) * ty);
-        px.emplace_back(static_cast<int>(std::lround((x + 1) / 2 * kWidth)),
-                        static_cast<int>(std::lround((1 - y) / 2 * kHeight)));
-      }
-      for (const auto& t : mesh.triangles) {
-        const cv::Point tri[3] = {px[t[0]], px[t[1]], px[t[2]]};
-        cv::fillConvexPoly(mask, tri, 3, cv::Scalar(255));
-      }
+      Project(collision::LoadMesh(ref.path, ref.scale), X_WL[l] * ref.X_LG, &mask);
     }
   }
   return mask;
+}
+
+cv::Mat Silhouette(const Eigen::VectorXd& q, const std::string& prefix) {
+  return Silhouette(Model(), q, prefix);
 }
 
 cv::Mat NotBackground(const cv::Mat& image) {
@@ -306,6 +313,75 @@ TEST_F(Browser, ScreenshotsShowTheArmWhereItProjectsAndWhereItMoved) {
   EXPECT_GT(Fraction(differs, arrived), 0.98);
   // And where the robot is in neither frame, they are the same.
   EXPECT_LT(Fraction(differs, ~(Grow(all0, 3) | Grow(all1, 3))), 0.001);
+}
+
+TEST_F(Browser, ARunReplayShowsBothRobotsAndTheMugCarriedAfterTheGrasp) {
+  // A synthetic run record: the world robot's arm sits 10 cm off the model's (its own URDF),
+  // both follow the same encoder/true configurations from home to the arm raised sideways;
+  // the mug (a 8 x 8 x 10 cm box mesh) stays until the grasp at 2 s, then rises 30 cm by 3 s.
+  const ik::RobotModel world = ik::RobotModel::FromUrdfFile(ShiftedArmUrdf(TempPath("world.urdf"), 0.10));
+  const Eigen::VectorXd q_end = ArmConfig(Model(), {0, -1.5, 0, 0.3, 0, 0, 0});
+  RunReplay record;
+  record.model = Linear(Model(), q_end, 3.0, 31);
+  record.world = record.model;
+  record.events = {{0.0, "plan"}, {0.8, "servo 1"}, {1.4, "servo 2"}, {2.0, "grasp"}, {3.0, "lift"}};
+  SceneObject mug;
+  mug.name = "mug";
+  mug.shape = Shape::kMesh;
+  mug.mesh = collision::BoxMesh({0.08, 0.08, 0.10});
+  mug.rgba = {0.9, 0.9, 0.95, 1.0};
+  Eigen::Isometry3d X_start = Eigen::Isometry3d::Identity(), X_end = Eigen::Isometry3d::Identity();
+  X_start.translation() << 0.10, -0.95, 0.55;   // low and right, clear of both arms
+  X_end.translation() << 0.10, -0.95, 0.85;
+  mug.X_WO = X_start;
+  record.objects = {mug};
+  record.tracks = {{"mug", {2.0, 3.0}, {X_start, X_end}}};
+  OctoMapCells floor_cells;
+  floor_cells.source = "map";
+  floor_cells.resolution_m = 0.05;
+  for (int i = 0; i < 4; ++i) floor_cells.cells.emplace_back(-0.6 + 0.05 * i, 0.6, 0.025, 0.05);
+  record.octomaps = {floor_cells};
+  record.camera = CameraView{};
+  record.camera->link = "rgbd_optical_frame";
+  const std::string page = TempPath("run.html");
+  const HtmlReport report = WriteRunReplayHtml(page, Model(), world, record, Options());
+
+  PageStatus s = DumpDom(page, "#frame=last");
+  EXPECT_EQ(s.data["ready"], "1") << s.errors;
+  EXPECT_EQ(s.data["errors"], "0") << s.errors;
+  EXPECT_EQ(s.data["meshes-loaded"], s.data["meshes-expected"]);
+  EXPECT_EQ(s.data["meshes-expected"], std::to_string(report.meshes + 1));  // + the mug
+  EXPECT_EQ(s.data["robots"], "2");
+  EXPECT_EQ(s.data["parts"], std::to_string(report.robot_parts) + "," + std::to_string(report.ghost_parts));
+  EXPECT_GT(report.ghost_parts, 0);
+  EXPECT_EQ(s.data["moving"], "1");
+  EXPECT_EQ(s.data["cells"], "4");
+
+  const cv::Mat first = Screenshot(page, "#frame=0&clean=1", TempPath("run_first.png"));
+  const cv::Mat last = Screenshot(page, "#frame=last&clean=1", TempPath("run_last.png"));
+  ASSERT_EQ(first.size(), cv::Size(kWidth, kHeight));
+  const Eigen::VectorXd home = Model().home_configuration();
+  // The solid world robot's arm, from its own model, where it projects in both frames.
+  const cv::Mat world0 = Silhouette(world, home, "right"), world1 = Silhouette(world, q_end, "right");
+  const cv::Mat all0 = Silhouette(world, home, ""), all1 = Silhouette(world, q_end, "");
+  EXPECT_GT(Fraction(NotBackground(first), Shrink(world0, 2)), 0.98);
+  EXPECT_GT(Fraction(NotBackground(last), Shrink(world1, 2)), 0.98);
+  // The ghost: where the model's arm projects and the world robot does not, something is drawn.
+  cv::Mat ghost_only;
+  cv::bitwise_and(Shrink(Silhouette(Model(), q_end, "right"), 2), ~Grow(all1, 3), ghost_only);
+  ASSERT_GT(cv::countNonZero(ghost_only), 300);
+  EXPECT_GT(Fraction(NotBackground(last), ghost_only), 0.95);
+  // The mug: drawn where it is at each end, gone from where it was.
+  cv::Mat mug0(kHeight, kWidth, CV_8U, cv::Scalar(0)), mug1 = mug0.clone();
+  Project(mug.mesh, X_start, &mug0);
+  Project(mug.mesh, X_end, &mug1);
+  ASSERT_GT(cv::countNonZero(mug0), 300);
+  EXPECT_GT(Fraction(NotBackground(first), Shrink(mug0, 2)), 0.98);
+  EXPECT_GT(Fraction(NotBackground(last), Shrink(mug1, 2)), 0.98);
+  cv::Mat vacated;
+  cv::bitwise_and(Shrink(mug0, 2), ~Grow(mug1 | all1 | Silhouette(Model(), q_end, ""), 3), vacated);
+  ASSERT_GT(cv::countNonZero(vacated), 200);
+  EXPECT_GT(Fraction(~NotBackground(last), vacated), 0.98);
 }
 
 }  // namespace

@@ -41,6 +41,27 @@ else
   fail "view --json: $out"
 fi
 
+# --world-urdf: the world robot from its own URDF (its arm 10 cm off), the model as the ghost.
+URDF="$(cd "$(dirname "$0")/../../meshes/shelly" && pwd)/shelly.urdf"
+WORLD_URDF="$tmp/world.urdf"
+python3 - "$URDF" "$WORLD_URDF" <<'PY'
+import os, re, sys
+text = open(sys.argv[1]).read().replace('filename="', 'filename="' + os.path.dirname(sys.argv[1]) + '/')
+j = text.index('<joint name="rightShoulder1"')
+m = re.compile(r'<origin xyz="([^ ]+)').search(text, j)
+text = text[:m.start(1)] + repr(float(m.group(1)) + 0.1) + text[m.end(1):]
+open(sys.argv[2], 'w').write(text)
+PY
+out=$("$SHELLY" view --trajectory "$tmp/ok.csv" --model-trajectory "$tmp/ok.csv" --world-urdf "$WORLD_URDF" \
+      --out "$tmp/w.html" --json 2>&1)
+if python3 -c "import json,sys; j=json.loads(sys.argv[1]); assert j['robots'] == 2 and 0 < j['ghost_parts'] < j['robot_parts'], j" "$out"; then
+  echo "ok: --world-urdf"
+else
+  fail "view --world-urdf: $out"
+fi
+check 2 "--world-urdf needs --trajectory" view --world-urdf "$WORLD_URDF" --out "$tmp/c.html"
+check 3 "$tmp/none.urdf" view --trajectory "$tmp/ok.csv" --world-urdf "$tmp/none.urdf" --out "$tmp/c.html"
+
 # Bad input: exit 3 naming file:line:column.
 sed 's/rightElbow/rightElbo/' "$tmp/ok.csv" >"$tmp/unknown.csv"
 # shelly plan --html: the planned path's replay, and its trajectory CSV read back by view.
@@ -48,6 +69,18 @@ check 0 "replay: $tmp/plan.html \([0-9]+ kB, [0-9]+ frames\)" plan --problem cup
   --csv "$tmp/plan_path.csv" --trajectory "$tmp/plan_trajectory.csv" --png "$tmp/plan.png"
 [ -s "$tmp/plan.html" ] || fail "plan --html wrote no page"
 if grep -qE '<(script|link|img)[^>]* (src|href)=' "$tmp/plan.html"; then fail "plan's page loads a file"; fi
+# An OctoMap scene: the world's cells are drawn (the checker's own octree, passed directly).
+check 0 "replay: $tmp/clutter.html \([0-9]+ kB, [0-9]+ frames\), [0-9]+ OctoMap cells" plan --problem clutter_cup \
+  --html "$tmp/clutter.html" --csv "" --trajectory "" --png ""
+if python3 - "$tmp/clutter.html" <<'PY'
+import json, re, sys
+page = open(sys.argv[1]).read()
+d = json.loads(re.search(r'<script id="data" type="application/json">(.*?)</script>', page, re.S).group(1))
+maps = d["octomaps"]
+assert len(maps) == 1 and maps[0]["source"] == "octree" and maps[0]["count"] > 1000, maps[0]["count"]
+assert abs(maps[0]["resolution"] - 0.01) < 1e-12, maps[0]["resolution"]
+PY
+then echo "ok: plan's page holds the octree's cells"; else fail "plan's page has no octree cells"; fi
 # view plays plan's trajectory CSV (t, q, q_vel, q_acc columns)
 check 0 "wrote $tmp/from_plan.html: [0-9.]+ MB, [0-9]+ frames at 30 Hz" view --trajectory "$tmp/plan_trajectory.csv" --out "$tmp/from_plan.html"
 { echo "t,$joints,rightElbow_vel"; echo "0,-1.2,-0.2,0,1.0,0,0.3,0,nan"; } >"$tmp/vel_nan.csv"
@@ -66,6 +99,9 @@ sed '3s/^2,/0,/' "$tmp/ok.csv" >"$tmp/time.csv"
 check 3 "time.csv:3:1: t = 0 s is not after the previous sample's 0 s" view --trajectory "$tmp/time.csv" --out "$tmp/c.html"
 check 3 "trajectory file '$tmp/none.csv' does not exist" view --trajectory "$tmp/none.csv" --out "$tmp/c.html"
 check 3 "map file '$tmp/none.bt' does not exist" view --map "$tmp/none.bt" --out "$tmp/c.html"
+mkdir "$tmp/mapdir.bt"
+check 3 "map file '$tmp/mapdir.bt' is a folder, not a file" view --map "$tmp/mapdir.bt" --out "$tmp/c.html"
+check 3 "trajectory file '$tmp/mapdir.bt' is a folder, not a file" view --trajectory "$tmp/mapdir.bt" --out "$tmp/c.html"
 echo "not a map" >"$tmp/garbage.bt"
 check 3 "map file '$tmp/garbage.bt' is not a binary OctoMap" view --map "$tmp/garbage.bt" --out "$tmp/c.html"
 if "$SHELLY" view --map "$tmp/garbage.bt" --out "$tmp/c.html" 2>&1 | grep -q "ERROR: "; then

@@ -5,6 +5,7 @@
 #include <octomap/ColorOcTree.h>
 #include <octomap/OcTree.h>
 
+#include <array>
 #include <cmath>
 #include <set>
 
@@ -126,7 +127,7 @@ TEST(TrajectoryCsv, ErrorsNameFileLineAndColumn) {
   EXPECT_EQ(ErrorOf([] { ReadTrajectoryCsv(TempPath("absent.csv"), Model(), {}); }),
             "trajectory file '" + TempPath("absent.csv") + "' does not exist");
   EXPECT_EQ(ErrorOf([] { ReadTrajectoryCsv(::testing::TempDir(), Model(), {}); }),
-            "trajectory file '" + ::testing::TempDir() + "' is not a regular file");
+            "trajectory file '" + ::testing::TempDir() + "' is a folder, not a file");
 }
 
 TEST(Page, SampledPosesAreTheModelsForwardKinematics) {
@@ -293,8 +294,8 @@ TEST(Page, OctoMapCellsFromBtAndColorOt) {
     const nlohmann::json d = PageData(RenderReplayHtml(Model(), scene, {}, &report));
     EXPECT_EQ(report.octomap_cells, expected) << path;
     EXPECT_DOUBLE_EQ(report.octomap_resolution_m, 0.02) << path;
-    const auto cells = DecodeArray<float>(d["octomap"]["cells"]);
-    const auto rgb = DecodeBase64(d["octomap"]["rgb"]);
+    const auto cells = DecodeArray<float>(d["octomaps"][0]["cells"]);
+    const auto rgb = DecodeBase64(d["octomaps"][0]["rgb"]);
     ASSERT_EQ(cells.size(), 4u * expected);
     ASSERT_EQ(rgb.size(), 3u * expected);
     for (int c = 0; c < expected; ++c) {
@@ -327,12 +328,254 @@ TEST(Page, APrunedOctoMapLeafIsOneLargerBox) {
   ReplayScene scene;
   scene.octomap_path = bt;
   const nlohmann::json d = PageData(RenderReplayHtml(Model(), scene));
-  const auto cells = DecodeArray<float>(d["octomap"]["cells"]);
+  const auto cells = DecodeArray<float>(d["octomaps"][0]["cells"]);
   ASSERT_EQ(cells.size(), 4u);
   EXPECT_NEAR(cells[0], 0.02, 1e-7);
   EXPECT_NEAR(cells[1], 0.02, 1e-7);
   EXPECT_NEAR(cells[2], 0.02, 1e-7);
   EXPECT_NEAR(cells[3], 0.04, 1e-7);
+}
+
+TEST(Page, TheWorldsOctoMapIsDrawnFromItsCollisionGeometry) {
+  auto tree = std::make_shared<octomap::OcTree>(0.01);
+  for (int i = 0; i < 6; ++i) {
+    for (int j = 0; j < 4; ++j) tree->updateNode(octomap::point3d(0.3 + 0.01 * i + 0.005, -0.2 + 0.01 * j + 0.005, 0.755 + 0.01 * (i % 2)), true);
+  }
+  tree->updateNode(octomap::point3d(0.9, 0.9, 0.9), false);  // a free leaf: not drawn
+  std::set<std::array<double, 4>> expected;
+  for (auto it = tree->begin_leafs(); it != tree->end_leafs(); ++it) {
+    if (tree->isNodeOccupied(*it)) expected.insert({it.getX(), it.getY(), it.getZ(), it.getSize()});
+  }
+  ASSERT_EQ(expected.size(), 24u);
+  collision::World world;
+  Eigen::Isometry3d X_WM = Eigen::Isometry3d::Identity();
+  X_WM.translation() << 0.02, -0.01, 0.005;
+  world.AddBox("table", {0.6, 0.8, 0.03}, Eigen::Isometry3d::Identity());
+  world.AddOcTree("octree", tree, X_WM);
+  std::vector<std::string> skipped;
+  ObjectsFromWorld(world, Model(), Model().home_configuration(), {1, 0, 0, 1}, &skipped);
+  EXPECT_EQ(skipped, std::vector<std::string>{"octree (octree)"});
+  const std::vector<OctoMapCells> maps = OctoMapsFromWorld(world);
+  ASSERT_EQ(maps.size(), 1u);
+  EXPECT_EQ(maps[0].source, "octree");
+  EXPECT_DOUBLE_EQ(maps[0].resolution_m, 0.01);
+  EXPECT_TRUE(maps[0].X_WM.isApprox(X_WM));
+  EXPECT_TRUE(maps[0].rgb.empty());
+  std::set<std::array<double, 4>> got;
+  for (const auto& c : maps[0].cells) got.insert({c[0], c[1], c[2], c[3]});
+  EXPECT_EQ(got, expected);  // exactly the tree's occupied leaves
+
+  ReplayScene scene;
+  scene.octomaps = maps;
+  HtmlReport report;
+  const nlohmann::json d = PageData(RenderReplayHtml(Model(), scene, {}, &report));
+  EXPECT_EQ(report.octomap_cells, 24);
+  EXPECT_DOUBLE_EQ(report.octomap_resolution_m, 0.01);
+  ASSERT_EQ(d["octomaps"].size(), 1u);
+  EXPECT_EQ(d["octomaps"][0]["source"], "octree");
+  EXPECT_EQ(d["octomaps"][0]["X"][12], 0.02);  // the map's pose, column-major
+  EXPECT_EQ(d["octomaps"][0]["X"][14], 0.005);
+  EXPECT_EQ(DecodeArray<float>(d["octomaps"][0]["cells"]).size(), 4u * 24);
+  // A file map and the in-memory one: both drawn, counted together.
+  const std::string bt = TempPath("also.bt");
+  ASSERT_TRUE(tree->writeBinary(bt));
+  scene.octomap_path = bt;
+  const nlohmann::json e = PageData(RenderReplayHtml(Model(), scene, {}, &report));
+  EXPECT_EQ(e["octomaps"].size(), 2u);
+  EXPECT_EQ(e["octomaps"][1]["source"], "also.bt");
+  EXPECT_EQ(report.octomap_cells, 48);
+}
+
+TEST(Page, InMemoryCellsAreChecked) {
+  OctoMapCells m;
+  m.source = "m";
+  m.resolution_m = 0.01;
+  m.cells = {{0, 0, 0, 0.01}, {0.01, 0, 0, 0.01}};
+  m.rgb = {{1, 2, 3}};
+  ReplayScene scene;
+  scene.octomaps = {m};
+  EXPECT_EQ(ErrorOf([&] { RenderReplayHtml(Model(), scene); }), "OctoMap 'm': 1 colours for 2 cells");
+  m.rgb.clear();
+  m.cells[1][3] = 0.0;
+  scene.octomaps = {m};
+  EXPECT_EQ(ErrorOf([&] { RenderReplayHtml(Model(), scene); }),
+            "OctoMap 'm': cell 1 is not finite with a size > 0");
+  m.cells[1][3] = 0.01;
+  m.resolution_m = std::nan("");
+  scene.octomaps = {m};
+  EXPECT_EQ(ErrorOf([&] { RenderReplayHtml(Model(), scene); }),
+            "OctoMap 'm' resolution must be a finite length > 0, not nan");
+}
+
+// The decoded per-frame pose (x y z qx qy qz qw) of slot `slot` of robot `r` at frame f.
+Eigen::Isometry3d PoseAt(const std::vector<float>& poses, std::size_t num_slots, std::size_t f,
+                         std::size_t slot) {
+  const float* P = &poses[(f * num_slots + slot) * 7];
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.translation() << P[0], P[1], P[2];
+  X.linear() = Eigen::Quaterniond(P[6], P[3], P[4], P[5]).normalized().toRotationMatrix();
+  return X;
+}
+
+TEST(Page, TheWorldRobotIsDrawnFromItsOwnModel) {
+  const ik::RobotModel world = ik::RobotModel::FromUrdfFile(ShiftedArmUrdf(TempPath("world.urdf"), 0.1));
+  ASSERT_EQ(world.num_positions(), Model().num_positions());
+  const Eigen::VectorXd q_end = ArmAt(Model(), 0.7);
+  ReplayScene scene;
+  scene.model = Linear(Model(), q_end, 2.0, 5);
+  scene.world = scene.model;  // same encoder and true q: only the models differ
+  scene.world_robot = &world;
+  HtmlReport report;
+  const nlohmann::json d = PageData(RenderReplayHtml(Model(), scene, {}, &report));
+  ASSERT_EQ(d["robots"].size(), 2u);
+  EXPECT_FALSE(d["robots"][0]["ghost"].get<bool>());
+  ASSERT_TRUE(d["robots"][0].contains("parts"));  // its own meshes
+  EXPECT_FALSE(d["robots"][1].contains("parts"));
+  EXPECT_EQ(report.robot_parts, static_cast<int>(d["robots"][0]["parts"].size()));
+  const std::vector<std::string> slots = d["slots"];
+  const auto solid = DecodeArray<float>(d["robots"][0]["poses"]);
+  const auto ghost = DecodeArray<float>(d["robots"][1]["poses"]);
+  const std::vector<double> times = d["times"];
+  std::vector<Eigen::Isometry3d> X_world, X_model;
+  for (std::size_t f : {std::size_t{0}, times.size() / 2, times.size() - 1}) {
+    const double a = times[f] / 2.0;
+    const Eigen::VectorXd q = Model().home_configuration() + a * (q_end - Model().home_configuration());
+    world.ForwardKinematicsAllLinks(q, &X_world);
+    Model().ForwardKinematicsAllLinks(q, &X_model);
+    for (std::size_t k = 0; k < slots.size(); ++k) {
+      const Eigen::Isometry3d Xs = PoseAt(solid, slots.size(), f, k), Xg = PoseAt(ghost, slots.size(), f, k);
+      EXPECT_LT((Xs.matrix() - X_world[world.link_index(slots[k])].matrix()).cwiseAbs().maxCoeff(), 1e-5) << slots[k];
+      EXPECT_LT((Xg.matrix() - X_model[Model().link_index(slots[k])].matrix()).cwiseAbs().maxCoeff(), 1e-5) << slots[k];
+    }
+  }
+  // The arm moved 10 cm in the world robot: the ghost shows the arm, not the body.
+  const std::vector<int> hidden = d["robots"][1]["hide"];
+  for (int k : hidden) EXPECT_EQ(slots[k].rfind("right", 0), std::string::npos) << slots[k];
+  EXPECT_GT(report.ghost_parts, 0);
+  EXPECT_LT(report.ghost_parts, report.robot_parts);
+
+  // A world robot with other links is refused, naming one.
+  WriteText(TempPath("one_link.urdf"), "<robot name=\"r\"><link name=\"base_link\"/></robot>");
+  const ik::RobotModel other = ik::RobotModel::FromUrdfFile(TempPath("one_link.urdf"));
+  scene.world_robot = &other;
+  EXPECT_NE(ErrorOf([&] { RenderReplayHtml(Model(), scene); }).find("the world robot has no link '"),
+            std::string::npos);
+  ReplayScene no_world;
+  no_world.world_robot = &world;
+  EXPECT_EQ(ErrorOf([&] { RenderReplayHtml(Model(), no_world); }),
+            "a world robot's model is given without its trajectory");
+}
+
+TEST(Page, AnObjectTrackIsSampledAtTheFramesWithSlerp) {
+  ReplayScene scene;
+  scene.world = Linear(Model(), ArmAt(Model(), 0.6), 2.0, 3);
+  SceneObject mug;
+  mug.name = "mug";
+  mug.shape = Shape::kCylinder;
+  mug.radius_m = 0.04;
+  mug.length_m = 0.1;
+  scene.objects = {mug};
+  ObjectTrack track;
+  track.object = "mug";
+  Eigen::Isometry3d A = Eigen::Isometry3d::Identity(), B = Eigen::Isometry3d::Identity();
+  A.translation() << 0.4, -0.2, 0.8;
+  B.translation() << 0.3, -0.3, 1.0;
+  B.linear() = Eigen::AngleAxisd(1.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  track.t_s = {1.0, 1.5};
+  track.X_WO = {A, B};
+  scene.tracks = {track};
+  HtmlOptions options;
+  options.sample_rate_hz = 10;
+  const nlohmann::json d = PageData(RenderReplayHtml(Model(), scene, options));
+  ASSERT_TRUE(d["objects"][0].contains("poses"));
+  const auto poses = DecodeArray<float>(d["objects"][0]["poses"]);
+  const std::vector<double> times = d["times"];
+  ASSERT_EQ(times.size(), 21u);
+  ASSERT_EQ(poses.size(), 7u * 21);
+  auto at = [&](std::size_t f) { return PoseAt(poses, 1, f, 0); };
+  EXPECT_TRUE(at(0).isApprox(A, 1e-6));      // before the first sample: the first pose
+  EXPECT_TRUE(at(10).isApprox(A, 1e-6));     // t = 1.0
+  EXPECT_TRUE(at(20).isApprox(B, 1e-6));     // after the last: the last
+  Eigen::Isometry3d mid = Eigen::Isometry3d::Identity();  // t = 1.2: 40 % of the way
+  mid.translation() = 0.6 * A.translation() + 0.4 * B.translation();
+  mid.linear() = Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  EXPECT_TRUE(at(12).isApprox(mid, 1e-6));
+
+  scene.tracks[0].object = "cup";
+  EXPECT_EQ(ErrorOf([&] { RenderReplayHtml(Model(), scene); }), "track of 'cup': no object of that name");
+  scene.tracks = {track, track};
+  EXPECT_EQ(ErrorOf([&] { RenderReplayHtml(Model(), scene); }), "object 'mug' has two tracks");
+  track.t_s = {1.0, 1.0};
+  scene.tracks = {track};
+  EXPECT_EQ(ErrorOf([&] { RenderReplayHtml(Model(), scene); }),
+            "track of 'mug': sample 1: times must be finite and increasing");
+  track.t_s = {1.0};
+  scene.tracks = {track};
+  EXPECT_EQ(ErrorOf([&] { RenderReplayHtml(Model(), scene); }), "track of 'mug': 1 times and 2 poses");
+}
+
+TEST(RunReplay, TwoRobotsEventsFramesAndTheMugsTrack) {
+  const ik::RobotModel world = ik::RobotModel::FromUrdfFile(ShiftedArmUrdf(TempPath("world.urdf"), 0.05));
+  RunReplay record;
+  record.model = Linear(Model(), ArmAt(Model(), 0.6), 4.0, 9);
+  record.world = Linear(Model(), ArmAt(Model(), 0.62), 4.0, 9);
+  record.events = {{0.0, "plan"}, {1.0, "servo 1"}, {2.0, "servo 2"}, {3.0, "grasp"}, {4.0, "lift"}};
+  SceneObject mug;
+  mug.name = "mug";
+  mug.shape = Shape::kCylinder;
+  mug.radius_m = 0.04;
+  mug.length_m = 0.1;
+  record.objects = {mug};
+  ObjectTrack track;
+  track.object = "mug";
+  track.t_s = {3.0, 4.0};
+  Eigen::Isometry3d up = Eigen::Isometry3d::Identity();
+  up.translation().z() = 0.1;
+  track.X_WO = {Eigen::Isometry3d::Identity(), up};
+  record.tracks = {track};
+  const std::string page = TempPath("run.html");
+  const HtmlReport report = WriteRunReplayHtml(page, Model(), world, record);
+  const nlohmann::json d = PageData(ReadText(page));
+  EXPECT_EQ(report.bytes, ReadText(page).size());
+  EXPECT_EQ(d["robots"][0]["name"], "world robot (true q)");
+  EXPECT_EQ(d["robots"][1]["name"], "controller's model (encoders)");
+  EXPECT_TRUE(d["robots"][1]["ghost"].get<bool>());
+  EXPECT_EQ(d["events"].size(), 5u);
+  EXPECT_EQ(d["events"][3]["name"], "grasp");
+  std::vector<std::string> frames;
+  for (const auto& f : d["frames"]) frames.push_back(f["name"]);
+  std::vector<std::string> want = {"grabPositionHandR"};
+  for (const char* link : {"grasp_frame", "hand_tag"}) {
+    if (Model().has_link(link)) want.push_back(link);
+  }
+  EXPECT_EQ(frames, want);
+  EXPECT_TRUE(d["objects"][0].contains("poses"));
+  EXPECT_DOUBLE_EQ(report.end_s, 4.0);
+}
+
+TEST(TrajectoryFromSamples, KnownJointsInAnyOrderOthersAtHomeAndBadInputNamed) {
+  const std::vector<std::string> joints = {"rightElbow", "rightShoulder1"};
+  const Eigen::VectorXd home = Model().home_configuration();
+  const Trajectory tr = TrajectoryFromSamples(Model(), joints, {0.0, 0.5},
+                                              {Eigen::Vector2d(0.1, 0.2), Eigen::Vector2d(0.3, 0.4)},
+                                              "model", "run record");
+  ASSERT_EQ(tr.q.size(), 2u);
+  Eigen::VectorXd want = home;
+  want[Model().joint(Model().joint_index("rightElbow")).q_index] = 0.3;
+  want[Model().joint(Model().joint_index("rightShoulder1")).q_index] = 0.4;
+  EXPECT_EQ(tr.q[1], want);
+  EXPECT_EQ(tr.name, "model");
+  auto error = [&](const std::vector<std::string>& j, const std::vector<double>& t,
+                   const std::vector<Eigen::VectorXd>& rows) {
+    return ErrorOf([&] { TrajectoryFromSamples(Model(), j, t, rows, "m", "rec"); });
+  };
+  const Eigen::VectorXd r = Eigen::Vector2d(0.1, 0.2);
+  EXPECT_EQ(error({"rightElbo", "rightShoulder1"}, {0}, {r}).substr(0, 30), "rec: unknown joint 'rightElbo'");
+  EXPECT_EQ(error({"rightElbow", "rightElbow"}, {0}, {r}), "rec: joint 'rightElbow' is named twice");
+  EXPECT_EQ(error(joints, {}, {}), "rec: no sample");
+  EXPECT_EQ(error(joints, {0, 0}, {r, r}), "rec: sample 1: t = 0 s is not finite and after the previous sample's");
+  EXPECT_EQ(error(joints, {0}, {Eigen::Vector3d(0, 0, 0)}), "rec: sample 0: 3 values for 2 joints");
+  EXPECT_EQ(error(joints, {0}, {Eigen::Vector2d(std::nan(""), 0)}), "rec: sample 0: joint 'rightElbow' is not finite");
 }
 
 TEST(Page, CameraFrustumIsThePinholePyramid) {
@@ -374,6 +617,9 @@ TEST(Page, BadInputIsNamed) {
   scene.octomap_path = TempPath("nothere.bt");
   EXPECT_EQ(ErrorOf([&] { RenderReplayHtml(Model(), scene); }),
             "map file '" + TempPath("nothere.bt") + "' does not exist");
+  scene.octomap_path = ::testing::TempDir();  // a folder
+  EXPECT_EQ(ErrorOf([&] { RenderReplayHtml(Model(), scene); }),
+            "map file '" + ::testing::TempDir() + "' is a folder, not a file");
   WriteText(TempPath("garbage.bt"), "not a map");
   scene.octomap_path = TempPath("garbage.bt");
   EXPECT_EQ(ErrorOf([&] { RenderReplayHtml(Model(), scene); }),

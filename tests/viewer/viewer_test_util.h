@@ -74,6 +74,29 @@ inline std::string ReadText(const std::string& path) {
   return s.str();
 }
 
+/// A world robot's URDF: the model's (SHELLY_URDF) with its mesh paths made absolute and the
+/// right arm's first joint origin moved by `dx_m` along its parent's x (every arm link moves
+/// with it), written to `path`.
+inline std::string ShiftedArmUrdf(const std::string& path, double dx_m) {
+  std::string text = ReadText(SHELLY_URDF);
+  const std::string dir = std::string(SHELLY_URDF).substr(0, std::string(SHELLY_URDF).find_last_of('/') + 1);
+  for (std::size_t at = 0; (at = text.find("filename=\"", at)) != std::string::npos;) {
+    at += 10;
+    text.insert(at, dir);
+  }
+  const std::string joint = "<joint name=\"rightShoulder1\"";
+  const auto j = text.find(joint);
+  const auto o = text.find("<origin xyz=\"", j) + 13;
+  const auto space = text.find(' ', o);
+  const double x = std::stod(text.substr(o, space - o));
+  std::ostringstream nx;
+  nx.precision(17);
+  nx << x + dx_m;
+  text.replace(o, space - o, nx.str());
+  WriteText(path, text);
+  return path;
+}
+
 /// The JSON the page embeds (between its data script's tags), "<\/" read back as "</".
 inline nlohmann::json PageData(const std::string& page) {
   const std::string open = "<script id=\"data\" type=\"application/json\">";

@@ -120,7 +120,7 @@ try {
       return g;
     });
     var parts = 0;
-    D.parts.forEach(function (p) {
+    (r.parts || D.parts).forEach(function (p) {
       if (r.hide.indexOf(p.slot) >= 0) return;
       parts++;
       var material = r.ghost ? ghostMaterial : new THREE.MeshPhongMaterial({color: new THREE.Color(p.color[0], p.color[1], p.color[2]), shininess: 25});
@@ -138,7 +138,8 @@ try {
     });
   });
 
-  // World objects.
+  // World objects; those with a track move (their poses sampled like the robots').
+  var moving = [];
   D.objects.forEach(function (o) {
     var g;
     if (o.shape === 'box') g = new THREE.BoxBufferGeometry(o.size[0], o.size[1], o.size[2]);
@@ -150,34 +151,39 @@ try {
     m.matrixAutoUpdate = false;
     m.matrix.fromArray(o.X);
     scene.add(m);
+    if (o.poses) {
+      var P = new Float32Array(bytes(o.poses));
+      if (P.length !== nf * 7) throw new Error('object ' + o.name + ': ' + P.length + ' pose values, ' + nf * 7 + ' expected');
+      moving.push({mesh: m, poses: P});
+    }
   });
 
   // OctoMap: each occupied leaf a box of its size in its own colour, drawn as one mesh of the
   // faces that can be seen: a face against an occupied leaf of the same size is left out
   // (software GL in a headless browser is bound by the triangle count).
   var cellsDrawn = 0, facesDrawn = 0;
-  if (D.octomap) {
-    var cells = new Float32Array(bytes(D.octomap.cells)), rgb = new Uint8Array(bytes(D.octomap.rgb));
-    if (cells.length !== 4 * D.octomap.count || rgb.length !== 3 * D.octomap.count) throw new Error('octomap: cell data does not match its count');
-    var cellKey = function (x, y, z, size) {
-      return size.toFixed(6) + ' ' + Math.floor(x / size) + ' ' + Math.floor(y / size) + ' ' + Math.floor(z / size);
-    };
-    var occupied = {};
-    for (var c = 0; c < D.octomap.count; c++) occupied[cellKey(cells[4 * c], cells[4 * c + 1], cells[4 * c + 2], cells[4 * c + 3])] = true;
-    // The 6 faces: outward axis, sign, and the 4 corners (in units of the half size).
-    var faces = [[0, 1], [0, -1], [1, 1], [1, -1], [2, 1], [2, -1]].map(function (f) {
-      var a = f[0], u = (a + 1) % 3, v = (a + 2) % 3, corners = [];
-      [[-1, -1], [1, -1], [1, 1], [-1, 1]].forEach(function (uv) {
-        var p = [0, 0, 0];
-        p[a] = f[1]; p[u] = uv[0] * f[1]; p[v] = uv[1];
-        corners.push(p);
-      });
-      var n = [0, 0, 0];
-      n[a] = f[1];
-      return {axis: a, sign: f[1], corners: corners, normal: n};
+  // The 6 faces: outward axis, sign, and the 4 corners (in units of the half size).
+  var faces = [[0, 1], [0, -1], [1, 1], [1, -1], [2, 1], [2, -1]].map(function (f) {
+    var a = f[0], u = (a + 1) % 3, v = (a + 2) % 3, corners = [];
+    [[-1, -1], [1, -1], [1, 1], [-1, 1]].forEach(function (uv) {
+      var p = [0, 0, 0];
+      p[a] = f[1]; p[u] = uv[0] * f[1]; p[v] = uv[1];
+      corners.push(p);
     });
+    var n = [0, 0, 0];
+    n[a] = f[1];
+    return {axis: a, sign: f[1], corners: corners, normal: n};
+  });
+  var cellKey = function (x, y, z, size) {
+    return size.toFixed(6) + ' ' + Math.floor(x / size) + ' ' + Math.floor(y / size) + ' ' + Math.floor(z / size);
+  };
+  D.octomaps.forEach(function (M) {
+    var cells = new Float32Array(bytes(M.cells)), rgb = new Uint8Array(bytes(M.rgb));
+    if (cells.length !== 4 * M.count || rgb.length !== 3 * M.count) throw new Error('octomap ' + M.source + ': cell data does not match its count');
+    var occupied = {};
+    for (var c = 0; c < M.count; c++) occupied[cellKey(cells[4 * c], cells[4 * c + 1], cells[4 * c + 2], cells[4 * c + 3])] = true;
     var pos = [], nor = [], col = [], index = [];
-    for (c = 0; c < D.octomap.count; c++) {
+    for (c = 0; c < M.count; c++) {
       var x = cells[4 * c], y = cells[4 * c + 1], z = cells[4 * c + 2], size = cells[4 * c + 3], h = size / 2;
       var r = rgb[3 * c] / 255, g = rgb[3 * c + 1] / 255, b = rgb[3 * c + 2] / 255;
       faces.forEach(function (f) {
@@ -200,8 +206,11 @@ try {
     mapGeometry.setAttribute('normal', new THREE.Float32BufferAttribute(nor, 3));
     mapGeometry.setAttribute('color', new THREE.Float32BufferAttribute(col, 3));
     mapGeometry.setIndex(pos.length / 3 > 65535 ? new THREE.Uint32BufferAttribute(index, 1) : new THREE.Uint16BufferAttribute(index, 1));
-    scene.add(new THREE.Mesh(mapGeometry, new THREE.MeshLambertMaterial({vertexColors: THREE.VertexColors})));
-  }
+    var mapMesh = new THREE.Mesh(mapGeometry, new THREE.MeshLambertMaterial({vertexColors: THREE.VertexColors}));
+    mapMesh.matrixAutoUpdate = false;
+    mapMesh.matrix.fromArray(M.X);
+    scene.add(mapMesh);
+  });
 
   if (D.camera) {
     var lg = new THREE.BufferGeometry();
@@ -220,11 +229,11 @@ try {
   robots.forEach(function (r) {
     html += sw(r.ghost ? 'rgba(79,195,247,0.45)' : 'rgb(227,133,46)') + esc(r.name) + (r.ghost ? ' (ghost)' : '') + '<br>';
   });
-  D.objects.forEach(function (o) { html += sw(hex(o.rgba[0], o.rgba[1], o.rgba[2])) + esc(o.name) + ' (' + o.shape + ')<br>'; });
-  if (D.octomap) {
-    html += sw('linear-gradient(90deg,#3054cc,#1abfd9,#4dcc4d,#f2d933,#e64033)') + 'OctoMap ' + esc(D.octomap.source) + ': ' +
-      D.octomap.count + ' cells, ' + (D.octomap.resolution * 100).toFixed(1) + ' cm' + (D.octomap.colored ? ' (its colours)' : ' (by height)') + '<br>';
-  }
+  D.objects.forEach(function (o) { html += sw(hex(o.rgba[0], o.rgba[1], o.rgba[2])) + esc(o.name) + ' (' + o.shape + (o.poses ? ', moving' : '') + ')<br>'; });
+  D.octomaps.forEach(function (M) {
+    html += sw('linear-gradient(90deg,#3054cc,#1abfd9,#4dcc4d,#f2d933,#e64033)') + 'OctoMap ' + esc(M.source) + ': ' +
+      M.count + ' cells, ' + (M.resolution * 100).toFixed(1) + ' cm' + (M.colored ? ' (its colours)' : ' (by height)') + '<br>';
+  });
   if (D.camera) html += sw('#ffd54f') + 'camera ' + esc(D.camera.name) + (D.camera.link ? ' on ' + esc(D.camera.link) : '') + ' (frustum)<br>';
   if (D.frames.length) html += 'frames (x red, y green, z blue): ' + esc(D.frames.map(function (f) { return f.name; }).join(', ')) + '<br>';
   html += '<span style="color:#9aa">drag: orbit · right-drag: pan · wheel: zoom</span>';
@@ -267,6 +276,13 @@ try {
         r.groups[s].matrix.compose(p, q, one);
         r.groups[s].matrixWorldNeedsUpdate = true;
       }
+    });
+    moving.forEach(function (o) {
+      var P = o.poses, k = 7 * f;
+      p.set(P[k], P[k + 1], P[k + 2]);
+      q.set(P[k + 3], P[k + 4], P[k + 5], P[k + 6]);
+      o.mesh.matrix.compose(p, q, one);
+      o.mesh.matrixWorldNeedsUpdate = true;
     });
     slider.value = String(f);
     var here = D.events.filter(function (e) { return Math.abs(e.t - D.times[f]) < 0.5; }).map(function (e) { return e.name; });
@@ -341,6 +357,7 @@ try {
   status.dataset.cellFaces = String(facesDrawn);
   status.dataset.frames = String(nf);
   status.dataset.robots = String(robots.length);
+  status.dataset.moving = String(moving.length);
   status.dataset.renderer = String(renderer.getContext().getParameter(renderer.getContext().RENDERER));
   status.dataset.ready = '1';
   if (hash.fps !== undefined) {

@@ -1,4 +1,5 @@
 // Trajectory CSV: `t,<joint>,...` and one row of numbers per sample.
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -42,6 +43,7 @@ Trajectory ReadTrajectoryCsv(const std::string& path, const ik::RobotModel& mode
   if (::stat(path.c_str(), &st) != 0) {
     throw ViewerError("trajectory file '" + path + "' does not exist");
   }
+  if (S_ISDIR(st.st_mode)) throw ViewerError("trajectory file '" + path + "' is a folder, not a file");
   if (!S_ISREG(st.st_mode)) {
     throw ViewerError("trajectory file '" + path + "' is not a regular file");
   }
@@ -160,6 +162,60 @@ Trajectory ReadTrajectoryCsv(const std::string& path, const ik::RobotModel& mode
   if (!have_header) throw ViewerError("trajectory file '" + path + "' is empty (no header)");
   if (trajectory.t_s.empty()) {
     throw ViewerError("trajectory file '" + path + "' has a header and no sample");
+  }
+  return trajectory;
+}
+
+Trajectory TrajectoryFromSamples(const ik::RobotModel& model, const std::vector<std::string>& joints,
+                                 const std::vector<double>& t_s,
+                                 const std::vector<Eigen::VectorXd>& rows, const std::string& name,
+                                 const std::string& source) {
+  std::vector<int> index;
+  for (const std::string& joint_name : joints) {
+    int joint = -1;
+    for (int j = 0; j < model.num_joints(); ++j) {
+      if (model.joint(j).name == joint_name) joint = j;
+    }
+    if (joint < 0) {
+      throw ViewerError(source + ": unknown joint '" + joint_name + "' (not in " + model.source() + ")");
+    }
+    const int q_index = model.joint(joint).q_index;
+    if (q_index < 0) throw ViewerError(source + ": joint '" + joint_name + "' is fixed in " + model.source());
+    if (std::find(index.begin(), index.end(), q_index) != index.end()) {
+      throw ViewerError(source + ": joint '" + joint_name + "' is named twice");
+    }
+    index.push_back(q_index);
+  }
+  if (t_s.empty()) throw ViewerError(source + ": no sample");
+  if (rows.size() != t_s.size()) {
+    throw ViewerError(source + ": " + std::to_string(t_s.size()) + " times and " +
+                      std::to_string(rows.size()) + " rows");
+  }
+  Trajectory trajectory;
+  trajectory.name = name;
+  trajectory.source = source;
+  const Eigen::VectorXd home = model.home_configuration();
+  for (std::size_t i = 0; i < t_s.size(); ++i) {
+    const std::string at = source + ": sample " + std::to_string(i);
+    if (!std::isfinite(t_s[i]) || (i > 0 && !(t_s[i] > t_s[i - 1]))) {
+      std::ostringstream msg;
+      msg.precision(17);
+      msg << at << ": t = " << t_s[i] << " s is not finite and after the previous sample's";
+      throw ViewerError(msg.str());
+    }
+    if (rows[i].size() != static_cast<Eigen::Index>(index.size())) {
+      throw ViewerError(at + ": " + std::to_string(rows[i].size()) + " values for " +
+                        std::to_string(index.size()) + " joints");
+    }
+    Eigen::VectorXd q = home;
+    for (std::size_t k = 0; k < index.size(); ++k) {
+      if (!std::isfinite(rows[i][static_cast<Eigen::Index>(k)])) {
+        throw ViewerError(at + ": joint '" + joints[k] + "' is not finite");
+      }
+      q[index[k]] = rows[i][static_cast<Eigen::Index>(k)];
+    }
+    trajectory.t_s.push_back(t_s[i]);
+    trajectory.q.push_back(std::move(q));
   }
   return trajectory;
 }

@@ -3,6 +3,7 @@
 #include "shelly/viewer/viewer.h"
 
 #include <fcl/geometry/bvh/BVH_model.h>
+#include <fcl/geometry/octree/octree.h>
 #include <fcl/geometry/shape/box.h>
 #include <fcl/geometry/shape/cylinder.h>
 #include <fcl/geometry/shape/sphere.h>
@@ -59,13 +60,16 @@ std::string Base64(const std::vector<T>& v) {
   return Base64(v.data(), v.size() * sizeof(T));
 }
 
-bool IsRegularFile(const std::string& path) {
+// A file to read: "does not exist", or "is a folder, not a file", or not a regular file.
+void CheckInputFile(const std::string& path, const std::string& what) {
   struct stat st {};
-  return ::stat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode);
+  if (::stat(path.c_str(), &st) != 0) throw ViewerError(what + " '" + path + "' does not exist");
+  if (S_ISDIR(st.st_mode)) throw ViewerError(what + " '" + path + "' is a folder, not a file");
+  if (!S_ISREG(st.st_mode)) throw ViewerError(what + " '" + path + "' is not a regular file");
 }
 
 std::string ReadFile(const std::string& path, const std::string& what) {
-  if (!IsRegularFile(path)) throw ViewerError(what + " '" + path + "' does not exist");
+  CheckInputFile(path, what);
   std::ifstream in(path, std::ios::binary);
   std::ostringstream s;
   s << in.rdbuf();
@@ -194,66 +198,49 @@ Eigen::Vector3d Ramp(double a) {
           stops[i][2] * (1 - f) + stops[i + 1][2] * f};
 }
 
-json OctoMapJson(const std::string& path, HtmlReport* report) {
-  if (!IsRegularFile(path)) throw ViewerError("map file '" + path + "' does not exist");
-  std::unique_ptr<octomap::AbstractOcTree> tree;
-  const auto dot = path.find_last_of('.');
-  const std::string ext = dot == std::string::npos ? "" : path.substr(dot);
-  if (ext == ".bt") {
-    auto t = std::make_unique<octomap::OcTree>(0.1);
-    if (!t->readBinary(path)) throw ViewerError("map file '" + path + "' is not a binary OctoMap");
-    tree = std::move(t);
-  } else if (ext == ".ot") {
-    tree.reset(octomap::AbstractOcTree::read(path));
-    if (!tree) throw ViewerError("map file '" + path + "' is not an OctoMap (.ot) file");
-  } else {
-    throw ViewerError("map file '" + path + "': the name must end in .bt or .ot");
+// Checks the cells (finite, sizes > 0, colours one a cell) and writes them as the page's map.
+json CellsJson(const OctoMapCells& m, HtmlReport* report) {
+  const std::string what = "OctoMap '" + m.source + "'";
+  CheckPose(m.X_WM, what);
+  CheckPositive(m.resolution_m, what + " resolution");
+  if (!m.rgb.empty() && m.rgb.size() != m.cells.size()) {
+    throw ViewerError(what + ": " + std::to_string(m.rgb.size()) + " colours for " +
+                      std::to_string(m.cells.size()) + " cells");
   }
   std::vector<float> cells;
+  cells.reserve(4 * m.cells.size());
+  for (std::size_t i = 0; i < m.cells.size(); ++i) {
+    const Eigen::Vector4d& c = m.cells[i];
+    if (!c.allFinite() || !(c[3] > 0)) {
+      throw ViewerError(what + ": cell " + std::to_string(i) + " is not finite with a size > 0");
+    }
+    for (int k = 0; k < 4; ++k) cells.push_back(static_cast<float>(c[k]));
+  }
   std::vector<std::uint8_t> rgb;
-  bool colored = false;
-  auto collect = [&](auto* t) {
-    for (auto it = t->begin_leafs(), end = t->end_leafs(); it != end; ++it) {
-      if (!t->isNodeOccupied(*it)) continue;
-      cells.insert(cells.end(), {static_cast<float>(it.getX()), static_cast<float>(it.getY()),
-                                 static_cast<float>(it.getZ()), static_cast<float>(it.getSize())});
-      if constexpr (std::is_same_v<std::decay_t<decltype(*t)>, octomap::ColorOcTree>) {
-        const auto c = it->getColor();
-        rgb.insert(rgb.end(), {c.r, c.g, c.b});
-      }
+  rgb.reserve(3 * m.cells.size());
+  if (!m.rgb.empty()) {
+    for (const auto& c : m.rgb) rgb.insert(rgb.end(), c.begin(), c.end());
+  } else {  // by height, over the cells' own range
+    double lo = INFINITY, hi = -INFINITY;
+    for (const auto& c : m.cells) {
+      lo = std::min(lo, c[2]);
+      hi = std::max(hi, c[2]);
     }
-  };
-  double resolution = 0;
-  if (auto* color = dynamic_cast<octomap::ColorOcTree*>(tree.get())) {
-    colored = true;
-    resolution = color->getResolution();
-    collect(color);
-  } else if (auto* plain = dynamic_cast<octomap::OcTree*>(tree.get())) {
-    resolution = plain->getResolution();
-    collect(plain);
-  } else {
-    throw ViewerError("map file '" + path + "' holds a " + tree->getTreeType() +
-                      " (an OcTree or ColorOcTree is needed)");
-  }
-  const std::size_t n = cells.size() / 4;
-  if (!colored) {  // by height, over the cells' own range
-    float lo = INFINITY, hi = -INFINITY;
-    for (std::size_t i = 0; i < n; ++i) {
-      lo = std::min(lo, cells[4 * i + 2]);
-      hi = std::max(hi, cells[4 * i + 2]);
-    }
-    for (std::size_t i = 0; i < n; ++i) {
-      const Eigen::Vector3d c = Ramp(hi > lo ? (cells[4 * i + 2] - lo) / (hi - lo) : 0.5);
-      for (int k = 0; k < 3; ++k) rgb.push_back(static_cast<std::uint8_t>(std::lround(c[k] * 255)));
+    for (const auto& c : m.cells) {
+      const Eigen::Vector3d col = Ramp(hi > lo ? (c[2] - lo) / (hi - lo) : 0.5);
+      for (int k = 0; k < 3; ++k) rgb.push_back(static_cast<std::uint8_t>(std::lround(col[k] * 255)));
     }
   }
-  report->octomap_cells = static_cast<int>(n);
-  report->octomap_resolution_m = resolution;
-  report->octomap_colored = colored;
-  return json{{"source", path.substr(path.find_last_of('/') + 1)},
-              {"resolution", resolution},
-              {"colored", colored},
-              {"count", n},
+  report->octomap_cells += static_cast<int>(m.cells.size());
+  report->octomap_resolution_m = report->octomap_resolution_m > 0
+                                     ? std::min(report->octomap_resolution_m, m.resolution_m)
+                                     : m.resolution_m;
+  report->octomap_colored = report->octomap_colored || !m.rgb.empty();
+  return json{{"source", m.source},
+              {"resolution", m.resolution_m},
+              {"colored", !m.rgb.empty()},
+              {"count", m.cells.size()},
+              {"X", Matrix(m.X_WM)},
               {"cells", Base64(cells)},
               {"rgb", Base64(rgb)}};
 }
@@ -287,6 +274,45 @@ json FrustumJson(const CameraView& c, int slot) {
   seg(top_mid, top_mid + Eigen::Vector3d(0, -0.15 * c.range_m, 0));
   return json{{"name", c.name}, {"lines", lines}, {"X", Matrix(c.X_WC)}, {"slot", slot},
               {"link", c.link}};
+}
+
+// The track's pose at each of `times` (x y z qx qy qz qw, floats). @throws ViewerError for a
+// track whose times are not finite and increasing or whose poses are not proper.
+std::vector<float> TrackPoses(const ObjectTrack& track, const std::vector<double>& times) {
+  const std::string what = "track of '" + track.object + "'";
+  if (track.t_s.empty() || track.t_s.size() != track.X_WO.size()) {
+    throw ViewerError(what + ": " + std::to_string(track.t_s.size()) + " times and " +
+                      std::to_string(track.X_WO.size()) + " poses");
+  }
+  for (std::size_t i = 0; i < track.t_s.size(); ++i) {
+    if (!std::isfinite(track.t_s[i]) || (i > 0 && !(track.t_s[i] > track.t_s[i - 1]))) {
+      throw ViewerError(what + ": sample " + std::to_string(i) + ": times must be finite and increasing");
+    }
+    CheckPose(track.X_WO[i], what + " sample " + std::to_string(i));
+  }
+  std::vector<float> poses;
+  poses.reserve(7 * times.size());
+  for (double t : times) {
+    Eigen::Vector3d p;
+    Eigen::Quaterniond r;
+    if (t <= track.t_s.front() || t >= track.t_s.back()) {
+      const Eigen::Isometry3d& X = t <= track.t_s.front() ? track.X_WO.front() : track.X_WO.back();
+      p = X.translation();
+      r = Eigen::Quaterniond(X.linear());
+    } else {
+      const auto it = std::upper_bound(track.t_s.begin(), track.t_s.end(), t);
+      const std::size_t i = static_cast<std::size_t>(it - track.t_s.begin());
+      const double a = (t - track.t_s[i - 1]) / (track.t_s[i] - track.t_s[i - 1]);
+      p = (1 - a) * track.X_WO[i - 1].translation() + a * track.X_WO[i].translation();
+      r = Eigen::Quaterniond(track.X_WO[i - 1].linear())
+              .slerp(a, Eigen::Quaterniond(track.X_WO[i].linear()));
+    }
+    poses.insert(poses.end(), {static_cast<float>(p.x()), static_cast<float>(p.y()),
+                               static_cast<float>(p.z()), static_cast<float>(r.x()),
+                               static_cast<float>(r.y()), static_cast<float>(r.z()),
+                               static_cast<float>(r.w())});
+  }
+  return poses;
 }
 
 json ObjectJson(const SceneObject& o, MeshTable* meshes) {
@@ -336,6 +362,75 @@ json ObjectJson(const SceneObject& o, MeshTable* meshes) {
 }
 
 }  // namespace
+
+OctoMapCells OctoMapCellsOf(const octomap::AbstractOcTree& tree, const std::string& source) {
+  OctoMapCells m;
+  m.source = source;
+  auto collect = [&](const auto& t, bool colored) {
+    m.resolution_m = t.getResolution();
+    for (auto it = t.begin_leafs(), end = t.end_leafs(); it != end; ++it) {
+      if (!t.isNodeOccupied(*it)) continue;
+      m.cells.emplace_back(it.getX(), it.getY(), it.getZ(), it.getSize());
+      if constexpr (std::is_same_v<std::decay_t<decltype(t)>, octomap::ColorOcTree>) {
+        if (colored) {
+          const auto c = it->getColor();
+          m.rgb.push_back({c.r, c.g, c.b});
+        }
+      }
+    }
+  };
+  if (const auto* color = dynamic_cast<const octomap::ColorOcTree*>(&tree)) {
+    collect(*color, true);
+  } else if (const auto* plain = dynamic_cast<const octomap::OcTree*>(&tree)) {
+    collect(*plain, false);
+  } else {
+    throw ViewerError("OctoMap '" + source + "' holds a " + tree.getTreeType() +
+                      " (an OcTree or ColorOcTree is needed)");
+  }
+  return m;
+}
+
+OctoMapCells ReadOctoMapCells(const std::string& path) {
+  CheckInputFile(path, "map file");
+  const std::string name = path.substr(path.find_last_of('/') + 1);
+  const auto dot = path.find_last_of('.');
+  const std::string ext = dot == std::string::npos ? "" : path.substr(dot);
+  if (ext == ".bt") {
+    octomap::OcTree t(0.1);
+    if (!t.readBinary(path)) throw ViewerError("map file '" + path + "' is not a binary OctoMap");
+    return OctoMapCellsOf(t, name);
+  }
+  if (ext == ".ot") {
+    std::unique_ptr<octomap::AbstractOcTree> tree(octomap::AbstractOcTree::read(path));
+    if (!tree) throw ViewerError("map file '" + path + "' is not an OctoMap (.ot) file");
+    try {
+      return OctoMapCellsOf(*tree, name);
+    } catch (const ViewerError&) {
+      throw ViewerError("map file '" + path + "' holds a " + tree->getTreeType() +
+                        " (an OcTree or ColorOcTree is needed)");
+    }
+  }
+  throw ViewerError("map file '" + path + "': the name must end in .bt or .ot");
+}
+
+std::vector<OctoMapCells> OctoMapsFromWorld(const collision::World& world) {
+  std::vector<OctoMapCells> out;
+  for (const collision::WorldObject& w : world.objects()) {
+    const auto* tree = dynamic_cast<const fcl::OcTree<double>*>(&w.geometry->geometry());
+    if (tree == nullptr) continue;
+    OctoMapCells m;
+    m.source = w.name;
+    m.X_WM = w.X_PO;  // OctoMaps cannot be attached: X_PO is X_WO
+    for (const std::array<double, 6>& b : tree->toBoxes()) {  // x, y, z, size, p, threshold
+      m.cells.emplace_back(b[0], b[1], b[2], b[3]);
+    }
+    // FCL does not hand the tree out; its root box is 2^16 leaves of the resolution wide
+    // (octomap's trees are 16 levels deep).
+    m.resolution_m = tree->getRootBV().width() / 65536.0;
+    out.push_back(std::move(m));
+  }
+  return out;
+}
 
 std::vector<SceneObject> ObjectsFromWorld(const collision::World& world,
                                           const ik::RobotModel& model,
@@ -410,20 +505,48 @@ std::string RenderReplayHtml(const ik::RobotModel& robot, const ReplayScene& sce
     }
     return slot_of[link];
   };
-  MeshTable meshes;
-  json parts = json::array();
-  for (int l : robot.topological_links()) {
-    const ik::Link& link = robot.link(l);
-    const auto& refs = link.visual_meshes.empty() ? link.collision_meshes : link.visual_meshes;
-    for (const ik::MeshRef& m : refs) {
-      const int id = meshes.AddFile(m.path, m.scale);
-      const Eigen::Vector3d c = PartColour(link.name);
-      parts.push_back({{"slot", slot(l)}, {"mesh", id}, {"X", Matrix(m.X_LG)},
-                       {"color", {c.x(), c.y(), c.z()}}, {"link", link.name}});
+  // The world robot's own model has the same links by name: world_index_of[l] is the world
+  // model's index of the robot's link l.
+  const ik::RobotModel& world_model = scene.world_robot != nullptr ? *scene.world_robot : robot;
+  const bool own_world_model = scene.world_robot != nullptr && scene.world_robot != &robot;
+  std::vector<int> world_index_of(robot.num_links());
+  for (int l = 0; l < robot.num_links(); ++l) world_index_of[l] = l;
+  if (own_world_model) {
+    for (int l = 0; l < robot.num_links(); ++l) {
+      if (!world_model.has_link(robot.link(l).name)) {
+        throw ViewerError("the world robot has no link '" + robot.link(l).name +
+                          "' (the model's links and the world robot's must be the same)");
+      }
+      world_index_of[l] = world_model.link_index(robot.link(l).name);
+    }
+    for (int l = 0; l < world_model.num_links(); ++l) {
+      if (!robot.has_link(world_model.link(l).name)) {
+        throw ViewerError("the model has no link '" + world_model.link(l).name +
+                          "' of the world robot (the two must have the same links)");
+      }
     }
   }
+  MeshTable meshes;
+  // The link meshes of a model, each on the slot of the robot's link of the same name.
+  auto parts_of = [&](const ik::RobotModel& m) {
+    json parts = json::array();
+    for (int wl : m.topological_links()) {
+      const ik::Link& link = m.link(wl);
+      const int l = robot.link_index(link.name);
+      const auto& refs = link.visual_meshes.empty() ? link.collision_meshes : link.visual_meshes;
+      for (const ik::MeshRef& ref : refs) {
+        const int id = meshes.AddFile(ref.path, ref.scale);
+        const Eigen::Vector3d c = PartColour(link.name);
+        parts.push_back({{"slot", slot(l)}, {"mesh", id}, {"X", Matrix(ref.X_LG)},
+                         {"color", {c.x(), c.y(), c.z()}}, {"link", link.name}});
+      }
+    }
+    return parts;
+  };
+  const json parts = parts_of(robot);
+  const json world_parts = own_world_model ? parts_of(world_model) : json();
   report.meshes = static_cast<int>(meshes.list.size());
-  report.robot_parts = static_cast<int>(parts.size());
+  report.robot_parts = static_cast<int>((own_world_model ? world_parts : parts).size());
   json frames = json::array();
   for (const std::string& name : scene.frames) {
     if (!robot.has_link(name)) {
@@ -440,7 +563,10 @@ std::string RenderReplayHtml(const ik::RobotModel& robot, const ReplayScene& sce
 
   // The clock: both trajectories' span, sampled at the rate, plus the last instant.
   std::vector<const Trajectory*> trajectories;
-  if (scene.world) CheckTrajectory(*scene.world, robot, "world");
+  if (scene.world) CheckTrajectory(*scene.world, world_model, "world");
+  if (own_world_model && !scene.world) {
+    throw ViewerError("a world robot's model is given without its trajectory");
+  }
   if (scene.model) CheckTrajectory(*scene.model, robot, "model");
   double t0 = 0, t1 = 0;
   bool any = false;
@@ -475,13 +601,14 @@ std::string RenderReplayHtml(const ik::RobotModel& robot, const ReplayScene& sce
 
   json robots = json::array();
   std::vector<Eigen::Isometry3d> X_WL;
-  auto poses_of = [&](const Trajectory* tr) {
+  auto poses_of = [&](const Trajectory* tr, const ik::RobotModel& m, bool by_name) {
     std::vector<float> poses;
     poses.reserve(times.size() * slots.size() * 7);
     for (double t : times) {
-      const Eigen::VectorXd q = tr ? Interpolate(*tr, t) : robot.home_configuration();
-      robot.ForwardKinematicsAllLinks(q, &X_WL);
-      for (int l : slots) {
+      const Eigen::VectorXd q = tr ? Interpolate(*tr, t) : m.home_configuration();
+      m.ForwardKinematicsAllLinks(q, &X_WL);
+      for (int rl : slots) {
+        const int l = by_name ? world_index_of[rl] : rl;
         const Eigen::Vector3d p = X_WL[l].translation();
         const Eigen::Quaterniond r(X_WL[l].linear());
         poses.insert(poses.end(), {static_cast<float>(p.x()), static_cast<float>(p.y()),
@@ -495,14 +622,16 @@ std::string RenderReplayHtml(const ik::RobotModel& robot, const ReplayScene& sce
   std::vector<float> world_poses;
   if (scene.world || !scene.model) {
     const Trajectory* tr = scene.world ? &*scene.world : nullptr;
-    world_poses = poses_of(tr);
-    robots.push_back({{"name", tr ? (tr->name.empty() ? "world robot" : tr->name) : "robot at home"},
-                      {"ghost", false},
-                      {"poses", Base64(world_poses)},
-                      {"hide", json::array()}});
+    world_poses = poses_of(tr, world_model, own_world_model);
+    json r{{"name", tr ? (tr->name.empty() ? "world robot" : tr->name) : "robot at home"},
+           {"ghost", false},
+           {"poses", Base64(world_poses)},
+           {"hide", json::array()}};
+    if (own_world_model) r["parts"] = world_parts;
+    robots.push_back(std::move(r));
   }
   if (scene.model) {
-    const std::vector<float> model_poses = poses_of(&*scene.model);
+    const std::vector<float> model_poses = poses_of(&*scene.model, robot, false);
     // Beside a world robot, the ghost shows only the links whose pose differs from it in some
     // frame (the body the two share would only tint the solid robot).
     json hide = json::array();
@@ -530,10 +659,24 @@ std::string RenderReplayHtml(const ik::RobotModel& robot, const ReplayScene& sce
 
   json objects = json::array();
   for (const SceneObject& o : scene.objects) objects.push_back(ObjectJson(o, &meshes));
+  std::vector<bool> tracked(scene.objects.size(), false);
+  for (const ObjectTrack& track : scene.tracks) {
+    std::size_t i = 0;
+    while (i < scene.objects.size() && scene.objects[i].name != track.object) ++i;
+    if (i == scene.objects.size()) {
+      throw ViewerError("track of '" + track.object + "': no object of that name");
+    }
+    if (tracked[i]) throw ViewerError("object '" + track.object + "' has two tracks");
+    tracked[i] = true;
+    objects[i]["poses"] = Base64(TrackPoses(track, times));
+  }
   data["objects"] = objects;
   data["meshes"] = meshes.list;
   data["robot_meshes"] = report.meshes;
-  if (!scene.octomap_path.empty()) data["octomap"] = OctoMapJson(scene.octomap_path, &report);
+  json maps = json::array();
+  for (const OctoMapCells& m : scene.octomaps) maps.push_back(CellsJson(m, &report));
+  if (!scene.octomap_path.empty()) maps.push_back(CellsJson(ReadOctoMapCells(scene.octomap_path), &report));
+  data["octomaps"] = maps;
   if (scene.camera) {
     int camera_slot = -1;
     if (!scene.camera->link.empty()) {
@@ -579,6 +722,28 @@ std::string RenderReplayHtml(const ik::RobotModel& robot, const ReplayScene& sce
   report.bytes = page.size();
   if (report_out != nullptr) *report_out = report;
   return page;
+}
+
+HtmlReport WriteRunReplayHtml(const std::string& path, const ik::RobotModel& model_robot,
+                              const ik::RobotModel& world_robot, const RunReplay& record,
+                              const HtmlOptions& options) {
+  ReplayScene scene;
+  scene.title = record.title;
+  scene.objects = record.objects;
+  scene.tracks = record.tracks;
+  scene.octomap_path = record.octomap_path;
+  scene.octomaps = record.octomaps;
+  scene.camera = record.camera;
+  scene.events = record.events;
+  scene.world = record.world;
+  if (scene.world->name.empty()) scene.world->name = "world robot (true q)";
+  scene.model = record.model;
+  if (scene.model->name.empty()) scene.model->name = "controller's model (encoders)";
+  scene.world_robot = &world_robot;
+  for (const char* frame : {"grabPositionHandR", "grasp_frame", "hand_tag"}) {
+    if (model_robot.has_link(frame)) scene.frames.push_back(frame);
+  }
+  return WriteReplayHtml(path, model_robot, scene, options);
 }
 
 HtmlReport WriteReplayHtml(const std::string& path, const ik::RobotModel& robot,
