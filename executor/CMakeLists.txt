@@ -25,3 +25,4 @@ target_link_libraries(shelly PRIVATE shelly_ik shelly_ik_bench shelly_collision 
                                      opencv_core opencv_imgcodecs)
 target_include_directories(shelly SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 shelly_warnings(shelly)
+target_sources(shelly PRIVATE src/run_replay.cpp)  # shelly run --html: the run record as a replay
