@@ -26,3 +26,10 @@ shelly_add_test(executor_test SOURCES simulated_shelly_test.cpp execute_test.cpp
 # The grasp-a-cup command files (label executor).
 shelly_add_test(task_file_test SOURCES task_file_test.cpp LIBS shelly_executor LABEL executor)
 target_compile_definitions(task_file_test PRIVATE SHELLY_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+
+# The simulated world: scene, head motors, the head camera rendering the world robot.
+shelly_add_test(sim_world_test SOURCES sim_world_test.cpp LIBS shelly_executor LABEL executor)
+
+# Grasp candidates for a mug handle (label executor).
+shelly_add_test(grasp_candidates_test SOURCES grasp_candidates_test.cpp
+                LIBS shelly_executor LABEL executor)
