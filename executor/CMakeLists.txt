@@ -35,4 +35,4 @@ target_include_directories(shelly_executor SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS
 target_link_libraries(shelly_executor PRIVATE shelly_planning_plot ${OCTOMAP_LIBRARIES}
                                               opencv_core opencv_imgproc opencv_imgcodecs)
 target_sources(shelly PRIVATE src/cmd_run.cpp)
-target_sources(shelly PRIVATE src/run_replay.cpp)  # shelly run --html: the run record as a replay
+target_sources(shelly PRIVATE src/run_replay.cpp src/run_replay_cli.cpp)  # shelly run --html: the run record as a replay

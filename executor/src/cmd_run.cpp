@@ -8,6 +8,7 @@
 #include <memory>
 
 #include "commands.h"
+#include "run_replay.h"
 #include "shelly/executor/grasp_task.h"
 #include "shelly/executor/task_file.h"
 
@@ -16,6 +17,7 @@ namespace {
 
 struct RunFlags {
   std::string file, report, out = "run_out", urdf;
+  std::string html;  ///< the run's replay page (shelly view's); empty: none
   std::string time_limit = "2", corrections = "5";
   bool json = false;
 };
@@ -78,6 +80,7 @@ int RunTaskFile(const RunFlags& f) {
   o.plan_time_limit_s = ParseDuration(f.time_limit, "--time-limit", 60);
   o.max_corrections = static_cast<int>(ParseInteger(f.corrections, "--corrections", 0, 100));
   if (!f.report.empty()) CheckWritableFile(f.report, "--report");
+  if (!f.html.empty()) CheckWritableFile(f.html, "--html");
   if (!f.out.empty()) {
     std::error_code ec;
     std::filesystem::create_directories(f.out, ec);
@@ -89,6 +92,9 @@ int RunTaskFile(const RunFlags& f) {
   const bool tty = isatty(2) != 0;
   if (tty) o.progress = [](const std::string& line) { std::fprintf(stderr, "%s\n", line.c_str()); };
   const executor::TaskResult r = executor::RunTask(spec, o);
+  viewer::HtmlReport page;
+  const bool html = !f.html.empty() && !r.record.t_s.empty();  // no motion recorded: no page
+  if (html) page = WriteRunHtml(f.html, spec, r.record, spec.model_urdf.empty() ? o.default_urdf : spec.model_urdf);
 
   nlohmann::json j;
   j["task"] = f.file;
@@ -114,7 +120,9 @@ int RunTaskFile(const RunFlags& f) {
                 {"scene_png", r.scene_png},
                 {"map_bt", r.map_bt},
                 {"trajectory_csv", r.trajectory_csv},
-                {"world_trajectory_csv", r.world_trajectory_csv}};
+                {"world_trajectory_csv", r.world_trajectory_csv},
+                {"html", html ? nlohmann::json(f.html) : nlohmann::json(nullptr)}};
+  if (html) j["html"] = {{"bytes", page.bytes}, {"frames", page.frames}, {"octomap_cells", page.octomap_cells}};
   if (!f.report.empty()) WriteTextFile(f.report, j.dump(2) + "\n");
   if (f.json) {
     PrintJson(j);
@@ -138,6 +146,12 @@ int RunTaskFile(const RunFlags& f) {
     if (!f.out.empty())
       std::printf("wrote %s/{camera.png, scene.png, map.bt, trajectory.csv, world_trajectory.csv}\n",
                   f.out.c_str());
+    if (html) {
+      std::printf("replay: %s (%.2f MB, %d frames at 30 Hz, %d OctoMap cells)\n", f.html.c_str(),
+                  static_cast<double>(page.bytes) / 1e6, page.frames, page.octomap_cells);
+    } else if (!f.html.empty()) {
+      std::printf("replay: not written (the run recorded no motion)\n");
+    }
   }
   return r.success ? kExitOk : kExitFailure;
 }
@@ -156,6 +170,10 @@ void AddRunCommands(CLI::App* app, Commands* commands) {
                 "(default run_out; '' writes none)");
   c->add_option("--time-limit", f->time_limit, "planning time limit per plan, s (0, 60]");
   c->add_option("--corrections", f->corrections, "visual-servo corrections at most (0..100)");
+  c->add_option("--html", f->html,
+                "a self-contained replay page of the run: the world robot solid at its true q, the "
+                "controller's model as a ghost, the scene, the map, events (shelly view's)")
+      ->type_name("FILE");
   AddUrdfFlag(c, &f->urdf);
   c->add_flag("--json", f->json, "print the report as one JSON object");
   commands->push_back({c, [f] { return RunTaskFile(*f); }});

@@ -28,4 +28,10 @@ ik::RobotModel WorldRobotOf(const executor::TaskSpec& spec, const std::string& m
 viewer::RunReplay RunReplayOf(const executor::TaskSpec& spec, const executor::RunRecord& record,
                               const ik::RobotModel& model, const ik::RobotModel& world);
 
+/// `shelly run --html FILE` (run_replay_cli.cpp): the task's model (`model_urdf`) and world
+/// robot, the record's replay written to `path`. @throws InputError "--html: ..." for a record
+/// that does not fit the models or a page that cannot be written.
+viewer::HtmlReport WriteRunHtml(const std::string& path, const executor::TaskSpec& spec,
+                                const executor::RunRecord& record, const std::string& model_urdf);
+
 }  // namespace shelly::cli

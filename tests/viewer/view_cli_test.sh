@@ -62,6 +62,32 @@ fi
 check 2 "--world-urdf needs --trajectory" view --world-urdf "$WORLD_URDF" --out "$tmp/c.html"
 check 3 "$tmp/none.urdf" view --trajectory "$tmp/ok.csv" --world-urdf "$tmp/none.urdf" --out "$tmp/c.html"
 
+# shelly run --html: the default task's replay (exit 0 or 1: the run's own success); the page
+# holds two robots (the world robot from its own meshes), the run's events on its clock and the
+# mug, within 5 MB; or the run recorded no motion and says so.
+TASK="$(cd "$(dirname "$0")/../../executor/tasks" && pwd)/grasp_mug.task"
+out=$("$SHELLY" run "$TASK" --out "$tmp/run_out" --html "$tmp/run.html" 2>&1); rc=$?
+if [ "$rc" -gt 1 ]; then
+  fail "shelly run --html -> rc $rc:"; echo "$out"
+elif grep -qE "replay: $tmp/run.html \([0-9.]+ MB, [0-9]+ frames at 30 Hz, [0-9]+ OctoMap cells\)" <<<"$out"; then
+  if python3 - "$tmp/run.html" <<'PY'
+import json, re, sys
+page = open(sys.argv[1]).read()
+d = json.loads(re.search(r'<script id="data" type="application/json">(.*?)</script>', page, re.S).group(1))
+assert [r["ghost"] for r in d["robots"]] == [False, True], d["robots"]
+assert "parts" in d["robots"][0]  # the world robot's own meshes
+assert d["events"] and all(d["times"][0] <= e["t"] <= d["times"][-1] for e in d["events"]), d["events"]
+assert any(o["name"] == "cup" for o in d["objects"]), [o["name"] for o in d["objects"]]
+assert len(page) <= 5e6, len(page)
+PY
+  then echo "ok: shelly run --html -> $rc, page checked"; else fail "run's page: $out"; fi
+elif grep -q "replay: not written (the run recorded no motion)" <<<"$out"; then
+  echo "ok: shelly run --html -> $rc (no motion recorded)"
+else
+  fail "shelly run --html -> rc $rc, no replay line:"; echo "$out"
+fi
+check 3 "--html: cannot write '$tmp/none/r.html'" run "$TASK" --out "" --html "$tmp/none/r.html"
+
 # Bad input: exit 3 naming file:line:column.
 sed 's/rightElbow/rightElbo/' "$tmp/ok.csv" >"$tmp/unknown.csv"
 # shelly plan --html: the planned path's replay, and its trajectory CSV read back by view.
