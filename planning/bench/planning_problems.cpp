@@ -2,6 +2,7 @@
 
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -88,6 +89,18 @@ std::vector<std::string> Split(const std::string& line) {
 
 }  // namespace
 
+double VoxelBoxCells(const BoxSpec& box, double resolution) {
+  // VoxelizeBoxes's cells: the centres (k + 0.5) * resolution strictly inside the box.
+  const Eigen::Vector3d lo = box.center - 0.5 * box.size, hi = box.center + 0.5 * box.size;
+  double cells = 1.0;
+  for (int a = 0; a < 3; ++a) {
+    const double k0 = std::floor(lo[a] / resolution - 0.5 + 1e-9) + 1;
+    const double k1 = std::ceil(hi[a] / resolution - 0.5 - 1e-9) - 1;
+    cells *= std::max(0.0, k1 - k0 + 1);
+  }
+  return cells;
+}
+
 const SceneSpec& ProblemSet::scene(const std::string& name) const {
   for (const auto& s : scenes) {
     if (s.name == name) return s;
@@ -160,6 +173,16 @@ ProblemSet ParseProblemSet(const std::string& text, const std::string& source, i
         b.center = p.Vec3(o + 3, "centre");
         if (voxel) {
           if (scene->octree_resolution <= 0) p.Fail("'voxel_box' before 'octree RESOLUTION'");
+          const double cells = VoxelBoxCells(b, scene->octree_resolution);
+          scene->voxel_cells += cells;
+          if (scene->voxel_cells > kMaxVoxelCells) {
+            std::ostringstream s;
+            s << "scene '" << scene->name << "': its voxel_box lines make " << scene->voxel_cells
+              << " cells of " << scene->octree_resolution << " m (this box " << cells
+              << "), more than the limit of " << kMaxVoxelCells
+              << " (a coarser 'octree RESOLUTION' or smaller boxes)";
+            p.Fail(s.str());
+          }
           scene->voxel_boxes.push_back(b);
         } else {
           scene->boxes.push_back(b);

@@ -9,7 +9,9 @@
 //   box NAME SX SY SZ X Y Z               an axis-aligned box (full sizes, centre)
 //   cylinder NAME RADIUS LENGTH X Y Z     a vertical cylinder (centre)
 //   octree RESOLUTION                     the scene's voxel_box lines form one OctoMap
-//   voxel_box SX SY SZ X Y Z              a box voxelised (cell centres inside) into the OctoMap
+//   voxel_box SX SY SZ X Y Z              a box voxelised (cell centres inside) into the OctoMap;
+//                                         a scene's voxel_box lines may make at most
+//                                         kMaxVoxelCells cells (counted before any is built)
 //   problem NAME SCENE                    begins a problem in a scene defined above
 //   start home                            the URDF's home configuration
 //   start q Q1 ... Qn                     a configuration (the chain's joint order)
@@ -60,7 +62,14 @@ struct SceneSpec {
   std::vector<CylinderSpec> cylinders;
   double octree_resolution = 0.0;       ///< 0: no OctoMap
   std::vector<BoxSpec> voxel_boxes;
+  double voxel_cells = 0.0;             ///< sum of VoxelBoxCells over voxel_boxes
 };
+
+/// The most cells a scene's voxel_box lines may make: a line that takes the scene's total above
+/// it is refused naming file:line (2 m boxes at 1 mm would be 8e9 cells and take minutes).
+constexpr double kMaxVoxelCells = 1e6;
+/// The cells BuildWorld's voxelisation makes of `box` (cell centres strictly inside it).
+double VoxelBoxCells(const BoxSpec& box, double resolution);
 
 struct StateSpec {
   enum class Kind { kNone, kHome, kConfiguration, kPose } kind = Kind::kNone;

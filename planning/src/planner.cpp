@@ -328,10 +328,17 @@ std::string Validate(const ik::KinematicChain& chain, const Eigen::VectorXd& q_s
     return "time_limit_s must be finite and > 0";
   }
   if (!(o.max_step_m > 0) || !std::isfinite(o.max_step_m)) return "max_step_m must be finite and > 0";
+  if (!(o.validate_step_m > 0) || !(o.validate_step_m <= o.max_step_m)) {
+    return "validate_step_m must be > 0 and <= max_step_m";
+  }
+  if (!(o.simplify_time_s >= 0) || !std::isfinite(o.simplify_time_s)) {
+    return "simplify_time_s must be finite and >= 0";
+  }
   if (o.goal_samples < 1) return "goal_samples must be >= 1";
   if (o.goal_attempts < 1) return "goal_attempts must be >= 1";
   if (o.ik_iterations < 1) return "ik_iterations must be >= 1";
   if (o.smoothing_passes < 0) return "smoothing_passes must be >= 0";
+  if (o.simplify_rounds < 1) return "simplify_rounds must be >= 1";
   if (!(o.escape_max_m >= 0) || !std::isfinite(o.escape_max_m)) {
     return "escape_max_m must be finite and >= 0";
   }
@@ -390,20 +397,32 @@ class GoalSampler {
     ik.random_seed = options.seed;
     solver_.set_options(ik);
     seed_.resize(q_start.size());
+    if (goal.type == GoalType::kPoseFreeYaw) {
+      const Eigen::Vector3d p0 = goal.X_RT.translation() - goal.axis_point_R;
+      const Eigen::Vector3d s = checker.chain().first_joint_origin_R() - goal.axis_point_R;
+      double yaw = 0.0;
+      if (p0.head<2>().norm() > 1e-9 && s.head<2>().norm() > 1e-9) {
+        yaw = std::remainder(std::atan2(s.y(), s.x()) - std::atan2(p0.y(), p0.x()), 2 * kPi);
+      }
+      const double range = goal.yaw_max_rad - goal.yaw_min_rad;
+      yaw = std::min(std::max(yaw, goal.yaw_min_rad), goal.yaw_max_rad);
+      u0_ = range > 0 ? (yaw - goal.yaw_min_rad) / range : 0.0;
+      u0_ = std::fmod(u0_ + 0.125 * rng_.Uniform01() + 1.0, 1.0);
+    }
   }
 
-  /// One IK solve; true and `*q` if it gave a valid goal state.
+  /// One IK solve; true and `*q` if it gave a valid goal state. Solve k (from 0) is seeded
+  /// with the start when k is even, with a seeded uniform configuration when k is odd; a free
+  /// yaw goal's solve k asks for the yaw YawOfSolve(k).
   bool SampleOnce(Eigen::VectorXd* q) {
     const ik::KinematicChain& chain = checker_.chain();
-    if (tried_ == 0) {
+    if (tried_ % 2 == 0) {
       seed_ = q_start_;
     } else {
       rng_.FillWithin(chain.lower_limits(), chain.upper_limits(), &seed_);
     }
     Eigen::Isometry3d X_RT = goal_.X_RT;
-    if (goal_.type == GoalType::kPoseFreeYaw) {
-      X_RT = FreeYawTarget(goal_, rng_.Uniform(goal_.yaw_min_rad, goal_.yaw_max_rad));
-    }
+    if (goal_.type == GoalType::kPoseFreeYaw) X_RT = FreeYawTarget(goal_, YawOfSolve(tried_));
     ++tried_;
     ik::IkOptions o = solver_.options();
     o.random_seed = rng_.Next();
@@ -427,6 +446,16 @@ class GoalSampler {
     return true;
   }
 
+  /// The yaw of solve k: a golden-ratio sequence over [yaw_min, yaw_max] (every stretch of the
+  /// range gets solves, evenly, the more the more solves) starting near the yaw that turns the
+  /// target's position closest to the chain's first joint (the shoulder: the pose most likely
+  /// reachable), moved by a seeded offset of up to 1/8 of the range (runs differ by seed).
+  double YawOfSolve(int k) const {
+    const double range = goal_.yaw_max_rad - goal_.yaw_min_rad;
+    const double u = std::fmod(u0_ + 0.6180339887498949 * k, 1.0);
+    return goal_.yaw_min_rad + range * u;
+  }
+
   int tried() const { return tried_; }
   int valid() const { return valid_; }
   std::string Summary() const {
@@ -445,6 +474,7 @@ class GoalSampler {
   ik::SplitMix64 rng_;
   ik::LmIkSolver solver_;
   Eigen::VectorXd seed_;
+  double u0_ = 0.0;  // the yaw sequence's start, a fraction of the range
   int tried_ = 0, valid_ = 0, unconverged_ = 0, outside_limits_ = 0, colliding_ = 0;
   ik::IkStatus last_ik_status_ = ik::IkStatus::kConverged;
 };
@@ -596,6 +626,7 @@ PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
     }
     result.goal_samples_tried = sampler->tried();
     result.goal_samples_valid = static_cast<int>(kept.size());
+    result.goal_time_s = Seconds(t0, Clock::now());
     if (kept.empty()) {
       const bool out_of_time = sampler->tried() < options.goal_attempts;
       return finish(out_of_time ? PlanStatus::kTimeout : PlanStatus::kNoValidGoal,
@@ -649,27 +680,85 @@ PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
   auto* path = pdef->getSolutionPath()->as<og::PathGeometric>();
   result.raw_states = static_cast<int>(path->getStateCount());
   if (options.simplify) {
+    // OMPL's own loop (what SimpleSetup::simplifySolution runs): vertex reduction and
+    // shortcuts repeated until a round no longer shortens the path, close vertices collapsed,
+    // then B-spline smoothing; every motion through this module's validator. Cut at the budget.
     og::PathSimplifier simplifier(si);
-    simplifier.reduceVertices(*path);
-    simplifier.shortcutPath(*path);
-    if (options.smoothing_passes > 0) simplifier.smoothBSpline(*path, options.smoothing_passes);
-  }
-  if (lazy) lazy.reset();
-  if (result.escape_m > 0) result.path.push_back(q_start);
-  for (std::size_t i = 0; i < path->getStateCount(); ++i) {
-    result.path.emplace_back(AsVector(path->getState(i), n));
-  }
-  // Every final segment at the motion resolution (the escape segment excepted: it starts in
-  // collision by definition).
-  const std::size_t first = result.escape_m > 0 ? 1 : 0;
-  for (std::size_t i = first + 1; i < result.path.size(); ++i) {
-    const auto m = checker.CheckMotion(result.path[i - 1], result.path[i], options.max_step_m, &impl_->ctx);
-    if (!m.valid) {
-      result.path.clear();
-      return finish(PlanStatus::kInternalError,
-                    "post-processed segment " + std::to_string(i) + " failed its re-check");
+    const auto t_end = t_planned + std::chrono::duration_cast<Clock::duration>(
+                                       std::chrono::duration<double>(options.simplify_time_s));
+    double length = path->length();
+    for (int round = 0; round < options.simplify_rounds && Clock::now() < t_end; ++round) {
+      bool changed = simplifier.reduceVertices(*path);
+      changed = simplifier.shortcutPath(*path) || changed;
+      const double l = path->length();
+      const bool gained = l < length * (1.0 - 1e-3);
+      length = l;
+      if (!changed || !gained) break;
+    }
+    if (options.smoothing_passes > 0 && Clock::now() < t_end) {
+      simplifier.smoothBSpline(*path, options.smoothing_passes, length / 100.0);
     }
   }
+  if (lazy) lazy.reset();
+  std::vector<Eigen::VectorXd> states;
+  for (std::size_t i = 0; i < path->getStateCount(); ++i) states.emplace_back(AsVector(path->getState(i), n));
+  pdef.reset();
+  planner.reset();
+  // Every final segment at validate_step_m (the states DenseCheck visits). One that collides
+  // between two of the planner's checks is planned again between its end states at
+  // validate_step_m and the new path replaces it.
+  for (std::size_t i = 1; i < states.size(); ++i) {
+    const auto m = checker.CheckMotion(states[i - 1], states[i], options.validate_step_m, &impl_->ctx);
+    if (m.valid) continue;
+    ++result.repaired_segments;
+    const double left = options.time_limit_s - Seconds(t0, Clock::now());
+    std::ostringstream why_repair;
+    why_repair << "segment " << i << " collides at t = " << m.t_first_collision << " between checks "
+               << options.max_step_m << " m apart (" << checker.body_name(m.collision.first.body_a, impl_->ctx)
+               << " / " << checker.body_name(m.collision.first.body_b, impl_->ctx) << ")";
+    if (options.max_step_m <= options.validate_step_m) {
+      return finish(PlanStatus::kInternalError, "post-processed " + why_repair.str() + " failed its re-check");
+    }
+    // A contact between two checks is usually grazing: first a via state, the colliding state
+    // moved by a seeded random joint step of displacement bound 5 mm .. 5 cm, free, with both
+    // new segments free at validate_step_m.
+    {
+      const Eigen::VectorXd& a = states[i - 1];
+      const Eigen::VectorXd& b = states[i];
+      const Eigen::VectorXd q_hit = a + m.t_first_collision * (b - a);
+      ik::SplitMix64 rng(options.seed ^ (0x7e9a1aULL + i));
+      Eigen::VectorXd dq(n), c(n);
+      bool fixed = false;
+      for (int attempt = 0; attempt < 60 && !fixed; ++attempt) {
+        for (int j = 0; j < n; ++j) dq[j] = rng.Uniform(-1.0, 1.0);
+        const double want = 0.005 * std::pow(10.0, (attempt % 20) / 19.0);  // 5 mm .. 5 cm
+        c = q_hit + dq * (want / checker.DisplacementBound(q_hit, q_hit + dq, &impl_->ctx));
+        if (!internal::WithinLimits(chain, c) || checker.Check(c, &impl_->ctx).in_collision) continue;
+        fixed = checker.CheckMotion(a, c, options.validate_step_m, &impl_->ctx).valid &&
+                checker.CheckMotion(c, b, options.validate_step_m, &impl_->ctx).valid;
+      }
+      if (fixed) {
+        states.insert(states.begin() + static_cast<std::ptrdiff_t>(i), c);
+        ++i;  // a -> c and c -> b passed
+        continue;
+      }
+    }
+    PlanOptions fine = options;
+    fine.max_step_m = options.validate_step_m;
+    fine.time_limit_s = std::max(left, 1e-3);
+    fine.escape_max_m = 0.0;
+    const PlanResult sub = Plan(states[i - 1], Goal::Configuration(states[i]), fine);
+    if (sub.status != PlanStatus::kSolved) {
+      return finish(sub.status == PlanStatus::kTimeout ? PlanStatus::kTimeout : PlanStatus::kInternalError,
+                    why_repair.str() + "; its re-plan at " + std::to_string(options.validate_step_m) +
+                        " m: " + ToString(sub.status) + " " + sub.message);
+    }
+    states.erase(states.begin() + static_cast<std::ptrdiff_t>(i));
+    states.insert(states.begin() + static_cast<std::ptrdiff_t>(i), sub.path.begin() + 1, sub.path.end());
+    i += sub.path.size() - 2;  // the sub-path's segments passed the same check
+  }
+  if (result.escape_m > 0) result.path.push_back(q_start);
+  for (auto& q : states) result.path.push_back(std::move(q));
   result.simplify_time_s = Seconds(t_planned, Clock::now());
   result.joint_path_length_rad = JointPathLength(result.path);
   result.hand_path_length_m = HandPathLength(chain, result.path);

@@ -96,6 +96,47 @@ TEST_F(PlannerTest, PathsOfTheProblemSetAreFreeAtOneMillimetre) {
   }
 }
 
+// cup9_side, seed 8, before validation at 1 mm: the smoothed path's first segment (home -> q1)
+// passed every check 1 cm apart and grazed the table (rightWrist2_link, 20 um deep at t = 0.798)
+// between two of them: the bench's dense re-check at 1 mm found it.
+Eigen::VectorXd Cup9GrazingState() {
+  Eigen::VectorXd q(7);
+  q << -0.24290674273837529, -0.71256313240967839, -0.3737721861633212, 0.33483121888901302,
+      0.073666133057975147, 0.14807951673485092, 0.058457364786121561;
+  return q;
+}
+
+TEST_F(PlannerTest, ASegmentFreeAtOneCentimetreCanCollideBetweenTheChecks) {
+  auto scene = MakeScene("cup9");
+  auto ctx = scene->checker->MakeContext();
+  const Eigen::VectorXd home = scene->checker->chain().home();
+  const Eigen::VectorXd q1 = Cup9GrazingState();
+  EXPECT_TRUE(scene->checker->CheckMotion(home, q1, 0.01, &ctx).valid);
+  EXPECT_EQ(DenseCheck(*scene->checker, {home, q1}, 0.001), 1);
+  const collision::MotionResult m = scene->checker->CheckMotion(home, q1, 0.001, &ctx);
+  ASSERT_FALSE(m.valid);
+  EXPECT_NEAR(m.t_first_collision, 0.798, 0.002);
+}
+
+TEST_F(PlannerTest, AFinalSegmentThatGrazesBetweenChecksIsRepairedNotReturned) {
+  // The grazing segment as the whole problem: the shortcuts bring the path back to it, the
+  // validation at 1 mm finds the contact, and the repair goes around it.
+  auto scene = MakeScene("cup9");
+  const Eigen::VectorXd home = scene->checker->chain().home();
+  const Goal goal = Goal::Configuration(Cup9GrazingState());
+  Planner planner(*scene->checker);
+  int repaired = 0;
+  for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+    PlanOptions o;
+    o.seed = seed;
+    o.time_limit_s = 5.0;
+    const PlanResult r = planner.Plan(home, goal, o);
+    ExpectValidPath(*scene->checker, planner, home, goal, r, "seed " + std::to_string(seed));
+    repaired += r.repaired_segments;
+  }
+  EXPECT_GE(repaired, 1);
+}
+
 TEST_F(PlannerTest, EveryPlannerByNameSolvesAndItsPathIsFree) {
   const ProblemSpec& p = Problem("cup1_side");
   auto scene = MakeScene(p.scene);
@@ -264,6 +305,16 @@ TEST_F(PlannerTest, BadInputIsInvalidInputNamingTheField) {
   r = planner.Plan(home, Goal::Pose(bad), PlanOptions{});
   EXPECT_EQ(r.status, PlanStatus::kInvalidInput);
   EXPECT_NE(r.message.find("rotation"), std::string::npos);
+  o = PlanOptions{};
+  o.validate_step_m = 0.02;  // coarser than max_step_m
+  r = planner.Plan(home, Goal::Configuration(home), o);
+  EXPECT_EQ(r.status, PlanStatus::kInvalidInput);
+  EXPECT_NE(r.message.find("validate_step_m"), std::string::npos);
+  o = PlanOptions{};
+  o.simplify_rounds = 0;
+  r = planner.Plan(home, Goal::Configuration(home), o);
+  EXPECT_EQ(r.status, PlanStatus::kInvalidInput);
+  EXPECT_NE(r.message.find("simplify_rounds"), std::string::npos);
   Eigen::VectorXd outside = home;
   outside[6] = 3.0;
   r = planner.Plan(outside, Goal::Configuration(home), PlanOptions{});

@@ -6,6 +6,9 @@
 #include <string>
 
 #include "planning_problems.h"
+#include <octomap/OcTree.h>
+
+#include "tabletop_scene.h"
 
 namespace shelly::planning::bench {
 namespace {
@@ -62,6 +65,31 @@ TEST(PlanningProblems, ErrorsNameFileLineAndField) {
               "p.txt:4: field 'yaw max': 0.4 is outside [0.5, 3.14159]");
   EXPECT_THROW(ReadProblemSet("/nonexistent/problems.txt", 7), ProblemError);
   EXPECT_THROW(ReadProblemSet("/tmp", 7), ProblemError);
+}
+
+TEST(PlanningProblems, VoxelCountIsLimitedBeforeAnyCellIsBuilt) {
+  // A new user's scene: 2 m of boxes at 1 mm (8e9 cells) is refused at its line, at once.
+  ExpectError("scene big\noctree 0.001\nvoxel_box 2 2 2 0.5 0 1\n",
+              "p.txt:3: scene 'big': its voxel_box lines make 8e+09 cells of 0.001 m");
+  ExpectError("scene big\noctree 0.001\nvoxel_box 2 2 2 0.5 0 1\n", "more than the limit of 1e+06");
+  // The limit is over the scene: two boxes of 600 000 cells each, the second line is named.
+  ExpectError("scene s\noctree 0.01\nvoxel_box 1 1 0.6 0 0 0\nvoxel_box 1 1 0.6 3 0 0\n",
+              "p.txt:4: scene 's': its voxel_box lines make 1.2e+06 cells of 0.01 m (this box 600000)");
+  // At the limit it parses (1e6 cells, counted, not built).
+  const ProblemSet ok = ParseProblemSet(
+      "scene s\noctree 0.01\nvoxel_box 1 1 1 0 0 0\nproblem p s\nstart home\ngoal q 0 0 0 0.1 0 0 0\n",
+      "p.txt", 7);
+  EXPECT_DOUBLE_EQ(ok.scene("s").voxel_cells, 1e6);
+  // The count is the voxelisation's: cross-checked against the OctoMap's leaves for boxes
+  // on and off the cell grid.
+  for (const BoxSpec& b : {BoxSpec{"v", {0.10, 0.06, 0.03}, {0.0, 0.0, 0.015}},
+                           BoxSpec{"v", {0.073, 0.041, 0.129}, {0.3217, -0.113, 0.8}},
+                           BoxSpec{"v", {0.005, 0.2, 0.2}, {0.0, 0.0, 0.0}}}) {
+    const double res = 0.01;
+    const auto tree = collision::bench::VoxelizeBoxes({{b.size, b.center}}, res);
+    EXPECT_EQ(VoxelBoxCells(b, res), static_cast<double>(tree->getNumLeafNodes()))
+        << b.size.transpose() << " at " << b.center.transpose();
+  }
 }
 
 TEST(PlanningProblems, ParsesEveryKind) {

@@ -8,9 +8,13 @@
 // extent instead, which bounds no distance in the workspace).
 //
 // Goals are joint configurations, tip poses (POSE6D IK targets) or tip poses with a free yaw
-// about a vertical axis (a side grasp around a cylinder). Pose goals are sampled with the LM-IK
-// from seeded random seeds (the start configuration first); solutions outside the limits or in
-// collision are rejected and counted. Two sampling modes:
+// about a vertical axis (a side grasp around a cylinder). Pose goals are sampled with the LM-IK,
+// each solve `ik_iterations` at most (its own seeded restarts included), seeded alternately from
+// the start configuration (solves 0, 2, 4, ...) and from seeded uniform configurations; a free
+// yaw goal's solves walk its yaw range in a golden-ratio sequence that starts near the yaw
+// bringing the target closest to the chain's first joint (the shoulder), with a seeded offset
+// (GoalSampler::YawOfSolve). Solutions outside the limits or in collision are rejected and
+// counted. Two sampling modes:
 //  - kPresampled (default, deterministic): up to `goal_attempts` IK solves before planning,
 //    keeping up to `goal_samples` valid distinct solutions; the planner samples only these.
 //  - kLazy: OMPL's GoalLazySamples keeps solving IK in a thread while the planner runs (more
@@ -18,10 +22,20 @@
 // A fixed seed, kPresampled and one thread give the same path (tested), as long as the planner
 // finishes before its time limit (a planner cut by the clock stops at a time-dependent point).
 //
-// Post-processing (PlanOptions::simplify): OMPL's PathSimplifier (vertex reduction, shortcuts,
-// B-spline smoothing) through this module's motion validator, then every final segment is
-// re-checked with CheckMotion at max_step_m; a failure there is reported
-// (PlanStatus::kInternalError), never hidden.
+// Post-processing (PlanOptions::simplify): OMPL's PathSimplifier through this module's motion
+// validator: rounds of vertex reduction + shortcuts until a round shortens the joint-space
+// length by less than 0.1 % (at most simplify_rounds, within simplify_time_s), then
+// smoothing_passes of B-spline smoothing.
+//
+// Validation: every final segment is re-checked with CheckMotion at validate_step_m (1 mm by
+// default: the states DenseCheck at 1 mm visits, so a returned path passes it by construction).
+// The planner's checks are max_step_m apart, so a contact between two of them (a graze) can
+// show up here. Such a segment a -> b is repaired, never returned as is: first by a via state
+// (the colliding state moved by a seeded random step of 5 mm .. 5 cm, both new segments free at
+// validate_step_m; 60 tries), else by planning a -> b again at max_step_m = validate_step_m
+// within the time left; PlanResult::repaired_segments counts them. A repair that finds no path
+// in the time left is kTimeout (kInternalError if it fails otherwise), the message naming the
+// segment, t and the colliding pair.
 //
 // Seeding: OMPL's random generators are seeded from one global generator (ompl::RNG::setSeed),
 // read whenever a planner, sampler or simplifier is created. Plan() re-seeds it with
@@ -81,13 +95,17 @@ struct PlanOptions {
   PlannerType planner = PlannerType::kRRTConnect;
   double time_limit_s = 1.0;  ///< > 0: planning (goal sampling included), not post-processing
   std::uint64_t seed = 1;     ///< OMPL's generator (lower 32 bits, 0 -> 1) and the IK's seeds
-  double max_step_m = 0.01;   ///< > 0: motion resolution (see the top of the file)
-  bool simplify = true;       ///< shortcuts + smoothing, then re-validation
-  int smoothing_passes = 1;   ///< >= 0: B-spline smoothing passes after the shortcuts
+  double max_step_m = 0.01;   ///< > 0: the planner's motion resolution (see the top of the file)
+  /// (0, max_step_m]: the resolution every final segment is re-checked at (see the top).
+  double validate_step_m = 0.001;
+  bool simplify = true;       ///< OMPL's simplification loop (see the top), then re-validation
+  double simplify_time_s = 0.1;  ///< >= 0: the simplification's budget (not the planner's)
+  int simplify_rounds = 10;   ///< >= 1: shortcut rounds at most (see the top of the file)
+  int smoothing_passes = 3;   ///< >= 0: B-spline smoothing passes after the shortcut rounds
   GoalSampling goal_sampling = GoalSampling::kPresampled;
-  int goal_samples = 2;     ///< >= 1: valid IK solutions to keep (kPresampled)
-  int goal_attempts = 40;   ///< >= 1: IK solves at most (kPresampled; kLazy: before giving up)
-  int ik_iterations = 500;  ///< >= 1: iteration budget of one IK solve (no clock: deterministic)
+  int goal_samples = 1;     ///< >= 1: valid IK solutions to keep (kPresampled)
+  int goal_attempts = 100;  ///< >= 1: IK solves at most (kPresampled; kLazy: before giving up)
+  int ik_iterations = 150;  ///< >= 1: iteration budget of one IK solve (no clock: deterministic)
   /// >= 0. A start state in collision is kStartInCollision unless this is > 0: then up to 200
   /// seeded random configurations within this displacement bound of the start (no point of any
   /// body moves farther) are tried, and the first free one becomes the path's second state
@@ -112,9 +130,11 @@ struct PlanResult {
   /// Start first, then the path's states; the last satisfies the goal. Empty unless solved.
   std::vector<Eigen::VectorXd> path;
   int raw_states = 0;           ///< states of the planner's path before post-processing
+  int repaired_segments = 0;    ///< final segments that failed at validate_step_m and were re-planned
   int goal_samples_tried = 0;   ///< IK solves run
   int goal_samples_valid = 0;   ///< converged, within limits, free (and kept)
   double escape_m = 0.0;        ///< displacement bound of the escape move, 0 if none
+  double goal_time_s = 0.0;     ///< checks and goal sampling before the planner starts
   double planning_time_s = 0.0; ///< goal sampling + planner
   double simplify_time_s = 0.0; ///< post-processing incl. re-validation
   double total_time_s = 0.0;
