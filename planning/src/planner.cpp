@@ -711,6 +711,13 @@ PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
     const auto m = checker.CheckMotion(states[i - 1], states[i], options.validate_step_m, &impl_->ctx);
     if (m.valid) continue;
     ++result.repaired_segments;
+    if (i + 1 < states.size() && checker.Check(states[i], &impl_->ctx).in_collision) {
+      // The state itself collides: a midpoint B-spline smoothing added and kept although it
+      // found it colliding. Dropped; the segment across it is checked next.
+      states.erase(states.begin() + static_cast<std::ptrdiff_t>(i));
+      --i;
+      continue;
+    }
     const double left = options.time_limit_s - Seconds(t0, Clock::now());
     std::ostringstream why_repair;
     why_repair << "segment " << i << " collides at t = " << m.t_first_collision << " between checks "

@@ -137,6 +137,21 @@ TEST_F(PlannerTest, AFinalSegmentThatGrazesBetweenChecksIsRepairedNotReturned) {
   EXPECT_GE(repaired, 1);
 }
 
+TEST_F(PlannerTest, ASmoothingMidpointInCollisionIsDroppedNotReturned) {
+  // cup7_side, seed 2 (found by the benchmark): B-spline smoothing kept a midpoint it found
+  // colliding (rightWrist2_link / the table); validation drops it and checks across it.
+  const ProblemSpec& p = Problem("cup7_side");
+  auto scene = MakeScene(p.scene);
+  const Eigen::VectorXd start = bench::ResolveStart(*set_, p, *scene->checker);
+  Planner planner(*scene->checker);
+  PlanOptions o;
+  o.seed = 2;
+  o.time_limit_s = 5.0;
+  const PlanResult r = planner.Plan(start, p.goal, o);
+  ExpectValidPath(*scene->checker, planner, start, p.goal, r, "cup7_side seed 2");
+  EXPECT_GE(r.repaired_segments, 1);
+}
+
 TEST_F(PlannerTest, EveryPlannerByNameSolvesAndItsPathIsFree) {
   const ProblemSpec& p = Problem("cup1_side");
   auto scene = MakeScene(p.scene);

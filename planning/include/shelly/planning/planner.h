@@ -30,7 +30,11 @@
 // Validation: every final segment is re-checked with CheckMotion at validate_step_m (1 mm by
 // default: the states DenseCheck at 1 mm visits, so a returned path passes it by construction).
 // The planner's checks are max_step_m apart, so a contact between two of them (a graze) can
-// show up here. Such a segment a -> b is repaired, never returned as is: first by a via state
+// show up here; and B-spline smoothing subdivides checked segments and keeps a new midpoint
+// where it finds it colliding (the midpoint is not one of the states checked 1 cm apart). A
+// colliding state (never the start or the goal) is dropped and the segment across it checked
+// instead. A colliding segment a -> b is
+// repaired, never returned as is: first by a via state
 // (the colliding state moved by a seeded random step of 5 mm .. 5 cm, both new segments free at
 // validate_step_m; 60 tries), else by planning a -> b again at max_step_m = validate_step_m
 // within the time left; PlanResult::repaired_segments counts them. A repair that finds no path
@@ -130,7 +134,7 @@ struct PlanResult {
   /// Start first, then the path's states; the last satisfies the goal. Empty unless solved.
   std::vector<Eigen::VectorXd> path;
   int raw_states = 0;           ///< states of the planner's path before post-processing
-  int repaired_segments = 0;    ///< final segments that failed at validate_step_m and were re-planned
+  int repaired_segments = 0;    ///< final segments that failed at validate_step_m (see the top)
   int goal_samples_tried = 0;   ///< IK solves run
   int goal_samples_valid = 0;   ///< converged, within limits, free (and kept)
   double escape_m = 0.0;        ///< displacement bound of the escape move, 0 if none
