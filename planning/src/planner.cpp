@@ -328,8 +328,8 @@ std::string Validate(const ik::KinematicChain& chain, const Eigen::VectorXd& q_s
     return "time_limit_s must be finite and > 0";
   }
   if (!(o.max_step_m > 0) || !std::isfinite(o.max_step_m)) return "max_step_m must be finite and > 0";
-  if (!(o.validate_step_m > 0) || !(o.validate_step_m <= o.max_step_m)) {
-    return "validate_step_m must be > 0 and <= max_step_m";
+  if (!(o.validate_step_m > 0) || !std::isfinite(o.validate_step_m)) {
+    return "validate_step_m must be finite and > 0";
   }
   if (!(o.simplify_time_s >= 0) || !std::isfinite(o.simplify_time_s)) {
     return "simplify_time_s must be finite and >= 0";
@@ -707,8 +707,9 @@ PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
   // Every final segment at validate_step_m (the states DenseCheck visits). One that collides
   // between two of the planner's checks is planned again between its end states at
   // validate_step_m and the new path replaces it.
+  const double validate_step_m = std::min(options.validate_step_m, options.max_step_m);
   for (std::size_t i = 1; i < states.size(); ++i) {
-    const auto m = checker.CheckMotion(states[i - 1], states[i], options.validate_step_m, &impl_->ctx);
+    const auto m = checker.CheckMotion(states[i - 1], states[i], validate_step_m, &impl_->ctx);
     if (m.valid) continue;
     ++result.repaired_segments;
     if (i + 1 < states.size() && checker.Check(states[i], &impl_->ctx).in_collision) {
@@ -723,7 +724,7 @@ PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
     why_repair << "segment " << i << " collides at t = " << m.t_first_collision << " between checks "
                << options.max_step_m << " m apart (" << checker.body_name(m.collision.first.body_a, impl_->ctx)
                << " / " << checker.body_name(m.collision.first.body_b, impl_->ctx) << ")";
-    if (options.max_step_m <= options.validate_step_m) {
+    if (options.max_step_m <= validate_step_m) {
       return finish(PlanStatus::kInternalError, "post-processed " + why_repair.str() + " failed its re-check");
     }
     // A contact between two checks is usually grazing: first a via state, the colliding state
@@ -741,8 +742,8 @@ PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
         const double want = 0.005 * std::pow(10.0, (attempt % 20) / 19.0);  // 5 mm .. 5 cm
         c = q_hit + dq * (want / checker.DisplacementBound(q_hit, q_hit + dq, &impl_->ctx));
         if (!internal::WithinLimits(chain, c) || checker.Check(c, &impl_->ctx).in_collision) continue;
-        fixed = checker.CheckMotion(a, c, options.validate_step_m, &impl_->ctx).valid &&
-                checker.CheckMotion(c, b, options.validate_step_m, &impl_->ctx).valid;
+        fixed = checker.CheckMotion(a, c, validate_step_m, &impl_->ctx).valid &&
+                checker.CheckMotion(c, b, validate_step_m, &impl_->ctx).valid;
       }
       if (fixed) {
         states.insert(states.begin() + static_cast<std::ptrdiff_t>(i), c);
@@ -751,13 +752,13 @@ PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
       }
     }
     PlanOptions fine = options;
-    fine.max_step_m = options.validate_step_m;
+    fine.max_step_m = validate_step_m;
     fine.time_limit_s = std::max(left, 1e-3);
     fine.escape_max_m = 0.0;
     const PlanResult sub = Plan(states[i - 1], Goal::Configuration(states[i]), fine);
     if (sub.status != PlanStatus::kSolved) {
       return finish(sub.status == PlanStatus::kTimeout ? PlanStatus::kTimeout : PlanStatus::kInternalError,
-                    why_repair.str() + "; its re-plan at " + std::to_string(options.validate_step_m) +
+                    why_repair.str() + "; its re-plan at " + std::to_string(validate_step_m) +
                         " m: " + ToString(sub.status) + " " + sub.message);
     }
     states.erase(states.begin() + static_cast<std::ptrdiff_t>(i));

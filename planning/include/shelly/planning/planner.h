@@ -28,7 +28,8 @@
 // smoothing_passes of B-spline smoothing.
 //
 // Validation: every final segment is re-checked with CheckMotion at validate_step_m (1 mm by
-// default: the states DenseCheck at 1 mm visits, so a returned path passes it by construction).
+// default: the states DenseCheck at 1 mm visits, so a returned path passes it by construction;
+// a max_step_m finer than that is the resolution of the re-check too).
 // The planner's checks are max_step_m apart, so a contact between two of them (a graze) can
 // show up here; and B-spline smoothing subdivides checked segments and keeps a new midpoint
 // where it finds it colliding (the midpoint is not one of the states checked 1 cm apart). A
@@ -100,7 +101,7 @@ struct PlanOptions {
   double time_limit_s = 1.0;  ///< > 0: planning (goal sampling included), not post-processing
   std::uint64_t seed = 1;     ///< OMPL's generator (lower 32 bits, 0 -> 1) and the IK's seeds
   double max_step_m = 0.01;   ///< > 0: the planner's motion resolution (see the top of the file)
-  /// (0, max_step_m]: the resolution every final segment is re-checked at (see the top).
+  /// > 0: every final segment is re-checked at min(validate_step_m, max_step_m) (see the top).
   double validate_step_m = 0.001;
   bool simplify = true;       ///< OMPL's simplification loop (see the top), then re-validation
   double simplify_time_s = 0.1;  ///< >= 0: the simplification's budget (not the planner's)
