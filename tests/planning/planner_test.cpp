@@ -96,6 +96,21 @@ TEST_F(PlannerTest, PathsOfTheProblemSetAreFreeAtOneMillimetre) {
   }
 }
 
+TEST_F(PlannerTest, ASmoothingMidpointInCollisionIsDroppedNotReturned) {
+  // cup7_side, seed 2 (found by the benchmark): B-spline smoothing kept a midpoint it found
+  // colliding (rightWrist2_link / the table); validation drops it and checks across it.
+  const ProblemSpec& p = Problem("cup7_side");
+  auto scene = MakeScene(p.scene);
+  const Eigen::VectorXd start = bench::ResolveStart(*set_, p, *scene->checker);
+  Planner planner(*scene->checker);
+  PlanOptions o;
+  o.seed = 2;
+  o.time_limit_s = 5.0;
+  const PlanResult r = planner.Plan(start, p.goal, o);
+  ExpectValidPath(*scene->checker, planner, start, p.goal, r, "cup7_side seed 2");
+  EXPECT_GE(r.repaired_segments, 1);
+}
+
 TEST_F(PlannerTest, EveryPlannerByNameSolvesAndItsPathIsFree) {
   const ProblemSpec& p = Problem("cup1_side");
   auto scene = MakeScene(p.scene);
@@ -104,6 +119,7 @@ TEST_F(PlannerTest, EveryPlannerByNameSolvesAndItsPathIsFree) {
   for (const PlannerType type : AllPlanners()) {
     PlanOptions o;
     o.planner = type;
+    o.goal_samples = 2;  // as `shelly plan` asks (the default keeps 1: RRT* in 0.3 s needs 2 here)
     // The asymptotically optimal planners use all of it; the others stop at a solution.
     o.time_limit_s = (type == PlannerType::kKPIECE1 || type == PlannerType::kBKPIECE1) ? 5.0 : 0.3;
     const PlanResult r = planner.Plan(start, p.goal, o);
@@ -264,6 +280,21 @@ TEST_F(PlannerTest, BadInputIsInvalidInputNamingTheField) {
   r = planner.Plan(home, Goal::Pose(bad), PlanOptions{});
   EXPECT_EQ(r.status, PlanStatus::kInvalidInput);
   EXPECT_NE(r.message.find("rotation"), std::string::npos);
+  o = PlanOptions{};
+  o.validate_step_m = 0.0;
+  r = planner.Plan(home, Goal::Configuration(home), o);
+  EXPECT_EQ(r.status, PlanStatus::kInvalidInput);
+  EXPECT_NE(r.message.find("validate_step_m"), std::string::npos);
+  o.validate_step_m = 0.02;  // coarser than max_step_m: the re-check is at max_step_m
+  Eigen::VectorXd goal_q = home;
+  goal_q[0] -= 0.3;
+  r = planner.Plan(home, Goal::Configuration(goal_q), o);
+  EXPECT_EQ(r.status, PlanStatus::kSolved) << r.message;
+  o = PlanOptions{};
+  o.simplify_rounds = 0;
+  r = planner.Plan(home, Goal::Configuration(home), o);
+  EXPECT_EQ(r.status, PlanStatus::kInvalidInput);
+  EXPECT_NE(r.message.find("simplify_rounds"), std::string::npos);
   Eigen::VectorXd outside = home;
   outside[6] = 3.0;
   r = planner.Plan(outside, Goal::Configuration(home), PlanOptions{});
