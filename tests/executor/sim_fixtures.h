@@ -11,6 +11,7 @@
 
 #include "shelly/executor/sim_world.h"
 #include "shelly/ik/kinematic_chain.h"
+#include "shelly/ik/lm_ik.h"
 #include "shelly/ik/random.h"
 #include "shelly/perception/fiducials.h"
 #include "shelly/perception/simulated_camera.h"
@@ -69,12 +70,12 @@ inline Eigen::Vector2d AimHead(const ik::RobotModel& model, const Eigen::Vector3
 }
 
 // A configuration of `model` whose hand tag the head camera sees whole (the head aimed at it):
-// random arm configurations (seeded, 10 % of each joint's range clear of its limits) with the tag 0.4-0.9 m in front of the camera, kept when
+// seeded side-grasp-like poses of grasp_frame (+y up, +z horizontal) solved by IK (2 % of each
+// joint's range clear of its limits) with the tag 0.4-0.9 m in front of the camera, kept when
 // the hand above the table, the tag's centre and the plate's corners render as the plate
 // (the table drawn too), seen at <= 60 deg, and the detector finds the tag in the render;
 // the head aimed at it within 0.75 rad (its limits are 1 rad: a world robot's tag may be off).
 inline Eigen::VectorXd TagInView(const ik::RobotModel& model, std::uint64_t seed) {
-  const ik::KinematicChain arm(model, "base_link", "hand_tag");
   const ik::KinematicChain head(model, "base_link", "rgbd_optical_frame");
   ik::SplitMix64 rng(seed);
   const perception::RobotRenderModel robot = perception::RobotRenderModel::Load(model);
@@ -88,24 +89,56 @@ inline Eigen::VectorXd TagInView(const ik::RobotModel& model, std::uint64_t seed
     table_X.push_back(b.X_WO);
   }
   std::vector<Eigen::Isometry3d> X;
+  // Rejections, by criterion (reported when none is found).
+  int n_ik = 0, n_low = 0, n_head = 0, n_pose = 0, n_label = 0, n_detect = 0;
+  // Side-grasp-like poses: grasp_frame +y up (world +z), +z horizontal at a random heading,
+  // over the table in front of the robot, solved by IK. There the plate (on the back of the
+  // hand, facing grasp_frame +y) faces up to the head camera. Uniformly random arm
+  // configurations found none in 2000 with h-hand's plate (40 mm up the hand): 1692 needed the
+  // head beyond 0.75 rad, 42 had the hand low, the other 266 showed the tag too far or oblique.
+  const ik::KinematicChain grasp(model, "base_link", "grasp_frame");
+  ik::IkOptions iko;
+  iko.tolerance_m = 1e-5;
+  iko.tolerance_rad = 1e-5;
+  iko.max_time_s = 0;  // deterministic
+  iko.max_iterations = 2000;
+  ik::LmIkSolver solver(grasp, iko);
   for (int attempt = 0; attempt < 2000; ++attempt) {
-    Eigen::VectorXd q = model.home_configuration();
-    for (int j = 0; j < arm.num_joints(); ++j) {  // 10 % of each range clear of its limits
-      const double lo = arm.lower_limits()[j], span = arm.upper_limits()[j] - lo;
-      q[arm.model_q_indices()[j]] = rng.Uniform(lo + 0.1 * span, lo + 0.9 * span);
+    const double yaw = rng.Uniform(-M_PI, M_PI);
+    const Eigen::Vector3d z_G(std::cos(yaw), std::sin(yaw), 0), y_G(0, 0, 1);
+    Eigen::Isometry3d X_WG = Eigen::Isometry3d::Identity();
+    X_WG.linear() << y_G.cross(z_G), y_G, z_G;
+    X_WG.translation() = Eigen::Vector3d(rng.Uniform(0.25, 0.60), rng.Uniform(-0.50, 0.05),
+                                         kTableTopM + rng.Uniform(0.08, 0.45));
+    Eigen::VectorXd q0(grasp.num_joints());
+    for (int j = 0; j < grasp.num_joints(); ++j) {
+      const double lo = grasp.lower_limits()[j], span = grasp.upper_limits()[j] - lo;
+      q0[j] = rng.Uniform(lo + 0.1 * span, lo + 0.9 * span);
     }
+    const ik::IkResult ikr = solver.Solve(ik::IkTarget::Pose6D(X_WG), q0);
+    if (ikr.status != ik::IkStatus::kConverged && ++n_ik) continue;
+    Eigen::VectorXd q = model.home_configuration();
+    bool clear = true;  // 2 % of each range clear of its limits
+    for (int j = 0; j < grasp.num_joints(); ++j) {
+      const double lo = grasp.lower_limits()[j], span = grasp.upper_limits()[j] - lo;
+      clear = clear && ikr.q[j] >= lo + 0.02 * span && ikr.q[j] <= lo + 0.98 * span;
+      q[grasp.model_q_indices()[j]] = ikr.q[j];
+    }
+    if (!clear && ++n_ik) continue;
     model.ForwardKinematicsAllLinks(q, &X);
     const Eigen::Isometry3d X_WT = X[model.link_index("hand_tag")];
-    if (X_WT.translation().z() < kTableTopM + 0.08) continue;  // the hand above the table
+    if (X_WT.translation().z() < kTableTopM + 0.08 && ++n_low) continue;  // the hand above the table
     const Eigen::Vector2d h = AimHead(model, X_WT.translation());
-    if (h.cwiseAbs().maxCoeff() > 0.75) continue;  // the head's limits are +-1 rad: a margin
+    if (h.cwiseAbs().maxCoeff() > 0.75 && ++n_head) continue;  // the head's limits are +-1 rad: a margin
     const Eigen::Isometry3d X_WC = head.TipPose(h);
     const Eigen::Isometry3d X_CT = X_WC.inverse() * X_WT;
     const double dist = X_CT.translation().norm();
     // z into the tag: it faces the camera when z points away from it.
     if (X_CT.translation().z() < 0.4 || dist > 0.9 ||
-        X_CT.linear().col(2).dot(X_CT.translation() / dist) < 0.5)
+        X_CT.linear().col(2).dot(X_CT.translation() / dist) < 0.5) {
+      ++n_pose;
       continue;
+    }
     q[head.model_q_indices()[0]] = h[0];
     q[head.model_q_indices()[1]] = h[1];
     model.ForwardKinematicsAllLinks(q, &X);
@@ -124,10 +157,16 @@ inline Eigen::VectorXd TagInView(const ik::RobotModel& model, std::uint64_t seed
                 label.at<int>(v, u) == plate;
     }
     // ... and the detector finds it (not too small or oblique).
-    if (visible && perception::DetectTags(img.color_bgr, perception::Intrinsics()).size() == 1)
-      return q;
+    if (!visible) {
+      ++n_label;
+      continue;
+    }
+    if (perception::DetectTags(img.color_bgr, perception::Intrinsics()).size() == 1) return q;
+    ++n_detect;
   }
-  ADD_FAILURE() << "no configuration shows the tag";
+  ADD_FAILURE() << "no configuration shows the tag (rejected: IK/limits " << n_ik << ", hand low "
+                << n_low << ", head " << n_head << ", distance/angle " << n_pose << ", label "
+                << n_label << ", detector " << n_detect << ")";
   return model.home_configuration();
 }
 

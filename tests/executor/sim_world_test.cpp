@@ -193,16 +193,17 @@ TEST(SimWorldTest, AWindowIsThatPartOfTheFrame) {
   SimWorld w(model, TableAndMug(), o);
   MoveTo(&w, model, TagInView(model, 2));
   const perception::RgbdFrame full = w.Capture();
-  const cv::Rect roi(200, 120, 160, 100);
+  // Around the image centre, where the head aims at the tag (TagInView): never empty.
+  const cv::Rect roi(240, 190, 160, 100);
   const perception::RgbdFrame win = w.Capture(roi);
   EXPECT_EQ(w.last_capture_truth().roi_px, roi);
   EXPECT_EQ(win.intrinsics, WindowIntrinsics(o.assumed_intrinsics, roi));
-  EXPECT_EQ(win.intrinsics.cx, o.assumed_intrinsics.cx - 200);
+  EXPECT_EQ(win.intrinsics.cx, o.assumed_intrinsics.cx - 240);
   EXPECT_EQ(win.intrinsics.width, 160);
   ASSERT_EQ(win.color_bgr.size(), cv::Size(160, 100));
   // The same pixels, but for the window's outermost ring (the edge pass looks at neighbours).
   const cv::Rect inner(1, 1, 158, 98);
-  const cv::Rect inner_full(201, 121, 158, 98);
+  const cv::Rect inner_full(241, 191, 158, 98);
   EXPECT_EQ(cv::norm(win.depth_m(inner), full.depth_m(inner_full), cv::NORM_INF), 0.0);
   EXPECT_EQ(cv::norm(win.color_bgr(inner), full.color_bgr(inner_full), cv::NORM_INF), 0.0);
   EXPECT_GT(cv::countNonZero(win.depth_m > 0), 0);
