@@ -555,7 +555,7 @@ class Runner {
       if (p.z() >= z0 && p.z() <= z1 && (p - mug_.center_B).head<2>().norm() <= r_clear)
         clear.push_back(it.getKey());
     }
-    for (const auto& k : clear) tree->updateNode(k, false, true);
+    for (const auto& k : clear) tree->setNodeValue(k, tree->getClampingThresMinLog(), true);
     tree->updateInnerOccupancy();
     planning_tree_ = tree;
     planning_world_.AddOcTree("map", planning_tree_);
