@@ -1,5 +1,6 @@
 // `shelly study grasp`: issue 10's reachability study of side grasps of a mug handle's
 // vertical bar over a grid of handle positions, with the head camera's view of the hand tag.
+#include <array>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -76,6 +77,7 @@ struct TableResult {
   std::vector<int> feasible_yaws_deg;  // every yaw with a grasp somewhere
   std::map<std::string, int> blocking_pairs;  // first contact of IK solutions that collided
   std::vector<double> angles_deg;             // tag normal vs camera ray, every grasp pointed at
+  std::vector<std::array<double, 4>> visible_grasps;  // bar x, y (m), approach yaw, tilt (rad)
 };
 
 int RunStudy(const StudyFlags& f) {
@@ -260,6 +262,7 @@ int RunStudy(const StudyFlags& f) {
           if (visible) {
             ++r.visible;
             cell_visible = true;
+            r.visible_grasps.push_back({p.x(), p.y(), g.yaw_rad, g.tilt_rad});
           }
         }
         if (cell_feasible) ++r.feasible_cells;
@@ -303,6 +306,10 @@ int RunStudy(const StudyFlags& f) {
       t["tag_visible_grasps"] = r.visible;
       t["tag_visible_fraction"] = Number(r.grasps ? static_cast<double>(r.visible) / r.grasps : std::nan(""));
       t["cells_with_visible_grasp"] = r.visible_cells;
+      nlohmann::json vg = nlohmann::json::array();
+      for (const auto& v : r.visible_grasps)
+        vg.push_back({{"bar_x_m", v[0]}, {"bar_y_m", v[1]}, {"approach_yaw_rad", v[2]}, {"tilt_rad", v[3]}});
+      t["visible_grasps"] = vg;
       t["head_cannot_point"] = r.head_unreachable;
       t["tag_angle_median_deg"] = Number(median(r.angles_deg));
     }
