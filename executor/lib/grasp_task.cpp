@@ -699,6 +699,32 @@ class Runner {
     return false;
   }
 
+  // Plans to g's pre-grasp, servos there and plans the tool-axis approach from the servoed
+  // configuration (into *cart). False with step's status and message on the first failure.
+  bool TryReachPregrasp(const GraspCandidate& g, const GraspOptions& go, StepReport* step,
+                        planning::CartesianResult* cart) {
+    // 1. plan to the pre-grasp.
+    if (!PlanAndExecute(planning::Goal::Configuration(g.q_pregrasp), step, "to the pre-grasp"))
+      return false;
+    // 2. servo at the pre-grasp.
+    // The pre-grasp servo may end within 5 mm / 0.05 rad (the approach then starts there with
+    // the fingers' 7 mm of clearance each side of the bar); the grasp's own servo follows.
+    int corrections_left = opt_.max_corrections;
+    if (!Servo(g.X_BGpre, step, "servo at the pre-grasp", &corrections_left, 0.005, 0.05))
+      return false;
+    // 3. approach along +z with the learned correction.
+    *cart = planning::PlanToolAxisMove(chain_, ArmEncoders(), Eigen::Vector3d::UnitZ(),
+                                       go.pregrasp_distance_m, go.approach_step_m,
+                                       go.max_joint_jump_rad, nullptr);
+    if (cart->status != planning::CartesianStatus::kOk) {
+      step->status = StepStatus::kApproachFailed;
+      step->message = std::string("approach: ") + planning::ToString(cart->status) + ": " +
+                      cart->message;
+      return false;
+    }
+    return true;
+  }
+
   // ---- grasp ----
   void Grasp(const TaskCommand& c, StepReport* step) {
     GraspOptions go;
@@ -716,31 +742,38 @@ class Runner {
       step->message = found.message;
       return;
     }
-    const GraspCandidate& g = found.candidates.front();
     arm_.AddEvent("grasp_candidates", std::to_string(found.candidates.size()) + " of " +
                                           std::to_string(found.tried));
-    // 1. plan to the pre-grasp.
-    if (!PlanAndExecute(planning::Goal::Configuration(g.q_pregrasp), step, "to the pre-grasp"))
-      return;
-    // 2. servo at the pre-grasp.
-    // The pre-grasp servo may end within 5 mm / 0.05 rad (the approach then starts there with
-    // the fingers' 7 mm of clearance each side of the bar); the grasp's own servo follows.
-    int corrections_left = opt_.max_corrections;
-    if (!Servo(g.X_BGpre, step, "servo at the pre-grasp", &corrections_left, 0.005, 0.05)) return;
-    // 3. approach along +z with the learned correction.
-    const auto cart = planning::PlanToolAxisMove(chain_, ArmEncoders(), Eigen::Vector3d::UnitZ(),
-                                                 go.pregrasp_distance_m, go.approach_step_m,
-                                                 go.max_joint_jump_rad, nullptr);
-    if (cart.status != planning::CartesianStatus::kOk) {
-      step->status = StepStatus::kApproachFailed;
-      step->message = std::string("approach: ") + planning::ToString(cart.status) + ": " +
-                      cart.message;
+    // Candidates in score order: one that fails before the fingers reach the handle (the plan
+    // to its pre-grasp, the servo there, or the tool-axis approach from the servoed
+    // configuration, e.g. into a joint limit) gives way to the next; the step reports them all.
+    // An execution failure ends the step.
+    const GraspCandidate* chosen = nullptr;
+    planning::CartesianResult cart;
+    std::string failures;
+    for (size_t i = 0; i < found.candidates.size() && chosen == nullptr; ++i) {
+      const GraspCandidate& gi = found.candidates[i];
+      step->status = StepStatus::kNotRun;
+      if (TryReachPregrasp(gi, go, step, &cart)) {
+        step->message.clear();  // the earlier candidates' failures are in the events
+        chosen = &gi;
+        break;
+      }
+      failures += (failures.empty() ? "" : "; ") + std::string("candidate ") +
+                  std::to_string(gi.index) + ": " + step->message;
+      arm_.AddEvent("grasp_candidate_failed", std::to_string(gi.index) + ": " + step->message);
+      // An execution that stopped (tracking, a predicted collision) ends the step.
+      if (step->status == StepStatus::kExecutionFailed) break;
+    }
+    if (chosen == nullptr) {
+      step->message = std::to_string(found.candidates.size()) + " candidate(s) failed: " + failures;
       return;
     }
+    const GraspCandidate& g = *chosen;
     arm_.AllowHandle(c.object);  // the audit: the fingers may touch the handle from now on
     if (!ExecutePath(cart.waypoints, 1e-3, false, step, "approach")) return;
     // 4. servo at the grasp (what the backlash of the approach left).
-    corrections_left = opt_.max_corrections;
+    int corrections_left = opt_.max_corrections;
     if (!Servo(g.X_BG, step, "servo at the grasp", &corrections_left, 0.004, 0.05)) return;
     grasp_target_ = g.X_BG;
     // Truth for the report: servo and grasp errors.
