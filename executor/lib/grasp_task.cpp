@@ -891,6 +891,15 @@ class Runner {
       return;
     }
     if (!ExecutePath(cart.waypoints, 1e-3, false, step, "lift")) return;
+    // The joints reverse at the lift's start, so the backlash takes part of the move: servo the
+    // grasp frame onto the grasp point raised by the lift (the tag is seen as at the grasp),
+    // keeping the orientation the hand is observed to hold now: a lift is a translation.
+    Eigen::Isometry3d X_lifted = grasp_target_;
+    X_lifted.translation().z() += c.distance_m;
+    Eigen::Isometry3d X_WG_now;
+    if (Observe(&X_WG_now, nullptr, nullptr)) X_lifted.linear() = X_WG_now.linear();
+    int corrections_left = opt_.max_corrections;
+    if (!Servo(X_lifted, step, "servo after the lift", &corrections_left, 0.01, 0.05)) return;
     step->mug_lift_m = world_->TrueObjectPose(held_).translation().z() - mug0.translation().z();
     arm_.AddEvent("lift", std::to_string(step->mug_lift_m));
     step->status = StepStatus::kOk;
