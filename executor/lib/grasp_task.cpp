@@ -363,8 +363,8 @@ class Runner {
                (step.message.empty() ? "" : ": " + step.message));
       result_.steps.push_back(step);
     }
-    result_.success = !failed;
     result_.world_collisions = arm_.collisions();
+    result_.success = !failed && result_.world_collisions == 0;
     result_.world_states_checked = arm_.states_checked();
     result_.first_world_collision = arm_.first_collision();
     WriteOutputs();

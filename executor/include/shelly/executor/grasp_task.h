@@ -111,7 +111,9 @@ struct RunRecord {
 };
 
 struct TaskResult {
-  bool success = false;  ///< every step kOk
+  /// Every step kOk AND no executed world state collided (world_collisions == 0): a step that
+  /// reports ok while the world robot touched something is not a success.
+  bool success = false;
   std::vector<StepReport> steps;
   RunRecord record;
   double compute_s = 0, sim_s = 0;
