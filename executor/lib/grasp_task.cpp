@@ -363,8 +363,8 @@ class Runner {
                (step.message.empty() ? "" : ": " + step.message));
       result_.steps.push_back(step);
     }
-    result_.success = !failed;
     result_.world_collisions = arm_.collisions();
+    result_.success = !failed && result_.world_collisions == 0;
     result_.world_states_checked = arm_.states_checked();
     result_.first_world_collision = arm_.first_collision();
     WriteOutputs();
@@ -555,7 +555,7 @@ class Runner {
       if (p.z() >= z0 && p.z() <= z1 && (p - mug_.center_B).head<2>().norm() <= r_clear)
         clear.push_back(it.getKey());
     }
-    for (const auto& k : clear) tree->updateNode(k, false, true);
+    for (const auto& k : clear) tree->setNodeValue(k, tree->getClampingThresMinLog(), true);
     tree->updateInnerOccupancy();
     planning_tree_ = tree;
     planning_world_.AddOcTree("map", planning_tree_);
@@ -699,6 +699,32 @@ class Runner {
     return false;
   }
 
+  // Plans to g's pre-grasp, servos there and plans the tool-axis approach from the servoed
+  // configuration (into *cart). False with step's status and message on the first failure.
+  bool TryReachPregrasp(const GraspCandidate& g, const GraspOptions& go, StepReport* step,
+                        planning::CartesianResult* cart) {
+    // 1. plan to the pre-grasp.
+    if (!PlanAndExecute(planning::Goal::Configuration(g.q_pregrasp), step, "to the pre-grasp"))
+      return false;
+    // 2. servo at the pre-grasp.
+    // The pre-grasp servo may end within 5 mm / 0.05 rad (the approach then starts there with
+    // the fingers' 7 mm of clearance each side of the bar); the grasp's own servo follows.
+    int corrections_left = opt_.max_corrections;
+    if (!Servo(g.X_BGpre, step, "servo at the pre-grasp", &corrections_left, 0.005, 0.05))
+      return false;
+    // 3. approach along +z with the learned correction.
+    *cart = planning::PlanToolAxisMove(chain_, ArmEncoders(), Eigen::Vector3d::UnitZ(),
+                                       go.pregrasp_distance_m, go.approach_step_m,
+                                       go.max_joint_jump_rad, nullptr);
+    if (cart->status != planning::CartesianStatus::kOk) {
+      step->status = StepStatus::kApproachFailed;
+      step->message = std::string("approach: ") + planning::ToString(cart->status) + ": " +
+                      cart->message;
+      return false;
+    }
+    return true;
+  }
+
   // ---- grasp ----
   void Grasp(const TaskCommand& c, StepReport* step) {
     GraspOptions go;
@@ -716,31 +742,38 @@ class Runner {
       step->message = found.message;
       return;
     }
-    const GraspCandidate& g = found.candidates.front();
     arm_.AddEvent("grasp_candidates", std::to_string(found.candidates.size()) + " of " +
                                           std::to_string(found.tried));
-    // 1. plan to the pre-grasp.
-    if (!PlanAndExecute(planning::Goal::Configuration(g.q_pregrasp), step, "to the pre-grasp"))
-      return;
-    // 2. servo at the pre-grasp.
-    // The pre-grasp servo may end within 5 mm / 0.05 rad (the approach then starts there with
-    // the fingers' 7 mm of clearance each side of the bar); the grasp's own servo follows.
-    int corrections_left = opt_.max_corrections;
-    if (!Servo(g.X_BGpre, step, "servo at the pre-grasp", &corrections_left, 0.005, 0.05)) return;
-    // 3. approach along +z with the learned correction.
-    const auto cart = planning::PlanToolAxisMove(chain_, ArmEncoders(), Eigen::Vector3d::UnitZ(),
-                                                 go.pregrasp_distance_m, go.approach_step_m,
-                                                 go.max_joint_jump_rad, nullptr);
-    if (cart.status != planning::CartesianStatus::kOk) {
-      step->status = StepStatus::kApproachFailed;
-      step->message = std::string("approach: ") + planning::ToString(cart.status) + ": " +
-                      cart.message;
+    // Candidates in score order: one that fails before the fingers reach the handle (the plan
+    // to its pre-grasp, the servo there, or the tool-axis approach from the servoed
+    // configuration, e.g. into a joint limit) gives way to the next; the step reports them all.
+    // An execution failure ends the step.
+    const GraspCandidate* chosen = nullptr;
+    planning::CartesianResult cart;
+    std::string failures;
+    for (size_t i = 0; i < found.candidates.size() && chosen == nullptr; ++i) {
+      const GraspCandidate& gi = found.candidates[i];
+      step->status = StepStatus::kNotRun;
+      if (TryReachPregrasp(gi, go, step, &cart)) {
+        step->message.clear();  // the earlier candidates' failures are in the events
+        chosen = &gi;
+        break;
+      }
+      failures += (failures.empty() ? "" : "; ") + std::string("candidate ") +
+                  std::to_string(gi.index) + ": " + step->message;
+      arm_.AddEvent("grasp_candidate_failed", std::to_string(gi.index) + ": " + step->message);
+      // An execution that stopped (tracking, a predicted collision) ends the step.
+      if (step->status == StepStatus::kExecutionFailed) break;
+    }
+    if (chosen == nullptr) {
+      step->message = std::to_string(found.candidates.size()) + " candidate(s) failed: " + failures;
       return;
     }
+    const GraspCandidate& g = *chosen;
     arm_.AllowHandle(c.object);  // the audit: the fingers may touch the handle from now on
     if (!ExecutePath(cart.waypoints, 1e-3, false, step, "approach")) return;
     // 4. servo at the grasp (what the backlash of the approach left).
-    corrections_left = opt_.max_corrections;
+    int corrections_left = opt_.max_corrections;
     if (!Servo(g.X_BG, step, "servo at the grasp", &corrections_left, 0.004, 0.05)) return;
     grasp_target_ = g.X_BG;
     // Truth for the report: servo and grasp errors.
@@ -858,6 +891,15 @@ class Runner {
       return;
     }
     if (!ExecutePath(cart.waypoints, 1e-3, false, step, "lift")) return;
+    // The joints reverse at the lift's start, so the backlash takes part of the move: servo the
+    // grasp frame onto the grasp point raised by the lift (the tag is seen as at the grasp),
+    // keeping the orientation the hand is observed to hold now: a lift is a translation.
+    Eigen::Isometry3d X_lifted = grasp_target_;
+    X_lifted.translation().z() += c.distance_m;
+    Eigen::Isometry3d X_WG_now;
+    if (Observe(&X_WG_now, nullptr, nullptr)) X_lifted.linear() = X_WG_now.linear();
+    int corrections_left = opt_.max_corrections;
+    if (!Servo(X_lifted, step, "servo after the lift", &corrections_left, 0.01, 0.05)) return;
     step->mug_lift_m = world_->TrueObjectPose(held_).translation().z() - mug0.translation().z();
     arm_.AddEvent("lift", std::to_string(step->mug_lift_m));
     step->status = StepStatus::kOk;

@@ -1,5 +1,6 @@
 // `shelly study grasp`: issue 10's reachability study of side grasps of a mug handle's
 // vertical bar over a grid of handle positions, with the head camera's view of the hand tag.
+#include <array>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -78,6 +79,7 @@ struct TableResult {
   std::vector<double> angles_deg;             // tag normal vs camera ray, every grasp pointed at
   std::vector<double> angles_up_deg, angles_down_deg;  // grasp_frame +y up / down
   std::map<int, int> grasps_by_sign, visible_by_sign;
+  std::vector<std::array<double, 4>> visible_grasps;  // bar x, y (m), approach yaw, tilt (rad)
 };
 
 int RunStudy(const StudyFlags& f) {
@@ -264,6 +266,7 @@ int RunStudy(const StudyFlags& f) {
             ++r.visible_by_sign[g.sign];
             ++r.visible;
             cell_visible = true;
+            r.visible_grasps.push_back({p.x(), p.y(), g.yaw_rad, g.tilt_rad});
           }
         }
         if (cell_feasible) ++r.feasible_cells;
@@ -308,6 +311,10 @@ int RunStudy(const StudyFlags& f) {
       t["tag_visible_fraction"] = Number(r.grasps ? static_cast<double>(r.visible) / r.grasps : std::nan(""));
       t["cells_with_visible_grasp"] = r.visible_cells;
       t["head_at_limit"] = r.head_unreachable;
+      nlohmann::json vg = nlohmann::json::array();
+      for (const auto& v : r.visible_grasps)
+        vg.push_back({{"bar_x_m", v[0]}, {"bar_y_m", v[1]}, {"approach_yaw_rad", v[2]}, {"tilt_rad", v[3]}});
+      t["visible_grasps"] = vg;
       t["tag_angle_median_deg"] = Number(median(r.angles_deg));
       for (const int sign : {+1, -1}) {
         const std::string k = sign > 0 ? "y_up" : "y_down";
