@@ -69,11 +69,11 @@ TEST(RunReplayOf, TheDefaultTasksWorldRobotSceneEventsAndTheCarriedMug) {
   for (const auto& o : replay.objects) objects.push_back(o.name);
   EXPECT_EQ(objects, (std::vector<std::string>{"table top", "table leg 1", "table leg 2", "table leg 3",
                                                 "table leg 4", "cup", "cup handle"}));
-  // The table top's upper face at the task's 0.70 m; the mug standing on it at (0.42, -0.22).
+  // The table top's upper face at the task's 0.70 m; the mug standing on it at the task's (0.51, -0.37), handle 2.88 rad.
   EXPECT_NEAR(replay.objects[0].X_WO.translation().z() + replay.objects[0].box_size_m.z() / 2, 0.70, 1e-12);
   const Eigen::Isometry3d X_mug0 = replay.objects[5].X_WO;
-  EXPECT_TRUE(X_mug0.translation().isApprox(Eigen::Vector3d(0.42, -0.22, 0.75)));
-  EXPECT_NEAR(std::atan2(X_mug0.linear()(1, 0), X_mug0.linear()(0, 0)), -2.36, 1e-12);
+  EXPECT_TRUE(X_mug0.translation().isApprox(Eigen::Vector3d(0.51, -0.37, 0.75)));
+  EXPECT_NEAR(std::atan2(X_mug0.linear()(1, 0), X_mug0.linear()(0, 0)), 2.88, 1e-12);
 
   // The mug rides with the world's grasp_frame from the lift (t = 3 s) on: its first sample is
   // where it stood, and its pose in grasp_frame stays what it was at the lift.
