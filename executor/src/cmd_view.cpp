@@ -17,6 +17,7 @@ struct ViewFlags {
   ChainFlags chain;
   std::vector<std::vector<std::string>> boxes, cylinders, spheres;
   std::vector<std::string> events;
+  double world_limit_tolerance_rad = 0.1;
   bool camera = false, tabletop = false, json = false;
 };
 
@@ -117,7 +118,7 @@ int RunView(const ViewFlags& f) {
     const ik::KinematicChain chain = MakeChain(model, chain_flags);
     if (!f.trajectory.empty()) {
       scene.world = viewer::ReadTrajectoryCsv(f.trajectory, world_model ? *world_model : model,
-                                              chain.joint_names());
+                                              chain.joint_names(), f.world_limit_tolerance_rad);
       scene.world->name = "world robot";
     }
     if (!f.model_trajectory.empty()) {
@@ -181,6 +182,11 @@ void AddViewCommands(CLI::App* app, Commands* commands) {
   c->add_option("--out", f->out, "the page to write (.html)")->required()->type_name("FILE");
   c->add_option("--trajectory", f->trajectory, "the world robot's replay (solid)")
       ->type_name("CSV");
+  c->add_option("--world-limit-tolerance", f->world_limit_tolerance_rad,
+                 "how far (rad or m) the --trajectory's values may pass the joint limits: a world "
+                 "robot's true configuration passes them by its backlash (default 0.1; the "
+                 "default dead-band's half is 0.03)")
+      ->type_name("RAD");
   c->add_option("--world-urdf", f->world_urdf,
                 "the world robot's own URDF for --trajectory (default: the model's, --urdf)")
       ->type_name("FILE");

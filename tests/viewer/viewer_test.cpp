@@ -54,6 +54,35 @@ TEST(TrajectoryCsv, RoundTripIsExact) {
   }
 }
 
+// A world robot's true configuration passes a limit by its backlash: the tolerance admits that
+// much and no more; the value is kept as written (not clamped).
+TEST(TrajectoryCsv, ALimitToleranceAdmitsBacklashAndNoMore) {
+  const ik::Joint& elbow = Model().joint(Model().joint_index("rightElbow"));
+  auto csv = [&](const std::string& name, double elbow_q) {
+    std::ostringstream v;
+    v.precision(17);
+    v << elbow_q;
+    const std::string path = TempPath(name);
+    WriteText(path, Header() + "0,0.1,0.1,0.1," + v.str() + ",0.1,0.1,0.1\n");
+    return path;
+  };
+  const std::string past = csv("past_by_0.03.csv", elbow.lower - 0.03);
+  EXPECT_NE(ErrorOf([&] { ReadTrajectoryCsv(past, Model(), RightArmJoints()); }), "(no error)");
+  const Trajectory tr = ReadTrajectoryCsv(past, Model(), RightArmJoints(), 0.1);
+  ASSERT_EQ(tr.q.size(), 1u);
+  EXPECT_EQ(tr.q[0][elbow.q_index], elbow.lower - 0.03);
+  const std::string far = csv("past_by_0.2.csv", elbow.upper + 0.2);
+  std::ostringstream expected;
+  expected << far << ":2:5: joint 'rightElbow' = " << elbow.upper + 0.2 << " is outside its limits ["
+           << elbow.lower << ", " << elbow.upper << "] by more than 0.1";
+  EXPECT_EQ(ErrorOf([&] { ReadTrajectoryCsv(far, Model(), RightArmJoints(), 0.1); }),
+            expected.str());
+  EXPECT_NE(ErrorOf([&] { ReadTrajectoryCsv(past, Model(), RightArmJoints(), std::nan("")); }),
+            "(no error)");
+  EXPECT_NE(ErrorOf([&] { ReadTrajectoryCsv(past, Model(), RightArmJoints(), -1.0); }),
+            "(no error)");
+}
+
 TEST(TrajectoryCsv, ColumnsInAnyOrderOtherJointsAtHomeCommentsAndBlankLines) {
   const std::string path = TempPath("order.csv");
   WriteText(path,

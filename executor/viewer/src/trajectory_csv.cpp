@@ -38,7 +38,12 @@ std::string At(const std::string& path, int line, int column) {
 }  // namespace
 
 Trajectory ReadTrajectoryCsv(const std::string& path, const ik::RobotModel& model,
-                             const std::vector<std::string>& required_joints) {
+                             const std::vector<std::string>& required_joints,
+                             double limit_tolerance_rad) {
+  if (!(limit_tolerance_rad >= 0.0) || !std::isfinite(limit_tolerance_rad)) {
+    throw ViewerError("trajectory file '" + path + "': limit tolerance " +
+                      std::to_string(limit_tolerance_rad) + " is not a finite number >= 0");
+  }
   struct stat st {};
   if (::stat(path.c_str(), &st) != 0) {
     throw ViewerError("trajectory file '" + path + "' does not exist");
@@ -148,10 +153,11 @@ Trajectory ReadTrajectoryCsv(const std::string& path, const ik::RobotModel& mode
       }
       if (column_q[c] == kDerivativeColumn) continue;
       const ik::Joint& joint = model.movable_joint(column_q[c]);
-      if (value < joint.lower || value > joint.upper) {
+      if (value < joint.lower - limit_tolerance_rad || value > joint.upper + limit_tolerance_rad) {
         std::ostringstream msg;
         msg << At(path, line_number, column) << ": joint '" << joint.name << "' = " << value
             << " is outside its limits [" << joint.lower << ", " << joint.upper << "]";
+        if (limit_tolerance_rad > 0.0) msg << " by more than " << limit_tolerance_rad;
         throw ViewerError(msg.str());
       }
       q[column_q[c]] = value;

@@ -48,9 +48,14 @@ struct Trajectory {
 ///         column not named `t`, an unknown, fixed or repeated joint, a missing required
 ///         joint, a row with a different number of columns than the header, a value that is
 ///         not a finite number, a time not greater than the previous one, a joint value
-///         outside its limits; and a file with no sample.
+///         more than `limit_tolerance_rad` (rad or m, >= 0) outside its limits; and a file
+///         with no sample. A world robot's TRUE configuration (`shelly run`'s
+///         world_trajectory.csv) may pass a limit by its backlash (half the dead-band: 0.03 rad
+///         with the default band): read it with a tolerance above that; a value further out
+///         (e.g. degrees for radians) is still refused.
 Trajectory ReadTrajectoryCsv(const std::string& path, const ik::RobotModel& model,
-                             const std::vector<std::string>& required_joints);
+                             const std::vector<std::string>& required_joints,
+                             double limit_tolerance_rad = 0.0);
 
 /// Samples given in memory (a run's record): `rows[i][k]` is joint `joints[k]` at `t_s[i]`;
 /// the model's other joints stay at home. Values outside the joint limits are kept (a world
