@@ -177,11 +177,17 @@ int OccupancyMap::NumOccupiedLeaves() const {
 }
 
 void OccupancyMap::Save(const std::string& path) const {
-  // Our own stream: OctoMap's writeBinaryConst(filename) prints to stderr when it cannot open it.
+  // Our own stream and header: OctoMap's writeBinaryConst prints to stderr when it cannot open
+  // the file, and (Debian's build) " done." on every save. The header is OctoMap's binary
+  // format's (the first line is what readBinary checks), then the tree's own writeBinaryData.
   std::ofstream out(path, std::ios_base::binary);
   if (!out.is_open()) throw PerceptionError("cannot open OctoMap file '" + path + "' for writing");
-  if (!tree_->writeBinaryConst(out) || !out.flush())
-    throw PerceptionError("cannot write OctoMap '" + path + "'");
+  out << "# Octomap OcTree binary file\n# written by shelly\nid " << tree_->getTreeType()
+      << "\nsize " << tree_->size() << "\n";
+  out.precision(17);
+  out << "res " << tree_->getResolution() << "\ndata\n";
+  tree_->writeBinaryData(out);
+  if (!out.flush()) throw PerceptionError("cannot write OctoMap '" + path + "'");
 }
 
 }  // namespace shelly::perception

@@ -225,6 +225,16 @@ TEST_F(PipelineTest, OctoMapCellsLieOnTheSceneAndClearWhenTheCupGoes) {
   octomap::OcTree back(0.01);
   ASSERT_TRUE(back.readBinary(bt));
   EXPECT_GT(back.getNumLeafNodes(), 1000u);
+  // Every leaf, its size and its occupancy as saved (OctoMap's own reader, leaf by leaf).
+  const octomap::OcTree& saved = *map.tree();
+  EXPECT_EQ(back.getResolution(), saved.getResolution());
+  EXPECT_EQ(back.getNumLeafNodes(), saved.getNumLeafNodes());
+  int differ = 0;
+  for (auto it = saved.begin_leafs(), end = saved.end_leafs(); it != end; ++it) {
+    const octomap::OcTreeNode* n = back.search(it.getKey(), it.getDepth());
+    if (n == nullptr || back.isNodeOccupied(n) != saved.isNodeOccupied(*it)) ++differ;
+  }
+  EXPECT_EQ(differ, 0);
 }
 
 // `shelly map --raycast` printed 0 occupied cells per frame: the ray-cast insert reported no
