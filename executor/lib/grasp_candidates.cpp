@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <sstream>
 #include <stdexcept>
@@ -23,6 +24,8 @@ namespace shelly::executor {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
+// The prefix of a rejection's "pair" when a robot body came too close to a clear object.
+constexpr char kBodyClearance[] = "body clearance ";
 
 bool Finite(const Eigen::Vector3d& v) { return v.allFinite(); }
 
@@ -78,6 +81,10 @@ void ValidateOptions(const GraspOptions& o) {
     fail("approach_check_step_m", "must be > 0");
   if (!std::isfinite(o.min_pregrasp_clearance_m) || o.min_pregrasp_clearance_m < 0)
     fail("min_pregrasp_clearance_m", "must be >= 0");
+  if (!std::isfinite(o.min_body_clearance_m) || o.min_body_clearance_m < 0)
+    fail("min_body_clearance_m", "must be >= 0");
+  for (const std::string& link : o.clearance_links)
+    if (link.empty()) fail("clearance_links", "has an empty link name");
   if (o.ik_seeds < 1) fail("ik_seeds", "must be >= 1");
   if (o.ik_max_iterations < 1) fail("ik_max_iterations", "must be >= 1");
   if (o.max_candidates < 0) fail("max_candidates", "must be >= 0");
@@ -207,6 +214,7 @@ struct GraspCandidateFinder::Impl {
         render(perception::RobotRenderModel::Load(model, 25, options.tag_size_m,
                                                    options.tag_plate_link, options.tag_link)) {
     ValidateOptions(options);
+    for (const std::string& link : options.clearance_links) (void)model.link_index(link);
     tag_link = model.link_index(options.tag_link);
     plate_label = perception::kRobotLabelBase + model.link_index(options.tag_plate_link);
     const int yaw_q = model.joint_index(options.head_yaw_joint);
@@ -431,6 +439,23 @@ GraspCandidatesResult GraspCandidateFinder::Find(const PerceivedMug& mug,
     return finish();
   }
   collision::CollisionChecker::Context ctx = checker.MakeContext();
+  // The bodies the robot must keep clear of at the grasp, and the robot's own bodies.
+  std::vector<int> clear_bodies, robot_bodies;
+  for (const std::string& name : o.clear_objects) {
+    int found = -1;
+    for (int i = 0; i < checker.num_bodies(ctx) && found < 0; ++i)
+      if (checker.body_name(i, ctx) == name) found = i;
+    if (found < 0) {
+      result.message = "GraspOptions: field 'clear_objects': the checker's world has no object '" +
+                       name + "'";
+      return finish();
+    }
+    clear_bodies.push_back(found);
+  }
+  for (int i = 0; i < checker.num_bodies(ctx); ++i)
+    if (Contains(o.clearance_links, LinkOf(checker.body_name(i, ctx))) &&
+        std::find(clear_bodies.begin(), clear_bodies.end(), i) == clear_bodies.end())
+      robot_bodies.push_back(i);
 
   ik::IkOptions iko;
   iko.tolerance_m = 1e-6;
@@ -508,6 +533,23 @@ GraspCandidatesResult GraspCandidateFinder::Find(const PerceivedMug& mug,
             stop();
             continue;
           }
+          // The body clearance at the grasp (the state of ContactsAllowed's check).
+          double clearance = std::numeric_limits<double>::infinity();
+          std::string clearance_link, clearance_object;
+          for (int b : clear_bodies)
+            for (int i : robot_bodies) {
+              const double d = checker.PairDistance(i, b, &ctx);
+              if (d < clearance) {
+                clearance = d;
+                clearance_link = LinkOf(checker.body_name(i, ctx));
+                clearance_object = checker.body_name(b, ctx);
+              }
+            }
+          if (!(clearance >= o.min_body_clearance_m)) {
+            pair = kBodyClearance + clearance_link + " - " + clearance_object;
+            stop();
+            continue;
+          }
           level = 2;
           const planning::CartesianResult back = planning::PlanToolAxisMove(
               m.arm, ikr.q, m.axis_L, -o.pregrasp_distance_m, o.approach_step_m,
@@ -559,6 +601,8 @@ GraspCandidatesResult GraspCandidateFinder::Find(const PerceivedMug& mug,
           c.approach = fwd.waypoints;
           c.ik_seed = k;
           c.pregrasp_clearance_m = dist.distance_m;
+          c.body_clearance_m = clearance;
+          c.body_clearance_link = clearance_link;
           m.ScoreView(q_pre, &c);
           if (o.require_visible_tag && !m.Visible(c)) {
             stop();
@@ -580,6 +624,7 @@ GraspCandidatesResult GraspCandidateFinder::Find(const PerceivedMug& mug,
           case 1:
           case 3:
             ++result.rejected.collision;
+            if (best_pair.rfind(kBodyClearance, 0) == 0) ++result.rejected.body_clearance;
             if (!best_pair.empty()) ++pair_counts[best_pair];
             break;
           case 2:
@@ -604,7 +649,11 @@ GraspCandidatesResult GraspCandidateFinder::Find(const PerceivedMug& mug,
   const GraspRejections& r = result.rejected;
   std::ostringstream s;
   s << "not graspable: " << result.tried << " candidates tried, rejected " << r.ik << " by IK ("
-    << r.ik_unreachable << " beyond the arm's reach), " << r.collision << " by collision, "
+    << r.ik_unreachable << " beyond the arm's reach), " << r.collision << " by collision ("
+    << r.body_clearance << " closer than " << 1e3 * o.min_body_clearance_m << " mm to";
+  for (size_t i = 0; i < o.clear_objects.size(); ++i)
+    s << (i == 0 ? " '" : ", '") << o.clear_objects[i] << "'";
+  s << "), "
     << r.approach << " by approach, " << r.visibility << " by tag visibility";
   const int most = std::max({r.ik, r.collision, r.approach, r.visibility});
   s << "; mostly "

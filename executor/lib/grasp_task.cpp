@@ -9,6 +9,7 @@
 #include <fstream>
 #include <iomanip>
 #include <limits>
+#include <optional>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
@@ -65,6 +66,8 @@ constexpr char kTagLink[] = "hand_tag";
 constexpr int kTagId = 25;
 constexpr double kFingerCloseLimitRad = 0.30;  // the fingers' travel searched for contact
 constexpr double kFingerSpeedRadS = 0.5;
+// A carried mug's contact no deeper than this is resting on what it touches (the audit's).
+constexpr double kRestingDepthM = 0.0005;
 
 double AngleOf(const Eigen::Matrix3d& R) {
   return Eigen::AngleAxisd(R).angle();
@@ -139,12 +142,32 @@ class RecordingArm : public ArmBackend {
   double sim_wall_s() const { return sim_wall_s_; }
   double time_s() const override { return world_->arm().time_s(); }
 
-  /// The world carries `mug` with its grasp frame from now on (empty: none).
+  /// The world carries `mug` with its grasp frame from now on (empty: none). The audit then
+  /// also checks the carried mug (body and handle, attached to the world robot's grasp frame in
+  /// a copy of the true scene) against the scene and the robot: only the fingers may touch its
+  /// handle, nothing may touch its body (e.g. the table while it is dragged or tilted).
   void Hold(const std::string& mug) {
     held_mug_ = mug;
-    if (!mug.empty())
-      X_GM_ = world_->TrueLinkPose(kGraspLink).inverse() * world_->TrueObjectPose(mug);
+    carry_.reset();
+    carry_ctx_.reset();
+    carry_world_.reset();
+    if (mug.empty()) return;
+    const Eigen::Isometry3d X_WG = world_->TrueLinkPose(kGraspLink);
+    X_GM_ = X_WG.inverse() * world_->TrueObjectPose(mug);
+    if (!audit_) return;
+    carry_world_ = std::make_unique<collision::World>(world_->TrueCollisionWorld());
+    const Eigen::Isometry3d X_WH = carry_world_->object(mug + "_handle").X_PO;
+    carry_world_->Attach(mug, kGraspLink, X_GM_, {});
+    carry_world_->Attach(mug + "_handle", kGraspLink, X_WG.inverse() * X_WH,
+                         {"rightFinger1_link", "rightFinger2_link"});
+    collision::CheckerOptions o;
+    o.tip_link = kGraspLink;
+    carry_ = std::make_unique<collision::CollisionChecker>(audit_->model(), audit_geometry_,
+                                                           audit_->acm(), carry_world_.get(), o);
+    carry_ctx_.emplace(carry_->MakeContext());
   }
+  /// The world robot's geometry, for the carried mug's audit (Hold).
+  void SetAuditGeometry(std::shared_ptr<const collision::RobotGeometry> g) { audit_geometry_ = g; }
   /// Contacts of finger links with this mug's handle are not collisions (the grasp).
   void AllowHandle(const std::string& mug) { allowed_object_ = mug.empty() ? "" : mug + "_handle"; }
   void AddEvent(const std::string& kind, const std::string& detail) {
@@ -198,6 +221,7 @@ class RecordingArm : public ArmBackend {
       const Eigen::VectorXd qk = prev_q_ + (q - prev_q_) * (static_cast<double>(k) / n);
       contacts.clear();
       ++checked_;
+      if (carry_ && CarriedMugTouches(qk, q_true)) break;  // counted there
       const auto r = audit_->Check(qk, &*ctx_, collision::CheckScope::kAll, &contacts);
       if (!r.in_collision) continue;
       bool bad = contacts.empty();
@@ -225,9 +249,41 @@ class RecordingArm : public ArmBackend {
     prev_q_ = q;
   }
 
+  // The carried mug at chain state qk touches something it may not (Hold)? Counts it.
+  bool CarriedMugTouches(const Eigen::VectorXd& qk, const Eigen::VectorXd& q_true) {
+    carry_->SetStationaryConfiguration(q_true);
+    std::vector<collision::Contact> contacts;
+    const auto r = carry_->Check(qk, &*carry_ctx_, collision::CheckScope::kAll, &contacts);
+    if (!r.in_collision) return false;
+    if (contacts.empty()) contacts.push_back(r.first);
+    for (const auto& c : contacts) {
+      const std::string& a = carry_->body_name(c.body_a, *carry_ctx_);
+      const std::string& b = carry_->body_name(c.body_b, *carry_ctx_);
+      if (a != held_mug_ && b != held_mug_ && a != held_mug_ + "_handle" &&
+          b != held_mug_ + "_handle")
+        continue;  // the robot's own contacts: the main audit's
+      // The mug standing on the table when it is grasped touches it at depth 0: a contact
+      // deeper than kRestingDepthM is the mug pushed into what it touches.
+      if (c.has_contact && c.depth_m <= kRestingDepthM) continue;
+      ++collisions_;
+      if (first_collision_.empty()) {
+        std::ostringstream os;
+        os << a << " / " << b << " (carried) at t " << std::fixed << std::setprecision(3)
+           << time_s() << " s";
+        first_collision_ = os.str();
+      }
+      return true;
+    }
+    return false;
+  }
+
   SimWorld* world_;
   RunRecord* record_;
   collision::CollisionChecker* audit_;
+  std::shared_ptr<const collision::RobotGeometry> audit_geometry_;
+  std::unique_ptr<collision::World> carry_world_;
+  std::unique_ptr<collision::CollisionChecker> carry_;
+  std::optional<collision::CollisionChecker::Context> carry_ctx_;
   std::optional<collision::CollisionChecker::Context> ctx_;
   std::vector<int> world_q_index_, audit_q_index_;
   Eigen::VectorXd prev_q_;
@@ -314,6 +370,7 @@ class Runner {
         ik_(chain_, IkOpts()),
         tags_(TagOpts()),
         self_filter_(model_) {
+    arm_.SetAuditGeometry(world_geometry_);
     for (const auto& j : chain_.joint_names()) arm_motor_.push_back(arm_.motor_index(j));
     for (const char* f : {"rightFinger1", "rightFinger2"}) finger_motor_.push_back(arm_.motor_index(f));
     for (const auto& j : chain_.joint_names()) model_q_.push_back(RecordingArm::JointQIndex(model_, j));
@@ -799,8 +856,12 @@ class Runner {
     step->status = StepStatus::kOk;
   }
 
-  // Closes both fingers; each motor stops when its finger touches the handle in the world
-  // (the simulated stall). Verified by the encoders: both stopped short of the travel.
+  // Closes both fingers; each motor stops when its finger touches any world object (the
+  // simulated stall: the handle, the mug's body, the table, ...), checked every 5 ms
+  // (2.5 mrad of finger travel at 0.5 rad/s: at most 0.14 mm of the pad's travel past contact).
+  // A finger stopped by anything but the handle is a missed grasp (the message names what it
+  // touched); so is, on the controller's side (encoders), a finger that closed to the end of
+  // its travel (on air; the fingers do not stall on each other here).
   void CloseFingers(const std::string& mug, StepReport* step) {
     const std::string handle = mug + "_handle";
     collision::CheckerOptions o1, o2;
@@ -811,6 +872,7 @@ class Runner {
     const collision::CollisionChecker f2(world_->world_model(), world_geometry_, acm_,
                                          &world_->TrueCollisionWorld(), o2);
     const collision::CollisionChecker* fc[2] = {&f1, &f2};
+    std::vector<collision::Contact> contacts;
     std::vector<collision::CollisionChecker::Context> ctx;
     ctx.push_back(f1.MakeContext());
     ctx.push_back(f2.MakeContext());
@@ -818,19 +880,26 @@ class Runner {
     for (int i = 0; i < 2; ++i)
       for (const auto& j : fc[i]->chain().joint_names())
         chain_q[i].push_back(RecordingArm::JointQIndex(world_->world_model(), j));
-    auto touching = [&](int i) {
+    // What finger i touches in the world (truth): "" nothing, else the other body's name, the
+    // handle first if it is among the contacts.
+    auto touched = [&](int i) {
       const Eigen::VectorXd& qt = world_->shelly().TrueConfiguration();
       Eigen::VectorXd q(chain_q[i].size());
       for (size_t k = 0; k < chain_q[i].size(); ++k) q[k] = qt[chain_q[i][k]];
-      std::vector<collision::Contact> contacts;
-      fc[i]->Check(q, &ctx[i], collision::CheckScope::kWorld, &contacts);
+      contacts.clear();
+      const auto r = fc[i]->Check(q, &ctx[i], collision::CheckScope::kWorld, &contacts);
+      if (!r.in_collision) return std::string();
+      if (contacts.empty()) contacts.push_back(r.first);
       const std::string finger = fc[i]->chain().tip_link();
+      std::string other;
       for (const auto& c : contacts) {
         const std::string& a = fc[i]->body_name(c.body_a, ctx[i]);
         const std::string& b = fc[i]->body_name(c.body_b, ctx[i]);
-        if ((a == handle && b == finger) || (b == handle && a == finger)) return true;
+        const std::string& o = a.rfind(finger, 0) == 0 ? b : a;
+        if (o == handle) return o;
+        if (other.empty()) other = o;
       }
-      return false;
+      return other;
     };
     std::vector<MotorState> s;
     arm_.States(&s);
@@ -842,6 +911,7 @@ class Runner {
     }
     const double close_to[2] = {-kFingerCloseLimitRad, kFingerCloseLimitRad};
     bool stopped[2] = {false, false};
+    std::string on[2];
     for (int i = 0; i < 2; ++i) {
       target[finger_motor_[i]] = close_to[i];
       speed[finger_motor_[i]] = kFingerSpeedRadS;
@@ -853,7 +923,8 @@ class Runner {
       bool changed = false;
       for (int i = 0; i < 2; ++i) {
         if (stopped[i]) continue;
-        if (touching(i)) {
+        on[i] = touched(i);
+        if (!on[i].empty()) {
           stopped[i] = true;
           target[finger_motor_[i]] = s[finger_motor_[i]].position_rad;
           changed = true;
@@ -865,10 +936,19 @@ class Runner {
     }
     arm_.States(&s);
     const double q1 = s[finger_motor_[0]].position_rad, q2 = s[finger_motor_[1]].position_rad;
-    step->fingers_on_handle = touching(0) && touching(1);  // truth (the report's sim field)
+    for (int i = 0; i < 2; ++i) on[i] = touched(i);
+    step->fingers_on_handle = on[0] == handle && on[1] == handle;  // truth (the report's sim field)
     std::ostringstream os;
     os << std::setprecision(3) << "fingers at " << q1 << " / " << q2 << " rad";
     arm_.AddEvent("close", os.str());
+    // Truth: a finger that stalled on something else (the mug's body, the table) missed.
+    for (int i = 0; i < 2; ++i)
+      if (!on[i].empty() && on[i] != handle) {
+        step->status = StepStatus::kGraspMissed;
+        step->message = fc[i]->chain().tip_link() + " stopped on '" + on[i] +
+                        "', not the handle: " + os.str();
+        return;
+      }
     // Controller side: a finger that ran to the end of its travel closed on air.
     const bool short1 = std::abs(q1) < kFingerCloseLimitRad - 1e-3;
     const bool short2 = std::abs(q2) < kFingerCloseLimitRad - 1e-3;

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <ctime>
 #include <cstdio>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -119,6 +120,31 @@ double FullFrameVisibleFraction(const GraspCandidate& v, const Eigen::VectorXd& 
   return total > 0 ? static_cast<double>(seen) / total : 0.0;
 }
 
+// At arm configuration q: the least FCL distance from the fingers and the hand
+// (rightWrist2_link) to the mug's body ("mug"), and any robot body touching it (exhaustive).
+struct BodyClearanceAt {
+  double clearance_m = 1e9;
+  std::string touching;
+};
+BodyClearanceAt BodyClearance(const collision::CollisionChecker& checker, const Eigen::VectorXd& q,
+                              collision::CollisionChecker::Context* ctx) {
+  BodyClearanceAt r;
+  checker.CheckExhaustive(q, ctx);
+  int body = -1;
+  const int n = checker.num_bodies(*ctx);
+  for (int i = 0; i < n; ++i)
+    if (checker.body_name(i, *ctx) == "mug") body = i;
+  EXPECT_GE(body, 0);
+  for (int i = 0; i < n; ++i) {
+    const std::string a = checker.body_name(i, *ctx);
+    if (i == body || !Model().has_link(a.substr(0, a.find('#')))) continue;
+    if (checker.PairInCollision(i, body, ctx) && r.touching.empty()) r.touching = a;
+    if (a.rfind("rightFinger", 0) == 0 || a.rfind("rightWrist2_link", 0) == 0)
+      r.clearance_m = std::min(r.clearance_m, checker.PairDistance(i, body, ctx));
+  }
+  return r;
+}
+
 // Every returned candidate re-checked without the finder's code: FK of an independent chain,
 // the contract's geometry, the exhaustive collision check (world without the mug: nothing may
 // touch; world with the mug: only the fingers may touch it), the approach densely.
@@ -195,6 +221,12 @@ void RecheckCandidates(const GraspCandidatesResult& r, const PerceivedMug& mug,
     }
     EXPECT_FALSE(no_mug.CheckExhaustive(c.q_grasp, &ctx_free).in_collision);
     EXPECT_EQ(only_fingers_touch_mug(c.q_grasp), "");
+    // The body clearance at the grasp, recomputed: nothing touches the mug's body, and the
+    // fingers and the hand are at least min_body_clearance_m from it (FCL distance per pair).
+    EXPECT_EQ(BodyClearance(*s->checker, c.q_grasp, &ctx_mug).touching, "");
+    const double clearance = BodyClearance(*s->checker, c.q_grasp, &ctx_mug).clearance_m;
+    EXPECT_GE(clearance, o.min_body_clearance_m);
+    EXPECT_NEAR(c.body_clearance_m, clearance, 1e-9);
   }
 }
 
@@ -216,6 +248,64 @@ TEST(GraspCandidates, ClearCaseFindsGraspsOnTheBarAxis) {
   RecheckCandidates(r, s->mug, o, s.get());
   for (size_t i = 1; i < r.candidates.size(); ++i)
     EXPECT_GE(r.candidates[i - 1].score, r.candidates[i].score);
+}
+
+// The mug's body is kept clear. The old rule (the fingers may touch any of the mug's objects,
+// no clearance) accepted grasps with a finger inside the body: the approaches 30 deg and more
+// off the bar's normal put the near finger between the bar and the wall (18 mm for a 14 mm
+// finger). Measured on the shipped hand: the near finger's clearance to the body at the
+// grasp is 13.1 / 11.0 / 9.9 mm straight at the bar (tilt 0 / 15 / 30 deg), 9.3 / 7.2 / 6.0 mm
+// at 15 deg off; the default rule (5 mm) keeps exactly the offsets 0 and 15 deg.
+TEST(GraspCandidates, FingersKeepClearOfTheMugsBody) {
+  const auto s = MakeScene(Mug(0.45, -0.25, -180));
+  auto ctx = s->checker->MakeContext();
+  GraspOptions old_rule = Options();
+  old_rule.require_visible_tag = false;
+  old_rule.touch_objects = MugObjectNames().all();
+  old_rule.min_body_clearance_m = 0;
+  GraspCandidateFinder old_finder(Model(), old_rule);
+  const GraspCandidatesResult old_r = old_finder.Find(s->mug, *s->checker);
+  ASSERT_EQ(old_r.status, GraspStatus::kOk) << old_r.message;
+  int in_body = 0;
+  for (const GraspCandidate& c : old_r.candidates) {
+    const BodyClearanceAt b = BodyClearance(*s->checker, c.q_grasp, &ctx);
+    in_body += !b.touching.empty();
+    // Known answers by approach offset and tilt (either sense: the near finger), +-0.3 mm.
+    const int off = static_cast<int>(std::lround(std::abs(c.approach_offset_rad) / kDeg));
+    const int tilt = static_cast<int>(std::lround(c.tilt_rad / kDeg));
+    const std::map<std::pair<int, int>, double> known = {
+        {{0, 0}, 0.0131}, {{0, 15}, 0.0110}, {{0, 30}, 0.0099},
+        {{15, 0}, 0.0093}, {{15, 15}, 0.0072}, {{15, 30}, 0.0060}};
+    const auto k = known.find({off, tilt});
+    if (k != known.end()) {
+      EXPECT_NEAR(b.clearance_m, k->second, 3e-4) << "offset " << off << " tilt " << tilt;
+    } else {
+      EXPECT_GE(off, 30);
+      EXPECT_LT(b.clearance_m, 0.005) << "offset " << off << " tilt " << tilt;
+    }
+  }
+  EXPECT_GE(in_body, 1);  // the old rule let a finger into the body
+  GraspOptions o = Options();
+  o.require_visible_tag = false;
+  GraspCandidateFinder finder(Model(), o);
+  const GraspCandidatesResult r = finder.Find(s->mug, *s->checker);
+  ASSERT_EQ(r.status, GraspStatus::kOk) << r.message;
+  RecheckCandidates(r, s->mug, o, s.get());
+  EXPECT_GE(r.rejected.body_clearance, in_body);
+  EXPECT_LE(r.rejected.body_clearance, r.rejected.collision);
+  for (const GraspCandidate& c : r.candidates) {
+    EXPECT_LT(std::abs(c.approach_offset_rad), 20 * kDeg) << c.index;
+    EXPECT_GE(c.body_clearance_m, 0.005);
+    EXPECT_EQ(c.body_clearance_link.rfind("rightFinger", 0), 0u) << c.body_clearance_link;
+  }
+  // Every candidate the old rule kept with >= 5 mm is still there; the others are not.
+  size_t kept = 0;
+  for (const GraspCandidate& c : old_r.candidates)
+    kept += BodyClearance(*s->checker, c.q_grasp, &ctx).clearance_m >= 0.005;
+  EXPECT_EQ(r.candidates.size(), kept);
+  std::printf("clear case: old rule %zu candidates (%d with a finger in the body), 5 mm rule %zu "
+              "(%d rejected by body clearance)\n",
+              old_r.candidates.size(), in_body, r.candidates.size(), r.rejected.body_clearance);
 }
 
 // max_candidates: the first survivors in enumeration order, the same as the full list's.
@@ -436,6 +526,24 @@ TEST(GraspCandidates, BadInputIsNamed) {
   o = Options();
   o.grasp_link = "no_such_link";
   EXPECT_THROW(GraspCandidateFinder(Model(), o), ik::ModelError);
+  o = Options();
+  o.clearance_links = {"no_such_link"};
+  EXPECT_THROW(GraspCandidateFinder(Model(), o), ik::ModelError);
+  o = Options();
+  o.min_body_clearance_m = -0.001;
+  try {
+    GraspCandidateFinder bad(Model(), o);
+    ADD_FAILURE() << "no throw";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("min_body_clearance_m"), std::string::npos) << e.what();
+  }
+  o = Options();
+  o.clear_objects = {"no_such_object"};
+  GraspCandidateFinder no_object(Model(), o);
+  r = no_object.Find(s->mug, *s->checker);
+  EXPECT_EQ(r.status, GraspStatus::kInvalidInput);
+  EXPECT_NE(r.message.find("clear_objects"), std::string::npos) << r.message;
+  EXPECT_NE(r.message.find("no_such_object"), std::string::npos) << r.message;
   EXPECT_THROW(AddMugToWorld(m, &s->world), std::invalid_argument);
 }
 

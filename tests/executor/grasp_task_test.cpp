@@ -63,12 +63,18 @@ TEST(GraspTask, DefaultTaskRunsLookGraspLiftWithTheFingersOnTheHandle) {
 }
 
 // KNOWN FAILURE, disabled so that CI can land the rest (issue 10 stays open; README and the
-// session note say so): on 15 December the default task ends with the true grasp frame 10.8 mm
-// from the true handle (servo error 19.6-20.0 mm / 0.035 rad: the servo converges on what it
-// observes, not on the truth, at sigma 3 mm / 0.01 rad) and 38-40 executed world states with
-// rightFinger1_link touching the mug's body (also with no miscalibration and no backlash: 15
-// states, during the last servo at the grasp pose, before the fingers close). Enable it when
-// both are fixed; do not loosen it.
+// session note say so). Measured on 15 December on c5cea5f (world states replayed against the
+// true scene with FCL distances): the 38 colliding states (15 with world = model and no
+// backlash) all fall in the servo at the grasp, whose first move overshoots every arm joint by
+// 0.07 rad (110 mm of grasp-frame travel at the chosen candidate, model FK) through the mug's
+// body and back, even when the observed error is already 0.5 mm (the learned move); the
+// servo's overshoot is h-truth's (visual_servo.h). Before it the approach ended with the
+// fingers 41 / 64 mm from the body (5.8 / 14.7 mm with world = model; the candidate's model
+// clearance is 6.0 mm), after it 1.6 / 11.2 mm. The true grasp frame ends 10.8 mm from the
+// true handle (servo error 20 mm / 0.035 rad). The lift then drags the carried mug 37 mm
+// sideways with its bottom edge 3.5 mm into the table (the joints that reverse at the lift's
+// start hold for their dead-band), which the audit of the carried mug now counts. Enable it
+// when these are fixed; do not loosen it.
 TEST(GraspTask, DISABLED_DefaultTaskGraspsWithinTheFingersGapAndTouchesNothingElse) {
   const TaskSpec spec =
       ParseTaskFile(std::string(SHELLY_SOURCE_DIR) + "/executor/tasks/grasp_mug.task");

@@ -27,8 +27,12 @@
 //      up to `ik_seeds - 1` seeds drawn uniformly within the limits by SplitMix64 from
 //      (seed, index), for another branch: same seed, same list, whatever else is asked;
 //   2. collision at the grasp: CollisionChecker::Check with every contact listed; every contact
-//      must pair a touch link (default the two fingers) with a touch object (default the mug's
-//      objects, AddMugToWorld's names); anything else rejects it. Then the pre-grasp (found by the
+//      must pair a touch link (default the two fingers) with a touch object (default the handle's
+//      three boxes, AddMugToWorld's names: NOT the mug's body); anything else rejects it. Then
+//      every body of the clearance_links (default the fingers and the hand, rightWrist2_link;
+//      the other links may touch nothing at all) must be at least min_body_clearance_m from each
+//      of the clear_objects (default the mug's body; CollisionChecker::PairDistance at the
+//      grasp): the candidate's body_clearance_m. Then the pre-grasp (found by the
 //      tool-axis retreat of step 3) must be free of every contact and at least
 //      min_pregrasp_clearance_m from everything (CollisionChecker::Distance);
 //   3. approach: planning::PlanToolAxisMove retreats -pregrasp_distance_m along z_G from the grasp
@@ -53,9 +57,9 @@
 // With no survivor the status is kNotGraspable, with the counts per stage and a reason naming
 // the stage that stopped most candidates (and the most frequent colliding pair): decided before
 // any motion. Bad input to Find (a non-finite or non-positive mug field, a checker over another
-// chain) is kInvalidInput naming the field; a bad option throws std::invalid_argument naming it,
-// and a model without grasp_link, camera_link, tag_link or tag_plate_link ik::ModelError, both
-// at construction.
+// chain, a clear object the checker's world lacks) is kInvalidInput naming the field; a bad
+// option throws std::invalid_argument naming it, and a model without grasp_link, camera_link,
+// tag_link, tag_plate_link or a clearance link ik::ModelError, both at construction.
 //
 // Thread safety: one GraspCandidateFinder per thread (it owns an IK solver). Find does not
 // modify the checker or its world; it uses one checker Context of its own per call.
@@ -141,7 +145,25 @@ struct GraspOptions {
   /// enumeration order). For a caller that needs a few grasps within its compute budget.
   int max_candidates = 0;
   std::vector<std::string> touch_links = {"rightFinger1_link", "rightFinger2_link"};
-  std::vector<std::string> touch_objects = MugObjectNames().all();
+  /// What the touch links may touch at the grasp and on the approach: the handle only.
+  std::vector<std::string> touch_objects = {MugObjectNames().handle_top,
+                                            MugObjectNames().handle_bottom,
+                                            MugObjectNames().handle_bar};
+  /// Objects every robot body must keep min_body_clearance_m from at the grasp (the fingers
+  /// open, before they close): the mug's body. An object the world lacks is an error (Find:
+  /// kInvalidInput naming it).
+  std::vector<std::string> clear_objects = {MugObjectNames().body};
+  /// The links whose clearance to clear_objects is measured (the ones that reach the mug).
+  std::vector<std::string> clearance_links = {"rightFinger1_link", "rightFinger2_link",
+                                              "rightWrist2_link"};
+  /// >= 0. 5 mm: the servo's goal (1 mm) plus the grasp-error goal (3 mm) with 1 mm to spare,
+  /// and no more than the pads' own margin about the 12 mm bar (5.7-7 mm each side, 5.1 mm along
+  /// the pads), so an error the pads tolerate keeps the fingers off the body. Measured on the
+  /// shipped hand (grasp_candidates_test): the near finger's clearance to a 40 mm mug's body is
+  /// 13.1 / 11.0 / 9.9 mm straight at the bar (offset 0, tilt 0 / 15 / 30 deg), 9.3 / 7.2 / 6.0
+  /// mm at 15 deg off, 1.1 mm or in the body at 30 deg and beyond (the tangents put a finger
+  /// between the bar and the wall, 18 mm for a 14 mm finger).
+  double min_body_clearance_m = 0.005;
   // Visibility of the tag at the servo pose.
   bool require_visible_tag = true;  ///< false: stage 4 scores but never rejects
   std::string camera_link = "rgbd_optical_frame";
@@ -173,6 +195,9 @@ struct GraspRejections {
   int ik = 0;             ///< no converged IK solution
   int ik_unreachable = 0; ///< of those, every solve said kUnreachable (beyond the arm's reach)
   int collision = 0;      ///< grasp or pre-grasp in collision, or the pre-grasp too close
+  /// Of those, at the grasp: a robot body within min_body_clearance_m of a clear object (and
+  /// no other contact rule broken).
+  int body_clearance = 0;
   int approach = 0;       ///< retreat, approach or the approach's dense check failed
   int visibility = 0;     ///< the tag not fully seen, too oblique or hidden by the arm
 };
@@ -192,6 +217,10 @@ struct GraspCandidate {
   std::vector<Eigen::VectorXd> approach;  ///< PlanToolAxisMove's waypoints, q_pregrasp first
   int ik_seed = 0;                        ///< which seed gave q_grasp (0: home)
   double pregrasp_clearance_m = 0.0;      ///< CollisionChecker::Distance at q_pregrasp
+  /// At q_grasp: the least distance from a body of clearance_links to any of clear_objects
+  /// (+inf with none), >= min_body_clearance_m; body_clearance_link: the link of that least.
+  double body_clearance_m = 0.0;
+  std::string body_clearance_link;
   // The servo pose's view of the tag.
   double head_yaw_rad = 0.0, head_pitch_rad = 0.0;  ///< within their limits
   /// The head's pointing converged: the tag's centre within 1e-6 rad of the optical axis
