@@ -214,6 +214,7 @@ void RecheckCandidates(const GraspCandidatesResult& r, const PerceivedMug& mug,
         const Eigen::VectorXd q = qa + (qb - qa) * (static_cast<double>(k) / n);
         ASSERT_FALSE(no_mug.CheckExhaustive(q, &ctx_free).in_collision) << "waypoint " << w;
         ASSERT_EQ(only_fingers_touch_mug(q), "") << "waypoint " << w;
+        ASSERT_EQ(BodyClearance(*s->checker, q, &ctx_mug).touching, "") << "waypoint " << w;
         // The tool stays on the approach line.
         const Eigen::Vector3d d = arm.TipPose(q).translation() - p_bar;
         ASSERT_LT((d - d.dot(z) * z).norm(), 1.5e-3);
@@ -291,8 +292,17 @@ TEST(GraspCandidates, FingersKeepClearOfTheMugsBody) {
   const GraspCandidatesResult r = finder.Find(s->mug, *s->checker);
   ASSERT_EQ(r.status, GraspStatus::kOk) << r.message;
   RecheckCandidates(r, s->mug, o, s.get());
-  EXPECT_GE(r.rejected.body_clearance, in_body);
+  // A finger in the body breaks the touch rule (counted as collision); one outside it but
+  // nearer than 5 mm, the clearance (counted as both).
+  int near = 0;
+  for (const GraspCandidate& c : old_r.candidates) {
+    const BodyClearanceAt b = BodyClearance(*s->checker, c.q_grasp, &ctx);
+    near += b.touching.empty() && b.clearance_m < 0.005;
+  }
+  EXPECT_GE(near, 1);
+  EXPECT_GE(r.rejected.body_clearance, 1);
   EXPECT_LE(r.rejected.body_clearance, r.rejected.collision);
+  EXPECT_GE(r.rejected.collision, old_r.rejected.collision + in_body);
   for (const GraspCandidate& c : r.candidates) {
     EXPECT_LT(std::abs(c.approach_offset_rad), 20 * kDeg) << c.index;
     EXPECT_GE(c.body_clearance_m, 0.005);
@@ -303,9 +313,10 @@ TEST(GraspCandidates, FingersKeepClearOfTheMugsBody) {
   for (const GraspCandidate& c : old_r.candidates)
     kept += BodyClearance(*s->checker, c.q_grasp, &ctx).clearance_m >= 0.005;
   EXPECT_EQ(r.candidates.size(), kept);
-  std::printf("clear case: old rule %zu candidates (%d with a finger in the body), 5 mm rule %zu "
-              "(%d rejected by body clearance)\n",
-              old_r.candidates.size(), in_body, r.candidates.size(), r.rejected.body_clearance);
+  std::printf("clear case: old rule %zu candidates (%d with a finger in the body, %d nearer than "
+              "5 mm), 5 mm rule %zu (rejected: %d by collision, %d of them by body clearance)\n",
+              old_r.candidates.size(), in_body, near, r.candidates.size(), r.rejected.collision,
+              r.rejected.body_clearance);
 }
 
 // max_candidates: the first survivors in enumeration order, the same as the full list's.
