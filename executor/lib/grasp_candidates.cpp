@@ -207,8 +207,12 @@ struct GraspCandidateFinder::Impl {
         render(perception::RobotRenderModel::Load(model, 25, options.tag_size_m,
                                                    options.tag_plate_link, options.tag_link)) {
     ValidateOptions(options);
-    tag_link = model.link_index(options.tag_link);
-    plate_label = perception::kRobotLabelBase + model.link_index(options.tag_plate_link);
+    tag_links.push_back(model.link_index(options.tag_link));
+    plate_labels.push_back(perception::kRobotLabelBase + model.link_index(options.tag_plate_link));
+    for (const GraspOptions::TagLinks& t : options.more_tags) {
+      tag_links.push_back(model.link_index(t.tag_link));
+      plate_labels.push_back(perception::kRobotLabelBase + model.link_index(t.plate_link));
+    }
     const int yaw_q = model.joint_index(options.head_yaw_joint);
     const int pitch_q = model.joint_index(options.head_pitch_joint);
     (void)yaw_q;
@@ -255,8 +259,33 @@ struct GraspCandidateFinder::Impl {
     return true;
   }
 
-  // Head angles that centre the tag; the camera pose; the tag's view. Fills the view fields.
+  // Every tag's view (ScoreTag); the best into c's view fields (see GraspOptions::more_tags).
   void ScoreView(const Eigen::VectorXd& q_arm, GraspCandidate* c) {
+    GraspCandidate best, v;
+    for (size_t k = 0; k < tag_links.size(); ++k) {
+      ScoreTag(q_arm, tag_links[k], plate_labels[k], &v);
+      v.tag = static_cast<int>(k);
+      const bool better = k == 0 || (Visible(v) && !Visible(best)) ||
+                          (Visible(v) == Visible(best) && v.score > best.score);
+      if (better) best = v;
+    }
+    c->head_yaw_rad = best.head_yaw_rad;
+    c->head_pitch_rad = best.head_pitch_rad;
+    c->head_centred = best.head_centred;
+    c->X_BC = best.X_BC;
+    c->X_BTag = best.X_BTag;
+    c->tag_distance_m = best.tag_distance_m;
+    c->view_angle_rad = best.view_angle_rad;
+    c->tag_in_image = best.tag_in_image;
+    c->visible_fraction = best.visible_fraction;
+    c->tag_center_px = best.tag_center_px;
+    c->score = best.score;
+    c->tag = best.tag;
+  }
+
+  // Head angles that centre tag `tag_link`; the camera pose; the tag's view (the plate's
+  // render label `plate_label`). Fills the view fields.
+  void ScoreTag(const Eigen::VectorXd& q_arm, int tag_link, int plate_label, GraspCandidate* c) {
     Eigen::VectorXd q = q_rest;
     for (int i = 0; i < arm.num_joints(); ++i) q[arm.model_q_indices()[i]] = q_arm[i];
     Eigen::VectorXd h = Eigen::VectorXd::Zero(2);
@@ -378,7 +407,8 @@ struct GraspCandidateFinder::Impl {
   ik::LmIkSolver solver;
   ik::KinematicChain camera;
   perception::RobotRenderModel render;
-  int tag_link = -1, plate_label = -1, cam_yaw = -1, cam_pitch = -1;
+  std::vector<int> tag_links, plate_labels;  // tag_link, then more_tags
+  int cam_yaw = -1, cam_pitch = -1;
   Eigen::VectorXd q_rest;
   Eigen::Isometry3d X_GL = Eigen::Isometry3d::Identity();
   Eigen::Vector3d axis_L = Eigen::Vector3d::UnitZ();

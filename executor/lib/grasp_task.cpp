@@ -62,7 +62,12 @@ double Seconds(Clock::time_point a) {
 constexpr char kGraspLink[] = "grasp_frame";
 constexpr char kCameraLink[] = "rgbd_optical_frame";
 constexpr char kTagLink[] = "hand_tag";
-constexpr int kTagId = 25;
+// The hand's tags: id and the model's tag frame (ServoOptions' defaults: tag_id, more_tags).
+struct HandTag {
+  int id;
+  const char* link;
+};
+constexpr HandTag kHandTags[] = {{25, "hand_tag"}, {26, "hand_tag2"}};
 constexpr double kFingerCloseLimitRad = 0.30;  // the fingers' travel searched for contact
 constexpr double kFingerSpeedRadS = 0.5;
 
@@ -634,13 +639,28 @@ class Runner {
     PointHead(ModelLink(q, kTagLink).translation());
     perception::RgbdFrame f = Capture();
     const auto dets = tags_.Detect(f.color_bgr, f.intrinsics);
+    // The hand's tag seen best: its detected square covers the most pixels.
+    const perception::TagDetection* best = nullptr;
+    const char* best_link = nullptr;
+    double best_area = -1.0;
     for (const auto& d : dets) {
-      if (d.id != kTagId) continue;
+      for (const HandTag& t : kHandTags) {
+        if (d.id != t.id) continue;
+        const Eigen::Vector2d a = d.corners_px[2] - d.corners_px[0], b = d.corners_px[3] - d.corners_px[1];
+        const double area = 0.5 * std::abs(a.x() * b.y() - a.y() * b.x());
+        if (area > best_area) {
+          best_area = area;
+          best = &d;
+          best_link = t.link;
+        }
+      }
+    }
+    if (best != nullptr) {
       const Eigen::VectorXd qm = ModelQ();
-      const Eigen::Isometry3d X_TG = ModelLink(qm, kTagLink).inverse() * ModelLink(qm, kGraspLink);
-      *X_WG_obs = f.X_WC * d.X_CT * X_TG;
+      const Eigen::Isometry3d X_TG = ModelLink(qm, best_link).inverse() * ModelLink(qm, kGraspLink);
+      *X_WG_obs = f.X_WC * best->X_CT * X_TG;
       if (frame_out) *frame_out = f;
-      if (det_out) *det_out = d;
+      if (det_out) *det_out = *best;
       return true;
     }
     if (frame_out) *frame_out = f;

@@ -78,8 +78,13 @@ SimWorld::SimWorld(ik::RobotModel world, SimScene scene, SimWorldOptions options
       scene_(std::move(scene)),
       options_(std::move(options)) {
   const ik::RobotModel& w = shelly_.world_model();
-  for (const std::string* link :
-       {&options_.camera_link, &options_.tag_plate_link, &options_.tag_frame_link}) {
+  std::vector<const std::string*> links = {&options_.camera_link, &options_.tag_plate_link,
+                                           &options_.tag_frame_link};
+  for (const perception::TagPlate& t : options_.more_tags) {
+    links.push_back(&t.plate_link);
+    links.push_back(&t.frame_link);
+  }
+  for (const std::string* link : links) {
     if (!w.has_link(*link)) {
       throw BackendError("SimWorld: link '" + *link + "' is not a link of the world robot '" +
                          w.name() + "'");
@@ -125,9 +130,10 @@ SimWorld::SimWorld(ik::RobotModel world, SimScene scene, SimWorldOptions options
     }
     CheckPose(m.X_WO, "mug '" + m.name + "' pose");
   }
-  robot_render_ = perception::RobotRenderModel::Load(w, options_.tag_id, options_.tag_size_m,
-                                                     options_.tag_plate_link,
-                                                     options_.tag_frame_link);
+  std::vector<perception::TagPlate> plates = {
+      perception::TagPlate{options_.tag_id, options_.tag_plate_link, options_.tag_frame_link}};
+  plates.insert(plates.end(), options_.more_tags.begin(), options_.more_tags.end());
+  robot_render_ = perception::RobotRenderModel::Load(w, plates, options_.tag_size_m);
   // Render meshes: boxes, then each mug's body and handle.
   int label = 1;
   for (const SimBox& b : scene_.boxes) {

@@ -124,8 +124,14 @@ struct VisualServo::Impl {
   ik::KinematicChain arm_chain, head_chain;
   ik::LmIkSolver solver;
   ik::ChainWorkspace arm_ws, head_ws;
-  Eigen::Isometry3d X_TG = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d X_TG = Eigen::Isometry3d::Identity();  // == tags[0].X_TG
   int tag_link = -1;
+  struct KnownTag {
+    int id = 0;
+    int link = -1;
+    Eigen::Isometry3d X_TG = Eigen::Isometry3d::Identity();
+  };
+  std::vector<KnownTag> tags;  // tag_id, then more_tags
   perception::TagDetector detector;
   std::vector<Eigen::Isometry3d> X_RL;
 
@@ -143,19 +149,53 @@ struct VisualServo::Impl {
       throw BackendError("VisualServo: the chain base_link -> " + o.camera_link +
                          " must have the two head joints");
     }
-    // The tag must be rigid with the grasp frame: the same X_TG at home and at the limits' mid.
+    // Each tag must be rigid with the grasp frame: the same X_TG at home and at the limits' mid.
     const int g = m.link_index(o.grasp_link);
-    Eigen::Isometry3d X_TG_at[2];
+    std::vector<std::pair<int, std::string>> named = {{o.tag_id, o.tag_link}};
+    for (const ServoOptions::Tag& t : o.more_tags) named.push_back({t.tag_id, t.tag_link});
     Eigen::VectorXd qs[2] = {m.home_configuration(), 0.5 * (m.lower_limits() + m.upper_limits())};
-    for (int k = 0; k < 2; ++k) {
-      m.ForwardKinematicsAllLinks(qs[k], &X_RL);
-      X_TG_at[k] = X_RL[tag_link].inverse() * X_RL[g];
+    for (const auto& [id, link_name] : named) {
+      KnownTag t;
+      t.id = id;
+      t.link = m.link_index(link_name);
+      for (const KnownTag& other : tags)
+        if (other.id == id)
+          throw BackendError("VisualServo: tag id " + std::to_string(id) + " is given twice");
+      Eigen::Isometry3d X_TG_at[2];
+      for (int k = 0; k < 2; ++k) {
+        m.ForwardKinematicsAllLinks(qs[k], &X_RL);
+        X_TG_at[k] = X_RL[t.link].inverse() * X_RL[g];
+      }
+      if (!X_TG_at[0].isApprox(X_TG_at[1], 1e-9)) {
+        throw BackendError("VisualServo: tag link '" + link_name + "' is not rigid with '" +
+                           o.grasp_link + "'");
+      }
+      t.X_TG = X_TG_at[0];
+      tags.push_back(t);
     }
-    if (!X_TG_at[0].isApprox(X_TG_at[1], 1e-9)) {
-      throw BackendError("VisualServo: tag link '" + o.tag_link + "' is not rigid with '" +
-                         o.grasp_link + "'");
+    X_TG = tags[0].X_TG;
+  }
+
+  // The known tag whose face the camera at X_WC sees most squarely when the grasp frame is at
+  // X_WG (the tag frame's z points into the plate: the face's outward normal is -z).
+  int FacingTag(const Eigen::Isometry3d& X_WG, const Eigen::Isometry3d& X_WC) const {
+    int best = 0;
+    double best_cos = -2.0;
+    for (size_t k = 0; k < tags.size(); ++k) {
+      const Eigen::Isometry3d X_WT = X_WG * tags[k].X_TG.inverse();
+      const Eigen::Vector3d to_camera = (X_WC.translation() - X_WT.translation()).normalized();
+      const double c = -X_WT.linear().col(2).dot(to_camera);
+      if (c > best_cos) {
+        best_cos = c;
+        best = static_cast<int>(k);
+      }
     }
-    X_TG = X_TG_at[0];
+    return best;
+  }
+  int TagIndex(int id) const {
+    for (size_t k = 0; k < tags.size(); ++k)
+      if (tags[k].id == id) return static_cast<int>(k);
+    return -1;
   }
 
   static ik::IkOptions IkOptionsOf(const ServoOptions& o) {
@@ -197,6 +237,11 @@ VisualServo::~VisualServo() = default;
 VisualServo::VisualServo(VisualServo&&) noexcept = default;
 VisualServo& VisualServo::operator=(VisualServo&&) noexcept = default;
 const Eigen::Isometry3d& VisualServo::X_TG() const { return impl_->X_TG; }
+const Eigen::Isometry3d& VisualServo::X_TG(int tag_id) const {
+  const int k = impl_->TagIndex(tag_id);
+  if (k < 0) throw BackendError("VisualServo::X_TG: tag " + std::to_string(tag_id) + " is not a servo tag");
+  return impl_->tags[k].X_TG;
+}
 const ServoOptions& VisualServo::options() const { return impl_->o; }
 
 namespace {
@@ -334,8 +379,21 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
   } else {
     const auto t0 = Clock::now();
     m.arm_chain.ForwardKinematics(chain_q(encoders()), &m.arm_ws);
-    const Eigen::Vector3d p_WT = (state->D * m.arm_ws.X_RT * m.X_TG.inverse()).translation();
-    head_q = PointHeadAt(m.model, p_WT, o.camera_link).head_q;
+    const Eigen::Isometry3d X_WG_pred = state->D * m.arm_ws.X_RT;
+    // At the tag the camera, pointed at each, would see most squarely.
+    double best_cos = -2.0;
+    for (const Impl::KnownTag& t : m.tags) {
+      const Eigen::Isometry3d X_WT = X_WG_pred * t.X_TG.inverse();
+      const Eigen::Vector2d h = PointHeadAt(m.model, X_WT.translation(), o.camera_link).head_q;
+      m.head_chain.ForwardKinematics(h, &m.head_ws);
+      const Eigen::Vector3d to_camera =
+          (m.head_ws.X_RT.translation() - X_WT.translation()).normalized();
+      const double c = -X_WT.linear().col(2).dot(to_camera);
+      if (c > best_cos) {
+        best_cos = c;
+        head_q = h;
+      }
+    }
     compute_s += Since(t0);
   }
 
@@ -348,8 +406,10 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
   // the prediction is behind the camera or off the image.
   auto predicted_window = [&](const Eigen::Vector2d& he) -> cv::Rect {
     m.arm_chain.ForwardKinematics(chain_q(encoders()), &m.arm_ws);
-    const Eigen::Isometry3d X_WT = pred_D * m.arm_ws.X_RT * m.X_TG.inverse();
+    const Eigen::Isometry3d X_WG_pred = pred_D * m.arm_ws.X_RT;
     m.head_chain.ForwardKinematics(he, &m.head_ws);
+    const Eigen::Isometry3d X_WT =
+        X_WG_pred * m.tags[m.FacingTag(X_WG_pred, m.head_ws.X_RT)].X_TG.inverse();
     const Eigen::Isometry3d X_CT = m.head_ws.X_RT.inverse() * X_WT;
     double u0 = 1e18, v0 = 1e18, u1 = -1e18, v1 = -1e18;
     const double c = 0.6 * o.detector.tag_size_m;  // the plate's half side, and some
@@ -373,11 +433,28 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
     return {x0, y0, x1 - x0 + 1, y1 - y0 + 1};
   };
 
-  // The tag in one frame: X_CT (PnP orientation; distance from the depth if asked).
-  auto detect = [&](const perception::RgbdFrame& f, Eigen::Isometry3d* X_CT, bool* refined) {
-    const std::vector<perception::TagDetection> tags = m.detector.Detect(f.color_bgr, f.intrinsics);
-    for (const perception::TagDetection& d : tags) {
-      if (d.id != o.tag_id || d.reprojection_error_px > o.max_reprojection_px) continue;
+  // The tag in one frame: X_CT (PnP orientation; distance from the depth if asked). *tag: -1
+  // takes the known tag seen best (its detected square's area in pixels) and sets it; else only
+  // that tag (an index of m.tags) is taken.
+  auto detect = [&](const perception::RgbdFrame& f, Eigen::Isometry3d* X_CT, bool* refined,
+                    int* tag) {
+    const std::vector<perception::TagDetection> seen = m.detector.Detect(f.color_bgr, f.intrinsics);
+    const perception::TagDetection* best = nullptr;
+    double best_area = -1.0;
+    for (const perception::TagDetection& d : seen) {
+      const int k = m.TagIndex(d.id);
+      if (k < 0 || (*tag >= 0 && k != *tag) || d.reprojection_error_px > o.max_reprojection_px)
+        continue;
+      const Eigen::Vector2d a = d.corners_px[2] - d.corners_px[0], b = d.corners_px[3] - d.corners_px[1];
+      const double area = 0.5 * std::abs(a.x() * b.y() - a.y() * b.x());
+      if (area > best_area) {
+        best_area = area;
+        best = &d;
+      }
+    }
+    if (best != nullptr) {
+      const perception::TagDetection& d = *best;
+      *tag = m.TagIndex(d.id);
       *X_CT = d.X_CT;
       *refined = false;
       if (!o.use_depth || f.depth_m.empty()) return true;
@@ -453,7 +530,7 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
       }
       Eigen::Vector3d t_sum = Eigen::Vector3d::Zero();
       Eigen::Matrix3d R_sum = Eigen::Matrix3d::Zero();
-      int seen = 0;
+      int seen = 0, tag = -1;
       bool all_refined = true;
       for (int k = 0; k < o.captures_per_observation; ++k) {
         const auto tc = Clock::now();
@@ -466,7 +543,7 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
         const auto td = Clock::now();
         Eigen::Isometry3d X_CT;
         bool refined = false;
-        if (detect(f, &X_CT, &refined)) {
+        if (detect(f, &X_CT, &refined, &tag)) {
           t_sum += X_CT.translation();
           R_sum += X_CT.linear();
           ++seen;
@@ -484,7 +561,8 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
       X_CT.translation() = t_sum / seen;
       X_CT.linear() = Orthonormalize(R_sum);
       m.head_chain.ForwardKinematics(he, &m.head_ws);
-      *X_WG_obs = m.head_ws.X_RT * X_CT * m.X_TG;
+      *X_WG_obs = m.head_ws.X_RT * X_CT * m.tags[tag].X_TG;
+      c->tag_id = m.tags[tag].id;
       c->head_q = he;
       c->depth_refined = all_refined;
       compute_s += Since(t0);
@@ -547,8 +625,9 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
     if (!observe(&c, &obs)) {
       res.corrections.push_back(c);
       std::ostringstream msg;
-      msg << "tag " << o.tag_id << " not seen in " << c.captures
-          << " frames of the head search";
+      msg << (m.tags.size() > 1 ? "tags " : "tag ");
+      for (size_t k = 0; k < m.tags.size(); ++k) msg << (k ? ", " : "") << m.tags[k].id;
+      msg << " not seen in " << c.captures << " frames of the head search";
       res.message = msg.str();
       return finish(ServoStatus::kTagLost);
     }

@@ -79,6 +79,7 @@ struct TableResult {
   std::vector<double> angles_deg;             // tag normal vs camera ray, every grasp pointed at
   std::vector<double> angles_up_deg, angles_down_deg;  // grasp_frame +y up / down
   std::map<int, int> grasps_by_sign, visible_by_sign;
+  std::map<std::string, int> visible_by_tag;  // grasps that show this tag (a grasp may show two)
   std::vector<std::array<double, 4>> visible_grasps;  // bar x, y (m), approach yaw, tilt (rad)
 };
 
@@ -110,8 +111,16 @@ int RunStudy(const StudyFlags& f) {
   cam.fx = cam.fy = 0.5 * 523.5;
   cam.cx = 159.5;
   cam.cy = 119.5;
-  const int plate_label = perception::kRobotLabelBase + model.link_index("hand_tag_plate");
-  const int tag_link = model.link_index("hand_tag");
+  // The hand's tag plates the robot has (perception::ShellyTagPlates: the first, +y of
+  // grasp_frame, and the second, -y); the first is required.
+  std::vector<std::pair<int, int>> tag_plates;  // (tag frame link, plate render label)
+  std::vector<std::string> tag_names;
+  for (const perception::TagPlate& t : perception::ShellyTagPlates()) {
+    if (!tag_plates.empty() && !model.has_link(t.plate_link)) continue;
+    tag_plates.push_back({model.link_index(t.frame_link),
+                          perception::kRobotLabelBase + model.link_index(t.plate_link)});
+    tag_names.push_back(t.frame_link);
+  }
   const int cam_link = model.link_index("rgbd_optical_frame");
 
   Eigen::VectorXd q_stationary = model.home_configuration();
@@ -218,51 +227,65 @@ int RunStudy(const StudyFlags& f) {
           r.yaw_max_deg = std::max(r.yaw_max_deg, static_cast<double>(yaw_deg));
           ++r.grasps_per_tilt_deg[static_cast<int>(std::lround(g.tilt_rad / kDeg))];
           if (f.no_visibility) continue;
-          // Point the head at the tag: the optical axis through the tag's centre.
+          ++r.grasps_by_sign[g.sign];
+          // Each tag in turn: the head pointed at it (the optical axis through its centre).
           Eigen::VectorXd q = q_stationary;
           for (int i = 0; i < q_grasp.size(); ++i) q[arm.model_q_indices()[i]] = q_grasp[i];
-          Eigen::VectorXd qh = head.home();
-          bool pointed = false;
-          for (int it = 0; it < 4; ++it) {
+          bool any_visible = false, all_pointed = true;
+          double best_angle_deg = 1e9;
+          for (size_t ti = 0; ti < tag_plates.size(); ++ti) {
+            const int tag_link = tag_plates[ti].first, plate_label = tag_plates[ti].second;
+            Eigen::VectorXd qh = head.home();
+            bool pointed = false;
+            for (int it = 0; it < 4; ++it) {
+              for (int i = 0; i < qh.size(); ++i) q[head.model_q_indices()[i]] = qh[i];
+              model.ForwardKinematicsAllLinks(q, &X_RL);
+              const Eigen::Vector3d ray = X_RL[tag_link].translation() - X_RL[cam_link].translation();
+              const ik::IkResult hr = head_solver.Solve(ik::IkTarget::AlignAxis(Eigen::Vector3d::UnitZ(), ray), qh);
+              pointed = hr.converged();
+              qh = hr.q;
+            }
             for (int i = 0; i < qh.size(); ++i) q[head.model_q_indices()[i]] = qh[i];
             model.ForwardKinematicsAllLinks(q, &X_RL);
-            const Eigen::Vector3d ray = X_RL[tag_link].translation() - X_RL[cam_link].translation();
-            const ik::IkResult hr = head_solver.Solve(ik::IkTarget::AlignAxis(Eigen::Vector3d::UnitZ(), ray), qh);
-            pointed = hr.converged();
-            qh = hr.q;
-          }
-          for (int i = 0; i < qh.size(); ++i) q[head.model_q_indices()[i]] = qh[i];
-          model.ForwardKinematicsAllLinks(q, &X_RL);
-          const Eigen::Isometry3d X_WC = X_RL[cam_link], X_WT = X_RL[tag_link];
-          const Eigen::Vector3d to_camera = (X_WC.translation() - X_WT.translation()).normalized();
-          // hand_tag's z points into the plate: the face's outward normal is -z.
-          const Eigen::Vector3d out_W = -X_WT.linear().col(2);
-          r.angles_deg.push_back(std::acos(std::clamp(out_W.dot(to_camera), -1.0, 1.0)) / kDeg);
-          // A target beyond the head's limits: the solver's nearest pose within them (the
-          // camera's field of view may still hold the tag).
-          if (!pointed) ++r.head_unreachable;
-          ++r.grasps_by_sign[g.sign];
-          (g.sign > 0 ? r.angles_up_deg : r.angles_down_deg).push_back(r.angles_deg.back());
-          std::vector<perception::RenderInstance> instances;
-          for (const auto& m : scene_meshes) instances.push_back({&m, Eigen::Isometry3d::Identity()});
-          instances.push_back({&mug_mesh, X_Wmug});
-          instances.push_back({&handle_render, X_Wmug});
-          robot.AppendInstances(X_RL, &instances);
-          perception::Render(instances, cam, X_WC, {}, &images);
-          // The whole tag and the plate's white margin: a 5 x 5 grid over +-40 mm of the face.
-          bool visible = true;
-          const Eigen::Isometry3d X_CT = X_WC.inverse() * X_WT;
-          for (int a = -2; a <= 2 && visible; ++a) {
-            for (int b = -2; b <= 2 && visible; ++b) {
-              const Eigen::Vector3d p_C = X_CT * Eigen::Vector3d(0.02 * a, 0.02 * b, 0);
-              if (p_C.z() <= 0) { visible = false; break; }
-              const Eigen::Vector2d px = cam.Project(p_C);
-              const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
-              visible = u >= 0 && v >= 0 && u < cam.width && v < cam.height &&
-                        images.label.at<int>(v, u) == plate_label;
+            const Eigen::Isometry3d X_WC = X_RL[cam_link], X_WT = X_RL[tag_link];
+            const Eigen::Vector3d to_camera = (X_WC.translation() - X_WT.translation()).normalized();
+            // hand_tag's z points into the plate: the face's outward normal is -z.
+            const Eigen::Vector3d out_W = -X_WT.linear().col(2);
+            const double angle_deg = std::acos(std::clamp(out_W.dot(to_camera), -1.0, 1.0)) / kDeg;
+            // A target beyond the head's limits: the solver's nearest pose within them (the
+            // camera's field of view may still hold the tag).
+            all_pointed = all_pointed && pointed;
+            best_angle_deg = std::min(best_angle_deg, angle_deg);
+            // A face turned away from the camera cannot show its tag (from behind, the plate's
+            // back would show the plate's label): not visible, no render.
+            if (angle_deg >= 90.0) continue;
+            std::vector<perception::RenderInstance> instances;
+            for (const auto& m : scene_meshes) instances.push_back({&m, Eigen::Isometry3d::Identity()});
+            instances.push_back({&mug_mesh, X_Wmug});
+            instances.push_back({&handle_render, X_Wmug});
+            robot.AppendInstances(X_RL, &instances);
+            perception::Render(instances, cam, X_WC, {}, &images);
+            // The whole tag and the plate's white margin: a 5 x 5 grid over +-40 mm of the face.
+            bool visible = true;
+            const Eigen::Isometry3d X_CT = X_WC.inverse() * X_WT;
+            for (int a = -2; a <= 2 && visible; ++a) {
+              for (int b = -2; b <= 2 && visible; ++b) {
+                const Eigen::Vector3d p_C = X_CT * Eigen::Vector3d(0.02 * a, 0.02 * b, 0);
+                if (p_C.z() <= 0) { visible = false; break; }
+                const Eigen::Vector2d px = cam.Project(p_C);
+                const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
+                visible = u >= 0 && v >= 0 && u < cam.width && v < cam.height &&
+                          images.label.at<int>(v, u) == plate_label;
+              }
             }
+            if (visible) ++r.visible_by_tag[tag_names[ti]];
+            any_visible = any_visible || visible;
           }
-          if (visible) {
+          // The tag faced most squarely.
+          r.angles_deg.push_back(best_angle_deg);
+          (g.sign > 0 ? r.angles_up_deg : r.angles_down_deg).push_back(best_angle_deg);
+          if (!all_pointed) ++r.head_unreachable;
+          if (any_visible) {
             ++r.visible_by_sign[g.sign];
             ++r.visible;
             cell_visible = true;
@@ -310,6 +333,9 @@ int RunStudy(const StudyFlags& f) {
       t["tag_visible_grasps"] = r.visible;
       t["tag_visible_fraction"] = Number(r.grasps ? static_cast<double>(r.visible) / r.grasps : std::nan(""));
       t["cells_with_visible_grasp"] = r.visible_cells;
+      nlohmann::json by_tag = nlohmann::json::object();
+      for (const std::string& name : tag_names) by_tag[name] = r.visible_by_tag.count(name) ? r.visible_by_tag.at(name) : 0;
+      t["tag_visible_grasps_by_tag"] = by_tag;
       t["head_at_limit"] = r.head_unreachable;
       nlohmann::json vg = nlohmann::json::array();
       for (const auto& v : r.visible_grasps)
@@ -341,6 +367,13 @@ int RunStudy(const StudyFlags& f) {
       std::printf("  tag wholly visible (head pointed at it) in %d of %d grasps (%.0f %%); %d cells with a visible grasp; head at a limit (nearest pose used): %d; tag normal vs camera ray median %.0f deg\n",
                   r.visible, r.grasps, r.grasps ? 100.0 * r.visible / r.grasps : 0.0, r.visible_cells,
                   r.head_unreachable, median(r.angles_deg));
+    if (!f.no_visibility && tag_names.size() > 1) {
+      std::printf("  grasps showing each tag:");
+      for (size_t i = 0; i < tag_names.size(); ++i)
+        std::printf(" %s %d%s", tag_names[i].c_str(),
+                    r.visible_by_tag.count(tag_names[i]) ? r.visible_by_tag.at(tag_names[i]) : 0,
+                    i + 1 < tag_names.size() ? "," : "\n");
+    }
     if (!f.no_visibility) {
       auto at = [](const std::map<int, int>& m, int k) { return m.count(k) ? m.at(k) : 0; };
       std::printf("  grasp_frame +y up: %d grasps, tag visible in %d, angle median %.0f deg; +y down: %d grasps, visible in %d, median %.0f deg\n",
@@ -372,9 +405,12 @@ void AddStudyCommands(CLI::App* app, Commands* commands) {
       "aimed at the bar's axis at mid-height: approach (+z) at 24 yaws (every 15 deg) x tilts 0,\n"
       "15, 30 deg down, closing axis (+x) horizontal, +y up or down; the mug stands beyond the bar\n"
       "along the approach. A grasp is an IK solution (from home, then --attempts - 1 seeded random\n"
-      "seeds) free of self and scene collision with the fingers open. For every grasp the head is\n"
-      "pointed at the tag and the camera's view is rendered (half resolution): the tag counts as\n"
-      "visible when a 5 x 5 grid over +-40 mm of the plate's face shows the plate.");
+      "seeds) free of self and scene collision with the fingers open. For every grasp and each of\n"
+      "the hand's tags (hand_tag on grasp_frame's +y side, hand_tag2 on its -y side, if the robot\n"
+      "has it) the head is pointed at the tag and, if the tag's face is turned towards the camera,\n"
+      "the view is rendered (half resolution): the tag counts as visible when a 5 x 5 grid over\n"
+      "+-40 mm of the plate's face shows the plate; a grasp is visible when a tag is. The angle\n"
+      "is the tag's normal against the camera ray, of the tag faced most squarely.");
   c->add_option("--seed", f->seed, "random seed of the IK restarts, 0 .. 2^64-1 (default 1)")->type_name("S");
   c->add_option("--attempts", f->attempts, "IK solutions tried per grasp pose, 1..100 (default 3)")->type_name("N");
   c->add_option("--tables", f->tables, "table-top heights, m, comma-separated (default 0.70,0.85)")->type_name("H,..");

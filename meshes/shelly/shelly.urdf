@@ -71,6 +71,10 @@
     <visual><geometry><mesh filename="stl/hand_tag_plate.stl"/></geometry></visual>
     <collision><geometry><mesh filename="stl/hand_tag_plate.stl"/></geometry></collision>
   </link>
+  <link name="hand_tag2_plate">
+    <visual><geometry><mesh filename="stl/hand_tag2_plate.stl"/></geometry></visual>
+    <collision><geometry><mesh filename="stl/hand_tag2_plate.stl"/></geometry></collision>
+  </link>
   <link name="leftShoulder1_link">
     <visual><geometry><mesh filename="stl/leftShoulder1_link.stl"/></geometry></visual>
     <collision><geometry><mesh filename="stl/leftShoulder1_link.stl"/></geometry></collision>
@@ -115,6 +119,7 @@
   </link>
   <link name="rgbd_optical_frame"/>
   <link name="hand_tag"/>
+  <link name="hand_tag2"/>
   <link name="grasp_frame"/>
   <joint name="base_link_to_base_trans" type="fixed">
     <parent link="base_link"/>
@@ -214,6 +219,11 @@
     <child link="hand_tag_plate"/>
     <origin xyz="0.0825 0.0 0.016" rpy="0.0 -1.5707963267948966 0.0"/>
   </joint>
+  <joint name="rightWrist2_link_to_hand_tag2_plate" type="fixed">
+    <parent link="rightWrist2_link"/>
+    <child link="hand_tag2_plate"/>
+    <origin xyz="0.0825 0.0 -0.016" rpy="0.0 1.5707963267948966 0.0"/>
+  </joint>
   <joint name="leftShoulder1" type="revolute">
     <parent link="base_body"/>
     <child link="leftShoulder1_link"/>
@@ -311,6 +321,11 @@
   <joint name="hand_tag_plate_to_hand_tag" type="fixed">
     <parent link="hand_tag_plate"/>
     <child link="hand_tag"/>
+    <origin xyz="0.0 0.0 0.0" rpy="-1.5707963267948966 0.0 1.5707963267948966"/>
+  </joint>
+  <joint name="hand_tag2_plate_to_hand_tag2" type="fixed">
+    <parent link="hand_tag2_plate"/>
+    <child link="hand_tag2"/>
     <origin xyz="0.0 0.0 0.0" rpy="-1.5707963267948966 0.0 1.5707963267948966"/>
   </joint>
   <!-- grasp_frame: origin midway between the centres of the two fingertip pads' faces with the

@@ -255,6 +255,16 @@ TREE = [
     #   in seeds 1-40, against 7 of seeds 1-12 flat (3 of 12 before the move). Grasps with +y
     #   down (665 of 962) turn the plate away from the camera either way.
     ("hand_tag_plate", "rightWrist2_link", None, "PLATE_ORIGIN", "PLATE_ROTATION", None),
+    # The second tag plate (tag36h11 id 26; 25 is the first, 24 the left arm's tray, 0-4
+    # perception's five-tag test image), the first's mirror image through the fingers'
+    # mid-plane: on the back of the hand facing grasp_frame's -y (InnerModel -y of the wrist-2
+    # frame), so that grasps with grasp_frame +y down, where the first plate faces the floor,
+    # show a tag to the head (issue 10: none of the 665 +y-down side grasps of the 0.70 m
+    # study showed the first). Its outer face 16 mm off the mid-plane (y -16..-13 mm), its near
+    # edge PLATE_NEAR_EDGE up the hand: the wrist-2 joint turns about y, so the first plate's
+    # argument above holds unchanged (every point z >= 40 mm stays outside the wrist-2 motor's
+    # box, whose y extent +-20.5 mm covers both plates); tests/collision/hand_test.cpp sweeps it.
+    ("hand_tag2_plate", "rightWrist2_link", None, "PLATE2_ORIGIN", "PLATE2_ROTATION", None),
     # Left arm (5 DOF). The facts give no tip transform: we assume the tray frame 120 mm
     # beyond the forearm joint along its axis.
     ("leftShoulder1_link", "base_body", "leftShoulder1", (-174, 0, 1192), (0, -HALF_PI, HALF_PI), ("z", -0.54, 3.14, FAULHABER)),
@@ -357,6 +367,7 @@ GEOMETRY = {
     "rightFinger2_link": finger_shapes(+1),
     # 85 x 85 mm white plate, 3 mm thick, its outer face on the frame's z = 0 plane.
     "hand_tag_plate": [("box", (0, 0, -1.5), (85, 85, 3))],
+    "hand_tag2_plate": [("box", (0, 0, -1.5), (85, 85, 3))],
     "leftShoulder1_link": [("cyl", (0, 0, -20), (0, 0, 41), 45)],
     "leftShoulder2_link": [("cyl", (0, 0, 0), (0, 0, 234), UPPER_ARM_R)],
     "leftShoulder3_link": [("box", (0, 14, 20), (ELBOW_HOUSING_X, 76, 48))],
@@ -383,6 +394,14 @@ def plate_pose(tilt_deg):
     return (0.0, 16.0 + h * math.sin(a), PLATE_NEAR_EDGE + h * math.cos(a)), (-HALF_PI - a, 0.0, 0.0)
 
 
+def plate2_pose(tilt_deg):
+    """The second plate's: the first's mirrored through the fingers' mid-plane (y -> -y), its
+    outer face's normal InnerModel -y (the same tilt back towards the wrist)."""
+    a = math.radians(tilt_deg)
+    h = PLATE_SIZE / 2.0
+    return (0.0, -16.0 - h * math.sin(a), PLATE_NEAR_EDGE + h * math.cos(a)), (HALF_PI + a, 0.0, 0.0)
+
+
 def main():
     global OUT_DIR, STL_DIR, TREE
     import argparse
@@ -394,7 +413,11 @@ def main():
     OUT_DIR = args.out_dir
     STL_DIR = os.path.join(OUT_DIR, "stl")
     origin, rotation = plate_pose(args.plate_tilt_deg)
-    TREE = [(c, p, j, origin if t == "PLATE_ORIGIN" else t, rotation if r == "PLATE_ROTATION" else r, jt)
+    origin2, rotation2 = plate2_pose(args.plate_tilt_deg)
+    placed = {"PLATE_ORIGIN": origin, "PLATE_ROTATION": rotation,
+              "PLATE2_ORIGIN": origin2, "PLATE2_ROTATION": rotation2}
+    TREE = [(c, p, j, placed.get(t, t) if isinstance(t, str) else t,
+             placed.get(r, r) if isinstance(r, str) else r, jt)
             for c, p, j, t, r, jt in TREE]
     os.makedirs(STL_DIR, exist_ok=True)
     mesh_files = {}
@@ -427,7 +450,7 @@ def main():
     w("  <!-- Home configuration from the facts (radians); read by shelly_ik. -->")
     w("  <shelly:home %s/>" % " ".join('%s="%r"' % (k, v) for k, v in HOME.items()))
 
-    links = ["base_link"] + [e[0] for e in TREE] + ["rgbd_optical_frame", "hand_tag", "grasp_frame"]
+    links = ["base_link"] + [e[0] for e in TREE] + ["rgbd_optical_frame", "hand_tag", "hand_tag2", "grasp_frame"]
     for link in links:
         if link in mesh_files:
             f = mesh_files[link]
@@ -469,6 +492,13 @@ def main():
     w('  <joint name="hand_tag_plate_to_hand_tag" type="fixed">')
     w('    <parent link="hand_tag_plate"/>')
     w('    <child link="hand_tag"/>')
+    w('    <origin xyz="0.0 0.0 0.0" rpy="%s"/>' % fmt([-HALF_PI, 0.0, HALF_PI]))
+    w("  </joint>")
+    # The second tag's frame, the same on its own plate (the plate links differ by a proper
+    # rotation, so the tag image is not mirrored: the detector decodes id 26 only unmirrored).
+    w('  <joint name="hand_tag2_plate_to_hand_tag2" type="fixed">')
+    w('    <parent link="hand_tag2_plate"/>')
+    w('    <child link="hand_tag2"/>')
     w('    <origin xyz="0.0 0.0 0.0" rpy="%s"/>' % fmt([-HALF_PI, 0.0, HALF_PI]))
     w("  </joint>")
     # The grasp frame (issue 10's contract), written in REP 103 terms directly: in the wrist-2

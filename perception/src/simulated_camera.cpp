@@ -26,17 +26,31 @@ cv::Mat Tag36h11Image(int id) {
   return out;
 }
 
-RobotRenderModel RobotRenderModel::Load(const ik::RobotModel& model, int tag_id, double tag_size_m,
-                                        const std::string& tag_plate_link,
-                                        const std::string& tag_frame_link) {
-  RobotRenderModel r;
-  const int plate = model.has_link(tag_plate_link) ? model.link_index(tag_plate_link) : -1;
-  Eigen::Isometry3d X_plate_tag = Eigen::Isometry3d::Identity();
-  if (plate >= 0) {
-    std::vector<Eigen::Isometry3d> X;
-    model.ForwardKinematicsAllLinks(model.home_configuration(), &X);
-    X_plate_tag = X[plate].inverse() * X[model.link_index(tag_frame_link)];
+std::vector<TagPlate> ShellyTagPlates() {
+  return {TagPlate{25, "hand_tag_plate", "hand_tag"}, TagPlate{26, "hand_tag2_plate", "hand_tag2"}};
+}
+
+RobotRenderModel RobotRenderModel::Load(const ik::RobotModel& model,
+                                        const std::vector<TagPlate>& plates, double tag_size_m) {
+  struct Textured {
+    cv::Mat image;
+    Eigen::Isometry3d X_plate_tag;
+  };
+  std::vector<Textured> by_link(static_cast<size_t>(model.num_links()));
+  std::vector<Eigen::Isometry3d> X;
+  if (!plates.empty()) model.ForwardKinematicsAllLinks(model.home_configuration(), &X);
+  for (const TagPlate& t : plates) {
+    for (const std::string* link : {&t.plate_link, &t.frame_link})
+      if (!model.has_link(*link))
+        throw PerceptionError("tag " + std::to_string(t.tag_id) + ": the robot has no link '" +
+                              *link + "'");
+    const int plate = model.link_index(t.plate_link);
+    if (!by_link[plate].image.empty())
+      throw PerceptionError("tag plate link '" + t.plate_link + "' is listed twice");
+    by_link[plate].image = Tag36h11Image(t.tag_id);
+    by_link[plate].X_plate_tag = X[plate].inverse() * X[model.link_index(t.frame_link)];
   }
+  RobotRenderModel r;
   for (int li = 0; li < model.num_links(); ++li) {
     for (const auto& ref : model.link(li).visual_meshes) {
       Part p;
@@ -46,16 +60,34 @@ RobotRenderModel RobotRenderModel::Load(const ik::RobotModel& model, int tag_id,
       p.mesh.mesh = collision::LoadMesh(ref.path, ref.scale);
       p.mesh.label = kRobotLabelBase + li;
       p.mesh.color_bgr = cv::Vec3b(150, 150, 150);
-      if (li == plate) {
+      const Textured& t = by_link[li];
+      if (!t.image.empty()) {
         p.mesh.color_bgr = cv::Vec3b(255, 255, 255);
-        p.mesh.texture_gray = Tag36h11Image(tag_id);
+        p.mesh.texture_gray = t.image;
         p.mesh.texture_size_m = tag_size_m;
-        p.mesh.X_MT = ref.X_LG.inverse() * X_plate_tag;
+        p.mesh.X_MT = ref.X_LG.inverse() * t.X_plate_tag;
       }
       r.parts_.push_back(std::move(p));
     }
   }
   return r;
+}
+
+RobotRenderModel RobotRenderModel::Load(const ik::RobotModel& model) {
+  std::vector<TagPlate> plates;
+  for (const TagPlate& t : ShellyTagPlates())
+    if (model.has_link(t.plate_link)) plates.push_back(t);
+  return Load(model, plates);
+}
+
+RobotRenderModel RobotRenderModel::Load(const ik::RobotModel& model, int tag_id, double tag_size_m,
+                                        const std::string& tag_plate_link,
+                                        const std::string& tag_frame_link) {
+  if (!model.has_link(tag_plate_link)) {
+    (void)Tag36h11Image(tag_id);  // the id is still checked
+    return Load(model, std::vector<TagPlate>{}, tag_size_m);
+  }
+  return Load(model, {TagPlate{tag_id, tag_plate_link, tag_frame_link}}, tag_size_m);
 }
 
 void RobotRenderModel::AppendInstances(const std::vector<Eigen::Isometry3d>& X_RL,

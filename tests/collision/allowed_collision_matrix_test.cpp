@@ -133,7 +133,8 @@ TEST(AllowedCollisionMatrixTest, ShippedMatrixNamesRealLinksAndEveryAdjacentPair
               AllowedReason::kAdjacent)
         << b.name;
   }
-  // Generated with stored settings, and the two hand-checked pairs with their reasons.
+  // Generated with stored settings, and the four hand-checked pairs (each finger with each
+  // tag plate) with their reasons.
   ASSERT_TRUE(acm.settings().has_value());
   EXPECT_EQ(acm.settings()->samples, 100000);
   EXPECT_EQ(acm.settings()->seed, 1u);
@@ -144,9 +145,11 @@ TEST(AllowedCollisionMatrixTest, ShippedMatrixNamesRealLinksAndEveryAdjacentPair
     ++user;
     EXPECT_FALSE(e.note.empty()) << e.link_a << " " << e.link_b;
   }
-  EXPECT_EQ(user, 2);
+  EXPECT_EQ(user, 4);
   EXPECT_EQ(acm.Reason("rightFinger1_link", "hand_tag_plate"), AllowedReason::kUser);
   EXPECT_EQ(acm.Reason("rightFinger2_link", "hand_tag_plate"), AllowedReason::kUser);
+  EXPECT_EQ(acm.Reason("rightFinger1_link", "hand_tag2_plate"), AllowedReason::kUser);
+  EXPECT_EQ(acm.Reason("rightFinger2_link", "hand_tag2_plate"), AllowedReason::kUser);
   // The hand's parts that can reach the body stay checked.
   EXPECT_FALSE(acm.IsAllowed("rightWrist2_link", "chest_screen"));
   EXPECT_FALSE(acm.IsAllowed("rightWrist2_link", "torso"));
@@ -197,7 +200,7 @@ TEST(AllowedCollisionMatrixTest, RegenerationKeepsTheHandCheckedPairs) {
       }
     }
   }
-  EXPECT_EQ(kept, 2);
+  EXPECT_EQ(kept, 4);  // each finger with each tag plate
   ASSERT_TRUE(back.settings().has_value());
   EXPECT_EQ(back.settings()->samples, 200);
   // A user pair naming a link the model lacks fails before sampling, naming the link.

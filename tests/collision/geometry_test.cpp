@@ -119,7 +119,7 @@ TEST(RobotGeometryTest, AMissingLinkMeshNamesTheLinkAndTheFile) {
 TEST(RobotGeometryTest, EveryShellyLinkWithAMeshBecomesABody) {
   const ik::RobotModel model = ik::RobotModel::FromUrdfFile(SHELLY_URDF);
   const RobotGeometry g = RobotGeometry::Load(model);
-  EXPECT_EQ(g.bodies().size(), 22u);
+  EXPECT_EQ(g.bodies().size(), 23u);  // 22 and the second tag plate
   EXPECT_THROW(g.body_index("grabPositionHandR"), CollisionError);  // a frame, no geometry
   const int wrist2 = model.link_index("rightWrist2_link");
   EXPECT_EQ(g.GeometricParentLink(model, model.link_index("rightFinger1_link")), wrist2);

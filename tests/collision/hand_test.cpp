@@ -134,10 +134,13 @@ struct Rig {
 // both wrist joints, against the forearm tube also on the forearm joint. Sampled densely enough
 // that the clearance found exceeds what any point can move between samples, so the whole
 // continuum is free, not only the samples.
-TEST(TagPlateTest, NeverTouchesTheWristOrForearmWithinTheJointLimits) {
+// Both plates: hand_tag_plate (+y of grasp_frame) and hand_tag2_plate (-y, the mirror image).
+class TagPlateTest : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(TagPlateTest, NeverTouchesTheWristOrForearmWithinTheJointLimits) {
   Rig rig(false);
   const ik::KinematicChain& chain = rig.checker.chain();
-  const int plate = rig.Body("hand_tag_plate");
+  const int plate = rig.Body(GetParam());
   const int w2 = rig.ArmIndex("rightWrist2"), w1 = rig.ArmIndex("rightWrist1"),
             fa = rig.ArmIndex("rightForeArm");
   const double w2_lo = chain.lower_limits()[w2], w2_hi = chain.upper_limits()[w2];
@@ -180,6 +183,33 @@ TEST(TagPlateTest, NeverTouchesTheWristOrForearmWithinTheJointLimits) {
   }
 }
 
+// The ACM's hand-checked "user" pairs (each finger with each plate): the fingers swing in the
+// wrist-2 frame's x-z plane within |y| <= 10 mm and the plates are at |y| 13-16 mm. Each
+// finger over its whole range every 1 mrad (a finger point moves at most 0.08 m x 0.5 mrad =
+// 0.04 mm between samples) keeps more than 2 mm from both plates.
+TEST_P(TagPlateTest, TheFingersNeverTouchItOverTheirWholeRange) {
+  Rig rig(false);
+  const int plate = rig.Body(GetParam());
+  const ik::RobotModel& model = Model();
+  for (const char* finger : {"rightFinger1", "rightFinger2"}) {
+    const int body = rig.Body(std::string(finger) + "_link");
+    const ik::Joint& j = model.joint(model.joint_index(finger));
+    Eigen::VectorXd q_all = model.home_configuration();
+    const int n = static_cast<int>(std::ceil((j.upper - j.lower) / 0.001));
+    double clearance = 1e9;
+    for (int k = 0; k <= n; ++k) {
+      q_all[j.q_index] = j.lower + (j.upper - j.lower) * k / n;
+      rig.checker.SetStationaryConfiguration(q_all);
+      rig.checker.Check(rig.checker.chain().home(), &rig.ctx, CheckScope::kWorld);  // poses the bodies
+      ASSERT_FALSE(rig.checker.PairInCollision(plate, body, &rig.ctx)) << finger << " " << q_all[j.q_index];
+      clearance = std::min(clearance, rig.checker.PairDistance(plate, body, &rig.ctx));
+    }
+    EXPECT_GT(clearance, 0.002) << finger;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(BothPlates, TagPlateTest, ::testing::Values("hand_tag_plate", "hand_tag2_plate"));
+
 // Issue 10: the upper arm hit the forearm once the elbow passed 1.195 rad of its 2.6 rad limit
 // (80 / 70 mm thick tubes). With the motors' sizes the arm folds to its limit: the elbow swept
 // every 5 mrad over its whole range, at every forearm angle (-1.8 .. 1.8 by 0.9) and wrist
@@ -192,7 +222,8 @@ TEST(ArmMeshTest, TheElbowFoldsToItsLimitWithoutTheArmTouchingItself) {
             w1 = rig.ArmIndex("rightWrist1"), w2 = rig.ArmIndex("rightWrist2");
   const std::set<std::string> arm = {"rightShoulder2_link", "rightShoulder3_link", "rightElbow_link",
                                      "rightForeArm_link",   "rightWrist1_link",    "rightWrist2_link",
-                                     "rightFinger1_link",   "rightFinger2_link",   "hand_tag_plate"};
+                                     "rightFinger1_link",   "rightFinger2_link",   "hand_tag_plate",
+                                     "hand_tag2_plate"};
   const double lo = chain.lower_limits()[elbow], hi = chain.upper_limits()[elbow];
   EXPECT_EQ(hi, 2.6);
   const int n = static_cast<int>(std::ceil((hi - lo) / 0.005));

@@ -79,7 +79,7 @@ TEST(SphereCoverTest, EveryVertexAndSurfacePointOfEveryShellyMeshIsInsideItsSphe
     }
     for (const auto& s : cover.spheres) loosest = std::max(loosest, s.radius / cover.bound.radius);
   }
-  EXPECT_EQ(meshes, 22);
+  EXPECT_EQ(meshes, 23);  // 22 and the second tag plate
   EXPECT_LT(loosest, 1.0 + 1e-9);  // no leaf sphere is larger than the body's bound
   RecordProperty("points", std::to_string(points));
 }

@@ -150,8 +150,8 @@ shipped_acm="$(dirname "$0")/../../meshes/shelly/shelly.acm"
 before=$(cksum <"$shipped_acm")
 out=$("$SHELLY" acm --samples 30 2>/dev/null); rc=$?
 if [ "$rc" = 0 ] && [ "$(cksum <"$shipped_acm")" = "$before" ] \
-   && [ "$(grep -cE '^[^#]+ user( |$)' <<<"$out")" = 2 ] && grep -q "^# generator: samples 30 " <<<"$out"; then
-  echo "ok: shelly acm --samples 30 -> stdout with the 2 user pairs, shipped file unchanged"
+   && [ "$(grep -cE '^[^#]+ user( |$)' <<<"$out")" = 4 ] && grep -q "^# generator: samples 30 " <<<"$out"; then
+  echo "ok: shelly acm --samples 30 -> stdout with the 4 user pairs, shipped file unchanged"
 else
   fail "shelly acm --samples 30 -> rc $rc, user pairs $(grep -cE '^[^#]+ user( |$)' <<<"$out"), shipped changed? $before vs $(cksum <"$shipped_acm")"
 fi

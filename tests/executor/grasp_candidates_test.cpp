@@ -96,8 +96,10 @@ double FullFrameVisibleFraction(const GraspCandidate& v, const Eigen::VectorXd& 
   robot.AppendInstances(X, &instances);
   const perception::Intrinsics K;
   const perception::RenderImages img = perception::Render(instances, K, v.X_BC);
-  const int plate = perception::kRobotLabelBase + Model().link_index("hand_tag_plate");
-  const Eigen::Isometry3d X_CT = v.X_BC.inverse() * X[Model().link_index("hand_tag")];
+  // The view's tag (GraspCandidate::tag: 0 hand_tag, 1 the default more_tags' hand_tag2).
+  const int plate =
+      perception::kRobotLabelBase + Model().link_index(v.tag == 0 ? "hand_tag_plate" : "hand_tag2_plate");
+  const Eigen::Isometry3d X_CT = v.X_BC.inverse() * X[Model().link_index(v.tag == 0 ? "hand_tag" : "hand_tag2")];
   const double h = 0.035;
   Eigen::Vector2d c[4];
   const Eigen::Vector3d corners[4] = {{-h, -h, 0}, {h, -h, 0}, {h, h, 0}, {-h, h, 0}};
@@ -248,20 +250,41 @@ TEST(GraspCandidates, MaxCandidatesStopsAtTheFirstSurvivors) {
       }
 }
 
-// The same mug with the tag required: what the shipped hand gives (the plate on the far side
-// of the hand from the grasp's +y; the one sense the arm reaches turns it to the floor).
-TEST(GraspCandidates, ShippedHandHidesItsTagInTheClearCase) {
-  GraspCandidateFinder finder(Model(), Options());
+// The same mug with the tag required. With the first plate alone (more_tags empty) the hand
+// hides its tag: the plate faces grasp_frame's +y, and the sense the arm reaches turns it to
+// the floor, so every reached candidate is rejected by visibility. The second plate (-y side,
+// the default more_tags) faces the head there: the case is graspable, by tag 26's plate.
+TEST(GraspCandidates, TheSecondPlateShowsATagInTheClearCase) {
   const auto s = MakeScene(Mug(0.45, -0.25, -180));
-  const GraspCandidatesResult r = finder.Find(s->mug, *s->checker);
-  RecheckCandidates(r, s->mug, Options(), s.get());
-  for (const GraspCandidate& c : r.candidates) EXPECT_TRUE(finder.TagVisible(c));
-  if (r.status == GraspStatus::kNotGraspable) {
-    EXPECT_GE(r.rejected.visibility, 1);
-    EXPECT_NE(r.message.find("by tag visibility"), std::string::npos) << r.message;
-  }
-  std::printf("clear case, tag required: %s (%zu candidates; %d by visibility)\n",
+  GraspOptions first_only = Options();
+  first_only.more_tags.clear();
+  GraspCandidateFinder one(Model(), first_only);
+  const GraspCandidatesResult r1 = one.Find(s->mug, *s->checker);
+  std::printf("clear case, tag required, first plate only: %s (%zu candidates; %d by visibility)\n",
+              ToString(r1.status), r1.candidates.size(), r1.rejected.visibility);
+  EXPECT_EQ(r1.status, GraspStatus::kNotGraspable) << r1.message;
+  EXPECT_GE(r1.rejected.visibility, 1);
+  EXPECT_NE(r1.message.find("by tag visibility"), std::string::npos) << r1.message;
+
+  GraspCandidateFinder both(Model(), Options());
+  const GraspCandidatesResult r = both.Find(s->mug, *s->checker);
+  std::printf("clear case, tag required, both plates: %s (%zu candidates; %d by visibility)\n",
               ToString(r.status), r.candidates.size(), r.rejected.visibility);
+  ASSERT_EQ(r.status, GraspStatus::kOk) << r.message;
+  RecheckCandidates(r, s->mug, Options(), s.get());
+  // The same enumeration: what the first plate's finder rejected by visibility is what the
+  // second plate rescues (the stages before visibility do not depend on the tags).
+  EXPECT_EQ(r.tried, r1.tried);
+  EXPECT_EQ(r.rejected.ik, r1.rejected.ik);
+  EXPECT_EQ(r.rejected.collision, r1.rejected.collision);
+  EXPECT_EQ(r.rejected.approach, r1.rejected.approach);
+  EXPECT_EQ(static_cast<int>(r.candidates.size()) + r.rejected.visibility, r1.rejected.visibility);
+  for (const GraspCandidate& c : r.candidates) {
+    EXPECT_TRUE(both.TagVisible(c));
+    EXPECT_EQ(c.tag, 1) << "candidate " << c.index;  // hand_tag2: the first plate faced the floor
+    // grasp_frame +y points down: the -y plate faces up, to the head.
+    EXPECT_LT(c.X_BG.linear().col(1).z(), 0.0) << "candidate " << c.index;
+  }
 }
 
 TEST(GraspCandidates, UnreachableMugIsNotGraspableBeforeAnyMotion) {
@@ -319,13 +342,16 @@ TEST(GraspCandidates, SameSeedSameListAndTheSeedReachesTheBranches) {
 // The tag's convention in the shipped URDF: hand_tag's z points into the plate (perception's
 // convention), so the outward normal is -z, the option's default.
 TEST(GraspCandidates, TagOutwardNormalIsMinusZOfHandTag) {
+  for (const auto& [tag, plate_link] : {std::pair{"hand_tag", "hand_tag_plate"},
+                                        std::pair{"hand_tag2", "hand_tag2_plate"}}) {
+  SCOPED_TRACE(tag);
   std::vector<Eigen::Isometry3d> X;
   Model().ForwardKinematicsAllLinks(Model().home_configuration(), &X);
-  const Eigen::Isometry3d X_BT = X[Model().link_index("hand_tag")];
+  const Eigen::Isometry3d X_BT = X[Model().link_index(tag)];
   const auto robot = perception::RobotRenderModel::Load(Model());
   std::vector<perception::RenderInstance> instances;
   robot.AppendInstances(X, &instances);
-  const int plate = perception::kRobotLabelBase + Model().link_index("hand_tag_plate");
+  const int plate = perception::kRobotLabelBase + Model().link_index(plate_link);
   // A camera 0.3 m out along -z of the tag, looking back at it (its z along the tag's +z).
   const Eigen::Isometry3d X_BC = X_BT * Eigen::Translation3d(0, 0, -0.3);
   const auto img = perception::Render(instances, perception::Intrinsics(), X_BC);
@@ -334,15 +360,24 @@ TEST(GraspCandidates, TagOutwardNormalIsMinusZOfHandTag) {
       X_BT * Eigen::Translation3d(0, 0, 0.3) * Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX());
   const auto img2 = perception::Render(instances, perception::Intrinsics(), X_BC2);
   EXPECT_NE(img2.label.at<int>(240, 320), plate);  // from +z: the hand is in front of it
+  }
   EXPECT_EQ(Options().tag_normal_T, -Eigen::Vector3d::UnitZ());
 }
 
 // The view over 200 seeded arm configurations, each quantity recomputed independently: the camera
 // by the head chain's FK at the returned head angles, the tag by the model's FK, the angle
 // from them, the tag centred unless a head joint is at its limit, the visible fraction by a
-// full-frame render; a tag whose back faces the camera is never visible; and some are.
+// full-frame render; a tag whose back faces the camera is never visible; and some are. The
+// view is of the tag that scores best: a finder knowing that tag alone gives the same fields.
 TEST(GraspCandidates, TagViewAgreesWithIndependentChecks) {
   GraspCandidateFinder finder(Model(), Options());
+  GraspOptions o1 = Options(), o2 = Options();
+  o1.more_tags.clear();
+  o2.tag_link = "hand_tag2";
+  o2.tag_plate_link = "hand_tag2_plate";
+  o2.more_tags.clear();
+  GraspCandidateFinder first_only(Model(), o1), second_only(Model(), o2);
+  int by_tag[2] = {0, 0};  // configurations seen whole, by the view's tag
   const ik::KinematicChain head(Model(), "base_link", "rgbd_optical_frame");
   ASSERT_EQ(head.joint_names()[0], "head_yaw_joint");
   ik::SplitMix64 rng(5);
@@ -367,7 +402,23 @@ TEST(GraspCandidates, TagViewAgreesWithIndependentChecks) {
     for (int i = 0; i < 7; ++i) qm[Arm().model_q_indices()[i]] = q[i];
     std::vector<Eigen::Isometry3d> X;
     Model().ForwardKinematicsAllLinks(qm, &X);
-    const Eigen::Isometry3d& X_BT = X[Model().link_index("hand_tag")];
+    // The view is of the tag that scores best (the rule of GraspOptions::more_tags): the same
+    // fields as a finder that knows that tag alone, and that tag's view beats the other's.
+    ASSERT_TRUE(v.tag == 0 || v.tag == 1);
+    const GraspCandidate v1 = first_only.ViewAt(q), v2 = second_only.ViewAt(q);
+    const GraspCandidate& mine = v.tag == 0 ? v1 : v2;
+    const GraspCandidate& other = v.tag == 0 ? v2 : v1;
+    EXPECT_EQ(v.view_angle_rad, mine.view_angle_rad);
+    EXPECT_EQ(v.visible_fraction, mine.visible_fraction);
+    EXPECT_EQ(v.head_yaw_rad, mine.head_yaw_rad);
+    EXPECT_EQ(v.score, mine.score);
+    EXPECT_TRUE(finder.TagVisible(v) || !finder.TagVisible(other)) << k;
+    if (finder.TagVisible(v) == finder.TagVisible(other)) {
+      EXPECT_GE(v.score, other.score) << k;
+      if (v.tag == 1) EXPECT_GT(v.score, other.score) << k;  // ties go to the first tag
+    }
+    by_tag[v.tag] += finder.TagVisible(v);
+    const Eigen::Isometry3d& X_BT = X[Model().link_index(v.tag == 0 ? "hand_tag" : "hand_tag2")];
     EXPECT_LT((X_BT.matrix() - v.X_BTag.matrix()).cwiseAbs().maxCoeff(), 1e-12);
     const Eigen::Vector3d to_camera = (v.X_BC.translation() - X_BT.translation()).normalized();
     const double angle = std::acos(std::clamp(-X_BT.linear().col(2).dot(to_camera), -1.0, 1.0));
@@ -379,9 +430,12 @@ TEST(GraspCandidates, TagViewAgreesWithIndependentChecks) {
     } else {
       not_centred_at_limit += at_limit;
     }
-    if (angle > 0.5 * M_PI) {
+    if (angle > 0.5 * M_PI) EXPECT_FALSE(finder.TagVisible(v));
+    // With two plates facing opposite ways one of them nearly always faces the camera: the
+    // back-facing case is counted on the first tag alone.
+    if (v1.view_angle_rad > 0.5 * M_PI) {
       ++back;
-      EXPECT_FALSE(finder.TagVisible(v));
+      EXPECT_FALSE(first_only.TagVisible(v1));
     }
     if (!v.tag_in_image) {
       EXPECT_EQ(v.visible_fraction, 0.0);
@@ -399,6 +453,7 @@ TEST(GraspCandidates, TagViewAgreesWithIndependentChecks) {
   std::printf("200 random arm configurations: head centred on the tag %d (of the others %d at a "
               "head limit), tag in image %d, seen whole %d, back to the camera %d\n",
               centred, not_centred_at_limit, in_image, seen, back);
+  std::printf("  seen whole by tag: hand_tag %d, hand_tag2 %d\n", by_tag[0], by_tag[1]);
   EXPECT_GE(centred, 20);
   EXPECT_GE(seen, 1);
   EXPECT_GE(back, 1);

@@ -75,11 +75,16 @@ inline Eigen::Vector2d AimHead(const ik::RobotModel& model, const Eigen::Vector3
 // the hand above the table, the tag's centre and the plate's corners render as the plate
 // (the table drawn too), seen at <= 60 deg, and the detector finds the tag in the render;
 // the head aimed at it within 0.75 rad (its limits are 1 rad: a world robot's tag may be off).
-inline Eigen::VectorXd TagInView(const ik::RobotModel& model, std::uint64_t seed) {
+// second_tag: the same for the hand's second tag (hand_tag2 on hand_tag2_plate, grasp_frame's -y
+// side) with grasp_frame +y DOWN, where that plate faces up.
+inline Eigen::VectorXd TagInView(const ik::RobotModel& model, std::uint64_t seed,
+                                 bool second_tag = false) {
   const ik::KinematicChain head(model, "base_link", "rgbd_optical_frame");
   ik::SplitMix64 rng(seed);
   const perception::RobotRenderModel robot = perception::RobotRenderModel::Load(model);
-  const int plate = perception::kRobotLabelBase + model.link_index("hand_tag_plate");
+  const std::string tag_link = second_tag ? "hand_tag2" : "hand_tag";
+  const int plate = perception::kRobotLabelBase +
+                    model.link_index(second_tag ? "hand_tag2_plate" : "hand_tag_plate");
   std::vector<perception::RenderMesh> table;  // TableAndMug()'s boxes (they may hide the tag)
   std::vector<Eigen::Isometry3d> table_X;
   for (const SimBox& b : TableAndMug().boxes) {
@@ -105,7 +110,7 @@ inline Eigen::VectorXd TagInView(const ik::RobotModel& model, std::uint64_t seed
   ik::LmIkSolver solver(grasp, iko);
   for (int attempt = 0; attempt < 2000; ++attempt) {
     const double yaw = rng.Uniform(-M_PI, M_PI);
-    const Eigen::Vector3d z_G(std::cos(yaw), std::sin(yaw), 0), y_G(0, 0, 1);
+    const Eigen::Vector3d z_G(std::cos(yaw), std::sin(yaw), 0), y_G(0, 0, second_tag ? -1 : 1);
     Eigen::Isometry3d X_WG = Eigen::Isometry3d::Identity();
     X_WG.linear() << y_G.cross(z_G), y_G, z_G;
     X_WG.translation() = Eigen::Vector3d(rng.Uniform(0.25, 0.60), rng.Uniform(-0.50, 0.05),
@@ -126,7 +131,7 @@ inline Eigen::VectorXd TagInView(const ik::RobotModel& model, std::uint64_t seed
     }
     if (!clear && ++n_ik) continue;
     model.ForwardKinematicsAllLinks(q, &X);
-    const Eigen::Isometry3d X_WT = X[model.link_index("hand_tag")];
+    const Eigen::Isometry3d X_WT = X[model.link_index(tag_link)];
     if (X_WT.translation().z() < kTableTopM + 0.08 && ++n_low) continue;  // the hand above the table
     const Eigen::Vector2d h = AimHead(model, X_WT.translation());
     if (h.cwiseAbs().maxCoeff() > 0.75 && ++n_head) continue;  // the head's limits are +-1 rad: a margin

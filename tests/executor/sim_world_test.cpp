@@ -86,6 +86,37 @@ TEST(SimWorldTest, SameSeedSameFramesAndCapturesDifferInNoise) {
   EXPECT_EQ(cv::norm(fc.depth_m, c.last_capture_truth().clean_depth_m, cv::NORM_INF), 0.0);
 }
 
+// The hand's second plate (SimWorldOptions::more_tags' default): tag 26, seen where the world
+// robot's hand_tag2 is, in the orientation of its frame (a mirrored or turned texture would not
+// decode as 26, or would give a pose turned about the tag's normal). Without more_tags the
+// plate is rendered untextured: no tag.
+TEST(SimWorldTest, TheSecondPlateShowsTag26WhereTheWorldRobotsHandTag2Is) {
+  const ik::RobotModel model = Model();
+  const ik::RobotModel world = PerturbedWorld(0.005, 0.0, 1);
+  const Eigen::VectorXd q = TagInView(model, 1, /*second_tag=*/true);
+  SimWorld w(world, TableAndMug());
+  MoveTo(&w, model, q);
+  const perception::RgbdFrame f = w.Capture();
+  const auto tags = perception::DetectTags(f.color_bgr, perception::Intrinsics());
+  ASSERT_EQ(tags.size(), 1u);
+  EXPECT_EQ(tags[0].id, 26);
+  const Eigen::Isometry3d X_CT_true =
+      w.last_capture_truth().X_WC.inverse() * w.TrueLinkPose("hand_tag2");
+  EXPECT_LT((tags[0].X_CT.translation() - X_CT_true.translation()).norm(), 0.003);
+  EXPECT_LT(AngleOf(tags[0].X_CT.linear().transpose() * X_CT_true.linear()), 0.02);
+  // The first plate faces away (grasp_frame +y down): none of its pixels is seen.
+  const int plate1 = perception::kRobotLabelBase + model.link_index("hand_tag_plate");
+  EXPECT_EQ(cv::countNonZero(w.last_capture_truth().label == plate1), 0);
+
+  SimWorldOptions one;
+  one.more_tags.clear();
+  SimWorld w1(world, TableAndMug(), one);
+  MoveTo(&w1, model, q);
+  EXPECT_TRUE(perception::DetectTags(w1.Capture().color_bgr, perception::Intrinsics()).empty());
+  const int plate2 = perception::kRobotLabelBase + model.link_index("hand_tag2_plate");
+  EXPECT_GT(cv::countNonZero(w1.last_capture_truth().label == plate2), 1000);
+}
+
 TEST(SimWorldTest, HiddenPlateShowsNoTag) {
   const ik::RobotModel model = Model();
   SimWorld w(model, TableAndMug());

@@ -25,6 +25,7 @@ using namespace fixtures;  // NOLINT: the shared test fixtures
 struct Case {
   double sigma_t_m, sigma_r_rad;
   std::uint64_t seed;
+  bool second_tag = false;  // start where the hand shows its second tag (TagInView)
 };
 
 // A world perturbed by `c` (PerturbUrdf, default backlash), the arm where the MODEL sees its tag
@@ -38,7 +39,7 @@ struct ServoScene {
   Eigen::Vector2d h0;
   std::unique_ptr<SimWorld> world;
   explicit ServoScene(const Case& c) {
-    q0 = TagInView(model, c.seed);
+    q0 = TagInView(model, c.seed, c.second_tag);
     const int yaw = model.joint(model.joint_index("head_yaw_joint")).q_index;
     const int pitch = model.joint(model.joint_index("head_pitch_joint")).q_index;
     h0 = Eigen::Vector2d(q0[yaw], q0[pitch]);
@@ -157,6 +158,45 @@ TEST(VisualServoTest, HiddenPlateIsTagLostAfterTheHeadSearch) {
   EXPECT_EQ(state.targets_served, 0);
 }
 
+// The hand showing its -y side (grasp_frame +y down), where the first plate faces the floor:
+// the servo observes tag 26 on the second plate (ServoOptions::more_tags' default) and meets the
+// goal; knowing tag 25 alone it loses the tag.
+TEST(VisualServoTest, ServoesOnTheSecondTagWhenTheFirstFacesAway) {
+  const Case c{0.005, 0.0, 1, /*second_tag=*/true};
+  {
+    ServoScene s(c);
+    const auto [X_WGstar, target] = s.Target(c.seed);
+    VisualServo servo(s.model);
+    ServoState state;
+    const ServoResult r = servo.Run(s.world.get(), target, &state);
+    const auto e = s.TrueError(X_WGstar);
+    Print(c, r, e);
+    ASSERT_EQ(r.status, ServoStatus::kConverged) << r.message;
+    for (const ServoCorrection& k : r.corrections) EXPECT_EQ(k.tag_id, 26);
+    EXPECT_LE(Corrections(r), 5);
+    EXPECT_LE(e.first, 0.001);
+    EXPECT_LE(e.second, 0.01);
+    // X_TG(26) is the model's hand_tag2 -> grasp_frame.
+    std::vector<Eigen::Isometry3d> X;
+    s.model.ForwardKinematicsAllLinks(s.model.home_configuration(), &X);
+    const Eigen::Isometry3d X_TG =
+        X[s.model.link_index("hand_tag2")].inverse() * X[s.model.link_index("grasp_frame")];
+    EXPECT_TRUE(servo.X_TG(26).isApprox(X_TG, 1e-12));
+    EXPECT_THROW(servo.X_TG(27), BackendError);
+  }
+  {
+    ServoScene s(c);
+    const auto [X_WGstar, target] = s.Target(c.seed);
+    ServoOptions o;
+    o.more_tags.clear();
+    o.search_offsets_rad = {{0.3, 0}, {-0.3, 0}};  // a short search: the tag is not there
+    ServoState state;
+    const ServoResult r = VisualServo(s.model, o).Run(s.world.get(), target, &state);
+    EXPECT_EQ(r.status, ServoStatus::kTagLost);
+    EXPECT_NE(r.message.find("tag 25 not seen"), std::string::npos) << r.message;
+  }
+}
+
 TEST(VisualServoTest, SameSeedSameResult) {
   const Case c{0.02, 0.0, 1};
   ServoResult r[2];
@@ -243,6 +283,15 @@ TEST(VisualServoTest, BadOptionsAreRefused) {
   o = ServoOptions();
   o.tag_link = "head_yaw_link";  // not rigid with the grasp frame
   EXPECT_THROW(VisualServo(model, o), BackendError);
+  o = ServoOptions();
+  o.more_tags = {{26, "head_yaw_link"}};  // a further tag not rigid with the grasp frame
+  EXPECT_THROW(VisualServo(model, o), BackendError);
+  o = ServoOptions();
+  o.more_tags = {{25, "hand_tag2"}};  // tag 25 twice
+  EXPECT_THROW(VisualServo(model, o), BackendError);
+  o = ServoOptions();
+  o.more_tags = {{26, "nowhere"}};
+  EXPECT_THROW(VisualServo(model, o), ik::ModelError);
 }
 
 }  // namespace

@@ -100,7 +100,8 @@ TEST_F(ShellyModelTest, HasTheFactsJointsAndLimits) {
   EXPECT_DOUBLE_EQ(wrist2.upper, kHalfPi);
   for (const char* link : {"base_link", "torso", "chest_screen", "grabPositionHandR",
                            "grabPositionHandL", "rgbd_transform", "rgbd_optical_frame",
-                           "hand_tag_plate", "rightFinger1_link", "rightFinger2_link"}) {
+                           "hand_tag_plate", "hand_tag2_plate", "hand_tag", "hand_tag2",
+                           "rightFinger1_link", "rightFinger2_link"}) {
     EXPECT_TRUE(model_.has_link(link)) << link;
   }
 }
@@ -168,14 +169,15 @@ TEST_F(ShellyModelTest, EveryBodyLinkHasVisualAndCollisionMeshesThatExist) {
                            "rightElbow_link",     "rightForeArm_link",
                            "rightWrist1_link",    "rightWrist2_link",
                            "rightFinger1_link",   "rightFinger2_link",
-                           "hand_tag_plate",      "leftShoulder1_link",
+                           "hand_tag_plate",      "hand_tag2_plate",
+                           "leftShoulder1_link",
                            "leftShoulder2_link",  "leftShoulder3_link",
                            "leftElbow_link",      "leftForeArm_link",
                            "grabPositionHandL",   "head_yaw_link",
                            "head_post_tilt",      "rgbd_transform"}) {
     EXPECT_FALSE(model_.link(model_.link_index(body)).collision_meshes.empty()) << body;
   }
-  EXPECT_EQ(with_meshes, 22);
+  EXPECT_EQ(with_meshes, 23);
 }
 
 TEST_F(ShellyModelTest, ForwardKinematicsOfEveryLinkMatchesKdl) {

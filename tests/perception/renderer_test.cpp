@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "random.h"
+#include "shelly/perception/fiducials.h"
 #include "shelly/perception/simulated_camera.h"
 
 namespace shelly::perception {
@@ -224,6 +225,62 @@ TEST(PixelRaysTest, InvertTheDistortedProjection) {
   const Intrinsics plain;
   const cv::Vec2f r = PixelRays(plain).at<cv::Vec2f>(100, 200);
   EXPECT_NEAR(r[0], (200 - plain.cx) / plain.fx, 1e-6);
+}
+
+// Shelly's two hand plates (ShellyTagPlates): each shows its own tag, unmirrored and in its
+// frame's orientation: a camera 0.3 m in front of each tag frame's face (on its -z side,
+// looking along its +z) detects that id, and only it, at X_CT = (0, 0, 0.3) with no rotation
+// (a tag turned on its plate would show as a turn about z).
+TEST(RobotRenderModelTest, EachHandPlateShowsItsOwnTagInItsFramesOrientation) {
+  const ik::RobotModel model = ik::RobotModel::FromUrdfFile(SHELLY_URDF);
+  const RobotRenderModel robot = RobotRenderModel::Load(model);
+  std::vector<Eigen::Isometry3d> X;
+  model.ForwardKinematicsAllLinks(model.home_configuration(), &X);
+  std::vector<RenderInstance> instances;
+  robot.AppendInstances(X, &instances);
+  const std::vector<TagPlate> plates = ShellyTagPlates();
+  ASSERT_EQ(plates.size(), 2u);
+  EXPECT_EQ(plates[0].tag_id, 25);
+  EXPECT_EQ(plates[1].tag_id, 26);
+  RenderOptions ro;
+  ro.supersample = 3;
+  for (const TagPlate& t : plates) {
+    SCOPED_TRACE(t.frame_link);
+    const Eigen::Isometry3d X_BT = X[model.link_index(t.frame_link)];
+    const Eigen::Isometry3d X_BC = X_BT * Eigen::Translation3d(0, 0, -0.3);
+    // The plate alone (at home other links may stand between such a camera and the plate).
+    std::vector<RenderInstance> plate;
+    for (const RenderInstance& i : instances)
+      if (i.mesh->label == kRobotLabelBase + model.link_index(t.plate_link)) plate.push_back(i);
+    ASSERT_EQ(plate.size(), 1u);
+    const RenderImages img = Render(plate, Intrinsics(), X_BC, ro);
+    const std::vector<TagDetection> dets = DetectTags(img.color_bgr, Intrinsics());
+    ASSERT_EQ(dets.size(), 1u);
+    EXPECT_EQ(dets[0].id, t.tag_id);
+    EXPECT_LT((dets[0].X_CT.translation() - Eigen::Vector3d(0, 0, 0.3)).norm(), 0.002);
+    EXPECT_LT(Eigen::AngleAxisd(dets[0].X_CT.linear()).angle(), 0.02);
+  }
+  // The one-plate form textures that plate only: the second shows no tag.
+  const RobotRenderModel first = RobotRenderModel::Load(model, 25);
+  instances.clear();
+  first.AppendInstances(X, &instances);
+  std::vector<RenderInstance> plate2;
+  for (const RenderInstance& i : instances)
+    if (i.mesh->label == kRobotLabelBase + model.link_index("hand_tag2_plate")) plate2.push_back(i);
+  ASSERT_EQ(plate2.size(), 1u);
+  const Eigen::Isometry3d X_BC2 = X[model.link_index("hand_tag2")] * Eigen::Translation3d(0, 0, -0.3);
+  const RenderImages img2 = Render(plate2, Intrinsics(), X_BC2, ro);
+  EXPECT_GT(cv::countNonZero(img2.label == kRobotLabelBase + model.link_index("hand_tag2_plate")), 10000);
+  EXPECT_TRUE(DetectTags(img2.color_bgr, Intrinsics()).empty());
+  // A plate the robot lacks, or listed twice, is an error naming it.
+  try {
+    RobotRenderModel::Load(model, {TagPlate{26, "no_such_plate", "hand_tag2"}});
+    ADD_FAILURE() << "no throw";
+  } catch (const PerceptionError& e) {
+    EXPECT_NE(std::string(e.what()).find("no_such_plate"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(RobotRenderModel::Load(model, {plates[0], TagPlate{27, "hand_tag_plate", "hand_tag"}}),
+               PerceptionError);
 }
 
 }  // namespace

@@ -46,7 +46,9 @@
 //      to the camera, and at least min_visible_fraction of the pixels inside its projected square must
 //      show `tag_plate_link` in a render of the model robot (perception's renderer labels, over
 //      the tag's bounding box only): the arm hides nothing. Scene objects are not rendered (an
-//      object between the head and the hand is not detected here).
+//      object between the head and the hand is not detected here). With more tags
+//      (GraspOptions::more_tags: the hand's second plate by default) each is scored so and the
+//      best view kept (GraspCandidate::tag).
 // The survivors are ranked by score = cos(view angle) · visible fraction (1: the tag faces the
 // camera, fully seen), ties in enumeration order.
 //
@@ -54,8 +56,8 @@
 // the stage that stopped most candidates (and the most frequent colliding pair): decided before
 // any motion. Bad input to Find (a non-finite or non-positive mug field, a checker over another
 // chain) is kInvalidInput naming the field; a bad option throws std::invalid_argument naming it,
-// and a model without grasp_link, camera_link, tag_link or tag_plate_link ik::ModelError, both
-// at construction.
+// and a model without grasp_link, camera_link, tag_link or tag_plate_link (or a more_tags link)
+// ik::ModelError, both at construction.
 //
 // Thread safety: one GraspCandidateFinder per thread (it owns an IK solver). Find does not
 // modify the checker or its world; it uses one checker Context of its own per call.
@@ -147,6 +149,14 @@ struct GraspOptions {
   std::string camera_link = "rgbd_optical_frame";
   std::string head_yaw_joint = "head_yaw_joint", head_pitch_joint = "head_pitch_joint";
   std::string tag_link = "hand_tag", tag_plate_link = "hand_tag_plate";
+  /// Further tags on the hand (frame link, plate link; same size and normal convention): stage 4
+  /// scores every tag, pointing the head at each in turn, and keeps the best view (one that
+  /// passes first, then the highest score, then the earlier tag): GraspCandidate::tag says
+  /// which. Default: the second plate on grasp_frame's -y side. Empty: tag_link alone.
+  struct TagLinks {
+    std::string tag_link, plate_link;
+  };
+  std::vector<TagLinks> more_tags = {TagLinks{"hand_tag2", "hand_tag2_plate"}};
   /// The tag face's outward normal in tag_link's frame (unit). Default -z: perception's tag
   /// frame (fiducials.h, libapriltag's convention) has z INTO the tag, and the shipped URDF's
   /// hand_tag follows it (tested: a camera on its -z side sees the plate, on +z the wrist).
@@ -205,6 +215,8 @@ struct GraspCandidate {
   double visible_fraction = 0.0; ///< of the tag's pixels showing the plate (0 if not in image)
   Eigen::Vector2d tag_center_px = Eigen::Vector2d::Zero();
   double score = 0.0;            ///< cos(view angle) · visible fraction
+  /// The tag the view fields are about: 0 GraspOptions::tag_link, k >= 1 more_tags[k - 1].
+  int tag = 0;
 };
 
 struct GraspCandidatesResult {

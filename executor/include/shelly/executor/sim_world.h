@@ -72,6 +72,9 @@ struct SimWorldOptions {
   int tag_id = 25;              ///< the hand's AprilTag 36h11
   double tag_size_m = 0.070;    ///< its black square
   std::string tag_plate_link = "hand_tag_plate", tag_frame_link = "hand_tag";
+  /// Further tag plates rendered beside the first (same tag_size_m): by default the hand's
+  /// second plate, tag 26 on its -y side. Each link must be a link of the world robot.
+  std::vector<perception::TagPlate> more_tags = {perception::TagPlate{26, "hand_tag2_plate", "hand_tag2"}};
   bool depth_noise = true;      ///< perception's Kinect model (its seed is set per capture)
   perception::DepthNoiseOptions depth_noise_options;
   /// Gaussian noise on every colour channel of every pixel, grey levels (>= 0, 0: none).

@@ -9,8 +9,9 @@
 //   1. the head goes where the target was measured (ServoTarget::head_q) or points at the tag
 //      as the model (times the learned D) places it; a window around the predicted tag is
 //      captured (then the whole frame, then the head search: ServoOptions::search_offsets_rad,
-//      within the head's limits); tag `tag_id` is detected (captures_per_observation frames
-//      averaged), its position and plate normal refined with the depth image (use_depth);
+//      within the head's limits); tag `tag_id` (or one of more_tags: the one seen best) is
+//      detected (captures_per_observation frames averaged), its position and plate normal
+//      refined with the depth image (use_depth);
 //   2. observed grasp frame X_WG_obs = X_WC(h) X_CT X_TG, with X_WC(h) the MODEL's camera pose
 //      at the head encoders h and X_TG the model's fixed tag -> grasp transform; the target
 //      X_WG* was measured the same way (X_WC(h0) X_CG*), so with h = h0 an error of the
@@ -81,6 +82,17 @@ struct ServoOptions {
   std::string tag_link = "hand_tag";       ///< the model's tag frame (perception's convention)
   std::string camera_link = "rgbd_optical_frame";
   int tag_id = 25;
+  /// Further tags on the hand, each (id, the model's tag frame), rigid with grasp_link like
+  /// tag_link. Every observation uses the known tag seen best: in its first frame with any, the
+  /// one whose detected square covers the most pixels (its later frames take that id only); the
+  /// window and the head's pointing aim at the tag the model (times the discrepancy) shows
+  /// most squarely to the camera. Default: tag 26 on the hand's second plate (-y of
+  /// grasp_frame). Empty: tag_id alone.
+  struct Tag {
+    int tag_id = 0;
+    std::string tag_link;
+  };
+  std::vector<Tag> more_tags = {Tag{26, "hand_tag2"}};
   perception::TagDetectorOptions detector;  ///< tag36h11, 70 mm
   /// The camera as the controller assumes it (RobotIo frames carry these): used to predict
   /// where the tag will be, for the capture window.
@@ -136,6 +148,7 @@ struct ServoCorrection {
   int window_px = 0;                ///< pixels of the frame the tag was found in
   bool depth_refined = false;       ///< the tag's distance came from the depth image
   double overshoot_hand_m = 0.0;    ///< largest model-FK grasp displacement of the overshoot
+  int tag_id = -1;                  ///< the tag observed (ServoOptions::tag_id or more_tags); -1: none
   double true_error_m = std::numeric_limits<double>::quiet_NaN();
   double true_error_rad = std::numeric_limits<double>::quiet_NaN();
 };
@@ -176,7 +189,7 @@ ServoTarget ServoTargetFromCamera(const ik::RobotModel& model, const Eigen::Vect
 class VisualServo {
  public:
   /// @throws ik::ModelError for an unknown link; BackendError naming the field for an option
-  ///         out of range, a tag link not rigid with the grasp link, or arm motors that are not
+  ///         out of range, a tag link not rigid with the grasp link, a tag id given twice, or arm motors that are not
   ///         the grasp chain's joints (the motors may include more, e.g. the fingers).
   VisualServo(const ik::RobotModel& model, ServoOptions options = {});
   ~VisualServo();
@@ -187,8 +200,10 @@ class VisualServo {
   /// converges. The arm must be at rest. @throws BackendError for a non-finite target.
   ServoResult Run(RobotIo* robot, const ServoTarget& target, ServoState* state);
 
-  /// The model's fixed transform from the tag frame to the grasp frame.
+  /// The model's fixed transform from the tag frame (tag_link) to the grasp frame.
   const Eigen::Isometry3d& X_TG() const;
+  /// The same for the tag `tag_id` (tag_id or one of more_tags). @throws BackendError otherwise.
+  const Eigen::Isometry3d& X_TG(int tag_id) const;
   const ServoOptions& options() const;
 
  private:

@@ -20,12 +20,33 @@ inline bool IsRobotLabel(int label) { return label >= kRobotLabelBase; }
 /// cell; 0 black, 255 white), from Debian's libapriltag. @throws PerceptionError if out of range.
 cv::Mat Tag36h11Image(int id);
 
+/// A tag plate of the robot: the link `plate_link` is white with the AprilTag 36h11 `tag_id` on
+/// the face of frame `frame_link` (its z = 0 plane, centred on its origin, the tag image's x
+/// along the frame's x and its y along y: perception's tag convention, z into the plate).
+struct TagPlate {
+  int tag_id = 25;
+  std::string plate_link = "hand_tag_plate";
+  std::string frame_link = "hand_tag";
+};
+/// Shelly's hand plates: tag 25 on hand_tag_plate (grasp_frame's +y side) and tag 26 on
+/// hand_tag2_plate (its -y side).
+std::vector<TagPlate> ShellyTagPlates();
+
 class RobotRenderModel {
  public:
-  /// One RenderMesh per visual mesh of every link; the link `tag_plate_link` is white with the
-  /// tag `tag_id` (black square of `tag_size_m`) on the face of frame `tag_frame_link`.
-  /// @throws CollisionError / PerceptionError naming a missing mesh or link.
-  static RobotRenderModel Load(const ik::RobotModel& model, int tag_id = 25,
+  /// One RenderMesh per visual mesh of every link; each plate of `plates` is white with its
+  /// tag (black square of `tag_size_m`). @throws CollisionError / PerceptionError naming a
+  /// missing mesh, a plate or tag link the model lacks, a tag id outside tag36h11, or a plate
+  /// link listed twice.
+  static RobotRenderModel Load(const ik::RobotModel& model, const std::vector<TagPlate>& plates,
+                               double tag_size_m = 0.070);
+  /// The plates of ShellyTagPlates() whose plate link the model has (a robot without them,
+  /// e.g. a test robot, renders untextured).
+  static RobotRenderModel Load(const ik::RobotModel& model);
+  /// One plate: `tag_plate_link` with the tag `tag_id` on the face of frame `tag_frame_link`
+  /// (no texture when the model lacks `tag_plate_link`). Every other link, another tag plate
+  /// included, is plain grey.
+  static RobotRenderModel Load(const ik::RobotModel& model, int tag_id,
                                double tag_size_m = 0.070,
                                const std::string& tag_plate_link = "hand_tag_plate",
                                const std::string& tag_frame_link = "hand_tag");
