@@ -264,6 +264,9 @@ TREE = [
     # edge PLATE_NEAR_EDGE up the hand: the wrist-2 joint turns about y, so the first plate's
     # argument above holds unchanged (every point z >= 40 mm stays outside the wrist-2 motor's
     # box, whose y extent +-20.5 mm covers both plates); tests/collision/hand_test.cpp sweeps it.
+    # Unlike the first, it can touch the upper arm (rightShoulder2_link) with the arm folded:
+    # elbow within 35 mrad of its 2.6 rad limit and rightWrist1 at pi/2 (10 of the 23 355 states
+    # of hand_test's elbow sweep); that pair is checked, not allowed.
     ("hand_tag2_plate", "rightWrist2_link", None, "PLATE2_ORIGIN", "PLATE2_ROTATION", None),
     # Left arm (5 DOF). The facts give no tip transform: we assume the tray frame 120 mm
     # beyond the forearm joint along its axis.

@@ -415,7 +415,9 @@ TEST(GraspCandidates, TagViewAgreesWithIndependentChecks) {
     EXPECT_TRUE(finder.TagVisible(v) || !finder.TagVisible(other)) << k;
     if (finder.TagVisible(v) == finder.TagVisible(other)) {
       EXPECT_GE(v.score, other.score) << k;
-      if (v.tag == 1) EXPECT_GT(v.score, other.score) << k;  // ties go to the first tag
+      if (v.tag == 1) {
+        EXPECT_GT(v.score, other.score) << k;  // ties go to the first tag
+      }
     }
     by_tag[v.tag] += finder.TagVisible(v);
     const Eigen::Isometry3d& X_BT = X[Model().link_index(v.tag == 0 ? "hand_tag" : "hand_tag2")];
@@ -430,7 +432,9 @@ TEST(GraspCandidates, TagViewAgreesWithIndependentChecks) {
     } else {
       not_centred_at_limit += at_limit;
     }
-    if (angle > 0.5 * M_PI) EXPECT_FALSE(finder.TagVisible(v));
+    if (angle > 0.5 * M_PI) {
+      EXPECT_FALSE(finder.TagVisible(v));
+    }
     // With two plates facing opposite ways one of them nearly always faces the camera: the
     // back-facing case is counted on the first tag alone.
     if (v1.view_angle_rad > 0.5 * M_PI) {
