@@ -134,10 +134,13 @@ struct Rig {
 // both wrist joints, against the forearm tube also on the forearm joint. Sampled densely enough
 // that the clearance found exceeds what any point can move between samples, so the whole
 // continuum is free, not only the samples.
-TEST(TagPlateTest, NeverTouchesTheWristOrForearmWithinTheJointLimits) {
+// Both plates: hand_tag_plate (+y of grasp_frame) and hand_tag2_plate (-y, the mirror image).
+class TagPlateTest : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(TagPlateTest, NeverTouchesTheWristOrForearmWithinTheJointLimits) {
   Rig rig(false);
   const ik::KinematicChain& chain = rig.checker.chain();
-  const int plate = rig.Body("hand_tag_plate");
+  const int plate = rig.Body(GetParam());
   const int w2 = rig.ArmIndex("rightWrist2"), w1 = rig.ArmIndex("rightWrist1"),
             fa = rig.ArmIndex("rightForeArm");
   const double w2_lo = chain.lower_limits()[w2], w2_hi = chain.upper_limits()[w2];
@@ -180,6 +183,33 @@ TEST(TagPlateTest, NeverTouchesTheWristOrForearmWithinTheJointLimits) {
   }
 }
 
+// The ACM's hand-checked "user" pairs (each finger with each plate): the fingers swing in the
+// wrist-2 frame's x-z plane within |y| <= 10 mm and the plates are at |y| 13-16 mm. Each
+// finger over its whole range every 1 mrad (a finger point moves at most 0.08 m x 0.5 mrad =
+// 0.04 mm between samples) keeps more than 2 mm from both plates.
+TEST_P(TagPlateTest, TheFingersNeverTouchItOverTheirWholeRange) {
+  Rig rig(false);
+  const int plate = rig.Body(GetParam());
+  const ik::RobotModel& model = Model();
+  for (const char* finger : {"rightFinger1", "rightFinger2"}) {
+    const int body = rig.Body(std::string(finger) + "_link");
+    const ik::Joint& j = model.joint(model.joint_index(finger));
+    Eigen::VectorXd q_all = model.home_configuration();
+    const int n = static_cast<int>(std::ceil((j.upper - j.lower) / 0.001));
+    double clearance = 1e9;
+    for (int k = 0; k <= n; ++k) {
+      q_all[j.q_index] = j.lower + (j.upper - j.lower) * k / n;
+      rig.checker.SetStationaryConfiguration(q_all);
+      rig.checker.Check(rig.checker.chain().home(), &rig.ctx, CheckScope::kWorld);  // poses the bodies
+      ASSERT_FALSE(rig.checker.PairInCollision(plate, body, &rig.ctx)) << finger << " " << q_all[j.q_index];
+      clearance = std::min(clearance, rig.checker.PairDistance(plate, body, &rig.ctx));
+    }
+    EXPECT_GT(clearance, 0.002) << finger;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(BothPlates, TagPlateTest, ::testing::Values("hand_tag_plate", "hand_tag2_plate"));
+
 // Issue 10: the upper arm hit the forearm once the elbow passed 1.195 rad of its 2.6 rad limit
 // (80 / 70 mm thick tubes). With the motors' sizes the arm folds to its limit: the elbow swept
 // every 5 mrad over its whole range, at every forearm angle (-1.8 .. 1.8 by 0.9) and wrist
@@ -198,6 +228,11 @@ TEST(ArmMeshTest, TheElbowFoldsToItsLimitWithoutTheArmTouchingItself) {
   const int n = static_cast<int>(std::ceil((hi - lo) / 0.005));
   std::vector<Contact> contacts;
   int states = 0;
+  // The second plate (hand_tag2_plate, -y side) is not in `arm`: it does touch the upper arm
+  // with the arm folded to the elbow's limit; where, is recorded and asserted below.
+  int plate2_states = 0;
+  double plate2_min_elbow = 1e9;
+  std::set<std::string> plate2_touches;
   for (const double forearm : {-1.8, -0.9, 0.0, 0.9, 1.8}) {
     for (const double t1 : {0.0, 0.5, 1.0}) {
       for (const double t2 : {0.0, 0.5, 1.0}) {
@@ -210,18 +245,33 @@ TEST(ArmMeshTest, TheElbowFoldsToItsLimitWithoutTheArmTouchingItself) {
           contacts.clear();
           rig.checker.Check(q, &rig.ctx, CheckScope::kSelf, &contacts);
           ++states;
+          bool plate2 = false;
           for (const Contact& c : contacts) {
             const std::string a = rig.checker.body_name(c.body_a, rig.ctx),
                               b = rig.checker.body_name(c.body_b, rig.ctx);
+            if ((a == "hand_tag2_plate" && arm.count(b)) || (b == "hand_tag2_plate" && arm.count(a))) {
+              plate2 = true;
+              plate2_touches.insert(a == "hand_tag2_plate" ? b : a);
+              plate2_min_elbow = std::min(plate2_min_elbow, q[elbow]);
+            }
             ASSERT_FALSE(arm.count(a) && arm.count(b))
                 << a << " touches " << b << " at elbow " << q[elbow] << ", forearm " << forearm
                 << ", wrist " << q[w1] << " " << q[w2];
           }
+          plate2_states += plate2;
         }
       }
     }
   }
   EXPECT_EQ(states, 45 * (n + 1));
+  std::printf("hand_tag2_plate touches the arm in %d of %d states, elbow >= %.3f rad\n",
+              plate2_states, states, plate2_min_elbow);
+  // Measured: 10 of the 23 355 states, all with rightWrist1 at its upper limit (pi/2) and the
+  // elbow within 35 mrad of its 2.6 rad limit. The pair is checked (not in the ACM), so the
+  // planner and IK consumers avoid it like any other self-contact.
+  EXPECT_EQ(plate2_touches, std::set<std::string>{"rightShoulder2_link"});
+  EXPECT_LE(plate2_states, 10);
+  EXPECT_GE(plate2_min_elbow, 2.56);
 }
 
 // The fingers close (rightFinger1 = -theta, rightFinger2 = +theta) until their pads touch a
