@@ -9,6 +9,7 @@
 #include <fstream>
 #include <iomanip>
 #include <limits>
+#include <optional>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
@@ -399,6 +400,34 @@ class Runner {
     if (opt_.progress) opt_.progress(s);
   }
 
+  // Adds the controller's computing from its construction to its end (wall clock less the
+  // simulator's rendering and motion meanwhile, as the step's compute_s) to the step's part.
+  class Part {
+   public:
+    Part(Runner* r, StepReport* step, const char* name)
+        : r_(r), step_(step), name_(name), t0_(Clock::now()), capture0_(r->sim_in_step_),
+          motion0_(r->arm_.sim_wall_s()) {}
+    Part(const Part&) = delete;
+    Part& operator=(const Part&) = delete;
+    ~Part() {
+      const double s = std::max(0.0, Seconds(t0_) - (r_->sim_in_step_ - capture0_) -
+                                         (r_->arm_.sim_wall_s() - motion0_));
+      for (auto& [n, v] : step_->compute_parts_s)
+        if (n == name_) {
+          v += s;
+          return;
+        }
+      step_->compute_parts_s.emplace_back(name_, s);
+    }
+
+   private:
+    Runner* r_;
+    StepReport* step_;
+    const char* name_;
+    Clock::time_point t0_;
+    double capture0_, motion0_;
+  };
+
   std::unique_ptr<SimWorld> MakeWorld() {
     std::string urdf;
     std::string base = FolderOf(model_path_);
@@ -512,15 +541,31 @@ class Runner {
     perception::PointFusion fusion;
     const Eigen::Vector3d offsets[] = {{-0.08, 0.0, 0}, {0.05, 0.12, 0}, {0.05, -0.12, 0}};
     for (const auto& d : offsets) {
-      PointHead(centre + d);
+      {
+        Part part(this, step, "point_head");
+        PointHead(centre + d);
+      }
       perception::RgbdFrame f = Capture();
       const Eigen::VectorXd q = ModelQ();
-      cv::Mat depth = self_filter_.Apply(f.depth_m, f.intrinsics, f.X_WC, q);
-      map_->Insert(depth, f.intrinsics, f.X_WC);
-      fusion.Add(perception::DepthToPoints(depth, f.intrinsics, f.X_WC, 1));
+      cv::Mat depth;
+      {
+        Part part(this, step, "self_filter");
+        depth = self_filter_.Apply(f.depth_m, f.intrinsics, f.X_WC, q);
+      }
+      {
+        Part part(this, step, "map_insert");
+        map_->Insert(depth, f.intrinsics, f.X_WC);
+      }
+      {
+        Part part(this, step, "point_fusion");
+        fusion.Add(perception::DepthToPoints(depth, f.intrinsics, f.X_WC, 1));
+      }
       look_frame_ = f;
     }
-    tabletop_ = perception::DetectTabletop(fusion.Points());
+    {
+      Part part(this, step, "tabletop");
+      tabletop_ = perception::DetectTabletop(fusion.Points());
+    }
     step->map_cells = map_->NumOccupiedLeaves();
     arm_.AddEvent("look", std::to_string(step->map_cells) + " map cells");
     if (!tabletop_.table_found) {
@@ -542,6 +587,7 @@ class Runner {
       return;
     }
     mug_ = PerceivedMug::FromTabletop(tabletop_);
+    Part part(this, step, "planning_world");
     // The planning world: the map without the cells of the believed mug (radius + handle + 1
     // cm, from the table up to the rim + 1 cm), which is added as its own objects.
     auto tree = std::make_shared<octomap::OcTree>(*map_->tree());
@@ -568,6 +614,7 @@ class Runner {
   bool ExecutePath(const std::vector<Eigen::VectorXd>& path, double max_dev, bool check,
                    StepReport* step, const std::string& what) {
     if (path.size() < 2) return true;
+    Part part(this, step, "execute");
     planning::TimingOptions to;
     to.max_deviation_rad = max_dev;
     const auto timed = planning::TimeParameterize(path, planning::ChainLimits(chain_), to);
@@ -597,6 +644,7 @@ class Runner {
   }
 
   bool PlanAndExecute(const planning::Goal& goal, StepReport* step, const std::string& what) {
+    std::optional<Part> part(std::in_place, this, step, "plan");
     planning_checker_.SetStationaryConfiguration(ModelQ());
     planning::Planner planner(planning_checker_);
     planning::PlanOptions po;
@@ -604,6 +652,7 @@ class Runner {
     po.seed = spec_.seed;
     po.escape_max_m = 0.03;
     const auto r = planner.Plan(ArmEncoders(), goal, po);
+    part.reset();
     ++step->plans;
     step->plan_status = planning::ToString(r.status);
     step->planning_time_s += r.total_time_s;
@@ -659,10 +708,12 @@ class Runner {
     so.max_corrections = std::max(1, *corrections_left);
     so.tolerance_m = opt_.servo_tolerance_m;
     so.tolerance_rad = opt_.servo_tolerance_rad;
+    std::optional<Part> part(std::in_place, this, step, "servo");
     VisualServo servo(model_, so);
     ServoTarget t;
     t.X_WG = target;
     const ServoResult r = servo.Run(&io_, t, &servo_state_);
+    part.reset();
     sim_in_step_ += r.capture_s;  // the simulator's rendering
     *corrections_left -= r.moves;
     step->corrections += r.moves;
@@ -680,11 +731,13 @@ class Runner {
     Eigen::Isometry3d O;
     perception::RgbdFrame f;
     perception::TagDetection det;
+    part.emplace(this, step, "servo_picture");
     if (Observe(&O, &f, &det)) {
       servo_frame_ = f;
       servo_det_ = det;
       have_servo_frame_ = true;
     }
+    part.reset();
     step->servo_converged = r.status == ServoStatus::kConverged;
     if (step->servo_converged) return true;
     if (r.status == ServoStatus::kMaxCorrections && step->observed_error_m <= safe_m &&
@@ -713,6 +766,7 @@ class Runner {
     if (!Servo(g.X_BGpre, step, "servo at the pre-grasp", &corrections_left, 0.005, 0.05))
       return false;
     // 3. approach along +z with the learned correction.
+    Part part(this, step, "approach_plan");
     *cart = planning::PlanToolAxisMove(chain_, ArmEncoders(), Eigen::Vector3d::UnitZ(),
                                        go.pregrasp_distance_m, go.approach_step_m,
                                        go.max_joint_jump_rad, nullptr);
@@ -727,6 +781,7 @@ class Runner {
 
   // ---- grasp ----
   void Grasp(const TaskCommand& c, StepReport* step) {
+    std::optional<Part> part(std::in_place, this, step, "candidates");
     GraspOptions go;
     go.intrinsics = assumed_;
     go.seed = spec_.seed;
@@ -734,6 +789,7 @@ class Runner {
     planning_checker_.SetStationaryConfiguration(ModelQ());
     GraspCandidateFinder finder(model_, go);
     const auto found = finder.Find(mug_, planning_checker_);
+    part.reset();
     step->candidates = found.tried;
     step->candidates_feasible = static_cast<int>(found.candidates.size());
     if (found.status != GraspStatus::kOk) {
@@ -784,7 +840,9 @@ class Runner {
     const Eigen::Isometry3d X_bar = world_->TrueHandleBarPose(c.object);
     step->grasp_error_m = (X_true.translation() - X_bar.translation()).norm();
     // 5. close the fingers until contact (simulated), then verify from the encoders.
+    part.emplace(this, step, "close_fingers");
     CloseFingers(c.object, step);
+    part.reset();
     if (step->status != StepStatus::kNotRun) return;
     arm_.Hold(c.object);
     held_ = c.object;
@@ -882,9 +940,11 @@ class Runner {
     const Eigen::Isometry3d mug0 = world_->TrueObjectPose(held_);
     const Eigen::Isometry3d X_WG = chain_.TipPose(ArmEncoders());
     const Eigen::Vector3d axis_G = X_WG.linear().transpose() * Eigen::Vector3d::UnitZ();
+    std::optional<Part> part(std::in_place, this, step, "approach_plan");
     planning_checker_.SetStationaryConfiguration(ModelQ());
     const auto cart = planning::PlanToolAxisMove(chain_, ArmEncoders(), axis_G, c.distance_m,
                                                  0.005, 0.1, nullptr);
+    part.reset();
     if (cart.status != planning::CartesianStatus::kOk) {
       step->status = StepStatus::kApproachFailed;
       step->message = std::string("lift: ") + planning::ToString(cart.status) + ": " + cart.message;
@@ -897,7 +957,9 @@ class Runner {
     Eigen::Isometry3d X_lifted = grasp_target_;
     X_lifted.translation().z() += c.distance_m;
     Eigen::Isometry3d X_WG_now;
+    part.emplace(this, step, "observe");
     if (Observe(&X_WG_now, nullptr, nullptr)) X_lifted.linear() = X_WG_now.linear();
+    part.reset();
     int corrections_left = opt_.max_corrections;
     if (!Servo(X_lifted, step, "servo after the lift", &corrections_left, 0.01, 0.05)) return;
     step->mug_lift_m = world_->TrueObjectPose(held_).translation().z() - mug0.translation().z();

@@ -34,6 +34,8 @@ nlohmann::json StepJson(const executor::StepReport& s) {
   j["message"] = s.message;
   j["compute_s"] = Number(s.compute_s);
   j["sim_s"] = Number(s.sim_s);
+  j["compute_parts_s"] = nlohmann::json::object();
+  for (const auto& [name, sec] : s.compute_parts_s) j["compute_parts_s"][name] = Number(sec);
   if (s.plans > 0) {
     j["planner"] = {{"plans", s.plans},
                     {"last_status", s.plan_status},

@@ -37,6 +37,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "shelly/executor/task_file.h"
@@ -64,6 +65,11 @@ struct StepReport {
   std::string message;
   double compute_s = 0;  ///< the controller's wall-clock computing (planning, IK, perception)
   double sim_s = 0;      ///< simulated time (motion) of the step
+  /// Where compute_s went: named parts (e.g. "candidates", "plan", "execute", "servo"), in the
+  /// order first met, seconds of controller computing each (the simulator's rendering and
+  /// motion excluded, as in compute_s); their sum is at most compute_s, the rest is the
+  /// runner's own bookkeeping between them.
+  std::vector<std::pair<std::string, double>> compute_parts_s;
   // Planner figures (the step's main plan; zero if it planned nothing).
   int plans = 0;
   std::string plan_status;
