@@ -188,6 +188,12 @@ float RoundDown(double v) {
 
 struct PairTables {
   std::map<std::pair<int, int>, PairTable> by_bodies;  // robot body indices, first < second
+  // The joints outside the chain on the tree paths between the tabled pairs' links (model q
+  // indices) and their stationary values at the build: a pair's clearance depends only on the
+  // joints between its two links, so tables built at other values of every other joint (the
+  // chain's, and stationary joints elsewhere, e.g. the head for arm-screen pairs) are the same.
+  std::vector<int> depends_on_q;
+  std::vector<double> built_at;
 };
 
 }  // namespace
@@ -274,6 +280,7 @@ struct CollisionChecker::Impl {
   mutable std::mutex table_mutex;
   mutable std::shared_ptr<const PairTables> tables;  // for tables_version
   mutable std::uint64_t tables_version = ~0ULL;
+  mutable int table_builds = 0;  // PairTablesFor's builds (under table_mutex)
   std::shared_ptr<const PairTables> PairTablesFor(std::uint64_t version) const;
 
   Impl(const ik::RobotModel& m, std::shared_ptr<const RobotGeometry> g, AllowedCollisionMatrix a,
@@ -500,6 +507,16 @@ std::shared_ptr<const PairTables> CollisionChecker::Impl::PairTablesFor(
     std::uint64_t version) const {
   std::lock_guard<std::mutex> lock(table_mutex);
   if (tables && tables_version == version) return tables;
+  if (tables) {  // the stationary joints the tables depend on unchanged: the same tables
+    bool same = true;
+    for (size_t k = 0; k < tables->depends_on_q.size() && same; ++k)
+      same = q_stationary[tables->depends_on_q[k]] == tables->built_at[k];
+    if (same) {
+      tables_version = version;
+      return tables;
+    }
+  }
+  ++table_builds;
   auto result = std::make_shared<PairTables>();
   const auto& bodies = geometry->bodies();
   const int nb = static_cast<int>(bodies.size());
@@ -552,6 +569,16 @@ std::shared_ptr<const PairTables> CollisionChecker::Impl::PairTablesFor(
         if (!contains(above_i, jt) && chain_joint_of_model_joint[jt] >= 0) between.push_back(jt);
       }
       if (between.size() > 1) continue;
+      for (const int jt : above_i) {
+        if (!contains(above_j, jt) && chain_joint_of_model_joint[jt] < 0 &&
+            model.joint(jt).q_index >= 0 && !contains(result->depends_on_q, model.joint(jt).q_index))
+          result->depends_on_q.push_back(model.joint(jt).q_index);
+      }
+      for (const int jt : above_j) {
+        if (!contains(above_i, jt) && chain_joint_of_model_joint[jt] < 0 &&
+            model.joint(jt).q_index >= 0 && !contains(result->depends_on_q, model.joint(jt).q_index))
+          result->depends_on_q.push_back(model.joint(jt).q_index);
+      }
       const double pad = PaddingOf(li) + PaddingOf(lj);
       PairTable table;
       if (between.empty()) {
@@ -581,6 +608,7 @@ std::shared_ptr<const PairTables> CollisionChecker::Impl::PairTablesFor(
       result->by_bodies.emplace(std::make_pair(i, j), std::move(table));
     }
   }
+  for (const int k : result->depends_on_q) result->built_at.push_back(q_stationary[k]);
   tables = result;
   tables_version = version;
   return result;
@@ -846,8 +874,22 @@ void CollisionChecker::SetStationaryConfiguration(const Eigen::VectorXd& q_model
     throw CollisionError("SetStationaryConfiguration: q_model must have " +
                          std::to_string(impl_->model.num_positions()) + " finite values");
   }
+  // The chain's entries are ignored: a configuration equal to the current one outside the
+  // chain changes nothing, and contexts keep their state (no re-sync, no table lookup).
+  const std::vector<int>& chain_q = impl_->chain.model_q_indices();
+  bool same = true;
+  for (int i = 0; i < q_model.size() && same; ++i) {
+    if (std::find(chain_q.begin(), chain_q.end(), i) != chain_q.end()) continue;
+    same = q_model[i] == impl_->q_stationary[i];
+  }
+  if (same) return;
   impl_->q_stationary = q_model;
   ++impl_->stationary_version;
+}
+
+int CollisionChecker::pair_table_builds() const {
+  std::lock_guard<std::mutex> lock(impl_->table_mutex);
+  return impl_->table_builds;
 }
 
 CollisionChecker::Context CollisionChecker::MakeContext() const {

@@ -400,6 +400,14 @@ class Runner {
     if (opt_.progress) opt_.progress(s);
   }
 
+  static void AddPart(StepReport* step, const char* name, double s) {
+    for (auto& [n, v] : step->compute_parts_s)
+      if (n == name) {
+        v += s;
+        return;
+      }
+    step->compute_parts_s.emplace_back(name, s);
+  }
   // Adds the controller's computing from its construction to its end (wall clock less the
   // simulator's rendering and motion meanwhile, as the step's compute_s) to the step's part.
   class Part {
@@ -410,14 +418,8 @@ class Runner {
     Part(const Part&) = delete;
     Part& operator=(const Part&) = delete;
     ~Part() {
-      const double s = std::max(0.0, Seconds(t0_) - (r_->sim_in_step_ - capture0_) -
-                                         (r_->arm_.sim_wall_s() - motion0_));
-      for (auto& [n, v] : step_->compute_parts_s)
-        if (n == name_) {
-          v += s;
-          return;
-        }
-      step_->compute_parts_s.emplace_back(name_, s);
+      AddPart(step_, name_, std::max(0.0, Seconds(t0_) - (r_->sim_in_step_ - capture0_) -
+                                              (r_->arm_.sim_wall_s() - motion0_)));
     }
 
    private:
@@ -713,8 +715,12 @@ class Runner {
     ServoTarget t;
     t.X_WG = target;
     const ServoResult r = servo.Run(&io_, t, &servo_state_);
-    part.reset();
     sim_in_step_ += r.capture_s;  // the simulator's rendering
+    part.reset();
+    double ik_s = r.learned_move_ik_s, detect_s = 0;
+    for (const auto& c : r.corrections) ik_s += c.ik_s, detect_s += c.detect_s;
+    AddPart(step, "servo.ik", ik_s);
+    AddPart(step, "servo.detect", detect_s);
     *corrections_left -= r.moves;
     step->corrections += r.moves;
     for (const auto& c : r.corrections) {

@@ -418,5 +418,62 @@ TEST(PrecheckOutsideLimitsTest, StatesBeyondTheLimitsAgreeWithTheExhaustiveCheck
   EXPECT_EQ(differences, 0);
 }
 
+// SetStationaryConfiguration: values that differ only in the chain's (ignored) entries change
+// nothing and build no clearance table; a moved finger (its pair with the hand is tabled over no
+// chain joint) builds the tables again; a moved head, left arm or finger gives the answers of
+// CheckExhaustive and of a fresh checker set to the same configuration, whether the tables were
+// rebuilt or kept, over seeded states near the body.
+TEST(PrecheckStationaryTest, TablesFollowTheJointsTheyDependOnAndOnlyThose) {
+  const ik::RobotModel model = ik::RobotModel::FromUrdfFile(SHELLY_URDF);
+  const auto geometry = std::make_shared<const RobotGeometry>(RobotGeometry::Load(model));
+  const auto acm = AllowedCollisionMatrix::Load(test::ShippedAcmPath(), &model);
+  World world;
+  bench::AddBoxes(bench::TableBoxes(), Representation::kPrimitives, "table", "", 0.01, &world);
+  CollisionChecker checker(model, geometry, acm, &world);
+  auto ctx = checker.MakeContext();
+  const auto& arm = checker.chain();
+  test::Rng rng(21);
+  EXPECT_EQ(checker.pair_table_builds(), 1);  // MakeContext synchronised the context
+  Eigen::VectorXd q_model = model.home_configuration();
+  // Chain entries only: nothing rebuilt.
+  for (int k = 0; k < 5; ++k) {
+    for (const int i : arm.model_q_indices()) q_model[i] = rng.Uniform(model.lower_limits()[i], model.upper_limits()[i]);
+    checker.SetStationaryConfiguration(q_model);
+    (void)checker.Check(arm.home(), &ctx);
+  }
+  EXPECT_EQ(checker.pair_table_builds(), 1);
+  auto joint_index = [&](const std::string& name) {
+    for (int i = 0; i < model.num_positions(); ++i)
+      if (model.movable_joint(i).name == name) return i;
+    ADD_FAILURE() << "no joint " << name;
+    return 0;
+  };
+  const int finger = joint_index("rightFinger1");
+  q_model[finger] = 0.5 * (model.lower_limits()[finger] + model.upper_limits()[finger]);
+  checker.SetStationaryConfiguration(q_model);
+  (void)checker.Check(arm.home(), &ctx);
+  EXPECT_EQ(checker.pair_table_builds(), 2);
+  // Other stationary joints, in turn; every answer as the exhaustive check and a fresh checker.
+  int differences = 0, states = 0, collide = 0;
+  for (const char* name : {"head_yaw_joint", "head_pitch_joint", "rightFinger2", "rightFinger1"}) {
+    const int j = joint_index(name);
+    q_model[j] = rng.Uniform(model.lower_limits()[j], model.upper_limits()[j]);
+    checker.SetStationaryConfiguration(q_model);
+    CollisionChecker fresh(model, geometry, acm, &world);
+    fresh.SetStationaryConfiguration(q_model);
+    auto fresh_ctx = fresh.MakeContext();
+    for (int s = 0; s < 800; ++s) {
+      const Eigen::VectorXd q = rng.Within(arm.lower_limits(), arm.upper_limits());
+      const bool exhaustive = checker.CheckExhaustive(q, &ctx).in_collision;
+      collide += exhaustive;
+      differences += checker.Check(q, &ctx).in_collision != exhaustive;
+      differences += fresh.Check(q, &fresh_ctx).in_collision != exhaustive;
+      ++states;
+    }
+  }
+  EXPECT_EQ(differences, 0) << "of " << states;
+  EXPECT_GT(collide, states / 4);  // near the body: the tables are exercised
+}
+
 }  // namespace
 }  // namespace shelly::collision

@@ -131,8 +131,13 @@ class CollisionChecker {
 
   /// Joints outside the chain (left arm, head, fingers), size model().num_positions(); the
   /// chain's entries are ignored. Default: the model's home. Do not call while checking.
+  /// Values equal outside the chain to the current ones change nothing (contexts are not
+  /// re-synchronised); the pre-check's clearance tables are rebuilt only when a joint outside
+  /// the chain on the path between two tabled links changed (pair_table_builds counts builds).
   /// @throws CollisionError if the size is wrong or a value is not finite.
   void SetStationaryConfiguration(const Eigen::VectorXd& q_model);
+  /// How many times the sphere pre-check's clearance tables were built (diagnostic).
+  int pair_table_builds() const;
 
   Context MakeContext() const;
 

@@ -68,7 +68,8 @@ struct StepReport {
   /// Where compute_s went: named parts (e.g. "candidates", "plan", "execute", "servo"), in the
   /// order first met, seconds of controller computing each (the simulator's rendering and
   /// motion excluded, as in compute_s); their sum is at most compute_s, the rest is the
-  /// runner's own bookkeeping between them.
+  /// runner's own bookkeeping between them. A dotted name is a sub-part of the part before the
+  /// dot, included in it ("servo.ik", "servo.detect": the servo's IK and tag detection).
   std::vector<std::pair<std::string, double>> compute_parts_s;
   // Planner figures (the step's main plan; zero if it planned nothing).
   int plans = 0;
