@@ -303,7 +303,7 @@ struct CollisionChecker::Impl {
   std::shared_ptr<const ShapeBound> BoundOf(const GeometryPtr& shape) const;
   void PlaceSpheres(Context::State* st, int unit) const;
   bool BoundsApart(const Context::State& st, int a, int b) const;
-  bool LeavesApart(Context::State* st, int a, int b) const;
+  bool LeavesApart(Context::State* st, int a, int b, double extra_m = 0.0) const;
   void Pose(Context::State* st, int unit) const;
   void PoseAll(Context::State* st) const;
   double PairDistanceRaw(Context::State* st, int a, int b, Eigen::Vector3d* pa,
@@ -651,8 +651,10 @@ bool CollisionChecker::Impl::BoundsApart(const Context::State& st, int a, int b)
                                Sq(A.bound_r + B.bound_r + kPrecheckMargin);
 }
 
-// The same by the leaf spheres: a's against b's, or a's against b's shape bound.
-bool CollisionChecker::Impl::LeavesApart(Context::State* st, int a, int b) const {
+// The same by the leaf spheres: a's against b's, or a's against b's shape bound; with extra_m,
+// provably farther apart than the padding plus extra_m.
+bool CollisionChecker::Impl::LeavesApart(Context::State* st, int a, int b, double extra_m) const {
+  const double margin = kPrecheckMargin + extra_m;
   UnitSpheres& A = st->spheres[a];
   UnitSpheres& B = st->spheres[b];
   if (A.bound_r < 0) return false;
@@ -660,7 +662,7 @@ bool CollisionChecker::Impl::LeavesApart(Context::State* st, int a, int b) const
   if (st->units[b].link < 0) {  // a fixed world object
     if (!B.shape || B.shape->kind == ShapeBound::kNone) return false;
     for (int i = A.begin; i < A.end; ++i) {
-      if (!B.shape->Apart(B.X_OW * st->sphere_W[i], st->sphere_r[i] + kPrecheckMargin))
+      if (!B.shape->Apart(B.X_OW * st->sphere_W[i], st->sphere_r[i] + margin))
         return false;
     }
     return true;
@@ -669,7 +671,7 @@ bool CollisionChecker::Impl::LeavesApart(Context::State* st, int a, int b) const
   if (st->units[b].moving && B.stamp != st->stamp) PlaceSpheres(st, b);
   for (int i = A.begin; i < A.end; ++i) {
     const Eigen::Vector3d& c = st->sphere_W[i];
-    const double r = st->sphere_r[i] + kPrecheckMargin;
+    const double r = st->sphere_r[i] + margin;
     if ((c - st->bound_W[b]).squaredNorm() > Sq(r + B.bound_r)) continue;
     for (int j = B.begin; j < B.end; ++j) {
       if ((c - st->sphere_W[j]).squaredNorm() <= Sq(r + st->sphere_r[j])) return false;
@@ -929,6 +931,11 @@ DistanceResult CollisionChecker::Distance(const Eigen::Ref<const Eigen::VectorXd
       const double pad = st->units[a].padding + st->units[b].padding;
       if (AabbDistance(st->objects[a]->getAABB(), st->objects[b]->getAABB()) - pad >=
           result.distance_m)
+        continue;
+      // The pre-check's leaf spheres (shape bounds, the OctoMap's distance field): a pair
+      // provably farther apart than the closest so far cannot be the closest.
+      if (impl_->options.sphere_precheck && std::isfinite(result.distance_m) &&
+          impl_->LeavesApart(st, a, b, result.distance_m))
         continue;
       Eigen::Vector3d pa, pb;
       const double d = impl_->PairDistanceRaw(st, a, b, &pa, &pb) - pad;

@@ -9,6 +9,7 @@
 #include <fstream>
 #include <iomanip>
 #include <limits>
+#include <map>
 #include <optional>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -711,7 +712,11 @@ class Runner {
     so.tolerance_m = opt_.servo_tolerance_m;
     so.tolerance_rad = opt_.servo_tolerance_rad;
     std::optional<Part> part(std::in_place, this, step, "servo");
-    VisualServo servo(model_, so);
+    // One servo per max_corrections, reused: its construction (model copy, IK solver, the tag
+    // detector's decode table) is not repeated at every call.
+    auto it = servos_.find(so.max_corrections);
+    if (it == servos_.end()) it = servos_.emplace(so.max_corrections, VisualServo(model_, so)).first;
+    VisualServo& servo = it->second;
     ServoTarget t;
     t.X_WG = target;
     const ServoResult r = servo.Run(&io_, t, &servo_state_);
@@ -1136,6 +1141,7 @@ class Runner {
   RecordingArm arm_;
   RecordingIo io_;
   ServoState servo_state_;
+  std::map<int, VisualServo> servos_;  // by max_corrections (the other options are fixed)
   ik::LmIkSolver ik_;
   perception::TagDetector tags_;
   perception::SelfFilter self_filter_;

@@ -51,6 +51,7 @@ PointFusion::PointFusion(double voxel_m) : voxel_m_(voxel_m) {
 }
 
 void PointFusion::Add(const std::vector<Eigen::Vector3d>& pts) {
+  cells_.reserve(cells_.size() + pts.size());  // no rehashing while the points go in
   for (const auto& p : pts) {
     // Beyond +-1e6 voxels the integer index would overflow: such a point is as bad as a NaN.
     if (!p.allFinite() || p.cwiseAbs().maxCoeff() > 1e6 * voxel_m_) {
