@@ -1,13 +1,13 @@
 #include "grasp_bench_report.h"
 
 #include <cmath>
-#include <cstdio>
 
 namespace shelly::executor::bench {
 namespace {
 
 using shelly::bench::Goal;
 using shelly::bench::Num;
+using shelly::bench::Printf;
 
 nlohmann::json Vec(const Eigen::Vector3d& v) { return {Num(v.x()), Num(v.y()), Num(v.z())}; }
 
@@ -23,49 +23,39 @@ std::vector<GraspBenchGoal> EvaluateGoals(const GraspBenchReport& r) {
 }
 
 void PrintReport(std::ostream& out, const GraspBenchOptions& o, const GraspBenchReport& r) {
-  char line[512];
   if (o.world_urdf_path.empty()) {
-    std::snprintf(line, sizeof line,
-                  "grasp benchmark: %d randomized tasks (seed %llu), world robot perturbed with "
-                  "sigma %.4g m / %.4g rad per task\n",
-                  r.tasks, static_cast<unsigned long long>(o.seed), o.sigma_t_m, o.sigma_r_rad);
+    Printf(out,
+           "grasp benchmark: %d randomized tasks (seed %llu), world robot perturbed with "
+           "sigma %.4g m / %.4g rad per task\n",
+           r.tasks, static_cast<unsigned long long>(o.seed), o.sigma_t_m, o.sigma_r_rad);
   } else {
-    std::snprintf(line, sizeof line,
-                  "grasp benchmark: %d randomized tasks (seed %llu), world robot %s\n", r.tasks,
-                  static_cast<unsigned long long>(o.seed), o.world_urdf_path.c_str());
+    Printf(out, "grasp benchmark: %d randomized tasks (seed %llu), world robot %s\n", r.tasks,
+           static_cast<unsigned long long>(o.seed), o.world_urdf_path.c_str());
   }
-  out << line;
-  std::snprintf(line, sizeof line,
-                "  mug centre x %.2f-%.2f m, y %.2f-%.2f m on a %.2f m table, handle over 360 "
-                "deg, backlash x %.2f-%.2f of the default\n",
-                o.region.x_min_m, o.region.x_max_m, o.region.y_min_m, o.region.y_max_m,
-                o.region.table_top_m, o.backlash_scale_min, o.backlash_scale_max);
-  out << line;
-  std::snprintf(line, sizeof line,
-                "  %d graspable, %d refused before any motion, %d succeeded: success rate "
-                "%.2f %%\n",
-                r.graspable, r.refused, r.succeeded, 100.0 * r.success_rate);
-  out << line;
-  std::snprintf(line, sizeof line,
-                "  colliding executed states %lld (in %d tasks; dense audit, 1 mm, exhaustive "
-                "FCL)\n",
-                r.collisions, r.tasks_with_collisions);
-  out << line;
-  std::snprintf(line, sizeof line,
-                "  servo error (true grasp frame vs aim, %d tasks) mean %.3f mm / %.4f rad, max "
-                "%.3f mm; corrections mean %.2f\n",
-                r.servoed, r.mean_servo_error_mm, r.mean_servo_error_rad, r.max_servo_error_mm,
-                r.mean_corrections);
-  out << line;
-  std::snprintf(line, sizeof line,
-                "  grasp error (true grasp frame vs true handle, %d tasks) mean %.3f mm\n",
-                r.grasped, r.mean_grasp_error_mm);
-  out << line;
-  std::snprintf(line, sizeof line,
-                "  compute %.3f s / task (planning, IK, perception), simulator %.3f s / task, "
-                "wall %.1f s\n",
-                r.mean_compute_s, r.mean_sim_s, r.wall_s);
-  out << line;
+  Printf(out,
+         "  mug centre x %.2f-%.2f m, y %.2f-%.2f m on a %.2f m table, handle over 360 "
+         "deg, backlash x %.2f-%.2f of the default\n",
+         o.region.x_min_m, o.region.x_max_m, o.region.y_min_m, o.region.y_max_m,
+         o.region.table_top_m, o.backlash_scale_min, o.backlash_scale_max);
+  Printf(out,
+         "  %d graspable, %d refused before any motion, %d succeeded: success rate "
+         "%.2f %%\n",
+         r.graspable, r.refused, r.succeeded, 100.0 * r.success_rate);
+  Printf(out,
+         "  colliding executed states %lld (in %d tasks; dense audit, 1 mm, exhaustive "
+         "FCL)\n",
+         r.collisions, r.tasks_with_collisions);
+  Printf(out,
+         "  servo error (true grasp frame vs aim, %d tasks) mean %.3f mm / %.4f rad, max "
+         "%.3f mm; corrections mean %.2f\n",
+         r.servoed, r.mean_servo_error_mm, r.mean_servo_error_rad, r.max_servo_error_mm,
+         r.mean_corrections);
+  Printf(out, "  grasp error (true grasp frame vs true handle, %d tasks) mean %.3f mm\n", r.grasped,
+         r.mean_grasp_error_mm);
+  Printf(out,
+         "  compute %.3f s / task (planning, IK, perception), simulator %.3f s / task, "
+         "wall %.1f s\n",
+         r.mean_compute_s, r.mean_sim_s, r.wall_s);
   for (size_t i = 0; i < r.results.size(); ++i) {
     const GraspTaskResult& t = r.results[i];
     if (TaskSucceeded(t)) continue;

@@ -24,25 +24,28 @@ Eigen::Isometry3d At(const Eigen::Vector3d& p_W, double yaw_rad) {
   return X;
 }
 
-viewer::SceneObject Box(const std::string& name, const Eigen::Vector3d& size,
-                        const Eigen::Isometry3d& X_WO, const Eigen::Vector4d& rgba) {
+// A scene object of the page without its geometry (Box and Mesh add it).
+viewer::SceneObject Placed(const std::string& name, viewer::Shape shape,
+                           const Eigen::Isometry3d& X_WO, const Eigen::Vector4d& rgba) {
   viewer::SceneObject o;
   o.name = name;
-  o.shape = viewer::Shape::kBox;
-  o.box_size_m = size;
+  o.shape = shape;
   o.X_WO = X_WO;
   o.rgba = rgba;
   return o;
 }
 
+viewer::SceneObject Box(const std::string& name, const Eigen::Vector3d& size,
+                        const Eigen::Isometry3d& X_WO, const Eigen::Vector4d& rgba) {
+  viewer::SceneObject o = Placed(name, viewer::Shape::kBox, X_WO, rgba);
+  o.box_size_m = size;
+  return o;
+}
+
 viewer::SceneObject Mesh(const std::string& name, const collision::TriangleMesh& mesh,
                          const Eigen::Isometry3d& X_WO, const Eigen::Vector4d& rgba) {
-  viewer::SceneObject o;
-  o.name = name;
-  o.shape = viewer::Shape::kMesh;
+  viewer::SceneObject o = Placed(name, viewer::Shape::kMesh, X_WO, rgba);
   o.mesh = mesh;
-  o.X_WO = X_WO;
-  o.rgba = rgba;
   return o;
 }
 

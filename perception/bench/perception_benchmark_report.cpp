@@ -2,13 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 
 namespace shelly::perception::bench {
 namespace {
 
 using shelly::bench::Goal;
 using shelly::bench::Num;
+using shelly::bench::Printf;
 
 }  // namespace
 
@@ -32,59 +32,43 @@ std::vector<PerceptionBenchGoal> EvaluateGoals(const PerceptionBenchOptions& opt
 
 void PrintReport(std::ostream& out, const PerceptionBenchOptions& options,
                  const PerceptionBenchReport& r) {
-  char line[256];
-  std::snprintf(line, sizeof line,
-                "perception benchmark: %d seeded noisy 640x480 tabletop frames (seed %llu)\n",
-                r.frames, static_cast<unsigned long long>(options.seed));
-  out << line;
-  std::snprintf(line, sizeof line,
-                "  self-filter %.2f ms (all frames), %.2f ms (arm in view, %d frames), OctoMap "
-                "insert at 1 cm %.2f ms (medians)\n",
-                r.self_filter_ms, r.self_filter_arm_ms, r.frames_with_arm, r.insert_ms);
-  out << line;
-  std::snprintf(line, sizeof line,
-                "  (OctoMap's own ray casting of the same frames, discretized + lazy: %.1f ms)\n",
-                r.insert_raycast_ms);
-  out << line;
-  std::snprintf(line, sizeof line,
-                "  render (depth + colour, table + cup + robot) %.1f ms, 1x with 3x3 samples at "
-                "edges (full 3x3 supersampling: %.1f ms) (medians)\n",
-                r.render_ms, r.render_supersample3_ms);
-  out << line;
-  std::snprintf(line, sizeof line,
-                "  self-filter padding %.3f m; its belief is off by up to %.3f rad a joint and the "
-                "camera by %.3f m / %.4f rad\n",
-                r.padding_m, r.joint_perturbation_rad, r.camera_offset_m, r.camera_offset_rad);
-  out << line;
-  std::snprintf(line, sizeof line, "  arm pixels leaking into the map %.3f %% (worst frame %.3f %%)\n",
-                100.0 * r.leak_rate, 100.0 * r.leak_rate_max);
-  out << line;
-  std::snprintf(line, sizeof line, "  table pixels dropped %.2f %%, within %d px of the robot %.2f %%\n",
-                100.0 * r.table_dropped_rate, kTableBandPx, 100.0 * r.table_near_arm_dropped_rate);
-  out << line;
-  std::snprintf(line, sizeof line, "  cup found %d / %d, centre error mean %.2f mm, max %.2f mm\n",
-                r.cups_found, r.frames, r.cup_error_mm, r.cup_error_max_mm);
-  out << line;
-  std::snprintf(line, sizeof line,
-                "  mug handle found %d, not seen %d; direction error mean %.2f deg, max %.2f deg\n",
-                r.handles_found, r.handles_not_seen, r.handle_error_deg, r.handle_error_max_deg);
-  out << line;
-  std::snprintf(line, sizeof line,
-                "  tag in view %d, detected %d, error mean %.3f mm / %.4f rad, max %.3f mm / "
-                "%.4f rad\n",
-                r.tags_in_view, r.tags_detected, r.tag_error_mm, r.tag_error_rad,
-                r.tag_error_max_mm, r.tag_error_max_rad);
-  out << line;
-  std::snprintf(line, sizeof line,
-                "  (tag error: the frames above with the tag and its margin in view, %d had the arm "
-                "across the margin; then %d frames made with the hand posed for it, until %d)\n",
-                r.tags_margin_hidden, r.tag_frames_simulated, options.tag_frames);
-  out << line;
-  std::snprintf(line, sizeof line,
-                "  tag detection, 640x480 with 5 tags (%d found), medians of %d runs: TagDetector "
-                "%.2f ms, libapriltag alone %.2f ms\n",
-                r.tag_timing_tags_found, r.tag_timing_runs, r.tag_detect_ms, r.apriltag_only_ms);
-  out << line;
+  Printf(out, "perception benchmark: %d seeded noisy 640x480 tabletop frames (seed %llu)\n",
+         r.frames, static_cast<unsigned long long>(options.seed));
+  Printf(out,
+         "  self-filter %.2f ms (all frames), %.2f ms (arm in view, %d frames), OctoMap "
+         "insert at 1 cm %.2f ms (medians)\n",
+         r.self_filter_ms, r.self_filter_arm_ms, r.frames_with_arm, r.insert_ms);
+  Printf(out, "  (OctoMap's own ray casting of the same frames, discretized + lazy: %.1f ms)\n",
+         r.insert_raycast_ms);
+  Printf(out,
+         "  render (depth + colour, table + cup + robot) %.1f ms, 1x with 3x3 samples at "
+         "edges (full 3x3 supersampling: %.1f ms) (medians)\n",
+         r.render_ms, r.render_supersample3_ms);
+  Printf(out,
+         "  self-filter padding %.3f m; its belief is off by up to %.3f rad a joint and the "
+         "camera by %.3f m / %.4f rad\n",
+         r.padding_m, r.joint_perturbation_rad, r.camera_offset_m, r.camera_offset_rad);
+  Printf(out, "  arm pixels leaking into the map %.3f %% (worst frame %.3f %%)\n",
+         100.0 * r.leak_rate, 100.0 * r.leak_rate_max);
+  Printf(out, "  table pixels dropped %.2f %%, within %d px of the robot %.2f %%\n",
+         100.0 * r.table_dropped_rate, kTableBandPx, 100.0 * r.table_near_arm_dropped_rate);
+  Printf(out, "  cup found %d / %d, centre error mean %.2f mm, max %.2f mm\n", r.cups_found,
+         r.frames, r.cup_error_mm, r.cup_error_max_mm);
+  Printf(out, "  mug handle found %d, not seen %d; direction error mean %.2f deg, max %.2f deg\n",
+         r.handles_found, r.handles_not_seen, r.handle_error_deg, r.handle_error_max_deg);
+  Printf(out,
+         "  tag in view %d, detected %d, error mean %.3f mm / %.4f rad, max %.3f mm / "
+         "%.4f rad\n",
+         r.tags_in_view, r.tags_detected, r.tag_error_mm, r.tag_error_rad, r.tag_error_max_mm,
+         r.tag_error_max_rad);
+  Printf(out,
+         "  (tag error: the frames above with the tag and its margin in view, %d had the arm "
+         "across the margin; then %d frames made with the hand posed for it, until %d)\n",
+         r.tags_margin_hidden, r.tag_frames_simulated, options.tag_frames);
+  Printf(out,
+         "  tag detection, 640x480 with 5 tags (%d found), medians of %d runs: TagDetector "
+         "%.2f ms, libapriltag alone %.2f ms\n",
+         r.tag_timing_tags_found, r.tag_timing_runs, r.tag_detect_ms, r.apriltag_only_ms);
   shelly::bench::PrintGoals(out, EvaluateGoals(options, r));
 }
 

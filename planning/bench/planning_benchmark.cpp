@@ -29,6 +29,7 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 using shelly::bench::Num;
+using shelly::bench::Printf;
 
 double Seconds(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
@@ -336,24 +337,17 @@ std::vector<shelly::bench::BenchGoal> EvaluateGoals(const PlanningBenchOptions& 
 
 void PrintReport(std::ostream& out, const PlanningBenchOptions& options,
                  const PlanningBenchReport& report) {
-  char line[256];
-  std::snprintf(line, sizeof line,
-                "planning benchmark: %d problems (%s) x %d runs (seeds %llu..), time limit %.3g s, "
-                "motion resolution %.3g m\n",
-                report.problems, options.problems_path.c_str(), options.runs,
-                static_cast<unsigned long long>(options.seed), options.time_limit_s,
-                options.max_step_m);
-  out << line;
-  std::snprintf(line, sizeof line, "  %-12s %-7s %8s %9s %9s %9s %9s %9s %10s %9s %6s\n", "planner",
-                "who", "success", "median ms", "mean ms", "p95 ms", "cpu med", "cpu p95", "length rad",
-                "hand m", "dense");
-  out << line;
+  Printf(out,
+         "planning benchmark: %d problems (%s) x %d runs (seeds %llu..), time limit %.3g s, "
+         "motion resolution %.3g m\n",
+         report.problems, options.problems_path.c_str(), options.runs,
+         static_cast<unsigned long long>(options.seed), options.time_limit_s, options.max_step_m);
+  Printf(out, "  %-12s %-7s %8s %9s %9s %9s %9s %9s %10s %9s %6s\n", "planner", "who", "success",
+         "median ms", "mean ms", "p95 ms", "cpu med", "cpu p95", "length rad", "hand m", "dense");
   auto row = [&](const std::string& name, const char* who, const PlannerStats& s) {
-    std::snprintf(line, sizeof line, "  %-12s %-7s %7.1f%% %9.3f %9.3f %9.3f %9.3f %9.3f %10.3f %9.3f %6d\n",
-                  name.c_str(), who, 100 * s.success_rate, s.median_ms, s.mean_ms, s.p95_ms,
-                  s.median_cpu_ms, s.p95_cpu_ms, s.path_length, s.hand_path_length_m,
-                  s.dense_collisions);
-    out << line;
+    Printf(out, "  %-12s %-7s %7.1f%% %9.3f %9.3f %9.3f %9.3f %9.3f %10.3f %9.3f %6d\n",
+           name.c_str(), who, 100 * s.success_rate, s.median_ms, s.mean_ms, s.p95_ms,
+           s.median_cpu_ms, s.p95_cpu_ms, s.path_length, s.hand_path_length_m, s.dense_collisions);
   };
   for (const auto& [name, s] : report.ours_stats) {
     row(name, "shelly", s);
@@ -361,21 +355,19 @@ void PrintReport(std::ostream& out, const PlanningBenchOptions& options,
     if (p != report.peer_stats.end()) {
       row(name, "peer", p->second);
       const auto& l = report.paired_lengths.at(name);
-      std::snprintf(line, sizeof line,
-                    "  %-12s runs both solved: %d; mean length shelly %.3f rad / %.3f m, peer %.3f "
-                    "rad / %.3f m; peer median / ours %.1fx\n",
-                    name.c_str(), static_cast<int>(l[4]), l[0], l[2], l[1], l[3],
-                    p->second.median_ms / s.median_ms);
-      out << line;
+      Printf(out,
+             "  %-12s runs both solved: %d; mean length shelly %.3f rad / %.3f m, peer %.3f "
+             "rad / %.3f m; peer median / ours %.1fx\n",
+             name.c_str(), static_cast<int>(l[4]), l[0], l[2], l[1], l[3],
+             p->second.median_ms / s.median_ms);
     }
   }
   out << "  (times: goal sampling + planning + post-processing, wall-clock, failures at the time "
          "spent; cpu: the planning thread's CPU time; dense: solved paths in collision at 1 mm)\n";
   for (size_t i = 0; i < report.failures.size() && i < 20; ++i) out << "  failed: " << report.failures[i] << "\n";
   if (report.failures.size() > 20) out << "  ... " << report.failures.size() - 20 << " more failures\n";
-  std::snprintf(line, sizeof line, "  total %.1f s, load average %.2f; OMPL log: %s\n", report.total_s,
-                report.load_average, report.log_path.empty() ? "(none)" : report.log_path.c_str());
-  out << line;
+  Printf(out, "  total %.1f s, load average %.2f; OMPL log: %s\n", report.total_s,
+         report.load_average, report.log_path.empty() ? "(none)" : report.log_path.c_str());
   shelly::bench::PrintGoals(out, EvaluateGoals(options, report));
 }
 

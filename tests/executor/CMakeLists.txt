@@ -18,7 +18,7 @@ endforeach()
 # The benchmark reports (goals, text, JSON) on known figures.
 shelly_add_test(bench_report_test SOURCES bench_report_test.cpp
                 LIBS shelly_ik_bench shelly_collision_bench shelly_perception_bench
-                     shelly_executor_bench LABEL cli)
+                     shelly_executor_bench shelly_planning_bench LABEL cli)
 
 # The arm back-end, the simulated Shelly and trajectory execution (label executor).
 shelly_add_test(executor_test SOURCES simulated_shelly_test.cpp execute_test.cpp

@@ -12,6 +12,7 @@
 #include "grasp_bench_report.h"
 #include "ik_benchmark_report.h"
 #include "perception_benchmark_report.h"
+#include "planning_benchmark.h"
 
 namespace {
 
@@ -355,6 +356,180 @@ TEST(GraspBenchReport, JsonHasTheIssuesFieldsAndNullForNothingMeasured) {
   EXPECT_TRUE(goals[0].met);  // refusals before motion are successes
   EXPECT_FALSE(goals[2].met);
   EXPECT_FALSE(goals[4].met);
+}
+
+// ---- the reports' text, line for line -----------------------------------------------------
+// The text of each report on known figures, as the reports printed it before their lines
+// went through bench_goals.h's Printf (kept identical: a reader's scripts may parse it).
+
+shelly::executor::bench::GraspBenchReport MixedGrasp() {
+  using namespace shelly::executor::bench;
+  auto r = GoodGrasp();
+  r.results[1].colliding_states = 3;
+  r.results[1].first_collision_s = 4.25;
+  r.results[1].collision_bodies = "rightForeArm_link / table_top";
+  r.results[2].status = GraspTaskStatus::kFailed;
+  r.results[2].message = "look (line 1): perception_failed: the mug's handle is not seen";
+  r.results[2].fingers_closed_on_handle = r.results[2].lifted = false;
+  r.results[2].servo_error_m = r.results[2].servo_error_rad = r.results[2].grasp_error_m = kNaN;
+  r = Aggregate(r.specs, r.results);
+  r.wall_s = 12.5;
+  return r;
+}
+
+TEST(BenchReportText, GraspIsLineForLine) {
+  using namespace shelly::executor::bench;
+  GraspBenchOptions o;
+  o.tasks = 4;
+  std::ostringstream text;
+  PrintReport(text, o, MixedGrasp());
+  EXPECT_EQ(text.str(), R"(grasp benchmark: 4 randomized tasks (seed 1), world robot perturbed with sigma 0.003 m / 0.01 rad per task
+  mug centre x 0.25-0.65 m, y -0.45-0.05 m on a 0.70 m table, handle over 360 deg, backlash x 0.50-1.50 of the default
+  3 graspable, 1 refused before any motion, 2 succeeded: success rate 50.00 %
+  colliding executed states 3 (in 1 tasks; dense audit, 1 mm, exhaustive FCL)
+  servo error (true grasp frame vs aim, 2 tasks) mean 0.600 mm / 0.0030 rad, max 0.800 mm; corrections mean 2.00
+  grasp error (true grasp frame vs true handle, 2 tasks) mean 2.000 mm
+  compute 0.500 s / task (planning, IK, perception), simulator 2.250 s / task, wall 12.5 s
+  task 1 failed: grasped (3 colliding states from t = 4.25 s: rightForeArm_link / table_top)
+  task 2 failed: failed: look (line 1): perception_failed: the mug's handle is not seen
+goal success_rate >= 0.995: MISSED (0.5)
+goal collisions <= 0: MISSED (3)
+goal mean_servo_error_mm <= 1: met (0.6)
+goal mean_servo_error_rad <= 0.01: met (0.003)
+goal mean_grasp_error_mm <= 3: met (2)
+goal mean_compute_s <= 1: met (0.5)
+goals MISSED: success_rate, collisions
+)") << text.str();
+  o.world_urdf_path = "/tmp/world.urdf";
+  text.str("");
+  PrintReport(text, o, GoodGrasp());
+  EXPECT_EQ(text.str(), R"(grasp benchmark: 4 randomized tasks (seed 1), world robot /tmp/world.urdf
+  mug centre x 0.25-0.65 m, y -0.45-0.05 m on a 0.70 m table, handle over 360 deg, backlash x 0.50-1.50 of the default
+  3 graspable, 1 refused before any motion, 4 succeeded: success rate 100.00 %
+  colliding executed states 0 (in 0 tasks; dense audit, 1 mm, exhaustive FCL)
+  servo error (true grasp frame vs aim, 3 tasks) mean 0.800 mm / 0.0040 rad, max 1.200 mm; corrections mean 2.00
+  grasp error (true grasp frame vs true handle, 3 tasks) mean 2.000 mm
+  compute 0.500 s / task (planning, IK, perception), simulator 2.250 s / task, wall 0.0 s
+goal success_rate >= 0.995: met (1)
+goal collisions <= 0: met (0)
+goal mean_servo_error_mm <= 1: met (0.8)
+goal mean_servo_error_rad <= 0.01: met (0.004)
+goal mean_grasp_error_mm <= 3: met (2)
+goal mean_compute_s <= 1: met (0.5)
+all 6 goals met
+)") << text.str();
+}
+
+TEST(BenchReportText, PerceptionIsLineForLine) {
+  using namespace shelly::perception::bench;
+  std::ostringstream text;
+  PrintReport(text, {}, GoodPerception());
+  EXPECT_EQ(text.str(), R"(perception benchmark: 10 seeded noisy 640x480 tabletop frames (seed 1)
+  self-filter 3.90 ms (all frames), 4.10 ms (arm in view, 0 frames), OctoMap insert at 1 cm 3.60 ms (medians)
+  (OctoMap's own ray casting of the same frames, discretized + lazy: 0.0 ms)
+  render (depth + colour, table + cup + robot) 12.0 ms, 1x with 3x3 samples at edges (full 3x3 supersampling: 340.0 ms) (medians)
+  self-filter padding 0.020 m; its belief is off by up to 0.030 rad a joint and the camera by 0.010 m / 0.0087 rad
+  arm pixels leaking into the map 0.076 % (worst frame 0.210 %)
+  table pixels dropped 0.00 %, within 40 px of the robot 0.00 %
+  cup found 10 / 10, centre error mean 2.04 mm, max 2.31 mm
+  mug handle found 8, not seen 2; direction error mean 1.10 deg, max 2.40 deg
+  tag in view 20, detected 20, error mean 0.210 mm / 0.0028 rad, max 0.240 mm / 0.0033 rad
+  (tag error: the frames above with the tag and its margin in view, 0 had the arm across the margin; then 0 frames made with the hand posed for it, until 20)
+  tag detection, 640x480 with 5 tags (5 found), medians of 21 runs: TagDetector 6.50 ms, libapriltag alone 5.50 ms
+goal self_filter_plus_insert_ms <= 30: met (7.7)
+goal leak_rate < 0.01: met (0.00076)
+goal cups_found >= 10: met (10)
+goal cup_error_max_mm <= 3: met (2.31)
+goal tags_detected >= 20: met (20)
+goal tag_error_max_mm <= 2: met (0.24)
+goal tag_error_max_rad <= 0.01: met (0.0033)
+goal leak_rate_max < 0.01: met (0.0021)
+goal render_ms <= 50: met (12)
+goal handle_error_max_deg <= 5: met (2.4)
+goal tags_in_view >= 20: met (20)
+goal tag_detect_ms <= 10: met (6.5)
+goal tag_timing_tags_found >= 5: met (5)
+all 13 goals met
+)") << text.str();
+}
+
+TEST(BenchReportText, PlanningIsLineForLine) {
+  using namespace shelly::planning::bench;
+  PlanningBenchOptions o;
+  o.problems_path = "planning/bench/problems.txt";
+  PlanningBenchReport r;
+  r.problems = 20;
+  PlannerStats ours, peer;
+  ours.runs = peer.runs = 200;
+  ours.solved = 200;
+  peer.solved = 195;
+  ours.success_rate = 1.0;
+  peer.success_rate = 0.975;
+  ours.median_ms = 40.659;
+  ours.mean_ms = 54.711;
+  ours.p95_ms = 143.478;
+  ours.median_cpu_ms = 19.745;
+  ours.p95_cpu_ms = 54.257;
+  ours.path_length = 2.895;
+  ours.hand_path_length_m = 0.952;
+  peer.median_ms = 23.087;
+  peer.mean_ms = 32.464;
+  peer.p95_ms = 95.519;
+  peer.median_cpu_ms = 10.81;
+  peer.p95_cpu_ms = 41.1;
+  peer.path_length = 2.885;
+  peer.hand_path_length_m = 0.969;
+  peer.dense_collisions = 63;
+  r.ours_stats["RRTConnect"] = ours;
+  r.peer_stats["RRTConnect"] = peer;
+  r.paired_lengths["RRTConnect"] = {2.9, 2.88, 0.95, 0.97, 195};
+  r.failures = {"RRTConnect cup3_side 4: timeout no solution within 1 s"};
+  r.load_average = 6.9;
+  r.total_s = 321.5;
+  r.log_path = "planning_bench.log";
+  std::ostringstream text;
+  PrintReport(text, o, r);
+  EXPECT_EQ(text.str(), R"(planning benchmark: 20 problems (planning/bench/problems.txt) x 10 runs (seeds 1..), time limit 1 s, motion resolution 0.01 m
+  planner      who      success median ms   mean ms    p95 ms   cpu med   cpu p95 length rad    hand m  dense
+  RRTConnect   shelly    100.0%    40.659    54.711   143.478    19.745    54.257      2.895     0.952      0
+  RRTConnect   peer       97.5%    23.087    32.464    95.519    10.810    41.100      2.885     0.969     63
+  RRTConnect   runs both solved: 195; mean length shelly 2.900 rad / 0.950 m, peer 2.880 rad / 0.970 m; peer median / ours 0.6x
+  (times: goal sampling + planning + post-processing, wall-clock, failures at the time spent; cpu: the planning thread's CPU time; dense: solved paths in collision at 1 mm)
+  failed: RRTConnect cup3_side 4: timeout no solution within 1 s
+  total 321.5 s, load average 6.90; OMPL log: planning_bench.log
+goal RRTConnect_dense_collisions == 0: met (0)
+goal RRTConnect_success_rate >= 1: met (1)
+goal RRTConnect_median_ms <= 2: MISSED (40.659)
+goal RRTConnect_p95_ms <= 20: MISSED (143.478)
+goal RRTConnect_peer_median_over_ours >= 10: MISSED (0.56782)
+goal RRTConnect_joint_length_over_peer <= 1: MISSED (1.00694)
+goal RRTConnect_hand_length_over_peer <= 1: met (0.979381)
+goals MISSED: RRTConnect_median_ms, RRTConnect_p95_ms, RRTConnect_peer_median_over_ours, RRTConnect_joint_length_over_peer
+)") << text.str();
+}
+
+TEST(BenchReportText, FormatKeepsLinesOfAnyLengthAndGoalLinesAsPrinted) {
+  using namespace shelly::bench;
+  // The reports formatted into fixed 256- and 512-byte buffers before: a longer line was cut.
+  const std::string path(700, 'p');
+  EXPECT_EQ(Format("log %s: %d runs, %.2f s", path.c_str(), 20, 1.5),
+            "log " + path + ": 20 runs, 1.50 s");
+  EXPECT_EQ(Format("%s", ""), "");
+  std::ostringstream out;
+  Printf(out, "%5zu  %s\n", static_cast<size_t>(17), path.c_str());
+  EXPECT_EQ(out.str(), "   17  " + path + "\n");
+  EXPECT_EQ(GoalLine(Goal("collisions", 3, "<=", 0)), "goal collisions <= 0: MISSED (3)");
+  EXPECT_EQ(GoalLine(Goal("success_rate", 1, ">=", 0.995)), "goal success_rate >= 0.995: met (1)");
+  EXPECT_EQ(GoalLine(Goal("mean_ms", std::nan(""), "<=", 1)), "goal mean_ms <= 1: MISSED (nan)");
+  // A planning report over a problem file with a long path names it whole.
+  shelly::planning::bench::PlanningBenchOptions o;
+  o.problems_path = "/" + path + "/problems.txt";
+  std::ostringstream text;
+  shelly::planning::bench::PrintReport(text, o, {});
+  EXPECT_NE(text.str().find("(" + o.problems_path + ") x 10 runs (seeds 1..), time limit 1 s, "
+                            "motion resolution 0.01 m\n"),
+            std::string::npos)
+      << text.str();
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 #include "bench_goals.h"
 
 #include <cmath>
+#include <cstdarg>
 #include <cstdio>
 #include <stdexcept>
 
@@ -25,15 +26,50 @@ BenchGoal Goal(const std::string& name, double measured, const std::string& comp
   return {name, met && std::isfinite(measured), measured, comparison, threshold};
 }
 
+namespace {
+
+std::string VFormat(const char* format, va_list args) {
+  va_list again;
+  va_copy(again, args);
+  const int n = std::vsnprintf(nullptr, 0, format, args);
+  std::string text;
+  if (n > 0) {
+    text.resize(static_cast<size_t>(n) + 1);
+    std::vsnprintf(text.data(), text.size(), format, again);
+    text.pop_back();  // the terminating NUL
+  }
+  va_end(again);
+  return text;
+}
+
+}  // namespace
+
+std::string Format(const char* format, ...) {
+  va_list args;
+  va_start(args, format);
+  std::string text = VFormat(format, args);
+  va_end(args);
+  return text;
+}
+
+void Printf(std::ostream& out, const char* format, ...) {
+  va_list args;
+  va_start(args, format);
+  out << VFormat(format, args);
+  va_end(args);
+}
+
+std::string GoalLine(const BenchGoal& g) {
+  return Format("goal %s %s %.6g: %s (%.6g)", g.name.c_str(), g.comparison.c_str(), g.threshold,
+                g.met ? "met" : "MISSED", g.measured);
+}
+
 nlohmann::json Num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
 
 void PrintGoals(std::ostream& out, const std::vector<BenchGoal>& goals) {
   std::string missed;
-  char line[256];
   for (const auto& g : goals) {
-    std::snprintf(line, sizeof line, "goal %s %s %.6g: %s (%.6g)\n", g.name.c_str(),
-                  g.comparison.c_str(), g.threshold, g.met ? "met" : "MISSED", g.measured);
-    out << line;
+    out << GoalLine(g) << "\n";
     if (!g.met) missed += (missed.empty() ? "" : ", ") + g.name;
   }
   if (missed.empty()) {
