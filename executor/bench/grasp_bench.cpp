@@ -1,5 +1,6 @@
 #include "grasp_bench.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <stdexcept>
@@ -97,6 +98,30 @@ bool TaskSucceeded(const GraspTaskResult& r) {
   return r.status == GraspTaskStatus::kGrasped && r.fingers_closed_on_handle && r.lifted;
 }
 
+std::string TaskOutcome(const GraspTaskResult& r) {
+  if (TaskSucceeded(r)) {
+    return TaskRefused(r) ? "refused before any motion (not_graspable)" : "grasped and lifted";
+  }
+  std::string outcome;
+  if (!r.failed_step.empty()) {
+    outcome = r.failed_step;
+    if (r.status == GraspTaskStatus::kNotGraspable && r.moved) outcome += " after motion";
+  } else if (r.status == GraspTaskStatus::kGrasped) {
+    if (!r.fingers_closed_on_handle) {
+      outcome = "grasped, fingers not on the handle";
+    } else if (!r.lifted) {
+      outcome = "grasped, mug not lifted";
+    }
+  } else if (r.status == GraspTaskStatus::kNotGraspable) {
+    outcome = r.moved ? "not_graspable after motion" : "not_graspable";
+  } else {
+    outcome = "failed";
+  }
+  if (r.colliding_states > 0)
+    outcome += outcome.empty() ? "colliding states" : " + colliding states";
+  return outcome.empty() ? "failed" : outcome;
+}
+
 GraspBenchReport Aggregate(const std::vector<GraspTaskSpec>& specs,
                            const std::vector<GraspTaskResult>& results) {
   if (specs.size() != results.size()) {
@@ -129,6 +154,15 @@ GraspBenchReport Aggregate(const std::vector<GraspTaskSpec>& specs,
     compute += t.compute_s;
     sim += t.sim_s;
   }
+  std::map<std::string, std::vector<int>> by_outcome;
+  for (size_t i = 0; i < results.size(); ++i) {
+    by_outcome[TaskOutcome(results[i])].push_back(specs[i].index);
+  }
+  for (auto& [outcome, tasks] : by_outcome) r.outcomes.push_back({outcome, std::move(tasks)});
+  std::stable_sort(r.outcomes.begin(), r.outcomes.end(),
+                   [](const GraspOutcomeCount& a, const GraspOutcomeCount& b) {
+                     return a.tasks.size() > b.tasks.size();
+                   });
   r.success_rate = r.tasks > 0 ? static_cast<double>(r.succeeded) / r.tasks : r.success_rate;
   r.mean_servo_error_mm = Mean(servo_mm, r.servoed);
   r.max_servo_error_mm = r.servoed > 0 ? servo_max : r.max_servo_error_mm;

@@ -90,6 +90,9 @@ const char* ToString(GraspTaskStatus status);
 struct GraspTaskResult {
   GraspTaskStatus status = GraspTaskStatus::kFailed;
   std::string message;     ///< the runner's words (empty when grasped)
+  /// The first step that did not end ok and its status, "STEP: STATUS" ("look:
+  /// perception_failed", "grasp: servo_failed"); empty when every step ended ok.
+  std::string failed_step;
   bool graspable = false;  ///< the controller found a collision-free grasp
   bool moved = false;      ///< a motor was commanded
   bool fingers_closed_on_handle = false, lifted = false;            ///< truth
@@ -112,6 +115,21 @@ bool TaskSucceeded(const GraspTaskResult& result);
 /// Refused before any motion.
 bool TaskRefused(const GraspTaskResult& result);
 
+/// How a task ended, in the words of the summary's table (tasks with the same words are
+/// counted together): "grasped and lifted" and "refused before any motion (not_graspable)"
+/// for the two successes; otherwise the first failed step ("look: perception_failed",
+/// "grasp: not_graspable after motion" when the arm had moved), or for a grasp whose every step
+/// ended ok what the truth says ("grasped, fingers not on the handle", "grasped, mug not
+/// lifted"), with " + colliding states" when the dense audit found any ("colliding states"
+/// alone when nothing else failed).
+std::string TaskOutcome(const GraspTaskResult& result);
+
+/// One row of the outcome table: the outcome and the tasks (indices) that ended so.
+struct GraspOutcomeCount {
+  std::string outcome;
+  std::vector<int> tasks;
+};
+
 struct GraspBenchReport {
   int tasks = 0, graspable = 0, refused = 0, succeeded = 0;
   double success_rate = std::numeric_limits<double>::quiet_NaN();  ///< succeeded / tasks
@@ -127,6 +145,8 @@ struct GraspBenchReport {
   double mean_compute_s = std::numeric_limits<double>::quiet_NaN();    ///< over all tasks
   double mean_sim_s = std::numeric_limits<double>::quiet_NaN();        ///< over all tasks
   double wall_s = 0;                                                   ///< the whole run
+  /// Every task's TaskOutcome counted: most tasks first, equal counts in the words' order.
+  std::vector<GraspOutcomeCount> outcomes;
   std::vector<GraspTaskSpec> specs;
   std::vector<GraspTaskResult> results;
 };

@@ -56,6 +56,10 @@ void PrintReport(std::ostream& out, const GraspBenchOptions& o, const GraspBench
          "  compute %.3f s / task (planning, IK, perception), simulator %.3f s / task, "
          "wall %.1f s\n",
          r.mean_compute_s, r.mean_sim_s, r.wall_s);
+  out << "  outcomes (tasks):\n";
+  for (const GraspOutcomeCount& c : r.outcomes) {
+    Printf(out, "    %5zu  %s\n", c.tasks.size(), c.outcome.c_str());
+  }
   for (size_t i = 0; i < r.results.size(); ++i) {
     const GraspTaskResult& t = r.results[i];
     if (TaskSucceeded(t)) continue;
@@ -98,6 +102,11 @@ nlohmann::json ReportJson(const GraspBenchOptions& o, const GraspBenchReport& r)
                  {"y_m", {Num(o.region.y_min_m), Num(o.region.y_max_m)}},
                  {"table_top_m", Num(o.region.table_top_m)},
                  {"backlash_scale", {Num(o.backlash_scale_min), Num(o.backlash_scale_max)}}};
+  nlohmann::json outcomes = nlohmann::json::array();
+  for (const GraspOutcomeCount& c : r.outcomes) {
+    outcomes.push_back({{"outcome", c.outcome}, {"count", c.tasks.size()}, {"tasks", c.tasks}});
+  }
+  j["outcomes"] = outcomes;
   nlohmann::json tasks = nlohmann::json::array();
   for (size_t i = 0; i < r.results.size(); ++i) {
     const GraspTaskSpec& s = r.specs[i];
@@ -113,6 +122,8 @@ nlohmann::json ReportJson(const GraspBenchOptions& o, const GraspBenchReport& r)
                      {"backlash_scale", Num(s.backlash_scale)},
                      {"status", ToString(t.status)},
                      {"message", t.message},
+                     {"failed_step", t.failed_step},
+                     {"outcome", TaskOutcome(t)},
                      {"graspable", t.graspable},
                      {"refused", TaskRefused(t)},
                      {"success", TaskSucceeded(t)},

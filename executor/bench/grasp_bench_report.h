@@ -20,8 +20,9 @@ using GraspBenchGoal = shelly::bench::BenchGoal;
 /// mean_compute_s <= 1. A mean over no task is NaN and misses its goal.
 std::vector<GraspBenchGoal> EvaluateGoals(const GraspBenchReport& report);
 
-/// The options, the figures, one line per goal ("goal success_rate >= 0.995: met (1)") and a
-/// final line naming the missed goals.
+/// The options, the figures, the outcome table (count and TaskOutcome, most tasks first), one
+/// line per task that did not succeed (its status, message and collisions), one line per goal
+/// ("goal success_rate >= 0.995: met (1)") and a final line naming the missed goals.
 void PrintReport(std::ostream& out, const GraspBenchOptions& options,
                  const GraspBenchReport& report);
 
@@ -29,9 +30,10 @@ void PrintReport(std::ostream& out, const GraspBenchOptions& options,
 /// "max_servo_error_mm", "mean_servo_error_rad", "mean_grasp_error_mm", "mean_corrections",
 /// "mean_compute_s", "mean_sim_s" (the fields), then "succeeded", "servoed", "grasped",
 /// "tasks_with_collisions", "wall_s", "seed", "sigma_t_m", "sigma_r_rad", "world_urdf",
-/// "region", "per_task": [{index, task_seed, world_seed, mug_center_m, mug_radius_m,
-/// mug_height_m, handle_direction_rad, handle_grasp_point_m, backlash_scale, status, message,
-/// graspable, refused, success, moved, fingers_closed_on_handle, lifted, servo_error_mm,
+/// "region", "outcomes": [{outcome, count, tasks: [indices]}] (as the text's table),
+/// "per_task": [{index, task_seed, world_seed, mug_center_m, mug_radius_m, mug_height_m,
+/// handle_direction_rad, handle_grasp_point_m, backlash_scale, status, message, failed_step,
+/// outcome, graspable, refused, success, moved, fingers_closed_on_handle, lifted, servo_error_mm,
 /// servo_error_rad, grasp_error_mm, corrections, compute_s, sim_s, audited_states,
 /// colliding_states, first_collision_s, collision_bodies, runner_colliding_states, audit_s}],
 /// "goals", "goals_met"}. Non-finite numbers are null.

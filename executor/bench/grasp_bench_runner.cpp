@@ -87,6 +87,9 @@ GraspTaskResult FromTaskResult(const TaskResult& r) {
       g.moved = std::abs(q[k][j] - q[0][j]) > 1e-9;
     }
   }
+  if (failed != nullptr) {
+    g.failed_step = std::string(ToString(failed->type)) + ": " + ToString(failed->status);
+  }
   if (failed == nullptr && r.success) {
     g.status = GraspTaskStatus::kGrasped;
   } else if (failed != nullptr && failed == grasp && grasp->status == StepStatus::kNotGraspable) {

@@ -23,10 +23,11 @@ TaskSpec ToTaskSpec(const GraspTaskSpec& spec, const GraspBenchOptions& options)
 
 /// The runner's result judged as the bench does: kGrasped when every step is ok; kNotGraspable
 /// when the grasp step says so; kFailed otherwise (the message names the first failed step,
-/// its line, status and message). moved: a world arm or finger joint (DefaultMotorJoints; not
-/// the head) left its first recorded value by more than 1e-9 rad at any time. Servo / grasp errors
-/// from the grasp step (NaN when it did not measure them), lifted from the lift step's true rise;
-/// the runner's own audit as runner_colliding_states (the bench's audit is AuditRecord's).
+/// its line, status and message; failed_step is "STEP: STATUS" of that step). moved: a world arm or
+/// finger joint (DefaultMotorJoints; not the head) left its first recorded value by more than 1e-9
+/// rad at any time. Servo / grasp errors from the grasp step (NaN when it did not measure them),
+/// lifted from the lift step's true rise; the runner's own audit as runner_colliding_states (the
+/// bench's audit is AuditRecord's).
 GraspTaskResult FromTaskResult(const TaskResult& result);
 
 /// A runner over RunTask with `run_options` (no files written unless out_dir is set): each

@@ -338,6 +338,13 @@ TEST(GraspBenchReport, JsonHasTheIssuesFieldsAndNullForNothingMeasured) {
   EXPECT_EQ(j["goals_met"], true);
   ASSERT_EQ(j["per_task"].size(), 4u);
   EXPECT_EQ(j["per_task"][3]["status"], "not_graspable");
+  EXPECT_EQ(j["per_task"][3]["outcome"], "refused before any motion (not_graspable)");
+  EXPECT_EQ(j["per_task"][0]["outcome"], "grasped and lifted");
+  ASSERT_EQ(j["outcomes"].size(), 2u);
+  EXPECT_EQ(j["outcomes"][0]["outcome"], "grasped and lifted");
+  EXPECT_EQ(j["outcomes"][0]["count"], 3);
+  EXPECT_EQ(j["outcomes"][0]["tasks"], nlohmann::json({0, 1, 2}));
+  EXPECT_EQ(j["outcomes"][1]["tasks"], nlohmann::json({3}));
   EXPECT_EQ(j["per_task"][3]["refused"], true);
   EXPECT_EQ(j["per_task"][3]["success"], true);
   EXPECT_TRUE(j["per_task"][3]["servo_error_mm"].is_null());
@@ -360,7 +367,8 @@ TEST(GraspBenchReport, JsonHasTheIssuesFieldsAndNullForNothingMeasured) {
 
 // ---- the reports' text, line for line -----------------------------------------------------
 // The text of each report on known figures, as the reports printed it before their lines
-// went through bench_goals.h's Printf (kept identical: a reader's scripts may parse it).
+// went through bench_goals.h's Printf (kept identical: a reader's scripts may parse it), and
+// since then the grasp report's outcome table.
 
 shelly::executor::bench::GraspBenchReport MixedGrasp() {
   using namespace shelly::executor::bench;
@@ -370,6 +378,7 @@ shelly::executor::bench::GraspBenchReport MixedGrasp() {
   r.results[1].collision_bodies = "rightForeArm_link / table_top";
   r.results[2].status = GraspTaskStatus::kFailed;
   r.results[2].message = "look (line 1): perception_failed: the mug's handle is not seen";
+  r.results[2].failed_step = "look: perception_failed";
   r.results[2].fingers_closed_on_handle = r.results[2].lifted = false;
   r.results[2].servo_error_m = r.results[2].servo_error_rad = r.results[2].grasp_error_m = kNaN;
   r = Aggregate(r.specs, r.results);
@@ -390,6 +399,11 @@ TEST(BenchReportText, GraspIsLineForLine) {
   servo error (true grasp frame vs aim, 2 tasks) mean 0.600 mm / 0.0030 rad, max 0.800 mm; corrections mean 2.00
   grasp error (true grasp frame vs true handle, 2 tasks) mean 2.000 mm
   compute 0.500 s / task (planning, IK, perception), simulator 2.250 s / task, wall 12.5 s
+  outcomes (tasks):
+        1  colliding states
+        1  grasped and lifted
+        1  look: perception_failed
+        1  refused before any motion (not_graspable)
   task 1 failed: grasped (3 colliding states from t = 4.25 s: rightForeArm_link / table_top)
   task 2 failed: failed: look (line 1): perception_failed: the mug's handle is not seen
 goal success_rate >= 0.995: MISSED (0.5)
@@ -410,6 +424,9 @@ goals MISSED: success_rate, collisions
   servo error (true grasp frame vs aim, 3 tasks) mean 0.800 mm / 0.0040 rad, max 1.200 mm; corrections mean 2.00
   grasp error (true grasp frame vs true handle, 3 tasks) mean 2.000 mm
   compute 0.500 s / task (planning, IK, perception), simulator 2.250 s / task, wall 0.0 s
+  outcomes (tasks):
+        3  grasped and lifted
+        1  refused before any motion (not_graspable)
 goal success_rate >= 0.995: met (1)
 goal collisions <= 0: met (0)
 goal mean_servo_error_mm <= 1: met (0.8)

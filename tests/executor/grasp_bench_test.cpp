@@ -9,6 +9,7 @@
 #include <set>
 
 #include "grasp_bench_audit.h"
+#include "grasp_bench_runner.h"
 #include "shelly/executor/simulated_shelly.h"
 #include "shelly_paths.h"
 
@@ -197,6 +198,73 @@ TEST(GraspBenchAggregate, KnownFigures) {
   EXPECT_NEAR(r.mean_compute_s, (3 * 0.5 + 2 * 0.1) / 5, 1e-12);
   EXPECT_NEAR(r.mean_sim_s, 3 * 2.0 / 5, 1e-12);
   EXPECT_THROW(Aggregate(specs, {}), std::invalid_argument);
+}
+
+TEST(GraspBenchOutcome, EachWayATaskEndsHasItsWords) {
+  EXPECT_EQ(TaskOutcome(Grasped(0.5, 0.005, 2, 3)), "grasped and lifted");
+  EXPECT_EQ(TaskOutcome(Refused(false)), "refused before any motion (not_graspable)");
+  auto r = Refused(true);
+  r.failed_step = "grasp: not_graspable";
+  EXPECT_EQ(TaskOutcome(r), "grasp: not_graspable after motion");
+  r = GraspTaskResult{};
+  r.failed_step = "look: perception_failed";
+  EXPECT_EQ(TaskOutcome(r), "look: perception_failed");
+  r.colliding_states = 4;
+  EXPECT_EQ(TaskOutcome(r), "look: perception_failed + colliding states");
+  r = Grasped(0.5, 0.005, 2, 3);
+  r.colliding_states = 2;
+  EXPECT_EQ(TaskOutcome(r), "colliding states");
+  r = Grasped(0.5, 0.005, 2, 3);
+  r.fingers_closed_on_handle = false;
+  EXPECT_EQ(TaskOutcome(r), "grasped, fingers not on the handle");
+  r = Grasped(0.5, 0.005, 2, 3);
+  r.lifted = false;
+  EXPECT_EQ(TaskOutcome(r), "grasped, mug not lifted");
+  EXPECT_EQ(TaskOutcome(GraspTaskResult{}), "failed");
+}
+
+TEST(GraspBenchOutcome, CountedMostTasksFirstEveryTaskOnce) {
+  const auto specs = MakeGraspTasks(Options(6));
+  auto look = GraspTaskResult{};
+  look.failed_step = "look: perception_failed";
+  auto servo = GraspTaskResult{};
+  servo.graspable = servo.moved = true;
+  servo.failed_step = "grasp: servo_failed";
+  const GraspBenchReport r =
+      Aggregate(specs, {look, Refused(false), servo, look, Grasped(0.5, 0.005, 2, 3), look});
+  ASSERT_EQ(r.outcomes.size(), 4u);
+  EXPECT_EQ(r.outcomes[0].outcome, "look: perception_failed");
+  EXPECT_EQ(r.outcomes[0].tasks, (std::vector<int>{0, 3, 5}));
+  // Equal counts in the words' order.
+  EXPECT_EQ(r.outcomes[1].outcome, "grasp: servo_failed");
+  EXPECT_EQ(r.outcomes[2].outcome, "grasped and lifted");
+  EXPECT_EQ(r.outcomes[3].outcome, "refused before any motion (not_graspable)");
+  size_t counted = 0;
+  for (const auto& o : r.outcomes) counted += o.tasks.size();
+  EXPECT_EQ(counted, specs.size());
+}
+
+TEST(GraspBenchOutcome, TheRunnersFirstFailedStepIsNamed) {
+  TaskResult run;
+  StepReport look, grasp, lift;
+  look.type = TaskCommandType::kLook;
+  look.line = 1;
+  look.status = StepStatus::kPerceptionFailed;
+  look.message = "no mug";
+  grasp.type = TaskCommandType::kGrasp;
+  grasp.line = 2;
+  lift.type = TaskCommandType::kLift;
+  lift.line = 3;
+  run.steps = {look, grasp, lift};
+  const GraspTaskResult r = FromTaskResult(run);
+  EXPECT_EQ(r.status, GraspTaskStatus::kFailed);
+  EXPECT_EQ(r.failed_step, "look: perception_failed");
+  EXPECT_EQ(r.message, "look (line 1): perception_failed: no mug");
+  EXPECT_EQ(TaskOutcome(r), "look: perception_failed");
+  run.steps[0].status = StepStatus::kOk;
+  run.steps[1].status = StepStatus::kNotGraspable;
+  EXPECT_EQ(FromTaskResult(run).failed_step, "grasp: not_graspable");
+  EXPECT_EQ(TaskOutcome(FromTaskResult(run)), "refused before any motion (not_graspable)");
 }
 
 TEST(GraspBenchAggregate, NothingMeasuredIsNaNNotZero) {
