@@ -2,7 +2,9 @@
 
 #include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -133,6 +135,8 @@ class LineParser {
 };
 
 constexpr double kMaxPosition = 5.0;  // m: every scene position and place target
+// How far a mug's bottom may be from the face it stands on, m.
+constexpr double kSupportToleranceM = 1e-3;
 
 }  // namespace
 
@@ -163,6 +167,85 @@ const TaskObject* TaskSpec::Find(const std::string& name) const {
   return nullptr;
 }
 
+namespace {
+
+// A horizontal face something can stand on: its height and the rectangle (centre, half sides,
+// yaw about +z) in base_link.
+struct Support {
+  std::string what;
+  double z_m = 0;
+  Eigen::Vector2d c = Eigen::Vector2d::Zero(), half = Eigen::Vector2d::Zero();
+  double yaw_rad = 0;
+  bool unbounded = false;  // the floor
+};
+
+std::string Fixed(double v, int digits) {
+  std::ostringstream os;
+  os.setf(std::ios::fixed);
+  os.precision(digits);
+  os << v;
+  return os.str();
+}
+
+// The mug's whole base (radius kTaskMugRadiusM) on the floor, the table's top, a box's top or a
+// shelf's board, its bottom within kSupportToleranceM of that face; else a TaskFileError naming
+// the mug's line: "Z" when nothing is at its bottom's height, "X Y" when something is but the
+// base is not wholly on it.
+void CheckMugStandsOnSomething(const TaskSpec& spec, const TaskObject& mug) {
+  std::vector<Support> supports;
+  Support floor;
+  floor.what = "the floor";
+  floor.unbounded = true;
+  supports.push_back(floor);
+  if (spec.table) {
+    const TaskTable& t = *spec.table;
+    supports.push_back(
+        {"the table's top", t.top_z_m, {t.cx_m, t.cy_m}, {t.sx_m / 2, t.sy_m / 2}, 0, false});
+  }
+  for (const auto& o : spec.objects) {
+    if (o.kind == TaskObjectKind::kMug) continue;
+    supports.push_back(
+        {std::string(o.kind == TaskObjectKind::kBox ? "the top of box '" : "the board of shelf '") +
+             o.name + "'",
+         o.p_W.z() + o.size.z(), o.p_W.head<2>(), o.size.head<2>() / 2, o.yaw_rad, false});
+  }
+  std::string heights, at_height;
+  for (const Support& s : supports) {
+    heights += (heights.empty() ? "" : ", ") + s.what + " at " + Fixed(s.z_m, 3) + " m";
+    if (std::abs(mug.p_W.z() - s.z_m) > kSupportToleranceM) continue;
+    if (s.unbounded) return;
+    // The base's centre in the face's frame, at least the radius inside every edge.
+    const Eigen::Vector2d d = mug.p_W.head<2>() - s.c;
+    const double ca = std::cos(s.yaw_rad), sa = std::sin(s.yaw_rad);
+    const Eigen::Vector2d local(ca * d.x() + sa * d.y(), -sa * d.x() + ca * d.y());
+    if (std::abs(local.x()) <= s.half.x() - kTaskMugRadiusM &&
+        std::abs(local.y()) <= s.half.y() - kTaskMugRadiusM)
+      return;
+    at_height += (at_height.empty() ? "" : "; ") + s.what;
+    if (s.yaw_rad == 0) {
+      at_height += " spans x " + Fixed(s.c.x() - s.half.x(), 3) + ".." +
+                   Fixed(s.c.x() + s.half.x(), 3) + ", y " + Fixed(s.c.y() - s.half.y(), 3) + ".." +
+                   Fixed(s.c.y() + s.half.y(), 3) + " m";
+    } else {
+      at_height += " is " + Fixed(2 * s.half.x(), 3) + " x " + Fixed(2 * s.half.y(), 3) +
+                   " m centred at (" + Fixed(s.c.x(), 3) + ", " + Fixed(s.c.y(), 3) + ") turned " +
+                   Fixed(s.yaw_rad, 3) + " rad";
+    }
+  }
+  const std::string name = "mug '" + mug.name + "': ";
+  if (!at_height.empty()) {
+    throw TaskFileError(spec.file, mug.line, "X Y",
+                        name + "its base (radius " + Fixed(kTaskMugRadiusM, 3) + " m, centre (" +
+                            Fixed(mug.p_W.x(), 3) + ", " + Fixed(mug.p_W.y(), 3) +
+                            ")) is not wholly on what is at its height: " + at_height);
+  }
+  throw TaskFileError(
+      spec.file, mug.line, "Z",
+      name + "its bottom at " + Fixed(mug.p_W.z(), 3) + " m stands on nothing (" + heights + ")");
+}
+
+}  // namespace
+
 TaskSpec ParseTaskText(const std::string& text, const std::string& file) {
   TaskSpec spec;
   spec.file = file;
@@ -186,6 +269,16 @@ TaskSpec ParseTaskText(const std::string& text, const std::string& file) {
     ++line;
     if (raw.find('\0') != std::string::npos)
       throw TaskFileError(file, line, "line", "contains a NUL byte (not a text file?)");
+    for (size_t i = 0; i < raw.size(); ++i) {
+      const unsigned char c = static_cast<unsigned char>(raw[i]);
+      if ((c < 0x20 && c != '\t' && c != '\r') || c == 0x7f) {
+        char hex[8];
+        std::snprintf(hex, sizeof hex, "0x%02X", c);
+        throw TaskFileError(file, line, "line",
+                            std::string("contains the control byte ") + hex + " at column " +
+                                std::to_string(i + 1) + " (not a text file?)");
+      }
+    }
     auto fields = Split(raw);
     if (fields.empty()) continue;
     LineParser lp(file, line, fields);
@@ -201,12 +294,14 @@ TaskSpec ParseTaskText(const std::string& text, const std::string& file) {
     if (kw == "model") {
       declaration();
       mark("model");
+      spec.model_line = line;
       const std::string& p = lp.Need(1, "URDF");
       lp.ExpectCount(2, "model URDF");
       spec.model_urdf = p == "default" ? std::string() : resolve(p);
     } else if (kw == "world") {
       declaration();
       mark("world");
+      spec.world_line = line;
       const std::string& how = lp.Need(1, "SOURCE (urdf|perturb)");
       if (how == "urdf") {
         spec.world = WorldSource::kUrdf;
@@ -387,10 +482,16 @@ TaskSpec ParseTaskText(const std::string& text, const std::string& file) {
       default: break;
     }
   }
+  for (const auto& o : spec.objects) {
+    if (o.kind == TaskObjectKind::kMug) CheckMugStandsOnSomething(spec, o);
+  }
   return spec;
 }
 
 TaskSpec ParseTaskFile(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw TaskFileError(path, 0, "file", "is a folder, not a task file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw TaskFileError(path, 0, "file", "cannot be read");
   std::ostringstream text;

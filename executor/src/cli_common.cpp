@@ -18,6 +18,7 @@
 #include <sstream>
 
 #include "shelly/collision/geometry.h"
+#include "shelly/executor/simulated_shelly.h"
 #include "shelly/perception/camera.h"
 
 namespace shelly::cli {
@@ -269,6 +270,25 @@ std::string ResolveUrdf(const std::string& flag_value) {
 std::string AcmPathFor(const std::string& urdf) {
   const auto dot = urdf.rfind(".urdf");
   return (dot == std::string::npos ? urdf : urdf.substr(0, dot)) + ".acm";
+}
+
+void CheckSimulatedRobot(const std::string& path, const std::map<std::string, double>& backlash_rad,
+                         const std::string& where) {
+  ik::RobotModel robot = [&] {
+    try {
+      return ik::RobotModel::FromUrdfFile(path);
+    } catch (const ik::ModelError& e) {
+      throw ik::ModelError(where + e.what());
+    }
+  }();
+  try {
+    executor::SimulatedShellyOptions o;
+    o.backlash_rad = backlash_rad;
+    const executor::SimulatedShelly arm(std::move(robot), o);
+  } catch (const executor::BackendError& e) {
+    throw InputError(where + "'" + path +
+                     "' is not a robot the simulated Shelly can drive: " + e.what());
+  }
 }
 
 void CheckWritableFile(const std::string& path, const std::string& flag) {

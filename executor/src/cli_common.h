@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <functional>
 #include <limits>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
@@ -107,6 +108,13 @@ std::string FindShippedFile(const std::string& installed_name, const std::string
 std::string ResolveUrdf(const std::string& flag_value);
 /// The ACM next to a URDF: "x/shelly.urdf" -> "x/shelly.acm".
 std::string AcmPathFor(const std::string& urdf);
+/// Loads the URDF at `path` and checks that the simulated Shelly can drive it (its arm, finger
+/// and head motors are revolute joints with a velocity limit, `backlash_rad` fits them), before
+/// any work. @throws ik::ModelError (unreadable or invalid URDF) or InputError (not a robot the
+/// simulator can drive), each message starting with `where` ("t.task:2: world urdf: ",
+/// "--world-urdf: ").
+void CheckSimulatedRobot(const std::string& path, const std::map<std::string, double>& backlash_rad,
+                         const std::string& where);
 
 // --- output paths (checked before the work) ---
 

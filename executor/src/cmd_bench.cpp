@@ -15,6 +15,7 @@
 #include "ik_benchmark_report.h"
 #include "perception_benchmark.h"
 #include "perception_benchmark_report.h"
+#include "shelly/executor/simulated_shelly.h"
 
 namespace shelly::cli {
 namespace {
@@ -142,7 +143,9 @@ int RunBenchGrasp(const BenchGraspFlags& f, const CLI::App& app) {
           "model instead; give one or the other");
     }
     opt.world_urdf_path = f.world_urdf;
-    ik::RobotModel::FromUrdfFile(opt.world_urdf_path);  // bad input before any task
+    // Bad input before any task: an unreadable or invalid URDF, or one the simulator cannot
+    // drive (no arm motors: each task would end in an internal error).
+    CheckSimulatedRobot(opt.world_urdf_path, executor::DefaultBacklash(), "--world-urdf: ");
   }
   opt.urdf_path = ResolveUrdf(f.urdf);
   opt.acm_path = AcmPathFor(opt.urdf_path);

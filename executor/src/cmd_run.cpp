@@ -77,6 +77,14 @@ int RunTaskFile(const RunFlags& f) {
   }
   executor::RunOptions o;
   o.default_urdf = ResolveUrdf(f.urdf);
+  // The task's robots before anything runs: bad input names the task file's line.
+  auto where = [&](int line, const char* field) {
+    return spec.file + ":" + std::to_string(line) + ": " + field + ": ";
+  };
+  if (!spec.model_urdf.empty())
+    CheckSimulatedRobot(spec.model_urdf, spec.backlash_rad, where(spec.model_line, "model"));
+  if (spec.world == executor::WorldSource::kUrdf)
+    CheckSimulatedRobot(spec.world_urdf, spec.backlash_rad, where(spec.world_line, "world urdf"));
   o.plan_time_limit_s = ParseDuration(f.time_limit, "--time-limit", 60);
   o.max_corrections = static_cast<int>(ParseInteger(f.corrections, "--corrections", 0, 100));
   if (!f.report.empty()) CheckWritableFile(f.report, "--report");

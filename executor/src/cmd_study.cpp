@@ -64,6 +64,8 @@ std::vector<double> ParseTables(const std::string& text) {
   std::stringstream in(text);
   std::string item;
   while (std::getline(in, item, ',')) out.push_back(ParseInRange(item, "--tables", 0.3, 1.2, "m"));
+  // getline drops an empty last item: "0.70," is refused like "0.70,,0.85".
+  if (!text.empty() && text.back() == ',') (void)ParseInRange("", "--tables", 0.3, 1.2, "m");
   if (out.empty()) throw UsageError("--tables: give one or more heights, e.g. 0.70,0.85");
   return out;
 }

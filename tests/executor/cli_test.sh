@@ -2,8 +2,8 @@
 # Checks the `shelly` command line: exit codes (0 ok, 1 expected failure, 2 usage, 3 bad
 # input data, 4 internal error; never a signal), that messages name the flag, file:line or
 # field at fault, that --json output parses as JSON, and that library noise stays out.
-# Usage: cli_test.sh PATH/TO/shelly [SECTION]: SECTION is ik, robot, perception or bench
-# (ctest runs them as four tests); without it, all.
+# Usage: cli_test.sh PATH/TO/shelly [SECTION]: SECTION is ik, robot, perception, bench or run
+# (ctest runs them as five tests); without it, all.
 set -u
 SHELLY="$1"
 SECTION="${2:-all}"
@@ -312,6 +312,8 @@ assert j["shelly"]["status_mismatches"] == 0 and j["unreachable"]["iterations"] 
 assert len(j["goals"]) == 16, j
 assert all(set(g) == {"name", "met", "measured", "comparison", "threshold"} for g in j["goals"])
 assert j["goals_met"] == all(g["met"] for g in j["goals"])
+assert sorted(i for o in j["outcomes"] for i in o["tasks"]) == [0, 1], j["outcomes"]
+assert all(t["outcome"] in [o["outcome"] for o in j["outcomes"]] for t in j["per_task"]), j
 assert (j["goals_met"] and '"$rc"' == 0) or (not j["goals_met"] and '"$rc"' == 1)
 ' <<<"$out"; then
   fail "shelly bench ik --samples 20 --json -> rc $rc:"; echo "$out"
@@ -405,12 +407,82 @@ for t in j["per_task"]:
     assert t["audited_states"] > 0, t
     assert t["success"] == ((t["graspable"] and t["status"] == "grasped" and t["colliding_states"] == 0)
                             or (not t["graspable"] and t["refused"])), t
+assert sorted(i for o in j["outcomes"] for i in o["tasks"]) == [0, 1], j["outcomes"]
+assert all(t["outcome"] in [o["outcome"] for o in j["outcomes"]] for t in j["per_task"]), j
 assert (j["goals_met"] and '"$rc"' == 0) or (not j["goals_met"] and '"$rc"' == 1)
 ' <<<"$out"; then
   fail "shelly bench grasp --tasks 2 --json -> rc $rc:"; echo "$out"
 else
   echo "ok: shelly bench grasp --tasks 2 --json -> $rc"
 fi
+fi
+
+if want run; then
+# --- a new user's hostile trial of run, bench grasp and study grasp: every one a clear error
+# naming file:line:field or the flag, refused before any work (none of these runs a task) ---
+task() {  # task NAME [SED-EXPRESSION]: the default task's lines, one of them changed
+  printf '%s\n' "model default" "world perturb sigma_t 0.003 sigma_r 0.01 seed 1" "backlash default" \
+    "seed 1" "table 0.50 -0.15 0.70 0.60 0.80" "mug cup 0.51 -0.37 0.70 2.88" "look" "grasp cup" \
+    "lift 0.10" | sed -e "${2:-}" >"$tmp/$1.task"
+}
+expect 3 "/nonexistent/t.task:0: file: cannot be read" -- run /nonexistent/t.task
+expect 3 "$tmp:0: file: is a folder, not a task file" -- run "$tmp"
+: >"$tmp/empty.task"
+expect 3 "empty.task:0: commands: the file is empty" -- run "$tmp/empty.task"
+task truncated; head -c 140 "$tmp/truncated.task" >"$tmp/cut.task"  # ends inside the mug's line
+expect 3 "cut.task:6: HANDLE_YAW: missing" -- run "$tmp/cut.task"
+head -c 600 /bin/sh >"$tmp/binary.task"
+expect 3 "binary.task:1: line: contains (a NUL byte|the control byte)" -- run "$tmp/binary.task"
+printf 'look\n\033[31mhome\n' >"$tmp/escape.task"
+expect 3 "escape.task:2: line: contains the control byte 0x1B at column 1" -- run "$tmp/escape.task"
+for v in nan inf -inf 1e999 1e308; do
+  task nan 's/^mug cup 0.51/mug cup '"$v"'/'
+  expect 3 "nan.task:6: X: '$v' is (not a|outside)" -- run "$tmp/nan.task"
+  task nan 's/2.88$/'"$v"'/'
+  expect 3 "nan.task:6: HANDLE_YAW: '$v' is (not a|outside)" -- run "$tmp/nan.task"
+  task nan 's/^table 0.50/table '"$v"'/'
+  expect 3 "nan.task:5: CX: '$v' is (not a|outside)" -- run "$tmp/nan.task"
+  task nan 's/sigma_t 0.003/sigma_t '"$v"'/'
+  expect 3 "nan.task:2: sigma_t: '$v' is (not a|outside)" -- run "$tmp/nan.task"
+  task nan 's/^lift 0.10/lift '"$v"'/'
+  expect 3 "nan.task:9: M: '$v' is (not a|outside)" -- run "$tmp/nan.task"
+done
+task off 's/^mug cup 0.51 -0.37/mug cup 1.50 -0.37/'
+expect 3 "off.task:6: X Y: mug 'cup': its base .* is not wholly on what is at its height: the table's top spans x 0.200..0.800" -- run "$tmp/off.task"
+task float 's/^mug cup 0.51 -0.37 0.70/mug cup 0.51 -0.37 0.90/'
+expect 3 "float.task:6: Z: mug 'cup': its bottom at 0.900 m stands on nothing" -- run "$tmp/float.task"
+task sunk 's/^mug cup 0.51 -0.37 0.70/mug cup 0.51 -0.37 0.50/'
+expect 3 "sunk.task:6: Z: mug 'cup': its bottom at 0.500 m stands on nothing" -- run "$tmp/sunk.task"
+task robot 's/^mug cup 0.51 -0.37 0.70/mug cup 0.0 -0.15 0.80/'  # at the shoulder
+expect 3 "robot.task:6: Z: mug 'cup'" -- run "$tmp/robot.task"
+task wmissing 's#^world perturb.*#world urdf /nonexistent/w.urdf#'
+expect 3 "wmissing.task:2: world urdf: .*/nonexistent/w.urdf" -- run "$tmp/wmissing.task"
+printf '<robot name="x"><link\n' >"$tmp/bad.urdf"
+task wbad 's#^world perturb.*#world urdf bad.urdf#'
+expect 3 "wbad.task:2: world urdf: .*could not be parsed" -- run "$tmp/wbad.task"
+printf '<robot name="x"><link name="base_link"/></robot>\n' >"$tmp/tiny.urdf"
+task wtiny 's#^world perturb.*#world urdf tiny.urdf#'
+expect 3 "wtiny.task:2: world urdf: '.*tiny.urdf' is not a robot the simulated Shelly can drive: motor joint 'rightShoulder1'" -- run "$tmp/wtiny.task"
+task mtiny 's#^model default#model tiny.urdf#'
+expect 3 "mtiny.task:1: model: '.*tiny.urdf' is not a robot the simulated Shelly can drive" -- run "$tmp/mtiny.task"
+task good
+expect 3 "--out: cannot create the folder '/dev/null/x'" -- run "$tmp/good.task" --out /dev/null/x
+expect 3 "--report: cannot write" -- run "$tmp/good.task" --out "" --report /dev/null/r.json
+expect 3 "--html: cannot write" -- run "$tmp/good.task" --out "" --html /nonexistent/r.html
+expect 2 "--time-limit" -- run "$tmp/good.task" --out "" --time-limit nan
+expect 2 "--corrections: -1 is outside" -- run "$tmp/good.task" --out "" --corrections -1
+expect 2 "--tasks: -1 is outside \[1, 100000\]" -- bench grasp --tasks -1
+expect 2 "--tasks: '1e9' is not an integer" -- bench grasp --tasks 1e9
+expect 2 "--tasks: 1000000000 is outside \[1, 100000\]" -- bench grasp --tasks 1000000000
+expect 2 "--sigma-t: -1 is outside" -- bench grasp --sigma-t -1
+expect 2 "--sigma-t: 'nan' is not a finite number" -- bench grasp --sigma-t nan
+expect 2 "--sigma-r: 'inf' is not a finite number" -- bench grasp --sigma-r inf
+expect 3 "--world-urdf: .*could not be parsed" -- bench grasp --world-urdf "$tmp/bad.urdf"
+expect 3 "--world-urdf: '.*tiny.urdf' is not a robot the simulated Shelly can drive" -- bench grasp --world-urdf "$tmp/tiny.urdf"
+expect 2 "--tables: '' is not a number" -- study grasp --tables 0.70,
+expect 2 "--tables: 'nan' is not a finite number" -- study grasp --tables nan
+expect 2 "--tables: 0.1 is outside" -- study grasp --tables 0.1
+expect 2 "--attempts: 0 is outside" -- study grasp --attempts 0
 fi
 
 echo "$fails failed"

@@ -125,7 +125,8 @@ TEST(TaskFile, HostileInputNamesFileLineAndField) {
       {"look\ntable 0.5 0 0.7 0.6 0.8\n", "t.task:2: table: a declaration after the first command"},
       {decl + decl + "look\n", "t.task:2: table: declared twice (first at line 1)"},
       {"world perturb sigma_t 0.003 sigma_r 0.01\nlook\n", "t.task:1: seed: missing"},
-      {"world perturb sigma_t -1 sigma_r 0.01 seed 1\nlook\n", "t.task:1: sigma_t: '-1' is outside"},
+      {"world perturb sigma_t -1 sigma_r 0.01 seed 1\nlook\n",
+       "t.task:1: sigma_t: '-1' is outside"},
       {"world perturb sigma 0.003 sigma_r 0.01 seed 1\nlook\n",
        "t.task:1: field 3: expected 'sigma_t', got 'sigma'"},
       {"world perturb sigma_t 0 sigma_r 0 seed -3\nlook\n", "t.task:1: seed: '-3' is not a seed"},
@@ -135,7 +136,8 @@ TEST(TaskFile, HostileInputNamesFileLineAndField) {
       {"world urdf a.urdf\nworld urdf b.urdf\nlook\n", "t.task:2: world: declared twice"},
       {"backlash rightElbow\nlook\n", "t.task:1: RAD of rightElbow: missing"},
       {"backlash headYaw 0.01\nlook\n", "t.task:1: JOINT 'headYaw': not a motor"},
-      {"backlash rightElbow 0.01 rightElbow 0.02\nlook\n", "t.task:1: JOINT 'rightElbow': given twice"},
+      {"backlash rightElbow 0.01 rightElbow 0.02\nlook\n",
+       "t.task:1: JOINT 'rightElbow': given twice"},
       {"camera true 580 580 320\nlook\n", "t.task:1: CY: missing"},
       {"camera true 0 580 320 240\nlook\n", "t.task:1: FX: '0' is outside"},
       {"camera fake 580 580 320 240\nlook\n", "t.task:1: field 2: 'fake' is neither"},
@@ -148,10 +150,61 @@ TEST(TaskFile, HostileInputNamesFileLineAndField) {
       {"look\nhome now\n", "t.task:2: field 2 'now': unexpected extra field"},
       {"look\nlift 0\n", "t.task:2: M: '0' is outside"},
       {std::string("look\nho\0me\n", 11), "t.task:2: line: contains a NUL byte"},
+      {"look\nho\x1bme\n", "t.task:2: line: contains the control byte 0x1B at column 3"},
+      {"look\x7f\n", "t.task:1: line: contains the control byte 0x7F at column 5"},
+      // A mug stands on something, its whole base on it (a new user's trial).
+      {decl + "mug m 1.5 0 0.7 0\nlook\n",
+       "t.task:2: X Y: mug 'm': its base (radius 0.040 m, centre (1.500, 0.000)) is not wholly on "
+       "what is at its height: the table's top spans x 0.200..0.800, y -0.400..0.400 m"},
+      {decl + "mug m 0.78 0 0.7 0\nlook\n", "t.task:2: X Y: mug 'm': its base"},  // over the edge
+      {decl + "mug m 0.5 0 0.9 0\nlook\n",
+       "t.task:2: Z: mug 'm': its bottom at 0.900 m stands on nothing (the floor at 0.000 m, the "
+       "table's top at 0.700 m)"},
+      {decl + "mug m 0.5 0 0.65 0\nlook\n", "t.task:2: Z: mug 'm': its bottom at 0.650 m"},  // sunk
+      {"mug m 0.0 -0.15 0.8 0\nlook\n",  // in the air at the robot's shoulder, no table
+       "t.task:1: Z: mug 'm': its bottom at 0.800 m stands on nothing (the floor at 0.000 m)"},
+      {"box b 0.5 0 0.7 0.3 0.1 0.1 1.5707963\nmug m 0.6 0 0.8 0\nlook\n",
+       "t.task:2: X Y: mug 'm': its base (radius 0.040 m, centre (0.600, 0.000)) is not wholly on "
+       "what is at its height: the top of box 'b' is 0.300 x 0.100 m centred at (0.500, 0.000) "
+       "turned 1.571 rad"},
   };
   for (const auto& c : cases) {
     const std::string e = ErrorOf(c.text);
     EXPECT_EQ(e.rfind(c.expected, 0), 0u) << "input:\n" << c.text << "\ngot: " << e;
+  }
+}
+
+TEST(TaskFile, MugsStandOnTheFloorTheTableABoxOrAShelfBoard) {
+  const std::string table = "table 0.5 0 0.7 0.6 0.8\n";
+  for (const std::string& text : {
+           table + "mug m 0.5 0 0.7 0\n",           // on the table
+           table + "mug m 0.755 0.355 0.7005 0\n",  // at its corner, 0.5 mm up
+           std::string("mug m 0.0 1.0 0 0\n"),      // on the floor
+           table + "box b 0.5 0 0.7 0.2 0.2 0.1 0.3\nmug m 0.5 0 0.8 0\n",  // on a box
+           // on a box turned 90 degrees: 0.3 m long along y in base_link
+           table + "box b 0.5 0 0.7 0.3 0.1 0.1 1.5707963\nmug m 0.5 0.1 0.8 0\n",
+           std::string("shelf s 0.8 0.2 0.0 0.4 0.3 1.0 0\nmug m 0.8 0.2 1.0 0\n"),  // its board
+       }) {
+    EXPECT_NO_THROW(ParseTaskText(text + "look\n", "t.task")) << text << ErrorOf(text + "look\n");
+  }
+}
+
+TEST(TaskFile, ModelAndWorldLinesAreKept) {
+  const TaskSpec s = ParseTaskText(kGood, "dir/t.task");
+  EXPECT_EQ(s.model_line, 2);
+  EXPECT_EQ(s.world_line, 3);
+  const TaskSpec d = ParseTaskText("look\n", "b.task");
+  EXPECT_EQ(d.model_line, 0);
+  EXPECT_EQ(d.world_line, 0);
+}
+
+TEST(TaskFile, AFolderIsNotATaskFile) {
+  const std::string dir = ::testing::TempDir();
+  try {
+    ParseTaskFile(dir);
+    FAIL() << "no error";
+  } catch (const TaskFileError& e) {
+    EXPECT_EQ(std::string(e.what()), dir + ":0: file: is a folder, not a task file");
   }
 }
 

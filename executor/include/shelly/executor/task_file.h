@@ -127,8 +127,14 @@ struct TaskCommand {
   Eigen::Vector3d target = Eigen::Vector3d::Zero();  ///< alignaxis: direction in base_link
 };
 
+/// The task file's mug (perception's): its radius, m; a mug's whole base must stand on
+/// something (see ParseTaskText).
+constexpr double kTaskMugRadiusM = 0.04;
+
 struct TaskSpec {
   std::string file;           ///< as given to ParseTaskFile
+  int model_line = 0;         ///< the `model` line (0: none)
+  int world_line = 0;         ///< the `world` line (0: none)
   std::string model_urdf;     ///< empty: the shipped robot; else a path (resolved)
   WorldSource world = WorldSource::kModel;
   std::string world_urdf;     ///< kUrdf: path (resolved against the task file's folder)
@@ -148,10 +154,14 @@ struct TaskSpec {
 
 /// Parses `text` as the task file `file` (named in errors; relative paths in it are resolved
 /// against its folder). Checks every line, then the whole (at least one command; grasp after
-/// look; lift/place after grasp; grasp names a mug).
+/// look; lift/place after grasp; grasp names a mug; every mug stands on something: its bottom
+/// within 1 mm of the floor (z = 0), the table's top, a box's top or a shelf's board, and its
+/// whole base, radius kTaskMugRadiusM, on that face — a mug off the table, floating, sunk into
+/// it or over an edge is refused, field "Z" or "X Y"). A line with a control byte (other than
+/// tab and CR) is refused: not a text file.
 /// @throws TaskFileError naming file:line and the field.
 TaskSpec ParseTaskText(const std::string& text, const std::string& file);
-/// Reads and parses a file. @throws TaskFileError (line 0) if it cannot be read.
+/// Reads and parses a file. @throws TaskFileError (line 0) if it cannot be read or is a folder.
 TaskSpec ParseTaskFile(const std::string& path);
 
 }  // namespace shelly::executor
