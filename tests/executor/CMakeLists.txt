@@ -1,6 +1,6 @@
 # The command line: exit codes, messages and JSON for good and hostile input (cli_test.sh, in
-# four sections that ctest can run side by side).
-foreach(section ik robot perception bench)
+# five sections that ctest can run side by side).
+foreach(section ik robot perception bench run)
   add_test(NAME executor.cli.${section}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:shelly> ${section})
   set_tests_properties(executor.cli.${section} PROPERTIES LABELS cli)
@@ -18,7 +18,7 @@ endforeach()
 # The benchmark reports (goals, text, JSON) on known figures.
 shelly_add_test(bench_report_test SOURCES bench_report_test.cpp
                 LIBS shelly_ik_bench shelly_collision_bench shelly_perception_bench
-                     shelly_executor_bench LABEL cli)
+                     shelly_executor_bench shelly_planning_bench LABEL cli)
 
 # The arm back-end, the simulated Shelly and trajectory execution (label executor).
 shelly_add_test(executor_test SOURCES simulated_shelly_test.cpp execute_test.cpp
