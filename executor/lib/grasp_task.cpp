@@ -2,6 +2,7 @@
 
 #include <octomap/OcTree.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -9,6 +10,7 @@
 #include <fstream>
 #include <iomanip>
 #include <limits>
+#include <optional>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
@@ -147,6 +149,7 @@ class RecordingArm : public ArmBackend {
   }
   /// Contacts of finger links with this mug's handle are not collisions (the grasp).
   void AllowHandle(const std::string& mug) { allowed_object_ = mug.empty() ? "" : mug + "_handle"; }
+  bool handle_allowed() const { return !allowed_object_.empty(); }
   void AddEvent(const std::string& kind, const std::string& detail) {
     record_->events.push_back({time_s(), kind, detail});
   }
@@ -500,7 +503,12 @@ class Runner {
     perception::RgbdFrame f = world_->Capture();
     sim_in_step_ += Seconds(t);
     f.X_WC = ModelLink(ModelQ(), kCameraLink);  // the controller's belief
+    if (!looked_) look_head_q_ = HeadEncoders();  // the look's last view (the servo's truth)
     return f;
+  }
+  Eigen::Vector2d HeadEncoders() const {
+    const Eigen::VectorXd q = ModelQ();
+    return Eigen::Vector2d(q[head_q_[0]], q[head_q_[1]]);
   }
 
   // ---- look ----
@@ -647,23 +655,115 @@ class Runner {
     return false;
   }
 
-  // Servo the grasp frame onto `target`: observe, correct the commanded pose by the observed
-  // error (P' = D^-1 T with D = O P^-1, the thesis's accumulated correction as a pose), until
-  // within the tolerance or out of corrections. Fails only when the tag is lost, a corrected
-  // target has no IK solution, or the observed error is still above `safe_m` / `safe_rad` (what
-  // the next move can tolerate) when the corrections run out.
+  // The handle re-measured in the servo's own view: the head pointed between the hand's tag
+  // (the model's FK times the learned D) and the believed handle, one frame, self-filtered at
+  // the encoders, DetectTabletop on it. Found (the same mug, within 3 cm of the look's): the
+  // view's head encoders h0 and the rigid correction C from the look's mug to this view's (the
+  // handle's outer bar at the grasp height, turned by the handle direction). Both servos then
+  // aim at C X_BG* and observe the tag from h0: hand and handle measured by one camera at one
+  // head pose, so the model's error of the camera pose (head transforms, mounting) cancels in
+  // their difference (visual_servo.h, SERVO ERROR). Not found: no view; the servos aim at the
+  // look's target and point the head at the hand (an event says why).
+  void MeasureServoView() {
+    servo_view_.reset();
+    const Eigen::Vector3d p_tag = servo_state_.D * ModelLink(ModelQ(), kTagLink).translation();
+    PointHead(0.5 * (p_tag + mug_.BarAxisPoint_B()));
+    const perception::RgbdFrame f = Capture();
+    const Eigen::VectorXd q = ModelQ();
+    const cv::Mat depth = self_filter_.Apply(f.depth_m, f.intrinsics, f.X_WC, q);
+    const perception::Tabletop tt =
+        perception::DetectTabletop(perception::DepthToPoints(depth, f.intrinsics, f.X_WC, 1));
+    std::string why;
+    if (!tt.table_found) why = "no table: " + tt.table_reason;
+    else if (!tt.cup_found) why = "no mug: " + tt.cup_reason;
+    else if (tt.handle_status != perception::HandleStatus::kFound) why = "no handle: " + tt.handle_reason;
+    std::ostringstream os;
+    if (why.empty()) {
+      const PerceivedMug m2 = PerceivedMug::FromTabletop(tt);
+      const double moved = (m2.center_B - mug_.center_B).head<2>().norm();
+      if (moved > 0.03) {
+        os << "the mug found is " << 1e3 * moved << " mm from the look's";
+        why = os.str();
+      } else {
+        auto frame_of = [](const PerceivedMug& m) {
+          return Eigen::Isometry3d(Eigen::Translation3d(m.BarAxisPoint_B()) *
+                                   Eigen::AngleAxisd(m.handle_direction_rad, Eigen::Vector3d::UnitZ()));
+        };
+        ServoView v;
+        v.head_q = HeadEncoders();
+        v.C = frame_of(m2) * frame_of(mug_).inverse();
+        servo_view_ = v;
+        os << "handle re-measured: bar moved " << 1e3 * (v.C * mug_.BarAxisPoint_B() - mug_.BarAxisPoint_B()).norm()
+           << " mm, turned " << AngleOf(v.C.linear()) << " rad";
+      }
+    }
+    arm_.AddEvent("servo_view", why.empty() ? os.str() : "not used: " + why);
+  }
+
+  // Is the straight arm motion qa -> qb free in the planning world? States every 1 mm of
+  // displacement bound (CollisionChecker::DisplacementBound); a contact present at qa already
+  // (the fingers on the believed handle at the grasp) may persist, any other fails it.
+  bool ServoMotionValid(const Eigen::VectorXd& qa, const Eigen::VectorXd& qb) {
+    if (!servo_ctx_) servo_ctx_.emplace(planning_checker_.MakeContext());
+    collision::CollisionChecker::Context& ctx = *servo_ctx_;
+    std::vector<collision::Contact> contacts;
+    auto pairs_at = [&](const Eigen::VectorXd& q, std::vector<std::pair<int, int>>* out) {
+      contacts.clear();
+      const collision::CollisionResult r =
+          planning_checker_.Check(q, &ctx, collision::CheckScope::kAll, &contacts);
+      out->clear();
+      if (!r.in_collision) return;
+      if (contacts.empty()) contacts.push_back(r.first);
+      for (const auto& c : contacts)
+        out->emplace_back(std::min(c.body_a, c.body_b), std::max(c.body_a, c.body_b));
+    };
+    std::vector<std::pair<int, int>> at_start, now;
+    pairs_at(qa, &at_start);
+    const double bound = planning_checker_.DisplacementBound(qa, qb, &ctx);
+    const int steps = std::max(1, static_cast<int>(std::ceil(bound / 0.001)));
+    for (int k = 1; k <= steps; ++k) {
+      pairs_at(qa + (qb - qa) * (static_cast<double>(k) / steps), &now);
+      for (const auto& p : now)
+        if (std::find(at_start.begin(), at_start.end(), p) == at_start.end()) return false;
+    }
+    return true;
+  }
+
+  // Servo the grasp frame onto `target` (VisualServo, visual_servo.h): at the pre-grasp (before
+  // the fingers may touch the handle) the handle is first re-measured in the servo's view
+  // (MeasureServoView); the pre-grasp and grasp servos aim at that view's correction of
+  // `target` and observe from its head pose; after the lift the servo points the head at the
+  // hand. The overshoot against backlash is checked against the planning world
+  // (ServoMotionValid). Fails only when the tag is lost, a corrected target has no IK
+  // solution, a correction's move would collide, or the observed error is still above
+  // `safe_m` / `safe_rad` (what the next move can tolerate) when the corrections run out.
   bool Servo(const Eigen::Isometry3d& target, StepReport* step, const std::string& what,
              int* corrections_left, double safe_m, double safe_rad) {
+    const bool lifting = !held_.empty();
+    if (!lifting && !arm_.handle_allowed()) MeasureServoView();
     ServoOptions so;
     so.camera = assumed_;
     so.max_corrections = std::max(1, *corrections_left);
     so.tolerance_m = opt_.servo_tolerance_m;
     so.tolerance_rad = opt_.servo_tolerance_rad;
+    planning_checker_.SetStationaryConfiguration(ModelQ());
+    so.motion_valid = [this](const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+      return ServoMotionValid(a, b);
+    };
     VisualServo servo(model_, so);
     ServoTarget t;
     t.X_WG = target;
+    if (!lifting && servo_view_) {
+      t.X_WG = servo_view_->C * target;
+      t.head_q = servo_view_->head_q;
+    }
     const ServoResult r = servo.Run(&io_, t, &servo_state_);
     sim_in_step_ += r.capture_s;  // the simulator's rendering
+    servo_aim_ = t.X_WG;
+    servo_aim_head_q_ = t.head_q ? *t.head_q : look_head_q_;
+    if (r.overshoots_dropped > 0)
+      arm_.AddEvent("servo_overshoot", what + ": " + std::to_string(r.overshoots_dropped) +
+                                           " joint overshoot(s) dropped: the motion check rejected them");
     *corrections_left -= r.moves;
     step->corrections += r.moves;
     for (const auto& c : r.corrections) {
@@ -775,14 +875,29 @@ class Runner {
     // 4. servo at the grasp (what the backlash of the approach left).
     int corrections_left = opt_.max_corrections;
     if (!Servo(g.X_BG, step, "servo at the grasp", &corrections_left, 0.004, 0.05)) return;
-    grasp_target_ = g.X_BG;
-    // Truth for the report: servo and grasp errors.
+    grasp_target_ = servo_aim_;  // g.X_BG, re-measured in the servo's view when it could be
+    // Truth for the report (visual_servo.h, SERVO ERROR): the true grasp frame against the
+    // place the camera measured the aim at, the WORLD camera at the aim's head pose h0 (the
+    // servo's view, or the look's last view when the view could not re-measure the handle).
     const Eigen::Isometry3d X_true = world_->TrueLinkPose(kGraspLink);
-    const Eigen::Isometry3d Es = X_true.inverse() * g.X_BG;
-    step->servo_error_m = Es.translation().norm();
-    step->servo_error_rad = AngleOf(Es.linear());
+    const ik::KinematicChain world_head(world_->world_model(), "base_link", kCameraLink);
+    const Eigen::Isometry3d X_aim_true = TrueTargetPose(
+        servo_aim_, head_chain_.TipPose(servo_aim_head_q_), world_head.TipPose(servo_aim_head_q_));
+    const PoseError es = ServoErrorOf(X_true, X_aim_true);
+    step->servo_error_m = es.m;
+    step->servo_error_rad = es.rad;
     const Eigen::Isometry3d X_bar = world_->TrueHandleBarPose(c.object);
     step->grasp_error_m = (X_true.translation() - X_bar.translation()).norm();
+    {
+      // The comparison session 4 reported: the true grasp frame against the aim's numbers in
+      // the MODEL's base frame (camera-model error included).
+      const PoseError em = ServoErrorOf(X_true, servo_aim_);
+      std::ostringstream os;
+      os << "servo error " << 1e3 * es.m << " mm / " << es.rad << " rad (true aim, head "
+         << servo_aim_head_q_.transpose() << "); vs the model-frame aim " << 1e3 * em.m
+         << " mm / " << em.rad << " rad; grasp error " << 1e3 * step->grasp_error_m << " mm";
+      arm_.AddEvent("truth", os.str());
+    }
     // 5. close the fingers until contact (simulated), then verify from the encoders.
     CloseFingers(c.object, step);
     if (step->status != StepStatus::kNotRun) return;
@@ -1085,6 +1200,16 @@ class Runner {
   perception::TagDetection servo_det_;
   bool have_servo_frame_ = false;
   double sim_in_step_ = 0;
+  // The servo's view (MeasureServoView): its head encoders and the look's mug -> this view's.
+  struct ServoView {
+    Eigen::Vector2d head_q = Eigen::Vector2d::Zero();
+    Eigen::Isometry3d C = Eigen::Isometry3d::Identity();
+  };
+  std::optional<ServoView> servo_view_;
+  Eigen::Vector2d look_head_q_ = Eigen::Vector2d::Zero();
+  Eigen::Isometry3d servo_aim_ = Eigen::Isometry3d::Identity();  ///< the last servo's aim
+  Eigen::Vector2d servo_aim_head_q_ = Eigen::Vector2d::Zero();   ///< ... and its h0
+  std::optional<collision::CollisionChecker::Context> servo_ctx_;
 };
 
 }  // namespace

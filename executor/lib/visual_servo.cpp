@@ -21,6 +21,7 @@ const char* ToString(ServoStatus s) {
     case ServoStatus::kIkFailed: return "ik_failed";
     case ServoStatus::kTimeout: return "timeout";
     case ServoStatus::kMoveFailed: return "move_failed";
+    case ServoStatus::kMotionInvalid: return "motion_invalid";
   }
   return "unknown";
 }
@@ -73,6 +74,21 @@ void CheckOption(bool ok, const std::string& field, double value) {
 }
 
 }  // namespace
+
+Eigen::Isometry3d TrueTargetPose(const Eigen::Isometry3d& X_WG_target,
+                                 const Eigen::Isometry3d& X_WC_model_h0,
+                                 const Eigen::Isometry3d& X_WC_true_h0) {
+  // X_CG*, the measurement in the camera's frame, placed by the true camera.
+  return X_WC_true_h0 * (X_WC_model_h0.inverse() * X_WG_target);
+}
+
+PoseError ServoErrorOf(const Eigen::Isometry3d& X_WG_true,
+                       const Eigen::Isometry3d& X_WG_target_true) {
+  PoseError e;
+  e.m = (X_WG_true.translation() - X_WG_target_true.translation()).norm();
+  e.rad = RotationAngle(X_WG_true.linear().transpose() * X_WG_target_true.linear());
+  return e;
+}
 
 HeadAim PointHeadAt(const ik::RobotModel& model, const Eigen::Vector3d& p_W,
                     const std::string& camera_link) {
@@ -187,6 +203,10 @@ VisualServo::VisualServo(const ik::RobotModel& model, ServoOptions o) {
   CheckOption(o.ik_max_iterations >= 1, "ik_max_iterations", o.ik_max_iterations);
   CheckOption(std::isfinite(o.max_reprojection_px) && o.max_reprojection_px > 0,
               "max_reprojection_px", o.max_reprojection_px);
+  CheckOption(std::isfinite(o.learned_move_min_m) && o.learned_move_min_m >= 0,
+              "learned_move_min_m", o.learned_move_min_m);
+  CheckOption(std::isfinite(o.learned_move_min_rad) && o.learned_move_min_rad >= 0,
+              "learned_move_min_rad", o.learned_move_min_rad);
   for (const Eigen::Vector2d& d : o.search_offsets_rad) {
     CheckOption(d.allFinite(), "search_offsets_rad", d.norm());
   }
@@ -276,37 +296,78 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
   for (int i = 0; i < arm.num_motors(); ++i)
     speeds[i] = o.speed_fraction * motors[i].max_velocity_rad_s;
 
-  // The arm to chain configuration q, every joint arriving from below (see the header).
+  // The arm to chain configuration q, every joint arriving from below (see the header): 0 moved,
+  // 2 a move did not end, 3 motion_valid rejected the direct move (nothing moved).
   bool first_move = true;
-  double overshoot_hand_m = 0.0;
-  auto move_arm = [&](const Eigen::VectorXd& q) -> bool {
+  auto move_arm = [&](const Eigen::VectorXd& q, ServoCorrection* c) -> int {
+    const auto t0 = Clock::now();
     const Eigen::VectorXd enc = encoders();
-    Eigen::VectorXd goal = enc, pre = enc;
-    bool need_pre = false;
+    const Eigen::VectorXd q_enc = chain_q(enc);
+    Eigen::VectorXd goal = enc;
+    Eigen::VectorXd q_over = q;  // each joint's overshoot position (chain order)
+    std::vector<char> use(n, 0);
     for (int j = 0; j < n; ++j) {
       const int i = motor_of[j];
       goal[i] = q[j];
       if (first_move || q[j] < enc[i]) {
-        pre[i] = std::max(motors[i].min_position_rad, q[j] - o.overshoot_rad);
-        need_pre = need_pre || pre[i] != enc[i];
+        q_over[j] = std::max(motors[i].min_position_rad, q[j] - o.overshoot_rad);
+        use[j] = q_over[j] != enc[i];
       }
     }
     first_move = false;
-    overshoot_hand_m = 0.0;
-    if (need_pre) {
-      const auto t0 = Clock::now();
-      m.arm_chain.ForwardKinematics(chain_q(pre), &m.arm_ws);
-      const Eigen::Vector3d p_pre = m.arm_ws.X_RT.translation();
-      m.arm_chain.ForwardKinematics(q, &m.arm_ws);
-      overshoot_hand_m = (p_pre - m.arm_ws.X_RT.translation()).norm();
+    // Leg 1 holds every joint that does not overshoot at its encoder.
+    auto pre_of = [&]() {
+      Eigen::VectorXd p = q_enc;
+      for (int j = 0; j < n; ++j)
+        if (use[j]) p[j] = q_over[j];
+      return p;
+    };
+    // Each joint's own overshoot: the grasp frame's displacement with it alone at q_over.
+    m.arm_chain.ForwardKinematics(q, &m.arm_ws);
+    const Eigen::Vector3d p_goal = m.arm_ws.X_RT.translation();
+    std::vector<double> hand_m(n, 0.0);
+    for (int j = 0; j < n; ++j) {
+      if (!use[j]) continue;
+      Eigen::VectorXd qj = q;
+      qj[j] = q_over[j];
+      m.arm_chain.ForwardKinematics(qj, &m.arm_ws);
+      hand_m[j] = (m.arm_ws.X_RT.translation() - p_goal).norm();
+    }
+    auto any_use = [&]() { return std::find(use.begin(), use.end(), 1) != use.end(); };
+    Eigen::VectorXd pre = pre_of();
+    while (o.motion_valid && any_use() &&
+           !(o.motion_valid(q_enc, pre) && o.motion_valid(pre, q))) {
+      int worst = -1;
+      for (int j = 0; j < n; ++j)
+        if (use[j] && (worst < 0 || hand_m[j] > hand_m[worst])) worst = j;
+      use[worst] = 0;
+      ++c->overshoot_dropped;
+      ++res.overshoots_dropped;
+      pre = pre_of();
+    }
+    const bool need_pre = any_use();
+    if (!need_pre && o.motion_valid && !o.motion_valid(q_enc, q)) {
       compute_s += Since(t0);
-      arm.SetSyncPositions(pre, speeds);
-      if (!WaitStill(robot, o.settle_dt_s, o.max_move_s, &res.sim_motion_s)) return false;
+      return 3;
+    }
+    c->overshoot_joints = static_cast<int>(std::count(use.begin(), use.end(), 1));
+    c->overshoot_hand_m = 0.0;
+    if (need_pre) {
+      m.arm_chain.ForwardKinematics(pre, &m.arm_ws);
+      c->overshoot_hand_m = (m.arm_ws.X_RT.translation() - p_goal).norm();
+    }
+    compute_s += Since(t0);
+    if (need_pre) {
+      Eigen::VectorXd pre_motors = enc;
+      for (int j = 0; j < n; ++j) pre_motors[motor_of[j]] = pre[j];
+      arm.SetSyncPositions(pre_motors, speeds);
+      if (!WaitStill(robot, o.settle_dt_s, o.max_move_s, &res.sim_motion_s)) return 2;
     }
     arm.SetSyncPositions(goal, speeds);
     ++res.moves;
-    return WaitStill(robot, o.settle_dt_s, o.max_move_s, &res.sim_motion_s);
+    return WaitStill(robot, o.settle_dt_s, o.max_move_s, &res.sim_motion_s) ? 0 : 2;
   };
+
   auto move_head = [&](const Eigen::Vector2d& h) -> bool {
     const int nh = static_cast<int>(robot->head_motors().size());
     robot->HeadStates(&states);
@@ -523,21 +584,29 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
       res.message = msg.str();
       return 1;
     }
-    if (!move_arm(r.q)) {
-      res.message = "a move did not end within max_move_s";
-      return 2;
-    }
-    c->overshoot_hand_m = overshoot_hand_m;
-    return 0;
+    const int moved = move_arm(r.q, c);
+    if (moved == 2) res.message = "a move did not end within max_move_s";
+    if (moved == 3) res.message = "motion_valid rejected the correction's direct move";
+    return moved;
   };
-  // A correction learned on the previous target: move with it before the first observation.
-  if (state->targets_served > 0) {
+  // A correction learned on the previous target: move with it before the first observation,
+  // unless it predicts the current pose within learned_move_min_m / _rad.
+  bool learned_needed = state->targets_served > 0;
+  if (learned_needed) {
+    const auto t0 = Clock::now();
+    m.arm_chain.ForwardKinematics(chain_q(encoders()), &m.arm_ws);
+    const PoseError pred = ServoErrorOf(state->D * m.arm_ws.X_RT, target.X_WG);
+    learned_needed = pred.m > o.learned_move_min_m || pred.rad > o.learned_move_min_rad;
+    compute_s += Since(t0);
+  }
+  if (learned_needed) {
     ServoCorrection c;
     Eigen::Isometry3d aim = state->D.inverse() * target.X_WG;
     aim.linear() = Orthonormalize(aim.linear());
     const int e = solve_and_move(aim, &c);
     if (e == 1) return finish(ServoStatus::kIkFailed);
     if (e == 2) return finish(ServoStatus::kMoveFailed);
+    if (e == 3) return finish(ServoStatus::kMotionInvalid);
     res.learned_move = true;
     res.learned_move_ik_s = c.ik_s;
   }
@@ -579,6 +648,7 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
     res.corrections.push_back(c);
     if (e == 1) return finish(ServoStatus::kIkFailed);
     if (e == 2) return finish(ServoStatus::kMoveFailed);
+    if (e == 3) return finish(ServoStatus::kMotionInvalid);
   }
 }
 

@@ -27,14 +27,31 @@
 // Backlash: every arm joint approaches its servo target from BELOW (increasing motor angle), so
 // every dead-band settles on the same side (output = motor - band/2) and the gear play becomes
 // a constant offset the correction learns. A joint whose new target is below its current motor
-// position first overshoots to target - overshoot_rad (> its band, clamped at the lower limit:
-// then it arrives from the limit, which is still from below), then returns. The overshoot is
-// not collision-checked: servo from a pre-grasp pose with clearance (the report gives the
-// largest hand displacement an overshoot caused, by the model's FK).
+// position (on the first move: every joint) first overshoots to target - overshoot_rad (> its
+// band, clamped at the lower limit: then it arrives from the limit, which is still from below),
+// then returns. With ServoOptions::motion_valid set, both legs of an overshoot (encoders ->
+// overshoot -> target) are checked first; a leg it rejects makes the servo drop the overshoot
+// of the joint whose overshoot moves the grasp frame most (model FK), one joint at a time, and
+// check again; with no overshoot left, the direct move encoders -> target is checked too, and
+// a rejected direct move ends the servo with kMotionInvalid (nothing moved). Without the
+// callback nothing is checked (the report gives the largest hand displacement an overshoot
+// caused, by the model's FK).
+//
+// SERVO ERROR (what the servo removes; the truth only tests and the runner's report know). A
+// target is a camera measurement: the camera at head encoders h0 saw the target frame at X_CG*
+// (its own frame); the controller writes it X_WG* = X_WC_model(h0) X_CG*. The place the camera
+// saw is X_WG*_true = X_WC_true(h0) X_CG* = X_WC_true(h0) X_WC_model(h0)^-1 X_WG*
+// (TrueTargetPose), the WORLD camera at the same head pose h0. The servo error is the true
+// grasp frame X_WG_true against that place (ServoErrorOf: |p_true - p*_true| and the angle of
+// R_true^T R*_true), both in the world's base frame. Comparing X_WG_true with X_WG* itself (a
+// pose in the MODEL's base frame) mixes in the model's error of the camera pose, which no
+// observation can remove and which the grasp error (true grasp frame vs the true handle)
+// already counts.
 #pragma once
 
 #include <Eigen/Geometry>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <optional>
@@ -54,6 +71,7 @@ enum class ServoStatus {
   kIkFailed = 3,        ///< the IK found no configuration for the corrected aim
   kTimeout = 4,         ///< max_compute_s of the servo's own computing spent
   kMoveFailed = 5,      ///< a move did not end within max_move_s (a back-end fault)
+  kMotionInvalid = 6,   ///< motion_valid rejected the correction's direct move (nothing moved)
 };
 const char* ToString(ServoStatus status);
 
@@ -120,6 +138,15 @@ struct ServoOptions {
   std::uint64_t ik_seed = 1;
   /// An observation whose tag pose fits its corners worse than this (RMS, px) is not used.
   double max_reprojection_px = 2.0;
+  /// Optional: is the straight joint-space motion q_from -> q_to (grasp-chain order, rad) safe?
+  /// Called for the overshoot's two legs and, when every overshoot was dropped, for the direct
+  /// move (see the top of the file). Empty: nothing is checked.
+  std::function<bool(const Eigen::VectorXd& q_from, const Eigen::VectorXd& q_to)> motion_valid;
+  /// The learned move (ServoState::D) is made only when D predicts the current pose's error
+  /// above these (m, rad; >= 0); below them the servo observes first (a fresh D costs one
+  /// observation, a move with its overshoot costs more).
+  double learned_move_min_m = 0.003;
+  double learned_move_min_rad = 0.03;
 };
 
 /// One correction's record. Observed errors are the controller's (camera); `true_*` are filled
@@ -135,7 +162,9 @@ struct ServoCorrection {
   double capture_s = 0.0;           ///< the robot's capture call (the simulator's rendering)
   int window_px = 0;                ///< pixels of the frame the tag was found in
   bool depth_refined = false;       ///< the tag's distance came from the depth image
-  double overshoot_hand_m = 0.0;    ///< largest model-FK grasp displacement of the overshoot
+  double overshoot_hand_m = 0.0;    ///< model-FK grasp displacement of the overshoot made
+  int overshoot_joints = 0;         ///< joints that overshot in this correction's move
+  int overshoot_dropped = 0;        ///< joints whose overshoot motion_valid made the servo drop
   double true_error_m = std::numeric_limits<double>::quiet_NaN();
   double true_error_rad = std::numeric_limits<double>::quiet_NaN();
 };
@@ -150,6 +179,7 @@ struct ServoResult {
   /// the first observation (counted in moves, not in corrections).
   bool learned_move = false;
   double learned_move_ik_s = 0.0;
+  int overshoots_dropped = 0;     ///< joint overshoots dropped because motion_valid rejected them
   int captures = 0;               ///< all frames
   int tag_lost_observations = 0;  ///< observations where the first view did not see the tag
   double compute_s = 0.0;         ///< IK + detection + FK: the servo's own computing
@@ -172,6 +202,20 @@ HeadAim PointHeadAt(const ik::RobotModel& model, const Eigen::Vector3d& p_W,
 ServoTarget ServoTargetFromCamera(const ik::RobotModel& model, const Eigen::Vector2d& head_q,
                                   const Eigen::Isometry3d& X_CG,
                                   const std::string& camera_link = "rgbd_optical_frame");
+
+/// The place a camera-measured target really is (see SERVO ERROR at the top):
+/// X_WC_true_h0 X_WC_model_h0^-1 X_WG_target, with X_WC_model_h0 the model's and X_WC_true_h0
+/// the world's camera pose at the head encoders h0 the target was measured from.
+Eigen::Isometry3d TrueTargetPose(const Eigen::Isometry3d& X_WG_target,
+                                 const Eigen::Isometry3d& X_WC_model_h0,
+                                 const Eigen::Isometry3d& X_WC_true_h0);
+
+/// Translation (m) and rotation angle (rad, [0, pi]) between two poses in one frame.
+struct PoseError {
+  double m = 0.0;
+  double rad = 0.0;
+};
+PoseError ServoErrorOf(const Eigen::Isometry3d& X_WG_true, const Eigen::Isometry3d& X_WG_target_true);
 
 class VisualServo {
  public:
