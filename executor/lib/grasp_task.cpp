@@ -149,7 +149,6 @@ class RecordingArm : public ArmBackend {
   }
   /// Contacts of finger links with this mug's handle are not collisions (the grasp).
   void AllowHandle(const std::string& mug) { allowed_object_ = mug.empty() ? "" : mug + "_handle"; }
-  bool handle_allowed() const { return !allowed_object_.empty(); }
   void AddEvent(const std::string& kind, const std::string& detail) {
     record_->events.push_back({time_s(), kind, detail});
   }
@@ -655,18 +654,21 @@ class Runner {
     return false;
   }
 
-  // The handle re-measured in the servo's own view: the head pointed between the hand's tag
-  // (the model's FK times the learned D) and the believed handle, one frame, self-filtered at
-  // the encoders, DetectTabletop on it. Found (the same mug, within 3 cm of the look's): the
+  // The handle re-measured in the servo's own view, before the arm moves (at the pre-grasp the
+  // hand hides the handle: 9-13 mm of its height seen in the default task): the head pointed
+  // between the tag at candidate g's pre-grasp (the model's FK times the learned D) and the
+  // believed handle, one frame, self-filtered at the encoders, DetectTabletop on it. Found (the same mug, within 3 cm of the look's): the
   // view's head encoders h0 and the rigid correction C from the look's mug to this view's (the
   // handle's outer bar at the grasp height, turned by the handle direction). Both servos then
   // aim at C X_BG* and observe the tag from h0: hand and handle measured by one camera at one
   // head pose, so the model's error of the camera pose (head transforms, mounting) cancels in
   // their difference (visual_servo.h, SERVO ERROR). Not found: no view; the servos aim at the
   // look's target and point the head at the hand (an event says why).
-  void MeasureServoView() {
+  void MeasureServoView(const GraspCandidate& g) {
     servo_view_.reset();
-    const Eigen::Vector3d p_tag = servo_state_.D * ModelLink(ModelQ(), kTagLink).translation();
+    Eigen::VectorXd q_pre = ModelQ();
+    for (size_t i = 0; i < model_q_.size(); ++i) q_pre[model_q_[i]] = g.q_pregrasp[i];
+    const Eigen::Vector3d p_tag = servo_state_.D * ModelLink(q_pre, kTagLink).translation();
     PointHead(0.5 * (p_tag + mug_.BarAxisPoint_B()));
     const perception::RgbdFrame f = Capture();
     const Eigen::VectorXd q = ModelQ();
@@ -729,18 +731,16 @@ class Runner {
     return true;
   }
 
-  // Servo the grasp frame onto `target` (VisualServo, visual_servo.h): at the pre-grasp (before
-  // the fingers may touch the handle) the handle is first re-measured in the servo's view
-  // (MeasureServoView); the pre-grasp and grasp servos aim at that view's correction of
-  // `target` and observe from its head pose; after the lift the servo points the head at the
-  // hand. The overshoot against backlash is checked against the planning world
+  // Servo the grasp frame onto `target` (VisualServo, visual_servo.h): with a servo view
+  // (MeasureServoView, before the first motion of the grasp) the pre-grasp and grasp servos aim
+  // at that view's correction of `target` and observe from its head pose; after the lift (and
+  // without a view) the servo points the head at the hand. The overshoot against backlash is checked against the planning world
   // (ServoMotionValid). Fails only when the tag is lost, a corrected target has no IK
   // solution, a correction's move would collide, or the observed error is still above
   // `safe_m` / `safe_rad` (what the next move can tolerate) when the corrections run out.
   bool Servo(const Eigen::Isometry3d& target, StepReport* step, const std::string& what,
              int* corrections_left, double safe_m, double safe_rad) {
     const bool lifting = !held_.empty();
-    if (!lifting && !arm_.handle_allowed()) MeasureServoView();
     ServoOptions so;
     so.camera = assumed_;
     so.max_corrections = std::max(1, *corrections_left);
@@ -844,6 +844,7 @@ class Runner {
     }
     arm_.AddEvent("grasp_candidates", std::to_string(found.candidates.size()) + " of " +
                                           std::to_string(found.tried));
+    MeasureServoView(found.candidates.front());  // h-truth: the servos' view, before any motion
     // Candidates in score order: one that fails before the fingers reach the handle (the plan
     // to its pre-grasp, the servo there, or the tool-axis approach from the servoed
     // configuration, e.g. into a joint limit) gives way to the next; the step reports them all.

@@ -346,7 +346,7 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
       pre = pre_of();
     }
     const bool need_pre = any_use();
-    if (!need_pre && o.motion_valid && !o.motion_valid(q_enc, q)) {
+    if (!need_pre && o.motion_valid && o.check_direct_move && !o.motion_valid(q_enc, q)) {
       compute_s += Since(t0);
       return 3;
     }

@@ -32,9 +32,13 @@
 // then returns. With ServoOptions::motion_valid set, both legs of an overshoot (encoders ->
 // overshoot -> target) are checked first; a leg it rejects makes the servo drop the overshoot
 // of the joint whose overshoot moves the grasp frame most (model FK), one joint at a time, and
-// check again; with no overshoot left, the direct move encoders -> target is checked too, and
-// a rejected direct move ends the servo with kMotionInvalid (nothing moved). Without the
-// callback nothing is checked (the report gives the largest hand displacement an overshoot
+// check again; with no overshoot left and ServoOptions::check_direct_move, the direct move
+// encoders -> target is checked too, and a rejected direct move ends the servo with
+// kMotionInvalid (nothing moved). The callback judges the MODEL at the commanded joints: where
+// the observed discrepancy D is large (backlash taken up by an earlier move) the model's hand
+// is not where the real one is, so a correction toward the target may look like a collision
+// in the model (the runner leaves check_direct_move off). Without the callback nothing is
+// checked (the report gives the largest hand displacement an overshoot
 // caused, by the model's FK).
 //
 // SERVO ERROR (what the servo removes; the truth only tests and the runner's report know). A
@@ -142,6 +146,8 @@ struct ServoOptions {
   /// Called for the overshoot's two legs and, when every overshoot was dropped, for the direct
   /// move (see the top of the file). Empty: nothing is checked.
   std::function<bool(const Eigen::VectorXd& q_from, const Eigen::VectorXd& q_to)> motion_valid;
+  /// With motion_valid: also check the direct move (no overshoot left); rejected: kMotionInvalid.
+  bool check_direct_move = false;
   /// The learned move (ServoState::D) is made only when D predicts the current pose's error
   /// above these (m, rad; >= 0); below them the servo observes first (a fresh D costs one
   /// observation, a move with its overshoot costs more).
