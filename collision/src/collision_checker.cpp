@@ -83,6 +83,29 @@ struct ShapeBound {
   std::unique_ptr<TriangleBoxTree> tree;
   std::unique_ptr<OccupancyDistanceField> field;
 
+  // A lower bound on the distance from p_O to the shape (<= 0 inside it), or at least `cap`
+  // where that is all that matters (a mesh's tree stops there); -inf for kNone.
+  double LowerBound(const Eigen::Vector3d& p, double cap) const {
+    switch (kind) {
+      case kBox:
+        return (p.cwiseAbs() - half).cwiseMax(Eigen::Vector3d::Zero()).norm();
+      case kCylinder:
+        return std::hypot(std::max(0.0, std::hypot(p.x(), p.y()) - radius),
+                          std::max(0.0, std::abs(p.z()) - half_length));
+      case kSphere:
+        return p.norm() - radius;
+      case kHalfspace:
+        return normal.dot(p) - offset;
+      case kMesh:
+        return tree->LowerBound(p, cap);
+      case kOcTree:
+        return field->LowerBound(p);
+      case kNone:
+        break;
+    }
+    return -kInf;
+  }
+
   // True only if every point of the shape is farther than r from p_O.
   bool Apart(const Eigen::Vector3d& p, double r) const {
     switch (kind) {
@@ -178,6 +201,13 @@ struct PairTable {
     if (!(x >= 0 && x < bins)) return false;  // outside the limits: no table
     return clearance[static_cast<int>(x)] > kPrecheckMargin;
   }
+  // A lower bound on the pair's distance less its padding at q_model; -inf outside the table.
+  double Lower(const Eigen::VectorXd& q_model) const {
+    if (q_index < 0) return clearance[0];
+    const double x = (q_model[q_index] - lo) * inv_width;
+    if (!(x >= 0 && x < bins)) return -kInf;
+    return clearance[static_cast<int>(x)];
+  }
 };
 
 float RoundDown(double v) {
@@ -251,6 +281,12 @@ struct CollisionChecker::Context::State {
   // skips all its world pairs.
   Eigen::Vector3d world_lo = Eigen::Vector3d::Zero(), world_hi = Eigen::Vector3d::Zero();
   std::vector<PrePair> pre_self, pre_world;
+  // Conservative advancement (CheckMotion): per pre_self pair, the chain joints on the tree path
+  // between its two links (bit i: chain joint i; bits past 63 are taken as set) and its
+  // approach rate along the current motion; the world pairs' rate.
+  std::vector<std::uint64_t> pre_self_joints;
+  std::vector<double> pre_self_rate;
+  double world_rate = 0.0;
   std::vector<std::uint64_t> posed;  // per unit: the stamp at which its FCL object was posed
 };
 
@@ -303,6 +339,10 @@ struct CollisionChecker::Impl {
                          Eigen::Vector3d* pb) const;
   CollisionResult Run(Context::State* st, CheckScope scope, bool cull,
                       std::vector<Contact>* all) const;
+  double LeafClearance(Context::State* st, int a, int b, double cap) const;
+  double FreeFraction(Context::State* st, CheckScope scope, double cap, int steps) const;
+  void MotionRates(const Eigen::Ref<const Eigen::VectorXd>& q0,
+                   const Eigen::Ref<const Eigen::VectorXd>& q1, Context::State* st) const;
 };
 
 // The two pair lists, self then world; the one a scope leaves out is replaced by an empty list.
@@ -469,6 +509,23 @@ void CollisionChecker::Impl::Sync(Context::State* st) const {
     st->pre_self.push_back({a, b, st->units[a].padding + st->units[b].padding, t,
                             ra >= 0 && rb >= 0 ? Sq(ra + rb + kPrecheckMargin) : -1.0});
   }
+  // The chain joints between each pair's links: those above one link and not the other.
+  auto chain_joints_above = [&](int link) {
+    std::uint64_t mask = 0;
+    for (int l = link; model.link(l).parent_joint >= 0;) {
+      const int j = model.link(l).parent_joint;
+      const int ci = chain_joint_of_model_joint[j];
+      if (ci >= 0 && ci < 64) mask |= std::uint64_t{1} << ci;  // past 63: always counted
+      l = model.joint(j).parent_link;
+    }
+    return mask;
+  };
+  st->pre_self_joints.clear();
+  for (const auto& p : st->pre_self) {
+    st->pre_self_joints.push_back(chain_joints_above(st->units[p.a].link) ^
+                                  chain_joints_above(st->units[p.b].link));
+  }
+  st->pre_self_rate.assign(st->pre_self.size(), 0.0);
   for (const auto& [a, b] : st->world_pairs)
     st->pre_world.push_back({a, b, st->units[a].padding + st->units[b].padding, nullptr, -1.0});
   st->world_lo = Eigen::Vector3d::Constant(kInf);
@@ -648,6 +705,152 @@ bool CollisionChecker::Impl::LeavesApart(Context::State* st, int a, int b) const
     }
   }
   return true;
+}
+
+// A lower bound on the distance less the padding of the pair (a, b) by their leaf spheres (b
+// fixed in the world: a's leaf spheres against b's shape bound), or at least `cap` when that
+// is all the caller needs; -inf where there are no spheres or shape bound.
+double CollisionChecker::Impl::LeafClearance(Context::State* st, int a, int b, double cap) const {
+  UnitSpheres& A = st->spheres[a];
+  UnitSpheres& B = st->spheres[b];
+  if (A.bound_r < 0) return -kInf;
+  if (st->units[a].moving && A.stamp != st->stamp) PlaceSpheres(st, a);
+  double best = cap;
+  if (st->units[b].link < 0) {
+    if (!B.shape || B.shape->kind == ShapeBound::kNone) return -kInf;
+    for (int i = A.begin; i < A.end; ++i) {
+      const double r = st->sphere_r[i];
+      best = std::min(best, B.shape->LowerBound(B.X_OW * st->sphere_W[i], best + r) - r);
+    }
+    return best;
+  }
+  if (B.bound_r < 0) return -kInf;
+  if (st->units[b].moving && B.stamp != st->stamp) PlaceSpheres(st, b);
+  for (int i = A.begin; i < A.end; ++i) {
+    const Eigen::Vector3d& c = st->sphere_W[i];
+    const double r = st->sphere_r[i];
+    if ((c - st->bound_W[b]).norm() - r - B.bound_r >= best) continue;
+    for (int j = B.begin; j < B.end; ++j) {
+      const double reach = best + r + st->sphere_r[j];
+      const double d2 = (c - st->sphere_W[j]).squaredNorm();
+      if (reach > 0 && d2 >= reach * reach) continue;
+      best = std::min(best, std::sqrt(d2) - r - st->sphere_r[j]);
+    }
+  }
+  return best;
+}
+
+// Conservative advancement (after a free Check of this state, in the same scope, on the motion
+// whose approach rates MotionRates set): the fraction dt of the motion over which the state
+// provably stays free for FCL. Each pair's clearance lower bound less the pre-check's margin,
+// over the rate at which the pair can approach: for a world pair the motion's
+// DisplacementBound, for a robot pair the part of it due to the chain joints between the pair's
+// two links (the others move both rigidly). The bounds: first the pre-check's (the pair's
+// table, bounding spheres, the world box, leaf spheres); when these allow fewer than
+// kFewStates of the motion's `steps` states, a second pass asks FCL's distance of the pairs
+// they cannot clear over kAheadStates states (never of an OctoMap: the distance field's bound
+// stays). Stops at `cap`; 0 without the pre-check or wherever a bound is missing.
+constexpr double kFewStates = 8, kAheadStates = 64;
+
+double CollisionChecker::Impl::FreeFraction(Context::State* st, CheckScope scope, double cap,
+                                            int steps) const {
+  if (!options.sphere_precheck || !(cap > 0)) return 0.0;
+  const double few = kFewStates / steps;
+  double best = 0.0;  // the largest dt proven so far
+  for (int pass = 0; pass < 2; ++pass) {
+    const bool fcl = pass == 1;
+    if (fcl && !(best < few && best < cap)) break;
+    double dt = fcl ? std::min(cap, kAheadStates / steps) : cap;
+    auto limit = [&](double lb, double rate) {  // false: nothing to gain in this pass
+      dt = std::max(0.0, (lb - kPrecheckMargin) / rate);
+      return dt > best;
+    };
+    bool gave_up = false;
+    if (scope != CheckScope::kWorld) {
+      for (size_t k = 0; k < st->pre_self.size() && !gave_up; ++k) {
+        const auto& p = st->pre_self[k];
+        const double rate = st->pre_self_rate[k];
+        if (!(rate > 0)) continue;  // their relative pose does not change along this motion
+        const double need = rate * dt + kPrecheckMargin;  // a clearance this large allows dt
+        double lb = p.table ? p.table->Lower(st->q_model) : -kInf;
+        if (lb >= need) continue;
+        const double ra = st->spheres[p.a].bound_r, rb = st->spheres[p.b].bound_r;
+        if (ra >= 0 && rb >= 0) {
+          lb = std::max(lb, (st->bound_W[p.a] - st->bound_W[p.b]).norm() - ra - rb);
+          if (lb >= need) continue;
+          lb = std::max(lb, LeafClearance(st, p.a, p.b, need));
+          if (lb >= need) continue;
+        }
+        if (fcl) {
+          Pose(st, p.a);
+          Pose(st, p.b);
+          Eigen::Vector3d pa, pb;
+          lb = std::max(lb, PairDistanceRaw(st, p.a, p.b, &pa, &pb) - p.pad);
+          if (lb >= need) continue;
+        }
+        gave_up = !limit(lb, rate);
+      }
+    }
+    const double rate = st->world_rate;
+    if (scope != CheckScope::kSelf && rate > 0) {
+      int unit = -1;
+      double outside = -kInf;  // the unit's bounding sphere's clearance of the world objects' box
+      for (size_t k = 0; k < st->pre_world.size() && !gave_up; ++k) {
+        const auto& p = st->pre_world[k];
+        const UnitSpheres& A = st->spheres[p.a];
+        if (p.a != unit) {
+          unit = p.a;
+          outside = A.bound_r >= 0 ? (st->world_lo - st->bound_W[unit])
+                                             .cwiseMax(st->bound_W[unit] - st->world_hi)
+                                             .cwiseMax(Eigen::Vector3d::Zero())
+                                             .norm() -
+                                         A.bound_r
+                                   : -kInf;
+        }
+        const double need = rate * dt + kPrecheckMargin;
+        if (outside >= need) continue;
+        const UnitSpheres& B = st->spheres[p.b];
+        double lb = outside;
+        const bool bounded = A.bound_r >= 0 && B.shape && B.shape->kind != ShapeBound::kNone;
+        if (bounded) {
+          lb = std::max(lb, B.shape->LowerBound(B.X_OW * st->bound_W[p.a], need + A.bound_r) -
+                                A.bound_r);
+          if (lb >= need) continue;
+          lb = std::max(lb, LeafClearance(st, p.a, p.b, need));
+          if (lb >= need) continue;
+        }
+        if (fcl && !(B.shape && B.shape->kind == ShapeBound::kOcTree)) {
+          Pose(st, p.a);
+          Eigen::Vector3d pa, pb;
+          lb = std::max(lb, PairDistanceRaw(st, p.a, p.b, &pa, &pb) - p.pad);
+          if (lb >= need) continue;
+        }
+        gave_up = !limit(lb, rate);
+      }
+    }
+    if (!gave_up) best = std::max(best, dt);
+  }
+  return best;
+}
+
+// The approach rates of FreeFraction for the motion q0 -> q1 (per unit of t, m), after
+// DisplacementBound filled st->R: w_i = |dq_i| R_i per chain joint; a robot pair's rate is the
+// sum of w_i over the chain joints between its links (pre_self_joints), a world pair's the sum
+// of all (the DisplacementBound).
+void CollisionChecker::Impl::MotionRates(const Eigen::Ref<const Eigen::VectorXd>& q0,
+                                         const Eigen::Ref<const Eigen::VectorXd>& q1,
+                                         Context::State* st) const {
+  double total = 0.0;
+  for (int i = 0; i < chain.num_joints(); ++i) total += std::abs(q1[i] - q0[i]) * st->R[i];
+  st->world_rate = total;
+  for (size_t k = 0; k < st->pre_self.size(); ++k) {
+    const std::uint64_t mask = st->pre_self_joints[k];
+    double rate = 0.0;
+    for (int i = 0; i < chain.num_joints(); ++i) {
+      if (i >= 64 || (mask >> i) & 1U) rate += std::abs(q1[i] - q0[i]) * st->R[i];
+    }
+    st->pre_self_rate[k] = rate;
+  }
 }
 
 // FCL objects of moving units are posed when a query first needs them after SetState.
@@ -966,8 +1169,10 @@ MotionResult CollisionChecker::CheckMotion(const Eigen::Ref<const Eigen::VectorX
                                 std::to_string(bound) + " m");
   }
   const int steps = std::max(1, static_cast<int>(ratio));
+  result.steps = steps;
+  impl_->MotionRates(q0, q1, ctx->state_.get());
   Eigen::VectorXd& q = ctx->state_->q_motion;  // sized by Sync: no allocation here
-  for (int k = 0; k <= steps; ++k) {
+  for (int k = 0; k <= steps;) {
     const double t = static_cast<double>(k) / steps;
     q = q0 + t * (q1 - q0);
     ++result.checks;
@@ -978,6 +1183,18 @@ MotionResult CollisionChecker::CheckMotion(const Eigen::Ref<const Eigen::VectorX
       result.collision = c;
       return result;
     }
+    if (k == steps) break;
+    // States k + 1 .. k + m lie within the fraction dt of the motion that the clearance bounds
+    // prove free.
+    const double rest = static_cast<double>(steps - k) / steps;
+    const double dt = impl_->FreeFraction(ctx->state_.get(), scope, rest, steps);
+    if (dt >= rest) {
+      result.proven_free += steps - k;
+      break;
+    }
+    const int m = static_cast<int>(std::min(std::floor(dt * steps), static_cast<double>(steps - k)));
+    result.proven_free += m;
+    k += m + 1;
   }
   return result;
 }

@@ -182,6 +182,28 @@ bool TriangleBoxTree::FartherThan(const Eigen::Vector3d& p, double r) const {
   return true;
 }
 
+double TriangleBoxTree::LowerBound(const Eigen::Vector3d& p, double cap) const {
+  std::array<int, 128> stack;
+  int top = 0;
+  stack[top++] = 0;
+  double best2 = cap > 0 ? cap * cap : 0.0;
+  if (!(cap > 0)) return cap;
+  while (top > 0) {
+    const Node& node = nodes_[stack[--top]];
+    const double d2 =
+        (node.lo - p).cwiseMax(p - node.hi).cwiseMax(Eigen::Vector3d::Zero()).squaredNorm();
+    if (d2 >= best2) continue;
+    if (node.left < 0) {
+      best2 = d2;
+      if (best2 == 0.0) return 0.0;
+      continue;
+    }
+    stack[top++] = node.left;
+    stack[top++] = node.right;
+  }
+  return std::min(cap, std::sqrt(best2));
+}
+
 // ------------------------------------------------------------------------ distance field
 
 namespace {

@@ -70,7 +70,8 @@ struct PlanFlags {
   std::string start, goal_config;  ///< start empty: home
   std::vector<std::string> xyz, rpy, yaw_axis;
   std::string planner = "RRTConnect", time_limit = "1", seed = "1", max_step = "0.01",
-              escape = "0", goal_samples = "2", goal_attempts = "40";
+              escape = "0", goal_samples = std::to_string(planning::PlanOptions{}.goal_samples),
+              goal_attempts = std::to_string(planning::PlanOptions{}.goal_attempts);
   bool no_simplify = false, lazy_goals = false, json = false;
   std::string csv = "plan_path.csv", trajectory = "plan_trajectory.csv", png = "plan.png";
   std::string html;  ///< empty: no replay page
@@ -210,8 +211,10 @@ int RunPlan(const PlanFlags& f) {
   j["start"] = Array(q_start);
   j["goal_samples_tried"] = r.goal_samples_tried;
   j["goal_samples_valid"] = r.goal_samples_valid;
+  j["goal_time_ms"] = Number(r.goal_time_s * 1e3);
   j["planning_time_ms"] = Number(r.planning_time_s * 1e3);
   j["simplify_time_ms"] = Number(r.simplify_time_s * 1e3);
+  j["validate_time_ms"] = Number(r.validate_time_s * 1e3);
   j["total_time_ms"] = Number(r.total_time_s * 1e3);
   j["raw_states"] = r.raw_states;
   j["escape_m"] = Number(r.escape_m);
@@ -234,8 +237,9 @@ int RunPlan(const PlanFlags& f) {
               << "; goal samples tried " << r.goal_samples_tried << ", valid " << r.goal_samples_valid
               << "\n";
     std::cout << std::fixed << std::setprecision(3) << "time: planning " << r.planning_time_s * 1e3
-              << " ms, post-processing " << r.simplify_time_s * 1e3 << " ms, total "
-              << r.total_time_s * 1e3 << " ms\n";
+              << " ms (goal sampling " << r.goal_time_s * 1e3 << " ms), post-processing "
+              << r.simplify_time_s * 1e3 << " ms (1 mm re-validation " << r.validate_time_s * 1e3
+              << " ms), total " << r.total_time_s * 1e3 << " ms\n";
     if (solved) {
       std::cout << "path: " << r.path.size() << " states (planner's: " << r.raw_states << "), "
                 << r.joint_path_length_rad << " rad in joint space, hand " << r.hand_path_length_m
@@ -388,8 +392,10 @@ void AddPlanningCommands(CLI::App* app, Commands* commands) {
     c->add_option("--escape", f->escape,
                   "a colliding start may escape by a move of at most M metres, in [0, 0.5] (default 0: no)")
         ->type_name("M");
-    c->add_option("--goal-samples", f->goal_samples, "valid IK goals kept, 1..1000 (default 2)")->type_name("N");
-    c->add_option("--goal-attempts", f->goal_attempts, "IK solves at most, 1..1e5 (default 40)")->type_name("N");
+    c->add_option("--goal-samples", f->goal_samples,
+                  "valid IK goals kept, 1..1000 (default " + f->goal_samples + ")")->type_name("N");
+    c->add_option("--goal-attempts", f->goal_attempts,
+                  "IK solves at most, 1..1e5 (default " + f->goal_attempts + ")")->type_name("N");
     c->add_flag("--no-simplify", f->no_simplify, "keep the planner's path (no shortcuts, no smoothing)");
     c->add_flag("--lazy-goals", f->lazy_goals,
                 "sample IK goals in a thread while planning (not reproducible)");

@@ -253,38 +253,24 @@ class ValidityChecker : public ob::StateValidityChecker {
   int n_;
 };
 
-// Straight joint-space motions checked at t = k / n, n = ceil(DisplacementBound / max_step_m)
-// (CheckMotion's states: no body point moves more than max_step_m between two checked states).
-// s1 is a state the planner has already validated; s2 is checked first, then the states in
-// between in bisection order (k by its lowest set bit, largest first): every one of them is
-// checked when the motion is free, and a colliding one is usually found after a few checks.
+// Straight joint-space motions: CheckMotion's answer at max_step_m (every state t = k / n,
+// n = ceil(DisplacementBound / max_step_m), free: no body point moves more than max_step_m
+// between two of them; states within a clearance bound of a checked one are proven free rather
+// than checked). s2 is checked first: most motions that collide end in a colliding state.
 class BoundedMotionValidator : public ob::MotionValidator {
  public:
   BoundedMotionValidator(const ob::SpaceInformationPtr& si,
                          const collision::CollisionChecker& checker, double max_step_m)
       : ob::MotionValidator(si), checker_(checker), ctx_(checker.MakeContext()),
-        n_(checker.chain().num_joints()), max_step_m_(max_step_m), q_(n_) {}
+        n_(checker.chain().num_joints()), max_step_m_(max_step_m) {}
 
   bool checkMotion(const ob::State* s1, const ob::State* s2) const override {
     const auto q0 = AsVector(s1, n_);
     const auto q1 = AsVector(s2, n_);
-    if (!internal::WithinLimits(checker_.chain(), q1) || checker_.Check(q1, &ctx_).in_collision) {
+    if (!internal::WithinLimits(checker_.chain(), q1) || checker_.Check(q1, &ctx_).in_collision ||
+        !checker_.CheckMotion(q0, q1, max_step_m_, &ctx_).valid) {
       ++invalid_;
       return false;
-    }
-    const double ratio = std::ceil(checker_.DisplacementBound(q0, q1, &ctx_) / max_step_m_);
-    // The joint box bounds every motion: n stays far below 2^30 for any max_step_m >= 1e-6.
-    const int n = std::max(1, static_cast<int>(std::min(ratio, 1073741824.0)));
-    int stride = 1;
-    while (stride < n) stride *= 2;
-    for (; stride >= 1; stride /= 2) {
-      for (int k = stride; k < n; k += 2 * stride) {
-        q_ = q0 + (static_cast<double>(k) / n) * (q1 - q0);
-        if (checker_.Check(q_, &ctx_).in_collision) {
-          ++invalid_;
-          return false;
-        }
-      }
     }
     ++valid_;
     return true;
@@ -298,12 +284,11 @@ class BoundedMotionValidator : public ob::MotionValidator {
       ++valid_;
       return true;
     }
-    // States were checked at t = k / n in order; the last free one is one step before the
-    // first collision (the motion is convex in the box, so bounds fail only at s2).
+    // The last free state is the one before the first collision, k / n before (k - 1) / n (the
+    // motion is convex in the box, so bounds fail only at s2).
     double t_last = 0.0;
-    if (!r.valid && r.checks >= 2) {
-      const int k = r.checks - 1;  // index of the colliding state
-      t_last = r.t_first_collision * (k - 1) / k;
+    if (!r.valid && r.t_first_collision > 0) {
+      t_last = r.t_first_collision - 1.0 / r.steps;
     } else if (r.valid) {
       t_last = 1.0 - 1e-9;
     }
@@ -318,7 +303,6 @@ class BoundedMotionValidator : public ob::MotionValidator {
   mutable collision::CollisionChecker::Context ctx_;
   int n_;
   double max_step_m_;
-  mutable Eigen::VectorXd q_;
 };
 
 std::string Validate(const ik::KinematicChain& chain, const Eigen::VectorXd& q_start,
@@ -708,6 +692,7 @@ PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
   // between two of the planner's checks is planned again between its end states at
   // validate_step_m and the new path replaces it.
   const double validate_step_m = std::min(options.validate_step_m, options.max_step_m);
+  const auto t_validate = Clock::now();
   for (std::size_t i = 1; i < states.size(); ++i) {
     const auto m = checker.CheckMotion(states[i - 1], states[i], validate_step_m, &impl_->ctx);
     if (m.valid) continue;
@@ -767,6 +752,7 @@ PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
   }
   if (result.escape_m > 0) result.path.push_back(q_start);
   for (auto& q : states) result.path.push_back(std::move(q));
+  result.validate_time_s = Seconds(t_validate, Clock::now());
   result.simplify_time_s = Seconds(t_planned, Clock::now());
   result.joint_path_length_rad = JointPathLength(result.path);
   result.hand_path_length_m = HandPathLength(chain, result.path);

@@ -261,7 +261,8 @@ TEST_P(CollisionSuite, MotionCheckCatchesAThinObstacleBetweenTwoFreeStates) {
   ASSERT_FALSE(r1.in_collision) << Name(r1.first.body_a) << " / " << Name(r1.first.body_b);
   const MotionResult coarse = checker_->CheckMotion(q0, q1, 10.0, ctx_.get());
   EXPECT_TRUE(coarse.valid);  // only the two end points: the wall is missed
-  EXPECT_EQ(coarse.checks, 2);
+  EXPECT_EQ(coarse.steps, 1);
+  EXPECT_EQ(coarse.checks + coarse.proven_free, 2);
   const MotionResult fine = checker_->CheckMotion(q0, q1, 0.005, ctx_.get());
   EXPECT_FALSE(fine.valid);
   EXPECT_GT(fine.t_first_collision, 0.0);
@@ -528,7 +529,8 @@ TEST(DisplacementBoundTest, HoldsForEveryPointOfOffsetScaledPaddedBodiesAndHeldO
   EXPECT_GT(worst, 0.3) << worst_what;  // the bound is not vacuous
   RecordProperty("worst_ratio", std::to_string(worst));
 
-  // CheckMotion takes exactly the states the bound asks for (an empty world never collides).
+  // CheckMotion takes exactly the states the bound asks for (an empty world never collides:
+  // the first state's clearance, +infinity, proves all the others free).
   test::Rng rng(6);
   const auto& arm = checker.chain();
   for (int s = 0; s < 20; ++s) {
@@ -537,7 +539,9 @@ TEST(DisplacementBoundTest, HoldsForEveryPointOfOffsetScaledPaddedBodiesAndHeldO
     const double bound = checker.DisplacementBound(q0, q1, &ctx);
     const MotionResult m = checker.CheckMotion(q0, q1, 0.01, &ctx, CheckScope::kWorld);
     EXPECT_TRUE(m.valid);
-    EXPECT_EQ(m.checks, static_cast<int>(std::ceil(bound / 0.01)) + 1);
+    EXPECT_EQ(m.steps, static_cast<int>(std::ceil(bound / 0.01)));
+    EXPECT_EQ(m.checks, 1);
+    EXPECT_EQ(m.checks + m.proven_free, m.steps + 1);
   }
 }
 

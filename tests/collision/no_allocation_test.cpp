@@ -207,14 +207,17 @@ TEST_P(NoAllocationTest, DisplacementBoundAndFreeMotionsAllocateNothing) {
   ASSERT_GT(motions.size(), 50u);
   const long before = test::g_allocations.load();
   double bound = 0.0;
-  int checks = 0;
+  int checks = 0, states = 0;
   for (const auto& [q0, q1] : motions) {
     bound += checker_->DisplacementBound(q0, q1, ctx_.get());
-    checks += checker_->CheckMotion(q0, q1, 0.01, ctx_.get(), scope).checks;
+    const MotionResult m = checker_->CheckMotion(q0, q1, 0.01, ctx_.get(), scope);
+    checks += m.checks;
+    states += m.checks + m.proven_free;
   }
   EXPECT_EQ(test::g_allocations.load() - before, 0);
   EXPECT_GT(bound, 0.0);
-  EXPECT_GT(checks, 3 * static_cast<int>(motions.size()));  // more than the end points
+  EXPECT_GE(checks, static_cast<int>(motions.size()));
+  EXPECT_GT(states, 3 * static_cast<int>(motions.size()));  // more than the end points
 }
 
 TEST_P(NoAllocationTest, WithThePrecheckFreeStatesAndMotionsAllocateNothingOfTheirOwn) {

@@ -143,6 +143,38 @@ TEST(TriangleBoxTreeTest, NeverSaysFartherThanASurfacePointWithinTheRadius) {
   }
 }
 
+// LowerBound: never above the distance to a point of the surface, never above its cap, and the
+// same verdict as FartherThan (both read the leaf boxes).
+TEST(TriangleBoxTreeTest, LowerBoundIsBelowEverySurfacePointsDistanceAndAgreesWithFartherThan) {
+  std::vector<bench::Box> boxes = bench::TableBoxes();
+  boxes.push_back({Eigen::Vector3d(0.07, 0.07, 0.10), Eigen::Vector3d(0.40, -0.20, 0.80)});
+  TriangleMesh all;
+  for (const auto& b : boxes) {
+    const TriangleMesh m = BoxMesh(b.size, b.center);
+    const int base = static_cast<int>(all.vertices.size());
+    all.vertices.insert(all.vertices.end(), m.vertices.begin(), m.vertices.end());
+    for (const auto& t : m.triangles) all.triangles.emplace_back(t.array() + base);
+  }
+  const TriangleBoxTree tree(all);
+  test::Rng rng(40);
+  int positive = 0;
+  for (int s = 0; s < 20000; ++s) {
+    const Eigen::Vector3d q = PointOn(all, all.triangles[rng.Next() % all.triangles.size()], &rng);
+    const Eigen::Vector3d p = q + rng.Uniform(0, 0.3) * rng.UnitVector();
+    const double cap = rng.Uniform(0, 0.4);
+    const double lb = tree.LowerBound(p, cap);
+    ASSERT_LE(lb, (p - q).norm()) << "point " << p.transpose();
+    ASSERT_LE(lb, cap);
+    ASSERT_GE(lb, 0.0);
+    positive += lb > 0;
+    const double r = rng.Uniform(0, 0.3);
+    if (r < cap) {
+      ASSERT_EQ(lb > r, tree.FartherThan(p, r)) << "point " << p.transpose() << " r " << r;
+    }
+  }
+  EXPECT_GT(positive, 5000);  // not vacuous
+}
+
 // Exact distance from p to the union of cubes.
 double CubesDistance(const std::vector<OccupancyDistanceField::Cube>& cubes,
                      const Eigen::Vector3d& p) {
@@ -341,9 +373,92 @@ TEST_P(PrecheckVsExhaustive, DistancePairQueriesAndMotionsAreUnchanged) {
     const MotionResult ma = pre_->CheckMotion(q0, q1, 0.01, &a);
     const MotionResult mb = plain_->CheckMotion(q0, q1, 0.01, &b);
     ASSERT_EQ(ma.valid, mb.valid);
-    ASSERT_EQ(ma.checks, mb.checks);
+    ASSERT_EQ(ma.steps, mb.steps);
+    ASSERT_EQ(mb.proven_free, 0);  // no pre-check, no clearance bound: every state checked
+    ASSERT_LE(ma.checks, mb.checks);
     ASSERT_EQ(ma.t_first_collision, mb.t_first_collision);
+    if (!ma.valid) {
+      ASSERT_EQ(ma.collision.first.body_a, mb.collision.first.body_a);
+      ASSERT_EQ(ma.collision.first.body_b, mb.collision.first.body_b);
+    }
   }
+}
+
+// CheckMotion with conservative advancement against the dense walk it stands for: every state
+// t = k / n 1 mm apart by CheckExhaustive, in order. Seeded random motions from free states,
+// and near-contact ones: from a free state within 5 mm of contact (bisected as above) towards
+// the contact, away from it and sideways (grazing), and between two such states. The verdict,
+// the first colliding t and pair are the dense walk's on every motion; states were skipped.
+TEST_P(PrecheckVsExhaustive, CheckMotionIsTheDenseExhaustiveWalkOnRandomAndNearContactMotions) {
+  auto ctx = pre_->MakeContext();
+  const auto& arm = pre_->chain();
+  test::Rng rng(300 + static_cast<int>(GetParam().representation));
+  const double step = 0.001;
+  const bool octree = GetParam().representation == Representation::kOcTree;
+  const int wanted = GetParam().holding_cup ? 4 : (octree ? 12 : 40);  // per kind
+  int motions = 0, colliding = 0, near_motions = 0;
+  long dense_states = 0, checked = 0, proven = 0;
+  auto compare = [&](const Eigen::VectorXd& q0, const Eigen::VectorXd& q1) {
+    const MotionResult m = pre_->CheckMotion(q0, q1, step, &ctx);
+    const int n = m.steps;
+    ASSERT_EQ(n, std::max(1, static_cast<int>(std::ceil(pre_->DisplacementBound(q0, q1, &ctx) / step))));
+    int first = -1;
+    CollisionResult hit;
+    for (int k = 0; k <= n && first < 0; ++k) {
+      hit = pre_->CheckExhaustive(q0 + (static_cast<double>(k) / n) * (q1 - q0), &ctx);
+      ++dense_states;
+      if (hit.in_collision) first = k;
+    }
+    ++motions;
+    checked += m.checks;
+    proven += m.proven_free;
+    ASSERT_EQ(m.valid, first < 0) << "motion " << q0.transpose() << " -> " << q1.transpose();
+    if (first >= 0) {
+      ++colliding;
+      ASSERT_EQ(m.t_first_collision, static_cast<double>(first) / n);
+      ASSERT_EQ(m.collision.first.body_a, hit.first.body_a);
+      ASSERT_EQ(m.collision.first.body_b, hit.first.body_b);
+      ASSERT_LE(m.checks + m.proven_free, first + 1);
+    } else {
+      ASSERT_EQ(m.checks + m.proven_free, n + 1);
+    }
+  };
+  std::vector<Eigen::VectorXd> free;
+  while (static_cast<int>(free.size()) < 4 * wanted) {
+    const Eigen::VectorXd q = rng.Within(arm.lower_limits(), arm.upper_limits());
+    if (!pre_->Check(q, &ctx).in_collision) free.push_back(q);
+  }
+  auto random_step = [&](const Eigen::VectorXd& q, double size) {
+    Eigen::VectorXd d(arm.num_joints());
+    for (int i = 0; i < d.size(); ++i) d[i] = rng.Uniform(-size, size);
+    return Eigen::VectorXd((q + d).cwiseMax(arm.lower_limits()).cwiseMin(arm.upper_limits()));
+  };
+  for (int s = 0; s < wanted; ++s) compare(free[s], random_step(free[s], 0.15));
+  Eigen::VectorXd previous_near;
+  for (size_t k = 0; near_motions < wanted && k < 20 * free.size(); ++k) {
+    const Eigen::VectorXd q0 = free[k % free.size()];
+    const Eigen::VectorXd q1 = random_step(q0, 0.6);
+    if (!pre_->CheckExhaustive(q1, &ctx).in_collision) continue;
+    Eigen::VectorXd lo = q0, hi = q1;  // lo free, hi colliding
+    while (pre_->DisplacementBound(lo, hi, &ctx) > 0.005) {
+      const Eigen::VectorXd mid = 0.5 * (lo + hi);
+      (pre_->CheckExhaustive(mid, &ctx).in_collision ? hi : lo) = mid;
+    }
+    compare(lo, hi + (hi - lo));        // into the contact
+    compare(lo, lo - 10 * (hi - lo));   // away from it
+    compare(lo, random_step(lo, 0.02));  // sideways, grazing
+    if (previous_near.size() > 0) compare(previous_near, lo);
+    previous_near = lo;
+    ++near_motions;
+  }
+  EXPECT_EQ(near_motions, wanted);
+  EXPECT_GT(colliding, wanted / 2);
+  EXPECT_GT(proven, checked);  // most states were proven free rather than checked
+  std::printf("%d motions (%d colliding): %ld dense states; CheckMotion checked %ld, proved %ld free\n",
+              motions, colliding, dense_states, checked, proven);
+  RecordProperty("motions", std::to_string(motions));
+  RecordProperty("checked", std::to_string(checked));
+  RecordProperty("proven_free", std::to_string(proven));
 }
 
 INSTANTIATE_TEST_SUITE_P(Scenes, PrecheckVsExhaustive,

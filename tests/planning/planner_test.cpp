@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <memory>
 
 #include "planning_problems.h"
@@ -96,6 +97,71 @@ TEST_F(PlannerTest, PathsOfTheProblemSetAreFreeAtOneMillimetre) {
   }
 }
 
+// The 1 mm re-validation's CheckMotion (conservative advancement) against the dense walk it
+// stands for (every state 1 mm apart by CheckExhaustive, in order) on the problem set's
+// segments: each returned path's segments, and the chords from its start to each of its states
+// and from each state to its goal (which cut corners, many through obstacles). Same verdict,
+// first colliding t and pair on every one; counted.
+TEST_F(PlannerTest, OneMillimetreMotionChecksAreTheDenseExhaustiveWalkOnTheProblemSetsSegments) {
+  int segments = 0, colliding = 0, differences = 0;
+  long checked = 0, proven = 0, dense = 0;
+  for (const std::string name : {"table75_front", "cup1_side", "cup7_side", "cup2_from_cup1_grasp",
+                                 "shelf_under", "narrow_gap_cup", "clutter_cup"}) {
+    const ProblemSpec& p = Problem(name);
+    auto scene = MakeScene(p.scene);
+    const collision::CollisionChecker& checker = *scene->checker;
+    auto ctx = checker.MakeContext();
+    const Eigen::VectorXd start = bench::ResolveStart(*set_, p, checker);
+    Planner planner(checker);
+    PlanOptions o;
+    o.time_limit_s = 5.0;
+    const PlanResult r = planner.Plan(start, p.goal, o);
+    ASSERT_EQ(r.status, PlanStatus::kSolved) << name << ": " << r.message;
+    std::vector<std::pair<Eigen::VectorXd, Eigen::VectorXd>> motions;
+    for (size_t i = 1; i < r.path.size(); ++i) {
+      motions.emplace_back(r.path[i - 1], r.path[i]);
+      if (i >= 2) motions.emplace_back(r.path.front(), r.path[i]);
+      if (i + 1 < r.path.size()) motions.emplace_back(r.path[i - 1], r.path.back());
+    }
+    const bool octree = p.scene == "clutter_octomap";  // exhaustive checks cost ~1 ms there
+    for (size_t m = 0; m < motions.size() && (!octree || m < 6); ++m) {
+      const auto& [a, b] = motions[m];
+      const collision::MotionResult got = checker.CheckMotion(a, b, 0.001, &ctx);
+      const int n = got.steps;
+      int first = -1;
+      collision::CollisionResult hit;
+      for (int k = 0; k <= n && first < 0; ++k) {
+        hit = checker.CheckExhaustive(a + (static_cast<double>(k) / n) * (b - a), &ctx);
+        ++dense;
+        if (hit.in_collision) first = k;
+      }
+      ++segments;
+      colliding += first >= 0;
+      checked += got.checks;
+      proven += got.proven_free;
+      const bool same =
+          got.valid == (first < 0) &&
+          (first < 0 || (got.t_first_collision == static_cast<double>(first) / n &&
+                         got.collision.first.body_a == hit.first.body_a &&
+                         got.collision.first.body_b == hit.first.body_b));
+      if (!same) {
+        ++differences;
+        ADD_FAILURE() << name << " motion " << m << ": CheckMotion valid " << got.valid << " t "
+                      << got.t_first_collision << ", dense first " << first << " of " << n;
+      }
+    }
+  }
+  EXPECT_EQ(differences, 0);
+  EXPECT_GT(segments, 40);
+  EXPECT_GT(colliding, 10);
+  EXPECT_GT(proven, 5 * checked);  // the point of it: most 1 mm states need no check
+  std::printf("%d segments (%d colliding): %ld dense states; CheckMotion checked %ld, proved %ld free\n",
+              segments, colliding, dense, checked, proven);
+  RecordProperty("segments", std::to_string(segments));
+  RecordProperty("checked", std::to_string(checked));
+  RecordProperty("proven_free", std::to_string(proven));
+}
+
 TEST_F(PlannerTest, ASmoothingMidpointInCollisionIsDroppedNotReturned) {
   // cup7_side, seed 2 (found by the benchmark): B-spline smoothing kept a midpoint it found
   // colliding (rightWrist2_link / the table); validation drops it and checks across it.
@@ -119,7 +185,7 @@ TEST_F(PlannerTest, EveryPlannerByNameSolvesAndItsPathIsFree) {
   for (const PlannerType type : AllPlanners()) {
     PlanOptions o;
     o.planner = type;
-    o.goal_samples = 2;  // as `shelly plan` asks (the default keeps 1: RRT* in 0.3 s needs 2 here)
+    o.goal_samples = 2;  // the default keeps 1: RRT* in 0.3 s needs 2 here
     // The asymptotically optimal planners use all of it; the others stop at a solution.
     o.time_limit_s = (type == PlannerType::kKPIECE1 || type == PlannerType::kBKPIECE1) ? 5.0 : 0.3;
     const PlanResult r = planner.Plan(start, p.goal, o);

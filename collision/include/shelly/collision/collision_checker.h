@@ -109,7 +109,9 @@ struct DistanceResult {
 
 struct MotionResult {
   bool valid = true;
-  int checks = 0;                 ///< states checked, end points included
+  int steps = 0;        ///< n: the motion's states are t = k / n, k = 0..n (see CheckMotion)
+  int checks = 0;       ///< states checked by Check, end points included
+  int proven_free = 0;  ///< states not checked because a clearance bound proved them free
   double t_first_collision = -1;  ///< in [0, 1] along q0 -> q1; -1 when valid
   CollisionResult collision;      ///< at t_first_collision
 };
@@ -151,10 +153,18 @@ class CollisionChecker {
   /// nothing it could be blamed for (the rest of the robot is not checked against itself).
   DistanceResult Distance(const Eigen::Ref<const Eigen::VectorXd>& q, Context* context,
                           CheckScope scope = CheckScope::kAll) const;
-  /// Is the straight joint-space motion q0 -> q1 free? States are checked at
-  /// t = k / n, k = 0..n, n = max(1, ceil(DisplacementBound / max_step_m)), so that no point of
-  /// any body (padding included) moves more than `max_step_m` between two checks. No
-  /// allocation for a free motion.
+  /// Is the straight joint-space motion q0 -> q1 free? The answer is that of checking every
+  /// state t = k / n, k = 0..n, n = max(1, ceil(DisplacementBound / max_step_m)), so that no
+  /// point of any body (padding included) moves more than `max_step_m` between two of them, in
+  /// order: `valid`, `t_first_collision` (the first colliding k / n) and `collision` are exactly
+  /// those. With the sphere pre-check, states are skipped by conservative advancement: after a
+  /// free state, the pre-check's bounds give a lower bound c on each pair's clearance (less its
+  /// padding and the pre-check's margin), and since no point moves more than
+  /// DisplacementBound * |dt| (two moving bodies approach at most twice that), every state
+  /// within min c / (DisplacementBound, or twice it for two moving bodies) of it is free for FCL
+  /// too and is not checked (counted in `proven_free`; `checks` counts the states checked).
+  /// Tested against the dense walk by CheckExhaustive on seeded random and near-contact motions.
+  /// No allocation for a free motion.
   /// @throws std::invalid_argument if max_step_m <= 0 or not finite, if q0 or q1 has the wrong
   ///         size or a non-finite value, or if n would exceed 2^31 - 1.
   MotionResult CheckMotion(const Eigen::Ref<const Eigen::VectorXd>& q0,

@@ -52,6 +52,10 @@ class TriangleBoxTree {
   /// True only if no point of any triangle is within `r` of `p` (p in the mesh frame): every
   /// leaf box is farther than r. No allocation.
   bool FartherThan(const Eigen::Vector3d& p, double r) const;
+  /// A lower bound on the distance from p (mesh frame) to the nearest point of any triangle:
+  /// min(cap, the distance to the nearest leaf box), 0 inside a leaf box. Nodes farther than
+  /// the best found so far (at first `cap`) are not visited. No allocation.
+  double LowerBound(const Eigen::Vector3d& p, double cap) const;
   int num_nodes() const { return static_cast<int>(nodes_.size()); }
 
  private:

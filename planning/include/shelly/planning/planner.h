@@ -28,8 +28,11 @@
 // smoothing_passes of B-spline smoothing.
 //
 // Validation: every final segment is re-checked with CheckMotion at validate_step_m (1 mm by
-// default: the states DenseCheck at 1 mm visits, so a returned path passes it by construction;
-// a max_step_m finer than that is the resolution of the re-check too).
+// default: CheckMotion's answer is that of the states DenseCheck at 1 mm visits, so a returned
+// path passes it by construction; a max_step_m finer than that is the resolution of the
+// re-check too). CheckMotion skips the states a clearance bound proves free (conservative
+// advancement, collision_checker.h), which makes the 1 mm re-check cost about as many checks
+// as the segment has near-contact stretches rather than one per millimetre.
 // The planner's checks are max_step_m apart, so a contact between two of them (a graze) can
 // show up here; and B-spline smoothing subdivides checked segments and keeps a new midpoint
 // where it finds it colliding (the midpoint is not one of the states checked 1 cm apart). A
@@ -142,6 +145,7 @@ struct PlanResult {
   double goal_time_s = 0.0;     ///< checks and goal sampling before the planner starts
   double planning_time_s = 0.0; ///< goal sampling + planner
   double simplify_time_s = 0.0; ///< post-processing incl. re-validation
+  double validate_time_s = 0.0; ///< of which the re-validation (and repairs) at validate_step_m
   double total_time_s = 0.0;
   double joint_path_length_rad = 0.0;  ///< sum of Euclidean joint-space segment lengths
   double hand_path_length_m = 0.0;     ///< HandPathLength of `path`
