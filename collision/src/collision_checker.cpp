@@ -340,7 +340,7 @@ struct CollisionChecker::Impl {
   CollisionResult Run(Context::State* st, CheckScope scope, bool cull,
                       std::vector<Contact>* all) const;
   double LeafClearance(Context::State* st, int a, int b, double cap) const;
-  double FreeFraction(Context::State* st, CheckScope scope, double cap, int steps) const;
+  double FreeFraction(Context::State* st, CheckScope scope, double cap) const;
   void MotionRates(const Eigen::Ref<const Eigen::VectorXd>& q0,
                    const Eigen::Ref<const Eigen::VectorXd>& q1, Context::State* st) const;
 };
@@ -742,95 +742,64 @@ double CollisionChecker::Impl::LeafClearance(Context::State* st, int a, int b, d
 
 // Conservative advancement (after a free Check of this state, in the same scope, on the motion
 // whose approach rates MotionRates set): the fraction dt of the motion over which the state
-// provably stays free for FCL. Each pair's clearance lower bound less the pre-check's margin,
-// over the rate at which the pair can approach: for a world pair the motion's
-// DisplacementBound, for a robot pair the part of it due to the chain joints between the pair's
-// two links (the others move both rigidly). The bounds: first the pre-check's (the pair's
-// table, bounding spheres, the world box, leaf spheres); when these allow fewer than
-// kFewStates of the motion's `steps` states, a second pass asks FCL's distance of the pairs
-// they cannot clear over kAheadStates states (never of an OctoMap: the distance field's bound
-// stays). Stops at `cap`; 0 without the pre-check or wherever a bound is missing.
-constexpr double kFewStates = 8, kAheadStates = 64;
-
-double CollisionChecker::Impl::FreeFraction(Context::State* st, CheckScope scope, double cap,
-                                            int steps) const {
+// provably stays free for FCL. Each pair's clearance lower bound by the pre-check's bounds (the
+// pair's table, bounding spheres, the world box, leaf spheres, a world mesh's box tree, the
+// OctoMap's distance field) less the pre-check's margin, over the rate at which the pair can
+// approach: for a world pair the motion's DisplacementBound, for a robot pair the part of it
+// due to the chain joints between the pair's two links (the others move both rigidly). Stops
+// at `cap`; 0 without the pre-check or wherever a bound is missing. (FCL's distance of the
+// pairs these bounds cannot clear was tried too: it cost more than the checks it saved.)
+double CollisionChecker::Impl::FreeFraction(Context::State* st, CheckScope scope,
+                                            double cap) const {
   if (!options.sphere_precheck || !(cap > 0)) return 0.0;
-  const double few = kFewStates / steps;
-  double best = 0.0;  // the largest dt proven so far
-  for (int pass = 0; pass < 2; ++pass) {
-    const bool fcl = pass == 1;
-    if (fcl && !(best < few && best < cap)) break;
-    double dt = fcl ? std::min(cap, kAheadStates / steps) : cap;
-    auto limit = [&](double lb, double rate) {  // false: nothing to gain in this pass
-      dt = std::max(0.0, (lb - kPrecheckMargin) / rate);
-      return dt > best;
-    };
-    bool gave_up = false;
-    if (scope != CheckScope::kWorld) {
-      for (size_t k = 0; k < st->pre_self.size() && !gave_up; ++k) {
-        const auto& p = st->pre_self[k];
-        const double rate = st->pre_self_rate[k];
-        if (!(rate > 0)) continue;  // their relative pose does not change along this motion
-        const double need = rate * dt + kPrecheckMargin;  // a clearance this large allows dt
-        double lb = p.table ? p.table->Lower(st->q_model) : -kInf;
+  double dt = cap;
+  if (scope != CheckScope::kWorld) {
+    for (size_t k = 0; k < st->pre_self.size(); ++k) {
+      const auto& p = st->pre_self[k];
+      const double rate = st->pre_self_rate[k];
+      if (!(rate > 0)) continue;  // their relative pose does not change along this motion
+      const double need = rate * dt + kPrecheckMargin;  // a clearance this large allows dt
+      double lb = p.table ? p.table->Lower(st->q_model) : -kInf;
+      if (lb >= need) continue;
+      const double ra = st->spheres[p.a].bound_r, rb = st->spheres[p.b].bound_r;
+      if (ra >= 0 && rb >= 0) {
+        lb = std::max(lb, (st->bound_W[p.a] - st->bound_W[p.b]).norm() - ra - rb);
         if (lb >= need) continue;
-        const double ra = st->spheres[p.a].bound_r, rb = st->spheres[p.b].bound_r;
-        if (ra >= 0 && rb >= 0) {
-          lb = std::max(lb, (st->bound_W[p.a] - st->bound_W[p.b]).norm() - ra - rb);
-          if (lb >= need) continue;
-          lb = std::max(lb, LeafClearance(st, p.a, p.b, need));
-          if (lb >= need) continue;
-        }
-        if (fcl) {
-          Pose(st, p.a);
-          Pose(st, p.b);
-          Eigen::Vector3d pa, pb;
-          lb = std::max(lb, PairDistanceRaw(st, p.a, p.b, &pa, &pb) - p.pad);
-          if (lb >= need) continue;
-        }
-        gave_up = !limit(lb, rate);
+        lb = std::max(lb, LeafClearance(st, p.a, p.b, need));
+        if (lb >= need) continue;
       }
+      dt = std::max(0.0, (lb - kPrecheckMargin) / rate);
+      if (dt <= 0) return 0.0;
     }
-    const double rate = st->world_rate;
-    if (scope != CheckScope::kSelf && rate > 0) {
-      int unit = -1;
-      double outside = -kInf;  // the unit's bounding sphere's clearance of the world objects' box
-      for (size_t k = 0; k < st->pre_world.size() && !gave_up; ++k) {
-        const auto& p = st->pre_world[k];
-        const UnitSpheres& A = st->spheres[p.a];
-        if (p.a != unit) {
-          unit = p.a;
-          outside = A.bound_r >= 0 ? (st->world_lo - st->bound_W[unit])
-                                             .cwiseMax(st->bound_W[unit] - st->world_hi)
-                                             .cwiseMax(Eigen::Vector3d::Zero())
-                                             .norm() -
-                                         A.bound_r
-                                   : -kInf;
-        }
-        const double need = rate * dt + kPrecheckMargin;
-        if (outside >= need) continue;
-        const UnitSpheres& B = st->spheres[p.b];
-        double lb = outside;
-        const bool bounded = A.bound_r >= 0 && B.shape && B.shape->kind != ShapeBound::kNone;
-        if (bounded) {
-          lb = std::max(lb, B.shape->LowerBound(B.X_OW * st->bound_W[p.a], need + A.bound_r) -
-                                A.bound_r);
-          if (lb >= need) continue;
-          lb = std::max(lb, LeafClearance(st, p.a, p.b, need));
-          if (lb >= need) continue;
-        }
-        if (fcl && !(B.shape && B.shape->kind == ShapeBound::kOcTree)) {
-          Pose(st, p.a);
-          Eigen::Vector3d pa, pb;
-          lb = std::max(lb, PairDistanceRaw(st, p.a, p.b, &pa, &pb) - p.pad);
-          if (lb >= need) continue;
-        }
-        gave_up = !limit(lb, rate);
-      }
-    }
-    if (!gave_up) best = std::max(best, dt);
   }
-  return best;
+  const double rate = st->world_rate;
+  if (scope == CheckScope::kSelf || !(rate > 0)) return dt;
+  int unit = -1;
+  double outside = -kInf;  // the unit's bounding sphere's clearance of the world objects' box
+  for (const auto& p : st->pre_world) {
+    const UnitSpheres& A = st->spheres[p.a];
+    if (p.a != unit) {
+      unit = p.a;
+      outside = A.bound_r >= 0 ? (st->world_lo - st->bound_W[unit])
+                                         .cwiseMax(st->bound_W[unit] - st->world_hi)
+                                         .cwiseMax(Eigen::Vector3d::Zero())
+                                         .norm() -
+                                     A.bound_r
+                               : -kInf;
+    }
+    const double need = rate * dt + kPrecheckMargin;
+    if (outside >= need) continue;
+    const UnitSpheres& B = st->spheres[p.b];
+    if (A.bound_r < 0 || !B.shape || B.shape->kind == ShapeBound::kNone) return 0.0;
+    double lb = std::max(outside, B.shape->LowerBound(B.X_OW * st->bound_W[p.a], need + A.bound_r) -
+                                      A.bound_r);
+    if (lb >= need) continue;
+    lb = std::max(lb, LeafClearance(st, p.a, p.b, need));
+    if (lb >= need) continue;
+    dt = std::max(0.0, (lb - kPrecheckMargin) / rate);
+    if (dt <= 0) return 0.0;
+  }
+  return dt;
 }
 
 // The approach rates of FreeFraction for the motion q0 -> q1 (per unit of t, m), after
@@ -1187,7 +1156,7 @@ MotionResult CollisionChecker::CheckMotion(const Eigen::Ref<const Eigen::VectorX
     // States k + 1 .. k + m lie within the fraction dt of the motion that the clearance bounds
     // prove free.
     const double rest = static_cast<double>(steps - k) / steps;
-    const double dt = impl_->FreeFraction(ctx->state_.get(), scope, rest, steps);
+    const double dt = impl_->FreeFraction(ctx->state_.get(), scope, rest);
     if (dt >= rest) {
       result.proven_free += steps - k;
       break;

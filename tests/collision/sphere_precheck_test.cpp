@@ -388,7 +388,7 @@ TEST_P(PrecheckVsExhaustive, DistancePairQueriesAndMotionsAreUnchanged) {
 // t = k / n 1 mm apart by CheckExhaustive, in order. Seeded random motions from free states,
 // and near-contact ones: from a free state within 5 mm of contact (bisected as above) towards
 // the contact, away from it and sideways (grazing), and between two such states. The verdict,
-// the first colliding t and pair are the dense walk's on every motion; states were skipped.
+// the first colliding t and pair are the dense walk's on every motion; some states were skipped.
 TEST_P(PrecheckVsExhaustive, CheckMotionIsTheDenseExhaustiveWalkOnRandomAndNearContactMotions) {
   auto ctx = pre_->MakeContext();
   const auto& arm = pre_->chain();
@@ -453,7 +453,10 @@ TEST_P(PrecheckVsExhaustive, CheckMotionIsTheDenseExhaustiveWalkOnRandomAndNearC
   }
   EXPECT_EQ(near_motions, wanted);
   EXPECT_GT(colliding, wanted / 2);
-  EXPECT_GT(proven, checked);  // most states were proven free rather than checked
+  // Not vacuous: states were proven free (random arm configurations are mostly close to the
+  // arm itself, where the spheres' bounds clear little: about 1 state in 3 here, 1 in 8 against
+  // the mesh table's boxes).
+  EXPECT_GT(proven, checked / 20);
   std::printf("%d motions (%d colliding): %ld dense states; CheckMotion checked %ld, proved %ld free\n",
               motions, colliding, dense_states, checked, proven);
   RecordProperty("motions", std::to_string(motions));

@@ -159,10 +159,10 @@ class CollisionChecker {
   /// order: `valid`, `t_first_collision` (the first colliding k / n) and `collision` are exactly
   /// those. With the sphere pre-check, states are skipped by conservative advancement: after a
   /// free state, the pre-check's bounds give a lower bound c on each pair's clearance (less its
-  /// padding and the pre-check's margin), and since no point moves more than
-  /// DisplacementBound * |dt| (two moving bodies approach at most twice that), every state
-  /// within min c / (DisplacementBound, or twice it for two moving bodies) of it is free for FCL
-  /// too and is not checked (counted in `proven_free`; `checks` counts the states checked).
+  /// padding and the pre-check's margin); a world pair approaches by at most DisplacementBound
+  /// * |dt|, a robot pair by the part of that bound due to the chain joints between its two
+  /// links, so every state within min over pairs of c / rate of it is free for FCL too and is
+  /// not checked (counted in `proven_free`; `checks` counts the states checked).
   /// Tested against the dense walk by CheckExhaustive on seeded random and near-contact motions.
   /// No allocation for a free motion.
   /// @throws std::invalid_argument if max_step_m <= 0 or not finite, if q0 or q1 has the wrong
