@@ -114,8 +114,8 @@ std::string TaskOutcome(const GraspTaskResult& r) {
     }
   } else if (r.status == GraspTaskStatus::kNotGraspable) {
     outcome = r.moved ? "not_graspable after motion" : "not_graspable";
-  } else {
-    outcome = "failed";
+  } else if (r.colliding_states == 0) {
+    outcome = "failed";  // the runner's verdict with every step ok (its own audit)
   }
   if (r.colliding_states > 0)
     outcome += outcome.empty() ? "colliding states" : " + colliding states";

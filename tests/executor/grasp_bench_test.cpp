@@ -221,6 +221,10 @@ TEST(GraspBenchOutcome, EachWayATaskEndsHasItsWords) {
   r.lifted = false;
   EXPECT_EQ(TaskOutcome(r), "grasped, mug not lifted");
   EXPECT_EQ(TaskOutcome(GraspTaskResult{}), "failed");
+  r = GraspTaskResult{};  // every step ok, the runner failed the run for its colliding states
+  r.graspable = r.moved = true;
+  r.colliding_states = 67;
+  EXPECT_EQ(TaskOutcome(r), "colliding states");
 }
 
 TEST(GraspBenchOutcome, CountedMostTasksFirstEveryTaskOnce) {
