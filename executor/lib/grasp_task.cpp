@@ -66,6 +66,7 @@ constexpr char kTagLink[] = "hand_tag";
 constexpr int kTagId = 25;
 constexpr double kFingerCloseLimitRad = 0.30;  // the fingers' travel searched for contact
 constexpr double kFingerSpeedRadS = 0.5;
+constexpr double kFingerStallCheckS = 0.005;  // 2.5 mrad of finger travel at 0.5 rad/s
 // A carried mug's contact no deeper than this is resting on what it touches (the audit's).
 constexpr double kRestingDepthM = 0.0005;
 
@@ -132,8 +133,12 @@ class RecordingArm : public ArmBackend {
   void Advance(double dt_s) override {
     const auto t0 = Clock::now();
     world_->arm().Advance(dt_s);
-    if (!held_mug_.empty())
-      world_->SetObjectPose(held_mug_, world_->TrueLinkPose(kGraspLink) * X_GM_);
+    ObserveBacklash();
+    if (!held_mug_.empty()) {
+      const Eigen::Isometry3d X_WG = world_->TrueLinkPose(kGraspLink);
+      world_->SetObjectPose(held_mug_, X_WG * X_GM_);
+      TrackCarry(X_WG);
+    }
     Audit();
     Record();
     sim_wall_s_ += Seconds(t0);
@@ -166,6 +171,33 @@ class RecordingArm : public ArmBackend {
                                                            audit_->acm(), carry_world_.get(), o);
     carry_ctx_.emplace(carry_->MakeContext());
   }
+  /// The controller's backlash observer: the dead-band model (simulated_shelly.h) run on the
+  /// encoders with the declared widths (rad per motor joint; absent: none), starting with every
+  /// output at its motor (as the gears are assumed at power-on). OutputEstimate(i): where motor
+  /// i's output is believed to be now.
+  void SetBacklashModel(const std::map<std::string, double>& band_rad) {
+    const auto& m = world_->arm().motors();
+    band_ = Eigen::VectorXd::Zero(m.size());
+    for (size_t i = 0; i < m.size(); ++i) {
+      const auto it = band_rad.find(m[i].name);
+      if (it != band_rad.end()) band_[i] = it->second;
+    }
+    out_est_ = EncoderPositions();
+  }
+  double OutputEstimate(int i) const { return out_est_[i]; }
+  double Band(int i) const { return band_[i]; }
+  /// Truth, for the lift's report: from now on, the carried mug body's lowest point (its bottom
+  /// rim) relative to its height at this call (min over the states stepped), and how far the
+  /// true grasp frame moves horizontally while it is less than 1 cm above its height now.
+  void StartCarryTrack() {
+    if (held_mug_.empty()) return;
+    carry_z0_ = MugLowestZ();
+    g0_W_ = world_->TrueLinkPose(kGraspLink).translation();
+    lowest_rel_m_ = 0;
+    side_m_ = 0;
+  }
+  double carry_lowest_rel_m() const { return lowest_rel_m_; }
+  double carry_side_m() const { return side_m_; }
   /// The world robot's geometry, for the carried mug's audit (Hold).
   void SetAuditGeometry(std::shared_ptr<const collision::RobotGeometry> g) { audit_geometry_ = g; }
   /// Contacts of finger links with this mug's handle are not collisions (the grasp).
@@ -187,6 +219,30 @@ class RecordingArm : public ArmBackend {
   }
 
  private:
+  void ObserveBacklash() {
+    if (out_est_.size() == 0) return;
+    const Eigen::VectorXd m = EncoderPositions();
+    for (int i = 0; i < m.size(); ++i) {
+      const double h = 0.5 * band_[i];
+      if (m[i] - out_est_[i] > h) out_est_[i] = m[i] - h;
+      if (m[i] - out_est_[i] < -h) out_est_[i] = m[i] + h;
+    }
+  }
+  double MugLowestZ() const {
+    for (const auto& m : world_->scene().mugs) {
+      if (m.name != held_mug_) continue;
+      const Eigen::Isometry3d X_WO = world_->TrueObjectPose(held_mug_);
+      const double az = std::min(1.0, std::abs(X_WO.linear()(2, 2)));
+      return X_WO.translation().z() - 0.5 * m.height_m * az -
+             m.radius_m * std::sqrt(std::max(0.0, 1.0 - az * az));
+    }
+    return 0;
+  }
+  void TrackCarry(const Eigen::Isometry3d& X_WG) {
+    lowest_rel_m_ = std::min(lowest_rel_m_, MugLowestZ() - carry_z0_);
+    const Eigen::Vector3d d = X_WG.translation() - g0_W_;
+    if (d.z() < 0.01) side_m_ = std::max(side_m_, d.head<2>().norm());
+  }
   void Record() {
     std::vector<MotorState> arm, head;
     world_->arm().States(&arm);
@@ -292,6 +348,9 @@ class RecordingArm : public ArmBackend {
   int collisions_ = 0, checked_ = 0;
   std::string first_collision_;
   double sim_wall_s_ = 0;
+  double carry_z0_ = 0, lowest_rel_m_ = 0, side_m_ = 0;
+  Eigen::Vector3d g0_W_ = Eigen::Vector3d::Zero();
+  Eigen::VectorXd band_, out_est_;
 };
 
 // What the controller's visual servo (visual_servo.h) may use: the recording arm, the world's
@@ -349,6 +408,141 @@ SimScene MakeScene(const TaskSpec& spec) {
   return scene;
 }
 
+// See grasp_task.h. The stall is simulated from the truth (a finger's meshes touching a world
+// object or the other finger); the verdict on air is the controller's, from the encoders.
+}  // namespace
+
+FingerCloseResult CloseSimulatedFingers(SimWorld* world, ArmBackend* arm,
+                                        std::shared_ptr<const collision::RobotGeometry> geometry,
+                                        const collision::AllowedCollisionMatrix& acm,
+                                        const std::string& handle) {
+  const ik::RobotModel& wm = world->world_model();
+  collision::CheckerOptions o1, o2;
+  o1.tip_link = "rightFinger1_link";
+  o2.tip_link = "rightFinger2_link";
+  // The other finger's pose changes every check (SetStationaryConfiguration): no sphere
+  // pre-check, whose clearance tables are rebuilt for every stationary configuration.
+  o1.sphere_precheck = o2.sphere_precheck = false;
+  collision::CollisionChecker f1(wm, geometry, acm, &world->TrueCollisionWorld(), o1);
+  collision::CollisionChecker f2(wm, geometry, acm, &world->TrueCollisionWorld(), o2);
+  collision::CollisionChecker* fc[2] = {&f1, &f2};
+  std::vector<collision::Contact> contacts;
+  std::vector<collision::CollisionChecker::Context> ctx;
+  ctx.push_back(f1.MakeContext());
+  ctx.push_back(f2.MakeContext());
+  std::vector<int> chain_q[2];
+  int finger_body[2][2];  // [checker][finger]: the fingers' body indices in each checker
+  for (int i = 0; i < 2; ++i) {
+    for (const auto& j : fc[i]->chain().joint_names())
+      chain_q[i].push_back(RecordingArm::JointQIndex(wm, j));
+    for (int f = 0; f < 2; ++f) {
+      finger_body[i][f] = -1;
+      for (int b = 0; b < fc[i]->num_bodies(ctx[i]); ++b)
+        if (fc[i]->body_name(b, ctx[i]) == fc[f]->chain().tip_link()) finger_body[i][f] = b;
+      if (finger_body[i][f] < 0)
+        throw collision::CollisionError("CloseSimulatedFingers: no body '" +
+                                        fc[f]->chain().tip_link() + "' in the world robot");
+    }
+  }
+  int motor[2] = {-1, -1};
+  for (int m = 0; m < arm->num_motors(); ++m) {
+    if (arm->motors()[m].name == "rightFinger1") motor[0] = m;
+    if (arm->motors()[m].name == "rightFinger2") motor[1] = m;
+  }
+  if (motor[0] < 0 || motor[1] < 0)
+    throw BackendError("CloseSimulatedFingers: the arm has no rightFinger1 / rightFinger2 motor");
+  // What finger i touches in the world (truth): "" nothing, else the other body's name: the
+  // handle first if it is among the contacts, then another world object, then the other finger.
+  auto touched = [&](int i) {
+    const Eigen::VectorXd& qt = world->shelly().TrueConfiguration();
+    fc[i]->SetStationaryConfiguration(qt);  // the other finger where it truly is
+    Eigen::VectorXd q(chain_q[i].size());
+    for (size_t k = 0; k < chain_q[i].size(); ++k) q[k] = qt[chain_q[i][k]];
+    contacts.clear();
+    const auto r = fc[i]->Check(q, &ctx[i], collision::CheckScope::kWorld, &contacts);
+    const std::string& finger = fc[i]->chain().tip_link();
+    std::string other;
+    if (r.in_collision) {
+      if (contacts.empty()) contacts.push_back(r.first);
+      for (const auto& c : contacts) {
+        const std::string& a = fc[i]->body_name(c.body_a, ctx[i]);
+        const std::string& b = fc[i]->body_name(c.body_b, ctx[i]);
+        // The checker's chain moves the other finger too (both hang from the wrist): only
+        // this finger's contacts count.
+        const bool a_is = a.rfind(finger, 0) == 0, b_is = b.rfind(finger, 0) == 0;
+        if (!a_is && !b_is) continue;
+        const std::string& o = a_is ? b : a;
+        if (o == handle) return o;
+        if (other.empty()) other = o;
+      }
+    }
+    if (other.empty() && fc[i]->PairInCollision(finger_body[i][0], finger_body[i][1], &ctx[i]))
+      other = fc[1 - i]->chain().tip_link();
+    return other;
+  };
+  std::vector<MotorState> s;
+  arm->States(&s);
+  const int n = arm->num_motors();
+  Eigen::VectorXd target(n), speed(n);
+  for (int i = 0; i < n; ++i) {
+    target[i] = s[i].position_rad;
+    speed[i] = arm->motors()[i].max_velocity_rad_s;
+  }
+  const double close_to[2] = {-kFingerCloseLimitRad, kFingerCloseLimitRad};
+  bool stopped[2] = {false, false};
+  FingerCloseResult out;
+  std::string* on[2] = {&out.on1, &out.on2};
+  for (int i = 0; i < 2; ++i) {
+    target[motor[i]] = close_to[i];
+    speed[motor[i]] = kFingerSpeedRadS;
+  }
+  arm->SetPositions(target, speed);
+  for (int k = 0; k < 400 && !(stopped[0] && stopped[1]); ++k) {
+    arm->Advance(kFingerStallCheckS);
+    arm->States(&s);
+    bool changed = false;
+    for (int i = 0; i < 2; ++i) {
+      if (stopped[i]) continue;
+      *on[i] = touched(i);
+      if (!on[i]->empty()) {
+        stopped[i] = true;
+        target[motor[i]] = s[motor[i]].position_rad;
+        changed = true;
+      } else if (!s[motor[i]].moving) {
+        stopped[i] = true;  // closed to the end of its travel
+      }
+    }
+    if (changed) arm->SetPositions(target, speed);
+  }
+  arm->States(&s);
+  out.q1_rad = s[motor[0]].position_rad;
+  out.q2_rad = s[motor[1]].position_rad;
+  for (int i = 0; i < 2; ++i) *on[i] = touched(i);
+  out.fingers_on_handle = out.on1 == handle && out.on2 == handle;
+  std::ostringstream os;
+  os << std::setprecision(3) << "fingers at " << out.q1_rad << " / " << out.q2_rad << " rad";
+  // Truth: a finger that stalled on another world object (the mug's body, the table) missed.
+  for (int i = 0; i < 2; ++i) {
+    const bool other_finger = *on[i] == fc[1 - i]->chain().tip_link();
+    if (!on[i]->empty() && *on[i] != handle && !other_finger) {
+      out.status = StepStatus::kGraspMissed;
+      out.message = fc[i]->chain().tip_link() + " stopped on '" + *on[i] +
+                    "', not the handle: " + os.str();
+      return out;
+    }
+  }
+  // Controller side (encoders): fingers that closed to where they meet each other, or to the
+  // end of their travel, closed on air.
+  const double on_air_rad = kFingersMeetRad - kFingersOnAirMarginRad;
+  if (std::abs(out.q1_rad) >= on_air_rad || std::abs(out.q2_rad) >= on_air_rad) {
+    out.status = StepStatus::kGraspMissed;
+    out.message = "the fingers closed on air (to where they meet each other): " + os.str();
+  }
+  return out;
+}
+
+namespace {
+
 class Runner {
  public:
   Runner(const TaskSpec& spec, const RunOptions& options)
@@ -371,6 +565,7 @@ class Runner {
         tags_(TagOpts()),
         self_filter_(model_) {
     arm_.SetAuditGeometry(world_geometry_);
+    arm_.SetBacklashModel(spec_.backlash_rad);
     for (const auto& j : chain_.joint_names()) arm_motor_.push_back(arm_.motor_index(j));
     for (const char* f : {"rightFinger1", "rightFinger2"}) finger_motor_.push_back(arm_.motor_index(f));
     for (const auto& j : chain_.joint_names()) model_q_.push_back(RecordingArm::JointQIndex(model_, j));
@@ -856,51 +1051,22 @@ class Runner {
     step->status = StepStatus::kOk;
   }
 
-  // Closes both fingers; each motor stops when its finger touches any world object (the
-  // simulated stall: the handle, the mug's body, the table, ...), checked every 5 ms
-  // (2.5 mrad of finger travel at 0.5 rad/s: at most 0.14 mm of the pad's travel past contact).
-  // A finger stopped by anything but the handle is a missed grasp (the message names what it
-  // touched); so is, on the controller's side (encoders), a finger that closed to the end of
-  // its travel (on air; the fingers do not stall on each other here).
   void CloseFingers(const std::string& mug, StepReport* step) {
-    const std::string handle = mug + "_handle";
-    collision::CheckerOptions o1, o2;
-    o1.tip_link = "rightFinger1_link";
-    o2.tip_link = "rightFinger2_link";
-    const collision::CollisionChecker f1(world_->world_model(), world_geometry_, acm_,
-                                         &world_->TrueCollisionWorld(), o1);
-    const collision::CollisionChecker f2(world_->world_model(), world_geometry_, acm_,
-                                         &world_->TrueCollisionWorld(), o2);
-    const collision::CollisionChecker* fc[2] = {&f1, &f2};
-    std::vector<collision::Contact> contacts;
-    std::vector<collision::CollisionChecker::Context> ctx;
-    ctx.push_back(f1.MakeContext());
-    ctx.push_back(f2.MakeContext());
-    std::vector<int> chain_q[2];
-    for (int i = 0; i < 2; ++i)
-      for (const auto& j : fc[i]->chain().joint_names())
-        chain_q[i].push_back(RecordingArm::JointQIndex(world_->world_model(), j));
-    // What finger i touches in the world (truth): "" nothing, else the other body's name, the
-    // handle first if it is among the contacts.
-    auto touched = [&](int i) {
-      const Eigen::VectorXd& qt = world_->shelly().TrueConfiguration();
-      Eigen::VectorXd q(chain_q[i].size());
-      for (size_t k = 0; k < chain_q[i].size(); ++k) q[k] = qt[chain_q[i][k]];
-      contacts.clear();
-      const auto r = fc[i]->Check(q, &ctx[i], collision::CheckScope::kWorld, &contacts);
-      if (!r.in_collision) return std::string();
-      if (contacts.empty()) contacts.push_back(r.first);
-      const std::string finger = fc[i]->chain().tip_link();
-      std::string other;
-      for (const auto& c : contacts) {
-        const std::string& a = fc[i]->body_name(c.body_a, ctx[i]);
-        const std::string& b = fc[i]->body_name(c.body_b, ctx[i]);
-        const std::string& o = a.rfind(finger, 0) == 0 ? b : a;
-        if (o == handle) return o;
-        if (other.empty()) other = o;
-      }
-      return other;
-    };
+    const FingerCloseResult r =
+        CloseSimulatedFingers(world_.get(), &arm_, world_geometry_, acm_, mug + "_handle");
+    step->fingers_on_handle = r.fingers_on_handle;  // truth (the report's sim field)
+    std::ostringstream os;
+    os << std::setprecision(3) << "fingers at " << r.q1_rad << " / " << r.q2_rad << " rad on '"
+       << r.on1 << "' / '" << r.on2 << "'";
+    arm_.AddEvent("close", os.str());
+    step->status = r.status;
+    step->message = r.message;
+  }
+
+  // Moves each arm motor (chain order) with dir[i] != 0 to where its believed output meets the
+  // dead-band's dir[i] side (out + dir b / 2), at 0.2 rad/s, the fingers and other motors held.
+  // A take-up beyond a joint's limits fails the step (kPlanFailed) before any motion.
+  bool TakeUpBacklash(const Eigen::VectorXd& dir, StepReport* step) {
     std::vector<MotorState> s;
     arm_.States(&s);
     const int n = arm_.num_motors();
@@ -909,77 +1075,92 @@ class Runner {
       target[i] = s[i].position_rad;
       speed[i] = arm_.motors()[i].max_velocity_rad_s;
     }
-    const double close_to[2] = {-kFingerCloseLimitRad, kFingerCloseLimitRad};
-    bool stopped[2] = {false, false};
-    std::string on[2];
-    for (int i = 0; i < 2; ++i) {
-      target[finger_motor_[i]] = close_to[i];
-      speed[finger_motor_[i]] = kFingerSpeedRadS;
-    }
-    arm_.SetPositions(target, speed);
-    for (int k = 0; k < 400 && !(stopped[0] && stopped[1]); ++k) {
-      arm_.Advance(0.005);
-      arm_.States(&s);
-      bool changed = false;
-      for (int i = 0; i < 2; ++i) {
-        if (stopped[i]) continue;
-        on[i] = touched(i);
-        if (!on[i].empty()) {
-          stopped[i] = true;
-          target[finger_motor_[i]] = s[finger_motor_[i]].position_rad;
-          changed = true;
-        } else if (!s[finger_motor_[i]].moving) {
-          stopped[i] = true;  // closed to the end of its travel: on air
-        }
+    double most = 0;
+    for (int j = 0; j < dir.size(); ++j) {
+      if (dir[j] == 0) continue;
+      const int i = arm_motor_[j];
+      const double t = arm_.OutputEstimate(i) + 0.5 * dir[j] * arm_.Band(i);
+      const auto& m = arm_.motors()[i];
+      if (t < m.min_position_rad || t > m.max_position_rad) {
+        step->status = StepStatus::kPlanFailed;
+        step->message = "lift: taking up the backlash of " + m.name + " passes its limit";
+        return false;
       }
-      if (changed) arm_.SetPositions(target, speed);
+      most = std::max(most, std::abs(t - target[i]));
+      target[i] = t;
+      speed[i] = std::min(0.2, m.max_velocity_rad_s);
     }
-    arm_.States(&s);
-    const double q1 = s[finger_motor_[0]].position_rad, q2 = s[finger_motor_[1]].position_rad;
-    for (int i = 0; i < 2; ++i) on[i] = touched(i);
-    step->fingers_on_handle = on[0] == handle && on[1] == handle;  // truth (the report's sim field)
     std::ostringstream os;
-    os << std::setprecision(3) << "fingers at " << q1 << " / " << q2 << " rad";
-    arm_.AddEvent("close", os.str());
-    // Truth: a finger that stalled on something else (the mug's body, the table) missed.
-    for (int i = 0; i < 2; ++i)
-      if (!on[i].empty() && on[i] != handle) {
-        step->status = StepStatus::kGraspMissed;
-        step->message = fc[i]->chain().tip_link() + " stopped on '" + on[i] +
-                        "', not the handle: " + os.str();
-        return;
-      }
-    // Controller side: a finger that ran to the end of its travel closed on air.
-    const bool short1 = std::abs(q1) < kFingerCloseLimitRad - 1e-3;
-    const bool short2 = std::abs(q2) < kFingerCloseLimitRad - 1e-3;
-    if (!short1 || !short2) {
-      step->status = StepStatus::kGraspMissed;
-      step->message = "a finger closed to the end of its travel (on air): " + os.str();
+    os << std::setprecision(3) << "largest motor move " << most << " rad";
+    arm_.AddEvent("backlash_take_up", os.str());
+    if (most == 0) return true;
+    arm_.SetPositions(target, speed);
+    for (int k = 0; k < 1000; ++k) {
+      arm_.Advance(0.01);
+      arm_.States(&s);
+      bool moving = false;
+      for (const auto& m : s) moving = moving || m.moving;
+      if (!moving) return true;
     }
+    step->status = StepStatus::kExecutionFailed;
+    step->message = "lift: the backlash take-up did not end in 10 s";
+    return false;
   }
 
   void Lift(const TaskCommand& c, StepReport* step) {
     const Eigen::Isometry3d mug0 = world_->TrueObjectPose(held_);
+    arm_.StartCarryTrack();
     const Eigen::Isometry3d X_WG = chain_.TipPose(ArmEncoders());
     const Eigen::Vector3d axis_G = X_WG.linear().transpose() * Eigen::Vector3d::UnitZ();
     planning_checker_.SetStationaryConfiguration(ModelQ());
-    const auto cart = planning::PlanToolAxisMove(chain_, ArmEncoders(), axis_G, c.distance_m,
-                                                 0.005, 0.1, nullptr);
+    const Eigen::VectorXd q0 = ArmEncoders();
+    auto cart = planning::PlanToolAxisMove(chain_, q0, axis_G, c.distance_m, 0.005, 0.1, nullptr);
     if (cart.status != planning::CartesianStatus::kOk) {
       step->status = StepStatus::kApproachFailed;
       step->message = std::string("lift: ") + planning::ToString(cart.status) + ": " + cart.message;
       return;
     }
-    if (!ExecutePath(cart.waypoints, 1e-3, false, step, "lift")) return;
-    // The joints reverse at the lift's start, so the backlash takes part of the move: servo the
-    // grasp frame onto the grasp point raised by the lift (the tag is seen as at the grasp),
-    // keeping the orientation the hand is observed to hold now: a lift is a translation.
-    Eigen::Isometry3d X_lifted = grasp_target_;
-    X_lifted.translation().z() += c.distance_m;
-    Eigen::Isometry3d X_WG_now;
-    if (Observe(&X_WG_now, nullptr, nullptr)) X_lifted.linear() = X_WG_now.linear();
-    int corrections_left = opt_.max_corrections;
-    if (!Servo(X_lifted, step, "servo after the lift", &corrections_left, 0.01, 0.05)) return;
+    // Take up the backlash first: each arm joint's motor crosses its dead-band (the observer's
+    // estimate, RecordingArm::SetBacklashModel) to the side the lift's first move turns that
+    // joint, so the outputs stay where they are and every joint moves from the lift's first
+    // instant (a joint that reversed would hold for its dead-band while the others moved the
+    // hand sideways, dragging the mug along the table). The lift's joint moves are then
+    // replayed from there (the path shifted by the take-up).
+    Eigen::VectorXd dir = Eigen::VectorXd::Zero(q0.size());
+    for (size_t k = 1; k < cart.waypoints.size(); ++k)
+      for (int i = 0; i < q0.size(); ++i)
+        if (dir[i] == 0 && std::abs(cart.waypoints[k][i] - q0[i]) > 1e-9)
+          dir[i] = cart.waypoints[k][i] > q0[i] ? 1.0 : -1.0;
+    // The shifted path must stay inside the joints' limits (checked before the take-up moves).
+    Eigen::VectorXd shift = Eigen::VectorXd::Zero(q0.size());
+    for (int j = 0; j < q0.size(); ++j)
+      if (dir[j] != 0)
+        shift[j] = arm_.OutputEstimate(arm_motor_[j]) +
+                   0.5 * dir[j] * arm_.Band(arm_motor_[j]) - q0[j];
+    for (const auto& w : cart.waypoints)
+      for (int j = 0; j < q0.size(); ++j)
+        if (w[j] + shift[j] < chain_.lower_limits()[j] || w[j] + shift[j] > chain_.upper_limits()[j]) {
+          step->status = StepStatus::kPlanFailed;
+          step->message = "lift: the path shifted by the backlash take-up passes the limit of " +
+                          chain_.joint_names()[j];
+          return;
+        }
+    if (!TakeUpBacklash(dir, step)) return;
+    shift = ArmEncoders() - q0;
+    for (auto& w : cart.waypoints) w += shift;
+    const bool lifted = ExecutePath(cart.waypoints, 1e-3, false, step, "lift");
+    {
+      std::ostringstream os;
+      os << std::fixed << std::setprecision(2) << "mug's lowest point min "
+         << 1e3 * arm_.carry_lowest_rel_m() << " mm from where it stood; grasp frame "
+         << 1e3 * arm_.carry_side_m() << " mm sideways in its first 10 mm of rise";
+      arm_.AddEvent("lift_drag", os.str());
+      Progress(os.str());
+    }
+    if (!lifted) return;
+    // No servo after the lift: with the dead-bands taken up every joint follows its motor from
+    // the lift's first instant, so the hand rises along the model's straight line (the servo
+    // that followed the lift when the reversing joints held was there to undo their drag).
     step->mug_lift_m = world_->TrueObjectPose(held_).translation().z() - mug0.translation().z();
     arm_.AddEvent("lift", std::to_string(step->mug_lift_m));
     step->status = StepStatus::kOk;

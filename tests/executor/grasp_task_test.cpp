@@ -8,7 +8,11 @@
 #include <fstream>
 #include <sstream>
 
+#include "shelly/collision/allowed_collision_matrix.h"
+#include "shelly/collision/robot_geometry.h"
+#include "shelly/executor/sim_world.h"
 #include "shelly/executor/task_file.h"
+#include "shelly/ik/robot_model.h"
 
 namespace shelly::executor {
 namespace {
@@ -71,9 +75,11 @@ TEST(GraspTask, DefaultTaskRunsLookGraspLiftWithTheFingersOnTheHandle) {
 // servo's overshoot is h-truth's (visual_servo.h). Before it the approach ended with the
 // fingers 41 / 64 mm from the body (5.8 / 14.7 mm with world = model; the candidate's model
 // clearance is 6.0 mm), after it 1.6 / 11.2 mm. The true grasp frame ends 10.8 mm from the
-// true handle (servo error 20 mm / 0.035 rad). The lift then drags the carried mug 37 mm
+// true handle (servo error 20 mm / 0.035 rad). The lift dragged the carried mug 37 mm
 // sideways with its bottom edge 3.5 mm into the table (the joints that reverse at the lift's
-// start hold for their dead-band), which the audit of the carried mug now counts. Enable it
+// start held for their dead-band); since the lift takes up the backlash first the grasp frame
+// moves 0.65 mm sideways in its first 10 mm of rise and the mug never goes below where it
+// stood (the lift_drag event). Enable it
 // when these are fixed; do not loosen it.
 TEST(GraspTask, DISABLED_DefaultTaskGraspsWithinTheFingersGapAndTouchesNothingElse) {
   const TaskSpec spec =
@@ -86,6 +92,41 @@ TEST(GraspTask, DISABLED_DefaultTaskGraspsWithinTheFingersGapAndTouchesNothingEl
   // Every executed world state, densely (2 mm), against the true scene: nothing touched but
   // the handle by the fingers.
   EXPECT_EQ(r.world_collisions, 0) << r.first_world_collision;
+}
+
+// An empty close (the arm at home, nothing between the fingers; default backlash): the fingers
+// stall on each other where their meshes meet (kFingersMeetRad, which hand_test bisects on the
+// meshes), not at the end of their 0.30 rad travel, and the grasp's verification calls that a
+// close on air (kGraspMissed), not a grasp.
+TEST(GraspTask, EmptyFingersStallOnEachOtherAndTheCloseIsCalledOnAir) {
+  const std::string urdf = SHELLY_URDF;
+  const ik::RobotModel model = ik::RobotModel::FromUrdfFile(urdf);
+  SimWorld world(model, SimScene{});
+  const auto geometry =
+      std::make_shared<const collision::RobotGeometry>(collision::RobotGeometry::Load(model));
+  const auto acm = collision::AllowedCollisionMatrix::Load(
+      urdf.substr(0, urdf.rfind(".urdf")) + ".acm", &model);
+  const FingerCloseResult r =
+      CloseSimulatedFingers(&world, &world.arm(), geometry, acm, "mug_handle");
+
+  // Truth: each finger stalled on the other, within one 5 ms check (2.5 mrad) past contact.
+  EXPECT_EQ(r.on1, "rightFinger2_link");
+  EXPECT_EQ(r.on2, "rightFinger1_link");
+  EXPECT_FALSE(r.fingers_on_handle);
+  const int j1 = model.joint(model.joint_index("rightFinger1")).q_index;
+  const int j2 = model.joint(model.joint_index("rightFinger2")).q_index;
+  const Eigen::VectorXd& q_true = world.shelly().TrueConfiguration();
+  EXPECT_GE(-q_true[j1], kFingersMeetRad - 1e-4);
+  EXPECT_LE(-q_true[j1], kFingersMeetRad + 0.0025 + 1e-4);
+  EXPECT_GE(q_true[j2], kFingersMeetRad - 1e-4);
+  EXPECT_LE(q_true[j2], kFingersMeetRad + 0.0025 + 1e-4);
+  // The encoders read the motors: half the fingers' dead-band beyond the outputs.
+  EXPECT_NEAR(r.q1_rad, q_true[j1] - 0.5 * kDynamixelBacklashRad, 1e-9);
+  EXPECT_NEAR(r.q2_rad, q_true[j2] + 0.5 * kDynamixelBacklashRad, 1e-9);
+  EXPECT_LT(r.q2_rad, 0.30 - 0.1);  // far short of the travel's end
+  // The controller's verdict: closed on air.
+  EXPECT_EQ(r.status, StepStatus::kGraspMissed);
+  EXPECT_NE(r.message.find("closed on air"), std::string::npos) << r.message;
 }
 
 TEST(GraspTask, UnreachableMugIsRefusedBeforeAnyArmMotion) {

@@ -22,12 +22,16 @@
 //    max_corrections, continuing if then within 5 mm / 0.05 rad; approach along +z
 //    (PlanToolAxisMove from the servoed pre-grasp configuration along the model's tool axis, so
 //    the learned correction carries over); a second servo at the grasp
-//    (same rule, 4 mm / 0.05 rad); close the fingers, each stopping when it touches the handle
-//    in the world (the simulated stall); verify from the finger encoders: both stopped short of
-//    their travel (closed on something, not on air). The planning world's mug is then attached
-//    to the grasp frame, and the world's mug moves with the world hand.
-//  - lift M: the grasp frame straight up by M along +z of base_link, the mug attached in the
-//    world (it moves with the hand) and in the planning world.
+//    (same rule, 4 mm / 0.05 rad); close the fingers (CloseSimulatedFingers: each stalls when it
+//    touches a world object or the other finger); verify from the finger encoders: both
+//    stopped short of where the fingers meet (closed on something, not on air). The planning
+//    world's mug is then attached to the grasp frame, and the world's mug moves with the world
+//    hand.
+//  - lift M: the grasp frame straight up by M along +z of base_link (PlanToolAxisMove), the
+//    mug attached in the world (it moves with the hand) and in the planning world. First each
+//    arm motor the lift's first move reverses crosses its dead-band (a backlash observer on the
+//    encoders with the task's declared widths), so no joint holds while the others move the
+//    hand sideways; the path is shifted by that take-up.
 //  - place, move pose6d / alignaxis / advanceaxis, home: plan (or a tool-axis line) and execute.
 // Every step has a status, the controller's compute time (wall clock of planning, IK,
 // perception, servo computation) and the simulated time (back-end seconds), separated.
@@ -41,7 +45,15 @@
 
 #include "shelly/executor/task_file.h"
 
+namespace shelly::collision {
+class RobotGeometry;
+class AllowedCollisionMatrix;
+}  // namespace shelly::collision
+
 namespace shelly::executor {
+
+class SimWorld;
+class ArmBackend;
 
 enum class StepStatus {
   kOk = 0,
@@ -141,6 +153,43 @@ struct RunOptions {
 /// kNotRun); a URDF or mesh that cannot be read throws (ik::ModelError, collision::
 /// CollisionError, perception::PerceptionError) before any motion.
 TaskResult RunTask(const TaskSpec& spec, const RunOptions& options);
+
+/// Where the empty fingers' meshes meet (rightFinger1 = -theta, rightFinger2 = +theta), rad:
+/// FCL on the shipped meshes (tests/collision/hand_test.cpp bisects it to 1e-5 rad: 0.1886).
+/// The mug handle's 12 mm bar stops the pads at 0.1091 rad.
+constexpr double kFingersMeetRad = 0.1886;
+/// A finger encoder within this of kFingersMeetRad (or past it) closed on air, rad: the stall
+/// leaves the encoder up to half the finger's dead-band (2.2 mrad) plus one stall check's
+/// travel (2.5 mrad) past the meeting angle; a finger on the handle stops 0.08 rad short.
+constexpr double kFingersOnAirMarginRad = 0.01;
+
+/// What CloseSimulatedFingers did.
+struct FingerCloseResult {
+  double q1_rad = 0, q2_rad = 0;  ///< the finger encoders at the end (rightFinger1, 2)
+  /// Truth: what each finger touches at the end: "" nothing, else the handle, another world
+  /// object, or the other finger's link (rightFinger2_link / rightFinger1_link).
+  std::string on1, on2;
+  bool fingers_on_handle = false;  ///< truth: both on `handle`
+  /// kNotRun: closed on something short of where the fingers meet (the grasp goes on);
+  /// kGraspMissed: a finger stopped on a world object other than the handle (truth, named in
+  /// the message), or the encoders read a close to within kFingersOnAirMarginRad of
+  /// kFingersMeetRad (the controller's "closed on air").
+  StepStatus status = StepStatus::kNotRun;
+  std::string message;
+};
+
+/// The grasp's close on the simulated Shelly: both finger motors close at 0.5 rad/s towards
+/// 0.30 rad; every 5 ms (2.5 mrad of travel) each finger's meshes are checked against the
+/// world's objects and the other finger (truth), and a finger that touches one stalls there
+/// (its motor is commanded to where it is). The fingers stall on each other as a real hand's
+/// do, so an empty close stops at kFingersMeetRad (within one check), never at the travel's end.
+/// Steps `arm` (which must drive world's arm: the runner passes its recording arm).
+/// @throws BackendError if the arm has no rightFinger1 / rightFinger2 motor;
+///         collision::CollisionError if the world robot has no finger link.
+FingerCloseResult CloseSimulatedFingers(SimWorld* world, ArmBackend* arm,
+                                        std::shared_ptr<const collision::RobotGeometry> geometry,
+                                        const collision::AllowedCollisionMatrix& acm,
+                                        const std::string& handle);
 
 /// The record as two CSV files: `t,<joint>...` (the model: encoders) and the same columns for
 /// the world robot's true configuration. Returns false with `error` set on failure.
