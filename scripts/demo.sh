@@ -4,7 +4,8 @@
 # handle (grasp candidates, planning around the table, visual servo on the hand's tag, tool-axis
 # approach, fingers closing until they touch), lift it 10 cm. Outputs go to build/grasp_mug/.
 # The exit status is the task's: 0 success, 1 a step failed or the world robot touched something
-# it should not have (today the default task ends with 1: see README, "The executor").
+# it should not have (see README, "The executor": the default task succeeds, short of its accuracy
+# goals).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/build.sh

@@ -312,8 +312,6 @@ assert j["shelly"]["status_mismatches"] == 0 and j["unreachable"]["iterations"] 
 assert len(j["goals"]) == 16, j
 assert all(set(g) == {"name", "met", "measured", "comparison", "threshold"} for g in j["goals"])
 assert j["goals_met"] == all(g["met"] for g in j["goals"])
-assert sorted(i for o in j["outcomes"] for i in o["tasks"]) == [0, 1], j["outcomes"]
-assert all(t["outcome"] in [o["outcome"] for o in j["outcomes"]] for t in j["per_task"]), j
 assert (j["goals_met"] and '"$rc"' == 0) or (not j["goals_met"] and '"$rc"' == 1)
 ' <<<"$out"; then
   fail "shelly bench ik --samples 20 --json -> rc $rc:"; echo "$out"

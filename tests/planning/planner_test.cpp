@@ -163,17 +163,19 @@ TEST_F(PlannerTest, OneMillimetreMotionChecksAreTheDenseExhaustiveWalkOnTheProbl
 }
 
 TEST_F(PlannerTest, ASmoothingMidpointInCollisionIsDroppedNotReturned) {
-  // cup7_side, seed 2 (found by the benchmark): B-spline smoothing kept a midpoint it found
-  // colliding (rightWrist2_link / the table); validation drops it and checks across it.
+  // cup7_side (found by the benchmark, seed 2 then): a final segment fails its 1 mm re-check
+  // (B-spline smoothing kept a midpoint it found colliding, rightWrist2_link / the table) and is
+  // repaired, never returned. Since CheckMotion's conservative advancement changed the
+  // planner's edge checks, seed 2 needs no repair and seed 4 does (seeds 1-30 searched: 4).
   const ProblemSpec& p = Problem("cup7_side");
   auto scene = MakeScene(p.scene);
   const Eigen::VectorXd start = bench::ResolveStart(*set_, p, *scene->checker);
   Planner planner(*scene->checker);
   PlanOptions o;
-  o.seed = 2;
+  o.seed = 4;
   o.time_limit_s = 5.0;
   const PlanResult r = planner.Plan(start, p.goal, o);
-  ExpectValidPath(*scene->checker, planner, start, p.goal, r, "cup7_side seed 2");
+  ExpectValidPath(*scene->checker, planner, start, p.goal, r, "cup7_side seed 4");
   EXPECT_GE(r.repaired_segments, 1);
 }
 

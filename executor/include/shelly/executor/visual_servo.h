@@ -131,8 +131,12 @@ struct ServoOptions {
   /// the plate's normal, onto which PnP's z axis is turned (the least rotation; if they agree
   /// to 0.2 rad) keeping PnP's turn about it.
   bool use_depth = true;
-  double tolerance_m = 0.001;   ///< > 0: observed position error to stop at
-  double tolerance_rad = 0.01;  ///< > 0: observed rotation error to stop at
+  /// > 0: observed errors to stop at. Tighter than the goal (true error <= 1 mm / 0.01 rad) by
+  /// the tag pose's own error: stopping at an observed 1 mm / 0.01 rad left true errors of
+  /// 1.017 mm and 0.0110 rad (visual_servo_test's sigma_r 0.05 cases); at 0.8 mm / 0.006 rad
+  /// every asserted case ends within the goal in <= 4 corrections.
+  double tolerance_m = 0.0008;
+  double tolerance_rad = 0.006;
   int max_corrections = 8;      ///< >= 1: arm moves allowed (the learned move included)
   double max_compute_s = 2.0;   ///< > 0: the servo's own computing (IK, detection, FK)
   /// Frames averaged per observation (>= 1): the tag pose of each (translation mean, rotation
