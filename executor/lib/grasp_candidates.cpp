@@ -269,26 +269,18 @@ struct GraspCandidateFinder::Impl {
 
   // Every tag's view (ScoreTag); the best into c's view fields (see GraspOptions::more_tags).
   void ScoreView(const Eigen::VectorXd& q_arm, GraspCandidate* c) {
-    GraspCandidate best, v;
+    // ScoreTag writes every view field on every call, so each tag's view is a copy of c with
+    // those fields (and `tag`) set; the best replaces c whole.
+    GraspCandidate best = *c;
     for (size_t k = 0; k < tag_links.size(); ++k) {
+      GraspCandidate v = *c;
       ScoreTag(q_arm, tag_links[k], plate_labels[k], &v);
       v.tag = static_cast<int>(k);
       const bool better = k == 0 || (Visible(v) && !Visible(best)) ||
                           (Visible(v) == Visible(best) && v.score > best.score);
       if (better) best = v;
     }
-    c->head_yaw_rad = best.head_yaw_rad;
-    c->head_pitch_rad = best.head_pitch_rad;
-    c->head_centred = best.head_centred;
-    c->X_BC = best.X_BC;
-    c->X_BTag = best.X_BTag;
-    c->tag_distance_m = best.tag_distance_m;
-    c->view_angle_rad = best.view_angle_rad;
-    c->tag_in_image = best.tag_in_image;
-    c->visible_fraction = best.visible_fraction;
-    c->tag_center_px = best.tag_center_px;
-    c->score = best.score;
-    c->tag = best.tag;
+    *c = best;
   }
 
   // Head angles that centre tag `tag_link`; the camera pose; the tag's view (the plate's
