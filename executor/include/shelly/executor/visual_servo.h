@@ -134,7 +134,8 @@ struct ServoOptions {
   /// > 0: observed errors to stop at. Tighter than the goal (true error <= 1 mm / 0.01 rad) by
   /// the tag pose's own error: stopping at an observed 1 mm / 0.01 rad left true errors of
   /// 1.017 mm and 0.0110 rad (visual_servo_test's sigma_r 0.05 cases); at 0.8 mm / 0.006 rad
-  /// every asserted case ends within the goal in <= 4 corrections.
+  /// every asserted case ends within the goal
+  /// in <= 5 corrections (visual_servo_test; 4 at most when measured).
   double tolerance_m = 0.0008;
   double tolerance_rad = 0.006;
   int max_corrections = 8;      ///< >= 1: arm moves allowed (the learned move included)
