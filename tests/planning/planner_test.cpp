@@ -162,21 +162,34 @@ TEST_F(PlannerTest, OneMillimetreMotionChecksAreTheDenseExhaustiveWalkOnTheProbl
   RecordProperty("proven_free", std::to_string(proven));
 }
 
+constexpr std::uint64_t kRepairSeeds = 12;
+
 TEST_F(PlannerTest, ASmoothingMidpointInCollisionIsDroppedNotReturned) {
-  // cup7_side (found by the benchmark, seed 2 then): a final segment fails its 1 mm re-check
-  // (B-spline smoothing kept a midpoint it found colliding, rightWrist2_link / the table) and is
-  // repaired, never returned. Since CheckMotion's conservative advancement changed the
-  // planner's edge checks, seed 2 needs no repair and seed 4 does (seeds 1-30 searched: 4).
+  // cup7_side (found by the benchmark): some final segments fail their 1 mm re-check (B-spline
+  // smoothing kept a midpoint it found colliding, rightWrist2_link / the table, or the planner's
+  // 1 cm checks straddled a graze) and are repaired, never returned. Which seeds need a repair
+  // depends on the path, and the path on the simplifier's clock budget (0.1 s by default: CI's
+  // loaded machine cut it where this one did not, and seed 4 then needed none). So the budget is
+  // lifted here (the 10 rounds end it, not the clock) and a range of seeds is run.
   const ProblemSpec& p = Problem("cup7_side");
   auto scene = MakeScene(p.scene);
   const Eigen::VectorXd start = bench::ResolveStart(*set_, p, *scene->checker);
   Planner planner(*scene->checker);
-  PlanOptions o;
-  o.seed = 4;
-  o.time_limit_s = 5.0;
-  const PlanResult r = planner.Plan(start, p.goal, o);
-  ExpectValidPath(*scene->checker, planner, start, p.goal, r, "cup7_side seed 4");
-  EXPECT_GE(r.repaired_segments, 1);
+  int repaired = 0;
+  std::string which;
+  for (std::uint64_t seed = 1; seed <= kRepairSeeds; ++seed) {
+    PlanOptions o;
+    o.seed = seed;
+    o.time_limit_s = 5.0;
+    o.simplify_time_s = 60.0;
+    const PlanResult r = planner.Plan(start, p.goal, o);
+    ExpectValidPath(*scene->checker, planner, start, p.goal, r, "cup7_side seed " + std::to_string(seed));
+    repaired += r.repaired_segments;
+    if (r.repaired_segments > 0) which += " " + std::to_string(seed);
+  }
+  std::printf("cup7_side, seeds 1-%d: %d segments repaired (seeds%s)\n", static_cast<int>(kRepairSeeds),
+              repaired, which.c_str());
+  EXPECT_GE(repaired, 1);
 }
 
 TEST_F(PlannerTest, EveryPlannerByNameSolvesAndItsPathIsFree) {
