@@ -13,7 +13,8 @@ target_sources(shelly_executor PRIVATE lib/task_file.cpp)
 
 # `shelly bench grasp`: randomized grasp tasks, their aggregation, goals and JSON.
 add_library(shelly_executor_bench bench/grasp_bench.cpp bench/grasp_bench_report.cpp
-                                  bench/grasp_bench_audit.cpp bench/grasp_bench_runner.cpp)
+                                  bench/grasp_bench_audit.cpp bench/grasp_bench_runner.cpp
+                                  bench/grasp_bench_refusal.cpp)
 target_include_directories(shelly_executor_bench PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/bench)
 target_link_libraries(shelly_executor_bench PUBLIC shelly_executor shelly_bench_goals
                                             PRIVATE shelly_perception_bench shelly_collision_bench)

@@ -137,6 +137,11 @@ GraspBenchReport Aggregate(const std::vector<GraspTaskSpec>& specs,
   for (const auto& t : results) {
     if (t.graspable) ++r.graspable;
     if (TaskRefused(t)) ++r.refused;
+    if (t.refusal_runner_feasible >= 0) {
+      ++r.refusals_checked;
+      if (t.refusal_runner_feasible > 0) ++r.refused_graspable_runner;
+      if (t.refusal_dense_feasible > 0) ++r.refused_graspable_dense;
+    }
     if (TaskSucceeded(t)) ++r.succeeded;
     r.collisions += t.colliding_states;
     if (t.colliding_states > 0) ++r.tasks_with_collisions;

@@ -41,6 +41,12 @@ void PrintReport(std::ostream& out, const GraspBenchOptions& o, const GraspBench
          "  %d graspable, %d refused before any motion, %d succeeded: success rate "
          "%.2f %%\n",
          r.graspable, r.refused, r.succeeded, 100.0 * r.success_rate);
+  if (r.refusals_checked > 0) {
+    Printf(out,
+           "  refusals searched again on the truth: %d of %d have a grasp by the runner's own "
+           "search, %d by the dense search without the tag rule\n",
+           r.refused_graspable_runner, r.refusals_checked, r.refused_graspable_dense);
+  }
   Printf(out,
          "  colliding executed states %lld (in %d tasks; dense audit, 1 mm, exhaustive "
          "FCL)\n",
@@ -79,6 +85,9 @@ nlohmann::json ReportJson(const GraspBenchOptions& o, const GraspBenchReport& r)
   j["tasks"] = r.tasks;
   j["graspable"] = r.graspable;
   j["refused"] = r.refused;
+  j["refusals_checked"] = r.refusals_checked;
+  j["refused_graspable_runner"] = r.refused_graspable_runner;
+  j["refused_graspable_dense"] = r.refused_graspable_dense;
   j["success_rate"] = Num(r.success_rate);
   j["collisions"] = r.collisions;
   j["mean_servo_error_mm"] = Num(r.mean_servo_error_mm);
@@ -144,7 +153,13 @@ nlohmann::json ReportJson(const GraspBenchOptions& o, const GraspBenchReport& r)
                      {"runner_colliding_states", t.runner_colliding_states >= 0
                                                      ? nlohmann::json(t.runner_colliding_states)
                                                      : nlohmann::json()},
-                     {"audit_s", Num(t.audit_s)}});
+                     {"audit_s", Num(t.audit_s)},
+                     {"refusal_runner_feasible", t.refusal_runner_feasible >= 0
+                                                     ? nlohmann::json(t.refusal_runner_feasible)
+                                                     : nlohmann::json()},
+                     {"refusal_dense_feasible", t.refusal_dense_feasible >= 0
+                                                    ? nlohmann::json(t.refusal_dense_feasible)
+                                                    : nlohmann::json()}});
   }
   j["per_task"] = tasks;
   shelly::bench::AddGoalsJson(EvaluateGoals(r), &j);

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 
+#include "grasp_bench_refusal.h"
 #include "shelly/executor/simulated_shelly.h"
 
 namespace shelly::executor::bench {
@@ -121,6 +122,11 @@ GraspTaskRunner MakeTaskRunner(const GraspBenchOptions& options, RunOptions run_
     g.first_collision_s = audit.first_time_s;
     for (const auto& b : audit.bodies) {
       g.collision_bodies += (g.collision_bodies.empty() ? "" : "; ") + b;
+    }
+    if (options.check_refusals && TaskRefused(g)) {
+      const RefusalCheck check = CheckRefusal(spec, options.urdf_path, options.acm_path);
+      g.refusal_runner_feasible = check.runner_feasible;
+      g.refusal_dense_feasible = check.dense_feasible;
     }
     return g;
   };

@@ -127,13 +127,14 @@ int RunBenchPerception(const BenchPerceptionFlags& f) {
 
 struct BenchGraspFlags {
   std::string urdf, world_urdf, tasks = "20", seed = "1", sigma_t = "0.003", sigma_r = "0.01";
-  bool json = false;
+  bool json = false, no_refusal_check = false;
 };
 
 int RunBenchGrasp(const BenchGraspFlags& f, const CLI::App& app) {
   executor::bench::GraspBenchOptions opt;
   opt.tasks = static_cast<int>(ParseInteger(f.tasks, "--tasks", 1, 100000));
   opt.seed = ParseSeed(f.seed, "--seed");
+  opt.check_refusals = !f.no_refusal_check;
   opt.sigma_t_m = ParseInRange(f.sigma_t, "--sigma-t", 0.0, 0.2, "m");
   opt.sigma_r_rad = ParseInRange(f.sigma_r, "--sigma-r", 0.0, 0.5, "rad");
   if (!f.world_urdf.empty()) {
@@ -293,6 +294,11 @@ void AddBenchCommands(CLI::App* app, Commands* commands) {
     c->add_option("--world-urdf", f->world_urdf,
                   "the world robot of every task (instead of a perturbation)")
         ->type_name("FILE");
+    c->add_flag("--no-refusal-check", f->no_refusal_check,
+                "do not search refused tasks' handles again on the truth (by default each is:\n"
+                "the runner's 78 candidates on the true mug and table, and a dense search of\n"
+                "518 without the tag rule; reported beside the success rate, which they do\n"
+                "not change)");
     AddUrdfFlag(c, &f->urdf);
     c->add_flag("--json", f->json, "one JSON object instead of text (with the goals)");
     commands->push_back({c, [f, c] { return RunBenchGrasp(*f, *c); }});

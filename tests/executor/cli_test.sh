@@ -408,6 +408,8 @@ for t in j["per_task"]:
 assert sorted(i for o in j["outcomes"] for i in o["tasks"]) == [0, 1], j["outcomes"]
 assert all(t["outcome"] in [o["outcome"] for o in j["outcomes"]] for t in j["per_task"]), j
 assert (j["goals_met"] and '"$rc"' == 0) or (not j["goals_met"] and '"$rc"' == 1)
+assert j["refusals_checked"] == j["refused"], j  # every refusal searched again on the truth
+assert all((t["refusal_dense_feasible"] is not None) == t["refused"] for t in j["per_task"]), j
 ' <<<"$out"; then
   fail "shelly bench grasp --tasks 2 --json -> rc $rc:"; echo "$out"
 else

@@ -9,6 +9,7 @@
 #include <set>
 
 #include "grasp_bench_audit.h"
+#include "grasp_bench_refusal.h"
 #include "grasp_bench_runner.h"
 #include "shelly/executor/simulated_shelly.h"
 #include "shelly_paths.h"
@@ -198,6 +199,46 @@ TEST(GraspBenchAggregate, KnownFigures) {
   EXPECT_NEAR(r.mean_compute_s, (3 * 0.5 + 2 * 0.1) / 5, 1e-12);
   EXPECT_NEAR(r.mean_sim_s, 3 * 2.0 / 5, 1e-12);
   EXPECT_THROW(Aggregate(specs, {}), std::invalid_argument);
+}
+
+TEST(GraspBenchAggregate, RefusalsSearchedOnTheTruthAreCountedBesideTheSuccessRate) {
+  const auto specs = MakeGraspTasks(Options(4));
+  std::vector<GraspTaskResult> results = {Refused(false), Refused(false), Refused(false),
+                                          Grasped(0.4, 0.004, 2.0, 2)};
+  results[0].refusal_runner_feasible = 0;  // both searches agree: nothing reaches the handle
+  results[0].refusal_dense_feasible = 0;
+  results[1].refusal_runner_feasible = 0;  // only the dense search finds one
+  results[1].refusal_dense_feasible = 12;
+  results[2].refusal_runner_feasible = 3;  // perception's doing
+  results[2].refusal_dense_feasible = 40;
+  const GraspBenchReport r = Aggregate(specs, results);
+  EXPECT_EQ(r.refusals_checked, 3);
+  EXPECT_EQ(r.refused_graspable_runner, 1);
+  EXPECT_EQ(r.refused_graspable_dense, 2);
+  EXPECT_EQ(r.refused, 3);  // the success rule is not changed by them
+  EXPECT_DOUBLE_EQ(r.success_rate, 1.0);
+}
+
+TEST(GraspBenchRefusal, KnownAnswersOfSeedOne) {
+  // Seed 1 of the bench (the README's run): task 0's mug is at (0.56, -0.43) with its handle
+  // pointing -101 deg (away to the right): neither search finds a grasp; task 15's (0.54,
+  // -0.20, handle 159 deg, pointing back-left) has grasps only without the tag rule; task 25's
+  // the runner grasps (its candidates on the truth too).
+  const auto specs = MakeGraspTasks(Options(26));
+  const std::string urdf = SHELLY_URDF;
+  const std::string acm = test::ShippedAcmPath();
+  const RefusalCheck far = CheckRefusal(specs[0], urdf, acm);
+  EXPECT_EQ(far.runner_tried, 78);
+  EXPECT_EQ(far.runner_feasible, 0);
+  EXPECT_EQ(far.dense_feasible, 0);
+  EXPECT_EQ(far.dense_tried, 37 * 7 * 2);  // offsets -90..90 every 5 deg, 7 tilts, both senses
+  EXPECT_FALSE(far.runner_reason.empty());
+  const RefusalCheck back = CheckRefusal(specs[15], urdf, acm);
+  EXPECT_EQ(back.runner_feasible, 0) << back.runner_reason;
+  EXPECT_GT(back.dense_feasible, 0) << back.dense_reason;
+  const RefusalCheck grasped = CheckRefusal(specs[25], urdf, acm);
+  EXPECT_GT(grasped.runner_feasible, 0) << grasped.runner_reason;
+  EXPECT_GT(grasped.dense_feasible, 0) << grasped.dense_reason;
 }
 
 TEST(GraspBenchOutcome, EachWayATaskEndsHasItsWords) {

@@ -1,0 +1,34 @@
+// A cross-check of the bench's refusals. A refused task counts as a success only if no
+// collision-free grasp can reach its handle, but the controller decides that from what it
+// perceived (the look's mug, the map) with its own 78 candidates and the tag rule. Here a
+// refused task's handle is searched again on the TRUTH, with the controller's MODEL robot (the
+// controller's search space; the world robot is off by its miscalibration):
+// - "runner's search": GraspCandidateFinder with the runner's options (78 candidates, the tag
+//   rule) on the true mug (its body and handle boxes placed by the task, AddMugToWorld) and the
+//   true table (collision::bench::TableBoxes), at the model's home;
+// - "dense search": the same with approach offsets every 5 deg (not 15), tilts 0-45 deg every
+//   7.5 deg (not 0/15/30): 518 candidates (not 78), 8 IK seeds (not 4) and no tag rule: any
+//   collision-free grasp with a collision-free pre-grasp and tool-axis approach.
+// A refusal the runner's search overturns was perception's doing; one only the dense search
+// overturns is the candidate set's (or the tag rule's). Neither changes the bench's success rule:
+// they are reported beside it.
+#pragma once
+
+#include <string>
+
+#include "grasp_bench.h"
+
+namespace shelly::executor::bench {
+
+struct RefusalCheck {
+  int runner_tried = 0, runner_feasible = 0;  ///< the runner's search on the truth
+  int dense_tried = 0, dense_feasible = 0;    ///< the dense search on the truth
+  std::string runner_reason, dense_reason;    ///< the finder's reason when none survived
+};
+
+/// Both searches for `spec` (see the top). `urdf_path` / `acm_path`: the controller's model.
+/// @throws ik::ModelError, collision::CollisionError for files that cannot be read.
+RefusalCheck CheckRefusal(const GraspTaskSpec& spec, const std::string& urdf_path,
+                          const std::string& acm_path);
+
+}  // namespace shelly::executor::bench
