@@ -133,6 +133,7 @@ GraspBenchReport Aggregate(const std::vector<GraspTaskSpec>& specs,
   r.results = results;
   r.tasks = static_cast<int>(results.size());
   double servo_mm = 0, servo_rad = 0, grasp_mm = 0, corrections = 0, compute = 0, sim = 0;
+  double corrections_pregrasp = 0, servo_moves = 0;
   double servo_max = -1;
   for (const auto& t : results) {
     if (t.graspable) ++r.graspable;
@@ -146,6 +147,8 @@ GraspBenchReport Aggregate(const std::vector<GraspTaskSpec>& specs,
       servo_max = std::max(servo_max, 1e3 * t.servo_error_m);
       servo_rad += t.servo_error_rad;  // NaN here makes the mean NaN: never silently dropped
       corrections += t.corrections;
+      corrections_pregrasp += t.corrections_pregrasp;
+      servo_moves += t.servo_moves;
     }
     if (std::isfinite(t.grasp_error_m)) {
       ++r.grasped;
@@ -168,6 +171,8 @@ GraspBenchReport Aggregate(const std::vector<GraspTaskSpec>& specs,
   r.max_servo_error_mm = r.servoed > 0 ? servo_max : r.max_servo_error_mm;
   r.mean_servo_error_rad = Mean(servo_rad, r.servoed);
   r.mean_corrections = Mean(corrections, r.servoed);
+  r.mean_corrections_pregrasp = Mean(corrections_pregrasp, r.servoed);
+  r.mean_servo_moves = Mean(servo_moves, r.servoed);
   r.mean_grasp_error_mm = Mean(grasp_mm, r.grasped);
   r.mean_compute_s = Mean(compute, r.tasks);
   r.mean_sim_s = Mean(sim, r.tasks);

@@ -99,7 +99,9 @@ struct GraspTaskResult {
   double servo_error_m = std::numeric_limits<double>::quiet_NaN();  ///< true grasp frame vs aim
   double servo_error_rad = std::numeric_limits<double>::quiet_NaN();
   double grasp_error_m = std::numeric_limits<double>::quiet_NaN();  ///< vs the true handle
-  int corrections = 0;                                              ///< servo corrections sent
+  int corrections = 0;  ///< the servo at the grasp's corrections (StepReport::corrections)
+  int corrections_pregrasp = 0;  ///< the servo at the pre-grasp's (StepReport)
+  int servo_moves = 0;           ///< every servo arm move (StepReport::servo_moves)
   double compute_s = 0;  ///< the controller's computing (planning, IK, perception)
   double sim_s = 0;      ///< the simulator's own time (rendering, simulated motion steps)
   long long audited_states = 0, colliding_states = 0;  ///< the dense audit
@@ -142,6 +144,8 @@ struct GraspBenchReport {
   int grasped = 0;  ///< tasks with a grasp error measured (mean_grasp_error_mm is over them)
   double mean_grasp_error_mm = std::numeric_limits<double>::quiet_NaN();
   double mean_corrections = std::numeric_limits<double>::quiet_NaN();  ///< over servoed tasks
+  double mean_corrections_pregrasp = std::numeric_limits<double>::quiet_NaN();  ///< the same
+  double mean_servo_moves = std::numeric_limits<double>::quiet_NaN();           ///< the same
   double mean_compute_s = std::numeric_limits<double>::quiet_NaN();    ///< over all tasks
   double mean_sim_s = std::numeric_limits<double>::quiet_NaN();        ///< over all tasks
   double wall_s = 0;                                                   ///< the whole run

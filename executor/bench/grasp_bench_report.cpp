@@ -47,9 +47,9 @@ void PrintReport(std::ostream& out, const GraspBenchOptions& o, const GraspBench
          r.collisions, r.tasks_with_collisions);
   Printf(out,
          "  servo error (true grasp frame vs aim, %d tasks) mean %.3f mm / %.4f rad, max "
-         "%.3f mm; corrections mean %.2f\n",
+         "%.3f mm; corrections mean %.2f at the grasp (%.2f at the pre-grasp; servo moves %.2f)\n",
          r.servoed, r.mean_servo_error_mm, r.mean_servo_error_rad, r.max_servo_error_mm,
-         r.mean_corrections);
+         r.mean_corrections, r.mean_corrections_pregrasp, r.mean_servo_moves);
   Printf(out, "  grasp error (true grasp frame vs true handle, %d tasks) mean %.3f mm\n", r.grasped,
          r.mean_grasp_error_mm);
   Printf(out,
@@ -86,6 +86,8 @@ nlohmann::json ReportJson(const GraspBenchOptions& o, const GraspBenchReport& r)
   j["mean_servo_error_rad"] = Num(r.mean_servo_error_rad);
   j["mean_grasp_error_mm"] = Num(r.mean_grasp_error_mm);
   j["mean_corrections"] = Num(r.mean_corrections);
+  j["mean_corrections_pregrasp"] = Num(r.mean_corrections_pregrasp);
+  j["mean_servo_moves"] = Num(r.mean_servo_moves);
   j["mean_compute_s"] = Num(r.mean_compute_s);
   j["mean_sim_s"] = Num(r.mean_sim_s);
   j["succeeded"] = r.succeeded;
@@ -134,6 +136,8 @@ nlohmann::json ReportJson(const GraspBenchOptions& o, const GraspBenchReport& r)
                      {"servo_error_rad", Num(t.servo_error_rad)},
                      {"grasp_error_mm", Num(1e3 * t.grasp_error_m)},
                      {"corrections", t.corrections},
+                     {"corrections_pregrasp", t.corrections_pregrasp},
+                     {"servo_moves", t.servo_moves},
                      {"compute_s", Num(t.compute_s)},
                      {"sim_s", Num(t.sim_s)},
                      {"audited_states", t.audited_states},

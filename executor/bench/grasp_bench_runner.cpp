@@ -71,6 +71,8 @@ GraspTaskResult FromTaskResult(const TaskResult& r) {
   if (grasp != nullptr) {
     g.graspable = grasp->candidates_feasible > 0;
     g.corrections = grasp->corrections;
+    g.corrections_pregrasp = grasp->corrections_pregrasp;
+    g.servo_moves = grasp->servo_moves;
     g.servo_error_m = OrNaN(grasp->servo_error_m);
     g.servo_error_rad = OrNaN(grasp->servo_error_rad);
     g.grasp_error_m = OrNaN(grasp->grasp_error_m);

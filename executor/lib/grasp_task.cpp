@@ -572,7 +572,9 @@ class Runner {
         tags_(TagOpts()),
         self_filter_(model_) {
     arm_.SetAuditGeometry(world_geometry_);
-    arm_.SetBacklashModel(spec_.backlash_rad);
+    // The controller's belief of the dead-bands (`assumed backlash`, else the nominal widths),
+    // never the world's `backlash` line (the rule of two robots).
+    arm_.SetBacklashModel(spec_.assumed_backlash_rad.value_or(DefaultBacklash()));
     for (const auto& j : chain_.joint_names()) arm_motor_.push_back(arm_.motor_index(j));
     for (const char* f : {"rightFinger1", "rightFinger2"}) finger_motor_.push_back(arm_.motor_index(f));
     for (const auto& j : chain_.joint_names()) model_q_.push_back(RecordingArm::JointQIndex(model_, j));
@@ -1009,16 +1011,28 @@ class Runner {
         os << "the mug found is " << 1e3 * moved << " mm from the look's";
         why = os.str();
       } else {
-        auto frame_of = [](const PerceivedMug& m) {
-          return Eigen::Isometry3d(Eigen::Translation3d(m.BarAxisPoint_B()) *
+        auto frame_of = [](const PerceivedMug& m, double z) {
+          Eigen::Vector3d p = m.BarAxisPoint_B();
+          p.z() = z;
+          return Eigen::Isometry3d(Eigen::Translation3d(p) *
                                    Eigen::AngleAxisd(m.handle_direction_rad, Eigen::Vector3d::UnitZ()));
         };
+        // The grasp height from the mug's known handle model on the view's table, not from the
+        // handle points' seen extent (from above the top bar is seen and the bottom bar's
+        // underside is not, which lifted that midpoint by 4.4 mm in the default task): the
+        // handle spans from handle_bottom_above_base_m over the base to handle_top_below_rim_m
+        // under the rim of the mug's measured height.
+        const double z_model = tt.table_height_m +
+                               0.5 * (m2.height_m + m2.handle_bottom_above_base_m -
+                                      m2.handle_top_below_rim_m);
         ServoView v;
         v.head_q = HeadEncoders();
-        v.C = frame_of(m2) * frame_of(mug_).inverse();
+        v.C = frame_of(m2, z_model) * frame_of(mug_, mug_.BarAxisPoint_B().z()).inverse();
         servo_view_ = v;
         os << "handle re-measured: bar moved " << 1e3 * (v.C * mug_.BarAxisPoint_B() - mug_.BarAxisPoint_B()).norm()
-           << " mm, turned " << AngleOf(v.C.linear()) << " rad";
+           << " mm, turned " << AngleOf(v.C.linear()) << " rad; grasp height " << z_model
+           << " m from the table and the handle model (the handle points' extent: "
+           << m2.BarAxisPoint_B().z() << " m)";
       }
     }
     arm_.AddEvent("servo_view", why.empty() ? os.str() : "not used: " + why);
@@ -1060,15 +1074,40 @@ class Runner {
   // (ServoMotionValid). Fails only when the tag is lost, a corrected target has no IK
   // solution, a correction's move would collide, or the observed error is still above
   // `safe_m` / `safe_rad` (what the next move can tolerate) when the corrections run out.
+  //
+  // The gears' side (ServoTarget::approach_dir): with then_approach_m > 0 (the servo at the
+  // pre-grasp, the tool-axis approach of that length along +z follows) every joint arrives from
+  // the side the approach then turns it (the model's tool-axis line from IK(target)), so the
+  // approach keeps the dead-bands where the servo's last observation found them and the learned
+  // correction still holds at the grasp. The next servo (then_approach_m = 0: at the grasp)
+  // keeps those sides, and needs no settle move when the last servo ended settled and every
+  // joint has since moved only toward its side (net, from the encoders).
   bool Servo(const Eigen::Isometry3d& target, StepReport* step, const std::string& what,
-             int* corrections_left, double safe_m, double safe_rad) {
+             int* corrections_left, double safe_m, double safe_rad, double then_approach_m = 0) {
     const bool lifting = !held_.empty();
     ServoOptions so;
     so.camera = assumed_;
     so.max_corrections = std::max(1, *corrections_left);
-    so.tolerance_m = opt_.servo_tolerance_m;
-    so.tolerance_rad = opt_.servo_tolerance_rad;
+    so.backlash_rad = spec_.assumed_backlash_rad.value_or(DefaultBacklash());
     std::optional<Part> part(std::in_place, this, step, "servo");
+    bool arm_settled = false;
+    if (!lifting && then_approach_m > 0) {
+      servo_dir_ = Eigen::VectorXd::Ones(chain_.num_joints());
+      const ik::IkResult at = ik_.Solve(ik::IkTarget::Pose6D(target), ArmEncoders());
+      if (at.converged()) {
+        const planning::CartesianResult line = planning::PlanToolAxisMove(
+            chain_, at.q, Eigen::Vector3d::UnitZ(), then_approach_m, 0.005, 0.1, nullptr);
+        if (line.status == planning::CartesianStatus::kOk && line.waypoints.size() >= 2) {
+          const Eigen::VectorXd d = line.waypoints.back() - line.waypoints.front();
+          for (int j = 0; j < d.size(); ++j) servo_dir_[j] = d[j] < 0 ? -1.0 : 1.0;
+        }
+      }
+    } else if (!lifting && servo_dir_.size() == chain_.num_joints() && servo_settled_) {
+      const Eigen::VectorXd moved = ArmEncoders() - servo_end_q_;
+      arm_settled = true;
+      for (int j = 0; j < moved.size(); ++j)
+        arm_settled = arm_settled && servo_dir_[j] * moved[j] >= -1e-9;
+    }
     planning_checker_.SetStationaryConfiguration(ModelQ());
     so.motion_valid = [this](const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
       return ServoMotionValid(a, b);
@@ -1085,7 +1124,11 @@ class Runner {
       t.X_WG = servo_view_->C * target;
       t.head_q = servo_view_->head_q;
     }
+    if (!lifting) t.approach_dir = servo_dir_;
+    t.arm_settled = arm_settled;
     const ServoResult r = servo.Run(&io_, t, &servo_state_);
+    servo_settled_ = r.settled;
+    servo_end_q_ = ArmEncoders();
     sim_in_step_ += r.capture_s;  // the simulator's rendering
     part.reset();
     double ik_s = r.learned_move_ik_s, detect_s = 0;
@@ -1097,8 +1140,23 @@ class Runner {
     if (r.overshoots_dropped > 0)
       arm_.AddEvent("servo_overshoot", what + ": " + std::to_string(r.overshoots_dropped) +
                                            " joint overshoot(s) dropped: the motion check rejected them");
-    *corrections_left -= r.moves;
-    step->corrections += r.moves;
+    *corrections_left -= r.correction_moves;
+    // The count is per target (the servo at the grasp's, below); both are reported.
+    (then_approach_m > 0 ? step->corrections_pregrasp : step->corrections) += r.correction_moves;
+    step->servo_moves += r.moves;
+    {
+      std::ostringstream os;
+      os << what << ": " << r.correction_moves << " correction(s), " << r.moves << " move(s)"
+         << (r.settle_move ? " (a settle move first)" : "")
+         << (r.learned_move ? " (the learned move first)" : "")
+         << (arm_settled ? "; the gears known settled" : "") << "; ended "
+         << (r.settled ? "settled" : "not settled");
+      for (const auto& c : r.corrections)
+        if (c.ik_partial)
+          os << "; a move to an IK answer " << 1e3 * c.ik_error_m << " mm / " << c.ik_error_rad
+             << " rad from its aim";
+      arm_.AddEvent("servo_moves", os.str());
+    }
     for (const auto& c : r.corrections) {
       std::ostringstream os;
       os << what << ": observed " << 1e3 * c.observed_error_m << " mm / " << c.observed_error_rad
@@ -1145,7 +1203,8 @@ class Runner {
     // The pre-grasp servo may end within 5 mm / 0.05 rad (the approach then starts there with
     // the fingers' 7 mm of clearance each side of the bar); the grasp's own servo follows.
     int corrections_left = opt_.max_corrections;
-    if (!Servo(g.X_BGpre, step, "servo at the pre-grasp", &corrections_left, 0.005, 0.05))
+    if (!Servo(g.X_BGpre, step, "servo at the pre-grasp", &corrections_left, 0.005, 0.05,
+               go.pregrasp_distance_m))
       return false;
     // 3. approach along +z with the learned correction.
     Part part(this, step, "approach_plan");
@@ -1234,7 +1293,10 @@ class Runner {
       std::ostringstream os;
       os << "servo error " << 1e3 * es.m << " mm / " << es.rad << " rad (true aim, head "
          << servo_aim_head_q_.transpose() << "); vs the model-frame aim " << 1e3 * em.m
-         << " mm / " << em.rad << " rad; grasp error " << 1e3 * step->grasp_error_m << " mm";
+         << " mm / " << em.rad << " rad; grasp error " << 1e3 * step->grasp_error_m
+         << " mm; the aim's true place vs the true handle "
+         << 1e3 * (X_aim_true.translation() - X_bar.translation()).norm() << " mm (in W: "
+         << 1e3 * (X_aim_true.translation() - X_bar.translation()).transpose() << " mm)";
       arm_.AddEvent("truth", os.str());
     }
     // 5. close the fingers until contact (simulated), then verify from the encoders.
@@ -1563,6 +1625,10 @@ class Runner {
   Eigen::Isometry3d servo_aim_ = Eigen::Isometry3d::Identity();  ///< the last servo's aim
   Eigen::Vector2d servo_aim_head_q_ = Eigen::Vector2d::Zero();   ///< ... and its h0
   std::optional<collision::CollisionChecker::Context> servo_ctx_;
+  // The gears' sides the servos aim for (Servo), whether the last servo left them there, and
+  // the encoders at its end.
+  Eigen::VectorXd servo_dir_, servo_end_q_;
+  bool servo_settled_ = false;
 };
 
 }  // namespace

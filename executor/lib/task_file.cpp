@@ -320,25 +320,33 @@ TaskSpec ParseTaskText(const std::string& text, const std::string& file) {
       } else {
         lp.Fail("SOURCE", "'" + how + "' is neither 'urdf' nor 'perturb'");
       }
-    } else if (kw == "backlash") {
+    } else if (kw == "backlash" || kw == "assumed") {
+      // `backlash ...` (the world's gears) and `assumed backlash ...` (the controller's belief)
+      // share one syntax after their keyword(s).
       declaration();
-      mark("backlash");
-      const std::string& first = lp.Need(1, "default|none|JOINT");
+      const bool assumed = kw == "assumed";
+      if (assumed) lp.Literal(1, "backlash", "assumed backlash default|none|JOINT RAD ...");
+      const std::string key = assumed ? "assumed backlash" : "backlash";
+      mark(key);
+      const size_t f0 = assumed ? 2 : 1;  // the first field after the keyword(s)
+      if (assumed) spec.assumed_backlash_rad = DefaultBacklash();
+      std::map<std::string, double>& band = assumed ? *spec.assumed_backlash_rad : spec.backlash_rad;
+      const std::string& first = lp.Need(f0, "default|none|JOINT");
       if (first == "default") {
-        lp.ExpectCount(2, "backlash default");
+        lp.ExpectCount(f0 + 1, key + " default");
       } else if (first == "none") {
-        lp.ExpectCount(2, "backlash none");
-        spec.backlash_rad.clear();
+        lp.ExpectCount(f0 + 1, key + " none");
+        band.clear();
       } else {
         const auto motors = DefaultMotorJoints();
         std::set<std::string> seen;
-        for (size_t i = 1; i < lp.size(); i += 2) {
+        for (size_t i = f0; i < lp.size(); i += 2) {
           const std::string& joint = lp.at(i);
           bool known = false;
           for (const auto& m : motors) known = known || m == joint;
           if (!known) lp.Fail("JOINT '" + joint + "'", "not a motor of the simulated arm");
           if (!seen.insert(joint).second) lp.Fail("JOINT '" + joint + "'", "given twice");
-          spec.backlash_rad[joint] = lp.Number(i + 1, "RAD of " + joint, 0, 0.5, "rad");
+          band[joint] = lp.Number(i + 1, "RAD of " + joint, 0, 0.5, "rad");
         }
       }
     } else if (kw == "camera") {
@@ -445,7 +453,7 @@ TaskSpec ParseTaskText(const std::string& text, const std::string& file) {
       spec.commands.push_back(c);
     } else {
       lp.Fail("keyword '" + kw + "'",
-              "unknown (declarations: model world backlash camera seed table mug box shelf; "
+              "unknown (declarations: model world backlash assumed camera seed table mug box shelf; "
               "commands: look grasp lift place move home)");
     }
   }

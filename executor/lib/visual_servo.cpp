@@ -236,8 +236,15 @@ VisualServo::VisualServo(const ik::RobotModel& model, ServoOptions o) {
               o.captures_per_observation);
   CheckOption(std::isfinite(o.speed_fraction) && o.speed_fraction > 0 && o.speed_fraction <= 1,
               "speed_fraction", o.speed_fraction);
-  CheckOption(std::isfinite(o.overshoot_rad) && o.overshoot_rad >= 0, "overshoot_rad",
-              o.overshoot_rad);
+  CheckOption(std::isfinite(o.overshoot_band_factor) && o.overshoot_band_factor >= 0,
+              "overshoot_band_factor", o.overshoot_band_factor);
+  CheckOption(std::isfinite(o.overshoot_min_rad) && o.overshoot_min_rad >= 0, "overshoot_min_rad",
+              o.overshoot_min_rad);
+  for (const auto& [joint, band] : o.backlash_rad)
+    CheckOption(std::isfinite(band) && band >= 0, "backlash_rad[" + joint + "]", band);
+  CheckOption(std::isfinite(o.ik_accept_m) && o.ik_accept_m >= 0, "ik_accept_m", o.ik_accept_m);
+  CheckOption(std::isfinite(o.ik_accept_rad) && o.ik_accept_rad >= 0, "ik_accept_rad",
+              o.ik_accept_rad);
   CheckOption(std::isfinite(o.settle_dt_s) && o.settle_dt_s > 0, "settle_dt_s", o.settle_dt_s);
   CheckOption(std::isfinite(o.max_move_s) && o.max_move_s > 0, "max_move_s", o.max_move_s);
   CheckOption(o.ik_max_iterations >= 1, "ik_max_iterations", o.ik_max_iterations);
@@ -294,6 +301,18 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
       (target.head_q && !target.head_q->allFinite())) {
     throw BackendError("VisualServo::Run: the target is not finite");
   }
+  const int n_chain = m.arm_chain.num_joints();
+  if (target.approach_dir.size() != 0) {
+    bool ok = target.approach_dir.size() == n_chain;
+    for (int j = 0; ok && j < n_chain; ++j)
+      ok = target.approach_dir[j] == 1.0 || target.approach_dir[j] == -1.0;
+    if (!ok)
+      throw BackendError("VisualServo::Run: approach_dir must have " + std::to_string(n_chain) +
+                         " entries, each +1 or -1");
+  }
+  const Eigen::VectorXd dir = target.approach_dir.size() != 0
+                                  ? target.approach_dir
+                                  : Eigen::VectorXd(Eigen::VectorXd::Ones(n_chain));
   ServoResult res;
   double compute_s = 0.0;
   ArmBackend& arm = robot->arm();
@@ -340,10 +359,18 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
   Eigen::VectorXd speeds(arm.num_motors());
   for (int i = 0; i < arm.num_motors(); ++i)
     speeds[i] = o.speed_fraction * motors[i].max_velocity_rad_s;
+  // Each chain joint's overshoot, from the assumed band.
+  Eigen::VectorXd overshoot(n);
+  for (int j = 0; j < n; ++j) {
+    const auto it = o.backlash_rad.find(m.arm_chain.joint_names()[j]);
+    const double band = it == o.backlash_rad.end() ? 0.0 : it->second;
+    overshoot[j] = std::max(o.overshoot_min_rad, o.overshoot_band_factor * band);
+  }
+  // Per joint: its last move arrived from its side (or the gears are known to be there).
+  std::vector<char> on_side(n, target.arm_settled ? 1 : 0);
 
-  // The arm to chain configuration q, every joint arriving from below (see the header): 0 moved,
-  // 2 a move did not end, 3 motion_valid rejected the direct move (nothing moved).
-  bool first_move = true;
+  // The arm to chain configuration q, every joint arriving from its side (see the header): 0
+  // moved, 2 a move did not end, 3 motion_valid rejected the direct move (nothing moved).
   auto move_arm = [&](const Eigen::VectorXd& q, ServoCorrection* c) -> int {
     const auto t0 = Clock::now();
     const Eigen::VectorXd enc = encoders();
@@ -354,12 +381,12 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
     for (int j = 0; j < n; ++j) {
       const int i = motor_of[j];
       goal[i] = q[j];
-      if (first_move || q[j] < enc[i]) {
-        q_over[j] = std::max(motors[i].min_position_rad, q[j] - o.overshoot_rad);
+      if (!on_side[j] || dir[j] * (q[j] - enc[i]) < 0) {
+        q_over[j] = dir[j] > 0 ? std::max(motors[i].min_position_rad, q[j] - overshoot[j])
+                               : std::min(motors[i].max_position_rad, q[j] + overshoot[j]);
         use[j] = q_over[j] != enc[i];
       }
     }
-    first_move = false;
     // Leg 1 holds every joint that does not overshoot at its encoder.
     auto pre_of = [&]() {
       Eigen::VectorXd p = q_enc;
@@ -410,6 +437,14 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
     }
     arm.SetSyncPositions(goal, speeds);
     ++res.moves;
+    // Where each joint's gears are now: on its side if it overshot, or it moved toward its side
+    // (from its side), or it did not move; a joint moved against its side without an overshoot
+    // is not.
+    for (int j = 0; j < n; ++j) {
+      const bool overshot = use[j] && std::abs(q[j] - q_over[j]) > 1e-9;
+      const double step = q[j] - (overshot ? q_over[j] : q_enc[j]);
+      if (std::abs(step) > 1e-9) on_side[j] = dir[j] * step > 0 && (overshot || on_side[j]);
+    }
     return WaitStill(robot, o.settle_dt_s, o.max_move_s, &res.sim_motion_s) ? 0 : 2;
   };
 
@@ -427,6 +462,7 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
   };
   auto finish = [&](ServoStatus s) {
     res.status = s;
+    res.settled = std::all_of(on_side.begin(), on_side.end(), [](char b) { return b != 0; });
     res.compute_s = compute_s;
     res.q_final = chain_q(encoders());
     return res;
@@ -656,11 +692,24 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
     compute_s += ik_s;
     c->ik_s += ik_s;
     if (!r.converged()) {
-      std::ostringstream msg;
-      msg << "IK " << ik::ToString(r.status) << " for the aim (error "
-          << r.translation_error_m * 1e3 << " mm, " << r.rotation_error_rad << " rad)";
-      res.message = msg.str();
-      return 1;
+      // Just outside the model's reach: still a step toward the aim if the IK's best answer is
+      // within ik_accept_* of it and moves the arm.
+      const bool near = r.status != ik::IkStatus::kInvalidInput &&
+                        r.status != ik::IkStatus::kUnreachable &&
+                        r.translation_error_m <= o.ik_accept_m &&
+                        r.rotation_error_rad <= o.ik_accept_rad;
+      const bool moves = (r.q - chain_q(encoders())).cwiseAbs().maxCoeff() > 1e-6;
+      if (!near || !moves) {
+        std::ostringstream msg;
+        msg << "IK " << ik::ToString(r.status) << " for the aim (error "
+            << r.translation_error_m * 1e3 << " mm, " << r.rotation_error_rad << " rad"
+            << (near ? "; its best answer would not move the arm" : "") << ")";
+        res.message = msg.str();
+        return 1;
+      }
+      c->ik_partial = true;
+      c->ik_error_m = r.translation_error_m;
+      c->ik_error_rad = r.rotation_error_rad;
     }
     const int moved = move_arm(r.q, c);
     if (moved == 2) res.message = "a move did not end within max_move_s";
@@ -668,9 +717,10 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
     return moved;
   };
   // A correction learned on the previous target: move with it before the first observation,
-  // unless it predicts the current pose within learned_move_min_m / _rad.
+  // unless it predicts the current pose within learned_move_min_m / _rad and the gears are
+  // settled (a move is needed anyway when they are not).
   bool learned_needed = state->targets_served > 0;
-  if (learned_needed) {
+  if (learned_needed && target.arm_settled) {
     const auto t0 = Clock::now();
     m.arm_chain.ForwardKinematics(chain_q(encoders()), &m.arm_ws);
     const PoseError pred = ServoErrorOf(state->D * m.arm_ws.X_RT, target.X_WG);
@@ -687,6 +737,15 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
     if (e == 3) return finish(ServoStatus::kMotionInvalid);
     res.learned_move = true;
     res.learned_move_ik_s = c.ik_s;
+  } else if (!target.arm_settled) {
+    // The settle move: to where the arm is, every joint arriving from its side.
+    ServoCorrection c;
+    const int e = move_arm(chain_q(encoders()), &c);
+    if (e == 2) res.message = "a move did not end within max_move_s";
+    if (e == 3) res.message = "motion_valid rejected the settle move";
+    if (e == 2) return finish(ServoStatus::kMoveFailed);
+    if (e == 3) return finish(ServoStatus::kMotionInvalid);
+    res.settle_move = true;
   }
   for (;;) {
     ServoCorrection c;
@@ -712,10 +771,11 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
     pred_D = D;
     compute_s += Since(t0);
     const bool done = c.observed_error_m <= o.tolerance_m && c.observed_error_rad <= o.tolerance_rad;
-    if (done || res.moves >= o.max_corrections || compute_s > o.max_compute_s) {
+    if (done || res.correction_moves >= o.max_corrections || compute_s > o.max_compute_s) {
       res.corrections.push_back(c);
-      if (!done) return finish(res.moves >= o.max_corrections ? ServoStatus::kMaxCorrections
-                                                             : ServoStatus::kTimeout);
+      if (!done)
+        return finish(res.correction_moves >= o.max_corrections ? ServoStatus::kMaxCorrections
+                                                                : ServoStatus::kTimeout);
       state->D = D;
       ++state->targets_served;
       return finish(ServoStatus::kConverged);
@@ -723,7 +783,9 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
     // The next aim: the pose that the same discrepancy maps onto the target.
     Eigen::Isometry3d aim = D.inverse() * target.X_WG;
     aim.linear() = Orthonormalize(aim.linear());
+    const int moves_before = res.moves;
     const int e = solve_and_move(aim, &c);
+    res.correction_moves += res.moves - moves_before;
     res.corrections.push_back(c);
     if (e == 1) return finish(ServoStatus::kIkFailed);
     if (e == 2) return finish(ServoStatus::kMoveFailed);

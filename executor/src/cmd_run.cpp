@@ -57,6 +57,8 @@ nlohmann::json StepJson(const executor::StepReport& s) {
       j["candidates_tried"] = s.candidates;
       j["candidates_feasible"] = s.candidates_feasible;
       j["corrections"] = s.corrections;
+      j["corrections_pregrasp"] = s.corrections_pregrasp;
+      j["servo_moves"] = s.servo_moves;
       j["observed_error_m"] = Err(s.observed_error_m);
       j["observed_error_rad"] = Err(s.observed_error_rad);
       j["sim"] = {{"servo_error_m", Err(s.servo_error_m)},
@@ -141,8 +143,8 @@ int RunTaskFile(const RunFlags& f) {
       std::printf("line %d %-16s %-17s compute %.3f s  sim %.2f s", s.line,
                   executor::ToString(s.type), executor::ToString(s.status), s.compute_s, s.sim_s);
       if (s.type == executor::TaskCommandType::kGrasp && s.servo_error_m >= 0)
-        std::printf("  corrections %d  servo error %.2f mm / %.4f rad  grasp error %.2f mm%s",
-                    s.corrections, 1e3 * s.servo_error_m, s.servo_error_rad,
+        std::printf("  corrections %d (pre-grasp %d, servo moves %d)  servo error %.2f mm / %.4f rad  grasp error %.2f mm%s",
+                    s.corrections, s.corrections_pregrasp, s.servo_moves, 1e3 * s.servo_error_m, s.servo_error_rad,
                     1e3 * s.grasp_error_m, s.fingers_on_handle ? "  fingers on the handle" : "");
       if (s.type == executor::TaskCommandType::kLift && s.status == executor::StepStatus::kOk)
         std::printf("  mug lifted %.1f mm", 1e3 * s.mug_lift_m);

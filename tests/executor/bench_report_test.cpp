@@ -273,6 +273,8 @@ shelly::executor::bench::GraspBenchReport GoodGrasp() {
     t.servo_error_rad = 0.002 * (i + 1);
     t.grasp_error_m = 0.002;
     t.corrections = 2;
+    t.corrections_pregrasp = 1 + i;  // 1, 2, 3
+    t.servo_moves = 5;
     t.compute_s = 0.6;
     t.sim_s = 3.0;
     t.audited_states = 5000;
@@ -327,7 +329,7 @@ TEST(GraspBenchReport, JsonHasTheIssuesFieldsAndNullForNothingMeasured) {
   for (const char* field :
        {"tasks", "graspable", "refused", "success_rate", "collisions", "mean_servo_error_mm",
         "max_servo_error_mm", "mean_servo_error_rad", "mean_grasp_error_mm", "mean_corrections",
-        "mean_compute_s", "mean_sim_s", "per_task", "goals", "goals_met"}) {
+        "mean_corrections_pregrasp", "mean_servo_moves", "mean_compute_s", "mean_sim_s", "per_task", "goals", "goals_met"}) {
     EXPECT_TRUE(j.contains(field)) << field;
   }
   EXPECT_EQ(j["tasks"], 4);
@@ -396,7 +398,7 @@ TEST(BenchReportText, GraspIsLineForLine) {
   mug centre x 0.25-0.65 m, y -0.45-0.05 m on a 0.70 m table, handle over 360 deg, backlash x 0.50-1.50 of the default
   3 graspable, 1 refused before any motion, 2 succeeded: success rate 50.00 %
   colliding executed states 3 (in 1 tasks; dense audit, 1 mm, exhaustive FCL)
-  servo error (true grasp frame vs aim, 2 tasks) mean 0.600 mm / 0.0030 rad, max 0.800 mm; corrections mean 2.00
+  servo error (true grasp frame vs aim, 2 tasks) mean 0.600 mm / 0.0030 rad, max 0.800 mm; corrections mean 2.00 at the grasp (1.50 at the pre-grasp; servo moves 5.00)
   grasp error (true grasp frame vs true handle, 2 tasks) mean 2.000 mm
   compute 0.500 s / task (planning, IK, perception), simulator 2.250 s / task, wall 12.5 s
   outcomes (tasks):
@@ -421,7 +423,7 @@ goals MISSED: success_rate, collisions
   mug centre x 0.25-0.65 m, y -0.45-0.05 m on a 0.70 m table, handle over 360 deg, backlash x 0.50-1.50 of the default
   3 graspable, 1 refused before any motion, 4 succeeded: success rate 100.00 %
   colliding executed states 0 (in 0 tasks; dense audit, 1 mm, exhaustive FCL)
-  servo error (true grasp frame vs aim, 3 tasks) mean 0.800 mm / 0.0040 rad, max 1.200 mm; corrections mean 2.00
+  servo error (true grasp frame vs aim, 3 tasks) mean 0.800 mm / 0.0040 rad, max 1.200 mm; corrections mean 2.00 at the grasp (2.00 at the pre-grasp; servo moves 5.00)
   grasp error (true grasp frame vs true handle, 3 tasks) mean 2.000 mm
   compute 0.500 s / task (planning, IK, perception), simulator 2.250 s / task, wall 0.0 s
   outcomes (tasks):

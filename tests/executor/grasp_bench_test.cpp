@@ -180,6 +180,9 @@ TEST(GraspBenchAggregate, KnownFigures) {
                                           Grasped(0.7, 0.006, 1.0, 3)};
   results[4].colliding_states = 7;
   results[4].collision_bodies = "rightFinger1_link / table_top";
+  results[0].corrections_pregrasp = 1, results[1].corrections_pregrasp = 2;
+  results[4].corrections_pregrasp = 6;  // mean 3 over the servoed tasks
+  results[0].servo_moves = results[1].servo_moves = 4, results[4].servo_moves = 7;  // mean 5
   const GraspBenchReport r = Aggregate(specs, results);
   EXPECT_EQ(r.tasks, 5);
   EXPECT_EQ(r.graspable, 3);
@@ -195,6 +198,8 @@ TEST(GraspBenchAggregate, KnownFigures) {
   EXPECT_EQ(r.grasped, 3);
   EXPECT_NEAR(r.mean_grasp_error_mm, 2.0, 1e-12);
   EXPECT_NEAR(r.mean_corrections, 3.0, 1e-12);
+  EXPECT_NEAR(r.mean_corrections_pregrasp, 3.0, 1e-12);
+  EXPECT_NEAR(r.mean_servo_moves, 5.0, 1e-12);
   EXPECT_NEAR(r.mean_compute_s, (3 * 0.5 + 2 * 0.1) / 5, 1e-12);
   EXPECT_NEAR(r.mean_sim_s, 3 * 2.0 / 5, 1e-12);
   EXPECT_THROW(Aggregate(specs, {}), std::invalid_argument);

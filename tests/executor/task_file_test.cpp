@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <utility>
 
 #include "shelly/executor/simulated_shelly.h"
 
@@ -96,6 +97,38 @@ TEST(TaskFile, DefaultsAndRelativePaths) {
   EXPECT_EQ(d.backlash_rad, DefaultBacklash());
   EXPECT_DOUBLE_EQ(d.commands[2].distance_m, 0.10);
   EXPECT_EQ(d.seed, 1u);
+}
+
+// The controller's belief of the dead-bands is its own line, never the world's `backlash`: the
+// nominal widths unless `assumed backlash` says otherwise (the rule of two robots).
+TEST(TaskFile, AssumedBacklashIsTheControllersOwnLine) {
+  const TaskSpec world_only = ParseTaskText("backlash none\nlook\n", "a.task");
+  EXPECT_TRUE(world_only.backlash_rad.empty());
+  EXPECT_FALSE(world_only.assumed_backlash_rad.has_value());  // the runner: DefaultBacklash()
+  const TaskSpec scaled = ParseTaskText(
+      "backlash rightElbow 0.08\nassumed backlash rightElbow 0.05 rightWrist2 0\nlook\n", "b.task");
+  EXPECT_DOUBLE_EQ(scaled.backlash_rad.at("rightElbow"), 0.08);
+  ASSERT_TRUE(scaled.assumed_backlash_rad.has_value());
+  EXPECT_DOUBLE_EQ(scaled.assumed_backlash_rad->at("rightElbow"), 0.05);
+  EXPECT_DOUBLE_EQ(scaled.assumed_backlash_rad->at("rightWrist2"), 0.0);
+  EXPECT_DOUBLE_EQ(scaled.assumed_backlash_rad->at("rightShoulder2"),
+                   DefaultBacklash().at("rightShoulder2"));
+  EXPECT_TRUE(ParseTaskText("assumed backlash none\nlook\n", "c.task").assumed_backlash_rad->empty());
+  EXPECT_EQ(*ParseTaskText("assumed backlash default\nlook\n", "d.task").assumed_backlash_rad,
+            DefaultBacklash());
+  const std::pair<const char*, const char*> errors[] = {
+      {"assumed backlash rightElbow\nlook\n", "t.task:1: RAD of rightElbow: missing"},
+      {"assumed gears none\nlook\n", "t.task:1: field 2: expected 'backlash', got 'gears'"},
+      {"assumed backlash none\nassumed backlash default\nlook\n",
+       "t.task:2: assumed backlash: declared twice (first at line 1)"},
+      {"assumed backlash headYaw 0.01\nlook\n", "t.task:1: JOINT 'headYaw': not a motor"},
+      {"assumed backlash none extra\nlook\n", "t.task:1: field 4 'extra': unexpected extra field"},
+      {"look\nassumed backlash none\n", "t.task:2: assumed: a declaration after the first command"},
+  };
+  for (const auto& [text, expected] : errors) {
+    const std::string e = ErrorOf(text);
+    EXPECT_EQ(e.rfind(expected, 0), 0u) << "input:\n" << text << "\ngot: " << e;
+  }
 }
 
 TEST(TaskFile, HostileInputNamesFileLineAndField) {

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <memory>
 #include <utility>
 
@@ -26,6 +27,7 @@ struct Case {
   double sigma_t_m, sigma_r_rad;
   std::uint64_t seed;
   bool second_tag = false;  // start where the hand shows its second tag (TagInView)
+  double backlash_scale = 1.0;  // the world's dead-bands: DefaultBacklash() times this
 };
 
 // A world perturbed by `c` (PerturbUrdf, default backlash), the arm where the MODEL sees its tag
@@ -46,6 +48,7 @@ struct ServoScene {
     SimWorldOptions so;
     so.noise_seed = c.seed;
     so.robot.initial_q = q0;
+    for (auto& [joint, band] : so.robot.backlash_rad) band *= c.backlash_scale;
     world = std::make_unique<SimWorld>(PerturbedWorld(c.sigma_t_m, c.sigma_r_rad, c.seed),
                                        TableAndMug(), so);
   }
@@ -74,7 +77,13 @@ struct ServoScene {
   }
 };
 
-int Corrections(const ServoResult& r) { return r.moves - (r.learned_move ? 1 : 0); }
+// The corrections (moves made from an observation): every move but the one learned or settle move,
+// cross-checked against the servo's own count.
+int Corrections(const ServoResult& r) {
+  const int c = r.moves - (r.learned_move ? 1 : 0) - (r.settle_move ? 1 : 0);
+  EXPECT_EQ(c, r.correction_moves);
+  return c;
+}
 
 void Print(const Case& c, const ServoResult& r, std::pair<double, double> e) {
   double ik_s = 0, det_s = 0, cap_s = 0, overshoot_m = 0;
@@ -147,7 +156,9 @@ TEST(VisualServoTest, HiddenPlateIsTagLostAfterTheHeadSearch) {
   ServoState state;
   const ServoResult r = servo.Run(s.world.get(), target, &state);
   EXPECT_EQ(r.status, ServoStatus::kTagLost);
-  EXPECT_EQ(r.moves, 0);
+  EXPECT_TRUE(r.settle_move);  // the gears put on their sides before the first observation
+  EXPECT_EQ(r.moves, 1);
+  EXPECT_EQ(r.correction_moves, 0);
   EXPECT_EQ(r.tag_lost_observations, 1);
   // The window, the whole frame, then one frame per distinct head pose of the search.
   EXPECT_GE(r.captures, 3);
@@ -292,6 +303,99 @@ TEST(VisualServoTest, BadOptionsAreRefused) {
   o = ServoOptions();
   o.more_tags = {{26, "nowhere"}};
   EXPECT_THROW(VisualServo(model, o), ik::ModelError);
+}
+
+// The world's dead-bands 1.5 times the nominal ones the servo assumes (the bench's widest draw):
+// the overshoot (1.6 x the assumed band, ServoOptions::overshoot_band_factor) still crosses
+// them, so the servo meets the goal. With the overshoot at the assumed band itself (factor 1)
+// it does not cross them (the outputs stay inside the dead-band): a cross-check that the factor
+// is what makes it work.
+TEST(VisualServoTest, OvershootFromTheAssumedBandBeatsAWiderTrueBand) {
+  for (const std::uint64_t seed : {1, 3}) ExpectMeetsGoal({0.005, 0.0, seed, false, 1.5});
+  const Case c{0.005, 0.0, 1, false, 1.5};
+  ServoScene s(c);
+  const auto [X_WGstar, target] = s.Target(c.seed);
+  ServoOptions o;
+  o.overshoot_band_factor = 1.0;
+  o.overshoot_min_rad = 0.0;
+  ServoState state;
+  const ServoResult r = VisualServo(s.model, o).Run(s.world.get(), target, &state);
+  // Truth: some arm joint's output is not at its motor - band/2 (not settled from below).
+  const SimulatedShelly& w = s.world->shelly();
+  std::vector<MotorState> st;
+  s.world->shelly().States(&st);
+  int off_side = 0;
+  const std::map<std::string, double> bands = DefaultBacklash();
+  for (int i = 0; i < 7; ++i) {
+    const double b = 1.5 * bands.at(w.motors()[i].name);
+    if (std::abs(w.output_rad(i) - (st[i].position_rad - 0.5 * b)) > 1e-6) ++off_side;
+  }
+  std::printf("factor 1: %s after %d corrections, %d joints off their side\n",
+              ToString(r.status), r.correction_moves, off_side);
+  EXPECT_GT(off_side, 0);
+}
+
+// Every joint arrives from the side ServoTarget::approach_dir names: after the servo, truth says
+// each arm joint's output sits at motor - dir band / 2 (the dead-band's dir edge), so a further
+// motion along dir moves the output at once; and the result says settled.
+TEST(VisualServoTest, EveryJointEndsOnItsApproachSide) {
+  const Case c{0.005, 0.0, 3};
+  ServoScene s(c);
+  auto [X_WGstar, target] = s.Target(c.seed);
+  target.approach_dir = Eigen::VectorXd::Ones(7);
+  ik::SplitMix64 rng(7);
+  for (int j = 0; j < 7; ++j) target.approach_dir[j] = rng.Uniform(0, 1) < 0.5 ? -1.0 : 1.0;
+  target.approach_dir[0] = -1.0, target.approach_dir[1] = 1.0;  // both sides for sure
+  ServoState state;
+  const ServoResult r = VisualServo(s.model).Run(s.world.get(), target, &state);
+  const auto e = s.TrueError(X_WGstar);
+  Print(c, r, e);
+  ASSERT_EQ(r.status, ServoStatus::kConverged) << r.message;
+  EXPECT_TRUE(r.settle_move);
+  EXPECT_TRUE(r.settled);
+  EXPECT_LE(Corrections(r), 5);
+  EXPECT_LE(e.first, 0.001);
+  EXPECT_LE(e.second, 0.01);
+  const SimulatedShelly& w = s.world->shelly();
+  std::vector<MotorState> st;
+  s.world->shelly().States(&st);
+  const std::map<std::string, double> bands = DefaultBacklash();
+  const ik::KinematicChain arm(s.model, "base_link", "grasp_frame");
+  for (int j = 0; j < 7; ++j) {
+    int i = 0;
+    while (w.motors()[i].name != arm.joint_names()[j]) ++i;
+    const double b = bands.at(w.motors()[i].name);
+    EXPECT_NEAR(w.output_rad(i), st[i].position_rad - target.approach_dir[j] * 0.5 * b, 1e-9)
+        << arm.joint_names()[j];
+  }
+  // A wrong approach_dir is refused before anything moves.
+  ServoTarget bad = target;
+  bad.approach_dir[2] = 0.5;
+  EXPECT_THROW(VisualServo(s.model).Run(s.world.get(), bad, &state), BackendError);
+  bad.approach_dir = Eigen::VectorXd::Ones(6);
+  EXPECT_THROW(VisualServo(s.model).Run(s.world.get(), bad, &state), BackendError);
+}
+
+// The gears known settled (arm_settled): no settle move; the servo observes first and the
+// first correction already moves toward the target (its error falls).
+TEST(VisualServoTest, SettledArmObservesBeforeAnyMove) {
+  const Case c{0.005, 0.0, 1};
+  ServoScene s(c);
+  const auto [X1, t1] = s.Target(c.seed);
+  VisualServo servo(s.model);
+  ServoState state;
+  const ServoResult first = servo.Run(s.world.get(), t1, &state);
+  ASSERT_EQ(first.status, ServoStatus::kConverged) << first.message;
+  ASSERT_TRUE(first.settled);
+  auto [X2, t2] = s.Target(c.seed + 7);
+  t2.arm_settled = true;
+  const ServoResult r = servo.Run(s.world.get(), t2, &state);
+  ASSERT_EQ(r.status, ServoStatus::kConverged) << r.message;
+  EXPECT_FALSE(r.settle_move);
+  EXPECT_EQ(r.moves, Corrections(r) + (r.learned_move ? 1 : 0));
+  const auto e = s.TrueError(X2);
+  EXPECT_LE(e.first, 0.001);
+  EXPECT_LE(e.second, 0.01);
 }
 
 }  // namespace

@@ -18,7 +18,7 @@
 //    pre-grasp (planning::Planner, configuration goal), time it (TOTG), ExecuteTrajectory with
 //    the collision look-ahead against the planning world; visual servo at the pre-grasp
 //    (h-servo's VisualServo, visual_servo.h: the hand's tag seen by the head camera, D = O P^-1,
-//    IK(D^-1 T), approach from below against backlash) until within servo_tolerance, at most
+//    IK(D^-1 T), approach from below against backlash) until within ServoOptions' tolerance, at most
 //    max_corrections, continuing if then within 5 mm / 0.05 rad; approach along +z
 //    (PlanToolAxisMove from the servoed pre-grasp configuration along the model's tool axis, so
 //    the learned correction carries over); a second servo at the grasp
@@ -96,9 +96,16 @@ struct StepReport {
   int map_cells = 0;
   // grasp
   int candidates = 0, candidates_feasible = 0;
-  int corrections = 0;  ///< servo corrections (pre-grasp and grasp together)
-  /// The last servo ended within RunOptions' tolerance (else it ended within the step's safe
-  /// bound after max_corrections, which the report states).
+  /// Servo corrections (moves made from an observation, ServoResult::correction_moves) to reach
+  /// the grasp target: the servo at the grasp's, the "<= 5 corrections" (the learned
+  /// correction it starts from was found at the pre-grasp: the thesis's E_c).
+  int corrections = 0;
+  int corrections_pregrasp = 0;  ///< the same for the servo at the pre-grasp (all candidates)
+  /// Every arm move of both servos: corrections, and each servo's one settle or learned move.
+  int servo_moves = 0;
+  /// The last servo ended within its stopping tolerance (ServoOptions::tolerance_m / _rad: the
+  /// one rule; else it ended within the step's safe bound after max_corrections, which the
+  /// report states).
   bool servo_converged = false;
   /// Servo error: true grasp frame vs the target the controller aims at (truth), m / rad.
   double servo_error_m = -1, servo_error_rad = -1;
@@ -151,7 +158,6 @@ struct RunOptions {
   std::string default_urdf;
   double plan_time_limit_s = 2.0;
   int max_corrections = 5;
-  double servo_tolerance_m = 0.001, servo_tolerance_rad = 0.01;
   /// Called with a short line at each stage (the CLI prints it on a terminal).
   std::function<void(const std::string&)> progress;
 };

@@ -26,6 +26,12 @@
 //   backlash JOINT RAD [JOINT RAD ...]
 //                                   the defaults, with these joints' dead-band widths replaced
 //                                   (rad, 0..0.5; each joint once; motors of the simulated arm)
+//   assumed backlash default|none|JOINT RAD [JOINT RAD ...]
+//                                   what the CONTROLLER believes the dead-bands are (same syntax
+//                                   as `backlash`; default: DefaultBacklash(), the nominal
+//                                   widths, whatever the `backlash` line says: the world's gears
+//                                   are not the controller's knowledge). The lift's backlash
+//                                   take-up and the servo's approach-from-below overshoot use it.
 //   camera true FX FY CX CY         the world camera's intrinsics (px; fx, fy in (0, 1e5],
 //                                   cx, cy in [0, 1e5]); default: perception's Intrinsics()
 //   camera assumed FX FY CX CY      what the controller believes (default: the true ones)
@@ -142,6 +148,10 @@ struct TaskSpec {
   std::uint64_t world_seed = 1;
   /// Dead-band widths, rad: the defaults with the file's replacements, or empty for `none`.
   std::map<std::string, double> backlash_rad;
+  /// The controller's belief of the dead-band widths (`assumed backlash`), rad: DefaultBacklash()
+  /// with the line's replacements, or empty for `none`. Unset (no such line, or a spec built in
+  /// code): the nominal DefaultBacklash(). Never taken from `backlash` (the world's).
+  std::optional<std::map<std::string, double>> assumed_backlash_rad;
   std::optional<TaskIntrinsics> camera_true, camera_assumed;
   std::uint64_t seed = 1;
   std::optional<TaskTable> table;

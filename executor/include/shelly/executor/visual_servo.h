@@ -25,12 +25,21 @@
 //      varies slowly with the configuration, so a few corrections converge. The arm moves
 //      there (backlash compensation below) and the next observation follows.
 //
-// Backlash: every arm joint approaches its servo target from BELOW (increasing motor angle), so
-// every dead-band settles on the same side (output = motor - band/2) and the gear play becomes
-// a constant offset the correction learns. A joint whose new target is below its current motor
-// position (on the first move: every joint) first overshoots to target - overshoot_rad (> its
-// band, clamped at the lower limit: then it arrives from the limit, which is still from below),
-// then returns. With ServoOptions::motion_valid set, both legs of an overshoot (encoders ->
+// Backlash: every arm joint approaches its servo target from one side, its direction
+// ServoTarget::approach_dir[j] (+1: from BELOW, increasing motor angle, the default; -1: from
+// above), so every dead-band settles on a known side (output = motor - dir band/2) and the gear
+// play becomes a constant offset the correction learns. A joint whose new target lies against
+// its direction (on the first move: every joint) first overshoots to target - dir overshoot_j
+// (overshoot_j = max(overshoot_min_rad, overshoot_band_factor x the ASSUMED band of the joint,
+// ServoOptions::backlash_rad: it must exceed the TRUE band, or the output is left inside the
+// dead-band; clamped at the limit: then it arrives from the limit, which is still the right
+// side), then returns. Before the first observation the dead-bands are put on their sides
+// (unless ServoTarget::arm_settled says they are): by the learned move when there is a learned
+// correction, else by a settle move to where the arm already is (ServoResult::settle_move); the
+// discrepancy D is then measured with the gears as every later move leaves them (measured
+// before it, the first correction's overshoot moved the play after D was measured and made the
+// error worse: 10.8 -> 45.6 mm at the default task's pre-grasp). Neither move is a correction
+// (ServoResult::correction_moves counts the moves made from an observation). With ServoOptions::motion_valid set, both legs of an overshoot (encoders ->
 // overshoot -> target) are checked first; a leg it rejects makes the servo drop the overshoot
 // of the joint whose overshoot moves the grasp frame most (model FK), one joint at a time, and
 // check again; with no overshoot left and ServoOptions::check_direct_move, the direct move
@@ -58,12 +67,14 @@
 #include <cstdint>
 #include <functional>
 #include <limits>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "shelly/executor/robot_io.h"
+#include "shelly/executor/simulated_shelly.h"
 #include "shelly/ik/robot_model.h"
 #include "shelly/perception/fiducials.h"
 
@@ -88,6 +99,14 @@ struct ServoTarget {
   /// the tag from there first (camera errors cancel exactly). Unset: it points the head at
   /// the hand.
   std::optional<Eigen::Vector2d> head_q;
+  /// Per grasp-chain joint, the side every move arrives from: +1 from below, -1 from above
+  /// (e.g. the direction the motion after the servo turns the joint, so that motion keeps the
+  /// gears where the learned correction found them). Empty: +1 for every joint. Else of the
+  /// chain's size, each +1 or -1 (@throws BackendError).
+  Eigen::VectorXd approach_dir;
+  /// The caller knows every joint's last motion went in its approach_dir (a servo that ended
+  /// ServoResult::settled, then motion monotonic in approach_dir): no settle move is needed.
+  bool arm_settled = false;
 };
 
 /// The learned correction (the thesis's E_c) carried between targets: the discrepancy
@@ -131,23 +150,32 @@ struct ServoOptions {
   /// the plate's normal, onto which PnP's z axis is turned (the least rotation; if they agree
   /// to 0.2 rad) keeping PnP's turn about it.
   bool use_depth = true;
-  /// > 0: observed errors to stop at. Tighter than the goal (true error <= 1 mm / 0.01 rad) by
-  /// the tag pose's own error: stopping at an observed 1 mm / 0.01 rad left true errors of
-  /// 1.017 mm and 0.0110 rad (visual_servo_test's sigma_r 0.05 cases); at 0.8 mm / 0.006 rad
-  /// every asserted case ends within the goal
-  /// in <= 5 corrections (visual_servo_test; 4 at most when measured).
-  double tolerance_m = 0.0008;
+  /// > 0: observed errors to stop at: the one stopping rule (the task runner uses these too).
+  /// Tighter than the goal (true error <= 1 mm / 0.01 rad) by the tag pose's own error:
+  /// stopping at an observed 1 mm / 0.01 rad left true errors of 1.017 mm and 0.0110 rad
+  /// (visual_servo_test's sigma_r 0.05 cases), and at 0.8 mm an observed 0.782 mm was a true
+  /// 1.080 mm (sigma_t 5 mm, sigma_r 0.05, seed 3); at 0.6 mm / 0.006 rad every asserted case
+  /// ends within the goal in <= 5 corrections (visual_servo_test).
+  double tolerance_m = 0.0006;
   double tolerance_rad = 0.006;
-  int max_corrections = 8;      ///< >= 1: arm moves allowed (the learned move included)
+  /// >= 1: correction moves allowed (ServoResult::correction_moves; the one learned or settle
+  /// move before the first observation is not a correction).
+  int max_corrections = 8;
   double max_compute_s = 2.0;   ///< > 0: the servo's own computing (IK, detection, FK)
   /// Frames averaged per observation (>= 1): the tag pose of each (translation mean, rotation
   /// chordal mean); the camera noise differs per frame.
   int captures_per_observation = 3;
   /// Arm speed as a share of each joint's velocity limit, (0, 1].
   double speed_fraction = 0.5;
-  /// Approach-from-below overshoot per arm joint, rad (>= 0); used when a joint must go down.
-  /// Must exceed the joint's dead-band to settle it on the same side: 0.07 > 0.059 (Faulhaber).
-  double overshoot_rad = 0.07;
+  /// The controller's belief of each arm joint's dead-band width, rad (>= 0; a joint not listed:
+  /// 0). Default: the nominal DefaultBacklash() (0.059 rad on joints 1-5, 0.0044 on the wrists).
+  std::map<std::string, double> backlash_rad = DefaultBacklash();
+  /// The overshoot of joint j, when it must arrive from its side: max(overshoot_min_rad,
+  /// overshoot_band_factor x backlash_rad[j]) (both >= 0). It must exceed the TRUE band: 1.6
+  /// covers a true band up to 1.6 x the assumed one (the bench draws 0.5-1.5 x the default):
+  /// 0.094 rad on joints 1-5, 0.01 rad on the wrists.
+  double overshoot_band_factor = 1.6;
+  double overshoot_min_rad = 0.01;
   double settle_dt_s = 0.01;  ///< > 0: simulated step while waiting for the motors
   double max_move_s = 30.0;   ///< > 0: a move that has not ended by then is an error
   /// Head search when the tag is not seen: offsets [yaw, pitch] (rad) from the pointing pose,
@@ -157,6 +185,13 @@ struct ServoOptions {
   /// IK seeded from the encoders; deterministic (no wall-clock budget).
   int ik_max_iterations = 20000;
   std::uint64_t ik_seed = 1;
+  /// An IK answer that did not converge (the aim just outside the model's reach, e.g. at a joint
+  /// limit) is still moved to when its own error is within these (m, rad; >= 0): the servo
+  /// then observes where it got (ServoCorrection::ik_partial); beyond them: kIkFailed. An
+  /// answer that would not move the arm (every joint within 1e-6 rad of the encoders) is
+  /// kIkFailed too (no progress is possible).
+  double ik_accept_m = 0.002;
+  double ik_accept_rad = 0.02;
   /// An observation whose tag pose fits its corners worse than this (RMS, px) is not used.
   double max_reprojection_px = 2.0;
   /// Optional: is the straight joint-space motion q_from -> q_to (grasp-chain order, rad) safe?
@@ -189,6 +224,10 @@ struct ServoCorrection {
   int overshoot_joints = 0;         ///< joints that overshot in this correction's move
   int overshoot_dropped = 0;        ///< joints whose overshoot motion_valid made the servo drop
   int tag_id = -1;                  ///< the tag observed (ServoOptions::tag_id or more_tags); -1: none
+  /// The move after this observation went to an IK answer that had not converged (within
+  /// ServoOptions::ik_accept_m / _rad; its errors below).
+  bool ik_partial = false;
+  double ik_error_m = 0.0, ik_error_rad = 0.0;
   double true_error_m = std::numeric_limits<double>::quiet_NaN();
   double true_error_rad = std::numeric_limits<double>::quiet_NaN();
 };
@@ -198,7 +237,16 @@ struct ServoResult {
   /// One per observation; the last is the final observed error (no move after it when
   /// converged).
   std::vector<ServoCorrection> corrections;
-  int moves = 0;                  ///< arm moves commanded (the learned move included)
+  int moves = 0;                  ///< arm moves commanded (learned, settle and correction moves)
+  /// Moves made from an observation of this target: the "corrections" (moves minus the
+  /// learned and the settle move).
+  int correction_moves = 0;
+  /// No learned move and the arm not settled: the arm first moved to where it was, every joint
+  /// arriving from its side (counted in moves, not in correction_moves).
+  bool settle_move = false;
+  /// Every joint's last move arrived from its approach_dir side (or did not move it since it
+  /// did): the gears are where the last observation found them.
+  bool settled = false;
   /// A learned correction (ServoState) existed: the arm first moved to IK(D^-1 X_WG*), before
   /// the first observation (counted in moves, not in corrections).
   bool learned_move = false;
