@@ -1019,20 +1019,27 @@ class Runner {
         };
         // The grasp height from the mug's known handle model on the view's table, not from the
         // handle points' seen extent (from above the top bar is seen and the bottom bar's
-        // underside is not, which lifted that midpoint by 4.4 mm in the default task): the
-        // handle spans from handle_bottom_above_base_m over the base to handle_top_below_rim_m
-        // under the rim of the mug's measured height.
-        const double z_model = tt.table_height_m +
-                               0.5 * (m2.height_m + m2.handle_bottom_above_base_m -
-                                      m2.handle_top_below_rim_m);
+        // underside is not: that midpoint was 4.4 mm high in the default task; the table's mean
+        // height instead of the plane under the bar left it 4.25 mm low there; this: 0.01 mm).
+        // The table plane n.p = offset under the bar (the view's own plane: its height at the
+        // mug, not its points' mean height, which a tilt of the model's camera pose shifts).
+        const Eigen::Vector3d bar = m2.BarAxisPoint_B();
+        const double z_table = (tt.offset_m - tt.normal_W.x() * bar.x() - tt.normal_W.y() * bar.y()) /
+                               tt.normal_W.z();
+        // The mug's known model (the task file's mug, perception's: 0.10 m tall, the handle 20 mm
+        // over its base to 15 mm under its rim; the default task's view measures it 0.10002 m).
+        const PerceivedMug known;
+        const double z_model = z_table + 0.5 * (known.height_m + known.handle_bottom_above_base_m -
+                                                known.handle_top_below_rim_m);
         ServoView v;
         v.head_q = HeadEncoders();
         v.C = frame_of(m2, z_model) * frame_of(mug_, mug_.BarAxisPoint_B().z()).inverse();
         servo_view_ = v;
         os << "handle re-measured: bar moved " << 1e3 * (v.C * mug_.BarAxisPoint_B() - mug_.BarAxisPoint_B()).norm()
            << " mm, turned " << AngleOf(v.C.linear()) << " rad; grasp height " << z_model
-           << " m from the table and the handle model (the handle points' extent: "
-           << m2.BarAxisPoint_B().z() << " m)";
+           << " m from the table and the handle model (the table under the bar at " << z_table
+           << " m, its points' mean " << tt.table_height_m << " m, the mug " << m2.height_m
+           << " m tall; the handle points' extent: " << m2.BarAxisPoint_B().z() << " m)";
       }
     }
     arm_.AddEvent("servo_view", why.empty() ? os.str() : "not used: " + why);

@@ -310,9 +310,10 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
       throw BackendError("VisualServo::Run: approach_dir must have " + std::to_string(n_chain) +
                          " entries, each +1 or -1");
   }
-  const Eigen::VectorXd dir = target.approach_dir.size() != 0
-                                  ? target.approach_dir
-                                  : Eigen::VectorXd(Eigen::VectorXd::Ones(n_chain));
+  // Each joint's side (a joint that must reverse with its overshoot refused changes side).
+  Eigen::VectorXd dir = target.approach_dir.size() != 0
+                            ? target.approach_dir
+                            : Eigen::VectorXd(Eigen::VectorXd::Ones(n_chain));
   ServoResult res;
   double compute_s = 0.0;
   ArmBackend& arm = robot->arm();
@@ -359,22 +360,37 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
   Eigen::VectorXd speeds(arm.num_motors());
   for (int i = 0; i < arm.num_motors(); ++i)
     speeds[i] = o.speed_fraction * motors[i].max_velocity_rad_s;
-  // Each chain joint's overshoot, from the assumed band.
-  Eigen::VectorXd overshoot(n);
+  // Each chain joint's overshoot and half dead-band, from the assumed band.
+  Eigen::VectorXd overshoot(n), half_band(n);
   for (int j = 0; j < n; ++j) {
     const auto it = o.backlash_rad.find(m.arm_chain.joint_names()[j]);
     const double band = it == o.backlash_rad.end() ? 0.0 : it->second;
     overshoot[j] = std::max(o.overshoot_min_rad, o.overshoot_band_factor * band);
+    half_band[j] = 0.5 * band;
   }
+  // The joint outputs the servo believes in (its model of the gears): each motor minus half its
+  // assumed band on its side. FK, D and the IK work on these, so a joint's gear play is not
+  // in D (a Cartesian correction that would change as the joints move: 11.3 mm observed at the
+  // default task's grasp after the approach, 4.6 mm with no backlash at all).
+  const Eigen::VectorXd lo_q = m.arm_chain.lower_limits(), hi_q = m.arm_chain.upper_limits();
+  auto out_of = [&](const Eigen::VectorXd& q_motor) -> Eigen::VectorXd {
+    return q_motor - dir.cwiseProduct(half_band);
+  };
+  auto out_now = [&]() { return out_of(chain_q(encoders())); };
   // Per joint: its last move arrived from its side (or the gears are known to be there).
   std::vector<char> on_side(n, target.arm_settled ? 1 : 0);
 
   // The arm to chain configuration q, every joint arriving from its side (see the header): 0
   // moved, 2 a move did not end, 3 motion_valid rejected the direct move (nothing moved).
-  auto move_arm = [&](const Eigen::VectorXd& q, ServoCorrection* c) -> int {
+  auto move_arm = [&](const Eigen::VectorXd& q_out, ServoCorrection* c) -> int {
     const auto t0 = Clock::now();
     const Eigen::VectorXd enc = encoders();
     const Eigen::VectorXd q_enc = chain_q(enc);
+    Eigen::VectorXd q = q_out + dir.cwiseProduct(half_band);  // the motors, on each side
+    for (int j = 0; j < n; ++j) {
+      const MotorParams& mp = motors[motor_of[j]];
+      q[j] = std::clamp(q[j], mp.min_position_rad, mp.max_position_rad);  // at most b/2 off
+    }
     Eigen::VectorXd goal = enc;
     Eigen::VectorXd q_over = q;  // each joint's overshoot position (chain order)
     std::vector<char> use(n, 0);
@@ -422,6 +438,19 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
       compute_s += Since(t0);
       return 3;
     }
+    // A joint that must go against its side with its overshoot refused changes side: its motor
+    // goes a whole assumed band further (through the dead-band), to the output the aim asks for.
+    std::vector<char> flipped(n, 0);
+    for (int j = 0; j < n; ++j) {
+      const int i = motor_of[j];
+      if (use[j] || half_band[j] == 0 || dir[j] * (q[j] - enc[i]) >= 0) continue;
+      const double qf = q_out[j] - dir[j] * half_band[j];
+      if (qf < motors[i].min_position_rad || qf > motors[i].max_position_rad) continue;
+      dir[j] = -dir[j];
+      q[j] = qf;
+      goal[i] = qf;
+      flipped[j] = 1;
+    }
     c->overshoot_joints = static_cast<int>(std::count(use.begin(), use.end(), 1));
     c->overshoot_hand_m = 0.0;
     if (need_pre) {
@@ -441,6 +470,10 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
     // (from its side), or it did not move; a joint moved against its side without an overshoot
     // is not.
     for (int j = 0; j < n; ++j) {
+      if (flipped[j]) {
+        on_side[j] = 1;  // arrived from its new side, a whole band past the old one
+        continue;
+      }
       const bool overshot = use[j] && std::abs(q[j] - q_over[j]) > 1e-9;
       const double step = q[j] - (overshot ? q_over[j] : q_enc[j]);
       if (std::abs(step) > 1e-9) on_side[j] = dir[j] * step > 0 && (overshot || on_side[j]);
@@ -475,7 +508,7 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
     head_q = target.head_q->cwiseMax(lo).cwiseMin(hi);
   } else {
     const auto t0 = Clock::now();
-    m.arm_chain.ForwardKinematics(chain_q(encoders()), &m.arm_ws);
+    m.arm_chain.ForwardKinematics(out_now(), &m.arm_ws);
     const Eigen::Isometry3d X_WG_pred = state->D * m.arm_ws.X_RT;
     // At the tag the camera, pointed at each, would see most squarely.
     double best_cos = -2.0;
@@ -502,7 +535,7 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
   // The capture window: the plate's corners' predicted pixels, grown by the margin; empty if
   // the prediction is behind the camera or off the image.
   auto predicted_window = [&](const Eigen::Vector2d& he) -> cv::Rect {
-    m.arm_chain.ForwardKinematics(chain_q(encoders()), &m.arm_ws);
+    m.arm_chain.ForwardKinematics(out_now(), &m.arm_ws);
     const Eigen::Isometry3d X_WG_pred = pred_D * m.arm_ws.X_RT;
     m.head_chain.ForwardKinematics(he, &m.head_ws);
     const Eigen::Isometry3d X_WT =
@@ -687,7 +720,9 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
   // Move to the first aim, then observe and correct.
   auto solve_and_move = [&](const Eigen::Isometry3d& A, ServoCorrection* c) -> int {
     const auto t0 = Clock::now();
-    const ik::IkResult r = m.solver.Solve(ik::IkTarget::Pose6D(A), chain_q(encoders()));
+    // Seeded at the believed outputs (within the limits: a motor at a limit is b/2 past it).
+    const Eigen::VectorXd seed = out_now().cwiseMax(lo_q).cwiseMin(hi_q);
+    const ik::IkResult r = m.solver.Solve(ik::IkTarget::Pose6D(A), seed);
     const double ik_s = Since(t0);
     compute_s += ik_s;
     c->ik_s += ik_s;
@@ -698,7 +733,7 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
                         r.status != ik::IkStatus::kUnreachable &&
                         r.translation_error_m <= o.ik_accept_m &&
                         r.rotation_error_rad <= o.ik_accept_rad;
-      const bool moves = (r.q - chain_q(encoders())).cwiseAbs().maxCoeff() > 1e-6;
+      const bool moves = (r.q - seed).cwiseAbs().maxCoeff() > 1e-6;
       if (!near || !moves) {
         std::ostringstream msg;
         msg << "IK " << ik::ToString(r.status) << " for the aim (error "
@@ -722,7 +757,7 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
   bool learned_needed = state->targets_served > 0;
   if (learned_needed && target.arm_settled) {
     const auto t0 = Clock::now();
-    m.arm_chain.ForwardKinematics(chain_q(encoders()), &m.arm_ws);
+    m.arm_chain.ForwardKinematics(out_now(), &m.arm_ws);
     const PoseError pred = ServoErrorOf(state->D * m.arm_ws.X_RT, target.X_WG);
     learned_needed = pred.m > o.learned_move_min_m || pred.rad > o.learned_move_min_rad;
     compute_s += Since(t0);
@@ -740,7 +775,7 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
   } else if (!target.arm_settled) {
     // The settle move: to where the arm is, every joint arriving from its side.
     ServoCorrection c;
-    const int e = move_arm(chain_q(encoders()), &c);
+    const int e = move_arm(out_now(), &c);
     if (e == 2) res.message = "a move did not end within max_move_s";
     if (e == 3) res.message = "motion_valid rejected the settle move";
     if (e == 2) return finish(ServoStatus::kMoveFailed);
@@ -764,8 +799,8 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
     const Eigen::Matrix3d R_e = obs.linear().transpose() * target.X_WG.linear();
     c.observed_error_m = e_t.norm();
     c.observed_error_rad = RotationAngle(R_e);
-    // The discrepancy at this pose: observed vs the model's FK at the encoders, in W.
-    m.arm_chain.ForwardKinematics(chain_q(encoders()), &m.arm_ws);
+    // The discrepancy at this pose: observed vs the model's FK at the believed outputs, in W.
+    m.arm_chain.ForwardKinematics(out_now(), &m.arm_ws);
     Eigen::Isometry3d D = obs * m.arm_ws.X_RT.inverse();
     D.linear() = Orthonormalize(D.linear());
     pred_D = D;

@@ -66,22 +66,14 @@ TEST(GraspTask, DefaultTaskRunsLookGraspLiftWithTheFingersOnTheHandle) {
   EXPECT_GT(r.compute_s, 0.0);
 }
 
-// KNOWN FAILURE, disabled so that CI can land the rest (issue 10 stays open; README and the
-// session note say so). Measured on 15 December on c5cea5f (world states replayed against the
-// true scene with FCL distances): the 38 colliding states (15 with world = model and no
-// backlash) all fall in the servo at the grasp, whose first move overshoots every arm joint by
-// 0.07 rad (110 mm of grasp-frame travel at the chosen candidate, model FK) through the mug's
-// body and back, even when the observed error is already 0.5 mm (the learned move); the
-// servo's overshoot is h-truth's (visual_servo.h). Before it the approach ended with the
-// fingers 41 / 64 mm from the body (5.8 / 14.7 mm with world = model; the candidate's model
-// clearance is 6.0 mm), after it 1.6 / 11.2 mm. The true grasp frame ends 10.8 mm from the
-// true handle (servo error 20 mm / 0.035 rad). The lift dragged the carried mug 37 mm
-// sideways with its bottom edge 3.5 mm into the table (the joints that reverse at the lift's
-// start held for their dead-band); since the lift takes up the backlash first the grasp frame
-// moves 0.65 mm sideways in its first 10 mm of rise and the mug never goes below where it
-// stood (the lift_drag event). Enable it
-// when these are fixed; do not loosen it.
-TEST(GraspTask, DISABLED_DefaultTaskGraspsWithinTheFingersGapAndTouchesNothingElse) {
+// The default task grasps within the fingers' gap and its world robot touches nothing but the
+// handle. Disabled until s6-servo (measured then, 15 December: the servo at the grasp
+// overshot every arm joint through the mug's body and the aim was 4.4 mm high). Enabled by
+// s6-servo: every joint arrives from the side the approach then turns it, the servo models the
+// gears' play as joint offsets, and the grasp height comes from the handle model on the view's
+// table plane; measured: servo error 0.40 mm / 0.0027 rad after 1 correction at the grasp (2 at
+// the pre-grasp), grasp error 0.82 mm, 0 of 3198 world states colliding. Do not loosen it.
+TEST(GraspTask, DefaultTaskGraspsWithinTheFingersGapAndTouchesNothingElse) {
   const TaskSpec spec =
       ParseTaskFile(std::string(SHELLY_SOURCE_DIR) + "/executor/tasks/grasp_mug.task");
   const TaskResult r = RunTask(spec, Options());
@@ -89,6 +81,12 @@ TEST(GraspTask, DISABLED_DefaultTaskGraspsWithinTheFingersGapAndTouchesNothingEl
   const StepReport* grasp = FindStep(r, TaskCommandType::kGrasp);
   ASSERT_NE(grasp, nullptr);
   EXPECT_LT(grasp->grasp_error_m, 0.006);  // the fingers' gap: 7 mm each side of the 12 mm bar
+  // The issue's servo goal at the grasp target: converged (not merely within the safe bound),
+  // true error <= 1 mm and <= 0.01 rad (corrections <= 5 holds by RunOptions::max_corrections).
+  EXPECT_TRUE(grasp->servo_converged);
+  EXPECT_LE(grasp->grasp_error_m, 0.003);  // the issue's goal (5.98 mm before the handle model)
+  EXPECT_LE(grasp->servo_error_m, 0.001);
+  EXPECT_LE(grasp->servo_error_rad, 0.01);
   // Every executed world state, densely (2 mm), against the true scene: nothing touched but
   // the handle by the fingers.
   EXPECT_EQ(r.world_collisions, 0) << r.first_world_collision;

@@ -159,7 +159,7 @@ TEST(ServoTruthTest, HeadTransformErrorsCancel) {
                 static_cast<unsigned long long>(seed), ToString(r.status), r.moves, 1e3 * e.m,
                 e.rad);
     ASSERT_EQ(r.status, ServoStatus::kConverged) << r.message;
-    EXPECT_LE(r.moves, 5);
+    EXPECT_LE(r.correction_moves, 5);  // the settle move before the first observation is not one
     EXPECT_LE(e.m, 0.001);
     EXPECT_LE(e.rad, 0.01);
   }

@@ -39,7 +39,17 @@
 // discrepancy D is then measured with the gears as every later move leaves them (measured
 // before it, the first correction's overshoot moved the play after D was measured and made the
 // error worse: 10.8 -> 45.6 mm at the default task's pre-grasp). Neither move is a correction
-// (ServoResult::correction_moves counts the moves made from an observation). With ServoOptions::motion_valid set, both legs of an overshoot (encoders ->
+// (ServoResult::correction_moves counts the moves made from an observation).
+// The servo's model of the gears: joint j's output is its motor minus dir_j times half its
+// assumed band; FK, the discrepancy D and the IK work on these believed outputs, and a move to
+// outputs q commands the motors q + dir band/2 (held at a motor limit when that passes it: the
+// output is then up to band/2 short, which the next observation sees). So D holds the model's
+// error, not the gears' play (which is a joint offset, and as a Cartesian correction changed
+// by 11.3 mm over the default task's approach; 4.6 mm with no backlash at all). A joint that
+// must go against its side while its overshoot is refused (motion_valid) changes side: its
+// motor goes a whole assumed band further, through the dead-band, and dir_j flips (motion_valid
+// judged the move without that band: the output, not the motor, ends where it was checked).
+// With ServoOptions::motion_valid set, both legs of an overshoot (encoders ->
 // overshoot -> target) are checked first; a leg it rejects makes the servo drop the overshoot
 // of the joint whose overshoot moves the grasp frame most (model FK), one joint at a time, and
 // check again; with no overshoot left and ServoOptions::check_direct_move, the direct move
