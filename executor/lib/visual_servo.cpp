@@ -236,8 +236,15 @@ VisualServo::VisualServo(const ik::RobotModel& model, ServoOptions o) {
               o.captures_per_observation);
   CheckOption(std::isfinite(o.speed_fraction) && o.speed_fraction > 0 && o.speed_fraction <= 1,
               "speed_fraction", o.speed_fraction);
-  CheckOption(std::isfinite(o.overshoot_rad) && o.overshoot_rad >= 0, "overshoot_rad",
-              o.overshoot_rad);
+  CheckOption(std::isfinite(o.overshoot_band_factor) && o.overshoot_band_factor >= 0,
+              "overshoot_band_factor", o.overshoot_band_factor);
+  CheckOption(std::isfinite(o.overshoot_min_rad) && o.overshoot_min_rad >= 0, "overshoot_min_rad",
+              o.overshoot_min_rad);
+  for (const auto& [joint, band] : o.backlash_rad)
+    CheckOption(std::isfinite(band) && band >= 0, "backlash_rad[" + joint + "]", band);
+  CheckOption(std::isfinite(o.ik_accept_m) && o.ik_accept_m >= 0, "ik_accept_m", o.ik_accept_m);
+  CheckOption(std::isfinite(o.ik_accept_rad) && o.ik_accept_rad >= 0, "ik_accept_rad",
+              o.ik_accept_rad);
   CheckOption(std::isfinite(o.settle_dt_s) && o.settle_dt_s > 0, "settle_dt_s", o.settle_dt_s);
   CheckOption(std::isfinite(o.max_move_s) && o.max_move_s > 0, "max_move_s", o.max_move_s);
   CheckOption(o.ik_max_iterations >= 1, "ik_max_iterations", o.ik_max_iterations);
@@ -294,6 +301,19 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
       (target.head_q && !target.head_q->allFinite())) {
     throw BackendError("VisualServo::Run: the target is not finite");
   }
+  const int n_chain = m.arm_chain.num_joints();
+  if (target.approach_dir.size() != 0) {
+    bool ok = target.approach_dir.size() == n_chain;
+    for (int j = 0; ok && j < n_chain; ++j)
+      ok = target.approach_dir[j] == 1.0 || target.approach_dir[j] == -1.0;
+    if (!ok)
+      throw BackendError("VisualServo::Run: approach_dir must have " + std::to_string(n_chain) +
+                         " entries, each +1 or -1");
+  }
+  // Each joint's side (a joint that must reverse with its overshoot refused changes side).
+  Eigen::VectorXd dir = target.approach_dir.size() != 0
+                            ? target.approach_dir
+                            : Eigen::VectorXd(Eigen::VectorXd::Ones(n_chain));
   ServoResult res;
   double compute_s = 0.0;
   ArmBackend& arm = robot->arm();
@@ -340,26 +360,49 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
   Eigen::VectorXd speeds(arm.num_motors());
   for (int i = 0; i < arm.num_motors(); ++i)
     speeds[i] = o.speed_fraction * motors[i].max_velocity_rad_s;
+  // Each chain joint's overshoot and half dead-band, from the assumed band.
+  Eigen::VectorXd overshoot(n), half_band(n);
+  for (int j = 0; j < n; ++j) {
+    const auto it = o.backlash_rad.find(m.arm_chain.joint_names()[j]);
+    const double band = it == o.backlash_rad.end() ? 0.0 : it->second;
+    overshoot[j] = std::max(o.overshoot_min_rad, o.overshoot_band_factor * band);
+    half_band[j] = 0.5 * band;
+  }
+  // The joint outputs the servo believes in (its model of the gears): each motor minus half its
+  // assumed band on its side. FK, D and the IK work on these, so a joint's gear play is not
+  // in D (a Cartesian correction that would change as the joints move: 11.3 mm observed at the
+  // default task's grasp after the approach, 4.6 mm with no backlash at all).
+  const Eigen::VectorXd lo_q = m.arm_chain.lower_limits(), hi_q = m.arm_chain.upper_limits();
+  auto out_of = [&](const Eigen::VectorXd& q_motor) -> Eigen::VectorXd {
+    return q_motor - dir.cwiseProduct(half_band);
+  };
+  auto out_now = [&]() { return out_of(chain_q(encoders())); };
+  // Per joint: its last move arrived from its side (or the gears are known to be there).
+  std::vector<char> on_side(n, target.arm_settled ? 1 : 0);
 
-  // The arm to chain configuration q, every joint arriving from below (see the header): 0 moved,
-  // 2 a move did not end, 3 motion_valid rejected the direct move (nothing moved).
-  bool first_move = true;
-  auto move_arm = [&](const Eigen::VectorXd& q, ServoCorrection* c) -> int {
+  // The arm to chain configuration q, every joint arriving from its side (see the header): 0
+  // moved, 2 a move did not end, 3 motion_valid rejected the direct move (nothing moved).
+  auto move_arm = [&](const Eigen::VectorXd& q_out, ServoCorrection* c) -> int {
     const auto t0 = Clock::now();
     const Eigen::VectorXd enc = encoders();
     const Eigen::VectorXd q_enc = chain_q(enc);
+    Eigen::VectorXd q = q_out + dir.cwiseProduct(half_band);  // the motors, on each side
+    for (int j = 0; j < n; ++j) {
+      const MotorParams& mp = motors[motor_of[j]];
+      q[j] = std::clamp(q[j], mp.min_position_rad, mp.max_position_rad);  // at most b/2 off
+    }
     Eigen::VectorXd goal = enc;
     Eigen::VectorXd q_over = q;  // each joint's overshoot position (chain order)
     std::vector<char> use(n, 0);
     for (int j = 0; j < n; ++j) {
       const int i = motor_of[j];
       goal[i] = q[j];
-      if (first_move || q[j] < enc[i]) {
-        q_over[j] = std::max(motors[i].min_position_rad, q[j] - o.overshoot_rad);
+      if (!on_side[j] || dir[j] * (q[j] - enc[i]) < 0) {
+        q_over[j] = dir[j] > 0 ? std::max(motors[i].min_position_rad, q[j] - overshoot[j])
+                               : std::min(motors[i].max_position_rad, q[j] + overshoot[j]);
         use[j] = q_over[j] != enc[i];
       }
     }
-    first_move = false;
     // Leg 1 holds every joint that does not overshoot at its encoder.
     auto pre_of = [&]() {
       Eigen::VectorXd p = q_enc;
@@ -395,6 +438,19 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
       compute_s += Since(t0);
       return 3;
     }
+    // A joint that must go against its side with its overshoot refused changes side: its motor
+    // goes a whole assumed band further (through the dead-band), to the output the aim asks for.
+    std::vector<char> flipped(n, 0);
+    for (int j = 0; j < n; ++j) {
+      const int i = motor_of[j];
+      if (use[j] || half_band[j] == 0 || dir[j] * (q[j] - enc[i]) >= 0) continue;
+      const double qf = q_out[j] - dir[j] * half_band[j];
+      if (qf < motors[i].min_position_rad || qf > motors[i].max_position_rad) continue;
+      dir[j] = -dir[j];
+      q[j] = qf;
+      goal[i] = qf;
+      flipped[j] = 1;
+    }
     c->overshoot_joints = static_cast<int>(std::count(use.begin(), use.end(), 1));
     c->overshoot_hand_m = 0.0;
     if (need_pre) {
@@ -410,6 +466,18 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
     }
     arm.SetSyncPositions(goal, speeds);
     ++res.moves;
+    // Where each joint's gears are now: on its side if it overshot, or it moved toward its side
+    // (from its side), or it did not move; a joint moved against its side without an overshoot
+    // is not.
+    for (int j = 0; j < n; ++j) {
+      if (flipped[j]) {
+        on_side[j] = 1;  // arrived from its new side, a whole band past the old one
+        continue;
+      }
+      const bool overshot = use[j] && std::abs(q[j] - q_over[j]) > 1e-9;
+      const double step = q[j] - (overshot ? q_over[j] : q_enc[j]);
+      if (std::abs(step) > 1e-9) on_side[j] = dir[j] * step > 0 && (overshot || on_side[j]);
+    }
     return WaitStill(robot, o.settle_dt_s, o.max_move_s, &res.sim_motion_s) ? 0 : 2;
   };
 
@@ -427,6 +495,7 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
   };
   auto finish = [&](ServoStatus s) {
     res.status = s;
+    res.settled = std::all_of(on_side.begin(), on_side.end(), [](char b) { return b != 0; });
     res.compute_s = compute_s;
     res.q_final = chain_q(encoders());
     return res;
@@ -439,7 +508,7 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
     head_q = target.head_q->cwiseMax(lo).cwiseMin(hi);
   } else {
     const auto t0 = Clock::now();
-    m.arm_chain.ForwardKinematics(chain_q(encoders()), &m.arm_ws);
+    m.arm_chain.ForwardKinematics(out_now(), &m.arm_ws);
     const Eigen::Isometry3d X_WG_pred = state->D * m.arm_ws.X_RT;
     // At the tag the camera, pointed at each, would see most squarely.
     double best_cos = -2.0;
@@ -466,7 +535,7 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
   // The capture window: the plate's corners' predicted pixels, grown by the margin; empty if
   // the prediction is behind the camera or off the image.
   auto predicted_window = [&](const Eigen::Vector2d& he) -> cv::Rect {
-    m.arm_chain.ForwardKinematics(chain_q(encoders()), &m.arm_ws);
+    m.arm_chain.ForwardKinematics(out_now(), &m.arm_ws);
     const Eigen::Isometry3d X_WG_pred = pred_D * m.arm_ws.X_RT;
     m.head_chain.ForwardKinematics(he, &m.head_ws);
     const Eigen::Isometry3d X_WT =
@@ -651,16 +720,31 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
   // Move to the first aim, then observe and correct.
   auto solve_and_move = [&](const Eigen::Isometry3d& A, ServoCorrection* c) -> int {
     const auto t0 = Clock::now();
-    const ik::IkResult r = m.solver.Solve(ik::IkTarget::Pose6D(A), chain_q(encoders()));
+    // Seeded at the believed outputs (within the limits: a motor at a limit is b/2 past it).
+    const Eigen::VectorXd seed = out_now().cwiseMax(lo_q).cwiseMin(hi_q);
+    const ik::IkResult r = m.solver.Solve(ik::IkTarget::Pose6D(A), seed);
     const double ik_s = Since(t0);
     compute_s += ik_s;
     c->ik_s += ik_s;
     if (!r.converged()) {
-      std::ostringstream msg;
-      msg << "IK " << ik::ToString(r.status) << " for the aim (error "
-          << r.translation_error_m * 1e3 << " mm, " << r.rotation_error_rad << " rad)";
-      res.message = msg.str();
-      return 1;
+      // Just outside the model's reach: still a step toward the aim if the IK's best answer is
+      // within ik_accept_* of it and moves the arm.
+      const bool near = r.status != ik::IkStatus::kInvalidInput &&
+                        r.status != ik::IkStatus::kUnreachable &&
+                        r.translation_error_m <= o.ik_accept_m &&
+                        r.rotation_error_rad <= o.ik_accept_rad;
+      const bool moves = (r.q - seed).cwiseAbs().maxCoeff() > 1e-6;
+      if (!near || !moves) {
+        std::ostringstream msg;
+        msg << "IK " << ik::ToString(r.status) << " for the aim (error "
+            << r.translation_error_m * 1e3 << " mm, " << r.rotation_error_rad << " rad"
+            << (near ? "; its best answer would not move the arm" : "") << ")";
+        res.message = msg.str();
+        return 1;
+      }
+      c->ik_partial = true;
+      c->ik_error_m = r.translation_error_m;
+      c->ik_error_rad = r.rotation_error_rad;
     }
     const int moved = move_arm(r.q, c);
     if (moved == 2) res.message = "a move did not end within max_move_s";
@@ -668,11 +752,12 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
     return moved;
   };
   // A correction learned on the previous target: move with it before the first observation,
-  // unless it predicts the current pose within learned_move_min_m / _rad.
+  // unless it predicts the current pose within learned_move_min_m / _rad and the gears are
+  // settled (a move is needed anyway when they are not).
   bool learned_needed = state->targets_served > 0;
-  if (learned_needed) {
+  if (learned_needed && target.arm_settled) {
     const auto t0 = Clock::now();
-    m.arm_chain.ForwardKinematics(chain_q(encoders()), &m.arm_ws);
+    m.arm_chain.ForwardKinematics(out_now(), &m.arm_ws);
     const PoseError pred = ServoErrorOf(state->D * m.arm_ws.X_RT, target.X_WG);
     learned_needed = pred.m > o.learned_move_min_m || pred.rad > o.learned_move_min_rad;
     compute_s += Since(t0);
@@ -687,6 +772,15 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
     if (e == 3) return finish(ServoStatus::kMotionInvalid);
     res.learned_move = true;
     res.learned_move_ik_s = c.ik_s;
+  } else if (!target.arm_settled) {
+    // The settle move: to where the arm is, every joint arriving from its side.
+    ServoCorrection c;
+    const int e = move_arm(out_now(), &c);
+    if (e == 2) res.message = "a move did not end within max_move_s";
+    if (e == 3) res.message = "motion_valid rejected the settle move";
+    if (e == 2) return finish(ServoStatus::kMoveFailed);
+    if (e == 3) return finish(ServoStatus::kMotionInvalid);
+    res.settle_move = true;
   }
   for (;;) {
     ServoCorrection c;
@@ -705,17 +799,18 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
     const Eigen::Matrix3d R_e = obs.linear().transpose() * target.X_WG.linear();
     c.observed_error_m = e_t.norm();
     c.observed_error_rad = RotationAngle(R_e);
-    // The discrepancy at this pose: observed vs the model's FK at the encoders, in W.
-    m.arm_chain.ForwardKinematics(chain_q(encoders()), &m.arm_ws);
+    // The discrepancy at this pose: observed vs the model's FK at the believed outputs, in W.
+    m.arm_chain.ForwardKinematics(out_now(), &m.arm_ws);
     Eigen::Isometry3d D = obs * m.arm_ws.X_RT.inverse();
     D.linear() = Orthonormalize(D.linear());
     pred_D = D;
     compute_s += Since(t0);
     const bool done = c.observed_error_m <= o.tolerance_m && c.observed_error_rad <= o.tolerance_rad;
-    if (done || res.moves >= o.max_corrections || compute_s > o.max_compute_s) {
+    if (done || res.correction_moves >= o.max_corrections || compute_s > o.max_compute_s) {
       res.corrections.push_back(c);
-      if (!done) return finish(res.moves >= o.max_corrections ? ServoStatus::kMaxCorrections
-                                                             : ServoStatus::kTimeout);
+      if (!done)
+        return finish(res.correction_moves >= o.max_corrections ? ServoStatus::kMaxCorrections
+                                                                : ServoStatus::kTimeout);
       state->D = D;
       ++state->targets_served;
       return finish(ServoStatus::kConverged);
@@ -723,7 +818,9 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
     // The next aim: the pose that the same discrepancy maps onto the target.
     Eigen::Isometry3d aim = D.inverse() * target.X_WG;
     aim.linear() = Orthonormalize(aim.linear());
+    const int moves_before = res.moves;
     const int e = solve_and_move(aim, &c);
+    res.correction_moves += res.moves - moves_before;
     res.corrections.push_back(c);
     if (e == 1) return finish(ServoStatus::kIkFailed);
     if (e == 2) return finish(ServoStatus::kMoveFailed);
