@@ -153,6 +153,8 @@ GraspBenchReport Aggregate(const std::vector<GraspTaskSpec>& specs,
     }
     compute += t.compute_s;
     sim += t.sim_s;
+    r.world_draws += t.world_draws;
+    if (t.world_draws > 1) ++r.redrawn_tasks;
   }
   std::map<std::string, std::vector<int>> by_outcome;
   for (size_t i = 0; i < results.size(); ++i) {

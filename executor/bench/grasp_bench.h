@@ -11,7 +11,8 @@
 //   over [-pi, pi).
 // - The world robot: PerturbUrdf of the model with sigma_t_m / sigma_r_rad (default: the
 //   default task's miscalibration, 3 mm / 0.01 rad) and the task's own world seed (or, with
-//   world_urdf_path, that robot for every task).
+//   world_urdf_path, that robot for every task); the runner redraws it from that seed while
+//   its home touches its own body or the table (DrawWorldRobot), and the report counts draws.
 // - Backlash: each motor's dead-band DefaultBacklash() times a factor uniform in
 //   [backlash_scale_min, backlash_scale_max] (default 0.5-1.5: about 0.75-2.2 cm of elbow
 //   play around the thesis's 1.5 cm).
@@ -107,6 +108,11 @@ struct GraspTaskResult {
   std::string collision_bodies;            ///< "a / b; c / d" of the colliding pairs
   long long runner_colliding_states = -1;  ///< the runner's own audit (-1: not given)
   double audit_s = 0;                      ///< wall-clock seconds of the bench's audit
+  /// The world robot's draws (DrawWorldRobot: redrawn while its home touches its own body or
+  /// the table; 1: the spec's world seed stood) and the seed of the world run and audited.
+  /// 0 and 0 with a world URDF.
+  int world_draws = 0;
+  std::uint64_t world_seed_used = 0;
 };
 
 /// Graspable: grasped, fingers closed on the handle, lifted, no colliding state. Not
@@ -145,6 +151,10 @@ struct GraspBenchReport {
   double mean_compute_s = std::numeric_limits<double>::quiet_NaN();    ///< over all tasks
   double mean_sim_s = std::numeric_limits<double>::quiet_NaN();        ///< over all tasks
   double wall_s = 0;                                                   ///< the whole run
+  /// World robots drawn over all tasks (DrawWorldRobot), and the tasks whose first draw was
+  /// refused (its home touched its own body or the table) and so were redrawn.
+  long long world_draws = 0;
+  int redrawn_tasks = 0;
   /// Every task's TaskOutcome counted: most tasks first, equal counts in the words' order.
   std::vector<GraspOutcomeCount> outcomes;
   std::vector<GraspTaskSpec> specs;

@@ -1,6 +1,7 @@
 // The bench's own dense audit of a task's executed motion (collision_audit.h), independent of
 // the runner's: the task's WORLD robot (rebuilt from the spec exactly as the runner builds it:
-// PerturbUrdf of the model with the task's sigma and world seed, or the world URDF) through
+// PerturbUrdf of the model with the task's sigma and world seed, or the world URDF; the bench
+// passes the seed the runner's DrawWorldRobot accepted, TaskResult::world_seed_used) through
 // every recorded true state (RunRecord: arm, finger and head motor outputs; the other joints
 // at the world's home), against the true scene rebuilt from the spec (the table as
 // collision::bench::TableBoxes: a 3 cm top on four 4 cm legs; the mug's body and handle as

@@ -41,6 +41,12 @@ void PrintReport(std::ostream& out, const GraspBenchOptions& o, const GraspBench
          "  %d graspable, %d refused before any motion, %d succeeded: success rate "
          "%.2f %%\n",
          r.graspable, r.refused, r.succeeded, 100.0 * r.success_rate);
+  if (o.world_urdf_path.empty()) {
+    Printf(out,
+           "  world robots: %lld draws for %d tasks (%d tasks redrawn: the first draw's home "
+           "touched its own body or the table)\n",
+           r.world_draws, r.tasks, r.redrawn_tasks);
+  }
   Printf(out,
          "  colliding executed states %lld (in %d tasks; dense audit, 1 mm, exhaustive "
          "FCL)\n",
@@ -93,6 +99,8 @@ nlohmann::json ReportJson(const GraspBenchOptions& o, const GraspBenchReport& r)
   j["grasped"] = r.grasped;
   j["tasks_with_collisions"] = r.tasks_with_collisions;
   j["wall_s"] = Num(r.wall_s);
+  j["world_draws"] = r.world_draws;
+  j["redrawn_tasks"] = r.redrawn_tasks;
   j["seed"] = o.seed;
   j["sigma_t_m"] = o.world_urdf_path.empty() ? Num(o.sigma_t_m) : nlohmann::json();
   j["sigma_r_rad"] = o.world_urdf_path.empty() ? Num(o.sigma_r_rad) : nlohmann::json();
@@ -144,7 +152,9 @@ nlohmann::json ReportJson(const GraspBenchOptions& o, const GraspBenchReport& r)
                      {"runner_colliding_states", t.runner_colliding_states >= 0
                                                      ? nlohmann::json(t.runner_colliding_states)
                                                      : nlohmann::json()},
-                     {"audit_s", Num(t.audit_s)}});
+                     {"audit_s", Num(t.audit_s)},
+                     {"world_draws", t.world_draws},
+                     {"world_seed_used", t.world_seed_used}});
   }
   j["per_task"] = tasks;
   shelly::bench::AddGoalsJson(EvaluateGoals(r), &j);

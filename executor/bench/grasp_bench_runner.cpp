@@ -60,6 +60,8 @@ GraspTaskResult FromTaskResult(const TaskResult& r) {
   g.compute_s = r.compute_s;
   g.sim_s = r.sim_s;
   g.runner_colliding_states = r.world_collisions;
+  g.world_draws = r.world_draws;
+  g.world_seed_used = r.world_seed_used;
   const StepReport* grasp = nullptr;
   const StepReport* lift = nullptr;
   const StepReport* failed = nullptr;
@@ -113,8 +115,10 @@ GraspTaskRunner MakeTaskRunner(const GraspBenchOptions& options, RunOptions run_
     const TaskResult result = RunTask(ToTaskSpec(spec, options), run_options);
     GraspTaskResult g = FromTaskResult(result);
     const auto start = std::chrono::steady_clock::now();
+    GraspTaskSpec drawn = spec;  // the world robot the runner drew (its redraws)
+    if (g.world_draws > 0) drawn.world_seed = g.world_seed_used;
     const CollisionAuditReport audit =
-        AuditRecord(spec, options.urdf_path, options.acm_path, result.record);
+        AuditRecord(drawn, options.urdf_path, options.acm_path, result.record);
     g.audit_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     g.audited_states = audit.states;
     g.colliding_states = audit.colliding;

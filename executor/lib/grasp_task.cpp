@@ -699,11 +699,21 @@ class Runner {
     } else {
       urdf = ReadText(model_path_);
       if (spec_.world == WorldSource::kPerturb) {
-        PerturbationOptions p;
-        p.sigma_t_m = spec_.sigma_t_m;
-        p.sigma_r_rad = spec_.sigma_r_rad;
-        p.seed = spec_.world_seed;
-        urdf = PerturbUrdf(urdf, p, model_path_).urdf;
+        // A world robot that can exist: redrawn from the seed while its home touches its own
+        // body or the scene (DrawWorldRobot); the draws and the seed used are reported.
+        WorldDrawOptions d;
+        d.perturbation.sigma_t_m = spec_.sigma_t_m;
+        d.perturbation.sigma_r_rad = spec_.sigma_r_rad;
+        d.perturbation.seed = spec_.world_seed;
+        d.mesh_base_dir = base;
+        d.acm_path = AcmPath();
+        collision::World scene;
+        AddSceneObjects(MakeScene(spec_), &scene);
+        d.scene = &scene;
+        WorldDraw w = DrawWorldRobot(urdf, d, model_path_);
+        urdf = std::move(w.perturbation.urdf);
+        result_.world_draws = w.draws;
+        result_.world_seed_used = w.seed;
         source = model_path_ + " (perturbed)";
       }
     }
@@ -798,6 +808,36 @@ class Runner {
   }
 
   // ---- look ----
+  // The camera levelled on the table, a self-calibration from the controller's own image: the
+  // table is known horizontal, so the tilt of the plane the frame sees at table height, fitted
+  // in the model's belief of the camera pose (X_WC), is the camera's roll/pitch error (the head
+  // transforms, the mounting). The belief is turned about the camera's centre by the smallest
+  // rotation that levels that plane; its yaw about the vertical and its position are not
+  // observable from a plane and stay the model's. The plane: perception's table search on
+  // every 4th pixel (its rules, the tilt allowed up to kLevelMaxTiltRad). None: the belief
+  // stays (the look then reports what it sees). Each view is levelled on its own table.
+  static constexpr double kLevelMaxTiltRad = 0.7;  // 40 deg: beyond it no plane is trusted
+  void LevelCameraOnTable(perception::RgbdFrame* f, StepReport* step) {
+    Part part(this, step, "level_camera");
+    perception::TabletopOptions o;
+    o.max_tilt_rad = kLevelMaxTiltRad;
+    const perception::Tabletop t = perception::DetectTabletop(
+        perception::DepthToPoints(f->depth_m, f->intrinsics, f->X_WC, 4), o);
+    if (!t.table_found) {
+      arm_.AddEvent("level_camera", "no plane to level on: " + t.table_reason);
+      return;
+    }
+    const Eigen::Matrix3d R_fix =
+        Eigen::Quaterniond::FromTwoVectors(t.normal_W, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    f->X_WC.linear() = R_fix * f->X_WC.linear();
+    const double turn = Eigen::AngleAxisd(R_fix).angle();
+    step->camera_level_rad = std::max(step->camera_level_rad, turn);
+    std::ostringstream os;
+    os << "the table's plane was " << turn << " rad from level (" << t.table_inliers
+       << " inliers): the camera's belief turned by it";
+    arm_.AddEvent("level_camera", os.str());
+  }
+
   void Look(StepReport* step) {
     Eigen::Vector3d centre(0.5, -0.15, 0.7);
     if (spec_.table) centre << spec_.table->cx_m, spec_.table->cy_m, spec_.table->top_z_m;
@@ -811,6 +851,7 @@ class Runner {
         PointHead(centre + d);
       }
       perception::RgbdFrame f = Capture();
+      LevelCameraOnTable(&f, step);
       const Eigen::VectorXd q = ModelQ();
       cv::Mat depth;
       {

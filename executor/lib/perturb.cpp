@@ -1,8 +1,15 @@
-// Seeded perturbation of a URDF's joint origins (the thesis's miscalibrated world robot).
+// Seeded perturbation of a URDF's joint origins (the thesis's miscalibrated world robot), and
+// the draw of a world robot that can exist (redrawn while its start touches itself or the scene).
 #include <cmath>
 #include <cstdio>
+#include <memory>
 #include <sstream>
+#include <stdexcept>
 
+#include "shelly/collision/allowed_collision_matrix.h"
+#include "shelly/collision/robot_geometry.h"
+#include "shelly/executor/collision_audit.h"
+#include "shelly/executor/sim_world.h"
 #include "shelly/executor/simulated_shelly.h"
 #include "shelly/ik/random.h"
 
@@ -151,6 +158,56 @@ PerturbationResult PerturbUrdf(const std::string& urdf_xml, const PerturbationOp
     }
   }
   return result;
+}
+
+std::uint64_t RedrawSeed(std::uint64_t seed, int k) {
+  if (k < 0) throw std::invalid_argument("RedrawSeed: k must be >= 0, got " + std::to_string(k));
+  if (k == 0) return seed;
+  ik::SplitMix64 mix(seed ^ (0xD1B54A32D192ED03ULL * static_cast<std::uint64_t>(k)));
+  mix.Next();
+  return mix.Next();
+}
+
+WorldDraw DrawWorldRobot(const std::string& urdf_xml, const WorldDrawOptions& options,
+                         const std::string& source_name) {
+  if (options.max_draws < 1) {
+    throw BackendError("DrawWorldRobot: max_draws must be >= 1, got " +
+                       std::to_string(options.max_draws));
+  }
+  const collision::World empty;
+  const collision::World* scene = options.scene != nullptr ? options.scene : &empty;
+  // PerturbUrdf rewrites only <origin>s: every draw has the same links and meshes, so the
+  // link-local geometry is loaded once, from the first draw.
+  std::shared_ptr<const collision::RobotGeometry> geometry;
+  const bool unperturbed = options.perturbation.sigma_t_m == 0 && options.perturbation.sigma_r_rad == 0;
+  WorldDraw draw;
+  for (int k = 0; k < options.max_draws; ++k) {
+    PerturbationOptions p = options.perturbation;
+    p.seed = RedrawSeed(options.perturbation.seed, k);
+    PerturbationResult r = PerturbUrdf(urdf_xml, p, source_name);
+    const ik::RobotModel world =
+        ik::RobotModel::FromUrdfString(r.urdf, source_name + " (perturbed)", options.mesh_base_dir);
+    if (!geometry) {
+      geometry = std::make_shared<const collision::RobotGeometry>(collision::RobotGeometry::Load(world));
+    }
+    CollisionAudit audit(world, geometry,
+                         collision::AllowedCollisionMatrix::Load(options.acm_path, &world), scene);
+    const auto [colliding, pair] = audit.Judge(world.home_configuration());
+    draw.draws = k + 1;
+    if (!colliding) {
+      draw.perturbation = std::move(r);
+      draw.seed = p.seed;
+      return draw;
+    }
+    draw.refusals.push_back(pair);
+    if (unperturbed) break;  // every draw is the URDF itself
+  }
+  std::ostringstream msg;
+  msg << source_name << ": no world robot drawn from seed " << options.perturbation.seed
+      << " (sigma " << options.perturbation.sigma_t_m << " m, " << options.perturbation.sigma_r_rad
+      << " rad) stands at its start in " << draw.draws << " draw(s): the last touches "
+      << draw.refusals.back();
+  throw BackendError(msg.str());
 }
 
 }  // namespace shelly::executor

@@ -142,7 +142,6 @@ SimWorld::SimWorld(ik::RobotModel world, SimScene scene, SimWorldOptions options
     rm.color_bgr = b.color_bgr;
     rm.label = label++;
     scene_meshes_.push_back(std::move(rm));
-    collision_.AddBox(b.name, b.size_m, b.X_WO);
   }
   int mug_label = kSceneLabelMugBase;
   for (const SimMug& m : scene_.mugs) {
@@ -153,15 +152,22 @@ SimWorld::SimWorld(ik::RobotModel world, SimScene scene, SimWorldOptions options
     perception::RenderMesh handle = body;
     handle.mesh = perception::HandleMesh(m.radius_m, m.height_m);
     handle.label = mug_label++;
-    collision_.AddCylinder(m.name, m.radius_m, m.height_m, m.X_WO);
-    collision_.AddMesh(m.name + "_handle", handle.mesh, m.X_WO);
     scene_meshes_.push_back(std::move(body));
     scene_meshes_.push_back(std::move(handle));
   }
+  AddSceneObjects(scene_, &collision_);
   RebuildSceneInstances();
 }
 
 SimWorld::~SimWorld() = default;
+
+void AddSceneObjects(const SimScene& scene, collision::World* world) {
+  for (const SimBox& b : scene.boxes) world->AddBox(b.name, b.size_m, b.X_WO);
+  for (const SimMug& m : scene.mugs) {
+    world->AddCylinder(m.name, m.radius_m, m.height_m, m.X_WO);
+    world->AddMesh(m.name + "_handle", perception::HandleMesh(m.radius_m, m.height_m), m.X_WO);
+  }
+}
 
 void SimWorld::RebuildSceneInstances() {
   X_W_scene_mesh_.clear();

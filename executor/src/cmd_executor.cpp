@@ -6,6 +6,8 @@
 #include <sstream>
 
 #include "commands.h"
+#include "grasp_bench.h"
+#include "shelly/executor/sim_world.h"
 #include "shelly/executor/simulated_shelly.h"
 
 namespace shelly::cli {
@@ -13,8 +15,19 @@ namespace {
 
 struct WorldFlags {
   std::string sigma_t = "0", sigma_r = "0", seed = "1", out, urdf;
-  bool json = false;
+  bool json = false, redraw = false;
 };
+
+// Pose of `link` in the world robot vs the model at their homes: metres, radians.
+std::pair<double, double> HomeOffset(const ik::RobotModel& model, const ik::RobotModel& world,
+                                     const std::string& link) {
+  std::vector<Eigen::Isometry3d> X_m, X_w;
+  model.ForwardKinematicsAllLinks(model.home_configuration(), &X_m);
+  world.ForwardKinematicsAllLinks(world.home_configuration(), &X_w);
+  const int i = model.link_index(link);
+  return {(X_w[i].translation() - X_m[i].translation()).norm(),
+          Eigen::AngleAxisd(X_m[i].linear().transpose() * X_w[i].linear()).angle()};
+}
 
 int RunWorld(const WorldFlags& f) {
   executor::PerturbationOptions o;
@@ -29,8 +42,26 @@ int RunWorld(const WorldFlags& f) {
   text << in.rdbuf();
   o.mesh_base_dir = std::filesystem::absolute(urdf_path).parent_path().string();
   executor::PerturbationResult r;
+  executor::WorldDraw draw;
   try {
-    r = executor::PerturbUrdf(text.str(), o, urdf_path);
+    if (f.redraw) {
+      // The bench's table (GraspTaskRegion), as the bench's tasks see it without their mug.
+      const executor::bench::GraspTaskRegion region;
+      executor::SimScene scene;
+      scene.boxes = executor::TableBoxes("table", region.table_center_xy, region.table_size_xy,
+                                         region.table_top_m);
+      collision::World table;
+      executor::AddSceneObjects(scene, &table);
+      executor::WorldDrawOptions d;
+      d.perturbation = o;
+      d.mesh_base_dir = o.mesh_base_dir;
+      d.acm_path = urdf_path.substr(0, urdf_path.rfind(".urdf")) + ".acm";
+      d.scene = &table;
+      draw = executor::DrawWorldRobot(text.str(), d, urdf_path);
+      r = draw.perturbation;
+    } else {
+      r = executor::PerturbUrdf(text.str(), o, urdf_path);
+    }
   } catch (const executor::BackendError& e) {
     throw InputError(e.what());
   }
@@ -42,14 +73,10 @@ int RunWorld(const WorldFlags& f) {
   } else {
     WriteTextFile(f.out, r.urdf);
   }
-  // How far the world robot's hand is from the model's at home.
-  std::vector<Eigen::Isometry3d> X_m, X_w;
-  model.ForwardKinematicsAllLinks(model.home_configuration(), &X_m);
-  world.ForwardKinematicsAllLinks(world.home_configuration(), &X_w);
-  const int hand = model.link_index("grabPositionHandR");
-  const double hand_m = (X_w[hand].translation() - X_m[hand].translation()).norm();
-  const double hand_rad =
-      Eigen::AngleAxisd(X_m[hand].linear().transpose() * X_w[hand].linear()).angle();
+  // How far the world robot's hand and camera are from the model's at home.
+  const auto [hand_m, hand_rad] = HomeOffset(model, world, "grabPositionHandR");
+  const auto [grasp_m, grasp_rad] = HomeOffset(model, world, "grasp_frame");
+  const auto [camera_m, camera_rad] = HomeOffset(model, world, "rgbd_optical_frame");
   if (f.json && !f.out.empty()) {
     nlohmann::json j;
     j["out"] = f.out;
@@ -60,6 +87,15 @@ int RunWorld(const WorldFlags& f) {
     j["perturbed_joints"] = o.joints;
     j["hand_offset_at_home_m"] = Number(hand_m);
     j["hand_offset_at_home_rad"] = Number(hand_rad);
+    j["grasp_frame_offset_at_home_m"] = Number(grasp_m);
+    j["grasp_frame_offset_at_home_rad"] = Number(grasp_rad);
+    j["camera_offset_at_home_m"] = Number(camera_m);
+    j["camera_offset_at_home_rad"] = Number(camera_rad);
+    if (f.redraw) {
+      j["draws"] = draw.draws;
+      j["seed_used"] = draw.seed;
+      j["refusals"] = draw.refusals;
+    }
     PrintJson(j);
   } else {
     std::fprintf(f.out.empty() ? stderr : stdout,
@@ -68,6 +104,15 @@ int RunWorld(const WorldFlags& f) {
                  o.joints.size(), o.sigma_t_m, o.sigma_r_rad,
                  executor::kPerturbationTruncationSigmas, static_cast<unsigned long long>(o.seed),
                  1e3 * hand_m, hand_rad);
+    std::fprintf(f.out.empty() ? stderr : stdout,
+                 "grasp_frame at home %.1f mm / %.4f rad, camera %.1f mm / %.4f rad from the "
+                 "model's\n",
+                 1e3 * grasp_m, grasp_rad, 1e3 * camera_m, camera_rad);
+    if (f.redraw)
+      std::fprintf(f.out.empty() ? stderr : stdout,
+                   "drawn in %d draw(s) (seed used %llu): %zu refused, their home touching "
+                   "their own body or the bench's table\n",
+                   draw.draws, static_cast<unsigned long long>(draw.seed), draw.refusals.size());
   }
   return kExitOk;
 }
@@ -92,6 +137,9 @@ void AddExecutorCommands(CLI::App* app, Commands* commands) {
   c->add_option("--seed", f->seed, "random seed, 0 .. 2^64-1 (default 1)")->type_name("S");
   c->add_option("--out", f->out, "output URDF (default: standard output)")->type_name("FILE");
   c->add_flag("--json", f->json, "with --out: print one JSON object (the summary)");
+  c->add_flag("--redraw", f->redraw,
+              "redraw (from the seed, as `shelly run` and `bench grasp` do) while the world "
+              "robot's home touches its own body or the bench's 0.70 m table");
   AddUrdfFlag(c, &f->urdf);
   commands->push_back({c, [f] { return RunWorld(*f); }});
 }

@@ -104,7 +104,9 @@ int RunTaskFile(const RunFlags& f) {
   const executor::TaskResult r = executor::RunTask(spec, o);
   viewer::HtmlReport page;
   const bool html = !f.html.empty() && !r.record.t_s.empty();  // no motion recorded: no page
-  if (html) page = WriteRunHtml(f.html, spec, r.record, spec.model_urdf.empty() ? o.default_urdf : spec.model_urdf);
+  executor::TaskSpec drawn = spec;  // the world robot the run drew (DrawWorldRobot's redraws)
+  if (r.world_draws > 0) drawn.world_seed = r.world_seed_used;
+  if (html) page = WriteRunHtml(f.html, drawn, r.record, spec.model_urdf.empty() ? o.default_urdf : spec.model_urdf);
 
   nlohmann::json j;
   j["task"] = f.file;
@@ -121,7 +123,9 @@ int RunTaskFile(const RunFlags& f) {
                                                                          : "model"},
                 {"sigma_t_m", Number(spec.sigma_t_m)},
                 {"sigma_r_rad", Number(spec.sigma_r_rad)},
-                {"seed", spec.world_seed}};
+                {"seed", spec.world_seed},
+                {"draws", r.world_draws},
+                {"seed_used", r.world_seed_used}};
   nlohmann::json events = nlohmann::json::array();
   for (const auto& e : r.record.events)
     events.push_back({{"t_s", Number(e.t_s)}, {"kind", e.kind}, {"detail", e.detail}});

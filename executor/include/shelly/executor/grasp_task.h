@@ -94,6 +94,10 @@ struct StepReport {
   Eigen::Vector3d mug_center_W = Eigen::Vector3d::Zero();  ///< believed
   double handle_direction_rad = 0;                          ///< believed
   int map_cells = 0;
+  /// The largest turn the look gave its belief of the camera's orientation to make the table
+  /// it saw level (the runner's LevelCameraOnTable: the camera's roll/pitch error measured on
+  /// the table, known horizontal), rad; -1 when no view saw a table to level on.
+  double camera_level_rad = -1;
   // grasp
   int candidates = 0, candidates_feasible = 0;
   int corrections = 0;  ///< servo corrections (pre-grasp and grasp together)
@@ -141,6 +145,11 @@ struct TaskResult {
   /// states were checked.
   int world_collisions = 0, world_states_checked = 0;
   std::string first_world_collision;  ///< "body / body at t" of the first, if any
+  /// `world perturb`: the draws made until a world robot whose home touches neither its own
+  /// body nor the scene (DrawWorldRobot; 1: the task's seed stood), and the seed of the world
+  /// used (RedrawSeed of the task's world seed). 0 and 0 for another world source.
+  int world_draws = 0;
+  std::uint64_t world_seed_used = 0;
   /// Files written (absolute or as given), empty when not written.
   std::string camera_png, scene_png, map_bt, trajectory_csv, world_trajectory_csv;
 };

@@ -60,6 +60,52 @@ std::vector<SimBox> TableBoxes(const std::string& name, const Eigen::Vector2d& c
 SimMug MugOn(const std::string& name, const Eigen::Vector2d& xy, double surface_z_m,
              double handle_direction_rad, double radius_m = 0.04, double height_m = 0.10);
 
+/// The scene's objects as the collision audit and SimWorld::TrueCollisionWorld see them,
+/// added to `world`: each box (AddBox, its name), each mug's body (AddCylinder, its name) and
+/// handle (AddMesh of perception's HandleMesh, NAME_handle). Sizes are not checked here
+/// (SimWorld checks them).
+void AddSceneObjects(const SimScene& scene, collision::World* world);
+
+// ---- The world robot drawn from a seed: a perturbation that can exist --------------------
+
+/// How DrawWorldRobot draws a world robot. A draw is PerturbUrdf(urdf, perturbation) with the
+/// seed RedrawSeed(perturbation.seed, k) for draw k = 0, 1, ...; it is refused when, at the
+/// world's start configuration (the home of the URDF: every arm, finger and head joint at its
+/// <home>), a body moved by the arm (root -> grasp chain: arm links, hand, fingers, tag plates)
+/// touches the robot's own body (the chest screen, the base, the head, the other arm: pairs
+/// the ACM does not allow) or a scene object: such a robot cannot stand there (its arm would
+/// be inside the screen or the table). The judge is CollisionAudit::Judge, the dense audit's
+/// own rule, so an accepted world has no colliding state at its start.
+struct WorldDrawOptions {
+  PerturbationOptions perturbation;  ///< sigma, the first draw's seed, the transforms
+  std::string mesh_base_dir = ".";   ///< the folder the URDF's relative mesh paths start from
+  std::string acm_path;              ///< the allowed collision matrix applied to every draw
+  const collision::World* scene = nullptr;  ///< not owned; null: the robot's own body only
+  int max_draws = 1000;                     ///< >= 1; then BackendError
+};
+
+struct WorldDraw {
+  PerturbationResult perturbation;  ///< the accepted draw
+  std::uint64_t seed = 0;           ///< its PerturbUrdf seed: RedrawSeed(options' seed, draws - 1)
+  int draws = 0;                    ///< draws made, the accepted one included (>= 1)
+  /// Per refused draw, in order: the first contact found at the start ("body / body").
+  std::vector<std::string> refusals;
+};
+
+/// The PerturbUrdf seed of draw k of a world drawn from `seed`: `seed` itself for k = 0 (so a
+/// first draw that stands is PerturbUrdf's world for that seed, as before redraws existed), a
+/// SplitMix64 mix of (seed, k) after it. @throws std::invalid_argument for k < 0.
+std::uint64_t RedrawSeed(std::uint64_t seed, int k);
+
+/// Draws a world robot that can exist (WorldDrawOptions): deterministic, the same options give
+/// the same world and the same count of draws. With both sigmas 0 every draw is the URDF
+/// itself, so only one is made.
+/// @throws BackendError as PerturbUrdf, for max_draws < 1, and when no draw of max_draws stands
+///         (naming the last contact and the seed); ik::ModelError / collision::CollisionError for
+///         a URDF, mesh or ACM that cannot be read.
+WorldDraw DrawWorldRobot(const std::string& urdf_xml, const WorldDrawOptions& options,
+                         const std::string& source_name = "URDF");
+
 struct SimWorldOptions {
   SimulatedShellyOptions robot;  ///< backlash, motors, start configuration
   /// The camera as it really is (the renderer's pinhole; distortion is not rendered, so it

@@ -117,6 +117,23 @@ constexpr double kPerturbationTruncationSigmas = 2.0;
 
 /// The transforms the thesis perturbed: the right arm's joints, the hand mesh and hand tip,
 /// the head's transforms down to the camera (not the fixed optical-frame rotation).
+///
+/// WHAT SIGMA PERTURBS (the issue's "--sigma-t metres and --sigma-r radians on each arm
+/// transform, the hand mesh, the head transforms", read literally): each of these 18 joint
+/// origins on its own, every xyz component with sigma_t and every rpy angle with sigma_r, so
+/// sigma is NOT the error of the hand or of the camera. A rotation error is carried by the
+/// lever arm of everything below it (rightShoulder1's origin is 1.19 m above base_link, the
+/// head's 1.225 m), and 9 transforms add up on each chain. Measured with `shelly world
+/// --redraw --json` (grasp_frame and rgbd_optical_frame at home, world vs model):
+///   3 mm / 0.01 rad (the default task's), seeds 1-10: grasp frame median 20 mm / 0.043 rad
+///     (10-29 mm), camera 31 mm / 0.049 rad (15-52 mm, up to 3.9 deg); no draw refused;
+///   50 mm / 0.26 rad (the issue's), seeds 1-51: grasp frame median 393 mm / 1.03 rad
+///     (10-90 %: 187-630 mm, 0.47-1.50 rad), camera 511 mm / 1.12 rad (262-911 mm,
+///     0.58-1.56 rad: the camera frame turned by 33-89 deg); 65 % of
+///     the draws (98 of 150) had the arm inside the chest screen, the torso, its own links
+///     or the table at home and were redrawn (DrawWorldRobot, sim_world.h).
+/// So at the issue's sigma in this reading the world robot is another robot, not a
+/// miscalibrated Shelly: its camera mostly does not see the table the model points it at.
 std::vector<std::string> DefaultPerturbedJoints();
 
 struct PerturbationOptions {

@@ -18,6 +18,8 @@
 //                                   the world robot is the model perturbed (PerturbUrdf):
 //                                   M metres per axis of each perturbed joint origin (0..0.2),
 //                                   R radians per rpy angle (0..0.5), S a seed 0..2^64-1.
+//                                   A draw whose home touches the robot's own body or the
+//                                   scene is redrawn from S (DrawWorldRobot, sim_world.h).
 //                                   No `world` line: the world robot is the model itself.
 //   backlash default                the default dead-bands (DefaultBacklash(): 0.059 rad on joints
 //                                   1-5, 0.0044 rad on the wrists and fingers); also without a
