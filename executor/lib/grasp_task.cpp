@@ -816,6 +816,11 @@ class Runner {
   // observable from a plane and stay the model's. The plane: perception's table search on
   // every 4th pixel (its rules, the tilt allowed up to kLevelMaxTiltRad). None: the belief
   // stays (the look then reports what it sees). Each view is levelled on its own table.
+  // Only a tilt beyond the table search's own limit (TabletopOptions::max_tilt_rad, 10 deg) is
+  // levelled: below it the look already finds the table, and the model's camera is kept so
+  // that the look's mug stays in the frame the servo observes the tag in (measured: levelling
+  // every view, the default task's 0.6-2.5 deg, made its grasp servo_failed with 2 colliding
+  // states, where it succeeds without).
   static constexpr double kLevelMaxTiltRad = 0.7;  // 40 deg: beyond it no plane is trusted
   void LevelCameraOnTable(perception::RgbdFrame* f, StepReport* step) {
     Part part(this, step, "level_camera");
@@ -829,10 +834,16 @@ class Runner {
     }
     const Eigen::Matrix3d R_fix =
         Eigen::Quaterniond::FromTwoVectors(t.normal_W, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-    f->X_WC.linear() = R_fix * f->X_WC.linear();
     const double turn = Eigen::AngleAxisd(R_fix).angle();
-    step->camera_level_rad = std::max(step->camera_level_rad, turn);
     std::ostringstream os;
+    if (turn <= perception::TabletopOptions{}.max_tilt_rad) {
+      os << "the table's plane is " << turn << " rad from level: within the table search's "
+         << "limit, the camera's belief kept";
+      arm_.AddEvent("level_camera", os.str());
+      return;
+    }
+    step->camera_level_rad = std::max(step->camera_level_rad, turn);
+    f->X_WC.linear() = R_fix * f->X_WC.linear();
     os << "the table's plane was " << turn << " rad from level (" << t.table_inliers
        << " inliers): the camera's belief turned by it";
     arm_.AddEvent("level_camera", os.str());

@@ -49,3 +49,12 @@ shelly_add_test(collision_audit_test SOURCES collision_audit_test.cpp LIBS shell
 # `shelly bench grasp` around the runner: tasks, success, aggregation (label executor).
 shelly_add_test(grasp_bench_test SOURCES grasp_bench_test.cpp LIBS shelly_executor_bench
                 LABEL executor)
+
+# The world robot drawn from a seed: redrawn while its home touches its body or the table.
+shelly_add_test(world_draw_test SOURCES world_draw_test.cpp LIBS shelly_executor LABEL executor)
+
+# The visual servo over the issue's grid of noise levels, worlds drawn as the runner draws them.
+shelly_add_test(servo_sigma_test SOURCES servo_sigma_test.cpp LIBS shelly_executor LABEL executor)
+
+# The look levels its camera on the table (a tilted camera mount the model does not know).
+shelly_add_test(level_camera_test SOURCES level_camera_test.cpp LIBS shelly_executor LABEL executor)

@@ -261,6 +261,7 @@ shelly::executor::bench::GraspBenchReport GoodGrasp() {
   std::vector<GraspTaskResult> results(4);
   for (int i = 0; i < 4; ++i) {
     auto& t = results[i];
+    t.world_draws = 1;  // the world robot's first draw stood
     if (i == 3) {  // not graspable, refused before any motion
       t.status = GraspTaskStatus::kNotGraspable;
       t.message = "no collision-free grasp";
@@ -376,6 +377,7 @@ shelly::executor::bench::GraspBenchReport MixedGrasp() {
   r.results[1].colliding_states = 3;
   r.results[1].first_collision_s = 4.25;
   r.results[1].collision_bodies = "rightForeArm_link / table_top";
+  r.results[1].world_draws = 3;  // redrawn twice (DrawWorldRobot)
   r.results[2].status = GraspTaskStatus::kFailed;
   r.results[2].message = "look (line 1): perception_failed: the mug's handle is not seen";
   r.results[2].failed_step = "look: perception_failed";
@@ -395,6 +397,7 @@ TEST(BenchReportText, GraspIsLineForLine) {
   EXPECT_EQ(text.str(), R"(grasp benchmark: 4 randomized tasks (seed 1), world robot perturbed with sigma 0.003 m / 0.01 rad per task
   mug centre x 0.25-0.65 m, y -0.45-0.05 m on a 0.70 m table, handle over 360 deg, backlash x 0.50-1.50 of the default
   3 graspable, 1 refused before any motion, 2 succeeded: success rate 50.00 %
+  world robots: 6 draws for 4 tasks (1 tasks redrawn: the first draw's home touched its own body or the table)
   colliding executed states 3 (in 1 tasks; dense audit, 1 mm, exhaustive FCL)
   servo error (true grasp frame vs aim, 2 tasks) mean 0.600 mm / 0.0030 rad, max 0.800 mm; corrections mean 2.00
   grasp error (true grasp frame vs true handle, 2 tasks) mean 2.000 mm

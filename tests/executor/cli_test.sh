@@ -170,6 +170,8 @@ expect 0 "18 transforms perturbed" -- world --sigma-t 0.05 --sigma-r 0.26 --seed
 cmp -s "$tmp/w1.urdf" "$tmp/w2.urdf" || fail "world: the same seed gave different URDFs"
 expect_json 0 'j["hand_offset_at_home_m"] == 0 and j["hand_offset_at_home_rad"] == 0' -- world --out "$tmp/w0.urdf" --json
 expect_json 0 'j["hand_offset_at_home_m"] > 0.005 and j["truncation_sigmas"] == 2' -- world --sigma-t 0.05 --seed 7 --out "$tmp/w3.urdf" --json
+# --redraw: seed 2 at the sigma has the arm in the chest screen at home; redrawn once.
+expect_json 0 'j["draws"] == 2 and j["refusals"] == ["rightShoulder2_link / chest_screen"] and j["seed_used"] != 2' -- world --sigma-t 0.05 --sigma-r 0.26 --seed 2 --redraw --out "$tmp/w4.urdf" --json
 expect 0 "grabPositionHandR in base_link" -- fk --urdf "$tmp/w1.urdf"
 expect 2 "--sigma-t: -1 is outside \[0, 1\] m" -- world --sigma-t -1
 expect 3 "--out: cannot write" -- world --out /nonexistent/dir/w.urdf
