@@ -47,6 +47,12 @@ void PrintReport(std::ostream& out, const GraspBenchOptions& o, const GraspBench
            "search, %d by the dense search without the tag rule\n",
            r.refused_graspable_runner, r.refusals_checked, r.refused_graspable_dense);
   }
+  if (o.world_urdf_path.empty()) {
+    Printf(out,
+           "  world robots: %lld draws for %d tasks (%d tasks redrawn: the first draw's home "
+           "touched its own body or the table)\n",
+           r.world_draws, r.tasks, r.redrawn_tasks);
+  }
   Printf(out,
          "  colliding executed states %lld (in %d tasks; dense audit, 1 mm, exhaustive "
          "FCL)\n",
@@ -104,6 +110,8 @@ nlohmann::json ReportJson(const GraspBenchOptions& o, const GraspBenchReport& r)
   j["grasped"] = r.grasped;
   j["tasks_with_collisions"] = r.tasks_with_collisions;
   j["wall_s"] = Num(r.wall_s);
+  j["world_draws"] = r.world_draws;
+  j["redrawn_tasks"] = r.redrawn_tasks;
   j["seed"] = o.seed;
   j["sigma_t_m"] = o.world_urdf_path.empty() ? Num(o.sigma_t_m) : nlohmann::json();
   j["sigma_r_rad"] = o.world_urdf_path.empty() ? Num(o.sigma_r_rad) : nlohmann::json();
@@ -163,7 +171,9 @@ nlohmann::json ReportJson(const GraspBenchOptions& o, const GraspBenchReport& r)
                                                      : nlohmann::json()},
                      {"refusal_dense_feasible", t.refusal_dense_feasible >= 0
                                                     ? nlohmann::json(t.refusal_dense_feasible)
-                                                    : nlohmann::json()}});
+                                                    : nlohmann::json()},
+                     {"world_draws", t.world_draws},
+                     {"world_seed_used", t.world_seed_used}});
   }
   j["per_task"] = tasks;
   shelly::bench::AddGoalsJson(EvaluateGoals(r), &j);
