@@ -287,12 +287,18 @@ struct CollisionChecker::Context::State {
   // skips all its world pairs.
   Eigen::Vector3d world_lo = Eigen::Vector3d::Zero(), world_hi = Eigen::Vector3d::Zero();
   std::vector<PrePair> pre_self, pre_world;
-  // Conservative advancement (CheckMotion): per pre_self pair, the chain joints on the tree path
-  // between its two links (bit i: chain joint i; bits past 63 are taken as set) and its
-  // approach rate along the current motion; the world pairs' rate.
-  std::vector<std::uint64_t> pre_self_joints;
+  // Conservative advancement (CheckMotion): per pre_self pair, the chain joints above its first
+  // unit's link and not above its second's, and the other way round (bit i: chain joint i; bits
+  // past 63 are taken as set on both sides), and its approach rate along the current motion;
+  // per unit its own displacement rate (world pairs), from R_unit: per unit and chain joint
+  // (unit * joints + joint), the reach DisplacementBound found for that unit below that joint
+  // (0 where the joint does not move it). free_until: per pre_self pair, then per pre_world
+  // pair, the t along the current motion up to which the pair is proven free.
+  std::vector<std::uint64_t> pre_self_joints_a, pre_self_joints_b;
   std::vector<double> pre_self_rate;
-  double world_rate = 0.0;
+  std::vector<double> R_unit;
+  std::vector<double> unit_rate;
+  std::vector<double> free_until;
   std::vector<std::uint64_t> posed;  // per unit: the stamp at which its FCL object was posed
 };
 
@@ -347,9 +353,15 @@ struct CollisionChecker::Impl {
   CollisionResult Run(Context::State* st, CheckScope scope, bool cull,
                       std::vector<Contact>* all) const;
   double LeafClearance(Context::State* st, int a, int b, double cap) const;
-  double FreeFraction(Context::State* st, CheckScope scope, double cap) const;
   void MotionRates(const Eigen::Ref<const Eigen::VectorXd>& q0,
                    const Eigen::Ref<const Eigen::VectorXd>& q1, Context::State* st) const;
+  bool SelfPairFree(Context::State* st, const Context::State::PrePair& p, double need,
+                    double* lower) const;
+  bool WorldPairFree(Context::State* st, const Context::State::PrePair& p, double outside,
+                     double need, double* lower) const;
+  bool ExactPairFree(Context::State* st, const Context::State::PrePair& p, double* lower) const;
+  void Walk(const Eigen::Ref<const Eigen::VectorXd>& q0, const Eigen::Ref<const Eigen::VectorXd>& q1,
+            int steps, CheckScope scope, Context::State* st, MotionResult* result) const;
 };
 
 // The two pair lists, self then world; the one a scope leaves out is replaced by an empty list.
@@ -446,6 +458,8 @@ void CollisionChecker::Impl::Sync(Context::State* st) const {
     }
   }
   st->R.assign(chain.num_joints(), 0.0);
+  st->R_unit.assign(static_cast<size_t>(n) * chain.num_joints(), 0.0);
+  st->unit_rate.assign(n, 0.0);
   st->q_motion.resize(chain.num_joints());
   // Static units get their pose once.
   st->q_model = q_stationary;
@@ -527,14 +541,18 @@ void CollisionChecker::Impl::Sync(Context::State* st) const {
     }
     return mask;
   };
-  st->pre_self_joints.clear();
+  st->pre_self_joints_a.clear();
+  st->pre_self_joints_b.clear();
   for (const auto& p : st->pre_self) {
-    st->pre_self_joints.push_back(chain_joints_above(st->units[p.a].link) ^
-                                  chain_joints_above(st->units[p.b].link));
+    const std::uint64_t above_a = chain_joints_above(st->units[p.a].link);
+    const std::uint64_t above_b = chain_joints_above(st->units[p.b].link);
+    st->pre_self_joints_a.push_back(above_a & ~above_b);
+    st->pre_self_joints_b.push_back(above_b & ~above_a);
   }
   st->pre_self_rate.assign(st->pre_self.size(), 0.0);
   for (const auto& [a, b] : st->world_pairs)
     st->pre_world.push_back({a, b, st->units[a].padding + st->units[b].padding, nullptr, -1.0});
+  st->free_until.assign(st->pre_self.size() + st->pre_world.size(), -1.0);
   st->world_lo = Eigen::Vector3d::Constant(kInf);
   st->world_hi = -st->world_lo;
   for (int i = 0; i < n; ++i) {
@@ -770,85 +788,185 @@ double CollisionChecker::Impl::LeafClearance(Context::State* st, int a, int b, d
   return best;
 }
 
-// Conservative advancement (after a free Check of this state, in the same scope, on the motion
-// whose approach rates MotionRates set): the fraction dt of the motion over which the state
-// provably stays free for FCL. Each pair's clearance lower bound by the pre-check's bounds (the
-// pair's table, bounding spheres, the world box, leaf spheres, a world mesh's box tree, the
-// OctoMap's distance field) less the pre-check's margin, over the rate at which the pair can
-// approach: for a world pair the motion's DisplacementBound, for a robot pair the part of it
-// due to the chain joints between the pair's two links (the others move both rigidly). Stops
-// at `cap`; 0 without the pre-check or wherever a bound is missing. (FCL's distance of the
-// pairs these bounds cannot clear was tried too: it cost more than the checks it saved.)
-double CollisionChecker::Impl::FreeFraction(Context::State* st, CheckScope scope,
-                                            double cap) const {
-  if (!options.sphere_precheck || !(cap > 0)) return 0.0;
-  double dt = cap;
-  if (scope != CheckScope::kWorld) {
-    for (size_t k = 0; k < st->pre_self.size(); ++k) {
-      const auto& p = st->pre_self[k];
-      const double rate = st->pre_self_rate[k];
-      if (!(rate > 0)) continue;  // their relative pose does not change along this motion
-      const double need = rate * dt + kPrecheckMargin;  // a clearance this large allows dt
-      double lb = p.table ? p.table->Lower(st->q_model) : -kInf;
-      if (lb >= need) continue;
-      const double ra = st->spheres[p.a].bound_r, rb = st->spheres[p.b].bound_r;
-      if (ra >= 0 && rb >= 0) {
-        lb = std::max(lb, (st->bound_W[p.a] - st->bound_W[p.b]).norm() - ra - rb);
-        if (lb >= need) continue;
-        lb = std::max(lb, LeafClearance(st, p.a, p.b, need));
-        if (lb >= need) continue;
-      }
-      dt = std::max(0.0, (lb - kPrecheckMargin) / rate);
-      if (dt <= 0) return 0.0;
-    }
-  }
-  const double rate = st->world_rate;
-  if (scope == CheckScope::kSelf || !(rate > 0)) return dt;
-  int unit = -1;
-  double outside = -kInf;  // the unit's bounding sphere's clearance of the world objects' box
-  for (const auto& p : st->pre_world) {
-    const UnitSpheres& A = st->spheres[p.a];
-    if (p.a != unit) {
-      unit = p.a;
-      outside = A.bound_r >= 0 ? (st->world_lo - st->bound_W[unit])
-                                         .cwiseMax(st->bound_W[unit] - st->world_hi)
-                                         .cwiseMax(Eigen::Vector3d::Zero())
-                                         .norm() -
-                                     A.bound_r
-                               : -kInf;
-    }
-    const double need = rate * dt + kPrecheckMargin;
-    if (outside >= need) continue;
-    const UnitSpheres& B = st->spheres[p.b];
-    if (A.bound_r < 0 || !B.shape || B.shape->kind == ShapeBound::kNone) return 0.0;
-    double lb = std::max(outside, B.shape->LowerBound(B.X_OW * st->bound_W[p.a], need + A.bound_r) -
-                                      A.bound_r);
-    if (lb >= need) continue;
-    lb = std::max(lb, LeafClearance(st, p.a, p.b, need));
-    if (lb >= need) continue;
-    dt = std::max(0.0, (lb - kPrecheckMargin) / rate);
-    if (dt <= 0) return 0.0;
-  }
-  return dt;
-}
-
-// The approach rates of FreeFraction for the motion q0 -> q1 (per unit of t, m), after
-// DisplacementBound filled st->R: w_i = |dq_i| R_i per chain joint; a robot pair's rate is the
-// sum of w_i over the chain joints between its links (pre_self_joints), a world pair's the sum
-// of all (the DisplacementBound).
+// The approach rates of conservative advancement for the motion q0 -> q1 (per unit of t, m),
+// after DisplacementBound filled st->R_unit: a moving unit moves at most sum_i |dq_i| R_u,i,
+// R_u,i its own reach below chain joint i (the world pairs' rate); a robot pair's relative
+// motion is at most the first unit's share over the chain joints above it and not above the
+// second, plus the second's over those above it and not the first (the joints above both move
+// the two rigidly together).
 void CollisionChecker::Impl::MotionRates(const Eigen::Ref<const Eigen::VectorXd>& q0,
                                          const Eigen::Ref<const Eigen::VectorXd>& q1,
                                          Context::State* st) const {
-  double total = 0.0;
-  for (int i = 0; i < chain.num_joints(); ++i) total += std::abs(q1[i] - q0[i]) * st->R[i];
-  st->world_rate = total;
-  for (size_t k = 0; k < st->pre_self.size(); ++k) {
-    const std::uint64_t mask = st->pre_self_joints[k];
+  const int nj = chain.num_joints();
+  for (const int u : st->moving_units) {
+    const double* R = &st->R_unit[static_cast<size_t>(u) * nj];
     double rate = 0.0;
-    for (int i = 0; i < chain.num_joints(); ++i) {
-      if (i >= 64 || (mask >> i) & 1U) rate += std::abs(q1[i] - q0[i]) * st->R[i];
+    for (int i = 0; i < nj; ++i) rate += std::abs(q1[i] - q0[i]) * R[i];
+    st->unit_rate[u] = rate;
+  }
+  for (size_t k = 0; k < st->pre_self.size(); ++k) {
+    const auto& p = st->pre_self[k];
+    const double* Ra = &st->R_unit[static_cast<size_t>(p.a) * nj];
+    const double* Rb = &st->R_unit[static_cast<size_t>(p.b) * nj];
+    const std::uint64_t ma = st->pre_self_joints_a[k], mb = st->pre_self_joints_b[k];
+    double rate = 0.0;
+    for (int i = 0; i < nj; ++i) {
+      const double dq = std::abs(q1[i] - q0[i]);
+      if (i >= 64 || (ma >> i) & 1U) rate += dq * Ra[i];
+      if (i >= 64 || (mb >> i) & 1U) rate += dq * Rb[i];
     }
     st->pre_self_rate[k] = rate;
+  }
+}
+
+// One robot pair at the current state, as Run checks it (the pair's table, bounding spheres,
+// leaf spheres, the AABB cull, FCL), keeping the best lower bound on its clearance less its
+// padding met on the way (capped at `need`: no more is asked). False if the pair collides;
+// true with *lower >= need, or > kPrecheckMargin where a bound decided, or the bound FCL's
+// free answer leaves (possibly <= kPrecheckMargin or -inf).
+bool CollisionChecker::Impl::SelfPairFree(Context::State* st, const Context::State::PrePair& p,
+                                          double need, double* lower) const {
+  double lb = p.table ? p.table->Lower(st->q_model) : -kInf;
+  if (lb < need && p.reach2 >= 0) {
+    lb = std::max(lb, (st->bound_W[p.a] - st->bound_W[p.b]).norm() - st->spheres[p.a].bound_r -
+                          st->spheres[p.b].bound_r);
+    if (lb < need) lb = std::max(lb, LeafClearance(st, p.a, p.b, need));
+  }
+  *lower = lb;
+  if (lb > kPrecheckMargin) return true;
+  Pose(st, p.a);
+  Pose(st, p.b);
+  lb = std::max(lb, AabbDistance(st->objects[p.a]->getAABB(), st->objects[p.b]->getAABB()) - p.pad);
+  *lower = lb;
+  if (lb > kPrecheckMargin) return true;
+  return ExactPairFree(st, p, lower);
+}
+
+// The same for a world pair; `outside` is the moving unit's bounding sphere's clearance of the
+// box of all fixed world objects (-inf without spheres).
+bool CollisionChecker::Impl::WorldPairFree(Context::State* st, const Context::State::PrePair& p,
+                                           double outside, double need, double* lower) const {
+  double lb = outside;
+  const UnitSpheres& A = st->spheres[p.a];
+  const UnitSpheres& B = st->spheres[p.b];
+  if (lb < need && A.bound_r >= 0 && B.shape && B.shape->kind != ShapeBound::kNone) {
+    lb = std::max(lb, B.shape->LowerBound(B.X_OW * st->bound_W[p.a], need + A.bound_r) - A.bound_r);
+    if (lb < need) lb = std::max(lb, LeafClearance(st, p.a, p.b, need));
+  }
+  *lower = lb;
+  if (lb > kPrecheckMargin) return true;
+  Pose(st, p.a);
+  Pose(st, p.b);
+  lb = std::max(lb, AabbDistance(st->objects[p.a]->getAABB(), st->objects[p.b]->getAABB()) - p.pad);
+  *lower = lb;
+  if (lb > kPrecheckMargin) return true;
+  return !Narrow(st, p.a, p.b, nullptr);
+}
+
+// FCL decides a robot pair the bounds could not: by its distance, which also bounds the
+// clearance for the motion (two meshes farther apart than their padding plus kPrecheckMargin
+// are free for Narrow's collide too: no triangles of the two meet), else by Narrow, the exact
+// answer. (World pairs go to Narrow alone: FCL's mesh-primitive distance runs GJK per triangle
+// and cost more than the checks it saved; the leaf spheres bound those well.)
+bool CollisionChecker::Impl::ExactPairFree(Context::State* st, const Context::State::PrePair& p,
+                                           double* lower) const {
+  Eigen::Vector3d pa, pb;
+  const double d = PairDistanceRaw(st, p.a, p.b, &pa, &pb) - p.pad;
+  if (d > kPrecheckMargin) {
+    *lower = std::max(*lower, d);
+    return true;
+  }
+  return !Narrow(st, p.a, p.b, nullptr);
+}
+
+// CheckMotion's walk with the pre-check (conservative advancement per pair): every pair keeps
+// the t up to which it is proven free (free_until). At a state, only the pairs whose proof ran
+// out are checked (SelfPairFree / WorldPairFree); a free pair's lower bound c on its clearance
+// (less its padding) proves it free for (c - kPrecheckMargin) / rate more of the motion, rate
+// its approach rate (MotionRates). The next state checked is the first that some pair's proof
+// does not cover; the others are proven free. A colliding pair ends the walk at this state, the
+// first colliding one of the dense walk (every state skipped was proven free): Run then checks
+// it whole, so the result (first pair, contact) is Check's.
+void CollisionChecker::Impl::Walk(const Eigen::Ref<const Eigen::VectorXd>& q0,
+                                  const Eigen::Ref<const Eigen::VectorXd>& q1, int steps,
+                                  CheckScope scope, Context::State* st, MotionResult* result) const {
+  MotionRates(q0, q1, st);
+  const size_t num_self = st->pre_self.size();
+  const bool self = scope != CheckScope::kWorld, world = scope != CheckScope::kSelf;
+  std::fill(st->free_until.begin(), st->free_until.end(), -1.0);
+  Eigen::VectorXd& q = st->q_motion;  // sized by Sync: no allocation here
+  auto prove = [&](size_t slot, double t, double rate, double lb) {
+    if (!(rate > 0)) {  // the pair's relative pose is the same all along the motion
+      st->free_until[slot] = kInf;
+    } else {
+      st->free_until[slot] = lb > kPrecheckMargin ? t + (lb - kPrecheckMargin) / rate : t;
+    }
+  };
+  for (int k = 0; k <= steps;) {
+    const double t = static_cast<double>(k) / steps;
+    q = q0 + t * (q1 - q0);
+    ++result->checks;
+    SetState(q, st);
+    bool hit = false;
+    double next = kInf;
+    if (self) {
+      for (size_t i = 0; i < num_self && !hit; ++i) {
+        if (st->free_until[i] < t) {
+          const double rate = st->pre_self_rate[i];
+          double lb;
+          if (!SelfPairFree(st, st->pre_self[i], rate * (1.0 - t) + kPrecheckMargin, &lb)) {
+            hit = true;
+            break;
+          }
+          prove(i, t, rate, lb);
+        }
+        next = std::min(next, st->free_until[i]);
+      }
+    }
+    if (world && !hit) {
+      int unit = -1;
+      double outside = -kInf, rate = 0.0;
+      for (size_t i = 0; i < st->pre_world.size(); ++i) {
+        const size_t slot = num_self + i;
+        const auto& p = st->pre_world[i];
+        if (st->free_until[slot] < t) {
+          if (p.a != unit) {
+            unit = p.a;
+            rate = st->unit_rate[unit];
+            const UnitSpheres& A = st->spheres[unit];
+            outside = A.bound_r >= 0 ? (st->world_lo - st->bound_W[unit])
+                                               .cwiseMax(st->bound_W[unit] - st->world_hi)
+                                               .cwiseMax(Eigen::Vector3d::Zero())
+                                               .norm() -
+                                           A.bound_r
+                                     : -kInf;
+          }
+          double lb;
+          if (!WorldPairFree(st, p, outside, rate * (1.0 - t) + kPrecheckMargin, &lb)) {
+            hit = true;
+            break;
+          }
+          prove(slot, t, rate, lb);
+        }
+        next = std::min(next, st->free_until[slot]);
+      }
+    }
+    if (hit) {
+      result->valid = false;
+      result->t_first_collision = t;
+      result->collision = Run(st, scope, true, nullptr);
+      return;
+    }
+    if (k == steps) break;
+    // States up to `next` are proven free; the first after it is checked next.
+    const double last = std::floor(next * steps);
+    if (!(last < steps)) {
+      result->proven_free += steps - k;
+      break;
+    }
+    const int k_next = std::max(k + 1, static_cast<int>(last) + 1);
+    result->proven_free += k_next - k - 1;
+    k = k_next;
   }
 }
 
@@ -1133,13 +1251,18 @@ double CollisionChecker::Impl::DisplacementBound(const Eigen::Ref<const Eigen::V
                                                  const Eigen::Ref<const Eigen::VectorXd>& q1,
                                                  Context::State* st) const {
   std::fill(st->R.begin(), st->R.end(), 0.0);
+  const int nj = chain.num_joints();
   for (const int i : st->moving_units) {
     const Unit& u = st->units[i];
     double reach = u.radius;
     for (int l = u.link; model.link(l).parent_joint >= 0;) {
       const ik::Joint& j = model.joint(model.link(l).parent_joint);
       const int ci = chain_joint_of_model_joint[model.link(l).parent_joint];
-      if (ci >= 0) st->R[ci] = chain.is_revolute(ci) ? std::max(st->R[ci], reach) : 1.0;
+      if (ci >= 0) {
+        const double r = chain.is_revolute(ci) ? reach : 1.0;
+        st->R[ci] = std::max(st->R[ci], r);
+        st->R_unit[static_cast<size_t>(i) * nj + ci] = r;
+      }
       reach += j.X_PJ.translation().norm();
       if (j.type == ik::JointType::kPrismatic) {
         reach += ci >= 0 ? std::max(std::abs(q0[ci]), std::abs(q1[ci]))
@@ -1188,9 +1311,12 @@ MotionResult CollisionChecker::CheckMotion(const Eigen::Ref<const Eigen::VectorX
   }
   const int steps = std::max(1, static_cast<int>(ratio));
   result.steps = steps;
-  impl_->MotionRates(q0, q1, ctx->state_.get());
+  if (impl_->options.sphere_precheck) {
+    impl_->Walk(q0, q1, steps, scope, ctx->state_.get(), &result);
+    return result;
+  }
   Eigen::VectorXd& q = ctx->state_->q_motion;  // sized by Sync: no allocation here
-  for (int k = 0; k <= steps;) {
+  for (int k = 0; k <= steps; ++k) {
     const double t = static_cast<double>(k) / steps;
     q = q0 + t * (q1 - q0);
     ++result.checks;
@@ -1201,18 +1327,6 @@ MotionResult CollisionChecker::CheckMotion(const Eigen::Ref<const Eigen::VectorX
       result.collision = c;
       return result;
     }
-    if (k == steps) break;
-    // States k + 1 .. k + m lie within the fraction dt of the motion that the clearance bounds
-    // prove free.
-    const double rest = static_cast<double>(steps - k) / steps;
-    const double dt = impl_->FreeFraction(ctx->state_.get(), scope, rest);
-    if (dt >= rest) {
-      result.proven_free += steps - k;
-      break;
-    }
-    const int m = static_cast<int>(std::min(std::floor(dt * steps), static_cast<double>(steps - k)));
-    result.proven_free += m;
-    k += m + 1;
   }
   return result;
 }

@@ -162,12 +162,16 @@ class CollisionChecker {
   /// state t = k / n, k = 0..n, n = max(1, ceil(DisplacementBound / max_step_m)), so that no
   /// point of any body (padding included) moves more than `max_step_m` between two of them, in
   /// order: `valid`, `t_first_collision` (the first colliding k / n) and `collision` are exactly
-  /// those. With the sphere pre-check, states are skipped by conservative advancement: after a
-  /// free state, the pre-check's bounds give a lower bound c on each pair's clearance (less its
-  /// padding and the pre-check's margin); a world pair approaches by at most DisplacementBound
-  /// * |dt|, a robot pair by the part of that bound due to the chain joints between its two
-  /// links, so every state within min over pairs of c / rate of it is free for FCL too and is
-  /// not checked (counted in `proven_free`; `checks` counts the states checked).
+  /// those. With the sphere pre-check, states and pairs are skipped by conservative advancement,
+  /// pair by pair: when a pair is found free at a state, the pre-check's bounds (or the AABB
+  /// cull's boxes) give a lower bound c on its clearance less its padding and the pre-check's
+  /// margin; a world pair approaches by at most |dt| sum_i |dq_i| R_u,i (R_u,i: the moving
+  /// body's own reach below chain joint i, as in DisplacementBound), a robot pair by the same
+  /// sum over the chain joints between its two links, each side with its own reach; so the pair
+  /// stays free for FCL over c / rate of the motion and is not checked there. A state is
+  /// visited (`checks`) when some pair's proof ends before it, and then only those pairs are
+  /// checked; the others are counted in `proven_free`. At the first colliding state every pair
+  /// is checked, so `collision` is Check's result there.
   /// Tested against the dense walk by CheckExhaustive on seeded random and near-contact motions.
   /// No allocation for a free motion.
   /// @throws std::invalid_argument if max_step_m <= 0 or not finite, if q0 or q1 has the wrong
