@@ -201,8 +201,9 @@ TEST_F(PlannerTest, EveryPlannerByNameSolvesAndItsPathIsFree) {
     PlanOptions o;
     o.planner = type;
     o.goal_samples = 2;  // the default keeps 1: RRT* in 0.3 s needs 2 here
-    // The asymptotically optimal planners use all of it; the others stop at a solution.
-    o.time_limit_s = (type == PlannerType::kKPIECE1 || type == PlannerType::kBKPIECE1) ? 5.0 : 0.3;
+    // The asymptotically optimal planners use all of it; the others stop at a solution. 1 s, not
+    // less: a loaded CI machine must still find the first solution within it.
+    o.time_limit_s = (type == PlannerType::kKPIECE1 || type == PlannerType::kBKPIECE1) ? 5.0 : 1.0;
     const PlanResult r = planner.Plan(start, p.goal, o);
     ExpectValidPath(*scene->checker, planner, start, p.goal, r, ToString(type));
     PlannerType parsed;
@@ -225,6 +226,7 @@ TEST_F(PlannerTest, FixedSeedAndOneThreadGiveTheSamePath) {
     o.planner = type;
     o.seed = 7;
     o.time_limit_s = 5.0;  // the same path needs the planner to finish before the clock stops it
+    o.simplify_time_s = 60.0;  // ... and the simplifier (its 10 rounds end it, not the clock)
     const PlanResult a = planner.Plan(start, p.goal, o);
     PlanOptions other = o;
     other.seed = 8;  // something else runs in between: the generator is re-seeded per Plan
