@@ -771,8 +771,13 @@ class Runner {
           eval(std::clamp(cy + sy * i / 4, y0, y1), std::clamp(cp + sp * j / 4, p0, p1));
       sy /= 4, sp /= 4;
     }
+    MoveHead(by, bp);
+  }
+  // Moves the head to (yaw, pitch), rad, and waits for it to stop and settle.
+  void MoveHead(double yaw, double pitch) {
+    const auto& hm = world_->head_motors();
     Eigen::VectorXd target(2), speed(2);
-    target << by, bp;
+    target << yaw, pitch;
     speed << 0.5 * hm[0].max_velocity_rad_s, 0.5 * hm[1].max_velocity_rad_s;
     world_->SetHeadPositions(target, speed);
     for (int k = 0; k < 1000; ++k) {
@@ -798,6 +803,190 @@ class Runner {
   }
 
   // ---- look ----
+  // With an output folder: view k's colour image with the self-filtered pixels tinted red
+  // (look_view_K.png), for finding why a look failed.
+  void SaveLookView(const perception::RgbdFrame& f, const cv::Mat& filtered, int k) const {
+    if (opt_.out_dir.empty() || f.color_bgr.empty()) return;
+    cv::Mat img = f.color_bgr.clone();
+    for (int v = 0; v < img.rows; ++v)
+      for (int u = 0; u < img.cols; ++u)
+        if (f.depth_m.at<float>(v, u) > 0 && filtered.at<float>(v, u) <= 0)
+          img.at<cv::Vec3b>(v, u) = 0.5 * img.at<cv::Vec3b>(v, u) + cv::Vec3b(0, 0, 127);
+    cv::imwrite(opt_.out_dir + "/look_view_" + std::to_string(k) + ".png", img);
+  }
+  // With an output folder: the points the tabletop saw (x y z in base_link, metres, one point a
+  // line): the table's views fused (look_points.xyz) and each mug view's (look_points_K.xyz).
+  void SaveLookPoints(const std::vector<Eigen::Vector3d>& pts, const std::string& name) const {
+    if (opt_.out_dir.empty()) return;
+    std::ofstream out(opt_.out_dir + "/" + name);
+    out << std::setprecision(5) << std::fixed;
+    for (const auto& p : pts) out << p.x() << ' ' << p.y() << ' ' << p.z() << '\n';
+  }
+
+  // One view of the look: the head pointed at p_W (model FK), a frame captured, self-filtered
+  // at the encoders' configuration, inserted into the map and added to the fused points.
+  void LookView(const Eigen::Vector3d& p_W, perception::PointFusion* fusion, StepReport* step) {
+    {
+      Part part(this, step, "point_head");
+      PointHead(p_W);
+    }
+    LookViewHere(fusion, step);
+  }
+  // One view of the look from where the head is now.
+  void LookViewHere(perception::PointFusion* fusion, StepReport* step) {
+    perception::RgbdFrame f = Capture();
+    const Eigen::VectorXd q = ModelQ();
+    cv::Mat depth;
+    {
+      Part part(this, step, "self_filter");
+      depth = self_filter_.Apply(f.depth_m, f.intrinsics, f.X_WC, q);
+    }
+    {
+      Part part(this, step, "map_insert");
+      map_->Insert(depth, f.intrinsics, f.X_WC);
+    }
+    {
+      Part part(this, step, "point_fusion");
+      fusion->Add(perception::DepthToPoints(depth, f.intrinsics, f.X_WC, 1));
+    }
+    SaveLookView(f, depth, look_views_++);
+    look_frame_ = f;
+  }
+  // The tabletop of the fused points so far (tabletop_).
+  void DetectLook(const perception::PointFusion& fusion, StepReport* step) {
+    const std::vector<Eigen::Vector3d> fused = fusion.Points();
+    {
+      Part part(this, step, "tabletop");
+      tabletop_ = perception::DetectTabletop(fused);
+    }
+    SaveLookPoints(fused, "look_points.xyz");
+  }
+
+  // The mug from single views. The world's head chain is miscalibrated, and its error changes
+  // with the head's pose: the table's views, fused, disagree by a few mm, which smears the mug's
+  // wall (bench grasp, seed 1: 11 of 40 looks failed the cup test so; none with world = model).
+  // So the mug is detected in one frame with the head pointed at it: the fused tabletop's cup,
+  // else each object of a mug's height (largest first), at most two. A view whose tabletop has
+  // the cup and its handle replaces tabletop_; one with the cup only replaces a tabletop without
+  // a cup; otherwise the fused tabletop stays.
+  void MugViews(StepReport* step) {
+    if (!tabletop_.table_found) return;
+    const perception::TabletopOptions to;
+    std::vector<Eigen::Vector3d> targets;
+    if (tabletop_.cup_found) {
+      targets.push_back(tabletop_.cup_center_W);
+    } else {
+      for (const auto& o : tabletop_.objects)
+        if (o.height_m >= to.min_cup_height_m - 0.02 && o.height_m <= to.max_cup_height_m + 0.02 &&
+            targets.size() < 2)
+          targets.push_back(0.5 * (o.min_W + o.max_W));
+    }
+    for (const auto& p_W : targets) {
+      perception::PointFusion one;
+      LookView(p_W, &one, step);
+      const std::vector<Eigen::Vector3d> pts = one.Points();
+      perception::Tabletop t;
+      {
+        Part part(this, step, "tabletop");
+        t = perception::DetectTabletop(pts);
+      }
+      SaveLookPoints(pts, "look_points_" + std::to_string(look_views_ - 1) + ".xyz");
+      if (!t.table_found || !t.cup_found) continue;
+      const bool handle = t.handle_status == perception::HandleStatus::kFound;
+      if (handle || !tabletop_.cup_found) tabletop_ = t;
+      if (handle) return;
+    }
+  }
+
+  // The handle's outer bar (its outward face at three heights along the bar) for a handle at
+  // direction_rad on the believed cup (tabletop_), W.
+  std::vector<Eigen::Vector3d> BarFacePoints(double direction_rad) const {
+    const double r = tabletop_.cup_radius_m, h = tabletop_.cup_height_m;
+    const Eigen::Vector3d c = perception::HandleOuterBarCenter(r, h);
+    const double half = 0.5 * (h - perception::kHandleTopBelowRimM -
+                               perception::kHandleBottomAboveBaseM) - perception::kHandleBarM;
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(direction_rad, Eigen::Vector3d::UnitZ()).matrix();
+    std::vector<Eigen::Vector3d> pts;
+    for (const double z : {-half, 0.0, half})
+      pts.push_back(tabletop_.cup_center_W +
+                    R * Eigen::Vector3d(c.x() + 0.5 * perception::kHandleBarM - 0.001, 0, c.z() + z));
+    return pts;
+  }
+  // A head pose (a 13 x 13 grid over the head's limits, model FK and the assumed intrinsics) that
+  // has every point inside its image (10 px from the border) with its line of sight clear of the
+  // believed cup's body by 2 mm; the one with the largest clearance. None: nullopt.
+  std::optional<Eigen::Vector2d> HeadPoseSeeing(const std::vector<Eigen::Vector3d>& pts) const {
+    const auto& hm = world_->head_motors();
+    Eigen::VectorXd q = ModelQ();
+    const double r = tabletop_.cup_radius_m, h = tabletop_.cup_height_m;
+    const Eigen::Vector3d c = tabletop_.cup_center_W;
+    std::optional<Eigen::Vector2d> best;
+    double best_clear = 0.002;
+    for (int i = 0; i <= 12; ++i)
+      for (int j = 0; j <= 12; ++j) {
+        const double yaw = hm[0].min_position_rad + (hm[0].max_position_rad - hm[0].min_position_rad) * i / 12;
+        const double pitch = hm[1].min_position_rad + (hm[1].max_position_rad - hm[1].min_position_rad) * j / 12;
+        q[head_q_[0]] = yaw;
+        q[head_q_[1]] = pitch;
+        const Eigen::Isometry3d X_WC = ModelLink(q, kCameraLink);
+        const Eigen::Isometry3d X_CW = X_WC.inverse();
+        double clear = 1e9;
+        for (const auto& p : pts) {
+          const Eigen::Vector3d p_C = X_CW * p;
+          const double u = assumed_.fx * p_C.x() / p_C.z() + assumed_.cx;
+          const double v = assumed_.fy * p_C.y() / p_C.z() + assumed_.cy;
+          if (!(p_C.z() > 0.1) || u < 10 || v < 10 || u > assumed_.width - 10 ||
+              v > assumed_.height - 10) {
+            clear = -1;
+            break;
+          }
+          // The line of sight, sampled every 0.5 mm up to 3 mm before the point: its least
+          // clearance from the body (horizontal distance outside the radius, or above the rim).
+          const Eigen::Vector3d a = X_WC.translation();
+          const double len = (p - a).norm();
+          for (double t = 0; t < len - 0.003; t += 0.0005) {
+            const Eigen::Vector3d x = a + (p - a) * (t / len);
+            const double out_r = (x - c).head<2>().norm() - r;
+            const double out_z = std::abs(x.z() - c.z()) - 0.5 * h;
+            clear = std::min(clear, std::max(out_r, out_z));
+          }
+        }
+        if (clear > best_clear) best_clear = clear, best = Eigen::Vector2d(yaw, pitch);
+      }
+    return best;
+  }
+  // The handle not seen: when some of its points give its direction, a view from a head pose
+  // that sees its outer bar clear of the body (HeadPoseSeeing); if there is none, the handle
+  // is hidden behind the mug from every head pose, which *message says.
+  void HandleView(StepReport* step, std::string* hidden) {
+    if (!tabletop_.cup_found || tabletop_.handle_status == perception::HandleStatus::kFound ||
+        !std::isfinite(tabletop_.handle_seen_direction_rad))
+      return;
+    const auto pose = HeadPoseSeeing(BarFacePoints(tabletop_.handle_seen_direction_rad));
+    if (!pose) {
+      char buf[160];
+      std::snprintf(buf, sizeof buf,
+                    "its outer bar (at %.0f deg, from the points seen) is behind the mug's body "
+                    "from every head pose",
+                    tabletop_.handle_seen_direction_rad * 180 / M_PI);
+      *hidden = buf;
+      return;
+    }
+    perception::PointFusion one;
+    {
+      Part part(this, step, "point_head");
+      MoveHead(pose->x(), pose->y());
+    }
+    LookViewHere(&one, step);
+    perception::Tabletop t;
+    {
+      Part part(this, step, "tabletop");
+      t = perception::DetectTabletop(one.Points());
+    }
+    if (t.table_found && t.cup_found && t.handle_status == perception::HandleStatus::kFound)
+      tabletop_ = t;
+  }
+
   void Look(StepReport* step) {
     Eigen::Vector3d centre(0.5, -0.15, 0.7);
     if (spec_.table) centre << spec_.table->cx_m, spec_.table->cy_m, spec_.table->top_z_m;
@@ -805,32 +994,12 @@ class Runner {
     map_ = std::make_unique<perception::OccupancyMap>(mo);
     perception::PointFusion fusion;
     const Eigen::Vector3d offsets[] = {{-0.08, 0.0, 0}, {0.05, 0.12, 0}, {0.05, -0.12, 0}};
-    for (const auto& d : offsets) {
-      {
-        Part part(this, step, "point_head");
-        PointHead(centre + d);
-      }
-      perception::RgbdFrame f = Capture();
-      const Eigen::VectorXd q = ModelQ();
-      cv::Mat depth;
-      {
-        Part part(this, step, "self_filter");
-        depth = self_filter_.Apply(f.depth_m, f.intrinsics, f.X_WC, q);
-      }
-      {
-        Part part(this, step, "map_insert");
-        map_->Insert(depth, f.intrinsics, f.X_WC);
-      }
-      {
-        Part part(this, step, "point_fusion");
-        fusion.Add(perception::DepthToPoints(depth, f.intrinsics, f.X_WC, 1));
-      }
-      look_frame_ = f;
-    }
-    {
-      Part part(this, step, "tabletop");
-      tabletop_ = perception::DetectTabletop(fusion.Points());
-    }
+    for (const auto& d : offsets) LookView(centre + d, &fusion, step);
+    DetectLook(fusion, step);
+    MugViews(step);
+    std::string hidden;
+    HandleView(step, &hidden);
+    step->look_views = look_views_;
     step->map_cells = map_->NumOccupiedLeaves();
     arm_.AddEvent("look", std::to_string(step->map_cells) + " map cells");
     if (!tabletop_.table_found) {
@@ -848,7 +1017,11 @@ class Runner {
     step->handle_direction_rad = tabletop_.handle_direction_rad;
     if (tabletop_.handle_status != perception::HandleStatus::kFound) {
       step->status = StepStatus::kPerceptionFailed;
-      step->message = "the mug's handle is not seen: " + tabletop_.handle_reason;
+      step->message = hidden.empty()
+                          ? "the mug's handle is not seen: " + tabletop_.handle_reason
+                          : "the mug's handle is hidden: " + hidden + " (" +
+                                tabletop_.handle_reason + "; " + std::to_string(look_views_) +
+                                " views)";
       return;
     }
     mug_ = PerceivedMug::FromTabletop(tabletop_);
@@ -1546,6 +1719,7 @@ class Runner {
   perception::Tabletop tabletop_;
   PerceivedMug mug_;
   bool looked_ = false;
+  int look_views_ = 0;  ///< views the look captured
   std::string held_;
   Eigen::Isometry3d correction_ = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d grasp_target_ = Eigen::Isometry3d::Identity();

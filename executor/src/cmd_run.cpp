@@ -52,6 +52,7 @@ nlohmann::json StepJson(const executor::StepReport& s) {
       j["mug_center_m"] = Vec(s.mug_center_W);
       j["handle_direction_rad"] = Number(s.handle_direction_rad);
       j["map_cells"] = s.map_cells;
+      j["look_views"] = s.look_views;
       break;
     case executor::TaskCommandType::kGrasp:
       j["candidates_tried"] = s.candidates;

@@ -595,6 +595,10 @@ Tabletop DetectTabletop(const std::vector<Eigen::Vector3d>& pts, const TabletopO
     theta += std::atan2(t_mid, rho_mid);
   }
   theta = std::atan2(std::sin(theta), std::cos(theta));
+  {
+    const Eigen::Vector3d d_W = std::cos(theta) * ex + std::sin(theta) * ey;
+    r.handle_seen_direction_rad = std::atan2(d_W.y(), d_W.x());
+  }
   const double h_lo = Percentile(hh, 0.05), h_hi = Percentile(hh, 0.95);
   if (h_hi - h_lo < o.min_handle_height_m) {
     r.handle_reason = Format("only %.0f mm of its height seen (at least %.0f mm)",
@@ -607,6 +611,7 @@ Tabletop DetectTabletop(const std::vector<Eigen::Vector3d>& pts, const TabletopO
     return r;
   }
   r.handle_status = HandleStatus::kFound;
+  r.handle_seen_direction_rad = std::numeric_limits<double>::quiet_NaN();
   const Eigen::Vector3d d_W = std::cos(theta) * ex + std::sin(theta) * ey;
   r.handle_direction_rad = std::atan2(d_W.y(), d_W.x());
   const Eigen::Vector2d g =

@@ -49,3 +49,5 @@ shelly_add_test(collision_audit_test SOURCES collision_audit_test.cpp LIBS shell
 # `shelly bench grasp` around the runner: tasks, success, aggregation (label executor).
 shelly_add_test(grasp_bench_test SOURCES grasp_bench_test.cpp LIBS shelly_executor_bench
                 LABEL executor)
+# The look on the bench's scenes, against the task's mug (label executor).
+shelly_add_test(look_test SOURCES look_test.cpp LIBS shelly_executor_bench LABEL executor)

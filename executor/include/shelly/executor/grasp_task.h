@@ -9,8 +9,15 @@
 //  - look: the head points over the table (the model's head FK), a few views are captured
 //    (the world rendered at its true configuration, Kinect noise seeded by the task's seed),
 //    each self-filtered at the encoders' configuration and inserted into an OctoMap, and
-//    DetectTabletop runs on the fused points: the believed table and mug (centre, radius,
-//    handle direction and grasp point). The planning world: the map, minus the cells inside
+//    DetectTabletop runs on the fused points: the believed table and objects. Then the mug from
+//    one frame with the head pointed at it (the fused cup, else up to two objects of a mug's
+//    height): the views of a miscalibrated head disagree by a few mm, which smears a fused
+//    wall. A view whose tabletop has the cup and its handle is the look's (one with the cup
+//    only, when the fused points had none); its table, mug centre, radius, handle direction
+//    and grasp point are the belief. A handle not seen whose points give its direction: a
+//    view from a head pose that sees its outer bar clear of the body, or, when no head pose
+//    does, kPerceptionFailed "the mug's handle is hidden: ...". look_views counts the frames.
+//    The planning world: the map, minus the cells inside
 //    the believed mug (which is added as its own cylinder and handle), plus the robot's body.
 //  - grasp NAME: grasp candidates about the believed handle (GraspCandidateFinder,
 //    grasp_candidates.h: IK, collision, approach and tag visibility in the planning world). No
@@ -94,6 +101,7 @@ struct StepReport {
   Eigen::Vector3d mug_center_W = Eigen::Vector3d::Zero();  ///< believed
   double handle_direction_rad = 0;                          ///< believed
   int map_cells = 0;
+  int look_views = 0;  ///< frames the look captured (the table's views, then the mug's)
   // grasp
   int candidates = 0, candidates_feasible = 0;
   int corrections = 0;  ///< servo corrections (pre-grasp and grasp together)

@@ -150,6 +150,10 @@ struct Tabletop {
   /// the middle of their vertical extent (5th to 95th percentile).
   Eigen::Vector3d handle_grasp_point_W = Eigen::Vector3d::Zero();
   int handle_points = 0;
+  /// When the handle is not seen but some of its points are (at least min_handle_points, too
+  /// little of its height or reach): their direction about +z from +x of W, as
+  /// handle_direction_rad would be; NaN otherwise (and when the handle is found).
+  double handle_seen_direction_rad = std::numeric_limits<double>::quiet_NaN();
 };
 
 /// Expected failures (no table, no cup, handle not seen) are statuses with reasons.
