@@ -865,12 +865,17 @@ class Runner {
   // The mug from single views. The world's head chain is miscalibrated, and its error changes
   // with the head's pose: the table's views, fused, disagree by a few mm, which smears the mug's
   // wall (bench grasp, seed 1: 11 of 40 looks failed the cup test so; none with world = model).
-  // So the mug is detected in one frame with the head pointed at it: the fused tabletop's cup,
-  // else each object of a mug's height (largest first), at most two. A view whose tabletop has
-  // the cup and its handle replaces tabletop_; one with the cup only replaces a tabletop without
-  // a cup; otherwise the fused tabletop stays.
+  // So when the fused tabletop has no cup, or the cup but not its handle, the mug is detected
+  // in one frame with the head pointed at it: the fused tabletop's cup, else each object of a
+  // mug's height (largest first), at most two. A view whose tabletop has the cup and its handle
+  // replaces tabletop_; one with the cup only replaces a tabletop without a cup; otherwise the
+  // fused tabletop stays. (A fused tabletop with the cup and its handle is kept: a single view
+  // is no more accurate, the head's common error dominating, and the tasks it passed keep
+  // their course.)
   void MugViews(StepReport* step) {
-    if (!tabletop_.table_found) return;
+    if (!tabletop_.table_found ||
+        (tabletop_.cup_found && tabletop_.handle_status == perception::HandleStatus::kFound))
+      return;
     const perception::TabletopOptions to;
     std::vector<Eigen::Vector3d> targets;
     if (tabletop_.cup_found) {

@@ -58,7 +58,7 @@ TEST_P(LookOnBenchScenes, FindsTheMugWithinItsBoundOrSaysWhyNot) {
   const TaskResult r = RunTask(t, ro);
   ASSERT_EQ(r.steps.size(), 1u);
   const StepReport& look = r.steps[0];
-  EXPECT_GE(look.look_views, 4) << "the table's three views and at least one of the mug";
+  EXPECT_GE(look.look_views, 3) << "the table's three views (and the mug's when needed)";
   const std::string fail = ExpectedFailure(c);
   if (!fail.empty()) {
     EXPECT_EQ(look.status, StepStatus::kPerceptionFailed);

@@ -9,12 +9,12 @@
 //  - look: the head points over the table (the model's head FK), a few views are captured
 //    (the world rendered at its true configuration, Kinect noise seeded by the task's seed),
 //    each self-filtered at the encoders' configuration and inserted into an OctoMap, and
-//    DetectTabletop runs on the fused points: the believed table and objects. Then the mug from
+//    DetectTabletop runs on the fused points: the believed table and objects, the mug's centre,
+//    radius, handle direction and grasp point. Without the cup or its handle there, the mug from
 //    one frame with the head pointed at it (the fused cup, else up to two objects of a mug's
 //    height): the views of a miscalibrated head disagree by a few mm, which smears a fused
 //    wall. A view whose tabletop has the cup and its handle is the look's (one with the cup
-//    only, when the fused points had none); its table, mug centre, radius, handle direction
-//    and grasp point are the belief. A handle not seen whose points give its direction: a
+//    only, when the fused points had none). A handle not seen whose points give its direction: a
 //    view from a head pose that sees its outer bar clear of the body, or, when no head pose
 //    does, kPerceptionFailed "the mug's handle is hidden: ...". look_views counts the frames.
 //    The planning world: the map, minus the cells inside
