@@ -58,3 +58,5 @@ shelly_add_test(servo_sigma_test SOURCES servo_sigma_test.cpp LIBS shelly_execut
 
 # The look levels its camera on the table (a tilted camera mount the model does not know).
 shelly_add_test(level_camera_test SOURCES level_camera_test.cpp LIBS shelly_executor LABEL executor)
+# The look on the bench's scenes, against the task's mug (label executor).
+shelly_add_test(look_test SOURCES look_test.cpp LIBS shelly_executor_bench LABEL executor)

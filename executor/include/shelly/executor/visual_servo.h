@@ -171,7 +171,9 @@ struct ServoOptions {
   /// >= 1: correction moves allowed (ServoResult::correction_moves; the one learned or settle
   /// move before the first observation is not a correction).
   int max_corrections = 8;
-  double max_compute_s = 2.0;   ///< > 0: the servo's own computing (IK, detection, FK)
+  /// > 0: the servo's own computing (IK, detection, FK), CPU seconds of the calling thread
+  /// (not wall clock: a loaded machine does not change where the servo stops).
+  double max_compute_s = 2.0;
   /// Frames averaged per observation (>= 1): the tag pose of each (translation mean, rotation
   /// chordal mean); the camera noise differs per frame.
   int captures_per_observation = 3;
@@ -264,7 +266,7 @@ struct ServoResult {
   int overshoots_dropped = 0;     ///< joint overshoots dropped because motion_valid rejected them
   int captures = 0;               ///< all frames
   int tag_lost_observations = 0;  ///< observations where the first view did not see the tag
-  double compute_s = 0.0;         ///< IK + detection + FK: the servo's own computing
+  double compute_s = 0.0;         ///< IK + detection + FK: the servo's own computing, CPU s
   double capture_s = 0.0;         ///< waiting for frames (rendering in the simulator)
   double sim_motion_s = 0.0;      ///< arm/head motion time on the back-end's clock
   Eigen::VectorXd q_final;        ///< arm motor targets at the end (model chain order)
