@@ -39,17 +39,21 @@ std::pair<std::string, std::string> WorldUrdfOf(const GraspTaskSpec& spec,
           FolderOf(model_urdf_path)};
 }
 
-collision::World SceneOf(const GraspTaskSpec& spec) {
-  collision::World world;
+void AddTableOf(const GraspTaskSpec& spec, collision::World* world) {
   collision::bench::TabletopSpec table;
   table.center_xy = spec.region.table_center_xy;
   table.top_size_xy = spec.region.table_size_xy;
   table.top_height = spec.region.table_top_m;
   const auto boxes = collision::bench::TableBoxes(table);
   for (size_t i = 0; i < boxes.size(); ++i) {
-    world.AddBox(i == 0 ? std::string(kAuditTableTop) : "table_leg" + std::to_string(i - 1),
-                 boxes[i].size, Eigen::Isometry3d(Eigen::Translation3d(boxes[i].center)));
+    world->AddBox(i == 0 ? std::string(kAuditTableTop) : "table_leg" + std::to_string(i - 1),
+                  boxes[i].size, Eigen::Isometry3d(Eigen::Translation3d(boxes[i].center)));
   }
+}
+
+collision::World SceneOf(const GraspTaskSpec& spec) {
+  collision::World world;
+  AddTableOf(spec, &world);
   const Eigen::Isometry3d X_WM =
       Eigen::Translation3d(spec.mug_center_W) *
       Eigen::AngleAxisd(spec.handle_direction_rad, Eigen::Vector3d::UnitZ());

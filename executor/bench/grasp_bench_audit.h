@@ -31,6 +31,9 @@ constexpr const char* kAuditTableTop = "table_top";
 std::pair<std::string, std::string> WorldUrdfOf(const GraspTaskSpec& spec,
                                                 const std::string& model_urdf_path);
 
+/// The spec's table: "table_top", "table_leg0".."table_leg3" (collision::bench::TableBoxes).
+void AddTableOf(const GraspTaskSpec& spec, collision::World* world);
+
 /// The true scene of the spec: "table_top", "table_leg0".."table_leg3", "cup_body",
 /// "cup_handle".
 collision::World SceneOf(const GraspTaskSpec& spec);

@@ -3,12 +3,12 @@
 #include <cmath>
 #include <memory>
 
+#include "grasp_bench_audit.h"
 #include "shelly/collision/allowed_collision_matrix.h"
 #include "shelly/collision/collision_checker.h"
 #include "shelly/collision/robot_geometry.h"
 #include "shelly/collision/world.h"
 #include "shelly/executor/grasp_candidates.h"
-#include "tabletop_scene.h"
 #include "tabletop_sim.h"
 
 namespace shelly::executor::bench {
@@ -19,15 +19,7 @@ RefusalCheck CheckRefusal(const GraspTaskSpec& spec, const std::string& urdf_pat
   auto geometry = std::make_shared<const collision::RobotGeometry>(collision::RobotGeometry::Load(model));
   const auto acm = collision::AllowedCollisionMatrix::Load(acm_path, &model);
   collision::World world;
-  collision::bench::TabletopSpec table;
-  table.center_xy = spec.region.table_center_xy;
-  table.top_size_xy = spec.region.table_size_xy;
-  table.top_height = spec.region.table_top_m;
-  const auto boxes = collision::bench::TableBoxes(table);
-  for (size_t i = 0; i < boxes.size(); ++i) {
-    world.AddBox("table_" + std::to_string(i), boxes[i].size,
-                 Eigen::Isometry3d(Eigen::Translation3d(boxes[i].center)));
-  }
+  AddTableOf(spec, &world);
   // The true mug in the finder's terms: perception's simulated handle (bars, reach, heights).
   PerceivedMug mug;
   mug.center_B = spec.mug_center_W;
@@ -46,30 +38,26 @@ RefusalCheck CheckRefusal(const GraspTaskSpec& spec, const std::string& urdf_pat
   const Eigen::VectorXd home = model.home_configuration();
   checker.SetStationaryConfiguration(home);
 
+  // Both searches: feasible candidates, tried, and the finder's reason when none survived.
+  auto search = [&](const GraspOptions& o, int* tried, int* feasible, std::string* reason) {
+    GraspCandidateFinder finder(model, o);
+    const GraspCandidatesResult r = finder.Find(mug, checker);
+    *tried = r.tried;
+    *feasible = static_cast<int>(r.candidates.size());
+    if (r.candidates.empty()) *reason = r.message;
+  };
   RefusalCheck out;
   GraspOptions runner;
   runner.seed = spec.task_seed;
   runner.q_model_rest = home;
-  {
-    GraspCandidateFinder finder(model, runner);
-    const GraspCandidatesResult r = finder.Find(mug, checker);
-    out.runner_tried = r.tried;
-    out.runner_feasible = static_cast<int>(r.candidates.size());
-    if (r.candidates.empty()) out.runner_reason = r.message;
-  }
+  search(runner, &out.runner_tried, &out.runner_feasible, &out.runner_reason);
   GraspOptions dense = runner;
   dense.approach_step_rad = 5.0 * M_PI / 180.0;
   dense.tilts_rad.clear();
   for (int k = 0; k <= 6; ++k) dense.tilts_rad.push_back(k * 7.5 * M_PI / 180.0);
   dense.ik_seeds = 8;
   dense.require_visible_tag = false;
-  {
-    GraspCandidateFinder finder(model, dense);
-    const GraspCandidatesResult r = finder.Find(mug, checker);
-    out.dense_tried = r.tried;
-    out.dense_feasible = static_cast<int>(r.candidates.size());
-    if (r.candidates.empty()) out.dense_reason = r.message;
-  }
+  search(dense, &out.dense_tried, &out.dense_feasible, &out.dense_reason);
   return out;
 }
 
