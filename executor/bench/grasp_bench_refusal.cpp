@@ -13,11 +13,18 @@
 
 namespace shelly::executor::bench {
 
+RefusalChecker::RefusalChecker(const std::string& urdf_path, const std::string& acm_path)
+    : model_(ik::RobotModel::FromUrdfFile(urdf_path)),
+      geometry_(std::make_shared<const collision::RobotGeometry>(collision::RobotGeometry::Load(model_))),
+      acm_(collision::AllowedCollisionMatrix::Load(acm_path, &model_)) {}
+
 RefusalCheck CheckRefusal(const GraspTaskSpec& spec, const std::string& urdf_path,
                           const std::string& acm_path) {
-  const ik::RobotModel model = ik::RobotModel::FromUrdfFile(urdf_path);
-  auto geometry = std::make_shared<const collision::RobotGeometry>(collision::RobotGeometry::Load(model));
-  const auto acm = collision::AllowedCollisionMatrix::Load(acm_path, &model);
+  return RefusalChecker(urdf_path, acm_path).Check(spec);
+}
+
+RefusalCheck RefusalChecker::Check(const GraspTaskSpec& spec) const {
+  const ik::RobotModel& model = model_;
   collision::World world;
   AddTableOf(spec, &world);
   // The true mug in the finder's terms: perception's simulated handle (bars, reach, heights).
@@ -34,7 +41,7 @@ RefusalCheck CheckRefusal(const GraspTaskSpec& spec, const std::string& urdf_pat
   AddMugToWorld(mug, &world);
   collision::CheckerOptions co;
   co.tip_link = "grasp_frame";
-  collision::CollisionChecker checker(model, geometry, acm, &world, co);
+  collision::CollisionChecker checker(model, geometry_, acm_, &world, co);
   const Eigen::VectorXd home = model.home_configuration();
   checker.SetStationaryConfiguration(home);
 

@@ -14,9 +14,13 @@
 // they are reported beside it.
 #pragma once
 
+#include <memory>
 #include <string>
 
 #include "grasp_bench.h"
+#include "shelly/collision/allowed_collision_matrix.h"
+#include "shelly/collision/robot_geometry.h"
+#include "shelly/ik/robot_model.h"
 
 namespace shelly::executor::bench {
 
@@ -26,8 +30,24 @@ struct RefusalCheck {
   std::string runner_reason, dense_reason;    ///< the finder's reason when none survived
 };
 
-/// Both searches for `spec` (see the top). `urdf_path` / `acm_path`: the controller's model.
-/// @throws ik::ModelError, collision::CollisionError for files that cannot be read.
+/// The controller's model (URDF, meshes, ACM) loaded once, for many refused tasks (a bench run
+/// checks every refusal: loading the meshes per task was most of the check's cost). Check() is
+/// const and builds its world and checker per call, so one instance may serve several threads.
+class RefusalChecker {
+ public:
+  /// `urdf_path` / `acm_path`: the controller's model.
+  /// @throws ik::ModelError, collision::CollisionError for files that cannot be read.
+  RefusalChecker(const std::string& urdf_path, const std::string& acm_path);
+  /// Both searches for `spec` (see the top).
+  RefusalCheck Check(const GraspTaskSpec& spec) const;
+
+ private:
+  ik::RobotModel model_;
+  std::shared_ptr<const collision::RobotGeometry> geometry_;
+  collision::AllowedCollisionMatrix acm_;
+};
+
+/// One check with a model loaded for it: RefusalChecker(urdf_path, acm_path).Check(spec).
 RefusalCheck CheckRefusal(const GraspTaskSpec& spec, const std::string& urdf_path,
                           const std::string& acm_path);
 

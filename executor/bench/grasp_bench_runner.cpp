@@ -114,7 +114,12 @@ GraspTaskResult FromTaskResult(const TaskResult& r) {
 }
 
 GraspTaskRunner MakeTaskRunner(const GraspBenchOptions& options, RunOptions run_options) {
-  return [options, run_options](const GraspTaskSpec& spec) {
+  // The refusal check's model is loaded once for the whole run, only when it is asked for.
+  std::shared_ptr<const RefusalChecker> refusals;
+  if (options.check_refusals) {
+    refusals = std::make_shared<const RefusalChecker>(options.urdf_path, options.acm_path);
+  }
+  return [options, run_options, refusals](const GraspTaskSpec& spec) {
     const TaskResult result = RunTask(ToTaskSpec(spec, options), run_options);
     GraspTaskResult g = FromTaskResult(result);
     const auto start = std::chrono::steady_clock::now();
@@ -129,8 +134,8 @@ GraspTaskRunner MakeTaskRunner(const GraspBenchOptions& options, RunOptions run_
     for (const auto& b : audit.bodies) {
       g.collision_bodies += (g.collision_bodies.empty() ? "" : "; ") + b;
     }
-    if (options.check_refusals && TaskRefused(g)) {
-      const RefusalCheck check = CheckRefusal(spec, options.urdf_path, options.acm_path);
+    if (refusals != nullptr && TaskRefused(g)) {
+      const RefusalCheck check = refusals->Check(spec);
       g.refusal_runner_feasible = check.runner_feasible;
       g.refusal_dense_feasible = check.dense_feasible;
     }

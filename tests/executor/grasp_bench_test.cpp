@@ -244,6 +244,18 @@ TEST(GraspBenchRefusal, KnownAnswersOfSeedOne) {
   const RefusalCheck grasped = CheckRefusal(specs[25], urdf, acm);
   EXPECT_GT(grasped.runner_feasible, 0) << grasped.runner_reason;
   EXPECT_GT(grasped.dense_feasible, 0) << grasped.dense_reason;
+
+  // The bench's one checker, loaded once and used for task after task, answers as a checker
+  // loaded for each task: nothing of one check leaks into the next.
+  const RefusalChecker once(urdf, acm);
+  for (const auto& [task, fresh] : {std::pair{25, grasped}, std::pair{0, far}, std::pair{15, back}}) {
+    const RefusalCheck again = once.Check(specs[task]);
+    EXPECT_EQ(again.runner_tried, fresh.runner_tried) << "task " << task;
+    EXPECT_EQ(again.runner_feasible, fresh.runner_feasible) << "task " << task;
+    EXPECT_EQ(again.dense_tried, fresh.dense_tried) << "task " << task;
+    EXPECT_EQ(again.dense_feasible, fresh.dense_feasible) << "task " << task;
+    EXPECT_EQ(again.runner_reason, fresh.runner_reason) << "task " << task;
+  }
 }
 
 TEST(GraspBenchOutcome, EachWayATaskEndsHasItsWords) {
