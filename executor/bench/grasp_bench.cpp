@@ -138,10 +138,14 @@ GraspBenchReport Aggregate(const std::vector<GraspTaskSpec>& specs,
   for (const auto& t : results) {
     if (t.graspable) ++r.graspable;
     if (TaskRefused(t)) ++r.refused;
-    if (t.refusal_runner_feasible >= 0) {
+    if (t.refusal_runner_feasible >= 0 && TaskRefused(t)) {
       ++r.refusals_checked;
       if (t.refusal_runner_feasible > 0) ++r.refused_graspable_runner;
       if (t.refusal_dense_feasible > 0) ++r.refused_graspable_dense;
+    } else if (t.refusal_runner_feasible >= 0 && !TaskSucceeded(t)) {
+      ++r.failures_checked;
+      if (t.refusal_runner_feasible > 0) ++r.failed_graspable_runner;
+      if (t.refusal_dense_feasible > 0) ++r.failed_graspable_dense;
     }
     if (TaskSucceeded(t)) ++r.succeeded;
     r.collisions += t.colliding_states;

@@ -53,7 +53,7 @@ struct GraspBenchOptions {
   std::string acm_path;   ///< its allowed collision matrix (the world robot's too)
   GraspTaskRegion region;
   double backlash_scale_min = 0.5, backlash_scale_max = 1.5;  ///< 0 <= min <= max
-  /// Search every refused task's handle again on the truth (grasp_bench_refusal.h).
+  /// Search every refused or failed task's handle again on the truth (grasp_bench_refusal.h).
   bool check_refusals = true;
   double mug_radius_m = 0.04, mug_height_m = 0.10;            ///< the task file's mug (> 0)
 };
@@ -112,8 +112,9 @@ struct GraspTaskResult {
   std::string collision_bodies;            ///< "a / b; c / d" of the colliding pairs
   long long runner_colliding_states = -1;  ///< the runner's own audit (-1: not given)
   double audit_s = 0;                      ///< wall-clock seconds of the bench's audit
-  /// A refused task's handle searched again on the truth (grasp_bench_refusal.h): feasible
-  /// grasps by the runner's own search and by the dense one; -1: not checked.
+  /// A refused or failed task's handle searched again on the truth (grasp_bench_refusal.h):
+  /// feasible grasps by the runner's own search and by the dense one; -1: not checked (the
+  /// task succeeded by grasping, or the check was turned off).
   int refusal_runner_feasible = -1, refusal_dense_feasible = -1;
   /// The world robot's draws (DrawWorldRobot: redrawn while its home touches its own body or
   /// the table; 1: the spec's world seed stood) and the seed of the world run and audited.
@@ -148,6 +149,9 @@ struct GraspBenchReport {
   /// Refusals checked on the truth (grasp_bench_refusal.h), and of those, how many the
   /// runner's own search on the true mug overturns, and how many the dense search does.
   int refusals_checked = 0, refused_graspable_runner = 0, refused_graspable_dense = 0;
+  /// The same for the failed tasks: a failure whose handle no search reaches on the truth
+  /// should have been a refusal; one the runner's search reaches was graspable and missed.
+  int failures_checked = 0, failed_graspable_runner = 0, failed_graspable_dense = 0;
   double success_rate = std::numeric_limits<double>::quiet_NaN();  ///< succeeded / tasks
   long long collisions = 0;  ///< colliding executed states, over all tasks
   int tasks_with_collisions = 0;

@@ -47,6 +47,12 @@ void PrintReport(std::ostream& out, const GraspBenchOptions& o, const GraspBench
            "search, %d by the dense search without the tag rule\n",
            r.refused_graspable_runner, r.refusals_checked, r.refused_graspable_dense);
   }
+  if (r.failures_checked > 0) {
+    Printf(out,
+           "  failures searched on the truth: %d of %d have a grasp by the runner's own search, "
+           "%d by the dense search (the rest should have been refused)\n",
+           r.failed_graspable_runner, r.failures_checked, r.failed_graspable_dense);
+  }
   if (o.world_urdf_path.empty()) {
     Printf(out,
            "  world robots: %lld draws for %d tasks (%d tasks redrawn: the first draw's home "
@@ -94,6 +100,9 @@ nlohmann::json ReportJson(const GraspBenchOptions& o, const GraspBenchReport& r)
   j["refusals_checked"] = r.refusals_checked;
   j["refused_graspable_runner"] = r.refused_graspable_runner;
   j["refused_graspable_dense"] = r.refused_graspable_dense;
+  j["failures_checked"] = r.failures_checked;
+  j["failed_graspable_runner"] = r.failed_graspable_runner;
+  j["failed_graspable_dense"] = r.failed_graspable_dense;
   j["success_rate"] = Num(r.success_rate);
   j["collisions"] = r.collisions;
   j["mean_servo_error_mm"] = Num(r.mean_servo_error_mm);

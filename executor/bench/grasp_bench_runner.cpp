@@ -97,9 +97,11 @@ GraspTaskResult FromTaskResult(const TaskResult& r) {
   }
   if (failed == nullptr && r.success) {
     g.status = GraspTaskStatus::kGrasped;
-  } else if (failed != nullptr && failed == grasp && grasp->status == StepStatus::kNotGraspable) {
+  } else if (failed != nullptr && failed->status == StepStatus::kNotGraspable &&
+             (failed == grasp || failed->type == TaskCommandType::kLook)) {
+    // The grasp's candidates, or the look's search over the directions of a handle no view saw.
     g.status = GraspTaskStatus::kNotGraspable;
-    g.message = grasp->message;
+    g.message = failed->message;
   } else {
     g.status = GraspTaskStatus::kFailed;
     if (failed != nullptr) {
@@ -134,7 +136,7 @@ GraspTaskRunner MakeTaskRunner(const GraspBenchOptions& options, RunOptions run_
     for (const auto& b : audit.bodies) {
       g.collision_bodies += (g.collision_bodies.empty() ? "" : "; ") + b;
     }
-    if (refusals != nullptr && TaskRefused(g)) {
+    if (refusals != nullptr && (TaskRefused(g) || !TaskSucceeded(g))) {
       const RefusalCheck check = refusals->Check(spec);
       g.refusal_runner_feasible = check.runner_feasible;
       g.refusal_dense_feasible = check.dense_feasible;

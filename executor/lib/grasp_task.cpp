@@ -905,6 +905,7 @@ class Runner {
     }
     SaveLookView(f, depth, look_views_++);
     look_frame_ = f;
+    look_cameras_W_.push_back(f.X_WC);
   }
   // The tabletop of the fused points so far (tabletop_).
   void DetectLook(const perception::PointFusion& fusion, StepReport* step) {
@@ -977,42 +978,47 @@ class Runner {
   std::optional<Eigen::Vector2d> HeadPoseSeeing(const std::vector<Eigen::Vector3d>& pts) const {
     const auto& hm = world_->head_motors();
     Eigen::VectorXd q = ModelQ();
-    const double r = tabletop_.cup_radius_m, h = tabletop_.cup_height_m;
-    const Eigen::Vector3d c = tabletop_.cup_center_W;
     std::optional<Eigen::Vector2d> best;
-    double best_clear = 0.002;
+    double best_clear = kSightClearanceM;
     for (int i = 0; i <= 12; ++i)
       for (int j = 0; j <= 12; ++j) {
         const double yaw = hm[0].min_position_rad + (hm[0].max_position_rad - hm[0].min_position_rad) * i / 12;
         const double pitch = hm[1].min_position_rad + (hm[1].max_position_rad - hm[1].min_position_rad) * j / 12;
         q[head_q_[0]] = yaw;
         q[head_q_[1]] = pitch;
-        const Eigen::Isometry3d X_WC = ModelLink(q, kCameraLink);
-        const Eigen::Isometry3d X_CW = X_WC.inverse();
-        double clear = 1e9;
-        for (const auto& p : pts) {
-          const Eigen::Vector3d p_C = X_CW * p;
-          const double u = assumed_.fx * p_C.x() / p_C.z() + assumed_.cx;
-          const double v = assumed_.fy * p_C.y() / p_C.z() + assumed_.cy;
-          if (!(p_C.z() > 0.1) || u < 10 || v < 10 || u > assumed_.width - 10 ||
-              v > assumed_.height - 10) {
-            clear = -1;
-            break;
-          }
-          // The line of sight, sampled every 0.5 mm up to 3 mm before the point: its least
-          // clearance from the body (horizontal distance outside the radius, or above the rim).
-          const Eigen::Vector3d a = X_WC.translation();
-          const double len = (p - a).norm();
-          for (double t = 0; t < len - 0.003; t += 0.0005) {
-            const Eigen::Vector3d x = a + (p - a) * (t / len);
-            const double out_r = (x - c).head<2>().norm() - r;
-            const double out_z = std::abs(x.z() - c.z()) - 0.5 * h;
-            clear = std::min(clear, std::max(out_r, out_z));
-          }
-        }
+        const double clear = SightClearance(ModelLink(q, kCameraLink), pts);
         if (clear > best_clear) best_clear = clear, best = Eigen::Vector2d(yaw, pitch);
       }
     return best;
+  }
+  // A camera at X_WC sees points when they lie inside its image (10 px from the border, the
+  // assumed intrinsics) with their lines of sight clear of the believed cup's body by this much.
+  static constexpr double kSightClearanceM = 0.002;
+  // The least clearance (m) of the lines of sight from X_WC to pts from the believed cup's body
+  // (horizontal distance outside its radius, or above / below it), sampled every 0.5 mm up to
+  // 3 mm before each point; -1 when a point is outside the image or behind the camera.
+  double SightClearance(const Eigen::Isometry3d& X_WC, const std::vector<Eigen::Vector3d>& pts) const {
+    const double r = tabletop_.cup_radius_m, h = tabletop_.cup_height_m;
+    const Eigen::Vector3d c = tabletop_.cup_center_W;
+    const Eigen::Isometry3d X_CW = X_WC.inverse();
+    double clear = 1e9;
+    for (const auto& p : pts) {
+      const Eigen::Vector3d p_C = X_CW * p;
+      const double u = assumed_.fx * p_C.x() / p_C.z() + assumed_.cx;
+      const double v = assumed_.fy * p_C.y() / p_C.z() + assumed_.cy;
+      if (!(p_C.z() > 0.1) || u < 10 || v < 10 || u > assumed_.width - 10 ||
+          v > assumed_.height - 10)
+        return -1;
+      const Eigen::Vector3d a = X_WC.translation();
+      const double len = (p - a).norm();
+      for (double t = 0; t < len - 0.003; t += 0.0005) {
+        const Eigen::Vector3d x = a + (p - a) * (t / len);
+        const double out_r = (x - c).head<2>().norm() - r;
+        const double out_z = std::abs(x.z() - c.z()) - 0.5 * h;
+        clear = std::min(clear, std::max(out_r, out_z));
+      }
+    }
+    return clear;
   }
   // The handle not seen: when some of its points give its direction, a view from a head pose
   // that sees its outer bar clear of the body (HeadPoseSeeing); if there is none, the handle
@@ -1075,18 +1081,100 @@ class Runner {
     step->mug_center_W = tabletop_.cup_center_W;
     step->handle_direction_rad = tabletop_.handle_direction_rad;
     if (tabletop_.handle_status != perception::HandleStatus::kFound) {
+      if (!hidden.empty()) {
+        HiddenHandle(hidden, step);
+        return;
+      }
       step->status = StepStatus::kPerceptionFailed;
-      step->message = hidden.empty()
-                          ? "the mug's handle is not seen: " + tabletop_.handle_reason
-                          : "the mug's handle is hidden: " + hidden + " (" +
-                                tabletop_.handle_reason + "; " + std::to_string(look_views_) +
-                                " views)";
+      step->message = "the mug's handle is not seen: " + tabletop_.handle_reason;
       return;
     }
     mug_ = PerceivedMug::FromTabletop(tabletop_);
+    PlanningWorld(step);
+    looked_ = true;
+    step->status = StepStatus::kOk;
+  }
+
+  // The believed mug (tabletop_) with its handle's outer bar at direction_rad about +z (the
+  // handle model's bar centre, perception::HandleOuterBarCenter): a hypothesis for a handle no
+  // view saw.
+  PerceivedMug MugWithHandleAt(double direction_rad) const {
+    PerceivedMug m;
+    m.center_B = tabletop_.cup_center_W;
+    m.radius_m = tabletop_.cup_radius_m;
+    m.height_m = tabletop_.cup_height_m;
+    m.handle_direction_rad = direction_rad;
+    m.handle_grasp_point_B =
+        m.center_B + Eigen::AngleAxisd(direction_rad, Eigen::Vector3d::UnitZ()) *
+                         perception::HandleOuterBarCenter(m.radius_m, m.height_m);
+    return m;
+  }
+  // The grasp step's candidate search options (the same for the hidden handle's hypotheses).
+  GraspOptions FinderOptions() const {
+    GraspOptions go;
+    go.intrinsics = assumed_;
+    go.seed = spec_.seed;
+    go.q_model_rest = ModelQ();
+    return go;
+  }
+
+  // The mug found, its handle hidden behind its body from every head pose (HandleView): the bar
+  // lies at a direction none of the look's views saw. Every 15 deg over 360 deg, a direction
+  // whose bar some view of the look saw (SightClearance from that view's believed camera) is
+  // excluded; each remaining one is a hypothesis searched by the grasp step's own candidates
+  // (GraspCandidateFinder on the planning world with the mug's handle there). None with a
+  // grasp: the task is refused here (not_graspable), before any motion of the arm; otherwise
+  // the look fails (perception_failed), saying how many hypotheses have grasps.
+  void HiddenHandle(const std::string& hidden, StepReport* step) {
+    const std::string what = "the mug's handle is hidden: " + hidden + " (" +
+                             tabletop_.handle_reason + "; " + std::to_string(look_views_) +
+                             " views)";
+    std::vector<double> unseen;
+    for (int k = 0; k < 24; ++k) {
+      const double d = -M_PI + k * M_PI / 12;
+      const std::vector<Eigen::Vector3d> bar = BarFacePoints(d);
+      bool seen = false;
+      for (const auto& X_WC : look_cameras_W_) seen = seen || SightClearance(X_WC, bar) > kSightClearanceM;
+      if (!seen) unseen.push_back(d);
+    }
+    step->status = StepStatus::kPerceptionFailed;
+    if (unseen.empty()) {
+      step->message = what + "; yet the views saw every direction of its bar";
+      return;
+    }
+    mug_ = MugWithHandleAt(unseen.front());
+    PlanningWorld(step);
+    Part part(this, step, "candidates");
+    planning_checker_.SetStationaryConfiguration(ModelQ());
+    GraspCandidateFinder finder(model_, FinderOptions());
+    int with_grasp = 0, tried = 0;
+    for (const double d : unseen) {
+      for (const auto& name : MugObjectNames().all()) planning_world_.Remove(name);
+      mug_ = MugWithHandleAt(d);
+      AddMugToWorld(mug_, &planning_world_);
+      const auto found = finder.Find(mug_, planning_checker_);
+      tried += found.tried;
+      if (!found.candidates.empty()) ++with_grasp;
+    }
+    step->candidates = tried;
+    char buf[200];
+    std::snprintf(buf, sizeof buf,
+                  "%d of the %zu directions no view saw (every 15 deg, %.0f..%.0f deg) %s a "
+                  "collision-free grasp (%d candidates tried)",
+                  with_grasp, unseen.size(), unseen.front() * 180 / M_PI,
+                  unseen.back() * 180 / M_PI, with_grasp == 1 ? "has" : "have", tried);
+    if (with_grasp == 0) {
+      step->status = StepStatus::kNotGraspable;
+      step->message = "not graspable: " + what + "; " + buf;
+    } else {
+      step->message = what + "; " + buf;
+    }
+  }
+
+  // The planning world: the map without the cells of the believed mug (mug_: radius + handle +
+  // 1.5 cm, from the table up to the rim + 1.5 cm), which is added as its own objects.
+  void PlanningWorld(StepReport* step) {
     Part part(this, step, "planning_world");
-    // The planning world: the map without the cells of the believed mug (radius + handle + 1
-    // cm, from the table up to the rim + 1 cm), which is added as its own objects.
     auto tree = std::make_shared<octomap::OcTree>(*map_->tree());
     const double r_clear = mug_.radius_m + mug_.handle_reach_m + 0.015;
     const double z0 = tabletop_.table_height_m + 0.004;
@@ -1103,8 +1191,6 @@ class Runner {
     planning_tree_ = tree;
     planning_world_.AddOcTree("map", planning_tree_);
     AddMugToWorld(mug_, &planning_world_);
-    looked_ = true;
-    step->status = StepStatus::kOk;
   }
 
   // ---- motion ----
@@ -1460,10 +1546,7 @@ class Runner {
   // ---- grasp ----
   void Grasp(const TaskCommand& c, StepReport* step) {
     std::optional<Part> part(std::in_place, this, step, "candidates");
-    GraspOptions go;
-    go.intrinsics = assumed_;
-    go.seed = spec_.seed;
-    go.q_model_rest = ModelQ();
+    const GraspOptions go = FinderOptions();
     planning_checker_.SetStationaryConfiguration(ModelQ());
     GraspCandidateFinder finder(model_, go);
     const auto found = finder.Find(mug_, planning_checker_);
@@ -1850,6 +1933,7 @@ class Runner {
   Eigen::Isometry3d correction_ = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d grasp_target_ = Eigen::Isometry3d::Identity();
   perception::RgbdFrame look_frame_, servo_frame_;
+  std::vector<Eigen::Isometry3d> look_cameras_W_;  ///< believed camera pose of each look view
   perception::TagDetection servo_det_;
   bool have_servo_frame_ = false;
   double sim_in_step_ = 0;

@@ -295,8 +295,8 @@ void AddBenchCommands(CLI::App* app, Commands* commands) {
                   "the world robot of every task (instead of a perturbation)")
         ->type_name("FILE");
     c->add_flag("--no-refusal-check", f->no_refusal_check,
-                "do not search refused tasks' handles again on the truth (by default each is:\n"
-                "the runner's 78 candidates on the true mug and table, and a dense search of\n"
+                "do not search refused and failed tasks' handles again on the truth (by default\n"
+                "each is: the runner's 78 candidates on the true mug and table, and a dense search of\n"
                 "518 without the tag rule; reported beside the success rate, which they do\n"
                 "not change)");
     AddUrdfFlag(c, &f->urdf);

@@ -224,6 +224,31 @@ TEST(GraspBenchAggregate, RefusalsSearchedOnTheTruthAreCountedBesideTheSuccessRa
   EXPECT_DOUBLE_EQ(r.success_rate, 1.0);
 }
 
+TEST(GraspBenchAggregate, FailuresSearchedOnTheTruthAreCountedApartFromRefusals) {
+  const auto specs = MakeGraspTasks(Options(4));
+  GraspTaskResult look_failed;  // e.g. the handle hidden from every head pose
+  look_failed.status = GraspTaskStatus::kFailed;
+  look_failed.message = "look (line 3): perception_failed: the mug's handle is hidden";
+  std::vector<GraspTaskResult> results = {Refused(false), look_failed, look_failed,
+                                          Refused(true)};
+  results[0].refusal_runner_feasible = 5;
+  results[0].refusal_dense_feasible = 9;
+  results[1].refusal_runner_feasible = 0;  // no grasp on the truth: should have been refused
+  results[1].refusal_dense_feasible = 0;
+  results[2].refusal_runner_feasible = 2;  // graspable, and missed
+  results[2].refusal_dense_feasible = 7;
+  results[3].refusal_runner_feasible = 0;  // refused after moving: a failure
+  results[3].refusal_dense_feasible = 4;
+  const GraspBenchReport r = Aggregate(specs, results);
+  EXPECT_EQ(r.refusals_checked, 1);
+  EXPECT_EQ(r.refused_graspable_runner, 1);
+  EXPECT_EQ(r.refused_graspable_dense, 1);
+  EXPECT_EQ(r.failures_checked, 3);
+  EXPECT_EQ(r.failed_graspable_runner, 1);
+  EXPECT_EQ(r.failed_graspable_dense, 2);
+  EXPECT_EQ(r.succeeded, 1);  // the success rule is not changed by them
+}
+
 TEST(GraspBenchRefusal, KnownAnswersOfSeedOne) {
   // Seed 1 of the bench (the README's run): task 0's mug is at (0.56, -0.43) with its handle
   // pointing -101 deg (away to the right): neither search finds a grasp; task 15's (0.54,

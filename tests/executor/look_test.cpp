@@ -12,7 +12,9 @@
 #include <string>
 
 #include "grasp_bench.h"
+#include "grasp_bench_refusal.h"
 #include "grasp_bench_runner.h"
+#include "shelly_paths.h"
 #include "shelly/executor/grasp_task.h"
 
 namespace shelly::executor::bench {
@@ -30,8 +32,10 @@ std::string ExpectedFailure(const LookCase& c) {
   // bar's outer end shows above the body; from every head pose the outer bar is behind it.
   // Task 8's handle (27 deg from the line of sight) shows 20 mm of height in the bench's world
   // and just under that with world = model.
+  // The look then searches every direction of the bar no view saw for a grasp; on these tasks
+  // none has one, and the task is refused (not_graspable), which the truth confirms below.
   if (c.task == 1 || c.task == 5 || (c.task == 8 && !c.perturbed))
-    return "the mug's handle is hidden: its outer bar";
+    return "not graspable: the mug's handle is hidden: its outer bar";
   // NOT SOLVED (a known gap, asserted so that a change shows): the mug nearest the robot
   // (x 0.273 m, under the head at 69 deg of elevation) with its handle towards the robot: its
   // wall is seen at grazing incidence and behind the handle's bars, and no circle fit passes
@@ -61,8 +65,15 @@ TEST_P(LookOnBenchScenes, FindsTheMugWithinItsBoundOrSaysWhyNot) {
   EXPECT_GE(look.look_views, 3) << "the table's three views (and the mug's when needed)";
   const std::string fail = ExpectedFailure(c);
   if (!fail.empty()) {
-    EXPECT_EQ(look.status, StepStatus::kPerceptionFailed);
+    const bool refused = fail.rfind("not graspable", 0) == 0;
+    EXPECT_EQ(look.status, refused ? StepStatus::kNotGraspable : StepStatus::kPerceptionFailed);
     EXPECT_NE(look.message.find(fail), std::string::npos) << look.message;
+    if (refused) {
+      EXPECT_GT(look.candidates, 0) << "the hidden directions' candidates were searched";
+      // The truth agrees: the runner's search on the true mug and table finds no grasp either.
+      const RefusalCheck truth = CheckRefusal(s, SHELLY_URDF, test::ShippedAcmPath());
+      EXPECT_EQ(truth.runner_feasible, 0) << truth.runner_reason;
+    }
     return;
   }
   ASSERT_EQ(look.status, StepStatus::kOk) << look.message;
