@@ -2,9 +2,11 @@
 
 #include <Eigen/SVD>
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <ctime>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <utility>
 
@@ -23,6 +25,7 @@ const char* ToString(ServoStatus s) {
     case ServoStatus::kTimeout: return "timeout";
     case ServoStatus::kMoveFailed: return "move_failed";
     case ServoStatus::kMotionInvalid: return "motion_invalid";
+    case ServoStatus::kOutOfTargetView: return "out_of_target_view";
   }
   return "unknown";
 }
@@ -106,6 +109,153 @@ PoseError ServoErrorOf(const Eigen::Isometry3d& X_WG_true,
   e.m = (X_WG_true.translation() - X_WG_target_true.translation()).norm();
   e.rad = RotationAngle(X_WG_true.linear().transpose() * X_WG_target_true.linear());
   return e;
+}
+
+IkAnswerUse UseOfIkAnswer(const ik::IkResult& r, const Eigen::VectorXd& seed, double accept_m,
+                          double accept_rad) {
+  if (r.converged()) return IkAnswerUse::kMove;
+  const bool near = r.status != ik::IkStatus::kInvalidInput &&
+                    r.status != ik::IkStatus::kUnreachable && r.translation_error_m <= accept_m &&
+                    r.rotation_error_rad <= accept_rad;
+  if (!near) return IkAnswerUse::kRefuseFar;
+  const bool moves = r.q.size() == seed.size() && (r.q - seed).cwiseAbs().maxCoeff() > 1e-6;
+  return moves ? IkAnswerUse::kMovePartial : IkAnswerUse::kRefuseStill;
+}
+
+TagDepthRefinement RefineTagPoseWithDepth(const perception::TagDetection& d, const cv::Mat& depth_m,
+                                          const perception::Intrinsics& K, Eigen::Isometry3d* X_CT) {
+  TagDepthRefinement out;
+  if (depth_m.empty() || depth_m.type() != CV_32FC1 || depth_m.cols != K.width ||
+      depth_m.rows != K.height)
+    return out;
+  // The diagonals' crossing: the projection of the tag's centre.
+  const std::array<Eigen::Vector2d, 4>& q = d.corners_px;
+  const Eigen::Vector2d r = q[2] - q[0], s2 = q[3] - q[1];
+  const double den = r.x() * s2.y() - r.y() * s2.x();
+  if (std::abs(den) < 1e-9) return out;
+  const double t = ((q[1] - q[0]).x() * s2.y() - (q[1] - q[0]).y() * s2.x()) / den;
+  const Eigen::Vector2d ctr = q[0] + t * r;
+  // The pixels inside the detected square shrunk about its centre by kInside (clear of the
+  // tag's blurred edges; the plate reaches 7.5 mm beyond the square on every side).
+  constexpr double kInside = 0.9;
+  std::array<Eigen::Vector2d, 4> poly;
+  for (int k = 0; k < 4; ++k) poly[k] = ctr + kInside * (q[k] - ctr);
+  double area2 = 0;  // twice the signed area: the polygon's winding
+  for (int k = 0; k < 4; ++k) {
+    const Eigen::Vector2d& p0 = poly[k];
+    const Eigen::Vector2d& p1 = poly[(k + 1) % 4];
+    area2 += p0.x() * p1.y() - p0.y() * p1.x();
+  }
+  if (std::abs(area2) < 8.0) return out;
+  const double wind = area2 > 0 ? 1.0 : -1.0;
+  auto inside = [&](double u, double v) {
+    for (int k = 0; k < 4; ++k) {
+      const Eigen::Vector2d e = poly[(k + 1) % 4] - poly[k];
+      if (wind * (e.x() * (v - poly[k].y()) - e.y() * (u - poly[k].x())) < 0) return false;
+    }
+    return true;
+  };
+  double u0 = 1e18, v0 = 1e18, u1 = -1e18, v1 = -1e18;
+  for (const Eigen::Vector2d& p : poly) {
+    u0 = std::min(u0, p.x()), v0 = std::min(v0, p.y());
+    u1 = std::max(u1, p.x()), v1 = std::max(v1, p.y());
+  }
+  const int iu0 = std::max(0, static_cast<int>(std::ceil(u0)));
+  const int iv0 = std::max(0, static_cast<int>(std::ceil(v0)));
+  const int iu1 = std::min(depth_m.cols - 1, static_cast<int>(std::floor(u1)));
+  const int iv1 = std::min(depth_m.rows - 1, static_cast<int>(std::floor(v1)));
+  const double uc = ctr.x(), vc = ctr.y();
+  // 1/z is affine in (u, v) on a plane: least squares over the valid pixels, then once more
+  // without those farther than 3 RMS (and 2 mm) from the first plane.
+  Eigen::Vector3d plane = Eigen::Vector3d::Zero();
+  double cut_m = std::numeric_limits<double>::infinity();
+  for (int pass = 0; pass < 2; ++pass) {
+    Eigen::Matrix3d AtA = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d Atb = Eigen::Vector3d::Zero();
+    int valid = 0, total = 0;
+    double sq = 0;
+    for (int v = iv0; v <= iv1; ++v) {
+      const float* row_z = depth_m.ptr<float>(v);
+      for (int u = iu0; u <= iu1; ++u) {
+        if (!inside(u, v)) continue;
+        ++total;
+        const float z = row_z[u];
+        if (!(z > 0)) continue;
+        const Eigen::Vector3d row(u - uc, v - vc, 1.0);
+        if (pass == 1) {
+          const double res_m = z - 1.0 / plane.dot(row);
+          if (!(std::abs(res_m) <= cut_m)) continue;
+        }
+        AtA += row * row.transpose();
+        Atb += row / z;
+        ++valid;
+      }
+    }
+    if (pass == 0 && (valid * 2 < total || valid < 30)) {
+      out.pixels = valid;
+      return out;
+    }
+    if (valid < 30) return out;
+    plane = AtA.ldlt().solve(Atb);
+    out.pixels = valid;
+    // The RMS of the depth about this plane (the next pass's cut).
+    for (int v = iv0; v <= iv1; ++v) {
+      const float* row_z = depth_m.ptr<float>(v);
+      for (int u = iu0; u <= iu1; ++u) {
+        const float z = row_z[u];
+        if (!(z > 0) || !inside(u, v)) continue;
+        const double res_m = z - 1.0 / plane.dot(Eigen::Vector3d(u - uc, v - vc, 1.0));
+        if (std::abs(res_m) <= cut_m) sq += res_m * res_m;
+      }
+    }
+    out.plane_rms_m = std::sqrt(sq / valid);
+    cut_m = std::max(3.0 * out.plane_rms_m, 0.002);
+  }
+  if (!plane.allFinite() || !(plane.z() > 0)) return out;
+  // The plane 1/Z = a (u - uc) + b (v - vc) + c is n . P = 1 with
+  // n = (a fx, b fy, a (cx - uc) + b (cy - vc) + c), pointing away from the camera (n . P = 1 > 0):
+  // the tag frame's z (into the plate).
+  const Eigen::Vector3d n(plane.x() * K.fx, plane.y() * K.fy,
+                          plane.x() * (K.cx - uc) + plane.y() * (K.cy - vc) + plane.z());
+  auto on_plane = [&](const Eigen::Vector2d& px) {  // the pixel's ray met with the plane
+    const Eigen::Vector3d ray((px.x() - K.cx) / K.fx, (px.y() - K.cy) / K.fy, 1.0);
+    return Eigen::Vector3d(ray / n.dot(ray));
+  };
+  const Eigen::Vector3d p_C = on_plane(ctr);
+  if (!(p_C.z() > 0) || !p_C.allFinite()) return out;
+  const Eigen::Vector3d z_T = n.normalized();
+  // The turn about z: the corners' rays met with the plane, the tag's square fitted to them in
+  // the plane (2-D Procrustes about the centre). The square's corners in T: TL, TR, BR, BL.
+  const double h = 0.5 * d.tag_size_m;
+  const Eigen::Vector2d m_T[4] = {{-h, -h}, {h, -h}, {h, h}, {-h, h}};
+  Eigen::Vector3d e1 = X_CT->linear().col(0) - z_T.dot(X_CT->linear().col(0)) * z_T;
+  if (e1.norm() < 1e-6) e1 = z_T.unitOrthogonal();
+  e1.normalize();
+  const Eigen::Vector3d e2 = z_T.cross(e1);
+  double sc = 0, ss = 0, side_sum = 0;
+  Eigen::Vector2d p2[4];
+  for (int k = 0; k < 4; ++k) {
+    const Eigen::Vector3d P = on_plane(q[k]) - p_C;
+    p2[k] = Eigen::Vector2d(P.dot(e1), P.dot(e2));
+    sc += m_T[k].dot(p2[k]);
+    ss += m_T[k].x() * p2[k].y() - m_T[k].y() * p2[k].x();
+  }
+  for (int k = 0; k < 4; ++k) side_sum += (p2[(k + 1) % 4] - p2[k]).norm();
+  out.side_m = side_sum / 4;
+  // The depth's plane must carry the corners onto a square of the tag's size (within 10 %):
+  // else (a wrong plane, the tag partly hidden) PnP's pose is kept.
+  if (!(std::abs(out.side_m - d.tag_size_m) <= 0.1 * d.tag_size_m)) return out;
+  const double th = std::atan2(ss, sc);
+  const Eigen::Vector3d x_T = std::cos(th) * e1 + std::sin(th) * e2;
+  Eigen::Matrix3d R;
+  R.col(0) = x_T;
+  R.col(1) = z_T.cross(x_T);
+  R.col(2) = z_T;
+  X_CT->linear() = R;
+  X_CT->translation() = p_C;
+  out.refined = true;
+  out.normal_used = true;
+  return out;
 }
 
 HeadAim PointHeadAt(const ik::RobotModel& model, const Eigen::Vector3d& p_W,
@@ -521,7 +671,7 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
 
   // The head: where the target was measured, or at the hand (model FK of the tag).
   const Eigen::Vector2d lo = m.head_chain.lower_limits(), hi = m.head_chain.upper_limits();
-  Eigen::Vector2d head_q;
+  Eigen::Vector2d head_q = Eigen::Vector2d::Zero();
   if (target.head_q) {
     head_q = target.head_q->cwiseMax(lo).cwiseMin(hi);
   } else {
@@ -545,6 +695,10 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
     compute_s += Since(t0);
   }
 
+  // The view's head pose (every observation tries it first) and where a search last found the
+  // tag.
+  const Eigen::Vector2d view_q = head_q;
+  std::optional<Eigen::Vector2d> found_q;
   // The discrepancy D = X_WG_obs X_WG_model^-1 last observed, for predicting where the tag is
   // (the learned one at first).
   Eigen::Isometry3d pred_D = state->D;
@@ -605,60 +759,8 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
       *tag = m.TagIndex(d.id);
       *X_CT = d.X_CT;
       *refined = false;
-      if (!o.use_depth || f.depth_m.empty()) return true;
-      // The diagonals' crossing: the projection of the tag's centre.
-      const Eigen::Vector2d a = d.corners_px[0], b = d.corners_px[2];
-      const Eigen::Vector2d c = d.corners_px[1], e = d.corners_px[3];
-      const Eigen::Vector2d r = b - a, s2 = e - c;
-      const double den = r.x() * s2.y() - r.y() * s2.x();
-      if (std::abs(den) < 1e-9) return true;
-      const double t = ((c - a).x() * s2.y() - (c - a).y() * s2.x()) / den;
-      const Eigen::Vector2d ctr = a + t * r;
-      const double side = 0.5 * ((b - a).norm() + (e - c).norm()) / std::sqrt(2.0);
-      const int half = std::max(1, static_cast<int>(std::floor(0.35 * side)));
-      const int uc = static_cast<int>(std::lround(ctr.x())), vc = static_cast<int>(std::lround(ctr.y()));
-      if (uc - half < 0 || vc - half < 0 || uc + half >= f.depth_m.cols ||
-          vc + half >= f.depth_m.rows)
-        return true;
-      // 1/z is affine in (u, v) on a plane: least squares over the square's valid pixels,
-      // evaluated at the (sub-pixel) centre.
-      Eigen::Matrix3d AtA = Eigen::Matrix3d::Zero();
-      Eigen::Vector3d Atb = Eigen::Vector3d::Zero();
-      int valid = 0, total = 0;
-      for (int v = vc - half; v <= vc + half; ++v) {
-        for (int u = uc - half; u <= uc + half; ++u) {
-          ++total;
-          const float z = f.depth_m.at<float>(v, u);
-          if (!(z > 0)) continue;
-          const Eigen::Vector3d row(u - uc, v - vc, 1.0);
-          AtA += row * row.transpose();
-          Atb += row / z;
-          ++valid;
-        }
-      }
-      if (valid * 2 < total || valid < 6) return true;
-      const Eigen::Vector3d plane = AtA.ldlt().solve(Atb);
-      const double inv_z = plane.x() * (ctr.x() - uc) + plane.y() * (ctr.y() - vc) + plane.z();
-      if (!(inv_z > 0)) return true;
-      const double z = 1.0 / inv_z;
-      const perception::Intrinsics& Kf = f.intrinsics;
-      const Eigen::Vector3d p_C((ctr.x() - Kf.cx) / Kf.fx * z, (ctr.y() - Kf.cy) / Kf.fy * z, z);
-      X_CT->translation() = p_C;
-      // The plane 1/Z = a (u - uc) + b (v - vc) + c is n . P = 1 with
-      // n = (a fx, b fy, a (cx - uc) + b (cy - vc) + c): the plate's normal, pointing away from
-      // the camera (n . P = 1 > 0), i.e. the tag frame's z. Turn PnP's z onto it (the least
-      // rotation), keeping PnP's turn about it.
-      Eigen::Vector3d normal(plane.x() * Kf.fx, plane.y() * Kf.fy,
-                        plane.x() * (Kf.cx - uc) + plane.y() * (Kf.cy - vc) + plane.z());
-      if (normal.allFinite() && normal.norm() > 0) {
-        normal.normalize();
-        const Eigen::Vector3d z_pnp = X_CT->linear().col(2);
-        if (z_pnp.dot(normal) > std::cos(0.2)) {  // agree to 0.2 rad: else keep PnP's
-          X_CT->linear() =
-              Eigen::Quaterniond::FromTwoVectors(z_pnp, normal).toRotationMatrix() * X_CT->linear();
-        }
-      }
-      *refined = true;
+      if (o.use_depth && !f.depth_m.empty())
+        *refined = RefineTagPoseWithDepth(d, f.depth_m, f.intrinsics, X_CT).refined;
       return true;
     }
     return false;
@@ -716,19 +818,28 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
       compute_s += Since(t0);
       return true;
     };
-    if (o.use_window && look(head_q, true)) return true;
-    if (look(head_q, false)) return true;
+    // From the view's head pose first (the target's, where the camera errors cancel), then
+    // from where the tag was last found by a search, then the search about the view's pose.
+    c->from_target_view = target.head_q.has_value();
+    if (o.use_window && look(view_q, true)) return true;
+    if (look(view_q, false)) return true;
+    c->from_target_view = false;
     ++res.tag_lost_observations;
-    std::vector<Eigen::Vector2d> tried = {head_q};
+    if (found_q && ((o.use_window && look(*found_q, true)) || look(*found_q, false))) {
+      c->head_searched = true;
+      return true;
+    }
+    std::vector<Eigen::Vector2d> tried = {view_q};
+    if (found_q) tried.push_back(*found_q);
     for (const Eigen::Vector2d& d : o.search_offsets_rad) {
-      const Eigen::Vector2d h = (head_q + d).cwiseMax(lo).cwiseMin(hi);
+      const Eigen::Vector2d h = (view_q + d).cwiseMax(lo).cwiseMin(hi);
       bool dup = false;
       for (const Eigen::Vector2d& t : tried) dup = dup || (t - h).norm() < 1e-9;
       if (dup) continue;
       tried.push_back(h);
       if (look(h, false)) {
         c->head_searched = true;
-        head_q = h;  // keep looking from where it was found
+        found_q = h;  // look there next when the view's pose does not see it
         return true;
       }
     }
@@ -744,19 +855,16 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
     const double ik_s = Since(t0);
     compute_s += ik_s;
     c->ik_s += ik_s;
-    if (!r.converged()) {
+    const IkAnswerUse use = UseOfIkAnswer(r, seed, o.ik_accept_m, o.ik_accept_rad);
+    if (use != IkAnswerUse::kMove) {
       // Just outside the model's reach: still a step toward the aim if the IK's best answer is
       // within ik_accept_* of it and moves the arm.
-      const bool near = r.status != ik::IkStatus::kInvalidInput &&
-                        r.status != ik::IkStatus::kUnreachable &&
-                        r.translation_error_m <= o.ik_accept_m &&
-                        r.rotation_error_rad <= o.ik_accept_rad;
-      const bool moves = (r.q - seed).cwiseAbs().maxCoeff() > 1e-6;
-      if (!near || !moves) {
+      if (use != IkAnswerUse::kMovePartial) {
         std::ostringstream msg;
         msg << "IK " << ik::ToString(r.status) << " for the aim (error "
             << r.translation_error_m * 1e3 << " mm, " << r.rotation_error_rad << " rad"
-            << (near ? "; its best answer would not move the arm" : "") << ")";
+            << (use == IkAnswerUse::kRefuseStill ? "; its best answer would not move the arm" : "")
+            << ")";
         res.message = msg.str();
         return 1;
       }
@@ -823,7 +931,21 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
     D.linear() = Orthonormalize(D.linear());
     pred_D = D;
     compute_s += Since(t0);
-    const bool done = c.observed_error_m <= o.tolerance_m && c.observed_error_rad <= o.tolerance_rad;
+    const bool within = c.observed_error_m <= o.tolerance_m && c.observed_error_rad <= o.tolerance_rad;
+    // With a target measured at head_q, within the tolerance counts only as seen from there:
+    // from another head pose the model's camera errors do not cancel (the target's and the
+    // tag's measurements are placed by different model camera poses), so the true error is not
+    // known (servo_sigma_test: sigma_t 50 mm seed 1 stopped so at a true 43.5 mm).
+    if (within && target.head_q && !c.from_target_view) {
+      res.corrections.push_back(c);
+      std::ostringstream msg;
+      msg << "within the tolerance only as seen from head (" << c.head_q.transpose()
+          << "), not from the target's (" << view_q.transpose()
+          << "), which does not see the tag: the camera errors do not cancel there";
+      res.message = msg.str();
+      return finish(ServoStatus::kOutOfTargetView);
+    }
+    const bool done = within;
     if (done || res.correction_moves >= o.max_corrections || compute_s > o.max_compute_s) {
       res.corrections.push_back(c);
       if (!done)

@@ -83,6 +83,12 @@ Outcome RunServo(const Level& level, std::uint64_t seed) {
               level.sigma_t_m, level.sigma_r_rad, static_cast<unsigned long long>(seed), o.draws,
               ToString(o.status), o.corrections, 1e3 * o.true_m, o.true_rad,
               o.message.empty() ? "" : ": ", o.message.c_str());
+  // A servo that says converged is within the goal of the truth (1 mm / 0.01 rad: it stops at
+  // an observed 0.6 mm / 0.006 rad), on every case run here, whatever else it is asserted.
+  if (o.status == ServoStatus::kConverged) {
+    EXPECT_LE(o.true_m, 0.001) << "converged outside the goal";
+    EXPECT_LE(o.true_rad, 0.01) << "converged outside the goal";
+  }
   return o;
 }
 
@@ -99,21 +105,27 @@ void ExpectMeetsGoal(const Level& level, std::uint64_t seed) {
 //     <= 0.0047 rad (asserted below);
 //   sigma_r 0.05 rad: 3 of 3 at sigma_t 0 (<= 0.491 mm, 0.0050 rad, 3-4 corrections); at
 //     sigma_t 10 mm seeds 2, 3 (asserted) and seed 1 just outside: 1.148 mm / 0.0103 rad;
-//   sigma_t 50 mm, sigma_r 0: seed 3 meets it (0.265 mm / 0.0098 rad, 5 corrections,
-//     asserted); seed 1 converges in the camera with a TRUE 43.5 mm, seed 2 ik_failed (IK
-//     local minimum for the aim) after 7 corrections at 48.3 mm;
-//   sigma_r 0.13 rad: none (sigma_t 0: max_corrections at 11.0 mm / 0.126 rad, a converged
-//     one at a TRUE 42.7 mm, a tag_lost; sigma_t 25 mm: timeout, tag_lost, max_corrections);
+//   sigma_t 50 mm, sigma_r 0: seed 3 meets it (asserted); seed 2 ik_failed (IK local minimum
+//     for the aim) after 7 corrections at 48.3 mm;
 //   sigma_r 0.26 rad (sigma_t 0 and 50 mm): every seed tag_lost with no correction: the head
 //     search (25-26 frames) never sees either tag, the world's camera and hand being far from
 //     where the model has them (simulated_shelly.h: camera 0.58-1.56 rad off at home).
-// The two "converged" with a TRUE 43 mm are the servo stopping on an observation that agrees
-// with the target while the hand is elsewhere; not explained here (left to the servo's owner).
-// With the servo merged after that measurement (settle move, gear play as joint offsets, the
-// 0.6 mm / 0.006 rad stop), two asserted cases now miss the rotation goal: sigma_t 25 mm seed 1
-// stops converged at a TRUE 0.811 mm / 0.0127 rad, and sigma_t 50 mm seed 3 at 0.412 mm /
-// 0.0100022 rad (observed within 0.006 rad: the tag's rotation measurement error). They are
-// not asserted any more, and stated here and in the README as misses.
+// Session 7 (s7-servo):
+// - The false "converged" (sigma_t 50 mm seed 1 at a TRUE 43.5 mm, sigma_r 0.13 seed 2 at
+//   42.7 mm): the tag was not seen from the target's head pose h0 (the world's camera there
+//   does not see the world's hand at the target), the head search found it elsewhere and the
+//   servo stopped on an observation from there, where the model's camera errors do not cancel
+//   against the target's (measured from h0). Now within the tolerance counts only as seen from
+//   h0, every observation looks from h0 first, and within the tolerance from elsewhere alone is
+//   kOutOfTargetView: sigma_r 0.13 seed 2 ends so (TRUE 41.7 mm), sigma_t 50 mm seed 1 ends
+//   max_corrections (8 corrections from the searched pose, TRUE 42.6 mm). RunServo asserts on
+//   every case that converged means within the goal.
+// - The tag's pose from the depth's plane over the whole detected square and the corners met
+//   with it (RefineTagPoseWithDepth) instead of PnP's tilt turned onto a plane over a square of
+//   0.7 x the side: sigma_t 25 mm seed 1, which stopped at a TRUE 0.811 mm / 0.0127 rad, ends
+//   0.321 mm / 0.0015 rad; sigma_t 50 mm seed 3 (was 0.0100022 rad) 0.272 mm / 0.0012 rad;
+//   sigma_r 0.13 seed 1 (was max_corrections at 11.0 mm / 0.126 rad) converges at 0.518 mm /
+//   0.0016 rad. All three asserted again / now.
 TEST(ServoSigmaTest, MeetsTheGoalWithoutModelError) {
   for (const std::uint64_t seed : {1, 2, 3}) ExpectMeetsGoal({0.0, 0.0}, seed);
 }
@@ -121,7 +133,19 @@ TEST(ServoSigmaTest, MeetsTheGoalAtSigmaT10mm) {
   for (const std::uint64_t seed : {1, 2, 3}) ExpectMeetsGoal({0.01, 0.0}, seed);
 }
 TEST(ServoSigmaTest, MeetsTheGoalAtSigmaT25mm) {
-  for (const std::uint64_t seed : {2, 3}) ExpectMeetsGoal({0.025, 0.0}, seed);  // seed 1: above
+  for (const std::uint64_t seed : {1, 2, 3}) ExpectMeetsGoal({0.025, 0.0}, seed);
+}
+TEST(ServoSigmaTest, MeetsTheGoalAtSigmaT50mmSeed3) { ExpectMeetsGoal({0.05, 0.0}, 3); }
+TEST(ServoSigmaTest, MeetsTheGoalAtSigmaR013Seed1) { ExpectMeetsGoal({0.0, 0.13}, 1); }
+
+// The tag not seen from the target's head pose, found by the head search elsewhere: the servo
+// corrects from there but does not call it converged (sigma_r 0.13 seed 2 stopped "converged"
+// at a TRUE 42.7 mm before): kOutOfTargetView, the true error far outside the goal.
+TEST(ServoSigmaTest, WithinTheToleranceOnlyFromAnotherHeadPoseIsNotConverged) {
+  const Outcome o = RunServo({0.0, 0.13}, 2);
+  EXPECT_EQ(o.status, ServoStatus::kOutOfTargetView) << o.message;
+  EXPECT_GT(o.true_m, 0.01);
+  EXPECT_NE(o.message.find("not from the target's"), std::string::npos) << o.message;
 }
 
 TEST(ServoSigmaTest, MeetsTheGoalAtSigmaR005) {

@@ -7,10 +7,12 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <map>
 #include <memory>
+#include <thread>
 #include <utility>
 
 #include "shelly/executor/sim_world.h"
@@ -396,6 +398,172 @@ TEST(VisualServoTest, SettledArmObservesBeforeAnyMove) {
   const auto e = s.TrueError(X2);
   EXPECT_LE(e.first, 0.001);
   EXPECT_LE(e.second, 0.01);
+}
+
+
+// RefineTagPoseWithDepth against the truth on seeded frames (world = model, the hand where the
+// model shows its tag, TagInView; tag 26 on every third seed): measured on seeds 1-12, one to
+// three frames each (36 frames): rotation error mean 0.0023 rad, max 0.0056 (PnP alone: mean
+// 0.0024, max 0.0047; the earlier refinement, PnP's tilt turned onto a plane over 0.7 x the
+// side: mean 0.0027, max 0.0060), position max 0.27 mm (PnP alone 0.94 mm). Its gain is at
+// oblique views (servo_sigma_test's end poses, the plate 64-74 deg from the ray: e.g. sigma_t
+// 25 mm seed 1 stopped at a TRUE 0.0127 rad with the earlier one, 0.0015 rad with this).
+// Asserted on seeds 1-4, frame 0 (measured: 0.0011, 0.0056, 0.0011, 0.0035 rad; 0.06-0.15
+// mm). Its refusals: no depth, and a depth whose plane puts the corners on a square 20 % too
+// large, leave PnP's pose as it is.
+TEST(VisualServoTest, TheTagPoseFromTheDepthPlaneIsWithinItsMeasuredBounds) {
+  const ik::RobotModel model = Model();
+  perception::TagDetector detector{perception::TagDetectorOptions()};
+  for (std::uint64_t seed = 1; seed <= 4; ++seed) {
+    const bool second = seed % 3 == 0;
+    const Eigen::VectorXd q0 = TagInView(model, seed, second);
+    const int tag_id = second ? 26 : 25;
+    SimWorldOptions so;
+    so.noise_seed = seed;
+    so.robot.initial_q = q0;
+    SimWorld world(Model(), TableAndMug(), so);
+    const Eigen::Isometry3d X_CT_true =
+        world.TrueCameraPose().inverse() * world.TrueLinkPose(second ? "hand_tag2" : "hand_tag");
+    const perception::RgbdFrame f = world.Capture();
+    int seen = 0;
+    for (const perception::TagDetection& d : detector.Detect(f.color_bgr, f.intrinsics)) {
+      if (d.id != tag_id) continue;
+      ++seen;
+      Eigen::Isometry3d X = d.X_CT;
+      const TagDepthRefinement tr = RefineTagPoseWithDepth(d, f.depth_m, f.intrinsics, &X);
+      const double rad = Eigen::AngleAxisd(X.linear().transpose() * X_CT_true.linear()).angle();
+      const double m = (X.translation() - X_CT_true.translation()).norm();
+      std::printf("seed %llu: %d px, plane RMS %.2f mm, side %.2f mm: %.4f rad, %.3f mm\n",
+                  static_cast<unsigned long long>(seed), tr.pixels, 1e3 * tr.plane_rms_m,
+                  1e3 * tr.side_m, rad, 1e3 * m);
+      EXPECT_TRUE(tr.refined);
+      EXPECT_GE(tr.pixels, 1000);
+      EXPECT_NEAR(tr.side_m, 0.070, 0.001);
+      EXPECT_LE(rad, 0.006);
+      EXPECT_LE(m, 0.0003);
+      // No depth: PnP's pose is left as it is.
+      Eigen::Isometry3d Y = d.X_CT;
+      const cv::Mat none = cv::Mat::zeros(f.depth_m.size(), CV_32FC1);
+      EXPECT_FALSE(RefineTagPoseWithDepth(d, none, f.intrinsics, &Y).refined);
+      EXPECT_TRUE(Y.isApprox(d.X_CT, 0.0));
+      // A depth 20 % too far everywhere: the corners fall on a square 20 % too large, refused.
+      const cv::Mat far = f.depth_m * 1.2;
+      const TagDepthRefinement wrong = RefineTagPoseWithDepth(d, far, f.intrinsics, &Y);
+      EXPECT_FALSE(wrong.refined);
+      EXPECT_NEAR(wrong.side_m, 1.2 * 0.070, 0.002);
+      EXPECT_TRUE(Y.isApprox(d.X_CT, 0.0));
+    }
+    EXPECT_EQ(seen, 1);
+  }
+}
+
+
+// ServoOptions::max_compute_s counts CPU time of the calling thread, not wall clock: the motion
+// check (ServoOptions::motion_valid, called inside the servo's own timed computing, in the
+// settle move before the first observation) sleeps 1.5 s of wall clock on its first call, more
+// than the 1 s budget; the thread's CPU stays idle meanwhile, so the servo goes on and meets the
+// goal. With a wall-clock budget the first observation would already be over it: kTimeout.
+TEST(VisualServoTest, TheComputeBudgetIsThreadCpuTimeNotWallClock) {
+  const Case c{0.005, 0.0, 1};
+  ServoScene s(c);
+  const auto [X_WGstar, target] = s.Target(c.seed);
+  ServoOptions o;
+  o.max_compute_s = 1.0;
+  int calls = 0;
+  o.motion_valid = [&calls](const Eigen::VectorXd&, const Eigen::VectorXd&) {
+    if (calls++ == 0) std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+    return true;
+  };
+  ServoState state;
+  const auto t0 = std::chrono::steady_clock::now();
+  const ServoResult r = VisualServo(s.model, o).Run(s.world.get(), target, &state);
+  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const auto e = s.TrueError(X_WGstar);
+  Print(c, r, e);
+  EXPECT_TRUE(r.settle_move);
+  EXPECT_GE(calls, 1);
+  EXPECT_GE(wall_s, 1.5);
+  ASSERT_EQ(r.status, ServoStatus::kConverged) << r.message;
+  EXPECT_LT(r.compute_s, o.max_compute_s);  // the sleep is not in it
+  EXPECT_GE(r.correction_moves, 1);         // observations and moves after the sleep
+  EXPECT_LE(e.first, 0.001);
+  EXPECT_LE(e.second, 0.01);
+}
+
+// UseOfIkAnswer, the servo's acceptance of an IK answer that did not converge, at the edges of
+// ServoOptions' default ik_accept_m / ik_accept_rad (2 mm, 0.02 rad).
+TEST(VisualServoTest, APartialIkAnswerIsUsedOnlyWithinTheAcceptance) {
+  const ServoOptions o;
+  ASSERT_EQ(o.ik_accept_m, 0.002);
+  ASSERT_EQ(o.ik_accept_rad, 0.02);
+  const Eigen::VectorXd seed = Eigen::VectorXd::Constant(7, 0.3);
+  auto answer = [&](ik::IkStatus st, double m, double rad, double dq) {
+    ik::IkResult r;
+    r.status = st;
+    r.q = seed;
+    r.q[2] += dq;
+    r.translation_error_m = m;
+    r.rotation_error_rad = rad;
+    return UseOfIkAnswer(r, seed, o.ik_accept_m, o.ik_accept_rad);
+  };
+  using ik::IkStatus;
+  EXPECT_EQ(answer(IkStatus::kConverged, 0, 0, 0.01), IkAnswerUse::kMove);
+  for (const IkStatus st : {IkStatus::kBudgetExhausted, IkStatus::kLocalMinimum}) {
+    EXPECT_EQ(answer(st, 0.0019, 0.019, 0.01), IkAnswerUse::kMovePartial);
+    EXPECT_EQ(answer(st, 0.002, 0.02, 0.01), IkAnswerUse::kMovePartial);  // inclusive
+    EXPECT_EQ(answer(st, 0.0021, 0.001, 0.01), IkAnswerUse::kRefuseFar);
+    EXPECT_EQ(answer(st, 0.0001, 0.021, 0.01), IkAnswerUse::kRefuseFar);
+    EXPECT_EQ(answer(st, 0.0019, 0.019, 5e-7), IkAnswerUse::kRefuseStill);
+  }
+  EXPECT_EQ(answer(IkStatus::kUnreachable, 0, 0, 0.01), IkAnswerUse::kRefuseFar);
+  EXPECT_EQ(answer(IkStatus::kInvalidInput, 0, 0, 0.01), IkAnswerUse::kRefuseFar);
+}
+
+// The servo itself: an IK of one iteration never converges to its 1e-6 tolerance, so every
+// correction moves to a partial answer. Within the acceptance (its best answers are a fraction
+// of a millimetre from the aims, measured) the servo moves on them and meets the goal; with the
+// acceptance below those answers' errors it refuses the first (kIkFailed, no correction moved).
+TEST(VisualServoTest, TheServoMovesToPartialIkAnswersWithinTheAcceptanceOnly) {
+  const Case c{0.005, 0.0, 1};
+  double worst_m = 0, worst_rad = 0;
+  {
+    ServoScene s(c);
+    const auto [X_WGstar, target] = s.Target(c.seed);
+    ServoOptions o;
+    o.ik_max_iterations = 1;
+    ServoState state;
+    const ServoResult r = VisualServo(s.model, o).Run(s.world.get(), target, &state);
+    const auto e = s.TrueError(X_WGstar);
+    Print(c, r, e);
+    ASSERT_EQ(r.status, ServoStatus::kConverged) << r.message;
+    int partial = 0;
+    for (const ServoCorrection& k : r.corrections) {
+      if (!k.ik_partial) continue;
+      ++partial;
+      EXPECT_LE(k.ik_error_m, o.ik_accept_m);
+      EXPECT_LE(k.ik_error_rad, o.ik_accept_rad);
+      worst_m = std::max(worst_m, k.ik_error_m);
+      worst_rad = std::max(worst_rad, k.ik_error_rad);
+    }
+    std::printf("partial IK answers moved to: %d, worst %.4f mm / %.5f rad\n", partial, 1e3 * worst_m,
+                worst_rad);
+    EXPECT_EQ(partial, r.correction_moves);
+    EXPECT_GE(partial, 1);
+    EXPECT_LE(e.first, 0.001);
+    EXPECT_LE(e.second, 0.01);
+  }
+  {
+    ServoScene s(c);
+    const auto [X_WGstar, target] = s.Target(c.seed);
+    ServoOptions o;
+    o.ik_max_iterations = 1;
+    o.ik_accept_m = 1e-9;  // below any answer one iteration gives
+    ServoState state;
+    const ServoResult r = VisualServo(s.model, o).Run(s.world.get(), target, &state);
+    EXPECT_EQ(r.status, ServoStatus::kIkFailed);
+    EXPECT_EQ(r.correction_moves, 0);
+    EXPECT_NE(r.message.find("IK budget_exhausted"), std::string::npos) << r.message;
+  }
 }
 
 }  // namespace

@@ -17,7 +17,10 @@
 //      X_WG* was measured the same way (X_WC(h0) X_CG*), so with h = h0 an error of the
 //      model's camera pose (head transforms, camera mounting) cancels exactly: the error is
 //      the one in the camera's frame, mapped into W by one and the same transform;
-//   3. if |p_obs - p*| <= tolerance_m and angle(R_obs^T R*) <= tolerance_rad: kConverged;
+//   3. if |p_obs - p*| <= tolerance_m and angle(R_obs^T R*) <= tolerance_rad: kConverged -- with
+//      ServoTarget::head_q set, only when the tag was seen from head_q (every observation looks
+//      from there first; seen only from a pose the head search found, within the tolerance is
+//      kOutOfTargetView: the camera errors do not cancel there);
 //   4. else the thesis's scheme (target + accumulated observed error) in closed form: the
 //      discrepancy between what the camera sees and the model's FK at the encoders,
 //      D = X_WG_obs X_WG_model^-1 (in W), and the IK (LM, model chain base_link -> grasp_link,
@@ -85,6 +88,7 @@
 
 #include "shelly/executor/robot_io.h"
 #include "shelly/executor/simulated_shelly.h"
+#include "shelly/ik/lm_ik.h"
 #include "shelly/ik/robot_model.h"
 #include "shelly/perception/fiducials.h"
 
@@ -98,6 +102,11 @@ enum class ServoStatus {
   kTimeout = 4,         ///< max_compute_s of the servo's own computing spent
   kMoveFailed = 5,      ///< a move did not end within max_move_s (a back-end fault)
   kMotionInvalid = 6,   ///< motion_valid rejected the correction's direct move (nothing moved)
+  /// Observed within the tolerance, but only from a head pose other than ServoTarget::head_q
+  /// (the tag not seen from there): the model's camera errors do not cancel between the two
+  /// head poses, so the true error is not known (it was 43.5 mm in servo_sigma_test's
+  /// sigma_t 50 mm seed 1). Never kConverged.
+  kOutOfTargetView = 7,
 };
 const char* ToString(ServoStatus status);
 
@@ -153,12 +162,9 @@ struct ServoOptions {
   /// window_margin_px on every side. Not seen there: the whole frame. Then the head search.
   bool use_window = true;
   int window_margin_px = 48;
-  /// Refine the tag's pose with the depth image. 1/z is affine in the pixel on a plane: a
-  /// least-squares plane of 1/z over a square of 0.7 times the tag's side about its centre (at
-  /// least half the square's pixels valid, else PnP's pose is kept) gives the depth of the
-  /// centre's ray (the diagonals' crossing of the detected corners), hence the position, and
-  /// the plate's normal, onto which PnP's z axis is turned (the least rotation; if they agree
-  /// to 0.2 rad) keeping PnP's turn about it.
+  /// Refine the tag's pose with the depth image (RefineTagPoseWithDepth: the plate's plane
+  /// from the depth over the detected square gives the tilt and the distance, the corners met
+  /// with it the turn about the normal).
   bool use_depth = true;
   /// > 0: observed errors to stop at: the one stopping rule (the task runner uses these too).
   /// Tighter than the goal (true error <= 1 mm / 0.01 rad) by the tag pose's own error:
@@ -171,8 +177,9 @@ struct ServoOptions {
   /// >= 1: correction moves allowed (ServoResult::correction_moves; the one learned or settle
   /// move before the first observation is not a correction).
   int max_corrections = 8;
-  /// > 0: the servo's own computing (IK, detection, FK), CPU seconds of the calling thread
-  /// (not wall clock: a loaded machine does not change where the servo stops).
+  /// > 0: the servo's own computing (IK, detection, FK, the motion_valid calls), CPU seconds of
+  /// the calling thread (not wall clock: a loaded machine does not change where the servo
+  /// stops; visual_servo_test's TheComputeBudgetIsThreadCpuTimeNotWallClock).
   double max_compute_s = 2.0;
   /// Frames averaged per observation (>= 1): the tag pose of each (translation mean, rotation
   /// chordal mean); the camera noise differs per frame.
@@ -201,7 +208,7 @@ struct ServoOptions {
   /// limit) is still moved to when its own error is within these (m, rad; >= 0): the servo
   /// then observes where it got (ServoCorrection::ik_partial); beyond them: kIkFailed. An
   /// answer that would not move the arm (every joint within 1e-6 rad of the encoders) is
-  /// kIkFailed too (no progress is possible).
+  /// kIkFailed too (no progress is possible). The rule: UseOfIkAnswer.
   double ik_accept_m = 0.002;
   double ik_accept_rad = 0.02;
   /// An observation whose tag pose fits its corners worse than this (RMS, px) is not used.
@@ -226,6 +233,8 @@ struct ServoCorrection {
   double observed_error_rad = 0.0;
   int captures = 0;                 ///< frames taken for this correction (search included)
   bool head_searched = false;       ///< the tag was found only by the head search
+  /// Seen from the target's head pose (ServoTarget::head_q), where the camera errors cancel.
+  bool from_target_view = false;
   Eigen::Vector2d head_q = Eigen::Vector2d::Zero();  ///< the head encoders it was seen from
   double ik_s = 0.0;                ///< IK wall-clock
   double detect_s = 0.0;            ///< tag detection wall-clock
@@ -293,6 +302,42 @@ ServoTarget ServoTargetFromCamera(const ik::RobotModel& model, const Eigen::Vect
 Eigen::Isometry3d TrueTargetPose(const Eigen::Isometry3d& X_WG_target,
                                  const Eigen::Isometry3d& X_WC_model_h0,
                                  const Eigen::Isometry3d& X_WC_true_h0);
+
+/// What the servo does with the IK's answer `r` for an aim, solved from `seed` (the believed
+/// joint outputs; ServoOptions::ik_accept_m / ik_accept_rad are accept_m / accept_rad).
+enum class IkAnswerUse {
+  kMove = 0,         ///< converged: the arm moves there
+  /// Not converged (the aim just outside the model's reach, e.g. at a joint limit), but within
+  /// accept_m AND accept_rad of the aim and some joint more than 1e-6 rad from the seed: the arm
+  /// moves there (ServoCorrection::ik_partial) and the next observation sees where it got.
+  kMovePartial = 1,
+  kRefuseFar = 2,    ///< not converged and beyond accept_m or accept_rad (or kInvalidInput, kUnreachable): kIkFailed
+  kRefuseStill = 3,  ///< within them, but no joint would move more than 1e-6 rad: kIkFailed (no progress)
+};
+IkAnswerUse UseOfIkAnswer(const ik::IkResult& r, const Eigen::VectorXd& seed, double accept_m,
+                          double accept_rad);
+
+/// What RefineTagPoseWithDepth did.
+struct TagDepthRefinement {
+  bool refined = false;      ///< the pose came from the depth's plane and the corners
+  bool normal_used = false;  ///< the orientation is the depth plane's (== refined)
+  int pixels = 0;            ///< valid depth pixels in the plane's fit
+  double plane_rms_m = 0;    ///< the depth's RMS about the plane, m
+  double side_m = 0;         ///< the corners' square on the plane: its mean side, m
+};
+/// ServoOptions::use_depth: the tag's pose from its detected corners and the depth image
+/// `depth_m` (CV_32FC1, metres, 0 missing; the frame of intrinsics K). A least-squares plane of
+/// 1/z (affine in the pixel on a plane) over the pixels inside the detected square shrunk by
+/// 0.9 about its centre (at least half of them valid and 30; fitted again without those beyond
+/// 3 RMS and 2 mm) gives the tag's z (the plate's normal, away from the camera) and, on the ray
+/// of the square's centre (the diagonals' crossing), its position; the corners' rays met with
+/// that plane give the turn about z (the tag's square fitted to them). PnP's pose in *X_CT is
+/// used only to name the in-plane axes before the fit, and is kept as it is when the depth has
+/// too few pixels or its plane puts the corners on a square more than 10 % off the tag's size.
+/// The depth's plane instead of PnP's tilt: four corners of a 7 cm tag at 0.6 m constrain its
+/// tilt to about 0.02 rad (README, perception), thousands of depth pixels to a few mrad.
+TagDepthRefinement RefineTagPoseWithDepth(const perception::TagDetection& d, const cv::Mat& depth_m,
+                                          const perception::Intrinsics& K, Eigen::Isometry3d* X_CT);
 
 /// Translation (m) and rotation angle (rad, [0, pi]) between two poses in one frame.
 struct PoseError {
