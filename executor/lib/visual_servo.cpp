@@ -547,6 +547,12 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
   auto out_now = [&]() { return out_of(chain_q(encoders())); };
   // Per joint: its last move arrived from its side (or the gears are known to be there).
   std::vector<char> on_side(n, target.arm_settled ? 1 : 0);
+  // The joints the last move turned through their dead-band (changed side), and the discrepancy
+  // D observed before that move: the next observation estimates those joints' bands from what
+  // the flip did that D did not predict.
+  std::vector<char> last_flipped(n, 0);
+  std::optional<Eigen::Isometry3d> last_D;
+  ik::Matrix6Xd J_band(6, n);
 
   // The arm to chain configuration q, every joint arriving from its side (see the header): 0
   // moved, 2 a move did not end, 3 motion_valid rejected the direct move (nothing moved).
@@ -608,7 +614,8 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
     }
     // A joint that must go against its side with its overshoot refused changes side: its motor
     // goes a whole assumed band further (through the dead-band), to the output the aim asks for.
-    std::vector<char> flipped(n, 0);
+    std::vector<char>& flipped = last_flipped;
+    std::fill(flipped.begin(), flipped.end(), 0);
     for (int j = 0; j < n; ++j) {
       const int i = motor_of[j];
       if (use[j] || half_band[j] == 0 || dir[j] * (q[j] - enc[i]) >= 0) continue;
@@ -925,11 +932,42 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
     const Eigen::Matrix3d R_e = obs.linear().transpose() * target.X_WG.linear();
     c.observed_error_m = e_t.norm();
     c.observed_error_rad = RotationAngle(R_e);
+    // A joint turned through its dead-band moved its output by dir (assumed band - true band)
+    // more than the servo believed (on its old side D held dir_old (assumed - true) / 2, on the
+    // new one the opposite): what the last D mispredicts at this observation, in the grasp
+    // frame's twist, is the flipped joints' Jacobian columns times those differences. Their
+    // least-squares (ridge) solution updates the believed bands (kept only within 0-3 x the
+    // assumed one), so the belief, D and the next flips of those joints use the true play.
+    if (last_D && std::find(last_flipped.begin(), last_flipped.end(), 1) != last_flipped.end()) {
+      m.arm_chain.ForwardKinematics(out_now(), &m.arm_ws);
+      m.arm_chain.Jacobian(m.arm_ws, &J_band);
+      const Eigen::Isometry3d X_pred = *last_D * m.arm_ws.X_RT;
+      Eigen::Matrix<double, 6, 1> r;
+      r.head<3>() = obs.translation() - X_pred.translation();
+      const Eigen::AngleAxisd aa(Orthonormalize(obs.linear() * X_pred.linear().transpose()));
+      r.tail<3>() = aa.angle() * aa.axis();
+      std::vector<int> F;
+      for (int j = 0; j < n; ++j)
+        if (last_flipped[j]) F.push_back(j);
+      Eigen::MatrixXd A(6, F.size());
+      for (size_t k = 0; k < F.size(); ++k) A.col(k) = J_band.col(F[k]);
+      const Eigen::MatrixXd AtA =
+          A.transpose() * A + 1e-6 * Eigen::MatrixXd::Identity(F.size(), F.size());
+      const Eigen::VectorXd x = AtA.ldlt().solve(A.transpose() * r);
+      for (size_t k = 0; k < F.size(); ++k) {
+        const int j = F[k];
+        const double band = 2 * half_band[j];
+        const double est = band - dir[j] * x[k];
+        if (x.allFinite() && est >= 0 && est <= 3 * band) half_band[j] = 0.5 * est;
+      }
+      ++res.band_estimates;
+    }
     // The discrepancy at this pose: observed vs the model's FK at the believed outputs, in W.
     m.arm_chain.ForwardKinematics(out_now(), &m.arm_ws);
     Eigen::Isometry3d D = obs * m.arm_ws.X_RT.inverse();
     D.linear() = Orthonormalize(D.linear());
     pred_D = D;
+    last_D = D;
     compute_s += Since(t0);
     const bool within = c.observed_error_m <= o.tolerance_m && c.observed_error_rad <= o.tolerance_rad;
     // With a target measured at head_q, within the tolerance counts only as seen from there:

@@ -566,5 +566,32 @@ TEST(VisualServoTest, TheServoMovesToPartialIkAnswersWithinTheAcceptanceOnly) {
   }
 }
 
+// Every overshoot refused (motion_valid says no to every leg): a joint that must go back changes
+// side through its dead-band by the believed band, while the world's bands are 1.5 x the
+// believed ones, so each such flip leaves the joint's output a quarter of its band from the
+// servo's belief (bench task 16's grasp servo: 12 mm left after 5 corrections). The next
+// observation re-estimates the flipped joints' bands from what the last D mispredicts
+// (ServoResult::band_estimates). A KNOWN GAP, asserted as measured so that a change shows: with
+// every overshoot refused it does not meet the goal here (max_corrections after 8 corrections,
+// observed 1.421 mm, TRUE 1.541 mm / 0.0027 rad; in bench task 16's grasp servo, where some
+// overshoots pass, the estimate took it from 12.0 mm left to converged at a true 0.36 mm).
+TEST(VisualServoTest, TheBandsOfJointsTurnedThroughTheirDeadBandAreEstimated) {
+  const Case c{0.005, 0.0, 1, false, 1.5};
+  ServoScene s(c);
+  const auto [X_WGstar, target] = s.Target(c.seed);
+  ServoOptions o;
+  o.motion_valid = [](const Eigen::VectorXd&, const Eigen::VectorXd&) { return false; };
+  ServoState state;
+  const ServoResult r = VisualServo(s.model, o).Run(s.world.get(), target, &state);
+  const auto e = s.TrueError(X_WGstar);
+  Print(c, r, e);
+  std::printf("overshoots dropped %d, band estimates %d\n", r.overshoots_dropped, r.band_estimates);
+  EXPECT_GT(r.overshoots_dropped, 0);
+  EXPECT_GE(r.band_estimates, 1);
+  EXPECT_EQ(r.status, ServoStatus::kMaxCorrections) << r.message;  // the gap
+  EXPECT_LE(e.first, 0.002);
+  EXPECT_LE(e.second, 0.01);
+}
+
 }  // namespace
 }  // namespace shelly::executor

@@ -273,6 +273,9 @@ struct ServoResult {
   bool learned_move = false;
   double learned_move_ik_s = 0.0;
   int overshoots_dropped = 0;     ///< joint overshoots dropped because motion_valid rejected them
+  /// Observations that re-estimated the bands of joints the move before turned through their
+  /// dead-band (a refused overshoot: the joint changed side by the believed band).
+  int band_estimates = 0;
   int captures = 0;               ///< all frames
   int tag_lost_observations = 0;  ///< observations where the first view did not see the tag
   double compute_s = 0.0;         ///< IK + detection + FK: the servo's own computing, CPU s
