@@ -15,6 +15,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <deque>
 #include <limits>
 #include <mutex>
 #include <stdexcept>
@@ -193,9 +194,32 @@ struct PairTable {
   double lo = 0.0, inv_width = 0.0;
   int bins = 0;
   std::vector<float> clearance;
+  // An apart-proof (ApartProof) over the joints proof_q (model q indices; proof_chain: their
+  // chain indices) within [proof_lo, proof_hi]: there, the pair's clearance less its padding is
+  // at least proof_slack (> kPrecheckMargin). Empty: no proof (the fields above apply).
+  std::vector<int> proof_q, proof_chain;
+  std::vector<double> proof_lo, proof_hi;
+  double proof_slack = -kInf;
 
+  bool proven() const { return !proof_q.empty(); }
+  bool InProofBox(const Eigen::VectorXd& q_model) const {
+    for (size_t k = 0; k < proof_q.size(); ++k) {
+      const double v = q_model[proof_q[k]];
+      if (!(v >= proof_lo[k] && v <= proof_hi[k])) return false;
+    }
+    return true;
+  }
+  template <typename Q>
+  bool ChainInProofBox(const Q& q_chain) const {
+    for (size_t k = 0; k < proof_chain.size(); ++k) {
+      const double v = q_chain[proof_chain[k]];
+      if (!(v >= proof_lo[k] && v <= proof_hi[k])) return false;
+    }
+    return true;
+  }
   // True only if the pair is farther apart than its padding (plus the pre-check's margin).
   bool Apart(const Eigen::VectorXd& q_model) const {
+    if (proven()) return InProofBox(q_model);
     if (q_index < 0) return clearance[0] > kPrecheckMargin;
     const double x = (q_model[q_index] - lo) * inv_width;
     if (!(x >= 0 && x < bins)) return false;  // outside the limits: no table
@@ -203,6 +227,7 @@ struct PairTable {
   }
   // A lower bound on the pair's distance less its padding at q_model; -inf outside the table.
   double Lower(const Eigen::VectorXd& q_model) const {
+    if (proven()) return InProofBox(q_model) ? proof_slack : -kInf;
     if (q_index < 0) return clearance[0];
     const double x = (q_model[q_index] - lo) * inv_width;
     if (!(x >= 0 && x < bins)) return -kInf;
@@ -224,7 +249,27 @@ struct PairTables {
   // chain's, and stationary joints elsewhere, e.g. the head for arm-screen pairs) are the same.
   std::vector<int> depends_on_q;
   std::vector<double> built_at;
+  std::vector<ApartProof> proofs;  // every apart-proof tried (ApartProofs)
 };
+
+// The apart-proof search's limits (ApartProof): joints between the pair, cells, smallest bound.
+constexpr size_t kProofMaxJoints = 3;
+constexpr int kProofMaxCells = 20000;
+constexpr double kProofMinBound = 1e-4;  // m
+constexpr size_t kProofCacheEntries = 16;
+
+// Apart-proofs are shared by every checker of the process whose pair has the same content: the
+// two bodies' shapes (the same objects, kept alive here), their placement in their links, the
+// padding, and every joint from both links up to the root (type, offset, axis, limits). Searched
+// once, a proof is a lookup for every later checker on the same model (tests, the runner's plans).
+struct ProofCacheEntry {
+  GeometryPtr shape_a, shape_b;
+  std::vector<double> key;
+  ApartProof proof;
+};
+std::mutex proof_cache_mutex;
+std::deque<ProofCacheEntry> proof_cache;  // the newest last, at most kProofCacheEntries
+long proof_searches = 0;                  // under proof_cache_mutex
 
 }  // namespace
 
@@ -296,6 +341,7 @@ struct CollisionChecker::Context::State {
   // pair, the t along the current motion up to which the pair is proven free.
   std::vector<std::uint64_t> pre_self_joints_a, pre_self_joints_b;
   std::vector<double> pre_self_rate;
+  std::vector<size_t> pre_self_proven;  // the pre_self pairs with an apart-proof
   std::vector<double> R_unit;
   std::vector<double> unit_rate;
   std::vector<double> free_until;
@@ -323,6 +369,9 @@ struct CollisionChecker::Impl {
   mutable std::shared_ptr<const PairTables> tables;  // for tables_version
   mutable std::uint64_t tables_version = ~0ULL;
   mutable int table_builds = 0;  // PairTablesFor's builds (under table_mutex)
+  // Apart-proofs by robot body pair (under table_mutex): they depend on chain joints only, so a
+  // table rebuild for another stationary configuration reuses them.
+  mutable std::map<std::pair<int, int>, ApartProof> proofs_done;
   std::shared_ptr<const PairTables> PairTablesFor(std::uint64_t version) const;
 
   Impl(const ik::RobotModel& m, std::shared_ptr<const RobotGeometry> g, AllowedCollisionMatrix a,
@@ -360,6 +409,9 @@ struct CollisionChecker::Impl {
   bool WorldPairFree(Context::State* st, const Context::State::PrePair& p, double outside,
                      double need, double* lower) const;
   bool ExactPairFree(Context::State* st, const Context::State::PrePair& p, double* lower) const;
+  template <typename Exact>
+  bool BoundThenExact(Context::State* st, const Context::State::PrePair& p, double lb,
+                      double* lower, Exact&& exact) const;
   void Walk(const Eigen::Ref<const Eigen::VectorXd>& q0, const Eigen::Ref<const Eigen::VectorXd>& q1,
             int steps, CheckScope scope, Context::State* st, MotionResult* result) const;
 };
@@ -525,7 +577,8 @@ void CollisionChecker::Impl::Sync(Context::State* st) const {
   for (size_t k = 0; k < st->self_pairs.size(); ++k) {
     const auto [a, b] = st->self_pairs[k];
     const PairTable* t = st->self_tables[k];
-    if (t && t->q_index < 0 && t->Apart(st->q_model)) continue;  // apart at every configuration
+    if (t && t->q_index < 0 && !t->proven() && t->Apart(st->q_model))
+      continue;  // apart at every configuration
     const double ra = st->spheres[a].bound_r, rb = st->spheres[b].bound_r;
     st->pre_self.push_back({a, b, st->units[a].padding + st->units[b].padding, t,
                             ra >= 0 && rb >= 0 ? Sq(ra + rb + kPrecheckMargin) : -1.0});
@@ -550,6 +603,10 @@ void CollisionChecker::Impl::Sync(Context::State* st) const {
     st->pre_self_joints_b.push_back(above_b & ~above_a);
   }
   st->pre_self_rate.assign(st->pre_self.size(), 0.0);
+  st->pre_self_proven.clear();
+  for (size_t k = 0; k < st->pre_self.size(); ++k) {
+    if (st->pre_self[k].table && st->pre_self[k].table->proven()) st->pre_self_proven.push_back(k);
+  }
   for (const auto& [a, b] : st->world_pairs)
     st->pre_world.push_back({a, b, st->units[a].padding + st->units[b].padding, nullptr, -1.0});
   st->free_until.assign(st->pre_self.size() + st->pre_world.size(), -1.0);
@@ -609,14 +666,14 @@ std::shared_ptr<const PairTables> CollisionChecker::Impl::PairTablesFor(
     return std::find(v.begin(), v.end(), x) != v.end();
   };
   // A lower bound on the clearance of bodies i, j at the model configuration q: their bounding
-  // spheres' when these are 2 cm or more apart, else FCL's (-inf when they collide).
-  auto clearance = [&](int i, int j, double pad) {
+  // spheres' when these are `enough` or more apart, else FCL's (-inf when they collide).
+  auto clearance = [&](int i, int j, double pad, double enough = 0.02) {
     model.ForwardKinematicsAllLinks(q, &X);
     const BoundingSphere& si = bodies[i].spheres_L.bound;
     const BoundingSphere& sj = bodies[j].spheres_L.bound;
     const double spheres = (X[bodies[i].link] * si.center - X[bodies[j].link] * sj.center).norm() -
                            si.radius - sj.radius - pad;
-    if (spheres >= 0.02) return spheres;
+    if (spheres >= enough) return spheres;
     for (const int k : {i, j}) {
       objects[k]->setTransform(ToFcl(X[bodies[k].link] * bodies[k].X_LG));
       objects[k]->computeAABB();
@@ -629,6 +686,179 @@ std::shared_ptr<const PairTables> CollisionChecker::Impl::PairTablesFor(
     fcl::DistanceResultd dres;
     fcl::distance(objects[i].get(), objects[j].get(), dreq, dres);
     return dres.min_distance - pad;
+  };
+  // The apart-proof of bodies i, j over the chain joints `between` (ApartProof): cells of the
+  // joints' limit box, breadth first (a contact is found at a coarse level), each proven when
+  // the clearance at its centre exceeds its displacement bound plus kPrecheckMargin, else halved
+  // across the side with the largest half width * reach.
+  auto search = [&](int i, int j, const std::vector<int>& between, const std::vector<int>& above_i,
+                    double pad) {
+    ApartProof proof;
+    proof.body_a = i;
+    proof.body_b = j;
+    proof.link_a = model.link(bodies[i].link).name;
+    proof.link_b = model.link(bodies[j].link).name;
+    proof.padding_m = pad;
+    const size_t k = between.size();
+    for (const int jt : between) {
+      const ik::Joint& joint = model.joint(jt);
+      proof.joints.push_back(joint.name);
+      proof.lower.push_back(joint.lower);
+      proof.upper.push_back(joint.upper);
+      // The reach of the body the joint moves (the side below it), as DisplacementBound walks
+      // it: the body's radius about its link, plus every joint offset (and prismatic travel, its
+      // largest |d| over the limits, or its stationary value off the chain) up to the joint.
+      const int side = contains(above_i, jt) ? i : j;
+      double r = bodies[side].radius_m + PaddingOf(bodies[side].link);
+      double reach = 1.0;
+      for (int l = bodies[side].link; model.link(l).parent_joint >= 0;) {
+        const int pj = model.link(l).parent_joint;
+        const ik::Joint& up = model.joint(pj);
+        if (pj == jt) {
+          reach = up.type == ik::JointType::kPrismatic ? 1.0 : r;
+          break;
+        }
+        r += up.X_PJ.translation().norm();
+        if (up.type == ik::JointType::kPrismatic) {
+          r += chain_joint_of_model_joint[pj] >= 0
+                   ? std::max(std::abs(up.lower), std::abs(up.upper))
+                   : std::abs(q_stationary[up.q_index]);
+        }
+        l = up.parent_link;
+      }
+      proof.reach_m.push_back(reach);
+    }
+    for (size_t d = 0; d < k; ++d) {
+      if (!std::isfinite(proof.lower[d]) || !std::isfinite(proof.upper[d]) ||
+          !std::isfinite(proof.reach_m[d])) {
+        proof.reason = "joint " + proof.joints[d] + " has no finite limits";
+        return proof;
+      }
+    }
+    std::vector<ApartProofCell> queue(1);
+    for (size_t d = 0; d < k; ++d) {
+      queue[0].center_rad.push_back(0.5 * (proof.lower[d] + proof.upper[d]));
+      queue[0].half_width_rad.push_back(0.5 * (proof.upper[d] - proof.lower[d]));
+    }
+    auto at = [&](const ApartProofCell& c) {
+      std::string where;
+      for (size_t d = 0; d < k; ++d)
+        where += (d ? ", " : "") + proof.joints[d] + " " + std::to_string(c.center_rad[d]);
+      return where;
+    };
+    for (size_t next = 0; next < queue.size(); ++next) {
+      if (proof.evaluations >= kProofMaxCells) {
+        proof.reason = std::to_string(kProofMaxCells) + " cells evaluated, not all proven";
+        proof.cells.clear();
+        return proof;
+      }
+      ApartProofCell cell = queue[next];
+      cell.bound_m = 0.0;
+      for (size_t d = 0; d < k; ++d) cell.bound_m += cell.half_width_rad[d] * proof.reach_m[d];
+      for (size_t d = 0; d < k; ++d) q[model.joint(between[d]).q_index] = cell.center_rad[d];
+      const double need = cell.bound_m + kPrecheckMargin;
+      cell.clearance_m = clearance(i, j, pad, need + 1e-3);
+      ++proof.evaluations;
+      if (cell.clearance_m > need) {
+        proof.cells.push_back(std::move(cell));
+        continue;
+      }
+      if (!(cell.clearance_m > kPrecheckMargin)) {
+        proof.reason = "within its padding + 0.1 mm at " + at(cell);
+        proof.failed_at_rad = cell.center_rad;
+        proof.cells.clear();
+        return proof;
+      }
+      if (cell.bound_m < kProofMinBound) {
+        proof.reason = "a cell of bound < 0.1 mm not proven at " + at(cell);
+        proof.failed_at_rad = cell.center_rad;
+        proof.cells.clear();
+        return proof;
+      }
+      // Split each side d into m_d equal parts so that sum_d (h_d / m_d) R_d is at most this
+      // centre's clearance (the children near it then pass on about the same clearance); when
+      // that would make more than 64 children, halve the side with the largest h_d R_d.
+      const double share = (cell.clearance_m - kPrecheckMargin) / static_cast<double>(k);
+      std::array<int, kProofMaxJoints> parts{};
+      long children = 1;
+      for (size_t d = 0; d < k; ++d) {
+        parts[d] = std::max(1, static_cast<int>(std::ceil(
+                                   std::min(64.0, cell.half_width_rad[d] * proof.reach_m[d] / share))));
+        children *= parts[d];
+      }
+      if (children > 64 || children < 2) {
+        size_t split = 0;
+        for (size_t d = 1; d < k; ++d) {
+          if (cell.half_width_rad[d] * proof.reach_m[d] > cell.half_width_rad[split] * proof.reach_m[split])
+            split = d;
+        }
+        parts.fill(1);
+        parts[split] = 2;
+        children = 2;
+      }
+      for (long c = 0; c < children; ++c) {
+        ApartProofCell child;
+        long rest = c;
+        for (size_t d = 0; d < k; ++d) {
+          const int part = static_cast<int>(rest % parts[d]);
+          rest /= parts[d];
+          const double h = cell.half_width_rad[d] / parts[d];
+          child.half_width_rad.push_back(h);
+          child.center_rad.push_back(cell.center_rad[d] - cell.half_width_rad[d] + (2 * part + 1) * h);
+        }
+        queue.push_back(std::move(child));
+      }
+    }
+    proof.proven = true;
+    return proof;
+  };
+  auto prove = [&](int i, int j, const std::vector<int>& between, const std::vector<int>& above_i,
+                   double pad) {
+    const auto done = proofs_done.find({i, j});
+    if (done != proofs_done.end()) return done->second;
+    std::vector<double> key = {pad, bodies[i].radius_m, bodies[j].radius_m};
+    for (const int body : {i, j}) {
+      const Eigen::Matrix4d& X_LG = bodies[body].X_LG.matrix();
+      key.insert(key.end(), X_LG.data(), X_LG.data() + 16);
+      for (int l = bodies[body].link; model.link(l).parent_joint >= 0;) {
+        const ik::Joint& up = model.joint(model.link(l).parent_joint);
+        const Eigen::Matrix4d& P = up.X_PJ.matrix();
+        key.push_back(static_cast<double>(up.type));
+        key.insert(key.end(), P.data(), P.data() + 16);
+        key.insert(key.end(), up.axis_J.data(), up.axis_J.data() + 3);
+        key.push_back(up.lower);
+        key.push_back(up.upper);
+        key.push_back(chain_joint_of_model_joint[model.link(l).parent_joint] >= 0 ? 1.0 : 0.0);
+        l = up.parent_link;
+      }
+      key.push_back(-1.0);  // separates the two walks
+    }
+    ApartProof proof;
+    bool cached = false;
+    {
+      std::lock_guard<std::mutex> cache_lock(proof_cache_mutex);
+      for (const ProofCacheEntry& e : proof_cache) {
+        if (e.shape_a == bodies[i].geometry && e.shape_b == bodies[j].geometry && e.key == key) {
+          proof = e.proof;
+          cached = true;
+          break;
+        }
+      }
+    }
+    if (!cached) {
+      proof = search(i, j, between, above_i, pad);
+      for (const int jt : between) q[model.joint(jt).q_index] = q_stationary[model.joint(jt).q_index];
+      std::lock_guard<std::mutex> cache_lock(proof_cache_mutex);
+      ++proof_searches;
+      proof_cache.push_back({bodies[i].geometry, bodies[j].geometry, std::move(key), proof});
+      if (proof_cache.size() > kProofCacheEntries) proof_cache.pop_front();
+    }
+    proof.body_a = i;  // the same content under this model's indices and names
+    proof.body_b = j;
+    proof.link_a = model.link(bodies[i].link).name;
+    proof.link_b = model.link(bodies[j].link).name;
+    proofs_done.emplace(std::make_pair(i, j), proof);
+    return proof;
   };
   for (int i = 0; i < nb; ++i) {
     for (int j = i + 1; j < nb; ++j) {
@@ -643,7 +873,20 @@ std::shared_ptr<const PairTables> CollisionChecker::Impl::PairTablesFor(
       for (const int jt : above_j) {
         if (!contains(above_i, jt) && chain_joint_of_model_joint[jt] >= 0) between.push_back(jt);
       }
-      if (between.size() > 1) continue;
+      if (between.size() > kProofMaxJoints) continue;
+      if (between.size() >= 2) {
+        // Proofs only for pairs whose relative pose depends on chain joints alone (no movable
+        // joint off the chain between them): they never need rebuilding.
+        bool chain_only = true;
+        for (const auto* side : {&above_i, &above_j}) {
+          const auto& other = side == &above_i ? above_j : above_i;
+          for (const int jt : *side) {
+            if (!contains(other, jt) && chain_joint_of_model_joint[jt] < 0 && model.joint(jt).q_index >= 0)
+              chain_only = false;
+          }
+        }
+        if (!chain_only) continue;
+      }
       for (const int jt : above_i) {
         if (!contains(above_j, jt) && chain_joint_of_model_joint[jt] < 0 &&
             model.joint(jt).q_index >= 0 && !contains(result->depends_on_q, model.joint(jt).q_index))
@@ -656,7 +899,23 @@ std::shared_ptr<const PairTables> CollisionChecker::Impl::PairTablesFor(
       }
       const double pad = PaddingOf(li) + PaddingOf(lj);
       PairTable table;
-      if (between.empty()) {
+      if (between.size() >= 2) {
+        ApartProof proof = prove(i, j, between, above_i, pad);
+        const bool proven = proof.proven;
+        if (proven) {
+          double slack = kInf;
+          for (const ApartProofCell& c : proof.cells) slack = std::min(slack, c.clearance_m - c.bound_m);
+          table.proof_slack = static_cast<double>(RoundDown(slack));
+          for (const int jt : between) {
+            table.proof_q.push_back(model.joint(jt).q_index);
+            table.proof_chain.push_back(chain_joint_of_model_joint[jt]);
+            table.proof_lo.push_back(model.joint(jt).lower);
+            table.proof_hi.push_back(model.joint(jt).upper);
+          }
+        }
+        result->proofs.push_back(std::move(proof));
+        if (!proven) continue;
+      } else if (between.empty()) {
         table.clearance.push_back(RoundDown(clearance(i, j, pad)));
       } else {
         const ik::Joint& joint = model.joint(between[0]);
@@ -819,6 +1078,24 @@ void CollisionChecker::Impl::MotionRates(const Eigen::Ref<const Eigen::VectorXd>
   }
 }
 
+// The tail SelfPairFree and WorldPairFree share: `lb` is the best lower bound on the pair's
+// clearance less its padding so far; if it does not decide, the pair's FCL objects are posed and
+// their AABB gap tried, and only then `exact(lower)` (FCL) decides. *lower is the best bound
+// met (exact may raise it).
+template <typename Exact>
+inline bool CollisionChecker::Impl::BoundThenExact(Context::State* st,
+                                                   const Context::State::PrePair& p, double lb,
+                                                   double* lower, Exact&& exact) const {
+  *lower = lb;
+  if (lb > kPrecheckMargin) return true;
+  Pose(st, p.a);
+  Pose(st, p.b);
+  lb = std::max(lb, AabbDistance(st->objects[p.a]->getAABB(), st->objects[p.b]->getAABB()) - p.pad);
+  *lower = lb;
+  if (lb > kPrecheckMargin) return true;
+  return exact(lower);
+}
+
 // One robot pair at the current state, as Run checks it (the pair's table, bounding spheres,
 // leaf spheres, the AABB cull, FCL), keeping the best lower bound on its clearance less its
 // padding met on the way (capped at `need`: no more is asked). False if the pair collides;
@@ -832,14 +1109,8 @@ bool CollisionChecker::Impl::SelfPairFree(Context::State* st, const Context::Sta
                           st->spheres[p.b].bound_r);
     if (lb < need) lb = std::max(lb, LeafClearance(st, p.a, p.b, need));
   }
-  *lower = lb;
-  if (lb > kPrecheckMargin) return true;
-  Pose(st, p.a);
-  Pose(st, p.b);
-  lb = std::max(lb, AabbDistance(st->objects[p.a]->getAABB(), st->objects[p.b]->getAABB()) - p.pad);
-  *lower = lb;
-  if (lb > kPrecheckMargin) return true;
-  return ExactPairFree(st, p, lower);
+  return BoundThenExact(st, p, lb, lower,
+                        [&](double* low) { return ExactPairFree(st, p, low); });
 }
 
 // The same for a world pair; `outside` is the moving unit's bounding sphere's clearance of the
@@ -853,14 +1124,7 @@ bool CollisionChecker::Impl::WorldPairFree(Context::State* st, const Context::St
     lb = std::max(lb, B.shape->LowerBound(B.X_OW * st->bound_W[p.a], need + A.bound_r) - A.bound_r);
     if (lb < need) lb = std::max(lb, LeafClearance(st, p.a, p.b, need));
   }
-  *lower = lb;
-  if (lb > kPrecheckMargin) return true;
-  Pose(st, p.a);
-  Pose(st, p.b);
-  lb = std::max(lb, AabbDistance(st->objects[p.a]->getAABB(), st->objects[p.b]->getAABB()) - p.pad);
-  *lower = lb;
-  if (lb > kPrecheckMargin) return true;
-  return !Narrow(st, p.a, p.b, nullptr);
+  return BoundThenExact(st, p, lb, lower, [&](double*) { return !Narrow(st, p.a, p.b, nullptr); });
 }
 
 // FCL decides a robot pair the bounds could not: by its distance, which also bounds the
@@ -894,6 +1158,12 @@ void CollisionChecker::Impl::Walk(const Eigen::Ref<const Eigen::VectorXd>& q0,
   const size_t num_self = st->pre_self.size();
   const bool self = scope != CheckScope::kWorld, world = scope != CheckScope::kSelf;
   std::fill(st->free_until.begin(), st->free_until.end(), -1.0);
+  if (self) {  // a proven pair is apart all along a motion whose ends are in its proof's box
+    for (const size_t i : st->pre_self_proven) {
+      const PairTable& table = *st->pre_self[i].table;
+      if (table.ChainInProofBox(q0) && table.ChainInProofBox(q1)) st->free_until[i] = kInf;
+    }
+  }
   Eigen::VectorXd& q = st->q_motion;  // sized by Sync: no allocation here
   auto prove = [&](size_t slot, double t, double rate, double lb) {
     if (!(rate > 0)) {  // the pair's relative pose is the same all along the motion
@@ -1177,6 +1447,16 @@ void CollisionChecker::SetStationaryConfiguration(const Eigen::VectorXd& q_model
   if (same) return;
   impl_->q_stationary = q_model;
   ++impl_->stationary_version;
+}
+
+std::vector<ApartProof> CollisionChecker::ApartProofs() const {
+  if (!impl_->options.sphere_precheck) return {};
+  return impl_->PairTablesFor(impl_->stationary_version)->proofs;
+}
+
+long CollisionChecker::ApartProofSearches() {
+  std::lock_guard<std::mutex> lock(proof_cache_mutex);
+  return proof_searches;
 }
 
 int CollisionChecker::pair_table_builds() const {

@@ -12,3 +12,5 @@ target_include_directories(sphere_precheck_test SYSTEM PRIVATE ${OCTOMAP_INCLUDE
 target_link_libraries(sphere_precheck_test PRIVATE ${OCTOMAP_LIBRARIES})
 # The right hand against its own meshes: grasp frame, tag plate, fingers, elbow (issue 10).
 shelly_add_test(hand_test SOURCES hand_test.cpp LIBS shelly_collision shelly_ik)
+# The apart-proofs of robot pairs (CollisionChecker::ApartProofs), checked cell by cell by FCL.
+shelly_add_test(apart_proof_test SOURCES apart_proof_test.cpp LIBS shelly_collision shelly_ik fcl)

@@ -116,6 +116,47 @@ struct MotionResult {
   CollisionResult collision;      ///< at t_first_collision
 };
 
+/// One cell of an apart-proof (CollisionChecker::ApartProofs): the box of the proof's joints
+/// center_rad +- half_width_rad. clearance_m is a lower bound on the pair's distance less its
+/// padding at the centre (bounding spheres or FCL's distance); bound_m = sum_i half_width_i
+/// reach_i bounds how far any point of either body moves relative to the other between the
+/// centre and any configuration of the cell (the collision module's displacement bound, each
+/// joint with the reach of the body it moves). A proven cell has clearance_m > bound_m + 0.1 mm:
+/// no configuration in it brings the pair within its padding.
+struct ApartProofCell {
+  std::vector<double> center_rad, half_width_rad;
+  double clearance_m = 0.0;
+  double bound_m = 0.0;
+};
+
+/// A robot pair whose relative pose depends on 2 or 3 chain joints (the others, and the
+/// stationary joints off the path between the two links, move both rigidly), searched for a
+/// proof that it never comes within its padding while those joints are within their limits: the
+/// limits' box is split in halves (the side with the largest half_width * reach first) until
+/// every cell is proven (ApartProofCell), or the search fails (a centre within the padding, a
+/// cell whose bound is below 0.1 mm, or 20 000 cells). A proven pair is skipped by Check, and
+/// for a whole CheckMotion whose two ends are inside the box, at every configuration whose
+/// proof joints are within the limits (elsewhere it is checked as before), so answers stay
+/// CheckExhaustive's. Built with the pre-check's clearance tables (once per checker and
+/// stationary configuration; CheckerOptions::sphere_precheck only). A search's result is shared
+/// by every checker of the process whose pair has the same content (the same shape objects,
+/// placement in their links, padding, and joints from both links up to the root: type, offset,
+/// axis, limits): another checker on the same model looks it up (ApartProofSearches counts the
+/// searches).
+struct ApartProof {
+  int body_a = -1, body_b = -1;  ///< body indices (robot bodies: RobotGeometry's order)
+  std::string link_a, link_b;
+  std::vector<std::string> joints;   ///< the chain joints between the two links
+  std::vector<double> lower, upper;  ///< their limits (the box the cells tile), rad or m
+  std::vector<double> reach_m;       ///< per joint: the reach of the body it moves, m (1: prismatic)
+  double padding_m = 0.0;            ///< the pair's padding (both links')
+  bool proven = false;
+  std::string reason;                ///< why not, when not proven
+  std::vector<double> failed_at_rad; ///< not proven: the cell centre where the search stopped
+  std::vector<ApartProofCell> cells; ///< proven: the cells, which tile the box
+  int evaluations = 0;               ///< clearance evaluations the search made
+};
+
 class CollisionChecker {
  public:
   class Context;
@@ -140,6 +181,11 @@ class CollisionChecker {
   void SetStationaryConfiguration(const Eigen::VectorXd& q_model);
   /// How many times the sphere pre-check's clearance tables were built (diagnostic).
   int pair_table_builds() const;
+  /// The apart-proofs tried for the current stationary configuration (see ApartProof), proven
+  /// or not, in body order; empty without the sphere pre-check. Builds the tables if needed.
+  std::vector<ApartProof> ApartProofs() const;
+  /// Apart-proof searches run in this process so far, by every checker (diagnostic).
+  static long ApartProofSearches();
 
   Context MakeContext() const;
 
