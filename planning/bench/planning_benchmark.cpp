@@ -192,6 +192,13 @@ PlannerStats Summarize(const std::vector<RunRecord>& runs) {
       jl += r.joint_length_rad;
       hl += r.hand_length_m;
       if (!r.dense_free) ++s.dense_collisions;
+      const PlanResult::StepWork* work[3] = {&r.reduce_vertices, &r.shortcut, &r.smoothing};
+      for (int k = 0; k < 3; ++k) {
+        s.simplify_work[k][0] += work[k]->motions_free;
+        s.simplify_work[k][1] += work[k]->motions_colliding;
+        s.simplify_work[k][2] += static_cast<double>(work[k]->states_checked);
+      }
+      if (r.simplify_budget_reached) ++s.simplify_budget_reached;
     }
   }
   s.success_rate = s.runs > 0 ? static_cast<double>(s.solved) / s.runs : 0.0;
@@ -202,6 +209,11 @@ PlannerStats Summarize(const std::vector<RunRecord>& runs) {
   double sum = 0;
   for (double v : ms) sum += v;
   s.mean_ms = ms.empty() ? std::nan("") : sum / static_cast<double>(ms.size());
+  if (s.solved > 0) {
+    for (auto& step : s.simplify_work) {
+      for (double& v : step) v /= s.solved;
+    }
+  }
   s.path_length = s.solved > 0 ? jl / s.solved : std::nan("");
   s.hand_path_length_m = s.solved > 0 ? hl / s.solved : std::nan("");
   return s;
@@ -261,6 +273,10 @@ PlanningBenchReport RunPlanningBenchmark(const PlanningBenchOptions& options,
         rec.goal_samples_tried = r.goal_samples_tried;
         rec.goal_samples_valid = r.goal_samples_valid;
         rec.states = static_cast<int>(r.path.size());
+        rec.reduce_vertices = r.reduce_vertices;
+        rec.shortcut = r.shortcut;
+        rec.smoothing = r.smoothing;
+        rec.simplify_budget_reached = r.simplify_budget_reached;
         if (rec.solved) {
           rec.dense_free = DenseCheck(checker, r.path, options.dense_step_m) < 0 &&
                            planner.Satisfies(problem.goal, r.path.back());
@@ -351,6 +367,13 @@ void PrintReport(std::ostream& out, const PlanningBenchOptions& options,
   };
   for (const auto& [name, s] : report.ours_stats) {
     row(name, "shelly", s);
+    const auto& w = s.simplify_work;
+    Printf(out,
+           "  %-12s shelly's simplification per solved run (motions free + colliding, states "
+           "checked): reduceVertices %.1f + %.1f, %.0f; shortcuts %.1f + %.1f, %.0f; smoothing "
+           "%.1f + %.1f, %.0f; runs cut by its time budget %d\n",
+           name.c_str(), w[0][0], w[0][1], w[0][2], w[1][0], w[1][1], w[1][2], w[2][0], w[2][1],
+           w[2][2], s.simplify_budget_reached);
     const auto p = report.peer_stats.find(name);
     if (p != report.peer_stats.end()) {
       row(name, "peer", p->second);
@@ -382,6 +405,16 @@ nlohmann::json ReportJson(const PlanningBenchOptions& options, const PlanningBen
                           {"runs", s.runs},
                           {"dense_collisions", s.dense_collisions}};
   };
+  auto simplification = [](const PlannerStats& s) {
+    nlohmann::json j{{"runs_cut_by_budget", s.simplify_budget_reached}};
+    const char* names[3] = {"reduce_vertices", "shortcut", "smoothing"};
+    for (int k = 0; k < 3; ++k) {
+      j[names[k]] = {{"motions_free", Num(s.simplify_work[k][0])},
+                     {"motions_colliding", Num(s.simplify_work[k][1])},
+                     {"states_checked", Num(s.simplify_work[k][2])}};
+    }
+    return j;
+  };
   nlohmann::json j;
   j["log"] = report.log_path;
   j["problems"] = report.problems;
@@ -389,7 +422,10 @@ nlohmann::json ReportJson(const PlanningBenchOptions& options, const PlanningBen
   j["time_limit_s"] = options.time_limit_s;
   j["load_average"] = Num(report.load_average);
   j["planners"] = nlohmann::json::object();
-  for (const auto& [name, s] : report.ours_stats) j["planners"][name] = stats(s);
+  for (const auto& [name, s] : report.ours_stats) {
+    j["planners"][name] = stats(s);
+    j["planners"][name]["simplification"] = simplification(s);
+  }
   j["peer"] = nlohmann::json::object();
   for (const auto& [name, s] : report.peer_stats) j["peer"][name] = stats(s);
   j["failures"] = report.failures;

@@ -12,6 +12,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <array>
 #include <map>
 #include <string>
 #include <vector>
@@ -44,6 +45,9 @@ struct RunRecord {
   int goal_samples_tried = 0, goal_samples_valid = 0;
   int states = 0;
   bool dense_free = true;  ///< the dense re-check found no collision (solved runs)
+  /// Ours only (PlanResult): the simplification's work by step.
+  PlanResult::StepWork reduce_vertices, shortcut, smoothing;
+  bool simplify_budget_reached = false;
 };
 
 struct PlannerStats {
@@ -54,6 +58,11 @@ struct PlannerStats {
   double path_length = 0.0;    ///< mean joint-space length of solved paths, rad
   double hand_path_length_m = 0.0;  ///< mean hand path length of solved paths, m
   int dense_collisions = 0;    ///< solved paths the dense re-check found in collision
+  /// Ours: means per solved run of RunRecord's simplification work, by step (reduceVertices,
+  /// shortcuts, smoothing) {free motions, colliding motions, states checked}; runs whose
+  /// simplification reached its safety-net budget (PlanOptions::simplify_time_s).
+  std::array<std::array<double, 3>, 3> simplify_work{};
+  int simplify_budget_reached = 0;
 };
 
 struct PlanningBenchReport {

@@ -22,6 +22,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <mutex>
 #include <sstream>
 
@@ -262,24 +263,53 @@ class BoundedMotionValidator : public ob::MotionValidator {
   BoundedMotionValidator(const ob::SpaceInformationPtr& si,
                          const collision::CollisionChecker& checker, double max_step_m)
       : ob::MotionValidator(si), checker_(checker), ctx_(checker.MakeContext()),
-        n_(checker.chain().num_joints()), max_step_m_(max_step_m) {}
+        n_(checker.chain().num_joints()), max_step_m_(max_step_m), q_probe_(n_) {}
 
   bool checkMotion(const ob::State* s1, const ob::State* s2) const override {
     const auto q0 = AsVector(s1, n_);
     const auto q1 = AsVector(s2, n_);
-    if (!internal::WithinLimits(checker_.chain(), q1) || checker_.Check(q1, &ctx_).in_collision ||
-        !checker_.CheckMotion(q0, q1, max_step_m_, &ctx_).valid) {
+    ++states_checked_;  // Check(q1)
+    if (!internal::WithinLimits(checker_.chain(), q1) || checker_.Check(q1, &ctx_).in_collision) {
+      ++invalid_;
+      return false;
+    }
+    // Only free or not is asked here: a few of the states CheckMotion would visit, in the middle
+    // first (where a shortcut through an obstacle meets it), answer most colliding motions with
+    // a few Checks instead of the walk from q0. They are the very states t = k / n of
+    // CheckMotion (the same n, the same arithmetic), so the answer is CheckMotion's.
+    {
+      const double ratio = std::ceil(checker_.DisplacementBound(q0, q1, &ctx_) / max_step_m_);
+      if (ratio < std::numeric_limits<int>::max()) {
+        const int steps = std::max(1, static_cast<int>(ratio));
+        for (const int k : {steps / 2, steps / 4, steps - steps / 4}) {
+          if (k <= 0 || k >= steps) continue;
+          const double t = static_cast<double>(k) / steps;
+          q_probe_ = q0 + t * (q1 - q0);
+          ++states_checked_;
+          if (checker_.Check(q_probe_, &ctx_).in_collision) {
+            ++invalid_;
+            return false;
+          }
+        }
+      }
+    }
+    const collision::MotionResult r = checker_.CheckMotion(q0, q1, max_step_m_, &ctx_);
+    states_checked_ += r.checks;
+    if (!r.valid) {
       ++invalid_;
       return false;
     }
     ++valid_;
     return true;
   }
+  /// States checked so far (Check of the end state, CheckMotion's MotionResult::checks).
+  long states_checked() const { return states_checked_; }
 
   bool checkMotion(const ob::State* s1, const ob::State* s2,
                    std::pair<ob::State*, double>& last_valid) const override {
     const collision::MotionResult r =
         checker_.CheckMotion(AsVector(s1, n_), AsVector(s2, n_), max_step_m_, &ctx_);
+    states_checked_ += r.checks;
     if (r.valid && si_->satisfiesBounds(s2)) {
       ++valid_;
       return true;
@@ -303,6 +333,8 @@ class BoundedMotionValidator : public ob::MotionValidator {
   mutable collision::CollisionChecker::Context ctx_;
   int n_;
   double max_step_m_;
+  mutable long states_checked_ = 0;
+  mutable Eigen::VectorXd q_probe_;
 };
 
 std::string Validate(const ik::KinematicChain& chain, const Eigen::VectorXd& q_start,
@@ -323,6 +355,7 @@ std::string Validate(const ik::KinematicChain& chain, const Eigen::VectorXd& q_s
   if (o.ik_iterations < 1) return "ik_iterations must be >= 1";
   if (o.smoothing_passes < 0) return "smoothing_passes must be >= 0";
   if (o.simplify_rounds < 1) return "simplify_rounds must be >= 1";
+  if (o.final_shortcut_rounds < 0) return "final_shortcut_rounds must be >= 0";
   if (!(o.escape_max_m >= 0) || !std::isfinite(o.escape_max_m)) {
     return "escape_max_m must be finite and >= 0";
   }
@@ -567,7 +600,8 @@ PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
   internal::SeedOmpl(options.seed);
   auto si = std::make_shared<ob::SpaceInformation>(impl_->space);
   si->setStateValidityChecker(std::make_shared<ValidityChecker>(si, checker));
-  si->setMotionValidator(std::make_shared<BoundedMotionValidator>(si, checker, options.max_step_m));
+  auto validator = std::make_shared<BoundedMotionValidator>(si, checker, options.max_step_m);
+  si->setMotionValidator(validator);
   si->setup();
   auto pdef = std::make_shared<ob::ProblemDefinition>(si);
   {
@@ -664,24 +698,45 @@ PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
   auto* path = pdef->getSolutionPath()->as<og::PathGeometric>();
   result.raw_states = static_cast<int>(path->getStateCount());
   if (options.simplify) {
-    // OMPL's own loop (what SimpleSetup::simplifySolution runs): vertex reduction and
-    // shortcuts repeated until a round no longer shortens the path, close vertices collapsed,
-    // then B-spline smoothing; every motion through this module's validator. Cut at the budget.
+    // Rounds of vertex reduction and shortcuts (OMPL's PathSimplifier through this module's
+    // validator) until a round no longer shortens the path by 0.1 % (simplify_rounds at most),
+    // then B-spline smoothing, then shortcut rounds over the smoothed path's many vertices until
+    // one changes nothing (final_shortcut_rounds at most). Counted, not timed: simplify_time_s
+    // is only a safety net (checked between steps).
     og::PathSimplifier simplifier(si);
     const auto t_end = t_planned + std::chrono::duration_cast<Clock::duration>(
                                        std::chrono::duration<double>(options.simplify_time_s));
+    auto count = [&](PlanResult::StepWork* work, auto&& step) {
+      const unsigned valid0 = validator->getValidMotionCount();
+      const unsigned invalid0 = validator->getInvalidMotionCount();
+      const long states0 = validator->states_checked();
+      const bool changed = step();
+      work->motions_free += static_cast<int>(validator->getValidMotionCount() - valid0);
+      work->motions_colliding += static_cast<int>(validator->getInvalidMotionCount() - invalid0);
+      work->states_checked += validator->states_checked() - states0;
+      return changed;
+    };
     double length = path->length();
     for (int round = 0; round < options.simplify_rounds && Clock::now() < t_end; ++round) {
-      bool changed = simplifier.reduceVertices(*path);
-      changed = simplifier.shortcutPath(*path) || changed;
+      bool changed = count(&result.reduce_vertices, [&] { return simplifier.reduceVertices(*path); });
+      changed = count(&result.shortcut, [&] { return simplifier.shortcutPath(*path); }) || changed;
+      ++result.simplify_rounds_run;
       const double l = path->length();
       const bool gained = l < length * (1.0 - 1e-3);
       length = l;
       if (!changed || !gained) break;
     }
     if (options.smoothing_passes > 0 && Clock::now() < t_end) {
-      simplifier.smoothBSpline(*path, options.smoothing_passes, length / 100.0);
+      count(&result.smoothing, [&] {
+        simplifier.smoothBSpline(*path, options.smoothing_passes, length / 100.0);
+        return true;
+      });
     }
+    for (int round = 0; round < options.final_shortcut_rounds && Clock::now() < t_end; ++round) {
+      ++result.final_shortcut_rounds_run;
+      if (!count(&result.shortcut, [&] { return simplifier.shortcutPath(*path); })) break;
+    }
+    result.simplify_budget_reached = Clock::now() >= t_end;
   }
   if (lazy) lazy.reset();
   std::vector<Eigen::VectorXd> states;

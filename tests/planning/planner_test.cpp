@@ -243,6 +243,53 @@ TEST_F(PlannerTest, FixedSeedAndOneThreadGiveTheSamePath) {
   }
 }
 
+// The simplification is bounded by its counts (PlanOptions::simplify_rounds,
+// final_shortcut_rounds), not the clock: with a budget it never reaches its rounds stay within
+// those counts, it does work in each step and the same seed gives the same path; a budget of 0
+// (the safety net reached at once) runs no round and says so, and the planner's raw path is then
+// only re-validated. No assertion here depends on a time.
+TEST_F(PlannerTest, TheSimplificationIsCountedAndItsBudgetIsOnlyASafetyNet) {
+  const ProblemSpec& p = Problem("cup3_side");
+  auto scene = MakeScene(p.scene);
+  const Eigen::VectorXd start = bench::ResolveStart(*set_, p, *scene->checker);
+  Planner planner(*scene->checker);
+  PlanOptions o;
+  o.seed = 3;
+  o.time_limit_s = 5.0;
+  o.simplify_time_s = 60.0;
+  const PlanResult a = planner.Plan(start, p.goal, o);
+  ExpectValidPath(*scene->checker, planner, start, p.goal, a, "counted");
+  if (HasFatalFailure()) return;
+  EXPECT_FALSE(a.simplify_budget_reached);
+  EXPECT_GE(a.simplify_rounds_run, 1);
+  EXPECT_LE(a.simplify_rounds_run, o.simplify_rounds);
+  EXPECT_GE(a.final_shortcut_rounds_run, 1);
+  EXPECT_LE(a.final_shortcut_rounds_run, o.final_shortcut_rounds);
+  EXPECT_GT(a.reduce_vertices.motions_free + a.reduce_vertices.motions_colliding, 0);
+  EXPECT_GT(a.shortcut.motions_free + a.shortcut.motions_colliding, 0);
+  EXPECT_GT(a.smoothing.motions_free, 0);
+  // Every motion asked checks at least its end state.
+  for (const PlanResult::StepWork* w : {&a.reduce_vertices, &a.shortcut, &a.smoothing})
+    EXPECT_GE(w->states_checked, w->motions_free + w->motions_colliding);
+  const PlanResult b = planner.Plan(start, p.goal, o);
+  ASSERT_EQ(b.status, PlanStatus::kSolved) << b.message;
+  ASSERT_EQ(a.path.size(), b.path.size());
+  for (size_t i = 0; i < a.path.size(); ++i) EXPECT_EQ(a.path[i], b.path[i]) << "state " << i;
+  EXPECT_EQ(a.shortcut.states_checked, b.shortcut.states_checked);
+
+  PlanOptions none = o;
+  none.simplify_time_s = 0.0;
+  const PlanResult c = planner.Plan(start, p.goal, none);
+  ExpectValidPath(*scene->checker, planner, start, p.goal, c, "budget 0");
+  if (HasFatalFailure()) return;
+  EXPECT_TRUE(c.simplify_budget_reached);
+  EXPECT_EQ(c.simplify_rounds_run, 0);
+  EXPECT_EQ(c.final_shortcut_rounds_run, 0);
+  EXPECT_EQ(c.reduce_vertices.motions_free + c.reduce_vertices.motions_colliding, 0);
+  EXPECT_EQ(c.smoothing.motions_free + c.smoothing.motions_colliding, 0);
+  EXPECT_GT(c.joint_path_length_rad, a.joint_path_length_rad);
+}
+
 TEST_F(PlannerTest, FreeYawGoalIsReachedAtSomeYawAndSatisfiesOnlyThere) {
   const ProblemSpec& p = Problem("cup5_side");
   auto scene = MakeScene(p.scene);

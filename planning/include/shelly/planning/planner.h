@@ -24,8 +24,12 @@
 //
 // Post-processing (PlanOptions::simplify): OMPL's PathSimplifier through this module's motion
 // validator: rounds of vertex reduction + shortcuts until a round shortens the joint-space
-// length by less than 0.1 % (at most simplify_rounds, within simplify_time_s), then
-// smoothing_passes of B-spline smoothing.
+// length by less than 0.1 % (at most simplify_rounds), then smoothing_passes of B-spline
+// smoothing, then shortcut rounds over the smoothed path (its subdivided states give the
+// shortcuts many more places to start) until one changes nothing (at most
+// final_shortcut_rounds). Bounded by these counts, not by the clock: the same seed gives the
+// same path at any load. simplify_time_s is only a safety net, checked between the steps, that
+// the normal case does not reach (PlanResult::simplify_budget_reached says if it did).
 //
 // Validation: every final segment is re-checked with CheckMotion at validate_step_m (1 mm by
 // default: CheckMotion's answer is that of the states DenseCheck at 1 mm visits, so a returned
@@ -107,9 +111,11 @@ struct PlanOptions {
   /// > 0: every final segment is re-checked at min(validate_step_m, max_step_m) (see the top).
   double validate_step_m = 0.001;
   bool simplify = true;       ///< OMPL's simplification loop (see the top), then re-validation
-  double simplify_time_s = 0.1;  ///< >= 0: the simplification's budget (not the planner's)
+  /// >= 0: the simplification's safety net (not the planner's; see the top of the file), s
+  double simplify_time_s = 1.0;
   int simplify_rounds = 10;   ///< >= 1: shortcut rounds at most (see the top of the file)
   int smoothing_passes = 3;   ///< >= 0: B-spline smoothing passes after the shortcut rounds
+  int final_shortcut_rounds = 6;  ///< >= 0: shortcut rounds after the smoothing, at most
   GoalSampling goal_sampling = GoalSampling::kPresampled;
   int goal_samples = 1;     ///< >= 1: valid IK solutions to keep (kPresampled)
   int goal_attempts = 100;  ///< >= 1: IK solves at most (kPresampled; kLazy: before giving up)
@@ -142,6 +148,17 @@ struct PlanResult {
   int goal_samples_tried = 0;   ///< IK solves run
   int goal_samples_valid = 0;   ///< converged, within limits, free (and kept)
   double escape_m = 0.0;        ///< displacement bound of the escape move, 0 if none
+  /// The simplification's work (counts, not times): rounds run and, per step (OMPL's
+  /// reduceVertices; shortcutPath before and after the smoothing; smoothBSpline), the motions
+  /// asked of the motion validator, free and colliding, and the states it checked for them
+  /// (the end state's Check plus CheckMotion's MotionResult::checks).
+  struct StepWork {
+    int motions_free = 0, motions_colliding = 0;
+    long states_checked = 0;
+  };
+  int simplify_rounds_run = 0, final_shortcut_rounds_run = 0;
+  StepWork reduce_vertices, shortcut, smoothing;
+  bool simplify_budget_reached = false;  ///< simplify_time_s cut the simplification (not normal)
   double goal_time_s = 0.0;     ///< checks and goal sampling before the planner starts
   double planning_time_s = 0.0; ///< goal sampling + planner
   double simplify_time_s = 0.0; ///< post-processing incl. re-validation
