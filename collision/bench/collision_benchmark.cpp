@@ -58,6 +58,7 @@ CollisionBenchReport RunCollisionBenchmark(const CollisionBenchOptions& opt,
 
   CollisionBenchReport report;
   report.octree_cells = 0;
+  report.apart_proofs = self.ApartProofs();
   std::vector<std::vector<bool>> outcome;
   struct Case {
     const char* name;

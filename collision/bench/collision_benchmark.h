@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include "shelly/collision/collision_checker.h"
+
 namespace shelly::collision::bench {
 
 struct CollisionBenchOptions {
@@ -50,6 +52,8 @@ struct CollisionBenchReport {
   int precheck_mismatches = 0;
   int primitive_vs_mesh_mismatches = 0;  ///< table as boxes vs table as a mesh file
   int octree_cells = 0;
+  /// The self checker's apart-proofs (CollisionChecker::ApartProofs): proven pairs are skipped.
+  std::vector<ApartProof> apart_proofs;
 };
 
 using CollisionProgressFn = std::function<void(const std::string&, int, int)>;

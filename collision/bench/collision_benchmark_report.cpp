@@ -70,6 +70,14 @@ void PrintReport(std::ostream& out, const CollisionBenchOptions& options,
       "  table as boxes vs as a mesh: %d differing states; OctoMap: %d cells at %.0f mm\n",
       report.primitive_vs_mesh_mismatches, report.octree_cells, options.octree_resolution * 1e3);
   out << line;
+  for (const ApartProof& p : report.apart_proofs) {
+    std::string joints;
+    for (const auto& j : p.joints) joints += (joints.empty() ? "" : ", ") + j;
+    out << "  apart-proof " << p.link_a << " / " << p.link_b << " over " << joints << ": "
+        << (p.proven ? "proven, " + std::to_string(p.cells.size()) + " cells"
+                     : "not proven: " + p.reason)
+        << " (" << p.evaluations << " evaluations)\n";
+  }
   shelly::bench::PrintGoals(out, EvaluateGoals(options, report));
 }
 
@@ -111,6 +119,17 @@ nlohmann::json ReportJson(const CollisionBenchOptions& options,
   j["mismatches"] = mismatches;
   j["primitive_vs_mesh_mismatches"] = report.primitive_vs_mesh_mismatches;
   j["octree_cells"] = report.octree_cells;
+  nlohmann::json proofs = nlohmann::json::array();
+  for (const ApartProof& p : report.apart_proofs) {
+    proofs.push_back({{"link_a", p.link_a},
+                      {"link_b", p.link_b},
+                      {"joints", p.joints},
+                      {"proven", p.proven},
+                      {"cells", p.cells.size()},
+                      {"evaluations", p.evaluations},
+                      {"reason", p.reason}});
+  }
+  j["apart_proofs"] = proofs;
   shelly::bench::AddGoalsJson(EvaluateGoals(options, report), &j);
   return j;
 }
