@@ -65,6 +65,7 @@ std::vector<GraspTaskSpec> MakeGraspTasks(const GraspBenchOptions& o) {
     t.world_seed = rng.Next();
     t.sigma_t_m = o.sigma_t_m;
     t.sigma_r_rad = o.sigma_r_rad;
+    t.sigma_at = o.sigma_at;
     t.world_urdf_path = o.world_urdf_path;
     t.region = g;
     t.mug_radius_m = o.mug_radius_m;

@@ -10,7 +10,8 @@
 //   issue's reachability grid, every mug wholly on the table. The handle's direction uniform
 //   over [-pi, pi).
 // - The world robot: PerturbUrdf of the model with sigma_t_m / sigma_r_rad (default: the
-//   default task's miscalibration, 3 mm / 0.01 rad) and the task's own world seed (or, with
+//   default task's miscalibration, 3 mm / 0.01 rad; per transform, or with sigma_at
+//   kEndFrames the end frames' RMS error) and the task's own world seed (or, with
 //   world_urdf_path, that robot for every task); the runner redraws it from that seed while
 //   its home touches its own body or the table (DrawWorldRobot), and the report counts draws.
 // - Backlash: each motor's dead-band DefaultBacklash() times a factor uniform in
@@ -30,6 +31,8 @@
 #include <string>
 #include <vector>
 
+#include "shelly/executor/simulated_shelly.h"
+
 namespace shelly::executor::bench {
 
 /// Where the mug's centre is drawn (base_link, m) and the table it stands on.
@@ -47,6 +50,9 @@ struct GraspBenchOptions {
   /// The world robot's perturbation (PerturbUrdf): per axis of each perturbed joint origin,
   /// metres, and per rpy angle, radians (>= 0). Defaults: the default task's miscalibration.
   double sigma_t_m = 0.003, sigma_r_rad = 0.01;
+  /// What the two sigmas are the sigma of (simulated_shelly.h): each transform's (default, the
+  /// literal reading) or the end frames' RMS error at home (grasp frame, camera).
+  SigmaReading sigma_at = SigmaReading::kPerTransform;
   /// Non-empty: the world robot of every task is this URDF (no perturbation drawn).
   std::string world_urdf_path;
   std::string urdf_path;  ///< the controller's model
@@ -64,6 +70,7 @@ struct GraspTaskSpec {
   std::uint64_t task_seed = 0;   ///< the task's other randomness (camera noise, planners)
   std::uint64_t world_seed = 0;  ///< PerturbUrdf's seed
   double sigma_t_m = 0, sigma_r_rad = 0;
+  SigmaReading sigma_at = SigmaReading::kPerTransform;
   std::string world_urdf_path;  ///< non-empty: the world robot's file instead of a perturbation
   double mug_radius_m = 0, mug_height_m = 0;
   Eigen::Vector3d mug_center_W = Eigen::Vector3d::Zero();  ///< the body's centre (base_link)

@@ -35,6 +35,7 @@ std::pair<std::string, std::string> WorldUrdfOf(const GraspTaskSpec& spec,
   p.sigma_t_m = spec.sigma_t_m;
   p.sigma_r_rad = spec.sigma_r_rad;
   p.seed = spec.world_seed;
+  p.sigma_at = spec.sigma_at;
   return {PerturbUrdf(ReadText(model_urdf_path), p, model_urdf_path).urdf,
           FolderOf(model_urdf_path)};
 }

@@ -28,6 +28,11 @@ void PrintReport(std::ostream& out, const GraspBenchOptions& o, const GraspBench
            "grasp benchmark: %d randomized tasks (seed %llu), world robot perturbed with "
            "sigma %.4g m / %.4g rad per task\n",
            r.tasks, static_cast<unsigned long long>(o.seed), o.sigma_t_m, o.sigma_r_rad);
+    if (o.sigma_at == SigmaReading::kEndFrames)
+      Printf(out,
+             "  sigma at the end frames: the RMS error at home of the grasp frame and of the "
+             "camera (each chain's per-transform sigma scaled; shelly world --sigma-at "
+             "end-frames --json gives the scales)\n");
   } else {
     Printf(out, "grasp benchmark: %d randomized tasks (seed %llu), world robot %s\n", r.tasks,
            static_cast<unsigned long long>(o.seed), o.world_urdf_path.c_str());
@@ -115,6 +120,7 @@ nlohmann::json ReportJson(const GraspBenchOptions& o, const GraspBenchReport& r)
   j["seed"] = o.seed;
   j["sigma_t_m"] = o.world_urdf_path.empty() ? Num(o.sigma_t_m) : nlohmann::json();
   j["sigma_r_rad"] = o.world_urdf_path.empty() ? Num(o.sigma_r_rad) : nlohmann::json();
+  j["sigma_at"] = o.world_urdf_path.empty() ? nlohmann::json(ToString(o.sigma_at)) : nlohmann::json();
   j["world_urdf"] =
       o.world_urdf_path.empty() ? nlohmann::json() : nlohmann::json(o.world_urdf_path);
   j["region"] = {{"x_m", {Num(o.region.x_min_m), Num(o.region.x_max_m)}},

@@ -23,6 +23,7 @@ TaskSpec ToTaskSpec(const GraspTaskSpec& s, const GraspBenchOptions& o) {
     t.world = WorldSource::kPerturb;
     t.sigma_t_m = s.sigma_t_m;
     t.sigma_r_rad = s.sigma_r_rad;
+    t.sigma_at = s.sigma_at;
     t.world_seed = s.world_seed;
   } else {
     t.world = WorldSource::kUrdf;

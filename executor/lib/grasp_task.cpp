@@ -707,6 +707,7 @@ class Runner {
         d.perturbation.sigma_t_m = spec_.sigma_t_m;
         d.perturbation.sigma_r_rad = spec_.sigma_r_rad;
         d.perturbation.seed = spec_.world_seed;
+        d.perturbation.sigma_at = spec_.sigma_at;
         d.mesh_base_dir = base;
         d.acm_path = AcmPath();
         collision::World scene;

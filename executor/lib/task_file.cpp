@@ -316,7 +316,13 @@ TaskSpec ParseTaskText(const std::string& text, const std::string& file) {
         spec.sigma_r_rad = lp.Number(5, "sigma_r", 0, 0.5, "rad");
         lp.Literal(6, "seed", syntax);
         spec.world_seed = lp.Seed(7, "seed");
-        lp.ExpectCount(8, syntax);
+        if (lp.size() > 8) {  // what sigma is the sigma of (simulated_shelly.h: SigmaReading)
+          const std::string with = syntax + " [sigma_at transforms|end-frames]";
+          lp.Literal(8, "sigma_at", with);
+          if (!ParseSigmaReading(lp.Need(9, "sigma_at"), &spec.sigma_at))
+            lp.Fail("sigma_at", "'" + lp.at(9) + "' is neither 'transforms' nor 'end-frames'");
+          lp.ExpectCount(10, with);
+        }
       } else {
         lp.Fail("SOURCE", "'" + how + "' is neither 'urdf' nor 'perturb'");
       }

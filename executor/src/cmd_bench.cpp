@@ -2,8 +2,10 @@
 // files in <module>/bench/ hold the printing, the JSON and the goals).
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <iostream>
 #include <memory>
+#include <sstream>
 
 #include "collision_benchmark.h"
 #include "collision_benchmark_report.h"
@@ -127,6 +129,7 @@ int RunBenchPerception(const BenchPerceptionFlags& f) {
 
 struct BenchGraspFlags {
   std::string urdf, world_urdf, tasks = "20", seed = "1", sigma_t = "0.003", sigma_r = "0.01";
+  std::string sigma_at = "transforms";
   bool json = false, no_refusal_check = false;
 };
 
@@ -137,8 +140,10 @@ int RunBenchGrasp(const BenchGraspFlags& f, const CLI::App& app) {
   opt.check_refusals = !f.no_refusal_check;
   opt.sigma_t_m = ParseInRange(f.sigma_t, "--sigma-t", 0.0, 0.2, "m");
   opt.sigma_r_rad = ParseInRange(f.sigma_r, "--sigma-r", 0.0, 0.5, "rad");
+  if (!executor::ParseSigmaReading(f.sigma_at, &opt.sigma_at))
+    throw UsageError("--sigma-at: '" + f.sigma_at + "' is neither 'transforms' nor 'end-frames'");
   if (!f.world_urdf.empty()) {
-    if (app.count("--sigma-t") > 0 || app.count("--sigma-r") > 0) {
+    if (app.count("--sigma-t") > 0 || app.count("--sigma-r") > 0 || app.count("--sigma-at") > 0) {
       throw UsageError(
           "--world-urdf gives the world robot: --sigma-t / --sigma-r perturb the "
           "model instead; give one or the other");
@@ -150,6 +155,21 @@ int RunBenchGrasp(const BenchGraspFlags& f, const CLI::App& app) {
   }
   opt.urdf_path = ResolveUrdf(f.urdf);
   opt.acm_path = AcmPathFor(opt.urdf_path);
+  if (opt.world_urdf_path.empty() && opt.sigma_at == executor::SigmaReading::kEndFrames) {
+    // A sigma pair the end-frame reading cannot give is bad input, before any task.
+    executor::PerturbationOptions p;
+    p.sigma_t_m = opt.sigma_t_m;
+    p.sigma_r_rad = opt.sigma_r_rad;
+    p.sigma_at = opt.sigma_at;
+    try {
+      std::ifstream in(opt.urdf_path);
+      std::stringstream text;
+      text << in.rdbuf();
+      executor::SolveEndFrameSigma(text.str(), p, opt.urdf_path);
+    } catch (const executor::BackendError& e) {
+      throw InputError(e.what());
+    }
+  }
   executor::RunOptions run;
   run.default_urdf = opt.urdf_path;
   const auto report = executor::bench::RunGraspBenchmark(
@@ -291,6 +311,12 @@ void AddBenchCommands(CLI::App* app, Commands* commands) {
     c->add_option("--sigma-r", f->sigma_r,
                   "world perturbation per rpy angle, rad, in [0, 0.5] (default 0.01)")
         ->type_name("R");
+    c->add_option("--sigma-at", f->sigma_at,
+                  "what the sigmas are the sigma of: 'transforms' (default: each perturbed\n"
+                  "joint origin's, the literal reading) or 'end-frames' (each chain's per-transform\n"
+                  "sigma scaled so that the grasp frame's and the camera's RMS error at home are\n"
+                  "--sigma-t and --sigma-r; see shelly world --help)")
+        ->type_name("WHERE");
     c->add_option("--world-urdf", f->world_urdf,
                   "the world robot of every task (instead of a perturbation)")
         ->type_name("FILE");

@@ -14,7 +14,7 @@ namespace shelly::cli {
 namespace {
 
 struct WorldFlags {
-  std::string sigma_t = "0", sigma_r = "0", seed = "1", out, urdf;
+  std::string sigma_t = "0", sigma_r = "0", seed = "1", sigma_at = "transforms", out, urdf;
   bool json = false, redraw = false;
 };
 
@@ -34,6 +34,8 @@ int RunWorld(const WorldFlags& f) {
   o.sigma_t_m = ParseInRange(f.sigma_t, "--sigma-t", 0.0, 1.0, "m");
   o.sigma_r_rad = ParseInRange(f.sigma_r, "--sigma-r", 0.0, 3.141592653589793, "rad");
   o.seed = ParseSeed(f.seed, "--seed");
+  if (!executor::ParseSigmaReading(f.sigma_at, &o.sigma_at))
+    throw UsageError("--sigma-at: '" + f.sigma_at + "' is neither 'transforms' nor 'end-frames'");
   const std::string urdf_path = ResolveUrdf(f.urdf);
   if (!f.out.empty()) CheckWritableFile(f.out, "--out");
   const ik::RobotModel model = ik::RobotModel::FromUrdfFile(urdf_path);  // checks the input
@@ -85,6 +87,29 @@ int RunWorld(const WorldFlags& f) {
     j["seed"] = o.seed;
     j["truncation_sigmas"] = executor::kPerturbationTruncationSigmas;
     j["perturbed_joints"] = o.joints;
+    j["sigma_at"] = executor::ToString(o.sigma_at);
+    j["joint_sigma_t_m"] = r.joint_sigma_t_m;
+    j["joint_sigma_r_rad"] = r.joint_sigma_r_rad;
+    if (o.sigma_at == executor::SigmaReading::kEndFrames) {
+      // The scales and the end frames' error over the solver's draws (its statistic: RMS).
+      nlohmann::json chains = nlohmann::json::array();
+      for (const auto& c : r.end_frames.chains) {
+        chains.push_back({{"end_link", c.end_link},
+                          {"joints", c.joints},
+                          {"moving_joints", c.moving_joints},
+                          {"scale_t", Number(c.scale_t)},
+                          {"scale_r", Number(c.scale_r)},
+                          {"rms_t_m", Number(c.rms_t_m)},
+                          {"rms_r_rad", Number(c.rms_r_rad)},
+                          {"median_t_m", Number(c.median_t_m)},
+                          {"median_r_rad", Number(c.median_r_rad)},
+                          {"rotation_only_rms_t_m", Number(c.rotation_only_rms_t_m)}});
+      }
+      j["end_frames"] = {{"statistic", "rms"},
+                         {"samples", r.end_frames.samples},
+                         {"seed", r.end_frames.seed},
+                         {"chains", chains}};
+    }
     j["hand_offset_at_home_m"] = Number(hand_m);
     j["hand_offset_at_home_rad"] = Number(hand_rad);
     j["grasp_frame_offset_at_home_m"] = Number(grasp_m);
@@ -104,6 +129,13 @@ int RunWorld(const WorldFlags& f) {
                  o.joints.size(), o.sigma_t_m, o.sigma_r_rad,
                  executor::kPerturbationTruncationSigmas, static_cast<unsigned long long>(o.seed),
                  1e3 * hand_m, hand_rad);
+    for (const auto& c : r.end_frames.chains)
+      std::fprintf(f.out.empty() ? stderr : stdout,
+                   "sigma at the end frames: %s chain (%zu transforms) scaled x%.4g (xyz) x%.4g "
+                   "(rpy): its end's RMS error at home %.1f mm / %.4f rad (median %.1f mm / %.4f "
+                   "rad) over %d draws\n",
+                   c.end_link.c_str(), c.joints.size(), c.scale_t, c.scale_r, 1e3 * c.rms_t_m,
+                   c.rms_r_rad, 1e3 * c.median_t_m, c.median_r_rad, r.end_frames.samples);
     std::fprintf(f.out.empty() ? stderr : stdout,
                  "grasp_frame at home %.1f mm / %.4f rad, camera %.1f mm / %.4f rad from the "
                  "model's\n",
@@ -135,6 +167,13 @@ void AddExecutorCommands(CLI::App* app, Commands* commands) {
   c->add_option("--sigma-r", f->sigma_r, "rotation sigma, rad, in [0, pi] (default 0)")
       ->type_name("R");
   c->add_option("--seed", f->seed, "random seed, 0 .. 2^64-1 (default 1)")->type_name("S");
+  c->add_option("--sigma-at", f->sigma_at,
+                "'transforms' (default): the sigmas are each transform's; 'end-frames': each\n"
+                "chain's per-transform sigmas are scaled (one xyz and one rpy factor per chain,\n"
+                "from 4000 seeded draws) so that the grasp frame's and the camera's error at\n"
+                "home have RMS translation --sigma-t and RMS rotation angle --sigma-r; a pair\n"
+                "whose rotations alone move an end frame more than --sigma-t is refused")
+      ->type_name("WHERE");
   c->add_option("--out", f->out, "output URDF (default: standard output)")->type_name("FILE");
   c->add_flag("--json", f->json, "with --out: print one JSON object (the summary)");
   c->add_flag("--redraw", f->redraw,

@@ -126,6 +126,7 @@ int RunTaskFile(const RunFlags& f) {
                                                                          : "model"},
                 {"sigma_t_m", Number(spec.sigma_t_m)},
                 {"sigma_r_rad", Number(spec.sigma_r_rad)},
+                {"sigma_at", executor::ToString(spec.sigma_at)},
                 {"seed", spec.world_seed},
                 {"draws", r.world_draws},
                 {"seed_used", r.world_seed_used}};

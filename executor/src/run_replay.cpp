@@ -70,6 +70,7 @@ ik::RobotModel WorldRobotOf(const executor::TaskSpec& spec, const std::string& m
       o.sigma_t_m = spec.sigma_t_m;
       o.sigma_r_rad = spec.sigma_r_rad;
       o.seed = spec.world_seed;
+      o.sigma_at = spec.sigma_at;
       const std::string dir = model_urdf.substr(0, model_urdf.find_last_of('/') + 1);
       const executor::PerturbationResult r = executor::PerturbUrdf(ReadText(model_urdf), o, model_urdf);
       return ik::RobotModel::FromUrdfString(r.urdf, "the world robot (" + model_urdf + " perturbed)",

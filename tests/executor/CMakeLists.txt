@@ -60,3 +60,11 @@ shelly_add_test(servo_sigma_test SOURCES servo_sigma_test.cpp LIBS shelly_execut
 shelly_add_test(level_camera_test SOURCES level_camera_test.cpp LIBS shelly_executor LABEL executor)
 # The look on the bench's scenes, against the task's mug (label executor).
 shelly_add_test(look_test SOURCES look_test.cpp LIBS shelly_executor_bench LABEL executor)
+
+# What sigma means: the end-frame reading's scales, checked on independent seeded draws.
+shelly_add_test(sigma_end_frames_test SOURCES sigma_end_frames_test.cpp LIBS shelly_executor
+                LABEL executor)
+
+# The world draw's rule over the head's range (bench grasp seed 1 task 12 at the literal sigma).
+shelly_add_test(world_head_range_test SOURCES world_head_range_test.cpp
+                LIBS shelly_executor_bench LABEL executor)

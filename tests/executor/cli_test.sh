@@ -173,6 +173,12 @@ expect_json 0 'j["hand_offset_at_home_m"] > 0.005 and j["truncation_sigmas"] == 
 # --redraw: seed 2 at the issue's sigma has the arm in the chest screen at home; redrawn once.
 expect_json 0 'j["draws"] == 2 and j["refusals"] == ["rightShoulder2_link / chest_screen"] and j["seed_used"] != 2' -- world --sigma-t 0.05 --sigma-r 0.26 --seed 2 --redraw --out "$tmp/w4.urdf" --json
 expect 0 "grabPositionHandR in base_link" -- fk --urdf "$tmp/w1.urdf"
+# --sigma-at end-frames: the chains' scales in the JSON, the end frames' RMS the stated sigma;
+# a pair the rotations' lever arms alone exceed (the issue's 50 mm / 0.26 rad) is bad input.
+expect_json 0 'j["sigma_at"] == "end-frames" and j["end_frames"]["statistic"] == "rms" and [c["end_link"] for c in j["end_frames"]["chains"]] == ["grasp_frame", "rgbd_optical_frame"] and all(abs(c["rms_t_m"] - 0.05) < 1e-9 and abs(c["rms_r_rad"] - 0.1) < 1e-9 for c in j["end_frames"]["chains"])' -- world --sigma-t 0.05 --sigma-r 0.1 --sigma-at end-frames --seed 7 --out "$tmp/w5.urdf" --json
+expect_json 0 'j["sigma_at"] == "transforms" and "end_frames" not in j' -- world --sigma-t 0.05 --seed 7 --out "$tmp/w6.urdf" --json
+expect 3 "give sigma_t >= 0.12" -- world --sigma-t 0.05 --sigma-r 0.26 --sigma-at end-frames --out "$tmp/w7.urdf"
+expect 2 "--sigma-at: 'tip' is neither" -- world --sigma-at tip
 expect 2 "--sigma-t: -1 is outside \[0, 1\] m" -- world --sigma-t -1
 expect 3 "--out: cannot write" -- world --out /nonexistent/dir/w.urdf
 fi
@@ -389,6 +395,8 @@ expect 2 "--tasks: 0 is outside \[1, 100000\]" -- bench grasp --tasks 0
 expect 2 "--sigma-t: 0.3 is outside \[0, 0.2\] m" -- bench grasp --sigma-t 0.3
 expect 2 "--sigma-r: -1 is outside \[0, 0.5\] rad" -- bench grasp --sigma-r -1
 expect 2 "--world-urdf gives the world robot" -- bench grasp --world-urdf "$tmp/w.urdf" --sigma-t 0.01
+expect 2 "--sigma-at: 'ends' is neither" -- bench grasp --sigma-at ends
+expect 3 "give sigma_t >= 0.12" -- bench grasp --sigma-t 0.05 --sigma-r 0.26 --sigma-at end-frames
 expect 3 "nonexistent" -- bench grasp --world-urdf /nonexistent/world.urdf
 out=$("$SHELLY" bench grasp --tasks 2 --seed 3 --json 2>&1); rc=$?
 if [ "$rc" -gt 1 ] || ! python3 -c '

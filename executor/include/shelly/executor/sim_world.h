@@ -76,19 +76,30 @@ void AddSceneObjects(const SimScene& scene, collision::World* world);
 /// the ACM does not allow) or a scene object: such a robot cannot stand there (its arm would
 /// be inside the screen or the table). The judge is CollisionAudit::Judge, the dense audit's
 /// own rule, so an accepted world has no colliding state at its start.
+///
+/// The head moves during the look and the servo (the controller points it anywhere within its
+/// limits, arm at home for the look): a draw is also refused when, with the arm at home, a
+/// head pose of a head_grid x head_grid grid over the head joints' limits (corners included)
+/// makes the audit find a contact (the world's head in its arm: the model's never is, so no
+/// controller could foresee it). head_grid 0: home only (the rule before).
 struct WorldDrawOptions {
   PerturbationOptions perturbation;  ///< sigma, the first draw's seed, the transforms
   std::string mesh_base_dir = ".";   ///< the folder the URDF's relative mesh paths start from
   std::string acm_path;              ///< the allowed collision matrix applied to every draw
   const collision::World* scene = nullptr;  ///< not owned; null: the robot's own body only
   int max_draws = 1000;                     ///< >= 1; then BackendError
+  /// The head's joints whose range is judged (each a movable joint of the URDF; the rest at
+  /// home) and the grid's points per joint (0: none; else >= 2).
+  std::vector<std::string> head_joints = {"head_yaw_joint", "head_pitch_joint"};
+  int head_grid = 9;
 };
 
 struct WorldDraw {
   PerturbationResult perturbation;  ///< the accepted draw
   std::uint64_t seed = 0;           ///< its PerturbUrdf seed: RedrawSeed(options' seed, draws - 1)
   int draws = 0;                    ///< draws made, the accepted one included (>= 1)
-  /// Per refused draw, in order: the first contact found at the start ("body / body").
+  /// Per refused draw, in order: the first contact found at the start ("body / body"), or at
+  /// a head pose of the grid ("body / body at head_yaw_joint Y head_pitch_joint P", rad).
   std::vector<std::string> refusals;
 };
 

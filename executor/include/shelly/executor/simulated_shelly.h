@@ -134,31 +134,114 @@ constexpr double kPerturbationTruncationSigmas = 2.0;
 ///     or the table at home and were redrawn (DrawWorldRobot, sim_world.h).
 /// So at the issue's sigma in this reading the world robot is another robot, not a
 /// miscalibrated Shelly: its camera mostly does not see the table the model points it at.
+///
+/// SigmaReading::kEndFrames (below) reads sigma as the end frames' RMS error at home instead.
+/// Its scales (SolveEndFrameSigma; tested against independent draws): per-transform rpy sigma
+/// 0.247 x sigma_r on the arm, 0.218 x sigma_r on the head (7 and 9 transforms on their end
+/// frames' paths). A rotation spread that way moves the end frames through the lever arms, by
+/// 0.348 m (grasp frame) and 0.496 m (camera: the head's first transform turns about the
+/// floor, 1.2 m below it) RMS per radian of RMS end rotation; so sigma_t must be at least
+/// 0.496 sigma_r: the issue's 50 mm / 0.26 rad is no end-frame error of this robot (it needs
+/// sigma_t >= 0.129 m at 0.26 rad, or sigma_r <= 0.1007 rad at 50 mm) and is refused.
 std::vector<std::string> DefaultPerturbedJoints();
 
+/// What sigma_t_m / sigma_r_rad of a perturbation are the sigma OF. Nothing is redefined: the
+/// literal reading stays the default, and the other is asked for by name.
+enum class SigmaReading {
+  /// "transforms" (the default; the issue read literally): sigma on each listed joint origin,
+  /// per xyz axis and per rpy angle. The end frames' errors are much larger (see above).
+  kPerTransform,
+  /// "end-frames": each CHAIN's per-transform sigmas are scaled (one factor for xyz, one for
+  /// rpy, per chain) so that its END frame's error at home has the stated sigma: the ROOT MEAN
+  /// SQUARE of the translation norm |p_world - p_model| is sigma_t_m, and the RMS of the
+  /// rotation angle (angle of R_model^T R_world) is sigma_r_rad, over the truncated Gaussian's
+  /// draws (SolveEndFrameSigma). The chains are PerturbationOptions::end_frames (the grasp
+  /// frame for the arm, the camera's optical frame for the head).
+  kEndFrames,
+};
+/// "transforms" or "end-frames" (the words of --sigma-at and the task file).
+const char* ToString(SigmaReading reading);
+/// The reading named `word` ("transforms", "end-frames"); false for another word.
+bool ParseSigmaReading(const std::string& word, SigmaReading* reading);
+
 struct PerturbationOptions {
-  double sigma_t_m = 0.0;    ///< per axis of each joint origin's xyz, metres (>= 0)
-  double sigma_r_rad = 0.0;  ///< per angle of each joint origin's rpy, radians (>= 0)
+  double sigma_t_m = 0.0;    ///< per axis of each joint origin's xyz, metres (>= 0); see sigma_at
+  double sigma_r_rad = 0.0;  ///< per angle of each joint origin's rpy, radians (>= 0); see sigma_at
   std::uint64_t seed = 1;
   std::vector<std::string> joints = DefaultPerturbedJoints();
+  /// What the two sigmas are the sigma of (default: each transform's, the literal reading).
+  SigmaReading sigma_at = SigmaReading::kPerTransform;
+  /// kEndFrames: the chains' end frames (links of the URDF). Each listed joint belongs to the
+  /// end frame whose root path shares the deepest link with the joint's child link (the
+  /// hand's ThandMesh2_pre and grabPositionHandR go with the grasp frame: they share
+  /// rightWrist2_link, though they do not move it).
+  std::vector<std::string> end_frames = {"grasp_frame", "rgbd_optical_frame"};
   /// Non-empty: every relative <mesh filename> is rewritten as MESH_BASE_DIR/filename, so the
   /// world URDF can be saved in another folder (its meshes stay where they are). Empty: mesh
   /// filenames are left as they are.
   std::string mesh_base_dir;
 };
 
+/// One chain of the end-frame reading (SolveEndFrameSigma).
+struct EndFrameChain {
+  std::string end_link;             ///< the chain's end frame
+  std::vector<std::string> joints;  ///< the listed joints scaled with it, in list order
+  int moving_joints = 0;            ///< of them, those on the end link's root path
+  /// The per-transform sigmas of this chain are scale_t x sigma_t_m and scale_r x sigma_r_rad.
+  double scale_t = 0, scale_r = 0;
+  /// The end frame's error at home over the solver's draws, with these scales: RMS (the
+  /// stated sigmas, to the solver's precision) and median of the translation norm (m) and of
+  /// the rotation angle (rad).
+  double rms_t_m = 0, rms_r_rad = 0, median_t_m = 0, median_r_rad = 0;
+  /// The translation RMS the rotations alone give (scale_t = 0): the least sigma_t_m this
+  /// sigma_r_rad allows (their lever arms), m.
+  double rotation_only_rms_t_m = 0;
+};
+
+/// The draws SolveEndFrameSigma averages over (fixed: the scales are deterministic).
+constexpr int kEndFrameSamples = 4000;
+constexpr std::uint64_t kEndFrameSeed = 0x5EED5C41E;
+
+struct EndFrameSigma {
+  std::vector<EndFrameChain> chains;  ///< in PerturbationOptions::end_frames order
+  int samples = kEndFrameSamples;
+  std::uint64_t seed = kEndFrameSeed;
+};
+
+/// The scales of the end-frame reading for `options` (its sigmas, joints, end_frames; its seed
+/// and sigma_at are not used), computed deterministically: kEndFrameSamples seeded draws of
+/// the truncated Gaussian (the same per-transform distribution PerturbUrdf draws, rpy angles
+/// added to the URDF's), each chain's end frame by FK at the URDF's home. The rotation scale
+/// is found first (the end rotation does not depend on the translations; bisection-secant to a
+/// relative 1e-10), then the translation scale exactly (the end position is affine in it).
+/// @throws BackendError for a negative or non-finite sigma, an end link absent from the URDF,
+///         a listed joint absent or in no chain (or equally deep in two), and when the stated
+///         sigma_t_m is below what the rotations alone give (naming the chain, that least
+///         sigma_t and the sigma_r that would fit sigma_t): that pair cannot be an end-frame
+///         error of this robot with one rotation factor per chain.
+EndFrameSigma SolveEndFrameSigma(const std::string& urdf_xml, const PerturbationOptions& options,
+                                 const std::string& source_name = "URDF");
+
 struct PerturbationResult {
   std::string urdf;  ///< the world robot's URDF: the input with the listed <origin>s rewritten
   /// Per perturbed joint, in options order: the offsets added, [dx dy dz droll dpitch dyaw].
   std::vector<Eigen::Matrix<double, 6, 1>> offsets;
+  /// Per perturbed joint, in options order: the sigmas drawn with (m, rad): the options'
+  /// sigmas for kPerTransform, times the joint's chain scales for kEndFrames.
+  std::vector<double> joint_sigma_t_m, joint_sigma_r_rad;
+  /// kEndFrames: the solved chains (empty chains for kPerTransform).
+  EndFrameSigma end_frames;
 };
 
 /// Seeded perturbation of a URDF's joint origins with a truncated Gaussian
 /// (kPerturbationTruncationSigmas): the same seed gives the same URDF, sigma = 0 the input's
 /// kinematics exactly (the origins are rewritten with 17 significant digits). A joint with no
 /// <origin> gets one. Everything outside the listed joints' <origin> tags is left as it is.
+/// Both readings draw the same standard normals from a seed: the end-frame offsets of a joint
+/// are its per-transform offsets times its chain's scales.
 /// @throws BackendError for a negative or non-finite sigma, or a listed joint absent from the
-///         URDF (naming it and `source_name`), or a malformed <origin> (naming the joint).
+///         URDF (naming it and `source_name`), or a malformed <origin> (naming the joint);
+///         for kEndFrames also as SolveEndFrameSigma.
 PerturbationResult PerturbUrdf(const std::string& urdf_xml, const PerturbationOptions& options,
                                const std::string& source_name = "URDF");
 

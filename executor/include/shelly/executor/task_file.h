@@ -20,6 +20,10 @@
 //                                   R radians per rpy angle (0..0.5), S a seed 0..2^64-1.
 //                                   A draw whose home touches the robot's own body or the
 //                                   scene is redrawn from S (DrawWorldRobot, sim_world.h).
+//                                   Optional trailing `sigma_at transforms|end-frames`: what
+//                                   M and R are the sigma of (SigmaReading, simulated_shelly.h;
+//                                   default `transforms`, each origin's: the literal reading;
+//                                   `end-frames`: the grasp frame's and camera's RMS error).
 //                                   No `world` line: the world robot is the model itself.
 //   backlash default                the default dead-bands (DefaultBacklash(): 0.059 rad on joints
 //                                   1-5, 0.0044 rad on the wrists and fingers); also without a
@@ -80,6 +84,8 @@
 #include <stdexcept>
 #include <string>
 #include <vector>
+
+#include "shelly/executor/simulated_shelly.h"
 
 namespace shelly::executor {
 
@@ -147,6 +153,7 @@ struct TaskSpec {
   WorldSource world = WorldSource::kModel;
   std::string world_urdf;     ///< kUrdf: path (resolved against the task file's folder)
   double sigma_t_m = 0, sigma_r_rad = 0;
+  SigmaReading sigma_at = SigmaReading::kPerTransform;  ///< `sigma_at` of `world perturb`
   std::uint64_t world_seed = 1;
   /// Dead-band widths, rad: the defaults with the file's replacements, or empty for `none`.
   std::map<std::string, double> backlash_rad;
