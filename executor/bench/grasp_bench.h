@@ -13,7 +13,8 @@
 //   default task's miscalibration, 3 mm / 0.01 rad; per transform, or with sigma_at
 //   kEndFrames the end frames' RMS error) and the task's own world seed (or, with
 //   world_urdf_path, that robot for every task); the runner redraws it from that seed while
-//   its home touches its own body or the table (DrawWorldRobot), and the report counts draws.
+//   its home touches its own body or the table, or its head (over a grid of the head's range,
+//   arm at home) its arm (DrawWorldRobot), and the report counts draws.
 // - Backlash: each motor's dead-band DefaultBacklash() times a factor uniform in
 //   [backlash_scale_min, backlash_scale_max] (default 0.5-1.5: about 0.75-2.2 cm of elbow
 //   play around the thesis's 1.5 cm).

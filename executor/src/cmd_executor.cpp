@@ -178,7 +178,8 @@ void AddExecutorCommands(CLI::App* app, Commands* commands) {
   c->add_flag("--json", f->json, "with --out: print one JSON object (the summary)");
   c->add_flag("--redraw", f->redraw,
               "redraw (from the seed, as `shelly run` and `bench grasp` do) while the world "
-              "robot's home touches its own body or the bench's 0.70 m table");
+              "robot's home touches its own body or the bench's 0.70 m table, or its head (a 9 x 9 "
+              "grid over the head's limits, arm at home) touches its arm");
   AddUrdfFlag(c, &f->urdf);
   commands->push_back({c, [f] { return RunWorld(*f); }});
 }

@@ -19,7 +19,9 @@
 //                                   M metres per axis of each perturbed joint origin (0..0.2),
 //                                   R radians per rpy angle (0..0.5), S a seed 0..2^64-1.
 //                                   A draw whose home touches the robot's own body or the
-//                                   scene is redrawn from S (DrawWorldRobot, sim_world.h).
+//                                   scene, or whose head touches its arm at home over a grid
+//                                   of the head's range, is redrawn from S (DrawWorldRobot,
+//                                   sim_world.h).
 //                                   Optional trailing `sigma_at transforms|end-frames`: what
 //                                   M and R are the sigma of (SigmaReading, simulated_shelly.h;
 //                                   default `transforms`, each origin's: the literal reading;
