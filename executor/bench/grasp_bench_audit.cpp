@@ -92,8 +92,7 @@ CollisionAuditReport AuditRecord(const GraspTaskSpec& spec, const std::string& m
   }
   double t_allow_handle = -1, t_hold = -1;
   for (const auto& e : record.events) {
-    if (t_allow_handle < 0 && e.kind == "execute" && e.detail.rfind("to the pre-grasp", 0) == 0)
-      t_allow_handle = e.t_s;
+    if (t_allow_handle < 0 && e.kind == "handle_allowed") t_allow_handle = e.t_s;
     if (t_hold < 0 && e.kind == "grasp") t_hold = e.t_s;
   }
   CollisionAudit audit(world_model, geometry, std::move(acm), &scene);

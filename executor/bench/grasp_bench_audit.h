@@ -6,10 +6,11 @@
 // at the world's home), against the true scene rebuilt from the spec (the table as
 // collision::bench::TableBoxes: a 3 cm top on four 4 cm legs; the mug's body and handle as
 // perception's meshes), 1 mm steps, the exhaustive check.
-// Allowed: the handle against the fingers from the end of the move to the pre-grasp (the
-// runner's approach starts there), and, once the mug is held (the record's "grasp" event: it
-// is attached to grasp_frame where it then is, touching the fingers and rightWrist2_link), the
-// mug's body resting on the table top.
+// Allowed: the handle against the fingers from the runner's "handle_allowed" event (the start
+// of the approach: a candidate given up after its move to the pre-grasp is followed by another
+// transit, which may not touch the handle), and, once the mug is held (the record's "grasp"
+// event: it is attached to grasp_frame where it then is, touching the fingers and
+// rightWrist2_link), the mug's body resting on the table top.
 #pragma once
 
 #include <string>

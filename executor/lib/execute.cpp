@@ -5,6 +5,8 @@
 #include <optional>
 #include <set>
 #include <sstream>
+#include <stdexcept>
+#include <string>
 
 namespace shelly::executor {
 
@@ -69,6 +71,24 @@ ExecutionReport ExecuteTrajectory(ArmBackend* backend, const planning::Trajector
     if (!seen.insert(o.joint_names[j]).second)
       return Invalid("joint_names: '" + o.joint_names[j] + "' listed twice");
   }
+  const bool play = !o.backlash_rad.empty();
+  Eigen::VectorXd band;
+  if (play) {
+    if (static_cast<int>(o.backlash_rad.size()) != n)
+      return Invalid("backlash_rad has " + std::to_string(o.backlash_rad.size()) +
+                     " values; the trajectory has " + std::to_string(n) + " joints");
+    band.resize(n);
+    for (int j = 0; j < n; ++j) {
+      if (!std::isfinite(o.backlash_rad[j]) || o.backlash_rad[j] < 0.0)
+        return Invalid("backlash_rad: '" + o.joint_names[j] + "' must be finite and >= 0");
+      band[j] = o.backlash_rad[j];
+    }
+    if (o.output_rad.size() != 0 && o.output_rad.size() != n)
+      return Invalid("output_rad has " + std::to_string(o.output_rad.size()) +
+                     " values; the trajectory has " + std::to_string(n) + " joints");
+  } else if (o.output_rad.size() != 0) {
+    return Invalid("output_rad is given without backlash_rad");
+  }
   if (o.checker != nullptr && o.checker->chain().joint_names() != o.joint_names) {
     return Invalid("joint_names differ from the collision checker's chain joints (" +
                    o.checker->chain().root_link() + " -> " + o.checker->chain().tip_link() + ")");
@@ -116,6 +136,23 @@ ExecutionReport ExecuteTrajectory(ArmBackend* backend, const planning::Trajector
     }
   }
 
+  // The outputs at the start: given, or at the encoders; each within half its band of them.
+  Eigen::VectorXd output(n);
+  for (int j = 0; j < n; ++j) output[j] = states[motor[j]].position_rad;
+  if (play && o.output_rad.size() == n) {
+    for (int j = 0; j < n; ++j) {
+      if (!std::isfinite(o.output_rad[j]) ||
+          std::abs(o.output_rad[j] - output[j]) > 0.5 * band[j] + 1e-9) {
+        std::ostringstream msg;
+        msg.precision(17);
+        msg << "output_rad: '" << o.joint_names[j] << "' is " << o.output_rad[j]
+            << " rad, more than half its band from the encoder " << output[j];
+        return Invalid(msg.str());
+      }
+    }
+    output = o.output_rad;
+  }
+
   ExecutionReport r;
   r.status = ExecutionStatus::kOk;
   const double t_start = backend->time_s();
@@ -125,8 +162,12 @@ ExecutionReport ExecuteTrajectory(ArmBackend* backend, const planning::Trajector
     targets[i] = states[i].position_rad;  // the other motors are held where they are
     speeds[i] = params[i].max_velocity_rad_s;
   }
+  // q_a: the state the look-ahead checked last (with play: the outputs the dead-band predicts
+  // there).
+  Eigen::VectorXd q_a(n), q_b(n);
   auto timed_out = [&]() { return backend->time_s() - t_start > o.timeout_s; };
   auto finish = [&](ExecutionStatus s, const std::string& message) {
+    if (play && o.checker != nullptr) r.predicted_output_rad = q_a;
     r.status = s;
     r.message = message;
     r.duration_s = backend->time_s() - t_start;
@@ -137,13 +178,14 @@ ExecutionReport ExecuteTrajectory(ArmBackend* backend, const planning::Trajector
   std::optional<collision::CollisionChecker::Context> context;
   if (o.checker != nullptr) context.emplace(o.checker->MakeContext());
   double checked_until = 0.0;
-  Eigen::VectorXd q_a(n), q_b(n);
   trajectory.Sample(0.0, &q_a, nullptr, nullptr);
+  if (play) q_a = DeadBandOutput(output, q_a, band);
   bool collision_ahead = false;
   auto check_ahead = [&](double horizon) {
     while (!collision_ahead && checked_until < horizon) {
       const double t_next = std::min(checked_until + o.check_dt_s, T);
       trajectory.Sample(t_next, &q_b, nullptr, nullptr);
+      if (play) q_b = DeadBandOutput(q_a, q_b, band);
       const collision::MotionResult mr =
           o.checker->CheckMotion(q_a, q_b, o.check_max_step_m, &*context);
       ++r.collision_checks;
@@ -233,6 +275,83 @@ ExecutionReport ExecuteTrajectory(ArmBackend* backend, const planning::Trajector
     return finish(ExecutionStatus::kPredictedCollision, msg.str());
   }
   return finish(ExecutionStatus::kOk, "");
+}
+
+Eigen::VectorXd DeadBandOutput(const Eigen::VectorXd& output, const Eigen::VectorXd& motor,
+                               const Eigen::VectorXd& band_rad) {
+  Eigen::VectorXd o = output;
+  for (int j = 0; j < o.size(); ++j)
+    o[j] = std::clamp(o[j], motor[j] - 0.5 * band_rad[j], motor[j] + 0.5 * band_rad[j]);
+  return o;
+}
+
+std::vector<Eigen::VectorXd> BacklashCompensatedPath(const std::vector<Eigen::VectorXd>& path,
+                                                     const Eigen::VectorXd& encoders,
+                                                     const Eigen::VectorXd& output,
+                                                     const Eigen::VectorXd& band_rad) {
+  if (path.empty()) throw std::invalid_argument("BacklashCompensatedPath: path is empty");
+  const Eigen::Index n = encoders.size();
+  if (output.size() != n || band_rad.size() != n)
+    throw std::invalid_argument("BacklashCompensatedPath: encoders, output and band_rad differ in size");
+  for (size_t k = 0; k < path.size(); ++k)
+    if (path[k].size() != n || !path[k].allFinite())
+      throw std::invalid_argument("BacklashCompensatedPath: path[" + std::to_string(k) +
+                                  "] has the wrong size or a non-finite value");
+  for (Eigen::Index j = 0; j < n; ++j) {
+    if (!std::isfinite(encoders[j]) || !std::isfinite(output[j]))
+      throw std::invalid_argument("BacklashCompensatedPath: encoders / output: joint " +
+                                  std::to_string(j) + " is not finite");
+    if (!std::isfinite(band_rad[j]) || band_rad[j] < 0)
+      throw std::invalid_argument("BacklashCompensatedPath: band_rad: joint " + std::to_string(j) +
+                                  " must be finite and >= 0");
+    if (std::abs(output[j] - encoders[j]) > 0.5 * band_rad[j] + 1e-9)
+      throw std::invalid_argument("BacklashCompensatedPath: output: joint " + std::to_string(j) +
+                                  " is more than half its band from its encoder");
+  }
+  constexpr double kStill = 1e-12;
+  // side[j]: the side of its band the motor pushes from (+1: the motor above the output);
+  // 0 until the joint first moves (its motor stays where it is).
+  Eigen::VectorXd side = Eigen::VectorXd::Zero(n);
+  for (size_t k = 1; k < path.size(); ++k)
+    for (Eigen::Index j = 0; j < n; ++j) {
+      const double d = path[k][j] - path[k - 1][j];
+      if (side[j] == 0 && std::abs(d) > kStill) side[j] = d > 0 ? 1.0 : -1.0;
+    }
+  auto motor_at = [&](const Eigen::VectorXd& out_k, const Eigen::VectorXd& s, const Eigen::VectorXd& m_still) {
+    Eigen::VectorXd m = m_still;
+    for (Eigen::Index j = 0; j < n; ++j)
+      if (s[j] != 0) m[j] = out_k[j] + 0.5 * s[j] * band_rad[j];
+    return m;
+  };
+  std::vector<Eigen::VectorXd> motors{encoders};
+  Eigen::VectorXd out_k = output;
+  Eigen::VectorXd m = motor_at(out_k, side, encoders);  // the take-up
+  auto push = [&](const Eigen::VectorXd& w) {  // consecutive equal waypoints are one
+    if ((w - motors.back()).cwiseAbs().maxCoeff() > 0) motors.push_back(w);
+  };
+  push(m);
+  for (size_t k = 1; k < path.size(); ++k) {
+    const Eigen::VectorXd d = path[k] - path[k - 1];
+    bool reverse = false;
+    Eigen::VectorXd s = side;
+    for (Eigen::Index j = 0; j < n; ++j) {
+      if (std::abs(d[j]) <= kStill) continue;
+      const double sj = d[j] > 0 ? 1.0 : -1.0;
+      if (sj != s[j]) {
+        s[j] = sj;
+        reverse = true;
+      }
+    }
+    if (reverse) {  // only the reversing motors cross their bands; the outputs stay
+      side = s;
+      m = motor_at(out_k, side, m);
+      push(m);
+    }
+    out_k += d;
+    m = motor_at(out_k, side, m);
+    push(m);
+  }
+  return motors;
 }
 
 }  // namespace shelly::executor

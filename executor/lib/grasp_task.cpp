@@ -15,6 +15,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
+#include <stdexcept>
 
 #include "planning_plot.h"
 #include "shelly/collision/allowed_collision_matrix.h"
@@ -571,6 +572,10 @@ class Runner {
         ik_(chain_, IkOpts()),
         tags_(TagOpts()),
         self_filter_(model_) {
+    if (!(std::isfinite(options.transit_padding_m) && options.transit_padding_m >= 0))
+      throw std::invalid_argument("RunOptions::transit_padding_m must be finite and >= 0");
+    if (!(std::isfinite(options.plan_simplify_time_s) && options.plan_simplify_time_s > 0))
+      throw std::invalid_argument("RunOptions::plan_simplify_time_s must be finite and > 0");
     arm_.SetAuditGeometry(world_geometry_);
     // The controller's belief of the dead-bands (`assumed backlash`, else the nominal widths),
     // never the world's `backlash` line (the rule of two robots).
@@ -1108,13 +1113,52 @@ class Runner {
   }
 
   // ---- motion ----
+  // The arm joints' outputs as the backlash observer believes them, and the bands it assumes
+  // (the task's declared backlash; RecordingArm::SetBacklashModel), chain order.
+  Eigen::VectorXd ArmOutputs() const {
+    Eigen::VectorXd o(arm_motor_.size());
+    for (size_t i = 0; i < arm_motor_.size(); ++i) o[i] = arm_.OutputEstimate(arm_motor_[i]);
+    return o;
+  }
+  Eigen::VectorXd ArmBands() const {
+    Eigen::VectorXd b(arm_motor_.size());
+    for (size_t i = 0; i < arm_motor_.size(); ++i) b[i] = arm_.Band(arm_motor_[i]);
+    return b;
+  }
+  // Executes `path` (chain configurations). compensate false: the path is the motors' (it must
+  // start at the encoders). compensate true: the path is where the OUTPUTS should go, moved to
+  // start at the believed outputs (BacklashCompensatedPath: take-ups at the start and at each
+  // reversal, blends of at most kCompensatedBlendRad), and the look-ahead (check) judges the
+  // outputs the dead-band predicts.
+  static constexpr double kCompensatedBlendRad = 1e-3;
   bool ExecutePath(const std::vector<Eigen::VectorXd>& path, double max_dev, bool check,
-                   StepReport* step, const std::string& what) {
+                   StepReport* step, const std::string& what, bool compensate = false) {
     if (path.size() < 2) return true;
     Part part(this, step, "execute");
+    const Eigen::VectorXd out0 = ArmOutputs(), band = ArmBands();
+    std::vector<Eigen::VectorXd> motors =
+        compensate ? BacklashCompensatedPath(path, ArmEncoders(), out0, band) : path;
+    if (compensate) {
+      // A take-up beyond a motor's limit: the path as the motors' path instead, said so.
+      for (const auto& m : motors)
+        for (int j = 0; j < m.size() && compensate; ++j)
+          if (m[j] < chain_.lower_limits()[j] || m[j] > chain_.upper_limits()[j]) {
+            arm_.AddEvent("backlash_compensation", what + ": not compensated: " +
+                                                       chain_.joint_names()[j] +
+                                                       "'s take-up passes its limit");
+            compensate = false;
+          }
+      if (compensate) {
+        max_dev = std::min(max_dev, kCompensatedBlendRad);
+      } else {
+        motors = path;
+        if ((motors.front() - ArmEncoders()).cwiseAbs().maxCoeff() > 0)
+          motors.insert(motors.begin(), ArmEncoders());
+      }
+    }
     planning::TimingOptions to;
     to.max_deviation_rad = max_dev;
-    const auto timed = planning::TimeParameterize(path, planning::ChainLimits(chain_), to);
+    const auto timed = planning::TimeParameterize(motors, planning::ChainLimits(chain_), to);
     if (timed.status != planning::TimingStatus::kOk) {
       step->status = StepStatus::kPlanFailed;
       step->message = what + ": time parameterization: " + timed.message;
@@ -1126,6 +1170,10 @@ class Runner {
     eo.checker = check ? &planning_checker_ : nullptr;
     eo.goal_tolerance_rad = 1e-6;
     eo.tracking_tolerance_rad = 0.05;
+    if (compensate) {
+      eo.backlash_rad.assign(band.data(), band.data() + band.size());
+      eo.output_rad = out0;
+    }
     planning_checker_.SetStationaryConfiguration(ModelQ());
     // The look-ahead checks are the controller's computing; the simulated steps are not
     // (RecordingArm::sim_wall_s).
@@ -1140,15 +1188,34 @@ class Runner {
     return true;
   }
 
+  // A planned move (a transit: to the pre-grasp, home, a pose): planned from where the outputs
+  // are believed to be (the backlash observer) and executed compensated (ExecutePath), so the
+  // outputs behind the dead-bands follow the planned path; outputs past a joint's limit (by at
+  // most half its band): from the encoders, uncompensated. With RunOptions::transit_padding_m
+  // and nothing held, the hand is padded against the world (PlanPadded).
   bool PlanAndExecute(const planning::Goal& goal, StepReport* step, const std::string& what) {
     std::optional<Part> part(std::in_place, this, step, "plan");
     planning_checker_.SetStationaryConfiguration(ModelQ());
     planning::Planner planner(planning_checker_);
     planning::PlanOptions po;
     po.time_limit_s = opt_.plan_time_limit_s;
+    po.simplify_time_s = opt_.plan_simplify_time_s;
     po.seed = spec_.seed;
     po.escape_max_m = 0.03;
-    const auto r = planner.Plan(ArmEncoders(), goal, po);
+    Eigen::VectorXd start = ArmOutputs();
+    bool compensate = true;
+    for (int j = 0; j < start.size() && compensate; ++j)
+      if (start[j] < chain_.lower_limits()[j] || start[j] > chain_.upper_limits()[j]) {
+        arm_.AddEvent("backlash_compensation", what + ": not compensated: " +
+                                                   chain_.joint_names()[j] +
+                                                   "'s believed output is past its limit");
+        start = ArmEncoders();
+        compensate = false;
+      }
+    planning::PlanResult r;
+    const bool padded =
+        held_.empty() && opt_.transit_padding_m > 0 && PlanPadded(start, goal, po, what, &r);
+    if (!padded) r = planner.Plan(start, goal, po);
     part.reset();
     ++step->plans;
     step->plan_status = planning::ToString(r.status);
@@ -1157,13 +1224,76 @@ class Runner {
     step->hand_path_length_m += r.hand_path_length_m;
     step->goal_samples_tried += r.goal_samples_tried;
     step->goal_samples_valid += r.goal_samples_valid;
-    arm_.AddEvent("plan", what + ": " + planning::ToString(r.status));
+    {
+      // The budgets, which a normal plan does not reach (a reached one is said: the path then
+      // depends on the machine's speed).
+      std::ostringstream os;
+      os << what << ": " << planning::ToString(r.status) << " (planner " << r.planning_time_s
+         << " s of " << po.time_limit_s << ", simplification " << r.simplify_time_s << " s of "
+         << po.simplify_time_s << ")";
+      if (r.simplify_time_s >= po.simplify_time_s) os << "; the simplification's budget ran out";
+      arm_.AddEvent("plan", os.str());
+    }
     if (r.status != planning::PlanStatus::kSolved) {
       step->status = StepStatus::kPlanFailed;
       step->message = what + ": " + planning::ToString(r.status) + ": " + r.message;
       return false;
     }
-    return ExecutePath(r.path, 0.05, r.escape_m == 0, step, what);
+    return ExecutePath(r.path, 0.05, padded || r.escape_m == 0, step, what, compensate);
+  }
+
+  // The links padded for transit (RunOptions::transit_padding_m): the hand and the wrist, the
+  // parts of the arm that come near the table.
+  static constexpr const char* kTransitPaddedLinks[] = {
+      "rightWrist1_link",  "rightWrist2_link", "rightFinger1_link",
+      "rightFinger2_link", "hand_tag_plate",   "hand_tag2_plate"};
+  // A transit plan with those links padded against the WORLD (the map, the mug): in the padded
+  // checker their pairs with the robot's own links are allowed, and the padded path is then
+  // re-checked unpadded against everything at 1 mm (the arm's own pairs, the body, the screen).
+  // False (an event says why, and the step counts it) when no padded plan is found or the
+  // re-check fails; the caller then plans unpadded.
+  bool PlanPadded(const Eigen::VectorXd& start, const planning::Goal& goal,
+                  const planning::PlanOptions& po, const std::string& what,
+                  planning::PlanResult* out) {
+    if (!transit_checker_) {
+      collision::CheckerOptions o = CheckerOpts();
+      collision::AllowedCollisionMatrix acm = acm_;
+      for (const char* link : kTransitPaddedLinks) {
+        if (!model_.has_link(link)) continue;
+        o.link_padding_m[link] = opt_.transit_padding_m;
+        for (int i = 0; i < model_.num_links(); ++i)
+          if (model_.link(i).name != link)
+            acm.Allow(link, model_.link(i).name, collision::AllowedReason::kUser,
+                      "transit padding: the robot's own pairs are re-checked unpadded");
+      }
+      transit_checker_.emplace(model_, geometry_, acm, &planning_world_, o);
+    }
+    transit_checker_->SetStationaryConfiguration(ModelQ());
+    const planning::PlanResult r = planning::Planner(*transit_checker_).Plan(start, goal, po);
+    std::ostringstream os;
+    os << what << ": hand padded " << 1e3 * opt_.transit_padding_m << " mm against the world: ";
+    bool ok = r.status == planning::PlanStatus::kSolved;
+    if (!ok) {
+      os << planning::ToString(r.status) << ": " << r.message << " (planned unpadded)";
+    } else {
+      auto ctx = planning_checker_.MakeContext();
+      for (size_t k = 1; k < r.path.size() && ok; ++k) {
+        // The escape's segment (k = 1 when r.escape_m > 0) is not free by nature.
+        if (k == 1 && r.escape_m > 0) continue;
+        const auto mr = planning_checker_.CheckMotion(r.path[k - 1], r.path[k], 0.001, &ctx);
+        if (!mr.valid) {
+          ok = false;
+          os << "segment " << k << " is not free unpadded: "
+             << planning_checker_.body_name(mr.collision.first.body_a, ctx) << " / "
+             << planning_checker_.body_name(mr.collision.first.body_b, ctx)
+             << " (planned unpadded)";
+        }
+      }
+      if (ok) os << "solved";
+    }
+    arm_.AddEvent("plan_padding", os.str());
+    if (ok) *out = r;
+    return ok;
   }
 
   // Moves to arm configuration q (a short joint move, no planner), checked against the map.
@@ -1506,6 +1636,11 @@ class Runner {
     }
     const GraspCandidate& g = *chosen;
     arm_.AllowHandle(c.object);  // the audit: the fingers may touch the handle from now on
+    arm_.AddEvent("handle_allowed", c.object + "_handle: the fingers may touch it (the approach)");
+    // Not compensated (s6-transit measured it): the servo at the grasp starts from the
+    // encoder-to-output offsets the pre-grasp servo left (every joint arriving from its
+    // approach side), which its correction D holds; a compensated approach flips the offset of
+    // each joint it reverses.
     if (!ExecutePath(cart.waypoints, 1e-3, false, step, "approach")) return;
     // 4. servo at the grasp (what the backlash of the approach left).
     int corrections_left = opt_.max_corrections;
@@ -1830,6 +1965,7 @@ class Runner {
   std::unique_ptr<SimWorld> world_;
   collision::World planning_world_;
   collision::CollisionChecker planning_checker_;
+  std::optional<collision::CollisionChecker> transit_checker_;  // padded (PlanPadded)
   collision::CollisionChecker audit_checker_;
   RecordingArm arm_;
   RecordingIo io_;

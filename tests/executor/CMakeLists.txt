@@ -60,3 +60,8 @@ shelly_add_test(servo_sigma_test SOURCES servo_sigma_test.cpp LIBS shelly_execut
 shelly_add_test(level_camera_test SOURCES level_camera_test.cpp LIBS shelly_executor LABEL executor)
 # The look on the bench's scenes, against the task's mug (label executor).
 shelly_add_test(look_test SOURCES look_test.cpp LIBS shelly_executor_bench LABEL executor)
+
+# The transit touching nothing (the screen task, bench seed 1 tasks 10 and 4), and the runner's
+# and the bench's audits agreeing on bench task 39 (label executor).
+shelly_add_test(transit_test SOURCES transit_test.cpp LIBS shelly_executor_bench LABEL executor)
+target_compile_definitions(transit_test PRIVATE SHELLY_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -5,7 +5,10 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <algorithm>
 #include <functional>
+#include <limits>
+#include <random>
 #include <sstream>
 
 #include "shelly/collision/allowed_collision_matrix.h"
@@ -270,6 +273,165 @@ TEST_F(ExecuteTest, StopsBeforeABoxInTheWayAndNeverCommandsIntoIt) {
   std::vector<MotorState> s;
   inner.States(&s);
   for (const MotorState& m : s) EXPECT_FALSE(m.moving);
+}
+
+// Backlash compensation, known answer: two joints, bands 0.06 and 0.02 rad. The take-up puts
+// each motor on the side of its first motion (joint 1 first moves down), each waypoint is the
+// output's plus half a band on the side of the latest motion, and where joint 0 reverses its
+// motor alone crosses its band first.
+TEST(BacklashCompensatedPath, KnownAnswer) {
+  const Eigen::Vector2d band(0.06, 0.02), zero(0, 0);
+  const std::vector<Eigen::VectorXd> path{Eigen::Vector2d(0, 0), Eigen::Vector2d(0.1, 0),
+                                          Eigen::Vector2d(0.1, -0.05), Eigen::Vector2d(0, -0.05)};
+  const auto m = BacklashCompensatedPath(path, zero, zero, band);
+  const std::vector<Eigen::Vector2d> want{{0, 0},        {0.03, -0.01}, {0.13, -0.01},
+                                          {0.13, -0.06}, {0.07, -0.06}, {-0.03, -0.06}};
+  ASSERT_EQ(m.size(), want.size());
+  for (size_t k = 0; k < m.size(); ++k)
+    EXPECT_LT((m[k] - want[k]).cwiseAbs().maxCoeff(), 1e-15) << k << ": " << m[k].transpose();
+  // Run through the dead-band, the motors leave the outputs on the path (moved to start at
+  // the outputs): waypoint by waypoint, the outputs are the path's (or hold at a take-up).
+  Eigen::VectorXd o = zero;
+  std::vector<Eigen::VectorXd> outs;
+  for (const auto& w : m) {
+    o = DeadBandOutput(o, w, band);
+    if (outs.empty() || (o - outs.back()).cwiseAbs().maxCoeff() > 1e-15) outs.push_back(o);
+  }
+  ASSERT_EQ(outs.size(), path.size());
+  for (size_t k = 0; k < path.size(); ++k) EXPECT_LT((outs[k] - path[k]).cwiseAbs().maxCoeff(), 1e-15);
+  // An output within its band of the encoder, not at it: the path moved to start there.
+  const Eigen::Vector2d enc(0.01, 0.0), out(-0.01, 0.005);
+  const auto m2 = BacklashCompensatedPath(path, enc, out, band);
+  EXPECT_LT((m2.front() - enc).norm(), 1e-15);
+  EXPECT_LT((m2.back() - Eigen::Vector2d(-0.01 - 0.03, -0.045 - 0.01)).norm(), 1e-15);
+  // Bad input names what is wrong.
+  EXPECT_THROW(BacklashCompensatedPath({}, zero, zero, band), std::invalid_argument);
+  EXPECT_THROW(BacklashCompensatedPath(path, zero, Eigen::Vector2d(0.04, 0), band),
+               std::invalid_argument);
+  EXPECT_THROW(BacklashCompensatedPath(path, zero, zero, Eigen::Vector2d(-0.01, 0)),
+               std::invalid_argument);
+}
+
+// Distance from q to the polyline through `path` (joint space, rad).
+double DistanceToPolyline(const Eigen::VectorXd& q, const std::vector<Eigen::VectorXd>& path) {
+  double best = std::numeric_limits<double>::infinity();
+  for (size_t k = 1; k < path.size(); ++k) {
+    const Eigen::VectorXd d = path[k] - path[k - 1];
+    const double len2 = d.squaredNorm();
+    const double t = len2 > 0 ? std::clamp((q - path[k - 1]).dot(d) / len2, 0.0, 1.0) : 0.0;
+    best = std::min(best, (q - (path[k - 1] + t * d)).norm());
+  }
+  return best;
+}
+
+// On the simulated Shelly (1.5 x the default dead-bands, the bench's largest), seeded paths
+// of 4 waypoints (a seeded start, then steps of up to 0.25 rad per joint, so joints reverse): executed through BacklashCompensatedPath the TRUE
+// outputs stay within 2 mrad of the path's polyline at every step (the blends' 1e-3 rad plus a
+// control step's share) and end on its goal; the motors' path alone leaves them up to half a
+// band behind. The look-ahead's dead-band predicts the true outputs at the end.
+TEST_F(ExecuteTest, CompensatedPathsKeepTheOutputsOnThePath) {
+  SimulatedShellyOptions so;
+  for (auto& [j, b] : so.backlash_rad) b *= 1.5;
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> step(-0.25, 0.25);
+  const auto geometry =
+      std::make_shared<const collision::RobotGeometry>(collision::RobotGeometry::Load(model_));
+  const auto acm = collision::AllowedCollisionMatrix::Load(test::ShippedAcmPath(), &model_);
+  collision::World world;
+  collision::CollisionChecker checker(model_, geometry, acm, &world);
+  Eigen::VectorXd band(7);
+  for (int j = 0; j < 7; ++j) band[j] = so.backlash_rad.at(chain_.joint_names()[j]);
+  // Random paths may cross the robot's own body: a trial whose unpadded polyline collides is
+  // drawn again.
+  auto ctx = checker.MakeContext();
+  double worst_compensated = 0, worst_plain = 0;
+  int trials = 0;
+  for (int attempt = 0; attempt < 200 && trials < 4; ++attempt) {
+    Eigen::VectorXd q0(7);
+    for (int j = 0; j < 7; ++j)
+      q0[j] = std::uniform_real_distribution<double>(chain_.lower_limits()[j] + 0.1,
+                                                     chain_.upper_limits()[j] - 0.1)(rng);
+    std::vector<Eigen::VectorXd> path{q0};
+    for (int k = 0; k < 3; ++k) {
+      Eigen::VectorXd q = path.back();
+      for (int j = 0; j < 7; ++j)
+        q[j] = std::clamp(q[j] + step(rng), chain_.lower_limits()[j] + 0.1, chain_.upper_limits()[j] - 0.1);
+      path.push_back(q);
+    }
+    bool free = true;
+    for (size_t k = 1; k < path.size() && free; ++k)
+      free = checker.CheckMotion(path[k - 1], path[k], 0.005, &ctx).valid;
+    if (!free) continue;
+    // Both runs first, then the figures: a lagging output may be predicted to touch the body
+    // (a stop before it, as designed); such a trial is drawn again.
+    double worst_run[2] = {0, 0};
+    bool stopped = false;
+    for (bool compensate : {true, false}) {
+      if (stopped) break;
+      so.initial_q = model_.home_configuration();
+      for (int j = 0; j < 7; ++j) so.initial_q[chain_.model_q_indices()[j]] = q0[j];
+      SimulatedShelly inner(ik::RobotModel::FromUrdfFile(SHELLY_URDF), so);
+      RecordingBackend sim(&inner);
+      double worst = 0;
+      sim.on_advance = [&]() {
+        Eigen::VectorXd o(7);
+        for (int j = 0; j < 7; ++j) o[j] = inner.output_rad(inner.motor_index(chain_.joint_names()[j]));
+        worst = std::max(worst, DistanceToPolyline(o, path));
+      };
+      const std::vector<Eigen::VectorXd> motors =
+          compensate ? BacklashCompensatedPath(path, q0, q0, band) : path;
+      planning::TimingOptions to;
+      to.max_deviation_rad = 1e-3;
+      const auto timed = planning::TimeParameterize(motors, planning::ChainLimits(chain_), to);
+      ASSERT_EQ(timed.status, planning::TimingStatus::kOk) << timed.message;
+      ExecutionOptions o = Options();
+      o.checker = &checker;
+      o.backlash_rad.assign(band.data(), band.data() + 7);
+      const ExecutionReport r = ExecuteTrajectory(&sim, timed.trajectory, o);
+      if (r.status == ExecutionStatus::kPredictedCollision) {
+        stopped = true;
+        continue;
+      }
+      ASSERT_EQ(r.status, ExecutionStatus::kOk) << r.message;
+      Eigen::VectorXd o_end(7);
+      for (int j = 0; j < 7; ++j) o_end[j] = inner.output_rad(inner.motor_index(chain_.joint_names()[j]));
+      ASSERT_EQ(r.predicted_output_rad.size(), 7);
+      EXPECT_LT((r.predicted_output_rad - o_end).cwiseAbs().maxCoeff(), 1e-9);
+      if (compensate) {
+        EXPECT_LT((o_end - path.back()).cwiseAbs().maxCoeff(), 1e-9);
+      }
+      worst_run[compensate ? 0 : 1] = worst;
+    }
+    if (stopped) continue;
+    ++trials;
+    worst_compensated = std::max(worst_compensated, worst_run[0]);
+    worst_plain = std::max(worst_plain, worst_run[1]);
+  }
+  ASSERT_EQ(trials, 4);
+  std::printf("outputs from the path: compensated %.3g rad, motors' path %.3g rad\n",
+              worst_compensated, worst_plain);
+  EXPECT_LT(worst_compensated, 2e-3);
+  EXPECT_GT(worst_plain, 0.01);
+}
+
+// Bad backlash options are invalid input before any command.
+TEST_F(ExecuteTest, BadBacklashOptionsAreInvalidInput) {
+  SimulatedShelly sim(ik::RobotModel::FromUrdfFile(SHELLY_URDF));
+  const planning::Trajectory traj = Plan({chain_.home(), Goal()});
+  ExecutionOptions o = Options();
+  o.backlash_rad = {0.01, 0.01};
+  EXPECT_EQ(ExecuteTrajectory(&sim, traj, o).status, ExecutionStatus::kInvalidInput);
+  o.backlash_rad.assign(7, 0.01);
+  o.backlash_rad[3] = -1;
+  EXPECT_NE(ExecuteTrajectory(&sim, traj, o).message.find("rightElbow"), std::string::npos);
+  o.backlash_rad.assign(7, 0.01);
+  o.output_rad = chain_.home();
+  o.output_rad[2] += 0.02;  // more than half the band from the encoder
+  EXPECT_NE(ExecuteTrajectory(&sim, traj, o).message.find("rightShoulder3"), std::string::npos);
+  o.backlash_rad.clear();
+  o.output_rad = chain_.home();
+  EXPECT_EQ(ExecuteTrajectory(&sim, traj, o).status, ExecutionStatus::kInvalidInput);
+  EXPECT_EQ(sim.time_s(), 0.0);
 }
 
 }  // namespace

@@ -37,6 +37,16 @@ struct ExecutionOptions {
   double lookahead_s = 0.5;         ///< >= control_dt_s: how far ahead the commands are checked
   double check_dt_s = 0.01;         ///< > 0: spacing of the checked trajectory samples
   double check_max_step_m = 0.005;  ///< > 0: CheckMotion's step between two checked samples
+  /// Optional: the joints' gear play as the controller models it (the dead-band of
+  /// simulated_shelly.h: an output stays put while |motor - output| <= b/2 and is dragged at
+  /// motor -/+ b/2 otherwise). Per trajectory joint the band's width b, rad (finite, >= 0);
+  /// empty: no play. With it the look-ahead checks the OUTPUTS the commands will leave (the
+  /// dead-band run over the checked samples from `output_rad`), not the commands: where the
+  /// model predicts the arm will be.
+  std::vector<double> backlash_rad;
+  /// Where each output is believed to be at the start (size joint_names, each within b/2 of
+  /// its encoder); empty: at the encoders. Only with backlash_rad.
+  Eigen::VectorXd output_rad;
 };
 
 struct ExecutionReport {
@@ -51,6 +61,9 @@ struct ExecutionReport {
   int commands = 0;                     ///< SetPositions calls
   int collision_checks = 0;             ///< CheckMotion calls
   std::string collision_bodies;         ///< "body_a / body_b" of a predicted collision
+  /// With ExecutionOptions::backlash_rad and a checker: the outputs the dead-band predicts at the last checked
+  /// sample (the end of the trajectory when it ran through). Empty otherwise.
+  Eigen::VectorXd predicted_output_rad;
 };
 
 /// Follows `trajectory` on `backend`: at each step k (t = k * control_dt_s, then the duration)
@@ -63,5 +76,28 @@ struct ExecutionReport {
 /// sample outside a motor's limits is one, naming the joint and time).
 ExecutionReport ExecuteTrajectory(ArmBackend* backend, const planning::Trajectory& trajectory,
                                   const ExecutionOptions& options);
+
+/// The dead-band's output after its motor moved to `motor` (straight, monotone): `output`
+/// clamped into [motor - b/2, motor + b/2], per joint.
+Eigen::VectorXd DeadBandOutput(const Eigen::VectorXd& output, const Eigen::VectorXd& motor,
+                               const Eigen::VectorXd& band_rad);
+
+/// Backlash compensation: the MOTOR waypoints that make the outputs behind the dead-band
+/// (band_rad per joint, the model of ExecutionOptions::backlash_rad) follow `path` moved to
+/// start where they are: output_k = output + (path[k] - path[0]). The first waypoint is
+/// `encoders`; then a take-up waypoint where every joint that moves along the path has its
+/// motor crossed to the side of its first motion (output + s b/2, s = +-1; the outputs stay);
+/// then each waypoint at output_k + s b/2, s the side of that joint's latest motion; before a
+/// segment where joints reverse, a waypoint where only their motors cross the band (outputs
+/// still). Along each straight motor segment every output moves on the straight segment between
+/// its output waypoints (exact for the dead-band; a time parameterization's blend of at most
+/// d rad at a corner moves that corner by at most d). A joint moving less than 1e-12 rad in a
+/// segment does not move in it.
+/// @throws std::invalid_argument naming the field for an empty path, sizes that differ, a
+///         non-finite value, a negative band or an output more than b/2 (+1e-9) from its encoder.
+std::vector<Eigen::VectorXd> BacklashCompensatedPath(const std::vector<Eigen::VectorXd>& path,
+                                                     const Eigen::VectorXd& encoders,
+                                                     const Eigen::VectorXd& output,
+                                                     const Eigen::VectorXd& band_rad);
 
 }  // namespace shelly::executor

@@ -174,6 +174,18 @@ struct RunOptions {
   /// The model URDF when the task says `default` (the shipped robot; found by the caller).
   std::string default_urdf;
   double plan_time_limit_s = 2.0;
+  /// > 0: the planned moves' simplification budget, s of wall clock (PlanOptions::
+  /// simplify_time_s). Its rounds (PlanOptions::simplify_rounds) end a normal plan's
+  /// simplification long before it, so the path does not depend on the machine's load; a plan
+  /// that reaches it says so in its "plan" event.
+  double plan_simplify_time_s = 1.0;
+  /// Padding (m, >= 0; 0: none) of the hand and wrist links (rightWrist1_link,
+  /// rightWrist2_link, the fingers, the tag plates) against the WORLD (the map, the mug) in the
+  /// planned moves made with nothing held (to a pre-grasp, home); the robot's own pairs are
+  /// re-checked unpadded. When no padded plan is found, or its re-check fails, the move is
+  /// planned unpadded and the run's events say so ("plan_padding"). The servo, the approach
+  /// and the lift are not padded.
+  double transit_padding_m = 0.0;
   int max_corrections = 5;
   /// Called with a short line at each stage (the CLI prints it on a terminal).
   std::function<void(const std::string&)> progress;
@@ -181,7 +193,8 @@ struct RunOptions {
 
 /// Runs the task. Expected failures are step statuses (the steps after a failed one are
 /// kNotRun); a URDF or mesh that cannot be read throws (ik::ModelError, collision::
-/// CollisionError, perception::PerceptionError) before any motion.
+/// CollisionError, perception::PerceptionError) before any motion, and so does a RunOptions
+/// transit field out of its range (std::invalid_argument naming it).
 TaskResult RunTask(const TaskSpec& spec, const RunOptions& options);
 
 /// Where the empty fingers' meshes meet (rightFinger1 = -theta, rightFinger2 = +theta), rad:
