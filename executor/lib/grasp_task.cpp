@@ -1192,7 +1192,7 @@ class Runner {
   // are believed to be (the backlash observer) and executed compensated (ExecutePath), so the
   // outputs behind the dead-bands follow the planned path; outputs past a joint's limit (by at
   // most half its band): from the encoders, uncompensated. With RunOptions::transit_padding_m
-  // and nothing held, the hand is padded against the world (PlanPadded).
+  // and nothing held, it is planned over the padded table top (PlanPadded).
   bool PlanAndExecute(const planning::Goal& goal, StepReport* step, const std::string& what) {
     std::optional<Part> part(std::in_place, this, step, "plan");
     planning_checker_.SetStationaryConfiguration(ModelQ());
@@ -1215,6 +1215,7 @@ class Runner {
     planning::PlanResult r;
     const bool padded =
         held_.empty() && opt_.transit_padding_m > 0 && PlanPadded(start, goal, po, what, &r);
+    if (!padded && held_.empty() && opt_.transit_padding_m > 0) ++step->unpadded_plans;
     if (!padded) r = planner.Plan(start, goal, po);
     part.reset();
     ++step->plans;
@@ -1242,57 +1243,59 @@ class Runner {
     return ExecutePath(r.path, 0.05, padded || r.escape_m == 0, step, what, compensate);
   }
 
-  // The links padded for transit (RunOptions::transit_padding_m): the hand and the wrist, the
-  // parts of the arm that come near the table.
-  static constexpr const char* kTransitPaddedLinks[] = {
-      "rightWrist1_link",  "rightWrist2_link", "rightFinger1_link",
-      "rightFinger2_link", "hand_tag_plate",   "hand_tag2_plate"};
-  // A transit plan with those links padded against the WORLD (the map, the mug): in the padded
-  // checker their pairs with the robot's own links are allowed, and the padded path is then
-  // re-checked unpadded against everything at 1 mm (the arm's own pairs, the body, the screen).
-  // False (an event says why, and the step counts it) when no padded plan is found or the
-  // re-check fails; the caller then plans unpadded.
+  // The transit's world: the planning world and, over the perceived table's top, a guard box
+  // as thick as the padding (RunOptions::transit_padding_m): the top of the map's cells within
+  // 2 cm of the table's height (Look) raised by it, over their extent. A path free of it
+  // is free of the planning world too (it holds everything the planning world holds).
+  collision::CollisionChecker* TransitChecker() {
+    if (transit_checker_) return &*transit_checker_;
+    if (!tabletop_.table_found || !planning_tree_) return nullptr;
+    Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity());
+    Eigen::Vector2d hi = -lo;
+    double z_cells = -std::numeric_limits<double>::infinity();  // the table cells' top
+    for (auto it = planning_tree_->begin_leafs(); it != planning_tree_->end_leafs(); ++it) {
+      if (!planning_tree_->isNodeOccupied(*it)) continue;
+      if (std::abs(it.getZ() - tabletop_.table_height_m) > 0.02) continue;
+      const double h = 0.5 * it.getSize();
+      lo = lo.cwiseMin(Eigen::Vector2d(it.getX() - h, it.getY() - h));
+      hi = hi.cwiseMax(Eigen::Vector2d(it.getX() + h, it.getY() + h));
+      z_cells = std::max(z_cells, it.getZ() + h);
+    }
+    if (!(lo.x() < hi.x() && lo.y() < hi.y())) return nullptr;
+    transit_world_ = planning_world_;
+    const double z_top = z_cells + opt_.transit_padding_m, z_low = z_top - 0.05;
+    transit_world_.AddBox("table_guard", Eigen::Vector3d(hi.x() - lo.x(), hi.y() - lo.y(), z_top - z_low),
+                          Eigen::Isometry3d(Eigen::Translation3d(0.5 * (lo.x() + hi.x()),
+                                                                 0.5 * (lo.y() + hi.y()),
+                                                                 0.5 * (z_top + z_low))));
+    transit_checker_.emplace(model_, geometry_, acm_, &transit_world_, CheckerOpts());
+    return &*transit_checker_;
+  }
+  // A transit plan in the transit world (TransitChecker). False (an "plan_padding" event says
+  // why, and the step counts it in unpadded_plans) when there is no table to guard or no plan
+  // is found there (the start or the goal within the padding over the table, no path); the
+  // caller then plans in the planning world.
   bool PlanPadded(const Eigen::VectorXd& start, const planning::Goal& goal,
                   const planning::PlanOptions& po, const std::string& what,
                   planning::PlanResult* out) {
-    if (!transit_checker_) {
-      collision::CheckerOptions o = CheckerOpts();
-      collision::AllowedCollisionMatrix acm = acm_;
-      for (const char* link : kTransitPaddedLinks) {
-        if (!model_.has_link(link)) continue;
-        o.link_padding_m[link] = opt_.transit_padding_m;
-        for (int i = 0; i < model_.num_links(); ++i)
-          if (model_.link(i).name != link)
-            acm.Allow(link, model_.link(i).name, collision::AllowedReason::kUser,
-                      "transit padding: the robot's own pairs are re-checked unpadded");
-      }
-      transit_checker_.emplace(model_, geometry_, acm, &planning_world_, o);
-    }
-    transit_checker_->SetStationaryConfiguration(ModelQ());
-    const planning::PlanResult r = planning::Planner(*transit_checker_).Plan(start, goal, po);
     std::ostringstream os;
-    os << what << ": hand padded " << 1e3 * opt_.transit_padding_m << " mm against the world: ";
-    bool ok = r.status == planning::PlanStatus::kSolved;
+    os << what << ": the table top padded " << 1e3 * opt_.transit_padding_m << " mm: ";
+    collision::CollisionChecker* checker = TransitChecker();
+    bool ok = checker != nullptr;
     if (!ok) {
-      os << planning::ToString(r.status) << ": " << r.message << " (planned unpadded)";
+      os << "no table in the map (planned unpadded)";
     } else {
-      auto ctx = planning_checker_.MakeContext();
-      for (size_t k = 1; k < r.path.size() && ok; ++k) {
-        // The escape's segment (k = 1 when r.escape_m > 0) is not free by nature.
-        if (k == 1 && r.escape_m > 0) continue;
-        const auto mr = planning_checker_.CheckMotion(r.path[k - 1], r.path[k], 0.001, &ctx);
-        if (!mr.valid) {
-          ok = false;
-          os << "segment " << k << " is not free unpadded: "
-             << planning_checker_.body_name(mr.collision.first.body_a, ctx) << " / "
-             << planning_checker_.body_name(mr.collision.first.body_b, ctx)
-             << " (planned unpadded)";
-        }
+      checker->SetStationaryConfiguration(ModelQ());
+      const planning::PlanResult r = planning::Planner(*checker).Plan(start, goal, po);
+      ok = r.status == planning::PlanStatus::kSolved;
+      if (ok) {
+        os << "solved";
+        *out = r;
+      } else {
+        os << planning::ToString(r.status) << ": " << r.message << " (planned unpadded)";
       }
-      if (ok) os << "solved";
     }
     arm_.AddEvent("plan_padding", os.str());
-    if (ok) *out = r;
     return ok;
   }
 
@@ -1965,6 +1968,7 @@ class Runner {
   std::unique_ptr<SimWorld> world_;
   collision::World planning_world_;
   collision::CollisionChecker planning_checker_;
+  collision::World transit_world_;                              // TransitChecker
   std::optional<collision::CollisionChecker> transit_checker_;  // padded (PlanPadded)
   collision::CollisionChecker audit_checker_;
   RecordingArm arm_;

@@ -60,9 +60,12 @@ void Print(const char* what, const TaskResult& r) {
   std::printf("%s: %s; world states %d, colliding %d %s; compute %.3f s\n", what,
               r.success ? "success" : "failed", r.world_states_checked, r.world_collisions,
               r.first_world_collision.c_str(), r.compute_s);
-  for (const auto& st : r.steps)
-    std::printf("  line %d %s: %s %s\n", st.line, ToString(st.type), ToString(st.status),
+  for (const auto& st : r.steps) {
+    std::printf("  line %d %s: %s %s\n   ", st.line, ToString(st.type), ToString(st.status),
                 st.message.c_str());
+    for (const auto& [name, sec] : st.compute_parts_s) std::printf(" %s %.3f s", name.c_str(), sec);
+    std::printf("\n");
+  }
   for (const auto& e : r.record.events)
     if (e.kind == "path_clearance" || e.kind == "plan_padding" || e.kind == "plan" ||
         e.kind == "backlash_compensation")

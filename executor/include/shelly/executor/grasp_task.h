@@ -92,6 +92,9 @@ struct StepReport {
   std::vector<std::pair<std::string, double>> compute_parts_s;
   // Planner figures (the step's main plan; zero if it planned nothing).
   int plans = 0;
+  /// Planned moves made unpadded because the padded plan failed (RunOptions::transit_padding_m;
+  /// each says why in a "plan_padding" event).
+  int unpadded_plans = 0;
   std::string plan_status;
   double planning_time_s = 0, joint_path_length_rad = 0, hand_path_length_m = 0;
   int goal_samples_tried = 0, goal_samples_valid = 0;
@@ -179,13 +182,17 @@ struct RunOptions {
   /// simplification long before it, so the path does not depend on the machine's load; a plan
   /// that reaches it says so in its "plan" event.
   double plan_simplify_time_s = 1.0;
-  /// Padding (m, >= 0; 0: none) of the hand and wrist links (rightWrist1_link,
-  /// rightWrist2_link, the fingers, the tag plates) against the WORLD (the map, the mug) in the
-  /// planned moves made with nothing held (to a pre-grasp, home); the robot's own pairs are
-  /// re-checked unpadded. When no padded plan is found, or its re-check fails, the move is
-  /// planned unpadded and the run's events say so ("plan_padding"). The servo, the approach
-  /// and the lift are not padded.
-  double transit_padding_m = 0.0;
+  /// Padding over the perceived table's top (m, >= 0; 0: none) for the planned moves made with
+  /// nothing held (to a pre-grasp, home): they are planned in the planning world plus a guard
+  /// box, the table top raised by this much over the extent of its map cells. When no such plan
+  /// is found (the start or the goal within the padding, no path) the move is planned unpadded,
+  /// said in a "plan_padding" event and counted in StepReport::unpadded_plans. The servo, the
+  /// approach and the lift are not padded. The default is the bound assumed on what backlash
+  /// compensation leaves of the hand's vertical error against the perceived table: the default
+  /// miscalibration's (PerturbUrdf 3 mm / 0.01 rad; the head's error moves the perceived table
+  /// too), 15 mm, between the median (10.9 mm) and the 95th percentile (31.8 mm) s6-transit
+  /// measured over hand poses above the table; 30 mm puts the hand at home within it of the map.
+  double transit_padding_m = 0.015;
   int max_corrections = 5;
   /// Called with a short line at each stage (the CLI prints it on a terminal).
   std::function<void(const std::string&)> progress;
