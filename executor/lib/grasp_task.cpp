@@ -15,6 +15,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
+#include <stdexcept>
 
 #include "planning_plot.h"
 #include "shelly/collision/allowed_collision_matrix.h"
@@ -571,6 +572,10 @@ class Runner {
         ik_(chain_, IkOpts()),
         tags_(TagOpts()),
         self_filter_(model_) {
+    if (!(std::isfinite(options.transit_padding_m) && options.transit_padding_m >= 0))
+      throw std::invalid_argument("RunOptions::transit_padding_m must be finite and >= 0");
+    if (!(std::isfinite(options.plan_simplify_time_s) && options.plan_simplify_time_s > 0))
+      throw std::invalid_argument("RunOptions::plan_simplify_time_s must be finite and > 0");
     arm_.SetAuditGeometry(world_geometry_);
     // The controller's belief of the dead-bands (`assumed backlash`, else the nominal widths),
     // never the world's `backlash` line (the rule of two robots).
@@ -1195,13 +1200,52 @@ class Runner {
   }
 
   // ---- motion ----
+  // The arm joints' outputs as the backlash observer believes them, and the bands it assumes
+  // (the task's declared backlash; RecordingArm::SetBacklashModel), chain order.
+  Eigen::VectorXd ArmOutputs() const {
+    Eigen::VectorXd o(arm_motor_.size());
+    for (size_t i = 0; i < arm_motor_.size(); ++i) o[i] = arm_.OutputEstimate(arm_motor_[i]);
+    return o;
+  }
+  Eigen::VectorXd ArmBands() const {
+    Eigen::VectorXd b(arm_motor_.size());
+    for (size_t i = 0; i < arm_motor_.size(); ++i) b[i] = arm_.Band(arm_motor_[i]);
+    return b;
+  }
+  // Executes `path` (chain configurations). compensate false: the path is the motors' (it must
+  // start at the encoders). compensate true: the path is where the OUTPUTS should go, moved to
+  // start at the believed outputs (BacklashCompensatedPath: take-ups at the start and at each
+  // reversal, blends of at most kCompensatedBlendRad), and the look-ahead (check) judges the
+  // outputs the dead-band predicts.
+  static constexpr double kCompensatedBlendRad = 1e-3;
   bool ExecutePath(const std::vector<Eigen::VectorXd>& path, double max_dev, bool check,
-                   StepReport* step, const std::string& what) {
+                   StepReport* step, const std::string& what, bool compensate = false) {
     if (path.size() < 2) return true;
     Part part(this, step, "execute");
+    const Eigen::VectorXd out0 = ArmOutputs(), band = ArmBands();
+    std::vector<Eigen::VectorXd> motors =
+        compensate ? BacklashCompensatedPath(path, ArmEncoders(), out0, band) : path;
+    if (compensate) {
+      // A take-up beyond a motor's limit: the path as the motors' path instead, said so.
+      for (const auto& m : motors)
+        for (int j = 0; j < m.size() && compensate; ++j)
+          if (m[j] < chain_.lower_limits()[j] || m[j] > chain_.upper_limits()[j]) {
+            arm_.AddEvent("backlash_compensation", what + ": not compensated: " +
+                                                       chain_.joint_names()[j] +
+                                                       "'s take-up passes its limit");
+            compensate = false;
+          }
+      if (compensate) {
+        max_dev = std::min(max_dev, kCompensatedBlendRad);
+      } else {
+        motors = path;
+        if ((motors.front() - ArmEncoders()).cwiseAbs().maxCoeff() > 0)
+          motors.insert(motors.begin(), ArmEncoders());
+      }
+    }
     planning::TimingOptions to;
     to.max_deviation_rad = max_dev;
-    const auto timed = planning::TimeParameterize(path, planning::ChainLimits(chain_), to);
+    const auto timed = planning::TimeParameterize(motors, planning::ChainLimits(chain_), to);
     if (timed.status != planning::TimingStatus::kOk) {
       step->status = StepStatus::kPlanFailed;
       step->message = what + ": time parameterization: " + timed.message;
@@ -1213,6 +1257,10 @@ class Runner {
     eo.checker = check ? &planning_checker_ : nullptr;
     eo.goal_tolerance_rad = 1e-6;
     eo.tracking_tolerance_rad = 0.05;
+    if (compensate) {
+      eo.backlash_rad.assign(band.data(), band.data() + band.size());
+      eo.output_rad = out0;
+    }
     planning_checker_.SetStationaryConfiguration(ModelQ());
     // The look-ahead checks are the controller's computing; the simulated steps are not
     // (RecordingArm::sim_wall_s).
@@ -1227,15 +1275,35 @@ class Runner {
     return true;
   }
 
+  // A planned move (a transit: to the pre-grasp, home, a pose): planned from where the outputs
+  // are believed to be (the backlash observer) and executed compensated (ExecutePath), so the
+  // outputs behind the dead-bands follow the planned path; outputs past a joint's limit (by at
+  // most half its band): from the encoders, uncompensated. With RunOptions::transit_padding_m
+  // and nothing held, it is planned over the padded table top (PlanPadded).
   bool PlanAndExecute(const planning::Goal& goal, StepReport* step, const std::string& what) {
     std::optional<Part> part(std::in_place, this, step, "plan");
     planning_checker_.SetStationaryConfiguration(ModelQ());
     planning::Planner planner(planning_checker_);
     planning::PlanOptions po;
     po.time_limit_s = opt_.plan_time_limit_s;
+    po.simplify_time_s = opt_.plan_simplify_time_s;
     po.seed = spec_.seed;
     po.escape_max_m = 0.03;
-    const auto r = planner.Plan(ArmEncoders(), goal, po);
+    Eigen::VectorXd start = ArmOutputs();
+    bool compensate = true;
+    for (int j = 0; j < start.size() && compensate; ++j)
+      if (start[j] < chain_.lower_limits()[j] || start[j] > chain_.upper_limits()[j]) {
+        arm_.AddEvent("backlash_compensation", what + ": not compensated: " +
+                                                   chain_.joint_names()[j] +
+                                                   "'s believed output is past its limit");
+        start = ArmEncoders();
+        compensate = false;
+      }
+    planning::PlanResult r;
+    const bool padded =
+        held_.empty() && opt_.transit_padding_m > 0 && PlanPadded(start, goal, po, what, &r);
+    if (!padded && held_.empty() && opt_.transit_padding_m > 0) ++step->unpadded_plans;
+    if (!padded) r = planner.Plan(start, goal, po);
     part.reset();
     ++step->plans;
     step->plan_status = planning::ToString(r.status);
@@ -1244,13 +1312,78 @@ class Runner {
     step->hand_path_length_m += r.hand_path_length_m;
     step->goal_samples_tried += r.goal_samples_tried;
     step->goal_samples_valid += r.goal_samples_valid;
-    arm_.AddEvent("plan", what + ": " + planning::ToString(r.status));
+    {
+      // The budgets, which a normal plan does not reach (a reached one is said: the path then
+      // depends on the machine's speed).
+      std::ostringstream os;
+      os << what << ": " << planning::ToString(r.status) << " (planner " << r.planning_time_s
+         << " s of " << po.time_limit_s << ", simplification " << r.simplify_time_s << " s of "
+         << po.simplify_time_s << ")";
+      if (r.simplify_time_s >= po.simplify_time_s) os << "; the simplification's budget ran out";
+      arm_.AddEvent("plan", os.str());
+    }
     if (r.status != planning::PlanStatus::kSolved) {
       step->status = StepStatus::kPlanFailed;
       step->message = what + ": " + planning::ToString(r.status) + ": " + r.message;
       return false;
     }
-    return ExecutePath(r.path, 0.05, r.escape_m == 0, step, what);
+    return ExecutePath(r.path, 0.05, padded || r.escape_m == 0, step, what, compensate);
+  }
+
+  // The transit's world: the planning world and, over the perceived table's top, a guard box
+  // as thick as the padding (RunOptions::transit_padding_m): the top of the map's cells within
+  // 2 cm of the table's height (Look) raised by it, over their extent. A path free of it
+  // is free of the planning world too (it holds everything the planning world holds).
+  collision::CollisionChecker* TransitChecker() {
+    if (transit_checker_) return &*transit_checker_;
+    if (!tabletop_.table_found || !planning_tree_) return nullptr;
+    Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity());
+    Eigen::Vector2d hi = -lo;
+    double z_cells = -std::numeric_limits<double>::infinity();  // the table cells' top
+    for (auto it = planning_tree_->begin_leafs(); it != planning_tree_->end_leafs(); ++it) {
+      if (!planning_tree_->isNodeOccupied(*it)) continue;
+      if (std::abs(it.getZ() - tabletop_.table_height_m) > 0.02) continue;
+      const double h = 0.5 * it.getSize();
+      lo = lo.cwiseMin(Eigen::Vector2d(it.getX() - h, it.getY() - h));
+      hi = hi.cwiseMax(Eigen::Vector2d(it.getX() + h, it.getY() + h));
+      z_cells = std::max(z_cells, it.getZ() + h);
+    }
+    if (!(lo.x() < hi.x() && lo.y() < hi.y())) return nullptr;
+    transit_world_ = planning_world_;
+    const double z_top = z_cells + opt_.transit_padding_m, z_low = z_top - 0.05;
+    transit_world_.AddBox("table_guard", Eigen::Vector3d(hi.x() - lo.x(), hi.y() - lo.y(), z_top - z_low),
+                          Eigen::Isometry3d(Eigen::Translation3d(0.5 * (lo.x() + hi.x()),
+                                                                 0.5 * (lo.y() + hi.y()),
+                                                                 0.5 * (z_top + z_low))));
+    transit_checker_.emplace(model_, geometry_, acm_, &transit_world_, CheckerOpts());
+    return &*transit_checker_;
+  }
+  // A transit plan in the transit world (TransitChecker). False (an "plan_padding" event says
+  // why, and the step counts it in unpadded_plans) when there is no table to guard or no plan
+  // is found there (the start or the goal within the padding over the table, no path); the
+  // caller then plans in the planning world.
+  bool PlanPadded(const Eigen::VectorXd& start, const planning::Goal& goal,
+                  const planning::PlanOptions& po, const std::string& what,
+                  planning::PlanResult* out) {
+    std::ostringstream os;
+    os << what << ": the table top padded " << 1e3 * opt_.transit_padding_m << " mm: ";
+    collision::CollisionChecker* checker = TransitChecker();
+    bool ok = checker != nullptr;
+    if (!ok) {
+      os << "no table in the map (planned unpadded)";
+    } else {
+      checker->SetStationaryConfiguration(ModelQ());
+      const planning::PlanResult r = planning::Planner(*checker).Plan(start, goal, po);
+      ok = r.status == planning::PlanStatus::kSolved;
+      if (ok) {
+        os << "solved";
+        *out = r;
+      } else {
+        os << planning::ToString(r.status) << ": " << r.message << " (planned unpadded)";
+      }
+    }
+    arm_.AddEvent("plan_padding", os.str());
+    return ok;
   }
 
   // Moves to arm configuration q (a short joint move, no planner), checked against the map.
@@ -1590,6 +1723,11 @@ class Runner {
     }
     const GraspCandidate& g = *chosen;
     arm_.AllowHandle(c.object);  // the audit: the fingers may touch the handle from now on
+    arm_.AddEvent("handle_allowed", c.object + "_handle: the fingers may touch it (the approach)");
+    // Not compensated (s6-transit measured it): the servo at the grasp starts from the
+    // encoder-to-output offsets the pre-grasp servo left (every joint arriving from its
+    // approach side), which its correction D holds; a compensated approach flips the offset of
+    // each joint it reverses.
     if (!ExecutePath(cart.waypoints, 1e-3, false, step, "approach")) return;
     // 4. servo at the grasp (what the backlash of the approach left).
     int corrections_left = opt_.max_corrections;
@@ -1914,6 +2052,8 @@ class Runner {
   std::unique_ptr<SimWorld> world_;
   collision::World planning_world_;
   collision::CollisionChecker planning_checker_;
+  collision::World transit_world_;                              // TransitChecker
+  std::optional<collision::CollisionChecker> transit_checker_;  // padded (PlanPadded)
   collision::CollisionChecker audit_checker_;
   RecordingArm arm_;
   RecordingIo io_;

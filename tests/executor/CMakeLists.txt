@@ -68,3 +68,8 @@ shelly_add_test(sigma_end_frames_test SOURCES sigma_end_frames_test.cpp LIBS she
 # The world draw's rule over the head's range (bench grasp seed 1 task 12 at the literal sigma).
 shelly_add_test(world_head_range_test SOURCES world_head_range_test.cpp
                 LIBS shelly_executor_bench LABEL executor)
+
+# The transit touching nothing (the screen task, bench seed 1 tasks 10 and 4), and the runner's
+# and the bench's audits agreeing on bench task 39 (label executor).
+shelly_add_test(transit_test SOURCES transit_test.cpp LIBS shelly_executor_bench LABEL executor)
+target_compile_definitions(transit_test PRIVATE SHELLY_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
