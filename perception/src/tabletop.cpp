@@ -194,6 +194,19 @@ double DensestOutside(const std::vector<Eigen::Vector2d>& xy, const Circle& circ
   return dir;
 }
 
+// The angle (rad) covered by directions (rad): 2 pi less the largest gap between neighbours;
+// 0 for none.
+double AngleCovered(std::vector<double> angles) {
+  if (angles.empty()) return 0;
+  std::sort(angles.begin(), angles.end());
+  double gap = 2 * M_PI - (angles.back() - angles.front());
+  for (size_t k = 1; k < angles.size(); ++k) gap = std::max(gap, angles[k] - angles[k - 1]);
+  return 2 * M_PI - gap;
+}
+
+void DescribeAround(const std::vector<Eigen::Vector2d>& xy, const std::vector<double>& h,
+                    const std::vector<char>& wall, const TabletopOptions& o, CylinderFit* f);
+
 CylinderFit FitCylinder(const std::vector<Eigen::Vector2d>& xy, const std::vector<double>& h,
                         const TabletopOptions& o) {
   CylinderFit f;
@@ -266,6 +279,17 @@ CylinderFit FitCylinder(const std::vector<Eigen::Vector2d>& xy, const std::vecto
   }
   if (!(f.circle.r > 0) || !std::isfinite(f.circle.r)) return f;
   f.fitted = true;
+  DescribeAround(xy, h, wall, o, &f);
+  return f;
+}
+
+// Given f->circle: the handle's points, the wall's RMS, unexplained fraction and coverage (the
+// wall points within 5 mm of the circle) and the top.
+void DescribeAround(const std::vector<Eigen::Vector2d>& xy, const std::vector<double>& h,
+                    const std::vector<char>& wall, const TabletopOptions& o, CylinderFit* fp) {
+  CylinderFit& f = *fp;
+  const double top_max = *std::max_element(h.begin(), h.end());
+  const int n_wall = static_cast<int>(std::count(wall.begin(), wall.end(), 1));
   // Points outside the wall by handle_min..max_offset: a handle if within +-25 degrees of the
   // densest such direction (a handle is a compact bar; a box's faces are not).
   const double handle_dir = DensestOutside(xy, f.circle, o, nullptr);
@@ -288,11 +312,8 @@ CylinderFit FitCylinder(const std::vector<Eigen::Vector2d>& xy, const std::vecto
     if (handle) f.handle.push_back(static_cast<int>(i));
   }
   f.rms = std::sqrt(sq / std::max(1, n_in));
-  f.unexplained = static_cast<double>(unexplained) / n_wall;
-  std::sort(angles.begin(), angles.end());
-  double gap = 2 * M_PI - (angles.back() - angles.front());
-  for (size_t k = 1; k < angles.size(); ++k) gap = std::max(gap, angles[k] - angles[k - 1]);
-  f.coverage = 2 * M_PI - gap;
+  f.unexplained = static_cast<double>(unexplained) / std::max(1, n_wall);
+  f.coverage = AngleCovered(std::move(angles));
   // The top: the points over the inside of the circle near the highest (the lid or rim seen
   // from above), their median; the maximum of noisy points would sit ~2 sigma too high.
   std::vector<double> cap;
@@ -301,6 +322,68 @@ CylinderFit FitCylinder(const std::vector<Eigen::Vector2d>& xy, const std::vecto
       cap.push_back(h[i]);
   }
   f.top = cap.size() >= 20 ? Percentile(cap, 0.5) : top_max;
+}
+
+// The circle of the top's outline, for an object whose side wall fails the cup test (a mug seen
+// from above: its wall at grazing incidence, or hidden behind its handle): the points of the top
+// band (within rim_band_m of the highest), in each 5 degree sector about their centre the
+// farthest from it; a circle fitted to those (algebraic, then geometric on the ones within 3 mm
+// of it), the sectors taken again about the new centre, three rounds. coverage = the angle
+// covered by the outline points within 3 mm of the circle, rms = the RMS distance of all the
+// outline's points from it (a square's corners count); the handle, the top and the unexplained
+// fraction as for a wall fit (DescribeAround). A handle's top bar is kHandleTopBelowRimM below
+// the rim, out of the band.
+CylinderFit FitTopOutline(const std::vector<Eigen::Vector2d>& xy, const std::vector<double>& h,
+                          const TabletopOptions& o) {
+  CylinderFit f;
+  const double top_max = *std::max_element(h.begin(), h.end());
+  std::vector<char> wall(xy.size(), 0);
+  std::vector<Eigen::Vector2d> band;
+  Eigen::Vector2d c = Eigen::Vector2d::Zero();
+  for (size_t i = 0; i < xy.size(); ++i) {
+    wall[i] = h[i] < top_max - o.rim_band_m;
+    if (!wall[i]) band.push_back(xy[i]), c += xy[i];
+  }
+  if (band.size() < 20) return f;
+  c /= static_cast<double>(band.size());
+  constexpr int kSectors = 72;
+  std::vector<Eigen::Vector2d> outline;
+  for (int round = 0; round < 3; ++round) {
+    int far[kSectors];
+    double far_d[kSectors];
+    for (int k = 0; k < kSectors; ++k) far[k] = -1, far_d[k] = 0;
+    for (size_t i = 0; i < band.size(); ++i) {
+      const Eigen::Vector2d d = band[i] - c;
+      const int k = std::clamp(
+          static_cast<int>((std::atan2(d.y(), d.x()) + M_PI) / (2 * M_PI) * kSectors), 0,
+          kSectors - 1);
+      if (d.norm() > far_d[k]) far_d[k] = d.norm(), far[k] = static_cast<int>(i);
+    }
+    outline.clear();
+    for (int k = 0; k < kSectors; ++k)
+      if (far[k] >= 0) outline.push_back(band[static_cast<size_t>(far[k])]);
+    std::vector<char> use(outline.size(), 1);
+    Circle circle;
+    if (!KasaFit(outline, use, &circle)) return f;
+    for (size_t i = 0; i < outline.size(); ++i)
+      use[i] = std::abs((outline[i] - circle.c).norm() - circle.r) < 0.003;
+    GeometricFit(outline, use, &circle);
+    if (!(circle.r > 0) || !std::isfinite(circle.r) || !circle.c.allFinite()) return f;
+    f.circle = circle;
+    c = circle.c;
+  }
+  f.fitted = true;
+  DescribeAround(xy, h, wall, o, &f);
+  double sq = 0;
+  std::vector<double> angles;
+  for (const auto& p : outline) {
+    const Eigen::Vector2d d = p - f.circle.c;
+    const double e = d.norm() - f.circle.r;
+    sq += e * e;
+    if (std::abs(e) < 0.003) angles.push_back(std::atan2(d.y(), d.x()));
+  }
+  f.rms = std::sqrt(sq / static_cast<double>(outline.size()));
+  f.coverage = AngleCovered(std::move(angles));
   return f;
 }
 
@@ -482,6 +565,33 @@ Tabletop DetectTabletop(const std::vector<Eigen::Vector3d>& pts, const TabletopO
   }
   std::stable_sort(big.begin(), big.end(),
                    [](const auto* a, const auto* b) { return a->size() > b->size(); });
+  // Why a fit is no cup ("" if it is one): of the side wall, or (on_top) of the top's outline.
+  auto CupTest = [&o](const CylinderFit& f, bool on_top) -> std::string {
+    if (!f.fitted)
+      return on_top ? "too few points on its top to fit its outline"
+                    : "too few side-wall points to fit a cylinder";
+    const double min_coverage = on_top ? o.min_top_coverage_rad : o.min_wall_coverage_rad;
+    const double max_rms = on_top ? o.max_top_rms_m : o.max_cup_rms_m;
+    if (f.coverage < min_coverage)
+      return Format(on_top ? "%.0f deg of it seen (at least %.0f)"
+                           : "%.0f deg of its wall seen (at least %.0f)",
+                    f.coverage * kDeg, min_coverage * kDeg);
+    if (f.circle.r < o.min_cup_radius_m || f.circle.r > o.max_cup_radius_m)
+      return Format("radius %.3f m outside [%.3f, %.3f] m", f.circle.r, o.min_cup_radius_m,
+                    o.max_cup_radius_m);
+    if (f.top < o.min_cup_height_m || f.top > o.max_cup_height_m)
+      return Format("height %.3f m outside [%.3f, %.3f] m", f.top, o.min_cup_height_m,
+                    o.max_cup_height_m);
+    if (f.rms > max_rms)
+      return Format(on_top ? "circle fit RMS %.1f mm above %.1f mm"
+                           : "cylinder fit RMS %.1f mm above %.1f mm",
+                    f.rms * 1e3, max_rms * 1e3);
+    if (f.unexplained > o.max_unexplained_fraction)
+      return Format("%.0f %% of its wall points are neither on the cylinder nor a handle (at "
+                    "most %.0f %%)",
+                    100 * f.unexplained, 100 * o.max_unexplained_fraction);
+    return "";
+  };
   std::vector<CylinderFit> fits;
   double best_rms = 1e9;
   for (const auto* cl : big) {
@@ -501,37 +611,31 @@ Tabletop DetectTabletop(const std::vector<Eigen::Vector3d>& pts, const TabletopO
     const Eigen::Vector2d mid = 0.5 * (obj.min_W + obj.max_W).head<2>();
     obj.min_W.z() = (offset - normal.x() * mid.x() - normal.y() * mid.y()) / normal.z();
     CylinderFit f = FitCylinder(xy, h, o);
-    if (!f.fitted) {
-      obj.cup_test = "too few side-wall points to fit a cylinder";
-    } else {
+    std::string why = CupTest(f, false);
+    if (!why.empty()) {
+      CylinderFit g = FitTopOutline(xy, h, o);
+      const std::string why_top = CupTest(g, true);
+      if (why_top.empty()) {
+        f = std::move(g);
+        why.clear();
+        obj.fit_on_top = true;
+      } else {
+        why += "; its top's outline: " + why_top;
+      }
+    }
+    if (f.fitted) {
       obj.radius_m = f.circle.r;
       obj.rms_m = f.rms;
       obj.coverage_rad = f.coverage;
       obj.axis_W = f.circle.c.x() * ex + f.circle.c.y() * ey + offset * normal;
-      if (f.coverage < o.min_wall_coverage_rad) {
-        obj.cup_test = Format("%.0f deg of its wall seen (at least %.0f)", f.coverage * kDeg,
-                              o.min_wall_coverage_rad * kDeg);
-      } else if (f.circle.r < o.min_cup_radius_m || f.circle.r > o.max_cup_radius_m) {
-        obj.cup_test = Format("radius %.3f m outside [%.3f, %.3f] m", f.circle.r,
-                              o.min_cup_radius_m, o.max_cup_radius_m);
-      } else if (f.top < o.min_cup_height_m || f.top > o.max_cup_height_m) {
-        obj.cup_test = Format("height %.3f m outside [%.3f, %.3f] m", f.top, o.min_cup_height_m,
-                              o.max_cup_height_m);
-      } else if (f.rms > o.max_cup_rms_m) {
-        obj.cup_test =
-            Format("cylinder fit RMS %.1f mm above %.1f mm", f.rms * 1e3, o.max_cup_rms_m * 1e3);
-      } else if (f.unexplained > o.max_unexplained_fraction) {
-        obj.cup_test = Format(
-            "%.0f %% of its wall points are neither on the cylinder nor a "
-            "handle (at most %.0f %%)",
-            100 * f.unexplained, 100 * o.max_unexplained_fraction);
-      } else {
-        obj.is_cup_shaped = true;
-        ++r.cup_candidates;
-        if (f.rms < best_rms) {
-          best_rms = f.rms;
-          r.cup_object = static_cast<int>(r.objects.size());
-        }
+    }
+    obj.cup_test = why;
+    if (why.empty()) {
+      obj.is_cup_shaped = true;
+      ++r.cup_candidates;
+      if (f.rms < best_rms) {
+        best_rms = f.rms;
+        r.cup_object = static_cast<int>(r.objects.size());
       }
     }
     r.objects.push_back(obj);
@@ -560,6 +664,7 @@ Tabletop DetectTabletop(const std::vector<Eigen::Vector3d>& pts, const TabletopO
   r.cup_height_m = f.top;
   r.cup_rms_m = f.rms;
   r.cup_coverage_rad = f.coverage;
+  r.cup_fit_on_top = cup.fit_on_top;
   r.cup_points = cup.points;
   r.cup_center_W = f.circle.c.x() * ex + f.circle.c.y() * ey + (offset + 0.5 * f.top) * normal;
   // Handle candidates: outside the wall, below the rim.

@@ -1,5 +1,5 @@
-// The runner's look on the bench's scenes (MakeGraspTasks, seed 1, tasks 0-19; the look step
-// alone, judged against the task's mug):
+// The runner's look on the bench's scenes (MakeGraspTasks, seed 1, tasks 0-19 and 38, the other
+// near mug; the look step alone, judged against the task's mug):
 // - world = model (sigma 0): perception's own accuracy: the mug's centre within 2 mm and the
 //   handle's direction within 3 deg of the truth (measured: 0.9 mm, 1.6 deg), or the hidden
 //   status where the handle faces away from the camera;
@@ -32,11 +32,10 @@ std::string ExpectedFailure(const LookCase& c) {
   // and just under that with world = model.
   if (c.task == 1 || c.task == 5 || (c.task == 8 && !c.perturbed))
     return "the mug's handle is hidden: its outer bar";
-  // NOT SOLVED (a known gap, asserted so that a change shows): the mug nearest the robot
-  // (x 0.273 m, under the head at 69 deg of elevation) with its handle towards the robot: its
-  // wall is seen at grazing incidence and behind the handle's bars, and no circle fit passes
-  // the cup test, from the table's views or the mug's (RMS 3.2 mm, radius 31.5 mm).
-  if (c.task == 2) return "no mug: no object passes the cup test";
+  // Tasks 2 and 38, the mugs nearest the robot (x 0.273 and 0.265 m, under the head at about
+  // 69 deg of elevation) with their handles towards it, show their wall at grazing incidence and
+  // behind the handle's bars: no wall fit passes the cup test, and the cup is the circle of its
+  // top's outline (TabletopObject::fit_on_top).
   return "";
 }
 
@@ -79,6 +78,7 @@ TEST_P(LookOnBenchScenes, FindsTheMugWithinItsBoundOrSaysWhyNot) {
 std::vector<LookCase> Cases(bool perturbed) {
   std::vector<LookCase> v;
   for (int k = 0; k < 20; ++k) v.push_back({k, perturbed});
+  v.push_back({38, perturbed});  // the other near mug (task 2's case)
   return v;
 }
 

@@ -206,6 +206,78 @@ TEST(TabletopTest, CupTestOnKnownShapes) {
   }
 }
 
+// Seen from above (a mug under the head), an object shows its top and hardly any wall: the
+// cup test falls back on the circle of the top's outline. A disk with the top 8 mm of its wall
+// (all within the rim band: no side wall to fit) is a cup, its circle the top's; its handle is
+// found from that circle; a square top of the same size is not a cup (its outline is no
+// circle), nor is a disk seen in part.
+TEST(TabletopTest, AMugSeenFromAboveIsFittedOnItsTopsOutline) {
+  std::vector<Eigen::Vector3d> table;
+  AddPatch(0.55, -0.15, 0.8, 0.8, 0.75, 0.004, &table);
+  const double r = 0.04, h = 0.10, z0 = 0.75;
+  const Eigen::Vector2d c(0.30, -0.20);
+  ik::SplitMix64 rng(11);
+  auto noise = [&] { return 0.0015 * (rng.Uniform01() - 0.5); };
+  auto top = [&](bool square, double max_angle, std::vector<Eigen::Vector3d>* pts) {
+    for (double x = -r; x <= r; x += 0.002)
+      for (double y = -r; y <= r; y += 0.002) {
+        if (!square && x * x + y * y > r * r) continue;
+        if (std::abs(std::atan2(y, x)) > max_angle) continue;
+        pts->emplace_back(c.x() + x + noise(), c.y() + y + noise(), z0 + h + noise());
+      }
+  };
+  {
+    std::vector<Eigen::Vector3d> pts = table;
+    top(false, M_PI, &pts);
+    for (double a = 0.5 * M_PI; a <= 1.5 * M_PI; a += 0.002 / r)  // the wall's top 8 mm
+      for (double z = z0 + h - 0.008; z < z0 + h; z += 0.002)
+        pts.emplace_back(c.x() + r * std::cos(a) + noise(), c.y() + r * std::sin(a) + noise(), z);
+    // The handle towards -x (the robot): its top bar from above and its outer bar's face.
+    const double dir = M_PI;
+    const Eigen::Vector2d u(std::cos(dir), std::sin(dir)), n(-u.y(), u.x());
+    for (double t = 0; t <= 0.030; t += 0.002)
+      for (double s2 = -0.006; s2 <= 0.006; s2 += 0.002) {
+        const Eigen::Vector2d p = c + (r + t) * u + s2 * n;
+        pts.emplace_back(p.x(), p.y(), z0 + h - 0.015);
+      }
+    for (double z = z0 + 0.02; z <= z0 + h - 0.015; z += 0.002)
+      for (double s2 = -0.006; s2 <= 0.006; s2 += 0.002) {
+        const Eigen::Vector2d p = c + (r + 0.030) * u + s2 * n;
+        pts.emplace_back(p.x(), p.y(), z);
+      }
+    const Tabletop t = DetectTabletop(pts);
+    ASSERT_TRUE(t.cup_found) << t.cup_reason;
+    EXPECT_TRUE(t.cup_fit_on_top);
+    EXPECT_TRUE(t.objects.at(static_cast<size_t>(t.cup_object)).fit_on_top);
+    EXPECT_LT((t.cup_center_W.head<2>() - c).norm(), 0.001);
+    EXPECT_NEAR(t.cup_radius_m, r, 0.0015);
+    EXPECT_NEAR(t.cup_height_m, h, 0.001);
+    EXPECT_GT(t.cup_coverage_rad, 1.8 * M_PI);
+    EXPECT_LT(t.cup_rms_m, 0.002);
+    ASSERT_EQ(t.handle_status, HandleStatus::kFound) << t.handle_reason;
+    EXPECT_LT(AngleDiff(t.handle_direction_rad, dir), 3 * kDeg);
+  }
+  {  // The same top, square: no circle (its outline's points within 3 mm of the best circle
+     // leave gaps at the corners, measured 312 deg).
+    std::vector<Eigen::Vector3d> pts = table;
+    top(true, M_PI, &pts);
+    const Tabletop t = DetectTabletop(pts);
+    EXPECT_FALSE(t.cup_found);
+    EXPECT_NE(t.cup_reason.find("too few side-wall points to fit a cylinder; its top's outline: "),
+              std::string::npos)
+        << t.cup_reason;
+  }
+  {  // Three quarters of the disk: too little of the outline.
+    std::vector<Eigen::Vector3d> pts = table;
+    top(false, 0.75 * M_PI, &pts);
+    const Tabletop t = DetectTabletop(pts);
+    EXPECT_FALSE(t.cup_found);
+    EXPECT_NE(t.cup_reason.find("its top's outline: 2"), std::string::npos) << t.cup_reason;
+    EXPECT_NE(t.cup_reason.find("deg of it seen (at least 324)"), std::string::npos)
+        << t.cup_reason;
+  }
+}
+
 // Two cup-shaped objects: both pass, the better fit (lower RMS) is the cup; objects come
 // largest first; a cluster below min_cluster_points is counted, not an object.
 TEST(TabletopTest, TheBestFittingCylinderIsTheCupAndSmallClustersAreCounted) {

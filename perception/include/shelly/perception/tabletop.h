@@ -10,8 +10,9 @@
 // axis-aligned box in W whose bottom is lowered to the table.
 // Cup: the objects that pass a vertical-cylinder test (circle fit of the side wall: algebraic,
 // then geometric Gauss-Newton with shrinking inlier bands, so that a handle does not pull it):
-// radius, height, fit RMS and the angle of the wall seen all within the options' limits; the
-// one with the lowest RMS is the cup. Handle: the cup's points 6-45 mm outside its wall; its
+// radius, height, fit RMS and the angle of the wall seen all within the options' limits; where
+// the wall fails it (a mug seen from above), the circle of the top's outline instead, under its
+// own coverage and RMS limits; the one with the lowest RMS is the cup. Handle: the cup's points 6-45 mm outside its wall; its
 // direction about the cup axis and its centre (the grasp point), or "not seen" with the reason.
 // Every expected failure is a status with a reason in the result, never an exception.
 #pragma once
@@ -80,6 +81,11 @@ struct TabletopOptions {
   double max_cup_rms_m = 0.003;
   double min_wall_coverage_rad = 0.5 * 3.14159265358979323846;  ///< angle of the wall seen
   double max_unexplained_fraction = 0.15;  ///< wall points neither on the circle nor a handle
+  // The cup test on the top's outline, tried when the side wall's fails (a mug seen from above:
+  // its wall at grazing incidence): the outline's circle must cover this angle and fit within
+  // this RMS (and pass the radius, height and unexplained tests above).
+  double min_top_coverage_rad = 1.8 * 3.14159265358979323846;  ///< 324 deg
+  double max_top_rms_m = 0.002;
   // The handle: points this far outside the fitted wall, below the rim.
   double handle_min_offset_m = 0.006, handle_max_offset_m = 0.045;
   int min_handle_points = 30;
@@ -108,6 +114,9 @@ struct TabletopObject {
   /// The fitted axis's point on the table plane.
   Eigen::Vector3d axis_W = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
   bool is_cup_shaped = false;
+  /// The circle above is the top's outline (the side wall failed the cup test; coverage and
+  /// RMS are the outline's), not the side wall's.
+  bool fit_on_top = false;
   std::string cup_test;  ///< why it is not a cup ("" if it passes)
 };
 
@@ -138,6 +147,7 @@ struct Tabletop {
   double cup_height_m = 0.0;
   double cup_rms_m = 0.0;
   double cup_coverage_rad = 0.0;
+  bool cup_fit_on_top = false;  ///< the cup's circle is its top's outline (TabletopObject)
   int cup_points = 0;
   int cup_candidates = 0;  ///< objects that passed the cup test
 
