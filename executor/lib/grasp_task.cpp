@@ -760,6 +760,12 @@ class Runner {
 
   // Points the head (model FK) at p_W: a search over the head's limits, then waits for it.
   void PointHead(const Eigen::Vector3d& p_W) {
+    const Eigen::Vector2d pose = HeadPoseAt(p_W);
+    MoveHead(pose.x(), pose.y());
+  }
+  // The head pose (yaw, pitch; rad) whose optical axis (model FK) passes closest in angle to
+  // p_W: a 25 x 25 grid over the head's limits, then four rounds of 9 x 9 refinement.
+  Eigen::Vector2d HeadPoseAt(const Eigen::Vector3d& p_W) const {
     Eigen::VectorXd q = ModelQ();
     const auto& hm = world_->head_motors();
     double best = 1e9, by = 0, bp = 0;
@@ -783,7 +789,7 @@ class Runner {
           eval(std::clamp(cy + sy * i / 4, y0, y1), std::clamp(cp + sp * j / 4, p0, p1));
       sy /= 4, sp /= 4;
     }
-    MoveHead(by, bp);
+    return Eigen::Vector2d(by, bp);
   }
   // Moves the head to (yaw, pitch), rad, and waits for it to stop and settle.
   void MoveHead(double yaw, double pitch) {
@@ -868,7 +874,7 @@ class Runner {
     cv::imwrite(opt_.out_dir + "/look_view_" + std::to_string(k) + ".png", img);
   }
   // With an output folder: the points the tabletop saw (x y z in base_link, metres, one point a
-  // line): the table's views fused (look_points.xyz) and each mug view's (look_points_K.xyz).
+  // line): the table's views fused (look_points.xyz) and each single view's (look_points_K.xyz).
   void SaveLookPoints(const std::vector<Eigen::Vector3d>& pts, const std::string& name) const {
     if (opt_.out_dir.empty()) return;
     std::ofstream out(opt_.out_dir + "/" + name);
@@ -916,6 +922,26 @@ class Runner {
     SaveLookPoints(fused, "look_points.xyz");
   }
 
+  // A view of the mug on its own (MugViews, HandleView): the head moved to `head_pose` (yaw,
+  // pitch; rad), a frame captured, levelled and mapped (LookViewHere), and the tabletop of that
+  // frame's points alone, which with an output folder are saved as look_points_K.xyz.
+  perception::Tabletop SingleViewTabletop(const Eigen::Vector2d& head_pose, StepReport* step) {
+    {
+      Part part(this, step, "point_head");
+      MoveHead(head_pose.x(), head_pose.y());
+    }
+    perception::PointFusion one;
+    LookViewHere(&one, step);
+    const std::vector<Eigen::Vector3d> pts = one.Points();
+    perception::Tabletop t;
+    {
+      Part part(this, step, "tabletop");
+      t = perception::DetectTabletop(pts);
+    }
+    SaveLookPoints(pts, "look_points_" + std::to_string(look_views_ - 1) + ".xyz");
+    return t;
+  }
+
   // The mug from single views. The world's head chain is miscalibrated, and its error changes
   // with the head's pose: the table's views, fused, disagree by a few mm, which smears the mug's
   // wall (bench grasp, seed 1: 11 of 40 looks failed the cup test so; none with world = model).
@@ -941,15 +967,12 @@ class Runner {
           targets.push_back(0.5 * (o.min_W + o.max_W));
     }
     for (const auto& p_W : targets) {
-      perception::PointFusion one;
-      LookView(p_W, &one, step);
-      const std::vector<Eigen::Vector3d> pts = one.Points();
-      perception::Tabletop t;
+      Eigen::Vector2d pose;
       {
-        Part part(this, step, "tabletop");
-        t = perception::DetectTabletop(pts);
+        Part part(this, step, "point_head");
+        pose = HeadPoseAt(p_W);
       }
-      SaveLookPoints(pts, "look_points_" + std::to_string(look_views_ - 1) + ".xyz");
+      const perception::Tabletop t = SingleViewTabletop(pose, step);
       if (!t.table_found || !t.cup_found) continue;
       const bool handle = t.handle_status == perception::HandleStatus::kFound;
       if (handle || !tabletop_.cup_found) tabletop_ = t;
@@ -1031,17 +1054,7 @@ class Runner {
       *hidden = buf;
       return;
     }
-    perception::PointFusion one;
-    {
-      Part part(this, step, "point_head");
-      MoveHead(pose->x(), pose->y());
-    }
-    LookViewHere(&one, step);
-    perception::Tabletop t;
-    {
-      Part part(this, step, "tabletop");
-      t = perception::DetectTabletop(one.Points());
-    }
+    const perception::Tabletop t = SingleViewTabletop(*pose, step);
     if (t.table_found && t.cup_found && t.handle_status == perception::HandleStatus::kFound)
       tabletop_ = t;
   }
