@@ -442,6 +442,7 @@ void AddTabletopJson(const perception::Tabletop& t, nlohmann::json* out) {
                 {"height_m", Number(t.cup_height_m)},
                 {"fit_rms_m", Number(t.cup_rms_m)},
                 {"wall_seen_rad", Number(t.cup_coverage_rad)},
+                {"fitted_on", t.cup_fit_on_top ? "top" : "wall"},
                 {"points", t.cup_points}};
     nlohmann::json h = {{"status", perception::ToString(t.handle_status)},
                         {"points", t.handle_points}};
@@ -479,9 +480,10 @@ void PrintTabletop(const perception::Tabletop& t) {
     return;
   }
   std::printf("cup: centre %s m, radius %.4f m, height %.4f m, fit RMS %.1f mm, %.0f deg of "
-              "wall seen (object %d, %d points)\n",
+              "%s seen (object %d, %d points)\n",
               Join(t.cup_center_W, 4).c_str(), t.cup_radius_m, t.cup_height_m, t.cup_rms_m * 1e3,
-              t.cup_coverage_rad * 180 / M_PI, t.cup_object, t.cup_points);
+              t.cup_coverage_rad * 180 / M_PI, t.cup_fit_on_top ? "its top's outline" : "wall",
+              t.cup_object, t.cup_points);
   if (t.handle_status == perception::HandleStatus::kFound) {
     std::printf("handle: direction %.4f rad (%.1f deg about +z from +x), grasp point %s m "
                 "(%d points)\n",
