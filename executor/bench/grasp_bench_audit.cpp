@@ -100,7 +100,7 @@ CollisionAuditReport AuditRecord(const GraspTaskSpec& spec, const std::string& m
   const std::vector<AllowedContact> handle = {{kAuditMugHandle, "rightFinger1_link"},
                                               {kAuditMugHandle, "rightFinger2_link"}};
   std::vector<AllowedContact> held = handle;
-  held.push_back({kAuditMugBody, kAuditTableTop});
+  held.push_back({kAuditMugBody, kAuditTableTop, kRestingDepthM});  // resting, not pressed in
   Eigen::VectorXd q = world_model.home_configuration();
   bool allowing = false, holding = false;
   std::vector<Eigen::Isometry3d> X;

@@ -26,7 +26,11 @@ struct CollisionAudit::Impl {
   Eigen::VectorXd q_prev, q_step, q_chain;
   double t_prev = 0;
   bool has_prev = false;
-  std::vector<std::pair<std::string, std::string>> allowed;  // sorted names
+  struct Allowance {
+    std::string a, b;  // sorted names
+    double max_depth_m;
+  };
+  std::vector<Allowance> allowed;
   std::vector<collision::Contact> contacts;
   CollisionAuditReport report;
   mutable std::vector<double> R;
@@ -83,15 +87,23 @@ struct CollisionAudit::Impl {
                                       "', no link with geometry or world object");
         }
       }
-      allowed.emplace_back(std::min(a.body_a, a.body_b), std::max(a.body_a, a.body_b));
+      if (!(a.max_depth_m >= 0)) {
+        throw std::invalid_argument("CollisionAudit: allowed contact '" + a.body_a + " / " +
+                                    a.body_b + "': max_depth_m must be >= 0 (metres)");
+      }
+      allowed.push_back({std::min(a.body_a, a.body_b), std::max(a.body_a, a.body_b), a.max_depth_m});
     }
   }
 
-  bool Allowed(int a, int b) const {
+  // The deepest contact allowed between bodies a and b (m); -1: none allowed.
+  double AllowedDepth(int a, int b) const {
     const std::string na = BaseName(checker.body_name(a, context));
     const std::string nb = BaseName(checker.body_name(b, context));
-    const auto key = std::make_pair(std::min(na, nb), std::max(na, nb));
-    return std::find(allowed.begin(), allowed.end(), key) != allowed.end();
+    const std::string& lo = std::min(na, nb);
+    const std::string& hi = std::max(na, nb);
+    for (const auto& x : allowed)
+      if (x.a == lo && x.b == hi) return x.max_depth_m;
+    return -1;
   }
 
   std::string PairName(int a, int b) const {
@@ -124,13 +136,16 @@ struct CollisionAudit::Impl {
     for (size_t k = 0; k < chain_q.size(); ++k) q_chain[static_cast<int>(k)] = q[chain_q[k]];
     const collision::CollisionResult r = checker.CheckExhaustive(q_chain, &context);
     if (!r.in_collision) return {false, ""};
-    if (!Allowed(r.first.body_a, r.first.body_b)) {
+    if (AllowedDepth(r.first.body_a, r.first.body_b) < 0) {
       return {true, PairName(r.first.body_a, r.first.body_b)};
     }
     contacts.clear();
     checker.Check(q_chain, &context, collision::CheckScope::kAll, &contacts);
     for (const auto& c : contacts) {
-      if (!Allowed(c.body_a, c.body_b)) return {true, PairName(c.body_a, c.body_b)};
+      const double depth = AllowedDepth(c.body_a, c.body_b);
+      if (depth < 0 || (c.has_contact && c.depth_m > depth)) {
+        return {true, PairName(c.body_a, c.body_b)};
+      }
     }
     return {false, ""};
   }

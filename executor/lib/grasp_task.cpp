@@ -22,6 +22,7 @@
 #include "shelly/collision/collision_checker.h"
 #include "shelly/collision/robot_geometry.h"
 #include "shelly/collision/world.h"
+#include "shelly/executor/collision_audit.h"
 #include "shelly/executor/execute.h"
 #include "shelly/executor/grasp_candidates.h"
 #include "shelly/executor/sim_world.h"
@@ -75,8 +76,6 @@ constexpr HandTag kHandTags[] = {{25, "hand_tag"}, {26, "hand_tag2"}};
 constexpr double kFingerCloseLimitRad = 0.30;  // the fingers' travel searched for contact
 constexpr double kFingerSpeedRadS = 0.5;
 constexpr double kFingerStallCheckS = 0.005;  // 2.5 mrad of finger travel at 0.5 rad/s
-// A carried mug's contact no deeper than this is resting on what it touches (the audit's).
-constexpr double kRestingDepthM = 0.0005;
 
 double AngleOf(const Eigen::Matrix3d& R) {
   return Eigen::AngleAxisd(R).angle();
@@ -1149,12 +1148,29 @@ class Runner {
                              tabletop_.handle_reason + "; " + std::to_string(look_views_) +
                              " views)";
     std::vector<double> unseen;
+    bool hid[24];
     for (int k = 0; k < 24; ++k) {
       const double d = -M_PI + k * M_PI / 12;
       const std::vector<Eigen::Vector3d> bar = BarFacePoints(d);
       bool seen = false;
       for (const auto& X_WC : look_cameras_W_) seen = seen || SightClearance(X_WC, bar) > kSightClearanceM;
+      hid[k] = !seen;
       if (!seen) unseen.push_back(d);
+    }
+    // The unseen directions as runs counter-clockwise from a seen one ("165..-165 deg" passes
+    // through 180), in degrees.
+    std::string runs;
+    if (unseen.size() == 24) runs = "all";
+    int start = 0;
+    while (unseen.size() < 24 && hid[start]) ++start;
+    for (int i = 1; i <= 24 && unseen.size() < 24; ++i) {
+      const int k = (start + i) % 24;
+      if (!hid[k] || hid[(k + 23) % 24]) continue;  // not the first of a run
+      int e = k;
+      while (hid[(e + 1) % 24]) e = (e + 1) % 24;
+      char r[40];
+      std::snprintf(r, sizeof r, "%s%d..%d", runs.empty() ? "" : ", ", -180 + 15 * k, -180 + 15 * e);
+      runs += r;
     }
     step->status = StepStatus::kPerceptionFailed;
     if (unseen.empty()) {
@@ -1176,12 +1192,11 @@ class Runner {
       if (!found.candidates.empty()) ++with_grasp;
     }
     step->candidates = tried;
-    char buf[200];
+    char buf[400];
     std::snprintf(buf, sizeof buf,
-                  "%d of the %zu directions no view saw (every 15 deg, %.0f..%.0f deg) %s a "
+                  "%d of the %zu directions no view saw (every 15 deg, %s deg) %s a "
                   "collision-free grasp (%d candidates tried)",
-                  with_grasp, unseen.size(), unseen.front() * 180 / M_PI,
-                  unseen.back() * 180 / M_PI, with_grasp == 1 ? "has" : "have", tried);
+                  with_grasp, unseen.size(), runs.c_str(), with_grasp == 1 ? "has" : "have", tried);
     if (with_grasp == 0) {
       step->status = StepStatus::kNotGraspable;
       step->message = "not graspable: " + what + "; " + buf;

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <memory>
 
 #include "random.h"
@@ -175,6 +176,28 @@ TEST_F(CollisionAuditTest, AllowedContactsAreNotCountedOthersAre) {
   EXPECT_GT(fingers_only.colliding, 0);
   EXPECT_LE(fingers_only.colliding, all.colliding);
   EXPECT_THROW(Audit({{"no_such_body", "handle"}}), std::invalid_argument);
+}
+
+TEST_F(CollisionAuditTest, AnAllowedContactDeeperThanItsDepthCounts) {
+  // A 40 mm cube around the hand: the links pass through it centimetres deep.
+  world_.AddBox("handle", Eigen::Vector3d(0.04, 0.04, 0.04),
+                Eigen::Isometry3d(Eigen::Translation3d(HandAt(0.5))));
+  const auto all = Audit();
+  ASSERT_GT(all.colliding, 0);
+  auto allow = [&](double depth_m) {
+    std::vector<AllowedContact> allowed;
+    for (const auto& b : geometry_->bodies()) allowed.push_back({model_.link(b.link).name, "handle", depth_m});
+    return Audit(allowed).colliding;
+  };
+  EXPECT_EQ(allow(std::numeric_limits<double>::infinity()), 0);  // the default: any depth
+  EXPECT_EQ(allow(1.0), 0);                                      // deeper than anything here
+  // Resting (0.5 mm): the states where a link is pressed deeper count again, and no state
+  // counts that the audit without any allowance did not.
+  const long long resting = allow(kRestingDepthM);
+  EXPECT_GT(resting, 0);
+  EXPECT_LE(resting, all.colliding);
+  EXPECT_THROW(allow(-0.001), std::invalid_argument);
+  EXPECT_THROW(allow(std::numeric_limits<double>::quiet_NaN()), std::invalid_argument);
 }
 
 TEST_F(CollisionAuditTest, FingerAndHeadMotionsAreAudited) {

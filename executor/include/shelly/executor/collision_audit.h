@@ -15,6 +15,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <limits>
 #include <memory>
 #include <string>
 #include <utility>
@@ -29,10 +30,17 @@
 namespace shelly::executor {
 
 /// Two bodies allowed to touch: names as CollisionChecker::body_name gives them (a robot
-/// link's name, a world object's name); order does not matter.
+/// link's name, a world object's name); order does not matter. A contact deeper than
+/// max_depth_m (FCL's penetration depth) still counts: e.g. a carried mug resting on the table
+/// (kRestingDepthM) but not pressed into it.
 struct AllowedContact {
   std::string body_a, body_b;
+  double max_depth_m = std::numeric_limits<double>::infinity();
 };
+
+/// A carried object's contact no deeper than this is resting on what it touches, metres (the
+/// runner's audit and the bench's).
+constexpr double kRestingDepthM = 0.0005;
 
 struct CollisionAuditOptions {
   std::string root_link = "base_link";
