@@ -291,6 +291,22 @@ void CheckSimulatedRobot(const std::string& path, const std::map<std::string, do
   }
 }
 
+void CheckEndFrameSigma(const std::string& urdf_path, double sigma_t_m, double sigma_r_rad,
+                        const std::string& where) {
+  executor::PerturbationOptions p;
+  p.sigma_t_m = sigma_t_m;
+  p.sigma_r_rad = sigma_r_rad;
+  p.sigma_at = executor::SigmaReading::kEndFrames;
+  try {
+    std::ifstream in(urdf_path);
+    std::stringstream text;
+    text << in.rdbuf();
+    executor::SolveEndFrameSigma(text.str(), p, urdf_path);
+  } catch (const executor::BackendError& e) {
+    throw InputError(where + e.what());
+  }
+}
+
 void CheckWritableFile(const std::string& path, const std::string& flag) {
   if (path.empty()) throw UsageError(flag + ": empty path");
   std::error_code ec;

@@ -115,6 +115,11 @@ std::string AcmPathFor(const std::string& urdf);
 /// "--world-urdf: ").
 void CheckSimulatedRobot(const std::string& path, const std::map<std::string, double>& backlash_rad,
                          const std::string& where);
+/// The end-frame reading of sigma (executor::SolveEndFrameSigma) on the URDF at `urdf_path`,
+/// before any work: a pair no end-frame error of this robot can have is bad input.
+/// @throws InputError starting with `where` ("t.task:10: sigma_at: ", "") and the solver's reason.
+void CheckEndFrameSigma(const std::string& urdf_path, double sigma_t_m, double sigma_r_rad,
+                        const std::string& where);
 
 // --- output paths (checked before the work) ---
 

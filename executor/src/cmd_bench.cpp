@@ -155,21 +155,9 @@ int RunBenchGrasp(const BenchGraspFlags& f, const CLI::App& app) {
   }
   opt.urdf_path = ResolveUrdf(f.urdf);
   opt.acm_path = AcmPathFor(opt.urdf_path);
-  if (opt.world_urdf_path.empty() && opt.sigma_at == executor::SigmaReading::kEndFrames) {
-    // A sigma pair the end-frame reading cannot give is bad input, before any task.
-    executor::PerturbationOptions p;
-    p.sigma_t_m = opt.sigma_t_m;
-    p.sigma_r_rad = opt.sigma_r_rad;
-    p.sigma_at = opt.sigma_at;
-    try {
-      std::ifstream in(opt.urdf_path);
-      std::stringstream text;
-      text << in.rdbuf();
-      executor::SolveEndFrameSigma(text.str(), p, opt.urdf_path);
-    } catch (const executor::BackendError& e) {
-      throw InputError(e.what());
-    }
-  }
+  // A sigma pair the end-frame reading cannot give is bad input, before any task.
+  if (opt.world_urdf_path.empty() && opt.sigma_at == executor::SigmaReading::kEndFrames)
+    CheckEndFrameSigma(opt.urdf_path, opt.sigma_t_m, opt.sigma_r_rad, "");
   executor::RunOptions run;
   run.default_urdf = opt.urdf_path;
   const auto report = executor::bench::RunGraspBenchmark(

@@ -90,6 +90,10 @@ int RunTaskFile(const RunFlags& f) {
     CheckSimulatedRobot(spec.model_urdf, spec.backlash_rad, where(spec.model_line, "model"));
   if (spec.world == executor::WorldSource::kUrdf)
     CheckSimulatedRobot(spec.world_urdf, spec.backlash_rad, where(spec.world_line, "world urdf"));
+  if (spec.world == executor::WorldSource::kPerturb &&
+      spec.sigma_at == executor::SigmaReading::kEndFrames)
+    CheckEndFrameSigma(spec.model_urdf.empty() ? o.default_urdf : spec.model_urdf, spec.sigma_t_m,
+                       spec.sigma_r_rad, where(spec.world_line, "sigma_at"));
   o.plan_time_limit_s = ParseDuration(f.time_limit, "--time-limit", 60);
   o.max_corrections = static_cast<int>(ParseInteger(f.corrections, "--corrections", 0, 100));
   if (!f.report.empty()) CheckWritableFile(f.report, "--report");

@@ -473,6 +473,9 @@ expect 3 "wbad.task:2: world urdf: .*could not be parsed" -- run "$tmp/wbad.task
 printf '<robot name="x"><link name="base_link"/></robot>\n' >"$tmp/tiny.urdf"
 task wtiny 's#^world perturb.*#world urdf tiny.urdf#'
 expect 3 "wtiny.task:2: world urdf: '.*tiny.urdf' is not a robot the simulated Shelly can drive: motor joint 'rightShoulder1'" -- run "$tmp/wtiny.task"
+# An end-frame sigma pair no end-frame error of this robot can have: bad input naming the line.
+task wsigma 's#^world perturb.*#world perturb sigma_t 0.05 sigma_r 0.26 seed 1 sigma_at end-frames#'
+expect 3 "wsigma.task:2: sigma_at: .*give sigma_t >= 0.12" -- run "$tmp/wsigma.task"
 task mtiny 's#^model default#model tiny.urdf#'
 expect 3 "mtiny.task:1: model: '.*tiny.urdf' is not a robot the simulated Shelly can drive" -- run "$tmp/mtiny.task"
 task good
