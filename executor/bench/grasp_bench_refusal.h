@@ -31,8 +31,9 @@ struct RefusalCheck {
 };
 
 /// The controller's model (URDF, meshes, ACM) loaded once, for many refused tasks (a bench run
-/// checks every refusal: loading the meshes per task was most of the check's cost). Check() is
-/// const and builds its world and checker per call, so one instance may serve several threads.
+/// checks every refusal: loading the meshes per task was most of the check's cost). Check()
+/// builds its world and checker per call; the bench calls it from one thread (no claim is
+/// made, or tested, for concurrent calls).
 class RefusalChecker {
  public:
   /// `urdf_path` / `acm_path`: the controller's model.
