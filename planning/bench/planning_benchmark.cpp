@@ -183,9 +183,14 @@ PlannerStats Summarize(const std::vector<RunRecord>& runs) {
   PlannerStats s;
   s.runs = static_cast<int>(runs.size());
   std::vector<double> ms, cpu;
+  std::array<std::vector<double>, 4> phases;
   double jl = 0, hl = 0;
   for (const RunRecord& r : runs) {
     ms.push_back(r.time_s * 1e3);
+    phases[0].push_back(r.goal_s * 1e3);
+    phases[1].push_back(r.planner_s * 1e3);
+    phases[2].push_back(r.simplify_s * 1e3);
+    phases[3].push_back(r.validate_s * 1e3);
     cpu.push_back(r.cpu_s * 1e3);
     if (r.solved) {
       ++s.solved;
@@ -206,6 +211,7 @@ PlannerStats Summarize(const std::vector<RunRecord>& runs) {
   s.p95_ms = Percentile(ms, 0.95);
   s.median_cpu_ms = Percentile(cpu, 0.5);
   s.p95_cpu_ms = Percentile(cpu, 0.95);
+  for (int k = 0; k < 4; ++k) s.phase_median_ms[k] = Percentile(phases[k], 0.5);
   double sum = 0;
   for (double v : ms) sum += v;
   s.mean_ms = ms.empty() ? std::nan("") : sum / static_cast<double>(ms.size());
@@ -277,6 +283,10 @@ PlanningBenchReport RunPlanningBenchmark(const PlanningBenchOptions& options,
         rec.shortcut = r.shortcut;
         rec.smoothing = r.smoothing;
         rec.simplify_budget_reached = r.simplify_budget_reached;
+        rec.goal_s = r.cpu.goal_s;
+        rec.planner_s = r.cpu.planner_s;
+        rec.simplify_s = r.cpu.simplify_s;
+        rec.validate_s = r.cpu.validate_s;
         if (rec.solved) {
           rec.dense_free = DenseCheck(checker, r.path, options.dense_step_m) < 0 &&
                            planner.Satisfies(problem.goal, r.path.back());
@@ -374,6 +384,11 @@ void PrintReport(std::ostream& out, const PlanningBenchOptions& options,
            "%.1f + %.1f, %.0f; runs cut by its time budget %d\n",
            name.c_str(), w[0][0], w[0][1], w[0][2], w[1][0], w[1][1], w[1][2], w[2][0], w[2][1],
            w[2][2], s.simplify_budget_reached);
+    const auto& ph = s.phase_median_ms;
+    Printf(out,
+           "  %-12s shelly's phases, median CPU ms: goal sampling %.3f, planner %.3f, "
+           "simplification %.3f, re-validation %.3f\n",
+           name.c_str(), ph[0], ph[1], ph[2], ph[3]);
     const auto p = report.peer_stats.find(name);
     if (p != report.peer_stats.end()) {
       row(name, "peer", p->second);

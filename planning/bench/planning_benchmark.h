@@ -48,6 +48,9 @@ struct RunRecord {
   /// Ours only (PlanResult): the simplification's work by step.
   PlanResult::StepWork reduce_vertices, shortcut, smoothing;
   bool simplify_budget_reached = false;
+  /// Ours only (PlanResult::cpu, the planning thread's CPU time): goal sampling, the planner,
+  /// the simplification and the final re-validation, s.
+  double goal_s = 0.0, planner_s = 0.0, simplify_s = 0.0, validate_s = 0.0;
 };
 
 struct PlannerStats {
@@ -63,6 +66,8 @@ struct PlannerStats {
   /// simplification reached its safety-net budget (PlanOptions::simplify_time_s).
   std::array<std::array<double, 3>, 3> simplify_work{};
   int simplify_budget_reached = 0;
+  /// Ours: medians over the runs of RunRecord's phases (goal, planner, simplify, validate), ms.
+  std::array<double, 4> phase_median_ms{};
 };
 
 struct PlanningBenchReport {

@@ -19,12 +19,15 @@
 #include <ompl/util/Console.h>
 #include <ompl/util/RandomNumbers.h>
 
+#include <time.h>
+
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <limits>
 #include <mutex>
 #include <sstream>
+#include <unordered_map>
 
 #include "planner_internal.h"
 #include "shelly/ik/lm_ik.h"
@@ -236,22 +239,74 @@ double Seconds(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
 }
 
+// CPU time of the calling thread, s (what the machine's load does not inflate).
+double ThreadCpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+// Answers already given within one Plan, keyed by the exact bits of the state (or the two
+// states of a motion): Check and the motion validator are pure functions of their input, so a
+// repeated question gets the same answer without the work. OMPL asks many again: RRTConnect's
+// goal tree checks a new state, then the motion to a tree state (whose Check the validator
+// would repeat); reduceVertices and shortcutPath end motions at path vertices checked before and
+// ask the same vertex pairs in later rounds. One per Plan (the checker and world are fixed
+// during it); PlanOptions::memoize = false bypasses it (the same answers: tested).
+class CheckMemo {
+ public:
+  CheckMemo(int n, bool enabled) : n_(n), enabled_(enabled) {}
+  /// The remembered answer for `q` (a motion: q0 then q1), or nullptr.
+  const bool* Find(const double* q0, const double* q1 = nullptr) {
+    if (!enabled_) return nullptr;
+    Key(q0, q1);
+    auto& map = q1 ? motions_ : states_;
+    const auto it = map.find(key_);
+    if (it == map.end()) return nullptr;
+    ++hits_;
+    return &it->second;
+  }
+  void Put(bool value, const double* q0, const double* q1 = nullptr) {
+    if (!enabled_) return;
+    Key(q0, q1);
+    (q1 ? motions_ : states_).emplace(key_, value);
+  }
+  long hits() const { return hits_; }
+
+ private:
+  void Key(const double* q0, const double* q1) {
+    const std::size_t bytes = sizeof(double) * static_cast<std::size_t>(n_);
+    key_.assign(reinterpret_cast<const char*>(q0), bytes);
+    if (q1) key_.append(reinterpret_cast<const char*>(q1), bytes);
+  }
+  int n_;
+  bool enabled_;
+  std::string key_;  // reused: no allocation per lookup once grown
+  std::unordered_map<std::string, bool> states_, motions_;
+  long hits_ = 0;
+};
+
 // Collision check of one state (the chain's joints), within the space's bounds.
 class ValidityChecker : public ob::StateValidityChecker {
  public:
-  ValidityChecker(const ob::SpaceInformationPtr& si, const collision::CollisionChecker& checker)
+  ValidityChecker(const ob::SpaceInformationPtr& si, const collision::CollisionChecker& checker,
+                  std::shared_ptr<CheckMemo> memo)
       : ob::StateValidityChecker(si), checker_(checker), ctx_(checker.MakeContext()),
-        n_(checker.chain().num_joints()) {}
+        n_(checker.chain().num_joints()), memo_(std::move(memo)) {}
   bool isValid(const ob::State* s) const override {
     const auto q = AsVector(s, n_);
     if (!internal::WithinLimits(checker_.chain(), q)) return false;
-    return !checker_.Check(q, &ctx_).in_collision;
+    if (const bool* known = memo_->Find(q.data())) return *known;
+    const bool free = !checker_.Check(q, &ctx_).in_collision;
+    memo_->Put(free, q.data());
+    return free;
   }
 
  private:
   const collision::CollisionChecker& checker_;
   mutable collision::CollisionChecker::Context ctx_;
   int n_;
+  std::shared_ptr<CheckMemo> memo_;
 };
 
 // Straight joint-space motions: CheckMotion's answer at max_step_m (every state t = k / n,
@@ -261,46 +316,23 @@ class ValidityChecker : public ob::StateValidityChecker {
 class BoundedMotionValidator : public ob::MotionValidator {
  public:
   BoundedMotionValidator(const ob::SpaceInformationPtr& si,
-                         const collision::CollisionChecker& checker, double max_step_m)
+                         const collision::CollisionChecker& checker, double max_step_m,
+                         std::shared_ptr<CheckMemo> memo)
       : ob::MotionValidator(si), checker_(checker), ctx_(checker.MakeContext()),
-        n_(checker.chain().num_joints()), max_step_m_(max_step_m), q_probe_(n_) {}
+        n_(checker.chain().num_joints()), max_step_m_(max_step_m), q_probe_(n_),
+        memo_(std::move(memo)) {}
 
   bool checkMotion(const ob::State* s1, const ob::State* s2) const override {
     const auto q0 = AsVector(s1, n_);
     const auto q1 = AsVector(s2, n_);
-    ++states_checked_;  // Check(q1)
-    if (!internal::WithinLimits(checker_.chain(), q1) || checker_.Check(q1, &ctx_).in_collision) {
-      ++invalid_;
-      return false;
+    if (const bool* known = memo_->Find(q0.data(), q1.data())) {
+      ++(*known ? valid_ : invalid_);
+      return *known;
     }
-    // Only free or not is asked here: a few of the states CheckMotion would visit, in the middle
-    // first (where a shortcut through an obstacle meets it), answer most colliding motions with
-    // a few Checks instead of the walk from q0. They are the very states t = k / n of
-    // CheckMotion (the same n, the same arithmetic), so the answer is CheckMotion's.
-    {
-      const double ratio = std::ceil(checker_.DisplacementBound(q0, q1, &ctx_) / max_step_m_);
-      if (ratio < std::numeric_limits<int>::max()) {
-        const int steps = std::max(1, static_cast<int>(ratio));
-        for (const int k : {steps / 2, steps / 4, steps - steps / 4}) {
-          if (k <= 0 || k >= steps) continue;
-          const double t = static_cast<double>(k) / steps;
-          q_probe_ = q0 + t * (q1 - q0);
-          ++states_checked_;
-          if (checker_.Check(q_probe_, &ctx_).in_collision) {
-            ++invalid_;
-            return false;
-          }
-        }
-      }
-    }
-    const collision::MotionResult r = checker_.CheckMotion(q0, q1, max_step_m_, &ctx_);
-    states_checked_ += r.checks;
-    if (!r.valid) {
-      ++invalid_;
-      return false;
-    }
-    ++valid_;
-    return true;
+    const bool free = FreeMotion(q0, q1);
+    memo_->Put(free, q0.data(), q1.data());
+    ++(free ? valid_ : invalid_);
+    return free;
   }
   /// States checked so far (Check of the end state, CheckMotion's MotionResult::checks).
   long states_checked() const { return states_checked_; }
@@ -329,12 +361,43 @@ class BoundedMotionValidator : public ob::MotionValidator {
   }
 
  private:
+  // A state of the motion checked by Check (through the memo), counted.
+  bool StateFree(const Eigen::Ref<const Eigen::VectorXd>& q) const {
+    if (const bool* known = memo_->Find(q.data())) return *known;
+    ++states_checked_;
+    const bool free = !checker_.Check(q, &ctx_).in_collision;
+    memo_->Put(free, q.data());
+    return free;
+  }
+  bool FreeMotion(const Eigen::Map<const Eigen::VectorXd>& q0,
+                  const Eigen::Map<const Eigen::VectorXd>& q1) const {
+    if (!internal::WithinLimits(checker_.chain(), q1) || !StateFree(q1)) return false;
+    // Only free or not is asked here: a few of the states CheckMotion would visit, in the middle
+    // first (where a shortcut through an obstacle meets it), answer most colliding motions with
+    // a few Checks instead of the walk from q0. They are the very states t = k / n of
+    // CheckMotion (the same n, the same arithmetic), so the answer is CheckMotion's.
+    const double ratio = std::ceil(checker_.DisplacementBound(q0, q1, &ctx_) / max_step_m_);
+    if (ratio < std::numeric_limits<int>::max()) {
+      const int steps = std::max(1, static_cast<int>(ratio));
+      for (const int k : {steps / 2, steps / 4, steps - steps / 4}) {
+        if (k <= 0 || k >= steps) continue;
+        const double t = static_cast<double>(k) / steps;
+        q_probe_ = q0 + t * (q1 - q0);
+        if (!StateFree(q_probe_)) return false;
+      }
+    }
+    const collision::MotionResult r = checker_.CheckMotion(q0, q1, max_step_m_, &ctx_);
+    states_checked_ += r.checks;
+    return r.valid;
+  }
+
   const collision::CollisionChecker& checker_;
   mutable collision::CollisionChecker::Context ctx_;
   int n_;
   double max_step_m_;
   mutable long states_checked_ = 0;
   mutable Eigen::VectorXd q_probe_;
+  std::shared_ptr<CheckMemo> memo_;
 };
 
 std::string Validate(const ik::KinematicChain& chain, const Eigen::VectorXd& q_start,
@@ -542,6 +605,7 @@ bool Planner::Satisfies(const Goal& goal, const Eigen::VectorXd& q) const {
 PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
                          const PlanOptions& options) {
   const auto t0 = Clock::now();
+  const double cpu0 = ThreadCpuSeconds();
   PlanResult result;
   const collision::CollisionChecker& checker = impl_->checker;
   const ik::KinematicChain& chain = checker.chain();
@@ -599,8 +663,9 @@ PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
 
   internal::SeedOmpl(options.seed);
   auto si = std::make_shared<ob::SpaceInformation>(impl_->space);
-  si->setStateValidityChecker(std::make_shared<ValidityChecker>(si, checker));
-  auto validator = std::make_shared<BoundedMotionValidator>(si, checker, options.max_step_m);
+  auto memo = std::make_shared<CheckMemo>(n, options.memoize);
+  si->setStateValidityChecker(std::make_shared<ValidityChecker>(si, checker, memo));
+  auto validator = std::make_shared<BoundedMotionValidator>(si, checker, options.max_step_m, memo);
   si->setMotionValidator(validator);
   si->setup();
   auto pdef = std::make_shared<ob::ProblemDefinition>(si);
@@ -671,6 +736,8 @@ PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
     pdef->setGoal(lazy);
   }
 
+  const double cpu_goal = ThreadCpuSeconds();
+  result.cpu.goal_s = cpu_goal - cpu0;
   ob::PlannerPtr planner = internal::MakePlanner(options.planner, si);
   planner->setProblemDefinition(pdef);
   planner->setup();
@@ -685,6 +752,8 @@ PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
     result.goal_samples_valid = sampler->valid();
   }
   const auto t_planned = Clock::now();
+  const double cpu_planned = ThreadCpuSeconds();
+  result.cpu.planner_s = cpu_planned - cpu_goal;
   result.planning_time_s = Seconds(t0, t_planned);
   if (solved != ob::PlannerStatus::EXACT_SOLUTION) {
     std::string m = std::string("no path within the time limit (OMPL: ") + solved.asString() + ")";
@@ -748,6 +817,8 @@ PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
   // validate_step_m and the new path replaces it.
   const double validate_step_m = std::min(options.validate_step_m, options.max_step_m);
   const auto t_validate = Clock::now();
+  const double cpu_validate = ThreadCpuSeconds();
+  result.cpu.simplify_s = cpu_validate - cpu_planned;
   for (std::size_t i = 1; i < states.size(); ++i) {
     const auto m = checker.CheckMotion(states[i - 1], states[i], validate_step_m, &impl_->ctx);
     if (m.valid) continue;
@@ -808,6 +879,7 @@ PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
   if (result.escape_m > 0) result.path.push_back(q_start);
   for (auto& q : states) result.path.push_back(std::move(q));
   result.validate_time_s = Seconds(t_validate, Clock::now());
+  result.cpu.validate_s = ThreadCpuSeconds() - cpu_validate;
   result.simplify_time_s = Seconds(t_planned, Clock::now());
   result.joint_path_length_rad = JointPathLength(result.path);
   result.hand_path_length_m = HandPathLength(chain, result.path);

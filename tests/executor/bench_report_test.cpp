@@ -515,6 +515,7 @@ TEST(BenchReportText, PlanningIsLineForLine) {
   planner      who      success median ms   mean ms    p95 ms   cpu med   cpu p95 length rad    hand m  dense
   RRTConnect   shelly    100.0%    40.659    54.711   143.478    19.745    54.257      2.895     0.952      0
   RRTConnect   shelly's simplification per solved run (motions free + colliding, states checked): reduceVertices 0.0 + 0.0, 0; shortcuts 0.0 + 0.0, 0; smoothing 0.0 + 0.0, 0; runs cut by its time budget 0
+  RRTConnect   shelly's phases, median CPU ms: goal sampling 0.000, planner 0.000, simplification 0.000, re-validation 0.000
   RRTConnect   peer       97.5%    23.087    32.464    95.519    10.810    41.100      2.885     0.969     63
   RRTConnect   runs both solved: 195; mean length shelly 2.900 rad / 0.950 m, peer 2.880 rad / 0.970 m; peer median / ours 0.6x
   (times: goal sampling + planning + post-processing, wall-clock, failures at the time spent; cpu: the planning thread's CPU time; dense: solved paths in collision at 1 mm)

@@ -243,6 +243,41 @@ TEST_F(PlannerTest, FixedSeedAndOneThreadGiveTheSamePath) {
   }
 }
 
+// The per-Plan memo of state and motion answers (PlanOptions::memoize) changes no answer, only
+// the work: with and without it the same seed gives the same path, the same motion counts
+// (OMPL asks the same questions) and, with it, fewer states checked.
+TEST_F(PlannerTest, TheCheckMemoGivesTheSamePathWithFewerChecks) {
+  long with_memo = 0, without = 0;
+  for (const std::string name : {"cup3_side", "shelf_under", "table75_front"}) {
+    const ProblemSpec& p = Problem(name);
+    auto scene = MakeScene(p.scene);
+    const Eigen::VectorXd start = bench::ResolveStart(*set_, p, *scene->checker);
+    Planner planner(*scene->checker);
+    PlanOptions o;
+    o.seed = 5;
+    o.time_limit_s = 5.0;
+    o.simplify_time_s = 60.0;  // the rounds end it, not the clock
+    const PlanResult a = planner.Plan(start, p.goal, o);
+    PlanOptions off = o;
+    off.memoize = false;
+    const PlanResult b = planner.Plan(start, p.goal, off);
+    ExpectValidPath(*scene->checker, planner, start, p.goal, a, name + " memo");
+    ASSERT_EQ(b.status, PlanStatus::kSolved) << b.message;
+    ASSERT_EQ(a.path.size(), b.path.size()) << name;
+    for (size_t i = 0; i < a.path.size(); ++i) EXPECT_EQ(a.path[i], b.path[i]) << name << " state " << i;
+    for (auto [x, y] : {std::pair{&a.reduce_vertices, &b.reduce_vertices}, {&a.shortcut, &b.shortcut},
+                        {&a.smoothing, &b.smoothing}}) {
+      EXPECT_EQ(x->motions_free, y->motions_free) << name;
+      EXPECT_EQ(x->motions_colliding, y->motions_colliding) << name;
+      EXPECT_LE(x->states_checked, y->states_checked) << name;
+      with_memo += x->states_checked;
+      without += y->states_checked;
+    }
+  }
+  std::printf("simplification states checked: %ld with the memo, %ld without\n", with_memo, without);
+  EXPECT_LT(with_memo, without);
+}
+
 // The simplification is bounded by its counts (PlanOptions::simplify_rounds,
 // final_shortcut_rounds), not the clock: with a budget it never reaches its rounds stay within
 // those counts, it does work in each step and the same seed gives the same path; a budget of 0

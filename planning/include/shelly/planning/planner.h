@@ -125,6 +125,9 @@ struct PlanOptions {
   /// body moves farther) are tried, and the first free one becomes the path's second state
   /// (PlanResult::escape_m says how far; the segment start -> escape is not free, by nature).
   double escape_max_m = 0.0;
+  /// Remember every state's and motion's answer within the Plan and answer a repeated question
+  /// from it (the same answers, less work; false: ask the checker every time, for the test).
+  bool memoize = true;
 };
 
 enum class PlanStatus {
@@ -164,6 +167,12 @@ struct PlanResult {
   double simplify_time_s = 0.0; ///< post-processing incl. re-validation
   double validate_time_s = 0.0; ///< of which the re-validation (and repairs) at validate_step_m
   double total_time_s = 0.0;
+  /// The planning thread's CPU time by phase, s (diagnostic, as the times above): checks and goal
+  /// sampling before the planner, the planner, the simplification, the re-validation (and
+  /// repairs). A phase not reached stays 0.
+  struct PhaseCpu {
+    double goal_s = 0.0, planner_s = 0.0, simplify_s = 0.0, validate_s = 0.0;
+  } cpu;
   double joint_path_length_rad = 0.0;  ///< sum of Euclidean joint-space segment lengths
   double hand_path_length_m = 0.0;     ///< HandPathLength of `path`
 };
