@@ -182,6 +182,10 @@ TEST_F(PlannerTest, ASmoothingMidpointInCollisionIsDroppedNotReturned) {
     o.seed = seed;
     o.time_limit_s = 5.0;
     o.simplify_time_s = 60.0;
+    // The simplification that made these repairs (found with it; the defaults since changed to
+    // 2 rounds and 2 smoothing passes, whose paths for these seeds need none).
+    o.simplify_rounds = 10;
+    o.smoothing_passes = 3;
     const PlanResult r = planner.Plan(start, p.goal, o);
     ExpectValidPath(*scene->checker, planner, start, p.goal, r, "cup7_side seed " + std::to_string(seed));
     repaired += r.repaired_segments;
