@@ -196,6 +196,41 @@ TEST_F(PlannerTest, ASmoothingMidpointInCollisionIsDroppedNotReturned) {
   EXPECT_GE(repaired, 1);
 }
 
+// The 1 mm re-validation is not redundant: the planner's and simplifier's motion checks at
+// max_step_m (1 cm) pass motions that graze an obstacle between two of their states. Plans whose
+// re-check is at 1 cm too (validate_step_m = max_step_m: the 1 cm answers only) return such
+// paths, which the dense walk at 1 mm finds colliding; with the default 1 mm re-check none is
+// returned (ExpectValidPath). Counted over seeds of two problems (shelf_under seed 1 grazes the
+// shelf when written).
+TEST_F(PlannerTest, TheOneMillimetreRecheckCatchesWhatTheOneCentimetreChecksMiss) {
+  int coarse_colliding = 0, plans = 0;
+  for (const std::string name : {"shelf_under", "cup7_side"}) {
+    const ProblemSpec& p = Problem(name);
+    auto scene = MakeScene(p.scene);
+    const Eigen::VectorXd start = bench::ResolveStart(*set_, p, *scene->checker);
+    Planner planner(*scene->checker);
+    for (std::uint64_t seed = 1; seed <= 4; ++seed) {
+      PlanOptions o;
+      o.seed = seed;
+      o.time_limit_s = 5.0;
+      o.simplify_time_s = 60.0;
+      PlanOptions coarse = o;
+      coarse.validate_step_m = coarse.max_step_m;
+      const PlanResult c = planner.Plan(start, p.goal, coarse);
+      ASSERT_EQ(c.status, PlanStatus::kSolved) << name << ": " << c.message;
+      ++plans;
+      if (DenseCheck(*scene->checker, c.path, 0.001) >= 0) {
+        ++coarse_colliding;
+        std::printf("%s seed %d: a 1 cm-checked path collides at 1 mm\n", name.c_str(), static_cast<int>(seed));
+      }
+      const PlanResult r = planner.Plan(start, p.goal, o);
+      ExpectValidPath(*scene->checker, planner, start, p.goal, r, name + " seed " + std::to_string(seed));
+    }
+  }
+  std::printf("%d of %d plans checked at 1 cm only collide at 1 mm\n", coarse_colliding, plans);
+  EXPECT_GE(coarse_colliding, 1);
+}
+
 TEST_F(PlannerTest, EveryPlannerByNameSolvesAndItsPathIsFree) {
   const ProblemSpec& p = Problem("cup1_side");
   auto scene = MakeScene(p.scene);
