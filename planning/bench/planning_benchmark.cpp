@@ -440,6 +440,10 @@ nlohmann::json ReportJson(const PlanningBenchOptions& options, const PlanningBen
   for (const auto& [name, s] : report.ours_stats) {
     j["planners"][name] = stats(s);
     j["planners"][name]["simplification"] = simplification(s);
+    j["planners"][name]["phase_median_cpu_ms"] = {{"goal_sampling", Num(s.phase_median_ms[0])},
+                                                  {"planner", Num(s.phase_median_ms[1])},
+                                                  {"simplification", Num(s.phase_median_ms[2])},
+                                                  {"revalidation", Num(s.phase_median_ms[3])}};
   }
   j["peer"] = nlohmann::json::object();
   for (const auto& [name, s] : report.peer_stats) j["peer"][name] = stats(s);
