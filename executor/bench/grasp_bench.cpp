@@ -47,6 +47,9 @@ std::vector<GraspTaskSpec> MakeGraspTasks(const GraspBenchOptions& o) {
   RequireFinite(o.backlash_scale_max, o.backlash_scale_min, "backlash_scale_max");
   RequireFinite(o.mug_radius_m, 1e-3, "mug_radius_m");
   RequireFinite(o.mug_height_m, 1e-3, "mug_height_m");
+  if (o.only_task < -1 || o.only_task >= o.tasks) {
+    throw std::invalid_argument("grasp bench: field 'only_task' must be in [-1, tasks)");
+  }
   const GraspTaskRegion& g = o.region;
   for (double v : {g.x_min_m, g.x_max_m, g.y_min_m, g.y_max_m, g.table_top_m}) {
     RequireFinite(v, -1000.0, "region");
@@ -84,7 +87,7 @@ std::vector<GraspTaskSpec> MakeGraspTasks(const GraspBenchOptions& o) {
                                          out * std::sin(t.handle_direction_rad), z_mid);
     t.backlash_scale = rng.Uniform(o.backlash_scale_min, o.backlash_scale_max);
     for (const auto& [joint, b] : backlash) t.backlash_rad[joint] = b * t.backlash_scale;
-    tasks.push_back(std::move(t));
+    if (o.only_task < 0 || o.only_task == i) tasks.push_back(std::move(t));
   }
   return tasks;
 }
@@ -200,7 +203,9 @@ GraspBenchReport RunGraspBenchmark(const GraspBenchOptions& options, const Grasp
   for (const auto& spec : specs) {
     results.push_back(runner(spec));
     if (TaskSucceeded(results.back())) ++successes;
-    if (progress) progress(static_cast<int>(results.size()), options.tasks, successes);
+    if (progress) {
+      progress(static_cast<int>(results.size()), static_cast<int>(specs.size()), successes);
+    }
   }
   GraspBenchReport report = Aggregate(specs, results);
   report.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -63,6 +63,9 @@ struct GraspBenchOptions {
   /// Search every refused or failed task's handle again on the truth (grasp_bench_refusal.h).
   bool check_refusals = true;
   double mug_radius_m = 0.04, mug_height_m = 0.10;            ///< the task file's mug (> 0)
+  /// >= 0: run only the task of this index (it is the same task as in a run of every task:
+  /// task i depends only on (seed, i)); must be < tasks. -1: every task.
+  int only_task = -1;
 };
 
 /// One randomized task: everything the runner needs to build the world, in SI units.
@@ -83,8 +86,8 @@ struct GraspTaskSpec {
   double backlash_scale = 1;                   ///< the factor drawn (one per task)
 };
 
-/// The N tasks of `options` (see the top of the file).
-/// @throws std::invalid_argument naming the field for tasks < 1, a negative or non-finite
+/// The N tasks of `options` (see the top of the file), or with only_task >= 0 that one.
+/// @throws std::invalid_argument naming the field for tasks < 1, only_task out of [-1, tasks), a negative or non-finite
 ///         sigma or backlash scale, min > max, or an empty region.
 std::vector<GraspTaskSpec> MakeGraspTasks(const GraspBenchOptions& options);
 

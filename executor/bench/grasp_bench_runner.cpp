@@ -116,14 +116,17 @@ GraspTaskResult FromTaskResult(const TaskResult& r) {
   return g;
 }
 
-GraspTaskRunner MakeTaskRunner(const GraspBenchOptions& options, RunOptions run_options) {
+GraspTaskRunner MakeTaskRunner(
+    const GraspBenchOptions& options, RunOptions run_options,
+    std::function<void(const GraspTaskSpec&, const TaskResult&)> on_result) {
   // The refusal check's model is loaded once for the whole run, only when it is asked for.
   std::shared_ptr<const RefusalChecker> refusals;
   if (options.check_refusals) {
     refusals = std::make_shared<const RefusalChecker>(options.urdf_path, options.acm_path);
   }
-  return [options, run_options, refusals](const GraspTaskSpec& spec) {
+  return [options, run_options, refusals, on_result](const GraspTaskSpec& spec) {
     const TaskResult result = RunTask(ToTaskSpec(spec, options), run_options);
+    if (on_result) on_result(spec, result);
     GraspTaskResult g = FromTaskResult(result);
     const auto start = std::chrono::steady_clock::now();
     GraspTaskSpec drawn = spec;  // the world robot the runner drew (its redraws)

@@ -33,6 +33,9 @@ GraspTaskResult FromTaskResult(const TaskResult& result);
 /// A runner over RunTask with `run_options` (no files written unless out_dir is set): each
 /// task's result from FromTaskResult, its collisions from the bench's own audit of the record
 /// (AuditRecord, grasp_bench_audit.h, with options.urdf_path and options.acm_path).
-GraspTaskRunner MakeTaskRunner(const GraspBenchOptions& options, RunOptions run_options = {});
+/// `on_result`, if given, sees each task's spec and the runner's whole result (its events).
+GraspTaskRunner MakeTaskRunner(
+    const GraspBenchOptions& options, RunOptions run_options = {},
+    std::function<void(const GraspTaskSpec&, const TaskResult&)> on_result = {});
 
 }  // namespace shelly::executor::bench

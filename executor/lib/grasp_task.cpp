@@ -1,5 +1,6 @@
 #include "shelly/executor/grasp_task.h"
 
+#include <Eigen/LU>
 #include <octomap/OcTree.h>
 
 #include <algorithm>
@@ -190,8 +191,15 @@ class RecordingArm : public ArmBackend {
       if (it != band_rad.end()) band_[i] = it->second;
     }
     out_est_ = EncoderPositions();
+    last_m_ = out_est_;
+    run_dir_ = Eigen::VectorXd::Zero(m.size());
+    run_rad_ = Eigen::VectorXd::Zero(m.size());
   }
   double OutputEstimate(int i) const { return out_est_[i]; }
+  /// Motor i's direction (+1, -1; 0: not moved) and how far it has turned that way since it
+  /// last reversed, rad (the encoders, at every simulated step).
+  double RunDirection(int i) const { return run_dir_[i]; }
+  double RunLength(int i) const { return run_rad_[i]; }
   double Band(int i) const { return band_[i]; }
   /// Truth, for the lift's report: from now on, the carried mug body's lowest point (its bottom
   /// rim) relative to its height at this call (min over the states stepped), and how far the
@@ -230,6 +238,17 @@ class RecordingArm : public ArmBackend {
     if (out_est_.size() == 0) return;
     const Eigen::VectorXd m = EncoderPositions();
     for (int i = 0; i < m.size(); ++i) {
+      const double dm = m[i] - last_m_[i];
+      if (dm != 0) {
+        const double d = dm > 0 ? 1.0 : -1.0;
+        if (d == run_dir_[i]) {
+          run_rad_[i] += std::abs(dm);
+        } else {
+          run_dir_[i] = d;
+          run_rad_[i] = std::abs(dm);
+        }
+      }
+      last_m_[i] = m[i];
       const double h = 0.5 * band_[i];
       if (m[i] - out_est_[i] > h) out_est_[i] = m[i] - h;
       if (m[i] - out_est_[i] < -h) out_est_[i] = m[i] + h;
@@ -357,7 +376,7 @@ class RecordingArm : public ArmBackend {
   double sim_wall_s_ = 0;
   double carry_z0_ = 0, lowest_rel_m_ = 0, side_m_ = 0;
   Eigen::Vector3d g0_W_ = Eigen::Vector3d::Zero();
-  Eigen::VectorXd band_, out_est_;
+  Eigen::VectorXd band_, out_est_, last_m_, run_dir_, run_rad_;
 };
 
 // What the controller's visual servo (visual_servo.h) may use: the recording arm, the world's
@@ -1860,15 +1879,57 @@ class Runner {
     return false;
   }
 
+  // The lift's first kPreLiftM (PreLiftPath): only joints whose gears already sit on the side
+  // the step turns them move, so every output follows its motor from the first instant whatever
+  // the true band. A joint's side is known when its motor's last run (since it last reversed)
+  // is at least the servo's overshoot_band_factor times its assumed band: the bound the servo
+  // assumes on the true band (a shorter run may have left a wider true band's output inside
+  // it: bench seed 1 task 4, 1.46 x the default band). The other joints do not move.
+  // What the take-up before the rest of the lift cannot promise: it crosses the ASSUMED band,
+  // and a true band wider or narrower (the bench draws 0.5-1.5 of the default) leaves the
+  // reversing joints held or pushed by the difference while the others move; with the mug
+  // still on the table that dipped it into the top (bench seed 1 tasks 10 and 4: 1.2 and 3.3
+  // mm). After the pre-lift that transient happens in the air.
+  static constexpr double kPreLiftM = 0.012;
+  std::vector<PreLiftFreedom> GearsFreedom() const {
+    std::vector<PreLiftFreedom> f(arm_motor_.size(), PreLiftFreedom::kLocked);
+    const double factor = ServoOptions().overshoot_band_factor;
+    for (size_t j = 0; j < arm_motor_.size(); ++j) {
+      const int i = arm_motor_[j];
+      const double b = arm_.Band(i);
+      if (b <= 0) {
+        f[j] = PreLiftFreedom::kFree;
+      } else if (arm_.RunLength(i) >= factor * b) {
+        f[j] = arm_.RunDirection(i) > 0 ? PreLiftFreedom::kUpOnly : PreLiftFreedom::kDownOnly;
+      }
+    }
+    return f;
+  }
+
   void Lift(const TaskCommand& c, StepReport* step) {
     const Eigen::Isometry3d mug0 = world_->TrueObjectPose(held_);
     arm_.StartCarryTrack();
+    std::optional<Part> part(std::in_place, this, step, "approach_plan");
+    double distance = c.distance_m;
+    if (distance > 0) {
+      const std::vector<Eigen::VectorXd> pre =
+          PreLiftPath(chain_, ArmEncoders(), GearsFreedom(), std::min(kPreLiftM, distance), 0.001);
+      const Eigen::Isometry3d a = chain_.TipPose(pre.front()), b = chain_.TipPose(pre.back());
+      const double rise = b.translation().z() - a.translation().z();
+      std::ostringstream os;
+      os << std::setprecision(3) << "the gears' side: " << 1e3 * rise << " mm up, "
+         << 1e3 * (b.translation() - a.translation()).head<2>().norm() << " mm sideways (model)";
+      arm_.AddEvent("lift_pre", os.str());
+      part.reset();
+      if (pre.size() >= 2 && !ExecutePath(pre, 1e-3, false, step, "lift (the gears' side)")) return;
+      part.emplace(this, step, "approach_plan");
+      distance -= rise;
+    }
     const Eigen::Isometry3d X_WG = chain_.TipPose(ArmEncoders());
     const Eigen::Vector3d axis_G = X_WG.linear().transpose() * Eigen::Vector3d::UnitZ();
-    std::optional<Part> part(std::in_place, this, step, "approach_plan");
     planning_checker_.SetStationaryConfiguration(ModelQ());
     const Eigen::VectorXd q0 = ArmEncoders();
-    auto cart = planning::PlanToolAxisMove(chain_, q0, axis_G, c.distance_m, 0.005, 0.1, nullptr);
+    auto cart = planning::PlanToolAxisMove(chain_, q0, axis_G, distance, 0.005, 0.1, nullptr);
     part.reset();
     if (cart.status != planning::CartesianStatus::kOk) {
       step->status = StepStatus::kApproachFailed;
@@ -1886,23 +1947,34 @@ class Runner {
       for (int i = 0; i < q0.size(); ++i)
         if (dir[i] == 0 && std::abs(cart.waypoints[k][i] - q0[i]) > 1e-9)
           dir[i] = cart.waypoints[k][i] > q0[i] ? 1.0 : -1.0;
-    // The shifted path must stay inside the joints' limits (checked before the take-up moves).
+    // The shifted path (the motors' path after the take-up) may pass a joint's limit where the
+    // lift turns that joint into it: the model's line reaches the limit (the IK holds the joint
+    // there and the others carry on), and the taken-up motor, which leads its output by the
+    // dead-band's half, would have to go past it. There the motor is held at the limit and its
+    // output stops short of the model's line by at most that joint's shift (at most its band);
+    // an event names the joint and by how much. Only the part of the lift where the model's line
+    // is within the shift of the limit is affected (it turns into the limit, not away from it).
     Eigen::VectorXd shift = Eigen::VectorXd::Zero(q0.size());
     for (int j = 0; j < q0.size(); ++j)
       if (dir[j] != 0)
         shift[j] = arm_.OutputEstimate(arm_motor_[j]) +
                    0.5 * dir[j] * arm_.Band(arm_motor_[j]) - q0[j];
-    for (const auto& w : cart.waypoints)
-      for (int j = 0; j < q0.size(); ++j)
-        if (w[j] + shift[j] < chain_.lower_limits()[j] || w[j] + shift[j] > chain_.upper_limits()[j]) {
-          step->status = StepStatus::kPlanFailed;
-          step->message = "lift: the path shifted by the backlash take-up passes the limit of " +
-                          chain_.joint_names()[j];
-          return;
-        }
+    const Eigen::VectorXd held_at = LiftLimitOvershoot(cart.waypoints, shift, chain_.lower_limits(),
+                                                       chain_.upper_limits());
+    for (int j = 0; j < q0.size(); ++j) {
+      if (held_at[j] <= 0) continue;
+      std::ostringstream os;
+      os << std::setprecision(3) << chain_.joint_names()[j]
+         << ": the lift's path shifted by the take-up (" << shift[j]
+         << " rad) passes its limit by " << held_at[j]
+         << " rad: its motor is held at the limit there (the output ends that much short of the "
+            "model's line)";
+      arm_.AddEvent("lift_limit", os.str());
+    }
     if (!TakeUpBacklash(dir, step)) return;
     shift = ArmEncoders() - q0;
-    for (auto& w : cart.waypoints) w += shift;
+    cart.waypoints = ShiftedWithinLimits(cart.waypoints, shift, chain_.lower_limits(),
+                                         chain_.upper_limits());
     const bool lifted = ExecutePath(cart.waypoints, 1e-3, false, step, "lift");
     {
       std::ostringstream os;
@@ -2123,6 +2195,106 @@ class Runner {
 };
 
 }  // namespace
+
+std::vector<Eigen::VectorXd> PreLiftPath(const ik::KinematicChain& chain, const Eigen::VectorXd& q0,
+                                         const std::vector<PreLiftFreedom>& freedom,
+                                         double height_m, double step_m) {
+  const int n = chain.num_joints();
+  std::vector<Eigen::VectorXd> path{q0};
+  if (static_cast<int>(freedom.size()) != n || !(step_m > 0) || !(height_m > 0)) return path;
+  std::vector<PreLiftFreedom> f = freedom;
+  ik::ChainWorkspace ws = chain.MakeWorkspace();
+  ik::Matrix6Xd J(6, n);
+  chain.ForwardKinematics(q0, &ws);
+  const Eigen::Matrix3d R0 = ws.X_RT.linear();
+  const double z0 = ws.X_RT.translation().z();
+  const int steps = static_cast<int>(std::ceil(height_m / step_m - 1e-9));
+  Eigen::VectorXd q = q0;
+  for (int k = 1; k <= steps; ++k) {
+    const double z_target = z0 + std::min(height_m, k * step_m);
+    Eigen::Vector3d e = Eigen::Vector3d::Zero();
+    for (int it = 0; it < 8; ++it) {
+      chain.ForwardKinematics(q, &ws);
+      const Eigen::AngleAxisd aa(R0 * ws.X_RT.linear().transpose());
+      const Eigen::Vector3d w = aa.angle() * aa.axis();
+      e = Eigen::Vector3d(z_target - ws.X_RT.translation().z(), w.x(), w.y());
+      if (std::abs(e[0]) <= 1e-6 && e.tail<2>().cwiseAbs().maxCoeff() <= 1e-5) break;
+      chain.Jacobian(ws, &J);
+      // The step from three joints, each moved only the way its freedom allows (a cone: by
+      // Caratheodory, a direction any nonnegative combination of the allowed columns reaches is
+      // reached by three of them): every triple is solved, the least joint motion within the
+      // limits kept.
+      std::vector<std::pair<int, double>> cols;
+      for (int j = 0; j < n; ++j) {
+        if (f[j] == PreLiftFreedom::kUpOnly || f[j] == PreLiftFreedom::kFree) cols.push_back({j, 1.0});
+        if (f[j] == PreLiftFreedom::kDownOnly || f[j] == PreLiftFreedom::kFree) cols.push_back({j, -1.0});
+      }
+      auto col = [&](const std::pair<int, double>& c) {
+        return Eigen::Vector3d(c.second * J(2, c.first), c.second * J(3, c.first),
+                               c.second * J(4, c.first));
+      };
+      Eigen::VectorXd dq = Eigen::VectorXd::Zero(n), best;
+      double best_norm = std::numeric_limits<double>::infinity();
+      for (size_t a = 0; a < cols.size(); ++a)
+        for (size_t b = a + 1; b < cols.size(); ++b)
+          for (size_t c = b + 1; c < cols.size(); ++c) {
+            if (cols[a].first == cols[b].first || cols[a].first == cols[c].first ||
+                cols[b].first == cols[c].first)
+              continue;
+            Eigen::Matrix3d M;
+            M << col(cols[a]), col(cols[b]), col(cols[c]);
+            const Eigen::FullPivLU<Eigen::Matrix3d> lu(M);
+            if (!lu.isInvertible()) continue;
+            const Eigen::Vector3d x = lu.solve(e);
+            if (x.minCoeff() < 0) continue;
+            dq.setZero();
+            dq[cols[a].first] = cols[a].second * x[0];
+            dq[cols[b].first] = cols[b].second * x[1];
+            dq[cols[c].first] = cols[c].second * x[2];
+            // The least sideways motion of the tool (m), then the least joint motion.
+            const double cost = (J.topRows<2>() * dq).norm() + 1e-3 * x.norm();
+            if (!(cost < best_norm)) continue;
+            const Eigen::VectorXd v = q + dq;
+            if ((v.array() < chain.lower_limits().array()).any() ||
+                (v.array() > chain.upper_limits().array()).any())
+              continue;
+            best_norm = cost;
+            best = dq;
+          }
+      if (best.size() == 0) return path;
+      dq = best;
+      q += dq;
+    }
+    chain.ForwardKinematics(q, &ws);
+    const Eigen::AngleAxisd aa(R0 * ws.X_RT.linear().transpose());
+    const Eigen::Vector3d w = aa.angle() * aa.axis();
+    if (std::abs(z_target - ws.X_RT.translation().z()) > 1e-5 ||
+        std::max(std::abs(w.x()), std::abs(w.y())) > 1e-4)
+      return path;
+    path.push_back(q);
+  }
+  return path;
+}
+
+Eigen::VectorXd LiftLimitOvershoot(const std::vector<Eigen::VectorXd>& path,
+                                   const Eigen::VectorXd& shift, const Eigen::VectorXd& lower,
+                                   const Eigen::VectorXd& upper) {
+  Eigen::VectorXd over = Eigen::VectorXd::Zero(shift.size());
+  for (const auto& w : path)
+    for (int j = 0; j < shift.size(); ++j) {
+      const double v = w[j] + shift[j];
+      over[j] = std::max({over[j], lower[j] - v, v - upper[j]});
+    }
+  return over;
+}
+
+std::vector<Eigen::VectorXd> ShiftedWithinLimits(std::vector<Eigen::VectorXd> path,
+                                                 const Eigen::VectorXd& shift,
+                                                 const Eigen::VectorXd& lower,
+                                                 const Eigen::VectorXd& upper) {
+  for (auto& w : path) w = (w + shift).cwiseMax(lower).cwiseMin(upper);
+  return path;
+}
 
 TaskResult RunTask(const TaskSpec& spec, const RunOptions& options) {
   Runner runner(spec, options);

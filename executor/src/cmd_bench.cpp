@@ -129,8 +129,8 @@ int RunBenchPerception(const BenchPerceptionFlags& f) {
 
 struct BenchGraspFlags {
   std::string urdf, world_urdf, tasks = "20", seed = "1", sigma_t = "0.003", sigma_r = "0.01";
-  std::string sigma_at = "transforms";
-  bool json = false, no_refusal_check = false;
+  std::string sigma_at = "transforms", only_task;
+  bool json = false, no_refusal_check = false, events = false;
 };
 
 int RunBenchGrasp(const BenchGraspFlags& f, const CLI::App& app) {
@@ -138,6 +138,9 @@ int RunBenchGrasp(const BenchGraspFlags& f, const CLI::App& app) {
   opt.tasks = static_cast<int>(ParseInteger(f.tasks, "--tasks", 1, 100000));
   opt.seed = ParseSeed(f.seed, "--seed");
   opt.check_refusals = !f.no_refusal_check;
+  if (!f.only_task.empty()) {
+    opt.only_task = static_cast<int>(ParseInteger(f.only_task, "--task", 0, opt.tasks - 1));
+  }
   opt.sigma_t_m = ParseInRange(f.sigma_t, "--sigma-t", 0.0, 0.2, "m");
   opt.sigma_r_rad = ParseInRange(f.sigma_r, "--sigma-r", 0.0, 0.5, "rad");
   if (!executor::ParseSigmaReading(f.sigma_at, &opt.sigma_at))
@@ -160,8 +163,25 @@ int RunBenchGrasp(const BenchGraspFlags& f, const CLI::App& app) {
     CheckEndFrameSigma(opt.urdf_path, opt.sigma_t_m, opt.sigma_r_rad, "");
   executor::RunOptions run;
   run.default_urdf = opt.urdf_path;
+  std::function<void(const executor::bench::GraspTaskSpec&, const executor::TaskResult&)> events;
+  if (f.events) {
+    events = [](const executor::bench::GraspTaskSpec& spec, const executor::TaskResult& r) {
+      for (const auto& s : r.steps) {
+        std::fprintf(stderr, "task %d step %s: %s, compute %.3f s%s%s\n", spec.index,
+                     executor::ToString(s.type), executor::ToString(s.status), s.compute_s,
+                     s.message.empty() ? "" : ": ", s.message.c_str());
+        for (const auto& [part, t] : s.compute_parts_s) {
+          std::fprintf(stderr, "task %d   %s %.3f s\n", spec.index, part.c_str(), t);
+        }
+      }
+      for (const auto& e : r.record.events) {
+        std::fprintf(stderr, "task %d t %.3f s %s: %s\n", spec.index, e.t_s, e.kind.c_str(),
+                     e.detail.c_str());
+      }
+    };
+  }
   const auto report = executor::bench::RunGraspBenchmark(
-      opt, executor::bench::MakeTaskRunner(opt, run), [](int done, int total, int successes) {
+      opt, executor::bench::MakeTaskRunner(opt, run, events), [](int done, int total, int successes) {
         char label[32];
         std::snprintf(label, sizeof label, "task (%d ok)", successes);
         ShowProgress(label, done, total);
@@ -292,6 +312,11 @@ void AddBenchCommands(CLI::App* app, Commands* commands) {
     c->add_option("--tasks", f->tasks, "tasks, 1..100000 (default 20)")->type_name("N");
     c->add_option("--seed", f->seed, "seed of every task's draws, 0 .. 2^64-1 (default 1)")
         ->type_name("S");
+    c->add_option("--task", f->only_task,
+                  "run only task I of the N (0 .. N-1; the same task as in the run of all N)")
+        ->type_name("I");
+    c->add_flag("--events", f->events,
+                "print each task's steps (status, compute) and the runner's events on stderr");
     c->add_option("--sigma-t", f->sigma_t,
                   "world perturbation per axis of each joint origin, m, in [0, 0.2] (default "
                   "0.003)")

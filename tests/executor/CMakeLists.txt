@@ -73,3 +73,7 @@ shelly_add_test(world_head_range_test SOURCES world_head_range_test.cpp
 # and the bench's audits agreeing on bench task 39 (label executor).
 shelly_add_test(transit_test SOURCES transit_test.cpp LIBS shelly_executor_bench LABEL executor)
 target_compile_definitions(transit_test PRIVATE SHELLY_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+
+# The lift: the gears' side first, the take-up's path within the limits, bench seed 1 tasks 10
+# and 4 (label executor).
+shelly_add_test(lift_test SOURCES lift_test.cpp LIBS shelly_executor_bench LABEL executor)

@@ -52,6 +52,7 @@
 #include <vector>
 
 #include "shelly/executor/task_file.h"
+#include "shelly/ik/kinematic_chain.h"
 
 namespace shelly::collision {
 class RobotGeometry;
@@ -203,6 +204,35 @@ struct RunOptions {
 /// CollisionError, perception::PerceptionError) before any motion, and so does a RunOptions
 /// transit field out of its range (std::invalid_argument naming it).
 TaskResult RunTask(const TaskSpec& spec, const RunOptions& options);
+
+/// The lift's motor path after the backlash take-up: each waypoint (chain order, rad) plus the
+/// take-up's `shift` (motor minus believed output's side of the band). Per joint, how far that
+/// shifted path passes [lower, upper] at its worst, rad (0: within).
+Eigen::VectorXd LiftLimitOvershoot(const std::vector<Eigen::VectorXd>& path,
+                                   const Eigen::VectorXd& shift, const Eigen::VectorXd& lower,
+                                   const Eigen::VectorXd& upper);
+/// The shifted path, each joint held at its limit where the shift takes it past (a motor cannot
+/// pass its limit: its output then stops short of the unshifted path by at most |shift|; the
+/// runner's lift says so in a "lift_limit" event with LiftLimitOvershoot's figure).
+std::vector<Eigen::VectorXd> ShiftedWithinLimits(std::vector<Eigen::VectorXd> path,
+                                                 const Eigen::VectorXd& shift,
+                                                 const Eigen::VectorXd& lower,
+                                                 const Eigen::VectorXd& upper);
+
+/// How each joint may move in the lift's first part (PreLiftPath), chain order.
+enum class PreLiftFreedom { kLocked = 0, kUpOnly = 1, kDownOnly = 2, kFree = 3 };
+/// The lift's first part, made only of joint motions whose gears need no take-up: the tool (the
+/// chain's tip, e.g. grasp_frame) rises `height_m` along the root's +z in steps of `step_m`,
+/// its roll and pitch (the root's x and y rotations) held at q0's, its x, y and yaw free. A joint
+/// moves only as `freedom` allows it (kUpOnly: its angle never decreases along the path, ...;
+/// kLocked: never): each Newton iteration of a step moves three joints, each the way it may (a
+/// nonnegative combination of their signed Jacobian columns; by Caratheodory three suffice when
+/// any combination does), within the limits, the triple moving the tool least sideways chosen.
+/// Returns q0 then one configuration per step reached: it ends early at the first step no triple
+/// can make within 1e-5 m / 1e-4 rad (e.g. at q0 itself when fewer than three joints may move).
+std::vector<Eigen::VectorXd> PreLiftPath(const ik::KinematicChain& chain, const Eigen::VectorXd& q0,
+                                         const std::vector<PreLiftFreedom>& freedom,
+                                         double height_m, double step_m);
 
 /// Where the empty fingers' meshes meet (rightFinger1 = -theta, rightFinger2 = +theta), rad:
 /// FCL on the shipped meshes (tests/collision/hand_test.cpp bisects it to 1e-5 rad: 0.1886).

@@ -1,0 +1,143 @@
+// The lift (grasp_task.h): its first part moves only joints whose gears sit on the side it
+// turns them (PreLiftPath), the rest's motor path stays inside the limits (ShiftedWithinLimits),
+// and bench grasp seed 1 tasks whose lift failed now lift the mug touching nothing: task 10
+// (the mug dipped 1.2 mm into the table when a reversing joint's wider true band held it at the
+// lift's start) and task 4's plan (the take-up's shift put rightWrist2's motor past its limit).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+
+#include "grasp_bench.h"
+#include "grasp_bench_runner.h"
+#include "shelly/executor/grasp_task.h"
+#include "shelly/ik/kinematic_chain.h"
+#include "shelly/ik/robot_model.h"
+#include "shelly_paths.h"
+
+namespace shelly::executor {
+namespace {
+
+TEST(LiftLimits, ShiftedPathHeldAtTheLimitsWithTheOvershootReported) {
+  const Eigen::VectorXd lower = Eigen::Vector2d(-0.1, -1.0), upper = Eigen::Vector2d(1.5, 1.0);
+  const std::vector<Eigen::VectorXd> path = {Eigen::Vector2d(0.0248, 0.5),
+                                             Eigen::Vector2d(-0.05, 0.7),
+                                             Eigen::Vector2d(-0.1, 0.9)};
+  const Eigen::VectorXd shift = Eigen::Vector2d(-0.0044, 0.02);
+  const Eigen::VectorXd over = LiftLimitOvershoot(path, shift, lower, upper);
+  EXPECT_NEAR(over[0], 0.0044, 1e-12);
+  EXPECT_NEAR(over[1], 0.0, 1e-12);  // 0.92 < 1.0
+  const auto held = ShiftedWithinLimits(path, shift, lower, upper);
+  ASSERT_EQ(held.size(), 3u);
+  EXPECT_NEAR(held[0][0], 0.0204, 1e-12);
+  EXPECT_NEAR(held[1][0], -0.0544, 1e-12);
+  EXPECT_DOUBLE_EQ(held[2][0], -0.1);  // held at the limit
+  EXPECT_NEAR(held[2][1], 0.92, 1e-12);
+  EXPECT_EQ(LiftLimitOvershoot(held, Eigen::Vector2d::Zero(), lower, upper).maxCoeff(), 0.0);
+}
+
+struct Chain {
+  ik::RobotModel model = ik::RobotModel::FromUrdfFile(SHELLY_URDF);
+  ik::KinematicChain chain{model, "base_link", "grasp_frame"};
+};
+
+// A configuration away from the limits and from home's singular stretch.
+Eigen::VectorXd GraspQ(const ik::KinematicChain& c) {
+  Eigen::VectorXd q = c.mid_limits();
+  const Eigen::VectorXd h = c.home();
+  for (int j = 0; j < q.size(); ++j)
+    q[j] = std::min(0.5 * (q[j] + h[j]) + 0.1, c.upper_limits()[j] - 0.05);
+  return q;
+}
+
+void ExpectLiftInvariants(const ik::KinematicChain& c, const std::vector<Eigen::VectorXd>& p,
+                          const std::vector<PreLiftFreedom>& f) {
+  const Eigen::Isometry3d X0 = c.TipPose(p.front());
+  for (size_t k = 1; k < p.size(); ++k) {
+    const Eigen::Isometry3d X = c.TipPose(p[k]);
+    EXPECT_NEAR(X.translation().z() - X0.translation().z(), 1e-3 * static_cast<double>(k), 1e-5);
+    const Eigen::AngleAxisd aa(X0.linear() * X.linear().transpose());
+    const Eigen::Vector3d w = aa.angle() * aa.axis();
+    EXPECT_LE(std::max(std::abs(w.x()), std::abs(w.y())), 1e-4);
+    for (int j = 0; j < c.num_joints(); ++j) {
+      const double d = p[k][j] - p[k - 1][j];
+      if (f[j] == PreLiftFreedom::kLocked) {
+        EXPECT_EQ(d, 0.0) << "joint " << j;
+      } else if (f[j] == PreLiftFreedom::kUpOnly) {
+        EXPECT_GE(d, 0.0) << "joint " << j << " step " << k;
+      } else if (f[j] == PreLiftFreedom::kDownOnly) {
+        EXPECT_LE(d, 0.0) << "joint " << j << " step " << k;
+      }
+      EXPECT_GE(p[k][j], c.lower_limits()[j]);
+      EXPECT_LE(p[k][j], c.upper_limits()[j]);
+    }
+  }
+}
+
+TEST(PreLift, EveryJointFreeRisesTheWholeHeightHoldingRollAndPitch) {
+  const Chain c;
+  const std::vector<PreLiftFreedom> f(c.chain.num_joints(), PreLiftFreedom::kFree);
+  const auto p = PreLiftPath(c.chain, GraspQ(c.chain), f, 0.012, 0.001);
+  ASSERT_EQ(p.size(), 13u);
+  ExpectLiftInvariants(c.chain, p, f);
+}
+
+TEST(PreLift, EveryJointMovesOnlyTheWayItsGearsAllowOverSeededSides) {
+  const Chain c;
+  const int n = c.chain.num_joints();
+  int full = 0;
+  for (unsigned seed = 0; seed < 64; ++seed) {
+    std::vector<PreLiftFreedom> f(n);
+    unsigned x = seed * 2654435761u + 12345u;
+    for (int j = 0; j < n; ++j) {
+      x = x * 1103515245u + 12345u;
+      f[j] = (x >> 16) % 2 == 0 ? PreLiftFreedom::kUpOnly : PreLiftFreedom::kDownOnly;
+    }
+    if (seed % 8 == 0) f[seed % n] = PreLiftFreedom::kLocked;
+    const auto p = PreLiftPath(c.chain, GraspQ(c.chain), f, 0.012, 0.001);
+    ExpectLiftInvariants(c.chain, p, f);
+    if (p.size() == 13u) ++full;
+  }
+  // Seven joints with a side each: most sign patterns reach the height (the known answer on the
+  // shipped robot at this configuration).
+  EXPECT_GE(full, 32);
+}
+
+TEST(PreLift, FewerThanThreeJointsMakeNoStep) {
+  const Chain c;
+  std::vector<PreLiftFreedom> f(c.chain.num_joints(), PreLiftFreedom::kLocked);
+  f[1] = f[3] = PreLiftFreedom::kFree;
+  EXPECT_EQ(PreLiftPath(c.chain, GraspQ(c.chain), f, 0.012, 0.001).size(), 1u);
+}
+
+bench::GraspTaskResult BenchTask(int index) {
+  bench::GraspBenchOptions o;
+  o.tasks = index + 1;
+  o.seed = 1;
+  o.only_task = index;
+  o.urdf_path = SHELLY_URDF;
+  o.acm_path = test::ShippedAcmPath();
+  o.check_refusals = false;
+  RunOptions run;
+  run.default_urdf = SHELLY_URDF;
+  const auto specs = bench::MakeGraspTasks(o);
+  EXPECT_EQ(specs.size(), 1u);
+  EXPECT_EQ(specs.at(0).index, index);
+  return bench::MakeTaskRunner(o, run)(specs.at(0));
+}
+
+TEST(LiftTask, BenchSeed1Task10LiftsTheMugTouchingNothing) {
+  const bench::GraspTaskResult r = BenchTask(10);
+  EXPECT_TRUE(bench::TaskSucceeded(r)) << bench::TaskOutcome(r) << ": " << r.message << " ("
+                                       << r.colliding_states << " colliding: "
+                                       << r.collision_bodies << ")";
+  EXPECT_EQ(r.colliding_states, 0) << r.collision_bodies;
+}
+
+TEST(LiftTask, BenchSeed1Task4LiftIsPlannedWithinTheLimits) {
+  const bench::GraspTaskResult r = BenchTask(4);
+  EXPECT_EQ(r.failed_step, "") << r.message;
+}
+
+}  // namespace
+}  // namespace shelly::executor
