@@ -1587,7 +1587,8 @@ class Runner {
   // keeps those sides, and needs no settle move when the last servo ended settled and every
   // joint has since moved only toward its side (net, from the encoders).
   bool Servo(const Eigen::Isometry3d& target, StepReport* step, const std::string& what,
-             int* corrections_left, double safe_m, double safe_rad, double then_approach_m = 0) {
+             int* corrections_left, double safe_m, double safe_rad, double then_approach_m = 0,
+             const Eigen::VectorXd* approach_sides = nullptr) {
     const bool lifting = !held_.empty();
     ServoOptions so;
     so.camera = assumed_;
@@ -1595,7 +1596,9 @@ class Runner {
     so.backlash_rad = spec_.assumed_backlash_rad.value_or(DefaultBacklash());
     std::optional<Part> part(std::in_place, this, step, "servo");
     bool arm_settled = false;
-    if (!lifting && then_approach_m > 0) {
+    if (!lifting && then_approach_m > 0 && approach_sides != nullptr) {
+      servo_dir_ = *approach_sides;
+    } else if (!lifting && then_approach_m > 0) {
       servo_dir_ = Eigen::VectorXd::Ones(chain_.num_joints());
       const ik::IkResult at = ik_.Solve(ik::IkTarget::Pose6D(target), ArmEncoders());
       if (at.converged()) {
@@ -1711,10 +1714,40 @@ class Runner {
                go.pregrasp_distance_m))
       return false;
     // 3. approach along +z with the learned correction.
-    Part part(this, step, "approach_plan");
+    std::optional<Part> part(std::in_place, this, step, "approach_plan");
     *cart = planning::PlanToolAxisMove(chain_, ArmEncoders(), Eigen::Vector3d::UnitZ(),
                                        go.pregrasp_distance_m, go.approach_step_m,
                                        go.max_joint_jump_rad, nullptr);
+    part.reset();
+    // The sides the servo chose came from the model's line at IK(target); the approach planned
+    // from the servoed configuration (the learned correction applied: a different configuration
+    // when the model's error is large) may turn a joint the other way (bench seed 2 task 8:
+    // rightWrist2 -0.027 rad against its side), which leaves its gears off their side at the
+    // grasp: the servo there then settles them with overshoots the fingers around the handle
+    // refuse, and a joint turned through its dead-band instead moved the hand by the true
+    // band's difference into the mug. Such a joint: the servo again at the pre-grasp, every
+    // joint from the side the planned approach turns it, then the approach planned again.
+    if (cart->status == planning::CartesianStatus::kOk && cart->waypoints.size() >= 2 &&
+        corrections_left > 0) {
+      const Eigen::VectorXd d = cart->waypoints.back() - cart->waypoints.front();
+      const std::vector<int> against = AgainstSides(d, servo_dir_);
+      if (!against.empty()) {
+        std::ostringstream os;
+        os << "the approach from the servoed configuration turns";
+        for (int j : against) os << " " << chain_.joint_names()[j] << " (" << d[j] << " rad)";
+        os << " against the side the servo left; the servo again with the approach's sides";
+        arm_.AddEvent("approach_sides", os.str());
+        const Eigen::VectorXd sides = ApproachSides(d, servo_dir_);
+        if (!Servo(g.X_BGpre, step, "servo at the pre-grasp (the approach's sides)",
+                   &corrections_left, 0.005, 0.05, go.pregrasp_distance_m, &sides))
+          return false;
+        part.emplace(this, step, "approach_plan");
+        *cart = planning::PlanToolAxisMove(chain_, ArmEncoders(), Eigen::Vector3d::UnitZ(),
+                                           go.pregrasp_distance_m, go.approach_step_m,
+                                           go.max_joint_jump_rad, nullptr);
+        part.reset();
+      }
+    }
     if (cart->status != planning::CartesianStatus::kOk) {
       step->status = StepStatus::kApproachFailed;
       step->message = std::string("approach: ") + planning::ToString(cart->status) + ": " +
@@ -2208,6 +2241,13 @@ std::vector<Eigen::VectorXd> PreLiftPath(const ik::KinematicChain& chain, const 
   chain.ForwardKinematics(q0, &ws);
   const Eigen::Matrix3d R0 = ws.X_RT.linear();
   const double z0 = ws.X_RT.translation().z();
+  const double p_x0 = ws.X_RT.translation().x(), p_y0 = ws.X_RT.translation().y();
+  // A step's sideways motion of the tool at most twice its rise (a lift, not a slide: bench
+  // seed 1 task 10 needs 12.1 mm sideways over its 12 mm; task 4's gears allow a rise only
+  // with 170 mm, which is refused).
+  constexpr double kSlide = 2.0;
+  Eigen::Vector2d xy_prev = ws.X_RT.translation().head<2>();
+  double z_prev = z0;
   const int steps = static_cast<int>(std::ceil(height_m / step_m - 1e-9));
   Eigen::VectorXd q = q0;
   for (int k = 1; k <= steps; ++k) {
@@ -2220,48 +2260,85 @@ std::vector<Eigen::VectorXd> PreLiftPath(const ik::KinematicChain& chain, const 
       e = Eigen::Vector3d(z_target - ws.X_RT.translation().z(), w.x(), w.y());
       if (std::abs(e[0]) <= 1e-6 && e.tail<2>().cwiseAbs().maxCoeff() <= 1e-5) break;
       chain.Jacobian(ws, &J);
-      // The step from three joints, each moved only the way its freedom allows (a cone: by
-      // Caratheodory, a direction any nonnegative combination of the allowed columns reaches is
-      // reached by three of them): every triple is solved, the least joint motion within the
-      // limits kept.
-      std::vector<std::pair<int, double>> cols;
-      for (int j = 0; j < n; ++j) {
-        if (f[j] == PreLiftFreedom::kUpOnly || f[j] == PreLiftFreedom::kFree) cols.push_back({j, 1.0});
-        if (f[j] == PreLiftFreedom::kDownOnly || f[j] == PreLiftFreedom::kFree) cols.push_back({j, -1.0});
-      }
-      auto col = [&](const std::pair<int, double>& c) {
-        return Eigen::Vector3d(c.second * J(2, c.first), c.second * J(3, c.first),
-                               c.second * J(4, c.first));
+      // The step from five joints, each moved only the way its freedom allows, the tool's x and
+      // y held too (the rise straight up): every five of the joints that may move is solved,
+      // the one with the least joint motion within the limits and the freedoms kept. None: from
+      // three joints (a nonnegative combination of their signed columns; by Caratheodory three
+      // suffice when any combination does), x and y free, the triple moving the tool least
+      // sideways kept, and only if it moves it sideways at most as much as it rises.
+      std::vector<int> movable;
+      for (int jj = 0; jj < n; ++jj)
+        if (f[jj] != PreLiftFreedom::kLocked) movable.push_back(jj);
+      auto allowed = [&](int jj, double v) {
+        return !(f[jj] == PreLiftFreedom::kUpOnly && v < 0) &&
+               !(f[jj] == PreLiftFreedom::kDownOnly && v > 0);
+      };
+      auto within = [&](const Eigen::VectorXd& d) {
+        const Eigen::VectorXd v = q + d;
+        return !(v.array() < chain.lower_limits().array()).any() &&
+               !(v.array() > chain.upper_limits().array()).any();
       };
       Eigen::VectorXd dq = Eigen::VectorXd::Zero(n), best;
       double best_norm = std::numeric_limits<double>::infinity();
-      for (size_t a = 0; a < cols.size(); ++a)
-        for (size_t b = a + 1; b < cols.size(); ++b)
-          for (size_t c = b + 1; c < cols.size(); ++c) {
-            if (cols[a].first == cols[b].first || cols[a].first == cols[c].first ||
-                cols[b].first == cols[c].first)
-              continue;
-            Eigen::Matrix3d M;
-            M << col(cols[a]), col(cols[b]), col(cols[c]);
-            const Eigen::FullPivLU<Eigen::Matrix3d> lu(M);
-            if (!lu.isInvertible()) continue;
-            const Eigen::Vector3d x = lu.solve(e);
-            if (x.minCoeff() < 0) continue;
-            dq.setZero();
-            dq[cols[a].first] = cols[a].second * x[0];
-            dq[cols[b].first] = cols[b].second * x[1];
-            dq[cols[c].first] = cols[c].second * x[2];
-            // The least sideways motion of the tool (m), then the least joint motion.
-            const double cost = (J.topRows<2>() * dq).norm() + 1e-3 * x.norm();
-            if (!(cost < best_norm)) continue;
-            const Eigen::VectorXd v = q + dq;
-            if ((v.array() < chain.lower_limits().array()).any() ||
-                (v.array() > chain.upper_limits().array()).any())
-              continue;
-            best_norm = cost;
-            best = dq;
-          }
-      if (best.size() == 0) return path;
+      const int m5 = static_cast<int>(movable.size());
+      if (m5 >= 5) {
+        const Eigen::Vector3d p_now = ws.X_RT.translation();
+        Eigen::Matrix<double, 5, 1> e5;
+        e5 << p_x0 - p_now.x(), p_y0 - p_now.y(), e[0], e[1], e[2];
+        std::vector<int> pick(5);
+        for (unsigned mask = 0; mask < (1u << m5); ++mask) {
+          if (__builtin_popcount(mask) != 5) continue;
+          int c = 0;
+          for (int b = 0; b < m5; ++b)
+            if (mask & (1u << b)) pick[c++] = movable[b];
+          Eigen::Matrix<double, 5, 5> M;
+          for (int k5 = 0; k5 < 5; ++k5) M.col(k5) = J.col(pick[k5]).head<5>();
+          const Eigen::FullPivLU<Eigen::Matrix<double, 5, 5>> lu(M);
+          if (!lu.isInvertible()) continue;
+          const Eigen::Matrix<double, 5, 1> x = lu.solve(e5);
+          bool ok = x.allFinite();
+          for (int k5 = 0; k5 < 5 && ok; ++k5) ok = allowed(pick[k5], x[k5]);
+          if (!ok || !(x.norm() < best_norm)) continue;
+          dq.setZero();
+          for (int k5 = 0; k5 < 5; ++k5) dq[pick[k5]] = x[k5];
+          if (!within(dq)) continue;
+          best_norm = x.norm();
+          best = dq;
+        }
+      }
+      if (best.size() == 0) {
+        std::vector<std::pair<int, double>> cols;
+        for (int jj : movable) {
+          if (f[jj] != PreLiftFreedom::kDownOnly) cols.push_back({jj, 1.0});
+          if (f[jj] != PreLiftFreedom::kUpOnly) cols.push_back({jj, -1.0});
+        }
+        auto col = [&](const std::pair<int, double>& c) {
+          return Eigen::Vector3d(c.second * J(2, c.first), c.second * J(3, c.first),
+                                 c.second * J(4, c.first));
+        };
+        for (size_t a = 0; a < cols.size(); ++a)
+          for (size_t b = a + 1; b < cols.size(); ++b)
+            for (size_t c = b + 1; c < cols.size(); ++c) {
+              if (cols[a].first == cols[b].first || cols[a].first == cols[c].first ||
+                  cols[b].first == cols[c].first)
+                continue;
+              Eigen::Matrix3d M;
+              M << col(cols[a]), col(cols[b]), col(cols[c]);
+              const Eigen::FullPivLU<Eigen::Matrix3d> lu(M);
+              if (!lu.isInvertible()) continue;
+              const Eigen::Vector3d x = lu.solve(e);
+              if (x.minCoeff() < 0) continue;
+              dq.setZero();
+              dq[cols[a].first] = cols[a].second * x[0];
+              dq[cols[b].first] = cols[b].second * x[1];
+              dq[cols[c].first] = cols[c].second * x[2];
+              const double cost = (J.topRows<2>() * dq).norm() + 1e-3 * x.norm();
+              if (!(cost < best_norm) || !within(dq)) continue;
+              best_norm = cost;
+              best = dq;
+            }
+        if (best.size() == 0) return path;
+      }
       dq = best;
       q += dq;
     }
@@ -2271,9 +2348,28 @@ std::vector<Eigen::VectorXd> PreLiftPath(const ik::KinematicChain& chain, const 
     if (std::abs(z_target - ws.X_RT.translation().z()) > 1e-5 ||
         std::max(std::abs(w.x()), std::abs(w.y())) > 1e-4)
       return path;
+    // The step's sideways motion of the tool at most kSlide times its rise: a lift, not a slide.
+    const Eigen::Vector2d xy = ws.X_RT.translation().head<2>();
+    if ((xy - xy_prev).norm() > kSlide * (ws.X_RT.translation().z() - z_prev) + 1e-9) return path;
+    xy_prev = xy;
+    z_prev = ws.X_RT.translation().z();
     path.push_back(q);
   }
   return path;
+}
+
+std::vector<int> AgainstSides(const Eigen::VectorXd& d, const Eigen::VectorXd& sides) {
+  std::vector<int> a;
+  for (int j = 0; j < d.size() && j < sides.size(); ++j)
+    if (sides[j] * d[j] < -1e-9) a.push_back(j);
+  return a;
+}
+
+Eigen::VectorXd ApproachSides(const Eigen::VectorXd& d, const Eigen::VectorXd& sides) {
+  Eigen::VectorXd s = sides;
+  for (int j = 0; j < d.size() && j < s.size(); ++j)
+    if (std::abs(d[j]) > 1e-9) s[j] = d[j] < 0 ? -1.0 : 1.0;
+  return s;
 }
 
 Eigen::VectorXd LiftLimitOvershoot(const std::vector<Eigen::VectorXd>& path,

@@ -59,6 +59,11 @@ void ExpectLiftInvariants(const ik::KinematicChain& c, const std::vector<Eigen::
     const Eigen::AngleAxisd aa(X0.linear() * X.linear().transpose());
     const Eigen::Vector3d w = aa.angle() * aa.axis();
     EXPECT_LE(std::max(std::abs(w.x()), std::abs(w.y())), 1e-4);
+    // No slide: each step's sideways motion at most twice its rise.
+    const Eigen::Isometry3d Xp = c.TipPose(p[k - 1]);
+    EXPECT_LE((X.translation() - Xp.translation()).head<2>().norm(),
+              2 * (X.translation().z() - Xp.translation().z()) + 1e-9)
+        << "step " << k;
     for (int j = 0; j < c.num_joints(); ++j) {
       const double d = p[k][j] - p[k - 1][j];
       if (f[j] == PreLiftFreedom::kLocked) {
@@ -110,6 +115,23 @@ TEST(PreLift, FewerThanThreeJointsMakeNoStep) {
   EXPECT_EQ(PreLiftPath(c.chain, GraspQ(c.chain), f, 0.012, 0.001).size(), 1u);
 }
 
+// The approach's sides (TryReachPregrasp): the joints an approach turns against the sides the
+// servo left, and the sides it turns them (bench seed 2 task 8: rightWrist2 -0.027 rad against
+// +1).
+TEST(ApproachSides, JointsTurnedAgainstTheirSideAndTheApproachsSides) {
+  Eigen::VectorXd sides(7), d(7);
+  sides << -1, 1, -1, -1, -1, -1, 1;
+  d << -0.0448, 0.2596, -0.0209, -0.2214, -0.0012, -0.0891, -0.0269;
+  EXPECT_EQ(AgainstSides(d, sides), std::vector<int>{6});
+  Eigen::VectorXd want = sides;
+  want[6] = -1;
+  EXPECT_EQ(ApproachSides(d, sides), want);
+  // A joint the approach leaves (within 1e-9 rad) keeps its side and is not against it.
+  d[6] = -1e-10;
+  EXPECT_TRUE(AgainstSides(d, sides).empty());
+  EXPECT_EQ(ApproachSides(d, sides), sides);
+}
+
 bench::GraspTaskResult BenchTask(int index) {
   bench::GraspBenchOptions o;
   o.tasks = index + 1;
@@ -134,6 +156,8 @@ TEST(LiftTask, BenchSeed1Task10LiftsTheMugTouchingNothing) {
   EXPECT_EQ(r.colliding_states, 0) << r.collision_bodies;
 }
 
+// Task 4: the lift's plan within the limits (it was plan_failed). (It still dips the mug: its
+// gears allow a rise only with a 170 mm slide, which PreLiftPath refuses.)
 TEST(LiftTask, BenchSeed1Task4LiftIsPlannedWithinTheLimits) {
   const bench::GraspTaskResult r = BenchTask(4);
   EXPECT_EQ(r.failed_step, "") << r.message;

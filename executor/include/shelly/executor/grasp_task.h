@@ -205,6 +205,13 @@ struct RunOptions {
 /// transit field out of its range (std::invalid_argument naming it).
 TaskResult RunTask(const TaskSpec& spec, const RunOptions& options);
 
+/// The joints (chain order) a move of net joint change `d` turns against `sides` (+1 / -1 per
+/// joint: the side its gears sit on), by more than 1e-9 rad.
+std::vector<int> AgainstSides(const Eigen::VectorXd& d, const Eigen::VectorXd& sides);
+/// The sides a move of net change `d` turns each joint (+1 / -1), `sides` where d moves it by
+/// at most 1e-9 rad.
+Eigen::VectorXd ApproachSides(const Eigen::VectorXd& d, const Eigen::VectorXd& sides);
+
 /// The lift's motor path after the backlash take-up: each waypoint (chain order, rad) plus the
 /// take-up's `shift` (motor minus believed output's side of the band). Per joint, how far that
 /// shifted path passes [lower, upper] at its worst, rad (0: within).
@@ -223,13 +230,16 @@ std::vector<Eigen::VectorXd> ShiftedWithinLimits(std::vector<Eigen::VectorXd> pa
 enum class PreLiftFreedom { kLocked = 0, kUpOnly = 1, kDownOnly = 2, kFree = 3 };
 /// The lift's first part, made only of joint motions whose gears need no take-up: the tool (the
 /// chain's tip, e.g. grasp_frame) rises `height_m` along the root's +z in steps of `step_m`,
-/// its roll and pitch (the root's x and y rotations) held at q0's, its x, y and yaw free. A joint
-/// moves only as `freedom` allows it (kUpOnly: its angle never decreases along the path, ...;
-/// kLocked: never): each Newton iteration of a step moves three joints, each the way it may (a
-/// nonnegative combination of their signed Jacobian columns; by Caratheodory three suffice when
-/// any combination does), within the limits, the triple moving the tool least sideways chosen.
-/// Returns q0 then one configuration per step reached: it ends early at the first step no triple
-/// can make within 1e-5 m / 1e-4 rad (e.g. at q0 itself when fewer than three joints may move).
+/// its roll and pitch (the root's x and y rotations) held at q0's, its yaw free. A joint moves
+/// only as `freedom` allows it (kUpOnly: its angle never decreases along the path, ...;
+/// kLocked: never). Each Newton iteration of a step: the least joint motion of five joints that
+/// also holds the tool's x and y (straight up), each turned only its way, within the limits;
+/// when no five can, three joints with x and y free (a nonnegative combination of their signed
+/// Jacobian columns; by Caratheodory three suffice when any combination does), the triple moving
+/// the tool least sideways. Returns q0 then one configuration per step reached: it ends early
+/// at the first step that cannot be made so within 1e-5 m / 1e-4 rad (e.g. at q0 itself when
+/// fewer than three joints may move) or that moves the tool sideways more than twice its rise
+/// (a slide of the mug, not a lift).
 std::vector<Eigen::VectorXd> PreLiftPath(const ik::KinematicChain& chain, const Eigen::VectorXd& q0,
                                          const std::vector<PreLiftFreedom>& freedom,
                                          double height_m, double step_m);
