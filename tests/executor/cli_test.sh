@@ -392,6 +392,7 @@ fi
 expect 3 "--plot: cannot write" -- bench perception --frames 1 --plot /nonexistent/p.png
 # bench grasp: flags checked before any task; two tasks through the runner, the fields.
 expect 2 "--tasks: 0 is outside \[1, 100000\]" -- bench grasp --tasks 0
+expect 2 "--task: 3 is outside \[0, 2\]" -- bench grasp --tasks 3 --task 3
 expect 2 "--sigma-t: 0.3 is outside \[0, 0.2\] m" -- bench grasp --sigma-t 0.3
 expect 2 "--sigma-r: -1 is outside \[0, 0.5\] rad" -- bench grasp --sigma-r -1
 expect 2 "--world-urdf gives the world robot" -- bench grasp --world-urdf "$tmp/w.urdf" --sigma-t 0.01

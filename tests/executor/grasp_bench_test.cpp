@@ -45,6 +45,30 @@ TEST(GraspBenchTasks, SeededAndEachTaskDependsOnlyOnSeedAndIndex) {
   }
 }
 
+// --task I: only task I, the same task as in the run of all N; an index outside [-1, N) is
+// refused naming the field.
+TEST(GraspBenchTasks, OnlyTaskIsTheSameTaskAsInTheWholeRun) {
+  GraspBenchOptions o = Options(12, 5);
+  const auto all = MakeGraspTasks(o);
+  o.only_task = 7;
+  const auto one = MakeGraspTasks(o);
+  ASSERT_EQ(one.size(), 1u);
+  EXPECT_EQ(one[0].index, 7);
+  EXPECT_EQ(one[0].task_seed, all[7].task_seed);
+  EXPECT_EQ(one[0].world_seed, all[7].world_seed);
+  EXPECT_EQ(one[0].mug_center_W, all[7].mug_center_W);
+  EXPECT_EQ(one[0].backlash_scale, all[7].backlash_scale);
+  for (int bad : {12, -2}) {
+    o.only_task = bad;
+    try {
+      MakeGraspTasks(o);
+      ADD_FAILURE() << bad;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("only_task"), std::string::npos) << e.what();
+    }
+  }
+}
+
 TEST(GraspBenchTasks, MugsOverTheRegionHandlesOverAllDirections) {
   GraspBenchOptions o = Options(4000);
   o.sigma_t_m = 0.05;
