@@ -1,5 +1,6 @@
 #include "shelly/executor/grasp_task.h"
 
+#include <Eigen/LU>
 #include <octomap/OcTree.h>
 
 #include <algorithm>
@@ -190,8 +191,15 @@ class RecordingArm : public ArmBackend {
       if (it != band_rad.end()) band_[i] = it->second;
     }
     out_est_ = EncoderPositions();
+    last_m_ = out_est_;
+    run_dir_ = Eigen::VectorXd::Zero(m.size());
+    run_rad_ = Eigen::VectorXd::Zero(m.size());
   }
   double OutputEstimate(int i) const { return out_est_[i]; }
+  /// Motor i's direction (+1, -1; 0: not moved) and how far it has turned that way since it
+  /// last reversed, rad (the encoders, at every simulated step).
+  double RunDirection(int i) const { return run_dir_[i]; }
+  double RunLength(int i) const { return run_rad_[i]; }
   double Band(int i) const { return band_[i]; }
   /// Truth, for the lift's report: from now on, the carried mug body's lowest point (its bottom
   /// rim) relative to its height at this call (min over the states stepped), and how far the
@@ -230,6 +238,17 @@ class RecordingArm : public ArmBackend {
     if (out_est_.size() == 0) return;
     const Eigen::VectorXd m = EncoderPositions();
     for (int i = 0; i < m.size(); ++i) {
+      const double dm = m[i] - last_m_[i];
+      if (dm != 0) {
+        const double d = dm > 0 ? 1.0 : -1.0;
+        if (d == run_dir_[i]) {
+          run_rad_[i] += std::abs(dm);
+        } else {
+          run_dir_[i] = d;
+          run_rad_[i] = std::abs(dm);
+        }
+      }
+      last_m_[i] = m[i];
       const double h = 0.5 * band_[i];
       if (m[i] - out_est_[i] > h) out_est_[i] = m[i] - h;
       if (m[i] - out_est_[i] < -h) out_est_[i] = m[i] + h;
@@ -357,7 +376,7 @@ class RecordingArm : public ArmBackend {
   double sim_wall_s_ = 0;
   double carry_z0_ = 0, lowest_rel_m_ = 0, side_m_ = 0;
   Eigen::Vector3d g0_W_ = Eigen::Vector3d::Zero();
-  Eigen::VectorXd band_, out_est_;
+  Eigen::VectorXd band_, out_est_, last_m_, run_dir_, run_rad_;
 };
 
 // What the controller's visual servo (visual_servo.h) may use: the recording arm, the world's
@@ -1568,7 +1587,8 @@ class Runner {
   // keeps those sides, and needs no settle move when the last servo ended settled and every
   // joint has since moved only toward its side (net, from the encoders).
   bool Servo(const Eigen::Isometry3d& target, StepReport* step, const std::string& what,
-             int* corrections_left, double safe_m, double safe_rad, double then_approach_m = 0) {
+             int* corrections_left, double safe_m, double safe_rad, double then_approach_m = 0,
+             const Eigen::VectorXd* approach_sides = nullptr) {
     const bool lifting = !held_.empty();
     ServoOptions so;
     so.camera = assumed_;
@@ -1576,7 +1596,9 @@ class Runner {
     so.backlash_rad = spec_.assumed_backlash_rad.value_or(DefaultBacklash());
     std::optional<Part> part(std::in_place, this, step, "servo");
     bool arm_settled = false;
-    if (!lifting && then_approach_m > 0) {
+    if (!lifting && then_approach_m > 0 && approach_sides != nullptr) {
+      servo_dir_ = *approach_sides;
+    } else if (!lifting && then_approach_m > 0) {
       servo_dir_ = Eigen::VectorXd::Ones(chain_.num_joints());
       const ik::IkResult at = ik_.Solve(ik::IkTarget::Pose6D(target), ArmEncoders());
       if (at.converged()) {
@@ -1692,10 +1714,40 @@ class Runner {
                go.pregrasp_distance_m))
       return false;
     // 3. approach along +z with the learned correction.
-    Part part(this, step, "approach_plan");
+    std::optional<Part> part(std::in_place, this, step, "approach_plan");
     *cart = planning::PlanToolAxisMove(chain_, ArmEncoders(), Eigen::Vector3d::UnitZ(),
                                        go.pregrasp_distance_m, go.approach_step_m,
                                        go.max_joint_jump_rad, nullptr);
+    part.reset();
+    // The sides the servo chose came from the model's line at IK(target); the approach planned
+    // from the servoed configuration (the learned correction applied: a different configuration
+    // when the model's error is large) may turn a joint the other way (bench seed 2 task 8:
+    // rightWrist2 -0.027 rad against its side), which leaves its gears off their side at the
+    // grasp: the servo there then settles them with overshoots the fingers around the handle
+    // refuse, and a joint turned through its dead-band instead moved the hand by the true
+    // band's difference into the mug. Such a joint: the servo again at the pre-grasp, every
+    // joint from the side the planned approach turns it, then the approach planned again.
+    if (cart->status == planning::CartesianStatus::kOk && cart->waypoints.size() >= 2 &&
+        corrections_left > 0) {
+      const Eigen::VectorXd d = cart->waypoints.back() - cart->waypoints.front();
+      const std::vector<int> against = AgainstSides(d, servo_dir_);
+      if (!against.empty()) {
+        std::ostringstream os;
+        os << "the approach from the servoed configuration turns";
+        for (int j : against) os << " " << chain_.joint_names()[j] << " (" << d[j] << " rad)";
+        os << " against the side the servo left; the servo again with the approach's sides";
+        arm_.AddEvent("approach_sides", os.str());
+        const Eigen::VectorXd sides = ApproachSides(d, servo_dir_);
+        if (!Servo(g.X_BGpre, step, "servo at the pre-grasp (the approach's sides)",
+                   &corrections_left, 0.005, 0.05, go.pregrasp_distance_m, &sides))
+          return false;
+        part.emplace(this, step, "approach_plan");
+        *cart = planning::PlanToolAxisMove(chain_, ArmEncoders(), Eigen::Vector3d::UnitZ(),
+                                           go.pregrasp_distance_m, go.approach_step_m,
+                                           go.max_joint_jump_rad, nullptr);
+        part.reset();
+      }
+    }
     if (cart->status != planning::CartesianStatus::kOk) {
       step->status = StepStatus::kApproachFailed;
       step->message = std::string("approach: ") + planning::ToString(cart->status) + ": " +
@@ -1860,15 +1912,57 @@ class Runner {
     return false;
   }
 
+  // The lift's first kPreLiftM (PreLiftPath): only joints whose gears already sit on the side
+  // the step turns them move, so every output follows its motor from the first instant whatever
+  // the true band. A joint's side is known when its motor's last run (since it last reversed)
+  // is at least the servo's overshoot_band_factor times its assumed band: the bound the servo
+  // assumes on the true band (a shorter run may have left a wider true band's output inside
+  // it: bench seed 1 task 4, 1.46 x the default band). The other joints do not move.
+  // What the take-up before the rest of the lift cannot promise: it crosses the ASSUMED band,
+  // and a true band wider or narrower (the bench draws 0.5-1.5 of the default) leaves the
+  // reversing joints held or pushed by the difference while the others move; with the mug
+  // still on the table that dipped it into the top (bench seed 1 tasks 10 and 4: 1.2 and 3.3
+  // mm). After the pre-lift that transient happens in the air.
+  static constexpr double kPreLiftM = 0.012;
+  std::vector<PreLiftFreedom> GearsFreedom() const {
+    std::vector<PreLiftFreedom> f(arm_motor_.size(), PreLiftFreedom::kLocked);
+    const double factor = ServoOptions().overshoot_band_factor;
+    for (size_t j = 0; j < arm_motor_.size(); ++j) {
+      const int i = arm_motor_[j];
+      const double b = arm_.Band(i);
+      if (b <= 0) {
+        f[j] = PreLiftFreedom::kFree;
+      } else if (arm_.RunLength(i) >= factor * b) {
+        f[j] = arm_.RunDirection(i) > 0 ? PreLiftFreedom::kUpOnly : PreLiftFreedom::kDownOnly;
+      }
+    }
+    return f;
+  }
+
   void Lift(const TaskCommand& c, StepReport* step) {
     const Eigen::Isometry3d mug0 = world_->TrueObjectPose(held_);
     arm_.StartCarryTrack();
+    std::optional<Part> part(std::in_place, this, step, "approach_plan");
+    double distance = c.distance_m;
+    if (distance > 0) {
+      const std::vector<Eigen::VectorXd> pre =
+          PreLiftPath(chain_, ArmEncoders(), GearsFreedom(), std::min(kPreLiftM, distance), 0.001);
+      const Eigen::Isometry3d a = chain_.TipPose(pre.front()), b = chain_.TipPose(pre.back());
+      const double rise = b.translation().z() - a.translation().z();
+      std::ostringstream os;
+      os << std::setprecision(3) << "the gears' side: " << 1e3 * rise << " mm up, "
+         << 1e3 * (b.translation() - a.translation()).head<2>().norm() << " mm sideways (model)";
+      arm_.AddEvent("lift_pre", os.str());
+      part.reset();
+      if (pre.size() >= 2 && !ExecutePath(pre, 1e-3, false, step, "lift (the gears' side)")) return;
+      part.emplace(this, step, "approach_plan");
+      distance -= rise;
+    }
     const Eigen::Isometry3d X_WG = chain_.TipPose(ArmEncoders());
     const Eigen::Vector3d axis_G = X_WG.linear().transpose() * Eigen::Vector3d::UnitZ();
-    std::optional<Part> part(std::in_place, this, step, "approach_plan");
     planning_checker_.SetStationaryConfiguration(ModelQ());
     const Eigen::VectorXd q0 = ArmEncoders();
-    auto cart = planning::PlanToolAxisMove(chain_, q0, axis_G, c.distance_m, 0.005, 0.1, nullptr);
+    auto cart = planning::PlanToolAxisMove(chain_, q0, axis_G, distance, 0.005, 0.1, nullptr);
     part.reset();
     if (cart.status != planning::CartesianStatus::kOk) {
       step->status = StepStatus::kApproachFailed;
@@ -1886,23 +1980,34 @@ class Runner {
       for (int i = 0; i < q0.size(); ++i)
         if (dir[i] == 0 && std::abs(cart.waypoints[k][i] - q0[i]) > 1e-9)
           dir[i] = cart.waypoints[k][i] > q0[i] ? 1.0 : -1.0;
-    // The shifted path must stay inside the joints' limits (checked before the take-up moves).
+    // The shifted path (the motors' path after the take-up) may pass a joint's limit where the
+    // lift turns that joint into it: the model's line reaches the limit (the IK holds the joint
+    // there and the others carry on), and the taken-up motor, which leads its output by the
+    // dead-band's half, would have to go past it. There the motor is held at the limit and its
+    // output stops short of the model's line by at most that joint's shift (at most its band);
+    // an event names the joint and by how much. Only the part of the lift where the model's line
+    // is within the shift of the limit is affected (it turns into the limit, not away from it).
     Eigen::VectorXd shift = Eigen::VectorXd::Zero(q0.size());
     for (int j = 0; j < q0.size(); ++j)
       if (dir[j] != 0)
         shift[j] = arm_.OutputEstimate(arm_motor_[j]) +
                    0.5 * dir[j] * arm_.Band(arm_motor_[j]) - q0[j];
-    for (const auto& w : cart.waypoints)
-      for (int j = 0; j < q0.size(); ++j)
-        if (w[j] + shift[j] < chain_.lower_limits()[j] || w[j] + shift[j] > chain_.upper_limits()[j]) {
-          step->status = StepStatus::kPlanFailed;
-          step->message = "lift: the path shifted by the backlash take-up passes the limit of " +
-                          chain_.joint_names()[j];
-          return;
-        }
+    const Eigen::VectorXd held_at = LiftLimitOvershoot(cart.waypoints, shift, chain_.lower_limits(),
+                                                       chain_.upper_limits());
+    for (int j = 0; j < q0.size(); ++j) {
+      if (held_at[j] <= 0) continue;
+      std::ostringstream os;
+      os << std::setprecision(3) << chain_.joint_names()[j]
+         << ": the lift's path shifted by the take-up (" << shift[j]
+         << " rad) passes its limit by " << held_at[j]
+         << " rad: its motor is held at the limit there (the output ends that much short of the "
+            "model's line)";
+      arm_.AddEvent("lift_limit", os.str());
+    }
     if (!TakeUpBacklash(dir, step)) return;
     shift = ArmEncoders() - q0;
-    for (auto& w : cart.waypoints) w += shift;
+    cart.waypoints = ShiftedWithinLimits(cart.waypoints, shift, chain_.lower_limits(),
+                                         chain_.upper_limits());
     const bool lifted = ExecutePath(cart.waypoints, 1e-3, false, step, "lift");
     {
       std::ostringstream os;
@@ -2123,6 +2228,169 @@ class Runner {
 };
 
 }  // namespace
+
+std::vector<Eigen::VectorXd> PreLiftPath(const ik::KinematicChain& chain, const Eigen::VectorXd& q0,
+                                         const std::vector<PreLiftFreedom>& freedom,
+                                         double height_m, double step_m) {
+  const int n = chain.num_joints();
+  std::vector<Eigen::VectorXd> path{q0};
+  if (static_cast<int>(freedom.size()) != n || !(step_m > 0) || !(height_m > 0)) return path;
+  std::vector<PreLiftFreedom> f = freedom;
+  ik::ChainWorkspace ws = chain.MakeWorkspace();
+  ik::Matrix6Xd J(6, n);
+  chain.ForwardKinematics(q0, &ws);
+  const Eigen::Matrix3d R0 = ws.X_RT.linear();
+  const double z0 = ws.X_RT.translation().z();
+  const double p_x0 = ws.X_RT.translation().x(), p_y0 = ws.X_RT.translation().y();
+  // A step's sideways motion of the tool at most twice its rise (a lift, not a slide: bench
+  // seed 1 task 10 needs 12.1 mm sideways over its 12 mm; task 4's gears allow a rise only
+  // with 170 mm, which is refused).
+  constexpr double kSlide = 2.0;
+  Eigen::Vector2d xy_prev = ws.X_RT.translation().head<2>();
+  double z_prev = z0;
+  const int steps = static_cast<int>(std::ceil(height_m / step_m - 1e-9));
+  Eigen::VectorXd q = q0;
+  for (int k = 1; k <= steps; ++k) {
+    const double z_target = z0 + std::min(height_m, k * step_m);
+    Eigen::Vector3d e = Eigen::Vector3d::Zero();
+    for (int it = 0; it < 8; ++it) {
+      chain.ForwardKinematics(q, &ws);
+      const Eigen::AngleAxisd aa(R0 * ws.X_RT.linear().transpose());
+      const Eigen::Vector3d w = aa.angle() * aa.axis();
+      e = Eigen::Vector3d(z_target - ws.X_RT.translation().z(), w.x(), w.y());
+      if (std::abs(e[0]) <= 1e-6 && e.tail<2>().cwiseAbs().maxCoeff() <= 1e-5) break;
+      chain.Jacobian(ws, &J);
+      // The step from five joints, each moved only the way its freedom allows, the tool's x and
+      // y held too (the rise straight up): every five of the joints that may move is solved,
+      // the one with the least joint motion within the limits and the freedoms kept. None: from
+      // three joints (a nonnegative combination of their signed columns; by Caratheodory three
+      // suffice when any combination does), x and y free, the triple moving the tool least
+      // sideways kept, and only if it moves it sideways at most as much as it rises.
+      std::vector<int> movable;
+      for (int jj = 0; jj < n; ++jj)
+        if (f[jj] != PreLiftFreedom::kLocked) movable.push_back(jj);
+      auto allowed = [&](int jj, double v) {
+        return !(f[jj] == PreLiftFreedom::kUpOnly && v < 0) &&
+               !(f[jj] == PreLiftFreedom::kDownOnly && v > 0);
+      };
+      auto within = [&](const Eigen::VectorXd& d) {
+        const Eigen::VectorXd v = q + d;
+        return !(v.array() < chain.lower_limits().array()).any() &&
+               !(v.array() > chain.upper_limits().array()).any();
+      };
+      Eigen::VectorXd dq = Eigen::VectorXd::Zero(n), best;
+      double best_norm = std::numeric_limits<double>::infinity();
+      const int m5 = static_cast<int>(movable.size());
+      if (m5 >= 5) {
+        const Eigen::Vector3d p_now = ws.X_RT.translation();
+        Eigen::Matrix<double, 5, 1> e5;
+        e5 << p_x0 - p_now.x(), p_y0 - p_now.y(), e[0], e[1], e[2];
+        std::vector<int> pick(5);
+        for (unsigned mask = 0; mask < (1u << m5); ++mask) {
+          if (__builtin_popcount(mask) != 5) continue;
+          int c = 0;
+          for (int b = 0; b < m5; ++b)
+            if (mask & (1u << b)) pick[c++] = movable[b];
+          Eigen::Matrix<double, 5, 5> M;
+          for (int k5 = 0; k5 < 5; ++k5) M.col(k5) = J.col(pick[k5]).head<5>();
+          const Eigen::FullPivLU<Eigen::Matrix<double, 5, 5>> lu(M);
+          if (!lu.isInvertible()) continue;
+          const Eigen::Matrix<double, 5, 1> x = lu.solve(e5);
+          bool ok = x.allFinite();
+          for (int k5 = 0; k5 < 5 && ok; ++k5) ok = allowed(pick[k5], x[k5]);
+          if (!ok || !(x.norm() < best_norm)) continue;
+          dq.setZero();
+          for (int k5 = 0; k5 < 5; ++k5) dq[pick[k5]] = x[k5];
+          if (!within(dq)) continue;
+          best_norm = x.norm();
+          best = dq;
+        }
+      }
+      if (best.size() == 0) {
+        std::vector<std::pair<int, double>> cols;
+        for (int jj : movable) {
+          if (f[jj] != PreLiftFreedom::kDownOnly) cols.push_back({jj, 1.0});
+          if (f[jj] != PreLiftFreedom::kUpOnly) cols.push_back({jj, -1.0});
+        }
+        auto col = [&](const std::pair<int, double>& c) {
+          return Eigen::Vector3d(c.second * J(2, c.first), c.second * J(3, c.first),
+                                 c.second * J(4, c.first));
+        };
+        for (size_t a = 0; a < cols.size(); ++a)
+          for (size_t b = a + 1; b < cols.size(); ++b)
+            for (size_t c = b + 1; c < cols.size(); ++c) {
+              if (cols[a].first == cols[b].first || cols[a].first == cols[c].first ||
+                  cols[b].first == cols[c].first)
+                continue;
+              Eigen::Matrix3d M;
+              M << col(cols[a]), col(cols[b]), col(cols[c]);
+              const Eigen::FullPivLU<Eigen::Matrix3d> lu(M);
+              if (!lu.isInvertible()) continue;
+              const Eigen::Vector3d x = lu.solve(e);
+              if (x.minCoeff() < 0) continue;
+              dq.setZero();
+              dq[cols[a].first] = cols[a].second * x[0];
+              dq[cols[b].first] = cols[b].second * x[1];
+              dq[cols[c].first] = cols[c].second * x[2];
+              const double cost = (J.topRows<2>() * dq).norm() + 1e-3 * x.norm();
+              if (!(cost < best_norm) || !within(dq)) continue;
+              best_norm = cost;
+              best = dq;
+            }
+        if (best.size() == 0) return path;
+      }
+      dq = best;
+      q += dq;
+    }
+    chain.ForwardKinematics(q, &ws);
+    const Eigen::AngleAxisd aa(R0 * ws.X_RT.linear().transpose());
+    const Eigen::Vector3d w = aa.angle() * aa.axis();
+    if (std::abs(z_target - ws.X_RT.translation().z()) > 1e-5 ||
+        std::max(std::abs(w.x()), std::abs(w.y())) > 1e-4)
+      return path;
+    // The step's sideways motion of the tool at most kSlide times its rise: a lift, not a slide.
+    const Eigen::Vector2d xy = ws.X_RT.translation().head<2>();
+    if ((xy - xy_prev).norm() > kSlide * (ws.X_RT.translation().z() - z_prev) + 1e-9) return path;
+    xy_prev = xy;
+    z_prev = ws.X_RT.translation().z();
+    path.push_back(q);
+  }
+  return path;
+}
+
+std::vector<int> AgainstSides(const Eigen::VectorXd& d, const Eigen::VectorXd& sides) {
+  std::vector<int> a;
+  for (int j = 0; j < d.size() && j < sides.size(); ++j)
+    if (sides[j] * d[j] < -1e-9) a.push_back(j);
+  return a;
+}
+
+Eigen::VectorXd ApproachSides(const Eigen::VectorXd& d, const Eigen::VectorXd& sides) {
+  Eigen::VectorXd s = sides;
+  for (int j = 0; j < d.size() && j < s.size(); ++j)
+    if (std::abs(d[j]) > 1e-9) s[j] = d[j] < 0 ? -1.0 : 1.0;
+  return s;
+}
+
+Eigen::VectorXd LiftLimitOvershoot(const std::vector<Eigen::VectorXd>& path,
+                                   const Eigen::VectorXd& shift, const Eigen::VectorXd& lower,
+                                   const Eigen::VectorXd& upper) {
+  Eigen::VectorXd over = Eigen::VectorXd::Zero(shift.size());
+  for (const auto& w : path)
+    for (int j = 0; j < shift.size(); ++j) {
+      const double v = w[j] + shift[j];
+      over[j] = std::max({over[j], lower[j] - v, v - upper[j]});
+    }
+  return over;
+}
+
+std::vector<Eigen::VectorXd> ShiftedWithinLimits(std::vector<Eigen::VectorXd> path,
+                                                 const Eigen::VectorXd& shift,
+                                                 const Eigen::VectorXd& lower,
+                                                 const Eigen::VectorXd& upper) {
+  for (auto& w : path) w = (w + shift).cwiseMax(lower).cwiseMin(upper);
+  return path;
+}
 
 TaskResult RunTask(const TaskSpec& spec, const RunOptions& options) {
   Runner runner(spec, options);
