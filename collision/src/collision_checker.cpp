@@ -10,6 +10,9 @@
 #include <fcl/math/bv/AABB.h>
 #include <fcl/narrowphase/collision.h>
 #include <fcl/narrowphase/collision_object.h>
+#include <fcl/narrowphase/detail/gjk_solver_libccd.h>
+#include <fcl/narrowphase/detail/traversal/collision/mesh_shape_collision_traversal_node.h>
+#include <fcl/narrowphase/detail/traversal/collision_node.h>
 #include <fcl/narrowphase/distance.h>
 
 #include <algorithm>
@@ -49,6 +52,62 @@ double AabbDistance(const fcl::AABBd& a, const fcl::AABBd& b) {
     if (std::isfinite(gap)) d2 += gap * gap;
   }
   return std::sqrt(d2);
+}
+
+// fcl::collide of a link mesh against a primitive fixed in the world, without its per-call fit
+// of the primitive's bounding volume. FCL 0.7's collide(mesh, shape) (BVHShapeCollider for
+// OBBRSS: orientedBVHShapeCollide) builds a MeshShapeCollisionTraversalNodeOBBRSS whose
+// initialize() fits an OBBRSS around the shape at its pose (computeBV: the shape's bound
+// vertices, their covariance, an eigen decomposition; 2 allocations) and then runs the
+// traversal. A fixed object's pose never changes, so that volume is the same on every call:
+// `shape_bv` is it, computed once by the same computeBV (FixedShapeBv). The node is set up
+// field by field as initialize() does (setupMeshShapeCollisionOrientedNode), with the solver
+// fcl::collide makes (libccd's, collision_tolerance = the request's gjk_tolerance), and run by
+// FCL's own fcl::detail::collide: the same traversal, the same triangle tests, the same contact.
+// (Tested: every colliding pair's contact equals fcl::collide's bit for bit over seeded states,
+// sphere_precheck_test's CachedShapeVolume tests.) Not for cost sources or approximate cost
+// (the checker asks for neither).
+template <typename Shape>
+bool CollideMeshFixedShape(const fcl::BVHModel<fcl::OBBRSSd>& mesh, const fcl::Transform3d& tf1,
+                           const Shape& shape, const fcl::Transform3d& tf2,
+                           const fcl::OBBRSSd& shape_bv, const fcl::CollisionRequestd& request,
+                           fcl::CollisionResultd* result) {
+  using Solver = fcl::detail::GJKSolver_libccd<double>;
+  Solver solver;
+  solver.collision_tolerance = request.gjk_tolerance;
+  fcl::detail::MeshShapeCollisionTraversalNodeOBBRSS<Shape, Solver> node;
+  node.model1 = &mesh;
+  node.tf1 = tf1;
+  node.model2 = &shape;
+  node.tf2 = tf2;
+  node.nsolver = &solver;
+  node.model2_bv = shape_bv;
+  node.vertices = mesh.vertices;
+  node.tri_indices = mesh.tri_indices;
+  node.request = request;
+  node.result = result;
+  node.cost_density = mesh.cost_density * shape.cost_density;
+  fcl::detail::collide(&node);
+  return result->isCollision();
+}
+
+// The OBBRSS FCL fits around a fixed world primitive at its pose (see CollideMeshFixedShape);
+// false for other shapes (meshes, octrees, half-spaces: FCL fits nothing costly for them).
+bool FixedShapeBv(const fcl::CollisionObjectd& object, fcl::OBBRSSd* bv) {
+  const fcl::CollisionGeometryd& g = *object.collisionGeometry();
+  switch (g.getNodeType()) {
+    case fcl::GEOM_BOX:
+      fcl::computeBV(static_cast<const fcl::Boxd&>(g), object.getTransform(), *bv);
+      return true;
+    case fcl::GEOM_CYLINDER:
+      fcl::computeBV(static_cast<const fcl::Cylinderd&>(g), object.getTransform(), *bv);
+      return true;
+    case fcl::GEOM_SPHERE:
+      fcl::computeBV(static_cast<const fcl::Sphered&>(g), object.getTransform(), *bv);
+      return true;
+    default:
+      return false;
+  }
 }
 
 // FCL's collide and distance dispatch through function-local static tables; build them once
@@ -346,6 +405,12 @@ struct CollisionChecker::Context::State {
   std::vector<double> unit_rate;
   std::vector<double> free_until;
   std::vector<std::uint64_t> posed;  // per unit: the stamp at which its FCL object was posed
+  // Per unit: a fixed world primitive's OBBRSS at its pose, as FCL fits it on every collide
+  // against a mesh (CollideMeshFixedShape); has_fixed_bv false for every other unit.
+  std::vector<fcl::OBBRSSd> fixed_bv;
+  std::vector<char> has_fixed_bv;
+  // Per unit: its geometry is a BVHModel<OBBRSS> (a mesh).
+  std::vector<char> is_obbrss_mesh;
 };
 
 struct CollisionChecker::Impl {
@@ -391,6 +456,9 @@ struct CollisionChecker::Impl {
                            const Eigen::Ref<const Eigen::VectorXd>& q1, Context::State* st) const;
   void SetState(const Eigen::Ref<const Eigen::VectorXd>& q, Context::State* st) const;
   bool Narrow(Context::State* st, int a, int b, Contact* contact) const;
+  bool NarrowWorld(Context::State* st, int a, int b, Contact* contact) const;
+  bool FillContact(Context::State* st, int a, int b, const fcl::CollisionResultd& res,
+                   Contact* contact) const;
   std::shared_ptr<const ShapeBound> BoundOf(const GeometryPtr& shape) const;
   void PlaceSpheres(Context::State* st, int unit) const;
   bool BoundsApart(const Context::State& st, int a, int b) const;
@@ -521,6 +589,13 @@ void CollisionChecker::Impl::Sync(Context::State* st) const {
     const Eigen::Isometry3d X = u.link < 0 ? u.X_LG : st->X_RL[u.link] * u.X_LG;
     st->objects[i]->setTransform(ToFcl(X));
     st->objects[i]->computeAABB();
+  }
+  st->fixed_bv.assign(n, fcl::OBBRSSd());
+  st->has_fixed_bv.assign(n, 0);
+  st->is_obbrss_mesh.assign(n, 0);
+  for (int i = 0; i < n; ++i) {
+    st->is_obbrss_mesh[i] = st->objects[i]->collisionGeometry()->getNodeType() == fcl::BV_OBBRSS;
+    if (st->units[i].link < 0) st->has_fixed_bv[i] = FixedShapeBv(*st->objects[i], &st->fixed_bv[i]);
   }
   // The pre-check's spheres, shape bounds and clearance tables.
   st->spheres.assign(n, UnitSpheres{});
@@ -1124,7 +1199,7 @@ bool CollisionChecker::Impl::WorldPairFree(Context::State* st, const Context::St
     lb = std::max(lb, B.shape->LowerBound(B.X_OW * st->bound_W[p.a], need + A.bound_r) - A.bound_r);
     if (lb < need) lb = std::max(lb, LeafClearance(st, p.a, p.b, need));
   }
-  return BoundThenExact(st, p, lb, lower, [&](double*) { return !Narrow(st, p.a, p.b, nullptr); });
+  return BoundThenExact(st, p, lb, lower, [&](double*) { return !NarrowWorld(st, p.a, p.b, nullptr); });
 }
 
 // FCL decides a robot pair the bounds could not: by its distance, which also bounds the
@@ -1295,6 +1370,43 @@ bool CollisionChecker::Impl::Narrow(Context::State* st, int a, int b, Contact* c
   fcl::CollisionRequestd req(1, contact != nullptr);
   fcl::CollisionResultd res;
   fcl::collide(st->objects[a].get(), st->objects[b].get(), req, res);
+  return FillContact(st, a, b, res, contact);
+}
+
+// Narrow's answer for a pair (a, b) of Run's world pairs (a moving, b fixed in the world): a
+// link mesh against a fixed box, cylinder or sphere without padding goes through
+// CollideMeshFixedShape (FCL's traversal with the shape's volume fitted once), every other pair
+// through Narrow. The same answer and contact as Narrow's (tested bit for bit).
+bool CollisionChecker::Impl::NarrowWorld(Context::State* st, int a, int b, Contact* contact) const {
+  if (!st->has_fixed_bv[b] || !st->is_obbrss_mesh[a] ||
+      st->units[a].padding + st->units[b].padding > 0) {
+    return Narrow(st, a, b, contact);
+  }
+  const auto& mesh = static_cast<const fcl::BVHModel<fcl::OBBRSSd>&>(*st->objects[a]->collisionGeometry());
+  const fcl::CollisionGeometryd& g = *st->objects[b]->collisionGeometry();
+  const fcl::Transform3d& tf1 = st->objects[a]->getTransform();
+  const fcl::Transform3d& tf2 = st->objects[b]->getTransform();
+  fcl::CollisionRequestd req(1, contact != nullptr);
+  fcl::CollisionResultd res;
+  switch (g.getNodeType()) {
+    case fcl::GEOM_BOX:
+      CollideMeshFixedShape(mesh, tf1, static_cast<const fcl::Boxd&>(g), tf2, st->fixed_bv[b], req, &res);
+      break;
+    case fcl::GEOM_CYLINDER:
+      CollideMeshFixedShape(mesh, tf1, static_cast<const fcl::Cylinderd&>(g), tf2, st->fixed_bv[b], req, &res);
+      break;
+    case fcl::GEOM_SPHERE:
+      CollideMeshFixedShape(mesh, tf1, static_cast<const fcl::Sphered&>(g), tf2, st->fixed_bv[b], req, &res);
+      break;
+    default:
+      return Narrow(st, a, b, contact);
+  }
+  return FillContact(st, a, b, res, contact);
+}
+
+// Narrow's reading of FCL's collision result for the pair (a, b).
+bool CollisionChecker::Impl::FillContact(Context::State* st, int a, int b,
+                                         const fcl::CollisionResultd& res, Contact* contact) const {
   if (!res.isCollision()) return false;
   if (contact) {
     *contact = Contact{a, b, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), 0.0, false};
@@ -1324,10 +1436,10 @@ double CollisionChecker::Impl::PairDistanceRaw(Context::State* st, int a, int b,
 CollisionResult CollisionChecker::Impl::Run(Context::State* st, CheckScope scope, bool cull,
                                             std::vector<Contact>* all) const {
   CollisionResult result;
-  auto narrow = [&](int a, int b) {  // true: stop here
+  auto narrow = [&](int a, int b, bool world_pair = false) {  // true: stop here
     ++result.narrowphase_checks;
     Contact c;
-    if (!Narrow(st, a, b, &c)) return false;
+    if (!(world_pair ? NarrowWorld(st, a, b, &c) : Narrow(st, a, b, &c))) return false;
     if (!result.in_collision) {
       result.in_collision = true;
       result.first = c;
@@ -1371,7 +1483,7 @@ CollisionResult CollisionChecker::Impl::Run(Context::State* st, CheckScope scope
         if (!AabbOverlap(st->objects[p.a]->getAABB(), st->objects[p.b]->getAABB(), p.pad))
           continue;
         if (LeavesApart(st, p.a, p.b)) continue;
-        if (narrow(p.a, p.b)) return result;
+        if (narrow(p.a, p.b, true)) return result;
       }
     }
     return result;
