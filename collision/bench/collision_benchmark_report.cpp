@@ -76,7 +76,13 @@ void PrintReport(std::ostream& out, const CollisionBenchOptions& options,
     out << "  apart-proof " << p.link_a << " / " << p.link_b << " over " << joints << ": "
         << (p.proven ? "proven, " + std::to_string(p.cells.size()) + " cells"
                      : "not proven: " + p.reason)
-        << " (" << p.evaluations << " evaluations)\n";
+        << " (" << p.evaluations << " evaluations)";
+    if (!p.partial.empty()) {
+      std::snprintf(line, sizeof line, "; partial proof: %.1f %% of the box in %zu cells (%d evaluations)",
+                    100.0 * p.partial_fraction, p.partial_cells.size(), p.partial_evaluations);
+      out << line;
+    }
+    out << "\n";
   }
   shelly::bench::PrintGoals(out, EvaluateGoals(options, report));
 }
@@ -127,7 +133,10 @@ nlohmann::json ReportJson(const CollisionBenchOptions& options,
                       {"proven", p.proven},
                       {"cells", p.cells.size()},
                       {"evaluations", p.evaluations},
-                      {"reason", p.reason}});
+                      {"reason", p.reason},
+                      {"partial_fraction", Num(p.partial_fraction)},
+                      {"partial_cells", p.partial_cells.size()},
+                      {"partial_evaluations", p.partial_evaluations}});
   }
   j["apart_proofs"] = proofs;
   shelly::bench::AddGoalsJson(EvaluateGoals(options, report), &j);

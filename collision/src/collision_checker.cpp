@@ -259,8 +259,34 @@ struct PairTable {
   std::vector<int> proof_q, proof_chain;
   std::vector<double> proof_lo, proof_hi;
   double proof_slack = -kInf;
+  // A partial proof (ApartProof::partial) over the same joints and box: a kd-tree whose leaves
+  // hold the pair's clearance less its padding over the leaf's cell, -inf where not proven.
+  struct Node {
+    int first_child = -1;  // -1: a leaf
+    std::array<int, 3> parts{}, stride{};
+    std::array<double, 3> lo{}, inv_width{};
+    double slack = -kInf;
+  };
+  std::vector<Node> tree;
 
-  bool proven() const { return !proof_q.empty(); }
+  bool proven() const { return !proof_q.empty() && tree.empty(); }
+  bool partial() const { return !tree.empty(); }
+  // The partial proof's leaf slack at q_model (inside the box). A value on a children's border
+  // rounded into the neighbour is off its cell by an ulp, far below kPrecheckMargin.
+  double TreeSlack(const Eigen::VectorXd& q_model) const {
+    int n = 0;
+    const size_t k = proof_q.size();
+    while (tree[n].first_child >= 0) {
+      const Node& node = tree[n];
+      int child = node.first_child;
+      for (size_t d = 0; d < k; ++d) {
+        const int part = static_cast<int>((q_model[proof_q[d]] - node.lo[d]) * node.inv_width[d]);
+        child += std::clamp(part, 0, node.parts[d] - 1) * node.stride[d];
+      }
+      n = child;
+    }
+    return tree[n].slack;
+  }
   bool InProofBox(const Eigen::VectorXd& q_model) const {
     for (size_t k = 0; k < proof_q.size(); ++k) {
       const double v = q_model[proof_q[k]];
@@ -278,6 +304,7 @@ struct PairTable {
   }
   // True only if the pair is farther apart than its padding (plus the pre-check's margin).
   bool Apart(const Eigen::VectorXd& q_model) const {
+    if (partial()) return InProofBox(q_model) && TreeSlack(q_model) > kPrecheckMargin;
     if (proven()) return InProofBox(q_model);
     if (q_index < 0) return clearance[0] > kPrecheckMargin;
     const double x = (q_model[q_index] - lo) * inv_width;
@@ -286,6 +313,7 @@ struct PairTable {
   }
   // A lower bound on the pair's distance less its padding at q_model; -inf outside the table.
   double Lower(const Eigen::VectorXd& q_model) const {
+    if (partial()) return InProofBox(q_model) ? TreeSlack(q_model) : -kInf;
     if (proven()) return InProofBox(q_model) ? proof_slack : -kInf;
     if (q_index < 0) return clearance[0];
     const double x = (q_model[q_index] - lo) * inv_width;
@@ -316,6 +344,11 @@ constexpr size_t kProofMaxJoints = 3;
 constexpr int kProofMaxCells = 20000;
 constexpr double kProofMinBound = 1e-4;  // m
 constexpr size_t kProofCacheEntries = 16;
+// A refused pair's partial proof (ApartProof::partial): leaves left to FCL below these bounds
+// (m; the larger where the centre is within the padding), and at most this many evaluations.
+constexpr double kPartialMinBound = 1e-3;
+constexpr double kPartialMinBoundInside = 1e-2;
+constexpr int kPartialMaxEvaluations = 10000;
 
 // Apart-proofs are shared by every checker of the process whose pair has the same content: the
 // two bodies' shapes (the same objects, kept alive here), their placement in their links, the
@@ -370,6 +403,14 @@ struct CollisionChecker::Context::State {
   Eigen::VectorXd q_model;
   Eigen::VectorXd q_motion;  // CheckMotion's interpolated state
   std::vector<Eigen::Isometry3d> X_RL;
+  // SetState's forward kinematics: the moving links some unit is placed on, and their moving
+  // ancestors, in topological order; `fixed`: a fixed joint (X_RL = X_parent * X_PJ, what the
+  // full product gives, the joint's motion being the identity).
+  struct FkStep {
+    int link, parent, joint;
+    bool fixed;
+  };
+  std::vector<FkStep> fk_steps;
   // The sphere pre-check.
   std::vector<UnitSpheres> spheres;
   std::vector<Eigen::Vector3d> sphere_L, sphere_W;
@@ -548,6 +589,23 @@ void CollisionChecker::Impl::Sync(Context::State* st) const {
     }
   }
   const int n = static_cast<int>(st->units.size());
+  {
+    std::vector<bool> needed(model.num_links(), false);
+    for (const Unit& u : st->units) {
+      for (int l = u.link; l >= 0 && link_moves[l] && !needed[l];) {
+        needed[l] = true;
+        const int pj = model.link(l).parent_joint;
+        l = pj >= 0 ? model.joint(pj).parent_link : -1;
+      }
+    }
+    st->fk_steps.clear();
+    for (const int li : moving_links) {
+      if (!needed[li]) continue;
+      const int pj = model.link(li).parent_joint;
+      st->fk_steps.push_back({li, model.joint(pj).parent_link, pj,
+                              model.joint(pj).type == ik::JointType::kFixed});
+    }
+  }
   for (int i = 0; i < n; ++i) {
     st->objects.push_back(std::make_unique<Object>(st->units[i].geometry->object()));  // a copy
     if (st->units[i].moving) st->moving_units.push_back(i);
@@ -652,7 +710,7 @@ void CollisionChecker::Impl::Sync(Context::State* st) const {
   for (size_t k = 0; k < st->self_pairs.size(); ++k) {
     const auto [a, b] = st->self_pairs[k];
     const PairTable* t = st->self_tables[k];
-    if (t && t->q_index < 0 && !t->proven() && t->Apart(st->q_model))
+    if (t && t->q_index < 0 && t->proof_q.empty() && t->Apart(st->q_model))
       continue;  // apart at every configuration
     const double ra = st->spheres[a].bound_r, rb = st->spheres[b].bound_r;
     st->pre_self.push_back({a, b, st->units[a].padding + st->units[b].padding, t,
@@ -887,6 +945,92 @@ std::shared_ptr<const PairTables> CollisionChecker::Impl::PairTablesFor(
     proof.proven = true;
     return proof;
   };
+  // A refused pair's partial proof (ApartProof::partial): the box halved breadth first across
+  // the joint with the largest half width * reach; a cell is proven as in `search`, left to FCL
+  // when its bound is small (kPartialMinBound, or kPartialMinBoundInside where its centre is
+  // within the padding) or the evaluations are spent, else split.
+  auto partial = [&](int i, int j, const std::vector<int>& between, double pad, ApartProof* proof) {
+    const size_t k = between.size();
+    struct Item {
+      int node;
+      std::vector<double> c, h;
+    };
+    std::vector<Item> queue(1);
+    queue[0].node = 0;
+    for (size_t d = 0; d < k; ++d) {
+      queue[0].c.push_back(0.5 * (proof->lower[d] + proof->upper[d]));
+      queue[0].h.push_back(0.5 * (proof->upper[d] - proof->lower[d]));
+    }
+    proof->partial.assign(1, ApartTreeNode{});
+    double box = 1.0, proven_volume = 0.0;
+    for (size_t d = 0; d < k; ++d) box *= 2 * queue[0].h[d];
+    for (size_t next = 0; next < queue.size(); ++next) {
+      const Item item = queue[next];
+      ApartProofCell cell;
+      cell.center_rad = item.c;
+      cell.half_width_rad = item.h;
+      for (size_t d = 0; d < k; ++d) cell.bound_m += item.h[d] * proof->reach_m[d];
+      if (proof->partial_evaluations >= kPartialMaxEvaluations) continue;  // a leaf left to FCL
+      for (size_t d = 0; d < k; ++d) q[model.joint(between[d]).q_index] = item.c[d];
+      const double need = cell.bound_m + kPrecheckMargin;
+      cell.clearance_m = clearance(i, j, pad, need + 1e-3);
+      ++proof->partial_evaluations;
+      if (cell.clearance_m > need) {
+        proof->partial[item.node].cell = static_cast<int>(proof->partial_cells.size());
+        double v = 1.0;
+        for (size_t d = 0; d < k; ++d) v *= 2 * item.h[d];
+        proven_volume += v;
+        proof->partial_cells.push_back(std::move(cell));
+        continue;
+      }
+      const bool inside = !(cell.clearance_m > kPrecheckMargin);
+      if (cell.bound_m < (inside ? kPartialMinBoundInside : kPartialMinBound)) continue;
+      // The search's split where the centre clears the padding, else halves.
+      std::array<int, kProofMaxJoints> parts{};
+      parts.fill(1);
+      long children = 1;
+      if (!inside) {
+        const double share = (cell.clearance_m - kPrecheckMargin) / static_cast<double>(k);
+        for (size_t d = 0; d < k; ++d) {
+          parts[d] = std::max(1, static_cast<int>(std::ceil(
+                                     std::min(64.0, item.h[d] * proof->reach_m[d] / share))));
+          children *= parts[d];
+        }
+      }
+      if (inside || children > 64 || children < 2) {
+        size_t split = 0;
+        for (size_t d = 1; d < k; ++d) {
+          if (item.h[d] * proof->reach_m[d] > item.h[split] * proof->reach_m[split]) split = d;
+        }
+        parts.fill(1);
+        parts[split] = 2;
+        children = 2;
+      }
+      const int first = static_cast<int>(proof->partial.size());
+      proof->partial.resize(proof->partial.size() + children);
+      ApartTreeNode& node = proof->partial[item.node];
+      node.first_child = first;
+      for (size_t d = 0; d < k; ++d) {
+        node.parts.push_back(parts[d]);
+        node.lower_rad.push_back(item.c[d] - item.h[d]);
+        node.width_rad.push_back(2 * item.h[d] / parts[d]);
+      }
+      for (long c = 0; c < children; ++c) {
+        Item child;
+        child.node = first + static_cast<int>(c);
+        long rest = c;
+        for (size_t d = 0; d < k; ++d) {
+          const int part = static_cast<int>(rest % parts[d]);
+          rest /= parts[d];
+          const double h = item.h[d] / parts[d];
+          child.h.push_back(h);
+          child.c.push_back(item.c[d] - item.h[d] + (2 * part + 1) * h);
+        }
+        queue.push_back(std::move(child));
+      }
+    }
+    proof->partial_fraction = proven_volume / box;
+  };
   auto prove = [&](int i, int j, const std::vector<int>& between, const std::vector<int>& above_i,
                    double pad) {
     const auto done = proofs_done.find({i, j});
@@ -922,6 +1066,7 @@ std::shared_ptr<const PairTables> CollisionChecker::Impl::PairTablesFor(
     }
     if (!cached) {
       proof = search(i, j, between, above_i, pad);
+      if (!proof.proven && proof.failed_at_rad.size() == between.size()) partial(i, j, between, pad, &proof);
       for (const int jt : between) q[model.joint(jt).q_index] = q_stationary[model.joint(jt).q_index];
       std::lock_guard<std::mutex> cache_lock(proof_cache_mutex);
       ++proof_searches;
@@ -988,8 +1133,34 @@ std::shared_ptr<const PairTables> CollisionChecker::Impl::PairTablesFor(
             table.proof_hi.push_back(model.joint(jt).upper);
           }
         }
+        if (!proven && !proof.partial.empty()) {
+          for (const int jt : between) {
+            table.proof_q.push_back(model.joint(jt).q_index);
+            table.proof_chain.push_back(chain_joint_of_model_joint[jt]);
+            table.proof_lo.push_back(model.joint(jt).lower);
+            table.proof_hi.push_back(model.joint(jt).upper);
+          }
+          for (const ApartTreeNode& n : proof.partial) {
+            PairTable::Node node;
+            node.first_child = n.first_child;
+            int stride = 1;
+            for (size_t d = 0; d < n.parts.size(); ++d) {
+              node.parts[d] = n.parts[d];
+              node.stride[d] = stride;
+              stride *= n.parts[d];
+              node.lo[d] = n.lower_rad[d];
+              node.inv_width[d] = 1.0 / n.width_rad[d];
+            }
+            if (n.first_child < 0 && n.cell >= 0) {
+              const ApartProofCell& c = proof.partial_cells[n.cell];
+              node.slack = static_cast<double>(RoundDown(c.clearance_m - c.bound_m));
+            }
+            table.tree.push_back(node);
+          }
+        }
+        const bool partial_table = !proven && !proof.partial.empty();
         result->proofs.push_back(std::move(proof));
-        if (!proven) continue;
+        if (!proven && !partial_table) continue;
       } else if (between.empty()) {
         table.clearance.push_back(RoundDown(clearance(i, j, pad)));
       } else {
@@ -1337,12 +1508,18 @@ void CollisionChecker::Impl::SetState(const Eigen::Ref<const Eigen::VectorXd>& q
                                 chain.root_link() + " -> " + chain.tip_link() + ")");
   }
   for (int i = 0; i < chain.num_joints(); ++i) st->q_model[chain.model_q_indices()[i]] = q[i];
-  // Only the links the chain moves: the others keep the poses Sync gave them (the same
-  // products as ForwardKinematicsAllLinks).
-  for (const int li : moving_links) {
-    const ik::Joint& j = model.joint(model.link(li).parent_joint);
+  // Only the links the chain moves that carry a unit (or lead to one): the others keep the
+  // poses Sync gave them. The same products as ForwardKinematicsAllLinks; below a fixed joint the
+  // product with its motion, the identity, is left out (it changes no bit: x * 1 + y * 0 + z * 0
+  // is x, t + 0 is t).
+  for (const Context::State::FkStep& f : st->fk_steps) {
+    const ik::Joint& j = model.joint(f.joint);
+    if (f.fixed) {
+      st->X_RL[f.link] = st->X_RL[f.parent] * j.X_PJ;
+      continue;
+    }
     const double qj = j.q_index >= 0 ? st->q_model[j.q_index] : 0.0;
-    st->X_RL[li] = st->X_RL[j.parent_link] * j.X_PJ * ik::JointMotion(j, qj);
+    st->X_RL[f.link] = st->X_RL[f.parent] * j.X_PJ * ik::JointMotion(j, qj);
   }
   ++st->stamp;
   if (!options.sphere_precheck) {

@@ -187,6 +187,192 @@ TEST(ApartProofTest, APairTheSearchRefusesComesWithinItsPaddingWhereItStopped) {
   EXPECT_GE(refused, 1);
 }
 
+// The leaf of a refused pair's partial proof holding `values` of its joints (descending the
+// public tree, not the checker's copy): the proven cell's index, or -1 (left to FCL).
+int PartialCellAt(const ApartProof& proof, const std::vector<double>& values) {
+  int n = 0;
+  while (proof.partial[n].first_child >= 0) {
+    const ApartTreeNode& node = proof.partial[n];
+    int child = node.first_child, stride = 1;
+    for (size_t d = 0; d < values.size(); ++d) {
+      int part = static_cast<int>(std::floor((values[d] - node.lower_rad[d]) / node.width_rad[d]));
+      part = std::clamp(part, 0, node.parts[d] - 1);
+      child += part * stride;
+      stride *= node.parts[d];
+    }
+    n = child;
+  }
+  return proof.partial[n].cell;
+}
+
+// A refused pair's partial proof: its leaves tile the box, each joint's reach bounds how far it
+// moves the body's vertices, and every proven cell holds by FCL at its centre; then, over 120 000
+// seeded configurations (uniform, and within 5 mm of a self contact), wherever the tree puts the
+// proof's joints in a proven cell, FCL's distance of the pair less its padding is above 0.1 mm,
+// and Check answers as CheckExhaustive (verdict, first pair) everywhere.
+TEST(ApartProofTest, RefusedPairsPartialProofsHoldByFclAndCheckStaysExhaustive) {
+  const Robot& r = Shelly();
+  const CollisionChecker checker(r.model, r.geometry, r.acm, nullptr);
+  const std::vector<ApartProof> proofs = checker.ApartProofs();
+  const ApartProof* fw = Find(proofs, "rightForeArm_link", "rightWrist2_link");
+  ASSERT_NE(fw, nullptr);
+  ASSERT_FALSE(fw->proven);
+  ASSERT_FALSE(fw->partial.empty());
+  EXPECT_GT(fw->partial_fraction, 0.5);
+  auto ctx = checker.MakeContext();
+  auto ref = checker.MakeContext();
+  const ik::KinematicChain& chain = checker.chain();
+  test::Rng rng(93);
+  std::vector<const ApartProof*> partial;
+  for (const ApartProof& proof : proofs) {
+    if (proof.proven || proof.partial.empty()) continue;
+    partial.push_back(&proof);
+    const size_t k = proof.joints.size();
+    // Leaves tile the box: their volumes sum to it; proven cells are leaves' boxes.
+    double box = 1.0, leaves = 0.0, proven_volume = 0.0;
+    for (size_t d = 0; d < k; ++d) box *= proof.upper[d] - proof.lower[d];
+    std::vector<std::vector<double>> lo(proof.partial.size()), hi(proof.partial.size());
+    lo[0] = proof.lower;
+    hi[0] = proof.upper;
+    for (size_t n = 0; n < proof.partial.size(); ++n) {
+      const ApartTreeNode& node = proof.partial[n];
+      if (node.first_child < 0) {
+        double v = 1.0;
+        for (size_t d = 0; d < k; ++d) v *= hi[n][d] - lo[n][d];
+        leaves += v;
+        if (node.cell >= 0) {
+          proven_volume += v;
+          const ApartProofCell& c = proof.partial_cells[node.cell];
+          for (size_t d = 0; d < k; ++d) {
+            ASSERT_NEAR(c.center_rad[d] - c.half_width_rad[d], lo[n][d], 1e-12);
+            ASSERT_NEAR(c.center_rad[d] + c.half_width_rad[d], hi[n][d], 1e-12);
+          }
+        }
+        continue;
+      }
+      int children = 1;
+      for (size_t d = 0; d < k; ++d) children *= node.parts[d];
+      for (int c = 0; c < children; ++c) {
+        const int child = node.first_child + c;
+        lo[child].resize(k);
+        hi[child].resize(k);
+        int rest = c;
+        for (size_t d = 0; d < k; ++d) {
+          const int part = rest % node.parts[d];
+          rest /= node.parts[d];
+          lo[child][d] = node.lower_rad[d] + part * node.width_rad[d];
+          hi[child][d] = lo[child][d] + node.width_rad[d];
+          ASSERT_GE(lo[child][d], lo[n][d] - 1e-12);
+          ASSERT_LE(hi[child][d], hi[n][d] + 1e-12);
+        }
+      }
+    }
+    EXPECT_NEAR(leaves, box, 1e-9 * box) << proof.link_a << " / " << proof.link_b;
+    EXPECT_NEAR(proven_volume / box, proof.partial_fraction, 1e-9);
+    // Each joint's reach, sampled on the mesh vertices as for the proven pairs.
+    const RobotBody& body_a = r.geometry->bodies()[proof.body_a];
+    const RobotBody& body_b = r.geometry->bodies()[proof.body_b];
+    const std::vector<Eigen::Vector3d> va = VerticesL(body_a), vb = VerticesL(body_b);
+    std::vector<Eigen::Isometry3d> X0, X1;
+    for (size_t d = 0; d < k; ++d) {
+      const int jd = r.model.joint_index(proof.joints[d]);
+      bool below_a = false;
+      for (int l = body_a.link; r.model.link(l).parent_joint >= 0 && !below_a;
+           l = r.model.joint(r.model.link(l).parent_joint).parent_link) {
+        below_a = r.model.link(l).parent_joint == jd;
+      }
+      const RobotBody& moving = below_a ? body_a : body_b;
+      const RobotBody& fixed = below_a ? body_b : body_a;
+      const std::vector<Eigen::Vector3d>& vm = below_a ? va : vb;
+      double worst = 0.0;
+      for (int s = 0; s < 200; ++s) {
+        Eigen::VectorXd q_model = r.model.home_configuration();
+        const Eigen::VectorXd q = rng.Within(chain.lower_limits(), chain.upper_limits());
+        for (int i = 0; i < chain.num_joints(); ++i) q_model[chain.model_q_indices()[i]] = q[i];
+        const double delta = rng.Uniform(-0.05, 0.05);
+        r.model.ForwardKinematicsAllLinks(q_model, &X0);
+        q_model[r.model.joint(jd).q_index] += delta;
+        r.model.ForwardKinematicsAllLinks(q_model, &X1);
+        const Eigen::Isometry3d m0 = X0[fixed.link].inverse() * X0[moving.link];
+        const Eigen::Isometry3d m1 = X1[fixed.link].inverse() * X1[moving.link];
+        double moved = 0.0;
+        for (const auto& v : vm) moved = std::max(moved, (m1 * v - m0 * v).norm());
+        if (delta != 0) worst = std::max(worst, moved / std::abs(delta));
+      }
+      EXPECT_LE(worst, proof.reach_m[d]) << proof.link_a << " / " << proof.link_b;
+    }
+    // Every proven cell at its centre, the other chain joints anywhere.
+    for (const ApartProofCell& c : proof.partial_cells) {
+      const Eigen::VectorXd q = WithJoints(
+          checker, proof, c.center_rad, rng.Within(chain.lower_limits(), chain.upper_limits()));
+      checker.CheckExhaustive(q, &ref);
+      ASSERT_GT(checker.PairDistance(proof.body_a, proof.body_b, &ref) - proof.padding_m,
+                c.bound_m + 1e-4)
+          << proof.link_a << " / " << proof.link_b;
+    }
+  }
+  ASSERT_FALSE(partial.empty());
+  // Seeded states: the tree's proven cells are apart by FCL; Check is CheckExhaustive.
+  long states = 0, in_proven = 0, differences = 0, colliding = 0;
+  const auto& names = chain.joint_names();
+  auto compare = [&](const Eigen::VectorXd& q) {
+    const CollisionResult a = checker.Check(q, &ctx);
+    const CollisionResult b = checker.CheckExhaustive(q, &ref);
+    ++states;
+    colliding += b.in_collision;
+    if (a.in_collision != b.in_collision || a.first.body_a != b.first.body_a ||
+        a.first.body_b != b.first.body_b) {
+      ++differences;
+      ADD_FAILURE() << "state " << q.transpose();
+    }
+    for (const ApartProof* p : partial) {
+      std::vector<double> values;
+      bool inside = true;
+      for (size_t d = 0; d < p->joints.size(); ++d) {
+        const double v = q[std::find(names.begin(), names.end(), p->joints[d]) - names.begin()];
+        inside = inside && v >= p->lower[d] && v <= p->upper[d];
+        values.push_back(v);
+      }
+      if (!inside || PartialCellAt(*p, values) < 0) continue;
+      ++in_proven;
+      const double d = checker.PairDistance(p->body_a, p->body_b, &ref) - p->padding_m;
+      if (!(d > 1e-4)) {
+        ++differences;
+        ADD_FAILURE() << p->link_a << " / " << p->link_b << " at " << q.transpose() << ": " << d;
+      }
+    }
+    return b.in_collision;
+  };
+  std::vector<Eigen::VectorXd> free;
+  for (int s = 0; s < 60000; ++s) {
+    const Eigen::VectorXd q = rng.Within(chain.lower_limits(), chain.upper_limits());
+    if (!compare(q)) free.push_back(q);
+  }
+  int near = 0;
+  for (size_t k = 0; near < 6000 && k < 20 * free.size(); ++k) {
+    const Eigen::VectorXd& q0 = free[k % free.size()];
+    Eigen::VectorXd q1(chain.num_joints());
+    for (int i = 0; i < q1.size(); ++i) q1[i] = q0[i] + rng.Uniform(-0.6, 0.6);
+    q1 = q1.cwiseMax(chain.lower_limits()).cwiseMin(chain.upper_limits());
+    if (!checker.CheckExhaustive(q1, &ref).in_collision) continue;
+    Eigen::VectorXd lo = q0, hi = q1;
+    while (checker.DisplacementBound(lo, hi, &ref) > 0.005) {
+      const Eigen::VectorXd mid = 0.5 * (lo + hi);
+      (compare(mid) ? hi : lo) = mid;
+    }
+    compare(lo);
+    compare(hi);
+    ++near;
+  }
+  EXPECT_EQ(near, 6000);
+  EXPECT_EQ(differences, 0);
+  EXPECT_GE(states, 100000);
+  EXPECT_GT(in_proven, states / 2);  // not vacuous: the trees decided these pairs often
+  EXPECT_GT(colliding, states / 10);
+  std::printf("%ld states (%ld colliding), %ld pair-states inside proven partial cells\n", states,
+              colliding, in_proven);
+}
+
 // A proven pair is skipped only while its joints are within their limits: beyond them (the
 // elbow up to 0.3 rad past either limit) Check and CheckMotion still give CheckExhaustive's and
 // the dense walk's answers.

@@ -16,9 +16,11 @@
 // Allocation: Check of a free state, DisplacementBound and CheckMotion of a free motion
 // allocate nothing (counted: operator new and malloc) against the robot and world meshes.
 // Against world primitives FCL 0.7 itself allocates in its mesh-vs-shape narrowphase, none of
-// it ours: 2 per call that reaches a box, cylinder or sphere (the fit of the shape's bounding
-// volume), plus 2 per mesh triangle it then tests against a box or cylinder (libccd's GJK
-// objects); none for a half-space. Against an OctoMap FCL allocates the same 2 per triangle it
+// it ours: 2 per fcl::collide call that reaches a box, cylinder or sphere (the fit of the shape's
+// bounding volume; the pre-checked Check and CheckMotion fit a fixed object's volume once and
+// skip these, CheckExhaustive and the checker without the pre-check do not), plus 2 per mesh
+// triangle it then tests against a box or cylinder (libccd's GJK objects); none for a
+// half-space. Against an OctoMap FCL allocates the same 2 per triangle it
 // tests against an occupied cell's box, when a cell's and a triangle's bounding boxes overlap
 // in a free state (tests/collision/no_allocation_test.cpp counts these on FCL alone and shows
 // the checker's count against boxes and an OctoMap equals FCL's on the same pairs).
@@ -143,6 +145,17 @@ struct ApartProofCell {
 /// placement in their links, padding, and joints from both links up to the root: type, offset,
 /// axis, limits): another checker on the same model looks it up (ApartProofSearches counts the
 /// searches).
+/// A node of a refused pair's partial proof (ApartProof::partial): a box of the proof's joints,
+/// a leaf (a proven cell, ApartProof::partial_cells, or left to FCL) or split into a grid of
+/// children.
+struct ApartTreeNode {
+  int first_child = -1;             ///< -1: a leaf; else the first of prod(parts) children
+  std::vector<int> parts;           ///< per joint, the grid's divisions (joint 0 varies fastest)
+  std::vector<double> lower_rad;    ///< per joint, the box's lower corner
+  std::vector<double> width_rad;    ///< per joint, a child's width
+  int cell = -1;                    ///< a leaf: its index in ApartProof::partial_cells, or -1
+};
+
 struct ApartProof {
   int body_a = -1, body_b = -1;  ///< body indices (robot bodies: RobotGeometry's order)
   std::string link_a, link_b;
@@ -155,6 +168,18 @@ struct ApartProof {
   std::vector<double> failed_at_rad; ///< not proven: the cell centre where the search stopped
   std::vector<ApartProofCell> cells; ///< proven: the cells, which tile the box
   int evaluations = 0;               ///< clearance evaluations the search made
+  /// Refused pairs: a partial proof. The box is split breadth first as the search splits it (or
+  /// halved across the joint with the largest half_width * reach where the centre is within the
+  /// padding); a cell is a proven leaf as above (clearance at its centre > bound + 0.1 mm), a
+  /// leaf left to FCL when its bound is below 1 mm (3 mm where the centre is within the padding)
+  /// or the search has made 4 000 evaluations, else split. Check skips
+  /// the pair at a configuration inside a proven leaf (its proof joints within their limits),
+  /// and CheckMotion's conservative advancement takes the leaf's clearance - bound as the pair's
+  /// lower bound there. Empty when the pair is proven or its joints have no finite limits.
+  std::vector<ApartTreeNode> partial;         ///< the tree, root first
+  std::vector<ApartProofCell> partial_cells;  ///< its proven leaves
+  double partial_fraction = 0.0;              ///< their share of the box's volume
+  int partial_evaluations = 0;                ///< clearance evaluations the partial search made
 };
 
 class CollisionChecker {
