@@ -3,7 +3,10 @@
 // - a link mesh against a fixed world box, cylinder or sphere goes through FCL's traversal with
 //   the shape's bounding volume fitted once (CollideMeshFixedShape in collision_checker.cpp)
 //   instead of fcl::collide, which fits it on every call: every colliding pair and its contact
-//   (point, normal, depth) must be fcl::collide's bit for bit.
+//   (point, normal, depth) must be fcl::collide's bit for bit;
+// - SetState poses only the moving links that carry a body (or lead to one) and leaves out the
+//   identity product below fixed joints: every body's pose must be the model's forward
+//   kinematics bit for bit.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -104,6 +107,44 @@ TEST(FixedShapeVolumeTest, EveryWorldContactIsFclCollidesBitForBit) {
   EXPECT_GT(narrowphase, 20000);  // pairs the pre-check sent to FCL's narrowphase
   std::printf("%ld states, %ld colliding, %ld contacts, %ld pre-checked narrowphase calls\n",
               states, colliding, contacts, narrowphase);
+}
+
+// Every robot body's and an attached object's pose after Check is X_RL * X_LG with X_RL from
+// RobotModel::ForwardKinematicsAllLinks, bit for bit, over seeded states.
+TEST(ShortcutForwardKinematicsTest, BodyPosesAreTheModelsForwardKinematicsBitForBit) {
+  const ik::RobotModel model = ik::RobotModel::FromUrdfFile(SHELLY_URDF);
+  const auto geometry = std::make_shared<const RobotGeometry>(RobotGeometry::Load(model));
+  const auto acm = AllowedCollisionMatrix::Load(test::ShippedAcmPath(), &model);
+  World world;
+  Eigen::Isometry3d X_LO = Eigen::Isometry3d::Identity();
+  X_LO.translation() << 0.0, 0.01, 0.05;
+  world.AddCylinder("held", 0.03, 0.09, Eigen::Isometry3d::Identity());
+  world.Attach("held", "grabPositionHandR", X_LO, {"rightFinger1_link", "rightFinger2_link"});
+  const CollisionChecker checker(model, geometry, acm, &world);
+  auto ctx = checker.MakeContext();
+  const auto& arm = checker.chain();
+  test::Rng rng(905);
+  std::vector<Eigen::Isometry3d> X;
+  const int num_robot = static_cast<int>(geometry->bodies().size());
+  const int held_link = model.link_index("grabPositionHandR");
+  long compared = 0, differences = 0;
+  for (int s = 0; s < 5000; ++s) {
+    const Eigen::VectorXd q = rng.Within(arm.lower_limits(), arm.upper_limits());
+    checker.Check(q, &ctx);
+    Eigen::VectorXd q_model = model.home_configuration();
+    for (int i = 0; i < arm.num_joints(); ++i) q_model[arm.model_q_indices()[i]] = q[i];
+    model.ForwardKinematicsAllLinks(q_model, &X);
+    for (int b = 0; b < num_robot; ++b) {
+      const RobotBody& body = geometry->bodies()[b];
+      const Eigen::Isometry3d expected = X[body.link] * body.X_LG;
+      differences += !(expected.matrix().array() == ctx.BodyPose(b).matrix().array()).all();
+      ++compared;
+    }
+    const Eigen::Isometry3d held = X[held_link] * X_LO;
+    differences += !(held.matrix().array() == ctx.BodyPose(num_robot).matrix().array()).all();
+    ++compared;
+  }
+  EXPECT_EQ(differences, 0) << "of " << compared;
 }
 
 }  // namespace
