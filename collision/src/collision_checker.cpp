@@ -1626,12 +1626,14 @@ CollisionResult CollisionChecker::Impl::Run(Context::State* st, CheckScope scope
     return false;
   };
   if (cull && options.sphere_precheck) {
-    // Clearance table, bounding spheres, the AABB cull, leaf spheres, then FCL.
+    // Bounding spheres, clearance table, the AABB cull, leaf spheres, then FCL.
     if (scope != CheckScope::kWorld) {
       for (const auto& p : st->pre_self) {
-        if (p.table && p.table->Apart(st->q_model)) continue;
+        // The bounding spheres first (small, hot arrays), then the pair's table (one bin of a
+        // table per pair: a cache miss), then the AABB cull and the leaf spheres.
         if (p.reach2 >= 0 && (st->bound_W[p.a] - st->bound_W[p.b]).squaredNorm() > p.reach2)
           continue;
+        if (p.table && p.table->Apart(st->q_model)) continue;
         Pose(st, p.a);
         Pose(st, p.b);
         if (!AabbOverlap(st->objects[p.a]->getAABB(), st->objects[p.b]->getAABB(), p.pad))
