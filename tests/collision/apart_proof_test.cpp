@@ -373,6 +373,78 @@ TEST(ApartProofTest, RefusedPairsPartialProofsHoldByFclAndCheckStaysExhaustive) 
               colliding, in_proven);
 }
 
+// CheckMotion with the partial proofs' bounds in its conservative advancement against the dense
+// walk it stands for (every state k / n 1 mm apart by CheckExhaustive), the robot alone: seeded
+// random motions and near-contact ones (from a free state within 5 mm of a self contact into
+// it, away from it and sideways), over more than 100 000 dense states: the verdict, the first
+// colliding t and pair are the dense walk's on every motion.
+TEST(ApartProofTest, CheckMotionWithPartialProofsIsTheDenseExhaustiveWalk) {
+  const Robot& r = Shelly();
+  const CollisionChecker checker(r.model, r.geometry, r.acm, nullptr);
+  auto ctx = checker.MakeContext();
+  auto ref = checker.MakeContext();
+  const ik::KinematicChain& chain = checker.chain();
+  test::Rng rng(95);
+  const double step = 0.001;
+  long dense = 0, checked = 0, proven = 0;
+  int motions = 0, colliding = 0, differences = 0;
+  auto compare = [&](const Eigen::VectorXd& q0, const Eigen::VectorXd& q1) {
+    const MotionResult m = checker.CheckMotion(q0, q1, step, &ctx);
+    int first = -1;
+    CollisionResult hit;
+    for (int k = 0; k <= m.steps && first < 0; ++k) {
+      hit = checker.CheckExhaustive(q0 + (static_cast<double>(k) / m.steps) * (q1 - q0), &ref);
+      ++dense;
+      if (hit.in_collision) first = k;
+    }
+    ++motions;
+    checked += m.checks;
+    proven += m.proven_free;
+    colliding += first >= 0;
+    const bool same = m.valid == (first < 0) &&
+                      (first < 0 || (m.t_first_collision == static_cast<double>(first) / m.steps &&
+                                     m.collision.first.body_a == hit.first.body_a &&
+                                     m.collision.first.body_b == hit.first.body_b));
+    if (!same) {
+      ++differences;
+      ADD_FAILURE() << "motion " << q0.transpose() << " -> " << q1.transpose();
+    }
+  };
+  auto random_step = [&](const Eigen::VectorXd& q, double size) {
+    Eigen::VectorXd d(chain.num_joints());
+    for (int i = 0; i < d.size(); ++i) d[i] = rng.Uniform(-size, size);
+    return Eigen::VectorXd((q + d).cwiseMax(chain.lower_limits()).cwiseMin(chain.upper_limits()));
+  };
+  std::vector<Eigen::VectorXd> free;
+  while (free.size() < 400) {
+    const Eigen::VectorXd q = rng.Within(chain.lower_limits(), chain.upper_limits());
+    if (!checker.CheckExhaustive(q, &ref).in_collision) free.push_back(q);
+  }
+  for (int s = 0; s < 400; ++s) compare(free[s], random_step(free[s], 0.3));
+  int near = 0;
+  for (size_t k = 0; near < 150 && k < 20 * free.size(); ++k) {
+    const Eigen::VectorXd& q0 = free[k % free.size()];
+    const Eigen::VectorXd q1 = random_step(q0, 0.6);
+    if (!checker.CheckExhaustive(q1, &ref).in_collision) continue;
+    Eigen::VectorXd lo = q0, hi = q1;
+    while (checker.DisplacementBound(lo, hi, &ref) > 0.005) {
+      const Eigen::VectorXd mid = 0.5 * (lo + hi);
+      (checker.CheckExhaustive(mid, &ref).in_collision ? hi : lo) = mid;
+    }
+    compare(lo, hi + (hi - lo));
+    compare(lo, lo - 10 * (hi - lo));
+    compare(lo, random_step(lo, 0.02));
+    ++near;
+  }
+  EXPECT_EQ(near, 150);
+  EXPECT_EQ(differences, 0);
+  EXPECT_GE(dense, 100000);
+  EXPECT_GT(colliding, 50);
+  EXPECT_GT(proven, checked / 20);  // states were proven free, not all checked
+  std::printf("%d motions (%d colliding), %ld dense states; CheckMotion checked %ld, proved %ld\n",
+              motions, colliding, dense, checked, proven);
+}
+
 // A proven pair is skipped only while its joints are within their limits: beyond them (the
 // elbow up to 0.3 rad past either limit) Check and CheckMotion still give CheckExhaustive's and
 // the dense walk's answers.
