@@ -10,6 +10,9 @@
 #include <fcl/math/bv/AABB.h>
 #include <fcl/narrowphase/collision.h>
 #include <fcl/narrowphase/collision_object.h>
+#include <fcl/narrowphase/detail/gjk_solver_libccd.h>
+#include <fcl/narrowphase/detail/traversal/collision/mesh_shape_collision_traversal_node.h>
+#include <fcl/narrowphase/detail/traversal/collision_node.h>
 #include <fcl/narrowphase/distance.h>
 
 #include <algorithm>
@@ -49,6 +52,62 @@ double AabbDistance(const fcl::AABBd& a, const fcl::AABBd& b) {
     if (std::isfinite(gap)) d2 += gap * gap;
   }
   return std::sqrt(d2);
+}
+
+// fcl::collide of a link mesh against a primitive fixed in the world, without its per-call fit
+// of the primitive's bounding volume. FCL 0.7's collide(mesh, shape) (BVHShapeCollider for
+// OBBRSS: orientedBVHShapeCollide) builds a MeshShapeCollisionTraversalNodeOBBRSS whose
+// initialize() fits an OBBRSS around the shape at its pose (computeBV: the shape's bound
+// vertices, their covariance, an eigen decomposition; 2 allocations) and then runs the
+// traversal. A fixed object's pose never changes, so that volume is the same on every call:
+// `shape_bv` is it, computed once by the same computeBV (FixedShapeBv). The node is set up
+// field by field as initialize() does (setupMeshShapeCollisionOrientedNode), with the solver
+// fcl::collide makes (libccd's, collision_tolerance = the request's gjk_tolerance), and run by
+// FCL's own fcl::detail::collide: the same traversal, the same triangle tests, the same contact.
+// (Tested: every colliding pair's contact equals fcl::collide's bit for bit over seeded states,
+// sphere_precheck_test's CachedShapeVolume tests.) Not for cost sources or approximate cost
+// (the checker asks for neither).
+template <typename Shape>
+bool CollideMeshFixedShape(const fcl::BVHModel<fcl::OBBRSSd>& mesh, const fcl::Transform3d& tf1,
+                           const Shape& shape, const fcl::Transform3d& tf2,
+                           const fcl::OBBRSSd& shape_bv, const fcl::CollisionRequestd& request,
+                           fcl::CollisionResultd* result) {
+  using Solver = fcl::detail::GJKSolver_libccd<double>;
+  Solver solver;
+  solver.collision_tolerance = request.gjk_tolerance;
+  fcl::detail::MeshShapeCollisionTraversalNodeOBBRSS<Shape, Solver> node;
+  node.model1 = &mesh;
+  node.tf1 = tf1;
+  node.model2 = &shape;
+  node.tf2 = tf2;
+  node.nsolver = &solver;
+  node.model2_bv = shape_bv;
+  node.vertices = mesh.vertices;
+  node.tri_indices = mesh.tri_indices;
+  node.request = request;
+  node.result = result;
+  node.cost_density = mesh.cost_density * shape.cost_density;
+  fcl::detail::collide(&node);
+  return result->isCollision();
+}
+
+// The OBBRSS FCL fits around a fixed world primitive at its pose (see CollideMeshFixedShape);
+// false for other shapes (meshes, octrees, half-spaces: FCL fits nothing costly for them).
+bool FixedShapeBv(const fcl::CollisionObjectd& object, fcl::OBBRSSd* bv) {
+  const fcl::CollisionGeometryd& g = *object.collisionGeometry();
+  switch (g.getNodeType()) {
+    case fcl::GEOM_BOX:
+      fcl::computeBV(static_cast<const fcl::Boxd&>(g), object.getTransform(), *bv);
+      return true;
+    case fcl::GEOM_CYLINDER:
+      fcl::computeBV(static_cast<const fcl::Cylinderd&>(g), object.getTransform(), *bv);
+      return true;
+    case fcl::GEOM_SPHERE:
+      fcl::computeBV(static_cast<const fcl::Sphered&>(g), object.getTransform(), *bv);
+      return true;
+    default:
+      return false;
+  }
 }
 
 // FCL's collide and distance dispatch through function-local static tables; build them once
@@ -200,8 +259,34 @@ struct PairTable {
   std::vector<int> proof_q, proof_chain;
   std::vector<double> proof_lo, proof_hi;
   double proof_slack = -kInf;
+  // A partial proof (ApartProof::partial) over the same joints and box: a kd-tree whose leaves
+  // hold the pair's clearance less its padding over the leaf's cell, -inf where not proven.
+  struct Node {
+    int first_child = -1;  // -1: a leaf
+    std::array<int, 3> parts{}, stride{};
+    std::array<double, 3> lo{}, inv_width{};
+    double slack = -kInf;
+  };
+  std::vector<Node> tree;
 
-  bool proven() const { return !proof_q.empty(); }
+  bool proven() const { return !proof_q.empty() && tree.empty(); }
+  bool partial() const { return !tree.empty(); }
+  // The partial proof's leaf slack at q_model (inside the box). A value on a children's border
+  // rounded into the neighbour is off its cell by an ulp, far below kPrecheckMargin.
+  double TreeSlack(const Eigen::VectorXd& q_model) const {
+    int n = 0;
+    const size_t k = proof_q.size();
+    while (tree[n].first_child >= 0) {
+      const Node& node = tree[n];
+      int child = node.first_child;
+      for (size_t d = 0; d < k; ++d) {
+        const int part = static_cast<int>((q_model[proof_q[d]] - node.lo[d]) * node.inv_width[d]);
+        child += std::clamp(part, 0, node.parts[d] - 1) * node.stride[d];
+      }
+      n = child;
+    }
+    return tree[n].slack;
+  }
   bool InProofBox(const Eigen::VectorXd& q_model) const {
     for (size_t k = 0; k < proof_q.size(); ++k) {
       const double v = q_model[proof_q[k]];
@@ -219,6 +304,7 @@ struct PairTable {
   }
   // True only if the pair is farther apart than its padding (plus the pre-check's margin).
   bool Apart(const Eigen::VectorXd& q_model) const {
+    if (partial()) return InProofBox(q_model) && TreeSlack(q_model) > kPrecheckMargin;
     if (proven()) return InProofBox(q_model);
     if (q_index < 0) return clearance[0] > kPrecheckMargin;
     const double x = (q_model[q_index] - lo) * inv_width;
@@ -227,6 +313,7 @@ struct PairTable {
   }
   // A lower bound on the pair's distance less its padding at q_model; -inf outside the table.
   double Lower(const Eigen::VectorXd& q_model) const {
+    if (partial()) return InProofBox(q_model) ? TreeSlack(q_model) : -kInf;
     if (proven()) return InProofBox(q_model) ? proof_slack : -kInf;
     if (q_index < 0) return clearance[0];
     const double x = (q_model[q_index] - lo) * inv_width;
@@ -257,6 +344,11 @@ constexpr size_t kProofMaxJoints = 3;
 constexpr int kProofMaxCells = 20000;
 constexpr double kProofMinBound = 1e-4;  // m
 constexpr size_t kProofCacheEntries = 16;
+// A refused pair's partial proof (ApartProof::partial): leaves left to FCL below these bounds
+// (m; the larger where the centre is within the padding), and at most this many evaluations.
+constexpr double kPartialMinBound = 1e-3;
+constexpr double kPartialMinBoundInside = 1e-2;
+constexpr int kPartialMaxEvaluations = 10000;
 
 // Apart-proofs are shared by every checker of the process whose pair has the same content: the
 // two bodies' shapes (the same objects, kept alive here), their placement in their links, the
@@ -311,6 +403,14 @@ struct CollisionChecker::Context::State {
   Eigen::VectorXd q_model;
   Eigen::VectorXd q_motion;  // CheckMotion's interpolated state
   std::vector<Eigen::Isometry3d> X_RL;
+  // SetState's forward kinematics: the moving links some unit is placed on, and their moving
+  // ancestors, in topological order; `fixed`: a fixed joint (X_RL = X_parent * X_PJ, what the
+  // full product gives, the joint's motion being the identity).
+  struct FkStep {
+    int link, parent, joint;
+    bool fixed;
+  };
+  std::vector<FkStep> fk_steps;
   // The sphere pre-check.
   std::vector<UnitSpheres> spheres;
   std::vector<Eigen::Vector3d> sphere_L, sphere_W;
@@ -346,6 +446,12 @@ struct CollisionChecker::Context::State {
   std::vector<double> unit_rate;
   std::vector<double> free_until;
   std::vector<std::uint64_t> posed;  // per unit: the stamp at which its FCL object was posed
+  // Per unit: a fixed world primitive's OBBRSS at its pose, as FCL fits it on every collide
+  // against a mesh (CollideMeshFixedShape); has_fixed_bv false for every other unit.
+  std::vector<fcl::OBBRSSd> fixed_bv;
+  std::vector<char> has_fixed_bv;
+  // Per unit: its geometry is a BVHModel<OBBRSS> (a mesh).
+  std::vector<char> is_obbrss_mesh;
 };
 
 struct CollisionChecker::Impl {
@@ -391,6 +497,9 @@ struct CollisionChecker::Impl {
                            const Eigen::Ref<const Eigen::VectorXd>& q1, Context::State* st) const;
   void SetState(const Eigen::Ref<const Eigen::VectorXd>& q, Context::State* st) const;
   bool Narrow(Context::State* st, int a, int b, Contact* contact) const;
+  bool NarrowWorld(Context::State* st, int a, int b, Contact* contact) const;
+  bool FillContact(Context::State* st, int a, int b, const fcl::CollisionResultd& res,
+                   Contact* contact) const;
   std::shared_ptr<const ShapeBound> BoundOf(const GeometryPtr& shape) const;
   void PlaceSpheres(Context::State* st, int unit) const;
   bool BoundsApart(const Context::State& st, int a, int b) const;
@@ -480,6 +589,23 @@ void CollisionChecker::Impl::Sync(Context::State* st) const {
     }
   }
   const int n = static_cast<int>(st->units.size());
+  {
+    std::vector<bool> needed(model.num_links(), false);
+    for (const Unit& u : st->units) {
+      for (int l = u.link; l >= 0 && link_moves[l] && !needed[l];) {
+        needed[l] = true;
+        const int pj = model.link(l).parent_joint;
+        l = pj >= 0 ? model.joint(pj).parent_link : -1;
+      }
+    }
+    st->fk_steps.clear();
+    for (const int li : moving_links) {
+      if (!needed[li]) continue;
+      const int pj = model.link(li).parent_joint;
+      st->fk_steps.push_back({li, model.joint(pj).parent_link, pj,
+                              model.joint(pj).type == ik::JointType::kFixed});
+    }
+  }
   for (int i = 0; i < n; ++i) {
     st->objects.push_back(std::make_unique<Object>(st->units[i].geometry->object()));  // a copy
     if (st->units[i].moving) st->moving_units.push_back(i);
@@ -521,6 +647,13 @@ void CollisionChecker::Impl::Sync(Context::State* st) const {
     const Eigen::Isometry3d X = u.link < 0 ? u.X_LG : st->X_RL[u.link] * u.X_LG;
     st->objects[i]->setTransform(ToFcl(X));
     st->objects[i]->computeAABB();
+  }
+  st->fixed_bv.assign(n, fcl::OBBRSSd());
+  st->has_fixed_bv.assign(n, 0);
+  st->is_obbrss_mesh.assign(n, 0);
+  for (int i = 0; i < n; ++i) {
+    st->is_obbrss_mesh[i] = st->objects[i]->collisionGeometry()->getNodeType() == fcl::BV_OBBRSS;
+    if (st->units[i].link < 0) st->has_fixed_bv[i] = FixedShapeBv(*st->objects[i], &st->fixed_bv[i]);
   }
   // The pre-check's spheres, shape bounds and clearance tables.
   st->spheres.assign(n, UnitSpheres{});
@@ -577,7 +710,7 @@ void CollisionChecker::Impl::Sync(Context::State* st) const {
   for (size_t k = 0; k < st->self_pairs.size(); ++k) {
     const auto [a, b] = st->self_pairs[k];
     const PairTable* t = st->self_tables[k];
-    if (t && t->q_index < 0 && !t->proven() && t->Apart(st->q_model))
+    if (t && t->q_index < 0 && t->proof_q.empty() && t->Apart(st->q_model))
       continue;  // apart at every configuration
     const double ra = st->spheres[a].bound_r, rb = st->spheres[b].bound_r;
     st->pre_self.push_back({a, b, st->units[a].padding + st->units[b].padding, t,
@@ -812,6 +945,92 @@ std::shared_ptr<const PairTables> CollisionChecker::Impl::PairTablesFor(
     proof.proven = true;
     return proof;
   };
+  // A refused pair's partial proof (ApartProof::partial): the box halved breadth first across
+  // the joint with the largest half width * reach; a cell is proven as in `search`, left to FCL
+  // when its bound is small (kPartialMinBound, or kPartialMinBoundInside where its centre is
+  // within the padding) or the evaluations are spent, else split.
+  auto partial = [&](int i, int j, const std::vector<int>& between, double pad, ApartProof* proof) {
+    const size_t k = between.size();
+    struct Item {
+      int node;
+      std::vector<double> c, h;
+    };
+    std::vector<Item> queue(1);
+    queue[0].node = 0;
+    for (size_t d = 0; d < k; ++d) {
+      queue[0].c.push_back(0.5 * (proof->lower[d] + proof->upper[d]));
+      queue[0].h.push_back(0.5 * (proof->upper[d] - proof->lower[d]));
+    }
+    proof->partial.assign(1, ApartTreeNode{});
+    double box = 1.0, proven_volume = 0.0;
+    for (size_t d = 0; d < k; ++d) box *= 2 * queue[0].h[d];
+    for (size_t next = 0; next < queue.size(); ++next) {
+      const Item item = queue[next];
+      ApartProofCell cell;
+      cell.center_rad = item.c;
+      cell.half_width_rad = item.h;
+      for (size_t d = 0; d < k; ++d) cell.bound_m += item.h[d] * proof->reach_m[d];
+      if (proof->partial_evaluations >= kPartialMaxEvaluations) continue;  // a leaf left to FCL
+      for (size_t d = 0; d < k; ++d) q[model.joint(between[d]).q_index] = item.c[d];
+      const double need = cell.bound_m + kPrecheckMargin;
+      cell.clearance_m = clearance(i, j, pad, need + 1e-3);
+      ++proof->partial_evaluations;
+      if (cell.clearance_m > need) {
+        proof->partial[item.node].cell = static_cast<int>(proof->partial_cells.size());
+        double v = 1.0;
+        for (size_t d = 0; d < k; ++d) v *= 2 * item.h[d];
+        proven_volume += v;
+        proof->partial_cells.push_back(std::move(cell));
+        continue;
+      }
+      const bool inside = !(cell.clearance_m > kPrecheckMargin);
+      if (cell.bound_m < (inside ? kPartialMinBoundInside : kPartialMinBound)) continue;
+      // The search's split where the centre clears the padding, else halves.
+      std::array<int, kProofMaxJoints> parts{};
+      parts.fill(1);
+      long children = 1;
+      if (!inside) {
+        const double share = (cell.clearance_m - kPrecheckMargin) / static_cast<double>(k);
+        for (size_t d = 0; d < k; ++d) {
+          parts[d] = std::max(1, static_cast<int>(std::ceil(
+                                     std::min(64.0, item.h[d] * proof->reach_m[d] / share))));
+          children *= parts[d];
+        }
+      }
+      if (inside || children > 64 || children < 2) {
+        size_t split = 0;
+        for (size_t d = 1; d < k; ++d) {
+          if (item.h[d] * proof->reach_m[d] > item.h[split] * proof->reach_m[split]) split = d;
+        }
+        parts.fill(1);
+        parts[split] = 2;
+        children = 2;
+      }
+      const int first = static_cast<int>(proof->partial.size());
+      proof->partial.resize(proof->partial.size() + children);
+      ApartTreeNode& node = proof->partial[item.node];
+      node.first_child = first;
+      for (size_t d = 0; d < k; ++d) {
+        node.parts.push_back(parts[d]);
+        node.lower_rad.push_back(item.c[d] - item.h[d]);
+        node.width_rad.push_back(2 * item.h[d] / parts[d]);
+      }
+      for (long c = 0; c < children; ++c) {
+        Item child;
+        child.node = first + static_cast<int>(c);
+        long rest = c;
+        for (size_t d = 0; d < k; ++d) {
+          const int part = static_cast<int>(rest % parts[d]);
+          rest /= parts[d];
+          const double h = item.h[d] / parts[d];
+          child.h.push_back(h);
+          child.c.push_back(item.c[d] - item.h[d] + (2 * part + 1) * h);
+        }
+        queue.push_back(std::move(child));
+      }
+    }
+    proof->partial_fraction = proven_volume / box;
+  };
   auto prove = [&](int i, int j, const std::vector<int>& between, const std::vector<int>& above_i,
                    double pad) {
     const auto done = proofs_done.find({i, j});
@@ -847,6 +1066,7 @@ std::shared_ptr<const PairTables> CollisionChecker::Impl::PairTablesFor(
     }
     if (!cached) {
       proof = search(i, j, between, above_i, pad);
+      if (!proof.proven && proof.failed_at_rad.size() == between.size()) partial(i, j, between, pad, &proof);
       for (const int jt : between) q[model.joint(jt).q_index] = q_stationary[model.joint(jt).q_index];
       std::lock_guard<std::mutex> cache_lock(proof_cache_mutex);
       ++proof_searches;
@@ -913,8 +1133,34 @@ std::shared_ptr<const PairTables> CollisionChecker::Impl::PairTablesFor(
             table.proof_hi.push_back(model.joint(jt).upper);
           }
         }
+        if (!proven && !proof.partial.empty()) {
+          for (const int jt : between) {
+            table.proof_q.push_back(model.joint(jt).q_index);
+            table.proof_chain.push_back(chain_joint_of_model_joint[jt]);
+            table.proof_lo.push_back(model.joint(jt).lower);
+            table.proof_hi.push_back(model.joint(jt).upper);
+          }
+          for (const ApartTreeNode& n : proof.partial) {
+            PairTable::Node node;
+            node.first_child = n.first_child;
+            int stride = 1;
+            for (size_t d = 0; d < n.parts.size(); ++d) {
+              node.parts[d] = n.parts[d];
+              node.stride[d] = stride;
+              stride *= n.parts[d];
+              node.lo[d] = n.lower_rad[d];
+              node.inv_width[d] = 1.0 / n.width_rad[d];
+            }
+            if (n.first_child < 0 && n.cell >= 0) {
+              const ApartProofCell& c = proof.partial_cells[n.cell];
+              node.slack = static_cast<double>(RoundDown(c.clearance_m - c.bound_m));
+            }
+            table.tree.push_back(node);
+          }
+        }
+        const bool partial_table = !proven && !proof.partial.empty();
         result->proofs.push_back(std::move(proof));
-        if (!proven) continue;
+        if (!proven && !partial_table) continue;
       } else if (between.empty()) {
         table.clearance.push_back(RoundDown(clearance(i, j, pad)));
       } else {
@@ -1124,7 +1370,7 @@ bool CollisionChecker::Impl::WorldPairFree(Context::State* st, const Context::St
     lb = std::max(lb, B.shape->LowerBound(B.X_OW * st->bound_W[p.a], need + A.bound_r) - A.bound_r);
     if (lb < need) lb = std::max(lb, LeafClearance(st, p.a, p.b, need));
   }
-  return BoundThenExact(st, p, lb, lower, [&](double*) { return !Narrow(st, p.a, p.b, nullptr); });
+  return BoundThenExact(st, p, lb, lower, [&](double*) { return !NarrowWorld(st, p.a, p.b, nullptr); });
 }
 
 // FCL decides a robot pair the bounds could not: by its distance, which also bounds the
@@ -1262,12 +1508,18 @@ void CollisionChecker::Impl::SetState(const Eigen::Ref<const Eigen::VectorXd>& q
                                 chain.root_link() + " -> " + chain.tip_link() + ")");
   }
   for (int i = 0; i < chain.num_joints(); ++i) st->q_model[chain.model_q_indices()[i]] = q[i];
-  // Only the links the chain moves: the others keep the poses Sync gave them (the same
-  // products as ForwardKinematicsAllLinks).
-  for (const int li : moving_links) {
-    const ik::Joint& j = model.joint(model.link(li).parent_joint);
+  // Only the links the chain moves that carry a unit (or lead to one): the others keep the
+  // poses Sync gave them. The same products as ForwardKinematicsAllLinks; below a fixed joint the
+  // product with its motion, the identity, is left out (it changes no bit: x * 1 + y * 0 + z * 0
+  // is x, t + 0 is t).
+  for (const Context::State::FkStep& f : st->fk_steps) {
+    const ik::Joint& j = model.joint(f.joint);
+    if (f.fixed) {
+      st->X_RL[f.link] = st->X_RL[f.parent] * j.X_PJ;
+      continue;
+    }
     const double qj = j.q_index >= 0 ? st->q_model[j.q_index] : 0.0;
-    st->X_RL[li] = st->X_RL[j.parent_link] * j.X_PJ * ik::JointMotion(j, qj);
+    st->X_RL[f.link] = st->X_RL[f.parent] * j.X_PJ * ik::JointMotion(j, qj);
   }
   ++st->stamp;
   if (!options.sphere_precheck) {
@@ -1295,6 +1547,43 @@ bool CollisionChecker::Impl::Narrow(Context::State* st, int a, int b, Contact* c
   fcl::CollisionRequestd req(1, contact != nullptr);
   fcl::CollisionResultd res;
   fcl::collide(st->objects[a].get(), st->objects[b].get(), req, res);
+  return FillContact(st, a, b, res, contact);
+}
+
+// Narrow's answer for a pair (a, b) of Run's world pairs (a moving, b fixed in the world): a
+// link mesh against a fixed box, cylinder or sphere without padding goes through
+// CollideMeshFixedShape (FCL's traversal with the shape's volume fitted once), every other pair
+// through Narrow. The same answer and contact as Narrow's (tested bit for bit).
+bool CollisionChecker::Impl::NarrowWorld(Context::State* st, int a, int b, Contact* contact) const {
+  if (!st->has_fixed_bv[b] || !st->is_obbrss_mesh[a] ||
+      st->units[a].padding + st->units[b].padding > 0) {
+    return Narrow(st, a, b, contact);
+  }
+  const auto& mesh = static_cast<const fcl::BVHModel<fcl::OBBRSSd>&>(*st->objects[a]->collisionGeometry());
+  const fcl::CollisionGeometryd& g = *st->objects[b]->collisionGeometry();
+  const fcl::Transform3d& tf1 = st->objects[a]->getTransform();
+  const fcl::Transform3d& tf2 = st->objects[b]->getTransform();
+  fcl::CollisionRequestd req(1, contact != nullptr);
+  fcl::CollisionResultd res;
+  switch (g.getNodeType()) {
+    case fcl::GEOM_BOX:
+      CollideMeshFixedShape(mesh, tf1, static_cast<const fcl::Boxd&>(g), tf2, st->fixed_bv[b], req, &res);
+      break;
+    case fcl::GEOM_CYLINDER:
+      CollideMeshFixedShape(mesh, tf1, static_cast<const fcl::Cylinderd&>(g), tf2, st->fixed_bv[b], req, &res);
+      break;
+    case fcl::GEOM_SPHERE:
+      CollideMeshFixedShape(mesh, tf1, static_cast<const fcl::Sphered&>(g), tf2, st->fixed_bv[b], req, &res);
+      break;
+    default:
+      return Narrow(st, a, b, contact);
+  }
+  return FillContact(st, a, b, res, contact);
+}
+
+// Narrow's reading of FCL's collision result for the pair (a, b).
+bool CollisionChecker::Impl::FillContact(Context::State* st, int a, int b,
+                                         const fcl::CollisionResultd& res, Contact* contact) const {
   if (!res.isCollision()) return false;
   if (contact) {
     *contact = Contact{a, b, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), 0.0, false};
@@ -1324,10 +1613,10 @@ double CollisionChecker::Impl::PairDistanceRaw(Context::State* st, int a, int b,
 CollisionResult CollisionChecker::Impl::Run(Context::State* st, CheckScope scope, bool cull,
                                             std::vector<Contact>* all) const {
   CollisionResult result;
-  auto narrow = [&](int a, int b) {  // true: stop here
+  auto narrow = [&](int a, int b, bool world_pair = false) {  // true: stop here
     ++result.narrowphase_checks;
     Contact c;
-    if (!Narrow(st, a, b, &c)) return false;
+    if (!(world_pair ? NarrowWorld(st, a, b, &c) : Narrow(st, a, b, &c))) return false;
     if (!result.in_collision) {
       result.in_collision = true;
       result.first = c;
@@ -1337,12 +1626,14 @@ CollisionResult CollisionChecker::Impl::Run(Context::State* st, CheckScope scope
     return false;
   };
   if (cull && options.sphere_precheck) {
-    // Clearance table, bounding spheres, the AABB cull, leaf spheres, then FCL.
+    // Bounding spheres, clearance table, the AABB cull, leaf spheres, then FCL.
     if (scope != CheckScope::kWorld) {
       for (const auto& p : st->pre_self) {
-        if (p.table && p.table->Apart(st->q_model)) continue;
+        // The bounding spheres first (small, hot arrays), then the pair's table (one bin of a
+        // table per pair: a cache miss), then the AABB cull and the leaf spheres.
         if (p.reach2 >= 0 && (st->bound_W[p.a] - st->bound_W[p.b]).squaredNorm() > p.reach2)
           continue;
+        if (p.table && p.table->Apart(st->q_model)) continue;
         Pose(st, p.a);
         Pose(st, p.b);
         if (!AabbOverlap(st->objects[p.a]->getAABB(), st->objects[p.b]->getAABB(), p.pad))
@@ -1371,7 +1662,7 @@ CollisionResult CollisionChecker::Impl::Run(Context::State* st, CheckScope scope
         if (!AabbOverlap(st->objects[p.a]->getAABB(), st->objects[p.b]->getAABB(), p.pad))
           continue;
         if (LeavesApart(st, p.a, p.b)) continue;
-        if (narrow(p.a, p.b)) return result;
+        if (narrow(p.a, p.b, true)) return result;
       }
     }
     return result;
