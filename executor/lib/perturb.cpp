@@ -487,6 +487,25 @@ PerturbationResult PerturbUrdf(const std::string& urdf_xml, const PerturbationOp
   return r;
 }
 
+std::string SetJointOrigins(const std::string& urdf_xml,
+                            const std::vector<std::pair<std::string, Eigen::Isometry3d>>& origins,
+                            const std::string& source_name) {
+  std::string urdf = urdf_xml;
+  for (const auto& [name, X_PJ] : origins) {
+    const OriginTag o = FindOrigin(urdf, name, source_name);
+    // URDF rpy: R = Rz(yaw) Ry(pitch) Rx(roll); eulerAngles(2, 1, 0) gives [yaw, pitch, roll].
+    const Eigen::Vector3d ypr = X_PJ.linear().eulerAngles(2, 1, 0);
+    const std::string origin = "<origin xyz=\"" + Format3(X_PJ.translation()) + "\" rpy=\"" +
+                               Format3(Eigen::Vector3d(ypr.z(), ypr.y(), ypr.x())) + "\"/>";
+    if (o.tag == std::string::npos) {
+      urdf.insert(urdf.find('>', o.start) + 1, "\n    " + origin);
+    } else {
+      urdf.replace(o.tag, o.tag_end + 1 - o.tag, origin);
+    }
+  }
+  return urdf;
+}
+
 std::uint64_t RedrawSeed(std::uint64_t seed, int k) {
   if (k < 0) throw std::invalid_argument("RedrawSeed: k must be >= 0, got " + std::to_string(k));
   if (k == 0) return seed;

@@ -73,3 +73,6 @@ shelly_add_test(world_head_range_test SOURCES world_head_range_test.cpp
 # and the bench's audits agreeing on bench task 39 (label executor).
 shelly_add_test(transit_test SOURCES transit_test.cpp LIBS shelly_executor_bench LABEL executor)
 target_compile_definitions(transit_test PRIVATE SHELLY_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+
+# Kinematic self-calibration from the hand's tags on seeded perturbed worlds (label executor).
+shelly_add_test(calibration_test SOURCES calibration_test.cpp LIBS shelly_executor LABEL executor)

@@ -16,6 +16,7 @@
 #include <cstdint>
 #include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "shelly/executor/arm_backend.h"
@@ -244,5 +245,14 @@ struct PerturbationResult {
 ///         for kEndFrames also as SolveEndFrameSigma.
 PerturbationResult PerturbUrdf(const std::string& urdf_xml, const PerturbationOptions& options,
                                const std::string& source_name = "URDF");
+
+/// The URDF text with each named joint's <origin> replaced by the pose X_PJ (xyz and URDF rpy,
+/// fixed axes x-y-z, written with 17 significant digits; a joint with no <origin> gets one);
+/// everything else left as it is. Used by the kinematic calibration (calibration.h).
+/// @throws BackendError naming `source_name` for a joint absent from the URDF or a malformed
+///         <origin>.
+std::string SetJointOrigins(const std::string& urdf_xml,
+                            const std::vector<std::pair<std::string, Eigen::Isometry3d>>& origins,
+                            const std::string& source_name = "URDF");
 
 }  // namespace shelly::executor
