@@ -6,7 +6,7 @@ add_library(shelly_executor lib/arm_backend.cpp lib/simulated_shelly.cpp lib/per
                             lib/grasp_candidates.cpp)
 target_sources(shelly_executor PRIVATE lib/collision_audit.cpp)
 # Kinematic self-calibration from the hand's tags (calibration.h).
-target_sources(shelly_executor PRIVATE lib/calibration.cpp)
+target_sources(shelly_executor PRIVATE lib/calibration.cpp lib/self_calibration.cpp)
 target_include_directories(shelly_executor PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(shelly_executor PUBLIC shelly_ik shelly_collision shelly_planning shelly_perception)
 shelly_warnings(shelly_executor)

@@ -76,3 +76,5 @@ target_compile_definitions(transit_test PRIVATE SHELLY_SOURCE_DIR="${CMAKE_SOURC
 
 # Kinematic self-calibration from the hand's tags on seeded perturbed worlds (label executor).
 shelly_add_test(calibration_test SOURCES calibration_test.cpp LIBS shelly_executor LABEL executor)
+# The self-calibration routine through RobotIo on SimWorld (label executor).
+shelly_add_test(self_calibration_test SOURCES self_calibration_test.cpp LIBS shelly_executor LABEL executor)

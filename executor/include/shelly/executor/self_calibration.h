@@ -1,0 +1,124 @@
+// Kinematic self-calibration on the robot (calibration.h's fit, observations gathered through
+// RobotIo only: arm and head motors, encoders, camera frames; never the world's truth).
+//
+// The routine, in rounds (SelfCalibrationOptions::round_poses; the model re-fitted after each):
+//  1. candidate arm configurations are drawn (seeded, uniform within the joint limits less
+//     limit_margin) and kept when the CURRENT estimate of the model (the model, then the last
+//     fit's calibrated model) predicts a hand tag facing the head camera once the head points
+//     at it (PointHeadAt, not at a head limit; tag 0.25-1.0 m ahead of the camera, its normal
+//     within acos(min_view_cos) of the view ray, its corners inside the image); the
+//     configuration and both legs of the move to it are free of self-collision and of the
+//     KEEP-OUT box by the collision module's checker with that model;
+//  2. round r keeps only candidates within round_spread_rad[r] (max |dq| over the arm joints) of
+//     a configuration already observed (round 0: of the first candidate, the one nearest the
+//     arm's start): the first poses are close together, where a fit of few observations already
+//     predicts well, and later rounds widen;
+//  3. the arm moves there with every joint ARRIVING FROM BELOW (an overshoot to q - overshoot
+//     first, clamped at the lower limit), as the servo does: each gear's dead-band then sits on
+//     the same side at every observation, so backlash is a constant offset (the controller's
+//     believed outputs, encoder - band/2 with its ASSUMED bands, are what the fit sees; the
+//     difference between true and assumed band is a constant joint offset the corrections of
+//     the joint's origin absorb);
+//  4. the head points at the predicted tag; one full frame is captured; the hand's tags are
+//     detected (perception's DetectTags, then RefineTagPoseWithDepth) and the one with the
+//     largest square is kept (reprojection error <= max_reprojection_px); not seen: the head
+//     search (ServoOptions::DefaultSearchOffsets around the pointing pose);
+//  5. after the last round the arm goes back to its start configuration: straight when that
+//     move is free (model, keep-out box), else back through the poses it came by.
+//
+// SAFETY (the table): the controller does not know the table before a look, and a look with a
+// badly wrong head model fails (its views disagree), so calibration comes first and keeps the
+// arm out of a KEEP-OUT box: everything in front of the body from keepout_x_min_m forward and
+// from the floor up to keepout_top_z_m (default: 0.20 m forward (the bench's table edge; the hand at home reaches 0.17 m), up to 0.95 m: the task files'
+// tables the issue considers have tops 0.70-0.85 m, plus 0.10 m). The box is judged on the
+// controller's MODEL: at the issue's literal sigma the world arm is tens of centimetres from the
+// model, which no margin covers; the runner's dense audit of the world robot counts any contact.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "shelly/executor/calibration.h"
+#include "shelly/executor/robot_io.h"
+#include "shelly/executor/simulated_shelly.h"
+#include "shelly/perception/camera.h"
+#include "shelly/perception/fiducials.h"
+
+namespace shelly::collision {
+class RobotGeometry;
+class AllowedCollisionMatrix;
+}  // namespace shelly::collision
+
+namespace shelly::executor {
+
+struct SelfCalibrationOptions {
+  CalibrationOptions fit;  ///< the fit (prior, noise, joints, tags)
+  /// Observations gathered per round; the model is re-fitted after each round (>= 1 each).
+  std::vector<int> round_poses = {4, 6, 10};
+  /// Per round: candidates kept within this of an observed configuration (max |dq|, rad).
+  std::vector<double> round_spread_rad = {0.35, 0.7, 10.0};
+  std::uint64_t seed = 1;
+  int candidates_per_pose = 400;  ///< draws per wanted pose before the round gives up on it
+  double limit_margin = 0.05;     ///< share of each joint's range kept clear of its limits
+  double min_view_cos = 0.5;
+  double min_distance_m = 0.25, max_distance_m = 1.0;
+  int image_margin_px = 20;  ///< the predicted corners this far inside the image
+  double keepout_x_min_m = 0.20;
+  double keepout_top_z_m = 0.95;
+  double check_step_m = 0.01;  ///< CheckMotion's step
+  /// The controller's belief of the dead-bands (rad) and the overshoot (as the servo's).
+  std::map<std::string, double> backlash_rad = DefaultBacklash();
+  double overshoot_band_factor = 1.6;
+  double overshoot_min_rad = 0.01;
+  double speed_fraction = 0.5;  ///< share of each motor's velocity limit, (0, 1]
+  double settle_dt_s = 0.01;
+  double max_move_s = 30.0;
+  /// The camera as the controller assumes it (the frames' intrinsics): for the predicted corners.
+  perception::Intrinsics camera;
+  perception::TagDetectorOptions detector;
+  double max_reprojection_px = 2.0;
+  std::vector<Eigen::Vector2d> search_offsets_rad;  ///< empty: ServoOptions' default rings
+};
+
+enum class SelfCalibrationStatus {
+  kOk = 0,             ///< the fit converged (or ran its iterations) on enough observations
+  kTooFewObservations, ///< fewer than the fit's min_observations seen: the model is unchanged
+  kMoveFailed,         ///< a move did not end within max_move_s (a back-end fault)
+};
+const char* ToString(SelfCalibrationStatus status);
+
+struct SelfCalibrationReport {
+  SelfCalibrationStatus status = SelfCalibrationStatus::kTooFewObservations;
+  std::string message;
+  CalibrationResult fit;        ///< the last fit (all observations)
+  std::string calibrated_urdf;  ///< the model's URDF with the fitted origins (empty: unchanged)
+  std::vector<CalibrationObservation> observations;
+  int poses_visited = 0;     ///< arm poses moved to
+  int poses_unseen = 0;      ///< of them, where no tag was found (search included)
+  int poses_not_found = 0;   ///< wanted poses for which no candidate passed (per round)
+  /// Candidate draws rejected: no tag predicted in view; in collision (self or keep-out box);
+  /// the move there (either leg) not free.
+  int rejected_view = 0, rejected_collision = 0, rejected_motion = 0;
+  int searched = 0;          ///< observations found only by the head search
+  int captures = 0;
+  bool returned_straight = false;  ///< the way back to the start was one straight move
+  double sim_s = 0;                ///< the back-end's clock over the routine
+};
+
+/// Runs the routine (see the top of the file) on `robot`, starting from wherever the arm is.
+/// `model_urdf` is the model's URDF text (the calibrated URDF is it with the origins rewritten)
+/// and `mesh_base_dir` the folder its relative mesh paths start from; geometry and acm are the
+/// model's (link-local: the calibrated model has the same links).
+/// @throws std::invalid_argument for options out of range; as KinematicCalibrator.
+SelfCalibrationReport RunSelfCalibration(RobotIo* robot, const ik::RobotModel& model,
+                                         const std::string& model_urdf,
+                                         const std::string& mesh_base_dir,
+                                         std::shared_ptr<const collision::RobotGeometry> geometry,
+                                         const collision::AllowedCollisionMatrix& acm,
+                                         const SelfCalibrationOptions& options = {});
+
+}  // namespace shelly::executor

@@ -1,0 +1,359 @@
+// Kinematic self-calibration on the robot through RobotIo (self_calibration.h).
+#include "shelly/executor/self_calibration.h"
+
+#include <algorithm>
+#include <cmath>
+#include <optional>
+#include <sstream>
+#include <stdexcept>
+
+#include "shelly/collision/allowed_collision_matrix.h"
+#include "shelly/collision/collision_checker.h"
+#include "shelly/collision/robot_geometry.h"
+#include "shelly/collision/world.h"
+#include "shelly/executor/visual_servo.h"
+#include "shelly/ik/random.h"
+
+namespace shelly::executor {
+namespace {
+
+constexpr const char* kGraspLink = "grasp_frame";
+
+// The controller's current estimate of the robot: a model and the collision checker over it
+// (self and the keep-out box).
+struct Estimate {
+  ik::RobotModel model;
+  std::unique_ptr<collision::CollisionChecker> checker;
+  std::optional<collision::CollisionChecker::Context> ctx;
+};
+
+class Routine {
+ public:
+  Routine(RobotIo* robot, const ik::RobotModel& model, const std::string& urdf,
+          const std::string& base_dir, std::shared_ptr<const collision::RobotGeometry> geometry,
+          const collision::AllowedCollisionMatrix& acm, const SelfCalibrationOptions& o)
+      : robot_(robot), model_(model), urdf_(urdf), base_dir_(base_dir), geometry_(std::move(geometry)),
+        acm_(acm), o_(o), calibrator_(model, o.fit), rng_(o.seed), camera_(o.camera) {
+    const double big = 10.0;
+    const double x0 = o_.keepout_x_min_m, z1 = o_.keepout_top_z_m;
+    Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+    X.translation() = Eigen::Vector3d(x0 + big / 2, 0, z1 / 2 - big / 4);
+    keepout_.AddBox("calibration_keepout", Eigen::Vector3d(big, 2 * big, z1 + big / 2), X);
+    for (const std::string& j : calibrator_.options().arm_joints) {
+      arm_motor_.push_back(robot_->arm().motor_index(j));
+      const ik::Joint& jt = model_.joint(model_.joint_index(j));
+      const double span = jt.upper - jt.lower;
+      lo_.push_back(jt.lower + o_.limit_margin * span);
+      hi_.push_back(jt.upper - o_.limit_margin * span);
+      const auto b = o_.backlash_rad.find(j);
+      band_.push_back(b == o_.backlash_rad.end() ? 0.0 : b->second);
+    }
+    SetEstimate(model_);
+  }
+
+  SelfCalibrationReport Run() {
+    const double t0 = robot_->arm().time_s();
+    const Eigen::VectorXd q_start = ArmEncoders();
+    visited_.push_back(q_start);
+    for (size_t round = 0; round < o_.round_poses.size(); ++round) {
+      for (int p = 0; p < o_.round_poses[round]; ++p) {
+        std::optional<Eigen::VectorXd> q = Candidate(round);
+        if (!q) {
+          ++report_.poses_not_found;
+          continue;
+        }
+        if (!MoveFromBelow(*q)) return Fail("a calibration move did not end");
+        visited_.push_back(*q);
+        ++report_.poses_visited;
+        if (!Observe(*q)) ++report_.poses_unseen;
+        if (failed_) return Fail("a head move did not end");
+      }
+      Refit();
+    }
+    // Back to the start.
+    if (MotionFree(ArmEncoders(), q_start)) {
+      report_.returned_straight = true;
+      if (!MoveTo(q_start)) return Fail("the move back to the start did not end");
+    } else {
+      for (size_t i = visited_.size() - 1; i-- > 0;)
+        if (!MoveTo(visited_[i])) return Fail("the move back to the start did not end");
+    }
+    report_.sim_s = robot_->arm().time_s() - t0;
+    const int min_obs = calibrator_.options().min_observations;
+    if (static_cast<int>(report_.observations.size()) < min_obs) {
+      report_.status = SelfCalibrationStatus::kTooFewObservations;
+      report_.calibrated_urdf.clear();
+      std::ostringstream m;
+      m << report_.observations.size() << " observation(s) from " << report_.poses_visited
+        << " pose(s), fewer than " << min_obs << ": the model is unchanged";
+      report_.message = m.str();
+    } else {
+      report_.status = SelfCalibrationStatus::kOk;
+      std::ostringstream m;
+      m << report_.observations.size() << " observations, fit " << ToString(report_.fit.status);
+      report_.message = m.str();
+    }
+    return std::move(report_);
+  }
+
+ private:
+  SelfCalibrationReport Fail(const std::string& why) {
+    report_.status = SelfCalibrationStatus::kMoveFailed;
+    report_.message = why;
+    report_.sim_s = 0;
+    return std::move(report_);
+  }
+
+  void SetEstimate(const ik::RobotModel& m) {
+    est_ = std::make_unique<Estimate>(Estimate{m, nullptr, std::nullopt});
+    collision::CheckerOptions co;
+    co.tip_link = kGraspLink;
+    est_->checker = std::make_unique<collision::CollisionChecker>(est_->model, geometry_, acm_,
+                                                                  &keepout_, co);
+    est_->ctx.emplace(est_->checker->MakeContext());
+    chain_q_.clear();
+    for (const std::string& j : est_->checker->chain().joint_names())
+      chain_q_.push_back(static_cast<int>(std::find(calibrator_.options().arm_joints.begin(),
+                                                    calibrator_.options().arm_joints.end(), j) -
+                                          calibrator_.options().arm_joints.begin()));
+  }
+
+  void Refit() {
+    if (static_cast<int>(report_.observations.size()) < calibrator_.options().min_observations) return;
+    report_.fit = calibrator_.Fit(report_.observations);
+    report_.calibrated_urdf = CalibratedUrdf(urdf_, report_.fit, model_.name());
+    SetEstimate(ik::RobotModel::FromUrdfString(report_.calibrated_urdf, "calibrated " + model_.name(),
+                                               base_dir_));
+  }
+
+  // ---- robot I/O ----
+  Eigen::VectorXd ArmEncoders() const {
+    std::vector<MotorState> s;
+    robot_->arm().States(&s);
+    Eigen::VectorXd q(static_cast<int>(arm_motor_.size()));
+    for (size_t i = 0; i < arm_motor_.size(); ++i) q[static_cast<int>(i)] = s[arm_motor_[i]].position_rad;
+    return q;
+  }
+  Eigen::Vector2d HeadEncoders() const {
+    std::vector<MotorState> h;
+    robot_->HeadStates(&h);
+    return {h[0].position_rad, h[1].position_rad};
+  }
+  bool Wait() {
+    for (double t = 0; t < o_.max_move_s; t += o_.settle_dt_s) {
+      std::vector<MotorState> s, h;
+      robot_->arm().States(&s);
+      robot_->HeadStates(&h);
+      bool moving = false;
+      for (const auto& m : s) moving = moving || m.moving;
+      for (const auto& m : h) moving = moving || m.moving;
+      if (!moving) return true;
+      robot_->arm().Advance(o_.settle_dt_s);
+    }
+    return false;
+  }
+  bool MoveTo(const Eigen::VectorXd& q_arm) {
+    ArmBackend& arm = robot_->arm();
+    std::vector<MotorState> s;
+    arm.States(&s);
+    Eigen::VectorXd t(arm.num_motors()), v(arm.num_motors());
+    for (int i = 0; i < arm.num_motors(); ++i) {
+      t[i] = s[i].position_rad;
+      v[i] = o_.speed_fraction * arm.motors()[i].max_velocity_rad_s;
+    }
+    for (size_t i = 0; i < arm_motor_.size(); ++i) t[arm_motor_[i]] = q_arm[static_cast<int>(i)];
+    arm.SetSyncPositions(t, v);
+    return Wait();
+  }
+  bool MoveHead(const Eigen::Vector2d& h) {
+    const auto& hm = robot_->head_motors();
+    Eigen::VectorXd t(2), v(2);
+    for (int i = 0; i < 2; ++i) {
+      t[i] = std::clamp(h[i], hm[i].min_position_rad, hm[i].max_position_rad);
+      v[i] = o_.speed_fraction * hm[i].max_velocity_rad_s;
+    }
+    robot_->SetHeadPositions(t, v);
+    return Wait();
+  }
+  Eigen::VectorXd Overshoot(const Eigen::VectorXd& q) const {
+    Eigen::VectorXd u = q;
+    for (int i = 0; i < q.size(); ++i) {
+      const ik::Joint& jt = model_.joint(model_.joint_index(calibrator_.options().arm_joints[i]));
+      const double over = std::max(o_.overshoot_min_rad, o_.overshoot_band_factor * band_[i]);
+      u[i] = std::max(jt.lower, q[i] - over);
+    }
+    return u;
+  }
+  bool MoveFromBelow(const Eigen::VectorXd& q) { return MoveTo(Overshoot(q)) && MoveTo(q); }
+
+  // ---- the estimate's predictions ----
+  Eigen::VectorXd ChainQ(const Eigen::VectorXd& q_arm) const {
+    Eigen::VectorXd c(static_cast<int>(chain_q_.size()));
+    for (size_t i = 0; i < chain_q_.size(); ++i) c[static_cast<int>(i)] = q_arm[chain_q_[i]];
+    return c;
+  }
+  bool MotionFree(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+    return est_->checker->CheckMotion(ChainQ(a), ChainQ(b), o_.check_step_m, &*est_->ctx).valid;
+  }
+  Eigen::VectorXd FullQ(const ik::RobotModel& m, const Eigen::VectorXd& q_arm,
+                        const Eigen::Vector2d& h) const {
+    Eigen::VectorXd q = m.home_configuration();
+    const auto& names = calibrator_.options().arm_joints;
+    for (size_t i = 0; i < names.size(); ++i) q[m.joint(m.joint_index(names[i])).q_index] = q_arm[static_cast<int>(i)];
+    const auto& hn = calibrator_.options().head_joints;
+    q[m.joint(m.joint_index(hn[0])).q_index] = h[0];
+    q[m.joint(m.joint_index(hn[1])).q_index] = h[1];
+    return q;
+  }
+  // The head pose that shows a tag at q_arm (estimate), or nothing.
+  std::optional<Eigen::Vector2d> ViewOf(const Eigen::VectorXd& q_arm) const {
+    const ik::RobotModel& m = est_->model;
+    std::vector<Eigen::Isometry3d> X;
+    m.ForwardKinematicsAllLinks(FullQ(m, q_arm, Eigen::Vector2d::Zero()), &X);
+    const perception::Intrinsics& K = camera_;
+    for (const auto& [id, link] : calibrator_.options().tag_links) {
+      const Eigen::Vector3d p_W = X[m.link_index(link)].translation();
+      const HeadAim aim = PointHeadAt(m, p_W, calibrator_.options().camera_link);
+      if (aim.at_limit) continue;
+      std::vector<Eigen::Isometry3d> Xh;
+      m.ForwardKinematicsAllLinks(FullQ(m, q_arm, aim.head_q), &Xh);
+      const Eigen::Isometry3d X_CT =
+          Xh[m.link_index(calibrator_.options().camera_link)].inverse() * Xh[m.link_index(link)];
+      const double d = X_CT.translation().norm();
+      if (X_CT.translation().z() < o_.min_distance_m || d > o_.max_distance_m) continue;
+      if (X_CT.linear().col(2).dot(X_CT.translation() / d) < o_.min_view_cos) continue;
+      const double s = o_.detector.tag_size_m / 2;
+      bool inside = true;
+      for (const Eigen::Vector3d& c : {Eigen::Vector3d(-s, -s, 0), Eigen::Vector3d(s, -s, 0),
+                                      Eigen::Vector3d(s, s, 0), Eigen::Vector3d(-s, s, 0)}) {
+        const Eigen::Vector3d p = X_CT * c;
+        const Eigen::Vector2d px = K.Project(p);
+        inside = inside && p.z() > 0 && px.x() >= o_.image_margin_px && px.y() >= o_.image_margin_px &&
+                 px.x() <= K.width - 1 - o_.image_margin_px && px.y() <= K.height - 1 - o_.image_margin_px;
+      }
+      if (inside) return aim.head_q;
+    }
+    return std::nullopt;
+  }
+
+  std::optional<Eigen::VectorXd> Candidate(size_t round) {
+    const double spread = o_.round_spread_rad[std::min(round, o_.round_spread_rad.size() - 1)];
+    const Eigen::VectorXd from = ArmEncoders();
+    // Anchors: the poses visited so far (not the start); none yet: the passing candidate
+    // nearest the start over all draws.
+    const bool anchored = visited_.size() > 1;
+    std::optional<Eigen::VectorXd> best;
+    double best_d = 1e18;
+    for (int k = 0; k < o_.candidates_per_pose; ++k) {
+      Eigen::VectorXd q(static_cast<int>(lo_.size()));
+      for (int i = 0; i < q.size(); ++i) q[i] = rng_.Uniform(lo_[i], hi_[i]);
+      double near = 1e18;
+      for (size_t v = 1; v < visited_.size(); ++v)
+        near = std::min(near, (q - visited_[v]).cwiseAbs().maxCoeff());
+      if (anchored && near > spread) continue;
+      const double d_start = (q - visited_[0]).cwiseAbs().maxCoeff();
+      if (!anchored && d_start >= best_d) continue;
+      if (!ViewOf(q) && ++report_.rejected_view) continue;
+      if (est_->checker->Check(ChainQ(q), &*est_->ctx).in_collision && ++report_.rejected_collision)
+        continue;
+      const Eigen::VectorXd u = Overshoot(q);
+      if ((!MotionFree(from, u) || !MotionFree(u, q)) && ++report_.rejected_motion) continue;
+      if (anchored) return q;
+      best_d = d_start;
+      best = q;
+    }
+    return best;
+  }
+
+  // Captures and detects at the current arm pose; adds an observation when a tag is seen.
+  bool Observe(const Eigen::VectorXd& q_motor) {
+    const std::optional<Eigen::Vector2d> view = ViewOf(q_motor);
+    const Eigen::Vector2d h0 = view.value_or(HeadEncoders());
+    std::vector<Eigen::Vector2d> tries = {Eigen::Vector2d::Zero()};
+    const std::vector<Eigen::Vector2d> rings =
+        o_.search_offsets_rad.empty() ? ServoOptions::DefaultSearchOffsets() : o_.search_offsets_rad;
+    tries.insert(tries.end(), rings.begin(), rings.end());
+    for (size_t t = 0; t < tries.size(); ++t) {
+      if (!MoveHead(h0 + tries[t])) {
+        failed_ = true;
+        return false;
+      }
+      const perception::RgbdFrame f = robot_->Capture();
+      ++report_.captures;
+      const std::vector<perception::TagDetection> dets = perception::DetectTags(f.color_bgr, f.intrinsics, o_.detector);
+      const perception::TagDetection* best = nullptr;
+      double best_area = 0;
+      for (const auto& d : dets) {
+        if (!calibrator_.options().tag_links.count(d.id)) continue;
+        if (d.reprojection_error_px > o_.max_reprojection_px) continue;
+        const Eigen::Vector2d a = d.corners_px[2] - d.corners_px[0], b = d.corners_px[3] - d.corners_px[1];
+        const double area = 0.5 * std::abs(a.x() * b.y() - a.y() * b.x());
+        if (area > best_area) best_area = area, best = &d;
+      }
+      if (!best) continue;
+      CalibrationObservation ob;
+      ob.X_CT = best->X_CT;
+      RefineTagPoseWithDepth(*best, f.depth_m, f.intrinsics, &ob.X_CT);
+      ob.tag_id = best->id;
+      ob.q_head = HeadEncoders();
+      // The believed outputs: every joint arrived from below, output = motor - band / 2.
+      ob.q_arm = ArmEncoders();
+      for (int i = 0; i < ob.q_arm.size(); ++i) ob.q_arm[i] -= band_[i] / 2;
+      report_.observations.push_back(ob);
+      if (t > 0) ++report_.searched;
+      return true;
+    }
+    return false;
+  }
+
+  RobotIo* robot_;
+  const ik::RobotModel& model_;
+  const std::string& urdf_;
+  std::string base_dir_;
+  std::shared_ptr<const collision::RobotGeometry> geometry_;
+  const collision::AllowedCollisionMatrix& acm_;
+  SelfCalibrationOptions o_;
+  KinematicCalibrator calibrator_;
+  ik::SplitMix64 rng_;
+  collision::World keepout_;
+  std::unique_ptr<Estimate> est_;
+  std::vector<int> arm_motor_, chain_q_;
+  std::vector<double> lo_, hi_, band_;
+  std::vector<Eigen::VectorXd> visited_;
+  perception::Intrinsics camera_;
+  SelfCalibrationReport report_;
+  bool failed_ = false;
+};
+
+}  // namespace
+
+const char* ToString(SelfCalibrationStatus status) {
+  switch (status) {
+    case SelfCalibrationStatus::kOk: return "ok";
+    case SelfCalibrationStatus::kTooFewObservations: return "too_few_observations";
+    case SelfCalibrationStatus::kMoveFailed: return "move_failed";
+  }
+  return "?";
+}
+
+SelfCalibrationReport RunSelfCalibration(RobotIo* robot, const ik::RobotModel& model,
+                                         const std::string& model_urdf,
+                                         const std::string& mesh_base_dir,
+                                         std::shared_ptr<const collision::RobotGeometry> geometry,
+                                         const collision::AllowedCollisionMatrix& acm,
+                                         const SelfCalibrationOptions& options) {
+  if (options.round_poses.empty() || options.round_spread_rad.empty())
+    throw std::invalid_argument("SelfCalibrationOptions: round_poses and round_spread_rad must not be empty");
+  for (int n : options.round_poses)
+    if (n < 1) throw std::invalid_argument("SelfCalibrationOptions::round_poses: each must be >= 1");
+  if (!(options.speed_fraction > 0 && options.speed_fraction <= 1))
+    throw std::invalid_argument("SelfCalibrationOptions::speed_fraction must be in (0, 1]");
+  if (!(options.settle_dt_s > 0) || !(options.max_move_s > 0) || !(options.check_step_m > 0))
+    throw std::invalid_argument("SelfCalibrationOptions: settle_dt_s, max_move_s, check_step_m must be > 0");
+  if (options.candidates_per_pose < 1)
+    throw std::invalid_argument("SelfCalibrationOptions::candidates_per_pose must be >= 1");
+  Routine r(robot, model, model_urdf, mesh_base_dir, std::move(geometry), acm, options);
+  return r.Run();
+}
+
+}  // namespace shelly::executor

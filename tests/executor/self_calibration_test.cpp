@@ -1,0 +1,93 @@
+// The self-calibration routine (self_calibration.h) on SimWorld: a perturbed world robot with
+// the default backlash, observations through RobotIo only; the calibrated model's grasp frame
+// in the camera frame checked against the world's FK (the truth, which the routine never reads).
+#include "shelly/executor/self_calibration.h"
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+
+#include "shelly/collision/allowed_collision_matrix.h"
+#include "shelly/collision/robot_geometry.h"
+#include "sim_fixtures.h"
+
+namespace shelly::executor {
+namespace {
+
+using namespace fixtures;
+
+std::string AcmPath() {
+  const std::string p = SHELLY_URDF;
+  return p.substr(0, p.rfind(".urdf")) + ".acm";
+}
+
+// X_C<link> of `m` at the arm joints and head joints of q (full configuration of m's size).
+Eigen::Isometry3d InCamera(const ik::RobotModel& m, const Eigen::VectorXd& q, const std::string& link) {
+  std::vector<Eigen::Isometry3d> X;
+  m.ForwardKinematicsAllLinks(q, &X);
+  return X[m.link_index("rgbd_optical_frame")].inverse() * X[m.link_index(link)];
+}
+
+struct Err {
+  double mean_m = 0, max_m = 0, mean_rad = 0, max_rad = 0;
+};
+Err Compare(const ik::RobotModel& a, const ik::RobotModel& b, const std::vector<Eigen::VectorXd>& qs) {
+  Err e;
+  for (const auto& q : qs) {
+    const Eigen::Isometry3d A = InCamera(a, q, "grasp_frame"), B = InCamera(b, q, "grasp_frame");
+    const double m = (A.translation() - B.translation()).norm();
+    const double r = Eigen::AngleAxisd(A.linear().transpose() * B.linear()).angle();
+    e.mean_m += m / qs.size(), e.mean_rad += r / qs.size();
+    e.max_m = std::max(e.max_m, m), e.max_rad = std::max(e.max_rad, r);
+  }
+  return e;
+}
+
+TEST(SelfCalibration, FitsAModeratelyPerturbedWorldThroughRobotIo) {
+  const ik::RobotModel model = Model();
+  const std::string urdf = ReadFile(SHELLY_URDF);
+  auto geometry = std::make_shared<const collision::RobotGeometry>(collision::RobotGeometry::Load(model));
+  const auto acm = collision::AllowedCollisionMatrix::Load(AcmPath(), &model);
+  for (std::uint64_t seed : {1, 2}) {
+    const ik::RobotModel world_model = PerturbedWorld(0.01, 0.05, seed);
+    SimWorldOptions so;
+    so.noise_seed = seed;
+    SimWorld world(world_model, TableAndMug(), so);
+    std::vector<MotorState> s0;
+    world.arm().States(&s0);
+    SelfCalibrationOptions o;
+    o.seed = seed;
+    const SelfCalibrationReport r = RunSelfCalibration(&world, model, urdf, UrdfDir(), geometry, acm, o);
+    std::printf("seed %d: %s (%s): %d poses visited, %d unseen, %d not found, %d searched, %d captures, rejected view %d collision %d motion %d, "
+                "sim %.1f s; fit %s in %d iterations, residual RMS %.1f mm / %.4f rad -> %.2f mm / %.4f rad\n",
+                static_cast<int>(seed), ToString(r.status), r.message.c_str(), r.poses_visited,
+                r.poses_unseen, r.poses_not_found, r.searched, r.captures, r.rejected_view,
+                r.rejected_collision, r.rejected_motion, r.sim_s,
+                ToString(r.fit.status), r.fit.iterations, 1e3 * r.fit.rms_before_m,
+                r.fit.rms_before_rad, 1e3 * r.fit.rms_after_m, r.fit.rms_after_rad);
+    ASSERT_EQ(r.status, SelfCalibrationStatus::kOk) << r.message;
+    const ik::RobotModel calibrated = ik::RobotModel::FromUrdfString(r.calibrated_urdf, "calibrated", UrdfDir());
+    // Held out: the servo's tag-in-view poses over the table (the grasp region), and the
+    // observed poses themselves (at the believed outputs).
+    std::vector<Eigen::VectorXd> grasp_region;
+    for (std::uint64_t s = 1; s <= 6; ++s) grasp_region.push_back(TagInView(model, s));
+    const Err before = Compare(model, world_model, grasp_region);
+    const Err after = Compare(calibrated, world_model, grasp_region);
+    std::printf("  grasp region (6 poses): before mean %.1f mm / %.4f rad (max %.1f / %.4f), after mean %.2f mm / %.4f rad (max %.2f / %.4f)\n",
+                1e3 * before.mean_m, before.mean_rad, 1e3 * before.max_m, before.max_rad,
+                1e3 * after.mean_m, after.mean_rad, 1e3 * after.max_m, after.max_rad);
+    // The stated tolerance in the grasp region at this sigma: 3 mm / 0.01 rad (max).
+    EXPECT_LT(after.max_m, 0.003);
+    EXPECT_LT(after.max_rad, 0.01);
+    EXPECT_LT(after.mean_m, 0.05 * before.mean_m);
+    EXPECT_GE(static_cast<int>(r.observations.size()), o.fit.min_observations);
+    EXPECT_EQ(r.poses_visited - r.poses_unseen, static_cast<int>(r.observations.size()));
+    // The arm is back where it started (encoders).
+    std::vector<MotorState> s1;
+    world.arm().States(&s1);
+    for (size_t i = 0; i < s0.size(); ++i) EXPECT_NEAR(s1[i].position_rad, s0[i].position_rad, 1e-9) << i;
+  }
+}
+
+}  // namespace
+}  // namespace shelly::executor
