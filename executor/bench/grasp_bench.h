@@ -62,6 +62,9 @@ struct GraspBenchOptions {
   double backlash_scale_min = 0.5, backlash_scale_max = 1.5;  ///< 0 <= min <= max
   /// Search every refused or failed task's handle again on the truth (grasp_bench_refusal.h).
   bool check_refusals = true;
+  /// Every task starts with `calibrate` (self_calibration.h) before its look. Its arm moves are
+  /// not the grasp's: a refusal counts as "before any motion" when nothing moved after it.
+  bool calibrate = false;
   double mug_radius_m = 0.04, mug_height_m = 0.10;            ///< the task file's mug (> 0)
 };
 

@@ -54,6 +54,12 @@ TaskSpec ToTaskSpec(const GraspTaskSpec& s, const GraspBenchOptions& o) {
   lift.distance_m = kBenchLiftM;
   lift.line = 3;
   t.commands = {look, grasp, lift};
+  if (o.calibrate) {
+    TaskCommand calibrate;
+    calibrate.type = TaskCommandType::kCalibrate;
+    calibrate.line = 0;
+    t.commands.insert(t.commands.begin(), calibrate);
+  }
   return t;
 }
 
@@ -67,6 +73,8 @@ GraspTaskResult FromTaskResult(const TaskResult& r) {
   const StepReport* grasp = nullptr;
   const StepReport* lift = nullptr;
   const StepReport* failed = nullptr;
+  double calibrate_end_s = -1;  // a `calibrate` first: motion until its end is not the grasp's
+  if (!r.steps.empty() && r.steps[0].type == TaskCommandType::kCalibrate) calibrate_end_s = r.steps[0].sim_s;
   for (const auto& s : r.steps) {
     if (s.type == TaskCommandType::kGrasp && grasp == nullptr) grasp = &s;
     if (s.type == TaskCommandType::kLift && lift == nullptr) lift = &s;
@@ -87,10 +95,12 @@ GraspTaskResult FromTaskResult(const TaskResult& r) {
   // Motion of the arm and fingers (the head's look is no motion of the arm).
   const std::vector<std::string> arm = DefaultMotorJoints();
   const auto& q = r.record.q_world;
+  size_t k0 = 0;  // the first record after a leading `calibrate`
+  while (calibrate_end_s >= 0 && k0 + 1 < q.size() && r.record.t_s[k0] < calibrate_end_s) ++k0;
   for (size_t j = 0; j < r.record.joint_names.size() && !g.moved; ++j) {
     if (std::find(arm.begin(), arm.end(), r.record.joint_names[j]) == arm.end()) continue;
-    for (size_t k = 1; k < q.size() && !g.moved; ++k) {
-      g.moved = std::abs(q[k][j] - q[0][j]) > 1e-9;
+    for (size_t k = k0 + 1; k < q.size() && !g.moved; ++k) {
+      g.moved = std::abs(q[k][j] - q[k0][j]) > 1e-9;
     }
   }
   if (failed != nullptr) {

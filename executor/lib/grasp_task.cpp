@@ -25,6 +25,7 @@
 #include "shelly/executor/collision_audit.h"
 #include "shelly/executor/execute.h"
 #include "shelly/executor/grasp_candidates.h"
+#include "shelly/executor/self_calibration.h"
 #include "shelly/executor/sim_world.h"
 #include "shelly/executor/simulated_shelly.h"
 #include "shelly/executor/visual_servo.h"
@@ -615,6 +616,7 @@ class Runner {
         case TaskCommandType::kMoveAlignAxis:
         case TaskCommandType::kMoveAdvanceAxis: Move(c, &step); break;
         case TaskCommandType::kPlace: Place(c, &step); break;
+        case TaskCommandType::kCalibrate: Calibrate(&step); break;
       }
       step.sim_s = arm_.time_s() - sim0;
       // Wall clock minus the simulator's rendering (around each Capture) and its motion
@@ -1919,6 +1921,59 @@ class Runner {
     step->mug_lift_m = world_->TrueObjectPose(held_).translation().z() - mug0.translation().z();
     arm_.AddEvent("lift", std::to_string(step->mug_lift_m));
     step->status = StepStatus::kOk;
+  }
+
+  // `calibrate` (self_calibration.h): the routine through the recording I/O (its moves are
+  // recorded and audited like every other), then the steps after it use the calibrated model.
+  void Calibrate(StepReport* step) {
+    SelfCalibrationOptions o;
+    o.backlash_rad = spec_.assumed_backlash_rad.value_or(DefaultBacklash());
+    o.camera = assumed_;
+    o.seed = spec_.seed;
+    SelfCalibrationReport r;
+    {
+      Part part(this, step, "calibrate");
+      r = RunSelfCalibration(&io_, model_, ReadText(model_path_), FolderOf(model_path_), geometry_,
+                             acm_, o);
+    }
+    step->calibration_status = std::string(ToString(r.status)) + "/" + ToString(r.fit.status);
+    step->calibration_observations = static_cast<int>(r.observations.size());
+    step->calibration_poses = r.poses_visited;
+    step->calibration_iterations = r.fit.iterations;
+    step->message = r.message;
+    if (r.status == SelfCalibrationStatus::kMoveFailed) {
+      step->status = StepStatus::kExecutionFailed;
+      return;
+    }
+    step->status = StepStatus::kOk;
+    if (r.status != SelfCalibrationStatus::kOk) return;  // too few observations: model unchanged
+    step->calibration_rms_before_m = r.fit.rms_before_m;
+    step->calibration_rms_before_rad = r.fit.rms_before_rad;
+    step->calibration_rms_after_m = r.fit.rms_after_m;
+    step->calibration_rms_after_rad = r.fit.rms_after_rad;
+    ik::RobotModel calibrated = ik::RobotModel::FromUrdfString(
+        r.calibrated_urdf, model_path_ + " (calibrated)", FolderOf(model_path_));
+    const CalibrationTruth before = CalibrationTruthError(model_, world_->world_model(), r.observations);
+    const CalibrationTruth after = CalibrationTruthError(calibrated, world_->world_model(), r.observations);
+    step->calibration_true_before_m = before.midpoints_m;
+    step->calibration_true_before_rad = before.midpoints_rad;
+    step->calibration_true_after_m = after.midpoints_m;
+    step->calibration_true_after_rad = after.midpoints_rad;
+    // The calibrated model replaces the model in place; what was built from it is rebuilt
+    // (the links and meshes are the same: geometry_ and acm_ stay).
+    model_ = std::move(calibrated);
+    chain_ = ik::KinematicChain(model_, "base_link", kGraspLink);
+    head_chain_ = ik::KinematicChain(model_, "base_link", kCameraLink);
+    ik_ = ik::LmIkSolver(chain_, IkOpts());
+    self_filter_ = perception::SelfFilter(model_);
+    servos_.clear();
+    servo_ctx_.reset();
+    transit_checker_.reset();
+    // CollisionChecker has no assignment: destroyed and built again in place (same links, so
+    // its constructor's only failures, unknown links, cannot happen here).
+    planning_checker_.~CollisionChecker();
+    new (&planning_checker_)
+        collision::CollisionChecker(model_, geometry_, acm_, &planning_world_, CheckerOpts());
   }
 
   void Home(StepReport* step) {

@@ -27,13 +27,19 @@ struct Estimate {
   std::optional<collision::CollisionChecker::Context> ctx;
 };
 
+CalibrationOptions GuideOptions(CalibrationOptions o) {
+  o.min_observations = 1;
+  return o;
+}
+
 class Routine {
  public:
   Routine(RobotIo* robot, const ik::RobotModel& model, const std::string& urdf,
           const std::string& base_dir, std::shared_ptr<const collision::RobotGeometry> geometry,
           const collision::AllowedCollisionMatrix& acm, const SelfCalibrationOptions& o)
       : robot_(robot), model_(model), urdf_(urdf), base_dir_(base_dir), geometry_(std::move(geometry)),
-        acm_(acm), o_(o), calibrator_(model, o.fit), rng_(o.seed), camera_(o.camera) {
+        acm_(acm), o_(o), calibrator_(model, o.fit), guide_(model, GuideOptions(o.fit)),
+      rng_(o.seed), camera_(o.camera) {
     const double big = 10.0;
     const double x0 = o_.keepout_x_min_m, z1 = o_.keepout_top_z_m;
     Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
@@ -71,6 +77,7 @@ class Routine {
       Refit();
     }
     // Back to the start.
+    est_->checker->SetStationaryConfiguration(FullQ(est_->model, q_start, HeadEncoders()));
     if (MotionFree(ArmEncoders(), q_start)) {
       report_.returned_straight = true;
       if (!MoveTo(q_start)) return Fail("the move back to the start did not end");
@@ -83,6 +90,7 @@ class Routine {
     if (static_cast<int>(report_.observations.size()) < min_obs) {
       report_.status = SelfCalibrationStatus::kTooFewObservations;
       report_.calibrated_urdf.clear();
+      report_.fit.status = CalibrationStatus::kTooFewObservations;
       std::ostringstream m;
       m << report_.observations.size() << " observation(s) from " << report_.poses_visited
         << " pose(s), fewer than " << min_obs << ": the model is unchanged";
@@ -118,9 +126,11 @@ class Routine {
                                           calibrator_.options().arm_joints.begin()));
   }
 
+  // After a round: the fit of every observation so far (fewer than min_observations too: the
+  // prior keeps it near the model, and it guides the next round's poses).
   void Refit() {
-    if (static_cast<int>(report_.observations.size()) < calibrator_.options().min_observations) return;
-    report_.fit = calibrator_.Fit(report_.observations);
+    if (report_.observations.empty()) return;
+    report_.fit = guide_.Fit(report_.observations);
     report_.calibrated_urdf = CalibratedUrdf(urdf_, report_.fit, model_.name());
     SetEstimate(ik::RobotModel::FromUrdfString(report_.calibrated_urdf, "calibrated " + model_.name(),
                                                base_dir_));
@@ -253,9 +263,14 @@ class Routine {
       if (anchored && near > spread) continue;
       const double d_start = (q - visited_[0]).cwiseAbs().maxCoeff();
       if (!anchored && d_start >= best_d) continue;
-      if (!ViewOf(q) && ++report_.rejected_view) continue;
+      const std::optional<Eigen::Vector2d> view = ViewOf(q);
+      if (!view && ++report_.rejected_view) continue;
+      // The head where it will look from (the head's links against the arm).
+      est_->checker->SetStationaryConfiguration(FullQ(est_->model, q, *view));
       if (est_->checker->Check(ChainQ(q), &*est_->ctx).in_collision && ++report_.rejected_collision)
         continue;
+      // The arm moves with the head where it is now.
+      est_->checker->SetStationaryConfiguration(FullQ(est_->model, q, HeadEncoders()));
       const Eigen::VectorXd u = Overshoot(q);
       if ((!MotionFree(from, u) || !MotionFree(u, q)) && ++report_.rejected_motion) continue;
       if (anchored) return q;
@@ -313,7 +328,7 @@ class Routine {
   std::shared_ptr<const collision::RobotGeometry> geometry_;
   const collision::AllowedCollisionMatrix& acm_;
   SelfCalibrationOptions o_;
-  KinematicCalibrator calibrator_;
+  KinematicCalibrator calibrator_, guide_;
   ik::SplitMix64 rng_;
   collision::World keepout_;
   std::unique_ptr<Estimate> est_;
@@ -334,6 +349,41 @@ const char* ToString(SelfCalibrationStatus status) {
     case SelfCalibrationStatus::kMoveFailed: return "move_failed";
   }
   return "?";
+}
+
+CalibrationTruth CalibrationTruthError(const ik::RobotModel& model, const ik::RobotModel& world,
+                                       const std::vector<CalibrationObservation>& observations,
+                                       const CalibrationOptions& options) {
+  auto in_camera = [&](const ik::RobotModel& m, const Eigen::VectorXd& q_arm, const Eigen::Vector2d& h) {
+    Eigen::VectorXd q = m.home_configuration();
+    for (size_t i = 0; i < options.arm_joints.size(); ++i)
+      q[m.joint(m.joint_index(options.arm_joints[i])).q_index] = q_arm[static_cast<int>(i)];
+    for (int i = 0; i < 2; ++i) q[m.joint(m.joint_index(options.head_joints[i])).q_index] = h[i];
+    std::vector<Eigen::Isometry3d> X;
+    m.ForwardKinematicsAllLinks(q, &X);
+    return Eigen::Isometry3d(X[m.link_index(options.camera_link)].inverse() * X[m.link_index(kGraspLink)]);
+  };
+  auto mean = [&](const std::vector<std::pair<Eigen::VectorXd, Eigen::Vector2d>>& qs, double* em,
+                  double* er) {
+    if (qs.empty()) return;
+    *em = *er = 0;
+    for (const auto& [qa, h] : qs) {
+      const Eigen::Isometry3d A = in_camera(model, qa, h), B = in_camera(world, qa, h);
+      *em += (A.translation() - B.translation()).norm() / qs.size();
+      *er += Eigen::AngleAxisd(A.linear().transpose() * B.linear()).angle() / qs.size();
+    }
+  };
+  std::vector<std::pair<Eigen::VectorXd, Eigen::Vector2d>> at, mid;
+  for (size_t i = 0; i < observations.size(); ++i) {
+    at.emplace_back(observations[i].q_arm, observations[i].q_head);
+    if (i > 0)
+      mid.emplace_back(0.5 * (observations[i].q_arm + observations[i - 1].q_arm),
+                       0.5 * (observations[i].q_head + observations[i - 1].q_head));
+  }
+  CalibrationTruth t;
+  mean(at, &t.observed_m, &t.observed_rad);
+  mean(mid, &t.midpoints_m, &t.midpoints_rad);
+  return t;
 }
 
 SelfCalibrationReport RunSelfCalibration(RobotIo* robot, const ik::RobotModel& model,

@@ -157,6 +157,7 @@ const char* ToString(TaskCommandType type) {
     case TaskCommandType::kMoveAlignAxis: return "move alignaxis";
     case TaskCommandType::kMoveAdvanceAxis: return "move advanceaxis";
     case TaskCommandType::kHome: return "home";
+    case TaskCommandType::kCalibrate: return "calibrate";
   }
   return "?";
 }
@@ -400,6 +401,13 @@ TaskSpec ParseTaskText(const std::string& text, const std::string& file) {
         lp.ExpectCount(9, kw + " NAME X Y Z SX SY SZ YAW");
       }
       spec.objects.push_back(o);
+    } else if (kw == "calibrate") {
+      in_commands = true;
+      TaskCommand c;
+      c.line = line;
+      c.type = TaskCommandType::kCalibrate;
+      lp.ExpectCount(1, kw);
+      spec.commands.push_back(c);
     } else if (kw == "look" || kw == "home") {
       in_commands = true;
       TaskCommand c;
@@ -468,9 +476,16 @@ TaskSpec ParseTaskText(const std::string& text, const std::string& file) {
     throw TaskFileError(file, line == 0 ? 0 : line, "commands",
                         line == 0 ? "the file is empty: no commands"
                                   : "no commands (look, grasp, lift, ...) after the declarations");
-  bool looked = false, grasped = false;
+  bool looked = false, grasped = false, calibrated = false;
   for (const auto& c : spec.commands) {
     switch (c.type) {
+      case TaskCommandType::kCalibrate:
+        if (calibrated) throw TaskFileError(file, c.line, "calibrate", "only once per task");
+        if (looked)
+          throw TaskFileError(file, c.line, "calibrate",
+                              "must come before the first 'look' (the look maps with the model)");
+        calibrated = true;
+        break;
       case TaskCommandType::kLook: looked = true; break;
       case TaskCommandType::kGrasp: {
         const TaskObject* o = spec.Find(c.object);

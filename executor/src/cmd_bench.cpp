@@ -130,7 +130,7 @@ int RunBenchPerception(const BenchPerceptionFlags& f) {
 struct BenchGraspFlags {
   std::string urdf, world_urdf, tasks = "20", seed = "1", sigma_t = "0.003", sigma_r = "0.01";
   std::string sigma_at = "transforms";
-  bool json = false, no_refusal_check = false;
+  bool json = false, no_refusal_check = false, calibrate = false;
 };
 
 int RunBenchGrasp(const BenchGraspFlags& f, const CLI::App& app) {
@@ -138,6 +138,7 @@ int RunBenchGrasp(const BenchGraspFlags& f, const CLI::App& app) {
   opt.tasks = static_cast<int>(ParseInteger(f.tasks, "--tasks", 1, 100000));
   opt.seed = ParseSeed(f.seed, "--seed");
   opt.check_refusals = !f.no_refusal_check;
+  opt.calibrate = f.calibrate;
   opt.sigma_t_m = ParseInRange(f.sigma_t, "--sigma-t", 0.0, 0.2, "m");
   opt.sigma_r_rad = ParseInRange(f.sigma_r, "--sigma-r", 0.0, 0.5, "rad");
   if (!executor::ParseSigmaReading(f.sigma_at, &opt.sigma_at))
@@ -305,6 +306,9 @@ void AddBenchCommands(CLI::App* app, Commands* commands) {
                   "sigma scaled so that the grasp frame's and the camera's RMS error at home are\n"
                   "--sigma-t and --sigma-r; see shelly world --help)")
         ->type_name("WHERE");
+    c->add_flag("--calibrate", f->calibrate,
+                "start every task with `calibrate` (identify the world robot's kinematics from\n"
+                "the hand's tags before the look; see the README's task files)");
     c->add_option("--world-urdf", f->world_urdf,
                   "the world robot of every task (instead of a perturbation)")
         ->type_name("FILE");

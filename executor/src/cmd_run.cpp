@@ -68,6 +68,20 @@ nlohmann::json StepJson(const executor::StepReport& s) {
                   {"fingers_on_handle", s.fingers_on_handle}};
       break;
     case executor::TaskCommandType::kLift: j["sim"] = {{"mug_lift_m", Number(s.mug_lift_m)}}; break;
+    case executor::TaskCommandType::kCalibrate:
+      j["calibration_status"] = s.calibration_status;
+      j["observations"] = s.calibration_observations;
+      j["poses"] = s.calibration_poses;
+      j["iterations"] = s.calibration_iterations;
+      j["residual_rms_before_m"] = Err(s.calibration_rms_before_m);
+      j["residual_rms_before_rad"] = Err(s.calibration_rms_before_rad);
+      j["residual_rms_after_m"] = Err(s.calibration_rms_after_m);
+      j["residual_rms_after_rad"] = Err(s.calibration_rms_after_rad);
+      j["sim"] = {{"grasp_in_camera_error_before_m", Err(s.calibration_true_before_m)},
+                  {"grasp_in_camera_error_before_rad", Err(s.calibration_true_before_rad)},
+                  {"grasp_in_camera_error_after_m", Err(s.calibration_true_after_m)},
+                  {"grasp_in_camera_error_after_rad", Err(s.calibration_true_after_rad)}};
+      break;
     default: break;
   }
   return j;

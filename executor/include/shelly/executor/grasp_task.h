@@ -132,6 +132,16 @@ struct StepReport {
   bool fingers_on_handle = false;
   // lift
   double mug_lift_m = 0;  ///< how far the true mug rose (truth)
+  // calibrate (self_calibration.h)
+  std::string calibration_status;      ///< SelfCalibrationStatus, then the fit's status
+  int calibration_observations = 0, calibration_poses = 0, calibration_iterations = 0;
+  /// The fit's residual RMS over the observations, before and after (m, rad; -1: no fit).
+  double calibration_rms_before_m = -1, calibration_rms_before_rad = -1;
+  double calibration_rms_after_m = -1, calibration_rms_after_rad = -1;
+  /// Truth (CalibrationTruthError at the midpoints between observed poses): the grasp frame in
+  /// the camera frame, the model before / the calibrated model after vs the world robot.
+  double calibration_true_before_m = -1, calibration_true_before_rad = -1;
+  double calibration_true_after_m = -1, calibration_true_after_rad = -1;
 };
 
 struct RunEvent {

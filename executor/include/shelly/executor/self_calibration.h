@@ -58,9 +58,9 @@ namespace shelly::executor {
 struct SelfCalibrationOptions {
   CalibrationOptions fit;  ///< the fit (prior, noise, joints, tags)
   /// Observations gathered per round; the model is re-fitted after each round (>= 1 each).
-  std::vector<int> round_poses = {4, 6, 10};
+  std::vector<int> round_poses = {3, 3, 6, 8};
   /// Per round: candidates kept within this of an observed configuration (max |dq|, rad).
-  std::vector<double> round_spread_rad = {0.35, 0.7, 10.0};
+  std::vector<double> round_spread_rad = {0.35, 0.5, 0.8, 10.0};
   std::uint64_t seed = 1;
   int candidates_per_pose = 400;  ///< draws per wanted pose before the round gives up on it
   double limit_margin = 0.05;     ///< share of each joint's range kept clear of its limits
@@ -120,5 +120,17 @@ SelfCalibrationReport RunSelfCalibration(RobotIo* robot, const ik::RobotModel& m
                                          std::shared_ptr<const collision::RobotGeometry> geometry,
                                          const collision::AllowedCollisionMatrix& acm,
                                          const SelfCalibrationOptions& options = {});
+
+/// Truth (tests, the task runner's report; never the controller): the grasp frame in the
+/// camera frame, `model` against the `world` robot, both at the same joint values: each
+/// observation's (believed outputs, head encoders), and the midpoints between consecutive
+/// observations' (held out: no observation was made there). Mean translation (m) and rotation
+/// angle (rad); -1 where there is no configuration.
+struct CalibrationTruth {
+  double observed_m = -1, observed_rad = -1, midpoints_m = -1, midpoints_rad = -1;
+};
+CalibrationTruth CalibrationTruthError(const ik::RobotModel& model, const ik::RobotModel& world,
+                                       const std::vector<CalibrationObservation>& observations,
+                                       const CalibrationOptions& options = {});
 
 }  // namespace shelly::executor

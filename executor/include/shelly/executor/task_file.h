@@ -60,6 +60,13 @@
 // Object names: letters, digits, '_' and '-', at most 64 characters, unique among objects.
 //
 // Commands (run in order):
+//   calibrate                       identify the world robot's kinematics before anything else
+//                                   (self_calibration.h): the arm moves through seeded poses
+//                                   above 0.95 m or within 0.20 m of the body (the table is not
+//                                   known yet), the head camera measures the hand's tags, and
+//                                   the model's joint origins are fitted (calibration.h); the
+//                                   steps after it use the calibrated model. At most once, and
+//                                   before the first `look` (the look maps with the model).
 //   look                            point the head over the table, capture views, map, detect
 //   grasp NAME                      grasp the mug NAME by its handle (plan, move, servo,
 //                                   approach, close, verify)
@@ -129,7 +136,7 @@ struct TaskTable {
 };
 
 enum class TaskCommandType { kLook, kGrasp, kLift, kPlace, kMovePose6d, kMoveAlignAxis,
-                             kMoveAdvanceAxis, kHome };
+                             kMoveAdvanceAxis, kHome, kCalibrate };
 const char* ToString(TaskCommandType type);
 
 struct TaskCommand {
