@@ -39,7 +39,7 @@ class Routine {
           const collision::AllowedCollisionMatrix& acm, const SelfCalibrationOptions& o)
       : robot_(robot), model_(model), urdf_(urdf), base_dir_(base_dir), geometry_(std::move(geometry)),
         acm_(acm), o_(o), calibrator_(model, o.fit), guide_(model, GuideOptions(o.fit)),
-      rng_(o.seed), camera_(o.camera) {
+      rng_(o.seed), camera_(o.camera), detector_(o.detector) {
     const double big = 10.0;
     const double x0 = o_.keepout_x_min_m, z1 = o_.keepout_top_z_m;
     Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
@@ -116,6 +116,9 @@ class Routine {
     est_ = std::make_unique<Estimate>(Estimate{m, nullptr, std::nullopt});
     collision::CheckerOptions co;
     co.tip_link = kGraspLink;
+    // No sphere pre-check: its clearance tables are built per stationary configuration, and
+    // the head moves for every candidate (the tables cost more than the few checks they save).
+    co.sphere_precheck = false;
     est_->checker = std::make_unique<collision::CollisionChecker>(est_->model, geometry_, acm_,
                                                                   &keepout_, co);
     est_->ctx.emplace(est_->checker->MakeContext());
@@ -280,7 +283,49 @@ class Routine {
     return best;
   }
 
-  // Captures and detects at the current arm pose; adds an observation when a tag is seen.
+  // The window around the tag `id` the estimate predicts at (q_arm, h): the corners' bounding
+  // box grown by window_margin_px, or nothing when it is not wholly inside the image.
+  std::optional<cv::Rect> Window(const Eigen::VectorXd& q_arm, const Eigen::Vector2d& h) const {
+    const ik::RobotModel& m = est_->model;
+    std::vector<Eigen::Isometry3d> X;
+    m.ForwardKinematicsAllLinks(FullQ(m, q_arm, h), &X);
+    const Eigen::Isometry3d X_WC = X[m.link_index(calibrator_.options().camera_link)];
+    double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
+    const double s = o_.detector.tag_size_m / 2;
+    for (const auto& [id, link] : calibrator_.options().tag_links) {
+      const Eigen::Isometry3d X_CT = X_WC.inverse() * X[m.link_index(link)];
+      for (const Eigen::Vector3d& c : {Eigen::Vector3d(-s, -s, 0), Eigen::Vector3d(s, -s, 0),
+                                       Eigen::Vector3d(s, s, 0), Eigen::Vector3d(-s, s, 0)}) {
+        const Eigen::Vector3d p = X_CT * c;
+        if (p.z() <= 0) continue;
+        const Eigen::Vector2d px = camera_.Project(p);
+        x0 = std::min(x0, px.x()), y0 = std::min(y0, px.y());
+        x1 = std::max(x1, px.x()), y1 = std::max(y1, px.y());
+      }
+    }
+    const int mg = o_.window_margin_px;
+    const int a = static_cast<int>(std::floor(x0)) - mg, b = static_cast<int>(std::floor(y0)) - mg;
+    const int c = static_cast<int>(std::ceil(x1)) + mg, d = static_cast<int>(std::ceil(y1)) + mg;
+    if (!(x1 > x0) || a < 0 || b < 0 || c >= camera_.width || d >= camera_.height) return std::nullopt;
+    return cv::Rect(a, b, c - a + 1, d - b + 1);
+  }
+
+  // The best known tag in a frame (largest square, reprojection within the bound), or null.
+  const perception::TagDetection* Best(const std::vector<perception::TagDetection>& dets) const {
+    const perception::TagDetection* best = nullptr;
+    double best_area = 0;
+    for (const auto& d : dets) {
+      if (!calibrator_.options().tag_links.count(d.id)) continue;
+      if (d.reprojection_error_px > o_.max_reprojection_px) continue;
+      const Eigen::Vector2d a = d.corners_px[2] - d.corners_px[0], b = d.corners_px[3] - d.corners_px[1];
+      const double area = 0.5 * std::abs(a.x() * b.y() - a.y() * b.x());
+      if (area > best_area) best_area = area, best = &d;
+    }
+    return best;
+  }
+
+  // Captures and detects at the current arm pose; adds an observation when a tag is seen: the
+  // window the estimate predicts, then the whole frame, then the head search (whole frames).
   bool Observe(const Eigen::VectorXd& q_motor) {
     const std::optional<Eigen::Vector2d> view = ViewOf(q_motor);
     const Eigen::Vector2d h0 = view.value_or(HeadEncoders());
@@ -288,35 +333,37 @@ class Routine {
     const std::vector<Eigen::Vector2d> rings =
         o_.search_offsets_rad.empty() ? ServoOptions::DefaultSearchOffsets() : o_.search_offsets_rad;
     tries.insert(tries.end(), rings.begin(), rings.end());
+    Eigen::VectorXd believed = ArmEncoders();
+    for (int i = 0; i < believed.size(); ++i) believed[i] -= band_[i] / 2;
     for (size_t t = 0; t < tries.size(); ++t) {
       if (!MoveHead(h0 + tries[t])) {
         failed_ = true;
         return false;
       }
-      const perception::RgbdFrame f = robot_->Capture();
-      ++report_.captures;
-      const std::vector<perception::TagDetection> dets = perception::DetectTags(f.color_bgr, f.intrinsics, o_.detector);
-      const perception::TagDetection* best = nullptr;
-      double best_area = 0;
-      for (const auto& d : dets) {
-        if (!calibrator_.options().tag_links.count(d.id)) continue;
-        if (d.reprojection_error_px > o_.max_reprojection_px) continue;
-        const Eigen::Vector2d a = d.corners_px[2] - d.corners_px[0], b = d.corners_px[3] - d.corners_px[1];
-        const double area = 0.5 * std::abs(a.x() * b.y() - a.y() * b.x());
-        if (area > best_area) best_area = area, best = &d;
+      const Eigen::Vector2d h = HeadEncoders();
+      std::vector<std::optional<cv::Rect>> frames;  // a window (when predicted), the whole frame
+      if (t == 0 && o_.use_window) {
+        const std::optional<cv::Rect> w = Window(believed, h);
+        if (w) frames.push_back(w);
       }
-      if (!best) continue;
-      CalibrationObservation ob;
-      ob.X_CT = best->X_CT;
-      RefineTagPoseWithDepth(*best, f.depth_m, f.intrinsics, &ob.X_CT);
-      ob.tag_id = best->id;
-      ob.q_head = HeadEncoders();
-      // The believed outputs: every joint arrived from below, output = motor - band / 2.
-      ob.q_arm = ArmEncoders();
-      for (int i = 0; i < ob.q_arm.size(); ++i) ob.q_arm[i] -= band_[i] / 2;
-      report_.observations.push_back(ob);
-      if (t > 0) ++report_.searched;
-      return true;
+      frames.push_back(std::nullopt);
+      for (const std::optional<cv::Rect>& roi : frames) {
+        const perception::RgbdFrame f = roi ? robot_->Capture(*roi) : robot_->Capture();
+        ++report_.captures;
+        const std::vector<perception::TagDetection> dets = detector_.Detect(f.color_bgr, f.intrinsics);
+        const perception::TagDetection* best = Best(dets);
+        if (!best) continue;
+        CalibrationObservation ob;
+        ob.X_CT = best->X_CT;
+        RefineTagPoseWithDepth(*best, f.depth_m, f.intrinsics, &ob.X_CT);
+        ob.tag_id = best->id;
+        ob.q_head = h;
+        // The believed outputs: every joint arrived from below, output = motor - band / 2.
+        ob.q_arm = believed;
+        report_.observations.push_back(ob);
+        if (t > 0) ++report_.searched;
+        return true;
+      }
     }
     return false;
   }
@@ -336,6 +383,7 @@ class Routine {
   std::vector<double> lo_, hi_, band_;
   std::vector<Eigen::VectorXd> visited_;
   perception::Intrinsics camera_;
+  perception::TagDetector detector_;  // one detector: its family's tables are built once
   SelfCalibrationReport report_;
   bool failed_ = false;
 };

@@ -78,3 +78,6 @@ target_compile_definitions(transit_test PRIVATE SHELLY_SOURCE_DIR="${CMAKE_SOURC
 shelly_add_test(calibration_test SOURCES calibration_test.cpp LIBS shelly_executor LABEL executor)
 # The self-calibration routine through RobotIo on SimWorld (label executor).
 shelly_add_test(self_calibration_test SOURCES self_calibration_test.cpp LIBS shelly_executor LABEL executor)
+# The runner's `calibrate` step end to end (label executor).
+shelly_add_test(calibrate_task_test SOURCES calibrate_task_test.cpp LIBS shelly_executor LABEL executor)
+target_compile_definitions(calibrate_task_test PRIVATE SHELLY_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -275,3 +275,24 @@ TEST(TaskFile, ShippedTasksParse) {
 
 }  // namespace
 }  // namespace shelly::executor
+
+namespace shelly::executor {
+namespace {
+
+// `calibrate`: no arguments, at most once, before the first look.
+TEST(TaskFile, CalibrateComesOnceBeforeTheLook) {
+  const TaskSpec s = ParseTaskText("mug m 0.4 -0.2 0 0\ncalibrate\nlook\ngrasp m\n", "t.task");
+  ASSERT_EQ(s.commands.size(), 3u);
+  EXPECT_EQ(s.commands[0].type, TaskCommandType::kCalibrate);
+  EXPECT_EQ(s.commands[0].line, 2);
+  EXPECT_STREQ(ToString(TaskCommandType::kCalibrate), "calibrate");
+  EXPECT_EQ(ErrorOf("look\ncalibrate\n"),
+            "t.task:2: calibrate: must come before the first 'look' (the look maps with the model)");
+  EXPECT_EQ(ErrorOf("calibrate\ncalibrate\nlook\n"), "t.task:2: calibrate: only once per task");
+  EXPECT_NE(ErrorOf("calibrate 5\nlook\n").find("t.task:1: field 2 '5': unexpected extra field"),
+            std::string::npos)
+      << ErrorOf("calibrate 5\nlook\n");
+}
+
+}  // namespace
+}  // namespace shelly::executor

@@ -19,7 +19,8 @@
 //     believed outputs, encoder - band/2 with its ASSUMED bands, are what the fit sees; the
 //     difference between true and assumed band is a constant joint offset the corrections of
 //     the joint's origin absorb);
-//  4. the head points at the predicted tag; one full frame is captured; the hand's tags are
+//  4. the head points at the predicted tag; a window around it is captured (then the whole
+//     frame: use_window); the hand's tags are
 //     detected (perception's DetectTags, then RefineTagPoseWithDepth) and the one with the
 //     largest square is kept (reprojection error <= max_reprojection_px); not seen: the head
 //     search (ServoOptions::DefaultSearchOffsets around the pointing pose);
@@ -79,6 +80,10 @@ struct SelfCalibrationOptions {
   double max_move_s = 30.0;
   /// The camera as the controller assumes it (the frames' intrinsics): for the predicted corners.
   perception::Intrinsics camera;
+  /// First capture a window around the tag the estimate predicts (its corners' bounding box
+  /// grown by window_margin_px; the whole frame when not seen there or not predicted inside).
+  bool use_window = true;
+  int window_margin_px = 48;
   perception::TagDetectorOptions detector;
   double max_reprojection_px = 2.0;
   std::vector<Eigen::Vector2d> search_offsets_rad;  ///< empty: ServoOptions' default rings
