@@ -43,6 +43,42 @@ Err Compare(const ik::RobotModel& a, const ik::RobotModel& b, const std::vector<
   return e;
 }
 
+// The world through RobotIo, checking at every capture (truth) that each arm joint's gear sits
+// on its lower side: output = motor - band / 2 (every joint arrived from below).
+class GearSpy : public RobotIo {
+ public:
+  explicit GearSpy(SimWorld* w) : w_(w) {}
+  ArmBackend& arm() override { return w_->arm(); }
+  const std::vector<MotorParams>& head_motors() const override { return w_->head_motors(); }
+  void SetHeadPositions(const Eigen::VectorXd& t, const Eigen::VectorXd& v) override {
+    w_->SetHeadPositions(t, v);
+  }
+  void HeadStates(std::vector<MotorState>* s) const override { w_->HeadStates(s); }
+  perception::RgbdFrame Capture() override {
+    Check();
+    return w_->Capture();
+  }
+  perception::RgbdFrame Capture(const cv::Rect& roi) override {
+    Check();
+    return w_->Capture(roi);
+  }
+  int captures = 0, off_side = 0;
+
+ private:
+  void Check() {
+    ++captures;
+    std::vector<MotorState> s;
+    w_->arm().States(&s);
+    const auto bands = DefaultBacklash();
+    for (const std::string& j : DefaultCalibrationArmJoints()) {
+      const int i = w_->arm().motor_index(j);
+      const double expected = s[i].position_rad - bands.at(j) / 2;
+      if (std::abs(w_->shelly().output_rad(i) - expected) > 1e-9) ++off_side;
+    }
+  }
+  SimWorld* w_;
+};
+
 TEST(SelfCalibration, FitsAModeratelyPerturbedWorldThroughRobotIo) {
   const ik::RobotModel model = Model();
   const std::string urdf = ReadFile(SHELLY_URDF);
@@ -57,7 +93,10 @@ TEST(SelfCalibration, FitsAModeratelyPerturbedWorldThroughRobotIo) {
     world.arm().States(&s0);
     SelfCalibrationOptions o;
     o.seed = seed;
-    const SelfCalibrationReport r = RunSelfCalibration(&world, model, urdf, UrdfDir(), geometry, acm, o);
+    GearSpy spy(&world);
+    const SelfCalibrationReport r = RunSelfCalibration(&spy, model, urdf, UrdfDir(), geometry, acm, o);
+    EXPECT_EQ(spy.captures, r.captures);
+    EXPECT_EQ(spy.off_side, 0) << "joints not on their lower side at a capture";
     std::printf("seed %d: %s (%s): %d poses visited, %d unseen, %d not found, %d searched, %d captures, rejected view %d collision %d motion %d, "
                 "sim %.1f s; fit %s in %d iterations, residual RMS %.1f mm / %.4f rad -> %.2f mm / %.4f rad\n",
                 static_cast<int>(seed), ToString(r.status), r.message.c_str(), r.poses_visited,
