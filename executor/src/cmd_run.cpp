@@ -172,6 +172,12 @@ int RunTaskFile(const RunFlags& f) {
                     1e3 * s.grasp_error_m, s.fingers_on_handle ? "  fingers on the handle" : "");
       if (s.type == executor::TaskCommandType::kLift && s.status == executor::StepStatus::kOk)
         std::printf("  mug lifted %.1f mm", 1e3 * s.mug_lift_m);
+      if (s.type == executor::TaskCommandType::kCalibrate && s.calibration_rms_after_m >= 0)
+        std::printf("  %d observations of %d poses  residual RMS %.2f -> %.3f mm  grasp frame in camera (truth) %.2f -> %.3f mm / %.4f -> %.4f rad",
+                    s.calibration_observations, s.calibration_poses, 1e3 * s.calibration_rms_before_m,
+                    1e3 * s.calibration_rms_after_m, 1e3 * s.calibration_true_before_m,
+                    1e3 * s.calibration_true_after_m, s.calibration_true_before_rad,
+                    s.calibration_true_after_rad);
       std::printf("\n");
       if (!s.message.empty()) std::printf("    %s\n", s.message.c_str());
     }
