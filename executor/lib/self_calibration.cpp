@@ -71,7 +71,11 @@ class Routine {
         if (!MoveFromBelow(*q)) return Fail("a calibration move did not end");
         visited_.push_back(*q);
         ++report_.poses_visited;
-        if (!Observe(*q)) ++report_.poses_unseen;
+        if (Observe(*q)) {
+          seen_.push_back(*q);
+        } else {
+          ++report_.poses_unseen;
+        }
         if (failed_) return Fail("a head move did not end");
       }
       Refit();
@@ -252,31 +256,44 @@ class Routine {
   std::optional<Eigen::VectorXd> Candidate(size_t round) {
     const double spread = o_.round_spread_rad[std::min(round, o_.round_spread_rad.size() - 1)];
     const Eigen::VectorXd from = ArmEncoders();
-    // Anchors: the poses visited so far (not the start); none yet: the passing candidate
-    // nearest the start over all draws.
-    const bool anchored = visited_.size() > 1;
+    // Anchors: the poses where a tag was seen; none yet: the passing candidate nearest the
+    // start over all draws (the first pose), then the first passing uniform draw.
+    const bool anchored = !seen_.empty();
+    const bool first = visited_.size() == 1;
     std::optional<Eigen::VectorXd> best;
     double best_d = 1e18;
     for (int k = 0; k < o_.candidates_per_pose; ++k) {
+      // Anchored: uniform within the spread of a visited pose (drawn), inside the limits.
       Eigen::VectorXd q(static_cast<int>(lo_.size()));
-      for (int i = 0; i < q.size(); ++i) q[i] = rng_.Uniform(lo_[i], hi_[i]);
-      double near = 1e18;
-      for (size_t v = 1; v < visited_.size(); ++v)
-        near = std::min(near, (q - visited_[v]).cwiseAbs().maxCoeff());
-      if (anchored && near > spread) continue;
+      const Eigen::VectorXd* a = nullptr;
+      if (anchored) {
+        const size_t v = static_cast<size_t>(rng_.Uniform01() * seen_.size());
+        a = &seen_[std::min(v, seen_.size() - 1)];
+      }
+      for (int i = 0; i < q.size(); ++i) {
+        const double l = a ? std::max(lo_[i], (*a)[i] - spread) : lo_[i];
+        const double h = a ? std::min(hi_[i], (*a)[i] + spread) : hi_[i];
+        q[i] = rng_.Uniform(l, h);
+      }
       const double d_start = (q - visited_[0]).cwiseAbs().maxCoeff();
-      if (!anchored && d_start >= best_d) continue;
+      if (first && d_start >= best_d) continue;
       const std::optional<Eigen::Vector2d> view = ViewOf(q);
       if (!view && ++report_.rejected_view) continue;
       // The head where it will look from (the head's links against the arm).
       est_->checker->SetStationaryConfiguration(FullQ(est_->model, q, *view));
-      if (est_->checker->Check(ChainQ(q), &*est_->ctx).in_collision && ++report_.rejected_collision)
+      // The pose (and its overshoot) clear by min_clearance_m: a pose the model finds clear by
+      // less than the world's error may touch in the world, where the arm waits for captures.
+      if (est_->checker->Distance(ChainQ(q), &*est_->ctx).distance_m < o_.min_clearance_m &&
+          ++report_.rejected_collision)
+        continue;
+      if (est_->checker->Distance(ChainQ(Overshoot(q)), &*est_->ctx).distance_m < o_.min_clearance_m &&
+          ++report_.rejected_collision)
         continue;
       // The arm moves with the head where it is now.
       est_->checker->SetStationaryConfiguration(FullQ(est_->model, q, HeadEncoders()));
       const Eigen::VectorXd u = Overshoot(q);
       if ((!MotionFree(from, u) || !MotionFree(u, q)) && ++report_.rejected_motion) continue;
-      if (anchored) return q;
+      if (!first) return q;
       best_d = d_start;
       best = q;
     }
@@ -332,7 +349,9 @@ class Routine {
     std::vector<Eigen::Vector2d> tries = {Eigen::Vector2d::Zero()};
     const std::vector<Eigen::Vector2d> rings =
         o_.search_offsets_rad.empty() ? ServoOptions::DefaultSearchOffsets() : o_.search_offsets_rad;
-    tries.insert(tries.end(), rings.begin(), rings.end());
+    // The head search for the first max_searched_poses poses that need it (its captures are
+    // the routine's main cost where the model is far off).
+    if (searches_ < o_.max_searched_poses) tries.insert(tries.end(), rings.begin(), rings.end());
     Eigen::VectorXd believed = ArmEncoders();
     for (int i = 0; i < believed.size(); ++i) believed[i] -= band_[i] / 2;
     for (size_t t = 0; t < tries.size(); ++t) {
@@ -347,6 +366,7 @@ class Routine {
         if (w) frames.push_back(w);
       }
       frames.push_back(std::nullopt);
+      if (t == 1) ++searches_;
       for (const std::optional<cv::Rect>& roi : frames) {
         const perception::RgbdFrame f = roi ? robot_->Capture(*roi) : robot_->Capture();
         ++report_.captures;
@@ -381,11 +401,12 @@ class Routine {
   std::unique_ptr<Estimate> est_;
   std::vector<int> arm_motor_, chain_q_;
   std::vector<double> lo_, hi_, band_;
-  std::vector<Eigen::VectorXd> visited_;
+  std::vector<Eigen::VectorXd> visited_, seen_;  // visited_[0]: the start
   perception::Intrinsics camera_;
   perception::TagDetector detector_;  // one detector: its family's tables are built once
   SelfCalibrationReport report_;
   bool failed_ = false;
+  int searches_ = 0;  // poses that used the head search
 };
 
 }  // namespace

@@ -130,3 +130,35 @@ TEST(SelfCalibration, FitsAModeratelyPerturbedWorldThroughRobotIo) {
 
 }  // namespace
 }  // namespace shelly::executor
+
+namespace shelly::executor {
+namespace {
+
+// The same seed gives the same poses, observations and fit (two short runs on fresh worlds).
+TEST(SelfCalibration, SameSeedSameResult) {
+  const ik::RobotModel model = fixtures::Model();
+  const std::string urdf = fixtures::ReadFile(SHELLY_URDF);
+  auto geometry = std::make_shared<const collision::RobotGeometry>(collision::RobotGeometry::Load(model));
+  const auto acm = collision::AllowedCollisionMatrix::Load(AcmPath(), &model);
+  SelfCalibrationOptions o;
+  o.round_poses = {3, 3};
+  o.round_spread_rad = {0.5, 0.8};
+  o.fit.min_observations = 2;
+  std::vector<SelfCalibrationReport> runs;
+  for (int k = 0; k < 2; ++k) {
+    SimWorld world(fixtures::PerturbedWorld(0.01, 0.05, 3), fixtures::TableAndMug(), SimWorldOptions());
+    runs.push_back(RunSelfCalibration(&world, model, urdf, fixtures::UrdfDir(), geometry, acm, o));
+  }
+  ASSERT_EQ(runs[0].observations.size(), runs[1].observations.size());
+  ASSERT_GE(runs[0].observations.size(), 2u);
+  for (size_t i = 0; i < runs[0].observations.size(); ++i) {
+    EXPECT_EQ(runs[0].observations[i].q_arm, runs[1].observations[i].q_arm);
+    EXPECT_EQ(runs[0].observations[i].q_head, runs[1].observations[i].q_head);
+    EXPECT_TRUE(runs[0].observations[i].X_CT.isApprox(runs[1].observations[i].X_CT, 0.0));
+  }
+  EXPECT_EQ(runs[0].calibrated_urdf, runs[1].calibrated_urdf);
+  EXPECT_EQ(runs[0].captures, runs[1].captures);
+}
+
+}  // namespace
+}  // namespace shelly::executor

@@ -7,12 +7,15 @@
 //     fit's calibrated model) predicts a hand tag facing the head camera once the head points
 //     at it (PointHeadAt, not at a head limit; tag 0.25-1.0 m ahead of the camera, its normal
 //     within acos(min_view_cos) of the view ray, its corners inside the image); the
-//     configuration and both legs of the move to it are free of self-collision and of the
-//     KEEP-OUT box by the collision module's checker with that model;
-//  2. round r keeps only candidates within round_spread_rad[r] (max |dq| over the arm joints) of
-//     a configuration already observed (round 0: of the first candidate, the one nearest the
-//     arm's start): the first poses are close together, where a fit of few observations already
-//     predicts well, and later rounds widen;
+//     configuration and its overshoot are min_clearance_m clear, and both legs of the move to
+//     it free, of the robot's own body and of the KEEP-OUT box by the collision module's
+//     checker with that model;
+//  2. the first pose is the passing candidate nearest the arm's start (over candidates_per_pose
+//     uniform draws); after it, round r draws each candidate uniformly within round_spread_rad[r]
+//     (per joint, inside the limits) of a pose where a tag was seen (drawn at random; none seen
+//     yet: the first passing uniform draw over the limits): the first poses
+//     are close together, where a fit of few observations already predicts well, and later
+//     rounds widen;
 //  3. the arm moves there with every joint ARRIVING FROM BELOW (an overshoot to q - overshoot
 //     first, clamped at the lower limit), as the servo does: each gear's dead-band then sits on
 //     the same side at every observation, so backlash is a constant offset (the controller's
@@ -60,10 +63,10 @@ struct SelfCalibrationOptions {
   CalibrationOptions fit;  ///< the fit (prior, noise, joints, tags)
   /// Observations gathered per round; the model is re-fitted after each round (>= 1 each).
   std::vector<int> round_poses = {3, 3, 6, 8};
-  /// Per round: candidates kept within this of an observed configuration (max |dq|, rad).
+  /// Per round: candidates drawn within this of a visited pose (per joint, rad).
   std::vector<double> round_spread_rad = {0.35, 0.5, 0.8, 10.0};
   std::uint64_t seed = 1;
-  int candidates_per_pose = 400;  ///< draws per wanted pose before the round gives up on it
+  int candidates_per_pose = 300;  ///< draws per wanted pose before the round gives up on it
   double limit_margin = 0.05;     ///< share of each joint's range kept clear of its limits
   double min_view_cos = 0.5;
   double min_distance_m = 0.25, max_distance_m = 1.0;
@@ -71,6 +74,11 @@ struct SelfCalibrationOptions {
   double keepout_x_min_m = 0.20;
   double keepout_top_z_m = 0.95;
   double check_step_m = 0.01;  ///< CheckMotion's step
+  /// Each pose and its overshoot at least this far (m, >= 0) from every body the checker sees
+  /// (the robot's other links, ACM pairs aside, and the keep-out box): the arm waits there for
+  /// the captures, and bench grasp --calibrate at 3 mm / 0.01 rad with only a collision check
+  /// had world contacts rightForeArm_link / rightWrist2_link in 13 of 40 tasks.
+  double min_clearance_m = 0.01;
   /// The controller's belief of the dead-bands (rad) and the overshoot (as the servo's).
   std::map<std::string, double> backlash_rad = DefaultBacklash();
   double overshoot_band_factor = 1.6;
@@ -87,6 +95,9 @@ struct SelfCalibrationOptions {
   perception::TagDetectorOptions detector;
   double max_reprojection_px = 2.0;
   std::vector<Eigen::Vector2d> search_offsets_rad;  ///< empty: ServoOptions' default rings
+  /// The head search runs for at most this many poses (>= 0); later poses whose tag is not
+  /// where predicted are left unseen.
+  int max_searched_poses = 4;
 };
 
 enum class SelfCalibrationStatus {
