@@ -91,18 +91,20 @@ class Routine {
     }
     report_.sim_s = robot_->arm().time_s() - t0;
     const int min_obs = calibrator_.options().min_observations;
-    if (static_cast<int>(report_.observations.size()) < min_obs) {
+    const int used = static_cast<int>(report_.observations.size() - report_.outliers.size());
+    if (used < min_obs) {
       report_.status = SelfCalibrationStatus::kTooFewObservations;
       report_.calibrated_urdf.clear();
       report_.fit.status = CalibrationStatus::kTooFewObservations;
       std::ostringstream m;
-      m << report_.observations.size() << " observation(s) from " << report_.poses_visited
+      m << used << " observation(s) used from " << report_.poses_visited
         << " pose(s), fewer than " << min_obs << ": the model is unchanged";
       report_.message = m.str();
     } else {
       report_.status = SelfCalibrationStatus::kOk;
       std::ostringstream m;
-      m << report_.observations.size() << " observations, fit " << ToString(report_.fit.status);
+      m << report_.observations.size() << " observations (" << report_.outliers.size()
+        << " left out as outliers), fit " << ToString(report_.fit.status);
       report_.message = m.str();
     }
     return std::move(report_);
@@ -135,9 +137,40 @@ class Routine {
 
   // After a round: the fit of every observation so far (fewer than min_observations too: the
   // prior keeps it near the model, and it guides the next round's poses).
+  // With 4 observations or more, an observation whose residual after the fit exceeds
+  // max(outlier_min, outlier_factor x the median) (translation or rotation) is left out and the
+  // rest fitted again (a tag pose gone wrong: a flipped PnP, a depth plane off the plate).
   void Refit() {
     if (report_.observations.empty()) return;
-    report_.fit = guide_.Fit(report_.observations);
+    const auto& all = report_.observations;
+    CalibrationResult fit = guide_.Fit(all);
+    report_.outliers.clear();
+    if (all.size() >= 4) {
+      Eigen::VectorXd c(guide_.num_parameters());
+      for (size_t j = 0; j < fit.corrections.size(); ++j) c.segment<6>(6 * static_cast<int>(j)) = fit.corrections[j];
+      std::vector<double> et, er;
+      for (const auto& ob : all) {
+        const Eigen::Isometry3d X = guide_.PredictTagInCamera(c, ob.q_arm, ob.q_head, ob.tag_id);
+        et.push_back((X.translation() - ob.X_CT.translation()).norm());
+        er.push_back(Eigen::AngleAxisd(X.linear().transpose() * ob.X_CT.linear()).angle());
+      }
+      auto median = [](std::vector<double> v) {
+        std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
+        return v[v.size() / 2];
+      };
+      const double lt = std::max(o_.outlier_min_m, o_.outlier_factor * median(et));
+      const double lr = std::max(o_.outlier_min_rad, o_.outlier_factor * median(er));
+      std::vector<CalibrationObservation> kept;
+      for (size_t i = 0; i < all.size(); ++i) {
+        if (et[i] > lt || er[i] > lr) {
+          report_.outliers.push_back(static_cast<int>(i));
+        } else {
+          kept.push_back(all[i]);
+        }
+      }
+      if (!report_.outliers.empty()) fit = guide_.Fit(kept);
+    }
+    report_.fit = fit;
     report_.calibrated_urdf = CalibratedUrdf(urdf_, report_.fit, model_.name());
     SetEstimate(ik::RobotModel::FromUrdfString(report_.calibrated_urdf, "calibrated " + model_.name(),
                                                base_dir_));

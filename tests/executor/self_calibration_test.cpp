@@ -97,9 +97,10 @@ TEST(SelfCalibration, FitsAModeratelyPerturbedWorldThroughRobotIo) {
     const SelfCalibrationReport r = RunSelfCalibration(&spy, model, urdf, UrdfDir(), geometry, acm, o);
     EXPECT_EQ(spy.captures, r.captures);
     EXPECT_EQ(spy.off_side, 0) << "joints not on their lower side at a capture";
-    std::printf("seed %d: %s (%s): %d poses visited, %d unseen, %d not found, %d searched, %d captures, rejected view %d collision %d motion %d, "
+    std::printf("seed %d: %s (%s): %d outliers, %d poses visited, %d unseen, %d not found, %d searched, %d captures, rejected view %d collision %d motion %d, "
                 "sim %.1f s; fit %s in %d iterations, residual RMS %.1f mm / %.4f rad -> %.2f mm / %.4f rad\n",
-                static_cast<int>(seed), ToString(r.status), r.message.c_str(), r.poses_visited,
+                static_cast<int>(seed), ToString(r.status), r.message.c_str(),
+                static_cast<int>(r.outliers.size()), r.poses_visited,
                 r.poses_unseen, r.poses_not_found, r.searched, r.captures, r.rejected_view,
                 r.rejected_collision, r.rejected_motion, r.sim_s,
                 ToString(r.fit.status), r.fit.iterations, 1e3 * r.fit.rms_before_m,

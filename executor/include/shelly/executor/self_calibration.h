@@ -27,6 +27,7 @@
 //     detected (perception's DetectTags, then RefineTagPoseWithDepth) and the one with the
 //     largest square is kept (reprojection error <= max_reprojection_px); not seen: the head
 //     search (ServoOptions::DefaultSearchOffsets around the pointing pose);
+//  4b. each fit leaves out outliers (a tag pose gone wrong) and fits the rest again;
 //  5. after the last round the arm goes back to its start configuration: straight when that
 //     move is free (model, keep-out box), else back through the poses it came by.
 //
@@ -79,6 +80,11 @@ struct SelfCalibrationOptions {
   /// the captures, and bench grasp --calibrate at 3 mm / 0.01 rad with only a collision check
   /// had world contacts rightForeArm_link / rightWrist2_link in 13 of 40 tasks.
   double min_clearance_m = 0.01;
+  /// Outliers (see Refit in self_calibration.cpp; with >= 4 observations): an observation whose
+  /// residual after the fit exceeds max(outlier_min_m, outlier_factor x the median) in
+  /// translation, or the same in rotation, is left out and the rest fitted again.
+  double outlier_factor = 5.0;
+  double outlier_min_m = 0.002, outlier_min_rad = 0.02;
   /// The controller's belief of the dead-bands (rad) and the overshoot (as the servo's).
   std::map<std::string, double> backlash_rad = DefaultBacklash();
   double overshoot_band_factor = 1.6;
@@ -112,7 +118,8 @@ struct SelfCalibrationReport {
   std::string message;
   CalibrationResult fit;        ///< the last fit (all observations)
   std::string calibrated_urdf;  ///< the model's URDF with the fitted origins (empty: unchanged)
-  std::vector<CalibrationObservation> observations;
+  std::vector<CalibrationObservation> observations;  ///< every one made, outliers included
+  std::vector<int> outliers;  ///< indices into observations left out of the last fit
   int poses_visited = 0;     ///< arm poses moved to
   int poses_unseen = 0;      ///< of them, where no tag was found (search included)
   int poses_not_found = 0;   ///< wanted poses for which no candidate passed (per round)
