@@ -81,3 +81,5 @@ shelly_add_test(self_calibration_test SOURCES self_calibration_test.cpp LIBS she
 # The runner's `calibrate` step end to end (label executor).
 shelly_add_test(calibrate_task_test SOURCES calibrate_task_test.cpp LIBS shelly_executor LABEL executor)
 target_compile_definitions(calibrate_task_test PRIVATE SHELLY_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+# bench grasp --calibrate: the spec and the refusal-before-motion rule (label executor).
+shelly_add_test(calibrate_bench_test SOURCES calibrate_bench_test.cpp LIBS shelly_executor_bench LABEL executor)
