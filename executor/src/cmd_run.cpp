@@ -68,6 +68,20 @@ nlohmann::json StepJson(const executor::StepReport& s) {
                   {"fingers_on_handle", s.fingers_on_handle}};
       break;
     case executor::TaskCommandType::kLift: j["sim"] = {{"mug_lift_m", Number(s.mug_lift_m)}}; break;
+    case executor::TaskCommandType::kCalibrate:
+      j["calibration_status"] = s.calibration_status;
+      j["observations"] = s.calibration_observations;
+      j["poses"] = s.calibration_poses;
+      j["iterations"] = s.calibration_iterations;
+      j["residual_rms_before_m"] = Err(s.calibration_rms_before_m);
+      j["residual_rms_before_rad"] = Err(s.calibration_rms_before_rad);
+      j["residual_rms_after_m"] = Err(s.calibration_rms_after_m);
+      j["residual_rms_after_rad"] = Err(s.calibration_rms_after_rad);
+      j["sim"] = {{"grasp_in_camera_error_before_m", Err(s.calibration_true_before_m)},
+                  {"grasp_in_camera_error_before_rad", Err(s.calibration_true_before_rad)},
+                  {"grasp_in_camera_error_after_m", Err(s.calibration_true_after_m)},
+                  {"grasp_in_camera_error_after_rad", Err(s.calibration_true_after_rad)}};
+      break;
     default: break;
   }
   return j;
@@ -158,6 +172,12 @@ int RunTaskFile(const RunFlags& f) {
                     1e3 * s.grasp_error_m, s.fingers_on_handle ? "  fingers on the handle" : "");
       if (s.type == executor::TaskCommandType::kLift && s.status == executor::StepStatus::kOk)
         std::printf("  mug lifted %.1f mm", 1e3 * s.mug_lift_m);
+      if (s.type == executor::TaskCommandType::kCalibrate && s.calibration_rms_after_m >= 0)
+        std::printf("  %d observations of %d poses  residual RMS %.2f -> %.3f mm  grasp frame in camera (truth) %.2f -> %.3f mm / %.4f -> %.4f rad",
+                    s.calibration_observations, s.calibration_poses, 1e3 * s.calibration_rms_before_m,
+                    1e3 * s.calibration_rms_after_m, 1e3 * s.calibration_true_before_m,
+                    1e3 * s.calibration_true_after_m, s.calibration_true_before_rad,
+                    s.calibration_true_after_rad);
       std::printf("\n");
       if (!s.message.empty()) std::printf("    %s\n", s.message.c_str());
     }

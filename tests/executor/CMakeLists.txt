@@ -77,3 +77,12 @@ target_compile_definitions(transit_test PRIVATE SHELLY_SOURCE_DIR="${CMAKE_SOURC
 # The lift: the gears' side first, the take-up's path within the limits, bench seed 1 tasks 10
 # and 4 (label executor).
 shelly_add_test(lift_test SOURCES lift_test.cpp LIBS shelly_executor_bench LABEL executor)
+# Kinematic self-calibration from the hand's tags on seeded perturbed worlds (label executor).
+shelly_add_test(calibration_test SOURCES calibration_test.cpp LIBS shelly_executor LABEL executor)
+# The self-calibration routine through RobotIo on SimWorld (label executor).
+shelly_add_test(self_calibration_test SOURCES self_calibration_test.cpp LIBS shelly_executor LABEL executor)
+# The runner's `calibrate` step end to end (label executor).
+shelly_add_test(calibrate_task_test SOURCES calibrate_task_test.cpp LIBS shelly_executor LABEL executor)
+target_compile_definitions(calibrate_task_test PRIVATE SHELLY_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+# bench grasp --calibrate: the spec and the refusal-before-motion rule (label executor).
+shelly_add_test(calibrate_bench_test SOURCES calibrate_bench_test.cpp LIBS shelly_executor_bench LABEL executor)

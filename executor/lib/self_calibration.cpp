@@ -1,0 +1,511 @@
+// Kinematic self-calibration on the robot through RobotIo (self_calibration.h).
+#include "shelly/executor/self_calibration.h"
+
+#include <algorithm>
+#include <cmath>
+#include <optional>
+#include <sstream>
+#include <stdexcept>
+
+#include "shelly/collision/allowed_collision_matrix.h"
+#include "shelly/collision/collision_checker.h"
+#include "shelly/collision/robot_geometry.h"
+#include "shelly/collision/world.h"
+#include "shelly/executor/visual_servo.h"
+#include "shelly/ik/random.h"
+
+namespace shelly::executor {
+namespace {
+
+constexpr const char* kGraspLink = "grasp_frame";
+
+// The controller's current estimate of the robot: a model and the collision checker over it
+// (self and the keep-out box).
+struct Estimate {
+  ik::RobotModel model;
+  std::unique_ptr<collision::CollisionChecker> checker;
+  std::optional<collision::CollisionChecker::Context> ctx;
+};
+
+CalibrationOptions GuideOptions(CalibrationOptions o) {
+  o.min_observations = 1;
+  return o;
+}
+
+class Routine {
+ public:
+  Routine(RobotIo* robot, const ik::RobotModel& model, const std::string& urdf,
+          const std::string& base_dir, std::shared_ptr<const collision::RobotGeometry> geometry,
+          const collision::AllowedCollisionMatrix& acm, const SelfCalibrationOptions& o)
+      : robot_(robot), model_(model), urdf_(urdf), base_dir_(base_dir), geometry_(std::move(geometry)),
+        acm_(acm), o_(o), calibrator_(model, o.fit), guide_(model, GuideOptions(o.fit)),
+      rng_(o.seed), camera_(o.camera), detector_(o.detector) {
+    const double big = 10.0;
+    const double x0 = o_.keepout_x_min_m, z1 = o_.keepout_top_z_m;
+    Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+    X.translation() = Eigen::Vector3d(x0 + big / 2, 0, z1 / 2 - big / 4);
+    keepout_.AddBox("calibration_keepout", Eigen::Vector3d(big, 2 * big, z1 + big / 2), X);
+    for (const std::string& j : calibrator_.options().arm_joints) {
+      arm_motor_.push_back(robot_->arm().motor_index(j));
+      const ik::Joint& jt = model_.joint(model_.joint_index(j));
+      const double span = jt.upper - jt.lower;
+      lo_.push_back(jt.lower + o_.limit_margin * span);
+      hi_.push_back(jt.upper - o_.limit_margin * span);
+      const auto b = o_.backlash_rad.find(j);
+      band_.push_back(b == o_.backlash_rad.end() ? 0.0 : b->second);
+    }
+    SetEstimate(model_);
+  }
+
+  SelfCalibrationReport Run() {
+    const double t0 = robot_->arm().time_s();
+    const Eigen::VectorXd q_start = ArmEncoders();
+    visited_.push_back(q_start);
+    for (size_t round = 0; round < o_.round_poses.size(); ++round) {
+      for (int p = 0; p < o_.round_poses[round]; ++p) {
+        std::optional<Eigen::VectorXd> q = Candidate(round);
+        if (!q) {
+          ++report_.poses_not_found;
+          continue;
+        }
+        if (!MoveFromBelow(*q)) return Fail("a calibration move did not end");
+        visited_.push_back(*q);
+        ++report_.poses_visited;
+        if (Observe(*q)) {
+          seen_.push_back(*q);
+        } else {
+          ++report_.poses_unseen;
+        }
+        if (failed_) return Fail("a head move did not end");
+      }
+      Refit();
+    }
+    // Back to the start.
+    est_->checker->SetStationaryConfiguration(FullQ(est_->model, q_start, HeadEncoders()));
+    if (MotionFree(ArmEncoders(), q_start)) {
+      report_.returned_straight = true;
+      if (!MoveTo(q_start)) return Fail("the move back to the start did not end");
+    } else {
+      for (size_t i = visited_.size() - 1; i-- > 0;)
+        if (!MoveTo(visited_[i])) return Fail("the move back to the start did not end");
+    }
+    report_.sim_s = robot_->arm().time_s() - t0;
+    const int min_obs = calibrator_.options().min_observations;
+    const int used = static_cast<int>(report_.observations.size() - report_.outliers.size());
+    if (used < min_obs) {
+      report_.status = SelfCalibrationStatus::kTooFewObservations;
+      report_.calibrated_urdf.clear();
+      report_.fit.status = CalibrationStatus::kTooFewObservations;
+      std::ostringstream m;
+      m << used << " observation(s) used from " << report_.poses_visited
+        << " pose(s), fewer than " << min_obs << ": the model is unchanged";
+      report_.message = m.str();
+    } else {
+      report_.status = SelfCalibrationStatus::kOk;
+      std::ostringstream m;
+      m << report_.observations.size() << " observations (" << report_.outliers.size()
+        << " left out as outliers), fit " << ToString(report_.fit.status);
+      report_.message = m.str();
+    }
+    return std::move(report_);
+  }
+
+ private:
+  SelfCalibrationReport Fail(const std::string& why) {
+    report_.status = SelfCalibrationStatus::kMoveFailed;
+    report_.message = why;
+    report_.sim_s = 0;
+    return std::move(report_);
+  }
+
+  void SetEstimate(const ik::RobotModel& m) {
+    est_ = std::make_unique<Estimate>(Estimate{m, nullptr, std::nullopt});
+    collision::CheckerOptions co;
+    co.tip_link = kGraspLink;
+    // No sphere pre-check: its clearance tables are built per stationary configuration, and
+    // the head moves for every candidate (the tables cost more than the few checks they save).
+    co.sphere_precheck = false;
+    est_->checker = std::make_unique<collision::CollisionChecker>(est_->model, geometry_, acm_,
+                                                                  &keepout_, co);
+    est_->ctx.emplace(est_->checker->MakeContext());
+    chain_q_.clear();
+    for (const std::string& j : est_->checker->chain().joint_names())
+      chain_q_.push_back(static_cast<int>(std::find(calibrator_.options().arm_joints.begin(),
+                                                    calibrator_.options().arm_joints.end(), j) -
+                                          calibrator_.options().arm_joints.begin()));
+  }
+
+  // After a round: the fit of every observation so far (fewer than min_observations too: the
+  // prior keeps it near the model, and it guides the next round's poses).
+  // With 4 observations or more, an observation whose residual after the fit exceeds
+  // max(outlier_min, outlier_factor x the median) (translation or rotation) is left out and the
+  // rest fitted again (a tag pose gone wrong: a flipped PnP, a depth plane off the plate).
+  void Refit() {
+    if (report_.observations.empty()) return;
+    const auto& all = report_.observations;
+    CalibrationResult fit = guide_.Fit(all);
+    report_.outliers.clear();
+    if (all.size() >= 4) {
+      Eigen::VectorXd c(guide_.num_parameters());
+      for (size_t j = 0; j < fit.corrections.size(); ++j) c.segment<6>(6 * static_cast<int>(j)) = fit.corrections[j];
+      std::vector<double> et, er;
+      for (const auto& ob : all) {
+        const Eigen::Isometry3d X = guide_.PredictTagInCamera(c, ob.q_arm, ob.q_head, ob.tag_id);
+        et.push_back((X.translation() - ob.X_CT.translation()).norm());
+        er.push_back(Eigen::AngleAxisd(X.linear().transpose() * ob.X_CT.linear()).angle());
+      }
+      auto median = [](std::vector<double> v) {
+        std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
+        return v[v.size() / 2];
+      };
+      const double lt = std::max(o_.outlier_min_m, o_.outlier_factor * median(et));
+      const double lr = std::max(o_.outlier_min_rad, o_.outlier_factor * median(er));
+      std::vector<CalibrationObservation> kept;
+      for (size_t i = 0; i < all.size(); ++i) {
+        if (et[i] > lt || er[i] > lr) {
+          report_.outliers.push_back(static_cast<int>(i));
+        } else {
+          kept.push_back(all[i]);
+        }
+      }
+      if (!report_.outliers.empty()) fit = guide_.Fit(kept);
+    }
+    report_.fit = fit;
+    report_.calibrated_urdf = CalibratedUrdf(urdf_, report_.fit, model_.name());
+    SetEstimate(ik::RobotModel::FromUrdfString(report_.calibrated_urdf, "calibrated " + model_.name(),
+                                               base_dir_));
+  }
+
+  // ---- robot I/O ----
+  Eigen::VectorXd ArmEncoders() const {
+    std::vector<MotorState> s;
+    robot_->arm().States(&s);
+    Eigen::VectorXd q(static_cast<int>(arm_motor_.size()));
+    for (size_t i = 0; i < arm_motor_.size(); ++i) q[static_cast<int>(i)] = s[arm_motor_[i]].position_rad;
+    return q;
+  }
+  Eigen::Vector2d HeadEncoders() const {
+    std::vector<MotorState> h;
+    robot_->HeadStates(&h);
+    return {h[0].position_rad, h[1].position_rad};
+  }
+  bool Wait() {
+    for (double t = 0; t < o_.max_move_s; t += o_.settle_dt_s) {
+      std::vector<MotorState> s, h;
+      robot_->arm().States(&s);
+      robot_->HeadStates(&h);
+      bool moving = false;
+      for (const auto& m : s) moving = moving || m.moving;
+      for (const auto& m : h) moving = moving || m.moving;
+      if (!moving) return true;
+      robot_->arm().Advance(o_.settle_dt_s);
+    }
+    return false;
+  }
+  bool MoveTo(const Eigen::VectorXd& q_arm) {
+    ArmBackend& arm = robot_->arm();
+    std::vector<MotorState> s;
+    arm.States(&s);
+    Eigen::VectorXd t(arm.num_motors()), v(arm.num_motors());
+    for (int i = 0; i < arm.num_motors(); ++i) {
+      t[i] = s[i].position_rad;
+      v[i] = o_.speed_fraction * arm.motors()[i].max_velocity_rad_s;
+    }
+    for (size_t i = 0; i < arm_motor_.size(); ++i) t[arm_motor_[i]] = q_arm[static_cast<int>(i)];
+    arm.SetSyncPositions(t, v);
+    return Wait();
+  }
+  bool MoveHead(const Eigen::Vector2d& h) {
+    const auto& hm = robot_->head_motors();
+    Eigen::VectorXd t(2), v(2);
+    for (int i = 0; i < 2; ++i) {
+      t[i] = std::clamp(h[i], hm[i].min_position_rad, hm[i].max_position_rad);
+      v[i] = o_.speed_fraction * hm[i].max_velocity_rad_s;
+    }
+    robot_->SetHeadPositions(t, v);
+    return Wait();
+  }
+  Eigen::VectorXd Overshoot(const Eigen::VectorXd& q) const {
+    Eigen::VectorXd u = q;
+    for (int i = 0; i < q.size(); ++i) {
+      const ik::Joint& jt = model_.joint(model_.joint_index(calibrator_.options().arm_joints[i]));
+      const double over = std::max(o_.overshoot_min_rad, o_.overshoot_band_factor * band_[i]);
+      u[i] = std::max(jt.lower, q[i] - over);
+    }
+    return u;
+  }
+  bool MoveFromBelow(const Eigen::VectorXd& q) { return MoveTo(Overshoot(q)) && MoveTo(q); }
+
+  // ---- the estimate's predictions ----
+  Eigen::VectorXd ChainQ(const Eigen::VectorXd& q_arm) const {
+    Eigen::VectorXd c(static_cast<int>(chain_q_.size()));
+    for (size_t i = 0; i < chain_q_.size(); ++i) c[static_cast<int>(i)] = q_arm[chain_q_[i]];
+    return c;
+  }
+  bool MotionFree(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+    return est_->checker->CheckMotion(ChainQ(a), ChainQ(b), o_.check_step_m, &*est_->ctx).valid;
+  }
+  Eigen::VectorXd FullQ(const ik::RobotModel& m, const Eigen::VectorXd& q_arm,
+                        const Eigen::Vector2d& h) const {
+    Eigen::VectorXd q = m.home_configuration();
+    const auto& names = calibrator_.options().arm_joints;
+    for (size_t i = 0; i < names.size(); ++i) q[m.joint(m.joint_index(names[i])).q_index] = q_arm[static_cast<int>(i)];
+    const auto& hn = calibrator_.options().head_joints;
+    q[m.joint(m.joint_index(hn[0])).q_index] = h[0];
+    q[m.joint(m.joint_index(hn[1])).q_index] = h[1];
+    return q;
+  }
+  // The head pose that shows a tag at q_arm (estimate), or nothing.
+  std::optional<Eigen::Vector2d> ViewOf(const Eigen::VectorXd& q_arm) const {
+    const ik::RobotModel& m = est_->model;
+    std::vector<Eigen::Isometry3d> X;
+    m.ForwardKinematicsAllLinks(FullQ(m, q_arm, Eigen::Vector2d::Zero()), &X);
+    const perception::Intrinsics& K = camera_;
+    for (const auto& [id, link] : calibrator_.options().tag_links) {
+      const Eigen::Vector3d p_W = X[m.link_index(link)].translation();
+      const HeadAim aim = PointHeadAt(m, p_W, calibrator_.options().camera_link);
+      if (aim.at_limit) continue;
+      std::vector<Eigen::Isometry3d> Xh;
+      m.ForwardKinematicsAllLinks(FullQ(m, q_arm, aim.head_q), &Xh);
+      const Eigen::Isometry3d X_CT =
+          Xh[m.link_index(calibrator_.options().camera_link)].inverse() * Xh[m.link_index(link)];
+      const double d = X_CT.translation().norm();
+      if (X_CT.translation().z() < o_.min_distance_m || d > o_.max_distance_m) continue;
+      if (X_CT.linear().col(2).dot(X_CT.translation() / d) < o_.min_view_cos) continue;
+      const double s = o_.detector.tag_size_m / 2;
+      bool inside = true;
+      for (const Eigen::Vector3d& c : {Eigen::Vector3d(-s, -s, 0), Eigen::Vector3d(s, -s, 0),
+                                      Eigen::Vector3d(s, s, 0), Eigen::Vector3d(-s, s, 0)}) {
+        const Eigen::Vector3d p = X_CT * c;
+        const Eigen::Vector2d px = K.Project(p);
+        inside = inside && p.z() > 0 && px.x() >= o_.image_margin_px && px.y() >= o_.image_margin_px &&
+                 px.x() <= K.width - 1 - o_.image_margin_px && px.y() <= K.height - 1 - o_.image_margin_px;
+      }
+      if (inside) return aim.head_q;
+    }
+    return std::nullopt;
+  }
+
+  std::optional<Eigen::VectorXd> Candidate(size_t round) {
+    const double spread = o_.round_spread_rad[std::min(round, o_.round_spread_rad.size() - 1)];
+    const Eigen::VectorXd from = ArmEncoders();
+    // Anchors: the poses where a tag was seen; none yet: the passing candidate nearest the
+    // start over all draws (the first pose), then the first passing uniform draw.
+    const bool anchored = !seen_.empty();
+    const bool first = visited_.size() == 1;
+    std::optional<Eigen::VectorXd> best;
+    double best_d = 1e18;
+    for (int k = 0; k < o_.candidates_per_pose; ++k) {
+      // Anchored: uniform within the spread of a visited pose (drawn), inside the limits.
+      Eigen::VectorXd q(static_cast<int>(lo_.size()));
+      const Eigen::VectorXd* a = nullptr;
+      if (anchored) {
+        const size_t v = static_cast<size_t>(rng_.Uniform01() * seen_.size());
+        a = &seen_[std::min(v, seen_.size() - 1)];
+      }
+      for (int i = 0; i < q.size(); ++i) {
+        const double l = a ? std::max(lo_[i], (*a)[i] - spread) : lo_[i];
+        const double h = a ? std::min(hi_[i], (*a)[i] + spread) : hi_[i];
+        q[i] = rng_.Uniform(l, h);
+      }
+      const double d_start = (q - visited_[0]).cwiseAbs().maxCoeff();
+      if (first && d_start >= best_d) continue;
+      const std::optional<Eigen::Vector2d> view = ViewOf(q);
+      if (!view && ++report_.rejected_view) continue;
+      // The head where it will look from (the head's links against the arm).
+      est_->checker->SetStationaryConfiguration(FullQ(est_->model, q, *view));
+      // The pose (and its overshoot) clear by min_clearance_m: a pose the model finds clear by
+      // less than the world's error may touch in the world, where the arm waits for captures.
+      if (est_->checker->Distance(ChainQ(q), &*est_->ctx).distance_m < o_.min_clearance_m &&
+          ++report_.rejected_collision)
+        continue;
+      if (est_->checker->Distance(ChainQ(Overshoot(q)), &*est_->ctx).distance_m < o_.min_clearance_m &&
+          ++report_.rejected_collision)
+        continue;
+      // The arm moves with the head where it is now.
+      est_->checker->SetStationaryConfiguration(FullQ(est_->model, q, HeadEncoders()));
+      const Eigen::VectorXd u = Overshoot(q);
+      if ((!MotionFree(from, u) || !MotionFree(u, q)) && ++report_.rejected_motion) continue;
+      if (!first) return q;
+      best_d = d_start;
+      best = q;
+    }
+    return best;
+  }
+
+  // The window around the tag `id` the estimate predicts at (q_arm, h): the corners' bounding
+  // box grown by window_margin_px, or nothing when it is not wholly inside the image.
+  std::optional<cv::Rect> Window(const Eigen::VectorXd& q_arm, const Eigen::Vector2d& h) const {
+    const ik::RobotModel& m = est_->model;
+    std::vector<Eigen::Isometry3d> X;
+    m.ForwardKinematicsAllLinks(FullQ(m, q_arm, h), &X);
+    const Eigen::Isometry3d X_WC = X[m.link_index(calibrator_.options().camera_link)];
+    double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
+    const double s = o_.detector.tag_size_m / 2;
+    for (const auto& [id, link] : calibrator_.options().tag_links) {
+      const Eigen::Isometry3d X_CT = X_WC.inverse() * X[m.link_index(link)];
+      for (const Eigen::Vector3d& c : {Eigen::Vector3d(-s, -s, 0), Eigen::Vector3d(s, -s, 0),
+                                       Eigen::Vector3d(s, s, 0), Eigen::Vector3d(-s, s, 0)}) {
+        const Eigen::Vector3d p = X_CT * c;
+        if (p.z() <= 0) continue;
+        const Eigen::Vector2d px = camera_.Project(p);
+        x0 = std::min(x0, px.x()), y0 = std::min(y0, px.y());
+        x1 = std::max(x1, px.x()), y1 = std::max(y1, px.y());
+      }
+    }
+    const int mg = o_.window_margin_px;
+    const int a = static_cast<int>(std::floor(x0)) - mg, b = static_cast<int>(std::floor(y0)) - mg;
+    const int c = static_cast<int>(std::ceil(x1)) + mg, d = static_cast<int>(std::ceil(y1)) + mg;
+    if (!(x1 > x0) || a < 0 || b < 0 || c >= camera_.width || d >= camera_.height) return std::nullopt;
+    return cv::Rect(a, b, c - a + 1, d - b + 1);
+  }
+
+  // The best known tag in a frame (largest square, reprojection within the bound), or null.
+  const perception::TagDetection* Best(const std::vector<perception::TagDetection>& dets) const {
+    const perception::TagDetection* best = nullptr;
+    double best_area = 0;
+    for (const auto& d : dets) {
+      if (!calibrator_.options().tag_links.count(d.id)) continue;
+      if (d.reprojection_error_px > o_.max_reprojection_px) continue;
+      const Eigen::Vector2d a = d.corners_px[2] - d.corners_px[0], b = d.corners_px[3] - d.corners_px[1];
+      const double area = 0.5 * std::abs(a.x() * b.y() - a.y() * b.x());
+      if (area > best_area) best_area = area, best = &d;
+    }
+    return best;
+  }
+
+  // Captures and detects at the current arm pose; adds an observation when a tag is seen: the
+  // window the estimate predicts, then the whole frame, then the head search (whole frames).
+  bool Observe(const Eigen::VectorXd& q_motor) {
+    const std::optional<Eigen::Vector2d> view = ViewOf(q_motor);
+    const Eigen::Vector2d h0 = view.value_or(HeadEncoders());
+    std::vector<Eigen::Vector2d> tries = {Eigen::Vector2d::Zero()};
+    const std::vector<Eigen::Vector2d> rings =
+        o_.search_offsets_rad.empty() ? ServoOptions::DefaultSearchOffsets() : o_.search_offsets_rad;
+    // The head search for the first max_searched_poses poses that need it (its captures are
+    // the routine's main cost where the model is far off).
+    if (searches_ < o_.max_searched_poses) tries.insert(tries.end(), rings.begin(), rings.end());
+    Eigen::VectorXd believed = ArmEncoders();
+    for (int i = 0; i < believed.size(); ++i) believed[i] -= band_[i] / 2;
+    for (size_t t = 0; t < tries.size(); ++t) {
+      if (!MoveHead(h0 + tries[t])) {
+        failed_ = true;
+        return false;
+      }
+      const Eigen::Vector2d h = HeadEncoders();
+      std::vector<std::optional<cv::Rect>> frames;  // a window (when predicted), the whole frame
+      if (t == 0 && o_.use_window) {
+        const std::optional<cv::Rect> w = Window(believed, h);
+        if (w) frames.push_back(w);
+      }
+      frames.push_back(std::nullopt);
+      if (t == 1) ++searches_;
+      for (const std::optional<cv::Rect>& roi : frames) {
+        const perception::RgbdFrame f = roi ? robot_->Capture(*roi) : robot_->Capture();
+        ++report_.captures;
+        const std::vector<perception::TagDetection> dets = detector_.Detect(f.color_bgr, f.intrinsics);
+        const perception::TagDetection* best = Best(dets);
+        if (!best) continue;
+        CalibrationObservation ob;
+        ob.X_CT = best->X_CT;
+        RefineTagPoseWithDepth(*best, f.depth_m, f.intrinsics, &ob.X_CT);
+        ob.tag_id = best->id;
+        ob.q_head = h;
+        // The believed outputs: every joint arrived from below, output = motor - band / 2.
+        ob.q_arm = believed;
+        report_.observations.push_back(ob);
+        if (t > 0) ++report_.searched;
+        return true;
+      }
+    }
+    return false;
+  }
+
+  RobotIo* robot_;
+  const ik::RobotModel& model_;
+  const std::string& urdf_;
+  std::string base_dir_;
+  std::shared_ptr<const collision::RobotGeometry> geometry_;
+  const collision::AllowedCollisionMatrix& acm_;
+  SelfCalibrationOptions o_;
+  KinematicCalibrator calibrator_, guide_;
+  ik::SplitMix64 rng_;
+  collision::World keepout_;
+  std::unique_ptr<Estimate> est_;
+  std::vector<int> arm_motor_, chain_q_;
+  std::vector<double> lo_, hi_, band_;
+  std::vector<Eigen::VectorXd> visited_, seen_;  // visited_[0]: the start
+  perception::Intrinsics camera_;
+  perception::TagDetector detector_;  // one detector: its family's tables are built once
+  SelfCalibrationReport report_;
+  bool failed_ = false;
+  int searches_ = 0;  // poses that used the head search
+};
+
+}  // namespace
+
+const char* ToString(SelfCalibrationStatus status) {
+  switch (status) {
+    case SelfCalibrationStatus::kOk: return "ok";
+    case SelfCalibrationStatus::kTooFewObservations: return "too_few_observations";
+    case SelfCalibrationStatus::kMoveFailed: return "move_failed";
+  }
+  return "?";
+}
+
+CalibrationTruth CalibrationTruthError(const ik::RobotModel& model, const ik::RobotModel& world,
+                                       const std::vector<CalibrationObservation>& observations,
+                                       const CalibrationOptions& options) {
+  auto in_camera = [&](const ik::RobotModel& m, const Eigen::VectorXd& q_arm, const Eigen::Vector2d& h) {
+    Eigen::VectorXd q = m.home_configuration();
+    for (size_t i = 0; i < options.arm_joints.size(); ++i)
+      q[m.joint(m.joint_index(options.arm_joints[i])).q_index] = q_arm[static_cast<int>(i)];
+    for (int i = 0; i < 2; ++i) q[m.joint(m.joint_index(options.head_joints[i])).q_index] = h[i];
+    std::vector<Eigen::Isometry3d> X;
+    m.ForwardKinematicsAllLinks(q, &X);
+    return Eigen::Isometry3d(X[m.link_index(options.camera_link)].inverse() * X[m.link_index(kGraspLink)]);
+  };
+  auto mean = [&](const std::vector<std::pair<Eigen::VectorXd, Eigen::Vector2d>>& qs, double* em,
+                  double* er) {
+    if (qs.empty()) return;
+    *em = *er = 0;
+    for (const auto& [qa, h] : qs) {
+      const Eigen::Isometry3d A = in_camera(model, qa, h), B = in_camera(world, qa, h);
+      *em += (A.translation() - B.translation()).norm() / qs.size();
+      *er += Eigen::AngleAxisd(A.linear().transpose() * B.linear()).angle() / qs.size();
+    }
+  };
+  std::vector<std::pair<Eigen::VectorXd, Eigen::Vector2d>> at, mid;
+  for (size_t i = 0; i < observations.size(); ++i) {
+    at.emplace_back(observations[i].q_arm, observations[i].q_head);
+    if (i > 0)
+      mid.emplace_back(0.5 * (observations[i].q_arm + observations[i - 1].q_arm),
+                       0.5 * (observations[i].q_head + observations[i - 1].q_head));
+  }
+  CalibrationTruth t;
+  mean(at, &t.observed_m, &t.observed_rad);
+  mean(mid, &t.midpoints_m, &t.midpoints_rad);
+  return t;
+}
+
+SelfCalibrationReport RunSelfCalibration(RobotIo* robot, const ik::RobotModel& model,
+                                         const std::string& model_urdf,
+                                         const std::string& mesh_base_dir,
+                                         std::shared_ptr<const collision::RobotGeometry> geometry,
+                                         const collision::AllowedCollisionMatrix& acm,
+                                         const SelfCalibrationOptions& options) {
+  if (options.round_poses.empty() || options.round_spread_rad.empty())
+    throw std::invalid_argument("SelfCalibrationOptions: round_poses and round_spread_rad must not be empty");
+  for (int n : options.round_poses)
+    if (n < 1) throw std::invalid_argument("SelfCalibrationOptions::round_poses: each must be >= 1");
+  if (!(options.speed_fraction > 0 && options.speed_fraction <= 1))
+    throw std::invalid_argument("SelfCalibrationOptions::speed_fraction must be in (0, 1]");
+  if (!(options.settle_dt_s > 0) || !(options.max_move_s > 0) || !(options.check_step_m > 0))
+    throw std::invalid_argument("SelfCalibrationOptions: settle_dt_s, max_move_s, check_step_m must be > 0");
+  if (options.candidates_per_pose < 1)
+    throw std::invalid_argument("SelfCalibrationOptions::candidates_per_pose must be >= 1");
+  Routine r(robot, model, model_urdf, mesh_base_dir, std::move(geometry), acm, options);
+  return r.Run();
+}
+
+}  // namespace shelly::executor
