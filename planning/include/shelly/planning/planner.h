@@ -113,11 +113,12 @@ struct PlanOptions {
   bool simplify = true;       ///< OMPL's simplification loop (see the top), then re-validation
   /// >= 0: the simplification's safety net (not the planner's; see the top of the file), s
   double simplify_time_s = 1.0;
-  /// >= 1: shortcut rounds at most (see the top of the file). 2 and 2 smoothing passes: on the
-  /// problem set (bench planning --runs 10) the simplification's CPU time drops by a third
-  /// against 10 and 3, for 4 % more joint-space length (still 0.92x the OMPL peer's).
-  int simplify_rounds = 2;
-  int smoothing_passes = 2;   ///< >= 0: B-spline smoothing passes after the shortcut rounds
+  /// >= 1: shortcut rounds at most (see the top of the file). 2 rounds and 2 smoothing passes
+  /// cut the simplification's CPU time by a third on the problem set (bench planning --runs 10)
+  /// for 4 % more joint-space length, but the task runner's transits change with them and bench
+  /// grasp seed 1 task 10 then fails its pre-grasp servo (lift_test): 10 and 3 stay the default.
+  int simplify_rounds = 10;
+  int smoothing_passes = 3;   ///< >= 0: B-spline smoothing passes after the shortcut rounds
   int final_shortcut_rounds = 6;  ///< >= 0: shortcut rounds after the smoothing, at most
   GoalSampling goal_sampling = GoalSampling::kPresampled;
   int goal_samples = 1;     ///< >= 1: valid IK solutions to keep (kPresampled)
