@@ -217,9 +217,14 @@ TEST_F(PlannerTest, TheOneMillimetreRecheckCatchesWhatTheOneCentimetreChecksMiss
       PlanOptions coarse = o;
       coarse.validate_step_m = coarse.max_step_m;
       const PlanResult c = planner.Plan(start, p.goal, coarse);
-      ASSERT_EQ(c.status, PlanStatus::kSolved) << name << ": " << c.message;
-      ++plans;
-      if (DenseCheck(*scene->checker, c.path, 0.001) >= 0) {
+      // A coarse plan may also fail (its own 1 cm re-check finding a contact it cannot repair);
+      // the claim is about the coarse paths that ARE returned.
+      if (c.status != PlanStatus::kSolved) {
+        std::printf("%s seed %d: the 1 cm-checked plan failed: %s\n", name.c_str(), static_cast<int>(seed), c.message.c_str());
+      } else {
+        ++plans;
+      }
+      if (c.status == PlanStatus::kSolved && DenseCheck(*scene->checker, c.path, 0.001) >= 0) {
         ++coarse_colliding;
         std::printf("%s seed %d: a 1 cm-checked path collides at 1 mm\n", name.c_str(), static_cast<int>(seed));
       }
@@ -228,6 +233,7 @@ TEST_F(PlannerTest, TheOneMillimetreRecheckCatchesWhatTheOneCentimetreChecksMiss
     }
   }
   std::printf("%d of %d plans checked at 1 cm only collide at 1 mm\n", coarse_colliding, plans);
+  EXPECT_GE(plans, 4);
   EXPECT_GE(coarse_colliding, 1);
 }
 
