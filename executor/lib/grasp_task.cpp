@@ -583,7 +583,7 @@ class Runner {
         chain_(model_, "base_link", kGraspLink),
         head_chain_(model_, "base_link", kCameraLink),
         world_(MakeWorld()),
-        planning_checker_(model_, geometry_, acm_, &planning_world_, CheckerOpts()),
+        planning_checker_(std::in_place, model_, geometry_, acm_, &planning_world_, CheckerOpts()),
         audit_checker_(world_->world_model(), world_geometry_, acm_,
                        &world_->TrueCollisionWorld(), CheckerOpts()),
         arm_(world_.get(), model_, &result_.record, &audit_checker_),
@@ -1201,14 +1201,14 @@ class Runner {
     mug_ = MugWithHandleAt(unseen.front());
     PlanningWorld(step);
     Part part(this, step, "candidates");
-    planning_checker_.SetStationaryConfiguration(ModelQ());
+    planning_checker_->SetStationaryConfiguration(ModelQ());
     GraspCandidateFinder finder(model_, FinderOptions());
     int with_grasp = 0, tried = 0;
     for (const double d : unseen) {
       for (const auto& name : MugObjectNames().all()) planning_world_.Remove(name);
       mug_ = MugWithHandleAt(d);
       AddMugToWorld(mug_, &planning_world_);
-      const auto found = finder.Find(mug_, planning_checker_);
+      const auto found = finder.Find(mug_, *planning_checker_);
       tried += found.tried;
       if (!found.candidates.empty()) ++with_grasp;
     }
@@ -1303,14 +1303,14 @@ class Runner {
     step->trajectory_duration_s += timed.trajectory.duration_s();
     ExecutionOptions eo;
     eo.joint_names = chain_.joint_names();
-    eo.checker = check ? &planning_checker_ : nullptr;
+    eo.checker = check ? &*planning_checker_ : nullptr;
     eo.goal_tolerance_rad = 1e-6;
     eo.tracking_tolerance_rad = 0.05;
     if (compensate) {
       eo.backlash_rad.assign(band.data(), band.data() + band.size());
       eo.output_rad = out0;
     }
-    planning_checker_.SetStationaryConfiguration(ModelQ());
+    planning_checker_->SetStationaryConfiguration(ModelQ());
     // The look-ahead checks are the controller's computing; the simulated steps are not
     // (RecordingArm::sim_wall_s).
     const ExecutionReport r = ExecuteTrajectory(&arm_, timed.trajectory, eo);
@@ -1331,8 +1331,8 @@ class Runner {
   // and nothing held, it is planned over the padded table top (PlanPadded).
   bool PlanAndExecute(const planning::Goal& goal, StepReport* step, const std::string& what) {
     std::optional<Part> part(std::in_place, this, step, "plan");
-    planning_checker_.SetStationaryConfiguration(ModelQ());
-    planning::Planner planner(planning_checker_);
+    planning_checker_->SetStationaryConfiguration(ModelQ());
+    planning::Planner planner(*planning_checker_);
     planning::PlanOptions po;
     po.time_limit_s = opt_.plan_time_limit_s;
     po.simplify_time_s = opt_.plan_simplify_time_s;
@@ -1548,13 +1548,13 @@ class Runner {
   // displacement bound (CollisionChecker::DisplacementBound); a contact present at qa already
   // (the fingers on the believed handle at the grasp) may persist, any other fails it.
   bool ServoMotionValid(const Eigen::VectorXd& qa, const Eigen::VectorXd& qb) {
-    if (!servo_ctx_) servo_ctx_.emplace(planning_checker_.MakeContext());
+    if (!servo_ctx_) servo_ctx_.emplace(planning_checker_->MakeContext());
     collision::CollisionChecker::Context& ctx = *servo_ctx_;
     std::vector<collision::Contact> contacts;
     auto pairs_at = [&](const Eigen::VectorXd& q, std::vector<std::pair<int, int>>* out) {
       contacts.clear();
       const collision::CollisionResult r =
-          planning_checker_.Check(q, &ctx, collision::CheckScope::kAll, &contacts);
+          planning_checker_->Check(q, &ctx, collision::CheckScope::kAll, &contacts);
       out->clear();
       if (!r.in_collision) return;
       if (contacts.empty()) contacts.push_back(r.first);
@@ -1563,7 +1563,7 @@ class Runner {
     };
     std::vector<std::pair<int, int>> at_start, now;
     pairs_at(qa, &at_start);
-    const double bound = planning_checker_.DisplacementBound(qa, qb, &ctx);
+    const double bound = planning_checker_->DisplacementBound(qa, qb, &ctx);
     const int steps = std::max(1, static_cast<int>(std::ceil(bound / 0.001)));
     for (int k = 1; k <= steps; ++k) {
       pairs_at(qa + (qb - qa) * (static_cast<double>(k) / steps), &now);
@@ -1617,7 +1617,7 @@ class Runner {
       for (int j = 0; j < moved.size(); ++j)
         arm_settled = arm_settled && servo_dir_[j] * moved[j] >= -1e-9;
     }
-    planning_checker_.SetStationaryConfiguration(ModelQ());
+    planning_checker_->SetStationaryConfiguration(ModelQ());
     so.motion_valid = [this](const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
       return ServoMotionValid(a, b);
     };
@@ -1763,9 +1763,9 @@ class Runner {
   void Grasp(const TaskCommand& c, StepReport* step) {
     std::optional<Part> part(std::in_place, this, step, "candidates");
     const GraspOptions go = FinderOptions();
-    planning_checker_.SetStationaryConfiguration(ModelQ());
+    planning_checker_->SetStationaryConfiguration(ModelQ());
     GraspCandidateFinder finder(model_, go);
-    const auto found = finder.Find(mug_, planning_checker_);
+    const auto found = finder.Find(mug_, *planning_checker_);
     part.reset();
     step->candidates = found.tried;
     step->candidates_feasible = static_cast<int>(found.candidates.size());
@@ -1962,7 +1962,7 @@ class Runner {
     }
     const Eigen::Isometry3d X_WG = chain_.TipPose(ArmEncoders());
     const Eigen::Vector3d axis_G = X_WG.linear().transpose() * Eigen::Vector3d::UnitZ();
-    planning_checker_.SetStationaryConfiguration(ModelQ());
+    planning_checker_->SetStationaryConfiguration(ModelQ());
     const Eigen::VectorXd q0 = ArmEncoders();
     auto cart = planning::PlanToolAxisMove(chain_, q0, axis_G, distance, 0.005, 0.1, nullptr);
     part.reset();
@@ -2074,11 +2074,9 @@ class Runner {
     servos_.clear();
     servo_ctx_.reset();
     transit_checker_.reset();
-    // CollisionChecker has no assignment: destroyed and built again in place (same links, so
-    // its constructor's only failures, unknown links, cannot happen here).
-    planning_checker_.~CollisionChecker();
-    new (&planning_checker_)
-        collision::CollisionChecker(model_, geometry_, acm_, &planning_world_, CheckerOpts());
+    // CollisionChecker has no assignment: built again (same links; should its constructor
+    // throw, the optional is left empty, never half-destroyed).
+    planning_checker_.emplace(model_, geometry_, acm_, &planning_world_, CheckerOpts());
   }
 
   void Home(StepReport* step) {
@@ -2106,7 +2104,7 @@ class Runner {
       return;
     } else {
       const auto cart = planning::PlanToolAxisMove(chain_, q0, c.axis, c.distance_m, 0.005, 0.1,
-                                                   &planning_checker_);
+                                                   &*planning_checker_);
       if (cart.status != planning::CartesianStatus::kOk) {
         step->status = StepStatus::kApproachFailed;
         step->message = std::string("advanceaxis: ") + planning::ToString(cart.status) + ": " +
@@ -2239,7 +2237,7 @@ class Runner {
   TaskResult result_;
   std::unique_ptr<SimWorld> world_;
   collision::World planning_world_;
-  collision::CollisionChecker planning_checker_;
+  std::optional<collision::CollisionChecker> planning_checker_;  // always set (optional: rebuilt by calibrate)
   collision::World transit_world_;                              // TransitChecker
   std::optional<collision::CollisionChecker> transit_checker_;  // padded (PlanPadded)
   collision::CollisionChecker audit_checker_;
