@@ -1379,12 +1379,21 @@ class Runner {
     return ExecutePath(r.path, 0.05, padded || r.escape_m == 0, step, what, compensate);
   }
 
-  // The transit's world: the planning world and, over the perceived table's top, a guard box
-  // as thick as the padding (RunOptions::transit_padding_m): the top of the map's cells within
-  // 2 cm of the table's height (Look) raised by it, over their extent. A path free of it
-  // is free of the planning world too (it holds everything the planning world holds).
-  collision::CollisionChecker* TransitChecker() {
-    if (transit_checker_) return &*transit_checker_;
+  // The transit's worlds: the planning world and a guard box `table_guard` over the perceived
+  // table, from the top of the map's cells within 2 cm of the table's height (Look) and over
+  // their extent. Guard 0 (solid): the seen top as a solid from its cells' top raised by the
+  // padding (RunOptions::transit_padding_m) down to the floor (z = 0 of base_link, where the
+  // task's table stands), its extent widened by the padding on every side: the camera sees the
+  // top's surface, never the slab under it, its legs or exactly where its edges are (the map's
+  // cells stopped 20 mm short of the true edge in bench seed 1 task 35), so a path kept above
+  // the seen surface only could still rise past the edge through the unseen slab (it did: seed
+  // 1 task 35, seed 2 tasks 18 and 30, the hand from below the top at home up past the table's
+  // near corner; transit_test). Guard 1 (shell): the padding-thick 5 cm shell over the cells'
+  // extent only (the guard before; a stray cell at the table's height near the robot can put
+  // the arm's home inside the solid: seed 1 task 4). A path free of either is free of the
+  // planning world too (each holds everything the planning world holds).
+  collision::CollisionChecker* TransitChecker(int guard) {
+    if (transit_checker_[guard]) return &*transit_checker_[guard];
     if (!tabletop_.table_found || !planning_tree_) return nullptr;
     Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity());
     Eigen::Vector2d hi = -lo;
@@ -1398,29 +1407,45 @@ class Runner {
       z_cells = std::max(z_cells, it.getZ() + h);
     }
     if (!(lo.x() < hi.x() && lo.y() < hi.y())) return nullptr;
-    transit_world_ = planning_world_;
-    const double z_top = z_cells + opt_.transit_padding_m, z_low = z_top - 0.05;
-    transit_world_.AddBox("table_guard", Eigen::Vector3d(hi.x() - lo.x(), hi.y() - lo.y(), z_top - z_low),
-                          Eigen::Isometry3d(Eigen::Translation3d(0.5 * (lo.x() + hi.x()),
-                                                                 0.5 * (lo.y() + hi.y()),
-                                                                 0.5 * (z_top + z_low))));
-    transit_checker_.emplace(model_, geometry_, acm_, &transit_world_, CheckerOpts());
-    return &*transit_checker_;
+    const double pad = opt_.transit_padding_m;
+    const double z_top = z_cells + pad;
+    double z_low = z_top - 0.05;
+    if (guard == 0) {
+      lo -= Eigen::Vector2d::Constant(pad);
+      hi += Eigen::Vector2d::Constant(pad);
+      z_low = std::min(0.0, z_low);
+    }
+    collision::World& w = transit_world_[guard];
+    w = planning_world_;
+    w.AddBox("table_guard", Eigen::Vector3d(hi.x() - lo.x(), hi.y() - lo.y(), z_top - z_low),
+             Eigen::Isometry3d(Eigen::Translation3d(0.5 * (lo.x() + hi.x()),
+                                                    0.5 * (lo.y() + hi.y()),
+                                                    0.5 * (z_top + z_low))));
+    transit_checker_[guard].emplace(model_, geometry_, acm_, &w, CheckerOpts());
+    std::ostringstream os;
+    os << "table_guard (" << (guard == 0 ? "solid" : "shell") << "): x " << lo.x() << " .. "
+       << hi.x() << " m, y " << lo.y() << " .. " << hi.y() << " m, z " << z_low << " .. " << z_top
+       << " m (the table cells' top " << z_cells << " m)";
+    arm_.AddEvent("plan_padding", os.str());
+    return &*transit_checker_[guard];
   }
-  // A transit plan in the transit world (TransitChecker). False (an "plan_padding" event says
-  // why, and the step counts it in unpadded_plans) when there is no table to guard or no plan
-  // is found there (the start or the goal within the padding over the table, no path); the
-  // caller then plans in the planning world.
+  // A transit plan in a transit world (TransitChecker): the solid guard's, else the shell's.
+  // False (an "plan_padding" event says why, and the step counts it in unpadded_plans) when
+  // there is no table to guard or no plan is found in either (the start or the goal inside the
+  // guard, no path); the caller then plans in the planning world.
   bool PlanPadded(const Eigen::VectorXd& start, const planning::Goal& goal,
                   const planning::PlanOptions& po, const std::string& what,
                   planning::PlanResult* out) {
     std::ostringstream os;
     os << what << ": the table top padded " << 1e3 * opt_.transit_padding_m << " mm: ";
-    collision::CollisionChecker* checker = TransitChecker();
-    bool ok = checker != nullptr;
-    if (!ok) {
-      os << "no table in the map (planned unpadded)";
-    } else {
+    bool ok = false;
+    for (int guard = 0; guard < 2 && !ok; ++guard) {
+      os << (guard == 0 ? "solid guard: " : "; shell guard: ");
+      collision::CollisionChecker* checker = TransitChecker(guard);
+      if (checker == nullptr) {
+        os << "no table in the map";
+        break;
+      }
       checker->SetStationaryConfiguration(ModelQ());
       const planning::PlanResult r = planning::Planner(*checker).Plan(start, goal, po);
       ok = r.status == planning::PlanStatus::kSolved;
@@ -1428,9 +1453,10 @@ class Runner {
         os << "solved";
         *out = r;
       } else {
-        os << planning::ToString(r.status) << ": " << r.message << " (planned unpadded)";
+        os << planning::ToString(r.status) << ": " << r.message;
       }
     }
+    if (!ok) os << " (planned unpadded)";
     arm_.AddEvent("plan_padding", os.str());
     return ok;
   }
@@ -2073,7 +2099,7 @@ class Runner {
     self_filter_ = perception::SelfFilter(model_);
     servos_.clear();
     servo_ctx_.reset();
-    transit_checker_.reset();
+    for (auto& c : transit_checker_) c.reset();
     // CollisionChecker has no assignment: built again (same links; should its constructor
     // throw, the optional is left empty, never half-destroyed).
     planning_checker_.emplace(model_, geometry_, acm_, &planning_world_, CheckerOpts());
@@ -2238,8 +2264,8 @@ class Runner {
   std::unique_ptr<SimWorld> world_;
   collision::World planning_world_;
   std::optional<collision::CollisionChecker> planning_checker_;  // always set (optional: rebuilt by calibrate)
-  collision::World transit_world_;                              // TransitChecker
-  std::optional<collision::CollisionChecker> transit_checker_;  // padded (PlanPadded)
+  collision::World transit_world_[2];                              // TransitChecker(guard)
+  std::optional<collision::CollisionChecker> transit_checker_[2];  // padded (PlanPadded)
   collision::CollisionChecker audit_checker_;
   RecordingArm arm_;
   RecordingIo io_;

@@ -9,6 +9,7 @@
 // machine's load.
 #include <gtest/gtest.h>
 
+#include <cstdint>
 #include <cstdio>
 #include <limits>
 #include <memory>
@@ -127,15 +128,16 @@ bench::GraspBenchOptions BenchOptions(int tasks) {
   return o;
 }
 
-// Bench seed 1 task `index` through the runner: no colliding state up to the end of the
+// Bench seed `seed` task `index` through the runner: no colliding state up to the end of the
 // transit, by the runner's audit and by the bench's.
-void ExpectBenchTransitTouchesNothing(int index) {
-  const bench::GraspBenchOptions o = BenchOptions(index + 1);
+void ExpectBenchTransitTouchesNothing(int index, std::uint64_t seed = 1) {
+  bench::GraspBenchOptions o = BenchOptions(index + 1);
+  o.seed = seed;
   bench::GraspTaskSpec spec = bench::MakeGraspTasks(o)[index];
   const TaskResult r = RunTask(bench::ToTaskSpec(spec, o), Options());
   if (r.world_draws > 0) spec.world_seed = r.world_seed_used;
   const auto audit = bench::AuditRecord(spec, o.urdf_path, o.acm_path, r.record);
-  Print(("bench seed 1 task " + std::to_string(index)).c_str(), r);
+  Print(("bench seed " + std::to_string(seed) + " task " + std::to_string(index)).c_str(), r);
   const double t_end = TransitEnd(r);
   std::printf("  transit ended at t %.3f s; bench audit %lld of %lld colliding, first at %.3f s "
               "(%s)\n",
@@ -149,6 +151,7 @@ void ExpectBenchTransitTouchesNothing(int index) {
   EXPECT_TRUE(audit.colliding == 0 || audit.first_time_s > t_end) << Events(r);
   EXPECT_TRUE(r.world_collisions == 0 || FirstCollisionTime(r) > t_end) << Events(r);
 }
+
 
 // The screen task, judged by the runner's audit and by the bench's on the same scene (the
 // task's table is the bench's, its mug the task file's: radius 4 cm, 10 cm tall).
@@ -185,6 +188,15 @@ TEST(Transit, ScreenTaskTransitTouchesNothing) {
 
 TEST(Transit, BenchSeed1Task10TransitTouchesNothing) { ExpectBenchTransitTouchesNothing(10); }
 TEST(Transit, BenchSeed1Task4TransitTouchesNothing) { ExpectBenchTransitTouchesNothing(4); }
+// The hand rose from below the top (at home, in front of the table) past the table's near right
+// corner through the slab under the seen surface, where the map has no cells and the guard was
+// a 5 cm shell over the seen cells' extent (which stopped 20 mm short of the true edge): seed 1
+// task 35 (182 states hand_tag2_plate / table_top from t 3.56 s), seed 2 tasks 18 and 30
+// (rightFinger1_link, rightWrist2_link / table_top at t 2.75, 2.37 s). The guard is now the seen
+// top as a solid down to the floor, widened by the padding (TransitChecker).
+TEST(Transit, BenchSeed1Task35TransitTouchesNothing) { ExpectBenchTransitTouchesNothing(35); }
+TEST(Transit, BenchSeed2Task18TransitTouchesNothing) { ExpectBenchTransitTouchesNothing(18, 2); }
+TEST(Transit, BenchSeed2Task30TransitTouchesNothing) { ExpectBenchTransitTouchesNothing(30, 2); }
 
 // Task 39: the runner's audit and the bench's judge the same record alike.
 TEST(Transit, BenchSeed1Task39AuditsAgree) {
