@@ -1941,12 +1941,111 @@ class Runner {
     return f;
   }
 
+  // Before the lift, with the mug still on the table: each arm joint whose gears' side is not
+  // known (GearsFreedom) and whose turn the way the lift first turns it (dir, chain order)
+  // raises every point of the believed mug's bottom rim (the model's Jacobian at the encoders)
+  // has its motor turned that way until its run that way is the bound GearsFreedom assumes on
+  // the true band (overshoot_band_factor x the assumed one: the bound less the run so far if the
+  // motor last turned that way, else the whole bound), so its gears then sit on the lift's side
+  // whatever the true band below the bound (GearsFreedom then counts it known). Its output moves
+  // by the bound minus the true gap (0 to the bound), so to first order no rim point goes down,
+  // whichever of the joints moved engages when. Such a joint held through its gap during the
+  // lift while the others moved is what dipped the mug (bench seed 1 task 4: rightElbow, 0.5 x
+  // its band unknown, the lift turning it +9 rad per m of rise at +0.28 m/rad; seed 2 tasks 6,
+  // 15). A joint whose lift turn lowers the rim is left (its lag raises it); one that raises the
+  // grasp frame but tilts the rim down is left too (seed 2 task 6's rightForeArm: moved, the
+  // mug went 0.52 mm into the table). A move past a joint's limit is not made (an event says so).
+  bool EngageRaisingJoints(const Eigen::VectorXd& dir, StepReport* step) {
+    const Eigen::VectorXd q = ArmEncoders();
+    ik::ChainWorkspace ws = chain_.MakeWorkspace();
+    ik::Matrix6Xd J(6, q.size());
+    chain_.ForwardKinematics(q, &ws);
+    chain_.Jacobian(ws, &J);
+    const std::vector<PreLiftFreedom> f = GearsFreedom();
+    // How fast joint j's turn the way dir[j] raises the believed mug's bottom rim (its lowest
+    // of 32 points, m per rad): the grasp frame's twist moving a point p at v + w x (p - tip).
+    const Eigen::Vector3d tip = ws.X_RT.translation();
+    auto rim_rise = [&](int j) {
+      double least = std::numeric_limits<double>::infinity();
+      const Eigen::Vector3d v = dir[j] * J.col(j).head<3>(), w = dir[j] * J.col(j).tail<3>();
+      for (int k = 0; k < 32; ++k) {
+        const double a = 2 * M_PI * k / 32;
+        const Eigen::Vector3d p =
+            mug_.center_B + Eigen::Vector3d(mug_.radius_m * std::cos(a),
+                                            mug_.radius_m * std::sin(a), -0.5 * mug_.height_m);
+        least = std::min(least, (v + w.cross(p - tip)).z());
+      }
+      return least;
+    };
+    std::vector<MotorState> s;
+    arm_.States(&s);
+    const int n = arm_.num_motors();
+    Eigen::VectorXd target(n), speed(n);
+    for (int i = 0; i < n; ++i) {
+      target[i] = s[i].position_rad;
+      speed[i] = arm_.motors()[i].max_velocity_rad_s;
+    }
+    std::ostringstream os;
+    os << std::setprecision(3);
+    bool any = false;
+    for (int j = 0; j < dir.size(); ++j) {
+      if (dir[j] == 0 || f[j] != PreLiftFreedom::kLocked) continue;
+      const double rise = rim_rise(j);
+      if (!(rise > 0)) continue;
+      const int i = arm_motor_[j];
+      const auto& m = arm_.motors()[i];
+      const double bound = ServoOptions().overshoot_band_factor * arm_.Band(i);
+      const double gap =
+          arm_.RunDirection(i) == dir[j] ? std::max(0.0, bound - arm_.RunLength(i)) : bound;
+      const double t = s[i].position_rad + dir[j] * gap;
+      if (t < m.min_position_rad || t > m.max_position_rad) {
+        os << m.name << " not moved (" << dir[j] * gap << " rad passes its limit); ";
+        continue;
+      }
+      os << m.name << " " << dir[j] * gap << " rad (the rim " << rise * gap * 1e3
+         << " mm up at most, model); ";
+      target[i] = t;
+      speed[i] = std::min(0.2, m.max_velocity_rad_s);
+      any = true;
+    }
+    if (!any) return true;
+    arm_.AddEvent("lift_engage", os.str());
+    arm_.SetPositions(target, speed);
+    for (int k = 0; k < 1000; ++k) {
+      arm_.Advance(0.01);
+      arm_.States(&s);
+      bool moving = false;
+      for (const auto& mm : s) moving = moving || mm.moving;
+      if (!moving) return true;
+    }
+    step->status = StepStatus::kExecutionFailed;
+    step->message = "lift: engaging the raising joints' gears did not end in 10 s";
+    return false;
+  }
+
   void Lift(const TaskCommand& c, StepReport* step) {
     const Eigen::Isometry3d mug0 = world_->TrueObjectPose(held_);
     arm_.StartCarryTrack();
     std::optional<Part> part(std::in_place, this, step, "approach_plan");
     double distance = c.distance_m;
     if (distance > 0) {
+      // The sides the lift first turns the joints (the tool-axis lift from here), for
+      // EngageRaisingJoints.
+      const Eigen::VectorXd qa = ArmEncoders();
+      const Eigen::Vector3d up_G =
+          chain_.TipPose(qa).linear().transpose() * Eigen::Vector3d::UnitZ();
+      const auto first =
+          planning::PlanToolAxisMove(chain_, qa, up_G, distance, 0.005, 0.1, nullptr);
+      if (first.status == planning::CartesianStatus::kOk) {
+        Eigen::VectorXd d0 = Eigen::VectorXd::Zero(qa.size());
+        for (size_t k = 1; k < first.waypoints.size(); ++k)
+          for (int i = 0; i < qa.size(); ++i)
+            if (d0[i] == 0 && std::abs(first.waypoints[k][i] - qa[i]) > 1e-9)
+              d0[i] = first.waypoints[k][i] > qa[i] ? 1.0 : -1.0;
+        part.reset();
+        if (!EngageRaisingJoints(d0, step)) return;
+        part.emplace(this, step, "approach_plan");
+      }
       const std::vector<Eigen::VectorXd> pre =
           PreLiftPath(chain_, ArmEncoders(), GearsFreedom(), std::min(kPreLiftM, distance), 0.001);
       const Eigen::Isometry3d a = chain_.TipPose(pre.front()), b = chain_.TipPose(pre.back());

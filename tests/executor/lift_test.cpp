@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
 #include <string>
 
 #include "grasp_bench.h"
@@ -132,10 +133,10 @@ TEST(ApproachSides, JointsTurnedAgainstTheirSideAndTheApproachsSides) {
   EXPECT_EQ(ApproachSides(d, sides), sides);
 }
 
-bench::GraspTaskResult BenchTask(int index) {
+bench::GraspTaskResult BenchTask(int index, std::uint64_t seed = 1) {
   bench::GraspBenchOptions o;
   o.tasks = index + 1;
-  o.seed = 1;
+  o.seed = seed;
   o.only_task = index;
   o.urdf_path = SHELLY_URDF;
   o.acm_path = test::ShippedAcmPath();
@@ -156,11 +157,29 @@ TEST(LiftTask, BenchSeed1Task10LiftsTheMugTouchingNothing) {
   EXPECT_EQ(r.colliding_states, 0) << r.collision_bodies;
 }
 
-// Task 4: the lift's plan within the limits (it was plan_failed). (It still dips the mug: its
-// gears allow a rise only with a 170 mm slide, which PreLiftPath refuses.)
-TEST(LiftTask, BenchSeed1Task4LiftIsPlannedWithinTheLimits) {
+// Task 4: the lift's plan within the limits (it was plan_failed), and the mug never into the
+// table: its shoulders' and elbow's sides are unknown at the lift (the gears it knows allow a
+// rise only with a 170 mm slide, which PreLiftPath refuses), and the elbow, held through its
+// gap while the others moved, dipped the mug 2.8 mm (17 colliding states cup_body / table_top)
+// until EngageRaisingJoints. (The mug rises 87 mm of the 100: below the bench's 90 mm, not
+// asserted here.)
+TEST(LiftTask, BenchSeed1Task4LiftIsPlannedWithinTheLimitsAndTouchesNothing) {
   const bench::GraspTaskResult r = BenchTask(4);
   EXPECT_EQ(r.failed_step, "") << r.message;
+  EXPECT_EQ(r.colliding_states, 0) << r.collision_bodies;
+  EXPECT_EQ(r.status, bench::GraspTaskStatus::kGrasped) << r.message;
+}
+
+// Seed 2 task 6: rightShoulder2's, rightElbow's and rightForeArm's sides unknown at the lift.
+// All three turns raise the grasp frame, but the fore-arm's tilts the mug's rim down: engaged
+// too, the mug went 0.52 mm into the table (the runner's audit); engaging only the joints whose
+// turn raises every rim point lifts it touching nothing.
+TEST(LiftTask, BenchSeed2Task6LiftsTheMugTouchingNothing) {
+  const bench::GraspTaskResult r = BenchTask(6, 2);
+  EXPECT_TRUE(bench::TaskSucceeded(r)) << bench::TaskOutcome(r) << ": " << r.message << " ("
+                                       << r.colliding_states << " colliding: "
+                                       << r.collision_bodies << ")";
+  EXPECT_EQ(r.colliding_states, 0) << r.collision_bodies;
 }
 
 }  // namespace
