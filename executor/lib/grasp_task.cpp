@@ -1927,7 +1927,16 @@ class Runner {
     os << std::setprecision(3) << "largest motor move " << most << " rad";
     arm_.AddEvent("backlash_take_up", os.str());
     if (most == 0) return true;
+    return MoveArmMotorsUntilStopped(target, speed, "the backlash take-up", step);
+  }
+
+  // Commands the arm's motors to `target` at `speed` and advances the simulation 10 ms at a
+  // time until no motor moves (true), or 10 s have passed (false: step is execution_failed with
+  // "lift: WHAT did not end in 10 s").
+  bool MoveArmMotorsUntilStopped(const Eigen::VectorXd& target, const Eigen::VectorXd& speed,
+                                 const char* what, StepReport* step) {
     arm_.SetPositions(target, speed);
+    std::vector<MotorState> s;
     for (int k = 0; k < 1000; ++k) {
       arm_.Advance(0.01);
       arm_.States(&s);
@@ -1936,7 +1945,7 @@ class Runner {
       if (!moving) return true;
     }
     step->status = StepStatus::kExecutionFailed;
-    step->message = "lift: the backlash take-up did not end in 10 s";
+    step->message = std::string("lift: ") + what + " did not end in 10 s";
     return false;
   }
 
@@ -2036,17 +2045,7 @@ class Runner {
     }
     if (!any) return true;
     arm_.AddEvent("lift_engage", os.str());
-    arm_.SetPositions(target, speed);
-    for (int k = 0; k < 1000; ++k) {
-      arm_.Advance(0.01);
-      arm_.States(&s);
-      bool moving = false;
-      for (const auto& mm : s) moving = moving || mm.moving;
-      if (!moving) return true;
-    }
-    step->status = StepStatus::kExecutionFailed;
-    step->message = "lift: engaging the raising joints' gears did not end in 10 s";
-    return false;
+    return MoveArmMotorsUntilStopped(target, speed, "engaging the raising joints' gears", step);
   }
 
   void Lift(const TaskCommand& c, StepReport* step) {
