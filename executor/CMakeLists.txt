@@ -3,7 +3,7 @@
 # No command-line code here.
 add_library(shelly_executor lib/arm_backend.cpp lib/simulated_shelly.cpp lib/perturb.cpp
                             lib/execute.cpp lib/sim_world.cpp lib/visual_servo.cpp
-                            lib/grasp_candidates.cpp)
+                            lib/grasp_candidates.cpp lib/compute_clock.cpp)
 target_sources(shelly_executor PRIVATE lib/collision_audit.cpp)
 # Kinematic self-calibration from the hand's tags (calibration.h).
 target_sources(shelly_executor PRIVATE lib/calibration.cpp lib/self_calibration.cpp)

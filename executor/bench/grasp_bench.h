@@ -119,7 +119,8 @@ struct GraspTaskResult {
   int corrections = 0;  ///< the servo at the grasp's corrections (StepReport::corrections)
   int corrections_pregrasp = 0;  ///< the servo at the pre-grasp's (StepReport)
   int servo_moves = 0;           ///< every servo arm move (StepReport::servo_moves)
-  double compute_s = 0;  ///< the controller's computing (planning, IK, perception)
+  double compute_s = 0;  ///< the controller's computing (planning, IK, perception), CPU s (TaskResult)
+  double compute_wall_s = 0;  ///< the same in wall clock (TaskResult::compute_wall_s)
   double sim_s = 0;      ///< the simulator's own time (rendering, simulated motion steps)
   long long audited_states = 0, colliding_states = 0;  ///< the dense audit
   double first_collision_s = -1;
@@ -178,7 +179,8 @@ struct GraspBenchReport {
   double mean_corrections = std::numeric_limits<double>::quiet_NaN();  ///< over servoed tasks
   double mean_corrections_pregrasp = std::numeric_limits<double>::quiet_NaN();  ///< the same
   double mean_servo_moves = std::numeric_limits<double>::quiet_NaN();           ///< the same
-  double mean_compute_s = std::numeric_limits<double>::quiet_NaN();    ///< over all tasks
+  double mean_compute_s = std::numeric_limits<double>::quiet_NaN();    ///< CPU, over all tasks
+  double mean_compute_wall_s = std::numeric_limits<double>::quiet_NaN();  ///< wall, the same
   double mean_sim_s = std::numeric_limits<double>::quiet_NaN();        ///< over all tasks
   double wall_s = 0;                                                   ///< the whole run
   /// World robots drawn over all tasks (DrawWorldRobot), and the tasks whose first draw was

@@ -24,6 +24,7 @@
 #include "shelly/collision/robot_geometry.h"
 #include "shelly/collision/world.h"
 #include "shelly/executor/collision_audit.h"
+#include "shelly/executor/compute_clock.h"
 #include "shelly/executor/execute.h"
 #include "shelly/executor/grasp_candidates.h"
 #include "shelly/executor/self_calibration.h"
@@ -60,11 +61,6 @@ const char* ToString(StepStatus status) {
 }
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double Seconds(Clock::time_point a) {
-  return std::chrono::duration<double>(Clock::now() - a).count();
-}
 
 constexpr char kGraspLink[] = "grasp_frame";
 constexpr char kCameraLink[] = "rgbd_optical_frame";
@@ -114,8 +110,8 @@ std::string FolderOf(const std::string& path) {
 class RecordingArm : public ArmBackend {
  public:
   RecordingArm(SimWorld* world, const ik::RobotModel& model, RunRecord* record,
-               collision::CollisionChecker* audit)
-      : world_(world), record_(record), audit_(audit) {
+               collision::CollisionChecker* audit, ComputeClock* clock)
+      : world_(world), record_(record), audit_(audit), clock_(clock) {
     if (audit_) ctx_.emplace(audit_->MakeContext());
     for (const auto& m : world_->arm().motors()) record_->joint_names.push_back(m.name);
     for (const auto& m : world_->head_motors()) record_->joint_names.push_back(m.name);
@@ -140,7 +136,7 @@ class RecordingArm : public ArmBackend {
   }
   void States(std::vector<MotorState>* states) const override { world_->arm().States(states); }
   void Advance(double dt_s) override {
-    const auto t0 = Clock::now();
+    const ComputeClock::SimScope sim(clock_);  // motion, the carried mug, the world audit
     world_->arm().Advance(dt_s);
     ObserveBacklash();
     if (!held_mug_.empty()) {
@@ -150,10 +146,9 @@ class RecordingArm : public ArmBackend {
     }
     Audit();
     Record();
-    sim_wall_s_ += Seconds(t0);
   }
-  /// Wall-clock seconds spent simulating (motion, the carried mug, the world audit).
-  double sim_wall_s() const { return sim_wall_s_; }
+  /// Where the simulator's time is summed (ComputeClock::SimScope around every Advance).
+  ComputeClock* clock() const { return clock_; }
   double time_s() const override { return world_->arm().time_s(); }
 
   /// The world carries `mug` with its grasp frame from now on (empty: none). The audit then
@@ -363,6 +358,7 @@ class RecordingArm : public ArmBackend {
   SimWorld* world_;
   RunRecord* record_;
   collision::CollisionChecker* audit_;
+  ComputeClock* clock_;
   std::shared_ptr<const collision::RobotGeometry> audit_geometry_;
   std::unique_ptr<collision::World> carry_world_;
   std::unique_ptr<collision::CollisionChecker> carry_;
@@ -374,7 +370,6 @@ class RecordingArm : public ArmBackend {
   Eigen::Isometry3d X_GM_ = Eigen::Isometry3d::Identity();
   int collisions_ = 0, checked_ = 0;
   std::string first_collision_;
-  double sim_wall_s_ = 0;
   double carry_z0_ = 0, lowest_rel_m_ = 0, side_m_ = 0;
   Eigen::Vector3d g0_W_ = Eigen::Vector3d::Zero();
   Eigen::VectorXd band_, out_est_, last_m_, run_dir_, run_rad_;
@@ -391,8 +386,15 @@ class RecordingIo : public RobotIo {
     world_->SetHeadPositions(t, s);
   }
   void HeadStates(std::vector<MotorState>* states) const override { world_->HeadStates(states); }
-  perception::RgbdFrame Capture() override { return world_->Capture(); }
-  perception::RgbdFrame Capture(const cv::Rect& roi_px) override { return world_->Capture(roi_px); }
+  // The servo's captures: the simulator's rendering.
+  perception::RgbdFrame Capture() override {
+    const ComputeClock::SimScope sim(arm_->clock());
+    return world_->Capture();
+  }
+  perception::RgbdFrame Capture(const cv::Rect& roi_px) override {
+    const ComputeClock::SimScope sim(arm_->clock());
+    return world_->Capture(roi_px);
+  }
 
  private:
   SimWorld* world_;
@@ -586,7 +588,7 @@ class Runner {
         planning_checker_(std::in_place, model_, geometry_, acm_, &planning_world_, CheckerOpts()),
         audit_checker_(world_->world_model(), world_geometry_, acm_,
                        &world_->TrueCollisionWorld(), CheckerOpts()),
-        arm_(world_.get(), model_, &result_.record, &audit_checker_),
+        arm_(world_.get(), model_, &result_.record, &audit_checker_, &clock_),
         io_(world_.get(), &arm_),
         ik_(chain_, IkOpts()),
         tags_(TagOpts()),
@@ -623,9 +625,7 @@ class Runner {
       Progress(std::string("line ") + std::to_string(c.line) + ": " + ToString(c.type) +
                (c.object.empty() ? "" : " " + c.object));
       const double sim0 = arm_.time_s();
-      const double sim_wall0 = arm_.sim_wall_s();
-      const auto t0 = Clock::now();
-      sim_in_step_ = 0;
+      const ComputeClock::Span span(clock_);
       switch (c.type) {
         case TaskCommandType::kLook: Look(&step); break;
         case TaskCommandType::kGrasp: Grasp(c, &step); break;
@@ -638,11 +638,13 @@ class Runner {
         case TaskCommandType::kCalibrate: Calibrate(&step); break;
       }
       step.sim_s = arm_.time_s() - sim0;
-      // Wall clock minus the simulator's rendering (around each Capture) and its motion
-      // integration and world audit (inside every Advance).
-      step.compute_s =
-          std::max(0.0, Seconds(t0) - sim_in_step_ - (arm_.sim_wall_s() - sim_wall0));
+      // The process's CPU (and wall clock) less the simulator's: its rendering (every
+      // capture), motion integration and world audit (every Advance), the fingers' stall.
+      const CpuWall compute = span.Compute();
+      step.compute_s = compute.cpu_s;
+      step.compute_wall_s = compute.wall_s;
       result_.compute_s += step.compute_s;
+      result_.compute_wall_s += step.compute_wall_s;
       result_.sim_s += step.sim_s;
       failed = step.status != StepStatus::kOk;
       Progress(std::string("  ") + ToString(step.status) +
@@ -693,26 +695,19 @@ class Runner {
       }
     step->compute_parts_s.emplace_back(name, s);
   }
-  // Adds the controller's computing from its construction to its end (wall clock less the
-  // simulator's rendering and motion meanwhile, as the step's compute_s) to the step's part.
+  // Adds the controller's computing from its construction to its end (CPU less the
+  // simulator's meanwhile, as the step's compute_s) to the step's part.
   class Part {
    public:
-    Part(Runner* r, StepReport* step, const char* name)
-        : r_(r), step_(step), name_(name), t0_(Clock::now()), capture0_(r->sim_in_step_),
-          motion0_(r->arm_.sim_wall_s()) {}
+    Part(Runner* r, StepReport* step, const char* name) : step_(step), name_(name), span_(r->clock_) {}
     Part(const Part&) = delete;
     Part& operator=(const Part&) = delete;
-    ~Part() {
-      AddPart(step_, name_, std::max(0.0, Seconds(t0_) - (r_->sim_in_step_ - capture0_) -
-                                              (r_->arm_.sim_wall_s() - motion0_)));
-    }
+    ~Part() { AddPart(step_, name_, span_.Compute().cpu_s); }
 
    private:
-    Runner* r_;
     StepReport* step_;
     const char* name_;
-    Clock::time_point t0_;
-    double capture0_, motion0_;
+    ComputeClock::Span span_;
   };
 
   std::unique_ptr<SimWorld> MakeWorld() {
@@ -834,9 +829,11 @@ class Runner {
   }
 
   perception::RgbdFrame Capture() {
-    const auto t = Clock::now();
-    perception::RgbdFrame f = world_->Capture();
-    sim_in_step_ += Seconds(t);
+    perception::RgbdFrame f;
+    {
+      const ComputeClock::SimScope sim(&clock_);  // the simulator's rendering
+      f = world_->Capture();
+    }
     f.X_WC = ModelLink(ModelQ(), kCameraLink);  // the controller's belief
     if (!looked_) look_head_q_ = HeadEncoders();  // the look's last view (the servo's truth)
     return f;
@@ -1312,7 +1309,7 @@ class Runner {
     }
     planning_checker_->SetStationaryConfiguration(ModelQ());
     // The look-ahead checks are the controller's computing; the simulated steps are not
-    // (RecordingArm::sim_wall_s).
+    // (RecordingArm::Advance's ComputeClock::SimScope).
     const ExecutionReport r = ExecuteTrajectory(&arm_, timed.trajectory, eo);
     arm_.AddEvent("execute", what + ": " + ToString(r.status));
     if (r.status != ExecutionStatus::kOk) {
@@ -1664,7 +1661,6 @@ class Runner {
     const ServoResult r = servo.Run(&io_, t, &servo_state_);
     servo_settled_ = r.settled;
     servo_end_q_ = ArmEncoders();
-    sim_in_step_ += r.capture_s;  // the simulator's rendering
     part.reset();
     double ik_s = r.learned_move_ik_s, detect_s = 0;
     for (const auto& c : r.corrections) ik_s += c.ik_s, detect_s += c.detect_s;
@@ -1885,8 +1881,10 @@ class Runner {
   }
 
   void CloseFingers(const std::string& mug, StepReport* step) {
-    const FingerCloseResult r =
-        CloseSimulatedFingers(world_.get(), &arm_, world_geometry_, acm_, mug + "_handle");
+    const FingerCloseResult r = [&] {
+      const ComputeClock::SimScope sim(&clock_);  // the simulated stall, from the truth
+      return CloseSimulatedFingers(world_.get(), &arm_, world_geometry_, acm_, mug + "_handle");
+    }();
     step->fingers_on_handle = r.fingers_on_handle;  // truth (the report's sim field)
     std::ostringstream os;
     os << std::setprecision(3) << "fingers at " << r.q1_rad << " / " << r.q2_rad << " rad on '"
@@ -2365,6 +2363,7 @@ class Runner {
   collision::World transit_world_[2];                              // TransitChecker(guard)
   std::optional<collision::CollisionChecker> transit_checker_[2];  // padded (PlanPadded)
   collision::CollisionChecker audit_checker_;
+  ComputeClock clock_;  // the controller's CPU and wall clock less the simulator's
   RecordingArm arm_;
   RecordingIo io_;
   ServoState servo_state_;
@@ -2387,7 +2386,6 @@ class Runner {
   std::vector<Eigen::Isometry3d> look_cameras_W_;  ///< believed camera pose of each look view
   perception::TagDetection servo_det_;
   bool have_servo_frame_ = false;
-  double sim_in_step_ = 0;
   // The servo's view (MeasureServoView): its head encoders and the look's mug -> this view's.
   struct ServoView {
     Eigen::Vector2d head_q = Eigen::Vector2d::Zero();

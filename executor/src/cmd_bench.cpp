@@ -168,8 +168,8 @@ int RunBenchGrasp(const BenchGraspFlags& f, const CLI::App& app) {
   if (f.events) {
     events = [](const executor::bench::GraspTaskSpec& spec, const executor::TaskResult& r) {
       for (const auto& s : r.steps) {
-        std::fprintf(stderr, "task %d step %s: %s, compute %.3f s%s%s\n", spec.index,
-                     executor::ToString(s.type), executor::ToString(s.status), s.compute_s,
+        std::fprintf(stderr, "task %d step %s: %s, compute %.3f s CPU (%.3f s wall)%s%s\n", spec.index,
+                     executor::ToString(s.type), executor::ToString(s.status), s.compute_s, s.compute_wall_s,
                      s.message.empty() ? "" : ": ", s.message.c_str());
         for (const auto& [part, t] : s.compute_parts_s) {
           std::fprintf(stderr, "task %d   %s %.3f s\n", spec.index, part.c_str(), t);

@@ -32,7 +32,8 @@ nlohmann::json StepJson(const executor::StepReport& s) {
   j["status"] = executor::ToString(s.status);
   j["status_code"] = static_cast<int>(s.status);
   j["message"] = s.message;
-  j["compute_s"] = Number(s.compute_s);
+  j["compute_s"] = Number(s.compute_s);  // CPU (StepReport::compute_s)
+  j["compute_wall_s"] = Number(s.compute_wall_s);
   j["sim_s"] = Number(s.sim_s);
   j["compute_parts_s"] = nlohmann::json::object();
   for (const auto& [name, sec] : s.compute_parts_s) j["compute_parts_s"][name] = Number(sec);
@@ -132,7 +133,8 @@ int RunTaskFile(const RunFlags& f) {
   nlohmann::json j;
   j["task"] = f.file;
   j["success"] = r.success;
-  j["compute_s"] = Number(r.compute_s);
+  j["compute_s"] = Number(r.compute_s);  // CPU
+  j["compute_wall_s"] = Number(r.compute_wall_s);
   j["sim_s"] = Number(r.sim_s);
   j["steps"] = nlohmann::json::array();
   for (const auto& s : r.steps) j["steps"].push_back(StepJson(s));
@@ -164,8 +166,9 @@ int RunTaskFile(const RunFlags& f) {
     PrintJson(j);
   } else {
     for (const auto& s : r.steps) {
-      std::printf("line %d %-16s %-17s compute %.3f s  sim %.2f s", s.line,
-                  executor::ToString(s.type), executor::ToString(s.status), s.compute_s, s.sim_s);
+      std::printf("line %d %-16s %-17s compute %.3f s CPU (%.3f s wall)  sim %.2f s", s.line,
+                  executor::ToString(s.type), executor::ToString(s.status), s.compute_s,
+                  s.compute_wall_s, s.sim_s);
       if (s.type == executor::TaskCommandType::kGrasp && s.servo_error_m >= 0)
         std::printf("  corrections %d (pre-grasp %d, servo moves %d)  servo error %.2f mm / %.4f rad  grasp error %.2f mm%s",
                     s.corrections, s.corrections_pregrasp, s.servo_moves, 1e3 * s.servo_error_m, s.servo_error_rad,
@@ -181,8 +184,8 @@ int RunTaskFile(const RunFlags& f) {
       std::printf("\n");
       if (!s.message.empty()) std::printf("    %s\n", s.message.c_str());
     }
-    std::printf("%s: compute %.3f s, simulated %.2f s; world states checked %d, colliding %d%s%s\n",
-                r.success ? "success" : "FAILED", r.compute_s, r.sim_s, r.world_states_checked,
+    std::printf("%s: compute %.3f s CPU (%.3f s wall), simulated %.2f s; world states checked %d, colliding %d%s%s\n",
+                r.success ? "success" : "FAILED", r.compute_s, r.compute_wall_s, r.sim_s, r.world_states_checked,
                 r.world_collisions, r.first_world_collision.empty() ? "" : " first: ",
                 r.first_world_collision.c_str());
     if (!f.out.empty())

@@ -24,6 +24,9 @@ shelly_add_test(bench_report_test SOURCES bench_report_test.cpp
 shelly_add_test(executor_test SOURCES simulated_shelly_test.cpp execute_test.cpp
                 LIBS shelly_executor LABEL executor)
 
+# The task runner's compute accounting: process CPU less the simulator's (label executor).
+shelly_add_test(compute_clock_test SOURCES compute_clock_test.cpp LIBS shelly_executor LABEL executor)
+
 # The grasp-a-cup command files (label executor).
 shelly_add_test(task_file_test SOURCES task_file_test.cpp LIBS shelly_executor LABEL executor)
 target_compile_definitions(task_file_test PRIVATE SHELLY_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

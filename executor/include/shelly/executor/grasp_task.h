@@ -40,8 +40,9 @@
 //    encoders with the task's declared widths), so no joint holds while the others move the
 //    hand sideways; the path is shifted by that take-up.
 //  - place, move pose6d / alignaxis / advanceaxis, home: plan (or a tool-axis line) and execute.
-// Every step has a status, the controller's compute time (wall clock of planning, IK,
-// perception, servo computation) and the simulated time (back-end seconds), separated.
+// Every step has a status, the controller's compute time (CPU time of planning, IK,
+// perception, servo computation; compute_clock.h) and the simulated time (back-end seconds),
+// separated.
 #pragma once
 
 #include <Eigen/Geometry>
@@ -83,10 +84,17 @@ struct StepReport {
   int line = 0;  ///< the task file's line
   StepStatus status = StepStatus::kNotRun;
   std::string message;
-  double compute_s = 0;  ///< the controller's wall-clock computing (planning, IK, perception)
+  /// The controller's computing (planning, IK, perception), CPU s: the process's CPU time over
+  /// the step less the simulator's (rendering, motion integration, the world audit, the
+  /// fingers' simulated stall). Process CPU, not the thread's: OpenCV gives part of its work to
+  /// a TBB worker thread (compute_clock.h). A sleep or a wait for the CPU is not in it.
+  double compute_s = 0;
+  /// The same in wall clock (the steady clock less the simulator's wall time): what a person
+  /// waits on this machine, inflated by its load; kept beside compute_s.
+  double compute_wall_s = 0;
   double sim_s = 0;      ///< simulated time (motion) of the step
   /// Where compute_s went: named parts (e.g. "candidates", "plan", "execute", "servo"), in the
-  /// order first met, seconds of controller computing each (the simulator's rendering and
+  /// order first met, CPU seconds of controller computing each (the simulator's rendering and
   /// motion excluded, as in compute_s); their sum is at most compute_s, the rest is the
   /// runner's own bookkeeping between them. A dotted name is a sub-part of the part before the
   /// dot, included in it ("servo.ik", "servo.detect": the servo's IK and tag detection).
@@ -168,7 +176,8 @@ struct TaskResult {
   bool success = false;
   std::vector<StepReport> steps;
   RunRecord record;
-  double compute_s = 0, sim_s = 0;
+  /// The steps' compute_s (CPU) and compute_wall_s summed, and their simulated time.
+  double compute_s = 0, compute_wall_s = 0, sim_s = 0;
   /// Executed world states touching anything (other than the held handle) found by the dense
   /// re-check of the world robot's recorded path against the true scene; and how many
   /// states were checked.
