@@ -136,7 +136,7 @@ GraspBenchReport Aggregate(const std::vector<GraspTaskSpec>& specs,
   r.specs = specs;
   r.results = results;
   r.tasks = static_cast<int>(results.size());
-  double servo_mm = 0, servo_rad = 0, grasp_mm = 0, corrections = 0, compute = 0, compute_wall = 0, sim = 0;
+  double servo_mm = 0, servo_rad = 0, grasp_mm = 0, corrections = 0, compute = 0, compute_wall = 0, setup = 0, sim = 0;
   double corrections_pregrasp = 0, servo_moves = 0;
   double servo_max = -1;
   for (const auto& t : results) {
@@ -169,6 +169,7 @@ GraspBenchReport Aggregate(const std::vector<GraspTaskSpec>& specs,
     }
     compute += t.compute_s;
     compute_wall += t.compute_wall_s;
+    setup += t.setup_compute_s;
     sim += t.sim_s;
     r.world_draws += t.world_draws;
     if (t.world_draws > 1) ++r.redrawn_tasks;
@@ -192,6 +193,7 @@ GraspBenchReport Aggregate(const std::vector<GraspTaskSpec>& specs,
   r.mean_grasp_error_mm = Mean(grasp_mm, r.grasped);
   r.mean_compute_s = Mean(compute, r.tasks);
   r.mean_compute_wall_s = Mean(compute_wall, r.tasks);
+  r.mean_setup_compute_s = Mean(setup, r.tasks);
   r.mean_sim_s = Mean(sim, r.tasks);
   return r;
 }

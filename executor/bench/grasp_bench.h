@@ -121,6 +121,7 @@ struct GraspTaskResult {
   int servo_moves = 0;           ///< every servo arm move (StepReport::servo_moves)
   double compute_s = 0;  ///< the controller's computing (planning, IK, perception), CPU s (TaskResult)
   double compute_wall_s = 0;  ///< the same in wall clock (TaskResult::compute_wall_s)
+  double setup_compute_s = 0;  ///< the controller's setup, CPU s (TaskResult::setup_compute_s)
   double sim_s = 0;      ///< the simulator's own time (rendering, simulated motion steps)
   long long audited_states = 0, colliding_states = 0;  ///< the dense audit
   double first_collision_s = -1;
@@ -181,6 +182,7 @@ struct GraspBenchReport {
   double mean_servo_moves = std::numeric_limits<double>::quiet_NaN();           ///< the same
   double mean_compute_s = std::numeric_limits<double>::quiet_NaN();    ///< CPU, over all tasks
   double mean_compute_wall_s = std::numeric_limits<double>::quiet_NaN();  ///< wall, the same
+  double mean_setup_compute_s = std::numeric_limits<double>::quiet_NaN();  ///< CPU, not in compute
   double mean_sim_s = std::numeric_limits<double>::quiet_NaN();        ///< over all tasks
   double wall_s = 0;                                                   ///< the whole run
   /// World robots drawn over all tasks (DrawWorldRobot), and the tasks whose first draw was

@@ -76,9 +76,9 @@ void PrintReport(std::ostream& out, const GraspBenchOptions& o, const GraspBench
   Printf(out, "  grasp error (true grasp frame vs true handle, %d tasks) mean %.3f mm\n", r.grasped,
          r.mean_grasp_error_mm);
   Printf(out,
-         "  compute %.3f s CPU / task (planning, IK, perception; %.3f s wall), simulator %.3f s / "
-         "task, wall %.1f s\n",
-         r.mean_compute_s, r.mean_compute_wall_s, r.mean_sim_s, r.wall_s);
+         "  compute %.3f s CPU / task (planning, IK, perception; %.3f s wall; setup %.3f s CPU "
+         "before it), simulator %.3f s / task, wall %.1f s\n",
+         r.mean_compute_s, r.mean_compute_wall_s, r.mean_setup_compute_s, r.mean_sim_s, r.wall_s);
   out << "  outcomes (tasks):\n";
   for (const GraspOutcomeCount& c : r.outcomes) {
     Printf(out, "    %5zu  %s\n", c.tasks.size(), c.outcome.c_str());
@@ -119,6 +119,7 @@ nlohmann::json ReportJson(const GraspBenchOptions& o, const GraspBenchReport& r)
   j["mean_servo_moves"] = Num(r.mean_servo_moves);
   j["mean_compute_s"] = Num(r.mean_compute_s);  // CPU (TaskResult::compute_s)
   j["mean_compute_wall_s"] = Num(r.mean_compute_wall_s);
+  j["mean_setup_compute_s"] = Num(r.mean_setup_compute_s);
   j["mean_sim_s"] = Num(r.mean_sim_s);
   j["succeeded"] = r.succeeded;
   j["servoed"] = r.servoed;
@@ -173,6 +174,7 @@ nlohmann::json ReportJson(const GraspBenchOptions& o, const GraspBenchReport& r)
                      {"servo_moves", t.servo_moves},
                      {"compute_s", Num(t.compute_s)},
                      {"compute_wall_s", Num(t.compute_wall_s)},
+                     {"setup_compute_s", Num(t.setup_compute_s)},
                      {"sim_s", Num(t.sim_s)},
                      {"audited_states", t.audited_states},
                      {"colliding_states", t.colliding_states},

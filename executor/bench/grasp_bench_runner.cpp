@@ -67,6 +67,7 @@ GraspTaskResult FromTaskResult(const TaskResult& r) {
   GraspTaskResult g;
   g.compute_s = r.compute_s;
   g.compute_wall_s = r.compute_wall_s;
+  g.setup_compute_s = r.setup_compute_s;
   g.sim_s = r.sim_s;
   g.runner_colliding_states = r.world_collisions;
   g.world_draws = r.world_draws;

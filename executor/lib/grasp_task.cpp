@@ -609,6 +609,14 @@ class Runner {
     finger_q_.push_back(RecordingArm::JointQIndex(model_, "rightFinger1"));
     finger_q_.push_back(RecordingArm::JointQIndex(model_, "rightFinger2"));
     assumed_ = ToIntrinsics(spec_.camera_assumed, ToIntrinsics(spec_.camera_true, {}));
+    // The planning checker's first build, with the model: its apart-proofs of the robot's own
+    // pairs depend on the model alone (collision_checker.h), as the world's audit checker's
+    // (built above, with the world). Setup, once per model, not a step's computing: reported
+    // apart (TaskResult::setup_compute_s). A later build for another stationary configuration
+    // or world reuses the proofs; calibrate's new model searches its own, in its step.
+    const ComputeClock::Span setup(clock_);
+    (void)planning_checker_->MakeContext();
+    result_.setup_compute_s = setup.Compute().cpu_s;
   }
 
   TaskResult Run() {

@@ -135,6 +135,7 @@ int RunTaskFile(const RunFlags& f) {
   j["success"] = r.success;
   j["compute_s"] = Number(r.compute_s);  // CPU
   j["compute_wall_s"] = Number(r.compute_wall_s);
+  j["setup_compute_s"] = Number(r.setup_compute_s);
   j["sim_s"] = Number(r.sim_s);
   j["steps"] = nlohmann::json::array();
   for (const auto& s : r.steps) j["steps"].push_back(StepJson(s));
@@ -184,8 +185,8 @@ int RunTaskFile(const RunFlags& f) {
       std::printf("\n");
       if (!s.message.empty()) std::printf("    %s\n", s.message.c_str());
     }
-    std::printf("%s: compute %.3f s CPU (%.3f s wall), simulated %.2f s; world states checked %d, colliding %d%s%s\n",
-                r.success ? "success" : "FAILED", r.compute_s, r.compute_wall_s, r.sim_s, r.world_states_checked,
+    std::printf("%s: compute %.3f s CPU (%.3f s wall; setup %.3f s CPU before it), simulated %.2f s; world states checked %d, colliding %d%s%s\n",
+                r.success ? "success" : "FAILED", r.compute_s, r.compute_wall_s, r.setup_compute_s, r.sim_s, r.world_states_checked,
                 r.world_collisions, r.first_world_collision.empty() ? "" : " first: ",
                 r.first_world_collision.c_str());
     if (!f.out.empty())

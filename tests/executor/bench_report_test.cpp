@@ -333,7 +333,7 @@ TEST(GraspBenchReport, JsonHasTheIssuesFieldsAndNullForNothingMeasured) {
        {"tasks", "graspable", "refused", "success_rate", "collisions", "mean_servo_error_mm",
         "max_servo_error_mm", "mean_servo_error_rad", "mean_grasp_error_mm", "mean_corrections",
         "mean_corrections_pregrasp", "mean_servo_moves", "mean_compute_s", "mean_sim_s", "per_task", "goals", "goals_met",
-        "mean_compute_wall_s"}) {
+        "mean_compute_wall_s", "mean_setup_compute_s"}) {
     EXPECT_TRUE(j.contains(field)) << field;
   }
   // The issue's mean_compute_s is the CPU figure; the wall figure beside it.
@@ -410,7 +410,7 @@ TEST(BenchReportText, GraspIsLineForLine) {
   colliding executed states 3 (in 1 tasks; dense audit, 1 mm, exhaustive FCL)
   servo error (true grasp frame vs aim, 2 tasks) mean 0.600 mm / 0.0030 rad, max 0.800 mm; corrections mean 2.00 at the grasp (1.50 at the pre-grasp; servo moves 5.00)
   grasp error (true grasp frame vs true handle, 2 tasks) mean 2.000 mm
-  compute 0.500 s CPU / task (planning, IK, perception; 1.000 s wall), simulator 2.250 s / task, wall 12.5 s
+  compute 0.500 s CPU / task (planning, IK, perception; 1.000 s wall; setup 0.000 s CPU before it), simulator 2.250 s / task, wall 12.5 s
   outcomes (tasks):
         1  colliding states
         1  grasped and lifted
@@ -435,7 +435,7 @@ goals MISSED: success_rate, collisions
   colliding executed states 0 (in 0 tasks; dense audit, 1 mm, exhaustive FCL)
   servo error (true grasp frame vs aim, 3 tasks) mean 0.800 mm / 0.0040 rad, max 1.200 mm; corrections mean 2.00 at the grasp (2.00 at the pre-grasp; servo moves 5.00)
   grasp error (true grasp frame vs true handle, 3 tasks) mean 2.000 mm
-  compute 0.500 s CPU / task (planning, IK, perception; 1.000 s wall), simulator 2.250 s / task, wall 0.0 s
+  compute 0.500 s CPU / task (planning, IK, perception; 1.000 s wall; setup 0.000 s CPU before it), simulator 2.250 s / task, wall 0.0 s
   outcomes (tasks):
         3  grasped and lifted
         1  refused before any motion (not_graspable)

@@ -178,6 +178,10 @@ struct TaskResult {
   RunRecord record;
   /// The steps' compute_s (CPU) and compute_wall_s summed, and their simulated time.
   double compute_s = 0, compute_wall_s = 0, sim_s = 0;
+  /// The controller's setup before the first step, CPU s (not in compute_s): the planning
+  /// checker's first build for the model, whose apart-proofs of the robot's own pairs depend on
+  /// the model alone (once per model; a calibrated model's are searched in its calibrate step).
+  double setup_compute_s = 0;
   /// Executed world states touching anything (other than the held handle) found by the dense
   /// re-check of the world robot's recorded path against the true scene; and how many
   /// states were checked.
