@@ -39,10 +39,27 @@ const char* ToString(HandleStatus s) {
   return "?";
 }
 
-size_t PointFusion::KeyHash::operator()(const Eigen::Vector3i& c) const {
-  return static_cast<size_t>(c.x()) * 73856093u ^ static_cast<size_t>(c.y()) * 19349663u ^
-         static_cast<size_t>(c.z()) * 83492791u;
+namespace {
+
+// A voxel index (each coordinate within +-(2^20 - 1), as Add admits) packed into 63 bits, each
+// coordinate offset by 2^20 into 21 bits: never 0, and ordered as the indices are
+// lexicographically (x, then y, then z).
+constexpr std::int64_t kVoxelOffset = std::int64_t{1} << 20;
+std::uint64_t PackVoxel(const Eigen::Vector3i& c) {
+  return static_cast<std::uint64_t>(c.x() + kVoxelOffset) << 42 |
+         static_cast<std::uint64_t>(c.y() + kVoxelOffset) << 21 |
+         static_cast<std::uint64_t>(c.z() + kVoxelOffset);
 }
+size_t SlotOf(std::uint64_t key, size_t mask) {  // splitmix64's finalizer
+  key ^= key >> 30;
+  key *= 0xbf58476d1ce4e5b9ull;
+  key ^= key >> 27;
+  key *= 0x94d049bb133111ebull;
+  key ^= key >> 31;
+  return static_cast<size_t>(key) & mask;
+}
+
+}  // namespace
 
 PointFusion::PointFusion(double voxel_m) : voxel_m_(voxel_m) {
   if (!std::isfinite(voxel_m) || voxel_m < 1e-4 || voxel_m > 0.1) {
@@ -50,15 +67,41 @@ PointFusion::PointFusion(double voxel_m) : voxel_m_(voxel_m) {
   }
 }
 
+void PointFusion::Grow() {
+  std::vector<std::uint64_t> keys(std::max<size_t>(1024, 2 * keys_.size()), 0);
+  std::vector<Cell> cells(keys.size());
+  const size_t mask = keys.size() - 1;
+  for (size_t i = 0; i < keys_.size(); ++i) {
+    if (keys_[i] == 0) continue;
+    size_t s = SlotOf(keys_[i], mask);
+    while (keys[s] != 0) s = (s + 1) & mask;
+    keys[s] = keys_[i];
+    cells[s] = cells_[i];
+  }
+  keys_ = std::move(keys);
+  cells_ = std::move(cells);
+}
+
+PointFusion::Cell& PointFusion::CellOf(std::uint64_t key) {
+  if (2 * (used_ + 1) > keys_.size()) Grow();
+  const size_t mask = keys_.size() - 1;
+  size_t s = SlotOf(key, mask);
+  while (keys_[s] != 0 && keys_[s] != key) s = (s + 1) & mask;
+  if (keys_[s] == 0) {
+    keys_[s] = key;
+    ++used_;
+  }
+  return cells_[s];
+}
+
 void PointFusion::Add(const std::vector<Eigen::Vector3d>& pts) {
-  cells_.reserve(cells_.size() + pts.size());  // no rehashing while the points go in
   for (const auto& p : pts) {
     // Beyond +-1e6 voxels the integer index would overflow: such a point is as bad as a NaN.
     if (!p.allFinite() || p.cwiseAbs().maxCoeff() > 1e6 * voxel_m_) {
       ++skipped_;
       continue;
     }
-    Cell& c = cells_[(p / voxel_m_).array().floor().cast<int>()];
+    Cell& c = CellOf(PackVoxel((p / voxel_m_).array().floor().cast<int>()));
     c.sum += p;
     ++c.count;
     ++added_;
@@ -66,13 +109,12 @@ void PointFusion::Add(const std::vector<Eigen::Vector3d>& pts) {
 }
 
 std::vector<Eigen::Vector3d> PointFusion::Points() const {
-  std::vector<std::pair<Eigen::Vector3i, const Cell*>> sorted;
-  sorted.reserve(cells_.size());
-  for (const auto& [key, cell] : cells_) sorted.emplace_back(key, &cell);
-  std::sort(sorted.begin(), sorted.end(), [](const auto& a, const auto& b) {
-    return std::lexicographical_compare(a.first.data(), a.first.data() + 3, b.first.data(),
-                                        b.first.data() + 3);
-  });
+  std::vector<std::pair<std::uint64_t, const Cell*>> sorted;
+  sorted.reserve(used_);
+  for (size_t i = 0; i < keys_.size(); ++i)
+    if (keys_[i] != 0) sorted.emplace_back(keys_[i], &cells_[i]);
+  std::sort(sorted.begin(), sorted.end(),
+            [](const auto& a, const auto& b) { return a.first < b.first; });
   std::vector<Eigen::Vector3d> out;
   out.reserve(sorted.size());
   for (const auto& [key, cell] : sorted) out.push_back(cell->sum / cell->count);

@@ -5,7 +5,9 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
+#include <map>
 #include <cstdio>
 
 #include "shelly/ik/random.h"
@@ -69,6 +71,59 @@ TEST(TabletopTest, PointFusionAveragesEachVoxelAndCountsWhatItSkips) {
   EXPECT_THROW(PointFusion(0.2), PerceptionError);
   EXPECT_NO_THROW(PointFusion(1e-4));
   EXPECT_THROW(PointFusion(std::nan("")), PerceptionError);
+}
+
+// PointFusion's voxel table against an independent one (a std::map by voxel index, summed in
+// the order the points came): the same points, bit for bit, over seeded sequences of several
+// Adds with points on both sides of 0, on voxel faces, repeated voxels, the extreme admitted
+// indices (+-1e6 voxels) and skipped points; enough voxels to make the table grow many times.
+TEST(TabletopTest, PointFusionIsBitForBitTheMeanOfAMapInAddOrder) {
+  for (const double voxel : {0.002, 0.01}) {
+    for (std::uint64_t seed : {1u, 2u, 3u}) {
+      ik::SplitMix64 rng(seed);
+      PointFusion fusion(voxel);
+      std::map<std::array<int, 3>, std::pair<Eigen::Vector3d, int>> ref;
+      long added = 0, skipped = 0;
+      for (int add = 0; add < 4; ++add) {
+        std::vector<Eigen::Vector3d> pts;
+        for (int k = 0; k < 20000; ++k) {
+          Eigen::Vector3d p(rng.Uniform01() - 0.5, rng.Uniform01() - 0.5, 0.3 * rng.Uniform01() - 0.1);
+          if (k % 7 == 0) p = (p / voxel).array().round().matrix() * voxel;  // on voxel faces
+          if (k % 11 == 0 && !pts.empty()) p = pts[k / 2];                    // a repeat
+          if (k == 5) p = Eigen::Vector3d(1e6 * voxel, -1e6 * voxel, 0);      // the extremes
+          if (k == 6) p = Eigen::Vector3d(std::nan(""), 0, 0);
+          if (k == 8) p = Eigen::Vector3d(0, 2e6 * voxel, 0);                 // beyond: skipped
+          pts.push_back(p);
+        }
+        fusion.Add(pts);
+        for (const auto& p : pts) {
+          if (!p.allFinite() || p.cwiseAbs().maxCoeff() > 1e6 * voxel) {
+            ++skipped;
+            continue;
+          }
+          const Eigen::Vector3i c = (p / voxel).array().floor().cast<int>();
+          auto& [sum, count] = ref[{c.x(), c.y(), c.z()}];
+          if (count == 0) sum.setZero();
+          sum += p;
+          ++count;
+          ++added;
+        }
+      }
+      const auto got = fusion.Points();
+      ASSERT_EQ(got.size(), ref.size());
+      EXPECT_EQ(fusion.voxels(), ref.size());
+      EXPECT_EQ(fusion.added(), added);
+      EXPECT_EQ(fusion.skipped(), skipped);
+      size_t i = 0;
+      for (const auto& [key, sc] : ref) {
+        const Eigen::Vector3d want = sc.first / sc.second;
+        ASSERT_EQ(got[i].x(), want.x()) << "voxel " << i << " seed " << seed;
+        ASSERT_EQ(got[i].y(), want.y());
+        ASSERT_EQ(got[i].z(), want.z());
+        ++i;
+      }
+    }
+  }
 }
 
 // Issue 8: a slanted face with more inliers than the level table was taken as the table.

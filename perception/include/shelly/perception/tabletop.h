@@ -42,23 +42,24 @@ class PointFusion {
   void Add(const std::vector<Eigen::Vector3d>& points_W);
   /// One point per voxel, ordered by voxel index (the same input gives the same output).
   std::vector<Eigen::Vector3d> Points() const;
-  size_t voxels() const { return cells_.size(); }
+  size_t voxels() const { return used_; }
   long added() const { return added_; }
   long skipped() const { return skipped_; }
 
  private:
+  // The voxels in an open-addressing table (linear probing, at most half full): keys_[i] is
+  // voxel i's packed index (PackVoxel, never 0) or 0 for an empty slot, cells_[i] its sums.
+  // Each voxel's points are summed in the order they were added (as a map's would be).
   struct Cell {
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
     int count = 0;
   };
-  struct KeyHash {
-    size_t operator()(const Eigen::Vector3i& c) const;
-  };
-  struct KeyEq {
-    bool operator()(const Eigen::Vector3i& a, const Eigen::Vector3i& b) const { return a == b; }
-  };
+  Cell& CellOf(std::uint64_t key);
+  void Grow();
   double voxel_m_;
-  std::unordered_map<Eigen::Vector3i, Cell, KeyHash, KeyEq> cells_;
+  std::vector<std::uint64_t> keys_;
+  std::vector<Cell> cells_;
+  size_t used_ = 0;
   long added_ = 0, skipped_ = 0;
 };
 
