@@ -68,56 +68,60 @@ PointFusion::PointFusion(double voxel_m) : voxel_m_(voxel_m) {
 }
 
 void PointFusion::Grow() {
-  std::vector<std::uint64_t> keys(std::max<size_t>(1024, 2 * keys_.size()), 0);
-  std::vector<Cell> cells(keys.size());
-  const size_t mask = keys.size() - 1;
-  for (size_t i = 0; i < keys_.size(); ++i) {
-    if (keys_[i] == 0) continue;
-    size_t s = SlotOf(keys_[i], mask);
-    while (keys[s] != 0) s = (s + 1) & mask;
-    keys[s] = keys_[i];
-    cells[s] = cells_[i];
+  std::vector<Slot> slots(std::max<size_t>(1024, 2 * slots_.size()));
+  const size_t mask = slots.size() - 1;
+  for (const Slot& old : slots_) {
+    if (old.key == 0) continue;
+    size_t s = SlotOf(old.key, mask);
+    while (slots[s].key != 0) s = (s + 1) & mask;
+    slots[s] = old;
   }
-  keys_ = std::move(keys);
-  cells_ = std::move(cells);
+  slots_ = std::move(slots);
 }
 
-PointFusion::Cell& PointFusion::CellOf(std::uint64_t key) {
-  if (2 * (used_ + 1) > keys_.size()) Grow();
-  const size_t mask = keys_.size() - 1;
+PointFusion::Slot& PointFusion::SlotFor(std::uint64_t key) {
+  if (2 * (used_ + 1) > slots_.size()) Grow();
+  const size_t mask = slots_.size() - 1;
   size_t s = SlotOf(key, mask);
-  while (keys_[s] != 0 && keys_[s] != key) s = (s + 1) & mask;
-  if (keys_[s] == 0) {
-    keys_[s] = key;
+  while (slots_[s].key != 0 && slots_[s].key != key) s = (s + 1) & mask;
+  if (slots_[s].key == 0) {
+    slots_[s].key = key;
     ++used_;
   }
-  return cells_[s];
+  return slots_[s];
 }
 
 void PointFusion::Add(const std::vector<Eigen::Vector3d>& pts) {
+  // Neighbouring pixels mostly fall in the same voxel: the last voxel's slot is kept (valid
+  // until the next insertion of a new voxel, which may grow the table).
+  std::uint64_t last_key = 0;
+  Slot* last = nullptr;
   for (const auto& p : pts) {
     // Beyond +-1e6 voxels the integer index would overflow: such a point is as bad as a NaN.
     if (!p.allFinite() || p.cwiseAbs().maxCoeff() > 1e6 * voxel_m_) {
       ++skipped_;
       continue;
     }
-    Cell& c = CellOf(PackVoxel((p / voxel_m_).array().floor().cast<int>()));
-    c.sum += p;
-    ++c.count;
+    const std::uint64_t key = PackVoxel((p / voxel_m_).array().floor().cast<int>());
+    if (key != last_key) {
+      last = &SlotFor(key);
+      last_key = key;
+    }
+    last->sum += p;
+    ++last->count;
     ++added_;
   }
 }
 
 std::vector<Eigen::Vector3d> PointFusion::Points() const {
-  std::vector<std::pair<std::uint64_t, const Cell*>> sorted;
+  std::vector<const Slot*> sorted;
   sorted.reserve(used_);
-  for (size_t i = 0; i < keys_.size(); ++i)
-    if (keys_[i] != 0) sorted.emplace_back(keys_[i], &cells_[i]);
-  std::sort(sorted.begin(), sorted.end(),
-            [](const auto& a, const auto& b) { return a.first < b.first; });
+  for (const Slot& slot : slots_)
+    if (slot.key != 0) sorted.push_back(&slot);
+  std::sort(sorted.begin(), sorted.end(), [](const Slot* a, const Slot* b) { return a->key < b->key; });
   std::vector<Eigen::Vector3d> out;
   out.reserve(sorted.size());
-  for (const auto& [key, cell] : sorted) out.push_back(cell->sum / cell->count);
+  for (const Slot* slot : sorted) out.push_back(slot->sum / slot->count);
   return out;
 }
 

@@ -47,18 +47,18 @@ class PointFusion {
   long skipped() const { return skipped_; }
 
  private:
-  // The voxels in an open-addressing table (linear probing, at most half full): keys_[i] is
-  // voxel i's packed index (PackVoxel, never 0) or 0 for an empty slot, cells_[i] its sums.
-  // Each voxel's points are summed in the order they were added (as a map's would be).
-  struct Cell {
-    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  // The voxels in an open-addressing table (linear probing, at most half full): a slot's key is
+  // its voxel's packed index (PackVoxel, never 0) or 0 for an empty slot, beside the voxel's
+  // sums. Each voxel's points are summed in the order they were added (as a map's would be).
+  struct Slot {
+    std::uint64_t key = 0;
     int count = 0;
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   };
-  Cell& CellOf(std::uint64_t key);
+  Slot& SlotFor(std::uint64_t key);
   void Grow();
   double voxel_m_;
-  std::vector<std::uint64_t> keys_;
-  std::vector<Cell> cells_;
+  std::vector<Slot> slots_;
   size_t used_ = 0;
   long added_ = 0, skipped_ = 0;
 };
