@@ -64,6 +64,24 @@ TEST(GraspTask, DefaultTaskRunsLookGraspLiftWithTheFingersOnTheHandle) {
   EXPECT_TRUE(planned && grasped && lifted);
   EXPECT_GT(r.sim_s, 0.0);
   EXPECT_GT(r.compute_s, 0.0);
+  // The accounting's invariants (compute_clock.h; no clock bound): the named parts lie inside
+  // their step and are each its CPU less the simulator's, so the top-level parts (no dot) sum
+  // to at most the step's compute_s; the steps sum to the task's; the setup is apart from them.
+  EXPECT_GT(r.setup_compute_s, 0.0);  // the planning checker's first build
+  double steps_cpu = 0, steps_wall = 0;
+  for (const auto& s : r.steps) {
+    double parts = 0;
+    for (const auto& [name, sec] : s.compute_parts_s) {
+      EXPECT_GE(sec, 0.0) << name;
+      if (name.find('.') == std::string::npos) parts += sec;
+    }
+    EXPECT_LE(parts, s.compute_s + 1e-9) << "line " << s.line;
+    EXPECT_GE(s.compute_wall_s, 0.0);
+    steps_cpu += s.compute_s;
+    steps_wall += s.compute_wall_s;
+  }
+  EXPECT_NEAR(r.compute_s, steps_cpu, 1e-9);
+  EXPECT_NEAR(r.compute_wall_s, steps_wall, 1e-9);
 }
 
 // The default task grasps within the fingers' gap and its world robot touches nothing but the
