@@ -156,6 +156,7 @@ class RecordingArm : public ArmBackend {
   /// a copy of the true scene) against the scene and the robot: only the fingers may touch its
   /// handle, nothing may touch its body (e.g. the table while it is dragged or tilted).
   void Hold(const std::string& mug) {
+    const ComputeClock::SimScope sim(clock_);  // the world's carry and its audit checker
     held_mug_ = mug;
     carry_.reset();
     carry_ctx_.reset();
@@ -2207,6 +2208,9 @@ class Runner {
     // CollisionChecker has no assignment: built again (same links; should its constructor
     // throw, the optional is left empty, never half-destroyed).
     planning_checker_.emplace(model_, geometry_, acm_, &planning_world_, CheckerOpts());
+    // Its first build (the calibrated model's apart-proofs) is this step's computing.
+    Part part(this, step, "calibrate_checker");
+    (void)planning_checker_->MakeContext();
   }
 
   void Home(StepReport* step) {
