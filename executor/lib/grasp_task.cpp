@@ -814,7 +814,7 @@ class Runner {
     auto eval = [&](double yaw, double pitch) {
       q[head_q_[0]] = yaw;
       q[head_q_[1]] = pitch;
-      const Eigen::Isometry3d X = ModelLink(q, kCameraLink);
+      const Eigen::Isometry3d X = camera_fix_ * ModelLink(q, kCameraLink);
       const Eigen::Vector3d d = (p_W - X.translation()).normalized();
       const double a = std::acos(std::clamp(d.dot(X.linear().col(2)), -1.0, 1.0));
       if (a < best) best = a, by = yaw, bp = pitch;
@@ -853,7 +853,7 @@ class Runner {
     const auto t = Clock::now();
     perception::RgbdFrame f = world_->Capture();
     sim_in_step_ += Seconds(t);
-    f.X_WC = ModelLink(ModelQ(), kCameraLink);  // the controller's belief
+    f.X_WC = camera_fix_ * ModelLink(ModelQ(), kCameraLink);  // the controller's belief
     if (!looked_) look_head_q_ = HeadEncoders();  // the look's last view (the servo's truth)
     return f;
   }
@@ -904,6 +904,243 @@ class Runner {
     arm_.AddEvent("level_camera", os.str());
   }
 
+  // ---- the look when the camera is far from the model (the literal sigma) ----
+  // The known table (the task's `table` line: its top's height and extent, axis-aligned in
+  // base_link) as seen by one frame: the largest plane of the frame's self-filtered points at
+  // ANY tilt (perception's table search with the tilt and height limits lifted: the table top
+  // is the largest plane the camera sees; the scene has no floor or wall) is taken for the top,
+  // and the camera belief (X_WC) is corrected by the smallest rigid change that puts it there:
+  // (1) turned about the camera's centre by the smallest rotation that levels the plane (the
+  // table is horizontal: roll and pitch), (2) moved vertically so that the plane is at the top's
+  // height, (3) turned about the vertical through the camera (yaw, every 0.01 rad within
+  // +-kTableYawSearchRad) and moved horizontally, the turn and move of least size (the move in
+  // m, the turn times the plane's distance) that puts the 1st-99th percentiles of the plane's
+  // points inside the top's extent (kTableEdgeToleranceM to spare): what a partial view
+  // leaves free stays the model's. Returns false (belief unchanged) when no plane of
+  // kMinTablePlanePoints, or no turn within the search fits the points in the top.
+  static constexpr double kTableYawSearchRad = 0.6;
+  static constexpr double kTableEdgeToleranceM = 0.01;
+  static constexpr int kMinTablePlanePoints = 8000;  // pixels
+  // near: the belief is already placed on the table (a later view of the far-off mode): the
+  // plane must be within kNearTiltRad of level and kNearHeightM of the top's height, the turn
+  // within kNearYawRad.
+  static constexpr double kNearTiltRad = 0.35, kNearHeightM = 0.15, kNearYawRad = 0.15;
+  // The camera sees the top from above, from kMinTableDistanceM to kMaxTableDistanceM along its
+  // normal (the head is 0.5 m above the 0.70 m top in the model; the world's head chain
+  // moves it by up to a few decimetres at the literal sigma).
+  static constexpr double kMinTableDistanceM = 0.25, kMaxTableDistanceM = 1.2;
+  // The world camera's error at the literal 50 mm / 0.26 rad is 33-89 deg and 187-630 mm
+  // (10-90 %, `shelly world --redraw --json`): a correction beyond these is not the table.
+  static constexpr double kMaxCameraTiltErrorRad = 0.5 * M_PI, kMaxCameraMoveM = 0.8;
+  bool TableCameraFix(const perception::RgbdFrame& f, Eigen::Isometry3d* fix, std::string* why,
+                      bool near = false, int* plane_points = nullptr) {
+    if (!spec_.table) {
+      *why = "no table in the task";
+      return false;
+    }
+    const TaskTable& tb = *spec_.table;
+    const cv::Mat depth = self_filter_.Apply(f.depth_m, f.intrinsics, f.X_WC, ModelQ());
+    const std::vector<Eigen::Vector3d> pts = perception::DepthToPoints(depth, f.intrinsics, f.X_WC, 4);
+    perception::TabletopOptions o;
+    o.max_tilt_rad = near ? kNearTiltRad : 0.5 * M_PI;
+    o.min_table_height_m = near ? tb.top_z_m - kNearHeightM : -1e3;
+    o.max_table_height_m = near ? tb.top_z_m + kNearHeightM : 1e3;
+    o.min_table_points = kMinTablePlanePoints / 16 + 1;  // every 4th pixel of each axis
+    const perception::Tabletop t = perception::DetectTabletop(pts, o);
+    if (!t.table_found) {
+      *why = "no plane: " + t.table_reason;
+      return false;
+    }
+    if (plane_points) *plane_points = t.table_inliers;
+    {
+      const double d = std::abs(t.normal_W.dot(f.X_WC.translation()) - t.offset_m);
+      if (d < kMinTableDistanceM || d > kMaxTableDistanceM) {
+        std::ostringstream os;
+        os << "the largest plane (" << t.table_inliers << " points) is " << Fmt(d)
+           << " m from the camera, not a table top below it";
+        *why = os.str();
+        return false;
+      }
+    }
+    Eigen::Vector3d n = t.normal_W;
+    const Eigen::Vector3d c = f.X_WC.translation();
+    if (n.dot(c) < t.offset_m) n = -n;  // the normal towards the camera (its up)
+    const double dist = std::abs(t.normal_W.dot(c) - t.offset_m);  // camera to plane
+    std::vector<Eigen::Vector3d> on;
+    for (const auto& p : pts)
+      if (std::abs(t.normal_W.dot(p) - t.offset_m) < o.plane_tolerance_m) on.push_back(p);
+    // (1) level about the camera, (2) the top's height.
+    const Eigen::Matrix3d R1 = Eigen::Quaterniond::FromTwoVectors(n, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    if (AngleOf(R1) > kMaxCameraTiltErrorRad) {
+      std::ostringstream os;
+      os << "the largest plane (" << t.table_inliers << " points) faces the camera from "
+         << Fmt(AngleOf(R1)) << " rad off the believed vertical: not a top seen from above";
+      *why = os.str();
+      return false;
+    }
+    Eigen::Isometry3d A = Eigen::Isometry3d::Identity();
+    A.linear() = R1;
+    A.translation() = c - R1 * c;
+    A.translation().z() += (tb.top_z_m + dist) - c.z();
+    for (auto& p : on) p = A * p;
+    // (3) yaw and the horizontal move.
+    const double x0 = tb.cx_m - 0.5 * tb.sx_m - kTableEdgeToleranceM, x1 = tb.cx_m + 0.5 * tb.sx_m + kTableEdgeToleranceM;
+    const double y0 = tb.cy_m - 0.5 * tb.sy_m - kTableEdgeToleranceM, y1 = tb.cy_m + 0.5 * tb.sy_m + kTableEdgeToleranceM;
+    double mean_dist = 0;
+    for (const auto& p : on) mean_dist += (p - c).norm();
+    mean_dist /= std::max<size_t>(1, on.size());
+    double best = 1e18, best_yaw = 0, best_dx = 0, best_dy = 0;
+    std::vector<double> xs(on.size()), ys(on.size());
+    const int yaw_steps = static_cast<int>((near ? kNearYawRad : kTableYawSearchRad) / 0.01);
+    for (int k = -yaw_steps; k <= yaw_steps; ++k) {
+      const double a = 0.01 * k, ca = std::cos(a), sa = std::sin(a);
+      for (size_t i = 0; i < on.size(); ++i) {
+        const double dx = on[i].x() - c.x(), dy = on[i].y() - c.y();
+        xs[i] = c.x() + ca * dx - sa * dy;
+        ys[i] = c.y() + sa * dx + ca * dy;
+      }
+      auto pct = [](std::vector<double> v, double q) {
+        const size_t i = static_cast<size_t>(q * (v.size() - 1));
+        std::nth_element(v.begin(), v.begin() + static_cast<long>(i), v.end());
+        return v[i];
+      };
+      const double xa = pct(xs, 0.01), xb = pct(xs, 0.99), ya = pct(ys, 0.01), yb = pct(ys, 0.99);
+      const double lo_x = x0 - xa, hi_x = x1 - xb, lo_y = y0 - ya, hi_y = y1 - yb;
+      if (lo_x > hi_x || lo_y > hi_y) continue;  // the points do not fit in the top
+      const double mx = std::clamp(0.0, lo_x, hi_x), my = std::clamp(0.0, lo_y, hi_y);
+      const double cost = mx * mx + my * my + (a * mean_dist) * (a * mean_dist);
+      if (cost < best) best = cost, best_yaw = a, best_dx = mx, best_dy = my;
+    }
+    if (best > 1e17) {
+      std::ostringstream os;
+      os << "the plane's " << on.size() << " points fit in no turn of the known top within "
+         << kTableYawSearchRad << " rad";
+      *why = os.str();
+      return false;
+    }
+    Eigen::Isometry3d B = Eigen::Isometry3d::Identity();
+    B.linear() = Eigen::AngleAxisd(best_yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    const Eigen::Vector3d c1 = A * c;
+    B.translation() = c1 - B.linear() * c1 + Eigen::Vector3d(best_dx, best_dy, 0);
+    *fix = B * A;
+    if ((fix->translation() + fix->linear() * c - c).norm() > kMaxCameraMoveM) {
+      std::ostringstream os;
+      os << "placing the largest plane (" << t.table_inliers << " points) on the top would move the camera "
+         << Fmt((fix->translation() + fix->linear() * c - c).norm()) << " m (at most " << kMaxCameraMoveM << ")";
+      *why = os.str();
+      return false;
+    }
+    std::ostringstream os;
+    os << "plane of " << on.size() << " points (every 4th pixel) " << Fmt(AngleOf(R1)) << " rad from level, "
+       << Fmt(dist) << " m from the camera; corrected: levelled, " << Fmt(A.translation().z() - (c - R1 * c).z())
+       << " m up, yaw " << Fmt(best_yaw) << " rad, moved (" << Fmt(best_dx) << ", " << Fmt(best_dy) << ") m";
+    *why = os.str();
+    return true;
+  }
+  // One look view in the far-off mode: the frame's belief placed on the known table
+  // (TableCameraFix); the correction kept for pointing the head (HeadPoseAt) and later captures.
+  void PlaceCameraOnTable(perception::RgbdFrame* f, StepReport* step) {
+    Part part(this, step, "level_camera");
+    Eigen::Isometry3d fix;
+    std::string why;
+    if (!TableCameraFix(*f, &fix, &why, true)) {
+      arm_.AddEvent("camera_on_table", "view kept as believed: " + why);
+      return;
+    }
+    f->X_WC = fix * f->X_WC;
+    camera_fix_ = fix * camera_fix_;
+    step->camera_level_rad = std::max(step->camera_level_rad, AngleOf(fix.linear()));
+    arm_.AddEvent("camera_on_table", why);
+  }
+  // The head scan when the model-aimed views see no table: head poses of a kScanGrid x
+  // kScanGrid grid over the head's limits (nearest the look's first pose first), a frame at
+  // each, until one frame's largest plane places the camera on the known table
+  // (TableCameraFix). Found: the far-off mode (every later view placed on the table, the head
+  // pointed through the correction). Returns whether a pose was found; the event says how many
+  // were tried. Bounded: at most kScanGrid^2 frames.
+  static constexpr int kScanGrid = 5;
+  static constexpr double kFarTableHeightM = 0.06;
+  static constexpr int kScanEnoughPoints = 2500;  // every 4th pixel: 40 000 pixels of table
+  bool ScanForTable(StepReport* step, perception::RgbdFrame* best_frame_out) {
+    const auto& hm = world_->head_motors();
+    const Eigen::Vector2d start = HeadEncoders();
+    std::vector<Eigen::Vector2d> poses;
+    for (int i = 0; i < kScanGrid; ++i)
+      for (int j = 0; j < kScanGrid; ++j)
+        poses.emplace_back(hm[0].min_position_rad + (hm[0].max_position_rad - hm[0].min_position_rad) * i / (kScanGrid - 1),
+                           hm[1].min_position_rad + (hm[1].max_position_rad - hm[1].min_position_rad) * j / (kScanGrid - 1));
+    std::stable_sort(poses.begin(), poses.end(), [&](const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+      return (a - start).squaredNorm() < (b - start).squaredNorm();
+    });
+    int tried = 0, best_points = 0, best_frame = 0, best_score = -1;
+    long best_key = -1;
+    std::string last, best_why;
+    Eigen::Isometry3d best_fix = Eigen::Isometry3d::Identity();
+    Eigen::Vector2d best_h = Eigen::Vector2d::Zero();
+    for (const Eigen::Vector2d& h : poses) {
+      ++tried;
+      {
+        Part part(this, step, "point_head");
+        MoveHead(h.x(), h.y());
+      }
+      perception::RgbdFrame f = Capture();
+      ++look_views_;
+      Eigen::Isometry3d fix;
+      bool ok;
+      int points = 0;
+      {
+        Part part(this, step, "table_scan");
+        ok = TableCameraFix(f, &fix, &last, false, &points);
+      }
+      if (ok) {
+        // What the placed frame shows: a cup with its handle (3), a cup (2), an object of a
+        // mug's height (1), the table only (0); more table points break ties.
+        perception::RgbdFrame g = f;
+        g.X_WC = fix * f.X_WC;
+        int score;
+        {
+          Part part(this, step, "table_scan");
+          const cv::Mat depth = self_filter_.Apply(g.depth_m, g.intrinsics, g.X_WC, ModelQ());
+          const perception::Tabletop t =
+              perception::DetectTabletop(perception::DepthToPoints(depth, g.intrinsics, g.X_WC, 1));
+          const perception::TabletopOptions to;
+          score = 0;
+          for (const auto& ob : t.objects)
+            if (ob.height_m >= to.min_cup_height_m - 0.02 && ob.height_m <= to.max_cup_height_m + 0.02)
+              score = 1;
+          if (t.cup_found) score = t.handle_status == perception::HandleStatus::kFound ? 3 : 2;
+        }
+        const long key = static_cast<long>(score) * 100000000L + points;
+        if (key > best_key) {
+          best_key = key;
+          best_points = points, best_fix = fix, best_h = h, best_frame = tried, best_why = last;
+          best_score = score;
+          *best_frame_out = f;
+          if (score == 3 && points >= kScanEnoughPoints) break;
+        }
+      }
+    }
+    if (best_points > 0 && best_score >= 1) {
+      best_frame_out->X_WC = best_fix * best_frame_out->X_WC;
+      camera_fix_ = best_fix * camera_fix_;
+      camera_far_off_ = true;
+      MoveHead(best_h.x(), best_h.y());
+      arm_.AddEvent("table_scan", "the table found from head (" + Fmt(best_h.x()) + ", " + Fmt(best_h.y()) +
+                                      "), frame " + std::to_string(best_frame) + " of the scan's " +
+                                      std::to_string(tried) + " (it shows " +
+                                      (best_score == 3 ? "the mug and its handle" : best_score == 2 ? "the mug" :
+                                       best_score == 1 ? "an object of a mug's height" : "no object") +
+                                      "): " + best_why);
+      return true;
+    }
+    arm_.AddEvent("table_scan", "no frame of " + std::to_string(tried) +
+                                    " head poses over the head's limits places the camera on the table with an object on it (" +
+                                    (best_points > 0 ? "the table alone from frame " + std::to_string(best_frame)
+                                                     : "the last: " + last) + ")");
+    scan_failed_ = tried;
+    return false;
+  }
+
   // With an output folder: view k's colour image with the self-filtered pixels tinted red
   // (look_view_K.png), for finding why a look failed.
   void SaveLookView(const perception::RgbdFrame& f, const cv::Mat& filtered, int k) const {
@@ -936,7 +1173,12 @@ class Runner {
   // One view of the look from where the head is now.
   void LookViewHere(perception::PointFusion* fusion, StepReport* step) {
     perception::RgbdFrame f = Capture();
-    LevelCameraOnTable(&f, step);
+    if (camera_far_off_) PlaceCameraOnTable(&f, step);
+    else LevelCameraOnTable(&f, step);
+    LookViewOf(f, fusion, step);
+  }
+  // A captured (and corrected) frame as a view of the look.
+  void LookViewOf(const perception::RgbdFrame& f, perception::PointFusion* fusion, StepReport* step) {
     const Eigen::VectorXd q = ModelQ();
     cv::Mat depth;
     {
@@ -1116,6 +1358,34 @@ class Runner {
     const Eigen::Vector3d offsets[] = {{-0.08, 0.0, 0}, {0.05, 0.12, 0}, {0.05, -0.12, 0}};
     for (const auto& d : offsets) LookView(centre + d, &fusion, step);
     DetectLook(fusion, step);
+    perception::RgbdFrame scan_frame;
+    // The camera far from the model: no table, or one the known top's height does not explain
+    // (the default noise's head error puts it 2-3 cm low).
+    const bool far = spec_.table && (!tabletop_.table_found ||
+                                     std::abs(tabletop_.table_height_m - spec_.table->top_z_m) > kFarTableHeightM);
+    if (far && tabletop_.table_found) {
+      std::ostringstream os;
+      os << "the views' table is at " << Fmt(tabletop_.table_height_m) << " m, the known top at "
+         << Fmt(spec_.table->top_z_m) << " m: the camera is far from the model's; the head scans";
+      arm_.AddEvent("table_scan", os.str());
+    }
+    if (far && ScanForTable(step, &scan_frame)) {
+      // The scan's frame that shows the most table, placed on it, is the look's one view (the
+      // correction depends on the head's pose at this sigma: other views are not fused with it;
+      // MugViews and HandleView point the head near it through the correction and place each
+      // of their frames on the table again).
+      map_ = std::make_unique<perception::OccupancyMap>(mo);
+      fusion = perception::PointFusion();
+      look_cameras_W_.clear();
+      LookViewOf(scan_frame, &fusion, step);
+      DetectLook(fusion, step);
+    } else if (far && tabletop_.table_found) {
+      std::ostringstream os;
+      os << "the views' table is at " << Fmt(tabletop_.table_height_m) << " m, the known top at "
+         << Fmt(spec_.table->top_z_m) << " m (the camera far from the model's)";
+      tabletop_.table_found = false;
+      tabletop_.table_reason = os.str();
+    }
     MugViews(step);
     std::string hidden;
     HandleView(step, &hidden);
@@ -1125,6 +1395,9 @@ class Runner {
     if (!tabletop_.table_found) {
       step->status = StepStatus::kPerceptionFailed;
       step->message = "no table: " + tabletop_.table_reason;
+      if (scan_failed_ > 0)
+        step->message += "; and no frame of a head scan of " + std::to_string(scan_failed_) +
+                         " poses over the head's limits shows the table with an object on it";
       return;
     }
     if (!tabletop_.cup_found) {
@@ -1664,7 +1937,11 @@ class Runner {
                                                 known.handle_top_below_rim_m);
         ServoView v;
         v.head_q = HeadEncoders();
-        v.C = frame_of(m2, z_model) * frame_of(mug_, mug_.BarAxisPoint_B().z()).inverse();
+        // In the servo's frame: the servo observes the tag through the model's camera, and this
+        // frame's belief is camera_fix_ times it (identity unless the look placed the camera on
+        // the table: far-off mode), so the target goes back by camera_fix_^-1.
+        v.C = camera_fix_.inverse() * frame_of(m2, z_model) *
+              frame_of(mug_, mug_.BarAxisPoint_B().z()).inverse();
         servo_view_ = v;
         os << "handle re-measured: bar moved " << 1e3 * (v.C * mug_.BarAxisPoint_B() - mug_.BarAxisPoint_B()).norm()
            << " mm, turned " << AngleOf(v.C.linear()) << " rad; grasp height " << z_model
@@ -2491,6 +2768,11 @@ class Runner {
   perception::Tabletop tabletop_;
   PerceivedMug mug_;
   bool looked_ = false;
+  // The look's correction of the camera belief (far-off mode: ScanForTable, PlaceCameraOnTable):
+  // X_WC believed = camera_fix_ * model FK. Identity unless the model-aimed views saw no table.
+  Eigen::Isometry3d camera_fix_ = Eigen::Isometry3d::Identity();
+  bool camera_far_off_ = false;
+  int scan_failed_ = 0;  // the head scan's frames when it found no table
   int look_views_ = 0;  ///< views the look captured
   std::string held_;
   Eigen::Isometry3d correction_ = Eigen::Isometry3d::Identity();
