@@ -1664,6 +1664,14 @@ class Runner {
     const ServoResult r = servo.Run(&io_, t, &servo_state_);
     servo_settled_ = r.settled;
     servo_end_q_ = ArmEncoders();
+    // The servo's own belief of the gears at its end: a joint whose overshoot was refused may
+    // have changed side (its dir_final), and its band may have been re-estimated.
+    if (!lifting && r.dir_final.size() == chain_.num_joints()) {
+      servo_dir_ = r.dir_final;
+      servo_out_ = r.out_final;
+    } else {
+      servo_out_.resize(0);
+    }
     sim_in_step_ += r.capture_s;  // the simulator's rendering
     part.reset();
     double ik_s = r.learned_move_ik_s, detect_s = 0;
@@ -1727,6 +1735,36 @@ class Runner {
     return false;
   }
 
+  // The tool-axis approach after the servo at the pre-grasp: planned along the model's +z from
+  // the OUTPUTS the servo believes at its end (where the observed discrepancy D was measured),
+  // not from the encoders (the motors stand half a band off each output: the model's tool axis
+  // there is turned by the bands' rotation, 0.02-0.03 rad, and the line ended 8.6 mm off the
+  // grasp in bench seed 1 task 16), then moved onto the motors by the constant offset of the
+  // gears (every joint keeps its side along the line, so each output follows its motor by it).
+  // Without a servo belief, or when the offset path passes a joint limit: from the encoders.
+  planning::CartesianResult PlanApproach(const GraspOptions& go) {
+    const Eigen::VectorXd enc = ArmEncoders();
+    if (servo_out_.size() == enc.size()) {
+      planning::CartesianResult c = planning::PlanToolAxisMove(
+          chain_, servo_out_, Eigen::Vector3d::UnitZ(), go.pregrasp_distance_m, go.approach_step_m,
+          go.max_joint_jump_rad, nullptr);
+      if (c.status == planning::CartesianStatus::kOk) {
+        const Eigen::VectorXd offset = enc - servo_out_;
+        bool within = true;
+        for (auto& w : c.waypoints) {
+          w += offset;
+          within = within && (w.array() >= chain_.lower_limits().array()).all() &&
+                   (w.array() <= chain_.upper_limits().array()).all();
+        }
+        if (within) return c;
+        arm_.AddEvent("approach_plan", "the approach at the believed outputs moved onto the motors "
+                                       "passes a joint limit: planned from the encoders");
+      }
+    }
+    return planning::PlanToolAxisMove(chain_, enc, Eigen::Vector3d::UnitZ(), go.pregrasp_distance_m,
+                                      go.approach_step_m, go.max_joint_jump_rad, nullptr);
+  }
+
   // Plans to g's pre-grasp, servos there and plans the tool-axis approach from the servoed
   // configuration (into *cart). False with step's status and message on the first failure.
   bool TryReachPregrasp(const GraspCandidate& g, const GraspOptions& go, StepReport* step,
@@ -1743,9 +1781,7 @@ class Runner {
       return false;
     // 3. approach along +z with the learned correction.
     std::optional<Part> part(std::in_place, this, step, "approach_plan");
-    *cart = planning::PlanToolAxisMove(chain_, ArmEncoders(), Eigen::Vector3d::UnitZ(),
-                                       go.pregrasp_distance_m, go.approach_step_m,
-                                       go.max_joint_jump_rad, nullptr);
+    *cart = PlanApproach(go);
     part.reset();
     // The sides the servo chose came from the model's line at IK(target); the approach planned
     // from the servoed configuration (the learned correction applied: a different configuration
@@ -1770,9 +1806,7 @@ class Runner {
                    &corrections_left, 0.005, 0.05, go.pregrasp_distance_m, &sides))
           return false;
         part.emplace(this, step, "approach_plan");
-        *cart = planning::PlanToolAxisMove(chain_, ArmEncoders(), Eigen::Vector3d::UnitZ(),
-                                           go.pregrasp_distance_m, go.approach_step_m,
-                                           go.max_joint_jump_rad, nullptr);
+        *cart = PlanApproach(go);
         part.reset();
       }
     }
@@ -1896,9 +1930,35 @@ class Runner {
     step->message = r.message;
   }
 
-  // Moves each arm motor (chain order) with dir[i] != 0 to where its believed output meets the
-  // dead-band's dir[i] side (out + dir b / 2), at 0.2 rad/s, the fingers and other motors held.
-  // A take-up beyond a joint's limits fails the step (kPlanFailed) before any motion.
+  // How fast joint j's turn the way `sign` raises the believed mug's bottom rim, m per rad: the
+  // least over 32 rim points of the grasp frame's twist (model Jacobian J at the tip `tip`)
+  // moving a point p at v + w x (p - tip).
+  double RimRise(const ik::Matrix6Xd& J, const Eigen::Vector3d& tip, int j, double sign) const {
+    double least = std::numeric_limits<double>::infinity();
+    const Eigen::Vector3d v = sign * J.col(j).head<3>(), w = sign * J.col(j).tail<3>();
+    for (int k = 0; k < 32; ++k) {
+      const double a = 2 * M_PI * k / 32;
+      const Eigen::Vector3d p =
+          mug_.center_B + Eigen::Vector3d(mug_.radius_m * std::cos(a), mug_.radius_m * std::sin(a),
+                                          -0.5 * mug_.height_m);
+      least = std::min(least, (v + w.cross(p - tip)).z());
+    }
+    return least;
+  }
+
+  // Moves each arm motor (chain order) with dir[i] != 0 across its dead-band to the dir[i] side,
+  // at 0.2 rad/s, the fingers and other motors held. A motor already there (its believed output
+  // at out - dir b / 2) does not move. One that must reverse crosses the band by an amount that
+  // does not depend on knowing the TRUE band (the bench draws 0.5-1.5 x the assumed b): when
+  // its turn the lift's way raises every point of the mug's bottom rim (RimRise, the model's
+  // Jacobian at the encoders), by the bound the servo assumes on the true band
+  // (overshoot_band_factor x b: its output then moves the lift's way by the bound less the
+  // true band, raising the mug); else by half the assumed band, the least true band (its output
+  // does not move; during the lift it lags by the true band less that while the others move,
+  // and its lag, against a turn that lowers the rim, lowers nothing). Crossing the assumed band
+  // itself (as before) pushed or held such a joint by the band's error: bench seed 1 task 10
+  // (1.14 x b) dipped the mug 1.12 mm into the table. A crossing past a joint's limit is made
+  // by the assumed band; past the limit still, the step fails (kPlanFailed) before any motion.
   bool TakeUpBacklash(const Eigen::VectorXd& dir, StepReport* step) {
     std::vector<MotorState> s;
     arm_.States(&s);
@@ -1908,12 +1968,32 @@ class Runner {
       target[i] = s[i].position_rad;
       speed[i] = arm_.motors()[i].max_velocity_rad_s;
     }
+    const Eigen::VectorXd q = ArmEncoders();
+    ik::ChainWorkspace ws = chain_.MakeWorkspace();
+    ik::Matrix6Xd J(6, q.size());
+    chain_.ForwardKinematics(q, &ws);
+    chain_.Jacobian(ws, &J);
+    const Eigen::Vector3d tip = ws.X_RT.translation();
+    const double factor = ServoOptions().overshoot_band_factor;
     double most = 0;
+    std::ostringstream crossed;
+    crossed << std::setprecision(3);
     for (int j = 0; j < dir.size(); ++j) {
       if (dir[j] == 0) continue;
       const int i = arm_motor_[j];
-      const double t = arm_.OutputEstimate(i) + 0.5 * dir[j] * arm_.Band(i);
       const auto& m = arm_.motors()[i];
+      const double b = arm_.Band(i);
+      double t = arm_.OutputEstimate(i) + 0.5 * dir[j] * b;
+      if (dir[j] * (t - s[i].position_rad) > 1e-9) {  // it reverses
+        const bool raises = RimRise(J, tip, j, dir[j]) > 0;
+        const double cross = raises ? factor * b : 0.5 * b;
+        const double tc = s[i].position_rad + dir[j] * cross;
+        if (tc >= m.min_position_rad && tc <= m.max_position_rad) {
+          t = tc;
+          crossed << m.name << " " << dir[j] * cross << " rad (" << (raises ? "raises" : "lowers")
+                  << " the rim); ";
+        }
+      }
       if (t < m.min_position_rad || t > m.max_position_rad) {
         step->status = StepStatus::kPlanFailed;
         step->message = "lift: taking up the backlash of " + m.name + " passes its limit";
@@ -1924,7 +2004,7 @@ class Runner {
       speed[i] = std::min(0.2, m.max_velocity_rad_s);
     }
     std::ostringstream os;
-    os << std::setprecision(3) << "largest motor move " << most << " rad";
+    os << std::setprecision(3) << "largest motor move " << most << " rad; " << crossed.str();
     arm_.AddEvent("backlash_take_up", os.str());
     if (most == 0) return true;
     return MoveArmMotorsUntilStopped(target, speed, "the backlash take-up", step);
@@ -1997,21 +2077,9 @@ class Runner {
     chain_.ForwardKinematics(q, &ws);
     chain_.Jacobian(ws, &J);
     const std::vector<PreLiftFreedom> f = GearsFreedom();
-    // How fast joint j's turn the way dir[j] raises the believed mug's bottom rim (its lowest
-    // of 32 points, m per rad): the grasp frame's twist moving a point p at v + w x (p - tip).
+    // How fast joint j's turn the way dir[j] raises the believed mug's bottom rim (RimRise).
     const Eigen::Vector3d tip = ws.X_RT.translation();
-    auto rim_rise = [&](int j) {
-      double least = std::numeric_limits<double>::infinity();
-      const Eigen::Vector3d v = dir[j] * J.col(j).head<3>(), w = dir[j] * J.col(j).tail<3>();
-      for (int k = 0; k < 32; ++k) {
-        const double a = 2 * M_PI * k / 32;
-        const Eigen::Vector3d p =
-            mug_.center_B + Eigen::Vector3d(mug_.radius_m * std::cos(a),
-                                            mug_.radius_m * std::sin(a), -0.5 * mug_.height_m);
-        least = std::min(least, (v + w.cross(p - tip)).z());
-      }
-      return least;
-    };
+    auto rim_rise = [&](int j) { return RimRise(J, tip, j, dir[j]); };
     std::vector<MotorState> s;
     arm_.States(&s);
     const int n = arm_.num_motors();
@@ -2401,6 +2469,7 @@ class Runner {
   // The gears' sides the servos aim for (Servo), whether the last servo left them there, and
   // the encoders at its end.
   Eigen::VectorXd servo_dir_, servo_end_q_;
+  Eigen::VectorXd servo_out_;  // the last servo's believed outputs at its end (empty: none)
   bool servo_settled_ = false;
 };
 
@@ -2423,6 +2492,14 @@ std::vector<Eigen::VectorXd> PreLiftPath(const ik::KinematicChain& chain, const 
   // seed 1 task 10 needs 12.1 mm sideways over its 12 mm; task 4's gears allow a rise only
   // with 170 mm, which is refused).
   constexpr double kSlide = 2.0;
+  // The three-joint step (x, y and the yaw free) is chosen by the sideways motion of the held
+  // mug: the grasp frame's, plus its turn about the vertical times the mug's reach from the
+  // grasp frame (its far side is about 0.1 m away). Counted by the grasp frame's motion alone,
+  // the step that held the grasp frame still turned the mug about 0.5 rad about the vertical
+  // over 12 mm (bench seed 1 task 10: rightWrist2 0.57 rad), which in the world robot, whose
+  // orientation differs from the model's by up to 0.1 rad there, is a tilt: the true mug
+  // tilted 0.041 rad and its rim went 2.4 mm into the table.
+  constexpr double kTurnLeverM = 0.1;
   Eigen::Vector2d xy_prev = ws.X_RT.translation().head<2>();
   double z_prev = z0;
   const int steps = static_cast<int>(std::ceil(height_m / step_m - 1e-9));
@@ -2509,7 +2586,7 @@ std::vector<Eigen::VectorXd> PreLiftPath(const ik::KinematicChain& chain, const 
               dq[cols[a].first] = cols[a].second * x[0];
               dq[cols[b].first] = cols[b].second * x[1];
               dq[cols[c].first] = cols[c].second * x[2];
-              const double cost = (J.topRows<2>() * dq).norm() + 1e-3 * x.norm();
+              const double cost = (J.topRows<2>() * dq).norm() + kTurnLeverM * std::abs(J.row(5).dot(dq));
               if (!(cost < best_norm) || !within(dq)) continue;
               best_norm = cost;
               best = dq;

@@ -673,6 +673,8 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
     res.settled = std::all_of(on_side.begin(), on_side.end(), [](char b) { return b != 0; });
     res.compute_s = compute_s;
     res.q_final = chain_q(encoders());
+    res.dir_final = dir;
+    res.out_final = out_now();
     return res;
   };
 

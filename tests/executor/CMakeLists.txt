@@ -77,6 +77,8 @@ target_compile_definitions(transit_test PRIVATE SHELLY_SOURCE_DIR="${CMAKE_SOURC
 # The lift: the gears' side first, the take-up's path within the limits, bench seed 1 tasks 10
 # and 4 (label executor).
 shelly_add_test(lift_test SOURCES lift_test.cpp LIBS shelly_executor_bench LABEL executor)
+# The servo at the grasp: bench tasks whose fingers went into the mug's body (label executor).
+shelly_add_test(grasp_servo_test SOURCES grasp_servo_test.cpp LIBS shelly_executor_bench LABEL executor)
 # Kinematic self-calibration from the hand's tags on seeded perturbed worlds (label executor).
 shelly_add_test(calibration_test SOURCES calibration_test.cpp LIBS shelly_executor LABEL executor)
 # The self-calibration routine through RobotIo on SimWorld (label executor).

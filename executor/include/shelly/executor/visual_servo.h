@@ -282,6 +282,13 @@ struct ServoResult {
   double capture_s = 0.0;         ///< waiting for frames (rendering in the simulator)
   double sim_motion_s = 0.0;      ///< arm/head motion time on the back-end's clock
   Eigen::VectorXd q_final;        ///< arm motor targets at the end (model chain order)
+  /// The servo's belief of the gears at the end (model chain order): each joint's side (+1 / -1;
+  /// a joint whose overshoot was refused may have changed side, so this is not always
+  /// ServoTarget::approach_dir) and its believed output, rad (the motor minus side x half the
+  /// band, the band as the servo last estimated it). A motion after the servo that should keep
+  /// the learned correction plans from out_final and keeps every joint moving toward dir_final.
+  Eigen::VectorXd dir_final;
+  Eigen::VectorXd out_final;
   std::string message;            ///< for kIkFailed / kTagLost: what happened
 };
 

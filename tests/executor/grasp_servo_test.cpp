@@ -1,0 +1,57 @@
+// The servo at the grasp: bench tasks whose fingers went into the mug's body while the servo
+// corrected the hand around the handle (label executor).
+#include <gtest/gtest.h>
+
+#include <cstdint>
+#include <string>
+
+#include "grasp_bench.h"
+#include "grasp_bench_runner.h"
+#include "shelly/executor/grasp_task.h"
+#include "shelly_paths.h"
+
+namespace shelly::executor {
+namespace {
+
+bench::GraspTaskResult BenchTask(int index, std::uint64_t seed) {
+  bench::GraspBenchOptions o;
+  o.tasks = index + 1;
+  o.seed = seed;
+  o.only_task = index;
+  o.urdf_path = SHELLY_URDF;
+  o.acm_path = test::ShippedAcmPath();
+  o.check_refusals = false;
+  RunOptions run;
+  run.default_urdf = SHELLY_URDF;
+  const auto specs = bench::MakeGraspTasks(o);
+  EXPECT_EQ(specs.size(), 1u);
+  EXPECT_EQ(specs.at(0).index, index);
+  return bench::MakeTaskRunner(o, run)(specs.at(0));
+}
+
+// Seed 1 task 16: the approach planned from the encoders (the model's tool axis at the motors,
+// half a band off every output) ended 8.6 mm / 0.006 rad off the grasp; the learned move and
+// the first correction there, their overshoots refused around the handle, took the observed
+// error to 12.6 and 20.0 mm: 77 states rightFinger2_link / cup_body. Planned from the outputs
+// the servo believes (PlanApproach) it ends 3.5 mm off and nothing but the handle is touched.
+TEST(GraspServo, BenchSeed1Task16GraspsAndLiftsTouchingNothing) {
+  const bench::GraspTaskResult r = BenchTask(16, 1);
+  EXPECT_TRUE(bench::TaskSucceeded(r)) << bench::TaskOutcome(r) << ": " << r.message << " ("
+                                       << r.colliding_states << " colliding: "
+                                       << r.collision_bodies << ")";
+  EXPECT_EQ(r.colliding_states, 0) << r.collision_bodies;
+}
+
+// Seed 2 task 18: the same (17 states rightFinger2_link / cup_body in the servo at the grasp),
+// and the lift's tool-axis line from the configuration that servo left jumped rightElbow
+// 0.109 rad (approach_failed).
+TEST(GraspServo, BenchSeed2Task18GraspsAndLiftsTouchingNothing) {
+  const bench::GraspTaskResult r = BenchTask(18, 2);
+  EXPECT_TRUE(bench::TaskSucceeded(r)) << bench::TaskOutcome(r) << ": " << r.message << " ("
+                                       << r.colliding_states << " colliding: "
+                                       << r.collision_bodies << ")";
+  EXPECT_EQ(r.colliding_states, 0) << r.collision_bodies;
+}
+
+}  // namespace
+}  // namespace shelly::executor
