@@ -2041,6 +2041,11 @@ class Runner {
   // still on the table that dipped it into the top (bench seed 1 tasks 10 and 4: 1.2 and 3.3
   // mm). After the pre-lift that transient happens in the air.
   static constexpr double kPreLiftM = 0.012;
+  // The lift's catch-up of joints crossed by half their band (Lift): from 20 mm of rise, over
+  // the next 20 mm. The rest is at most half the assumed band (0.03 rad on joints 1-5, about
+  // 9 mm at the mug at the arm's 0.3 m), less than the 20 mm the mug is up by then.
+  static constexpr double kCatchUpFromM = 0.02;
+  static constexpr double kCatchUpOverM = 0.02;
   std::vector<PreLiftFreedom> GearsFreedom() const {
     std::vector<PreLiftFreedom> f(arm_motor_.size(), PreLiftFreedom::kLocked);
     const double factor = ServoOptions().overshoot_band_factor;
@@ -2198,10 +2203,36 @@ class Runner {
             "model's line)";
       arm_.AddEvent("lift_limit", os.str());
     }
+    const Eigen::VectorXd assumed_shift = shift;  // each joint's crossing of the assumed band
     if (!TakeUpBacklash(dir, step)) return;
     shift = ArmEncoders() - q0;
     cart.waypoints = ShiftedWithinLimits(cart.waypoints, shift, chain_.lower_limits(),
                                          chain_.upper_limits());
+    // A joint the take-up crossed by half its band (its turn lowers the rim) would lag the line
+    // by the true band less that through the whole lift, and one crossed by the bound lead it
+    // (seed 1 task 10 rose 141 mm for 100):
+    // from kCatchUpFromM of rise, when the mug is clear of the table by more than the most that
+    // joint's rest can lower it, its motor gains the rest of the assumed crossing over the next
+    // kCatchUpOverM, turning only the way the lift first turns it.
+    if (cart.waypoints.size() >= 2) {
+      const Eigen::VectorXd rest = assumed_shift - shift;
+      const double spacing = distance / static_cast<double>(cart.waypoints.size() - 1);
+      for (size_t k = 0; k < cart.waypoints.size(); ++k) {
+        const double a = std::clamp((k * spacing - kCatchUpFromM) / kCatchUpOverM, 0.0, 1.0);
+        for (int j = 0; j < q0.size(); ++j) {
+          double& w = cart.waypoints[k][j];
+          if (dir[j] * rest[j] > 0) {
+            w = std::clamp(w + a * rest[j], chain_.lower_limits()[j], chain_.upper_limits()[j]);
+          } else if (dir[j] * rest[j] < 0) {
+            // Crossed by the bound (its turn raises the rim): its motor waits where the take-up
+            // left it until the assumed crossing's line passes it (never turned back), so its
+            // output does not lead the line by the bound less the true band through the lift.
+            const double here = q0[j] + shift[j], on_line = w + rest[j];
+            w = dir[j] > 0 ? std::max(on_line, here) : std::min(on_line, here);
+          }
+        }
+      }
+    }
     const bool lifted = ExecutePath(cart.waypoints, 1e-3, false, step, "lift");
     {
       std::ostringstream os;
