@@ -132,6 +132,10 @@ constexpr double kPrecheckMargin = 1e-4;
 
 double Sq(double x) { return x * x; }
 
+// Moving meshes with at most this many vertices get the hull bound against fixed primitives
+// (Shelly's link meshes have 8 to 104).
+constexpr int kMaxHullVertices = 256;
+
 // What the pre-check knows of a fixed world object's shape, in its frame O (immutable, shared
 // by every context of a checker). kNone: the pre-check cannot bound it and FCL decides.
 struct ShapeBound {
@@ -452,6 +456,11 @@ struct CollisionChecker::Context::State {
   std::vector<char> has_fixed_bv;
   // Per unit: its geometry is a BVHModel<OBBRSS> (a mesh).
   std::vector<char> is_obbrss_mesh;
+  // Per unit: the range [vert_begin, vert_end) of vert_G holding a moving mesh's vertices in
+  // its geometry frame (empty for other units, or meshes past kMaxHullVertices), for the hull
+  // bound against fixed primitives (HullPrimitiveClearance); vert_O is its scratch.
+  std::vector<int> vert_begin, vert_end;
+  std::vector<Eigen::Vector3d> vert_G, vert_O;
 };
 
 struct CollisionChecker::Impl {
@@ -511,12 +520,13 @@ struct CollisionChecker::Impl {
   CollisionResult Run(Context::State* st, CheckScope scope, bool cull,
                       std::vector<Contact>* all) const;
   double LeafClearance(Context::State* st, int a, int b, double cap) const;
+  double HullClearance(Context::State* st, int a, int b) const;
   void MotionRates(const Eigen::Ref<const Eigen::VectorXd>& q0,
                    const Eigen::Ref<const Eigen::VectorXd>& q1, Context::State* st) const;
   bool SelfPairFree(Context::State* st, const Context::State::PrePair& p, double need,
                     double* lower) const;
   bool WorldPairFree(Context::State* st, const Context::State::PrePair& p, double outside,
-                     double need, double* lower) const;
+                     double need, double step, double* lower) const;
   bool ExactPairFree(Context::State* st, const Context::State::PrePair& p, double* lower) const;
   template <typename Exact>
   bool BoundThenExact(Context::State* st, const Context::State::PrePair& p, double lb,
@@ -651,10 +661,22 @@ void CollisionChecker::Impl::Sync(Context::State* st) const {
   st->fixed_bv.assign(n, fcl::OBBRSSd());
   st->has_fixed_bv.assign(n, 0);
   st->is_obbrss_mesh.assign(n, 0);
+  st->vert_begin.assign(n, 0);
+  st->vert_end.assign(n, 0);
+  st->vert_G.clear();
   for (int i = 0; i < n; ++i) {
     st->is_obbrss_mesh[i] = st->objects[i]->collisionGeometry()->getNodeType() == fcl::BV_OBBRSS;
     if (st->units[i].link < 0) st->has_fixed_bv[i] = FixedShapeBv(*st->objects[i], &st->fixed_bv[i]);
+    if (st->units[i].moving && st->is_obbrss_mesh[i]) {
+      const auto& m = static_cast<const fcl::BVHModel<fcl::OBBRSSd>&>(*st->objects[i]->collisionGeometry());
+      if (m.num_vertices > 0 && m.num_vertices <= kMaxHullVertices) {
+        st->vert_begin[i] = static_cast<int>(st->vert_G.size());
+        st->vert_G.insert(st->vert_G.end(), m.vertices, m.vertices + m.num_vertices);
+        st->vert_end[i] = static_cast<int>(st->vert_G.size());
+      }
+    }
   }
+  st->vert_O.resize(st->vert_G.size());
   // The pre-check's spheres, shape bounds and clearance tables.
   st->spheres.assign(n, UnitSpheres{});
   st->bound_W.assign(n, Eigen::Vector3d::Zero());
@@ -1293,6 +1315,40 @@ double CollisionChecker::Impl::LeafClearance(Context::State* st, int a, int b, d
   return best;
 }
 
+// A lower bound on the distance (unpadded) between the moving mesh unit a and the fixed world
+// primitive b (box, cylinder, sphere or half-space): HullPrimitiveLowerBound over a's vertices,
+// whose convex hull holds every triangle of the mesh; -inf for other pairs.
+double CollisionChecker::Impl::HullClearance(Context::State* st, int a, int b) const {
+  const int begin = st->vert_begin[a], end = st->vert_end[a];
+  const ShapeBound* shape = st->spheres[b].shape.get();
+  if (begin == end || !shape) return -kInf;
+  HullShape h;
+  switch (shape->kind) {
+    case ShapeBound::kBox:
+      h.kind = HullShape::kBox;
+      h.half = shape->half;
+      break;
+    case ShapeBound::kCylinder:
+      h.kind = HullShape::kCylinder;
+      h.radius = shape->radius;
+      h.half_length = shape->half_length;
+      break;
+    case ShapeBound::kSphere:
+      h.kind = HullShape::kSphere;
+      h.radius = shape->radius;
+      break;
+    case ShapeBound::kHalfspace:
+      h.kind = HullShape::kHalfspace;
+      h.normal = shape->normal;
+      h.offset = shape->offset;
+      break;
+    default:
+      return -kInf;
+  }
+  const Eigen::Isometry3d X_OG = st->spheres[b].X_OW * (st->X_RL[st->units[a].link] * st->units[a].X_LG);
+  return HullPrimitiveLowerBound(h, X_OG, &st->vert_G[begin], end - begin, &st->vert_O[begin]);
+}
+
 // The approach rates of conservative advancement for the motion q0 -> q1 (per unit of t, m),
 // after DisplacementBound filled st->R_unit: a moving unit moves at most sum_i |dq_i| R_u,i,
 // R_u,i its own reach below chain joint i (the world pairs' rate); a robot pair's relative
@@ -1362,13 +1418,17 @@ bool CollisionChecker::Impl::SelfPairFree(Context::State* st, const Context::Sta
 // The same for a world pair; `outside` is the moving unit's bounding sphere's clearance of the
 // box of all fixed world objects (-inf without spheres).
 bool CollisionChecker::Impl::WorldPairFree(Context::State* st, const Context::State::PrePair& p,
-                                           double outside, double need, double* lower) const {
+                                           double outside, double need, double step,
+                                           double* lower) const {
   double lb = outside;
   const UnitSpheres& A = st->spheres[p.a];
   const UnitSpheres& B = st->spheres[p.b];
   if (lb < need && A.bound_r >= 0 && B.shape && B.shape->kind != ShapeBound::kNone) {
     lb = std::max(lb, B.shape->LowerBound(B.X_OW * st->bound_W[p.a], need + A.bound_r) - A.bound_r);
     if (lb < need) lb = std::max(lb, LeafClearance(st, p.a, p.b, need));
+    // The hull bound where the spheres do not prove the next state of the walk (`step`: the
+    // bound that does), or leave the pair to FCL.
+    if (lb < step) lb = std::max(lb, HullClearance(st, p.a, p.b) - p.pad);
   }
   return BoundThenExact(st, p, lb, lower, [&](double*) { return !NarrowWorld(st, p.a, p.b, nullptr); });
 }
@@ -1458,7 +1518,8 @@ void CollisionChecker::Impl::Walk(const Eigen::Ref<const Eigen::VectorXd>& q0,
                                      : -kInf;
           }
           double lb;
-          if (!WorldPairFree(st, p, outside, rate * (1.0 - t) + kPrecheckMargin, &lb)) {
+          if (!WorldPairFree(st, p, outside, rate * (1.0 - t) + kPrecheckMargin,
+                             rate / steps + kPrecheckMargin, &lb)) {
             hit = true;
             break;
           }
@@ -1662,6 +1723,7 @@ CollisionResult CollisionChecker::Impl::Run(Context::State* st, CheckScope scope
         if (!AabbOverlap(st->objects[p.a]->getAABB(), st->objects[p.b]->getAABB(), p.pad))
           continue;
         if (LeavesApart(st, p.a, p.b)) continue;
+        if (HullClearance(st, p.a, p.b) - p.pad > kPrecheckMargin) continue;
         if (narrow(p.a, p.b, true)) return result;
       }
     }
@@ -1928,6 +1990,17 @@ double CollisionChecker::PairDistance(int a, int b, Context* ctx) const {
   if (impl_->Narrow(st, a, b, nullptr)) return 0.0;
   Eigen::Vector3d pa, pb;
   return impl_->PairDistanceRaw(st, a, b, &pa, &pb) - st->units[a].padding - st->units[b].padding;
+}
+
+double CollisionChecker::PairHullLowerBound(int a, int b, Context* ctx) const {
+  Context::State* st = ctx->state_.get();
+  const int n = static_cast<int>(st->units.size());
+  if (a < 0 || a >= n || b < 0 || b >= n) {
+    throw CollisionError("PairHullLowerBound: body out of range (" + std::to_string(n) + " bodies)");
+  }
+  if (st->units[a].link < 0) std::swap(a, b);
+  if (st->units[b].link >= 0 || !st->units[a].moving) return -kInf;
+  return impl_->HullClearance(st, a, b);
 }
 
 CollisionChecker::Context::Context(std::unique_ptr<State> state) : state_(std::move(state)) {}

@@ -360,4 +360,108 @@ double OccupancyDistanceField::LowerBound(const Eigen::Vector3d& p) const {
   return std::max(box, b - (p - c).norm());
 }
 
+namespace {
+
+// The nearest point of `shape` (not a half-space) to p, in O.
+Eigen::Vector3d NearestOnShape(const HullShape& shape, const Eigen::Vector3d& p) {
+  switch (shape.kind) {
+    case HullShape::kBox:
+      return p.cwiseMax(-shape.half).cwiseMin(shape.half);
+    case HullShape::kCylinder: {
+      const double rho = std::hypot(p.x(), p.y());
+      const double s = rho > shape.radius ? shape.radius / rho : 1.0;
+      return Eigen::Vector3d(s * p.x(), s * p.y(),
+                             std::min(std::max(p.z(), -shape.half_length), shape.half_length));
+    }
+    case HullShape::kSphere: {
+      const double r = p.norm();
+      return r > shape.radius ? Eigen::Vector3d(p * (shape.radius / r)) : p;
+    }
+    case HullShape::kHalfspace:
+      break;
+  }
+  return p;
+}
+
+// max over the shape's points s of n . s (n of unit length; not a half-space).
+double Support(const HullShape& shape, const Eigen::Vector3d& n) {
+  switch (shape.kind) {
+    case HullShape::kBox:
+      return n.cwiseAbs().dot(shape.half);
+    case HullShape::kCylinder:
+      return shape.radius * std::hypot(n.x(), n.y()) + shape.half_length * std::abs(n.z());
+    case HullShape::kSphere:
+      return shape.radius;
+    case HullShape::kHalfspace:
+      break;
+  }
+  return std::numeric_limits<double>::infinity();
+}
+
+// The distance between the boxes [lo, hi] and [-half, half].
+double BoxGap(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, const Eigen::Vector3d& half) {
+  return (lo - half).cwiseMax(-half - hi).cwiseMax(Eigen::Vector3d::Zero()).norm();
+}
+
+}  // namespace
+
+double HullPrimitiveLowerBound(const HullShape& shape, const Eigen::Isometry3d& X_OG,
+                               const Eigen::Vector3d* v_G, int n, Eigen::Vector3d* p_O) {
+  if (n < 1) return -std::numeric_limits<double>::infinity();
+  const Eigen::Matrix3d R = X_OG.linear();
+  const Eigen::Vector3d t = X_OG.translation();
+  if (shape.kind == HullShape::kHalfspace) {
+    double best = std::numeric_limits<double>::infinity();
+    for (int i = 0; i < n; ++i) best = std::min(best, shape.normal.dot(R * v_G[i] + t));
+    return best - shape.offset;
+  }
+  // The points in O, their box, and the one nearest to the shape.
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d hi = -lo;
+  int nearest = 0;
+  double nearest_d2 = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector3d p = R * v_G[i] + t;
+    p_O[i] = p;
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+    const double d2 = (p - NearestOnShape(shape, p)).squaredNorm();
+    if (d2 < nearest_d2) {
+      nearest_d2 = d2;
+      nearest = i;
+    }
+  }
+  if (!(nearest_d2 > 0)) return 0.0;  // a vertex on or inside the shape
+  double best = 0.0;
+  if (shape.kind == HullShape::kBox) best = BoxGap(lo, hi, shape.half);
+  const Eigen::Vector3d& p_near = p_O[nearest];
+  const Eigen::Vector3d dir = (p_near - NearestOnShape(shape, p_near)) / std::sqrt(nearest_d2);
+  // The cylinder's box faces the nearest vertex: x' along its radial direction.
+  double ux = 1.0, uy = 0.0;
+  if (shape.kind == HullShape::kCylinder) {
+    const double rho = std::hypot(p_near.x(), p_near.y());
+    if (rho > 0) {
+      ux = p_near.x() / rho;
+      uy = p_near.y() / rho;
+    }
+    lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+    hi = -lo;
+  }
+  double sep = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector3d& p = p_O[i];
+    sep = std::min(sep, dir.dot(p));
+    if (shape.kind == HullShape::kCylinder) {
+      const Eigen::Vector3d q(ux * p.x() + uy * p.y(), -uy * p.x() + ux * p.y(), p.z());
+      lo = lo.cwiseMin(q);
+      hi = hi.cwiseMax(q);
+    }
+  }
+  best = std::max(best, sep - Support(shape, dir));
+  if (shape.kind == HullShape::kCylinder) {
+    best = std::max(best, BoxGap(lo, hi, Eigen::Vector3d(shape.radius, shape.radius, shape.half_length)));
+  }
+  return best;
+}
+
 }  // namespace shelly::collision

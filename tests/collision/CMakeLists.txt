@@ -16,3 +16,5 @@ shelly_add_test(hand_test SOURCES hand_test.cpp LIBS shelly_collision shelly_ik)
 shelly_add_test(apart_proof_test SOURCES apart_proof_test.cpp LIBS shelly_collision shelly_ik fcl)
 # The pre-check's shortcuts past the spheres, each against the path it replaces.
 shelly_add_test(precheck_shortcuts_test SOURCES precheck_shortcuts_test.cpp LIBS shelly_collision shelly_collision_bench shelly_ik)
+# The pre-check's hull bound of a link mesh against fixed primitives, against FCL and the dense walk.
+shelly_add_test(hull_bound_test SOURCES hull_bound_test.cpp LIBS shelly_collision shelly_collision_bench shelly_ik fcl)

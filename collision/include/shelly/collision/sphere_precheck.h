@@ -13,6 +13,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <vector>
 
 #include "shelly/collision/geometry.h"
@@ -112,5 +113,29 @@ class OccupancyDistanceField {
   Eigen::Vector3i n_ = Eigen::Vector3i::Zero();
   std::vector<float> bound_;  // per cell: D(c) - h, rounded down
 };
+
+/// A fixed primitive as FCL defines it, in its own frame O: a box centred at the origin (half
+/// sizes), a cylinder about the z axis centred at the origin, a sphere at the origin, or the
+/// half-space normal . p <= offset (normal of unit length).
+struct HullShape {
+  enum Kind { kBox, kCylinder, kSphere, kHalfspace } kind = kBox;
+  Eigen::Vector3d half = Eigen::Vector3d::Zero();
+  double radius = 0.0, half_length = 0.0;
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();
+  double offset = 0.0;
+};
+
+/// A lower bound on the distance between the convex hull of the points X_OG * v_G[i] (i < n:
+/// a mesh's vertices, so the hull holds every point of every triangle) and `shape`: the best
+/// of (1) the gap between the points' axis-aligned box and the shape's box (for a cylinder, the
+/// box of half sizes (r, r, half_length) turned about z to face the point nearest to the
+/// shape: it holds the cylinder), and (2) the separation along the unit direction n from the
+/// shape's point nearest to that vertex to the vertex, min_i n . p_i less the shape's support
+/// max_{s in shape} n . s (a half-space: min_i normal . p_i - offset, exact). Both are lower
+/// bounds because the hull lies inside the points' box and on the far side of the separating
+/// plane. <= 0 when a point is inside the shape. p_O (n entries) is scratch: the points in O.
+/// No allocation.
+double HullPrimitiveLowerBound(const HullShape& shape, const Eigen::Isometry3d& X_OG,
+                               const Eigen::Vector3d* v_G, int n, Eigen::Vector3d* p_O);
 
 }  // namespace shelly::collision
