@@ -343,7 +343,6 @@ struct PairTables {
 constexpr size_t kProofMaxJoints = 3;
 constexpr int kProofMaxCells = 20000;
 constexpr double kProofMinBound = 1e-4;  // m
-constexpr size_t kProofCacheEntries = 16;
 // A refused pair's partial proof (ApartProof::partial): leaves left to FCL below these bounds
 // (m; the larger where the centre is within the padding), and at most this many evaluations.
 constexpr double kPartialMinBound = 1e-3;
@@ -351,17 +350,114 @@ constexpr double kPartialMinBoundInside = 1e-2;
 constexpr int kPartialMaxEvaluations = 10000;
 
 // Apart-proofs are shared by every checker of the process whose pair has the same content: the
-// two bodies' shapes (the same objects, kept alive here), their placement in their links, the
-// padding, and every joint from both links up to the root (type, offset, axis, limits). Searched
-// once, a proof is a lookup for every later checker on the same model (tests, the runner's plans).
+// two bodies' shapes (compared by content, ShapesEqual: a model loaded twice shares its proofs),
+// their placement in their links, the padding, and every joint from both links up to the root
+// (type, offset, axis, limits). Searched once, a proof is a lookup for every later checker on the
+// same model (tests, every grasp task's runner, the runner's plans). The cache holds at most
+// kProofCacheEntries entries and kProofCacheBytes of proofs (ProofBytes; the oldest go first):
+// Shelly's checker tries 6 pairs, whose proofs (mostly the refused pairs' partial trees) take
+// 4.9 MB (apart_proof_cache_test prints both; a second load searches none), so about 13 models
+// or paddings fit. An entry keeps its two shapes alive (the first load's, shared with its
+// RobotGeometry while that lives).
+constexpr size_t kProofCacheEntries = 256;
+constexpr size_t kProofCacheBytes = CollisionChecker::kApartProofCacheBytes;
 struct ProofCacheEntry {
   GeometryPtr shape_a, shape_b;
+  uint64_t content_hash = 0;  // ShapeHash of both shapes, then the key's bytes
   std::vector<double> key;
   ApartProof proof;
+  size_t bytes = 0;  // ProofBytes(proof)
 };
 std::mutex proof_cache_mutex;
-std::deque<ProofCacheEntry> proof_cache;  // the newest last, at most kProofCacheEntries
-long proof_searches = 0;                  // under proof_cache_mutex
+std::deque<ProofCacheEntry> proof_cache;  // the newest last (all under proof_cache_mutex)
+size_t proof_cache_bytes = 0;             // the sum of the entries' bytes
+long proof_searches = 0;
+
+// FNV-1a over bytes, from `h`.
+uint64_t HashBytes(const void* data, size_t n, uint64_t h = 14695981039346656037ull) {
+  const auto* p = static_cast<const unsigned char*>(data);
+  for (size_t k = 0; k < n; ++k) h = (h ^ p[k]) * 1099511628211ull;
+  return h;
+}
+
+// The shape's content as ShapesEqual compares it: FCL's object and node types, then a BVH's
+// vertices and triangles or a primitive's parameters (0 for other geometry: compared by object).
+uint64_t ShapeHash(const CollisionShape& shape) {
+  const fcl::CollisionGeometry<double>& g = shape.geometry();
+  const int types[2] = {static_cast<int>(g.getObjectType()), static_cast<int>(g.getNodeType())};
+  uint64_t h = HashBytes(types, sizeof types);
+  if (const auto* bvh = dynamic_cast<const fcl::BVHModel<fcl::OBBRSSd>*>(&g)) {
+    h = HashBytes(&bvh->num_vertices, sizeof bvh->num_vertices, h);
+    h = HashBytes(&bvh->num_tris, sizeof bvh->num_tris, h);
+    for (int v = 0; v < bvh->num_vertices; ++v) h = HashBytes(bvh->vertices[v].data(), 3 * sizeof(double), h);
+    for (int t = 0; t < bvh->num_tris; ++t) {
+      const int idx[3] = {static_cast<int>(bvh->tri_indices[t][0]), static_cast<int>(bvh->tri_indices[t][1]),
+                          static_cast<int>(bvh->tri_indices[t][2])};
+      h = HashBytes(idx, sizeof idx, h);
+    }
+  } else if (const auto* box = dynamic_cast<const fcl::Boxd*>(&g)) {
+    h = HashBytes(box->side.data(), 3 * sizeof(double), h);
+  } else if (const auto* sphere = dynamic_cast<const fcl::Sphered*>(&g)) {
+    h = HashBytes(&sphere->radius, sizeof sphere->radius, h);
+  } else if (const auto* cylinder = dynamic_cast<const fcl::Cylinderd*>(&g)) {
+    h = HashBytes(&cylinder->radius, sizeof cylinder->radius, h);
+    h = HashBytes(&cylinder->lz, sizeof cylinder->lz, h);
+  }
+  return h;
+}
+
+// Exactly the same geometry: the same object, or FCL types equal and, for an OBBRSS BVH, every
+// vertex (==) and triangle equal (MakeBvh builds the same hierarchy from them), for a box,
+// sphere or cylinder its parameters. Anything else only as the same object.
+bool ShapesEqual(const CollisionShape& a, const CollisionShape& b) {
+  if (&a == &b) return true;
+  const fcl::CollisionGeometry<double>& ga = a.geometry();
+  const fcl::CollisionGeometry<double>& gb = b.geometry();
+  if (ga.getObjectType() != gb.getObjectType() || ga.getNodeType() != gb.getNodeType()) return false;
+  const auto* ma = dynamic_cast<const fcl::BVHModel<fcl::OBBRSSd>*>(&ga);
+  const auto* mb = dynamic_cast<const fcl::BVHModel<fcl::OBBRSSd>*>(&gb);
+  if (ma && mb) {
+    if (ma->num_vertices != mb->num_vertices || ma->num_tris != mb->num_tris) return false;
+    for (int v = 0; v < ma->num_vertices; ++v) {
+      if (ma->vertices[v] != mb->vertices[v]) return false;
+    }
+    for (int t = 0; t < ma->num_tris; ++t) {
+      for (int c = 0; c < 3; ++c) {
+        if (ma->tri_indices[t][c] != mb->tri_indices[t][c]) return false;
+      }
+    }
+    return true;
+  }
+  if (ma || mb) return false;
+  const auto* ba = dynamic_cast<const fcl::Boxd*>(&ga);
+  const auto* bb = dynamic_cast<const fcl::Boxd*>(&gb);
+  if (ba && bb) return ba->side == bb->side;
+  const auto* sa = dynamic_cast<const fcl::Sphered*>(&ga);
+  const auto* sb = dynamic_cast<const fcl::Sphered*>(&gb);
+  if (sa && sb) return sa->radius == sb->radius;
+  const auto* ca = dynamic_cast<const fcl::Cylinderd*>(&ga);
+  const auto* cb = dynamic_cast<const fcl::Cylinderd*>(&gb);
+  if (ca && cb) return ca->radius == cb->radius && ca->lz == cb->lz;
+  return false;
+}
+
+// A proof's heap bytes, about (the cache's bound).
+size_t ProofBytes(const ApartProof& p) {
+  const auto cell = [](const ApartProofCell& c) {
+    return sizeof c + (c.center_rad.capacity() + c.half_width_rad.capacity()) * sizeof(double);
+  };
+  size_t n = sizeof p + p.link_a.capacity() + p.link_b.capacity() + p.reason.capacity() +
+             (p.lower.capacity() + p.upper.capacity() + p.reach_m.capacity() + p.failed_at_rad.capacity()) *
+                 sizeof(double);
+  for (const std::string& j : p.joints) n += sizeof j + j.capacity();
+  for (const ApartProofCell& c : p.cells) n += cell(c);
+  for (const ApartProofCell& c : p.partial_cells) n += cell(c);
+  for (const ApartTreeNode& t : p.partial) {
+    n += sizeof t + t.parts.capacity() * sizeof(int) +
+         (t.lower_rad.capacity() + t.width_rad.capacity()) * sizeof(double);
+  }
+  return n;
+}
 
 }  // namespace
 
@@ -1052,12 +1148,23 @@ std::shared_ptr<const PairTables> CollisionChecker::Impl::PairTablesFor(
       }
       key.push_back(-1.0);  // separates the two walks
     }
+    const GeometryPtr& shape_a = bodies[i].geometry;
+    const GeometryPtr& shape_b = bodies[j].geometry;
+    const uint64_t shapes_hash[2] = {ShapeHash(*shape_a), ShapeHash(*shape_b)};
+    const uint64_t content_hash =
+        HashBytes(key.data(), key.size() * sizeof(double), HashBytes(shapes_hash, sizeof shapes_hash));
+    // The hash finds candidates; the key and both shapes are then compared in full, so a hash
+    // collision never reuses another pair's proof.
+    const auto same = [&](const ProofCacheEntry& e) {
+      return e.content_hash == content_hash && e.key == key && ShapesEqual(*e.shape_a, *shape_a) &&
+             ShapesEqual(*e.shape_b, *shape_b);
+    };
     ApartProof proof;
     bool cached = false;
     {
       std::lock_guard<std::mutex> cache_lock(proof_cache_mutex);
       for (const ProofCacheEntry& e : proof_cache) {
-        if (e.shape_a == bodies[i].geometry && e.shape_b == bodies[j].geometry && e.key == key) {
+        if (same(e)) {
           proof = e.proof;
           cached = true;
           break;
@@ -1068,10 +1175,19 @@ std::shared_ptr<const PairTables> CollisionChecker::Impl::PairTablesFor(
       proof = search(i, j, between, above_i, pad);
       if (!proof.proven && proof.failed_at_rad.size() == between.size()) partial(i, j, between, pad, &proof);
       for (const int jt : between) q[model.joint(jt).q_index] = q_stationary[model.joint(jt).q_index];
+      const size_t bytes = ProofBytes(proof);
       std::lock_guard<std::mutex> cache_lock(proof_cache_mutex);
       ++proof_searches;
-      proof_cache.push_back({bodies[i].geometry, bodies[j].geometry, std::move(key), proof});
-      if (proof_cache.size() > kProofCacheEntries) proof_cache.pop_front();
+      // Another checker may have searched the same content meanwhile: keep one entry.
+      if (std::none_of(proof_cache.begin(), proof_cache.end(), same)) {
+        proof_cache.push_back({shape_a, shape_b, content_hash, std::move(key), proof, bytes});
+        proof_cache_bytes += bytes;
+        while (proof_cache.size() > kProofCacheEntries ||
+               (proof_cache_bytes > kProofCacheBytes && proof_cache.size() > 1)) {
+          proof_cache_bytes -= proof_cache.front().bytes;
+          proof_cache.pop_front();
+        }
+      }
     }
     proof.body_a = i;  // the same content under this model's indices and names
     proof.body_b = j;
@@ -1748,6 +1864,11 @@ std::vector<ApartProof> CollisionChecker::ApartProofs() const {
 long CollisionChecker::ApartProofSearches() {
   std::lock_guard<std::mutex> lock(proof_cache_mutex);
   return proof_searches;
+}
+
+size_t CollisionChecker::ApartProofCacheBytes() {
+  std::lock_guard<std::mutex> lock(proof_cache_mutex);
+  return proof_cache_bytes;
 }
 
 int CollisionChecker::pair_table_builds() const {

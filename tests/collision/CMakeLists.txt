@@ -14,5 +14,8 @@ target_link_libraries(sphere_precheck_test PRIVATE ${OCTOMAP_LIBRARIES})
 shelly_add_test(hand_test SOURCES hand_test.cpp LIBS shelly_collision shelly_ik)
 # The apart-proofs of robot pairs (CollisionChecker::ApartProofs), checked cell by cell by FCL.
 shelly_add_test(apart_proof_test SOURCES apart_proof_test.cpp LIBS shelly_collision shelly_ik fcl)
+# The apart-proof cache: shared by shape content across loads of the model, never for another mesh.
+shelly_add_test(apart_proof_cache_test SOURCES apart_proof_cache_test.cpp LIBS shelly_collision shelly_collision_bench shelly_ik)
+target_link_libraries(apart_proof_cache_test PRIVATE Threads::Threads)
 # The pre-check's shortcuts past the spheres, each against the path it replaces.
 shelly_add_test(precheck_shortcuts_test SOURCES precheck_shortcuts_test.cpp LIBS shelly_collision shelly_collision_bench shelly_ik)

@@ -141,10 +141,11 @@ struct ApartProofCell {
 /// proof joints are within the limits (elsewhere it is checked as before), so answers stay
 /// CheckExhaustive's. Built with the pre-check's clearance tables (once per checker and
 /// stationary configuration; CheckerOptions::sphere_precheck only). A search's result is shared
-/// by every checker of the process whose pair has the same content (the same shape objects,
-/// placement in their links, padding, and joints from both links up to the root: type, offset,
-/// axis, limits): another checker on the same model looks it up (ApartProofSearches counts the
-/// searches).
+/// by every checker of the process whose pair has the same content (shapes equal in content:
+/// FCL type and a mesh's every vertex and triangle, or a primitive's parameters; placement in
+/// their links, padding, and joints from both links up to the root: type, offset, axis, limits):
+/// another checker on the same model, also from another RobotGeometry::Load, looks it up
+/// (ApartProofSearches counts the searches).
 /// A node of a refused pair's partial proof (ApartProof::partial): a box of the proof's joints,
 /// a leaf (a proven cell, ApartProof::partial_cells, or left to FCL) or split into a grid of
 /// children.
@@ -211,6 +212,11 @@ class CollisionChecker {
   std::vector<ApartProof> ApartProofs() const;
   /// Apart-proof searches run in this process so far, by every checker (diagnostic).
   static long ApartProofSearches();
+  /// The process-wide apart-proof cache's bound: at most this many bytes of proofs (about: the
+  /// vectors' capacities) and 256 entries; the oldest entries go first.
+  static constexpr size_t kApartProofCacheBytes = size_t{64} << 20;
+  /// The bytes of proofs the cache holds now (diagnostic; at most kApartProofCacheBytes).
+  static size_t ApartProofCacheBytes();
 
   Context MakeContext() const;
 
