@@ -101,7 +101,11 @@ TEST(ApartProofCacheTest, ASecondLoadOfTheModelSearchesNothingAndAnswersAsTheFir
   EXPECT_EQ(CollisionChecker::ApartProofSearches() - before, searched);
   ExpectSameProofs(a, b);
   int proven = 0;
-  for (const ApartProof& p : b) proven += p.proven;
+  for (const ApartProof& p : b) {
+    proven += p.proven;
+    std::printf("%s / %s: %s, %d + %d evaluations\n", p.link_a.c_str(), p.link_b.c_str(),
+                p.proven ? "proven" : "refused", p.evaluations, p.partial_evaluations);
+  }
   EXPECT_GT(proven, 0);
   std::printf("%zu pairs tried, %d proven, %ld searches for two loads, cache %zu bytes\n", a.size(),
               proven, CollisionChecker::ApartProofSearches() - before,
@@ -180,6 +184,7 @@ TEST(ApartProofCacheTest, AMeshThatDiffersByOneVertexIsSearchedAgain) {
   const CollisionChecker changed(other.model, other.geometry, other.acm, nullptr, options);
   const std::vector<ApartProof> c = changed.ApartProofs();
   EXPECT_EQ(CollisionChecker::ApartProofSearches() - before_moved, static_cast<long>(with_link));
+  std::printf("%s: %zu of %zu pairs searched again\n", link.c_str(), with_link, a.size());
   ASSERT_EQ(c.size(), a.size());
   for (size_t k = 0; k < c.size(); ++k) {
     if (c[k].link_a != link && c[k].link_b != link) ExpectSameProof(a[k], c[k]);
