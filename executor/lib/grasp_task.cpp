@@ -1417,6 +1417,16 @@ class Runner {
       step->message = "the mug's handle is not seen: " + tabletop_.handle_reason;
       return;
     }
+    // The cup test admits cups from min_cup_height_m (0.05 m); the handle model needs its bars'
+    // room (a far-off view whose points were cropped to the known top cut a cup to that: the
+    // planning world's AddMugToWorld threw).
+    if (tabletop_.cup_height_m <= perception::kHandleTopBelowRimM + perception::kHandleBottomAboveBaseM +
+                                      2 * perception::kHandleBarM) {
+      step->status = StepStatus::kPerceptionFailed;
+      step->message = "the mug seen is " + Fmt(tabletop_.cup_height_m) +
+                      " m tall: no room for its handle's outer bar";
+      return;
+    }
     mug_ = PerceivedMug::FromTabletop(tabletop_);
     PlanningWorld(step);
     looked_ = true;
