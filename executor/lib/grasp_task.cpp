@@ -71,25 +71,9 @@ struct HandTag {
   const char* link;
 };
 constexpr HandTag kHandTags[] = {{25, "hand_tag"}, {26, "hand_tag2"}};
-// The servo view (ServoViewHead): the square about the tag judged unhidden, the black square
-// (70 mm) with 5 mm of the plate's 7.5 mm white margin each side (the detector finds the square
-// by its edge against that margin: bench seed 1 task 35's tag, its margin cut by the shoulder,
-// was not detected; the same frame with the shoulder painted white was); and the margin kept
-// between the believed mug's extremes and the image's edges.
-constexpr double kServoViewSquareM = 0.080;
-constexpr double kServoViewMugMarginPx = 20.0;
-constexpr double kServoViewRingPx = 60.0;
-constexpr double kServoViewOccluderPx = 30.0;
-constexpr double kServoViewGridRad = 0.1;
 constexpr double kFingerCloseLimitRad = 0.30;  // the fingers' travel searched for contact
 constexpr double kFingerSpeedRadS = 0.5;
 constexpr double kFingerStallCheckS = 0.005;  // 2.5 mrad of finger travel at 0.5 rad/s
-
-std::string Fmt(double x) {
-  std::ostringstream os;
-  os << std::setprecision(4) << x;
-  return os.str();
-}
 
 double AngleOf(const Eigen::Matrix3d& R) {
   return Eigen::AngleAxisd(R).angle();
@@ -1808,98 +1792,6 @@ class Runner {
     return false;
   }
 
-  // The servo view's head pose (yaw, pitch) for candidate g: the pose pointed between g's tag
-  // at the pre-grasp (the model's FK times the learned D) and the believed handle, if from there
-  // the model predicts (a) g's tag with its white margin (kServoViewSquareM) inside the image,
-  // unhidden and at most 60 deg from the ray (GraspCandidateFinder::ViewFrom at the pre-grasp,
-  // the candidate stage's rules), no robot surface in front of it within kServoViewOccluderPx
-  // of that square, and (b) the believed mug whole in the image (kServoViewMugMarginPx); else
-  // the nearest pose of a kServoViewGridRad grid over the head's limits that does. Bench seed 1
-  // task 35 and seed 2 task 12 took the midpoint alone: it lay past the head's limits, at (1,
-  // 1), where the model's right shoulder came within 11 / 1.5 px of the square and the world's
-  // hid the plate's white margin (task 35; the same frame with the shoulder painted white shows
-  // the tag detected) or a third of the tag (task 12), so the servo never saw the tag from its
-  // target view (out_of_target_view); now (0.8, 1) and (0.6, 1). No pose passes: the midpoint,
-  // said in the servo_view_head event.
-  Eigen::Vector2d ServoViewHead(const GraspCandidate& g, GraspCandidateFinder* finder) {
-    Eigen::VectorXd q_pre = ModelQ();
-    for (size_t i = 0; i < model_q_.size(); ++i) q_pre[model_q_[i]] = g.q_pregrasp[i];
-    const char* tag_link = kHandTags[std::clamp(g.tag, 0, 1)].link;
-    const Eigen::Vector3d p_tag = servo_state_.D * ModelLink(q_pre, tag_link).translation();
-    const Eigen::Vector2d h_mid = HeadPoseAt(0.5 * (p_tag + mug_.BarAxisPoint_B()));
-    const Eigen::Vector2d h_tag = HeadPoseAt(p_tag);
-    // The mug's extremes (its rim and base circles' points, the handle's bar) in the image.
-    std::vector<Eigen::Vector3d> mug_pts = {mug_.BarAxisPoint_B()};
-    for (int k = 0; k < 8; ++k) {
-      const double a = k * M_PI / 4;
-      for (const double dz : {-0.5, 0.5})
-        mug_pts.push_back(mug_.center_B + Eigen::Vector3d(mug_.radius_m * std::cos(a),
-                                                          mug_.radius_m * std::sin(a),
-                                                          dz * mug_.height_m));
-    }
-    auto mug_in_image = [&](const Eigen::Vector2d& h) {
-      Eigen::VectorXd q = ModelQ();
-      q[head_q_[0]] = h.x();
-      q[head_q_[1]] = h.y();
-      const Eigen::Isometry3d X_CW = ModelLink(q, kCameraLink).inverse();
-      const double mg = kServoViewMugMarginPx;
-      for (const Eigen::Vector3d& p : mug_pts) {
-        const Eigen::Vector3d p_C = X_CW * p;
-        if (p_C.z() < 0.1) return false;
-        const Eigen::Vector2d px = assumed_.Project(p_C);
-        if (px.x() < mg || px.y() < mg || px.x() > assumed_.width - 1 - mg ||
-            px.y() > assumed_.height - 1 - mg)
-          return false;
-      }
-      return true;
-    };
-    Eigen::VectorXd q_arm(static_cast<int>(model_q_.size()));
-    for (int i = 0; i < q_arm.size(); ++i) q_arm[i] = g.q_pregrasp[i];
-    // The midpoint first, then a grid over the head's limits (kServoViewGridRad apart) nearest
-    // the midpoint first; the first pose that passes is the view.
-    const auto& hm = world_->head_motors();
-    std::vector<Eigen::Vector2d> poses = {h_mid};
-    {
-      std::vector<Eigen::Vector2d> grid;
-      for (double y = hm[0].min_position_rad; y <= hm[0].max_position_rad + 1e-9; y += kServoViewGridRad)
-        for (double p = hm[1].min_position_rad; p <= hm[1].max_position_rad + 1e-9; p += kServoViewGridRad)
-          grid.emplace_back(std::min(y, hm[0].max_position_rad), std::min(p, hm[1].max_position_rad));
-      std::stable_sort(grid.begin(), grid.end(), [&](const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
-        return (a - h_mid).squaredNorm() < (b - h_mid).squaredNorm();
-      });
-      poses.insert(poses.end(), grid.begin(), grid.end());
-    }
-    std::ostringstream os;
-    int tried = 0;
-    for (const Eigen::Vector2d& h : poses) {
-      ++tried;
-      const bool mug_ok = mug_in_image(h);
-      if (!mug_ok && tried > 1) continue;  // (no render needed)
-      const GraspCandidate v = finder->ViewFrom(q_arm, h, g.tag, kServoViewSquareM, kServoViewRingPx);
-      const bool tag_ok = finder->TagVisible(v) && v.occluder_px >= kServoViewOccluderPx;
-      if (tried == 1) {
-        os << "at the midpoint (" << Fmt(h_mid.x()) << ", " << Fmt(h_mid.y()) << "; the tag at ("
-           << Fmt(h_tag.x()) << ", " << Fmt(h_tag.y()) << ")): tag " << (tag_ok ? "seen" : "not seen")
-           << " (in image " << v.tag_in_image << ", " << Fmt(v.visible_fraction)
-           << " unhidden, the nearest occluder " << Fmt(v.occluder_px) << " px away, "
-           << Fmt(v.view_angle_rad) << " rad from the ray), mug " << (mug_ok ? "in" : "not in")
-           << " the image";
-      }
-      if (tag_ok && mug_ok) {
-        if (tried > 1)
-          arm_.AddEvent("servo_view_head", "head (" + Fmt(h.x()) + ", " + Fmt(h.y()) + "), pose " +
-                                               std::to_string(tried) + " tried; " + os.str() +
-                                               "; there the nearest occluder " +
-                                               Fmt(v.occluder_px) + " px away");
-        return h;
-      }
-    }
-    arm_.AddEvent("servo_view_head", "no head pose of " + std::to_string(tried) +
-                                         " sees the mug and the tag clear of the robot: the midpoint; " +
-                                         os.str());
-    return h_mid;
-  }
-
   // The handle re-measured in the servo's own view, before the arm moves (at the pre-grasp the
   // hand hides the handle: 9-13 mm of its height seen in the default task): the head pointed
   // between the tag at candidate g's pre-grasp (the model's FK times the learned D) and the
@@ -1910,10 +1802,12 @@ class Runner {
   // head pose, so the model's error of the camera pose (head transforms, mounting) cancels in
   // their difference (visual_servo.h, SERVO ERROR). Not found: no view; the servos aim at the
   // look's target and point the head at the hand (an event says why).
-  void MeasureServoView(const GraspCandidate& g, GraspCandidateFinder* finder) {
+  void MeasureServoView(const GraspCandidate& g) {
     servo_view_.reset();
-    const Eigen::Vector2d h = ServoViewHead(g, finder);
-    MoveHead(h.x(), h.y());
+    Eigen::VectorXd q_pre = ModelQ();
+    for (size_t i = 0; i < model_q_.size(); ++i) q_pre[model_q_[i]] = g.q_pregrasp[i];
+    const Eigen::Vector3d p_tag = servo_state_.D * ModelLink(q_pre, kTagLink).translation();
+    PointHead(0.5 * (p_tag + mug_.BarAxisPoint_B()));
     const perception::RgbdFrame f = Capture();
     const Eigen::VectorXd q = ModelQ();
     const cv::Mat depth = self_filter_.Apply(f.depth_m, f.intrinsics, f.X_WC, q);
@@ -2102,12 +1996,6 @@ class Runner {
       std::ostringstream os;
       os << what << ": observed " << 1e3 * c.observed_error_m << " mm / " << c.observed_error_rad
          << " rad";
-      if (c.tag_id >= 0)
-        os << " (tag " << c.tag_id << " from head (" << c.head_q.transpose() << ")"
-           << (c.from_target_view ? ", the target's view" : "")
-           << (c.head_searched ? ", found by the head search" : "") << ")";
-      else
-        os << " (no tag seen in " << c.captures << " frames)";
       arm_.AddEvent("servo_correction", os.str());
     }
     if (!r.corrections.empty()) {
@@ -2241,7 +2129,7 @@ class Runner {
     }
     arm_.AddEvent("grasp_candidates", std::to_string(found.candidates.size()) + " of " +
                                           std::to_string(found.tried));
-    MeasureServoView(found.candidates.front(), &finder);  // h-truth: the servos' view, before any motion
+    MeasureServoView(found.candidates.front());  // h-truth: the servos' view, before any motion
     // Candidates in score order: one that fails before the fingers reach the handle (the plan
     // to its pre-grasp, the servo there, or the tool-axis approach from the servoed
     // configuration, e.g. into a joint limit) gives way to the next; the step reports them all.

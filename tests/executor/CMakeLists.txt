@@ -91,9 +91,6 @@ shelly_add_test(calibrate_task_test SOURCES calibrate_task_test.cpp LIBS shelly_
 target_compile_definitions(calibrate_task_test PRIVATE SHELLY_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 # bench grasp --calibrate: the spec and the refusal-before-motion rule (label executor).
 shelly_add_test(calibrate_bench_test SOURCES calibrate_bench_test.cpp LIBS shelly_executor_bench LABEL executor)
-# The servo's view: a head pose from which the model sees the tag clear of the robot (bench
-# grasp seed 1 task 35, seed 2 task 12 at the default noise) (label executor).
-shelly_add_test(servo_view_test SOURCES servo_view_test.cpp LIBS shelly_executor_bench LABEL executor)
 # The look with the world camera far from the model (bench grasp at the literal 50 mm / 0.26 rad):
 # the head scan, the camera placed on the known table, the mug against the truth (label executor).
 shelly_add_test(look_far_test SOURCES look_far_test.cpp LIBS shelly_executor_bench LABEL executor)
