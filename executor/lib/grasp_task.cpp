@@ -75,6 +75,12 @@ constexpr double kFingerCloseLimitRad = 0.30;  // the fingers' travel searched f
 constexpr double kFingerSpeedRadS = 0.5;
 constexpr double kFingerStallCheckS = 0.005;  // 2.5 mrad of finger travel at 0.5 rad/s
 
+std::string Fmt(double x) {
+  std::ostringstream os;
+  os << std::setprecision(4) << x;
+  return os.str();
+}
+
 double AngleOf(const Eigen::Matrix3d& R) {
   return Eigen::AngleAxisd(R).angle();
 }
