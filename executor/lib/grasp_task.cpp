@@ -448,6 +448,22 @@ SimScene MakeScene(const TaskSpec& spec) {
 // object or the other finger); the verdict on air is the controller's, from the encoders.
 }  // namespace
 
+// Every motor's command to stay where it stands (target_rad: its position now, from the states
+// read into *states) at its velocity limit (speed_rad_s): the base from which a move of a few
+// motors is set.
+void HoldEveryMotor(const ArmBackend& arm, std::vector<MotorState>* states, Eigen::VectorXd* target_rad,
+                    Eigen::VectorXd* speed_rad_s) {
+  std::vector<MotorState>& s = *states;
+  arm.States(&s);
+  const int n = arm.num_motors();
+  target_rad->resize(n);
+  speed_rad_s->resize(n);
+  for (int i = 0; i < n; ++i) {
+    (*target_rad)[i] = s[i].position_rad;
+    (*speed_rad_s)[i] = arm.motors()[i].max_velocity_rad_s;
+  }
+}
+
 FingerCloseResult CloseSimulatedFingers(SimWorld* world, ArmBackend* arm,
                                         std::shared_ptr<const collision::RobotGeometry> geometry,
                                         const collision::AllowedCollisionMatrix& acm,
@@ -517,13 +533,8 @@ FingerCloseResult CloseSimulatedFingers(SimWorld* world, ArmBackend* arm,
     return other;
   };
   std::vector<MotorState> s;
-  arm->States(&s);
-  const int n = arm->num_motors();
-  Eigen::VectorXd target(n), speed(n);
-  for (int i = 0; i < n; ++i) {
-    target[i] = s[i].position_rad;
-    speed[i] = arm->motors()[i].max_velocity_rad_s;
-  }
+  Eigen::VectorXd target, speed;
+  HoldEveryMotor(*arm, &s, &target, &speed);
   const double close_to[2] = {-kFingerCloseLimitRad, kFingerCloseLimitRad};
   bool stopped[2] = {false, false};
   FingerCloseResult out;
@@ -2261,13 +2272,8 @@ class Runner {
   // by the assumed band; past the limit still, the step fails (kPlanFailed) before any motion.
   bool TakeUpBacklash(const Eigen::VectorXd& dir, StepReport* step) {
     std::vector<MotorState> s;
-    arm_.States(&s);
-    const int n = arm_.num_motors();
-    Eigen::VectorXd target(n), speed(n);
-    for (int i = 0; i < n; ++i) {
-      target[i] = s[i].position_rad;
-      speed[i] = arm_.motors()[i].max_velocity_rad_s;
-    }
+    Eigen::VectorXd target, speed;
+    HoldEveryMotor(arm_, &s, &target, &speed);
     const Eigen::VectorXd q = ArmEncoders();
     ik::ChainWorkspace ws = chain_.MakeWorkspace();
     ik::Matrix6Xd J(6, q.size());
@@ -2386,13 +2392,8 @@ class Runner {
     const Eigen::Vector3d tip = ws.X_RT.translation();
     auto rim_rise = [&](int j) { return RimRise(J, tip, j, dir[j]); };
     std::vector<MotorState> s;
-    arm_.States(&s);
-    const int n = arm_.num_motors();
-    Eigen::VectorXd target(n), speed(n);
-    for (int i = 0; i < n; ++i) {
-      target[i] = s[i].position_rad;
-      speed[i] = arm_.motors()[i].max_velocity_rad_s;
-    }
+    Eigen::VectorXd target, speed;
+    HoldEveryMotor(arm_, &s, &target, &speed);
     std::ostringstream os;
     os << std::setprecision(3);
     bool any = false;
@@ -2658,12 +2659,8 @@ class Runner {
     if (!PlanAndExecute(planning::Goal::Pose(target), step, "place")) return;
     // Open the fingers, release the mug where it is.
     std::vector<MotorState> s;
-    arm_.States(&s);
-    Eigen::VectorXd t(arm_.num_motors()), v(arm_.num_motors());
-    for (int i = 0; i < arm_.num_motors(); ++i) {
-      t[i] = s[i].position_rad;
-      v[i] = arm_.motors()[i].max_velocity_rad_s;
-    }
+    Eigen::VectorXd t, v;
+    HoldEveryMotor(arm_, &s, &t, &v);
     t[finger_motor_[0]] = 0;
     t[finger_motor_[1]] = 0;
     arm_.SetPositions(t, v);
