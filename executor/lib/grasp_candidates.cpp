@@ -285,7 +285,13 @@ struct GraspCandidateFinder::Impl {
 
   // Head angles that centre tag `tag_link`; the camera pose; the tag's view (the plate's
   // render label `plate_label`). Fills the view fields.
-  void ScoreTag(const Eigen::VectorXd& q_arm, int tag_link, int plate_label, GraspCandidate* c) {
+  // With head_fixed (the camera chain's joint order; clamped to the limits) the head stays there
+  // (no centring; head_centred false), and square_m > 0
+  // replaces tag_size_m as the square judged (in the image, unhidden); ring_px > 0 also measures
+  // occluder_px over a ring of that width about the square.
+  void ScoreTag(const Eigen::VectorXd& q_arm, int tag_link, int plate_label, GraspCandidate* c,
+                const Eigen::Vector2d* head_fixed = nullptr, double square_m = 0.0,
+                double ring_px = 0.0) {
     Eigen::VectorXd q = q_rest;
     for (int i = 0; i < arm.num_joints(); ++i) q[arm.model_q_indices()[i]] = q_arm[i];
     Eigen::VectorXd h = Eigen::VectorXd::Zero(2);
@@ -304,7 +310,9 @@ struct GraspCandidateFinder::Impl {
       return Eigen::Vector2d(std::atan2(d.x(), d.z()), std::atan2(d.y(), d.z()));
     };
     c->head_centred = false;
-    for (int it = 0; it < 30; ++it) {
+    if (head_fixed != nullptr)
+      for (int i = 0; i < 2; ++i) h[i] = std::clamp((*head_fixed)[i], lo[i], hi[i]);
+    for (int it = 0; it < 30 && head_fixed == nullptr; ++it) {
       const Eigen::Vector2d e = error(h);
       if (e.cwiseAbs().maxCoeff() < 1e-6) {
         c->head_centred = true;
@@ -340,7 +348,7 @@ struct GraspCandidateFinder::Impl {
         std::acos(std::clamp((X_BT.linear() * options.tag_normal_T).dot(to_camera.normalized()), -1.0, 1.0));
     const perception::Intrinsics& K = options.intrinsics;
     const Eigen::Isometry3d X_CT = X_BC.inverse() * X_BT;
-    const double s = 0.5 * options.tag_size_m;
+    const double s = 0.5 * (square_m > 0 ? square_m : options.tag_size_m);
     const Eigen::Vector3d corners_T[4] = {{-s, -s, 0}, {s, -s, 0}, {s, s, 0}, {-s, s, 0}};
     Eigen::Vector2d px[4];
     bool in_image = true;
@@ -372,8 +380,17 @@ struct GraspCandidateFinder::Impl {
         v_min = std::min(v_min, p.y());
         v_max = std::max(v_max, p.y());
       }
-      const int u0 = static_cast<int>(std::floor(u_min)), v0 = static_cast<int>(std::floor(v_min));
-      const int u1 = static_cast<int>(std::ceil(u_max)), v1 = static_cast<int>(std::ceil(v_max));
+      // The box grown by the ring searched for occluders (within the image; without a ring the
+      // tag's own box, as stage 4 has always judged it).
+      const double ring = std::max(0.0, ring_px);
+      int u0 = static_cast<int>(std::floor(u_min - ring)), v0 = static_cast<int>(std::floor(v_min - ring));
+      int u1 = static_cast<int>(std::ceil(u_max + ring)), v1 = static_cast<int>(std::ceil(v_max + ring));
+      if (ring > 0) {
+        u0 = std::max(0, u0);
+        v0 = std::max(0, v0);
+        u1 = std::min(K.width - 1, u1);
+        v1 = std::min(K.height - 1, v1);
+      }
       perception::Intrinsics roi;
       roi.width = std::max(1, u1 - u0 + 1);
       roi.height = std::max(1, v1 - v0 + 1);
@@ -385,11 +402,34 @@ struct GraspCandidateFinder::Impl {
       render.AppendInstances(X_BL, &instances);
       perception::Render(instances, roi, X_BC, perception::RenderOptions(), &images);
       int total = 0, seen = 0;
+      // The tag's plane in C (n_C . p = d_C) for the ring's depth test.
+      const Eigen::Vector3d n_C = X_CT.linear().col(2);
+      const double d_C = n_C.dot(X_CT.translation());
       for (int v = 0; v < roi.height; ++v)
         for (int u = 0; u < roi.width; ++u) {
-          if (!InsideQuad(Eigen::Vector2d(u0 + u, v0 + v), px)) continue;
+          const Eigen::Vector2d p(u0 + u, v0 + v);
+          if (!InsideQuad(p, px)) {
+            if (ring <= 0) continue;
+            // A surface in front of the tag's plane (by more than 5 mm) near the square.
+            const float z = images.depth_m.at<float>(v, u);
+            if (!(z > 0)) continue;
+            const Eigen::Vector3d r((p.x() - K.cx) / K.fx, (p.y() - K.cy) / K.fy, 1.0);
+            const double nr = n_C.dot(r);
+            if (std::abs(nr) < 1e-9) continue;
+            const double z_plane = d_C / nr;
+            if (z_plane > 0 && z >= z_plane - 0.005) continue;
+            double dist = 1e18;
+            for (int i = 0; i < 4; ++i) {
+              const Eigen::Vector2d a = px[i], e = px[(i + 1) % 4] - px[i];
+              const double t = std::clamp((p - a).dot(e) / std::max(1e-12, e.squaredNorm()), 0.0, 1.0);
+              dist = std::min(dist, (p - a - t * e).norm());
+            }
+            c->occluder_px = std::min(c->occluder_px, dist);
+            continue;
+          }
           ++total;
           if (images.label.at<int>(v, u) == plate_label) ++seen;
+          else if (ring > 0) c->occluder_px = 0.0;
         }
       c->visible_fraction = total > 0 ? static_cast<double>(seen) / total : 0.0;
     }
@@ -435,6 +475,32 @@ GraspCandidate GraspCandidateFinder::ViewAt(const Eigen::VectorXd& q_arm) {
                                 std::to_string(impl_->arm.num_joints()) + " entries");
   GraspCandidate c;
   impl_->ScoreView(q_arm, &c);
+  return c;
+}
+
+GraspCandidate GraspCandidateFinder::ViewFrom(const Eigen::VectorXd& q_arm,
+                                              const Eigen::Vector2d& head_q, int tag,
+                                              double square_m, double ring_px) {
+  Impl& m = *impl_;
+  if (q_arm.size() != m.arm.num_joints() || !q_arm.allFinite())
+    throw std::invalid_argument("ViewFrom: q_arm must be finite with " +
+                                std::to_string(m.arm.num_joints()) + " entries");
+  if (!head_q.allFinite()) throw std::invalid_argument("ViewFrom: head_q must be finite");
+  if (tag < 0 || tag >= static_cast<int>(m.tag_links.size()))
+    throw std::invalid_argument("ViewFrom: tag " + std::to_string(tag) + " is not 0.." +
+                                std::to_string(m.tag_links.size() - 1));
+  if (!(std::isfinite(square_m) && square_m >= 0))
+    throw std::invalid_argument("ViewFrom: square_m must be finite and >= 0");
+  if (!(std::isfinite(ring_px) && ring_px >= 0))
+    throw std::invalid_argument("ViewFrom: ring_px must be finite and >= 0");
+  // head_q is (yaw, pitch); ScoreTag reads it in the camera chain's joint order.
+  Eigen::Vector2d h;
+  h[m.cam_yaw] = head_q[0];
+  h[m.cam_pitch] = head_q[1];
+  GraspCandidate c;
+  m.ScoreTag(q_arm, m.tag_links[static_cast<size_t>(tag)], m.plate_labels[static_cast<size_t>(tag)],
+             &c, &h, square_m, ring_px);
+  c.tag = tag;
   return c;
 }
 

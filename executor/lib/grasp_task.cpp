@@ -71,6 +71,19 @@ struct HandTag {
   const char* link;
 };
 constexpr HandTag kHandTags[] = {{25, "hand_tag"}, {26, "hand_tag2"}};
+// The servo view's fallback (ServoViewFallback): the margin kept between the believed mug's
+// extremes and the image's edges (px) for a head pose to re-measure the handle from.
+constexpr double kServoViewMugMarginPx = 20.0;
+// ... and the model's rule for its head pose (FallbackViewHead): the square about the tag judged
+// unhidden, the black square (70 mm) with 5 mm of the plate's 7.5 mm white margin each side (the
+// detector finds the square by its edge against that margin: bench seed 1 task 35's tag, its
+// margin cut by the world's shoulder, was not detected; the same frame with the shoulder
+// painted white was); no robot surface in front of the tag within kServoViewOccluderPx of that
+// square (searched over a kServoViewRingPx ring); the grid of head poses tried.
+constexpr double kServoViewSquareM = 0.080;
+constexpr double kServoViewRingPx = 60.0;
+constexpr double kServoViewOccluderPx = 30.0;
+constexpr double kServoViewGridRad = 0.1;
 constexpr double kFingerCloseLimitRad = 0.30;  // the fingers' travel searched for contact
 constexpr double kFingerSpeedRadS = 0.5;
 constexpr double kFingerStallCheckS = 0.005;  // 2.5 mrad of finger travel at 0.5 rad/s
@@ -1820,11 +1833,19 @@ class Runner {
   // their difference (visual_servo.h, SERVO ERROR). Not found: no view; the servos aim at the
   // look's target and point the head at the hand (an event says why).
   void MeasureServoView(const GraspCandidate& g) {
-    servo_view_.reset();
     Eigen::VectorXd q_pre = ModelQ();
     for (size_t i = 0; i < model_q_.size(); ++i) q_pre[model_q_[i]] = g.q_pregrasp[i];
     const Eigen::Vector3d p_tag = servo_state_.D * ModelLink(q_pre, kTagLink).translation();
-    PointHead(0.5 * (p_tag + mug_.BarAxisPoint_B()));
+    const Eigen::Vector2d h = HeadPoseAt(0.5 * (p_tag + mug_.BarAxisPoint_B()));
+    MeasureServoViewFrom(h, "servo_view");
+  }
+  // The servo view measured from head pose h (yaw, pitch; rad) with the arm where it stands
+  // (self-filtered at its encoders): servo_view_ set when the handle is found, reset otherwise;
+  // the event `event` says which. MeasureServoView's pose, or the fallback's (ServoViewFallback).
+  // True when found.
+  bool MeasureServoViewFrom(const Eigen::Vector2d& h, const std::string& event) {
+    servo_view_.reset();
+    MoveHead(h.x(), h.y());
     const perception::RgbdFrame f = Capture();
     const Eigen::VectorXd q = ModelQ();
     const cv::Mat depth = self_filter_.Apply(f.depth_m, f.intrinsics, f.X_WC, q);
@@ -1877,7 +1898,136 @@ class Runner {
            << " m tall; the handle points' extent: " << m2.BarAxisPoint_B().z() << " m)";
       }
     }
-    arm_.AddEvent("servo_view", why.empty() ? os.str() : "not used: " + why);
+    arm_.AddEvent(event, why.empty() ? os.str() : "not used: " + why);
+    return why.empty();
+  }
+
+  // Is the believed mug whole in the image from head pose h (yaw, pitch; rad; the model's camera
+  // at the encoders' arm, the assumed intrinsics): its rim and base circles (8 points each) and
+  // the handle's bar at least kServoViewMugMarginPx inside the image's edges, 0.1 m or more in
+  // front of the camera.
+  bool MugInImage(const Eigen::Vector2d& h) const {
+    std::vector<Eigen::Vector3d> pts = {mug_.BarAxisPoint_B()};
+    for (int k = 0; k < 8; ++k) {
+      const double a = k * M_PI / 4;
+      for (const double dz : {-0.5, 0.5})
+        pts.push_back(mug_.center_B + Eigen::Vector3d(mug_.radius_m * std::cos(a),
+                                                      mug_.radius_m * std::sin(a), dz * mug_.height_m));
+    }
+    Eigen::VectorXd q = ModelQ();
+    q[head_q_[0]] = h.x();
+    q[head_q_[1]] = h.y();
+    const Eigen::Isometry3d X_CW = (camera_fix_ * ModelLink(q, kCameraLink)).inverse();
+    const double mg = kServoViewMugMarginPx;
+    for (const Eigen::Vector3d& p : pts) {
+      const Eigen::Vector3d p_C = X_CW * p;
+      if (p_C.z() < 0.1) return false;
+      const Eigen::Vector2d px = assumed_.Project(p_C);
+      if (!(px.x() >= mg && px.y() >= mg && px.x() <= assumed_.width - 1 - mg &&
+            px.y() <= assumed_.height - 1 - mg))
+        return false;
+    }
+    return true;
+  }
+
+  // The fallback view's head pose (yaw, pitch; rad) with the arm where it stands: the first
+  // pose of a kServoViewGridRad grid over the head's limits, nearest the failed view's h_first
+  // first, from which the model (GraspCandidateFinder::ViewFrom at the encoders) predicts the
+  // tag the servo last saw with its white margin (kServoViewSquareM) inside the image, unhidden
+  // and at most 60 deg from the ray (stage 4's rules), no robot surface in front of its plane
+  // within kServoViewOccluderPx of that square, and the believed mug whole in the image
+  // (MugInImage); none: the pose the servo last saw the tag from, if the mug is whole in the
+  // image there. *what says which (or why none).
+  std::optional<Eigen::Vector2d> FallbackViewHead(const Eigen::Vector2d& h_first, const GraspOptions& go,
+                                                  std::string* what) {
+    GraspCandidateFinder finder(model_, go);
+    const Eigen::VectorXd q_arm = ArmEncoders();
+    const auto& hm = world_->head_motors();
+    std::vector<Eigen::Vector2d> grid;
+    for (double y = hm[0].min_position_rad; y <= hm[0].max_position_rad + 1e-9; y += kServoViewGridRad)
+      for (double p = hm[1].min_position_rad; p <= hm[1].max_position_rad + 1e-9; p += kServoViewGridRad)
+        grid.emplace_back(std::min(y, hm[0].max_position_rad), std::min(p, hm[1].max_position_rad));
+    std::stable_sort(grid.begin(), grid.end(), [&](const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+      return (a - h_first).squaredNorm() < (b - h_first).squaredNorm();
+    });
+    int tried = 0;
+    const std::string tag = std::to_string(kHandTags[last_servo_tag_].id);
+    for (const Eigen::Vector2d& h : grid) {
+      if ((h - h_first).norm() < 1e-9 || !MugInImage(h)) continue;
+      ++tried;
+      const GraspCandidate v = finder.ViewFrom(q_arm, h, last_servo_tag_, kServoViewSquareM, kServoViewRingPx);
+      if (finder.TagVisible(v) && v.occluder_px >= kServoViewOccluderPx) {
+        *what = "head (" + Fmt(h.x()) + ", " + Fmt(h.y()) + "): the model sees tag " + tag +
+                " clear of the robot (the nearest occluder " + Fmt(v.occluder_px) + " px away, " +
+                Fmt(v.visible_fraction) + " unhidden) and the mug whole, pose " + std::to_string(tried) +
+                " of the grid tried";
+        return h;
+      }
+    }
+    const Eigen::Vector2d& hs = *last_servo_seen_q_;
+    const std::string at = "head (" + Fmt(hs.x()) + ", " + Fmt(hs.y()) + ")";
+    if (MugInImage(hs)) {
+      *what = at + ", where the servo saw tag " + tag + " (no pose of " + std::to_string(tried) +
+              " with the mug whole in the image sees it clear of the robot in the model)";
+      return hs;
+    }
+    *what = "no head pose of " + std::to_string(tried) + " with the mug whole in the image sees tag " +
+            tag + " clear of the robot in the model, and from " + at +
+            ", where the servo saw it, the believed mug is not whole in the image";
+    return std::nullopt;
+  }
+
+  // The servo view's fallback, issue 10's "a lost tag handled (move the head, retry, report)":
+  // the servo at candidate g's pre-grasp ended out_of_target_view (converged as seen from a head
+  // pose its search found, while the view's own pose never saw the tag, so the camera errors
+  // did not cancel). Bench seed 1 task 35 and seed 2 task 12: the view's pose, pointed between
+  // the tag and the handle, lay past the head's limits at (1, 1), where the world's right
+  // shoulder hid the plate's white margin (task 35) or a third of the tag (task 12); the model
+  // had the shoulder 11 / 1.5 px from the square. Then, once per grasp step: the view is
+  // measured again (MeasureServoViewFrom) from the head pose the servo last saw the tag from,
+  // the arm standing at the pre-grasp, when the believed mug is whole in the image from there
+  // (MugInImage); found, the servo at the pre-grasp runs again from that view with the
+  // corrections left (at least one). Any other failure, or a failed fallback, leaves the step as
+  // the first servo left it and the first view in place (the next candidate then runs as it
+  // did without this); every outcome is a `servo_view_fallback` event. A task whose first
+  // servo does not end out_of_target_view does exactly what it did before.
+  bool ServoViewFallback(const GraspCandidate& g, const GraspOptions& go, StepReport* step,
+                         int* corrections_left) {
+    if (last_servo_status_ != ServoStatus::kOutOfTargetView || !servo_view_ || view_fallback_used_)
+      return false;
+    view_fallback_used_ = true;
+    const ServoView first = *servo_view_;
+    const StepStatus status = step->status;
+    const std::string message = step->message;
+    auto give_up = [&](const std::string& why) {
+      servo_view_ = first;
+      step->status = status;
+      step->message = message;
+      arm_.AddEvent("servo_view_fallback", why + "; the step fails as the first view left it");
+      return false;
+    };
+    if (!last_servo_seen_q_ || last_servo_tag_ < 0) return give_up("no head pose saw the tag");
+    std::string chose;
+    const std::optional<Eigen::Vector2d> hv = FallbackViewHead(first.head_q, go, &chose);
+    if (!hv) return give_up(chose);
+    const Eigen::Vector2d h = *hv;
+    const std::string at = "head (" + Fmt(h.x()) + ", " + Fmt(h.y()) + ")";
+    arm_.AddEvent("servo_view_fallback", chose);
+    if (!MeasureServoViewFrom(h, "servo_view_fallback"))
+      return give_up("the view from " + at + " did not re-measure the handle");
+    arm_.AddEvent("servo_view_fallback", "the view of head (" + Fmt(first.head_q.x()) + ", " +
+                                             Fmt(first.head_q.y()) + ") never saw the tag: re-measured from " +
+                                             at + "; the servo at the pre-grasp again");
+    step->status = StepStatus::kNotRun;
+    step->message.clear();
+    *corrections_left = std::max(1, *corrections_left);
+    if (Servo(g.X_BGpre, step, "servo at the pre-grasp (the fallback view)", corrections_left, 0.005,
+              0.05, go.pregrasp_distance_m))
+      return true;
+    const std::string second = step->message;
+    give_up("the servo from the fallback view of " + at + " failed: " + second);
+    step->message = message + "; the fallback view of " + at + ": " + second;
+    return false;
   }
 
   // Is the straight arm motion qa -> qb free in the planning world? States every 1 mm of
@@ -1972,6 +2122,15 @@ class Runner {
     if (!lifting) t.approach_dir = servo_dir_;
     t.arm_settled = arm_settled;
     const ServoResult r = servo.Run(&io_, t, &servo_state_);
+    last_servo_status_ = r.status;
+    last_servo_seen_q_.reset();  // the head encoders of the servo's last sighting of a tag
+    last_servo_tag_ = -1;
+    for (const auto& c : r.corrections)
+      if (c.tag_id >= 0) {
+        last_servo_seen_q_ = c.head_q;
+        for (int k = 0; k < 2; ++k)
+          if (kHandTags[k].id == c.tag_id) last_servo_tag_ = k;
+      }
     servo_settled_ = r.settled;
     servo_end_q_ = ArmEncoders();
     // The servo's own belief of the gears at its end: a joint whose overshoot was refused may
@@ -2013,6 +2172,12 @@ class Runner {
       std::ostringstream os;
       os << what << ": observed " << 1e3 * c.observed_error_m << " mm / " << c.observed_error_rad
          << " rad";
+      if (c.tag_id >= 0)
+        os << " (tag " << c.tag_id << " from head (" << Fmt(c.head_q.x()) << ", " << Fmt(c.head_q.y())
+           << ")" << (c.from_target_view ? ", the target's view" : "")
+           << (c.head_searched ? ", found by the head search" : "") << ")";
+      else
+        os << " (no tag seen in " << c.captures << " frames)";
       arm_.AddEvent("servo_correction", os.str());
     }
     if (!r.corrections.empty()) {
@@ -2086,7 +2251,8 @@ class Runner {
     // the fingers' 7 mm of clearance each side of the bar); the grasp's own servo follows.
     int corrections_left = opt_.max_corrections;
     if (!Servo(g.X_BGpre, step, "servo at the pre-grasp", &corrections_left, 0.005, 0.05,
-               go.pregrasp_distance_m))
+               go.pregrasp_distance_m) &&
+        !ServoViewFallback(g, go, step, &corrections_left))
       return false;
     // 3. approach along +z with the learned correction.
     std::optional<Part> part(std::in_place, this, step, "approach_plan");
@@ -2147,6 +2313,7 @@ class Runner {
     arm_.AddEvent("grasp_candidates", std::to_string(found.candidates.size()) + " of " +
                                           std::to_string(found.tried));
     MeasureServoView(found.candidates.front());  // h-truth: the servos' view, before any motion
+    view_fallback_used_ = false;
     // Candidates in score order: one that fails before the fingers reach the handle (the plan
     // to its pre-grasp, the servo there, or the tool-axis approach from the servoed
     // configuration, e.g. into a joint limit) gives way to the next; the step reports them all.
@@ -2807,6 +2974,12 @@ class Runner {
   Eigen::VectorXd servo_dir_, servo_end_q_;
   Eigen::VectorXd servo_out_;  // the last servo's believed outputs at its end (empty: none)
   bool servo_settled_ = false;
+  // The last Servo's status and the head encoders it last saw a tag from (none: no sighting);
+  // whether this grasp step's servo view fallback (ServoViewFallback) was used.
+  ServoStatus last_servo_status_ = ServoStatus::kConverged;
+  std::optional<Eigen::Vector2d> last_servo_seen_q_;
+  int last_servo_tag_ = -1;  // ... and which (kHandTags' index)
+  bool view_fallback_used_ = false;
 };
 
 }  // namespace

@@ -94,3 +94,7 @@ shelly_add_test(calibrate_bench_test SOURCES calibrate_bench_test.cpp LIBS shell
 # The look with the world camera far from the model (bench grasp at the literal 50 mm / 0.26 rad):
 # the head scan, the camera placed on the known table, the mug against the truth (label executor).
 shelly_add_test(look_far_test SOURCES look_far_test.cpp LIBS shelly_executor_bench LABEL executor)
+# The servo view's fallback: out_of_target_view at the pre-grasp re-measured from a head pose
+# the model sees the tag from clear of the robot (bench grasp seed 1 task 35, seed 2 task 12
+# at the default noise) (label executor).
+shelly_add_test(servo_view_test SOURCES servo_view_test.cpp LIBS shelly_executor_bench LABEL executor)

@@ -67,6 +67,7 @@
 // Thread safety: one GraspCandidateFinder per thread (it owns an IK solver). Find does not
 // modify the checker or its world; it uses one checker Context of its own per call.
 #pragma once
+#include <limits>
 
 #include <Eigen/Geometry>
 #include <cstdint>
@@ -245,6 +246,9 @@ struct GraspCandidate {
   double visible_fraction = 0.0; ///< of the tag's pixels showing the plate (0 if not in image)
   Eigen::Vector2d tag_center_px = Eigen::Vector2d::Zero();
   double score = 0.0;            ///< cos(view angle) · visible fraction
+  /// ViewFrom with ring_px > 0: the least distance (pixels) from the judged square to a robot
+  /// surface in front of the tag's plane; +inf if none within the ring (or not measured).
+  double occluder_px = std::numeric_limits<double>::infinity();
   /// The tag the view fields are about: 0 GraspOptions::tag_link, k >= 1 more_tags[k - 1].
   int tag = 0;
 };
@@ -284,6 +288,17 @@ class GraspCandidateFinder {
   /// tag poses and the view fields of GraspCandidate (head_yaw_rad ... score); the other
   /// fields are left as they are in the returned value's defaults.
   GraspCandidate ViewAt(const Eigen::VectorXd& q_arm);
+  /// Stage 4's view of tag `tag` (0: tag_link, k >= 1: more_tags[k - 1]) for an arm
+  /// configuration (chain order) from a GIVEN head pose (yaw, pitch; rad, not centred:
+  /// head_centred false), the square judged (in the image with image_margin_px, unhidden by the
+  /// model robot) of side square_m about the tag's centre (0: tag_size_m; larger takes in the
+  /// white margin the detector needs around the black square). @throws std::invalid_argument for
+  /// a non-finite input, a tag out of range or a negative square or ring. ring_px > 0: also
+  /// GraspCandidate::occluder_px, the least image distance from the square to a rendered robot
+  /// surface more than 5 mm in front of the tag's plane, searched within ring_px of it (0 when
+  /// such a surface hides part of the square; +inf when none is within the ring).
+  GraspCandidate ViewFrom(const Eigen::VectorXd& q_arm, const Eigen::Vector2d& head_q, int tag,
+                          double square_m = 0.0, double ring_px = 0.0);
   /// Whether ViewAt's fields pass stage 4 (in image, angle, visible fraction).
   bool TagVisible(const GraspCandidate& view) const;
 
