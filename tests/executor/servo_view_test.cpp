@@ -11,7 +11,8 @@
 //   world camera at (1, 1) with the arm where the first pre-grasp servo left it detects no hand
 //   tag (the independent check: the simulator's render of the world robot) and detects one from
 //   the fallback's pose; the grasp step then succeeds with the servo converged, the servo error
-//   (truth) within the 1 mm / 0.01 rad, and nothing touched.
+//   (truth) within the 1 mm / 0.01 rad, the grasp error within its 3 mm, and nothing
+//   touched.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -154,6 +155,10 @@ TEST_P(GraspServoViewOnBench, TheFallbackViewSeesTheTagAndTheServoConvergesThere
   EXPECT_LE(g.servo_error_m, 0.001);
   EXPECT_GE(g.servo_error_rad, 0);
   EXPECT_LE(g.servo_error_rad, 0.01);
+  // The handle re-measured with the arm at the pre-grasp still places the aim on the handle:
+  // the true grasp frame within the 3 mm of the true handle.
+  EXPECT_GE(g.grasp_error_m, 0);
+  EXPECT_LE(g.grasp_error_m, 0.003);
   EXPECT_EQ(r.world_collisions, 0) << r.first_world_collision;
   // The fallback chose a pose other than the first view's (1, 1).
   std::smatch m;
