@@ -1984,13 +1984,13 @@ class Runner {
   // the tag and the handle, lay past the head's limits at (1, 1), where the world's right
   // shoulder hid the plate's white margin (task 35) or a third of the tag (task 12); the model
   // had the shoulder 11 / 1.5 px from the square. Then, once per grasp step: the view is
-  // measured again (MeasureServoViewFrom) from the head pose the servo last saw the tag from,
-  // the arm standing at the pre-grasp, when the believed mug is whole in the image from there
-  // (MugInImage); found, the servo at the pre-grasp runs again from that view with the
-  // corrections left (at least one). Any other failure, or a failed fallback, leaves the step as
-  // the first servo left it and the first view in place (the next candidate then runs as it
-  // did without this); every outcome is a `servo_view_fallback` event. A task whose first
-  // servo does not end out_of_target_view does exactly what it did before.
+  // measured again (MeasureServoViewFrom) from FallbackViewHead's pose, the arm standing at the
+  // pre-grasp; found, the servo at the pre-grasp runs again from that view with the corrections
+  // left (at least one). A failed fallback leaves the step's status and message as the first
+  // servo left them and the first view in place (the next candidate then servos from it; only
+  // the head has moved); every outcome is a `servo_view_fallback` event. A task whose first
+  // servo does not end out_of_target_view takes none of this (bench seeds 1 and 2: every other
+  // task's steps and events the same as without it).
   bool ServoViewFallback(const GraspCandidate& g, const GraspOptions& go, StepReport* step,
                          int* corrections_left) {
     if (last_servo_status_ != ServoStatus::kOutOfTargetView || !servo_view_ || view_fallback_used_)
