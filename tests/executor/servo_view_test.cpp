@@ -17,7 +17,6 @@
 
 #include <cmath>
 #include <cstdio>
-#include <regex>
 #include <string>
 
 #include "grasp_bench.h"
@@ -161,10 +160,8 @@ TEST_P(GraspServoViewOnBench, TheFallbackViewSeesTheTagAndTheServoConvergesThere
   EXPECT_LE(g.grasp_error_m, 0.003);
   EXPECT_EQ(r.world_collisions, 0) << r.first_world_collision;
   // The fallback chose a pose other than the first view's (1, 1).
-  std::smatch m;
-  ASSERT_TRUE(std::regex_search(head_event, m, std::regex(R"(^head \(([-0-9.e]+), ([-0-9.e]+)\))")))
-      << head_event;
-  const double yaw = std::stod(m[1]), pitch = std::stod(m[2]);
+  double yaw = NAN, pitch = NAN;
+  ASSERT_EQ(std::sscanf(head_event.c_str(), "head (%lf, %lf)", &yaw, &pitch), 2) << head_event;
   EXPECT_GT(std::hypot(yaw - 1.0, pitch - 1.0), 0.05);
   // The truth: from (1, 1) the world camera detects no hand tag; from the fallback's pose it
   // detects one (the arm where the first servo at the pre-grasp left it).
