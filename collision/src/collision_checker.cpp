@@ -544,6 +544,11 @@ struct CollisionChecker::Context::State {
   std::vector<size_t> pre_self_proven;  // the pre_self pairs with an apart-proof
   std::vector<double> R_unit;
   std::vector<double> unit_rate;
+  // The local rates (LocalRates): per unit, the motion's quadratic coefficient (world pairs) and
+  // per pre_self pair; dq_abs = |q1 - q0| per chain joint; per unit and chain joint,
+  // |dq_i| times the distance bound to joint i's axis at the last visited state (local_stamp).
+  std::vector<double> unit_accel, pre_self_accel, dq_abs, local_term;
+  std::vector<std::uint64_t> local_stamp;
   std::vector<double> free_until;
   std::vector<std::uint64_t> posed;  // per unit: the stamp at which its FCL object was posed
   // Per unit: a fixed world primitive's OBBRSS at its pose, as FCL fits it on every collide
@@ -571,6 +576,8 @@ struct CollisionChecker::Impl {
   std::vector<bool> link_moves;                 // per link: has a chain joint among its ancestors
   std::vector<int> chain_joint_of_model_joint;  // model joint -> chain index or -1
   std::vector<int> moving_links;                // links that link_moves, in topological order
+  std::vector<int> chain_child_link;            // per chain joint: its child link (frame J)
+  std::vector<Eigen::Vector3d> chain_axis_J;    // per chain joint: its unit axis in J
   // Shape bounds of fixed world objects, shared by contexts (built once per shape).
   mutable std::mutex bound_mutex;
   mutable std::vector<std::pair<std::weak_ptr<const CollisionShape>,
@@ -619,6 +626,7 @@ struct CollisionChecker::Impl {
   double HullClearance(Context::State* st, int a, int b) const;
   void MotionRates(const Eigen::Ref<const Eigen::VectorXd>& q0,
                    const Eigen::Ref<const Eigen::VectorXd>& q1, Context::State* st) const;
+  const double* LocalRates(Context::State* st, int unit) const;
   bool SelfPairFree(Context::State* st, const Context::State::PrePair& p, double need,
                     double* lower) const;
   bool WorldPairFree(Context::State* st, const Context::State::PrePair& p, double outside,
@@ -744,6 +752,10 @@ void CollisionChecker::Impl::Sync(Context::State* st) const {
   st->R.assign(chain.num_joints(), 0.0);
   st->R_unit.assign(static_cast<size_t>(n) * chain.num_joints(), 0.0);
   st->unit_rate.assign(n, 0.0);
+  st->unit_accel.assign(n, 0.0);
+  st->dq_abs.assign(chain.num_joints(), 0.0);
+  st->local_term.assign(static_cast<size_t>(n) * chain.num_joints(), 0.0);
+  st->local_stamp.assign(n, 0);
   st->q_motion.resize(chain.num_joints());
   // Static units get their pose once.
   st->q_model = q_stationary;
@@ -854,6 +866,7 @@ void CollisionChecker::Impl::Sync(Context::State* st) const {
     st->pre_self_joints_b.push_back(above_b & ~above_a);
   }
   st->pre_self_rate.assign(st->pre_self.size(), 0.0);
+  st->pre_self_accel.assign(st->pre_self.size(), 0.0);
   st->pre_self_proven.clear();
   for (size_t k = 0; k < st->pre_self.size(); ++k) {
     if (st->pre_self[k].table && st->pre_self[k].table->proven()) st->pre_self_proven.push_back(k);
@@ -1494,6 +1507,56 @@ void CollisionChecker::Impl::MotionRates(const Eigen::Ref<const Eigen::VectorXd>
     }
     st->pre_self_rate[k] = rate;
   }
+  // The local rates' quadratic terms (LocalRates): along the motion a point's distance from
+  // revolute joint i's axis grows at most as fast as the joints below i move it relative to i's
+  // frame, S_u,i = sum_{j > i} |dq_j| R_u,j; a pair's coefficient is sum_i |dq_i| S_u,i over the
+  // joints of its rate (both sides for a robot pair).
+  for (int i = 0; i < nj; ++i) st->dq_abs[i] = std::abs(q1[i] - q0[i]);
+  auto accel = [&](int u, std::uint64_t mask) {
+    const double* R = &st->R_unit[static_cast<size_t>(u) * nj];
+    double tail = 0.0, sum = 0.0;
+    for (int i = nj - 1; i >= 0; --i) {
+      if (R[i] == 0.0) continue;
+      if (chain.is_revolute(i) && (i >= 64 || (mask >> i) & 1U)) sum += st->dq_abs[i] * tail;
+      tail += st->dq_abs[i] * R[i];
+    }
+    return sum;
+  };
+  for (const int u : st->moving_units) st->unit_accel[u] = accel(u, ~std::uint64_t{0});
+  for (size_t k = 0; k < st->pre_self.size(); ++k) {
+    const auto& p = st->pre_self[k];
+    st->pre_self_accel[k] = accel(p.a, st->pre_self_joints_a[k]) + accel(p.b, st->pre_self_joints_b[k]);
+  }
+}
+
+// The local rates at the current state of the walk (after MotionRates): per chain joint i,
+// |dq_i| times a bound on the distance of any point of the (padded) unit from joint i's axis
+// here: the bounding sphere's centre's distance from the axis plus its radius, at most the
+// reach R_u,i (prismatic joints, and units without spheres: |dq_i| R_u,i, the old rate). A
+// revolute joint turning by dq moves a point by at most |dq| times its distance from the axis,
+// and that distance changes along the motion only through the joints below i (S_u,i, see
+// MotionRates), so over t .. t + d a point of the unit moves at most
+// d sum_i term_i + d^2 / 2 sum_i |dq_i| S_u,i.
+const double* CollisionChecker::Impl::LocalRates(Context::State* st, int unit) const {
+  const int nj = chain.num_joints();
+  double* term = &st->local_term[static_cast<size_t>(unit) * nj];
+  if (st->local_stamp[unit] == st->stamp) return term;
+  st->local_stamp[unit] = st->stamp;
+  const double* R = &st->R_unit[static_cast<size_t>(unit) * nj];
+  const UnitSpheres& us = st->spheres[unit];
+  const Eigen::Vector3d& c = st->bound_W[unit];
+  for (int i = 0; i < nj; ++i) {
+    if (R[i] == 0.0) {
+      term[i] = 0.0;
+    } else if (!chain.is_revolute(i) || us.bound_r < 0) {
+      term[i] = st->dq_abs[i] * R[i];
+    } else {
+      const Eigen::Isometry3d& X = st->X_RL[chain_child_link[i]];
+      const double r = (X.linear() * chain_axis_J[i]).cross(c - X.translation()).norm() + us.bound_r;
+      term[i] = st->dq_abs[i] * std::min(r, R[i]);
+    }
+  }
+  return term;
 }
 
 // The tail SelfPairFree and WorldPairFree share: `lb` is the best lower bound on the pair's
@@ -1587,13 +1650,24 @@ void CollisionChecker::Impl::Walk(const Eigen::Ref<const Eigen::VectorXd>& q0,
     }
   }
   Eigen::VectorXd& q = st->q_motion;  // sized by Sync: no allocation here
-  auto prove = [&](size_t slot, double t, double rate, double lb) {
+  // `local(&v, &accel)` gives the pair's local rate v here and its quadratic coefficient
+  // (LocalRates): the pair's clearance shrinks by at most min(rate d, v d + accel d^2 / 2) over
+  // t .. t + d, so it stays above the margin for the larger of the two d that reach lb.
+  auto prove = [&](size_t slot, double t, double rate, double lb, auto&& local) {
     if (!(rate > 0)) {  // the pair's relative pose is the same all along the motion
       st->free_until[slot] = kInf;
+    } else if (lb > kPrecheckMargin) {
+      const double room = lb - kPrecheckMargin;
+      double d = room / rate;
+      double v = 0.0, accel = 0.0;
+      local(&v, &accel);
+      if (v < rate) d = std::max(d, 2.0 * room / (v + std::sqrt(v * v + 2.0 * accel * room)));
+      st->free_until[slot] = t + d;
     } else {
-      st->free_until[slot] = lb > kPrecheckMargin ? t + (lb - kPrecheckMargin) / rate : t;
+      st->free_until[slot] = t;
     }
   };
+  const int nj = chain.num_joints();
   for (int k = 0; k <= steps;) {
     const double t = static_cast<double>(k) / steps;
     q = q0 + t * (q1 - q0);
@@ -1610,7 +1684,17 @@ void CollisionChecker::Impl::Walk(const Eigen::Ref<const Eigen::VectorXd>& q0,
             hit = true;
             break;
           }
-          prove(i, t, rate, lb);
+          prove(i, t, rate, lb, [&](double* v, double* accel) {
+            const auto& p = st->pre_self[i];
+            const std::uint64_t ma = st->pre_self_joints_a[i], mb = st->pre_self_joints_b[i];
+            const double* ta = ma ? LocalRates(st, p.a) : nullptr;
+            const double* tb = mb ? LocalRates(st, p.b) : nullptr;
+            for (int j = 0; j < nj; ++j) {
+              if (ta && (j >= 64 || (ma >> j) & 1U)) *v += ta[j];
+              if (tb && (j >= 64 || (mb >> j) & 1U)) *v += tb[j];
+            }
+            *accel = st->pre_self_accel[i];
+          });
         }
         next = std::min(next, st->free_until[i]);
       }
@@ -1639,7 +1723,11 @@ void CollisionChecker::Impl::Walk(const Eigen::Ref<const Eigen::VectorXd>& q0,
             hit = true;
             break;
           }
-          prove(slot, t, rate, lb);
+          prove(slot, t, rate, lb, [&](double* v, double* accel) {
+            const double* term = LocalRates(st, p.a);
+            for (int j = 0; j < nj; ++j) *v += term[j];
+            *accel = st->unit_accel[p.a];
+          });
         }
         next = std::min(next, st->free_until[slot]);
       }
@@ -1891,6 +1979,11 @@ CollisionChecker::CollisionChecker(const ik::RobotModel& model,
     if (m.link_moves[li]) m.moving_links.push_back(li);
   }
   m.q_stationary = m.model.home_configuration();
+  for (int ci = 0; ci < m.chain.num_joints(); ++ci) {
+    const ik::Joint& j = m.model.joint(m.model.joint_index(m.chain.joint_names()[ci]));
+    m.chain_child_link.push_back(j.child_link);
+    m.chain_axis_J.push_back(j.axis_J.normalized());
+  }
 }
 
 CollisionChecker::~CollisionChecker() = default;
@@ -2083,6 +2176,28 @@ MotionResult CollisionChecker::CheckMotion(const Eigen::Ref<const Eigen::VectorX
     }
   }
   return result;
+}
+
+double CollisionChecker::MotionStepBound(const Eigen::Ref<const Eigen::VectorXd>& q0,
+                                         const Eigen::Ref<const Eigen::VectorXd>& q1, double t,
+                                         double d, int body, Context* ctx) const {
+  Context::State* st = ctx->state_.get();
+  const double bound = DisplacementBound(q0, q1, ctx);  // checks q0, q1; syncs
+  (void)bound;
+  if (!(t >= 0) || !(d >= 0) || !std::isfinite(t) || !std::isfinite(d)) {
+    throw std::invalid_argument("MotionStepBound: t and d must be finite and >= 0");
+  }
+  if (body < 0 || body >= static_cast<int>(st->units.size())) {
+    throw std::invalid_argument("MotionStepBound: no body " + std::to_string(body));
+  }
+  if (!st->units[body].moving) return 0.0;
+  impl_->MotionRates(q0, q1, st);
+  impl_->SetState(q0 + t * (q1 - q0), st);
+  const int nj = impl_->chain.num_joints();
+  const double* term = impl_->LocalRates(st, body);
+  double v = 0.0;
+  for (int i = 0; i < nj; ++i) v += term[i];
+  return std::min(st->unit_rate[body] * d, v * d + 0.5 * st->unit_accel[body] * d * d);
 }
 
 int CollisionChecker::num_bodies(const Context& ctx) const {

@@ -7,6 +7,7 @@
 #include <octomap/OcTree.h>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -545,6 +546,137 @@ TEST(DisplacementBoundTest, HoldsForEveryPointOfOffsetScaledPaddedBodiesAndHeldO
   }
 }
 
+// MotionStepBound (conservative advancement's local rates) against the points themselves: along
+// `motions` seeded random motions (every joint, one joint alone, or a random subset moving), at
+// seeded t and for steps d from 0.1 % to the rest of the motion, sampled at 8 sub-steps s <= d,
+// the largest |p(t + s) - p(t)| / MotionStepBound(t, s) over every point of every moving body
+// (bodies[k] is checker body body_of[k]). The bound holds iff this is <= 1. *mean_share: the
+// mean of MotionStepBound / (the body's share of DisplacementBound), how much the local bound
+// saves (1: nothing).
+double WorstStepBoundRatio(const CollisionChecker& checker, CollisionChecker::Context* ctx,
+                           const Eigen::VectorXd& q_stationary, const std::vector<MovingPoints>& bodies,
+                           const std::vector<int>& body_of, std::uint64_t seed, int motions,
+                           std::string* worst_what, double* mean_share, long* samples) {
+  const ik::RobotModel& model = checker.model();
+  const ik::KinematicChain& arm = checker.chain();
+  test::Rng rng(seed);
+  double worst = 0.0, share_sum = 0.0;
+  long shares = 0;
+  *samples = 0;
+  std::vector<Eigen::Isometry3d> Xa, Xb;
+  auto fk = [&](const Eigen::VectorXd& q_arm, std::vector<Eigen::Isometry3d>* X) {
+    Eigen::VectorXd q = q_stationary;
+    for (int i = 0; i < arm.num_joints(); ++i) q[arm.model_q_indices()[i]] = q_arm[i];
+    model.ForwardKinematicsAllLinks(q, X);
+  };
+  for (int s = 0; s < motions; ++s) {
+    const Eigen::VectorXd q0 = rng.Within(arm.lower_limits(), arm.upper_limits());
+    Eigen::VectorXd q1 = rng.Within(arm.lower_limits(), arm.upper_limits());
+    for (int i = 0; i < arm.num_joints(); ++i) {
+      const bool moves = s % 3 == 0   ? true
+                         : s % 3 == 1 ? i == (s / 3) % arm.num_joints()
+                                      : rng.Uniform(0, 1) < 0.5;
+      if (!moves) q1[i] = q0[i];
+    }
+    for (int trial = 0; trial < 4; ++trial) {
+      const double t = rng.Uniform(0, 1);
+      const double d = trial == 3 ? 1.0 - t : (1.0 - t) * std::pow(10.0, rng.Uniform(-3, 0));
+      fk(q0 + t * (q1 - q0), &Xa);
+      for (int k = 1; k <= 8; ++k) {
+        const double step = d * k / 8.0;
+        fk(q0 + (t + step) * (q1 - q0), &Xb);
+        for (size_t b = 0; b < bodies.size(); ++b) {
+          const double bound = checker.MotionStepBound(q0, q1, t, step, body_of[b], ctx);
+          double moved = 0.0;
+          for (const auto& p : bodies[b].p_L) {
+            moved = std::max(moved, (Xb[bodies[b].link] * p - Xa[bodies[b].link] * p).norm());
+          }
+          ++*samples;
+          if (bound == 0.0) {
+            EXPECT_LE(moved, 1e-12) << bodies[b].what;
+            continue;
+          }
+          if (moved / bound > worst) {
+            worst = moved / bound;
+            *worst_what = bodies[b].what;
+          }
+        }
+      }
+    }
+  }
+  // The local bound's saving: at t = 0 over the whole motion the old rate bounds (d = 1 is
+  // beyond what the quadratic term helps), so compare a 1 % step's bound with 1 % of the rate.
+  test::Rng rng2(seed + 1);
+  for (int s = 0; s < motions; ++s) {
+    const Eigen::VectorXd q0 = rng2.Within(arm.lower_limits(), arm.upper_limits());
+    const Eigen::VectorXd q1 = rng2.Within(arm.lower_limits(), arm.upper_limits());
+    for (size_t b = 0; b < bodies.size(); ++b) {
+      const double old_share = checker.MotionStepBound(q0, q1, 0.5, 1e9, body_of[b], ctx) / 1e9;
+      if (!(old_share > 0)) continue;
+      share_sum += checker.MotionStepBound(q0, q1, 0.5, 0.01, body_of[b], ctx) / (0.01 * old_share);
+      ++shares;
+    }
+  }
+  *mean_share = shares ? share_sum / shares : 1.0;
+  return worst;
+}
+
+TEST(MotionStepBoundTest, HoldsForEveryPointOfOffsetScaledPaddedBodiesAndHeldObjects) {
+  const ik::RobotModel model = ik::RobotModel::FromUrdfFile(WriteOffsetRobot());
+  const auto geometry = std::make_shared<const RobotGeometry>(RobotGeometry::Load(model));
+  ASSERT_EQ(geometry->bodies().size(), 7u);
+  CheckerOptions o;
+  o.root_link = "base";
+  o.tip_link = "tool";
+  o.default_padding_m = 0.005;
+  o.link_padding_m = {{"l1", 0.02}, {"wrist", 0.015}};
+  World world;
+  Eigen::Isometry3d X_LO = Eigen::Isometry3d::Identity();
+  X_LO.translation() << 0.4, 0.0, 0.0;
+  world.AddSphere("ball", 0.03, Eigen::Isometry3d::Identity());
+  world.Attach("ball", "wrist", X_LO, {});
+  Eigen::Isometry3d X_HB = Eigen::Isometry3d::Identity();
+  X_HB.linear() = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  X_HB.translation() << 0.12, -0.1, 0.05;
+  world.AddBox("tray", {0.2, 0.1, 0.02}, Eigen::Isometry3d::Identity());
+  world.Attach("tray", "hand", X_HB, {});
+  CollisionChecker checker(model, geometry, AllowedCollisionMatrix(), &world, o);
+  Eigen::VectorXd q_stationary = model.home_configuration();
+  q_stationary[model.joint(model.joint_index("finger_joint")).q_index] = 0.045;
+  checker.SetStationaryConfiguration(q_stationary);
+  auto ctx = checker.MakeContext();
+  std::vector<MovingPoints> bodies = RobotPoints(model, o);
+  std::vector<int> body_of;
+  for (size_t k = 0; k < bodies.size(); ++k) {
+    ASSERT_EQ(geometry->bodies()[k].link, bodies[k].link);  // RobotPoints is in body order
+    body_of.push_back(static_cast<int>(k));
+  }
+  bodies.push_back(SpherePoints("ball", model.link_index("wrist"), X_LO, 0.03, 0.015));
+  bodies.push_back(BoxPoints("tray", model.link_index("hand"), X_HB, {0.2, 0.1, 0.02}, 0.005));
+  for (const char* name : {"ball", "tray"}) {
+    int found = -1;
+    for (int i = 0; i < checker.num_bodies(ctx); ++i) {
+      if (checker.body_name(i, ctx) == name) found = i;
+    }
+    ASSERT_GE(found, 0) << name;
+    body_of.push_back(found);
+  }
+  std::string worst_what;
+  double mean_share = 1.0;
+  long samples = 0;
+  const double worst = WorstStepBoundRatio(checker, &ctx, q_stationary, bodies, body_of, 11, 150,
+                                           &worst_what, &mean_share, &samples);
+  EXPECT_LE(worst, 1.0 + 1e-9) << worst_what;
+  EXPECT_GT(worst, 0.3) << worst_what;  // not vacuous
+  EXPECT_LT(mean_share, 1.0);           // the local bound is below the rate somewhere
+  std::printf("%ld body steps: worst ratio %.4f (%s); a 1 %% step's bound is %.3f of the rate's\n",
+              samples, worst, worst_what.c_str(), mean_share);
+  EXPECT_THROW(checker.MotionStepBound(q_stationary.head(4), q_stationary.head(4), -0.1, 0.1, 1, &ctx),
+               std::invalid_argument);
+  EXPECT_THROW(checker.MotionStepBound(Eigen::VectorXd::Zero(4), Eigen::VectorXd::Zero(4), 0.1, 0.1, 99, &ctx),
+               std::invalid_argument);
+}
+
 TEST(DisplacementBoundTest, PrismaticTravelCountsAtTheMotionsEndsAndStationaryValue) {
   const ik::RobotModel model = ik::RobotModel::FromUrdfFile(WriteOffsetRobot());
   const auto geometry = std::make_shared<const RobotGeometry>(RobotGeometry::Load(model));
@@ -597,6 +729,42 @@ TEST_F(CheckerTest, DisplacementBoundHoldsForEveryVertexOfShellyHoldingABall) {
   EXPECT_GT(worst, 0.3) << worst_what;
   RecordProperty("worst_ratio", std::to_string(worst));
 }
+TEST_F(CheckerTest, MotionStepBoundHoldsForEveryVertexOfShellyHoldingABall) {
+  CheckerOptions o;
+  o.default_padding_m = 0.01;
+  o.link_padding_m = {{"rightWrist2_link", 0.03}, {"rightForeArm_link", 0.02}};
+  Eigen::Isometry3d X_LO = Eigen::Isometry3d::Identity();
+  X_LO.translation() << 0.40, 0.0, 0.0;
+  world_.AddSphere("ball", 0.04, Eigen::Isometry3d::Identity());
+  world_.Attach("ball", "rightWrist2_link", X_LO, {});
+  const CollisionChecker checker(
+      model_, geometry_, AllowedCollisionMatrix::Load(test::ShippedAcmPath(), &model_), &world_, o);
+  auto ctx = checker.MakeContext();
+  std::vector<MovingPoints> bodies = RobotPoints(model_, o);
+  std::vector<int> body_of;
+  for (size_t k = 0; k < bodies.size(); ++k) {
+    ASSERT_EQ(geometry_->bodies()[k].link, bodies[k].link);
+    body_of.push_back(static_cast<int>(k));
+  }
+  bodies.push_back(SpherePoints("ball", model_.link_index("rightWrist2_link"), X_LO, 0.04, 0.03));
+  int ball = -1;
+  for (int i = 0; i < checker.num_bodies(ctx); ++i) {
+    if (checker.body_name(i, ctx) == "ball") ball = i;
+  }
+  ASSERT_GE(ball, 0);
+  body_of.push_back(ball);
+  std::string worst_what;
+  double mean_share = 1.0;
+  long samples = 0;
+  const double worst = WorstStepBoundRatio(checker, &ctx, model_.home_configuration(), bodies,
+                                           body_of, 12, 40, &worst_what, &mean_share, &samples);
+  EXPECT_LE(worst, 1.0 + 1e-9) << worst_what;
+  EXPECT_GT(worst, 0.3) << worst_what;
+  EXPECT_LT(mean_share, 0.9);
+  std::printf("%ld body steps: worst ratio %.4f (%s); a 1 %% step's bound is %.3f of the rate's\n",
+              samples, worst, worst_what.c_str(), mean_share);
+}
+
 TEST_F(CheckerTest, AHeldObjectIsPaddedAsItsLink) {
   Eigen::Isometry3d X_LO = Eigen::Isometry3d::Identity();
   X_LO.translation() << 0.40, 0.0, 0.0;

@@ -268,6 +268,19 @@ class CollisionChecker {
   double DisplacementBound(const Eigen::Ref<const Eigen::VectorXd>& q0,
                            const Eigen::Ref<const Eigen::VectorXd>& q1, Context* context) const;
 
+  /// CheckMotion's bound on how far any point of body `body` (a robot body or attached object
+  /// the chain moves, padding included) travels along q0 -> q1 between t and t + d, metres
+  /// (diagnostic: tests compare it with the bodies' points): the smaller of its share of
+  /// DisplacementBound, d sum_i |dq_i| R_u,i, and the local bound at t, d sum_i |dq_i| r_i +
+  /// d^2 / 2 sum_i |dq_i| S_i, where r_i bounds the body's distance from revolute joint i's axis
+  /// at t (its bounding sphere's centre's distance plus its radius; R_u,i for a prismatic joint)
+  /// and S_i = sum over the joints j below i of |dq_j| R_u,j bounds how fast that distance
+  /// changes. 0 for a body the chain does not move.
+  /// @throws std::invalid_argument for a bad q0, q1 (as DisplacementBound), t or d, or body.
+  double MotionStepBound(const Eigen::Ref<const Eigen::VectorXd>& q0,
+                         const Eigen::Ref<const Eigen::VectorXd>& q1, double t, double d, int body,
+                         Context* context) const;
+
   /// Bodies: robot bodies first, then world objects (in the world's order).
   int num_bodies(const Context& context) const;
   /// "(none)" for kNoBody (a DistanceResult with no pair checked).
