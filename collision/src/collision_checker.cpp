@@ -358,13 +358,13 @@ constexpr int kPartialMaxEvaluations = 10000;
 // their placement in their links, the padding, and every joint from both links up to the root
 // (type, offset, axis, limits). Searched once, a proof is a lookup for every later checker on the
 // same model (tests, every grasp task's runner, the runner's plans). The cache holds at most
-// kProofCacheEntries entries and kProofCacheBytes of proofs (ProofBytes; the oldest go first):
+// kApartProofCacheEntries entries and kApartProofCacheBytes of proofs (ProofBytes; the oldest go first):
 // Shelly's checker tries 6 pairs, whose proofs (mostly the refused pairs' partial trees) take
 // 4.9 MB (apart_proof_cache_test prints both; a second load searches none), so about 13 models
 // or paddings fit. An entry keeps its two shapes alive (the first load's, shared with its
 // RobotGeometry while that lives).
-constexpr size_t kProofCacheEntries = 256;
-constexpr size_t kProofCacheBytes = CollisionChecker::kApartProofCacheBytes;
+// The bounds in force (SetApartProofCacheHooksForTest changes them; under proof_cache_mutex).
+CollisionChecker::ApartProofCacheHooks proof_cache_hooks;
 struct ProofCacheEntry {
   GeometryPtr shape_a, shape_b;
   uint64_t content_hash = 0;  // ShapeHash of both shapes, then the key's bytes
@@ -1173,7 +1173,7 @@ std::shared_ptr<const PairTables> CollisionChecker::Impl::PairTablesFor(
     const GeometryPtr& shape_a = bodies[i].geometry;
     const GeometryPtr& shape_b = bodies[j].geometry;
     const uint64_t shapes_hash[2] = {ShapeHash(*shape_a), ShapeHash(*shape_b)};
-    const uint64_t content_hash =
+    uint64_t content_hash =
         HashBytes(key.data(), key.size() * sizeof(double), HashBytes(shapes_hash, sizeof shapes_hash));
     // The hash finds candidates; the key and both shapes are then compared in full, so a hash
     // collision never reuses another pair's proof.
@@ -1185,6 +1185,7 @@ std::shared_ptr<const PairTables> CollisionChecker::Impl::PairTablesFor(
     bool cached = false;
     {
       std::lock_guard<std::mutex> cache_lock(proof_cache_mutex);
+      if (proof_cache_hooks.constant_hash) content_hash = 0;
       for (const ProofCacheEntry& e : proof_cache) {
         if (same(e)) {
           proof = e.proof;
@@ -1204,8 +1205,8 @@ std::shared_ptr<const PairTables> CollisionChecker::Impl::PairTablesFor(
       if (std::none_of(proof_cache.begin(), proof_cache.end(), same)) {
         proof_cache.push_back({shape_a, shape_b, content_hash, std::move(key), proof, bytes});
         proof_cache_bytes += bytes;
-        while (proof_cache.size() > kProofCacheEntries ||
-               (proof_cache_bytes > kProofCacheBytes && proof_cache.size() > 1)) {
+        while (proof_cache.size() > proof_cache_hooks.max_entries ||
+               (proof_cache_bytes > proof_cache_hooks.max_bytes && proof_cache.size() > 1)) {
           proof_cache_bytes -= proof_cache.front().bytes;
           proof_cache.pop_front();
         }
@@ -1931,6 +1932,19 @@ long CollisionChecker::ApartProofSearches() {
 size_t CollisionChecker::ApartProofCacheBytes() {
   std::lock_guard<std::mutex> lock(proof_cache_mutex);
   return proof_cache_bytes;
+}
+
+size_t CollisionChecker::ApartProofCacheEntries() {
+  std::lock_guard<std::mutex> lock(proof_cache_mutex);
+  return proof_cache.size();
+}
+
+CollisionChecker::ApartProofCacheHooks CollisionChecker::SetApartProofCacheHooksForTest(
+    const ApartProofCacheHooks& hooks) {
+  std::lock_guard<std::mutex> lock(proof_cache_mutex);
+  const ApartProofCacheHooks previous = proof_cache_hooks;
+  proof_cache_hooks = hooks;
+  return previous;
 }
 
 int CollisionChecker::pair_table_builds() const {

@@ -3,9 +3,12 @@
 // shape objects) share every proof, and the second checker's proofs and answers are the first's
 // (and CheckExhaustive's); a model whose one mesh differs by one vertex searches that mesh's
 // pairs again; checkers built from several threads at once agree with one built alone. Each
-// test uses a padding of its own, so no other test's checker has searched its content.
+// test uses a padding of its own, so no other test's checker has searched its content. Forced
+// hash collisions and small bounds (CollisionChecker::SetApartProofCacheHooksForTest) check that
+// the full comparison decides and that the bounds hold, the oldest entries evicted first.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <fstream>
 #include <sstream>
 #include <thread>
@@ -212,6 +215,121 @@ TEST(ApartProofCacheTest, CheckersBuiltFromSeveralThreadsAgree) {
   const std::vector<ApartProof> expected = checker.ApartProofs();
   EXPECT_EQ(CollisionChecker::ApartProofSearches(), before);
   for (const auto& proofs : got) ExpectSameProofs(expected, proofs);
+}
+
+// Sets the cache's test hooks for one scope, and puts the previous ones back.
+struct HooksFor {
+  CollisionChecker::ApartProofCacheHooks previous;
+  explicit HooksFor(const CollisionChecker::ApartProofCacheHooks& hooks)
+      : previous(CollisionChecker::SetApartProofCacheHooksForTest(hooks)) {}
+  ~HooksFor() { CollisionChecker::SetApartProofCacheHooksForTest(previous); }
+};
+
+// The claim "a hash collision never reuses another pair's proof" (collision_checker.cpp): with
+// every content hash forced equal, every lookup meets hash-equal candidates of other pairs and
+// other meshes, and only the full comparison of key and shapes tells them apart. A second load
+// of the model still searches nothing; a mesh with one vertex moved outward (its body's radius
+// kept, so the key is the same and only the shape comparison differs) is searched again for
+// exactly its pairs, and that checker answers as CheckExhaustive on seeded states.
+TEST(ApartProofCacheTest, AHashCollisionNeverReusesAnotherShapesProof) {
+  CollisionChecker::ApartProofCacheHooks hooks;
+  hooks.constant_hash = true;
+  const HooksFor scoped(hooks);
+  const std::string link = "rightElbow_link";
+  const std::string urdf = SHELLY_URDF;
+  const TriangleMesh original = LoadMesh(urdf.substr(0, urdf.rfind('/')) + "/stl/" + link + ".stl");
+  const CheckerOptions options = Padded(0.0021);
+  const Loaded one = Shelly(), two = Shelly();
+  const long before = CollisionChecker::ApartProofSearches();
+  const CollisionChecker first(one.model, one.geometry, one.acm, nullptr, options);
+  const std::vector<ApartProof> a = first.ApartProofs();
+  EXPECT_EQ(CollisionChecker::ApartProofSearches() - before, static_cast<long>(a.size()));
+  const CollisionChecker second(two.model, two.geometry, two.acm, nullptr, options);
+  ExpectSameProofs(a, second.ApartProofs());
+  EXPECT_EQ(CollisionChecker::ApartProofSearches() - before, static_cast<long>(a.size()));
+  size_t with_link = 0;
+  for (const ApartProof& p : a) with_link += p.link_a == link || p.link_b == link;
+  ASSERT_GT(with_link, 0u);
+
+  // The vertex of median distance from the link's origin moved halfway to the farthest one's
+  // distance, along its own direction.
+  std::vector<size_t> order(original.vertices.size());
+  for (size_t v = 0; v < order.size(); ++v) order[v] = v;
+  std::sort(order.begin(), order.end(),
+            [&](size_t x, size_t y) { return original.vertices[x].norm() < original.vertices[y].norm(); });
+  const size_t v = order[order.size() / 2];
+  const double far_m = original.vertices[order.back()].norm();
+  TriangleMesh moved = original;
+  moved.vertices[v] *= 0.5 * (1.0 + far_m / moved.vertices[v].norm());
+  ASSERT_GT((moved.vertices[v] - original.vertices[v]).norm(), 1e-3);
+  const Loaded other = WithMesh(link, moved, "moved_far");
+  const int body = other.geometry->body_index(link);
+  ASSERT_EQ(other.geometry->bodies()[body].radius_m, one.geometry->bodies()[body].radius_m);
+  const long before_moved = CollisionChecker::ApartProofSearches();
+  const CollisionChecker changed(other.model, other.geometry, other.acm, nullptr, options);
+  const std::vector<ApartProof> c = changed.ApartProofs();
+  EXPECT_EQ(CollisionChecker::ApartProofSearches() - before_moved, static_cast<long>(with_link));
+  ASSERT_EQ(c.size(), a.size());
+  for (size_t k = 0; k < c.size(); ++k) {
+    if (c[k].link_a != link && c[k].link_b != link) ExpectSameProof(a[k], c[k]);
+  }
+  auto ctx = changed.MakeContext(), ref = changed.MakeContext();
+  const ik::KinematicChain& chain = changed.chain();
+  test::Rng rng(21);
+  int differs = 0;
+  for (int s = 0; s < 1000; ++s) {
+    const Eigen::VectorXd q = rng.Within(chain.lower_limits(), chain.upper_limits());
+    differs += changed.Check(q, &ctx).in_collision != changed.CheckExhaustive(q, &ref).in_collision;
+  }
+  EXPECT_EQ(differs, 0);
+}
+
+// The bounds and the eviction (oldest first): with at most 2 entries, a model's 6 pairs evict
+// each other, so a second checker searches every pair again (and gets the same proofs); with a
+// byte bound smaller than one proof, one entry (the newest) stays; back at the defaults, the
+// newest pair is found and the others searched, and then a further checker searches nothing.
+TEST(ApartProofCacheTest, TheCacheKeepsItsBoundsAndEvictsTheOldestFirst) {
+  EXPECT_EQ(CollisionChecker::kApartProofCacheEntries, 256u);
+  EXPECT_EQ(CollisionChecker::kApartProofCacheBytes, size_t{64} << 20);
+  const CheckerOptions options = Padded(0.0022);
+  const Loaded shelly = Shelly();
+  const auto searches = [&] {
+    const long before = CollisionChecker::ApartProofSearches();
+    const CollisionChecker checker(shelly.model, shelly.geometry, shelly.acm, nullptr, options);
+    const std::vector<ApartProof> proofs = checker.ApartProofs();
+    return std::make_pair(CollisionChecker::ApartProofSearches() - before, proofs);
+  };
+  CollisionChecker::ApartProofCacheHooks two_entries;
+  two_entries.max_entries = 2;
+  std::pair<long, std::vector<ApartProof>> first, again;
+  {
+    const HooksFor scoped(two_entries);
+    first = searches();
+    const long n = static_cast<long>(first.second.size());
+    ASSERT_GT(n, 2);
+    EXPECT_EQ(first.first, n);
+    EXPECT_EQ(CollisionChecker::ApartProofCacheEntries(), 2u);
+    again = searches();
+    EXPECT_EQ(again.first, n);
+    ExpectSameProofs(first.second, again.second);
+    EXPECT_EQ(CollisionChecker::ApartProofCacheEntries(), 2u);
+  }
+  const long n = static_cast<long>(first.second.size());
+  {
+    CollisionChecker::ApartProofCacheHooks one_byte;
+    one_byte.max_bytes = 1;
+    const HooksFor scoped(one_byte);
+    EXPECT_EQ(searches().first, n);
+    EXPECT_EQ(CollisionChecker::ApartProofCacheEntries(), 1u);
+    EXPECT_GT(CollisionChecker::ApartProofCacheBytes(), 1u);  // the one entry, larger than the bound
+  }
+  // The defaults again: the one entry left is the last pair's.
+  EXPECT_EQ(searches().first, n - 1);
+  EXPECT_EQ(CollisionChecker::ApartProofCacheEntries(), static_cast<size_t>(n));
+  EXPECT_LE(CollisionChecker::ApartProofCacheBytes(), CollisionChecker::kApartProofCacheBytes);
+  const auto last = searches();
+  EXPECT_EQ(last.first, 0);
+  ExpectSameProofs(first.second, last.second);
 }
 
 }  // namespace

@@ -213,10 +213,25 @@ class CollisionChecker {
   /// Apart-proof searches run in this process so far, by every checker (diagnostic).
   static long ApartProofSearches();
   /// The process-wide apart-proof cache's bound: at most this many bytes of proofs (about: the
-  /// vectors' capacities) and 256 entries; the oldest entries go first.
+  /// vectors' capacities) and kApartProofCacheEntries entries; the oldest entries go first (one
+  /// entry larger than the byte bound is kept alone).
   static constexpr size_t kApartProofCacheBytes = size_t{64} << 20;
+  static constexpr size_t kApartProofCacheEntries = 256;
   /// The bytes of proofs the cache holds now (diagnostic; at most kApartProofCacheBytes).
   static size_t ApartProofCacheBytes();
+  /// The entries the cache holds now (diagnostic; at most kApartProofCacheEntries).
+  static size_t ApartProofCacheEntries();
+  /// Test hook (apart_proof_cache_bound_test; the library never calls it): the cache's bounds,
+  /// and `constant_hash` to give every entry the same content hash, so that every lookup meets
+  /// hash-equal candidates and only the full comparison of key and shapes decides. Applies to
+  /// later insertions and lookups (entries are evicted at the next insertion). Returns the
+  /// previous hooks; the defaults are {kApartProofCacheEntries, kApartProofCacheBytes, false}.
+  struct ApartProofCacheHooks {
+    size_t max_entries = kApartProofCacheEntries;
+    size_t max_bytes = kApartProofCacheBytes;
+    bool constant_hash = false;
+  };
+  static ApartProofCacheHooks SetApartProofCacheHooksForTest(const ApartProofCacheHooks& hooks);
 
   Context MakeContext() const;
 
