@@ -29,35 +29,6 @@ constexpr char kBodyClearance[] = "body clearance ";
 
 bool Finite(const Eigen::Vector3d& v) { return v.allFinite(); }
 
-std::string ValidateMug(const PerceivedMug& m) {
-  auto bad = [](const std::string& field, const std::string& why) {
-    return "PerceivedMug: field '" + field + "' " + why;
-  };
-  if (!Finite(m.center_B) || m.center_B.cwiseAbs().maxCoeff() > 1000)
-    return bad("center_B", "must be finite and within 1000 m");
-  if (!std::isfinite(m.radius_m) || m.radius_m <= 0 || m.radius_m > 0.5)
-    return bad("radius_m", "must be in (0, 0.5] m");
-  if (!std::isfinite(m.height_m) || m.height_m <= 0 || m.height_m > 1.0)
-    return bad("height_m", "must be in (0, 1] m");
-  if (!std::isfinite(m.handle_direction_rad) || std::abs(m.handle_direction_rad) > 4 * kPi)
-    return bad("handle_direction_rad", "must be finite, within 4 pi");
-  if (!Finite(m.handle_grasp_point_B) || m.handle_grasp_point_B.cwiseAbs().maxCoeff() > 1000)
-    return bad("handle_grasp_point_B", "must be finite and within 1000 m");
-  if (!std::isfinite(m.handle_bar_m) || m.handle_bar_m <= 0 || m.handle_bar_m > 0.1)
-    return bad("handle_bar_m", "must be in (0, 0.1] m");
-  if (!std::isfinite(m.handle_reach_m) || m.handle_reach_m <= m.handle_bar_m ||
-      m.handle_reach_m > 0.2)
-    return bad("handle_reach_m", "must be in (handle_bar_m, 0.2] m");
-  if (!std::isfinite(m.handle_top_below_rim_m) || m.handle_top_below_rim_m < 0)
-    return bad("handle_top_below_rim_m", "must be finite and >= 0");
-  if (!std::isfinite(m.handle_bottom_above_base_m) || m.handle_bottom_above_base_m < 0)
-    return bad("handle_bottom_above_base_m", "must be finite and >= 0");
-  if (m.height_m - m.handle_top_below_rim_m - m.handle_bottom_above_base_m <= 2 * m.handle_bar_m)
-    return bad("height_m", "leaves no room for the handle's outer bar between its top and "
-                           "bottom bars (height - top_below_rim - bottom_above_base <= 2 bars)");
-  return "";
-}
-
 void ValidateOptions(const GraspOptions& o) {
   auto fail = [](const std::string& field, const std::string& why) {
     throw std::invalid_argument("GraspOptions: field '" + field + "' " + why);
@@ -146,6 +117,35 @@ double WrapAngle(double a) {
 }
 
 }  // namespace
+
+std::string ValidateMug(const PerceivedMug& m) {
+  auto bad = [](const std::string& field, const std::string& why) {
+    return "PerceivedMug: field '" + field + "' " + why;
+  };
+  if (!Finite(m.center_B) || m.center_B.cwiseAbs().maxCoeff() > 1000)
+    return bad("center_B", "must be finite and within 1000 m");
+  if (!std::isfinite(m.radius_m) || m.radius_m <= 0 || m.radius_m > 0.5)
+    return bad("radius_m", "must be in (0, 0.5] m");
+  if (!std::isfinite(m.height_m) || m.height_m <= 0 || m.height_m > 1.0)
+    return bad("height_m", "must be in (0, 1] m");
+  if (!std::isfinite(m.handle_direction_rad) || std::abs(m.handle_direction_rad) > 4 * kPi)
+    return bad("handle_direction_rad", "must be finite, within 4 pi");
+  if (!Finite(m.handle_grasp_point_B) || m.handle_grasp_point_B.cwiseAbs().maxCoeff() > 1000)
+    return bad("handle_grasp_point_B", "must be finite and within 1000 m");
+  if (!std::isfinite(m.handle_bar_m) || m.handle_bar_m <= 0 || m.handle_bar_m > 0.1)
+    return bad("handle_bar_m", "must be in (0, 0.1] m");
+  if (!std::isfinite(m.handle_reach_m) || m.handle_reach_m <= m.handle_bar_m ||
+      m.handle_reach_m > 0.2)
+    return bad("handle_reach_m", "must be in (handle_bar_m, 0.2] m");
+  if (!std::isfinite(m.handle_top_below_rim_m) || m.handle_top_below_rim_m < 0)
+    return bad("handle_top_below_rim_m", "must be finite and >= 0");
+  if (!std::isfinite(m.handle_bottom_above_base_m) || m.handle_bottom_above_base_m < 0)
+    return bad("handle_bottom_above_base_m", "must be finite and >= 0");
+  if (m.height_m - m.handle_top_below_rim_m - m.handle_bottom_above_base_m <= 2 * m.handle_bar_m)
+    return bad("height_m", "leaves no room for the handle's outer bar between its top and "
+                           "bottom bars (height - top_below_rim - bottom_above_base <= 2 bars)");
+  return "";
+}
 
 const char* ToString(GraspStatus status) {
   switch (status) {

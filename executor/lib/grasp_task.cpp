@@ -1415,6 +1415,16 @@ class Runner {
     step->mug_found = true;
     step->mug_center_W = tabletop_.cup_center_W;
     step->handle_direction_rad = tabletop_.handle_direction_rad;
+    // The cup test admits cups from min_cup_height_m (0.05 m); the handle model needs its bars'
+    // room (a far-off view whose points were cropped to the known top cut a cup to that: the
+    // planning world's AddMugToWorld threw). A mug AddMugToWorld refuses (ValidateMug) is
+    // perception_failed, before the hidden handle's hypotheses too (they add it).
+    if (const std::string bad = ValidateMug(MugWithHandleAt(0.0)); !bad.empty()) {
+      step->status = StepStatus::kPerceptionFailed;
+      step->message = "the mug seen is " + Fmt(tabletop_.cup_height_m) + " m tall, radius " +
+                      Fmt(tabletop_.cup_radius_m) + " m: " + bad;
+      return;
+    }
     if (tabletop_.handle_status != perception::HandleStatus::kFound) {
       if (!hidden.empty()) {
         HiddenHandle(hidden, step);
@@ -1422,16 +1432,6 @@ class Runner {
       }
       step->status = StepStatus::kPerceptionFailed;
       step->message = "the mug's handle is not seen: " + tabletop_.handle_reason;
-      return;
-    }
-    // The cup test admits cups from min_cup_height_m (0.05 m); the handle model needs its bars'
-    // room (a far-off view whose points were cropped to the known top cut a cup to that: the
-    // planning world's AddMugToWorld threw).
-    if (tabletop_.cup_height_m <= perception::kHandleTopBelowRimM + perception::kHandleBottomAboveBaseM +
-                                      2 * perception::kHandleBarM) {
-      step->status = StepStatus::kPerceptionFailed;
-      step->message = "the mug seen is " + Fmt(tabletop_.cup_height_m) +
-                      " m tall: no room for its handle's outer bar";
       return;
     }
     mug_ = PerceivedMug::FromTabletop(tabletop_);

@@ -30,6 +30,9 @@ shelly_add_test(compute_clock_test SOURCES compute_clock_test.cpp LIBS shelly_ex
 # The grasp-a-cup command files (label executor).
 shelly_add_test(task_file_test SOURCES task_file_test.cpp LIBS shelly_executor LABEL executor)
 target_compile_definitions(task_file_test PRIVATE SHELLY_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+# Every byte prefix of the shipped tasks, and non-finite / huge numbers in every field.
+shelly_add_test(task_file_prefix_test SOURCES task_file_prefix_test.cpp LIBS shelly_executor LABEL executor)
+target_compile_definitions(task_file_prefix_test PRIVATE SHELLY_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 # The simulated world: scene, head motors, the head camera rendering the world robot.
 shelly_add_test(sim_world_test SOURCES sim_world_test.cpp LIBS shelly_executor LABEL executor)
@@ -37,6 +40,9 @@ shelly_add_test(sim_world_test SOURCES sim_world_test.cpp LIBS shelly_executor L
 # Grasp candidates for a mug handle (label executor).
 shelly_add_test(grasp_candidates_test SOURCES grasp_candidates_test.cpp
                 LIBS shelly_executor LABEL executor)
+
+# The look's guard for a mug the planning world cannot hold (ValidateMug, AddMugToWorld).
+shelly_add_test(mug_guard_test SOURCES mug_guard_test.cpp LIBS shelly_executor LABEL executor)
 
 # The task runner end to end on the simulated world (label executor).
 shelly_add_test(grasp_task_test SOURCES grasp_task_test.cpp LIBS shelly_executor LABEL executor)

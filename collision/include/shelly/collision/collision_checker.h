@@ -221,7 +221,7 @@ class CollisionChecker {
   static size_t ApartProofCacheBytes();
   /// The entries the cache holds now (diagnostic; at most kApartProofCacheEntries).
   static size_t ApartProofCacheEntries();
-  /// Test hook (apart_proof_cache_bound_test; the library never calls it): the cache's bounds,
+  /// Test hook (apart_proof_cache_test; the library never calls it): the cache's bounds,
   /// and `constant_hash` to give every entry the same content hash, so that every lookup meets
   /// hash-equal candidates and only the full comparison of key and shapes decides. Applies to
   /// later insertions and lookups (entries are evicted at the next insertion). Returns the

@@ -121,6 +121,11 @@ struct MugObjectNames {
   std::vector<std::string> all() const { return {body, handle_top, handle_bottom, handle_bar}; }
 };
 
+/// Why AddMugToWorld and GraspCandidateFinder::Find refuse this mug ("PerceivedMug: field 'F'
+/// ..."), or "" when they accept it: every field finite and in range, and the height leaving
+/// room for the handle's outer bar (height - top_below_rim - bottom_above_base > 2 bars).
+std::string ValidateMug(const PerceivedMug& mug);
+
 /// Adds the perceived mug to the controller's world: the body as a cylinder, the handle as
 /// three boxes (its top and bottom bars reaching handle_bar_m / 3 into the wall, so the handle
 /// and the body leave no gap). @throws std::invalid_argument for an invalid mug (as Find).

@@ -1,0 +1,144 @@
+// Hostile task files made from the shipped ones (executor/tasks/*.task): every byte prefix (a
+// file cut anywhere: mid-line, mid-number, without its last newline) and NaN, infinities, huge and
+// hexadecimal numbers in every numeric field of every statement. Each either parses (and then its
+// commands are the whole file's first ones, in order) or is a TaskFileError naming the file, a
+// line of the text it was given and a field, as "FILE:LINE: FIELD: problem" — never another
+// exception, never a crash. (`shelly run` prints that message and exits 3: cli_test.sh, run.)
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "shelly/executor/task_file.h"
+
+namespace shelly::executor {
+namespace {
+
+std::vector<std::string> ShippedTasks() {
+  std::vector<std::string> paths;
+  for (const auto& e : std::filesystem::directory_iterator(std::string(SHELLY_SOURCE_DIR) + "/executor/tasks"))
+    if (e.path().extension() == ".task") paths.push_back(e.path().string());
+  std::sort(paths.begin(), paths.end());
+  return paths;
+}
+
+std::string Read(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+int LinesOf(const std::string& text) {
+  return static_cast<int>(std::count(text.begin(), text.end(), '\n')) +
+         (text.empty() || text.back() == '\n' ? 0 : 1);
+}
+
+// The outcome of parsing `text` as `file`: "" when it parsed (then *commands holds its command
+// types), else what went wrong with the error itself when that is not as the format promises.
+struct Outcome {
+  bool parsed = false;
+  std::vector<TaskCommandType> commands;
+  int line = -1;
+  std::string problem;  // non-empty: the promise broken
+  std::string message;
+};
+
+Outcome Parse(const std::string& text, const std::string& file) {
+  Outcome o;
+  try {
+    const TaskSpec s = ParseTaskText(text, file);
+    o.parsed = true;
+    for (const TaskCommand& c : s.commands) o.commands.push_back(c.type);
+    if (o.commands.empty()) o.problem = "parsed with no command";
+  } catch (const TaskFileError& e) {
+    o.line = e.line();
+    o.message = e.what();
+    const std::string head = file + ":" + std::to_string(e.line()) + ": " + e.field() + ": ";
+    if (e.file() != file) o.problem = "the error names file '" + e.file() + "'";
+    else if (e.line() < 0 || e.line() > LinesOf(text)) o.problem = "the error's line is outside the text";
+    else if (e.field().empty()) o.problem = "the error names no field";
+    else if (o.message.rfind(head, 0) != 0 || o.message.size() == head.size())
+      o.problem = "the message is not 'FILE:LINE: FIELD: problem'";
+  } catch (const std::exception& e) {
+    o.problem = std::string("not a TaskFileError: ") + e.what();
+  } catch (...) {
+    o.problem = "not a std::exception";
+  }
+  return o;
+}
+
+TEST(TaskFilePrefix, EveryBytePrefixOfEveryShippedTaskParsesOrNamesFileLineAndField) {
+  const std::vector<std::string> paths = ShippedTasks();
+  ASSERT_GE(paths.size(), 3u);
+  for (const std::string& path : paths) {
+    const std::string text = Read(path);
+    const Outcome whole = Parse(text, path);
+    ASSERT_TRUE(whole.parsed) << whole.message;
+    int parsed = 0, refused = 0;
+    for (size_t n = 0; n <= text.size(); ++n) {
+      const Outcome o = Parse(text.substr(0, n), path);
+      EXPECT_EQ(o.problem, "") << path << " cut at byte " << n << ": " << o.message;
+      if (o.parsed) {
+        ++parsed;
+        ASSERT_LE(o.commands.size(), whole.commands.size()) << path << " cut at byte " << n;
+        EXPECT_TRUE(std::equal(o.commands.begin(), o.commands.end(), whole.commands.begin()))
+            << path << " cut at byte " << n << ": its commands are not the file's first ones";
+      } else {
+        ++refused;
+      }
+    }
+    std::printf("%s: %zu prefixes, %d parse (a command line complete), %d refused\n", path.c_str(),
+                text.size() + 1, parsed, refused);
+    EXPECT_GT(refused, 0);
+  }
+}
+
+// Each numeric field of each statement of each shipped task replaced by a value no field takes:
+// refused naming that very line.
+TEST(TaskFilePrefix, NonFiniteHugeOrHexNumbersInEveryFieldAreRefusedOnTheirLine) {
+  const std::vector<std::string> bad = {"nan", "-nan", "inf", "-inf", "1e308", "-1e308", "1e999", "0x10", "1e-400x"};
+  int cases = 0;
+  for (const std::string& path : ShippedTasks()) {
+    std::vector<std::string> lines;
+    {
+      std::istringstream in(Read(path));
+      for (std::string l; std::getline(in, l);) lines.push_back(l);
+    }
+    for (size_t ln = 0; ln < lines.size(); ++ln) {
+      const std::string statement = lines[ln].substr(0, lines[ln].find('#'));
+      std::istringstream fields(statement);
+      std::vector<std::string> f;
+      for (std::string w; fields >> w;) f.push_back(w);
+      for (size_t k = 0; k < f.size(); ++k) {
+        char* end = nullptr;
+        std::strtod(f[k].c_str(), &end);
+        if (end == f[k].c_str() || *end != '\0') continue;  // not a number
+        for (const std::string& v : bad) {
+          std::vector<std::string> g = f;
+          g[k] = v;
+          std::string changed;
+          for (const std::string& w : g) changed += (changed.empty() ? "" : " ") + w;
+          std::string text;
+          for (size_t i = 0; i < lines.size(); ++i) text += (i == ln ? changed : lines[i]) + "\n";
+          const Outcome o = Parse(text, path);
+          ++cases;
+          EXPECT_EQ(o.problem, "") << path << ":" << ln + 1 << " field " << k + 1 << " = " << v << ": " << o.message;
+          EXPECT_FALSE(o.parsed) << path << ":" << ln + 1 << " field " << k + 1 << " = " << v << " was accepted";
+          EXPECT_EQ(o.line, static_cast<int>(ln + 1)) << o.message;
+        }
+      }
+    }
+  }
+  std::printf("%d substitutions refused on their line\n", cases);
+  EXPECT_GT(cases, 100);
+}
+
+}  // namespace
+}  // namespace shelly::executor
