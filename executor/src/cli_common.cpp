@@ -281,6 +281,18 @@ void CheckSimulatedRobot(const std::string& path, const std::map<std::string, do
       throw ik::ModelError(where + e.what());
     }
   }();
+  // Every collision mesh read as the run reads it (RobotGeometry::Load): a missing, empty or
+  // truncated mesh names the task's line too.
+  for (int li = 0; li < robot.num_links(); ++li) {
+    const ik::Link& link = robot.link(li);
+    for (const ik::MeshRef& ref : link.collision_meshes) {
+      try {
+        collision::LoadMesh(ref.path, ref.scale);
+      } catch (const collision::CollisionError& e) {
+        throw InputError(where + "link '" + link.name + "' of '" + path + "': " + e.what());
+      }
+    }
+  }
   try {
     executor::SimulatedShellyOptions o;
     o.backlash_rad = backlash_rad;

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <map>
 #include <set>
@@ -36,7 +37,9 @@ class LineParser {
     const std::string& t = fields_.at(i);
     char* end = nullptr;
     const double v = std::strtod(t.c_str(), &end);
-    if (t.empty() || end != t.c_str() + t.size() || !std::isfinite(v)) {
+    // Decimal only: strtod also reads hexadecimal ("0x1p-3"), which the format does not have.
+    if (t.empty() || end != t.c_str() + t.size() || !std::isfinite(v) ||
+        t.find_first_of("xX") != std::string::npos) {
       Fail("field '" + field + "': '" + t + "' is not a finite number");
     }
     if (v < lo || v > hi) {
@@ -130,6 +133,17 @@ ProblemSet ParseProblemSet(const std::string& text, const std::string& source, i
   };
   while (std::getline(in, raw)) {
     ++line_no;
+    // A binary file is refused on its first control byte (never echoed back into a message).
+    for (size_t i = 0; i < raw.size(); ++i) {
+      const unsigned char c = static_cast<unsigned char>(raw[i]);
+      if ((c < 0x20 && c != '\t' && c != '\r') || c == 0x7f) {
+        char hex[8];
+        std::snprintf(hex, sizeof hex, "0x%02X", c);
+        throw ProblemError(source + ":" + std::to_string(line_no) + ": line: contains " +
+                           (c == 0 ? std::string("a NUL byte") : std::string("the control byte ") + hex) +
+                           " at column " + std::to_string(i + 1) + " (not a text file?)");
+      }
+    }
     const std::vector<std::string> f = Split(raw);
     if (f.empty()) continue;
     const LineParser p(source, line_no, f);

@@ -479,6 +479,29 @@ task wsigma 's#^world perturb.*#world perturb sigma_t 0.05 sigma_r 0.26 seed 1 s
 expect 3 "wsigma.task:2: sigma_at: .*give sigma_t >= 0.12" -- run "$tmp/wsigma.task"
 task mtiny 's#^model default#model tiny.urdf#'
 expect 3 "mtiny.task:1: model: '.*tiny.urdf' is not a robot the simulated Shelly can drive" -- run "$tmp/mtiny.task"
+# A model / world URDF whose collision mesh is missing, empty, truncated or not finite: refused
+# before the run, naming the task's line, the link and the mesh.
+shipped_dir="$(cd "$(dirname "$0")/../../meshes/shelly" && pwd)"
+sed "s#filename=\"stl/#filename=\"$shipped_dir/stl/#g" "$shipped_dir/shelly.urdf" >"$tmp/abs.urdf"
+: >"$tmp/empty.stl"
+head -c 500 "$shipped_dir/stl/rightElbow_link.stl" >"$tmp/cut.stl"
+printf 'solid x\nfacet normal 0 0 1\nouter loop\nvertex nan 0 0\nvertex 1 0 0\nvertex 0 1 0\nendloop\nendfacet\nendsolid x\n' >"$tmp/nan.stl"
+for m in nonexistent empty cut nan; do
+  sed "s#$shipped_dir/stl/rightElbow_link.stl#$tmp/$m.stl#" "$tmp/abs.urdf" >"$tmp/mesh_$m.urdf"
+done
+task mmesh 's#^model default#model mesh_nonexistent.urdf#'
+expect 3 "mmesh.task:1: model: link 'rightElbow_link' of '.*mesh_nonexistent.urdf': mesh file '.*nonexistent.stl' cannot be opened" -- run "$tmp/mmesh.task"
+task wmesh 's#^world perturb.*#world urdf mesh_empty.urdf#'
+expect 3 "wmesh.task:2: world urdf: link 'rightElbow_link' of '.*mesh_empty.urdf': mesh file '.*empty.stl' could not be read" -- run "$tmp/wmesh.task"
+task mcut 's#^model default#model mesh_cut.urdf#'
+expect 3 "mcut.task:1: model: link 'rightElbow_link' of '.*mesh_cut.urdf': mesh file '.*cut.stl' could not be read" -- run "$tmp/mcut.task"
+task mnan 's#^model default#model mesh_nan.urdf#'
+expect 3 "mnan.task:1: model: link 'rightElbow_link' of '.*mesh_nan.urdf': mesh file '.*nan.stl': vertex 0 is not finite" -- run "$tmp/mnan.task"
+# A binary or hexadecimal problem file: refused on its line, no control byte echoed.
+head -c 600 /bin/sh >"$tmp/binary_problems.txt"
+expect 3 "binary_problems.txt:1: line: contains the control byte 0x7F at column 1" -- bench planning --problems "$tmp/binary_problems.txt" --runs 1 --no-peer --log ""
+printf 'scene s\ntable 0x1p-1 0.5 -0.15\n' >"$tmp/hex_problems.txt"
+expect 3 "hex_problems.txt:2: field 'height': '0x1p-1' is not a finite number" -- plan --problems "$tmp/hex_problems.txt" --problem p --csv "" --trajectory "" --png ""
 task good
 expect 3 "--out: cannot create the folder '/dev/null/x'" -- run "$tmp/good.task" --out /dev/null/x
 expect 3 "--report: cannot write" -- run "$tmp/good.task" --out "" --report /dev/null/r.json
