@@ -113,6 +113,7 @@ struct GraspTaskResult {
   bool graspable = false;  ///< the controller found a collision-free grasp
   bool moved = false;      ///< a motor was commanded
   bool fingers_closed_on_handle = false, lifted = false;            ///< truth
+  double mug_lift_m = std::numeric_limits<double>::quiet_NaN();  ///< how far the true mug rose at the lift (StepReport)
   double servo_error_m = std::numeric_limits<double>::quiet_NaN();  ///< true grasp frame vs aim
   double servo_error_rad = std::numeric_limits<double>::quiet_NaN();
   double grasp_error_m = std::numeric_limits<double>::quiet_NaN();  ///< vs the true handle

@@ -92,6 +92,7 @@ GraspTaskResult FromTaskResult(const TaskResult& r) {
     g.grasp_error_m = OrNaN(grasp->grasp_error_m);
     g.fingers_closed_on_handle = grasp->fingers_on_handle;
   }
+  if (lift != nullptr) g.mug_lift_m = lift->mug_lift_m;
   g.lifted = lift != nullptr && lift->status == StepStatus::kOk &&
              lift->mug_lift_m >= kLiftedFraction * kBenchLiftM;
   // Motion of the arm and fingers (the head's look is no motion of the arm).

@@ -8,26 +8,13 @@
 #include "grasp_bench.h"
 #include "grasp_bench_runner.h"
 #include "shelly/executor/grasp_task.h"
+#include "bench_task.h"
 #include "shelly_paths.h"
 
 namespace shelly::executor {
 namespace {
 
-bench::GraspTaskResult BenchTask(int index, std::uint64_t seed) {
-  bench::GraspBenchOptions o;
-  o.tasks = index + 1;
-  o.seed = seed;
-  o.only_task = index;
-  o.urdf_path = SHELLY_URDF;
-  o.acm_path = test::ShippedAcmPath();
-  o.check_refusals = false;
-  RunOptions run;
-  run.default_urdf = SHELLY_URDF;
-  const auto specs = bench::MakeGraspTasks(o);
-  EXPECT_EQ(specs.size(), 1u);
-  EXPECT_EQ(specs.at(0).index, index);
-  return bench::MakeTaskRunner(o, run)(specs.at(0));
-}
+using test::BenchTask;
 
 // Seed 1 task 16: the approach planned from the encoders (the model's tool axis at the motors,
 // half a band off every output) ended 8.6 mm / 0.006 rad off the grasp; the learned move and

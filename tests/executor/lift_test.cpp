@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <string>
 
 #include "grasp_bench.h"
@@ -14,6 +15,7 @@
 #include "shelly/executor/grasp_task.h"
 #include "shelly/ik/kinematic_chain.h"
 #include "shelly/ik/robot_model.h"
+#include "bench_task.h"
 #include "shelly_paths.h"
 
 namespace shelly::executor {
@@ -133,21 +135,7 @@ TEST(ApproachSides, JointsTurnedAgainstTheirSideAndTheApproachsSides) {
   EXPECT_EQ(ApproachSides(d, sides), sides);
 }
 
-bench::GraspTaskResult BenchTask(int index, std::uint64_t seed = 1) {
-  bench::GraspBenchOptions o;
-  o.tasks = index + 1;
-  o.seed = seed;
-  o.only_task = index;
-  o.urdf_path = SHELLY_URDF;
-  o.acm_path = test::ShippedAcmPath();
-  o.check_refusals = false;
-  RunOptions run;
-  run.default_urdf = SHELLY_URDF;
-  const auto specs = bench::MakeGraspTasks(o);
-  EXPECT_EQ(specs.size(), 1u);
-  EXPECT_EQ(specs.at(0).index, index);
-  return bench::MakeTaskRunner(o, run)(specs.at(0));
-}
+using test::BenchTask;
 
 TEST(LiftTask, BenchSeed1Task10LiftsTheMugTouchingNothing) {
   const bench::GraspTaskResult r = BenchTask(10);
@@ -155,6 +143,11 @@ TEST(LiftTask, BenchSeed1Task10LiftsTheMugTouchingNothing) {
                                        << r.colliding_states << " colliding: "
                                        << r.collision_bodies << ")";
   EXPECT_EQ(r.colliding_states, 0) << r.collision_bodies;
+  // The lift's catch-up (grasp_task.cpp, Lift: the joints crossed by half their band gain the
+  // rest from 20 mm of rise, the over-crossed ones wait): without it this task's mug rose 141 mm
+  // for the 100 commanded (README, session 9), with it 100.7 mm.
+  std::printf("task 10: the true mug rose %.1f mm\n", 1e3 * r.mug_lift_m);
+  EXPECT_NEAR(r.mug_lift_m, 0.10, 0.005);
 }
 
 // Task 4: the lift's plan within the limits (it was plan_failed), and the mug never into the

@@ -1,0 +1,33 @@
+// Test helper: one task of `shelly bench grasp` run through the bench's own runner (the shipped
+// robot and ACM, no refusal re-check), as the bench runs it: task `index` of `seed` is the same
+// task as in a run of every task.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <cstdint>
+
+#include "grasp_bench.h"
+#include "grasp_bench_runner.h"
+#include "shelly/executor/grasp_task.h"
+#include "shelly_paths.h"
+
+namespace shelly::test {
+
+inline executor::bench::GraspTaskResult BenchTask(int index, std::uint64_t seed = 1) {
+  executor::bench::GraspBenchOptions o;
+  o.tasks = index + 1;
+  o.seed = seed;
+  o.only_task = index;
+  o.urdf_path = SHELLY_URDF;
+  o.acm_path = ShippedAcmPath();
+  o.check_refusals = false;
+  executor::RunOptions run;
+  run.default_urdf = SHELLY_URDF;
+  const auto specs = executor::bench::MakeGraspTasks(o);
+  EXPECT_EQ(specs.size(), 1u);
+  EXPECT_EQ(specs.at(0).index, index);
+  return executor::bench::MakeTaskRunner(o, run)(specs.at(0));
+}
+
+}  // namespace shelly::test
