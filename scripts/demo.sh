@@ -8,7 +8,7 @@
 # goals).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/build.sh
+bash scripts/build.sh shelly  # the command line only: the tests are scripts/test.sh's
 SHELLY=./build/executor/shelly
 mkdir -p build/grasp_mug
 status=0

@@ -57,6 +57,25 @@ double FirstCollisionTime(const TaskResult& r) {
   return at == std::string::npos ? -1 : std::stod(r.first_world_collision.substr(at + 6));
 }
 
+// The padded plans that fell back to the planning world are counted (StepReport::unpadded_plans,
+// the README's "counted"): one for each "plan_padding" event that ends "(planned unpadded)", and
+// a plan the shell guard solved after the solid refused it is not among them.
+void ExpectUnpaddedPlansCounted(const TaskResult& r) {
+  const std::string unpadded = " (planned unpadded)";
+  int logged = 0, on_shell = 0, counted = 0;
+  for (const auto& e : r.record.events) {
+    if (e.kind != "plan_padding") continue;
+    const bool fell_back = e.detail.size() >= unpadded.size() &&
+                           e.detail.compare(e.detail.size() - unpadded.size(), unpadded.size(), unpadded) == 0;
+    logged += fell_back;
+    on_shell += !fell_back && e.detail.find("; shell guard: solved") != std::string::npos;
+  }
+  for (const auto& st : r.steps) counted += st.unpadded_plans;
+  std::printf("  padded plans solved on the shell guard %d, planned unpadded %d (counted %d)\n", on_shell,
+              logged, counted);
+  EXPECT_EQ(counted, logged) << Events(r);
+}
+
 void Print(const char* what, const TaskResult& r) {
   std::printf("%s: %s; world states %d, colliding %d %s; compute %.3f s\n", what,
               r.success ? "success" : "failed", r.world_states_checked, r.world_collisions,
@@ -150,6 +169,7 @@ void ExpectBenchTransitTouchesNothing(int index, std::uint64_t seed = 1) {
   EXPECT_GT(r.world_states_checked, 0);
   EXPECT_TRUE(audit.colliding == 0 || audit.first_time_s > t_end) << Events(r);
   EXPECT_TRUE(r.world_collisions == 0 || FirstCollisionTime(r) > t_end) << Events(r);
+  ExpectUnpaddedPlansCounted(r);
 }
 
 
@@ -184,6 +204,7 @@ TEST(Transit, ScreenTaskTransitTouchesNothing) {
   EXPECT_GT(r.world_states_checked, 1000);
   EXPECT_TRUE(r.world_collisions == 0 || FirstCollisionTime(r) > t_end) << Events(r);
   EXPECT_TRUE(audit.colliding == 0 || audit.first_time_s > t_end) << Events(r);
+  ExpectUnpaddedPlansCounted(r);
 }
 
 TEST(Transit, BenchSeed1Task10TransitTouchesNothing) { ExpectBenchTransitTouchesNothing(10); }

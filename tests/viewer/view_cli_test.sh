@@ -124,6 +124,9 @@ check 3 "nan.csv:3:[0-9]+: 'right[A-Za-z0-9]+' is not a finite number: 'nan'" vi
 sed '3s/^2,/0,/' "$tmp/ok.csv" >"$tmp/time.csv"
 check 3 "time.csv:3:1: t = 0 s is not after the previous sample's 0 s" view --trajectory "$tmp/time.csv" --out "$tmp/c.html"
 check 3 "trajectory file '$tmp/none.csv' does not exist" view --trajectory "$tmp/none.csv" --out "$tmp/c.html"
+# A binary file: refused on its first control byte, which is never echoed (an ESC would reach the terminal).
+printf 't,\033[31m\n' >"$tmp/escape.csv"
+check 3 "escape.csv:1: contains the control byte 0x1B at byte 3 of the line" view --trajectory "$tmp/escape.csv" --out "$tmp/c.html"
 check 3 "map file '$tmp/none.bt' does not exist" view --map "$tmp/none.bt" --out "$tmp/c.html"
 mkdir "$tmp/mapdir.bt"
 check 3 "map file '$tmp/mapdir.bt' is a folder, not a file" view --map "$tmp/mapdir.bt" --out "$tmp/c.html"
