@@ -1092,6 +1092,8 @@ class Runner {
       }
       perception::RgbdFrame f = Capture();
       ++look_views_;
+      if (!opt_.out_dir.empty() && !f.color_bgr.empty())  // look_scan_K.png: the scan's frame K (1-based)
+        cv::imwrite(opt_.out_dir + "/look_scan_" + std::to_string(tried) + ".png", f.color_bgr);
       Eigen::Isometry3d fix;
       bool ok;
       int points = 0;
@@ -1368,9 +1370,24 @@ class Runner {
     perception::RgbdFrame scan_frame;
     // The camera far from the model: no table, or one the known top's height does not explain
     // (the default noise's head error puts it 2-3 cm low).
-    const bool far = spec_.table && (!tabletop_.table_found ||
-                                     std::abs(tabletop_.table_height_m - spec_.table->top_z_m) > kFarTableHeightM);
-    if (far && tabletop_.table_found) {
+    const bool far_height = spec_.table && tabletop_.table_found &&
+                            std::abs(tabletop_.table_height_m - spec_.table->top_z_m) > kFarTableHeightM;
+    // Or: a view's table appeared beyond the table search's tilt (LevelCameraOnTable turned
+    // the belief: the default noise never does) and the fused views show no mug with its
+    // handle: the head chain's error then changes with the head's pose by more than the views'
+    // fusion tolerates (the literal sigma, bench seed 1 task 2: views levelled by 0.25-0.30 rad,
+    // the fused mug in pieces), so the scan's single placed view is tried.
+    const bool far_tilt = spec_.table && tabletop_.table_found && step->camera_level_rad > 0 &&
+                          !(tabletop_.cup_found && tabletop_.handle_status == perception::HandleStatus::kFound);
+    const bool far = spec_.table && (!tabletop_.table_found || far_height || far_tilt);
+    if (far_tilt && !far_height) {
+      std::ostringstream os;
+      os << "a view's table was " << Fmt(step->camera_level_rad)
+         << " rad from level and the fused views show no mug with its handle: the camera is far from the "
+            "model's; the head scans";
+      arm_.AddEvent("table_scan", os.str());
+    }
+    if (far_height) {
       std::ostringstream os;
       os << "the views' table is at " << Fmt(tabletop_.table_height_m) << " m, the known top at "
          << Fmt(spec_.table->top_z_m) << " m: the camera is far from the model's; the head scans";
@@ -1386,7 +1403,7 @@ class Runner {
       look_cameras_W_.clear();
       LookViewOf(scan_frame, &fusion, step);
       DetectLook(fusion, step);
-    } else if (far && tabletop_.table_found) {
+    } else if (far_height) {
       std::ostringstream os;
       os << "the views' table is at " << Fmt(tabletop_.table_height_m) << " m, the known top at "
          << Fmt(spec_.table->top_z_m) << " m (the camera far from the model's)";

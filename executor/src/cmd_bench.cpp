@@ -129,7 +129,7 @@ int RunBenchPerception(const BenchPerceptionFlags& f) {
 
 struct BenchGraspFlags {
   std::string urdf, world_urdf, tasks = "20", seed = "1", sigma_t = "0.003", sigma_r = "0.01";
-  std::string sigma_at = "transforms", only_task;
+  std::string sigma_at = "transforms", only_task, out_dir;
   bool json = false, no_refusal_check = false, events = false, calibrate = false;
 };
 
@@ -164,6 +164,10 @@ int RunBenchGrasp(const BenchGraspFlags& f, const CLI::App& app) {
     CheckEndFrameSigma(opt.urdf_path, opt.sigma_t_m, opt.sigma_r_rad, "");
   executor::RunOptions run;
   run.default_urdf = opt.urdf_path;
+  if (!f.out_dir.empty()) {
+    if (f.only_task.empty()) throw UsageError("--out writes one task's pictures: give --task I too");
+    run.out_dir = f.out_dir;
+  }
   std::function<void(const executor::bench::GraspTaskSpec&, const executor::TaskResult&)> events;
   if (f.events) {
     events = [](const executor::bench::GraspTaskSpec& spec, const executor::TaskResult& r) {
@@ -316,6 +320,10 @@ void AddBenchCommands(CLI::App* app, Commands* commands) {
     c->add_option("--task", f->only_task,
                   "run only task I of the N (0 .. N-1; the same task as in the run of all N)")
         ->type_name("I");
+    c->add_option("--out", f->out_dir,
+                  "with --task: write that task's report files (the look's views look_view_K.png with the\n"
+                  "self-filtered pixels tinted, camera.png, the map, the trajectory) into DIR (it must exist)")
+        ->type_name("DIR");
     c->add_flag("--events", f->events,
                 "print each task's steps (status, compute) and the runner's events on stderr");
     c->add_option("--sigma-t", f->sigma_t,
