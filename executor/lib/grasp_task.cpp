@@ -1101,12 +1101,15 @@ class Runner {
         Part part(this, step, "table_scan");
         ok = TableCameraFix(f, &fix, &last, false, &points);
       }
+      if (!ok)
+        arm_.AddEvent("scan_frame", std::to_string(tried) + " at head (" + Fmt(h.x()) + ", " + Fmt(h.y()) + "): " + last);
       if (ok) {
         // What the placed frame shows: a cup with its handle (3), a cup (2), an object of a
         // mug's height (1), the table only (0); more table points break ties.
         perception::RgbdFrame g = f;
         g.X_WC = fix * f.X_WC;
         int score;
+        std::string seen;
         {
           Part part(this, step, "table_scan");
           const cv::Mat depth = self_filter_.Apply(g.depth_m, g.intrinsics, g.X_WC, ModelQ());
@@ -1118,7 +1121,12 @@ class Runner {
             if (ob.height_m >= to.min_cup_height_m - 0.02 && ob.height_m <= to.max_cup_height_m + 0.02)
               score = 1;
           if (t.cup_found) score = t.handle_status == perception::HandleStatus::kFound ? 3 : 2;
+          seen = !t.table_found ? "no table: " + t.table_reason
+                 : t.cup_found  ? "the mug, handle " + std::string(perception::ToString(t.handle_status))
+                                : "no mug: " + t.cup_reason;
         }
+        arm_.AddEvent("scan_frame", std::to_string(tried) + " at head (" + Fmt(h.x()) + ", " + Fmt(h.y()) +
+                                        "): placed (" + last + "); it shows " + seen);
         const long key = static_cast<long>(score) * 100000000L + points;
         if (key > best_key) {
           best_key = key;
@@ -1372,21 +1380,7 @@ class Runner {
     // (the default noise's head error puts it 2-3 cm low).
     const bool far_height = spec_.table && tabletop_.table_found &&
                             std::abs(tabletop_.table_height_m - spec_.table->top_z_m) > kFarTableHeightM;
-    // Or: a view's table appeared beyond the table search's tilt (LevelCameraOnTable turned
-    // the belief: the default noise never does) and the fused views show no mug with its
-    // handle: the head chain's error then changes with the head's pose by more than the views'
-    // fusion tolerates (the literal sigma, bench seed 1 task 2: views levelled by 0.25-0.30 rad,
-    // the fused mug in pieces), so the scan's single placed view is tried.
-    const bool far_tilt = spec_.table && tabletop_.table_found && step->camera_level_rad > 0 &&
-                          !(tabletop_.cup_found && tabletop_.handle_status == perception::HandleStatus::kFound);
-    const bool far = spec_.table && (!tabletop_.table_found || far_height || far_tilt);
-    if (far_tilt && !far_height) {
-      std::ostringstream os;
-      os << "a view's table was " << Fmt(step->camera_level_rad)
-         << " rad from level and the fused views show no mug with its handle: the camera is far from the "
-            "model's; the head scans";
-      arm_.AddEvent("table_scan", os.str());
-    }
+    const bool far = spec_.table && (!tabletop_.table_found || far_height);
     if (far_height) {
       std::ostringstream os;
       os << "the views' table is at " << Fmt(tabletop_.table_height_m) << " m, the known top at "

@@ -100,6 +100,16 @@ TEST(LookFar, NothingInViewIsAClearStatusInBoundedFrames) {
   EXPECT_NE(s.message.find("head scan of 25 poses"), std::string::npos) << s.message;
   EXPECT_LE(s.look_views, 3 + 25);
   EXPECT_EQ(r.result.world_collisions, 0);
+  // Each frame of the scan says what it saw (the `scan_frame` events, numbered 1..25): here
+  // nothing, so no frame is placed.
+  int frames = 0;
+  for (const auto& e : r.result.record.events) {
+    if (e.kind != "scan_frame") continue;
+    ++frames;
+    EXPECT_EQ(e.detail.rfind(std::to_string(frames) + " at head (", 0), 0u) << e.detail;
+    EXPECT_EQ(e.detail.find("placed"), std::string::npos) << e.detail;
+  }
+  EXPECT_EQ(frames, 25);
 }
 
 // The default noise keeps its look: the model-aimed views find the table at the known height,
