@@ -2,6 +2,7 @@
 // files in <module>/bench/ hold the printing, the JSON and the goals).
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <memory>
@@ -166,6 +167,8 @@ int RunBenchGrasp(const BenchGraspFlags& f, const CLI::App& app) {
   run.default_urdf = opt.urdf_path;
   if (!f.out_dir.empty()) {
     if (f.only_task.empty()) throw UsageError("--out writes one task's pictures: give --task I too");
+    if (!std::filesystem::is_directory(f.out_dir))
+      throw UsageError("--out: '" + f.out_dir + "' is not a directory");
     run.out_dir = f.out_dir;
   }
   std::function<void(const executor::bench::GraspTaskSpec&, const executor::TaskResult&)> events;

@@ -397,6 +397,8 @@ expect 2 "--sigma-t: 0.3 is outside \[0, 0.2\] m" -- bench grasp --sigma-t 0.3
 expect 2 "--sigma-r: -1 is outside \[0, 0.5\] rad" -- bench grasp --sigma-r -1
 expect 2 "--world-urdf gives the world robot" -- bench grasp --world-urdf "$tmp/w.urdf" --sigma-t 0.01
 expect 2 "--sigma-at: 'ends' is neither" -- bench grasp --sigma-at ends
+expect 2 "--out writes one task's pictures: give --task I too" -- bench grasp --tasks 2 --out "$tmp"
+expect 2 "--out: '$tmp/absent' is not a directory" -- bench grasp --tasks 2 --task 0 --out "$tmp/absent"
 expect 3 "give sigma_t >= 0.12" -- bench grasp --sigma-t 0.05 --sigma-r 0.26 --sigma-at end-frames
 expect 3 "nonexistent" -- bench grasp --world-urdf /nonexistent/world.urdf
 out=$("$SHELLY" bench grasp --tasks 2 --seed 3 --json 2>&1); rc=$?
