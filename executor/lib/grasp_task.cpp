@@ -1105,6 +1105,8 @@ class Runner {
       }
       perception::RgbdFrame f = Capture();
       ++look_views_;
+      if (!opt_.out_dir.empty() && !f.color_bgr.empty())  // look_scan_K.png: the scan's frame K (1-based)
+        cv::imwrite(opt_.out_dir + "/look_scan_" + std::to_string(tried) + ".png", f.color_bgr);
       Eigen::Isometry3d fix;
       bool ok;
       int points = 0;
@@ -1112,12 +1114,15 @@ class Runner {
         Part part(this, step, "table_scan");
         ok = TableCameraFix(f, &fix, &last, false, &points);
       }
+      if (!ok)
+        arm_.AddEvent("scan_frame", std::to_string(tried) + " at head (" + Fmt(h.x()) + ", " + Fmt(h.y()) + "): " + last);
       if (ok) {
         // What the placed frame shows: a cup with its handle (3), a cup (2), an object of a
         // mug's height (1), the table only (0); more table points break ties.
         perception::RgbdFrame g = f;
         g.X_WC = fix * f.X_WC;
         int score;
+        std::string seen;
         {
           Part part(this, step, "table_scan");
           const cv::Mat depth = self_filter_.Apply(g.depth_m, g.intrinsics, g.X_WC, ModelQ());
@@ -1129,7 +1134,12 @@ class Runner {
             if (ob.height_m >= to.min_cup_height_m - 0.02 && ob.height_m <= to.max_cup_height_m + 0.02)
               score = 1;
           if (t.cup_found) score = t.handle_status == perception::HandleStatus::kFound ? 3 : 2;
+          seen = !t.table_found ? "no table: " + t.table_reason
+                 : t.cup_found  ? "the mug, handle " + std::string(perception::ToString(t.handle_status))
+                                : "no mug: " + t.cup_reason;
         }
+        arm_.AddEvent("scan_frame", std::to_string(tried) + " at head (" + Fmt(h.x()) + ", " + Fmt(h.y()) +
+                                        "): placed (" + last + "); it shows " + seen);
         const long key = static_cast<long>(score) * 100000000L + points;
         if (key > best_key) {
           best_key = key;
@@ -1381,9 +1391,10 @@ class Runner {
     perception::RgbdFrame scan_frame;
     // The camera far from the model: no table, or one the known top's height does not explain
     // (the default noise's head error puts it 2-3 cm low).
-    const bool far = spec_.table && (!tabletop_.table_found ||
-                                     std::abs(tabletop_.table_height_m - spec_.table->top_z_m) > kFarTableHeightM);
-    if (far && tabletop_.table_found) {
+    const bool far_height = spec_.table && tabletop_.table_found &&
+                            std::abs(tabletop_.table_height_m - spec_.table->top_z_m) > kFarTableHeightM;
+    const bool far = spec_.table && (!tabletop_.table_found || far_height);
+    if (far_height) {
       std::ostringstream os;
       os << "the views' table is at " << Fmt(tabletop_.table_height_m) << " m, the known top at "
          << Fmt(spec_.table->top_z_m) << " m: the camera is far from the model's; the head scans";
@@ -1399,7 +1410,7 @@ class Runner {
       look_cameras_W_.clear();
       LookViewOf(scan_frame, &fusion, step);
       DetectLook(fusion, step);
-    } else if (far && tabletop_.table_found) {
+    } else if (far_height) {
       std::ostringstream os;
       os << "the views' table is at " << Fmt(tabletop_.table_height_m) << " m, the known top at "
          << Fmt(spec_.table->top_z_m) << " m (the camera far from the model's)";
