@@ -224,7 +224,46 @@ struct ServoOptions {
   /// observation, a move with its overshoot costs more).
   double learned_move_min_m = 0.003;
   double learned_move_min_rad = 0.03;
+  /// Hold every joint's side (the servo at the grasp, the fingers around the handle): no move
+  /// turns a joint through its dead-band, so no output lands off by the true band's error (bench
+  /// seed 2 task 8: with every overshoot refused around the handle, joints changed side by the
+  /// ASSUMED band and the observed error went 5.4 -> 10.3 -> ... -> 13.9 mm with a finger in the
+  /// mug's body). Every move (the learned one and each correction) is SideHeldStep's: the
+  /// believed outputs moved only toward each joint's side (a motor that moves toward its side
+  /// from its side moves its output by as much), toward the aim in the least-squares sense
+  /// (position in m, rotation weighted by hold_rotation_weight_m m/rad); no overshoot, no side
+  /// change. A step that moves no joint ends the servo (kMaxCorrections, the message says why).
+  bool hold_sides = false;
+  double hold_rotation_weight_m = 0.1;
+  /// With hold_sides, a joint whose believed band is at most this (rad) may still change side
+  /// (the wrists' Dynamixels, 0.0044 rad: a side change lands its output at most half the band,
+  /// 0.0022 rad, off; about 0.2 mm at the grasp frame), by the believed band and without an
+  /// overshoot; the band estimate of the next observation follows as without hold_sides. Held
+  /// joints alone cannot reach every pose error (7 one-sided columns in 6-D).
+  double hold_flip_band_rad = 0.01;
+  /// With hold_sides: is the move of the believed outputs out_from -> out_to (chain order, rad)
+  /// safe when the model's grasp frame at out is observed at D * FK(out) (D the last observed
+  /// discrepancy, W)? Refused: the step is halved (at most 3 times), then the servo ends
+  /// (kMotionInvalid, nothing moved). Empty: motion_valid on the motors, as without hold_sides.
+  std::function<bool(const Eigen::VectorXd& out_from, const Eigen::VectorXd& out_to,
+                     const Eigen::Isometry3d& D)>
+      correction_valid;
 };
+
+/// min |A x - b| subject to x >= 0 (Lawson and Hanson's active set; A m x n, b of size m): the
+/// exact minimiser for a full-column-rank A (up to round-off), in at most 3 n outer steps.
+Eigen::VectorXd NonNegativeLeastSquares(const Eigen::MatrixXd& A, const Eigen::VectorXd& b);
+
+/// ServoOptions::hold_sides' step: the chain configuration q (the believed outputs, chain order)
+/// moved to q + delta with side[j] * delta[j] >= 0 for every joint with side +1 / -1 (side 0:
+/// either way) and q + delta
+/// within [lo, hi], minimising |W (aim (-) FK(q + delta))| (W: position rows 1, rotation rows
+/// rotation_weight_m) plus 1e-6 |delta|^2, by Gauss-Newton (at most `iterations`, each a
+/// NonNegativeLeastSquares in side * delta). Returns q + delta.
+Eigen::VectorXd SideHeldStep(const ik::KinematicChain& chain, const Eigen::VectorXd& q,
+                             const Eigen::VectorXd& side, const Eigen::VectorXd& lo,
+                             const Eigen::VectorXd& hi, const Eigen::Isometry3d& aim,
+                             double rotation_weight_m, int iterations = 10);
 
 /// One correction's record. Observed errors are the controller's (camera); `true_*` are filled
 /// only by callers that know the truth (tests, the benchmark), NaN otherwise.
