@@ -2495,9 +2495,19 @@ class Runner {
   // 9 mm at the mug at the arm's 0.3 m), less than the 20 mm the mug is up by then.
   static constexpr double kCatchUpFromM = 0.02;
   static constexpr double kCatchUpOverM = 0.02;
+  // Also known: every joint's side as the last servo left it, when that servo ended settled
+  // (each joint arrived from its side past the same bound, or moved only toward it since:
+  // ServoResult::settled) and no joint has turned against its side since (the grasp's servo
+  // holds the sides, and its small moves toward them are runs the encoders' count would miss:
+  // bench seed 2 task 8's rightShoulder3, run 0.067 rad since a re-engaging reversal).
   std::vector<PreLiftFreedom> GearsFreedom() const {
     std::vector<PreLiftFreedom> f(arm_motor_.size(), PreLiftFreedom::kLocked);
     const double factor = ServoOptions().overshoot_band_factor;
+    const Eigen::VectorXd enc = ArmEncoders();
+    bool servo_known = servo_settled_ && servo_dir_.size() == enc.size() &&
+                       servo_end_q_.size() == enc.size();
+    for (int j = 0; servo_known && j < enc.size(); ++j)
+      servo_known = servo_dir_[j] * (enc[j] - servo_end_q_[j]) >= -1e-9;
     for (size_t j = 0; j < arm_motor_.size(); ++j) {
       const int i = arm_motor_[j];
       const double b = arm_.Band(i);
@@ -2505,6 +2515,8 @@ class Runner {
         f[j] = PreLiftFreedom::kFree;
       } else if (arm_.RunLength(i) >= factor * b) {
         f[j] = arm_.RunDirection(i) > 0 ? PreLiftFreedom::kUpOnly : PreLiftFreedom::kDownOnly;
+      } else if (servo_known) {
+        f[j] = servo_dir_[j] > 0 ? PreLiftFreedom::kUpOnly : PreLiftFreedom::kDownOnly;
       }
     }
     return f;
@@ -2585,6 +2597,23 @@ class Runner {
             if (d0[i] == 0 && std::abs(first.waypoints[k][i] - qa[i]) > 1e-9)
               d0[i] = first.waypoints[k][i] > qa[i] ? 1.0 : -1.0;
         part.reset();
+        {
+          // What the lift knows of the gears (GearsFreedom) against how it first turns them.
+          const std::vector<PreLiftFreedom> f = GearsFreedom();
+          std::ostringstream os;
+          os << std::setprecision(3);
+          for (size_t j = 0; j < f.size(); ++j) {
+            const int i = arm_motor_[j];
+            os << chain_.joint_names()[j] << " "
+               << (f[j] == PreLiftFreedom::kUpOnly     ? "up"
+                   : f[j] == PreLiftFreedom::kDownOnly ? "down"
+                   : f[j] == PreLiftFreedom::kFree     ? "free"
+                                                       : "unknown")
+               << " (run " << arm_.RunDirection(i) * arm_.RunLength(i) << " rad, the lift "
+               << d0[j] << "); ";
+          }
+          arm_.AddEvent("lift_gears", os.str());
+        }
         if (!EngageRaisingJoints(d0, step)) return;
         part.emplace(this, step, "approach_plan");
       }
@@ -2606,6 +2635,19 @@ class Runner {
     planning_checker_->SetStationaryConfiguration(ModelQ());
     const Eigen::VectorXd q0 = ArmEncoders();
     auto cart = planning::PlanToolAxisMove(chain_, q0, axis_G, distance, 0.005, 0.1, nullptr);
+    if (cart.status != planning::CartesianStatus::kOk) {
+      // The line from the motors failed (bench seed 2 tasks 15 and 18 after the grasp's servo
+      // with its sides held: rightElbow would jump 0.11-0.18 rad in the first 5 mm): the same
+      // line from the outputs the gears' observer believes (half a band from each motor), moved
+      // onto the motors by that constant offset, as the approach is (PlanApproach).
+      auto fine = planning::PlanToolAxisMove(chain_, q0, axis_G, distance, 0.001, 0.1, nullptr);
+      std::ostringstream os;
+      os << "the lift's line at 5 mm steps: " << planning::ToString(cart.status) << " ("
+         << cart.message << "); at 1 mm steps: " << planning::ToString(fine.status) << " "
+         << fine.message;
+      arm_.AddEvent("lift_plan", os.str());
+      if (fine.status == planning::CartesianStatus::kOk) cart = fine;
+    }
     part.reset();
     if (cart.status != planning::CartesianStatus::kOk) {
       step->status = StepStatus::kApproachFailed;

@@ -147,8 +147,16 @@ Eigen::VectorXd NonNegativeLeastSquares(const Eigen::MatrixXd& A, const Eigen::V
       if (!passive[j] && w[j] > tol && (t < 0 || w[j] > w[t])) t = j;
     if (t < 0) break;  // Kuhn-Tucker: every active gradient points out of the feasible set
     passive[t] = 1;
+    bool stalled = false;
     for (int inner = 0; inner < 3 * n; ++inner) {
       const Eigen::VectorXd z = solve_passive();
+      if (inner == 0 && !(z[t] > 0)) {
+        // Round-off: the column the gradient chose does not enter positively; x is optimal
+        // to within it (Lawson and Hanson's own safeguard).
+        passive[t] = 0;
+        stalled = true;
+        break;
+      }
       bool feasible = true;
       for (int j = 0; j < n; ++j) feasible = feasible && (!passive[j] || z[j] > 0);
       if (feasible) {
@@ -157,7 +165,7 @@ Eigen::VectorXd NonNegativeLeastSquares(const Eigen::MatrixXd& A, const Eigen::V
       }
       double alpha = 1.0;
       for (int j = 0; j < n; ++j)
-        if (passive[j] && z[j] <= 0) alpha = std::min(alpha, x[j] / (x[j] - z[j]));
+        if (passive[j] && z[j] <= 0 && x[j] - z[j] > 0) alpha = std::min(alpha, x[j] / (x[j] - z[j]));
       x += alpha * (z - x);
       for (int j = 0; j < n; ++j)
         if (passive[j] && x[j] <= 1e-15) {
@@ -165,9 +173,16 @@ Eigen::VectorXd NonNegativeLeastSquares(const Eigen::MatrixXd& A, const Eigen::V
           x[j] = 0;
         }
     }
+    if (stalled) break;
   }
   return x;
 }
+
+// SideHeldStep's regularisation: a joint's move of 1 rad costs as much as kSideHeldRidgeM of
+// grasp-frame error, so the one-sided solution does not wander along the arm's null space (at
+// 1e-3 a 20 mm stand-off's correction in bench seed 2 task 15 left a configuration whose last
+// 20 mm of approach turned rightWrist1 0.11 rad and whose lift line jumped rightElbow).
+constexpr double kSideHeldRidgeM = 0.01;
 
 Eigen::VectorXd SideHeldStep(const ik::KinematicChain& chain, const Eigen::VectorXd& q,
                              const Eigen::VectorXd& side, const Eigen::VectorXd& lo,
@@ -212,7 +227,7 @@ Eigen::VectorXd SideHeldStep(const ik::KinematicChain& chain, const Eigen::Vecto
   };
   Eigen::VectorXd x = Eigen::VectorXd::Zero(nv);
   Eigen::Matrix<double, 6, 1> e = error_at(q);
-  const double ridge = 1e-3;
+  const double ridge = kSideHeldRidgeM;
   for (int it = 0; it < iterations; ++it) {
     const Eigen::VectorXd qc = q + delta_of(x);
     chain.ForwardKinematics(qc, &ws);
@@ -711,7 +726,15 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
     for (int j = 0; j < n; ++j) {
       const int i = motor_of[j];
       goal[i] = q[j];
-      if (o.hold_sides) continue;  // SideHeldStep's moves: toward each side, no overshoot
+      if (o.hold_sides) {
+        // SideHeldStep's moves: toward each side, no overshoot. A joint the step left where it
+        // is keeps its motor exactly there: out + side b/2 differs from the encoder by
+        // round-off, and a synchronized move then gives that motor a speed of about 1e-17 rad/s
+        // whose steps vanish in the addition, so the move never ends (bench seed 1 tasks 10, 39:
+        // move_failed after 30 s).
+        if (std::abs(q[j] - enc[i]) < 1e-9) q[j] = goal[i] = enc[i];
+        continue;
+      }
       if (!on_side[j] || dir[j] * (q[j] - enc[i]) < 0) {
         q_over[j] = dir[j] > 0 ? std::max(motors[i].min_position_rad, q[j] - overshoot[j])
                                : std::min(motors[i].max_position_rad, q[j] + overshoot[j]);
@@ -1018,7 +1041,7 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
     const double ik_s = Since(t0);
     compute_s += ik_s;
     c->ik_s += ik_s;
-    if ((to - from).cwiseAbs().maxCoeff() <= 1e-6) {
+    if (!to.allFinite() || (to - from).cwiseAbs().maxCoeff() <= 1e-6) {
       res.message = "no move within the gears' sides brings the grasp frame nearer the aim";
       return 4;
     }
