@@ -2025,6 +2025,13 @@ class Runner {
       // and the output back where that servo left them whatever the true band (a motor moved
       // back and forth by the same amount along one side ends on it). Then the gears are known.
       const Eigen::VectorXd moved = ArmEncoders() - servo_end_q_;
+      arm_settled = true;
+      for (int j = 0; !opt_.grasp_hold_sides && j < moved.size(); ++j)
+        arm_settled = arm_settled && servo_dir_[j] * moved[j] >= -1e-9;
+    }
+    if (opt_.grasp_hold_sides && !lifting && then_approach_m == 0 &&
+        servo_dir_.size() == chain_.num_joints() && servo_settled_) {
+      const Eigen::VectorXd moved = ArmEncoders() - servo_end_q_;
       const std::map<std::string, double> bands =
           spec_.assumed_backlash_rad.value_or(DefaultBacklash());
       const double factor = ServoOptions().overshoot_band_factor;
@@ -2062,7 +2069,7 @@ class Runner {
     };
     // At the grasp (the fingers around the handle): no side change, each move checked against
     // the mug as the servo's discrepancy places it (ServoCorrectionValid).
-    so.hold_sides = !lifting && then_approach_m == 0;
+    so.hold_sides = opt_.grasp_hold_sides && !lifting && then_approach_m == 0;
     if (so.hold_sides) {
       so.correction_valid = [this](const Eigen::VectorXd& a, const Eigen::VectorXd& b,
                                    const Eigen::Isometry3d& D) {
@@ -2306,7 +2313,7 @@ class Runner {
     int corrections_left = opt_.max_corrections;
     const int n_pre = static_cast<int>(cart.waypoints.size()) -
                       static_cast<int>(std::lround(kStandoffM / go.approach_step_m));
-    if (n_pre >= 2 && kStandoffM < go.pregrasp_distance_m) {
+    if (opt_.grasp_hold_sides && n_pre >= 2 && kStandoffM < go.pregrasp_distance_m) {
       const std::vector<Eigen::VectorXd> first(cart.waypoints.begin(), cart.waypoints.begin() + n_pre);
       if (!ExecutePath(first, 1e-3, false, step, "approach to the stand-off")) return;
       if (!Servo(g.X_BG * Eigen::Translation3d(0, 0, -kStandoffM), step, "servo at the stand-off",
@@ -2504,7 +2511,7 @@ class Runner {
     std::vector<PreLiftFreedom> f(arm_motor_.size(), PreLiftFreedom::kLocked);
     const double factor = ServoOptions().overshoot_band_factor;
     const Eigen::VectorXd enc = ArmEncoders();
-    bool servo_known = servo_settled_ && servo_dir_.size() == enc.size() &&
+    bool servo_known = opt_.grasp_hold_sides && servo_settled_ && servo_dir_.size() == enc.size() &&
                        servo_end_q_.size() == enc.size();
     for (int j = 0; servo_known && j < enc.size(); ++j)
       servo_known = servo_dir_[j] * (enc[j] - servo_end_q_[j]) >= -1e-9;

@@ -217,6 +217,13 @@ struct RunOptions {
   /// too), 15 mm, between the median (10.9 mm) and the 95th percentile (31.8 mm) s6-transit
   /// measured over hand poses above the table; 30 mm puts the hand at home within it of the map.
   double transit_padding_m = 0.015;
+  /// The grasp's servo with the gears' sides held (ServoOptions::hold_sides), at a 20 mm
+  /// stand-off and at the grasp, its moves checked against the mug placed by the servo's
+  /// discrepancy; the lift then also counts the sides that servo left as known. Off by default:
+  /// it keeps the fingers out of the mug's body (bench seed 2 task 8) but misses the default
+  /// task's goals (servo 1.07 mm / 0.0122 rad, not converged) and loses bench seed 1 task 4 and
+  /// seed 2 task 6 (README, session 10).
+  bool grasp_hold_sides = false;
   int max_corrections = 5;
   /// Called with a short line at each stage (the CLI prints it on a terminal).
   std::function<void(const std::string&)> progress;
