@@ -14,7 +14,9 @@
 
 namespace shelly::test {
 
-inline executor::bench::GraspTaskResult BenchTask(int index, std::uint64_t seed = 1) {
+// hold_sides: RunOptions::grasp_hold_sides (the opt-in held-sides servo at the grasp).
+inline executor::bench::GraspTaskResult BenchTask(int index, std::uint64_t seed = 1,
+                                                  bool hold_sides = false) {
   executor::bench::GraspBenchOptions o;
   o.tasks = index + 1;
   o.seed = seed;
@@ -24,6 +26,7 @@ inline executor::bench::GraspTaskResult BenchTask(int index, std::uint64_t seed 
   o.check_refusals = false;
   executor::RunOptions run;
   run.default_urdf = SHELLY_URDF;
+  run.grasp_hold_sides = hold_sides;
   const auto specs = executor::bench::MakeGraspTasks(o);
   EXPECT_EQ(specs.size(), 1u);
   EXPECT_EQ(specs.at(0).index, index);
