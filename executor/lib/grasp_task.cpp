@@ -2518,6 +2518,8 @@ class Runner {
   // the next 20 mm. The rest is at most half the assumed band (0.03 rad on joints 1-5, about
   // 9 mm at the mug at the arm's 0.3 m), less than the 20 mm the mug is up by then.
   static constexpr double kCatchUpFromM = 0.02;
+  // The yaw-free lift's (Lift's fallback) largest turn of the hand about the vertical per 5 mm.
+  static constexpr double kLiftYawStepRad = 0.05;
   static constexpr double kCatchUpOverM = 0.02;
   std::vector<PreLiftFreedom> GearsFreedom() const {
     std::vector<PreLiftFreedom> f(arm_motor_.size(), PreLiftFreedom::kLocked);
@@ -2600,8 +2602,14 @@ class Runner {
       const Eigen::VectorXd qa = ArmEncoders();
       const Eigen::Vector3d up_G =
           chain_.TipPose(qa).linear().transpose() * Eigen::Vector3d::UnitZ();
-      const auto first =
-          planning::PlanToolAxisMove(chain_, qa, up_G, distance, 0.005, 0.1, nullptr);
+      auto first = planning::PlanToolAxisMove(chain_, qa, up_G, distance, 0.005, 0.1, nullptr);
+      if (first.status != planning::CartesianStatus::kOk) {
+        // Where the 6-D line fails the lift falls back to the yaw-free vertical (below): its
+        // first turns then.
+        auto yaw_free = planning::PlanVerticalMoveYawFree(chain_, qa, distance, 0.005, 0.1,
+                                                          kLiftYawStepRad, nullptr);
+        if (yaw_free.status == planning::CartesianStatus::kOk) first = std::move(yaw_free);
+      }
       if (first.status == planning::CartesianStatus::kOk) {
         Eigen::VectorXd d0 = Eigen::VectorXd::Zero(qa.size());
         for (size_t k = 1; k < first.waypoints.size(); ++k)
@@ -2630,6 +2638,31 @@ class Runner {
     planning_checker_->SetStationaryConfiguration(ModelQ());
     const Eigen::VectorXd q0 = ArmEncoders();
     auto cart = planning::PlanToolAxisMove(chain_, q0, axis_G, distance, 0.005, 0.1, nullptr);
+    if (cart.status != planning::CartesianStatus::kOk) {
+      // The fallback (only where the 6-D line fails): the same vertical rise with the hand's
+      // yaw about the vertical free (the mug hangs from its handle, so its turn about the
+      // vertical as it rises moves nothing it could touch more than the line's own checks and
+      // the executed states' audit judge); the hand turns at most kLiftYawStepRad per 5 mm
+      // step. Bench seed 1 task 35 (the 6-D line flips rightShoulder3 at 50 mm) and seed 2 task
+      // 12 (rightShoulder1/2 at their limits at 90-95 mm).
+      const auto yaw_free = planning::PlanVerticalMoveYawFree(chain_, q0, distance, 0.005, 0.1,
+                                                              kLiftYawStepRad, nullptr);
+      std::ostringstream os;
+      os << std::setprecision(3) << "the tool line: " << planning::ToString(cart.status) << ": "
+         << cart.message << "; the vertical with the yaw free: "
+         << planning::ToString(yaw_free.status);
+      if (yaw_free.status == planning::CartesianStatus::kOk) {
+        const Eigen::Matrix3d D =
+            chain_.TipPose(yaw_free.waypoints.back()).linear() * X_WG.linear().transpose();
+        os << ", the hand turns " << std::atan2(D(1, 0) - D(0, 1), D(0, 0) + D(1, 1))
+           << " rad about the vertical, tilts " << yaw_free.max_rotation_deviation_rad
+           << " rad at most";
+      } else {
+        os << ": " << yaw_free.message;
+      }
+      arm_.AddEvent("lift_yaw_free", os.str());
+      if (yaw_free.status == planning::CartesianStatus::kOk) cart = yaw_free;
+    }
     part.reset();
     if (cart.status != planning::CartesianStatus::kOk) {
       step->status = StepStatus::kApproachFailed;

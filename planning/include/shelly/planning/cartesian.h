@@ -92,4 +92,21 @@ CartesianResult PlanToolAxisMove(const ik::KinematicChain& chain, const Eigen::V
                                  const collision::CollisionChecker* checker = nullptr,
                                  const CartesianOptions& options = {});
 
+/// A vertical move with the tool's yaw about the root z axis free (a 5-D task: the fallback of a
+/// lift whose 6-D tool line fails; a mug hanging from its handle may turn about the vertical).
+/// The tool frame's origin moves `distance_m` along the root frame's +z from FK(q_start) in steps
+/// of at most `step_m`; each step's IK is POSE6D with the rotation weight about root z set to 0,
+/// seeded with the previous step's answer (the arm's remaining redundancy is resolved by the
+/// solver's answer nearest that seed). The rules are PlanToolAxisMove's, with the line the
+/// vertical through FK(q_start) and kOffLine judging, instead of the whole rotation, the tool's
+/// tilt: the angle between R_RT R_RT0^T e_z and e_z (0 when the tool only turned about root z).
+/// `max_yaw_step_rad` (> 0) bounds the tool's turn about root z in one step (a larger one is
+/// kJointJump, naming the joint that moves most). Invalid input as for PlanToolAxisMove.
+CartesianResult PlanVerticalMoveYawFree(const ik::KinematicChain& chain,
+                                        const Eigen::VectorXd& q_start, double distance_m,
+                                        double step_m, double max_joint_jump_rad,
+                                        double max_yaw_step_rad,
+                                        const collision::CollisionChecker* checker = nullptr,
+                                        const CartesianOptions& options = {});
+
 }  // namespace shelly::planning
