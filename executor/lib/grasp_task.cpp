@@ -2608,6 +2608,11 @@ class Runner {
         // first turns then.
         auto yaw_free = planning::PlanVerticalMoveYawFree(chain_, qa, distance, 0.005, 0.1,
                                                           kLiftYawStepRad, nullptr);
+        std::ostringstream os;
+        os << "the tool line from the grasp: " << planning::ToString(first.status) << ": "
+           << first.message << "; the engage's sides from the vertical with the yaw free: "
+           << planning::ToString(yaw_free.status);
+        arm_.AddEvent("lift_engage_yaw_free", os.str());
         if (yaw_free.status == planning::CartesianStatus::kOk) first = std::move(yaw_free);
       }
       if (first.status == planning::CartesianStatus::kOk) {

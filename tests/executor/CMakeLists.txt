@@ -98,3 +98,7 @@ shelly_add_test(look_far_test SOURCES look_far_test.cpp LIBS shelly_executor_ben
 # the model sees the tag from clear of the robot (bench grasp seed 1 task 35, seed 2 task 12
 # at the default noise) (label executor).
 shelly_add_test(servo_view_test SOURCES servo_view_test.cpp LIBS shelly_executor_bench LABEL executor)
+# The lift's yaw-free fallback where the 6-D tool line from the grasp fails (bench grasp seed 1
+# task 35, seed 2 task 12 at the default noise: grasped and lifted, touching nothing) (label
+# executor).
+shelly_add_test(lift_yaw_free_test SOURCES lift_yaw_free_test.cpp LIBS shelly_executor_bench LABEL executor)

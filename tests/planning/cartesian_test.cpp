@@ -307,5 +307,69 @@ TEST(PlanToolAxisMove, OffLineStepsAreRefused) {
   EXPECT_GT(fine.failed_step == -1 ? 1000 : fine.failed_step, 5 * r.failed_step) << fine.message;
 }
 
+// PlanVerticalMoveYawFree: from seeded starts, every move that succeeds keeps the tool on the
+// vertical through its start and untilted (the angle R_RT R_RT0^T turns e_z by), checked here
+// independently at 10 points a step; its yaw about z changes by at most max_yaw_step_rad a step;
+// its end is distance_m up to the IK's tolerance; a failure names its step; and where the 6-D
+// line fails and the yaw-free one holds, the held tool only turned about z. Bad input: a status.
+TEST(PlanVerticalMoveYawFree, TheToolRisesOnTheVerticalUntiltedWithItsYawBounded) {
+  int ok = 0, ok_where_6d_fails = 0;
+  double worst_line = 0, worst_tilt = 0;
+  for (const Eigen::VectorXd& q0 : Starts(20)) {
+    const CartesianResult r = PlanVerticalMoveYawFree(Arm(), q0, 0.10, 0.005, 0.2, 0.05);
+    ASSERT_NE(r.status, CartesianStatus::kInvalidInput) << r.message;
+    EXPECT_EQ(r.steps, 20);
+    if (r.status != CartesianStatus::kOk) {
+      EXPECT_GE(r.failed_step, 1);
+      EXPECT_EQ(r.waypoints.size(), static_cast<size_t>(r.failed_step));
+      EXPECT_EQ(r.message.rfind("step " + std::to_string(r.failed_step) + " of 20", 0), 0u)
+          << r.message;
+      continue;
+    }
+    ++ok;
+    const Eigen::Isometry3d X_RT0 = Arm().TipPose(q0);
+    const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
+    ASSERT_EQ(r.waypoints.size(), 21u);
+    EXPECT_LT((Arm().TipPose(r.waypoints.back()).translation() -
+               (X_RT0.translation() + 0.10 * up)).norm(),
+              std::sqrt(3.0) * 1e-5);  // the IK's tolerance is 1e-5 m per component
+    double yaw_prev = 0;
+    for (size_t k = 1; k < r.waypoints.size(); ++k) {
+      EXPECT_LE((r.waypoints[k] - r.waypoints[k - 1]).cwiseAbs().maxCoeff(), 0.2);
+      for (int j = 0; j <= 10; ++j) {
+        const Eigen::VectorXd q =
+            r.waypoints[k - 1] + (j / 10.0) * (r.waypoints[k] - r.waypoints[k - 1]);
+        const Eigen::Isometry3d X = Arm().TipPose(q);
+        const Eigen::Vector3d d = X.translation() - X_RT0.translation();
+        worst_line = std::max(worst_line, (d - d.dot(up) * up).norm());
+        const Eigen::Vector3d ez = X.linear() * X_RT0.linear().transpose() * up;
+        worst_tilt = std::max(worst_tilt, std::acos(std::min(1.0, ez.dot(up))));
+      }
+      // The yaw at the waypoint: the angle the start-relative rotation turns e_x about z by.
+      const Eigen::Vector3d ex =
+          Arm().TipPose(r.waypoints[k]).linear() * X_RT0.linear().transpose() *
+          Eigen::Vector3d::UnitX();
+      const double yaw = std::atan2(ex.y(), ex.x());
+      EXPECT_LE(std::abs(std::remainder(yaw - yaw_prev, 2 * M_PI)), 0.05 + 1e-3) << k;
+      yaw_prev = yaw;
+    }
+    const CartesianResult six = PlanToolAxisMove(
+        Arm(), q0, X_RT0.linear().transpose() * up, 0.10, 0.005, 0.2);
+    ok_where_6d_fails += six.status != CartesianStatus::kOk;
+  }
+  EXPECT_LE(worst_line, 1e-3);
+  EXPECT_LE(worst_tilt, 1e-3);
+  EXPECT_GE(ok, 1);
+  std::printf("%d of 20 vertical moves ok (%d where the 6-D line fails); worst %.3g m, %.3g rad tilt\n",
+              ok, ok_where_6d_fails, worst_line, worst_tilt);
+  const Eigen::VectorXd q = Arm().home();
+  EXPECT_EQ(PlanVerticalMoveYawFree(Arm(), q, 0.1, 0.005, 0.2, 0.0).status,
+            CartesianStatus::kInvalidInput);
+  EXPECT_EQ(PlanVerticalMoveYawFree(Arm(), q, 0.1, -1.0, 0.2, 0.05).status,
+            CartesianStatus::kInvalidInput);
+  EXPECT_EQ(PlanVerticalMoveYawFree(Arm(), Eigen::VectorXd::Zero(6), 0.1, 0.005, 0.2, 0.05).status,
+            CartesianStatus::kInvalidInput);
+}
+
 }  // namespace
 }  // namespace shelly::planning
