@@ -2518,7 +2518,8 @@ class Runner {
   // the next 20 mm. The rest is at most half the assumed band (0.03 rad on joints 1-5, about
   // 9 mm at the mug at the arm's 0.3 m), less than the 20 mm the mug is up by then.
   static constexpr double kCatchUpFromM = 0.02;
-  // The yaw-free lift's (Lift's fallback) largest turn of the hand about the vertical per 5 mm.
+  // The largest turn of the hand about the vertical per 5 mm of the yaw-free vertical (Lift's
+  // fallback for the engage's sides).
   static constexpr double kLiftYawStepRad = 0.05;
   static constexpr double kCatchUpOverM = 0.02;
   std::vector<PreLiftFreedom> GearsFreedom() const {
@@ -2604,8 +2605,14 @@ class Runner {
           chain_.TipPose(qa).linear().transpose() * Eigen::Vector3d::UnitZ();
       auto first = planning::PlanToolAxisMove(chain_, qa, up_G, distance, 0.005, 0.1, nullptr);
       if (first.status != planning::CartesianStatus::kOk) {
-        // Where the 6-D line fails the lift falls back to the yaw-free vertical (below): its
-        // first turns then.
+        // The fallback (only where the 6-D line from the grasp fails): the sides come from the
+        // vertical with the hand's yaw about the vertical free (PlanVerticalMoveYawFree; a mug
+        // hanging from its handle may turn about the vertical), at most kLiftYawStepRad per 5 mm.
+        // Engaged by those sides, PreLiftPath then rises its 12 mm and the 6-D line holds from
+        // there (bench seed 1 task 35: rightShoulder3 jumped -0.116 rad at 50 mm; seed 2 task
+        // 12: rightShoulder1/2 at their limits at 100 mm; neither engaged nor pre-lifted before).
+        // The main line below stays the 6-D one: a yaw-free main line, tried on those tasks
+        // without the engage, dipped task 35's mug 9.9 mm into the table (world audit).
         auto yaw_free = planning::PlanVerticalMoveYawFree(chain_, qa, distance, 0.005, 0.1,
                                                           kLiftYawStepRad, nullptr);
         std::ostringstream os;
@@ -2643,31 +2650,6 @@ class Runner {
     planning_checker_->SetStationaryConfiguration(ModelQ());
     const Eigen::VectorXd q0 = ArmEncoders();
     auto cart = planning::PlanToolAxisMove(chain_, q0, axis_G, distance, 0.005, 0.1, nullptr);
-    if (cart.status != planning::CartesianStatus::kOk) {
-      // The fallback (only where the 6-D line fails): the same vertical rise with the hand's
-      // yaw about the vertical free (the mug hangs from its handle, so its turn about the
-      // vertical as it rises moves nothing it could touch more than the line's own checks and
-      // the executed states' audit judge); the hand turns at most kLiftYawStepRad per 5 mm
-      // step. Bench seed 1 task 35 (the 6-D line flips rightShoulder3 at 50 mm) and seed 2 task
-      // 12 (rightShoulder1/2 at their limits at 90-95 mm).
-      const auto yaw_free = planning::PlanVerticalMoveYawFree(chain_, q0, distance, 0.005, 0.1,
-                                                              kLiftYawStepRad, nullptr);
-      std::ostringstream os;
-      os << std::setprecision(3) << "the tool line: " << planning::ToString(cart.status) << ": "
-         << cart.message << "; the vertical with the yaw free: "
-         << planning::ToString(yaw_free.status);
-      if (yaw_free.status == planning::CartesianStatus::kOk) {
-        const Eigen::Matrix3d D =
-            chain_.TipPose(yaw_free.waypoints.back()).linear() * X_WG.linear().transpose();
-        os << ", the hand turns " << std::atan2(D(1, 0) - D(0, 1), D(0, 0) + D(1, 1))
-           << " rad about the vertical, tilts " << yaw_free.max_rotation_deviation_rad
-           << " rad at most";
-      } else {
-        os << ": " << yaw_free.message;
-      }
-      arm_.AddEvent("lift_yaw_free", os.str());
-      if (yaw_free.status == planning::CartesianStatus::kOk) cart = yaw_free;
-    }
     part.reset();
     if (cart.status != planning::CartesianStatus::kOk) {
       step->status = StepStatus::kApproachFailed;

@@ -1,11 +1,10 @@
 // The lift's fallback (grasp_task.cpp, Lift): where the 6-D tool line from the grasp fails, the
 // sides EngageRaisingJoints turns the joints come from the vertical with the hand's yaw about
-// the vertical free (planning::PlanVerticalMoveYawFree), and the main line falls back to that
-// vertical when its own 6-D line fails. Bench seed 1 task 35 (the 6-D line flipped
-// rightShoulder3 at 50 mm: approach_failed) and seed 2 task 12 (rightShoulder1/2 at their limits
-// at 100 mm: ik_failed), both grasped since the servo view's fallback, now end grasped and lifted
-// at least the bench's 90 mm of 100, touching nothing (the runner's dense audit of the world
-// robot against the world).
+// the vertical free (planning::PlanVerticalMoveYawFree); engaged, the pre-lift rises its 12 mm
+// and the 6-D line holds from there. Bench seed 1 task 35 (the 6-D line flipped rightShoulder3
+// at 50 mm: approach_failed) and seed 2 task 12 (rightShoulder1/2 at their limits at 100 mm:
+// ik_failed), both grasped since the servo view's fallback, now end grasped and lifted at least
+// the bench's 90 mm of 100, touching nothing (the runner's world-collision audit).
 #include <gtest/gtest.h>
 
 #include <cstdint>

@@ -92,8 +92,9 @@ CartesianResult PlanToolAxisMove(const ik::KinematicChain& chain, const Eigen::V
                                  const collision::CollisionChecker* checker = nullptr,
                                  const CartesianOptions& options = {});
 
-/// A vertical move with the tool's yaw about the root z axis free (a 5-D task: the fallback of a
-/// lift whose 6-D tool line fails; a mug hanging from its handle may turn about the vertical).
+/// A vertical move with the tool's yaw about the root z axis free (a 5-D task: the executor's lift
+/// takes its joints' first turns from it where the 6-D tool line fails; a mug hanging from its
+/// handle may turn about the vertical).
 /// The tool frame's origin moves `distance_m` along the root frame's +z from FK(q_start) in steps
 /// of at most `step_m`; each step's IK is POSE6D with the rotation weight about root z set to 0,
 /// seeded with the previous step's answer (the arm's remaining redundancy is resolved by the
