@@ -2679,6 +2679,9 @@ class Runner {
   // the next 20 mm. The rest is at most half the assumed band (0.03 rad on joints 1-5, about
   // 9 mm at the mug at the arm's 0.3 m), less than the 20 mm the mug is up by then.
   static constexpr double kCatchUpFromM = 0.02;
+  // The largest turn of the hand about the vertical per 5 mm of the yaw-free vertical (Lift's
+  // fallback for the engage's sides).
+  static constexpr double kLiftYawStepRad = 0.05;
   static constexpr double kCatchUpOverM = 0.02;
   // Also known: every joint's side as the last servo left it, when that servo ended settled
   // (each joint arrived from its side past the same bound, or moved only toward it since:
@@ -2773,8 +2776,25 @@ class Runner {
       const Eigen::VectorXd qa = ArmEncoders();
       const Eigen::Vector3d up_G =
           chain_.TipPose(qa).linear().transpose() * Eigen::Vector3d::UnitZ();
-      const auto first =
-          planning::PlanToolAxisMove(chain_, qa, up_G, distance, 0.005, 0.1, nullptr);
+      auto first = planning::PlanToolAxisMove(chain_, qa, up_G, distance, 0.005, 0.1, nullptr);
+      if (first.status != planning::CartesianStatus::kOk) {
+        // The fallback (only where the 6-D line from the grasp fails): the sides come from the
+        // vertical with the hand's yaw about the vertical free (PlanVerticalMoveYawFree; a mug
+        // hanging from its handle may turn about the vertical), at most kLiftYawStepRad per 5 mm.
+        // Engaged by those sides, PreLiftPath then rises its 12 mm and the 6-D line holds from
+        // there (bench seed 1 task 35: rightShoulder3 jumped -0.116 rad at 50 mm; seed 2 task
+        // 12: rightShoulder1/2 at their limits at 100 mm; neither engaged nor pre-lifted before).
+        // The main line below stays the 6-D one: a yaw-free main line, tried on those tasks
+        // without the engage, dipped task 35's mug 9.9 mm into the table (world audit).
+        auto yaw_free = planning::PlanVerticalMoveYawFree(chain_, qa, distance, 0.005, 0.1,
+                                                          kLiftYawStepRad, nullptr);
+        std::ostringstream os;
+        os << "the tool line from the grasp: " << planning::ToString(first.status) << ": "
+           << first.message << "; the engage's sides from the vertical with the yaw free: "
+           << planning::ToString(yaw_free.status);
+        arm_.AddEvent("lift_engage_yaw_free", os.str());
+        if (yaw_free.status == planning::CartesianStatus::kOk) first = std::move(yaw_free);
+      }
       if (first.status == planning::CartesianStatus::kOk) {
         Eigen::VectorXd d0 = Eigen::VectorXd::Zero(qa.size());
         for (size_t k = 1; k < first.waypoints.size(); ++k)
