@@ -2841,10 +2841,9 @@ class Runner {
     const Eigen::VectorXd q0 = ArmEncoders();
     auto cart = planning::PlanToolAxisMove(chain_, q0, axis_G, distance, 0.005, 0.1, nullptr);
     if (cart.status != planning::CartesianStatus::kOk) {
-      // The line from the motors failed (bench seed 2 tasks 15 and 18 after the grasp's servo
+      // The line at 5 mm steps failed (bench seed 2 tasks 15 and 18 after the grasp's servo
       // with its sides held: rightElbow would jump 0.11-0.18 rad in the first 5 mm): the same
-      // line from the outputs the gears' observer believes (half a band from each motor), moved
-      // onto the motors by that constant offset, as the approach is (PlanApproach).
+      // line from the same encoders, planned again at 1 mm steps.
       auto fine = planning::PlanToolAxisMove(chain_, q0, axis_G, distance, 0.001, 0.1, nullptr);
       std::ostringstream os;
       os << "the lift's line at 5 mm steps: " << planning::ToString(cart.status) << " ("
