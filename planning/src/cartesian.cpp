@@ -22,6 +22,37 @@ std::string Num(double v) {
   return os.str();
 }
 
+// The joints of q at or past a limit, named and comma-separated (empty when none); the first one
+// becomes result's failed joint unless one is already set. Shared by the Cartesian moves' IK
+// failure messages.
+std::string JointsAtLimits(const ik::KinematicChain& chain, const Eigen::VectorXd& q,
+                           CartesianResult* result) {
+  std::string at_bound;
+  for (int i = 0; i < chain.num_joints(); ++i) {
+    if (q[i] <= chain.lower_limits()[i] || q[i] >= chain.upper_limits()[i]) {
+      if (result->failed_joint < 0) {
+        result->failed_joint = i;
+        result->failed_joint_name = chain.joint_names()[i];
+      }
+      at_bound += (at_bound.empty() ? "" : ", ") + chain.joint_names()[i];
+    }
+  }
+  return at_bound;
+}
+
+// The motion q_from -> q_to checked at step_m: empty when free, otherwise the failure's reason
+// naming the first colliding pair and where along the motion it is.
+std::string MotionCollision(const collision::CollisionChecker& checker,
+                            collision::CollisionChecker::Context* context,
+                            const Eigen::VectorXd& q_from, const Eigen::VectorXd& q_to,
+                            double step_m) {
+  const collision::MotionResult motion = checker.CheckMotion(q_from, q_to, step_m, context);
+  if (motion.valid) return {};
+  return "collision between '" + checker.body_name(motion.collision.first.body_a, *context) +
+         "' and '" + checker.body_name(motion.collision.first.body_b, *context) +
+         "' at fraction " + Num(motion.t_first_collision);
+}
+
 // The arguments' checks shared by the moves: empty when valid, else what is wrong.
 std::string CheckMoveInput(const ik::KinematicChain& chain, const Eigen::VectorXd& q_start,
                            double distance_m, double step_m, double max_joint_jump_rad,
@@ -225,16 +256,7 @@ CartesianResult PlanToolAxisMove(const ik::KinematicChain& chain, const Eigen::V
       return fail(CartesianStatus::kIkFailed, k, "IK refused the target: " + ik.message);
     }
     if (!ik.converged()) {
-      std::string at_bound;
-      for (int i = 0; i < n; ++i) {
-        if (ik.q[i] <= chain.lower_limits()[i] || ik.q[i] >= chain.upper_limits()[i]) {
-          if (result.failed_joint < 0) {
-            result.failed_joint = i;
-            result.failed_joint_name = chain.joint_names()[i];
-          }
-          at_bound += (at_bound.empty() ? "" : ", ") + chain.joint_names()[i];
-        }
-      }
+      const std::string at_bound = JointsAtLimits(chain, ik.q, &result);
       std::string blame;
       if (at_bound.empty()) {
         // No joint at a limit: near a singularity. Blame the joint that the least-squares
@@ -291,15 +313,9 @@ CartesianResult PlanToolAxisMove(const ik::KinematicChain& chain, const Eigen::V
       }
     }
     if (checker) {
-      const collision::MotionResult motion =
-          checker->CheckMotion(q_prev, ik.q, options.collision_step_m, context.get());
-      if (!motion.valid) {
-        return fail(CartesianStatus::kCollision, k,
-                    "collision between '" +
-                        checker->body_name(motion.collision.first.body_a, *context) + "' and '" +
-                        checker->body_name(motion.collision.first.body_b, *context) +
-                        "' at fraction " + Num(motion.t_first_collision));
-      }
+      const std::string hit =
+          MotionCollision(*checker, context.get(), q_prev, ik.q, options.collision_step_m);
+      if (!hit.empty()) return fail(CartesianStatus::kCollision, k, hit);
     }
     result.waypoints.push_back(ik.q);
     result.distance_done_m = d_k;
@@ -378,16 +394,7 @@ CartesianResult PlanVerticalMoveYawFree(const ik::KinematicChain& chain,
       return fail(CartesianStatus::kIkFailed, k, "IK refused the target: " + ik.message);
     }
     if (!ik.converged()) {
-      std::string at_bound;
-      for (int i = 0; i < n; ++i) {
-        if (ik.q[i] <= chain.lower_limits()[i] || ik.q[i] >= chain.upper_limits()[i]) {
-          if (result.failed_joint < 0) {
-            result.failed_joint = i;
-            result.failed_joint_name = chain.joint_names()[i];
-          }
-          at_bound += (at_bound.empty() ? "" : ", ") + chain.joint_names()[i];
-        }
-      }
+      const std::string at_bound = JointsAtLimits(chain, ik.q, &result);
       return fail(CartesianStatus::kIkFailed, k,
                   std::string("no IK solution (") + ik::ToString(ik.status) + ", error " +
                       Num(ik.translation_error_m) + " m, " + Num(ik.rotation_error_rad) +
@@ -428,15 +435,9 @@ CartesianResult PlanVerticalMoveYawFree(const ik::KinematicChain& chain,
       }
     }
     if (checker) {
-      const collision::MotionResult motion =
-          checker->CheckMotion(q_prev, ik.q, options.collision_step_m, context.get());
-      if (!motion.valid) {
-        return fail(CartesianStatus::kCollision, k,
-                    "collision between '" +
-                        checker->body_name(motion.collision.first.body_a, *context) + "' and '" +
-                        checker->body_name(motion.collision.first.body_b, *context) +
-                        "' at fraction " + Num(motion.t_first_collision));
-      }
+      const std::string hit =
+          MotionCollision(*checker, context.get(), q_prev, ik.q, options.collision_step_m);
+      if (!hit.empty()) return fail(CartesianStatus::kCollision, k, hit);
     }
     result.waypoints.push_back(ik.q);
     result.distance_done_m = d_k;
