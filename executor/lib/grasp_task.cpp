@@ -2048,6 +2048,22 @@ class Runner {
     return false;
   }
 
+  // The body pairs (lower index first) of the planning world touching at q: every contact the
+  // check reports, or its first one when it lists none. `contacts` is scratch space. Shared by
+  // the servo's motion and correction checks.
+  void TouchingPairs(const Eigen::VectorXd& q, collision::CollisionChecker::Context* ctx,
+                     std::vector<collision::Contact>* contacts,
+                     std::vector<std::pair<int, int>>* out) const {
+    contacts->clear();
+    const collision::CollisionResult r =
+        planning_checker_->Check(q, ctx, collision::CheckScope::kAll, contacts);
+    out->clear();
+    if (!r.in_collision) return;
+    if (contacts->empty()) contacts->push_back(r.first);
+    for (const auto& c : *contacts)
+      out->emplace_back(std::min(c.body_a, c.body_b), std::max(c.body_a, c.body_b));
+  }
+
   // Is the straight arm motion qa -> qb free in the planning world? States every 1 mm of
   // displacement bound (CollisionChecker::DisplacementBound); a contact present at qa already
   // (the fingers on the believed handle at the grasp) may persist, any other fails it.
@@ -2056,14 +2072,7 @@ class Runner {
     collision::CollisionChecker::Context& ctx = *servo_ctx_;
     std::vector<collision::Contact> contacts;
     auto pairs_at = [&](const Eigen::VectorXd& q, std::vector<std::pair<int, int>>* out) {
-      contacts.clear();
-      const collision::CollisionResult r =
-          planning_checker_->Check(q, &ctx, collision::CheckScope::kAll, &contacts);
-      out->clear();
-      if (!r.in_collision) return;
-      if (contacts.empty()) contacts.push_back(r.first);
-      for (const auto& c : contacts)
-        out->emplace_back(std::min(c.body_a, c.body_b), std::max(c.body_a, c.body_b));
+      TouchingPairs(q, &ctx, &contacts, out);
     };
     std::vector<std::pair<int, int>> at_start, now;
     pairs_at(qa, &at_start);
@@ -2106,14 +2115,7 @@ class Runner {
     }
     std::vector<collision::Contact> contacts;
     auto pairs_at = [&](const Eigen::VectorXd& q, std::vector<std::pair<int, int>>* out) {
-      contacts.clear();
-      const collision::CollisionResult r =
-          planning_checker_->Check(q, &ctx, collision::CheckScope::kAll, &contacts);
-      out->clear();
-      if (!r.in_collision) return;
-      if (contacts.empty()) contacts.push_back(r.first);
-      for (const auto& c : contacts)
-        out->emplace_back(std::min(c.body_a, c.body_b), std::max(c.body_a, c.body_b));
+      TouchingPairs(q, &ctx, &contacts, out);
     };
     auto clearances = [&]() {
       std::vector<double> d;
