@@ -1675,6 +1675,10 @@ class Runner {
     po.simplify_time_s = opt_.plan_simplify_time_s;
     po.seed = spec_.seed;
     po.escape_max_m = 0.03;
+    // The transits as planned before session 11 (OMPL's rounds, always the planner): the grasp
+    // is sensitive to the transit's exact path (README, Planning).
+    po.simplifier = planning::Simplifier::kOmplRounds;
+    po.direct_first = false;
     Eigen::VectorXd start = ArmOutputs();
     bool compensate = true;
     for (int j = 0; j < start.size() && compensate; ++j)

@@ -400,6 +400,36 @@ void PrintReport(std::ostream& out, const PlanningBenchOptions& options,
              p->second.median_ms / s.median_ms);
     }
   }
+  // Per problem: which problems make the median and the p95 (CPU, the fair column under load).
+  for (const auto& [name, runs] : report.ours) {
+    const auto p = report.peer.find(name);
+    Printf(out, "  %-12s per problem, median CPU ms (shelly: total = goal + planner + simplification + "
+           "re-validation; max; simplification states; peer):\n", name.c_str());
+    for (int pi = 0; pi < report.problems; ++pi) {
+      std::vector<double> cpu, ph[4], states, peer_cpu;
+      for (const RunRecord& r : runs) {
+        if (r.problem != pi) continue;
+        cpu.push_back(r.cpu_s * 1e3);
+        ph[0].push_back(r.goal_s * 1e3);
+        ph[1].push_back(r.planner_s * 1e3);
+        ph[2].push_back(r.simplify_s * 1e3);
+        ph[3].push_back(r.validate_s * 1e3);
+        states.push_back(static_cast<double>(r.reduce_vertices.states_checked + r.shortcut.states_checked +
+                                             r.smoothing.states_checked));
+      }
+      if (p != report.peer.end()) {
+        for (const RunRecord& r : p->second) {
+          if (r.problem == pi) peer_cpu.push_back(r.cpu_s * 1e3);
+        }
+      }
+      if (cpu.empty()) continue;
+      Printf(out, "    %-22s %8.3f = %6.3f + %6.3f + %7.3f + %6.3f; max %8.3f; %6.0f; peer %8.3f\n",
+             report.problem_names[pi].c_str(), Percentile(cpu, 0.5), Percentile(ph[0], 0.5),
+             Percentile(ph[1], 0.5), Percentile(ph[2], 0.5), Percentile(ph[3], 0.5),
+             Percentile(cpu, 1.0), Percentile(states, 0.5),
+             peer_cpu.empty() ? std::nan("") : Percentile(peer_cpu, 0.5));
+    }
+  }
   out << "  (times: goal sampling + planning + post-processing, wall-clock, failures at the time "
          "spent; cpu: the planning thread's CPU time; dense: solved paths in collision at 1 mm)\n";
   for (size_t i = 0; i < report.failures.size() && i < 20; ++i) out << "  failed: " << report.failures[i] << "\n";

@@ -323,8 +323,10 @@ class BoundedMotionValidator : public ob::MotionValidator {
         memo_(std::move(memo)) {}
 
   bool checkMotion(const ob::State* s1, const ob::State* s2) const override {
-    const auto q0 = AsVector(s1, n_);
-    const auto q1 = AsVector(s2, n_);
+    return Free(AsVector(s1, n_), AsVector(s2, n_));
+  }
+  /// checkMotion for two configurations (the same memo, counts and answer).
+  bool Free(const Eigen::Map<const Eigen::VectorXd>& q0, const Eigen::Map<const Eigen::VectorXd>& q1) const {
     if (const bool* known = memo_->Find(q0.data(), q1.data())) {
       ++(*known ? valid_ : invalid_);
       return *known;
@@ -400,6 +402,89 @@ class BoundedMotionValidator : public ob::MotionValidator {
   std::shared_ptr<CheckMemo> memo_;
 };
 
+// Simplifier::kGreedyCorners over `path` (start first, the goal state last; every segment free
+// by `free`, the motion validator's answer). No randomness: the same path in, the same out.
+//  1. Farthest visible: from the start, the next vertex kept is the farthest later one the
+//     current one reaches by a free motion (tried from the goal down; the next vertex is always
+//     reached: it is the planner's own segment).
+//  2. Corner cuts: at each interior vertex b between a and c, the chord from b + s (a - b) to
+//     b + s (c - b), s = 1/2, then 1/4, then 1/8, replaces the corner if it is free and shortens
+//     the path by at least 1e-4 of its length. The pieces a -> b + s (a - b) and b + s (c - b)
+//     -> c that stay are parts of free segments (their checked states are the segments', no
+//     farther apart). A round visits every corner of the path as it was when the round began;
+//     rounds end when one shortens the path by less than 0.1 % or after `rounds`.
+//  3. After each of the first `reduce_rounds` rounds, step 1 again over the cut path (a cut's
+//     ends are new vertices, and a later one is often reached directly: the path tightens).
+// The work is counted in result->reduce_vertices (steps 1, 3) and result->shortcut (step 2); the
+// deadline (PlanOptions::simplify_time_s, a safety net) is checked before each step and round.
+template <typename FreeFn, typename CountFn>
+void GreedyCorners(std::vector<Eigen::VectorXd>* path, int rounds, int reduce_rounds, Clock::time_point t_end,
+                   FreeFn&& free, CountFn&& count, PlanResult* result) {
+  std::vector<Eigen::VectorXd>& p = *path;
+  if (Clock::now() >= t_end) {
+    result->simplify_budget_reached = true;
+    return;
+  }
+  auto reduce = [&] {
+    return count(&result->reduce_vertices, [&] {
+      std::vector<Eigen::VectorXd> kept{p.front()};
+      std::size_t i = 0;
+      while (i + 1 < p.size()) {
+        std::size_t next = i + 1;
+        for (std::size_t j = p.size() - 1; j > i + 1; --j) {
+          if (free(p[i], p[j])) {
+            next = j;
+            break;
+          }
+        }
+        kept.push_back(p[next]);
+        i = next;
+      }
+      const bool changed = kept.size() != p.size();
+      p = std::move(kept);
+      return changed;
+    });
+  };
+  reduce();
+  double length = JointPathLength(p);
+  for (int round = 0; round < rounds && p.size() > 2; ++round) {
+    if (Clock::now() >= t_end) {
+      result->simplify_budget_reached = true;
+      return;
+    }
+    ++result->simplify_rounds_run;
+    const double min_gain = 1e-4 * length;
+    count(&result->shortcut, [&] {
+      std::vector<Eigen::VectorXd> out{p.front()};
+      for (std::size_t k = 1; k + 1 < p.size(); ++k) {
+        const Eigen::VectorXd& a = out.back();  // the corner's start: a cut's end if cut before
+        const Eigen::VectorXd& b = p[k];
+        const Eigen::VectorXd& c = p[k + 1];
+        bool cut = false;
+        for (const double s : {0.5, 0.25, 0.125}) {
+          Eigen::VectorXd qa = b + s * (a - b), qc = b + s * (c - b);
+          const double gain = (qa - b).norm() + (qc - b).norm() - (qc - qa).norm();
+          if (gain < min_gain) break;
+          if (!free(qa, qc)) continue;
+          out.push_back(std::move(qa));
+          out.push_back(std::move(qc));
+          cut = true;
+          break;
+        }
+        if (!cut) out.push_back(b);
+      }
+      out.push_back(p.back());
+      p = std::move(out);
+      return true;
+    });
+    if (round < reduce_rounds) reduce();
+    const double l = JointPathLength(p);
+    const bool gained = l < length * (1.0 - 1e-3);
+    length = l;
+    if (!gained) break;
+  }
+}
+
 std::string Validate(const ik::KinematicChain& chain, const Eigen::VectorXd& q_start,
                      const Goal& goal, const PlanOptions& o) {
   const int n = chain.num_joints();
@@ -418,6 +503,8 @@ std::string Validate(const ik::KinematicChain& chain, const Eigen::VectorXd& q_s
   if (o.ik_iterations < 1) return "ik_iterations must be >= 1";
   if (o.smoothing_passes < 0) return "smoothing_passes must be >= 0";
   if (o.simplify_rounds < 1) return "simplify_rounds must be >= 1";
+  if (o.corner_rounds < 0) return "corner_rounds must be >= 0";
+  if (o.corner_reduce_rounds < 0) return "corner_reduce_rounds must be >= 0";
   if (o.final_shortcut_rounds < 0) return "final_shortcut_rounds must be >= 0";
   if (!(o.escape_max_m >= 0) || !std::isfinite(o.escape_max_m)) {
     return "escape_max_m must be finite and >= 0";
@@ -679,7 +766,9 @@ PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
   std::shared_ptr<GoalSampler> sampler;
   std::shared_ptr<ob::GoalLazySamples> lazy;
   std::mutex sampler_mutex;
+  std::vector<Eigen::VectorXd> goal_states;  // the goal states known before the planner starts
   if (goal.type == GoalType::kConfiguration) {
+    goal_states.push_back(goal.q);
     auto states = std::make_shared<ob::GoalStates>(si);
     ob::ScopedState<> s(impl_->space);
     AsVector(s.get(), n) = goal.q;
@@ -709,6 +798,7 @@ PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
     }
     result.goal_samples_tried = sampler->tried();
     result.goal_samples_valid = static_cast<int>(kept.size());
+    goal_states = kept;
     result.goal_time_s = Seconds(t0, Clock::now());
     if (kept.empty()) {
       const bool out_of_time = sampler->tried() < options.goal_attempts;
@@ -742,9 +832,29 @@ PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
   planner->setProblemDefinition(pdef);
   planner->setup();
   if (lazy) lazy->startSampling();
+  // The straight motion to a known goal state first (PlanOptions::direct_first): the shortest
+  // path there is, when free, and one motion check.
+  og::PathGeometric direct(si);
+  if (options.direct_first) {
+    const Eigen::Map<const Eigen::VectorXd> a(q_plan_start.data(), n);
+    for (const Eigen::VectorXd& g : goal_states) {
+      if (!validator->Free(a, Eigen::Map<const Eigen::VectorXd>(g.data(), n))) continue;
+      ob::ScopedState<> sa(impl_->space), sg(impl_->space);
+      AsVector(sa.get(), n) = q_plan_start;
+      AsVector(sg.get(), n) = g;
+      direct.append(sa.get());
+      direct.append(sg.get());
+      break;
+    }
+  }
   const double remaining = options.time_limit_s - Seconds(t0, Clock::now());
   ob::PlannerStatus solved = ob::PlannerStatus::TIMEOUT;
-  if (remaining > 0) solved = planner->solve(ob::timedPlannerTerminationCondition(remaining));
+  if (direct.getStateCount() > 0) {
+    solved = ob::PlannerStatus::EXACT_SOLUTION;
+    result.direct = true;
+  } else if (remaining > 0) {
+    solved = planner->solve(ob::timedPlannerTerminationCondition(remaining));
+  }
   if (lazy) {
     lazy->stopSampling();
     std::lock_guard<std::mutex> lock(sampler_mutex);
@@ -764,9 +874,30 @@ PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
     }
     return finish(st, m);
   }
-  auto* path = pdef->getSolutionPath()->as<og::PathGeometric>();
+  auto* path = direct.getStateCount() > 0 ? &direct : pdef->getSolutionPath()->as<og::PathGeometric>();
   result.raw_states = static_cast<int>(path->getStateCount());
-  if (options.simplify) {
+  auto count = [&](PlanResult::StepWork* work, auto&& step) {
+    const unsigned valid0 = validator->getValidMotionCount();
+    const unsigned invalid0 = validator->getInvalidMotionCount();
+    const long states0 = validator->states_checked();
+    const bool changed = step();
+    work->motions_free += static_cast<int>(validator->getValidMotionCount() - valid0);
+    work->motions_colliding += static_cast<int>(validator->getInvalidMotionCount() - invalid0);
+    work->states_checked += validator->states_checked() - states0;
+    return changed;
+  };
+  std::vector<Eigen::VectorXd> states;
+  if (options.simplify && options.simplifier == Simplifier::kGreedyCorners) {
+    for (std::size_t i = 0; i < path->getStateCount(); ++i) states.emplace_back(AsVector(path->getState(i), n));
+    GreedyCorners(
+        &states, options.corner_rounds, options.corner_reduce_rounds,
+        t_planned + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(options.simplify_time_s)),
+        [&](const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+          return validator->Free(Eigen::Map<const Eigen::VectorXd>(a.data(), n),
+                                 Eigen::Map<const Eigen::VectorXd>(b.data(), n));
+        },
+        count, &result);
+  } else if (options.simplify) {
     // Rounds of vertex reduction and shortcuts (OMPL's PathSimplifier through this module's
     // validator) until a round no longer shortens the path by 0.1 % (simplify_rounds at most),
     // then B-spline smoothing, then shortcut rounds over the smoothed path's many vertices until
@@ -775,16 +906,6 @@ PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
     og::PathSimplifier simplifier(si);
     const auto t_end = t_planned + std::chrono::duration_cast<Clock::duration>(
                                        std::chrono::duration<double>(options.simplify_time_s));
-    auto count = [&](PlanResult::StepWork* work, auto&& step) {
-      const unsigned valid0 = validator->getValidMotionCount();
-      const unsigned invalid0 = validator->getInvalidMotionCount();
-      const long states0 = validator->states_checked();
-      const bool changed = step();
-      work->motions_free += static_cast<int>(validator->getValidMotionCount() - valid0);
-      work->motions_colliding += static_cast<int>(validator->getInvalidMotionCount() - invalid0);
-      work->states_checked += validator->states_checked() - states0;
-      return changed;
-    };
     double length = path->length();
     for (int round = 0; round < options.simplify_rounds && Clock::now() < t_end; ++round) {
       bool changed = count(&result.reduce_vertices, [&] { return simplifier.reduceVertices(*path); });
@@ -808,8 +929,9 @@ PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
     result.simplify_budget_reached = Clock::now() >= t_end;
   }
   if (lazy) lazy.reset();
-  std::vector<Eigen::VectorXd> states;
-  for (std::size_t i = 0; i < path->getStateCount(); ++i) states.emplace_back(AsVector(path->getState(i), n));
+  if (states.empty()) {
+    for (std::size_t i = 0; i < path->getStateCount(); ++i) states.emplace_back(AsVector(path->getState(i), n));
+  }
   pdef.reset();
   planner.reset();
   // Every final segment at validate_step_m (the states DenseCheck visits). One that collides

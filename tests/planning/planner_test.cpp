@@ -182,8 +182,10 @@ TEST_F(PlannerTest, ASmoothingMidpointInCollisionIsDroppedNotReturned) {
     o.seed = seed;
     o.time_limit_s = 5.0;
     o.simplify_time_s = 60.0;
-    // The simplification that made these repairs (found with it; the defaults since changed to
-    // 2 rounds and 2 smoothing passes, whose paths for these seeds need none).
+    // The simplification that made these repairs (found with it: OMPL's rounds, 10 rounds and 3
+    // smoothing passes; the corner cuts' paths for these seeds need none).
+    o.simplifier = Simplifier::kOmplRounds;
+    o.direct_first = false;
     o.simplify_rounds = 10;
     o.smoothing_passes = 3;
     const PlanResult r = planner.Plan(start, p.goal, o);
@@ -214,6 +216,8 @@ TEST_F(PlannerTest, TheOneMillimetreRecheckCatchesWhatTheOneCentimetreChecksMiss
       o.seed = seed;
       o.time_limit_s = 5.0;
       o.simplify_time_s = 60.0;
+      o.simplifier = Simplifier::kOmplRounds;  // the simplification these grazes were found with
+      o.direct_first = false;
       PlanOptions coarse = o;
       coarse.validate_step_m = coarse.max_step_m;
       const PlanResult c = planner.Plan(start, p.goal, coarse);
@@ -337,6 +341,8 @@ TEST_F(PlannerTest, TheSimplificationIsCountedAndItsBudgetIsOnlyASafetyNet) {
   o.seed = 3;
   o.time_limit_s = 5.0;
   o.simplify_time_s = 60.0;
+  o.simplifier = Simplifier::kOmplRounds;
+  o.direct_first = false;
   const PlanResult a = planner.Plan(start, p.goal, o);
   ExpectValidPath(*scene->checker, planner, start, p.goal, a, "counted");
   if (HasFatalFailure()) return;
@@ -368,6 +374,104 @@ TEST_F(PlannerTest, TheSimplificationIsCountedAndItsBudgetIsOnlyASafetyNet) {
   EXPECT_EQ(c.reduce_vertices.motions_free + c.reduce_vertices.motions_colliding, 0);
   EXPECT_EQ(c.smoothing.motions_free + c.smoothing.motions_colliding, 0);
   EXPECT_GT(c.joint_path_length_rad, a.joint_path_length_rad);
+}
+
+// The default simplification (Simplifier::kGreedyCorners): counted, bounded by its rounds, the
+// same path for the same seed, never longer than the planner's own path (the same seed without
+// simplification), and with a budget of 0 the planner's path unchanged.
+TEST_F(PlannerTest, TheCornerCutsAreCountedDeterministicAndNeverLengthenThePlannersPath) {
+  int plans = 0, shorter = 0;
+  for (const std::string name : {"cup3_side", "shelf_under", "narrow_gap_cup", "clutter_cup"}) {
+    const ProblemSpec& p = Problem(name);
+    auto scene = MakeScene(p.scene);
+    const Eigen::VectorXd start = bench::ResolveStart(*set_, p, *scene->checker);
+    Planner planner(*scene->checker);
+    for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+      const std::string what = name + " seed " + std::to_string(seed);
+      PlanOptions o;
+      o.seed = seed;
+      o.time_limit_s = 5.0;
+      o.simplify_time_s = 60.0;
+      const PlanResult a = planner.Plan(start, p.goal, o);
+      ExpectValidPath(*scene->checker, planner, start, p.goal, a, what);
+      if (HasFatalFailure()) return;
+      EXPECT_FALSE(a.simplify_budget_reached) << what;
+      EXPECT_LE(a.simplify_rounds_run, o.corner_rounds) << what;
+      EXPECT_EQ(a.final_shortcut_rounds_run, 0) << what;
+      EXPECT_EQ(a.smoothing.motions_free + a.smoothing.motions_colliding, 0) << what;
+      for (const PlanResult::StepWork* w : {&a.reduce_vertices, &a.shortcut})
+        EXPECT_GE(w->states_checked, 0) << what;
+      const PlanResult b = planner.Plan(start, p.goal, o);
+      ASSERT_EQ(a.path.size(), b.path.size()) << what;
+      for (size_t i = 0; i < a.path.size(); ++i) EXPECT_EQ(a.path[i], b.path[i]) << what << " state " << i;
+      EXPECT_EQ(a.shortcut.states_checked, b.shortcut.states_checked) << what;
+
+      PlanOptions raw = o;
+      raw.simplify = false;
+      const PlanResult r = planner.Plan(start, p.goal, raw);
+      ExpectValidPath(*scene->checker, planner, start, p.goal, r, what + " unsimplified");
+      if (HasFatalFailure()) return;
+      EXPECT_EQ(r.raw_states, a.raw_states) << what;  // the same planner path
+      if (a.repaired_segments == 0 && r.repaired_segments == 0) {
+        EXPECT_LE(a.joint_path_length_rad, r.joint_path_length_rad + 1e-12) << what;
+        shorter += a.joint_path_length_rad < r.joint_path_length_rad;
+      }
+      ++plans;
+
+      PlanOptions none = o;
+      none.simplify_time_s = 0.0;
+      const PlanResult c = planner.Plan(start, p.goal, none);
+      ASSERT_EQ(c.status, PlanStatus::kSolved) << what << ": " << c.message;
+      EXPECT_TRUE(c.simplify_budget_reached) << what;
+      EXPECT_EQ(c.simplify_rounds_run, 0) << what;
+      EXPECT_EQ(c.reduce_vertices.motions_free + c.reduce_vertices.motions_colliding, 0) << what;
+      ASSERT_EQ(c.path.size(), r.path.size()) << what;
+      for (size_t i = 0; i < c.path.size(); ++i) EXPECT_EQ(c.path[i], r.path[i]) << what << " state " << i;
+    }
+  }
+  std::printf("corner cuts: %d of %d plans shorter than the planner's path\n", shorter, plans);
+  EXPECT_GE(shorter, plans / 2);
+}
+
+// PlanOptions::direct_first: a free straight motion to the goal is the path (two states, no
+// planner); a colliding one leaves it to the planner; direct_first = false always plans.
+TEST_F(PlannerTest, AFreeStraightMotionIsThePathWithoutThePlanner) {
+  auto scene = MakeScene("table_h075");
+  const collision::CollisionChecker& checker = *scene->checker;
+  Planner planner(checker);
+  const ProblemSpec& p = Problem("table75_front");
+  const Eigen::VectorXd start = bench::ResolveStart(*set_, p, checker);
+  Eigen::VectorXd near_goal = start;
+  near_goal[0] += 0.05;
+  near_goal[3] += 0.05;
+  PlanOptions o;
+  o.time_limit_s = 5.0;
+  const PlanResult a = planner.Plan(start, Goal::Configuration(near_goal), o);
+  ExpectValidPath(checker, planner, start, Goal::Configuration(near_goal), a, "near");
+  EXPECT_TRUE(a.direct);
+  ASSERT_EQ(a.path.size(), 2u);
+  EXPECT_EQ(a.path[1], near_goal);
+  PlanOptions off = o;
+  off.direct_first = false;
+  const PlanResult b = planner.Plan(start, Goal::Configuration(near_goal), off);
+  ExpectValidPath(checker, planner, start, Goal::Configuration(near_goal), b, "near, planned");
+  EXPECT_FALSE(b.direct);
+  // On the problem set: cup2_from_cup1_grasp's straight motion is free (found by the benchmark),
+  // cup7_side's goes through the cup (its planner phase is the set's longest).
+  for (const auto& [name, direct] : {std::pair<std::string, bool>{"cup2_from_cup1_grasp", true},
+                                     {"cup7_side", false}}) {
+    const ProblemSpec& q = Problem(name);
+    auto s = MakeScene(q.scene);
+    Planner pl(*s->checker);
+    const Eigen::VectorXd q_start = bench::ResolveStart(*set_, q, *s->checker);
+    const PlanResult c = pl.Plan(q_start, q.goal, o);
+    ExpectValidPath(*s->checker, pl, q_start, q.goal, c, name);
+    EXPECT_EQ(c.direct, direct) << name;
+    if (direct) {
+      EXPECT_EQ(c.path.size(), 2u) << name;
+      EXPECT_EQ(c.raw_states, 2) << name;
+    }
+  }
 }
 
 TEST_F(PlannerTest, FreeYawGoalIsReachedAtSomeYawAndSatisfiesOnlyThere) {

@@ -22,14 +22,27 @@
 // A fixed seed, kPresampled and one thread give the same path (tested), as long as the planner
 // finishes before its time limit (a planner cut by the clock stops at a time-dependent point).
 //
-// Post-processing (PlanOptions::simplify): OMPL's PathSimplifier through this module's motion
-// validator: rounds of vertex reduction + shortcuts until a round shortens the joint-space
-// length by less than 0.1 % (at most simplify_rounds), then smoothing_passes of B-spline
-// smoothing, then shortcut rounds over the smoothed path (its subdivided states give the
-// shortcuts many more places to start) until one changes nothing (at most
-// final_shortcut_rounds). Bounded by these counts, not by the clock: the same seed gives the
-// same path at any load. simplify_time_s is only a safety net, checked between the steps, that
-// the normal case does not reach (PlanResult::simplify_budget_reached says if it did).
+// Straight first (PlanOptions::direct_first, default): the straight motion from the start to a
+// goal state known before planning (a configuration goal, kPresampled's samples) is checked
+// first; when free it is the path and no planner runs (PlanResult::direct).
+//
+// Post-processing (PlanOptions::simplify), through this module's motion validator, two kinds
+// (PlanOptions::simplifier):
+//  - kGreedyCorners (default, no randomness): a farthest-visible pass (from each kept vertex,
+//    the farthest later vertex it reaches by a free motion, tried from the goal down), then
+//    rounds of corner cuts (at each corner b between a and c the chord from b + s (a - b) to
+//    b + s (c - b), s = 1/2, 1/4, 1/8, when free and shorter) until a round gains < 0.1 % (at
+//    most corner_rounds), the first corner_reduce_rounds of them each followed by another
+//    farthest-visible pass. Most attempts that fail are long motions the three probes of the
+//    motion validator reject with a few checks; the free ones are few and short.
+//  - kOmplRounds (before session 11; the task runner's transits): OMPL's PathSimplifier:
+//    rounds of vertex reduction + shortcuts until a round shortens the joint-space length by
+//    less than 0.1 % (at most simplify_rounds), then smoothing_passes of B-spline smoothing,
+//    then shortcut rounds over the smoothed path (its subdivided states give the shortcuts many
+//    more places to start) until one changes nothing (at most final_shortcut_rounds).
+// Both are bounded by these counts, not by the clock: the same seed gives the same path at any
+// load. simplify_time_s is only a safety net, checked between the steps, that the normal case
+// does not reach (PlanResult::simplify_budget_reached says if it did).
 //
 // Validation: every final segment is re-checked with CheckMotion at validate_step_m (1 mm by
 // default: CheckMotion's answer is that of the states DenseCheck at 1 mm visits, so a returned
@@ -103,6 +116,12 @@ Eigen::Isometry3d FreeYawTarget(const Goal& goal, double yaw);
 
 enum class GoalSampling { kPresampled, kLazy };
 
+/// The post-processing's shortening (PlanOptions::simplifier; see the top of the file).
+enum class Simplifier {
+  kGreedyCorners,  ///< default: a farthest-visible vertex pass, then corner cuts (no randomness)
+  kOmplRounds,     ///< OMPL's PathSimplifier rounds (the default before session 11)
+};
+
 struct PlanOptions {
   PlannerType planner = PlannerType::kRRTConnect;
   double time_limit_s = 1.0;  ///< > 0: planning (goal sampling included), not post-processing
@@ -110,16 +129,28 @@ struct PlanOptions {
   double max_step_m = 0.01;   ///< > 0: the planner's motion resolution (see the top of the file)
   /// > 0: every final segment is re-checked at min(validate_step_m, max_step_m) (see the top).
   double validate_step_m = 0.001;
-  bool simplify = true;       ///< OMPL's simplification loop (see the top), then re-validation
+  bool simplify = true;       ///< the simplification (see the top), then re-validation
+  Simplifier simplifier = Simplifier::kGreedyCorners;
+  /// >= 0, kGreedyCorners: rounds of corner cuts at most (a round that shortens the path by less
+  /// than 0.1 % ends them).
+  int corner_rounds = 8;
+  /// >= 0, kGreedyCorners: the first this many corner rounds are each followed by another
+  /// farthest-visible pass (bench planning --runs 3, 24 December: 0 / 1 / 2 / 3 / 8 passes give
+  /// 3.49 / 2.86 / 2.65 / 2.56 / 2.50 rad at 1.8 / 1.7 / 2.2 / 2.7 / 6.3 ms CPU of simplification).
+  int corner_reduce_rounds = 2;
   /// >= 0: the simplification's safety net (not the planner's; see the top of the file), s
   double simplify_time_s = 1.0;
-  /// >= 1: shortcut rounds at most (see the top of the file). 2 rounds and 2 smoothing passes
+  /// >= 1, kOmplRounds: shortcut rounds at most (see the top of the file). 2 rounds and 2 smoothing passes
   /// cut the simplification's CPU time by a third on the problem set (bench planning --runs 10)
   /// for 4 % more joint-space length, but the task runner's transits change with them and bench
   /// grasp seed 1 task 10 then fails its pre-grasp servo (lift_test): 10 and 3 stay the default.
   int simplify_rounds = 10;
-  int smoothing_passes = 3;   ///< >= 0: B-spline smoothing passes after the shortcut rounds
-  int final_shortcut_rounds = 6;  ///< >= 0: shortcut rounds after the smoothing, at most
+  int smoothing_passes = 3;   ///< >= 0, kOmplRounds: B-spline smoothing passes after the shortcut rounds
+  int final_shortcut_rounds = 6;  ///< >= 0, kOmplRounds: shortcut rounds after the smoothing, at most
+  /// Check the straight motion from the start to each goal state known before planning (a
+  /// configuration goal, kPresampled's samples) first; a free one is the path, and the planner
+  /// does not run (false: the planner always runs, as before session 11).
+  bool direct_first = true;
   GoalSampling goal_sampling = GoalSampling::kPresampled;
   int goal_samples = 1;     ///< >= 1: valid IK solutions to keep (kPresampled)
   int goal_attempts = 100;  ///< >= 1: IK solves at most (kPresampled; kLazy: before giving up)
@@ -151,18 +182,21 @@ struct PlanResult {
   /// Start first, then the path's states; the last satisfies the goal. Empty unless solved.
   std::vector<Eigen::VectorXd> path;
   int raw_states = 0;           ///< states of the planner's path before post-processing
+  bool direct = false;          ///< the straight motion was free (PlanOptions::direct_first): no planner ran
   int repaired_segments = 0;    ///< final segments that failed at validate_step_m (see the top)
   int goal_samples_tried = 0;   ///< IK solves run
   int goal_samples_valid = 0;   ///< converged, within limits, free (and kept)
   double escape_m = 0.0;        ///< displacement bound of the escape move, 0 if none
-  /// The simplification's work (counts, not times): rounds run and, per step (OMPL's
-  /// reduceVertices; shortcutPath before and after the smoothing; smoothBSpline), the motions
+  /// The simplification's work (counts, not times): rounds run and, per step (kOmplRounds:
+  /// OMPL's reduceVertices; shortcutPath before and after the smoothing; smoothBSpline.
+  /// kGreedyCorners: the farthest-visible passes; the corner cuts; none), the motions
   /// asked of the motion validator, free and colliding, and the states it checked for them
   /// (the end state's Check plus CheckMotion's MotionResult::checks).
   struct StepWork {
     int motions_free = 0, motions_colliding = 0;
     long states_checked = 0;
   };
+  /// Rounds run (kGreedyCorners: corner rounds in simplify_rounds_run, final_shortcut_rounds_run 0).
   int simplify_rounds_run = 0, final_shortcut_rounds_run = 0;
   StepWork reduce_vertices, shortcut, smoothing;
   bool simplify_budget_reached = false;  ///< simplify_time_s cut the simplification (not normal)
