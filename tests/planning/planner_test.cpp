@@ -609,6 +609,16 @@ TEST_F(PlannerTest, BadInputIsInvalidInputNamingTheField) {
   r = planner.Plan(home, Goal::Configuration(home), o);
   EXPECT_EQ(r.status, PlanStatus::kInvalidInput);
   EXPECT_NE(r.message.find("simplify_rounds"), std::string::npos);
+  o = PlanOptions{};
+  o.corner_rounds = -1;
+  r = planner.Plan(home, Goal::Configuration(home), o);
+  EXPECT_EQ(r.status, PlanStatus::kInvalidInput);
+  EXPECT_NE(r.message.find("corner_rounds"), std::string::npos);
+  o = PlanOptions{};
+  o.corner_reduce_rounds = -1;
+  r = planner.Plan(home, Goal::Configuration(home), o);
+  EXPECT_EQ(r.status, PlanStatus::kInvalidInput);
+  EXPECT_NE(r.message.find("corner_reduce_rounds"), std::string::npos);
   Eigen::VectorXd outside = home;
   outside[6] = 3.0;
   r = planner.Plan(outside, Goal::Configuration(home), PlanOptions{});
