@@ -33,8 +33,8 @@
 //    rounds of corner cuts (at each corner b between a and c the chord from b + s (a - b) to
 //    b + s (c - b), s = 1/2, 1/4, 1/8, when free and shorter) until a round gains < 0.1 % (at
 //    most corner_rounds), the first corner_reduce_rounds of them each followed by another
-//    farthest-visible pass. Most attempts that fail are long motions the three probes of the
-//    motion validator reject with a few checks; the free ones are few and short.
+//    farthest-visible pass (PlanResult counts each step's motions and states: bench planning
+//    prints them).
 //  - kOmplRounds (before session 11; the task runner's transits): OMPL's PathSimplifier:
 //    rounds of vertex reduction + shortcuts until a round shortens the joint-space length by
 //    less than 0.1 % (at most simplify_rounds), then smoothing_passes of B-spline smoothing,
