@@ -135,6 +135,9 @@ double Sq(double x) { return x * x; }
 // Moving meshes with at most this many vertices get the hull bound against fixed primitives
 // (Shelly's link meshes have 8 to 104).
 constexpr int kMaxHullVertices = 256;
+// Meshes of at most this many triangles (Shelly's box-like links: the tag plates, the wrists,
+// the chest screen) also get the hull bound's candidate directions (PolytopeAxes).
+constexpr int kMaxAxesTriangles = 12;
 
 // What the pre-check knows of a fixed world object's shape, in its frame O (immutable, shared
 // by every context of a checker). kNone: the pre-check cannot bound it and FCL decides.
@@ -562,6 +565,8 @@ struct CollisionChecker::Context::State {
   // bound against fixed primitives (HullPrimitiveClearance); vert_O is its scratch.
   std::vector<int> vert_begin, vert_end;
   std::vector<Eigen::Vector3d> vert_G, vert_O;
+  // Per unit: the candidate directions of a small moving mesh's hull (empty for other units).
+  std::vector<PolytopeAxes> axes;
 };
 
 struct CollisionChecker::Impl {
@@ -623,12 +628,12 @@ struct CollisionChecker::Impl {
   CollisionResult Run(Context::State* st, CheckScope scope, bool cull,
                       std::vector<Contact>* all) const;
   double LeafClearance(Context::State* st, int a, int b, double cap) const;
-  double HullClearance(Context::State* st, int a, int b) const;
+  double HullClearance(Context::State* st, int a, int b, double enough) const;
   void MotionRates(const Eigen::Ref<const Eigen::VectorXd>& q0,
                    const Eigen::Ref<const Eigen::VectorXd>& q1, Context::State* st) const;
   const double* LocalRates(Context::State* st, int unit) const;
   bool SelfPairFree(Context::State* st, const Context::State::PrePair& p, double need,
-                    double* lower) const;
+                    double step, double* lower) const;
   bool WorldPairFree(Context::State* st, const Context::State::PrePair& p, double outside,
                      double need, double step, double* lower) const;
   bool ExactPairFree(Context::State* st, const Context::State::PrePair& p, double* lower) const;
@@ -772,6 +777,7 @@ void CollisionChecker::Impl::Sync(Context::State* st) const {
   st->vert_begin.assign(n, 0);
   st->vert_end.assign(n, 0);
   st->vert_G.clear();
+  st->axes.assign(n, PolytopeAxes());
   for (int i = 0; i < n; ++i) {
     st->is_obbrss_mesh[i] = st->objects[i]->collisionGeometry()->getNodeType() == fcl::BV_OBBRSS;
     if (st->units[i].link < 0) st->has_fixed_bv[i] = FixedShapeBv(*st->objects[i], &st->fixed_bv[i]);
@@ -781,6 +787,13 @@ void CollisionChecker::Impl::Sync(Context::State* st) const {
         st->vert_begin[i] = static_cast<int>(st->vert_G.size());
         st->vert_G.insert(st->vert_G.end(), m.vertices, m.vertices + m.num_vertices);
         st->vert_end[i] = static_cast<int>(st->vert_G.size());
+        if (m.num_tris <= kMaxAxesTriangles) {
+          std::vector<std::array<int, 3>> tris(m.num_tris);
+          for (int t = 0; t < m.num_tris; ++t) {
+            for (int c = 0; c < 3; ++c) tris[t][c] = static_cast<int>(m.tri_indices[t][c]);
+          }
+          st->axes[i] = MakePolytopeAxes(m.vertices, m.num_vertices, tris);
+        }
       }
     }
   }
@@ -1447,8 +1460,9 @@ double CollisionChecker::Impl::LeafClearance(Context::State* st, int a, int b, d
 
 // A lower bound on the distance (unpadded) between the moving mesh unit a and the fixed world
 // primitive b (box, cylinder, sphere or half-space): HullPrimitiveLowerBound over a's vertices,
-// whose convex hull holds every triangle of the mesh; -inf for other pairs.
-double CollisionChecker::Impl::HullClearance(Context::State* st, int a, int b) const {
+// whose convex hull holds every triangle of the mesh, with a's candidate directions (if any)
+// tried while it is below `enough`; -inf for other pairs.
+double CollisionChecker::Impl::HullClearance(Context::State* st, int a, int b, double enough) const {
   const int begin = st->vert_begin[a], end = st->vert_end[a];
   const ShapeBound* shape = st->spheres[b].shape.get();
   if (begin == end || !shape) return -kInf;
@@ -1476,7 +1490,8 @@ double CollisionChecker::Impl::HullClearance(Context::State* st, int a, int b) c
       return -kInf;
   }
   const Eigen::Isometry3d X_OG = st->spheres[b].X_OW * (st->X_RL[st->units[a].link] * st->units[a].X_LG);
-  return HullPrimitiveLowerBound(h, X_OG, &st->vert_G[begin], end - begin, &st->vert_O[begin]);
+  const PolytopeAxes* axes = st->axes[a].normals_G.empty() ? nullptr : &st->axes[a];
+  return HullPrimitiveLowerBound(h, X_OG, &st->vert_G[begin], end - begin, &st->vert_O[begin], axes, enough);
 }
 
 // The approach rates of conservative advancement for the motion q0 -> q1 (per unit of t, m),
@@ -1582,17 +1597,32 @@ inline bool CollisionChecker::Impl::BoundThenExact(Context::State* st,
 // leaf spheres, the AABB cull, FCL), keeping the best lower bound on its clearance less its
 // padding met on the way (capped at `need`: no more is asked). False if the pair collides;
 // true with *lower >= need, or > kPrecheckMargin where a bound decided, or the bound FCL's
-// free answer leaves (possibly <= kPrecheckMargin or -inf).
+// free answer leaves (possibly <= kPrecheckMargin or -inf). A bound that decides the pair free
+// but is below `step` (it would not prove the walk's next state) is replaced by FCL's distance
+// when that is larger (exact between two meshes: one distance costs less than the states a
+// weak bound makes the walk visit).
 bool CollisionChecker::Impl::SelfPairFree(Context::State* st, const Context::State::PrePair& p,
-                                          double need, double* lower) const {
+                                          double need, double step, double* lower) const {
   double lb = p.table ? p.table->Lower(st->q_model) : -kInf;
   if (lb < need && p.reach2 >= 0) {
     lb = std::max(lb, (st->bound_W[p.a] - st->bound_W[p.b]).norm() - st->spheres[p.a].bound_r -
                           st->spheres[p.b].bound_r);
     if (lb < need) lb = std::max(lb, LeafClearance(st, p.a, p.b, need));
   }
-  return BoundThenExact(st, p, lb, lower,
-                        [&](double* low) { return ExactPairFree(st, p, low); });
+  bool distance_done = false;
+  if (!BoundThenExact(st, p, lb, lower, [&](double* low) {
+        distance_done = true;
+        return ExactPairFree(st, p, low);
+      })) {
+    return false;
+  }
+  if (!distance_done && *lower > kPrecheckMargin && *lower < step) {
+    Pose(st, p.a);
+    Pose(st, p.b);
+    Eigen::Vector3d pa, pb;
+    *lower = std::max(*lower, PairDistanceRaw(st, p.a, p.b, &pa, &pb) - p.pad);
+  }
+  return true;
 }
 
 // The same for a world pair; `outside` is the moving unit's bounding sphere's clearance of the
@@ -1608,7 +1638,7 @@ bool CollisionChecker::Impl::WorldPairFree(Context::State* st, const Context::St
     if (lb < need) lb = std::max(lb, LeafClearance(st, p.a, p.b, need));
     // The hull bound where the spheres do not prove the next state of the walk (`step`: the
     // bound that does), or leave the pair to FCL.
-    if (lb < step) lb = std::max(lb, HullClearance(st, p.a, p.b) - p.pad);
+    if (lb < step) lb = std::max(lb, HullClearance(st, p.a, p.b, need + p.pad) - p.pad);
   }
   return BoundThenExact(st, p, lb, lower, [&](double*) { return !NarrowWorld(st, p.a, p.b, nullptr); });
 }
@@ -1681,7 +1711,8 @@ void CollisionChecker::Impl::Walk(const Eigen::Ref<const Eigen::VectorXd>& q0,
         if (st->free_until[i] < t) {
           const double rate = st->pre_self_rate[i];
           double lb;
-          if (!SelfPairFree(st, st->pre_self[i], rate * (1.0 - t) + kPrecheckMargin, &lb)) {
+          if (!SelfPairFree(st, st->pre_self[i], rate * (1.0 - t) + kPrecheckMargin,
+                            rate / steps + kPrecheckMargin, &lb)) {
             hit = true;
             break;
           }
@@ -1928,7 +1959,7 @@ CollisionResult CollisionChecker::Impl::Run(Context::State* st, CheckScope scope
         if (!AabbOverlap(st->objects[p.a]->getAABB(), st->objects[p.b]->getAABB(), p.pad))
           continue;
         if (LeavesApart(st, p.a, p.b)) continue;
-        if (HullClearance(st, p.a, p.b) - p.pad > kPrecheckMargin) continue;
+        if (HullClearance(st, p.a, p.b, p.pad + 2 * kPrecheckMargin) - p.pad > kPrecheckMargin) continue;
         if (narrow(p.a, p.b, true)) return result;
       }
     }
@@ -2250,7 +2281,7 @@ double CollisionChecker::PairHullLowerBound(int a, int b, Context* ctx) const {
   }
   if (st->units[a].link < 0) std::swap(a, b);
   if (st->units[b].link >= 0 || !st->units[a].moving) return -kInf;
-  return impl_->HullClearance(st, a, b);
+  return impl_->HullClearance(st, a, b, kInf);
 }
 
 CollisionChecker::Context::Context(std::unique_ptr<State> state) : state_(std::move(state)) {}

@@ -4,6 +4,8 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <map>
+#include <stdexcept>
 #include <string>
 
 namespace shelly::collision {
@@ -403,10 +405,116 @@ double BoxGap(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, const Eigen:
   return (lo - half).cwiseMax(-half - hi).cwiseMax(Eigen::Vector3d::Zero()).norm();
 }
 
+// The separation along the unit direction u of the points p[0 .. n) from a shape symmetric
+// about O (box, cylinder, sphere), on whichever side of it they lie: a lower bound on the
+// distance of their convex hull from the shape.
+double SeparationAlong(const HullShape& shape, const Eigen::Vector3d& u, const Eigen::Vector3d* p,
+                       int n) {
+  double lo = kInf, hi = -kInf;
+  for (int i = 0; i < n; ++i) {
+    const double d = u.dot(p[i]);
+    lo = std::min(lo, d);
+    hi = std::max(hi, d);
+  }
+  return std::max(lo, -hi) - Support(shape, u);
+}
+
+// HullPrimitiveLowerBound's candidate directions (see the header), tried in turn until the
+// bound reaches `enough`; `best` is the bound so far. p_O: the points in O.
+double AxesLowerBound(const HullShape& shape, const Eigen::Matrix3d& R, const PolytopeAxes& axes,
+                      const Eigen::Vector3d* p_O, int n, double best, double enough) {
+  const auto along = [&](const Eigen::Vector3d& d) {  // true: enough
+    const double len = d.norm();
+    if (len > 1e-9) best = std::max(best, SeparationAlong(shape, d / len, p_O, n));
+    return best >= enough;
+  };
+  for (const Eigen::Vector3d& normal : axes.normals_G) {
+    if (along(R * normal)) return best;
+  }
+  switch (shape.kind) {
+    case HullShape::kBox:
+      for (const Eigen::Vector3d& e_G : axes.edge_dirs_G) {
+        const Eigen::Vector3d e = R * e_G;  // e x x, e x y, e x z
+        if (along(Eigen::Vector3d(0.0, e.z(), -e.y())) || along(Eigen::Vector3d(-e.z(), 0.0, e.x())) ||
+            along(Eigen::Vector3d(e.y(), -e.x(), 0.0))) {
+          return best;
+        }
+      }
+      break;
+    case HullShape::kCylinder:
+      if (along(Eigen::Vector3d::UnitZ())) return best;
+      for (const Eigen::Vector3d& e_G : axes.edge_dirs_G) {
+        const Eigen::Vector3d e = R * e_G;
+        if (along(Eigen::Vector3d(e.y(), -e.x(), 0.0))) return best;
+      }
+      for (const auto& [i, j] : axes.edges) {  // the radial direction of the edge's nearest point to the axis
+        const Eigen::Vector3d& a = p_O[i];
+        const Eigen::Vector3d d = p_O[j] - a;
+        const double dd = d.x() * d.x() + d.y() * d.y();
+        const double s = dd > 0 ? std::clamp(-(a.x() * d.x() + a.y() * d.y()) / dd, 0.0, 1.0) : 0.0;
+        if (along(Eigen::Vector3d(a.x() + s * d.x(), a.y() + s * d.y(), 0.0))) return best;
+      }
+      break;
+    case HullShape::kSphere:
+      for (const auto& [i, j] : axes.edges) {  // the edge's nearest point to the centre
+        const Eigen::Vector3d& a = p_O[i];
+        const Eigen::Vector3d d = p_O[j] - a;
+        const double dd = d.squaredNorm();
+        const double s = dd > 0 ? std::clamp(-a.dot(d) / dd, 0.0, 1.0) : 0.0;
+        if (along(a + s * d)) return best;
+      }
+      break;
+    case HullShape::kHalfspace:
+      break;
+  }
+  return best;
+}
+
 }  // namespace
 
+PolytopeAxes MakePolytopeAxes(const Eigen::Vector3d* v_G, int num_vertices,
+                              const std::vector<std::array<int, 3>>& triangles) {
+  PolytopeAxes out;
+  const auto add = [](std::vector<Eigen::Vector3d>* list, const Eigen::Vector3d& d) {
+    const double len = d.norm();
+    if (!(len > 1e-12)) return;
+    const Eigen::Vector3d u = d / len;
+    for (const Eigen::Vector3d& w : *list) {
+      if (std::abs(u.dot(w)) > 1.0 - 1e-9) return;
+    }
+    list->push_back(u);
+  };
+  std::vector<Eigen::Vector3d> normal(triangles.size(), Eigen::Vector3d::Zero());
+  std::map<std::array<int, 2>, std::vector<size_t>> edge_triangles;
+  for (size_t t = 0; t < triangles.size(); ++t) {
+    const std::array<int, 3>& tri = triangles[t];
+    for (const int i : tri) {
+      if (i < 0 || i >= num_vertices) {
+        throw std::invalid_argument("MakePolytopeAxes: triangle " + std::to_string(t) + " names vertex " +
+                                    std::to_string(i) + " of " + std::to_string(num_vertices));
+      }
+    }
+    const Eigen::Vector3d n = (v_G[tri[1]] - v_G[tri[0]]).cross(v_G[tri[2]] - v_G[tri[0]]);
+    if (n.norm() > 1e-12) normal[t] = n.normalized();
+    add(&out.normals_G, n);
+    for (int k = 0; k < 3; ++k) {
+      const int a = tri[k], b = tri[(k + 1) % 3];
+      edge_triangles[{std::min(a, b), std::max(a, b)}].push_back(t);
+    }
+  }
+  for (const auto& [edge, tris] : edge_triangles) {
+    if (edge[0] == edge[1]) continue;
+    const bool diagonal = tris.size() == 2 && normal[tris[0]].dot(normal[tris[1]]) > 1.0 - 1e-9;
+    if (diagonal) continue;
+    out.edges.push_back(edge);
+    add(&out.edge_dirs_G, v_G[edge[1]] - v_G[edge[0]]);
+  }
+  return out;
+}
+
 double HullPrimitiveLowerBound(const HullShape& shape, const Eigen::Isometry3d& X_OG,
-                               const Eigen::Vector3d* v_G, int n, Eigen::Vector3d* p_O) {
+                               const Eigen::Vector3d* v_G, int n, Eigen::Vector3d* p_O,
+                               const PolytopeAxes* axes, double enough) {
   if (n < 1) return -std::numeric_limits<double>::infinity();
   const Eigen::Matrix3d R = X_OG.linear();
   const Eigen::Vector3d t = X_OG.translation();
@@ -461,6 +569,7 @@ double HullPrimitiveLowerBound(const HullShape& shape, const Eigen::Isometry3d& 
   if (shape.kind == HullShape::kCylinder) {
     best = std::max(best, BoxGap(lo, hi, Eigen::Vector3d(shape.radius, shape.radius, shape.half_length)));
   }
+  if (axes && best < enough) best = AxesLowerBound(shape, R, *axes, p_O, n, best, enough);
   return best;
 }
 

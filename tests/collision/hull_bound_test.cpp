@@ -18,12 +18,15 @@
 #include <fcl/narrowphase/collision.h>
 #include <fcl/narrowphase/distance.h>
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <limits>
 #include <map>
 #include <memory>
+#include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "random.h"
 #include "shelly/collision/collision_checker.h"
@@ -94,11 +97,78 @@ TEST(HullPrimitiveLowerBoundTest, KnownAnswers) {
   EXPECT_EQ(HullPrimitiveLowerBound(half, X, cube.data(), 0, scratch.data()), -kInf);
 }
 
+// A cube's 12 triangles (half size a, vertex c at (+-a, +-a, +-a) by the bits of c), outward.
+std::vector<std::array<int, 3>> CubeTriangles() {
+  return {{0, 2, 3}, {0, 3, 1}, {4, 5, 7}, {4, 7, 6}, {0, 1, 5}, {0, 5, 4},
+          {2, 6, 7}, {2, 7, 3}, {0, 4, 6}, {0, 6, 2}, {1, 3, 7}, {1, 7, 5}};
+}
+
+// The candidate directions: a cube has 3 face normals and 12 edges of 3 directions (its faces'
+// diagonals left out); with them the bound is the exact distance where the closest features
+// are two crossing edges (box) or an edge and a sphere's centre, where the bound without them
+// is well below it.
+TEST(HullPrimitiveLowerBoundTest, CandidateDirectionsGiveExactEdgeDistances) {
+  const double a = 0.05;
+  std::vector<Eigen::Vector3d> cube;
+  for (int c = 0; c < 8; ++c) cube.emplace_back((c & 1) ? a : -a, (c & 2) ? a : -a, (c & 4) ? a : -a);
+  const PolytopeAxes axes = MakePolytopeAxes(cube.data(), 8, CubeTriangles());
+  EXPECT_EQ(axes.normals_G.size(), 3u);
+  EXPECT_EQ(axes.edges.size(), 12u);
+  EXPECT_EQ(axes.edge_dirs_G.size(), 3u);
+  std::vector<Eigen::Vector3d> scratch(8);
+  // A box of half size 0.1; the cube's edge along (1, 0, -1) crosses over the box's top edge
+  // along y at x = z = 0.1, g = 1 cm from it along n = (1, 0, 1) / sqrt 2.
+  HullShape box;
+  box.kind = HullShape::kBox;
+  box.half = Eigen::Vector3d::Constant(0.1);
+  const double g = 0.01;
+  const Eigen::Vector3d u1 = Eigen::Vector3d(1, 0, -1).normalized(), n = Eigen::Vector3d(1, 0, 1).normalized();
+  const Eigen::Vector3d u2 = (n + Eigen::Vector3d::UnitY()) / std::sqrt(2.0);
+  const Eigen::Vector3d u3 = (n - Eigen::Vector3d::UnitY()) / std::sqrt(2.0);
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.linear().col(0) = u1;
+  X.linear().col(1) = u2;
+  X.linear().col(2) = u3;
+  ASSERT_NEAR(X.linear().determinant(), 1.0, 1e-12);
+  X.translation() = Eigen::Vector3d(0.1, 0.0, 0.1) + (g + a * std::sqrt(2.0)) * n;
+  const double plain = HullPrimitiveLowerBound(box, X, cube.data(), 8, scratch.data());
+  const double with_axes = HullPrimitiveLowerBound(box, X, cube.data(), 8, scratch.data(), &axes);
+  EXPECT_NEAR(with_axes, g, 1e-12);
+  EXPECT_LT(plain, 0.8 * g);
+  // Asked for no more than 2 mm, it stops once it has that (and never passes the exact value).
+  const double enough = HullPrimitiveLowerBound(box, X, cube.data(), 8, scratch.data(), &axes, 0.002);
+  EXPECT_GE(enough, plain);
+  EXPECT_LE(enough, g + 1e-12);
+  // A sphere of radius 0.02 at the origin, the cube (axis-aligned) centred at (0.1, 0.1, 0):
+  // its nearest point is the middle of its edge x = y = 0.05, 0.0707 m from the centre.
+  HullShape ball;
+  ball.kind = HullShape::kSphere;
+  ball.radius = 0.02;
+  X = Eigen::Isometry3d::Identity();
+  X.translation() << 0.1, 0.1, 0.0;
+  EXPECT_NEAR(HullPrimitiveLowerBound(ball, X, cube.data(), 8, scratch.data(), &axes),
+              0.05 * std::sqrt(2.0) - 0.02, 1e-12);
+  EXPECT_LT(HullPrimitiveLowerBound(ball, X, cube.data(), 8, scratch.data()), 0.05 * std::sqrt(2.0) - 0.025);
+  // A cylinder (radius 0.04, half length 0.1) beside the cube's vertical edge: the radial
+  // direction of the edge's nearest point to the axis, exactly.
+  HullShape cyl;
+  cyl.kind = HullShape::kCylinder;
+  cyl.radius = 0.04;
+  cyl.half_length = 0.1;
+  EXPECT_NEAR(HullPrimitiveLowerBound(cyl, X, cube.data(), 8, scratch.data(), &axes),
+              0.05 * std::sqrt(2.0) - 0.04, 1e-12);
+  // A triangle naming a vertex past the list is refused.
+  EXPECT_THROW(MakePolytopeAxes(cube.data(), 7, CubeTriangles()), std::invalid_argument);
+}
+
 // Every one of Shelly's link meshes against a box, a cylinder, a sphere and a half-space, at
 // seeded poses: the mesh's bounding-sphere centre at a random direction and a distance from
 // the shape's surface of -2 .. 6 cm (near contact, touching, apart). The bound is never above
 // FCL's distance (1e-6 m: FCL's GJK tolerance) and is <= 0 when FCL's collide finds contact;
-// it is tight where it matters (not vacuous).
+// it is tight where it matters (not vacuous). The same with the mesh's candidate directions
+// (MakePolytopeAxes, for every mesh): never below the bound without them, never above FCL's
+// distance, and for the box-like meshes (at most 12 triangles: plates, wrists, chest screen)
+// against the box, the sphere and the cylinder, within 0.1 mm of FCL's distance in most poses.
 TEST(HullPrimitiveLowerBoundTest, NeverAboveFclsDistanceForEveryShellyMeshAndPrimitive) {
   const ik::RobotModel model = ik::RobotModel::FromUrdfFile(SHELLY_URDF);
   const RobotGeometry geometry = RobotGeometry::Load(model);
@@ -135,6 +205,7 @@ TEST(HullPrimitiveLowerBoundTest, NeverAboveFclsDistanceForEveryShellyMeshAndPri
   }
   test::Rng rng(4711);
   long pairs = 0, colliding = 0, tight = 0, apart = 0, violations = 0;
+  long small_apart[3] = {0, 0, 0}, small_exact[3] = {0, 0, 0};
   std::vector<Eigen::Vector3d> scratch;
   for (const RobotBody& body : geometry.bodies()) {
     const auto& mesh =
@@ -146,6 +217,12 @@ TEST(HullPrimitiveLowerBoundTest, NeverAboveFclsDistanceForEveryShellyMeshAndPri
     for (int i = 0; i < mesh.num_vertices; ++i) center += mesh.vertices[i];
     center /= mesh.num_vertices;
     for (int i = 0; i < mesh.num_vertices; ++i) radius = std::max(radius, (mesh.vertices[i] - center).norm());
+    std::vector<std::array<int, 3>> tris(mesh.num_tris);
+    for (int t = 0; t < mesh.num_tris; ++t) {
+      for (int c = 0; c < 3; ++c) tris[t][c] = static_cast<int>(mesh.tri_indices[t][c]);
+    }
+    const PolytopeAxes axes = MakePolytopeAxes(mesh.vertices, mesh.num_vertices, tris);
+    const bool small = mesh.num_tris <= 12;
     for (const Prim& prim : prims) {
       for (int s = 0; s < 1500; ++s) {
         // The mesh turned at random, its centre placed off the shape's surface.
@@ -166,6 +243,13 @@ TEST(HullPrimitiveLowerBoundTest, NeverAboveFclsDistanceForEveryShellyMeshAndPri
         X_OG.translation() = c_O - X_OG.linear() * center;
         const double bound =
             HullPrimitiveLowerBound(prim.hull, X_OG, mesh.vertices, mesh.num_vertices, scratch.data());
+        const double with_axes = HullPrimitiveLowerBound(prim.hull, X_OG, mesh.vertices, mesh.num_vertices,
+                                                         scratch.data(), &axes);
+        if (with_axes < bound) {
+          ++violations;
+          ADD_FAILURE() << body.name << " against shape " << prim.hull.kind << ": with the directions "
+                        << with_axes << " below the bound without them " << bound;
+        }
         const fcl::Transform3d tf_mesh(X_OG.matrix());
         const fcl::Transform3d tf_shape = fcl::Transform3d::Identity();
         fcl::CollisionRequestd creq;
@@ -179,7 +263,7 @@ TEST(HullPrimitiveLowerBoundTest, NeverAboveFclsDistanceForEveryShellyMeshAndPri
           for (int i = 0; i < mesh.num_vertices; ++i) {
             lowest = std::min(lowest, prim.hull.normal.dot(X_OG * mesh.vertices[i]) - prim.hull.offset);
           }
-          if (std::abs(bound - lowest) > 1e-12 || (cres.isCollision() && bound > 1e-9) ||
+          if (std::abs(bound - lowest) > 1e-12 || with_axes != bound || (cres.isCollision() && bound > 1e-9) ||
               (!cres.isCollision() && bound < -1e-9)) {
             ++violations;
             ADD_FAILURE() << body.name << " against the half-space: bound " << bound << ", lowest vertex "
@@ -194,10 +278,10 @@ TEST(HullPrimitiveLowerBoundTest, NeverAboveFclsDistanceForEveryShellyMeshAndPri
         }
         if (cres.isCollision()) {
           ++colliding;
-          if (bound > 1e-9) {
+          if (bound > 1e-9 || with_axes > 1e-9) {
             ++violations;
             ADD_FAILURE() << body.name << " against shape " << prim.hull.kind << ": bound " << bound
-                          << " while FCL finds contact";
+                          << " (with the directions " << with_axes << ") while FCL finds contact";
           }
           continue;
         }
@@ -206,10 +290,14 @@ TEST(HullPrimitiveLowerBoundTest, NeverAboveFclsDistanceForEveryShellyMeshAndPri
         fcl::distance(&mesh, tf_mesh, prim.fcl.get(), tf_shape, dreq, dres);
         const double d = dres.min_distance;
         ++apart;
-        if (bound > d + 1e-6) {
+        if (bound > d + 1e-6 || with_axes > d + 1e-6) {
           ++violations;
           ADD_FAILURE() << body.name << " against shape " << prim.hull.kind << ": bound " << bound
-                        << " above FCL's distance " << d;
+                        << " (with the directions " << with_axes << ") above FCL's distance " << d;
+        }
+        if (small) {
+          ++small_apart[prim.hull.kind];
+          small_exact[prim.hull.kind] += with_axes >= d - 1e-4;
         }
         if (d > 0.005 && bound >= 0.5 * d) ++tight;
       }
@@ -218,6 +306,12 @@ TEST(HullPrimitiveLowerBoundTest, NeverAboveFclsDistanceForEveryShellyMeshAndPri
   EXPECT_EQ(violations, 0);
   EXPECT_GT(colliding, pairs / 20);  // contact cases were compared
   EXPECT_GT(tight, apart / 3);       // and the bound is worth computing
+  for (int k = 0; k < 3; ++k) {
+    std::printf("box-like meshes against shape %d: %ld of %ld apart poses within 0.1 mm of FCL's "
+                "distance with the directions\n", k, small_exact[k], small_apart[k]);
+    EXPECT_GT(small_apart[k], 1000);
+    EXPECT_GT(small_exact[k], small_apart[k] * 7 / 10);  // most (measured: 99.7 / 80.7 / 99.9 %)
+  }
   std::printf("%ld mesh-primitive poses: %ld colliding, %ld apart (%ld with a bound >= half of "
               "FCL's distance above 5 mm)\n", pairs, colliding, apart, tight);
 }

@@ -306,7 +306,8 @@ class CollisionChecker {
   double PairDistance(int body_a, int body_b, Context* context) const;
   /// At the same state: the pre-check's lower bound on the distance (unpadded) between a
   /// chain-moved mesh body and a fixed world box, cylinder, sphere or half-space (either order)
-  /// from the convex hull of the mesh's vertices (HullPrimitiveLowerBound); -inf for any other
+  /// from the convex hull of the mesh's vertices (HullPrimitiveLowerBound, with the candidate
+  /// directions of a mesh of at most 12 triangles, as CheckMotion uses it); -inf for any other
   /// pair (diagnostic: tests compare it with FCL's distance).
   double PairHullLowerBound(int body_a, int body_b, Context* context) const;
 

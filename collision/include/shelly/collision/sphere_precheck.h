@@ -14,6 +14,8 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <array>
+#include <limits>
 #include <vector>
 
 #include "shelly/collision/geometry.h"
@@ -125,6 +127,8 @@ struct HullShape {
   double offset = 0.0;
 };
 
+struct PolytopeAxes;
+
 /// A lower bound on the distance between the convex hull of the points X_OG * v_G[i] (i < n:
 /// a mesh's vertices, so the hull holds every point of every triangle) and `shape`: the best
 /// of (1) the gap between the points' axis-aligned box and the shape's box (for a cylinder, the
@@ -135,7 +139,30 @@ struct HullShape {
 /// bounds because the hull lies inside the points' box and on the far side of the separating
 /// plane. <= 0 when a point is inside the shape. p_O (n entries) is scratch: the points in O.
 /// No allocation.
+///
+/// With `axes` (the candidate directions of the same vertices, MakePolytopeAxes), while the
+/// bound is below `enough` it is raised further by the separation along each candidate unit
+/// direction u: max(min_i u . p_i, -max_i u . p_i) - max_{s in shape} u . s (box, cylinder and
+/// sphere are symmetric about O): the faces' normals, for a box the crosses of the edges'
+/// directions with its axes, for a cylinder its axis, the crosses of the edges' directions with
+/// it and each edge's direction of nearest approach to it, for a sphere each edge's nearest
+/// point to its centre. Any unit direction gives a lower bound; these are the directions of
+/// the exact distance of a box-like polytope to a box (face, edge-edge and vertex cases) and
+/// of a polytope to a sphere, and of a polytope's faces and edges to a cylinder's side.
 double HullPrimitiveLowerBound(const HullShape& shape, const Eigen::Isometry3d& X_OG,
-                               const Eigen::Vector3d* v_G, int n, Eigen::Vector3d* p_O);
+                               const Eigen::Vector3d* v_G, int n, Eigen::Vector3d* p_O,
+                               const PolytopeAxes* axes = nullptr,
+                               double enough = std::numeric_limits<double>::infinity());
+
+/// Candidate separating directions of a small mesh's convex hull, in the mesh's frame G: the
+/// unit normals of its triangles (one of each up to sign and 1e-9), its edges as vertex index
+/// pairs (each once; an edge whose two triangles are coplanar — a face's diagonal — left out)
+/// and their unit directions (one of each up to sign). Built once per mesh (it allocates).
+struct PolytopeAxes {
+  std::vector<Eigen::Vector3d> normals_G, edge_dirs_G;
+  std::vector<std::array<int, 2>> edges;
+};
+PolytopeAxes MakePolytopeAxes(const Eigen::Vector3d* v_G, int num_vertices,
+                              const std::vector<std::array<int, 3>>& triangles);
 
 }  // namespace shelly::collision
