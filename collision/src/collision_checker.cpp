@@ -1959,7 +1959,9 @@ CollisionResult CollisionChecker::Impl::Run(Context::State* st, CheckScope scope
         if (!AabbOverlap(st->objects[p.a]->getAABB(), st->objects[p.b]->getAABB(), p.pad))
           continue;
         if (LeavesApart(st, p.a, p.b)) continue;
-        if (HullClearance(st, p.a, p.b, p.pad + 2 * kPrecheckMargin) - p.pad > kPrecheckMargin) continue;
+        // The plain hull bound (no candidate directions: near contact the planner's states
+        // mostly collide, and the directions then cost a loop for nothing).
+        if (HullClearance(st, p.a, p.b, -kInf) - p.pad > kPrecheckMargin) continue;
         if (narrow(p.a, p.b, true)) return result;
       }
     }
