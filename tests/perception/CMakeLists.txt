@@ -9,6 +9,8 @@ shelly_add_test(sequence_test SOURCES sequence_test.cpp LIBS shelly_perception s
 target_include_directories(sequence_test SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 target_link_libraries(sequence_test PRIVATE ${OCTOMAP_LIBRARIES})
 shelly_add_test(tabletop_test SOURCES tabletop_test.cpp LIBS shelly_perception shelly_perception_bench)
+# PointFusion's memory bounded by the scene (the allocation counter: its own executable).
+shelly_add_test(point_fusion_memory_test SOURCES point_fusion_memory_test.cpp LIBS shelly_perception)
 # The TagDetector on ViSP's AprilTag data (visp-images-data), with libapriltag beside it.
 shelly_add_test(tag_detector_test SOURCES tag_detector_test.cpp LIBS shelly_perception)
 target_include_directories(tag_detector_test SYSTEM PRIVATE ${APRILTAG_INCLUDE_DIR})
