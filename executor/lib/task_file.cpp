@@ -20,9 +20,27 @@ std::string Where(const std::string& file, int line) {
   return file + ":" + std::to_string(line);
 }
 
+// Bytes >= 0x80 of what the message echoes from the file (a keyword, a field, a name) as \xHH:
+// the file's text reaches the user's terminal, where such bytes may be C1 control codes or
+// broken UTF-8 (control bytes below 0x20 are refused before anything is echoed).
+std::string Printable(const std::string& text) {
+  std::string out;
+  for (const char ch : text) {
+    const unsigned char c = static_cast<unsigned char>(ch);
+    if (c < 0x80) {
+      out += ch;
+    } else {
+      char hex[8];
+      std::snprintf(hex, sizeof hex, "\\x%02X", c);
+      out += hex;
+    }
+  }
+  return out;
+}
+
 std::string Message(const std::string& file, int line, const std::string& field,
                     const std::string& problem) {
-  return Where(file, line) + ": " + field + ": " + problem;
+  return Where(file, line) + ": " + Printable(field) + ": " + Printable(problem);
 }
 
 // The fields of one line after the comment is cut.
@@ -521,6 +539,16 @@ TaskSpec ParseTaskFile(const std::string& path) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec))
     throw TaskFileError(path, 0, "file", "is a folder, not a task file");
+  // Not a regular file (/dev/zero reads forever, a FIFO blocks the open) or too big for one:
+  // refused before it is opened. The shipped tasks are under 2 KB.
+  if (std::filesystem::exists(path, ec) && !std::filesystem::is_regular_file(path, ec))
+    throw TaskFileError(path, 0, "file", "is not a regular file");
+  constexpr std::uintmax_t kMaxTaskFileBytes = 1 << 20;
+  const std::uintmax_t bytes = std::filesystem::file_size(path, ec);
+  if (!ec && bytes > kMaxTaskFileBytes)
+    throw TaskFileError(path, 0, "file",
+                        "is " + std::to_string(bytes) + " bytes, more than a task file's limit of " +
+                            std::to_string(kMaxTaskFileBytes) + " (1 MiB)");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw TaskFileError(path, 0, "file", "cannot be read");
   std::ostringstream text;

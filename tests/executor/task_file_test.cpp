@@ -5,9 +5,11 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <fstream>
 #include <utility>
 
+#include "not_regular_files.h"
 #include "shelly/executor/simulated_shelly.h"
 
 namespace shelly::executor {
@@ -185,6 +187,9 @@ TEST(TaskFile, HostileInputNamesFileLineAndField) {
       {std::string("look\nho\0me\n", 11), "t.task:2: line: contains a NUL byte"},
       {"look\nho\x1bme\n", "t.task:2: line: contains the control byte 0x1B at column 3"},
       {"look\x7f\n", "t.task:1: line: contains the control byte 0x7F at column 5"},
+      // Bytes >= 0x80 are not echoed to the terminal as they are (C1 controls, broken UTF-8).
+      {"look\nfl\xc2\x9by\n", "t.task:2: keyword 'fl\\xC2\\x9By': unknown"},
+      {"look\nlift 0.1\xff\n", "t.task:2: M: '0.1\\xFF' is not a decimal number"},
       // A mug stands on something, its whole base on it (a new user's trial).
       {decl + "mug m 1.5 0 0.7 0\nlook\n",
        "t.task:2: X Y: mug 'm': its base (radius 0.040 m, centre (1.500, 0.000)) is not wholly on "
@@ -239,6 +244,37 @@ TEST(TaskFile, AFolderIsNotATaskFile) {
   } catch (const TaskFileError& e) {
     EXPECT_EQ(std::string(e.what()), dir + ":0: file: is a folder, not a task file");
   }
+}
+
+// /dev/zero (read forever), a FIFO (the open blocks), a symlink to /dev/zero and a file over the
+// 1 MiB limit are refused before they are read, naming the path (a new user's hostile trial:
+// `shelly run /dev/zero` used to read until memory ran out).
+TEST(TaskFile, NotRegularOrHugeFilesAreRefusedBeforeReading) {
+  for (const std::string& path : test::NotRegularFiles("task", ".task")) {
+    try {
+      ParseTaskFile(path);
+      FAIL() << "no error for " << path;
+    } catch (const TaskFileError& e) {
+      const std::string want = std::filesystem::is_directory(path)
+                                   ? path + ":0: file: is a folder, not a task file"
+                                   : path + ":0: file: is not a regular file";
+      EXPECT_EQ(std::string(e.what()), want);
+    }
+  }
+  const std::string huge = ::testing::TempDir() + "/huge.task";
+  {
+    std::ofstream out(huge);
+    out << "look\n";
+  }
+  std::filesystem::resize_file(huge, (1 << 20) + 1);
+  try {
+    ParseTaskFile(huge);
+    FAIL() << "no error";
+  } catch (const TaskFileError& e) {
+    EXPECT_EQ(std::string(e.what()),
+              huge + ":0: file: is 1048577 bytes, more than a task file's limit of 1048576 (1 MiB)");
+  }
+  std::filesystem::remove(huge);
 }
 
 TEST(TaskFile, ErrorCarriesItsParts) {
