@@ -189,9 +189,14 @@ int RunTaskFile(const RunFlags& f) {
                 r.success ? "success" : "FAILED", r.compute_s, r.compute_wall_s, r.setup_compute_s, r.sim_s, r.world_states_checked,
                 r.world_collisions, r.first_world_collision.empty() ? "" : " first: ",
                 r.first_world_collision.c_str());
-    if (!f.out.empty())
-      std::printf("wrote %s/{camera.png, scene.png, map.bt, trajectory.csv, world_trajectory.csv}\n",
-                  f.out.c_str());
+    if (!f.out.empty()) {
+      // The look's pictures and points too (the look saves them when there is an output folder).
+      int views = 0;
+      for (const auto& s : r.steps) views += s.look_views;
+      std::printf("wrote %s/{camera.png, scene.png, map.bt, trajectory.csv, world_trajectory.csv}%s\n",
+                  f.out.c_str(),
+                  views > 0 ? " and the look's views look_view_K.png and points look_points*.xyz" : "");
+    }
     if (html) {
       std::printf("replay: %s (%.2f MB, %d frames at 30 Hz, %d OctoMap cells)\n", f.html.c_str(),
                   static_cast<double>(page.bytes) / 1e6, page.frames, page.octomap_cells);
@@ -213,7 +218,7 @@ void AddRunCommands(CLI::App* app, Commands* commands) {
   c->add_option("--report", f->report, "write the report (JSON) to this file");
   c->add_option("--out", f->out,
                 "folder for camera.png, scene.png, map.bt, trajectory.csv, world_trajectory.csv "
-                "(default run_out; '' writes none)");
+                "and the look's look_view_K.png, look_points*.xyz (default run_out; '' writes none)");
   c->add_option("--time-limit", f->time_limit, "planning time limit per plan, s (0, 60]");
   c->add_option("--corrections", f->corrections, "visual-servo corrections at most (0..100)");
   c->add_option("--html", f->html,
