@@ -86,8 +86,14 @@ class Routine {
       report_.returned_straight = true;
       if (!MoveTo(q_start)) return Fail("the move back to the start did not end");
     } else {
-      for (size_t i = visited_.size() - 1; i-- > 0;)
-        if (!MoveTo(visited_[i])) return Fail("the move back to the start did not end");
+      // Back the way it came: each move of the way out reversed, newest first, with the head
+      // where it was for that move (the way out's moves were checked free then; a straight
+      // line between two visited poses skips the overshoot and was never checked: with one
+      // pose it is the very move just found not free).
+      for (size_t k = way_out_.size(); k-- > 0;) {
+        if (!MoveHead(way_out_[k].head) || !MoveTo(way_out_[k].from))
+          return Fail("the move back to the start did not end");
+      }
     }
     report_.sim_s = robot_->arm().time_s() - t0;
     const int min_obs = calibrator_.options().min_observations;
@@ -234,7 +240,14 @@ class Routine {
     }
     return u;
   }
-  bool MoveFromBelow(const Eigen::VectorXd& q) { return MoveTo(Overshoot(q)) && MoveTo(q); }
+  // Each leg recorded (where it started, the head during it) for the way back.
+  bool MoveFromBelow(const Eigen::VectorXd& q) {
+    for (const Eigen::VectorXd& to : {Overshoot(q), q}) {
+      way_out_.push_back({ArmEncoders(), HeadEncoders()});
+      if (!MoveTo(to)) return false;
+    }
+    return true;
+  }
 
   // ---- the estimate's predictions ----
   Eigen::VectorXd ChainQ(const Eigen::VectorXd& q_arm) const {
@@ -435,6 +448,11 @@ class Routine {
   std::vector<int> arm_motor_, chain_q_;
   std::vector<double> lo_, hi_, band_;
   std::vector<Eigen::VectorXd> visited_, seen_;  // visited_[0]: the start
+  struct Leg {
+    Eigen::VectorXd from;  ///< arm encoders where the leg started
+    Eigen::Vector2d head;  ///< head encoders during it
+  };
+  std::vector<Leg> way_out_;  // every arm move of the way out, in order
   perception::Intrinsics camera_;
   perception::TagDetector detector_;  // one detector: its family's tables are built once
   SelfCalibrationReport report_;

@@ -29,7 +29,8 @@
 //     search (ServoOptions::DefaultSearchOffsets around the pointing pose);
 //  4b. each fit leaves out outliers (a tag pose gone wrong) and fits the rest again;
 //  5. after the last round the arm goes back to its start configuration: straight when that
-//     move is free (model, keep-out box), else back through the poses it came by.
+//     move is free (model, keep-out box), else back the way it came (every move of the way out
+//     reversed, newest first, overshoots included, the head where it was for that move).
 //
 // SAFETY (the table): the controller does not know the table before a look, and a look with a
 // badly wrong head model fails (its views disagree), so calibration comes first and keeps the
