@@ -163,3 +163,119 @@ TEST(SelfCalibration, SameSeedSameResult) {
 
 }  // namespace
 }  // namespace shelly::executor
+
+namespace shelly::executor {
+namespace {
+
+// The arm's back-end as the routine sees it, recording every motor target it sends (in order)
+// with the head's encoders at the time; the targets after the last capture are the way back.
+class TargetSpyArm : public ArmBackend {
+ public:
+  TargetSpyArm(ArmBackend* arm, RobotIo* head) : arm_(arm), head_(head) {}
+  const std::vector<MotorParams>& motors() const override { return arm_->motors(); }
+  void SetPositions(const Eigen::VectorXd& t, const Eigen::VectorXd& v) override {
+    std::vector<MotorState> h;
+    head_->HeadStates(&h);
+    targets.push_back(t);
+    heads.emplace_back(h[0].position_rad, h[1].position_rad);
+    arm_->SetPositions(t, v);
+  }
+  void States(std::vector<MotorState>* s) const override { arm_->States(s); }
+  void Advance(double dt) override { arm_->Advance(dt); }
+  double time_s() const override { return arm_->time_s(); }
+  std::vector<Eigen::VectorXd> targets;
+  std::vector<Eigen::Vector2d> heads;
+
+ protected:
+  Eigen::VectorXd EncoderPositions() const override {
+    std::vector<MotorState> s;
+    arm_->States(&s);
+    Eigen::VectorXd q(static_cast<int>(s.size()));
+    for (size_t i = 0; i < s.size(); ++i) q[static_cast<int>(i)] = s[i].position_rad;
+    return q;
+  }
+
+ private:
+  ArmBackend* arm_;
+  RobotIo* head_;
+};
+
+class TargetSpy : public RobotIo {
+ public:
+  explicit TargetSpy(SimWorld* w) : w_(w), arm_(&w->arm(), w) {}
+  ArmBackend& arm() override { return arm_; }
+  const std::vector<MotorParams>& head_motors() const override { return w_->head_motors(); }
+  void SetHeadPositions(const Eigen::VectorXd& t, const Eigen::VectorXd& v) override {
+    w_->SetHeadPositions(t, v);
+  }
+  void HeadStates(std::vector<MotorState>* s) const override { w_->HeadStates(s); }
+  perception::RgbdFrame Capture() override {
+    targets_at_last_capture = arm_.targets.size();
+    return w_->Capture();
+  }
+  perception::RgbdFrame Capture(const cv::Rect& roi) override {
+    targets_at_last_capture = arm_.targets.size();
+    return w_->Capture(roi);
+  }
+  const TargetSpyArm& spy() const { return arm_; }
+  size_t targets_at_last_capture = 0;
+
+ private:
+  SimWorld* w_;
+  TargetSpyArm arm_;
+};
+
+// The header's step 5: when the straight move back to the start is not free, the arm goes back
+// the way it came. Seeds 1 and 7 (short rounds: 1 pose, then 3 anywhere) are ones whose straight
+// way back the routine's own check finds not free (seeds 1-12 tried: 1, 7 and 12 are). The way
+// out is every arm target sent before the last capture (each pose's overshoot, then the pose);
+// the way back must be those moves reversed, newest first: target k of the way back is where
+// move 2n-1-k of the way out started (the start's motors for the first), sent with the head
+// where it was during that move; the arm ends at the start (encoders). Before the fix, the way
+// back went straight from pose to pose, skipping the overshoots, with the head where the last
+// capture left it: with seed 1's single pose that was the very move found not free.
+TEST(SelfCalibration, GoesBackTheWayItCameWhenTheStraightWayIsNotFree) {
+  const ik::RobotModel model = fixtures::Model();
+  const std::string urdf = fixtures::ReadFile(SHELLY_URDF);
+  auto geometry = std::make_shared<const collision::RobotGeometry>(collision::RobotGeometry::Load(model));
+  const auto acm = collision::AllowedCollisionMatrix::Load(AcmPath(), &model);
+  for (std::uint64_t seed : {1, 7}) {
+    SelfCalibrationOptions o;
+    o.seed = seed;
+    o.round_poses = {1, 3};
+    o.round_spread_rad = {0.35, 10.0};
+    o.fit.min_observations = 1;
+    SimWorld world(fixtures::PerturbedWorld(0.01, 0.05, 3), fixtures::TableAndMug(), SimWorldOptions());
+    std::vector<MotorState> s0, h0;
+    world.arm().States(&s0);
+    world.HeadStates(&h0);
+    TargetSpy spy(&world);
+    const SelfCalibrationReport r = RunSelfCalibration(&spy, model, urdf, fixtures::UrdfDir(), geometry, acm, o);
+    const auto& t = spy.spy().targets;
+    const auto& heads = spy.spy().heads;
+    const size_t out = spy.targets_at_last_capture;
+    std::printf("seed %d: %s; %d poses visited, straight back %d, %zu targets out, %zu back\n",
+                static_cast<int>(seed), r.message.c_str(), r.poses_visited,
+                static_cast<int>(r.returned_straight), out, t.size() - out);
+    ASSERT_EQ(r.status, SelfCalibrationStatus::kOk) << r.message;
+    ASSERT_FALSE(r.returned_straight) << "seed " << seed << ": the straight way back is free now; pick another seed";
+    ASSERT_GE(r.poses_visited, 1);
+    ASSERT_EQ(out, 2 * static_cast<size_t>(r.poses_visited));
+    ASSERT_EQ(t.size(), 2 * out);
+    Eigen::VectorXd start(static_cast<int>(s0.size()));
+    for (size_t i = 0; i < s0.size(); ++i) start[static_cast<int>(i)] = s0[i].position_rad;
+    for (size_t k = 0; k < out; ++k) {
+      const size_t move = out - 1 - k;  // the move of the way out that back-move k reverses
+      const Eigen::VectorXd& from = move == 0 ? start : t[move - 1];
+      EXPECT_LT((t[out + k] - from).cwiseAbs().maxCoeff(), 1e-9) << "seed " << seed << " back-move " << k;
+      EXPECT_LT((heads[out + k] - heads[move]).cwiseAbs().maxCoeff(), 1e-9)
+          << "seed " << seed << " back-move " << k << ": the head is not where it was";
+    }
+    std::vector<MotorState> s1;
+    world.arm().States(&s1);
+    for (size_t i = 0; i < s0.size(); ++i) EXPECT_NEAR(s1[i].position_rad, s0[i].position_rad, 1e-9) << i;
+  }
+}
+
+}  // namespace
+}  // namespace shelly::executor
