@@ -11,35 +11,21 @@
 #include <cstdio>
 #include <string>
 
-#include "grasp_bench.h"
-#include "grasp_bench_runner.h"
-#include "shelly/executor/grasp_task.h"
-#include "shelly_paths.h"
+#include "bench_task.h"
 
 namespace shelly::executor::bench {
 namespace {
 
-struct BenchCase {
-  std::uint64_t seed;
-  int task;
-};
+using test::BenchCase;
 
 class LiftTaskYawFreeOnBench : public ::testing::TestWithParam<BenchCase> {};
 
 TEST_P(LiftTaskYawFreeOnBench, TheTaskLiftsTheMugTouchingNothing) {
-  const BenchCase c = GetParam();
-  GraspBenchOptions o;
-  o.tasks = c.task + 1;
-  o.seed = c.seed;
-  o.urdf_path = SHELLY_URDF;
-  const GraspTaskSpec s = MakeGraspTasks(o).at(static_cast<size_t>(c.task));
-  const TaskSpec t = ToTaskSpec(s, o);
+  const TaskSpec t = test::BenchTaskOf(GetParam()).task;
   ASSERT_EQ(t.commands.size(), 3u);
   ASSERT_EQ(t.commands[1].type, TaskCommandType::kGrasp);
   ASSERT_EQ(t.commands[2].type, TaskCommandType::kLift);
-  RunOptions ro;
-  ro.default_urdf = SHELLY_URDF;
-  const TaskResult r = RunTask(t, ro);
+  const TaskResult r = RunTask(t, test::BenchRunOptions());
   ASSERT_EQ(r.steps.size(), 3u);
   EXPECT_EQ(r.steps[1].status, StepStatus::kOk) << r.steps[1].message;
   const StepReport& lift = r.steps[2];
@@ -55,11 +41,7 @@ TEST_P(LiftTaskYawFreeOnBench, TheTaskLiftsTheMugTouchingNothing) {
 }
 
 INSTANTIATE_TEST_SUITE_P(DefaultNoise, LiftTaskYawFreeOnBench,
-                         ::testing::Values(BenchCase{1, 35}, BenchCase{2, 12}),
-                         [](const ::testing::TestParamInfo<BenchCase>& i) {
-                           return "seed" + std::to_string(i.param.seed) + "_task" +
-                                  std::to_string(i.param.task);
-                         });
+                         ::testing::Values(BenchCase{1, 35}, BenchCase{2, 12}), test::BenchCaseName);
 
 }  // namespace
 }  // namespace shelly::executor::bench

@@ -19,6 +19,7 @@
 #include <cstdio>
 #include <string>
 
+#include "bench_task.h"
 #include "grasp_bench.h"
 #include "grasp_bench_audit.h"
 #include "grasp_bench_runner.h"
@@ -116,26 +117,17 @@ std::vector<int> WorldTagsSeen(const GraspTaskSpec& s, const RunRecord& rec, dou
   return ids;
 }
 
-struct BenchCase {
-  std::uint64_t seed;
-  int task;
-};
+using test::BenchCase;
 
 class GraspServoViewOnBench : public ::testing::TestWithParam<BenchCase> {};
 
 TEST_P(GraspServoViewOnBench, TheFallbackViewSeesTheTagAndTheServoConvergesThere) {
-  const BenchCase c = GetParam();
-  GraspBenchOptions o;
-  o.tasks = c.task + 1;
-  o.seed = c.seed;
-  o.urdf_path = SHELLY_URDF;
-  const GraspTaskSpec s = MakeGraspTasks(o).at(static_cast<size_t>(c.task));
-  TaskSpec t = ToTaskSpec(s, o);
+  const test::BenchTaskFile f = test::BenchTaskOf(GetParam());
+  const GraspTaskSpec& s = f.spec;
+  TaskSpec t = f.task;
   t.commands.resize(2);  // look, grasp
   ASSERT_EQ(t.commands[1].type, TaskCommandType::kGrasp);
-  RunOptions ro;
-  ro.default_urdf = SHELLY_URDF;
-  const TaskResult r = RunTask(t, ro);
+  const TaskResult r = RunTask(t, test::BenchRunOptions());
   ASSERT_EQ(r.steps.size(), 2u);
   std::string head_event;
   double pregrasp_servo_end_s = -1;
@@ -177,11 +169,7 @@ TEST_P(GraspServoViewOnBench, TheFallbackViewSeesTheTagAndTheServoConvergesThere
 }
 
 INSTANTIATE_TEST_SUITE_P(DefaultNoise, GraspServoViewOnBench,
-                         ::testing::Values(BenchCase{1, 35}, BenchCase{2, 12}),
-                         [](const ::testing::TestParamInfo<BenchCase>& i) {
-                           return "seed" + std::to_string(i.param.seed) + "_task" +
-                                  std::to_string(i.param.task);
-                         });
+                         ::testing::Values(BenchCase{1, 35}, BenchCase{2, 12}), test::BenchCaseName);
 
 }  // namespace
 }  // namespace shelly::executor::bench

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdint>
+#include <string>
 
 #include "grasp_bench.h"
 #include "grasp_bench_runner.h"
@@ -31,6 +32,38 @@ inline executor::bench::GraspTaskResult BenchTask(int index, std::uint64_t seed 
   EXPECT_EQ(specs.size(), 1u);
   EXPECT_EQ(specs.at(0).index, index);
   return executor::bench::MakeTaskRunner(o, run)(specs.at(0));
+}
+
+// A bench task by seed and index, for tests parameterised over bench tasks (TEST_P with
+// ::testing::Values(BenchCase{1, 35}, ...), named by BenchCaseName: "seed1_task35").
+struct BenchCase {
+  std::uint64_t seed;
+  int task;
+};
+inline std::string BenchCaseName(const ::testing::TestParamInfo<BenchCase>& i) {
+  return "seed" + std::to_string(i.param.seed) + "_task" + std::to_string(i.param.task);
+}
+
+// Task c.task of seed c.seed as the bench draws it (its spec) and the task file it runs
+// (look, grasp cup, lift): to run it, or a prefix of it, through executor::RunTask with
+// BenchRunOptions().
+struct BenchTaskFile {
+  executor::bench::GraspTaskSpec spec;
+  executor::TaskSpec task;
+};
+inline BenchTaskFile BenchTaskOf(const BenchCase& c) {
+  executor::bench::GraspBenchOptions o;
+  o.tasks = c.task + 1;
+  o.seed = c.seed;
+  o.urdf_path = SHELLY_URDF;
+  BenchTaskFile f{executor::bench::MakeGraspTasks(o).at(static_cast<size_t>(c.task)), {}};
+  f.task = executor::bench::ToTaskSpec(f.spec, o);
+  return f;
+}
+inline executor::RunOptions BenchRunOptions() {
+  executor::RunOptions ro;
+  ro.default_urdf = SHELLY_URDF;
+  return ro;
 }
 
 }  // namespace shelly::test
