@@ -371,5 +371,56 @@ TEST(PlanVerticalMoveYawFree, TheToolRisesOnTheVerticalUntiltedWithItsYawBounded
             CartesianStatus::kInvalidInput);
 }
 
+// The yaw-free vertical move's header: "Invalid input as for PlanToolAxisMove" (a status naming
+// the argument, never a throw) and, with PlanToolAxisMove's deterministic IK, the same inputs
+// give the same answer.
+TEST(PlanVerticalMoveYawFree, BadInputIsAStatusNamingTheArgument) {
+  const Eigen::VectorXd q = Arm().home();
+  auto expect_invalid = [](const CartesianResult& r, const std::string& needle) {
+    EXPECT_EQ(r.status, CartesianStatus::kInvalidInput) << needle;
+    EXPECT_NE(r.message.find(needle), std::string::npos) << r.message;
+    EXPECT_EQ(r.failed_step, -1);
+  };
+  const double nan = std::nan(""), inf = std::numeric_limits<double>::infinity();
+  expect_invalid(PlanVerticalMoveYawFree(Arm(), Eigen::VectorXd::Zero(6), 0.1, 0.005, 0.2, 0.05),
+                 "q_start: size 6");
+  Eigen::VectorXd bad = q;
+  bad[2] = nan;
+  expect_invalid(PlanVerticalMoveYawFree(Arm(), bad, 0.1, 0.005, 0.2, 0.05), "rightShoulder3");
+  bad = q;
+  bad[3] = -1.0;
+  expect_invalid(PlanVerticalMoveYawFree(Arm(), bad, 0.1, 0.005, 0.2, 0.05), "outside its limits");
+  expect_invalid(PlanVerticalMoveYawFree(Arm(), q, nan, 0.005, 0.2, 0.05), "distance_m");
+  expect_invalid(PlanVerticalMoveYawFree(Arm(), q, inf, 0.005, 0.2, 0.05), "distance_m");
+  expect_invalid(PlanVerticalMoveYawFree(Arm(), q, -11.0, 0.005, 0.2, 0.05), "distance_m");
+  expect_invalid(PlanVerticalMoveYawFree(Arm(), q, 0.1, nan, 0.2, 0.05), "step_m");
+  expect_invalid(PlanVerticalMoveYawFree(Arm(), q, 10.0, 1e-5, 0.2, 0.05), "at most 100000");
+  expect_invalid(PlanVerticalMoveYawFree(Arm(), q, 0.1, 0.005, nan, 0.05), "max_joint_jump_rad");
+  expect_invalid(PlanVerticalMoveYawFree(Arm(), q, 0.1, 0.005, 0.2, nan), "max_yaw_step_rad");
+  expect_invalid(PlanVerticalMoveYawFree(Arm(), q, 0.1, 0.005, 0.2, -inf), "max_yaw_step_rad");
+  CartesianOptions o;
+  o.max_line_deviation_m = nan;
+  expect_invalid(PlanVerticalMoveYawFree(Arm(), q, 0.1, 0.005, 0.2, 0.05, nullptr, o),
+                 "max_line_deviation_m");
+  o = {};
+  o.collision_step_m = -1;
+  expect_invalid(PlanVerticalMoveYawFree(Arm(), q, 0.1, 0.005, 0.2, 0.05, nullptr, o),
+                 "collision_step_m");
+}
+
+TEST(PlanVerticalMoveYawFree, SameInputsSameAnswer) {
+  int ok = 0;
+  for (const Eigen::VectorXd& q : Starts(20)) {  // the seeded starts above, ok or not
+    const CartesianResult a = PlanVerticalMoveYawFree(Arm(), q, 0.1, 0.005, 0.2, 0.05);
+    const CartesianResult b = PlanVerticalMoveYawFree(Arm(), q, 0.1, 0.005, 0.2, 0.05);
+    EXPECT_EQ(a.status, b.status);
+    EXPECT_EQ(a.message, b.message);
+    ASSERT_EQ(a.waypoints.size(), b.waypoints.size());
+    for (size_t k = 0; k < a.waypoints.size(); ++k) EXPECT_EQ(a.waypoints[k], b.waypoints[k]) << k;
+    ok += a.status == CartesianStatus::kOk;
+  }
+  EXPECT_GE(ok, 1);  // the whole 21-waypoint answer repeats somewhere
+}
+
 }  // namespace
 }  // namespace shelly::planning
