@@ -235,6 +235,18 @@ TEST(Page, LastInstantIsAFrameOffTheGrid) {
   EXPECT_EQ(report.frames, 6);
 }
 
+// Too long a replay is an error giving the frame count; a last sample at 1e308 s (a finite time
+// the CSV reader admits) makes the count infinite, which used to print as a negative integer.
+TEST(Page, TooManyFramesIsAnErrorGivingTheCount) {
+  ReplayScene scene;
+  scene.world = Linear(Model(), ArmAt(Model(), 0.8), 3600, 2);
+  EXPECT_EQ(ErrorOf([&] { RenderReplayHtml(Model(), scene); }),
+            "the replay would have 108001 frames (3600 s at 30 Hz), more than the limit 20000");
+  scene.world = Linear(Model(), ArmAt(Model(), 0.8), 1e308, 2);
+  EXPECT_EQ(ErrorOf([&] { RenderReplayHtml(Model(), scene); }),
+            "the replay would have inf frames (1e+308 s at 30 Hz), more than the limit 20000");
+}
+
 TEST(Page, NoTrajectoryIsOneFrameAtHome) {
   const nlohmann::json d = PageData(RenderReplayHtml(Model(), {}));
   EXPECT_EQ(d["times"].size(), 1u);

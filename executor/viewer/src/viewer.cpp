@@ -17,6 +17,7 @@
 #include <cstdint>
 #include <cstring>
 #include <fstream>
+#include <iomanip>
 #include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -579,10 +580,13 @@ std::string RenderReplayHtml(const ik::RobotModel& robot, const ReplayScene& sce
   std::vector<double> times;
   const double steps = std::floor((t1 - t0) * options.sample_rate_hz + 1e-9);
   if (steps + 2 > options.max_frames) {
-    throw ViewerError("the replay would have " + std::to_string(static_cast<long long>(steps) + 1) +
-                      " frames (" + std::to_string(t1 - t0) + " s at " +
-                      std::to_string(options.sample_rate_hz) + " Hz), more than the limit " +
-                      std::to_string(options.max_frames));
+    // As a double: a span of 1e308 s makes steps infinite, whose cast to an integer printed
+    // "-9223372036854775807 frames".
+    std::ostringstream m;
+    m << std::setprecision(15) << "the replay would have " << steps + 1 << " frames ("
+      << t1 - t0 << " s at " << options.sample_rate_hz << " Hz), more than the limit "
+      << options.max_frames;
+    throw ViewerError(m.str());
   }
   for (long long i = 0; i <= static_cast<long long>(steps); ++i) {
     times.push_back(t0 + static_cast<double>(i) / options.sample_rate_hz);
