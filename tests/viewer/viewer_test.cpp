@@ -5,6 +5,9 @@
 #include <octomap/ColorOcTree.h>
 #include <octomap/OcTree.h>
 
+#include <algorithm>
+#include <cstdlib>
+#include <sstream>
 #include <array>
 #include <cmath>
 #include <set>
@@ -52,6 +55,89 @@ TEST(TrajectoryCsv, RoundTripIsExact) {
     EXPECT_EQ(back.t_s[i], tr.t_s[i]);
     EXPECT_EQ(back.q[i], tr.q[i]) << "sample " << i;  // 17 digits: exact; others at home
   }
+}
+
+// Hostile trajectory files made from a written one (as planning_problems_prefix_test does for
+// problem files): every byte prefix either parses — then its samples are the whole file's first
+// ones, the last possibly cut inside its last number — or is a ViewerError naming the file and a
+// line of the prefix (or saying the file is empty / has no sample); never another exception.
+// And NaN, infinities, 1e999, hex, an empty field or two numbers in every field of every sample
+// are refused naming that line and column (huge finite values too in a joint's column: outside
+// its limits).
+TEST(TrajectoryCsv, EveryBytePrefixAndEveryBadFieldNamesFileLineAndColumn) {
+  const Trajectory tr = Linear(Model(), ArmAt(Model(), 0.7), 2.5, 4);
+  const std::string full_path = TempPath("prefix_full.csv");
+  WriteTrajectoryCsv(full_path, Model(), RightArmJoints(), tr);
+  const std::string text = ReadText(full_path);
+  const std::string path = TempPath("prefix.csv");
+  int parsed = 0, refused = 0;
+  for (size_t n = 0; n <= text.size(); ++n) {
+    const std::string prefix = text.substr(0, n);
+    WriteText(path, prefix);
+    const int lines = static_cast<int>(std::count(prefix.begin(), prefix.end(), '\n')) + 1;
+    try {
+      const Trajectory back = ReadTrajectoryCsv(path, Model(), RightArmJoints());
+      ++parsed;
+      ASSERT_LE(back.t_s.size(), tr.t_s.size()) << n;
+      ASSERT_GE(back.t_s.size(), 1u) << n;
+      for (size_t i = 0; i + 1 < back.t_s.size(); ++i) {
+        EXPECT_EQ(back.t_s[i], tr.t_s[i]) << "prefix " << n << " sample " << i;
+        EXPECT_EQ(back.q[i], tr.q[i]) << "prefix " << n << " sample " << i;
+      }
+    } catch (const ViewerError& e) {
+      ++refused;
+      const std::string m = e.what();
+      if (m.rfind("trajectory file '" + path + "'", 0) == 0) continue;  // empty, no sample
+      ASSERT_EQ(m.rfind(path + ":", 0), 0u) << "prefix " << n << ": " << m;
+      const int line = std::atoi(m.c_str() + path.size() + 1);
+      EXPECT_GE(line, 1) << m;
+      EXPECT_LE(line, lines) << "prefix " << n << ": " << m;
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << "prefix " << n << ": not a ViewerError: " << e.what();
+    }
+  }
+  std::printf("%zu prefixes: %d parsed, %d refused\n", text.size() + 1, parsed, refused);
+  EXPECT_GT(parsed, 0);
+  EXPECT_GT(refused, 0);
+
+  // Every field of every sample line.
+  std::vector<std::string> lines;
+  {
+    std::istringstream in(text);
+    for (std::string l; std::getline(in, l);) lines.push_back(l);
+  }
+  int mutated = 0;
+  for (size_t li = 0; li < lines.size(); ++li) {
+    if (lines[li].empty() || lines[li][0] == '#' || lines[li][0] == 't') continue;  // not a sample
+    std::vector<std::string> fields;
+    {
+      std::istringstream in(lines[li]);
+      for (std::string f; std::getline(in, f, ',');) fields.push_back(f);
+    }
+    for (size_t c = 0; c < fields.size(); ++c) {
+      std::vector<std::string> bad = {"nan", "inf", "-inf", "1e999", "0x10", "", "1 2", "0.1e"};
+      if (c > 0) bad.insert(bad.end(), {"1e308", "-1e308"});  // a joint: outside its limits
+      for (const std::string& b : bad) {
+        std::string out;
+        for (size_t k = 0; k < lines.size(); ++k) {
+          if (k != li) {
+            out += lines[k] + "\n";
+            continue;
+          }
+          for (size_t f = 0; f < fields.size(); ++f) out += (f ? "," : "") + (f == c ? b : fields[f]);
+          out += "\n";
+        }
+        const std::string want = path + ":" + std::to_string(li + 1) + ":" + std::to_string(c + 1) + ":";
+        WriteText(path, out);
+        const std::string got = ErrorOf([&] { ReadTrajectoryCsv(path, Model(), RightArmJoints()); });
+        EXPECT_EQ(got.rfind(want, 0), 0u) << "line " << li + 1 << " column " << c + 1 << " = '" << b
+                                          << "': " << got;
+        ++mutated;
+      }
+    }
+  }
+  std::printf("%d mutated fields refused on their line and column\n", mutated);
+  EXPECT_GT(mutated, 100);
 }
 
 // A world robot's true configuration passes a limit by its backlash: the tolerance admits that

@@ -146,8 +146,9 @@ Trajectory ReadTrajectoryCsv(const std::string& path, const ik::RobotModel& mode
       char* end = nullptr;
       errno = 0;
       const double value = std::strtod(begin, &end);
+      // strtod also reads hexadecimal ("0x10" = 16 s): a sample takes decimals only.
       if (fields[c].empty() || end == begin || *end != '\0' || !std::isfinite(value) ||
-          errno == ERANGE) {
+          errno == ERANGE || fields[c].find_first_of("xX") != std::string::npos) {
         throw ViewerError(At(path, line_number, column) + ": '" + what +
                           "' is not a finite number: '" + fields[c] + "'");
       }
