@@ -3,6 +3,9 @@
 #include <gtest/gtest.h>
 
 
+#include <algorithm>
+#include <cstdlib>
+#include <iterator>
 #include <filesystem>
 #include <fstream>
 
@@ -120,6 +123,47 @@ TEST(AllowedCollisionMatrixTest, NotARegularFileIsAnErrorNamingIt) {
     EXPECT_NE(std::string(e.what()).find("cannot open ACM file '/nonexistent.acm'"),
               std::string::npos);
   }
+}
+
+// A truncated matrix (a copy cut anywhere: mid-line, mid-name, without its last newline) is
+// conservative or refused: every byte prefix of the shipped ACM either loads allowing only pairs
+// the whole file allows, each with the same reason (so a cut file checks more pairs, never
+// fewer), or is a CollisionError naming the file and a line of the prefix; never another
+// exception.
+TEST(AllowedCollisionMatrixTest, EveryBytePrefixOfTheShippedMatrixAllowsOnlyItsPairsOrNamesALine) {
+  const ik::RobotModel model = ik::RobotModel::FromUrdfFile(SHELLY_URDF);
+  const AllowedCollisionMatrix full = AllowedCollisionMatrix::Load(test::ShippedAcmPath(), &model);
+  std::ifstream in(test::ShippedAcmPath());
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  ASSERT_GT(text.size(), 1000u);
+  int loaded = 0, refused = 0;
+  for (size_t n = 0; n <= text.size(); ++n) {
+    const std::string prefix = text.substr(0, n);
+    const std::string path = Write("prefix.acm", prefix);
+    const int lines = static_cast<int>(std::count(prefix.begin(), prefix.end(), '\n')) + 1;
+    try {
+      const AllowedCollisionMatrix acm = AllowedCollisionMatrix::Load(path, &model);
+      ++loaded;
+      ASSERT_LE(acm.entries().size(), full.entries().size()) << n;
+      for (const AcmEntry& e : acm.entries()) {
+        ASSERT_EQ(full.Reason(e.link_a, e.link_b), e.reason)
+            << "prefix " << n << " allows " << e.link_a << " / " << e.link_b;
+      }
+    } catch (const CollisionError& e) {
+      ++refused;
+      const std::string m = e.what();
+      ASSERT_EQ(m.rfind(path + ":", 0), 0u) << "prefix " << n << ": " << m;
+      const int line = std::atoi(m.c_str() + path.size() + 1);
+      EXPECT_GE(line, 1) << m;
+      EXPECT_LE(line, lines) << "prefix " << n << ": " << m;
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << "prefix " << n << ": not a CollisionError: " << e.what();
+    }
+  }
+  std::printf("%zu prefixes of the shipped ACM: %d loaded, %d refused\n", text.size() + 1, loaded,
+              refused);
+  EXPECT_GT(loaded, 100);
+  EXPECT_GT(refused, 100);
 }
 
 TEST(AllowedCollisionMatrixTest, ShippedMatrixNamesRealLinksAndEveryAdjacentPair) {
