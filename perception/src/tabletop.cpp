@@ -560,8 +560,10 @@ Tabletop DetectTabletop(const std::vector<Eigen::Vector3d>& pts, const TabletopO
   for (const auto& p : pts) {
     const double h = normal.dot(p) - offset;
     const double x = ex.dot(p), y = ey.dot(p);
+    // A clustering cell index beyond int would overflow its cast (undefined: a point 1e15 m
+    // out on the table's plane widens the table's extent that far); such a point is left out.
     if (h > o.min_object_height_m && h < o.max_object_height_m && x > x0 && x < x1 && y > y0 &&
-        y < y1)
+        y < y1 && p.cwiseAbs().maxCoeff() < 1e9 * o.cluster_cell_m)
       above.push_back(p);
   }
   // Grid-connectivity clusters.

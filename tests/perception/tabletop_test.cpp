@@ -7,6 +7,7 @@
 
 #include <array>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <cstdio>
 
@@ -354,6 +355,47 @@ TEST(TabletopTest, TheBestFittingCylinderIsTheCupAndSmallClustersAreCounted) {
   EXPECT_LT((t.cup_center_W.head<2>() - Eigen::Vector2d(0.50, -0.15)).norm(), 0.001);
   EXPECT_EQ(t.small_clusters, 1);
   EXPECT_EQ(t.small_cluster_points, 50);
+}
+
+// The header: "Every expected failure is a status with a reason in the result, never an
+// exception." Hostile clouds: none, one point, all NaN, all at +-1e308, and the scene above
+// with NaN, infinite and +-1e308 points mixed in (far beyond any cell index the clustering
+// grid can hold). Each is a result (no table, or the same cup as without the bad points), never
+// an exception or a crash.
+TEST(TabletopTest, HostileCloudsAreStatusesNeverExceptions) {
+  const double nan = std::nan(""), inf = std::numeric_limits<double>::infinity();
+  std::vector<std::vector<Eigen::Vector3d>> bad = {
+      {},
+      {{0.5, 0, 0.7}},
+      std::vector<Eigen::Vector3d>(5000, Eigen::Vector3d(nan, nan, nan)),
+      std::vector<Eigen::Vector3d>(5000, Eigen::Vector3d(1e308, -1e308, 1e308)),
+  };
+  for (const auto& pts : bad) {
+    Tabletop t;
+    ASSERT_NO_THROW(t = DetectTabletop(pts)) << pts.size() << " points";
+    EXPECT_FALSE(t.table_found) << pts.size();
+    EXPECT_FALSE(t.table_reason.empty());
+    EXPECT_FALSE(t.cup_found);
+  }
+  std::vector<Eigen::Vector3d> clean;
+  AddPatch(0.55, -0.15, 0.8, 0.8, 0.75, 0.004, &clean);
+  AddCylinder({0.50, -0.15}, 0.03, 0.08, 0.75, 0.0005, 5, &clean);
+  const Tabletop want = DetectTabletop(clean);
+  ASSERT_TRUE(want.cup_found) << want.cup_reason;
+  std::vector<Eigen::Vector3d> mixed = clean;
+  const std::vector<Eigen::Vector3d> junk = {
+      {nan, 0, 0.8}, {0.5, inf, 0.8}, {0.5, 0, -inf}, {1e308, 0, 0.8}, {0.5, -1e308, 0.8},
+      {0.5, -0.15, 1e308}, {0.5, -0.15, -1e308}, {-1e308, -1e308, -1e308},
+      // On the table's plane (a RANSAC inlier) far out, and above the plane there.
+      {1e308, 0, 0.75}, {-1e308, 0, 0.75}, {1e308, 0, 0.80}, {0, 1e15, 0.75}, {0, 1e15, 0.80}};
+  for (size_t k = 0; k < junk.size(); ++k)
+    mixed.insert(mixed.begin() + static_cast<long>(k * mixed.size() / junk.size()), junk[k]);
+  Tabletop got;
+  ASSERT_NO_THROW(got = DetectTabletop(mixed));
+  EXPECT_TRUE(got.table_found) << got.table_reason;
+  ASSERT_TRUE(got.cup_found) << got.cup_reason;
+  EXPECT_NEAR(got.cup_radius_m, want.cup_radius_m, 1e-3);
+  EXPECT_LT((got.cup_center_W - want.cup_center_W).norm(), 1e-3);
 }
 
 // A noise-free mug with a handle of the simulator's geometry, handle towards the camera side
