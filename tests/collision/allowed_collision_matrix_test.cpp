@@ -12,6 +12,7 @@
 #include "shelly/collision/collision_checker.h"
 #include "shelly/collision/robot_geometry.h"
 #include "shelly_paths.h"
+#include "hostile_text.h"
 #include "not_regular_files.h"
 
 namespace shelly::collision {
@@ -140,7 +141,7 @@ TEST(AllowedCollisionMatrixTest, EveryBytePrefixOfTheShippedMatrixAllowsOnlyItsP
   for (size_t n = 0; n <= text.size(); ++n) {
     const std::string prefix = text.substr(0, n);
     const std::string path = Write("prefix.acm", prefix);
-    const int lines = static_cast<int>(std::count(prefix.begin(), prefix.end(), '\n')) + 1;
+    const int lines = test::LineCount(prefix);
     try {
       const AllowedCollisionMatrix acm = AllowedCollisionMatrix::Load(path, &model);
       ++loaded;
@@ -152,9 +153,8 @@ TEST(AllowedCollisionMatrixTest, EveryBytePrefixOfTheShippedMatrixAllowsOnlyItsP
     } catch (const CollisionError& e) {
       ++refused;
       const std::string m = e.what();
-      ASSERT_EQ(m.rfind(path + ":", 0), 0u) << "prefix " << n << ": " << m;
-      const int line = std::atoi(m.c_str() + path.size() + 1);
-      EXPECT_GE(line, 1) << m;
+      const int line = test::LineAfterPath(m, path);
+      EXPECT_GE(line, 1) << "prefix " << n << ": " << m;
       EXPECT_LE(line, lines) << "prefix " << n << ": " << m;
     } catch (const std::exception& e) {
       ADD_FAILURE() << "prefix " << n << ": not a CollisionError: " << e.what();

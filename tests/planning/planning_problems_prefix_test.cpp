@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "hostile_text.h"
 #include "planning_problems.h"
 
 namespace shelly::planning::bench {
@@ -61,11 +62,7 @@ TEST(PlanningProblemsPrefix, EveryBytePrefixOfTheCommittedSetParsesOrNamesFileAn
 }
 
 TEST(PlanningProblemsPrefix, NonFiniteHugeOrHexNumbersInEveryFieldAreRefusedOnTheirLine) {
-  std::vector<std::string> lines;
-  {
-    std::istringstream in(Committed());
-    for (std::string l; std::getline(in, l);) lines.push_back(l);
-  }
+  const std::vector<std::string> lines = test::LinesOf(Committed());
   int cases = 0;
   for (size_t ln = 0; ln < lines.size(); ++ln) {
     std::istringstream fields(lines[ln].substr(0, lines[ln].find('#')));
@@ -76,15 +73,7 @@ TEST(PlanningProblemsPrefix, NonFiniteHugeOrHexNumbersInEveryFieldAreRefusedOnTh
       std::strtod(f[k].c_str(), &end);
       if (end == f[k].c_str() || *end != '\0') continue;
       for (const std::string v : {"nan", "-nan", "inf", "-inf", "1e308", "-1e308", "1e999", "0x10", "0x1p-3"}) {
-        std::string text;
-        for (size_t i = 0; i < lines.size(); ++i) {
-          if (i != ln) {
-            text += lines[i] + "\n";
-            continue;
-          }
-          for (size_t j = 0; j < f.size(); ++j) text += (j ? " " : "") + (j == k ? v : f[j]);
-          text += "\n";
-        }
+        const std::string text = test::WithField(lines, ln, f, k, v, " ");
         bool ok = true;
         std::string message;
         ++cases;

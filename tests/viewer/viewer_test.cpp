@@ -12,6 +12,7 @@
 #include <cmath>
 #include <set>
 
+#include "hostile_text.h"
 #include "shelly/collision/world.h"
 #include "viewer_test_util.h"
 
@@ -74,7 +75,7 @@ TEST(TrajectoryCsv, EveryBytePrefixAndEveryBadFieldNamesFileLineAndColumn) {
   for (size_t n = 0; n <= text.size(); ++n) {
     const std::string prefix = text.substr(0, n);
     WriteText(path, prefix);
-    const int lines = static_cast<int>(std::count(prefix.begin(), prefix.end(), '\n')) + 1;
+    const int lines = shelly::test::LineCount(prefix);
     try {
       const Trajectory back = ReadTrajectoryCsv(path, Model(), RightArmJoints());
       ++parsed;
@@ -88,9 +89,8 @@ TEST(TrajectoryCsv, EveryBytePrefixAndEveryBadFieldNamesFileLineAndColumn) {
       ++refused;
       const std::string m = e.what();
       if (m.rfind("trajectory file '" + path + "'", 0) == 0) continue;  // empty, no sample
-      ASSERT_EQ(m.rfind(path + ":", 0), 0u) << "prefix " << n << ": " << m;
-      const int line = std::atoi(m.c_str() + path.size() + 1);
-      EXPECT_GE(line, 1) << m;
+      const int line = shelly::test::LineAfterPath(m, path);
+      EXPECT_GE(line, 1) << "prefix " << n << ": " << m;
       EXPECT_LE(line, lines) << "prefix " << n << ": " << m;
     } catch (const std::exception& e) {
       ADD_FAILURE() << "prefix " << n << ": not a ViewerError: " << e.what();
@@ -101,32 +101,18 @@ TEST(TrajectoryCsv, EveryBytePrefixAndEveryBadFieldNamesFileLineAndColumn) {
   EXPECT_GT(refused, 0);
 
   // Every field of every sample line.
-  std::vector<std::string> lines;
-  {
-    std::istringstream in(text);
-    for (std::string l; std::getline(in, l);) lines.push_back(l);
-  }
+  const std::vector<std::string> lines = shelly::test::LinesOf(text);
   int mutated = 0;
   for (size_t li = 0; li < lines.size(); ++li) {
     if (lines[li].empty() || lines[li][0] == '#' || lines[li][0] == 't') continue;  // not a sample
     std::vector<std::string> fields;
-    {
-      std::istringstream in(lines[li]);
-      for (std::string f; std::getline(in, f, ',');) fields.push_back(f);
-    }
+    std::istringstream in(lines[li]);
+    for (std::string f; std::getline(in, f, ',');) fields.push_back(f);
     for (size_t c = 0; c < fields.size(); ++c) {
       std::vector<std::string> bad = {"nan", "inf", "-inf", "1e999", "0x10", "", "1 2", "0.1e"};
       if (c > 0) bad.insert(bad.end(), {"1e308", "-1e308"});  // a joint: outside its limits
       for (const std::string& b : bad) {
-        std::string out;
-        for (size_t k = 0; k < lines.size(); ++k) {
-          if (k != li) {
-            out += lines[k] + "\n";
-            continue;
-          }
-          for (size_t f = 0; f < fields.size(); ++f) out += (f ? "," : "") + (f == c ? b : fields[f]);
-          out += "\n";
-        }
+        const std::string out = shelly::test::WithField(lines, li, fields, c, b, ",");
         const std::string want = path + ":" + std::to_string(li + 1) + ":" + std::to_string(c + 1) + ":";
         WriteText(path, out);
         const std::string got = ErrorOf([&] { ReadTrajectoryCsv(path, Model(), RightArmJoints()); });
