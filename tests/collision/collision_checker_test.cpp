@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <memory>
 #include <thread>
 
 #include "random.h"
@@ -496,34 +497,51 @@ std::string WriteOffsetRobot() {
   return dir + "/offset_robot.urdf";
 }
 
-TEST(DisplacementBoundTest, HoldsForEveryPointOfOffsetScaledPaddedBodiesAndHeldObjects) {
+// The two bound tests' robot: the offset robot (padded 5 mm, l1 20 mm, the wrist 15 mm) holding
+// a ball 0.4 m from its wrist and a tilted tray in its hand, the finger (outside the chain) at
+// 0.045 m; the checker over it with no ACM, and the ball's and the tray's padded points.
+struct OffsetRobotHolding {
+  OffsetRobotHolding() {
+    o.root_link = "base";
+    o.tip_link = "tool";
+    o.default_padding_m = 0.005;
+    o.link_padding_m = {{"l1", 0.02}, {"wrist", 0.015}};
+    X_LO.translation() << 0.4, 0.0, 0.0;
+    world.AddSphere("ball", 0.03, Eigen::Isometry3d::Identity());
+    world.Attach("ball", "wrist", X_LO, {});
+    X_HB.linear() = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+    X_HB.translation() << 0.12, -0.1, 0.05;
+    world.AddBox("tray", {0.2, 0.1, 0.02}, Eigen::Isometry3d::Identity());
+    world.Attach("tray", "hand", X_HB, {});
+    checker = std::make_unique<CollisionChecker>(model, geometry, AllowedCollisionMatrix(), &world, o);
+    q_stationary[model.joint(model.joint_index("finger_joint")).q_index] = 0.045;
+    checker->SetStationaryConfiguration(q_stationary);
+  }
+  std::vector<MovingPoints> HeldPoints() const {
+    return {SpherePoints("ball", model.link_index("wrist"), X_LO, 0.03, 0.015),
+            BoxPoints("tray", model.link_index("hand"), X_HB, {0.2, 0.1, 0.02}, 0.005)};
+  }
   const ik::RobotModel model = ik::RobotModel::FromUrdfFile(WriteOffsetRobot());
-  const auto geometry = std::make_shared<const RobotGeometry>(RobotGeometry::Load(model));
-  ASSERT_EQ(geometry->bodies().size(), 7u);  // base, l1 (two meshes), l2, wrist, hand, finger
+  const std::shared_ptr<const RobotGeometry> geometry =
+      std::make_shared<const RobotGeometry>(RobotGeometry::Load(model));
   CheckerOptions o;
-  o.root_link = "base";
-  o.tip_link = "tool";
-  o.default_padding_m = 0.005;
-  o.link_padding_m = {{"l1", 0.02}, {"wrist", 0.015}};
   World world;
-  Eigen::Isometry3d X_LO = Eigen::Isometry3d::Identity();
-  X_LO.translation() << 0.4, 0.0, 0.0;  // a ball held 0.4 m from the wrist
-  world.AddSphere("ball", 0.03, Eigen::Isometry3d::Identity());
-  world.Attach("ball", "wrist", X_LO, {});
-  Eigen::Isometry3d X_HB = Eigen::Isometry3d::Identity();
-  X_HB.linear() = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
-  X_HB.translation() << 0.12, -0.1, 0.05;
-  world.AddBox("tray", {0.2, 0.1, 0.02}, Eigen::Isometry3d::Identity());
-  world.Attach("tray", "hand", X_HB, {});
-  CollisionChecker checker(model, geometry, AllowedCollisionMatrix(), &world, o);
+  Eigen::Isometry3d X_LO = Eigen::Isometry3d::Identity();  ///< the ball in the wrist's frame
+  Eigen::Isometry3d X_HB = Eigen::Isometry3d::Identity();  ///< the tray in the hand's frame
+  std::unique_ptr<CollisionChecker> checker;
   Eigen::VectorXd q_stationary = model.home_configuration();
-  q_stationary[model.joint(model.joint_index("finger_joint")).q_index] = 0.045;
-  checker.SetStationaryConfiguration(q_stationary);
+};
+
+TEST(DisplacementBoundTest, HoldsForEveryPointOfOffsetScaledPaddedBodiesAndHeldObjects) {
+  const OffsetRobotHolding held;
+  const ik::RobotModel& model = held.model;
+  ASSERT_EQ(held.geometry->bodies().size(), 7u);  // base, l1 (two meshes), l2, wrist, hand, finger
+  const CollisionChecker& checker = *held.checker;
+  const Eigen::VectorXd& q_stationary = held.q_stationary;
   auto ctx = checker.MakeContext();
 
-  std::vector<MovingPoints> bodies = RobotPoints(model, o);
-  bodies.push_back(SpherePoints("ball", model.link_index("wrist"), X_LO, 0.03, 0.015));
-  bodies.push_back(BoxPoints("tray", model.link_index("hand"), X_HB, {0.2, 0.1, 0.02}, 0.005));
+  std::vector<MovingPoints> bodies = RobotPoints(model, held.o);
+  for (MovingPoints& h : held.HeldPoints()) bodies.push_back(std::move(h));
   std::string worst_what;
   const double worst = WorstBoundRatio(checker, &ctx, q_stationary, bodies, 5, 200, &worst_what);
   EXPECT_LE(worst, 1.0 + 1e-9) << worst_what;
@@ -622,37 +640,18 @@ double WorstStepBoundRatio(const CollisionChecker& checker, CollisionChecker::Co
 }
 
 TEST(MotionStepBoundTest, HoldsForEveryPointOfOffsetScaledPaddedBodiesAndHeldObjects) {
-  const ik::RobotModel model = ik::RobotModel::FromUrdfFile(WriteOffsetRobot());
-  const auto geometry = std::make_shared<const RobotGeometry>(RobotGeometry::Load(model));
-  ASSERT_EQ(geometry->bodies().size(), 7u);
-  CheckerOptions o;
-  o.root_link = "base";
-  o.tip_link = "tool";
-  o.default_padding_m = 0.005;
-  o.link_padding_m = {{"l1", 0.02}, {"wrist", 0.015}};
-  World world;
-  Eigen::Isometry3d X_LO = Eigen::Isometry3d::Identity();
-  X_LO.translation() << 0.4, 0.0, 0.0;
-  world.AddSphere("ball", 0.03, Eigen::Isometry3d::Identity());
-  world.Attach("ball", "wrist", X_LO, {});
-  Eigen::Isometry3d X_HB = Eigen::Isometry3d::Identity();
-  X_HB.linear() = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
-  X_HB.translation() << 0.12, -0.1, 0.05;
-  world.AddBox("tray", {0.2, 0.1, 0.02}, Eigen::Isometry3d::Identity());
-  world.Attach("tray", "hand", X_HB, {});
-  CollisionChecker checker(model, geometry, AllowedCollisionMatrix(), &world, o);
-  Eigen::VectorXd q_stationary = model.home_configuration();
-  q_stationary[model.joint(model.joint_index("finger_joint")).q_index] = 0.045;
-  checker.SetStationaryConfiguration(q_stationary);
+  const OffsetRobotHolding held;
+  ASSERT_EQ(held.geometry->bodies().size(), 7u);
+  const CollisionChecker& checker = *held.checker;
+  const Eigen::VectorXd& q_stationary = held.q_stationary;
   auto ctx = checker.MakeContext();
-  std::vector<MovingPoints> bodies = RobotPoints(model, o);
+  std::vector<MovingPoints> bodies = RobotPoints(held.model, held.o);
   std::vector<int> body_of;
   for (size_t k = 0; k < bodies.size(); ++k) {
-    ASSERT_EQ(geometry->bodies()[k].link, bodies[k].link);  // RobotPoints is in body order
+    ASSERT_EQ(held.geometry->bodies()[k].link, bodies[k].link);  // RobotPoints is in body order
     body_of.push_back(static_cast<int>(k));
   }
-  bodies.push_back(SpherePoints("ball", model.link_index("wrist"), X_LO, 0.03, 0.015));
-  bodies.push_back(BoxPoints("tray", model.link_index("hand"), X_HB, {0.2, 0.1, 0.02}, 0.005));
+  for (MovingPoints& h : held.HeldPoints()) bodies.push_back(std::move(h));
   for (const char* name : {"ball", "tray"}) {
     int found = -1;
     for (int i = 0; i < checker.num_bodies(ctx); ++i) {
@@ -708,20 +707,33 @@ TEST(DisplacementBoundTest, PrismaticTravelCountsAtTheMotionsEndsAndStationaryVa
                std::invalid_argument);
 }
 
-TEST_F(CheckerTest, DisplacementBoundHoldsForEveryVertexOfShellyHoldingABall) {
-  CheckerOptions o;
-  o.default_padding_m = 0.01;
-  o.link_padding_m = {{"rightWrist2_link", 0.03}, {"rightForeArm_link", 0.02}};
-  // The case: a ball held 0.40 m from the wrist (the old bound was 2.27x too small).
-  Eigen::Isometry3d X_LO = Eigen::Isometry3d::Identity();
-  X_LO.translation() << 0.40, 0.0, 0.0;
-  world_.AddSphere("ball", 0.04, Eigen::Isometry3d::Identity());
-  world_.Attach("ball", "rightWrist2_link", X_LO, {});
-  const CollisionChecker checker(
-      model_, geometry_, AllowedCollisionMatrix::Load(test::ShippedAcmPath(), &model_), &world_, o);
+// The case for the two bounds below: Shelly (padded 10 mm, the wrist 30 mm, the forearm
+// 20 mm) holding a ball of 4 cm 0.40 m from the wrist (the old bound was 2.27x too small); the
+// checker (checker_) with the shipped ACM and its options (o_); the ball's padded points.
+class ShellyHoldingABallTest : public CheckerTest {
+ protected:
+  ShellyHoldingABallTest() {
+    o_.default_padding_m = 0.01;
+    o_.link_padding_m = {{"rightWrist2_link", 0.03}, {"rightForeArm_link", 0.02}};
+    X_LO_.translation() << 0.40, 0.0, 0.0;
+    world_.AddSphere("ball", 0.04, Eigen::Isometry3d::Identity());
+    world_.Attach("ball", "rightWrist2_link", X_LO_, {});
+    checker_ = std::make_unique<const CollisionChecker>(
+        model_, geometry_, AllowedCollisionMatrix::Load(test::ShippedAcmPath(), &model_), &world_, o_);
+  }
+  MovingPoints BallPoints() const {
+    return SpherePoints("ball", model_.link_index("rightWrist2_link"), X_LO_, 0.04, 0.03);
+  }
+  CheckerOptions o_;
+  Eigen::Isometry3d X_LO_ = Eigen::Isometry3d::Identity();
+  std::unique_ptr<const CollisionChecker> checker_;
+};
+
+TEST_F(ShellyHoldingABallTest, DisplacementBoundHoldsForEveryVertexOfShellyHoldingABall) {
+  const CollisionChecker& checker = *checker_;
   auto ctx = checker.MakeContext();
-  std::vector<MovingPoints> bodies = RobotPoints(model_, o);
-  bodies.push_back(SpherePoints("ball", model_.link_index("rightWrist2_link"), X_LO, 0.04, 0.03));
+  std::vector<MovingPoints> bodies = RobotPoints(model_, o_);
+  bodies.push_back(BallPoints());
   std::string worst_what;
   const double worst =
       WorstBoundRatio(checker, &ctx, model_.home_configuration(), bodies, 4, 40, &worst_what);
@@ -729,24 +741,16 @@ TEST_F(CheckerTest, DisplacementBoundHoldsForEveryVertexOfShellyHoldingABall) {
   EXPECT_GT(worst, 0.3) << worst_what;
   RecordProperty("worst_ratio", std::to_string(worst));
 }
-TEST_F(CheckerTest, MotionStepBoundHoldsForEveryVertexOfShellyHoldingABall) {
-  CheckerOptions o;
-  o.default_padding_m = 0.01;
-  o.link_padding_m = {{"rightWrist2_link", 0.03}, {"rightForeArm_link", 0.02}};
-  Eigen::Isometry3d X_LO = Eigen::Isometry3d::Identity();
-  X_LO.translation() << 0.40, 0.0, 0.0;
-  world_.AddSphere("ball", 0.04, Eigen::Isometry3d::Identity());
-  world_.Attach("ball", "rightWrist2_link", X_LO, {});
-  const CollisionChecker checker(
-      model_, geometry_, AllowedCollisionMatrix::Load(test::ShippedAcmPath(), &model_), &world_, o);
+TEST_F(ShellyHoldingABallTest, MotionStepBoundHoldsForEveryVertexOfShellyHoldingABall) {
+  const CollisionChecker& checker = *checker_;
   auto ctx = checker.MakeContext();
-  std::vector<MovingPoints> bodies = RobotPoints(model_, o);
+  std::vector<MovingPoints> bodies = RobotPoints(model_, o_);
   std::vector<int> body_of;
   for (size_t k = 0; k < bodies.size(); ++k) {
     ASSERT_EQ(geometry_->bodies()[k].link, bodies[k].link);
     body_of.push_back(static_cast<int>(k));
   }
-  bodies.push_back(SpherePoints("ball", model_.link_index("rightWrist2_link"), X_LO, 0.04, 0.03));
+  bodies.push_back(BallPoints());
   int ball = -1;
   for (int i = 0; i < checker.num_bodies(ctx); ++i) {
     if (checker.body_name(i, ctx) == "ball") ball = i;
