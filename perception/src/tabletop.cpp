@@ -560,8 +560,9 @@ Tabletop DetectTabletop(const std::vector<Eigen::Vector3d>& pts, const TabletopO
   for (const auto& p : pts) {
     const double h = normal.dot(p) - offset;
     const double x = ex.dot(p), y = ey.dot(p);
-    // A clustering cell index beyond int would overflow its cast (undefined: a point 1e15 m
-    // out on the table's plane widens the table's extent that far); such a point is left out.
+    // A clustering cell index beyond int would overflow its cast (undefined behaviour): a
+    // point that far out is left out. Defensive: the table's extent comes from its inliers, and
+    // no hostile cloud tried (tabletop_test's) got such a point into the band above it.
     if (h > o.min_object_height_m && h < o.max_object_height_m && x > x0 && x < x1 && y > y0 &&
         y < y1 && p.cwiseAbs().maxCoeff() < 1e9 * o.cluster_cell_m)
       above.push_back(p);
