@@ -3,12 +3,16 @@
 #include <gtest/gtest.h>
 
 
+#include <algorithm>
+#include <cstdlib>
+#include <iterator>
 #include <filesystem>
 #include <fstream>
 
 #include "shelly/collision/collision_checker.h"
 #include "shelly/collision/robot_geometry.h"
 #include "shelly_paths.h"
+#include "hostile_text.h"
 #include "not_regular_files.h"
 
 namespace shelly::collision {
@@ -120,6 +124,46 @@ TEST(AllowedCollisionMatrixTest, NotARegularFileIsAnErrorNamingIt) {
     EXPECT_NE(std::string(e.what()).find("cannot open ACM file '/nonexistent.acm'"),
               std::string::npos);
   }
+}
+
+// A truncated matrix (a copy cut anywhere: mid-line, mid-name, without its last newline) is
+// conservative or refused: every byte prefix of the shipped ACM either loads allowing only pairs
+// the whole file allows, each with the same reason (so a cut file checks more pairs, never
+// fewer), or is a CollisionError naming the file and a line of the prefix; never another
+// exception.
+TEST(AllowedCollisionMatrixTest, EveryBytePrefixOfTheShippedMatrixAllowsOnlyItsPairsOrNamesALine) {
+  const ik::RobotModel model = ik::RobotModel::FromUrdfFile(SHELLY_URDF);
+  const AllowedCollisionMatrix full = AllowedCollisionMatrix::Load(test::ShippedAcmPath(), &model);
+  std::ifstream in(test::ShippedAcmPath());
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  ASSERT_GT(text.size(), 1000u);
+  int loaded = 0, refused = 0;
+  for (size_t n = 0; n <= text.size(); ++n) {
+    const std::string prefix = text.substr(0, n);
+    const std::string path = Write("prefix.acm", prefix);
+    const int lines = test::LineCount(prefix);
+    try {
+      const AllowedCollisionMatrix acm = AllowedCollisionMatrix::Load(path, &model);
+      ++loaded;
+      ASSERT_LE(acm.entries().size(), full.entries().size()) << n;
+      for (const AcmEntry& e : acm.entries()) {
+        ASSERT_EQ(full.Reason(e.link_a, e.link_b), e.reason)
+            << "prefix " << n << " allows " << e.link_a << " / " << e.link_b;
+      }
+    } catch (const CollisionError& e) {
+      ++refused;
+      const std::string m = e.what();
+      const int line = test::LineAfterPath(m, path);
+      EXPECT_GE(line, 1) << "prefix " << n << ": " << m;
+      EXPECT_LE(line, lines) << "prefix " << n << ": " << m;
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << "prefix " << n << ": not a CollisionError: " << e.what();
+    }
+  }
+  std::printf("%zu prefixes of the shipped ACM: %d loaded, %d refused\n", text.size() + 1, loaded,
+              refused);
+  EXPECT_GT(loaded, 100);
+  EXPECT_GT(refused, 100);
 }
 
 TEST(AllowedCollisionMatrixTest, ShippedMatrixNamesRealLinksAndEveryAdjacentPair) {
