@@ -96,9 +96,13 @@ bool TaskRefused(const GraspTaskResult& r) {
   return r.status == GraspTaskStatus::kNotGraspable && !r.moved;
 }
 
+bool TaskWronglyRefused(const GraspTaskResult& r) {
+  return TaskRefused(r) && r.refusal_runner_feasible > 0;
+}
+
 bool TaskSucceeded(const GraspTaskResult& r) {
   if (r.colliding_states > 0) return false;
-  if (!r.graspable) return TaskRefused(r);
+  if (!r.graspable) return TaskRefused(r) && !TaskWronglyRefused(r);
   return r.status == GraspTaskStatus::kGrasped && r.fingers_closed_on_handle && r.lifted;
 }
 
@@ -107,7 +111,9 @@ std::string TaskOutcome(const GraspTaskResult& r) {
     return TaskRefused(r) ? "refused before any motion (not_graspable)" : "grasped and lifted";
   }
   std::string outcome;
-  if (!r.failed_step.empty()) {
+  if (TaskWronglyRefused(r) && r.colliding_states == 0) {
+    outcome = "refused before any motion, but the truth has a grasp (wrong refusal)";
+  } else if (!r.failed_step.empty()) {
     outcome = r.failed_step;
     if (r.status == GraspTaskStatus::kNotGraspable && r.moved) outcome += " after motion";
   } else if (r.status == GraspTaskStatus::kGrasped) {
@@ -139,13 +145,17 @@ GraspBenchReport Aggregate(const std::vector<GraspTaskSpec>& specs,
   double servo_mm = 0, servo_rad = 0, grasp_mm = 0, corrections = 0, compute = 0, compute_wall = 0, setup = 0, sim = 0;
   double corrections_pregrasp = 0, servo_moves = 0;
   double servo_max = -1;
-  for (const auto& t : results) {
+  for (size_t i = 0; i < results.size(); ++i) {
+    const GraspTaskResult& t = results[i];
     if (t.graspable) ++r.graspable;
     if (TaskRefused(t)) ++r.refused;
+    if (TaskRefused(t) && t.refusal_runner_feasible < 0) ++r.refusals_unchecked;
     if (t.refusal_runner_feasible >= 0 && TaskRefused(t)) {
       ++r.refusals_checked;
       if (t.refusal_runner_feasible > 0) ++r.refused_graspable_runner;
       if (t.refusal_dense_feasible > 0) ++r.refused_graspable_dense;
+      if (TaskWronglyRefused(t)) r.wrong_refusals.push_back(specs[i].index);
+      else if (t.refusal_dense_feasible > 0) r.dense_contradicted_refusals.push_back(specs[i].index);
     } else if (t.refusal_runner_feasible >= 0 && !TaskSucceeded(t)) {
       ++r.failures_checked;
       if (t.refusal_runner_feasible > 0) ++r.failed_graspable_runner;

@@ -21,7 +21,11 @@
 // Success of a task: a graspable task (the controller found a collision-free grasp) ends with
 // the fingers closed on the handle, the mug lifted and no executed state touching anything
 // but the handle (the dense audit, collision_audit.h); a task the controller finds not
-// graspable succeeds only when it is refused before any motion.
+// graspable succeeds only when it is refused before any motion AND the truth agrees: the
+// runner's own candidate search on the true mug and table (grasp_bench_refusal.h) finds no
+// grasp either. A refusal that search contradicts is a wrong refusal, a failure. A refusal not
+// searched on the truth (the check turned off) counts on the controller's word, and the report
+// says how many did.
 #pragma once
 
 #include <Eigen/Core>
@@ -141,14 +145,18 @@ struct GraspTaskResult {
 };
 
 /// Graspable: grasped, fingers closed on the handle, lifted, no colliding state. Not
-/// graspable: refused (kNotGraspable) before any motion.
+/// graspable: refused (kNotGraspable) before any motion, and not a wrong refusal.
 bool TaskSucceeded(const GraspTaskResult& result);
 /// Refused before any motion.
 bool TaskRefused(const GraspTaskResult& result);
+/// Refused before any motion although the runner's own search on the true mug finds a grasp
+/// (refusal_runner_feasible > 0): the judge counts it a failure.
+bool TaskWronglyRefused(const GraspTaskResult& result);
 
 /// How a task ended, in the words of the summary's table (tasks with the same words are
 /// counted together): "grasped and lifted" and "refused before any motion (not_graspable)"
-/// for the two successes; otherwise the first failed step ("look: perception_failed",
+/// for the two successes; "refused before any motion, but the truth has a grasp (wrong
+/// refusal)" for a wrong refusal; otherwise the first failed step ("look: perception_failed",
 /// "grasp: not_graspable after motion" when the arm had moved), or for a grasp whose every step
 /// ended ok what the truth says ("grasped, fingers not on the handle", "grasped, mug not
 /// lifted"), with " + colliding states" when the dense audit found any ("colliding states"
@@ -166,6 +174,12 @@ struct GraspBenchReport {
   /// Refusals checked on the truth (grasp_bench_refusal.h), and of those, how many the
   /// runner's own search on the true mug overturns, and how many the dense search does.
   int refusals_checked = 0, refused_graspable_runner = 0, refused_graspable_dense = 0;
+  /// The tasks (indices) of the wrong refusals (TaskWronglyRefused: the runner's search on the
+  /// truth finds a grasp; failures, not in `succeeded`), and of the refusals only the dense
+  /// search contradicts (successes: the runner's search on the truth agrees; see the README for
+  /// why that search is the judge).
+  std::vector<int> wrong_refusals, dense_contradicted_refusals;
+  int refusals_unchecked = 0;  ///< refusals not searched on the truth: success on the controller's word
   /// The same for the failed tasks: a failure whose handle no search reaches on the truth
   /// should have been a refusal; one the runner's search reaches was graspable and missed.
   int failures_checked = 0, failed_graspable_runner = 0, failed_graspable_dense = 0;

@@ -9,9 +9,11 @@
 // - "dense search": the same with approach offsets every 5 deg (not 15), tilts 0-45 deg every
 //   7.5 deg (not 0/15/30): 518 candidates (not 78), 8 IK seeds (not 4) and no tag rule: any
 //   collision-free grasp with a collision-free pre-grasp and tool-axis approach.
-// A refusal the runner's search overturns was perception's doing; one only the dense search
-// overturns is the candidate set's (or the tag rule's). Neither changes the bench's success rule:
-// they are reported beside it.
+// A refusal the runner's search overturns was perception's doing (the controller's own rules
+// grasp the true mug): the bench's success rule counts it a failure (TaskWronglyRefused). One
+// only the dense search overturns is the candidate set's (or the tag rule's: a servo that never
+// sees the tag cannot close its loop, a limit of the controller, not a property of the mug):
+// reported beside the success rate, not in it (the README says why).
 #pragma once
 
 #include <memory>

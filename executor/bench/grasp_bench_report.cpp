@@ -11,6 +11,13 @@ using shelly::bench::Printf;
 
 nlohmann::json Vec(const Eigen::Vector3d& v) { return {Num(v.x()), Num(v.y()), Num(v.z())}; }
 
+// ": tasks 3, 18" (empty for none).
+std::string TaskList(const std::vector<int>& tasks) {
+  std::string s;
+  for (size_t i = 0; i < tasks.size(); ++i) s += (i == 0 ? ": tasks " : ", ") + std::to_string(tasks[i]);
+  return s;
+}
+
 }  // namespace
 
 std::vector<GraspBenchGoal> EvaluateGoals(const GraspBenchReport& r) {
@@ -42,15 +49,28 @@ void PrintReport(std::ostream& out, const GraspBenchOptions& o, const GraspBench
          "deg, backlash x %.2f-%.2f of the default\n",
          o.region.x_min_m, o.region.x_max_m, o.region.y_min_m, o.region.y_max_m,
          o.region.table_top_m, o.backlash_scale_min, o.backlash_scale_max);
+  std::string wrong;  // the refusals the truth contradicts, when the truth was asked
+  if (r.refusals_checked > 0) {
+    wrong = " (" + std::to_string(r.wrong_refusals.size()) + " wrong refusals" +
+            TaskList(r.wrong_refusals) + ")";
+  }
   Printf(out,
-         "  %d graspable, %d refused before any motion, %d succeeded: success rate "
-         "%.2f %%\n",
-         r.graspable, r.refused, r.succeeded, 100.0 * r.success_rate);
+         "  %d graspable, %d refused before any motion%s, %d succeeded: success rate %.2f %%\n",
+         r.graspable, r.refused, wrong.c_str(), r.succeeded, 100.0 * r.success_rate);
   if (r.refusals_checked > 0) {
     Printf(out,
            "  refusals searched again on the truth: %d of %d have a grasp by the runner's own "
-           "search, %d by the dense search without the tag rule\n",
-           r.refused_graspable_runner, r.refusals_checked, r.refused_graspable_dense);
+           "search (wrong refusals: failures), %d by the dense search without the tag rule (%d "
+           "only by it%s: counted as successes)\n",
+           r.refused_graspable_runner, r.refusals_checked, r.refused_graspable_dense,
+           static_cast<int>(r.dense_contradicted_refusals.size()),
+           TaskList(r.dense_contradicted_refusals).c_str());
+  }
+  if (r.refusals_unchecked > 0) {
+    Printf(out,
+           "  %d refusals not searched on the truth (--no-refusal-check): counted as successes "
+           "on the controller's word\n",
+           r.refusals_unchecked);
   }
   if (r.failures_checked > 0) {
     Printf(out,
@@ -105,6 +125,9 @@ nlohmann::json ReportJson(const GraspBenchOptions& o, const GraspBenchReport& r)
   j["refusals_checked"] = r.refusals_checked;
   j["refused_graspable_runner"] = r.refused_graspable_runner;
   j["refused_graspable_dense"] = r.refused_graspable_dense;
+  j["wrong_refusals"] = r.wrong_refusals;
+  j["dense_contradicted_refusals"] = r.dense_contradicted_refusals;
+  j["refusals_unchecked"] = r.refusals_unchecked;
   j["failures_checked"] = r.failures_checked;
   j["failed_graspable_runner"] = r.failed_graspable_runner;
   j["failed_graspable_dense"] = r.failed_graspable_dense;
@@ -162,6 +185,7 @@ nlohmann::json ReportJson(const GraspBenchOptions& o, const GraspBenchReport& r)
                      {"outcome", TaskOutcome(t)},
                      {"graspable", t.graspable},
                      {"refused", TaskRefused(t)},
+                     {"wrong_refusal", TaskWronglyRefused(t)},
                      {"success", TaskSucceeded(t)},
                      {"moved", t.moved},
                      {"fingers_closed_on_handle", t.fingers_closed_on_handle},

@@ -26,7 +26,9 @@ std::vector<GraspBenchGoal> EvaluateGoals(const GraspBenchReport& report);
 void PrintReport(std::ostream& out, const GraspBenchOptions& options,
                  const GraspBenchReport& report);
 
-/// {"tasks", "graspable", "refused", "success_rate", "collisions", "mean_servo_error_mm",
+/// {"tasks", "graspable", "refused", "wrong_refusals" (task indices: refused although the
+/// runner's search on the truth finds a grasp; failures), "dense_contradicted_refusals" (task
+/// indices: only the dense search finds one), "refusals_unchecked", "success_rate", "collisions", "mean_servo_error_mm",
 /// "max_servo_error_mm", "mean_servo_error_rad", "mean_grasp_error_mm", "mean_corrections",
 /// "mean_compute_s" (CPU s), "mean_sim_s" (the fields), then "mean_compute_wall_s",
 /// "mean_setup_compute_s", "succeeded", "servoed", "grasped",
@@ -34,7 +36,7 @@ void PrintReport(std::ostream& out, const GraspBenchOptions& options,
 /// "region", "outcomes": [{outcome, count, tasks: [indices]}] (as the text's table),
 /// "per_task": [{index, task_seed, world_seed, mug_center_m, mug_radius_m, mug_height_m,
 /// handle_direction_rad, handle_grasp_point_m, backlash_scale, status, message, failed_step,
-/// outcome, graspable, refused, success, moved, fingers_closed_on_handle, lifted, servo_error_mm,
+/// outcome, graspable, refused, wrong_refusal, success, moved, fingers_closed_on_handle, lifted, servo_error_mm,
 /// servo_error_rad, grasp_error_mm, corrections, compute_s, compute_wall_s, setup_compute_s, sim_s, audited_states,
 /// colliding_states, first_collision_s, collision_bodies, runner_colliding_states, audit_s}],
 /// "goals", "goals_met"}. Non-finite numbers are null.

@@ -314,7 +314,8 @@ void AddBenchCommands(CLI::App* app, Commands* commands) {
         "fingers close on the handle, the mug is lifted and no executed state touches anything\n"
         "but the handle (the world robot's true states checked densely, 1 mm, exhaustive FCL),\n"
         "or, when no collision-free grasp reaches the handle, when it is refused before any\n"
-        "motion. Goals: success_rate >= 0.995, collisions <= 0, mean_servo_error_mm <= 1,\n"
+        "motion and the runner's own candidate search on the true mug finds no grasp either\n"
+        "(a refusal it contradicts is a wrong refusal, a failure). Goals: success_rate >= 0.995, collisions <= 0, mean_servo_error_mm <= 1,\n"
         "mean_servo_error_rad <= 0.01, mean_grasp_error_mm <= 3, mean_compute_s <= 1; each\n"
         "printed as met or MISSED. Exit 1 if one is missed.");
     c->add_option("--tasks", f->tasks, "tasks, 1..100000 (default 20)")->type_name("N");
@@ -351,8 +352,8 @@ void AddBenchCommands(CLI::App* app, Commands* commands) {
     c->add_flag("--no-refusal-check", f->no_refusal_check,
                 "do not search refused and failed tasks' handles again on the truth (by default\n"
                 "each is: the runner's 78 candidates on the true mug and table, and a dense search of\n"
-                "518 without the tag rule; reported beside the success rate, which they do\n"
-                "not change)");
+                "518 without the tag rule; a refusal the runner's search contradicts is a wrong\n"
+                "refusal, a failure; without the check refusals count on the controller's word)");
     AddUrdfFlag(c, &f->urdf);
     c->add_flag("--json", f->json, "one JSON object instead of text (with the goals)");
     commands->push_back({c, [f, c] { return RunBenchGrasp(*f, *c); }});

@@ -267,6 +267,7 @@ shelly::executor::bench::GraspBenchReport GoodGrasp() {
       t.message = "no collision-free grasp";
       t.compute_s = 0.2;
       t.compute_wall_s = 0.4;  // CPU and wall reported apart
+      t.refusal_runner_feasible = t.refusal_dense_feasible = 0;  // the truth agrees
       continue;
     }
     t.status = GraspTaskStatus::kGrasped;
@@ -405,7 +406,8 @@ TEST(BenchReportText, GraspIsLineForLine) {
   PrintReport(text, o, MixedGrasp());
   EXPECT_EQ(text.str(), R"(grasp benchmark: 4 randomized tasks (seed 1), world robot perturbed with sigma 0.003 m / 0.01 rad per task
   mug centre x 0.25-0.65 m, y -0.45-0.05 m on a 0.70 m table, handle over 360 deg, backlash x 0.50-1.50 of the default
-  3 graspable, 1 refused before any motion, 2 succeeded: success rate 50.00 %
+  3 graspable, 1 refused before any motion (0 wrong refusals), 2 succeeded: success rate 50.00 %
+  refusals searched again on the truth: 0 of 1 have a grasp by the runner's own search (wrong refusals: failures), 0 by the dense search without the tag rule (0 only by it: counted as successes)
   world robots: 6 draws for 4 tasks (1 tasks redrawn: the first draw's home touched its own body or the table)
   colliding executed states 3 (in 1 tasks; dense audit, 1 mm, exhaustive FCL)
   servo error (true grasp frame vs aim, 2 tasks) mean 0.600 mm / 0.0030 rad, max 0.800 mm; corrections mean 2.00 at the grasp (1.50 at the pre-grasp; servo moves 5.00)
@@ -431,7 +433,8 @@ goals MISSED: success_rate, collisions
   PrintReport(text, o, GoodGrasp());
   EXPECT_EQ(text.str(), R"(grasp benchmark: 4 randomized tasks (seed 1), world robot /tmp/world.urdf
   mug centre x 0.25-0.65 m, y -0.45-0.05 m on a 0.70 m table, handle over 360 deg, backlash x 0.50-1.50 of the default
-  3 graspable, 1 refused before any motion, 4 succeeded: success rate 100.00 %
+  3 graspable, 1 refused before any motion (0 wrong refusals), 4 succeeded: success rate 100.00 %
+  refusals searched again on the truth: 0 of 1 have a grasp by the runner's own search (wrong refusals: failures), 0 by the dense search without the tag rule (0 only by it: counted as successes)
   colliding executed states 0 (in 0 tasks; dense audit, 1 mm, exhaustive FCL)
   servo error (true grasp frame vs aim, 3 tasks) mean 0.800 mm / 0.0040 rad, max 1.200 mm; corrections mean 2.00 at the grasp (2.00 at the pre-grasp; servo moves 5.00)
   grasp error (true grasp frame vs true handle, 3 tasks) mean 2.000 mm

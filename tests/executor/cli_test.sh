@@ -417,7 +417,9 @@ for t in j["per_task"]:
     assert t["status"] in ("grasped", "not_graspable", "failed"), t
     assert t["audited_states"] > 0, t
     assert t["success"] == ((t["graspable"] and t["status"] == "grasped" and t["colliding_states"] == 0)
-                            or (not t["graspable"] and t["refused"])), t
+                            or (not t["graspable"] and t["refused"] and not t["wrong_refusal"])), t
+    assert t["wrong_refusal"] == (t["refused"] and t["refusal_runner_feasible"] > 0), t
+assert j["wrong_refusals"] == [t["index"] for t in j["per_task"] if t["wrong_refusal"]], j
 assert sorted(i for o in j["outcomes"] for i in o["tasks"]) == [0, 1], j["outcomes"]
 assert all(t["outcome"] in [o["outcome"] for o in j["outcomes"]] for t in j["per_task"]), j
 assert (j["goals_met"] and '"$rc"' == 0) or (not j["goals_met"] and '"$rc"' == 1)

@@ -244,8 +244,31 @@ TEST(GraspBenchAggregate, RefusalsSearchedOnTheTruthAreCountedBesideTheSuccessRa
   EXPECT_EQ(r.refusals_checked, 3);
   EXPECT_EQ(r.refused_graspable_runner, 1);
   EXPECT_EQ(r.refused_graspable_dense, 2);
-  EXPECT_EQ(r.refused, 3);  // the success rule is not changed by them
-  EXPECT_DOUBLE_EQ(r.success_rate, 1.0);
+  EXPECT_EQ(r.refused, 3);
+  // The judge: a refusal the runner's own search on the truth contradicts (task 2) is a wrong
+  // refusal, a failure; one only the dense search contradicts (task 1) stays a success.
+  EXPECT_EQ(r.wrong_refusals, std::vector<int>{2});
+  EXPECT_EQ(r.dense_contradicted_refusals, std::vector<int>{1});
+  EXPECT_EQ(r.refusals_unchecked, 0);
+  EXPECT_EQ(r.succeeded, 3);  // tasks 0, 1 and the grasp
+  EXPECT_DOUBLE_EQ(r.success_rate, 0.75);
+  EXPECT_TRUE(TaskWronglyRefused(results[2]));
+  EXPECT_FALSE(TaskSucceeded(results[2]));
+  EXPECT_EQ(TaskOutcome(results[2]),
+            "refused before any motion, but the truth has a grasp (wrong refusal)");
+  EXPECT_FALSE(TaskWronglyRefused(results[1]));
+  EXPECT_TRUE(TaskSucceeded(results[1]));
+  // A refusal not searched on the truth counts on the controller's word, and is counted so.
+  results[2].refusal_runner_feasible = results[2].refusal_dense_feasible = -1;
+  const GraspBenchReport unchecked = Aggregate(specs, results);
+  EXPECT_EQ(unchecked.refusals_unchecked, 1);
+  EXPECT_TRUE(unchecked.wrong_refusals.empty());
+  EXPECT_DOUBLE_EQ(unchecked.success_rate, 1.0);
+  // A refusal after motion is a failure whatever the truth says, and not a wrong refusal.
+  GraspTaskResult moved = Refused(true);
+  moved.refusal_runner_feasible = 3;
+  EXPECT_FALSE(TaskWronglyRefused(moved));
+  EXPECT_FALSE(TaskSucceeded(moved));
 }
 
 TEST(GraspBenchAggregate, FailuresSearchedOnTheTruthAreCountedApartFromRefusals) {
@@ -270,7 +293,10 @@ TEST(GraspBenchAggregate, FailuresSearchedOnTheTruthAreCountedApartFromRefusals)
   EXPECT_EQ(r.failures_checked, 3);
   EXPECT_EQ(r.failed_graspable_runner, 1);
   EXPECT_EQ(r.failed_graspable_dense, 2);
-  EXPECT_EQ(r.succeeded, 1);  // the success rule is not changed by them
+  // Task 0's refusal is contradicted by the runner's own search on the truth: a wrong refusal,
+  // so no task succeeds; the failures' searches change nothing (they failed anyway).
+  EXPECT_EQ(r.wrong_refusals, std::vector<int>{0});
+  EXPECT_EQ(r.succeeded, 0);
 }
 
 TEST(GraspBenchRefusal, KnownAnswersOfSeedOne) {
