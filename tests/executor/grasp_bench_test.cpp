@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <set>
+#include <utility>
 
 #include "grasp_bench_audit.h"
 #include "grasp_bench_refusal.h"
@@ -494,6 +495,40 @@ TEST(GraspBenchAudit, RebuildsTheWorldAndAuditsTheRecord) {
   RunRecord bad = still;
   bad.joint_names[0] = "no_such_joint";
   EXPECT_THROW(AuditRecord(spec, SHELLY_URDF, test::ShippedAcmPath(), bad), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace shelly::executor::bench
+
+namespace shelly::executor::bench {
+namespace {
+
+// The judge on real tasks (the runner on the simulated Shelly, the refusal check on): bench
+// seed 1 task 18 and seed 2 task 25 are refused before any motion ("78 candidates tried,
+// rejected 61 by IK, 17 by collision" / "78 by IK": the look's mug 47 / 43 mm off the true one
+// under the task's head miscalibration), yet the runner's own search on the true mug finds 1
+// grasp on each: wrong refusals, counted as failures, and the report names them.
+TEST(GraspBenchJudge, BenchRefusalsTheTruthContradictsAreFailures) {
+  for (const auto& [seed, index] : {std::pair<std::uint64_t, int>{1, 18}, {2, 25}}) {
+    GraspBenchOptions o = Options(index + 1, seed);
+    o.only_task = index;
+    o.urdf_path = SHELLY_URDF;
+    o.acm_path = test::ShippedAcmPath();
+    RunOptions run;
+    run.default_urdf = SHELLY_URDF;
+    const auto specs = MakeGraspTasks(o);
+    ASSERT_EQ(specs.size(), 1u);
+    const GraspTaskResult r = MakeTaskRunner(o, run)(specs[0]);
+    EXPECT_TRUE(TaskRefused(r)) << "seed " << seed << " task " << index << ": " << TaskOutcome(r);
+    EXPECT_EQ(r.refusal_runner_feasible, 1) << "seed " << seed << " task " << index;
+    EXPECT_GT(r.refusal_dense_feasible, 1) << "seed " << seed << " task " << index;
+    EXPECT_TRUE(TaskWronglyRefused(r)) << "seed " << seed << " task " << index;
+    EXPECT_FALSE(TaskSucceeded(r)) << "seed " << seed << " task " << index;
+    const GraspBenchReport report = Aggregate(specs, {r});
+    EXPECT_EQ(report.wrong_refusals, std::vector<int>{index});
+    EXPECT_EQ(report.succeeded, 0);
+    EXPECT_EQ(report.refused, 1);
+  }
 }
 
 }  // namespace
