@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <set>
+#include <utility>
 
 #include "grasp_bench_audit.h"
 #include "grasp_bench_refusal.h"
@@ -244,8 +245,31 @@ TEST(GraspBenchAggregate, RefusalsSearchedOnTheTruthAreCountedBesideTheSuccessRa
   EXPECT_EQ(r.refusals_checked, 3);
   EXPECT_EQ(r.refused_graspable_runner, 1);
   EXPECT_EQ(r.refused_graspable_dense, 2);
-  EXPECT_EQ(r.refused, 3);  // the success rule is not changed by them
-  EXPECT_DOUBLE_EQ(r.success_rate, 1.0);
+  EXPECT_EQ(r.refused, 3);
+  // The judge: a refusal the runner's own search on the truth contradicts (task 2) is a wrong
+  // refusal, a failure; one only the dense search contradicts (task 1) stays a success.
+  EXPECT_EQ(r.wrong_refusals, std::vector<int>{2});
+  EXPECT_EQ(r.dense_contradicted_refusals, std::vector<int>{1});
+  EXPECT_EQ(r.refusals_unchecked, 0);
+  EXPECT_EQ(r.succeeded, 3);  // tasks 0, 1 and the grasp
+  EXPECT_DOUBLE_EQ(r.success_rate, 0.75);
+  EXPECT_TRUE(TaskWronglyRefused(results[2]));
+  EXPECT_FALSE(TaskSucceeded(results[2]));
+  EXPECT_EQ(TaskOutcome(results[2]),
+            "refused before any motion, but the truth has a grasp (wrong refusal)");
+  EXPECT_FALSE(TaskWronglyRefused(results[1]));
+  EXPECT_TRUE(TaskSucceeded(results[1]));
+  // A refusal not searched on the truth counts on the controller's word, and is counted so.
+  results[2].refusal_runner_feasible = results[2].refusal_dense_feasible = -1;
+  const GraspBenchReport unchecked = Aggregate(specs, results);
+  EXPECT_EQ(unchecked.refusals_unchecked, 1);
+  EXPECT_TRUE(unchecked.wrong_refusals.empty());
+  EXPECT_DOUBLE_EQ(unchecked.success_rate, 1.0);
+  // A refusal after motion is a failure whatever the truth says, and not a wrong refusal.
+  GraspTaskResult moved = Refused(true);
+  moved.refusal_runner_feasible = 3;
+  EXPECT_FALSE(TaskWronglyRefused(moved));
+  EXPECT_FALSE(TaskSucceeded(moved));
 }
 
 TEST(GraspBenchAggregate, FailuresSearchedOnTheTruthAreCountedApartFromRefusals) {
@@ -270,7 +294,10 @@ TEST(GraspBenchAggregate, FailuresSearchedOnTheTruthAreCountedApartFromRefusals)
   EXPECT_EQ(r.failures_checked, 3);
   EXPECT_EQ(r.failed_graspable_runner, 1);
   EXPECT_EQ(r.failed_graspable_dense, 2);
-  EXPECT_EQ(r.succeeded, 1);  // the success rule is not changed by them
+  // Task 0's refusal is contradicted by the runner's own search on the truth: a wrong refusal,
+  // so no task succeeds; the failures' searches change nothing (they failed anyway).
+  EXPECT_EQ(r.wrong_refusals, std::vector<int>{0});
+  EXPECT_EQ(r.succeeded, 0);
 }
 
 TEST(GraspBenchRefusal, KnownAnswersOfSeedOne) {
@@ -468,6 +495,40 @@ TEST(GraspBenchAudit, RebuildsTheWorldAndAuditsTheRecord) {
   RunRecord bad = still;
   bad.joint_names[0] = "no_such_joint";
   EXPECT_THROW(AuditRecord(spec, SHELLY_URDF, test::ShippedAcmPath(), bad), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace shelly::executor::bench
+
+namespace shelly::executor::bench {
+namespace {
+
+// The judge on real tasks (the runner on the simulated Shelly, the refusal check on): bench
+// seed 1 task 18 and seed 2 task 25 are refused before any motion ("78 candidates tried,
+// rejected 61 by IK, 17 by collision" / "78 by IK": the look's mug 47 / 43 mm off the true one
+// under the task's head miscalibration), yet the runner's own search on the true mug finds 1
+// grasp on each: wrong refusals, counted as failures, and the report names them.
+TEST(GraspBenchJudge, BenchRefusalsTheTruthContradictsAreFailures) {
+  for (const auto& [seed, index] : {std::pair<std::uint64_t, int>{1, 18}, {2, 25}}) {
+    GraspBenchOptions o = Options(index + 1, seed);
+    o.only_task = index;
+    o.urdf_path = SHELLY_URDF;
+    o.acm_path = test::ShippedAcmPath();
+    RunOptions run;
+    run.default_urdf = SHELLY_URDF;
+    const auto specs = MakeGraspTasks(o);
+    ASSERT_EQ(specs.size(), 1u);
+    const GraspTaskResult r = MakeTaskRunner(o, run)(specs[0]);
+    EXPECT_TRUE(TaskRefused(r)) << "seed " << seed << " task " << index << ": " << TaskOutcome(r);
+    EXPECT_EQ(r.refusal_runner_feasible, 1) << "seed " << seed << " task " << index;
+    EXPECT_GT(r.refusal_dense_feasible, 1) << "seed " << seed << " task " << index;
+    EXPECT_TRUE(TaskWronglyRefused(r)) << "seed " << seed << " task " << index;
+    EXPECT_FALSE(TaskSucceeded(r)) << "seed " << seed << " task " << index;
+    const GraspBenchReport report = Aggregate(specs, {r});
+    EXPECT_EQ(report.wrong_refusals, std::vector<int>{index});
+    EXPECT_EQ(report.succeeded, 0);
+    EXPECT_EQ(report.refused, 1);
+  }
 }
 
 }  // namespace
