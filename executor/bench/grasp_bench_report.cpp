@@ -14,7 +14,9 @@ nlohmann::json Vec(const Eigen::Vector3d& v) { return {Num(v.x()), Num(v.y()), N
 // ": tasks 3, 18" (empty for none).
 std::string TaskList(const std::vector<int>& tasks) {
   std::string s;
-  for (size_t i = 0; i < tasks.size(); ++i) s += (i == 0 ? ": tasks " : ", ") + std::to_string(tasks[i]);
+  for (size_t i = 0; i < tasks.size(); ++i) {
+    s += (i == 0 ? (tasks.size() == 1 ? ": task " : ": tasks ") : ", ") + std::to_string(tasks[i]);
+  }
   return s;
 }
 
@@ -51,7 +53,8 @@ void PrintReport(std::ostream& out, const GraspBenchOptions& o, const GraspBench
          o.region.table_top_m, o.backlash_scale_min, o.backlash_scale_max);
   std::string wrong;  // the refusals the truth contradicts, when the truth was asked
   if (r.refusals_checked > 0) {
-    wrong = " (" + std::to_string(r.wrong_refusals.size()) + " wrong refusals" +
+    wrong = " (" + std::to_string(r.wrong_refusals.size()) +
+            (r.wrong_refusals.size() == 1 ? " wrong refusal" : " wrong refusals") +
             TaskList(r.wrong_refusals) + ")";
   }
   Printf(out,
