@@ -2950,6 +2950,7 @@ class Runner {
     o.backlash_rad = spec_.assumed_backlash_rad.value_or(DefaultBacklash());
     o.camera = assumed_;
     o.seed = spec_.seed;
+    o.find_first = true;
     SelfCalibrationReport r;
     {
       Part part(this, step, "calibrate");

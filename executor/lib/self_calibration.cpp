@@ -2,6 +2,8 @@
 #include "shelly/executor/self_calibration.h"
 
 #include <algorithm>
+#include <cstdio>
+#include <cstdlib>
 #include <cmath>
 #include <optional>
 #include <sstream>
@@ -13,6 +15,7 @@
 #include "shelly/collision/world.h"
 #include "shelly/executor/visual_servo.h"
 #include "shelly/ik/random.h"
+#include "shelly/perception/self_filter.h"
 
 namespace shelly::executor {
 namespace {
@@ -55,12 +58,40 @@ class Routine {
       band_.push_back(b == o_.backlash_rad.end() ? 0.0 : b->second);
     }
     SetEstimate(model_);
+    // The right arm's links: every link below the first arm joint's parent link.
+    const int root = model_.joint(model_.joint_index(calibrator_.options().arm_joints[0])).parent_link;
+    std::vector<bool> in(model_.num_links(), false);
+    for (int l = 0; l < model_.num_links(); ++l) {
+      for (int k = l; k >= 0;) {
+        const int pj = model_.link(k).parent_joint;
+        if (pj < 0) break;
+        const int parent = model_.joint(pj).parent_link;
+        if (parent == root) {
+          in[l] = true;
+          break;
+        }
+        k = parent;
+      }
+    }
+    for (int l = 0; l < model_.num_links(); ++l) {
+      if (!in[l]) continue;
+      const int parent = model_.joint(model_.link(l).parent_joint).parent_link;
+      arm_links_.emplace_back(l, in[parent] ? parent : -1);
+    }
   }
 
   SelfCalibrationReport Run() {
     const double t0 = robot_->arm().time_s();
     const Eigen::VectorXd q_start = ArmEncoders();
     visited_.push_back(q_start);
+    if (o_.find_first) {
+      ScanAtStart(q_start);
+      if (failed_) return Fail("a head move did not end");
+      if (report_.grew) return GrowAndReturn(t0);
+      // The scan saw no tag from the start: no move is made (the rounds' moves are judged on
+      // the model, which is then unconfirmed: at the literal sigma they touch in the world).
+      if (report_.observations.empty()) return Finish(t0);
+    }
     for (size_t round = 0; round < o_.round_poses.size(); ++round) {
       for (int p = 0; p < o_.round_poses[round]; ++p) {
         std::optional<Eigen::VectorXd> q = Candidate(round);
@@ -89,6 +120,11 @@ class Routine {
       for (size_t i = visited_.size() - 1; i-- > 0;)
         if (!MoveTo(visited_[i])) return Fail("the move back to the start did not end");
     }
+    return Finish(t0);
+  }
+
+ private:
+  SelfCalibrationReport Finish(double t0) {
     report_.sim_s = robot_->arm().time_s() - t0;
     const int min_obs = calibrator_.options().min_observations;
     const int used = static_cast<int>(report_.observations.size() - report_.outliers.size());
@@ -99,18 +135,322 @@ class Routine {
       std::ostringstream m;
       m << used << " observation(s) used from " << report_.poses_visited
         << " pose(s), fewer than " << min_obs << ": the model is unchanged";
+      GrowSummary(m);
       report_.message = m.str();
     } else {
       report_.status = SelfCalibrationStatus::kOk;
       std::ostringstream m;
       m << report_.observations.size() << " observations (" << report_.outliers.size()
         << " left out as outliers), fit " << ToString(report_.fit.status);
+      GrowSummary(m);
       report_.message = m.str();
     }
     return std::move(report_);
   }
 
- private:
+  // ---- find the hand first, then grow (find_first) ----
+
+  void GrowSummary(std::ostringstream& m) const {
+    if (!o_.find_first) return;
+    m << "; head scan " << report_.scan_captures << " frame(s)";
+    if (!report_.grew) return;
+    m << ", far from the model: grew over " << report_.poses_visited << " pose(s) ("
+      << report_.poses_unseen << " unseen; candidates refused: " << report_.rejected_view
+      << " no view, " << report_.grow_rejected_self << " self, " << report_.grow_rejected_seen
+      << " not seen free: " << unseen_moved_ << " moved unseen, " << surface_hit_
+      << " a surface), last innovation " << 1e3 * report_.last_innovation_m << " mm";
+  }
+
+  // The head scans its range with the arm still (nothing but the head moves): whole frames,
+  // the poses nearest the estimate's predicted view first, until scan_observations are made.
+  void ScanAtStart(const Eigen::VectorXd& q_start) {
+    const Eigen::Vector2d h0 = ViewOf(q_start).value_or(HeadEncoders());
+    std::vector<Eigen::Vector2d> grid;
+    for (double y : o_.scan_yaw_rad)
+      for (double p : o_.scan_pitch_rad) grid.emplace_back(y, p);
+    std::stable_sort(grid.begin(), grid.end(), [&](const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+      return (a - h0).norm() < (b - h0).norm();
+    });
+    int seen = 0;
+    for (const Eigen::Vector2d& h : grid) {
+      if (!MoveHead(h)) {
+        failed_ = true;
+        return;
+      }
+      ++report_.scan_captures;
+      if (!CaptureObservation(std::nullopt, false)) continue;
+      if (++seen == 1) {
+        const CalibrationObservation& ob = report_.observations.back();
+        const Eigen::Isometry3d X = guide_.PredictTagInCamera(Eigen::VectorXd(), ob.q_arm, ob.q_head, ob.tag_id);
+        const double et = (X.translation() - ob.X_CT.translation()).norm();
+        const double er = Eigen::AngleAxisd(X.linear().transpose() * ob.X_CT.linear()).angle();
+        report_.grew = et > o_.far_threshold_m || er > o_.far_threshold_rad;
+        if (!report_.grew) {
+          seen_.push_back(q_start);
+          return;  // near the model: the rounds as before, this observation among them
+        }
+      }
+      if (seen >= o_.scan_observations) break;
+    }
+    if (seen > 0 && report_.grew) seen_.push_back(q_start);
+  }
+
+  // Sample points of the arm (the right arm's links below rightShoulder1, their origins and
+  // the midpoints to their parents) at q_arm, in the estimate's frame.
+  void ArmPoints(const Eigen::VectorXd& q_arm, const Eigen::Vector2d& h, std::vector<Eigen::Vector3d>* out) {
+    const ik::RobotModel& m = est_->model;
+    m.ForwardKinematicsAllLinks(FullQ(m, q_arm, h), &fk_);
+    out->clear();
+    for (const auto& [l, parent] : arm_links_) {
+      out->push_back(fk_[l].translation());
+      if (parent >= 0) out->push_back(0.5 * (fk_[l].translation() + fk_[parent].translation()));
+    }
+  }
+  Eigen::Isometry3d CameraPose(const Eigen::VectorXd& q_arm, const Eigen::Vector2d& h) {
+    const ik::RobotModel& m = est_->model;
+    m.ForwardKinematicsAllLinks(FullQ(m, q_arm, h), &fk_);
+    return fk_[m.link_index(calibrator_.options().camera_link)];
+  }
+
+  // The foreign depth of the last seen frame: the robot's pixels removed by the estimate's self
+  // filter (padded by the uncertainty), for the seen-free test.
+  void UpdateForeignDepth(double u) {
+    if (!frame_) return;
+    perception::SelfFilterOptions fo;
+    fo.padding_m = std::max(fo.padding_m, u);
+    const perception::SelfFilter filter(est_->model, fo);
+    const Eigen::Isometry3d X_WC = CameraPose(frame_q_, frame_h_);
+    foreign_ = filter.Apply(frame_->depth_m, frame_->intrinsics, X_WC, FullQ(est_->model, frame_q_, frame_h_));
+    foreign_X_CW_ = X_WC.inverse();
+  }
+
+  // (b) of the grow test: every sample point at q_arm (a sphere of radius r) in the last frame's
+  // view, with no foreign surface inside its sphere or in front of it.
+  bool SeenFree(const Eigen::VectorXd& q_arm, double r, const std::vector<Eigen::Vector3d>& p0) {
+    if (foreign_.empty()) return false;
+    ArmPoints(q_arm, frame_h_, &pts_);
+    const perception::Intrinsics& K = frame_->intrinsics;
+    for (size_t i = 0; i < pts_.size(); ++i) {
+      const Eigen::Vector3d& p_W = pts_[i];
+      const Eigen::Vector3d p = foreign_X_CW_ * p_W;
+      const Eigen::Vector2d c = K.Project(p);
+      const double rho = K.fx * r / std::max(1e-3, p.z() - r);
+      if (p.z() < r + 0.05 || !(c.x() >= 0 && c.y() >= 0 && c.x() <= foreign_.cols - 1 && c.y() <= foreign_.rows - 1)) {
+        // Outside the frame: not seen; it may move at most grow_unseen_move_m from the anchor.
+        if ((p_W - p0[i]).norm() > o_.grow_unseen_move_m) {
+          ++unseen_moved_;
+          if (std::getenv("SHELLY_GROW_DEBUG"))
+            fprintf(stderr, "unseen point %zu moved %.4f z %.3f px %.0f %.0f\n", i, (p_W - p0[i]).norm(), p.z(), c.x(), c.y());
+          return false;
+        }
+        continue;
+      }
+      // The sphere's window, clipped to the frame (the part outside it is not seen).
+      const int u0 = std::max(0, static_cast<int>(std::floor(c.x() - rho)));
+      const int u1 = std::min(foreign_.cols - 1, static_cast<int>(std::ceil(c.x() + rho)));
+      const int v0 = std::max(0, static_cast<int>(std::floor(c.y() - rho)));
+      const int v1 = std::min(foreign_.rows - 1, static_cast<int>(std::ceil(c.y() + rho)));
+      for (int v = v0; v <= v1; v += 2) {
+        const float* row = foreign_.ptr<float>(v);
+        for (int u = u0; u <= u1; u += 2) {
+          const double d = row[u];
+          if (!(d > 0)) continue;  // the robot's own pixel, or no return
+          const Eigen::Vector3d P((u - K.cx) / K.fx * d, (v - K.cy) / K.fy * d, d);
+          // The ray through this pixel passes within r of p: a surface on it before the
+          // sphere's far side hides the sphere or is inside it.
+          const Eigen::Vector3d ray = P / P.norm();
+          const double along = p.dot(ray);
+          if ((p - along * ray).norm() > r) continue;
+          if (P.norm() < along + r) {
+            ++surface_hit_;
+            return false;
+          }
+        }
+      }
+    }
+    return true;
+  }
+
+  // The grow test of the move anchor -> overshoot -> q: (a) and (b) along both legs.
+  // Growing, only the joints that go down overshoot (a joint going up arrives from below, and
+  // one that stays keeps its gear's side): the moves stay small.
+  Eigen::VectorXd GrowOvershoot(const Eigen::VectorXd& a, const Eigen::VectorXd& q) const {
+    const Eigen::VectorXd full = Overshoot(q);
+    Eigen::VectorXd u = q;
+    for (int i = 0; i < q.size(); ++i)
+      if (q[i] < a[i]) u[i] = full[i];
+    return u;
+  }
+
+  bool GrowMoveOk(const Eigen::VectorXd& a, const Eigen::VectorXd& q, double* disp) {
+    const Eigen::VectorXd ov = GrowOvershoot(a, q);
+    std::vector<Eigen::Vector3d> p0;
+    ArmPoints(a, frame_h_, &p0);
+    std::vector<Eigen::VectorXd> samples;
+    const int n = std::max(1, o_.grow_path_samples);
+    for (int k = 1; k <= n; ++k) samples.push_back(a + (ov - a) * (double(k) / n));
+    for (int k = 1; k <= n; ++k) samples.push_back(ov + (q - ov) * (double(k) / n));
+    double d = 0;
+    for (const Eigen::VectorXd& s : samples) {
+      ArmPoints(s, frame_h_, &pts_);
+      for (size_t i = 0; i < pts_.size(); ++i) d = std::max(d, (pts_[i] - p0[i]).norm());
+    }
+    *disp = d;
+    const double u = o_.grow_min_u_m + rel_ * d;
+    est_->checker->SetStationaryConfiguration(FullQ(est_->model, a, HeadEncoders()));
+    // Where the estimate finds the anchor (a pose the world arm stands at) closer than the
+    // clearance, its body model is that far off there: the move may not bring the arm closer.
+    const double d_a = est_->checker->Distance(ChainQ(a), &*est_->ctx).distance_m;
+    const double need = std::min(d_a, o_.min_clearance_m + u);
+    for (const Eigen::VectorXd& s : samples)
+      if (est_->checker->Distance(ChainQ(s), &*est_->ctx).distance_m < need) {
+        ++report_.grow_rejected_self;
+        if (std::getenv("SHELLY_GROW_DEBUG")) fprintf(stderr, "self: d_a %.4f need %.4f u %.4f\n", d_a, need, u);
+        return false;
+      }
+    for (const Eigen::VectorXd& s : samples)
+      if (!SeenFree(s, o_.grow_link_radius_m + u, p0)) {
+        ++report_.grow_rejected_seen;
+        return false;
+      }
+    return true;
+  }
+
+  SelfCalibrationReport GrowAndReturn(double t0) {
+    std::vector<Eigen::VectorXd> chain = {visited_[0]};  // the seen poses, each from the last
+    if (seen_.empty()) return Finish(t0);                // the scan saw nothing: model unchanged
+    rel_ = o_.grow_rel0;
+    GrowRefit();
+    double step = o_.grow_step0_rad;
+    const int nj = static_cast<int>(lo_.size());
+    int cursor = 0;
+    for (int k = 0; k < o_.grow_poses && step >= 0.01; ++k) {
+      const Eigen::VectorXd a = chain.back();
+      // Candidates with a predicted view, the best view first (the tag turned to the camera and
+      // brought to the image centre), the first that passes the grow test.
+      std::vector<std::pair<double, Eigen::VectorXd>> cands;
+      for (int c = 0; c < o_.grow_candidates; ++c) {
+        Eigen::VectorXd q = a;
+        if (c < 2 * nj) {  // one joint, distal first, + then -
+          const int j = nj - 1 - (cursor + c / 2) % nj;
+          q[j] = std::clamp(a[j] + ((c % 2) ? -step : step), lo_[j], hi_[j]);
+          if (std::abs(q[j] - a[j]) < step / 2) continue;
+        } else {  // every joint within the step
+          for (int j = 0; j < nj; ++j) q[j] = std::clamp(a[j] + rng_.Uniform(-step, step), lo_[j], hi_[j]);
+        }
+        const std::optional<Eigen::Vector2d> view = ViewOf(q);
+        if (!view) {
+          ++report_.rejected_view;
+          continue;
+        }
+        cands.emplace_back(*ViewScore(q, *view), q);
+      }
+      std::stable_sort(cands.begin(), cands.end(), [](const auto& x, const auto& y) { return x.first > y.first; });
+      std::optional<Eigen::VectorXd> best;
+      double disp = 0;
+      for (const auto& [score, q] : cands)
+        if (GrowMoveOk(a, q, &disp)) {
+          best = q;
+          break;
+        }
+      if (!best) {
+        step /= 2;
+        continue;
+      }
+      ++cursor;
+      if (!MoveTo(GrowOvershoot(a, *best)) || !MoveTo(*best)) return Fail("a calibration move did not end");
+      visited_.push_back(*best);
+      ++report_.poses_visited;
+      const Eigen::Vector3d tag_before = PredictedTag(a);
+      const size_t n_obs = report_.observations.size();
+      const bool seen = Observe(*best);
+      if (failed_) return Fail("a head move did not end");
+      if (seen) {
+        // The innovation: the estimate's error before this observation's re-fit, relative to
+        // how far the estimate moved the tag.
+        const CalibrationObservation& ob = report_.observations[n_obs];
+        const Eigen::Isometry3d X = PredictedTagInCamera(ob);
+        report_.last_innovation_m = (X.translation() - ob.X_CT.translation()).norm();
+        const double moved = std::max(1e-3, (PredictedTag(*best) - tag_before).norm());
+        rel_ = std::clamp(o_.grow_uncertainty_factor * report_.last_innovation_m / moved, o_.grow_rel_min,
+                          o_.grow_rel_max);
+        seen_.push_back(*best);
+        chain.push_back(*best);
+        SecondView(*best, k);
+        GrowRefit();
+        step = std::min(o_.grow_step_max_rad, step * o_.grow_step_factor);
+      } else {
+        ++report_.poses_unseen;
+        // Back the way it came (both legs were tested), then a smaller step.
+        if (!MoveTo(GrowOvershoot(a, *best)) || !MoveTo(a)) return Fail("a calibration move did not end");
+        step /= 2;
+      }
+    }
+    // Back to the start the way it came: each seen pose's legs, reversed.
+    for (size_t i = chain.size() - 1; i > 0; --i)
+      if (!MoveTo(GrowOvershoot(chain[i - 1], chain[i])) || !MoveTo(chain[i - 1]))
+        return Fail("the move back to the start did not end");
+    return Finish(t0);
+  }
+
+  // The estimate's tag (the first tag link) in its base frame at q_arm, head at home.
+  Eigen::Vector3d PredictedTag(const Eigen::VectorXd& q_arm) {
+    const ik::RobotModel& m = est_->model;
+    m.ForwardKinematicsAllLinks(FullQ(m, q_arm, Eigen::Vector2d::Zero()), &fk_);
+    return fk_[m.link_index(calibrator_.options().tag_links.begin()->second)].translation();
+  }
+  Eigen::Isometry3d PredictedTagInCamera(const CalibrationObservation& ob) {
+    const ik::RobotModel& m = est_->model;
+    m.ForwardKinematicsAllLinks(FullQ(m, ob.q_arm, ob.q_head), &fk_);
+    return fk_[m.link_index(calibrator_.options().camera_link)].inverse() *
+           fk_[m.link_index(calibrator_.options().tag_links.at(ob.tag_id))];
+  }
+
+  // Growing: a second observation of the pose from another head pose (the head chain is seen
+  // only through the head poses observed from; the look and the servo point it elsewhere): the
+  // first of the head offsets grow_head_offsets_rad (cycled from k) from which the estimate
+  // predicts the tag in the image; the head then goes back to the last frame's pose.
+  void SecondView(const Eigen::VectorXd& q, int k) {
+    const Eigen::Vector2d h0 = HeadEncoders();
+    const auto& hm = robot_->head_motors();
+    const int n = static_cast<int>(o_.grow_head_offsets_rad.size());
+    for (int i = 0; i < n; ++i) {
+      Eigen::Vector2d h = h0 + o_.grow_head_offsets_rad[(k + i) % n];
+      for (int j = 0; j < 2; ++j) h[j] = std::clamp(h[j], hm[j].min_position_rad, hm[j].max_position_rad);
+      if ((h - h0).norm() < 0.05 || !ViewScore(q, h)) continue;
+      const std::optional<perception::RgbdFrame> keep = frame_;
+      const Eigen::VectorXd keep_q = frame_q_;
+      const Eigen::Vector2d keep_h = frame_h_;
+      if (!MoveHead(h)) {
+        failed_ = true;
+        return;
+      }
+      CaptureObservation(std::nullopt, false);
+      frame_ = keep, frame_q_ = keep_q, frame_h_ = keep_h;  // the grow test keeps its frame
+      if (!MoveHead(h0)) failed_ = true;
+      return;
+    }
+  }
+
+  void GrowRefit() {
+    Refit();
+    if (std::getenv("SHELLY_GROW_DEBUG")) {
+      const CalibrationObservation& ob = report_.observations.back();
+      const Eigen::Isometry3d X = PredictedTagInCamera(ob);
+      {
+        const Eigen::Isometry3d& T = ob.X_CT;
+        const double d = T.translation().norm();
+        const Eigen::Vector2d px = camera_.Project(T.translation());
+        fprintf(stderr, "obs tag %d cos %.3f px %.0f %.0f\n", ob.tag_id, T.linear().col(2).dot(T.translation() / d), px.x(), px.y());
+      }
+      fprintf(stderr, "grow refit: %zu obs, fit %s it %d, last obs pred err %.4f m, z %.3f, view at frame h %d, tagin %d\n",
+              report_.observations.size(), ToString(report_.fit.status), report_.fit.iterations,
+              (X.translation() - ob.X_CT.translation()).norm(), ob.X_CT.translation().z(),
+              (int)ViewOf(frame_q_ + Eigen::VectorXd::Constant(frame_q_.size(), 0.0)).has_value(), (int)ViewScore(frame_q_, frame_h_).has_value());
+    }
+    UpdateForeignDepth(o_.grow_min_u_m);
+  }
+
   SelfCalibrationReport Fail(const std::string& why) {
     report_.status = SelfCalibrationStatus::kMoveFailed;
     report_.message = why;
@@ -125,8 +465,10 @@ class Routine {
     // No sphere pre-check: its clearance tables are built per stationary configuration, and
     // the head moves for every candidate (the tables cost more than the few checks they save).
     co.sphere_precheck = false;
-    est_->checker = std::make_unique<collision::CollisionChecker>(est_->model, geometry_, acm_,
-                                                                  &keepout_, co);
+    // Growing: the estimate's base frame is not observed (only camera vs hand is), so the
+    // keep-out box is not placed by it; the seen-free test stands for it.
+    est_->checker = std::make_unique<collision::CollisionChecker>(
+        est_->model, geometry_, acm_, report_.grew ? &empty_world_ : &keepout_, co);
     est_->ctx.emplace(est_->checker->MakeContext());
     chain_q_.clear();
     for (const std::string& j : est_->checker->chain().joint_names())
@@ -255,35 +597,67 @@ class Routine {
     q[m.joint(m.joint_index(hn[1])).q_index] = h[1];
     return q;
   }
-  // The head pose that shows a tag at q_arm (estimate), or nothing.
+  // The head pose that shows a tag at q_arm (estimate), or nothing: the head pointed at a tag
+  // (PointHeadAt, not at a limit); growing, first the head where the last seen frame was taken
+  // (the estimate is best there, and the head need not reach a pointing pose).
   std::optional<Eigen::Vector2d> ViewOf(const Eigen::VectorXd& q_arm) const {
     const ik::RobotModel& m = est_->model;
+    if (report_.grew && frame_) {
+      // Growing: the last frame's head pose first, then the second views' offsets from it.
+      if (ViewScore(q_arm, frame_h_)) return frame_h_;
+      const auto& hm = robot_->head_motors();
+      for (const Eigen::Vector2d& off : o_.grow_head_offsets_rad) {
+        Eigen::Vector2d h = frame_h_ + off;
+        for (int j = 0; j < 2; ++j) h[j] = std::clamp(h[j], hm[j].min_position_rad, hm[j].max_position_rad);
+        if (ViewScore(q_arm, h)) return h;
+      }
+    }
     std::vector<Eigen::Isometry3d> X;
     m.ForwardKinematicsAllLinks(FullQ(m, q_arm, Eigen::Vector2d::Zero()), &X);
-    const perception::Intrinsics& K = camera_;
     for (const auto& [id, link] : calibrator_.options().tag_links) {
       const Eigen::Vector3d p_W = X[m.link_index(link)].translation();
       const HeadAim aim = PointHeadAt(m, p_W, calibrator_.options().camera_link);
       if (aim.at_limit) continue;
-      std::vector<Eigen::Isometry3d> Xh;
-      m.ForwardKinematicsAllLinks(FullQ(m, q_arm, aim.head_q), &Xh);
+      if (ViewScore(q_arm, aim.head_q, link)) return aim.head_q;
+    }
+    return std::nullopt;
+  }
+  // A tag (`only`: that link's; empty: any) faces the camera at (q_arm, h) by the estimate:
+  // min_distance_m..max_distance_m ahead, its normal within acos(min_view_cos) of the ray
+  // (growing: grow_min_view_cos), its corners image_margin_px inside the image. The score (the
+  // best tag's): the cosine less the centre's distance from the image centre over the width.
+  std::optional<double> ViewScore(const Eigen::VectorXd& q_arm, const Eigen::Vector2d& h,
+                                  const std::string& only = "") const {
+    const double min_cos = report_.grew ? o_.grow_min_view_cos : o_.min_view_cos;
+    const int margin = report_.grew ? std::min(o_.image_margin_px, 8) : o_.image_margin_px;
+    std::optional<double> best;
+    const ik::RobotModel& m = est_->model;
+    const perception::Intrinsics& K = camera_;
+    std::vector<Eigen::Isometry3d> Xh;
+    m.ForwardKinematicsAllLinks(FullQ(m, q_arm, h), &Xh);
+    for (const auto& [id, link] : calibrator_.options().tag_links) {
+      if (!only.empty() && link != only) continue;
       const Eigen::Isometry3d X_CT =
           Xh[m.link_index(calibrator_.options().camera_link)].inverse() * Xh[m.link_index(link)];
       const double d = X_CT.translation().norm();
       if (X_CT.translation().z() < o_.min_distance_m || d > o_.max_distance_m) continue;
-      if (X_CT.linear().col(2).dot(X_CT.translation() / d) < o_.min_view_cos) continue;
+      const double cosv = X_CT.linear().col(2).dot(X_CT.translation() / d);
+      if (cosv < min_cos) continue;
       const double s = o_.detector.tag_size_m / 2;
       bool inside = true;
       for (const Eigen::Vector3d& c : {Eigen::Vector3d(-s, -s, 0), Eigen::Vector3d(s, -s, 0),
                                       Eigen::Vector3d(s, s, 0), Eigen::Vector3d(-s, s, 0)}) {
         const Eigen::Vector3d p = X_CT * c;
         const Eigen::Vector2d px = K.Project(p);
-        inside = inside && p.z() > 0 && px.x() >= o_.image_margin_px && px.y() >= o_.image_margin_px &&
-                 px.x() <= K.width - 1 - o_.image_margin_px && px.y() <= K.height - 1 - o_.image_margin_px;
+        inside = inside && p.z() > 0 && px.x() >= margin && px.y() >= margin &&
+                 px.x() <= K.width - 1 - margin && px.y() <= K.height - 1 - margin;
       }
-      if (inside) return aim.head_q;
+      if (!inside) continue;
+      const Eigen::Vector2d c = K.Project(X_CT.translation());
+      const double score = cosv - (c - Eigen::Vector2d(K.cx, K.cy)).norm() / K.width;
+      if (!best || score > *best) best = score;
     }
-    return std::nullopt;
+    return best;
   }
 
   std::optional<Eigen::VectorXd> Candidate(size_t round) {
@@ -387,6 +761,7 @@ class Routine {
     if (searches_ < o_.max_searched_poses) tries.insert(tries.end(), rings.begin(), rings.end());
     Eigen::VectorXd believed = ArmEncoders();
     for (int i = 0; i < believed.size(); ++i) believed[i] -= band_[i] / 2;
+    const bool window = o_.use_window && !report_.grew;  // growing: whole frames (the grow test)
     for (size_t t = 0; t < tries.size(); ++t) {
       if (!MoveHead(h0 + tries[t])) {
         failed_ = true;
@@ -394,31 +769,44 @@ class Routine {
       }
       const Eigen::Vector2d h = HeadEncoders();
       std::vector<std::optional<cv::Rect>> frames;  // a window (when predicted), the whole frame
-      if (t == 0 && o_.use_window) {
+      if (t == 0 && window) {
         const std::optional<cv::Rect> w = Window(believed, h);
         if (w) frames.push_back(w);
       }
       frames.push_back(std::nullopt);
       if (t == 1) ++searches_;
-      for (const std::optional<cv::Rect>& roi : frames) {
-        const perception::RgbdFrame f = roi ? robot_->Capture(*roi) : robot_->Capture();
-        ++report_.captures;
-        const std::vector<perception::TagDetection> dets = detector_.Detect(f.color_bgr, f.intrinsics);
-        const perception::TagDetection* best = Best(dets);
-        if (!best) continue;
-        CalibrationObservation ob;
-        ob.X_CT = best->X_CT;
-        RefineTagPoseWithDepth(*best, f.depth_m, f.intrinsics, &ob.X_CT);
-        ob.tag_id = best->id;
-        ob.q_head = h;
-        // The believed outputs: every joint arrived from below, output = motor - band / 2.
-        ob.q_arm = believed;
-        report_.observations.push_back(ob);
-        if (t > 0) ++report_.searched;
-        return true;
-      }
+      for (const std::optional<cv::Rect>& roi : frames)
+        if (CaptureObservation(roi, t > 0)) return true;
     }
     return false;
+  }
+
+  // One capture at the current arm and head encoders; an observation when a tag is seen (a
+  // whole frame is kept for the grow test).
+  bool CaptureObservation(const std::optional<cv::Rect>& roi, bool searched) {
+    Eigen::VectorXd believed = ArmEncoders();
+    for (int i = 0; i < believed.size(); ++i) believed[i] -= band_[i] / 2;
+    const Eigen::Vector2d h = HeadEncoders();
+    perception::RgbdFrame f = roi ? robot_->Capture(*roi) : robot_->Capture();
+    ++report_.captures;
+    const std::vector<perception::TagDetection> dets = detector_.Detect(f.color_bgr, f.intrinsics);
+    const perception::TagDetection* best = Best(dets);
+    if (!best) return false;
+    CalibrationObservation ob;
+    ob.X_CT = best->X_CT;
+    RefineTagPoseWithDepth(*best, f.depth_m, f.intrinsics, &ob.X_CT);
+    ob.tag_id = best->id;
+    ob.q_head = h;
+    // The believed outputs: every joint arrived from below, output = motor - band / 2.
+    ob.q_arm = believed;
+    report_.observations.push_back(ob);
+    if (searched) ++report_.searched;
+    if (!roi && o_.find_first) {
+      frame_ = std::move(f);
+      frame_q_ = believed;
+      frame_h_ = h;
+    }
+    return true;
   }
 
   RobotIo* robot_;
@@ -430,7 +818,7 @@ class Routine {
   SelfCalibrationOptions o_;
   KinematicCalibrator calibrator_, guide_;
   ik::SplitMix64 rng_;
-  collision::World keepout_;
+  collision::World keepout_, empty_world_;
   std::unique_ptr<Estimate> est_;
   std::vector<int> arm_motor_, chain_q_;
   std::vector<double> lo_, hi_, band_;
@@ -440,6 +828,18 @@ class Routine {
   SelfCalibrationReport report_;
   bool failed_ = false;
   int searches_ = 0;  // poses that used the head search
+  // Growing: the right arm's links (index, parent link in the set or -1), FK scratch, the last
+  // seen whole frame (its believed arm outputs and head encoders) and its foreign depth.
+  std::vector<std::pair<int, int>> arm_links_;
+  std::vector<Eigen::Isometry3d> fk_;
+  std::vector<Eigen::Vector3d> pts_;
+  std::optional<perception::RgbdFrame> frame_;
+  Eigen::VectorXd frame_q_;
+  Eigen::Vector2d frame_h_ = Eigen::Vector2d::Zero();
+  cv::Mat foreign_;
+  Eigen::Isometry3d foreign_X_CW_ = Eigen::Isometry3d::Identity();
+  double rel_ = 0;
+  int unseen_moved_ = 0, surface_hit_ = 0;  // the seen-free test's refusals, by reason
 };
 
 }  // namespace

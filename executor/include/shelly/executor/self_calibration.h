@@ -104,6 +104,46 @@ struct SelfCalibrationOptions {
   /// The head search runs for at most this many poses (>= 0); later poses whose tag is not
   /// where predicted are left unseen.
   int max_searched_poses = 4;
+
+  // ---- Find the hand first (far from the model: the literal sigma) ----
+  /// Before the rounds, with the arm still at its start: the head scans its range
+  /// (scan_yaw_rad x scan_pitch_rad, nearest the estimate's predicted view first) for the hand's
+  /// tags, whole frames, until scan_observations are made from different head poses. When the
+  /// first one is more than far_threshold_m / far_threshold_rad from the model's prediction, the
+  /// routine GROWS instead of running the rounds (see the top of the file).
+  bool find_first = false;
+  std::vector<double> scan_yaw_rad = {0.0, -0.35, 0.35, -0.7, 0.7, -0.95, 0.95};
+  std::vector<double> scan_pitch_rad = {0.0, -0.35, 0.35, -0.7, 0.7, -0.95, 0.95};
+  int scan_observations = 2;
+  double far_threshold_m = 0.05, far_threshold_rad = 0.1;
+  /// Growing: at most grow_poses moves, each one joint of the last pose where a tag was seen by
+  /// +-step (the step starts at grow_step0_rad, x grow_step_factor after a seen pose, halved
+  /// after an unseen one, at most grow_step_max_rad); the model re-fitted after each observation.
+  int grow_poses = 24;
+  double grow_step0_rad = 0.06, grow_step_factor = 1.5, grow_step_max_rad = 0.5;
+  /// A grow move is kept when, along it (grow_path_samples configurations, the overshoot's leg
+  /// included), (a) the estimate finds the arm clear of its own body by min_clearance_m + u and
+  /// (b) every sample point of the arm (its links' origins and the midpoints to their parents,
+  /// each a sphere of grow_link_radius_m + u), put in the last seen frame's camera by the
+  /// estimate, is inside that frame and has no surface of the frame (the robot's own pixels
+  /// removed by the estimate's self filter) within its sphere or in front of it. u, the
+  /// estimate's uncertainty over the move: grow_min_u_m + rel x the move's largest sample-point
+  /// displacement (estimate), rel = grow_uncertainty_factor x (the last observation's
+  /// innovation, the estimate's tag error before that observation's re-fit) / (the last move's
+  /// tag displacement), within [grow_rel_min, grow_rel_max] (grow_rel0 before any grow move).
+  double grow_link_radius_m = 0.05;
+  double grow_uncertainty_factor = 2.0, grow_min_u_m = 0.01;
+  double grow_rel0 = 0.6, grow_rel_min = 0.1, grow_rel_max = 1.0;
+  int grow_path_samples = 4;
+  /// (b) for a sample point outside the frame (not seen): it may move at most this from the
+  /// anchor (m) over the move.
+  double grow_unseen_move_m = 0.015;
+  double grow_min_view_cos = 0.3;
+  /// Growing: after each seen pose, one more observation from the head moved by the first of
+  /// these (cycled) from which the estimate predicts the tag in view (rad, [yaw, pitch]).
+  std::vector<Eigen::Vector2d> grow_head_offsets_rad = {{0.25, 0.0}, {0.0, 0.2}, {-0.25, 0.0}, {0.0, -0.2},
+                                                        {0.18, 0.15}, {-0.18, -0.15}};  ///< growing: the predicted tag's normal within acos of the ray
+  int grow_candidates = 28;  ///< one-joint moves tried per grow pose before the step is halved
 };
 
 enum class SelfCalibrationStatus {
@@ -127,6 +167,10 @@ struct SelfCalibrationReport {
   /// the move there (either leg) not free.
   int rejected_view = 0, rejected_collision = 0, rejected_motion = 0;
   int searched = 0;          ///< observations found only by the head search
+  int scan_captures = 0;     ///< frames of the head scan at the start (find_first)
+  bool grew = false;         ///< the tag was found far from the model: the routine grew
+  int grow_rejected_self = 0, grow_rejected_seen = 0;  ///< grow candidates refused: (a), (b)
+  double last_innovation_m = -1;  ///< the last observation's innovation (grow), m
   int captures = 0;
   bool returned_straight = false;  ///< the way back to the start was one straight move
   double sim_s = 0;                ///< the back-end's clock over the routine
