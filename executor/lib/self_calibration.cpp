@@ -78,6 +78,19 @@ class Routine {
       const int parent = model_.joint(model_.link(l).parent_joint).parent_link;
       arm_links_.emplace_back(l, in[parent] ? parent : -1);
     }
+    // The hand: the tags' parent link and what hangs off it (pinned by an observed tag).
+    const int tag = model_.link_index(calibrator_.options().tag_links.begin()->second);
+    const int hand = model_.joint(model_.link(tag).parent_joint).parent_link;
+    for (const auto& [l, parent] : arm_links_) {
+      bool below = false;
+      for (int k = l; k >= 0 && !below;) {
+        below = k == hand;
+        const int pj = model_.link(k).parent_joint;
+        k = pj < 0 ? -1 : model_.joint(pj).parent_link;
+      }
+      point_in_hand_.push_back(below);
+      if (parent >= 0) point_in_hand_.push_back(below && parent != model_.joint(model_.link(hand).parent_joint).parent_link);
+    }
   }
 
   SelfCalibrationReport Run() {
@@ -235,8 +248,11 @@ class Routine {
       const Eigen::Vector3d p = foreign_X_CW_ * p_W;
       const Eigen::Vector2d c = K.Project(p);
       const double rho = K.fx * r / std::max(1e-3, p.z() - r);
-      if (p.z() < r + 0.05 || !(c.x() >= 0 && c.y() >= 0 && c.x() <= foreign_.cols - 1 && c.y() <= foreign_.rows - 1)) {
-        // Outside the frame: not seen; it may move at most grow_unseen_move_m from the anchor.
+      if (!point_in_hand_[i] || p.z() < r + 0.05 ||
+          !(c.x() >= 0 && c.y() >= 0 && c.x() <= foreign_.cols - 1 && c.y() <= foreign_.rows - 1)) {
+        // Not the hand (the estimate places only what the tags pin: its other links' pixels
+        // may be the world arm's), or outside the frame: not judged by the frame; it may move
+        // at most grow_unseen_move_m from the anchor.
         if ((p_W - p0[i]).norm() > o_.grow_unseen_move_m) {
           ++unseen_moved_;
           if (std::getenv("SHELLY_GROW_DEBUG"))
@@ -831,6 +847,7 @@ class Routine {
   // Growing: the right arm's links (index, parent link in the set or -1), FK scratch, the last
   // seen whole frame (its believed arm outputs and head encoders) and its foreign depth.
   std::vector<std::pair<int, int>> arm_links_;
+  std::vector<bool> point_in_hand_;  // per ArmPoints point: of the hand (the frame judges it)
   std::vector<Eigen::Isometry3d> fk_;
   std::vector<Eigen::Vector3d> pts_;
   std::optional<perception::RgbdFrame> frame_;

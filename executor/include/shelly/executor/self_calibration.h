@@ -123,10 +123,11 @@ struct SelfCalibrationOptions {
   double grow_step0_rad = 0.06, grow_step_factor = 1.5, grow_step_max_rad = 0.5;
   /// A grow move is kept when, along it (grow_path_samples configurations, the overshoot's leg
   /// included), (a) the estimate finds the arm clear of its own body by min_clearance_m + u and
-  /// (b) every sample point of the arm (its links' origins and the midpoints to their parents,
+  /// (b) every sample point of the hand (its links' origins and the midpoints to their parents,
   /// each a sphere of grow_link_radius_m + u), put in the last seen frame's camera by the
-  /// estimate, is inside that frame and has no surface of the frame (the robot's own pixels
-  /// removed by the estimate's self filter) within its sphere or in front of it. u, the
+  /// estimate, inside that frame, has no surface of the frame (the robot's own pixels removed
+  /// by the estimate's self filter) within its sphere or in front of it; the arm's other points
+  /// move at most grow_unseen_move_m. u, the
   /// estimate's uncertainty over the move: grow_min_u_m + rel x the move's largest sample-point
   /// displacement (estimate), rel = grow_uncertainty_factor x (the last observation's
   /// innovation, the estimate's tag error before that observation's re-fit) / (the last move's
@@ -135,9 +136,10 @@ struct SelfCalibrationOptions {
   double grow_uncertainty_factor = 2.0, grow_min_u_m = 0.01;
   double grow_rel0 = 0.6, grow_rel_min = 0.1, grow_rel_max = 1.0;
   int grow_path_samples = 4;
-  /// (b) for a sample point outside the frame (not seen): it may move at most this from the
-  /// anchor (m) over the move.
-  double grow_unseen_move_m = 0.015;
+  /// (b) for a sample point the frame does not judge (outside it, or not on the hand: the
+  /// tags pin the hand's pose, not the other links'): it may move at most this from the anchor
+  /// (m) over the move (the anchor is a pose the world arm stood at).
+  double grow_unseen_move_m = 0.03;
   double grow_min_view_cos = 0.3;
   /// Growing: after each seen pose, one more observation from the head moved by the first of
   /// these (cycled) from which the estimate predicts the tag in view (rad, [yaw, pitch]).
