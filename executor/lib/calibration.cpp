@@ -151,9 +151,13 @@ Eigen::Isometry3d KinematicCalibrator::PredictLinkInCamera(const Eigen::VectorXd
   return Fk(camera_path_, c, q).inverse() * Fk(PathTo(model_.link_index(link)), c, q);
 }
 
-CalibrationResult KinematicCalibrator::Fit(
-    const std::vector<CalibrationObservation>& observations) const {
+CalibrationResult KinematicCalibrator::Fit(const std::vector<CalibrationObservation>& observations,
+                                           const Eigen::VectorXd& c0) const {
   const int n = num_parameters();
+  if (c0.size() != 0 && c0.size() != n)
+    throw std::invalid_argument("KinematicCalibrator::Fit: the start has " + std::to_string(c0.size()) +
+                                " values, expected 0 or " + std::to_string(n));
+  if (!c0.allFinite()) throw std::invalid_argument("KinematicCalibrator::Fit: the start is not finite");
   const int k = static_cast<int>(observations.size());
   for (int i = 0; i < k; ++i) {
     const CalibrationObservation& o = observations[i];
@@ -202,6 +206,10 @@ CalibrationResult KinematicCalibrator::Fit(
   Eigen::VectorXd r;
   residual(c, &r, &result.rms_before_m, &result.rms_before_rad);
   result.cost_before = r.squaredNorm();
+  if (c0.size() == n) {  // the iterations start from c0 (the before figures stay the model's)
+    c = c0;
+    residual(c, &r, nullptr, nullptr);
+  }
   auto finish = [&](CalibrationStatus status) {
     Eigen::VectorXd rr;
     residual(c, &rr, &result.rms_after_m, &result.rms_after_rad);

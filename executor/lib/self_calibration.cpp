@@ -2,8 +2,6 @@
 #include "shelly/executor/self_calibration.h"
 
 #include <algorithm>
-#include <cstdio>
-#include <cstdlib>
 #include <cmath>
 #include <optional>
 #include <sstream>
@@ -103,7 +101,7 @@ class Routine {
       if (report_.grew) return GrowAndReturn(t0);
       // The scan saw no tag from the start: no move is made (the rounds' moves are judged on
       // the model, which is then unconfirmed: at the literal sigma they touch in the world).
-      if (report_.observations.empty()) return Finish(t0);
+      if (report_.scan_seen == 0) return Finish(t0);
     }
     for (size_t round = 0; round < o_.round_poses.size(); ++round) {
       for (int p = 0; p < o_.round_poses[round]; ++p) {
@@ -166,7 +164,11 @@ class Routine {
   void GrowSummary(std::ostringstream& m) const {
     if (!o_.find_first) return;
     m << "; head scan " << report_.scan_captures << " frame(s)";
-    if (!report_.grew) return;
+    if (!report_.grew) {
+      m << "; candidates refused: " << report_.rejected_view << " no view, " << report_.rejected_collision
+        << " in collision, " << report_.rejected_motion << " motion";
+      return;
+    }
     m << ", far from the model: grew over " << report_.poses_visited << " pose(s) ("
       << report_.poses_unseen << " unseen; candidates refused: " << report_.rejected_view
       << " no view, " << report_.grow_rejected_self << " self, " << report_.grow_rejected_seen
@@ -177,7 +179,8 @@ class Routine {
   // The head scans its range with the arm still (nothing but the head moves): whole frames,
   // the poses nearest the estimate's predicted view first, until scan_observations are made.
   void ScanAtStart(const Eigen::VectorXd& q_start) {
-    const Eigen::Vector2d h0 = ViewOf(q_start).value_or(HeadEncoders());
+    const Eigen::Vector2d h_start = HeadEncoders();
+    const Eigen::Vector2d h0 = ViewOf(q_start).value_or(h_start);
     std::vector<Eigen::Vector2d> grid;
     for (double y : o_.scan_yaw_rad)
       for (double p : o_.scan_pitch_rad) grid.emplace_back(y, p);
@@ -192,15 +195,20 @@ class Routine {
       }
       ++report_.scan_captures;
       if (!CaptureObservation(std::nullopt, false)) continue;
-      if (++seen == 1) {
+      report_.scan_seen = ++seen;
+      if (seen == 1) {
         const CalibrationObservation& ob = report_.observations.back();
         const Eigen::Isometry3d X = guide_.PredictTagInCamera(Eigen::VectorXd(), ob.q_arm, ob.q_head, ob.tag_id);
         const double et = (X.translation() - ob.X_CT.translation()).norm();
         const double er = Eigen::AngleAxisd(X.linear().transpose() * ob.X_CT.linear()).angle();
         report_.grew = et > o_.far_threshold_m || er > o_.far_threshold_rad;
+        // Near the model: the rounds as before (their first pose the passing candidate
+        // nearest the start), this observation among theirs.
         if (!report_.grew) {
-          seen_.push_back(q_start);
-          return;  // near the model: the rounds as before, this observation among them
+          report_.observations.clear();  // the rounds as without the scan
+          frame_.reset();
+          if (!MoveHead(h_start)) failed_ = true;  // the head where the rounds expect it
+          return;
         }
       }
       if (seen >= o_.scan_observations) break;
@@ -255,8 +263,6 @@ class Routine {
         // at most grow_unseen_move_m from the anchor.
         if ((p_W - p0[i]).norm() > o_.grow_unseen_move_m) {
           ++unseen_moved_;
-          if (std::getenv("SHELLY_GROW_DEBUG"))
-            fprintf(stderr, "unseen point %zu moved %.4f z %.3f px %.0f %.0f\n", i, (p_W - p0[i]).norm(), p.z(), c.x(), c.y());
           return false;
         }
         continue;
@@ -321,7 +327,6 @@ class Routine {
     for (const Eigen::VectorXd& s : samples)
       if (est_->checker->Distance(ChainQ(s), &*est_->ctx).distance_m < need) {
         ++report_.grow_rejected_self;
-        if (std::getenv("SHELLY_GROW_DEBUG")) fprintf(stderr, "self: d_a %.4f need %.4f u %.4f\n", d_a, need, u);
         return false;
       }
     for (const Eigen::VectorXd& s : samples)
@@ -450,20 +455,6 @@ class Routine {
 
   void GrowRefit() {
     Refit();
-    if (std::getenv("SHELLY_GROW_DEBUG")) {
-      const CalibrationObservation& ob = report_.observations.back();
-      const Eigen::Isometry3d X = PredictedTagInCamera(ob);
-      {
-        const Eigen::Isometry3d& T = ob.X_CT;
-        const double d = T.translation().norm();
-        const Eigen::Vector2d px = camera_.Project(T.translation());
-        fprintf(stderr, "obs tag %d cos %.3f px %.0f %.0f\n", ob.tag_id, T.linear().col(2).dot(T.translation() / d), px.x(), px.y());
-      }
-      fprintf(stderr, "grow refit: %zu obs, fit %s it %d, last obs pred err %.4f m, z %.3f, view at frame h %d, tagin %d\n",
-              report_.observations.size(), ToString(report_.fit.status), report_.fit.iterations,
-              (X.translation() - ob.X_CT.translation()).norm(), ob.X_CT.translation().z(),
-              (int)ViewOf(frame_q_ + Eigen::VectorXd::Constant(frame_q_.size(), 0.0)).has_value(), (int)ViewScore(frame_q_, frame_h_).has_value());
-    }
     UpdateForeignDepth(o_.grow_min_u_m);
   }
 
@@ -501,7 +492,14 @@ class Routine {
   void Refit() {
     if (report_.observations.empty()) return;
     const auto& all = report_.observations;
-    CalibrationResult fit = guide_.Fit(all);
+    // Growing: each fit starts from the last one's corrections (one observation more).
+    Eigen::VectorXd c0;
+    if (report_.grew && report_.fit.corrections.size() * 6 == static_cast<size_t>(guide_.num_parameters())) {
+      c0.resize(guide_.num_parameters());
+      for (size_t j = 0; j < report_.fit.corrections.size(); ++j)
+        c0.segment<6>(6 * static_cast<int>(j)) = report_.fit.corrections[j];
+    }
+    CalibrationResult fit = guide_.Fit(all, c0);
     report_.outliers.clear();
     if (all.size() >= 4) {
       Eigen::VectorXd c(guide_.num_parameters());
@@ -526,7 +524,7 @@ class Routine {
           kept.push_back(all[i]);
         }
       }
-      if (!report_.outliers.empty()) fit = guide_.Fit(kept);
+      if (!report_.outliers.empty()) fit = guide_.Fit(kept, c0);
     }
     report_.fit = fit;
     report_.calibrated_urdf = CalibratedUrdf(urdf_, report_.fit, model_.name());

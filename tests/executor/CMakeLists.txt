@@ -97,6 +97,8 @@ shelly_add_test(self_calibration_test SOURCES self_calibration_test.cpp LIBS she
 # The runner's `calibrate` step end to end (label executor).
 shelly_add_test(calibrate_task_test SOURCES calibrate_task_test.cpp LIBS shelly_executor LABEL executor)
 target_compile_definitions(calibrate_task_test PRIVATE SHELLY_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+# `calibrate` at the literal sigma: the hand found first, the fit grown, no contact (label executor).
+shelly_add_test(calibrate_far_test SOURCES calibrate_far_test.cpp LIBS shelly_executor_bench LABEL executor)
 # bench grasp --calibrate: the spec and the refusal-before-motion rule (label executor).
 shelly_add_test(calibrate_bench_test SOURCES calibrate_bench_test.cpp LIBS shelly_executor_bench LABEL executor)
 # The look with the world camera far from the model (bench grasp at the literal 50 mm / 0.26 rad):

@@ -117,10 +117,14 @@ class KinematicCalibrator {
   const CalibrationOptions& options() const { return options_; }
   int num_parameters() const { return 6 * static_cast<int>(options_.joints.size()); }
 
-  /// Fits the corrections to the observations (see the top of the file).
+  /// Fits the corrections to the observations (see the top of the file). `c0` (size
+  /// num_parameters(), or empty: 0) is where the iterations start (a previous fit's corrections,
+  /// stacked as PredictTagInCamera's c); the "before" figures are the model's (c = 0) either way.
   /// @throws std::invalid_argument naming the observation for a q_arm of the wrong size, a
-  ///         non-finite value, an unknown tag id or a weight not > 0.
-  CalibrationResult Fit(const std::vector<CalibrationObservation>& observations) const;
+  ///         non-finite value, an unknown tag id or a weight not > 0; for a c0 of another size
+  ///         or not finite.
+  CalibrationResult Fit(const std::vector<CalibrationObservation>& observations,
+                        const Eigen::VectorXd& c0 = Eigen::VectorXd()) const;
 
   /// The predicted tag pose in the camera frame with corrections `c` (size num_parameters(),
   /// joint by joint [t; w]; empty: none), at arm/head encoders q_arm / q_head.

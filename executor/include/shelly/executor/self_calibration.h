@@ -115,7 +115,10 @@ struct SelfCalibrationOptions {
   std::vector<double> scan_yaw_rad = {0.0, -0.35, 0.35, -0.7, 0.7, -0.95, 0.95};
   std::vector<double> scan_pitch_rad = {0.0, -0.35, 0.35, -0.7, 0.7, -0.95, 0.95};
   int scan_observations = 2;
-  double far_threshold_m = 0.05, far_threshold_rad = 0.1;
+  /// (the default task's world at the end-frame sigma 50 mm / 0.10 rad is 70 mm / 0.14 rad
+  /// off, and its rounds fit it to 0.1 mm where growing gave 24 mm; the literal sigma's worlds
+  /// are 187-630 mm off at home)
+  double far_threshold_m = 0.15, far_threshold_rad = 0.3;
   /// Growing: at most grow_poses moves, each one joint of the last pose where a tag was seen by
   /// +-step (the step starts at grow_step0_rad, x grow_step_factor after a seen pose, halved
   /// after an unseen one, at most grow_step_max_rad); the model re-fitted after each observation.
@@ -170,6 +173,7 @@ struct SelfCalibrationReport {
   int rejected_view = 0, rejected_collision = 0, rejected_motion = 0;
   int searched = 0;          ///< observations found only by the head search
   int scan_captures = 0;     ///< frames of the head scan at the start (find_first)
+  int scan_seen = 0;         ///< of them, frames that showed a tag
   bool grew = false;         ///< the tag was found far from the model: the routine grew
   int grow_rejected_self = 0, grow_rejected_seen = 0;  ///< grow candidates refused: (a), (b)
   double last_innovation_m = -1;  ///< the last observation's innovation (grow), m
