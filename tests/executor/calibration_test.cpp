@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
+
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -215,6 +217,30 @@ TEST(Calibration, TooFewObservationsFitsNothing) {
   for (const auto& c : r.corrections) EXPECT_EQ(c.cwiseAbs().maxCoeff(), 0.0);
   EXPECT_EQ(r.rms_before_m, r.rms_after_m);
   EXPECT_GT(r.rms_before_m, 0.0);
+}
+
+// A start (Fit's c0): a fit started from a converged fit's corrections ends at the same
+// corrections (within the fit's tolerance) with the model's "before" figures; a start of the
+// wrong size or not finite is an error.
+TEST(Calibration, WarmStartEndsWhereTheColdFitDid) {
+  const ik::RobotModel model = ik::RobotModel::FromUrdfFile(SHELLY_URDF);
+  const ik::RobotModel world = World(ReadFile(SHELLY_URDF), 0.025, 0.13, 7);
+  const KinematicCalibrator calibrator(model);
+  const auto obs = Observe(world, RandomConfigs(model, 12, 8), 0, 0, 9);
+  const CalibrationResult cold = calibrator.Fit(obs);
+  ASSERT_EQ(cold.status, CalibrationStatus::kConverged);
+  Eigen::VectorXd c0(calibrator.num_parameters());
+  for (size_t j = 0; j < cold.corrections.size(); ++j) c0.segment<6>(6 * static_cast<int>(j)) = cold.corrections[j];
+  const CalibrationResult warm = calibrator.Fit(obs, c0);
+  EXPECT_EQ(warm.rms_before_m, cold.rms_before_m);
+  EXPECT_LE(warm.iterations, 3);
+  EXPECT_LT(warm.rms_after_m, 1e-4);
+  for (size_t j = 0; j < cold.corrections.size(); ++j)
+    EXPECT_LT((warm.corrections[j] - cold.corrections[j]).cwiseAbs().maxCoeff(), 1e-4) << j;
+  EXPECT_THROW(calibrator.Fit(obs, Eigen::VectorXd::Zero(5)), std::invalid_argument);
+  Eigen::VectorXd bad = c0;
+  bad[0] = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(calibrator.Fit(obs, bad), std::invalid_argument);
 }
 
 TEST(Calibration, BadObservationsAndOptionsThrowNamingThem) {
