@@ -1,6 +1,13 @@
 // Kinematic self-calibration on the robot (calibration.h's fit, observations gathered through
 // RobotIo only: arm and head motors, encoders, camera frames; never the world's truth).
 //
+// FIND FIRST (find_first; the runner's `calibrate` sets it): before anything else the head scans
+// its range with the arm still. No tag seen: no arm move, the model unchanged. The first tag
+// within far_threshold of the model's prediction: the rounds below, as without the scan. Farther
+// (the literal sigma): the routine GROWS from the start instead of the rounds (small
+// one-joint moves from the last seen pose, re-fitted after each, judged by the estimate's self
+// clearance and by what the last frame shows around the hand; see the grow_* options).
+//
 // The routine, in rounds (SelfCalibrationOptions::round_poses; the model re-fitted after each):
 //  1. candidate arm configurations are drawn (seeded, uniform within the joint limits less
 //     limit_margin) and kept when the CURRENT estimate of the model (the model, then the last
