@@ -17,6 +17,7 @@
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 #include <stdexcept>
+#include <tuple>
 
 #include "planning_plot.h"
 #include "shelly/collision/allowed_collision_matrix.h"
@@ -2189,10 +2190,10 @@ class Runner {
       // back and forth by the same amount along one side ends on it). Then the gears are known.
       const Eigen::VectorXd moved = ArmEncoders() - servo_end_q_;
       arm_settled = true;
-      for (int j = 0; !opt_.grasp_hold_sides && j < moved.size(); ++j)
+      for (int j = 0; !(opt_.grasp_hold_sides || opt_.grasp_standoff) && j < moved.size(); ++j)
         arm_settled = arm_settled && servo_dir_[j] * moved[j] >= -1e-9;
     }
-    if (opt_.grasp_hold_sides && !lifting && then_approach_m == 0 &&
+    if ((opt_.grasp_hold_sides || opt_.grasp_standoff) && !lifting && then_approach_m == 0 &&
         servo_dir_.size() == chain_.num_joints() && servo_settled_) {
       const Eigen::VectorXd moved = ArmEncoders() - servo_end_q_;
       const std::map<std::string, double> bands =
@@ -2233,7 +2234,12 @@ class Runner {
     // At the grasp (the fingers around the handle): no side change, each move checked against
     // the mug as the servo's discrepancy places it (ServoCorrectionValid).
     so.hold_sides = opt_.grasp_hold_sides && !lifting && then_approach_m == 0;
-    if (so.hold_sides) {
+    // At the stand-off and the grasp (RunOptions::grasp_standoff): the IK's moves, each side
+    // change of a large band replaced by the held step (ServoOptions::hold_before_side_change),
+    // checked so too.
+    so.hold_before_side_change =
+        opt_.grasp_standoff && !opt_.grasp_hold_sides && !lifting && then_approach_m == 0;
+    if (so.hold_sides || so.hold_before_side_change) {
       so.correction_valid = [this](const Eigen::VectorXd& a, const Eigen::VectorXd& b,
                                    const Eigen::Isometry3d& D) {
         return ServoCorrectionValid(a, b, D);
@@ -2242,7 +2248,7 @@ class Runner {
     // One servo per max_corrections, reused: its construction (model copy, IK solver, the tag
     // detector's decode table) is not repeated at every call. Its options are otherwise the
     // same at every call (motion_valid captures only the runner).
-    const std::pair<int, bool> key(so.max_corrections, so.hold_sides);
+    const std::tuple<int, bool, bool> key(so.max_corrections, so.hold_sides, so.hold_before_side_change);
     auto it = servos_.find(key);
     if (it == servos_.end()) it = servos_.emplace(key, VisualServo(model_, so)).first;
     VisualServo& servo = it->second;
@@ -2281,6 +2287,10 @@ class Runner {
     AddPart(step, "servo.detect", detect_s);
     servo_aim_ = t.X_WG;
     servo_aim_head_q_ = t.head_q ? *t.head_q : look_head_q_;
+    if (r.held_moves > 0 || r.side_changes_allowed > 0)
+      arm_.AddEvent("servo_held", what + ": " + std::to_string(r.held_moves) +
+                                      " move(s) with the sides held instead of a side change, " +
+                                      std::to_string(r.side_changes_allowed) + " IK move(s) allowed to change sides");
     if (r.overshoots_dropped > 0)
       arm_.AddEvent("servo_overshoot", what + ": " + std::to_string(r.overshoots_dropped) +
                                            " joint overshoot(s) dropped: the motion check rejected them");
@@ -2333,7 +2343,7 @@ class Runner {
     // With the sides held (the grasp) a refused move ends the servo where it stands, as a
     // step that reaches no nearer does (kMaxCorrections): both accepted within safe_*.
     if ((r.status == ServoStatus::kMaxCorrections ||
-         (so.hold_sides && r.status == ServoStatus::kMotionInvalid)) &&
+         ((so.hold_sides || so.hold_before_side_change) && r.status == ServoStatus::kMotionInvalid)) &&
         step->observed_error_m <= safe_m &&
         step->observed_error_rad <= safe_rad)
       return true;
@@ -2493,7 +2503,8 @@ class Runner {
     int corrections_left = opt_.max_corrections;
     const int n_pre = static_cast<int>(cart.waypoints.size()) -
                       static_cast<int>(std::lround(kStandoffM / go.approach_step_m));
-    if (opt_.grasp_hold_sides && n_pre >= 2 && kStandoffM < go.pregrasp_distance_m) {
+    if ((opt_.grasp_hold_sides || opt_.grasp_standoff) && n_pre >= 2 &&
+        kStandoffM < go.pregrasp_distance_m) {
       const std::vector<Eigen::VectorXd> first(cart.waypoints.begin(), cart.waypoints.begin() + n_pre);
       if (!ExecutePath(first, 1e-3, false, step, "approach to the stand-off")) return;
       if (!Servo(g.X_BG * Eigen::Translation3d(0, 0, -kStandoffM), step, "servo at the stand-off",
@@ -2685,6 +2696,12 @@ class Runner {
   // fallback for the engage's sides).
   static constexpr double kLiftYawStepRad = 0.05;
   static constexpr double kCatchUpOverM = 0.02;
+  // With RunOptions::grasp_standoff, a joint whose assumed band is at most this (the wrists'
+  // 0.0044 rad) counts free in the pre-lift: its side change lags its output at most its true
+  // band (1.5 x 0.0044 rad). Bench seed 2 task 8: without it only two joints sat on the lift's
+  // sides, the pre-lift rose 0 mm and the take-up's 0.094 rad crossing of rightShoulder2
+  // dipped the mug 2.9 mm into the table.
+  static constexpr double kPreLiftFreeBandRad = 0.01;
   // Also known: every joint's side as the last servo left it, when that servo ended settled
   // (each joint arrived from its side past the same bound, or moved only toward it since:
   // ServoResult::settled) and no joint has turned against its side since (the grasp's servo
@@ -2694,14 +2711,15 @@ class Runner {
     std::vector<PreLiftFreedom> f(arm_motor_.size(), PreLiftFreedom::kLocked);
     const double factor = ServoOptions().overshoot_band_factor;
     const Eigen::VectorXd enc = ArmEncoders();
-    bool servo_known = opt_.grasp_hold_sides && servo_settled_ && servo_dir_.size() == enc.size() &&
+    bool servo_known = (opt_.grasp_hold_sides || opt_.grasp_standoff) && servo_settled_ &&
+                       servo_dir_.size() == enc.size() &&
                        servo_end_q_.size() == enc.size();
     for (int j = 0; servo_known && j < enc.size(); ++j)
       servo_known = servo_dir_[j] * (enc[j] - servo_end_q_[j]) >= -1e-9;
     for (size_t j = 0; j < arm_motor_.size(); ++j) {
       const int i = arm_motor_[j];
       const double b = arm_.Band(i);
-      if (b <= 0) {
+      if (b <= 0 || (opt_.grasp_standoff && b <= kPreLiftFreeBandRad)) {
         f[j] = PreLiftFreedom::kFree;
       } else if (arm_.RunLength(i) >= factor * b) {
         f[j] = arm_.RunDirection(i) > 0 ? PreLiftFreedom::kUpOnly : PreLiftFreedom::kDownOnly;
@@ -3159,7 +3177,8 @@ class Runner {
   RecordingArm arm_;
   RecordingIo io_;
   ServoState servo_state_;
-  std::map<std::pair<int, bool>, VisualServo> servos_;  // by max_corrections, hold_sides
+  // by max_corrections, hold_sides, hold_before_side_change
+  std::map<std::tuple<int, bool, bool>, VisualServo> servos_;
   ik::LmIkSolver ik_;
   perception::TagDetector tags_;
   perception::SelfFilter self_filter_;

@@ -709,8 +709,14 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
   std::optional<Eigen::Isometry3d> last_D;
   ik::Matrix6Xd J_band(6, n);
 
+  // hold_before_side_change: the move being made is SideHeldStep's (move_arm then moves as with
+  // hold_sides), and a side change of a joint of band > hold_flip_band_rad is refused (move_arm
+  // returns 5, nothing moved).
+  bool held_now = o.hold_sides;
+  bool refuse_side_change = false;
   // The arm to chain configuration q, every joint arriving from its side (see the header): 0
-  // moved, 2 a move did not end, 3 motion_valid rejected the direct move (nothing moved).
+  // moved, 2 a move did not end, 3 motion_valid rejected the direct move (nothing moved), 5 a
+  // refused side change (refuse_side_change; nothing moved).
   auto move_arm = [&](const Eigen::VectorXd& q_out, ServoCorrection* c) -> int {
     const auto t0 = Clock::now();
     const Eigen::VectorXd enc = encoders();
@@ -726,7 +732,7 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
     for (int j = 0; j < n; ++j) {
       const int i = motor_of[j];
       goal[i] = q[j];
-      if (o.hold_sides) {
+      if (held_now) {
         // SideHeldStep's moves: toward each side, no overshoot. A joint the step left where it
         // is keeps its motor exactly there: out + side b/2 differs from the encoder by
         // round-off, and a synchronized move then gives that motor a speed of about 1e-17 rad/s
@@ -772,19 +778,27 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
       pre = pre_of();
     }
     const bool need_pre = any_use();
-    if (!need_pre && !o.hold_sides && o.motion_valid && o.check_direct_move &&
+    if (!need_pre && !held_now && o.motion_valid && o.check_direct_move &&
         !o.motion_valid(q_enc, q)) {
       compute_s += Since(t0);
       return 3;
     }
     // A joint that must go against its side with its overshoot refused changes side: its motor
     // goes a whole assumed band further (through the dead-band), to the output the aim asks for.
+    for (int j = 0; refuse_side_change && j < n; ++j) {
+      const int i = motor_of[j];
+      if (use[j] || 2 * half_band[j] <= o.hold_flip_band_rad || dir[j] * (q[j] - enc[i]) >= 0) continue;
+      const double qf = q_out[j] - dir[j] * half_band[j];
+      if (qf < motors[i].min_position_rad || qf > motors[i].max_position_rad) continue;
+      compute_s += Since(t0);
+      return 5;
+    }
     std::vector<char>& flipped = last_flipped;
     std::fill(flipped.begin(), flipped.end(), 0);
     for (int j = 0; j < n; ++j) {
       const int i = motor_of[j];
       if (use[j] || half_band[j] == 0 || dir[j] * (q[j] - enc[i]) >= 0) continue;
-      if (o.hold_sides && 2 * half_band[j] > o.hold_flip_band_rad) continue;
+      if (held_now && 2 * half_band[j] > o.hold_flip_band_rad) continue;
       const double qf = q_out[j] - dir[j] * half_band[j];
       if (qf < motors[i].min_position_rad || qf > motors[i].max_position_rad) continue;
       dir[j] = -dir[j];
@@ -1025,6 +1039,12 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
   // (SideHeldStep), the move checked by correction_valid (halved when refused). 0 moved, 2 a
   // move did not end, 3 refused (nothing moved), 4 no joint would move.
   auto held_move = [&](const Eigen::Isometry3d& A, ServoCorrection* c) -> int {
+    held_now = true;
+    struct Restore {
+      bool* flag;
+      bool value;
+      ~Restore() { *flag = value; }
+    } restore{&held_now, o.hold_sides};
     const auto t0 = Clock::now();
     const Eigen::VectorXd from = out_now();
     Eigen::VectorXd lo_out(n), hi_out(n);
@@ -1069,6 +1089,11 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
     return moved;
   };
 
+  // hold_before_side_change: the last move was SideHeldStep's, and the next may change sides
+  // (the observation after a held step found the error grown).
+  bool last_move_held = false;
+  bool allow_side_change = false;
+  std::optional<double> prev_error;  // the last observation's error, m + weight x rad
   // Move to the first aim, then observe and correct.
   auto solve_and_move = [&](const Eigen::Isometry3d& A, ServoCorrection* c) -> int {
     if (o.hold_sides) return held_move(A, c);
@@ -1096,7 +1121,30 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
       c->ik_error_m = r.translation_error_m;
       c->ik_error_rad = r.rotation_error_rad;
     }
-    const int moved = move_arm(r.q, c);
+    int moved = 0;
+    if (o.hold_before_side_change && !allow_side_change) {
+      // The IK's move, unless it changes a large band's side: then the held step instead, and
+      // the side change only if that step moves nothing.
+      refuse_side_change = true;
+      moved = move_arm(r.q, c);
+      refuse_side_change = false;
+      if (moved == 5) {
+        const std::string before = res.message;
+        moved = held_move(A, c);
+        if (moved != 4 && moved != 3) {
+          last_move_held = moved == 0;
+          if (moved == 0) ++res.held_moves;
+          return moved;
+        }
+        res.message = before;
+        ++res.side_changes_allowed;
+        moved = move_arm(r.q, c);
+      }
+    } else {
+      if (o.hold_before_side_change) ++res.side_changes_allowed;
+      moved = move_arm(r.q, c);
+    }
+    last_move_held = false;
     if (moved == 2) res.message = "a move did not end within max_move_s";
     if (moved == 3) res.message = "motion_valid rejected the correction's direct move";
     return moved;
@@ -1200,6 +1248,15 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
           << "), which does not see the tag: the camera errors do not cancel there";
       res.message = msg.str();
       return finish(ServoStatus::kOutOfTargetView);
+    }
+    // After a held step (hold_before_side_change): the error grown, in hold_sides' metric
+    // (position m + hold_rotation_weight_m x rotation rad), and above side_change_min_error_m,
+    // lets the next move change sides.
+    {
+      const double err = c.observed_error_m + o.hold_rotation_weight_m * c.observed_error_rad;
+      allow_side_change = last_move_held && prev_error && err >= *prev_error &&
+                          err > o.side_change_min_error_m;
+      prev_error = err;
     }
     const bool done = within;
     if (done || res.correction_moves >= o.max_corrections || compute_s > o.max_compute_s) {

@@ -14,9 +14,10 @@
 
 namespace shelly::test {
 
-// hold_sides: RunOptions::grasp_hold_sides (the opt-in held-sides servo at the grasp).
+// hold_sides: RunOptions::grasp_hold_sides (the opt-in held-sides servo at the grasp);
+// standoff: RunOptions::grasp_standoff.
 inline executor::bench::GraspTaskResult BenchTask(int index, std::uint64_t seed = 1,
-                                                  bool hold_sides = false) {
+                                                  bool hold_sides = false, bool standoff = false) {
   executor::bench::GraspBenchOptions o;
   o.tasks = index + 1;
   o.seed = seed;
@@ -27,6 +28,7 @@ inline executor::bench::GraspTaskResult BenchTask(int index, std::uint64_t seed 
   executor::RunOptions run;
   run.default_urdf = SHELLY_URDF;
   run.grasp_hold_sides = hold_sides;
+  run.grasp_standoff = standoff;
   const auto specs = executor::bench::MakeGraspTasks(o);
   EXPECT_EQ(specs.size(), 1u);
   EXPECT_EQ(specs.at(0).index, index);

@@ -224,6 +224,14 @@ struct RunOptions {
   /// task's goals (servo 1.07 mm / 0.0122 rad, not converged) and loses bench seed 1 task 4 and
   /// seed 2 task 6 (README, session 10).
   bool grasp_hold_sides = false;
+  /// The approach stops kStandoffM (20 mm) before the grasp, the fingers clear of the bar, for
+  /// a servo there; the last 20 mm are planned from that servo's belief (a joint they turn
+  /// against its side has its motor moved back, or its side flipped in the belief); the servos
+  /// at the stand-off and the grasp make the IK's moves but hold the sides where a move would
+  /// change a large band's side (ServoOptions::hold_before_side_change; its moves checked
+  /// against the mug placed by the servo's discrepancy); the lift counts the sides that servo
+  /// left as known, and the wrists free in its pre-lift.
+  bool grasp_standoff = false;
   int max_corrections = 5;
   /// Called with a short line at each stage (the CLI prints it on a terminal).
   std::function<void(const std::string&)> progress;

@@ -248,6 +248,23 @@ struct ServoOptions {
   std::function<bool(const Eigen::VectorXd& out_from, const Eigen::VectorXd& out_to,
                      const Eigen::Isometry3d& D)>
       correction_valid;
+  /// Without hold_sides: hold the sides only where a move would change one. A move whose IK
+  /// answer turns a joint of band > hold_flip_band_rad against its side with its overshoot
+  /// refused (motion_valid: the fingers around the handle) would change that joint's side by
+  /// the ASSUMED band, its output landing up to half the true band's difference off (bench
+  /// seed 2 task 8: 5.4 -> 10.3 -> ... -> 13.9 mm). Such a move is made as hold_sides' step
+  /// instead (SideHeldStep, checked by correction_valid or else motion_valid); the side change
+  /// is made only when that step moves no joint or is refused, or the observation after a held step found
+  /// the error grown (a held step that did not bring the hand nearer) and above
+  /// side_change_min_error_m. Every move that needs
+  /// no such side change is the IK's, as without this option. ServoResult::held_moves counts
+  /// the held ones.
+  bool hold_before_side_change = false;
+  /// The error (m + hold_rotation_weight_m x rad) above which an error grown after a held step
+  /// lets the next move change sides. Below it the next move is held again: a side change
+  /// costs an observation of the true band's error (bench seed 2 task 8's stand-off: 0.73 mm /
+  /// 0.0046 rad, grown after a held step, went to 10.4 mm with the side change allowed).
+  double side_change_min_error_m = 0.003;
 };
 
 /// min |A x - b| subject to x >= 0 (Lawson and Hanson's active set; A m x n, b of size m): the
@@ -312,6 +329,10 @@ struct ServoResult {
   bool learned_move = false;
   double learned_move_ik_s = 0.0;
   int overshoots_dropped = 0;     ///< joint overshoots dropped because motion_valid rejected them
+  /// hold_before_side_change: the moves made as SideHeldStep's instead of a side change, and
+  /// the side changes made after all (the held step moved nothing, or the error grew after it).
+  int held_moves = 0;
+  int side_changes_allowed = 0;
   /// Observations that re-estimated the bands of joints the move before turned through their
   /// dead-band (a refused overshoot: the joint changed side by the believed band).
   int band_estimates = 0;
