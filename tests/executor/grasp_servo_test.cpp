@@ -55,6 +55,20 @@ TEST(GraspServo, BenchSeed2Task8ServoAtTheGraspKeepsTheFingersOutOfTheMug) {
   EXPECT_LE(r.servo_error_m, 0.001) << bench::TaskOutcome(r);
 }
 
+// Seed 2 task 8 with RunOptions::grasp_standoff (off by default): a servo at a 20 mm stand-off
+// and at the grasp that make the IK's moves but hold the gears' sides wherever a move would turn
+// a large band through its dead-band (ServoOptions::hold_before_side_change): the grasp servo's
+// first observation is 2.3 mm (5.4 at main) and its held steps take it to 0.74 mm without a
+// side change; the fingers close on the handle touching nothing. At main the same task ends
+// servo_failed (13.9 mm observed) with 18 states rightFinger1_link / cup_body. The lift then
+// rises 89 mm (rightShoulder3's motor held at its limit), under the bench's 90 mm: not asserted.
+TEST(GraspServo, BenchSeed2Task8WithTheStandoffClosesOnTheHandleTouchingNothing) {
+  const bench::GraspTaskResult r = BenchTask(8, 2, false, true);
+  EXPECT_TRUE(r.fingers_closed_on_handle) << bench::TaskOutcome(r) << ": " << r.message;
+  EXPECT_EQ(r.colliding_states, 0) << r.collision_bodies;
+  EXPECT_LE(r.servo_error_m, 0.001) << bench::TaskOutcome(r);
+}
+
 // Seed 2 tasks 15 and 18: after the grasp's servo with its sides held (grasp_hold_sides), the lift's tool-axis line
 // at 5 mm steps from the grasp configuration would jump rightElbow 0.11 / 0.11-0.18 rad in its
 // first step (approach_failed; task 18 with 196-205 states rightForeArm_link / rightWrist2_link);
