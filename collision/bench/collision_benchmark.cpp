@@ -2,7 +2,10 @@
 
 #include <octomap/OcTree.h>
 
+#include <unistd.h>
 #include <algorithm>
+#include <cstdio>
+#include <string>
 #include <chrono>
 #include <memory>
 
@@ -37,8 +40,13 @@ CollisionBenchReport RunCollisionBenchmark(const CollisionBenchOptions& opt,
   tabletop.push_back({Eigen::Vector3d(0.07, 0.07, 0.10), Eigen::Vector3d(0.40, -0.20, 0.80)});
   World empty, boxes, mesh, octo;
   AddBoxes(tabletop, Representation::kPrimitives, "table", "", opt.octree_resolution, &boxes);
-  AddBoxes(tabletop, Representation::kMesh, "table", opt.temp_dir + "/shelly_bench_table.stl",
-           opt.octree_resolution, &mesh);
+  // The table mesh goes through a file (World loads meshes from files): one per process, so
+  // that benchmarks run side by side (ctest -j) never read each other's half-written file;
+  // removed once loaded.
+  const std::string mesh_path =
+      opt.temp_dir + "/shelly_bench_table_" + std::to_string(static_cast<long>(getpid())) + ".stl";
+  AddBoxes(tabletop, Representation::kMesh, "table", mesh_path, opt.octree_resolution, &mesh);
+  std::remove(mesh_path.c_str());
   AddBoxes(tabletop, Representation::kOcTree, "tabletop", "", opt.octree_resolution, &octo);
 
   const CollisionChecker self(model, geometry, acm, &empty);

@@ -19,7 +19,7 @@ struct CollisionBenchOptions {
   int samples = 10000;  ///< >= 1
   std::uint64_t seed = 1;
   double octree_resolution = 0.01;  ///< m
-  std::string temp_dir = "/tmp";    ///< where the table mesh is written
+  std::string temp_dir = "/tmp";    ///< where the table mesh is written (one file per process, removed once loaded)
 };
 
 struct CaseStats {
