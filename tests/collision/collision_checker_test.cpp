@@ -384,6 +384,29 @@ MovingPoints BoxPoints(const std::string& what, int link, const Eigen::Isometry3
   return m;
 }
 
+// The whole model's link poses with the chain at q_arm and every other joint at q_stationary.
+void ChainFk(const CollisionChecker& checker, const Eigen::VectorXd& q_stationary,
+             const Eigen::VectorXd& q_arm, std::vector<Eigen::Isometry3d>* X) {
+  const ik::KinematicChain& arm = checker.chain();
+  Eigen::VectorXd q = q_stationary;
+  for (int i = 0; i < arm.num_joints(); ++i) q[arm.model_q_indices()[i]] = q_arm[i];
+  checker.model().ForwardKinematicsAllLinks(q, X);
+}
+
+// Motion s of a seeded set, q0 -> q1 within the chain's limits: every joint moving (s % 3 == 0),
+// one joint alone (s % 3 == 1, each R_i on its own in turn) or a random subset.
+void RandomMotion(const ik::KinematicChain& arm, int s, test::Rng* rng, Eigen::VectorXd* q0,
+                  Eigen::VectorXd* q1) {
+  *q0 = rng->Within(arm.lower_limits(), arm.upper_limits());
+  *q1 = rng->Within(arm.lower_limits(), arm.upper_limits());
+  for (int i = 0; i < arm.num_joints(); ++i) {
+    const bool moves = s % 3 == 0   ? true
+                       : s % 3 == 1 ? i == (s / 3) % arm.num_joints()
+                                    : rng->Uniform(0, 1) < 0.5;
+    if (!moves) (*q1)[i] = (*q0)[i];
+  }
+}
+
 // Along `motions` seeded random motions q0 -> q1 (within the chain's limits), sampled at
 // t = k / 64: the largest |p(t_k+1) - p(t_k)| / ((t_k+1 - t_k) DisplacementBound) over every
 // point. The bound holds iff this is <= 1 (the motion is linear in t, so the bound per unit
@@ -391,16 +414,13 @@ MovingPoints BoxPoints(const std::string& what, int link, const Eigen::Isometry3
 double WorstBoundRatio(const CollisionChecker& checker, CollisionChecker::Context* ctx,
                        const Eigen::VectorXd& q_stationary, const std::vector<MovingPoints>& bodies,
                        std::uint64_t seed, int motions, std::string* worst_what) {
-  const ik::RobotModel& model = checker.model();
   const ik::KinematicChain& arm = checker.chain();
   test::Rng rng(seed);
   constexpr int kSteps = 64;
   double worst = 0.0;
   std::vector<Eigen::Isometry3d> Xa, Xb;
   auto fk = [&](const Eigen::VectorXd& q_arm, std::vector<Eigen::Isometry3d>* X) {
-    Eigen::VectorXd q = q_stationary;
-    for (int i = 0; i < arm.num_joints(); ++i) q[arm.model_q_indices()[i]] = q_arm[i];
-    model.ForwardKinematicsAllLinks(q, X);
+    ChainFk(checker, q_stationary, q_arm, X);
   };
   // Bodies the chain does not move cannot break the bound: leave them out.
   fk(arm.lower_limits(), &Xa);
@@ -411,15 +431,8 @@ double WorstBoundRatio(const CollisionChecker& checker, CollisionChecker::Contex
   }
   EXPECT_FALSE(moving.empty());
   for (int s = 0; s < motions; ++s) {
-    // Every joint moving, one joint alone (each R_i on its own), or a random subset.
-    const Eigen::VectorXd q0 = rng.Within(arm.lower_limits(), arm.upper_limits());
-    Eigen::VectorXd q1 = rng.Within(arm.lower_limits(), arm.upper_limits());
-    for (int i = 0; i < arm.num_joints(); ++i) {
-      const bool moves = s % 3 == 0   ? true
-                         : s % 3 == 1 ? i == (s / 3) % arm.num_joints()
-                                      : rng.Uniform(0, 1) < 0.5;
-      if (!moves) q1[i] = q0[i];
-    }
+    Eigen::VectorXd q0, q1;
+    RandomMotion(arm, s, &rng, &q0, &q1);
     const double bound = checker.DisplacementBound(q0, q1, ctx);
     if (bound == 0.0) continue;  // nothing moved
     fk(q0, &Xa);
@@ -575,7 +588,6 @@ double WorstStepBoundRatio(const CollisionChecker& checker, CollisionChecker::Co
                            const Eigen::VectorXd& q_stationary, const std::vector<MovingPoints>& bodies,
                            const std::vector<int>& body_of, std::uint64_t seed, int motions,
                            std::string* worst_what, double* mean_share, long* samples) {
-  const ik::RobotModel& model = checker.model();
   const ik::KinematicChain& arm = checker.chain();
   test::Rng rng(seed);
   double worst = 0.0, share_sum = 0.0;
@@ -583,19 +595,11 @@ double WorstStepBoundRatio(const CollisionChecker& checker, CollisionChecker::Co
   *samples = 0;
   std::vector<Eigen::Isometry3d> Xa, Xb;
   auto fk = [&](const Eigen::VectorXd& q_arm, std::vector<Eigen::Isometry3d>* X) {
-    Eigen::VectorXd q = q_stationary;
-    for (int i = 0; i < arm.num_joints(); ++i) q[arm.model_q_indices()[i]] = q_arm[i];
-    model.ForwardKinematicsAllLinks(q, X);
+    ChainFk(checker, q_stationary, q_arm, X);
   };
   for (int s = 0; s < motions; ++s) {
-    const Eigen::VectorXd q0 = rng.Within(arm.lower_limits(), arm.upper_limits());
-    Eigen::VectorXd q1 = rng.Within(arm.lower_limits(), arm.upper_limits());
-    for (int i = 0; i < arm.num_joints(); ++i) {
-      const bool moves = s % 3 == 0   ? true
-                         : s % 3 == 1 ? i == (s / 3) % arm.num_joints()
-                                      : rng.Uniform(0, 1) < 0.5;
-      if (!moves) q1[i] = q0[i];
-    }
+    Eigen::VectorXd q0, q1;
+    RandomMotion(arm, s, &rng, &q0, &q1);
     for (int trial = 0; trial < 4; ++trial) {
       const double t = rng.Uniform(0, 1);
       const double d = trial == 3 ? 1.0 - t : (1.0 - t) * std::pow(10.0, rng.Uniform(-3, 0));
