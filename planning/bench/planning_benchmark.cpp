@@ -282,6 +282,7 @@ PlanningBenchReport RunPlanningBenchmark(const PlanningBenchOptions& options,
         rec.reduce_vertices = r.reduce_vertices;
         rec.shortcut = r.shortcut;
         rec.smoothing = r.smoothing;
+        rec.planner_work = r.planner_work;
         rec.simplify_budget_reached = r.simplify_budget_reached;
         rec.goal_s = r.cpu.goal_s;
         rec.planner_s = r.cpu.planner_s;
@@ -404,9 +405,9 @@ void PrintReport(std::ostream& out, const PlanningBenchOptions& options,
   for (const auto& [name, runs] : report.ours) {
     const auto p = report.peer.find(name);
     Printf(out, "  %-12s per problem, median CPU ms (shelly: total = goal + planner + simplification + "
-           "re-validation; max; simplification states; peer):\n", name.c_str());
+           "re-validation; max; planner / simplification states checked; peer):\n", name.c_str());
     for (int pi = 0; pi < report.problems; ++pi) {
-      std::vector<double> cpu, ph[4], states, peer_cpu;
+      std::vector<double> cpu, ph[4], states, planner_states, peer_cpu;
       for (const RunRecord& r : runs) {
         if (r.problem != pi) continue;
         cpu.push_back(r.cpu_s * 1e3);
@@ -416,6 +417,7 @@ void PrintReport(std::ostream& out, const PlanningBenchOptions& options,
         ph[3].push_back(r.validate_s * 1e3);
         states.push_back(static_cast<double>(r.reduce_vertices.states_checked + r.shortcut.states_checked +
                                              r.smoothing.states_checked));
+        planner_states.push_back(static_cast<double>(r.planner_work.states_checked));
       }
       if (p != report.peer.end()) {
         for (const RunRecord& r : p->second) {
@@ -423,10 +425,10 @@ void PrintReport(std::ostream& out, const PlanningBenchOptions& options,
         }
       }
       if (cpu.empty()) continue;
-      Printf(out, "    %-22s %8.3f = %6.3f + %6.3f + %7.3f + %6.3f; max %8.3f; %6.0f; peer %8.3f\n",
+      Printf(out, "    %-22s %8.3f = %6.3f + %6.3f + %7.3f + %6.3f; max %8.3f; %6.0f / %6.0f; peer %8.3f\n",
              report.problem_names[pi].c_str(), Percentile(cpu, 0.5), Percentile(ph[0], 0.5),
              Percentile(ph[1], 0.5), Percentile(ph[2], 0.5), Percentile(ph[3], 0.5),
-             Percentile(cpu, 1.0), Percentile(states, 0.5),
+             Percentile(cpu, 1.0), Percentile(planner_states, 0.5), Percentile(states, 0.5),
              peer_cpu.empty() ? std::nan("") : Percentile(peer_cpu, 0.5));
     }
   }

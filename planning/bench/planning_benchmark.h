@@ -47,6 +47,7 @@ struct RunRecord {
   bool dense_free = true;  ///< the dense re-check found no collision (solved runs)
   /// Ours only (PlanResult): the simplification's work by step.
   PlanResult::StepWork reduce_vertices, shortcut, smoothing;
+  PlanResult::StepWork planner_work;  ///< ours: the planner phase's work (PlanResult::planner_work)
   bool simplify_budget_reached = false;
   /// Ours only (PlanResult::cpu, the planning thread's CPU time): goal sampling, the planner,
   /// the simplification and the final re-validation, s.

@@ -290,23 +290,27 @@ class CheckMemo {
 class ValidityChecker : public ob::StateValidityChecker {
  public:
   ValidityChecker(const ob::SpaceInformationPtr& si, const collision::CollisionChecker& checker,
-                  std::shared_ptr<CheckMemo> memo)
-      : ob::StateValidityChecker(si), checker_(checker), ctx_(checker.MakeContext()),
+                  collision::CollisionChecker::Context* ctx, std::shared_ptr<CheckMemo> memo)
+      : ob::StateValidityChecker(si), checker_(checker), ctx_(*ctx),
         n_(checker.chain().num_joints()), memo_(std::move(memo)) {}
   bool isValid(const ob::State* s) const override {
     const auto q = AsVector(s, n_);
     if (!internal::WithinLimits(checker_.chain(), q)) return false;
     if (const bool* known = memo_->Find(q.data())) return *known;
+    ++states_checked_;
     const bool free = !checker_.Check(q, &ctx_).in_collision;
     memo_->Put(free, q.data());
     return free;
   }
+  /// States checked by Check so far (memo hits not counted).
+  long states_checked() const { return states_checked_; }
 
  private:
   const collision::CollisionChecker& checker_;
-  mutable collision::CollisionChecker::Context ctx_;
+  collision::CollisionChecker::Context& ctx_;  // the Planner's (one per Planner, reused by every Plan)
   int n_;
   std::shared_ptr<CheckMemo> memo_;
+  mutable long states_checked_ = 0;
 };
 
 // Straight joint-space motions: CheckMotion's answer at max_step_m (every state t = k / n,
@@ -316,9 +320,10 @@ class ValidityChecker : public ob::StateValidityChecker {
 class BoundedMotionValidator : public ob::MotionValidator {
  public:
   BoundedMotionValidator(const ob::SpaceInformationPtr& si,
-                         const collision::CollisionChecker& checker, double max_step_m,
+                         const collision::CollisionChecker& checker,
+                         collision::CollisionChecker::Context* ctx, double max_step_m,
                          std::shared_ptr<CheckMemo> memo)
-      : ob::MotionValidator(si), checker_(checker), ctx_(checker.MakeContext()),
+      : ob::MotionValidator(si), checker_(checker), ctx_(*ctx),
         n_(checker.chain().num_joints()), max_step_m_(max_step_m), q_probe_(n_),
         memo_(std::move(memo)) {}
 
@@ -394,7 +399,7 @@ class BoundedMotionValidator : public ob::MotionValidator {
   }
 
   const collision::CollisionChecker& checker_;
-  mutable collision::CollisionChecker::Context ctx_;
+  collision::CollisionChecker::Context& ctx_;  // the Planner's (one per Planner, reused by every Plan)
   int n_;
   double max_step_m_;
   mutable long states_checked_ = 0;
@@ -506,6 +511,7 @@ std::string Validate(const ik::KinematicChain& chain, const Eigen::VectorXd& q_s
   if (o.corner_rounds < 0) return "corner_rounds must be >= 0";
   if (o.corner_reduce_rounds < 0) return "corner_reduce_rounds must be >= 0";
   if (o.final_shortcut_rounds < 0) return "final_shortcut_rounds must be >= 0";
+  if (!(o.range_rad >= 0) || !std::isfinite(o.range_rad)) return "range_rad must be finite and >= 0";
   if (!(o.escape_max_m >= 0) || !std::isfinite(o.escape_max_m)) {
     return "escape_max_m must be finite and >= 0";
   }
@@ -554,9 +560,13 @@ std::string LimitViolation(const ik::KinematicChain& chain, const Eigen::VectorX
 // violating and colliding solutions, and the counts. One per sampling thread.
 class GoalSampler {
  public:
+  /// `ctx`: a context for this sampler's checks only (the Planner's, when it samples in the
+  /// planning thread); nullptr: its own (kLazy's sampling thread).
   GoalSampler(const collision::CollisionChecker& checker, const Goal& goal,
-              const Eigen::VectorXd& q_start, const PlanOptions& options)
-      : checker_(checker), ctx_(checker.MakeContext()), goal_(goal), q_start_(q_start),
+              const Eigen::VectorXd& q_start, const PlanOptions& options,
+              collision::CollisionChecker::Context* ctx)
+      : checker_(checker), own_ctx_(ctx ? nullptr : std::make_unique<collision::CollisionChecker::Context>(checker.MakeContext())),
+        ctx_(ctx ? *ctx : *own_ctx_), goal_(goal), q_start_(q_start),
         rng_(options.seed ^ 0x5eed5eed5eedULL), solver_(checker.chain()) {
     ik::IkOptions ik;
     ik.max_time_s = 0.0;  // deterministic: the iteration budget only
@@ -635,7 +645,8 @@ class GoalSampler {
 
  private:
   const collision::CollisionChecker& checker_;
-  collision::CollisionChecker::Context ctx_;
+  std::unique_ptr<collision::CollisionChecker::Context> own_ctx_;
+  collision::CollisionChecker::Context& ctx_;
   Goal goal_;
   Eigen::VectorXd q_start_;
   ik::SplitMix64 rng_;
@@ -648,9 +659,13 @@ class GoalSampler {
 
 struct Planner::Impl {
   explicit Impl(const collision::CollisionChecker& c)
-      : checker(c), ctx(c.MakeContext()), space(internal::MakeJointSpace(c.chain())) {}
+      : checker(c), ctx(c.MakeContext()), ctx_state(c.MakeContext()), ctx_motion(c.MakeContext()),
+        ctx_goal(c.MakeContext()), space(internal::MakeJointSpace(c.chain())) {}
   const collision::CollisionChecker& checker;
-  collision::CollisionChecker::Context ctx;
+  // Plan's own checks; the state validity checker's; the motion validator's; the presampled
+  // goal sampler's. Made once per Planner (MakeContext copies every FCL object: 4 % of a Plan's
+  // CPU when each Plan made its own, perf 25 December) and reused by every Plan.
+  collision::CollisionChecker::Context ctx, ctx_state, ctx_motion, ctx_goal;
   ob::StateSpacePtr space;
 };
 
@@ -751,8 +766,9 @@ PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
   internal::SeedOmpl(options.seed);
   auto si = std::make_shared<ob::SpaceInformation>(impl_->space);
   auto memo = std::make_shared<CheckMemo>(n, options.memoize);
-  si->setStateValidityChecker(std::make_shared<ValidityChecker>(si, checker, memo));
-  auto validator = std::make_shared<BoundedMotionValidator>(si, checker, options.max_step_m, memo);
+  auto state_checker = std::make_shared<ValidityChecker>(si, checker, &impl_->ctx_state, memo);
+  si->setStateValidityChecker(state_checker);
+  auto validator = std::make_shared<BoundedMotionValidator>(si, checker, &impl_->ctx_motion, options.max_step_m, memo);
   si->setMotionValidator(validator);
   si->setup();
   auto pdef = std::make_shared<ob::ProblemDefinition>(si);
@@ -780,7 +796,7 @@ PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
     states->addState(s);
     pdef->setGoal(states);
   } else if (options.goal_sampling == GoalSampling::kPresampled) {
-    sampler = std::make_shared<GoalSampler>(checker, goal, q_start, options);
+    sampler = std::make_shared<GoalSampler>(checker, goal, q_start, options, &impl_->ctx_goal);
     auto states = std::make_shared<ob::GoalStates>(si);
     std::vector<Eigen::VectorXd> kept;
     Eigen::VectorXd q(n);
@@ -807,7 +823,7 @@ PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
     }
     pdef->setGoal(states);
   } else {
-    sampler = std::make_shared<GoalSampler>(checker, goal, q_start, options);
+    sampler = std::make_shared<GoalSampler>(checker, goal, q_start, options, nullptr);
     const int attempts = options.goal_attempts;
     lazy = std::make_shared<ob::GoalLazySamples>(
         si,
@@ -830,7 +846,13 @@ PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
   result.cpu.goal_s = cpu_goal - cpu0;
   ob::PlannerPtr planner = internal::MakePlanner(options.planner, si);
   planner->setProblemDefinition(pdef);
+  if (options.range_rad > 0 && planner->params().hasParam("range")) {
+    planner->params().setParam("range", std::to_string(options.range_rad));
+  }
   planner->setup();
+  const unsigned planner_valid0 = validator->getValidMotionCount();
+  const unsigned planner_invalid0 = validator->getInvalidMotionCount();
+  const long planner_states0 = validator->states_checked() + state_checker->states_checked();
   if (lazy) lazy->startSampling();
   // The straight motion to a known goal state first (PlanOptions::direct_first): the shortest
   // path there is, when free, and one motion check.
@@ -861,6 +883,10 @@ PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
     result.goal_samples_tried = sampler->tried();
     result.goal_samples_valid = sampler->valid();
   }
+  result.planner_work.motions_free = static_cast<int>(validator->getValidMotionCount() - planner_valid0);
+  result.planner_work.motions_colliding = static_cast<int>(validator->getInvalidMotionCount() - planner_invalid0);
+  result.planner_work.states_checked =
+      validator->states_checked() + state_checker->states_checked() - planner_states0;
   const auto t_planned = Clock::now();
   const double cpu_planned = ThreadCpuSeconds();
   result.cpu.planner_s = cpu_planned - cpu_goal;

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <memory>
 
@@ -474,6 +475,42 @@ TEST_F(PlannerTest, AFreeStraightMotionIsThePathWithoutThePlanner) {
   }
 }
 
+// PlanOptions::range_rad is the planner's longest extension: with it set and neither the
+// simplification nor the straight motion first, every segment of RRTConnect's path (tree edges)
+// is at most that long in joint space; the planner phase's work is counted (each path segment
+// is a free motion it asked), and a direct path is one free motion and no colliding one.
+TEST_F(PlannerTest, TheRangeBoundsTheTreesEdgesAndThePlannersWorkIsCounted) {
+  const ProblemSpec& p = Problem("cup3_side");
+  auto scene = MakeScene(p.scene);
+  const Eigen::VectorXd start = bench::ResolveStart(*set_, p, *scene->checker);
+  Planner planner(*scene->checker);
+  for (const double range : {0.3, 1.0}) {
+    PlanOptions o;
+    o.seed = 3;
+    o.time_limit_s = 5.0;
+    o.simplify = false;
+    o.direct_first = false;
+    o.range_rad = range;
+    const PlanResult r = planner.Plan(start, p.goal, o);
+    ExpectValidPath(*scene->checker, planner, start, p.goal, r, "range " + std::to_string(range));
+    EXPECT_EQ(r.repaired_segments, 0);  // the path is the planner's, segment by segment
+    double longest = 0.0;
+    for (std::size_t i = 1; i < r.path.size(); ++i) longest = std::max(longest, (r.path[i] - r.path[i - 1]).norm());
+    EXPECT_LE(longest, range + 1e-9) << range;
+    EXPECT_GE(r.planner_work.motions_free, static_cast<int>(r.path.size()) - 1) << range;
+    EXPECT_GT(r.planner_work.states_checked, 0) << range;
+  }
+  const ProblemSpec& q = Problem("cup2_from_cup1_grasp");
+  auto s = MakeScene(q.scene);
+  Planner pl(*s->checker);
+  const PlanResult d = pl.Plan(bench::ResolveStart(*set_, q, *s->checker), q.goal, PlanOptions{});
+  ASSERT_EQ(d.status, PlanStatus::kSolved) << d.message;
+  EXPECT_TRUE(d.direct);
+  EXPECT_EQ(d.planner_work.motions_free, 1);
+  EXPECT_EQ(d.planner_work.motions_colliding, 0);
+  EXPECT_GT(d.planner_work.states_checked, 0);
+}
+
 TEST_F(PlannerTest, FreeYawGoalIsReachedAtSomeYawAndSatisfiesOnlyThere) {
   const ProblemSpec& p = Problem("cup5_side");
   auto scene = MakeScene(p.scene);
@@ -619,6 +656,11 @@ TEST_F(PlannerTest, BadInputIsInvalidInputNamingTheField) {
   r = planner.Plan(home, Goal::Configuration(home), o);
   EXPECT_EQ(r.status, PlanStatus::kInvalidInput);
   EXPECT_NE(r.message.find("corner_reduce_rounds"), std::string::npos);
+  o = PlanOptions{};
+  o.range_rad = -0.1;
+  r = planner.Plan(home, Goal::Configuration(home), o);
+  EXPECT_EQ(r.status, PlanStatus::kInvalidInput);
+  EXPECT_NE(r.message.find("range_rad"), std::string::npos);
   Eigen::VectorXd outside = home;
   outside[6] = 3.0;
   r = planner.Plan(outside, Goal::Configuration(home), PlanOptions{});

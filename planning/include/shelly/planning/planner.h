@@ -151,6 +151,9 @@ struct PlanOptions {
   /// configuration goal, kPresampled's samples) first; a free one is the path, and the planner
   /// does not run (false: the planner always runs, as before session 11).
   bool direct_first = true;
+  /// > 0: the planner's "range" parameter, rad (RRTConnect, RRT*, ...: the longest tree
+  /// extension); 0: OMPL's default (0.2 of the space's extent: the diagonal of the joint-limit box).
+  double range_rad = 0.0;
   GoalSampling goal_sampling = GoalSampling::kPresampled;
   int goal_samples = 1;     ///< >= 1: valid IK solutions to keep (kPresampled)
   int goal_attempts = 100;  ///< >= 1: IK solves at most (kPresampled; kLazy: before giving up)
@@ -199,6 +202,10 @@ struct PlanResult {
   /// Rounds run (kGreedyCorners: corner rounds in simplify_rounds_run, final_shortcut_rounds_run 0).
   int simplify_rounds_run = 0, final_shortcut_rounds_run = 0;
   StepWork reduce_vertices, shortcut, smoothing;
+  /// The planner phase's work (direct_first's straight motion included): motions asked of the
+  /// motion validator, free and colliding, and the states checked for them and for the
+  /// planner's own state checks (memo hits not counted).
+  StepWork planner_work;
   bool simplify_budget_reached = false;  ///< simplify_time_s cut the simplification (not normal)
   double goal_time_s = 0.0;     ///< checks and goal sampling before the planner starts
   double planning_time_s = 0.0; ///< goal sampling + planner
