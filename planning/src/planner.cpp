@@ -414,7 +414,8 @@ class BoundedMotionValidator : public ob::MotionValidator {
 //     reached: it is the planner's own segment).
 //  2. Corner cuts: at each interior vertex b between a and c, the chord from b + s (a - b) to
 //     b + s (c - b), s = 1/2, then 1/4, then 1/8, replaces the corner if it is free and shortens
-//     the path by at least 1e-4 of its length. The pieces a -> b + s (a - b) and b + s (c - b)
+//     the path by at least `min_gain_fraction` of its length (PlanOptions::corner_min_gain).
+//     The pieces a -> b + s (a - b) and b + s (c - b)
 //     -> c that stay are parts of free segments (their checked states are the segments', no
 //     farther apart). A round visits every corner of the path as it was when the round began;
 //     rounds end when one shortens the path by less than 0.1 % or after `rounds`.
@@ -423,7 +424,8 @@ class BoundedMotionValidator : public ob::MotionValidator {
 // The work is counted in result->reduce_vertices (steps 1, 3) and result->shortcut (step 2); the
 // deadline (PlanOptions::simplify_time_s, a safety net) is checked before each step and round.
 template <typename FreeFn, typename CountFn>
-void GreedyCorners(std::vector<Eigen::VectorXd>* path, int rounds, int reduce_rounds, Clock::time_point t_end,
+void GreedyCorners(std::vector<Eigen::VectorXd>* path, int rounds, int reduce_rounds, double min_gain_fraction,
+                   Clock::time_point t_end,
                    FreeFn&& free, CountFn&& count, PlanResult* result) {
   std::vector<Eigen::VectorXd>& p = *path;
   if (Clock::now() >= t_end) {
@@ -458,7 +460,7 @@ void GreedyCorners(std::vector<Eigen::VectorXd>* path, int rounds, int reduce_ro
       return;
     }
     ++result->simplify_rounds_run;
-    const double min_gain = 1e-4 * length;
+    const double min_gain = min_gain_fraction * length;
     count(&result->shortcut, [&] {
       std::vector<Eigen::VectorXd> out{p.front()};
       for (std::size_t k = 1; k + 1 < p.size(); ++k) {
@@ -510,6 +512,9 @@ std::string Validate(const ik::KinematicChain& chain, const Eigen::VectorXd& q_s
   if (o.simplify_rounds < 1) return "simplify_rounds must be >= 1";
   if (o.corner_rounds < 0) return "corner_rounds must be >= 0";
   if (o.corner_reduce_rounds < 0) return "corner_reduce_rounds must be >= 0";
+  if (!(o.corner_min_gain >= 0) || !std::isfinite(o.corner_min_gain)) {
+    return "corner_min_gain must be finite and >= 0";
+  }
   if (o.final_shortcut_rounds < 0) return "final_shortcut_rounds must be >= 0";
   if (!(o.range_rad >= 0) || !std::isfinite(o.range_rad)) return "range_rad must be finite and >= 0";
   if (!(o.escape_max_m >= 0) || !std::isfinite(o.escape_max_m)) {
@@ -916,7 +921,7 @@ PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
   if (options.simplify && options.simplifier == Simplifier::kGreedyCorners) {
     for (std::size_t i = 0; i < path->getStateCount(); ++i) states.emplace_back(AsVector(path->getState(i), n));
     GreedyCorners(
-        &states, options.corner_rounds, options.corner_reduce_rounds,
+        &states, options.corner_rounds, options.corner_reduce_rounds, options.corner_min_gain,
         t_planned + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(options.simplify_time_s)),
         [&](const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
           return validator->Free(Eigen::Map<const Eigen::VectorXd>(a.data(), n),

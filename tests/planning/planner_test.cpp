@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <memory>
 
@@ -432,6 +433,49 @@ TEST_F(PlannerTest, TheCornerCutsAreCountedDeterministicAndNeverLengthenThePlann
   }
   std::printf("corner cuts: %d of %d plans shorter than the planner's path\n", shorter, plans);
   EXPECT_GE(shorter, plans / 2);
+}
+
+// PlanOptions::corner_min_gain: a cut is tried only when it gains that fraction of the path's
+// length. No cut of a corner gains the whole path's length (its gain is below the two half
+// segments it replaces), so with 1 no cut is tried and the path is the farthest-visible pass's
+// alone (corner_rounds 0); the default tries cuts and is no longer than that; a bad value is
+// kInvalidInput.
+TEST_F(PlannerTest, TheCornerCutsMinimumGainIsHonoured) {
+  for (const std::string name : {"cup3_side", "shelf_under"}) {
+    const ProblemSpec& p = Problem(name);
+    auto scene = MakeScene(p.scene);
+    const Eigen::VectorXd start = bench::ResolveStart(*set_, p, *scene->checker);
+    Planner planner(*scene->checker);
+    PlanOptions o;
+    o.seed = 2;
+    o.time_limit_s = 5.0;
+    o.simplify_time_s = 60.0;
+    PlanOptions all = o;
+    all.corner_min_gain = 1.0;
+    PlanOptions none = o;
+    none.corner_rounds = 0;
+    const PlanResult a = planner.Plan(start, p.goal, all);
+    const PlanResult n = planner.Plan(start, p.goal, none);
+    const PlanResult d = planner.Plan(start, p.goal, o);
+    ExpectValidPath(*scene->checker, planner, start, p.goal, a, name + " gain 1");
+    ExpectValidPath(*scene->checker, planner, start, p.goal, d, name + " default");
+    ASSERT_EQ(n.status, PlanStatus::kSolved) << n.message;
+    EXPECT_EQ(a.shortcut.motions_free + a.shortcut.motions_colliding, 0) << name;
+    ASSERT_EQ(a.path.size(), n.path.size()) << name;
+    for (size_t i = 0; i < a.path.size(); ++i) EXPECT_EQ(a.path[i], n.path[i]) << name << " state " << i;
+    EXPECT_GT(d.shortcut.motions_free + d.shortcut.motions_colliding, 0) << name;
+    EXPECT_LE(d.joint_path_length_rad, n.joint_path_length_rad + 1e-12) << name;
+  }
+  auto scene = MakeScene("");
+  Planner planner(*scene->checker);
+  const Eigen::VectorXd home = scene->checker->chain().home();
+  for (const double bad : {-1e-3, std::nan("")}) {
+    PlanOptions o;
+    o.corner_min_gain = bad;
+    const PlanResult r = planner.Plan(home, Goal::Configuration(home), o);
+    EXPECT_EQ(r.status, PlanStatus::kInvalidInput);
+    EXPECT_NE(r.message.find("corner_min_gain"), std::string::npos);
+  }
 }
 
 // PlanOptions::direct_first: a free straight motion to the goal is the path (two states, no

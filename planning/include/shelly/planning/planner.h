@@ -31,7 +31,8 @@
 //  - kGreedyCorners (default, no randomness): a farthest-visible pass (from each kept vertex,
 //    the farthest later vertex it reaches by a free motion, tried from the goal down), then
 //    rounds of corner cuts (at each corner b between a and c the chord from b + s (a - b) to
-//    b + s (c - b), s = 1/2, 1/4, 1/8, when free and shorter) until a round gains < 0.1 % (at
+//    b + s (c - b), s = 1/2, 1/4, 1/8, when free and shorter by corner_min_gain of the path's
+//    length) until a round gains < 0.1 % (at
 //    most corner_rounds), the first corner_reduce_rounds of them each followed by another
 //    farthest-visible pass (PlanResult counts each step's motions and states: bench planning
 //    prints them).
@@ -138,6 +139,11 @@ struct PlanOptions {
   /// farthest-visible pass (bench planning --runs 3, 24 December: 0 / 1 / 2 / 3 / 8 passes give
   /// 3.49 / 2.86 / 2.65 / 2.56 / 2.50 rad at 1.8 / 1.7 / 2.2 / 2.7 / 6.3 ms CPU of simplification).
   int corner_reduce_rounds = 2;
+  /// >= 0, kGreedyCorners: a corner cut is tried only when it would shorten the path by at least
+  /// this fraction of its length (1e-4 before session 12: bench planning --runs 2 --no-peer, 25
+  /// December, 1e-4 -> 1e-3 cut the corner cuts' motions 26.0 -> 16.0 and their states 591 ->
+  /// 424 per solved run for 2.639 -> 2.641 rad of joint path).
+  double corner_min_gain = 1e-3;
   /// >= 0: the simplification's safety net (not the planner's; see the top of the file), s
   double simplify_time_s = 1.0;
   /// >= 1, kOmplRounds: shortcut rounds at most (see the top of the file). 2 rounds and 2 smoothing passes
