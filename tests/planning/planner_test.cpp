@@ -70,6 +70,28 @@ class PlannerTest : public ::testing::Test {
     EXPECT_GE(r.goal_samples_valid, 1);
     EXPECT_NEAR(r.joint_path_length_rad, JointPathLength(r.path), 1e-12);
   }
+  // A problem of the set with its scene, its start and a planner over it.
+  struct ProblemSetup {
+    std::unique_ptr<Scene> scene;
+    Eigen::VectorXd start;
+    std::unique_ptr<Planner> planner;
+  };
+  static ProblemSetup SetUpProblem(const ProblemSpec& p) {
+    ProblemSetup s;
+    s.scene = MakeScene(p.scene);
+    s.start = bench::ResolveStart(*set_, p, *s.scene->checker);
+    s.planner = std::make_unique<Planner>(*s.scene->checker);
+    return s;
+  }
+  // Options of a reproducible plan: the seed, and limits that the planner and the rounds end
+  // before (not the clock).
+  static PlanOptions Reproducible(std::uint64_t seed) {
+    PlanOptions o;
+    o.seed = seed;
+    o.time_limit_s = 5.0;
+    o.simplify_time_s = 60.0;
+    return o;
+  }
   static std::unique_ptr<ik::RobotModel> model_;
   static std::shared_ptr<const collision::RobotGeometry> geometry_;
   static std::unique_ptr<collision::AllowedCollisionMatrix> acm_;
@@ -301,13 +323,11 @@ TEST_F(PlannerTest, TheCheckMemoGivesTheSamePathWithFewerChecks) {
   long with_memo = 0, without = 0;
   for (const std::string name : {"cup3_side", "shelf_under", "table75_front"}) {
     const ProblemSpec& p = Problem(name);
-    auto scene = MakeScene(p.scene);
-    const Eigen::VectorXd start = bench::ResolveStart(*set_, p, *scene->checker);
-    Planner planner(*scene->checker);
-    PlanOptions o;
-    o.seed = 5;
-    o.time_limit_s = 5.0;
-    o.simplify_time_s = 60.0;  // the rounds end it, not the clock
+    ProblemSetup setup = SetUpProblem(p);
+    auto& scene = setup.scene;
+    const Eigen::VectorXd& start = setup.start;
+    Planner& planner = *setup.planner;
+    const PlanOptions o = Reproducible(5);
     const PlanResult a = planner.Plan(start, p.goal, o);
     PlanOptions off = o;
     off.memoize = false;
@@ -443,22 +463,18 @@ TEST_F(PlannerTest, TheCornerCutsAreCountedDeterministicAndNeverLengthenThePlann
 TEST_F(PlannerTest, TheCornerCutsMinimumGainIsHonoured) {
   for (const std::string name : {"cup3_side", "shelf_under"}) {
     const ProblemSpec& p = Problem(name);
-    auto scene = MakeScene(p.scene);
-    const Eigen::VectorXd start = bench::ResolveStart(*set_, p, *scene->checker);
-    Planner planner(*scene->checker);
-    PlanOptions o;
-    o.seed = 2;
-    o.time_limit_s = 5.0;
-    o.simplify_time_s = 60.0;
+    const ProblemSetup setup = SetUpProblem(p);
+    const collision::CollisionChecker& checker = *setup.scene->checker;
+    const PlanOptions o = Reproducible(2);
     PlanOptions all = o;
     all.corner_min_gain = 1.0;
     PlanOptions none = o;
     none.corner_rounds = 0;
-    const PlanResult a = planner.Plan(start, p.goal, all);
-    const PlanResult n = planner.Plan(start, p.goal, none);
-    const PlanResult d = planner.Plan(start, p.goal, o);
-    ExpectValidPath(*scene->checker, planner, start, p.goal, a, name + " gain 1");
-    ExpectValidPath(*scene->checker, planner, start, p.goal, d, name + " default");
+    const PlanResult a = setup.planner->Plan(setup.start, p.goal, all);
+    const PlanResult n = setup.planner->Plan(setup.start, p.goal, none);
+    const PlanResult d = setup.planner->Plan(setup.start, p.goal, o);
+    ExpectValidPath(checker, *setup.planner, setup.start, p.goal, a, name + " gain 1");
+    ExpectValidPath(checker, *setup.planner, setup.start, p.goal, d, name + " default");
     ASSERT_EQ(n.status, PlanStatus::kSolved) << n.message;
     EXPECT_EQ(a.shortcut.motions_free + a.shortcut.motions_colliding, 0) << name;
     ASSERT_EQ(a.path.size(), n.path.size()) << name;
