@@ -14,6 +14,7 @@ add_library(shelly_perception
   src/self_filter.cpp
   src/occupancy_map.cpp
   src/tabletop.cpp
+  src/table_outline.cpp
   src/mug.cpp)
 target_include_directories(shelly_perception PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_include_directories(shelly_perception SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})

@@ -38,6 +38,7 @@
 #include "shelly/perception/mug.h"
 #include "shelly/perception/occupancy_map.h"
 #include "shelly/perception/self_filter.h"
+#include "shelly/perception/table_outline.h"
 #include "shelly/perception/tabletop.h"
 #include "shelly/planning/cartesian.h"
 #include "shelly/planning/planner.h"
@@ -1232,6 +1233,7 @@ class Runner {
       fusion->Add(perception::DepthToPoints(depth, f.intrinsics, f.X_WC, 1));
     }
     SaveLookView(f, depth, look_views_++);
+    look_frames_.push_back({f, depth});
     look_frame_ = f;
     look_cameras_W_.push_back(f.X_WC);
   }
@@ -1470,6 +1472,97 @@ class Runner {
     PlanningWorld(step);
     looked_ = true;
     step->status = StepStatus::kOk;
+  }
+
+  // ---- the look placed on the known table's outline (before a refusal) ----
+  // The look keeps the model's camera at the default noise (LevelCameraOnTable), so its mug is
+  // off in base_link by the head chain's error (bench seed 1 task 18: 47 mm; the camera 26 mm /
+  // 0.074 rad off). Before the grasp step refuses a mug, each of the look's frames is placed on
+  // the KNOWN table (perception::FitTableOutline: the top's plane and its edges give the
+  // camera's tilt, height, yaw and horizontal position; task 18's views: 3.6-6.8 mm / 0.004-
+  // 0.005 rad left), and the look is redone from the placed frames: the table's views fused
+  // (the first kLookTableViews frames), else each later single view (MugViews, HandleView) whose
+  // tabletop has the cup and its handle; the map rebuilt from them; the camera belief's
+  // correction (camera_fix_) the frame's whose mug is taken (the last table view, or that single
+  // view), so that later frames are placed near it and the servo view's target goes back into
+  // the servo's model-camera frame by its inverse, as in the far-off mode. False (nothing
+  // changed; *why says why) when the task has no table, the look ran in the far-off mode, no
+  // frame registers, or the placed frames show no mug with its handle.
+  static constexpr size_t kLookTableViews = 3;
+  bool RegisteredLook(StepReport* step, std::string* why) {
+    if (!spec_.table || camera_far_off_ || look_frames_.empty()) {
+      *why = !spec_.table ? "no table in the task" : camera_far_off_ ? "the look placed the camera already"
+                                                                     : "no look";
+      return false;
+    }
+    Part part(this, step, "table_outline");
+    const TaskTable& tb = *spec_.table;
+    const perception::KnownTableTop top{tb.cx_m, tb.cy_m, tb.sx_m, tb.sy_m, tb.top_z_m};
+    std::vector<std::optional<Eigen::Isometry3d>> fix(look_frames_.size());
+    int placed = 0;
+    for (size_t k = 0; k < look_frames_.size(); ++k) {
+      const LookFrame& lf = look_frames_[k];
+      const perception::TableOutlineFit fit =
+          perception::FitTableOutline(lf.f.depth_m, lf.filtered, lf.f.intrinsics, lf.f.X_WC, top);
+      arm_.AddEvent("table_outline", "view " + std::to_string(k) + (fit.ok ? " placed: " : " kept: ") + fit.reason);
+      if (fit.ok) fix[k] = fit.fix_W, ++placed;
+    }
+    if (placed == 0) {
+      *why = "no view of the look shows the known table's outline";
+      return false;
+    }
+    auto points_of = [&](size_t k) {
+      const LookFrame& lf = look_frames_[k];
+      return perception::DepthToPoints(lf.filtered, lf.f.intrinsics, *fix[k] * lf.f.X_WC, 1);
+    };
+    auto has_handle = [](const perception::Tabletop& t) {
+      return t.table_found && t.cup_found && t.handle_status == perception::HandleStatus::kFound;
+    };
+    perception::PointFusion fusion;
+    size_t from = look_frames_.size();
+    for (size_t k = 0; k < std::min(kLookTableViews, look_frames_.size()); ++k)
+      if (fix[k]) fusion.Add(points_of(k)), from = k;
+    perception::Tabletop t;
+    if (from < look_frames_.size()) t = perception::DetectTabletop(fusion.Points());
+    if (!has_handle(t)) {
+      from = look_frames_.size();
+      for (size_t k = kLookTableViews; k < look_frames_.size(); ++k) {
+        if (!fix[k]) continue;
+        const perception::Tabletop t1 = perception::DetectTabletop(points_of(k));
+        if (has_handle(t1)) {
+          t = t1, from = k;
+          break;
+        }
+      }
+    }
+    if (!has_handle(t)) {
+      *why = "the views placed on the table's outline show no mug with its handle";
+      return false;
+    }
+    const perception::Tabletop before = tabletop_;
+    tabletop_ = t;
+    if (const std::string bad = ValidateMug(MugWithHandleAt(0.0)); !bad.empty()) {
+      tabletop_ = before;
+      *why = "the mug the placed views show: " + bad;
+      return false;
+    }
+    map_ = std::make_unique<perception::OccupancyMap>(perception::MapOptions{});
+    for (size_t k = 0; k < look_frames_.size(); ++k)
+      if (fix[k]) map_->Insert(look_frames_[k].filtered, look_frames_[k].f.intrinsics, *fix[k] * look_frames_[k].f.X_WC);
+    camera_fix_ = *fix[from];
+    const PerceivedMug old = mug_;
+    mug_ = PerceivedMug::FromTabletop(tabletop_);
+    planning_world_.Remove("map");
+    for (const auto& name : MugObjectNames().all()) planning_world_.Remove(name);
+    PlanningWorld(step);
+    std::ostringstream os;
+    os << placed << " of " << look_frames_.size() << " views placed on the known table's outline; the mug from "
+       << (from < kLookTableViews ? "the table's views fused" : "view " + std::to_string(from)) << ": moved "
+       << 1e3 * (mug_.center_B - old.center_B).norm() << " mm, handle turned "
+       << (mug_.handle_direction_rad - old.handle_direction_rad) << " rad";
+    *why = os.str();
+    arm_.AddEvent("registered_look", os.str());
+    return true;
   }
 
   // The believed mug (tabletop_) with its handle's outer bar at direction_rad about +z (the
@@ -2452,8 +2545,25 @@ class Runner {
     const GraspOptions go = FinderOptions();
     planning_checker_->SetStationaryConfiguration(ModelQ());
     GraspCandidateFinder finder(model_, go);
-    const auto found = finder.Find(mug_, *planning_checker_);
+    auto found = finder.Find(mug_, *planning_checker_);
     part.reset();
+    // Before a refusal: the look placed on the known table's outline, and searched again there.
+    std::string registered;
+    if (found.status == GraspStatus::kNotGraspable && RegisteredLook(step, &registered)) {
+      part.emplace(this, step, "candidates");
+      planning_checker_->SetStationaryConfiguration(ModelQ());
+      const auto again = finder.Find(mug_, *planning_checker_);
+      part.reset();
+      arm_.AddEvent("grasp_candidates", "on the look placed on the table's outline: " +
+                                            std::to_string(again.candidates.size()) + " of " +
+                                            std::to_string(again.tried));
+      if (again.status == GraspStatus::kNotGraspable)
+        found.message += "; and on the look placed on the known table's outline (" + registered + "): " + again.message;
+      else
+        found = again;
+    } else if (found.status == GraspStatus::kNotGraspable) {
+      found.message += "; the look not placed on the table's outline: " + registered;
+    }
     step->candidates = found.tried;
     step->candidates_feasible = static_cast<int>(found.candidates.size());
     if (found.status != GraspStatus::kOk) {
@@ -3205,6 +3315,11 @@ class Runner {
   Eigen::Isometry3d grasp_target_ = Eigen::Isometry3d::Identity();
   perception::RgbdFrame look_frame_, servo_frame_;
   std::vector<Eigen::Isometry3d> look_cameras_W_;  ///< believed camera pose of each look view
+  struct LookFrame {
+    perception::RgbdFrame f;  ///< as captured (its belief as the look placed it)
+    cv::Mat filtered;         ///< self-filtered depth
+  };
+  std::vector<LookFrame> look_frames_;
   perception::TagDetection servo_det_;
   bool have_servo_frame_ = false;
   // The servo's view (MeasureServoView): its head encoders and the look's mug -> this view's.
