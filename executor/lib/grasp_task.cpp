@@ -1233,7 +1233,7 @@ class Runner {
       fusion->Add(perception::DepthToPoints(depth, f.intrinsics, f.X_WC, 1));
     }
     SaveLookView(f, depth, look_views_++);
-    look_frames_.push_back({f, depth});
+    look_frames_.push_back({f, depth, q});
     look_frame_ = f;
     look_cameras_W_.push_back(f.X_WC);
   }
@@ -1507,13 +1507,25 @@ class Runner {
       arm_.AddEvent("table_outline", "view " + std::to_string(k) + (fit.ok ? " placed: " : " kept: ") + fit.reason);
       if (fit.ok) fix[k] = fit.fix_W, ++placed;
     }
+    // Each placed frame self-filtered again at its placed pose, keeping only what both filters
+    // keep: the world arm, off the model's, left pixels outside the model arm's padded
+    // silhouette at the believed pose, which placed would stand in the model arm (bench seed 1
+    // task 15: rightForeArm_link / map at home).
+    std::vector<cv::Mat> kept(look_frames_.size());
+    for (size_t k = 0; k < look_frames_.size(); ++k) {
+      if (!fix[k]) continue;
+      const LookFrame& lf = look_frames_[k];
+      kept[k] = lf.filtered.clone();
+      const cv::Mat again = self_filter_.Apply(lf.f.depth_m, lf.f.intrinsics, *fix[k] * lf.f.X_WC, lf.q);
+      kept[k].setTo(0.0f, again <= 0.0f);
+    }
     if (placed == 0) {
       *why = "no view of the look shows the known table's outline";
       return false;
     }
     auto points_of = [&](size_t k) {
       const LookFrame& lf = look_frames_[k];
-      return perception::DepthToPoints(lf.filtered, lf.f.intrinsics, *fix[k] * lf.f.X_WC, 1);
+      return perception::DepthToPoints(kept[k], lf.f.intrinsics, *fix[k] * lf.f.X_WC, 1);
     };
     auto has_handle = [](const perception::Tabletop& t) {
       return t.table_found && t.cup_found && t.handle_status == perception::HandleStatus::kFound;
@@ -1546,15 +1558,37 @@ class Runner {
       *why = "the mug the placed views show: " + bad;
       return false;
     }
-    map_ = std::make_unique<perception::OccupancyMap>(perception::MapOptions{});
+    auto placed_map = std::make_unique<perception::OccupancyMap>(perception::MapOptions{});
     for (size_t k = 0; k < look_frames_.size(); ++k)
-      if (fix[k]) map_->Insert(look_frames_[k].filtered, look_frames_[k].f.intrinsics, *fix[k] * look_frames_[k].f.X_WC);
-    camera_fix_ = *fix[from];
+      if (fix[k]) placed_map->Insert(kept[k], look_frames_[k].f.intrinsics, *fix[k] * look_frames_[k].f.X_WC);
     const PerceivedMug old = mug_;
+    std::unique_ptr<perception::OccupancyMap> old_map = std::move(map_);
+    const auto old_tree = planning_tree_;
+    map_ = std::move(placed_map);
     mug_ = PerceivedMug::FromTabletop(tabletop_);
     planning_world_.Remove("map");
     for (const auto& name : MugObjectNames().all()) planning_world_.Remove(name);
     PlanningWorld(step);
+    // The arm where it stands must be free in the placed world (the transit starts there).
+    {
+      collision::CollisionChecker::Context ctx = planning_checker_->MakeContext();
+      const collision::CollisionResult here = planning_checker_->Check(ArmEncoders(), &ctx);
+      if (here.in_collision) {
+        *why = "the arm where it stands touches the placed map (" +
+               planning_checker_->body_name(here.first.body_a, ctx) + " / " +
+               planning_checker_->body_name(here.first.body_b, ctx) + ")";
+        tabletop_ = before;
+        mug_ = old;
+        map_ = std::move(old_map);
+        planning_world_.Remove("map");
+        for (const auto& name : MugObjectNames().all()) planning_world_.Remove(name);
+        planning_tree_ = old_tree;
+        planning_world_.AddOcTree("map", planning_tree_);
+        AddMugToWorld(mug_, &planning_world_);
+        return false;
+      }
+    }
+    camera_fix_ = *fix[from];
     std::ostringstream os;
     os << placed << " of " << look_frames_.size() << " views placed on the known table's outline; the mug from "
        << (from < kLookTableViews ? "the table's views fused" : "view " + std::to_string(from)) << ": moved "
@@ -2549,7 +2583,8 @@ class Runner {
     part.reset();
     // Before a refusal: the look placed on the known table's outline, and searched again there.
     std::string registered;
-    if (found.status == GraspStatus::kNotGraspable && RegisteredLook(step, &registered)) {
+    if (found.status == GraspStatus::kNotGraspable && opt_.refusal_table_outline &&
+        RegisteredLook(step, &registered)) {
       part.emplace(this, step, "candidates");
       planning_checker_->SetStationaryConfiguration(ModelQ());
       const auto again = finder.Find(mug_, *planning_checker_);
@@ -2561,7 +2596,7 @@ class Runner {
         found.message += "; and on the look placed on the known table's outline (" + registered + "): " + again.message;
       else
         found = again;
-    } else if (found.status == GraspStatus::kNotGraspable) {
+    } else if (found.status == GraspStatus::kNotGraspable && opt_.refusal_table_outline) {
       found.message += "; the look not placed on the table's outline: " + registered;
     }
     step->candidates = found.tried;
@@ -3318,6 +3353,7 @@ class Runner {
   struct LookFrame {
     perception::RgbdFrame f;  ///< as captured (its belief as the look placed it)
     cv::Mat filtered;         ///< self-filtered depth
+    Eigen::VectorXd q;        ///< the model's configuration at the capture (encoders)
   };
   std::vector<LookFrame> look_frames_;
   perception::TagDetection servo_det_;

@@ -112,3 +112,4 @@ shelly_add_test(servo_view_test SOURCES servo_view_test.cpp LIBS shelly_executor
 # task 35, seed 2 task 12 at the default noise: grasped and lifted, touching nothing) (label
 # executor).
 shelly_add_test(lift_yaw_free_test SOURCES lift_yaw_free_test.cpp LIBS shelly_executor_bench LABEL executor)
+shelly_add_test(registered_look_test SOURCES registered_look_test.cpp LIBS shelly_executor_bench LABEL executor)

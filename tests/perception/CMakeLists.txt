@@ -15,3 +15,4 @@ shelly_add_test(point_fusion_memory_test SOURCES point_fusion_memory_test.cpp LI
 shelly_add_test(tag_detector_test SOURCES tag_detector_test.cpp LIBS shelly_perception)
 target_include_directories(tag_detector_test SYSTEM PRIVATE ${APRILTAG_INCLUDE_DIR})
 target_link_libraries(tag_detector_test PRIVATE ${APRILTAG_LIBRARY} ${APRILTAG_UTILS_LIBRARY} Threads::Threads)
+shelly_add_test(table_outline_test SOURCES table_outline_test.cpp LIBS shelly_perception)

@@ -232,6 +232,12 @@ struct RunOptions {
   /// against the mug placed by the servo's discrepancy); the lift counts the sides that servo
   /// left as known, and the wrists free in its pre-lift.
   bool grasp_standoff = false;
+  /// Before the grasp step refuses a mug: the look's frames placed on the known table's
+  /// outline (perception/table_outline.h), the look redone from them and the candidates
+  /// searched again there (grasp_task.cpp RegisteredLook). Off by default: on, bench seed 1
+  /// task 18 (a wrong refusal) is grasped and lifted, but task 15 (whose truth has no grasp by
+  /// the runner's search) is then attempted and its transit touches the table (26 states).
+  bool refusal_table_outline = false;
   int max_corrections = 5;
   /// Called with a short line at each stage (the CLI prints it on a terminal).
   std::function<void(const std::string&)> progress;
