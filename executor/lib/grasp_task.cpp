@@ -93,6 +93,15 @@ constexpr double kFingerStallCheckS = 0.005;  // 2.5 mrad of finger travel at 0.
 // stops at an observed 0.6 mm, and a move's prediction error without a side change is of that
 // order; 2 mm is an assumption, not a derived bound.
 constexpr double kCorrectionBodyClearanceM = 0.002;
+// The arm's links above the wrist and the robot's own fixed body they pass (BodyClearance).
+constexpr const char* kArmBodyLinks[] = {"rightShoulder2_link", "rightShoulder3_link",
+                                         "rightElbow_link", "rightForeArm_link"};
+constexpr const char* kFixedBodyLinks[] = {"chest_screen", "torso", "base_body"};
+// A transit to a pre-grasp before the hand has been observed may not pass the perceived mug
+// nearer than this (and nearer than it ends) (TryReachPregrasp): the default miscalibration
+// puts the world's hand tens of mm from the model's there (64.5 / 89.5 mm observed at bench
+// seed 3 task 8's / seed 4 task 23's pre-grasp, camera error included). An assumption.
+constexpr double kTransitMugClearanceM = 0.03;
 // The grasp's stand-off: the approach stops this far before the grasp for a servo (see Grasp).
 constexpr double kStandoffM = 0.02;
 
@@ -1718,6 +1727,17 @@ class Runner {
       step->message = what + ": " + planning::ToString(r.status) + ": " + r.message;
       return false;
     }
+    if (transit_veto_) {
+      const std::string why = transit_veto_(r, padded);
+      if (!why.empty()) {
+        if (!padded && held_.empty() && opt_.transit_padding_m > 0) --step->unpadded_plans;
+        arm_.AddEvent("observe_first", what + ": the plan is not used: " + why);
+        transit_vetoed_ = true;
+        step->status = StepStatus::kPlanFailed;
+        step->message = what + ": " + why;
+        return false;
+      }
+    }
     return ExecutePath(r.path, 0.05, padded || r.escape_m == 0, step, what, compensate);
   }
 
@@ -2391,13 +2411,174 @@ class Runner {
                                       go.approach_step_m, go.max_joint_jump_rad, nullptr);
   }
 
+  // The transit's first observation (RunOptions::transit_observe_backoff_m): while no servo has
+  // observed the hand in this task, the transit goes to an observation pose (g's pre-grasp
+  // moved back along the approach axis by the back-off, the model's tool-axis retreat from
+  // q_pregrasp checked in the planning world), the servo converges there on the pre-grasp's
+  // target moved back so (the camera measures the hand: D, the thesis's E_c; the gears' sides
+  // those of the whole line to the grasp), and the hand goes on to the pre-grasp along the
+  // tool-axis line planned from that servo's belief (PlanApproach), each of its steps checked in
+  // the planning world (ServoMotionValid). So the last leg toward the mug is made with the
+  // model corrected by what the camera has seen, not by the model alone (the world's hand stood
+  // 64.5 / 89.5 mm from the model's at bench seed 3 task 8's / seed 4 task 23's pre-grasp, and
+  // the transits touched the mug). 1: the arm is at the pre-grasp; 0: not tried or given up
+  // before reaching the pre-grasp without a failed execution (an "observe_first" event says
+  // why; the caller plans to the pre-grasp from where the arm stands); -1: an execution failed
+  // (step's status and message).
+  int ObserveFirst(const GraspCandidate& g, const GraspOptions& go, StepReport* step) {
+    double back = opt_.transit_observe_backoff_m;
+    if (!(back > 0) || servo_state_.targets_served > 0 || g.q_pregrasp.size() != chain_.num_joints())
+      return 0;
+    planning_checker_->SetStationaryConfiguration(ModelQ());
+    std::optional<Part> part(std::in_place, this, step, "plan");
+    const planning::CartesianResult retreat =
+        planning::PlanToolAxisMove(chain_, g.q_pregrasp, Eigen::Vector3d::UnitZ(), -back,
+                                   go.approach_step_m, go.max_joint_jump_rad, &*planning_checker_);
+    part.reset();
+    // A retreat that stops part way (a joint limit, a contact) serves when it reached half the
+    // back-off (bench seed 3 task 8: the shoulders' limits at 55 of 60 mm).
+    if (retreat.status != planning::CartesianStatus::kOk &&
+        std::abs(retreat.distance_done_m) >= 0.5 * back && retreat.waypoints.size() >= 2) {
+      arm_.AddEvent("observe_first", std::string("the retreat from the pre-grasp stops at ") +
+                                         Fmt(1e3 * std::abs(retreat.distance_done_m)) + " mm: " +
+                                         planning::ToString(retreat.status) + ": " + retreat.message);
+      back = std::abs(retreat.distance_done_m);
+    } else if (retreat.status != planning::CartesianStatus::kOk || retreat.waypoints.size() < 2) {
+      arm_.AddEvent("observe_first", std::string("no retreat line from the pre-grasp: ") +
+                                         planning::ToString(retreat.status) + ": " + retreat.message);
+      return 0;
+    }
+    const StepStatus status0 = step->status;
+    if (!PlanAndExecute(planning::Goal::Configuration(retreat.waypoints.back()), step,
+                        "to the observation pose")) {
+      if (step->status == StepStatus::kExecutionFailed) return -1;
+      arm_.AddEvent("observe_first", "to the observation pose: " + step->message);
+      step->status = status0;
+      step->message.clear();
+      return 0;
+    }
+    int corrections_left = opt_.max_corrections;
+    if (!Servo(g.X_BGpre * Eigen::Translation3d(0, 0, -back), step, "servo at the observation pose",
+               &corrections_left, 0.005, 0.05, back + go.pregrasp_distance_m)) {
+      if (step->status == StepStatus::kExecutionFailed) return -1;
+      arm_.AddEvent("observe_first", "servo at the observation pose: " + step->message);
+      step->status = status0;
+      step->message.clear();
+      return 0;
+    }
+    part.emplace(this, step, "approach_plan");
+    const planning::CartesianResult line = PlanApproach(go, back);
+    bool free = line.status == planning::CartesianStatus::kOk && line.waypoints.size() >= 2;
+    for (size_t k = 1; free && k < line.waypoints.size(); ++k)
+      free = ServoMotionValid(line.waypoints[k - 1], line.waypoints[k]);
+    part.reset();
+    if (!free) {
+      arm_.AddEvent("observe_first",
+                    line.status != planning::CartesianStatus::kOk
+                        ? std::string("the line to the pre-grasp: ") + planning::ToString(line.status) +
+                              ": " + line.message
+                        : std::string("the line to the pre-grasp is not free in the planning world"));
+      return 0;
+    }
+    if (!ExecutePath(line.waypoints, 1e-3, false, step, "to the pre-grasp (from the observation pose)"))
+      return -1;
+    return 1;
+  }
+
+  // The least distance (m, the planning world's model) from any robot body to the perceived mug
+  // (its body and handle boxes) along the joint path `path` (states every 5 mm of displacement
+  // bound), and at its last state (*at_end); +inf without a mug.
+  double PathMugClearance(const std::vector<Eigen::VectorXd>& path, double* at_end) {
+    if (!servo_ctx_) servo_ctx_.emplace(planning_checker_->MakeContext());
+    collision::CollisionChecker::Context& ctx = *servo_ctx_;
+    std::vector<int> mug;
+    const MugObjectNames names;
+    for (int b = 0; b < planning_checker_->num_bodies(ctx); ++b)
+      for (const auto& nm : names.all())
+        if (planning_checker_->body_name(b, ctx) == nm) mug.push_back(b);
+    auto at = [&](const Eigen::VectorXd& q) {
+      planning_checker_->Check(q, &ctx, collision::CheckScope::kAll, nullptr);
+      double d = std::numeric_limits<double>::infinity();
+      // Bodies: the robot's first, then the world's objects.
+      const int robot = planning_checker_->num_bodies(ctx) -
+                        static_cast<int>(planning_world_.objects().size());
+      for (int b = 0; b < robot; ++b)
+        for (int m : mug) d = std::min(d, planning_checker_->PairDistance(b, m, &ctx));
+      return d;
+    };
+    double least = std::numeric_limits<double>::infinity();
+    *at_end = least;
+    if (mug.empty() || path.empty()) return least;
+    least = at(path.front());
+    for (size_t k = 1; k < path.size(); ++k) {
+      const double bound = planning_checker_->DisplacementBound(path[k - 1], path[k], &ctx);
+      const int steps = std::max(1, static_cast<int>(std::ceil(bound / 0.005)));
+      for (int i = 1; i <= steps; ++i)
+        least = std::min(least, at(path[k - 1] + (path[k] - path[k - 1]) * (double(i) / steps)));
+    }
+    *at_end = at(path.back());
+    return least;
+  }
+
+  // The least distance (m, the planning world's model) from the arm's links above the wrist to
+  // the robot's own fixed body (the chest screen, the torso, the base's body) over configurations
+  // qs; +inf when there are none.
+  double BodyClearance(const std::vector<Eigen::VectorXd>& qs) {
+    if (!servo_ctx_) servo_ctx_.emplace(planning_checker_->MakeContext());
+    collision::CollisionChecker::Context& ctx = *servo_ctx_;
+    std::vector<int> arm, body;
+    for (int b = 0; b < planning_checker_->num_bodies(ctx); ++b) {
+      const std::string& nm = planning_checker_->body_name(b, ctx);
+      for (const char* a : kArmBodyLinks)
+        if (nm == a) arm.push_back(b);
+      for (const char* f : kFixedBodyLinks)
+        if (nm == f) body.push_back(b);
+    }
+    double least = std::numeric_limits<double>::infinity();
+    for (const auto& q : qs) {
+      planning_checker_->Check(q, &ctx, collision::CheckScope::kAll, nullptr);
+      for (int a : arm)
+        for (int f : body) least = std::min(least, planning_checker_->PairDistance(a, f, &ctx));
+    }
+    return least;
+  }
+
   // Plans to g's pre-grasp, servos there and plans the tool-axis approach from the servoed
   // configuration (into *cart). False with step's status and message on the first failure.
   bool TryReachPregrasp(const GraspCandidate& g, const GraspOptions& go, StepReport* step,
                         planning::CartesianResult* cart) {
-    // 1. plan to the pre-grasp.
-    if (!PlanAndExecute(planning::Goal::Configuration(g.q_pregrasp), step, "to the pre-grasp"))
-      return false;
+    // 1. plan to the pre-grasp. While no servo has observed the hand in this task, a plan that
+    // is unpadded (the pre-grasp within the table's padding: bench seed 4 task 21's world hand
+    // then touched the table) or that passes the perceived mug nearer than
+    // kTransitMugClearanceM and nearer than it ends (the world's hand is off the model's by
+    // tens of mm there: bench seed 3 task 8, seed 4 task 23) is not used: the transit goes
+    // through an observation pose instead (ObserveFirst), then, if that is given up, as planned
+    // again.
+    const StepStatus status0 = step->status;
+    const planning::Goal to_pre = planning::Goal::Configuration(g.q_pregrasp);
+    transit_vetoed_ = false;
+    if (opt_.transit_observe_backoff_m > 0 && servo_state_.targets_served == 0)
+      transit_veto_ = [this](const planning::PlanResult& r, bool padded) -> std::string {
+        if (!padded && opt_.transit_padding_m > 0) return "planned unpadded";
+        double end = 0;
+        const double least = PathMugClearance(r.path, &end);
+        std::ostringstream os;
+        os << "it passes the perceived mug at " << 1e3 * least << " mm (" << 1e3 * end
+           << " mm at its end)";
+        arm_.AddEvent("transit_mug", os.str());
+        if (least < kTransitMugClearanceM && least < end - 1e-3) return os.str();
+        return "";
+      };
+    const bool planned = PlanAndExecute(to_pre, step, "to the pre-grasp");
+    transit_veto_ = nullptr;
+    if (!planned && !transit_vetoed_) return false;
+    if (!planned) {
+      step->status = status0;
+      step->message.clear();
+      const int first = ObserveFirst(g, go, step);
+      if (first < 0) return false;
+      if (first == 0 && !PlanAndExecute(to_pre, step, "to the pre-grasp")) return false;
+    }
     // 2. servo at the pre-grasp.
     // The pre-grasp servo may end within 5 mm / 0.05 rad (the approach then starts there with
     // the fingers' 7 mm of clearance each side of the bar); the grasp's own servo follows.
@@ -3226,7 +3407,10 @@ class Runner {
   // whether this grasp step's servo view fallback (ServoViewFallback) was used.
   ServoStatus last_servo_status_ = ServoStatus::kConverged;
   std::optional<Eigen::Vector2d> last_servo_seen_q_;
-  int last_servo_tag_ = -1;  // ... and which (kHandTags' index)
+  int last_servo_tag_ = -1;
+  // PlanAndExecute's veto of a solved plan (TryReachPregrasp): a reason not to use it, or "".
+  std::function<std::string(const planning::PlanResult&, bool padded)> transit_veto_;
+  bool transit_vetoed_ = false;  // ... and which (kHandTags' index)
   bool view_fallback_used_ = false;
 };
 

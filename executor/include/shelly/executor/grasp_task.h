@@ -232,6 +232,16 @@ struct RunOptions {
   /// against the mug placed by the servo's discrepancy); the lift counts the sides that servo
   /// left as known, and the wrists free in its pre-lift.
   bool grasp_standoff = false;
+  /// The transit to a grasp's pre-grasp, while no servo has observed the hand yet in the task
+  /// (ServoState::targets_served 0): first to an observation pose, the pre-grasp moved back
+  /// along the approach axis (the tool-axis retreat from the pre-grasp, checked in the planning
+  /// world), a servo there (the camera measures the hand: the discrepancy D, the thesis's E_c),
+  /// then the tool-axis line from that servo's belief to the pre-grasp, checked in the planning
+  /// world. The world arm is off the model by up to ~90 mm there at the default noise (bench
+  /// seed 4 task 23: 89.5 mm observed at the pre-grasp), and a transit judged on the model
+  /// passed the true mug within that error (README, "the transit observed first"). 0: the
+  /// transit goes straight to the pre-grasp (the behaviour before session 12).
+  double transit_observe_backoff_m = 0.06;
   int max_corrections = 5;
   /// Called with a short line at each stage (the CLI prints it on a terminal).
   std::function<void(const std::string&)> progress;
