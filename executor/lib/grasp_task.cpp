@@ -98,10 +98,14 @@ constexpr const char* kArmBodyLinks[] = {"rightShoulder2_link", "rightShoulder3_
                                          "rightElbow_link", "rightForeArm_link"};
 constexpr const char* kFixedBodyLinks[] = {"chest_screen", "torso", "base_body"};
 // A transit to a pre-grasp before the hand has been observed may not pass the perceived mug
-// nearer than this (and nearer than it ends) (TryReachPregrasp): the default miscalibration
+// nearer than this, its end included (TryReachPregrasp): the default miscalibration
 // puts the world's hand tens of mm from the model's there (64.5 / 89.5 mm observed at bench
 // seed 3 task 8's / seed 4 task 23's pre-grasp, camera error included). An assumption.
-constexpr double kTransitMugClearanceM = 0.03;
+constexpr double kTransitMugClearanceM = 0.05;
+// The least distance a candidate's approach may leave between the arm's links above the wrist
+// and the robot's own fixed body (Grasp, BodyClearance). An assumption: the upper arm's error
+// at the default miscalibration (3 mm / 0.01 rad on each of the shoulder's transforms).
+constexpr double kBodyMarginM = 0.005;
 // The grasp's stand-off: the approach stops this far before the grasp for a servo (see Grasp).
 constexpr double kStandoffM = 0.02;
 
@@ -2550,8 +2554,8 @@ class Runner {
     // 1. plan to the pre-grasp. While no servo has observed the hand in this task, a plan that
     // is unpadded (the pre-grasp within the table's padding: bench seed 4 task 21's world hand
     // then touched the table) or that passes the perceived mug nearer than
-    // kTransitMugClearanceM and nearer than it ends (the world's hand is off the model's by
-    // tens of mm there: bench seed 3 task 8, seed 4 task 23) is not used: the transit goes
+    // kTransitMugClearanceM, its end included (the world's hand is off the model's by tens of
+    // mm there: bench seed 3 task 8, seed 4 task 23) is not used: the transit goes
     // through an observation pose instead (ObserveFirst), then, if that is given up, as planned
     // again.
     const StepStatus status0 = step->status;
@@ -2566,7 +2570,7 @@ class Runner {
         os << "it passes the perceived mug at " << 1e3 * least << " mm (" << 1e3 * end
            << " mm at its end)";
         arm_.AddEvent("transit_mug", os.str());
-        if (least < kTransitMugClearanceM && least < end - 1e-3) return os.str();
+        if (least < kTransitMugClearanceM) return os.str();
         return "";
       };
     const bool planned = PlanAndExecute(to_pre, step, "to the pre-grasp");
@@ -2633,7 +2637,37 @@ class Runner {
     const GraspOptions go = FinderOptions();
     planning_checker_->SetStationaryConfiguration(ModelQ());
     GraspCandidateFinder finder(model_, go);
-    const auto found = finder.Find(mug_, *planning_checker_);
+    auto found = finder.Find(mug_, *planning_checker_);
+    // The arm's own body: a candidate whose approach (pre-grasp to grasp) brings a link above the
+    // wrist nearer the robot's fixed body (the chest screen, the torso) than kBodyMarginM is
+    // dropped: the servo's corrections and the approach are judged on the model, whose upper
+    // arm stands off the world's by more than no margin (bench seed 4 task 2: 1.4 mm on the
+    // model, 349 states rightElbow_link / chest_screen in the world's approach).
+    if (found.status == GraspStatus::kOk) {
+      std::vector<GraspCandidate> kept;
+      std::ostringstream dropped;
+      for (auto& gc : found.candidates) {
+        const double d = BodyClearance(gc.approach);
+        if (d >= kBodyMarginM) {
+          kept.push_back(std::move(gc));
+        } else {
+          dropped << (dropped.str().empty() ? "" : ", ") << gc.index << " (" << Fmt(1e3 * d) << " mm)";
+        }
+      }
+      if (!dropped.str().empty()) {
+        arm_.AddEvent("body_margin", "candidates dropped, their arm within " +
+                                         Fmt(1e3 * kBodyMarginM) + " mm of the robot's body: " +
+                                         dropped.str());
+        if (kept.empty()) {
+          found.status = GraspStatus::kNotGraspable;
+          found.message = "not graspable: " + std::to_string(found.candidates.size()) + " of " +
+                          std::to_string(found.tried) +
+                          " candidates passed, and every one's approach brings the arm within " +
+                          Fmt(1e3 * kBodyMarginM) + " mm of the robot's own body: " + dropped.str();
+        }
+      }
+      found.candidates = std::move(kept);
+    }
     part.reset();
     step->candidates = found.tried;
     step->candidates_feasible = static_cast<int>(found.candidates.size());
