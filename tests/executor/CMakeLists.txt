@@ -88,6 +88,9 @@ target_compile_definitions(transit_test PRIVATE SHELLY_SOURCE_DIR="${CMAKE_SOURC
 # The lift: the gears' side first, the take-up's path within the limits, bench seed 1 tasks 10
 # and 4 (label executor).
 shelly_add_test(lift_test SOURCES lift_test.cpp LIBS shelly_executor_bench LABEL executor)
+# The transit observed first and the arm's body margin: bench seed 3 task 8, seed 4 tasks 2,
+# 21, 23 (label executor).
+shelly_add_test(transit_observe_test SOURCES transit_observe_test.cpp LIBS shelly_executor_bench LABEL executor)
 # The servo at the grasp: bench tasks whose fingers went into the mug's body (label executor).
 shelly_add_test(grasp_servo_test SOURCES grasp_servo_test.cpp LIBS shelly_executor_bench LABEL executor)
 # Kinematic self-calibration from the hand's tags on seeded perturbed worlds (label executor).

@@ -1,0 +1,60 @@
+// The transit to the pre-grasp while the hand has not been observed, and the arm's margin from
+// the robot's own body: bench tasks whose executed states touched the mug, the table or the
+// chest screen at main 4f290c9 (label executor).
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "bench_task.h"
+#include "grasp_bench.h"
+
+namespace shelly::executor {
+namespace {
+
+using test::BenchTask;
+
+void ExpectGraspedTouchingNothing(const bench::GraspTaskResult& r) {
+  EXPECT_TRUE(bench::TaskSucceeded(r)) << bench::TaskOutcome(r) << ": " << r.message << " ("
+                                       << r.colliding_states << " colliding: "
+                                       << r.collision_bodies << ")";
+  EXPECT_EQ(r.status, bench::GraspTaskStatus::kGrasped) << r.message;
+  EXPECT_EQ(r.colliding_states, 0) << r.collision_bodies;
+}
+
+// Seed 3 task 8: the plan to the pre-grasp passed the perceived mug at 1.1 mm (57 mm at its end)
+// and the world's hand, 64.5 mm from the model's there (observed at the pre-grasp), put 413
+// states rightFinger1_link / cup_body into the mug. Now the transit goes to an observation pose
+// 50 mm behind the pre-grasp (the retreat stops at the shoulders' limits), servos there and
+// reaches the pre-grasp along the corrected tool axis.
+TEST(TransitObserveFirst, BenchSeed3Task8GraspsTouchingNothing) {
+  ExpectGraspedTouchingNothing(BenchTask(8, 3));
+}
+
+// Seed 4 task 21: the pre-grasp lay within the table's 15 mm padding, both padded plans failed
+// and the unpadded plan's world hand touched the table (65 states hand_tag2_plate / table_top).
+// Now the unpadded plan is not used: the observation pose is outside the padding.
+TEST(TransitObserveFirst, BenchSeed4Task21GraspsTouchingNothing) {
+  ExpectGraspedTouchingNothing(BenchTask(21, 4));
+}
+
+// Seed 4 task 23: the plan passed the perceived mug at 48 mm (its end); the world's hand, 89.5
+// mm off the model's at the pre-grasp, brushed the handle before the fingers were allowed on it
+// (66 states rightFinger2_link / cup_handle).
+TEST(TransitObserveFirst, BenchSeed4Task23GraspsTouchingNothing) {
+  ExpectGraspedTouchingNothing(BenchTask(23, 4));
+}
+
+// Seed 4 task 2: the only candidate's approach brought rightElbow_link 1.4 mm from the chest
+// screen on the model; the world's approach and servo put 349 states rightElbow_link /
+// chest_screen (then servo_failed). Dropped for the 5 mm body margin, the task is refused
+// before any motion (the bench's runner search on the true mug finds no grasp either).
+TEST(TransitObserveFirst, BenchSeed4Task2IsRefusedBeforeAnyMotion) {
+  const bench::GraspTaskResult r = BenchTask(2, 4);
+  EXPECT_EQ(r.status, bench::GraspTaskStatus::kNotGraspable) << r.message;
+  EXPECT_FALSE(r.moved);
+  EXPECT_NE(r.message.find("robot's own body"), std::string::npos) << r.message;
+  EXPECT_EQ(r.colliding_states, 0) << r.collision_bodies;
+}
+
+}  // namespace
+}  // namespace shelly::executor
