@@ -2489,9 +2489,10 @@ class Runner {
     return 1;
   }
 
-  // The least distance (m, the planning world's model) from any robot body to the perceived mug
-  // (its body and handle boxes) along the joint path `path` (states every 5 mm of displacement
-  // bound), and at its last state (*at_end); +inf without a mug.
+  // The least distance (m, the planning world's model) from the arm's bodies from the forearm
+  // down to the perceived mug (its body and handle boxes) along the joint path `path` (states
+  // every 10 mm of displacement bound, those with the grasp frame within 0.35 m of the mug's
+  // centre), and at its last state (*at_end); +inf without a mug.
   double PathMugClearance(const std::vector<Eigen::VectorXd>& path, double* at_end) {
     if (!servo_ctx_) servo_ctx_.emplace(planning_checker_->MakeContext());
     collision::CollisionChecker::Context& ctx = *servo_ctx_;
@@ -2500,13 +2501,26 @@ class Runner {
     for (int b = 0; b < planning_checker_->num_bodies(ctx); ++b)
       for (const auto& nm : names.all())
         if (planning_checker_->body_name(b, ctx) == nm) mug.push_back(b);
+    // The arm's bodies from the forearm down (the hand, its fingers and tag plates): the robot's
+    // bodies come first, then the world's objects.
+    std::vector<int> hand;
+    const int robot =
+        planning_checker_->num_bodies(ctx) - static_cast<int>(planning_world_.objects().size());
+    for (int b = 0; b < robot; ++b) {
+      const std::string& nm = planning_checker_->body_name(b, ctx);
+      if (nm == "rightForeArm_link" || nm.rfind("rightWrist", 0) == 0 ||
+          nm.rfind("rightFinger", 0) == 0 || nm.rfind("hand_tag", 0) == 0 || nm == "ThandMesh2_pre")
+        hand.push_back(b);
+    }
+    // A state whose grasp frame is farther than kFarM from the mug's centre is not measured (the
+    // hand's bodies reach less than 0.2 m from it; the least is then above kFarM - 0.2 m).
+    constexpr double kFarM = 0.35;
     auto at = [&](const Eigen::VectorXd& q) {
+      if ((chain_.TipPose(q).translation() - mug_.center_B).norm() > kFarM)
+        return std::numeric_limits<double>::infinity();
       planning_checker_->Check(q, &ctx, collision::CheckScope::kAll, nullptr);
       double d = std::numeric_limits<double>::infinity();
-      // Bodies: the robot's first, then the world's objects.
-      const int robot = planning_checker_->num_bodies(ctx) -
-                        static_cast<int>(planning_world_.objects().size());
-      for (int b = 0; b < robot; ++b)
+      for (int b : hand)
         for (int m : mug) d = std::min(d, planning_checker_->PairDistance(b, m, &ctx));
       return d;
     };
@@ -2516,7 +2530,7 @@ class Runner {
     least = at(path.front());
     for (size_t k = 1; k < path.size(); ++k) {
       const double bound = planning_checker_->DisplacementBound(path[k - 1], path[k], &ctx);
-      const int steps = std::max(1, static_cast<int>(std::ceil(bound / 0.005)));
+      const int steps = std::max(1, static_cast<int>(std::ceil(bound / 0.01)));
       for (int i = 1; i <= steps; ++i)
         least = std::min(least, at(path[k - 1] + (path[k] - path[k - 1]) * (double(i) / steps)));
     }
@@ -2526,7 +2540,8 @@ class Runner {
 
   // The least distance (m, the planning world's model) from the arm's links above the wrist to
   // the robot's own fixed body (the chest screen, the torso, the base's body) over configurations
-  // qs; +inf when there are none.
+  // qs (every (size / 4)-th: the approach's line is short), and at its last; +inf when there are
+  // none.
   double BodyClearance(const std::vector<Eigen::VectorXd>& qs) {
     if (!servo_ctx_) servo_ctx_.emplace(planning_checker_->MakeContext());
     collision::CollisionChecker::Context& ctx = *servo_ctx_;
@@ -2539,11 +2554,13 @@ class Runner {
         if (nm == f) body.push_back(b);
     }
     double least = std::numeric_limits<double>::infinity();
-    for (const auto& q : qs) {
+    auto at = [&](const Eigen::VectorXd& q) {
       planning_checker_->Check(q, &ctx, collision::CheckScope::kAll, nullptr);
       for (int a : arm)
         for (int f : body) least = std::min(least, planning_checker_->PairDistance(a, f, &ctx));
-    }
+    };
+    for (size_t k = 0; k < qs.size(); k += std::max<size_t>(1, qs.size() / 4)) at(qs[k]);
+    if (!qs.empty()) at(qs.back());
     return least;
   }
 
