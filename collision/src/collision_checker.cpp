@@ -1664,9 +1664,13 @@ bool CollisionChecker::Impl::ExactPairFree(Context::State* st, const Context::St
 // out are checked (SelfPairFree / WorldPairFree); a free pair's lower bound c on its clearance
 // (less its padding) proves it free for (c - kPrecheckMargin) / rate more of the motion, rate
 // its approach rate (MotionRates). The next state checked is the first that some pair's proof
-// does not cover; the others are proven free. A colliding pair ends the walk at this state, the
-// first colliding one of the dense walk (every state skipped was proven free): Run then checks
-// it whole, so the result (first pair, contact) is Check's.
+// does not cover; the others are proven free. Or first a probe past it (as far past it as the
+// proof that ran out reached): where every pair evaluated there is proven back to its own old
+// proof's end, the states before the probe are proven too and the walk goes on from the probe;
+// otherwise (or if the probe collides) it goes on from the first uncovered state, keeping only
+// the probe's proofs that joined. A colliding pair ends the walk at a state that is not a probe,
+// the first colliding one of the dense walk (every state before it was proven free): Run then
+// checks it whole, so the result (first pair, contact) is Check's.
 void CollisionChecker::Impl::Walk(const Eigen::Ref<const Eigen::VectorXd>& q0,
                                   const Eigen::Ref<const Eigen::VectorXd>& q1, int steps,
                                   CheckScope scope, Context::State* st, MotionResult* result) const {
@@ -1699,87 +1703,130 @@ void CollisionChecker::Impl::Walk(const Eigen::Ref<const Eigen::VectorXd>& q0,
     }
   };
   const int nj = chain.num_joints();
-  for (int k = 0; k <= steps;) {
-    const double t = static_cast<double>(k) / steps;
+  // A probe is a state ahead of the first one no proof covers: a free pair's clearance there
+  // also proves the states before it, (lb - kPrecheckMargin) / rate back (rate bounds how fast
+  // the pair approaches in either direction along the motion). A pair the probe evaluates keeps
+  // its new proof only when that reaches back to the first state after its old proof's end (so
+  // its proven states stay one run from the walk's start); otherwise its old proof stays.
+  auto joins = [&](size_t slot, double old, double t, double rate, double lb) {
+    if (!(rate > 0)) return true;  // free here, and the same relative pose all along
+    const double back = lb > kPrecheckMargin ? (lb - kPrecheckMargin) / rate : 0.0;
+    const double first = (std::floor(old * steps) + 1.0) / steps;
+    if (t - first <= back) return true;
+    st->free_until[slot] = old;
+    return false;
+  };
+  // Evaluates at t every pair whose proof ends before t (a probe: only the proofs that join are
+  // kept). False if a pair collides at t; `joined` false if a probe's proof did not join.
+  auto visit = [&](double t, bool probe, bool* joined) {
     q = q0 + t * (q1 - q0);
-    ++result->checks;
     SetState(q, st);
-    bool hit = false;
-    double next = kInf;
     if (self) {
-      for (size_t i = 0; i < num_self && !hit; ++i) {
-        if (st->free_until[i] < t) {
-          const double rate = st->pre_self_rate[i];
-          double lb;
-          if (!SelfPairFree(st, st->pre_self[i], rate * (1.0 - t) + kPrecheckMargin,
-                            rate / steps + kPrecheckMargin, &lb)) {
-            hit = true;
-            break;
-          }
-          prove(i, t, rate, lb, [&](double* v, double* accel) {
-            const auto& p = st->pre_self[i];
-            const std::uint64_t ma = st->pre_self_joints_a[i], mb = st->pre_self_joints_b[i];
-            const double* ta = ma ? LocalRates(st, p.a) : nullptr;
-            const double* tb = mb ? LocalRates(st, p.b) : nullptr;
-            for (int j = 0; j < nj; ++j) {
-              if (ta && (j >= 64 || (ma >> j) & 1U)) *v += ta[j];
-              if (tb && (j >= 64 || (mb >> j) & 1U)) *v += tb[j];
-            }
-            *accel = st->pre_self_accel[i];
-          });
+      for (size_t i = 0; i < num_self; ++i) {
+        if (!(st->free_until[i] < t)) continue;
+        const double old = st->free_until[i];
+        const double rate = st->pre_self_rate[i];
+        double lb;
+        if (!SelfPairFree(st, st->pre_self[i], rate * (1.0 - t) + kPrecheckMargin,
+                          rate / steps + kPrecheckMargin, &lb)) {
+          return false;
         }
-        next = std::min(next, st->free_until[i]);
+        prove(i, t, rate, lb, [&](double* v, double* accel) {
+          const auto& p = st->pre_self[i];
+          const std::uint64_t ma = st->pre_self_joints_a[i], mb = st->pre_self_joints_b[i];
+          const double* ta = ma ? LocalRates(st, p.a) : nullptr;
+          const double* tb = mb ? LocalRates(st, p.b) : nullptr;
+          for (int j = 0; j < nj; ++j) {
+            if (ta && (j >= 64 || (ma >> j) & 1U)) *v += ta[j];
+            if (tb && (j >= 64 || (mb >> j) & 1U)) *v += tb[j];
+          }
+          *accel = st->pre_self_accel[i];
+        });
+        if (probe && !joins(i, old, t, rate, lb)) *joined = false;
       }
     }
-    if (world && !hit) {
+    if (world) {
       int unit = -1;
       double outside = -kInf, rate = 0.0;
       for (size_t i = 0; i < st->pre_world.size(); ++i) {
         const size_t slot = num_self + i;
         const auto& p = st->pre_world[i];
-        if (st->free_until[slot] < t) {
-          if (p.a != unit) {
-            unit = p.a;
-            rate = st->unit_rate[unit];
-            const UnitSpheres& A = st->spheres[unit];
-            outside = A.bound_r >= 0 ? (st->world_lo - st->bound_W[unit])
-                                               .cwiseMax(st->bound_W[unit] - st->world_hi)
-                                               .cwiseMax(Eigen::Vector3d::Zero())
-                                               .norm() -
-                                           A.bound_r
-                                     : -kInf;
-          }
-          double lb;
-          if (!WorldPairFree(st, p, outside, rate * (1.0 - t) + kPrecheckMargin,
-                             rate / steps + kPrecheckMargin, &lb)) {
-            hit = true;
-            break;
-          }
-          prove(slot, t, rate, lb, [&](double* v, double* accel) {
-            const double* term = LocalRates(st, p.a);
-            for (int j = 0; j < nj; ++j) *v += term[j];
-            *accel = st->unit_accel[p.a];
-          });
+        if (!(st->free_until[slot] < t)) continue;
+        const double old = st->free_until[slot];
+        if (p.a != unit) {
+          unit = p.a;
+          rate = st->unit_rate[unit];
+          const UnitSpheres& A = st->spheres[unit];
+          outside = A.bound_r >= 0 ? (st->world_lo - st->bound_W[unit])
+                                             .cwiseMax(st->bound_W[unit] - st->world_hi)
+                                             .cwiseMax(Eigen::Vector3d::Zero())
+                                             .norm() -
+                                         A.bound_r
+                                   : -kInf;
         }
-        next = std::min(next, st->free_until[slot]);
+        double lb;
+        if (!WorldPairFree(st, p, outside, rate * (1.0 - t) + kPrecheckMargin,
+                           rate / steps + kPrecheckMargin, &lb)) {
+          return false;
+        }
+        prove(slot, t, rate, lb, [&](double* v, double* accel) {
+          const double* term = LocalRates(st, p.a);
+          for (int j = 0; j < nj; ++j) *v += term[j];
+          *accel = st->unit_accel[p.a];
+        });
+        if (probe && !joins(slot, old, t, rate, lb)) *joined = false;
       }
     }
-    if (hit) {
-      result->valid = false;
-      result->t_first_collision = t;
-      result->collision = Run(st, scope, true, nullptr);
-      return;
-    }
-    if (k == steps) break;
+    return true;
+  };
+  auto earliest = [&] {  // over the pairs in scope
+    double next = kInf;
+    const size_t begin = self ? 0 : num_self, end = world ? st->free_until.size() : num_self;
+    for (size_t i = begin; i < end; ++i) next = std::min(next, st->free_until[i]);
+    return next;
+  };
+  int k = 0;
+  bool probing = true;  // off for one step after a probe that failed
+  ++result->checks;
+  bool unused = true;
+  bool hit = !visit(0.0, false, &unused);
+  while (!hit && k < steps) {
+    const double t = static_cast<double>(k) / steps;
+    const double next = earliest();
     // States up to `next` are proven free; the first after it is checked next.
     const double last = std::floor(next * steps);
     if (!(last < steps)) {
       result->proven_free += steps - k;
-      break;
+      return;
     }
     const int k_next = std::max(k + 1, static_cast<int>(last) + 1);
+    // A probe as far past k_next as the proof that ran out first reached past k.
+    const double reach = std::floor((next - t) * steps);
+    const int k_probe = static_cast<int>(std::min<double>(steps, k_next + reach));
+    if (probing && k_probe > k_next) {
+      const double t_probe = static_cast<double>(k_probe) / steps;
+      bool joined = true;
+      ++result->probes;
+      if (visit(t_probe, true, &joined) && joined) {
+        ++result->checks;
+        result->proven_free += k_probe - k - 1;
+        k = k_probe;
+        continue;
+      }
+      ++result->probes_failed;
+      probing = false;
+    } else {
+      probing = true;
+    }
+    ++result->checks;
     result->proven_free += k_next - k - 1;
     k = k_next;
+    hit = !visit(static_cast<double>(k) / steps, false, &unused);
+  }
+  if (hit) {
+    result->valid = false;
+    result->t_first_collision = static_cast<double>(k) / steps;
+    result->collision = Run(st, scope, true, nullptr);
   }
 }
 

@@ -211,6 +211,7 @@ double TriangleBoxTree::LowerBound(const Eigen::Vector3d& p, double cap) const {
 namespace {
 
 constexpr double kFar = 1e30;  // squared cell distance of "no occupied cell on this line"
+inline double Sq(double x) { return x * x; }
 
 // Squared distance transform of one line (Felzenszwalb & Huttenlocher 2012, "Distance
 // transforms of sampled functions"): d[q] = min_p (q - p)^2 + f[p] over the lower envelope of
@@ -289,10 +290,10 @@ OccupancyDistanceField::OccupancyDistanceField(const std::vector<Cube>& cubes, d
   n_ = core.array() + 2 * m;
   origin_ = occupied_lo_ - Eigen::Vector3d::Constant(m * cell_);
   const long total = static_cast<long>(n_.x()) * n_.y() * n_.z();
-  std::vector<double> sq(static_cast<size_t>(total), kFar);
   auto index = [&](int x, int y, int z) {
     return static_cast<size_t>(x) + static_cast<size_t>(n_.x()) * (y + static_cast<size_t>(n_.y()) * z);
   };
+  std::vector<unsigned char> occupied(static_cast<size_t>(total), 0);
   for (size_t k = 0; k < cubes.size(); ++k) {
     const Cube& c = cubes[k];
     const double ratio = c.size / cell_;
@@ -306,45 +307,98 @@ OccupancyDistanceField::OccupancyDistanceField(const std::vector<Cube>& cubes, d
     }
     for (int z = i0.z(); z < i0.z() + w; ++z) {
       for (int y = i0.y(); y < i0.y() + w; ++y) {
-        for (int x = i0.x(); x < i0.x() + w; ++x) sq[index(x, y, z)] = 0.0;
+        for (int x = i0.x(); x < i0.x() + w; ++x) occupied[index(x, y, z)] = 1;
       }
     }
   }
-  // One axis at a time.
-  const int longest = n_.maxCoeff();
+  // The exact distance from each cell centre to the union of the closed cubes. Measured in half
+  // cells, a centre is at odd coordinates, a cell of index o spans [2o, 2o + 2], and the point of
+  // a cube nearest to a centre has, on each axis, the centre's coordinate or one of the cube's
+  // faces: a point of the half-cell lattice inside the cube. So the squared distance is the
+  // squared distance transform of the lattice points inside occupied cubes, read at the centres;
+  // separable, one axis at a time, each pass keeping only the centres of the axes done.
+  const int sy_n = 2 * n_.y() + 1, sz_n = 2 * n_.z() + 1;
+  // Cells whose closed cube holds lattice coordinate s on one axis: s/2 - 1 and s/2 (even s,
+  // those inside the grid), (s - 1)/2 (odd s).
+  auto cells_at = [](int s, int n, int* out) {
+    int k = 0;
+    if (s % 2 == 1) {
+      out[k++] = (s - 1) / 2;
+    } else {
+      if (s / 2 - 1 >= 0) out[k++] = s / 2 - 1;
+      if (s / 2 < n) out[k++] = s / 2;
+    }
+    return k;
+  };
+  // After x and y: per (x centre, y centre, z lattice).
+  std::vector<double> xy(static_cast<size_t>(n_.x()) * n_.y() * sz_n, kFar);
+  const int longest = 2 * n_.maxCoeff() + 1;
   std::vector<double> f(longest), d(longest), z(longest + 1);
   std::vector<int> v(longest);
-  for (int axis = 0; axis < 3; ++axis) {
-    const int a1 = (axis + 1) % 3, a2 = (axis + 2) % 3;
-    for (int j = 0; j < n_[a2]; ++j) {
-      for (int i = 0; i < n_[a1]; ++i) {
-        Eigen::Vector3i p;
-        p[a1] = i;
-        p[a2] = j;
-        for (int q = 0; q < n_[axis]; ++q) {
-          p[axis] = q;
-          f[q] = sq[index(p.x(), p.y(), p.z())];
+  std::vector<double> plane(static_cast<size_t>(n_.x()) * sy_n);  // after x: (x centre, y lattice)
+  std::vector<unsigned char> line(n_.x());
+  for (int sz = 0; sz < sz_n; ++sz) {
+    int oz[2];
+    const int nz = cells_at(sz, n_.z(), oz);
+    for (int sy = 0; sy < sy_n; ++sy) {
+      int oy[2];
+      const int ny = cells_at(sy, n_.y(), oy);
+      // The line's lattice points inside a cube, cell by cell along x; then, for each x centre,
+      // the nearest such cell's near face (2 |dx| - 1 half cells away) or 0 inside one.
+      for (int x = 0; x < n_.x(); ++x) {
+        unsigned char any = 0;
+        for (int a = 0; a < ny; ++a) {
+          for (int b = 0; b < nz; ++b) any |= occupied[index(x, oy[a], oz[b])];
         }
-        Edt1d(f.data(), n_[axis], d.data(), v.data(), z.data());
-        for (int q = 0; q < n_[axis]; ++q) {
-          p[axis] = q;
-          sq[index(p.x(), p.y(), p.z())] = d[q];
-        }
+        line[x] = any;
+      }
+      double* out = &plane[static_cast<size_t>(sy) * n_.x()];
+      int last = -1;
+      for (int x = 0; x < n_.x(); ++x) {
+        if (line[x]) last = x;
+        out[x] = last < 0 ? kFar : (last == x ? 0.0 : Sq(2.0 * (x - last) - 1.0));
+      }
+      last = -1;
+      for (int x = n_.x() - 1; x >= 0; --x) {
+        if (line[x]) last = x;
+        if (last >= 0 && last != x) out[x] = std::min(out[x], Sq(2.0 * (last - x) - 1.0));
+      }
+    }
+    for (int x = 0; x < n_.x(); ++x) {
+      for (int sy = 0; sy < sy_n; ++sy) f[sy] = plane[static_cast<size_t>(sy) * n_.x() + x];
+      Edt1d(f.data(), sy_n, d.data(), v.data(), z.data());
+      for (int y = 0; y < n_.y(); ++y) {
+        xy[static_cast<size_t>(x) + static_cast<size_t>(n_.x()) * (y + static_cast<size_t>(n_.y()) * sz)] =
+            d[2 * y + 1];
       }
     }
   }
-  const double h = 0.5 * std::sqrt(3.0) * cell_;
-  bound_.resize(sq.size());
-  for (size_t k = 0; k < sq.size(); ++k) {
-    const double b = sq[k] >= kFar ? kInf : std::sqrt(sq[k]) * cell_ - h;
-    float fb = static_cast<float>(b);
-    if (static_cast<double>(fb) > b) fb = std::nextafter(fb, -std::numeric_limits<float>::infinity());
-    bound_[k] = fb;
+  plane = {};
+  occupied = {};
+  bound_.assign(static_cast<size_t>(total), 0.0f);
+  for (int y = 0; y < n_.y(); ++y) {
+    for (int x = 0; x < n_.x(); ++x) {
+      for (int sz = 0; sz < sz_n; ++sz) {
+        f[sz] = xy[static_cast<size_t>(x) + static_cast<size_t>(n_.x()) * (y + static_cast<size_t>(n_.y()) * sz)];
+      }
+      Edt1d(f.data(), sz_n, d.data(), v.data(), z.data());
+      for (int zc = 0; zc < n_.z(); ++zc) {
+        const double sq = d[2 * zc + 1];
+        // Less 1 nm: the rounding of the grid's coordinates (origin + index * cell) and of a
+        // query's (|p - c|) is some 1e-17 m, and the field must stay below the true distance.
+        const double b = sq >= kFar ? kInf : 0.5 * std::sqrt(sq) * cell_ - 1e-9;
+        float fb = static_cast<float>(b);
+        if (static_cast<double>(fb) > b) fb = std::nextafter(fb, -std::numeric_limits<float>::infinity());
+        bound_[index(x, y, zc)] = fb;
+      }
+    }
   }
 }
 
 double OccupancyDistanceField::BoxDistance(const Eigen::Vector3d& p) const {
-  return (occupied_lo_ - p).cwiseMax(p - occupied_hi_).cwiseMax(Eigen::Vector3d::Zero()).norm();
+  // Less 1 nm for rounding, as the grid's values: the box's faces are sums of cube centres and
+  // half sizes, a few 1e-17 m from where a cube's own faces are computed.
+  return (occupied_lo_ - p).cwiseMax(p - occupied_hi_).cwiseMax(Eigen::Vector3d::Zero()).norm() - 1e-9;
 }
 
 double OccupancyDistanceField::LowerBound(const Eigen::Vector3d& p) const {
@@ -355,11 +409,11 @@ double OccupancyDistanceField::LowerBound(const Eigen::Vector3d& p) const {
   const Eigen::Vector3d fl = g.array().floor();
   if ((fl.array() < 0).any() || (fl.array() >= n_.cast<double>().array()).any()) return box;
   const Eigen::Vector3i i = fl.cast<int>();
-  const double b = bound_[static_cast<size_t>(i.x()) +
+  const double e = bound_[static_cast<size_t>(i.x()) +
                           static_cast<size_t>(n_.x()) *
                               (i.y() + static_cast<size_t>(n_.y()) * i.z())];
   const Eigen::Vector3d c = origin_ + (fl.array() + 0.5).matrix() * cell_;
-  return std::max(box, b - (p - c).norm());
+  return std::max(box, e - (p - c).norm());
 }
 
 namespace {

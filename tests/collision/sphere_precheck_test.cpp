@@ -10,6 +10,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <iomanip>
 #include <limits>
 
 #include "random.h"
@@ -234,6 +235,77 @@ TEST(OccupancyDistanceFieldTest, IsALowerBoundWithinTwoHalfDiagonalsOfTheTrueDis
   EXPECT_THROW(OccupancyDistanceField{bad}, CollisionError);
 }
 
+TEST(OccupancyDistanceFieldTest, IsExactAtCellCentresAndNeverAboveTheTrueDistanceNearContact) {
+  // A clutter of 1 cm cells and 2 cm / 4 cm leaves on one grid: every cell centre's value is the
+  // exact distance to the cubes (to the float's rounding), and over 120 000 seeded points, half
+  // within 2 cm of a cube's surface, the bound never exceeds the true distance and is at most
+  // 2 |p - c| <= sqrt(3) cell below it inside the grid.
+  const double cell = 0.01;
+  test::Rng rng(19);
+  std::vector<OccupancyDistanceField::Cube> cubes;
+  for (int k = 0; k < 150; ++k) {
+    const int w = k % 7 == 0 ? 4 : (k % 3 == 0 ? 2 : 1);
+    Eigen::Vector3d lo;
+    for (int a = 0; a < 3; ++a) lo[a] = w * cell * std::floor(rng.Uniform(-12, 12) / w);
+    cubes.push_back({lo + Eigen::Vector3d::Constant(0.5 * w * cell), w * cell});
+  }
+  const OccupancyDistanceField field(cubes, 0.06);
+  ASSERT_TRUE(field.has_grid());
+  const Eigen::Vector3d origin = field.occupied_lo() - Eigen::Vector3d::Constant(0.06);
+  const Eigen::Vector3i n = field.grid_size();
+  int centres = 0;
+  for (int z = 0; z < n.z(); z += 3) {
+    for (int y = 0; y < n.y(); y += 3) {
+      for (int x = 0; x < n.x(); x += 3) {
+        const Eigen::Vector3d c = origin + (Eigen::Vector3d(x, y, z).array() + 0.5).matrix() * cell;
+        const double truth = CubesDistance(cubes, c);
+        const double bound = field.LowerBound(c);
+        ASSERT_LE(bound, truth) << std::setprecision(17) << bound << " " << truth << " at " << c.transpose();
+        ASSERT_NEAR(bound, truth, 1e-6 * std::max(1.0, truth)) << c.transpose();
+        ++centres;
+      }
+    }
+  }
+  EXPECT_GT(centres, 1000);
+  const double limit = std::sqrt(3.0) * cell + 1e-6;
+  double worst_gap = 0.0, sum_gap = 0.0;
+  int near = 0, inside = 0, positive = 0;
+  for (int s = 0; s < 120000; ++s) {
+    Eigen::Vector3d p;
+    if (s % 2 == 0) {
+      p = Eigen::Vector3d(rng.Uniform(-0.2, 0.2), rng.Uniform(-0.2, 0.2), rng.Uniform(-0.2, 0.2));
+    } else {
+      // Near contact: a point of a cube's surface pushed out (or in) by -2 mm .. 2 cm.
+      const auto& c = cubes[static_cast<size_t>(rng.Uniform(0, cubes.size() - 1e-9))];
+      const int axis = static_cast<int>(rng.Uniform(0, 3 - 1e-9));
+      const double side = rng.Uniform(0, 1) < 0.5 ? -1.0 : 1.0;
+      p = c.center;
+      for (int a = 0; a < 3; ++a) p[a] += rng.Uniform(-0.5, 0.5) * c.size;
+      p[axis] = c.center[axis] + side * (0.5 * c.size + rng.Uniform(-0.002, 0.02));
+    }
+    const double truth = CubesDistance(cubes, p);
+    const double bound = field.LowerBound(p);
+    ASSERT_LE(bound, truth) << p.transpose();
+    if (truth <= 0) {
+      ++inside;
+      ASSERT_LE(bound, 0.0) << p.transpose();
+    }
+    if (truth > 0 && truth < 0.02) ++near;
+    if (bound > 0) ++positive;
+    if ((p.array() > field.occupied_lo().array() - 0.05).all() &&
+        (p.array() < field.occupied_hi().array() + 0.05).all()) {
+      worst_gap = std::max(worst_gap, truth - bound);
+      sum_gap += truth - bound;
+    }
+  }
+  EXPECT_LE(worst_gap, limit);
+  EXPECT_GT(near, 30000);  // not vacuous: the near-contact half is near contact
+  EXPECT_GT(inside, 1000);
+  EXPECT_GT(positive, 50000);
+  std::printf("field: %d centres exact; worst gap %.4f m (limit %.4f), mean %.4f m; %d near, "
+              "%d inside\n", centres, worst_gap, limit, sum_gap / 120000, near, inside);
+}
+
 // ------------------------------------------------------------------ checker against FCL
 
 struct SceneCase {
@@ -397,9 +469,11 @@ TEST_P(PrecheckVsExhaustive, CheckMotionIsTheDenseExhaustiveWalkOnRandomAndNearC
   const bool octree = GetParam().representation == Representation::kOcTree;
   const int wanted = GetParam().holding_cup ? 4 : (octree ? 12 : 40);  // per kind
   int motions = 0, colliding = 0, near_motions = 0;
-  long dense_states = 0, checked = 0, proven = 0;
+  long dense_states = 0, checked = 0, proven = 0, probes = 0, probes_failed = 0;
   auto compare = [&](const Eigen::VectorXd& q0, const Eigen::VectorXd& q1) {
     const MotionResult m = pre_->CheckMotion(q0, q1, step, &ctx);
+    probes += m.probes;
+    probes_failed += m.probes_failed;
     const int n = m.steps;
     ASSERT_EQ(n, std::max(1, static_cast<int>(std::ceil(pre_->DisplacementBound(q0, q1, &ctx) / step))));
     int first = -1;
@@ -457,8 +531,10 @@ TEST_P(PrecheckVsExhaustive, CheckMotionIsTheDenseExhaustiveWalkOnRandomAndNearC
   // arm itself, where the spheres' bounds clear little: about 1 state in 3 here, 1 in 8 against
   // the mesh table's boxes).
   EXPECT_GT(proven, checked / 20);
-  std::printf("%d motions (%d colliding): %ld dense states; CheckMotion checked %ld, proved %ld free\n",
-              motions, colliding, dense_states, checked, proven);
+  EXPECT_GT(probes - probes_failed, 0);  // the walk went on from probes (CheckMotion)
+  std::printf("%d motions (%d colliding): %ld dense states; CheckMotion checked %ld, proved %ld free; "
+              "%ld probes, %ld failed\n",
+              motions, colliding, dense_states, checked, proven, probes, probes_failed);
   RecordProperty("motions", std::to_string(motions));
   RecordProperty("checked", std::to_string(checked));
   RecordProperty("proven_free", std::to_string(proven));

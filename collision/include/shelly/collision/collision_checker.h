@@ -114,6 +114,11 @@ struct MotionResult {
   int steps = 0;        ///< n: the motion's states are t = k / n, k = 0..n (see CheckMotion)
   int checks = 0;       ///< states checked by Check, end points included
   int proven_free = 0;  ///< states not checked because a clearance bound proved them free
+  /// States evaluated ahead of the walk's next (probes, see CheckMotion): those whose proofs all
+  /// reached back to the states before them are in `checks` too; the others (`probes_failed`)
+  /// are not (the walk went on from its next state without them).
+  int probes = 0;
+  int probes_failed = 0;
   double t_first_collision = -1;  ///< in [0, 1] along q0 -> q1; -1 when valid
   CollisionResult collision;      ///< at t_first_collision
 };
@@ -262,8 +267,12 @@ class CollisionChecker {
   /// sum over the chain joints between its two links, each side with its own reach; so the pair
   /// stays free for FCL over c / rate of the motion and is not checked there. A state is
   /// visited (`checks`) when some pair's proof ends before it, and then only those pairs are
-  /// checked; the others are counted in `proven_free`. At the first colliding state every pair
-  /// is checked, so `collision` is Check's result there.
+  /// checked; the others are counted in `proven_free`. Where the proof that ran out first
+  /// reached a step or more, the walk first probes a state as far past the next one: a pair's
+  /// clearance there proves the states before it too (the rate bounds either direction), and
+  /// where every pair evaluated at the probe is proven back to its own previous proof, the walk
+  /// goes on from the probe (`probes`; else it goes on from its next state, `probes_failed`).
+  /// At the first colliding state every pair is checked, so `collision` is Check's result there.
   /// Tested against the dense walk by CheckExhaustive on seeded random and near-contact motions.
   /// No allocation for a free motion.
   /// @throws std::invalid_argument if max_step_m <= 0 or not finite, if q0 or q1 has the wrong

@@ -6,8 +6,8 @@
 //   mesh queries are made of the triangles, so a body whose surface is farther than the
 //   padding from the other body's is free for FCL too.
 // - World meshes: a tree of axis-aligned boxes over their triangles (TriangleBoxTree).
-// - OctoMaps: a Euclidean distance field over the occupied cells, with the discretisation
-//   subtracted (OccupancyDistanceField).
+// - OctoMaps: the exact distance from each cell centre to the occupied cells, less the
+//   point's distance from its cell's centre (OccupancyDistanceField).
 // Units: metres. Everything here is immutable after construction and allocates nothing per
 // query.
 #pragma once
@@ -76,13 +76,15 @@ class TriangleBoxTree {
 /// A lower bound on the distance from a point to the union of occupied axis-aligned cubes (the
 /// occupied leaves of an OctoMap, in its frame). The cubes are filled into a grid whose cell is
 /// the smallest cube (every cube must be a whole number of cells on that grid, as OctoMap leaves
-/// are); an exact Euclidean distance transform (Felzenszwalb and Huttenlocher's lower envelope
-/// of parabolas, one axis at a time) gives, for every cell centre c, the distance D(c) to the
-/// nearest occupied cell centre. For a point p in the cell of c and any point q of an occupied
-/// cell of centre o: |p - q| >= |c - o| - |p - c| - |o - q| >= D(c) - |p - c| - h, with h the
-/// cell's half-diagonal (sqrt(3)/2 cell). The grid spans the occupied cells' box grown by
-/// `margin_m` (less if that would exceed `max_cells`); outside it, and wherever it is larger,
-/// the bound is the distance to the occupied cells' box. No cube: +infinity everywhere.
+/// are). For every cell centre c the field holds E(c), the exact distance from c to the union
+/// of the cubes (rounded down to a float): the point of a cube nearest to c lies on the lattice
+/// of half cells, so E is an exact Euclidean distance transform (Felzenszwalb and
+/// Huttenlocher's lower envelope of parabolas, one axis at a time) of the lattice points inside
+/// cubes, read at the centres. For a point p in the cell of c the distance is >= E(c) - |p - c|
+/// (a distance is 1-Lipschitz), at most 2 |p - c| <= sqrt(3) cell below the truth (exact at a
+/// centre, less 1 nm for rounding). The grid spans the occupied cells' box grown by `margin_m` (less if that would
+/// exceed `max_cells`); outside it, and wherever it is larger, the bound is the distance to the
+/// occupied cells' box. No cube: +infinity everywhere.
 class OccupancyDistanceField {
  public:
   struct Cube {
@@ -113,7 +115,7 @@ class OccupancyDistanceField {
   Eigen::Vector3d occupied_lo_ = Eigen::Vector3d::Zero(), occupied_hi_ = Eigen::Vector3d::Zero();
   Eigen::Vector3d origin_ = Eigen::Vector3d::Zero();  // the grid's lowest corner
   Eigen::Vector3i n_ = Eigen::Vector3i::Zero();
-  std::vector<float> bound_;  // per cell: D(c) - h, rounded down
+  std::vector<float> bound_;  // per cell: E(c), rounded down
 };
 
 /// A fixed primitive as FCL defines it, in its own frame O: a box centred at the origin (half
