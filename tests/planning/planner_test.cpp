@@ -162,6 +162,66 @@ TEST_F(PlannerTest, OneMillimetreMotionChecksAreTheDenseExhaustiveWalkOnTheProbl
   RecordProperty("proven_free", std::to_string(proven));
 }
 
+// The same on every problem of the set (CheckMotion's probes included: a probe's proofs reach
+// back, see CheckMotion): each returned path's segments at 1 mm, and the chords from its start
+// to its states (many collide), against the dense walk by CheckExhaustive. Same verdict, first
+// colliding t and pair; the probes are counted (not vacuous).
+TEST_F(PlannerTest, EveryProblemsPathAtOneMillimetreIsTheDenseExhaustiveWalk) {
+  int problems = 0, segments = 0, colliding = 0, differences = 0;
+  long checked = 0, proven = 0, dense = 0, probes = 0, probes_failed = 0;
+  for (const ProblemSpec& p : set_->problems) {
+    auto scene = MakeScene(p.scene);
+    const collision::CollisionChecker& checker = *scene->checker;
+    auto ctx = checker.MakeContext();
+    const Eigen::VectorXd start = bench::ResolveStart(*set_, p, checker);
+    Planner planner(checker);
+    PlanOptions o;
+    o.time_limit_s = 5.0;
+    const PlanResult r = planner.Plan(start, p.goal, o);
+    ASSERT_EQ(r.status, PlanStatus::kSolved) << p.name << ": " << r.message;
+    ++problems;
+    std::vector<std::pair<Eigen::VectorXd, Eigen::VectorXd>> motions;
+    for (size_t i = 1; i < r.path.size(); ++i) motions.emplace_back(r.path[i - 1], r.path[i]);
+    const bool octree = p.scene == "clutter_octomap";  // exhaustive checks cost ~1 ms there
+    for (size_t i = 2; i < r.path.size() && i < (octree ? 3u : 6u); ++i)
+      motions.emplace_back(r.path.front(), r.path[i]);
+    for (const auto& [a, b] : motions) {
+      const collision::MotionResult got = checker.CheckMotion(a, b, 0.001, &ctx);
+      const int n = got.steps;
+      int first = -1;
+      collision::CollisionResult hit;
+      for (int k = 0; k <= n && first < 0; ++k) {
+        hit = checker.CheckExhaustive(a + (static_cast<double>(k) / n) * (b - a), &ctx);
+        ++dense;
+        if (hit.in_collision) first = k;
+      }
+      ++segments;
+      colliding += first >= 0;
+      checked += got.checks;
+      proven += got.proven_free;
+      probes += got.probes;
+      probes_failed += got.probes_failed;
+      const bool same =
+          got.valid == (first < 0) &&
+          (first < 0 || (got.t_first_collision == static_cast<double>(first) / n &&
+                         got.collision.first.body_a == hit.first.body_a &&
+                         got.collision.first.body_b == hit.first.body_b));
+      if (!same) {
+        ++differences;
+        ADD_FAILURE() << p.name << ": CheckMotion valid " << got.valid << " t " << got.t_first_collision
+                      << ", dense first " << first << " of " << n;
+      }
+    }
+  }
+  EXPECT_EQ(differences, 0);
+  EXPECT_EQ(problems, static_cast<int>(set_->problems.size()));
+  EXPECT_GT(colliding, 5);
+  EXPECT_GT(probes - probes_failed, 0);
+  std::printf("%d problems, %d motions (%d colliding): %ld dense states; CheckMotion checked %ld, "
+              "proved %ld free; %ld probes, %ld failed\n",
+              problems, segments, colliding, dense, checked, proven, probes, probes_failed);
+}
+
 constexpr std::uint64_t kRepairSeeds = 12;
 
 TEST_F(PlannerTest, ASmoothingMidpointInCollisionIsDroppedNotReturned) {
