@@ -97,25 +97,64 @@ TEST_F(PlannerTest, PathsOfTheProblemSetAreFreeAtOneMillimetre) {
   }
 }
 
+// One plan of problem p from its start with the defaults and a 5 s limit.
+PlanResult PlanOnce(const ProblemSpec& p, const collision::CollisionChecker& checker,
+                    const ProblemSet& set) {
+  Planner planner(checker);
+  PlanOptions o;
+  o.time_limit_s = 5.0;
+  return planner.Plan(bench::ResolveStart(set, p, checker), p.goal, o);
+}
+
+// Tallies of CheckMotion at 1 mm against the dense walk by CheckExhaustive (every state 1 mm
+// apart, in order): same verdict, first colliding t and pair, or a difference (reported).
+struct DenseWalkTally {
+  int motions = 0, colliding = 0, differences = 0;
+  long checked = 0, proven = 0, dense = 0, probes = 0, probes_failed = 0;
+  void Compare(const collision::CollisionChecker& checker, collision::CollisionChecker::Context* ctx,
+               const Eigen::VectorXd& a, const Eigen::VectorXd& b, const std::string& what) {
+    const collision::MotionResult got = checker.CheckMotion(a, b, 0.001, ctx);
+    const int n = got.steps;
+    int first = -1;
+    collision::CollisionResult hit;
+    for (int k = 0; k <= n && first < 0; ++k) {
+      hit = checker.CheckExhaustive(a + (static_cast<double>(k) / n) * (b - a), ctx);
+      ++dense;
+      if (hit.in_collision) first = k;
+    }
+    ++motions;
+    colliding += first >= 0;
+    checked += got.checks;
+    proven += got.proven_free;
+    probes += got.probes;
+    probes_failed += got.probes_failed;
+    const bool same =
+        got.valid == (first < 0) &&
+        (first < 0 || (got.t_first_collision == static_cast<double>(first) / n &&
+                       got.collision.first.body_a == hit.first.body_a &&
+                       got.collision.first.body_b == hit.first.body_b));
+    if (!same) {
+      ++differences;
+      ADD_FAILURE() << what << ": CheckMotion valid " << got.valid << " t " << got.t_first_collision
+                    << ", dense first " << first << " of " << n;
+    }
+  }
+};
+
 // The 1 mm re-validation's CheckMotion (conservative advancement) against the dense walk it
 // stands for (every state 1 mm apart by CheckExhaustive, in order) on the problem set's
 // segments: each returned path's segments, and the chords from its start to each of its states
 // and from each state to its goal (which cut corners, many through obstacles). Same verdict,
 // first colliding t and pair on every one; counted.
 TEST_F(PlannerTest, OneMillimetreMotionChecksAreTheDenseExhaustiveWalkOnTheProblemSetsSegments) {
-  int segments = 0, colliding = 0, differences = 0;
-  long checked = 0, proven = 0, dense = 0;
+  DenseWalkTally tally;
   for (const std::string name : {"table75_front", "cup1_side", "cup7_side", "cup2_from_cup1_grasp",
                                  "shelf_under", "narrow_gap_cup", "clutter_cup"}) {
     const ProblemSpec& p = Problem(name);
     auto scene = MakeScene(p.scene);
     const collision::CollisionChecker& checker = *scene->checker;
     auto ctx = checker.MakeContext();
-    const Eigen::VectorXd start = bench::ResolveStart(*set_, p, checker);
-    Planner planner(checker);
-    PlanOptions o;
-    o.time_limit_s = 5.0;
-    const PlanResult r = planner.Plan(start, p.goal, o);
+    const PlanResult r = PlanOnce(p, checker, *set_);
     ASSERT_EQ(r.status, PlanStatus::kSolved) << name << ": " << r.message;
     std::vector<std::pair<Eigen::VectorXd, Eigen::VectorXd>> motions;
     for (size_t i = 1; i < r.path.size(); ++i) {
@@ -124,42 +163,18 @@ TEST_F(PlannerTest, OneMillimetreMotionChecksAreTheDenseExhaustiveWalkOnTheProbl
       if (i + 1 < r.path.size()) motions.emplace_back(r.path[i - 1], r.path.back());
     }
     const bool octree = p.scene == "clutter_octomap";  // exhaustive checks cost ~1 ms there
-    for (size_t m = 0; m < motions.size() && m < (octree ? 6u : 30u); ++m) {
-      const auto& [a, b] = motions[m];
-      const collision::MotionResult got = checker.CheckMotion(a, b, 0.001, &ctx);
-      const int n = got.steps;
-      int first = -1;
-      collision::CollisionResult hit;
-      for (int k = 0; k <= n && first < 0; ++k) {
-        hit = checker.CheckExhaustive(a + (static_cast<double>(k) / n) * (b - a), &ctx);
-        ++dense;
-        if (hit.in_collision) first = k;
-      }
-      ++segments;
-      colliding += first >= 0;
-      checked += got.checks;
-      proven += got.proven_free;
-      const bool same =
-          got.valid == (first < 0) &&
-          (first < 0 || (got.t_first_collision == static_cast<double>(first) / n &&
-                         got.collision.first.body_a == hit.first.body_a &&
-                         got.collision.first.body_b == hit.first.body_b));
-      if (!same) {
-        ++differences;
-        ADD_FAILURE() << name << " motion " << m << ": CheckMotion valid " << got.valid << " t "
-                      << got.t_first_collision << ", dense first " << first << " of " << n;
-      }
-    }
+    for (size_t m = 0; m < motions.size() && m < (octree ? 6u : 30u); ++m)
+      tally.Compare(checker, &ctx, motions[m].first, motions[m].second, name + " motion " + std::to_string(m));
   }
-  EXPECT_EQ(differences, 0);
-  EXPECT_GT(segments, 40);
-  EXPECT_GT(colliding, 10);
-  EXPECT_GT(proven, checked);  // most 1 mm states need no check (1.6 : 1 when written)
+  EXPECT_EQ(tally.differences, 0);
+  EXPECT_GT(tally.motions, 40);
+  EXPECT_GT(tally.colliding, 10);
+  EXPECT_GT(tally.proven, tally.checked);  // most 1 mm states need no check (1.6 : 1 when written)
   std::printf("%d segments (%d colliding): %ld dense states; CheckMotion checked %ld, proved %ld free\n",
-              segments, colliding, dense, checked, proven);
-  RecordProperty("segments", std::to_string(segments));
-  RecordProperty("checked", std::to_string(checked));
-  RecordProperty("proven_free", std::to_string(proven));
+              tally.motions, tally.colliding, tally.dense, tally.checked, tally.proven);
+  RecordProperty("segments", std::to_string(tally.motions));
+  RecordProperty("checked", std::to_string(tally.checked));
+  RecordProperty("proven_free", std::to_string(tally.proven));
 }
 
 // The same on every problem of the set (CheckMotion's probes included: a probe's proofs reach
@@ -167,17 +182,13 @@ TEST_F(PlannerTest, OneMillimetreMotionChecksAreTheDenseExhaustiveWalkOnTheProbl
 // to its states (many collide), against the dense walk by CheckExhaustive. Same verdict, first
 // colliding t and pair; the probes are counted (not vacuous).
 TEST_F(PlannerTest, EveryProblemsPathAtOneMillimetreIsTheDenseExhaustiveWalk) {
-  int problems = 0, segments = 0, colliding = 0, differences = 0;
-  long checked = 0, proven = 0, dense = 0, probes = 0, probes_failed = 0;
+  DenseWalkTally tally;
+  int problems = 0;
   for (const ProblemSpec& p : set_->problems) {
     auto scene = MakeScene(p.scene);
     const collision::CollisionChecker& checker = *scene->checker;
     auto ctx = checker.MakeContext();
-    const Eigen::VectorXd start = bench::ResolveStart(*set_, p, checker);
-    Planner planner(checker);
-    PlanOptions o;
-    o.time_limit_s = 5.0;
-    const PlanResult r = planner.Plan(start, p.goal, o);
+    const PlanResult r = PlanOnce(p, checker, *set_);
     ASSERT_EQ(r.status, PlanStatus::kSolved) << p.name << ": " << r.message;
     ++problems;
     std::vector<std::pair<Eigen::VectorXd, Eigen::VectorXd>> motions;
@@ -185,41 +196,16 @@ TEST_F(PlannerTest, EveryProblemsPathAtOneMillimetreIsTheDenseExhaustiveWalk) {
     const bool octree = p.scene == "clutter_octomap";  // exhaustive checks cost ~1 ms there
     for (size_t i = 2; i < r.path.size() && i < (octree ? 3u : 6u); ++i)
       motions.emplace_back(r.path.front(), r.path[i]);
-    for (const auto& [a, b] : motions) {
-      const collision::MotionResult got = checker.CheckMotion(a, b, 0.001, &ctx);
-      const int n = got.steps;
-      int first = -1;
-      collision::CollisionResult hit;
-      for (int k = 0; k <= n && first < 0; ++k) {
-        hit = checker.CheckExhaustive(a + (static_cast<double>(k) / n) * (b - a), &ctx);
-        ++dense;
-        if (hit.in_collision) first = k;
-      }
-      ++segments;
-      colliding += first >= 0;
-      checked += got.checks;
-      proven += got.proven_free;
-      probes += got.probes;
-      probes_failed += got.probes_failed;
-      const bool same =
-          got.valid == (first < 0) &&
-          (first < 0 || (got.t_first_collision == static_cast<double>(first) / n &&
-                         got.collision.first.body_a == hit.first.body_a &&
-                         got.collision.first.body_b == hit.first.body_b));
-      if (!same) {
-        ++differences;
-        ADD_FAILURE() << p.name << ": CheckMotion valid " << got.valid << " t " << got.t_first_collision
-                      << ", dense first " << first << " of " << n;
-      }
-    }
+    for (const auto& [a, b] : motions) tally.Compare(checker, &ctx, a, b, p.name);
   }
-  EXPECT_EQ(differences, 0);
+  EXPECT_EQ(tally.differences, 0);
   EXPECT_EQ(problems, static_cast<int>(set_->problems.size()));
-  EXPECT_GT(colliding, 5);
-  EXPECT_GT(probes - probes_failed, 0);
+  EXPECT_GT(tally.colliding, 5);
+  EXPECT_GT(tally.probes - tally.probes_failed, 0);
   std::printf("%d problems, %d motions (%d colliding): %ld dense states; CheckMotion checked %ld, "
               "proved %ld free; %ld probes, %ld failed\n",
-              problems, segments, colliding, dense, checked, proven, probes, probes_failed);
+              problems, tally.motions, tally.colliding, tally.dense, tally.checked, tally.proven,
+              tally.probes, tally.probes_failed);
 }
 
 constexpr std::uint64_t kRepairSeeds = 12;
