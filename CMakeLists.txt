@@ -49,6 +49,7 @@ find_package(urdfdom REQUIRED)
 find_path(TINYXML_INCLUDE_DIR tinyxml.h REQUIRED)
 find_library(TINYXML_LIBRARY tinyxml REQUIRED)
 
+add_subdirectory(common)
 add_subdirectory(ik)
 add_subdirectory(collision)
 add_subdirectory(perception)

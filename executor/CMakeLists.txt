@@ -12,6 +12,7 @@ target_link_libraries(shelly_executor PUBLIC shelly_ik shelly_collision shelly_p
 shelly_warnings(shelly_executor)
 # The grasp-a-cup task files and the task runner (task_file.h, grasp_task.h).
 target_sources(shelly_executor PRIVATE lib/task_file.cpp)
+target_link_libraries(shelly_executor PRIVATE shelly_common)
 
 # `shelly bench grasp`: randomized grasp tasks, their aggregation, goals and JSON.
 add_library(shelly_executor_bench bench/grasp_bench.cpp bench/grasp_bench_report.cpp

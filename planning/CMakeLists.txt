@@ -20,7 +20,7 @@ target_include_directories(shelly_planning_bench PUBLIC ${CMAKE_CURRENT_SOURCE_D
                                                  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_include_directories(shelly_planning_bench SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})
 target_link_libraries(shelly_planning_bench PUBLIC shelly_planning shelly_collision_bench shelly_bench_goals
-                                            PRIVATE ${OMPL_LIBRARIES})
+                                            PRIVATE ${OMPL_LIBRARIES} shelly_common)
 target_compile_definitions(shelly_planning_bench PUBLIC
   SHELLY_PLANNING_PROBLEMS="${CMAKE_CURRENT_SOURCE_DIR}/bench/problems.txt")
 shelly_warnings(shelly_planning_bench)

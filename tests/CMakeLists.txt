@@ -34,3 +34,6 @@ add_subdirectory(perception)
 add_subdirectory(planning)
 add_subdirectory(executor)
 add_subdirectory(viewer)
+
+# The text readers' shared control-byte scan (shelly/common/control_byte.h).
+shelly_add_test(control_byte_test SOURCES support/control_byte_test.cpp LIBS shelly_common LABEL support)

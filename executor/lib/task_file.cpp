@@ -9,6 +9,7 @@
 #include <set>
 #include <sstream>
 
+#include "shelly/common/control_byte.h"
 #include "shelly/executor/simulated_shelly.h"
 
 namespace shelly::executor {
@@ -288,15 +289,10 @@ TaskSpec ParseTaskText(const std::string& text, const std::string& file) {
     ++line;
     if (raw.find('\0') != std::string::npos)
       throw TaskFileError(file, line, "line", "contains a NUL byte (not a text file?)");
-    for (size_t i = 0; i < raw.size(); ++i) {
-      const unsigned char c = static_cast<unsigned char>(raw[i]);
-      if ((c < 0x20 && c != '\t' && c != '\r') || c == 0x7f) {
-        char hex[8];
-        std::snprintf(hex, sizeof hex, "0x%02X", c);
-        throw TaskFileError(file, line, "line",
-                            std::string("contains the control byte ") + hex + " at column " +
-                                std::to_string(i + 1) + " (not a text file?)");
-      }
+    if (const auto c = FirstControlByte(raw)) {
+      throw TaskFileError(file, line, "line",
+                          "contains the control byte " + c->Hex() + " at column " +
+                              std::to_string(c->column) + " (not a text file?)");
     }
     auto fields = Split(raw);
     if (fields.empty()) continue;

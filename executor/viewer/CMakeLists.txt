@@ -7,5 +7,5 @@ add_library(shelly_viewer src/viewer.cpp src/trajectory_csv.cpp src/page_templat
 target_include_directories(shelly_viewer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_include_directories(shelly_viewer SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 target_link_libraries(shelly_viewer PUBLIC shelly_ik shelly_collision
-                                    PRIVATE fcl ${OCTOMAP_LIBRARIES} nlohmann_json::nlohmann_json)
+                                    PRIVATE fcl ${OCTOMAP_LIBRARIES} nlohmann_json::nlohmann_json shelly_common)
 shelly_warnings(shelly_viewer)

@@ -10,6 +10,7 @@
 #include <set>
 #include <sstream>
 
+#include "shelly/common/control_byte.h"
 #include "shelly/ik/lm_ik.h"
 #include "shelly/ik/random.h"
 #include "tabletop_scene.h"
@@ -134,15 +135,10 @@ ProblemSet ParseProblemSet(const std::string& text, const std::string& source, i
   while (std::getline(in, raw)) {
     ++line_no;
     // A binary file is refused on its first control byte (never echoed back into a message).
-    for (size_t i = 0; i < raw.size(); ++i) {
-      const unsigned char c = static_cast<unsigned char>(raw[i]);
-      if ((c < 0x20 && c != '\t' && c != '\r') || c == 0x7f) {
-        char hex[8];
-        std::snprintf(hex, sizeof hex, "0x%02X", c);
-        throw ProblemError(source + ":" + std::to_string(line_no) + ": line: contains " +
-                           (c == 0 ? std::string("a NUL byte") : std::string("the control byte ") + hex) +
-                           " at column " + std::to_string(i + 1) + " (not a text file?)");
-      }
+    if (const auto c = FirstControlByte(raw)) {
+      throw ProblemError(source + ":" + std::to_string(line_no) + ": line: contains " +
+                         (c->byte == 0 ? std::string("a NUL byte") : "the control byte " + c->Hex()) +
+                         " at column " + std::to_string(c->column) + " (not a text file?)");
     }
     const std::vector<std::string> f = Split(raw);
     if (f.empty()) continue;

@@ -9,6 +9,7 @@
 #include <sstream>
 #include <sys/stat.h>
 
+#include "shelly/common/control_byte.h"
 #include "shelly/viewer/viewer.h"
 
 namespace shelly::viewer {
@@ -67,14 +68,10 @@ Trajectory ReadTrajectoryCsv(const std::string& path, const ik::RobotModel& mode
   while (std::getline(in, line)) {
     ++line_number;
     // A binary file is refused on its first control byte (never echoed into a message).
-    for (size_t i = 0; i < line.size(); ++i) {
-      const unsigned char c = static_cast<unsigned char>(line[i]);
-      if ((c < 0x20 && c != '\t' && c != '\r') || c == 0x7f) {
-        char hex[8];
-        std::snprintf(hex, sizeof hex, "0x%02X", c);
-        throw ViewerError(path + ":" + std::to_string(line_number) + ": contains the control byte " +
-                          hex + " at byte " + std::to_string(i + 1) + " of the line (not a text file?)");
-      }
+    if (const auto c = FirstControlByte(line)) {
+      throw ViewerError(path + ":" + std::to_string(line_number) + ": contains the control byte " +
+                        c->Hex() + " at byte " + std::to_string(c->column) +
+                        " of the line (not a text file?)");
     }
     const std::string trimmed = Trim(line);
     if (trimmed.empty() || trimmed[0] == '#') continue;
