@@ -6,6 +6,12 @@ foreach(section ik robot perception bench run)
   set_tests_properties(executor.cli.${section} PROPERTIES LABELS cli)
 endforeach()
 
+# Three `shelly bench collision` processes side by side: each exits 0/1 with its JSON and leaves
+# no table mesh in TMPDIR (the per-process mesh file of 963d868).
+add_test(NAME executor.cli.bench_side_by_side
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench_side_by_side_test.sh $<TARGET_FILE:shelly> 3)
+set_tests_properties(executor.cli.bench_side_by_side PROPERTIES LABELS cli)
+
 # Where the binary finds its robot files: installed into a temporary prefix, and copied into a
 # tree laid out like the source tree; both run from another folder.
 foreach(mode install copy)
