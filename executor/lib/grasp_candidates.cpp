@@ -166,6 +166,14 @@ Eigen::Vector3d PerceivedMug::BarAxisPoint_B() const {
   return p;
 }
 
+double BottomRimLeastRise(const PerceivedMug& mug, const Eigen::Vector3d& v_B,
+                          const Eigen::Vector3d& w_B, const Eigen::Vector3d& about_B) {
+  // A rim point p = c + r (cos a, sin a, 0): (w x (p - about)).z = (w x (c - about)).z
+  // + r (w_x sin a - w_y cos a), whose least over a is -r |w_xy|.
+  const Eigen::Vector3d c = mug.center_B - Eigen::Vector3d(0, 0, 0.5 * mug.height_m);
+  return v_B.z() + w_B.cross(c - about_B).z() - mug.radius_m * w_B.head<2>().norm();
+}
+
 PerceivedMug PerceivedMug::FromTabletop(const perception::Tabletop& t) {
   if (!t.cup_found)
     throw std::invalid_argument("PerceivedMug::FromTabletop: no cup found (" + t.cup_reason + ")");

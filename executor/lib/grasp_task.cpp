@@ -2587,19 +2587,10 @@ class Runner {
   }
 
   // How fast joint j's turn the way `sign` raises the believed mug's bottom rim, m per rad: the
-  // least over 32 rim points of the grasp frame's twist (model Jacobian J at the tip `tip`)
-  // moving a point p at v + w x (p - tip).
+  // least over the whole rim (BottomRimLeastRise) of the grasp frame's twist (model Jacobian J
+  // at the tip `tip`) moving a point p at v + w x (p - tip).
   double RimRise(const ik::Matrix6Xd& J, const Eigen::Vector3d& tip, int j, double sign) const {
-    double least = std::numeric_limits<double>::infinity();
-    const Eigen::Vector3d v = sign * J.col(j).head<3>(), w = sign * J.col(j).tail<3>();
-    for (int k = 0; k < 32; ++k) {
-      const double a = 2 * M_PI * k / 32;
-      const Eigen::Vector3d p =
-          mug_.center_B + Eigen::Vector3d(mug_.radius_m * std::cos(a), mug_.radius_m * std::sin(a),
-                                          -0.5 * mug_.height_m);
-      least = std::min(least, (v + w.cross(p - tip)).z());
-    }
-    return least;
+    return BottomRimLeastRise(mug_, sign * J.col(j).head<3>(), sign * J.col(j).tail<3>(), tip);
   }
 
   // Moves each arm motor (chain order) with dir[i] != 0 across its dead-band to the dir[i] side,

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <ctime>
 #include <cstdio>
+#include <limits>
 #include <map>
 #include <memory>
 #include <string>
@@ -658,6 +659,97 @@ TEST(GraspCandidates, GridInvariantsAndTimePerCall) {
               "%.1f ms wall (max %.1f), %.1f ms process CPU (max %.1f)\n",
               scenes, graspable, geometric_graspable, 1e3 * times_s[times_s.size() / 2],
               1e3 * times_s.back(), 1e3 * cpu_s[cpu_s.size() / 2], 1e3 * cpu_s.back());
+}
+
+
+// BottomRimLeastRise (the lift's RimRise, "raises every point of the mug's bottom rim"): the
+// closed form against the rim sampled at 36 000 points, for seeded twists, mugs and points.
+TEST(BottomRimLeastRise, IsTheLeastOverTheWholeRim) {
+  ik::SplitMix64 rng(11);
+  constexpr int kPoints = 36000;
+  for (int trial = 0; trial < 200; ++trial) {
+    PerceivedMug m;
+    m.radius_m = rng.Uniform(0.02, 0.08);
+    m.height_m = rng.Uniform(0.05, 0.15);
+    m.center_B = Eigen::Vector3d(rng.Uniform(0.2, 0.7), rng.Uniform(-0.5, 0.1), rng.Uniform(0.6, 1.0));
+    const Eigen::Vector3d v(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1));
+    const Eigen::Vector3d w(rng.Uniform(-3, 3), rng.Uniform(-3, 3), rng.Uniform(-3, 3));
+    const Eigen::Vector3d about = m.center_B + Eigen::Vector3d(rng.Uniform(-0.2, 0.2),
+                                                               rng.Uniform(-0.2, 0.2), rng.Uniform(-0.1, 0.1));
+    const double least = BottomRimLeastRise(m, v, w, about);
+    double sampled = std::numeric_limits<double>::infinity();
+    for (int k = 0; k < kPoints; ++k) {
+      const double a = 2 * M_PI * k / kPoints;
+      const Eigen::Vector3d p = m.center_B + Eigen::Vector3d(m.radius_m * std::cos(a),
+                                                             m.radius_m * std::sin(a), -0.5 * m.height_m);
+      const double rise = (v + w.cross(p - about)).z();
+      ASSERT_GE(rise, least - 1e-12) << "trial " << trial << " point " << k;
+      sampled = std::min(sampled, rise);
+    }
+    // The samples' least is above the true least by at most r |w_xy| (1 - cos(pi / kPoints)).
+    EXPECT_LE(sampled - least, m.radius_m * w.head<2>().norm() * (1 - std::cos(M_PI / kPoints)) + 1e-12)
+        << "trial " << trial;
+  }
+  // A known answer: a pure turn about the rim's own diameter (w along x through the centre):
+  // one side rises at r |w|, the other goes down at r |w|.
+  PerceivedMug m;
+  const Eigen::Vector3d c = m.center_B - Eigen::Vector3d(0, 0, 0.5 * m.height_m);
+  EXPECT_NEAR(BottomRimLeastRise(m, Eigen::Vector3d::Zero(), Eigen::Vector3d(2, 0, 0), c),
+              -2 * m.radius_m, 1e-15);
+  // A translation up at 1 m/s with a turn about z: every point rises at 1 m/s.
+  EXPECT_NEAR(BottomRimLeastRise(m, Eigen::Vector3d(0, 0, 1), Eigen::Vector3d(0, 0, 5), c), 1.0, 1e-15);
+}
+
+// On the arm (the way the lift uses it): a mug held rigidly in the grasp frame at seeded
+// configurations; a joint turned a little (1e-6 rad) each way. Where BottomRimLeastRise of the
+// Jacobian's column says the rim rises, every one of 720 rim points rises by finite
+// differences; where it says some point goes down, one does; and the least finite-difference
+// rise matches it to 1e-5 m/rad.
+TEST(BottomRimLeastRise, MatchesFiniteDifferencesOnTheArm) {
+  const ik::KinematicChain chain(Model(), "base_link", Options().grasp_link);
+  ik::SplitMix64 rng(12);
+  ik::ChainWorkspace ws = chain.MakeWorkspace(), ws2 = chain.MakeWorkspace();
+  ik::Matrix6Xd J(6, chain.num_joints());
+  Eigen::VectorXd q(chain.num_joints());
+  constexpr double kStep = 1e-6;
+  int rising = 0, lowering = 0;
+  for (int trial = 0; trial < 100; ++trial) {
+    rng.FillWithin(chain.lower_limits(), chain.upper_limits(), &q);
+    chain.ForwardKinematics(q, &ws);
+    chain.Jacobian(ws, &J);
+    const Eigen::Isometry3d X_BG = ws.X_RT;
+    PerceivedMug m;  // the mug's centre 6 cm beyond the grasp frame, axis vertical
+    m.center_B = X_BG * Eigen::Vector3d(0.06, 0, 0);
+    for (int j = 0; j < chain.num_joints(); ++j) {
+      for (const double sign : {-1.0, 1.0}) {
+        const double least = BottomRimLeastRise(m, sign * J.col(j).head<3>(),
+                                                sign * J.col(j).tail<3>(), X_BG.translation());
+        Eigen::VectorXd q2 = q;
+        q2[j] += sign * kStep;
+        chain.ForwardKinematics(q2, &ws2);
+        const Eigen::Isometry3d moved = ws2.X_RT * X_BG.inverse();  // B to B, the mug held
+        double fd_least = std::numeric_limits<double>::infinity();
+        for (int k = 0; k < 720; ++k) {
+          const double a = 2 * M_PI * k / 720;
+          const Eigen::Vector3d p = m.center_B + Eigen::Vector3d(m.radius_m * std::cos(a),
+                                                                 m.radius_m * std::sin(a), -0.5 * m.height_m);
+          fd_least = std::min(fd_least, ((moved * p).z() - p.z()) / kStep);
+        }
+        EXPECT_NEAR(fd_least, least, 1e-5) << "trial " << trial << " joint " << j << " sign " << sign;
+        if (least > 1e-4) {
+          EXPECT_GT(fd_least, 0) << "trial " << trial << " joint " << j;
+          ++rising;
+        } else if (least < -1e-4) {
+          EXPECT_LT(fd_least, 0) << "trial " << trial << " joint " << j;
+          ++lowering;
+        }
+      }
+    }
+  }
+  EXPECT_GT(rising, 100);
+  EXPECT_GT(lowering, 100);
+  std::printf("BottomRimLeastRise on the arm: %d turns raise every rim point, %d lower one\n",
+              rising, lowering);
 }
 
 }  // namespace

@@ -122,6 +122,14 @@ struct MugObjectNames {
   std::vector<std::string> all() const { return {body, handle_top, handle_bottom, handle_bar}; }
 };
 
+/// The least upward speed of any point of the mug's bottom rim (the circle of radius_m about
+/// center_B - height_m / 2 · z, in B) moved rigidly with the twist (v_B, w_B) taken at the point
+/// about_B: min over the whole circle of (v + w x (p - about)).z, in m/s (m per rad for a
+/// Jacobian column). Exact, in closed form: v.z + (w x (centre - about)).z - radius · |w_xy|;
+/// > 0 means every rim point rises (to first order).
+double BottomRimLeastRise(const PerceivedMug& mug, const Eigen::Vector3d& v_B,
+                          const Eigen::Vector3d& w_B, const Eigen::Vector3d& about_B);
+
 /// Why AddMugToWorld and GraspCandidateFinder::Find refuse this mug ("PerceivedMug: field 'F'
 /// ..."), or "" when they accept it: every field finite and in range, and the height leaving
 /// room for the handle's outer bar (height - top_below_rim - bottom_above_base > 2 bars).
