@@ -7,6 +7,8 @@
 
 #include <algorithm>
 #include <cstdlib>
+#include <fstream>
+#include <iterator>
 #include <sstream>
 #include <array>
 #include <cmath>
@@ -424,6 +426,51 @@ TEST(Page, OctoMapCellsFromBtAndColorOt) {
       }
     }
     EXPECT_EQ(report.octomap_colored, path == ot);
+  }
+}
+
+// Every byte prefix of an .ot file (OcTree and ColorOcTree) reads the whole map or is a
+// ViewerError naming the file: OctoMap's own reader checks neither its stream nor the depth,
+// and gave a part of a truncated map without a word (exit 0). A header whose node count is not
+// the data's is refused too. Trailing bytes after the tree are OctoMap's to ignore.
+TEST(Page, EveryBytePrefixOfAnOtFileIsTheWholeMapOrNamesTheFile) {
+  octomap::OcTree tree(0.02);
+  octomap::ColorOcTree color(0.02);
+  for (int i = 0; i < 4; ++i) {
+    const octomap::point3d p(0.4 + 0.05 * i, -0.1, 0.75 + 0.03 * i);
+    tree.updateNode(p, true);
+    color.updateNode(p, true);
+  }
+  const std::string whole = TempPath("whole.ot"), cut = TempPath("cut.ot");
+  for (const bool colored : {false, true}) {
+    ASSERT_TRUE(colored ? color.write(whole) : tree.write(whole));
+    std::ifstream in(whole, std::ios_base::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const size_t data = bytes.find("\ndata\n") + 6;
+    ASSERT_GT(data, 6u);
+    int refused = 0;
+    for (size_t n = 0; n <= bytes.size(); ++n) {
+      WriteText(cut, bytes.substr(0, n));
+      try {
+        const OctoMapCells cells = ReadOctoMapCells(cut);
+        EXPECT_EQ(n, bytes.size()) << "prefix " << n << " of " << bytes.size() << " read as a map";
+        EXPECT_EQ(cells.cells.size(), 4u);
+      } catch (const ViewerError& e) {
+        ++refused;
+        const std::string m = e.what();
+        EXPECT_EQ(m.rfind("map file '" + cut + "'", 0), 0u) << m;
+        if (n >= data) {
+          EXPECT_NE(m.find("is truncated: its tree data ends at byte " + std::to_string(n)), std::string::npos) << m;
+        }
+      }
+    }
+    EXPECT_EQ(refused, static_cast<int>(bytes.size()));
+    std::string wrong = bytes;
+    const size_t size_at = wrong.find("\nsize ") + 6;
+    wrong.replace(size_at, wrong.find('\n', size_at) - size_at, "3");
+    WriteText(cut, wrong);
+    EXPECT_NE(ErrorOf([&] { ReadOctoMapCells(cut); }).find("its header gives 3 nodes, its tree data holds"),
+              std::string::npos);
   }
 }
 

@@ -13,11 +13,14 @@
 #include <sys/stat.h>
 
 #include <algorithm>
+#include <bitset>
+#include <cstdlib>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <fstream>
 #include <iomanip>
+#include <iterator>
 #include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -362,6 +365,62 @@ json ObjectJson(const SceneObject& o, MeshTable* meshes) {
   return j;
 }
 
+// An .ot file's tree data, walked before OctoMap reads it. OctoMap's readNodesRecurs reads each
+// node's value and a byte of child flags, children depth first, and checks neither the stream
+// nor the depth: a truncated file gave a part of the map without a word (and child flags from a
+// byte the failed read never wrote). The header ends at its "data" line; an OcTree node's value
+// is a float (4 bytes), a ColorOcTree's a float and three colour bytes (7); leaves are at depth
+// 16. Other tree types are left to OctoMap (and refused after it). @throws ViewerError naming
+// the file and the byte.
+void CheckOtData(const std::string& path) {
+  std::ifstream in(path, std::ios_base::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  size_t at = 0;
+  std::string id;
+  long long size = -1;
+  while (true) {
+    const size_t end = std::min(bytes.find('\n', at), bytes.size());
+    const std::string line = bytes.substr(at, end - at);
+    if (end == bytes.size() && line != "data") return;  // no "data" line: OctoMap refuses it
+    at = std::min(end + 1, bytes.size());
+    if (line == "data") break;
+    if (line.rfind("id ", 0) == 0) id = line.substr(3);
+    if (line.rfind("size ", 0) == 0) size = std::atoll(line.c_str() + 5);
+  }
+  const size_t value_bytes = id == "OcTree" ? 4 : id == "ColorOcTree" ? 7 : 0;
+  if (value_bytes == 0 || size <= 0) return;  // OctoMap reads no data for size 0
+  const std::string where = "map file '" + path + "'";
+  long long nodes = 0;
+  auto read_node = [&](size_t depth) {
+    if (at + value_bytes + 1 > bytes.size()) {
+      throw ViewerError(where + " is truncated: its tree data ends at byte " +
+                        std::to_string(bytes.size()) + " after " + std::to_string(nodes) +
+                        " of the " + std::to_string(size) + " nodes its header gives");
+    }
+    at += value_bytes;
+    const std::bitset<8> children(static_cast<unsigned char>(bytes[at++]));
+    ++nodes;
+    if (children.any() && depth >= 16) {
+      throw ViewerError(where + ": node " + std::to_string(nodes) + " (byte " +
+                        std::to_string(at - 1) + ") has children below depth 16");
+    }
+    return children.count();
+  };
+  std::vector<size_t> unread_children{read_node(0)};  // per level of the walk
+  while (!unread_children.empty()) {
+    if (unread_children.back() == 0) {
+      unread_children.pop_back();
+      continue;
+    }
+    --unread_children.back();
+    unread_children.push_back(read_node(unread_children.size()));
+  }
+  if (nodes != size) {
+    throw ViewerError(where + ": its header gives " + std::to_string(size) +
+                      " nodes, its tree data holds " + std::to_string(nodes));
+  }
+}
+
 }  // namespace
 
 OctoMapCells OctoMapCellsOf(const octomap::AbstractOcTree& tree, const std::string& source) {
@@ -402,6 +461,7 @@ OctoMapCells ReadOctoMapCells(const std::string& path) {
     return OctoMapCellsOf(t, name);
   }
   if (ext == ".ot") {
+    CheckOtData(path);
     std::unique_ptr<octomap::AbstractOcTree> tree(octomap::AbstractOcTree::read(path));
     if (!tree) throw ViewerError("map file '" + path + "' is not an OctoMap (.ot) file");
     try {
