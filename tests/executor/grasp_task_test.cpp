@@ -108,6 +108,18 @@ TEST(GraspTask, DefaultTaskGraspsWithinTheFingersGapAndTouchesNothingElse) {
   // Every executed world state, densely (2 mm), against the true scene: nothing touched but
   // the handle by the fingers.
   EXPECT_EQ(r.world_collisions, 0) << r.first_world_collision;
+  // The README's "the mug never goes below where it stood" at the lift: the lift_drag event's
+  // truth ("mug's lowest point min X mm from where it stood", two decimals: any dip at all
+  // prints a minus sign).
+  int drags = 0;
+  for (const auto& e : r.record.events) {
+    if (e.kind != "lift_drag") continue;
+    ++drags;
+    const std::string head = "mug's lowest point min ";
+    ASSERT_EQ(e.detail.rfind(head, 0), 0u) << e.detail;
+    EXPECT_NE(e.detail[head.size()], '-') << e.detail;
+  }
+  EXPECT_EQ(drags, 1);
 }
 
 // An empty close (the arm at home, nothing between the fingers; default backlash): the fingers
