@@ -1,6 +1,7 @@
 shelly_add_test(robot_model_test SOURCES robot_model_test.cpp LIBS shelly_ik)
 shelly_add_test(kinematic_chain_test SOURCES kinematic_chain_test.cpp LIBS shelly_ik)
 shelly_add_test(lm_ik_test SOURCES lm_ik_test.cpp LIBS shelly_ik)
+target_link_libraries(lm_ik_test PRIVATE Threads::Threads)  # one solver per thread
 # Status against an independent (KDL) recomputation over 108 000 seeded solves.
 shelly_add_test(ik_status_property_test SOURCES ik_status_property_test.cpp LIBS shelly_ik)
 # Replaces global operator new to count allocations: its own executable.

@@ -8,6 +8,7 @@
 #include <ctime>
 #include <limits>
 #include <string>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -338,6 +339,51 @@ TEST_F(RightArmIkTest, SameSeedSameAnswer) {
     EXPECT_EQ(ra.iterations, rb.iterations);
     EXPECT_EQ(ra.attempts, rb.attempts);
   }
+}
+
+// lm_ik.h: "Not thread-safe: use one solver per thread". Solvers on four threads at once, each
+// its own, over the same 200 seeded targets (each thread in another order): every answer is the
+// single-threaded one bit for bit (q, status, iterations, attempts), so solvers share nothing.
+TEST_F(RightArmIkTest, OneSolverPerThreadGivesTheSingleThreadedAnswersBitForBit) {
+  constexpr int kCases = 200, kThreads = 4;
+  constexpr int kStride[kThreads] = {1, 3, 7, 9};  // prime to kCases
+  test::Rng rng(77);
+  std::vector<Eigen::Isometry3d> targets;
+  std::vector<Eigen::VectorXd> seeds;
+  for (int s = 0; s < kCases; ++s) {
+    targets.push_back(chain_.TipPose(rng.Within(chain_.lower_limits(), chain_.upper_limits())));
+    seeds.push_back(rng.Within(chain_.lower_limits(), chain_.upper_limits()));
+  }
+  IkOptions o = Deterministic();
+  o.max_solutions = 2;
+  std::vector<IkResult> reference;
+  {
+    LmIkSolver solver(chain_, o);
+    for (int s = 0; s < kCases; ++s) reference.push_back(solver.Solve(IkTarget::Pose6D(targets[s]), seeds[s]));
+  }
+  std::vector<std::vector<IkResult>> got(kThreads, std::vector<IkResult>(kCases));
+  std::vector<std::thread> threads;
+  for (int t = 0; t < kThreads; ++t) {
+    threads.emplace_back([&, t] {
+      LmIkSolver solver(chain_, o);
+      for (int k = 0; k < kCases; ++k) {
+        const int s = (k * kStride[t] + 37 * t) % kCases;  // every case once
+        got[t][s] = solver.Solve(IkTarget::Pose6D(targets[s]), seeds[s]);
+      }
+    });
+  }
+  for (auto& th : threads) th.join();
+  int converged = 0;
+  for (int t = 0; t < kThreads; ++t) {
+    for (int s = 0; s < kCases; ++s) {
+      EXPECT_EQ(got[t][s].status, reference[s].status) << "thread " << t << " case " << s;
+      EXPECT_EQ(got[t][s].q, reference[s].q) << "thread " << t << " case " << s;
+      EXPECT_EQ(got[t][s].iterations, reference[s].iterations) << "thread " << t << " case " << s;
+      EXPECT_EQ(got[t][s].attempts, reference[s].attempts) << "thread " << t << " case " << s;
+    }
+  }
+  for (const auto& r : reference) converged += r.converged();
+  EXPECT_GT(converged, kCases / 2);
 }
 
 TEST_F(RightArmIkTest, MoreSolutionsNeverMoveTheAnswerFurtherFromTheSeed) {
