@@ -97,6 +97,47 @@ TEST(RendererTest, SupersamplingKeepsTheCentreRayDepth) {
   EXPECT_THROW(Render({{&box, X}}, K, Eigen::Isometry3d::Identity(), ss), PerceptionError);
 }
 
+// renderer.h: with supersampling "depth, label and incidence are the centre sample, i.e. exactly
+// the pixel centre's ray": a tilted box (edges across pixels) rendered at 1x, 3x and 5x, the
+// three images compared pixel by pixel (which pixels are hit, the label, depth and incidence).
+TEST(RendererTest, SupersamplingsDepthLabelAndIncidenceAreThe1xImages) {
+  RenderMesh box;
+  box.mesh = collision::BoxMesh({0.3, 0.2, 0.25});
+  box.label = 7;
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.linear() = (Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitY()) *
+                Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitX())).toRotationMatrix();
+  X.translation() << 0.03, -0.02, 0.8;
+  const Intrinsics K;
+  const RenderImages one = Render({{&box, X}}, K, Eigen::Isometry3d::Identity());
+  for (const int n : {3, 5}) {
+    RenderOptions ss;
+    ss.supersample = n;
+    const RenderImages b = Render({{&box, X}}, K, Eigen::Isometry3d::Identity(), ss);
+    int hit = 0, label_diff = 0, depth_diff = 0, incidence_diff = 0;
+    double worst_depth = 0, worst_incidence = 0;
+    for (int v = 0; v < K.height; ++v) {
+      for (int u = 0; u < K.width; ++u) {
+        hit += one.label.at<int>(v, u) != 0;
+        label_diff += one.label.at<int>(v, u) != b.label.at<int>(v, u);
+        const double dd = std::abs(double(one.depth_m.at<float>(v, u)) - b.depth_m.at<float>(v, u));
+        const double di = std::abs(double(one.incidence.at<float>(v, u)) - b.incidence.at<float>(v, u));
+        depth_diff += dd != 0;
+        incidence_diff += di != 0;
+        worst_depth = std::max(worst_depth, dd);
+        worst_incidence = std::max(worst_incidence, di);
+      }
+    }
+    std::printf("supersample %d: %d pixels hit; differ from 1x: label %d, depth %d (worst %.3g m), "
+                "incidence %d (worst %.3g)\n", n, hit, label_diff, depth_diff, worst_depth,
+                incidence_diff, worst_incidence);
+    EXPECT_GT(hit, 10000);
+    EXPECT_EQ(label_diff, 0) << "supersample " << n;
+    EXPECT_EQ(depth_diff, 0) << "supersample " << n << ", worst " << worst_depth << " m";
+    EXPECT_EQ(incidence_diff, 0) << "supersample " << n << ", worst " << worst_incidence;
+  }
+}
+
 // A tilted box in front of a textured plate (an AprilTag's black and white cells) and a
 // second box partly behind the first: silhouettes, occlusion edges and texture edges.
 std::vector<RenderInstance> EdgeScene(std::vector<RenderMesh>* meshes) {
