@@ -100,55 +100,11 @@ TEST(TaskFilePrefix, EveryBytePrefixOfEveryShippedTaskParsesOrNamesFileLineAndFi
   }
 }
 
-// Each numeric field of each statement of each shipped task replaced by a value no field takes:
-// refused naming that very line.
-TEST(TaskFilePrefix, NonFiniteHugeOrHexNumbersInEveryFieldAreRefusedOnTheirLine) {
-  const std::vector<std::string> bad = {"nan", "-nan", "inf", "-inf", "1e308", "-1e308", "1e999", "0x10", "1e-400x"};
-  int cases = 0;
-  for (const std::string& path : ShippedTasks()) {
-    std::vector<std::string> lines;
-    {
-      std::istringstream in(Read(path));
-      for (std::string l; std::getline(in, l);) lines.push_back(l);
-    }
-    for (size_t ln = 0; ln < lines.size(); ++ln) {
-      const std::string statement = lines[ln].substr(0, lines[ln].find('#'));
-      std::istringstream fields(statement);
-      std::vector<std::string> f;
-      for (std::string w; fields >> w;) f.push_back(w);
-      for (size_t k = 0; k < f.size(); ++k) {
-        char* end = nullptr;
-        std::strtod(f[k].c_str(), &end);
-        if (end == f[k].c_str() || *end != '\0') continue;  // not a number
-        for (const std::string& v : bad) {
-          std::vector<std::string> g = f;
-          g[k] = v;
-          std::string changed;
-          for (const std::string& w : g) changed += (changed.empty() ? "" : " ") + w;
-          std::string text;
-          for (size_t i = 0; i < lines.size(); ++i) text += (i == ln ? changed : lines[i]) + "\n";
-          const Outcome o = Parse(text, path);
-          ++cases;
-          EXPECT_EQ(o.problem, "") << path << ":" << ln + 1 << " field " << k + 1 << " = " << v << ": " << o.message;
-          EXPECT_FALSE(o.parsed) << path << ":" << ln + 1 << " field " << k + 1 << " = " << v << " was accepted";
-          EXPECT_EQ(o.line, static_cast<int>(ln + 1)) << o.message;
-        }
-      }
-    }
-  }
-  std::printf("%d substitutions refused on their line\n", cases);
-  EXPECT_GT(cases, 100);
-}
-
-// Each numeric field of each statement of each shipped task replaced by 0, -1, 1e6 and 1e-300
-// (finite, and in some fields' ranges): it parses, or it is a TaskFileError in the promised
-// form, on its own line or on the line of the statement it breaks (a table moved from under the
-// mug is the mug's line). `shelly run` on the 56 variants of grasp_mug.task exits 0, 1 (a step's
-// status: not_graspable, perception_failed) or 3 with that message; none crashes or hangs
-// (session 12, by hand).
-TEST(TaskFilePrefix, ZeroNegativeHugeOrTinyNumbersInEveryFieldParseOrNameFileLineAndField) {
-  const std::vector<std::string> values = {"0", "-1", "1e6", "1e-300"};
-  int parsed = 0, refused = 0;
+// Calls visit(path, line index, field index, value, text) for each numeric field of each
+// statement of each shipped task with that field replaced by each of `values` (the rest of the
+// file as it is).
+template <typename Visit>
+void ForEachFieldSubstitution(const std::vector<std::string>& values, Visit visit) {
   for (const std::string& path : ShippedTasks()) {
     std::vector<std::string> lines;
     {
@@ -169,13 +125,45 @@ TEST(TaskFilePrefix, ZeroNegativeHugeOrTinyNumbersInEveryFieldParseOrNameFileLin
           std::string changed, text;
           for (const std::string& w : g) changed += (changed.empty() ? "" : " ") + w;
           for (size_t i = 0; i < lines.size(); ++i) text += (i == ln ? changed : lines[i]) + "\n";
-          const Outcome o = Parse(text, path);
-          EXPECT_EQ(o.problem, "") << path << ":" << ln + 1 << " field " << k + 1 << " = " << v << ": " << o.message;
-          (o.parsed ? parsed : refused) += 1;
+          visit(path, ln, k, v, text);
         }
       }
     }
   }
+}
+
+// Each numeric field of each statement of each shipped task replaced by a value no field takes:
+// refused naming that very line.
+TEST(TaskFilePrefix, NonFiniteHugeOrHexNumbersInEveryFieldAreRefusedOnTheirLine) {
+  int cases = 0;
+  ForEachFieldSubstitution(
+      {"nan", "-nan", "inf", "-inf", "1e308", "-1e308", "1e999", "0x10", "1e-400x"},
+      [&](const std::string& path, size_t ln, size_t k, const std::string& v, const std::string& text) {
+        const Outcome o = Parse(text, path);
+        ++cases;
+        EXPECT_EQ(o.problem, "") << path << ":" << ln + 1 << " field " << k + 1 << " = " << v << ": " << o.message;
+        EXPECT_FALSE(o.parsed) << path << ":" << ln + 1 << " field " << k + 1 << " = " << v << " was accepted";
+        EXPECT_EQ(o.line, static_cast<int>(ln + 1)) << o.message;
+      });
+  std::printf("%d substitutions refused on their line\n", cases);
+  EXPECT_GT(cases, 100);
+}
+
+// Each numeric field of each statement of each shipped task replaced by 0, -1, 1e6 and 1e-300
+// (finite, and in some fields' ranges): it parses, or it is a TaskFileError in the promised
+// form, on its own line or on the line of the statement it breaks (a table moved from under the
+// mug is the mug's line). `shelly run` on the 56 variants of grasp_mug.task exits 0, 1 (a step's
+// status: not_graspable, perception_failed) or 3 with that message; none crashes or hangs
+// (session 12, by hand).
+TEST(TaskFilePrefix, ZeroNegativeHugeOrTinyNumbersInEveryFieldParseOrNameFileLineAndField) {
+  int parsed = 0, refused = 0;
+  ForEachFieldSubstitution(
+      {"0", "-1", "1e6", "1e-300"},
+      [&](const std::string& path, size_t ln, size_t k, const std::string& v, const std::string& text) {
+        const Outcome o = Parse(text, path);
+        EXPECT_EQ(o.problem, "") << path << ":" << ln + 1 << " field " << k + 1 << " = " << v << ": " << o.message;
+        (o.parsed ? parsed : refused) += 1;
+      });
   std::printf("%d substitutions parse, %d are refused naming file, line and field\n", parsed, refused);
   EXPECT_GT(parsed, 0);
   EXPECT_GT(refused, 0);
