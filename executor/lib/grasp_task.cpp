@@ -960,14 +960,16 @@ class Runner {
   // The world camera's error at the literal 50 mm / 0.26 rad is 33-89 deg and 187-630 mm
   // (10-90 %, `shelly world --redraw --json`): a correction beyond these is not the table.
   static constexpr double kMaxCameraTiltErrorRad = 0.5 * M_PI, kMaxCameraMoveM = 0.8;
+  // self_filter false: the frame's pixels as they are (the robot's body not removed: after a
+  // grown fit the model's body is not placed, PlaceFitOnTable).
   bool TableCameraFix(const perception::RgbdFrame& f, Eigen::Isometry3d* fix, std::string* why,
-                      bool near = false, int* plane_points = nullptr) {
+                      bool near = false, int* plane_points = nullptr, bool self_filter = true) {
     if (!spec_.table) {
       *why = "no table in the task";
       return false;
     }
     const TaskTable& tb = *spec_.table;
-    const cv::Mat depth = self_filter_.Apply(f.depth_m, f.intrinsics, f.X_WC, ModelQ());
+    const cv::Mat depth = self_filter ? self_filter_.Apply(f.depth_m, f.intrinsics, f.X_WC, ModelQ()) : f.depth_m;
     const std::vector<Eigen::Vector3d> pts = perception::DepthToPoints(depth, f.intrinsics, f.X_WC, 4);
     perception::TabletopOptions o;
     o.max_tilt_rad = near ? kNearTiltRad : 0.5 * M_PI;
@@ -2996,6 +2998,7 @@ class Runner {
     step->calibration_rms_after_rad = r.fit.rms_after_rad;
     ik::RobotModel calibrated = ik::RobotModel::FromUrdfString(
         r.calibrated_urdf, model_path_ + " (calibrated)", FolderOf(model_path_));
+    if (r.grew) PlaceFitOnTable(step, &r.calibrated_urdf, &calibrated);
     const CalibrationTruth before = CalibrationTruthError(model_, world_->world_model(), r.observations);
     const CalibrationTruth after = CalibrationTruthError(calibrated, world_->world_model(), r.observations);
     step->calibration_true_before_m = before.midpoints_m;
@@ -3018,6 +3021,112 @@ class Runner {
     // Its first build (the calibrated model's apart-proofs) is this step's computing.
     Part part(this, step, "calibrate_checker");
     (void)planning_checker_->MakeContext();
+  }
+
+  // The fit pins the camera against the hand only: one rigid motion of both chains' roots
+  // changes no observation (calibration.h, "what is not observable"), and the prior picks it.
+  // Near the model that motion is small; after a grown fit (the literal sigma) it is what the
+  // world's base-frame error was (bench seed 1 task 0: the look's table at 0.479 m, the known
+  // top at 0.70 m). So after a grown fit the calibrated model's camera is placed on the known
+  // table (TableCameraFix of a frame with the head pointed at the table's centre by the
+  // calibrated model, then at the look's other points) and that correction, a rigid motion of
+  // base_body's frame, is applied to both chains' roots (the arm's first joint and the head's,
+  // both children of one link): the fitted camera-vs-hand relation is unchanged, and the camera,
+  // the arm and the table are then in one frame. No frame places it: the fit is kept as it is.
+  void PlaceFitOnTable(StepReport* step, std::string* urdf, ik::RobotModel* calibrated) {
+    if (!spec_.table) return;
+    const ik::RobotModel& m = *calibrated;
+    const std::string arm_root = chain_.joint_names().front();
+    const int ja = m.joint_index(arm_root);
+    int jh = -1;  // the head's root: the first joint on the camera's path from the arm root's parent
+    for (int l = m.link_index(kCameraLink); l >= 0;) {
+      const int pj = m.link(l).parent_joint;
+      if (pj < 0) break;
+      if (m.joint(pj).parent_link == m.joint(ja).parent_link) jh = pj;
+      l = m.joint(pj).parent_link;
+    }
+    if (jh < 0) {
+      arm_.AddEvent("calibrate_table", "the head and the arm hang off different links: the fit kept as it is");
+      return;
+    }
+    // The camera by the calibrated model meanwhile.
+    ik::RobotModel model0 = std::move(model_);
+    model_ = ik::RobotModel(m);
+    const Eigen::Vector3d centre(spec_.table->cx_m, spec_.table->cy_m, spec_.table->top_z_m);
+    // The head poses: pointed (by the fit) at the table's centre and the look's three points,
+    // then the look's scan grid over the head's limits, nearest the first first; the first
+    // frame whose largest plane places the camera with kScanEnoughPoints, else the one with most.
+    std::vector<Eigen::Vector2d> poses;
+    for (const Eigen::Vector3d& d : {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(-0.08, 0, 0),
+                                     Eigen::Vector3d(0.05, 0.12, 0), Eigen::Vector3d(0.05, -0.12, 0)}) {
+      Part part(this, step, "point_head");
+      poses.push_back(HeadPoseAt(centre + d));
+    }
+    const auto& hm = world_->head_motors();
+    std::vector<Eigen::Vector2d> grid;
+    for (int i = 0; i < kScanGrid; ++i)
+      for (int j = 0; j < kScanGrid; ++j)
+        grid.emplace_back(hm[0].min_position_rad + (hm[0].max_position_rad - hm[0].min_position_rad) * i / (kScanGrid - 1),
+                          hm[1].min_position_rad + (hm[1].max_position_rad - hm[1].min_position_rad) * j / (kScanGrid - 1));
+    const Eigen::Vector2d h0 = poses.front();
+    std::stable_sort(grid.begin(), grid.end(), [&](const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+      return (a - h0).squaredNorm() < (b - h0).squaredNorm();
+    });
+    poses.insert(poses.end(), grid.begin(), grid.end());
+    Eigen::Isometry3d fix = Eigen::Isometry3d::Identity();
+    std::string why, last;
+    int tried = 0, best_points = 0;
+    for (const Eigen::Vector2d& h : poses) {
+      {
+        Part part(this, step, "point_head");
+        MoveHead(h.x(), h.y());
+      }
+      const perception::RgbdFrame f = Capture();
+      ++tried;
+      if (!opt_.out_dir.empty() && !f.color_bgr.empty())  // calibrate_table_K.png: frame K (1-based)
+        cv::imwrite(opt_.out_dir + "/calibrate_table_" + std::to_string(tried) + ".png", f.color_bgr);
+      Part part(this, step, "calibrate_table");
+      Eigen::Isometry3d g;
+      int points = 0;
+      if (!TableCameraFix(f, &g, &last, false, &points, false)) continue;
+      if (points > best_points) best_points = points, fix = g, why = last;
+      if (points >= kScanEnoughPoints) break;
+    }
+    model_ = std::move(model0);
+    if (best_points == 0) {
+      arm_.AddEvent("calibrate_table", "no frame of " + std::to_string(tried) +
+                                           " places the fitted camera on the known table (the last: " + last +
+                                           "): the fit kept as it is");
+      return;
+    }
+    std::vector<Eigen::Isometry3d> X;
+    m.ForwardKinematicsAllLinks(ModelQ(), &X);
+    const Eigen::Isometry3d E0 = world_->TrueCameraPose().inverse() * X[m.link_index(kCameraLink)];
+    m.ForwardKinematicsAllLinks(m.home_configuration(), &X);
+    const Eigen::Isometry3d X_WP = X[m.joint(ja).parent_link];
+    const Eigen::Isometry3d G = X_WP.inverse() * fix * X_WP;  // the fix in the roots' parent frame
+    *urdf = SetJointOrigins(*urdf, {{arm_root, G * m.joint(ja).X_PJ}, {m.joint(jh).name, G * m.joint(jh).X_PJ}},
+                            model_path_ + " (calibrated)");
+    *calibrated = ik::RobotModel::FromUrdfString(*urdf, model_path_ + " (calibrated)", FolderOf(model_path_));
+    // Truth (the report's, never the controller's): the camera's pose in base_link at the
+    // current head pose, fitted and placed against the world's.
+    const Eigen::VectorXd q = ModelQ();
+    calibrated->ForwardKinematicsAllLinks(q, &X);
+    const Eigen::Isometry3d X_WC_fit = X[calibrated->link_index(kCameraLink)], X_WC_true = world_->TrueCameraPose();
+    // The error as a base-frame motion D (X_WC_fit = D X_WC_true): its tilt (the angle its
+    // rotation moves the vertical by), the rest of its angle, its vertical and horizontal move.
+    const Eigen::Matrix3d R_D = X_WC_fit.linear() * X_WC_true.linear().transpose();
+    const Eigen::Vector3d d = X_WC_fit.translation() - X_WC_true.translation();
+    auto err = [](const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+      const Eigen::Isometry3d e = b.inverse() * a;
+      return Fmt(1e3 * e.translation().norm()) + " mm / " + Fmt(AngleOf(e.linear())) + " rad";
+    };
+    std::ostringstream os;
+    os << "the fitted camera placed on the known table: " << why << "; truth: the camera (optical frame) "
+       << err(E0, Eigen::Isometry3d::Identity()) << " -> " << err(X_WC_fit, X_WC_true) << " from the world's (tilt "
+       << Fmt(std::acos(std::clamp(R_D.col(2).z(), -1.0, 1.0))) << " rad, yaw " << Fmt(std::atan2(R_D(1, 0), R_D(0, 0)))
+       << " rad, moved " << Fmt(1e3 * d.z()) << " mm up, " << Fmt(1e3 * d.head<2>().norm()) << " mm across)";
+    arm_.AddEvent("calibrate_table", os.str());
   }
 
   void Home(StepReport* step) {
