@@ -1067,6 +1067,134 @@ class Runner {
     *why = os.str();
     return true;
   }
+  // The top's yaw and horizontal place from its visible edges (after TableCameraFix, which
+  // gives the level and the height exactly but of yaw and the horizontal only the least move
+  // that fits the points inside the top). X_WC: the frame's camera already levelled and at
+  // height. Edge pixels: pixels on the top's plane (within kEdgePlaneTolM of the top's
+  // height; every kEdgeStepPx-th) with a neighbour kEdgeStepPx and 2 kEdgeStepPx away (inside
+  // the image) that has no return (the scene has no floor: past the top's edge the ray meets
+  // nothing). The edges' direction: the yaw (0.005 rad steps over a quarter turn) whose turned
+  // edge points give the sharpest 1 cm histograms along x and y (a seen side is a peak); each of
+  // the four quarter turns of it is a candidate, the sides it sees (a peak of kEdgeMinPoints)
+  // placed on the top's sides they face (the top's points beyond the peak say which), a side
+  // not seen by the least move that fits the points within the top (kTableEdgeToleranceM); the
+  // candidate of least cost (the move squared plus the turn times the points' distance,
+  // squared: TableCameraFix's) whose top points fit. Returns false with *why when no edge or no
+  // candidate fits; *fix is the correction in base_link (about the camera's vertical).
+  static constexpr double kEdgePlaneTolM = 0.012;
+  static constexpr int kEdgeStepPx = 2, kEdgeMinPoints = 25;
+  bool TableEdgeFix(const perception::RgbdFrame& f, const Eigen::Isometry3d& X_WC, Eigen::Isometry3d* fix,
+                    std::string* why) const {
+    const TaskTable& tb = *spec_.table;
+    const perception::Intrinsics& K = f.intrinsics;
+    const cv::Mat& D = f.depth_m;
+    auto point = [&](int u, int v) {
+      const double d = D.at<float>(v, u);
+      return Eigen::Vector3d(X_WC * Eigen::Vector3d((u - K.cx) / K.fx * d, (v - K.cy) / K.fy * d, d));
+    };
+    auto empty = [&](int u, int v) { return !(D.at<float>(v, u) > 0); };
+    std::vector<Eigen::Vector2d> top, edge;
+    const int s = kEdgeStepPx;
+    for (int v = 0; v < D.rows; v += s)
+      for (int u = 0; u < D.cols; u += s) {
+        if (empty(u, v)) continue;
+        const Eigen::Vector3d p = point(u, v);
+        if (std::abs(p.z() - tb.top_z_m) > kEdgePlaneTolM) continue;
+        top.push_back(p.head<2>());
+        bool is_edge = false;
+        for (const auto& [du, dv] : {std::pair{1, 0}, {-1, 0}, {0, 1}, {0, -1}}) {
+          const int u2 = u + 2 * s * du, v2 = v + 2 * s * dv;
+          if (u2 < 0 || v2 < 0 || u2 >= D.cols || v2 >= D.rows) continue;
+          if (empty(u + s * du, v + s * dv) && empty(u2, v2)) is_edge = true;
+        }
+        if (is_edge) edge.push_back(p.head<2>());
+      }
+    if (static_cast<int>(edge.size()) < kEdgeMinPoints || top.size() < 100) {
+      *why = std::to_string(edge.size()) + " edge points of the top seen (at least " + std::to_string(kEdgeMinPoints) + ")";
+      return false;
+    }
+    const Eigen::Vector2d c = X_WC.translation().head<2>();
+    double mean_dist = 0;
+    for (const auto& p : top) mean_dist += (p - c).norm() / top.size();
+    auto turned = [&](const std::vector<Eigen::Vector2d>& pts, double a) {
+      const Eigen::Rotation2Dd R(a);
+      std::vector<Eigen::Vector2d> out;
+      out.reserve(pts.size());
+      for (const auto& p : pts) out.push_back(c + R * (p - c));
+      return out;
+    };
+    // The histogram's peak (count over 3 bins of 1 cm, its centre) along one axis.
+    auto peak = [](const std::vector<Eigen::Vector2d>& pts, int axis, double* at) {
+      std::map<long, int> h;
+      for (const auto& p : pts) ++h[std::lround(std::floor(p[axis] / 0.01))];
+      int best = 0;
+      for (const auto& [b, n] : h) {
+        const int m = n + (h.count(b - 1) ? h[b - 1] : 0) + (h.count(b + 1) ? h[b + 1] : 0);
+        if (m > best) best = m, *at = 0.01 * (b + 0.5);
+      }
+      return best;
+    };
+    double a_best = 0;
+    int score_best = -1;
+    for (double a = 0; a < 0.5 * M_PI; a += 0.005) {
+      const auto e = turned(edge, a);
+      double at;
+      const int sc = peak(e, 0, &at) + peak(e, 1, &at);
+      if (sc > score_best) score_best = sc, a_best = a;
+    }
+    const double lo[2] = {tb.cx_m - 0.5 * tb.sx_m, tb.cy_m - 0.5 * tb.sy_m};
+    const double hi[2] = {tb.cx_m + 0.5 * tb.sx_m, tb.cy_m + 0.5 * tb.sy_m};
+    auto pct = [](std::vector<double> v, double q) {
+      const size_t i = static_cast<size_t>(q * (v.size() - 1));
+      std::nth_element(v.begin(), v.begin() + static_cast<long>(i), v.end());
+      return v[i];
+    };
+    double best_cost = 1e18, best_yaw = 0;
+    Eigen::Vector2d best_move = Eigen::Vector2d::Zero();
+    std::string best_sides;
+    for (int k = 0; k < 4; ++k) {
+      const double a = std::remainder(a_best + 0.5 * M_PI * k, 2 * M_PI);
+      const auto e = turned(edge, a), t = turned(top, a);
+      Eigen::Vector2d move;
+      std::string sides;
+      bool fits = true;
+      for (int ax = 0; ax < 2 && fits; ++ax) {
+        std::vector<double> vals;
+        for (const auto& p : t) vals.push_back(p[ax]);
+        const double pa = pct(vals, 0.01), pb = pct(vals, 0.99), med = pct(vals, 0.5);
+        double at = 0;
+        if (peak(e, ax, &at) >= kEdgeMinPoints) {
+          // The top lies beyond the side from its points' median: the low side, else the high.
+          move[ax] = med > at ? lo[ax] - at : hi[ax] - at;
+          sides += std::string(ax ? "y" : "x") + (med > at ? "-low " : "-high ");
+        } else {
+          const double l = lo[ax] - kTableEdgeToleranceM - pa, h = hi[ax] + kTableEdgeToleranceM - pb;
+          if (l > h) fits = false;
+          move[ax] = std::clamp(0.0, l, h);
+        }
+        fits = fits && pa + move[ax] >= lo[ax] - kTableEdgeToleranceM - 0.01 &&
+               pb + move[ax] <= hi[ax] + kTableEdgeToleranceM + 0.01;
+      }
+      if (!fits) continue;
+      const double cost = move.squaredNorm() + (a * mean_dist) * (a * mean_dist);
+      if (cost < best_cost) best_cost = cost, best_yaw = a, best_move = move, best_sides = sides;
+    }
+    if (best_cost > 1e17) {
+      *why = "no quarter turn of the edges' direction fits the top's points in the known top";
+      return false;
+    }
+    Eigen::Isometry3d B = Eigen::Isometry3d::Identity();
+    B.linear() = Eigen::AngleAxisd(best_yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    const Eigen::Vector3d c3 = X_WC.translation();
+    B.translation() = c3 - B.linear() * c3 + Eigen::Vector3d(best_move.x(), best_move.y(), 0);
+    *fix = B;
+    std::ostringstream os;
+    os << edge.size() << " edge points (sides seen: " << (best_sides.empty() ? "none " : best_sides) << "); yaw "
+       << Fmt(best_yaw) << " rad, moved (" << Fmt(best_move.x()) << ", " << Fmt(best_move.y()) << ") m";
+    *why = os.str();
+    return true;
+  }
+
   // One look view in the far-off mode: the frame's belief placed on the known table
   // (TableCameraFix); the correction kept for pointing the head (HeadPoseAt) and later captures.
   void PlaceCameraOnTable(perception::RgbdFrame* f, StepReport* step) {
@@ -1403,7 +1531,10 @@ class Runner {
     // (the default noise's head error puts it 2-3 cm low).
     const bool far_height = spec_.table && tabletop_.table_found &&
                             std::abs(tabletop_.table_height_m - spec_.table->top_z_m) > kFarTableHeightM;
-    const bool far = spec_.table && (!tabletop_.table_found || far_height);
+    // After a grown fit placed on the table (PlaceFitOnTable) the head's range may not reach
+    // the known table's centre (bench seed 1 task 0: the views at the pitch limit, the mug
+    // outside them): no cup in the views scans too.
+    const bool far = spec_.table && (!tabletop_.table_found || far_height || (fit_placed_ && !tabletop_.cup_found));
     if (far_height) {
       std::ostringstream os;
       os << "the views' table is at " << Fmt(tabletop_.table_height_m) << " m, the known top at "
@@ -3089,6 +3220,14 @@ class Runner {
       Eigen::Isometry3d g;
       int points = 0;
       if (!TableCameraFix(f, &g, &last, false, &points, false)) continue;
+      Eigen::Isometry3d e;
+      std::string edges;
+      if (TableEdgeFix(f, g * f.X_WC, &e, &edges)) {
+        g = e * g;
+        last += "; by its edges: " + edges;
+      } else {
+        last += "; not by its edges: " + edges;
+      }
       if (points > best_points) best_points = points, fix = g, why = last;
       if (points >= kScanEnoughPoints) break;
     }
@@ -3108,6 +3247,7 @@ class Runner {
     *urdf = SetJointOrigins(*urdf, {{arm_root, G * m.joint(ja).X_PJ}, {m.joint(jh).name, G * m.joint(jh).X_PJ}},
                             model_path_ + " (calibrated)");
     *calibrated = ik::RobotModel::FromUrdfString(*urdf, model_path_ + " (calibrated)", FolderOf(model_path_));
+    fit_placed_ = true;
     // Truth (the report's, never the controller's): the camera's pose in base_link at the
     // current head pose, fitted and placed against the world's.
     const Eigen::VectorXd q = ModelQ();
@@ -3126,6 +3266,24 @@ class Runner {
        << err(E0, Eigen::Isometry3d::Identity()) << " -> " << err(X_WC_fit, X_WC_true) << " from the world's (tilt "
        << Fmt(std::acos(std::clamp(R_D.col(2).z(), -1.0, 1.0))) << " rad, yaw " << Fmt(std::atan2(R_D(1, 0), R_D(0, 0)))
        << " rad, moved " << Fmt(1e3 * d.z()) << " mm up, " << Fmt(1e3 * d.head<2>().norm()) << " mm across)";
+    // Truth at the look's first head pose (pointed by the placed model at its first point).
+    {
+      const ik::RobotModel& w = world_->world_model();
+      const ik::RobotModel keep = std::move(model_);
+      model_ = ik::RobotModel(*calibrated);
+      const Eigen::Vector2d h = HeadPoseAt(Eigen::Vector3d(spec_.table->cx_m - 0.08, spec_.table->cy_m, spec_.table->top_z_m));
+      Eigen::VectorXd qm = ModelQ();
+      qm[head_q_[0]] = h.x(), qm[head_q_[1]] = h.y();
+      const Eigen::Isometry3d Xm = ModelLink(qm, kCameraLink);
+      model_ = ik::RobotModel(keep);
+      Eigen::VectorXd qw = world_->shelly().TrueConfiguration();
+      qw[w.joint(w.joint_index("head_yaw_joint")).q_index] = h.x();
+      qw[w.joint(w.joint_index("head_pitch_joint")).q_index] = h.y();
+      std::vector<Eigen::Isometry3d> Xw;
+      w.ForwardKinematicsAllLinks(qw, &Xw);
+      os << "; at the look's first head pose (" << Fmt(h.x()) << ", " << Fmt(h.y()) << "): "
+         << err(Xm, Xw[w.link_index(kCameraLink)]);
+    }
     arm_.AddEvent("calibrate_table", os.str());
   }
 
@@ -3307,7 +3465,8 @@ class Runner {
   // X_WC believed = camera_fix_ * model FK. Identity unless the model-aimed views saw no table.
   Eigen::Isometry3d camera_fix_ = Eigen::Isometry3d::Identity();
   bool camera_far_off_ = false;
-  int scan_failed_ = 0;  // the head scan's frames when it found no table
+  int scan_failed_ = 0;
+  bool fit_placed_ = false;  // calibrate's grown fit placed on the known table (PlaceFitOnTable)  // the head scan's frames when it found no table
   int look_views_ = 0;  ///< views the look captured
   std::string held_;
   Eigen::Isometry3d correction_ = Eigen::Isometry3d::Identity();
