@@ -3207,6 +3207,7 @@ class Runner {
     Eigen::Isometry3d fix = Eigen::Isometry3d::Identity();
     std::string why, last;
     int tried = 0, best_points = 0;
+    Eigen::Vector2d best_h = Eigen::Vector2d::Zero();
     for (const Eigen::Vector2d& h : poses) {
       {
         Part part(this, step, "point_head");
@@ -3228,8 +3229,12 @@ class Runner {
       } else {
         last += "; not by its edges: " + edges;
       }
-      if (points > best_points) best_points = points, fix = g, why = last;
+      if (points > best_points) best_points = points, fix = g, why = last, best_h = h;
       if (points >= kScanEnoughPoints) break;
+    }
+    if (best_points > 0 && (HeadEncoders() - best_h).norm() > 1e-6) {  // the truth below is the placed frame's
+      Part part(this, step, "point_head");
+      MoveHead(best_h.x(), best_h.y());
     }
     model_ = std::move(model0);
     if (best_points == 0) {
@@ -3261,6 +3266,13 @@ class Runner {
       const Eigen::Isometry3d e = b.inverse() * a;
       return Fmt(1e3 * e.translation().norm()) + " mm / " + Fmt(AngleOf(e.linear())) + " rad";
     };
+    {
+      const Eigen::Isometry3d e = X_WC_true.inverse() * X_WC_fit;
+      step->calibration_camera_before_m = E0.translation().norm();
+      step->calibration_camera_before_rad = AngleOf(E0.linear());
+      step->calibration_camera_after_m = e.translation().norm();
+      step->calibration_camera_after_rad = AngleOf(e.linear());
+    }
     std::ostringstream os;
     os << "the fitted camera placed on the known table: " << why << "; truth: the camera (optical frame) "
        << err(E0, Eigen::Isometry3d::Identity()) << " -> " << err(X_WC_fit, X_WC_true) << " from the world's (tilt "

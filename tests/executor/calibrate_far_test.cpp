@@ -50,11 +50,13 @@ Calibrated CalibrateOnly(int index) {
   c.audit = AuditRecord(drawn, o.urdf_path, o.acm_path, c.result.record);
   const StepReport& s = c.result.steps.at(0);
   std::printf("task %d calibrate: %s %s (%s); %d observations of %d poses; truth: grasp frame in camera "
-              "%.2f mm / %.4f rad -> %.3f mm / %.4f rad; audit %lld of %lld states colliding\n",
+              "%.2f mm / %.4f rad -> %.3f mm / %.4f rad; camera in base_link %.1f mm / %.4f rad -> %.1f mm / "
+              "%.4f rad; audit %lld of %lld states colliding\n",
               index, ToString(s.status), s.calibration_status.c_str(), s.message.c_str(),
               s.calibration_observations, s.calibration_poses, 1e3 * s.calibration_true_before_m,
               s.calibration_true_before_rad, 1e3 * s.calibration_true_after_m,
-              s.calibration_true_after_rad, c.audit.colliding, c.audit.states);
+              s.calibration_true_after_rad, 1e3 * s.calibration_camera_before_m, s.calibration_camera_before_rad,
+              1e3 * s.calibration_camera_after_m, s.calibration_camera_after_rad, c.audit.colliding, c.audit.states);
   return c;
 }
 
@@ -72,6 +74,16 @@ TEST(CalibrateFar, LiteralSigmaTask0FindsTheHandAndFitsItWithoutContact) {
   EXPECT_GT(s.calibration_true_before_m, 0.1);  // the model is far off here
   EXPECT_LT(s.calibration_true_after_m, 0.010);
   EXPECT_LT(s.calibration_true_after_rad, 0.02);
+  // The fit alone leaves base_link's pose to its prior (calibration.h): its camera in
+  // base_link is far from the world's; placed on the known table (the top's plane and its
+  // visible edges, PlaceFitOnTable) it is within 100 mm / 0.02 rad (measured 604.7 mm / 0.956
+  // rad -> 87.2 mm / 0.0077 rad: one side of the top seen, the other horizontal direction the
+  // least move).
+  EXPECT_GT(s.calibration_camera_before_m, 0.3);
+  EXPECT_GT(s.calibration_camera_before_rad, 0.5);
+  EXPECT_GE(s.calibration_camera_after_m, 0);
+  EXPECT_LT(s.calibration_camera_after_m, 0.100);
+  EXPECT_LT(s.calibration_camera_after_rad, 0.02);
   EXPECT_GT(c.audit.states, 0);
   EXPECT_EQ(c.audit.colliding, 0);
   EXPECT_EQ(c.result.world_collisions, 0) << c.result.first_world_collision;

@@ -151,6 +151,11 @@ struct StepReport {
   /// the camera frame, the model before / the calibrated model after vs the world robot.
   double calibration_true_before_m = -1, calibration_true_before_rad = -1;
   double calibration_true_after_m = -1, calibration_true_after_rad = -1;
+  /// Truth, after a grown fit: the calibrated model's camera (optical frame) in base_link vs
+  /// the world's at the head pose the fit was placed on the known table from, before and after
+  /// that placement (m, rad; -1: not placed). The fit alone does not claim it (calibration.h).
+  double calibration_camera_before_m = -1, calibration_camera_before_rad = -1;
+  double calibration_camera_after_m = -1, calibration_camera_after_rad = -1;
 };
 
 struct RunEvent {
