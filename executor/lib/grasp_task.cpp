@@ -102,6 +102,13 @@ std::string Fmt(double x) {
   return os.str();
 }
 
+// The q-quantile (q in [0, 1]) of a non-empty set: the element at index q (n - 1) in order.
+double Percentile(std::vector<double> v, double q) {
+  const size_t i = static_cast<size_t>(q * (v.size() - 1));
+  std::nth_element(v.begin(), v.begin() + static_cast<long>(i), v.end());
+  return v[i];
+}
+
 double AngleOf(const Eigen::Matrix3d& R) {
   return Eigen::AngleAxisd(R).angle();
 }
@@ -1029,12 +1036,7 @@ class Runner {
         xs[i] = c.x() + ca * dx - sa * dy;
         ys[i] = c.y() + sa * dx + ca * dy;
       }
-      auto pct = [](std::vector<double> v, double q) {
-        const size_t i = static_cast<size_t>(q * (v.size() - 1));
-        std::nth_element(v.begin(), v.begin() + static_cast<long>(i), v.end());
-        return v[i];
-      };
-      const double xa = pct(xs, 0.01), xb = pct(xs, 0.99), ya = pct(ys, 0.01), yb = pct(ys, 0.99);
+      const double xa = Percentile(xs, 0.01), xb = Percentile(xs, 0.99), ya = Percentile(ys, 0.01), yb = Percentile(ys, 0.99);
       const double lo_x = x0 - xa, hi_x = x1 - xb, lo_y = y0 - ya, hi_y = y1 - yb;
       if (lo_x > hi_x || lo_y > hi_y) continue;  // the points do not fit in the top
       const double mx = std::clamp(0.0, lo_x, hi_x), my = std::clamp(0.0, lo_y, hi_y);
@@ -1144,11 +1146,6 @@ class Runner {
     }
     const double lo[2] = {tb.cx_m - 0.5 * tb.sx_m, tb.cy_m - 0.5 * tb.sy_m};
     const double hi[2] = {tb.cx_m + 0.5 * tb.sx_m, tb.cy_m + 0.5 * tb.sy_m};
-    auto pct = [](std::vector<double> v, double q) {
-      const size_t i = static_cast<size_t>(q * (v.size() - 1));
-      std::nth_element(v.begin(), v.begin() + static_cast<long>(i), v.end());
-      return v[i];
-    };
     double best_cost = 1e18, best_yaw = 0;
     Eigen::Vector2d best_move = Eigen::Vector2d::Zero();
     std::string best_sides;
@@ -1161,7 +1158,7 @@ class Runner {
       for (int ax = 0; ax < 2 && fits; ++ax) {
         std::vector<double> vals;
         for (const auto& p : t) vals.push_back(p[ax]);
-        const double pa = pct(vals, 0.01), pb = pct(vals, 0.99), med = pct(vals, 0.5);
+        const double pa = Percentile(vals, 0.01), pb = Percentile(vals, 0.99), med = Percentile(vals, 0.5);
         double at = 0;
         if (peak(e, ax, &at) >= kEdgeMinPoints) {
           // The top lies beyond the side from its points' median: the low side, else the high.
@@ -1219,17 +1216,21 @@ class Runner {
   static constexpr int kScanGrid = 5;
   static constexpr double kFarTableHeightM = 0.06;
   static constexpr int kScanEnoughPoints = 2500;  // every 4th pixel: 40 000 pixels of table
-  bool ScanForTable(StepReport* step, perception::RgbdFrame* best_frame_out) {
+  // The scan's head poses: kScanGrid x kScanGrid over the head's limits, nearest `first` first.
+  std::vector<Eigen::Vector2d> HeadScanGrid(const Eigen::Vector2d& first) const {
     const auto& hm = world_->head_motors();
-    const Eigen::Vector2d start = HeadEncoders();
     std::vector<Eigen::Vector2d> poses;
     for (int i = 0; i < kScanGrid; ++i)
       for (int j = 0; j < kScanGrid; ++j)
         poses.emplace_back(hm[0].min_position_rad + (hm[0].max_position_rad - hm[0].min_position_rad) * i / (kScanGrid - 1),
                            hm[1].min_position_rad + (hm[1].max_position_rad - hm[1].min_position_rad) * j / (kScanGrid - 1));
     std::stable_sort(poses.begin(), poses.end(), [&](const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
-      return (a - start).squaredNorm() < (b - start).squaredNorm();
+      return (a - first).squaredNorm() < (b - first).squaredNorm();
     });
+    return poses;
+  }
+  bool ScanForTable(StepReport* step, perception::RgbdFrame* best_frame_out) {
+    const std::vector<Eigen::Vector2d> poses = HeadScanGrid(HeadEncoders());
     int tried = 0, best_points = 0, best_frame = 0, best_score = -1;
     long best_key = -1;
     std::string last, best_why;
@@ -3193,16 +3194,7 @@ class Runner {
       Part part(this, step, "point_head");
       poses.push_back(HeadPoseAt(centre + d));
     }
-    const auto& hm = world_->head_motors();
-    std::vector<Eigen::Vector2d> grid;
-    for (int i = 0; i < kScanGrid; ++i)
-      for (int j = 0; j < kScanGrid; ++j)
-        grid.emplace_back(hm[0].min_position_rad + (hm[0].max_position_rad - hm[0].min_position_rad) * i / (kScanGrid - 1),
-                          hm[1].min_position_rad + (hm[1].max_position_rad - hm[1].min_position_rad) * j / (kScanGrid - 1));
-    const Eigen::Vector2d h0 = poses.front();
-    std::stable_sort(grid.begin(), grid.end(), [&](const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
-      return (a - h0).squaredNorm() < (b - h0).squaredNorm();
-    });
+    const std::vector<Eigen::Vector2d> grid = HeadScanGrid(poses.front());
     poses.insert(poses.end(), grid.begin(), grid.end());
     Eigen::Isometry3d fix = Eigen::Isometry3d::Identity();
     std::string why, last;
