@@ -116,6 +116,13 @@ std::string Fmt(double x) {
   return os.str();
 }
 
+// The q-quantile (q in [0, 1]) of a non-empty set: the element at index q (n - 1) in order.
+double Percentile(std::vector<double> v, double q) {
+  const size_t i = static_cast<size_t>(q * (v.size() - 1));
+  std::nth_element(v.begin(), v.begin() + static_cast<long>(i), v.end());
+  return v[i];
+}
+
 double AngleOf(const Eigen::Matrix3d& R) {
   return Eigen::AngleAxisd(R).angle();
 }
@@ -974,14 +981,16 @@ class Runner {
   // The world camera's error at the literal 50 mm / 0.26 rad is 33-89 deg and 187-630 mm
   // (10-90 %, `shelly world --redraw --json`): a correction beyond these is not the table.
   static constexpr double kMaxCameraTiltErrorRad = 0.5 * M_PI, kMaxCameraMoveM = 0.8;
+  // self_filter false: the frame's pixels as they are (the robot's body not removed: after a
+  // grown fit the model's body is not placed, PlaceFitOnTable).
   bool TableCameraFix(const perception::RgbdFrame& f, Eigen::Isometry3d* fix, std::string* why,
-                      bool near = false, int* plane_points = nullptr) {
+                      bool near = false, int* plane_points = nullptr, bool self_filter = true) {
     if (!spec_.table) {
       *why = "no table in the task";
       return false;
     }
     const TaskTable& tb = *spec_.table;
-    const cv::Mat depth = self_filter_.Apply(f.depth_m, f.intrinsics, f.X_WC, ModelQ());
+    const cv::Mat depth = self_filter ? self_filter_.Apply(f.depth_m, f.intrinsics, f.X_WC, ModelQ()) : f.depth_m;
     const std::vector<Eigen::Vector3d> pts = perception::DepthToPoints(depth, f.intrinsics, f.X_WC, 4);
     perception::TabletopOptions o;
     o.max_tilt_rad = near ? kNearTiltRad : 0.5 * M_PI;
@@ -1041,12 +1050,7 @@ class Runner {
         xs[i] = c.x() + ca * dx - sa * dy;
         ys[i] = c.y() + sa * dx + ca * dy;
       }
-      auto pct = [](std::vector<double> v, double q) {
-        const size_t i = static_cast<size_t>(q * (v.size() - 1));
-        std::nth_element(v.begin(), v.begin() + static_cast<long>(i), v.end());
-        return v[i];
-      };
-      const double xa = pct(xs, 0.01), xb = pct(xs, 0.99), ya = pct(ys, 0.01), yb = pct(ys, 0.99);
+      const double xa = Percentile(xs, 0.01), xb = Percentile(xs, 0.99), ya = Percentile(ys, 0.01), yb = Percentile(ys, 0.99);
       const double lo_x = x0 - xa, hi_x = x1 - xb, lo_y = y0 - ya, hi_y = y1 - yb;
       if (lo_x > hi_x || lo_y > hi_y) continue;  // the points do not fit in the top
       const double mx = std::clamp(0.0, lo_x, hi_x), my = std::clamp(0.0, lo_y, hi_y);
@@ -1079,6 +1083,129 @@ class Runner {
     *why = os.str();
     return true;
   }
+  // The top's yaw and horizontal place from its visible edges (after TableCameraFix, which
+  // gives the level and the height exactly but of yaw and the horizontal only the least move
+  // that fits the points inside the top). X_WC: the frame's camera already levelled and at
+  // height. Edge pixels: pixels on the top's plane (within kEdgePlaneTolM of the top's
+  // height; every kEdgeStepPx-th) with a neighbour kEdgeStepPx and 2 kEdgeStepPx away (inside
+  // the image) that has no return (the scene has no floor: past the top's edge the ray meets
+  // nothing). The edges' direction: the yaw (0.005 rad steps over a quarter turn) whose turned
+  // edge points give the sharpest 1 cm histograms along x and y (a seen side is a peak); each of
+  // the four quarter turns of it is a candidate, the sides it sees (a peak of kEdgeMinPoints)
+  // placed on the top's sides they face (the top's points beyond the peak say which), a side
+  // not seen by the least move that fits the points within the top (kTableEdgeToleranceM); the
+  // candidate of least cost (the move squared plus the turn times the points' distance,
+  // squared: TableCameraFix's) whose top points fit. Returns false with *why when no edge or no
+  // candidate fits; *fix is the correction in base_link (about the camera's vertical).
+  static constexpr double kEdgePlaneTolM = 0.012;
+  static constexpr int kEdgeStepPx = 2, kEdgeMinPoints = 25;
+  bool TableEdgeFix(const perception::RgbdFrame& f, const Eigen::Isometry3d& X_WC, Eigen::Isometry3d* fix,
+                    std::string* why) const {
+    const TaskTable& tb = *spec_.table;
+    const perception::Intrinsics& K = f.intrinsics;
+    const cv::Mat& D = f.depth_m;
+    auto point = [&](int u, int v) {
+      const double d = D.at<float>(v, u);
+      return Eigen::Vector3d(X_WC * Eigen::Vector3d((u - K.cx) / K.fx * d, (v - K.cy) / K.fy * d, d));
+    };
+    auto empty = [&](int u, int v) { return !(D.at<float>(v, u) > 0); };
+    std::vector<Eigen::Vector2d> top, edge;
+    const int s = kEdgeStepPx;
+    for (int v = 0; v < D.rows; v += s)
+      for (int u = 0; u < D.cols; u += s) {
+        if (empty(u, v)) continue;
+        const Eigen::Vector3d p = point(u, v);
+        if (std::abs(p.z() - tb.top_z_m) > kEdgePlaneTolM) continue;
+        top.push_back(p.head<2>());
+        bool is_edge = false;
+        for (const auto& [du, dv] : {std::pair{1, 0}, {-1, 0}, {0, 1}, {0, -1}}) {
+          const int u2 = u + 2 * s * du, v2 = v + 2 * s * dv;
+          if (u2 < 0 || v2 < 0 || u2 >= D.cols || v2 >= D.rows) continue;
+          if (empty(u + s * du, v + s * dv) && empty(u2, v2)) is_edge = true;
+        }
+        if (is_edge) edge.push_back(p.head<2>());
+      }
+    if (static_cast<int>(edge.size()) < kEdgeMinPoints || top.size() < 100) {
+      *why = std::to_string(edge.size()) + " edge points of the top seen (at least " + std::to_string(kEdgeMinPoints) + ")";
+      return false;
+    }
+    const Eigen::Vector2d c = X_WC.translation().head<2>();
+    double mean_dist = 0;
+    for (const auto& p : top) mean_dist += (p - c).norm() / top.size();
+    auto turned = [&](const std::vector<Eigen::Vector2d>& pts, double a) {
+      const Eigen::Rotation2Dd R(a);
+      std::vector<Eigen::Vector2d> out;
+      out.reserve(pts.size());
+      for (const auto& p : pts) out.push_back(c + R * (p - c));
+      return out;
+    };
+    // The histogram's peak (count over 3 bins of 1 cm, its centre) along one axis.
+    auto peak = [](const std::vector<Eigen::Vector2d>& pts, int axis, double* at) {
+      std::map<long, int> h;
+      for (const auto& p : pts) ++h[std::lround(std::floor(p[axis] / 0.01))];
+      int best = 0;
+      for (const auto& [b, n] : h) {
+        const int m = n + (h.count(b - 1) ? h[b - 1] : 0) + (h.count(b + 1) ? h[b + 1] : 0);
+        if (m > best) best = m, *at = 0.01 * (b + 0.5);
+      }
+      return best;
+    };
+    double a_best = 0;
+    int score_best = -1;
+    for (double a = 0; a < 0.5 * M_PI; a += 0.005) {
+      const auto e = turned(edge, a);
+      double at;
+      const int sc = peak(e, 0, &at) + peak(e, 1, &at);
+      if (sc > score_best) score_best = sc, a_best = a;
+    }
+    const double lo[2] = {tb.cx_m - 0.5 * tb.sx_m, tb.cy_m - 0.5 * tb.sy_m};
+    const double hi[2] = {tb.cx_m + 0.5 * tb.sx_m, tb.cy_m + 0.5 * tb.sy_m};
+    double best_cost = 1e18, best_yaw = 0;
+    Eigen::Vector2d best_move = Eigen::Vector2d::Zero();
+    std::string best_sides;
+    for (int k = 0; k < 4; ++k) {
+      const double a = std::remainder(a_best + 0.5 * M_PI * k, 2 * M_PI);
+      const auto e = turned(edge, a), t = turned(top, a);
+      Eigen::Vector2d move;
+      std::string sides;
+      bool fits = true;
+      for (int ax = 0; ax < 2 && fits; ++ax) {
+        std::vector<double> vals;
+        for (const auto& p : t) vals.push_back(p[ax]);
+        const double pa = Percentile(vals, 0.01), pb = Percentile(vals, 0.99), med = Percentile(vals, 0.5);
+        double at = 0;
+        if (peak(e, ax, &at) >= kEdgeMinPoints) {
+          // The top lies beyond the side from its points' median: the low side, else the high.
+          move[ax] = med > at ? lo[ax] - at : hi[ax] - at;
+          sides += std::string(ax ? "y" : "x") + (med > at ? "-low " : "-high ");
+        } else {
+          const double l = lo[ax] - kTableEdgeToleranceM - pa, h = hi[ax] + kTableEdgeToleranceM - pb;
+          if (l > h) fits = false;
+          move[ax] = std::clamp(0.0, l, h);
+        }
+        fits = fits && pa + move[ax] >= lo[ax] - kTableEdgeToleranceM - 0.01 &&
+               pb + move[ax] <= hi[ax] + kTableEdgeToleranceM + 0.01;
+      }
+      if (!fits) continue;
+      const double cost = move.squaredNorm() + (a * mean_dist) * (a * mean_dist);
+      if (cost < best_cost) best_cost = cost, best_yaw = a, best_move = move, best_sides = sides;
+    }
+    if (best_cost > 1e17) {
+      *why = "no quarter turn of the edges' direction fits the top's points in the known top";
+      return false;
+    }
+    Eigen::Isometry3d B = Eigen::Isometry3d::Identity();
+    B.linear() = Eigen::AngleAxisd(best_yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    const Eigen::Vector3d c3 = X_WC.translation();
+    B.translation() = c3 - B.linear() * c3 + Eigen::Vector3d(best_move.x(), best_move.y(), 0);
+    *fix = B;
+    std::ostringstream os;
+    os << edge.size() << " edge points (sides seen: " << (best_sides.empty() ? "none " : best_sides) << "); yaw "
+       << Fmt(best_yaw) << " rad, moved (" << Fmt(best_move.x()) << ", " << Fmt(best_move.y()) << ") m";
+    *why = os.str();
+    return true;
+  }
+
   // One look view in the far-off mode: the frame's belief placed on the known table
   // (TableCameraFix); the correction kept for pointing the head (HeadPoseAt) and later captures.
   void PlaceCameraOnTable(perception::RgbdFrame* f, StepReport* step) {
@@ -1103,17 +1230,21 @@ class Runner {
   static constexpr int kScanGrid = 5;
   static constexpr double kFarTableHeightM = 0.06;
   static constexpr int kScanEnoughPoints = 2500;  // every 4th pixel: 40 000 pixels of table
-  bool ScanForTable(StepReport* step, perception::RgbdFrame* best_frame_out) {
+  // The scan's head poses: kScanGrid x kScanGrid over the head's limits, nearest `first` first.
+  std::vector<Eigen::Vector2d> HeadScanGrid(const Eigen::Vector2d& first) const {
     const auto& hm = world_->head_motors();
-    const Eigen::Vector2d start = HeadEncoders();
     std::vector<Eigen::Vector2d> poses;
     for (int i = 0; i < kScanGrid; ++i)
       for (int j = 0; j < kScanGrid; ++j)
         poses.emplace_back(hm[0].min_position_rad + (hm[0].max_position_rad - hm[0].min_position_rad) * i / (kScanGrid - 1),
                            hm[1].min_position_rad + (hm[1].max_position_rad - hm[1].min_position_rad) * j / (kScanGrid - 1));
     std::stable_sort(poses.begin(), poses.end(), [&](const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
-      return (a - start).squaredNorm() < (b - start).squaredNorm();
+      return (a - first).squaredNorm() < (b - first).squaredNorm();
     });
+    return poses;
+  }
+  bool ScanForTable(StepReport* step, perception::RgbdFrame* best_frame_out) {
+    const std::vector<Eigen::Vector2d> poses = HeadScanGrid(HeadEncoders());
     int tried = 0, best_points = 0, best_frame = 0, best_score = -1;
     long best_key = -1;
     std::string last, best_why;
@@ -1416,7 +1547,10 @@ class Runner {
     // (the default noise's head error puts it 2-3 cm low).
     const bool far_height = spec_.table && tabletop_.table_found &&
                             std::abs(tabletop_.table_height_m - spec_.table->top_z_m) > kFarTableHeightM;
-    const bool far = spec_.table && (!tabletop_.table_found || far_height);
+    // After a grown fit placed on the table (PlaceFitOnTable) the head's range may not reach
+    // the known table's centre (bench seed 1 task 0: the views at the pitch limit, the mug
+    // outside them): no cup in the views scans too.
+    const bool far = spec_.table && (!tabletop_.table_found || far_height || (fit_placed_ && !tabletop_.cup_found));
     if (far_height) {
       std::ostringstream os;
       os << "the views' table is at " << Fmt(tabletop_.table_height_m) << " m, the known top at "
@@ -3364,6 +3498,7 @@ class Runner {
     step->calibration_rms_after_rad = r.fit.rms_after_rad;
     ik::RobotModel calibrated = ik::RobotModel::FromUrdfString(
         r.calibrated_urdf, model_path_ + " (calibrated)", FolderOf(model_path_));
+    if (r.grew) PlaceFitOnTable(step, &r.calibrated_urdf, &calibrated);
     const CalibrationTruth before = CalibrationTruthError(model_, world_->world_model(), r.observations);
     const CalibrationTruth after = CalibrationTruthError(calibrated, world_->world_model(), r.observations);
     step->calibration_true_before_m = before.midpoints_m;
@@ -3386,6 +3521,142 @@ class Runner {
     // Its first build (the calibrated model's apart-proofs) is this step's computing.
     Part part(this, step, "calibrate_checker");
     (void)planning_checker_->MakeContext();
+  }
+
+  // The fit pins the camera against the hand only: one rigid motion of both chains' roots
+  // changes no observation (calibration.h, "what is not observable"), and the prior picks it.
+  // Near the model that motion is small; after a grown fit (the literal sigma) it is what the
+  // world's base-frame error was (bench seed 1 task 0: the look's table at 0.479 m, the known
+  // top at 0.70 m). So after a grown fit the calibrated model's camera is placed on the known
+  // table (TableCameraFix of a frame with the head pointed at the table's centre by the
+  // calibrated model, then at the look's other points) and that correction, a rigid motion of
+  // base_body's frame, is applied to both chains' roots (the arm's first joint and the head's,
+  // both children of one link): the fitted camera-vs-hand relation is unchanged, and the camera,
+  // the arm and the table are then in one frame. No frame places it: the fit is kept as it is.
+  void PlaceFitOnTable(StepReport* step, std::string* urdf, ik::RobotModel* calibrated) {
+    if (!spec_.table) return;
+    const ik::RobotModel& m = *calibrated;
+    const std::string arm_root = chain_.joint_names().front();
+    const int ja = m.joint_index(arm_root);
+    int jh = -1;  // the head's root: the first joint on the camera's path from the arm root's parent
+    for (int l = m.link_index(kCameraLink); l >= 0;) {
+      const int pj = m.link(l).parent_joint;
+      if (pj < 0) break;
+      if (m.joint(pj).parent_link == m.joint(ja).parent_link) jh = pj;
+      l = m.joint(pj).parent_link;
+    }
+    if (jh < 0) {
+      arm_.AddEvent("calibrate_table", "the head and the arm hang off different links: the fit kept as it is");
+      return;
+    }
+    // The camera by the calibrated model meanwhile.
+    ik::RobotModel model0 = std::move(model_);
+    model_ = ik::RobotModel(m);
+    const Eigen::Vector3d centre(spec_.table->cx_m, spec_.table->cy_m, spec_.table->top_z_m);
+    // The head poses: pointed (by the fit) at the table's centre and the look's three points,
+    // then the look's scan grid over the head's limits, nearest the first first; the first
+    // frame whose largest plane places the camera with kScanEnoughPoints, else the one with most.
+    std::vector<Eigen::Vector2d> poses;
+    for (const Eigen::Vector3d& d : {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(-0.08, 0, 0),
+                                     Eigen::Vector3d(0.05, 0.12, 0), Eigen::Vector3d(0.05, -0.12, 0)}) {
+      Part part(this, step, "point_head");
+      poses.push_back(HeadPoseAt(centre + d));
+    }
+    const std::vector<Eigen::Vector2d> grid = HeadScanGrid(poses.front());
+    poses.insert(poses.end(), grid.begin(), grid.end());
+    Eigen::Isometry3d fix = Eigen::Isometry3d::Identity();
+    std::string why, last;
+    int tried = 0, best_points = 0;
+    Eigen::Vector2d best_h = Eigen::Vector2d::Zero();
+    for (const Eigen::Vector2d& h : poses) {
+      {
+        Part part(this, step, "point_head");
+        MoveHead(h.x(), h.y());
+      }
+      const perception::RgbdFrame f = Capture();
+      ++tried;
+      if (!opt_.out_dir.empty() && !f.color_bgr.empty())  // calibrate_table_K.png: frame K (1-based)
+        cv::imwrite(opt_.out_dir + "/calibrate_table_" + std::to_string(tried) + ".png", f.color_bgr);
+      Part part(this, step, "calibrate_table");
+      Eigen::Isometry3d g;
+      int points = 0;
+      if (!TableCameraFix(f, &g, &last, false, &points, false)) continue;
+      Eigen::Isometry3d e;
+      std::string edges;
+      if (TableEdgeFix(f, g * f.X_WC, &e, &edges)) {
+        g = e * g;
+        last += "; by its edges: " + edges;
+      } else {
+        last += "; not by its edges: " + edges;
+      }
+      if (points > best_points) best_points = points, fix = g, why = last, best_h = h;
+      if (points >= kScanEnoughPoints) break;
+    }
+    if (best_points > 0 && (HeadEncoders() - best_h).norm() > 1e-6) {  // the truth below is the placed frame's
+      Part part(this, step, "point_head");
+      MoveHead(best_h.x(), best_h.y());
+    }
+    model_ = std::move(model0);
+    if (best_points == 0) {
+      arm_.AddEvent("calibrate_table", "no frame of " + std::to_string(tried) +
+                                           " places the fitted camera on the known table (the last: " + last +
+                                           "): the fit kept as it is");
+      return;
+    }
+    std::vector<Eigen::Isometry3d> X;
+    m.ForwardKinematicsAllLinks(ModelQ(), &X);
+    const Eigen::Isometry3d E0 = world_->TrueCameraPose().inverse() * X[m.link_index(kCameraLink)];
+    m.ForwardKinematicsAllLinks(m.home_configuration(), &X);
+    const Eigen::Isometry3d X_WP = X[m.joint(ja).parent_link];
+    const Eigen::Isometry3d G = X_WP.inverse() * fix * X_WP;  // the fix in the roots' parent frame
+    *urdf = SetJointOrigins(*urdf, {{arm_root, G * m.joint(ja).X_PJ}, {m.joint(jh).name, G * m.joint(jh).X_PJ}},
+                            model_path_ + " (calibrated)");
+    *calibrated = ik::RobotModel::FromUrdfString(*urdf, model_path_ + " (calibrated)", FolderOf(model_path_));
+    fit_placed_ = true;
+    // Truth (the report's, never the controller's): the camera's pose in base_link at the
+    // current head pose, fitted and placed against the world's.
+    const Eigen::VectorXd q = ModelQ();
+    calibrated->ForwardKinematicsAllLinks(q, &X);
+    const Eigen::Isometry3d X_WC_fit = X[calibrated->link_index(kCameraLink)], X_WC_true = world_->TrueCameraPose();
+    // The error as a base-frame motion D (X_WC_fit = D X_WC_true): its tilt (the angle its
+    // rotation moves the vertical by), the rest of its angle, its vertical and horizontal move.
+    const Eigen::Matrix3d R_D = X_WC_fit.linear() * X_WC_true.linear().transpose();
+    const Eigen::Vector3d d = X_WC_fit.translation() - X_WC_true.translation();
+    auto err = [](const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+      const Eigen::Isometry3d e = b.inverse() * a;
+      return Fmt(1e3 * e.translation().norm()) + " mm / " + Fmt(AngleOf(e.linear())) + " rad";
+    };
+    {
+      const Eigen::Isometry3d e = X_WC_true.inverse() * X_WC_fit;
+      step->calibration_camera_before_m = E0.translation().norm();
+      step->calibration_camera_before_rad = AngleOf(E0.linear());
+      step->calibration_camera_after_m = e.translation().norm();
+      step->calibration_camera_after_rad = AngleOf(e.linear());
+    }
+    std::ostringstream os;
+    os << "the fitted camera placed on the known table: " << why << "; truth: the camera (optical frame) "
+       << err(E0, Eigen::Isometry3d::Identity()) << " -> " << err(X_WC_fit, X_WC_true) << " from the world's (tilt "
+       << Fmt(std::acos(std::clamp(R_D.col(2).z(), -1.0, 1.0))) << " rad, yaw " << Fmt(std::atan2(R_D(1, 0), R_D(0, 0)))
+       << " rad, moved " << Fmt(1e3 * d.z()) << " mm up, " << Fmt(1e3 * d.head<2>().norm()) << " mm across)";
+    // Truth at the look's first head pose (pointed by the placed model at its first point).
+    {
+      const ik::RobotModel& w = world_->world_model();
+      const ik::RobotModel keep = std::move(model_);
+      model_ = ik::RobotModel(*calibrated);
+      const Eigen::Vector2d h = HeadPoseAt(Eigen::Vector3d(spec_.table->cx_m - 0.08, spec_.table->cy_m, spec_.table->top_z_m));
+      Eigen::VectorXd qm = ModelQ();
+      qm[head_q_[0]] = h.x(), qm[head_q_[1]] = h.y();
+      const Eigen::Isometry3d Xm = ModelLink(qm, kCameraLink);
+      model_ = ik::RobotModel(keep);
+      Eigen::VectorXd qw = world_->shelly().TrueConfiguration();
+      qw[w.joint(w.joint_index("head_yaw_joint")).q_index] = h.x();
+      qw[w.joint(w.joint_index("head_pitch_joint")).q_index] = h.y();
+      std::vector<Eigen::Isometry3d> Xw;
+      w.ForwardKinematicsAllLinks(qw, &Xw);
+      os << "; at the look's first head pose (" << Fmt(h.x()) << ", " << Fmt(h.y()) << "): "
+         << err(Xm, Xw[w.link_index(kCameraLink)]);
+    }
+    arm_.AddEvent("calibrate_table", os.str());
   }
 
   void Home(StepReport* step) {
@@ -3566,7 +3837,8 @@ class Runner {
   // X_WC believed = camera_fix_ * model FK. Identity unless the model-aimed views saw no table.
   Eigen::Isometry3d camera_fix_ = Eigen::Isometry3d::Identity();
   bool camera_far_off_ = false;
-  int scan_failed_ = 0;  // the head scan's frames when it found no table
+  int scan_failed_ = 0;
+  bool fit_placed_ = false;  // calibrate's grown fit placed on the known table (PlaceFitOnTable)  // the head scan's frames when it found no table
   int look_views_ = 0;  ///< views the look captured
   std::string held_;
   Eigen::Isometry3d correction_ = Eigen::Isometry3d::Identity();
