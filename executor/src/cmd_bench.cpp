@@ -130,7 +130,7 @@ int RunBenchPerception(const BenchPerceptionFlags& f) {
 
 struct BenchGraspFlags {
   std::string urdf, world_urdf, tasks = "20", seed = "1", sigma_t = "0.003", sigma_r = "0.01";
-  std::string sigma_at = "transforms", only_task, out_dir;
+  std::string sigma_at = "transforms", only_task, out_dir, transit_observe = "0";
   bool json = false, no_refusal_check = false, events = false, calibrate = false;
   bool table_outline = false;
 };
@@ -167,6 +167,7 @@ int RunBenchGrasp(const BenchGraspFlags& f, const CLI::App& app) {
   executor::RunOptions run;
   run.default_urdf = opt.urdf_path;
   run.refusal_table_outline = f.table_outline;
+  run.transit_observe_backoff_m = ParseInRange(f.transit_observe, "--transit-observe", 0.0, 0.2, "m");
   if (!f.out_dir.empty()) {
     if (f.only_task.empty()) throw UsageError("--out writes one task's pictures: give --task I too");
     if (!std::filesystem::is_directory(f.out_dir))
@@ -351,6 +352,11 @@ void AddBenchCommands(CLI::App* app, Commands* commands) {
     c->add_flag("--table-outline", f->table_outline,
                 "before refusing a mug, place the look's frames on the known table's outline and\n"
                 "search the grasp candidates again there (RunOptions::refusal_table_outline)");
+    c->add_option("--transit-observe", f->transit_observe,
+                  "metres: before the hand has been observed, the transit goes first to an\n"
+                  "observation pose this far behind the pre-grasp and servos there (0: off, the\n"
+                  "default; RunOptions::transit_observe_backoff_m)")
+        ->type_name("M");
     c->add_option("--world-urdf", f->world_urdf,
                   "the world robot of every task (instead of a perturbation)")
         ->type_name("FILE");

@@ -16,19 +16,7 @@ namespace {
 
 // Task `index` of `seed` as the bench runs it, with RunOptions::refusal_table_outline.
 bench::GraspTaskResult BenchTaskWithOutline(int index, std::uint64_t seed) {
-  bench::GraspBenchOptions o;
-  o.tasks = index + 1;
-  o.seed = seed;
-  o.only_task = index;
-  o.urdf_path = SHELLY_URDF;
-  o.acm_path = test::ShippedAcmPath();
-  o.check_refusals = false;
-  RunOptions run;
-  run.default_urdf = SHELLY_URDF;
-  run.refusal_table_outline = true;
-  const auto specs = bench::MakeGraspTasks(o);
-  EXPECT_EQ(specs.size(), 1u);
-  return bench::MakeTaskRunner(o, run)(specs.at(0));
+  return test::BenchTaskWith(index, seed, [](RunOptions& run) { run.refusal_table_outline = true; });
 }
 
 // Seed 1 task 18: the look's mug was 47 mm off in base_link (the head chain's error: the camera

@@ -3,6 +3,7 @@
 // chest screen at main 4f290c9 (label executor).
 #include <gtest/gtest.h>
 
+#include <cstdint>
 #include <string>
 
 #include "bench_task.h"
@@ -12,6 +13,13 @@ namespace shelly::executor {
 namespace {
 
 using test::BenchTask;
+
+// The task with the transit observed first (RunOptions::transit_observe_backoff_m 0.06 m; off
+// by default).
+bench::GraspTaskResult ObservedFirst(int index, std::uint64_t seed) {
+  return test::BenchTaskWith(index, seed,
+                             [](RunOptions& run) { run.transit_observe_backoff_m = 0.06; });
+}
 
 void ExpectGraspedTouchingNothing(const bench::GraspTaskResult& r) {
   EXPECT_TRUE(bench::TaskSucceeded(r)) << bench::TaskOutcome(r) << ": " << r.message << " ("
@@ -27,21 +35,21 @@ void ExpectGraspedTouchingNothing(const bench::GraspTaskResult& r) {
 // 50 mm behind the pre-grasp (the retreat stops at the shoulders' limits), servos there and
 // reaches the pre-grasp along the corrected tool axis.
 TEST(TransitObserveFirst, BenchSeed3Task8GraspsTouchingNothing) {
-  ExpectGraspedTouchingNothing(BenchTask(8, 3));
+  ExpectGraspedTouchingNothing(ObservedFirst(8, 3));
 }
 
 // Seed 4 task 21: the pre-grasp lay within the table's 15 mm padding, both padded plans failed
 // and the unpadded plan's world hand touched the table (65 states hand_tag2_plate / table_top).
 // Now the unpadded plan is not used: the observation pose is outside the padding.
 TEST(TransitObserveFirst, BenchSeed4Task21GraspsTouchingNothing) {
-  ExpectGraspedTouchingNothing(BenchTask(21, 4));
+  ExpectGraspedTouchingNothing(ObservedFirst(21, 4));
 }
 
 // Seed 4 task 23: the plan passed the perceived mug at 48 mm (its end); the world's hand, 89.5
 // mm off the model's at the pre-grasp, brushed the handle before the fingers were allowed on it
 // (66 states rightFinger2_link / cup_handle).
 TEST(TransitObserveFirst, BenchSeed4Task23GraspsTouchingNothing) {
-  ExpectGraspedTouchingNothing(BenchTask(23, 4));
+  ExpectGraspedTouchingNothing(ObservedFirst(23, 4));
 }
 
 // Seed 4 task 2: the only candidate's approach brought rightElbow_link 1.4 mm from the chest

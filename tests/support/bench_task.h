@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdint>
+#include <functional>
 #include <string>
 
 #include "grasp_bench.h"
@@ -15,10 +16,10 @@
 
 namespace shelly::test {
 
-// hold_sides: RunOptions::grasp_hold_sides (the opt-in held-sides servo at the grasp);
-// standoff: RunOptions::grasp_standoff.
-inline executor::bench::GraspTaskResult BenchTask(int index, std::uint64_t seed = 1,
-                                                  bool hold_sides = false, bool standoff = false) {
+// Task `index` of `seed` as the bench runs it, with the runner's options changed by `set`
+// (e.g. an opt-in mode: RunOptions::transit_observe_backoff_m, refusal_table_outline).
+inline executor::bench::GraspTaskResult BenchTaskWith(
+    int index, std::uint64_t seed, const std::function<void(executor::RunOptions&)>& set) {
   executor::bench::GraspBenchOptions o;
   o.tasks = index + 1;
   o.seed = seed;
@@ -28,12 +29,21 @@ inline executor::bench::GraspTaskResult BenchTask(int index, std::uint64_t seed 
   o.check_refusals = false;
   executor::RunOptions run;
   run.default_urdf = SHELLY_URDF;
-  run.grasp_hold_sides = hold_sides;
-  run.grasp_standoff = standoff;
+  if (set) set(run);
   const auto specs = executor::bench::MakeGraspTasks(o);
   EXPECT_EQ(specs.size(), 1u);
   EXPECT_EQ(specs.at(0).index, index);
   return executor::bench::MakeTaskRunner(o, run)(specs.at(0));
+}
+
+// hold_sides: RunOptions::grasp_hold_sides (the opt-in held-sides servo at the grasp);
+// standoff: RunOptions::grasp_standoff.
+inline executor::bench::GraspTaskResult BenchTask(int index, std::uint64_t seed = 1,
+                                                  bool hold_sides = false, bool standoff = false) {
+  return BenchTaskWith(index, seed, [&](executor::RunOptions& run) {
+    run.grasp_hold_sides = hold_sides;
+    run.grasp_standoff = standoff;
+  });
 }
 
 // A bench task by seed and index, for tests parameterised over bench tasks (TEST_P with

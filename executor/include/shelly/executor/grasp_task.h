@@ -250,9 +250,12 @@ struct RunOptions {
   /// then the tool-axis line from that servo's belief to the pre-grasp, checked in the planning
   /// world. The world arm is off the model by up to ~90 mm there at the default noise (bench
   /// seed 4 task 23: 89.5 mm observed at the pre-grasp), and a transit judged on the model
-  /// passed the true mug within that error (README, "the transit observed first"). 0: the
-  /// transit goes straight to the pre-grasp (the behaviour before session 12).
-  double transit_observe_backoff_m = 0.06;
+  /// passed the true mug within that error (README, "the transit observed first"). 0 (the
+  /// default): the transit goes straight to the pre-grasp. Off by default: on (0.06 m) it
+  /// removes the colliding states of bench seed 3 task 8 and seed 4 tasks 21 and 23, but loses
+  /// seed 1 task 35, seed 2 task 23 and seed 3 task 6 (the mug not lifted after the changed
+  /// route) and seed 3 task 26's route touches the chest screen (README, session 12 merge).
+  double transit_observe_backoff_m = 0.0;
   int max_corrections = 5;
   /// Called with a short line at each stage (the CLI prints it on a terminal).
   std::function<void(const std::string&)> progress;
