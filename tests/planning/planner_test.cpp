@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <memory>
 
 #include "planning_problems.h"
@@ -747,26 +748,18 @@ TEST_F(PlannerTest, BadInputIsInvalidInputNamingTheField) {
   goal_q[0] -= 0.3;
   r = planner.Plan(home, Goal::Configuration(goal_q), o);
   EXPECT_EQ(r.status, PlanStatus::kSolved) << r.message;
-  o = PlanOptions{};
-  o.simplify_rounds = 0;
-  r = planner.Plan(home, Goal::Configuration(home), o);
-  EXPECT_EQ(r.status, PlanStatus::kInvalidInput);
-  EXPECT_NE(r.message.find("simplify_rounds"), std::string::npos);
-  o = PlanOptions{};
-  o.corner_rounds = -1;
-  r = planner.Plan(home, Goal::Configuration(home), o);
-  EXPECT_EQ(r.status, PlanStatus::kInvalidInput);
-  EXPECT_NE(r.message.find("corner_rounds"), std::string::npos);
-  o = PlanOptions{};
-  o.corner_reduce_rounds = -1;
-  r = planner.Plan(home, Goal::Configuration(home), o);
-  EXPECT_EQ(r.status, PlanStatus::kInvalidInput);
-  EXPECT_NE(r.message.find("corner_reduce_rounds"), std::string::npos);
-  o = PlanOptions{};
-  o.range_rad = -0.1;
-  r = planner.Plan(home, Goal::Configuration(home), o);
-  EXPECT_EQ(r.status, PlanStatus::kInvalidInput);
-  EXPECT_NE(r.message.find("range_rad"), std::string::npos);
+  // One option out of its range: kInvalidInput naming that option.
+  const auto expect_invalid = [&](const char* field, const std::function<void(PlanOptions&)>& set) {
+    PlanOptions bad_options;
+    set(bad_options);
+    const PlanResult res = planner.Plan(home, Goal::Configuration(home), bad_options);
+    EXPECT_EQ(res.status, PlanStatus::kInvalidInput) << field;
+    EXPECT_NE(res.message.find(field), std::string::npos) << res.message;
+  };
+  expect_invalid("simplify_rounds", [](PlanOptions& p) { p.simplify_rounds = 0; });
+  expect_invalid("corner_rounds", [](PlanOptions& p) { p.corner_rounds = -1; });
+  expect_invalid("corner_reduce_rounds", [](PlanOptions& p) { p.corner_reduce_rounds = -1; });
+  expect_invalid("range_rad", [](PlanOptions& p) { p.range_rad = -0.1; });
   Eigen::VectorXd outside = home;
   outside[6] = 3.0;
   r = planner.Plan(outside, Goal::Configuration(home), PlanOptions{});
