@@ -23,10 +23,7 @@ using test::BenchTask;
 // the servo believes (PlanApproach) it ends 3.5 mm off and nothing but the handle is touched.
 TEST(GraspServo, BenchSeed1Task16GraspsAndLiftsTouchingNothing) {
   const bench::GraspTaskResult r = BenchTask(16, 1);
-  EXPECT_TRUE(bench::TaskSucceeded(r)) << bench::TaskOutcome(r) << ": " << r.message << " ("
-                                       << r.colliding_states << " colliding: "
-                                       << r.collision_bodies << ")";
-  EXPECT_EQ(r.colliding_states, 0) << r.collision_bodies;
+  test::ExpectSucceededTouchingNothing(r);
 }
 
 // Seed 2 task 18: the same (17 states rightFinger2_link / cup_body in the servo at the grasp),
@@ -34,10 +31,7 @@ TEST(GraspServo, BenchSeed1Task16GraspsAndLiftsTouchingNothing) {
 // 0.109 rad (approach_failed).
 TEST(GraspServo, BenchSeed2Task18GraspsAndLiftsTouchingNothing) {
   const bench::GraspTaskResult r = BenchTask(18, 2);
-  EXPECT_TRUE(bench::TaskSucceeded(r)) << bench::TaskOutcome(r) << ": " << r.message << " ("
-                                       << r.colliding_states << " colliding: "
-                                       << r.collision_bodies << ")";
-  EXPECT_EQ(r.colliding_states, 0) << r.collision_bodies;
+  test::ExpectSucceededTouchingNothing(r);
 }
 
 // Seed 2 task 8: the servo at the grasp, every overshoot refused around the handle, changed
@@ -75,10 +69,7 @@ TEST(GraspServo, BenchSeed2Task8WithTheStandoffClosesOnTheHandleTouchingNothing)
 // the same line at 1 mm steps is continuous and the mug is lifted touching nothing.
 TEST(GraspServo, BenchSeed2Task15GraspsAndLiftsTouchingNothing) {
   const bench::GraspTaskResult r = BenchTask(15, 2, true);
-  EXPECT_TRUE(bench::TaskSucceeded(r)) << bench::TaskOutcome(r) << ": " << r.message << " ("
-                                       << r.colliding_states << " colliding: "
-                                       << r.collision_bodies << ")";
-  EXPECT_EQ(r.colliding_states, 0) << r.collision_bodies;
+  test::ExpectSucceededTouchingNothing(r);
 }
 
 }  // namespace

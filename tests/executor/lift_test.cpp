@@ -139,10 +139,7 @@ using test::BenchTask;
 
 TEST(LiftTask, BenchSeed1Task10LiftsTheMugTouchingNothing) {
   const bench::GraspTaskResult r = BenchTask(10);
-  EXPECT_TRUE(bench::TaskSucceeded(r)) << bench::TaskOutcome(r) << ": " << r.message << " ("
-                                       << r.colliding_states << " colliding: "
-                                       << r.collision_bodies << ")";
-  EXPECT_EQ(r.colliding_states, 0) << r.collision_bodies;
+  test::ExpectSucceededTouchingNothing(r);
   // The lift's catch-up (grasp_task.cpp, Lift: the joints crossed by half their band gain the
   // rest from 20 mm of rise, the over-crossed ones wait): without it this task's mug rose 141 mm
   // for the 100 commanded (README, session 9), with it 100.7 mm.
@@ -169,10 +166,7 @@ TEST(LiftTask, BenchSeed1Task4LiftIsPlannedWithinTheLimitsAndTouchesNothing) {
 // turn raises every rim point lifts it touching nothing.
 TEST(LiftTask, BenchSeed2Task6LiftsTheMugTouchingNothing) {
   const bench::GraspTaskResult r = BenchTask(6, 2);
-  EXPECT_TRUE(bench::TaskSucceeded(r)) << bench::TaskOutcome(r) << ": " << r.message << " ("
-                                       << r.colliding_states << " colliding: "
-                                       << r.collision_bodies << ")";
-  EXPECT_EQ(r.colliding_states, 0) << r.collision_bodies;
+  test::ExpectSucceededTouchingNothing(r);
 }
 
 }  // namespace

@@ -26,10 +26,7 @@ bench::GraspTaskResult BenchTaskWithOutline(int index, std::uint64_t seed) {
 TEST(RegisteredLook, BenchSeed1Task18IsGraspedAndLiftedTouchingNothing) {
   const bench::GraspTaskResult r = BenchTaskWithOutline(18, 1);
   EXPECT_TRUE(r.graspable) << bench::TaskOutcome(r) << ": " << r.message;
-  EXPECT_TRUE(bench::TaskSucceeded(r)) << bench::TaskOutcome(r) << ": " << r.message << " ("
-                                       << r.colliding_states << " colliding: "
-                                       << r.collision_bodies << ")";
-  EXPECT_EQ(r.colliding_states, 0) << r.collision_bodies;
+  test::ExpectSucceededTouchingNothing(r);
 }
 
 // Seed 1 task 11: the truth has no grasp (the runner's search on the true mug and table), and

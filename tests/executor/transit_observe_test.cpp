@@ -22,11 +22,8 @@ bench::GraspTaskResult ObservedFirst(int index, std::uint64_t seed) {
 }
 
 void ExpectGraspedTouchingNothing(const bench::GraspTaskResult& r) {
-  EXPECT_TRUE(bench::TaskSucceeded(r)) << bench::TaskOutcome(r) << ": " << r.message << " ("
-                                       << r.colliding_states << " colliding: "
-                                       << r.collision_bodies << ")";
+  test::ExpectSucceededTouchingNothing(r);
   EXPECT_EQ(r.status, bench::GraspTaskStatus::kGrasped) << r.message;
-  EXPECT_EQ(r.colliding_states, 0) << r.collision_bodies;
 }
 
 // Seed 3 task 8: the plan to the pre-grasp passed the perceived mug at 1.1 mm (57 mm at its end)

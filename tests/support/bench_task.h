@@ -36,6 +36,17 @@ inline executor::bench::GraspTaskResult BenchTaskWith(
   return executor::bench::MakeTaskRunner(o, run)(specs.at(0));
 }
 
+// The task succeeded as the bench judges it (bench::TaskSucceeded: a graspable task grasped,
+// the fingers on the handle and lifted; a not-graspable one rightly refused) and no executed
+// state collided (0 in the runner's dense audit); a failure names the outcome, the message and
+// the bodies that touched.
+inline void ExpectSucceededTouchingNothing(const executor::bench::GraspTaskResult& r) {
+  EXPECT_TRUE(executor::bench::TaskSucceeded(r))
+      << executor::bench::TaskOutcome(r) << ": " << r.message << " (" << r.colliding_states
+      << " colliding: " << r.collision_bodies << ")";
+  EXPECT_EQ(r.colliding_states, 0) << r.collision_bodies;
+}
+
 // hold_sides: RunOptions::grasp_hold_sides (the opt-in held-sides servo at the grasp);
 // standoff: RunOptions::grasp_standoff.
 inline executor::bench::GraspTaskResult BenchTask(int index, std::uint64_t seed = 1,
