@@ -528,37 +528,38 @@ TEST_F(IkBadInputTest, BadOptionsAreInvalidInput) {
   ExpectInvalid(solver.Solve(IkTarget::Pose6D(Reachable()), chain_.home()), "stall_ratio");
 }
 
-// A model whose FK overflows (two fixed offsets of 1e308 compose to an infinite translation;
-// rotating it gives inf - inf): the tip's x is NaN. A NaN error must never pass the
-// convergence test (|NaN| <= tol is false), whatever the weights leave constrained.
+// A NaN error must never pass the convergence test (|NaN| <= tol is false). The model refuses
+// a joint origin beyond 1000 m, and with finite origins the chain's FK sums finite terms, so
+// its tip can overflow only to +-inf, never NaN: here two prismatic joints along x whose every
+// position is >= 1e308 (prismatic travel is the one length the model takes unbounded) put the
+// tip at x = +inf everywhere within the limits. An AdvanceAxis target of 0 m from the seed is
+// then p_target = (inf, 0, 0), and the error at every configuration is (inf - inf, 0, 0, 0, 0,
+// 0) = (NaN, 0, 0, 0, 0, 0): only the NaN component stands between it and "converged".
 TEST(IkNonFiniteTest, NaNErrorIsNeverConverged) {
   const char* xml = R"(<robot name="overflowing">
-  <link name="base"/><link name="l1"/><link name="l2"/><link name="l3"/><link name="tip"/>
-  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
-    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
-  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
-    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
-  <joint name="f1" type="fixed"><parent link="l2"/><child link="l3"/>
-    <origin xyz="1e308 1e308 0"/></joint>
-  <joint name="f2" type="fixed"><parent link="l3"/><child link="tip"/>
-    <origin xyz="1e308 1e308 0"/></joint>
+  <link name="base"/><link name="l1"/><link name="tip"/>
+  <joint name="p1" type="prismatic"><parent link="base"/><child link="l1"/>
+    <axis xyz="1 0 0"/><limit lower="1e308" upper="1.7e308" effort="1" velocity="1"/></joint>
+  <joint name="p2" type="prismatic"><parent link="l1"/><child link="tip"/>
+    <axis xyz="1 0 0"/><limit lower="1e308" upper="1.7e308" effort="1" velocity="1"/></joint>
 </robot>)";
   const RobotModel model = RobotModel::FromUrdfString(xml, "overflowing.urdf");
   const KinematicChain chain(model, "base", "tip");
   Eigen::VectorXd seed(2);
-  seed << 0.3, -0.2;
-  ASSERT_TRUE(std::isnan(chain.TipPose(seed).translation().x()));
+  seed << 1.2e308, 1.5e308;
+  const Eigen::Vector3d p = chain.TipPose(seed).translation();
+  ASSERT_TRUE(std::isinf(p.x()) && p.x() > 0);
+  ASSERT_EQ(p.y(), 0.0);
+  ASSERT_EQ(p.z(), 0.0);
   IkOptions o;
   o.max_time_s = 0.0;
   o.max_iterations = 1000;
   o.max_attempts = 50;
   LmIkSolver solver(chain, o);
-  Vector6d only_x;
-  only_x << 1, 0, 0, 0, 0, 0;
-  const IkResult r = solver.Solve(IkTarget::Pose6D(Eigen::Isometry3d::Identity(), only_x), seed);
+  const IkResult r = solver.Solve(IkTarget::AdvanceAxis(Eigen::Vector3d::UnitX(), 0.0), seed);
   EXPECT_NE(r.status, IkStatus::kConverged);
   EXPECT_NE(r.status, IkStatus::kInvalidInput) << r.message;
-  EXPECT_FALSE(std::isfinite(r.translation_error_m));  // reported as it is, not hidden
+  EXPECT_TRUE(std::isnan(r.translation_error_m));  // reported as it is, not hidden
 }
 
 TEST(IkConstructionTest, ChainWithoutJointsIsRejected) {
