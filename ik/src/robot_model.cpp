@@ -152,6 +152,11 @@ RobotModel RobotModel::FromUrdfString(const std::string& xml, const std::string&
       j.X_PJ = ToIsometry(uj.parent_to_joint_origin_transform);
       const Eigen::Vector3d axis(uj.axis.x, uj.axis.y, uj.axis.z);
       const std::string where = source_name + ": joint '" + uj.name + "'";
+      // A joint's origin is a length of the robot: beyond 1000 m it is a unit error (urdfdom
+      // takes 1e300, whose squares overflow in FK, IK and the collision checks downstream).
+      if (!(j.X_PJ.translation().cwiseAbs().maxCoeff() <= 1e3) || !j.X_PJ.linear().allFinite()) {
+        throw ModelError(where + ": field 'origin' xyz is beyond 1000 m or not finite");
+      }
       switch (uj.type) {
         case urdf::Joint::FIXED:
           j.type = JointType::kFixed;

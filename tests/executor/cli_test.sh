@@ -162,6 +162,10 @@ expect 3 "^shelly: URDF '.*bad.urdf' could not be parsed$" -- fk --urdf "$tmp/ba
 expect 3 "^  urdfdom: .*" -- fk --urdf "$tmp/bad.urdf"
 printf 'not xml at all\n' >"$tmp/bad2.urdf"
 expect 3 "bad2.urdf" -- fk --urdf "$tmp/bad2.urdf"
+# urdfdom takes a joint origin of 1e300 m; the model refuses one beyond 1000 m, naming the
+# file, the joint and the field.
+printf '<robot name="huge"><link name="a"/><link name="b"/><joint name="j" type="fixed"><parent link="a"/><child link="b"/><origin xyz="0 1e300 0"/></joint></robot>\n' >"$tmp/huge.urdf"
+expect 3 "huge.urdf: joint 'j': field 'origin' xyz is beyond 1000 m or not finite" -- fk --urdf "$tmp/huge.urdf"
 
 # --- world (the simulated Shelly's perturbed world robot) ---
 expect 0 "truncated at 2 sigma" -- world --help
@@ -478,6 +482,10 @@ expect 3 "wbad.task:2: world urdf: .*could not be parsed" -- run "$tmp/wbad.task
 printf '<robot name="x"><link name="base_link"/></robot>\n' >"$tmp/tiny.urdf"
 task wtiny 's#^world perturb.*#world urdf tiny.urdf#'
 expect 3 "wtiny.task:2: world urdf: '.*tiny.urdf' is not a robot the simulated Shelly can drive: motor joint 'rightShoulder1'" -- run "$tmp/wtiny.task"
+# A world robot 1e300 m away ran to perception_failed (exit 1); now the file, joint and field.
+printf '<robot name="huge"><link name="a"/><link name="b"/><joint name="j" type="fixed"><parent link="a"/><child link="b"/><origin xyz="1e300 0 0"/></joint></robot>\n' >"$tmp/whuge.urdf"
+task whuge 's#^world perturb.*#world urdf whuge.urdf#'
+expect 3 "whuge.task:2: world urdf: .*whuge.urdf: joint 'j': field 'origin' xyz is beyond 1000 m or not finite" -- run "$tmp/whuge.task"
 # An end-frame sigma pair no end-frame error of this robot can have: bad input naming the line.
 task wsigma 's#^world perturb.*#world perturb sigma_t 0.05 sigma_r 0.26 seed 1 sigma_at end-frames#'
 expect 3 "wsigma.task:2: sigma_at: .*give sigma_t >= 0.12" -- run "$tmp/wsigma.task"

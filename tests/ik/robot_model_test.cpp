@@ -272,6 +272,22 @@ TEST(RobotModelBadInput, HomeErrorsNameTheJoint) {
   EXPECT_NE(ErrorOf(WithHome("<shelly:home j='nan'/>")).find("'j'"), std::string::npos);
 }
 
+// urdfdom parses 1e300 as a joint origin; the model refuses lengths beyond 1000 m, naming the
+// joint and the field (a world URDF with a base 1e300 m away ran a task to perception_failed).
+TEST(RobotModelBadInput, AJointOriginBeyond1000MetresIsAnErrorNamingTheJoint) {
+  std::string s = kTwoLinks;
+  s.replace(s.find("%HOME%"), 6, "");
+  const std::string origin = "<parent link='a'/>";
+  for (const char* xyz : {"1e300 0 0", "0 -1001 0", "0 0 1e308"}) {
+    std::string t = s;
+    t.replace(t.find(origin), origin.size(), origin + "<origin xyz='" + std::string(xyz) + "'/>");
+    EXPECT_EQ(ErrorOf(t), "test.urdf: joint 'j': field 'origin' xyz is beyond 1000 m or not finite") << xyz;
+  }
+  std::string ok = s;
+  ok.replace(ok.find(origin), origin.size(), origin + "<origin xyz='0 999 -1000'/>");
+  EXPECT_EQ(ErrorOf(ok), "");
+}
+
 TEST(RobotModelBadInput, UnknownLinkNamesItAndChainNeedsAnAncestor) {
   const RobotModel model = RobotModel::FromUrdfString(WithHome(""), "test.urdf");
   try {
