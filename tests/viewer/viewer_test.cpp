@@ -433,6 +433,51 @@ TEST(Page, OctoMapCellsFromBtAndColorOt) {
 // ViewerError naming the file: OctoMap's own reader checks neither its stream nor the depth,
 // and gave a part of a truncated map without a word (exit 0). A header whose node count is not
 // the data's is refused too. Trailing bytes after the tree are OctoMap's to ignore.
+// A map's cell size from its header's "res" line: OctoMap drew 1e-300 and 1e300 m cells and
+// refused 0, negative, NaN and inf only as "not a binary OctoMap"; each is now an error naming
+// the file, the line and the field, in .bt and .ot alike, and [0.001, 1] m (what `shelly map
+// --resolution` writes) is read.
+TEST(Page, AMapsResolutionOutsideAMillimetreToAMetreNamesTheFileLineAndField) {
+  octomap::OcTree tree(0.02);
+  for (int i = 0; i < 3; ++i) tree.updateNode(octomap::point3d(0.4 + 0.05 * i, -0.1, 0.75), true);
+  const std::string whole_bt = TempPath("res_whole.bt"), whole_ot = TempPath("res_whole.ot");
+  ASSERT_TRUE(tree.writeBinary(whole_bt));
+  ASSERT_TRUE(tree.write(whole_ot));
+  for (const std::string& whole : {whole_bt, whole_ot}) {
+    std::ifstream in(whole, std::ios_base::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const size_t res_at = bytes.find("\nres ") + 5;
+    ASSERT_GT(res_at, 5u);
+    ASSERT_LT(res_at, bytes.find("\ndata\n"));
+    const int line = 1 + static_cast<int>(std::count(bytes.begin(), bytes.begin() + res_at, '\n'));
+    const std::string ext = whole.substr(whole.size() - 3);
+    const std::string path = TempPath("res_bad" + ext);
+    auto with_res = [&](const std::string& v) {
+      std::string b = bytes;
+      b.replace(res_at, b.find('\n', res_at) - res_at, v);
+      WriteText(path, b);
+    };
+    for (const std::string v : {"0", "-0.01", "nan", "-nan", "inf", "1e-300", "4e-320", "1e300",
+                                "1e308", "0.0009", "1.5", "abc", "0.02x", ""}) {
+      with_res(v);
+      EXPECT_EQ(ErrorOf([&] { ReadOctoMapCells(path); }),
+                "map file '" + path + "' line " + std::to_string(line) + ": field 'res': '" + v +
+                    "' is not a cell size in [0.001, 1] m")
+          << ext << " res " << v;
+    }
+    for (const double v : {0.001, 0.02, 1.0}) {
+      std::ostringstream text;
+      text << v;
+      with_res(text.str());
+      OctoMapCells cells;
+      EXPECT_EQ(ErrorOf([&] { cells = ReadOctoMapCells(path); }), "(no error)")
+          << ext << " res " << v;
+      EXPECT_EQ(cells.resolution_m, v) << ext;
+      EXPECT_EQ(cells.cells.size(), 3u) << ext << " res " << v;
+    }
+  }
+}
+
 TEST(Page, EveryBytePrefixOfAnOtFileIsTheWholeMapOrNamesTheFile) {
   octomap::OcTree tree(0.02);
   octomap::ColorOcTree color(0.02);

@@ -14,6 +14,7 @@
 
 #include <algorithm>
 #include <bitset>
+#include <cctype>
 #include <cstdlib>
 #include <cmath>
 #include <cstdint>
@@ -365,6 +366,32 @@ json ObjectJson(const SceneObject& o, MeshTable* meshes) {
   return j;
 }
 
+// The cell size of a .bt or .ot file, read from its header's "res" line before OctoMap reads the
+// file: OctoMap takes any positive finite value (1e-300 and 1e300 m were drawn as cells) and
+// refuses 0, negative, NaN and inf only as "not a binary OctoMap". A value outside
+// [0.001, 1] m, the range `shelly map --resolution` writes, is an error naming the file, the
+// line and the field. The header ends at its "data" line (the tree's bytes follow).
+void CheckMapResolution(const std::string& path) {
+  std::ifstream in(path, std::ios_base::binary);
+  std::string line;
+  for (int n = 1; n <= 64 && std::getline(in, line); ++n) {
+    if (line == "data") return;
+    if (line.size() < 4 || line.compare(0, 3, "res") != 0 ||
+        !std::isspace(static_cast<unsigned char>(line[3]))) {
+      continue;
+    }
+    std::string value = line.substr(4);
+    value.erase(0, value.find_first_not_of(" \t"));
+    value.erase(value.find_last_not_of(" \t\r") + 1);
+    char* end = nullptr;
+    const double res = std::strtod(value.c_str(), &end);
+    if (value.empty() || *end != '\0' || !(res >= 1e-3 && res <= 1.0)) {
+      throw ViewerError("map file '" + path + "' line " + std::to_string(n) + ": field 'res': '" +
+                        value + "' is not a cell size in [0.001, 1] m");
+    }
+  }
+}
+
 // An .ot file's tree data, walked before OctoMap reads it. OctoMap's readNodesRecurs reads each
 // node's value and a byte of child flags, children depth first, and checks neither the stream
 // nor the depth: a truncated file gave a part of the map without a word (and child flags from a
@@ -455,6 +482,7 @@ OctoMapCells ReadOctoMapCells(const std::string& path) {
   const std::string name = path.substr(path.find_last_of('/') + 1);
   const auto dot = path.find_last_of('.');
   const std::string ext = dot == std::string::npos ? "" : path.substr(dot);
+  if (ext == ".bt" || ext == ".ot") CheckMapResolution(path);
   if (ext == ".bt") {
     octomap::OcTree t(0.1);
     if (!t.readBinary(path)) throw ViewerError("map file '" + path + "' is not a binary OctoMap");

@@ -131,7 +131,9 @@ OctoMapCells OctoMapCellsOf(const octomap::AbstractOcTree& tree, const std::stri
 
 /// The cells of a map file: `.bt` (OcTree, binary) or `.ot` (any tree
 /// octomap::AbstractOcTree::read reads: OcTree, ColorOcTree). @throws ViewerError naming the
-/// path if it is missing, a folder, unreadable, or not such a map.
+/// path if it is missing, a folder, unreadable, or not such a map; naming the path, the line and
+/// the field if its header's `res` is not a cell size in [0.001, 1] m (0, negative, NaN, inf,
+/// 1e-300, 1e300).
 OctoMapCells ReadOctoMapCells(const std::string& path);
 
 /// The world's OctoMap objects, each as the cells its collision geometry holds (FCL's
