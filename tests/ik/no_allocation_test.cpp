@@ -29,6 +29,26 @@ TEST(NoAllocationTest, ForwardKinematicsAndJacobianAllocateNothing) {
   EXPECT_EQ(test::g_allocations.load() - before, 0);
 }
 
+// robot_model.h: ForwardKinematicsAllLinks "allocates only when its size changes": into a vector
+// of num_links() poses it allocates nothing (1000 configurations of the whole model); into an
+// empty one it allocates (the resize), and after that nothing again.
+TEST(NoAllocationTest, ForwardKinematicsAllLinksAllocatesOnlyWhenItsSizeChanges) {
+  const RobotModel model = RobotModel::FromUrdfFile(SHELLY_URDF);
+  test::Rng rng(4);
+  std::vector<Eigen::VectorXd> qs;
+  for (int i = 0; i < 1000; ++i) {
+    qs.push_back(rng.Within(model.lower_limits(), model.upper_limits()));
+  }
+  std::vector<Eigen::Isometry3d> X_RL;
+  const long first = test::g_allocations.load();
+  model.ForwardKinematicsAllLinks(qs[0], &X_RL);
+  EXPECT_GT(test::g_allocations.load() - first, 0);  // the resize to num_links()
+  ASSERT_EQ(static_cast<int>(X_RL.size()), model.num_links());
+  const long before = test::g_allocations.load();
+  for (const auto& q : qs) model.ForwardKinematicsAllLinks(q, &X_RL);
+  EXPECT_EQ(test::g_allocations.load() - before, 0);
+}
+
 // A position-only target 2 % beyond the farthest reach of 20 000 random configurations: not
 // provably unreachable, so it runs the whole iteration budget.
 Eigen::Isometry3d JustBeyondReach(const KinematicChain& chain) {
