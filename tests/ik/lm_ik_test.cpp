@@ -562,6 +562,32 @@ TEST(IkNonFiniteTest, NaNErrorIsNeverConverged) {
   EXPECT_TRUE(std::isnan(r.translation_error_m));  // reported as it is, not hidden
 }
 
+// random.h: FillWithin draws "uniform within [lo, hi] per component" (the IK's restarts). The
+// parser takes any finite, ordered limits, so a prismatic joint's span can exceed the largest
+// double (limits +-1.7e308: hi - lo overflows to inf, and lo + inf * u drew +inf, outside the
+// limits). Every draw is finite and within [lo, hi], and for a finite span the draw is
+// lo + (hi - lo) u bit for bit, as before.
+TEST(SplitMix64Test, DrawsStayWithinLimitsWhoseSpanExceedsTheLargestDouble) {
+  const double big = std::numeric_limits<double>::max();
+  for (const auto& [lo, hi] : {std::pair<double, double>{-1.7e308, 1.7e308}, {-big, big},
+                               {1e308, 1.7e308}, {-1.0, 1.0}, {0.01, 2.5}}) {
+    SplitMix64 rng(9), twin(9);
+    Eigen::VectorXd l(1), h(1), q(1);
+    l << lo;
+    h << hi;
+    for (int i = 0; i < 10000; ++i) {
+      rng.FillWithin(l, h, &q);
+      ASSERT_TRUE(std::isfinite(q[0])) << lo << " " << hi << " draw " << i;
+      ASSERT_GE(q[0], lo) << hi << " draw " << i;
+      ASSERT_LE(q[0], hi) << lo << " draw " << i;
+      const double u = twin.Uniform01();
+      if (std::isfinite(hi - lo)) {
+        ASSERT_EQ(q[0], lo + (hi - lo) * u) << lo << " " << hi;
+      }
+    }
+  }
+}
+
 TEST(IkConstructionTest, ChainWithoutJointsIsRejected) {
   const RobotModel model = RobotModel::FromUrdfFile(SHELLY_URDF);
   // ModelError, the ik module's bad-input type (the CLI reports it as bad input, not an

@@ -20,7 +20,13 @@ class SplitMix64 {
   }
   /// Uniform in [0, 1), 53 random bits.
   double Uniform01() { return static_cast<double>(Next() >> 11) * 0x1.0p-53; }
-  double Uniform(double lo, double hi) { return lo + (hi - lo) * Uniform01(); }
+  /// Uniform in [lo, hi] (lo <= hi, both finite). A span beyond the largest double (hi - lo
+  /// overflows, e.g. limits +-1.7e308) is interpolated instead: lo (1 - u) + hi u.
+  double Uniform(double lo, double hi) {
+    const double u = Uniform01();
+    const double span = hi - lo;
+    return std::isfinite(span) ? lo + span * u : lo * (1.0 - u) + hi * u;
+  }
   /// Uniform within [lo, hi] per component; infinite bounds (continuous joints) use [-pi, pi).
   template <typename Vec>
   void FillWithin(const Vec& lo, const Vec& hi, Vec* q) {
