@@ -38,10 +38,21 @@ Eigen::Isometry3d ToIsometry(const urdf::Pose& pose) {
   return X;
 }
 
-// <visual> and <collision> elements alike: both carry a geometry and an origin.
+// An origin is a length of the robot: beyond 1000 m it is a unit error (urdfdom takes 1e300,
+// whose squares overflow in FK, IK and the collision checks downstream).
+bool OriginWithin1000Metres(const Eigen::Isometry3d& X) {
+  return X.matrix().allFinite() && X.translation().cwiseAbs().maxCoeff() <= 1e3;
+}
+
+// <visual> and <collision> elements alike: both carry a geometry and an origin. `where` names
+// the file, the link and the element ("visual" or "collision"). A mesh origin beyond 1000 m or
+// a scale that is zero, beyond 1000 or not finite is a ModelError (urdfdom takes both: a
+// collision mesh 1e300 m away was simply never touched, a 1e300 scale broke Eigen's
+// eigen-solver in the bounding volumes).
 template <typename Element>
 void AppendMeshes(const std::vector<std::shared_ptr<Element>>& elements,
-                  const std::string& base_dir, std::vector<MeshRef>* out) {
+                  const std::string& base_dir, const std::string& where,
+                  std::vector<MeshRef>* out) {
   for (const auto& e : elements) {
     if (!e || !e->geometry || e->geometry->type != urdf::Geometry::MESH) continue;
     const auto* mesh = static_cast<const urdf::Mesh*>(e->geometry.get());
@@ -49,6 +60,14 @@ void AppendMeshes(const std::vector<std::shared_ptr<Element>>& elements,
     ref.path = ResolvePath(base_dir, mesh->filename);
     ref.scale = Eigen::Vector3d(mesh->scale.x, mesh->scale.y, mesh->scale.z);
     ref.X_LG = ToIsometry(e->origin);
+    const std::string what = where + " mesh '" + mesh->filename + "'";
+    if (!OriginWithin1000Metres(ref.X_LG)) {
+      throw ModelError(what + ": field 'origin' xyz is beyond 1000 m or not finite");
+    }
+    if (!(ref.scale.allFinite() && ref.scale.cwiseAbs().maxCoeff() <= 1e3 &&
+          ref.scale.cwiseAbs().minCoeff() > 0)) {
+      throw ModelError(what + ": field 'scale' is zero, beyond 1000 or not finite");
+    }
     out->push_back(ref);
   }
 }
@@ -137,8 +156,10 @@ RobotModel RobotModel::FromUrdfString(const std::string& xml, const std::string&
     stack.pop_back();
     Link link;
     link.name = ulink->name;
-    AppendMeshes(ulink->visual_array, base_dir, &link.visual_meshes);
-    AppendMeshes(ulink->collision_array, base_dir, &link.collision_meshes);
+    const std::string link_where = source_name + ": link '" + ulink->name + "'";
+    AppendMeshes(ulink->visual_array, base_dir, link_where + ": visual", &link.visual_meshes);
+    AppendMeshes(ulink->collision_array, base_dir, link_where + ": collision",
+                 &link.collision_meshes);
     const int id = static_cast<int>(model.links_.size());
     link_ids[link.name] = id;
     model.links_.push_back(link);
@@ -152,9 +173,7 @@ RobotModel RobotModel::FromUrdfString(const std::string& xml, const std::string&
       j.X_PJ = ToIsometry(uj.parent_to_joint_origin_transform);
       const Eigen::Vector3d axis(uj.axis.x, uj.axis.y, uj.axis.z);
       const std::string where = source_name + ": joint '" + uj.name + "'";
-      // A joint's origin is a length of the robot: beyond 1000 m it is a unit error (urdfdom
-      // takes 1e300, whose squares overflow in FK, IK and the collision checks downstream).
-      if (!(j.X_PJ.translation().cwiseAbs().maxCoeff() <= 1e3) || !j.X_PJ.linear().allFinite()) {
+      if (!OriginWithin1000Metres(j.X_PJ)) {
         throw ModelError(where + ": field 'origin' xyz is beyond 1000 m or not finite");
       }
       switch (uj.type) {

@@ -288,6 +288,42 @@ TEST(RobotModelBadInput, AJointOriginBeyond1000MetresIsAnErrorNamingTheJoint) {
   EXPECT_EQ(ErrorOf(ok), "");
 }
 
+// The same for a link's mesh: urdfdom takes a collision origin of 1e300 m (the check then never
+// touched that body: `shelly check` said free) and a scale of 1e300 (Eigen's eigen-solver failed
+// on its bounding volumes); each is an error naming the file, the link, the element and the
+// field. The shipped robot loads (its meshes at scale 1 within a metre of their links).
+TEST(RobotModelBadInput, AMeshOriginBeyond1000MetresOrABadScaleIsAnErrorNamingTheLink) {
+  std::string s = kTwoLinks;
+  s.replace(s.find("%HOME%"), 6, "");
+  const std::string link = "<link name='b'/>";
+  auto with_mesh = [&](const std::string& element, const std::string& inner) {
+    std::string t = s;
+    t.replace(t.find(link), link.size(),
+              "<link name='b'><" + element + ">" + inner + "</" + element + "></link>");
+    return t;
+  };
+  for (const char* element : {"visual", "collision"}) {
+    const std::string where = "test.urdf: link 'b': " + std::string(element) + " mesh 'm.stl': ";
+    for (const char* xyz : {"1e300 0 0", "0 -1001 0", "0 0 1e308"}) {
+      EXPECT_EQ(ErrorOf(with_mesh(element, "<origin xyz='" + std::string(xyz) +
+                                               "'/><geometry><mesh filename='m.stl'/></geometry>")),
+                where + "field 'origin' xyz is beyond 1000 m or not finite")
+          << element << " " << xyz;
+    }
+    for (const char* scale : {"1e300 1 1", "1 0 1", "1 1 1001", "1 -2000 1"}) {
+      EXPECT_EQ(ErrorOf(with_mesh(element, "<geometry><mesh filename='m.stl' scale='" +
+                                               std::string(scale) + "'/></geometry>")),
+                where + "field 'scale' is zero, beyond 1000 or not finite")
+          << element << " " << scale;
+    }
+    EXPECT_EQ(ErrorOf(with_mesh(element, "<origin xyz='0 999 -1000'/><geometry><mesh "
+                                         "filename='m.stl' scale='0.001 -1 1000'/></geometry>")),
+              "")
+        << element;
+  }
+  EXPECT_NO_THROW(RobotModel::FromUrdfFile(SHELLY_URDF));
+}
+
 TEST(RobotModelBadInput, UnknownLinkNamesItAndChainNeedsAnAncestor) {
   const RobotModel model = RobotModel::FromUrdfString(WithHome(""), "test.urdf");
   try {
