@@ -317,6 +317,16 @@ class ValidityChecker : public ob::StateValidityChecker {
 // n = ceil(DisplacementBound / max_step_m), free: no body point moves more than max_step_m
 // between two of them; states within a clearance bound of a checked one are proven free rather
 // than checked). s2 is checked first: most motions that collide end in a colliding state.
+// The free-or-not question (checkMotion(s1, s2), Free) walks the motion from s2 back to s1:
+// CheckMotion(s2, s1), the states s2 + (k / n) (s1 - s2), which are s1 -> s2's states in the
+// other order up to rounding (n is the same: DisplacementBound is symmetric) — the same 1 cm
+// guarantee, and the same verdict as the forward walk on the problem set's motions (tested:
+// planner_test, AMotionsVerdictIsTheSameWalkedFromEitherEnd). The colliding motions the planner
+// and the simplifier ask mostly collide near s2 (the tree state near the goal, the far vertex),
+// and a walk stops at its first colliding state: walked from s2, the colliding walks of `bench
+// planning --runs 2 --no-peer` checked 7 064 states instead of 14 774 (25 December), the free
+// ones 52 005 instead of 51 019, the same paths. The last-valid variant (the state before the
+// first collision) walks from s1, as it must.
 class BoundedMotionValidator : public ob::MotionValidator {
  public:
   BoundedMotionValidator(const ob::SpaceInformationPtr& si,
@@ -381,8 +391,8 @@ class BoundedMotionValidator : public ob::MotionValidator {
     if (!internal::WithinLimits(checker_.chain(), q1) || !StateFree(q1)) return false;
     // Only free or not is asked here: a few of the states CheckMotion would visit, in the middle
     // first (where a shortcut through an obstacle meets it), answer most colliding motions with
-    // a few Checks instead of the walk from q0. They are the very states t = k / n of
-    // CheckMotion (the same n, the same arithmetic), so the answer is CheckMotion's.
+    // a few Checks instead of the walk. They are the very states t = k / n of CheckMotion(q0,
+    // q1) (the same n, the same arithmetic), and of the walk from q1 below up to rounding.
     const double ratio = std::ceil(checker_.DisplacementBound(q0, q1, &ctx_) / max_step_m_);
     if (ratio < std::numeric_limits<int>::max()) {
       const int steps = std::max(1, static_cast<int>(ratio));
@@ -393,7 +403,7 @@ class BoundedMotionValidator : public ob::MotionValidator {
         if (!StateFree(q_probe_)) return false;
       }
     }
-    const collision::MotionResult r = checker_.CheckMotion(q0, q1, max_step_m_, &ctx_);
+    const collision::MotionResult r = checker_.CheckMotion(q1, q0, max_step_m_, &ctx_);  // from q1
     states_checked_ += r.checks;
     return r.valid;
   }

@@ -233,6 +233,48 @@ TEST_F(PlannerTest, EveryProblemsPathAtOneMillimetreIsTheDenseExhaustiveWalk) {
               tally.probes, tally.probes_failed);
 }
 
+// The motion validator walks a free-or-not motion from its far end (CheckMotion(q1, q0), see
+// planner.cpp): the verdict must be the forward walk's. On every problem's returned path, its
+// segments and the chords from its start and from each state to its goal (many collide), at the
+// planner's 1 cm and at 1 mm: the same verdict and the same number of steps from either end.
+TEST_F(PlannerTest, AMotionsVerdictIsTheSameWalkedFromEitherEnd) {
+  int motions = 0, colliding = 0, differences = 0;
+  for (const ProblemSpec& p : set_->problems) {
+    auto scene = MakeScene(p.scene);
+    const collision::CollisionChecker& checker = *scene->checker;
+    auto ctx = checker.MakeContext();
+    const PlanResult r = PlanOnce(p, checker, *set_);
+    ASSERT_EQ(r.status, PlanStatus::kSolved) << p.name << ": " << r.message;
+    std::vector<std::pair<Eigen::VectorXd, Eigen::VectorXd>> chords;
+    for (size_t i = 1; i < r.path.size(); ++i) {
+      chords.emplace_back(r.path[i - 1], r.path[i]);
+      if (i >= 2) chords.emplace_back(r.path.front(), r.path[i]);
+      if (i + 1 < r.path.size()) chords.emplace_back(r.path[i - 1], r.path.back());
+    }
+    const bool octree = p.scene == "clutter_octomap";  // 1 mm walks cost more there
+    for (size_t m = 0; m < chords.size() && m < (octree ? 4u : 12u); ++m) {
+      for (const double step : {0.01, 0.001}) {
+        const auto& [a, b] = chords[m];
+        const collision::MotionResult fwd = checker.CheckMotion(a, b, step, &ctx);
+        const collision::MotionResult bwd = checker.CheckMotion(b, a, step, &ctx);
+        ++motions;
+        colliding += !fwd.valid;
+        const bool same = fwd.valid == bwd.valid && fwd.steps == bwd.steps;
+        if (!same) {
+          ++differences;
+          ADD_FAILURE() << p.name << " chord " << m << " at " << step << " m: forward valid "
+                        << fwd.valid << " (" << fwd.steps << " steps), backward " << bwd.valid
+                        << " (" << bwd.steps << ")";
+        }
+      }
+    }
+  }
+  EXPECT_EQ(differences, 0);
+  EXPECT_GT(colliding, 20);
+  EXPECT_GT(motions - colliding, 20);
+  std::printf("%d motions (%d colliding): the same verdict from either end\n", motions, colliding);
+}
+
 constexpr std::uint64_t kRepairSeeds = 12;
 
 TEST_F(PlannerTest, ASmoothingMidpointInCollisionIsDroppedNotReturned) {
