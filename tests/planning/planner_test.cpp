@@ -206,23 +206,35 @@ TEST_F(PlannerTest, OneMillimetreMotionChecksAreTheDenseExhaustiveWalkOnTheProbl
 // back, see CheckMotion): each returned path's segments at 1 mm, and the chords from its start
 // to its states (many collide), against the dense walk by CheckExhaustive. Same verdict, first
 // colliding t and pair; the probes are counted (not vacuous).
+// One plan of every problem of the set (PlanOnce, solved or the test fails), each handed to
+// fn(problem, its checker, a context, the result).
+template <typename Fn>
+void ForEveryProblemsPlan(const ik::RobotModel& model, const std::shared_ptr<const collision::RobotGeometry>& geometry,
+                          const collision::AllowedCollisionMatrix& acm, const ProblemSet& set, Fn&& fn) {
+  for (const ProblemSpec& p : set.problems) {
+    collision::World world;
+    bench::BuildWorld(set.scene(p.scene), &world);
+    const collision::CollisionChecker checker(model, geometry, acm, &world);
+    auto ctx = checker.MakeContext();
+    const PlanResult r = PlanOnce(p, checker, set);
+    ASSERT_EQ(r.status, PlanStatus::kSolved) << p.name << ": " << r.message;
+    fn(p, checker, &ctx, r);
+  }
+}
+
 TEST_F(PlannerTest, EveryProblemsPathAtOneMillimetreIsTheDenseExhaustiveWalk) {
   DenseWalkTally tally;
   int problems = 0;
-  for (const ProblemSpec& p : set_->problems) {
-    auto scene = MakeScene(p.scene);
-    const collision::CollisionChecker& checker = *scene->checker;
-    auto ctx = checker.MakeContext();
-    const PlanResult r = PlanOnce(p, checker, *set_);
-    ASSERT_EQ(r.status, PlanStatus::kSolved) << p.name << ": " << r.message;
+  ForEveryProblemsPlan(*model_, geometry_, *acm_, *set_, [&](const ProblemSpec& p, const collision::CollisionChecker& checker,
+                                  collision::CollisionChecker::Context* ctx, const PlanResult& r) {
     ++problems;
     std::vector<std::pair<Eigen::VectorXd, Eigen::VectorXd>> motions;
     for (size_t i = 1; i < r.path.size(); ++i) motions.emplace_back(r.path[i - 1], r.path[i]);
     const bool octree = p.scene == "clutter_octomap";  // exhaustive checks cost ~1 ms there
     for (size_t i = 2; i < r.path.size() && i < (octree ? 3u : 6u); ++i)
       motions.emplace_back(r.path.front(), r.path[i]);
-    for (const auto& [a, b] : motions) tally.Compare(checker, &ctx, a, b, p.name);
-  }
+    for (const auto& [a, b] : motions) tally.Compare(checker, ctx, a, b, p.name);
+  });
   EXPECT_EQ(tally.differences, 0);
   EXPECT_EQ(problems, static_cast<int>(set_->problems.size()));
   EXPECT_GT(tally.colliding, 5);
@@ -239,12 +251,8 @@ TEST_F(PlannerTest, EveryProblemsPathAtOneMillimetreIsTheDenseExhaustiveWalk) {
 // planner's 1 cm and at 1 mm: the same verdict and the same number of steps from either end.
 TEST_F(PlannerTest, AMotionsVerdictIsTheSameWalkedFromEitherEnd) {
   int motions = 0, colliding = 0, differences = 0;
-  for (const ProblemSpec& p : set_->problems) {
-    auto scene = MakeScene(p.scene);
-    const collision::CollisionChecker& checker = *scene->checker;
-    auto ctx = checker.MakeContext();
-    const PlanResult r = PlanOnce(p, checker, *set_);
-    ASSERT_EQ(r.status, PlanStatus::kSolved) << p.name << ": " << r.message;
+  ForEveryProblemsPlan(*model_, geometry_, *acm_, *set_, [&](const ProblemSpec& p, const collision::CollisionChecker& checker,
+                                  collision::CollisionChecker::Context* ctx, const PlanResult& r) {
     std::vector<std::pair<Eigen::VectorXd, Eigen::VectorXd>> chords;
     for (size_t i = 1; i < r.path.size(); ++i) {
       chords.emplace_back(r.path[i - 1], r.path[i]);
@@ -255,8 +263,8 @@ TEST_F(PlannerTest, AMotionsVerdictIsTheSameWalkedFromEitherEnd) {
     for (size_t m = 0; m < chords.size() && m < (octree ? 4u : 12u); ++m) {
       for (const double step : {0.01, 0.001}) {
         const auto& [a, b] = chords[m];
-        const collision::MotionResult fwd = checker.CheckMotion(a, b, step, &ctx);
-        const collision::MotionResult bwd = checker.CheckMotion(b, a, step, &ctx);
+        const collision::MotionResult fwd = checker.CheckMotion(a, b, step, ctx);
+        const collision::MotionResult bwd = checker.CheckMotion(b, a, step, ctx);
         ++motions;
         colliding += !fwd.valid;
         const bool same = fwd.valid == bwd.valid && fwd.steps == bwd.steps;
@@ -268,7 +276,7 @@ TEST_F(PlannerTest, AMotionsVerdictIsTheSameWalkedFromEitherEnd) {
         }
       }
     }
-  }
+  });
   EXPECT_EQ(differences, 0);
   EXPECT_GT(colliding, 20);
   EXPECT_GT(motions - colliding, 20);
