@@ -5,7 +5,9 @@
 // collision::CollisionChecker::Check, and motions by CheckMotion with `max_step_m`: no point of
 // any checked body moves more than max_step_m between two checked states (the collision
 // module's DisplacementBound; OMPL's DiscreteMotionValidator checks every 1 % of the space's
-// extent instead, which bounds no distance in the workspace).
+// extent instead, which bounds no distance in the workspace). A motion asked only free or not
+// (the planner's, the simplifier's) is walked from its far end, CheckMotion(q1, q0): the same
+// states up to rounding and the same verdict (tested), found sooner when it collides near q1.
 //
 // Goals are joint configurations, tip poses (POSE6D IK targets) or tip poses with a free yaw
 // about a vertical axis (a side grasp around a cylinder). Pose goals are sampled with the LM-IK,
