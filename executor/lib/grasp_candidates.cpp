@@ -26,6 +26,8 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 // The prefix of a rejection's "pair" when a robot body came too close to a clear object.
 constexpr char kBodyClearance[] = "body clearance ";
+// Likewise when the approach brought the arm within GraspOptions::body_margin_m of the robot's body.
+constexpr char kBodyMargin[] = "arm margin ";
 
 bool Finite(const Eigen::Vector3d& v) { return v.allFinite(); }
 
@@ -56,6 +58,10 @@ void ValidateOptions(const GraspOptions& o) {
     fail("min_body_clearance_m", "must be >= 0");
   for (const std::string& link : o.clearance_links)
     if (link.empty()) fail("clearance_links", "has an empty link name");
+  if (!std::isfinite(o.body_margin_m) || o.body_margin_m < 0) fail("body_margin_m", "must be >= 0");
+  if (o.body_margin_m > 0 && (o.margin_links.empty() || o.robot_body_links.empty()))
+    fail(o.margin_links.empty() ? "margin_links" : "robot_body_links",
+         "is empty with body_margin_m > 0");
   if (o.ik_seeds < 1) fail("ik_seeds", "must be >= 1");
   if (o.ik_max_iterations < 1) fail("ik_max_iterations", "must be >= 1");
   if (o.max_candidates < 0) fail("max_candidates", "must be >= 0");
@@ -223,6 +229,10 @@ struct GraspCandidateFinder::Impl {
                                                    options.tag_plate_link, options.tag_link)) {
     ValidateOptions(options);
     for (const std::string& link : options.clearance_links) (void)model.link_index(link);
+    if (options.body_margin_m > 0) {
+      for (const std::string& link : options.margin_links) (void)model.link_index(link);
+      for (const std::string& link : options.robot_body_links) (void)model.link_index(link);
+    }
     tag_links.push_back(model.link_index(options.tag_link));
     plate_labels.push_back(perception::kRobotLabelBase + model.link_index(options.tag_plate_link));
     for (const GraspOptions::TagLinks& t : options.more_tags) {
@@ -552,6 +562,31 @@ GraspCandidatesResult GraspCandidateFinder::Find(const PerceivedMug& mug,
     if (Contains(o.clearance_links, LinkOf(checker.body_name(i, ctx))) &&
         std::find(clear_bodies.begin(), clear_bodies.end(), i) == clear_bodies.end())
       robot_bodies.push_back(i);
+  // Step 3b's bodies: the arm's margin links and the robot's fixed body.
+  std::vector<int> margin_bodies, fixed_bodies;
+  if (o.body_margin_m > 0)
+    for (int i = 0; i < checker.num_bodies(ctx); ++i) {
+      const std::string link = LinkOf(checker.body_name(i, ctx));
+      if (Contains(o.margin_links, link)) margin_bodies.push_back(i);
+      if (Contains(o.robot_body_links, link)) fixed_bodies.push_back(i);
+    }
+  auto arm_body_clearance = [&](const std::vector<Eigen::VectorXd>& qs, std::string* pair) {
+    double least = std::numeric_limits<double>::infinity();
+    auto at = [&](const Eigen::VectorXd& q) {
+      checker.Check(q, &ctx, collision::CheckScope::kAll, nullptr);
+      for (int a : margin_bodies)
+        for (int f : fixed_bodies) {
+          const double d = checker.PairDistance(a, f, &ctx);
+          if (d < least) {
+            least = d;
+            *pair = LinkOf(checker.body_name(a, ctx)) + " - " + LinkOf(checker.body_name(f, ctx));
+          }
+        }
+    };
+    for (size_t k = 0; k < qs.size(); k += std::max<size_t>(1, qs.size() / 4)) at(qs[k]);
+    if (!qs.empty()) at(qs.back());
+    return least;
+  };
 
   ik::IkOptions iko;
   iko.tolerance_m = 1e-6;
@@ -589,7 +624,7 @@ GraspCandidatesResult GraspCandidateFinder::Find(const PerceivedMug& mug,
         const ik::IkTarget target = ik::IkTarget::Pose6D(c.X_BG * m.X_GL);
 
         // Progress: 0 nothing, 1 IK, 2 grasp contacts, 3 retreat, 4 pre-grasp free, 5 approach,
-        // 6 visible.
+        // 6 the arm's body margin, 7 visible.
         int best = 0;
         bool all_unreachable = true;
         std::string best_pair;
@@ -692,6 +727,18 @@ GraspCandidatesResult GraspCandidateFinder::Find(const PerceivedMug& mug,
             continue;
           }
           level = 5;
+          double arm_body = std::numeric_limits<double>::infinity();
+          if (o.body_margin_m > 0) {
+            std::string margin_pair;
+            arm_body = arm_body_clearance(fwd.waypoints, &margin_pair);
+            if (!(arm_body >= o.body_margin_m)) {
+              pair = kBodyMargin + margin_pair;
+              stop();
+              continue;
+            }
+          }
+          level = 6;
+          c.arm_body_clearance_m = arm_body;
           c.q_grasp = ikr.q;
           c.q_pregrasp = q_pre;
           c.approach = fwd.waypoints;
@@ -704,7 +751,7 @@ GraspCandidatesResult GraspCandidateFinder::Find(const PerceivedMug& mug,
             stop();
             continue;
           }
-          level = 6;
+          level = 7;
           stop();
           accepted = true;
         }
@@ -726,6 +773,10 @@ GraspCandidatesResult GraspCandidateFinder::Find(const PerceivedMug& mug,
           case 2:
           case 4:
             ++result.rejected.approach;
+            if (!best_pair.empty()) ++pair_counts[best_pair];
+            break;
+          case 5:
+            ++result.rejected.body_margin;
             if (!best_pair.empty()) ++pair_counts[best_pair];
             break;
           default:
@@ -750,13 +801,18 @@ GraspCandidatesResult GraspCandidateFinder::Find(const PerceivedMug& mug,
   for (size_t i = 0; i < o.clear_objects.size(); ++i)
     s << (i == 0 ? " '" : ", '") << o.clear_objects[i] << "'";
   s << "), "
-    << r.approach << " by approach, " << r.visibility << " by tag visibility";
-  const int most = std::max({r.ik, r.collision, r.approach, r.visibility});
+    << r.approach << " by approach, ";
+  if (o.body_margin_m > 0)
+    s << r.body_margin << " by the approach's arm within " << 1e3 * o.body_margin_m
+      << " mm of the robot's own body, ";
+  s << r.visibility << " by tag visibility";
+  const int most = std::max({r.ik, r.collision, r.approach, r.body_margin, r.visibility});
   s << "; mostly "
     << (most == r.ik ? (r.ik_unreachable == r.ik ? "out of the arm's reach" : "no IK solution")
-        : most == r.collision ? "collision"
-        : most == r.approach  ? "the approach"
-                              : "the tag not seen");
+        : most == r.collision   ? "collision"
+        : most == r.approach    ? "the approach"
+        : most == r.body_margin ? "the arm's margin to the robot's own body"
+                                : "the tag not seen");
   if (!pair_counts.empty()) {
     const auto top = std::max_element(pair_counts.begin(), pair_counts.end(),
                                       [](const auto& a, const auto& b) { return a.second < b.second; });

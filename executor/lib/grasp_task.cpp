@@ -94,18 +94,15 @@ constexpr double kFingerStallCheckS = 0.005;  // 2.5 mrad of finger travel at 0.
 // stops at an observed 0.6 mm, and a move's prediction error without a side change is of that
 // order; 2 mm is an assumption, not a derived bound.
 constexpr double kCorrectionBodyClearanceM = 0.002;
-// The arm's links above the wrist and the robot's own fixed body they pass (BodyClearance).
-constexpr const char* kArmBodyLinks[] = {"rightShoulder2_link", "rightShoulder3_link",
-                                         "rightElbow_link", "rightForeArm_link"};
-constexpr const char* kFixedBodyLinks[] = {"chest_screen", "torso", "base_body"};
 // A transit to a pre-grasp before the hand has been observed may not pass the perceived mug
 // nearer than this, its end included (TryReachPregrasp): the default miscalibration
 // puts the world's hand tens of mm from the model's there (64.5 / 89.5 mm observed at bench
 // seed 3 task 8's / seed 4 task 23's pre-grasp, camera error included). An assumption.
 constexpr double kTransitMugClearanceM = 0.05;
 // The least distance a candidate's approach may leave between the arm's links above the wrist
-// and the robot's own fixed body (Grasp, BodyClearance). An assumption: the upper arm's error
-// at the default miscalibration (3 mm / 0.01 rad on each of the shoulder's transforms).
+// and the robot's own fixed body (GraspOptions::body_margin_m, every search's: FinderOptions).
+// An assumption: the upper arm's error at the default miscalibration (3 mm / 0.01 rad on each
+// of the shoulder's transforms).
 constexpr double kBodyMarginM = 0.005;
 // The grasp's stand-off: the approach stops this far before the grasp for a servo (see Grasp).
 constexpr double kStandoffM = 0.02;
@@ -1083,129 +1080,6 @@ class Runner {
     *why = os.str();
     return true;
   }
-  // The top's yaw and horizontal place from its visible edges (after TableCameraFix, which
-  // gives the level and the height exactly but of yaw and the horizontal only the least move
-  // that fits the points inside the top). X_WC: the frame's camera already levelled and at
-  // height. Edge pixels: pixels on the top's plane (within kEdgePlaneTolM of the top's
-  // height; every kEdgeStepPx-th) with a neighbour kEdgeStepPx and 2 kEdgeStepPx away (inside
-  // the image) that has no return (the scene has no floor: past the top's edge the ray meets
-  // nothing). The edges' direction: the yaw (0.005 rad steps over a quarter turn) whose turned
-  // edge points give the sharpest 1 cm histograms along x and y (a seen side is a peak); each of
-  // the four quarter turns of it is a candidate, the sides it sees (a peak of kEdgeMinPoints)
-  // placed on the top's sides they face (the top's points beyond the peak say which), a side
-  // not seen by the least move that fits the points within the top (kTableEdgeToleranceM); the
-  // candidate of least cost (the move squared plus the turn times the points' distance,
-  // squared: TableCameraFix's) whose top points fit. Returns false with *why when no edge or no
-  // candidate fits; *fix is the correction in base_link (about the camera's vertical).
-  static constexpr double kEdgePlaneTolM = 0.012;
-  static constexpr int kEdgeStepPx = 2, kEdgeMinPoints = 25;
-  bool TableEdgeFix(const perception::RgbdFrame& f, const Eigen::Isometry3d& X_WC, Eigen::Isometry3d* fix,
-                    std::string* why) const {
-    const TaskTable& tb = *spec_.table;
-    const perception::Intrinsics& K = f.intrinsics;
-    const cv::Mat& D = f.depth_m;
-    auto point = [&](int u, int v) {
-      const double d = D.at<float>(v, u);
-      return Eigen::Vector3d(X_WC * Eigen::Vector3d((u - K.cx) / K.fx * d, (v - K.cy) / K.fy * d, d));
-    };
-    auto empty = [&](int u, int v) { return !(D.at<float>(v, u) > 0); };
-    std::vector<Eigen::Vector2d> top, edge;
-    const int s = kEdgeStepPx;
-    for (int v = 0; v < D.rows; v += s)
-      for (int u = 0; u < D.cols; u += s) {
-        if (empty(u, v)) continue;
-        const Eigen::Vector3d p = point(u, v);
-        if (std::abs(p.z() - tb.top_z_m) > kEdgePlaneTolM) continue;
-        top.push_back(p.head<2>());
-        bool is_edge = false;
-        for (const auto& [du, dv] : {std::pair{1, 0}, {-1, 0}, {0, 1}, {0, -1}}) {
-          const int u2 = u + 2 * s * du, v2 = v + 2 * s * dv;
-          if (u2 < 0 || v2 < 0 || u2 >= D.cols || v2 >= D.rows) continue;
-          if (empty(u + s * du, v + s * dv) && empty(u2, v2)) is_edge = true;
-        }
-        if (is_edge) edge.push_back(p.head<2>());
-      }
-    if (static_cast<int>(edge.size()) < kEdgeMinPoints || top.size() < 100) {
-      *why = std::to_string(edge.size()) + " edge points of the top seen (at least " + std::to_string(kEdgeMinPoints) + ")";
-      return false;
-    }
-    const Eigen::Vector2d c = X_WC.translation().head<2>();
-    double mean_dist = 0;
-    for (const auto& p : top) mean_dist += (p - c).norm() / top.size();
-    auto turned = [&](const std::vector<Eigen::Vector2d>& pts, double a) {
-      const Eigen::Rotation2Dd R(a);
-      std::vector<Eigen::Vector2d> out;
-      out.reserve(pts.size());
-      for (const auto& p : pts) out.push_back(c + R * (p - c));
-      return out;
-    };
-    // The histogram's peak (count over 3 bins of 1 cm, its centre) along one axis.
-    auto peak = [](const std::vector<Eigen::Vector2d>& pts, int axis, double* at) {
-      std::map<long, int> h;
-      for (const auto& p : pts) ++h[std::lround(std::floor(p[axis] / 0.01))];
-      int best = 0;
-      for (const auto& [b, n] : h) {
-        const int m = n + (h.count(b - 1) ? h[b - 1] : 0) + (h.count(b + 1) ? h[b + 1] : 0);
-        if (m > best) best = m, *at = 0.01 * (b + 0.5);
-      }
-      return best;
-    };
-    double a_best = 0;
-    int score_best = -1;
-    for (double a = 0; a < 0.5 * M_PI; a += 0.005) {
-      const auto e = turned(edge, a);
-      double at;
-      const int sc = peak(e, 0, &at) + peak(e, 1, &at);
-      if (sc > score_best) score_best = sc, a_best = a;
-    }
-    const double lo[2] = {tb.cx_m - 0.5 * tb.sx_m, tb.cy_m - 0.5 * tb.sy_m};
-    const double hi[2] = {tb.cx_m + 0.5 * tb.sx_m, tb.cy_m + 0.5 * tb.sy_m};
-    double best_cost = 1e18, best_yaw = 0;
-    Eigen::Vector2d best_move = Eigen::Vector2d::Zero();
-    std::string best_sides;
-    for (int k = 0; k < 4; ++k) {
-      const double a = std::remainder(a_best + 0.5 * M_PI * k, 2 * M_PI);
-      const auto e = turned(edge, a), t = turned(top, a);
-      Eigen::Vector2d move;
-      std::string sides;
-      bool fits = true;
-      for (int ax = 0; ax < 2 && fits; ++ax) {
-        std::vector<double> vals;
-        for (const auto& p : t) vals.push_back(p[ax]);
-        const double pa = Percentile(vals, 0.01), pb = Percentile(vals, 0.99), med = Percentile(vals, 0.5);
-        double at = 0;
-        if (peak(e, ax, &at) >= kEdgeMinPoints) {
-          // The top lies beyond the side from its points' median: the low side, else the high.
-          move[ax] = med > at ? lo[ax] - at : hi[ax] - at;
-          sides += std::string(ax ? "y" : "x") + (med > at ? "-low " : "-high ");
-        } else {
-          const double l = lo[ax] - kTableEdgeToleranceM - pa, h = hi[ax] + kTableEdgeToleranceM - pb;
-          if (l > h) fits = false;
-          move[ax] = std::clamp(0.0, l, h);
-        }
-        fits = fits && pa + move[ax] >= lo[ax] - kTableEdgeToleranceM - 0.01 &&
-               pb + move[ax] <= hi[ax] + kTableEdgeToleranceM + 0.01;
-      }
-      if (!fits) continue;
-      const double cost = move.squaredNorm() + (a * mean_dist) * (a * mean_dist);
-      if (cost < best_cost) best_cost = cost, best_yaw = a, best_move = move, best_sides = sides;
-    }
-    if (best_cost > 1e17) {
-      *why = "no quarter turn of the edges' direction fits the top's points in the known top";
-      return false;
-    }
-    Eigen::Isometry3d B = Eigen::Isometry3d::Identity();
-    B.linear() = Eigen::AngleAxisd(best_yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-    const Eigen::Vector3d c3 = X_WC.translation();
-    B.translation() = c3 - B.linear() * c3 + Eigen::Vector3d(best_move.x(), best_move.y(), 0);
-    *fix = B;
-    std::ostringstream os;
-    os << edge.size() << " edge points (sides seen: " << (best_sides.empty() ? "none " : best_sides) << "); yaw "
-       << Fmt(best_yaw) << " rad, moved (" << Fmt(best_move.x()) << ", " << Fmt(best_move.y()) << ") m";
-    *why = os.str();
-    return true;
-  }
-
   // One look view in the far-off mode: the frame's belief placed on the known table
   // (TableCameraFix); the correction kept for pointing the head (HeadPoseAt) and later captures.
   void PlaceCameraOnTable(perception::RgbdFrame* f, StepReport* step) {
@@ -1636,6 +1510,14 @@ class Runner {
   // changed; *why says why) when the task has no table, the look ran in the far-off mode, no
   // frame registers, or the placed frames show no mug with its handle.
   static constexpr size_t kLookTableViews = 3;
+  // The task's known table top (spec_.table must be set).
+  perception::KnownTableTop KnownTop() const {
+    const TaskTable& tb = *spec_.table;
+    return perception::KnownTableTop{tb.cx_m, tb.cy_m, tb.sx_m, tb.sy_m, tb.top_z_m};
+  }
+  // The least edge pixels placing a grown fit's camera (PlaceFitOnTable): the grasp-frame fit's
+  // table may be seen far and at a slant, one side only (bench literal-sigma task 0).
+  static constexpr int kGrownFitEdgePoints = 50;
   bool RegisteredLook(StepReport* step, std::string* why) {
     if (!spec_.table || camera_far_off_ || look_frames_.empty()) {
       *why = !spec_.table ? "no table in the task" : camera_far_off_ ? "the look placed the camera already"
@@ -1643,8 +1525,7 @@ class Runner {
       return false;
     }
     Part part(this, step, "table_outline");
-    const TaskTable& tb = *spec_.table;
-    const perception::KnownTableTop top{tb.cx_m, tb.cy_m, tb.sx_m, tb.sy_m, tb.top_z_m};
+    const perception::KnownTableTop top = KnownTop();
     std::vector<std::optional<Eigen::Isometry3d>> fix(look_frames_.size());
     int placed = 0;
     for (size_t k = 0; k < look_frames_.size(); ++k) {
@@ -1766,6 +1647,7 @@ class Runner {
     go.intrinsics = assumed_;
     go.seed = spec_.seed;
     go.q_model_rest = ModelQ();
+    go.body_margin_m = kBodyMarginM;
     return go;
   }
 
@@ -2799,32 +2681,6 @@ class Runner {
     return least;
   }
 
-  // The least distance (m, the planning world's model) from the arm's links above the wrist to
-  // the robot's own fixed body (the chest screen, the torso, the base's body) over configurations
-  // qs (every (size / 4)-th: the approach's line is short), and at its last; +inf when there are
-  // none.
-  double BodyClearance(const std::vector<Eigen::VectorXd>& qs) {
-    if (!servo_ctx_) servo_ctx_.emplace(planning_checker_->MakeContext());
-    collision::CollisionChecker::Context& ctx = *servo_ctx_;
-    std::vector<int> arm, body;
-    for (int b = 0; b < planning_checker_->num_bodies(ctx); ++b) {
-      const std::string& nm = planning_checker_->body_name(b, ctx);
-      for (const char* a : kArmBodyLinks)
-        if (nm == a) arm.push_back(b);
-      for (const char* f : kFixedBodyLinks)
-        if (nm == f) body.push_back(b);
-    }
-    double least = std::numeric_limits<double>::infinity();
-    auto at = [&](const Eigen::VectorXd& q) {
-      planning_checker_->Check(q, &ctx, collision::CheckScope::kAll, nullptr);
-      for (int a : arm)
-        for (int f : body) least = std::min(least, planning_checker_->PairDistance(a, f, &ctx));
-    };
-    for (size_t k = 0; k < qs.size(); k += std::max<size_t>(1, qs.size() / 4)) at(qs[k]);
-    if (!qs.empty()) at(qs.back());
-    return least;
-  }
-
   // Plans to g's pre-grasp, servos there and plans the tool-axis approach from the servoed
   // configuration (into *cart). False with step's status and message on the first failure.
   bool TryReachPregrasp(const GraspCandidate& g, const GraspOptions& go, StepReport* step,
@@ -2916,36 +2772,8 @@ class Runner {
     planning_checker_->SetStationaryConfiguration(ModelQ());
     GraspCandidateFinder finder(model_, go);
     auto found = finder.Find(mug_, *planning_checker_);
-    // The arm's own body: a candidate whose approach (pre-grasp to grasp) brings a link above the
-    // wrist nearer the robot's fixed body (the chest screen, the torso) than kBodyMarginM is
-    // dropped: the servo's corrections and the approach are judged on the model, whose upper
-    // arm stands off the world's by more than no margin (bench seed 4 task 2: 1.4 mm on the
-    // model, 349 states rightElbow_link / chest_screen in the world's approach).
-    if (found.status == GraspStatus::kOk) {
-      std::vector<GraspCandidate> kept;
-      std::ostringstream dropped;
-      for (auto& gc : found.candidates) {
-        const double d = BodyClearance(gc.approach);
-        if (d >= kBodyMarginM) {
-          kept.push_back(std::move(gc));
-        } else {
-          dropped << (dropped.str().empty() ? "" : ", ") << gc.index << " (" << Fmt(1e3 * d) << " mm)";
-        }
-      }
-      if (!dropped.str().empty()) {
-        arm_.AddEvent("body_margin", "candidates dropped, their arm within " +
-                                         Fmt(1e3 * kBodyMarginM) + " mm of the robot's body: " +
-                                         dropped.str());
-        if (kept.empty()) {
-          found.status = GraspStatus::kNotGraspable;
-          found.message = "not graspable: " + std::to_string(found.candidates.size()) + " of " +
-                          std::to_string(found.tried) +
-                          " candidates passed, and every one's approach brings the arm within " +
-                          Fmt(1e3 * kBodyMarginM) + " mm of the robot's own body: " + dropped.str();
-        }
-      }
-      found.candidates = std::move(kept);
-    }
+    // The arm's own body (bench seed 4 task 2): the search's body margin (FinderOptions), in
+    // every search, the one on the look placed on the table's outline too.
     part.reset();
     // Before a refusal: the look placed on the known table's outline, and searched again there.
     std::string registered;
@@ -2973,8 +2801,11 @@ class Runner {
       step->message = found.message;
       return;
     }
+    std::string which;
+    for (const GraspCandidate& gc : found.candidates)
+      which += (which.empty() ? " (index " : ", ") + std::to_string(gc.index);
     arm_.AddEvent("grasp_candidates", std::to_string(found.candidates.size()) + " of " +
-                                          std::to_string(found.tried));
+                                          std::to_string(found.tried) + which + ")");
     MeasureServoView(found.candidates.front());  // h-truth: the servos' view, before any motion
     view_fallback_used_ = false;
     // Candidates in score order: one that fails before the fingers reach the handle (the plan
@@ -3581,13 +3412,22 @@ class Runner {
       Eigen::Isometry3d g;
       int points = 0;
       if (!TableCameraFix(f, &g, &last, false, &points, false)) continue;
-      Eigen::Isometry3d e;
-      std::string edges;
-      if (TableEdgeFix(f, g * f.X_WC, &e, &edges)) {
-        g = e * g;
-        last += "; by its edges: " + edges;
+      // The yaw and the horizontal place from the top's edges: the look's outline fit
+      // (perception::FitTableOutline) from the levelled belief, its four quarter-turn starts
+      // (the yaw may be far off after a grown fit), on the raw frame (the model's body is not
+      // placed: nothing is self-filtered), within TableCameraFix's bound on the camera's move.
+      perception::TableOutlineOptions oo;
+      oo.coarse_yaw = true;
+      oo.max_turn_rad = M_PI;
+      oo.max_move_m = kMaxCameraMoveM;
+      oo.min_edge_points = kGrownFitEdgePoints;
+      const perception::TableOutlineFit e = perception::FitTableOutline(
+          f.depth_m, f.depth_m, f.intrinsics, g * f.X_WC, KnownTop(), oo);
+      if (e.ok) {
+        g = e.fix_W * g;
+        last += "; by its edges: " + e.reason;
       } else {
-        last += "; not by its edges: " + edges;
+        last += "; not by its edges: " + e.reason;
       }
       if (points > best_points) best_points = points, fix = g, why = last, best_h = h;
       if (points >= kScanEnoughPoints) break;

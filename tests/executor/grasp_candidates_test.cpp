@@ -322,6 +322,83 @@ TEST(GraspCandidates, FingersKeepClearOfTheMugsBody) {
               r.rejected.body_clearance);
 }
 
+// The arm's margin to the robot's own body (GraspOptions::body_margin_m, stage 3b): every
+// candidate kept has each upper-arm link at least the margin from the chest screen, the torso
+// and the base's body at EVERY approach waypoint (recomputed here with the exhaustive check,
+// where the finder samples every (size / 4)-th and the last: the approach's 80 mm line moves the
+// upper arm by a few mm), and every candidate of the unmargined search whose sampled states all
+// keep the margin is kept; the rest are counted in rejected.body_margin (or found on another IK
+// branch). A margin of 0 leaves the list as it was. With a margin no approach keeps (1 m) the
+// mug is not graspable, and the reason says why.
+TEST(GraspCandidates, BodyMarginKeepsTheUpperArmOffTheRobotsBody) {
+  const auto s = MakeScene(Mug(0.35, -0.05, -150));
+  auto ctx = s->checker->MakeContext();
+  const std::vector<std::string> arm_links = {"rightShoulder2_link", "rightShoulder3_link",
+                                              "rightElbow_link", "rightForeArm_link"};
+  const std::vector<std::string> body_links = {"chest_screen", "torso", "base_body"};
+  // The least distance from an upper-arm body to the robot's fixed body at q.
+  auto least_at = [&](const Eigen::VectorXd& q) {
+    s->checker->CheckExhaustive(q, &ctx);
+    double least = 1e9;
+    const int n = s->checker->num_bodies(ctx);
+    auto link_of = [&](int i) {
+      const std::string a = s->checker->body_name(i, ctx);
+      return a.substr(0, a.find('#'));
+    };
+    for (int i = 0; i < n; ++i) {
+      if (std::find(arm_links.begin(), arm_links.end(), link_of(i)) == arm_links.end()) continue;
+      for (int j = 0; j < n; ++j)
+        if (std::find(body_links.begin(), body_links.end(), link_of(j)) != body_links.end())
+          least = std::min(least, s->checker->PairDistance(i, j, &ctx));
+    }
+    return least;
+  };
+  GraspOptions o = Options();
+  o.require_visible_tag = false;
+  const GraspCandidatesResult none = GraspCandidateFinder(Model(), o).Find(s->mug, *s->checker);
+  ASSERT_EQ(none.status, GraspStatus::kOk) << none.message;
+  EXPECT_EQ(none.rejected.body_margin, 0);
+  std::vector<double> least(none.candidates.size());
+  for (size_t i = 0; i < none.candidates.size(); ++i) {
+    EXPECT_TRUE(std::isinf(none.candidates[i].arm_body_clearance_m));
+    least[i] = 1e9;
+    for (const Eigen::VectorXd& q : none.candidates[i].approach) least[i] = std::min(least[i], least_at(q));
+  }
+  // The margin between the unmargined list's least and greatest clearances.
+  std::vector<double> sorted = least;
+  std::sort(sorted.begin(), sorted.end());
+  ASSERT_GE(sorted.size(), 2u);
+  o.body_margin_m = 0.5 * (sorted.front() + sorted.back());
+  const GraspCandidatesResult r = GraspCandidateFinder(Model(), o).Find(s->mug, *s->checker);
+  ASSERT_EQ(r.status, GraspStatus::kOk) << r.message;
+  EXPECT_EQ(r.tried, static_cast<int>(r.candidates.size()) + r.rejected.ik + r.rejected.collision +
+                         r.rejected.approach + r.rejected.body_margin + r.rejected.visibility);
+  EXPECT_GE(r.rejected.body_margin, 1);
+  for (const GraspCandidate& c : r.candidates) {
+    EXPECT_GE(c.arm_body_clearance_m, o.body_margin_m) << c.index;
+    double l = 1e9;
+    for (const Eigen::VectorXd& q : c.approach) l = std::min(l, least_at(q));
+    // Sampled against every waypoint: within 2 mm (the upper arm's motion between samples).
+    EXPECT_GE(l, o.body_margin_m - 0.002) << c.index;
+    EXPECT_GE(c.arm_body_clearance_m, l - 1e-9) << c.index;
+  }
+  for (size_t i = 0; i < none.candidates.size(); ++i) {
+    if (least[i] < o.body_margin_m + 0.002) continue;  // the sampled states' least is above the margin
+    bool kept = false;
+    for (const GraspCandidate& c : r.candidates) kept = kept || c.index == none.candidates[i].index;
+    EXPECT_TRUE(kept) << none.candidates[i].index << " (" << least[i] << " m)";
+  }
+  o.body_margin_m = 1.0;
+  const GraspCandidatesResult all = GraspCandidateFinder(Model(), o).Find(s->mug, *s->checker);
+  EXPECT_EQ(all.status, GraspStatus::kNotGraspable);
+  EXPECT_GE(all.rejected.body_margin, static_cast<int>(none.candidates.size()));
+  EXPECT_NE(all.message.find("robot's own body"), std::string::npos) << all.message;
+  std::printf("body margin: unmargined %zu candidates, upper arm %.1f .. %.1f mm from the body; "
+              "margin %.1f mm keeps %zu (%d rejected by it)\n",
+              none.candidates.size(), 1e3 * sorted.front(), 1e3 * sorted.back(),
+              1e3 * 0.5 * (sorted.front() + sorted.back()), r.candidates.size(), r.rejected.body_margin);
+}
+
 // max_candidates: the first survivors in enumeration order, the same as the full list's.
 TEST(GraspCandidates, MaxCandidatesStopsAtTheFirstSurvivors) {
   GraspOptions o = Options();

@@ -42,6 +42,10 @@
 //      motion is checked at states no body point moves more than approach_check_step_m apart
 //      (CollisionChecker::DisplacementBound), each with the contact rule of stage 2 (the fingers
 //      may touch the mug on the way in, nothing else may);
+//   3b. with GraspOptions::body_margin_m > 0: the approach's states (every (size / 4)-th
+//      waypoint and the last) keep each body of margin_links at least body_margin_m from each
+//      body of robot_body_links (CollisionChecker::PairDistance): GraspCandidate::
+//      arm_body_clearance_m; counted in rejected.body_margin;
 //   4. visibility from the head camera at the pre-grasp (the servo pose): head_yaw and
 //      head_pitch turned (Newton on the tag centre's angular offset from the optical axis,
 //      within their limits, never beyond) so that the tag's centre is on the optical axis; then the tag (the black square,
@@ -181,6 +185,19 @@ struct GraspOptions {
   /// mm at 15 deg off, 1.1 mm or in the body at 30 deg and beyond (the tangents put a finger
   /// between the bar and the wall, 18 mm for a 14 mm finger).
   double min_body_clearance_m = 0.005;
+  /// >= 0; 0 (the default): not applied. The arm's own body: a solution whose approach
+  /// (PlanToolAxisMove's waypoints from the pre-grasp, every (size / 4)-th and the last) brings
+  /// a body of margin_links nearer than this to a body of robot_body_links (the robot's fixed
+  /// body, in the checker's robot) fails (stage 3b below), and the next IK seed is tried. The
+  /// servo's corrections and the approach are judged on the model, whose upper arm stands off
+  /// the world's (bench seed 4 task 2: rightElbow_link 1.4 mm from the chest screen on the
+  /// model, 349 world states in it). The task runner sets 5 mm (every search it makes: the
+  /// grasp, the look placed on the table's outline, the hidden handle's hypotheses); the bench's
+  /// truth search keeps 0.
+  double body_margin_m = 0.0;
+  std::vector<std::string> margin_links = {"rightShoulder2_link", "rightShoulder3_link",
+                                           "rightElbow_link", "rightForeArm_link"};
+  std::vector<std::string> robot_body_links = {"chest_screen", "torso", "base_body"};
   // Visibility of the tag at the servo pose.
   bool require_visible_tag = true;  ///< false: stage 4 scores but never rejects
   std::string camera_link = "rgbd_optical_frame";
@@ -224,6 +241,8 @@ struct GraspRejections {
   /// no other contact rule broken).
   int body_clearance = 0;
   int approach = 0;       ///< retreat, approach or the approach's dense check failed
+  /// The approach within GraspOptions::body_margin_m of the robot's own body (3b).
+  int body_margin = 0;
   int visibility = 0;     ///< the tag not fully seen, too oblique or hidden by the arm
 };
 
@@ -242,6 +261,9 @@ struct GraspCandidate {
   std::vector<Eigen::VectorXd> approach;  ///< PlanToolAxisMove's waypoints, q_pregrasp first
   int ik_seed = 0;                        ///< which seed gave q_grasp (0: home)
   double pregrasp_clearance_m = 0.0;      ///< CollisionChecker::Distance at q_pregrasp
+  /// The least distance over the approach (3b's states) from a margin link to the robot's
+  /// fixed body; +inf when GraspOptions::body_margin_m is 0 (not measured).
+  double arm_body_clearance_m = std::numeric_limits<double>::infinity();
   /// At q_grasp: the least distance from a body of clearance_links to any of clear_objects
   /// (+inf with none), >= min_body_clearance_m; body_clearance_link: the link of that least.
   double body_clearance_m = 0.0;
