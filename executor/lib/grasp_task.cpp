@@ -1080,6 +1080,129 @@ class Runner {
     *why = os.str();
     return true;
   }
+  // The top's yaw and horizontal place from its visible edges (after TableCameraFix, which
+  // gives the level and the height exactly but of yaw and the horizontal only the least move
+  // that fits the points inside the top). X_WC: the frame's camera already levelled and at
+  // height. Edge pixels: pixels on the top's plane (within kEdgePlaneTolM of the top's
+  // height; every kEdgeStepPx-th) with a neighbour kEdgeStepPx and 2 kEdgeStepPx away (inside
+  // the image) that has no return (the scene has no floor: past the top's edge the ray meets
+  // nothing). The edges' direction: the yaw (0.005 rad steps over a quarter turn) whose turned
+  // edge points give the sharpest 1 cm histograms along x and y (a seen side is a peak); each of
+  // the four quarter turns of it is a candidate, the sides it sees (a peak of kEdgeMinPoints)
+  // placed on the top's sides they face (the top's points beyond the peak say which), a side
+  // not seen by the least move that fits the points within the top (kTableEdgeToleranceM); the
+  // candidate of least cost (the move squared plus the turn times the points' distance,
+  // squared: TableCameraFix's) whose top points fit. Returns false with *why when no edge or no
+  // candidate fits; *fix is the correction in base_link (about the camera's vertical).
+  static constexpr double kEdgePlaneTolM = 0.012;
+  static constexpr int kEdgeStepPx = 2, kEdgeMinPoints = 25;
+  bool TableEdgeFix(const perception::RgbdFrame& f, const Eigen::Isometry3d& X_WC, Eigen::Isometry3d* fix,
+                    std::string* why) const {
+    const TaskTable& tb = *spec_.table;
+    const perception::Intrinsics& K = f.intrinsics;
+    const cv::Mat& D = f.depth_m;
+    auto point = [&](int u, int v) {
+      const double d = D.at<float>(v, u);
+      return Eigen::Vector3d(X_WC * Eigen::Vector3d((u - K.cx) / K.fx * d, (v - K.cy) / K.fy * d, d));
+    };
+    auto empty = [&](int u, int v) { return !(D.at<float>(v, u) > 0); };
+    std::vector<Eigen::Vector2d> top, edge;
+    const int s = kEdgeStepPx;
+    for (int v = 0; v < D.rows; v += s)
+      for (int u = 0; u < D.cols; u += s) {
+        if (empty(u, v)) continue;
+        const Eigen::Vector3d p = point(u, v);
+        if (std::abs(p.z() - tb.top_z_m) > kEdgePlaneTolM) continue;
+        top.push_back(p.head<2>());
+        bool is_edge = false;
+        for (const auto& [du, dv] : {std::pair{1, 0}, {-1, 0}, {0, 1}, {0, -1}}) {
+          const int u2 = u + 2 * s * du, v2 = v + 2 * s * dv;
+          if (u2 < 0 || v2 < 0 || u2 >= D.cols || v2 >= D.rows) continue;
+          if (empty(u + s * du, v + s * dv) && empty(u2, v2)) is_edge = true;
+        }
+        if (is_edge) edge.push_back(p.head<2>());
+      }
+    if (static_cast<int>(edge.size()) < kEdgeMinPoints || top.size() < 100) {
+      *why = std::to_string(edge.size()) + " edge points of the top seen (at least " + std::to_string(kEdgeMinPoints) + ")";
+      return false;
+    }
+    const Eigen::Vector2d c = X_WC.translation().head<2>();
+    double mean_dist = 0;
+    for (const auto& p : top) mean_dist += (p - c).norm() / top.size();
+    auto turned = [&](const std::vector<Eigen::Vector2d>& pts, double a) {
+      const Eigen::Rotation2Dd R(a);
+      std::vector<Eigen::Vector2d> out;
+      out.reserve(pts.size());
+      for (const auto& p : pts) out.push_back(c + R * (p - c));
+      return out;
+    };
+    // The histogram's peak (count over 3 bins of 1 cm, its centre) along one axis.
+    auto peak = [](const std::vector<Eigen::Vector2d>& pts, int axis, double* at) {
+      std::map<long, int> h;
+      for (const auto& p : pts) ++h[std::lround(std::floor(p[axis] / 0.01))];
+      int best = 0;
+      for (const auto& [b, n] : h) {
+        const int m = n + (h.count(b - 1) ? h[b - 1] : 0) + (h.count(b + 1) ? h[b + 1] : 0);
+        if (m > best) best = m, *at = 0.01 * (b + 0.5);
+      }
+      return best;
+    };
+    double a_best = 0;
+    int score_best = -1;
+    for (double a = 0; a < 0.5 * M_PI; a += 0.005) {
+      const auto e = turned(edge, a);
+      double at;
+      const int sc = peak(e, 0, &at) + peak(e, 1, &at);
+      if (sc > score_best) score_best = sc, a_best = a;
+    }
+    const double lo[2] = {tb.cx_m - 0.5 * tb.sx_m, tb.cy_m - 0.5 * tb.sy_m};
+    const double hi[2] = {tb.cx_m + 0.5 * tb.sx_m, tb.cy_m + 0.5 * tb.sy_m};
+    double best_cost = 1e18, best_yaw = 0;
+    Eigen::Vector2d best_move = Eigen::Vector2d::Zero();
+    std::string best_sides;
+    for (int k = 0; k < 4; ++k) {
+      const double a = std::remainder(a_best + 0.5 * M_PI * k, 2 * M_PI);
+      const auto e = turned(edge, a), t = turned(top, a);
+      Eigen::Vector2d move;
+      std::string sides;
+      bool fits = true;
+      for (int ax = 0; ax < 2 && fits; ++ax) {
+        std::vector<double> vals;
+        for (const auto& p : t) vals.push_back(p[ax]);
+        const double pa = Percentile(vals, 0.01), pb = Percentile(vals, 0.99), med = Percentile(vals, 0.5);
+        double at = 0;
+        if (peak(e, ax, &at) >= kEdgeMinPoints) {
+          // The top lies beyond the side from its points' median: the low side, else the high.
+          move[ax] = med > at ? lo[ax] - at : hi[ax] - at;
+          sides += std::string(ax ? "y" : "x") + (med > at ? "-low " : "-high ");
+        } else {
+          const double l = lo[ax] - kTableEdgeToleranceM - pa, h = hi[ax] + kTableEdgeToleranceM - pb;
+          if (l > h) fits = false;
+          move[ax] = std::clamp(0.0, l, h);
+        }
+        fits = fits && pa + move[ax] >= lo[ax] - kTableEdgeToleranceM - 0.01 &&
+               pb + move[ax] <= hi[ax] + kTableEdgeToleranceM + 0.01;
+      }
+      if (!fits) continue;
+      const double cost = move.squaredNorm() + (a * mean_dist) * (a * mean_dist);
+      if (cost < best_cost) best_cost = cost, best_yaw = a, best_move = move, best_sides = sides;
+    }
+    if (best_cost > 1e17) {
+      *why = "no quarter turn of the edges' direction fits the top's points in the known top";
+      return false;
+    }
+    Eigen::Isometry3d B = Eigen::Isometry3d::Identity();
+    B.linear() = Eigen::AngleAxisd(best_yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    const Eigen::Vector3d c3 = X_WC.translation();
+    B.translation() = c3 - B.linear() * c3 + Eigen::Vector3d(best_move.x(), best_move.y(), 0);
+    *fix = B;
+    std::ostringstream os;
+    os << edge.size() << " edge points (sides seen: " << (best_sides.empty() ? "none " : best_sides) << "); yaw "
+       << Fmt(best_yaw) << " rad, moved (" << Fmt(best_move.x()) << ", " << Fmt(best_move.y()) << ") m";
+    *why = os.str();
+    return true;
+  }
+
   // One look view in the far-off mode: the frame's belief placed on the known table
   // (TableCameraFix); the correction kept for pointing the head (HeadPoseAt) and later captures.
   void PlaceCameraOnTable(perception::RgbdFrame* f, StepReport* step) {
@@ -1485,6 +1608,10 @@ class Runner {
         HiddenHandle(hidden, step);
         return;
       }
+      if (std::isfinite(tabletop_.handle_seen_direction_rad)) {
+        PartlySeenHandle(step);
+        return;
+      }
       step->status = StepStatus::kPerceptionFailed;
       step->message = "the mug's handle is not seen: " + tabletop_.handle_reason;
       return;
@@ -1515,9 +1642,6 @@ class Runner {
     const TaskTable& tb = *spec_.table;
     return perception::KnownTableTop{tb.cx_m, tb.cy_m, tb.sx_m, tb.sy_m, tb.top_z_m};
   }
-  // The least edge pixels placing a grown fit's camera (PlaceFitOnTable): the grasp-frame fit's
-  // table may be seen far and at a slant, one side only (bench literal-sigma task 0).
-  static constexpr int kGrownFitEdgePoints = 50;
   bool RegisteredLook(StepReport* step, std::string* why) {
     if (!spec_.table || camera_far_off_ || look_frames_.empty()) {
       *why = !spec_.table ? "no table in the task" : camera_far_off_ ? "the look placed the camera already"
@@ -1651,6 +1775,58 @@ class Runner {
     return go;
   }
 
+  // The handle's hypotheses at directions_rad (the believed mug with its handle there,
+  // MugWithHandleAt), each searched by the grasp step's own candidates on the planning world:
+  // how many have a grasp (*tried: the candidates tried over all, also the step's).
+  int HypothesesWithGrasp(const std::vector<double>& directions_rad, StepReport* step, int* tried) {
+    mug_ = MugWithHandleAt(directions_rad.front());
+    PlanningWorld(step);
+    Part part(this, step, "candidates");
+    planning_checker_->SetStationaryConfiguration(ModelQ());
+    GraspCandidateFinder finder(model_, FinderOptions());
+    int with_grasp = 0;
+    *tried = 0;
+    for (const double d : directions_rad) {
+      for (const auto& name : MugObjectNames().all()) planning_world_.Remove(name);
+      mug_ = MugWithHandleAt(d);
+      AddMugToWorld(mug_, &planning_world_);
+      const auto found = finder.Find(mug_, *planning_checker_);
+      *tried += found.tried;
+      if (!found.candidates.empty()) ++with_grasp;
+    }
+    step->candidates = *tried;
+    return with_grasp;
+  }
+
+  // The handle seen in part only (its points give its direction, too little of its reach or
+  // height to fit it; HandleView found no view that does): the bar lies near the direction
+  // its points give. Bench seed 3 task 16, seed 4 tasks 24 and 27 (the handle 43-53 deg to the
+  // right of straight ahead, turned away from the head): 9 mm of reach seen, the truth has no
+  // grasp (no IK solution for 77-78 of 78 candidates). The hypotheses every 15 deg within
+  // kSeenHandleSpreadRad of that direction (an assumption: the error of a direction fitted to
+  // part of the handle) are searched by the grasp step's candidates; none with a grasp: the task
+  // is refused here (not_graspable), before any motion; otherwise the look fails
+  // (perception_failed), saying how many have grasps.
+  static constexpr double kSeenHandleSpreadRad = M_PI / 6;
+  void PartlySeenHandle(StepReport* step) {
+    const double d0 = tabletop_.handle_seen_direction_rad;
+    const std::string what = "the mug's handle is not seen: " + tabletop_.handle_reason +
+                             " (its points at " + Fmt(d0 * 180 / M_PI) + " deg)";
+    std::vector<double> dirs;
+    const int n = static_cast<int>(std::lround(kSeenHandleSpreadRad / (M_PI / 12)));
+    for (int k = -n; k <= n; ++k) dirs.push_back(std::remainder(d0 + k * M_PI / 12, 2 * M_PI));
+    int tried = 0;
+    const int with_grasp = HypothesesWithGrasp(dirs, step, &tried);
+    char buf[300];
+    std::snprintf(buf, sizeof buf,
+                  "%d of %zu directions within %.0f deg of them (every 15 deg) %s a collision-free "
+                  "grasp (%d candidates tried)",
+                  with_grasp, dirs.size(), kSeenHandleSpreadRad * 180 / M_PI,
+                  with_grasp == 1 ? "has" : "have", tried);
+    step->status = with_grasp == 0 ? StepStatus::kNotGraspable : StepStatus::kPerceptionFailed;
+    step->message = (with_grasp == 0 ? "not graspable: " : "") + what + "; " + buf;
+  }
+
   // The mug found, its handle hidden behind its body from every head pose (HandleView): the bar
   // lies at a direction none of the look's views saw. Every 15 deg over 360 deg, a direction
   // whose bar some view of the look saw (SightClearance from that view's believed camera) is
@@ -1692,21 +1868,8 @@ class Runner {
       step->message = what + "; yet the views saw every direction of its bar";
       return;
     }
-    mug_ = MugWithHandleAt(unseen.front());
-    PlanningWorld(step);
-    Part part(this, step, "candidates");
-    planning_checker_->SetStationaryConfiguration(ModelQ());
-    GraspCandidateFinder finder(model_, FinderOptions());
-    int with_grasp = 0, tried = 0;
-    for (const double d : unseen) {
-      for (const auto& name : MugObjectNames().all()) planning_world_.Remove(name);
-      mug_ = MugWithHandleAt(d);
-      AddMugToWorld(mug_, &planning_world_);
-      const auto found = finder.Find(mug_, *planning_checker_);
-      tried += found.tried;
-      if (!found.candidates.empty()) ++with_grasp;
-    }
-    step->candidates = tried;
+    int tried = 0;
+    const int with_grasp = HypothesesWithGrasp(unseen, step, &tried);
     char buf[400];
     std::snprintf(buf, sizeof buf,
                   "%d of the %zu directions no view saw (every 15 deg, %s deg) %s a "
@@ -3412,22 +3575,13 @@ class Runner {
       Eigen::Isometry3d g;
       int points = 0;
       if (!TableCameraFix(f, &g, &last, false, &points, false)) continue;
-      // The yaw and the horizontal place from the top's edges: the look's outline fit
-      // (perception::FitTableOutline) from the levelled belief, its four quarter-turn starts
-      // (the yaw may be far off after a grown fit), on the raw frame (the model's body is not
-      // placed: nothing is self-filtered), within TableCameraFix's bound on the camera's move.
-      perception::TableOutlineOptions oo;
-      oo.coarse_yaw = true;
-      oo.max_turn_rad = M_PI;
-      oo.max_move_m = kMaxCameraMoveM;
-      oo.min_edge_points = kGrownFitEdgePoints;
-      const perception::TableOutlineFit e = perception::FitTableOutline(
-          f.depth_m, f.depth_m, f.intrinsics, g * f.X_WC, KnownTop(), oo);
-      if (e.ok) {
-        g = e.fix_W * g;
-        last += "; by its edges: " + e.reason;
+      Eigen::Isometry3d e;
+      std::string edges;
+      if (TableEdgeFix(f, g * f.X_WC, &e, &edges)) {
+        g = e * g;
+        last += "; by its edges: " + edges;
       } else {
-        last += "; not by its edges: " + e.reason;
+        last += "; not by its edges: " + edges;
       }
       if (points > best_points) best_points = points, fix = g, why = last, best_h = h;
       if (points >= kScanEnoughPoints) break;

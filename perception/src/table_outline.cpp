@@ -11,8 +11,6 @@ namespace shelly::perception {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-
 // The nearest side of the rectangle [x0, x1] x [y0, y1] to p (0 x min, 1 x max, 2 y min, 3 y
 // max), by the distance to the side's segment.
 int NearestSide(const Eigen::Vector2d& p, double x0, double x1, double y0, double y1) {
@@ -118,112 +116,51 @@ TableOutlineFit FitTableOutline(const cv::Mat& depth_m, const cv::Mat& filtered_
   double mean_dist = 0;
   for (const auto& p : e2) mean_dist += (p - c2).norm();
   mean_dist /= static_cast<double>(e2.size());
-  // One Gauss-Newton from yaw0; false (with *why) when too few edge points lie near the sides.
-  struct Solve {
-    double yaw = 0, cost = 0, rms = 0;
-    Eigen::Vector2d tr = Eigen::Vector2d::Zero();
-    int inliers = 0, sides[4] = {0, 0, 0, 0};
-  };
-  auto solve = [&](double yaw0, Solve* out, std::string* why) {
-    double yaw = yaw0;
-    Eigen::Vector2d tr = Eigen::Vector2d::Zero();
-    double band = 0.05;  // inlier band, shrinking to 3 RMS (at least 3 mm)
-    for (int it = 0; it < 20; ++it) {
-      const Eigen::Rotation2Dd R(yaw);
-      Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
-      Eigen::Vector3d g = Eigen::Vector3d::Zero();
-      double ss = 0;
-      int used = 0, sides[4] = {0, 0, 0, 0};
-      for (const auto& p0 : e2) {
-        const Eigen::Vector2d p = c2 + R * (p0 - c2) + tr;
-        const int side = NearestSide(p, x0, x1, y0, y1);
-        const Eigen::Vector2d nrm = side < 2 ? Eigen::Vector2d(1, 0) : Eigen::Vector2d(0, 1);
-        const double r = side == 0 ? p.x() - x0 : side == 1 ? p.x() - x1 : side == 2 ? p.y() - y0 : p.y() - y1;
-        if (std::abs(r) > band) continue;
-        const Eigen::Vector2d d = p - c2 - tr;
-        const Eigen::Vector3d J(nrm.dot(Eigen::Vector2d(-d.y(), d.x())), nrm.x(), nrm.y());
-        H += J * J.transpose();
-        g += J * r;
-        ss += r * r;
-        ++used;
-        ++sides[side];
-      }
-      if (used < o.min_edge_points / 2) {
-        std::ostringstream os;
-        os << used << " of " << e2.size() << " edge pixels within " << band << " m of the known top's sides";
-        *why = os.str();
-        return false;
-      }
-      // The prior: (yaw * mean_dist, tr) = 0 with prior_points edge points' weight.
-      const double w = o.prior_points;
-      H(0, 0) += w * mean_dist * mean_dist;
-      H(1, 1) += w;
-      H(2, 2) += w;
-      g(0) += w * mean_dist * mean_dist * yaw;
-      g(1) += w * tr.x();
-      g(2) += w * tr.y();
-      const Eigen::Vector3d step = -H.ldlt().solve(g);
-      yaw += step(0);
-      tr += step.tail<2>();
-      out->rms = std::sqrt(ss / used);
-      out->inliers = used;
-      std::copy(sides, sides + 4, out->sides);
-      out->cost = ss + w * (yaw * mean_dist * yaw * mean_dist + tr.squaredNorm());
-      band = std::max(0.003, 3 * out->rms);
+  double yaw = 0;
+  Eigen::Vector2d tr = Eigen::Vector2d::Zero();
+  double band = 0.05;  // inlier band, shrinking to 3 RMS (at least 3 mm)
+  for (int it = 0; it < 20; ++it) {
+    const Eigen::Rotation2Dd R(yaw);
+    Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d g = Eigen::Vector3d::Zero();
+    double ss = 0;
+    int used = 0, sides[4] = {0, 0, 0, 0};
+    for (const auto& p0 : e2) {
+      const Eigen::Vector2d p = c2 + R * (p0 - c2) + tr;
+      const int side = NearestSide(p, x0, x1, y0, y1);
+      const Eigen::Vector2d nrm = side < 2 ? Eigen::Vector2d(1, 0) : Eigen::Vector2d(0, 1);
+      const double r = side == 0 ? p.x() - x0 : side == 1 ? p.x() - x1 : side == 2 ? p.y() - y0 : p.y() - y1;
+      if (std::abs(r) > band) continue;
+      const Eigen::Vector2d d = p - c2 - tr;
+      const Eigen::Vector3d J(nrm.dot(Eigen::Vector2d(-d.y(), d.x())), nrm.x(), nrm.y());
+      H += J * J.transpose();
+      g += J * r;
+      ss += r * r;
+      ++used;
+      ++sides[side];
     }
-    out->yaw = yaw;
-    out->tr = tr;
-    return true;
-  };
-  std::vector<double> starts = {0.0};
-  if (o.coarse_yaw) {
-    // The edges' direction: the turn whose edge points have the highest 1 cm histogram peaks
-    // (three bins' sum) along x plus along y.
-    auto peak = [&](const std::vector<double>& vals) {
-      std::vector<long> bins;
-      bins.reserve(vals.size());
-      for (double v : vals) bins.push_back(std::lround(std::floor(v / 0.01)));
-      std::sort(bins.begin(), bins.end());
-      int best = 0;
-      for (size_t i = 0; i < bins.size(); ++i) {
-        const auto lo = std::lower_bound(bins.begin(), bins.end(), bins[i] - 1);
-        const auto hi = std::upper_bound(bins.begin(), bins.end(), bins[i] + 1);
-        best = std::max(best, static_cast<int>(hi - lo));
-      }
-      return best;
-    };
-    double a_best = 0;
-    int score_best = -1;
-    std::vector<double> xs(e2.size()), ys(e2.size());
-    for (double a = 0; a < 0.5 * kPi; a += 0.005) {
-      const Eigen::Rotation2Dd R(a);
-      for (size_t i = 0; i < e2.size(); ++i) {
-        const Eigen::Vector2d p = R * (e2[i] - c2);
-        xs[i] = p.x(), ys[i] = p.y();
-      }
-      const int sc = peak(xs) + peak(ys);
-      if (sc > score_best) score_best = sc, a_best = a;
+    if (used < o.min_edge_points / 2) {
+      std::ostringstream os;
+      os << used << " of " << e2.size() << " edge pixels within " << band << " m of the known top's sides";
+      fit.reason = os.str();
+      return fit;
     }
-    starts.clear();
-    for (int k = 0; k < 4; ++k) starts.push_back(std::remainder(a_best + 0.5 * kPi * k, 2 * kPi));
+    // The prior: (yaw * mean_dist, tr) = 0 with prior_points edge points' weight.
+    const double w = o.prior_points;
+    H(0, 0) += w * mean_dist * mean_dist;
+    H(1, 1) += w;
+    H(2, 2) += w;
+    g(0) += w * mean_dist * mean_dist * yaw;
+    g(1) += w * tr.x();
+    g(2) += w * tr.y();
+    const Eigen::Vector3d step = -H.ldlt().solve(g);
+    yaw += step(0);
+    tr += step.tail<2>();
+    fit.rms_m = std::sqrt(ss / used);
+    fit.inliers = used;
+    std::copy(sides, sides + 4, fit.side_inliers);
+    band = std::max(0.003, 3 * fit.rms_m);
   }
-  Solve best;
-  bool found = false;
-  std::string why;
-  for (double yaw0 : starts) {
-    Solve one;
-    if (!solve(yaw0, &one, &why)) continue;
-    if (!found || one.cost < best.cost) best = one, found = true;
-  }
-  if (!found) {
-    fit.reason = why;
-    return fit;
-  }
-  const double yaw = best.yaw;
-  const Eigen::Vector2d tr = best.tr;
-  fit.rms_m = best.rms;
-  fit.inliers = best.inliers;
-  std::copy(best.sides, best.sides + 4, fit.side_inliers);
   Eigen::Isometry3d B = Eigen::Isometry3d::Identity();
   B.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   const Eigen::Vector3d c1 = A * c;

@@ -1,6 +1,7 @@
 // The look placed on the known table's outline before a refusal (grasp_task.cpp RegisteredLook,
 // perception/table_outline.h; RunOptions::refusal_table_outline, off by default), on bench
-// tasks at the default noise (label executor). Without it task 18 is wrongly refused.
+// tasks at the default noise (label executor). Without it task 18 is wrongly refused. And a
+// handle seen in part only (PartlySeenHandle), refused when no direction near it has a grasp.
 #include <gtest/gtest.h>
 
 #include <cstdint>
@@ -45,6 +46,45 @@ TEST(RegisteredLook, BenchSeed1Task11StaysRefusedBeforeAnyMotion) {
   o.seed = 1;
   const auto specs = bench::MakeGraspTasks(o);
   const bench::RefusalCheck truth = bench::CheckRefusal(specs.at(11), SHELLY_URDF, test::ShippedAcmPath());
+  EXPECT_EQ(truth.runner_feasible, 0) << "the truth has a grasp: the refusal would be wrong";
+}
+
+// Seed 2 task 25: the look's mug 44.8 mm off (the camera 26 mm / 0.034 rad), no candidate on
+// it, and the truth has one (candidate 67, tilt 30 deg, offset 15 deg: body clearance 6.0 mm,
+// pre-grasp clearance 11.5 mm on the true mug and table), so without the outline it is a wrong
+// refusal. Placed on the outline (its mug 43.6 mm moved) the placed map, each frame
+// self-filtered again at its placed pose, passes candidate 67 on its third IK solution: grasped
+// and lifted touching nothing.
+TEST(RegisteredLook, BenchSeed2Task25IsGraspedAndLiftedTouchingNothing) {
+  const bench::GraspTaskResult r = BenchTaskWithOutline(25, 2);
+  EXPECT_TRUE(r.graspable) << bench::TaskOutcome(r) << ": " << r.message;
+  EXPECT_TRUE(bench::TaskSucceeded(r)) << bench::TaskOutcome(r) << ": " << r.message << " ("
+                                       << r.colliding_states << " colliding: "
+                                       << r.collision_bodies << ")";
+  EXPECT_EQ(r.colliding_states, 0) << r.collision_bodies;
+  bench::GraspBenchOptions o;
+  o.tasks = 26;
+  o.seed = 2;
+  const auto specs = bench::MakeGraspTasks(o);
+  const bench::RefusalCheck truth = bench::CheckRefusal(specs.at(25), SHELLY_URDF, test::ShippedAcmPath());
+  EXPECT_GE(truth.runner_feasible, 1) << "the truth has no grasp: a refusal would be right";
+}
+
+// Seed 4 task 27: the handle turned away from the head (43 deg right of straight ahead), 9 mm
+// of its reach seen: its points give a direction, too little to fit it (grasp_task.cpp
+// PartlySeenHandle). At main the look failed (perception_failed); now the hypotheses within
+// 30 deg of that direction are searched, none has a grasp, and the task is refused before any
+// motion; the truth agrees (the runner's search on the true mug: 78 of 78 beyond the reach).
+TEST(PartlySeenHandle, BenchSeed4Task27IsRefusedBeforeAnyMotion) {
+  const bench::GraspTaskResult r = test::BenchTask(27, 4);
+  EXPECT_TRUE(bench::TaskRefused(r)) << bench::TaskOutcome(r) << ": " << r.message;
+  EXPECT_FALSE(r.moved) << r.message;
+  EXPECT_NE(r.message.find("handle is not seen"), std::string::npos) << r.message;
+  bench::GraspBenchOptions o;
+  o.tasks = 28;
+  o.seed = 4;
+  const auto specs = bench::MakeGraspTasks(o);
+  const bench::RefusalCheck truth = bench::CheckRefusal(specs.at(27), SHELLY_URDF, test::ShippedAcmPath());
   EXPECT_EQ(truth.runner_feasible, 0) << "the truth has a grasp: the refusal would be wrong";
 }
 

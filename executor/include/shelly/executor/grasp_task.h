@@ -240,8 +240,10 @@ struct RunOptions {
   /// Before the grasp step refuses a mug: the look's frames placed on the known table's
   /// outline (perception/table_outline.h), the look redone from them and the candidates
   /// searched again there (grasp_task.cpp RegisteredLook). Off by default: on, bench seed 1
-  /// task 18 (a wrong refusal) is grasped and lifted, but task 15 (whose truth has no grasp by
-  /// the runner's search) is then attempted and its transit touches the table (26 states).
+  /// task 18 and seed 2 task 25 (wrong refusals) are grasped and lifted, but seed 1 task 15
+  /// (whose truth has no grasp by the runner's search: its nearest candidate fails the
+  /// approach's 1e-3 rad end check by 1.3 mrad) is then attempted, grasped and lifted, and its
+  /// transit touches the table (26 states): seed 1 stays at 97.50 % (README, session 13).
   bool refusal_table_outline = false;
   /// The transit to a grasp's pre-grasp, while no servo has observed the hand yet in the task
   /// (ServoState::targets_served 0): first to an observation pose, the pre-grasp moved back

@@ -14,12 +14,6 @@
 // beyond 3 RMS dropped) of least squared residual, with a weak prior of no change (the weight of
 // prior_points edge points) so that a direction no edge constrains (one side seen) stays the
 // model's.
-// With coarse_yaw (a belief whose yaw may be far off: a grown self-calibration fit, the literal
-// sigma) the Gauss-Newton starts from each of four turns: the edge points' own direction (the
-// turn in [0, pi/2), every 0.005 rad, whose 1 cm histograms along x and y have the highest
-// peaks: a straight side is a peak) and its three quarter turns; the start of least cost (the
-// inliers' squared residual plus the prior's) is kept, if it keeps at least min_edge_points / 2
-// inliers.
 #pragma once
 
 #include <Eigen/Geometry>
@@ -46,7 +40,6 @@ struct TableOutlineOptions {
   double max_rms_m = 0.005;          ///< the inliers' residual RMS above it: not registered
   double max_turn_rad = 0.2, max_move_m = 0.15;  ///< a correction beyond: not registered
   double prior_points = 20;  ///< the no-change prior's weight, in edge points
-  bool coarse_yaw = false;   ///< the four quarter-turn starts (see the top)
 };
 
 struct TableOutlineFit {
