@@ -20,6 +20,17 @@ bench::GraspTaskResult BenchTaskWithOutline(int index, std::uint64_t seed) {
   return test::BenchTaskWith(index, seed, [](RunOptions& run) { run.refusal_table_outline = true; });
 }
 
+// The bench's truth search (the runner's candidates on the true mug and table) for task `index`
+// of `seed`: how many candidates survive.
+int TruthFeasible(int index, std::uint64_t seed) {
+  bench::GraspBenchOptions o;
+  o.tasks = index + 1;
+  o.seed = seed;
+  const auto specs = bench::MakeGraspTasks(o);
+  return bench::CheckRefusal(specs.at(static_cast<size_t>(index)), SHELLY_URDF, test::ShippedAcmPath())
+      .runner_feasible;
+}
+
 // Seed 1 task 18: the look's mug was 47 mm off in base_link (the head chain's error: the camera
 // 26 mm / 0.074 rad off, its table within the 10 deg the look keeps), no candidate survived on
 // it, and the truth has one (a wrong refusal). Placed on the table's outline the look's mug is
@@ -41,12 +52,7 @@ TEST(RegisteredLook, BenchSeed1Task11StaysRefusedBeforeAnyMotion) {
   EXPECT_TRUE(bench::TaskRefused(r)) << bench::TaskOutcome(r) << ": " << r.message;
   EXPECT_FALSE(r.moved) << r.message;
   EXPECT_NE(r.message.find("placed on the known table's outline"), std::string::npos) << r.message;
-  bench::GraspBenchOptions o;
-  o.tasks = 12;
-  o.seed = 1;
-  const auto specs = bench::MakeGraspTasks(o);
-  const bench::RefusalCheck truth = bench::CheckRefusal(specs.at(11), SHELLY_URDF, test::ShippedAcmPath());
-  EXPECT_EQ(truth.runner_feasible, 0) << "the truth has a grasp: the refusal would be wrong";
+  EXPECT_EQ(TruthFeasible(11, 1), 0) << "the truth has a grasp: the refusal would be wrong";
 }
 
 // Seed 2 task 25: the look's mug 44.8 mm off (the camera 26 mm / 0.034 rad), no candidate on
@@ -62,12 +68,7 @@ TEST(RegisteredLook, BenchSeed2Task25IsGraspedAndLiftedTouchingNothing) {
                                        << r.colliding_states << " colliding: "
                                        << r.collision_bodies << ")";
   EXPECT_EQ(r.colliding_states, 0) << r.collision_bodies;
-  bench::GraspBenchOptions o;
-  o.tasks = 26;
-  o.seed = 2;
-  const auto specs = bench::MakeGraspTasks(o);
-  const bench::RefusalCheck truth = bench::CheckRefusal(specs.at(25), SHELLY_URDF, test::ShippedAcmPath());
-  EXPECT_GE(truth.runner_feasible, 1) << "the truth has no grasp: a refusal would be right";
+  EXPECT_GE(TruthFeasible(25, 2), 1) << "the truth has no grasp: a refusal would be right";
 }
 
 // Seed 4 task 27: the handle turned away from the head (43 deg right of straight ahead), 9 mm
@@ -80,12 +81,7 @@ TEST(PartlySeenHandle, BenchSeed4Task27IsRefusedBeforeAnyMotion) {
   EXPECT_TRUE(bench::TaskRefused(r)) << bench::TaskOutcome(r) << ": " << r.message;
   EXPECT_FALSE(r.moved) << r.message;
   EXPECT_NE(r.message.find("handle is not seen"), std::string::npos) << r.message;
-  bench::GraspBenchOptions o;
-  o.tasks = 28;
-  o.seed = 4;
-  const auto specs = bench::MakeGraspTasks(o);
-  const bench::RefusalCheck truth = bench::CheckRefusal(specs.at(27), SHELLY_URDF, test::ShippedAcmPath());
-  EXPECT_EQ(truth.runner_feasible, 0) << "the truth has a grasp: the refusal would be wrong";
+  EXPECT_EQ(TruthFeasible(27, 4), 0) << "the truth has a grasp: the refusal would be wrong";
 }
 
 }  // namespace

@@ -54,14 +54,12 @@ TEST(TransitObserveFirst, BenchSeed4Task23GraspsTouchingNothing) {
 
 // Seed 4 task 2: the only candidate's approach brought rightElbow_link 1.4 mm from the chest
 // screen on the model; the world's approach and servo put 349 states rightElbow_link /
-// chest_screen (then servo_failed). Dropped for the 5 mm body margin, the task is refused
-// before any motion (the bench's runner search on the true mug finds no grasp either).
-TEST(TransitObserveFirst, BenchSeed4Task2IsRefusedBeforeAnyMotion) {
-  const bench::GraspTaskResult r = BenchTask(2, 4);
-  EXPECT_EQ(r.status, bench::GraspTaskStatus::kNotGraspable) << r.message;
-  EXPECT_FALSE(r.moved);
-  EXPECT_NE(r.message.find("robot's own body"), std::string::npos) << r.message;
-  EXPECT_EQ(r.colliding_states, 0) << r.collision_bodies;
+// chest_screen (then servo_failed). The 5 mm body margin is now a stage of the candidate search
+// (GraspOptions::body_margin_m): that IK branch fails it and another branch of the same
+// candidate keeps the margin, and the task is grasped and lifted touching nothing (it was
+// refused when the margin dropped the candidate after the search).
+TEST(TransitObserveFirst, BenchSeed4Task2KeepsTheBodyMarginAndGraspsTouchingNothing) {
+  ExpectGraspedTouchingNothing(BenchTask(2, 4));
 }
 
 }  // namespace
