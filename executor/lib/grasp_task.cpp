@@ -94,18 +94,15 @@ constexpr double kFingerStallCheckS = 0.005;  // 2.5 mrad of finger travel at 0.
 // stops at an observed 0.6 mm, and a move's prediction error without a side change is of that
 // order; 2 mm is an assumption, not a derived bound.
 constexpr double kCorrectionBodyClearanceM = 0.002;
-// The arm's links above the wrist and the robot's own fixed body they pass (BodyClearance).
-constexpr const char* kArmBodyLinks[] = {"rightShoulder2_link", "rightShoulder3_link",
-                                         "rightElbow_link", "rightForeArm_link"};
-constexpr const char* kFixedBodyLinks[] = {"chest_screen", "torso", "base_body"};
 // A transit to a pre-grasp before the hand has been observed may not pass the perceived mug
 // nearer than this, its end included (TryReachPregrasp): the default miscalibration
 // puts the world's hand tens of mm from the model's there (64.5 / 89.5 mm observed at bench
 // seed 3 task 8's / seed 4 task 23's pre-grasp, camera error included). An assumption.
 constexpr double kTransitMugClearanceM = 0.05;
 // The least distance a candidate's approach may leave between the arm's links above the wrist
-// and the robot's own fixed body (Grasp, BodyClearance). An assumption: the upper arm's error
-// at the default miscalibration (3 mm / 0.01 rad on each of the shoulder's transforms).
+// and the robot's own fixed body (GraspOptions::body_margin_m, every search's: FinderOptions).
+// An assumption: the upper arm's error at the default miscalibration (3 mm / 0.01 rad on each
+// of the shoulder's transforms).
 constexpr double kBodyMarginM = 0.005;
 // The grasp's stand-off: the approach stops this far before the grasp for a servo (see Grasp).
 constexpr double kStandoffM = 0.02;
@@ -1611,6 +1608,10 @@ class Runner {
         HiddenHandle(hidden, step);
         return;
       }
+      if (std::isfinite(tabletop_.handle_seen_direction_rad)) {
+        PartlySeenHandle(step);
+        return;
+      }
       step->status = StepStatus::kPerceptionFailed;
       step->message = "the mug's handle is not seen: " + tabletop_.handle_reason;
       return;
@@ -1636,6 +1637,11 @@ class Runner {
   // changed; *why says why) when the task has no table, the look ran in the far-off mode, no
   // frame registers, or the placed frames show no mug with its handle.
   static constexpr size_t kLookTableViews = 3;
+  // The task's known table top (spec_.table must be set).
+  perception::KnownTableTop KnownTop() const {
+    const TaskTable& tb = *spec_.table;
+    return perception::KnownTableTop{tb.cx_m, tb.cy_m, tb.sx_m, tb.sy_m, tb.top_z_m};
+  }
   bool RegisteredLook(StepReport* step, std::string* why) {
     if (!spec_.table || camera_far_off_ || look_frames_.empty()) {
       *why = !spec_.table ? "no table in the task" : camera_far_off_ ? "the look placed the camera already"
@@ -1643,8 +1649,7 @@ class Runner {
       return false;
     }
     Part part(this, step, "table_outline");
-    const TaskTable& tb = *spec_.table;
-    const perception::KnownTableTop top{tb.cx_m, tb.cy_m, tb.sx_m, tb.sy_m, tb.top_z_m};
+    const perception::KnownTableTop top = KnownTop();
     std::vector<std::optional<Eigen::Isometry3d>> fix(look_frames_.size());
     int placed = 0;
     for (size_t k = 0; k < look_frames_.size(); ++k) {
@@ -1766,7 +1771,60 @@ class Runner {
     go.intrinsics = assumed_;
     go.seed = spec_.seed;
     go.q_model_rest = ModelQ();
+    go.body_margin_m = kBodyMarginM;
     return go;
+  }
+
+  // The handle's hypotheses at directions_rad (the believed mug with its handle there,
+  // MugWithHandleAt), each searched by the grasp step's own candidates on the planning world:
+  // how many have a grasp (*tried: the candidates tried over all, also the step's).
+  int HypothesesWithGrasp(const std::vector<double>& directions_rad, StepReport* step, int* tried) {
+    mug_ = MugWithHandleAt(directions_rad.front());
+    PlanningWorld(step);
+    Part part(this, step, "candidates");
+    planning_checker_->SetStationaryConfiguration(ModelQ());
+    GraspCandidateFinder finder(model_, FinderOptions());
+    int with_grasp = 0;
+    *tried = 0;
+    for (const double d : directions_rad) {
+      for (const auto& name : MugObjectNames().all()) planning_world_.Remove(name);
+      mug_ = MugWithHandleAt(d);
+      AddMugToWorld(mug_, &planning_world_);
+      const auto found = finder.Find(mug_, *planning_checker_);
+      *tried += found.tried;
+      if (!found.candidates.empty()) ++with_grasp;
+    }
+    step->candidates = *tried;
+    return with_grasp;
+  }
+
+  // The handle seen in part only (its points give its direction, too little of its reach or
+  // height to fit it; HandleView found no view that does): the bar lies near the direction
+  // its points give. Bench seed 3 task 16, seed 4 tasks 24 and 27 (the handle 43-53 deg to the
+  // right of straight ahead, turned away from the head): 9 mm of reach seen, the truth has no
+  // grasp (no IK solution for 77-78 of 78 candidates). The hypotheses every 15 deg within
+  // kSeenHandleSpreadRad of that direction (an assumption: the error of a direction fitted to
+  // part of the handle) are searched by the grasp step's candidates; none with a grasp: the task
+  // is refused here (not_graspable), before any motion; otherwise the look fails
+  // (perception_failed), saying how many have grasps.
+  static constexpr double kSeenHandleSpreadRad = M_PI / 6;
+  void PartlySeenHandle(StepReport* step) {
+    const double d0 = tabletop_.handle_seen_direction_rad;
+    const std::string what = "the mug's handle is not seen: " + tabletop_.handle_reason +
+                             " (its points at " + Fmt(d0 * 180 / M_PI) + " deg)";
+    std::vector<double> dirs;
+    const int n = static_cast<int>(std::lround(kSeenHandleSpreadRad / (M_PI / 12)));
+    for (int k = -n; k <= n; ++k) dirs.push_back(std::remainder(d0 + k * M_PI / 12, 2 * M_PI));
+    int tried = 0;
+    const int with_grasp = HypothesesWithGrasp(dirs, step, &tried);
+    char buf[300];
+    std::snprintf(buf, sizeof buf,
+                  "%d of %zu directions within %.0f deg of them (every 15 deg) %s a collision-free "
+                  "grasp (%d candidates tried)",
+                  with_grasp, dirs.size(), kSeenHandleSpreadRad * 180 / M_PI,
+                  with_grasp == 1 ? "has" : "have", tried);
+    step->status = with_grasp == 0 ? StepStatus::kNotGraspable : StepStatus::kPerceptionFailed;
+    step->message = (with_grasp == 0 ? "not graspable: " : "") + what + "; " + buf;
   }
 
   // The mug found, its handle hidden behind its body from every head pose (HandleView): the bar
@@ -1810,21 +1868,8 @@ class Runner {
       step->message = what + "; yet the views saw every direction of its bar";
       return;
     }
-    mug_ = MugWithHandleAt(unseen.front());
-    PlanningWorld(step);
-    Part part(this, step, "candidates");
-    planning_checker_->SetStationaryConfiguration(ModelQ());
-    GraspCandidateFinder finder(model_, FinderOptions());
-    int with_grasp = 0, tried = 0;
-    for (const double d : unseen) {
-      for (const auto& name : MugObjectNames().all()) planning_world_.Remove(name);
-      mug_ = MugWithHandleAt(d);
-      AddMugToWorld(mug_, &planning_world_);
-      const auto found = finder.Find(mug_, *planning_checker_);
-      tried += found.tried;
-      if (!found.candidates.empty()) ++with_grasp;
-    }
-    step->candidates = tried;
+    int tried = 0;
+    const int with_grasp = HypothesesWithGrasp(unseen, step, &tried);
     char buf[400];
     std::snprintf(buf, sizeof buf,
                   "%d of the %zu directions no view saw (every 15 deg, %s deg) %s a "
@@ -2799,32 +2844,6 @@ class Runner {
     return least;
   }
 
-  // The least distance (m, the planning world's model) from the arm's links above the wrist to
-  // the robot's own fixed body (the chest screen, the torso, the base's body) over configurations
-  // qs (every (size / 4)-th: the approach's line is short), and at its last; +inf when there are
-  // none.
-  double BodyClearance(const std::vector<Eigen::VectorXd>& qs) {
-    if (!servo_ctx_) servo_ctx_.emplace(planning_checker_->MakeContext());
-    collision::CollisionChecker::Context& ctx = *servo_ctx_;
-    std::vector<int> arm, body;
-    for (int b = 0; b < planning_checker_->num_bodies(ctx); ++b) {
-      const std::string& nm = planning_checker_->body_name(b, ctx);
-      for (const char* a : kArmBodyLinks)
-        if (nm == a) arm.push_back(b);
-      for (const char* f : kFixedBodyLinks)
-        if (nm == f) body.push_back(b);
-    }
-    double least = std::numeric_limits<double>::infinity();
-    auto at = [&](const Eigen::VectorXd& q) {
-      planning_checker_->Check(q, &ctx, collision::CheckScope::kAll, nullptr);
-      for (int a : arm)
-        for (int f : body) least = std::min(least, planning_checker_->PairDistance(a, f, &ctx));
-    };
-    for (size_t k = 0; k < qs.size(); k += std::max<size_t>(1, qs.size() / 4)) at(qs[k]);
-    if (!qs.empty()) at(qs.back());
-    return least;
-  }
-
   // Plans to g's pre-grasp, servos there and plans the tool-axis approach from the servoed
   // configuration (into *cart). False with step's status and message on the first failure.
   bool TryReachPregrasp(const GraspCandidate& g, const GraspOptions& go, StepReport* step,
@@ -2916,36 +2935,8 @@ class Runner {
     planning_checker_->SetStationaryConfiguration(ModelQ());
     GraspCandidateFinder finder(model_, go);
     auto found = finder.Find(mug_, *planning_checker_);
-    // The arm's own body: a candidate whose approach (pre-grasp to grasp) brings a link above the
-    // wrist nearer the robot's fixed body (the chest screen, the torso) than kBodyMarginM is
-    // dropped: the servo's corrections and the approach are judged on the model, whose upper
-    // arm stands off the world's by more than no margin (bench seed 4 task 2: 1.4 mm on the
-    // model, 349 states rightElbow_link / chest_screen in the world's approach).
-    if (found.status == GraspStatus::kOk) {
-      std::vector<GraspCandidate> kept;
-      std::ostringstream dropped;
-      for (auto& gc : found.candidates) {
-        const double d = BodyClearance(gc.approach);
-        if (d >= kBodyMarginM) {
-          kept.push_back(std::move(gc));
-        } else {
-          dropped << (dropped.str().empty() ? "" : ", ") << gc.index << " (" << Fmt(1e3 * d) << " mm)";
-        }
-      }
-      if (!dropped.str().empty()) {
-        arm_.AddEvent("body_margin", "candidates dropped, their arm within " +
-                                         Fmt(1e3 * kBodyMarginM) + " mm of the robot's body: " +
-                                         dropped.str());
-        if (kept.empty()) {
-          found.status = GraspStatus::kNotGraspable;
-          found.message = "not graspable: " + std::to_string(found.candidates.size()) + " of " +
-                          std::to_string(found.tried) +
-                          " candidates passed, and every one's approach brings the arm within " +
-                          Fmt(1e3 * kBodyMarginM) + " mm of the robot's own body: " + dropped.str();
-        }
-      }
-      found.candidates = std::move(kept);
-    }
+    // The arm's own body (bench seed 4 task 2): the search's body margin (FinderOptions), in
+    // every search, the one on the look placed on the table's outline too.
     part.reset();
     // Before a refusal: the look placed on the known table's outline, and searched again there.
     std::string registered;
@@ -2973,8 +2964,11 @@ class Runner {
       step->message = found.message;
       return;
     }
+    std::string which;
+    for (const GraspCandidate& gc : found.candidates)
+      which += (which.empty() ? " (index " : ", ") + std::to_string(gc.index);
     arm_.AddEvent("grasp_candidates", std::to_string(found.candidates.size()) + " of " +
-                                          std::to_string(found.tried));
+                                          std::to_string(found.tried) + which + ")");
     MeasureServoView(found.candidates.front());  // h-truth: the servos' view, before any motion
     view_fallback_used_ = false;
     // Candidates in score order: one that fails before the fingers reach the handle (the plan
