@@ -166,7 +166,7 @@ struct ShapeBound {
       case kMesh:
         return tree->LowerBound(p, cap);
       case kOcTree:
-        return field->LowerBound(p);
+        return field->LowerBound(p, cap);
       case kNone:
         break;
     }
@@ -190,7 +190,7 @@ struct ShapeBound {
       case kMesh:
         return tree->FartherThan(p, r);
       case kOcTree:
-        return field->LowerBound(p) > r;
+        return field->LowerBound(p, r + 1e-6) > r;
       case kNone:
         break;
     }

@@ -416,6 +416,48 @@ double OccupancyDistanceField::LowerBound(const Eigen::Vector3d& p) const {
   return std::max(box, e - (p - c).norm());
 }
 
+double OccupancyDistanceField::LowerBound(const Eigen::Vector3d& p, double cap) const {
+  const double lb = LowerBound(p);
+  if (!(lb < cap) || bound_.empty()) return lb;
+  // The true distance D(p) is at most E(c) + |p - c| = lb + 2 |p - c| (1-Lipschitz again), so
+  // within reach = min(cap, that, kExactReachCells cells) of p: every occupied cell nearer
+  // than `reach` lies in the cells p +- reach overlaps (a cube outside that box is farther than
+  // reach along one axis), and min(reach, the exact distance to those cells) <= D(p), equal to
+  // it where D(p) < reach. An occupied cell is one whose centre's value is <= 0 (E(c) >= half a
+  // cell elsewhere).
+  const Eigen::Vector3d g = (p - origin_) / cell_;
+  const Eigen::Vector3d fl = g.array().floor();
+  const Eigen::Vector3d c = origin_ + (fl.array() + 0.5).matrix() * cell_;
+  const double reach = std::min({cap, lb + 2.0 * (p - c).norm(), kExactReachCells * cell_});
+  if (!(reach > lb)) return lb;
+  const Eigen::Vector3i lo =
+      ((p.array() - reach - origin_.array()) / cell_).floor().cast<int>().max(0);
+  const Eigen::Vector3i hi = ((p.array() + reach - origin_.array()) / cell_)
+                                 .floor()
+                                 .cast<int>()
+                                 .min(n_.array() - 1);
+  const double half = 0.5 * cell_;
+  double best2 = reach * reach;
+  for (int z = lo.z(); z <= hi.z(); ++z) {
+    const double dz = std::max(0.0, std::abs(p.z() - (origin_.z() + (z + 0.5) * cell_)) - half);
+    const double dz2 = dz * dz;
+    if (dz2 >= best2) continue;
+    for (int y = lo.y(); y <= hi.y(); ++y) {
+      const double dy = std::max(0.0, std::abs(p.y() - (origin_.y() + (y + 0.5) * cell_)) - half);
+      const double dyz2 = dz2 + dy * dy;
+      if (dyz2 >= best2) continue;
+      const float* row = &bound_[static_cast<size_t>(n_.x()) * (y + static_cast<size_t>(n_.y()) * z)];
+      for (int x = lo.x(); x <= hi.x(); ++x) {
+        if (row[x] > 0.0f) continue;
+        const double dx = std::max(0.0, std::abs(p.x() - (origin_.x() + (x + 0.5) * cell_)) - half);
+        best2 = std::min(best2, dyz2 + dx * dx);
+      }
+    }
+  }
+  // Less 1 nm for rounding, as the field's values.
+  return std::max(lb, std::sqrt(best2) - 1e-9);
+}
+
 namespace {
 
 // The nearest point of `shape` (not a half-space) to p, in O.

@@ -306,6 +306,59 @@ TEST(OccupancyDistanceFieldTest, IsExactAtCellCentresAndNeverAboveTheTrueDistanc
               "%d inside\n", centres, worst_gap, limit, sum_gap / 120000, near, inside);
 }
 
+TEST(OccupancyDistanceFieldTest, CappedBoundIsExactNearContactAndNeverAboveTheTrueDistance) {
+  // The clutter of the test above; 150 000 seeded points, two thirds within -2 mm .. 3 cm of a
+  // cube's face, each with a cap (0 .. 5 cm, or none): LowerBound(p, cap) is never above the
+  // true distance, never below LowerBound(p), and at least min(truth, cap, kExactReachCells
+  // cells) - 1 nm (exact near contact).
+  const double cell = 0.01;
+  test::Rng rng(23);
+  std::vector<OccupancyDistanceField::Cube> cubes;
+  for (int k = 0; k < 150; ++k) {
+    const int w = k % 7 == 0 ? 4 : (k % 3 == 0 ? 2 : 1);
+    Eigen::Vector3d lo;
+    for (int a = 0; a < 3; ++a) lo[a] = w * cell * std::floor(rng.Uniform(-12, 12) / w);
+    cubes.push_back({lo + Eigen::Vector3d::Constant(0.5 * w * cell), w * cell});
+  }
+  const OccupancyDistanceField field(cubes, 0.06);
+  ASSERT_TRUE(field.has_grid());
+  const double reach_max = OccupancyDistanceField::kExactReachCells * cell;
+  int near = 0, raised = 0, exact = 0;
+  double gap_before = 0.0, gap_after = 0.0;
+  for (int s = 0; s < 150000; ++s) {
+    Eigen::Vector3d p;
+    if (s % 3 == 0) {
+      p = Eigen::Vector3d(rng.Uniform(-0.2, 0.2), rng.Uniform(-0.2, 0.2), rng.Uniform(-0.2, 0.2));
+    } else {
+      const auto& c = cubes[static_cast<size_t>(rng.Uniform(0, cubes.size() - 1e-9))];
+      const int axis = static_cast<int>(rng.Uniform(0, 3 - 1e-9));
+      const double side = rng.Uniform(0, 1) < 0.5 ? -1.0 : 1.0;
+      p = c.center;
+      for (int a = 0; a < 3; ++a) p[a] += rng.Uniform(-0.5, 0.5) * c.size;
+      p[axis] = c.center[axis] + side * (0.5 * c.size + rng.Uniform(-0.002, 0.03));
+    }
+    const double cap = s % 5 == 0 ? std::numeric_limits<double>::infinity() : rng.Uniform(0, 0.05);
+    const double truth = CubesDistance(cubes, p);
+    const double plain = field.LowerBound(p);
+    const double bound = field.LowerBound(p, cap);
+    ASSERT_LE(bound, truth) << std::setprecision(17) << p.transpose() << " cap " << cap;
+    ASSERT_GE(bound, plain) << p.transpose();
+    ASSERT_GE(bound, std::min({truth, cap, reach_max}) - 1e-9 - 1e-12)
+        << std::setprecision(17) << p.transpose() << " cap " << cap << " truth " << truth;
+    if (truth > 0 && truth < 0.02) {
+      ++near;
+      gap_before += truth - plain;
+      gap_after += truth - bound;
+      if (bound >= truth - 1e-8) ++exact;
+    }
+    raised += bound > plain;
+  }
+  EXPECT_GT(near, 50000);  // not vacuous
+  EXPECT_GT(raised, 30000);
+  std::printf("capped field: %d of 150000 raised; within 2 cm of a cube (%d points) exact %d, "
+              "mean gap %.5f -> %.5f m\n", raised, near, exact, gap_before / near, gap_after / near);
+}
+
 // ------------------------------------------------------------------ checker against FCL
 
 struct SceneCase {

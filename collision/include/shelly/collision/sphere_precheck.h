@@ -7,7 +7,8 @@
 //   padding from the other body's is free for FCL too.
 // - World meshes: a tree of axis-aligned boxes over their triangles (TriangleBoxTree).
 // - OctoMaps: the exact distance from each cell centre to the occupied cells, less the
-//   point's distance from its cell's centre (OccupancyDistanceField).
+//   point's distance from its cell's centre, and near contact the exact point-to-cube distance
+//   to the occupied cells around the point (OccupancyDistanceField).
 // Units: metres. Everything here is immutable after construction and allocates nothing per
 // query.
 #pragma once
@@ -98,6 +99,13 @@ class OccupancyDistanceField {
   /// <= the distance from p to the nearest point of any cube (<= 0 near or inside one).
   /// No allocation.
   double LowerBound(const Eigen::Vector3d& p) const;
+  /// The same, raised where it is below `cap` by the exact point-to-cube distance to the
+  /// occupied cells near p: the result is >= LowerBound(p), still <= the true distance D(p), and
+  /// >= min(D(p), cap, kExactReachCells cells) - 1 nm (exact near contact, where D(p) is below
+  /// both). It scans the cells within that reach of p (at most (2 kExactReachCells + 2)^3).
+  /// No allocation.
+  double LowerBound(const Eigen::Vector3d& p, double cap) const;
+  static constexpr int kExactReachCells = 3;
   /// False when even the occupied box needs more than max_cells cells: LowerBound is then the
   /// distance to the occupied box alone.
   bool has_grid() const { return !bound_.empty(); }
