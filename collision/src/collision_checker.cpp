@@ -1466,6 +1466,16 @@ double CollisionChecker::Impl::HullClearance(Context::State* st, int a, int b, d
   const int begin = st->vert_begin[a], end = st->vert_end[a];
   const ShapeBound* shape = st->spheres[b].shape.get();
   if (begin == end || !shape) return -kInf;
+  const PolytopeAxes* axes = st->axes[a].normals_G.empty() ? nullptr : &st->axes[a];
+  if (shape->kind == ShapeBound::kOcTree) {
+    // Against the occupied cells near the hull, only where more than the plain bound is asked
+    // for (CheckMotion's walk; Check passes -inf and leaves the pair to FCL).
+    if (!(enough > -kInf)) return -kInf;
+    const Eigen::Isometry3d X_OG =
+        st->spheres[b].X_OW * (st->X_RL[st->units[a].link] * st->units[a].X_LG);
+    return shape->field->HullLowerBound(X_OG, &st->vert_G[begin], end - begin, &st->vert_O[begin],
+                                        axes, enough);
+  }
   HullShape h;
   switch (shape->kind) {
     case ShapeBound::kBox:
@@ -1490,7 +1500,6 @@ double CollisionChecker::Impl::HullClearance(Context::State* st, int a, int b, d
       return -kInf;
   }
   const Eigen::Isometry3d X_OG = st->spheres[b].X_OW * (st->X_RL[st->units[a].link] * st->units[a].X_LG);
-  const PolytopeAxes* axes = st->axes[a].normals_G.empty() ? nullptr : &st->axes[a];
   return HullPrimitiveLowerBound(h, X_OG, &st->vert_G[begin], end - begin, &st->vert_O[begin], axes, enough);
 }
 
@@ -2330,6 +2339,10 @@ double CollisionChecker::PairHullLowerBound(int a, int b, Context* ctx) const {
   }
   if (st->units[a].link < 0) std::swap(a, b);
   if (st->units[b].link >= 0 || !st->units[a].moving) return -kInf;
+  // Primitives only, as documented (the walk's OctoMap bound is OccupancyDistanceField's,
+  // tested there).
+  const ShapeBound* shape = st->spheres[b].shape.get();
+  if (shape && shape->kind == ShapeBound::kOcTree) return -kInf;
   return impl_->HullClearance(st, a, b, kInf);
 }
 

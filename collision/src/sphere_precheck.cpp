@@ -670,3 +670,50 @@ double HullPrimitiveLowerBound(const HullShape& shape, const Eigen::Isometry3d& 
 }
 
 }  // namespace shelly::collision
+
+namespace shelly::collision {
+
+double OccupancyDistanceField::HullLowerBound(const Eigen::Isometry3d& X_OG,
+                                              const Eigen::Vector3d* v_G, int n,
+                                              Eigen::Vector3d* p_O, const PolytopeAxes* axes,
+                                              double cap) const {
+  if (empty_) return kInf;
+  if (n < 1 || bound_.empty()) return -kInf;
+  // The points' box in O; a cube outside the cells that box grown by `reach` overlaps is
+  // farther than reach from the box along one axis, hence from the hull inside it.
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(kInf), hi = -lo;
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector3d p = X_OG * v_G[i];
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  const double reach = std::min(cap, kHullReachCells * cell_);
+  if (!(reach > 0)) return std::min(reach, 0.0);
+  const Eigen::Vector3i a = ((lo.array() - reach - origin_.array()) / cell_).floor().cast<int>().max(0);
+  const Eigen::Vector3i b =
+      ((hi.array() + reach - origin_.array()) / cell_).floor().cast<int>().min(n_.array() - 1);
+  if ((b.array() - a.array() + 1).max(0).cast<double>().prod() > kHullMaxCells) return -kInf;
+  HullShape cube;
+  cube.kind = HullShape::kBox;
+  cube.half = Eigen::Vector3d::Constant(0.5 * cell_);
+  double best = reach;
+  for (int z = a.z(); z <= b.z(); ++z) {
+    for (int y = a.y(); y <= b.y(); ++y) {
+      const float* row = &bound_[static_cast<size_t>(n_.x()) * (y + static_cast<size_t>(n_.y()) * z)];
+      for (int x = a.x(); x <= b.x(); ++x) {
+        if (row[x] > 0.0f) continue;  // not occupied (see LowerBound(p, cap))
+        const Eigen::Vector3d c = origin_ + (Eigen::Vector3d(x, y, z).array() + 0.5).matrix() * cell_;
+        // The boxes' gap first (a lower bound of the hull bound's own box gap).
+        const double gap = (lo - c - cube.half).cwiseMax(c - cube.half - hi).cwiseMax(Eigen::Vector3d::Zero()).norm();
+        if (gap >= best) continue;
+        Eigen::Isometry3d X_CG = X_OG;
+        X_CG.translation() -= c;
+        best = std::min(best, HullPrimitiveLowerBound(cube, X_CG, v_G, n, p_O, axes, best));
+        if (!(best > 0)) return best;
+      }
+    }
+  }
+  return best - 1e-9;  // for rounding, as the field's values
+}
+
+}  // namespace shelly::collision

@@ -7,7 +7,7 @@ shelly_add_test(allowed_collision_matrix_test SOURCES allowed_collision_matrix_t
 shelly_add_test(world_test SOURCES world_test.cpp LIBS shelly_collision)
 # Replaces global operator new to count allocations: its own executable.
 shelly_add_test(collision_no_allocation_test SOURCES no_allocation_test.cpp LIBS shelly_collision shelly_collision_bench)
-shelly_add_test(sphere_precheck_test SOURCES sphere_precheck_test.cpp LIBS shelly_collision shelly_collision_bench shelly_ik)
+shelly_add_test(sphere_precheck_test SOURCES sphere_precheck_test.cpp LIBS shelly_collision shelly_collision_bench shelly_ik fcl)
 target_include_directories(sphere_precheck_test SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 target_link_libraries(sphere_precheck_test PRIVATE ${OCTOMAP_LIBRARIES})
 # The right hand against its own meshes: grasp frame, tag plate, fingers, elbow (issue 10).

@@ -5,6 +5,10 @@
 // 100 000 seeded states, near-contact ones included.
 #include "shelly/collision/sphere_precheck.h"
 
+#include <fcl/geometry/shape/box.h>
+#include <fcl/narrowphase/collision.h>
+#include <fcl/narrowphase/collision_object.h>
+#include <fcl/narrowphase/distance.h>
 #include <gtest/gtest.h>
 #include <octomap/OcTree.h>
 
@@ -357,6 +361,98 @@ TEST(OccupancyDistanceFieldTest, CappedBoundIsExactNearContactAndNeverAboveTheTr
   EXPECT_GT(raised, 30000);
   std::printf("capped field: %d of 150000 raised; within 2 cm of a cube (%d points) exact %d, "
               "mean gap %.5f -> %.5f m\n", raised, near, exact, gap_before / near, gap_after / near);
+}
+
+TEST(OccupancyDistanceFieldTest, HullBoundIsNeverAboveFclsDistanceToTheCells) {
+  // Oriented boxes 1 .. 6 cm (a box-like link: 8 vertices, its candidate directions), 100 000
+  // seeded poses, two thirds with the centre -1 .. 3 cm off a cube's face, against the clutter
+  // of the tests above: HullLowerBound (capped 0 .. 5 cm or not) is never above the distance
+  // FCL finds between the box and the nearest cell (fcl::distance box-box, 0 where fcl::collide
+  // finds a contact) and <= 0 at every contact.
+  const double cell = 0.01;
+  test::Rng rng(29);
+  std::vector<OccupancyDistanceField::Cube> cubes;
+  for (int k = 0; k < 150; ++k) {
+    const int w = k % 7 == 0 ? 4 : (k % 3 == 0 ? 2 : 1);
+    Eigen::Vector3d lo;
+    for (int a = 0; a < 3; ++a) lo[a] = w * cell * std::floor(rng.Uniform(-12, 12) / w);
+    cubes.push_back({lo + Eigen::Vector3d::Constant(0.5 * w * cell), w * cell});
+  }
+  const OccupancyDistanceField field(cubes, 0.06);
+  ASSERT_TRUE(field.has_grid());
+  std::vector<std::array<int, 3>> tris = {{0, 1, 3}, {0, 3, 2}, {4, 6, 7}, {4, 7, 5}, {0, 4, 5}, {0, 5, 1},
+                                          {2, 3, 7}, {2, 7, 6}, {0, 2, 6}, {0, 6, 4}, {1, 5, 7}, {1, 7, 3}};
+  int contacts = 0, near = 0, positive = 0;
+  double sum_ratio = 0.0;
+  for (int s = 0; s < 100000; ++s) {
+    const Eigen::Vector3d half(rng.Uniform(0.005, 0.03), rng.Uniform(0.005, 0.03), rng.Uniform(0.005, 0.03));
+    std::array<Eigen::Vector3d, 8> v;
+    for (int k = 0; k < 8; ++k)
+      v[k] = Eigen::Vector3d((k & 1) ? half.x() : -half.x(), (k & 2) ? half.y() : -half.y(), (k & 4) ? half.z() : -half.z());
+    const PolytopeAxes axes = MakePolytopeAxes(v.data(), 8, tris);
+    Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+    X.linear() = Eigen::Quaterniond(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1),
+                                    rng.Uniform(-1, 1)).normalized().toRotationMatrix();
+    if (s % 3 == 0) {
+      X.translation() = Eigen::Vector3d(rng.Uniform(-0.2, 0.2), rng.Uniform(-0.2, 0.2), rng.Uniform(-0.2, 0.2));
+    } else {
+      const auto& c = cubes[static_cast<size_t>(rng.Uniform(0, cubes.size() - 1e-9))];
+      const int axis = static_cast<int>(rng.Uniform(0, 3 - 1e-9));
+      const double side = rng.Uniform(0, 1) < 0.5 ? -1.0 : 1.0;
+      Eigen::Vector3d p = c.center;
+      for (int a = 0; a < 3; ++a) p[a] += rng.Uniform(-0.5, 0.5) * c.size;
+      p[axis] = c.center[axis] + side * (0.5 * c.size + half.norm() * rng.Uniform(0, 1) + rng.Uniform(-0.01, 0.03));
+      X.translation() = p;
+    }
+    const double cap = s % 4 == 0 ? std::numeric_limits<double>::infinity() : rng.Uniform(0, 0.05);
+    std::array<Eigen::Vector3d, 8> scratch;
+    const double bound = field.HullLowerBound(X, v.data(), 8, scratch.data(), &axes, cap);
+    // FCL: the box against every cell whose box gap could be below the bound.
+    fcl::CollisionObjectd a(std::shared_ptr<fcl::CollisionGeometryd>(new fcl::Boxd(2 * half)));
+    a.setTransform(fcl::Transform3d(X.matrix()));
+    a.computeAABB();
+    double truth = std::numeric_limits<double>::infinity();
+    bool contact = false;
+    for (const auto& c : cubes) {
+      const Eigen::Vector3d gap = (a.getAABB().min_ - c.center - Eigen::Vector3d::Constant(0.5 * c.size))
+                                      .cwiseMax(c.center - Eigen::Vector3d::Constant(0.5 * c.size) - a.getAABB().max_)
+                                      .cwiseMax(Eigen::Vector3d::Zero());
+      if (gap.norm() > std::min(truth, std::max(bound, 0.0))) continue;
+      fcl::CollisionObjectd b(std::shared_ptr<fcl::CollisionGeometryd>(new fcl::Boxd(Eigen::Vector3d::Constant(c.size))));
+      fcl::Transform3d tb = fcl::Transform3d::Identity();
+      tb.translation() = c.center;
+      b.setTransform(tb);
+      b.computeAABB();
+      fcl::CollisionRequestd creq;
+      fcl::CollisionResultd cres;
+      if (fcl::collide(&a, &b, creq, cres) > 0) {
+        contact = true;
+        truth = 0.0;
+        break;
+      }
+      fcl::DistanceRequestd dreq;
+      fcl::DistanceResultd dres;
+      fcl::distance(&a, &b, dreq, dres);
+      truth = std::min(truth, dres.min_distance);
+    }
+    if (contact) {
+      ++contacts;
+      ASSERT_LE(bound, 0.0) << "pose " << s;
+      continue;
+    }
+    // FCL's GJK distance carries some 1e-6 m of tolerance.
+    ASSERT_LE(bound, truth + 1e-6) << std::setprecision(17) << "pose " << s << " cap " << cap;
+    if (truth < 0.02) {
+      ++near;
+      if (bound > 0) sum_ratio += bound / truth;
+    }
+    positive += bound > 0;
+  }
+  EXPECT_GT(contacts, 10000);
+  EXPECT_GT(near, 15000);
+  EXPECT_GT(positive, 30000);
+  std::printf("hull vs cells: %d contacts, %d apart within 2 cm (mean bound / FCL %.3f), %d positive\n",
+              contacts, near, sum_ratio / near, positive);
 }
 
 // ------------------------------------------------------------------ checker against FCL

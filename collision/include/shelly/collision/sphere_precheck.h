@@ -74,6 +74,8 @@ class TriangleBoxTree {
   int depth_ = 0;
 };
 
+struct PolytopeAxes;
+
 /// A lower bound on the distance from a point to the union of occupied axis-aligned cubes (the
 /// occupied leaves of an OctoMap, in its frame). The cubes are filled into a grid whose cell is
 /// the smallest cube (every cube must be a whole number of cells on that grid, as OctoMap leaves
@@ -106,6 +108,16 @@ class OccupancyDistanceField {
   /// No allocation.
   double LowerBound(const Eigen::Vector3d& p, double cap) const;
   static constexpr int kExactReachCells = 3;
+  /// A lower bound on the distance between the convex hull of the points X_OG * v_G[i] (i < n,
+  /// a mesh's vertices; O the field's frame) and the cubes: min over the occupied cells within
+  /// reach = min(cap, kHullReachCells cells) of the points' box of HullPrimitiveLowerBound
+  /// against that cell (a box; with `axes`), and reach itself (the other cells are farther);
+  /// <= 0 where the hull may touch one; -infinity without a grid or past kHullMaxCells cells
+  /// in reach; +infinity without cubes. p_O (n entries) is scratch. No allocation.
+  double HullLowerBound(const Eigen::Isometry3d& X_OG, const Eigen::Vector3d* v_G, int n,
+                        Eigen::Vector3d* p_O, const PolytopeAxes* axes, double cap) const;
+  static constexpr int kHullReachCells = 2;
+  static constexpr double kHullMaxCells = 4096;
   /// False when even the occupied box needs more than max_cells cells: LowerBound is then the
   /// distance to the occupied box alone.
   bool has_grid() const { return !bound_.empty(); }
@@ -136,8 +148,6 @@ struct HullShape {
   Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();
   double offset = 0.0;
 };
-
-struct PolytopeAxes;
 
 /// A lower bound on the distance between the convex hull of the points X_OG * v_G[i] (i < n:
 /// a mesh's vertices, so the hull holds every point of every triangle) and `shape`: the best
