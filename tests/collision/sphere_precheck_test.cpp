@@ -191,6 +191,32 @@ double CubesDistance(const std::vector<OccupancyDistanceField::Cube>& cubes,
   return best;
 }
 
+// 150 cells of 1 cm and 2 cm / 4 cm leaves on one grid, drawn from rng.
+std::vector<OccupancyDistanceField::Cube> ClutterOfCells(double cell, test::Rng* rng_) {
+  test::Rng& rng = *rng_;
+  std::vector<OccupancyDistanceField::Cube> cubes;
+  for (int k = 0; k < 150; ++k) {
+    const int w = k % 7 == 0 ? 4 : (k % 3 == 0 ? 2 : 1);
+    Eigen::Vector3d lo;
+    for (int a = 0; a < 3; ++a) lo[a] = w * cell * std::floor(rng.Uniform(-12, 12) / w);
+    cubes.push_back({lo + Eigen::Vector3d::Constant(0.5 * w * cell), w * cell});
+  }
+  return cubes;
+}
+
+// A point of a random cube's surface pushed out (or in) by -2 mm .. `out` along a face normal.
+Eigen::Vector3d NearAFace(const std::vector<OccupancyDistanceField::Cube>& cubes, double out,
+                          test::Rng* rng_) {
+  test::Rng& rng = *rng_;
+  const auto& c = cubes[static_cast<size_t>(rng.Uniform(0, cubes.size() - 1e-9))];
+  const int axis = static_cast<int>(rng.Uniform(0, 3 - 1e-9));
+  const double side = rng.Uniform(0, 1) < 0.5 ? -1.0 : 1.0;
+  Eigen::Vector3d p = c.center;
+  for (int a = 0; a < 3; ++a) p[a] += rng.Uniform(-0.5, 0.5) * c.size;
+  p[axis] = c.center[axis] + side * (0.5 * c.size + rng.Uniform(-0.002, out));
+  return p;
+}
+
 TEST(OccupancyDistanceFieldTest, IsALowerBoundWithinTwoHalfDiagonalsOfTheTrueDistance) {
   // Random cells of 1 cm and larger (pruned) leaves on the same grid.
   const double cell = 0.01;
@@ -246,13 +272,7 @@ TEST(OccupancyDistanceFieldTest, IsExactAtCellCentresAndNeverAboveTheTrueDistanc
   // 2 |p - c| <= sqrt(3) cell below it inside the grid.
   const double cell = 0.01;
   test::Rng rng(19);
-  std::vector<OccupancyDistanceField::Cube> cubes;
-  for (int k = 0; k < 150; ++k) {
-    const int w = k % 7 == 0 ? 4 : (k % 3 == 0 ? 2 : 1);
-    Eigen::Vector3d lo;
-    for (int a = 0; a < 3; ++a) lo[a] = w * cell * std::floor(rng.Uniform(-12, 12) / w);
-    cubes.push_back({lo + Eigen::Vector3d::Constant(0.5 * w * cell), w * cell});
-  }
+  const std::vector<OccupancyDistanceField::Cube> cubes = ClutterOfCells(cell, &rng);
   const OccupancyDistanceField field(cubes, 0.06);
   ASSERT_TRUE(field.has_grid());
   const Eigen::Vector3d origin = field.occupied_lo() - Eigen::Vector3d::Constant(0.06);
@@ -280,12 +300,7 @@ TEST(OccupancyDistanceFieldTest, IsExactAtCellCentresAndNeverAboveTheTrueDistanc
       p = Eigen::Vector3d(rng.Uniform(-0.2, 0.2), rng.Uniform(-0.2, 0.2), rng.Uniform(-0.2, 0.2));
     } else {
       // Near contact: a point of a cube's surface pushed out (or in) by -2 mm .. 2 cm.
-      const auto& c = cubes[static_cast<size_t>(rng.Uniform(0, cubes.size() - 1e-9))];
-      const int axis = static_cast<int>(rng.Uniform(0, 3 - 1e-9));
-      const double side = rng.Uniform(0, 1) < 0.5 ? -1.0 : 1.0;
-      p = c.center;
-      for (int a = 0; a < 3; ++a) p[a] += rng.Uniform(-0.5, 0.5) * c.size;
-      p[axis] = c.center[axis] + side * (0.5 * c.size + rng.Uniform(-0.002, 0.02));
+      p = NearAFace(cubes, 0.02, &rng);
     }
     const double truth = CubesDistance(cubes, p);
     const double bound = field.LowerBound(p);
@@ -317,13 +332,7 @@ TEST(OccupancyDistanceFieldTest, CappedBoundIsExactNearContactAndNeverAboveTheTr
   // cells) - 1 nm (exact near contact).
   const double cell = 0.01;
   test::Rng rng(23);
-  std::vector<OccupancyDistanceField::Cube> cubes;
-  for (int k = 0; k < 150; ++k) {
-    const int w = k % 7 == 0 ? 4 : (k % 3 == 0 ? 2 : 1);
-    Eigen::Vector3d lo;
-    for (int a = 0; a < 3; ++a) lo[a] = w * cell * std::floor(rng.Uniform(-12, 12) / w);
-    cubes.push_back({lo + Eigen::Vector3d::Constant(0.5 * w * cell), w * cell});
-  }
+  const std::vector<OccupancyDistanceField::Cube> cubes = ClutterOfCells(cell, &rng);
   const OccupancyDistanceField field(cubes, 0.06);
   ASSERT_TRUE(field.has_grid());
   const double reach_max = OccupancyDistanceField::kExactReachCells * cell;
@@ -334,12 +343,7 @@ TEST(OccupancyDistanceFieldTest, CappedBoundIsExactNearContactAndNeverAboveTheTr
     if (s % 3 == 0) {
       p = Eigen::Vector3d(rng.Uniform(-0.2, 0.2), rng.Uniform(-0.2, 0.2), rng.Uniform(-0.2, 0.2));
     } else {
-      const auto& c = cubes[static_cast<size_t>(rng.Uniform(0, cubes.size() - 1e-9))];
-      const int axis = static_cast<int>(rng.Uniform(0, 3 - 1e-9));
-      const double side = rng.Uniform(0, 1) < 0.5 ? -1.0 : 1.0;
-      p = c.center;
-      for (int a = 0; a < 3; ++a) p[a] += rng.Uniform(-0.5, 0.5) * c.size;
-      p[axis] = c.center[axis] + side * (0.5 * c.size + rng.Uniform(-0.002, 0.03));
+      p = NearAFace(cubes, 0.03, &rng);
     }
     const double cap = s % 5 == 0 ? std::numeric_limits<double>::infinity() : rng.Uniform(0, 0.05);
     const double truth = CubesDistance(cubes, p);
@@ -371,13 +375,7 @@ TEST(OccupancyDistanceFieldTest, HullBoundIsNeverAboveFclsDistanceToTheCells) {
   // finds a contact) and <= 0 at every contact.
   const double cell = 0.01;
   test::Rng rng(29);
-  std::vector<OccupancyDistanceField::Cube> cubes;
-  for (int k = 0; k < 150; ++k) {
-    const int w = k % 7 == 0 ? 4 : (k % 3 == 0 ? 2 : 1);
-    Eigen::Vector3d lo;
-    for (int a = 0; a < 3; ++a) lo[a] = w * cell * std::floor(rng.Uniform(-12, 12) / w);
-    cubes.push_back({lo + Eigen::Vector3d::Constant(0.5 * w * cell), w * cell});
-  }
+  const std::vector<OccupancyDistanceField::Cube> cubes = ClutterOfCells(cell, &rng);
   const OccupancyDistanceField field(cubes, 0.06);
   ASSERT_TRUE(field.has_grid());
   std::vector<std::array<int, 3>> tris = {{0, 1, 3}, {0, 3, 2}, {4, 6, 7}, {4, 7, 5}, {0, 4, 5}, {0, 5, 1},
