@@ -416,6 +416,48 @@ double OccupancyDistanceField::LowerBound(const Eigen::Vector3d& p) const {
   return std::max(box, e - (p - c).norm());
 }
 
+double OccupancyDistanceField::LowerBound(const Eigen::Vector3d& p, double cap) const {
+  const double lb = LowerBound(p);
+  if (!(lb < cap) || bound_.empty()) return lb;
+  // The true distance D(p) is at most E(c) + |p - c| = lb + 2 |p - c| (1-Lipschitz again), so
+  // within reach = min(cap, that, kExactReachCells cells) of p: every occupied cell nearer
+  // than `reach` lies in the cells p +- reach overlaps (a cube outside that box is farther than
+  // reach along one axis), and min(reach, the exact distance to those cells) <= D(p), equal to
+  // it where D(p) < reach. An occupied cell is one whose centre's value is <= 0 (E(c) >= half a
+  // cell elsewhere).
+  const Eigen::Vector3d g = (p - origin_) / cell_;
+  const Eigen::Vector3d fl = g.array().floor();
+  const Eigen::Vector3d c = origin_ + (fl.array() + 0.5).matrix() * cell_;
+  const double reach = std::min({cap, lb + 2.0 * (p - c).norm(), kExactReachCells * cell_});
+  if (!(reach > lb)) return lb;
+  const Eigen::Vector3i lo =
+      ((p.array() - reach - origin_.array()) / cell_).floor().cast<int>().max(0);
+  const Eigen::Vector3i hi = ((p.array() + reach - origin_.array()) / cell_)
+                                 .floor()
+                                 .cast<int>()
+                                 .min(n_.array() - 1);
+  const double half = 0.5 * cell_;
+  double best2 = reach * reach;
+  for (int z = lo.z(); z <= hi.z(); ++z) {
+    const double dz = std::max(0.0, std::abs(p.z() - (origin_.z() + (z + 0.5) * cell_)) - half);
+    const double dz2 = dz * dz;
+    if (dz2 >= best2) continue;
+    for (int y = lo.y(); y <= hi.y(); ++y) {
+      const double dy = std::max(0.0, std::abs(p.y() - (origin_.y() + (y + 0.5) * cell_)) - half);
+      const double dyz2 = dz2 + dy * dy;
+      if (dyz2 >= best2) continue;
+      const float* row = &bound_[static_cast<size_t>(n_.x()) * (y + static_cast<size_t>(n_.y()) * z)];
+      for (int x = lo.x(); x <= hi.x(); ++x) {
+        if (row[x] > 0.0f) continue;
+        const double dx = std::max(0.0, std::abs(p.x() - (origin_.x() + (x + 0.5) * cell_)) - half);
+        best2 = std::min(best2, dyz2 + dx * dx);
+      }
+    }
+  }
+  // Less 1 nm for rounding, as the field's values.
+  return std::max(lb, std::sqrt(best2) - 1e-9);
+}
+
 namespace {
 
 // The nearest point of `shape` (not a half-space) to p, in O.
@@ -625,6 +667,53 @@ double HullPrimitiveLowerBound(const HullShape& shape, const Eigen::Isometry3d& 
   }
   if (axes && best < enough) best = AxesLowerBound(shape, R, *axes, p_O, n, best, enough);
   return best;
+}
+
+}  // namespace shelly::collision
+
+namespace shelly::collision {
+
+double OccupancyDistanceField::HullLowerBound(const Eigen::Isometry3d& X_OG,
+                                              const Eigen::Vector3d* v_G, int n,
+                                              Eigen::Vector3d* p_O, const PolytopeAxes* axes,
+                                              double cap) const {
+  if (empty_) return kInf;
+  if (n < 1 || bound_.empty()) return -kInf;
+  // The points' box in O; a cube outside the cells that box grown by `reach` overlaps is
+  // farther than reach from the box along one axis, hence from the hull inside it.
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(kInf), hi = -lo;
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector3d p = X_OG * v_G[i];
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  const double reach = std::min(cap, kHullReachCells * cell_);
+  if (!(reach > 0)) return std::min(reach, 0.0);
+  const Eigen::Vector3i a = ((lo.array() - reach - origin_.array()) / cell_).floor().cast<int>().max(0);
+  const Eigen::Vector3i b =
+      ((hi.array() + reach - origin_.array()) / cell_).floor().cast<int>().min(n_.array() - 1);
+  if ((b.array() - a.array() + 1).max(0).cast<double>().prod() > kHullMaxCells) return -kInf;
+  HullShape cube;
+  cube.kind = HullShape::kBox;
+  cube.half = Eigen::Vector3d::Constant(0.5 * cell_);
+  double best = reach;
+  for (int z = a.z(); z <= b.z(); ++z) {
+    for (int y = a.y(); y <= b.y(); ++y) {
+      const float* row = &bound_[static_cast<size_t>(n_.x()) * (y + static_cast<size_t>(n_.y()) * z)];
+      for (int x = a.x(); x <= b.x(); ++x) {
+        if (row[x] > 0.0f) continue;  // not occupied (see LowerBound(p, cap))
+        const Eigen::Vector3d c = origin_ + (Eigen::Vector3d(x, y, z).array() + 0.5).matrix() * cell_;
+        // The boxes' gap first (a lower bound of the hull bound's own box gap).
+        const double gap = (lo - c - cube.half).cwiseMax(c - cube.half - hi).cwiseMax(Eigen::Vector3d::Zero()).norm();
+        if (gap >= best) continue;
+        Eigen::Isometry3d X_CG = X_OG;
+        X_CG.translation() -= c;
+        best = std::min(best, HullPrimitiveLowerBound(cube, X_CG, v_G, n, p_O, axes, best));
+        if (!(best > 0)) return best;
+      }
+    }
+  }
+  return best - 1e-9;  // for rounding, as the field's values
 }
 
 }  // namespace shelly::collision
