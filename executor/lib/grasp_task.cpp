@@ -2373,7 +2373,57 @@ class Runner {
       for (const auto& p : now)
         if (std::find(at_start.begin(), at_start.end(), p) == at_start.end()) return false;
     }
+    // And the arm's links above the wrist keep their margin from the robot's own body.
+    return BodyMarginMoveValid(qa, qb);
+  }
+
+  // Does the straight arm motion qa -> qb keep the arm's links above the wrist kBodyMarginM
+  // from the robot's own fixed body (or, nearer at qa already, come no nearer)? The model in
+  // the planning checker, by conservative advancement: from a state at distance d the next is
+  // (d - margin) / B of the way on (B the move's displacement bound: no point moves farther),
+  // at least 1 mm of B.
+  bool BodyMarginMoveValid(const Eigen::VectorXd& qa, const Eigen::VectorXd& qb) {
+    if (!servo_ctx_) servo_ctx_.emplace(planning_checker_->MakeContext());
+    collision::CollisionChecker::Context& ctx = *servo_ctx_;
+    const double bound = planning_checker_->DisplacementBound(qa, qb, &ctx);
+    const double d0 = ArmBodyDistance(qa, &ctx);
+    const double least = std::min(kBodyMarginM, d0 - 1e-6);
+    if (!(bound > 0) || d0 - bound >= least) return true;
+    double t = 0, d = d0;
+    while (t < 1) {
+      t = std::min(1.0, t + std::max(d - least, 0.001) / bound);
+      d = ArmBodyDistance(qa + (qb - qa) * t, &ctx);
+      if (d < least) {
+        ++servo_body_margin_refusals_;
+        return false;
+      }
+    }
     return true;
+  }
+
+  // The arm links' (kArmBodyLinks) and the robot's fixed body's (kFixedBodyLinks) body indices
+  // in the planning checker (the robot's bodies, fixed by the model: found once).
+  void FindArmBodyPairs(const collision::CollisionChecker::Context& ctx) {
+    if (!arm_body_links_.empty()) return;
+    for (int b = 0; b < planning_checker_->num_bodies(ctx); ++b) {
+      const std::string& nm = planning_checker_->body_name(b, ctx);
+      for (const char* a : kArmBodyLinks)
+        if (nm == a) arm_body_links_.push_back(b);
+      for (const char* f : kFixedBodyLinks)
+        if (nm == f) fixed_body_links_.push_back(b);
+    }
+  }
+  // The least distance (m, the model) between those links at the state of ctx's last Check.
+  double ArmBodyDistanceAtLastCheck(collision::CollisionChecker::Context* ctx) {
+    FindArmBodyPairs(*ctx);
+    double least = std::numeric_limits<double>::infinity();
+    for (int a : arm_body_links_)
+      for (int f : fixed_body_links_) least = std::min(least, planning_checker_->PairDistance(a, f, ctx));
+    return least;
+  }
+  double ArmBodyDistance(const Eigen::VectorXd& q, collision::CollisionChecker::Context* ctx) {
+    planning_checker_->Check(q, ctx, collision::CheckScope::kAll, nullptr);
+    return ArmBodyDistanceAtLastCheck(ctx);
   }
 
   // The servo's correction move at the grasp (ServoOptions::correction_valid): the believed
@@ -2520,6 +2570,13 @@ class Runner {
     so.motion_valid = [this](const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
       return ServoMotionValid(a, b);
     };
+    // Every direct move (no overshoot leg left) keeps the arm's margin from the robot's own
+    // body, which no perception error places (bench seed 3 task 26: a correction's IK answer 3.2
+    // m of displacement bound away swung rightShoulder3 through the chest screen, on the model
+    // too; 1180 colliding states).
+    so.direct_move_valid = [this](const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+      return BodyMarginMoveValid(a, b);
+    };
     // At the grasp (the fingers around the handle): no side change, each move checked against
     // the mug as the servo's discrepancy places it (ServoCorrectionValid).
     so.hold_sides = opt_.grasp_hold_sides && !lifting && then_approach_m == 0;
@@ -2549,7 +2606,13 @@ class Runner {
     }
     if (!lifting) t.approach_dir = servo_dir_;
     t.arm_settled = arm_settled;
+    const int body_refusals0 = servo_body_margin_refusals_;
     const ServoResult r = servo.Run(&io_, t, &servo_state_);
+    if (servo_body_margin_refusals_ > body_refusals0)
+      arm_.AddEvent("servo_body_margin",
+                    what + ": " + std::to_string(servo_body_margin_refusals_ - body_refusals0) +
+                        " move(s) refused: the arm within " + Fmt(1e3 * kBodyMarginM) +
+                        " mm of the robot's own body (model)");
     last_servo_status_ = r.status;
     last_servo_seen_q_.reset();  // the head encoders of the servo's last sighting of a tag
     last_servo_tag_ = -1;
@@ -2806,20 +2869,8 @@ class Runner {
   double BodyClearance(const std::vector<Eigen::VectorXd>& qs) {
     if (!servo_ctx_) servo_ctx_.emplace(planning_checker_->MakeContext());
     collision::CollisionChecker::Context& ctx = *servo_ctx_;
-    std::vector<int> arm, body;
-    for (int b = 0; b < planning_checker_->num_bodies(ctx); ++b) {
-      const std::string& nm = planning_checker_->body_name(b, ctx);
-      for (const char* a : kArmBodyLinks)
-        if (nm == a) arm.push_back(b);
-      for (const char* f : kFixedBodyLinks)
-        if (nm == f) body.push_back(b);
-    }
     double least = std::numeric_limits<double>::infinity();
-    auto at = [&](const Eigen::VectorXd& q) {
-      planning_checker_->Check(q, &ctx, collision::CheckScope::kAll, nullptr);
-      for (int a : arm)
-        for (int f : body) least = std::min(least, planning_checker_->PairDistance(a, f, &ctx));
-    };
+    auto at = [&](const Eigen::VectorXd& q) { least = std::min(least, ArmBodyDistance(q, &ctx)); };
     for (size_t k = 0; k < qs.size(); k += std::max<size_t>(1, qs.size() / 4)) at(qs[k]);
     if (!qs.empty()) at(qs.back());
     return least;
@@ -3422,32 +3473,37 @@ class Runner {
     const Eigen::VectorXd assumed_shift = shift;  // each joint's crossing of the assumed band
     if (!TakeUpBacklash(dir, step)) return;
     shift = ArmEncoders() - q0;
-    cart.waypoints = ShiftedWithinLimits(cart.waypoints, shift, chain_.lower_limits(),
-                                         chain_.upper_limits());
-    // A joint the take-up crossed by half its band (its turn lowers the rim) would lag the line
-    // by the true band less that through the whole lift, and one crossed by the bound lead it
-    // (seed 1 task 10 rose 141 mm for 100):
-    // from kCatchUpFromM of rise, when the mug is clear of the table by more than the most that
-    // joint's rest can lower it, its motor gains the rest of the assumed crossing over the next
-    // kCatchUpOverM, turning only the way the lift first turns it.
+    // The motors' path (LiftMotorPath): the line shifted by the take-up; a joint the take-up
+    // crossed by half its band (its turn lowers the rim) would lag the line by the true band
+    // less that through the whole lift, and one crossed by the bound lead it (seed 1 task 10
+    // rose 141 mm for 100): from kCatchUpFromM of rise, when the mug is clear of the table by
+    // more than the most that joint's rest can lower it, its motor gains the rest of the
+    // assumed crossing over the next kCatchUpOverM; and a joint the line turns back (the 6-D
+    // line is not monotonic in every joint) crosses its assumed band there (bench seed 1 task
+    // 35 after the observation pose: rightShoulder3 and rightWrist1 turned back, their motors
+    // held where the take-up left them, and the mug rose 41 mm for 100; seed 2 task 23's
+    // rightShoulder1: 87.5 mm).
     if (cart.waypoints.size() >= 2) {
-      const Eigen::VectorXd rest = assumed_shift - shift;
-      const double spacing = distance / static_cast<double>(cart.waypoints.size() - 1);
-      for (size_t k = 0; k < cart.waypoints.size(); ++k) {
-        const double a = std::clamp((k * spacing - kCatchUpFromM) / kCatchUpOverM, 0.0, 1.0);
-        for (int j = 0; j < q0.size(); ++j) {
-          double& w = cart.waypoints[k][j];
-          if (dir[j] * rest[j] > 0) {
-            w = std::clamp(w + a * rest[j], chain_.lower_limits()[j], chain_.upper_limits()[j]);
-          } else if (dir[j] * rest[j] < 0) {
-            // Crossed by the bound (its turn raises the rim): its motor waits where the take-up
-            // left it until the assumed crossing's line passes it (never turned back), so its
-            // output does not lead the line by the bound less the true band through the lift.
-            const double here = q0[j] + shift[j], on_line = w + rest[j];
-            w = dir[j] > 0 ? std::max(on_line, here) : std::min(on_line, here);
-          }
-        }
+      Eigen::VectorXd band(q0.size());
+      for (int j = 0; j < q0.size(); ++j) band[j] = arm_.Band(arm_motor_[j]);
+      LiftMotorPathOptions lo;
+      lo.spacing_m = distance / static_cast<double>(cart.waypoints.size() - 1);
+      lo.catch_up_from_m = kCatchUpFromM;
+      lo.catch_up_over_m = kCatchUpOverM;
+      const LiftMotorPathResult mp = LiftMotorPath(cart.waypoints, dir, shift, assumed_shift, band,
+                                                   chain_.lower_limits(), chain_.upper_limits(), lo);
+      cart.waypoints = mp.path;
+      if (!mp.reversed.empty()) {
+        std::ostringstream os;
+        os << std::setprecision(3) << "the line turns back";
+        for (const auto& [j, k] : mp.reversed)
+          os << " " << chain_.joint_names()[j] << " (at " << 1e3 * k * lo.spacing_m << " mm)";
+        os << ": its motor crosses the assumed band there";
+        arm_.AddEvent("lift_reverse", os.str());
       }
+    } else {
+      cart.waypoints = ShiftedWithinLimits(cart.waypoints, shift, chain_.lower_limits(),
+                                           chain_.upper_limits());
     }
     const bool lifted = ExecutePath(cart.waypoints, 1e-3, false, step, "lift");
     {
@@ -3514,6 +3570,8 @@ class Runner {
     self_filter_ = perception::SelfFilter(model_);
     servos_.clear();
     servo_ctx_.reset();
+    arm_body_links_.clear();
+    fixed_body_links_.clear();
     for (auto& c : transit_checker_) c.reset();
     // CollisionChecker has no assignment: built again (same links; should its constructor
     // throw, the optional is left empty, never half-destroyed).
@@ -3863,6 +3921,10 @@ class Runner {
   Eigen::Isometry3d servo_aim_ = Eigen::Isometry3d::Identity();  ///< the last servo's aim
   Eigen::Vector2d servo_aim_head_q_ = Eigen::Vector2d::Zero();   ///< ... and its h0
   std::optional<collision::CollisionChecker::Context> servo_ctx_;
+  // FindArmBodyPairs's indices (found again after a calibration rebuilds the checker).
+  std::vector<int> arm_body_links_, fixed_body_links_;
+  // Servo moves refused for the body margin (ServoMotionValid), for the events.
+  int servo_body_margin_refusals_ = 0;
   // The gears' sides the servos aim for (Servo), whether the last servo left them there, and
   // the encoders at its end.
   Eigen::VectorXd servo_dir_, servo_end_q_;
@@ -4050,6 +4112,53 @@ std::vector<Eigen::VectorXd> ShiftedWithinLimits(std::vector<Eigen::VectorXd> pa
                                                  const Eigen::VectorXd& upper) {
   for (auto& w : path) w = (w + shift).cwiseMax(lower).cwiseMin(upper);
   return path;
+}
+
+LiftMotorPathResult LiftMotorPath(const std::vector<Eigen::VectorXd>& line,
+                                  const Eigen::VectorXd& dir, const Eigen::VectorXd& shift,
+                                  const Eigen::VectorXd& assumed_shift, const Eigen::VectorXd& band,
+                                  const Eigen::VectorXd& lower, const Eigen::VectorXd& upper,
+                                  const LiftMotorPathOptions& o) {
+  LiftMotorPathResult r;
+  r.path = ShiftedWithinLimits(line, shift, lower, upper);
+  for (int j = 0; j < dir.size(); ++j) {
+    if (dir[j] == 0) continue;
+    const double rest = assumed_shift[j] - shift[j];
+    double d = dir[j];              // the way the line turns the joint now (with hysteresis)
+    double ext = line.front()[j];   // the line's farthest the way d since it last turned
+    bool reversed = false;
+    double play = r.path.front()[j];  // an over-crossed joint's motor: between its line and w
+    for (size_t k = 0; k < line.size(); ++k) {
+      const double q = line[k][j];
+      if (d * (q - ext) >= 0) {
+        ext = q;
+      } else if (d * (ext - q) > o.reverse_rad) {
+        d = -d;
+        ext = q;
+        if (!reversed) r.reversed.push_back({j, static_cast<int>(k)});
+        reversed = true;
+      }
+      const double a = std::clamp(
+          (static_cast<double>(k) * o.spacing_m - o.catch_up_from_m) / o.catch_up_over_m, 0.0, 1.0);
+      const double w = r.path[k][j];
+      // Where the motor is to be with the assumed band crossed the way the line turns it now.
+      const double target = w + rest + (d - dir[j]) * 0.5 * band[j];
+      double m;
+      if (dir[j] * rest < 0) {
+        // Crossed by the bound (its turn raises the rim): its motor waits where the take-up left
+        // it until the assumed crossing's line passes it (never turned back the while), so its
+        // output does not lead the line by the bound less the true band through the lift: a
+        // play between the assumed crossing's line (w + rest) and w; once the line turns back,
+        // the motor goes to its crossing the other way (from kCatchUpFromM of rise).
+        play = std::clamp(play, std::min(w + rest, w), std::max(w + rest, w));
+        m = reversed ? play + a * (target - play) : play;
+      } else {
+        m = w + a * (target - w);
+      }
+      r.path[k][j] = std::clamp(m, lower[j], upper[j]);
+    }
+  }
+  return r;
 }
 
 TaskResult RunTask(const TaskSpec& spec, const RunOptions& options) {

@@ -778,8 +778,9 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
       pre = pre_of();
     }
     const bool need_pre = any_use();
-    if (!need_pre && !held_now && o.motion_valid && o.check_direct_move &&
-        !o.motion_valid(q_enc, q)) {
+    if (!need_pre && !held_now &&
+        ((o.motion_valid && o.check_direct_move && !o.motion_valid(q_enc, q)) ||
+         (o.direct_move_valid && !o.direct_move_valid(q_enc, q)))) {
       compute_s += Since(t0);
       return 3;
     }

@@ -5,10 +5,13 @@
 // lift's start) and task 4's plan (the take-up's shift put rightWrist2's motor past its limit).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "grasp_bench.h"
 #include "grasp_bench_runner.h"
@@ -37,6 +40,41 @@ TEST(LiftLimits, ShiftedPathHeldAtTheLimitsWithTheOvershootReported) {
   EXPECT_DOUBLE_EQ(held[2][0], -0.1);  // held at the limit
   EXPECT_NEAR(held[2][1], 0.92, 1e-12);
   EXPECT_EQ(LiftLimitOvershoot(held, Eigen::Vector2d::Zero(), lower, upper).maxCoeff(), 0.0);
+}
+
+// LiftMotorPath on a line that turns joints 0 and 1 up for 50 mm (0.01 rad per 5 mm waypoint)
+// and back down for 50 mm, joint 2 up throughout; band 0.06 rad, so the assumed crossing is
+// 0.03 rad. Joint 0 was crossed past it by the take-up (0.045), joint 1 short (0.015), joint 2
+// exactly. Before the turn: joint 0 waits at 0.045 until the assumed line (line + 0.03) passes
+// it, joint 1 catches up from 20 mm over 20 mm; after the turn, both motors sit the assumed band
+// below the line's assumed crossing (line - 0.03: their outputs follow the line down), never
+// held where they stood (a held motor left bench seed 1 task 35's mug 41 mm up for 100).
+TEST(LiftMotorPath, AJointTheLineTurnsBackCrossesItsBandAndIsNeverHeld) {
+  std::vector<Eigen::VectorXd> line;
+  for (int k = 0; k <= 20; ++k) {
+    const double up = 0.01 * std::min(k, 10) - 0.01 * std::max(0, k - 10);
+    line.push_back(Eigen::Vector3d(up, up, 0.01 * k));
+  }
+  const Eigen::Vector3d dir(1, 1, 1), shift(0.045, 0.015, 0.03), assumed(0.03, 0.03, 0.03);
+  const Eigen::Vector3d band = Eigen::Vector3d::Constant(0.06);
+  const Eigen::Vector3d lower = Eigen::Vector3d::Constant(-1), upper = Eigen::Vector3d::Constant(1);
+  const LiftMotorPathResult r = LiftMotorPath(line, dir, shift, assumed, band, lower, upper);
+  ASSERT_EQ(r.path.size(), line.size());
+  ASSERT_EQ(r.reversed.size(), 2u);
+  EXPECT_EQ(r.reversed[0], std::make_pair(0, 11));
+  EXPECT_EQ(r.reversed[1], std::make_pair(1, 11));
+  for (int k = 0; k <= 20; ++k) {
+    const double l = line[k][0], a = std::clamp((0.005 * k - 0.02) / 0.02, 0.0, 1.0);
+    if (k <= 10) {
+      EXPECT_NEAR(r.path[k][0], std::max(0.045, l + 0.03), 1e-12) << k;
+      EXPECT_NEAR(r.path[k][1], l + 0.015 + a * 0.015, 1e-12) << k;
+    } else {
+      EXPECT_NEAR(r.path[k][0], l - 0.03, 1e-12) << k;
+      EXPECT_NEAR(r.path[k][1], l - 0.03, 1e-12) << k;
+      EXPECT_LT(r.path[k][0], r.path[k - 1][0]) << k;  // it moves with the line: never held
+    }
+    EXPECT_NEAR(r.path[k][2], line[k][2] + 0.03, 1e-12) << k;
+  }
 }
 
 struct Chain {

@@ -52,6 +52,21 @@ TEST(TransitObserveFirst, BenchSeed4Task23GraspsTouchingNothing) {
   ExpectGraspedTouchingNothing(ObservedFirst(23, 4));
 }
 
+// Seed 1 task 35, seed 2 task 23, seed 3 task 6: after the observation pose the lift's 6-D line
+// turns joints back (task 35: rightShoulder3 at 64 mm, rightWrist1 at 29 mm); their motors were
+// held where the take-up left them (or turned back through their dead-band) and the mug rose
+// 41 / 87.5 / 84.9 mm for 100 ("grasped, mug not lifted"). Now a joint the line turns back
+// crosses its assumed band there (LiftMotorPath).
+TEST(TransitObserveFirst, BenchSeed1Task35GraspsAndLiftsTouchingNothing) {
+  ExpectGraspedTouchingNothing(ObservedFirst(35, 1));
+}
+TEST(TransitObserveFirst, BenchSeed2Task23GraspsAndLiftsTouchingNothing) {
+  ExpectGraspedTouchingNothing(ObservedFirst(23, 2));
+}
+TEST(TransitObserveFirst, BenchSeed3Task6GraspsAndLiftsTouchingNothing) {
+  ExpectGraspedTouchingNothing(ObservedFirst(6, 3));
+}
+
 // Seed 4 task 2: the only candidate's approach brought rightElbow_link 1.4 mm from the chest
 // screen on the model; the world's approach and servo put 349 states rightElbow_link /
 // chest_screen (then servo_failed). Dropped for the 5 mm body margin, the task is refused

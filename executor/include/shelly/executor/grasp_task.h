@@ -288,6 +288,37 @@ std::vector<Eigen::VectorXd> ShiftedWithinLimits(std::vector<Eigen::VectorXd> pa
                                                  const Eigen::VectorXd& lower,
                                                  const Eigen::VectorXd& upper);
 
+/// LiftMotorPath's figures.
+struct LiftMotorPathOptions {
+  double spacing_m = 0.005;         ///< the line's rise between waypoints
+  double catch_up_from_m = 0.02;    ///< the catch-up starts at this rise
+  double catch_up_over_m = 0.02;    ///< and is complete this much higher
+  double reverse_rad = 1e-4;        ///< a joint turns back once the line goes back this far
+};
+struct LiftMotorPathResult {
+  std::vector<Eigen::VectorXd> path;           ///< the motors' path (chain order, rad)
+  std::vector<std::pair<int, int>> reversed;   ///< (joint, waypoint) where the line first turns a joint back
+};
+/// The lift's motor path after the backlash take-up, from the model's lift line `line` (joint
+/// paths from the encoders, chain order), `dir` the way the line first turns each joint (0:
+/// never), `shift` the take-up's motor move (encoders after it minus line.front()) and
+/// `assumed_shift` the move that would cross each joint's assumed band `band` to dir's side.
+/// Each waypoint is ShiftedWithinLimits's; per joint, with a(k) rising 0 -> 1 from
+/// catch_up_from_m over catch_up_over_m of rise, rest = assumed_shift - shift:
+/// - while the line turns the joint dir's way: crossed short (dir x rest > 0), the motor gains
+///   a(k) x rest; crossed past (dir x rest < 0), it waits where it stands until w + rest (the
+///   assumed crossing's line) passes it, never turned back;
+/// - once the line turns the joint back by more than reverse_rad (and at each later turn),
+///   the motor goes (by a(k)) to the assumed band crossed the new way: the line plus rest minus
+///   dir x band; so no joint is held while the line turns it back (a held motor left bench seed
+///   1 task 35's mug 41 mm up for 100).
+/// Every value is clamped to [lower, upper].
+LiftMotorPathResult LiftMotorPath(const std::vector<Eigen::VectorXd>& line,
+                                  const Eigen::VectorXd& dir, const Eigen::VectorXd& shift,
+                                  const Eigen::VectorXd& assumed_shift, const Eigen::VectorXd& band,
+                                  const Eigen::VectorXd& lower, const Eigen::VectorXd& upper,
+                                  const LiftMotorPathOptions& o = {});
+
 /// How each joint may move in the lift's first part (PreLiftPath), chain order.
 enum class PreLiftFreedom { kLocked = 0, kUpOnly = 1, kDownOnly = 2, kFree = 3 };
 /// The lift's first part, made only of joint motions whose gears need no take-up: the tool (the

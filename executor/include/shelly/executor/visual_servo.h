@@ -219,6 +219,10 @@ struct ServoOptions {
   std::function<bool(const Eigen::VectorXd& q_from, const Eigen::VectorXd& q_to)> motion_valid;
   /// With motion_valid: also check the direct move (no overshoot left); rejected: kMotionInvalid.
   bool check_direct_move = false;
+  /// Optional, whatever check_direct_move: is the direct move (no overshoot leg left, the gears'
+  /// sides not held) q_from -> q_to safe? Rejected: kMotionInvalid, nothing moved (the runner's:
+  /// the arm's margin from the robot's own body, which no perception error places).
+  std::function<bool(const Eigen::VectorXd& q_from, const Eigen::VectorXd& q_to)> direct_move_valid;
   /// The learned move (ServoState::D) is made only when D predicts the current pose's error
   /// above these (m, rad; >= 0); below them the servo observes first (a fresh D costs one
   /// observation, a move with its overshoot costs more).
