@@ -98,11 +98,10 @@ constexpr double kCorrectionBodyClearanceM = 0.002;
 constexpr const char* kArmBodyLinks[] = {"rightShoulder2_link", "rightShoulder3_link",
                                          "rightElbow_link", "rightForeArm_link"};
 constexpr const char* kFixedBodyLinks[] = {"chest_screen", "torso", "base_body"};
-// A transit to a pre-grasp before the hand has been observed may not pass the perceived mug
-// nearer than this, its end included (TryReachPregrasp): the default miscalibration
-// puts the world's hand tens of mm from the model's there (64.5 / 89.5 mm observed at bench
-// seed 3 task 8's / seed 4 task 23's pre-grasp, camera error included). An assumption.
-constexpr double kTransitMugClearanceM = 0.05;
+// ArmErrorBoundM's multiple of the noise model's RMS error (the perturbation draws each
+// offset from a Gaussian truncated at kPerturbationTruncationSigmas = 3; the RMS over the
+// transforms of one draw is rarely past 2 of it). An assumption.
+constexpr double kArmErrorSigmas = 2.0;
 // The least distance a candidate's approach may leave between the arm's links above the wrist
 // and the robot's own fixed body (Grasp, BodyClearance). An assumption: the upper arm's error
 // at the default miscalibration (3 mm / 0.01 rad on each of the shoulder's transforms).
@@ -2817,7 +2816,13 @@ class Runner {
   // down to the perceived mug (its body and handle boxes) along the joint path `path` (states
   // every 10 mm of displacement bound, those with the grasp frame within 0.35 m of the mug's
   // centre), and at its last state (*at_end); +inf without a mug.
-  double PathMugClearance(const std::vector<Eigen::VectorXd>& path, double* at_end) {
+  // With `margin`: the state (of those measured) whose clearance less ArmErrorBoundM is least,
+  // its clearance and bound.
+  struct MugMargin {
+    double clearance_m, bound_m;
+  };
+  double PathMugClearance(const std::vector<Eigen::VectorXd>& path, double* at_end,
+                          MugMargin* margin = nullptr) {
     if (!servo_ctx_) servo_ctx_.emplace(planning_checker_->MakeContext());
     collision::CollisionChecker::Context& ctx = *servo_ctx_;
     std::vector<int> mug;
@@ -2850,16 +2855,62 @@ class Runner {
     };
     double least = std::numeric_limits<double>::infinity();
     *at_end = least;
+    if (margin) *margin = {least, 0.0};
     if (mug.empty() || path.empty()) return least;
-    least = at(path.front());
+    auto visit = [&](const Eigen::VectorXd& q) {
+      const double d = at(q);
+      least = std::min(least, d);
+      if (margin && std::isfinite(d)) {
+        const double b = ArmErrorBoundM(q);
+        if (d - b < margin->clearance_m - margin->bound_m) *margin = {d, b};
+      }
+      return d;
+    };
+    visit(path.front());
+    double end = least;
     for (size_t k = 1; k < path.size(); ++k) {
       const double bound = planning_checker_->DisplacementBound(path[k - 1], path[k], &ctx);
       const int steps = std::max(1, static_cast<int>(std::ceil(bound / 0.01)));
       for (int i = 1; i <= steps; ++i)
-        least = std::min(least, at(path[k - 1] + (path[k] - path[k - 1]) * (double(i) / steps)));
+        end = visit(path[k - 1] + (path[k] - path[k - 1]) * (double(i) / steps));
     }
-    *at_end = at(path.back());
+    *at_end = end;
     return least;
+  }
+
+  // The noise model's bound (m) on how far the world's hand stands from the model's, relative
+  // to the perceived mug, before any observation, at arm configuration q: kArmErrorSigmas times
+  // the RMS error of the task's perturbation (sigma_t per axis of each transform's offset,
+  // sigma_r per rpy angle: each of the arm's transforms, its root's and the hand's fixed ones
+  // included, moves the grasp frame by its offset plus its rotation about the lever to the
+  // grasp frame; each of the head's, the perceived mug about the lever to the mug's centre at
+  // the look's head pose; with sigma_at end-frames sigma is the end frames' RMS itself), plus
+  // the gears' play the observer cannot know (the true band 0.5-1.5 of the assumed b: a quarter
+  // of b per arm joint, about its axis at its lever, summed). A world URDF declares no sigma:
+  // the play alone.
+  double ArmErrorBoundM(const Eigen::VectorXd& q) const {
+    const double st = spec_.world == WorldSource::kPerturb ? spec_.sigma_t_m : 0.0;
+    const double sr = spec_.world == WorldSource::kPerturb ? spec_.sigma_r_rad : 0.0;
+    ik::ChainWorkspace ws = chain_.MakeWorkspace();
+    chain_.ForwardKinematics(q, &ws);
+    const Eigen::Vector3d tip = ws.X_RT.translation();
+    double var = 0, play = 0;
+    for (int j = 0; j < chain_.num_joints(); ++j) {
+      const Eigen::Vector3d r = tip - ws.p_RJ[j];
+      var += 3 * st * st + 2 * sr * sr * r.squaredNorm();
+      play += 0.25 * arm_.Band(arm_motor_[j]) * ws.a_R[j].cross(r).norm();
+    }
+    var += 2 * 3 * st * st + 2 * sr * sr * (tip - ws.p_RJ.front()).squaredNorm();  // root, hand
+    ik::ChainWorkspace hs = head_chain_.MakeWorkspace();
+    head_chain_.ForwardKinematics(look_head_q_, &hs);
+    for (int j = 0; j < head_chain_.num_joints(); ++j)
+      var += 3 * st * st + 2 * sr * sr * (mug_.center_B - hs.p_RJ[j]).squaredNorm();
+    var += 3 * st * st + 2 * sr * sr * (mug_.center_B - hs.X_RT.translation()).squaredNorm();
+    if (spec_.sigma_at == SigmaReading::kEndFrames) {
+      const double lever = (mug_.center_B - hs.X_RT.translation()).norm();
+      var = st * st + std::pow(st + sr * lever, 2);
+    }
+    return kArmErrorSigmas * std::sqrt(var) + play;
   }
 
   // The least distance (m, the planning world's model) from the arm's links above the wrist to
@@ -2883,8 +2934,8 @@ class Runner {
     // 1. plan to the pre-grasp. While no servo has observed the hand in this task, a plan that
     // is unpadded (the pre-grasp within the table's padding: bench seed 4 task 21's world hand
     // then touched the table) or that passes the perceived mug nearer than
-    // kTransitMugClearanceM, its end included (the world's hand is off the model's by tens of
-    // mm there: bench seed 3 task 8, seed 4 task 23) is not used: the transit goes
+    // the arm's error bound there (ArmErrorBoundM, the noise model's: the world's hand is off
+    // the model's by tens of mm there: bench seed 3 task 8, seed 4 task 23) is not used: the transit goes
     // through an observation pose instead (ObserveFirst), then, if that is given up, as planned
     // again.
     const StepStatus status0 = step->status;
@@ -2894,12 +2945,14 @@ class Runner {
       transit_veto_ = [this](const planning::PlanResult& r, bool padded) -> std::string {
         if (!padded && opt_.transit_padding_m > 0) return "planned unpadded";
         double end = 0;
-        const double least = PathMugClearance(r.path, &end);
+        MugMargin m;
+        const double least = PathMugClearance(r.path, &end, &m);
         std::ostringstream os;
         os << "it passes the perceived mug at " << 1e3 * least << " mm (" << 1e3 * end
-           << " mm at its end)";
+           << " mm at its end); nearest the arm's error bound at " << 1e3 * m.clearance_m
+           << " mm for a bound of " << 1e3 * m.bound_m << " mm";
         arm_.AddEvent("transit_mug", os.str());
-        if (least < kTransitMugClearanceM) return os.str();
+        if (m.clearance_m < m.bound_m) return os.str();
         return "";
       };
     const bool planned = PlanAndExecute(to_pre, step, "to the pre-grasp");
