@@ -89,11 +89,6 @@ constexpr double kServoViewGridRad = 0.1;
 constexpr double kFingerCloseLimitRad = 0.30;  // the fingers' travel searched for contact
 constexpr double kFingerSpeedRadS = 0.5;
 constexpr double kFingerStallCheckS = 0.005;  // 2.5 mrad of finger travel at 0.5 rad/s
-// The least clearance a correction move at the grasp leaves between a hand body and the mug's
-// body, as the servo's discrepancy places the mug (ServoCorrectionValid): the grasp's servo
-// stops at an observed 0.6 mm, and a move's prediction error without a side change is of that
-// order; 2 mm is an assumption, not a derived bound.
-constexpr double kCorrectionBodyClearanceM = 0.002;
 // The arm's links above the wrist and the robot's own fixed body they pass (BodyClearance).
 constexpr const char* kArmBodyLinks[] = {"rightShoulder2_link", "rightShoulder3_link",
                                          "rightElbow_link", "rightForeArm_link"};
@@ -106,8 +101,6 @@ constexpr double kArmErrorSigmas = 2.0;
 // and the robot's own fixed body (Grasp, BodyClearance). An assumption: the upper arm's error
 // at the default miscalibration (3 mm / 0.01 rad on each of the shoulder's transforms).
 constexpr double kBodyMarginM = 0.005;
-// The grasp's stand-off: the approach stops this far before the grasp for a servo (see Grasp).
-constexpr double kStandoffM = 0.02;
 
 std::string Fmt(double x) {
   std::ostringstream os;
@@ -2425,60 +2418,6 @@ class Runner {
     return ArmBodyDistanceAtLastCheck(ctx);
   }
 
-  // The servo's correction move at the grasp (ServoOptions::correction_valid): the believed
-  // outputs out_a -> out_b, the model's grasp frame at FK(out) seen at D FK(out). The planning
-  // world's mug (its body and handle boxes), placed as the servo's view saw it (servo_view_'s C),
-  // is taken into the model's frame by D^-1, so the model's hand stands against it as the
-  // observed hand stands against the seen mug; then every 1 mm of displacement bound: no pair
-  // that was apart at out_a touches, and no hand body (fingers, hand link) comes nearer the
-  // mug's body than kCorrectionBodyClearanceM unless it already was (then it may not come
-  // nearer). The world is restored before returning.
-  bool ServoCorrectionValid(const Eigen::VectorXd& out_a, const Eigen::VectorXd& out_b,
-                            const Eigen::Isometry3d& D) {
-    const MugObjectNames names;
-    std::vector<std::pair<std::string, Eigen::Isometry3d>> saved;
-    const Eigen::Isometry3d C = servo_view_ ? servo_view_->C : Eigen::Isometry3d::Identity();
-    for (const auto& name : names.all()) {
-      const Eigen::Isometry3d X = planning_world_.object(name).X_PO;
-      saved.emplace_back(name, X);
-      planning_world_.SetPose(name, D.inverse() * C * X);
-    }
-    collision::CollisionChecker::Context ctx = planning_checker_->MakeContext();
-    int body = -1;
-    std::vector<int> hand;
-    for (int b = 0; b < planning_checker_->num_bodies(ctx); ++b) {
-      const std::string& nm = planning_checker_->body_name(b, ctx);
-      if (nm == names.body) body = b;
-      if (nm == "rightFinger1_link" || nm == "rightFinger2_link" || nm == "rightWrist2_link")
-        hand.push_back(b);
-    }
-    std::vector<collision::Contact> contacts;
-    auto pairs_at = [&](const Eigen::VectorXd& q, std::vector<std::pair<int, int>>* out) {
-      TouchingPairs(q, &ctx, &contacts, out);
-    };
-    auto clearances = [&]() {
-      std::vector<double> d;
-      for (int h : hand) d.push_back(body < 0 ? 1.0 : planning_checker_->PairDistance(h, body, &ctx));
-      return d;
-    };
-    std::vector<std::pair<int, int>> at_start, now;
-    pairs_at(out_a, &at_start);
-    const std::vector<double> d0 = clearances();
-    const double bound = planning_checker_->DisplacementBound(out_a, out_b, &ctx);
-    const int steps = std::max(1, static_cast<int>(std::ceil(bound / 0.001)));
-    bool ok = true;
-    for (int k = 1; k <= steps && ok; ++k) {
-      pairs_at(out_a + (out_b - out_a) * (static_cast<double>(k) / steps), &now);
-      for (const auto& p : now)
-        if (std::find(at_start.begin(), at_start.end(), p) == at_start.end()) ok = false;
-      const std::vector<double> d = clearances();
-      for (size_t i = 0; ok && i < d.size(); ++i)
-        ok = d[i] >= std::min(kCorrectionBodyClearanceM, d0[i] - 1e-6);
-    }
-    for (const auto& [name, X] : saved) planning_world_.SetPose(name, X);
-    return ok;
-  }
-
   // Servo the grasp frame onto `target` (VisualServo, visual_servo.h): with a servo view
   // (MeasureServoView, before the first motion of the grasp) the pre-grasp and grasp servos aim
   // at that view's correction of `target` and observe from its head pose; after the lift (and
@@ -2528,42 +2467,8 @@ class Runner {
       // back and forth by the same amount along one side ends on it). Then the gears are known.
       const Eigen::VectorXd moved = ArmEncoders() - servo_end_q_;
       arm_settled = true;
-      for (int j = 0; !(opt_.grasp_hold_sides || opt_.grasp_standoff) && j < moved.size(); ++j)
+      for (int j = 0; j < moved.size(); ++j)
         arm_settled = arm_settled && servo_dir_[j] * moved[j] >= -1e-9;
-    }
-    if ((opt_.grasp_hold_sides || opt_.grasp_standoff) && !lifting && then_approach_m == 0 &&
-        servo_dir_.size() == chain_.num_joints() && servo_settled_) {
-      const Eigen::VectorXd moved = ArmEncoders() - servo_end_q_;
-      const std::map<std::string, double> bands =
-          spec_.assumed_backlash_rad.value_or(DefaultBacklash());
-      const double factor = ServoOptions().overshoot_band_factor;
-      std::vector<MotorState> ms;
-      Eigen::VectorXd motor_to, speed;
-      HoldEveryMotor(arm_, &ms, &motor_to, &speed);
-      std::ostringstream against;
-      bool re_engage = false;
-      for (int j = 0; j < moved.size(); ++j) {
-        if (servo_dir_[j] * moved[j] >= -1e-9) continue;
-        const auto it = bands.find(chain_.joint_names()[j]);
-        const double band = it == bands.end() ? 0.0 : it->second;
-        against << " " << chain_.joint_names()[j] << " " << moved[j] << " rad";
-        if (std::abs(moved[j]) >= factor * band) {
-          servo_dir_[j] = -servo_dir_[j];
-          against << " (side flipped)";
-        } else {
-          const int i = arm_motor_[j];
-          motor_to[i] = ms[i].position_rad - moved[j];
-          speed[i] = std::min(0.2, arm_.motors()[i].max_velocity_rad_s);
-          re_engage = true;
-          against << " (motor back)";
-        }
-      }
-      if (!against.str().empty()) {
-        arm_.AddEvent("servo_sides", what + ": since the last servo, against its side:" + against.str());
-        if (re_engage && !MoveArmMotorsUntilStopped(motor_to, speed, "the gears' re-engaging", step))
-          return false;
-      }
-      arm_settled = true;
     }
     planning_checker_->SetStationaryConfiguration(ModelQ());
     so.motion_valid = [this](const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
@@ -2576,20 +2481,6 @@ class Runner {
     so.direct_move_valid = [this](const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
       return BodyMarginMoveValid(a, b);
     };
-    // At the grasp (the fingers around the handle): no side change, each move checked against
-    // the mug as the servo's discrepancy places it (ServoCorrectionValid).
-    so.hold_sides = opt_.grasp_hold_sides && !lifting && then_approach_m == 0;
-    // At the stand-off and the grasp (RunOptions::grasp_standoff): the IK's moves, each side
-    // change of a large band replaced by the held step (ServoOptions::hold_before_side_change),
-    // checked so too.
-    so.hold_before_side_change =
-        opt_.grasp_standoff && !opt_.grasp_hold_sides && !lifting && then_approach_m == 0;
-    if (so.hold_sides || so.hold_before_side_change) {
-      so.correction_valid = [this](const Eigen::VectorXd& a, const Eigen::VectorXd& b,
-                                   const Eigen::Isometry3d& D) {
-        return ServoCorrectionValid(a, b, D);
-      };
-    }
     // One servo per max_corrections, reused: its construction (model copy, IK solver, the tag
     // detector's decode table) is not repeated at every call. Its options are otherwise the
     // same at every call (motion_valid captures only the runner).
@@ -2693,8 +2584,7 @@ class Runner {
     if (step->servo_converged) return true;
     // With the sides held (the grasp) a refused move ends the servo where it stands, as a
     // step that reaches no nearer does (kMaxCorrections): both accepted within safe_*.
-    if ((r.status == ServoStatus::kMaxCorrections ||
-         ((so.hold_sides || so.hold_before_side_change) && r.status == ServoStatus::kMotionInvalid)) &&
+    if (r.status == ServoStatus::kMaxCorrections &&
         step->observed_error_m <= safe_m &&
         step->observed_error_rad <= safe_rad)
       return true;
@@ -3113,33 +3003,7 @@ class Runner {
     // encoder-to-output offsets the pre-grasp servo left (every joint arriving from its
     // approach side), which its correction D holds; a compensated approach flips the offset of
     // each joint it reverses.
-    // 4. The approach to a stand-off kStandoffM before the grasp (the fingers still clear of
-    // the bar), a servo there with the gears' sides held, then the last kStandoffM planned from
-    // that servo's belief: the discrepancy D learned at the pre-grasp drifts along the 80 mm
-    // (bench seed 2 task 8: the grasp's first observation 5.9 mm / 0.012 rad after a pre-grasp
-    // servo converged at 0.34 mm), and the servo at the grasp, its sides held, reaches only
-    // part of a rotation error; over the last 20 mm the drift is a quarter of that.
     int corrections_left = opt_.max_corrections;
-    const int n_pre = static_cast<int>(cart.waypoints.size()) -
-                      static_cast<int>(std::lround(kStandoffM / go.approach_step_m));
-    if ((opt_.grasp_hold_sides || opt_.grasp_standoff) && n_pre >= 2 &&
-        kStandoffM < go.pregrasp_distance_m) {
-      const std::vector<Eigen::VectorXd> first(cart.waypoints.begin(), cart.waypoints.begin() + n_pre);
-      if (!ExecutePath(first, 1e-3, false, step, "approach to the stand-off")) return;
-      if (!Servo(g.X_BG * Eigen::Translation3d(0, 0, -kStandoffM), step, "servo at the stand-off",
-                 &corrections_left, 0.005, 0.05))
-        return;
-      part.emplace(this, step, "approach_plan");
-      cart = PlanApproach(go, kStandoffM);
-      part.reset();
-      if (cart.status != planning::CartesianStatus::kOk) {
-        step->status = StepStatus::kApproachFailed;
-        step->message = std::string("approach from the stand-off: ") +
-                        planning::ToString(cart.status) + ": " + cart.message;
-        return;
-      }
-      corrections_left = opt_.max_corrections;
-    }
     if (!ExecutePath(cart.waypoints, 1e-3, false, step, "approach")) return;
     // 5. servo at the grasp (what the backlash of the approach left).
     if (!Servo(g.X_BG, step, "servo at the grasp", &corrections_left, 0.004, 0.05)) return;
@@ -3306,35 +3170,16 @@ class Runner {
   // fallback for the engage's sides).
   static constexpr double kLiftYawStepRad = 0.05;
   static constexpr double kCatchUpOverM = 0.02;
-  // With RunOptions::grasp_standoff, a joint whose assumed band is at most this (the wrists'
-  // 0.0044 rad) counts free in the pre-lift: its side change lags its output at most its true
-  // band (1.5 x 0.0044 rad). Bench seed 2 task 8: without it only two joints sat on the lift's
-  // sides, the pre-lift rose 0 mm and the take-up's 0.094 rad crossing of rightShoulder2
-  // dipped the mug 2.9 mm into the table.
-  static constexpr double kPreLiftFreeBandRad = 0.01;
-  // Also known: every joint's side as the last servo left it, when that servo ended settled
-  // (each joint arrived from its side past the same bound, or moved only toward it since:
-  // ServoResult::settled) and no joint has turned against its side since (the grasp's servo
-  // holds the sides, and its small moves toward them are runs the encoders' count would miss:
-  // bench seed 2 task 8's rightShoulder3, run 0.067 rad since a re-engaging reversal).
   std::vector<PreLiftFreedom> GearsFreedom() const {
     std::vector<PreLiftFreedom> f(arm_motor_.size(), PreLiftFreedom::kLocked);
     const double factor = ServoOptions().overshoot_band_factor;
-    const Eigen::VectorXd enc = ArmEncoders();
-    bool servo_known = (opt_.grasp_hold_sides || opt_.grasp_standoff) && servo_settled_ &&
-                       servo_dir_.size() == enc.size() &&
-                       servo_end_q_.size() == enc.size();
-    for (int j = 0; servo_known && j < enc.size(); ++j)
-      servo_known = servo_dir_[j] * (enc[j] - servo_end_q_[j]) >= -1e-9;
     for (size_t j = 0; j < arm_motor_.size(); ++j) {
       const int i = arm_motor_[j];
       const double b = arm_.Band(i);
-      if (b <= 0 || (opt_.grasp_standoff && b <= kPreLiftFreeBandRad)) {
+      if (b <= 0) {
         f[j] = PreLiftFreedom::kFree;
       } else if (arm_.RunLength(i) >= factor * b) {
         f[j] = arm_.RunDirection(i) > 0 ? PreLiftFreedom::kUpOnly : PreLiftFreedom::kDownOnly;
-      } else if (servo_known) {
-        f[j] = servo_dir_[j] > 0 ? PreLiftFreedom::kUpOnly : PreLiftFreedom::kDownOnly;
       }
     }
     return f;

@@ -36,14 +36,9 @@ inline executor::bench::GraspTaskResult BenchTaskWith(
   return executor::bench::MakeTaskRunner(o, run)(specs.at(0));
 }
 
-// hold_sides: RunOptions::grasp_hold_sides (the opt-in held-sides servo at the grasp);
-// standoff: RunOptions::grasp_standoff.
-inline executor::bench::GraspTaskResult BenchTask(int index, std::uint64_t seed = 1,
-                                                  bool hold_sides = false, bool standoff = false) {
-  return BenchTaskWith(index, seed, [&](executor::RunOptions& run) {
-    run.grasp_hold_sides = hold_sides;
-    run.grasp_standoff = standoff;
-  });
+// Task `index` of `seed` with the runner's default options.
+inline executor::bench::GraspTaskResult BenchTask(int index, std::uint64_t seed = 1) {
+  return BenchTaskWith(index, seed, nullptr);
 }
 
 // A bench task by seed and index, for tests parameterised over bench tasks (TEST_P with

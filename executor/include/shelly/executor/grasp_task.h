@@ -222,21 +222,6 @@ struct RunOptions {
   /// too), 15 mm, between the median (10.9 mm) and the 95th percentile (31.8 mm) s6-transit
   /// measured over hand poses above the table; 30 mm puts the hand at home within it of the map.
   double transit_padding_m = 0.015;
-  /// The grasp's servo with the gears' sides held (ServoOptions::hold_sides), at a 20 mm
-  /// stand-off and at the grasp, its moves checked against the mug placed by the servo's
-  /// discrepancy; the lift then also counts the sides that servo left as known. Off by default:
-  /// it keeps the fingers out of the mug's body (bench seed 2 task 8) but misses the default
-  /// task's goals (servo 1.07 mm / 0.0122 rad, not converged) and loses bench seed 1 task 4 and
-  /// seed 2 task 6 (README, session 10).
-  bool grasp_hold_sides = false;
-  /// The approach stops kStandoffM (20 mm) before the grasp, the fingers clear of the bar, for
-  /// a servo there; the last 20 mm are planned from that servo's belief (a joint they turn
-  /// against its side has its motor moved back, or its side flipped in the belief); the servos
-  /// at the stand-off and the grasp make the IK's moves but hold the sides where a move would
-  /// change a large band's side (ServoOptions::hold_before_side_change; its moves checked
-  /// against the mug placed by the servo's discrepancy); the lift counts the sides that servo
-  /// left as known, and the wrists free in its pre-lift.
-  bool grasp_standoff = false;
   /// Before the grasp step refuses a mug: the look's frames placed on the known table's
   /// outline (perception/table_outline.h), the look redone from them and the candidates
   /// searched again there (grasp_task.cpp RegisteredLook). Off by default: on, bench seed 1
@@ -251,10 +236,12 @@ struct RunOptions {
   /// world. The world arm is off the model by up to ~90 mm there at the default noise (bench
   /// seed 4 task 23: 89.5 mm observed at the pre-grasp), and a transit judged on the model
   /// passed the true mug within that error (README, "the transit observed first"). 0 (the
-  /// default): the transit goes straight to the pre-grasp. Off by default: on (0.06 m) it
-  /// removes the colliding states of bench seed 3 task 8 and seed 4 tasks 21 and 23, but loses
-  /// seed 1 task 35, seed 2 task 23 and seed 3 task 6 (the mug not lifted after the changed
-  /// route) and seed 3 task 26's route touches the chest screen (README, session 12 merge).
+  /// default): the transit goes straight to the pre-grasp. The plan is judged against the arm's
+  /// error bound (the noise model's, ArmErrorBoundM in the runner), which every pre-grasp's
+  /// clearance is under at the default noise: on, every transit observes first. Off by default:
+  /// on (0.06 m) it removes the colliding states of bench seed 3 task 8, seed 2 task 8 and seed
+  /// 4 tasks 21 and 23, but bench seed 1 task 4's route to the observation pose touches the
+  /// table (430 states; README, session 13).
   double transit_observe_backoff_m = 0.0;
   int max_corrections = 5;
   /// Called with a short line at each stage (the CLI prints it on a terminal).
