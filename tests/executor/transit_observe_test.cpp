@@ -57,14 +57,24 @@ TEST(TransitObserveFirst, BenchSeed4Task23GraspsTouchingNothing) {
 // held where the take-up left them (or turned back through their dead-band) and the mug rose
 // 41 / 87.5 / 84.9 mm for 100 ("grasped, mug not lifted"). Now a joint the line turns back
 // crosses its assumed band there (LiftMotorPath).
-TEST(TransitObserveFirst, BenchSeed1Task35GraspsAndLiftsTouchingNothing) {
-  ExpectGraspedTouchingNothing(ObservedFirst(35, 1));
+class TransitObserveFirstLift : public ::testing::TestWithParam<test::BenchCase> {};
+TEST_P(TransitObserveFirstLift, GraspsAndLiftsTouchingNothing) {
+  ExpectGraspedTouchingNothing(ObservedFirst(GetParam().task, GetParam().seed));
 }
-TEST(TransitObserveFirst, BenchSeed2Task23GraspsAndLiftsTouchingNothing) {
-  ExpectGraspedTouchingNothing(ObservedFirst(23, 2));
-}
-TEST(TransitObserveFirst, BenchSeed3Task6GraspsAndLiftsTouchingNothing) {
-  ExpectGraspedTouchingNothing(ObservedFirst(6, 3));
+INSTANTIATE_TEST_SUITE_P(AfterTheObservationPose, TransitObserveFirstLift,
+                         ::testing::Values(test::BenchCase{1, 35}, test::BenchCase{2, 23},
+                                           test::BenchCase{3, 6}),
+                         test::BenchCaseName);
+
+// Seed 3 task 26: after the observation pose's servo ran out of corrections, the servo at the
+// pre-grasp observed 60.7 mm / 0.12 rad and its correction's IK answer (3.2 m of displacement
+// bound away) swung rightShoulder3 through the chest screen, on the model too: 1180 states
+// rightShoulder3_link / chest_screen. Every direct servo move now keeps the arm's 5 mm margin
+// from the robot's own body: the move is refused (servo_failed), nothing is touched.
+TEST(TransitObserveFirst, BenchSeed3Task26TouchesNothing) {
+  const bench::GraspTaskResult r = ObservedFirst(26, 3);
+  EXPECT_EQ(r.colliding_states, 0) << bench::TaskOutcome(r) << ": " << r.message << " ("
+                                   << r.collision_bodies << ")";
 }
 
 // Seed 4 task 2: the only candidate's approach brought rightElbow_link 1.4 mm from the chest
