@@ -89,23 +89,20 @@ constexpr double kServoViewGridRad = 0.1;
 constexpr double kFingerCloseLimitRad = 0.30;  // the fingers' travel searched for contact
 constexpr double kFingerSpeedRadS = 0.5;
 constexpr double kFingerStallCheckS = 0.005;  // 2.5 mrad of finger travel at 0.5 rad/s
-// The least clearance a correction move at the grasp leaves between a hand body and the mug's
-// body, as the servo's discrepancy places the mug (ServoCorrectionValid): the grasp's servo
-// stops at an observed 0.6 mm, and a move's prediction error without a side change is of that
-// order; 2 mm is an assumption, not a derived bound.
-constexpr double kCorrectionBodyClearanceM = 0.002;
-// A transit to a pre-grasp before the hand has been observed may not pass the perceived mug
-// nearer than this, its end included (TryReachPregrasp): the default miscalibration
-// puts the world's hand tens of mm from the model's there (64.5 / 89.5 mm observed at bench
-// seed 3 task 8's / seed 4 task 23's pre-grasp, camera error included). An assumption.
-constexpr double kTransitMugClearanceM = 0.05;
+// The arm's links above the wrist and the robot's own fixed body they pass (ArmBodyDistance:
+// the servo's direct moves; the candidate search's margin is GraspOptions::body_margin_m).
+constexpr const char* kArmBodyLinks[] = {"rightShoulder2_link", "rightShoulder3_link",
+                                         "rightElbow_link", "rightForeArm_link"};
+constexpr const char* kFixedBodyLinks[] = {"chest_screen", "torso", "base_body"};
+// ArmErrorBoundM's multiple of the noise model's RMS error (the perturbation draws each
+// offset from a Gaussian truncated at kPerturbationTruncationSigmas = 3; the RMS over the
+// transforms of one draw is rarely past 2 of it). An assumption.
+constexpr double kArmErrorSigmas = 2.0;
 // The least distance a candidate's approach may leave between the arm's links above the wrist
 // and the robot's own fixed body (GraspOptions::body_margin_m, every search's: FinderOptions).
 // An assumption: the upper arm's error at the default miscalibration (3 mm / 0.01 rad on each
 // of the shoulder's transforms).
 constexpr double kBodyMarginM = 0.005;
-// The grasp's stand-off: the approach stops this far before the grasp for a servo (see Grasp).
-constexpr double kStandoffM = 0.02;
 
 std::string Fmt(double x) {
   std::ostringstream os;
@@ -2418,61 +2415,57 @@ class Runner {
       for (const auto& p : now)
         if (std::find(at_start.begin(), at_start.end(), p) == at_start.end()) return false;
     }
+    // And the arm's links above the wrist keep their margin from the robot's own body.
+    return BodyMarginMoveValid(qa, qb);
+  }
+
+  // Does the straight arm motion qa -> qb keep the arm's links above the wrist kBodyMarginM
+  // from the robot's own fixed body (or, nearer at qa already, come no nearer)? The model in
+  // the planning checker, by conservative advancement: from a state at distance d the next is
+  // (d - margin) / B of the way on (B the move's displacement bound: no point moves farther),
+  // at least 1 mm of B.
+  bool BodyMarginMoveValid(const Eigen::VectorXd& qa, const Eigen::VectorXd& qb) {
+    if (!servo_ctx_) servo_ctx_.emplace(planning_checker_->MakeContext());
+    collision::CollisionChecker::Context& ctx = *servo_ctx_;
+    const double bound = planning_checker_->DisplacementBound(qa, qb, &ctx);
+    const double d0 = ArmBodyDistance(qa, &ctx);
+    const double least = std::min(kBodyMarginM, d0 - 1e-6);
+    if (!(bound > 0) || d0 - bound >= least) return true;
+    double t = 0, d = d0;
+    while (t < 1) {
+      t = std::min(1.0, t + std::max(d - least, 0.001) / bound);
+      d = ArmBodyDistance(qa + (qb - qa) * t, &ctx);
+      if (d < least) {
+        ++servo_body_margin_refusals_;
+        return false;
+      }
+    }
     return true;
   }
 
-  // The servo's correction move at the grasp (ServoOptions::correction_valid): the believed
-  // outputs out_a -> out_b, the model's grasp frame at FK(out) seen at D FK(out). The planning
-  // world's mug (its body and handle boxes), placed as the servo's view saw it (servo_view_'s C),
-  // is taken into the model's frame by D^-1, so the model's hand stands against it as the
-  // observed hand stands against the seen mug; then every 1 mm of displacement bound: no pair
-  // that was apart at out_a touches, and no hand body (fingers, hand link) comes nearer the
-  // mug's body than kCorrectionBodyClearanceM unless it already was (then it may not come
-  // nearer). The world is restored before returning.
-  bool ServoCorrectionValid(const Eigen::VectorXd& out_a, const Eigen::VectorXd& out_b,
-                            const Eigen::Isometry3d& D) {
-    const MugObjectNames names;
-    std::vector<std::pair<std::string, Eigen::Isometry3d>> saved;
-    const Eigen::Isometry3d C = servo_view_ ? servo_view_->C : Eigen::Isometry3d::Identity();
-    for (const auto& name : names.all()) {
-      const Eigen::Isometry3d X = planning_world_.object(name).X_PO;
-      saved.emplace_back(name, X);
-      planning_world_.SetPose(name, D.inverse() * C * X);
-    }
-    collision::CollisionChecker::Context ctx = planning_checker_->MakeContext();
-    int body = -1;
-    std::vector<int> hand;
+  // The arm links' (kArmBodyLinks) and the robot's fixed body's (kFixedBodyLinks) body indices
+  // in the planning checker (the robot's bodies, fixed by the model: found once).
+  void FindArmBodyPairs(const collision::CollisionChecker::Context& ctx) {
+    if (!arm_body_links_.empty()) return;
     for (int b = 0; b < planning_checker_->num_bodies(ctx); ++b) {
       const std::string& nm = planning_checker_->body_name(b, ctx);
-      if (nm == names.body) body = b;
-      if (nm == "rightFinger1_link" || nm == "rightFinger2_link" || nm == "rightWrist2_link")
-        hand.push_back(b);
+      for (const char* a : kArmBodyLinks)
+        if (nm == a) arm_body_links_.push_back(b);
+      for (const char* f : kFixedBodyLinks)
+        if (nm == f) fixed_body_links_.push_back(b);
     }
-    std::vector<collision::Contact> contacts;
-    auto pairs_at = [&](const Eigen::VectorXd& q, std::vector<std::pair<int, int>>* out) {
-      TouchingPairs(q, &ctx, &contacts, out);
-    };
-    auto clearances = [&]() {
-      std::vector<double> d;
-      for (int h : hand) d.push_back(body < 0 ? 1.0 : planning_checker_->PairDistance(h, body, &ctx));
-      return d;
-    };
-    std::vector<std::pair<int, int>> at_start, now;
-    pairs_at(out_a, &at_start);
-    const std::vector<double> d0 = clearances();
-    const double bound = planning_checker_->DisplacementBound(out_a, out_b, &ctx);
-    const int steps = std::max(1, static_cast<int>(std::ceil(bound / 0.001)));
-    bool ok = true;
-    for (int k = 1; k <= steps && ok; ++k) {
-      pairs_at(out_a + (out_b - out_a) * (static_cast<double>(k) / steps), &now);
-      for (const auto& p : now)
-        if (std::find(at_start.begin(), at_start.end(), p) == at_start.end()) ok = false;
-      const std::vector<double> d = clearances();
-      for (size_t i = 0; ok && i < d.size(); ++i)
-        ok = d[i] >= std::min(kCorrectionBodyClearanceM, d0[i] - 1e-6);
-    }
-    for (const auto& [name, X] : saved) planning_world_.SetPose(name, X);
-    return ok;
+  }
+  // The least distance (m, the model) between those links at the state of ctx's last Check.
+  double ArmBodyDistanceAtLastCheck(collision::CollisionChecker::Context* ctx) {
+    FindArmBodyPairs(*ctx);
+    double least = std::numeric_limits<double>::infinity();
+    for (int a : arm_body_links_)
+      for (int f : fixed_body_links_) least = std::min(least, planning_checker_->PairDistance(a, f, ctx));
+    return least;
+  }
+  double ArmBodyDistance(const Eigen::VectorXd& q, collision::CollisionChecker::Context* ctx) {
+    planning_checker_->Check(q, ctx, collision::CheckScope::kAll, nullptr);
+    return ArmBodyDistanceAtLastCheck(ctx);
   }
 
   // Servo the grasp frame onto `target` (VisualServo, visual_servo.h): with a servo view
@@ -2524,61 +2517,20 @@ class Runner {
       // back and forth by the same amount along one side ends on it). Then the gears are known.
       const Eigen::VectorXd moved = ArmEncoders() - servo_end_q_;
       arm_settled = true;
-      for (int j = 0; !(opt_.grasp_hold_sides || opt_.grasp_standoff) && j < moved.size(); ++j)
+      for (int j = 0; j < moved.size(); ++j)
         arm_settled = arm_settled && servo_dir_[j] * moved[j] >= -1e-9;
-    }
-    if ((opt_.grasp_hold_sides || opt_.grasp_standoff) && !lifting && then_approach_m == 0 &&
-        servo_dir_.size() == chain_.num_joints() && servo_settled_) {
-      const Eigen::VectorXd moved = ArmEncoders() - servo_end_q_;
-      const std::map<std::string, double> bands =
-          spec_.assumed_backlash_rad.value_or(DefaultBacklash());
-      const double factor = ServoOptions().overshoot_band_factor;
-      std::vector<MotorState> ms;
-      Eigen::VectorXd motor_to, speed;
-      HoldEveryMotor(arm_, &ms, &motor_to, &speed);
-      std::ostringstream against;
-      bool re_engage = false;
-      for (int j = 0; j < moved.size(); ++j) {
-        if (servo_dir_[j] * moved[j] >= -1e-9) continue;
-        const auto it = bands.find(chain_.joint_names()[j]);
-        const double band = it == bands.end() ? 0.0 : it->second;
-        against << " " << chain_.joint_names()[j] << " " << moved[j] << " rad";
-        if (std::abs(moved[j]) >= factor * band) {
-          servo_dir_[j] = -servo_dir_[j];
-          against << " (side flipped)";
-        } else {
-          const int i = arm_motor_[j];
-          motor_to[i] = ms[i].position_rad - moved[j];
-          speed[i] = std::min(0.2, arm_.motors()[i].max_velocity_rad_s);
-          re_engage = true;
-          against << " (motor back)";
-        }
-      }
-      if (!against.str().empty()) {
-        arm_.AddEvent("servo_sides", what + ": since the last servo, against its side:" + against.str());
-        if (re_engage && !MoveArmMotorsUntilStopped(motor_to, speed, "the gears' re-engaging", step))
-          return false;
-      }
-      arm_settled = true;
     }
     planning_checker_->SetStationaryConfiguration(ModelQ());
     so.motion_valid = [this](const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
       return ServoMotionValid(a, b);
     };
-    // At the grasp (the fingers around the handle): no side change, each move checked against
-    // the mug as the servo's discrepancy places it (ServoCorrectionValid).
-    so.hold_sides = opt_.grasp_hold_sides && !lifting && then_approach_m == 0;
-    // At the stand-off and the grasp (RunOptions::grasp_standoff): the IK's moves, each side
-    // change of a large band replaced by the held step (ServoOptions::hold_before_side_change),
-    // checked so too.
-    so.hold_before_side_change =
-        opt_.grasp_standoff && !opt_.grasp_hold_sides && !lifting && then_approach_m == 0;
-    if (so.hold_sides || so.hold_before_side_change) {
-      so.correction_valid = [this](const Eigen::VectorXd& a, const Eigen::VectorXd& b,
-                                   const Eigen::Isometry3d& D) {
-        return ServoCorrectionValid(a, b, D);
-      };
-    }
+    // Every direct move (no overshoot leg left) keeps the arm's margin from the robot's own
+    // body, which no perception error places (bench seed 3 task 26: a correction's IK answer 3.2
+    // m of displacement bound away swung rightShoulder3 through the chest screen, on the model
+    // too; 1180 colliding states).
+    so.direct_move_valid = [this](const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+      return BodyMarginMoveValid(a, b);
+    };
     // One servo per max_corrections, reused: its construction (model copy, IK solver, the tag
     // detector's decode table) is not repeated at every call. Its options are otherwise the
     // same at every call (motion_valid captures only the runner).
@@ -2594,7 +2546,13 @@ class Runner {
     }
     if (!lifting) t.approach_dir = servo_dir_;
     t.arm_settled = arm_settled;
+    const int body_refusals0 = servo_body_margin_refusals_;
     const ServoResult r = servo.Run(&io_, t, &servo_state_);
+    if (servo_body_margin_refusals_ > body_refusals0)
+      arm_.AddEvent("servo_body_margin",
+                    what + ": " + std::to_string(servo_body_margin_refusals_ - body_refusals0) +
+                        " move(s) refused: the arm within " + Fmt(1e3 * kBodyMarginM) +
+                        " mm of the robot's own body (model)");
     last_servo_status_ = r.status;
     last_servo_seen_q_.reset();  // the head encoders of the servo's last sighting of a tag
     last_servo_tag_ = -1;
@@ -2676,8 +2634,7 @@ class Runner {
     if (step->servo_converged) return true;
     // With the sides held (the grasp) a refused move ends the servo where it stands, as a
     // step that reaches no nearer does (kMaxCorrections): both accepted within safe_*.
-    if ((r.status == ServoStatus::kMaxCorrections ||
-         ((so.hold_sides || so.hold_before_side_change) && r.status == ServoStatus::kMotionInvalid)) &&
+    if (r.status == ServoStatus::kMaxCorrections &&
         step->observed_error_m <= safe_m &&
         step->observed_error_rad <= safe_rad)
       return true;
@@ -2799,7 +2756,13 @@ class Runner {
   // down to the perceived mug (its body and handle boxes) along the joint path `path` (states
   // every 10 mm of displacement bound, those with the grasp frame within 0.35 m of the mug's
   // centre), and at its last state (*at_end); +inf without a mug.
-  double PathMugClearance(const std::vector<Eigen::VectorXd>& path, double* at_end) {
+  // With `margin`: the state (of those measured) whose clearance less ArmErrorBoundM is least,
+  // its clearance and bound.
+  struct MugMargin {
+    double clearance_m, bound_m;
+  };
+  double PathMugClearance(const std::vector<Eigen::VectorXd>& path, double* at_end,
+                          MugMargin* margin = nullptr) {
     if (!servo_ctx_) servo_ctx_.emplace(planning_checker_->MakeContext());
     collision::CollisionChecker::Context& ctx = *servo_ctx_;
     std::vector<int> mug;
@@ -2832,16 +2795,62 @@ class Runner {
     };
     double least = std::numeric_limits<double>::infinity();
     *at_end = least;
+    if (margin) *margin = {least, 0.0};
     if (mug.empty() || path.empty()) return least;
-    least = at(path.front());
+    auto visit = [&](const Eigen::VectorXd& q) {
+      const double d = at(q);
+      least = std::min(least, d);
+      if (margin && std::isfinite(d)) {
+        const double b = ArmErrorBoundM(q);
+        if (d - b < margin->clearance_m - margin->bound_m) *margin = {d, b};
+      }
+      return d;
+    };
+    visit(path.front());
+    double end = least;
     for (size_t k = 1; k < path.size(); ++k) {
       const double bound = planning_checker_->DisplacementBound(path[k - 1], path[k], &ctx);
       const int steps = std::max(1, static_cast<int>(std::ceil(bound / 0.01)));
       for (int i = 1; i <= steps; ++i)
-        least = std::min(least, at(path[k - 1] + (path[k] - path[k - 1]) * (double(i) / steps)));
+        end = visit(path[k - 1] + (path[k] - path[k - 1]) * (double(i) / steps));
     }
-    *at_end = at(path.back());
+    *at_end = end;
     return least;
+  }
+
+  // The noise model's bound (m) on how far the world's hand stands from the model's, relative
+  // to the perceived mug, before any observation, at arm configuration q: kArmErrorSigmas times
+  // the RMS error of the task's perturbation (sigma_t per axis of each transform's offset,
+  // sigma_r per rpy angle: each of the arm's transforms, its root's and the hand's fixed ones
+  // included, moves the grasp frame by its offset plus its rotation about the lever to the
+  // grasp frame; each of the head's, the perceived mug about the lever to the mug's centre at
+  // the look's head pose; with sigma_at end-frames sigma is the end frames' RMS itself), plus
+  // the gears' play the observer cannot know (the true band 0.5-1.5 of the assumed b: a quarter
+  // of b per arm joint, about its axis at its lever, summed). A world URDF declares no sigma:
+  // the play alone.
+  double ArmErrorBoundM(const Eigen::VectorXd& q) const {
+    const double st = spec_.world == WorldSource::kPerturb ? spec_.sigma_t_m : 0.0;
+    const double sr = spec_.world == WorldSource::kPerturb ? spec_.sigma_r_rad : 0.0;
+    ik::ChainWorkspace ws = chain_.MakeWorkspace();
+    chain_.ForwardKinematics(q, &ws);
+    const Eigen::Vector3d tip = ws.X_RT.translation();
+    double var = 0, play = 0;
+    for (int j = 0; j < chain_.num_joints(); ++j) {
+      const Eigen::Vector3d r = tip - ws.p_RJ[j];
+      var += 3 * st * st + 2 * sr * sr * r.squaredNorm();
+      play += 0.25 * arm_.Band(arm_motor_[j]) * ws.a_R[j].cross(r).norm();
+    }
+    var += 2 * 3 * st * st + 2 * sr * sr * (tip - ws.p_RJ.front()).squaredNorm();  // root, hand
+    ik::ChainWorkspace hs = head_chain_.MakeWorkspace();
+    head_chain_.ForwardKinematics(look_head_q_, &hs);
+    for (int j = 0; j < head_chain_.num_joints(); ++j)
+      var += 3 * st * st + 2 * sr * sr * (mug_.center_B - hs.p_RJ[j]).squaredNorm();
+    var += 3 * st * st + 2 * sr * sr * (mug_.center_B - hs.X_RT.translation()).squaredNorm();
+    if (spec_.sigma_at == SigmaReading::kEndFrames) {
+      const double lever = (mug_.center_B - hs.X_RT.translation()).norm();
+      var = st * st + std::pow(st + sr * lever, 2);
+    }
+    return kArmErrorSigmas * std::sqrt(var) + play;
   }
 
   // Plans to g's pre-grasp, servos there and plans the tool-axis approach from the servoed
@@ -2851,8 +2860,8 @@ class Runner {
     // 1. plan to the pre-grasp. While no servo has observed the hand in this task, a plan that
     // is unpadded (the pre-grasp within the table's padding: bench seed 4 task 21's world hand
     // then touched the table) or that passes the perceived mug nearer than
-    // kTransitMugClearanceM, its end included (the world's hand is off the model's by tens of
-    // mm there: bench seed 3 task 8, seed 4 task 23) is not used: the transit goes
+    // the arm's error bound there (ArmErrorBoundM, the noise model's: the world's hand is off
+    // the model's by tens of mm there: bench seed 3 task 8, seed 4 task 23) is not used: the transit goes
     // through an observation pose instead (ObserveFirst), then, if that is given up, as planned
     // again.
     const StepStatus status0 = step->status;
@@ -2862,12 +2871,14 @@ class Runner {
       transit_veto_ = [this](const planning::PlanResult& r, bool padded) -> std::string {
         if (!padded && opt_.transit_padding_m > 0) return "planned unpadded";
         double end = 0;
-        const double least = PathMugClearance(r.path, &end);
+        MugMargin m;
+        const double least = PathMugClearance(r.path, &end, &m);
         std::ostringstream os;
         os << "it passes the perceived mug at " << 1e3 * least << " mm (" << 1e3 * end
-           << " mm at its end)";
+           << " mm at its end); nearest the arm's error bound at " << 1e3 * m.clearance_m
+           << " mm for a bound of " << 1e3 * m.bound_m << " mm";
         arm_.AddEvent("transit_mug", os.str());
-        if (least < kTransitMugClearanceM) return os.str();
+        if (m.clearance_m < m.bound_m) return os.str();
         return "";
       };
     const bool planned = PlanAndExecute(to_pre, step, "to the pre-grasp");
@@ -3003,33 +3014,7 @@ class Runner {
     // encoder-to-output offsets the pre-grasp servo left (every joint arriving from its
     // approach side), which its correction D holds; a compensated approach flips the offset of
     // each joint it reverses.
-    // 4. The approach to a stand-off kStandoffM before the grasp (the fingers still clear of
-    // the bar), a servo there with the gears' sides held, then the last kStandoffM planned from
-    // that servo's belief: the discrepancy D learned at the pre-grasp drifts along the 80 mm
-    // (bench seed 2 task 8: the grasp's first observation 5.9 mm / 0.012 rad after a pre-grasp
-    // servo converged at 0.34 mm), and the servo at the grasp, its sides held, reaches only
-    // part of a rotation error; over the last 20 mm the drift is a quarter of that.
     int corrections_left = opt_.max_corrections;
-    const int n_pre = static_cast<int>(cart.waypoints.size()) -
-                      static_cast<int>(std::lround(kStandoffM / go.approach_step_m));
-    if ((opt_.grasp_hold_sides || opt_.grasp_standoff) && n_pre >= 2 &&
-        kStandoffM < go.pregrasp_distance_m) {
-      const std::vector<Eigen::VectorXd> first(cart.waypoints.begin(), cart.waypoints.begin() + n_pre);
-      if (!ExecutePath(first, 1e-3, false, step, "approach to the stand-off")) return;
-      if (!Servo(g.X_BG * Eigen::Translation3d(0, 0, -kStandoffM), step, "servo at the stand-off",
-                 &corrections_left, 0.005, 0.05))
-        return;
-      part.emplace(this, step, "approach_plan");
-      cart = PlanApproach(go, kStandoffM);
-      part.reset();
-      if (cart.status != planning::CartesianStatus::kOk) {
-        step->status = StepStatus::kApproachFailed;
-        step->message = std::string("approach from the stand-off: ") +
-                        planning::ToString(cart.status) + ": " + cart.message;
-        return;
-      }
-      corrections_left = opt_.max_corrections;
-    }
     if (!ExecutePath(cart.waypoints, 1e-3, false, step, "approach")) return;
     // 5. servo at the grasp (what the backlash of the approach left).
     if (!Servo(g.X_BG, step, "servo at the grasp", &corrections_left, 0.004, 0.05)) return;
@@ -3196,35 +3181,16 @@ class Runner {
   // fallback for the engage's sides).
   static constexpr double kLiftYawStepRad = 0.05;
   static constexpr double kCatchUpOverM = 0.02;
-  // With RunOptions::grasp_standoff, a joint whose assumed band is at most this (the wrists'
-  // 0.0044 rad) counts free in the pre-lift: its side change lags its output at most its true
-  // band (1.5 x 0.0044 rad). Bench seed 2 task 8: without it only two joints sat on the lift's
-  // sides, the pre-lift rose 0 mm and the take-up's 0.094 rad crossing of rightShoulder2
-  // dipped the mug 2.9 mm into the table.
-  static constexpr double kPreLiftFreeBandRad = 0.01;
-  // Also known: every joint's side as the last servo left it, when that servo ended settled
-  // (each joint arrived from its side past the same bound, or moved only toward it since:
-  // ServoResult::settled) and no joint has turned against its side since (the grasp's servo
-  // holds the sides, and its small moves toward them are runs the encoders' count would miss:
-  // bench seed 2 task 8's rightShoulder3, run 0.067 rad since a re-engaging reversal).
   std::vector<PreLiftFreedom> GearsFreedom() const {
     std::vector<PreLiftFreedom> f(arm_motor_.size(), PreLiftFreedom::kLocked);
     const double factor = ServoOptions().overshoot_band_factor;
-    const Eigen::VectorXd enc = ArmEncoders();
-    bool servo_known = (opt_.grasp_hold_sides || opt_.grasp_standoff) && servo_settled_ &&
-                       servo_dir_.size() == enc.size() &&
-                       servo_end_q_.size() == enc.size();
-    for (int j = 0; servo_known && j < enc.size(); ++j)
-      servo_known = servo_dir_[j] * (enc[j] - servo_end_q_[j]) >= -1e-9;
     for (size_t j = 0; j < arm_motor_.size(); ++j) {
       const int i = arm_motor_[j];
       const double b = arm_.Band(i);
-      if (b <= 0 || (opt_.grasp_standoff && b <= kPreLiftFreeBandRad)) {
+      if (b <= 0) {
         f[j] = PreLiftFreedom::kFree;
       } else if (arm_.RunLength(i) >= factor * b) {
         f[j] = arm_.RunDirection(i) > 0 ? PreLiftFreedom::kUpOnly : PreLiftFreedom::kDownOnly;
-      } else if (servo_known) {
-        f[j] = servo_dir_[j] > 0 ? PreLiftFreedom::kUpOnly : PreLiftFreedom::kDownOnly;
       }
     }
     return f;
@@ -3416,32 +3382,37 @@ class Runner {
     const Eigen::VectorXd assumed_shift = shift;  // each joint's crossing of the assumed band
     if (!TakeUpBacklash(dir, step)) return;
     shift = ArmEncoders() - q0;
-    cart.waypoints = ShiftedWithinLimits(cart.waypoints, shift, chain_.lower_limits(),
-                                         chain_.upper_limits());
-    // A joint the take-up crossed by half its band (its turn lowers the rim) would lag the line
-    // by the true band less that through the whole lift, and one crossed by the bound lead it
-    // (seed 1 task 10 rose 141 mm for 100):
-    // from kCatchUpFromM of rise, when the mug is clear of the table by more than the most that
-    // joint's rest can lower it, its motor gains the rest of the assumed crossing over the next
-    // kCatchUpOverM, turning only the way the lift first turns it.
+    // The motors' path (LiftMotorPath): the line shifted by the take-up; a joint the take-up
+    // crossed by half its band (its turn lowers the rim) would lag the line by the true band
+    // less that through the whole lift, and one crossed by the bound lead it (seed 1 task 10
+    // rose 141 mm for 100): from kCatchUpFromM of rise, when the mug is clear of the table by
+    // more than the most that joint's rest can lower it, its motor gains the rest of the
+    // assumed crossing over the next kCatchUpOverM; and a joint the line turns back (the 6-D
+    // line is not monotonic in every joint) crosses its assumed band there (bench seed 1 task
+    // 35 after the observation pose: rightShoulder3 and rightWrist1 turned back, their motors
+    // held where the take-up left them, and the mug rose 41 mm for 100; seed 2 task 23's
+    // rightShoulder1: 87.5 mm).
     if (cart.waypoints.size() >= 2) {
-      const Eigen::VectorXd rest = assumed_shift - shift;
-      const double spacing = distance / static_cast<double>(cart.waypoints.size() - 1);
-      for (size_t k = 0; k < cart.waypoints.size(); ++k) {
-        const double a = std::clamp((k * spacing - kCatchUpFromM) / kCatchUpOverM, 0.0, 1.0);
-        for (int j = 0; j < q0.size(); ++j) {
-          double& w = cart.waypoints[k][j];
-          if (dir[j] * rest[j] > 0) {
-            w = std::clamp(w + a * rest[j], chain_.lower_limits()[j], chain_.upper_limits()[j]);
-          } else if (dir[j] * rest[j] < 0) {
-            // Crossed by the bound (its turn raises the rim): its motor waits where the take-up
-            // left it until the assumed crossing's line passes it (never turned back), so its
-            // output does not lead the line by the bound less the true band through the lift.
-            const double here = q0[j] + shift[j], on_line = w + rest[j];
-            w = dir[j] > 0 ? std::max(on_line, here) : std::min(on_line, here);
-          }
-        }
+      Eigen::VectorXd band(q0.size());
+      for (int j = 0; j < q0.size(); ++j) band[j] = arm_.Band(arm_motor_[j]);
+      LiftMotorPathOptions lo;
+      lo.spacing_m = distance / static_cast<double>(cart.waypoints.size() - 1);
+      lo.catch_up_from_m = kCatchUpFromM;
+      lo.catch_up_over_m = kCatchUpOverM;
+      const LiftMotorPathResult mp = LiftMotorPath(cart.waypoints, dir, shift, assumed_shift, band,
+                                                   chain_.lower_limits(), chain_.upper_limits(), lo);
+      cart.waypoints = mp.path;
+      if (!mp.reversed.empty()) {
+        std::ostringstream os;
+        os << std::setprecision(3) << "the line turns back";
+        for (const auto& [j, k] : mp.reversed)
+          os << " " << chain_.joint_names()[j] << " (at " << 1e3 * k * lo.spacing_m << " mm)";
+        os << ": its motor crosses the assumed band there";
+        arm_.AddEvent("lift_reverse", os.str());
       }
+    } else {
+      cart.waypoints = ShiftedWithinLimits(cart.waypoints, shift, chain_.lower_limits(),
+                                           chain_.upper_limits());
     }
     const bool lifted = ExecutePath(cart.waypoints, 1e-3, false, step, "lift");
     {
@@ -3508,6 +3479,8 @@ class Runner {
     self_filter_ = perception::SelfFilter(model_);
     servos_.clear();
     servo_ctx_.reset();
+    arm_body_links_.clear();
+    fixed_body_links_.clear();
     for (auto& c : transit_checker_) c.reset();
     // CollisionChecker has no assignment: built again (same links; should its constructor
     // throw, the optional is left empty, never half-destroyed).
@@ -3857,6 +3830,10 @@ class Runner {
   Eigen::Isometry3d servo_aim_ = Eigen::Isometry3d::Identity();  ///< the last servo's aim
   Eigen::Vector2d servo_aim_head_q_ = Eigen::Vector2d::Zero();   ///< ... and its h0
   std::optional<collision::CollisionChecker::Context> servo_ctx_;
+  // FindArmBodyPairs's indices (found again after a calibration rebuilds the checker).
+  std::vector<int> arm_body_links_, fixed_body_links_;
+  // Servo moves refused for the body margin (ServoMotionValid), for the events.
+  int servo_body_margin_refusals_ = 0;
   // The gears' sides the servos aim for (Servo), whether the last servo left them there, and
   // the encoders at its end.
   Eigen::VectorXd servo_dir_, servo_end_q_;
@@ -4044,6 +4021,53 @@ std::vector<Eigen::VectorXd> ShiftedWithinLimits(std::vector<Eigen::VectorXd> pa
                                                  const Eigen::VectorXd& upper) {
   for (auto& w : path) w = (w + shift).cwiseMax(lower).cwiseMin(upper);
   return path;
+}
+
+LiftMotorPathResult LiftMotorPath(const std::vector<Eigen::VectorXd>& line,
+                                  const Eigen::VectorXd& dir, const Eigen::VectorXd& shift,
+                                  const Eigen::VectorXd& assumed_shift, const Eigen::VectorXd& band,
+                                  const Eigen::VectorXd& lower, const Eigen::VectorXd& upper,
+                                  const LiftMotorPathOptions& o) {
+  LiftMotorPathResult r;
+  r.path = ShiftedWithinLimits(line, shift, lower, upper);
+  for (int j = 0; j < dir.size(); ++j) {
+    if (dir[j] == 0) continue;
+    const double rest = assumed_shift[j] - shift[j];
+    double d = dir[j];              // the way the line turns the joint now (with hysteresis)
+    double ext = line.front()[j];   // the line's farthest the way d since it last turned
+    bool reversed = false;
+    double play = r.path.front()[j];  // an over-crossed joint's motor: between its line and w
+    for (size_t k = 0; k < line.size(); ++k) {
+      const double q = line[k][j];
+      if (d * (q - ext) >= 0) {
+        ext = q;
+      } else if (d * (ext - q) > o.reverse_rad) {
+        d = -d;
+        ext = q;
+        if (!reversed) r.reversed.push_back({j, static_cast<int>(k)});
+        reversed = true;
+      }
+      const double a = std::clamp(
+          (static_cast<double>(k) * o.spacing_m - o.catch_up_from_m) / o.catch_up_over_m, 0.0, 1.0);
+      const double w = r.path[k][j];
+      // Where the motor is to be with the assumed band crossed the way the line turns it now.
+      const double target = w + rest + (d - dir[j]) * 0.5 * band[j];
+      double m;
+      if (dir[j] * rest < 0) {
+        // Crossed by the bound (its turn raises the rim): its motor waits where the take-up left
+        // it until the assumed crossing's line passes it (never turned back the while), so its
+        // output does not lead the line by the bound less the true band through the lift: a
+        // play between the assumed crossing's line (w + rest) and w; once the line turns back,
+        // the motor goes to its crossing the other way (from kCatchUpFromM of rise).
+        play = std::clamp(play, std::min(w + rest, w), std::max(w + rest, w));
+        m = reversed ? play + a * (target - play) : play;
+      } else {
+        m = w + a * (target - w);
+      }
+      r.path[k][j] = std::clamp(m, lower[j], upper[j]);
+    }
+  }
+  return r;
 }
 
 TaskResult RunTask(const TaskSpec& spec, const RunOptions& options) {

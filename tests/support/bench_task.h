@@ -47,14 +47,9 @@ inline void ExpectSucceededTouchingNothing(const executor::bench::GraspTaskResul
   EXPECT_EQ(r.colliding_states, 0) << r.collision_bodies;
 }
 
-// hold_sides: RunOptions::grasp_hold_sides (the opt-in held-sides servo at the grasp);
-// standoff: RunOptions::grasp_standoff.
-inline executor::bench::GraspTaskResult BenchTask(int index, std::uint64_t seed = 1,
-                                                  bool hold_sides = false, bool standoff = false) {
-  return BenchTaskWith(index, seed, [&](executor::RunOptions& run) {
-    run.grasp_hold_sides = hold_sides;
-    run.grasp_standoff = standoff;
-  });
+// Task `index` of `seed` with the runner's default options.
+inline executor::bench::GraspTaskResult BenchTask(int index, std::uint64_t seed = 1) {
+  return BenchTaskWith(index, seed, nullptr);
 }
 
 // A bench task by seed and index, for tests parameterised over bench tasks (TEST_P with
