@@ -1820,8 +1820,15 @@ class Runner {
                   "grasp (%d candidates tried)",
                   with_grasp, dirs.size(), kSeenHandleSpreadRad * 180 / M_PI,
                   with_grasp == 1 ? "has" : "have", tried);
+    HypothesesVerdict(with_grasp, what + "; " + buf, step);
+  }
+
+  // The look's verdict after a hypothesis search (PartlySeenHandle, HiddenHandle): none of the
+  // hypotheses has a grasp — refused (not_graspable), before any motion; some have — the look
+  // failed (perception_failed). `message` says what was searched.
+  static void HypothesesVerdict(int with_grasp, const std::string& message, StepReport* step) {
     step->status = with_grasp == 0 ? StepStatus::kNotGraspable : StepStatus::kPerceptionFailed;
-    step->message = (with_grasp == 0 ? "not graspable: " : "") + what + "; " + buf;
+    step->message = (with_grasp == 0 ? "not graspable: " : "") + message;
   }
 
   // The mug found, its handle hidden behind its body from every head pose (HandleView): the bar
@@ -1872,12 +1879,7 @@ class Runner {
                   "%d of the %zu directions no view saw (every 15 deg, %s deg) %s a "
                   "collision-free grasp (%d candidates tried)",
                   with_grasp, unseen.size(), runs.c_str(), with_grasp == 1 ? "has" : "have", tried);
-    if (with_grasp == 0) {
-      step->status = StepStatus::kNotGraspable;
-      step->message = "not graspable: " + what + "; " + buf;
-    } else {
-      step->message = what + "; " + buf;
-    }
+    HypothesesVerdict(with_grasp, what + "; " + buf, step);
   }
 
   // The planning world: the map without the cells of the believed mug (mug_: radius + handle +
