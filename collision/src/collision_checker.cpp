@@ -509,9 +509,17 @@ struct CollisionChecker::Context::State {
   // SetState's forward kinematics: the moving links some unit is placed on, and their moving
   // ancestors, in topological order; `fixed`: a fixed joint (X_RL = X_parent * X_PJ, what the
   // full product gives, the joint's motion being the identity).
+  // Revolute joints about an axis with one non-zero component (`axis`: its index, else -1)
+  // take a shorter product with the same values (FkRevoluteAxisAligned), and those outside the
+  // chain keep the rotation of their stationary value (`R`, from the same AngleAxis as
+  // ik::JointMotion). `pj_rotation_identity`: X_PJ's rotation is exactly the identity.
   struct FkStep {
     int link, parent, joint;
     bool fixed;
+    int axis = -1;
+    bool stationary = false;
+    bool pj_rotation_identity = false;
+    Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
   };
   std::vector<FkStep> fk_steps;
   // The sphere pre-check.
@@ -535,6 +543,24 @@ struct CollisionChecker::Context::State {
   // skips all its world pairs.
   Eigen::Vector3d world_lo = Eigen::Vector3d::Zero(), world_hi = Eigen::Vector3d::Zero();
   std::vector<PrePair> pre_self, pre_world;
+  // Run's bounding-sphere pass over pre_self, the same test per pair as a loop over it: the
+  // pairs of a moving unit and a unit that does not move, by moving unit (self_groups: the unit
+  // and its range in the static_* arrays, which hold the other unit's bounding-sphere centre in
+  // W, reach2 (+inf without spheres) and the pair's index in pre_self); the pairs of two moving
+  // units (moving_pairs, pre_self indices). near_bits: per pre_self pair (bit k % 64 of word
+  // k / 64) whether the bounding spheres may touch; static_slack is scratch.
+  struct SelfGroup {
+    int unit, begin, end;
+  };
+  std::vector<SelfGroup> self_groups;
+  std::vector<double> static_x, static_y, static_z, static_reach2, static_slack;
+  std::vector<int> static_pair, moving_pairs;
+  std::vector<std::uint64_t> near_bits;
+  // pre_world by moving unit: [begin, end) of its pairs (pre_world keeps world_pairs' order).
+  struct WorldGroup {
+    int unit, begin, end;
+  };
+  std::vector<WorldGroup> world_groups;
   // Conservative advancement (CheckMotion): per pre_self pair, the chain joints above its first
   // unit's link and not above its second's, and the other way round (bit i: chain joint i; bits
   // past 63 are taken as set on both sides), and its approach rate along the current motion;
@@ -568,6 +594,44 @@ struct CollisionChecker::Context::State {
   // Per unit: the candidate directions of a small moving mesh's hull (empty for other units).
   std::vector<PolytopeAxes> axes;
 };
+
+namespace {
+
+// X_RL = X_RP * j.X_PJ * ik::JointMotion(j, q) for a revolute joint about an axis with one
+// non-zero component k, with the same values as that product (ForwardKinematicsAllLinks'),
+// the products by exact zeros and ones left out: x * 0 is +-0 and adding +-0 to a number leaves
+// it unchanged, x * 1 is x; so a sum with at most two other terms is the same whatever its order,
+// and only zeros' signs can differ (equal by ==). JointMotion's rotation R (Eigen's AngleAxis,
+// computed the same way) has R(m, k) = R(k, m) = +-0 for m != k (its products with the zero axis
+// components), and no translation: X_RL's translation is X_RP * X_PJ's, column k of its rotation
+// that one's column k times R(k, k), and each other column j the two-term sum over m != k of
+// column m times R(m, j). X_RP * X_PJ: where X_PJ's rotation is exactly the identity, the
+// rotation is X_RP's and the translation Eigen's own expression for it (as in its product).
+// Tested: every body pose equals ForwardKinematicsAllLinks' by == (precheck_shortcuts_test).
+void FkRevoluteAxisAligned(const Eigen::Isometry3d& X_RP, const ik::Joint& j, int k,
+                           bool pj_rotation_identity, const Eigen::Matrix3d* R_stationary,
+                           double q, Eigen::Isometry3d* X_RL) {
+  Eigen::Matrix3d L;
+  Eigen::Vector3d t;
+  if (pj_rotation_identity) {
+    L = X_RP.linear();
+    t = X_RP.linear() * j.X_PJ.translation() + X_RP.translation();
+  } else {
+    const Eigen::Isometry3d X_RJ = X_RP * j.X_PJ;
+    L = X_RJ.linear();
+    t = X_RJ.translation();
+  }
+  const Eigen::Matrix3d R =
+      R_stationary ? *R_stationary : Eigen::AngleAxisd(q, j.axis_J).toRotationMatrix();
+  const int m1 = (k + 1) % 3, m2 = (k + 2) % 3;
+  auto& M = X_RL->matrix();
+  M.block<3, 1>(0, k) = L.col(k) * R(k, k);
+  for (const int c : {m1, m2}) M.block<3, 1>(0, c) = L.col(m1) * R(m1, c) + L.col(m2) * R(m2, c);
+  M.block<3, 1>(0, 3) = t;
+  M.row(3) << 0.0, 0.0, 0.0, 1.0;
+}
+
+}  // namespace
 
 struct CollisionChecker::Impl {
   ik::RobotModel model;
@@ -620,6 +684,7 @@ struct CollisionChecker::Impl {
   std::shared_ptr<const ShapeBound> BoundOf(const GeometryPtr& shape) const;
   void PlaceSpheres(Context::State* st, int unit) const;
   bool BoundsApart(const Context::State& st, int a, int b) const;
+  static void NearSelfPairs(Context::State* st);
   bool LeavesApart(Context::State* st, int a, int b, double extra_m = 0.0) const;
   void Pose(Context::State* st, int unit) const;
   void PoseAll(Context::State* st) const;
@@ -721,8 +786,25 @@ void CollisionChecker::Impl::Sync(Context::State* st) const {
     for (const int li : moving_links) {
       if (!needed[li]) continue;
       const int pj = model.link(li).parent_joint;
-      st->fk_steps.push_back({li, model.joint(pj).parent_link, pj,
-                              model.joint(pj).type == ik::JointType::kFixed});
+      const ik::Joint& j = model.joint(pj);
+      Context::State::FkStep f{li, j.parent_link, pj, j.type == ik::JointType::kFixed};
+      if (j.type == ik::JointType::kRevolute || j.type == ik::JointType::kContinuous) {
+        int nonzero = 0;
+        for (int c = 0; c < 3; ++c) {
+          if (j.axis_J[c] != 0.0) {
+            ++nonzero;
+            f.axis = c;
+          }
+        }
+        if (nonzero != 1) f.axis = -1;
+        f.pj_rotation_identity = (j.X_PJ.linear().array() == Eigen::Matrix3d::Identity().array()).all();
+        f.stationary = chain_joint_of_model_joint[pj] < 0;
+        if (f.stationary) {
+          f.R = Eigen::AngleAxisd(j.q_index >= 0 ? q_stationary[j.q_index] : 0.0, j.axis_J)
+                    .toRotationMatrix();
+        }
+      }
+      st->fk_steps.push_back(f);
     }
   }
   for (int i = 0; i < n; ++i) {
@@ -859,6 +941,35 @@ void CollisionChecker::Impl::Sync(Context::State* st) const {
     st->pre_self.push_back({a, b, st->units[a].padding + st->units[b].padding, t,
                             ra >= 0 && rb >= 0 ? Sq(ra + rb + kPrecheckMargin) : -1.0});
   }
+  st->self_groups.clear();
+  st->static_x.clear();
+  st->static_y.clear();
+  st->static_z.clear();
+  st->static_reach2.clear();
+  st->static_pair.clear();
+  st->moving_pairs.clear();
+  for (const int m : st->moving_units) {
+    const int begin = static_cast<int>(st->static_pair.size());
+    for (size_t k = 0; k < st->pre_self.size(); ++k) {
+      const auto& p = st->pre_self[k];
+      const bool a_moves = st->units[p.a].moving, b_moves = st->units[p.b].moving;
+      if (a_moves == b_moves || (a_moves ? p.a : p.b) != m) continue;
+      const Eigen::Vector3d& c = st->bound_W[a_moves ? p.b : p.a];
+      st->static_x.push_back(c.x());
+      st->static_y.push_back(c.y());
+      st->static_z.push_back(c.z());
+      st->static_reach2.push_back(p.reach2 >= 0 ? p.reach2 : kInf);
+      st->static_pair.push_back(static_cast<int>(k));
+    }
+    const int end = static_cast<int>(st->static_pair.size());
+    if (end > begin) st->self_groups.push_back({m, begin, end});
+  }
+  for (size_t k = 0; k < st->pre_self.size(); ++k) {
+    const auto& p = st->pre_self[k];
+    if (st->units[p.a].moving && st->units[p.b].moving) st->moving_pairs.push_back(static_cast<int>(k));
+  }
+  st->static_slack.assign(st->static_pair.size(), 0.0);
+  st->near_bits.assign((st->pre_self.size() + 63) / 64, 0);
   // The chain joints between each pair's links: those above one link and not the other.
   auto chain_joints_above = [&](int link) {
     std::uint64_t mask = 0;
@@ -884,8 +995,13 @@ void CollisionChecker::Impl::Sync(Context::State* st) const {
   for (size_t k = 0; k < st->pre_self.size(); ++k) {
     if (st->pre_self[k].table && st->pre_self[k].table->proven()) st->pre_self_proven.push_back(k);
   }
-  for (const auto& [a, b] : st->world_pairs)
+  st->world_groups.clear();
+  for (const auto& [a, b] : st->world_pairs) {
+    const int k = static_cast<int>(st->pre_world.size());
+    if (st->world_groups.empty() || st->world_groups.back().unit != a) st->world_groups.push_back({a, k, k});
+    ++st->world_groups.back().end;
     st->pre_world.push_back({a, b, st->units[a].padding + st->units[b].padding, nullptr, -1.0});
+  }
   st->free_until.assign(st->pre_self.size() + st->pre_world.size(), -1.0);
   st->world_lo = Eigen::Vector3d::Constant(kInf);
   st->world_hi = -st->world_lo;
@@ -1381,6 +1497,37 @@ void CollisionChecker::Impl::PlaceSpheres(Context::State* st, int unit) const {
   us.stamp = st->stamp;
 }
 
+// Sets near_bits: the pre_self pairs whose bounding spheres are not provably farther apart than
+// reach2 (the test `(c_a - c_b).squaredNorm() > reach2` of each pair, no spheres: never apart).
+// The pairs of a moving unit and a unit that does not move are tested in one run over
+// contiguous arrays (each slot's squared distance less reach2, then a scan for those not above
+// 0); the pairs of two moving units one by one.
+void CollisionChecker::Impl::NearSelfPairs(Context::State* st) {
+  std::fill(st->near_bits.begin(), st->near_bits.end(), 0);
+  auto mark = [st](int k) { st->near_bits[k >> 6] |= std::uint64_t{1} << (k & 63); };
+  const double* __restrict sx = st->static_x.data();
+  const double* __restrict sy = st->static_y.data();
+  const double* __restrict sz = st->static_z.data();
+  const double* __restrict sr2 = st->static_reach2.data();
+  double* __restrict slack = st->static_slack.data();
+  for (const auto& g : st->self_groups) {
+    const Eigen::Vector3d& c = st->bound_W[g.unit];
+    const double cx = c.x(), cy = c.y(), cz = c.z();
+    for (int i = g.begin; i < g.end; ++i) {
+      const double dx = cx - sx[i], dy = cy - sy[i], dz = cz - sz[i];
+      slack[i] = dx * dx + dy * dy + dz * dz - sr2[i];
+    }
+  }
+  const int n = static_cast<int>(st->static_pair.size());
+  for (int i = 0; i < n; ++i) {
+    if (!(slack[i] > 0)) mark(st->static_pair[i]);
+  }
+  for (const int k : st->moving_pairs) {
+    const auto& p = st->pre_self[k];
+    if (!(p.reach2 >= 0 && (st->bound_W[p.a] - st->bound_W[p.b]).squaredNorm() > p.reach2)) mark(k);
+  }
+}
+
 // True only if the pair (a, b) is provably farther apart than its padding, so that FCL would
 // find it free too: by the bounding spheres of a and b (b fixed in the world: a's bounding
 // sphere against b's shape bound).
@@ -1872,6 +2019,11 @@ void CollisionChecker::Impl::SetState(const Eigen::Ref<const Eigen::VectorXd>& q
       continue;
     }
     const double qj = j.q_index >= 0 ? st->q_model[j.q_index] : 0.0;
+    if (f.axis >= 0) {
+      FkRevoluteAxisAligned(st->X_RL[f.parent], j, f.axis, f.pj_rotation_identity,
+                            f.stationary ? &f.R : nullptr, qj, &st->X_RL[f.link]);
+      continue;
+    }
     st->X_RL[f.link] = st->X_RL[f.parent] * j.X_PJ * ik::JointMotion(j, qj);
   }
   ++st->stamp;
@@ -1981,34 +2133,35 @@ CollisionResult CollisionChecker::Impl::Run(Context::State* st, CheckScope scope
   if (cull && options.sphere_precheck) {
     // Bounding spheres, clearance table, the AABB cull, leaf spheres, then FCL.
     if (scope != CheckScope::kWorld) {
-      for (const auto& p : st->pre_self) {
-        // The bounding spheres first (small, hot arrays), then the pair's table (one bin of a
-        // table per pair: a cache miss), then the AABB cull and the leaf spheres.
-        if (p.reach2 >= 0 && (st->bound_W[p.a] - st->bound_W[p.b]).squaredNorm() > p.reach2)
-          continue;
-        if (p.table && p.table->Apart(st->q_model)) continue;
-        Pose(st, p.a);
-        Pose(st, p.b);
-        if (!AabbOverlap(st->objects[p.a]->getAABB(), st->objects[p.b]->getAABB(), p.pad))
-          continue;
-        if (LeavesApart(st, p.a, p.b)) continue;
-        if (narrow(p.a, p.b)) return result;
+      // The bounding spheres first (small, hot arrays: all pairs in one pass, NearSelfPairs),
+      // then, in pre_self's order, for the pairs whose spheres may touch: the pair's table (one
+      // bin of a table per pair: a cache miss), the AABB cull and the leaf spheres.
+      NearSelfPairs(st);
+      for (size_t w = 0; w < st->near_bits.size(); ++w) {
+        for (std::uint64_t bits = st->near_bits[w]; bits; bits &= bits - 1) {
+          const auto& p = st->pre_self[w * 64 + static_cast<size_t>(__builtin_ctzll(bits))];
+          if (p.table && p.table->Apart(st->q_model)) continue;
+          Pose(st, p.a);
+          Pose(st, p.b);
+          if (!AabbOverlap(st->objects[p.a]->getAABB(), st->objects[p.b]->getAABB(), p.pad))
+            continue;
+          if (LeavesApart(st, p.a, p.b)) continue;
+          if (narrow(p.a, p.b)) return result;
+        }
       }
     }
     if (scope == CheckScope::kSelf) return result;
-    int unit = -1;
-    bool outside = false;  // unit's bounding sphere is outside the world objects' box
-    for (const auto& p : st->pre_world) {
-      if (p.a != unit) {
-        unit = p.a;
-        const double r = st->spheres[unit].bound_r;
-        outside = r >= 0 && (st->world_lo - st->bound_W[unit])
-                                    .cwiseMax(st->bound_W[unit] - st->world_hi)
-                                    .cwiseMax(Eigen::Vector3d::Zero())
-                                    .squaredNorm() > Sq(r + kPrecheckMargin);
+    for (const auto& g : st->world_groups) {
+      // The unit's bounding sphere outside the world objects' box: none of its pairs is near.
+      const double r = st->spheres[g.unit].bound_r;
+      if (r >= 0 && (st->world_lo - st->bound_W[g.unit])
+                            .cwiseMax(st->bound_W[g.unit] - st->world_hi)
+                            .cwiseMax(Eigen::Vector3d::Zero())
+                            .squaredNorm() > Sq(r + kPrecheckMargin)) {
+        continue;
       }
-      if (outside) continue;
-      {
+      for (int k = g.begin; k < g.end; ++k) {
+        const auto& p = st->pre_world[k];
         if (BoundsApart(*st, p.a, p.b)) continue;
         Pose(st, p.a);
         Pose(st, p.b);
