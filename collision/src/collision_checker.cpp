@@ -254,6 +254,7 @@ std::shared_ptr<const ShapeBound> MakeShapeBound(const fcl::CollisionGeometry<do
 // joint moves a point at most |dq| times its distance from the joint's origin; a prismatic one
 // by |dd|), rounded down. A pair with no chain joint between its links keeps one value.
 constexpr double kTableBinRad = 0.005;  // bin width (rad or m)
+constexpr size_t kClusterSlots = 4;     // NearSelfPairs' clusters: at most this many pairs
 
 struct PairTable {
   int q_index = -1;  // the joint's index in the model configuration; -1: constant pose
@@ -548,12 +549,21 @@ struct CollisionChecker::Context::State {
   // and its range in the static_* arrays, which hold the other unit's bounding-sphere centre in
   // W, reach2 (+inf without spheres) and the pair's index in pre_self); the pairs of two moving
   // units (moving_pairs, pre_self indices). near_bits: per pre_self pair (bit k % 64 of word
-  // k / 64) whether the bounding spheres may touch; static_slack is scratch.
+  // k / 64) whether the bounding spheres may touch.
+  // A group's slots are cut into clusters (runs of at most kClusterSlots slots, sorted along
+  // the axis of their centres' widest spread), each with a sphere (centre, squared radius) that
+  // holds every slot's reach ball (its centre grown by sqrt(reach2)): a moving unit's centre
+  // outside it is apart from all of them.
+  struct SelfCluster {
+    int begin, end;
+    double x, y, z, r2;
+  };
   struct SelfGroup {
-    int unit, begin, end;
+    int unit, begin, end;  // clusters
   };
   std::vector<SelfGroup> self_groups;
-  std::vector<double> static_x, static_y, static_z, static_reach2, static_slack;
+  std::vector<SelfCluster> self_clusters;
+  std::vector<double> static_x, static_y, static_z, static_reach2;
   std::vector<int> static_pair, moving_pairs;
   std::vector<std::uint64_t> near_bits;
   // pre_world by moving unit: [begin, end) of its pairs (pre_world keeps world_pairs' order).
@@ -942,6 +952,7 @@ void CollisionChecker::Impl::Sync(Context::State* st) const {
                             ra >= 0 && rb >= 0 ? Sq(ra + rb + kPrecheckMargin) : -1.0});
   }
   st->self_groups.clear();
+  st->self_clusters.clear();
   st->static_x.clear();
   st->static_y.clear();
   st->static_z.clear();
@@ -949,26 +960,56 @@ void CollisionChecker::Impl::Sync(Context::State* st) const {
   st->static_pair.clear();
   st->moving_pairs.clear();
   for (const int m : st->moving_units) {
-    const int begin = static_cast<int>(st->static_pair.size());
+    std::vector<int> slots;  // pre_self indices of m's pairs with units that do not move
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(kInf), hi = -lo;
+    auto other = [&](int k) -> const Eigen::Vector3d& {
+      const auto& p = st->pre_self[k];
+      return st->bound_W[st->units[p.a].moving ? p.b : p.a];
+    };
     for (size_t k = 0; k < st->pre_self.size(); ++k) {
       const auto& p = st->pre_self[k];
       const bool a_moves = st->units[p.a].moving, b_moves = st->units[p.b].moving;
       if (a_moves == b_moves || (a_moves ? p.a : p.b) != m) continue;
-      const Eigen::Vector3d& c = st->bound_W[a_moves ? p.b : p.a];
-      st->static_x.push_back(c.x());
-      st->static_y.push_back(c.y());
-      st->static_z.push_back(c.z());
-      st->static_reach2.push_back(p.reach2 >= 0 ? p.reach2 : kInf);
-      st->static_pair.push_back(static_cast<int>(k));
+      slots.push_back(static_cast<int>(k));
+      lo = lo.cwiseMin(other(static_cast<int>(k)));
+      hi = hi.cwiseMax(other(static_cast<int>(k)));
     }
-    const int end = static_cast<int>(st->static_pair.size());
-    if (end > begin) st->self_groups.push_back({m, begin, end});
+    if (slots.empty()) continue;
+    int axis = 0;
+    (hi - lo).maxCoeff(&axis);
+    std::stable_sort(slots.begin(), slots.end(),
+                     [&](int x, int y) { return other(x)[axis] < other(y)[axis]; });
+    const int cbegin = static_cast<int>(st->self_clusters.size());
+    for (size_t first = 0; first < slots.size(); first += kClusterSlots) {
+      const size_t last = std::min(slots.size(), first + kClusterSlots);
+      Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+      for (size_t i = first; i < last; ++i) centre += other(slots[i]);
+      centre /= static_cast<double>(last - first);
+      double radius = 0.0;
+      Context::State::SelfCluster cl{static_cast<int>(st->static_pair.size()), 0, centre.x(),
+                                     centre.y(), centre.z(), 0.0};
+      for (size_t i = first; i < last; ++i) {
+        const auto& p = st->pre_self[slots[i]];
+        const Eigen::Vector3d& c = other(slots[i]);
+        const double reach2 = p.reach2 >= 0 ? p.reach2 : kInf;
+        radius = std::max(radius, (c - centre).norm() + std::sqrt(reach2));
+        st->static_x.push_back(c.x());
+        st->static_y.push_back(c.y());
+        st->static_z.push_back(c.z());
+        st->static_reach2.push_back(reach2);
+        st->static_pair.push_back(slots[i]);
+      }
+      cl.end = static_cast<int>(st->static_pair.size());
+      // Rounding: 1 um more than the sum (the pairs' reach2 hold kPrecheckMargin, 0.1 mm).
+      cl.r2 = Sq(radius + 1e-6);
+      st->self_clusters.push_back(cl);
+    }
+    st->self_groups.push_back({m, cbegin, static_cast<int>(st->self_clusters.size())});
   }
   for (size_t k = 0; k < st->pre_self.size(); ++k) {
     const auto& p = st->pre_self[k];
     if (st->units[p.a].moving && st->units[p.b].moving) st->moving_pairs.push_back(static_cast<int>(k));
   }
-  st->static_slack.assign(st->static_pair.size(), 0.0);
   st->near_bits.assign((st->pre_self.size() + 63) / 64, 0);
   // The chain joints between each pair's links: those above one link and not the other.
   auto chain_joints_above = [&](int link) {
@@ -1499,9 +1540,9 @@ void CollisionChecker::Impl::PlaceSpheres(Context::State* st, int unit) const {
 
 // Sets near_bits: the pre_self pairs whose bounding spheres are not provably farther apart than
 // reach2 (the test `(c_a - c_b).squaredNorm() > reach2` of each pair, no spheres: never apart).
-// The pairs of a moving unit and a unit that does not move are tested in one run over
-// contiguous arrays (each slot's squared distance less reach2, then a scan for those not above
-// 0); the pairs of two moving units one by one.
+// The pairs of a moving unit and a unit that does not move are tested by moving unit over
+// contiguous arrays of the other units' centres (the squared distance less reach2 not above 0:
+// near); the pairs of two moving units one by one.
 void CollisionChecker::Impl::NearSelfPairs(Context::State* st) {
   std::fill(st->near_bits.begin(), st->near_bits.end(), 0);
   auto mark = [st](int k) { st->near_bits[k >> 6] |= std::uint64_t{1} << (k & 63); };
@@ -1509,18 +1550,19 @@ void CollisionChecker::Impl::NearSelfPairs(Context::State* st) {
   const double* __restrict sy = st->static_y.data();
   const double* __restrict sz = st->static_z.data();
   const double* __restrict sr2 = st->static_reach2.data();
-  double* __restrict slack = st->static_slack.data();
+  const int* __restrict pair = st->static_pair.data();
   for (const auto& g : st->self_groups) {
     const Eigen::Vector3d& c = st->bound_W[g.unit];
     const double cx = c.x(), cy = c.y(), cz = c.z();
-    for (int i = g.begin; i < g.end; ++i) {
-      const double dx = cx - sx[i], dy = cy - sy[i], dz = cz - sz[i];
-      slack[i] = dx * dx + dy * dy + dz * dz - sr2[i];
+    for (int ci = g.begin; ci < g.end; ++ci) {
+      const Context::State::SelfCluster& cl = st->self_clusters[ci];
+      const double ex = cx - cl.x, ey = cy - cl.y, ez = cz - cl.z;
+      if (ex * ex + ey * ey + ez * ez > cl.r2) continue;  // outside every slot's reach ball
+      for (int i = cl.begin; i < cl.end; ++i) {
+        const double dx = cx - sx[i], dy = cy - sy[i], dz = cz - sz[i];
+        if (!(dx * dx + dy * dy + dz * dz - sr2[i] > 0)) mark(pair[i]);
+      }
     }
-  }
-  const int n = static_cast<int>(st->static_pair.size());
-  for (int i = 0; i < n; ++i) {
-    if (!(slack[i] > 0)) mark(st->static_pair[i]);
   }
   for (const int k : st->moving_pairs) {
     const auto& p = st->pre_self[k];
