@@ -1711,6 +1711,15 @@ void CollisionChecker::Impl::Walk(const Eigen::Ref<const Eigen::VectorXd>& q0,
       st->free_until[slot] = t;
     }
   };
+  // Do the proofs join end to end (MotionResult::proven_continuous)? A pair evaluated at t
+  // whose proof had ended at `old` joins when its new one reaches back to it: t - old <= its
+  // clearance over its rate (the rate bounds either direction). At t = 0 every pair is new.
+  bool continuous = true;
+  auto chain_proof = [&](double old, double t, double rate, double lb) {
+    if (!continuous || !(rate > 0) || (t == 0.0 && old < 0)) return;
+    const double back = lb > kPrecheckMargin ? (lb - kPrecheckMargin) / rate : 0.0;
+    if (!(t - back <= old)) continuous = false;
+  };
   const int nj = chain.num_joints();
   // A probe is a state ahead of the first one no proof covers: a free pair's clearance there
   // also proves the states before it, (lb - kPrecheckMargin) / rate back (rate bounds how fast
@@ -1751,7 +1760,11 @@ void CollisionChecker::Impl::Walk(const Eigen::Ref<const Eigen::VectorXd>& q0,
           }
           *accel = st->pre_self_accel[i];
         });
-        if (probe && !joins(i, old, t, rate, lb)) *joined = false;
+        if (probe && !joins(i, old, t, rate, lb)) {
+          *joined = false;  // its new proof is dropped: the coverage is the old one
+        } else {
+          chain_proof(old, t, rate, lb);
+        }
       }
     }
     if (world) {
@@ -1783,7 +1796,11 @@ void CollisionChecker::Impl::Walk(const Eigen::Ref<const Eigen::VectorXd>& q0,
           for (int j = 0; j < nj; ++j) *v += term[j];
           *accel = st->unit_accel[p.a];
         });
-        if (probe && !joins(slot, old, t, rate, lb)) *joined = false;
+        if (probe && !joins(slot, old, t, rate, lb)) {
+          *joined = false;
+        } else {
+          chain_proof(old, t, rate, lb);
+        }
       }
     }
     return true;
@@ -1806,6 +1823,7 @@ void CollisionChecker::Impl::Walk(const Eigen::Ref<const Eigen::VectorXd>& q0,
     const double last = std::floor(next * steps);
     if (!(last < steps)) {
       result->proven_free += steps - k;
+      result->proven_continuous = continuous;
       return;
     }
     const int k_next = std::max(k + 1, static_cast<int>(last) + 1);
@@ -1832,6 +1850,7 @@ void CollisionChecker::Impl::Walk(const Eigen::Ref<const Eigen::VectorXd>& q0,
     k = k_next;
     hit = !visit(static_cast<double>(k) / steps, false, &unused);
   }
+  if (!hit) result->proven_continuous = continuous;  // the end state was visited
   if (hit) {
     result->valid = false;
     result->t_first_collision = static_cast<double>(k) / steps;

@@ -21,6 +21,7 @@
 
 #include <time.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -260,20 +261,41 @@ class CheckMemo {
   const bool* Find(const double* q0, const double* q1 = nullptr) {
     if (!enabled_) return nullptr;
     Key(q0, q1);
-    auto& map = q1 ? motions_ : states_;
-    const auto it = map.find(key_);
-    if (it == map.end()) return nullptr;
+    if (q1 == nullptr) {
+      const auto it = states_.find(key_);
+      if (it == states_.end()) return nullptr;
+      ++hits_;
+      return &it->second;
+    }
+    const auto it = motions_.find(key_);
+    if (it == motions_.end()) return nullptr;
     ++hits_;
-    return &it->second;
+    return &it->second.free;
   }
-  void Put(bool value, const double* q0, const double* q1 = nullptr) {
+  void Put(bool value, const double* q0, const double* q1 = nullptr, bool continuous = false) {
     if (!enabled_) return;
     Key(q0, q1);
-    (q1 ? motions_ : states_).emplace(key_, value);
+    if (q1 == nullptr) {
+      states_.emplace(key_, value);
+    } else {
+      motions_.emplace(key_, Motion{value, value && continuous});
+    }
+  }
+  /// Was the motion q0 -> q1 (this order, as it was asked) walked free with every pair's proofs
+  /// joined end to end (MotionResult::proven_continuous)? Not a lookup that counts as a hit.
+  bool ProvenContinuous(const double* q0, const double* q1) {
+    if (!enabled_) return false;
+    Key(q0, q1);
+    const auto it = motions_.find(key_);
+    return it != motions_.end() && it->second.continuous;
   }
   long hits() const { return hits_; }
 
  private:
+  struct Motion {
+    bool free;
+    bool continuous;  // free at every configuration of the motion, not only its states
+  };
   void Key(const double* q0, const double* q1) {
     const std::size_t bytes = sizeof(double) * static_cast<std::size_t>(n_);
     key_.assign(reinterpret_cast<const char*>(q0), bytes);
@@ -282,7 +304,8 @@ class CheckMemo {
   int n_;
   bool enabled_;
   std::string key_;  // reused: no allocation per lookup once grown
-  std::unordered_map<std::string, bool> states_, motions_;
+  std::unordered_map<std::string, bool> states_;
+  std::unordered_map<std::string, Motion> motions_;
   long hits_ = 0;
 };
 
@@ -346,8 +369,9 @@ class BoundedMotionValidator : public ob::MotionValidator {
       ++(*known ? valid_ : invalid_);
       return *known;
     }
-    const bool free = FreeMotion(q0, q1);
-    memo_->Put(free, q0.data(), q1.data());
+    bool continuous = false;
+    const bool free = FreeMotion(q0, q1, &continuous);
+    memo_->Put(free, q0.data(), q1.data(), continuous);
     ++(free ? valid_ : invalid_);
     return free;
   }
@@ -386,8 +410,10 @@ class BoundedMotionValidator : public ob::MotionValidator {
     memo_->Put(free, q.data());
     return free;
   }
+  // `*continuous`: CheckMotion's proven_continuous (false when a probe or the end state
+  // answered).
   bool FreeMotion(const Eigen::Map<const Eigen::VectorXd>& q0,
-                  const Eigen::Map<const Eigen::VectorXd>& q1) const {
+                  const Eigen::Map<const Eigen::VectorXd>& q1, bool* continuous) const {
     if (!internal::WithinLimits(checker_.chain(), q1) || !StateFree(q1)) return false;
     // Only free or not is asked here: a few of the states CheckMotion would visit, in the middle
     // first (where a shortcut through an obstacle meets it), answer most colliding motions with
@@ -405,6 +431,7 @@ class BoundedMotionValidator : public ob::MotionValidator {
     }
     const collision::MotionResult r = checker_.CheckMotion(q1, q0, max_step_m_, &ctx_);  // from q1
     states_checked_ += r.checks;
+    *continuous = r.proven_continuous;
     return r.valid;
   }
 
@@ -982,7 +1009,16 @@ PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
   const auto t_validate = Clock::now();
   const double cpu_validate = ThreadCpuSeconds();
   result.cpu.simplify_s = cpu_validate - cpu_planned;
+  std::vector<bool> skipped(states.size(), false);  // per segment states[i - 1] -> states[i]
   for (std::size_t i = 1; i < states.size(); ++i) {
+    if (options.reuse_proofs && (memo->ProvenContinuous(states[i - 1].data(), states[i].data()) ||
+                                 memo->ProvenContinuous(states[i].data(), states[i - 1].data()))) {
+      // Walked free by the motion validator with its proofs joined end to end: every
+      // configuration of the segment is free for Check, so at validate_step_m too.
+      ++result.revalidation_skipped;
+      skipped[i] = true;
+      continue;
+    }
     const auto m = checker.CheckMotion(states[i - 1], states[i], validate_step_m, &impl_->ctx);
     if (m.valid) continue;
     ++result.repaired_segments;
@@ -990,6 +1026,7 @@ PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
       // The state itself collides: a midpoint B-spline smoothing added and kept although it
       // found it colliding. Dropped; the segment across it is checked next.
       states.erase(states.begin() + static_cast<std::ptrdiff_t>(i));
+      skipped.erase(skipped.begin() + static_cast<std::ptrdiff_t>(i));
       --i;
       continue;
     }
@@ -1021,6 +1058,7 @@ PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
       }
       if (fixed) {
         states.insert(states.begin() + static_cast<std::ptrdiff_t>(i), c);
+        skipped.insert(skipped.begin() + static_cast<std::ptrdiff_t>(i), false);
         ++i;  // a -> c and c -> b passed
         continue;
       }
@@ -1037,10 +1075,13 @@ PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
     }
     states.erase(states.begin() + static_cast<std::ptrdiff_t>(i));
     states.insert(states.begin() + static_cast<std::ptrdiff_t>(i), sub.path.begin() + 1, sub.path.end());
+    skipped.insert(skipped.begin() + static_cast<std::ptrdiff_t>(i), sub.path.size() - 2, false);
     i += sub.path.size() - 2;  // the sub-path's segments passed the same check
   }
   if (result.escape_m > 0) result.path.push_back(q_start);
   for (auto& q : states) result.path.push_back(std::move(q));
+  result.revalidation_skipped_at.assign(result.path.size(), false);
+  std::copy(skipped.begin(), skipped.end(), result.revalidation_skipped_at.end() - static_cast<std::ptrdiff_t>(skipped.size()));
   result.validate_time_s = Seconds(t_validate, Clock::now());
   result.cpu.validate_s = ThreadCpuSeconds() - cpu_validate;
   result.simplify_time_s = Seconds(t_planned, Clock::now());

@@ -416,6 +416,103 @@ TEST_F(PlannerTest, FixedSeedAndOneThreadGiveTheSamePath) {
 // The per-Plan memo of state and motion answers (PlanOptions::memoize) changes no answer, only
 // the work: with and without it the same seed gives the same path, the same motion counts
 // (OMPL asks the same questions) and, with it, fewer states checked.
+// MotionResult::proven_continuous: a 1 cm walk whose pair proofs joined end to end proves every
+// configuration of the motion free, so the motion is valid at 1 mm (CheckMotion) and by the
+// dense exhaustive walk at 1 mm (DenseCheck). On every problem's returned path: its segments,
+// the chords from its start and to its goal, each from either end. Not vacuous: both kinds of
+// valid motion (continuous and not) occur, and no colliding motion is ever continuous.
+TEST_F(PlannerTest, AContinuouslyProvenMotionIsFreeAtOneMillimetre) {
+  int continuous = 0, valid_with_gaps = 0, colliding = 0;
+  ForEveryProblemsPlan(*model_, geometry_, *acm_, *set_, [&](const ProblemSpec& p, const collision::CollisionChecker& checker,
+                                  collision::CollisionChecker::Context* ctx, const PlanResult& r) {
+    std::vector<std::pair<Eigen::VectorXd, Eigen::VectorXd>> motions;
+    for (size_t i = 1; i < r.path.size(); ++i) {
+      motions.emplace_back(r.path[i - 1], r.path[i]);
+      if (i >= 2) motions.emplace_back(r.path.front(), r.path[i]);
+      if (i + 1 < r.path.size()) motions.emplace_back(r.path[i - 1], r.path.back());
+    }
+    const bool octree = p.scene == "clutter_octomap";  // exhaustive checks cost ~1 ms there
+    for (size_t m = 0; m < motions.size() && m < (octree ? 4u : 12u); ++m) {
+      for (const bool forward : {true, false}) {
+        const Eigen::VectorXd& a = forward ? motions[m].first : motions[m].second;
+        const Eigen::VectorXd& b = forward ? motions[m].second : motions[m].first;
+        const collision::MotionResult coarse = checker.CheckMotion(a, b, 0.01, ctx);
+        if (!coarse.valid) {
+          ++colliding;
+          EXPECT_FALSE(coarse.proven_continuous) << p.name << " motion " << m;
+          continue;
+        }
+        if (!coarse.proven_continuous) {
+          ++valid_with_gaps;
+          continue;
+        }
+        ++continuous;
+        EXPECT_TRUE(checker.CheckMotion(a, b, 0.001, ctx).valid) << p.name << " motion " << m;
+        EXPECT_EQ(DenseCheck(checker, {a, b}, 0.001), -1) << p.name << " motion " << m;
+      }
+    }
+  });
+  std::printf("1 cm walks: %d continuously proven (each free at 1 mm), %d valid with gaps, %d colliding\n",
+              continuous, valid_with_gaps, colliding);
+  EXPECT_GT(continuous, 10);
+  EXPECT_GT(valid_with_gaps, 10);
+  EXPECT_GT(colliding, 10);
+}
+
+// The re-validation skips exactly the final segments the motion validator walked free with its
+// proofs joined end to end (PlanOptions::reuse_proofs), and the path is the same without the
+// skip. Every skipped segment: a 1 cm walk of it from one end or the other is continuous (the
+// validator's, repeated: the walk is deterministic), and it is free at 1 mm by CheckMotion and
+// the dense exhaustive walk. Raw paths (no simplification: every segment is a motion the
+// validator walked, from one end) whose segment is continuous from both ends are skipped.
+TEST_F(PlannerTest, TheReValidationSkipsExactlyTheSegmentsProvenContinuous) {
+  int skipped = 0, segments = 0, raw_both_ends = 0;
+  for (const std::string name : {"table75_front", "cup3_side", "cup2_from_cup1_grasp", "shelf_under",
+                                 "narrow_gap_cup", "shelf_back_home"}) {
+    const ProblemSpec& p = Problem(name);
+    ProblemSetup setup = SetUpProblem(p);
+    const collision::CollisionChecker& checker = *setup.scene->checker;
+    auto ctx = checker.MakeContext();
+    for (const bool simplify : {true, false}) {
+      PlanOptions o = Reproducible(2);
+      o.simplify = simplify;
+      const PlanResult a = setup.planner->Plan(setup.start, p.goal, o);
+      PlanOptions off = o;
+      off.reuse_proofs = false;
+      const PlanResult b = setup.planner->Plan(setup.start, p.goal, off);
+      ExpectValidPath(checker, *setup.planner, setup.start, p.goal, a, name);
+      ASSERT_EQ(b.status, PlanStatus::kSolved) << b.message;
+      EXPECT_EQ(b.revalidation_skipped, 0);
+      ASSERT_EQ(a.path.size(), b.path.size()) << name;
+      for (size_t i = 0; i < a.path.size(); ++i) EXPECT_EQ(a.path[i], b.path[i]) << name << " state " << i;
+      ASSERT_EQ(a.revalidation_skipped_at.size(), a.path.size());
+      EXPECT_FALSE(a.revalidation_skipped_at[0]);
+      EXPECT_EQ(std::count(a.revalidation_skipped_at.begin(), a.revalidation_skipped_at.end(), true),
+                a.revalidation_skipped);
+      for (size_t i = 1; i < a.path.size(); ++i) {
+        ++segments;
+        const Eigen::VectorXd& x = a.path[i - 1];
+        const Eigen::VectorXd& y = a.path[i];
+        const bool fwd = checker.CheckMotion(x, y, o.max_step_m, &ctx).proven_continuous;
+        const bool bwd = checker.CheckMotion(y, x, o.max_step_m, &ctx).proven_continuous;
+        if (a.revalidation_skipped_at[i]) {
+          ++skipped;
+          EXPECT_TRUE(fwd || bwd) << name << " segment " << i;
+          EXPECT_TRUE(checker.CheckMotion(x, y, 0.001, &ctx).valid) << name << " segment " << i;
+          EXPECT_EQ(DenseCheck(checker, {x, y}, 0.001), -1) << name << " segment " << i;
+        } else if (!simplify && fwd && bwd) {
+          ADD_FAILURE() << name << " raw segment " << i << " is continuous from both ends, not skipped";
+        }
+        raw_both_ends += !simplify && fwd && bwd;
+      }
+    }
+  }
+  std::printf("%d of %d final segments skipped (%d raw segments continuous from both ends)\n", skipped,
+              segments, raw_both_ends);
+  EXPECT_GT(skipped, 3);
+  EXPECT_LT(skipped, segments);
+}
+
 TEST_F(PlannerTest, TheCheckMemoGivesTheSamePathWithFewerChecks) {
   long with_memo = 0, without = 0;
   for (const std::string name : {"cup3_side", "shelf_under", "table75_front"}) {

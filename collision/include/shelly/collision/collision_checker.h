@@ -119,6 +119,13 @@ struct MotionResult {
   /// are not (the walk went on from its next state without them).
   int probes = 0;
   int probes_failed = 0;
+  /// Valid, and every pair's clearance proofs joined end to end over all of [0, 1] (each proof
+  /// reaching back, at the pair's approach rate, to where the pair's previous one ended): every
+  /// configuration of the motion, not only the states t = k / n, is free for Check, so the
+  /// motion is valid at any finer max_step_m too (tested against CheckMotion and the dense
+  /// CheckExhaustive walk at 1 mm). False when a proof left a gap (the walk relied on a checked
+  /// state there), when the motion collides, and without the sphere pre-check.
+  bool proven_continuous = false;
   double t_first_collision = -1;  ///< in [0, 1] along q0 -> q1; -1 when valid
   CollisionResult collision;      ///< at t_first_collision
 };

@@ -52,7 +52,12 @@
 // path passes it by construction; a max_step_m finer than that is the resolution of the
 // re-check too). CheckMotion skips the states a clearance bound proves free (conservative
 // advancement, collision_checker.h), which makes the 1 mm re-check cost about as many checks
-// as the segment has near-contact stretches rather than one per millimetre.
+// as the segment has near-contact stretches rather than one per millimetre. A final segment
+// the motion validator already walked (the same two states, in path order) with every pair's
+// proofs joined end to end (MotionResult::proven_continuous: every configuration of it is free
+// for Check, not only its states) is not walked again (PlanResult::revalidation_skipped; tested:
+// the skipped segments are exactly the final segments with such a walk, and each passes
+// CheckMotion and DenseCheck at 1 mm).
 // The planner's checks are max_step_m apart, so a contact between two of them (a graze) can
 // show up here; and B-spline smoothing subdivides checked segments and keeps a new midpoint
 // where it finds it colliding (the midpoint is not one of the states checked 1 cm apart). A
@@ -174,6 +179,10 @@ struct PlanOptions {
   /// Remember every state's and motion's answer within the Plan and answer a repeated question
   /// from it (the same answers, less work; false: ask the checker every time, for the test).
   bool memoize = true;
+  /// Skip the re-validation of a final segment the motion validator walked free with its proofs
+  /// joined end to end (PlanResult::revalidation_skipped; needs `memoize`). False: every final
+  /// segment is walked at validate_step_m (the same path: tested).
+  bool reuse_proofs = true;
 };
 
 enum class PlanStatus {
@@ -195,6 +204,12 @@ struct PlanResult {
   int raw_states = 0;           ///< states of the planner's path before post-processing
   bool direct = false;          ///< the straight motion was free (PlanOptions::direct_first): no planner ran
   int repaired_segments = 0;    ///< final segments that failed at validate_step_m (see the top)
+  /// Final segments not walked again at validate_step_m: the motion validator had walked them
+  /// (the same two states, in this order) free with MotionResult::proven_continuous, every
+  /// configuration of the segment proven free (see the top).
+  int revalidation_skipped = 0;
+  /// Per state i of `path`: was the segment path[i - 1] -> path[i] one of those (entry 0 false)?
+  std::vector<bool> revalidation_skipped_at;
   int goal_samples_tried = 0;   ///< IK solves run
   int goal_samples_valid = 0;   ///< converged, within limits, free (and kept)
   double escape_m = 0.0;        ///< displacement bound of the escape move, 0 if none
