@@ -460,11 +460,20 @@ class BoundedMotionValidator : public ob::MotionValidator {
 //     ends are new vertices, and a later one is often reached directly: the path tightens).
 // The work is counted in result->reduce_vertices (steps 1, 3) and result->shortcut (step 2); the
 // deadline (PlanOptions::simplify_time_s, a safety net) is checked before each step and round.
-template <typename FreeFn, typename CountFn>
-void GreedyCorners(std::vector<Eigen::VectorXd>* path, int rounds, int reduce_rounds, double min_gain_fraction,
-                   Clock::time_point t_end,
-                   FreeFn&& free, CountFn&& count, PlanResult* result) {
+// `*proven` (per segment p[k - 1] -> p[k], entry 0 unused, kept in step with the path): is the
+// segment part of a motion the validator walked free with its proofs joined end to end
+// (`continuous(a, b)` after free(a, b); MotionResult::proven_continuous)? A free motion asked
+// here is such a motion when continuous says so; a piece of a segment (step 2's a -> b + s (a -
+// b) and b + s (c - b) -> c, and an uncut corner's sides, which lie on the round's old segments)
+// inherits its segment's flag: every configuration of the segment is free, so of the piece (its
+// computed ends are on the segment up to rounding, ~1e-16 rad, far inside the proofs' 0.1 mm
+// margin). It starts with the planner's own segments' flags (`*proven` as given).
+template <typename FreeFn, typename ContinuousFn, typename CountFn>
+void GreedyCorners(std::vector<Eigen::VectorXd>* path, std::vector<bool>* proven, int rounds, int reduce_rounds,
+                   double min_gain_fraction, Clock::time_point t_end, FreeFn&& free,
+                   ContinuousFn&& continuous, CountFn&& count, PlanResult* result) {
   std::vector<Eigen::VectorXd>& p = *path;
+  std::vector<bool>& cont = *proven;
   if (Clock::now() >= t_end) {
     result->simplify_budget_reached = true;
     return;
@@ -472,20 +481,25 @@ void GreedyCorners(std::vector<Eigen::VectorXd>* path, int rounds, int reduce_ro
   auto reduce = [&] {
     return count(&result->reduce_vertices, [&] {
       std::vector<Eigen::VectorXd> kept{p.front()};
+      std::vector<bool> kept_cont{false};
       std::size_t i = 0;
       while (i + 1 < p.size()) {
         std::size_t next = i + 1;
+        bool next_cont = cont[i + 1];  // the path's own segment
         for (std::size_t j = p.size() - 1; j > i + 1; --j) {
           if (free(p[i], p[j])) {
             next = j;
+            next_cont = continuous(p[i], p[j]);
             break;
           }
         }
         kept.push_back(p[next]);
+        kept_cont.push_back(next_cont);
         i = next;
       }
       const bool changed = kept.size() != p.size();
       p = std::move(kept);
+      cont = std::move(kept_cont);
       return changed;
     });
   };
@@ -500,6 +514,7 @@ void GreedyCorners(std::vector<Eigen::VectorXd>* path, int rounds, int reduce_ro
     const double min_gain = min_gain_fraction * length;
     count(&result->shortcut, [&] {
       std::vector<Eigen::VectorXd> out{p.front()};
+      std::vector<bool> out_cont{false};
       for (std::size_t k = 1; k + 1 < p.size(); ++k) {
         const Eigen::VectorXd& a = out.back();  // the corner's start: a cut's end if cut before
         const Eigen::VectorXd& b = p[k];
@@ -510,15 +525,23 @@ void GreedyCorners(std::vector<Eigen::VectorXd>* path, int rounds, int reduce_ro
           const double gain = (qa - b).norm() + (qc - b).norm() - (qc - qa).norm();
           if (gain < min_gain) break;
           if (!free(qa, qc)) continue;
+          const bool chord_cont = continuous(qa, qc);
           out.push_back(std::move(qa));
+          out_cont.push_back(cont[k]);  // a -> qa: on p[k - 1] -> p[k]
           out.push_back(std::move(qc));
+          out_cont.push_back(chord_cont);
           cut = true;
           break;
         }
-        if (!cut) out.push_back(b);
+        if (!cut) {
+          out.push_back(b);
+          out_cont.push_back(cont[k]);  // a -> b: on p[k - 1] -> p[k]
+        }
       }
       out.push_back(p.back());
+      out_cont.push_back(cont[p.size() - 1]);  // on the last segment
       p = std::move(out);
+      cont = std::move(out_cont);
       return true;
     });
     if (round < reduce_rounds) reduce();
@@ -955,16 +978,24 @@ PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
     return changed;
   };
   std::vector<Eigen::VectorXd> states;
+  // Per segment states[i - 1] -> states[i] (kGreedyCorners): part of a motion proven free at every
+  // configuration (see GreedyCorners); empty: look the segment up in the memo.
+  std::vector<bool> proven;
+  auto continuous = [&](const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+    return memo->ProvenContinuous(a.data(), b.data()) || memo->ProvenContinuous(b.data(), a.data());
+  };
   if (options.simplify && options.simplifier == Simplifier::kGreedyCorners) {
     for (std::size_t i = 0; i < path->getStateCount(); ++i) states.emplace_back(AsVector(path->getState(i), n));
+    proven.assign(states.size(), false);
+    for (std::size_t i = 1; i < states.size(); ++i) proven[i] = continuous(states[i - 1], states[i]);
     GreedyCorners(
-        &states, options.corner_rounds, options.corner_reduce_rounds, options.corner_min_gain,
+        &states, &proven, options.corner_rounds, options.corner_reduce_rounds, options.corner_min_gain,
         t_planned + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(options.simplify_time_s)),
         [&](const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
           return validator->Free(Eigen::Map<const Eigen::VectorXd>(a.data(), n),
                                  Eigen::Map<const Eigen::VectorXd>(b.data(), n));
         },
-        count, &result);
+        continuous, count, &result);
   } else if (options.simplify) {
     // Rounds of vertex reduction and shortcuts (OMPL's PathSimplifier through this module's
     // validator) until a round no longer shortens the path by 0.1 % (simplify_rounds at most),
@@ -1011,8 +1042,7 @@ PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
   result.cpu.simplify_s = cpu_validate - cpu_planned;
   std::vector<bool> skipped(states.size(), false);  // per segment states[i - 1] -> states[i]
   for (std::size_t i = 1; i < states.size(); ++i) {
-    if (options.reuse_proofs && (memo->ProvenContinuous(states[i - 1].data(), states[i].data()) ||
-                                 memo->ProvenContinuous(states[i].data(), states[i - 1].data()))) {
+    if (options.reuse_proofs && (i < proven.size() ? proven[i] : continuous(states[i - 1], states[i]))) {
       // Walked free by the motion validator with its proofs joined end to end: every
       // configuration of the segment is free for Check, so at validate_step_m too.
       ++result.revalidation_skipped;
@@ -1027,6 +1057,10 @@ PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
       // found it colliding. Dropped; the segment across it is checked next.
       states.erase(states.begin() + static_cast<std::ptrdiff_t>(i));
       skipped.erase(skipped.begin() + static_cast<std::ptrdiff_t>(i));
+      if (i < proven.size()) {
+        proven.erase(proven.begin() + static_cast<std::ptrdiff_t>(i));
+        if (i < proven.size()) proven[i] = false;  // the segment across the dropped state: new
+      }
       --i;
       continue;
     }
@@ -1059,6 +1093,7 @@ PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
       if (fixed) {
         states.insert(states.begin() + static_cast<std::ptrdiff_t>(i), c);
         skipped.insert(skipped.begin() + static_cast<std::ptrdiff_t>(i), false);
+        if (i < proven.size()) proven.insert(proven.begin() + static_cast<std::ptrdiff_t>(i), false);
         ++i;  // a -> c and c -> b passed
         continue;
       }
@@ -1076,6 +1111,7 @@ PlanResult Planner::Plan(const Eigen::VectorXd& q_start, const Goal& goal,
     states.erase(states.begin() + static_cast<std::ptrdiff_t>(i));
     states.insert(states.begin() + static_cast<std::ptrdiff_t>(i), sub.path.begin() + 1, sub.path.end());
     skipped.insert(skipped.begin() + static_cast<std::ptrdiff_t>(i), sub.path.size() - 2, false);
+    if (i < proven.size()) proven.insert(proven.begin() + static_cast<std::ptrdiff_t>(i), sub.path.size() - 2, false);
     i += sub.path.size() - 2;  // the sub-path's segments passed the same check
   }
   if (result.escape_m > 0) result.path.push_back(q_start);

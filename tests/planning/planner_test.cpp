@@ -462,11 +462,13 @@ TEST_F(PlannerTest, AContinuouslyProvenMotionIsFreeAtOneMillimetre) {
 // The re-validation skips exactly the final segments the motion validator walked free with its
 // proofs joined end to end (PlanOptions::reuse_proofs), and the path is the same without the
 // skip. Every skipped segment: a 1 cm walk of it from one end or the other is continuous (the
-// validator's, repeated: the walk is deterministic), and it is free at 1 mm by CheckMotion and
-// the dense exhaustive walk. Raw paths (no simplification: every segment is a motion the
-// validator walked, from one end) whose segment is continuous from both ends are skipped.
+// validator's, repeated: the walk is deterministic) on raw paths, and it is free at 1 mm by
+// CheckMotion and the dense exhaustive walk. Raw paths (no simplification: every segment is a motion the
+// validator walked, from one end) whose segment is continuous from both ends are skipped. A
+// simplified path's skipped segment may be a piece of such a motion (GreedyCorners): it is free
+// at 1 mm, and by the dense walk at 0.5 mm.
 TEST_F(PlannerTest, TheReValidationSkipsExactlyTheSegmentsProvenContinuous) {
-  int skipped = 0, segments = 0, raw_both_ends = 0;
+  int skipped = 0, segments = 0, raw_both_ends = 0, pieces = 0;
   for (const std::string name : {"table75_front", "cup3_side", "cup2_from_cup1_grasp", "shelf_under",
                                  "narrow_gap_cup", "shelf_back_home"}) {
     const ProblemSpec& p = Problem(name);
@@ -497,9 +499,14 @@ TEST_F(PlannerTest, TheReValidationSkipsExactlyTheSegmentsProvenContinuous) {
         const bool bwd = checker.CheckMotion(y, x, o.max_step_m, &ctx).proven_continuous;
         if (a.revalidation_skipped_at[i]) {
           ++skipped;
-          EXPECT_TRUE(fwd || bwd) << name << " segment " << i;
+          // A simplified path's segment may be a piece of a proven motion (its own walk need not
+          // be continuous); a raw path's is the validator's motion itself.
+          if (!simplify) {
+            EXPECT_TRUE(fwd || bwd) << name << " segment " << i;
+          }
+          pieces += simplify && !fwd && !bwd;
           EXPECT_TRUE(checker.CheckMotion(x, y, 0.001, &ctx).valid) << name << " segment " << i;
-          EXPECT_EQ(DenseCheck(checker, {x, y}, 0.001), -1) << name << " segment " << i;
+          EXPECT_EQ(DenseCheck(checker, {x, y}, 0.0005), -1) << name << " segment " << i;
         } else if (!simplify && fwd && bwd) {
           ADD_FAILURE() << name << " raw segment " << i << " is continuous from both ends, not skipped";
         }
@@ -507,8 +514,8 @@ TEST_F(PlannerTest, TheReValidationSkipsExactlyTheSegmentsProvenContinuous) {
       }
     }
   }
-  std::printf("%d of %d final segments skipped (%d raw segments continuous from both ends)\n", skipped,
-              segments, raw_both_ends);
+  std::printf("%d of %d final segments skipped (%d pieces of proven motions; %d raw segments "
+              "continuous from both ends)\n", skipped, segments, pieces, raw_both_ends);
   EXPECT_GT(skipped, 3);
   EXPECT_LT(skipped, segments);
 }
