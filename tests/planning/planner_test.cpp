@@ -131,6 +131,18 @@ PlanResult PlanOnce(const ProblemSpec& p, const collision::CollisionChecker& che
   return planner.Plan(bench::ResolveStart(set, p, checker), p.goal, o);
 }
 
+// A path's segments, in order, interleaved with the chords from its start to each later state
+// and from each state before the last to its goal (many of them collide).
+std::vector<std::pair<Eigen::VectorXd, Eigen::VectorXd>> SegmentsAndChords(const std::vector<Eigen::VectorXd>& path) {
+  std::vector<std::pair<Eigen::VectorXd, Eigen::VectorXd>> motions;
+  for (size_t i = 1; i < path.size(); ++i) {
+    motions.emplace_back(path[i - 1], path[i]);
+    if (i >= 2) motions.emplace_back(path.front(), path[i]);
+    if (i + 1 < path.size()) motions.emplace_back(path[i - 1], path.back());
+  }
+  return motions;
+}
+
 // Tallies of CheckMotion at 1 mm against the dense walk by CheckExhaustive (every state 1 mm
 // apart, in order): same verdict, first colliding t and pair, or a difference (reported).
 struct DenseWalkTally {
@@ -181,12 +193,7 @@ TEST_F(PlannerTest, OneMillimetreMotionChecksAreTheDenseExhaustiveWalkOnTheProbl
     auto ctx = checker.MakeContext();
     const PlanResult r = PlanOnce(p, checker, *set_);
     ASSERT_EQ(r.status, PlanStatus::kSolved) << name << ": " << r.message;
-    std::vector<std::pair<Eigen::VectorXd, Eigen::VectorXd>> motions;
-    for (size_t i = 1; i < r.path.size(); ++i) {
-      motions.emplace_back(r.path[i - 1], r.path[i]);
-      if (i >= 2) motions.emplace_back(r.path.front(), r.path[i]);
-      if (i + 1 < r.path.size()) motions.emplace_back(r.path[i - 1], r.path.back());
-    }
+    const auto motions = SegmentsAndChords(r.path);
     const bool octree = p.scene == "clutter_octomap";  // exhaustive checks cost ~1 ms there
     for (size_t m = 0; m < motions.size() && m < (octree ? 6u : 30u); ++m)
       tally.Compare(checker, &ctx, motions[m].first, motions[m].second, name + " motion " + std::to_string(m));
@@ -253,12 +260,7 @@ TEST_F(PlannerTest, AMotionsVerdictIsTheSameWalkedFromEitherEnd) {
   int motions = 0, colliding = 0, differences = 0;
   ForEveryProblemsPlan(*model_, geometry_, *acm_, *set_, [&](const ProblemSpec& p, const collision::CollisionChecker& checker,
                                   collision::CollisionChecker::Context* ctx, const PlanResult& r) {
-    std::vector<std::pair<Eigen::VectorXd, Eigen::VectorXd>> chords;
-    for (size_t i = 1; i < r.path.size(); ++i) {
-      chords.emplace_back(r.path[i - 1], r.path[i]);
-      if (i >= 2) chords.emplace_back(r.path.front(), r.path[i]);
-      if (i + 1 < r.path.size()) chords.emplace_back(r.path[i - 1], r.path.back());
-    }
+    const auto chords = SegmentsAndChords(r.path);
     const bool octree = p.scene == "clutter_octomap";  // 1 mm walks cost more there
     for (size_t m = 0; m < chords.size() && m < (octree ? 4u : 12u); ++m) {
       for (const double step : {0.01, 0.001}) {
@@ -425,12 +427,7 @@ TEST_F(PlannerTest, AContinuouslyProvenMotionIsFreeAtOneMillimetre) {
   int continuous = 0, valid_with_gaps = 0, colliding = 0;
   ForEveryProblemsPlan(*model_, geometry_, *acm_, *set_, [&](const ProblemSpec& p, const collision::CollisionChecker& checker,
                                   collision::CollisionChecker::Context* ctx, const PlanResult& r) {
-    std::vector<std::pair<Eigen::VectorXd, Eigen::VectorXd>> motions;
-    for (size_t i = 1; i < r.path.size(); ++i) {
-      motions.emplace_back(r.path[i - 1], r.path[i]);
-      if (i >= 2) motions.emplace_back(r.path.front(), r.path[i]);
-      if (i + 1 < r.path.size()) motions.emplace_back(r.path[i - 1], r.path.back());
-    }
+    const auto motions = SegmentsAndChords(r.path);
     const bool octree = p.scene == "clutter_octomap";  // exhaustive checks cost ~1 ms there
     for (size_t m = 0; m < motions.size() && m < (octree ? 4u : 12u); ++m) {
       for (const bool forward : {true, false}) {
