@@ -131,6 +131,18 @@ PlanResult PlanOnce(const ProblemSpec& p, const collision::CollisionChecker& che
   return planner.Plan(bench::ResolveStart(set, p, checker), p.goal, o);
 }
 
+// A path's segments, in order, interleaved with the chords from its start to each later state
+// and from each state before the last to its goal (many of them collide).
+std::vector<std::pair<Eigen::VectorXd, Eigen::VectorXd>> SegmentsAndChords(const std::vector<Eigen::VectorXd>& path) {
+  std::vector<std::pair<Eigen::VectorXd, Eigen::VectorXd>> motions;
+  for (size_t i = 1; i < path.size(); ++i) {
+    motions.emplace_back(path[i - 1], path[i]);
+    if (i >= 2) motions.emplace_back(path.front(), path[i]);
+    if (i + 1 < path.size()) motions.emplace_back(path[i - 1], path.back());
+  }
+  return motions;
+}
+
 // Tallies of CheckMotion at 1 mm against the dense walk by CheckExhaustive (every state 1 mm
 // apart, in order): same verdict, first colliding t and pair, or a difference (reported).
 struct DenseWalkTally {
@@ -181,12 +193,7 @@ TEST_F(PlannerTest, OneMillimetreMotionChecksAreTheDenseExhaustiveWalkOnTheProbl
     auto ctx = checker.MakeContext();
     const PlanResult r = PlanOnce(p, checker, *set_);
     ASSERT_EQ(r.status, PlanStatus::kSolved) << name << ": " << r.message;
-    std::vector<std::pair<Eigen::VectorXd, Eigen::VectorXd>> motions;
-    for (size_t i = 1; i < r.path.size(); ++i) {
-      motions.emplace_back(r.path[i - 1], r.path[i]);
-      if (i >= 2) motions.emplace_back(r.path.front(), r.path[i]);
-      if (i + 1 < r.path.size()) motions.emplace_back(r.path[i - 1], r.path.back());
-    }
+    const auto motions = SegmentsAndChords(r.path);
     const bool octree = p.scene == "clutter_octomap";  // exhaustive checks cost ~1 ms there
     for (size_t m = 0; m < motions.size() && m < (octree ? 6u : 30u); ++m)
       tally.Compare(checker, &ctx, motions[m].first, motions[m].second, name + " motion " + std::to_string(m));
@@ -253,12 +260,7 @@ TEST_F(PlannerTest, AMotionsVerdictIsTheSameWalkedFromEitherEnd) {
   int motions = 0, colliding = 0, differences = 0;
   ForEveryProblemsPlan(*model_, geometry_, *acm_, *set_, [&](const ProblemSpec& p, const collision::CollisionChecker& checker,
                                   collision::CollisionChecker::Context* ctx, const PlanResult& r) {
-    std::vector<std::pair<Eigen::VectorXd, Eigen::VectorXd>> chords;
-    for (size_t i = 1; i < r.path.size(); ++i) {
-      chords.emplace_back(r.path[i - 1], r.path[i]);
-      if (i >= 2) chords.emplace_back(r.path.front(), r.path[i]);
-      if (i + 1 < r.path.size()) chords.emplace_back(r.path[i - 1], r.path.back());
-    }
+    const auto chords = SegmentsAndChords(r.path);
     const bool octree = p.scene == "clutter_octomap";  // 1 mm walks cost more there
     for (size_t m = 0; m < chords.size() && m < (octree ? 4u : 12u); ++m) {
       for (const double step : {0.01, 0.001}) {
@@ -416,6 +418,105 @@ TEST_F(PlannerTest, FixedSeedAndOneThreadGiveTheSamePath) {
 // The per-Plan memo of state and motion answers (PlanOptions::memoize) changes no answer, only
 // the work: with and without it the same seed gives the same path, the same motion counts
 // (OMPL asks the same questions) and, with it, fewer states checked.
+// MotionResult::proven_continuous: a 1 cm walk whose pair proofs joined end to end proves every
+// configuration of the motion free, so the motion is valid at 1 mm (CheckMotion) and by the
+// dense exhaustive walk at 1 mm (DenseCheck). On every problem's returned path: its segments,
+// the chords from its start and to its goal, each from either end. Not vacuous: both kinds of
+// valid motion (continuous and not) occur, and no colliding motion is ever continuous.
+TEST_F(PlannerTest, AContinuouslyProvenMotionIsFreeAtOneMillimetre) {
+  int continuous = 0, valid_with_gaps = 0, colliding = 0;
+  ForEveryProblemsPlan(*model_, geometry_, *acm_, *set_, [&](const ProblemSpec& p, const collision::CollisionChecker& checker,
+                                  collision::CollisionChecker::Context* ctx, const PlanResult& r) {
+    const auto motions = SegmentsAndChords(r.path);
+    const bool octree = p.scene == "clutter_octomap";  // exhaustive checks cost ~1 ms there
+    for (size_t m = 0; m < motions.size() && m < (octree ? 4u : 12u); ++m) {
+      for (const bool forward : {true, false}) {
+        const Eigen::VectorXd& a = forward ? motions[m].first : motions[m].second;
+        const Eigen::VectorXd& b = forward ? motions[m].second : motions[m].first;
+        const collision::MotionResult coarse = checker.CheckMotion(a, b, 0.01, ctx);
+        if (!coarse.valid) {
+          ++colliding;
+          EXPECT_FALSE(coarse.proven_continuous) << p.name << " motion " << m;
+          continue;
+        }
+        if (!coarse.proven_continuous) {
+          ++valid_with_gaps;
+          continue;
+        }
+        ++continuous;
+        EXPECT_TRUE(checker.CheckMotion(a, b, 0.001, ctx).valid) << p.name << " motion " << m;
+        EXPECT_EQ(DenseCheck(checker, {a, b}, 0.001), -1) << p.name << " motion " << m;
+      }
+    }
+  });
+  std::printf("1 cm walks: %d continuously proven (each free at 1 mm), %d valid with gaps, %d colliding\n",
+              continuous, valid_with_gaps, colliding);
+  EXPECT_GT(continuous, 10);
+  EXPECT_GT(valid_with_gaps, 10);
+  EXPECT_GT(colliding, 10);
+}
+
+// The re-validation skips exactly the final segments the motion validator walked free with its
+// proofs joined end to end (PlanOptions::reuse_proofs), and the path is the same without the
+// skip. Every skipped segment: a 1 cm walk of it from one end or the other is continuous (the
+// validator's, repeated: the walk is deterministic) on raw paths, and it is free at 1 mm by
+// CheckMotion and the dense exhaustive walk. Raw paths (no simplification: every segment is a motion the
+// validator walked, from one end) whose segment is continuous from both ends are skipped. A
+// simplified path's skipped segment may be a piece of such a motion (GreedyCorners): it is free
+// at 1 mm, and by the dense walk at 0.5 mm.
+TEST_F(PlannerTest, TheReValidationSkipsExactlyTheSegmentsProvenContinuous) {
+  int skipped = 0, segments = 0, raw_both_ends = 0, pieces = 0;
+  for (const std::string name : {"table75_front", "cup3_side", "cup2_from_cup1_grasp", "shelf_under",
+                                 "narrow_gap_cup", "shelf_back_home"}) {
+    const ProblemSpec& p = Problem(name);
+    ProblemSetup setup = SetUpProblem(p);
+    const collision::CollisionChecker& checker = *setup.scene->checker;
+    auto ctx = checker.MakeContext();
+    for (const bool simplify : {true, false}) {
+      PlanOptions o = Reproducible(2);
+      o.simplify = simplify;
+      const PlanResult a = setup.planner->Plan(setup.start, p.goal, o);
+      PlanOptions off = o;
+      off.reuse_proofs = false;
+      const PlanResult b = setup.planner->Plan(setup.start, p.goal, off);
+      ExpectValidPath(checker, *setup.planner, setup.start, p.goal, a, name);
+      ASSERT_EQ(b.status, PlanStatus::kSolved) << b.message;
+      EXPECT_EQ(b.revalidation_skipped, 0);
+      ASSERT_EQ(a.path.size(), b.path.size()) << name;
+      for (size_t i = 0; i < a.path.size(); ++i) EXPECT_EQ(a.path[i], b.path[i]) << name << " state " << i;
+      ASSERT_EQ(a.revalidation_skipped_at.size(), a.path.size());
+      EXPECT_FALSE(a.revalidation_skipped_at[0]);
+      EXPECT_EQ(std::count(a.revalidation_skipped_at.begin(), a.revalidation_skipped_at.end(), true),
+                a.revalidation_skipped);
+      for (size_t i = 1; i < a.path.size(); ++i) {
+        ++segments;
+        const Eigen::VectorXd& x = a.path[i - 1];
+        const Eigen::VectorXd& y = a.path[i];
+        const bool fwd = checker.CheckMotion(x, y, o.max_step_m, &ctx).proven_continuous;
+        const bool bwd = checker.CheckMotion(y, x, o.max_step_m, &ctx).proven_continuous;
+        if (a.revalidation_skipped_at[i]) {
+          ++skipped;
+          // A simplified path's segment may be a piece of a proven motion (its own walk need not
+          // be continuous); a raw path's is the validator's motion itself.
+          if (!simplify) {
+            EXPECT_TRUE(fwd || bwd) << name << " segment " << i;
+          }
+          pieces += simplify && !fwd && !bwd;
+          EXPECT_TRUE(checker.CheckMotion(x, y, 0.001, &ctx).valid) << name << " segment " << i;
+          EXPECT_EQ(DenseCheck(checker, {x, y}, 0.0005), -1) << name << " segment " << i;
+        } else if (!simplify && fwd && bwd) {
+          ADD_FAILURE() << name << " raw segment " << i << " is continuous from both ends, not skipped";
+        }
+        raw_both_ends += !simplify && fwd && bwd;
+      }
+    }
+  }
+  std::printf("%d of %d final segments skipped (%d pieces of proven motions; %d raw segments "
+              "continuous from both ends)\n", skipped, segments, pieces, raw_both_ends);
+  EXPECT_GT(skipped, 3);
+  EXPECT_LT(skipped, segments);
+}
+
 TEST_F(PlannerTest, TheCheckMemoGivesTheSamePathWithFewerChecks) {
   long with_memo = 0, without = 0;
   for (const std::string name : {"cup3_side", "shelf_under", "table75_front"}) {
