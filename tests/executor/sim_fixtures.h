@@ -77,23 +77,63 @@ inline Eigen::Vector2d AimHead(const ik::RobotModel& model, const Eigen::Vector3
 // the head aimed at it within 0.75 rad (its limits are 1 rad: a world robot's tag may be off).
 // second_tag: the same for the hand's second tag (hand_tag2 on hand_tag2_plate, grasp_frame's -y
 // side) with grasp_frame +y DOWN, where that plate faces up.
-inline Eigen::VectorXd TagInView(const ik::RobotModel& model, std::uint64_t seed,
-                                 bool second_tag = false) {
+// Where `model`'s camera sees its hand tag whole at the arm joints of *q: the tag above the
+// table, the head aimed at it (written into *q) within 0.75 rad, 0.4-0.9 m ahead, seen at <= 60
+// deg, the tag's centre and the plate's corners rendering as the plate (TableAndMug()'s table
+// drawn too, it may hide the tag), and the detector finding it in the render. Otherwise the
+// criterion that failed: 1 hand low, 2 head, 3 distance/angle, 4 label, 5 detector (0: seen).
+inline int ShowsTag(const ik::RobotModel& model, Eigen::VectorXd* q, bool second_tag = false) {
   const ik::KinematicChain head(model, "base_link", "rgbd_optical_frame");
-  ik::SplitMix64 rng(seed);
-  const perception::RobotRenderModel robot = perception::RobotRenderModel::Load(model);
   const std::string tag_link = second_tag ? "hand_tag2" : "hand_tag";
   const int plate = perception::kRobotLabelBase +
                     model.link_index(second_tag ? "hand_tag2_plate" : "hand_tag_plate");
-  std::vector<perception::RenderMesh> table;  // TableAndMug()'s boxes (they may hide the tag)
-  std::vector<Eigen::Isometry3d> table_X;
+  std::vector<Eigen::Isometry3d> X;
+  model.ForwardKinematicsAllLinks(*q, &X);
+  const Eigen::Isometry3d X_WT = X[model.link_index(tag_link)];
+  if (X_WT.translation().z() < kTableTopM + 0.08) return 1;  // the hand above the table
+  const Eigen::Vector2d h = AimHead(model, X_WT.translation());
+  if (h.cwiseAbs().maxCoeff() > 0.75) return 2;  // the head's limits are +-1 rad: a margin
+  const Eigen::Isometry3d X_WC = head.TipPose(h);
+  const Eigen::Isometry3d X_CT = X_WC.inverse() * X_WT;
+  const double dist = X_CT.translation().norm();
+  // z into the tag: it faces the camera when z points away from it.
+  if (X_CT.translation().z() < 0.4 || dist > 0.9 ||
+      X_CT.linear().col(2).dot(X_CT.translation() / dist) < 0.5)
+    return 3;
+  (*q)[head.model_q_indices()[0]] = h[0];
+  (*q)[head.model_q_indices()[1]] = h[1];
+  model.ForwardKinematicsAllLinks(*q, &X);
+  std::vector<perception::RenderMesh> table;
   for (const SimBox& b : TableAndMug().boxes) {
     perception::RenderMesh rm;
     rm.mesh = collision::BoxMesh(b.size_m);
     table.push_back(rm);
-    table_X.push_back(b.X_WO);
   }
-  std::vector<Eigen::Isometry3d> X;
+  std::vector<perception::RenderInstance> inst;
+  for (size_t i = 0; i < table.size(); ++i) inst.push_back({&table[i], TableAndMug().boxes[i].X_WO});
+  const perception::RobotRenderModel robot = perception::RobotRenderModel::Load(model);
+  robot.AppendInstances(X, &inst);  // (inst points into robot's meshes)
+  const perception::RenderImages img = perception::Render(inst, perception::Intrinsics(), X_WC);
+  const cv::Mat& label = img.label;
+  for (const Eigen::Vector3d& p : {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(-0.04, -0.04, 0),
+                                   Eigen::Vector3d(0.04, -0.04, 0), Eigen::Vector3d(0.04, 0.04, 0),
+                                   Eigen::Vector3d(-0.04, 0.04, 0)}) {
+    const Eigen::Vector2d px = perception::Intrinsics().Project(X_CT * p);
+    const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
+    if (u < 0 || v < 0 || u >= label.cols || v >= label.rows || label.at<int>(v, u) != plate) return 4;
+  }
+  // ... and the detector finds it (not too small or oblique).
+  return perception::DetectTags(img.color_bgr, perception::Intrinsics()).size() == 1 ? 0 : 5;
+}
+
+// A configuration of `model` whose hand tag the head camera sees whole (the head aimed at it):
+// seeded side-grasp-like poses of grasp_frame (+y up, +z horizontal) solved by IK (2 % of each
+// joint's range clear of its limits) with the tag 0.4-0.9 m in front of the camera, kept when
+// ShowsTag. second_tag: the same for the hand's second tag (hand_tag2 on hand_tag2_plate,
+// grasp_frame's -y side) with grasp_frame +y DOWN, where that plate faces up.
+inline Eigen::VectorXd TagInView(const ik::RobotModel& model, std::uint64_t seed,
+                                 bool second_tag = false) {
+  ik::SplitMix64 rng(seed);
   // Rejections, by criterion (reported when none is found).
   int n_ik = 0, n_low = 0, n_head = 0, n_pose = 0, n_label = 0, n_detect = 0;
   // Side-grasp-like poses: grasp_frame +y up (world +z), +z horizontal at a random heading,
@@ -130,44 +170,9 @@ inline Eigen::VectorXd TagInView(const ik::RobotModel& model, std::uint64_t seed
       q[grasp.model_q_indices()[j]] = ikr.q[j];
     }
     if (!clear && ++n_ik) continue;
-    model.ForwardKinematicsAllLinks(q, &X);
-    const Eigen::Isometry3d X_WT = X[model.link_index(tag_link)];
-    if (X_WT.translation().z() < kTableTopM + 0.08 && ++n_low) continue;  // the hand above the table
-    const Eigen::Vector2d h = AimHead(model, X_WT.translation());
-    if (h.cwiseAbs().maxCoeff() > 0.75 && ++n_head) continue;  // the head's limits are +-1 rad: a margin
-    const Eigen::Isometry3d X_WC = head.TipPose(h);
-    const Eigen::Isometry3d X_CT = X_WC.inverse() * X_WT;
-    const double dist = X_CT.translation().norm();
-    // z into the tag: it faces the camera when z points away from it.
-    if (X_CT.translation().z() < 0.4 || dist > 0.9 ||
-        X_CT.linear().col(2).dot(X_CT.translation() / dist) < 0.5) {
-      ++n_pose;
-      continue;
-    }
-    q[head.model_q_indices()[0]] = h[0];
-    q[head.model_q_indices()[1]] = h[1];
-    model.ForwardKinematicsAllLinks(q, &X);
-    std::vector<perception::RenderInstance> inst;
-    for (size_t i = 0; i < table.size(); ++i) inst.push_back({&table[i], table_X[i]});
-    robot.AppendInstances(X, &inst);
-    const perception::RenderImages img = perception::Render(inst, perception::Intrinsics(), X_WC);
-    const cv::Mat& label = img.label;
-    bool visible = true;
-    for (const Eigen::Vector3d& p : {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(-0.04, -0.04, 0),
-                                     Eigen::Vector3d(0.04, -0.04, 0), Eigen::Vector3d(0.04, 0.04, 0),
-                                     Eigen::Vector3d(-0.04, 0.04, 0)}) {
-      const Eigen::Vector2d px = perception::Intrinsics().Project(X_CT * p);
-      const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
-      visible = visible && u >= 0 && v >= 0 && u < label.cols && v < label.rows &&
-                label.at<int>(v, u) == plate;
-    }
-    // ... and the detector finds it (not too small or oblique).
-    if (!visible) {
-      ++n_label;
-      continue;
-    }
-    if (perception::DetectTags(img.color_bgr, perception::Intrinsics()).size() == 1) return q;
-    ++n_detect;
+    const int why = ShowsTag(model, &q, second_tag);
+    if (why == 0) return q;
+    ++(why == 1 ? n_low : why == 2 ? n_head : why == 3 ? n_pose : why == 4 ? n_label : n_detect);
   }
   ADD_FAILURE() << "no configuration shows the tag (rejected: IK/limits " << n_ik << ", hand low "
                 << n_low << ", head " << n_head << ", distance/angle " << n_pose << ", label "
