@@ -35,9 +35,39 @@ struct Outcome {
   std::string message;
 };
 
-Outcome RunServo(const Level& level, std::uint64_t seed) {
+// Where the servo starts: where the MODEL shows its tag (the grid below), or where the WORLD
+// robot shows its tag to the world camera (TagInView on the world model; what the calibrate
+// step's search leaves the arm at when it has found the tag: at the issue's sigma the model's
+// view and the world's are 0.2-0.6 m apart, so only a start the world confirms can be served).
+enum class Start { kModelSeesTag, kWorldSeesTag };
+
+// A start the world confirms, found on the truth (what a calibrate step's tag search would
+// have to deliver): arm configurations drawn uniformly within the middle 80 % of each joint's
+// range (seeded), kept when the WORLD's camera sees the world's tag (either tag; ShowsTag on
+// the world model, the head aimed by the world). Model-chosen starts do not serve at this
+// sigma: none of TagInView's 12 model poses (seeds 1-12) showed a tag in the worlds of seeds
+// 1-3, and the worlds' IK toward those grasp poses failed within the limits on 9-12 of 12.
+Eigen::VectorXd WorldSeesTag(const ik::RobotModel& model, const ik::RobotModel& world,
+                             std::uint64_t seed) {
+  const ik::KinematicChain arm(world, "base_link", "grasp_frame");
+  ik::SplitMix64 rng(seed ^ 0x57A27ull);
+  for (int attempt = 0; attempt < 20000; ++attempt) {
+    Eigen::VectorXd q = world.home_configuration();
+    for (int j = 0; j < arm.num_joints(); ++j) {
+      const double lo = arm.lower_limits()[j], span = arm.upper_limits()[j] - lo;
+      q[arm.model_q_indices()[j]] = rng.Uniform(lo + 0.1 * span, lo + 0.9 * span);
+    }
+    for (const bool second : {false, true}) {
+      Eigen::VectorXd qs = q;
+      if (ShowsTag(world, &qs, second) == 0) return qs;
+    }
+  }
+  ADD_FAILURE() << "no start the world sees";
+  return model.home_configuration();
+}
+
+Outcome RunServo(const Level& level, std::uint64_t seed, Start start = Start::kModelSeesTag) {
   const ik::RobotModel model = Model();
-  const Eigen::VectorXd q0 = TagInView(model, seed);
   const SimScene scene = TableAndMug();
   collision::World truth;
   AddSceneObjects(scene, &truth);
@@ -49,6 +79,12 @@ Outcome RunServo(const Level& level, std::uint64_t seed) {
   d.acm_path = test::ShippedAcmPath();
   d.scene = &truth;
   const WorldDraw draw = DrawWorldRobot(ReadFile(SHELLY_URDF), d);
+  const Eigen::VectorXd q0 =
+      start == Start::kModelSeesTag
+          ? TagInView(model, seed)
+          : WorldSeesTag(model,
+                         ik::RobotModel::FromUrdfString(draw.perturbation.urdf, "world", UrdfDir()),
+                         seed);
   SimWorldOptions so;
   so.noise_seed = seed;
   so.robot.initial_q = q0;
@@ -78,9 +114,10 @@ Outcome RunServo(const Level& level, std::uint64_t seed) {
   const Eigen::Isometry3d X_true = world.TrueLinkPose("grasp_frame");
   o.true_m = (X_true.translation() - X_WGstar.translation()).norm();
   o.true_rad = Eigen::AngleAxisd(X_true.linear().transpose() * X_WGstar.linear()).angle();
-  std::printf("sigma_t %.3f m sigma_r %.2f rad seed %llu (%d draws): %s, %d corrections, TRUE "
-              "%.3f mm %.4f rad%s%s\n",
+  std::printf("sigma_t %.3f m sigma_r %.2f rad seed %llu (%d draws, start %s): %s, %d corrections, "
+              "TRUE %.3f mm %.4f rad%s%s\n",
               level.sigma_t_m, level.sigma_r_rad, static_cast<unsigned long long>(seed), o.draws,
+              start == Start::kModelSeesTag ? "model sees tag" : "world sees tag",
               ToString(o.status), o.corrections, 1e3 * o.true_m, o.true_rad,
               o.message.empty() ? "" : ": ", o.message.c_str());
   // A servo that says converged is within the goal of the truth (1 mm / 0.01 rad: it stops at
@@ -160,6 +197,27 @@ TEST(ServoSigmaTest, AtTheIssuesSigmaTheTagIsLostAndNothingMoves) {
   EXPECT_EQ(o.status, ServoStatus::kTagLost) << o.message;
   EXPECT_EQ(o.corrections, 0);
   EXPECT_NE(o.message.find("not seen"), std::string::npos) << o.message;
+}
+
+// At the issue's sigma (50 mm / 0.26 rad on every perturbed transform) from a start the WORLD
+// confirms (WorldSeesTag: the world camera sees the world's tag there, the head aimed at it),
+// the servo on the uncalibrated model. A KNOWN GAP, asserted as measured (25 December 12:59 UTC,
+// 3333eb7's servo) so that a change shows: seed 3 converges within the goal but in 6
+// corrections (the goal: <= 5); seeds 1, 2, 4, 6 end ik_failed (the aim D^-1 X_WG* beyond the
+// model IK's reach from the start: 3.56 mm / 0.070 rad, 1.93 / 0.032, 12.5 / 0.140, 2.70 /
+// 0.040 left), true 25.7, 33.0, 47.4, 31.3 mm; seed 5's world showed no tag in 20 000 draws
+// (left out). RunServo asserts on every case that converged means within the goal.
+TEST(ServoSigmaTest, AtTheIssuesSigmaFromAStartTheWorldSees) {
+  const Outcome o3 = RunServo({0.05, 0.26}, 3, Start::kWorldSeesTag);
+  ASSERT_EQ(o3.status, ServoStatus::kConverged) << o3.message;
+  EXPECT_LE(o3.true_m, 0.001);
+  EXPECT_LE(o3.true_rad, 0.01);
+  EXPECT_EQ(o3.corrections, 6);  // one more than the goal allows
+  for (const std::uint64_t seed : {1, 2, 4, 6}) {
+    const Outcome o = RunServo({0.05, 0.26}, seed, Start::kWorldSeesTag);
+    EXPECT_EQ(o.status, ServoStatus::kIkFailed) << "seed " << seed << ": " << o.message;
+    EXPECT_GT(o.true_m, 0.01) << "seed " << seed;
+  }
 }
 
 }  // namespace
