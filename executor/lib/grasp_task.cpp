@@ -3092,12 +3092,31 @@ class Runner {
   // its turn the lift's way raises every point of the mug's bottom rim (RimRise, the model's
   // Jacobian at the encoders), by the bound the servo assumes on the true band
   // (overshoot_band_factor x b: its output then moves the lift's way by the bound less the
-  // true band, raising the mug); else by half the assumed band, the least true band (its output
-  // does not move; during the lift it lags by the true band less that while the others move,
-  // and its lag, against a turn that lowers the rim, lowers nothing). Crossing the assumed band
+  // true band, raising the mug); else by what keeps its output still whatever the true band
+  // (StillCrossing: half the assumed band, the least true band, from a motor that reversed;
+  // less from one part way across its gap; during the lift it lags by the true band less that
+  // while the others move, and its lag, against a turn that lowers the rim, lowers nothing). Crossing the assumed band
   // itself (as before) pushed or held such a joint by the band's error: bench seed 1 task 10
   // (1.14 x b) dipped the mug 1.12 mm into the table. A crossing past a joint's limit is made
   // by the assumed band; past the limit still, the step fails (kPlanFailed) before any motion.
+  // How far (rad) arm motor i may turn the way `dir` without moving its output, whatever the
+  // true band (at least half the assumed b: the bench draws 0.5-1.5 of it), from its last run
+  // since it reversed (RecordingArm::RunDirection / RunLength): half the band from a motor
+  // that last ran the other way by half the band or more (the whole true gap is ahead of
+  // it); from one that last ran the other way by less, that run (its gears may have been
+  // engaged the lift's way before it); from one that already runs that way, half the band
+  // less that run (none past it: its gears may be engaged already). A motor that had run that
+  // way part of its gap and was crossed by half the band more moved its output by up to the
+  // rest and the mug with it (bench seed 2 task 18 with the transit observed first:
+  // rightShoulder1 ran +0.037 rad, crossed +0.030 for a band of 0.059, its output moved +0.026
+  // and the mug went 9.1 mm into the table; task 15: rightShoulder2, 2.0 mm).
+  double StillCrossing(int i, double dir) const {
+    const double half = 0.5 * arm_.Band(i), run = arm_.RunLength(i), rd = arm_.RunDirection(i);
+    if (rd == dir) return std::max(0.0, half - run);
+    if (rd == -dir) return std::min(half, run);
+    return half;
+  }
+
   bool TakeUpBacklash(const Eigen::VectorXd& dir, StepReport* step) {
     std::vector<MotorState> s;
     Eigen::VectorXd target, speed;
@@ -3120,7 +3139,7 @@ class Runner {
       double t = arm_.OutputEstimate(i) + 0.5 * dir[j] * b;
       if (dir[j] * (t - s[i].position_rad) > 1e-9) {  // it reverses
         const bool raises = RimRise(J, tip, j, dir[j]) > 0;
-        const double cross = raises ? factor * b : 0.5 * b;
+        const double cross = raises ? factor * b : StillCrossing(i, dir[j]);
         const double tc = s[i].position_rad + dir[j] * cross;
         if (tc >= m.min_position_rad && tc <= m.max_position_rad) {
           t = tc;
@@ -3265,6 +3284,19 @@ class Runner {
       const Eigen::Vector3d up_G =
           chain_.TipPose(qa).linear().transpose() * Eigen::Vector3d::UnitZ();
       auto first = planning::PlanToolAxisMove(chain_, qa, up_G, distance, 0.005, 0.1, nullptr);
+      if (first.status == planning::CartesianStatus::kJointJump) {
+        // A joint jump at 5 mm steps (near the elbow's singularity: bench seed 2 task 15 with
+        // the transit observed first, rightElbow 0.110 rad in the first 5 mm): the same line at
+        // 1 mm steps, as the main line below. Without it nothing was engaged and the take-up
+        // crossed rightElbow by the bound; the elbow's motor then waited out its play while the
+        // others moved and the mug went 1.0 mm into the table.
+        auto fine = planning::PlanToolAxisMove(chain_, qa, up_G, distance, 0.001, 0.1, nullptr);
+        arm_.AddEvent("lift_engage_fine",
+                      std::string("the tool line from the grasp at 5 mm steps: ") +
+                          planning::ToString(first.status) + "; at 1 mm steps: " +
+                          planning::ToString(fine.status));
+        if (fine.status == planning::CartesianStatus::kOk) first = std::move(fine);
+      }
       if (first.status != planning::CartesianStatus::kOk) {
         // The fallback (only where the 6-D line from the grasp fails): the sides come from the
         // vertical with the hand's yaw about the vertical free (PlanVerticalMoveYawFree; a mug
