@@ -1985,10 +1985,14 @@ class Runner {
   // outputs behind the dead-bands follow the planned path; outputs past a joint's limit (by at
   // most half its band): from the encoders, uncompensated. With RunOptions::transit_padding_m
   // and nothing held, it is planned over the padded table top (PlanPadded).
-  bool PlanAndExecute(const planning::Goal& goal, StepReport* step, const std::string& what) {
+  // With `in` (a world holding everything the planning world holds: BoundGuardChecker): planned
+  // in that world alone, never padded nor unpadded.
+  bool PlanAndExecute(const planning::Goal& goal, StepReport* step, const std::string& what,
+                      collision::CollisionChecker* in = nullptr) {
     std::optional<Part> part(std::in_place, this, step, "plan");
     planning_checker_->SetStationaryConfiguration(ModelQ());
-    planning::Planner planner(*planning_checker_);
+    if (in) in->SetStationaryConfiguration(ModelQ());
+    planning::Planner planner(in ? *in : *planning_checker_);
     planning::PlanOptions po;
     po.time_limit_s = opt_.plan_time_limit_s;
     po.simplify_time_s = opt_.plan_simplify_time_s;
@@ -2009,9 +2013,9 @@ class Runner {
         compensate = false;
       }
     planning::PlanResult r;
-    const bool padded =
-        held_.empty() && opt_.transit_padding_m > 0 && PlanPadded(start, goal, po, what, &r);
-    if (!padded && held_.empty() && opt_.transit_padding_m > 0) ++step->unpadded_plans;
+    const bool padded = in == nullptr && held_.empty() && opt_.transit_padding_m > 0 &&
+                        PlanPadded(start, goal, po, what, &r);
+    if (in == nullptr && !padded && held_.empty() && opt_.transit_padding_m > 0) ++step->unpadded_plans;
     if (!padded) r = planner.Plan(start, goal, po);
     part.reset();
     ++step->plans;
@@ -2037,9 +2041,10 @@ class Runner {
       return false;
     }
     if (transit_veto_) {
-      const std::string why = transit_veto_(r, padded);
+      const std::string why = transit_veto_(r, padded || in != nullptr);
       if (!why.empty()) {
-        if (!padded && held_.empty() && opt_.transit_padding_m > 0) --step->unpadded_plans;
+        if (in == nullptr && !padded && held_.empty() && opt_.transit_padding_m > 0)
+          --step->unpadded_plans;
         arm_.AddEvent("observe_first", what + ": the plan is not used: " + why);
         transit_vetoed_ = true;
         step->status = StepStatus::kPlanFailed;
@@ -2047,7 +2052,8 @@ class Runner {
         return false;
       }
     }
-    return ExecutePath(r.path, 0.05, padded || r.escape_m == 0, step, what, compensate);
+    return ExecutePath(r.path, 0.05, padded || in != nullptr || r.escape_m == 0, step, what,
+                       compensate);
   }
 
   // The transit's worlds: the planning world and a guard box `table_guard` over the perceived
@@ -2063,9 +2069,10 @@ class Runner {
   // extent only (the guard before; a stray cell at the table's height near the robot can put
   // the arm's home inside the solid: seed 1 task 4). A path free of either is free of the
   // planning world too (each holds everything the planning world holds).
-  collision::CollisionChecker* TransitChecker(int guard) {
-    if (transit_checker_[guard]) return &*transit_checker_[guard];
-    if (!tabletop_.table_found || !planning_tree_) return nullptr;
+  // The perceived table's cells (the map's occupied cells within 2 cm of the table's height,
+  // Look): their extent in x, y and their top (m, base frame). False without a table.
+  bool TableCells(Eigen::Vector2d* lo_out, Eigen::Vector2d* hi_out, double* z_cells_out) const {
+    if (!tabletop_.table_found || !planning_tree_) return false;
     Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity());
     Eigen::Vector2d hi = -lo;
     double z_cells = -std::numeric_limits<double>::infinity();  // the table cells' top
@@ -2077,7 +2084,17 @@ class Runner {
       hi = hi.cwiseMax(Eigen::Vector2d(it.getX() + h, it.getY() + h));
       z_cells = std::max(z_cells, it.getZ() + h);
     }
-    if (!(lo.x() < hi.x() && lo.y() < hi.y())) return nullptr;
+    if (!(lo.x() < hi.x() && lo.y() < hi.y())) return false;
+    *lo_out = lo;
+    *hi_out = hi;
+    *z_cells_out = z_cells;
+    return true;
+  }
+  collision::CollisionChecker* TransitChecker(int guard) {
+    if (transit_checker_[guard]) return &*transit_checker_[guard];
+    Eigen::Vector2d lo, hi;
+    double z_cells;
+    if (!TableCells(&lo, &hi, &z_cells)) return nullptr;
     const double pad = opt_.transit_padding_m;
     const double z_top = z_cells + pad;
     double z_low = z_top - 0.05;
@@ -2130,6 +2147,39 @@ class Runner {
     if (!ok) os << " (planned unpadded)";
     arm_.AddEvent("plan_padding", os.str());
     return ok;
+  }
+
+  // The world for a move made before the camera has seen the hand (ObserveFirst's leg to a
+  // raised observation pose): the planning world and a guard `table_bound` over the perceived
+  // table, its cells' extent (TableCells) widened by `bound_m` on every side, from 5 cm under the
+  // cells' top (the shell guard's depth) to `bound_m` over it: the arm's error bound
+  // (ArmErrorBoundM) kept from the table's top and edges, which the 15 mm padding is not (bench
+  // seed 1 task 4: the world's hand 36 mm under the model's crossed the table's side edge on
+  // the way to the observation pose, 430 states hand_tag2_plate / table_top). Not down to the
+  // floor: the hand starts under the table (home). Built once per planning world (the bound of
+  // its first call); null without a table.
+  collision::CollisionChecker* BoundGuardChecker(double bound_m) {
+    if (bound_checker_) return &*bound_checker_;
+    Eigen::Vector2d lo, hi;
+    double z_cells;
+    if (!TableCells(&lo, &hi, &z_cells)) return nullptr;
+    // The near side (toward the robot, -x of base_link) widened by the padding only: the arm's
+    // upper links stand there at home.
+    lo -= Eigen::Vector2d(0.0, bound_m);
+    hi += Eigen::Vector2d::Constant(bound_m);
+    const double z_low = z_cells - 0.005, z_top = z_cells + bound_m;
+    bound_world_ = planning_world_;
+    bound_world_.AddBox("table_bound", Eigen::Vector3d(hi.x() - lo.x(), hi.y() - lo.y(), z_top - z_low),
+                        Eigen::Isometry3d(Eigen::Translation3d(0.5 * (lo.x() + hi.x()),
+                                                               0.5 * (lo.y() + hi.y()),
+                                                               0.5 * (z_top + z_low))));
+    bound_checker_.emplace(model_, geometry_, acm_, &bound_world_, CheckerOpts());
+    std::ostringstream os;
+    os << "table_bound: x " << lo.x() << " .. " << hi.x() << " m, y " << lo.y() << " .. " << hi.y()
+       << " m, z " << z_low << " .. " << z_top << " m (the arm's error bound " << 1e3 * bound_m
+       << " mm)";
+    arm_.AddEvent("observe_first", os.str());
+    return &*bound_checker_;
   }
 
   // Moves to arm configuration q (a short joint move, no planner), checked against the map.
@@ -2656,13 +2706,14 @@ class Runner {
   // grasp in bench seed 1 task 16), then moved onto the motors by the constant offset of the
   // gears (every joint keeps its side along the line, so each output follows its motor by it).
   // Without a servo belief, or when the offset path passes a joint limit: from the encoders.
-  planning::CartesianResult PlanApproach(const GraspOptions& go, double length_m = -1) {
+  // `axis_G` (tool frame): the line's direction, the tool's +z unless given.
+  planning::CartesianResult PlanApproach(const GraspOptions& go, double length_m = -1,
+                                         const Eigen::Vector3d& axis_G = Eigen::Vector3d::UnitZ()) {
     if (length_m < 0) length_m = go.pregrasp_distance_m;
     const Eigen::VectorXd enc = ArmEncoders();
     if (servo_out_.size() == enc.size()) {
       planning::CartesianResult c = planning::PlanToolAxisMove(
-          chain_, servo_out_, Eigen::Vector3d::UnitZ(), length_m, go.approach_step_m,
-          go.max_joint_jump_rad, nullptr);
+          chain_, servo_out_, axis_G, length_m, go.approach_step_m, go.max_joint_jump_rad, nullptr);
       if (c.status == planning::CartesianStatus::kOk) {
         const Eigen::VectorXd offset = enc - servo_out_;
         bool within = true;
@@ -2676,8 +2727,8 @@ class Runner {
                                        "passes a joint limit: planned from the encoders");
       }
     }
-    return planning::PlanToolAxisMove(chain_, enc, Eigen::Vector3d::UnitZ(), length_m,
-                                      go.approach_step_m, go.max_joint_jump_rad, nullptr);
+    return planning::PlanToolAxisMove(chain_, enc, axis_G, length_m, go.approach_step_m,
+                                      go.max_joint_jump_rad, nullptr);
   }
 
   // The transit's first observation (RunOptions::transit_observe_backoff_m): while no servo has
@@ -2718,6 +2769,9 @@ class Runner {
       return 0;
     }
     const StepStatus status0 = step->status;
+    const int raised = ObserveRaised(g, go, retreat.waypoints.back(), step);
+    if (raised != 0) return raised;
+    if (servo_state_.targets_served > 0) return 0;  // the hand seen: planned as observed
     if (!PlanAndExecute(planning::Goal::Configuration(retreat.waypoints.back()), step,
                         "to the observation pose")) {
       if (step->status == StepStatus::kExecutionFailed) return -1;
@@ -2752,6 +2806,129 @@ class Runner {
     if (!ExecutePath(line.waypoints, 1e-3, false, step, "to the pre-grasp (from the observation pose)"))
       return -1;
     return 1;
+  }
+
+  // ObserveFirst's raised observation pose: from q_back (the pre-grasp moved back along the
+  // approach axis) up along the base's +z until the model's hand is clear of BoundGuardChecker's
+  // guard (the arm's error bound at q_back over and around the perceived table), at most
+  // kObserveRiseMaxM; the move there planned in that guard's world and not used when it passes
+  // the perceived mug nearer than the bound (MugVeto); the servo there with the gears' sides of
+  // the whole way to the grasp; then the straight line from that servo's belief down to the
+  // pre-grasp (PlanApproach along it), each step checked in the planning world. The one
+  // uncorrected move then keeps the noise model's bound from the table and the mug (the
+  // observation pose 60 mm behind the pre-grasp is 50-60 mm over the table: bench seed 1 task
+  // 4's move there, 15 mm over the padded table on the model, touched it in the world: 430
+  // states). 1: at the pre-grasp; 0: not used (an "observe_first" event says why), the arm
+  // where it was or at the raised pose without a failed execution; -1: an execution failed.
+  static constexpr double kObserveRiseMaxM = 0.20;
+  int ObserveRaised(const GraspCandidate& g, const GraspOptions& go, const Eigen::VectorXd& q_back,
+                    StepReport* step) {
+    const double bound = ArmErrorBoundM(q_back);
+    collision::CollisionChecker* guard = BoundGuardChecker(bound);
+    if (guard == nullptr) {
+      arm_.AddEvent("observe_first", "no raised observation pose: no table in the map");
+      return 0;
+    }
+    guard->SetStationaryConfiguration(ModelQ());
+    std::optional<Part> part(std::in_place, this, step, "plan");
+    const Eigen::Vector3d up_G = chain_.TipPose(q_back).linear().transpose() * Eigen::Vector3d::UnitZ();
+    const planning::CartesianResult rise = planning::PlanToolAxisMove(
+        chain_, q_back, up_G, kObserveRiseMaxM, go.approach_step_m, go.max_joint_jump_rad, nullptr);
+    if (!bound_ctx_) bound_ctx_.emplace(guard->MakeContext());
+    const Eigen::VectorXd* q_obs = nullptr;
+    for (const auto& w : rise.waypoints)
+      if (!guard->Check(w, &*bound_ctx_).in_collision) {
+        q_obs = &w;
+        break;
+      }
+    part.reset();
+    if (q_obs == nullptr) {
+      arm_.AddEvent("observe_first", "no raised observation pose: the rise from behind the pre-grasp (" +
+                                         std::string(planning::ToString(rise.status)) + ", " +
+                                         Fmt(1e3 * std::abs(rise.distance_done_m)) +
+                                         " mm) stays within the table's bound guard");
+      return 0;
+    }
+    const StepStatus status0 = step->status;
+    const Eigen::Vector3d offset_B =
+        chain_.TipPose(*q_obs).translation() - chain_.TipPose(g.q_pregrasp).translation();
+    {
+      const std::function<std::string(const planning::PlanResult&, bool)> outer = transit_veto_;
+      const bool vetoed0 = transit_vetoed_;
+      transit_veto_ = [this](const planning::PlanResult& r, bool) { return MugVeto(r); };
+      transit_vetoed_ = false;
+      bool moved = PlanAndExecute(planning::Goal::Configuration(*q_obs), step,
+                                  "to the raised observation pose", guard);
+      if (!moved && step->status != StepStatus::kExecutionFailed && !transit_vetoed_) {
+        step->status = status0;
+        step->message.clear();
+        moved = PlanAndExecute(planning::Goal::Configuration(*q_obs), step,
+                               "to the raised observation pose (padded)");
+      }
+      transit_veto_ = outer;
+      transit_vetoed_ = vetoed0;
+      if (!moved) {
+        if (step->status == StepStatus::kExecutionFailed) return -1;
+        arm_.AddEvent("observe_first", "to the raised observation pose: " + step->message);
+        step->status = status0;
+        step->message.clear();
+        return 0;
+      }
+    }
+    // The gears' sides: the model's net turn from the raised pose to the grasp (the line to the
+    // pre-grasp, then the approach).
+    Eigen::VectorXd d = g.q_pregrasp - *q_obs;
+    const planning::CartesianResult to_grasp =
+        planning::PlanToolAxisMove(chain_, g.q_pregrasp, Eigen::Vector3d::UnitZ(),
+                                   go.pregrasp_distance_m, 0.005, 0.1, nullptr);
+    if (to_grasp.status == planning::CartesianStatus::kOk && !to_grasp.waypoints.empty())
+      d = to_grasp.waypoints.back() - *q_obs;
+    const Eigen::VectorXd sides = ApproachSides(d, Eigen::VectorXd::Ones(d.size()));
+    Eigen::Isometry3d X_obs = g.X_BGpre;
+    X_obs.translation() += offset_B;
+    int corrections_left = opt_.max_corrections;
+    if (!Servo(X_obs, step, "servo at the raised observation pose", &corrections_left, 0.005, 0.05,
+               offset_B.norm() + go.pregrasp_distance_m, &sides)) {
+      if (step->status == StepStatus::kExecutionFailed) return -1;
+      arm_.AddEvent("observe_first", "servo at the raised observation pose: " + step->message);
+      step->status = status0;
+      step->message.clear();
+      return 0;
+    }
+    part.emplace(this, step, "approach_plan");
+    const Eigen::Vector3d axis_G = g.X_BGpre.linear().transpose() * (-offset_B.normalized());
+    const planning::CartesianResult line = PlanApproach(go, offset_B.norm(), axis_G);
+    bool free = line.status == planning::CartesianStatus::kOk && line.waypoints.size() >= 2;
+    for (size_t k = 1; free && k < line.waypoints.size(); ++k)
+      free = ServoMotionValid(line.waypoints[k - 1], line.waypoints[k]);
+    part.reset();
+    if (!free) {
+      arm_.AddEvent("observe_first",
+                    line.status != planning::CartesianStatus::kOk
+                        ? std::string("the line down to the pre-grasp: ") +
+                              planning::ToString(line.status) + ": " + line.message
+                        : std::string("the line down to the pre-grasp is not free in the planning world"));
+      return 0;
+    }
+    if (!ExecutePath(line.waypoints, 1e-3, false, step,
+                     "to the pre-grasp (from the raised observation pose)"))
+      return -1;
+    return 1;
+  }
+
+  // The transit veto's mug rule (TryReachPregrasp, ObserveRaised): why plan r is not used (it
+  // passes the perceived mug nearer than the arm's error bound at some state, PathMugClearance),
+  // or "" (a "transit_mug" event gives the figures).
+  std::string MugVeto(const planning::PlanResult& r) {
+    double end = 0;
+    MugMargin m;
+    const double least = PathMugClearance(r.path, &end, &m);
+    std::ostringstream os;
+    os << "it passes the perceived mug at " << 1e3 * least << " mm (" << 1e3 * end
+       << " mm at its end); nearest the arm's error bound at " << 1e3 * m.clearance_m
+       << " mm for a bound of " << 1e3 * m.bound_m << " mm";
+    arm_.AddEvent("transit_mug", os.str());
+    return m.clearance_m < m.bound_m ? os.str() : "";
   }
 
   // The least distance (m, the planning world's model) from the arm's bodies from the forearm
@@ -2872,16 +3049,7 @@ class Runner {
     if (opt_.transit_observe_backoff_m > 0 && servo_state_.targets_served == 0)
       transit_veto_ = [this](const planning::PlanResult& r, bool padded) -> std::string {
         if (!padded && opt_.transit_padding_m > 0) return "planned unpadded";
-        double end = 0;
-        MugMargin m;
-        const double least = PathMugClearance(r.path, &end, &m);
-        std::ostringstream os;
-        os << "it passes the perceived mug at " << 1e3 * least << " mm (" << 1e3 * end
-           << " mm at its end); nearest the arm's error bound at " << 1e3 * m.clearance_m
-           << " mm for a bound of " << 1e3 * m.bound_m << " mm";
-        arm_.AddEvent("transit_mug", os.str());
-        if (m.clearance_m < m.bound_m) return os.str();
-        return "";
+        return MugVeto(r);
       };
     const bool planned = PlanAndExecute(to_pre, step, "to the pre-grasp");
     transit_veto_ = nullptr;
@@ -3516,6 +3684,8 @@ class Runner {
     arm_body_links_.clear();
     fixed_body_links_.clear();
     for (auto& c : transit_checker_) c.reset();
+    bound_ctx_.reset();
+    bound_checker_.reset();
     // CollisionChecker has no assignment: built again (same links; should its constructor
     // throw, the optional is left empty, never half-destroyed).
     planning_checker_.emplace(model_, geometry_, acm_, &planning_world_, CheckerOpts());
@@ -3817,6 +3987,9 @@ class Runner {
   std::optional<collision::CollisionChecker> planning_checker_;  // always set (optional: rebuilt by calibrate)
   collision::World transit_world_[2];                              // TransitChecker(guard)
   std::optional<collision::CollisionChecker> transit_checker_[2];  // padded (PlanPadded)
+  collision::World bound_world_;                                   // BoundGuardChecker
+  std::optional<collision::CollisionChecker> bound_checker_;
+  std::optional<collision::CollisionChecker::Context> bound_ctx_;
   collision::CollisionChecker audit_checker_;
   ComputeClock clock_;  // the controller's CPU and wall clock less the simulator's
   RecordingArm arm_;

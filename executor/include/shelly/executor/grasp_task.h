@@ -237,14 +237,17 @@ struct RunOptions {
   /// then the tool-axis line from that servo's belief to the pre-grasp, checked in the planning
   /// world. The world arm is off the model by up to ~90 mm there at the default noise (bench
   /// seed 4 task 23: 89.5 mm observed at the pre-grasp), and a transit judged on the model
-  /// passed the true mug within that error (README, "the transit observed first"). 0 (the
-  /// default): the transit goes straight to the pre-grasp. The plan is judged against the arm's
-  /// error bound (the noise model's, ArmErrorBoundM in the runner), which every pre-grasp's
-  /// clearance is under at the default noise: on, every transit observes first. Off by default:
-  /// on (0.06 m) it removes the colliding states of bench seed 3 task 8, seed 2 task 8 and seed
-  /// 4 tasks 21 and 23, but bench seed 1 task 4's route to the observation pose touches the
-  /// table (430 states; README, session 13).
-  double transit_observe_backoff_m = 0.0;
+  /// passed the true mug within that error (README, "the transit observed first"). The plan is
+  /// judged against the arm's error bound (the noise model's, ArmErrorBoundM in the runner),
+  /// which every pre-grasp's clearance is under at the default noise: every transit observes
+  /// first. The observation pose is raised until the model's hand is clear of the perceived
+  /// table by that bound, and the move there is planned with the bound kept over and beside the
+  /// table (the runner's ObserveRaised; bench seed 1 task 4's move to an unraised observation
+  /// pose touched the table: 430 states); the line from it down to the pre-grasp is made after
+  /// the servo there. 0.06 m by default (session 14; it removes the colliding states of bench
+  /// seed 2 task 8, seed 3 task 8 and seed 4 tasks 21 and 23); 0: off, the transit goes straight
+  /// to the pre-grasp.
+  double transit_observe_backoff_m = 0.06;
   int max_corrections = 5;
   /// Called with a short line at each stage (the CLI prints it on a terminal).
   std::function<void(const std::string&)> progress;
