@@ -14,8 +14,8 @@ namespace {
 
 using test::BenchTask;
 
-// The task with the transit observed first (RunOptions::transit_observe_backoff_m 0.06 m; off
-// by default).
+// The task with the transit observed first (RunOptions::transit_observe_backoff_m 0.06 m, the
+// default since session 14; set here so that the tests keep it should the default change).
 bench::GraspTaskResult ObservedFirst(int index, std::uint64_t seed) {
   return test::BenchTaskWith(index, seed,
                              [](RunOptions& run) { run.transit_observe_backoff_m = 0.06; });
@@ -82,6 +82,39 @@ TEST(TransitObserveFirst, BenchSeed3Task26TouchesNothing) {
 // refused when the margin dropped the candidate after the search).
 TEST(TransitObserveFirst, BenchSeed4Task2KeepsTheBodyMarginAndGraspsTouchingNothing) {
   ExpectGraspedTouchingNothing(BenchTask(2, 4));
+}
+
+// Seed 1 task 4: the plan to the pre-grasp passed the perceived mug at 57 mm for a bound of
+// 93 mm, so the transit went to an observation pose 60 mm behind the pre-grasp, 50-60 mm over
+// the table; the move there, 15 mm over the padded table on the model, crossed the table's side
+// edge with the world's hand 36 mm under the model's (430 states hand_tag2_plate /
+// rightFinger1_link / table_top). Now the observation pose is raised until the model's hand is
+// clear of the table by the arm's error bound (90 mm) and the move there is planned with that
+// bound over and beside the table: grasped and lifted touching nothing.
+TEST(TransitObserveFirst, BenchSeed1Task4RaisedObservationPoseGraspsTouchingNothing) {
+  ExpectGraspedTouchingNothing(ObservedFirst(4, 1));
+}
+
+// Seed 2 task 15: after the observation pose the lift's first 5 mm made rightElbow jump 0.110
+// rad (near its singularity), so nothing was engaged and the take-up crossed rightElbow by the
+// bound and rightShoulder2 by half its band from part way across its gap: the mug went 2.0 mm
+// into the table (94 states cup_body / table_top, every step ok). Now the engage's line is
+// planned again at 1 mm steps and the take-up crosses a rim-lowering joint only as far as
+// keeps its output still (StillCrossing): grasped and lifted touching nothing.
+TEST(TransitObserveFirst, BenchSeed2Task15LiftsTouchingNothing) {
+  ExpectGraspedTouchingNothing(ObservedFirst(15, 2));
+}
+
+// Seed 2 task 18: the take-up before the lift crossed rightShoulder1 by half its band (+0.030
+// rad for 0.059) although its motor had already run +0.037 rad that way: its output moved +0.026
+// rad and the mug went 9.1 mm into the table (94 states cup_body / table_top, every step ok).
+// Now that joint's motor does not move (StillCrossing): nothing is touched. (The mug then rises
+// 85.8 mm for 100: "grasped, mug not lifted", left; README, session 14.)
+TEST(TransitObserveFirst, BenchSeed2Task18TakeUpTouchesNothing) {
+  const bench::GraspTaskResult r = ObservedFirst(18, 2);
+  EXPECT_EQ(r.colliding_states, 0) << bench::TaskOutcome(r) << ": " << r.message << " ("
+                                   << r.collision_bodies << ")";
+  EXPECT_TRUE(r.fingers_closed_on_handle) << bench::TaskOutcome(r) << ": " << r.message;
 }
 
 }  // namespace

@@ -44,10 +44,16 @@ std::string Events(const TaskResult& r) {
   return s + "  first world collision: " + r.first_world_collision + "\n";
 }
 
-// When the move to the pre-grasp (the transit) ended: its "execute" event; -1 if none.
+// When the transit ended (the arm at the pre-grasp): the first "execute" event of a move to the
+// pre-grasp — "to the pre-grasp: ..." planned from home, or, with the transit observed first
+// (RunOptions::transit_observe_backoff_m, on by default since session 14), "to the pre-grasp
+// (from the raised observation pose): ..." / "(from the observation pose)", the line after the
+// servo at the observation pose; -1 if none.
 double TransitEnd(const TaskResult& r) {
   for (const auto& e : r.record.events)
-    if (e.kind == "execute" && e.detail.rfind("to the pre-grasp:", 0) == 0) return e.t_s;
+    if (e.kind == "execute" && (e.detail.rfind("to the pre-grasp:", 0) == 0 ||
+                                e.detail.rfind("to the pre-grasp (from the", 0) == 0))
+      return e.t_s;
   return -1;
 }
 
