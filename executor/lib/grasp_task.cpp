@@ -2158,28 +2158,31 @@ class Runner {
   // the way to the observation pose, 430 states hand_tag2_plate / table_top). Not down to the
   // floor: the hand starts under the table (home). Built once per planning world (the bound of
   // its first call); null without a table.
-  collision::CollisionChecker* BoundGuardChecker(double bound_m) {
-    if (bound_checker_) return &*bound_checker_;
+  // With the transit guard `guard` too (TransitChecker: 0 solid, 1 shell; the solid one keeps
+  // the hand from rising past the near edge through the unseen slab: bench seed 2 task 30).
+  collision::CollisionChecker* BoundGuardChecker(double bound_m, int guard) {
+    if (bound_checker_[guard]) return &*bound_checker_[guard];
     Eigen::Vector2d lo, hi;
     double z_cells;
-    if (!TableCells(&lo, &hi, &z_cells)) return nullptr;
+    if (!TableCells(&lo, &hi, &z_cells) || TransitChecker(guard) == nullptr) return nullptr;
     // The near side (toward the robot, -x of base_link) widened by the padding only: the arm's
     // upper links stand there at home.
     lo -= Eigen::Vector2d(0.0, bound_m);
     hi += Eigen::Vector2d::Constant(bound_m);
     const double z_low = z_cells - 0.005, z_top = z_cells + bound_m;
-    bound_world_ = planning_world_;
+    collision::World& bound_world_ = bound_world_by_guard_[guard];
+    bound_world_ = transit_world_[guard];
     bound_world_.AddBox("table_bound", Eigen::Vector3d(hi.x() - lo.x(), hi.y() - lo.y(), z_top - z_low),
                         Eigen::Isometry3d(Eigen::Translation3d(0.5 * (lo.x() + hi.x()),
                                                                0.5 * (lo.y() + hi.y()),
                                                                0.5 * (z_top + z_low))));
-    bound_checker_.emplace(model_, geometry_, acm_, &bound_world_, CheckerOpts());
+    bound_checker_[guard].emplace(model_, geometry_, acm_, &bound_world_, CheckerOpts());
     std::ostringstream os;
     os << "table_bound: x " << lo.x() << " .. " << hi.x() << " m, y " << lo.y() << " .. " << hi.y()
        << " m, z " << z_low << " .. " << z_top << " m (the arm's error bound " << 1e3 * bound_m
        << " mm)";
     arm_.AddEvent("observe_first", os.str());
-    return &*bound_checker_;
+    return &*bound_checker_[guard];
   }
 
   // Moves to arm configuration q (a short joint move, no planner), checked against the map.
@@ -2741,7 +2744,9 @@ class Runner {
   // the planning world (ServoMotionValid). So the last leg toward the mug is made with the
   // model corrected by what the camera has seen, not by the model alone (the world's hand stood
   // 64.5 / 89.5 mm from the model's at bench seed 3 task 8's / seed 4 task 23's pre-grasp, and
-  // the transits touched the mug). 1: the arm is at the pre-grasp; 0: not tried or given up
+  // the transits touched the mug). The observation pose is first raised clear of the table by
+  // the arm's error bound (ObserveRaised); this pose, 60 mm behind the pre-grasp, is the fallback
+  // when that cannot be planned. 1: the arm is at the pre-grasp; 0: not tried or given up
   // before reaching the pre-grasp without a failed execution (an "observe_first" event says
   // why; the caller plans to the pre-grasp from where the arm stands); -1: an execution failed
   // (step's status and message).
@@ -2780,17 +2785,31 @@ class Runner {
       step->message.clear();
       return 0;
     }
+    part.reset();
+    return ServoThenLine(g.X_BGpre * Eigen::Translation3d(0, 0, -back), "observation pose",
+                         back + go.pregrasp_distance_m, nullptr, back, Eigen::Vector3d::UnitZ(), go,
+                         status0, step);
+  }
+
+  // At an observation pose (ObserveFirst, ObserveRaised): the servo onto X_obs (its gears' sides
+  // from a model line of then_approach_m, or `sides`), then the line of length_m along axis_G
+  // (tool frame) from that servo's belief to the pre-grasp (PlanApproach), each step checked in
+  // the planning world, executed. 1: at the pre-grasp; 0: given up (an "observe_first" event
+  // says why, step's status back to status0); -1: an execution failed.
+  int ServoThenLine(const Eigen::Isometry3d& X_obs, const std::string& pose, double then_approach_m,
+                    const Eigen::VectorXd* sides, double length_m, const Eigen::Vector3d& axis_G,
+                    const GraspOptions& go, StepStatus status0, StepReport* step) {
     int corrections_left = opt_.max_corrections;
-    if (!Servo(g.X_BGpre * Eigen::Translation3d(0, 0, -back), step, "servo at the observation pose",
-               &corrections_left, 0.005, 0.05, back + go.pregrasp_distance_m)) {
+    if (!Servo(X_obs, step, "servo at the " + pose, &corrections_left, 0.005, 0.05, then_approach_m,
+               sides)) {
       if (step->status == StepStatus::kExecutionFailed) return -1;
-      arm_.AddEvent("observe_first", "servo at the observation pose: " + step->message);
+      arm_.AddEvent("observe_first", "servo at the " + pose + ": " + step->message);
       step->status = status0;
       step->message.clear();
       return 0;
     }
-    part.emplace(this, step, "approach_plan");
-    const planning::CartesianResult line = PlanApproach(go, back);
+    std::optional<Part> part(std::in_place, this, step, "approach_plan");
+    const planning::CartesianResult line = PlanApproach(go, length_m, axis_G);
     bool free = line.status == planning::CartesianStatus::kOk && line.waypoints.size() >= 2;
     for (size_t k = 1; free && k < line.waypoints.size(); ++k)
       free = ServoMotionValid(line.waypoints[k - 1], line.waypoints[k]);
@@ -2803,7 +2822,7 @@ class Runner {
                         : std::string("the line to the pre-grasp is not free in the planning world"));
       return 0;
     }
-    if (!ExecutePath(line.waypoints, 1e-3, false, step, "to the pre-grasp (from the observation pose)"))
+    if (!ExecutePath(line.waypoints, 1e-3, false, step, "to the pre-grasp (from the " + pose + ")"))
       return -1;
     return 1;
   }
@@ -2824,7 +2843,7 @@ class Runner {
   int ObserveRaised(const GraspCandidate& g, const GraspOptions& go, const Eigen::VectorXd& q_back,
                     StepReport* step) {
     const double bound = ArmErrorBoundM(q_back);
-    collision::CollisionChecker* guard = BoundGuardChecker(bound);
+    collision::CollisionChecker* guard = BoundGuardChecker(bound, 1);
     if (guard == nullptr) {
       arm_.AddEvent("observe_first", "no raised observation pose: no table in the map");
       return 0;
@@ -2857,8 +2876,16 @@ class Runner {
       const bool vetoed0 = transit_vetoed_;
       transit_veto_ = [this](const planning::PlanResult& r, bool) { return MugVeto(r); };
       transit_vetoed_ = false;
-      bool moved = PlanAndExecute(planning::Goal::Configuration(*q_obs), step,
-                                  "to the raised observation pose", guard);
+      // The solid guard's world first, then the shell's (as PlanPadded).
+      collision::CollisionChecker* solid = BoundGuardChecker(bound, 0);
+      bool moved = solid != nullptr && PlanAndExecute(planning::Goal::Configuration(*q_obs), step,
+                                                      "to the raised observation pose", solid);
+      if (!moved && step->status != StepStatus::kExecutionFailed && !transit_vetoed_) {
+        step->status = status0;
+        step->message.clear();
+        moved = PlanAndExecute(planning::Goal::Configuration(*q_obs), step,
+                               "to the raised observation pose", guard);
+      }
       if (!moved && step->status != StepStatus::kExecutionFailed && !transit_vetoed_) {
         step->status = status0;
         step->message.clear();
@@ -2886,34 +2913,9 @@ class Runner {
     const Eigen::VectorXd sides = ApproachSides(d, Eigen::VectorXd::Ones(d.size()));
     Eigen::Isometry3d X_obs = g.X_BGpre;
     X_obs.translation() += offset_B;
-    int corrections_left = opt_.max_corrections;
-    if (!Servo(X_obs, step, "servo at the raised observation pose", &corrections_left, 0.005, 0.05,
-               offset_B.norm() + go.pregrasp_distance_m, &sides)) {
-      if (step->status == StepStatus::kExecutionFailed) return -1;
-      arm_.AddEvent("observe_first", "servo at the raised observation pose: " + step->message);
-      step->status = status0;
-      step->message.clear();
-      return 0;
-    }
-    part.emplace(this, step, "approach_plan");
-    const Eigen::Vector3d axis_G = g.X_BGpre.linear().transpose() * (-offset_B.normalized());
-    const planning::CartesianResult line = PlanApproach(go, offset_B.norm(), axis_G);
-    bool free = line.status == planning::CartesianStatus::kOk && line.waypoints.size() >= 2;
-    for (size_t k = 1; free && k < line.waypoints.size(); ++k)
-      free = ServoMotionValid(line.waypoints[k - 1], line.waypoints[k]);
-    part.reset();
-    if (!free) {
-      arm_.AddEvent("observe_first",
-                    line.status != planning::CartesianStatus::kOk
-                        ? std::string("the line down to the pre-grasp: ") +
-                              planning::ToString(line.status) + ": " + line.message
-                        : std::string("the line down to the pre-grasp is not free in the planning world"));
-      return 0;
-    }
-    if (!ExecutePath(line.waypoints, 1e-3, false, step,
-                     "to the pre-grasp (from the raised observation pose)"))
-      return -1;
-    return 1;
+    return ServoThenLine(X_obs, "raised observation pose", offset_B.norm() + go.pregrasp_distance_m,
+                         &sides, offset_B.norm(),
+                         g.X_BGpre.linear().transpose() * (-offset_B.normalized()), go, status0, step);
   }
 
   // The transit veto's mug rule (TryReachPregrasp, ObserveRaised): why plan r is not used (it
@@ -3685,7 +3687,7 @@ class Runner {
     fixed_body_links_.clear();
     for (auto& c : transit_checker_) c.reset();
     bound_ctx_.reset();
-    bound_checker_.reset();
+    for (auto& c : bound_checker_) c.reset();
     // CollisionChecker has no assignment: built again (same links; should its constructor
     // throw, the optional is left empty, never half-destroyed).
     planning_checker_.emplace(model_, geometry_, acm_, &planning_world_, CheckerOpts());
@@ -3987,8 +3989,8 @@ class Runner {
   std::optional<collision::CollisionChecker> planning_checker_;  // always set (optional: rebuilt by calibrate)
   collision::World transit_world_[2];                              // TransitChecker(guard)
   std::optional<collision::CollisionChecker> transit_checker_[2];  // padded (PlanPadded)
-  collision::World bound_world_;                                   // BoundGuardChecker
-  std::optional<collision::CollisionChecker> bound_checker_;
+  collision::World bound_world_by_guard_[2];                       // BoundGuardChecker
+  std::optional<collision::CollisionChecker> bound_checker_[2];
   std::optional<collision::CollisionChecker::Context> bound_ctx_;
   collision::CollisionChecker audit_checker_;
   ComputeClock clock_;  // the controller's CPU and wall clock less the simulator's
