@@ -1507,11 +1507,35 @@ class Runner {
   }
   // The handle not seen: when some of its points give its direction, a view from a head pose
   // that sees its outer bar clear of the body (HeadPoseSeeing); if there is none, the handle
-  // is hidden behind the mug from every head pose, which *message says.
+  // is hidden behind the mug from every head pose, which *hidden says. When too few of its
+  // points are seen to give a direction (bench seed 4 task 24: 27 of the 30, the handle turned
+  // away from the head), the bar lies at a direction no view saw (UnseenBarDirections): a view
+  // from the head pose that sees the most of those bars (HeadPoseSeeingMost); if there is none,
+  // or that view finds no handle either, *hidden says so, and the look searches the directions
+  // no view saw (HiddenHandle).
   void HandleView(StepReport* step, std::string* hidden) {
-    if (!tabletop_.cup_found || tabletop_.handle_status == perception::HandleStatus::kFound ||
-        !std::isfinite(tabletop_.handle_seen_direction_rad))
+    if (!tabletop_.cup_found || tabletop_.handle_status == perception::HandleStatus::kFound)
       return;
+    if (!std::isfinite(tabletop_.handle_seen_direction_rad)) {
+      const std::vector<double> unseen = UnseenBarDirections();
+      const auto pose = HeadPoseSeeingMost(unseen);
+      if (pose) {
+        const perception::Tabletop t = SingleViewTabletop(*pose, step);
+        if (t.table_found && t.cup_found && t.handle_status == perception::HandleStatus::kFound) {
+          tabletop_ = t;
+          return;
+        }
+      }
+      char buf[200];
+      std::snprintf(buf, sizeof buf,
+                    "too few of its points seen to give its direction; %zu of 24 directions of "
+                    "its outer bar no view saw, %s",
+                    unseen.size(),
+                    pose ? "and a view from the head pose that sees most of them found no handle"
+                         : "and no head pose sees any of them");
+      *hidden = buf;
+      return;
+    }
     const auto pose = HeadPoseSeeing(BarFacePoints(tabletop_.handle_seen_direction_rad));
     if (!pose) {
       char buf[160];
@@ -1525,6 +1549,43 @@ class Runner {
     const perception::Tabletop t = SingleViewTabletop(*pose, step);
     if (t.table_found && t.cup_found && t.handle_status == perception::HandleStatus::kFound)
       tabletop_ = t;
+  }
+  // The directions (every 15 deg from -180 deg, rad) of the believed cup's outer handle bar
+  // (BarFacePoints) that no view of the look saw clear of the body (SightClearance from each
+  // view's believed camera).
+  std::vector<double> UnseenBarDirections() const {
+    std::vector<double> unseen;
+    for (int k = 0; k < 24; ++k) {
+      const double d = -M_PI + k * M_PI / 12;
+      const std::vector<Eigen::Vector3d> bar = BarFacePoints(d);
+      bool seen = false;
+      for (const auto& X_WC : look_cameras_W_) seen = seen || SightClearance(X_WC, bar) > kSightClearanceM;
+      if (!seen) unseen.push_back(d);
+    }
+    return unseen;
+  }
+  // The head pose (HeadPoseSeeing's grid) from which the most of the bars at directions_rad are
+  // seen (SightClearance above kSightClearanceM); ties: the first in the grid. None sees any:
+  // nullopt.
+  std::optional<Eigen::Vector2d> HeadPoseSeeingMost(const std::vector<double>& directions_rad) const {
+    const auto& hm = world_->head_motors();
+    Eigen::VectorXd q = ModelQ();
+    std::vector<std::vector<Eigen::Vector3d>> bars;
+    for (const double d : directions_rad) bars.push_back(BarFacePoints(d));
+    std::optional<Eigen::Vector2d> best;
+    int best_n = 0;
+    for (int i = 0; i <= 12; ++i)
+      for (int j = 0; j <= 12; ++j) {
+        const double yaw = hm[0].min_position_rad + (hm[0].max_position_rad - hm[0].min_position_rad) * i / 12;
+        const double pitch = hm[1].min_position_rad + (hm[1].max_position_rad - hm[1].min_position_rad) * j / 12;
+        q[head_q_[0]] = yaw;
+        q[head_q_[1]] = pitch;
+        const Eigen::Isometry3d X_WC = ModelLink(q, kCameraLink);
+        int n = 0;
+        for (const auto& bar : bars) n += SightClearance(X_WC, bar) > kSightClearanceM;
+        if (n > best_n) best_n = n, best = Eigen::Vector2d(yaw, pitch);
+      }
+    return best;
   }
 
   void Look(StepReport* step) {
@@ -1842,16 +1903,9 @@ class Runner {
     const std::string what = "the mug's handle is hidden: " + hidden + " (" +
                              tabletop_.handle_reason + "; " + std::to_string(look_views_) +
                              " views)";
-    std::vector<double> unseen;
-    bool hid[24];
-    for (int k = 0; k < 24; ++k) {
-      const double d = -M_PI + k * M_PI / 12;
-      const std::vector<Eigen::Vector3d> bar = BarFacePoints(d);
-      bool seen = false;
-      for (const auto& X_WC : look_cameras_W_) seen = seen || SightClearance(X_WC, bar) > kSightClearanceM;
-      hid[k] = !seen;
-      if (!seen) unseen.push_back(d);
-    }
+    const std::vector<double> unseen = UnseenBarDirections();
+    bool hid[24] = {};
+    for (const double d : unseen) hid[std::lround((d + M_PI) / (M_PI / 12))] = true;
     // The unseen directions as runs counter-clockwise from a seen one ("165..-165 deg" passes
     // through 180), in degrees.
     std::string runs;

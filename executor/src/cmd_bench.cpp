@@ -132,7 +132,7 @@ struct BenchGraspFlags {
   std::string urdf, world_urdf, tasks = "20", seed = "1", sigma_t = "0.003", sigma_r = "0.01";
   std::string sigma_at = "transforms", only_task, out_dir, transit_observe = "0";
   bool json = false, no_refusal_check = false, events = false, calibrate = false;
-  bool table_outline = false;
+  bool no_table_outline = false;
 };
 
 int RunBenchGrasp(const BenchGraspFlags& f, const CLI::App& app) {
@@ -166,7 +166,7 @@ int RunBenchGrasp(const BenchGraspFlags& f, const CLI::App& app) {
     CheckEndFrameSigma(opt.urdf_path, opt.sigma_t_m, opt.sigma_r_rad, "");
   executor::RunOptions run;
   run.default_urdf = opt.urdf_path;
-  run.refusal_table_outline = f.table_outline;
+  run.refusal_table_outline = !f.no_table_outline;
   run.transit_observe_backoff_m = ParseInRange(f.transit_observe, "--transit-observe", 0.0, 0.2, "m");
   if (!f.out_dir.empty()) {
     if (f.only_task.empty()) throw UsageError("--out writes one task's pictures: give --task I too");
@@ -349,9 +349,10 @@ void AddBenchCommands(CLI::App* app, Commands* commands) {
     c->add_flag("--calibrate", f->calibrate,
                 "start every task with `calibrate` (identify the world robot's kinematics from\n"
                 "the hand's tags before the look; see the README's task files)");
-    c->add_flag("--table-outline", f->table_outline,
-                "before refusing a mug, place the look's frames on the known table's outline and\n"
-                "search the grasp candidates again there (RunOptions::refusal_table_outline)");
+    c->add_flag("--no-table-outline", f->no_table_outline,
+                "before refusing a mug, do not place the look's frames on the known table's outline\n"
+                "and search the grasp candidates again there (RunOptions::refusal_table_outline, on\n"
+                "by default)");
     c->add_option("--transit-observe", f->transit_observe,
                   "metres: before the hand has been observed, the transit goes first to an\n"
                   "observation pose this far behind the pre-grasp and servos there (0: off, the\n"

@@ -216,25 +216,36 @@ struct CylinderFit {
 };
 
 // The direction (about the circle's centre) of the +-25 degree window holding the most points
-// handle_min..max_offset outside the circle; their count in *count.
+// handle_min..max_offset outside the circle that reach min_handle_reach_m outside it, ties (and
+// windows with none) broken by all its points handle_min..max_offset outside; all its points
+// in *count. A handle the look finds reaches min_handle_reach_m (DetectTabletop's reach test),
+// and a wall smeared by fusing views whose head errors differ lies within about a centimetre
+// of the circle all round its seen side: the most points alone picked such a smear over a
+// handle seen over the rim (bench seed 3 task 16: 177 deg, the handle at -53 deg).
 double DensestOutside(const std::vector<Eigen::Vector2d>& xy, const Circle& circle,
                       const TabletopOptions& o, int* count) {
   constexpr int kBins = 72, kHalf = 5;  // 5 degree bins
-  int hist[kBins] = {0};
+  int hist[kBins] = {0}, far[kBins] = {0};
   for (const auto& p : xy) {
     const Eigen::Vector2d d = p - circle.c;
     const double e = d.norm() - circle.r;
     if (e > o.handle_min_offset_m && e < o.handle_max_offset_m) {
       const double a = std::atan2(d.y(), d.x());
-      ++hist[std::clamp(static_cast<int>((a + M_PI) / (2 * M_PI) * kBins), 0, kBins - 1)];
+      const int b = std::clamp(static_cast<int>((a + M_PI) / (2 * M_PI) * kBins), 0, kBins - 1);
+      ++hist[b];
+      if (e >= o.min_handle_reach_m) ++far[b];
     }
   }
-  int best = -1;
+  int best = -1, best_far = -1;
   double dir = 0;
   for (int b = 0; b < kBins; ++b) {
-    int sum = 0;
-    for (int k = -kHalf; k <= kHalf; ++k) sum += hist[(b + k + kBins) % kBins];
-    if (sum > best) best = sum, dir = -M_PI + (b + 0.5) * 2 * M_PI / kBins;
+    int sum = 0, sum_far = 0;
+    for (int k = -kHalf; k <= kHalf; ++k) {
+      sum += hist[(b + k + kBins) % kBins];
+      sum_far += far[(b + k + kBins) % kBins];
+    }
+    if (sum_far > best_far || (sum_far == best_far && sum > best))
+      best = sum, best_far = sum_far, dir = -M_PI + (b + 0.5) * 2 * M_PI / kBins;
   }
   if (count) *count = best;
   return dir;

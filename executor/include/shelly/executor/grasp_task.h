@@ -224,12 +224,15 @@ struct RunOptions {
   double transit_padding_m = 0.015;
   /// Before the grasp step refuses a mug: the look's frames placed on the known table's
   /// outline (perception/table_outline.h), the look redone from them and the candidates
-  /// searched again there (grasp_task.cpp RegisteredLook). Off by default: on, bench seed 1
-  /// task 18 and seed 2 task 25 (wrong refusals) are grasped and lifted, but seed 1 task 15
-  /// (whose truth has no grasp by the runner's search: its nearest candidate fails the
-  /// approach's 1e-3 rad end check by 1.3 mrad) is then attempted, grasped and lifted, and its
-  /// transit touches the table (26 states): seed 1 stays at 97.50 % (README, session 13).
-  bool refusal_table_outline = false;
+  /// searched again there (grasp_task.cpp RegisteredLook). On by default (session 14): bench
+  /// seed 1 task 18 and seed 2 task 25, wrong refusals without it, are grasped and lifted; it
+  /// runs only on a mug the look's own search refuses. Seed 1 task 15 (whose truth has no grasp
+  /// by the runner's search: its nearest candidate fails the approach's 1e-3 rad end check by
+  /// 1.3 mrad) is then attempted, grasped and lifted, and its transit touches the table (26
+  /// states, the world hand 53.5 mm / 0.117 rad off the model at the pre-grasp; README, session
+  /// 14 s14-look). false: the look's search alone decides (`shelly bench grasp
+  /// --no-table-outline`).
+  bool refusal_table_outline = true;
   /// The transit to a grasp's pre-grasp, while no servo has observed the hand yet in the task
   /// (ServoState::targets_served 0): first to an observation pose, the pre-grasp moved back
   /// along the approach axis (the tool-axis retreat from the pre-grasp, checked in the planning
