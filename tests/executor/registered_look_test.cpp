@@ -1,7 +1,9 @@
 // The look placed on the known table's outline before a refusal (grasp_task.cpp RegisteredLook,
-// perception/table_outline.h; RunOptions::refusal_table_outline, off by default), on bench
-// tasks at the default noise (label executor). Without it task 18 is wrongly refused. And a
-// handle seen in part only (PartlySeenHandle), refused when no direction near it has a grasp.
+// perception/table_outline.h; RunOptions::refusal_table_outline, on by default since session
+// 14), on bench tasks at the default noise (label executor). Without it seed 1 task 18 and seed
+// 2 task 25 are wrongly refused. And a handle seen in part only (PartlySeenHandle), or too
+// little for a direction or behind the mug from every head pose (HiddenHandle), refused when no
+// direction it may have has a grasp.
 #include <gtest/gtest.h>
 
 #include <cstdint>
@@ -15,9 +17,9 @@
 namespace shelly::executor {
 namespace {
 
-// Task `index` of `seed` as the bench runs it, with RunOptions::refusal_table_outline.
+// Task `index` of `seed` as the bench runs it, by default (the outline on).
 bench::GraspTaskResult BenchTaskWithOutline(int index, std::uint64_t seed) {
-  return test::BenchTaskWith(index, seed, [](RunOptions& run) { run.refusal_table_outline = true; });
+  return test::BenchTask(index, seed);
 }
 
 // The bench's truth search (the runner's candidates on the true mug and table) for task `index`
@@ -79,6 +81,44 @@ TEST(PartlySeenHandle, BenchSeed4Task27IsRefusedBeforeAnyMotion) {
   EXPECT_FALSE(r.moved) << r.message;
   EXPECT_NE(r.message.find("handle is not seen"), std::string::npos) << r.message;
   EXPECT_EQ(TruthFeasible(27, 4), 0) << "the truth has a grasp: the refusal would be wrong";
+}
+
+// Seed 1 task 18 with the outline off (RunOptions::refusal_table_outline false): the look's
+// own search refuses it, and the truth has a grasp — the wrong refusal the default removes.
+TEST(RegisteredLook, BenchSeed1Task18WithoutTheOutlineIsRefused) {
+  const bench::GraspTaskResult r =
+      test::BenchTaskWith(18, 1, [](RunOptions& run) { run.refusal_table_outline = false; });
+  EXPECT_TRUE(bench::TaskRefused(r)) << bench::TaskOutcome(r) << ": " << r.message;
+  EXPECT_GE(TruthFeasible(18, 1), 1) << "the truth has no grasp: a refusal would be right";
+}
+
+// Seed 3 task 16: the handle turned away from the head (-53 deg; the head sees the mug at
+// about -29 deg), its top bar seen over the rim. The fused views' wall lay up to 11 mm outside
+// the fitted circle all round the seen side, and the most points 6-45 mm outside gave the
+// handle's direction as 177 deg (PartlySeenHandle: 4 of 5 hypotheses with a grasp,
+// perception_failed). The points that reach a handle's reach give -52 deg: the bar there is
+// behind the body from every head pose, no direction no view saw has a grasp, refused before
+// any motion; the truth agrees (no candidate on the true mug).
+TEST(HiddenHandle, BenchSeed3Task16IsRefusedBeforeAnyMotion) {
+  const bench::GraspTaskResult r = test::BenchTask(16, 3);
+  EXPECT_TRUE(bench::TaskRefused(r)) << bench::TaskOutcome(r) << ": " << r.message;
+  EXPECT_FALSE(r.moved) << r.message;
+  EXPECT_NE(r.message.find("handle is hidden: its outer bar (at -52 deg"), std::string::npos)
+      << r.message;
+  EXPECT_EQ(TruthFeasible(16, 3), 0) << "the truth has a grasp: the refusal would be wrong";
+}
+
+// Seed 4 task 24: the handle turned straight away from the head (-45 deg, the mug at -49 deg
+// from the head), 27 of its points seen (30 give a direction): perception_failed. Now the bar
+// lies at a direction no view saw; no head pose sees any of those (HeadPoseSeeingMost), none
+// of them has a grasp: refused before any motion; the truth agrees.
+TEST(HiddenHandle, BenchSeed4Task24IsRefusedBeforeAnyMotion) {
+  const bench::GraspTaskResult r = test::BenchTask(24, 4);
+  EXPECT_TRUE(bench::TaskRefused(r)) << bench::TaskOutcome(r) << ": " << r.message;
+  EXPECT_FALSE(r.moved) << r.message;
+  EXPECT_NE(r.message.find("too few of its points seen to give its direction"), std::string::npos)
+      << r.message;
+  EXPECT_EQ(TruthFeasible(24, 4), 0) << "the truth has a grasp: the refusal would be wrong";
 }
 
 }  // namespace

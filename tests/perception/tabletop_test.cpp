@@ -666,5 +666,52 @@ TEST_F(SimTabletopTest, ClutterTheMugIsFoundNeverTheBoxOrTheBottle) {
   EXPECT_EQ(mugs, 10);
 }
 
+// A mug whose handle is turned away from the head, fused from views whose believed camera poses
+// are off by different errors (the head chain's miscalibration changes with its pose: bench
+// seed 3 task 16's fused wall lay up to 11 mm outside the fitted circle all round its seen
+// side): the direction the look gives (the handle's, or the seen points' when it is not
+// found) is the handle's, never the smeared wall's. Each view's believed camera is off by
+// 4 mm / 0.2 deg in its own seeded direction (PerturbBelief). Before the direction counted
+// the points that reach a handle's reach first (DensestOutside), seeds 506 and 507 gave
+// -173 / -172 deg (the smear, the truth -13 / 37 deg).
+TEST_F(SimTabletopTest, ASmearedWallDoesNotPullTheHandlesDirection) {
+  int with_direction = 0;
+  double worst = 0;
+  for (std::uint64_t seed = 500; seed < 508; ++seed) {
+    bench::SimOptions o;
+    o.seed = seed;
+    o.handle_direction_rad = 0;  // placeholder, set from the first view's camera below
+    const bench::SimFrame f0 = sim_->Make(o);
+    const Eigen::Vector3d to_cam = f0.frame.X_WC.translation() - f0.cup_center_W;
+    // Away from the camera, 25 deg off the far side's middle (as task 16's: -53 vs -29 deg).
+    o.handle_direction_rad = std::remainder(std::atan2(-to_cam.y(), -to_cam.x()) +
+                                                (seed % 2 ? 25 : -25) * kDeg, 2 * M_PI);
+    const auto seq = sim_->MakeSequence(o, 3);
+    PointFusion fusion;
+    for (size_t k = 0; k < seq.size(); ++k) {
+      bench::BeliefError e;
+      e.seed = seed * 7 + k;
+      e.joint_rad = 0;
+      e.camera_offset_m = 0.004;
+      e.camera_offset_rad = 0.2 * kDeg;
+      const bench::Belief b = bench::PerturbBelief(*model_, seq[k], e);
+      const cv::Mat out = filter_->Apply(seq[k].frame.depth_m, seq[k].frame.intrinsics,
+                                         seq[k].frame.X_WC, seq[k].q_model);
+      fusion.Add(DepthToPoints(out, seq[k].frame.intrinsics, b.X_WC));
+    }
+    const Tabletop t = DetectTabletop(fusion.Points());
+    if (!t.cup_found) continue;  // the smear can fail the cup test (seeds 503, 506)
+    const double dir = t.handle_status == HandleStatus::kFound ? t.handle_direction_rad
+                                                              : t.handle_seen_direction_rad;
+    if (!std::isfinite(dir)) continue;
+    ++with_direction;
+    const double e = AngleDiff(dir, seq[0].handle_direction_rad);
+    worst = std::max(worst, e);
+    EXPECT_LT(e, 5 * kDeg) << seed << ": " << ToString(t.handle_status) << " " << t.handle_reason;
+  }
+  std::printf("%d of 8 with a direction, worst %.1f deg\n", with_direction, worst / kDeg);
+  EXPECT_GE(with_direction, 6);
+}
+
 }  // namespace
 }  // namespace shelly::perception
