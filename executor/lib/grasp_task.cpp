@@ -1461,20 +1461,28 @@ class Runner {
   // has every point inside its image (10 px from the border) with its line of sight clear of the
   // believed cup's body by 2 mm; the one with the largest clearance. None: nullopt.
   std::optional<Eigen::Vector2d> HeadPoseSeeing(const std::vector<Eigen::Vector3d>& pts) const {
-    const auto& hm = world_->head_motors();
-    Eigen::VectorXd q = ModelQ();
     std::optional<Eigen::Vector2d> best;
     double best_clear = kSightClearanceM;
+    ForEachHeadGridPose([&](const Eigen::Vector2d& pose, const Eigen::Isometry3d& X_WC) {
+      const double clear = SightClearance(X_WC, pts);
+      if (clear > best_clear) best_clear = clear, best = pose;
+    });
+    return best;
+  }
+  // Calls f(pose, X_WC) for the head poses of a 13 x 13 grid over the head's limits (yaw,
+  // pitch; rad; yaw-major) with the model camera's pose there (model FK, the arm at ModelQ()).
+  template <class F>
+  void ForEachHeadGridPose(F&& f) const {
+    const auto& hm = world_->head_motors();
+    Eigen::VectorXd q = ModelQ();
     for (int i = 0; i <= 12; ++i)
       for (int j = 0; j <= 12; ++j) {
         const double yaw = hm[0].min_position_rad + (hm[0].max_position_rad - hm[0].min_position_rad) * i / 12;
         const double pitch = hm[1].min_position_rad + (hm[1].max_position_rad - hm[1].min_position_rad) * j / 12;
         q[head_q_[0]] = yaw;
         q[head_q_[1]] = pitch;
-        const double clear = SightClearance(ModelLink(q, kCameraLink), pts);
-        if (clear > best_clear) best_clear = clear, best = Eigen::Vector2d(yaw, pitch);
+        f(Eigen::Vector2d(yaw, pitch), ModelLink(q, kCameraLink));
       }
-    return best;
   }
   // A camera at X_WC sees points when they lie inside its image (10 px from the border, the
   // assumed intrinsics) with their lines of sight clear of the believed cup's body by this much.
@@ -1568,23 +1576,15 @@ class Runner {
   // seen (SightClearance above kSightClearanceM); ties: the first in the grid. None sees any:
   // nullopt.
   std::optional<Eigen::Vector2d> HeadPoseSeeingMost(const std::vector<double>& directions_rad) const {
-    const auto& hm = world_->head_motors();
-    Eigen::VectorXd q = ModelQ();
     std::vector<std::vector<Eigen::Vector3d>> bars;
     for (const double d : directions_rad) bars.push_back(BarFacePoints(d));
     std::optional<Eigen::Vector2d> best;
     int best_n = 0;
-    for (int i = 0; i <= 12; ++i)
-      for (int j = 0; j <= 12; ++j) {
-        const double yaw = hm[0].min_position_rad + (hm[0].max_position_rad - hm[0].min_position_rad) * i / 12;
-        const double pitch = hm[1].min_position_rad + (hm[1].max_position_rad - hm[1].min_position_rad) * j / 12;
-        q[head_q_[0]] = yaw;
-        q[head_q_[1]] = pitch;
-        const Eigen::Isometry3d X_WC = ModelLink(q, kCameraLink);
-        int n = 0;
-        for (const auto& bar : bars) n += SightClearance(X_WC, bar) > kSightClearanceM;
-        if (n > best_n) best_n = n, best = Eigen::Vector2d(yaw, pitch);
-      }
+    ForEachHeadGridPose([&](const Eigen::Vector2d& pose, const Eigen::Isometry3d& X_WC) {
+      int n = 0;
+      for (const auto& bar : bars) n += SightClearance(X_WC, bar) > kSightClearanceM;
+      if (n > best_n) best_n = n, best = pose;
+    });
     return best;
   }
 

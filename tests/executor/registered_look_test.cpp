@@ -72,14 +72,18 @@ TEST(RegisteredLook, BenchSeed2Task25IsGraspedAndLiftedTouchingNothing) {
 
 // Seed 4 task 27: the handle turned away from the head (43 deg right of straight ahead), 9 mm
 // of its reach seen: its points give a direction, too little to fit it (grasp_task.cpp
-// PartlySeenHandle). At main the look failed (perception_failed); now the hypotheses within
-// 30 deg of that direction are searched, none has a grasp, and the task is refused before any
-// motion; the truth agrees (the runner's search on the true mug: 78 of 78 beyond the reach).
+// PartlySeenHandle). At session 12's main the look failed (perception_failed); session 13
+// searched the hypotheses within 30 deg of that direction. Since the direction counts the points
+// that reach a handle's reach first (session 14) it is -43 deg, the truth's, and the bar there is
+// behind the body from every head pose (HiddenHandle): none of the directions no view saw has a
+// grasp, and the task is refused before any motion; the truth agrees (the runner's search on the
+// true mug: 78 of 78 beyond the reach).
 TEST(PartlySeenHandle, BenchSeed4Task27IsRefusedBeforeAnyMotion) {
   const bench::GraspTaskResult r = test::BenchTask(27, 4);
   EXPECT_TRUE(bench::TaskRefused(r)) << bench::TaskOutcome(r) << ": " << r.message;
   EXPECT_FALSE(r.moved) << r.message;
-  EXPECT_NE(r.message.find("handle is not seen"), std::string::npos) << r.message;
+  EXPECT_NE(r.message.find("handle is hidden: its outer bar (at -43 deg"), std::string::npos)
+      << r.message;
   EXPECT_EQ(TruthFeasible(27, 4), 0) << "the truth has a grasp: the refusal would be wrong";
 }
 
