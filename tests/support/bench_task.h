@@ -17,7 +17,8 @@
 namespace shelly::test {
 
 // Task `index` of `seed` as the bench runs it, with the runner's options changed by `set`
-// (e.g. an opt-in mode: RunOptions::transit_observe_backoff_m, refusal_table_outline).
+// (e.g. an opt-in mode, RunOptions::transit_observe_backoff_m, or a default turned off,
+// refusal_table_outline).
 inline executor::bench::GraspTaskResult BenchTaskWith(
     int index, std::uint64_t seed, const std::function<void(executor::RunOptions&)>& set) {
   executor::bench::GraspBenchOptions o;
