@@ -89,11 +89,6 @@ constexpr double kServoViewGridRad = 0.1;
 constexpr double kFingerCloseLimitRad = 0.30;  // the fingers' travel searched for contact
 constexpr double kFingerSpeedRadS = 0.5;
 constexpr double kFingerStallCheckS = 0.005;  // 2.5 mrad of finger travel at 0.5 rad/s
-// The arm's links above the wrist and the robot's own fixed body they pass (ArmBodyDistance:
-// the servo's direct moves; the candidate search's margin is GraspOptions::body_margin_m).
-constexpr const char* kArmBodyLinks[] = {"rightShoulder2_link", "rightShoulder3_link",
-                                         "rightElbow_link", "rightForeArm_link"};
-constexpr const char* kFixedBodyLinks[] = {"chest_screen", "torso", "base_body"};
 // ArmErrorBoundM's multiple of the noise model's RMS error (the perturbation draws each
 // offset from a Gaussian truncated at kPerturbationTruncationSigmas = 3; the RMS over the
 // transforms of one draw is rarely past 2 of it). An assumption.
@@ -2445,15 +2440,18 @@ class Runner {
     return true;
   }
 
-  // The arm links' (kArmBodyLinks) and the robot's fixed body's (kFixedBodyLinks) body indices
-  // in the planning checker (the robot's bodies, fixed by the model: found once).
+  // The body indices in the planning checker of the arm's links above the wrist and of the
+  // robot's own fixed body: the candidate search's lists (FinderOptions: GraspOptions::
+  // margin_links, robot_body_links), one source for both margins. The robot's bodies are fixed
+  // by the model: found once.
   void FindArmBodyPairs(const collision::CollisionChecker::Context& ctx) {
     if (!arm_body_links_.empty()) return;
+    const GraspOptions go = FinderOptions();
     for (int b = 0; b < planning_checker_->num_bodies(ctx); ++b) {
       const std::string& nm = planning_checker_->body_name(b, ctx);
-      for (const char* a : kArmBodyLinks)
+      for (const std::string& a : go.margin_links)
         if (nm == a) arm_body_links_.push_back(b);
-      for (const char* f : kFixedBodyLinks)
+      for (const std::string& f : go.robot_body_links)
         if (nm == f) fixed_body_links_.push_back(b);
     }
   }
