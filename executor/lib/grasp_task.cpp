@@ -2534,9 +2534,8 @@ class Runner {
     // One servo per max_corrections, reused: its construction (model copy, IK solver, the tag
     // detector's decode table) is not repeated at every call. Its options are otherwise the
     // same at every call (motion_valid captures only the runner).
-    const std::tuple<int, bool, bool> key(so.max_corrections, so.hold_sides, so.hold_before_side_change);
-    auto it = servos_.find(key);
-    if (it == servos_.end()) it = servos_.emplace(key, VisualServo(model_, so)).first;
+    auto it = servos_.find(so.max_corrections);
+    if (it == servos_.end()) it = servos_.emplace(so.max_corrections, VisualServo(model_, so)).first;
     VisualServo& servo = it->second;
     ServoTarget t;
     t.X_WG = target;
@@ -2579,10 +2578,6 @@ class Runner {
     AddPart(step, "servo.detect", detect_s);
     servo_aim_ = t.X_WG;
     servo_aim_head_q_ = t.head_q ? *t.head_q : look_head_q_;
-    if (r.held_moves > 0 || r.side_changes_allowed > 0)
-      arm_.AddEvent("servo_held", what + ": " + std::to_string(r.held_moves) +
-                                      " move(s) with the sides held instead of a side change, " +
-                                      std::to_string(r.side_changes_allowed) + " IK move(s) allowed to change sides");
     if (r.overshoots_dropped > 0)
       arm_.AddEvent("servo_overshoot", what + ": " + std::to_string(r.overshoots_dropped) +
                                            " joint overshoot(s) dropped: the motion check rejected them");
@@ -3788,8 +3783,8 @@ class Runner {
   RecordingArm arm_;
   RecordingIo io_;
   ServoState servo_state_;
-  // by max_corrections, hold_sides, hold_before_side_change
-  std::map<std::tuple<int, bool, bool>, VisualServo> servos_;
+  // by max_corrections
+  std::map<int, VisualServo> servos_;
   ik::LmIkSolver ik_;
   perception::TagDetector tags_;
   perception::SelfFilter self_filter_;

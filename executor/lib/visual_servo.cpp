@@ -122,161 +122,6 @@ IkAnswerUse UseOfIkAnswer(const ik::IkResult& r, const Eigen::VectorXd& seed, do
   return moves ? IkAnswerUse::kMovePartial : IkAnswerUse::kRefuseStill;
 }
 
-Eigen::VectorXd NonNegativeLeastSquares(const Eigen::MatrixXd& A, const Eigen::VectorXd& b) {
-  const int n = static_cast<int>(A.cols());
-  if (A.rows() != b.size()) throw BackendError("NonNegativeLeastSquares: A and b disagree in size");
-  Eigen::VectorXd x = Eigen::VectorXd::Zero(n);
-  std::vector<char> passive(n, 0);
-  // The least-squares solution on the passive set (zero elsewhere).
-  auto solve_passive = [&]() {
-    std::vector<int> idx;
-    for (int j = 0; j < n; ++j)
-      if (passive[j]) idx.push_back(j);
-    Eigen::MatrixXd Ap(A.rows(), static_cast<Eigen::Index>(idx.size()));
-    for (size_t k = 0; k < idx.size(); ++k) Ap.col(static_cast<Eigen::Index>(k)) = A.col(idx[k]);
-    const Eigen::VectorXd zp = Ap.colPivHouseholderQr().solve(b);
-    Eigen::VectorXd z = Eigen::VectorXd::Zero(n);
-    for (size_t k = 0; k < idx.size(); ++k) z[idx[k]] = zp[static_cast<Eigen::Index>(k)];
-    return z;
-  };
-  const double tol = 1e-12 * std::max(1.0, A.cwiseAbs().maxCoeff() * b.cwiseAbs().maxCoeff());
-  for (int outer = 0; outer < 3 * n; ++outer) {
-    const Eigen::VectorXd w = A.transpose() * (b - A * x);
-    int t = -1;
-    for (int j = 0; j < n; ++j)
-      if (!passive[j] && w[j] > tol && (t < 0 || w[j] > w[t])) t = j;
-    if (t < 0) break;  // Kuhn-Tucker: every active gradient points out of the feasible set
-    passive[t] = 1;
-    bool stalled = false;
-    for (int inner = 0; inner < 3 * n; ++inner) {
-      const Eigen::VectorXd z = solve_passive();
-      if (inner == 0 && !(z[t] > 0)) {
-        // Round-off: the column the gradient chose does not enter positively; x is optimal
-        // to within it (Lawson and Hanson's own safeguard).
-        passive[t] = 0;
-        stalled = true;
-        break;
-      }
-      bool feasible = true;
-      for (int j = 0; j < n; ++j) feasible = feasible && (!passive[j] || z[j] > 0);
-      if (feasible) {
-        x = z;
-        break;
-      }
-      double alpha = 1.0;
-      for (int j = 0; j < n; ++j)
-        if (passive[j] && z[j] <= 0 && x[j] - z[j] > 0) alpha = std::min(alpha, x[j] / (x[j] - z[j]));
-      x += alpha * (z - x);
-      for (int j = 0; j < n; ++j)
-        if (passive[j] && x[j] <= 1e-15) {
-          passive[j] = 0;
-          x[j] = 0;
-        }
-    }
-    if (stalled) break;
-  }
-  return x;
-}
-
-// SideHeldStep's regularisation: a joint's move of 1 rad costs as much as kSideHeldRidgeM of
-// grasp-frame error, so the one-sided solution does not wander along the arm's null space (at
-// 1e-3 a 20 mm stand-off's correction in bench seed 2 task 15 left a configuration whose last
-// 20 mm of approach turned rightWrist1 0.11 rad and whose lift line jumped rightElbow).
-constexpr double kSideHeldRidgeM = 0.01;
-
-Eigen::VectorXd SideHeldStep(const ik::KinematicChain& chain, const Eigen::VectorXd& q,
-                             const Eigen::VectorXd& side, const Eigen::VectorXd& lo,
-                             const Eigen::VectorXd& hi, const Eigen::Isometry3d& aim,
-                             double rotation_weight_m, int iterations) {
-  const int n = chain.num_joints();
-  if (q.size() != n || side.size() != n || lo.size() != n || hi.size() != n)
-    throw BackendError("SideHeldStep: q, side, lo and hi must have the chain's size");
-  ik::ChainWorkspace ws = chain.MakeWorkspace();
-  ik::Matrix6Xd J(6, n);
-  // The weighted error of the aim against FK(qc): [p* - p; w log(R* R^T)] (W, like J's rows).
-  auto error_at = [&](const Eigen::VectorXd& qc) {
-    chain.ForwardKinematics(qc, &ws);
-    Eigen::Matrix<double, 6, 1> e;
-    e.head<3>() = aim.translation() - ws.X_RT.translation();
-    const Eigen::AngleAxisd aa(Orthonormalize(aim.linear() * ws.X_RT.linear().transpose()));
-    e.tail<3>() = rotation_weight_m * aa.angle() * aa.axis();
-    return e;
-  };
-  // Variables x >= 0: one per held joint (delta = side x), two per free joint (+x, -x); each
-  // variable's room toward its sign (>= 0).
-  std::vector<int> joint_of;
-  std::vector<double> sign_of;
-  for (int j = 0; j < n; ++j) {
-    if (side[j] != 0) {
-      joint_of.push_back(j), sign_of.push_back(side[j] > 0 ? 1.0 : -1.0);
-    } else {
-      joint_of.push_back(j), sign_of.push_back(1.0);
-      joint_of.push_back(j), sign_of.push_back(-1.0);
-    }
-  }
-  const int nv = static_cast<int>(joint_of.size());
-  Eigen::VectorXd cap(nv);
-  for (int v = 0; v < nv; ++v) {
-    const int j = joint_of[v];
-    cap[v] = std::max(0.0, sign_of[v] > 0 ? hi[j] - q[j] : q[j] - lo[j]);
-  }
-  auto delta_of = [&](const Eigen::VectorXd& xv) {
-    Eigen::VectorXd d = Eigen::VectorXd::Zero(n);
-    for (int v = 0; v < nv; ++v) d[joint_of[v]] += sign_of[v] * xv[v];
-    return d;
-  };
-  Eigen::VectorXd x = Eigen::VectorXd::Zero(nv);
-  Eigen::Matrix<double, 6, 1> e = error_at(q);
-  const double ridge = kSideHeldRidgeM;
-  for (int it = 0; it < iterations; ++it) {
-    const Eigen::VectorXd qc = q + delta_of(x);
-    chain.ForwardKinematics(qc, &ws);
-    chain.Jacobian(ws, &J);
-    Eigen::MatrixXd A = Eigen::MatrixXd::Zero(6 + nv, nv);
-    for (int v = 0; v < nv; ++v) {
-      const int j = joint_of[v];
-      A.block<3, 1>(0, v) = sign_of[v] * J.block<3, 1>(0, j);
-      A.block<3, 1>(3, v) = sign_of[v] * rotation_weight_m * J.block<3, 1>(3, j);
-      A(6 + v, v) = ridge;
-    }
-    Eigen::VectorXd b = Eigen::VectorXd::Zero(6 + nv);
-    b.head<6>() = e + A.topRows<6>() * x;
-    // Variables at their room's end are held there (their columns moved into b).
-    std::vector<char> at_cap(nv, 0);
-    Eigen::VectorXd x_new;
-    for (int pass = 0; pass <= nv; ++pass) {
-      Eigen::MatrixXd Af = A;
-      Eigen::VectorXd bf = b;
-      for (int v = 0; v < nv; ++v)
-        if (at_cap[v]) {
-          bf.head<6>() -= A.block<6, 1>(0, v) * cap[v];
-          Af.col(v).setZero();
-        }
-      x_new = NonNegativeLeastSquares(Af, bf);
-      bool over = false;
-      for (int v = 0; v < nv; ++v) {
-        if (at_cap[v]) x_new[v] = cap[v];
-        else if (x_new[v] > cap[v]) at_cap[v] = 1, over = true;
-      }
-      if (!over) break;
-    }
-    for (int v = 0; v < nv; ++v) x_new[v] = std::clamp(x_new[v], 0.0, cap[v]);
-    // Accept the step only while it lowers the error (halved up to 5 times).
-    Eigen::VectorXd step = x_new - x;
-    bool better = false;
-    for (int h = 0; h < 6 && !better; ++h, step *= 0.5) {
-      const Eigen::Matrix<double, 6, 1> e_try = error_at(q + delta_of(x + step));
-      if (e_try.norm() < e.norm()) {
-        x += step;
-        e = e_try;
-        better = true;
-      }
-    }
-    if (!better || step.norm() < 1e-10) break;
-  }
-  return q + delta_of(x);
-}
-
 TagDepthRefinement RefineTagPoseWithDepth(const perception::TagDetection& d, const cv::Mat& depth_m,
                                           const perception::Intrinsics& K, Eigen::Isometry3d* X_CT) {
   TagDepthRefinement out;
@@ -709,14 +554,8 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
   std::optional<Eigen::Isometry3d> last_D;
   ik::Matrix6Xd J_band(6, n);
 
-  // hold_before_side_change: the move being made is SideHeldStep's (move_arm then moves as with
-  // hold_sides), and a side change of a joint of band > hold_flip_band_rad is refused (move_arm
-  // returns 5, nothing moved).
-  bool held_now = o.hold_sides;
-  bool refuse_side_change = false;
   // The arm to chain configuration q, every joint arriving from its side (see the header): 0
-  // moved, 2 a move did not end, 3 motion_valid rejected the direct move (nothing moved), 5 a
-  // refused side change (refuse_side_change; nothing moved).
+  // moved, 2 a move did not end, 3 motion_valid rejected the direct move (nothing moved).
   auto move_arm = [&](const Eigen::VectorXd& q_out, ServoCorrection* c) -> int {
     const auto t0 = Clock::now();
     const Eigen::VectorXd enc = encoders();
@@ -732,15 +571,6 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
     for (int j = 0; j < n; ++j) {
       const int i = motor_of[j];
       goal[i] = q[j];
-      if (held_now) {
-        // SideHeldStep's moves: toward each side, no overshoot. A joint the step left where it
-        // is keeps its motor exactly there: out + side b/2 differs from the encoder by
-        // round-off, and a synchronized move then gives that motor a speed of about 1e-17 rad/s
-        // whose steps vanish in the addition, so the move never ends (bench seed 1 tasks 10, 39:
-        // move_failed after 30 s).
-        if (std::abs(q[j] - enc[i]) < 1e-9) q[j] = goal[i] = enc[i];
-        continue;
-      }
       if (!on_side[j] || dir[j] * (q[j] - enc[i]) < 0) {
         q_over[j] = dir[j] > 0 ? std::max(motors[i].min_position_rad, q[j] - overshoot[j])
                                : std::min(motors[i].max_position_rad, q[j] + overshoot[j]);
@@ -778,7 +608,7 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
       pre = pre_of();
     }
     const bool need_pre = any_use();
-    if (!need_pre && !held_now &&
+    if (!need_pre &&
         ((o.motion_valid && o.check_direct_move && !o.motion_valid(q_enc, q)) ||
          (o.direct_move_valid && !o.direct_move_valid(q_enc, q)))) {
       compute_s += Since(t0);
@@ -786,20 +616,11 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
     }
     // A joint that must go against its side with its overshoot refused changes side: its motor
     // goes a whole assumed band further (through the dead-band), to the output the aim asks for.
-    for (int j = 0; refuse_side_change && j < n; ++j) {
-      const int i = motor_of[j];
-      if (use[j] || 2 * half_band[j] <= o.hold_flip_band_rad || dir[j] * (q[j] - enc[i]) >= 0) continue;
-      const double qf = q_out[j] - dir[j] * half_band[j];
-      if (qf < motors[i].min_position_rad || qf > motors[i].max_position_rad) continue;
-      compute_s += Since(t0);
-      return 5;
-    }
     std::vector<char>& flipped = last_flipped;
     std::fill(flipped.begin(), flipped.end(), 0);
     for (int j = 0; j < n; ++j) {
       const int i = motor_of[j];
       if (use[j] || half_band[j] == 0 || dir[j] * (q[j] - enc[i]) >= 0) continue;
-      if (held_now && 2 * half_band[j] > o.hold_flip_band_rad) continue;
       const double qf = q_out[j] - dir[j] * half_band[j];
       if (qf < motors[i].min_position_rad || qf > motors[i].max_position_rad) continue;
       dir[j] = -dir[j];
@@ -1036,68 +857,8 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
     return false;
   };
 
-  // hold_sides: the believed outputs moved toward the aim, each joint only toward its side
-  // (SideHeldStep), the move checked by correction_valid (halved when refused). 0 moved, 2 a
-  // move did not end, 3 refused (nothing moved), 4 no joint would move.
-  auto held_move = [&](const Eigen::Isometry3d& A, ServoCorrection* c) -> int {
-    held_now = true;
-    struct Restore {
-      bool* flag;
-      bool value;
-      ~Restore() { *flag = value; }
-    } restore{&held_now, o.hold_sides};
-    const auto t0 = Clock::now();
-    const Eigen::VectorXd from = out_now();
-    Eigen::VectorXd lo_out(n), hi_out(n);
-    for (int j = 0; j < n; ++j) {
-      const MotorParams& mp = motors[motor_of[j]];
-      lo_out[j] = std::max(lo_q[j], mp.min_position_rad - dir[j] * half_band[j]);
-      hi_out[j] = std::min(hi_q[j], mp.max_position_rad - dir[j] * half_band[j]);
-    }
-    Eigen::VectorXd side = dir;
-    for (int j = 0; j < n; ++j)
-      if (2 * half_band[j] <= o.hold_flip_band_rad) side[j] = 0;  // may change side
-    Eigen::VectorXd to =
-        SideHeldStep(m.arm_chain, from, side, lo_out, hi_out, A, o.hold_rotation_weight_m);
-    const double ik_s = Since(t0);
-    compute_s += ik_s;
-    c->ik_s += ik_s;
-    if (!to.allFinite() || (to - from).cwiseAbs().maxCoeff() <= 1e-6) {
-      res.message = "no move within the gears' sides brings the grasp frame nearer the aim";
-      return 4;
-    }
-    if (o.correction_valid) {
-      const auto tc = Clock::now();
-      bool ok = false;
-      for (int h = 0; h < 4 && !ok; ++h) {
-        ok = o.correction_valid(from, to, pred_D);
-        if (!ok) {
-          to = from + 0.5 * (to - from);
-          ++c->overshoot_dropped;  // counted as a refused move
-        }
-      }
-      compute_s += Since(tc);
-      if (!ok) {
-        res.message = "correction_valid refused the correction's move (and its halves, to 1/8)";
-        return 3;
-      }
-    } else if (o.motion_valid && !o.motion_valid(chain_q(encoders()), to + dir.cwiseProduct(half_band))) {
-      res.message = "motion_valid rejected the correction's move";
-      return 3;
-    }
-    const int moved = move_arm(to, c);
-    if (moved == 2) res.message = "a move did not end within max_move_s";
-    return moved;
-  };
-
-  // hold_before_side_change: the last move was SideHeldStep's, and the next may change sides
-  // (the observation after a held step found the error grown).
-  bool last_move_held = false;
-  bool allow_side_change = false;
-  std::optional<double> prev_error;  // the last observation's error, m + weight x rad
   // Move to the first aim, then observe and correct.
   auto solve_and_move = [&](const Eigen::Isometry3d& A, ServoCorrection* c) -> int {
-    if (o.hold_sides) return held_move(A, c);
     const auto t0 = Clock::now();
     // Seeded at the believed outputs (within the limits: a motor at a limit is b/2 past it).
     const Eigen::VectorXd seed = out_now().cwiseMax(lo_q).cwiseMin(hi_q);
@@ -1122,30 +883,7 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
       c->ik_error_m = r.translation_error_m;
       c->ik_error_rad = r.rotation_error_rad;
     }
-    int moved = 0;
-    if (o.hold_before_side_change && !allow_side_change) {
-      // The IK's move, unless it changes a large band's side: then the held step instead, and
-      // the side change only if that step moves nothing.
-      refuse_side_change = true;
-      moved = move_arm(r.q, c);
-      refuse_side_change = false;
-      if (moved == 5) {
-        const std::string before = res.message;
-        moved = held_move(A, c);
-        if (moved != 4 && moved != 3) {
-          last_move_held = moved == 0;
-          if (moved == 0) ++res.held_moves;
-          return moved;
-        }
-        res.message = before;
-        ++res.side_changes_allowed;
-        moved = move_arm(r.q, c);
-      }
-    } else {
-      if (o.hold_before_side_change) ++res.side_changes_allowed;
-      moved = move_arm(r.q, c);
-    }
-    last_move_held = false;
+    const int moved = move_arm(r.q, c);
     if (moved == 2) res.message = "a move did not end within max_move_s";
     if (moved == 3) res.message = "motion_valid rejected the correction's direct move";
     return moved;
@@ -1169,8 +907,7 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
     if (e == 1) return finish(ServoStatus::kIkFailed);
     if (e == 2) return finish(ServoStatus::kMoveFailed);
     if (e == 3) return finish(ServoStatus::kMotionInvalid);
-    res.learned_move = e != 4;  // 4: nothing moved (hold_sides), observe first
-    if (e == 4) res.message.clear();
+    res.learned_move = true;
     res.learned_move_ik_s = c.ik_s;
   } else if (!target.arm_settled) {
     // The settle move: to where the arm is, every joint arriving from its side.
@@ -1250,15 +987,6 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
       res.message = msg.str();
       return finish(ServoStatus::kOutOfTargetView);
     }
-    // After a held step (hold_before_side_change): the error grown, in hold_sides' metric
-    // (position m + hold_rotation_weight_m x rotation rad), and above side_change_min_error_m,
-    // lets the next move change sides.
-    {
-      const double err = c.observed_error_m + o.hold_rotation_weight_m * c.observed_error_rad;
-      allow_side_change = last_move_held && prev_error && err >= *prev_error &&
-                          err > o.side_change_min_error_m;
-      prev_error = err;
-    }
     const bool done = within;
     if (done || res.correction_moves >= o.max_corrections || compute_s > o.max_compute_s) {
       res.corrections.push_back(c);
@@ -1276,7 +1004,6 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
     const int e = solve_and_move(aim, &c);
     res.correction_moves += res.moves - moves_before;
     res.corrections.push_back(c);
-    if (e == 4) return finish(ServoStatus::kMaxCorrections);
     if (e == 1) return finish(ServoStatus::kIkFailed);
     if (e == 2) return finish(ServoStatus::kMoveFailed);
     if (e == 3) return finish(ServoStatus::kMotionInvalid);

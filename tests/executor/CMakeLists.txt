@@ -56,8 +56,6 @@ target_compile_definitions(grasp_task_test PRIVATE SHELLY_SOURCE_DIR="${CMAKE_SO
 # The visual servo on perturbed simulated worlds (the thesis's noise levels, backlash).
 shelly_add_test(visual_servo_test SOURCES visual_servo_test.cpp LIBS shelly_executor LABEL executor)
 shelly_add_test(visual_servo_truth_test SOURCES visual_servo_truth_test.cpp LIBS shelly_executor LABEL executor)
-# The servo's side-held step at the grasp (NonNegativeLeastSquares, SideHeldStep).
-shelly_add_test(side_held_step_test SOURCES side_held_step_test.cpp LIBS shelly_executor LABEL executor)
 
 # The dense world-collision audit against brute force (label executor).
 shelly_add_test(collision_audit_test SOURCES collision_audit_test.cpp LIBS shelly_executor

@@ -219,8 +219,8 @@ struct ServoOptions {
   std::function<bool(const Eigen::VectorXd& q_from, const Eigen::VectorXd& q_to)> motion_valid;
   /// With motion_valid: also check the direct move (no overshoot left); rejected: kMotionInvalid.
   bool check_direct_move = false;
-  /// Optional, whatever check_direct_move: is the direct move (no overshoot leg left, the gears'
-  /// sides not held) q_from -> q_to safe? Rejected: kMotionInvalid, nothing moved (the runner's:
+  /// Optional, whatever check_direct_move: is the direct move (no overshoot leg left)
+  /// q_from -> q_to safe? Rejected: kMotionInvalid, nothing moved (the runner's:
   /// the arm's margin from the robot's own body, which no perception error places).
   std::function<bool(const Eigen::VectorXd& q_from, const Eigen::VectorXd& q_to)> direct_move_valid;
   /// The learned move (ServoState::D) is made only when D predicts the current pose's error
@@ -228,63 +228,7 @@ struct ServoOptions {
   /// observation, a move with its overshoot costs more).
   double learned_move_min_m = 0.003;
   double learned_move_min_rad = 0.03;
-  /// Hold every joint's side (the servo at the grasp, the fingers around the handle): no move
-  /// turns a joint through its dead-band, so no output lands off by the true band's error (bench
-  /// seed 2 task 8: with every overshoot refused around the handle, joints changed side by the
-  /// ASSUMED band and the observed error went 5.4 -> 10.3 -> ... -> 13.9 mm with a finger in the
-  /// mug's body). Every move (the learned one and each correction) is SideHeldStep's: the
-  /// believed outputs moved only toward each joint's side (a motor that moves toward its side
-  /// from its side moves its output by as much), toward the aim in the least-squares sense
-  /// (position in m, rotation weighted by hold_rotation_weight_m m/rad); no overshoot, no side
-  /// change. A step that moves no joint ends the servo (kMaxCorrections, the message says why).
-  bool hold_sides = false;
-  double hold_rotation_weight_m = 0.1;
-  /// With hold_sides, a joint whose believed band is at most this (rad) may still change side
-  /// (the wrists' Dynamixels, 0.0044 rad: a side change lands its output at most half the band,
-  /// 0.0022 rad, off; about 0.2 mm at the grasp frame), by the believed band and without an
-  /// overshoot; the band estimate of the next observation follows as without hold_sides. Held
-  /// joints alone cannot reach every pose error (7 one-sided columns in 6-D).
-  double hold_flip_band_rad = 0.01;
-  /// With hold_sides: is the move of the believed outputs out_from -> out_to (chain order, rad)
-  /// safe when the model's grasp frame at out is observed at D * FK(out) (D the last observed
-  /// discrepancy, W)? Refused: the step is halved (at most 3 times), then the servo ends
-  /// (kMotionInvalid, nothing moved). Empty: motion_valid on the motors, as without hold_sides.
-  std::function<bool(const Eigen::VectorXd& out_from, const Eigen::VectorXd& out_to,
-                     const Eigen::Isometry3d& D)>
-      correction_valid;
-  /// Without hold_sides: hold the sides only where a move would change one. A move whose IK
-  /// answer turns a joint of band > hold_flip_band_rad against its side with its overshoot
-  /// refused (motion_valid: the fingers around the handle) would change that joint's side by
-  /// the ASSUMED band, its output landing up to half the true band's difference off (bench
-  /// seed 2 task 8: 5.4 -> 10.3 -> ... -> 13.9 mm). Such a move is made as hold_sides' step
-  /// instead (SideHeldStep, checked by correction_valid or else motion_valid); the side change
-  /// is made only when that step moves no joint or is refused, or the observation after a held step found
-  /// the error grown (a held step that did not bring the hand nearer) and above
-  /// side_change_min_error_m. Every move that needs
-  /// no such side change is the IK's, as without this option. ServoResult::held_moves counts
-  /// the held ones.
-  bool hold_before_side_change = false;
-  /// The error (m + hold_rotation_weight_m x rad) above which an error grown after a held step
-  /// lets the next move change sides. Below it the next move is held again: a side change
-  /// costs an observation of the true band's error (bench seed 2 task 8's stand-off: 0.73 mm /
-  /// 0.0046 rad, grown after a held step, went to 10.4 mm with the side change allowed).
-  double side_change_min_error_m = 0.003;
 };
-
-/// min |A x - b| subject to x >= 0 (Lawson and Hanson's active set; A m x n, b of size m): the
-/// exact minimiser for a full-column-rank A (up to round-off), in at most 3 n outer steps.
-Eigen::VectorXd NonNegativeLeastSquares(const Eigen::MatrixXd& A, const Eigen::VectorXd& b);
-
-/// ServoOptions::hold_sides' step: the chain configuration q (the believed outputs, chain order)
-/// moved to q + delta with side[j] * delta[j] >= 0 for every joint with side +1 / -1 (side 0:
-/// either way) and q + delta
-/// within [lo, hi], minimising |W (aim (-) FK(q + delta))| (W: position rows 1, rotation rows
-/// rotation_weight_m) plus 1e-6 |delta|^2, by Gauss-Newton (at most `iterations`, each a
-/// NonNegativeLeastSquares in side * delta). Returns q + delta.
-Eigen::VectorXd SideHeldStep(const ik::KinematicChain& chain, const Eigen::VectorXd& q,
-                             const Eigen::VectorXd& side, const Eigen::VectorXd& lo,
-                             const Eigen::VectorXd& hi, const Eigen::Isometry3d& aim,
-                             double rotation_weight_m, int iterations = 10);
 
 /// One correction's record. Observed errors are the controller's (camera); `true_*` are filled
 /// only by callers that know the truth (tests, the benchmark), NaN otherwise.
@@ -333,10 +277,6 @@ struct ServoResult {
   bool learned_move = false;
   double learned_move_ik_s = 0.0;
   int overshoots_dropped = 0;     ///< joint overshoots dropped because motion_valid rejected them
-  /// hold_before_side_change: the moves made as SideHeldStep's instead of a side change, and
-  /// the side changes made after all (the held step moved nothing, or the error grew after it).
-  int held_moves = 0;
-  int side_changes_allowed = 0;
   /// Observations that re-estimated the bands of joints the move before turned through their
   /// dead-band (a refused overshoot: the joint changed side by the believed band).
   int band_estimates = 0;
