@@ -204,18 +204,49 @@ std::vector<OccupancyDistanceField::Cube> ClutterOfCells(double cell, test::Rng*
   return cubes;
 }
 
-// A point of a random cube's surface pushed out (or in) by -2 mm .. `out` along a face normal.
-Eigen::Vector3d NearAFace(const std::vector<OccupancyDistanceField::Cube>& cubes, double out,
-                          test::Rng* rng_) {
-  test::Rng& rng = *rng_;
-  const auto& c = cubes[static_cast<size_t>(rng.Uniform(0, cubes.size() - 1e-9))];
-  const int axis = static_cast<int>(rng.Uniform(0, 3 - 1e-9));
-  const double side = rng.Uniform(0, 1) < 0.5 ? -1.0 : 1.0;
-  Eigen::Vector3d p = c.center;
-  for (int a = 0; a < 3; ++a) p[a] += rng.Uniform(-0.5, 0.5) * c.size;
-  p[axis] = c.center[axis] + side * (0.5 * c.size + rng.Uniform(-0.002, out));
-  return p;
-}
+// A random face of a random cube and a random point over it (its cube, the face's axis and
+// side, and the point's coordinates across the face): At(offset) is that point pushed out (in
+// for offset < 0) by offset along the face's normal.
+struct FacePoint {
+  FacePoint(const std::vector<OccupancyDistanceField::Cube>& cubes, test::Rng* rng)
+      : c(cubes[static_cast<size_t>(rng->Uniform(0, cubes.size() - 1e-9))]),
+        axis(static_cast<int>(rng->Uniform(0, 3 - 1e-9))),
+        side(rng->Uniform(0, 1) < 0.5 ? -1.0 : 1.0),
+        p(c.center) {
+    for (int a = 0; a < 3; ++a) p[a] += rng->Uniform(-0.5, 0.5) * c.size;
+  }
+  Eigen::Vector3d At(double offset) const {
+    Eigen::Vector3d q = p;
+    q[axis] = c.center[axis] + side * (0.5 * c.size + offset);
+    return q;
+  }
+  const OccupancyDistanceField::Cube& c;
+  int axis;
+  double side;
+  Eigen::Vector3d p;
+};
+
+// The seeded clutter the OccupancyDistanceField tests share: 1 cm cells (ClutterOfCells, drawn
+// first from rng) and its field with a 6 cm margin; the tests' later draws continue from rng.
+struct ClutterField {
+  static constexpr double kCell = 0.01;
+  explicit ClutterField(std::uint64_t seed)
+      : rng(seed), cubes(ClutterOfCells(kCell, &rng)), field(cubes, 0.06) {}
+  // A point uniform over the 40 cm cube about the origin.
+  Eigen::Vector3d Uniform() {
+    return Eigen::Vector3d(rng.Uniform(-0.2, 0.2), rng.Uniform(-0.2, 0.2), rng.Uniform(-0.2, 0.2));
+  }
+  // Uniform() if `uniform`, else a point of a random cube's surface pushed out (or in) by
+  // -2 mm .. `out` along a face normal.
+  Eigen::Vector3d DrawPoint(bool uniform, double out) {
+    if (uniform) return Uniform();
+    const FacePoint f(cubes, &rng);
+    return f.At(rng.Uniform(-0.002, out));
+  }
+  test::Rng rng;
+  const std::vector<OccupancyDistanceField::Cube> cubes;
+  const OccupancyDistanceField field;
+};
 
 TEST(OccupancyDistanceFieldTest, IsALowerBoundWithinTwoHalfDiagonalsOfTheTrueDistance) {
   // Random cells of 1 cm and larger (pruned) leaves on the same grid.
@@ -270,10 +301,10 @@ TEST(OccupancyDistanceFieldTest, IsExactAtCellCentresAndNeverAboveTheTrueDistanc
   // exact distance to the cubes (to the float's rounding), and over 120 000 seeded points, half
   // within 2 cm of a cube's surface, the bound never exceeds the true distance and is at most
   // 2 |p - c| <= sqrt(3) cell below it inside the grid.
-  const double cell = 0.01;
-  test::Rng rng(19);
-  const std::vector<OccupancyDistanceField::Cube> cubes = ClutterOfCells(cell, &rng);
-  const OccupancyDistanceField field(cubes, 0.06);
+  ClutterField w(19);
+  const double cell = w.kCell;
+  const auto& cubes = w.cubes;
+  const OccupancyDistanceField& field = w.field;
   ASSERT_TRUE(field.has_grid());
   const Eigen::Vector3d origin = field.occupied_lo() - Eigen::Vector3d::Constant(0.06);
   const Eigen::Vector3i n = field.grid_size();
@@ -295,13 +326,8 @@ TEST(OccupancyDistanceFieldTest, IsExactAtCellCentresAndNeverAboveTheTrueDistanc
   double worst_gap = 0.0, sum_gap = 0.0;
   int near = 0, inside = 0, positive = 0;
   for (int s = 0; s < 120000; ++s) {
-    Eigen::Vector3d p;
-    if (s % 2 == 0) {
-      p = Eigen::Vector3d(rng.Uniform(-0.2, 0.2), rng.Uniform(-0.2, 0.2), rng.Uniform(-0.2, 0.2));
-    } else {
-      // Near contact: a point of a cube's surface pushed out (or in) by -2 mm .. 2 cm.
-      p = NearAFace(cubes, 0.02, &rng);
-    }
+    // Half uniform, half near contact (-2 mm .. 2 cm off a cube's face).
+    const Eigen::Vector3d p = w.DrawPoint(s % 2 == 0, 0.02);
     const double truth = CubesDistance(cubes, p);
     const double bound = field.LowerBound(p);
     ASSERT_LE(bound, truth) << p.transpose();
@@ -330,23 +356,16 @@ TEST(OccupancyDistanceFieldTest, CappedBoundIsExactNearContactAndNeverAboveTheTr
   // cube's face, each with a cap (0 .. 5 cm, or none): LowerBound(p, cap) is never above the
   // true distance, never below LowerBound(p), and at least min(truth, cap, kExactReachCells
   // cells) - 1 nm (exact near contact).
-  const double cell = 0.01;
-  test::Rng rng(23);
-  const std::vector<OccupancyDistanceField::Cube> cubes = ClutterOfCells(cell, &rng);
-  const OccupancyDistanceField field(cubes, 0.06);
+  ClutterField w(23);
+  const OccupancyDistanceField& field = w.field;
   ASSERT_TRUE(field.has_grid());
-  const double reach_max = OccupancyDistanceField::kExactReachCells * cell;
+  const double reach_max = OccupancyDistanceField::kExactReachCells * w.kCell;
   int near = 0, raised = 0, exact = 0;
   double gap_before = 0.0, gap_after = 0.0;
   for (int s = 0; s < 150000; ++s) {
-    Eigen::Vector3d p;
-    if (s % 3 == 0) {
-      p = Eigen::Vector3d(rng.Uniform(-0.2, 0.2), rng.Uniform(-0.2, 0.2), rng.Uniform(-0.2, 0.2));
-    } else {
-      p = NearAFace(cubes, 0.03, &rng);
-    }
-    const double cap = s % 5 == 0 ? std::numeric_limits<double>::infinity() : rng.Uniform(0, 0.05);
-    const double truth = CubesDistance(cubes, p);
+    const Eigen::Vector3d p = w.DrawPoint(s % 3 == 0, 0.03);
+    const double cap = s % 5 == 0 ? std::numeric_limits<double>::infinity() : w.rng.Uniform(0, 0.05);
+    const double truth = CubesDistance(w.cubes, p);
     const double plain = field.LowerBound(p);
     const double bound = field.LowerBound(p, cap);
     ASSERT_LE(bound, truth) << std::setprecision(17) << p.transpose() << " cap " << cap;
@@ -373,10 +392,10 @@ TEST(OccupancyDistanceFieldTest, HullBoundIsNeverAboveFclsDistanceToTheCells) {
   // of the tests above: HullLowerBound (capped 0 .. 5 cm or not) is never above the distance
   // FCL finds between the box and the nearest cell (fcl::distance box-box, 0 where fcl::collide
   // finds a contact) and <= 0 at every contact.
-  const double cell = 0.01;
-  test::Rng rng(29);
-  const std::vector<OccupancyDistanceField::Cube> cubes = ClutterOfCells(cell, &rng);
-  const OccupancyDistanceField field(cubes, 0.06);
+  ClutterField w(29);
+  test::Rng& rng = w.rng;
+  const auto& cubes = w.cubes;
+  const OccupancyDistanceField& field = w.field;
   ASSERT_TRUE(field.has_grid());
   std::vector<std::array<int, 3>> tris = {{0, 1, 3}, {0, 3, 2}, {4, 6, 7}, {4, 7, 5}, {0, 4, 5}, {0, 5, 1},
                                           {2, 3, 7}, {2, 7, 6}, {0, 2, 6}, {0, 6, 4}, {1, 5, 7}, {1, 7, 3}};
@@ -392,15 +411,10 @@ TEST(OccupancyDistanceFieldTest, HullBoundIsNeverAboveFclsDistanceToTheCells) {
     X.linear() = Eigen::Quaterniond(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1),
                                     rng.Uniform(-1, 1)).normalized().toRotationMatrix();
     if (s % 3 == 0) {
-      X.translation() = Eigen::Vector3d(rng.Uniform(-0.2, 0.2), rng.Uniform(-0.2, 0.2), rng.Uniform(-0.2, 0.2));
+      X.translation() = w.Uniform();
     } else {
-      const auto& c = cubes[static_cast<size_t>(rng.Uniform(0, cubes.size() - 1e-9))];
-      const int axis = static_cast<int>(rng.Uniform(0, 3 - 1e-9));
-      const double side = rng.Uniform(0, 1) < 0.5 ? -1.0 : 1.0;
-      Eigen::Vector3d p = c.center;
-      for (int a = 0; a < 3; ++a) p[a] += rng.Uniform(-0.5, 0.5) * c.size;
-      p[axis] = c.center[axis] + side * (0.5 * c.size + half.norm() * rng.Uniform(0, 1) + rng.Uniform(-0.01, 0.03));
-      X.translation() = p;
+      const FacePoint f(cubes, &rng);
+      X.translation() = f.At(half.norm() * rng.Uniform(0, 1) + rng.Uniform(-0.01, 0.03));
     }
     const double cap = s % 4 == 0 ? std::numeric_limits<double>::infinity() : rng.Uniform(0, 0.05);
     std::array<Eigen::Vector3d, 8> scratch;
