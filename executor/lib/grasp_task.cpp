@@ -90,8 +90,10 @@ constexpr double kFingerCloseLimitRad = 0.30;  // the fingers' travel searched f
 constexpr double kFingerSpeedRadS = 0.5;
 constexpr double kFingerStallCheckS = 0.005;  // 2.5 mrad of finger travel at 0.5 rad/s
 // ArmErrorBoundM's multiple of the noise model's RMS error (the perturbation draws each
-// offset from a Gaussian truncated at kPerturbationTruncationSigmas = 3; the RMS over the
-// transforms of one draw is rarely past 2 of it). An assumption.
+// offset from a Gaussian truncated at kPerturbationTruncationSigmas = 2, whose RMS is 0.88
+// sigma; the model takes sigma). An assumption: arm_error_bound_test measures the true error
+// against the whole bound (never above it, at most 0.82 of it over 3000 seeded cases) and
+// against this part alone (up to 1.07 of it: the play's quarter bands cover the rest).
 constexpr double kArmErrorSigmas = 2.0;
 // The least distance a candidate's approach may leave between the arm's links above the wrist
 // and the robot's own fixed body (GraspOptions::body_margin_m, every search's: FinderOptions).
@@ -2814,38 +2816,14 @@ class Runner {
   }
 
   // The noise model's bound (m) on how far the world's hand stands from the model's, relative
-  // to the perceived mug, before any observation, at arm configuration q: kArmErrorSigmas times
-  // the RMS error of the task's perturbation (sigma_t per axis of each transform's offset,
-  // sigma_r per rpy angle: each of the arm's transforms, its root's and the hand's fixed ones
-  // included, moves the grasp frame by its offset plus its rotation about the lever to the
-  // grasp frame; each of the head's, the perceived mug about the lever to the mug's centre at
-  // the look's head pose; with sigma_at end-frames sigma is the end frames' RMS itself), plus
-  // the gears' play the observer cannot know (the true band 0.5-1.5 of the assumed b: a quarter
-  // of b per arm joint, about its axis at its lever, summed). A world URDF declares no sigma:
-  // the play alone.
+  // to the perceived mug, before any observation, at arm configuration q (ArmErrorBoundM,
+  // grasp_task.h): the task's declared sigma (a world URDF declares none: the play alone), the
+  // controller's assumed bands, the look's head pose.
   double ArmErrorBoundM(const Eigen::VectorXd& q) const {
-    const double st = spec_.world == WorldSource::kPerturb ? spec_.sigma_t_m : 0.0;
-    const double sr = spec_.world == WorldSource::kPerturb ? spec_.sigma_r_rad : 0.0;
-    ik::ChainWorkspace ws = chain_.MakeWorkspace();
-    chain_.ForwardKinematics(q, &ws);
-    const Eigen::Vector3d tip = ws.X_RT.translation();
-    double var = 0, play = 0;
-    for (int j = 0; j < chain_.num_joints(); ++j) {
-      const Eigen::Vector3d r = tip - ws.p_RJ[j];
-      var += 3 * st * st + 2 * sr * sr * r.squaredNorm();
-      play += 0.25 * arm_.Band(arm_motor_[j]) * ws.a_R[j].cross(r).norm();
-    }
-    var += 2 * 3 * st * st + 2 * sr * sr * (tip - ws.p_RJ.front()).squaredNorm();  // root, hand
-    ik::ChainWorkspace hs = head_chain_.MakeWorkspace();
-    head_chain_.ForwardKinematics(look_head_q_, &hs);
-    for (int j = 0; j < head_chain_.num_joints(); ++j)
-      var += 3 * st * st + 2 * sr * sr * (mug_.center_B - hs.p_RJ[j]).squaredNorm();
-    var += 3 * st * st + 2 * sr * sr * (mug_.center_B - hs.X_RT.translation()).squaredNorm();
-    if (spec_.sigma_at == SigmaReading::kEndFrames) {
-      const double lever = (mug_.center_B - hs.X_RT.translation()).norm();
-      var = st * st + std::pow(st + sr * lever, 2);
-    }
-    return kArmErrorSigmas * std::sqrt(var) + play;
+    const bool perturb = spec_.world == WorldSource::kPerturb;
+    return executor::ArmErrorBoundM(model_, chain_, q, ArmBands(), head_chain_, look_head_q_,
+                                    mug_.center_B, perturb ? spec_.sigma_t_m : 0.0,
+                                    perturb ? spec_.sigma_r_rad : 0.0, spec_.sigma_at);
   }
 
   // Plans to g's pre-grasp, servos there and plans the tool-axis approach from the servoed
@@ -3989,6 +3967,61 @@ std::vector<int> AgainstSides(const Eigen::VectorXd& d, const Eigen::VectorXd& s
   for (int j = 0; j < d.size() && j < sides.size(); ++j)
     if (sides[j] * d[j] < -1e-9) a.push_back(j);
   return a;
+}
+
+double ArmErrorBoundM(const ik::RobotModel& model, const ik::KinematicChain& arm,
+                      const Eigen::VectorXd& q, const Eigen::VectorXd& band_rad,
+                      const ik::KinematicChain& head, const Eigen::Vector2d& head_q,
+                      const Eigen::Vector3d& mug_center_B, double sigma_t_m, double sigma_r_rad,
+                      SigmaReading sigma_at) {
+  const double st = sigma_t_m, sr = sigma_r_rad;
+  Eigen::VectorXd q_all = model.home_configuration();
+  for (int j = 0; j < arm.num_joints(); ++j) q_all[arm.model_q_indices()[j]] = q[j];
+  for (int j = 0; j < head.num_joints(); ++j) q_all[head.model_q_indices()[j]] = head_q[j];
+  std::vector<Eigen::Isometry3d> X;
+  model.ForwardKinematicsAllLinks(q_all, &X);
+  const int tip = model.link_index(arm.tip_link()), camera = model.link_index(head.tip_link());
+  const Eigen::Vector3d p_tip = X[tip].translation();
+  // Is `link` `end` or one of its ancestors (a joint of its child moves `end`)?
+  auto moves = [&](int link, int end) {
+    for (int l = end;;) {
+      if (l == link) return true;
+      const int pj = model.link(l).parent_joint;
+      if (pj < 0) return false;
+      l = model.joint(pj).parent_link;
+    }
+  };
+  // One perturbed origin's variance at the point p it moves: its xyz offset (sigma_t per axis of
+  // the parent's frame) and its rpy angles (sigma_r each) turning p about the origin's point
+  // along the rpy's axes (yaw: the parent's z; roll: the origin's own x; pitch: perpendicular
+  // to both), sum_k |u_k x (p - o)|^2 (2 |p - o|^2 only where the three are orthogonal).
+  auto origin_var = [&](const ik::Joint& jt, const Eigen::Vector3d& p) {
+    const Eigen::Isometry3d X_J = X[jt.parent_link] * jt.X_PJ;
+    const Eigen::Vector3d r = p - X_J.translation();
+    const Eigen::Vector3d u_yaw = X[jt.parent_link].linear().col(2), u_roll = X_J.linear().col(0);
+    const Eigen::Vector3d n = u_yaw.cross(u_roll);
+    const double pitch2 = n.norm() > 1e-9 ? n.normalized().cross(r).squaredNorm() : r.squaredNorm();
+    return 3 * st * st + sr * sr * (u_yaw.cross(r).squaredNorm() + u_roll.cross(r).squaredNorm() + pitch2);
+  };
+  double var = 0;
+  const std::vector<std::string> perturbed = DefaultPerturbedJoints();
+  for (int i = 0; i < model.num_joints(); ++i) {
+    const ik::Joint& jt = model.joint(i);
+    if (std::find(perturbed.begin(), perturbed.end(), jt.name) == perturbed.end()) continue;
+    if (moves(jt.child_link, tip)) var += origin_var(jt, p_tip);
+    if (moves(jt.child_link, camera)) var += origin_var(jt, mug_center_B);
+  }
+  if (sigma_at == SigmaReading::kEndFrames) {
+    const double lever = (mug_center_B - X[camera].translation()).norm();
+    var = st * st + std::pow(st + sr * lever, 2);
+  }
+  // The gears' play: a quarter of each arm joint's assumed band about its axis, at its lever.
+  ik::ChainWorkspace ws = arm.MakeWorkspace();
+  arm.ForwardKinematics(q, &ws);
+  double play = 0;
+  for (int j = 0; j < arm.num_joints(); ++j)
+    play += 0.25 * band_rad[j] * ws.a_R[j].cross(ws.X_RT.translation() - ws.p_RJ[j]).norm();
+  return kArmErrorSigmas * std::sqrt(var) + play;
 }
 
 Eigen::VectorXd ApproachSides(const Eigen::VectorXd& d, const Eigen::VectorXd& sides) {

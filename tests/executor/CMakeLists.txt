@@ -120,3 +120,8 @@ shelly_add_test(servo_view_test SOURCES servo_view_test.cpp LIBS shelly_executor
 # executor).
 shelly_add_test(lift_yaw_free_test SOURCES lift_yaw_free_test.cpp LIBS shelly_executor_bench LABEL executor)
 shelly_add_test(registered_look_test SOURCES registered_look_test.cpp LIBS shelly_executor_bench LABEL executor)
+
+# Session 14 claims: ArmErrorBoundM against seeded perturbed worlds; the controller's assumed
+# backlash (never the world's `backlash`) end to end (label executor).
+shelly_add_test(arm_error_bound_test SOURCES arm_error_bound_test.cpp LIBS shelly_executor LABEL executor)
+shelly_add_test(assumed_backlash_test SOURCES assumed_backlash_test.cpp LIBS shelly_executor LABEL executor)

@@ -263,6 +263,24 @@ std::vector<int> AgainstSides(const Eigen::VectorXd& d, const Eigen::VectorXd& s
 /// at most 1e-9 rad.
 Eigen::VectorXd ApproachSides(const Eigen::VectorXd& d, const Eigen::VectorXd& sides);
 
+/// The noise model's bound (m) on how far the world's grasp frame stands from the model's,
+/// relative to the perceived mug, before any observation (the runner's observe-first trigger,
+/// RunOptions::transit_observe_backoff_m), at `arm` (base_link -> grasp_frame) configuration q
+/// (the rest of `model` at home, `head` (base_link -> the camera) at head_q, the look's head
+/// pose): 2 times the RMS error of the perturbation (DefaultPerturbedJoints, each origin's xyz
+/// sigma_t_m per axis and rpy sigma_r_rad per angle, untruncated: each origin on the grasp
+/// frame's path moves it by its offset and its rotation about the origin's point, each on the
+/// camera's path moves the perceived mug_center_B so; with SigmaReading::kEndFrames sigma is
+/// the end frames' RMS itself), plus the gears' play the observer cannot know (the true band
+/// 0.5-1.5 of the assumed band_rad, chain order: a quarter of it per arm joint, about its axis
+/// at its lever, summed). The factor 2 is an assumption; arm_error_bound_test measures it
+/// against seeded perturbed worlds.
+double ArmErrorBoundM(const ik::RobotModel& model, const ik::KinematicChain& arm,
+                      const Eigen::VectorXd& q, const Eigen::VectorXd& band_rad,
+                      const ik::KinematicChain& head, const Eigen::Vector2d& head_q,
+                      const Eigen::Vector3d& mug_center_B, double sigma_t_m, double sigma_r_rad,
+                      SigmaReading sigma_at);
+
 /// The lift's motor path after the backlash take-up: each waypoint (chain order, rad) plus the
 /// take-up's `shift` (motor minus believed output's side of the band). Per joint, how far that
 /// shifted path passes [lower, upper] at its worst, rad (0: within).
