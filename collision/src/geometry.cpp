@@ -71,10 +71,16 @@ TriangleMesh LoadMesh(const std::string& path, const Eigen::Vector3d& scale) {
   TriangleMesh mesh;
   AppendNode(scene, scene->mRootNode, aiMatrix4x4(), scale, &mesh);
   if (mesh.triangles.empty()) throw CollisionError("mesh file '" + path + "' holds no triangles");
+  // A vertex beyond 1000 m (scaled) is a unit error, as a joint or mesh origin beyond it is
+  // (ik::RobotModel): a binary STL vertex at 1e38 m was accepted and `shelly check` said free.
   for (size_t i = 0; i < mesh.vertices.size(); ++i) {
     if (!mesh.vertices[i].allFinite()) {
       throw CollisionError("mesh file '" + path + "': vertex " + std::to_string(i) +
                            " is not finite");
+    }
+    if (mesh.vertices[i].cwiseAbs().maxCoeff() > 1e3) {
+      throw CollisionError("mesh file '" + path + "': vertex " + std::to_string(i) +
+                           " is beyond 1000 m (scaled)");
     }
   }
   return mesh;

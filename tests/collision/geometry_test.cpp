@@ -62,6 +62,35 @@ TEST(LoadMeshTest, MissingCorruptAndEmptyFilesNameTheFile) {
   EXPECT_THROW(MakeBvh(TriangleMesh{}, "nothing"), CollisionError);
 }
 
+// A vertex beyond 1000 m (after the scale) is a unit error naming the file and the vertex: a
+// binary STL vertex at 1e38 m was read, and `shelly check` said free. 1000 m itself is read.
+TEST(LoadMeshTest, AVertexBeyond1000MetresNamesTheFileAndTheVertex) {
+  auto triangle = [](double x) {
+    TriangleMesh m;
+    m.vertices = {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(0.1, 0, 0), Eigen::Vector3d(0, x, 0)};
+    m.triangles = {{0, 1, 2}};
+    return m;
+  };
+  for (const double x : {1e38, 1e5, 1000.5, -1001.0}) {
+    const std::string path = Temp("far.stl");
+    bench::WriteStl(triangle(x), path);
+    EXPECT_EQ(ErrorOf(path), "mesh file '" + path + "': vertex 2 is beyond 1000 m (scaled)") << x;
+  }
+  const std::string at = Temp("at.stl");
+  bench::WriteStl(triangle(1000.0), at);
+  EXPECT_EQ(ErrorOf(at), "");
+  // The scale counts: 0.6 m times 2000 is 1200 m.
+  const std::string near = Temp("near.stl");
+  bench::WriteStl(triangle(0.6), near);
+  EXPECT_NO_THROW(LoadMesh(near, {1, 1, 1}));
+  try {
+    LoadMesh(near, {1, 2000, 1});
+    ADD_FAILURE() << "a vertex scaled to 1200 m was read";
+  } catch (const CollisionError& e) {
+    EXPECT_STREQ(e.what(), ("mesh file '" + near + "': vertex 2 is beyond 1000 m (scaled)").c_str());
+  }
+}
+
 // A sphere that counts FCL's writes of its local bounding box.
 class CountingSphere : public fcl::Sphered {
  public:

@@ -498,7 +498,8 @@ sed "s#filename=\"stl/#filename=\"$shipped_dir/stl/#g" "$shipped_dir/shelly.urdf
 : >"$tmp/empty.stl"
 head -c 500 "$shipped_dir/stl/rightElbow_link.stl" >"$tmp/cut.stl"
 printf 'solid x\nfacet normal 0 0 1\nouter loop\nvertex nan 0 0\nvertex 1 0 0\nvertex 0 1 0\nendloop\nendfacet\nendsolid x\n' >"$tmp/nan.stl"
-for m in nonexistent empty cut nan; do
+printf 'solid x\nfacet normal 0 0 1\nouter loop\nvertex 1e38 0 0\nvertex 1 0 0\nvertex 0 1 0\nendloop\nendfacet\nendsolid x\n' >"$tmp/far.stl"
+for m in nonexistent empty cut nan far; do
   sed "s#$shipped_dir/stl/rightElbow_link.stl#$tmp/$m.stl#" "$tmp/abs.urdf" >"$tmp/mesh_$m.urdf"
 done
 task mmesh 's#^model default#model mesh_nonexistent.urdf#'
@@ -509,6 +510,10 @@ task mcut 's#^model default#model mesh_cut.urdf#'
 expect 3 "mcut.task:1: model: link 'rightElbow_link' of '.*mesh_cut.urdf': mesh file '.*cut.stl' could not be read" -- run "$tmp/mcut.task"
 task mnan 's#^model default#model mesh_nan.urdf#'
 expect 3 "mnan.task:1: model: link 'rightElbow_link' of '.*mesh_nan.urdf': mesh file '.*nan.stl': vertex 0 is not finite" -- run "$tmp/mnan.task"
+# A vertex at 1e38 m was read (`shelly check` said free): beyond 1000 m, refused (session 14).
+task wfar 's#^world perturb.*#world urdf mesh_far.urdf#'
+expect 3 "wfar.task:2: world urdf: link 'rightElbow_link' of '.*mesh_far.urdf': mesh file '.*far.stl': vertex 0 is beyond 1000 m \(scaled\)" -- run "$tmp/wfar.task"
+expect 3 "mesh file '.*far.stl': vertex 0 is beyond 1000 m \(scaled\)" -- check --config home --urdf "$tmp/mesh_far.urdf"
 # A binary or hexadecimal problem file: refused on its line, no control byte echoed.
 head -c 600 /bin/sh >"$tmp/binary_problems.txt"
 expect 3 "binary_problems.txt:1: line: contains the control byte 0x7F at column 1" -- bench planning --problems "$tmp/binary_problems.txt" --runs 1 --no-peer --log ""
