@@ -507,7 +507,9 @@ namespace {
 // seed 1 task 18 and seed 2 task 25 are refused before any motion ("78 candidates tried,
 // rejected 61 by IK, 17 by collision" / "78 by IK": the look's mug 47 / 43 mm off the true one
 // under the task's head miscalibration), yet the runner's own search on the true mug finds 1
-// grasp on each: wrong refusals, counted as failures, and the report names them.
+// grasp on each: wrong refusals, counted as failures, and the report names them. The look runs
+// without the table-outline registration (session 13's default, `--no-table-outline`): with it
+// (the default since session 14) both tasks are grasped and make no wrong refusal to count.
 TEST(GraspBenchJudge, BenchRefusalsTheTruthContradictsAreFailures) {
   for (const auto& [seed, index] : {std::pair<std::uint64_t, int>{1, 18}, {2, 25}}) {
     GraspBenchOptions o = Options(index + 1, seed);
@@ -516,6 +518,7 @@ TEST(GraspBenchJudge, BenchRefusalsTheTruthContradictsAreFailures) {
     o.acm_path = test::ShippedAcmPath();
     RunOptions run;
     run.default_urdf = SHELLY_URDF;
+    run.refusal_table_outline = false;
     const auto specs = MakeGraspTasks(o);
     ASSERT_EQ(specs.size(), 1u);
     const GraspTaskResult r = MakeTaskRunner(o, run)(specs[0]);
