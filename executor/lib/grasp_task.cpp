@@ -2202,9 +2202,9 @@ class Runner {
 
   // The world for a move made before the camera has seen the hand (ObserveFirst's leg to a
   // raised observation pose): the planning world and a guard `table_bound` over the perceived
-  // table, its cells' extent (TableCells) widened by `bound_m` on every side, from 5 cm under the
-  // cells' top (the shell guard's depth) to `bound_m` over it: the arm's error bound
-  // (ArmErrorBoundM) kept from the table's top and edges, which the 15 mm padding is not (bench
+  // table, its cells' extent (TableCells) widened by `bound_m` on the far side and both lateral
+  // sides (not toward the robot: below), from 5 mm under the cells' top to `bound_m` over it:
+  // the arm's error bound (ArmErrorBoundM) kept from the table's top and edges, which the 15 mm padding is not (bench
   // seed 1 task 4: the world's hand 36 mm under the model's crossed the table's side edge on
   // the way to the observation pose, 430 states hand_tag2_plate / table_top). Not down to the
   // floor: the hand starts under the table (home). Built once per planning world (the bound of
@@ -2216,8 +2216,9 @@ class Runner {
     Eigen::Vector2d lo, hi;
     double z_cells;
     if (!TableCells(&lo, &hi, &z_cells) || TransitChecker(guard) == nullptr) return nullptr;
-    // The near side (toward the robot, -x of base_link) widened by the padding only: the arm's
-    // upper links stand there at home.
+    // The near side (toward the robot, -x of base_link) is not widened (only the solid transit
+    // guard's padding, TransitChecker guard 0, reaches past it): the arm's upper links stand
+    // there at home.
     lo -= Eigen::Vector2d(0.0, bound_m);
     hi += Eigen::Vector2d::Constant(bound_m);
     const double z_low = z_cells - 0.005, z_top = z_cells + bound_m;
