@@ -18,6 +18,7 @@
 #include <sstream>
 
 #include "shelly/collision/geometry.h"
+#include "shelly/executor/sim_world.h"
 #include "shelly/executor/simulated_shelly.h"
 #include "shelly/perception/camera.h"
 
@@ -293,6 +294,19 @@ void CheckSimulatedRobot(const std::string& path, const std::map<std::string, do
       }
     }
   }
+  // The links the simulated world reads (its camera, the hand's tags and plates): a URDF
+  // without one was an internal error from SimWorld after the run had started.
+  const executor::SimWorldOptions world_options;
+  std::vector<std::string> links = {world_options.camera_link, world_options.tag_plate_link,
+                                    world_options.tag_frame_link};
+  for (const perception::TagPlate& t : world_options.more_tags) {
+    links.push_back(t.plate_link);
+    links.push_back(t.frame_link);
+  }
+  std::string missing;
+  for (const std::string& link : links) {
+    if (missing.empty() && !robot.has_link(link)) missing = link;
+  }
   try {
     executor::SimulatedShellyOptions o;
     o.backlash_rad = backlash_rad;
@@ -300,6 +314,10 @@ void CheckSimulatedRobot(const std::string& path, const std::map<std::string, do
   } catch (const executor::BackendError& e) {
     throw InputError(where + "'" + path +
                      "' is not a robot the simulated Shelly can drive: " + e.what());
+  }
+  if (!missing.empty()) {  // (after the motors: a robot with neither names its motors first)
+    throw InputError(where + "'" + path + "' is not a robot the simulated Shelly can drive: " +
+                     "it has no link '" + missing + "' (the simulated world's camera and tags)");
   }
 }
 

@@ -109,7 +109,8 @@ std::string ResolveUrdf(const std::string& flag_value);
 /// The ACM next to a URDF: "x/shelly.urdf" -> "x/shelly.acm".
 std::string AcmPathFor(const std::string& urdf);
 /// Loads the URDF at `path` and checks that the simulated Shelly can drive it (its arm, finger
-/// and head motors are revolute joints with a velocity limit, `backlash_rad` fits them), before
+/// and head motors are revolute joints with a velocity limit, `backlash_rad` fits them, it has
+/// the links the simulated world reads: the camera's optical frame, the hand's tags), before
 /// any work. @throws ik::ModelError (unreadable or invalid URDF) or InputError (not a robot the
 /// simulator can drive), each message starting with `where` ("t.task:2: world urdf: ",
 /// "--world-urdf: ").

@@ -161,6 +161,9 @@ int RunBenchGrasp(const BenchGraspFlags& f, const CLI::App& app) {
   }
   opt.urdf_path = ResolveUrdf(f.urdf);
   opt.acm_path = AcmPathFor(opt.urdf_path);
+  // The model (the world too, perturbed from it, without --world-urdf), likewise.
+  CheckSimulatedRobot(opt.urdf_path, executor::DefaultBacklash(),
+                      f.urdf.empty() ? std::string() : std::string("--urdf: "));
   // A sigma pair the end-frame reading cannot give is bad input, before any task.
   if (opt.world_urdf_path.empty() && opt.sigma_at == executor::SigmaReading::kEndFrames)
     CheckEndFrameSigma(opt.urdf_path, opt.sigma_t_m, opt.sigma_r_rad, "");

@@ -101,8 +101,14 @@ int RunTaskFile(const RunFlags& f) {
   auto where = [&](int line, const char* field) {
     return spec.file + ":" + std::to_string(line) + ": " + field + ": ";
   };
+  // `model default` is --urdf's robot (or $SHELLY_URDF's, or the shipped one): checked too.
   if (!spec.model_urdf.empty())
     CheckSimulatedRobot(spec.model_urdf, spec.backlash_rad, where(spec.model_line, "model"));
+  else
+    CheckSimulatedRobot(o.default_urdf, spec.backlash_rad,
+                        !f.urdf.empty() ? std::string("--urdf: ")
+                        : spec.model_line > 0 ? where(spec.model_line, "model default")
+                                              : std::string());
   if (spec.world == executor::WorldSource::kUrdf)
     CheckSimulatedRobot(spec.world_urdf, spec.backlash_rad, where(spec.world_line, "world urdf"));
   if (spec.world == executor::WorldSource::kPerturb &&

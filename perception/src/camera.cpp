@@ -44,8 +44,9 @@ std::uint32_t Crc32(const unsigned char* data, size_t n, std::uint32_t crc) {
 constexpr std::uint32_t kMaxImageSide = 16384;
 
 // A PNG's chunk structure (lengths, CRCs, IHDR first, IEND last, IHDR size at most
-// kMaxImageSide a side), checked before libpng sees the file: a truncated, corrupt or huge PNG
-// is our error naming the file, not libpng's message on stderr or OpenCV's exception. Other
+// kMaxImageSide a side and at least 1), checked before libpng sees the file: a truncated,
+// corrupt, empty (0 pixels a side) or huge PNG is our error naming the file, not libpng's
+// message on stderr or OpenCV's exception. Other
 // formats pass (OpenCV's decoders report through imread's empty result or a cv::Exception).
 
 void CheckPngStructure(const std::string& path, const char* what) {
@@ -80,6 +81,11 @@ void CheckPngStructure(const std::string& path, const char* what) {
     }
     if (first && length >= 8) {
       const std::uint32_t width = be32(at + 8), height = be32(at + 12);
+      if (width == 0 || height == 0) {
+        throw PerceptionError(std::string(what) + " image '" + path + "' is " +
+                              std::to_string(width) + "x" + std::to_string(height) +
+                              " pixels; a side must be at least 1");
+      }
       if (width > kMaxImageSide || height > kMaxImageSide) {
         throw PerceptionError(std::string(what) + " image '" + path + "' is " +
                               std::to_string(width) + "x" + std::to_string(height) +

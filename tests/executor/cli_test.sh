@@ -12,7 +12,7 @@ fails=0
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 fail() { echo "FAIL: $*"; fails=$((fails + 1)); }
 # Output that must never reach a user: urdfdom's/OpenCV's logs, OctoMap's " done.", ANSI colour.
-noise_re=$'\\[ERROR\\]|\\[ WARN|\\[ INFO|nodes to output stream|(^| )done\\.$|\033\\['
+noise_re=$'\\[ERROR\\]|\\[ WARN|\\[ INFO|nodes to output stream|(^| )done\\.$|\033\\[|libpng'
 
 # expect CODE PATTERN -- ARGS...: exit code CODE, output (stdout + stderr) matching PATTERN
 # (grep -E), and no library noise.
@@ -240,6 +240,26 @@ expect 2 "--p1: 1e308 is outside \[-1, 1\]" -- tag "$tmp/sim/0000.color.png" --p
 expect 2 "--fx: 1e-300 is outside" -- map "$tmp/sim" --fx 1e-300
 expect 2 "--xyz\[0\]: '0x10' is not a number" -- ik --xyz 0x10 -0.25 0.8
 expect 3 "colour image '.*' is not a regular file" -- tag "$tmp/sim"
+# A PNG of 0 pixels a side: libpng's "Image width is zero in IHDR" reached the terminal
+# (session 15); now our error alone, naming the file (a 1x1 image is read: no tag in it).
+png0() {  # png0 FILE W H DEPTH: a grey PNG of W x H pixels
+  python3 -c 'import struct, sys, zlib
+w, h, d = int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4])
+chunk = lambda t, b: struct.pack(">I", len(b)) + t + b + struct.pack(">I", zlib.crc32(t + b))
+raw = (b"\0" + b"\0" * (w * d // 8)) * h
+open(sys.argv[1], "wb").write(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, d, 0, 0, 0, 0)) + chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b""))' "$@"
+}
+png0 "$tmp/zero.png" 0 0 8
+expect 3 "colour image '.*zero.png' is 0x0 pixels; a side must be at least 1" -- tag "$tmp/zero.png"
+png0 "$tmp/one.png" 1 1 8
+expect 1 "no tag found in .*one.png" -- tag "$tmp/one.png"
+mkdir "$tmp/zdepth"; cp "$tmp/sim/0000.joints" "$tmp/sim/0000.color.png" "$tmp/zdepth/"
+png0 "$tmp/zdepth/0000.depth.png" 0 0 16
+expect 3 "depth image '.*zdepth/0000.depth.png' is 0x0 pixels" -- map "$tmp/zdepth" --out "$tmp/z.bt"
+png0 "$tmp/zdepth/0000.depth.png" 1 1 16
+expect 3 "image '.*zdepth/0000.depth.png' is 1x1, the intrinsics say 640x480" -- map "$tmp/zdepth" --out "$tmp/z.bt"
+png0 "$tmp/zdepth/0000.depth.png" 640 480 8
+expect 3 "depth image '.*zdepth/0000.depth.png' is not a 16-bit single-channel PNG" -- map "$tmp/zdepth" --out "$tmp/z.bt"
 expect_json 0 'j["tags"][0]["id"] == 25' -- tag "$tmp/sim/0000.color.png" --json
 expect 0 "corner reprojection error: [0-9.]+ px RMS, [0-9.]+ px max" -- tag "$tmp/sim/0000.color.png"
 expect_json 0 'j["tags"][0]["reprojection_error_max_px"] < 1' -- tag "$tmp/sim/0000.color.png" --json
@@ -514,6 +534,20 @@ expect 3 "mnan.task:1: model: link 'rightElbow_link' of '.*mesh_nan.urdf': mesh 
 task wfar 's#^world perturb.*#world urdf mesh_far.urdf#'
 expect 3 "wfar.task:2: world urdf: link 'rightElbow_link' of '.*mesh_far.urdf': mesh file '.*far.stl': vertex 0 is beyond 1000 m \(scaled\)" -- run "$tmp/wfar.task"
 expect 3 "mesh file '.*far.stl': vertex 0 is beyond 1000 m \(scaled\)" -- check --config home --urdf "$tmp/mesh_far.urdf"
+# A robot without the hand's tag frame: SimWorld's internal error (exit 4) after the run began
+# (session 15); now refused first, naming the task's line or the flag and the link.
+python3 -c 'import re, sys
+s = open(sys.argv[1]).read()
+s = re.sub(r"  <joint name=\"hand_tag_plate_to_hand_tag\".*?</joint>\n", "", s, flags=re.S)
+s = re.sub(r"  <link name=\"hand_tag\"\s*/>\n|  <link name=\"hand_tag\">.*?</link>\n", "", s, flags=re.S)
+open(sys.argv[2], "w").write(s)' "$tmp/abs.urdf" "$tmp/notag.urdf"
+grep -q 'name="hand_tag"' "$tmp/notag.urdf" && fail "notag.urdf still has hand_tag"
+cp "$shipped_dir/shelly.acm" "$tmp/notag.acm"
+task wnotag 's#^world perturb.*#world urdf notag.urdf#'
+expect 3 "wnotag.task:2: world urdf: '.*notag.urdf' is not a robot the simulated Shelly can drive: it has no link 'hand_tag'" -- run "$tmp/wnotag.task"
+task good
+expect 3 "^shelly: --urdf: '.*notag.urdf' is not a robot the simulated Shelly can drive: it has no link 'hand_tag'" -- run "$tmp/good.task" --out "" --urdf "$tmp/notag.urdf"
+expect 3 "^shelly: --urdf: '.*notag.urdf' is not a robot the simulated Shelly can drive: it has no link 'hand_tag'" -- bench grasp --tasks 1 --urdf "$tmp/notag.urdf"
 # A binary or hexadecimal problem file: refused on its line, no control byte echoed.
 head -c 600 /bin/sh >"$tmp/binary_problems.txt"
 expect 3 "binary_problems.txt:1: line: contains the control byte 0x7F at column 1" -- bench planning --problems "$tmp/binary_problems.txt" --runs 1 --no-peer --log ""

@@ -388,14 +388,19 @@ std::string PngChunk(const std::string& type, const std::string& data) {
          Be32(TestCrc32(type + data));
 }
 
+// A 16-bit grey PNG whose IHDR claims w x h pixels, with one tiny IDAT (not that many pixels).
+std::string PngClaiming(std::uint32_t w, std::uint32_t h) {
+  const std::string ihdr = Be32(w) + Be32(h) + std::string("\x10\x00\x00\x00\x00", 5);
+  return std::string("\x89PNG\r\n\x1a\n", 8) + PngChunk("IHDR", ihdr) +
+         PngChunk("IDAT", std::string("\x78\x9c\x03\x00\x00\x00\x00\x01", 8)) +
+         PngChunk("IEND", "");
+}
+
 // A header claiming 100000x100000 pixels made OpenCV throw cv::Exception ("pixels <=
 // CV_IO_MAX_IMAGE_PIXELS"), an internal error: now our error naming the file and the size.
 TEST(RgbdIoTest, HugeImageHeaderIsAnErrorNamingTheFile) {
   const Intrinsics K;
-  const std::string ihdr = Be32(100000) + Be32(100000) + std::string("\x10\x00\x00\x00\x00", 5);
-  const std::string png = std::string("\x89PNG\r\n\x1a\n", 8) + PngChunk("IHDR", ihdr) +
-                          PngChunk("IDAT", std::string("\x78\x9c\x03\x00\x00\x00\x00\x01", 8)) +
-                          PngChunk("IEND", "");
+  const std::string png = PngClaiming(100000, 100000);
   const std::string path = ::testing::TempDir() + "/huge.png";
   std::ofstream(path, std::ios_base::binary) << png;
   // The same size in a format we do not check ourselves: OpenCV's exception is caught.
@@ -413,6 +418,32 @@ TEST(RgbdIoTest, HugeImageHeaderIsAnErrorNamingTheFile) {
         EXPECT_NE(std::string(e.what()).find("'" + file + "'"), std::string::npos) << e.what();
         EXPECT_NE(std::string(e.what()).find(says), std::string::npos) << e.what();
       }
+    }
+  }
+}
+
+// A PNG whose IHDR says 0 pixels a side (0x0, 0x10): libpng printed "Image width is zero in
+// IHDR" / "Invalid IHDR data" on stderr before our "could not be decoded"; now our error alone,
+// naming the file and the size (`shelly tag`, `shelly map`).
+TEST(RgbdIoTest, ZeroPixelPngIsAnErrorNamingTheFileAndLibpngSaysNothing) {
+  const Intrinsics K;
+  for (const auto& [w, h] : {std::pair<std::uint32_t, std::uint32_t>{0, 0}, {0, 10}, {10, 0}}) {
+    const std::string png = PngClaiming(w, h);
+    const std::string path = ::testing::TempDir() + "/zero_" + std::to_string(w) + "x" +
+                             std::to_string(h) + ".png";
+    std::ofstream(path, std::ios_base::binary) << png;
+    const std::string says = std::to_string(w) + "x" + std::to_string(h) + " pixels";
+    for (int reader = 0; reader < 2; ++reader) {
+      ::testing::internal::CaptureStderr();
+      try {
+        if (reader == 0) ReadDepthPng(path, K);
+        if (reader == 1) ReadColor(path);
+        ADD_FAILURE() << path << " read";
+      } catch (const PerceptionError& e) {
+        EXPECT_NE(std::string(e.what()).find("'" + path + "'"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find(says), std::string::npos) << e.what();
+      }
+      EXPECT_EQ(::testing::internal::GetCapturedStderr(), "") << path;
     }
   }
 }
