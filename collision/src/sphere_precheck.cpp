@@ -1,5 +1,7 @@
 #include "shelly/collision/sphere_precheck.h"
 
+#include "shelly/collision/triangle_pieces.h"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -37,44 +39,56 @@ BoundingSphere SphereOf(const std::vector<Piece>& pieces, const std::vector<int>
   return s;
 }
 
+// The grid's steps along each edge of a triangle whose longest edge is `longest`.
+int Cuts(double longest, double piece_edge_m) {
+  return std::clamp(static_cast<int>(std::ceil(longest / piece_edge_m)), 1, 256);
+}
+
+void CheckPieceEdge(double piece_edge_m, const char* who) {
+  if (!(piece_edge_m > 0) || !std::isfinite(piece_edge_m))
+    throw CollisionError(std::string(who) + ": field 'piece_edge_m' must be finite and > 0");
+}
+
 }  // namespace
+
+void CutTriangle(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c,
+                 double piece_edge_m, std::vector<Piece>* pieces) {
+  CheckPieceEdge(piece_edge_m, "CutTriangle");
+  // n^2 pieces: the "upward" (i, j), (i+1, j), (i, j+1) and the "downward" (i+1, j),
+  // (i+1, j+1), (i, j+1).
+  const int n = Cuts(std::max({(b - a).norm(), (c - b).norm(), (a - c).norm()}), piece_edge_m);
+  auto P = [&](int i, int j) {
+    return Eigen::Vector3d(a + (static_cast<double>(i) / n) * (b - a) +
+                           (static_cast<double>(j) / n) * (c - a));
+  };
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; i + j < n; ++j) {
+      pieces->push_back({P(i, j), P(i + 1, j), P(i, j + 1)});
+      if (i + j < n - 1) pieces->push_back({P(i + 1, j), P(i + 1, j + 1), P(i, j + 1)});
+    }
+  }
+}
 
 SphereCover CoverSurface(const TriangleMesh& mesh, int max_spheres, double piece_edge_m,
                          double min_radius_m) {
   if (mesh.triangles.empty()) throw CollisionError("CoverSurface: the mesh has no triangle");
   if (max_spheres < 1) throw CollisionError("CoverSurface: field 'max_spheres' must be >= 1");
-  if (!(piece_edge_m > 0) || !std::isfinite(piece_edge_m))
-    throw CollisionError("CoverSurface: field 'piece_edge_m' must be finite and > 0");
+  CheckPieceEdge(piece_edge_m, "CoverSurface");
   for (const auto& v : mesh.vertices) {
     if (!v.allFinite()) throw CollisionError("CoverSurface: a vertex is not finite");
   }
-  // Cut every triangle (a, b, c) by the grid a + (i/n)(b - a) + (j/n)(c - a): n^2 pieces, the
-  // "upward" (i, j), (i+1, j), (i, j+1) and the "downward" (i+1, j), (i+1, j+1), (i, j+1).
   std::vector<Piece> pieces;
   auto cuts = [&](const Eigen::Vector3i& t) {
     const Eigen::Vector3d a = mesh.vertices[t[0]], b = mesh.vertices[t[1]],
                           c = mesh.vertices[t[2]];
-    const double longest = std::max({(b - a).norm(), (c - b).norm(), (a - c).norm()});
-    return std::clamp(static_cast<int>(std::ceil(longest / piece_edge_m)), 1, 256);
+    return Cuts(std::max({(b - a).norm(), (c - b).norm(), (a - c).norm()}), piece_edge_m);
   };
   size_t total_pieces = 0;
   for (const auto& t : mesh.triangles) total_pieces += static_cast<size_t>(cuts(t)) * cuts(t);
   pieces.reserve(total_pieces);
-  for (const auto& t : mesh.triangles) {
-    const Eigen::Vector3d a = mesh.vertices[t[0]], b = mesh.vertices[t[1]],
-                          c = mesh.vertices[t[2]];
-    const int n = cuts(t);
-    auto P = [&](int i, int j) {
-      return Eigen::Vector3d(a + (static_cast<double>(i) / n) * (b - a) +
-                             (static_cast<double>(j) / n) * (c - a));
-    };
-    for (int i = 0; i < n; ++i) {
-      for (int j = 0; i + j < n; ++j) {
-        pieces.push_back({P(i, j), P(i + 1, j), P(i, j + 1)});
-        if (i + j < n - 1) pieces.push_back({P(i + 1, j), P(i + 1, j + 1), P(i, j + 1)});
-      }
-    }
-  }
+  for (const auto& t : mesh.triangles)
+    CutTriangle(mesh.vertices[t[0]], mesh.vertices[t[1]], mesh.vertices[t[2]], piece_edge_m,
+                &pieces);
   std::vector<int> order(pieces.size());
   for (size_t k = 0; k < order.size(); ++k) order[k] = static_cast<int>(k);
   struct Group {

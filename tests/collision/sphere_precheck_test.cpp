@@ -4,6 +4,7 @@
 // true distance), and the pre-checked Check answers exactly as CheckExhaustive over more than
 // 100 000 seeded states, near-contact ones included.
 #include "shelly/collision/sphere_precheck.h"
+#include "shelly/collision/triangle_pieces.h"
 
 #include <fcl/geometry/shape/box.h>
 #include <fcl/narrowphase/collision.h>
@@ -12,6 +13,7 @@
 #include <gtest/gtest.h>
 #include <octomap/OcTree.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <iomanip>
@@ -110,6 +112,77 @@ TEST(SphereCoverTest, ALargeTriangleIsCutSoThatItsSurfaceStaysInsideTheUnion) {
   EXPECT_THROW(CoverSurface(TriangleMesh{}), CollisionError);
   EXPECT_THROW(CoverSurface(m, 0), CollisionError);
   EXPECT_THROW(CoverSurface(m, 4, 0.0), CollisionError);
+}
+
+// CutTriangle, CoverSurface's pieces (sphere_precheck.h "the pieces tile it exactly"): n^2
+// pieces, each inside the triangle (barycentric coordinates in [0, 1] to rounding), their areas
+// summing to its area (so no two overlap but on a null set), every sampled point of it in one;
+// edges at most piece_edge_m up to 256 piece_edge_m, longest / 256 beyond (the 3 m triangle).
+TEST(SphereCoverTest, CutTriangleTilesTheTriangleExactly) {
+  test::Rng rng(7);
+  for (int k = 0; k < 40; ++k) {
+    const double scale = k == 0 ? 3.0 : k == 1 ? 0.004 : rng.Uniform(0.005, 0.15);
+    Eigen::Vector3d v[3];
+    for (auto& x : v) x = scale * Eigen::Vector3d(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1));
+    if (k == 0) {
+      v[0] = {0, 0, 0};
+      v[1] = {3, 0, 0};
+      v[2] = {0, 2, 0.5};
+    }
+    const double edge = 0.01;
+    std::vector<std::array<Eigen::Vector3d, 3>> pieces;
+    CutTriangle(v[0], v[1], v[2], edge, &pieces);
+    const double longest = std::max({(v[1] - v[0]).norm(), (v[2] - v[1]).norm(), (v[0] - v[2]).norm()});
+    const int n = std::clamp(static_cast<int>(std::ceil(longest / edge)), 1, 256);
+    ASSERT_EQ(pieces.size(), static_cast<size_t>(n) * n) << k;
+    // Barycentric coordinates (of b and c) of a point of the triangle's plane.
+    const Eigen::Vector3d e1 = v[1] - v[0], e2 = v[2] - v[0];
+    Eigen::Matrix<double, 3, 2> E;
+    E << e1, e2;
+    const Eigen::Matrix<double, 2, 3> inv = (E.transpose() * E).inverse() * E.transpose();
+    auto bary = [&](const Eigen::Vector3d& p) { return Eigen::Vector2d(inv * (p - v[0])); };
+    const double area = 0.5 * e1.cross(e2).norm();
+    double sum = 0, max_edge = 0;
+    for (const auto& pc : pieces) {
+      for (const auto& p : pc) {
+        const Eigen::Vector2d w = bary(p);
+        ASSERT_GE(w.minCoeff(), -1e-12) << k;
+        ASSERT_LE(w.sum(), 1 + 1e-12) << k;
+      }
+      sum += 0.5 * (pc[1] - pc[0]).cross(pc[2] - pc[0]).norm();
+      for (int i = 0; i < 3; ++i) max_edge = std::max(max_edge, (pc[(i + 1) % 3] - pc[i]).norm());
+    }
+    EXPECT_NEAR(sum, area, 1e-12 * area + 1e-18) << k;
+    EXPECT_LE(max_edge, longest / n * (1 + 1e-12)) << k;
+    if (longest <= 256 * edge) {
+      EXPECT_LE(max_edge, edge * (1 + 1e-12)) << k;
+    } else {
+      EXPECT_GT(max_edge, edge) << k;  // the 3 m triangle: 256 steps of 11.7 mm
+    }
+    // Every sampled point in some piece (its barycentric coordinates in the piece's).
+    for (int s = 0; s < (k == 0 ? 50 : 200); ++s) {
+      double u = rng.Uniform(0, 1), w = rng.Uniform(0, 1);
+      if (u + w > 1) {
+        u = 1 - u;
+        w = 1 - w;
+      }
+      const Eigen::Vector3d p = v[0] + u * e1 + w * e2;
+      bool in = false;
+      for (const auto& pc : pieces) {
+        Eigen::Matrix<double, 3, 2> F;
+        F << pc[1] - pc[0], pc[2] - pc[0];
+        const Eigen::Vector2d b = (F.transpose() * F).ldlt().solve(F.transpose() * (p - pc[0]));
+        if (b.minCoeff() >= -1e-9 && b.sum() <= 1 + 1e-9) {
+          in = true;
+          break;
+        }
+      }
+      ASSERT_TRUE(in) << k << " sample " << s;
+    }
+  }
+  std::vector<std::array<Eigen::Vector3d, 3>> pieces;
+  EXPECT_THROW(CutTriangle({0, 0, 0}, {1, 0, 0}, {0, 1, 0}, 0.0, &pieces), CollisionError);
+  EXPECT_THROW(CutTriangle({0, 0, 0}, {1, 0, 0}, {0, 1, 0}, NAN, &pieces), CollisionError);
 }
 
 TEST(TriangleBoxTreeTest, NeverSaysFartherThanASurfacePointWithinTheRadius) {

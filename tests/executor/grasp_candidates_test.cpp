@@ -190,6 +190,11 @@ void RecheckCandidates(const GraspCandidatesResult& r, const PerceivedMug& mug,
     EXPECT_LT((X_BG.translation() - p_bar).norm(), 1e-4);  // on the bar's axis, mid-height
     EXPECT_LT((X_BG.translation() - c.X_BG.translation()).norm(), 1e-5);
     EXPECT_LT(Eigen::AngleAxisd(X_BG.linear().transpose() * c.X_BG.linear()).angle(), 1e-5);
+    // grasp_candidates.h: "q_grasp's [FK] is X_BG within the IK's 1e-6" (each component, m;
+    // the rotation's three within 1e-6 rad: its angle within sqrt(3) 1e-6).
+    EXPECT_LE((X_BG.translation() - c.X_BG.translation()).cwiseAbs().maxCoeff(), 1e-6 + 1e-12);
+    EXPECT_LE(Eigen::AngleAxisd(X_BG.linear().transpose() * c.X_BG.linear()).angle(),
+              std::sqrt(3.0) * 1e-6 + 1e-12);
     const Eigen::Vector3d x = X_BG.linear().col(0), y = X_BG.linear().col(1), z = X_BG.linear().col(2);
     EXPECT_NEAR(x.z(), 0.0, 1e-5);                              // closing direction horizontal
     EXPECT_NEAR(std::abs(y.z()), std::cos(c.tilt_rad), 1e-5);  // y along the bar (within t)
@@ -608,6 +613,12 @@ TEST(GraspCandidates, TagViewAgreesWithIndependentChecks) {
       ++centred;
       EXPECT_NEAR(v.tag_center_px.x(), 319.5, 0.01);
       EXPECT_NEAR(v.tag_center_px.y(), 239.5, 0.01);
+      // head_centred's own claim (grasp_candidates.h): each angle off the axis within 1e-6
+      // rad, the angle to the axis within 1.5e-6 rad (0.01 px above is ~1.7e-5 rad).
+      const Eigen::Vector3d p_C = v.X_BC.inverse() * v.X_BTag.translation();
+      EXPECT_LT(std::abs(std::atan2(p_C.x(), p_C.z())), 1e-6) << k;
+      EXPECT_LT(std::abs(std::atan2(p_C.y(), p_C.z())), 1e-6) << k;
+      EXPECT_LT(std::atan2(std::hypot(p_C.x(), p_C.y()), p_C.z()), 1.5e-6) << k;
     } else {
       not_centred_at_limit += at_limit;
     }

@@ -332,3 +332,36 @@ TEST(TaskFile, CalibrateComesOnceBeforeTheLook) {
 
 }  // namespace
 }  // namespace shelly::executor
+
+namespace shelly::executor {
+namespace {
+
+// task_file.h: object names "at most 64 characters": 64 is read, 65 is refused naming the line.
+TEST(TaskFile, AnObjectNameIsAtMost64Characters) {
+  const std::string n64(64, 'm'), n65(65, 'm');
+  const std::string table = "table 0.5 0 0.7 0.6 0.8\n";
+  const TaskSpec s =
+      ParseTaskText(table + "mug " + n64 + " 0.4 -0.2 0.7 0\nlook\ngrasp " + n64 + "\n", "t.task");
+  ASSERT_EQ(s.commands.size(), 2u);
+  EXPECT_EQ(s.commands[1].object, n64);
+  const std::string e = ErrorOf(table + "mug " + n65 + " 0.4 -0.2 0.7 0\nlook\n");
+  EXPECT_EQ(e.rfind("t.task:2: NAME", 0), 0u) << e;
+  EXPECT_NE(e.find("longer than 64 characters"), std::string::npos) << e;
+}
+
+// task_file.h: a mug stands on a face when "its bottom [is] within 1 mm of" it: 0.9 mm above or
+// below the table's top is read, 1.1 mm is refused (field Z).
+TEST(TaskFile, AMugStandsOnAFaceWithin1mmOfIt) {
+  const std::string table = "table 0.5 0 0.7 0.6 0.8\n";
+  for (const char* z : {"0.7009", "0.6991"}) {
+    const TaskSpec s = ParseTaskText(table + "mug m 0.4 -0.2 " + z + " 0\nlook\n", "t.task");
+    EXPECT_EQ(s.objects.size(), 1u) << z;
+  }
+  for (const char* z : {"0.7011", "0.6989"}) {
+    const std::string e = ErrorOf(table + "mug m 0.4 -0.2 " + z + " 0\nlook\n");
+    EXPECT_EQ(e.rfind("t.task:2: Z: mug 'm': its bottom at", 0), 0u) << z << ": " << e;
+  }
+}
+
+}  // namespace
+}  // namespace shelly::executor

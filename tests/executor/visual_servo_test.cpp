@@ -595,3 +595,111 @@ TEST(VisualServoTest, TheBandsOfJointsTurnedThroughTheirDeadBandAreEstimated) {
 
 }  // namespace
 }  // namespace shelly::executor
+
+namespace shelly::executor {
+namespace {
+
+using namespace fixtures;  // NOLINT: the shared test fixtures
+
+// The world: the model with only the arm's mount (rightShoulder1's origin, before every arm
+// joint) perturbed, no backlash, no camera noise. Then the world grasp frame is C X_WG_model(q)
+// for one fixed C = X_WP dX X_WP^-1 at every q (the head and camera are the model's): the
+// discrepancy D is constant, the case the header's "exact for a constant D" is about.
+struct MountOnlyScene {
+  ik::RobotModel model = Model();
+  Eigen::VectorXd q0;
+  std::unique_ptr<SimWorld> world;
+  explicit MountOnlyScene(std::uint64_t seed) {
+    q0 = TagInView(model, seed);
+    PerturbationOptions p;
+    p.sigma_t_m = 0.01;
+    p.sigma_r_rad = 0.02;
+    p.seed = seed;
+    p.joints = {"rightShoulder1"};
+    SimWorldOptions so;
+    so.noise_seed = seed;
+    so.robot.initial_q = q0;
+    for (auto& [joint, band] : so.robot.backlash_rad) band = 0.0;
+    so.depth_noise = false;
+    so.color_noise_sigma = 0.0;
+    world = std::make_unique<SimWorld>(
+        ik::RobotModel::FromUrdfString(PerturbUrdf(ReadFile(SHELLY_URDF), p).urdf, "mount",
+                                       UrdfDir()),
+        TableAndMug(), so);
+  }
+  Eigen::Isometry3d Discrepancy(const Eigen::VectorXd& q) const {
+    std::vector<Eigen::Isometry3d> Xw, Xm;
+    world->world_model().ForwardKinematicsAllLinks(q, &Xw);
+    model.ForwardKinematicsAllLinks(q, &Xm);
+    return Xw[world->world_model().link_index("grasp_frame")] *
+           Xm[model.link_index("grasp_frame")].inverse();
+  }
+};
+
+// visual_servo.h: the IK "aims at D^-1 X_WG*: exact for a constant D". With a constant D (the
+// arm's mount off, MountOnlyScene) the first correction removes the whole discrepancy: what is
+// left is the camera's measurement error alone. The premises are checked too: D is the same at
+// configurations 0.3 rad apart (to 1e-9), and it turns the hand, so the other order (X_WG* D^-1)
+// would aim millimetres off. A wrong formula, or D taken in the wrong frame, leaves that error.
+TEST(VisualServoTest, AConstantDiscrepancyIsRemovedByTheFirstCorrection) {
+  for (const std::uint64_t seed : {1, 3}) {
+    MountOnlyScene s(seed);
+    const ik::KinematicChain arm(s.model, "base_link", "grasp_frame");
+    const Eigen::Isometry3d D = s.Discrepancy(s.q0);
+    ik::SplitMix64 rng(seed);
+    Eigen::VectorXd q = s.q0;
+    for (int j = 0; j < arm.num_joints(); ++j) q[arm.model_q_indices()[j]] += rng.Uniform(-0.3, 0.3);
+    ASSERT_LT((s.Discrepancy(q).matrix() - D.matrix()).cwiseAbs().maxCoeff(), 1e-9);
+    // The target: the world grasp frame at the arm joints moved by up to 0.03 rad, measured by
+    // the true camera (the model's) from the start's head pose.
+    const int yaw = s.model.joint(s.model.joint_index("head_yaw_joint")).q_index;
+    const int pitch = s.model.joint(s.model.joint_index("head_pitch_joint")).q_index;
+    const Eigen::Vector2d h0(s.q0[yaw], s.q0[pitch]);
+    Eigen::VectorXd q1 = s.q0;
+    for (int j = 0; j < arm.num_joints(); ++j) q1[arm.model_q_indices()[j]] += rng.Uniform(-0.03, 0.03);
+    std::vector<Eigen::Isometry3d> X;
+    s.world->world_model().ForwardKinematicsAllLinks(q1, &X);
+    const Eigen::Isometry3d X_WGstar = X[s.world->world_model().link_index("grasp_frame")];
+    const Eigen::Isometry3d X_WC = s.world->TrueCameraPose();
+    const ServoTarget target = ServoTargetFromCamera(s.model, h0, X_WC.inverse() * X_WGstar);
+    const double wrong_order_m =
+        ((D.inverse() * target.X_WG).translation() - (target.X_WG * D.inverse()).translation())
+            .norm();
+    ServoOptions o;
+    o.backlash_rad.clear();  // the controller knows the gears have no play
+    o.tolerance_m = 1e-9;    // never converged: one correction, then the observation after it
+    o.tolerance_rad = 1e-9;
+    o.max_corrections = 1;
+    ServoState state;
+    const ServoResult r = VisualServo(s.model, o).Run(s.world.get(), target, &state);
+    ASSERT_EQ(r.status, ServoStatus::kMaxCorrections) << r.message;
+    ASSERT_EQ(r.corrections.size(), 2u);
+    EXPECT_EQ(r.correction_moves, 1);
+    const Eigen::Isometry3d X_end = s.world->TrueLinkPose("grasp_frame");
+    const double true_m = (X_end.translation() - X_WGstar.translation()).norm();
+    const double true_rad =
+        Eigen::AngleAxisd(X_end.linear().transpose() * X_WGstar.linear()).angle();
+    std::printf(
+        "seed %llu: |D| %.1f mm %.4f rad (the other order %.1f mm off); observed before %.3f mm "
+        "%.4f rad, after one correction %.3f mm %.4f rad; TRUE after %.3f mm %.4f rad\n",
+        static_cast<unsigned long long>(seed), D.translation().norm() * 1e3,
+        Eigen::AngleAxisd(D.linear()).angle(), wrong_order_m * 1e3,
+        r.corrections[0].observed_error_m * 1e3, r.corrections[0].observed_error_rad,
+        r.corrections[1].observed_error_m * 1e3, r.corrections[1].observed_error_rad,
+        true_m * 1e3, true_rad);
+    EXPECT_GT(wrong_order_m, 0.005);
+    EXPECT_GT(r.corrections[0].observed_error_m, 0.01);
+    // What is left is the tag pose's own error (of the observation D came from, and of the one
+    // after: up to 0.27 mm and 0.0056 rad a frame, TheTagPoseFromTheDepthPlane... above, the
+    // rotation's over a ~8 cm lever to the grasp frame): measured 0.027 mm / 0.0002 rad TRUE
+    // (seed 1) and 0.355 mm / 0.0024 rad (seed 3), from 10.9 / 23.9 mm before. A wrong aim
+    // would leave the other order's 8.0 / 22.7 mm.
+    EXPECT_LT(r.corrections[1].observed_error_m, 0.001);
+    EXPECT_LT(r.corrections[1].observed_error_rad, 0.01);
+    EXPECT_LT(true_m, 0.001);
+    EXPECT_LT(true_rad, 0.005);
+  }
+}
+
+}  // namespace
+}  // namespace shelly::executor

@@ -34,8 +34,9 @@ struct SphereCover {
 };
 
 /// Spheres whose union contains every point of every triangle of `mesh` (in the mesh's frame).
-/// Construction: each triangle is cut by a regular barycentric grid into pieces whose edges are
-/// at most `piece_edge_m` long (the pieces tile it exactly); the pieces are grouped by
+/// Construction: each triangle is cut into pieces by CutTriangle (triangle_pieces.h: the pieces
+/// tile it exactly; their edges at most `piece_edge_m` long up to a 256 piece_edge_m triangle,
+/// longest / 256 beyond); the pieces are grouped by
 /// repeatedly halving (median of their centroids along the longest side of their box) the
 /// group with the largest sphere, until there are `max_spheres` groups, the largest radius is
 /// at most `min_radius_m`, or no group can be split. Each group's sphere contains the three

@@ -270,8 +270,10 @@ struct GraspCandidate {
   std::string body_clearance_link;
   // The servo pose's view of the tag.
   double head_yaw_rad = 0.0, head_pitch_rad = 0.0;  ///< within their limits
-  /// The head's pointing converged: the tag's centre within 1e-6 rad of the optical axis
-  /// (false: a head joint stopped at its limit, or the tag was behind the camera's plane).
+  /// The head's pointing converged: the tag centre's two angles off the optical axis (camera
+  /// frame, atan x/z and atan y/z) each within 1e-6 rad, so the angle between the ray to it
+  /// and the axis within 1.5e-6 rad (false: a head joint stopped at its limit, the tag was
+  /// behind the camera's plane, or 30 Gauss-Newton steps did not get there).
   bool head_centred = false;
   Eigen::Isometry3d X_BC = Eigen::Isometry3d::Identity();  ///< camera (optical frame)
   Eigen::Isometry3d X_BTag = Eigen::Isometry3d::Identity();
