@@ -33,6 +33,18 @@ int TruthFeasible(int index, std::uint64_t seed) {
       .runner_feasible;
 }
 
+// The refusals below, each the same check: task `index` of `seed` as the bench runs it is
+// refused before any motion, its message says `says`, and the truth (the runner's search on the
+// true mug and table) has no grasp either, so the refusal is right.
+void ExpectRightRefusalBeforeAnyMotion(int index, std::uint64_t seed, const std::string& says) {
+  SCOPED_TRACE("bench seed " + std::to_string(seed) + " task " + std::to_string(index));
+  const bench::GraspTaskResult r = test::BenchTask(index, seed);
+  EXPECT_TRUE(bench::TaskRefused(r)) << bench::TaskOutcome(r) << ": " << r.message;
+  EXPECT_FALSE(r.moved) << r.message;
+  EXPECT_NE(r.message.find(says), std::string::npos) << r.message;
+  EXPECT_EQ(TruthFeasible(index, seed), 0) << "the truth has a grasp: the refusal would be wrong";
+}
+
 // Seed 1 task 18: the look's mug was 47 mm off in base_link (the head chain's error: the camera
 // 26 mm / 0.074 rad off, its table within the 10 deg the look keeps), no candidate survived on
 // it, and the truth has one (a wrong refusal). Placed on the table's outline the look's mug is
@@ -47,11 +59,7 @@ TEST(RegisteredLook, BenchSeed1Task18IsGraspedAndLiftedTouchingNothing) {
 // the look placed on the table's outline (its mug 11 mm -> 1 mm from the truth) finds none
 // either: still refused before any motion.
 TEST(RegisteredLook, BenchSeed1Task11StaysRefusedBeforeAnyMotion) {
-  const bench::GraspTaskResult r = BenchTaskWithOutline(11, 1);
-  EXPECT_TRUE(bench::TaskRefused(r)) << bench::TaskOutcome(r) << ": " << r.message;
-  EXPECT_FALSE(r.moved) << r.message;
-  EXPECT_NE(r.message.find("placed on the known table's outline"), std::string::npos) << r.message;
-  EXPECT_EQ(TruthFeasible(11, 1), 0) << "the truth has a grasp: the refusal would be wrong";
+  ExpectRightRefusalBeforeAnyMotion(11, 1, "placed on the known table's outline");
 }
 
 // Seed 2 task 25: the look's mug 44.8 mm off (the camera 26 mm / 0.034 rad), no candidate on
@@ -79,12 +87,7 @@ TEST(RegisteredLook, BenchSeed2Task25IsGraspedAndLiftedTouchingNothing) {
 // grasp, and the task is refused before any motion; the truth agrees (the runner's search on the
 // true mug: 78 of 78 beyond the reach).
 TEST(PartlySeenHandle, BenchSeed4Task27IsRefusedBeforeAnyMotion) {
-  const bench::GraspTaskResult r = test::BenchTask(27, 4);
-  EXPECT_TRUE(bench::TaskRefused(r)) << bench::TaskOutcome(r) << ": " << r.message;
-  EXPECT_FALSE(r.moved) << r.message;
-  EXPECT_NE(r.message.find("handle is hidden: its outer bar (at -43 deg"), std::string::npos)
-      << r.message;
-  EXPECT_EQ(TruthFeasible(27, 4), 0) << "the truth has a grasp: the refusal would be wrong";
+  ExpectRightRefusalBeforeAnyMotion(27, 4, "handle is hidden: its outer bar (at -43 deg");
 }
 
 // Seed 1 task 18 with the outline off (RunOptions::refusal_table_outline false): the look's
@@ -104,12 +107,7 @@ TEST(RegisteredLook, BenchSeed1Task18WithoutTheOutlineIsRefused) {
 // behind the body from every head pose, no direction no view saw has a grasp, refused before
 // any motion; the truth agrees (no candidate on the true mug).
 TEST(HiddenHandle, BenchSeed3Task16IsRefusedBeforeAnyMotion) {
-  const bench::GraspTaskResult r = test::BenchTask(16, 3);
-  EXPECT_TRUE(bench::TaskRefused(r)) << bench::TaskOutcome(r) << ": " << r.message;
-  EXPECT_FALSE(r.moved) << r.message;
-  EXPECT_NE(r.message.find("handle is hidden: its outer bar (at -52 deg"), std::string::npos)
-      << r.message;
-  EXPECT_EQ(TruthFeasible(16, 3), 0) << "the truth has a grasp: the refusal would be wrong";
+  ExpectRightRefusalBeforeAnyMotion(16, 3, "handle is hidden: its outer bar (at -52 deg");
 }
 
 // Seed 4 task 24: the handle turned straight away from the head (-45 deg, the mug at -49 deg
@@ -117,12 +115,7 @@ TEST(HiddenHandle, BenchSeed3Task16IsRefusedBeforeAnyMotion) {
 // lies at a direction no view saw; no head pose sees any of those (HeadPoseSeeingMost), none
 // of them has a grasp: refused before any motion; the truth agrees.
 TEST(HiddenHandle, BenchSeed4Task24IsRefusedBeforeAnyMotion) {
-  const bench::GraspTaskResult r = test::BenchTask(24, 4);
-  EXPECT_TRUE(bench::TaskRefused(r)) << bench::TaskOutcome(r) << ": " << r.message;
-  EXPECT_FALSE(r.moved) << r.message;
-  EXPECT_NE(r.message.find("too few of its points seen to give its direction"), std::string::npos)
-      << r.message;
-  EXPECT_EQ(TruthFeasible(24, 4), 0) << "the truth has a grasp: the refusal would be wrong";
+  ExpectRightRefusalBeforeAnyMotion(24, 4, "too few of its points seen to give its direction");
 }
 
 }  // namespace
