@@ -396,10 +396,23 @@ std::string PngClaiming(std::uint32_t w, std::uint32_t h) {
          PngChunk("IEND", "");
 }
 
+// ReadDepthPng and ReadColor each refuse `file`, naming it and saying `says`.
+void ExpectBothReadersRefuse(const std::string& file, const std::string& says) {
+  for (int reader = 0; reader < 2; ++reader) {
+    try {
+      if (reader == 0) ReadDepthPng(file, Intrinsics());
+      if (reader == 1) ReadColor(file);
+      ADD_FAILURE() << file << " read";
+    } catch (const PerceptionError& e) {
+      EXPECT_NE(std::string(e.what()).find("'" + file + "'"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(says), std::string::npos) << e.what();
+    }
+  }
+}
+
 // A header claiming 100000x100000 pixels made OpenCV throw cv::Exception ("pixels <=
 // CV_IO_MAX_IMAGE_PIXELS"), an internal error: now our error naming the file and the size.
 TEST(RgbdIoTest, HugeImageHeaderIsAnErrorNamingTheFile) {
-  const Intrinsics K;
   const std::string png = PngClaiming(100000, 100000);
   const std::string path = ::testing::TempDir() + "/huge.png";
   std::ofstream(path, std::ios_base::binary) << png;
@@ -409,16 +422,7 @@ TEST(RgbdIoTest, HugeImageHeaderIsAnErrorNamingTheFile) {
   for (const auto& [file, says] :
        {std::pair<std::string, std::string>{path, "100000x100000 pixels; at most 16384"},
         {pgm, "could not be decoded"}}) {
-    for (int reader = 0; reader < 2; ++reader) {
-      try {
-        if (reader == 0) ReadDepthPng(file, K);
-        if (reader == 1) ReadColor(file);
-        ADD_FAILURE() << file << " read";
-      } catch (const PerceptionError& e) {
-        EXPECT_NE(std::string(e.what()).find("'" + file + "'"), std::string::npos) << e.what();
-        EXPECT_NE(std::string(e.what()).find(says), std::string::npos) << e.what();
-      }
-    }
+    ExpectBothReadersRefuse(file, says);
   }
 }
 
@@ -426,25 +430,15 @@ TEST(RgbdIoTest, HugeImageHeaderIsAnErrorNamingTheFile) {
 // IHDR" / "Invalid IHDR data" on stderr before our "could not be decoded"; now our error alone,
 // naming the file and the size (`shelly tag`, `shelly map`).
 TEST(RgbdIoTest, ZeroPixelPngIsAnErrorNamingTheFileAndLibpngSaysNothing) {
-  const Intrinsics K;
   for (const auto& [w, h] : {std::pair<std::uint32_t, std::uint32_t>{0, 0}, {0, 10}, {10, 0}}) {
     const std::string png = PngClaiming(w, h);
     const std::string path = ::testing::TempDir() + "/zero_" + std::to_string(w) + "x" +
                              std::to_string(h) + ".png";
     std::ofstream(path, std::ios_base::binary) << png;
     const std::string says = std::to_string(w) + "x" + std::to_string(h) + " pixels";
-    for (int reader = 0; reader < 2; ++reader) {
-      ::testing::internal::CaptureStderr();
-      try {
-        if (reader == 0) ReadDepthPng(path, K);
-        if (reader == 1) ReadColor(path);
-        ADD_FAILURE() << path << " read";
-      } catch (const PerceptionError& e) {
-        EXPECT_NE(std::string(e.what()).find("'" + path + "'"), std::string::npos) << e.what();
-        EXPECT_NE(std::string(e.what()).find(says), std::string::npos) << e.what();
-      }
-      EXPECT_EQ(::testing::internal::GetCapturedStderr(), "") << path;
-    }
+    ::testing::internal::CaptureStderr();
+    ExpectBothReadersRefuse(path, says);
+    EXPECT_EQ(::testing::internal::GetCapturedStderr(), "") << path;
   }
 }
 
