@@ -101,6 +101,16 @@ constexpr double kArmErrorSigmas = 2.0;
 // of the shoulder's transforms).
 constexpr double kBodyMarginM = 0.005;
 
+// Adds to `world` a box `name` over the base frame's x-y rectangle lo..hi (m) from height
+// z_low to z_top (m): the transit's table guards (TransitChecker, BoundGuardChecker).
+void AddSlab(collision::World* world, const std::string& name, const Eigen::Vector2d& lo,
+             const Eigen::Vector2d& hi, double z_low, double z_top) {
+  world->AddBox(name, Eigen::Vector3d(hi.x() - lo.x(), hi.y() - lo.y(), z_top - z_low),
+                Eigen::Isometry3d(Eigen::Translation3d(0.5 * (lo.x() + hi.x()),
+                                                       0.5 * (lo.y() + hi.y()),
+                                                       0.5 * (z_top + z_low))));
+}
+
 std::string Fmt(double x) {
   std::ostringstream os;
   os << std::setprecision(4) << x;
@@ -2156,10 +2166,7 @@ class Runner {
     }
     collision::World& w = transit_world_[guard];
     w = planning_world_;
-    w.AddBox("table_guard", Eigen::Vector3d(hi.x() - lo.x(), hi.y() - lo.y(), z_top - z_low),
-             Eigen::Isometry3d(Eigen::Translation3d(0.5 * (lo.x() + hi.x()),
-                                                    0.5 * (lo.y() + hi.y()),
-                                                    0.5 * (z_top + z_low))));
+    AddSlab(&w, "table_guard", lo, hi, z_low, z_top);
     transit_checker_[guard].emplace(model_, geometry_, acm_, &w, CheckerOpts());
     std::ostringstream os;
     os << "table_guard (" << (guard == 0 ? "solid" : "shell") << "): x " << lo.x() << " .. "
@@ -2207,12 +2214,13 @@ class Runner {
   // the arm's error bound (ArmErrorBoundM) kept from the table's top and edges, which the 15 mm padding is not (bench
   // seed 1 task 4: the world's hand 36 mm under the model's crossed the table's side edge on
   // the way to the observation pose, 430 states hand_tag2_plate / table_top). Not down to the
-  // floor: the hand starts under the table (home). Built once per planning world (the bound of
-  // its first call); null without a table.
+  // floor: the hand starts under the table (home). Built once per planning world and bound (a
+  // call with another bound builds it again: each candidate's bound at its own observation
+  // pose); null without a table.
   // With the transit guard `guard` too (TransitChecker: 0 solid, 1 shell; the solid one keeps
   // the hand from rising past the near edge through the unseen slab: bench seed 2 task 30).
   collision::CollisionChecker* BoundGuardChecker(double bound_m, int guard) {
-    if (bound_checker_[guard]) return &*bound_checker_[guard];
+    if (bound_checker_[guard] && bound_checker_m_[guard] == bound_m) return &*bound_checker_[guard];
     Eigen::Vector2d lo, hi;
     double z_cells;
     if (!TableCells(&lo, &hi, &z_cells) || TransitChecker(guard) == nullptr) return nullptr;
@@ -2222,13 +2230,13 @@ class Runner {
     lo -= Eigen::Vector2d(0.0, bound_m);
     hi += Eigen::Vector2d::Constant(bound_m);
     const double z_low = z_cells - 0.005, z_top = z_cells + bound_m;
-    collision::World& bound_world_ = bound_world_by_guard_[guard];
-    bound_world_ = transit_world_[guard];
-    bound_world_.AddBox("table_bound", Eigen::Vector3d(hi.x() - lo.x(), hi.y() - lo.y(), z_top - z_low),
-                        Eigen::Isometry3d(Eigen::Translation3d(0.5 * (lo.x() + hi.x()),
-                                                               0.5 * (lo.y() + hi.y()),
-                                                               0.5 * (z_top + z_low))));
-    bound_checker_[guard].emplace(model_, geometry_, acm_, &bound_world_, CheckerOpts());
+    if (guard == 1) bound_ctx_.reset();  // made from the shell guard's checker (ObserveRaised)
+    bound_checker_[guard].reset();
+    collision::World& w = bound_world_by_guard_[guard];
+    w = transit_world_[guard];
+    AddSlab(&w, "table_bound", lo, hi, z_low, z_top);
+    bound_checker_[guard].emplace(model_, geometry_, acm_, &w, CheckerOpts());
+    bound_checker_m_[guard] = bound_m;
     std::ostringstream os;
     os << "table_bound: x " << lo.x() << " .. " << hi.x() << " m, y " << lo.y() << " .. " << hi.y()
        << " m, z " << z_low << " .. " << z_top << " m (the arm's error bound " << 1e3 * bound_m
@@ -2733,6 +2741,8 @@ class Runner {
       servo_frame_ = f;
       servo_det_ = det;
       have_servo_frame_ = true;
+      picture_X_WG_ = O;
+      picture_q_ = ArmEncoders();
     }
     part.reset();
     step->servo_converged = r.status == ServoStatus::kConverged;
@@ -3468,10 +3478,75 @@ class Runner {
     return MoveArmMotorsUntilStopped(target, speed, "engaging the raising joints' gears", step);
   }
 
+  // The lift measured by the camera: the grasp frame the tag shows before the lift (the servo's
+  // picture when the arm has not moved since, else a new observation) and after it. What the
+  // lift's motors do to the outputs depends on the TRUE bands, which the controller does not
+  // know (the bench draws 0.5-1.5 x the assumed): every joint whose gears were not already on
+  // the lift's side at its start ends the lift off the model's line by the true band's
+  // difference from the assumed one (bench seed 2 task 18 with the transit observed first,
+  // true bands 0.615 x the assumed: the line of 100 mm raised the mug 70.7 mm, the take-up
+  // 15.1: 85.8 mm). Each joint's gears are on the lift's side at its end, so a further rise
+  // along the tool line moves every output with its motor: the shortfall the camera measured
+  // is made up exactly (to the camera's and the model's first-order error).
+  // The observed grasp frame's position (base frame) before the lift; none when the tag is not
+  // seen (an event says so; the lift then goes by the model alone).
+  std::optional<Eigen::Vector3d> LiftReference(StepReport* step) {
+    if (picture_q_.size() == chain_.num_joints() && (picture_q_ - ArmEncoders()).norm() == 0)
+      return picture_X_WG_.translation();
+    Part part(this, step, "lift_observe");
+    Eigen::Isometry3d O;
+    if (Observe(&O, nullptr, nullptr)) return O.translation();
+    arm_.AddEvent("lift_observe", "the tag is not seen before the lift: its rise is not measured");
+    return std::nullopt;
+  }
+  // After the lift: the rise the camera sees from seen0 (LiftReference); short of distance_m by
+  // more than kLiftTopUpMinM (and by at most kLiftTopUpMaxM: more is no measurement to move on),
+  // the tool line up by the shortfall from the encoders, at 1 mm steps. False with step's
+  // status and message when that move's execution failed.
+  static constexpr double kLiftTopUpMinM = 0.002;
+  static constexpr double kLiftTopUpMaxM = 0.05;
+  bool LiftTopUp(const Eigen::Vector3d& seen0, double distance_m, StepReport* step) {
+    std::optional<Part> part(std::in_place, this, step, "lift_observe");
+    Eigen::Isometry3d O;
+    if (!Observe(&O, nullptr, nullptr)) {
+      arm_.AddEvent("lift_observe", "the tag is not seen after the lift: its rise is not measured");
+      return true;
+    }
+    const double seen = O.translation().z() - seen0.z(), short_m = distance_m - seen;
+    std::ostringstream os;
+    os << std::setprecision(4) << "the camera sees the grasp frame risen " << 1e3 * seen
+       << " mm for " << 1e3 * distance_m << " mm";
+    if (!(short_m > kLiftTopUpMinM && short_m <= kLiftTopUpMaxM)) {
+      arm_.AddEvent("lift_observe", os.str());
+      return true;
+    }
+    const Eigen::VectorXd q = ArmEncoders();
+    const Eigen::Vector3d up_G = chain_.TipPose(q).linear().transpose() * Eigen::Vector3d::UnitZ();
+    const planning::CartesianResult up =
+        planning::PlanToolAxisMove(chain_, q, up_G, short_m, 0.001, 0.1, nullptr);
+    part.reset();
+    if (up.status != planning::CartesianStatus::kOk || up.waypoints.size() < 2) {
+      os << "; the line up by the " << 1e3 * short_m << " mm short: " << planning::ToString(up.status);
+      arm_.AddEvent("lift_observe", os.str());
+      return true;
+    }
+    os << "; up the tool line by the " << 1e3 * short_m << " mm short";
+    arm_.AddEvent("lift_observe", os.str());
+    return ExecutePath(up.waypoints, 1e-3, false, step, "lift (the camera's top-up)");
+  }
+
   void Lift(const TaskCommand& c, StepReport* step) {
     const Eigen::Isometry3d mug0 = world_->TrueObjectPose(held_);
+    std::optional<Eigen::Vector3d> seen0 = LiftReference(step);
     arm_.StartCarryTrack();
     std::optional<Part> part(std::in_place, this, step, "approach_plan");
+    // The model's grasp frame at the believed outputs (the backlash observer's) at the lift's
+    // start: the rise is counted from there. The engage (EngageRaisingJoints) turns joints
+    // through their gaps and moves their outputs (the observer believes by the turn less the
+    // assumed band), the mug with them, before the line: counted from the encoders, its rise
+    // came on top of the line's (bench seed 1 task 10 with the transit observed first: the
+    // engage raised the mug 18.7 mm, the take-up 1.4, the line 96.5: 116.6 mm for 100).
+    const double z_start = chain_.TipPose(ArmOutputs()).translation().z();
     double distance = c.distance_m;
     if (distance > 0) {
       // The sides the lift first turns the joints (the tool-axis lift from here), for
@@ -3549,7 +3624,16 @@ class Runner {
       part.reset();
       if (pre.size() >= 2 && !ExecutePath(pre, 1e-3, false, step, "lift (the gears' side)")) return;
       part.emplace(this, step, "approach_plan");
-      distance -= rise;
+      // What the engage and the pre-lift rose, believed (the pre-lift's `rise` alone left the
+      // engage's out).
+      const double risen = chain_.TipPose(ArmOutputs()).translation().z() - z_start;
+      if (std::abs(risen - rise) > 1e-4) {
+        std::ostringstream ev;
+        ev << std::setprecision(3) << "the engage and the gears' side rose " << 1e3 * risen
+           << " mm (believed outputs; the gears' side alone " << 1e3 * rise << " mm)";
+        arm_.AddEvent("lift_pre", ev.str());
+      }
+      distance -= risen;
     }
     const Eigen::Isometry3d X_WG = chain_.TipPose(ArmEncoders());
     const Eigen::Vector3d axis_G = X_WG.linear().transpose() * Eigen::Vector3d::UnitZ();
@@ -3654,9 +3738,11 @@ class Runner {
       Progress(os.str());
     }
     if (!lifted) return;
+    if (c.distance_m > 0 && seen0 && !LiftTopUp(*seen0, c.distance_m, step)) return;
     // No servo after the lift: with the dead-bands taken up every joint follows its motor from
     // the lift's first instant, so the hand rises along the model's straight line (the servo
-    // that followed the lift when the reversing joints held was there to undo their drag).
+    // that followed the lift when the reversing joints held was there to undo their drag),
+    // short of it only by what the true bands, unknown, change (LiftTopUp measures it).
     step->mug_lift_m = world_->TrueObjectPose(held_).translation().z() - mug0.translation().z();
     arm_.AddEvent("lift", std::to_string(step->mug_lift_m));
     step->status = StepStatus::kOk;
@@ -4017,6 +4103,7 @@ class Runner {
   std::optional<collision::CollisionChecker> transit_checker_[2];  // padded (PlanPadded)
   collision::World bound_world_by_guard_[2];                       // BoundGuardChecker
   std::optional<collision::CollisionChecker> bound_checker_[2];
+  double bound_checker_m_[2] = {0.0, 0.0};  // the bound (m) bound_checker_[guard] was built for
   std::optional<collision::CollisionChecker::Context> bound_ctx_;
   collision::CollisionChecker audit_checker_;
   ComputeClock clock_;  // the controller's CPU and wall clock less the simulator's
@@ -4055,6 +4142,10 @@ class Runner {
   std::vector<LookFrame> look_frames_;
   perception::TagDetection servo_det_;
   bool have_servo_frame_ = false;
+  // The grasp frame the servo's picture observed (camera, base frame) and the arm encoders
+  // there (chain order; empty: none): the lift's reference (LiftObservedRise).
+  Eigen::Isometry3d picture_X_WG_ = Eigen::Isometry3d::Identity();
+  Eigen::VectorXd picture_q_;
   // The servo's view (MeasureServoView): its head encoders and the look's mug -> this view's.
   struct ServoView {
     Eigen::Vector2d head_q = Eigen::Vector2d::Zero();

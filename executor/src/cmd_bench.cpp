@@ -130,7 +130,7 @@ int RunBenchPerception(const BenchPerceptionFlags& f) {
 
 struct BenchGraspFlags {
   std::string urdf, world_urdf, tasks = "20", seed = "1", sigma_t = "0.003", sigma_r = "0.01";
-  std::string sigma_at = "transforms", only_task, out_dir, transit_observe = "0";
+  std::string sigma_at = "transforms", only_task, out_dir, transit_observe = "0.06";
   bool json = false, no_refusal_check = false, events = false, calibrate = false;
   bool no_table_outline = false;
 };
@@ -356,7 +356,7 @@ void AddBenchCommands(CLI::App* app, Commands* commands) {
     c->add_option("--transit-observe", f->transit_observe,
                   "metres: before the hand has been observed, the transit goes first to an\n"
                   "observation pose this far behind the pre-grasp (raised clear of the table) and\n"
-                  "servos there (default 0: off; 0.06 the tested value; RunOptions::transit_observe_backoff_m)")
+                  "servos there (default 0.06; 0 turns it off; RunOptions::transit_observe_backoff_m)")
         ->type_name("M");
     c->add_option("--world-urdf", f->world_urdf,
                   "the world robot of every task (instead of a perturbation)")

@@ -247,13 +247,14 @@ struct RunOptions {
   /// table by that bound, and the move there is planned with the bound kept over and beside the
   /// table (the runner's ObserveRaised; bench seed 1 task 4's move to an unraised observation
   /// pose touched the table: 430 states); the line from it down to the pre-grasp is made after
-  /// the servo there. 0 (off, the transit goes straight to the pre-grasp) by default; 0.06 m is
-  /// the tested value (`--transit-observe 0.06`). s14-observe made 0.06 the default (it removes
-  /// the colliding states of bench seed 2 task 8, seed 3 task 8 and seed 4 tasks 21 and 23), but
-  /// on at the session-14 merge it failed two executor tests: bench seed 2 task 18's mug is not
-  /// lifted (85.8 mm of 100) and seed 1 task 10's rose 116.6 mm for 100: off until those are
-  /// mended (README, "At the merge of session 14").
-  double transit_observe_backoff_m = 0.0;
+  /// the servo there. 0.06 m by default (it removes the colliding states of bench seed 2 task 8,
+  /// seed 3 task 8 and seed 4 tasks 21 and 23); 0 turns it off (the transit goes straight to
+  /// the pre-grasp; `--transit-observe 0`). Off at the session-14 merge because two lifts after
+  /// it went wrong (seed 2 task 18's mug 85.8 mm of 100, seed 1 task 10's 116.6 mm): the
+  /// arm then reaches the grasp with more gears' sides unknown, and the lift counted its rise
+  /// from the encoders and trusted the assumed bands; it now counts from the believed outputs
+  /// and the camera measures the rise (the runner's Lift, LiftTopUp).
+  double transit_observe_backoff_m = 0.06;
   int max_corrections = 5;
   /// Called with a short line at each stage (the CLI prints it on a terminal).
   std::function<void(const std::string&)> progress;
