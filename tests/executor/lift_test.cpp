@@ -185,6 +185,19 @@ TEST(LiftTask, BenchSeed1Task10LiftsTheMugTouchingNothing) {
   EXPECT_NEAR(r.mug_lift_m, 0.10, 0.005);
 }
 
+// Seed 2 task 18 with the transit straight to the pre-grasp (observe-first off): two joints'
+// sides unknown at the lift, engaged (EngageRaisingJoints) before it: the engage raised the mug
+// 26.2 mm and the lift, counted from the encoders, added its 100 on top (121.3 mm). Now the
+// rise counts from the believed outputs at the lift's start and the camera's measure of it
+// tops it up: within 5 mm of the 100.
+TEST(LiftTask, BenchSeed2Task18WithoutObserveFirstRisesItsHundred) {
+  const bench::GraspTaskResult r =
+      test::BenchTaskWith(18, 2, [](RunOptions& run) { run.transit_observe_backoff_m = 0; });
+  test::ExpectSucceededTouchingNothing(r);
+  std::printf("seed 2 task 18, observe-first off: the true mug rose %.1f mm\n", 1e3 * r.mug_lift_m);
+  EXPECT_NEAR(r.mug_lift_m, 0.10, 0.005);
+}
+
 // Task 4: the lift's plan within the limits (it was plan_failed), and the mug never into the
 // table: its shoulders' and elbow's sides are unknown at the lift (the gears it knows allow a
 // rise only with a 170 mm slide, which PreLiftPath refuses), and the elbow, held through its

@@ -15,7 +15,7 @@ namespace {
 using test::BenchTask;
 
 // The task with the transit observed first (RunOptions::transit_observe_backoff_m 0.06 m, the
-// default since session 14; set here so that the tests keep it should the default change).
+// default since session 15; set here so that the tests keep it should the default change).
 bench::GraspTaskResult ObservedFirst(int index, std::uint64_t seed) {
   return test::BenchTaskWith(index, seed,
                              [](RunOptions& run) { run.transit_observe_backoff_m = 0.06; });
@@ -108,13 +108,28 @@ TEST(TransitObserveFirst, BenchSeed2Task15LiftsTouchingNothing) {
 // Seed 2 task 18: the take-up before the lift crossed rightShoulder1 by half its band (+0.030
 // rad for 0.059) although its motor had already run +0.037 rad that way: its output moved +0.026
 // rad and the mug went 9.1 mm into the table (94 states cup_body / table_top, every step ok).
-// Now that joint's motor does not move (StillCrossing): nothing is touched. (The mug then rises
-// 85.8 mm for 100: "grasped, mug not lifted", left; README, session 14.)
-TEST(TransitObserveFirst, BenchSeed2Task18TakeUpTouchesNothing) {
+// Now that joint's motor does not move (StillCrossing): nothing is touched. The mug then rose
+// 85.8 mm for 100 ("grasped, mug not lifted"): the true bands are 0.615 x the assumed, and
+// every joint the take-up crossed ended the lift off the model's line by the difference (the
+// line of 100 mm raised it 70.7 mm). Now the camera measures the rise and the lift goes on up
+// the tool line by the shortfall (the runner's LiftTopUp): lifted its 100 mm, within 5.
+TEST(TransitObserveFirst, BenchSeed2Task18TakeUpTouchesNothingAndTheMugRisesItsHundred) {
   const bench::GraspTaskResult r = ObservedFirst(18, 2);
-  EXPECT_EQ(r.colliding_states, 0) << bench::TaskOutcome(r) << ": " << r.message << " ("
-                                   << r.collision_bodies << ")";
+  ExpectGraspedTouchingNothing(r);
   EXPECT_TRUE(r.fingers_closed_on_handle) << bench::TaskOutcome(r) << ": " << r.message;
+  EXPECT_NEAR(r.mug_lift_m, 0.10, 0.005);
+}
+
+// Seed 1 task 15 (default off: 26 states rightFinger1_link / table_top on the way to the
+// pre-grasp, the world hand 53.5 mm / 0.117 rad off the model's there): the move to the raised
+// observation pose passed the perceived mug at 62 mm for a bound of 119 mm and was not used;
+// the observation pose 40 mm behind the pre-grasp, planned 15 mm over the padded table, then
+// touched the table in the world (93 states hand_tag2_plate / rightFinger1_link / table_top).
+// Now a second raised pose is tried with the mug's bound guard too (ObserveRaised): it rises
+// clear of the mug by the bound, the move there passes it at 153 mm, and the task is grasped
+// and lifted touching nothing.
+TEST(TransitObserveFirst, BenchSeed1Task15RaisedClearOfTheMugGraspsTouchingNothing) {
+  ExpectGraspedTouchingNothing(ObservedFirst(15, 1));
 }
 
 }  // namespace

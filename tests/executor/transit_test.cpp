@@ -46,7 +46,7 @@ std::string Events(const TaskResult& r) {
 
 // When the transit ended (the arm at the pre-grasp): the first "execute" event of a move to the
 // pre-grasp — "to the pre-grasp: ..." planned from home, or, with the transit observed first
-// (RunOptions::transit_observe_backoff_m, opt-in: --transit-observe 0.06), "to the pre-grasp
+// (RunOptions::transit_observe_backoff_m, on by default; --transit-observe 0 turns it off), "to the pre-grasp
 // (from the raised observation pose): ..." / "(from the observation pose)", the line after the
 // servo at the observation pose; -1 if none.
 double TransitEnd(const TaskResult& r) {
