@@ -2219,13 +2219,8 @@ class Runner {
   // pose); null without a table.
   // With the transit guard `guard` too (TransitChecker: 0 solid, 1 shell; the solid one keeps
   // the hand from rising past the near edge through the unseen slab: bench seed 2 task 30).
-  // With `mug`: also a guard `mug_bound` around the perceived mug (its body and handle's extent
-  // in x, y, from the table cells' top to the rim) widened by the bound and kMugGuardExtraM on
-  // every side and over the rim (ObserveRaised's second try).
-  static constexpr double kMugGuardExtraM = 0.02;
-  collision::CollisionChecker* BoundGuardChecker(double bound_m, int guard, bool mug = false) {
-    if (bound_checker_[guard] && bound_checker_m_[guard] == bound_m && bound_checker_mug_[guard] == mug)
-      return &*bound_checker_[guard];
+  collision::CollisionChecker* BoundGuardChecker(double bound_m, int guard) {
+    if (bound_checker_[guard] && bound_checker_m_[guard] == bound_m) return &*bound_checker_[guard];
     Eigen::Vector2d lo, hi;
     double z_cells;
     if (!TableCells(&lo, &hi, &z_cells) || TransitChecker(guard) == nullptr) return nullptr;
@@ -2240,27 +2235,12 @@ class Runner {
     collision::World& w = bound_world_by_guard_[guard];
     w = transit_world_[guard];
     AddSlab(&w, "table_bound", lo, hi, z_low, z_top);
-    std::ostringstream mug_os;
-    if (mug) {
-      const Eigen::Vector3d tip =
-          mug_.center_B + (mug_.radius_m + mug_.handle_reach_m) * mug_.HandleDirection_B();
-      const double grow = bound_m + kMugGuardExtraM;
-      const Eigen::Vector2d mlo =
-          mug_.center_B.head<2>().cwiseMin(tip.head<2>()) - Eigen::Vector2d::Constant(mug_.radius_m + grow);
-      const Eigen::Vector2d mhi =
-          mug_.center_B.head<2>().cwiseMax(tip.head<2>()) + Eigen::Vector2d::Constant(mug_.radius_m + grow);
-      const double mz_top = mug_.center_B.z() + 0.5 * mug_.height_m + grow;
-      AddSlab(&w, "mug_bound", mlo, mhi, z_low, mz_top);
-      mug_os << "; mug_bound: x " << mlo.x() << " .. " << mhi.x() << " m, y " << mlo.y() << " .. "
-             << mhi.y() << " m, z " << z_low << " .. " << mz_top << " m";
-    }
     bound_checker_[guard].emplace(model_, geometry_, acm_, &w, CheckerOpts());
     bound_checker_m_[guard] = bound_m;
-    bound_checker_mug_[guard] = mug;
     std::ostringstream os;
     os << "table_bound: x " << lo.x() << " .. " << hi.x() << " m, y " << lo.y() << " .. " << hi.y()
        << " m, z " << z_low << " .. " << z_top << " m (the arm's error bound " << 1e3 * bound_m
-       << " mm)" << mug_os.str();
+       << " mm)";
     arm_.AddEvent("observe_first", os.str());
     return &*bound_checker_[guard];
   }
@@ -2854,10 +2834,7 @@ class Runner {
       return 0;
     }
     const StepStatus status0 = step->status;
-    bool vetoed = false;
-    int raised = ObserveRaised(g, go, retreat.waypoints.back(), step, false, &vetoed);
-    if (raised == 0 && vetoed && servo_state_.targets_served == 0)
-      raised = ObserveRaised(g, go, retreat.waypoints.back(), step, true, &vetoed);
+    const int raised = ObserveRaised(g, go, retreat.waypoints.back(), step);
     if (raised != 0) return raised;
     if (servo_state_.targets_served > 0) return 0;  // the hand seen: planned as observed
     if (!PlanAndExecute(planning::Goal::Configuration(retreat.waypoints.back()), step,
@@ -2922,20 +2899,11 @@ class Runner {
   // 4's move there, 15 mm over the padded table on the model, touched it in the world: 430
   // states). 1: at the pre-grasp; 0: not used (an "observe_first" event says why), the arm
   // where it was or at the raised pose without a failed execution; -1: an execution failed.
-  // With `mug` (the second try, after the first's move passed the perceived mug nearer than
-  // the bound: *vetoed): the guard around the mug too (BoundGuardChecker), so the pose rises
-  // (at most kObserveRiseMugMaxM) until the hand is clear of the mug by the bound as well and
-  // the move there is planned around it (bench seed 1 task 15: the first try's move passed the
-  // mug at 62 mm for a bound of 119 mm and was not used; the observation pose 40 mm behind the
-  // pre-grasp, planned 15 mm over the padded table instead, touched the table in the world: 93
-  // states).
   static constexpr double kObserveRiseMaxM = 0.20;
-  static constexpr double kObserveRiseMugMaxM = 0.30;
   int ObserveRaised(const GraspCandidate& g, const GraspOptions& go, const Eigen::VectorXd& q_back,
-                    StepReport* step, bool mug, bool* vetoed) {
-    *vetoed = false;
+                    StepReport* step) {
     const double bound = ArmErrorBoundM(q_back);
-    collision::CollisionChecker* guard = BoundGuardChecker(bound, 1, mug);
+    collision::CollisionChecker* guard = BoundGuardChecker(bound, 1);
     if (guard == nullptr) {
       arm_.AddEvent("observe_first", "no raised observation pose: no table in the map");
       return 0;
@@ -2943,9 +2911,8 @@ class Runner {
     guard->SetStationaryConfiguration(ModelQ());
     std::optional<Part> part(std::in_place, this, step, "plan");
     const Eigen::Vector3d up_G = chain_.TipPose(q_back).linear().transpose() * Eigen::Vector3d::UnitZ();
-    const planning::CartesianResult rise =
-        planning::PlanToolAxisMove(chain_, q_back, up_G, mug ? kObserveRiseMugMaxM : kObserveRiseMaxM,
-                                   go.approach_step_m, go.max_joint_jump_rad, nullptr);
+    const planning::CartesianResult rise = planning::PlanToolAxisMove(
+        chain_, q_back, up_G, kObserveRiseMaxM, go.approach_step_m, go.max_joint_jump_rad, nullptr);
     if (!bound_ctx_) bound_ctx_.emplace(guard->MakeContext());
     const Eigen::VectorXd* q_obs = nullptr;
     for (const auto& w : rise.waypoints)
@@ -2958,8 +2925,7 @@ class Runner {
       arm_.AddEvent("observe_first", "no raised observation pose: the rise from behind the pre-grasp (" +
                                          std::string(planning::ToString(rise.status)) + ", " +
                                          Fmt(1e3 * std::abs(rise.distance_done_m)) +
-                                         " mm) stays within the table's" +
-                                         (mug ? " and the mug's" : "") + " bound guard");
+                                         " mm) stays within the table's bound guard");
       return 0;
     }
     const StepStatus status0 = step->status;
@@ -2971,7 +2937,7 @@ class Runner {
       transit_veto_ = [this](const planning::PlanResult& r, bool) { return MugVeto(r); };
       transit_vetoed_ = false;
       // The solid guard's world first, then the shell's (as PlanPadded).
-      collision::CollisionChecker* solid = BoundGuardChecker(bound, 0, mug);
+      collision::CollisionChecker* solid = BoundGuardChecker(bound, 0);
       bool moved = solid != nullptr && PlanAndExecute(planning::Goal::Configuration(*q_obs), step,
                                                       "to the raised observation pose", solid);
       if (!moved && step->status != StepStatus::kExecutionFailed && !transit_vetoed_) {
@@ -2986,7 +2952,6 @@ class Runner {
         moved = PlanAndExecute(planning::Goal::Configuration(*q_obs), step,
                                "to the raised observation pose (padded)");
       }
-      *vetoed = !moved && transit_vetoed_;
       transit_veto_ = outer;
       transit_vetoed_ = vetoed0;
       if (!moved) {
@@ -3522,7 +3487,8 @@ class Runner {
   // true bands 0.615 x the assumed: the line of 100 mm raised the mug 70.7 mm, the take-up
   // 15.1: 85.8 mm). Each joint's gears are on the lift's side at its end, so a further rise
   // along the tool line moves every output with its motor: the shortfall the camera measured
-  // is made up exactly (to the camera's and the model's first-order error).
+  // is made up, to the camera's and the model's error (that task ends at 97.9 mm: tested, as
+  // 100 +- 5, in transit_observe_test and lift_test).
   // The observed grasp frame's position (base frame) before the lift; none when the tag is not
   // seen (an event says so; the lift then goes by the model alone).
   std::optional<Eigen::Vector3d> LiftReference(StepReport* step) {
@@ -4139,7 +4105,6 @@ class Runner {
   collision::World bound_world_by_guard_[2];                       // BoundGuardChecker
   std::optional<collision::CollisionChecker> bound_checker_[2];
   double bound_checker_m_[2] = {0.0, 0.0};  // the bound (m) bound_checker_[guard] was built for
-  bool bound_checker_mug_[2] = {false, false};  // and whether with the mug's guard
   std::optional<collision::CollisionChecker::Context> bound_ctx_;
   collision::CollisionChecker audit_checker_;
   ComputeClock clock_;  // the controller's CPU and wall clock less the simulator's

@@ -202,8 +202,9 @@ TEST(LiftTask, BenchSeed2Task18WithoutObserveFirstRisesItsHundred) {
 // table: its shoulders' and elbow's sides are unknown at the lift (the gears it knows allow a
 // rise only with a 170 mm slide, which PreLiftPath refuses), and the elbow, held through its
 // gap while the others moved, dipped the mug 2.8 mm (17 colliding states cup_body / table_top)
-// until EngageRaisingJoints. (The mug rises 87 mm of the 100: below the bench's 90 mm, not
-// asserted here.)
+// until EngageRaisingJoints. (The mug rose 87 mm of the 100 in session 13, 110.6 mm at main
+// baf7d8a with the engage's rise on top of the line's, 100.9 mm since the rise counts from the
+// believed outputs, both with observe-first off; not asserted here.)
 TEST(LiftTask, BenchSeed1Task4LiftIsPlannedWithinTheLimitsAndTouchesNothing) {
   const bench::GraspTaskResult r = BenchTask(4);
   EXPECT_EQ(r.failed_step, "") << r.message;

@@ -120,17 +120,6 @@ TEST(TransitObserveFirst, BenchSeed2Task18TakeUpTouchesNothingAndTheMugRisesItsH
   EXPECT_NEAR(r.mug_lift_m, 0.10, 0.005);
 }
 
-// Seed 1 task 15 (default off: 26 states rightFinger1_link / table_top on the way to the
-// pre-grasp, the world hand 53.5 mm / 0.117 rad off the model's there): the move to the raised
-// observation pose passed the perceived mug at 62 mm for a bound of 119 mm and was not used;
-// the observation pose 40 mm behind the pre-grasp, planned 15 mm over the padded table, then
-// touched the table in the world (93 states hand_tag2_plate / rightFinger1_link / table_top).
-// Now a second raised pose is tried with the mug's bound guard too (ObserveRaised): it rises
-// clear of the mug by the bound, the move there passes it at 153 mm, and the task is grasped
-// and lifted touching nothing.
-TEST(TransitObserveFirst, BenchSeed1Task15RaisedClearOfTheMugGraspsTouchingNothing) {
-  ExpectGraspedTouchingNothing(ObservedFirst(15, 1));
-}
 
 }  // namespace
 }  // namespace shelly::executor
