@@ -35,6 +35,12 @@ TEST(TransitObserveFirst, BenchSeed3Task8GraspsTouchingNothing) {
   ExpectGraspedTouchingNothing(ObservedFirst(8, 3));
 }
 
+// Seed 2 task 8 (main baf7d8a, observe-first off: 18 states, then servo_failed): with the
+// transit observed first, the default since session 15, grasped and lifted touching nothing.
+TEST(TransitObserveFirst, BenchSeed2Task8ByDefaultGraspsTouchingNothing) {
+  ExpectGraspedTouchingNothing(BenchTask(8, 2));
+}
+
 // Seed 4 task 21: the pre-grasp lay within the table's 15 mm padding, both padded plans failed
 // and the unpadded plan's world hand touched the table (65 states hand_tag2_plate / table_top).
 // Now the unpadded plan is not used: the observation pose is outside the padding.
