@@ -15,7 +15,7 @@ namespace {
 using test::BenchTask;
 
 // The task with the transit observed first (RunOptions::transit_observe_backoff_m 0.06 m, the
-// default since session 14; set here so that the tests keep it should the default change).
+// default since session 15; set here so that the tests keep it should the default change).
 bench::GraspTaskResult ObservedFirst(int index, std::uint64_t seed) {
   return test::BenchTaskWith(index, seed,
                              [](RunOptions& run) { run.transit_observe_backoff_m = 0.06; });
@@ -33,6 +33,12 @@ void ExpectGraspedTouchingNothing(const bench::GraspTaskResult& r) {
 // reaches the pre-grasp along the corrected tool axis.
 TEST(TransitObserveFirst, BenchSeed3Task8GraspsTouchingNothing) {
   ExpectGraspedTouchingNothing(ObservedFirst(8, 3));
+}
+
+// Seed 2 task 8 (main baf7d8a, observe-first off: 18 states, then servo_failed): with the
+// transit observed first, the default since session 15, grasped and lifted touching nothing.
+TEST(TransitObserveFirst, BenchSeed2Task8ByDefaultGraspsTouchingNothing) {
+  ExpectGraspedTouchingNothing(BenchTask(8, 2));
 }
 
 // Seed 4 task 21: the pre-grasp lay within the table's 15 mm padding, both padded plans failed
@@ -108,14 +114,18 @@ TEST(TransitObserveFirst, BenchSeed2Task15LiftsTouchingNothing) {
 // Seed 2 task 18: the take-up before the lift crossed rightShoulder1 by half its band (+0.030
 // rad for 0.059) although its motor had already run +0.037 rad that way: its output moved +0.026
 // rad and the mug went 9.1 mm into the table (94 states cup_body / table_top, every step ok).
-// Now that joint's motor does not move (StillCrossing): nothing is touched. (The mug then rises
-// 85.8 mm for 100: "grasped, mug not lifted", left; README, session 14.)
-TEST(TransitObserveFirst, BenchSeed2Task18TakeUpTouchesNothing) {
+// Now that joint's motor does not move (StillCrossing): nothing is touched. The mug then rose
+// 85.8 mm for 100 ("grasped, mug not lifted"): the true bands are 0.615 x the assumed, and
+// every joint the take-up crossed ended the lift off the model's line by the difference (the
+// line of 100 mm raised it 70.7 mm). Now the camera measures the rise and the lift goes on up
+// the tool line by the shortfall (the runner's LiftTopUp): lifted its 100 mm, within 5.
+TEST(TransitObserveFirst, BenchSeed2Task18TakeUpTouchesNothingAndTheMugRisesItsHundred) {
   const bench::GraspTaskResult r = ObservedFirst(18, 2);
-  EXPECT_EQ(r.colliding_states, 0) << bench::TaskOutcome(r) << ": " << r.message << " ("
-                                   << r.collision_bodies << ")";
+  ExpectGraspedTouchingNothing(r);
   EXPECT_TRUE(r.fingers_closed_on_handle) << bench::TaskOutcome(r) << ": " << r.message;
+  EXPECT_NEAR(r.mug_lift_m, 0.10, 0.005);
 }
+
 
 }  // namespace
 }  // namespace shelly::executor
