@@ -129,6 +129,9 @@ void WarmUpFcl() {
 // The pre-check's slack, m: a pair is skipped only when its bounding volumes are farther apart
 // than its padding plus this (FCL's GJK distances and contacts carry tolerances near 1e-6 m).
 constexpr double kPrecheckMargin = 1e-4;
+// CheckMotion's walk: the hull bound of a world pair stops raising itself once it proves this
+// many of the walk's steps ahead (WorldPairFree).
+constexpr double kHullEnoughSteps = 8.0;
 
 double Sq(double x) { return x * x; }
 
@@ -1835,8 +1838,14 @@ bool CollisionChecker::Impl::WorldPairFree(Context::State* st, const Context::St
     lb = std::max(lb, B.shape->LowerBound(B.X_OW * st->bound_W[p.a], need + A.bound_r) - A.bound_r);
     if (lb < need) lb = std::max(lb, LeafClearance(st, p.a, p.b, need));
     // The hull bound where the spheres do not prove the next state of the walk (`step`: the
-    // bound that does), or leave the pair to FCL.
-    if (lb < step) lb = std::max(lb, HullClearance(st, p.a, p.b, need + p.pad) - p.pad);
+    // bound that does), or leave the pair to FCL. Its candidate directions are tried until it
+    // proves kHullEnoughSteps states ahead (or the rest of the motion, `need`, if less), not the
+    // whole rest: any direction's separation is a lower bound, so a bound cut short is still one
+    // and the walk's answer is the same (the states it visits are checked in full); session 15,
+    // callgrind over 6 problems x 2 runs: 1135.5 M -> 1105.7 M instructions, the same states.
+    if (lb < step) {
+      lb = std::max(lb, HullClearance(st, p.a, p.b, std::min(need, kHullEnoughSteps * step) + p.pad) - p.pad);
+    }
   }
   return BoundThenExact(st, p, lb, lower, [&](double*) { return !NarrowWorld(st, p.a, p.b, nullptr); });
 }

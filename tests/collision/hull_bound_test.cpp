@@ -250,6 +250,16 @@ TEST(HullPrimitiveLowerBoundTest, NeverAboveFclsDistanceForEveryShellyMeshAndPri
           ADD_FAILURE() << body.name << " against shape " << prim.hull.kind << ": with the directions "
                         << with_axes << " below the bound without them " << bound;
         }
+        // The directions cut short at `enough` (CheckMotion's walk asks for a few steps' worth,
+        // session 15): between the plain bound and the full one, and at least enough or the full.
+        const double enough = -0.01 + 0.06 * static_cast<double>((s * 7919) % 1000) / 1000.0;  // not rng: its draws stay
+        const double cut = HullPrimitiveLowerBound(prim.hull, X_OG, mesh.vertices, mesh.num_vertices,
+                                                   scratch.data(), &axes, enough);
+        if (cut < bound || cut > with_axes || !(cut >= enough || cut == with_axes)) {
+          ++violations;
+          ADD_FAILURE() << body.name << " against shape " << prim.hull.kind << ": cut short at " << enough
+                        << " the bound is " << cut << " (plain " << bound << ", full " << with_axes << ")";
+        }
         const fcl::Transform3d tf_mesh(X_OG.matrix());
         const fcl::Transform3d tf_shape = fcl::Transform3d::Identity();
         fcl::CollisionRequestd creq;
