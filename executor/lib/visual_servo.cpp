@@ -411,6 +411,18 @@ VisualServo::VisualServo(const ik::RobotModel& model, ServoOptions o) {
   for (const auto& [joint, band] : o.backlash_rad)
     CheckOption(std::isfinite(band) && band >= 0, "backlash_rad[" + joint + "]", band);
   CheckOption(std::isfinite(o.ik_accept_m) && o.ik_accept_m >= 0, "ik_accept_m", o.ik_accept_m);
+  CheckOption(o.jacobian_first_correction >= 0, "jacobian_first_correction",
+              o.jacobian_first_correction);
+  CheckOption(std::isfinite(o.jacobian_damping_m) && o.jacobian_damping_m >= 0,
+              "jacobian_damping_m", o.jacobian_damping_m);
+  CheckOption(std::isfinite(o.jacobian_max_joint_rad) && o.jacobian_max_joint_rad > 0,
+              "jacobian_max_joint_rad", o.jacobian_max_joint_rad);
+  CheckOption(std::isfinite(o.jacobian_max_step_m) && o.jacobian_max_step_m > 0,
+              "jacobian_max_step_m", o.jacobian_max_step_m);
+  CheckOption(std::isfinite(o.jacobian_learn_min_m) && o.jacobian_learn_min_m >= 0,
+              "jacobian_learn_min_m", o.jacobian_learn_min_m);
+  CheckOption(std::isfinite(o.jacobian_learn_min_rad) && o.jacobian_learn_min_rad >= 0,
+              "jacobian_learn_min_rad", o.jacobian_learn_min_rad);
   CheckOption(std::isfinite(o.ik_accept_rad) && o.ik_accept_rad >= 0, "ik_accept_rad",
               o.ik_accept_rad);
   CheckOption(std::isfinite(o.settle_dt_s) && o.settle_dt_s > 0, "settle_dt_s", o.settle_dt_s);
@@ -919,6 +931,89 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
     if (e == 3) return finish(ServoStatus::kMotionInvalid);
     res.settle_move = true;
   }
+  // The Jacobian step (ServoOptions::jacobian_steps): the world grasp frame's Jacobian in W,
+  // estimated as the model's at the believed outputs turned by D's rotation (X_obs = D X_model:
+  // velocities turn with R_D) plus a difference learned from the observed motions (Broyden's
+  // rank-one secant update: after a move dq that the camera saw as the twist dx, the estimate
+  // maps dq onto dx exactly).
+  ik::Matrix6Xd J_model(6, n), J_hat(6, n), J_learned = ik::Matrix6Xd::Zero(6, n);
+  std::optional<Eigen::Isometry3d> prev_obs;  // the last observation a correction moved from
+  Eigen::VectorXd prev_out(n);                // the believed outputs there
+  ik::Matrix6Xd prev_J_hat(6, n);             // the estimate used for that move
+  auto twist_between = [](const Eigen::Isometry3d& to, const Eigen::Isometry3d& from) {
+    ik::Vector6d v;
+    v.head<3>() = to.translation() - from.translation();
+    const Eigen::AngleAxisd aa(Orthonormalize(to.linear() * from.linear().transpose()));
+    v.tail<3>() = aa.angle() * aa.axis();
+    return v;
+  };
+  // The estimate at the believed outputs q_out with the discrepancy D just observed.
+  auto estimate_jacobian = [&](const Eigen::VectorXd& q_out, const Eigen::Isometry3d& D) {
+    m.arm_chain.ForwardKinematics(q_out, &m.arm_ws);
+    m.arm_chain.Jacobian(m.arm_ws, &J_model);
+    J_hat.topRows<3>() = D.linear() * J_model.topRows<3>();
+    J_hat.bottomRows<3>() = D.linear() * J_model.bottomRows<3>();
+    J_hat += J_learned;
+  };
+  // The step: damped least squares of J_hat for the observed error e (W; rotation weighted by
+  // the IK's rotation_scale_m), joints that would leave their limits held at them and the rest
+  // solved again; then the trust region (jacobian_max_joint_rad) and the model's predicted
+  // grasp motion bounded by twice the observed error and jacobian_max_step_m (a step the
+  // estimate got wrong is scaled down, never a long blind move). Returns the believed outputs
+  // to move to; false when no joint would move.
+  auto jacobian_target = [&](const Eigen::VectorXd& q_out, const ik::Vector6d& e,
+                             Eigen::VectorXd* q_to, double* joint_rad,
+                             double* motion_m) -> bool {
+    const double L = ik::IkOptions().rotation_scale_m;
+    ik::Vector6d w;
+    w << 1, 1, 1, L, L, L;
+    std::vector<char> held(n, 0);
+    Eigen::VectorXd dq = Eigen::VectorXd::Zero(n);
+    for (int pass = 0; pass <= n; ++pass) {
+      ik::Vector6d r = w.cwiseProduct(e);
+      std::vector<int> F;
+      for (int j = 0; j < n; ++j) {
+        if (held[j]) r -= w.cwiseProduct(J_hat.col(j)) * dq[j];
+        else F.push_back(j);
+      }
+      if (F.empty()) break;
+      Eigen::MatrixXd A(6, F.size());
+      for (size_t k = 0; k < F.size(); ++k) A.col(k) = w.cwiseProduct(J_hat.col(F[k]));
+      const double lambda = o.jacobian_damping_m;
+      const Eigen::Matrix<double, 6, 6> AAt =
+          A * A.transpose() + lambda * lambda * Eigen::Matrix<double, 6, 6>::Identity();
+      const Eigen::VectorXd dqF = A.transpose() * AAt.ldlt().solve(r);
+      bool clamped = false;
+      for (size_t k = 0; k < F.size(); ++k) {
+        const int j = F[k];
+        dq[j] = dqF[k];
+        const double to = std::clamp(q_out[j] + dq[j], lo_q[j], hi_q[j]);
+        if (to != q_out[j] + dq[j]) {
+          dq[j] = to - q_out[j];
+          held[j] = 1;
+          clamped = true;
+        }
+      }
+      if (!clamped) break;
+    }
+    if (!dq.allFinite()) return false;
+    // A trust region in joint space: no joint turns more than jacobian_max_joint_rad.
+    const double big = dq.cwiseAbs().maxCoeff();
+    if (big > o.jacobian_max_joint_rad) dq *= o.jacobian_max_joint_rad / big;
+    // The model's own prediction of the step's grasp motion, bounded by the observed error.
+    m.arm_chain.ForwardKinematics(q_out, &m.arm_ws);
+    const Eigen::Isometry3d X0 = m.arm_ws.X_RT;
+    m.arm_chain.ForwardKinematics(q_out + dq, &m.arm_ws);
+    const ik::Vector6d moved = twist_between(m.arm_ws.X_RT, X0);
+    const double pred = moved.cwiseProduct(w).norm();
+    const double bound = std::min(2.0 * e.cwiseProduct(w).norm(), o.jacobian_max_step_m);
+    if (pred > bound && pred > 0) dq *= bound / pred;
+    *q_to = q_out + dq;
+    *joint_rad = dq.cwiseAbs().maxCoeff();
+    m.arm_chain.ForwardKinematics(*q_to, &m.arm_ws);
+    *motion_m = twist_between(m.arm_ws.X_RT, X0).cwiseProduct(w).norm();
+    return dq.cwiseAbs().maxCoeff() > 1e-6;
+  };
   for (;;) {
     ServoCorrection c;
     Eigen::Isometry3d obs;
@@ -997,11 +1092,53 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
       ++state->targets_served;
       return finish(ServoStatus::kConverged);
     }
-    // The next aim: the pose that the same discrepancy maps onto the target.
-    Eigen::Isometry3d aim = D.inverse() * target.X_WG;
-    aim.linear() = Orthonormalize(aim.linear());
+    // The Jacobian estimate here, with what the last correction's move taught (its dq and the
+    // motion the camera saw); a motion within the observation's noise teaches nothing.
+    const auto tj = Clock::now();
+    const Eigen::VectorXd q_out = out_now();
+    if (prev_obs) {
+      const Eigen::VectorXd dq = q_out - prev_out;
+      const ik::Vector6d dx = twist_between(obs, *prev_obs);
+      const bool seen_move = dx.head<3>().norm() > o.jacobian_learn_min_m ||
+                             dx.tail<3>().norm() > o.jacobian_learn_min_rad;
+      if (seen_move && dq.squaredNorm() > 0) {
+        const ik::Vector6d miss = dx - prev_J_hat * dq;
+        J_learned += miss * dq.transpose() / dq.squaredNorm();
+      }
+    }
+    estimate_jacobian(q_out, D);
+    const ik::Vector6d e_obs = twist_between(target.X_WG, obs);
+    compute_s += Since(tj);
     const int moves_before = res.moves;
-    const int e = solve_and_move(aim, &c);
+    int e = 1;
+    // After the first correction (a secant learned): the Jacobian step. Else the aim that the
+    // same discrepancy maps onto the target, through the IK; refused, the Jacobian step.
+    const bool learned_step =
+        o.jacobian_steps && res.correction_moves >= o.jacobian_first_correction;
+    if (!learned_step) {
+      Eigen::Isometry3d aim = D.inverse() * target.X_WG;
+      aim.linear() = Orthonormalize(aim.linear());
+      e = solve_and_move(aim, &c);
+    }
+    if (e == 1 && o.jacobian_steps) {
+      const auto ts = Clock::now();
+      Eigen::VectorXd q_to;
+      const bool moves =
+          jacobian_target(q_out, e_obs, &q_to, &c.jacobian_joint_rad, &c.jacobian_motion_m);
+      compute_s += Since(ts);
+      if (moves) {
+        c.jacobian_step = true;
+        res.message.clear();
+        e = move_arm(q_to, &c);
+        if (e == 2) res.message = "a move did not end within max_move_s";
+        if (e == 3) res.message = "motion_valid rejected the correction's direct move";
+      } else if (learned_step) {
+        res.message = "the Jacobian step would not move the arm";
+      }
+    }
+    prev_obs = obs;
+    prev_out = q_out;
+    prev_J_hat = J_hat;
     res.correction_moves += res.moves - moves_before;
     res.corrections.push_back(c);
     if (e == 1) return finish(ServoStatus::kIkFailed);

@@ -66,7 +66,8 @@ Eigen::VectorXd WorldSeesTag(const ik::RobotModel& model, const ik::RobotModel& 
   return model.home_configuration();
 }
 
-Outcome RunServo(const Level& level, std::uint64_t seed, Start start = Start::kModelSeesTag) {
+Outcome RunServo(const Level& level, std::uint64_t seed, Start start = Start::kModelSeesTag,
+                 const ServoOptions& options = {}) {
   const ik::RobotModel model = Model();
   const SimScene scene = TableAndMug();
   collision::World truth;
@@ -103,7 +104,7 @@ Outcome RunServo(const Level& level, std::uint64_t seed, Start start = Start::kM
   const Eigen::Isometry3d X_WGstar = X[world.world_model().link_index("grasp_frame")];
   const Eigen::Isometry3d X_WC = world.TrueCameraPose();
   const ServoTarget target = ServoTargetFromCamera(model, h0, X_WC.inverse() * X_WGstar);
-  VisualServo servo(model);
+  VisualServo servo(model, options);
   ServoState state;
   const ServoResult r = servo.Run(&world, target, &state);
   Outcome o;
@@ -111,6 +112,19 @@ Outcome RunServo(const Level& level, std::uint64_t seed, Start start = Start::kM
   o.corrections = r.correction_moves;  // moves made from an observation (not the settle move)
   o.message = r.message;
   o.draws = draw.draws;
+  // Every Jacobian step within its bounds (ServoOptions::jacobian_steps): no joint turned more
+  // than jacobian_max_joint_rad, the model's grasp motion at most jacobian_max_step_m and twice
+  // the observed error (rotation weighted by the IK's rotation_scale_m).
+  const double L = ik::IkOptions().rotation_scale_m;
+  for (const ServoCorrection& c : r.corrections) {
+    std::printf("  observed %.3f mm %.4f rad%s\n", 1e3 * c.observed_error_m, c.observed_error_rad,
+                c.jacobian_step ? " (then a Jacobian step)" : "");
+    if (!c.jacobian_step) continue;
+    EXPECT_LE(c.jacobian_joint_rad, options.jacobian_max_joint_rad + 1e-12);
+    EXPECT_LE(c.jacobian_motion_m, options.jacobian_max_step_m + 1e-9);
+    EXPECT_LE(c.jacobian_motion_m,
+              2 * std::hypot(c.observed_error_m, L * c.observed_error_rad) + 1e-9);
+  }
   const Eigen::Isometry3d X_true = world.TrueLinkPose("grasp_frame");
   o.true_m = (X_true.translation() - X_WGstar.translation()).norm();
   o.true_rad = Eigen::AngleAxisd(X_true.linear().transpose() * X_WGstar.linear()).angle();
@@ -201,23 +215,35 @@ TEST(ServoSigmaTest, AtTheIssuesSigmaTheTagIsLostAndNothingMoves) {
 
 // At the issue's sigma (50 mm / 0.26 rad on every perturbed transform) from a start the WORLD
 // confirms (WorldSeesTag: the world camera sees the world's tag there, the head aimed at it),
-// the servo on the uncalibrated model. A KNOWN GAP, asserted as measured (25 December 12:59 UTC,
-// 3333eb7's servo) so that a change shows: seed 3 converges within the goal but in 6
-// corrections (the goal: <= 5); seeds 1, 2, 4, 6 end ik_failed (the aim D^-1 X_WG* beyond the
-// model IK's reach from the start: 3.56 mm / 0.070 rad, 1.93 / 0.032, 12.5 / 0.140, 2.70 /
-// 0.040 left), true 25.7, 33.0, 47.4, 31.3 mm; seed 5's world showed no tag in 20 000 draws
-// (left out). RunServo asserts on every case that converged means within the goal.
+// the servo on the uncalibrated model, with the Jacobian steps (ServoOptions::jacobian_steps).
+// A KNOWN GAP, asserted as measured (25 December 15:45 UTC) so that a change shows. Before
+// (session 14, every correction through the IK): seed 3 converged in 6 corrections, seeds 1,
+// 2, 4, 6 ik_failed at a true 25.7, 33.0, 47.4, 31.3 mm (the aim D^-1 X_WG* beyond the model's
+// reach within its limits). Now: seed 3 converges in 5 corrections (the goal), seeds 2 and 6 in
+// 8 (true 0.536 / 0.239 mm); seed 4 ends max_corrections with the true error within the goal
+// (0.670 mm / 0.0041 rad) but observed above the tolerance; seed 1 ends max_corrections at a
+// true 8.46 mm. The model's Jacobian turned by D is far from the world's at this sigma: the
+// corrections contract the error by ~0.5 each, not to the noise in one. Seed 5's world showed
+// no tag in 20 000 draws (left out). RunServo asserts on every case that converged means
+// within the goal, and that every Jacobian step kept its bounds.
 TEST(ServoSigmaTest, AtTheIssuesSigmaFromAStartTheWorldSees) {
   const Outcome o3 = RunServo({0.05, 0.26}, 3, Start::kWorldSeesTag);
   ASSERT_EQ(o3.status, ServoStatus::kConverged) << o3.message;
   EXPECT_LE(o3.true_m, 0.001);
   EXPECT_LE(o3.true_rad, 0.01);
-  EXPECT_EQ(o3.corrections, 6);  // one more than the goal allows
-  for (const std::uint64_t seed : {1, 2, 4, 6}) {
+  EXPECT_LE(o3.corrections, 5);
+  for (const std::uint64_t seed : {2, 6}) {
     const Outcome o = RunServo({0.05, 0.26}, seed, Start::kWorldSeesTag);
-    EXPECT_EQ(o.status, ServoStatus::kIkFailed) << "seed " << seed << ": " << o.message;
-    EXPECT_GT(o.true_m, 0.01) << "seed " << seed;
+    EXPECT_EQ(o.status, ServoStatus::kConverged) << "seed " << seed << ": " << o.message;
+    EXPECT_EQ(o.corrections, 8) << "seed " << seed;  // three more than the goal allows
   }
+  const Outcome o4 = RunServo({0.05, 0.26}, 4, Start::kWorldSeesTag);
+  EXPECT_EQ(o4.status, ServoStatus::kMaxCorrections) << o4.message;
+  EXPECT_LE(o4.true_m, 0.001);
+  EXPECT_LE(o4.true_rad, 0.01);
+  const Outcome o1 = RunServo({0.05, 0.26}, 1, Start::kWorldSeesTag);
+  EXPECT_EQ(o1.status, ServoStatus::kMaxCorrections) << o1.message;
+  EXPECT_GT(o1.true_m, 0.001);
 }
 
 }  // namespace

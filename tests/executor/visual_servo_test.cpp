@@ -531,6 +531,7 @@ TEST(VisualServoTest, TheServoMovesToPartialIkAnswersWithinTheAcceptanceOnly) {
     const auto [X_WGstar, target] = s.Target(c.seed);
     ServoOptions o;
     o.ik_max_iterations = 1;
+    o.jacobian_steps = false;  // every correction through the IK (the rule tested here)
     ServoState state;
     const ServoResult r = VisualServo(s.model, o).Run(s.world.get(), target, &state);
     const auto e = s.TrueError(X_WGstar);
@@ -558,11 +559,33 @@ TEST(VisualServoTest, TheServoMovesToPartialIkAnswersWithinTheAcceptanceOnly) {
     ServoOptions o;
     o.ik_max_iterations = 1;
     o.ik_accept_m = 1e-9;  // below any answer one iteration gives
+    o.jacobian_steps = false;
     ServoState state;
     const ServoResult r = VisualServo(s.model, o).Run(s.world.get(), target, &state);
     EXPECT_EQ(r.status, ServoStatus::kIkFailed);
     EXPECT_EQ(r.correction_moves, 0);
     EXPECT_NE(r.message.find("IK budget_exhausted"), std::string::npos) << r.message;
+  }
+  {
+    // With the Jacobian steps (the default) the same refusal is followed by a Jacobian step,
+    // and every later correction is one: converged within the goal, no IK answer moved to.
+    ServoScene s(c);
+    const auto [X_WGstar, target] = s.Target(c.seed);
+    ServoOptions o;
+    o.ik_max_iterations = 1;
+    o.ik_accept_m = 1e-9;
+    ServoState state;
+    const ServoResult r = VisualServo(s.model, o).Run(s.world.get(), target, &state);
+    const auto e = s.TrueError(X_WGstar);
+    Print(c, r, e);
+    ASSERT_EQ(r.status, ServoStatus::kConverged) << r.message;
+    EXPECT_GE(r.correction_moves, 1);
+    for (size_t k = 0; k + 1 < r.corrections.size(); ++k) {
+      EXPECT_TRUE(r.corrections[k].jacobian_step) << "correction " << k;
+      EXPECT_FALSE(r.corrections[k].ik_partial) << "correction " << k;
+    }
+    EXPECT_LE(e.first, 0.001);
+    EXPECT_LE(e.second, 0.01);
   }
 }
 

@@ -211,6 +211,29 @@ struct ServoOptions {
   /// kIkFailed too (no progress is possible). The rule: UseOfIkAnswer.
   double ik_accept_m = 0.002;
   double ik_accept_rad = 0.02;
+  /// The Jacobian step: from correction jacobian_first_correction on (0-based; and on any
+  /// correction whose IK answer is refused, beyond ik_accept_*), the arm moves by a damped
+  /// least-squares step of an estimate of the WORLD grasp frame's Jacobian (in W) for the
+  /// observed error, not to the IK's answer for D^-1 X_WG*: the estimate is the model's
+  /// Jacobian at the believed outputs turned by D's rotation (X_obs = D X_model), plus what the
+  /// observed motions taught (Broyden's secant update after each correction's move, when the
+  /// camera saw the grasp frame move more than jacobian_learn_min_m or _rad). Joints that
+  /// would pass a limit are held at it and the rest solved again; no joint turns more than
+  /// jacobian_max_joint_rad; the step's grasp motion by the model's FK (rotation weighted by
+  /// the IK's rotation_scale_m, 0.1 m/rad) is at most twice the observed error and at most
+  /// jacobian_max_step_m (scaled down beyond): each step is a short move toward what the camera
+  /// saw, observed again before the next. At the sigma (50 mm / 0.26 rad per
+  /// transform) the model's Jacobian is far from the world's (each joint axis off by tenths of
+  /// a radian) and D^-1 X_WG* often beyond the model's reach within its limits (kIkFailed on 4
+  /// of 5 of servo_sigma_test's worlds). false: every correction through the IK, a refusal is
+  /// kIkFailed.
+  bool jacobian_steps = true;
+  int jacobian_first_correction = 1;     ///< >= 0: see jacobian_steps
+  double jacobian_damping_m = 0.01;      ///< >= 0: the least squares' damping (m)
+  double jacobian_max_joint_rad = 0.1;   ///< > 0: see jacobian_steps
+  double jacobian_max_step_m = 0.05;     ///< > 0: see jacobian_steps
+  double jacobian_learn_min_m = 0.003;   ///< >= 0: see jacobian_steps
+  double jacobian_learn_min_rad = 0.03;  ///< >= 0: see jacobian_steps
   /// An observation whose tag pose fits its corners worse than this (RMS, px) is not used.
   double max_reprojection_px = 2.0;
   /// Optional: is the straight joint-space motion q_from -> q_to (grasp-chain order, rad) safe?
@@ -252,6 +275,12 @@ struct ServoCorrection {
   /// The move after this observation went to an IK answer that had not converged (within
   /// ServoOptions::ik_accept_m / _rad; its errors below).
   bool ik_partial = false;
+  /// The move after this observation was a Jacobian step (ServoOptions::jacobian_steps): its
+  /// largest joint turn (rad, believed outputs) and its grasp motion by the model's FK (the
+  /// rotation-weighted norm, m; both after the bounds were applied).
+  bool jacobian_step = false;
+  double jacobian_joint_rad = 0.0;
+  double jacobian_motion_m = 0.0;
   double ik_error_m = 0.0, ik_error_rad = 0.0;
   double true_error_m = std::numeric_limits<double>::quiet_NaN();
   double true_error_rad = std::numeric_limits<double>::quiet_NaN();
