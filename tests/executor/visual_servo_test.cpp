@@ -6,10 +6,12 @@
 
 #include <gtest/gtest.h>
 
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <map>
 #include <memory>
 #include <thread>
@@ -305,6 +307,24 @@ TEST(VisualServoTest, BadOptionsAreRefused) {
   o = ServoOptions();
   o.more_tags = {{26, "nowhere"}};
   EXPECT_THROW(VisualServo(model, o), ik::ModelError);
+  // The Jacobian step's options, each named in the error.
+  const std::pair<const char*, std::function<void(ServoOptions*)>> bad[] = {
+      {"jacobian_first_correction", [](ServoOptions* x) { x->jacobian_first_correction = -1; }},
+      {"jacobian_damping_m", [](ServoOptions* x) { x->jacobian_damping_m = -0.01; }},
+      {"jacobian_max_joint_rad", [](ServoOptions* x) { x->jacobian_max_joint_rad = 0; }},
+      {"jacobian_max_step_m", [](ServoOptions* x) { x->jacobian_max_step_m = NAN; }},
+      {"jacobian_learn_min_m", [](ServoOptions* x) { x->jacobian_learn_min_m = -1; }},
+      {"jacobian_learn_min_rad", [](ServoOptions* x) { x->jacobian_learn_min_rad = INFINITY; }}};
+  for (const auto& [field, set] : bad) {
+    o = ServoOptions();
+    set(&o);
+    try {
+      VisualServo v(model, o);
+      ADD_FAILURE() << field << " accepted";
+    } catch (const BackendError& e) {
+      EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
+    }
+  }
 }
 
 // The world's dead-bands 1.5 times the nominal ones the servo assumes (the bench's widest draw):
