@@ -411,7 +411,7 @@ VisualServo::VisualServo(const ik::RobotModel& model, ServoOptions o) {
   for (const auto& [joint, band] : o.backlash_rad)
     CheckOption(std::isfinite(band) && band >= 0, "backlash_rad[" + joint + "]", band);
   CheckOption(std::isfinite(o.ik_accept_m) && o.ik_accept_m >= 0, "ik_accept_m", o.ik_accept_m);
-  CheckOption(o.jacobian_first_correction >= 0, "jacobian_first_correction",
+  CheckOption(o.jacobian_first_correction >= -1, "jacobian_first_correction",
               o.jacobian_first_correction);
   const std::pair<const char*, double> jacobian_fields[] = {
       {"jacobian_damping_m", o.jacobian_damping_m},
@@ -936,6 +936,7 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
   // maps dq onto dx exactly).
   ik::Matrix6Xd J_model(6, n), J_hat(6, n), J_learned = ik::Matrix6Xd::Zero(6, n);
   std::optional<Eigen::Isometry3d> prev_obs;  // the last observation a correction moved from
+  bool ik_refused = false;                    // the IK refused an aim in this run
   Eigen::VectorXd prev_out(n);                // the believed outputs there
   ik::Matrix6Xd prev_J_hat(6, n);             // the estimate used for that move
   auto twist_between = [](const Eigen::Isometry3d& to, const Eigen::Isometry3d& from) {
@@ -1112,13 +1113,15 @@ ServoResult VisualServo::Run(RobotIo* robot, const ServoTarget& target, ServoSta
     // After the first correction (a secant learned): the Jacobian step. Else the aim that the
     // same discrepancy maps onto the target, through the IK; refused, the Jacobian step.
     const bool learned_step =
-        o.jacobian_steps && res.correction_moves >= o.jacobian_first_correction;
+        o.jacobian_steps && (ik_refused || (o.jacobian_first_correction >= 0 &&
+                                            res.correction_moves >= o.jacobian_first_correction));
     if (!learned_step) {
       Eigen::Isometry3d aim = D.inverse() * target.X_WG;
       aim.linear() = Orthonormalize(aim.linear());
       e = solve_and_move(aim, &c);
     }
     if (e == 1 && o.jacobian_steps) {
+      ik_refused = true;
       const auto ts = Clock::now();
       Eigen::VectorXd q_to;
       const bool moves =

@@ -215,33 +215,60 @@ TEST(ServoSigmaTest, AtTheIssuesSigmaTheTagIsLostAndNothingMoves) {
 
 // At the issue's sigma (50 mm / 0.26 rad on every perturbed transform) from a start the WORLD
 // confirms (WorldSeesTag: the world camera sees the world's tag there, the head aimed at it),
-// the servo on the uncalibrated model, with the Jacobian steps (ServoOptions::jacobian_steps).
-// A KNOWN GAP, asserted as measured (25 December 15:45 UTC) so that a change shows. Before
-// (session 14, every correction through the IK): seed 3 converged in 6 corrections, seeds 1,
-// 2, 4, 6 ik_failed at a true 25.7, 33.0, 47.4, 31.3 mm (the aim D^-1 X_WG* beyond the model's
-// reach within its limits). Now: seed 3 converges in 5 corrections (the goal), seeds 2 and 6 in
-// 8 (true 0.536 / 0.239 mm); seed 4 ends max_corrections with the true error within the goal
-// (0.670 mm / 0.0041 rad) but observed above the tolerance; seed 1 ends max_corrections at a
-// true 8.46 mm. The model's Jacobian turned by D is far from the world's at this sigma: the
-// corrections contract the error by ~0.5 each, not to the noise in one. Seed 5's world showed
-// no tag in 20 000 draws (left out). RunServo asserts on every case that converged means
-// within the goal, and that every Jacobian step kept its bounds.
+// the servo on the uncalibrated model, with the Jacobian steps after the IK's first refusal
+// (ServoOptions::jacobian_steps, the default). A KNOWN GAP, asserted as measured (25 December
+// 16:20 UTC) so that a change shows. Before (session 14, every correction through the IK):
+// seed 3 converged in 6 corrections, seeds 1, 2, 4, 6 ik_failed at a true 25.7, 33.0, 47.4,
+// 31.3 mm (the aim D^-1 X_WG* beyond the model's reach within its limits). Now: seed 3 as
+// before (the IK never refuses there: 6 corrections), seeds 2 and 6 converge in 8 and 7
+// corrections (true 0.536 / 0.505 mm); seed 4 ends max_corrections with the true error within
+// the goal (0.670 mm / 0.0041 rad) but observed above the tolerance; seed 1 ends
+// max_corrections at a true 8.46 mm. The model's Jacobian turned by D is far from the world's
+// at this sigma: the corrections contract the error by ~0.5 each, not to the noise in one.
+// Seed 5's world showed no tag in 20 000 draws (left out). RunServo asserts on every case that
+// converged means within the goal, and that every Jacobian step kept its bounds.
 TEST(ServoSigmaTest, AtTheIssuesSigmaFromAStartTheWorldSees) {
   const Outcome o3 = RunServo({0.05, 0.26}, 3, Start::kWorldSeesTag);
   ASSERT_EQ(o3.status, ServoStatus::kConverged) << o3.message;
   EXPECT_LE(o3.true_m, 0.001);
   EXPECT_LE(o3.true_rad, 0.01);
-  EXPECT_LE(o3.corrections, 5);
-  for (const std::uint64_t seed : {2, 6}) {
+  EXPECT_EQ(o3.corrections, 6);  // one more than the goal allows
+  for (const auto& [seed, n] : {std::pair<std::uint64_t, int>{2, 8}, {6, 7}}) {
     const Outcome o = RunServo({0.05, 0.26}, seed, Start::kWorldSeesTag);
     EXPECT_EQ(o.status, ServoStatus::kConverged) << "seed " << seed << ": " << o.message;
-    EXPECT_EQ(o.corrections, 8) << "seed " << seed;  // three more than the goal allows
+    EXPECT_EQ(o.corrections, n) << "seed " << seed;  // more than the goal allows
   }
   const Outcome o4 = RunServo({0.05, 0.26}, 4, Start::kWorldSeesTag);
   EXPECT_EQ(o4.status, ServoStatus::kMaxCorrections) << o4.message;
   EXPECT_LE(o4.true_m, 0.001);
   EXPECT_LE(o4.true_rad, 0.01);
   const Outcome o1 = RunServo({0.05, 0.26}, 1, Start::kWorldSeesTag);
+  EXPECT_EQ(o1.status, ServoStatus::kMaxCorrections) << o1.message;
+  EXPECT_GT(o1.true_m, 0.001);
+}
+
+// The same with the Jacobian step from the second correction whatever the IK says
+// (ServoOptions::jacobian_first_correction 1; not the default: at the default noise it failed
+// bench seed 1 task 4's grasp servo, every overshoot refused there): seed 3 converges in 5
+// corrections (the goal), seed 6 in 8, the others as with the default.
+TEST(ServoSigmaTest, AtTheIssuesSigmaWithTheJacobianStepFromTheSecondCorrection) {
+  ServoOptions so;
+  so.jacobian_first_correction = 1;
+  const Outcome o3 = RunServo({0.05, 0.26}, 3, Start::kWorldSeesTag, so);
+  ASSERT_EQ(o3.status, ServoStatus::kConverged) << o3.message;
+  EXPECT_LE(o3.true_m, 0.001);
+  EXPECT_LE(o3.true_rad, 0.01);
+  EXPECT_LE(o3.corrections, 5);
+  for (const std::uint64_t seed : {2, 6}) {
+    const Outcome o = RunServo({0.05, 0.26}, seed, Start::kWorldSeesTag, so);
+    EXPECT_EQ(o.status, ServoStatus::kConverged) << "seed " << seed << ": " << o.message;
+    EXPECT_EQ(o.corrections, 8) << "seed " << seed;  // three more than the goal allows
+  }
+  const Outcome o4 = RunServo({0.05, 0.26}, 4, Start::kWorldSeesTag, so);
+  EXPECT_EQ(o4.status, ServoStatus::kMaxCorrections) << o4.message;
+  EXPECT_LE(o4.true_m, 0.001);
+  EXPECT_LE(o4.true_rad, 0.01);
+  const Outcome o1 = RunServo({0.05, 0.26}, 1, Start::kWorldSeesTag, so);
   EXPECT_EQ(o1.status, ServoStatus::kMaxCorrections) << o1.message;
   EXPECT_GT(o1.true_m, 0.001);
 }

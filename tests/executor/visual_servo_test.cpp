@@ -309,7 +309,7 @@ TEST(VisualServoTest, BadOptionsAreRefused) {
   EXPECT_THROW(VisualServo(model, o), ik::ModelError);
   // The Jacobian step's options, each named in the error.
   const std::pair<const char*, std::function<void(ServoOptions*)>> bad[] = {
-      {"jacobian_first_correction", [](ServoOptions* x) { x->jacobian_first_correction = -1; }},
+      {"jacobian_first_correction", [](ServoOptions* x) { x->jacobian_first_correction = -2; }},
       {"jacobian_damping_m", [](ServoOptions* x) { x->jacobian_damping_m = -0.01; }},
       {"jacobian_max_joint_rad", [](ServoOptions* x) { x->jacobian_max_joint_rad = 0; }},
       {"jacobian_max_step_m", [](ServoOptions* x) { x->jacobian_max_step_m = NAN; }},
@@ -551,7 +551,6 @@ TEST(VisualServoTest, TheServoMovesToPartialIkAnswersWithinTheAcceptanceOnly) {
     const auto [X_WGstar, target] = s.Target(c.seed);
     ServoOptions o;
     o.ik_max_iterations = 1;
-    o.jacobian_steps = false;  // every correction through the IK (the rule tested here)
     ServoState state;
     const ServoResult r = VisualServo(s.model, o).Run(s.world.get(), target, &state);
     const auto e = s.TrueError(X_WGstar);
@@ -579,7 +578,7 @@ TEST(VisualServoTest, TheServoMovesToPartialIkAnswersWithinTheAcceptanceOnly) {
     ServoOptions o;
     o.ik_max_iterations = 1;
     o.ik_accept_m = 1e-9;  // below any answer one iteration gives
-    o.jacobian_steps = false;
+    o.jacobian_steps = false;  // a refusal ends the servo (with them: the Jacobian step, below)
     ServoState state;
     const ServoResult r = VisualServo(s.model, o).Run(s.world.get(), target, &state);
     EXPECT_EQ(r.status, ServoStatus::kIkFailed);

@@ -211,8 +211,10 @@ struct ServoOptions {
   /// kIkFailed too (no progress is possible). The rule: UseOfIkAnswer.
   double ik_accept_m = 0.002;
   double ik_accept_rad = 0.02;
-  /// The Jacobian step: from correction jacobian_first_correction on (0-based; and on any
-  /// correction whose IK answer is refused, beyond ik_accept_*), the arm moves by a damped
+  /// The Jacobian step: once the IK has refused an aim in this run (beyond ik_accept_*: the
+  /// model cannot reach D^-1 X_WG* within its limits), on that correction and every later one
+  /// (and, with jacobian_first_correction >= 0, from that correction on, 0-based, whatever the
+  /// IK says), the arm moves by a damped
   /// least-squares step of an estimate of the WORLD grasp frame's Jacobian (in W) for the
   /// observed error, not to the IK's answer for D^-1 X_WG*: the estimate is the model's
   /// Jacobian at the believed outputs turned by D's rotation (X_obs = D X_model), plus what the
@@ -225,10 +227,13 @@ struct ServoOptions {
   /// saw, observed again before the next. At the sigma (50 mm / 0.26 rad per
   /// transform) the model's Jacobian is far from the world's (each joint axis off by tenths of
   /// a radian) and D^-1 X_WG* often beyond the model's reach within its limits (kIkFailed on 4
-  /// of 5 of servo_sigma_test's worlds). false: every correction through the IK, a refusal is
-  /// kIkFailed.
+  /// of 5 of servo_sigma_test's worlds). Where the IK never refuses (the default noise), every
+  /// correction goes through the IK as before: from the second correction on at the default
+  /// noise, the steps made bench seed 1 task 4's grasp servo (every overshoot refused, joints
+  /// flipped through their dead-bands) end at 10.4 mm, and the task failed. false: every
+  /// correction through the IK, a refusal is kIkFailed.
   bool jacobian_steps = true;
-  int jacobian_first_correction = 1;     ///< >= 0: see jacobian_steps
+  int jacobian_first_correction = -1;    ///< >= -1: see jacobian_steps (-1: by refusal only)
   double jacobian_damping_m = 0.01;      ///< >= 0: the least squares' damping (m)
   double jacobian_max_joint_rad = 0.1;   ///< > 0: see jacobian_steps
   double jacobian_max_step_m = 0.05;     ///< > 0: see jacobian_steps
