@@ -2601,6 +2601,10 @@ class Runner {
     so.camera = assumed_;
     so.max_corrections = std::max(1, *corrections_left);
     so.backlash_rad = spec_.assumed_backlash_rad.value_or(DefaultBacklash());
+    // The runner's servos keep every correction through the IK (a refusal is kIkFailed): with
+    // the Jacobian steps after a refusal, TransitObserveFirst.BenchSeed3Task8 (observe-first
+    // on) touched the mug (30 states rightFinger2_link / cup_body; main: 0). Not yet understood.
+    so.jacobian_steps = false;
     std::optional<Part> part(std::in_place, this, step, "servo");
     bool arm_settled = false;
     if (!lifting && then_approach_m > 0 && approach_sides != nullptr) {
