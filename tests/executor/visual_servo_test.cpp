@@ -6,10 +6,12 @@
 
 #include <gtest/gtest.h>
 
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <map>
 #include <memory>
 #include <thread>
@@ -305,6 +307,24 @@ TEST(VisualServoTest, BadOptionsAreRefused) {
   o = ServoOptions();
   o.more_tags = {{26, "nowhere"}};
   EXPECT_THROW(VisualServo(model, o), ik::ModelError);
+  // The Jacobian step's options, each named in the error.
+  const std::pair<const char*, std::function<void(ServoOptions*)>> bad[] = {
+      {"jacobian_first_correction", [](ServoOptions* x) { x->jacobian_first_correction = -2; }},
+      {"jacobian_damping_m", [](ServoOptions* x) { x->jacobian_damping_m = -0.01; }},
+      {"jacobian_max_joint_rad", [](ServoOptions* x) { x->jacobian_max_joint_rad = 0; }},
+      {"jacobian_max_step_m", [](ServoOptions* x) { x->jacobian_max_step_m = NAN; }},
+      {"jacobian_learn_min_m", [](ServoOptions* x) { x->jacobian_learn_min_m = -1; }},
+      {"jacobian_learn_min_rad", [](ServoOptions* x) { x->jacobian_learn_min_rad = INFINITY; }}};
+  for (const auto& [field, set] : bad) {
+    o = ServoOptions();
+    set(&o);
+    try {
+      VisualServo v(model, o);
+      ADD_FAILURE() << field << " accepted";
+    } catch (const BackendError& e) {
+      EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
+    }
+  }
 }
 
 // The world's dead-bands 1.5 times the nominal ones the servo assumes (the bench's widest draw):
@@ -558,11 +578,33 @@ TEST(VisualServoTest, TheServoMovesToPartialIkAnswersWithinTheAcceptanceOnly) {
     ServoOptions o;
     o.ik_max_iterations = 1;
     o.ik_accept_m = 1e-9;  // below any answer one iteration gives
+    o.jacobian_steps = false;  // a refusal ends the servo (with them: the Jacobian step, below)
     ServoState state;
     const ServoResult r = VisualServo(s.model, o).Run(s.world.get(), target, &state);
     EXPECT_EQ(r.status, ServoStatus::kIkFailed);
     EXPECT_EQ(r.correction_moves, 0);
     EXPECT_NE(r.message.find("IK budget_exhausted"), std::string::npos) << r.message;
+  }
+  {
+    // With the Jacobian steps (the default) the same refusal is followed by a Jacobian step,
+    // and every later correction is one: converged within the goal, no IK answer moved to.
+    ServoScene s(c);
+    const auto [X_WGstar, target] = s.Target(c.seed);
+    ServoOptions o;
+    o.ik_max_iterations = 1;
+    o.ik_accept_m = 1e-9;
+    ServoState state;
+    const ServoResult r = VisualServo(s.model, o).Run(s.world.get(), target, &state);
+    const auto e = s.TrueError(X_WGstar);
+    Print(c, r, e);
+    ASSERT_EQ(r.status, ServoStatus::kConverged) << r.message;
+    EXPECT_GE(r.correction_moves, 1);
+    for (size_t k = 0; k + 1 < r.corrections.size(); ++k) {
+      EXPECT_TRUE(r.corrections[k].jacobian_step) << "correction " << k;
+      EXPECT_FALSE(r.corrections[k].ik_partial) << "correction " << k;
+    }
+    EXPECT_LE(e.first, 0.001);
+    EXPECT_LE(e.second, 0.01);
   }
 }
 
