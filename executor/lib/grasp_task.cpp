@@ -4148,7 +4148,8 @@ class Runner {
   perception::TagDetection servo_det_;
   bool have_servo_frame_ = false;
   // The grasp frame the servo's picture observed (camera, base frame) and the arm encoders
-  // there (chain order; empty: none): the lift's reference (LiftObservedRise).
+  // there (chain order; empty: none): the lift's reference (LiftReference; LiftTopUp measures
+  // the rise from it).
   Eigen::Isometry3d picture_X_WG_ = Eigen::Isometry3d::Identity();
   Eigen::VectorXd picture_q_;
   // The servo's view (MeasureServoView): its head encoders and the look's mug -> this view's.
