@@ -413,14 +413,15 @@ VisualServo::VisualServo(const ik::RobotModel& model, ServoOptions o) {
   CheckOption(std::isfinite(o.ik_accept_m) && o.ik_accept_m >= 0, "ik_accept_m", o.ik_accept_m);
   CheckOption(o.jacobian_first_correction >= -1, "jacobian_first_correction",
               o.jacobian_first_correction);
-  const std::pair<const char*, double> jacobian_fields[] = {
-      {"jacobian_damping_m", o.jacobian_damping_m},
-      {"jacobian_learn_min_m", o.jacobian_learn_min_m},
-      {"jacobian_learn_min_rad", o.jacobian_learn_min_rad}};
-  for (const auto& [field, v] : jacobian_fields) CheckOption(std::isfinite(v) && v >= 0, field, v);
-  for (const auto& [field, v] : {std::pair<const char*, double>{"jacobian_max_joint_rad", o.jacobian_max_joint_rad},
-                                 std::pair<const char*, double>{"jacobian_max_step_m", o.jacobian_max_step_m}})
-    CheckOption(std::isfinite(v) && v > 0, field, v);
+  using Field = std::pair<const char*, double>;
+  const Field jacobian_at_least_zero[] = {{"jacobian_damping_m", o.jacobian_damping_m},
+                                          {"jacobian_learn_min_m", o.jacobian_learn_min_m},
+                                          {"jacobian_learn_min_rad", o.jacobian_learn_min_rad}};
+  const Field jacobian_above_zero[] = {{"jacobian_max_joint_rad", o.jacobian_max_joint_rad},
+                                       {"jacobian_max_step_m", o.jacobian_max_step_m}};
+  for (const auto& [field, v] : jacobian_at_least_zero)
+    CheckOption(std::isfinite(v) && v >= 0, field, v);
+  for (const auto& [field, v] : jacobian_above_zero) CheckOption(std::isfinite(v) && v > 0, field, v);
   CheckOption(std::isfinite(o.ik_accept_rad) && o.ik_accept_rad >= 0, "ik_accept_rad",
               o.ik_accept_rad);
   CheckOption(std::isfinite(o.settle_dt_s) && o.settle_dt_s > 0, "settle_dt_s", o.settle_dt_s);
